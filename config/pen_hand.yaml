@@ -1,0 +1,107 @@
+# The one parameter file of the pen-wiggling hand.
+#
+# Read by every node (`--ros-args --params-file config/pen_hand.yaml`) and by the
+# in-process runner alike (pen_common.params.load_config).  ROS 2 form: `/**`
+# applies to every node, the other sections to the node of that name.
+# SI units throughout.  Each value says its unit and its source:
+#   [T1]      study Table 1            [§x.y]  study section      [eq x.y]  study equation
+#   [A-name]  a named assumption; its rationale is in docs/model.md, "Assumptions".
+# Every key must be present; unknown keys are refused (pen_common/params.py holds
+# the schema: type, unit, allowed range).
+
+/**:
+  ros__parameters:
+    use_sim_time: true
+    # --- what every node knows of the world (section 4: the estimator knows the
+    # pen's and fingers' dimensions, mass and inertia) ---
+    gravity: 9.81                 # m/s^2, along -y [§2.1]
+    pen:
+      length: 0.132               # m [§2]
+      width: 0.008                # m, w: diameter of the pen [§2]
+      mass: 0.0045                # kg, m_p [T1] 4.5 g
+      inertia: 7.0999e-06         # kg m^2, I_z,p [T1] 7099.9 g mm^2
+    finger:
+      mass: 0.0163                # kg, m_f: whole finger moved by the prismatic joint [T1] 16.3 g
+      inertia: 1.6517e-06         # kg m^2, about the finger's own z axis [T1] 1651.7 g mm^2
+      tip_radius: 0.00889         # m, d: fingertip radius [§2] 8.89 mm
+    base:
+      inertia: 1.7584e-05         # kg m^2, wrist base about z0 [T1] 17584.0 g mm^2
+    timing:
+      physics_step: 2.5e-05       # s, fixed integrator step [A-step] (scripts/convergence_study.py)
+      sensor_period: 0.01         # s, T_s: mechanoreceptor sampling, 100 Hz [§4.1]
+      control_period: 0.01        # s, estimator + controller update period [A-timing]
+
+pen_sim:
+  ros__parameters:
+    contact:
+      stiffness: 200000.0         # N/m^a, k [§2.2.1] k = 2e5
+      exponent: 1.5               # a: Hertz-like geometry exponent [A-exponent]; reproduces delta* of eq 5.6
+      restitution: 0.5            # epsilon [A-restitution]
+      beta_from_restitution: true # derive beta from epsilon: beta(1+eps) = ln((1+beta)/(1-beta*eps)) [A-beta]
+      inverse_restitution: 1.4328 # beta, used only when beta_from_restitution is false [eq 2.2]
+      approach_speed_floor: 0.01  # m/s, lower bound of delta_dot_minus [A-approach-floor]
+    friction:
+      enabled: true               # false: frictionless contacts (energy tests)
+      mu_static: 0.5              # mu_s [A-mu-static]
+      mu_dynamic: 0.3             # mu_d [A-mu-dynamic]; with a = 1.5 gives delta* = 5.2e-5 m (eq 5.6)
+      stick_stiffness: 2000.0     # N/m, K_s [A-stick-stiffness]
+      stick_damping: 100.0        # s/m, eta [A-stick-damping]
+      smoothing: 100000.0         # 1/m, gamma in tanh(gamma s_x) [A-smoothing]
+      damping_exponent_max: 2.0   # bound on |eta tanh(gamma s_x) v_x| in eq 2.3 [A-exp-bound]
+      stick_velocity: 0.001       # m/s, v_lim: sliding -> adhesion below it [§2.2.2.2] ~1e-3
+    hand:
+      locked: false               # true: wrist and fingers held still (section 4.3 drop)
+      servo:                      # eq 5.1, run by the hand at the physics rate [A-timing]
+        center_stiffness: 729.0   # N/m, K_p,f [eq 5.2]
+        center_damping: 10.4      # N s/m, K_d,f [§5.1]
+        finger_damping: 10.0      # N s/m, K_v,f [§5.1]
+        center_ref: 0.0           # m, r_r: finger centre-point reference [§5.1]
+      command_delay_samples: 0    # outbound (motor) delay in control periods [§7.2]
+    initial:                      # the pen starts at the origin, mass centre on z0 [§5.4]
+      pen_x: 0.0                  # m
+      pen_y: 0.0                  # m
+      pen_angle: 0.0              # rad, q
+      wrist_angle: 0.0            # rad, theta
+      finger_upper: 0.01281       # m, r  = d + w/2 - delta_r  (fingers just pressing) [A-initial]
+      finger_lower: 0.01281       # m, r' = d + w/2 - delta_r, measured along -y2 [A-r-prime]
+    lost:
+      max_distance: 0.07          # m, beyond L/2 + fingertip reach no contact can touch the pen [A-lost]
+      max_no_contact_time: 0.1    # s, no finger touching the pen this long = lost [A-lost]
+
+pen_sensors:
+  ros__parameters:
+    force_threshold: 0.0          # N, a contact is felt when F_n exceeds it [§4]
+    noise:                        # Gaussian, standard deviations, off by default [A-noise]
+      seed: 0
+      angle: 0.0                  # rad, on alpha, alpha'
+      angle_rate: 0.0             # rad/s
+      force: 0.0                  # N, on each force component
+      position: 0.0               # m, on r, r'
+      velocity: 0.0               # m/s, on r_dot, r'_dot
+      wrist_angle: 0.0            # rad
+      wrist_rate: 0.0             # rad/s
+    quantization:                 # step of each channel; 0 = none
+      angle: 0.0                  # rad
+      force: 0.0                  # N
+      position: 0.0               # m
+    delay_samples: 0              # inbound (sensory) delay in whole sensor periods [§7.2]
+
+pen_estimator:
+  ros__parameters:
+    min_force_difference: 0.001   # N, |F_n - F_n'| below which eq 4.12 is not solved [A-symmetric-grasp]
+
+pen_controller:
+  ros__parameters:
+    grasp:
+      penetration_ref: 8.0e-05    # m, delta_r [eq 5.3, §5.2]
+      gain: 2630.0                # N/m, K_p,delta [eq 5.7]
+    manipulation:
+      stiffness: 0.002            # N m/rad, K_T [A-KT] (the study's 10 does not hold the pen in SI)
+      damping: 0.0                # N m s/rad, D_T [§5.3]
+    reference:
+      amplitude: 0.7              # rad, A [§5.4]
+      frequency: 19.0             # rad/s, omega [§5.4]
+
+pen_hand:
+  ros__parameters:
+    duration: 5.0                 # s of simulated time per run [§6.2]
