@@ -101,6 +101,11 @@ pen_controller:
     reference:
       amplitude: 0.7              # rad, A [§5.4]
       frequency: 19.0             # rad/s, omega [§5.4]
+    finger_servo:                 # eq 5.1 in the controller instead of the hand: timing study only [A-timing]
+      enabled: false              # false: the hand's servo (pen_sim.hand.servo) runs eq 5.1
+      center_stiffness: 729.0     # N/m, K_p,f [eq 5.2]
+      center_damping: 10.4        # N s/m, K_d,f [§5.1]
+      finger_damping: 10.0        # N s/m, K_v,f [§5.1]
 
 pen_hand:
   ros__parameters:

@@ -149,6 +149,11 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "manipulation.damping": _nonneg("N m s/rad", "D_T of eq 5.10"),
         "reference.amplitude": Spec("float", "rad", 0.0, 3.0, "A of q_r = A sin(omega t) [§5.4]"),
         "reference.frequency": Spec("float", "rad/s", 0.0, 1000.0, "omega of q_r [§5.4]"),
+        "finger_servo.enabled": Spec("bool", doc="run eq 5.1 in the controller at the control period "
+                                     "(timing study only; normally the hand runs it) [A-timing]"),
+        "finger_servo.center_stiffness": _nonneg("N/m", "K_p,f of eq 5.1 when run by the controller"),
+        "finger_servo.center_damping": _nonneg("N s/m", "K_d,f of eq 5.1 when run by the controller"),
+        "finger_servo.finger_damping": _nonneg("N s/m", "K_v,f of eq 5.1 when run by the controller"),
     },
     "pen_hand": {
         "duration": Spec("float", "s", 0.0, 3600.0, "simulated seconds per run", lo_open=True),
