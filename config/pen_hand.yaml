@@ -36,9 +36,9 @@ pen_sim:
     contact:
       stiffness: 200000.0         # N/m^a, k [§2.2.1] k = 2e5
       exponent: 1.5               # a: Hertz-like geometry exponent [A-exponent]; reproduces delta* of eq 5.6
-      restitution: 0.5            # epsilon [A-restitution]
+      restitution: 0.2            # epsilon [A-restitution]: soft fingertip; the section 4.3 pen comes to rest
       beta_from_restitution: true # derive beta from epsilon: beta(1+eps) = ln((1+beta)/(1-beta*eps)) [A-beta]
-      inverse_restitution: 1.4328 # beta, used only when beta_from_restitution is false [eq 2.2]
+      inverse_restitution: 4.9192 # beta, used only when beta_from_restitution is false [eq 2.2]
       approach_speed_floor: 0.01  # m/s, lower bound of delta_dot_minus [A-approach-floor]
     friction:
       enabled: true               # false: frictionless contacts (energy tests)

@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import copy
 import math
+import os
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Mapping
@@ -21,7 +23,32 @@ import yaml
 
 SHARED = "/**"
 NODES = ("pen_sim", "pen_sensors", "pen_estimator", "pen_controller", "pen_hand")
-DEFAULT_CONFIG = Path(__file__).resolve().parents[3] / "config" / "pen_hand.yaml"
+
+
+def _default_config() -> Path:
+    """Where the parameter file is when none is named.
+
+    In order: ``$PEN_HAND_CONFIG`` if set; ``config/pen_hand.yaml`` of the
+    repository when this module runs from a source or editable tree (colcon
+    ``--symlink-install`` too, since symlinks are resolved); else the copy
+    pen_hand installs, ``share/pen_hand/config/pen_hand.yaml``, found through the
+    ament index (a sourced colcon install) or under ``sys.prefix`` (a venv).
+    Read once, at import.
+    """
+    env = os.environ.get("PEN_HAND_CONFIG")
+    if env:
+        return Path(env).expanduser()
+    repo = Path(__file__).resolve().parents[3]
+    if (repo / "config" / "pen_hand.yaml").is_file() and (repo / "src" / "pen_common").is_dir():
+        return repo / "config" / "pen_hand.yaml"
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        return Path(get_package_share_directory("pen_hand")) / "config" / "pen_hand.yaml"
+    except Exception:  # ament_index_python absent, or pen_hand not on AMENT_PREFIX_PATH
+        return Path(sys.prefix) / "share" / "pen_hand" / "config" / "pen_hand.yaml"
+
+
+DEFAULT_CONFIG = _default_config()
 
 
 class ConfigError(ValueError):
@@ -296,7 +323,21 @@ def all_keys() -> list[str]:
 
 
 def _parse_scalar(text: str) -> Any:
-    value = yaml.safe_load(text)
+    """YAML scalar of a ``--set`` value; numbers YAML 1.1 leaves as strings
+    (``1e-6``, ``nan``) are read as floats."""
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError:
+        return text
+    if isinstance(value, str):
+        try:
+            return int(value)
+        except ValueError:
+            pass
+        try:
+            return float(value)
+        except ValueError:
+            pass
     return value
 
 

@@ -1,0 +1,192 @@
+"""Plant physics (study section 2): equilibria, contact times, conservation, bad input."""
+import math
+
+import numpy as np
+import pytest
+
+from pen_common.params import ConfigError, load_config, beta_from_restitution
+from pen_common.records import Command
+from pen_sim_node import kernel as K
+from pen_sim_node.drop import run_drop
+from pen_sim_node.plant import Plant, PlantFault
+
+CFG = load_config()
+M_P, G = CFG.get("pen.mass"), CFG.get("gravity")
+K_C, A = CFG.get("contact.stiffness"), CFG.get("contact.exponent")
+MU_D, MU_S = CFG.get("friction.mu_dynamic"), CFG.get("friction.mu_static")
+TIP, W, L = CFG.get("finger.tip_radius"), CFG.get("pen.width"), CFG.get("pen.length")
+
+
+def test_beta_gives_restitution_of_a_single_impact():
+    """eq 2.2 with β(ε) sends a pen back at ε times its impact speed (no gravity,
+    so that nothing but the contact acts during the impact)."""
+    for eps in (0.2, 0.5, 0.8):
+        cfg = load_config(overrides=[f"contact.restitution={eps}", "hand.locked=true", "gravity=0.0",
+                                     "friction.enabled=false", "initial.finger_upper=0.1",
+                                     f"initial.finger_lower={0.008 + TIP}"])
+        plant = Plant(cfg)
+        plant.y[K.VY] = -0.3
+        v_in = None
+        for _ in range(20000):
+            plant.advance(1)
+            active = plant.co[1, K.CO_ACTIVE]
+            if active and v_in is None:
+                v_in = -plant.y[K.VY]
+            if v_in is not None and not active:
+                break
+        v_out = plant.y[K.VY]
+        assert v_out / v_in == pytest.approx(eps, rel=0.03), eps
+    # the energy balance the derivation rests on
+    b = beta_from_restitution(0.5)
+    assert b * 1.5 == pytest.approx(math.log((1 + b) / (1 - 0.5 * b)), rel=1e-12)
+    assert beta_from_restitution(1.0) == 0.0
+
+
+def test_static_grasp_settles_at_delta_star():
+    """eq 5.5/5.6: a vertical pen squeezed with m g / (2 μ_d) per finger sits at δ*."""
+    force = M_P * G / (2 * MU_D)
+    delta_star = (force / K_C) ** (1 / A)
+    assert delta_star == pytest.approx(5.2e-5, rel=0.02)          # the study's figure
+    cfg = CFG.with_overrides({"initial.wrist_angle": math.pi / 2, "initial.pen_angle": math.pi / 2})
+    plant = Plant(cfg)
+    for _ in range(300):
+        truth = plant.step_sample(Command(0.0, -force, -force))
+    for c in truth.contacts:
+        assert c.active and c.sticking
+        assert c.penetration == pytest.approx(delta_star, rel=0.02)
+        # friction carries half the weight each, inside the adhesion cone
+        assert abs(c.tangential_force) == pytest.approx(M_P * G / 2, rel=0.01)
+        assert abs(c.tangential_force) < MU_S * c.normal_force
+    assert abs(truth.pen_vy) < 1e-6
+
+
+def test_horizontal_grasp_sags_by_servo_stiffness():
+    """eq 5.1/5.2: both fingers apply K_p,f to the centre point, so it sags
+    (m_p + 2 m_f) g / (2 K_p,f) -- half the 0.5 mm the study sizes K_p,f for."""
+    force = M_P * G / (2 * MU_D)
+    plant = Plant(CFG)
+    for _ in range(200):
+        truth = plant.step_sample(Command(0.0, -force, -force))
+    centre = 0.5 * (truth.finger_upper - truth.finger_lower)
+    m_f, kpf = CFG.get("finger.mass"), CFG.get("hand.servo.center_stiffness")
+    assert centre == pytest.approx(-(M_P + 2 * m_f) * G / (2 * kpf), rel=0.01)
+    up, lo = truth.contacts
+    # the lower finger carries the pen's weight on top of the squeeze
+    assert lo.normal_force - up.normal_force == pytest.approx(M_P * G, rel=0.01)
+
+
+def test_drop_section_4_3():
+    res = run_drop(gap=0.016, offset=0.02, duration=1.0)
+    dt_rec = res.t[1] - res.t[0]
+    # free fall of 4 mm to the lower fingertip
+    assert res.t_contact_lower == pytest.approx(res.t_free_fall, abs=dt_rec + 1e-9)
+    assert res.t_free_fall == pytest.approx(math.sqrt(2 * 0.004 / G), rel=1e-9)
+    # it tips towards its offset (clockwise) and then touches the upper fingertip
+    assert res.t_contact_upper is not None and res.t_contact_upper > res.t_contact_lower + 0.03
+    i = int(np.argmax(res.t >= res.t_contact_upper))
+    row = res.rows[i]
+    q, x, y = row[1 + K.Q], row[1 + K.X], row[1 + K.Y]
+    assert q < -0.3
+    # geometry at that instant: the upper fingertip centre is d + w/2 from the pen axis
+    centre = 0.008 + TIP
+    h = (0 - x) * -math.sin(q) + (centre - y) * math.cos(q)
+    assert h == pytest.approx(TIP + W / 2, abs=2e-4)
+    # friction brings it to rest, wedged between both fingers
+    assert res.lost_reason is None and res.t_rest is not None and res.t_rest < 0.6
+    fin = res.rows[-1]
+    assert fin[1 + K.NSTATE] and fin[1 + K.NSTATE + 5]            # both contacts
+    assert fin[1 + K.NSTATE + 1] and fin[1 + K.NSTATE + 6]        # both sticking
+    # both fingertips touch a straight pen: cos q = (2(d + w/2) - δ - δ') / (r + r')
+    d_u, d_l = fin[1 + K.NSTATE + 4], fin[1 + K.NSTATE + 9]
+    assert math.cos(res.final_angle) == pytest.approx((2 * (TIP + W / 2) - d_u - d_l) / (2 * centre), rel=1e-6)
+
+
+def test_drop_rest_is_a_static_equilibrium():
+    res = run_drop(duration=0.8)
+    cfg = load_config().with_overrides({"hand.locked": True, "initial.finger_upper": 0.008 + TIP,
+                                        "initial.finger_lower": 0.008 + TIP, "initial.pen_x": 0.02})
+    plant = Plant(cfg)
+    plant.advance(int(round(0.8 / plant.dt)))
+    truth = plant.truth()
+    q = truth.pen_angle
+    u, n = np.array([math.cos(q), math.sin(q)]), np.array([-math.sin(q), math.cos(q)])
+    total = np.zeros(2)
+    torque = 0.0
+    for c, sigma in zip(truth.contacts, (1.0, -1.0)):
+        f = -sigma * c.normal_force * n + c.tangential_force * u
+        total += f
+        torque += -sigma * c.position_on_pen * c.normal_force - sigma * W / 2 * c.tangential_force
+        assert abs(c.tangential_force) <= MU_S * c.normal_force
+    assert total == pytest.approx([0.0, M_P * G], abs=1e-3 * M_P * G)
+    assert abs(torque) < 1e-6
+    assert truth.pen_angle == pytest.approx(res.final_angle, abs=1e-9)
+
+
+@pytest.mark.parametrize("x0", [0.0, 0.01])
+def test_frictionless_elastic_bounce_conserves_energy(x0):
+    cfg = load_config(overrides=["hand.locked=true", "friction.enabled=false", "contact.restitution=1.0",
+                                 "initial.finger_upper=0.1", f"initial.finger_lower={0.008 + TIP}",
+                                 f"initial.pen_x={x0}"])
+    plant = Plant(cfg)
+    e0 = plant.energy()
+    scale = M_P * G * 0.004                  # kinetic energy at impact
+    seen = False
+    for _ in range(8000):
+        plant.advance(1)
+        active = plant.co[1, K.CO_ACTIVE]
+        seen = seen or active
+        if seen and not active:
+            break
+    assert seen and not plant.co[1, K.CO_ACTIVE]
+    assert abs(plant.energy() - e0) < 0.005 * scale
+    if x0:
+        assert abs(plant.y[K.VQ]) > 1.0       # the off-centre impact spun the pen
+
+
+def test_contact_ends_past_the_end_of_the_pen():
+    """A fingertip beyond the pen's end does not touch it: the pen falls freely."""
+    cfg = load_config(overrides=["hand.locked=true", f"initial.pen_x={L / 2 + 0.003}",
+                                 f"initial.finger_lower={0.004 + TIP - 0.001}"])
+    plant = Plant(cfg)
+    n = 400
+    plant.advance(n)
+    assert not plant.co[1, K.CO_ACTIVE]
+    # exactly semi-implicit Euler's free fall: y_n = -g dt^2 n (n + 1) / 2
+    assert plant.y[K.Y] == pytest.approx(-G * plant.dt ** 2 * n * (n + 1) / 2, rel=1e-9)
+
+
+def test_non_finite_state_stops_with_time_and_quantity():
+    cfg = load_config(overrides=["contact.stiffness=1e305", "initial.finger_upper=0.006"])
+    plant = Plant(cfg)
+    with pytest.raises(PlantFault, match=r"t = .* s: .*(pen|finger|wrist)"):
+        plant.advance(1000)
+
+
+@pytest.mark.parametrize("override, pattern", [
+    (["nonsense.key=1"], "unknown parameter 'nonsense.key'"),
+    (["pen.mass=0"], r"'pen.mass' = 0.0: out of range; allowed: a finite number > 0"),
+    (["pen.mass=-0.1"], "'pen.mass'"),
+    (["timing.physics_step=0"], "'timing.physics_step'"),
+    (["pen.inertia=.nan"], "'pen.inertia' = nan: not finite"),
+    (["friction.mu_static=0.1"], "mu_static' = 0.1: below mu_dynamic"),
+    (["contact.beta_from_restitution=false", "contact.inverse_restitution=6"], "beta\\*epsilon"),
+    (["hand.locked=yes please"], "'pen_sim.hand.locked' = 'yes please': wrong type"),
+    (["timing.physics_step=3e-5"], "not a whole number of physics steps"),
+])
+def test_bad_parameters_are_refused_before_running(override, pattern):
+    with pytest.raises(ConfigError, match=pattern):
+        load_config(overrides=override)
+
+
+def test_bad_files_are_refused(tmp_path):
+    text = (load_config.__globals__["DEFAULT_CONFIG"]).read_text()
+    missing = tmp_path / "missing.yaml"
+    missing.write_text(text.replace("      mass: 0.0045 ", "      #mass: 0.0045 "))
+    with pytest.raises(ConfigError, match="missing parameter 'pen.mass'"):
+        load_config(missing)
+    broken = tmp_path / "broken.yaml"
+    broken.write_text("pen_sim: [unclosed")
+    with pytest.raises(ConfigError, match="not valid YAML"):
+        load_config(broken)
+    with pytest.raises(ConfigError, match="does not exist"):
+        load_config(tmp_path / "nope.yaml")
