@@ -102,7 +102,9 @@ def _contact(i, cx, cy, cvx, cvy, y, cm, co, P, t):
         cm[i, CM_APPROACH] = max(delta_rate, P[P_VFLOOR])
         co[i, CO_FT] = 0.0
     kk = normal_stiffness(delta_rate, cm[i, CM_APPROACH], P[P_K], P[P_EPS], P[P_BETA])
-    fn = kk * delta ** P[P_A]
+    a = P[P_A]
+    # δ^a; a = 1.5 (the default) without the general power function
+    fn = kk * (delta * math.sqrt(delta) if a == 1.5 else delta ** a)
     # tangential slip velocity of the pen's contact point relative to the finger's
     vx_rel = (y[VX] - cvx) * ux + (y[VY] - cvy) * uy - y[VQ] * sigma * half_w - y[VTH] * sigma * P[P_TIP_R]
     ft = 0.0

@@ -1,0 +1,44 @@
+#!/usr/bin/env python3
+"""Plant speed: simulated seconds per wall second for 5 s of a grasped,
+oscillating pen (pen_sim_node.exercises.driven_grasp) at the configured step,
+on one core.  JIT compile (or cache load) time is reported apart.
+
+    .venv/bin/python benchmarks/plant_speed.py [--duration S] [--repeat N]
+
+Last line: JSON with realtime_factor (best of --repeat), jit_s, step_s.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+from pen_common.params import load_config
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--duration", type=float, default=5.0)
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args()
+    t0 = time.perf_counter()
+    from pen_sim_node.exercises import driven_grasp   # imports (and JIT-loads) the kernel
+    cfg = load_config()
+    driven_grasp(cfg, duration=0.002)                  # compile or load from the numba cache
+    jit_s = time.perf_counter() - t0
+    walls = []
+    for _ in range(args.repeat):
+        t1 = time.perf_counter()
+        plant, _ = driven_grasp(cfg, duration=args.duration)
+        walls.append(time.perf_counter() - t1)
+    wall = min(walls)
+    out = {"benchmark": "plant_speed", "sim_s": plant.t, "wall_s": wall, "realtime_factor": plant.t / wall,
+           "jit_s": jit_s, "step_s": cfg.get("timing.physics_step"), "steps": plant.steps,
+           "ns_per_step": wall / plant.steps * 1e9, "pen_lost": plant.lost_reason() is not None}
+    print(f"{plant.t:.2f} s simulated in {wall:.3f} s wall: {out['realtime_factor']:.1f}x real time "
+          f"({out['ns_per_step']:.0f} ns per {out['step_s']:g} s step); JIT/cache {jit_s:.2f} s")
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,93 @@
+#!/usr/bin/env python3
+"""Convergence study of the fixed physics step (issue 2, item 6).
+
+For the section 4.3 drop (1 s) and an open-loop grasped oscillation
+(pen_sim_node.exercises.driven_grasp), run the plant at a ladder of steps, each
+half the previous, and report the rms change of q(t) (sampled every 1 ms) when
+the step is halved, relative to the rms of q.  Usage:
+
+    .venv/bin/python scripts/convergence_study.py [--json] [--grasp-duration S]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+import numpy as np
+
+from pen_common.params import load_config
+from pen_sim_node import kernel as K
+from pen_sim_node.drop import run_drop
+from pen_sim_node.exercises import driven_grasp
+
+STEPS = (1e-4, 5e-5, 2.5e-5, 1.25e-5, 6.25e-6)
+
+
+def q_of_drop(dt: float) -> np.ndarray:
+    base = load_config(overrides=[f"timing.physics_step={dt!r}"])
+    res = run_drop(duration=1.0, base=base, record_every=int(round(1e-3 / dt)))
+    return res.rows[:, 1 + K.Q]
+
+
+def q_of_grasp(dt: float, duration: float) -> np.ndarray:
+    cfg = load_config(overrides=[f"timing.physics_step={dt!r}"])
+    _, rows = driven_grasp(cfg, duration=duration)
+    return rows[:, 1 + K.Q]
+
+
+def event_sensitivity(dt: float = 2.5e-5, duration: float = 2.0) -> dict:
+    """Why the grasp's rms does not shrink with the step: the same run with and
+    without friction, and a 1e-9 rad nudge of the initial angle at one step."""
+    out = {}
+    for name, extra in (("friction", []), ("frictionless", ["friction.enabled=false"])):
+        qa = driven_grasp(load_config(overrides=[f"timing.physics_step={dt!r}", *extra]), duration)[1][:, 1 + K.Q]
+        qb = driven_grasp(load_config(overrides=[f"timing.physics_step={dt / 2!r}", *extra]), duration)[1][:, 1 + K.Q]
+        n = min(len(qa), len(qb))
+        out[f"rms_change_halving_{name}"] = float(np.sqrt(np.mean((qa[:n] - qb[:n]) ** 2)) / np.sqrt(np.mean(qb[:n] ** 2)))
+    qa = driven_grasp(load_config(overrides=[f"timing.physics_step={dt!r}"]), duration)[1][:, 1 + K.Q]
+    qb = driven_grasp(load_config(overrides=[f"timing.physics_step={dt!r}", "initial.pen_angle=1e-9"]), duration)[1][:, 1 + K.Q]
+    out["max_change_after_1e-9_nudge"] = float(np.abs(qa - qb).max())
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--json", action="store_true", help="print only the JSON result")
+    ap.add_argument("--grasp-duration", type=float, default=2.0, help="seconds of grasped oscillation")
+    args = ap.parse_args(argv)
+    rows = []
+    for name, fn in (("drop", q_of_drop), ("grasp", lambda dt: q_of_grasp(dt, args.grasp_duration))):
+        prev = None
+        for dt in STEPS:
+            t0 = time.perf_counter()
+            q = fn(dt)
+            wall = time.perf_counter() - t0
+            row = {"case": name, "dt": dt, "q_max": float(np.abs(q).max()), "wall_s": wall, "n": len(q)}
+            if prev is not None:
+                n = min(len(prev), len(q))
+                diff = q[:n] - prev[:n]
+                row["rms_change_vs_2dt"] = float(np.sqrt(np.mean(diff ** 2)) / np.sqrt(np.mean(q[:n] ** 2)))
+                row["qmax_change_vs_2dt"] = float(abs(np.abs(q[:n]).max() - np.abs(prev[:n]).max())
+                                                  / np.abs(q[:n]).max())
+            rows.append(row)
+            prev = q
+    if not args.json:
+        print("| case | step [s] | q_max [rad] | rms change of q(t) vs 2x step | q_max change |")
+        print("| --- | --- | --- | --- | --- |")
+        for r in rows:
+            rc = f"{r['rms_change_vs_2dt'] * 100:.4f} %" if "rms_change_vs_2dt" in r else "—"
+            qc = f"{r['qmax_change_vs_2dt'] * 100:.4f} %" if "qmax_change_vs_2dt" in r else "—"
+            print(f"| {r['case']} | {r['dt']:g} | {r['q_max']:.5f} | {rc} | {qc} |")
+    sens = event_sensitivity()
+    if not args.json:
+        print(f"grasp, halving 2.5e-5 s: rms change {sens['rms_change_halving_friction'] * 100:.3f} % with friction, "
+              f"{sens['rms_change_halving_frictionless'] * 100:.4f} % frictionless; a 1e-9 rad nudge at one step "
+              f"moves q by at most {sens['max_change_after_1e-9_nudge']:.1e} rad")
+    print(json.dumps({"rows": rows, "event_sensitivity": sens}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
