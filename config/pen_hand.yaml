@@ -96,8 +96,8 @@ pen_controller:
       penetration_ref: 8.0e-05    # m, delta_r [eq 5.3, §5.2]
       gain: 2630.0                # N/m, K_p,delta [eq 5.7]
     manipulation:
-      stiffness: 0.002            # N m/rad, K_T [A-KT] (the study's 10 does not hold the pen in SI)
-      damping: 0.0                # N m s/rad, D_T [§5.3]
+      stiffness: 0.002            # N m/rad, K_T [A-KT]: the study's 10 loses the pen in 0.13 s (scripts/kt_sweep.py)
+      damping: 1.0e-4             # N m s/rad, D_T [A-KT]: the study's 0 lets q grow until lost (4.8 s)
     reference:
       amplitude: 0.7              # rad, A [§5.4]
       frequency: 19.0             # rad/s, omega [§5.4]
