@@ -1,0 +1,1 @@
+"""pen_controller_node: see docs/architecture.md."""

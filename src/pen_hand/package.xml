@@ -1,0 +1,32 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>pen_hand</name>
+  <version>0.1.0</version>
+  <description>The pen-wiggling hand as a whole: in-process closed loop, orchestrator of the node graph, bag recorder and reader, experiments, and the pen-hand command.</description>
+  <maintainer email="maintainers@users.noreply.penhand.example">Penhand maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>pen_common</exec_depend>
+  <exec_depend>pen_sim_node</exec_depend>
+  <exec_depend>pen_estimator_node</exec_depend>
+  <exec_depend>pen_controller_node</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
+  <!-- rosbags and mcap (bag writing/reading) are pip-only: pinned in the repository's requirements.txt -->
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
