@@ -190,3 +190,36 @@ def test_bad_files_are_refused(tmp_path):
         load_config(broken)
     with pytest.raises(ConfigError, match="does not exist"):
         load_config(tmp_path / "nope.yaml")
+
+
+def test_free_hand_and_pen_conserve_momentum_and_energy():
+    """No gravity, no servo, frictionless elastic contacts: the hand + pen system
+    conserves angular momentum about z0 and mechanical energy (checks the
+    contact reactions on the fingers and the wrist, and the Lagrangian terms)."""
+    cfg = load_config(overrides=["gravity=0.0", "friction.enabled=false", "contact.restitution=1.0",
+                                 "hand.servo.center_stiffness=0.0", "hand.servo.center_damping=0.0",
+                                 "hand.servo.finger_damping=0.0"])
+    plant = Plant(cfg)
+    plant.y[K.VQ] = 3.0            # spin the pen inside the preloaded grasp
+    plant.y[K.VTH] = -0.5
+    P = plant.P
+    m_p, i_p, m_f, i_f, i_b = P[K.P_PEN_M], P[K.P_PEN_I], P[K.P_FIN_M], P[K.P_FIN_I], P[K.P_BASE_I]
+
+    def momentum(y):
+        wrist = (i_b + 2 * i_f + m_f * (y[K.RU] ** 2 + y[K.RL] ** 2)) * y[K.VTH]
+        return i_p * y[K.VQ] + m_p * (y[K.X] * y[K.VY] - y[K.Y] * y[K.VX]) + wrist
+
+    def energy(y):
+        hand = 0.5 * (i_b + 2 * i_f + m_f * (y[K.RU] ** 2 + y[K.RL] ** 2)) * y[K.VTH] ** 2
+        hand += 0.5 * m_f * (y[K.VRU] ** 2 + y[K.VRL] ** 2)
+        return plant.energy() + hand
+
+    plant.advance(1)
+    l0, e0 = momentum(plant.y), energy(plant.y)
+    contacts = 0
+    for _ in range(40):
+        plant.advance(100)
+        contacts += int(plant.co[0, K.CO_ACTIVE] + plant.co[1, K.CO_ACTIVE])
+        assert momentum(plant.y) == pytest.approx(l0, rel=2e-4)
+    assert contacts > 0
+    assert energy(plant.y) == pytest.approx(e0, rel=5e-3)
