@@ -400,7 +400,9 @@ def steps_per(period: float, step: float) -> int:
 
 
 def _cross_checks(cfg: Config) -> None:
-    sh, sim = cfg.sections[SHARED], cfg.sections["pen_sim"]
+    # a node's own Config holds only "/**" and its section (pen_common.graph.node_config):
+    # the pen_sim rules below then apply only where pen_sim is present
+    sh, sim = cfg.sections[SHARED], cfg.sections.get("pen_sim")
     dt, ts, tc = sh["timing.physics_step"], sh["timing.sensor_period"], sh["timing.control_period"]
     if ts < dt:
         raise ConfigError(f"parameter 'timing.sensor_period' = {ts!r}: the sensor rate is above the physics rate; "
@@ -411,6 +413,8 @@ def _cross_checks(cfg: Config) -> None:
     if not _is_multiple(tc, ts):
         raise ConfigError(f"parameter 'timing.control_period' = {tc!r}: not a whole number of sensor periods; "
                           f"allowed: a whole multiple of timing.sensor_period = {ts!r}")
+    if sim is None:
+        return
     mu_s, mu_d = sim["friction.mu_static"], sim["friction.mu_dynamic"]
     if mu_s < mu_d:
         raise ConfigError(f"parameter 'pen_sim.friction.mu_static' = {mu_s!r}: below mu_dynamic = {mu_d!r}; "
