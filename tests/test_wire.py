@@ -1,0 +1,44 @@
+"""pen_common.wire: what a Pose message keeps of the estimate (docs/architecture.md, step 3)."""
+import math
+
+import numpy as np
+
+from pen_common import wire
+from pen_common.records import Estimate
+
+
+def test_yaw_quaternion_is_a_unit_rotation_about_z():
+    for yaw in np.linspace(-math.pi, math.pi, 101):
+        z, w = wire.yaw_to_quaternion(yaw)
+        assert abs(z * z + w * w - 1.0) < 1e-15
+        # rotating x by the quaternion gives (cos yaw, sin yaw): 1 - 2z², 2wz
+        assert abs((1 - 2 * z * z) - math.cos(yaw)) < 1e-15
+        assert abs(2 * w * z - math.sin(yaw)) < 1e-15
+
+
+def test_yaw_roundtrip_is_exact_to_a_few_ulp_inside_minus_pi_pi():
+    rng = np.random.default_rng(1)
+    yaws = np.concatenate([rng.uniform(-math.pi, math.pi, 2000), [0.0, 1e-300, -1e-12, 0.7, math.pi]])
+    for yaw in yaws:
+        back = wire.yaw_roundtrip(float(yaw))
+        assert abs(back - yaw) <= 4 * np.spacing(max(abs(yaw), 1e-300)) + 1e-300, yaw
+    # near zero the relative accuracy is kept (2 atan2, not the general formula)
+    assert abs(wire.yaw_roundtrip(1e-12) / 1e-12 - 1) < 1e-15
+
+
+def test_yaw_roundtrip_forgets_whole_turns():
+    for yaw in (4.0, -4.0, 7.5, 2 * math.pi + 0.1):
+        back = wire.yaw_roundtrip(yaw)
+        assert -math.pi < back <= math.pi
+        assert abs(math.remainder(back - yaw, 2 * math.pi)) < 1e-14
+
+
+def test_estimate_roundtrip_changes_only_the_angle_and_copies():
+    e = Estimate(t_ns=123456789, detected=True, position_reliable=False, x=0.1 + 1e-17, y=-2.5e-4,
+                 angle=0.3 + 2 * math.pi, vx=1e-9, vy=-3.0, rate=17.25, accel=-1234.5, s_upper=0.01, s_lower=-0.02)
+    r = wire.estimate_roundtrip(e)
+    assert r is not e and e.angle == 0.3 + 2 * math.pi          # input untouched
+    assert abs(r.angle - 0.3) < 1e-14
+    for name in ("t_ns", "detected", "position_reliable", "x", "y", "vx", "vy", "rate", "accel", "s_upper", "s_lower"):
+        assert getattr(r, name) == getattr(e, name), name     # float64-exact
+    assert type(r.t_ns) is int and type(r.detected) is bool
