@@ -76,6 +76,19 @@ def test_colcon_build_installs_ros_layout(colcon_install):
     assert installed.read_text() == (REPO / "config" / "pen_hand.yaml").read_text()
 
 
+def test_colcon_installs_every_module(colcon_install):
+    """A sub-directory without __init__.py is left out by find_packages: it would
+    import from the source tree but be missing from every real install."""
+    pyver = f"python{sys.version_info.major}.{sys.version_info.minor}"
+    for pkg in PACKAGES:
+        source = SRC / pkg / pkg
+        site = colcon_install / pkg / "lib" / pyver / "site-packages" / pkg
+        wanted = {p.relative_to(source) for p in source.rglob("*.py") if "__pycache__" not in p.parts}
+        got = {p.relative_to(site) for p in site.rglob("*.py")}
+        missing = sorted(map(str, wanted - got))
+        assert not missing, f"{pkg}: not installed (a directory lacks __init__.py?): {missing}"
+
+
 def test_installed_entry_point_starts(colcon_install):
     exe = colcon_install / "pen_hand" / "lib" / "pen_hand" / "pen-hand"
     done = _sourced(colcon_install, f'"{exe}" --help')
