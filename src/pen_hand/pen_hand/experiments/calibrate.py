@@ -1,0 +1,222 @@
+"""Calibration against the study: a reproducible, parallel, resumable search.
+
+The study leaves μ_s, ε (hence β, eq 2.2), K_s, η, γ (eq 2.3) open, and its
+K_T = 10, D_T = 0 (eq 5.10) cannot be read in SI for this hand (docs/model.md,
+"A-KT").  Each candidate parameter set runs the closed loop in-process at the
+frequencies :data:`claims.SCORE_OMEGAS` (A = 0.7 rad, 5 s each, as Figure 6.3)
+and is scored by :func:`claims.score_claims` (claims (a)-(f), 0..6).
+
+Stages (each a deterministic list of candidates from a seed, so a rerun with
+the same arguments evaluates the same sets and skips those already in the
+results file):
+
+``random``
+    log-uniform / uniform samples of the box :data:`SPACE`;
+``refine``
+    log-normal perturbations around the best sets found so far.
+
+Results are one JSON line per candidate in ``OUT/results.jsonl``; the best
+set is written to ``OUT/best.json`` and ``OUT/best_overrides.txt``.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .claims import CLAIMS, SCORE_OMEGAS, score_claims, total
+from .sweep import SweepError, SweepSpec, _clean
+
+
+@dataclass(frozen=True)
+class Dim:
+    """One searched parameter: config key, bounds, scale ("log" or "lin"),
+    and the probability of drawing exactly ``zero_p``-zero (for damping terms
+    the study sets to 0)."""
+
+    key: str
+    lo: float
+    hi: float
+    scale: str = "log"
+    zero_p: float = 0.0
+    symbol: str = ""
+
+    def draw(self, rng: np.random.Generator) -> float:
+        if self.zero_p and rng.random() < self.zero_p:
+            return 0.0
+        if self.scale == "log":
+            return float(10 ** rng.uniform(math.log10(self.lo), math.log10(self.hi)))
+        return float(rng.uniform(self.lo, self.hi))
+
+    def perturb(self, value: float, rng: np.random.Generator, width: float) -> float:
+        if value == 0.0 and self.zero_p:
+            return 0.0 if rng.random() < 0.5 else self.draw(rng)
+        if self.scale == "log":
+            v = value * 10 ** rng.normal(0.0, width)
+        else:
+            v = value + rng.normal(0.0, width) * (self.hi - self.lo)
+        return float(min(max(v, self.lo), self.hi))
+
+
+#: the open parameters and the box searched
+SPACE = (
+    Dim("pen_controller.manipulation.stiffness", 1e-4, 3e-2, "log", symbol="K_T"),
+    Dim("pen_controller.manipulation.damping", 1e-7, 1e-4, "log", zero_p=0.4, symbol="D_T"),
+    Dim("pen_sim.friction.mu_static", 0.3, 1.2, "lin", symbol="μ_s"),
+    Dim("pen_sim.contact.restitution", 0.05, 0.95, "lin", symbol="ε"),
+    Dim("pen_sim.friction.stick_stiffness", 1e2, 1e5, "log", symbol="K_s"),
+    Dim("pen_sim.friction.stick_damping", 1.0, 1e3, "log", zero_p=0.2, symbol="η"),
+    Dim("pen_sim.friction.smoothing", 1e3, 1e6, "log", symbol="γ"),
+)
+
+
+def candidates_random(n: int, seed: int) -> list[tuple[str, dict]]:
+    """``n`` samples of :data:`SPACE` from ``seed`` (ids ``rand<seed>-<i>``)."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for i in range(n):
+        out.append((f"rand{seed}-{i:04d}", {d.key: d.draw(rng) for d in SPACE}))
+    return out
+
+
+def candidates_refine(best: list[dict], n: int, seed: int, width: float = 0.25) -> list[tuple[str, dict]]:
+    """``n`` perturbations spread over the given best parameter sets."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for i in range(n):
+        base = best[i % len(best)]
+        out.append((f"ref{seed}-{i:04d}", {d.key: d.perturb(float(base[d.key]), rng, width) for d in SPACE}))
+    return out
+
+
+def evaluate_candidate(base_cfg, params: dict, omegas=SCORE_OMEGAS, duration: float = 5.0,
+                       amplitude: float = 0.7) -> dict:
+    """Run one parameter set at ``omegas`` and score the claims (a worker task)."""
+    from .sweep import simulate_point
+
+    t0 = time.perf_counter()
+    try:
+        cfg = base_cfg.with_overrides(params)
+    except ValueError as exc:      # e.g. mu_static < mu_dynamic
+        return {"params": params, "total": -1.0, "error": str(exc), "wall_s": 0.0}
+    spec = SweepSpec(omegas=tuple(omegas), amplitude=amplitude, duration=duration)
+    rows = [simulate_point(cfg, spec, w) for w in omegas]
+    sc = score_claims(rows)
+    compact = [{k: r.get(k) for k in ("omega", "q_max", "theta_max", "pen_lost", "t_lost", "squareness",
+                                       "mean_penetration", "omega_r")}
+               | {"period": (r.get("period") or {}).get("label")} for r in rows]
+    return {"params": params, "total": total(sc), "scores": {k: v.score for k, v in sc.items()},
+            "details": {k: v.detail for k, v in sc.items()}, "rows": compact,
+            "wall_s": time.perf_counter() - t0}
+
+
+def _task(base_cfg, cid, params, omegas, duration):
+    res = evaluate_candidate(base_cfg, params, omegas, duration)
+    res["id"] = cid
+    return res
+
+
+def read_results(path: Path) -> list[dict]:
+    out = []
+    if path.exists():
+        for line in path.read_text().splitlines():
+            line = line.strip()
+            if line:
+                try:
+                    out.append(json.loads(line))
+                except json.JSONDecodeError:
+                    continue
+    return out
+
+
+def rank(results: list[dict]) -> list[dict]:
+    """Best first: total score, then fewer points lost outside the escape band
+    (a held pen where the study holds it), then the id for determinism."""
+    def key(r):
+        return (-r.get("total", -1.0), r.get("id", ""))
+    return sorted([r for r in results if "error" not in r], key=key)
+
+
+def run_search(base_cfg, out: str | Path, stage: str = "random", n: int = 100, seed: int = 0,
+               jobs: int = 1, top: int = 5, width: float = 0.25, omegas=SCORE_OMEGAS,
+               duration: float = 5.0, progress: bool = False) -> list[dict]:
+    """Evaluate one stage's candidates (skipping those already done); returns all results ranked."""
+    if stage not in ("random", "refine"):
+        raise SweepError(f"--stage = {stage!r}: allowed: random or refine")
+    if not (isinstance(n, int) and n >= 1):
+        raise SweepError(f"--n = {n!r}: allowed: an integer >= 1")
+    if not (isinstance(jobs, int) and jobs >= 1):
+        raise SweepError(f"--jobs = {jobs!r}: allowed: an integer >= 1")
+    if not (duration > 0):
+        raise SweepError(f"--duration = {duration!r}: allowed: > 0 s")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    res_path = out / "results.jsonl"
+    meta_path = out / "search.json"
+    meta = {"omegas": list(omegas), "duration": duration, "space": [d.__dict__ for d in SPACE],
+            "base_config": base_cfg.source}
+    if meta_path.exists():
+        have = json.loads(meta_path.read_text())
+        if have.get("omegas") != meta["omegas"] or have.get("duration") != meta["duration"] \
+                or have.get("space") != meta["space"]:
+            raise SweepError(f"calibration folder '{out}' holds a search with other frequencies, duration or "
+                             f"parameter box; use another --out")
+    else:
+        meta_path.write_text(json.dumps(meta, indent=1))
+    done = {r["id"] for r in read_results(res_path) if "id" in r}
+    if stage == "random":
+        cands = candidates_random(n, seed)
+    else:
+        best = [r["params"] for r in rank(read_results(res_path))[:top]]
+        if not best:
+            raise SweepError(f"--stage refine needs results in '{res_path}'; run --stage random first")
+        cands = candidates_refine(best, n, seed, width)
+    todo = [(cid, p) for cid, p in cands if cid not in done]
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=len(cands), initial=len(cands) - len(todo), unit="set", desc=f"calibrate {stage}")
+    with open(res_path, "a") as fh:
+        def finish(r):
+            fh.write(json.dumps(_clean(r)) + "\n")
+            fh.flush()
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix_str(f"score {r.get('total', -1):.2f}")
+        if jobs == 1:
+            for cid, p in todo:
+                finish(_task(base_cfg, cid, p, omegas, duration))
+        else:
+            with ProcessPoolExecutor(max_workers=jobs) as pool:
+                futs = [pool.submit(_task, base_cfg, cid, p, omegas, duration) for cid, p in todo]
+                for f in as_completed(futs):
+                    finish(f.result())
+    if bar is not None:
+        bar.close()
+    ranked = rank(read_results(res_path))
+    if ranked:
+        write_best(ranked[0], out)
+    return ranked
+
+
+def write_best(best: dict, out: Path) -> None:
+    (out / "best.json").write_text(json.dumps(best, indent=1))
+    lines = [f"{k}={v:.6g}" for k, v in best["params"].items()]
+    (out / "best_overrides.txt").write_text("\n".join(lines) + "\n")
+
+
+def describe(best: dict) -> str:
+    """Human-readable lines of a result."""
+    sym = {d.key: d.symbol for d in SPACE}
+    lines = [f"score {best['total']:.2f} / {len(CLAIMS)}  ({best.get('id', '?')})"]
+    for k, v in best["params"].items():
+        lines.append(f"  {sym.get(k, k):4s} {k} = {v:.4g}")
+    for k, s in (best.get("scores") or {}).items():
+        lines.append(f"  ({k}) {s if s is None else round(s, 2)}: {best['details'][k]}")
+    return "\n".join(lines)
