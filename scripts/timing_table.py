@@ -3,11 +3,13 @@ grasp is kept at the default oscillation (A = 0.7 rad, ω = 19 rad/s, 5 s,
 in-process) when sensing, estimation and control run at the physics rate, at
 1 kHz and at 100 Hz (sensor period = control period), with the finger servo of
 eq 5.1 in the hand (physics rate, the default architecture) or in the
-controller (at the control rate, hand servo off).  Usage:
+controller (at the control rate, hand servo off).  A second table gives the
+grasp loop's gain margin: eq 5.3's K_p,δ scaled up until the grasp is lost, at
+100 Hz and at 1 kHz.  Usage:
 
-    python scripts/timing_table.py [--duration S] [--set key=value ...]
+    python scripts/timing_table.py [--duration S] [--no-margin] [--set key=value ...]
 
-Prints a Markdown table; last line: JSON list of rows.
+Prints Markdown tables; last line: JSON {"rates": [...], "margin": [...]}.
 """
 from __future__ import annotations
 
@@ -19,6 +21,9 @@ from pen_hand.inprocess import run
 
 SERVO_IN_CONTROLLER = {"pen_sim.hand.servo.center_stiffness": 0.0, "pen_sim.hand.servo.center_damping": 0.0,
                        "pen_sim.hand.servo.finger_damping": 0.0, "pen_controller.finger_servo.enabled": True}
+
+
+MARGIN_FACTORS = (1, 2, 3, 4, 5, 6, 8)
 
 
 def variants(physics_step: float):
@@ -34,6 +39,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--duration", type=float, default=5.0)
+    ap.add_argument("--no-margin", action="store_true", help="skip the K_p,delta gain-margin table")
     args = ap.parse_args()
     base = load_config(overrides=args.set)
     rows = []
@@ -50,7 +56,24 @@ def main() -> int:
         t_lost = f"{s['t_lost']:.3f}" if s["t_lost"] is not None else "-"
         print(f"| {servo} | {label} | {period:g} | {s['q_max']:.3f} | {s['theta_max']:.3f} | {kept} | {t_lost} "
               f"| {s['estimator_rms_q_err']:.2e} | {s['wall_s']:.1f} |", flush=True)
-    print(json.dumps(rows))
+    margin = []
+    if not args.no_margin:
+        gain = base.get("grasp.gain")
+        print(f"\nGrasp gain margin: eq 5.3 with K_p,δ = m × {gain:g} N/m, servo in the hand, "
+              f"{args.duration} s\n")
+        print("| m | 100 Hz | 1 kHz |")
+        print("| --- | --- | --- |")
+        for m in MARGIN_FACTORS:
+            cells = []
+            for period in (1e-2, 1e-3):
+                cfg = base.with_overrides({"timing.sensor_period": period, "timing.control_period": period,
+                                           "pen_controller.grasp.gain": m * gain})
+                s = run(cfg, duration=args.duration).summary()
+                kept = not (s["pen_lost"] or s["fault"])
+                margin.append({"factor": m, "period": period, "kept": kept, "t_lost": s["t_lost"], "q_max": s["q_max"]})
+                cells.append("kept" if kept else f"lost at {s['t_lost']:.2f} s")
+            print(f"| {m:g} | {cells[0]} | {cells[1]} |", flush=True)
+    print(json.dumps({"rates": rows, "margin": margin}))
     return 0
 
 
