@@ -1,0 +1,54 @@
+"""``pen_estimator``: the pen's pose from the perceived variables (study section 4) as a ROS 2 node.
+
+A thin shell over :class:`pen_estimator_node.estimator.PoseEstimator`
+(eqs 4.1-4.18).  It subscribes to the perceived topics only (``/joint_states``,
+``/fingertip/*/wrench``, ``/tactile/contacts``; never ``/sim/...``), and per
+sample publishes ``/pen/pose_estimate``, ``/pen/twist_estimate`` and
+``/pen/estimate_status`` with the sample's stamp
+(:mod:`pen_estimator_node.ros_conversions`).
+"""
+from __future__ import annotations
+
+import sys
+
+from pen_common import graph
+from pen_common.node_shell import ShellNode, spin
+from pen_sim_node.ros_conversions import perception_from_messages, stamp_of
+from .estimator import PoseEstimator
+from .ros_conversions import EstimateMessages
+
+#: perceived inputs, in the argument order of perception_from_messages
+PERCEPTION_INPUTS = ("/joint_states", "/fingertip/upper/wrench", "/fingertip/lower/wrench", "/tactile/contacts")
+
+
+class EstimatorNode(ShellNode):
+    """The ``pen_estimator`` node (see the module docstring)."""
+
+    def __init__(self, **kwargs):
+        super().__init__(graph.ESTIMATOR, **kwargs)
+        self.estimator = PoseEstimator(self.cfg)
+        self.msgs = EstimateMessages()
+        self.make_publishers()
+        self.publish_list = [(self.pubs[name], msg) for name, msg in self.msgs.by_topic.items()]
+        self.sync = graph.StampSync(len(PERCEPTION_INPUTS))
+        for slot, topic in enumerate(PERCEPTION_INPUTS):
+            self.subscribe(topic, lambda msg, slot=slot: self.on_input(slot, msg))
+        self.start_ready_announcements()
+
+    def on_input(self, slot: int, msg) -> None:
+        self.started = True
+        row = self.sync.add(slot, stamp_of(msg), msg)
+        if row is None:
+            return
+        estimate = self.estimator.update(perception_from_messages(*row))
+        self.msgs.fill(estimate)
+        for pub, m in self.publish_list:
+            pub.publish(m)
+
+
+def main(args=None) -> int:
+    return spin(EstimatorNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,455 @@
+"""``pen-hand run`` (without ``--in-process``): the node graph, each node its own OS process.
+
+:func:`run_graph` validates the configuration (nothing starts on a bad one),
+creates a fresh run folder (never overwritten), picks a free ``ROS_DOMAIN_ID``
+(printed, so ``ros2 topic list`` can join from another shell), sets
+``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` unless the environment already
+says otherwise, then
+
+1. starts the recorder node ``pen_hand`` in this process and the four nodes
+   ``pen_sim``, ``pen_sensors``, ``pen_estimator``, ``pen_controller`` as
+   processes (``python -m <module> --ros-args --params-file <run>/config.yaml``);
+2. waits until the graph is connected: every node announces on
+   ``/diagnostics`` once all its endpoints are matched, and ``pen_sim``
+   steps only after it has seen all of them;
+3. runs until ``pen_sim`` reports the end of the run (duration reached, pen
+   lost or plant fault), watching every process: a node that dies, or a
+   pipeline stage that stops answering for :data:`HANG_TIMEOUT_S`, is a
+   failure, Ctrl-C an interruption;
+4. stops every process (SIGINT, then SIGKILL after :data:`STOP_GRACE_S`),
+   closes the bag (always readable), writes ``summary.json``.
+
+Run folder: ``bag/`` (rosbag2, MCAP), ``config.yaml`` (the resolved
+configuration every node read), ``summary.json`` (the in-process summary's
+keys computed from the recorded messages, message counts per topic, timing,
+failure if any, the graph's endpoints), ``logs/<node>.log``.
+
+Exit code: 0 done, 1 a node died or hung, 2 bad input, 130 Ctrl-C.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from pen_common import graph
+from pen_common.params import ConfigError, load_config
+
+HANG_TIMEOUT_S = 2.5      # a pipeline stage silent this long (while the run is on) has hung
+STARTUP_TIMEOUT_S = 60.0  # processes up and graph connected within this
+STOP_GRACE_S = 5.0        # SIGINT -> SIGKILL
+END_GRACE_S = 1.0         # after the end of the run, wait this long at most for in-flight messages
+#: pipeline stages: node and the topic whose count says how far it got
+STAGES = ((graph.SIM, graph.CLOCK_TOPIC), (graph.SENSORS, "/joint_states"),
+          (graph.ESTIMATOR, "/pen/pose_estimate"), (graph.CONTROLLER, graph.COMMAND_TOPIC))
+
+
+class RunFailure(RuntimeError):
+    def __init__(self, node: str | None, reason: str):
+        super().__init__(f"{node}: {reason}" if node else reason)
+        self.node = node
+        self.reason = reason
+
+
+# ------------------------------------------------------------------ setup
+def _port_free(port: int) -> bool:
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        s.bind(("", port))
+        return True
+    except OSError:
+        return False
+    finally:
+        s.close()
+
+
+def domain_in_use(domain: int) -> bool:
+    """True when a DDS participant of ``domain`` runs on this host (the RTPS
+    well-known unicast discovery ports 7410 + 250 d + 2 i are taken)."""
+    base = 7400 + 250 * domain + 10
+    return not all(_port_free(base + 2 * i) for i in range(8))
+
+
+def pick_domain_id() -> int:
+    """A free ROS_DOMAIN_ID in 1..100 (``$PEN_HAND_DOMAIN_ID`` if set), derived from the pid."""
+    forced = os.environ.get("PEN_HAND_DOMAIN_ID")
+    if forced:
+        value = int(forced)
+        if not 0 <= value <= 232:
+            raise ValueError(f"PEN_HAND_DOMAIN_ID = {forced!r}: allowed: 0..232")
+        return value
+    start = os.getpid() % 100
+    for i in range(100):
+        d = 1 + (start + i) % 100
+        if not domain_in_use(d):
+            return d
+    raise RuntimeError("no free ROS_DOMAIN_ID in 1..100 on this host")
+
+
+def _set_pdeathsig() -> None:
+    # a node dies with the orchestrator, however the orchestrator ends
+    try:
+        import ctypes
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)   # PR_SET_PDEATHSIG
+    except Exception:
+        pass
+
+
+def node_command(node: str, config_path: Path, realtime: bool, stop_after: float) -> list[str]:
+    cmd = [sys.executable, "-m", graph.MODULE[node], "--ros-args", "--params-file", str(config_path)]
+    if node == graph.SIM:
+        cmd += ["-p", f"clock_mode:={'realtime' if realtime else 'lockstep'}", "-p", f"stop_after:={stop_after!r}"]
+    return cmd
+
+
+def _run_folder(out: str | None) -> Path:
+    try:
+        from pen_hand.cmd_run import _run_folder as make
+    except ImportError:        # pragma: no cover - cmd_run is part of the package
+        make = None
+    if make is not None:
+        return Path(make(out, "graph"))
+    path = Path(out) if out else Path("runs") / time.strftime("%Y%m%d-%H%M%S-graph")
+    path.mkdir(parents=True, exist_ok=False)
+    return path
+
+
+# -------------------------------------------------------------------- run
+class Graph:
+    """The processes and the recorder of one run."""
+
+    def __init__(self, folder: Path, cfg, realtime: bool, stop_after: float, keep_alive: bool, quiet: bool):
+        self.folder = folder
+        self.cfg = cfg
+        self.realtime = realtime
+        self.stop_after = stop_after
+        self.keep_alive = keep_alive
+        self.quiet = quiet
+        self.procs: dict[str, subprocess.Popen] = {}
+        self.logs = {}
+        self.interrupted = None
+        self.exit_codes: dict[str, int | None] = {}
+        self.graph_endpoints: dict = {}
+
+    def say(self, text: str) -> None:
+        if not self.quiet:
+            print(text, flush=True)
+
+    def start(self, env: dict) -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.signals import SignalHandlerOptions
+        from pen_hand.recorder import Recorder
+
+        config_path = self.folder / "config.yaml"
+        rclpy.init(args=[], domain_id=int(env["ROS_DOMAIN_ID"]), signal_handler_options=SignalHandlerOptions.NO)
+        self.rclpy = rclpy
+        self.recorder = Recorder(self.folder / "bag", keep=not self.keep_alive,
+                                 cli_args=["--ros-args", "--params-file", str(config_path)])
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.recorder)
+        (self.folder / "logs").mkdir(exist_ok=True)
+        for node in graph.NODES:
+            log = open(self.folder / "logs" / f"{node}.log", "wb")
+            self.logs[node] = log
+            self.procs[node] = subprocess.Popen(
+                node_command(node, config_path, self.realtime, self.stop_after), env=env,
+                stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                start_new_session=True, preexec_fn=_set_pdeathsig)
+            self.say(f"pen-hand: started {node} (pid {self.procs[node].pid})")
+
+    def check_processes(self) -> None:
+        for node, p in self.procs.items():
+            code = p.poll()
+            if code is not None:
+                how = f"killed by signal {-code} ({signal.Signals(-code).name})" if code < 0 else f"exited with code {code}"
+                tail = self._log_tail(node)
+                raise RunFailure(node, f"process {p.pid} {how}" + (f"; last log line: {tail}" if tail else ""))
+
+    def _log_tail(self, node: str) -> str:
+        try:
+            lines = (self.folder / "logs" / f"{node}.log").read_text(errors="replace").strip().splitlines()
+            return lines[-1][-300:] if lines else ""
+        except OSError:
+            return ""
+
+    def hung_stage(self) -> str:
+        """The first pipeline stage that has fewer outputs than its input (else pen_sim)."""
+        counts = self.recorder.counts
+        upstream = None
+        for node, topic in STAGES:
+            c = counts[topic]
+            if upstream is not None and c < upstream:
+                return node
+            upstream = c
+        return graph.SIM
+
+    def capture_endpoints(self) -> None:
+        node = self.recorder
+        for name in graph.NODES:
+            try:
+                subs = node.get_subscriber_names_and_types_by_node(name, "/")
+                pubs = node.get_publisher_names_and_types_by_node(name, "/")
+            except Exception as exc:   # node not (yet) in the graph cache
+                self.graph_endpoints[name] = {"error": str(exc)}
+                continue
+            self.graph_endpoints[name] = {"subscriptions": sorted(t for t, _ in subs),
+                                          "publications": sorted(t for t, _ in pubs)}
+
+    def run(self) -> dict:
+        """Spin until the end of the run; returns timing figures. Raises RunFailure."""
+        rec = self.recorder
+        t0 = self.t_launch
+        started_at = None
+        end_seen_at = None
+        last_check = 0.0
+        progress = {node: (0, time.monotonic()) for node, _ in STAGES}
+        spin_once = self.executor.spin_once
+        while True:
+            spin_once(timeout_sec=0.02)
+            now = time.monotonic()
+            if now - last_check < 0.05:
+                continue
+            last_check = now
+            if self.interrupted:
+                raise KeyboardInterrupt
+            self.check_processes()
+            if started_at is None:
+                if rec.started:
+                    started_at = now
+                    self.say(f"pen-hand: graph connected, stepping ({'real time' if self.realtime else 'lockstep'}) "
+                             f"after {now - t0:.2f} s")
+                    self.capture_endpoints()
+                    progress = {node: (rec.counts[topic], now) for node, topic in STAGES}
+                elif now - t0 > STARTUP_TIMEOUT_S:
+                    missing = ", ".join(rec.unmatched()) or "pen_sim did not start stepping"
+                    raise RunFailure(None, f"graph not connected after {STARTUP_TIMEOUT_S:g} s: {missing}")
+                continue
+            if rec.run_status is not None:
+                if end_seen_at is None:
+                    end_seen_at = now
+                outcome = rec.outcome() or {}
+                n = outcome.get("samples", 0)
+                complete = all(rec.counts[t.name] >= n for t in graph.TOPICS if t.per_sample)
+                if complete or now - end_seen_at > END_GRACE_S:
+                    return {"startup_s": started_at - t0, "run_wall_s": now - started_at}
+                continue
+            for node, topic in STAGES:
+                c = rec.counts[topic]
+                if c != progress[node][0]:
+                    progress[node] = (c, now)
+            stalled = min(progress[node][1] for node, _ in STAGES)
+            if now - stalled > HANG_TIMEOUT_S:
+                node = self.hung_stage()
+                raise RunFailure(node, f"stopped answering: no progress for {HANG_TIMEOUT_S:g} s "
+                                       f"(messages so far: " + ", ".join(f"{t} {rec.counts[t]}" for _, t in STAGES) + ")")
+
+    def stop(self) -> None:
+        """Stop every process (SIGINT, then SIGKILL); record exit codes."""
+        for node, p in self.procs.items():
+            if p.poll() is None:
+                try:
+                    os.killpg(p.pid, signal.SIGINT)
+                except ProcessLookupError:
+                    pass
+        deadline = time.monotonic() + STOP_GRACE_S
+        for node, p in self.procs.items():
+            try:
+                p.wait(timeout=max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                try:
+                    os.killpg(p.pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
+                p.wait()
+            self.exit_codes[node] = p.returncode
+        for log in self.logs.values():
+            log.close()
+
+    def close(self) -> None:
+        rec = getattr(self, "recorder", None)
+        if rec is not None:
+            rec.close()
+            try:
+                rec.destroy_node()
+            except Exception:
+                pass
+        if getattr(self, "rclpy", None) is not None:
+            self.rclpy.try_shutdown()
+
+
+def _percentiles(values: list[float]) -> tuple[float, float]:
+    if not values:
+        return math.nan, math.nan
+    import numpy as np
+    a = np.asarray(values)
+    return float(np.percentile(a, 50)), float(np.percentile(a, 99))
+
+
+def tick_latencies_ms(messages) -> list[float]:
+    """Per sample: receive time of its /clock to receive time of its command [ms]."""
+    clocks = [t for topic, t, _ in messages if topic == graph.CLOCK_TOPIC]
+    commands = [t for topic, t, _ in messages if topic == graph.COMMAND_TOPIC]
+    return [(c - k) * 1e-6 for k, c in zip(clocks, commands)]
+
+
+def _summarise(g: Graph, cfg, timing: dict, failure: RunFailure | None, interrupted: str | None) -> dict:
+    from pen_hand import bag
+
+    rec = g.recorder
+    if rec.keep:
+        from rclpy.serialization import deserialize_message
+        from pen_common.node_shell import message_class
+        classes = {t.name: message_class(t.type) for t in graph.TOPICS}
+        raw = rec.messages
+        decoded = [(topic, t, deserialize_message(data, classes[topic])) for topic, t, data in raw]
+        source = "recorder memory (rclpy)"
+    else:
+        decoded = list(bag.read_messages(g.folder / "bag"))
+        source = "bag (rosbags)"
+    traj, counts, extras = bag.trajectory_from_messages(decoded, cfg, outcome=rec.outcome())
+    summary = bag.summary_of(traj, counts, extras["outcome"])
+    p50, p99 = _percentiles(tick_latencies_ms(decoded))
+    summary.update({
+        "mode": "realtime" if g.realtime else "lockstep",
+        "keep_alive": g.keep_alive,
+        "ros_domain_id": int(os.environ["ROS_DOMAIN_ID"]),
+        "discovery_range": os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE"),
+        "startup_s": timing.get("startup_s"),
+        "run_wall_s": timing.get("run_wall_s"),
+        "tick_latency_ms_p50": p50,
+        "tick_latency_ms_p99": p99,
+        "summary_source": source,
+        "run_complete": rec.run_status is not None,
+        "failure": None if failure is None else {"node": failure.node, "reason": failure.reason},
+        "interrupted": interrupted,
+        "exit_codes": g.exit_codes,
+        "graph": g.graph_endpoints,
+        "run_folder": str(g.folder),
+    })
+    return summary
+
+
+def format_summary(s: dict) -> str:
+    lines = [f"node graph ({s['mode']}): {s['duration_sim_s']:.3f} s simulated, {s['samples']} samples, "
+             f"{s['wall_s']:.3f} s wall ({s['realtime_factor']:.2f}x real time), start-up {s['startup_s'] or 0:.2f} s",
+             f"  q_max     = {s['q_max']:.4f} rad   (max |pen angle|, 100 Hz samples)",
+             f"  theta_max = {s['theta_max']:.4f} rad   (max |wrist angle|)",
+             f"  tick latency p50 {s['tick_latency_ms_p50']:.2f} ms, p99 {s['tick_latency_ms_p99']:.2f} ms"]
+    if s.get("commands_held"):
+        lines.append(f"  commands held (late): {s['commands_held']}")
+    if s.get("fault"):
+        lines.append(f"  plant fault: {s['fault']}")
+    if s.get("pen_lost"):
+        lines.append(f"  pen LOST at t = {s['t_lost']:.3f} s: {s['lost_reason']}")
+    lines.append(f"  saved: {s['run_folder']}/bag, summary.json, config.yaml")
+    return "\n".join(lines)
+
+
+def run_graph(args) -> int:
+    """Run the node graph as ``pen-hand run`` asks (see the module docstring); exit code."""
+    from pen_hand.inprocess import check_duration
+
+    config = getattr(args, "config", None)
+    overrides = list(getattr(args, "set", None) or [])
+    realtime = bool(getattr(args, "realtime", False))
+    keep_alive = bool(getattr(args, "keep_alive", False))
+    quiet = bool(getattr(args, "json", False))
+    try:
+        cfg = load_config(config, overrides)
+        duration = getattr(args, "duration", None)
+        duration = check_duration(duration) if duration is not None else cfg.get("pen_hand.duration")
+        cfg = cfg.with_overrides({"pen_hand.duration": duration})
+        folder = _run_folder(getattr(args, "out", None))
+    except (ConfigError, ValueError) as exc:
+        print(f"pen-hand: error: {exc}", file=sys.stderr)
+        return 2
+    if keep_alive:
+        realtime = True
+    stop_after = 0.0 if keep_alive else float(duration)
+    cfg.write(folder / "config.yaml")
+
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(pick_domain_id())
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    env.pop("ROS_LOCALHOST_ONLY", None)
+    env["PYTHONUNBUFFERED"] = "1"
+    os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")})
+    os.environ.pop("ROS_LOCALHOST_ONLY", None)
+
+    g = Graph(folder, cfg, realtime, stop_after, keep_alive, quiet)
+    g.say(f"pen-hand: ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} "
+          f"ROS_AUTOMATIC_DISCOVERY_RANGE={env['ROS_AUTOMATIC_DISCOVERY_RANGE']}  "
+          f"(watch: export ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}; ros2 topic list)")
+    g.say(f"pen-hand: run folder {folder}")
+
+    def on_signal(signum, frame):
+        g.interrupted = signal.Signals(signum).name
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    failure = None
+    interrupted = None
+    timing: dict = {}
+    g.t_launch = time.monotonic()
+    try:
+        try:
+            g.start(env)
+            timing = g.run()
+        except KeyboardInterrupt:
+            interrupted = g.interrupted or "SIGINT"
+        except RunFailure as exc:
+            failure = exc
+        finally:
+            g.stop()
+            # a fault's trace stays in the logs; stopping was clean if every node exited by itself
+        summary = None
+        if getattr(g, "recorder", None) is not None:
+            g.recorder.close()
+            if failure is None and interrupted is None and not g.recorder.run_status:
+                failure = RunFailure(None, "the simulator did not report the end of the run")
+            if interrupted and not keep_alive:
+                failure = failure or RunFailure(None, f"interrupted by {interrupted}")
+            summary = _summarise(g, cfg, timing, failure, interrupted)
+            (folder / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
+    finally:
+        g.close()
+        for s, h in old.items():
+            signal.signal(s, h)
+    if summary is not None:
+        if quiet:
+            print(json.dumps(summary, indent=2, default=str))
+        else:
+            print(format_summary(summary))
+    if failure is not None and failure.node is not None:
+        print(f"pen-hand: FAILED: node {failure.node}: {failure.reason}", file=sys.stderr)
+    elif failure is not None and not interrupted:
+        print(f"pen-hand: FAILED: {failure.reason}", file=sys.stderr)
+    if interrupted:
+        print(f"pen-hand: interrupted ({interrupted}); graph stopped, bag closed: {folder}", file=sys.stderr)
+        return 0 if keep_alive else 130
+    if failure is not None:
+        return 1
+    return 1 if summary and summary.get("fault") else 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m pen_hand.orchestrator", description=__doc__.split("\n")[0])
+    p.add_argument("--config", default=None)
+    p.add_argument("--set", action="append", default=[])
+    p.add_argument("--duration", default=None)
+    p.add_argument("--realtime", action="store_true")
+    p.add_argument("--keep-alive", action="store_true")
+    p.add_argument("--out", default=None)
+    p.add_argument("--json", action="store_true")
+    return run_graph(p.parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
