@@ -135,12 +135,22 @@ def read_results(path: Path) -> list[dict]:
     return out
 
 
+def rescore(result: dict) -> dict:
+    """The result with its claims re-scored from its stored rows by the current
+    :func:`claims.score_claims` (so a results file stays comparable when the
+    scoring is refined)."""
+    if "rows" not in result:
+        return result
+    sc = score_claims(result["rows"])
+    return dict(result, total=total(sc), scores={k: v.score for k, v in sc.items()},
+                details={k: v.detail for k, v in sc.items()})
+
+
 def rank(results: list[dict]) -> list[dict]:
-    """Best first: total score, then fewer points lost outside the escape band
-    (a held pen where the study holds it), then the id for determinism."""
+    """Best first by total score (re-scored), then by id for determinism."""
     def key(r):
         return (-r.get("total", -1.0), r.get("id", ""))
-    return sorted([r for r in results if "error" not in r], key=key)
+    return sorted([rescore(r) for r in results if "error" not in r], key=key)
 
 
 def run_search(base_cfg, out: str | Path, stage: str = "random", n: int = 100, seed: int = 0,

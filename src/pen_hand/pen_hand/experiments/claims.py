@@ -7,6 +7,8 @@ count how many of them a parameter set reproduces:
 (a) the pen oscillates, q_max > θ_max, from about 4 to 25 rad/s (§6.2);
 (b) q_max peaks near 19 rad/s, inside eq 6.6's band 18.3-22.7 rad/s (§6.1-6.2);
 (c) the pen escapes above about 25 rad/s (§6.2, the black crosses);
+    (b) and (c) are weighted by the fraction of 4-25 rad/s where the pen is held:
+    a grasp that loses the pen everywhere has neither a resonance nor a threshold;
 (d) it is held again from about 45 to 58 rad/s, with θ_max > q_max (§6.2);
 (e) period doubling at 58 rad/s (§6.3, Figures 6.5-6.6);
 (f) square-shaped q–q̇ portraits from 4 to 20 rad/s (§6.3, Figure 6.4).
@@ -86,6 +88,11 @@ def score_claims(rows) -> dict[str, ClaimScore]:
                               f"held with q_max > {OSC_MARGIN:g} θ_max")
     else:
         out["a"] = ClaimScore("a", math.nan, "no frequency in the band")
+    # the pen must be held through the oscillation band for a peak there (b) or an
+    # escape above it (c) to mean what the study means: a pen lost at every frequency
+    # has no resonance and does not "become unstable above 25 rad/s"
+    osc = band(*BAND_OSCILLATES)
+    held_frac = (sum(_held(r) for r in osc) / len(osc)) if osc else 0.0
     # (b)
     cand = [r for r in band(1.0, 30.0) if _held(r) and math.isfinite(_val(r, "q_max"))]
     if cand:
@@ -96,16 +103,19 @@ def score_claims(rows) -> dict[str, ClaimScore]:
         else:
             dist = min(abs(wp - PEAK_BAND[0]), abs(wp - PEAK_BAND[1]))
             s = max(0.0, 1.0 - dist / 8.0)
-        out["b"] = ClaimScore("b", s, f"q_max peak among held points at {wp:g} rad/s ({_val(best, 'q_max'):.2f} rad)")
+        out["b"] = ClaimScore("b", s * held_frac,
+                              f"q_max peak among held points at {wp:g} rad/s ({_val(best, 'q_max'):.2f} rad); "
+                              f"held at {held_frac:.0%} of {BAND_OSCILLATES[0]:g}-{BAND_OSCILLATES[1]:g} rad/s")
     else:
         out["b"] = ClaimScore("b", 0.0 if band(1.0, 30.0) else math.nan, "no held point at or below 30 rad/s")
     # (c)
     pts = band(*BAND_ESCAPES)
     if pts:
         lost = [r for r in pts if not _held(r)]
-        out["c"] = ClaimScore("c", len(lost) / len(pts),
+        out["c"] = ClaimScore("c", len(lost) / len(pts) * held_frac,
                               f"pen lost at {len(lost)}/{len(pts)} frequencies in "
-                              f"{BAND_ESCAPES[0]:g}-{BAND_ESCAPES[1]:g}")
+                              f"{BAND_ESCAPES[0]:g}-{BAND_ESCAPES[1]:g}, held at {held_frac:.0%} of "
+                              f"{BAND_OSCILLATES[0]:g}-{BAND_OSCILLATES[1]:g} rad/s")
     else:
         out["c"] = ClaimScore("c", math.nan, "no frequency in the band")
     # (d)
@@ -123,8 +133,12 @@ def score_claims(rows) -> dict[str, ClaimScore]:
         out["e"] = ClaimScore("e", math.nan, f"{DOUBLING_OMEGA:g} rad/s not run")
     else:
         per = r.get("period") or {}
-        p = per.get("period")
-        label = per.get("label", per.get("category", "?"))
+        if isinstance(per, str):          # compact rows hold the label only
+            label = per
+            p = int(per.split("-")[1]) if per.startswith("period-") else None
+        else:
+            p = per.get("period")
+            label = per.get("label", per.get("category", "?"))
         s = 1.0 if p == 2 else (0.5 if (p is not None and p % 2 == 0) else 0.0)
         out["e"] = ClaimScore("e", s, f"Poincaré section at {DOUBLING_OMEGA:g} rad/s: {label}")
     # (f)
