@@ -248,8 +248,7 @@ def simulate_point(cfg, spec: SweepSpec, omega: float) -> dict:
     pcfg = point_config(cfg, spec, omega)
     duration = spec.duration_at(omega)
     if spec.runner == "graph":
-        run_graph = graph_runner()
-        traj = run_graph(pcfg, duration=duration, record_rate_hz=spec.record_rate_hz)
+        traj = run_graph_point(pcfg, duration)
     else:
         from pen_hand.inprocess import run
         traj = run(pcfg, duration=duration, record_rate_hz=spec.record_rate_hz, progress=False)
@@ -257,6 +256,36 @@ def simulate_point(cfg, spec: SweepSpec, omega: float) -> dict:
     row["wall_s"] = time.perf_counter() - t0
     row["runner"] = spec.runner
     return row
+
+
+def run_graph_point(cfg, duration: float):
+    """One point through the ROS node graph (``pen_hand.orchestrator.run_graph``,
+    lockstep clock), read back from its bag as a Trajectory.  The graph records
+    no high-rate plant rows, so the point's analyses use the 100 Hz truth
+    topics (:func:`pen_hand.experiments.traces.fine_of`)."""
+    import argparse
+    import shutil
+    import tempfile
+
+    run_graph = graph_runner()
+    from pen_hand.bag import trajectory_from_bag
+
+    tmp = Path(tempfile.mkdtemp(prefix="pen_sweep_graph_"))
+    try:
+        cfg_path = tmp / "config.yaml"
+        cfg.write(cfg_path)
+        run_dir = tmp / "run"
+        ns = argparse.Namespace(config=str(cfg_path), set=[], duration=float(duration), out=str(run_dir),
+                                json=True, realtime=False, keep_alive=False)
+        rc = run_graph(ns)
+        if rc != 0:
+            logs = run_dir / "logs"
+            raise RuntimeError(f"node-graph run failed with exit code {rc} at "
+                               f"ω = {cfg.get('pen_controller.reference.frequency'):g} rad/s (logs: {logs})")
+        return trajectory_from_bag(run_dir)
+    finally:
+        if os.environ.get("PEN_HAND_KEEP_GRAPH_RUNS") is None:
+            shutil.rmtree(tmp, ignore_errors=True)
 
 
 def graph_runner() -> Callable:

@@ -79,6 +79,20 @@ def fine_of(traj) -> Fine:
     f = getattr(traj, "fine", None)
     if isinstance(f, Fine):
         return f
+    if (f is None or (isinstance(f, dict) and len(f.get("t", ())) == 0)) and getattr(traj, "truth", None):
+        # no high-rate rows (e.g. a node-graph run): the sample-rate truth series
+        g = traj.truth
+        return Fine(t=np.asarray(traj.t, dtype=float), x=g["pen_x"], y=g["pen_y"], q=g["pen_angle"],
+                    q_rate=g["pen_rate"], theta=g["wrist_angle"], theta_rate=g["wrist_rate"],
+                    r_upper=g["finger_upper"], r_lower=g["finger_lower"],
+                    active_upper=np.asarray(g["contact_upper_active"], dtype=bool),
+                    active_lower=np.asarray(g["contact_lower_active"], dtype=bool),
+                    sticking_upper=np.asarray(g["contact_upper_sticking"], dtype=bool),
+                    sticking_lower=np.asarray(g["contact_lower_sticking"], dtype=bool),
+                    normal_force_upper=g["contact_upper_normal_force"],
+                    normal_force_lower=g["contact_lower_normal_force"],
+                    penetration_upper=g["contact_upper_penetration"],
+                    penetration_lower=g["contact_lower_penetration"])
     if f is None:
         raise ValueError("this trajectory holds no high-rate plant record (run with record_rate_hz > 0)")
     if isinstance(f, dict):
