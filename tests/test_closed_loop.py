@@ -161,3 +161,11 @@ def test_graph_mode_without_orchestrator_says_so(capsys):
     args = _cli(["run"])
     assert args.func(args) == 2
     assert "--in-process" in capsys.readouterr().err
+
+
+def test_graph_only_flags_are_refused_in_process(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    args = _cli(["run", "--in-process", "--realtime"])
+    with pytest.raises(ValueError, match="node graph only"):
+        args.func(args)
+    assert not (tmp_path / "runs").exists()

@@ -24,8 +24,12 @@ def register(subparsers) -> None:
                    help="simulated seconds (default: pen_hand.duration of the config)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--out", metavar="DIR", default=None,
-                   help="run folder (default: runs/<timestamp>-inprocess/; never overwritten)")
-    p.add_argument("--progress", action="store_true", help="show a progress bar")
+                   help="run folder (default: runs/<timestamp>-inprocess/, or the graph runner's; never overwritten)")
+    p.add_argument("--progress", action="store_true", help="show a progress bar (--in-process)")
+    p.add_argument("--realtime", action="store_true",
+                   help="node graph only: pace the simulation clock by the wall clock instead of lockstep")
+    p.add_argument("--keep-alive", action="store_true",
+                   help="node graph only: run in real time until Ctrl-C (for ros2 topic echo and the like)")
     p.set_defaults(func=main)
 
 
@@ -86,6 +90,8 @@ def main(args) -> int:
             return 2
         return int(orchestrator.run_graph(args) or 0)
 
+    if args.realtime or args.keep_alive:
+        raise ValueError("--realtime and --keep-alive apply to the node graph only (drop --in-process)")
     import json
 
     from pen_common.params import load_config
