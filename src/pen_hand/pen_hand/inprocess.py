@@ -22,6 +22,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from pen_common import wire
 from pen_common.params import Config, ConfigError
@@ -261,7 +262,6 @@ def run(cfg: Config, duration: float | None = None, record_rate_hz: float | None
     wall = time.perf_counter() - wall0
     if bar is not None:
         bar.close()
-    import yaml
     fine_rows = plant.recorded()
     return Trajectory(
         t=np.asarray(t_rows),

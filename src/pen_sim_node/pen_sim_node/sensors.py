@@ -120,11 +120,14 @@ class SensorLayer:
         self._line: deque = deque()
 
     def sense(self, truth: PlantTruth) -> list[float]:
-        """The 14 variables of ``truth`` as felt now (noise and quantisation, no delay).
+        """What is felt of ``truth`` now (noise and quantisation, no delay).
 
-        Returns the values in :class:`Perception` field order after ``t_ns``
-        and the two contact flags: α̂, α̂', α̂̇, α̂̇', F_2 (x, y), F_2' (x, y),
-        r̂, r̂', θ̂, r̂̇, r̂̇', θ̂̇ (forces in the hand frame 2).
+        Returns
+        -------
+        list
+            The :class:`Perception` fields after ``t_ns``, in order: the two
+            contact flags, then α̂, α̂', α̂̇, α̂̇', F_2 (x, y), F_2' (x, y), r̂,
+            r̂', θ̂, r̂̇, r̂̇', θ̂̇ (forces on the fingers, hand frame 2).
         """
         cu, cl = truth.contacts
         felt_u = cu.active and cu.normal_force > self.force_threshold
