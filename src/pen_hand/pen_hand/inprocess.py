@@ -44,7 +44,9 @@ FINE_FIELDS = (["t", "pen_x", "pen_y", "pen_angle", "pen_vx", "pen_vy", "pen_rat
                 "finger_upper", "finger_lower", "wrist_rate", "finger_upper_rate", "finger_lower_rate"]
                + [f"contact_{finger}_{name}" for finger in FINGERS
                   for name in ("active", "sticking", "normal_force", "tangential_force", "penetration")])
-assert len(FINE_FIELDS) == K.NREC
+if len(FINE_FIELDS) != K.NREC:
+    raise ImportError(f"pen_hand.inprocess.FINE_FIELDS names {len(FINE_FIELDS)} columns but the plant "
+                      f"records kernel.NREC = {K.NREC}: update FINE_FIELDS to the kernel's row layout")
 GROUPS = ("truth", "perception", "estimate", "command", "reference", "fine")
 
 
