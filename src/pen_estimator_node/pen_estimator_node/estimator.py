@@ -15,9 +15,12 @@ Decisions on the study's text (docs/model.md, "Estimator"):
   components of eqs 4.5-4.6, F̂_1 = (F̂_t, F̂_n) and F̂'_1 = (F̂'_t, F̂'_n):
   ``I q̈ = ŝ F̂_n - (w/2) F̂_t + ŝ' F̂'_n + (w/2) F̂'_t`` with ŝ = λ + ŝ' (4.7), so
   ``ŝ' = (I q̈ + (w/2) F̂_t - λ F̂_n - (w/2) F̂'_t) / (F̂_n + F̂'_n)``.  The
-  numerator is the study's eq 4.12; its denominator "F̂_n - F̂'_n" is the same
-  quantity written with force magnitudes (F̂_n = -|F_n| on the upper contact,
-  F̂'_n = +|F'_n| on the lower), |F'_n| - |F_n|.
+  numerator is the study's eq 4.12 term for term; its denominator
+  "F̂_n - F̂'_n" matches neither convention consistently: with the signed
+  components (F̂_n = -|F_n| on the upper contact, F̂'_n = +|F'_n| on the
+  lower) eq 4.10 gives F̂_n + F̂'_n = |F'_n| - |F_n|, which the study's form
+  equals only up to sign when read with magnitudes.  Solving 4.10 directly
+  settles it (tests/test_estimator.py recovers the centre exactly).
 * That denominator vanishes in a symmetric grasp: equal and opposite normal
   forces make a couple that cannot locate the pen along its axis.  Below
   ``pen_estimator.min_force_difference`` ŝ' is held at its last value (the
