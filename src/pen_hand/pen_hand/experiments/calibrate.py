@@ -67,7 +67,7 @@ class Dim:
 #: the open parameters and the box searched
 SPACE = (
     Dim("pen_controller.manipulation.stiffness", 1e-4, 3e-2, "log", symbol="K_T"),
-    Dim("pen_controller.manipulation.damping", 1e-7, 1e-4, "log", zero_p=0.4, symbol="D_T"),
+    Dim("pen_controller.manipulation.damping", 1e-7, 1e-3, "log", zero_p=0.3, symbol="D_T"),
     Dim("pen_sim.friction.mu_static", 0.3, 1.2, "lin", symbol="μ_s"),
     Dim("pen_sim.contact.restitution", 0.05, 0.95, "lin", symbol="ε"),
     Dim("pen_sim.friction.stick_stiffness", 1e2, 1e5, "log", symbol="K_s"),

@@ -169,14 +169,23 @@ def plot_controller_action(t, torque, force_upper, force_lower, path, title: str
     plt.close(fig)
 
 
+def _events(ax, t_contact, label=True):
+    """Vertical lines at contact events: a time, or a list of (time, name)."""
+    if t_contact is None:
+        return
+    evs = t_contact if isinstance(t_contact, (list, tuple)) else [(t_contact, "first contact")]
+    for (tv, name), ls in zip(evs, ("-", "--", ":")):
+        if tv is not None:
+            ax.axvline(tv, color="k", lw=1, ls=ls, label=f"{name} {tv * 1e3:.0f} ms" if label else None)
+
+
 def plot_estimator_accel(t, accel_true, t_est, accel_est, t_contact, path) -> None:
     """Figure 4.3: estimated (eq 4.3) against true pen angular acceleration."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(8, 3.8))
     ax.plot(t, accel_true, lw=0.8, label=r"true $\ddot q$")
     ax.plot(t_est, accel_est, lw=1.0, drawstyle="steps-post", label=r"estimated $\ddot{\hat q}$ (eq 4.3)")
-    if t_contact is not None:
-        ax.axvline(t_contact, color="k", lw=1, label=f"first contact {t_contact * 1e3:.0f} ms")
+    _events(ax, t_contact)
     ax.set_xlabel("t [s]")
     ax.set_ylabel(r"pen angular acceleration [rad/s$^2$]")
     ax.set_title("Estimator validation (Fig 4.3): drop exercise, hand locked", fontsize=10)
@@ -202,8 +211,7 @@ def plot_estimator_position(t, x, y, t_est, x_est, y_est, t_contact, path) -> No
     ax[1].plot(t_est, (np.asarray(y_est) - yi) * 1e3, lw=1.0, label=r"$\hat y - y$")
     ax[1].set_ylabel("position error [mm]")
     for a in ax:
-        if t_contact is not None:
-            a.axvline(t_contact, color="k", lw=1)
+        _events(a, t_contact, label=a is ax[1])
         a.set_xlabel("t [s]")
         a.grid(alpha=0.3)
         a.legend(fontsize=8)

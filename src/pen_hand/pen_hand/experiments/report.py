@@ -94,10 +94,13 @@ def drop_figures(cfg, out: Path, duration: float | None = None) -> dict:
     f = fine_of(traj)
     contact = f.active_upper | f.active_lower
     t_contact = float(f.t[np.argmax(contact)]) if contact.any() else None
+    t_upper = float(f.t[np.argmax(f.active_upper)]) if f.active_upper.any() else None
+    t_lower = float(f.t[np.argmax(f.active_lower)]) if f.active_lower.any() else None
+    events = [(t_lower, "lower finger contact"), (t_upper, "upper finger contact")]
     accel_true = np.gradient(f.q_rate, f.t) if f.t.size > 2 else f.q_rate * 0
     est = traj.estimate
-    plot_estimator_accel(f.t, accel_true, traj.t, est["accel"], t_contact, out / "fig_4_3_estimator_accel.png")
-    plot_estimator_position(f.t, f.x, f.y, traj.t, est["x"], est["y"], t_contact,
+    plot_estimator_accel(f.t, accel_true, traj.t, est["accel"], events, out / "fig_4_3_estimator_accel.png")
+    plot_estimator_position(f.t, f.x, f.y, traj.t, est["x"], est["y"], events,
                             out / "fig_4_4_estimator_position.png")
     # error after first contact, at the sample times
     after = traj.t >= (t_contact or 0.0)
@@ -105,7 +108,8 @@ def drop_figures(cfg, out: Path, duration: float | None = None) -> dict:
     ey = est["y"] - np.interp(traj.t, f.t, f.y)
     eq = est["angle"] - np.interp(traj.t, f.t, f.q)
     s = traj.summary()
-    return {"t_first_contact": t_contact, "pen_lost": s["pen_lost"],
+    return {"t_first_contact": t_contact, "t_contact_lower": t_lower, "t_contact_upper": t_upper,
+            "pen_lost": s["pen_lost"],
             "max_position_error_mm": float(np.max(np.hypot(ex, ey)[after]) * 1e3) if after.any() else None,
             "final_position_error_mm": float(np.hypot(ex[-1], ey[-1]) * 1e3),
             "max_angle_error_rad": float(np.max(np.abs(eq[after]))) if after.any() else None}
@@ -316,7 +320,9 @@ def render_markdown(summary: dict, sw, bif, portraits, cfg) -> str:
     L.append("## Estimator validation (Figs 4.3-4.4) and controller action (Fig 5.1)\n")
     d = summary["drop"]
     L.append(f"Drop exercise of section 4.3 (hand locked, fingertip surfaces 16 mm apart, pen at x = 20 mm): "
-             f"first contact at {_f(d['t_first_contact'] and d['t_first_contact'] * 1e3)} ms (study: about 110 ms); "
+             f"first contact with the lower finger at {_f(d.get('t_contact_lower') and d['t_contact_lower'] * 1e3)} ms, "
+             f"with the upper finger at {_f(d.get('t_contact_upper') and d['t_contact_upper'] * 1e3)} ms "
+             f"(study: the pen meets the upper finger at about 110 ms); "
              f"largest position error after contact {_f(d['max_position_error_mm'])} mm, at the end "
              f"{_f(d['final_position_error_mm'])} mm; largest angle error {_f(d['max_angle_error_rad'])} rad.\n")
     L.append("![Figure 4.3](fig_4_3_estimator_accel.png)\n\n![Figure 4.4](fig_4_4_estimator_position.png)\n")
