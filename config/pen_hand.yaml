@@ -56,7 +56,7 @@ pen_sim:
         center_damping: 10.4      # N s/m, K_d,f [§5.1]
         finger_damping: 10.0      # N s/m, K_v,f [§5.1]
         center_ref: 0.0           # m, r_r: finger centre-point reference [§5.1]
-      command_delay_samples: 0    # outbound (motor) delay in control periods [§7.2]
+      command_delay_samples: 0    # outbound (motor) delay in sensor periods [§7.2]
     initial:                      # the pen starts at the origin, mass centre on z0 [§5.4]
       pen_x: 0.0                  # m
       pen_y: 0.0                  # m

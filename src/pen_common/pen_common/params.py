@@ -141,7 +141,7 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "hand.servo.center_damping": _nonneg("N s/m", "K_d,f of eq 5.1"),
         "hand.servo.finger_damping": _nonneg("N s/m", "K_v,f of eq 5.1"),
         "hand.servo.center_ref": Spec("float", "m", -0.05, 0.05, "r_r of eq 5.1"),
-        "hand.command_delay_samples": Spec("int", "", 0, 1000, "outbound delay, control periods [§7.2]"),
+        "hand.command_delay_samples": Spec("int", "", 0, 1000, "outbound delay in sensor periods (one command per sample) [§7.2]"),
         "initial.pen_x": Spec("float", "m", -0.2, 0.2, "pen centre x at t=0"),
         "initial.pen_y": Spec("float", "m", -0.2, 0.2, "pen centre y at t=0"),
         "initial.pen_angle": Spec("float", "rad", -math.pi, math.pi, "q at t=0"),

@@ -110,10 +110,24 @@ class Plant:
 
     def _refresh_contacts_at_rest(self) -> None:
         # evaluate contact geometry for t = 0 without advancing the state
+        self._P_now = self.P.copy()
+        self._P_now[K.P_DT] = 0.0
+        self._co_now = np.zeros_like(self.co)
+        self._aux_now = np.zeros_like(self.aux)
         y, cm, aux = self.y.copy(), self.cm.copy(), self.aux.copy()
-        P = self.P.copy()
-        P[K.P_DT] = 0.0
-        K.advance(y, cm, self.co, aux, P, np.zeros(3), 0.0, 1, self.rec, 0, 0)
+        K.advance(y, cm, self.co, aux, self._P_now, np.zeros(3), 0.0, 1, self.rec, 0, 0)
+
+    def _evaluate_now(self):
+        """Contact forces, geometry and efforts *at the current state*.
+
+        The kernel's own outputs belong to the start of the last step (they are
+        the forces that moved the state to now); sensing must see the contacts
+        of the same instant as the joint positions, so they are evaluated again
+        here with a zero step on copies (the state and memory are untouched)."""
+        self._aux_now[:] = self.aux
+        K.advance(self.y.copy(), self.cm.copy(), self._co_now, self._aux_now, self._P_now,
+                  self.applied, self.t, 1, self.rec, 0, 0)
+        return self._co_now, self._aux_now
 
     @property
     def t_ns(self) -> int:
@@ -155,7 +169,9 @@ class Plant:
 
     # ----------------------------------------------------------------- output
     def truth(self) -> PlantTruth:
-        y, co, aux = self.y, self.co, self.aux
+        """The full state at :attr:`t_ns`, contact quantities of the same instant."""
+        y = self.y
+        co, aux = self._evaluate_now()
         contacts = tuple(
             ContactTruth(
                 active=bool(co[i, K.CO_ACTIVE]), sticking=bool(co[i, K.CO_STICK]),
