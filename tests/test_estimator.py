@@ -176,12 +176,11 @@ def test_drop_position_degrades_at_impacts_and_recovers_at_rest(drop):
 
 
 def test_angle_error_bound_with_perfect_sensing_in_the_grasped_oscillation():
-    """With perfect sensing q̂ = θ + α is exact up to the plant's contact outputs,
-    which are evaluated at the start of the last physics step: |q̂ - q| <= |α̇| Δt."""
+    """With perfect sensing q̂ = θ̂ + α̂ (eq 4.1) is exact: the plant reports the
+    contact angle of the same instant as the wrist angle, so the only error left
+    is rounding (α is wrapped with atan2, and q goes through a quaternion)."""
     traj = run(CFG, duration=1.0)
     tr, est = traj.truth, traj.estimate
     assert est["detected"].all()
     err = np.abs(est["angle"] - tr["pen_angle"])
-    bound = np.abs(tr["pen_rate"] - tr["wrist_rate"]) * CFG.get("timing.physics_step")
-    assert np.all(err <= 1.2 * bound + 1e-12)
-    assert err.max() < 5e-4                         # measured 2.5e-4 rad
+    assert err.max() < 1e-12                        # measured 1.1e-16 rad
