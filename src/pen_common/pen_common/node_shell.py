@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import importlib
 import math
+import os
 import sys
 from typing import Any, Callable, Iterable
 
@@ -135,6 +136,7 @@ class ShellNode(Node):
         self.started = False
         self._diag_pub = None
         self._ready_timer = None
+        self._announced = False
 
     # ------------------------------------------------------------ parameters
     def _die(self, reason: str) -> None:
@@ -223,12 +225,17 @@ class ShellNode(Node):
         pub = self.diagnostics_publisher()
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 
+        self.get_logger().info("endpoints created: waiting until they are matched")
+
         def tick():
             if self.started:
                 self.destroy_timer(self._ready_timer)
                 return
             if self.unmatched():
                 return
+            if not self._announced:
+                self._announced = True
+                self.get_logger().info("every endpoint matched: announcing on /diagnostics")
             msg = DiagnosticArray()
             msg.status = [DiagnosticStatus(level=DiagnosticStatus.OK, name=f"{self.get_name()}: {graph.READY_STATUS}",
                                            message="connected", hardware_id="pen_hand")]
@@ -237,19 +244,53 @@ class ShellNode(Node):
         self._ready_timer = self.create_timer(period, tick, clock=steady_clock())
 
 
+BARRIER_ENV = "PEN_HAND_BARRIER_FD"
+
+
+def make_executor():
+    """The executor of every node (``$PEN_HAND_EXECUTOR``: single or events)."""
+    if os.environ.get("PEN_HAND_EXECUTOR", "events") == "events":
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor()
+    return SingleThreadedExecutor()
+
+
+def wait_at_start_barrier() -> None:
+    """When started by the orchestrator: say "imported" and wait for its "go".
+
+    DDS participants that come up within a fraction of a second of each other
+    discover each other at once; one that joins later waits for the others'
+    periodic announcement (3 s in Fast DDS).  So every node creates its
+    participant at the orchestrator's "go", sent once all have imported
+    their modules.  Without ``$PEN_HAND_BARRIER_FD`` (``ros2 run``) nothing waits.
+    """
+    fd = os.environ.pop(BARRIER_ENV, None)
+    if not fd:
+        return
+    try:
+        os.write(int(fd), b"imported\n")
+        os.close(int(fd))
+        sys.stdin.readline()
+    except OSError:
+        pass
+
+
 def spin(node_factory: Callable[[], Node], args: list[str] | None = None) -> int:
     """Create the node and spin it until Ctrl-C / SIGTERM / shutdown; exit code.
 
-    SingleThreadedExecutor: the lowest latency rclpy has here (round trips of
-    0.5-0.8 ms between two processes; MultiThreadedExecutor is several times
-    slower).
+    Executor: rclpy's EventsExecutor, driven by a ``spin_once`` loop (its
+    ``spin()`` busy-waits and ignores signals).  It halves the graph's tick
+    latency against SingleThreadedExecutor, whose wait set is rebuilt on every
+    callback (``benchmarks/graph_speed.py``; ``PEN_HAND_EXECUTOR=single``
+    switches back).
     """
+    wait_at_start_barrier()
     rclpy.init(args=sys.argv if args is None else args)
     node = None
     code = 0
     try:
         node = node_factory()
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         executor.add_node(node)
         while rclpy.ok():
             executor.spin_once(timeout_sec=0.5)

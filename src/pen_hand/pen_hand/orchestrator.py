@@ -144,26 +144,58 @@ class Graph:
 
     def start(self, env: dict) -> None:
         import rclpy
-        from rclpy.executors import SingleThreadedExecutor
+        from pen_common.node_shell import make_executor
         from rclpy.signals import SignalHandlerOptions
         from pen_hand.recorder import Recorder
 
+        from pen_common.node_shell import BARRIER_ENV
+
         config_path = self.folder / "config.yaml"
+        (self.folder / "logs").mkdir(exist_ok=True)
+        barrier = {}
+        for node in graph.NODES:
+            log = open(self.folder / "logs" / f"{node}.log", "wb")
+            self.logs[node] = log
+            read_end, write_end = os.pipe()
+            child_env = dict(env)
+            child_env[BARRIER_ENV] = str(write_end)
+            self.procs[node] = subprocess.Popen(
+                node_command(node, config_path, self.realtime, self.stop_after), env=child_env,
+                stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.PIPE, pass_fds=(write_end,),
+                start_new_session=True, preexec_fn=_set_pdeathsig)
+            os.close(write_end)
+            barrier[node] = read_end
+            self.say(f"pen-hand: started {node} (pid {self.procs[node].pid})")
+        self._start_barrier(barrier)
         rclpy.init(args=[], domain_id=int(env["ROS_DOMAIN_ID"]), signal_handler_options=SignalHandlerOptions.NO)
         self.rclpy = rclpy
         self.recorder = Recorder(self.folder / "bag", keep=not self.keep_alive,
                                  cli_args=["--ros-args", "--params-file", str(config_path)])
-        self.executor = SingleThreadedExecutor()
+        self.executor = make_executor()
         self.executor.add_node(self.recorder)
-        (self.folder / "logs").mkdir(exist_ok=True)
-        for node in graph.NODES:
-            log = open(self.folder / "logs" / f"{node}.log", "wb")
-            self.logs[node] = log
-            self.procs[node] = subprocess.Popen(
-                node_command(node, config_path, self.realtime, self.stop_after), env=env,
-                stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                start_new_session=True, preexec_fn=_set_pdeathsig)
-            self.say(f"pen-hand: started {node} (pid {self.procs[node].pid})")
+
+    def _start_barrier(self, barrier: dict) -> None:
+        """Wait until every node has imported its modules, then let all create
+        their DDS participants at once (see node_shell.wait_at_start_barrier)."""
+        import select
+        waiting = dict(barrier)
+        deadline = time.monotonic() + STARTUP_TIMEOUT_S
+        while waiting:
+            if self.interrupted:
+                raise KeyboardInterrupt
+            self.check_processes()
+            if time.monotonic() > deadline:
+                raise RunFailure(sorted(waiting)[0], f"did not start within {STARTUP_TIMEOUT_S:g} s")
+            ready, _, _ = select.select(list(waiting.values()), [], [], 0.05)
+            for node in [n for n, fd in waiting.items() if fd in ready]:
+                os.read(waiting[node], 64)
+                os.close(waiting.pop(node))
+        for p in self.procs.values():
+            try:
+                p.stdin.write(b"go\n")
+                p.stdin.close()
+            except OSError:
+                pass
 
     def check_processes(self) -> None:
         for node, p in self.procs.items():

@@ -92,6 +92,7 @@ class SimNode(ShellNode):
         self._seen_commands = 0
         self.latest = Command(0.0, 0.0, 0.0)
         self._start_timer = self.create_timer(0.02, self.try_start, clock=steady_clock())
+        self.get_logger().info(f"endpoints created: waiting for {sorted(self.wait_for)} to announce")
         self._rt_timer = None
 
     # ---------------------------------------------------------------- start
