@@ -52,10 +52,13 @@ STAGES = ((graph.SIM, graph.CLOCK_TOPIC), (graph.SENSORS, "/joint_states"),
 
 
 class RunFailure(RuntimeError):
-    def __init__(self, node: str | None, reason: str):
+    """A node died or hung (``node``), or the graph could not run (``node`` None)."""
+
+    def __init__(self, node: str | None, reason: str, hung: bool = False):
         super().__init__(f"{node}: {reason}" if node else reason)
         self.node = node
         self.reason = reason
+        self.hung = hung
 
 
 # ------------------------------------------------------------------ setup
@@ -137,6 +140,7 @@ class Graph:
         self.interrupted = None
         self.exit_codes: dict[str, int | None] = {}
         self.graph_endpoints: dict = {}
+        self.timing: dict = {}
 
     def say(self, text: str) -> None:
         if not self.quiet:
@@ -256,6 +260,7 @@ class Graph:
             if started_at is None:
                 if rec.started:
                     started_at = now
+                    self.timing["startup_s"] = now - t0
                     self.say(f"pen-hand: graph connected, stepping ({'real time' if self.realtime else 'lockstep'}) "
                              f"after {now - t0:.2f} s")
                     self.capture_endpoints()
@@ -271,7 +276,8 @@ class Graph:
                 n = outcome.get("samples", 0)
                 complete = all(rec.counts[t.name] >= n for t in graph.TOPICS if t.per_sample)
                 if complete or now - end_seen_at > END_GRACE_S:
-                    return {"startup_s": started_at - t0, "run_wall_s": now - started_at}
+                    self.timing["run_wall_s"] = now - started_at
+                    return self.timing
                 continue
             for node, topic in STAGES:
                 c = rec.counts[topic]
@@ -281,14 +287,16 @@ class Graph:
             if now - stalled > HANG_TIMEOUT_S:
                 node = self.hung_stage()
                 raise RunFailure(node, f"stopped answering: no progress for {HANG_TIMEOUT_S:g} s "
-                                       f"(messages so far: " + ", ".join(f"{t} {rec.counts[t]}" for _, t in STAGES) + ")")
+                                       f"(messages so far: " + ", ".join(f"{t} {rec.counts[t]}" for _, t in STAGES) + ")",
+                                 hung=True)
 
-    def stop(self) -> None:
-        """Stop every process (SIGINT, then SIGKILL); record exit codes."""
+    def stop(self, hung: str | None = None) -> None:
+        """Stop every process (SIGINT, then SIGKILL; a ``hung`` node SIGKILL at
+        once: it may not be able to handle a signal); record exit codes."""
         for node, p in self.procs.items():
             if p.poll() is None:
                 try:
-                    os.killpg(p.pid, signal.SIGINT)
+                    os.killpg(p.pid, signal.SIGKILL if node == hung else signal.SIGINT)
                 except ProcessLookupError:
                     pass
         deadline = time.monotonic() + STOP_GRACE_S
@@ -360,7 +368,8 @@ def _summarise(g: Graph, cfg, timing: dict, failure: RunFailure | None, interrup
         "tick_latency_ms_p99": p99,
         "summary_source": source,
         "run_complete": rec.run_status is not None,
-        "failure": None if failure is None else {"node": failure.node, "reason": failure.reason},
+        "failure": None if failure is None else {"node": failure.node, "reason": failure.reason,
+                                                 "kind": "hung" if failure.hung else "died" if failure.node else "run"},
         "interrupted": interrupted,
         "exit_codes": g.exit_codes,
         "graph": g.graph_endpoints,
@@ -439,7 +448,8 @@ def run_graph(args) -> int:
         except RunFailure as exc:
             failure = exc
         finally:
-            g.stop()
+            timing = timing or g.timing
+            g.stop(hung=failure.node if failure is not None and failure.hung else None)
             # a fault's trace stays in the logs; stopping was clean if every node exited by itself
         summary = None
         if getattr(g, "recorder", None) is not None:

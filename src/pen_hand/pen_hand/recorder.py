@@ -52,6 +52,8 @@ class Recorder(ShellNode):
 
     def __init__(self, bag_path: str | Path, keep: bool = True, **kwargs):
         super().__init__(graph.RECORDER, **kwargs)
+        from rclpy.logging import LoggingSeverity
+        self.get_logger().set_level(LoggingSeverity.WARN)   # the orchestrator speaks for it
         self.typestore = get_typestore(Stores.ROS2_JAZZY)
         self.writer = Writer(Path(bag_path), version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
         self.writer.open()
