@@ -1,0 +1,142 @@
+"""Faults of the node graph: a node killed or hung mid-run, Ctrl-C, bad input.
+
+Every time: the other processes stop within a bounded time, the bag is closed
+and readable (rosbags and the mcap package), summary.json says what
+happened, the exit code says it too, and no process is left behind.
+"""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import time
+
+import pytest
+
+from .conftest import alive
+
+pytestmark = pytest.mark.integration
+
+LONG = "60"   # s of sim time: the run is still on when the fault is injected
+
+
+def _bag_is_readable(run_dir):
+    from mcap.reader import make_reader
+    from rosbags.rosbag2 import Reader
+    bag = run_dir / "bag"
+    with Reader(bag) as reader:
+        n_rosbags = sum(1 for _ in reader.messages())
+    (mcap_file,) = bag.glob("*.mcap")
+    with open(mcap_file, "rb") as fh:
+        n_mcap = sum(1 for _ in make_reader(fh).iter_messages())
+    assert n_rosbags == n_mcap > 0
+    return n_mcap
+
+
+def _wait_stepping(run):
+    run.wait_for("graph connected", timeout=30)
+    time.sleep(0.5)      # well into the run
+    return run.pids()
+
+
+def test_a_killed_node_stops_the_graph_and_is_named(graph_run_factory, tmp_path):
+    out = tmp_path / "killed"
+    run = graph_run_factory("--duration", LONG, "--out", str(out))
+    pids = _wait_stepping(run)
+    t_kill = time.monotonic()
+    os.kill(pids["pen_controller"], signal.SIGKILL)
+    code = run.wait(timeout=30)
+    elapsed = time.monotonic() - t_kill
+    assert code == 1, run.output
+    assert "pen_controller" in run.output and "FAILED" in run.output
+    assert elapsed < 10.0, elapsed
+    s = json.loads((out / "summary.json").read_text())
+    assert s["failure"]["node"] == "pen_controller" and s["failure"]["kind"] == "died"
+    assert "SIGKILL" in s["failure"]["reason"]
+    assert s["exit_codes"]["pen_controller"] == -signal.SIGKILL
+    assert all(c == 0 for n, c in s["exit_codes"].items() if n != "pen_controller"), s["exit_codes"]
+    assert 0 < s["samples"] < 6000
+    assert _bag_is_readable(out) == sum(s["message_counts"].values())
+    assert not any(alive(pid) for pid in pids.values())
+
+
+def test_a_hung_node_is_detected_and_named(graph_run_factory, tmp_path):
+    out = tmp_path / "hung"
+    run = graph_run_factory("--duration", LONG, "--out", str(out))
+    pids = _wait_stepping(run)
+    t_stop = time.monotonic()
+    os.kill(pids["pen_estimator"], signal.SIGSTOP)
+    code = run.wait(timeout=30)
+    elapsed = time.monotonic() - t_stop
+    assert code == 1, run.output
+    assert "pen_estimator" in run.output
+    s = json.loads((out / "summary.json").read_text())
+    assert s["failure"]["node"] == "pen_estimator" and s["failure"]["kind"] == "hung"
+    assert elapsed < 10.0, elapsed
+    _bag_is_readable(out)
+    assert not any(alive(pid) for pid in pids.values())
+
+
+def test_ctrl_c_stops_everything_with_exit_130(graph_run_factory, tmp_path):
+    out = tmp_path / "interrupted"
+    run = graph_run_factory("--duration", LONG, "--out", str(out))
+    pids = _wait_stepping(run)
+    t_int = time.monotonic()
+    run.proc.send_signal(signal.SIGINT)
+    code = run.wait(timeout=30)
+    assert code == 130, run.output
+    assert time.monotonic() - t_int < 10.0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["interrupted"] == "SIGINT" and s["failure"]["node"] is None
+    assert set(s["exit_codes"].values()) == {0}, s["exit_codes"]     # every node stopped cleanly
+    assert _bag_is_readable(out) == sum(s["message_counts"].values())
+    assert not any(alive(pid) for pid in pids.values())
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--set", "reference.frequency=-1"], "reference.frequency"),
+    (["--set", "no_such.parameter=1"], "no_such.parameter"),
+    (["--config", "/nonexistent/pen_hand.yaml"], "does not exist"),
+    (["--duration", "-2"], "duration"),
+])
+def test_bad_input_is_refused_before_any_process_starts(graph_run_factory, tmp_path, args, needle):
+    out = tmp_path / "never"
+    run = graph_run_factory(*args, "--out", str(out))
+    code = run.wait(timeout=30)
+    assert code == 2, run.output
+    assert needle in run.output
+    assert "started" not in run.output and not out.exists()
+
+
+def test_corrupt_config_is_refused(graph_run_factory, tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("pen_sim: {ros__parameters: [1, 2\n")
+    run = graph_run_factory("--config", str(bad), "--out", str(tmp_path / "never"))
+    assert run.wait(timeout=30) == 2
+    assert "not valid YAML" in run.output and "started" not in run.output
+
+
+def test_a_run_folder_is_never_overwritten(graph_run_factory, tmp_path):
+    out = tmp_path / "taken"
+    out.mkdir()
+    (out / "summary.json").write_text("{}")
+    run = graph_run_factory("--out", str(out))
+    assert run.wait(timeout=30) == 2
+    assert "never overwritten" in run.output and "started" not in run.output
+    assert (out / "summary.json").read_text() == "{}"
+
+
+def test_keep_alive_runs_in_real_time_until_ctrl_c(graph_run_factory, tmp_path):
+    out = tmp_path / "alive"
+    run = graph_run_factory("--keep-alive", "--out", str(out))
+    pids = _wait_stepping(run)
+    time.sleep(1.5)
+    run.proc.send_signal(signal.SIGINT)
+    code = run.wait(timeout=30)
+    assert code == 0, run.output          # Ctrl-C is how a keep-alive run ends
+    s = json.loads((out / "summary.json").read_text())
+    assert s["keep_alive"] and s["mode"] == "realtime" and s["summary_source"] == "bag (rosbags)"
+    # paced by the wall clock: about 100 samples per second (lockstep would be ~3x more)
+    assert 100 <= s["samples"] <= 100 * (2.0 + 1.5), s["samples"]
+    assert not s["pen_lost"] and s["failure"] is None
+    assert not any(alive(pid) for pid in pids.values())

@@ -1,0 +1,138 @@
+"""The lockstep node graph: one real run (four processes + recorder), many assertions.
+
+Parity: the graph's trajectory, rebuilt from the bag, equals the in-process
+run's bit for bit, so every figure computed in-process speaks for the graph.
+"""
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from .conftest import GraphRun, alive
+
+pytestmark = pytest.mark.integration
+
+DURATION = 2.0
+
+
+@pytest.fixture(scope="module")
+def lockstep(tmp_path_factory):
+    out = tmp_path_factory.mktemp("graph") / "run"
+    run = GraphRun("--duration", str(DURATION), "--out", str(out))
+    try:
+        code = run.wait(timeout=90)
+    finally:
+        run.kill()
+    return {"code": code, "out": out, "run": run,
+            "summary": json.loads((out / "summary.json").read_text())}
+
+
+@pytest.fixture(scope="module")
+def inprocess(lockstep):
+    from pen_hand import bag, inprocess
+    cfg = bag.load_run_config(lockstep["out"])
+    # the bag holds the 100 Hz samples: compare with the in-process run without its 1 kHz rows
+    return inprocess.run(cfg, record_rate_hz=None)
+
+
+def test_run_succeeds_and_leaves_a_run_folder(lockstep):
+    assert lockstep["code"] == 0, lockstep["run"].output
+    out = lockstep["out"]
+    for name in ("bag", "config.yaml", "summary.json", "logs"):
+        assert (out / name).exists(), name
+    s = lockstep["summary"]
+    assert s["failure"] is None and s["run_complete"]
+    assert set(s["exit_codes"].values()) == {0}, s["exit_codes"]
+    assert not any(alive(pid) for pid in lockstep["run"].pids().values())
+
+
+def test_every_sample_topic_holds_one_message_per_sample(lockstep):
+    from pen_common import graph
+    s = lockstep["summary"]
+    # samples t = 0, T_s, ..., duration (as the in-process run): duration x 100 periods, 1 + that many samples
+    n = int(round(DURATION / 0.01)) + 1
+    assert s["samples"] == n
+    for t in graph.TOPICS:
+        if t.per_sample:
+            assert s["message_counts"][t.name] == n, t.name
+    assert s["message_counts"]["/diagnostics"] >= n // 10
+
+
+def test_graph_reproduces_the_in_process_trajectory_bit_for_bit(lockstep, inprocess):
+    from pen_hand import bag
+    graph_traj = bag.trajectory_from_bag(lockstep["out"])
+    assert np.array_equal(graph_traj.t, inprocess.t)
+    for group in ("truth", "perception", "estimate", "command", "reference"):
+        a, b = getattr(inprocess, group), getattr(graph_traj, group)
+        assert set(a) == set(b), group
+        for name in a:
+            assert a[name].dtype == b[name].dtype, (group, name)
+            assert np.array_equal(a[name], b[name], equal_nan=True), (group, name)
+    assert len(inprocess.t) > 100
+
+
+def test_summary_has_the_in_process_figures(lockstep, inprocess):
+    s = lockstep["summary"]
+    ref = inprocess.summary()
+    for key, value in ref.items():
+        if key in ("wall_s", "realtime_factor"):
+            assert s[key] > 0
+            continue
+        assert s[key] == value or (isinstance(value, float) and math.isnan(value) and math.isnan(s[key])), key
+    assert not s["pen_lost"] and s["q_max"] > 0.1
+
+
+def test_bag_alone_recomputes_the_summary(lockstep):
+    from pen_hand import bag
+    from_bag = bag.summary_from_bag(lockstep["out"])
+    s = lockstep["summary"]
+    for key, value in from_bag.items():
+        assert s[key] == value, key
+
+
+def test_bag_is_rosbag2_mcap_readable_by_mcap_and_rosbags(lockstep):
+    from mcap.reader import make_reader
+    from rosbags.rosbag2 import Reader
+    bag_dir = lockstep["out"] / "bag"
+    files = list(bag_dir.glob("*.mcap"))
+    assert len(files) == 1 and (bag_dir / "metadata.yaml").exists()
+    counts = {}
+    with open(files[0], "rb") as fh:
+        for schema, channel, message in make_reader(fh).iter_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            assert channel.message_encoding == "cdr"
+    assert counts == lockstep["summary"]["message_counts"]
+    with Reader(bag_dir) as reader:
+        assert reader.message_count == sum(counts.values())
+        types = {c.topic: c.msgtype for c in reader.connections}
+    assert types["/hand_effort_controller/commands"] == "std_msgs/msg/Float64MultiArray"
+    assert types["/joint_states"] == "sensor_msgs/msg/JointState"
+
+
+def test_diagnostics_report_the_grasp(lockstep):
+    from pen_common import graph
+    from pen_hand import bag
+    states, contacts = [], set()
+    for topic, _, msg in bag.read_messages(lockstep["out"] / "bag"):
+        if topic != graph.DIAGNOSTICS_TOPIC:
+            continue
+        for status in msg.status:
+            if status.name == graph.GRASP_STATUS:
+                values = {kv.key: kv.value for kv in status.values}
+                states.append(values["grasp"])
+                contacts.update((values["upper_contact"], values["lower_contact"]))
+    assert len(states) >= int(DURATION * 10)
+    # the default oscillation keeps the pen: never lost, and the fingertips touch it
+    assert "lost" not in states and "held" in states
+    assert contacts <= {"stick", "slip", "apart"} and contacts & {"stick", "slip"}
+
+
+def test_estimator_and_controller_never_read_ground_truth(lockstep):
+    g = lockstep["summary"]["graph"]
+    for node in ("pen_estimator", "pen_controller"):
+        subs = g[node]["subscriptions"]
+        assert subs and not [t for t in subs if t.startswith("/sim")], (node, subs)
+    assert any(t.startswith("/sim/") for t in g["pen_sensors"]["subscriptions"])

@@ -1,0 +1,171 @@
+"""The real-time node graph, inspected live from this process over DDS (as ``ros2`` would).
+
+One run, paced by the wall clock; while it runs this test joins its
+ROS_DOMAIN_ID, looks at the graph (nodes, who subscribes to what, QoS), talks
+to the parameter services (get, describe, refused sets), and stalls the
+controller process for a moment to see the hand hold the last command.
+"""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import time
+
+import pytest
+
+from .conftest import GraphRun, alive
+
+pytestmark = pytest.mark.integration
+
+DURATION = 4.0
+STALL_S = 0.15
+
+
+def _call(node, client, request, timeout=5.0):
+    assert client.wait_for_service(timeout_sec=timeout), client.srv_name
+    future = client.call_async(request)
+    deadline = time.monotonic() + timeout
+    while not future.done() and time.monotonic() < deadline:
+        node.executor_spin(0.05)
+    assert future.done(), client.srv_name
+    return future.result()
+
+
+@pytest.fixture(scope="module")
+def realtime(tmp_path_factory):
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    out = tmp_path_factory.mktemp("graph") / "rt"
+    run = GraphRun("--realtime", "--duration", str(DURATION), "--out", str(out))
+    live = {}
+    try:
+        domain = run.domain_id()
+        run.wait_for("graph connected", timeout=30)
+        t_connected = time.monotonic()
+        old = {k: os.environ.get(k) for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE",)}
+        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        ctx = rclpy.Context()
+        rclpy.init(context=ctx, domain_id=domain)
+        try:
+            node = rclpy.create_node("graph_probe", context=ctx)
+            executor = SingleThreadedExecutor(context=ctx)
+            executor.add_node(node)
+            node.executor_spin = lambda t: executor.spin_once(timeout_sec=t)
+            live.update(_probe(node, run))
+            live["probe_s"] = time.monotonic() - t_connected
+            node.destroy_node()
+        finally:
+            rclpy.shutdown(context=ctx)
+            for k, v in old.items():
+                if v is None:
+                    os.environ.pop(k, None)
+                else:
+                    os.environ[k] = v
+        code = run.wait(timeout=60)
+    finally:
+        run.kill()
+    return {"code": code, "out": out, "run": run, "live": live,
+            "summary": json.loads((out / "summary.json").read_text())}
+
+
+def _probe(node, run) -> dict:
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import DescribeParameters, GetParameters, SetParameters
+
+    found = {}
+    deadline = time.monotonic() + 5
+    wanted = {"pen_sim", "pen_sensors", "pen_estimator", "pen_controller", "pen_hand"}
+    while time.monotonic() < deadline:
+        node.executor_spin(0.05)
+        names = set(node.get_node_names())
+        if wanted <= names:
+            break
+    found["nodes"] = names
+    found["subs"] = {n: sorted(t for t, _ in node.get_subscriber_names_and_types_by_node(n, "/"))
+                     for n in ("pen_sensors", "pen_estimator", "pen_controller")}
+    found["command_publishers"] = node.get_publishers_info_by_topic("/hand_effort_controller/commands")
+    found["sim_truth_subscribers"] = {
+        info.node_name for t, _ in node.get_topic_names_and_types() if t.startswith("/sim/")
+        for info in node.get_subscriptions_info_by_topic(t)}
+
+    # parameters, as `ros2 param get/describe/set` do it
+    get = node.create_client(GetParameters, "/pen_controller/get_parameters")
+    found["frequency"] = _call(node, get, GetParameters.Request(names=["reference.frequency"])).values[0].double_value
+    describe = node.create_client(DescribeParameters, "/pen_sim/describe_parameters")
+    found["stiffness_descriptor"] = _call(node, describe,
+                                          DescribeParameters.Request(names=["contact.stiffness"])).descriptors[0]
+    setp = node.create_client(SetParameters, "/pen_controller/set_parameters")
+
+    def set_double(name, value):
+        p = Parameter(name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value))
+        return _call(node, setp, SetParameters.Request(parameters=[p])).results[0]
+
+    found["set_negative_gain"] = set_double("grasp.gain", -5.0)
+    found["set_nan_amplitude"] = set_double("reference.amplitude", float("nan"))
+    found["set_frozen"] = set_double("pen.mass", 0.005)
+    found["set_live_same"] = set_double("reference.amplitude", 0.7)
+
+    # stall the controller: the hand keeps stepping in real time and holds the last command
+    pid = run.pids()["pen_controller"]
+    os.kill(pid, signal.SIGSTOP)
+    time.sleep(STALL_S)
+    os.kill(pid, signal.SIGCONT)
+    return found
+
+
+def test_realtime_run_is_paced_by_the_wall_clock(realtime):
+    assert realtime["code"] == 0, realtime["run"].output
+    s = realtime["summary"]
+    assert s["mode"] == "realtime"
+    n = int(round(DURATION / 0.01)) + 1
+    assert s["message_counts"]["/clock"] == n
+    # real time: the wall time of the run is the simulated time (not the ~3x faster lockstep)
+    assert 0.95 * DURATION < s["wall_s"] < 1.3 * DURATION, s["wall_s"]
+    assert not any(alive(pid) for pid in realtime["run"].pids().values())
+
+
+def test_a_stalled_controller_is_not_waited_for_its_last_command_is_held(realtime):
+    s = realtime["summary"]
+    assert realtime["live"]["probe_s"] < DURATION - 0.5, "the stall must happen during the run"
+    stalled_periods = int(STALL_S / 0.01)
+    assert s["commands_held"] >= stalled_periods - 2, s["commands_held"]
+    assert s["message_counts"]["/clock"] == int(round(DURATION / 0.01)) + 1
+
+
+def test_live_graph_has_the_five_nodes(realtime):
+    assert {"pen_sim", "pen_sensors", "pen_estimator", "pen_controller", "pen_hand"} <= realtime["live"]["nodes"]
+
+
+def test_live_graph_estimator_and_controller_do_not_subscribe_to_ground_truth(realtime):
+    live = realtime["live"]
+    for node in ("pen_estimator", "pen_controller"):
+        assert live["subs"][node], node
+        assert not [t for t in live["subs"][node] if t.startswith("/sim")], live["subs"][node]
+    assert "/joint_states" in live["subs"]["pen_controller"]
+    assert "/pen/pose_estimate" in live["subs"]["pen_controller"]
+    # who does read /sim/...: the sensor layer and the recorder, nobody else
+    assert live["sim_truth_subscribers"] == {"pen_sensors", "pen_hand"}
+
+
+def test_commands_are_reliable_float64_multi_array(realtime):
+    from rclpy.qos import ReliabilityPolicy
+    pubs = realtime["live"]["command_publishers"]
+    assert [p.node_name for p in pubs] == ["pen_controller"]
+    assert pubs[0].topic_type == "std_msgs/msg/Float64MultiArray"
+    assert pubs[0].qos_profile.reliability == ReliabilityPolicy.RELIABLE
+
+
+def test_parameters_are_declared_with_ranges_and_bad_sets_are_refused(realtime):
+    live = realtime["live"]
+    assert live["frequency"] == 19.0
+    d = live["stiffness_descriptor"]
+    assert "N/m^a" in d.description and d.floating_point_range[0].from_value == 0.0
+    neg = live["set_negative_gain"]
+    assert not neg.successful and "grasp.gain" in neg.reason
+    nan = live["set_nan_amplitude"]
+    assert not nan.successful and "reference.amplitude" in nan.reason
+    frozen = live["set_frozen"]
+    assert not frozen.successful and "start-up" in frozen.reason
+    assert live["set_live_same"].successful
