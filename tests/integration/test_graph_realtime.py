@@ -106,6 +106,10 @@ def _probe(node, run) -> dict:
     found["set_nan_amplitude"] = set_double("reference.amplitude", float("nan"))
     found["set_frozen"] = set_double("pen.mass", 0.005)
     found["set_live_same"] = set_double("reference.amplitude", 0.7)
+    # an open end of a range (k > 0) is the schema's rule, not ROS's closed range
+    set_sim = node.create_client(SetParameters, "/pen_sim/set_parameters")
+    p = Parameter(name="contact.stiffness", value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=0.0))
+    found["set_zero_stiffness"] = _call(node, set_sim, SetParameters.Request(parameters=[p])).results[0]
 
     # stall the controller: the hand keeps stepping in real time and holds the last command
     pid = run.pids()["pen_controller"]
@@ -169,3 +173,5 @@ def test_parameters_are_declared_with_ranges_and_bad_sets_are_refused(realtime):
     frozen = live["set_frozen"]
     assert not frozen.successful and "start-up" in frozen.reason
     assert live["set_live_same"].successful
+    zero = live["set_zero_stiffness"]
+    assert not zero.successful and "contact.stiffness" in zero.reason and "> 0" in zero.reason, zero.reason

@@ -111,8 +111,9 @@ TOPICS: tuple[Topic, ...] = (
           "truth: wrist_joint θ [rad], upper/lower_finger_joint r, r' [m]; rates; effort = applied T [N m], "
           "F [N] (servo included); pen_x, pen_y [m], pen_yaw q [rad] and rates (effort NaN)"),
     Topic("/sim/contacts", "sensor_msgs/msg/JointState", SIM, _TRUTH_SUBS, "100 Hz", "—",
-          "truth per fingertip: <finger>_fingertip_contact (α [rad], α̇ [rad/s], F_n [N]), _normal (δ [m], δ̇ [m/s]), "
-          "_friction (s_x [m], v_x [m/s], F_t [N]), _point (s [m]), _active, _sticking (1/0)"),
+          "truth per fingertip (upper_, lower_): fingertip_contact (α [rad], α̇ [rad/s], F_n [N]), "
+          "fingertip_normal (δ [m], δ̇ [m/s]), fingertip_friction (s_x [m], v_x [m/s], F_t [N]), "
+          "fingertip_point (s [m]), fingertip_active, fingertip_sticking (1 or 0); see below"),
     Topic("/sim/fingertip/upper/wrench", "geometry_msgs/msg/WrenchStamped", SIM, _TRUTH_SUBS, "100 Hz",
           UPPER_FINGERTIP, "truth: force of the pen on the finger, hand-frame-2 axes [N]"),
     Topic("/sim/fingertip/lower/wrench", "geometry_msgs/msg/WrenchStamped", SIM, _TRUTH_SUBS, "100 Hz",
@@ -124,7 +125,8 @@ TOPICS: tuple[Topic, ...] = (
     Topic("/sim/pen/accel", "geometry_msgs/msg/AccelStamped", SIM, (RECORDER,), "100 Hz", WORLD,
           "truth: angular.z = q̈ [rad/s^2] (linear: NaN, not computed)"),
     Topic(DIAGNOSTICS_TOPIC, "diagnostic_msgs/msg/DiagnosticArray", SIM, (RECORDER,), "10 Hz + events", "—",
-          "grasp state held / slipping / lost, stick / slip / apart per contact; run end; nodes' 'graph' status",
+          "grasp state held / slipping / lost, stick / slip / apart per contact; end of the run; "
+          "each node's 'NODE: graph' status at start-up",
           per_sample=False),
     Topic("/joint_states", "sensor_msgs/msg/JointState", SENSORS, _PERCEIVED_SUBS, "100 Hz", "—",
           "perceived θ̂ [rad], r̂, r̂' [m] and rates; effort = applied T [N m], F, F' [N]"),

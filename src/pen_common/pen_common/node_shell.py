@@ -69,8 +69,7 @@ def descriptor(name: str, spec: Spec) -> ParameterDescriptor:
     """ParameterDescriptor of one schema entry (closed ROS range; open ends are
     checked by the on-set callback, which gives the schema's reason)."""
     d = ParameterDescriptor(name=name, type=_PTYPE[spec.kind][1],
-                            description=f"{spec.doc}{' [' + spec.unit + ']' if spec.unit else ''}; "
-                                        f"allowed: {spec.allowed()}")
+                            description=f"{spec.doc}; allowed: {spec.allowed()}")
     if spec.kind == "float" and (spec.lo is not None or spec.hi is not None):
         d.floating_point_range = [FloatingPointRange(
             from_value=float(spec.lo) if spec.lo is not None else -math.inf,
