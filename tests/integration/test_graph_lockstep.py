@@ -136,3 +136,39 @@ def test_estimator_and_controller_never_read_ground_truth(lockstep):
         subs = g[node]["subscriptions"]
         assert subs and not [t for t in subs if t.startswith("/sim")], (node, subs)
     assert any(t.startswith("/sim/") for t in g["pen_sensors"]["subscriptions"])
+
+
+def test_a_lost_pen_ends_the_graph_run_where_the_in_process_run_ends(graph_run_factory, tmp_path):
+    """The study's K_T = 10, D_T = 0 loses the pen (docs/model.md, [A-KT]): the
+    graph must stop at the very sample the in-process run stops at."""
+    from pen_hand import bag, inprocess
+    out = tmp_path / "lost"
+    run = graph_run_factory("--set", "manipulation.stiffness=10", "--set", "manipulation.damping=0",
+                            "--duration", "2", "--out", str(out))
+    assert run.wait(timeout=60) == 0, run.output
+    s = json.loads((out / "summary.json").read_text())
+    ref = inprocess.run(bag.load_run_config(out), record_rate_hz=None).summary()
+    assert ref["pen_lost"] and s["pen_lost"]
+    for key in ("t_lost", "lost_reason", "samples", "duration_sim_s", "q_max", "theta_max", "estimator_rms_q_err"):
+        assert s[key] == ref[key], key
+    assert s["samples"] < 200 and s["message_counts"]["/joint_states"] == s["samples"]
+
+
+def test_two_graphs_at_once_do_not_cross_talk(graph_run_factory, tmp_path):
+    """Two runs side by side (distinct ROS_DOMAIN_IDs, localhost discovery):
+    each gets exactly its own messages, and both equal the same in-process run."""
+    runs = [graph_run_factory("--duration", "1", "--out", str(tmp_path / f"r{i}"),
+                              *(["--set", "reference.amplitude=0.5"] if i else [])) for i in range(2)]
+    codes = [r.wait(timeout=90) for r in runs]
+    assert codes == [0, 0], [r.output for r in runs]
+    summaries = [json.loads((tmp_path / f"r{i}" / "summary.json").read_text()) for i in range(2)]
+    assert summaries[0]["ros_domain_id"] != summaries[1]["ros_domain_id"]
+    for s in summaries:
+        assert set(s["message_counts"][t] for t in ("/clock", "/joint_states",
+                                                    "/hand_effort_controller/commands")) == {101}
+    # different references, so a cross-talk would show in the figures
+    assert summaries[0]["q_max"] != summaries[1]["q_max"]
+    from pen_hand import bag, inprocess
+    for i, s in enumerate(summaries):
+        ref = inprocess.run(bag.load_run_config(tmp_path / f"r{i}"), record_rate_hz=None).summary()
+        assert s["q_max"] == ref["q_max"] and s["estimator_rms_q_err"] == ref["estimator_rms_q_err"]
