@@ -172,3 +172,26 @@ def test_two_graphs_at_once_do_not_cross_talk(graph_run_factory, tmp_path):
     for i, s in enumerate(summaries):
         ref = inprocess.run(bag.load_run_config(tmp_path / f"r{i}"), record_rate_hz=None).summary()
         assert s["q_max"] == ref["q_max"] and s["estimator_rms_q_err"] == ref["estimator_rms_q_err"]
+
+
+def test_parity_holds_with_noise_delays_and_a_slower_control_rate(graph_run_factory, tmp_path):
+    """The stateful parts of the cores (seeded noise, sensory and motor delay
+    lines, zero-order hold of a slower controller) behave the same behind the
+    nodes: the graph's trajectory is still the in-process one, bit for bit."""
+    from pen_hand import bag, inprocess
+    out = tmp_path / "imperfect"
+    run = graph_run_factory("--duration", "1", "--out", str(out),
+                            "--set", "noise.seed=7", "--set", "noise.angle=0.002", "--set", "noise.force=0.01",
+                            "--set", "noise.wrist_rate=0.01", "--set", "quantization.force=0.001",
+                            "--set", "delay_samples=2", "--set", "hand.command_delay_samples=1",
+                            "--set", "timing.control_period=0.02")
+    assert run.wait(timeout=60) == 0, run.output
+    graph_traj = bag.trajectory_from_bag(out)
+    ref = inprocess.run(bag.load_run_config(out), record_rate_hz=None)
+    assert len(ref.t) == len(graph_traj.t) == 101
+    for group in ("truth", "perception", "estimate", "command"):
+        for name, a in getattr(ref, group).items():
+            assert np.array_equal(a, getattr(graph_traj, group)[name], equal_nan=True), (group, name)
+    # the imperfections are really on: perceived angles differ from the true ones
+    felt = ref.perception["contact_upper"]
+    assert np.any(ref.perception["alpha_upper"][felt] != ref.truth["contact_upper_angle"][felt])

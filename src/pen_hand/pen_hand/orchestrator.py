@@ -45,6 +45,7 @@ from pen_common.params import ConfigError, load_config
 HANG_TIMEOUT_S = 2.5      # a pipeline stage silent this long (while the run is on) has hung
 STARTUP_TIMEOUT_S = 60.0  # processes up and graph connected within this
 STOP_GRACE_S = 5.0        # SIGINT -> SIGKILL
+KEEP_IN_MEMORY_MAX_S = 600.0  # sim seconds: longer runs are summarised from the bag (memory)
 END_GRACE_S = 1.0         # after the end of the run, wait this long at most for in-flight messages
 #: pipeline stages: node and the topic whose count says how far it got
 STAGES = ((graph.SIM, graph.CLOCK_TOPIC), (graph.SENSORS, "/joint_states"),
@@ -173,7 +174,9 @@ class Graph:
         self._start_barrier(barrier)
         rclpy.init(args=[], domain_id=int(env["ROS_DOMAIN_ID"]), signal_handler_options=SignalHandlerOptions.NO)
         self.rclpy = rclpy
-        self.recorder = Recorder(self.folder / "bag", keep=not self.keep_alive,
+        # the summary is computed from the recorder's memory, or (unbounded or long runs) from the bag
+        keep = not self.keep_alive and self.stop_after <= KEEP_IN_MEMORY_MAX_S
+        self.recorder = Recorder(self.folder / "bag", keep=keep,
                                  cli_args=["--ros-args", "--params-file", str(config_path)])
         self.executor = make_executor()
         self.executor.add_node(self.recorder)
