@@ -18,7 +18,7 @@ from .conftest import GraphRun, alive
 
 pytestmark = pytest.mark.integration
 
-DURATION = 4.0
+DURATION = 6.0
 STALL_S = 0.15
 
 
@@ -36,36 +36,40 @@ def _call(node, client, request, timeout=5.0):
 def realtime(tmp_path_factory):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
+    from pen_hand.orchestrator import pick_domain_id
 
     out = tmp_path_factory.mktemp("graph") / "rt"
-    run = GraphRun("--realtime", "--duration", str(DURATION), "--out", str(out))
+    # the probe's DDS participant exists before the graph's: a participant that joins a
+    # running graph is discovered only at Fast DDS's next periodic announcement (~3 s)
+    domain = pick_domain_id()
+    old = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE")
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
     live = {}
+    run = None
     try:
-        domain = run.domain_id()
+        node = rclpy.create_node("graph_probe", context=ctx)
+        executor = SingleThreadedExecutor(context=ctx)
+        executor.add_node(node)
+        node.executor_spin = lambda t: executor.spin_once(timeout_sec=t)
+        run = GraphRun("--realtime", "--duration", str(DURATION), "--out", str(out),
+                       env={"PEN_HAND_DOMAIN_ID": str(domain)})
+        assert run.domain_id() == domain
         run.wait_for("graph connected", timeout=30)
         t_connected = time.monotonic()
-        old = {k: os.environ.get(k) for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE",)}
-        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-        ctx = rclpy.Context()
-        rclpy.init(context=ctx, domain_id=domain)
-        try:
-            node = rclpy.create_node("graph_probe", context=ctx)
-            executor = SingleThreadedExecutor(context=ctx)
-            executor.add_node(node)
-            node.executor_spin = lambda t: executor.spin_once(timeout_sec=t)
-            live.update(_probe(node, run))
-            live["probe_s"] = time.monotonic() - t_connected
-            node.destroy_node()
-        finally:
-            rclpy.shutdown(context=ctx)
-            for k, v in old.items():
-                if v is None:
-                    os.environ.pop(k, None)
-                else:
-                    os.environ[k] = v
+        live.update(_probe(node, run))
+        live["probe_s"] = time.monotonic() - t_connected
+        node.destroy_node()
         code = run.wait(timeout=60)
     finally:
-        run.kill()
+        rclpy.shutdown(context=ctx)
+        if old is None:
+            os.environ.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)
+        else:
+            os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = old
+        if run is not None:
+            run.kill()
     return {"code": code, "out": out, "run": run, "live": live,
             "summary": json.loads((out / "summary.json").read_text())}
 
