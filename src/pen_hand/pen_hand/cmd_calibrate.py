@@ -2,9 +2,10 @@
 from __future__ import annotations
 
 EXAMPLE = """\
-pen-hand calibrate --out runs/calibration --stage random --n 400 --seed 1 --jobs 1
-pen-hand calibrate --out runs/calibration --stage refine --n 200 --seed 2 --jobs 2
-pen-hand calibrate --out runs/calibration --show"""
+pen-hand calibrate --out runs/calib --stage random --n 400 --seed 1 --jobs 1
+pen-hand calibrate --out runs/calib --stage refine --n 300 --seed 2 --top 8 --width 0.2
+pen-hand calibrate --out runs/calib --stage validate --top 10 --jobs 2
+pen-hand calibrate --out runs/calib --export docs/report/calibration"""
 
 
 def register(subparsers) -> None:
@@ -20,8 +21,9 @@ def register(subparsers) -> None:
         epilog="example: " + " | ".join(EXAMPLE.splitlines()))
     add_config_arguments(p)
     p.add_argument("--out", default="runs/calibration", help="results folder (default runs/calibration)")
-    p.add_argument("--stage", choices=("random", "refine"), default="random",
-                   help="random: sample the box; refine: perturb the best sets so far")
+    p.add_argument("--stage", choices=("random", "refine", "validate"), default="random",
+                   help="random: sample the box; refine: perturb the best sets so far; "
+                        "validate: rerun the --top best on the full 1..60 rad/s grid and pick the best")
     p.add_argument("--n", type=int, default=50, help="candidates in this stage (default 50)")
     p.add_argument("--seed", type=int, default=0, help="random seed of the stage (default 0)")
     p.add_argument("--top", type=int, default=5, help="refine: how many best sets to perturb (default 5)")
@@ -29,6 +31,8 @@ def register(subparsers) -> None:
                    help="refine: perturbation width, decades (log dims) or fraction of the box (default 0.25)")
     p.add_argument("--jobs", "-j", type=int, default=1, help="worker processes (default 1: the CPU is shared)")
     p.add_argument("--show", action="store_true", help="only print the best results so far")
+    p.add_argument("--export", metavar="DIR",
+                   help="only write DIR/summary.json and DIR/top.csv from OUT (e.g. docs/report/calibration)")
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=main)
 
@@ -39,6 +43,11 @@ def main(args) -> int:
     from pen_common.params import load_config
     from pen_hand.experiments.calibrate import describe, rank, read_results, run_search
 
+    if args.export:
+        from pen_hand.experiments.calibrate import export_summary
+        s = export_summary(args.out, args.export)
+        print(f"best {s['best_id']}: score {s['best_total']:.2f} / 6; wrote {args.export}/summary.json, top.csv")
+        return 0
     if args.show:
         ranked = rank(read_results(Path(args.out) / "results.jsonl"))
         if not ranked:
@@ -48,6 +57,14 @@ def main(args) -> int:
         print(f"{len(ranked)} candidates evaluated")
         return 0
     cfg = load_config(args.config, args.set)
+    if args.stage == "validate":
+        from pen_hand.experiments.calibrate import validate_top
+        val = validate_top(cfg, args.out, top=args.top, jobs=args.jobs)
+        for r in val:
+            print(f"  {r['id']}: full-grid score {r['total']:.2f} (scoring-grid {r.get('grid_total', float('nan')):.2f})")
+        print(describe(val[0]))
+        print(f"best validated set in {args.out}/best.json")
+        return 0
     ranked = run_search(cfg, args.out, stage=args.stage, n=args.n, seed=args.seed, jobs=args.jobs,
                         top=args.top, width=args.width, progress=not args.no_progress)
     print(describe(ranked[0]))

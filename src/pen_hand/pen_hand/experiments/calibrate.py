@@ -13,7 +13,10 @@ results file):
 ``random``
     log-uniform / uniform samples of the box :data:`SPACE`;
 ``refine``
-    log-normal perturbations around the best sets found so far.
+    log-normal perturbations around the best sets found so far;
+``validate``
+    the best sets re-run on the full grid of Figure 6.3 (1..60 rad/s, step 1);
+    the best of them is the result.
 
 Results are one JSON line per candidate in ``OUT/results.jsonl``; the best
 set is written to ``OUT/best.json`` and ``OUT/best_overrides.txt``.
@@ -215,6 +218,45 @@ def run_search(base_cfg, out: str | Path, stage: str = "random", n: int = 100, s
     return ranked
 
 
+def validate_top(base_cfg, out: str | Path, top: int = 5, jobs: int = 1, progress: bool = False) -> list[dict]:
+    """Re-evaluate the ``top`` best sets of the search on the full grid of
+    Figure 6.3 (ω = 1..60 rad/s, step 1, 5 s), where the claims' bands are
+    sampled at every rad/s: the scoring grid is coarse, and a set can be lucky
+    on it.  Results go to ``OUT/validated.jsonl`` (skipping sets already
+    there); the best validated set to ``OUT/best.json``."""
+    from .sweep import omega_grid
+
+    out = Path(out)
+    if not (isinstance(top, int) and top >= 1):
+        raise SweepError(f"--top = {top!r}: allowed: an integer >= 1")
+    ranked = rank(read_results(out / "results.jsonl"))
+    if not ranked:
+        raise SweepError(f"--stage validate needs results in '{out / 'results.jsonl'}'")
+    path = out / "validated.jsonl"
+    done = {r["id"] for r in read_results(path)}
+    todo = [(r["id"], r["params"]) for r in ranked[:top] if r["id"] not in done]
+    grid = omega_grid(1.0, 60.0, 1.0)
+    with open(path, "a") as fh:
+        if jobs == 1:
+            results = (_task(base_cfg, cid, p, grid, 5.0) for cid, p in todo)
+            for r in results:
+                r["grid_total"] = next(x["total"] for x in ranked if x["id"] == r["id"])
+                fh.write(json.dumps(_clean(r)) + "\n")
+                fh.flush()
+        else:
+            with ProcessPoolExecutor(max_workers=jobs) as pool:
+                futs = [pool.submit(_task, base_cfg, cid, p, grid, 5.0) for cid, p in todo]
+                for f in as_completed(futs):
+                    r = f.result()
+                    r["grid_total"] = next(x["total"] for x in ranked if x["id"] == r["id"])
+                    fh.write(json.dumps(_clean(r)) + "\n")
+                    fh.flush()
+    val = rank(read_results(path))
+    if val:
+        write_best(val[0], out)
+    return val
+
+
 def write_best(best: dict, out: Path) -> None:
     (out / "best.json").write_text(json.dumps(best, indent=1))
     lines = [f"{k}={v:.6g}" for k, v in best["params"].items()]
@@ -230,3 +272,41 @@ def describe(best: dict) -> str:
     for k, s in (best.get("scores") or {}).items():
         lines.append(f"  ({k}) {s if s is None else round(s, 2)}: {best['details'][k]}")
     return "\n".join(lines)
+
+
+#: the committed search, in order (docs/model.md, "Experiments and calibration")
+COMMANDS = (
+    "pen-hand calibrate --out runs/calib --stage random --n 400 --seed 1 --jobs 1",
+    "pen-hand calibrate --out runs/calib --stage refine --n 300 --seed 2 --top 8 --width 0.2 --jobs 1",
+    "pen-hand calibrate --out runs/calib --stage refine --n 300 --seed 3 --top 6 --width 0.1 --jobs 1",
+    "pen-hand calibrate --out runs/calib --stage validate --top 10 --jobs 2",
+)
+
+
+def export_summary(out: str | Path, dest: str | Path) -> dict:
+    """Write ``dest/summary.json`` (what the report quotes) and ``dest/top.csv``
+    (the 30 best sets of the search, scoring grid, with their claim scores)."""
+    out, dest = Path(out), Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    ranked = rank(read_results(out / "results.jsonl"))
+    val = rank(read_results(out / "validated.jsonl"))
+    if not ranked:
+        raise SweepError(f"no results in '{out / 'results.jsonl'}'")
+    best = val[0] if val else ranked[0]
+    summary = {
+        "command": " && ".join(COMMANDS), "evaluated": len(ranked), "validated": len(val),
+        "scoring_omegas": list(SCORE_OMEGAS), "space": [d.__dict__ for d in SPACE],
+        "best_id": best["id"], "best_total": best["total"], "best_grid_total": best.get("grid_total"),
+        "params": best["params"], "scores": best["scores"], "details": best["details"],
+        "validated_ranking": [{"id": r["id"], "total": r["total"], "grid_total": r.get("grid_total")}
+                              for r in val],
+    }
+    (dest / "summary.json").write_text(json.dumps(_clean(summary), indent=1))
+    keys = [d.key for d in SPACE]
+    lines = ["id,total," + ",".join(f"score_{k}" for k in CLAIMS) + "," + ",".join(k.split(".", 1)[1] for k in keys)]
+    for r in ranked[:30]:
+        lines.append(",".join([r["id"], f"{r['total']:.3f}"] + [f"{(r['scores'].get(k) or 0):.3f}" for k in CLAIMS]
+                              + [f"{r['params'][k]:.6g}" for k in keys]))
+    (dest / "top.csv").write_text("\n".join(lines) + "\n")
+    return summary
+
