@@ -148,6 +148,10 @@ TOPICS: tuple[Topic, ...] = (
 
 TOPIC = {t.name: t for t in TOPICS}
 
+#: ROS's own topics every node publishes; the recorder records them too (as ``ros2 bag record -a``)
+INFRASTRUCTURE_TOPICS = (("/rosout", "rcl_interfaces/msg/Log"),
+                         ("/parameter_events", "rcl_interfaces/msg/ParameterEvent"))
+
 
 def published_by(node: str) -> list[Topic]:
     return [t for t in TOPICS if t.publisher == node]

@@ -66,6 +66,7 @@ def trajectory_from_messages(messages: Iterable[tuple[str, int, object]], cfg: C
     from pen_sim_node.ros_conversions import parse_value, perception_from_messages, truth_from_messages
 
     counts = {t.name: 0 for t in graph.TOPICS}
+    counts.update({name: 0 for name, _ in graph.INFRASTRUCTURE_TOPICS})
     by_stamp: dict[str, dict[int, object]] = {name: {} for name in TRUTH_TOPICS + PERCEPTION_TOPICS + ESTIMATE_TOPICS}
     commands = []
     first_clock = last_command = None

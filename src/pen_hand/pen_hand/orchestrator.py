@@ -351,6 +351,7 @@ def _summarise(g: Graph, cfg, timing: dict, failure: RunFailure | None, interrup
         from rclpy.serialization import deserialize_message
         from pen_common.node_shell import message_class
         classes = {t.name: message_class(t.type) for t in graph.TOPICS}
+        classes.update({name: message_class(type_name) for name, type_name in graph.INFRASTRUCTURE_TOPICS})
         raw = rec.messages
         decoded = [(topic, t, deserialize_message(data, classes[topic])) for topic, t, data in raw]
         source = "recorder memory (rclpy)"

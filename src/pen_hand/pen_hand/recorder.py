@@ -1,6 +1,7 @@
 """``pen_hand``: the recorder node, writing every topic of the graph to a rosbag2 bag.
 
-Subscribes to every topic of :data:`pen_common.graph.TOPICS` with rclpy *raw*
+Subscribes to every topic of :data:`pen_common.graph.TOPICS` (and ROS's own
+``/rosout`` and ``/parameter_events``) with rclpy *raw*
 subscriptions (the CDR bytes as they arrived, never deserialised and
 re-serialised) and writes them with ``rosbags`` into a rosbag2 bag (MCAP
 storage, metadata version 9, what ``ros2 bag`` of Jazzy writes and reads).  A
@@ -22,7 +23,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from pen_common import graph
-from pen_common.node_shell import ShellNode
+from pen_common.node_shell import ShellNode, message_class, qos_profile
 
 BAG_VERSION = 9   # rosbag2 metadata version of ROS 2 Jazzy
 
@@ -61,6 +62,7 @@ class Recorder(ShellNode):
         self.keep = keep
         self.messages: list[tuple[str, int, bytes]] = []
         self.counts = {t.name: 0 for t in graph.TOPICS}
+        self.counts.update({name: 0 for name, _ in graph.INFRASTRUCTURE_TOPICS})
         self.first_ns: dict[str, int] = {}
         self.last_ns: dict[str, int] = {}
         self.run_status = None          # the simulator's final word (a DiagnosticStatus)
@@ -69,6 +71,13 @@ class Recorder(ShellNode):
             self.connections[t.name] = self.writer.add_connection(
                 t.name, t.type, typestore=self.typestore, offered_qos_profiles=[bag_qos(t.qos)])
             self.subscribe(t.name, self._callback(t.name), raw=True)
+        for name, type_name in graph.INFRASTRUCTURE_TOPICS:
+            q = graph.Qos(depth=1000)
+            self.connections[name] = self.writer.add_connection(
+                name, type_name, typestore=self.typestore, offered_qos_profiles=[bag_qos(q)])
+            self.infra_subs = getattr(self, "infra_subs", [])
+            self.infra_subs.append(self.create_subscription(
+                message_class(type_name), name, self._callback(name), qos_profile(q), raw=True))
         self.start_ready_announcements()
 
     def _callback(self, topic: str):
