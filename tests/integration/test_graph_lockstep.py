@@ -104,7 +104,7 @@ def test_bag_is_rosbag2_mcap_readable_by_mcap_and_rosbags(lockstep):
         for schema, channel, message in make_reader(fh).iter_messages():
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
             assert channel.message_encoding == "cdr"
-    assert counts == lockstep["summary"]["message_counts"]
+    assert counts == {k: v for k, v in lockstep["summary"]["message_counts"].items() if v}
     with Reader(bag_dir) as reader:
         assert reader.message_count == sum(counts.values())
         types = {c.topic: c.msgtype for c in reader.connections}

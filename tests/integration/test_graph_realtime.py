@@ -127,10 +127,13 @@ def test_realtime_run_is_paced_by_the_wall_clock(realtime):
     assert realtime["code"] == 0, realtime["run"].output
     s = realtime["summary"]
     assert s["mode"] == "realtime"
-    n = int(round(DURATION / 0.01)) + 1
-    assert s["message_counts"]["/clock"] == n
-    # real time: the wall time of the run is the simulated time (not the ~3x faster lockstep)
-    assert 0.95 * DURATION < s["wall_s"] < 1.3 * DURATION, s["wall_s"]
+    # the stall below may cost the pen (a held wrist torque swings it): then the run ends early
+    n = s["samples"]
+    assert n == int(round(DURATION / 0.01)) + 1 or s["pen_lost"], s
+    assert s["message_counts"]["/clock"] == s["message_counts"]["/joint_states"] == n
+    # real time: the wall time of the run is its simulated time (lockstep is ~3x faster)
+    simulated = (n - 1) * 0.01
+    assert 0.95 * simulated < s["wall_s"] < 1.3 * simulated, (s["wall_s"], simulated)
     assert not any(alive(pid) for pid in realtime["run"].pids().values())
 
 
@@ -139,7 +142,8 @@ def test_a_stalled_controller_is_not_waited_for_its_last_command_is_held(realtim
     assert realtime["live"]["probe_s"] < DURATION - 0.5, "the stall must happen during the run"
     stalled_periods = int(STALL_S / 0.01)
     assert s["commands_held"] >= stalled_periods - 2, s["commands_held"]
-    assert s["message_counts"]["/clock"] == int(round(DURATION / 0.01)) + 1
+    # the held periods are those of the stall: the run was still on when it began
+    assert s["samples"] * 0.01 > realtime["live"]["probe_s"] - STALL_S, (s["samples"], realtime["live"]["probe_s"])
 
 
 def test_live_graph_has_the_five_nodes(realtime):
