@@ -140,3 +140,22 @@ def test_keep_alive_runs_in_real_time_until_ctrl_c(graph_run_factory, tmp_path):
     assert 100 <= s["samples"] <= 100 * (2.0 + 1.5), s["samples"]
     assert not s["pen_lost"] and s["failure"] is None
     assert not any(alive(pid) for pid in pids.values())
+
+
+def test_a_node_dying_at_start_up_is_named(graph_run_factory, tmp_path):
+    """Fault injection without mocks: a sitecustomize makes the estimator's
+    process exit while it starts (as a broken install would)."""
+    inject = tmp_path / "inject"
+    inject.mkdir()
+    (inject / "sitecustomize.py").write_text(
+        "import sys\n"
+        "if 'pen_estimator_node.estimator_node' in ' '.join(getattr(sys, 'orig_argv', [])):\n"
+        "    raise SystemExit('injected start-up failure')\n")
+    out = tmp_path / "dead_on_arrival"
+    env = {"PYTHONPATH": os.pathsep.join(filter(None, [str(inject), os.environ.get("PYTHONPATH")]))}
+    run = graph_run_factory("--duration", "1", "--out", str(out), env=env)
+    assert run.wait(timeout=60) == 1, run.output
+    assert "FAILED: node pen_estimator" in run.output
+    s = json.loads((out / "summary.json").read_text())
+    assert s["failure"]["node"] == "pen_estimator"
+    assert not any(alive(pid) for pid in run.pids().values())

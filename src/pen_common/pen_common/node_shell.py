@@ -292,7 +292,14 @@ def spin(node_factory: Callable[[], Node], args: list[str] | None = None) -> int
         executor = make_executor()
         executor.add_node(node)
         while rclpy.ok():
-            executor.spin_once(timeout_sec=0.5)
+            try:
+                executor.spin_once(timeout_sec=0.5)
+            except RuntimeError:
+                # EventsExecutor may fail to hand over an event of an entity that the
+                # shutdown (Ctrl-C, SIGTERM) is destroying: that is the shutdown, not a fault
+                if rclpy.ok():
+                    raise
+                break
             if getattr(node, "exit_code", None) is not None:
                 code = node.exit_code
                 break

@@ -47,9 +47,9 @@ STARTUP_TIMEOUT_S = 60.0  # processes up and graph connected within this
 STOP_GRACE_S = 5.0        # SIGINT -> SIGKILL
 KEEP_IN_MEMORY_MAX_S = 600.0  # sim seconds: longer runs are summarised from the bag (memory)
 END_GRACE_S = 1.0         # after the end of the run, wait this long at most for in-flight messages
-#: pipeline stages: node and the topic whose count says how far it got
-STAGES = ((graph.SIM, graph.CLOCK_TOPIC), (graph.SENSORS, "/joint_states"),
-          (graph.ESTIMATOR, "/pen/pose_estimate"), (graph.CONTROLLER, graph.COMMAND_TOPIC))
+#: pipeline stages, in order: a stage has finished a sample once all its per-sample topics are out
+STAGES = tuple((node, tuple(t.name for t in graph.published_by(node) if t.per_sample))
+               for node in graph.NODES)
 
 
 class RunFailure(RuntimeError):
@@ -219,12 +219,15 @@ class Graph:
         except OSError:
             return ""
 
+    def stage_count(self, topics: tuple) -> int:
+        """Samples a stage has finished: the fewest messages among its outputs."""
+        return min(self.recorder.counts[t] for t in topics)
+
     def hung_stage(self) -> str:
-        """The first pipeline stage that has fewer outputs than its input (else pen_sim)."""
-        counts = self.recorder.counts
+        """The first pipeline stage that finished fewer samples than its input (else pen_sim)."""
         upstream = None
-        for node, topic in STAGES:
-            c = counts[topic]
+        for node, topics in STAGES:
+            c = self.stage_count(topics)
             if upstream is not None and c < upstream:
                 return node
             upstream = c
@@ -267,7 +270,7 @@ class Graph:
                     self.say(f"pen-hand: graph connected, stepping ({'real time' if self.realtime else 'lockstep'}) "
                              f"after {now - t0:.2f} s")
                     self.capture_endpoints()
-                    progress = {node: (rec.counts[topic], now) for node, topic in STAGES}
+                    progress = {node: (self.stage_count(topics), now) for node, topics in STAGES}
                 elif now - t0 > STARTUP_TIMEOUT_S:
                     missing = ", ".join(rec.unmatched()) or "pen_sim did not start stepping"
                     raise RunFailure(None, f"graph not connected after {STARTUP_TIMEOUT_S:g} s: {missing}")
@@ -282,15 +285,15 @@ class Graph:
                     self.timing["run_wall_s"] = now - started_at
                     return self.timing
                 continue
-            for node, topic in STAGES:
-                c = rec.counts[topic]
+            for node, topics in STAGES:
+                c = self.stage_count(topics)
                 if c != progress[node][0]:
                     progress[node] = (c, now)
             stalled = min(progress[node][1] for node, _ in STAGES)
             if now - stalled > HANG_TIMEOUT_S:
                 node = self.hung_stage()
                 raise RunFailure(node, f"stopped answering: no progress for {HANG_TIMEOUT_S:g} s "
-                                       f"(messages so far: " + ", ".join(f"{t} {rec.counts[t]}" for _, t in STAGES) + ")",
+                                       f"(samples finished: " + ", ".join(f"{n} {self.stage_count(t)}" for n, t in STAGES) + ")",
                                  hung=True)
 
     def stop(self, hung: str | None = None) -> None:
@@ -456,13 +459,28 @@ def run_graph(args) -> int:
             g.stop(hung=failure.node if failure is not None and failure.hung else None)
             # a fault's trace stays in the logs; stopping was clean if every node exited by itself
         summary = None
-        if getattr(g, "recorder", None) is not None:
-            g.recorder.close()
-            if failure is None and interrupted is None and not g.recorder.run_status:
+        recorder = getattr(g, "recorder", None)
+        if recorder is not None:
+            recorder.close()
+            if failure is None and interrupted is None and not recorder.run_status:
                 failure = RunFailure(None, "the simulator did not report the end of the run")
-            if interrupted and not keep_alive:
-                failure = failure or RunFailure(None, f"interrupted by {interrupted}")
+        if interrupted and not keep_alive:
+            failure = failure or RunFailure(None, f"interrupted by {interrupted}")
+        try:
+            if recorder is None:
+                raise RuntimeError("the graph did not start")
             summary = _summarise(g, cfg, timing, failure, interrupted)
+        except Exception as exc:     # the run's outcome must still be written down
+            summary = None
+            minimal = {"failure": None if failure is None else {"node": failure.node, "reason": failure.reason},
+                       "interrupted": interrupted, "summary_error": f"{type(exc).__name__}: {exc}",
+                       "exit_codes": g.exit_codes, "startup_s": timing.get("startup_s"),
+                       "ros_domain_id": int(env["ROS_DOMAIN_ID"]), "run_folder": str(folder)}
+            (folder / "summary.json").write_text(json.dumps(minimal, indent=2, default=str) + "\n")
+            print(f"pen-hand: no figures for this run ({minimal['summary_error']})", file=sys.stderr)
+            if failure is None and not interrupted:
+                failure = RunFailure(None, minimal["summary_error"])
+        else:
             (folder / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
     finally:
         g.close()
