@@ -29,6 +29,7 @@ from __future__ import annotations
 import importlib
 import math
 import os
+import signal
 import sys
 from typing import Any, Callable, Iterable
 
@@ -39,6 +40,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 
 from . import graph
 from .params import SCHEMA, SHARED, ConfigError, Spec, _check_value, node_specs
@@ -282,24 +284,33 @@ def spin(node_factory: Callable[[], Node], args: list[str] | None = None) -> int
     latency against SingleThreadedExecutor, whose wait set is rebuilt on every
     callback (``benchmarks/graph_speed.py``; ``PEN_HAND_EXECUTOR=single``
     switches back).
+
+    Ctrl-C and SIGTERM only set a flag that the loop checks between
+    ``spin_once`` calls (at most 0.2 s apart): rclpy's own handler raises
+    KeyboardInterrupt wherever the main thread is, and inside an executor
+    callback hand-over that surfaced as a RuntimeError instead of a clean exit.
     """
-    wait_at_start_barrier()
-    rclpy.init(args=sys.argv if args is None else args)
+    try:
+        wait_at_start_barrier()
+    except KeyboardInterrupt:
+        return 0
+    stop: list[int] = []
+    previous = {s: signal.signal(s, lambda signum, frame: stop.append(signum))
+                for s in (signal.SIGINT, signal.SIGTERM)}
+    rclpy.init(args=sys.argv if args is None else args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     code = 0
     try:
         node = node_factory()
         executor = make_executor()
         executor.add_node(node)
-        while rclpy.ok():
+        while rclpy.ok() and not stop:
             try:
-                executor.spin_once(timeout_sec=0.5)
+                executor.spin_once(timeout_sec=0.2)
             except RuntimeError:
-                # EventsExecutor may fail to hand over an event of an entity that the
-                # shutdown (Ctrl-C, SIGTERM) is destroying: that is the shutdown, not a fault
-                if rclpy.ok():
-                    raise
-                break
+                if stop or not rclpy.ok():
+                    break           # a stop arrived while an event was handed over
+                raise
             if getattr(node, "exit_code", None) is not None:
                 code = node.exit_code
                 break
@@ -315,4 +326,6 @@ def spin(node_factory: Callable[[], Node], args: list[str] | None = None) -> int
             except Exception:
                 pass
         rclpy.try_shutdown()
+        for s, handler in previous.items():
+            signal.signal(s, handler)
     return code
