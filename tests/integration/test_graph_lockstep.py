@@ -188,7 +188,8 @@ def test_parity_holds_with_noise_delays_and_a_slower_control_rate(graph_run_fact
     assert run.wait(timeout=60) == 0, run.output
     graph_traj = bag.trajectory_from_bag(out)
     ref = inprocess.run(bag.load_run_config(out), record_rate_hz=None)
-    assert len(ref.t) == len(graph_traj.t) == 101
+    # (these imperfections may cost the pen: then both runs end at the same sample)
+    assert len(ref.t) == len(graph_traj.t) > 20
     for group in ("truth", "perception", "estimate", "command"):
         for name, a in getattr(ref, group).items():
             assert np.array_equal(a, getattr(graph_traj, group)[name], equal_nan=True), (group, name)

@@ -69,8 +69,8 @@ class Qos:
     """A QoS profile as plain data (``node_shell.qos_profile`` makes the rclpy one).
 
     All data topics are RELIABLE, VOLATILE, KEEP_LAST: in lockstep no sample
-    may be lost, and ``depth`` (2 s at 100 Hz) lets a slow subscriber such as
-    the recorder fall behind without losing one.  ros2_control's effort
+    may be lost, and ``depth`` (10 s at 100 Hz) lets a slow subscriber such as
+    the recorder, which does not gate the loop, fall behind without losing one.  ros2_control's effort
     controllers subscribe reliable (SystemDefaultsQoS); ``ros2 topic echo``
     matches reliable publishers with either reliability.
     """
@@ -78,7 +78,7 @@ class Qos:
     reliability: str = "reliable"
     durability: str = "volatile"
     history: str = "keep_last"
-    depth: int = 200
+    depth: int = 1000
 
     def describe(self) -> str:
         return f"{self.reliability}, {self.durability}, {self.history} {self.depth}"

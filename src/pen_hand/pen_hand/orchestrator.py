@@ -46,7 +46,8 @@ HANG_TIMEOUT_S = 2.5      # a pipeline stage silent this long (while the run is 
 STARTUP_TIMEOUT_S = 60.0  # processes up and graph connected within this
 STOP_GRACE_S = 5.0        # SIGINT -> SIGKILL
 KEEP_IN_MEMORY_MAX_S = 600.0  # sim seconds: longer runs are summarised from the bag (memory)
-END_GRACE_S = 1.0         # after the end of the run, wait this long at most for in-flight messages
+END_WAIT_MAX_S = 60.0     # after the end of the run, wait at most this long for the recorder to catch up
+END_GRACE_S = 1.0         # ... or until no message has arrived for this long
 #: pipeline stages, in order: a stage has finished a sample once all its per-sample topics are out
 STAGES = tuple((node, tuple(t.name for t in graph.published_by(node) if t.per_sample))
                for node in graph.NODES)
@@ -278,11 +279,13 @@ class Graph:
             if rec.run_status is not None:
                 if end_seen_at is None:
                     end_seen_at = now
+                    self.timing["run_wall_s"] = now - started_at
                 outcome = rec.outcome() or {}
                 n = outcome.get("samples", 0)
                 complete = all(rec.counts[t.name] >= n for t in graph.TOPICS if t.per_sample)
-                if complete or now - end_seen_at > END_GRACE_S:
-                    self.timing["run_wall_s"] = now - started_at
+                # a loaded machine can leave the recorder behind the graph: wait while it catches up
+                silent = rec.silent_for()
+                if complete or silent > END_GRACE_S or now - end_seen_at > END_WAIT_MAX_S:
                     return self.timing
                 continue
             for node, topics in STAGES:
@@ -464,6 +467,11 @@ def run_graph(args) -> int:
             recorder.close()
             if failure is None and interrupted is None and not recorder.run_status:
                 failure = RunFailure(None, "the simulator did not report the end of the run")
+            if failure is None and interrupted is None:
+                missing = recorder.missing()
+                if missing:
+                    failure = RunFailure(graph.RECORDER, "the bag misses messages the graph published: " +
+                                         ", ".join(f"{t} {n}" for t, n in missing.items()))
         if interrupted and not keep_alive:
             failure = failure or RunFailure(None, f"interrupted by {interrupted}")
         try:

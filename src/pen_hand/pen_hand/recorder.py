@@ -121,6 +121,21 @@ class Recorder(ShellNode):
         from pen_sim_node.ros_conversions import parse_value
         return {kv.key: parse_value(kv.value) for kv in self.run_status.values}
 
+    def silent_for(self) -> float:
+        """Seconds since the last message arrived."""
+        last = max(self.last_ns.values(), default=0)
+        return (time.time_ns() - last) * 1e-9 if last else float("inf")
+
+    def missing(self) -> dict[str, int]:
+        """Per-sample topics with fewer messages than the samples the simulator
+        reported (``{topic: how many fewer}``); empty when the bag is complete."""
+        outcome = self.outcome() or {}
+        n = outcome.get("samples")
+        if not n:
+            return {}
+        return {t.name: n - self.counts[t.name] for t in graph.TOPICS
+                if t.per_sample and self.counts[t.name] < n}
+
     def close(self) -> None:
         """Finalise the bag (idempotent)."""
         if not self.closed:
