@@ -71,6 +71,7 @@ def trajectory_from_messages(messages: Iterable[tuple[str, int, object]], cfg: C
     commands = []
     first_clock = last_command = None
     found_outcome = None
+    last_held = None
     for topic, t_recv, msg in messages:
         counts[topic] = counts.get(topic, 0) + 1
         if topic in by_stamp:
@@ -85,8 +86,13 @@ def trajectory_from_messages(messages: Iterable[tuple[str, int, object]], cfg: C
             for s in msg.status:
                 if s.name == graph.RUN_STATUS:
                     found_outcome = {kv.key: parse_value(kv.value) for kv in s.values}
+                elif s.name == graph.GRASP_STATUS:
+                    for kv in s.values:
+                        if kv.key == "commands_held":
+                            last_held = parse_value(kv.value)
     if outcome is None:
-        outcome = found_outcome or {}
+        # an unbounded (--keep-alive) run has no end-of-run status: the last grasp status counts
+        outcome = found_outcome or {"commands_held": last_held}
     stamps = sorted(by_stamp["/sim/joint_states"])
     controller = ImpedanceController(cfg)
     t_rows, truth_rows, per_rows, est_rows, cmd_rows, ref_rows = [], [], [], [], [], []

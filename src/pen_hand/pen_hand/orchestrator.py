@@ -364,7 +364,7 @@ def _summarise(g: Graph, cfg, timing: dict, failure: RunFailure | None, interrup
     else:
         decoded = list(bag.read_messages(g.folder / "bag"))
         source = "bag (rosbags)"
-    traj, counts, extras = bag.trajectory_from_messages(decoded, cfg, outcome=rec.outcome())
+    traj, counts, extras = bag.trajectory_from_messages(decoded, cfg, outcome=rec.outcome())   # None: from the messages
     summary = bag.summary_of(traj, counts, extras["outcome"])
     p50, p99 = _percentiles(tick_latencies_ms(decoded))
     summary.update({

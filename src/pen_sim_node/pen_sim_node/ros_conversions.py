@@ -165,8 +165,9 @@ def grasp_state(t: PlantTruth, lost_reason: str | None) -> str:
 _LEVEL = {"held": DiagnosticStatus.OK, "slipping": DiagnosticStatus.WARN, "lost": DiagnosticStatus.ERROR}
 
 
-def grasp_diagnostics(t: PlantTruth, lost_reason: str | None) -> DiagnosticArray:
-    """``/diagnostics`` message: the grasp state and each contact's stick/slip."""
+def grasp_diagnostics(t: PlantTruth, lost_reason: str | None, extra: dict | None = None) -> DiagnosticArray:
+    """``/diagnostics`` message: the grasp state and each contact's stick/slip
+    (and the ``extra`` values, written with ``repr``)."""
     msg = DiagnosticArray()
     set_stamp(msg.header.stamp, t.t_ns)
     state = grasp_state(t, lost_reason)
@@ -174,6 +175,8 @@ def grasp_diagnostics(t: PlantTruth, lost_reason: str | None) -> DiagnosticArray
     for name, c in zip(FINGERS, t.contacts):
         values.append(KeyValue(key=f"{name}_contact", value=contact_state(c)))
         values.append(KeyValue(key=f"{name}_normal_force_N", value=repr(c.normal_force)))
+    for key, value in (extra or {}).items():
+        values.append(KeyValue(key=key, value=repr(value)))
     msg.status = [DiagnosticStatus(level=_LEVEL[state], name=graph.GRASP_STATUS, hardware_id="pen_hand",
                                    message=state if lost_reason is None else f"lost: {lost_reason}",
                                    values=values)]

@@ -160,7 +160,7 @@ class SimNode(ShellNode):
         if self.lost_reason is not None:
             self.final = True
         if self.k % self.diag_every == 0 or self.lost_reason is not None:
-            self.diag.publish(grasp_diagnostics(truth, self.lost_reason))
+            self.diag.publish(grasp_diagnostics(truth, self.lost_reason, {"commands_held": self.commands_held}))
 
     def finish(self) -> None:
         self.done = True
