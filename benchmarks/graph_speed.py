@@ -2,7 +2,7 @@
 the four-process graph in at most 3 s wall after start-up, and start-up to the
 first step in at most 5 s, on this 2-core machine.
 
-    python benchmarks/graph_speed.py [--repeat N] [--duration S] [--executor events|single]
+    python benchmarks/graph_speed.py [--repeat N] [--duration S] [--executor events|single] [--no-barrier]
 
 Each repeat is one ``pen-hand run`` (lockstep, a fresh run folder in a temp
 dir): four node processes plus the recorder, over DDS on loopback.
@@ -33,10 +33,10 @@ WALL_TARGET_S = 3.0
 STARTUP_TARGET_S = 5.0
 
 
-def one_run(duration: float, executor: str) -> dict:
+def one_run(duration: float, executor: str, barrier: bool = True) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "run"
-        env = dict(os.environ, PEN_HAND_EXECUTOR=executor)
+        env = dict(os.environ, PEN_HAND_EXECUTOR=executor, PEN_HAND_START_BARRIER="1" if barrier else "0")
         t0 = time.perf_counter()
         proc = subprocess.run([sys.executable, "-m", "pen_hand", "run", "--duration", str(duration),
                                "--out", str(out), "--json"], capture_output=True, text=True, env=env)
@@ -55,10 +55,12 @@ def main() -> int:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--duration", type=float, default=5.0)
     ap.add_argument("--executor", choices=("events", "single"), default="events")
+    ap.add_argument("--no-barrier", action="store_true",
+                    help="let each node create its DDS participant as soon as it has imported (comparison)")
     args = ap.parse_args()
     runs = []
     for i in range(args.repeat):
-        r = one_run(args.duration, args.executor)
+        r = one_run(args.duration, args.executor, not args.no_barrier)
         runs.append(r)
         print(f"repeat {i}: {r['duration_sim_s']:.2f} s simulated ({r['samples']} samples) in {r['wall_s']:.3f} s wall, "
               f"start-up {r['startup_s']:.2f} s, tick latency p50 {r['tick_latency_ms_p50']:.2f} ms "
@@ -68,7 +70,8 @@ def main() -> int:
            "tick_latency_ms_p50": median["tick_latency_ms_p50"], "tick_latency_ms_p99": median["tick_latency_ms_p99"],
            "wall_target_s": WALL_TARGET_S, "startup_target_s": STARTUP_TARGET_S,
            "ok": median["wall_s"] <= WALL_TARGET_S and median["startup_s"] <= STARTUP_TARGET_S,
-           "duration_sim_s": median["duration_sim_s"], "executor": args.executor, "repeats": runs}
+           "duration_sim_s": median["duration_sim_s"], "executor": args.executor,
+           "start_barrier": not args.no_barrier, "repeats": runs}
     print(json.dumps(out))
     return 0 if out["ok"] else 1
 

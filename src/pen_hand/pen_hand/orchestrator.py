@@ -158,21 +158,27 @@ class Graph:
 
         config_path = self.folder / "config.yaml"
         (self.folder / "logs").mkdir(exist_ok=True)
+        use_barrier = os.environ.get("PEN_HAND_START_BARRIER", "1") != "0"   # "0": for the benchmark's comparison
         barrier = {}
         for node in graph.NODES:
             log = open(self.folder / "logs" / f"{node}.log", "wb")
             self.logs[node] = log
-            read_end, write_end = os.pipe()
             child_env = dict(env)
-            child_env[BARRIER_ENV] = str(write_end)
+            fds = ()
+            if use_barrier:
+                read_end, write_end = os.pipe()
+                child_env[BARRIER_ENV] = str(write_end)
+                fds = (write_end,)
             self.procs[node] = subprocess.Popen(
                 node_command(node, config_path, self.realtime, self.stop_after), env=child_env,
-                stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.PIPE, pass_fds=(write_end,),
+                stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.PIPE, pass_fds=fds,
                 start_new_session=True, preexec_fn=_set_pdeathsig)
-            os.close(write_end)
-            barrier[node] = read_end
+            if use_barrier:
+                os.close(write_end)
+                barrier[node] = read_end
             self.say(f"pen-hand: started {node} (pid {self.procs[node].pid})")
-        self._start_barrier(barrier)
+        if use_barrier:
+            self._start_barrier(barrier)
         rclpy.init(args=[], domain_id=int(env["ROS_DOMAIN_ID"]), signal_handler_options=SignalHandlerOptions.NO)
         self.rclpy = rclpy
         # the summary is computed from the recorder's memory, or (unbounded or long runs) from the bag
