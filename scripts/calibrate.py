@@ -6,7 +6,8 @@ pen_hand/experiments/calibrate.py.  Example (the committed search, docs/model.md
     python scripts/calibrate.py --out runs/calib --stage random --n 400 --seed 1 --jobs 1
     python scripts/calibrate.py --out runs/calib --stage refine --n 300 --seed 2 --top 8 --width 0.2 --jobs 1
     python scripts/calibrate.py --out runs/calib --stage refine --n 300 --seed 3 --top 6 --width 0.1 --jobs 1
-    python scripts/calibrate.py --out runs/calib --stage validate --top 10 --jobs 2
+    python scripts/calibrate.py --out runs/calib --stage refine --n 300 --seed 4 --top 6 --width 0.08 --jobs 1
+    python scripts/calibrate.py --out runs/calib --stage validate --top 40 --jobs 1
     python scripts/calibrate.py --out runs/calib --export docs/report/calibration
 """
 import sys

@@ -4,7 +4,7 @@ from __future__ import annotations
 EXAMPLE = """\
 pen-hand calibrate --out runs/calib --stage random --n 400 --seed 1 --jobs 1
 pen-hand calibrate --out runs/calib --stage refine --n 300 --seed 2 --top 8 --width 0.2
-pen-hand calibrate --out runs/calib --stage validate --top 10 --jobs 2
+pen-hand calibrate --out runs/calib --stage validate --top 40 --jobs 1
 pen-hand calibrate --out runs/calib --export docs/report/calibration"""
 
 
@@ -61,7 +61,12 @@ def main(args) -> int:
         from pen_hand.experiments.calibrate import validate_top
         val = validate_top(cfg, args.out, top=args.top, jobs=args.jobs)
         for r in val:
-            print(f"  {r['id']}: full-grid score {r['total']:.2f} (scoring-grid {r.get('grid_total', float('nan')):.2f})")
+            from pen_hand.experiments.calibrate import centred
+            why = [w for w, bad in (("pen not centred at 19 rad/s", not centred(r)),
+                                    ("section 4.3 drop not at rest", r.get("drop_rest_s") is None),
+                                    ("lost with 1 sample of command delay", not r.get("held_with_delay"))) if bad]
+            print(f"  {r['id']}: full-grid score {r['total']:.2f} (scoring-grid {r.get('grid_total', float('nan')):.2f})"
+                  + (f"; inadmissible: {', '.join(why)}" if why else ""))
         print(describe(val[0]))
         print(f"best validated set in {args.out}/best.json")
         return 0

@@ -112,16 +112,19 @@ def evaluate_candidate(base_cfg, params: dict, omegas=SCORE_OMEGAS, duration: fl
     rows = [simulate_point(cfg, spec, w) for w in omegas]
     sc = score_claims(rows)
     compact = [{k: r.get(k) for k in ("omega", "q_max", "theta_max", "pen_lost", "t_lost", "squareness",
-                                       "mean_penetration", "omega_r")}
+                                       "mean_penetration", "omega_r", "pen_offset_max")}
                | {"period": (r.get("period") or {}).get("label")} for r in rows]
     return {"params": params, "total": total(sc), "scores": {k: v.score for k, v in sc.items()},
             "details": {k: v.detail for k, v in sc.items()}, "rows": compact,
             "wall_s": time.perf_counter() - t0}
 
 
-def _task(base_cfg, cid, params, omegas, duration):
+def _task(base_cfg, cid, params, omegas, duration, drop=False):
     res = evaluate_candidate(base_cfg, params, omegas, duration)
     res["id"] = cid
+    if drop and "error" not in res:
+        res["drop_rest_s"] = drop_rest_time(base_cfg, params)
+        res["held_with_delay"] = held_with_delay(base_cfg, params)
     return res
 
 
@@ -149,10 +152,65 @@ def rescore(result: dict) -> dict:
                 details={k: v.detail for k, v in sc.items()})
 
 
-def rank(results: list[dict]) -> list[dict]:
-    """Best first by total score (re-scored), then by id for determinism."""
+#: the Figure 5.1 operating point (A = 0.7 rad, ω = 19 rad/s, §5.4) and how far
+#: the pen's centre may stray from the wrist axis there: a grasp that lets the pen
+#: slide out along its axis is not the study's wiggling, whatever it scores
+CENTRED_OMEGA = 19.0
+CENTRED_MAX_OFFSET = 5e-3
+
+
+def centred(result: dict) -> bool | None:
+    """The pen is held at ω = 19 rad/s with its centre within 5 mm of the wrist
+    axis over the run; None when the rows do not tell."""
+    row = next((x for x in result.get("rows", ()) if x.get("omega") == CENTRED_OMEGA), None)
+    if row is None or row.get("pen_offset_max") is None:
+        return None
+    return (not row.get("pen_lost")) and row["pen_offset_max"] < CENTRED_MAX_OFFSET
+
+
+#: section 4.3: in the drop exercise "the friction from the slippage on both
+#: fingers brings the pen to a stop" (pen_sim_node.drop, 1 s)
+DROP_REST_BY = 0.6
+
+
+def drop_rest_time(base_cfg, params: dict):
+    """When the section 4.3 drop comes to rest with these parameters [s], or None
+    (lost, or still moving after 1 s)."""
+    from pen_sim_node.drop import run_drop
+
+    res = run_drop(base=base_cfg.with_overrides(params))
+    return res.t_rest if res.lost_reason is None else None
+
+
+def held_with_delay(base_cfg, params: dict, delay_samples: int = 1) -> bool:
+    """The pen is still held after 5 s at the Figure 5.1 point (A = 0.7 rad,
+    ω = 19 rad/s) when every command reaches the hand ``delay_samples`` control
+    periods late.  The node graph in real time holds a late command, which is
+    such a delay: a set that needs the exact lockstep timing is not a usable
+    default."""
+    from pen_hand.inprocess import run
+
+    cfg = base_cfg.with_overrides(dict(params, **{"pen_sim.hand.command_delay_samples": delay_samples,
+                                                  "pen_controller.reference.frequency": CENTRED_OMEGA,
+                                                  "pen_controller.reference.amplitude": 0.7}))
+    return not run(cfg, duration=5.0, record_rate_hz=None).pen_lost
+
+
+def admissible(result: dict) -> bool:
+    """The set keeps the study's other results and a usable margin: the pen
+    centred at the Figure 5.1 point (:func:`centred`), the section 4.3 drop at
+    rest within :data:`DROP_REST_BY` s, and the pen still held at the Figure
+    5.1 point with one control period of command delay (:func:`held_with_delay`)."""
+    t = result.get("drop_rest_s")
+    return (bool(centred(result)) and t is not None and t < DROP_REST_BY
+            and bool(result.get("held_with_delay")))
+
+
+def rank(results: list[dict], require_admissible: bool = False) -> list[dict]:
+    """Best first by total score (re-scored), then by id for determinism; with
+    ``require_admissible``, sets that fail :func:`admissible` come after all that pass."""
     def key(r):
-        return (-r.get("total", -1.0), r.get("id", ""))
+        return (bool(require_admissible and not admissible(r)), -r.get("total", -1.0), r.get("id", ""))
     return sorted([rescore(r) for r in results if "error" not in r], key=key)
 
 
@@ -222,8 +280,9 @@ def validate_top(base_cfg, out: str | Path, top: int = 5, jobs: int = 1, progres
     """Re-evaluate the ``top`` best sets of the search on the full grid of
     Figure 6.3 (ω = 1..60 rad/s, step 1, 5 s), where the claims' bands are
     sampled at every rad/s: the scoring grid is coarse, and a set can be lucky
-    on it.  Results go to ``OUT/validated.jsonl`` (skipping sets already
-    there); the best validated set to ``OUT/best.json``."""
+    on it.  Each is also run through the section 4.3 drop.  Results go to
+    ``OUT/validated.jsonl`` (skipping sets already there); the best validated
+    set that is :func:`admissible` to ``OUT/best.json``."""
     from .sweep import omega_grid
 
     out = Path(out)
@@ -238,20 +297,20 @@ def validate_top(base_cfg, out: str | Path, top: int = 5, jobs: int = 1, progres
     grid = omega_grid(1.0, 60.0, 1.0)
     with open(path, "a") as fh:
         if jobs == 1:
-            results = (_task(base_cfg, cid, p, grid, 5.0) for cid, p in todo)
+            results = (_task(base_cfg, cid, p, grid, 5.0, True) for cid, p in todo)
             for r in results:
                 r["grid_total"] = next(x["total"] for x in ranked if x["id"] == r["id"])
                 fh.write(json.dumps(_clean(r)) + "\n")
                 fh.flush()
         else:
             with ProcessPoolExecutor(max_workers=jobs) as pool:
-                futs = [pool.submit(_task, base_cfg, cid, p, grid, 5.0) for cid, p in todo]
+                futs = [pool.submit(_task, base_cfg, cid, p, grid, 5.0, True) for cid, p in todo]
                 for f in as_completed(futs):
                     r = f.result()
                     r["grid_total"] = next(x["total"] for x in ranked if x["id"] == r["id"])
                     fh.write(json.dumps(_clean(r)) + "\n")
                     fh.flush()
-    val = rank(read_results(path))
+    val = rank(read_results(path), require_admissible=True)
     if val:
         write_best(val[0], out)
     return val
@@ -279,7 +338,8 @@ COMMANDS = (
     "pen-hand calibrate --out runs/calib --stage random --n 400 --seed 1 --jobs 1",
     "pen-hand calibrate --out runs/calib --stage refine --n 300 --seed 2 --top 8 --width 0.2 --jobs 1",
     "pen-hand calibrate --out runs/calib --stage refine --n 300 --seed 3 --top 6 --width 0.1 --jobs 1",
-    "pen-hand calibrate --out runs/calib --stage validate --top 10 --jobs 2",
+    "pen-hand calibrate --out runs/calib --stage refine --n 300 --seed 4 --top 6 --width 0.08 --jobs 1",
+    "pen-hand calibrate --out runs/calib --stage validate --top 40 --jobs 1",
 )
 
 
@@ -289,7 +349,7 @@ def export_summary(out: str | Path, dest: str | Path) -> dict:
     out, dest = Path(out), Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
     ranked = rank(read_results(out / "results.jsonl"))
-    val = rank(read_results(out / "validated.jsonl"))
+    val = rank(read_results(out / "validated.jsonl"), require_admissible=True)
     if not ranked:
         raise SweepError(f"no results in '{out / 'results.jsonl'}'")
     best = val[0] if val else ranked[0]
@@ -298,8 +358,10 @@ def export_summary(out: str | Path, dest: str | Path) -> dict:
         "scoring_omegas": list(SCORE_OMEGAS), "space": [d.__dict__ for d in SPACE],
         "best_id": best["id"], "best_total": best["total"], "best_grid_total": best.get("grid_total"),
         "params": best["params"], "scores": best["scores"], "details": best["details"],
-        "validated_ranking": [{"id": r["id"], "total": r["total"], "grid_total": r.get("grid_total")}
-                              for r in val],
+        "validated_ranking": [{"id": r["id"], "total": r["total"], "grid_total": r.get("grid_total"),
+                               "centred_at_19": centred(r), "drop_rest_s": r.get("drop_rest_s"),
+                               "held_with_delay": r.get("held_with_delay"),
+                               "admissible": admissible(r)} for r in val],
     }
     (dest / "summary.json").write_text(json.dumps(_clean(summary), indent=1))
     keys = [d.key for d in SPACE]

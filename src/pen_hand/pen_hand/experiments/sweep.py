@@ -218,6 +218,8 @@ def evaluate(traj, omega: float, amplitude: float, duration: float, settle: floa
     t_end = float(f.t[-1]) if f.t.size else 0.0
     steady = f.t >= settle
     held = not lost and fault is None
+    # how far the pen's centre strayed from the wrist axis (it slides along its axis in the grasp)
+    row["pen_offset_max"] = float(np.max(np.hypot(f.x, f.y))) if f.t.size else float("nan")
     row["q_amp"] = float(np.max(np.abs(f.q[steady]))) if held and steady.any() else float("nan")
     row["theta_amp"] = float(np.max(np.abs(f.theta[steady]))) if held and steady.any() else float("nan")
     res, times, samples = classify_signal(f.t, f.q, omega, settle, t_end, lost=not held, rate=f.q_rate)
@@ -410,7 +412,7 @@ class SweepResult:
 
 
 CSV_COLUMNS = ("omega", "q_max", "theta_max", "pen_lost", "t_lost", "period_label", "squareness",
-               "q_amp", "theta_amp", "mean_penetration", "omega_r", "wall_s", "lost_reason", "fault")
+               "q_amp", "theta_amp", "pen_offset_max", "mean_penetration", "omega_r", "wall_s", "lost_reason", "fault")
 
 
 def run_sweep(spec: SweepSpec, cfg, out: str | Path | None, jobs: int | None = None,
