@@ -36,17 +36,17 @@ pen_sim:
     contact:
       stiffness: 200000.0         # N/m^a, k [§2.2.1] k = 2e5
       exponent: 1.5               # a: Hertz-like geometry exponent [A-exponent]; reproduces delta* of eq 5.6
-      restitution: 0.387313       # epsilon [A-calibrated] (was 0.2 [A-restitution]); the section 4.3 pen still comes to rest
+      restitution: 0.445511       # epsilon [A-calibrated] (was 0.2 [A-restitution]); the section 4.3 pen still comes to rest
       beta_from_restitution: true # derive beta from epsilon: beta(1+eps) = ln((1+beta)/(1-beta*eps)) [A-beta]
-      inverse_restitution: 2.1851 # beta, used only when beta_from_restitution is false [eq 2.2]; = beta(epsilon)
+      inverse_restitution: 1.7558 # beta, used only when beta_from_restitution is false [eq 2.2]; = beta(epsilon)
       approach_speed_floor: 0.01  # m/s, lower bound of delta_dot_minus [A-approach-floor]
     friction:
       enabled: true               # false: frictionless contacts (energy tests)
-      mu_static: 0.978704         # mu_s [A-calibrated] (was 0.5 [A-mu-static])
+      mu_static: 0.874667         # mu_s [A-calibrated] (was 0.5 [A-mu-static])
       mu_dynamic: 0.3             # mu_d [A-mu-dynamic]; with a = 1.5 gives delta* = 5.2e-5 m (eq 5.6)
-      stick_stiffness: 3169.25    # N/m, K_s [A-calibrated] (was 2000 [A-stick-stiffness])
-      stick_damping: 845.105      # s/m, eta [A-calibrated] (was 100 [A-stick-damping])
-      smoothing: 14399.2          # 1/m, gamma in tanh(gamma s_x) [A-calibrated] (was 1e5 [A-smoothing])
+      stick_stiffness: 5312.45    # N/m, K_s [A-calibrated] (was 2000 [A-stick-stiffness])
+      stick_damping: 880.771      # s/m, eta [A-calibrated] (was 100 [A-stick-damping])
+      smoothing: 12612.0          # 1/m, gamma in tanh(gamma s_x) [A-calibrated] (was 1e5 [A-smoothing])
       damping_exponent_max: 2.0   # bound on |eta tanh(gamma s_x) v_x| in eq 2.3 [A-exp-bound]
       stick_velocity: 0.001       # m/s, v_lim: sliding -> adhesion below it [§2.2.2.2] ~1e-3
     hand:
@@ -96,8 +96,8 @@ pen_controller:
       penetration_ref: 8.0e-05    # m, delta_r [eq 5.3, §5.2]
       gain: 2630.0                # N/m, K_p,delta [eq 5.7]
     manipulation:
-      stiffness: 0.00385604       # N m/rad, K_T [A-calibrated] (was 0.002 [A-KT]; the study's 10 loses the pen in 0.13 s, scripts/kt_sweep.py)
-      damping: 4.5222e-4          # N m s/rad, D_T [A-calibrated] (was 1e-4 [A-KT]; the study's 0 lets q grow until lost)
+      stiffness: 0.00307651       # N m/rad, K_T [A-calibrated] (was 0.002 [A-KT]; the study's 10 loses the pen in 0.13 s, scripts/kt_sweep.py)
+      damping: 4.15535e-4         # N m s/rad, D_T [A-calibrated] (was 1e-4 [A-KT]; the study's 0 lets q grow until lost)
     reference:
       amplitude: 0.7              # rad, A [§5.4]
       frequency: 19.0             # rad/s, omega [§5.4]

@@ -89,3 +89,13 @@ def test_claims_fail_when_the_feature_is_absent():
     assert claims.score_claims(peaked)["b"].score < claims.REPRODUCED
     # missing frequencies are "not tested", not failures
     assert claims.score_claims([_row(19.0, 1, 1)])["c"].verdict == "not tested"
+
+
+def test_a_loop_with_lobes_is_not_square():
+    s = np.linspace(0, 2 * math.pi, 4001)[:-1]
+    # q with an extra wiggle: q_dot changes sign 4 times per period
+    q = np.sin(s) + 0.4 * np.sin(3 * s)
+    from pen_hand.experiments.shapes import reversals
+    assert reversals(np.gradient(q, s)) > 2
+    assert squareness(q, np.gradient(q, s)) == 0.0
+    assert reversals(np.cos(s)) == 2

@@ -101,8 +101,9 @@ def score_claims(rows) -> dict[str, ClaimScore]:
         if PEAK_BAND[0] <= wp <= PEAK_BAND[1]:
             s = 1.0
         else:
+            # a peak outside the band is at best "partly": the claim is where it is
             dist = min(abs(wp - PEAK_BAND[0]), abs(wp - PEAK_BAND[1]))
-            s = max(0.0, 1.0 - dist / 8.0)
+            s = min(0.7, max(0.0, 1.0 - dist / 8.0))
         out["b"] = ClaimScore("b", s * held_frac,
                               f"q_max peak among held points at {wp:g} rad/s ({_val(best, 'q_max'):.2f} rad); "
                               f"held at {held_frac:.0%} of {BAND_OSCILLATES[0]:g}-{BAND_OSCILLATES[1]:g} rad/s")

@@ -25,15 +25,34 @@ def loop_area(x: np.ndarray, y: np.ndarray) -> float:
     return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
 
 
+def reversals(rate: np.ndarray, dead_band: float = 0.05) -> int:
+    """Sign changes of ``rate`` around the closed cycle, ignoring values within
+    ``dead_band`` of its largest magnitude (numerical wiggles at a turning point)."""
+    r = np.asarray(rate, dtype=float)
+    if r.size == 0:
+        return 0
+    big = np.abs(r) > dead_band * np.max(np.abs(r))
+    sg = np.sign(r[big])
+    if sg.size < 2:
+        return 0
+    return int(np.sum(sg != np.roll(sg, 1)))
+
+
 def squareness(x: np.ndarray, y: np.ndarray) -> float:
     """|area| of the closed loop (x, y) over its bounding-box area, in [0, 1].
 
-    Pass exactly one period of the orbit (one forcing period for period-1).
+    Pass exactly one period of the orbit (one forcing period for period-1),
+    x = q and y = q̇.  A square portrait is one simple loop: q turns back
+    exactly twice, so q̇ changes sign twice.  A loop whose q̇ changes sign more
+    often (lobes, a figure-eight, period doubling) is not square and scores 0:
+    its shoelace area would mean nothing.
     """
     x = np.asarray(x, dtype=float)
     y = np.asarray(y, dtype=float)
     box = float(np.ptp(x) * np.ptp(y)) if x.size else 0.0
     if box <= 0.0 or not math.isfinite(box):
+        return 0.0
+    if reversals(y) > 2:
         return 0.0
     return min(1.0, abs(loop_area(x, y)) / box)
 
