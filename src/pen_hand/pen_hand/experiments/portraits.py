@@ -98,7 +98,9 @@ def run_portraits(cfg, out: str | Path, amplitude: float = 0.7, duration: float 
                  f"Fig 6.6: q vs θ at {Q_THETA_OMEGA:g} rad/s over 12π/ω"
                  + (" (pen lost)" if d58["lost"] else ""))
     from .sweep import _clean
-    (out / "portraits.json").write_text(json.dumps(_clean({str(k): v for k, v in by.items()})))
+    # the summary only: the windows themselves are in the figures (and would be megabytes)
+    (out / "portraits.json").write_text(json.dumps(_clean(
+        {str(d["omega"]): {k: v for k, v in d.items() if not isinstance(v, list)} for d in data}), indent=1))
     return by
 
 

@@ -1,0 +1,91 @@
+/**:
+  ros__parameters:
+    use_sim_time: true
+    gravity: 9.81
+    pen:
+      length: 0.132
+      width: 0.008
+      mass: 0.0045
+      inertia: 7.0999e-06
+    finger:
+      mass: 0.0163
+      inertia: 1.6517e-06
+      tip_radius: 0.00889
+    base:
+      inertia: 1.7584e-05
+    timing:
+      physics_step: 2.5e-05
+      sensor_period: 0.01
+      control_period: 0.01
+pen_sim:
+  ros__parameters:
+    contact:
+      stiffness: 200000.0
+      exponent: 1.5
+      restitution: 0.445511
+      beta_from_restitution: true
+      inverse_restitution: 1.7558
+      approach_speed_floor: 0.01
+    friction:
+      enabled: true
+      mu_static: 0.874667
+      mu_dynamic: 0.3
+      stick_stiffness: 5312.45
+      stick_damping: 880.771
+      smoothing: 12612.0
+      damping_exponent_max: 2.0
+      stick_velocity: 0.001
+    hand:
+      locked: false
+      servo:
+        center_stiffness: 729.0
+        center_damping: 10.4
+        finger_damping: 10.0
+        center_ref: 0.0
+      command_delay_samples: 0
+    initial:
+      pen_x: 0.0
+      pen_y: 0.0
+      pen_angle: 0.0
+      wrist_angle: 0.0
+      finger_upper: 0.01281
+      finger_lower: 0.01281
+    lost:
+      max_distance: 0.07
+      max_no_contact_time: 0.1
+pen_sensors:
+  ros__parameters:
+    force_threshold: 0.0
+    noise:
+      seed: 0
+      angle: 0.0
+      angle_rate: 0.0
+      force: 0.0
+      position: 0.0
+      velocity: 0.0
+      wrist_angle: 0.0
+      wrist_rate: 0.0
+    quantization:
+      angle: 0.0
+      force: 0.0
+      position: 0.0
+    delay_samples: 0
+pen_estimator:
+  ros__parameters:
+    min_force_difference: 0.001
+pen_controller:
+  ros__parameters:
+    grasp:
+      penetration_ref: 8.0e-05
+      gain: 2630.0
+    manipulation:
+      stiffness: 0.00307651
+      damping: 0.000415535
+    reference: {}
+    finger_servo:
+      enabled: false
+      center_stiffness: 729.0
+      center_damping: 10.4
+      finger_damping: 10.0
+pen_hand:
+  ros__parameters: {}
