@@ -188,8 +188,17 @@ def build_report(cfg, out: str | Path = "docs/report", jobs: int | None = None, 
     wp_all, _ = peak(sw.omegas, sw.column("q_max"))
     crossings = self_consistent(sw.omegas, omega_r)
     deltas = sw.column("mean_penetration")
+    def at(w):
+        for row in sw.rows:
+            if row["omega"] == w:
+                return {"omega": w, "delta": row.get("mean_penetration"), "omega_r": row.get("omega_r"),
+                        "held": not (row["pen_lost"] or row.get("fault"))}
+        return None
     res = {
         "study_band": band, "peak_held": [wp, qp], "peak_any": wp_all, "self_consistent": crossings,
+        "at_peak": at(wp) if math.isfinite(wp) else None,
+        "omega_r_at_19": (at(19.0) or {}).get("omega_r"),
+        "table": [at(float(w)) for w in (4, 8, 12, 16, 19, 22, 25) if at(float(w))],
         "mean_penetration_range": [float(np.nanmin(deltas)), float(np.nanmax(deltas))] if np.isfinite(deltas).any() else None,
         "omega_r_range": [float(np.nanmin(omega_r)), float(np.nanmax(omega_r))] if np.isfinite(omega_r).any() else None,
     }
@@ -204,6 +213,7 @@ def build_report(cfg, out: str | Path = "docs/report", jobs: int | None = None, 
         "period_classes": {str(r["omega"]): (r.get("period") or {}).get("label") for r in bif.rows},
         "lost_omegas": [r["omega"] for r in sw.rows if r["pen_lost"] or r.get("fault")],
         "calibration": calib,
+        "reused_points": sum(x.skipped for x in sweeps.values()),
     }
     from .sweep import _clean
     (data / "report.json").write_text(json.dumps(_clean(summary), indent=1))
@@ -235,25 +245,40 @@ def _why(key: str, sc, summary: dict) -> str:
     """Why a claim reproduces or not, from the numbers of this run."""
     lost = summary["lost_omegas"]
     v = sc.verdict
+    r = summary["resonance"]
+    classes = summary.get("period_classes", {})
     if key == "a":
         if v == "reproduced":
-            return "the pen turns further than the wrist through the band: it rolls in the grasp"
+            return "the pen turns further than the wrist through the band: it rolls on the fingertips"
         return ("where the pen is held it turns about as far as the wrist or less; "
                 + (f"lost at {len([w for w in lost if 4 <= w <= 25])} of the band's frequencies" if lost else "")
                 ).strip("; ")
     if key == "b":
-        r = summary["resonance"]
-        return (f"eq 6.6 at our mean penetration gives {r['omega_r_range'][0]:.1f}-{r['omega_r_range'][1]:.1f} rad/s"
-                if r.get("omega_r_range") else "no held point to evaluate eq 6.6")
+        at = r.get("at_peak") or {}
+        txt = (f"eq 6.6 at the simulated mean penetration gives ω_r = {_f(at.get('omega_r'))} rad/s at the peak "
+               f"(δ̄ = {_f(at.get('delta'))} m) and {_f(r.get('omega_r_at_19'))} rad/s at 19 rad/s")
+        if v != "reproduced":
+            txt += "; the closed loop's own mode (wrist torque through the rolling contact) sets the peak"
+        return txt
     if key == "c":
-        return "the grasp cannot hold the pen there" if v != "not" else "the pen stays in the grasp above 25 rad/s"
+        band = [w for w in lost if 25 < w < 45]
+        return (f"lost at {_ranges(band)} rad/s: the pen is thrown out along its axis or loses contact"
+                if band else "the pen stays in the grasp above 25 rad/s")
     if key == "d":
-        return ("above the rolling resonance the pen lags the wrist and moves less"
-                if v == "reproduced" else "see (c): the pen is not held, or turns further than the wrist")
+        band = [w for w in lost if 45 <= w <= 58]
+        held = [float(w) for w in range(46, 59) if float(w) not in lost]
+        return ((f"held at {_ranges(held)} rad/s with the pen lagging the wrist" if held else "")
+                + (f"; lost again at {_ranges(band)} rad/s" if band else "")).strip("; ")
     if key == "e":
-        return "period read from a Poincaré section (3 s transient, then 30 forcing periods)"
+        p58 = classes.get("58.0", classes.get("58", "?"))
+        doubling = [float(w) for w, c in classes.items() if c == "period-2"]
+        higher = [float(w) for w, c in classes.items() if c and c.startswith("period-") and c not in ("period-1", "period-2")]
+        return (f"Poincaré section (3 s transient + 30 periods): {p58} at 58 rad/s"
+                + (f"; period-2 at {_ranges(doubling)}" if doubling else "")
+                + (f"; longer periods at {_ranges(higher)}" if higher else ""))
     if key == "f":
-        return "squareness = loop area / bounding box over one forcing period (sinusoid: 0.79)"
+        return ("squareness = loop area / bounding box over one forcing period (a sinusoid gives 0.79); "
+                "the threshold 0.85 is ours")
     return ""
 
 
@@ -261,8 +286,9 @@ def render_markdown(summary: dict, sw, bif, portraits, cfg) -> str:
     """report.md: figures, the claims table, resonance and estimator numbers."""
     L = []
     L.append("# The study's experiments, rerun\n")
-    L.append(f"Generated by `{summary['command']}` from `{summary['config']}` "
-             f"({summary['wall_s']:.0f} s wall{', QUICK mode: not the full experiments' if summary['quick'] else ''}). "
+    L.append(f"Generated by `{summary['command']}` from `{_rel(summary['config'])}` "
+             f"({summary['wall_s']:.0f} s wall, {summary.get('reused_points', 0)} sweep points reused from data/"
+             f"{', QUICK mode: not the full experiments' if summary['quick'] else ''}). "
              "Every figure here comes from that one command; the discussion is in docs/model.md, "
              "\"Experiments and calibration\".\n")
     L.append("## Claims of the study against this simulation\n")
@@ -286,6 +312,13 @@ def render_markdown(summary: dict, sw, bif, portraits, cfg) -> str:
         L.append(f"- Simulated mean penetration over the sweep: {r['mean_penetration_range'][0]:.3g} .. "
                  f"{r['mean_penetration_range'][1]:.3g} m, so eq 6.6 gives {r['omega_r_range'][0]:.1f} .. "
                  f"{r['omega_r_range'][1]:.1f} rad/s.")
+    if r.get("table"):
+        L.append("- Per frequency (5 s runs; δ̄ = mean penetration of the active contacts after 2.5 s):\n")
+        L.append("  | ω [rad/s] | held | δ̄ [m] | eq 6.6 ω_r [rad/s] |")
+        L.append("  | --- | --- | --- | --- |")
+        for row in r["table"]:
+            L.append(f"  | {row['omega']:g} | {'yes' if row['held'] else 'no'} | {_f(row['delta'])} | {_f(row['omega_r'])} |")
+        L.append("")
     L.append(f"- Simulated q_max peak among held points: {_f(r['peak_held'][0])} rad/s "
              f"(q_max = {_f(r['peak_held'][1])} rad); over all points: {_f(r['peak_any'])} rad/s.")
     if r.get("self_consistent"):
@@ -348,6 +381,15 @@ def render_markdown(summary: dict, sw, bif, portraits, cfg) -> str:
                 L.append(f"| `{k}` | {v:.4g} |")
             L.append("")
     return "\n".join(L) + "\n"
+
+
+def _rel(path: str) -> str:
+    """A path relative to the repository when inside it (report.md is committed)."""
+    try:
+        root = Path(__file__).resolve().parents[4]
+        return str(Path(path).resolve().relative_to(root))
+    except (ValueError, OSError):
+        return str(path)
 
 
 def _f(v) -> str:
