@@ -46,7 +46,7 @@ $(STAMP): requirements.txt $(SETUP_FILES)
 	touch $@
 
 run: $(STAMP)
-	$(VENV)/bin/pen-hand run --in-process
+	$(VENV)/bin/pen-hand run
 
 # pytest's exit code 5 ("no tests collected") fails too: this suite always has tests.
 test: $(STAMP)

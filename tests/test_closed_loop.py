@@ -35,7 +35,9 @@ def test_default_oscillation_keeps_the_pen_and_wiggles_it(default_run):
 def test_trajectory_holds_every_series_and_round_trips_through_npz(default_run, tmp_path):
     tr = default_run
     n = len(tr.t)
-    assert n == 501 and np.all(np.diff(tr.t) > 0)
+    # duration x rate samples, t = 0 .. 4.99 s; the last command drives the plant to 5 s
+    assert n == 500 and np.all(np.diff(tr.t) > 0) and tr.t[-1] == pytest.approx(4.99, abs=1e-12)
+    assert tr.summary()["duration_sim_s"] == pytest.approx(5.0, abs=1e-12)
     for group in (tr.truth, tr.perception, tr.estimate, tr.command, tr.reference):
         assert all(len(v) == n for v in group.values())
     assert set(tr.fine) == set(FINE_FIELDS) and len(tr.fine["t"]) == 5000    # 1 kHz rows

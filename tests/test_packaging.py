@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import configparser
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -136,4 +137,12 @@ def test_manifest_dependencies():
         assert "pen_common" in deps[pkg], pkg
         assert "rclpy" in deps[pkg], pkg
     assert set(PACKAGES) - {"pen_hand"} <= deps["pen_hand"]
-    assert "rclpy" not in deps["pen_common"], "pen_common is the functional core: no rclpy"
+    # pen_common's one rclpy module is the shared node shell; no core module imports rclpy
+    rclpy_users = sorted(f.name for f in (REPO / "src" / "pen_common" / "pen_common").glob("*.py")
+                         if re.search(r"^\s*(import|from) rclpy", f.read_text(), re.M))
+    assert rclpy_users == ["node_shell.py"], rclpy_users
+    cores = ["pen_sim_node/pen_sim_node/kernel.py", "pen_sim_node/pen_sim_node/plant.py",
+             "pen_sim_node/pen_sim_node/sensors.py", "pen_estimator_node/pen_estimator_node/estimator.py",
+             "pen_controller_node/pen_controller_node/controller.py", "pen_hand/pen_hand/inprocess.py"]
+    for core in cores:
+        assert not re.search(r"^\s*(import|from) rclpy", (REPO / "src" / core).read_text(), re.M), core

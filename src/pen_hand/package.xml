@@ -24,6 +24,7 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
   <!-- rosbags and mcap (bag writing/reading) are pip-only: pinned in the repository's requirements.txt -->
+  <exec_depend>rcl_interfaces</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -129,7 +129,7 @@ def test_realtime_run_is_paced_by_the_wall_clock(realtime):
     assert s["mode"] == "realtime"
     # the stall below may cost the pen (a held wrist torque swings it): then the run ends early
     n = s["samples"]
-    assert n == int(round(DURATION / 0.01)) + 1 or s["pen_lost"], s
+    assert n == int(round(DURATION / 0.01)) or s["pen_lost"], s
     assert s["message_counts"]["/clock"] == s["message_counts"]["/joint_states"] == n
     # real time: the wall time of the run is its simulated time (lockstep is ~3x faster)
     simulated = (n - 1) * 0.01

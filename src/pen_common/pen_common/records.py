@@ -108,7 +108,7 @@ class Perception:
 
     Contact quantities are NaN when that contact is not felt (no normal force).
     Forces are given as a fingertip force sensor gives them, in the hand frame
-    2 (x2, y2): ``pen_sim_node.sensors.normal_force`` and ``tangential_force`` resolve them
+    2 (x2, y2): ``pen_common.perception.normal_force`` and ``tangential_force`` resolve them
     along the contact (variables 5-8).
     """
 

@@ -20,7 +20,7 @@ from pen_common import graph
 from pen_common.node_shell import ShellNode, spin
 from pen_estimator_node.estimator_node import PERCEPTION_INPUTS
 from pen_estimator_node.ros_conversions import estimate_from_messages
-from pen_sim_node.ros_conversions import perception_from_messages, stamp_of
+from pen_common.ros_conversions import perception_from_messages, stamp_of
 from .controller import ImpedanceController
 from .ros_conversions import CommandMessage
 

@@ -13,12 +13,12 @@ import sys
 
 from pen_common import graph
 from pen_common.node_shell import ShellNode, spin
-from pen_sim_node.ros_conversions import perception_from_messages, stamp_of
+from pen_common.ros_conversions import PERCEPTION_TOPICS, perception_from_messages, stamp_of
 from .estimator import PoseEstimator
 from .ros_conversions import EstimateMessages
 
 #: perceived inputs, in the argument order of perception_from_messages
-PERCEPTION_INPUTS = ("/joint_states", "/fingertip/upper/wrench", "/fingertip/lower/wrench", "/tactile/contacts")
+PERCEPTION_INPUTS = PERCEPTION_TOPICS
 
 
 class EstimatorNode(ShellNode):

@@ -63,7 +63,8 @@ def trajectory_from_messages(messages: Iterable[tuple[str, int, object]], cfg: C
     from pen_estimator_node.ros_conversions import estimate_from_messages
     from pen_hand.inprocess import (COMMAND_FIELDS, ESTIMATE_FIELDS, PERCEPTION_FIELDS, REFERENCE_FIELDS,
                                     TRUTH_FIELDS, Trajectory, _columns, _truth_row)
-    from pen_sim_node.ros_conversions import parse_value, perception_from_messages, truth_from_messages
+    from pen_common.ros_conversions import parse_value, perception_from_messages
+    from pen_sim_node.ros_conversions import truth_from_messages
 
     counts = {t.name: 0 for t in graph.TOPICS}
     counts.update({name: 0 for name, _ in graph.INFRASTRUCTURE_TOPICS})
@@ -124,6 +125,7 @@ def trajectory_from_messages(messages: Iterable[tuple[str, int, object]], cfg: C
         lost_reason=outcome.get("lost_reason"),
         fault=outcome.get("fault"),
         wall_s=wall,
+        t_end=outcome.get("t_end"),
         config_yaml=yaml.safe_dump(cfg.to_yaml_dict(), sort_keys=False),
         meta={"source": "node graph"},
     )

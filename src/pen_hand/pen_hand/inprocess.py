@@ -99,6 +99,7 @@ class Trajectory:
     wall_s: float = 0.0
     config_yaml: str = ""
     meta: dict = field(default_factory=dict)
+    t_end: float | None = None     # simulated time the plant reached [s]
 
     # --------------------------------------------------------------- summary
     def summary(self) -> dict:
@@ -107,7 +108,10 @@ class Trajectory:
         src = self.fine if len(self.fine.get("t", ())) else self.truth
         q = np.abs(src["pen_angle"])
         th = np.abs(src["wrist_angle"])
-        duration = float(self.t[-1]) if len(self.t) else 0.0
+        if self.t_end is not None:
+            duration = float(self.t_end)
+        else:
+            duration = float(self.t[-1]) if len(self.t) else 0.0
         tr, est = self.truth, self.estimate
         if len(self.t):
             dq = np.angle(np.exp(1j * (est["angle"] - tr["pen_angle"])))   # wrapped: a Pose holds q mod 2π
@@ -144,7 +148,7 @@ class Trajectory:
             for name, value in getattr(self, group).items():
                 arrays[f"{group}/{name}"] = value
         meta = {"pen_lost": self.pen_lost, "t_lost": self.t_lost, "lost_reason": self.lost_reason,
-                "fault": self.fault, "wall_s": self.wall_s, "meta": self.meta}
+                "fault": self.fault, "wall_s": self.wall_s, "meta": self.meta, "t_end": self.t_end}
         arrays["meta_json"] = np.array(json.dumps(meta))
         arrays["config_yaml"] = np.array(self.config_yaml)
         with open(path, "wb") as fh:
@@ -163,7 +167,7 @@ class Trajectory:
             meta = json.loads(str(z["meta_json"]))
             return cls(t=z["t"], **groups, pen_lost=meta["pen_lost"], t_lost=meta["t_lost"],
                        lost_reason=meta["lost_reason"], fault=meta["fault"], wall_s=meta["wall_s"],
-                       config_yaml=str(z["config_yaml"]), meta=meta.get("meta", {}))
+                       config_yaml=str(z["config_yaml"]), meta=meta.get("meta", {}), t_end=meta.get("t_end"))
 
 
 def _truth_row(truth: PlantTruth) -> list:
@@ -247,7 +251,7 @@ def run(cfg: Config, duration: float | None = None, record_rate_hz: float | None
         est_rows.append(list(estimate.__dict__.values()))
         cmd_rows.append(list(command.__dict__.values()))
         ref_rows.append(controller.reference(truth.t_ns * 1e-9))
-        if k >= n_samples or lost_reason is not None:
+        if lost_reason is not None:
             break
         plant.set_command(command)                                   # 5
         try:
@@ -261,6 +265,10 @@ def run(cfg: Config, duration: float | None = None, record_rate_hz: float | None
         lost_reason = plant.lost_reason()
         if lost_reason is not None:
             t_lost = plant.t
+        if k >= n_samples:
+            # n_samples periods done: the plant is at t = duration, which is not sampled
+            # (samples k = 0 .. n_samples - 1, duration x rate of them)
+            break
     wall = time.perf_counter() - wall0
     if bar is not None:
         bar.close()
@@ -278,6 +286,7 @@ def run(cfg: Config, duration: float | None = None, record_rate_hz: float | None
         lost_reason=lost_reason,
         fault=fault,
         wall_s=wall,
+        t_end=plant.t,
         config_yaml=yaml.safe_dump(cfg.to_yaml_dict(), sort_keys=False),
         meta={"steps_per_sample": steps, "record_every": record_every, "source": cfg.source},
     )

@@ -69,7 +69,7 @@ class SimNode(ShellNode):
         self.steps = self.plant.steps_per_sample
         period = self.cfg.get("timing.sensor_period")
         self.period = period
-        # as pen_hand.inprocess.run: samples k = 0 .. n_samples, the last one's command unused
+        # as pen_hand.inprocess.run: samples k = 0 .. n_samples - 1 (duration x rate of them)
         self.n_samples = max(1, int(round(stop_after / period))) if stop_after > 0 else None
         self.diag_every = max(1, int(round(1.0 / (graph.DIAGNOSTICS_RATE_HZ * period))))
         self.msgs = TruthMessages()
@@ -82,6 +82,7 @@ class SimNode(ShellNode):
             DiagnosticArray, graph.DIAGNOSTICS_TOPIC, self.on_diagnostics,
             qos_profile(graph.TOPIC[graph.DIAGNOSTICS_TOPIC].qos))
         self.k = 0
+        self.published = 0
         self.final = False
         self.done = False
         self.lost_reason = None
@@ -133,8 +134,12 @@ class SimNode(ShellNode):
         self.step(self.latest)
 
     def step(self, command: Command) -> None:
-        """Steps 5 and 1 of the per-sample sequence: apply, advance, publish."""
-        if self.final:
+        """Steps 5 and 1 of the per-sample sequence: apply, advance, publish.
+
+        As ``pen_hand.inprocess.run``: samples k = 0 .. n_samples - 1 are
+        published; the last one's command still drives the plant to
+        t = n_samples x period (not sampled); a lost pen's sample is the last."""
+        if self.final and self.lost_reason is not None:
             self.finish()
             return
         self.plant.set_command(command)
@@ -148,6 +153,9 @@ class SimNode(ShellNode):
         self.lost_reason = self.plant.lost_reason()
         if self.lost_reason is not None:
             self.t_lost = self.plant.t
+        if self.final:
+            self.finish()
+            return
         self.publish_sample()
 
     def publish_sample(self) -> None:
@@ -155,7 +163,8 @@ class SimNode(ShellNode):
         self.msgs.fill(truth)
         for pub, msg in self.publish_list:
             pub.publish(msg)
-        if self.n_samples is not None and self.k >= self.n_samples:
+        self.published += 1
+        if self.n_samples is not None and self.k >= self.n_samples - 1:
             self.final = True
         if self.lost_reason is not None:
             self.final = True
@@ -164,7 +173,7 @@ class SimNode(ShellNode):
 
     def finish(self) -> None:
         self.done = True
-        outcome = {"samples": self.k + 1, "pen_lost": self.lost_reason is not None,
+        outcome = {"samples": self.published, "t_end": self.plant.t, "pen_lost": self.lost_reason is not None,
                    "t_lost": self.t_lost, "lost_reason": self.lost_reason, "fault": self.fault,
                    "commands_received": self.commands_received, "commands_held": self.commands_held,
                    "clock_mode": self.mode}
