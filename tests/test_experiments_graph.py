@@ -1,0 +1,25 @@
+"""`pen-hand sweep --graph`: a sweep point through the real ROS 2 node graph (no mocks),
+set beside the same point in-process."""
+import pytest
+
+from pen_common.params import load_config
+from pen_hand.experiments.sweep import SweepSpec, run_sweep
+
+
+@pytest.mark.integration
+def test_graph_point_matches_the_in_process_point(tmp_path):
+    cfg = load_config()
+    spec = dict(omegas=(19.0,), duration=0.5)
+    graph = run_sweep(SweepSpec(runner="graph", **spec), cfg, tmp_path / "graph", jobs=2, plot=False)
+    local = run_sweep(SweepSpec(**spec), cfg, tmp_path / "local", jobs=1, plot=False)
+    g, l = graph.rows[0], local.rows[0]
+    assert g["runner"] == "graph" and l["runner"] == "inprocess"
+    assert g["pen_lost"] == l["pen_lost"]
+    # the graph's figures come from the 100 Hz truth topics, the in-process ones from the
+    # 1 kHz record: the same run, sampled more coarsely (max over fewer samples <= max)
+    assert g["q_max"] == pytest.approx(l["q_max"], rel=0.02)
+    assert g["theta_max"] == pytest.approx(l["theta_max"], rel=0.02)
+    # a graph folder is another experiment than an in-process one
+    from pen_hand.experiments.sweep import SweepError
+    with pytest.raises(SweepError, match="runner"):
+        run_sweep(SweepSpec(**spec), cfg, tmp_path / "graph", jobs=1, plot=False)
