@@ -8,6 +8,8 @@ pen_hand/experiments/calibrate.py.  Example (the committed search, docs/model.md
     python scripts/calibrate.py --out runs/calib --stage refine --n 300 --seed 3 --top 6 --width 0.1 --jobs 1
     python scripts/calibrate.py --out runs/calib --stage refine --n 300 --seed 4 --top 6 --width 0.08 --jobs 1
     python scripts/calibrate.py --out runs/calib --stage validate --top 40 --jobs 1
+    python scripts/calibrate.py --out runs/calib --stage refine --n 300 --seed 5 --top 3 --width 0.06 --from-admissible --jobs 1
+    python scripts/calibrate.py --out runs/calib --stage validate --top 60 --jobs 1
     python scripts/calibrate.py --out runs/calib --export docs/report/calibration
 """
 import sys

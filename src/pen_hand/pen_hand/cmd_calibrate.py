@@ -29,6 +29,8 @@ def register(subparsers) -> None:
     p.add_argument("--top", type=int, default=5, help="refine: how many best sets to perturb (default 5)")
     p.add_argument("--width", type=float, default=0.25,
                    help="refine: perturbation width, decades (log dims) or fraction of the box (default 0.25)")
+    p.add_argument("--from-admissible", action="store_true",
+                   help="refine: perturb the admissible sets of the validation stage instead of the best scores")
     p.add_argument("--jobs", "-j", type=int, default=1, help="worker processes (default 1: the CPU is shared)")
     p.add_argument("--show", action="store_true", help="only print the best results so far")
     p.add_argument("--export", metavar="DIR",
@@ -64,14 +66,16 @@ def main(args) -> int:
             from pen_hand.experiments.calibrate import centred
             why = [w for w, bad in (("pen not centred at 19 rad/s", not centred(r)),
                                     ("section 4.3 drop not at rest", r.get("drop_rest_s") is None),
-                                    ("lost with 1 sample of command delay", not r.get("held_with_delay"))) if bad]
+                                    ("lost with 1 sample of command delay", not r.get("held_with_delay")),
+                                    ("eq 4.3 no longer follows q̈ in the drop", not r.get("estimator_follows"))) if bad]
             print(f"  {r['id']}: full-grid score {r['total']:.2f} (scoring-grid {r.get('grid_total', float('nan')):.2f})"
                   + (f"; inadmissible: {', '.join(why)}" if why else ""))
         print(describe(val[0]))
         print(f"best validated set in {args.out}/best.json")
         return 0
     ranked = run_search(cfg, args.out, stage=args.stage, n=args.n, seed=args.seed, jobs=args.jobs,
-                        top=args.top, width=args.width, progress=not args.no_progress)
+                        top=args.top, width=args.width, progress=not args.no_progress,
+                        from_admissible=args.from_admissible)
     print(describe(ranked[0]))
     print(f"{len(ranked)} candidates evaluated; best set in {args.out}/best.json")
     return 0

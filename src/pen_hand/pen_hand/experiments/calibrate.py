@@ -125,6 +125,7 @@ def _task(base_cfg, cid, params, omegas, duration, drop=False):
     if drop and "error" not in res:
         res["drop_rest_s"] = drop_rest_time(base_cfg, params)
         res["held_with_delay"] = held_with_delay(base_cfg, params)
+        res["estimator_follows"] = estimator_follows(base_cfg, params)
     return res
 
 
@@ -196,14 +197,40 @@ def held_with_delay(base_cfg, params: dict, delay_samples: int = 1) -> bool:
     return not run(cfg, duration=5.0, record_rate_hz=None).pen_lost
 
 
+def estimator_follows(base_cfg, params: dict) -> bool:
+    """Section 4.3 / Figure 4.3 still holds: in the drop, eq 4.3's q̈ estimate
+    follows the true q̈ wherever the contact state has been steady for two
+    samples (rms error below 0.2 of the rms q̈, correlation above 0.97), the
+    same figures as tests/test_estimator.py."""
+    import numpy as np
+
+    from pen_hand.inprocess import run
+    from pen_sim_node.drop import drop_config
+
+    traj = run(drop_config(gap=0.016, offset=0.02, base=base_cfg.with_overrides(params)), duration=0.5)
+    tr, est, per = traj.truth, traj.estimate, traj.perception
+    felt = est["detected"]
+    state = per["contact_upper"].astype(int) * 2 + per["contact_lower"].astype(int)
+    steady = np.zeros_like(felt)
+    steady[2:] = (state[2:] == state[1:-1]) & (state[1:-1] == state[:-2])
+    steady &= felt
+    if steady.sum() <= 30:
+        return False
+    err = est["accel"] - tr["pen_accel"]
+    rms_true = float(np.sqrt(np.mean(tr["pen_accel"][steady] ** 2)))
+    corr = float(np.corrcoef(est["accel"][steady], tr["pen_accel"][steady])[0, 1])
+    return bool(np.sqrt(np.mean(err[steady] ** 2)) < 0.2 * rms_true and corr > 0.97)
+
+
 def admissible(result: dict) -> bool:
     """The set keeps the study's other results and a usable margin: the pen
     centred at the Figure 5.1 point (:func:`centred`), the section 4.3 drop at
     rest within :data:`DROP_REST_BY` s, and the pen still held at the Figure
-    5.1 point with one control period of command delay (:func:`held_with_delay`)."""
+    5.1 point with one control period of command delay (:func:`held_with_delay`),
+    and the estimator still following q̈ in the drop (:func:`estimator_follows`)."""
     t = result.get("drop_rest_s")
     return (bool(centred(result)) and t is not None and t < DROP_REST_BY
-            and bool(result.get("held_with_delay")))
+            and bool(result.get("held_with_delay")) and bool(result.get("estimator_follows")))
 
 
 def rank(results: list[dict], require_admissible: bool = False) -> list[dict]:
@@ -216,7 +243,7 @@ def rank(results: list[dict], require_admissible: bool = False) -> list[dict]:
 
 def run_search(base_cfg, out: str | Path, stage: str = "random", n: int = 100, seed: int = 0,
                jobs: int = 1, top: int = 5, width: float = 0.25, omegas=SCORE_OMEGAS,
-               duration: float = 5.0, progress: bool = False) -> list[dict]:
+               duration: float = 5.0, progress: bool = False, from_admissible: bool = False) -> list[dict]:
     """Evaluate one stage's candidates (skipping those already done); returns all results ranked."""
     if stage not in ("random", "refine"):
         raise SweepError(f"--stage = {stage!r}: allowed: random or refine")
@@ -244,7 +271,12 @@ def run_search(base_cfg, out: str | Path, stage: str = "random", n: int = 100, s
     if stage == "random":
         cands = candidates_random(n, seed)
     else:
-        best = [r["params"] for r in rank(read_results(res_path))[:top]]
+        if from_admissible:
+            # around the admissible sets of the validation stage
+            val = [r for r in rank(read_results(out / "validated.jsonl"), require_admissible=True) if admissible(r)]
+            best = [r["params"] for r in val[:top]]
+        else:
+            best = [r["params"] for r in rank(read_results(res_path))[:top]]
         if not best:
             raise SweepError(f"--stage refine needs results in '{res_path}'; run --stage random first")
         cands = candidates_refine(best, n, seed, width)
@@ -310,7 +342,14 @@ def validate_top(base_cfg, out: str | Path, top: int = 5, jobs: int = 1, progres
                     r["grid_total"] = next(x["total"] for x in ranked if x["id"] == r["id"])
                     fh.write(json.dumps(_clean(r)) + "\n")
                     fh.flush()
-    val = rank(read_results(path), require_admissible=True)
+    # sets validated before a check was added get it now (cheap: drop runs only)
+    stored = read_results(path)
+    if any("estimator_follows" not in r for r in stored):
+        for r in stored:
+            if "estimator_follows" not in r and "error" not in r:
+                r["estimator_follows"] = estimator_follows(base_cfg, r["params"])
+        path.write_text("".join(json.dumps(_clean(r)) + "\n" for r in stored))
+    val = rank(stored, require_admissible=True)
     if val:
         write_best(val[0], out)
     return val
@@ -340,6 +379,8 @@ COMMANDS = (
     "pen-hand calibrate --out runs/calib --stage refine --n 300 --seed 3 --top 6 --width 0.1 --jobs 1",
     "pen-hand calibrate --out runs/calib --stage refine --n 300 --seed 4 --top 6 --width 0.08 --jobs 1",
     "pen-hand calibrate --out runs/calib --stage validate --top 40 --jobs 1",
+    "pen-hand calibrate --out runs/calib --stage refine --n 300 --seed 5 --top 3 --width 0.06 --from-admissible --jobs 1",
+    "pen-hand calibrate --out runs/calib --stage validate --top 60 --jobs 1",
 )
 
 
@@ -361,6 +402,7 @@ def export_summary(out: str | Path, dest: str | Path) -> dict:
         "validated_ranking": [{"id": r["id"], "total": r["total"], "grid_total": r.get("grid_total"),
                                "centred_at_19": centred(r), "drop_rest_s": r.get("drop_rest_s"),
                                "held_with_delay": r.get("held_with_delay"),
+                               "estimator_follows": r.get("estimator_follows"),
                                "admissible": admissible(r)} for r in val],
     }
     (dest / "summary.json").write_text(json.dumps(_clean(summary), indent=1))
