@@ -371,9 +371,12 @@ def render_markdown(summary: dict, sw, bif, portraits, cfg) -> str:
     cal = summary.get("calibration")
     if cal:
         L.append("## Calibration\n")
-        L.append(f"Search: `{cal.get('command', '?')}`; {cal.get('evaluated', '?')} parameter sets evaluated; "
-                 f"best score {_f(cal.get('best_total'))} / 6 on the scoring grid. The chosen set is the default "
-                 "config ([A-calibrated] in config/pen_hand.yaml).\n")
+        adm = sum(1 for r in cal.get("validated_ranking", []) if r.get("admissible"))
+        L.append(f"Search: `{cal.get('command', '?')}`; {cal.get('evaluated', '?')} parameter sets evaluated on the "
+                 f"scoring grid, {cal.get('validated', '?')} on the full grid, {adm} of them admissible (docs/model.md, "
+                 f"\"[A-calibrated]\"); the best admissible set, `{cal.get('best_id')}`, scores "
+                 f"{_f(cal.get('best_total'))} / 6 on the full grid and is the default config "
+                 "([A-calibrated] in config/pen_hand.yaml).\n")
         if cal.get("params"):
             L.append("| parameter | value |")
             L.append("| --- | --- |")
