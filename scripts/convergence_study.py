@@ -6,7 +6,7 @@ For the section 4.3 drop (1 s) and an open-loop grasped oscillation
 half the previous, and report the rms change of q(t) (sampled every 1 ms) when
 the step is halved, relative to the rms of q.  Usage:
 
-    .venv/bin/python scripts/convergence_study.py [--json] [--grasp-duration S]
+    .venv/bin/python scripts/convergence_study.py [--json] [--grasp-duration S] [--set key=value ...]
 """
 from __future__ import annotations
 
@@ -23,16 +23,17 @@ from pen_sim_node.drop import run_drop
 from pen_sim_node.exercises import driven_grasp
 
 STEPS = (1e-4, 5e-5, 2.5e-5, 1.25e-5, 6.25e-6)
+OVERRIDES: list[str] = []      # --set, applied to every run
 
 
 def q_of_drop(dt: float) -> np.ndarray:
-    base = load_config(overrides=[f"timing.physics_step={dt!r}"])
+    base = load_config(overrides=[*OVERRIDES, f"timing.physics_step={dt!r}"])
     res = run_drop(duration=1.0, base=base, record_every=int(round(1e-3 / dt)))
     return res.rows[:, 1 + K.Q]
 
 
 def q_of_grasp(dt: float, duration: float) -> np.ndarray:
-    cfg = load_config(overrides=[f"timing.physics_step={dt!r}"])
+    cfg = load_config(overrides=[*OVERRIDES, f"timing.physics_step={dt!r}"])
     _, rows = driven_grasp(cfg, duration=duration)
     return rows[:, 1 + K.Q]
 
@@ -42,12 +43,12 @@ def event_sensitivity(dt: float = 2.5e-5, duration: float = 2.0) -> dict:
     without friction, and a 1e-9 rad nudge of the initial angle at one step."""
     out = {}
     for name, extra in (("friction", []), ("frictionless", ["friction.enabled=false"])):
-        qa = driven_grasp(load_config(overrides=[f"timing.physics_step={dt!r}", *extra]), duration)[1][:, 1 + K.Q]
-        qb = driven_grasp(load_config(overrides=[f"timing.physics_step={dt / 2!r}", *extra]), duration)[1][:, 1 + K.Q]
+        qa = driven_grasp(load_config(overrides=[*OVERRIDES, f"timing.physics_step={dt!r}", *extra]), duration)[1][:, 1 + K.Q]
+        qb = driven_grasp(load_config(overrides=[*OVERRIDES, f"timing.physics_step={dt / 2!r}", *extra]), duration)[1][:, 1 + K.Q]
         n = min(len(qa), len(qb))
         out[f"rms_change_halving_{name}"] = float(np.sqrt(np.mean((qa[:n] - qb[:n]) ** 2)) / np.sqrt(np.mean(qb[:n] ** 2)))
-    qa = driven_grasp(load_config(overrides=[f"timing.physics_step={dt!r}"]), duration)[1][:, 1 + K.Q]
-    qb = driven_grasp(load_config(overrides=[f"timing.physics_step={dt!r}", "initial.pen_angle=1e-9"]), duration)[1][:, 1 + K.Q]
+    qa = driven_grasp(load_config(overrides=[*OVERRIDES, f"timing.physics_step={dt!r}"]), duration)[1][:, 1 + K.Q]
+    qb = driven_grasp(load_config(overrides=[*OVERRIDES, f"timing.physics_step={dt!r}", "initial.pen_angle=1e-9"]), duration)[1][:, 1 + K.Q]
     out["max_change_after_1e-9_nudge"] = float(np.abs(qa - qb).max())
     return out
 
@@ -56,7 +57,10 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--json", action="store_true", help="print only the JSON result")
     ap.add_argument("--grasp-duration", type=float, default=2.0, help="seconds of grasped oscillation")
+    ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a parameter for every run (repeatable)")
     args = ap.parse_args(argv)
+    OVERRIDES[:] = args.overrides
     rows = []
     for name, fn in (("drop", q_of_drop), ("grasp", lambda dt: q_of_grasp(dt, args.grasp_duration))):
         prev = None
