@@ -43,6 +43,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 from . import graph
+from .ros_conversions import stamp_of
 from .params import SCHEMA, SHARED, ConfigError, Spec, _check_value, node_specs
 
 _PTYPE = {"float": (Parameter.Type.DOUBLE, ParameterType.PARAMETER_DOUBLE),
@@ -198,6 +199,26 @@ class ShellNode(Node):
         sub = self.create_subscription(message_class(t.type), topic, callback, qos_profile(t.qos), raw=raw)
         self.subs[topic] = sub
         return sub
+
+    def subscribe_synced(self, topics: Iterable[str], on_sample: Callable) -> None:
+        """Subscribe to ``topics`` and call ``on_sample(messages)`` once per sample:
+        when a message of the same stamp has arrived on every one of them (in
+        ``topics`` order).  Each stage of the lockstep chain waits this way."""
+        topics = tuple(topics)
+        sync = graph.StampSync(len(topics))
+
+        def on_input(slot: int, msg) -> None:
+            self.started = True
+            row = sync.add(slot, stamp_of(msg), msg)
+            if row is not None:
+                on_sample(row)
+
+        for slot, topic in enumerate(topics):
+            self.subscribe(topic, lambda msg, slot=slot: on_input(slot, msg))
+
+    def publish_all(self, publish_list) -> None:
+        for pub, msg in publish_list:
+            pub.publish(msg)
 
     def diagnostics_publisher(self):
         if self._diag_pub is None:

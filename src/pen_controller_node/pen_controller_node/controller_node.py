@@ -20,7 +20,7 @@ from pen_common import graph
 from pen_common.node_shell import ShellNode, spin
 from pen_estimator_node.estimator_node import PERCEPTION_INPUTS
 from pen_estimator_node.ros_conversions import estimate_from_messages
-from pen_common.ros_conversions import perception_from_messages, stamp_of
+from pen_common.ros_conversions import perception_from_messages
 from .controller import ImpedanceController
 from .ros_conversions import CommandMessage
 
@@ -38,21 +38,14 @@ class ControllerNode(ShellNode):
         self.command = CommandMessage()
         self.make_publishers()
         self.pub = self.pubs[graph.COMMAND_TOPIC]
-        inputs = PERCEPTION_INPUTS + ESTIMATE_INPUTS
         self.n_perception = len(PERCEPTION_INPUTS)
-        self.sync = graph.StampSync(len(inputs))
-        for slot, topic in enumerate(inputs):
-            self.subscribe(topic, lambda msg, slot=slot: self.on_input(slot, msg))
+        self.subscribe_synced(PERCEPTION_INPUTS + ESTIMATE_INPUTS, self.on_sample)
         self.start_ready_announcements()
 
     def on_config_change(self, cfg) -> None:
         self.controller = ImpedanceController(cfg)
 
-    def on_input(self, slot: int, msg) -> None:
-        self.started = True
-        row = self.sync.add(slot, stamp_of(msg), msg)
-        if row is None:
-            return
+    def on_sample(self, row) -> None:
         n = self.n_perception
         perception = perception_from_messages(*row[:n])
         estimate = estimate_from_messages(*row[n:])

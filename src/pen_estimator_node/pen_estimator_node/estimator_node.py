@@ -13,7 +13,7 @@ import sys
 
 from pen_common import graph
 from pen_common.node_shell import ShellNode, spin
-from pen_common.ros_conversions import PERCEPTION_TOPICS, perception_from_messages, stamp_of
+from pen_common.ros_conversions import PERCEPTION_TOPICS, perception_from_messages
 from .estimator import PoseEstimator
 from .ros_conversions import EstimateMessages
 
@@ -30,20 +30,12 @@ class EstimatorNode(ShellNode):
         self.msgs = EstimateMessages()
         self.make_publishers()
         self.publish_list = [(self.pubs[name], msg) for name, msg in self.msgs.by_topic.items()]
-        self.sync = graph.StampSync(len(PERCEPTION_INPUTS))
-        for slot, topic in enumerate(PERCEPTION_INPUTS):
-            self.subscribe(topic, lambda msg, slot=slot: self.on_input(slot, msg))
+        self.subscribe_synced(PERCEPTION_INPUTS, self.on_sample)
         self.start_ready_announcements()
 
-    def on_input(self, slot: int, msg) -> None:
-        self.started = True
-        row = self.sync.add(slot, stamp_of(msg), msg)
-        if row is None:
-            return
-        estimate = self.estimator.update(perception_from_messages(*row))
-        self.msgs.fill(estimate)
-        for pub, m in self.publish_list:
-            pub.publish(m)
+    def on_sample(self, row) -> None:
+        self.msgs.fill(self.estimator.update(perception_from_messages(*row)))
+        self.publish_all(self.publish_list)
 
 
 def main(args=None) -> int:

@@ -25,7 +25,7 @@ import sys
 
 from pen_common import graph
 from pen_common.node_shell import ShellNode, spin
-from .ros_conversions import PerceptionMessages, stamp_of, truth_from_messages
+from .ros_conversions import PerceptionMessages, truth_from_messages
 from .sensors import SensorLayer
 
 INPUTS = ("/sim/joint_states", "/sim/contacts", "/sim/fingertip/upper/wrench", "/sim/fingertip/lower/wrench")
@@ -40,21 +40,14 @@ class SensorNode(ShellNode):
         self.msgs = PerceptionMessages()
         self.make_publishers()
         self.publish_list = [(self.pubs[name], msg) for name, msg in self.msgs.by_topic.items()]
-        self.sync = graph.StampSync(len(INPUTS))
-        for slot, topic in enumerate(INPUTS):
-            self.subscribe(topic, lambda msg, slot=slot: self.on_input(slot, msg))
+        self.subscribe_synced(INPUTS, self.on_sample)
         self.start_ready_announcements()
 
-    def on_input(self, slot: int, msg) -> None:
-        self.started = True
-        row = self.sync.add(slot, stamp_of(msg), msg)
-        if row is None:
-            return
+    def on_sample(self, row) -> None:
         truth = truth_from_messages(*row)
         perception = self.sensors.sample(truth)
         self.msgs.fill(perception, (truth.wrist_torque, truth.finger_upper_force, truth.finger_lower_force))
-        for pub, m in self.publish_list:
-            pub.publish(m)
+        self.publish_all(self.publish_list)
 
 
 def main(args=None) -> int:
