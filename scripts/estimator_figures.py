@@ -14,6 +14,7 @@ import json
 import numpy as np
 
 from pen_common.params import load_config
+from pen_hand.experiments.traces import contact_phases
 from pen_hand.inprocess import run
 from pen_sim_node.drop import drop_config
 
@@ -21,12 +22,7 @@ from pen_sim_node.drop import drop_config
 def drop_figures(base) -> dict:
     traj = run(drop_config(gap=0.016, offset=0.02, base=base), duration=0.5)
     tr, est, per = traj.truth, traj.estimate, traj.perception
-    felt = est["detected"]
-    state = per["contact_upper"].astype(int) * 2 + per["contact_lower"].astype(int)
-    steady = np.zeros_like(felt)
-    steady[2:] = (state[2:] == state[1:-1]) & (state[1:-1] == state[:-2])
-    steady &= felt
-    event = felt & ~steady
+    felt, steady, event = contact_phases(traj)
     q_err = np.abs(est["angle"] - tr["pen_angle"])
     a_err = est["accel"] - tr["pen_accel"]
     pos_err = np.hypot(est["x"] - tr["pen_x"], est["y"] - tr["pen_y"])

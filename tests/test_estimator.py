@@ -9,6 +9,7 @@ import pytest
 from pen_common.params import load_config
 from pen_common.records import Perception
 from pen_estimator_node.estimator import PoseEstimator
+from pen_hand.experiments.traces import contact_phases
 from pen_hand.inprocess import run
 from pen_sim_node.drop import drop_config
 
@@ -147,12 +148,7 @@ def test_drop_acceleration_follows_in_sustained_contact_not_at_impacts(drop):
     """Fig 4.3: eq 4.3 roughly follows the true q̈ but misses it where q̈ is large or
     changes fast (the contact events)."""
     tr, est, per = drop.truth, drop.estimate, drop.perception
-    felt = est["detected"]
-    state = per["contact_upper"].astype(int) * 2 + per["contact_lower"].astype(int)
-    steady = np.zeros_like(felt)
-    steady[2:] = (state[2:] == state[1:-1]) & (state[1:-1] == state[:-2])
-    steady &= felt
-    event = felt & ~steady
+    felt, steady, event = contact_phases(drop)
     err = est["accel"] - tr["pen_accel"]
     rms_true = np.sqrt(np.mean(tr["pen_accel"][steady] ** 2))
     assert steady.sum() > 30

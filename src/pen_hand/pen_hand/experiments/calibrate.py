@@ -205,15 +205,12 @@ def estimator_follows(base_cfg, params: dict) -> bool:
     import numpy as np
 
     from pen_hand.inprocess import run
+    from pen_hand.experiments.traces import contact_phases
     from pen_sim_node.drop import drop_config
 
     traj = run(drop_config(gap=0.016, offset=0.02, base=base_cfg.with_overrides(params)), duration=0.5)
     tr, est, per = traj.truth, traj.estimate, traj.perception
-    felt = est["detected"]
-    state = per["contact_upper"].astype(int) * 2 + per["contact_lower"].astype(int)
-    steady = np.zeros_like(felt)
-    steady[2:] = (state[2:] == state[1:-1]) & (state[1:-1] == state[:-2])
-    steady &= felt
+    felt, steady, _ = contact_phases(traj)
     if steady.sum() <= 30:
         return False
     err = est["accel"] - tr["pen_accel"]

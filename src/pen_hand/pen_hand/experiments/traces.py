@@ -115,3 +115,21 @@ def fine_of(traj) -> Fine:
         keys = {k: np.asarray(v) for k, v in f.items()}
         return Fine(**{k: keys[k] for k in Fine.__dataclass_fields__})
     return Fine.from_rows(np.asarray(f))
+
+
+def contact_phases(traj) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Samples where the pen is felt, in sustained contact, or at a contact event.
+
+    Returns ``(felt, steady, event)`` boolean arrays over the samples: ``felt``
+    = the estimator detected the pen; ``steady`` = felt with the same set of
+    felt contacts for three samples running (so the finite difference of
+    eq 4.3 spans no contact change); ``event`` = felt but not steady (the
+    impacts where eq 4.3 misses q̈, Fig 4.3).
+    """
+    est, per = traj.estimate, traj.perception
+    felt = np.asarray(est["detected"], dtype=bool)
+    state = np.asarray(per["contact_upper"]).astype(int) * 2 + np.asarray(per["contact_lower"]).astype(int)
+    steady = np.zeros_like(felt)
+    steady[2:] = (state[2:] == state[1:-1]) & (state[1:-1] == state[:-2])
+    steady &= felt
+    return felt, steady, felt & ~steady
