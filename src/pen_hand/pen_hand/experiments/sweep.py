@@ -292,8 +292,11 @@ def run_graph_point(cfg, duration: float):
 
 def graph_runner() -> Callable:
     """``pen_hand.orchestrator.run_graph``, or a clear error when the node graph is not available."""
+    import importlib
     try:
-        from pen_hand import orchestrator
+        # import_module, not `from pen_hand import orchestrator`: the latter finds an
+        # already imported submodule as a package attribute even when it is blocked
+        orchestrator = importlib.import_module("pen_hand.orchestrator")
     except ImportError as exc:
         raise SweepError(f"--graph needs pen_hand.orchestrator (the node graph runner), which cannot be "
                          f"imported here: {exc}") from None
