@@ -156,10 +156,9 @@ def test_cli_run_saves_the_trajectory_and_never_overwrites(tmp_path, monkeypatch
         out.func(out)
 
 
-def test_graph_mode_without_orchestrator_says_so(capsys):
-    import importlib.util
-    if importlib.util.find_spec("pen_hand.orchestrator") is not None:
-        pytest.skip("the node graph runner exists; its own tests cover it")
+def test_graph_mode_without_orchestrator_says_so(capsys, monkeypatch):
+    import sys
+    monkeypatch.setitem(sys.modules, "pen_hand.orchestrator", None)     # an install without the graph runner
     args = _cli(["run"])
     assert args.func(args) == 2
     assert "--in-process" in capsys.readouterr().err
