@@ -21,8 +21,8 @@ def main() -> int:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     args = ap.parse_args()
-    from pen_common.params import load_config
-    from pen_hand.inprocess import run
+    from pen_common.core.params import load_config
+    from pen_hand.core.inprocess import run
 
     cfg = load_config(overrides=args.set)
     t0 = time.perf_counter()

@@ -23,7 +23,7 @@ TARGET_S = 60.0
 
 
 def timed_sweep(cfg, jobs: int) -> tuple[float, int, int]:
-    from pen_hand.experiments.sweep import SweepSpec, omega_grid, run_sweep
+    from pen_hand.core.experiments.sweep import SweepSpec, omega_grid, run_sweep
 
     spec = SweepSpec(omegas=omega_grid(1.0, 60.0, 1.0), amplitude=0.7, duration=5.0)
     with tempfile.TemporaryDirectory(prefix="sweep_speed_") as tmp:
@@ -40,8 +40,8 @@ def main() -> int:
     ap.add_argument("--no-scaling", action="store_true", help="skip the 1-worker comparison run")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     args = ap.parse_args()
-    from pen_common.params import load_config
-    from pen_hand.inprocess import run
+    from pen_common.core.params import load_config
+    from pen_hand.core.inprocess import run
 
     cores = os.cpu_count() or 1
     jobs = args.jobs or cores

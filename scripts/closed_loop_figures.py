@@ -14,8 +14,8 @@ import json
 
 import numpy as np
 
-from pen_common.params import load_config
-from pen_hand.inprocess import run
+from pen_common.core.params import load_config
+from pen_hand.core.inprocess import run
 
 
 def main() -> int:

@@ -13,10 +13,10 @@ import json
 
 import numpy as np
 
-from pen_common.params import load_config
-from pen_hand.experiments.traces import contact_phases
-from pen_hand.inprocess import run
-from pen_sim_node.drop import drop_config
+from pen_common.core.params import load_config
+from pen_hand.core.experiments.traces import contact_phases
+from pen_hand.core.inprocess import run
+from pen_sim_node.core.drop import drop_config
 
 
 def drop_figures(base) -> dict:

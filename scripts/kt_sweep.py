@@ -13,8 +13,8 @@ from __future__ import annotations
 import argparse
 import json
 
-from pen_common.params import load_config
-from pen_hand.inprocess import run
+from pen_common.core.params import load_config
+from pen_hand.core.inprocess import run
 
 import numpy as np
 

@@ -16,8 +16,8 @@ from __future__ import annotations
 import argparse
 import json
 
-from pen_common.params import load_config
-from pen_hand.inprocess import run
+from pen_common.core.params import load_config
+from pen_hand.core.inprocess import run
 
 SERVO_IN_CONTROLLER = {"pen_sim.hand.servo.center_stiffness": 0.0, "pen_sim.hand.servo.center_damping": 0.0,
                        "pen_sim.hand.servo.finger_damping": 0.0, "pen_controller.finger_servo.enabled": True}

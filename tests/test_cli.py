@@ -8,7 +8,6 @@ from pathlib import Path
 
 import pytest
 
-import pen_hand
 from pen_hand import cli
 
 PEN_HAND = Path(sys.executable).parent / "pen-hand"
@@ -16,16 +15,16 @@ PEN_HAND = Path(sys.executable).parent / "pen-hand"
 
 @pytest.fixture
 def extra_subcommands(tmp_path, monkeypatch):
-    """Write subcommand modules into a directory searched as part of the pen_hand
-    package, and list them in SUBCOMMANDS (plus one that does not exist)."""
+    """Write subcommand modules into a directory searched as part of the
+    pen_hand.cli package, and list them in SUBCOMMANDS."""
     def add(**modules: str) -> None:
         for name, body in modules.items():
-            (tmp_path / f"cmd_{name}.py").write_text(textwrap.dedent(body))
-        monkeypatch.setattr(cli, "SUBCOMMANDS", (*modules, "not_written_yet"))
+            (tmp_path / f"{name}.py").write_text(textwrap.dedent(body))
+        monkeypatch.setattr(cli, "SUBCOMMANDS", tuple(modules))
         for name in modules:
-            monkeypatch.delitem(sys.modules, f"pen_hand.cmd_{name}", raising=False)
+            monkeypatch.delitem(sys.modules, f"pen_hand.cli.{name}", raising=False)
 
-    monkeypatch.setattr(pen_hand, "__path__", [*pen_hand.__path__, str(tmp_path)])
+    monkeypatch.setattr(cli, "__path__", [*cli.__path__, str(tmp_path)])
     return add
 
 
@@ -39,7 +38,7 @@ RAISES = """
 """
 
 
-def test_missing_subcommand_module_is_skipped(extra_subcommands):
+def test_subcommand_without_example_gets_a_help_line(extra_subcommands):
     extra_subcommands(ok=RAISES.format(name="ok", exc="nothing", body="return 0"))
     parser = cli.build_parser()
     names = parser._subparsers._group_actions[0].choices
@@ -55,7 +54,7 @@ def test_broken_subcommand_import_is_not_hidden(extra_subcommands):
 
 @pytest.mark.parametrize("body, code, message", [
     ("raise ValueError('gap must be > 0, got -1')", 2, "pen-hand: error: gap must be > 0, got -1"),
-    ("from pen_common.params import load_config; load_config(overrides=['pen.mass=-1'])", 2,
+    ("from pen_common.core.params import load_config; load_config(overrides=['pen.mass=-1'])", 2,
      "pen-hand: error: parameter 'pen.mass' = -1"),
     ("raise KeyboardInterrupt", 130, "pen-hand: interrupted"),
     ("return 3", 3, ""),
@@ -85,10 +84,10 @@ def test_installed_help_lists_every_subcommand_with_an_example():
     """The console script in the venv answers --help with each subcommand that
     exists in the source tree, and an example line for each, without importing
     the heavy libraries."""
-    present = [n for n in cli.SUBCOMMANDS if (Path(cli.__file__).parent / f"cmd_{n}.py").is_file()]
+    present = [n for n in cli.SUBCOMMANDS if (Path(cli.__file__).parent / f"{n}.py").is_file()]
     assert present, "no subcommand module at all"
     probe = ("import sys, runpy; sys.argv = ['pen-hand', '--help']\n"
-             "try:\n    runpy.run_module('pen_hand.cli', run_name='__main__')\n"
+             "try:\n    runpy.run_module('pen_hand', run_name='__main__')\n"
              "except SystemExit:\n    pass\n"
              "heavy = sorted(m for m in ('numpy', 'numba', 'rclpy', 'scipy', 'matplotlib') if m in sys.modules)\n"
              "print('HEAVY', heavy)")

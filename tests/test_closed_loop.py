@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from pen_common.params import ConfigError, load_config
-from pen_hand import cmd_run
-from pen_hand.inprocess import FINE_FIELDS, Trajectory, run
+from pen_common.core.params import ConfigError, load_config
+from pen_hand.cli import run as cmd_run
+from pen_hand.core.inprocess import FINE_FIELDS, Trajectory, run
 
 CFG = load_config()
 
@@ -154,14 +154,6 @@ def test_cli_run_saves_the_trajectory_and_never_overwrites(tmp_path, monkeypatch
     out = _cli(["run", "--in-process", "--duration", "0.1", "--out", str(folder)])
     with pytest.raises(ValueError, match="never overwritten"):
         out.func(out)
-
-
-def test_graph_mode_without_orchestrator_says_so(capsys, monkeypatch):
-    import sys
-    monkeypatch.setitem(sys.modules, "pen_hand.orchestrator", None)     # an install without the graph runner
-    args = _cli(["run"])
-    assert args.func(args) == 2
-    assert "--in-process" in capsys.readouterr().err
 
 
 def test_graph_only_flags_are_refused_in_process(tmp_path, monkeypatch):

@@ -5,9 +5,9 @@ import math
 
 import pytest
 
-from pen_common.params import load_config
-from pen_common.records import Estimate, Perception
-from pen_controller_node.controller import ImpedanceController
+from pen_common.core.params import load_config
+from pen_common.core.records import Estimate, Perception
+from pen_controller_node.core.controller import ImpedanceController
 
 CFG = load_config()
 R = CFG.get("finger.tip_radius") + 0.5 * CFG.get("pen.width")

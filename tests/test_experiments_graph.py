@@ -2,15 +2,17 @@
 set beside the same point in-process."""
 import pytest
 
-from pen_common.params import load_config
-from pen_hand.experiments.sweep import SweepSpec, run_sweep
+from pen_common.core.params import load_config
+from pen_hand.core.experiments.sweep import SweepSpec, run_sweep
+from pen_hand.ros.graph_point import graph_point
 
 
 @pytest.mark.integration
 def test_graph_point_matches_the_in_process_point(tmp_path):
     cfg = load_config()
     spec = dict(omegas=(19.0,), duration=0.5)
-    graph = run_sweep(SweepSpec(runner="graph", **spec), cfg, tmp_path / "graph", jobs=2, plot=False)
+    graph = run_sweep(SweepSpec(runner="graph", **spec), cfg, tmp_path / "graph", jobs=2, plot=False,
+                      point_fn=graph_point)
     local = run_sweep(SweepSpec(**spec), cfg, tmp_path / "local", jobs=1, plot=False)
     g, l = graph.rows[0], local.rows[0]
     assert g["runner"] == "graph" and l["runner"] == "inprocess"
@@ -20,6 +22,6 @@ def test_graph_point_matches_the_in_process_point(tmp_path):
     assert g["q_max"] == pytest.approx(l["q_max"], rel=0.02)
     assert g["theta_max"] == pytest.approx(l["theta_max"], rel=0.02)
     # a graph folder is another experiment than an in-process one
-    from pen_hand.experiments.sweep import SweepError
+    from pen_hand.core.experiments.sweep import SweepError
     with pytest.raises(SweepError, match="runner"):
         run_sweep(SweepSpec(**spec), cfg, tmp_path / "graph", jobs=1, plot=False)

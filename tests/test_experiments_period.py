@@ -1,10 +1,10 @@
-"""Period classifier and Poincaré section (pen_hand.experiments.period) on signals of known period."""
+"""Period classifier and Poincaré section (pen_hand.core.experiments.period) on signals of known period."""
 import math
 
 import numpy as np
 import pytest
 
-from pen_hand.experiments.period import (classify_period, classify_signal, poincare_section,
+from pen_hand.core.experiments.period import (classify_period, classify_signal, poincare_section,
                                          poincare_times)
 
 OMEGA = 20.0

@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from pen_common.params import load_config
-from pen_hand.experiments.sweep import (SweepError, SweepSpec, load_sweep, omega_grid, parse_omegas,
+from pen_common.core.params import load_config
+from pen_hand.core.experiments.sweep import (SweepError, SweepSpec, load_sweep, omega_grid, parse_omegas,
                                         run_sweep)
 
 CALLS = []
@@ -163,10 +163,9 @@ def test_non_sweep_folder_is_refused(cfg, tmp_path):
     assert (tmp_path / "notes.txt").read_text() == "mine"
 
 
-def test_graph_without_orchestrator_is_a_clear_error(cfg, tmp_path, monkeypatch):
-    import sys
-    monkeypatch.setitem(sys.modules, "pen_hand.orchestrator", None)   # import fails
-    with pytest.raises(SweepError, match="orchestrator"):
+def test_graph_runner_needs_its_point_function(cfg, tmp_path):
+    # the core never imports the ROS layer: the graph's point function is passed in
+    with pytest.raises(SweepError, match="point_fn"):
         run_sweep(SweepSpec(omegas=(1.0,), duration=0.5, runner="graph"), cfg, tmp_path / "g", jobs=1)
     assert not (tmp_path / "g").exists()
 

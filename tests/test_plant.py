@@ -4,11 +4,11 @@ import math
 import numpy as np
 import pytest
 
-from pen_common.params import ConfigError, load_config, beta_from_restitution
-from pen_common.records import Command
-from pen_sim_node import kernel as K
-from pen_sim_node.drop import run_drop
-from pen_sim_node.plant import Plant, PlantFault
+from pen_common.core.params import ConfigError, load_config, beta_from_restitution
+from pen_common.core.records import Command
+from pen_sim_node.core import kernel as K
+from pen_sim_node.core.drop import run_drop
+from pen_sim_node.core.plant import Plant, PlantFault
 
 CFG = load_config()
 M_P, G = CFG.get("pen.mass"), CFG.get("gravity")

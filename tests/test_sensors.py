@@ -5,11 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from pen_common.params import load_config
-from pen_common.records import LOWER, UPPER, Command
-from pen_sim_node.drop import drop_config
-from pen_sim_node.plant import Plant
-from pen_sim_node.sensors import SensorLayer, normal_force, resolve_force, tangential_force
+from pen_common.core.params import load_config
+from pen_common.core.records import LOWER, UPPER, Command
+from pen_sim_node.core.drop import drop_config
+from pen_sim_node.core.plant import Plant
+from pen_sim_node.core.sensors import SensorLayer, normal_force, resolve_force, tangential_force
 
 CFG = load_config()
 

@@ -1,10 +1,10 @@
-"""pen_common.wire: what a Pose message keeps of the estimate (docs/architecture.md, step 3)."""
+"""pen_common.core.wire: what a Pose message keeps of the estimate (docs/architecture.md, step 3)."""
 import math
 
 import numpy as np
 
-from pen_common import wire
-from pen_common.records import Estimate
+from pen_common.core import wire
+from pen_common.core.records import Estimate
 
 
 def test_yaw_quaternion_is_a_unit_rotation_about_z():

@@ -20,7 +20,7 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "pen_controller = pen_controller_node.controller_node:main",
+            "pen_controller = pen_controller_node.ros.controller_node:main",
         ],
     },
 )

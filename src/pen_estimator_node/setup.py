@@ -20,7 +20,7 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "pen_estimator = pen_estimator_node.estimator_node:main",
+            "pen_estimator = pen_estimator_node.ros.estimator_node:main",
         ],
     },
 )

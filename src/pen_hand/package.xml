@@ -8,23 +8,17 @@
   <license>Apache-2.0</license>
 
   <exec_depend>pen_common</exec_depend>
-  <exec_depend>pen_sim_node</exec_depend>
-  <exec_depend>pen_estimator_node</exec_depend>
   <exec_depend>pen_controller_node</exec_depend>
-  <exec_depend>rclpy</exec_depend>
-  <exec_depend>builtin_interfaces</exec_depend>
-  <exec_depend>rosgraph_msgs</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
-  <exec_depend>sensor_msgs</exec_depend>
-  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>pen_estimator_node</exec_depend>
+  <exec_depend>pen_sim_node</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
-  <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-scipy</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>rclpy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
-  <!-- rosbags and mcap (bag writing/reading) are pip-only: pinned in the repository's requirements.txt -->
-  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <!-- python3-rosbags-pip: rosdep's pip key; the version is pinned in the repository's requirements.txt -->
   <test_depend>python3-pytest</test_depend>
 
   <export>

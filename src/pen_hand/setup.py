@@ -7,7 +7,7 @@ package_name = "pen_hand"
 
 # The one parameter file lives at the repository root (config/pen_hand.yaml),
 # shared by every node; pen_hand installs it to share/pen_hand/config so that an
-# installed graph finds it (pen_common.params.DEFAULT_CONFIG).  The path is
+# installed graph finds it (pen_common.core.params.DEFAULT_CONFIG).  The path is
 # relative to this file's directory, which is the working directory of both
 # colcon and pip when they run setup.py.
 _CONFIG = Path("..") / ".." / "config" / "pen_hand.yaml"

@@ -20,8 +20,8 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "pen_sim = pen_sim_node.sim_node:main",
-            "pen_sensors = pen_sim_node.sensor_node:main",
+            "pen_sim = pen_sim_node.ros.sim_node:main",
+            "pen_sensors = pen_sim_node.ros.sensor_node:main",
         ],
     },
 )

@@ -1,7 +1,7 @@
-"""The README's topic table is the graph's table (pen_common.graph.TOPICS)."""
+"""The README's topic table is the graph's table (pen_common.ros.graph.TOPICS)."""
 from pathlib import Path
 
-from pen_common import graph
+from pen_common.ros import graph
 
 
 def test_readme_topic_table_matches_the_graph():

@@ -150,7 +150,7 @@ def test_a_node_dying_at_start_up_is_named(graph_run_factory, tmp_path):
     inject.mkdir()
     (inject / "sitecustomize.py").write_text(
         "import sys\n"
-        "if 'pen_estimator_node.estimator_node' in ' '.join(getattr(sys, 'orig_argv', [])):\n"
+        "if 'pen_estimator_node.ros.estimator_node' in ' '.join(getattr(sys, 'orig_argv', [])):\n"
         "    raise SystemExit('injected start-up failure')\n")
     out = tmp_path / "dead_on_arrival"
     env = {"PYTHONPATH": os.pathsep.join(filter(None, [str(inject), os.environ.get("PYTHONPATH")]))}

@@ -32,7 +32,8 @@ def lockstep(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def inprocess(lockstep):
-    from pen_hand import bag, inprocess
+    from pen_hand.ros import bag
+    from pen_hand.core import inprocess
     cfg = bag.load_run_config(lockstep["out"])
     # the bag holds the 100 Hz samples: compare with the in-process run without its 1 kHz rows
     return inprocess.run(cfg, record_rate_hz=None)
@@ -50,7 +51,7 @@ def test_run_succeeds_and_leaves_a_run_folder(lockstep):
 
 
 def test_every_sample_topic_holds_one_message_per_sample(lockstep):
-    from pen_common import graph
+    from pen_common.ros import graph
     s = lockstep["summary"]
     # samples t = 0, T_s, ..., duration (as the in-process run): duration x 100 periods, 1 + that many samples
     n = int(round(DURATION / 0.01))
@@ -62,7 +63,7 @@ def test_every_sample_topic_holds_one_message_per_sample(lockstep):
 
 
 def test_graph_reproduces_the_in_process_trajectory_bit_for_bit(lockstep, inprocess):
-    from pen_hand import bag
+    from pen_hand.ros import bag
     graph_traj = bag.trajectory_from_bag(lockstep["out"])
     assert np.array_equal(graph_traj.t, inprocess.t)
     for group in ("truth", "perception", "estimate", "command", "reference"):
@@ -86,7 +87,7 @@ def test_summary_has_the_in_process_figures(lockstep, inprocess):
 
 
 def test_bag_alone_recomputes_the_summary(lockstep):
-    from pen_hand import bag
+    from pen_hand.ros import bag
     from_bag = bag.summary_from_bag(lockstep["out"])
     s = lockstep["summary"]
     for key, value in from_bag.items():
@@ -113,8 +114,8 @@ def test_bag_is_rosbag2_mcap_readable_by_mcap_and_rosbags(lockstep):
 
 
 def test_diagnostics_report_the_grasp(lockstep):
-    from pen_common import graph
-    from pen_hand import bag
+    from pen_common.ros import graph
+    from pen_hand.ros import bag
     states, contacts = [], set()
     for topic, _, msg in bag.read_messages(lockstep["out"] / "bag"):
         if topic != graph.DIAGNOSTICS_TOPIC:
@@ -141,7 +142,8 @@ def test_estimator_and_controller_never_read_ground_truth(lockstep):
 def test_a_lost_pen_ends_the_graph_run_where_the_in_process_run_ends(graph_run_factory, tmp_path):
     """The study's K_T = 10, D_T = 0 loses the pen (docs/model.md, [A-KT]): the
     graph must stop at the very sample the in-process run stops at."""
-    from pen_hand import bag, inprocess
+    from pen_hand.ros import bag
+    from pen_hand.core import inprocess
     out = tmp_path / "lost"
     run = graph_run_factory("--set", "manipulation.stiffness=10", "--set", "manipulation.damping=0",
                             "--duration", "2", "--out", str(out))
@@ -168,7 +170,8 @@ def test_two_graphs_at_once_do_not_cross_talk(graph_run_factory, tmp_path):
                                                     "/hand_effort_controller/commands")) == {100}
     # different references, so a cross-talk would show in the figures
     assert summaries[0]["q_max"] != summaries[1]["q_max"]
-    from pen_hand import bag, inprocess
+    from pen_hand.ros import bag
+    from pen_hand.core import inprocess
     for i, s in enumerate(summaries):
         ref = inprocess.run(bag.load_run_config(tmp_path / f"r{i}"), record_rate_hz=None).summary()
         assert s["q_max"] == ref["q_max"] and s["estimator_rms_q_err"] == ref["estimator_rms_q_err"]
@@ -178,7 +181,8 @@ def test_parity_holds_with_noise_delays_and_a_slower_control_rate(graph_run_fact
     """The stateful parts of the cores (seeded noise, sensory and motor delay
     lines, zero-order hold of a slower controller) behave the same behind the
     nodes: the graph's trajectory is still the in-process one, bit for bit."""
-    from pen_hand import bag, inprocess
+    from pen_hand.ros import bag
+    from pen_hand.core import inprocess
     out = tmp_path / "imperfect"
     run = graph_run_factory("--duration", "1", "--out", str(out),
                             "--set", "noise.seed=7", "--set", "noise.angle=0.002", "--set", "noise.force=0.01",

@@ -36,7 +36,7 @@ def _call(node, client, request, timeout=5.0):
 def realtime(tmp_path_factory):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
-    from pen_hand.orchestrator import pick_domain_id
+    from pen_hand.ros.orchestrator import pick_domain_id
 
     out = tmp_path_factory.mktemp("graph") / "rt"
     # the probe's DDS participant exists before the graph's: a participant that joins a

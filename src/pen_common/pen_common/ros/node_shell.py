@@ -1,0 +1,352 @@
+"""What every node of the graph does the same way: the thin rclpy shell.
+
+This is the one module of ``pen_common`` that imports rclpy.  The cores
+(``params``, ``records``, ``wire``, ``graph`` and the plant, sensor,
+estimator and controller modules) never import it; only the node modules
+(``*_node.py``) and the recorder do.
+
+A :class:`ShellNode`
+
+* declares every parameter of its section of ``config/pen_hand.yaml`` (and the
+  shared ``/**`` ones) with a ``ParameterDescriptor``: type, range from
+  :data:`pen_common.core.params.SCHEMA` (``FloatingPointRange`` /
+  ``IntegerRange``), description with the unit;
+* builds its :class:`~pen_common.core.params.Config` from the declared values with
+  :func:`pen_common.ros.graph.node_config` (the same rules as ``load_config``) and
+  exits with the reason if they are bad;
+* refuses a runtime ``set_parameters`` that breaks a rule, with the reason
+  (``add_on_set_parameters_callback``); values of the few live-tunable keys
+  are applied, every other key is read at start-up only and refused with that
+  reason;
+* creates its publishers and subscriptions from :data:`pen_common.ros.graph.TOPICS`
+  (names, types, QoS);
+* announces on ``/diagnostics`` (status ``<node>: graph``, level OK) once every
+  endpoint of its own has matched its peers, repeatedly until its first input
+  arrives, so that the simulator starts stepping only on a connected graph.
+"""
+from __future__ import annotations
+
+import importlib
+import math
+import os
+import signal
+import sys
+from typing import Any, Callable, Iterable
+
+import rclpy
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+
+from pen_common.ros import graph
+from pen_common.ros.conversions import stamp_of
+from pen_common.core.params import SCHEMA, SHARED, ConfigError, Spec, _check_value, node_specs
+
+_PTYPE = {"float": (Parameter.Type.DOUBLE, ParameterType.PARAMETER_DOUBLE),
+          "int": (Parameter.Type.INTEGER, ParameterType.PARAMETER_INTEGER),
+          "bool": (Parameter.Type.BOOL, ParameterType.PARAMETER_BOOL),
+          "str": (Parameter.Type.STRING, ParameterType.PARAMETER_STRING)}
+_INT64_MAX = 2 ** 63 - 1
+
+
+def qos_profile(q: graph.Qos) -> QoSProfile:
+    """The rclpy QoSProfile of a :class:`pen_common.ros.graph.Qos`."""
+    return QoSProfile(
+        reliability=ReliabilityPolicy.RELIABLE if q.reliability == "reliable" else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.VOLATILE if q.durability == "volatile" else DurabilityPolicy.TRANSIENT_LOCAL,
+        history=HistoryPolicy.KEEP_LAST if q.history == "keep_last" else HistoryPolicy.KEEP_ALL,
+        depth=q.depth)
+
+
+def message_class(type_name: str):
+    """``sensor_msgs/msg/JointState`` -> the Python message class."""
+    package, _, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{package}.msg"), name)
+
+
+def descriptor(name: str, spec: Spec) -> ParameterDescriptor:
+    """ParameterDescriptor of one schema entry (closed ROS range; open ends are
+    checked by the on-set callback, which gives the schema's reason)."""
+    d = ParameterDescriptor(name=name, type=_PTYPE[spec.kind][1],
+                            description=f"{spec.doc}; allowed: {spec.allowed()}")
+    if spec.kind == "float" and (spec.lo is not None or spec.hi is not None):
+        d.floating_point_range = [FloatingPointRange(
+            from_value=float(spec.lo) if spec.lo is not None else -math.inf,
+            to_value=float(spec.hi) if spec.hi is not None else math.inf, step=0.0)]
+    elif spec.kind == "int" and (spec.lo is not None or spec.hi is not None):
+        d.integer_range = [IntegerRange(
+            from_value=int(spec.lo) if spec.lo is not None else -_INT64_MAX,
+            to_value=int(spec.hi) if spec.hi is not None else _INT64_MAX, step=1)]
+    return d
+
+
+def steady_clock() -> Clock:
+    """A wall (steady) clock for timers that must run without /clock."""
+    return Clock(clock_type=ClockType.STEADY_TIME)
+
+
+class ShellNode(Node):
+    """Base of the four nodes (and the recorder): parameters, endpoints, readiness.
+
+    Parameters
+    ----------
+    name : str
+        Node name (``pen_sim``, ...); its parameter section is
+        :data:`pen_common.ros.graph.SECTION` of it.
+    live : iterable of str
+        Keys accepted at run time; :meth:`on_config_change` receives the new
+        Config.  Every other key is refused with the reason.
+    extra : dict
+        Run-time options that are not physics (``clock_mode``...): name ->
+        (default, ParameterDescriptor).
+    """
+
+    def __init__(self, name: str, live: Iterable[str] = (), extra: dict | None = None, **kwargs):
+        super().__init__(name, **kwargs)
+        self.section = graph.SECTION[name]
+        self.specs = node_specs(self.section)
+        self.live = set(live)
+        self.extra_names = set()
+        values = {}
+        for key, spec in self.specs.items():
+            if key == "use_sim_time":        # declared by rclpy itself
+                values[key] = self.get_parameter(key).value
+                continue
+            self.declare_parameter(key, _PTYPE[spec.kind][0], descriptor(key, spec))
+            try:
+                values[key] = self.get_parameter(key).value
+            except Exception:               # uninitialised: the file lacks it
+                values[key] = None
+        missing = [k for k, v in values.items() if v is None]
+        if missing:
+            self._die(f"missing parameter(s) {', '.join(missing)}: pass the one parameter file with "
+                      f"--ros-args --params-file config/pen_hand.yaml")
+        for key, (default, desc) in (extra or {}).items():
+            self.declare_parameter(key, default, desc)
+            self.extra_names.add(key)
+        try:
+            self.cfg = graph.node_config(name, values, source=f"node {name} parameters")
+        except ConfigError as exc:
+            self._die(str(exc))
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.pubs: dict[str, Any] = {}
+        self.subs: dict[str, Any] = {}
+        self.started = False
+        self._diag_pub = None
+        self._ready_timer = None
+        self._announced = False
+
+    # ------------------------------------------------------------ parameters
+    def _die(self, reason: str) -> None:
+        self.get_logger().fatal(reason)
+        raise SystemExit(f"{self.get_name()}: {reason}")
+
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        values = {k: v for k, v in self._current_values().items()}
+        changed = []
+        for p in params:
+            if p.name in self.extra_names or p.name not in self.specs:
+                continue
+            if p.name == "use_sim_time":
+                if p.value is not True:
+                    return SetParametersResult(successful=False,
+                                               reason="use_sim_time: the graph runs on /clock; allowed: true")
+                continue
+            spec = self.specs[p.name]
+            where = SHARED if p.name in SCHEMA[SHARED] else self.section
+            try:
+                values[p.name] = _check_value(where, p.name, p.value, spec)
+            except ConfigError as exc:
+                return SetParametersResult(successful=False, reason=str(exc))
+            if values[p.name] != self._current_values()[p.name]:
+                changed.append(p.name)
+        try:
+            cfg = graph.node_config(self.get_name(), values, source=f"set_parameters on {self.get_name()}")
+        except ConfigError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        frozen = [k for k in changed if k not in self.live]
+        if frozen:
+            return SetParametersResult(
+                successful=False,
+                reason=f"parameter(s) {', '.join(frozen)} are read at start-up only; restart the graph with "
+                       f"pen-hand run --set {frozen[0]}=<value>"
+                       + (f" (live: {', '.join(sorted(self.live))})" if self.live else ""))
+        if changed:
+            self.cfg = cfg
+            self.on_config_change(cfg)
+        return SetParametersResult(successful=True)
+
+    def _current_values(self) -> dict[str, Any]:
+        return {key: self.cfg.sections[SHARED if key in SCHEMA[SHARED] else self.section][key]
+                for key in self.specs}
+
+    def on_config_change(self, cfg) -> None:
+        """Apply a validated change of a live key (override in a node)."""
+
+    # ------------------------------------------------------------- endpoints
+    def make_publishers(self) -> None:
+        for t in graph.published_by(self.get_name()):
+            if t.name == graph.DIAGNOSTICS_TOPIC:
+                continue
+            self.pubs[t.name] = self.create_publisher(message_class(t.type), t.name, qos_profile(t.qos))
+
+    def subscribe(self, topic: str, callback: Callable, raw: bool = False):
+        t = graph.TOPIC[topic]
+        sub = self.create_subscription(message_class(t.type), topic, callback, qos_profile(t.qos), raw=raw)
+        self.subs[topic] = sub
+        return sub
+
+    def subscribe_synced(self, topics: Iterable[str], on_sample: Callable) -> None:
+        """Subscribe to ``topics`` and call ``on_sample(messages)`` once per sample:
+        when a message of the same stamp has arrived on every one of them (in
+        ``topics`` order).  Each stage of the lockstep chain waits this way."""
+        topics = tuple(topics)
+        sync = graph.StampSync(len(topics))
+
+        def on_input(slot: int, msg) -> None:
+            self.started = True
+            row = sync.add(slot, stamp_of(msg), msg)
+            if row is not None:
+                on_sample(row)
+
+        for slot, topic in enumerate(topics):
+            self.subscribe(topic, lambda msg, slot=slot: on_input(slot, msg))
+
+    def publish_all(self, publish_list) -> None:
+        for pub, msg in publish_list:
+            pub.publish(msg)
+
+    def diagnostics_publisher(self):
+        if self._diag_pub is None:
+            from diagnostic_msgs.msg import DiagnosticArray
+            t = graph.TOPIC[graph.DIAGNOSTICS_TOPIC]
+            self._diag_pub = self.create_publisher(DiagnosticArray, t.name, qos_profile(t.qos))
+        return self._diag_pub
+
+    def unmatched(self) -> list[str]:
+        """Own endpoints not yet matched with every peer the topic table names."""
+        out = []
+        for name, pub in self.pubs.items():
+            need = len(graph.TOPIC[name].subscribers)
+            if pub.get_subscription_count() < need:
+                out.append(f"{name} ({pub.get_subscription_count()}/{need} subscribers)")
+        for name, sub in self.subs.items():
+            if name == graph.DIAGNOSTICS_TOPIC:
+                continue
+            if sub.get_publisher_count() < 1:
+                out.append(f"{name} (no publisher)")
+        return out
+
+    def start_ready_announcements(self, period: float = 0.05) -> None:
+        """Publish ``<node>: graph`` OK on /diagnostics while every own endpoint is
+        matched, until :attr:`started` (first input) is set."""
+        pub = self.diagnostics_publisher()
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
+        self.get_logger().info("endpoints created: waiting until they are matched")
+
+        def tick():
+            if self.started:
+                self.destroy_timer(self._ready_timer)
+                return
+            if self.unmatched():
+                return
+            if not self._announced:
+                self._announced = True
+                self.get_logger().info("every endpoint matched: announcing on /diagnostics")
+            msg = DiagnosticArray()
+            msg.status = [DiagnosticStatus(level=DiagnosticStatus.OK, name=f"{self.get_name()}: {graph.READY_STATUS}",
+                                           message="connected", hardware_id="pen_hand")]
+            pub.publish(msg)
+
+        self._ready_timer = self.create_timer(period, tick, clock=steady_clock())
+
+
+BARRIER_ENV = "PEN_HAND_BARRIER_FD"
+
+
+def make_executor():
+    """The executor of every node (``$PEN_HAND_EXECUTOR``: single or events)."""
+    if os.environ.get("PEN_HAND_EXECUTOR", "events") == "events":
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor()
+    return SingleThreadedExecutor()
+
+
+def wait_at_start_barrier() -> None:
+    """When started by the orchestrator: say "imported" and wait for its "go".
+
+    DDS participants that come up within a fraction of a second of each other
+    discover each other at once; one that joins later waits for the others'
+    periodic announcement (3 s in Fast DDS).  So every node creates its
+    participant at the orchestrator's "go", sent once all have imported
+    their modules.  Without ``$PEN_HAND_BARRIER_FD`` (``ros2 run``) nothing waits.
+    """
+    fd = os.environ.pop(BARRIER_ENV, None)
+    if not fd:
+        return
+    try:
+        os.write(int(fd), b"imported\n")
+        os.close(int(fd))
+        sys.stdin.readline()
+    except OSError:
+        pass
+
+
+def spin(node_factory: Callable[[], Node], args: list[str] | None = None) -> int:
+    """Create the node and spin it until Ctrl-C / SIGTERM / shutdown; exit code.
+
+    Executor: rclpy's EventsExecutor, driven by a ``spin_once`` loop (its
+    ``spin()`` busy-waits and ignores signals).  It halves the graph's tick
+    latency against SingleThreadedExecutor, whose wait set is rebuilt on every
+    callback (``benchmarks/graph_speed.py``; ``PEN_HAND_EXECUTOR=single``
+    switches back).
+
+    Ctrl-C and SIGTERM only set a flag that the loop checks between
+    ``spin_once`` calls (at most 0.2 s apart): rclpy's own handler raises
+    KeyboardInterrupt wherever the main thread is, and inside an executor
+    callback hand-over that surfaced as a RuntimeError instead of a clean exit.
+    """
+    try:
+        wait_at_start_barrier()
+    except KeyboardInterrupt:
+        return 0
+    stop: list[int] = []
+    previous = {s: signal.signal(s, lambda signum, frame: stop.append(signum))
+                for s in (signal.SIGINT, signal.SIGTERM)}
+    rclpy.init(args=sys.argv if args is None else args, signal_handler_options=SignalHandlerOptions.NO)
+    node = None
+    code = 0
+    try:
+        node = node_factory()
+        executor = make_executor()
+        executor.add_node(node)
+        while rclpy.ok() and not stop:
+            try:
+                executor.spin_once(timeout_sec=0.2)
+            except RuntimeError:
+                if stop or not rclpy.ok():
+                    break           # a stop arrived while an event was handed over
+                raise
+            if getattr(node, "exit_code", None) is not None:
+                code = node.exit_code
+                break
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except SystemExit as exc:
+        print(exc, file=sys.stderr)
+        code = 2
+    finally:
+        if node is not None:
+            try:
+                node.destroy_node()
+            except Exception:
+                pass
+        rclpy.try_shutdown()
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    return code

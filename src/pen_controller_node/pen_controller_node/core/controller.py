@@ -1,0 +1,120 @@
+"""Impedance control of the grasp and of the pen's angle: study section 5.
+
+Plain Python, no rclpy: :class:`ImpedanceController` runs in-process and behind
+the ``pen_controller`` node.  Per control period it commands
+
+* each finger's grasp force, eq 5.3: ``F_2 = -K_p,δ (δ_r - δ̂)`` (positive opens
+  the finger), with δ̂ the penetration of that fingertip into the pen as the
+  estimated pose (p̂_1, q̂, eqs 4.1-4.18) and the perceived finger positions and
+  wrist angle place them;
+* the wrist torque, eq 5.10: ``T = K_T (q_r - q̂) + D_T (q̇_r - q̂̇)`` with the
+  reference ``q_r = A sin(ωt)`` (§5.4), t the perception's stamp.
+
+The finger position servo of eq 5.1 runs in the hand (``pen_sim.hand.servo``,
+physics rate), as a real hand's joint drivers do (docs/model.md, "Timing").
+For the timing study only, ``pen_controller.finger_servo.enabled`` adds eq 5.1
+here, at the control period, from the perceived r̂, r̂' and their rates.
+
+The controller is called once per sensor period; it recomputes the command
+every ``timing.control_period`` (a whole number of sensor periods, validated)
+and re-emits the held command in between (zero-order hold).
+"""
+from __future__ import annotations
+
+import math
+
+from pen_common.core.params import Config, steps_per
+from pen_common.core.records import Command, Estimate, Perception
+
+
+class ImpedanceController:
+    """Grasp impedance (eq 5.3) and pen-angle impedance (eq 5.10).
+
+    Parameters
+    ----------
+    cfg : Config
+        Validated configuration; reads the ``pen_controller`` section and the
+        shared geometry and timing.
+    """
+
+    def __init__(self, cfg: Config):
+        p = cfg.node("pen_controller")
+        self.reach = float(p["finger.tip_radius"]) + 0.5 * float(p["pen.width"])   # d + w/2
+        self.penetration_ref = float(p["grasp.penetration_ref"])   # δ_r, eq 5.3
+        self.grasp_gain = float(p["grasp.gain"])                   # K_p,δ, eq 5.3
+        self.stiffness = float(p["manipulation.stiffness"])        # K_T, eq 5.10
+        self.damping = float(p["manipulation.damping"])            # D_T, eq 5.10
+        self.amplitude = float(p["reference.amplitude"])           # A
+        self.frequency = float(p["reference.frequency"])           # ω
+        self.servo = bool(p["finger_servo.enabled"])
+        self.servo_kp = float(p["finger_servo.center_stiffness"])  # K_p,f, eq 5.1
+        self.servo_kd = float(p["finger_servo.center_damping"])    # K_d,f
+        self.servo_kv = float(p["finger_servo.finger_damping"])    # K_v,f
+        self.samples_per_update = steps_per(p["timing.control_period"], p["timing.sensor_period"])
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the held command; the next call computes a fresh one."""
+        self.count = 0
+        self.held = Command(0.0, 0.0, 0.0)
+        self.penetration = (0.0, 0.0)        # δ̂, δ̂' of the last update
+        self.reference_value = (0.0, 0.0)    # q_r, q̇_r of the last update
+
+    def reference(self, t: float) -> tuple[float, float]:
+        """q_r = A sin(ωt) and q̇_r = Aω cos(ωt) [rad, rad/s] (§5.4)."""
+        wt = self.frequency * t
+        return self.amplitude * math.sin(wt), self.amplitude * self.frequency * math.cos(wt)
+
+    def estimated_penetration(self, perception: Perception, estimate: Estimate) -> tuple[float, float]:
+        """δ̂, δ̂' of the upper and lower fingertip from the estimated pose [m].
+
+        The fingertip centres are at ``+r̂ y2`` and ``-r̂' y2`` (θ̂ from the
+        perception); the pen's axis passes through p̂_1 with direction q̂.  Each
+        fingertip penetrates by ``d + w/2 - |(c - p̂_1)·n̂|``; negative means
+        apart (then eq 5.3 closes that finger towards the believed pen).
+        """
+        ct, st = math.cos(perception.wrist_angle), math.sin(perception.wrist_angle)
+        nx, ny = -math.sin(estimate.angle), math.cos(estimate.angle)
+        # (c - p̂)·n̂ with c = ±r (-sin θ, cos θ)
+        e2n = -st * nx + ct * ny
+        pn = estimate.x * nx + estimate.y * ny
+        h_upper = perception.finger_upper * e2n - pn
+        h_lower = -perception.finger_lower * e2n - pn
+        return self.reach - abs(h_upper), self.reach - abs(h_lower)
+
+    def compute(self, perception: Perception, estimate: Estimate) -> Command:
+        """The command of eqs 5.3 and 5.10 (plus 5.1 when enabled) for this sample."""
+        t = perception.t_ns * 1e-9
+        q_r, q_r_rate = self.reference(t)
+        self.reference_value = (q_r, q_r_rate)
+        torque = self.stiffness * (q_r - estimate.angle) + self.damping * (q_r_rate - estimate.rate)  # eq 5.10
+        d_u, d_l = self.estimated_penetration(perception, estimate)
+        self.penetration = (d_u, d_l)
+        f_u = -self.grasp_gain * (self.penetration_ref - d_u)      # eq 5.3, positive opens
+        f_l = -self.grasp_gain * (self.penetration_ref - d_l)
+        if self.servo:
+            # eq 5.1 with r_r = ṙ_r = 0; the lower finger's mirror image (r' along -y2)
+            centre = 0.5 * (perception.finger_upper - perception.finger_lower)
+            centre_rate = 0.5 * (perception.finger_upper_rate - perception.finger_lower_rate)
+            f_u += -self.servo_kp * centre - self.servo_kd * centre_rate - self.servo_kv * perception.finger_upper_rate
+            f_l += self.servo_kp * centre + self.servo_kd * centre_rate - self.servo_kv * perception.finger_lower_rate
+        return Command(torque, f_u, f_l)
+
+    def update(self, perception: Perception, estimate: Estimate) -> Command:
+        """Command for this sensor period: a fresh one every control period, else the held one.
+
+        Parameters
+        ----------
+        perception : Perception
+        estimate : Estimate
+            As received (after :func:`pen_common.core.wire.estimate_roundtrip`).
+
+        Returns
+        -------
+        Command
+            Wrist torque T [N m] and finger forces F_2, F_2' [N] (positive opens).
+        """
+        if self.count % self.samples_per_update == 0:
+            self.held = self.compute(perception, estimate)
+        self.count += 1
+        return self.held

@@ -1,0 +1,1 @@
+"""pen_controller_node ros"""

@@ -1,0 +1,1 @@
+"""pen_estimator_node core"""

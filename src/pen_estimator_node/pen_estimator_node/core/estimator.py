@@ -1,0 +1,189 @@
+"""Pose of the pen from the perceived variables only: study section 4, eqs 4.1-4.18.
+
+Plain Python, no rclpy: :class:`PoseEstimator` runs in-process and behind the
+``pen_estimator`` node.  It sees a :class:`~pen_common.core.records.Perception` (the
+14 variables of §3.3) and knows what §4 grants the hand: the pen's width,
+length and inertia and the fingertip radius.  It never sees ground truth.
+
+Decisions on the study's text (docs/model.md, "Estimator"):
+
+* Sign of α: q = θ + α (eq 4.1), i.e. α = q - θ, the angle of the pen relative
+  to the hand.  Section 6.1 writes α = θ - q; that is the same linearisation
+  with the opposite sign and does not change ω_r (eq 6.6).
+* Eq 4.11's last term "+F̂_1" is a typo for the lower contact's moment ŝ'F̂'_n.
+  Eq 4.10 is solved here exactly as written, with the *signed* pen-frame
+  components of eqs 4.5-4.6, F̂_1 = (F̂_t, F̂_n) and F̂'_1 = (F̂'_t, F̂'_n):
+  ``I q̈ = ŝ F̂_n - (w/2) F̂_t + ŝ' F̂'_n + (w/2) F̂'_t`` with ŝ = λ + ŝ' (4.7), so
+  ``ŝ' = (I q̈ + (w/2) F̂_t - λ F̂_n - (w/2) F̂'_t) / (F̂_n + F̂'_n)``.  The
+  numerator is the study's eq 4.12 term for term; its denominator
+  "F̂_n - F̂'_n" matches neither convention consistently: with the signed
+  components (F̂_n = -|F_n| on the upper contact, F̂'_n = +|F'_n| on the
+  lower) eq 4.10 gives F̂_n + F̂'_n = |F'_n| - |F_n|, which the study's form
+  equals only up to sign when read with magnitudes.  Solving 4.10 directly
+  settles it (tests/test_estimator.py recovers the centre exactly).
+* That denominator vanishes in a symmetric grasp: equal and opposite normal
+  forces make a couple that cannot locate the pen along its axis.  Below
+  ``pen_estimator.min_force_difference`` ŝ' is held at its last value (the
+  estimate stays finite) and ``position_reliable`` is False.  ŝ and ŝ' are
+  also clamped to the pen (|s| <= L/2: a contact beyond the pen's end cannot
+  be felt), which likewise marks the position unreliable.
+* h of eq 4.15, sqrt((λ/2)² + (d + w/2)²) = (d + w/2)/cos α̂, *is* the distance
+  along y₂ from the fingertip centre to the pen axis (the fingertip centre is
+  d + w/2 from the axis when δ ≈ 0, and y₂ makes the angle α̂ with the pen's
+  normal), i.e. from the fingertip centre to M: eq 4.16 is consistent with Υ
+  measured along y₂.  The slant length is the centre-to-contact distance
+  d + w/2, not h.
+* No contact felt: the pose is held where it was last detected (§4); the rate
+  is held too (a free pen keeps its angular rate: no torque acts on it) and
+  q̈ is reported as 0, so eq 4.3 is right again on the next contact.  Before
+  the first contact the belief is the hand's home: the pen at rest, centred on
+  the wrist axis, along x0.
+"""
+from __future__ import annotations
+
+import math
+
+from pen_common.core.params import Config
+from pen_common.core.records import Estimate, Perception
+
+
+class PoseEstimator:
+    """Estimated pen pose from perception (eqs 4.1-4.18).
+
+    Parameters
+    ----------
+    cfg : Config
+        Validated configuration; reads the shared geometry and inertia and
+        ``pen_estimator.min_force_difference``.
+    """
+
+    def __init__(self, cfg: Config):
+        p = cfg.node("pen_estimator")
+        self.width = float(p["pen.width"])                  # w
+        self.half_length = 0.5 * float(p["pen.length"])     # L/2
+        self.inertia = float(p["pen.inertia"])              # I_z,p
+        self.tip_radius = float(p["finger.tip_radius"])     # d
+        self.reach = self.tip_radius + 0.5 * self.width     # d + w/2
+        self.min_force_difference = float(p["min_force_difference"])
+        self.sample_period = float(p["timing.sensor_period"])   # T_s of eq 4.3
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the home belief (pen centred on the wrist axis, no contact yet)."""
+        self.x = 0.0
+        self.y = 0.0
+        self.angle = 0.0
+        self.rate = 0.0
+        self.s_upper = 0.0
+        self.s_lower = 0.0
+        self.last_t_ns: int | None = None
+        self.ever_detected = False
+
+    # ----------------------------------------------------------------- pieces
+    def _solve_positions(self, alpha: float, accel: float, felt_u: bool, felt_l: bool,
+                         f1x: float, f1y: float, g1x: float, g1y: float) -> tuple[float, float, bool]:
+        """ŝ, ŝ' from the torque balance (eqs 4.7-4.12) and whether they were solvable.
+
+        ``(f1x, f1y)`` and ``(g1x, g1y)`` are F̂_1 and F̂'_1, the forces on the
+        pen in the pen frame (eqs 4.5-4.6).
+        """
+        lam = 2.0 * self.reach * math.tan(alpha)            # λ, eq 4.4
+        hw = 0.5 * self.width
+        torque = self.inertia * accel                        # I_z,p q̈, left side of eq 4.10
+        eps = self.min_force_difference
+        reliable = True
+        if felt_u and felt_l:
+            den = f1y + g1y                                  # |F'_n| - |F_n| (eq 4.12, see module doc)
+            if abs(den) >= eps:
+                s_lower = (torque + hw * f1x - lam * f1y - hw * g1x) / den
+            else:
+                s_lower, reliable = self.s_lower, False      # symmetric grasp: a couple, hold ŝ'
+            s_upper = lam + s_lower                          # eq 4.7
+        elif felt_u:
+            # eq 4.10 with the upper contact alone: I q̈ = ŝ F̂_n - (w/2) F̂_t
+            if abs(f1y) >= eps:
+                s_upper = (torque + hw * f1x) / f1y
+            else:
+                s_upper, reliable = self.s_upper, False
+            s_lower = s_upper - lam
+        else:
+            # the lower contact alone: I q̈ = ŝ' F̂'_n + (w/2) F̂'_t
+            if abs(g1y) >= eps:
+                s_lower = (torque - hw * g1x) / g1y
+            else:
+                s_lower, reliable = self.s_lower, False
+            s_upper = lam + s_lower
+        # a contact lies on the pen: keep both within its half length
+        lim = self.half_length
+        if not (-lim <= s_upper <= lim and -lim <= s_lower <= lim):
+            reliable = False
+            s_upper = min(max(s_upper, -lim), lim)
+            s_lower = min(max(s_lower, -lim), lim)
+        return s_upper, s_lower, reliable
+
+    # ----------------------------------------------------------------- update
+    def update(self, perception: Perception) -> Estimate:
+        """Estimate at ``perception.t_ns`` (eqs 4.1-4.18).
+
+        Parameters
+        ----------
+        perception : Perception
+
+        Returns
+        -------
+        Estimate
+            ``detected`` is False (and the pose held) when no contact is felt.
+        """
+        per = perception
+        t_ns = per.t_ns
+        has_history = self.last_t_ns is not None
+        dt = (t_ns - self.last_t_ns) * 1e-9 if has_history else self.sample_period
+        self.last_t_ns = t_ns
+        felt_u, felt_l = per.contact_upper, per.contact_lower
+        theta = per.wrist_angle
+        if not (felt_u or felt_l):
+            # §4: the pen is where it was last detected; its rate is held, no torque acts
+            return Estimate(t_ns, False, False, self.x, self.y, self.angle, 0.0, 0.0,
+                            self.rate, 0.0, self.s_upper, self.s_lower)
+        # contact angle and its rate: the mean of the felt contacts (equal for a straight pen)
+        if felt_u and felt_l:
+            alpha = 0.5 * (per.alpha_upper + per.alpha_lower)
+            alpha_rate = 0.5 * (per.alpha_rate_upper + per.alpha_rate_lower)
+        elif felt_u:
+            alpha, alpha_rate = per.alpha_upper, per.alpha_rate_upper
+        else:
+            alpha, alpha_rate = per.alpha_lower, per.alpha_rate_lower
+        angle = theta + alpha                                # q̂ = θ̂ + α̂, eq 4.1
+        rate = per.wrist_rate + alpha_rate                   # eq 4.2
+        # eq 4.3: finite difference over the sample period against the previous (or held)
+        # rate; at a run's first sample there is no history
+        accel = (rate - self.rate) / dt if (has_history and dt > 0.0) else 0.0
+        # eqs 4.5-4.6: force on the pen = -(felt force), rotated from frame 2 to frame 1 (by -α̂)
+        ca, sa = math.cos(alpha), math.sin(alpha)
+        f1x = f1y = g1x = g1y = 0.0
+        if felt_u:
+            fx, fy = -per.force_upper_x, -per.force_upper_y
+            f1x, f1y = ca * fx + sa * fy, -sa * fx + ca * fy
+        if felt_l:
+            fx, fy = -per.force_lower_x, -per.force_lower_y
+            g1x, g1y = ca * fx + sa * fy, -sa * fx + ca * fy
+        s_upper, s_lower, reliable = self._solve_positions(alpha, accel, felt_u, felt_l, f1x, f1y, g1x, g1y)
+        # eqs 4.14-4.16: Υ, the y2 coordinate of M (where the line of the fingers crosses x1)
+        if felt_u and felt_l:
+            upsilon = 0.5 * (per.finger_upper - per.finger_lower)          # eq 4.14
+        else:
+            h = self.reach / math.cos(alpha)                 # eq 4.15 = sqrt((λ/2)² + (d + w/2)²)
+            upsilon = per.finger_upper - h if felt_u else h - per.finger_lower   # eq 4.16
+        # eq 4.17 (M in the world) + eq 4.13 (from M back to the centre along -x1) = eq 4.18
+        ct, st = math.cos(theta), math.sin(theta)
+        cq, sq = math.cos(angle), math.sin(angle)
+        back = -0.5 * (s_upper + s_lower)
+        x = -st * upsilon + cq * back
+        y = ct * upsilon + sq * back
+        vx = vy = 0.0
+        if self.ever_detected and dt > 0.0:
+            vx, vy = (x - self.x) / dt, (y - self.y) / dt
+        self.x, self.y, self.angle, self.rate = x, y, angle, rate
+        self.s_upper, self.s_lower = s_upper, s_lower
+        self.ever_detected = True
+        return Estimate(t_ns, True, reliable, x, y, angle, vx, vy, rate, accel, s_upper, s_lower)

@@ -1,0 +1,80 @@
+"""`pen-hand drop`: the study's section 4.3 exercise (fingers still, pen released)."""
+from __future__ import annotations
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "drop", help="section 4.3: fingers held still, pen dropped 20 mm off-centre",
+        description="Run the study's section 4.3 exercise: the hand is locked, the fingertip surfaces "
+                    "are GAP apart, the pen is released horizontally with its centre OFFSET to the side. "
+                    "Prints the contact times, the time it comes to rest and the final pose.",
+        epilog="example: pen-hand drop --json   |   pen-hand drop --gap 0.010 --set contact.restitution=0.5")
+    p.add_argument("--config", help="parameter YAML (default: config/pen_hand.yaml)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a parameter, e.g. --set friction.mu_static=0.8 (repeatable)")
+    p.add_argument("--gap", type=float, default=0.016, help="fingertip surface gap [m] (default 0.016)")
+    p.add_argument("--offset", type=float, default=0.02, help="initial x of the pen centre [m] (default 0.02)")
+    p.add_argument("--duration", type=float, default=1.0, help="simulated time [s] (default 1.0)")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--plot", metavar="PNG", help="also draw y, q and contact forces against time")
+    p.set_defaults(func=main)
+
+
+def main(args) -> int:
+    import json
+
+    from pen_common.core.params import load_config
+    from pen_sim_node.core.drop import run_drop
+
+    base = load_config(args.config, args.overrides)
+    res = run_drop(args.gap, args.offset, args.duration, base=base)
+    summary = res.summary()
+    if args.plot:
+        plot_drop(res, args.plot)
+        summary["plot"] = args.plot
+    if args.json:
+        print(json.dumps(summary, indent=2))
+        return 0
+
+    def ms(v):
+        return "never" if v is None else f"{v * 1e3:.1f} ms"
+    print(f"section 4.3 drop: gap {res.gap * 1e3:g} mm, pen centre {res.offset * 1e3:g} mm off-axis, "
+          f"{res.duration:g} s")
+    print(f"  first contact, lower finger : {ms(res.t_contact_lower)}  (free fall predicts {ms(res.t_free_fall)})")
+    print(f"  first contact, upper finger : {ms(res.t_contact_upper)}  (study: about 110 ms)")
+    print(f"  at rest from                : {ms(res.t_rest)}")
+    print(f"  final pose                  : x = {res.final_x * 1e3:.2f} mm, y = {res.final_y * 1e3:.2f} mm, "
+          f"q = {res.final_angle:.4f} rad")
+    if res.lost_reason:
+        print(f"  pen lost: {res.lost_reason}")
+    return 0
+
+
+def plot_drop(res, path: str) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from pen_sim_node.core import kernel as K
+
+    r = res.rows
+    fig, ax = plt.subplots(3, 1, sharex=True, figsize=(7, 7))
+    ax[0].plot(r[:, 0], r[:, 1 + K.X] * 1e3, label="x")
+    ax[0].plot(r[:, 0], r[:, 1 + K.Y] * 1e3, label="y")
+    ax[0].set_ylabel("pen centre [mm]")
+    ax[0].legend()
+    ax[1].plot(r[:, 0], r[:, 1 + K.Q])
+    ax[1].set_ylabel("q [rad]")
+    ax[2].plot(r[:, 0], r[:, 1 + K.NSTATE + 2], label="F_n upper")
+    ax[2].plot(r[:, 0], r[:, 1 + K.NSTATE + 7], label="F_n lower")
+    ax[2].set_ylabel("normal force [N]")
+    ax[2].set_xlabel("t [s]")
+    ax[2].legend()
+    for a in ax:
+        for tv, c in ((res.t_contact_lower, "k"), (res.t_contact_upper, "r")):
+            if tv is not None:
+                a.axvline(tv, color=c, lw=0.8, ls="--")
+    fig.suptitle(f"section 4.3 drop (gap {res.gap * 1e3:g} mm)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

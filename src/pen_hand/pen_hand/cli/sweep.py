@@ -1,0 +1,90 @@
+"""`pen-hand sweep`: the frequency response of study Figure 6.3 (section 6.2)."""
+from __future__ import annotations
+
+EXAMPLE = """\
+pen-hand sweep --out runs/sweep
+pen-hand sweep --out runs/quick --omega-min 15 --omega-max 25 --omega-step 2 --duration 2
+pen-hand sweep --out runs/bif --settle 3 --periods 30 --omega-min 30
+pen-hand sweep --graph --omegas 19,58 --out runs/graph"""
+
+
+def register(subparsers) -> None:
+    from pen_hand.cli import add_config_arguments
+
+    p = subparsers.add_parser(
+        "sweep", help="frequency response (Fig 6.3): q_max, θ_max and pen loss against ω",
+        description="Follow q_r = A sin(ωt) at each forcing frequency ω for DURATION simulated seconds and "
+                    "record q_max = max|q|, θ_max = max|θ|, whether and when the pen left the grasp, the "
+                    "Poincaré period class, the q–q̇ squareness and the eq 6.6 resonance of the mean "
+                    "penetration.  Points run in parallel in-process; each finished point is kept in "
+                    "OUT/points/, so rerunning resumes (a folder holding another experiment is refused). "
+                    "Writes OUT/sweep.csv, OUT/sweep.json and OUT/frequency_response.png.",
+        epilog="example: " + " | ".join(EXAMPLE.splitlines()))
+    add_config_arguments(p)
+    p.add_argument("--out", default="runs/sweep", help="output folder (default runs/sweep)")
+    p.add_argument("--amplitude", type=float, default=0.7, help="A [rad] (default 0.7, section 5.4)")
+    p.add_argument("--omega-min", type=float, default=1.0, help="first ω [rad/s] (default 1)")
+    p.add_argument("--omega-max", type=float, default=60.0, help="last ω [rad/s] (default 60)")
+    p.add_argument("--omega-step", type=float, default=1.0, help="ω step [rad/s] (default 1)")
+    p.add_argument("--omegas", help="explicit comma-separated ω list instead of the range, e.g. 19,58")
+    p.add_argument("--duration", type=float, default=None,
+                   help="simulated seconds per point (default 5, section 6.2)")
+    p.add_argument("--settle", type=float, default=None,
+                   help="instead of --duration: transient seconds before the steady window")
+    p.add_argument("--periods", type=int, default=None,
+                   help="with --settle: forcing periods 2π/ω simulated after the transient")
+    p.add_argument("--record-rate", type=float, default=1000.0, help="high-rate plant record [Hz] (default 1000)")
+    p.add_argument("--jobs", "-j", type=int, default=None, help="worker processes (default: all cores)")
+    p.add_argument("--graph", action="store_true",
+                   help="run the points through the ROS node graph (pen_hand.ros.orchestrator) instead of in-process")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--no-plot", action="store_true", help="do not draw frequency_response.png")
+    p.add_argument("--json", action="store_true", help="print a JSON summary line at the end")
+    p.set_defaults(func=main)
+
+
+def spec_from_args(args):
+    """SweepSpec of the command line (validated; SweepError on bad input)."""
+    from pen_hand.core.experiments.sweep import SweepSpec, omega_grid, parse_omegas
+
+    omegas = parse_omegas(args.omegas) if args.omegas else omega_grid(args.omega_min, args.omega_max, args.omega_step)
+    duration = args.duration
+    if args.settle is None and args.periods is None and duration is None:
+        duration = 5.0
+    return SweepSpec(omegas=omegas, amplitude=args.amplitude, duration=duration, settle=args.settle,
+                     periods=args.periods, record_rate_hz=args.record_rate,
+                     runner="graph" if args.graph else "inprocess").validate()
+
+
+def main(args) -> int:
+    import json
+    import math
+
+    from pen_common.core.params import load_config
+    from pen_hand.core.experiments.sweep import SweepError, run_sweep
+
+    spec = spec_from_args(args)
+    if args.jobs is not None and args.jobs < 1:
+        raise SweepError(f"--jobs = {args.jobs}: allowed: an integer >= 1")
+    cfg = load_config(args.config, args.set)
+    point_fn = None
+    if spec.runner == "graph":
+        from pen_hand.ros.graph_point import graph_point as point_fn
+    res = run_sweep(spec, cfg, args.out, jobs=args.jobs, progress=not args.no_progress, plot=not args.no_plot,
+                    point_fn=point_fn)
+    lost = [r["omega"] for r in res.rows if r["pen_lost"] or r.get("fault")]
+    held = [r for r in res.rows if not (r["pen_lost"] or r.get("fault"))]
+    peak = max(held, key=lambda r: r["q_max"]) if held else None
+    print(f"sweep: {len(res.rows)} points ({res.ran} run, {res.skipped} kept from {args.out}) "
+          f"in {res.wall_s:.1f} s wall")
+    if peak:
+        print(f"  q_max peak among held points: {peak['q_max']:.3f} rad at ω = {peak['omega']:g} rad/s")
+    print(f"  pen lost at {len(lost)} of {len(res.rows)} frequencies"
+          + (f": {', '.join(f'{w:g}' for w in lost)}" if lost and len(lost) <= 30 else ""))
+    print(f"  wrote {args.out}/sweep.csv, sweep.json" + ("" if args.no_plot else ", frequency_response.png"))
+    if args.json:
+        print(json.dumps({"points": len(res.rows), "ran": res.ran, "skipped": res.skipped,
+                          "wall_s": round(res.wall_s, 3), "lost": lost,
+                          "peak_omega": peak["omega"] if peak else None,
+                          "peak_q_max": peak["q_max"] if peak and math.isfinite(peak["q_max"]) else None}))
+    return 0

@@ -1,0 +1,413 @@
+"""Calibration against the study: a reproducible, parallel, resumable search.
+
+The study leaves μ_s, ε (hence β, eq 2.2), K_s, η, γ (eq 2.3) open, and its
+K_T = 10, D_T = 0 (eq 5.10) cannot be read in SI for this hand (docs/model.md,
+"A-KT").  Each candidate parameter set runs the closed loop in-process at the
+frequencies :data:`claims.SCORE_OMEGAS` (A = 0.7 rad, 5 s each, as Figure 6.3)
+and is scored by :func:`claims.score_claims` (claims (a)-(f), 0..6).
+
+Stages (each a deterministic list of candidates from a seed, so a rerun with
+the same arguments evaluates the same sets and skips those already in the
+results file):
+
+``random``
+    log-uniform / uniform samples of the box :data:`SPACE`;
+``refine``
+    log-normal perturbations around the best sets found so far;
+``validate``
+    the best sets re-run on the full grid of Figure 6.3 (1..60 rad/s, step 1);
+    the best of them is the result.
+
+Results are one JSON line per candidate in ``OUT/results.jsonl``; the best
+set is written to ``OUT/best.json`` and ``OUT/best_overrides.txt``.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from pen_hand.core.experiments.claims import CLAIMS, SCORE_OMEGAS, score_claims, total
+from pen_hand.core.experiments.sweep import SweepError, SweepSpec, _clean
+
+
+@dataclass(frozen=True)
+class Dim:
+    """One searched parameter: config key, bounds, scale ("log" or "lin"),
+    and the probability of drawing exactly ``zero_p``-zero (for damping terms
+    the study sets to 0)."""
+
+    key: str
+    lo: float
+    hi: float
+    scale: str = "log"
+    zero_p: float = 0.0
+    symbol: str = ""
+
+    def draw(self, rng: np.random.Generator) -> float:
+        if self.zero_p and rng.random() < self.zero_p:
+            return 0.0
+        if self.scale == "log":
+            return float(10 ** rng.uniform(math.log10(self.lo), math.log10(self.hi)))
+        return float(rng.uniform(self.lo, self.hi))
+
+    def perturb(self, value: float, rng: np.random.Generator, width: float) -> float:
+        if value == 0.0 and self.zero_p:
+            return 0.0 if rng.random() < 0.5 else self.draw(rng)
+        if self.scale == "log":
+            v = value * 10 ** rng.normal(0.0, width)
+        else:
+            v = value + rng.normal(0.0, width) * (self.hi - self.lo)
+        return float(min(max(v, self.lo), self.hi))
+
+
+#: the open parameters and the box searched
+SPACE = (
+    Dim("pen_controller.manipulation.stiffness", 1e-4, 3e-2, "log", symbol="K_T"),
+    Dim("pen_controller.manipulation.damping", 1e-7, 1e-3, "log", zero_p=0.3, symbol="D_T"),
+    Dim("pen_sim.friction.mu_static", 0.3, 1.2, "lin", symbol="μ_s"),
+    Dim("pen_sim.contact.restitution", 0.05, 0.95, "lin", symbol="ε"),
+    Dim("pen_sim.friction.stick_stiffness", 1e2, 1e5, "log", symbol="K_s"),
+    Dim("pen_sim.friction.stick_damping", 1.0, 1e3, "log", zero_p=0.2, symbol="η"),
+    Dim("pen_sim.friction.smoothing", 1e3, 1e6, "log", symbol="γ"),
+)
+
+
+def candidates_random(n: int, seed: int) -> list[tuple[str, dict]]:
+    """``n`` samples of :data:`SPACE` from ``seed`` (ids ``rand<seed>-<i>``)."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for i in range(n):
+        out.append((f"rand{seed}-{i:04d}", {d.key: d.draw(rng) for d in SPACE}))
+    return out
+
+
+def candidates_refine(best: list[dict], n: int, seed: int, width: float = 0.25) -> list[tuple[str, dict]]:
+    """``n`` perturbations spread over the given best parameter sets."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for i in range(n):
+        base = best[i % len(best)]
+        out.append((f"ref{seed}-{i:04d}", {d.key: d.perturb(float(base[d.key]), rng, width) for d in SPACE}))
+    return out
+
+
+def evaluate_candidate(base_cfg, params: dict, omegas=SCORE_OMEGAS, duration: float = 5.0,
+                       amplitude: float = 0.7) -> dict:
+    """Run one parameter set at ``omegas`` and score the claims (a worker task)."""
+    from pen_hand.core.experiments.sweep import simulate_point
+
+    t0 = time.perf_counter()
+    try:
+        cfg = base_cfg.with_overrides(params)
+    except ValueError as exc:      # e.g. mu_static < mu_dynamic
+        return {"params": params, "total": -1.0, "error": str(exc), "wall_s": 0.0}
+    spec = SweepSpec(omegas=tuple(omegas), amplitude=amplitude, duration=duration)
+    rows = [simulate_point(cfg, spec, w) for w in omegas]
+    sc = score_claims(rows)
+    compact = [{k: r.get(k) for k in ("omega", "q_max", "theta_max", "pen_lost", "t_lost", "squareness",
+                                       "mean_penetration", "omega_r", "pen_offset_max")}
+               | {"period": (r.get("period") or {}).get("label")} for r in rows]
+    return {"params": params, "total": total(sc), "scores": {k: v.score for k, v in sc.items()},
+            "details": {k: v.detail for k, v in sc.items()}, "rows": compact,
+            "wall_s": time.perf_counter() - t0}
+
+
+def _task(base_cfg, cid, params, omegas, duration, drop=False):
+    res = evaluate_candidate(base_cfg, params, omegas, duration)
+    res["id"] = cid
+    if drop and "error" not in res:
+        res["drop_rest_s"] = drop_rest_time(base_cfg, params)
+        res["held_with_delay"] = held_with_delay(base_cfg, params)
+        res["estimator_follows"] = estimator_follows(base_cfg, params)
+    return res
+
+
+def read_results(path: Path) -> list[dict]:
+    out = []
+    if path.exists():
+        for line in path.read_text().splitlines():
+            line = line.strip()
+            if line:
+                try:
+                    out.append(json.loads(line))
+                except json.JSONDecodeError:
+                    continue
+    return out
+
+
+def rescore(result: dict) -> dict:
+    """The result with its claims re-scored from its stored rows by the current
+    :func:`claims.score_claims` (so a results file stays comparable when the
+    scoring is refined)."""
+    if "rows" not in result:
+        return result
+    sc = score_claims(result["rows"])
+    return dict(result, total=total(sc), scores={k: v.score for k, v in sc.items()},
+                details={k: v.detail for k, v in sc.items()})
+
+
+#: the Figure 5.1 operating point (A = 0.7 rad, ω = 19 rad/s, §5.4) and how far
+#: the pen's centre may stray from the wrist axis there: a grasp that lets the pen
+#: slide out along its axis is not the study's wiggling, whatever it scores
+CENTRED_OMEGA = 19.0
+CENTRED_MAX_OFFSET = 5e-3
+
+
+def centred(result: dict) -> bool | None:
+    """The pen is held at ω = 19 rad/s with its centre within 5 mm of the wrist
+    axis over the run; None when the rows do not tell."""
+    row = next((x for x in result.get("rows", ()) if x.get("omega") == CENTRED_OMEGA), None)
+    if row is None or row.get("pen_offset_max") is None:
+        return None
+    return (not row.get("pen_lost")) and row["pen_offset_max"] < CENTRED_MAX_OFFSET
+
+
+#: section 4.3: in the drop exercise "the friction from the slippage on both
+#: fingers brings the pen to a stop" (pen_sim_node.core.drop, 1 s)
+DROP_REST_BY = 0.6
+
+
+def drop_rest_time(base_cfg, params: dict):
+    """When the section 4.3 drop comes to rest with these parameters [s], or None
+    (lost, or still moving after 1 s)."""
+    from pen_sim_node.core.drop import run_drop
+
+    res = run_drop(base=base_cfg.with_overrides(params))
+    return res.t_rest if res.lost_reason is None else None
+
+
+def held_with_delay(base_cfg, params: dict, delay_samples: int = 1) -> bool:
+    """The pen is still held after 5 s at the Figure 5.1 point (A = 0.7 rad,
+    ω = 19 rad/s) when every command reaches the hand ``delay_samples`` control
+    periods late.  The node graph in real time holds a late command, which is
+    such a delay: a set that needs the exact lockstep timing is not a usable
+    default."""
+    from pen_hand.core.inprocess import run
+
+    cfg = base_cfg.with_overrides(dict(params, **{"pen_sim.hand.command_delay_samples": delay_samples,
+                                                  "pen_controller.reference.frequency": CENTRED_OMEGA,
+                                                  "pen_controller.reference.amplitude": 0.7}))
+    return not run(cfg, duration=5.0, record_rate_hz=None).pen_lost
+
+
+def estimator_follows(base_cfg, params: dict) -> bool:
+    """Section 4.3 / Figure 4.3 still holds: in the drop, eq 4.3's q̈ estimate
+    follows the true q̈ wherever the contact state has been steady for two
+    samples (rms error below 0.2 of the rms q̈, correlation above 0.97), the
+    same figures as tests/test_estimator.py."""
+    import numpy as np
+
+    from pen_hand.core.inprocess import run
+    from pen_hand.core.experiments.traces import contact_phases
+    from pen_sim_node.core.drop import drop_config
+
+    traj = run(drop_config(gap=0.016, offset=0.02, base=base_cfg.with_overrides(params)), duration=0.5)
+    tr, est, per = traj.truth, traj.estimate, traj.perception
+    felt, steady, _ = contact_phases(traj)
+    if steady.sum() <= 30:
+        return False
+    err = est["accel"] - tr["pen_accel"]
+    rms_true = float(np.sqrt(np.mean(tr["pen_accel"][steady] ** 2)))
+    corr = float(np.corrcoef(est["accel"][steady], tr["pen_accel"][steady])[0, 1])
+    return bool(np.sqrt(np.mean(err[steady] ** 2)) < 0.2 * rms_true and corr > 0.97)
+
+
+def admissible(result: dict) -> bool:
+    """The set keeps the study's other results and a usable margin: the pen
+    centred at the Figure 5.1 point (:func:`centred`), the section 4.3 drop at
+    rest within :data:`DROP_REST_BY` s, and the pen still held at the Figure
+    5.1 point with one control period of command delay (:func:`held_with_delay`),
+    and the estimator still following q̈ in the drop (:func:`estimator_follows`)."""
+    t = result.get("drop_rest_s")
+    return (bool(centred(result)) and t is not None and t < DROP_REST_BY
+            and bool(result.get("held_with_delay")) and bool(result.get("estimator_follows")))
+
+
+def rank(results: list[dict], require_admissible: bool = False) -> list[dict]:
+    """Best first by total score (re-scored), then by id for determinism; with
+    ``require_admissible``, sets that fail :func:`admissible` come after all that pass."""
+    def key(r):
+        return (bool(require_admissible and not admissible(r)), -r.get("total", -1.0), r.get("id", ""))
+    return sorted([rescore(r) for r in results if "error" not in r], key=key)
+
+
+def run_search(base_cfg, out: str | Path, stage: str = "random", n: int = 100, seed: int = 0,
+               jobs: int = 1, top: int = 5, width: float = 0.25, omegas=SCORE_OMEGAS,
+               duration: float = 5.0, progress: bool = False, from_admissible: bool = False) -> list[dict]:
+    """Evaluate one stage's candidates (skipping those already done); returns all results ranked."""
+    if stage not in ("random", "refine"):
+        raise SweepError(f"--stage = {stage!r}: allowed: random or refine")
+    if not (isinstance(n, int) and n >= 1):
+        raise SweepError(f"--n = {n!r}: allowed: an integer >= 1")
+    if not (isinstance(jobs, int) and jobs >= 1):
+        raise SweepError(f"--jobs = {jobs!r}: allowed: an integer >= 1")
+    if not (duration > 0):
+        raise SweepError(f"--duration = {duration!r}: allowed: > 0 s")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    res_path = out / "results.jsonl"
+    meta_path = out / "search.json"
+    meta = {"omegas": list(omegas), "duration": duration, "space": [d.__dict__ for d in SPACE],
+            "base_config": base_cfg.source}
+    if meta_path.exists():
+        have = json.loads(meta_path.read_text())
+        if have.get("omegas") != meta["omegas"] or have.get("duration") != meta["duration"] \
+                or have.get("space") != meta["space"]:
+            raise SweepError(f"calibration folder '{out}' holds a search with other frequencies, duration or "
+                             f"parameter box; use another --out")
+    else:
+        meta_path.write_text(json.dumps(meta, indent=1))
+    done = {r["id"] for r in read_results(res_path) if "id" in r}
+    if stage == "random":
+        cands = candidates_random(n, seed)
+    else:
+        if from_admissible:
+            # around the admissible sets of the validation stage
+            val = [r for r in rank(read_results(out / "validated.jsonl"), require_admissible=True) if admissible(r)]
+            best = [r["params"] for r in val[:top]]
+        else:
+            best = [r["params"] for r in rank(read_results(res_path))[:top]]
+        if not best:
+            raise SweepError(f"--stage refine needs results in '{res_path}'; run --stage random first")
+        cands = candidates_refine(best, n, seed, width)
+    todo = [(cid, p) for cid, p in cands if cid not in done]
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=len(cands), initial=len(cands) - len(todo), unit="set", desc=f"calibrate {stage}")
+    with open(res_path, "a") as fh:
+        def finish(r):
+            fh.write(json.dumps(_clean(r)) + "\n")
+            fh.flush()
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix_str(f"score {r.get('total', -1):.2f}")
+        if jobs == 1:
+            for cid, p in todo:
+                finish(_task(base_cfg, cid, p, omegas, duration))
+        else:
+            with ProcessPoolExecutor(max_workers=jobs) as pool:
+                futs = [pool.submit(_task, base_cfg, cid, p, omegas, duration) for cid, p in todo]
+                for f in as_completed(futs):
+                    finish(f.result())
+    if bar is not None:
+        bar.close()
+    ranked = rank(read_results(res_path))
+    if ranked:
+        write_best(ranked[0], out)
+    return ranked
+
+
+def validate_top(base_cfg, out: str | Path, top: int = 5, jobs: int = 1, progress: bool = False) -> list[dict]:
+    """Re-evaluate the ``top`` best sets of the search on the full grid of
+    Figure 6.3 (ω = 1..60 rad/s, step 1, 5 s), where the claims' bands are
+    sampled at every rad/s: the scoring grid is coarse, and a set can be lucky
+    on it.  Each is also run through the section 4.3 drop.  Results go to
+    ``OUT/validated.jsonl`` (skipping sets already there); the best validated
+    set that is :func:`admissible` to ``OUT/best.json``."""
+    from pen_hand.core.experiments.sweep import omega_grid
+
+    out = Path(out)
+    if not (isinstance(top, int) and top >= 1):
+        raise SweepError(f"--top = {top!r}: allowed: an integer >= 1")
+    ranked = rank(read_results(out / "results.jsonl"))
+    if not ranked:
+        raise SweepError(f"--stage validate needs results in '{out / 'results.jsonl'}'")
+    path = out / "validated.jsonl"
+    done = {r["id"] for r in read_results(path)}
+    todo = [(r["id"], r["params"]) for r in ranked[:top] if r["id"] not in done]
+    grid = omega_grid(1.0, 60.0, 1.0)
+    with open(path, "a") as fh:
+        if jobs == 1:
+            results = (_task(base_cfg, cid, p, grid, 5.0, True) for cid, p in todo)
+            for r in results:
+                r["grid_total"] = next(x["total"] for x in ranked if x["id"] == r["id"])
+                fh.write(json.dumps(_clean(r)) + "\n")
+                fh.flush()
+        else:
+            with ProcessPoolExecutor(max_workers=jobs) as pool:
+                futs = [pool.submit(_task, base_cfg, cid, p, grid, 5.0, True) for cid, p in todo]
+                for f in as_completed(futs):
+                    r = f.result()
+                    r["grid_total"] = next(x["total"] for x in ranked if x["id"] == r["id"])
+                    fh.write(json.dumps(_clean(r)) + "\n")
+                    fh.flush()
+    # sets validated before a check was added get it now (cheap: drop runs only)
+    stored = read_results(path)
+    if any("estimator_follows" not in r for r in stored):
+        for r in stored:
+            if "estimator_follows" not in r and "error" not in r:
+                r["estimator_follows"] = estimator_follows(base_cfg, r["params"])
+        path.write_text("".join(json.dumps(_clean(r)) + "\n" for r in stored))
+    val = rank(stored, require_admissible=True)
+    if val:
+        write_best(val[0], out)
+    return val
+
+
+def write_best(best: dict, out: Path) -> None:
+    (out / "best.json").write_text(json.dumps(best, indent=1))
+    lines = [f"{k}={v:.6g}" for k, v in best["params"].items()]
+    (out / "best_overrides.txt").write_text("\n".join(lines) + "\n")
+
+
+def describe(best: dict) -> str:
+    """Human-readable lines of a result."""
+    sym = {d.key: d.symbol for d in SPACE}
+    lines = [f"score {best['total']:.2f} / {len(CLAIMS)}  ({best.get('id', '?')})"]
+    for k, v in best["params"].items():
+        lines.append(f"  {sym.get(k, k):4s} {k} = {v:.4g}")
+    for k, s in (best.get("scores") or {}).items():
+        lines.append(f"  ({k}) {s if s is None else round(s, 2)}: {best['details'][k]}")
+    return "\n".join(lines)
+
+
+#: the committed search, in order (docs/model.md, "Experiments and calibration")
+COMMANDS = (
+    "pen-hand calibrate --out runs/calib --stage random --n 400 --seed 1 --jobs 1",
+    "pen-hand calibrate --out runs/calib --stage refine --n 300 --seed 2 --top 8 --width 0.2 --jobs 1",
+    "pen-hand calibrate --out runs/calib --stage refine --n 300 --seed 3 --top 6 --width 0.1 --jobs 1",
+    "pen-hand calibrate --out runs/calib --stage refine --n 300 --seed 4 --top 6 --width 0.08 --jobs 1",
+    "pen-hand calibrate --out runs/calib --stage validate --top 40 --jobs 1",
+    "pen-hand calibrate --out runs/calib --stage refine --n 300 --seed 5 --top 3 --width 0.06 --from-admissible --jobs 1",
+    "pen-hand calibrate --out runs/calib --stage validate --top 60 --jobs 1",
+)
+
+
+def export_summary(out: str | Path, dest: str | Path) -> dict:
+    """Write ``dest/summary.json`` (what the report quotes) and ``dest/top.csv``
+    (the 30 best sets of the search, scoring grid, with their claim scores)."""
+    out, dest = Path(out), Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    ranked = rank(read_results(out / "results.jsonl"))
+    val = rank(read_results(out / "validated.jsonl"), require_admissible=True)
+    if not ranked:
+        raise SweepError(f"no results in '{out / 'results.jsonl'}'")
+    best = val[0] if val else ranked[0]
+    summary = {
+        "command": " && ".join(COMMANDS), "evaluated": len(ranked), "validated": len(val),
+        "scoring_omegas": list(SCORE_OMEGAS), "space": [d.__dict__ for d in SPACE],
+        "best_id": best["id"], "best_total": best["total"], "best_grid_total": best.get("grid_total"),
+        "params": best["params"], "scores": best["scores"], "details": best["details"],
+        "validated_ranking": [{"id": r["id"], "total": r["total"], "grid_total": r.get("grid_total"),
+                               "centred_at_19": centred(r), "drop_rest_s": r.get("drop_rest_s"),
+                               "held_with_delay": r.get("held_with_delay"),
+                               "estimator_follows": r.get("estimator_follows"),
+                               "admissible": admissible(r)} for r in val],
+    }
+    (dest / "summary.json").write_text(json.dumps(_clean(summary), indent=1))
+    keys = [d.key for d in SPACE]
+    lines = ["id,total," + ",".join(f"score_{k}" for k in CLAIMS) + "," + ",".join(k.split(".", 1)[1] for k in keys)]
+    for r in ranked[:30]:
+        lines.append(",".join([r["id"], f"{r['total']:.3f}"] + [f"{(r['scores'].get(k) or 0):.3f}" for k in CLAIMS]
+                              + [f"{r['params'][k]:.6g}" for k in keys]))
+    (dest / "top.csv").write_text("\n".join(lines) + "\n")
+    return summary
+

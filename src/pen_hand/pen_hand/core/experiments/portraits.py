@@ -1,0 +1,114 @@
+"""Phase portraits of study section 6.3 (Figures 6.4-6.6).
+
+* Figure 6.4: q against q̇ at 4, 12 and 20 rad/s, each over 4π/ω (two forcing
+  cycles) after transients;
+* Figure 6.5: the same at 46, 52 and 58 rad/s;
+* Figure 6.6: q against θ at 58 rad/s over 12π/ω (six forcing cycles).
+
+"After transients" is the end of the run (5 s, as the sweep of Figure 6.3),
+read from the high-rate plant record.  A run whose pen escaped is drawn over
+its last window before the loss and labelled so.
+"""
+from __future__ import annotations
+
+import json
+import math
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+LOW_OMEGAS = (4.0, 12.0, 20.0)      # Figure 6.4
+HIGH_OMEGAS = (46.0, 52.0, 58.0)    # Figure 6.5
+Q_THETA_OMEGA = 58.0                # Figure 6.6
+PORTRAIT_CYCLES = 2                 # 4π/ω
+Q_THETA_CYCLES = 6                  # 12π/ω
+
+
+def portrait_data(traj, omega: float, cycles: int = PORTRAIT_CYCLES, q_theta_cycles: int = Q_THETA_CYCLES) -> dict:
+    """Windows of one run for the portraits: the last ``cycles`` and
+    ``q_theta_cycles`` forcing periods of q, q̇, θ, with the loop's squareness
+    over the last period."""
+    from pen_hand.core.experiments.shapes import squareness, window
+    from pen_hand.core.experiments.traces import fine_of
+
+    f = fine_of(traj)
+    s = traj.summary()
+    lost = bool(s.get("pen_lost")) or s.get("fault") is not None
+    t_end = float(f.t[-1]) if f.t.size else 0.0
+    T = 2.0 * math.pi / omega
+    w2 = window(f.t, t_end, cycles * T)
+    w6 = window(f.t, t_end, q_theta_cycles * T)
+    w1 = window(f.t, t_end, T)
+    return {
+        "omega": float(omega), "lost": lost, "t_lost": s.get("t_lost"), "lost_reason": s.get("lost_reason"),
+        "t_end": t_end, "q_max": s.get("q_max"), "theta_max": s.get("theta_max"),
+        "t": f.t[w2].tolist(), "q": f.q[w2].tolist(), "q_rate": f.q_rate[w2].tolist(),
+        "theta": f.theta[w2].tolist(),
+        "t6": f.t[w6].tolist(), "q6": f.q[w6].tolist(), "theta6": f.theta[w6].tolist(),
+        "squareness": squareness(f.q[w1], f.q_rate[w1]) if w1.sum() >= 8 else float("nan"),
+    }
+
+
+def run_portrait(cfg, omega: float, amplitude: float = 0.7, duration: float = 5.0,
+                 record_rate_hz: float = 5000.0) -> dict:
+    """Run the closed loop at ω and return :func:`portrait_data` (a worker task)."""
+    from pen_hand.core.inprocess import run
+
+    from pen_hand.core.experiments.sweep import SweepSpec, point_config
+
+    spec = SweepSpec(omegas=(omega,), amplitude=amplitude, duration=duration)
+    pcfg = point_config(cfg, spec, omega)
+    t0 = time.perf_counter()
+    traj = run(pcfg, duration=duration, record_rate_hz=record_rate_hz)
+    d = portrait_data(traj, omega)
+    d["wall_s"] = time.perf_counter() - t0
+    return d
+
+
+def run_portraits(cfg, out: str | Path, amplitude: float = 0.7, duration: float = 5.0,
+                  jobs: int = 1, record_rate_hz: float = 5000.0) -> dict:
+    """Figures 6.4-6.6 into ``out`` (fig_6_4_portraits_low.png, fig_6_5_portraits_high.png,
+    fig_6_6_q_theta_58.png, portraits.json); returns the data by ω."""
+    from pen_hand.core.experiments.figures import ensure_dir, plot_phase_portraits, plot_q_theta
+    from pen_hand.core.experiments.sweep import SweepError
+
+    if not (math.isfinite(duration) and duration > 0):
+        raise SweepError(f"--duration = {duration!r}: allowed: > 0 s")
+    if not (math.isfinite(amplitude) and 0 < amplitude <= 3):
+        raise SweepError(f"--amplitude = {amplitude!r}: allowed: > 0 and <= 3 rad")
+    if not (isinstance(jobs, int) and jobs >= 1):
+        raise SweepError(f"--jobs = {jobs!r}: allowed: an integer >= 1")
+    out = ensure_dir(out)
+    omegas = LOW_OMEGAS + HIGH_OMEGAS
+    if jobs == 1:
+        data = [run_portrait(cfg, w, amplitude, duration, record_rate_hz) for w in omegas]
+    else:
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            data = list(pool.map(run_portrait, [cfg] * len(omegas), omegas, [amplitude] * len(omegas),
+                                 [duration] * len(omegas), [record_rate_hz] * len(omegas)))
+    by = {d["omega"]: d for d in data}
+    plot_phase_portraits([by[w] for w in LOW_OMEGAS], out / "fig_6_4_portraits_low.png",
+                         f"Fig 6.4: q vs q̇ over 4π/ω at the end of {duration:g} s (A = {amplitude:g} rad)")
+    plot_phase_portraits([by[w] for w in HIGH_OMEGAS], out / "fig_6_5_portraits_high.png",
+                         f"Fig 6.5: q vs q̇ over 4π/ω at the end of {duration:g} s (A = {amplitude:g} rad)")
+    d58 = by[Q_THETA_OMEGA]
+    plot_q_theta({"q": d58["q6"], "theta": d58["theta6"]}, out / "fig_6_6_q_theta_58.png",
+                 f"Fig 6.6: q vs θ at {Q_THETA_OMEGA:g} rad/s over 12π/ω"
+                 + (" (pen lost)" if d58["lost"] else ""))
+    from pen_hand.core.experiments.sweep import _clean
+    # the summary only: the windows themselves are in the figures (and would be megabytes)
+    (out / "portraits.json").write_text(json.dumps(_clean(
+        {str(d["omega"]): {k: v for k, v in d.items() if not isinstance(v, list)} for d in data}), indent=1))
+    return by
+
+
+def portrait_summary(by: dict) -> list[dict]:
+    """Compact per-ω lines (no arrays)."""
+    out = []
+    for w, d in sorted(by.items()):
+        q = np.asarray(d["q"])
+        out.append({"omega": d["omega"], "lost": d["lost"], "squareness": d["squareness"],
+                    "q_span": float(np.ptp(q)) if q.size else float("nan")})
+    return out

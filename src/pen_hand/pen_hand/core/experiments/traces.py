@@ -1,0 +1,135 @@
+"""Read the series the experiments need out of a run's Trajectory.
+
+:func:`pen_hand.core.inprocess.run` returns a Trajectory whose ``fine`` member
+holds high-rate plant rows in the kernel's record layout
+(:data:`pen_sim_node.core.kernel.NREC` columns: t, the 12 states, then per finger
+active, sticking, F_n, F_t, δ).  This module is the one place that knows that
+layout on the experiments' side, so the analyses take plain arrays.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+# kernel record layout (pen_sim_node.core.kernel): duplicated as literals so that the
+# analyses (and their tests on synthetic data) need no numba import
+_X, _Y, _Q, _VX, _VY, _VQ, _TH, _RU, _RL, _VTH, _VRU, _VRL = range(12)
+_NSTATE = 12
+_PER_FINGER = ("active", "sticking", "normal_force", "tangential_force", "penetration")
+
+
+@dataclass
+class Fine:
+    """High-rate plant series of one run (SI units).
+
+    ``penetration_upper``/``_lower`` are δ of each fingertip, meaningful
+    where the matching ``active_*`` is true.
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    q: np.ndarray
+    q_rate: np.ndarray
+    theta: np.ndarray
+    theta_rate: np.ndarray
+    r_upper: np.ndarray
+    r_lower: np.ndarray
+    active_upper: np.ndarray
+    active_lower: np.ndarray
+    sticking_upper: np.ndarray
+    sticking_lower: np.ndarray
+    normal_force_upper: np.ndarray
+    normal_force_lower: np.ndarray
+    penetration_upper: np.ndarray
+    penetration_lower: np.ndarray
+
+    @classmethod
+    def from_rows(cls, rows: np.ndarray) -> "Fine":
+        """From kernel record rows (n, NREC)."""
+        r = np.asarray(rows, dtype=float)
+        if r.ndim != 2 or r.shape[1] < 1 + _NSTATE + 10:
+            raise ValueError(f"fine record has shape {r.shape}; expected (n, {1 + _NSTATE + 10})")
+
+        def col(i):
+            return r[:, 1 + i]
+
+        def fin(f, name):
+            return r[:, 1 + _NSTATE + 5 * f + _PER_FINGER.index(name)]
+
+        return cls(t=r[:, 0], x=col(_X), y=col(_Y), q=col(_Q), q_rate=col(_VQ), theta=col(_TH),
+                   theta_rate=col(_VTH), r_upper=col(_RU), r_lower=col(_RL),
+                   active_upper=fin(0, "active") > 0.5, active_lower=fin(1, "active") > 0.5,
+                   sticking_upper=fin(0, "sticking") > 0.5, sticking_lower=fin(1, "sticking") > 0.5,
+                   normal_force_upper=fin(0, "normal_force"), normal_force_lower=fin(1, "normal_force"),
+                   penetration_upper=fin(0, "penetration"), penetration_lower=fin(1, "penetration"))
+
+    def mean_penetration(self, t_start: float = 0.0) -> float:
+        """Mean δ over the samples (after ``t_start``) where a contact is active,
+        both fingertips pooled; NaN if none (the δ of eq 6.6)."""
+        w = self.t >= t_start
+        vals = np.concatenate([self.penetration_upper[w & self.active_upper],
+                               self.penetration_lower[w & self.active_lower]])
+        return float(np.mean(vals)) if vals.size else float("nan")
+
+
+def fine_of(traj) -> Fine:
+    """The :class:`Fine` series of a Trajectory (``traj.fine``: rows or a Fine)."""
+    f = getattr(traj, "fine", None)
+    if isinstance(f, Fine):
+        return f
+    if (f is None or (isinstance(f, dict) and len(f.get("t", ())) == 0)) and getattr(traj, "truth", None):
+        # no high-rate rows (e.g. a node-graph run): the sample-rate truth series
+        g = traj.truth
+        return Fine(t=np.asarray(traj.t, dtype=float), x=g["pen_x"], y=g["pen_y"], q=g["pen_angle"],
+                    q_rate=g["pen_rate"], theta=g["wrist_angle"], theta_rate=g["wrist_rate"],
+                    r_upper=g["finger_upper"], r_lower=g["finger_lower"],
+                    active_upper=np.asarray(g["contact_upper_active"], dtype=bool),
+                    active_lower=np.asarray(g["contact_lower_active"], dtype=bool),
+                    sticking_upper=np.asarray(g["contact_upper_sticking"], dtype=bool),
+                    sticking_lower=np.asarray(g["contact_lower_sticking"], dtype=bool),
+                    normal_force_upper=g["contact_upper_normal_force"],
+                    normal_force_lower=g["contact_lower_normal_force"],
+                    penetration_upper=g["contact_upper_penetration"],
+                    penetration_lower=g["contact_lower_penetration"])
+    if f is None:
+        raise ValueError("this trajectory holds no high-rate plant record (run with record_rate_hz > 0)")
+    if isinstance(f, dict):
+        if "rows" in f:
+            return Fine.from_rows(f["rows"])
+        if "pen_angle" in f:
+            # pen_hand.core.inprocess.FINE_FIELDS names
+            g = {k: np.asarray(v) for k, v in f.items()}
+            return Fine(t=g["t"], x=g["pen_x"], y=g["pen_y"], q=g["pen_angle"], q_rate=g["pen_rate"],
+                        theta=g["wrist_angle"], theta_rate=g["wrist_rate"],
+                        r_upper=g["finger_upper"], r_lower=g["finger_lower"],
+                        active_upper=g["contact_upper_active"] > 0.5,
+                        active_lower=g["contact_lower_active"] > 0.5,
+                        sticking_upper=g["contact_upper_sticking"] > 0.5,
+                        sticking_lower=g["contact_lower_sticking"] > 0.5,
+                        normal_force_upper=g["contact_upper_normal_force"],
+                        normal_force_lower=g["contact_lower_normal_force"],
+                        penetration_upper=g["contact_upper_penetration"],
+                        penetration_lower=g["contact_lower_penetration"])
+        keys = {k: np.asarray(v) for k, v in f.items()}
+        return Fine(**{k: keys[k] for k in Fine.__dataclass_fields__})
+    return Fine.from_rows(np.asarray(f))
+
+
+def contact_phases(traj) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Samples where the pen is felt, in sustained contact, or at a contact event.
+
+    Returns ``(felt, steady, event)`` boolean arrays over the samples: ``felt``
+    = the estimator detected the pen; ``steady`` = felt with the same set of
+    felt contacts for three samples running (so the finite difference of
+    eq 4.3 spans no contact change); ``event`` = felt but not steady (the
+    impacts where eq 4.3 misses q̈, Fig 4.3).
+    """
+    est, per = traj.estimate, traj.perception
+    felt = np.asarray(est["detected"], dtype=bool)
+    state = np.asarray(per["contact_upper"]).astype(int) * 2 + np.asarray(per["contact_lower"]).astype(int)
+    steady = np.zeros_like(felt)
+    steady[2:] = (state[2:] == state[1:-1]) & (state[1:-1] == state[:-2])
+    steady &= felt
+    return felt, steady, felt & ~steady

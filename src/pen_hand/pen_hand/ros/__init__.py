@@ -1,0 +1,1 @@
+"""pen_hand ros"""

@@ -1,0 +1,143 @@
+"""``pen_hand``: the recorder node, writing every topic of the graph to a rosbag2 bag.
+
+Subscribes to every topic of :data:`pen_common.ros.graph.TOPICS` (and ROS's own
+``/rosout`` and ``/parameter_events``) with rclpy *raw*
+subscriptions (the CDR bytes as they arrived, never deserialised and
+re-serialised) and writes them with ``rosbags`` into a rosbag2 bag (MCAP
+storage, metadata version 9, what ``ros2 bag`` of Jazzy writes and reads).  A
+message's bag timestamp is its wall-clock receive time, as ``ros2 bag record``
+stores it; the sample time is in its header stamp.
+
+It runs inside the orchestrator's process (``pen_hand.ros.orchestrator``), which
+spins it; :meth:`close` finalises the bag, so a bag is readable whatever ended
+the run.  It also keeps what it wrote in memory for the run's summary (the
+bag is read back independently by :mod:`pen_hand.ros.bag`).
+"""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+
+from pen_common.ros import graph
+from pen_common.ros.node_shell import ShellNode, message_class, qos_profile
+
+BAG_VERSION = 9   # rosbag2 metadata version of ROS 2 Jazzy
+
+
+def bag_qos(q: graph.Qos) -> Qos:
+    """The offered QoS of a topic as rosbag2 metadata records it."""
+    zero = QosTime(sec=0, nsec=0)
+    return Qos(history=QosHistory.KEEP_LAST if q.history == "keep_last" else QosHistory.KEEP_ALL,
+               depth=q.depth,
+               reliability=QosReliability.RELIABLE if q.reliability == "reliable" else QosReliability.BEST_EFFORT,
+               durability=QosDurability.VOLATILE if q.durability == "volatile" else QosDurability.TRANSIENT_LOCAL,
+               deadline=zero, lifespan=zero, liveliness=QosLiveliness.AUTOMATIC,
+               liveliness_lease_duration=zero, avoid_ros_namespace_conventions=False)
+
+
+class Recorder(ShellNode):
+    """The ``pen_hand`` node: records every topic (see the module docstring).
+
+    Parameters
+    ----------
+    bag_path : path
+        Folder of the bag to create (must not exist).
+    keep : bool
+        Keep every message in memory too (:attr:`messages`) for the summary;
+        False for an unbounded (``--keep-alive``) run.
+    """
+
+    def __init__(self, bag_path: str | Path, keep: bool = True, **kwargs):
+        super().__init__(graph.RECORDER, **kwargs)
+        from rclpy.logging import LoggingSeverity
+        self.get_logger().set_level(LoggingSeverity.WARN)   # the orchestrator speaks for it
+        self.typestore = get_typestore(Stores.ROS2_JAZZY)
+        self.writer = Writer(Path(bag_path), version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
+        self.writer.open()
+        self.closed = False
+        self.keep = keep
+        self.messages: list[tuple[str, int, bytes]] = []
+        self.counts = {t.name: 0 for t in graph.TOPICS}
+        self.counts.update({name: 0 for name, _ in graph.INFRASTRUCTURE_TOPICS})
+        self.first_ns: dict[str, int] = {}
+        self.last_ns: dict[str, int] = {}
+        self.run_status = None          # the simulator's final word (a DiagnosticStatus)
+        self.connections = {}
+        for t in graph.TOPICS:
+            self.connections[t.name] = self.writer.add_connection(
+                t.name, t.type, typestore=self.typestore, offered_qos_profiles=[bag_qos(t.qos)])
+            self.subscribe(t.name, self._callback(t.name), raw=True)
+        for name, type_name in graph.INFRASTRUCTURE_TOPICS:
+            q = graph.Qos(depth=1000)
+            self.connections[name] = self.writer.add_connection(
+                name, type_name, typestore=self.typestore, offered_qos_profiles=[bag_qos(q)])
+            self.infra_subs = getattr(self, "infra_subs", [])
+            self.infra_subs.append(self.create_subscription(
+                message_class(type_name), name, self._callback(name), qos_profile(q), raw=True))
+        self.start_ready_announcements()
+
+    def _callback(self, topic: str):
+        conn = self.connections[topic]
+        write = self.writer.write
+        keep = self.messages.append if self.keep else None
+        counts = self.counts
+        diagnostics = topic == graph.DIAGNOSTICS_TOPIC
+        clock = topic == graph.CLOCK_TOPIC
+
+        def on_message(raw: bytes) -> None:
+            now = time.time_ns()
+            if self.closed:
+                return
+            write(conn, now, raw)
+            if keep is not None:
+                keep((topic, now, raw))
+            n = counts[topic]
+            counts[topic] = n + 1
+            if n == 0:
+                self.first_ns[topic] = now
+            self.last_ns[topic] = now
+            if clock:
+                self.started = True
+            elif diagnostics:
+                self._diagnostics(raw)
+
+        return on_message
+
+    def _diagnostics(self, raw: bytes) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.serialization import deserialize_message
+        for s in deserialize_message(raw, DiagnosticArray).status:
+            if s.name == graph.RUN_STATUS:
+                self.run_status = s
+
+    def outcome(self) -> dict | None:
+        """The simulator's end-of-run values (samples, pen_lost, t_lost, ...), or None."""
+        if self.run_status is None:
+            return None
+        from pen_common.ros.conversions import parse_value
+        return {kv.key: parse_value(kv.value) for kv in self.run_status.values}
+
+    def silent_for(self) -> float:
+        """Seconds since the last message arrived."""
+        last = max(self.last_ns.values(), default=0)
+        return (time.time_ns() - last) * 1e-9 if last else float("inf")
+
+    def missing(self) -> dict[str, int]:
+        """Per-sample topics with fewer messages than the samples the simulator
+        reported (``{topic: how many fewer}``); empty when the bag is complete."""
+        outcome = self.outcome() or {}
+        n = outcome.get("samples")
+        if not n:
+            return {}
+        return {t.name: n - self.counts[t.name] for t in graph.TOPICS
+                if t.per_sample and self.counts[t.name] < n}
+
+    def close(self) -> None:
+        """Finalise the bag (idempotent)."""
+        if not self.closed:
+            self.closed = True
+            self.writer.close()

@@ -1,0 +1,1 @@
+"""pen_sim_node core"""

@@ -1,0 +1,124 @@
+"""The study's section 4.3 exercise: fingers held still, pen released.
+
+"The fingers were made to remain immobile and 16 centimeters apart ... The pen
+was initialized with its center of mass at (2, 0, 0) cm and with an initial
+angle of 0.  This exercise leads to the pen falling onto the lower finger and
+slipping to the side it is offset to, leading to contact with the upper finger
+as it rotates around the bottom one.  ... the friction from the slippage on
+both fingers brings the pen to a stop."
+
+A 16 cm spacing is longer than the pen (132 mm) and would never let it touch
+the upper finger; we read it as a 16 mm surface gap (docs/model.md, "A-drop-gap"),
+which is a parameter here.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pen_common.core.params import Config, load_config
+from pen_sim_node.core import kernel as K
+from pen_sim_node.core.plant import Plant
+
+# a pen counts as at rest when its speeds stay below these to the end
+REST_SPEED = 1e-3        # m/s
+REST_RATE = 1e-2         # rad/s
+
+
+@dataclass
+class DropResult:
+    """Outcome of the drop exercise (times in s, lengths in m, angles in rad)."""
+
+    gap: float
+    offset: float
+    duration: float
+    t_contact_lower: float | None
+    t_contact_upper: float | None
+    t_rest: float | None
+    t_free_fall: float            # analytic: sqrt(2 h / g) to the first contact
+    final_x: float
+    final_y: float
+    final_angle: float
+    lost_reason: str | None
+    t: np.ndarray = field(repr=False, default=None)
+    rows: np.ndarray = field(repr=False, default=None)
+
+    def summary(self) -> dict:
+        keys = ("gap", "offset", "duration", "t_contact_lower", "t_contact_upper", "t_rest",
+                "t_free_fall", "final_x", "final_y", "final_angle", "lost_reason")
+        out = {k: getattr(self, k) for k in keys}
+        out["pen_lost"] = self.lost_reason is not None
+        return out
+
+
+def drop_config(gap: float = 0.016, offset: float = 0.02, base: Config | None = None,
+                overrides=()) -> Config:
+    """Configuration of the exercise: hand locked, fingertip surfaces ``gap`` apart
+    and symmetric about the wrist axis, pen horizontal at ``(offset, 0)``."""
+    if not (math.isfinite(gap) and gap > 0):
+        raise ValueError(f"drop gap = {gap!r}: must be a finite number > 0 [m]")
+    if not math.isfinite(offset):
+        raise ValueError(f"drop offset = {offset!r}: must be a finite number [m]")
+    base = base or load_config()
+    tip = base.get("finger.tip_radius")
+    width = base.get("pen.width")
+    if gap < width:
+        raise ValueError(f"drop gap = {gap!r} m: narrower than the pen (w = {width} m); allowed: >= w")
+    centre = 0.5 * gap + tip
+    settings = {"hand.locked": True, "initial.finger_upper": centre, "initial.finger_lower": centre,
+                "initial.pen_x": offset, "initial.pen_y": 0.0, "initial.pen_angle": 0.0,
+                "initial.wrist_angle": 0.0}
+    cfg = base.with_overrides(settings)
+    return cfg.with_overrides(overrides) if overrides else cfg
+
+
+def run_drop(gap: float = 0.016, offset: float = 0.02, duration: float = 1.0,
+             base: Config | None = None, overrides=(), record_every: int = 4) -> DropResult:
+    """Run the section 4.3 drop and time its events.
+
+    Parameters
+    ----------
+    gap : float
+        Surface gap between the fingertips [m].
+    offset : float
+        Initial x of the pen's centre [m] (the study: 0.02).
+    duration : float
+        Simulated time [s].
+    record_every : int
+        Physics steps between recorded rows (event times are resolved to it).
+    """
+    if not (math.isfinite(duration) and duration > 0):
+        raise ValueError(f"drop duration = {duration!r}: must be a finite number > 0 [s]")
+    cfg = drop_config(gap, offset, base, overrides)
+    n_steps = int(round(duration / cfg.get("timing.physics_step")))
+    plant = Plant(cfg, record_every=record_every, record_capacity=n_steps // record_every + 1)
+    lost = None
+    chunk = plant.steps_per_sample
+    while plant.steps < n_steps:
+        plant.advance(min(chunk, n_steps - plant.steps))
+        lost = plant.lost_reason()
+        if lost:
+            break
+    rows = plant.recorded()
+    t = rows[:, 0]
+    up = rows[:, 1 + K.NSTATE + 0] > 0
+    lo = rows[:, 1 + K.NSTATE + 5] > 0
+    t_lo = float(t[np.argmax(lo)]) if lo.any() else None
+    t_up = float(t[np.argmax(up)]) if up.any() else None
+    speed = np.hypot(rows[:, 1 + K.VX], rows[:, 1 + K.VY])
+    rate = np.abs(rows[:, 1 + K.VQ])
+    moving = (speed > REST_SPEED) | (rate > REST_RATE)
+    t_rest = None
+    if lost is None and len(t) and not moving[-1]:
+        last = np.nonzero(moving)[0]
+        t_rest = float(t[last[-1] + 1]) if len(last) else float(t[0])
+    # free fall of the pen's lower face onto the lower fingertip's top
+    tip, width, g = cfg.get("finger.tip_radius"), cfg.get("pen.width"), cfg.get("gravity")
+    fall = cfg.get("initial.finger_lower") - tip - 0.5 * width
+    t_ff = math.sqrt(2 * fall / g) if g > 0 else math.inf
+    return DropResult(gap=gap, offset=offset, duration=duration, t_contact_lower=t_lo,
+                      t_contact_upper=t_up, t_rest=t_rest, t_free_fall=t_ff,
+                      final_x=float(plant.y[K.X]), final_y=float(plant.y[K.Y]),
+                      final_angle=float(plant.y[K.Q]), lost_reason=lost, t=t, rows=rows)

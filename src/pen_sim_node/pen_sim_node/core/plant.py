@@ -1,0 +1,220 @@
+"""The plant: pen between two round fingertips on prismatic joints on a
+rotating wrist (study section 2), as a plain Python object over the numba
+kernel.  No rclpy import: the same object runs in-process and behind
+``pen_sim`` (the ROS node).
+"""
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+
+from pen_common.core.params import Config, steps_per
+from pen_common.core.records import Command, ContactTruth, PlantTruth
+from pen_sim_node.core import kernel as K
+
+
+class PlantFault(RuntimeError):
+    """The simulation cannot go on (a state turned non-finite)."""
+
+
+def pack_params(cfg: Config) -> np.ndarray:
+    """Parameter vector of the kernel from a validated configuration."""
+    p = cfg.node("pen_sim")
+    P = np.zeros(K.NP)
+    P[K.P_DT] = p["timing.physics_step"]
+    P[K.P_G] = p["gravity"]
+    P[K.P_PEN_L] = p["pen.length"]
+    P[K.P_PEN_W] = p["pen.width"]
+    P[K.P_PEN_M] = p["pen.mass"]
+    P[K.P_PEN_I] = p["pen.inertia"]
+    P[K.P_FIN_M] = p["finger.mass"]
+    P[K.P_FIN_I] = p["finger.inertia"]
+    P[K.P_TIP_R] = p["finger.tip_radius"]
+    P[K.P_BASE_I] = p["base.inertia"]
+    P[K.P_K] = p["contact.stiffness"]
+    P[K.P_A] = p["contact.exponent"]
+    P[K.P_EPS] = p["contact.restitution"]
+    P[K.P_BETA] = cfg.derived["contact.beta"]
+    P[K.P_VFLOOR] = p["contact.approach_speed_floor"]
+    P[K.P_FRICTION] = 1.0 if p["friction.enabled"] else 0.0
+    P[K.P_MUS] = p["friction.mu_static"]
+    P[K.P_MUD] = p["friction.mu_dynamic"]
+    P[K.P_KS] = p["friction.stick_stiffness"]
+    P[K.P_ETA] = p["friction.stick_damping"]
+    P[K.P_GAMMA] = p["friction.smoothing"]
+    P[K.P_EXPMAX] = p["friction.damping_exponent_max"]
+    P[K.P_VLIM] = p["friction.stick_velocity"]
+    P[K.P_LOCKED] = 1.0 if p["hand.locked"] else 0.0
+    P[K.P_KPF] = p["hand.servo.center_stiffness"]
+    P[K.P_KDF] = p["hand.servo.center_damping"]
+    P[K.P_KVF] = p["hand.servo.finger_damping"]
+    P[K.P_RREF] = p["hand.servo.center_ref"]
+    return P
+
+
+_STATE_NAMES = ("pen x", "pen y", "pen angle q", "pen vx", "pen vy", "pen rate dq/dt",
+                "wrist angle theta", "upper finger r", "lower finger r'", "wrist rate",
+                "upper finger rate", "lower finger rate")
+
+
+class Plant:
+    """The simulated hand and pen.
+
+    Parameters
+    ----------
+    cfg : Config
+        Validated configuration (:func:`pen_common.core.params.load_config`).
+    record_every : int, optional
+        Keep one row of the full state every this many physics steps
+        (0: keep nothing); rows are in :attr:`record`.
+    """
+
+    def __init__(self, cfg: Config, record_every: int = 0, record_capacity: int = 0):
+        self.cfg = cfg
+        p = cfg.node("pen_sim")
+        self.P = pack_params(cfg)
+        self.dt = p["timing.physics_step"]
+        self.dt_ns = int(round(self.dt * 1e9))
+        if abs(self.dt_ns * 1e-9 - self.dt) > 1e-15:
+            # time is counted in integer nanoseconds (ROS stamps); refuse a step that is not
+            from pen_common.core.params import ConfigError
+            raise ConfigError(f"parameter 'timing.physics_step' = {self.dt!r}: not a whole number of "
+                              f"nanoseconds; allowed: a multiple of 1e-9 s")
+        self.steps_per_sample = steps_per(p["timing.sensor_period"], self.dt)
+        self.steps_per_control = steps_per(p["timing.control_period"], self.dt)
+        self.delay = p["hand.command_delay_samples"]
+        self.max_distance = p["lost.max_distance"]
+        self.max_no_contact = p["lost.max_no_contact_time"]
+        self.record_every = int(record_every)
+        self.rec = np.zeros((max(record_capacity, 0), K.NREC)) if record_every > 0 else np.zeros((0, K.NREC))
+        self.rec_rows = 0
+        self.reset()
+
+    # ------------------------------------------------------------------ state
+    def reset(self) -> None:
+        p = self.cfg.node("pen_sim")
+        self.y, self.cm, self.co, self.aux = K.new_arrays()
+        self.y[K.X] = p["initial.pen_x"]
+        self.y[K.Y] = p["initial.pen_y"]
+        self.y[K.Q] = p["initial.pen_angle"]
+        self.y[K.TH] = p["initial.wrist_angle"]
+        self.y[K.RU] = p["initial.finger_upper"]
+        self.y[K.RL] = p["initial.finger_lower"]
+        self.steps = 0
+        self.rec_rows = 0
+        self._pending: deque = deque([np.zeros(3)] * self.delay)
+        self.applied = np.zeros(3)
+        # contact outputs at t = 0 (no force has acted yet)
+        self._refresh_contacts_at_rest()
+
+    def _refresh_contacts_at_rest(self) -> None:
+        # evaluate contact geometry for t = 0 without advancing the state
+        self._P_now = self.P.copy()
+        self._P_now[K.P_DT] = 0.0
+        self._co_now = np.zeros_like(self.co)
+        self._aux_now = np.zeros_like(self.aux)
+        y, cm, aux = self.y.copy(), self.cm.copy(), self.aux.copy()
+        K.advance(y, cm, self.co, aux, self._P_now, np.zeros(3), 0.0, 1, self.rec, 0, 0)
+
+    def _evaluate_now(self):
+        """Contact forces, geometry and efforts *at the current state*.
+
+        The kernel's own outputs belong to the start of the last step (they are
+        the forces that moved the state to now); sensing must see the contacts
+        of the same instant as the joint positions, so they are evaluated again
+        here with a zero step on copies (the state and memory are untouched)."""
+        self._aux_now[:] = self.aux
+        K.advance(self.y.copy(), self.cm.copy(), self._co_now, self._aux_now, self._P_now,
+                  self.applied, self.t, 1, self.rec, 0, 0)
+        return self._co_now, self._aux_now
+
+    @property
+    def t_ns(self) -> int:
+        return self.steps * self.dt_ns
+
+    @property
+    def t(self) -> float:
+        return self.t_ns * 1e-9
+
+    # ---------------------------------------------------------------- stepping
+    def set_command(self, command: Command) -> None:
+        """Take the command for the next control period (after the motor delay)."""
+        self._pending.append(np.array(command.as_list(), dtype=float))
+        self.applied = self._pending.popleft()
+
+    def advance(self, n_steps: int) -> None:
+        """Advance ``n_steps`` physics steps under the applied command.
+
+        Raises
+        ------
+        PlantFault
+            If the state turns non-finite, naming the time and the quantity.
+        """
+        status, done, self.rec_rows = K.advance(
+            self.y, self.cm, self.co, self.aux, self.P, self.applied, self.t, n_steps,
+            self.rec, self.record_every, self.rec_rows)
+        self.steps += done
+        if status != K.STATUS_OK:
+            bad = [name for name, v in zip(_STATE_NAMES, self.y) if not np.isfinite(v)]
+            self.steps += 1
+            raise PlantFault(f"state turned non-finite at t = {self.t:.6f} s: {', '.join(bad)}")
+
+    def step_sample(self, command: Command | None = None) -> PlantTruth:
+        """Apply ``command`` (if given) and advance one sensor period."""
+        if command is not None:
+            self.set_command(command)
+        self.advance(self.steps_per_sample)
+        return self.truth()
+
+    # ----------------------------------------------------------------- output
+    def truth(self) -> PlantTruth:
+        """The full state at :attr:`t_ns`, contact quantities of the same instant."""
+        y = self.y
+        co, aux = self._evaluate_now()
+        contacts = tuple(
+            ContactTruth(
+                active=bool(co[i, K.CO_ACTIVE]), sticking=bool(co[i, K.CO_STICK]),
+                normal_force=float(co[i, K.CO_FN]), tangential_force=float(co[i, K.CO_FT]),
+                penetration=float(co[i, K.CO_DELTA]), penetration_rate=float(co[i, K.CO_DELTA_RATE]),
+                slip_velocity=float(co[i, K.CO_SLIP]), spring=float(co[i, K.CO_SPRING]),
+                position_on_pen=float(co[i, K.CO_S]), angle=float(co[i, K.CO_ALPHA]),
+                angle_rate=float(co[i, K.CO_ALPHA_RATE]),
+                force_x=float(co[i, K.CO_FX]), force_y=float(co[i, K.CO_FY]))
+            for i in range(2))
+        return PlantTruth(
+            t_ns=self.t_ns,
+            pen_x=float(y[K.X]), pen_y=float(y[K.Y]), pen_angle=float(y[K.Q]),
+            pen_vx=float(y[K.VX]), pen_vy=float(y[K.VY]), pen_rate=float(y[K.VQ]),
+            pen_accel=float(aux[K.AUX_QACC]),
+            wrist_angle=float(y[K.TH]), finger_upper=float(y[K.RU]), finger_lower=float(y[K.RL]),
+            wrist_rate=float(y[K.VTH]), finger_upper_rate=float(y[K.VRU]), finger_lower_rate=float(y[K.VRL]),
+            wrist_torque=float(aux[K.AUX_TORQUE]), finger_upper_force=float(aux[K.AUX_FU]),
+            finger_lower_force=float(aux[K.AUX_FL]),
+            contacts=contacts)
+
+    def lost_reason(self) -> str | None:
+        """Why the pen counts as lost (docs/model.md, "Lost"), or None."""
+        dist = float(np.hypot(self.y[K.X], self.y[K.Y]))
+        if dist > self.max_distance:
+            return f"pen centre {dist * 1e3:.1f} mm from the wrist axis (> {self.max_distance * 1e3:g} mm)"
+        since = self.t - (self.aux[K.AUX_T_LAST_CONTACT] if self.steps else 0.0)
+        if self.steps and since > self.max_no_contact:
+            return f"no fingertip touched the pen for {since:.3f} s (> {self.max_no_contact:g} s)"
+        return None
+
+    def recorded(self) -> np.ndarray:
+        """Recorded rows so far (see kernel.NREC for the columns)."""
+        return self.rec[: self.rec_rows]
+
+    def energy(self) -> float:
+        """Mechanical energy of the pen [J]: kinetic + gravitational + elastic
+        contact energy k δ^(a+1)/(a+1) of each active contact (conservative part)."""
+        y, P = self.y, self.P
+        e = 0.5 * P[K.P_PEN_M] * (y[K.VX] ** 2 + y[K.VY] ** 2) + 0.5 * P[K.P_PEN_I] * y[K.VQ] ** 2
+        e += P[K.P_PEN_M] * P[K.P_G] * y[K.Y]
+        for i in range(2):
+            d = self.co[i, K.CO_DELTA]
+            if self.co[i, K.CO_ACTIVE] and d > 0:
+                e += P[K.P_K] * d ** (P[K.P_A] + 1) / (P[K.P_A] + 1)
+        return float(e)

@@ -1,0 +1,189 @@
+"""``pen_sim``: the plant (study section 2) and the hand's joint servo (eq 5.1), as a ROS 2 node.
+
+A thin shell over :class:`pen_sim_node.core.plant.Plant`: it publishes sim time on
+``/clock`` and the ground truth under ``/sim/...`` once per sensor period,
+takes the effort commands from ``/hand_effort_controller/commands``
+(``std_msgs/Float64MultiArray`` [T, F, F'], what ros2_control's effort
+controllers accept) and reports the grasp on ``/diagnostics``.
+
+Time (docs/model.md, "Node graph and time"):
+
+``clock_mode: lockstep`` (default, deterministic)
+    Sample k is published, then the plant advances one sensor period only
+    once the controller's command for sample k has arrived; the command needs
+    no stamp because exactly one answers each sample (reliable, in order).
+    This is the per-sample sequence of docs/architecture.md step for step, so
+    the graph reproduces :func:`pen_hand.core.inprocess.run` bit for bit.
+``clock_mode: realtime``
+    A wall-clock timer advances one sensor period every T_s whatever has
+    arrived: the controller is asynchronous, and a command that is late holds
+    the last one (counted as ``commands_held``), as a real hand would impose.
+
+The run ends after ``stop_after`` seconds of sim time (0: never), or when the
+pen is lost or the plant faults, exactly where the in-process run ends; the
+node then publishes a ``pen_sim: run`` status on ``/diagnostics`` and idles.
+It starts stepping only when its own endpoints are matched and every node in
+``wait_for`` has announced ``<node>: graph`` on ``/diagnostics``.
+"""
+from __future__ import annotations
+
+import sys
+
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import ParameterDescriptor
+
+from pen_common.ros import graph
+from pen_common.ros.node_shell import ShellNode, qos_profile, spin, steady_clock
+from pen_common.core.records import Command
+from pen_sim_node.core.plant import Plant, PlantFault
+from pen_sim_node.ros.conversions import TruthMessages, grasp_diagnostics, run_diagnostics
+
+MODES = ("lockstep", "realtime")
+
+
+class SimNode(ShellNode):
+    """The ``pen_sim`` node (see the module docstring)."""
+
+    def __init__(self, **kwargs):
+        extra = {
+            "clock_mode": ("lockstep", ParameterDescriptor(
+                description="lockstep: advance a sensor period when the command for the current one arrived "
+                            "(deterministic); realtime: advance every sensor period of wall time, holding a late "
+                            "command; allowed: lockstep or realtime", read_only=True)),
+            "stop_after": (0.0, ParameterDescriptor(
+                description="end the run after this much sim time [s] (0: run until stopped); allowed: >= 0",
+                read_only=True)),
+            "wait_for": (list(graph.NODES[1:]) + [graph.RECORDER], ParameterDescriptor(
+                description="nodes whose '<node>: graph' status on /diagnostics must be seen before the first step",
+                read_only=True)),
+        }
+        super().__init__(graph.SIM, extra=extra, **kwargs)
+        self.mode = self.get_parameter("clock_mode").value
+        if self.mode not in MODES:
+            self._die(f"parameter 'clock_mode' = {self.mode!r}: allowed: lockstep or realtime")
+        stop_after = float(self.get_parameter("stop_after").value)
+        if not stop_after >= 0.0:
+            self._die(f"parameter 'stop_after' = {stop_after!r}: allowed: >= 0 [s]")
+        self.wait_for = set(self.get_parameter("wait_for").value)
+        self.plant = Plant(self.cfg)
+        self.steps = self.plant.steps_per_sample
+        period = self.cfg.get("timing.sensor_period")
+        self.period = period
+        # as pen_hand.core.inprocess.run: samples k = 0 .. n_samples - 1 (duration x rate of them)
+        self.n_samples = max(1, int(round(stop_after / period))) if stop_after > 0 else None
+        self.diag_every = max(1, int(round(1.0 / (graph.DIAGNOSTICS_RATE_HZ * period))))
+        self.msgs = TruthMessages()
+        self.make_publishers()
+        self.diag = self.diagnostics_publisher()
+        self.publish_list = [(self.pubs[name], msg) for name, msg in self.msgs.by_topic.items()]
+        self.subscribe(graph.COMMAND_TOPIC, self.on_command)
+        self.ready_nodes: set[str] = set()
+        self._ready_sub = self.create_subscription(
+            DiagnosticArray, graph.DIAGNOSTICS_TOPIC, self.on_diagnostics,
+            qos_profile(graph.TOPIC[graph.DIAGNOSTICS_TOPIC].qos))
+        self.k = 0
+        self.published = 0
+        self.final = False
+        self.done = False
+        self.lost_reason = None
+        self.t_lost = None
+        self.fault = None
+        self.commands_received = 0
+        self.commands_held = 0
+        self._seen_commands = 0
+        self.latest = Command(0.0, 0.0, 0.0)
+        self._start_timer = self.create_timer(0.02, self.try_start, clock=steady_clock())
+        self.get_logger().info(f"endpoints created: waiting for {sorted(self.wait_for)} to announce")
+        self._rt_timer = None
+
+    # ---------------------------------------------------------------- start
+    def on_diagnostics(self, msg: DiagnosticArray) -> None:
+        suffix = ": " + graph.READY_STATUS
+        for s in msg.status:
+            if s.name.endswith(suffix):
+                self.ready_nodes.add(s.name[: -len(suffix)])
+
+    def try_start(self) -> None:
+        if self.unmatched() or not self.wait_for <= self.ready_nodes:
+            return
+        self.destroy_timer(self._start_timer)
+        self.destroy_subscription(self._ready_sub)
+        self.started = True
+        self.get_logger().info(f"graph connected; stepping ({self.mode})")
+        self.publish_sample()
+        if self.mode == "realtime":
+            self._rt_timer = self.create_timer(self.period, self.on_wall_tick, clock=steady_clock())
+
+    # -------------------------------------------------------------- stepping
+    def on_command(self, msg) -> None:
+        self.commands_received += 1
+        command = Command.from_list(msg.data)
+        if self.mode == "lockstep":
+            if self.started and not self.done:
+                self.step(command)
+        else:
+            self.latest = command
+
+    def on_wall_tick(self) -> None:
+        if self.done:
+            self.destroy_timer(self._rt_timer)
+            return
+        if self.commands_received == self._seen_commands:
+            self.commands_held += 1      # the command for this sample is late: hold the last one
+        self._seen_commands = self.commands_received
+        self.step(self.latest)
+
+    def step(self, command: Command) -> None:
+        """Steps 5 and 1 of the per-sample sequence: apply, advance, publish.
+
+        As ``pen_hand.core.inprocess.run``: samples k = 0 .. n_samples - 1 are
+        published; the last one's command still drives the plant to
+        t = n_samples x period (not sampled); a lost pen's sample is the last."""
+        if self.final and self.lost_reason is not None:
+            self.finish()
+            return
+        self.plant.set_command(command)
+        try:
+            self.plant.advance(self.steps)
+        except PlantFault as exc:
+            self.fault = str(exc)
+            self.finish()
+            return
+        self.k += 1
+        self.lost_reason = self.plant.lost_reason()
+        if self.lost_reason is not None:
+            self.t_lost = self.plant.t
+        if self.final:
+            self.finish()
+            return
+        self.publish_sample()
+
+    def publish_sample(self) -> None:
+        truth = self.plant.truth()
+        self.msgs.fill(truth)
+        for pub, msg in self.publish_list:
+            pub.publish(msg)
+        self.published += 1
+        if self.n_samples is not None and self.k >= self.n_samples - 1:
+            self.final = True
+        if self.lost_reason is not None:
+            self.final = True
+        if self.k % self.diag_every == 0 or self.lost_reason is not None:
+            self.diag.publish(grasp_diagnostics(truth, self.lost_reason, {"commands_held": self.commands_held}))
+
+    def finish(self) -> None:
+        self.done = True
+        outcome = {"samples": self.published, "t_end": self.plant.t, "pen_lost": self.lost_reason is not None,
+                   "t_lost": self.t_lost, "lost_reason": self.lost_reason, "fault": self.fault,
+                   "commands_received": self.commands_received, "commands_held": self.commands_held,
+                   "clock_mode": self.mode}
+        self.diag.publish(run_diagnostics(self.plant.t_ns, outcome))
+        self.get_logger().info(f"run over: {outcome}")
+
+
+def main(args=None) -> int:
+    return spin(SimNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,92 @@
+"""The tree shows its layers: rclpy-free cores in ``core/`` folders, ROS wiring in
+``ros/`` folders, the command line in ``pen_hand/cli/``; manifests declare what
+the code imports.  Checked from the source (AST), folder by folder, so a new
+module is covered the day it is added."""
+from __future__ import annotations
+
+import ast
+import sys
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+
+SRC = Path(__file__).resolve().parents[1] / "src"
+PACKAGES = ("pen_common", "pen_sim_node", "pen_estimator_node", "pen_controller_node", "pen_hand")
+#: layer folders each package may have (pen_hand alone has a command line)
+LAYERS = {pkg: ("core", "ros") for pkg in PACKAGES} | {"pen_hand": ("core", "ros", "cli")}
+#: what a core module must never import: ROS client library, messages, bag I/O
+ROS_MODULES = ("rclpy", "rcl_interfaces", "builtin_interfaces", "rosgraph_msgs", "std_msgs", "sensor_msgs",
+               "geometry_msgs", "diagnostic_msgs", "visualization_msgs", "tf2_msgs", "rosbags", "mcap",
+               "ament_index_python")
+#: import name -> rosdep key of package.xml
+ROSDEP = {"numpy": "python3-numpy", "scipy": "python3-scipy", "yaml": "python3-yaml", "numba": "python3-numba",
+          "matplotlib": "python3-matplotlib", "tqdm": "python3-tqdm", "rosbags": "python3-rosbags-pip",
+          "mcap": "python3-mcap-pip"}
+#: imported only for building or testing, never at run time
+NOT_RUNTIME = {"setuptools", "pytest"}
+
+
+def imports(path: Path) -> set[str]:
+    """Every module a file imports, at any depth (function-local imports too)."""
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            out.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            out.add(node.module)
+            out.update(f"{node.module}.{a.name}" for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.level > 0:
+            raise AssertionError(f"{path}: relative import; use the absolute module name")
+    return out
+
+
+def modules(pkg: str) -> list[Path]:
+    return sorted((SRC / pkg / pkg).rglob("*.py"))
+
+
+@pytest.mark.parametrize("pkg", PACKAGES)
+def test_every_module_sits_in_a_layer_folder(pkg):
+    root = SRC / pkg / pkg
+    for f in modules(pkg):
+        rel = f.relative_to(root)
+        if len(rel.parts) == 1:
+            assert rel.name in ("__init__.py", "__main__.py"), f"{rel}: put it in one of {LAYERS[pkg]}"
+        else:
+            assert rel.parts[0] in LAYERS[pkg], f"{pkg}/{rel}: layer folders are {LAYERS[pkg]}"
+
+
+@pytest.mark.parametrize("pkg", PACKAGES)
+def test_core_folders_never_import_ros(pkg):
+    core = SRC / pkg / pkg / "core"
+    assert core.is_dir(), f"{pkg} has no core/ folder"
+    for f in sorted(core.rglob("*.py")):
+        for name in imports(f):
+            top = name.split(".")[0]
+            assert top not in ROS_MODULES, f"{f.relative_to(SRC)} imports {name}"
+            parts = name.split(".")
+            assert not (top in PACKAGES and len(parts) > 1 and parts[1] in ("ros", "cli")), \
+                f"{f.relative_to(SRC)} imports {name}: a core depends on cores only"
+
+
+def test_ros_layer_never_imports_the_command_line():
+    for pkg in PACKAGES:
+        for f in sorted((SRC / pkg / pkg / "ros").rglob("*.py")):
+            assert not any(n.startswith("pen_hand.cli") for n in imports(f)), f
+
+
+@pytest.mark.parametrize("pkg", PACKAGES)
+def test_manifest_declares_exactly_what_the_code_imports(pkg):
+    used = set()
+    for f in modules(pkg):
+        for name in imports(f):
+            top = name.split(".")[0]
+            if top in sys.stdlib_module_names or top in NOT_RUNTIME or top == pkg:
+                continue
+            used.add(ROSDEP.get(top, top))
+    if (SRC / pkg / pkg / "ros").is_dir():
+        used.add("rclpy")       # a package with ROS wiring declares its client library, even if only through pen_common
+    manifest = ET.parse(SRC / pkg / "package.xml").getroot()
+    declared = {e.text for e in manifest.iter("exec_depend")}
+    assert declared == used, (f"{pkg}/package.xml: missing {sorted(used - declared)}, "
+                              f"declared but unused {sorted(declared - used)}")
