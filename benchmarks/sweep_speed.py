@@ -23,9 +23,10 @@ TARGET_S = 60.0
 
 
 def timed_sweep(cfg, jobs: int) -> tuple[float, int, int]:
+    from pen_hand.core.experiments.defaults import AMPLITUDE, DURATION
     from pen_hand.core.experiments.sweep import SweepSpec, omega_grid, run_sweep
 
-    spec = SweepSpec(omegas=omega_grid(1.0, 60.0, 1.0), amplitude=0.7, duration=5.0)
+    spec = SweepSpec(omegas=omega_grid(), amplitude=AMPLITUDE, duration=DURATION)   # Figure 6.3's grid
     with tempfile.TemporaryDirectory(prefix="sweep_speed_") as tmp:
         t0 = time.perf_counter()
         res = run_sweep(spec, cfg, os.path.join(tmp, "sweep"), jobs=jobs, progress=False, plot=True)
@@ -41,6 +42,7 @@ def main() -> int:
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     args = ap.parse_args()
     from pen_common.core.params import load_config
+    from pen_hand.core.experiments.defaults import DURATION
     from pen_hand.core.inprocess import run
 
     cores = os.cpu_count() or 1
@@ -50,7 +52,7 @@ def main() -> int:
     run(cfg, duration=0.05)            # compile / load the numba cache once, outside the timings
     print(f"warm-up: {time.perf_counter() - t0:.2f} s")
     wall, points, lost = timed_sweep(cfg, jobs)
-    print(f"sweep {points} points x 5 s with {jobs} worker(s): {wall:.2f} s wall "
+    print(f"sweep {points} points x {DURATION:g} s with {jobs} worker(s): {wall:.2f} s wall "
           f"({wall / points * 1e3:.0f} ms/point, {lost} points lost the pen), target <= {TARGET_S:g} s")
     out = {"wall_s": round(wall, 3), "points": points, "jobs": jobs, "target_s": TARGET_S,
            "ok": wall <= TARGET_S, "cores": cores}

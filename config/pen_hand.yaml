@@ -57,6 +57,10 @@ pen_sim:
         finger_damping: 10.0      # N s/m, K_v,f [§5.1]
         center_ref: 0.0           # m, r_r: finger centre-point reference [§5.1]
       command_delay_samples: 0    # outbound (motor) delay in sensor periods [§7.2]
+      command_delay_jitter: none  # extra delay drawn per command: none, uniform or histogram [A-jitter]
+      command_delay_jitter_max_samples: 0   # uniform: 0..this many extra sensor periods [A-jitter]
+      command_delay_histogram: [1.0]        # histogram: weights of 0, 1, 2, ... extra periods [A-jitter]
+      command_delay_seed: 2                 # seed of the outbound jitter draws [A-jitter]
     initial:                      # the pen starts at the origin, mass centre on z0 [§5.4]
       pen_x: 0.0                  # m
       pen_y: 0.0                  # m
@@ -85,6 +89,10 @@ pen_sensors:
       force: 0.0                  # N
       position: 0.0               # m
     delay_samples: 0              # inbound (sensory) delay in whole sensor periods [§7.2]
+    delay_jitter: none            # extra delay drawn per sample: none, uniform or histogram [A-jitter]
+    delay_jitter_max_samples: 0   # uniform: 0..this many extra sensor periods [A-jitter]
+    delay_histogram: [1.0]        # histogram: weights of 0, 1, 2, ... extra periods [A-jitter]
+    delay_seed: 1                 # seed of the inbound jitter draws [A-jitter]
 
 pen_estimator:
   ros__parameters:
@@ -92,6 +100,7 @@ pen_estimator:
 
 pen_controller:
   ros__parameters:
+    kind: study                   # study: eqs 5.3 + 5.10 as the study gives them; predictive: delay-tolerant [A-predictive]
     grasp:
       penetration_ref: 8.0e-05    # m, delta_r [eq 5.3, §5.2]
       gain: 2630.0                # N/m, K_p,delta [eq 5.7]
@@ -106,6 +115,16 @@ pen_controller:
       center_stiffness: 729.0     # N/m, K_p,f [eq 5.2]
       center_damping: 10.4        # N s/m, K_d,f [§5.1]
       finger_damping: 10.0        # N s/m, K_v,f [§5.1]
+    predictive:                   # the delay-tolerant controller (kind: predictive) [A-predictive]
+      squeeze_force: 0.0736       # N per finger, feed-forward grasp: m_p g / (2 mu_d) [eq 5.5]
+      grasp_gain: 0.0             # N/m, penetration correction
+      penetration_ref: 8.0e-05    # m, delta_r of the correction [eq 5.3, §5.2]
+      wrist_stiffness: 0.0        # N m/rad
+      wrist_damping: 0.0          # N m s/rad
+      pen_stiffness: 0.00307651   # N m/rad
+      pen_damping: 4.15535e-4     # N m s/rad
+      motor_latency: 0.0          # s, outbound latency the forward model assumes
+      rate_filter: 0.0            # s, first-order filter on the 100 Hz rates (0: none)
 
 pen_hand:
   ros__parameters:

@@ -19,7 +19,7 @@ import numpy as np
 
 from pen_common.core.params import load_config
 from pen_sim_node.core import kernel as K
-from pen_sim_node.core.drop import run_drop
+from pen_sim_node.core.drop import DROP_DURATION, run_drop
 from pen_sim_node.core.exercises import driven_grasp
 
 STEPS = (1e-4, 5e-5, 2.5e-5, 1.25e-5, 6.25e-6)
@@ -28,7 +28,7 @@ OVERRIDES: list[str] = []      # --set, applied to every run
 
 def q_of_drop(dt: float) -> np.ndarray:
     base = load_config(overrides=[*OVERRIDES, f"timing.physics_step={dt!r}"])
-    res = run_drop(duration=1.0, base=base, record_every=int(round(1e-3 / dt)))
+    res = run_drop(duration=DROP_DURATION, base=base, record_every=int(round(1e-3 / dt)))
     return res.rows[:, 1 + K.Q]
 
 

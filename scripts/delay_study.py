@@ -62,7 +62,8 @@ def main() -> None:
             ax.plot([r["delay_ms"] for r in sel], held, marker=mk, label=f"{where} delay")
         ax.set_xlabel("total delay [ms]")
         ax.set_ylabel("time the pen is held [s]")
-        ax.set_title(f"Delays at the default oscillation (A = 0.7 rad, ω = 19 rad/s, {duration:g} s)")
+        ax.set_title(f"Delays at the default oscillation (A = {base.get('reference.amplitude'):g} rad, "
+                     f"ω = {base.get('reference.frequency'):g} rad/s, {duration:g} s)")
         ax.legend()
         ax.grid(alpha=0.3)
         fig.tight_layout()

@@ -14,14 +14,16 @@ import json
 import numpy as np
 
 from pen_common.core.params import load_config
+from pen_hand.core.experiments.defaults import DROP_FIGURE_DURATION, DROP_GAP, DROP_OFFSET
 from pen_hand.core.experiments.traces import contact_phases
 from pen_hand.core.inprocess import run
 from pen_sim_node.core.drop import drop_config
 
 
 def drop_figures(base) -> dict:
-    traj = run(drop_config(gap=0.016, offset=0.02, base=base), duration=0.5)
-    tr, est, per = traj.truth, traj.estimate, traj.perception
+    """The section 4.3 drop (Figs 4.3-4.4) through sensors and estimator, against the truth."""
+    traj = run(drop_config(gap=DROP_GAP, offset=DROP_OFFSET, base=base), duration=DROP_FIGURE_DURATION)
+    tr, est = traj.truth, traj.estimate
     felt, steady, event = contact_phases(traj)
     q_err = np.abs(est["angle"] - tr["pen_angle"])
     a_err = est["accel"] - tr["pen_accel"]
@@ -44,7 +46,8 @@ def drop_figures(base) -> dict:
 
 
 def grasp_figures(base) -> dict:
-    traj = run(base, duration=5.0)
+    """The estimator's errors in the default grasped oscillation (the configuration's reference and duration)."""
+    traj = run(base)
     tr, est = traj.truth, traj.estimate
     err = np.abs(est["angle"] - tr["pen_angle"])
     bound = np.abs(tr["pen_rate"] - tr["wrist_rate"]) * base.get("timing.physics_step")

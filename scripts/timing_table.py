@@ -38,10 +38,12 @@ def variants(physics_step: float):
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
-    ap.add_argument("--duration", type=float, default=5.0)
+    ap.add_argument("--duration", type=float, default=None, help="simulated seconds (default: pen_hand.duration)")
     ap.add_argument("--no-margin", action="store_true", help="skip the K_p,delta gain-margin table")
     args = ap.parse_args()
     base = load_config(overrides=args.set)
+    if args.duration is None:
+        args.duration = base.get("pen_hand.duration")     # the default oscillation's
     rows = []
     print(f"A = {base.get('reference.amplitude')} rad, omega = {base.get('reference.frequency')} rad/s, "
           f"K_T = {base.get('manipulation.stiffness')}, D_T = {base.get('manipulation.damping')}, "

@@ -10,7 +10,8 @@ import pytest
 
 from pen_common.core.params import ConfigError, load_config
 from pen_hand.cli import run as cmd_run
-from pen_hand.core.inprocess import FINE_FIELDS, Trajectory, run
+from pen_hand.core.inprocess import run
+from pen_hand.core.trajectory import FINE_FIELDS, Trajectory
 
 CFG = load_config()
 

@@ -31,14 +31,14 @@ def test_grasp_force_is_eq_5_3_of_the_estimated_penetration():
     for delta in (0.0, 5.2e-5, D_R, 1.5e-4):
         du, dl = c.estimated_penetration(per(r=R - delta, r_lower=R - delta), est())
         assert (du, dl) == pytest.approx((delta, delta), abs=1e-15)
-    cmd = c.compute(per(r=R - 5.2e-5, r_lower=R - 5.2e-5), est())
+    cmd = c.compute(per(r=R - 5.2e-5, r_lower=R - 5.2e-5), est(), 0)
     # δ̂ = δ* < δ_r: both fingers close (negative = closing) with m g / (2 μ_d) (eq 5.7)
     m, g, mu = CFG.get("pen.mass"), CFG.get("gravity"), CFG.get("friction.mu_dynamic")
     assert cmd.finger_upper_force == pytest.approx(-K_D * (D_R - 5.2e-5))
     assert cmd.finger_upper_force == pytest.approx(-m * g / (2 * mu), rel=0.02)
     assert cmd.finger_lower_force == pytest.approx(cmd.finger_upper_force)
     # too deep: the finger opens
-    assert c.compute(per(r=R - 2 * D_R, r_lower=R - 2 * D_R), est()).finger_upper_force == pytest.approx(K_D * D_R)
+    assert c.compute(per(r=R - 2 * D_R, r_lower=R - 2 * D_R), est(), 0).finger_upper_force == pytest.approx(K_D * D_R)
 
 
 def test_penetration_follows_the_estimated_pose_not_the_fingers_alone():
@@ -61,7 +61,8 @@ def test_wrist_torque_is_eq_5_10_towards_the_sine_reference():
     t = 0.123
     q_r, q_r_rate = A * math.sin(OMEGA * t), A * OMEGA * math.cos(OMEGA * t)
     assert c.reference(t) == pytest.approx((q_r, q_r_rate))
-    cmd = c.compute(per(t_ns=int(t * 1e9)), est(angle=0.2, rate=-1.0))
+    cmd = c.compute(per(t_ns=int(t * 1e9)), est(angle=0.2, rate=-1.0), int(t * 1e9))
+    assert cmd.t_ns == int(t * 1e9)                      # stamped with the tick it answers
     assert cmd.wrist_torque == pytest.approx(K_T * (q_r - 0.2) + D_T * (q_r_rate + 1.0), rel=1e-12)
 
 
@@ -69,10 +70,21 @@ def test_command_is_held_between_control_updates():
     ts = CFG.get("timing.sensor_period")
     cfg = CFG.with_overrides({"timing.control_period": 3 * ts})
     c = ImpedanceController(cfg)
-    cmds = [c.update(per(t_ns=int(round(k * ts * 1e9))), est(angle=0.01 * k)) for k in range(9)]
+    ticks = [int(round(k * ts * 1e9)) for k in range(9)]
+    cmds = [c.update(per(t_ns=tk), est(angle=0.01 * k), tk) for k, tk in enumerate(ticks)]
     for k in range(9):
-        assert cmds[k] == cmds[3 * (k // 3)]
-    assert cmds[0] != cmds[3] != cmds[6]
+        # the efforts are held; each re-emission answers its own tick
+        assert cmds[k].as_list() == cmds[3 * (k // 3)].as_list() and cmds[k].t_ns == ticks[k]
+    assert cmds[0].as_list() != cmds[3].as_list() != cmds[6].as_list()
+
+
+def test_reference_follows_the_control_tick_not_the_sample_stamp():
+    # a perception sensed 30 ms ago: the study's law still tracks q_r at the tick it answers
+    c = ImpedanceController(CFG)
+    now = int(0.25e9)
+    cmd = c.compute(per(t_ns=now - int(30e6)), est(), now)
+    q_r, q_r_rate = c.reference(0.25)
+    assert cmd.wrist_torque == pytest.approx(K_T * q_r + D_T * q_r_rate, rel=1e-12)
 
 
 def test_finger_servo_in_the_controller_is_eq_5_1():
@@ -81,7 +93,7 @@ def test_finger_servo_in_the_controller_is_eq_5_1():
                               "pen_controller.manipulation.stiffness": 0.0, "pen_controller.manipulation.damping": 0.0})
     c = ImpedanceController(cfg)
     # fingers shifted up by 1 mm and moving up: both pushed back down (upper closes, lower opens)
-    cmd = c.compute(per(r=R + 1e-3, r_lower=R - 1e-3, r_rate=0.01, r_lower_rate=-0.01), est())
+    cmd = c.compute(per(r=R + 1e-3, r_lower=R - 1e-3, r_rate=0.01, r_lower_rate=-0.01), est(), 0)
     assert cmd.finger_upper_force == pytest.approx(-kp * 1e-3 - kd * 0.01 - kv * 0.01)
     assert cmd.finger_lower_force == pytest.approx(kp * 1e-3 + kd * 0.01 + kv * 0.01)
     # off by default: the hand runs it

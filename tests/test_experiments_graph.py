@@ -8,6 +8,7 @@ from pen_hand.ros.graph_point import graph_point
 
 
 @pytest.mark.integration
+@pytest.mark.slow
 def test_graph_point_matches_the_in_process_point(tmp_path):
     cfg = load_config()
     spec = dict(omegas=(19.0,), duration=0.5)

@@ -11,6 +11,7 @@ FIGURES = ("fig_4_3_estimator_accel.png", "fig_4_4_estimator_position.png", "fig
            "fig_6_6_q_theta_58.png", "bifurcation.png", "resonance.png", "imposed_wrist_response.png")
 
 
+@pytest.mark.slow
 def test_quick_report_writes_every_figure_and_the_table(tmp_path, capsys):
     out = tmp_path / "report"
     assert main(["report", "--out", str(out), "--quick", "--jobs", "1", "--no-progress"]) == 0

@@ -7,8 +7,7 @@ import numpy as np
 import pytest
 
 from pen_common.core.params import load_config
-from pen_hand.core.experiments.sweep import (SweepError, SweepSpec, load_sweep, omega_grid, parse_omegas,
-                                        run_sweep)
+from pen_hand.core.experiments.sweep import SweepError, SweepSpec, omega_grid, parse_omegas, run_sweep
 
 CALLS = []
 
@@ -118,7 +117,6 @@ def test_resume_skips_finished_points(cfg, tmp_path):
     assert len(lines) == 1 + 4
     data = json.loads((out / "sweep.json").read_text())
     assert [p["omega"] for p in data["points"]] == [1.0, 2.0, 3.0, 4.0]
-    assert load_sweep(out).column("q_max")[0] == pytest.approx(1.0)
 
 
 def test_unreadable_point_is_rerun(cfg, tmp_path):

@@ -66,6 +66,7 @@ def _sourced(install: Path, command: str) -> subprocess.CompletedProcess:
     return subprocess.run(["bash", "-c", script], env=env, capture_output=True, text=True, timeout=60)
 
 
+@pytest.mark.slow
 def test_colcon_build_installs_ros_layout(colcon_install):
     for pkg in PACKAGES:
         share = colcon_install / pkg / "share"
@@ -77,6 +78,7 @@ def test_colcon_build_installs_ros_layout(colcon_install):
     assert installed.read_text() == (REPO / "config" / "pen_hand.yaml").read_text()
 
 
+@pytest.mark.slow
 def test_colcon_installs_every_module(colcon_install):
     """A sub-directory without __init__.py is left out by find_packages: it would
     import from the source tree but be missing from every real install."""
@@ -90,6 +92,7 @@ def test_colcon_installs_every_module(colcon_install):
         assert not missing, f"{pkg}: not installed (a directory lacks __init__.py?): {missing}"
 
 
+@pytest.mark.slow
 def test_installed_entry_point_starts(colcon_install):
     exe = colcon_install / "pen_hand" / "lib" / "pen_hand" / "pen-hand"
     done = _sourced(colcon_install, f'"{exe}" --help')
@@ -98,6 +101,7 @@ def test_installed_entry_point_starts(colcon_install):
     assert "commands:" in done.stdout
 
 
+@pytest.mark.slow
 def test_install_space_is_what_runs(colcon_install):
     """After sourcing, the code and the default config come from the install space."""
     probe = ("import pen_hand.cli, pen_common.core.params as p; "
@@ -109,6 +113,7 @@ def test_install_space_is_what_runs(colcon_install):
     assert Path(default_config) == colcon_install / "pen_hand" / "share" / "pen_hand" / "config" / "pen_hand.yaml"
 
 
+@pytest.mark.slow
 def test_config_env_var_wins(colcon_install, tmp_path):
     chosen = tmp_path / "mine.yaml"
     done = _sourced(colcon_install, f'PEN_HAND_CONFIG="{chosen}" "{sys.executable}" -c '

@@ -125,7 +125,7 @@ def test_quantisation_rounds_to_the_step():
                 assert abs(v - getattr(SensorLayer(CFG).sample(truth), name)) <= 0.5 * step + 1e-15
 
 
-def test_inbound_delay_delivers_old_values_with_the_current_stamp():
+def test_inbound_delay_delivers_old_samples_stamped_when_they_were_sensed():
     delay = 3
     _, truths = _drop_truths(20)
     clean = SensorLayer(CFG)
@@ -134,7 +134,7 @@ def test_inbound_delay_delivers_old_values_with_the_current_stamp():
     late = [delayed.sample(t) for t in truths]
     for k, p in enumerate(late):
         src = fresh[max(k - delay, 0)]
-        assert p.t_ns == truths[k].t_ns
+        assert p.t_ns == truths[max(k - delay, 0)].t_ns          # the time it stands for
         for name in ("contact_lower", "finger_upper", "wrist_rate"):
             assert getattr(p, name) == getattr(src, name)
         assert (math.isnan(p.alpha_lower) and math.isnan(src.alpha_lower)) or p.alpha_lower == src.alpha_lower

@@ -8,9 +8,8 @@
   <license>Apache-2.0</license>
 
   <exec_depend>pen_common</exec_depend>
-  <exec_depend>pen_estimator_node</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>rclpy</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

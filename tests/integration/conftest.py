@@ -2,9 +2,17 @@
 
 Each graph run gets its own ROS_DOMAIN_ID (the orchestrator picks a free one
 from its pid and prints it), discovery is limited to localhost.
+
+Time-outs are not guesses: the session's first graph run (the lockstep run,
+:func:`lockstep`) is timed, and every wait of the other tests is derived from
+it (:class:`Budget`), so a machine whose cores are busy with other work gets
+proportionally longer waits.  A test that must measure real time (pacing,
+latency) watches the machine while it runs (:class:`PacingMonitor`) and skips,
+saying why, when the machine could not give real time.
 """
 from __future__ import annotations
 
+import json
 import os
 import re
 import signal
@@ -12,11 +20,22 @@ import subprocess
 import sys
 import threading
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
+
+#: launch -> "graph connected" of a 2 s lockstep run on this 2-core machine, other work running (measured: 3.9-4.3 s)
+REFERENCE_CONNECT_S = 4.0
+#: every derived wait is this many times the measured figure (generous: the load may grow after the measurement)
+FACTOR = 8.0
+#: no wait is shorter than this
+FLOOR_S = 30.0
+#: the session's first (measuring) run may take this long before anything is known about the machine
+FIRST_RUN_TIMEOUT_S = 300.0
+LOCKSTEP_DURATION = 2.0
 
 
 class GraphRun:
@@ -27,41 +46,55 @@ class GraphRun:
         full_env.update(env or {})
         full_env["PYTHONUNBUFFERED"] = "1"
         self.args = [sys.executable, "-m", "pen_hand", "run", *args]
+        self.t_launch = time.monotonic()
+        self.seen: dict[str, float] = {}       # pattern -> monotonic time wait_for first matched it
         self.proc = subprocess.Popen(self.args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                      cwd=REPO, env=full_env, text=True)
         self.lines: list[str] = []
+        self.times: list[float] = []
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
 
     def _read(self) -> None:
         for line in self.proc.stdout:
+            self.times.append(time.monotonic())
             self.lines.append(line.rstrip("\n"))
 
     @property
     def output(self) -> str:
         return "\n".join(self.lines)
 
-    def wait_for(self, pattern: str, timeout: float = 30.0) -> re.Match:
+    def wait_for(self, pattern: str, timeout: float) -> re.Match:
+        """The first output line matching ``pattern`` (its arrival time in :attr:`seen`)."""
         deadline = time.monotonic() + timeout
         rx = re.compile(pattern)
         while time.monotonic() < deadline:
-            for line in list(self.lines):
+            for i, line in enumerate(list(self.lines)):
                 m = rx.search(line)
                 if m:
+                    self.seen.setdefault(pattern, self.times[i])
                     return m
             if self.proc.poll() is not None and not self._reader.is_alive():
                 break
             time.sleep(0.02)
-        raise AssertionError(f"'{pattern}' not seen within {timeout} s; output:\n{self.output}")
+        raise AssertionError(f"'{pattern}' not seen within {timeout:.1f} s; output:\n{self.output}")
+
+    def since_launch(self, pattern: str) -> float | None:
+        """Seconds from launch to the first line matching ``pattern`` (None: not seen)."""
+        rx = re.compile(pattern)
+        for t, line in zip(list(self.times), list(self.lines)):
+            if rx.search(line):
+                return t - self.t_launch
+        return None
 
     def pids(self) -> dict[str, int]:
         return {m.group(1): int(m.group(2)) for m in
                 (re.search(r"started (\w+) \(pid (\d+)\)", line) for line in list(self.lines)) if m}
 
-    def domain_id(self) -> int:
-        return int(self.wait_for(r"ROS_DOMAIN_ID=(\d+)").group(1))
+    def domain_id(self, timeout: float) -> int:
+        return int(self.wait_for(r"ROS_DOMAIN_ID=(\d+)", timeout).group(1))
 
-    def wait(self, timeout: float = 60.0) -> int:
+    def wait(self, timeout: float) -> int:
         try:
             code = self.proc.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
@@ -83,6 +116,130 @@ def alive(pid: int) -> bool:
             return fh.read().split(")")[-1].split()[0] != "Z"
     except FileNotFoundError:
         return False
+
+
+@dataclass(frozen=True)
+class Budget:
+    """Waits derived from one measured graph run (the session's lockstep run).
+
+    ``launch_s``: ``pen-hand run`` started -> its first line (imports, config);
+    ``connect_s``: started -> "graph connected"; ``wall_per_sim_s``: lockstep
+    wall seconds per simulated second; ``tail_s``: end of the run -> process
+    exited (stop, summary).
+    """
+
+    launch_s: float
+    connect_s: float
+    wall_per_sim_s: float
+    tail_s: float
+
+    @property
+    def scale(self) -> float:
+        """How much slower than the reference machine the graph started (at least 1)."""
+        return max(1.0, self.connect_s / REFERENCE_CONNECT_S)
+
+    def connect(self) -> float:
+        """Wait for "graph connected": a generous multiple of the measured start-up, and
+        never shorter than the orchestrator's own start-up limit (it gives up by itself then)."""
+        from pen_hand.ros.orchestrator import STARTUP_TIMEOUT_S
+        return max(FLOOR_S, FACTOR * self.connect_s, FACTOR * self.launch_s + STARTUP_TIMEOUT_S)
+
+    def run(self, sim_s: float = 0.0, realtime: bool = False) -> float:
+        """Wait for a whole run of ``sim_s`` simulated seconds to exit."""
+        pace = max(1.0, self.wall_per_sim_s) if realtime else self.wall_per_sim_s
+        return self.connect() + FACTOR * (sim_s * pace + self.tail_s)
+
+    def bound(self, seconds: float) -> float:
+        """A duration the product promises on the reference machine, scaled to this one's load."""
+        return seconds * self.scale
+
+    def probe(self, seconds: float) -> float:
+        """A time-out of a live probe (discovery, a service call): ``seconds`` scaled, generously."""
+        return max(seconds, seconds * self.scale * 2)
+
+
+@pytest.fixture(scope="session")
+def lockstep(tmp_path_factory):
+    """One real lockstep run of the session (four processes + recorder), shared by every test that reads it."""
+    out = tmp_path_factory.mktemp("graph") / "run"
+    run = GraphRun("--duration", str(LOCKSTEP_DURATION), "--out", str(out))
+    try:
+        code = run.wait(timeout=FIRST_RUN_TIMEOUT_S)
+        t_exit = time.monotonic()
+    finally:
+        run.kill()
+    summary = json.loads((out / "summary.json").read_text())
+    return {"code": code, "out": out, "run": run, "summary": summary, "t_exit": t_exit}
+
+
+@pytest.fixture(scope="session")
+def budget(lockstep) -> Budget:
+    """The session's waits, from the lockstep run's measured start-up."""
+    run, s = lockstep["run"], lockstep["summary"]
+    launch = run.since_launch(r"ROS_DOMAIN_ID=") or 0.0
+    connect = run.since_launch("graph connected")
+    if connect is None:         # the measuring run failed: its own test says why; wait as if slow
+        return Budget(launch_s=launch, connect_s=FIRST_RUN_TIMEOUT_S / FACTOR, wall_per_sim_s=10.0, tail_s=10.0)
+    run_wall = s.get("run_wall_s") or LOCKSTEP_DURATION
+    tail = max(0.0, lockstep["t_exit"] - run.t_launch - connect - run_wall)
+    return Budget(launch_s=launch, connect_s=connect, wall_per_sim_s=run_wall / LOCKSTEP_DURATION, tail_s=tail)
+
+
+class PacingMonitor:
+    """Watches whether the machine gives real time while a test measures it.
+
+    A thread of this (otherwise waiting) process sleeps :attr:`PERIOD_S` again
+    and again and notes how late it wakes; where the kernel reports CPU
+    pressure (``/proc/pressure/cpu``), the share of the time some task waited
+    for a CPU is noted too.  :meth:`verdict` is None when real time was
+    available, else the reason to skip.
+    """
+
+    PERIOD_S = 0.005
+    MAX_P99_LATE_MS = 5.0      # wake-ups later than this (1 in 100) and a 10 ms tick cannot be kept
+    MAX_CPU_PRESSURE = 0.9     # some task waited for a CPU 90 % of the time: the graph's own load is far less
+
+    def __init__(self):
+        self.late_ms: list[float] = []
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._watch, daemon=True)
+
+    @staticmethod
+    def _pressure_us() -> float | None:
+        try:
+            with open("/proc/pressure/cpu") as fh:
+                return float(fh.readline().split("total=")[1])
+        except (OSError, IndexError, ValueError):
+            return None
+
+    def _watch(self) -> None:
+        while not self._stop.is_set():
+            t = time.monotonic()
+            time.sleep(self.PERIOD_S)
+            self.late_ms.append((time.monotonic() - t - self.PERIOD_S) * 1e3)
+
+    def __enter__(self) -> "PacingMonitor":
+        self._t0, self._p0 = time.monotonic(), self._pressure_us()
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._stop.set()
+        self._thread.join()
+        p1 = self._pressure_us()
+        wall = time.monotonic() - self._t0
+        self.pressure = None if p1 is None or self._p0 is None else (p1 - self._p0) * 1e-6 / wall
+
+    def verdict(self) -> str | None:
+        late = sorted(self.late_ms)
+        p99 = late[int(0.99 * (len(late) - 1))] if late else 0.0
+        reasons = []
+        if p99 > self.MAX_P99_LATE_MS:
+            reasons.append(f"p99 wake-up lateness {p99:.1f} ms > {self.MAX_P99_LATE_MS:g} ms")
+        if self.pressure is not None and self.pressure > self.MAX_CPU_PRESSURE:
+            reasons.append(f"CPU pressure {self.pressure:.0%} > {self.MAX_CPU_PRESSURE:.0%}")
+        return ("the machine could not give real time while the graph ran (" + "; ".join(reasons) + ")"
+                if reasons else None)
 
 
 @pytest.fixture

@@ -13,11 +13,13 @@ import time
 
 import pytest
 
-from .conftest import alive
+from .conftest import FIRST_RUN_TIMEOUT_S, PacingMonitor, alive
 
 pytestmark = pytest.mark.integration
 
 LONG = "60"   # s of sim time: the run is still on when the fault is injected
+#: a refusal starts no graph, so there is nothing to scale: wait until the command exits (it returns then)
+REFUSAL_TIMEOUT_S = FIRST_RUN_TIMEOUT_S
 
 
 def _bag_is_readable(run_dir):
@@ -33,23 +35,24 @@ def _bag_is_readable(run_dir):
     return n_mcap
 
 
-def _wait_stepping(run):
-    run.wait_for("graph connected", timeout=30)
+def _wait_stepping(run, budget):
+    run.wait_for("graph connected", timeout=budget.connect())
     time.sleep(0.5)      # well into the run
     return run.pids()
 
 
-def test_a_killed_node_stops_the_graph_and_is_named(graph_run_factory, tmp_path):
+@pytest.mark.slow
+def test_a_killed_node_stops_the_graph_and_is_named(graph_run_factory, budget, tmp_path):
     out = tmp_path / "killed"
     run = graph_run_factory("--duration", LONG, "--out", str(out))
-    pids = _wait_stepping(run)
+    pids = _wait_stepping(run, budget)
     t_kill = time.monotonic()
     os.kill(pids["pen_controller"], signal.SIGKILL)
-    code = run.wait(timeout=30)
+    code = run.wait(timeout=budget.run())
     elapsed = time.monotonic() - t_kill
     assert code == 1, run.output
     assert "pen_controller" in run.output and "FAILED" in run.output
-    assert elapsed < 10.0, elapsed
+    assert elapsed < budget.bound(10.0), (elapsed, budget)
     s = json.loads((out / "summary.json").read_text())
     assert s["failure"]["node"] == "pen_controller" and s["failure"]["kind"] == "died"
     assert "SIGKILL" in s["failure"]["reason"]
@@ -60,32 +63,34 @@ def test_a_killed_node_stops_the_graph_and_is_named(graph_run_factory, tmp_path)
     assert not any(alive(pid) for pid in pids.values())
 
 
-def test_a_hung_node_is_detected_and_named(graph_run_factory, tmp_path):
+@pytest.mark.slow
+def test_a_hung_node_is_detected_and_named(graph_run_factory, budget, tmp_path):
     out = tmp_path / "hung"
     run = graph_run_factory("--duration", LONG, "--out", str(out))
-    pids = _wait_stepping(run)
+    pids = _wait_stepping(run, budget)
     t_stop = time.monotonic()
     os.kill(pids["pen_estimator"], signal.SIGSTOP)
-    code = run.wait(timeout=30)
+    code = run.wait(timeout=budget.run())
     elapsed = time.monotonic() - t_stop
     assert code == 1, run.output
     assert "pen_estimator" in run.output
     s = json.loads((out / "summary.json").read_text())
     assert s["failure"]["node"] == "pen_estimator" and s["failure"]["kind"] == "hung"
-    assert elapsed < 10.0, elapsed
+    assert elapsed < budget.bound(10.0), (elapsed, budget)
     _bag_is_readable(out)
     assert not any(alive(pid) for pid in pids.values())
 
 
-def test_ctrl_c_stops_everything_with_exit_130(graph_run_factory, tmp_path):
+@pytest.mark.slow
+def test_ctrl_c_stops_everything_with_exit_130(graph_run_factory, budget, tmp_path):
     out = tmp_path / "interrupted"
     run = graph_run_factory("--duration", LONG, "--out", str(out))
-    pids = _wait_stepping(run)
+    pids = _wait_stepping(run, budget)
     t_int = time.monotonic()
     run.proc.send_signal(signal.SIGINT)
-    code = run.wait(timeout=30)
+    code = run.wait(timeout=budget.run())
     assert code == 130, run.output
-    assert time.monotonic() - t_int < 10.0
+    assert time.monotonic() - t_int < budget.bound(10.0), budget
     s = json.loads((out / "summary.json").read_text())
     assert s["interrupted"] == "SIGINT" and s["failure"]["node"] is None
     assert set(s["exit_codes"].values()) == {0}, s["exit_codes"]     # every node stopped cleanly
@@ -102,7 +107,7 @@ def test_ctrl_c_stops_everything_with_exit_130(graph_run_factory, tmp_path):
 def test_bad_input_is_refused_before_any_process_starts(graph_run_factory, tmp_path, args, needle):
     out = tmp_path / "never"
     run = graph_run_factory(*args, "--out", str(out))
-    code = run.wait(timeout=30)
+    code = run.wait(timeout=REFUSAL_TIMEOUT_S)
     assert code == 2, run.output
     assert needle in run.output
     assert "started" not in run.output and not out.exists()
@@ -112,7 +117,7 @@ def test_corrupt_config_is_refused(graph_run_factory, tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("pen_sim: {ros__parameters: [1, 2\n")
     run = graph_run_factory("--config", str(bad), "--out", str(tmp_path / "never"))
-    assert run.wait(timeout=30) == 2
+    assert run.wait(timeout=REFUSAL_TIMEOUT_S) == 2
     assert "not valid YAML" in run.output and "started" not in run.output
 
 
@@ -121,29 +126,35 @@ def test_a_run_folder_is_never_overwritten(graph_run_factory, tmp_path):
     out.mkdir()
     (out / "summary.json").write_text("{}")
     run = graph_run_factory("--out", str(out))
-    assert run.wait(timeout=30) == 2
+    assert run.wait(timeout=REFUSAL_TIMEOUT_S) == 2
     assert "never overwritten" in run.output and "started" not in run.output
     assert (out / "summary.json").read_text() == "{}"
 
 
-def test_keep_alive_runs_in_real_time_until_ctrl_c(graph_run_factory, tmp_path):
+@pytest.mark.slow
+def test_keep_alive_runs_in_real_time_until_ctrl_c(graph_run_factory, budget, tmp_path):
     out = tmp_path / "alive"
     run = graph_run_factory("--keep-alive", "--out", str(out))
-    pids = _wait_stepping(run)
-    time.sleep(1.5)
+    pids = _wait_stepping(run, budget)
+    with PacingMonitor() as machine:
+        time.sleep(1.5)
     run.proc.send_signal(signal.SIGINT)
-    code = run.wait(timeout=30)
+    code = run.wait(timeout=budget.run())
     assert code == 0, run.output          # Ctrl-C is how a keep-alive run ends
     s = json.loads((out / "summary.json").read_text())
     assert s["keep_alive"] and s["mode"] == "realtime" and s["summary_source"] == "bag (rosbags)"
-    # paced by the wall clock: about 100 samples per second (lockstep would be ~3x more)
-    assert (100 <= s["samples"] or s["pen_lost"]) and s["samples"] <= 100 * (2.0 + 1.5), s["samples"]
     # (late commands under load may cost the pen in real time; that ends the run, not a failure)
     assert s["failure"] is None
     assert not any(alive(pid) for pid in pids.values())
+    # paced by the wall clock: about 100 samples per second (lockstep would be ~3x more); this
+    # measures real time, so only where the machine gave it
+    if machine.verdict():
+        pytest.skip(f"pacing not checked: {machine.verdict()}")
+    assert (100 <= s["samples"] or s["pen_lost"]) and s["samples"] <= 100 * (2.0 + 1.5), s["samples"]
 
 
-def test_a_node_dying_at_start_up_is_named(graph_run_factory, tmp_path):
+@pytest.mark.slow
+def test_a_node_dying_at_start_up_is_named(graph_run_factory, budget, tmp_path):
     """Fault injection without mocks: a sitecustomize makes the estimator's
     process exit while it starts (as a broken install would)."""
     inject = tmp_path / "inject"
@@ -155,7 +166,7 @@ def test_a_node_dying_at_start_up_is_named(graph_run_factory, tmp_path):
     out = tmp_path / "dead_on_arrival"
     env = {"PYTHONPATH": os.pathsep.join(filter(None, [str(inject), os.environ.get("PYTHONPATH")]))}
     run = graph_run_factory("--duration", "1", "--out", str(out), env=env)
-    assert run.wait(timeout=60) == 1, run.output
+    assert run.wait(timeout=budget.run(1.0)) == 1, run.output
     assert "FAILED: node pen_estimator" in run.output
     s = json.loads((out / "summary.json").read_text())
     assert s["failure"]["node"] == "pen_estimator"

@@ -11,23 +11,10 @@ import math
 import numpy as np
 import pytest
 
-from .conftest import GraphRun, alive
+from .conftest import LOCKSTEP_DURATION as DURATION, alive
 
-pytestmark = pytest.mark.integration
-
-DURATION = 2.0
-
-
-@pytest.fixture(scope="module")
-def lockstep(tmp_path_factory):
-    out = tmp_path_factory.mktemp("graph") / "run"
-    run = GraphRun("--duration", str(DURATION), "--out", str(out))
-    try:
-        code = run.wait(timeout=90)
-    finally:
-        run.kill()
-    return {"code": code, "out": out, "run": run,
-            "summary": json.loads((out / "summary.json").read_text())}
+# every test here reads a real graph run: the session's lockstep run (conftest.lockstep) or its own
+pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
 
 @pytest.fixture(scope="module")
@@ -139,7 +126,7 @@ def test_estimator_and_controller_never_read_ground_truth(lockstep):
     assert any(t.startswith("/sim/") for t in g["pen_sensors"]["subscriptions"])
 
 
-def test_a_lost_pen_ends_the_graph_run_where_the_in_process_run_ends(graph_run_factory, tmp_path):
+def test_a_lost_pen_ends_the_graph_run_where_the_in_process_run_ends(graph_run_factory, budget, tmp_path):
     """The study's K_T = 10, D_T = 0 loses the pen (docs/model.md, [A-KT]): the
     graph must stop at the very sample the in-process run stops at."""
     from pen_hand.ros import bag
@@ -147,7 +134,7 @@ def test_a_lost_pen_ends_the_graph_run_where_the_in_process_run_ends(graph_run_f
     out = tmp_path / "lost"
     run = graph_run_factory("--set", "manipulation.stiffness=10", "--set", "manipulation.damping=0",
                             "--duration", "2", "--out", str(out))
-    assert run.wait(timeout=60) == 0, run.output
+    assert run.wait(timeout=budget.run(2.0)) == 0, run.output
     s = json.loads((out / "summary.json").read_text())
     ref = inprocess.run(bag.load_run_config(out), record_rate_hz=None).summary()
     assert ref["pen_lost"] and s["pen_lost"]
@@ -156,12 +143,12 @@ def test_a_lost_pen_ends_the_graph_run_where_the_in_process_run_ends(graph_run_f
     assert s["samples"] < 200 and s["message_counts"]["/joint_states"] == s["samples"]
 
 
-def test_two_graphs_at_once_do_not_cross_talk(graph_run_factory, tmp_path):
+def test_two_graphs_at_once_do_not_cross_talk(graph_run_factory, budget, tmp_path):
     """Two runs side by side (distinct ROS_DOMAIN_IDs, localhost discovery):
     each gets exactly its own messages, and both equal the same in-process run."""
     runs = [graph_run_factory("--duration", "1", "--out", str(tmp_path / f"r{i}"),
                               *(["--set", "reference.amplitude=0.5"] if i else [])) for i in range(2)]
-    codes = [r.wait(timeout=90) for r in runs]
+    codes = [r.wait(timeout=2 * budget.run(1.0)) for r in runs]   # two at once: each may take twice as long
     assert codes == [0, 0], [r.output for r in runs]
     summaries = [json.loads((tmp_path / f"r{i}" / "summary.json").read_text()) for i in range(2)]
     assert summaries[0]["ros_domain_id"] != summaries[1]["ros_domain_id"]
@@ -177,7 +164,7 @@ def test_two_graphs_at_once_do_not_cross_talk(graph_run_factory, tmp_path):
         assert s["q_max"] == ref["q_max"] and s["estimator_rms_q_err"] == ref["estimator_rms_q_err"]
 
 
-def test_parity_holds_with_noise_delays_and_a_slower_control_rate(graph_run_factory, tmp_path):
+def test_parity_holds_with_noise_delays_and_a_slower_control_rate(graph_run_factory, budget, tmp_path):
     """The stateful parts of the cores (seeded noise, sensory and motor delay
     lines, zero-order hold of a slower controller) behave the same behind the
     nodes: the graph's trajectory is still the in-process one, bit for bit."""
@@ -189,7 +176,7 @@ def test_parity_holds_with_noise_delays_and_a_slower_control_rate(graph_run_fact
                             "--set", "noise.wrist_rate=0.01", "--set", "quantization.force=0.001",
                             "--set", "delay_samples=2", "--set", "hand.command_delay_samples=1",
                             "--set", "timing.control_period=0.02")
-    assert run.wait(timeout=60) == 0, run.output
+    assert run.wait(timeout=budget.run(1.0)) == 0, run.output
     graph_traj = bag.trajectory_from_bag(out)
     ref = inprocess.run(bag.load_run_config(out), record_rate_hz=None)
     # (these imperfections may cost the pen: then both runs end at the same sample)

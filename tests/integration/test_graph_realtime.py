@@ -14,15 +14,15 @@ import time
 
 import pytest
 
-from .conftest import GraphRun, alive
+from .conftest import GraphRun, PacingMonitor, alive
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
-DURATION = 6.0
+DURATION = 6.0    # s on the reference machine; longer where the graph starts slower (the probe must fit in the run)
 STALL_S = 0.15
 
 
-def _call(node, client, request, timeout=5.0):
+def _call(node, client, request, timeout):
     assert client.wait_for_service(timeout_sec=timeout), client.srv_name
     future = client.call_async(request)
     deadline = time.monotonic() + timeout
@@ -33,12 +33,13 @@ def _call(node, client, request, timeout=5.0):
 
 
 @pytest.fixture(scope="module")
-def realtime(tmp_path_factory):
+def realtime(tmp_path_factory, budget):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
-    from pen_hand.ros.orchestrator import pick_domain_id
+    from pen_hand.ros.domain import pick_domain_id
 
     out = tmp_path_factory.mktemp("graph") / "rt"
+    duration = round(DURATION * budget.scale, 2)
     # the probe's DDS participant exists before the graph's: a participant that joins a
     # running graph is discovered only at Fast DDS's next periodic announcement (~3 s)
     domain = pick_domain_id()
@@ -53,15 +54,16 @@ def realtime(tmp_path_factory):
         executor = SingleThreadedExecutor(context=ctx)
         executor.add_node(node)
         node.executor_spin = lambda t: executor.spin_once(timeout_sec=t)
-        run = GraphRun("--realtime", "--duration", str(DURATION), "--out", str(out),
+        run = GraphRun("--realtime", "--duration", str(duration), "--out", str(out),
                        env={"PEN_HAND_DOMAIN_ID": str(domain)})
-        assert run.domain_id() == domain
-        run.wait_for("graph connected", timeout=30)
+        assert run.domain_id(budget.connect()) == domain
+        run.wait_for("graph connected", timeout=budget.connect())
         t_connected = time.monotonic()
-        live.update(_probe(node, run))
-        live["probe_s"] = time.monotonic() - t_connected
-        node.destroy_node()
-        code = run.wait(timeout=60)
+        with PacingMonitor() as machine:
+            live.update(_probe(node, run, budget))
+            live["probe_s"] = time.monotonic() - t_connected
+            node.destroy_node()
+            code = run.wait(timeout=budget.run(duration, realtime=True))
     finally:
         rclpy.shutdown(context=ctx)
         if old is None:
@@ -70,16 +72,23 @@ def realtime(tmp_path_factory):
             os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = old
         if run is not None:
             run.kill()
-    return {"code": code, "out": out, "run": run, "live": live,
+    return {"code": code, "out": out, "run": run, "live": live, "machine": machine.verdict(), "duration": duration,
             "summary": json.loads((out / "summary.json").read_text())}
 
 
-def _probe(node, run) -> dict:
+def _needs_real_time(realtime):
+    """This test measures real time: skip (saying why) where the machine did not give it during the run."""
+    if realtime["machine"]:
+        pytest.skip(realtime["machine"])
+
+
+def _probe(node, run, budget) -> dict:
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import DescribeParameters, GetParameters, SetParameters
 
     found = {}
-    deadline = time.monotonic() + 5
+    timeout = budget.probe(5.0)
+    deadline = time.monotonic() + timeout
     wanted = {"pen_sim", "pen_sensors", "pen_estimator", "pen_controller", "pen_hand"}
     while time.monotonic() < deadline:
         node.executor_spin(0.05)
@@ -96,15 +105,16 @@ def _probe(node, run) -> dict:
 
     # parameters, as `ros2 param get/describe/set` do it
     get = node.create_client(GetParameters, "/pen_controller/get_parameters")
-    found["frequency"] = _call(node, get, GetParameters.Request(names=["reference.frequency"])).values[0].double_value
+    found["frequency"] = _call(node, get, GetParameters.Request(names=["reference.frequency"]),
+                               timeout).values[0].double_value
     describe = node.create_client(DescribeParameters, "/pen_sim/describe_parameters")
-    found["stiffness_descriptor"] = _call(node, describe,
-                                          DescribeParameters.Request(names=["contact.stiffness"])).descriptors[0]
+    found["stiffness_descriptor"] = _call(node, describe, DescribeParameters.Request(names=["contact.stiffness"]),
+                                          timeout).descriptors[0]
     setp = node.create_client(SetParameters, "/pen_controller/set_parameters")
 
     def set_double(name, value):
         p = Parameter(name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value))
-        return _call(node, setp, SetParameters.Request(parameters=[p])).results[0]
+        return _call(node, setp, SetParameters.Request(parameters=[p]), timeout).results[0]
 
     found["set_negative_gain"] = set_double("grasp.gain", -5.0)
     found["set_nan_amplitude"] = set_double("reference.amplitude", float("nan"))
@@ -113,7 +123,7 @@ def _probe(node, run) -> dict:
     # an open end of a range (k > 0) is the schema's rule, not ROS's closed range
     set_sim = node.create_client(SetParameters, "/pen_sim/set_parameters")
     p = Parameter(name="contact.stiffness", value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=0.0))
-    found["set_zero_stiffness"] = _call(node, set_sim, SetParameters.Request(parameters=[p])).results[0]
+    found["set_zero_stiffness"] = _call(node, set_sim, SetParameters.Request(parameters=[p]), timeout).results[0]
 
     # stall the controller: the hand keeps stepping in real time and holds the last command
     pid = run.pids()["pen_controller"]
@@ -127,19 +137,21 @@ def test_realtime_run_is_paced_by_the_wall_clock(realtime):
     assert realtime["code"] == 0, realtime["run"].output
     s = realtime["summary"]
     assert s["mode"] == "realtime"
+    assert not any(alive(pid) for pid in realtime["run"].pids().values())
+    _needs_real_time(realtime)
     # the stall below may cost the pen (a held wrist torque swings it): then the run ends early
     n = s["samples"]
-    assert n == int(round(DURATION / 0.01)) or s["pen_lost"], s
+    assert n == int(round(realtime["duration"] / 0.01)) or s["pen_lost"], s
     assert s["message_counts"]["/clock"] == s["message_counts"]["/joint_states"] == n
     # real time: the wall time of the run is its simulated time (lockstep is ~3x faster)
     simulated = (n - 1) * 0.01
     assert 0.95 * simulated < s["wall_s"] < 1.3 * simulated, (s["wall_s"], simulated)
-    assert not any(alive(pid) for pid in realtime["run"].pids().values())
 
 
 def test_a_stalled_controller_is_not_waited_for_its_last_command_is_held(realtime):
+    _needs_real_time(realtime)
     s = realtime["summary"]
-    assert realtime["live"]["probe_s"] < DURATION - 0.5, "the stall must happen during the run"
+    assert realtime["live"]["probe_s"] < realtime["duration"] - 0.5, "the stall must happen during the run"
     stalled_periods = int(STALL_S / 0.01)
     assert s["commands_held"] >= stalled_periods - 2, s["commands_held"]
     # the held periods are those of the stall: the run was still on when it began

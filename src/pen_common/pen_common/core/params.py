@@ -21,8 +21,8 @@ from typing import Any, Iterable, Mapping
 
 import yaml
 
-SHARED = "/**"
-NODES = ("pen_sim", "pen_sensors", "pen_estimator", "pen_controller", "pen_hand")
+from pen_common.core import sections as typed
+from pen_common.core.schema import NODES, SCHEMA, SHARED, Spec, node_specs
 
 
 def _default_config() -> Path:
@@ -55,139 +55,6 @@ class ConfigError(ValueError):
     """A parameter is missing, unknown, of the wrong type or out of range."""
 
 
-@dataclass(frozen=True)
-class Spec:
-    """What one parameter may be.
-
-    Parameters
-    ----------
-    kind : {"float", "int", "bool", "str"}
-    unit : str
-        SI unit, "" when dimensionless.
-    lo, hi : float or None
-        Allowed closed range; ``lo_open``/``hi_open`` make that end open.
-    doc : str
-        Meaning, with the study's symbol and equation.
-    choices : tuple, optional
-        Allowed values for strings.
-    """
-
-    kind: str
-    unit: str = ""
-    lo: float | None = None
-    hi: float | None = None
-    doc: str = ""
-    lo_open: bool = False
-    hi_open: bool = False
-    choices: tuple = ()
-
-    def allowed(self) -> str:
-        if self.kind == "bool":
-            return "true or false"
-        if self.choices:
-            return "one of " + ", ".join(map(str, self.choices))
-        parts = []
-        if self.lo is not None:
-            parts.append(f"{'>' if self.lo_open else '>='} {self.lo:g}")
-        if self.hi is not None:
-            parts.append(f"{'<' if self.hi_open else '<='} {self.hi:g}")
-        rng = " and ".join(parts)
-        what = {"float": "a finite number", "int": "an integer", "str": "a string"}[self.kind]
-        return f"{what}{' ' + rng if rng else ''}{' [' + self.unit + ']' if self.unit else ''}"
-
-
-def _pos(unit: str, doc: str) -> Spec:
-    return Spec("float", unit, 0.0, None, doc, lo_open=True)
-
-
-def _nonneg(unit: str, doc: str) -> Spec:
-    return Spec("float", unit, 0.0, None, doc)
-
-
-# Every parameter of every section.  Keys are the dotted ROS parameter names.
-SCHEMA: dict[str, dict[str, Spec]] = {
-    SHARED: {
-        "use_sim_time": Spec("bool", doc="ROS: follow /clock"),
-        "gravity": _nonneg("m/s^2", "g, along -y [§2.1]"),
-        "pen.length": _pos("m", "pen length [§2]"),
-        "pen.width": _pos("m", "w, pen diameter [§2]"),
-        "pen.mass": _pos("kg", "m_p [Table 1]"),
-        "pen.inertia": _pos("kg m^2", "I_z,p about the pen's centre [Table 1]"),
-        "finger.mass": _pos("kg", "m_f, one finger [Table 1]"),
-        "finger.inertia": _nonneg("kg m^2", "finger inertia about its own z axis [Table 1]"),
-        "finger.tip_radius": _pos("m", "d, fingertip radius [§2]"),
-        "base.inertia": _pos("kg m^2", "wrist base inertia about z0 [Table 1]"),
-        "timing.physics_step": Spec("float", "s", 0.0, 1e-3, "fixed integrator step", lo_open=True),
-        "timing.sensor_period": _pos("s", "T_s, sensor sampling period [§4.1]"),
-        "timing.control_period": _pos("s", "estimator and controller period"),
-    },
-    "pen_sim": {
-        "contact.stiffness": _pos("N/m^a", "k of eq 2.2"),
-        "contact.exponent": Spec("float", "", 1.0, 3.0, "a of eq 2.1"),
-        "contact.restitution": Spec("float", "", 0.0, 1.0, "epsilon of eq 2.2", lo_open=True),
-        "contact.beta_from_restitution": Spec("bool", doc="derive beta from epsilon (Hunt-Crossley energy balance)"),
-        "contact.inverse_restitution": _nonneg("", "beta of eq 2.2 when not derived"),
-        "contact.approach_speed_floor": _pos("m/s", "lower bound of delta_dot_minus in eq 2.2"),
-        "friction.enabled": Spec("bool", doc="friction on (eqs 2.3-2.6) or frictionless"),
-        "friction.mu_static": _nonneg("", "mu_s, adhesion -> sliding threshold [§2.2.2]"),
-        "friction.mu_dynamic": _nonneg("", "mu_d of eq 2.5"),
-        "friction.stick_stiffness": _pos("N/m", "K_s of eq 2.3"),
-        "friction.stick_damping": _nonneg("s/m", "eta of eq 2.3"),
-        "friction.smoothing": _pos("1/m", "gamma of eq 2.3"),
-        "friction.damping_exponent_max": _nonneg("", "bound on the exponent of eq 2.3"),
-        "friction.stick_velocity": _pos("m/s", "v_lim, sliding -> adhesion [§2.2.2]"),
-        "hand.locked": Spec("bool", doc="wrist and fingers held still"),
-        "hand.servo.center_stiffness": _nonneg("N/m", "K_p,f of eq 5.1"),
-        "hand.servo.center_damping": _nonneg("N s/m", "K_d,f of eq 5.1"),
-        "hand.servo.finger_damping": _nonneg("N s/m", "K_v,f of eq 5.1"),
-        "hand.servo.center_ref": Spec("float", "m", -0.05, 0.05, "r_r of eq 5.1"),
-        "hand.command_delay_samples": Spec("int", "", 0, 1000, "outbound delay in sensor periods (one command per sample) [§7.2]"),
-        "initial.pen_x": Spec("float", "m", -0.2, 0.2, "pen centre x at t=0"),
-        "initial.pen_y": Spec("float", "m", -0.2, 0.2, "pen centre y at t=0"),
-        "initial.pen_angle": Spec("float", "rad", -math.pi, math.pi, "q at t=0"),
-        "initial.wrist_angle": Spec("float", "rad", -math.pi, math.pi, "theta at t=0"),
-        "initial.finger_upper": _pos("m", "r at t=0, along +y2"),
-        "initial.finger_lower": _pos("m", "r' at t=0, along -y2"),
-        "lost.max_distance": _pos("m", "pen centre beyond this distance from z0 = lost"),
-        "lost.max_no_contact_time": _pos("s", "no contact this long = lost"),
-    },
-    "pen_sensors": {
-        "force_threshold": _nonneg("N", "F_n above which a contact is felt [§4]"),
-        "noise.seed": Spec("int", "", 0, 2**31 - 1, "random seed of the sensor noise"),
-        "noise.angle": _nonneg("rad", "std of alpha noise"),
-        "noise.angle_rate": _nonneg("rad/s", "std of alpha_dot noise"),
-        "noise.force": _nonneg("N", "std of each force component"),
-        "noise.position": _nonneg("m", "std of r, r' noise"),
-        "noise.velocity": _nonneg("m/s", "std of r_dot, r'_dot noise"),
-        "noise.wrist_angle": _nonneg("rad", "std of theta noise"),
-        "noise.wrist_rate": _nonneg("rad/s", "std of theta_dot noise"),
-        "quantization.angle": _nonneg("rad", "quantisation step of angles"),
-        "quantization.force": _nonneg("N", "quantisation step of forces"),
-        "quantization.position": _nonneg("m", "quantisation step of positions"),
-        "delay_samples": Spec("int", "", 0, 1000, "inbound delay in sensor periods [§7.2]"),
-    },
-    "pen_estimator": {
-        "min_force_difference": _pos("N", "|F_n - F_n'| below which eq 4.12 is held"),
-    },
-    "pen_controller": {
-        "grasp.penetration_ref": _nonneg("m", "delta_r of eq 5.3"),
-        "grasp.gain": _nonneg("N/m", "K_p,delta of eq 5.3"),
-        "manipulation.stiffness": _nonneg("N m/rad", "K_T of eq 5.10"),
-        "manipulation.damping": _nonneg("N m s/rad", "D_T of eq 5.10"),
-        "reference.amplitude": Spec("float", "rad", 0.0, 3.0, "A of q_r = A sin(omega t) [§5.4]"),
-        "reference.frequency": Spec("float", "rad/s", 0.0, 1000.0, "omega of q_r [§5.4]"),
-        "finger_servo.enabled": Spec("bool", doc="run eq 5.1 in the controller at the control period "
-                                     "(timing study only; normally the hand runs it) [A-timing]"),
-        "finger_servo.center_stiffness": _nonneg("N/m", "K_p,f of eq 5.1 when run by the controller"),
-        "finger_servo.center_damping": _nonneg("N s/m", "K_d,f of eq 5.1 when run by the controller"),
-        "finger_servo.finger_damping": _nonneg("N s/m", "K_v,f of eq 5.1 when run by the controller"),
-    },
-    "pen_hand": {
-        "duration": Spec("float", "s", 0.0, 3600.0, "simulated seconds per run", lo_open=True),
-    },
-}
-
-
 def _flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     out: dict[str, Any] = {}
     for key, value in tree.items():
@@ -199,11 +66,29 @@ def _flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
-def _check_value(section: str, key: str, value: Any, spec: Spec) -> Any:
+def check_value(section: str, key: str, value: Any, spec: Spec) -> Any:
+    """``value`` checked against ``spec`` and normalised (int/float/bool/str/list of float).
+
+    Raises
+    ------
+    ConfigError
+        Naming the parameter (``section.key``), the value and what is allowed.
+    """
     where = f"{section}.{key}" if section != SHARED else key
 
     def fail(why: str) -> None:
         raise ConfigError(f"parameter '{where}' = {value!r}: {why}; allowed: {spec.allowed()}")
+
+    if spec.kind == "float_list":
+        if isinstance(value, (str, bytes, Mapping)) or not hasattr(value, "__iter__"):
+            fail("wrong type")
+        items = list(value)
+        if not items or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in items):
+            fail("wrong type")
+        floats = [float(v) for v in items]
+        if any(not math.isfinite(v) or v < 0.0 for v in floats) or sum(floats) <= 0.0:
+            fail("out of range")
+        return floats
 
     if spec.kind == "bool":
         if not isinstance(value, bool):
@@ -268,7 +153,48 @@ class Config:
     source: str = "<dict>"
     derived: dict[str, Any] = field(default_factory=dict)
 
+    # ---- typed, frozen views of the sections the cores read (pen_common.core.sections)
+    def _typed(self, cls, section: str):
+        key = (cls.__name__, section)
+        cache = self.__dict__.setdefault("_typed_cache", {})
+        if key not in cache:
+            if section not in self.sections:
+                raise KeyError(f"this configuration has no section '{section}' (it has {sorted(self.sections)})")
+            cache[key] = typed.build(cls, self.node(section), derived=self.derived)
+        return cache[key]
+
+    @property
+    def world(self) -> typed.World:
+        """The shared ``/**`` parameters, typed."""
+        return typed.build(typed.World, self.sections[SHARED])
+
+    @property
+    def sim(self) -> typed.SimParams:
+        """What ``pen_sim`` reads, typed."""
+        return self._typed(typed.SimParams, "pen_sim")
+
+    @property
+    def sensors(self) -> typed.SensorParams:
+        """What ``pen_sensors`` reads, typed."""
+        return self._typed(typed.SensorParams, "pen_sensors")
+
+    @property
+    def estimator(self) -> typed.EstimatorParams:
+        """What ``pen_estimator`` reads, typed."""
+        return self._typed(typed.EstimatorParams, "pen_estimator")
+
+    @property
+    def controller(self) -> typed.ControllerParams:
+        """What ``pen_controller`` reads, typed."""
+        return self._typed(typed.ControllerParams, "pen_controller")
+
+    @property
+    def run(self) -> typed.RunParams:
+        """What a run is (``pen_hand``), typed."""
+        return self._typed(typed.RunParams, "pen_hand")
+
     def node(self, name: str) -> dict[str, Any]:
+        """The flat parameters a node sees: the shared ``/**`` ones merged with its section's."""
         if name not in self.sections:
             raise KeyError(f"no section '{name}'; sections are {sorted(self.sections)}")
         merged = dict(self.sections[SHARED])
@@ -296,9 +222,11 @@ class Config:
         return out
 
     def write(self, path: str | Path) -> None:
+        """Write the configuration as a ROS 2 parameter file."""
         Path(path).write_text(yaml.safe_dump(self.to_yaml_dict(), sort_keys=False))
 
     def with_overrides(self, overrides: Iterable[str] | Mapping[str, Any]) -> "Config":
+        """A new, validated configuration with ``overrides`` (``"key=value"`` strings or a mapping) applied."""
         return validate(_apply_overrides(copy.deepcopy(self.sections), overrides), source=self.source)
 
 
@@ -319,6 +247,7 @@ def resolve_key(key: str) -> tuple[str, str]:
 
 
 def all_keys() -> list[str]:
+    """Every parameter's full dotted name (shared ones without a section)."""
     return [k if s == SHARED else f"{s}.{k}" for s, specs in SCHEMA.items() for k in specs]
 
 
@@ -382,10 +311,10 @@ def validate(sections: Mapping[str, Mapping[str, Any]], source: str = "<dict>") 
             if key not in given:
                 where = key if section == SHARED else f"{section}.{key}"
                 raise ConfigError(f"{source}: missing parameter '{where}'; allowed: {spec.allowed()}")
-            flat[key] = _check_value(section, key, given[key], spec)
+            flat[key] = check_value(section, key, given[key], spec)
         out[section] = flat
     cfg = Config(out, source=source)
-    _cross_checks(cfg)
+    cross_check(cfg)
     return cfg
 
 
@@ -399,8 +328,15 @@ def steps_per(period: float, step: float) -> int:
     return int(round(period / step))
 
 
-def _cross_checks(cfg: Config) -> None:
-    # a node's own Config holds only "/**" and its section (pen_common.ros.graph.node_config):
+def cross_check(cfg: Config) -> None:
+    """The rules between parameters (periods, friction coefficients, β); fills ``cfg.derived``.
+
+    Raises
+    ------
+    ConfigError
+        Naming the parameter that breaks a rule and what is allowed.
+    """
+    # a node's own Config holds only "/**" and its section (pen_common.ros.parameters.node_config):
     # the pen_sim rules below then apply only where pen_sim is present
     sh, sim = cfg.sections[SHARED], cfg.sections.get("pen_sim")
     dt, ts, tc = sh["timing.physics_step"], sh["timing.sensor_period"], sh["timing.control_period"]
@@ -465,10 +401,3 @@ def load_config(path: str | Path | None = None, overrides: Iterable[str] | Mappi
         sections[section] = _flatten(params)
     sections = _apply_overrides(sections, overrides)
     return validate(sections, source=str(path))
-
-
-def node_specs(node: str) -> dict[str, Spec]:
-    """Specs of every parameter a node declares (shared ones included)."""
-    specs = dict(SCHEMA[SHARED])
-    specs.update(SCHEMA[node])
-    return specs

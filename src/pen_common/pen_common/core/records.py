@@ -20,7 +20,9 @@ Frames and signs (docs/model.md, "Frames"):
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
+
+__all__ = ["UPPER", "LOWER", "FINGERS", "JOINT_NAMES", "ContactTruth", "PlantTruth", "Perception", "Estimate", "Command"]
 
 UPPER, LOWER = 0, 1
 FINGERS = ("upper", "lower")
@@ -157,35 +159,26 @@ class Estimate:
 class Command:
     """Effort command for the hand: the shape of a ros2_control effort controller.
 
-    ``as_array`` order is the joint order of :data:`JOINT_NAMES`.
+    ``as_list`` order is the joint order of :data:`JOINT_NAMES`.  ``t_ns`` is
+    the time the command stands for: the control tick it was computed at (the
+    sample it answers); the hand measures a command's age against it.
     """
 
     wrist_torque: float       # T [N m], eq 5.10
     finger_upper_force: float  # F_2 [N], eq 5.3 (positive opens)
     finger_lower_force: float  # F_2' [N]
+    t_ns: int = 0             # the control tick it answers [ns]
 
     def as_list(self) -> list[float]:
+        """The efforts [T, F, F'] in joint order."""
         return [self.wrist_torque, self.finger_upper_force, self.finger_lower_force]
 
     @classmethod
-    def from_list(cls, values) -> "Command":
+    def from_list(cls, values, t_ns: int = 0) -> "Command":
+        """A command of three efforts (ValueError naming the count otherwise)."""
         if len(values) != 3:
             raise ValueError(f"command must have 3 efforts (wrist, upper finger, lower finger), got {len(values)}")
-        return cls(float(values[0]), float(values[1]), float(values[2]))
+        return cls(float(values[0]), float(values[1]), float(values[2]), int(t_ns))
 
 
 JOINT_NAMES = ("wrist_joint", "upper_finger_joint", "lower_finger_joint")
-
-
-def as_dict(record) -> dict:
-    """Flat dict of a record (contacts of PlantTruth flattened as contact_<finger>_<field>)."""
-    out = {}
-    for f in fields(record):
-        value = getattr(record, f.name)
-        if f.name == "contacts":
-            for name, c in zip(FINGERS, value):
-                for cf in fields(c):
-                    out[f"contact_{name}_{cf.name}"] = getattr(c, cf.name)
-        else:
-            out[f.name] = value
-    return out

@@ -21,9 +21,7 @@ of one node built from its declared ROS parameters with the same rules as
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Mapping
 
-from pen_common.core.params import SCHEMA, SHARED, Config, ConfigError, _check_value, _cross_checks, node_specs
 
 SIM, SENSORS, ESTIMATOR, CONTROLLER, RECORDER = "pen_sim", "pen_sensors", "pen_estimator", "pen_controller", "pen_hand"
 #: the four processes of the graph, in start order; the recorder (``pen_hand``) runs in the orchestrator
@@ -52,6 +50,8 @@ SIM_CONTACT_ENTRIES = (
 )
 
 COMMAND_TOPIC = "/hand_effort_controller/commands"
+#: the stamped twin of COMMAND_TOPIC (header.stamp = the tick the command answers); the simulator takes it
+STAMPED_COMMAND_TOPIC = "/hand_effort_controller/commands_stamped"
 DIAGNOSTICS_TOPIC = "/diagnostics"
 CLOCK_TOPIC = "/clock"
 #: /diagnostics rate: the grasp state is also in /sim/contacts every sample
@@ -142,11 +142,22 @@ TOPICS: tuple[Topic, ...] = (
           "p̂̇ [m/s], q̂̇ [rad/s] (eq 4.2)"),
     Topic("/pen/estimate_status", "diagnostic_msgs/msg/DiagnosticArray", ESTIMATOR, _ESTIMATE_SUBS, "100 Hz",
           "—", "detected, position_reliable, q̂̈ [rad/s^2] (eq 4.3), ŝ, ŝ' [m] (eqs 4.7-4.12)"),
-    Topic(COMMAND_TOPIC, "std_msgs/msg/Float64MultiArray", CONTROLLER, (SIM, RECORDER), "100 Hz", "—",
-          "[T [N m], F_upper [N], F_lower [N]] in joint order wrist, upper, lower finger (eqs 5.3, 5.10)"),
+    Topic(COMMAND_TOPIC, "std_msgs/msg/Float64MultiArray", CONTROLLER, (RECORDER,), "100 Hz", "—",
+          "[T [N m], F_upper [N], F_lower [N]] in joint order wrist, upper, lower finger (eqs 5.3, 5.10); "
+          "what ros2_control's JointGroupEffortController takes"),
+    Topic(STAMPED_COMMAND_TOPIC, "sensor_msgs/msg/JointState", CONTROLLER, (SIM, RECORDER), "100 Hz", "—",
+          "the same efforts as effort [N m, N, N], joints wrist_joint, upper/lower_finger_joint; "
+          "header.stamp = the control tick the command answers (its age is measured against it)"),
 )
 
 TOPIC = {t.name: t for t in TOPICS}
+
+#: the simulator's truth one perceived sample is made of (pen_sensors' inputs), in decoding order
+TRUTH_INPUTS = ("/sim/joint_states", "/sim/contacts", "/sim/fingertip/upper/wrench", "/sim/fingertip/lower/wrench")
+#: the perceived variables of one sample (section 3.3), in decoding order
+PERCEPTION_INPUTS = ("/joint_states", "/fingertip/upper/wrench", "/fingertip/lower/wrench", "/tactile/contacts")
+#: the estimator's outputs of one sample, in decoding order
+ESTIMATE_INPUTS = ("/pen/pose_estimate", "/pen/twist_estimate", "/pen/estimate_status")
 
 #: ROS's own topics every node publishes; the recorder records them too (as ``ros2 bag record -a``)
 INFRASTRUCTURE_TOPICS = (("/rosout", "rcl_interfaces/msg/Log"),
@@ -154,10 +165,12 @@ INFRASTRUCTURE_TOPICS = (("/rosout", "rcl_interfaces/msg/Log"),
 
 
 def published_by(node: str) -> list[Topic]:
+    """Topics ``node`` publishes."""
     return [t for t in TOPICS if t.publisher == node]
 
 
 def subscribed_by(node: str) -> list[Topic]:
+    """Topics ``node`` subscribes to."""
     return [t for t in TOPICS if node in t.subscribers]
 
 
@@ -172,84 +185,3 @@ def markdown_table() -> str:
         rows.append(f"| `{t.name}` | `{t.type.replace('/msg/', '/')}` | {t.rate} | {t.qos.describe()} | "
                     f"{t.publisher} | {subs} | {t.frame} | {t.units} |")
     return "\n".join(rows)
-
-
-def stamp_ns(sec: int, nanosec: int) -> int:
-    """Integer nanoseconds of a ``builtin_interfaces/Time``."""
-    return int(sec) * 1_000_000_000 + int(nanosec)
-
-
-def split_ns(t_ns: int) -> tuple[int, int]:
-    """(sec, nanosec) of integer nanoseconds (t_ns >= 0)."""
-    return divmod(int(t_ns), 1_000_000_000)
-
-
-def node_config(node: str, values: Mapping[str, Any], source: str = "ROS parameters") -> Config:
-    """The validated Config of one node from its parameter values.
-
-    Parameters
-    ----------
-    node : str
-        ``pen_sim``, ``pen_sensors``, ``pen_estimator``, ``pen_controller`` or ``pen_hand``.
-    values : mapping
-        Every parameter of :func:`pen_common.core.params.node_specs` (shared ones
-        included) under its dotted ROS name.
-
-    Raises
-    ------
-    ConfigError
-        As :func:`pen_common.core.params.validate`: naming the parameter, its value
-        and what is allowed.
-    """
-    section = SECTION[node]
-    sections: dict[str, dict[str, Any]] = {SHARED: {}, section: {}}
-    for key, spec in node_specs(section).items():
-        where = SHARED if key in SCHEMA[SHARED] else section
-        if key not in values:
-            raise ConfigError(f"{source}: missing parameter '{key}'; allowed: {spec.allowed()}")
-        sections[where][key] = _check_value(where, key, values[key], spec)
-    cfg = Config(sections, source=source)
-    _cross_checks(cfg)
-    return cfg
-
-
-class StampSync:
-    """Collects one message per input topic for the same stamp (no rclpy).
-
-    A node whose step needs several topics of one sample (the sensor node
-    four, the controller seven) calls :meth:`add` from each subscription's
-    callback; it returns the complete tuple once the last one of that stamp
-    arrives.  Stamps older than a completed one are dropped (in real-time mode
-    a late partial sample is superseded; in lockstep none is ever partial).
-    """
-
-    def __init__(self, n_inputs: int, keep: int = 8):
-        self.n = n_inputs
-        self.keep = keep
-        self.pending: dict[int, list] = {}
-        self.last_done = -1
-        self.dropped = 0
-
-    def add(self, slot: int, t_ns: int, msg):
-        if t_ns <= self.last_done:
-            self.dropped += 1
-            return None
-        row = self.pending.get(t_ns)
-        if row is None:
-            row = self.pending[t_ns] = [None] * (self.n + 1)
-            row[self.n] = 0
-            if len(self.pending) > self.keep:
-                oldest = min(self.pending)
-                del self.pending[oldest]
-                self.dropped += 1
-        if row[slot] is None:
-            row[self.n] += 1
-        row[slot] = msg
-        if row[self.n] < self.n:
-            return None
-        del self.pending[t_ns]
-        for old in [s for s in self.pending if s < t_ns]:
-            del self.pending[old]
-            self.dropped += 1
-        self.last_done = t_ns
-        return row[: self.n]

@@ -12,7 +12,7 @@ A :class:`ShellNode`
   :data:`pen_common.core.params.SCHEMA` (``FloatingPointRange`` /
   ``IntegerRange``), description with the unit;
 * builds its :class:`~pen_common.core.params.Config` from the declared values with
-  :func:`pen_common.ros.graph.node_config` (the same rules as ``load_config``) and
+  :func:`pen_common.ros.parameters.node_config` (the same rules as ``load_config``) and
   exits with the reason if they are bad;
 * refuses a runtime ``set_parameters`` that breaks a rule, with the reason
   (``add_on_set_parameters_callback``); values of the few live-tunable keys
@@ -43,13 +43,17 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 from pen_common.ros import graph
-from pen_common.ros.conversions import stamp_of
-from pen_common.core.params import SCHEMA, SHARED, ConfigError, Spec, _check_value, node_specs
+from pen_common.ros.stamps import stamp_ns
+from pen_common.core.params import ConfigError, check_value
+from pen_common.core.schema import SCHEMA, SHARED, Spec, node_specs
+from pen_common.ros.parameters import node_config
+from pen_common.ros.sync import StampSync
 
 _PTYPE = {"float": (Parameter.Type.DOUBLE, ParameterType.PARAMETER_DOUBLE),
           "int": (Parameter.Type.INTEGER, ParameterType.PARAMETER_INTEGER),
           "bool": (Parameter.Type.BOOL, ParameterType.PARAMETER_BOOL),
-          "str": (Parameter.Type.STRING, ParameterType.PARAMETER_STRING)}
+          "str": (Parameter.Type.STRING, ParameterType.PARAMETER_STRING),
+          "float_list": (Parameter.Type.DOUBLE_ARRAY, ParameterType.PARAMETER_DOUBLE_ARRAY)}
 _INT64_MAX = 2 ** 63 - 1
 
 
@@ -129,7 +133,7 @@ class ShellNode(Node):
             self.declare_parameter(key, default, desc)
             self.extra_names.add(key)
         try:
-            self.cfg = graph.node_config(name, values, source=f"node {name} parameters")
+            self.cfg = node_config(name, values, source=f"node {name} parameters")
         except ConfigError as exc:
             self._die(str(exc))
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -159,13 +163,13 @@ class ShellNode(Node):
             spec = self.specs[p.name]
             where = SHARED if p.name in SCHEMA[SHARED] else self.section
             try:
-                values[p.name] = _check_value(where, p.name, p.value, spec)
+                values[p.name] = check_value(where, p.name, p.value, spec)
             except ConfigError as exc:
                 return SetParametersResult(successful=False, reason=str(exc))
             if values[p.name] != self._current_values()[p.name]:
                 changed.append(p.name)
         try:
-            cfg = graph.node_config(self.get_name(), values, source=f"set_parameters on {self.get_name()}")
+            cfg = node_config(self.get_name(), values, source=f"set_parameters on {self.get_name()}")
         except ConfigError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         frozen = [k for k in changed if k not in self.live]
@@ -205,11 +209,11 @@ class ShellNode(Node):
         when a message of the same stamp has arrived on every one of them (in
         ``topics`` order).  Each stage of the lockstep chain waits this way."""
         topics = tuple(topics)
-        sync = graph.StampSync(len(topics))
+        sync = StampSync(len(topics))
 
         def on_input(slot: int, msg) -> None:
             self.started = True
-            row = sync.add(slot, stamp_of(msg), msg)
+            row = sync.add(slot, stamp_ns(msg), msg)
             if row is not None:
                 on_sample(row)
 

@@ -8,7 +8,8 @@ the ``pen_controller`` node.  Per control period it commands
   estimated pose (p̂_1, q̂, eqs 4.1-4.18) and the perceived finger positions and
   wrist angle place them;
 * the wrist torque, eq 5.10: ``T = K_T (q_r - q̂) + D_T (q̇_r - q̂̇)`` with the
-  reference ``q_r = A sin(ωt)`` (§5.4), t the perception's stamp.
+  reference ``q_r = A sin(ωt)`` (§5.4), t the control tick ``now`` (the
+  perception's stamp when nothing delays it).
 
 The finger position servo of eq 5.1 runs in the hand (``pen_sim.hand.servo``,
 physics rate), as a real hand's joint drivers do (docs/model.md, "Timing").
@@ -25,10 +26,13 @@ import math
 
 from pen_common.core.params import Config, steps_per
 from pen_common.core.records import Command, Estimate, Perception
+from pen_common.core.timebase import ns_to_s
+
+__all__ = ["ImpedanceController"]
 
 
 class ImpedanceController:
-    """Grasp impedance (eq 5.3) and pen-angle impedance (eq 5.10).
+    """Grasp impedance (eq 5.3) and pen-angle impedance (eq 5.10): ``pen_controller.kind: study``.
 
     Parameters
     ----------
@@ -37,26 +41,29 @@ class ImpedanceController:
         shared geometry and timing.
     """
 
+    kind = "study"
+
     def __init__(self, cfg: Config):
-        p = cfg.node("pen_controller")
-        self.reach = float(p["finger.tip_radius"]) + 0.5 * float(p["pen.width"])   # d + w/2
-        self.penetration_ref = float(p["grasp.penetration_ref"])   # δ_r, eq 5.3
-        self.grasp_gain = float(p["grasp.gain"])                   # K_p,δ, eq 5.3
-        self.stiffness = float(p["manipulation.stiffness"])        # K_T, eq 5.10
-        self.damping = float(p["manipulation.damping"])            # D_T, eq 5.10
-        self.amplitude = float(p["reference.amplitude"])           # A
-        self.frequency = float(p["reference.frequency"])           # ω
-        self.servo = bool(p["finger_servo.enabled"])
-        self.servo_kp = float(p["finger_servo.center_stiffness"])  # K_p,f, eq 5.1
-        self.servo_kd = float(p["finger_servo.center_damping"])    # K_d,f
-        self.servo_kv = float(p["finger_servo.finger_damping"])    # K_v,f
-        self.samples_per_update = steps_per(p["timing.control_period"], p["timing.sensor_period"])
+        c = cfg.controller
+        w = c.world
+        self.reach = float(w.finger.tip_radius) + 0.5 * float(w.pen.width)   # d + w/2
+        self.penetration_ref = float(c.grasp.penetration_ref)      # δ_r, eq 5.3
+        self.grasp_gain = float(c.grasp.gain)                      # K_p,δ, eq 5.3
+        self.stiffness = float(c.manipulation.stiffness)           # K_T, eq 5.10
+        self.damping = float(c.manipulation.damping)               # D_T, eq 5.10
+        self.amplitude = float(c.reference.amplitude)              # A
+        self.frequency = float(c.reference.frequency)              # ω
+        self.servo = bool(c.finger_servo.enabled)
+        self.servo_kp = float(c.finger_servo.center_stiffness)     # K_p,f, eq 5.1
+        self.servo_kd = float(c.finger_servo.center_damping)       # K_d,f
+        self.servo_kv = float(c.finger_servo.finger_damping)       # K_v,f
+        self.samples_per_update = steps_per(w.timing.control_period, w.timing.sensor_period)
         self.reset()
 
     def reset(self) -> None:
         """Forget the held command; the next call computes a fresh one."""
         self.count = 0
-        self.held = Command(0.0, 0.0, 0.0)
+        self.held = Command(0.0, 0.0, 0.0, 0)
         self.penetration = (0.0, 0.0)        # δ̂, δ̂' of the last update
         self.reference_value = (0.0, 0.0)    # q_r, q̇_r of the last update
 
@@ -82,9 +89,9 @@ class ImpedanceController:
         h_lower = -perception.finger_lower * e2n - pn
         return self.reach - abs(h_upper), self.reach - abs(h_lower)
 
-    def compute(self, perception: Perception, estimate: Estimate) -> Command:
-        """The command of eqs 5.3 and 5.10 (plus 5.1 when enabled) for this sample."""
-        t = perception.t_ns * 1e-9
+    def compute(self, perception: Perception, estimate: Estimate, now_ns: int) -> Command:
+        """The command of eqs 5.3 and 5.10 (plus 5.1 when enabled) at the tick ``now_ns``."""
+        t = ns_to_s(now_ns)
         q_r, q_r_rate = self.reference(t)
         self.reference_value = (q_r, q_r_rate)
         torque = self.stiffness * (q_r - estimate.angle) + self.damping * (q_r_rate - estimate.rate)  # eq 5.10
@@ -98,23 +105,29 @@ class ImpedanceController:
             centre_rate = 0.5 * (perception.finger_upper_rate - perception.finger_lower_rate)
             f_u += -self.servo_kp * centre - self.servo_kd * centre_rate - self.servo_kv * perception.finger_upper_rate
             f_l += self.servo_kp * centre + self.servo_kd * centre_rate - self.servo_kv * perception.finger_lower_rate
-        return Command(torque, f_u, f_l)
+        return Command(torque, f_u, f_l, now_ns)
 
-    def update(self, perception: Perception, estimate: Estimate) -> Command:
+    def update(self, perception: Perception, estimate: Estimate, now_ns: int) -> Command:
         """Command for this sensor period: a fresh one every control period, else the held one.
 
         Parameters
         ----------
         perception : Perception
+            The newest perceived sample (``t_ns``: when it was sensed).
         estimate : Estimate
             As received (after :func:`pen_common.core.wire.estimate_roundtrip`).
+        now_ns : int
+            The control tick [ns]: the reference's time and the command's stamp.
 
         Returns
         -------
         Command
-            Wrist torque T [N m] and finger forces F_2, F_2' [N] (positive opens).
+            Wrist torque T [N m] and finger forces F_2, F_2' [N] (positive opens),
+            stamped ``now_ns``.
         """
         if self.count % self.samples_per_update == 0:
-            self.held = self.compute(perception, estimate)
+            self.held = self.compute(perception, estimate, now_ns)
         self.count += 1
-        return self.held
+        held = self.held
+        return held if held.t_ns == now_ns else Command(held.wrist_torque, held.finger_upper_force,
+                                                        held.finger_lower_force, now_ns)

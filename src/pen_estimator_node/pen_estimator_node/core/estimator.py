@@ -58,14 +58,15 @@ class PoseEstimator:
     """
 
     def __init__(self, cfg: Config):
-        p = cfg.node("pen_estimator")
-        self.width = float(p["pen.width"])                  # w
-        self.half_length = 0.5 * float(p["pen.length"])     # L/2
-        self.inertia = float(p["pen.inertia"])              # I_z,p
-        self.tip_radius = float(p["finger.tip_radius"])     # d
+        e = cfg.estimator
+        w = e.world
+        self.width = float(w.pen.width)                     # w
+        self.half_length = 0.5 * float(w.pen.length)        # L/2
+        self.inertia = float(w.pen.inertia)                 # I_z,p
+        self.tip_radius = float(w.finger.tip_radius)        # d
         self.reach = self.tip_radius + 0.5 * self.width     # d + w/2
-        self.min_force_difference = float(p["min_force_difference"])
-        self.sample_period = float(p["timing.sensor_period"])   # T_s of eq 4.3
+        self.min_force_difference = float(e.min_force_difference)
+        self.sample_period = float(w.timing.sensor_period)  # T_s of eq 4.3
         self.reset()
 
     def reset(self) -> None:
@@ -78,6 +79,8 @@ class PoseEstimator:
         self.s_lower = 0.0
         self.last_t_ns: int | None = None
         self.ever_detected = False
+        self.last_estimate: Estimate | None = None
+        self.stale = 0          # perceptions not newer than the last one: the estimate was held
 
     # ----------------------------------------------------------------- pieces
     def _solve_positions(self, alpha: float, accel: float, felt_u: bool, felt_l: bool,
@@ -135,6 +138,17 @@ class PoseEstimator:
             ``detected`` is False (and the pose held) when no contact is felt.
         """
         per = perception
+        t_ns = per.t_ns
+        if self.last_estimate is not None and self.last_t_ns is not None and t_ns <= self.last_t_ns:
+            # the same sample again (nothing newer arrived through a delayed channel) or an older
+            # one: no new information, the belief is held
+            self.stale += 1
+            return self.last_estimate
+        est = self._update(per)
+        self.last_estimate = est
+        return est
+
+    def _update(self, per: Perception) -> Estimate:
         t_ns = per.t_ns
         has_history = self.last_t_ns is not None
         dt = (t_ns - self.last_t_ns) * 1e-9 if has_history else self.sample_period

@@ -5,7 +5,7 @@ A thin shell over :class:`pen_estimator_node.core.estimator.PoseEstimator`
 ``/fingertip/*/wrench``, ``/tactile/contacts``; never ``/sim/...``), and per
 sample publishes ``/pen/pose_estimate``, ``/pen/twist_estimate`` and
 ``/pen/estimate_status`` with the sample's stamp
-(:mod:`pen_estimator_node.ros.conversions`).
+(:mod:`pen_common.ros.estimate_msgs`).
 """
 from __future__ import annotations
 
@@ -13,12 +13,10 @@ import sys
 
 from pen_common.ros import graph
 from pen_common.ros.node_shell import ShellNode, spin
-from pen_common.ros.conversions import PERCEPTION_TOPICS, perception_from_messages
+from pen_common.ros.perception_msgs import perception_from_messages
 from pen_estimator_node.core.estimator import PoseEstimator
-from pen_estimator_node.ros.conversions import EstimateMessages
+from pen_common.ros.estimate_msgs import EstimateMessages
 
-#: perceived inputs, in the argument order of perception_from_messages
-PERCEPTION_INPUTS = PERCEPTION_TOPICS
 
 
 class EstimatorNode(ShellNode):
@@ -30,7 +28,7 @@ class EstimatorNode(ShellNode):
         self.msgs = EstimateMessages()
         self.make_publishers()
         self.publish_list = [(self.pubs[name], msg) for name, msg in self.msgs.by_topic.items()]
-        self.subscribe_synced(PERCEPTION_INPUTS, self.on_sample)
+        self.subscribe_synced(graph.PERCEPTION_INPUTS, self.on_sample)
         self.start_ready_announcements()
 
     def on_sample(self, row) -> None:

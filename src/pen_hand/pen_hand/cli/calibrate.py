@@ -1,6 +1,8 @@
 """`pen-hand calibrate`: search the study's open parameters for its section 6 results."""
 from __future__ import annotations
 
+__all__ = ["EXAMPLE", "register", "main"]
+
 EXAMPLE = """\
 pen-hand calibrate --out runs/calib --stage random --n 400 --seed 1 --jobs 1
 pen-hand calibrate --out runs/calib --stage refine --n 300 --seed 2 --top 8 --width 0.2
@@ -9,12 +11,14 @@ pen-hand calibrate --out runs/calib --export docs/report/calibration"""
 
 
 def register(subparsers) -> None:
+    """Add the ``calibrate`` subcommand to ``subparsers``."""
     from pen_hand.cli import add_config_arguments
+    from pen_hand.core.experiments import defaults as D
 
     p = subparsers.add_parser(
         "calibrate", help="search μ_s, ε, K_s, η, γ, K_T, D_T for the study's claims (a)-(f)",
-        description="Evaluate candidate parameter sets (closed loop in-process, A = 0.7 rad, 5 s at each "
-                    "scoring frequency) and score how many of the study's section 6 claims each reproduces. "
+        description=f"Evaluate candidate parameter sets (closed loop in-process, A = {D.AMPLITUDE:g} rad, "
+                    f"{D.DURATION:g} s at each scoring frequency) and score how many of the study's section 6 claims each reproduces. "
                     "Deterministic from --seed; results are appended to OUT/results.jsonl and a rerun skips "
                     "candidates already evaluated.  The best set goes to OUT/best.json and "
                     "OUT/best_overrides.txt (usable as --set arguments).",
@@ -23,7 +27,8 @@ def register(subparsers) -> None:
     p.add_argument("--out", default="runs/calibration", help="results folder (default runs/calibration)")
     p.add_argument("--stage", choices=("random", "refine", "validate"), default="random",
                    help="random: sample the box; refine: perturb the best sets so far; "
-                        "validate: rerun the --top best on the full 1..60 rad/s grid and pick the best")
+                        f"validate: rerun the --top best on the full {D.OMEGA_MIN:g}..{D.OMEGA_MAX:g} rad/s grid "
+                        "and pick the best")
     p.add_argument("--n", type=int, default=50, help="candidates in this stage (default 50)")
     p.add_argument("--seed", type=int, default=0, help="random seed of the stage (default 0)")
     p.add_argument("--top", type=int, default=5, help="refine: how many best sets to perturb (default 5)")
@@ -40,6 +45,7 @@ def register(subparsers) -> None:
 
 
 def main(args) -> int:
+    """Run one calibration stage of ``args`` (or --show, --export) and print the best set."""
     from pathlib import Path
 
     from pen_common.core.params import load_config
@@ -63,7 +69,7 @@ def main(args) -> int:
         from pen_hand.core.experiments.calibrate import validate_top
         val = validate_top(cfg, args.out, top=args.top, jobs=args.jobs)
         for r in val:
-            from pen_hand.core.experiments.calibrate import centred
+            from pen_hand.core.experiments.admissibility import centred
             why = [w for w, bad in (("pen not centred at 19 rad/s", not centred(r)),
                                     ("section 4.3 drop not at rest", r.get("drop_rest_s") is None),
                                     ("lost with 1 sample of command delay", not r.get("held_with_delay")),

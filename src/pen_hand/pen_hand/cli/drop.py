@@ -1,10 +1,15 @@
 """`pen-hand drop`: the study's section 4.3 exercise (fingers still, pen released)."""
 from __future__ import annotations
 
+__all__ = ["register", "main", "plot_drop"]
+
 
 def register(subparsers) -> None:
+    """Add the ``drop`` subcommand to ``subparsers``."""
+    from pen_sim_node.core.drop import DROP_DURATION, DROP_GAP, DROP_OFFSET
+
     p = subparsers.add_parser(
-        "drop", help="section 4.3: fingers held still, pen dropped 20 mm off-centre",
+        "drop", help=f"section 4.3: fingers held still, pen dropped {DROP_OFFSET * 1e3:g} mm off-centre",
         description="Run the study's section 4.3 exercise: the hand is locked, the fingertip surfaces "
                     "are GAP apart, the pen is released horizontally with its centre OFFSET to the side. "
                     "Prints the contact times, the time it comes to rest and the final pose.",
@@ -12,15 +17,18 @@ def register(subparsers) -> None:
     p.add_argument("--config", help="parameter YAML (default: config/pen_hand.yaml)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a parameter, e.g. --set friction.mu_static=0.8 (repeatable)")
-    p.add_argument("--gap", type=float, default=0.016, help="fingertip surface gap [m] (default 0.016)")
-    p.add_argument("--offset", type=float, default=0.02, help="initial x of the pen centre [m] (default 0.02)")
-    p.add_argument("--duration", type=float, default=1.0, help="simulated time [s] (default 1.0)")
+    p.add_argument("--gap", type=float, default=DROP_GAP, help=f"fingertip surface gap [m] (default {DROP_GAP})")
+    p.add_argument("--offset", type=float, default=DROP_OFFSET,
+                   help=f"initial x of the pen centre [m] (default {DROP_OFFSET})")
+    p.add_argument("--duration", type=float, default=DROP_DURATION,
+                   help=f"simulated time [s] (default {DROP_DURATION})")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--plot", metavar="PNG", help="also draw y, q and contact forces against time")
     p.set_defaults(func=main)
 
 
 def main(args) -> int:
+    """Run the drop of ``args``; print its events (or JSON) and optionally plot them."""
     import json
 
     from pen_common.core.params import load_config
@@ -51,6 +59,7 @@ def main(args) -> int:
 
 
 def plot_drop(res, path: str) -> None:
+    """Pen centre, angle and normal forces of a drop against time, to the PNG ``path``."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

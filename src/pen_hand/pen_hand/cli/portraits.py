@@ -1,13 +1,17 @@
 """`pen-hand portraits`: the phase portraits of study Figures 6.4-6.6 (section 6.3)."""
 from __future__ import annotations
 
+__all__ = ["EXAMPLE", "register", "main"]
+
 EXAMPLE = """\
 pen-hand portraits --out runs/portraits
 pen-hand portraits --out runs/portraits --set manipulation.stiffness=0.001"""
 
 
 def register(subparsers) -> None:
+    """Add the ``portraits`` subcommand to ``subparsers``."""
     from pen_hand.cli import add_config_arguments
+    from pen_hand.core.experiments import defaults as D
 
     p = subparsers.add_parser(
         "portraits", help="phase portraits (Figs 6.4-6.6): q–q̇ at 4/12/20 and 46/52/58 rad/s, q–θ at 58",
@@ -18,21 +22,23 @@ def register(subparsers) -> None:
         epilog="example: " + " | ".join(EXAMPLE.splitlines()))
     add_config_arguments(p)
     p.add_argument("--out", default="runs/portraits", help="output folder (default runs/portraits)")
-    p.add_argument("--amplitude", type=float, default=0.7, help="A [rad] (default 0.7)")
-    p.add_argument("--duration", type=float, default=5.0, help="simulated seconds per run (default 5)")
+    p.add_argument("--amplitude", type=float, default=D.AMPLITUDE, help=f"A [rad] (default {D.AMPLITUDE:g})")
+    p.add_argument("--duration", type=float, default=D.DURATION,
+                   help=f"simulated seconds per run (default {D.DURATION:g})")
     p.add_argument("--jobs", "-j", type=int, default=None, help="worker processes (default: all cores)")
     p.set_defaults(func=main)
 
 
 def main(args) -> int:
+    """Run the portraits of ``args`` and print each loop's squareness."""
     import math
-    import os
 
     from pen_common.core.params import load_config
+    from pen_hand.core.executor import default_jobs
     from pen_hand.core.experiments.portraits import portrait_summary, run_portraits
 
     cfg = load_config(args.config, args.set)
-    jobs = args.jobs if args.jobs is not None else (os.cpu_count() or 1)
+    jobs = args.jobs if args.jobs is not None else default_jobs()
     by = run_portraits(cfg, args.out, amplitude=args.amplitude, duration=args.duration, jobs=jobs)
     for row in portrait_summary(by):
         sq = row["squareness"]

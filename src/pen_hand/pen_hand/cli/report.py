@@ -1,12 +1,15 @@
 """`pen-hand report`: regenerate every figure of the study and the claim-by-claim report."""
 from __future__ import annotations
 
+__all__ = ["EXAMPLE", "register", "main"]
+
 EXAMPLE = """\
 pen-hand report --out docs/report
 pen-hand report --out runs/report-quick --quick"""
 
 
 def register(subparsers) -> None:
+    """Add the ``report`` subcommand to ``subparsers``."""
     from pen_hand.cli import add_config_arguments
 
     p = subparsers.add_parser(
@@ -26,6 +29,7 @@ def register(subparsers) -> None:
 
 
 def main(args) -> int:
+    """Build the report of ``args`` and print the claims' verdicts."""
     import json
     import sys
 

@@ -1,6 +1,8 @@
 """`pen-hand sweep`: the frequency response of study Figure 6.3 (section 6.2)."""
 from __future__ import annotations
 
+__all__ = ["EXAMPLE", "register", "spec_from_args", "main"]
+
 EXAMPLE = """\
 pen-hand sweep --out runs/sweep
 pen-hand sweep --out runs/quick --omega-min 15 --omega-max 25 --omega-step 2 --duration 2
@@ -9,7 +11,9 @@ pen-hand sweep --graph --omegas 19,58 --out runs/graph"""
 
 
 def register(subparsers) -> None:
+    """Add the ``sweep`` subcommand to ``subparsers``."""
     from pen_hand.cli import add_config_arguments
+    from pen_hand.core.experiments import defaults as D
 
     p = subparsers.add_parser(
         "sweep", help="frequency response (Fig 6.3): q_max, θ_max and pen loss against ω",
@@ -22,18 +26,20 @@ def register(subparsers) -> None:
         epilog="example: " + " | ".join(EXAMPLE.splitlines()))
     add_config_arguments(p)
     p.add_argument("--out", default="runs/sweep", help="output folder (default runs/sweep)")
-    p.add_argument("--amplitude", type=float, default=0.7, help="A [rad] (default 0.7, section 5.4)")
-    p.add_argument("--omega-min", type=float, default=1.0, help="first ω [rad/s] (default 1)")
-    p.add_argument("--omega-max", type=float, default=60.0, help="last ω [rad/s] (default 60)")
-    p.add_argument("--omega-step", type=float, default=1.0, help="ω step [rad/s] (default 1)")
+    p.add_argument("--amplitude", type=float, default=D.AMPLITUDE,
+                   help=f"A [rad] (default {D.AMPLITUDE:g}, section 5.4)")
+    p.add_argument("--omega-min", type=float, default=D.OMEGA_MIN, help=f"first ω [rad/s] (default {D.OMEGA_MIN:g})")
+    p.add_argument("--omega-max", type=float, default=D.OMEGA_MAX, help=f"last ω [rad/s] (default {D.OMEGA_MAX:g})")
+    p.add_argument("--omega-step", type=float, default=D.OMEGA_STEP, help=f"ω step [rad/s] (default {D.OMEGA_STEP:g})")
     p.add_argument("--omegas", help="explicit comma-separated ω list instead of the range, e.g. 19,58")
     p.add_argument("--duration", type=float, default=None,
-                   help="simulated seconds per point (default 5, section 6.2)")
+                   help=f"simulated seconds per point (default {D.DURATION:g}, section 6.2)")
     p.add_argument("--settle", type=float, default=None,
                    help="instead of --duration: transient seconds before the steady window")
     p.add_argument("--periods", type=int, default=None,
                    help="with --settle: forcing periods 2π/ω simulated after the transient")
-    p.add_argument("--record-rate", type=float, default=1000.0, help="high-rate plant record [Hz] (default 1000)")
+    p.add_argument("--record-rate", type=float, default=D.RECORD_RATE_HZ,
+                   help=f"high-rate plant record [Hz] (default {D.RECORD_RATE_HZ:g})")
     p.add_argument("--jobs", "-j", type=int, default=None, help="worker processes (default: all cores)")
     p.add_argument("--graph", action="store_true",
                    help="run the points through the ROS node graph (pen_hand.ros.orchestrator) instead of in-process")
@@ -45,18 +51,20 @@ def register(subparsers) -> None:
 
 def spec_from_args(args):
     """SweepSpec of the command line (validated; SweepError on bad input)."""
+    from pen_hand.core.experiments.defaults import DURATION
     from pen_hand.core.experiments.sweep import SweepSpec, omega_grid, parse_omegas
 
     omegas = parse_omegas(args.omegas) if args.omegas else omega_grid(args.omega_min, args.omega_max, args.omega_step)
     duration = args.duration
     if args.settle is None and args.periods is None and duration is None:
-        duration = 5.0
+        duration = DURATION
     return SweepSpec(omegas=omegas, amplitude=args.amplitude, duration=duration, settle=args.settle,
                      periods=args.periods, record_rate_hz=args.record_rate,
                      runner="graph" if args.graph else "inprocess").validate()
 
 
 def main(args) -> int:
+    """Run (or resume) the sweep of ``args``; prints the peak and the losses."""
     import json
     import math
 

@@ -3,7 +3,9 @@
 :func:`summary_from_bag` reads ``<run>/bag`` with ``rosbags`` (not the
 orchestrator's memory), rebuilds every sample's truth, perception, estimate
 and command with the very decoders the nodes use
-(``*/ros_conversions.py``) and computes :meth:`pen_hand.core.inprocess.Trajectory.summary`
+(``pen_common/ros/*_msgs.py``, ``pen_sim_node/ros/truth_msgs.py``) into the
+same :class:`pen_hand.core.trajectory.TrajectoryBuilder` the in-process loop
+fills, and computes :meth:`pen_hand.core.trajectory.Trajectory.summary`
 on it plus the message count of every topic: the figures ``summary.json``
 holds.  :func:`trajectory_from_messages` is the shared part; the orchestrator
 feeds it the messages it recorded, deserialised by rclpy.
@@ -15,32 +17,35 @@ in-process run with ``record_rate_hz=None`` computes them the same way).
 """
 from __future__ import annotations
 
-import json
-import math
 from pathlib import Path
 from typing import Iterable
 
-import numpy as np
-import yaml
-
-from pen_common.ros import graph
 from pen_common.core.params import Config, load_config
+from pen_common.ros import graph
+
+__all__ = ["PER_SAMPLE", "trajectory_from_messages", "summary_of", "read_messages", "load_run_config",
+           "summary_from_bag", "trajectory_from_bag"]
 
 PER_SAMPLE = [t.name for t in graph.TOPICS if t.per_sample]
-TRUTH_TOPICS = ("/sim/joint_states", "/sim/contacts", "/sim/fingertip/upper/wrench",
-                "/sim/fingertip/lower/wrench", "/sim/pen/accel")
-PERCEPTION_TOPICS = ("/joint_states", "/fingertip/upper/wrench", "/fingertip/lower/wrench", "/tactile/contacts")
-ESTIMATE_TOPICS = ("/pen/pose_estimate", "/pen/twist_estimate", "/pen/estimate_status")
-
-
-def _stamp(msg) -> int:
-    s = msg.header.stamp
-    return int(s.sec) * 1_000_000_000 + int(s.nanosec)
+#: truth of one sample as truth_from_messages takes it: pen_sensors' inputs plus q̈
+TRUTH_TOPICS = graph.TRUTH_INPUTS + ("/sim/pen/accel",)
+PERCEPTION_TOPICS = graph.PERCEPTION_INPUTS
+ESTIMATE_TOPICS = graph.ESTIMATE_INPUTS
 
 
 def trajectory_from_messages(messages: Iterable[tuple[str, int, object]], cfg: Config,
                              outcome: dict | None = None):
     """Trajectory of a graph run from its messages.
+
+    Samples are the truth samples (``/sim/joint_states``, by stamp).  What was
+    perceived, estimated and commanded at sample k is paired with it
+
+    * in lockstep, by order: the k-th message of every per-sample topic
+      belongs to sample k (exactly one per sample, reliable, in order: the
+      recorder checks the counts), so a delayed perception (stamped with the
+      time it was sensed) sits at the sample it was delivered at, as in-process;
+    * in real time, by stamp: a perception or estimate at the sample it stands
+      for, a command at the tick it answers (stages may skip a sample there).
 
     Parameters
     ----------
@@ -58,26 +63,25 @@ def trajectory_from_messages(messages: Iterable[tuple[str, int, object]], cfg: C
         ``counts``: messages per topic; ``extras``: ``wall_s`` and the
         outcome used.
     """
-    from pen_controller_node.core.controller import ImpedanceController
-    from pen_controller_node.ros.conversions import command_from_message
-    from pen_estimator_node.ros.conversions import estimate_from_messages
-    from pen_hand.core.inprocess import (COMMAND_FIELDS, ESTIMATE_FIELDS, PERCEPTION_FIELDS, REFERENCE_FIELDS,
-                                    TRUTH_FIELDS, Trajectory, _columns, _truth_row)
-    from pen_common.ros.conversions import parse_value, perception_from_messages
-    from pen_sim_node.ros.conversions import truth_from_messages
+    from pen_common.ros.command_msgs import command_from_stamped
+    from pen_common.ros.estimate_msgs import estimate_from_messages
+    from pen_common.ros.perception_msgs import parse_value, perception_from_messages
+    from pen_controller_node.core.select import make_controller
+    from pen_hand.core.trajectory import TrajectoryBuilder
+    from pen_sim_node.ros.truth_msgs import truth_from_messages
 
     counts = {t.name: 0 for t in graph.TOPICS}
     counts.update({name: 0 for name, _ in graph.INFRASTRUCTURE_TOPICS})
-    by_stamp: dict[str, dict[int, object]] = {name: {} for name in TRUTH_TOPICS + PERCEPTION_TOPICS + ESTIMATE_TOPICS}
+    seq: dict[str, list] = {name: [] for name in TRUTH_TOPICS + PERCEPTION_TOPICS + ESTIMATE_TOPICS}
     commands = []
     first_clock = last_command = None
     found_outcome = None
     last_held = None
     for topic, t_recv, msg in messages:
         counts[topic] = counts.get(topic, 0) + 1
-        if topic in by_stamp:
-            by_stamp[topic][_stamp(msg)] = msg
-        elif topic == graph.COMMAND_TOPIC:
+        if topic in seq:
+            seq[topic].append(msg)
+        elif topic == graph.STAMPED_COMMAND_TOPIC:
             commands.append(msg)
             last_command = t_recv
         elif topic == graph.CLOCK_TOPIC:
@@ -94,49 +98,42 @@ def trajectory_from_messages(messages: Iterable[tuple[str, int, object]], cfg: C
     if outcome is None:
         # an unbounded (--keep-alive) run has no end-of-run status: the last grasp status counts
         outcome = found_outcome or {"commands_held": last_held}
-    stamps = sorted(by_stamp["/sim/joint_states"])
-    controller = ImpedanceController(cfg)
-    t_rows, truth_rows, per_rows, est_rows, cmd_rows, ref_rows = [], [], [], [], [], []
-    nan_cmd = [math.nan] * len(COMMAND_FIELDS)
-    for i, s in enumerate(stamps):
-        try:
-            truth = truth_from_messages(*(by_stamp[name][s] for name in TRUTH_TOPICS))
-            perception = perception_from_messages(*(by_stamp[name][s] for name in PERCEPTION_TOPICS))
-            estimate = estimate_from_messages(*(by_stamp[name][s] for name in ESTIMATE_TOPICS))
-        except KeyError:
-            break           # the run was cut in the middle of this sample
-        t_rows.append(truth.t_ns * 1e-9)
-        truth_rows.append(_truth_row(truth))
-        per_rows.append(list(perception.__dict__.values()))
-        est_rows.append(list(estimate.__dict__.values()))
-        cmd_rows.append(list(command_from_message(commands[i]).__dict__.values()) if i < len(commands) else nan_cmd)
-        ref_rows.append(controller.reference(truth.t_ns * 1e-9))
+    lockstep = outcome.get("clock_mode", "lockstep") == "lockstep"
+    n = min(len(seq[name]) for name in TRUTH_TOPICS)
+    truths = [truth_from_messages(*(seq[name][i] for name in TRUTH_TOPICS)) for i in range(n)]
+    perceived = [perception_from_messages(*row) for row in zip(*(seq[name] for name in PERCEPTION_TOPICS))]
+    estimated = [estimate_from_messages(*row) for row in zip(*(seq[name] for name in ESTIMATE_TOPICS))]
+    issued = [command_from_stamped(m) for m in commands]
+    if lockstep:
+        n = min(n, len(perceived), len(estimated))     # a run cut in the middle of a sample ends before it
+        pairs = [(truths[i], perceived[i], estimated[i], issued[i] if i < len(issued) else None) for i in range(n)]
+    else:
+        per_at = {p.t_ns: p for p in perceived}
+        est_at = {e.t_ns: e for e in estimated}
+        cmd_at = {c.t_ns: c for c in issued}
+        pairs = [(tr, per_at.get(tr.t_ns), est_at.get(tr.t_ns), cmd_at.get(tr.t_ns)) for tr in truths]
+        pairs = [x for x in pairs if x[1] is not None and x[2] is not None]
+    reference = make_controller(cfg).reference
+    record = TrajectoryBuilder()
+    for truth, perception, estimate, command in pairs:
+        record.add(truth, perception, estimate, command, reference(truth.t_ns * 1e-9))
     wall = (last_command - first_clock) * 1e-9 if first_clock is not None and last_command is not None else 0.0
-    traj = Trajectory(
-        t=np.asarray(t_rows),
-        truth=_columns(truth_rows, TRUTH_FIELDS),
-        perception=_columns(per_rows, PERCEPTION_FIELDS),
-        estimate=_columns(est_rows, ESTIMATE_FIELDS),
-        command=_columns(cmd_rows, COMMAND_FIELDS),
-        reference=_columns(ref_rows, REFERENCE_FIELDS),
-        fine={},
-        pen_lost=bool(outcome.get("pen_lost", False)),
-        t_lost=outcome.get("t_lost"),
-        lost_reason=outcome.get("lost_reason"),
-        fault=outcome.get("fault"),
-        wall_s=wall,
-        t_end=outcome.get("t_end"),
-        config_yaml=yaml.safe_dump(cfg.to_yaml_dict(), sort_keys=False),
-        meta={"source": "node graph"},
-    )
+    timing = {"commands_held": outcome.get("commands_held")}
+    traj = record.build(
+        {}, cfg, pen_lost=bool(outcome.get("pen_lost", False)), t_lost=outcome.get("t_lost"),
+        lost_reason=outcome.get("lost_reason"), fault=outcome.get("fault"), wall_s=wall,
+        t_end=outcome.get("t_end"), meta={"source": "node graph", "pairing": "order" if lockstep else "stamp"},
+        timing=timing)
     return traj, counts, {"wall_s": wall, "outcome": outcome}
 
 
 def summary_of(traj, counts: dict, outcome: dict) -> dict:
-    """The figures of summary.json that the messages determine."""
+    """The figures of summary.json that the messages determine (the hand's command ages from its report)."""
     s = traj.summary()
     s["message_counts"] = dict(counts)
-    s["commands_held"] = outcome.get("commands_held")
+    for key in ("commands_held", "command_age_ms_p50", "command_age_ms_p99", "command_age_ms_max",
+                "commands_rejected"):
+        s[key] = outcome.get(key)
     return s
 
 
@@ -152,6 +149,7 @@ def read_messages(bag_path: str | Path):
 
 
 def load_run_config(run_dir: str | Path) -> Config:
+    """The configuration a run used (its ``config.yaml``)."""
     return load_config(Path(run_dir) / "config.yaml")
 
 
@@ -172,7 +170,3 @@ def trajectory_from_bag(run_dir: str | Path):
     run_dir = Path(run_dir)
     traj, _, _ = trajectory_from_messages(read_messages(run_dir / "bag"), load_run_config(run_dir))
     return traj
-
-
-def read_summary(run_dir: str | Path) -> dict:
-    return json.loads((Path(run_dir) / "summary.json").read_text())

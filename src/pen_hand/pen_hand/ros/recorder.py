@@ -118,7 +118,7 @@ class Recorder(ShellNode):
         """The simulator's end-of-run values (samples, pen_lost, t_lost, ...), or None."""
         if self.run_status is None:
             return None
-        from pen_common.ros.conversions import parse_value
+        from pen_common.ros.perception_msgs import parse_value
         return {kv.key: parse_value(kv.value) for kv in self.run_status.values}
 
     def silent_for(self) -> float:

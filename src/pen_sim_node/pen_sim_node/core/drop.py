@@ -10,18 +10,32 @@ both fingers brings the pen to a stop."
 A 16 cm spacing is longer than the pen (132 mm) and would never let it touch
 the upper finger; we read it as a 16 mm surface gap (docs/model.md, "A-drop-gap"),
 which is a parameter here.
+
+numpy, the kernel and the configuration loader are imported inside the
+functions: the exercise's constants (:data:`DROP_GAP`, ...) are read by
+``pen-hand --help``, which must stay free of heavy imports.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
-import numpy as np
+if TYPE_CHECKING:
+    import numpy as np
 
-from pen_common.core.params import Config, load_config
-from pen_sim_node.core import kernel as K
-from pen_sim_node.core.plant import Plant
+    from pen_common.core.params import Config
 
+__all__ = ["DROP_GAP", "DROP_OFFSET", "DROP_DURATION", "REST_SPEED", "REST_RATE", "DropResult",
+           "drop_config", "run_drop"]
+
+#: surface gap between the still fingertips [m]: section 4.3's "16 centimeters", read as
+#: 16 mm (docs/model.md, "A-drop-gap")
+DROP_GAP = 0.016
+#: initial x of the pen's centre [m]: section 4.3, "center of mass at (2, 0, 0) cm"
+DROP_OFFSET = 0.02
+#: simulated time of the exercise [s] (ours: the pen is at rest well before)
+DROP_DURATION = 1.0
 # a pen counts as at rest when its speeds stay below these to the end
 REST_SPEED = 1e-3        # m/s
 REST_RATE = 1e-2         # rad/s
@@ -46,6 +60,7 @@ class DropResult:
     rows: np.ndarray = field(repr=False, default=None)
 
     def summary(self) -> dict:
+        """The scalar outcome as a JSON-ready dict, with ``pen_lost``."""
         keys = ("gap", "offset", "duration", "t_contact_lower", "t_contact_upper", "t_rest",
                 "t_free_fall", "final_x", "final_y", "final_angle", "lost_reason")
         out = {k: getattr(self, k) for k in keys}
@@ -53,7 +68,7 @@ class DropResult:
         return out
 
 
-def drop_config(gap: float = 0.016, offset: float = 0.02, base: Config | None = None,
+def drop_config(gap: float = DROP_GAP, offset: float = DROP_OFFSET, base: Config | None = None,
                 overrides=()) -> Config:
     """Configuration of the exercise: hand locked, fingertip surfaces ``gap`` apart
     and symmetric about the wrist axis, pen horizontal at ``(offset, 0)``."""
@@ -61,7 +76,9 @@ def drop_config(gap: float = 0.016, offset: float = 0.02, base: Config | None = 
         raise ValueError(f"drop gap = {gap!r}: must be a finite number > 0 [m]")
     if not math.isfinite(offset):
         raise ValueError(f"drop offset = {offset!r}: must be a finite number [m]")
-    base = base or load_config()
+    if not base:
+        from pen_common.core.params import load_config
+        base = load_config()
     tip = base.get("finger.tip_radius")
     width = base.get("pen.width")
     if gap < width:
@@ -74,7 +91,7 @@ def drop_config(gap: float = 0.016, offset: float = 0.02, base: Config | None = 
     return cfg.with_overrides(overrides) if overrides else cfg
 
 
-def run_drop(gap: float = 0.016, offset: float = 0.02, duration: float = 1.0,
+def run_drop(gap: float = DROP_GAP, offset: float = DROP_OFFSET, duration: float = DROP_DURATION,
              base: Config | None = None, overrides=(), record_every: int = 4) -> DropResult:
     """Run the section 4.3 drop and time its events.
 
@@ -83,12 +100,17 @@ def run_drop(gap: float = 0.016, offset: float = 0.02, duration: float = 1.0,
     gap : float
         Surface gap between the fingertips [m].
     offset : float
-        Initial x of the pen's centre [m] (the study: 0.02).
+        Initial x of the pen's centre [m] (the study: :data:`DROP_OFFSET`).
     duration : float
         Simulated time [s].
     record_every : int
         Physics steps between recorded rows (event times are resolved to it).
     """
+    import numpy as np
+
+    from pen_sim_node.core import kernel as K
+    from pen_sim_node.core.plant import Plant
+
     if not (math.isfinite(duration) and duration > 0):
         raise ValueError(f"drop duration = {duration!r}: must be a finite number > 0 [s]")
     cfg = drop_config(gap, offset, base, overrides)

@@ -5,13 +5,17 @@ kernel.  No rclpy import: the same object runs in-process and behind
 """
 from __future__ import annotations
 
-from collections import deque
-
 import numpy as np
 
+from pen_common.core.latency import LatencyLine
 from pen_common.core.params import Config, steps_per
 from pen_common.core.records import Command, ContactTruth, PlantTruth
 from pen_sim_node.core import kernel as K
+
+
+def record_columns(rows: np.ndarray) -> dict[str, np.ndarray]:
+    """Kernel record rows (n, ``kernel.NREC``) as ``{column name: array}`` (``kernel.REC_COLUMNS``; copies)."""
+    return {name: rows[:, j].copy() for j, name in enumerate(K.REC_COLUMNS)}
 
 
 class PlantFault(RuntimeError):
@@ -19,37 +23,38 @@ class PlantFault(RuntimeError):
 
 
 def pack_params(cfg: Config) -> np.ndarray:
-    """Parameter vector of the kernel from a validated configuration."""
-    p = cfg.node("pen_sim")
+    """Parameter vector of the kernel (``kernel.P_*`` layout) from a validated configuration."""
+    s = cfg.sim
+    w, c, f, servo = s.world, s.contact, s.friction, s.hand.servo
     P = np.zeros(K.NP)
-    P[K.P_DT] = p["timing.physics_step"]
-    P[K.P_G] = p["gravity"]
-    P[K.P_PEN_L] = p["pen.length"]
-    P[K.P_PEN_W] = p["pen.width"]
-    P[K.P_PEN_M] = p["pen.mass"]
-    P[K.P_PEN_I] = p["pen.inertia"]
-    P[K.P_FIN_M] = p["finger.mass"]
-    P[K.P_FIN_I] = p["finger.inertia"]
-    P[K.P_TIP_R] = p["finger.tip_radius"]
-    P[K.P_BASE_I] = p["base.inertia"]
-    P[K.P_K] = p["contact.stiffness"]
-    P[K.P_A] = p["contact.exponent"]
-    P[K.P_EPS] = p["contact.restitution"]
-    P[K.P_BETA] = cfg.derived["contact.beta"]
-    P[K.P_VFLOOR] = p["contact.approach_speed_floor"]
-    P[K.P_FRICTION] = 1.0 if p["friction.enabled"] else 0.0
-    P[K.P_MUS] = p["friction.mu_static"]
-    P[K.P_MUD] = p["friction.mu_dynamic"]
-    P[K.P_KS] = p["friction.stick_stiffness"]
-    P[K.P_ETA] = p["friction.stick_damping"]
-    P[K.P_GAMMA] = p["friction.smoothing"]
-    P[K.P_EXPMAX] = p["friction.damping_exponent_max"]
-    P[K.P_VLIM] = p["friction.stick_velocity"]
-    P[K.P_LOCKED] = 1.0 if p["hand.locked"] else 0.0
-    P[K.P_KPF] = p["hand.servo.center_stiffness"]
-    P[K.P_KDF] = p["hand.servo.center_damping"]
-    P[K.P_KVF] = p["hand.servo.finger_damping"]
-    P[K.P_RREF] = p["hand.servo.center_ref"]
+    P[K.P_DT] = w.timing.physics_step
+    P[K.P_G] = w.gravity
+    P[K.P_PEN_L] = w.pen.length
+    P[K.P_PEN_W] = w.pen.width
+    P[K.P_PEN_M] = w.pen.mass
+    P[K.P_PEN_I] = w.pen.inertia
+    P[K.P_FIN_M] = w.finger.mass
+    P[K.P_FIN_I] = w.finger.inertia
+    P[K.P_TIP_R] = w.finger.tip_radius
+    P[K.P_BASE_I] = w.base.inertia
+    P[K.P_K] = c.stiffness
+    P[K.P_A] = c.exponent
+    P[K.P_EPS] = c.restitution
+    P[K.P_BETA] = s.beta
+    P[K.P_VFLOOR] = c.approach_speed_floor
+    P[K.P_FRICTION] = 1.0 if f.enabled else 0.0
+    P[K.P_MUS] = f.mu_static
+    P[K.P_MUD] = f.mu_dynamic
+    P[K.P_KS] = f.stick_stiffness
+    P[K.P_ETA] = f.stick_damping
+    P[K.P_GAMMA] = f.smoothing
+    P[K.P_EXPMAX] = f.damping_exponent_max
+    P[K.P_VLIM] = f.stick_velocity
+    P[K.P_LOCKED] = 1.0 if s.hand.locked else 0.0
+    P[K.P_KPF] = servo.center_stiffness
+    P[K.P_KDF] = servo.center_damping
+    P[K.P_KVF] = servo.finger_damping
+    P[K.P_RREF] = servo.center_ref
     return P
 
 
@@ -72,20 +77,19 @@ class Plant:
 
     def __init__(self, cfg: Config, record_every: int = 0, record_capacity: int = 0):
         self.cfg = cfg
-        p = cfg.node("pen_sim")
+        s = cfg.sim
         self.P = pack_params(cfg)
-        self.dt = p["timing.physics_step"]
+        self.dt = s.world.timing.physics_step
         self.dt_ns = int(round(self.dt * 1e9))
         if abs(self.dt_ns * 1e-9 - self.dt) > 1e-15:
             # time is counted in integer nanoseconds (ROS stamps); refuse a step that is not
             from pen_common.core.params import ConfigError
             raise ConfigError(f"parameter 'timing.physics_step' = {self.dt!r}: not a whole number of "
                               f"nanoseconds; allowed: a multiple of 1e-9 s")
-        self.steps_per_sample = steps_per(p["timing.sensor_period"], self.dt)
-        self.steps_per_control = steps_per(p["timing.control_period"], self.dt)
-        self.delay = p["hand.command_delay_samples"]
-        self.max_distance = p["lost.max_distance"]
-        self.max_no_contact = p["lost.max_no_contact_time"]
+        self.steps_per_sample = steps_per(s.world.timing.sensor_period, self.dt)
+        self.command_line: LatencyLine[Command] = LatencyLine(s.hand.command_delay, initial=Command(0.0, 0.0, 0.0, 0))
+        self.max_distance = s.lost.max_distance
+        self.max_no_contact = s.lost.max_no_contact_time
         self.record_every = int(record_every)
         self.rec = np.zeros((max(record_capacity, 0), K.NREC)) if record_every > 0 else np.zeros((0, K.NREC))
         self.rec_rows = 0
@@ -93,18 +97,20 @@ class Plant:
 
     # ------------------------------------------------------------------ state
     def reset(self) -> None:
-        p = self.cfg.node("pen_sim")
+        init = self.cfg.sim.initial
         self.y, self.cm, self.co, self.aux = K.new_arrays()
-        self.y[K.X] = p["initial.pen_x"]
-        self.y[K.Y] = p["initial.pen_y"]
-        self.y[K.Q] = p["initial.pen_angle"]
-        self.y[K.TH] = p["initial.wrist_angle"]
-        self.y[K.RU] = p["initial.finger_upper"]
-        self.y[K.RL] = p["initial.finger_lower"]
+        self.y[K.X] = init.pen_x
+        self.y[K.Y] = init.pen_y
+        self.y[K.Q] = init.pen_angle
+        self.y[K.TH] = init.wrist_angle
+        self.y[K.RU] = init.finger_upper
+        self.y[K.RL] = init.finger_lower
         self.steps = 0
         self.rec_rows = 0
-        self._pending: deque = deque([np.zeros(3)] * self.delay)
+        self.command_line.reset()
+        self.applied_command = self.command_line.initial
         self.applied = np.zeros(3)
+        self.command_ages_ns: list[int] = []     # per sensor period advanced: its age when applied
         # contact outputs at t = 0 (no force has acted yet)
         self._refresh_contacts_at_rest()
 
@@ -139,9 +145,14 @@ class Plant:
 
     # ---------------------------------------------------------------- stepping
     def set_command(self, command: Command) -> None:
-        """Take the command for the next control period (after the motor delay)."""
-        self._pending.append(np.array(command.as_list(), dtype=float))
-        self.applied = self._pending.popleft()
+        """Send ``command`` to the hand now; apply what has arrived (after the motor delay).
+
+        Called once per sensor period.  The applied command's age (now minus
+        the tick it stands for) is kept in :attr:`command_ages_ns`.
+        """
+        self.applied_command, _ = self.command_line.send(command)
+        self.applied = np.array(self.applied_command.as_list(), dtype=float)
+        self.command_ages_ns.append(self.t_ns - self.applied_command.t_ns)
 
     def advance(self, n_steps: int) -> None:
         """Advance ``n_steps`` physics steps under the applied command.
@@ -204,8 +215,12 @@ class Plant:
         return None
 
     def recorded(self) -> np.ndarray:
-        """Recorded rows so far (see kernel.NREC for the columns)."""
+        """Recorded rows so far (columns: ``kernel.REC_COLUMNS``)."""
         return self.rec[: self.rec_rows]
+
+    def recorded_columns(self) -> dict[str, np.ndarray]:
+        """Recorded rows so far, one array per named column (:func:`record_columns`)."""
+        return record_columns(self.recorded())
 
     def energy(self) -> float:
         """Mechanical energy of the pen [J]: kinetic + gravitational + elastic

@@ -18,18 +18,17 @@ true normal force exceeds ``pen_sensors.force_threshold`` (the receptor's
 threshold acts on the stimulus); otherwise its α, α̇ and forces are NaN.
 Optional imperfections, each off by default (``pen_sensors`` section): Gaussian
 noise per channel (seeded, reproducible), quantisation, and an inbound delay of
-whole sensor periods.  A delayed perception carries the data of ``delay``
-samples ago but the stamp of the sample it is delivered at (the hand's clock),
-so the controller's reference time is not delayed with it (docs/model.md,
-"Sensing").
+whole sensor periods, fixed or jittered per sample
+(:class:`pen_common.core.latency.LatencyLine`).  Every perception carries the
+time it stands for, the instant it was sensed: a delayed one arrives with its
+old stamp, so its consumer knows its age (docs/model.md, "Sensing").
 """
 from __future__ import annotations
 
 import math
-from collections import deque
-
 import numpy as np
 
+from pen_common.core.latency import LatencyLine
 from pen_common.core.params import Config
 from pen_common.core.perception import contact_axes, normal_force, resolve_force, tangential_force  # noqa: F401 (re-exported)
 from pen_common.core.records import LOWER, UPPER, Perception, PlantTruth
@@ -55,22 +54,22 @@ class SensorLayer:
                  "position", "position", "wrist_angle", "velocity", "velocity", "wrist_rate")
 
     def __init__(self, cfg: Config):
-        p = cfg.node("pen_sensors")
-        self.force_threshold = float(p["force_threshold"])
-        self.seed = int(p["noise.seed"])
-        self.noise_std = np.array([p[f"noise.{c}"] for c in self._CHANNELS], dtype=float)
+        s = cfg.sensors
+        self.force_threshold = float(s.force_threshold)
+        self.seed = int(s.noise.seed)
+        self.noise_std = np.array([getattr(s.noise, c) for c in self._CHANNELS], dtype=float)
         self.noisy = bool(np.any(self.noise_std > 0.0))
-        self.q_angle = float(p["quantization.angle"])
-        self.q_force = float(p["quantization.force"])
-        self.q_position = float(p["quantization.position"])
+        self.q_angle = float(s.quantization.angle)
+        self.q_force = float(s.quantization.force)
+        self.q_position = float(s.quantization.position)
         self.quantised = self.q_angle > 0.0 or self.q_force > 0.0 or self.q_position > 0.0
-        self.delay = int(p["delay_samples"])
+        self.line: LatencyLine[Perception] = LatencyLine(s.delay)
         self.reset()
 
     def reset(self) -> None:
-        """Forget the delay line and restart the noise stream from the seed."""
+        """Empty the delay line and restart the noise and jitter streams from their seeds."""
         self.rng = np.random.default_rng(self.seed)
-        self._line: deque = deque()
+        self.line.reset()
 
     def sense(self, truth: PlantTruth) -> list[float]:
         """What is felt of ``truth`` now (noise and quantisation, no delay).
@@ -105,16 +104,12 @@ class SensorLayer:
         return [felt_u, felt_l] + v
 
     def sample(self, truth: PlantTruth) -> Perception:
-        """Perception delivered at ``truth.t_ns``.
+        """The perception delivered at ``truth.t_ns``.
 
-        With ``delay_samples`` = D the values are those sensed D samples ago
-        (the first sample's values until D samples have passed).
+        Without a delay, what is sensed now; with one, the newest sample that
+        has arrived (stamped with the time it was sensed), or the last one
+        again when nothing newer arrived (the first sample counts as there
+        from the start).
         """
-        values = self.sense(truth)
-        if self.delay:
-            line = self._line
-            if not line:
-                line.extend([values] * self.delay)
-            line.append(values)
-            values = line.popleft()
-        return Perception(truth.t_ns, *values)
+        delivered, _ = self.line.send(Perception(truth.t_ns, *self.sense(truth)))
+        return delivered

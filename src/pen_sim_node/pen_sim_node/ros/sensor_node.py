@@ -25,10 +25,10 @@ import sys
 
 from pen_common.ros import graph
 from pen_common.ros.node_shell import ShellNode, spin
-from pen_sim_node.ros.conversions import PerceptionMessages, truth_from_messages
+from pen_common.ros.perception_msgs import PerceptionMessages
+from pen_sim_node.ros.truth_msgs import truth_from_messages
 from pen_sim_node.core.sensors import SensorLayer
 
-INPUTS = ("/sim/joint_states", "/sim/contacts", "/sim/fingertip/upper/wrench", "/sim/fingertip/lower/wrench")
 
 
 class SensorNode(ShellNode):
@@ -40,7 +40,7 @@ class SensorNode(ShellNode):
         self.msgs = PerceptionMessages()
         self.make_publishers()
         self.publish_list = [(self.pubs[name], msg) for name, msg in self.msgs.by_topic.items()]
-        self.subscribe_synced(INPUTS, self.on_sample)
+        self.subscribe_synced(graph.TRUTH_INPUTS, self.on_sample)
         self.start_ready_announcements()
 
     def on_sample(self, row) -> None:

@@ -2,26 +2,31 @@
 
 A thin shell over :class:`pen_sim_node.core.plant.Plant`: it publishes sim time on
 ``/clock`` and the ground truth under ``/sim/...`` once per sensor period,
-takes the effort commands from ``/hand_effort_controller/commands``
-(``std_msgs/Float64MultiArray`` [T, F, F'], what ros2_control's effort
-controllers accept) and reports the grasp on ``/diagnostics``.
+takes the effort commands from ``/hand_effort_controller/commands_stamped``
+(``sensor_msgs/JointState``: the efforts [T, F, F'] and the stamp of the tick
+each answers; the unstamped ros2_control twin carries the same efforts) and
+reports the grasp on ``/diagnostics``.
 
 Time (docs/model.md, "Node graph and time"):
 
 ``clock_mode: lockstep`` (default, deterministic)
     Sample k is published, then the plant advances one sensor period only
-    once the controller's command for sample k has arrived; the command needs
-    no stamp because exactly one answers each sample (reliable, in order).
-    This is the per-sample sequence of docs/architecture.md step for step, so
-    the graph reproduces :func:`pen_hand.core.inprocess.run` bit for bit.
+    once the command stamped t_k (the answer to sample k) has arrived; a
+    command with any other stamp is counted (``commands_rejected``) and
+    ignored.  This is the per-sample sequence of docs/architecture.md step
+    for step, so the graph reproduces :func:`pen_hand.core.inprocess.run` bit
+    for bit.
 ``clock_mode: realtime``
     A wall-clock timer advances one sensor period every T_s whatever has
     arrived: the controller is asynchronous, and a command that is late holds
-    the last one (counted as ``commands_held``), as a real hand would impose.
+    the last one (counted as ``commands_held``), as a real hand would impose;
+    the age of the command applied at each period (plant time minus its
+    stamp) is kept and reported (``command_age_ms_p50/p99/max``).
 
-The run ends after ``stop_after`` seconds of sim time (0: never), or when the
-pen is lost or the plant faults, exactly where the in-process run ends; the
-node then publishes a ``pen_sim: run`` status on ``/diagnostics`` and idles.
+The run ends as :class:`pen_sim_node.core.schedule.RunSchedule` says for
+``stop_after`` seconds of sim time (0: never), exactly where the in-process
+run ends; the node then publishes a ``pen_sim: run`` status on
+``/diagnostics`` and idles.
 It starts stepping only when its own endpoints are matched and every node in
 ``wait_for`` has announced ``<node>: graph`` on ``/diagnostics``.
 """
@@ -32,11 +37,14 @@ import sys
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import ParameterDescriptor
 
-from pen_common.ros import graph
-from pen_common.ros.node_shell import ShellNode, qos_profile, spin, steady_clock
 from pen_common.core.records import Command
+from pen_common.ros import graph
+from pen_common.ros.command_msgs import command_from_stamped
+from pen_common.ros.node_shell import ShellNode, qos_profile, spin, steady_clock
 from pen_sim_node.core.plant import Plant, PlantFault
-from pen_sim_node.ros.conversions import TruthMessages, grasp_diagnostics, run_diagnostics
+from pen_sim_node.core.schedule import RunSchedule
+from pen_common.core.timebase import command_age_summary
+from pen_sim_node.ros.truth_msgs import TruthMessages, grasp_diagnostics, run_diagnostics
 
 MODES = ("lockstep", "realtime")
 
@@ -70,28 +78,29 @@ class SimNode(ShellNode):
         period = self.cfg.get("timing.sensor_period")
         self.period = period
         # as pen_hand.core.inprocess.run: samples k = 0 .. n_samples - 1 (duration x rate of them)
-        self.n_samples = max(1, int(round(stop_after / period))) if stop_after > 0 else None
+        self.schedule = RunSchedule.for_duration(stop_after, period)
         self.diag_every = max(1, int(round(1.0 / (graph.DIAGNOSTICS_RATE_HZ * period))))
         self.msgs = TruthMessages()
         self.make_publishers()
         self.diag = self.diagnostics_publisher()
         self.publish_list = [(self.pubs[name], msg) for name, msg in self.msgs.by_topic.items()]
-        self.subscribe(graph.COMMAND_TOPIC, self.on_command)
+        self.subscribe(graph.STAMPED_COMMAND_TOPIC, self.on_command)
         self.ready_nodes: set[str] = set()
         self._ready_sub = self.create_subscription(
             DiagnosticArray, graph.DIAGNOSTICS_TOPIC, self.on_diagnostics,
             qos_profile(graph.TOPIC[graph.DIAGNOSTICS_TOPIC].qos))
         self.k = 0
         self.published = 0
-        self.final = False
+        self.sample_t_ns = 0
         self.done = False
         self.lost_reason = None
         self.t_lost = None
         self.fault = None
         self.commands_received = 0
         self.commands_held = 0
+        self.commands_rejected = 0
         self._seen_commands = 0
-        self.latest = Command(0.0, 0.0, 0.0)
+        self.latest = Command(0.0, 0.0, 0.0, 0)
         self._start_timer = self.create_timer(0.02, self.try_start, clock=steady_clock())
         self.get_logger().info(f"endpoints created: waiting for {sorted(self.wait_for)} to announce")
         self._rt_timer = None
@@ -117,11 +126,23 @@ class SimNode(ShellNode):
     # -------------------------------------------------------------- stepping
     def on_command(self, msg) -> None:
         self.commands_received += 1
-        command = Command.from_list(msg.data)
+        try:
+            command = command_from_stamped(msg)
+        except ValueError as exc:
+            self.commands_rejected += 1
+            self.get_logger().warning(f"command rejected: {exc}", throttle_duration_sec=1.0)
+            return
         if self.mode == "lockstep":
-            if self.started and not self.done:
-                self.step(command)
-        else:
+            if not self.started or self.done:
+                return
+            if command.t_ns != self.sample_t_ns:
+                # not the answer to the sample this simulator published
+                self.commands_rejected += 1
+                self.get_logger().warning(f"command stamped {command.t_ns} ns does not answer the sample at "
+                                          f"{self.sample_t_ns} ns: ignored", throttle_duration_sec=1.0)
+                return
+            self.step(command)
+        elif command.t_ns >= self.latest.t_ns:
             self.latest = command
 
     def on_wall_tick(self) -> None:
@@ -134,12 +155,8 @@ class SimNode(ShellNode):
         self.step(self.latest)
 
     def step(self, command: Command) -> None:
-        """Steps 5 and 1 of the per-sample sequence: apply, advance, publish.
-
-        As ``pen_hand.core.inprocess.run``: samples k = 0 .. n_samples - 1 are
-        published; the last one's command still drives the plant to
-        t = n_samples x period (not sampled); a lost pen's sample is the last."""
-        if self.final and self.lost_reason is not None:
+        """Steps 5 and 1 of the per-sample sequence: apply, advance, publish (RunSchedule decides the end)."""
+        if not self.schedule.advance_after_sample(self.lost_reason):
             self.finish()
             return
         self.plant.set_command(command)
@@ -153,30 +170,32 @@ class SimNode(ShellNode):
         self.lost_reason = self.plant.lost_reason()
         if self.lost_reason is not None:
             self.t_lost = self.plant.t
-        if self.final:
+        if not self.schedule.sample_after_advance(self.k):
             self.finish()
             return
         self.publish_sample()
 
     def publish_sample(self) -> None:
         truth = self.plant.truth()
+        self.sample_t_ns = truth.t_ns
         self.msgs.fill(truth)
         for pub, msg in self.publish_list:
             pub.publish(msg)
         self.published += 1
-        if self.n_samples is not None and self.k >= self.n_samples - 1:
-            self.final = True
-        if self.lost_reason is not None:
-            self.final = True
         if self.k % self.diag_every == 0 or self.lost_reason is not None:
-            self.diag.publish(grasp_diagnostics(truth, self.lost_reason, {"commands_held": self.commands_held}))
+            self.diag.publish(grasp_diagnostics(truth, self.lost_reason, {"commands_held": self.held()}))
+
+    def held(self) -> int:
+        """Periods with no new command: late on the wire (real time) or not yet through the motor delay."""
+        return self.commands_held + self.plant.command_line.held
 
     def finish(self) -> None:
         self.done = True
         outcome = {"samples": self.published, "t_end": self.plant.t, "pen_lost": self.lost_reason is not None,
                    "t_lost": self.t_lost, "lost_reason": self.lost_reason, "fault": self.fault,
-                   "commands_received": self.commands_received, "commands_held": self.commands_held,
-                   "clock_mode": self.mode}
+                   "commands_received": self.commands_received, "commands_rejected": self.commands_rejected,
+                   "clock_mode": self.mode,
+                   **command_age_summary(self.plant.command_ages_ns, self.held())}
         self.diag.publish(run_diagnostics(self.plant.t_ns, outcome))
         self.get_logger().info(f"run over: {outcome}")
 

@@ -3,8 +3,9 @@
 The study leaves μ_s, ε (hence β, eq 2.2), K_s, η, γ (eq 2.3) open, and its
 K_T = 10, D_T = 0 (eq 5.10) cannot be read in SI for this hand (docs/model.md,
 "A-KT").  Each candidate parameter set runs the closed loop in-process at the
-frequencies :data:`claims.SCORE_OMEGAS` (A = 0.7 rad, 5 s each, as Figure 6.3)
-and is scored by :func:`claims.score_claims` (claims (a)-(f), 0..6).
+frequencies :data:`claims.SCORE_OMEGAS` (A = 0.7 rad, 5 s each, as Figure 6.3:
+:data:`.defaults.AMPLITUDE`, :data:`.defaults.DURATION`) and is scored by
+:func:`claims.score_claims` (claims (a)-(f), 0..6).
 
 Stages (each a deterministic list of candidates from a seed, so a rerun with
 the same arguments evaluates the same sets and skips those already in the
@@ -19,23 +20,30 @@ results file):
     the best of them is the result.
 
 Results are one JSON line per candidate in ``OUT/results.jsonl``; the best
-set is written to ``OUT/best.json`` and ``OUT/best_overrides.txt``.
+set is written to ``OUT/best.json`` and ``OUT/best_overrides.txt``.  What makes
+a set admissible beyond its score is in :mod:`.admissibility`.
 """
 from __future__ import annotations
 
 import json
 import math
-import os
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from pen_hand.core.executor import executor
+from pen_hand.core.experiments.admissibility import (admissible, centred, drop_rest_time, estimator_follows,
+                                                     held_with_delay)
 from pen_hand.core.experiments.claims import CLAIMS, SCORE_OMEGAS, score_claims, total
-from pen_hand.core.experiments.sweep import SweepError, SweepSpec, _clean
+from pen_hand.core.experiments.defaults import AMPLITUDE, DURATION
+from pen_hand.core.experiments.jsonio import json_safe
+from pen_hand.core.experiments.sweep_spec import SweepError, SweepSpec, omega_grid
 
+__all__ = ["Dim", "SPACE", "candidates_random", "candidates_refine", "evaluate_candidate", "read_results",
+           "rescore", "rank", "run_search", "validate_top", "write_best", "describe", "COMMANDS",
+           "export_summary"]
 
 @dataclass(frozen=True)
 class Dim:
@@ -51,6 +59,7 @@ class Dim:
     symbol: str = ""
 
     def draw(self, rng: np.random.Generator) -> float:
+        """One value drawn from the box (log-uniform or uniform; exactly 0 with ``zero_p``)."""
         if self.zero_p and rng.random() < self.zero_p:
             return 0.0
         if self.scale == "log":
@@ -58,6 +67,7 @@ class Dim:
         return float(rng.uniform(self.lo, self.hi))
 
     def perturb(self, value: float, rng: np.random.Generator, width: float) -> float:
+        """``value`` moved by a normal step of ``width`` (decades, or a fraction of the box), clipped to it."""
         if value == 0.0 and self.zero_p:
             return 0.0 if rng.random() < 0.5 else self.draw(rng)
         if self.scale == "log":
@@ -98,10 +108,10 @@ def candidates_refine(best: list[dict], n: int, seed: int, width: float = 0.25) 
     return out
 
 
-def evaluate_candidate(base_cfg, params: dict, omegas=SCORE_OMEGAS, duration: float = 5.0,
-                       amplitude: float = 0.7) -> dict:
+def evaluate_candidate(base_cfg, params: dict, omegas=SCORE_OMEGAS, duration: float = DURATION,
+                       amplitude: float = AMPLITUDE) -> dict:
     """Run one parameter set at ``omegas`` and score the claims (a worker task)."""
-    from pen_hand.core.experiments.sweep import simulate_point
+    from pen_hand.core.experiments.sweep_point import simulate_point
 
     t0 = time.perf_counter()
     try:
@@ -120,6 +130,7 @@ def evaluate_candidate(base_cfg, params: dict, omegas=SCORE_OMEGAS, duration: fl
 
 
 def _task(base_cfg, cid, params, omegas, duration, drop=False):
+    """One candidate's result with its id (and, with ``drop``, the admissibility checks): a worker task."""
     res = evaluate_candidate(base_cfg, params, omegas, duration)
     res["id"] = cid
     if drop and "error" not in res:
@@ -130,6 +141,7 @@ def _task(base_cfg, cid, params, omegas, duration, drop=False):
 
 
 def read_results(path: Path) -> list[dict]:
+    """The results of a JSON-lines file (unreadable lines skipped; none if the file is missing)."""
     out = []
     if path.exists():
         for line in path.read_text().splitlines():
@@ -153,82 +165,6 @@ def rescore(result: dict) -> dict:
                 details={k: v.detail for k, v in sc.items()})
 
 
-#: the Figure 5.1 operating point (A = 0.7 rad, ω = 19 rad/s, §5.4) and how far
-#: the pen's centre may stray from the wrist axis there: a grasp that lets the pen
-#: slide out along its axis is not the study's wiggling, whatever it scores
-CENTRED_OMEGA = 19.0
-CENTRED_MAX_OFFSET = 5e-3
-
-
-def centred(result: dict) -> bool | None:
-    """The pen is held at ω = 19 rad/s with its centre within 5 mm of the wrist
-    axis over the run; None when the rows do not tell."""
-    row = next((x for x in result.get("rows", ()) if x.get("omega") == CENTRED_OMEGA), None)
-    if row is None or row.get("pen_offset_max") is None:
-        return None
-    return (not row.get("pen_lost")) and row["pen_offset_max"] < CENTRED_MAX_OFFSET
-
-
-#: section 4.3: in the drop exercise "the friction from the slippage on both
-#: fingers brings the pen to a stop" (pen_sim_node.core.drop, 1 s)
-DROP_REST_BY = 0.6
-
-
-def drop_rest_time(base_cfg, params: dict):
-    """When the section 4.3 drop comes to rest with these parameters [s], or None
-    (lost, or still moving after 1 s)."""
-    from pen_sim_node.core.drop import run_drop
-
-    res = run_drop(base=base_cfg.with_overrides(params))
-    return res.t_rest if res.lost_reason is None else None
-
-
-def held_with_delay(base_cfg, params: dict, delay_samples: int = 1) -> bool:
-    """The pen is still held after 5 s at the Figure 5.1 point (A = 0.7 rad,
-    ω = 19 rad/s) when every command reaches the hand ``delay_samples`` control
-    periods late.  The node graph in real time holds a late command, which is
-    such a delay: a set that needs the exact lockstep timing is not a usable
-    default."""
-    from pen_hand.core.inprocess import run
-
-    cfg = base_cfg.with_overrides(dict(params, **{"pen_sim.hand.command_delay_samples": delay_samples,
-                                                  "pen_controller.reference.frequency": CENTRED_OMEGA,
-                                                  "pen_controller.reference.amplitude": 0.7}))
-    return not run(cfg, duration=5.0, record_rate_hz=None).pen_lost
-
-
-def estimator_follows(base_cfg, params: dict) -> bool:
-    """Section 4.3 / Figure 4.3 still holds: in the drop, eq 4.3's q̈ estimate
-    follows the true q̈ wherever the contact state has been steady for two
-    samples (rms error below 0.2 of the rms q̈, correlation above 0.97), the
-    same figures as tests/test_estimator.py."""
-    import numpy as np
-
-    from pen_hand.core.inprocess import run
-    from pen_hand.core.experiments.traces import contact_phases
-    from pen_sim_node.core.drop import drop_config
-
-    traj = run(drop_config(gap=0.016, offset=0.02, base=base_cfg.with_overrides(params)), duration=0.5)
-    tr, est, per = traj.truth, traj.estimate, traj.perception
-    felt, steady, _ = contact_phases(traj)
-    if steady.sum() <= 30:
-        return False
-    err = est["accel"] - tr["pen_accel"]
-    rms_true = float(np.sqrt(np.mean(tr["pen_accel"][steady] ** 2)))
-    corr = float(np.corrcoef(est["accel"][steady], tr["pen_accel"][steady])[0, 1])
-    return bool(np.sqrt(np.mean(err[steady] ** 2)) < 0.2 * rms_true and corr > 0.97)
-
-
-def admissible(result: dict) -> bool:
-    """The set keeps the study's other results and a usable margin: the pen
-    centred at the Figure 5.1 point (:func:`centred`), the section 4.3 drop at
-    rest within :data:`DROP_REST_BY` s, and the pen still held at the Figure
-    5.1 point with one control period of command delay (:func:`held_with_delay`),
-    and the estimator still following q̈ in the drop (:func:`estimator_follows`)."""
-    t = result.get("drop_rest_s")
-    return (bool(centred(result)) and t is not None and t < DROP_REST_BY
-            and bool(result.get("held_with_delay")) and bool(result.get("estimator_follows")))
-
 
 def rank(results: list[dict], require_admissible: bool = False) -> list[dict]:
     """Best first by total score (re-scored), then by id for determinism; with
@@ -240,7 +176,7 @@ def rank(results: list[dict], require_admissible: bool = False) -> list[dict]:
 
 def run_search(base_cfg, out: str | Path, stage: str = "random", n: int = 100, seed: int = 0,
                jobs: int = 1, top: int = 5, width: float = 0.25, omegas=SCORE_OMEGAS,
-               duration: float = 5.0, progress: bool = False, from_admissible: bool = False) -> list[dict]:
+               duration: float = DURATION, progress: bool = False, from_admissible: bool = False) -> list[dict]:
     """Evaluate one stage's candidates (skipping those already done); returns all results ranked."""
     if stage not in ("random", "refine"):
         raise SweepError(f"--stage = {stage!r}: allowed: random or refine")
@@ -282,21 +218,14 @@ def run_search(base_cfg, out: str | Path, stage: str = "random", n: int = 100, s
     if progress:
         from tqdm import tqdm
         bar = tqdm(total=len(cands), initial=len(cands) - len(todo), unit="set", desc=f"calibrate {stage}")
-    with open(res_path, "a") as fh:
-        def finish(r):
-            fh.write(json.dumps(_clean(r)) + "\n")
+    # results are appended as they complete (in candidate order when jobs == 1)
+    with open(res_path, "a") as fh, executor(jobs, tasks=len(todo)) as ex:
+        for _, r in ex.imap_unordered(_task, [(base_cfg, cid, p, omegas, duration) for cid, p in todo]):
+            fh.write(json.dumps(json_safe(r)) + "\n")
             fh.flush()
             if bar is not None:
                 bar.update(1)
                 bar.set_postfix_str(f"score {r.get('total', -1):.2f}")
-        if jobs == 1:
-            for cid, p in todo:
-                finish(_task(base_cfg, cid, p, omegas, duration))
-        else:
-            with ProcessPoolExecutor(max_workers=jobs) as pool:
-                futs = [pool.submit(_task, base_cfg, cid, p, omegas, duration) for cid, p in todo]
-                for f in as_completed(futs):
-                    finish(f.result())
     if bar is not None:
         bar.close()
     ranked = rank(read_results(res_path))
@@ -312,8 +241,6 @@ def validate_top(base_cfg, out: str | Path, top: int = 5, jobs: int = 1, progres
     on it.  Each is also run through the section 4.3 drop.  Results go to
     ``OUT/validated.jsonl`` (skipping sets already there); the best validated
     set that is :func:`admissible` to ``OUT/best.json``."""
-    from pen_hand.core.experiments.sweep import omega_grid
-
     out = Path(out)
     if not (isinstance(top, int) and top >= 1):
         raise SweepError(f"--top = {top!r}: allowed: an integer >= 1")
@@ -323,29 +250,20 @@ def validate_top(base_cfg, out: str | Path, top: int = 5, jobs: int = 1, progres
     path = out / "validated.jsonl"
     done = {r["id"] for r in read_results(path)}
     todo = [(r["id"], r["params"]) for r in ranked[:top] if r["id"] not in done]
-    grid = omega_grid(1.0, 60.0, 1.0)
-    with open(path, "a") as fh:
-        if jobs == 1:
-            results = (_task(base_cfg, cid, p, grid, 5.0, True) for cid, p in todo)
-            for r in results:
-                r["grid_total"] = next(x["total"] for x in ranked if x["id"] == r["id"])
-                fh.write(json.dumps(_clean(r)) + "\n")
-                fh.flush()
-        else:
-            with ProcessPoolExecutor(max_workers=jobs) as pool:
-                futs = [pool.submit(_task, base_cfg, cid, p, grid, 5.0, True) for cid, p in todo]
-                for f in as_completed(futs):
-                    r = f.result()
-                    r["grid_total"] = next(x["total"] for x in ranked if x["id"] == r["id"])
-                    fh.write(json.dumps(_clean(r)) + "\n")
-                    fh.flush()
+    grid = omega_grid()                 # the full grid of Figure 6.3
+    # results are appended as they complete (in rank order when jobs == 1)
+    with open(path, "a") as fh, executor(jobs, tasks=len(todo)) as ex:
+        for _, r in ex.imap_unordered(_task, [(base_cfg, cid, p, grid, DURATION, True) for cid, p in todo]):
+            r["grid_total"] = next(x["total"] for x in ranked if x["id"] == r["id"])
+            fh.write(json.dumps(json_safe(r)) + "\n")
+            fh.flush()
     # sets validated before a check was added get it now (cheap: drop runs only)
     stored = read_results(path)
     if any("estimator_follows" not in r for r in stored):
         for r in stored:
             if "estimator_follows" not in r and "error" not in r:
                 r["estimator_follows"] = estimator_follows(base_cfg, r["params"])
-        path.write_text("".join(json.dumps(_clean(r)) + "\n" for r in stored))
+        path.write_text("".join(json.dumps(json_safe(r)) + "\n" for r in stored))
     val = rank(stored, require_admissible=True)
     if val:
         write_best(val[0], out)
@@ -353,6 +271,7 @@ def validate_top(base_cfg, out: str | Path, top: int = 5, jobs: int = 1, progres
 
 
 def write_best(best: dict, out: Path) -> None:
+    """``out/best.json`` and ``out/best_overrides.txt`` (one ``key=value`` a line, for ``--set``)."""
     (out / "best.json").write_text(json.dumps(best, indent=1))
     lines = [f"{k}={v:.6g}" for k, v in best["params"].items()]
     (out / "best_overrides.txt").write_text("\n".join(lines) + "\n")
@@ -402,7 +321,7 @@ def export_summary(out: str | Path, dest: str | Path) -> dict:
                                "estimator_follows": r.get("estimator_follows"),
                                "admissible": admissible(r)} for r in val],
     }
-    (dest / "summary.json").write_text(json.dumps(_clean(summary), indent=1))
+    (dest / "summary.json").write_text(json.dumps(json_safe(summary), indent=1))
     keys = [d.key for d in SPACE]
     lines = ["id,total," + ",".join(f"score_{k}" for k in CLAIMS) + "," + ",".join(k.split(".", 1)[1] for k in keys)]
     for r in ranked[:30]:

@@ -22,6 +22,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+__all__ = ["CLAIMS", "BAND_OSCILLATES", "BAND_ESCAPES", "BAND_HELD_AGAIN", "PEAK_BAND", "PORTRAIT_OMEGAS",
+           "DOUBLING_OMEGA", "OSC_MARGIN", "SQUARE_MIN", "SCORE_OMEGAS", "REPRODUCED", "PARTLY", "ClaimScore",
+           "score_claims", "total"]
+
 CLAIMS = {
     "a": "pen oscillates (q_max > θ_max) from about 4 to 25 rad/s",
     "b": "q_max peaks near 19 rad/s, inside eq 6.6's band (18.3-22.7 rad/s)",
@@ -58,12 +62,15 @@ def _val(r, key) -> float:
 
 @dataclass
 class ClaimScore:
+    """The score of one claim in [0, 1] (NaN: not tested) and what it was computed from."""
+
     key: str
     score: float
     detail: str
 
     @property
     def verdict(self) -> str:
+        """``reproduced``, ``partly``, ``not`` or ``not tested``."""
         if not math.isfinite(self.score):
             return "not tested"
         return "reproduced" if self.score >= REPRODUCED else ("partly" if self.score >= PARTLY else "not")

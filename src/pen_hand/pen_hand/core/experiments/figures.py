@@ -10,6 +10,9 @@ from pathlib import Path
 
 import numpy as np
 
+__all__ = ["plot_frequency_response", "plot_bifurcation", "plot_phase_portraits", "plot_q_theta", "plot_resonance",
+           "plot_controller_action", "plot_estimator_accel", "plot_estimator_position", "ensure_dir"]
+
 
 def _plt():
     import matplotlib
@@ -34,9 +37,7 @@ def plot_frequency_response(result, path, study_bands: bool = True, title: str |
     ax.plot(w, q, "-", color="tab:blue", marker=".", label=r"$q_{max}$ (pen)")
     ax.plot(w, th, "-", color="tab:red", marker=".", label=r"$\theta_{max}$ (wrist)")
     if lost.any():
-        ymax = np.nanmax(np.concatenate([q, th])) if np.isfinite(np.concatenate([q, th])).any() else 1.0
         ax.plot(w[lost], np.full(lost.sum(), 0.0), "kx", ms=7, mew=1.6, label="pen escaped")
-        del ymax
     ax.set_xlabel(r"forcing frequency $\omega$ [rad/s]")
     ax.set_ylabel("max |angle| over the run [rad]")
     s = result.spec
@@ -222,6 +223,7 @@ def plot_estimator_position(t, x, y, t_est, x_est, y_est, t_contact, path) -> No
 
 
 def ensure_dir(path) -> Path:
+    """``path`` as a Path, created with its parents if missing."""
     p = Path(path)
     p.mkdir(parents=True, exist_ok=True)
     return p

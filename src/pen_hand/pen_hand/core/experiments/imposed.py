@@ -20,11 +20,19 @@ import time
 
 import numpy as np
 
+from pen_hand.core.experiments.defaults import AMPLITUDE, DURATION
 
-def run_imposed(cfg, omega: float, amplitude: float = 0.7, duration: float = 5.0,
-                servo_bandwidth: float = 400.0, servo_steps: int = 10, record_rate_hz: float = 1000.0):
+__all__ = ["run_imposed", "imposed_point"]
+
+
+def run_imposed(cfg, omega: float, amplitude: float = AMPLITUDE, duration: float = DURATION,
+                servo_bandwidth: float = 400.0, servo_steps: int = 10):
     """Simulate the imposed-wrist system; returns a Trajectory-like object with
-    ``fine``, ``summary()`` (q_max, theta_max, pen_lost, t_lost, lost_reason, fault)."""
+    ``fine``, ``summary()`` (q_max, theta_max, pen_lost, t_lost, lost_reason, fault).
+
+    The plant's rows are recorded once per servo update (every ``servo_steps``
+    physics steps), whatever a sweep's record rate.
+    """
     from pen_common.core.records import Command
     from pen_sim_node.core.plant import Plant, PlantFault
 
@@ -72,11 +80,14 @@ def run_imposed(cfg, omega: float, amplitude: float = 0.7, duration: float = 5.0
 
 
 class _ImposedRun:
+    """What :func:`run_imposed` returns: the plant's rows and how the run ended."""
+
     def __init__(self, rows, lost, t_lost, fault, wall):
         self.fine = np.asarray(rows)
         self.lost_reason, self.t_lost, self.fault, self.wall_s = lost, t_lost, fault, wall
 
     def summary(self) -> dict:
+        """q_max, theta_max over the rows, and the loss / fault of the run."""
         r = self.fine
         q = np.abs(r[:, 3]) if len(r) else np.zeros(0)
         th = np.abs(r[:, 7]) if len(r) else np.zeros(0)
@@ -88,12 +99,13 @@ class _ImposedRun:
 
 def imposed_point(cfg, spec, omega: float) -> dict:
     """A sweep point of the imposed-wrist system (``point_fn`` of :func:`run_sweep`)."""
-    from pen_hand.core.experiments.sweep import evaluate, point_config
+    from pen_hand.core.experiments.sweep_point import evaluate
+    from pen_hand.core.experiments.sweep_spec import point_config
 
     t0 = time.perf_counter()
     pcfg = point_config(cfg, spec, omega)
     d = spec.duration_at(omega)
-    traj = run_imposed(pcfg, omega, spec.amplitude, d, record_rate_hz=spec.record_rate_hz)
+    traj = run_imposed(pcfg, omega, spec.amplitude, d)
     row = evaluate(traj, omega, spec.amplitude, d, spec.settle_at(omega), cfg=pcfg)
     row["wall_s"] = time.perf_counter() - t0
     row["runner"] = "imposed-wrist"

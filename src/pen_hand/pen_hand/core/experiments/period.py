@@ -17,6 +17,8 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+__all__ = ["CATEGORIES", "PeriodResult", "poincare_times", "poincare_section", "classify_period", "classify_signal"]
+
 #: category names, in the order the bifurcation diagram lists them
 CATEGORIES = ("period-1", "period-2", "higher", "aperiodic", "lost", "undetermined")
 
@@ -51,11 +53,13 @@ class PeriodResult:
 
     @property
     def label(self) -> str:
+        """The category, with the period spelled out for ``higher`` (``period-3``, ...)."""
         if self.category == "higher":
             return f"period-{self.period}"
         return self.category
 
     def to_dict(self) -> dict:
+        """The fields and the :attr:`label` as a plain dict (a sweep row's ``period``)."""
         d = asdict(self)
         d["label"] = self.label
         return d

@@ -5,7 +5,8 @@
 * Figure 6.5: the same at 46, 52 and 58 rad/s;
 * Figure 6.6: q against θ at 58 rad/s over 12π/ω (six forcing cycles).
 
-"After transients" is the end of the run (5 s, as the sweep of Figure 6.3),
+"After transients" is the end of the run (5 s, as the sweep of Figure 6.3:
+:data:`.defaults.DURATION`),
 read from the high-rate plant record.  A run whose pen escaped is drawn over
 its last window before the loss and labelled so.
 """
@@ -14,10 +15,16 @@ from __future__ import annotations
 import json
 import math
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
+
+from pen_hand.core.executor import executor
+from pen_hand.core.experiments.defaults import AMPLITUDE, DURATION, PORTRAIT_RECORD_RATE_HZ
+from pen_hand.core.experiments.jsonio import json_safe
+
+__all__ = ["LOW_OMEGAS", "HIGH_OMEGAS", "Q_THETA_OMEGA", "PORTRAIT_CYCLES", "Q_THETA_CYCLES", "portrait_data",
+           "run_portrait", "run_portraits", "portrait_summary"]
 
 LOW_OMEGAS = (4.0, 12.0, 20.0)      # Figure 6.4
 HIGH_OMEGAS = (46.0, 52.0, 58.0)    # Figure 6.5
@@ -51,12 +58,11 @@ def portrait_data(traj, omega: float, cycles: int = PORTRAIT_CYCLES, q_theta_cyc
     }
 
 
-def run_portrait(cfg, omega: float, amplitude: float = 0.7, duration: float = 5.0,
-                 record_rate_hz: float = 5000.0) -> dict:
+def run_portrait(cfg, omega: float, amplitude: float = AMPLITUDE, duration: float = DURATION,
+                 record_rate_hz: float = PORTRAIT_RECORD_RATE_HZ) -> dict:
     """Run the closed loop at ω and return :func:`portrait_data` (a worker task)."""
+    from pen_hand.core.experiments.sweep_spec import SweepSpec, point_config
     from pen_hand.core.inprocess import run
-
-    from pen_hand.core.experiments.sweep import SweepSpec, point_config
 
     spec = SweepSpec(omegas=(omega,), amplitude=amplitude, duration=duration)
     pcfg = point_config(cfg, spec, omega)
@@ -67,12 +73,12 @@ def run_portrait(cfg, omega: float, amplitude: float = 0.7, duration: float = 5.
     return d
 
 
-def run_portraits(cfg, out: str | Path, amplitude: float = 0.7, duration: float = 5.0,
-                  jobs: int = 1, record_rate_hz: float = 5000.0) -> dict:
+def run_portraits(cfg, out: str | Path, amplitude: float = AMPLITUDE, duration: float = DURATION,
+                  jobs: int = 1, record_rate_hz: float = PORTRAIT_RECORD_RATE_HZ) -> dict:
     """Figures 6.4-6.6 into ``out`` (fig_6_4_portraits_low.png, fig_6_5_portraits_high.png,
     fig_6_6_q_theta_58.png, portraits.json); returns the data by ω."""
     from pen_hand.core.experiments.figures import ensure_dir, plot_phase_portraits, plot_q_theta
-    from pen_hand.core.experiments.sweep import SweepError
+    from pen_hand.core.experiments.sweep_spec import SweepError
 
     if not (math.isfinite(duration) and duration > 0):
         raise SweepError(f"--duration = {duration!r}: allowed: > 0 s")
@@ -82,12 +88,8 @@ def run_portraits(cfg, out: str | Path, amplitude: float = 0.7, duration: float 
         raise SweepError(f"--jobs = {jobs!r}: allowed: an integer >= 1")
     out = ensure_dir(out)
     omegas = LOW_OMEGAS + HIGH_OMEGAS
-    if jobs == 1:
-        data = [run_portrait(cfg, w, amplitude, duration, record_rate_hz) for w in omegas]
-    else:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            data = list(pool.map(run_portrait, [cfg] * len(omegas), omegas, [amplitude] * len(omegas),
-                                 [duration] * len(omegas), [record_rate_hz] * len(omegas)))
+    with executor(jobs, tasks=len(omegas)) as ex:       # in the order of omegas
+        data = ex.map(run_portrait, [(cfg, w, amplitude, duration, record_rate_hz) for w in omegas])
     by = {d["omega"]: d for d in data}
     plot_phase_portraits([by[w] for w in LOW_OMEGAS], out / "fig_6_4_portraits_low.png",
                          f"Fig 6.4: q vs q̇ over 4π/ω at the end of {duration:g} s (A = {amplitude:g} rad)")
@@ -97,15 +99,20 @@ def run_portraits(cfg, out: str | Path, amplitude: float = 0.7, duration: float 
     plot_q_theta({"q": d58["q6"], "theta": d58["theta6"]}, out / "fig_6_6_q_theta_58.png",
                  f"Fig 6.6: q vs θ at {Q_THETA_OMEGA:g} rad/s over 12π/ω"
                  + (" (pen lost)" if d58["lost"] else ""))
-    from pen_hand.core.experiments.sweep import _clean
     # the summary only: the windows themselves are in the figures (and would be megabytes)
-    (out / "portraits.json").write_text(json.dumps(_clean(
+    (out / "portraits.json").write_text(json.dumps(json_safe(
         {str(d["omega"]): {k: v for k, v in d.items() if not isinstance(v, list)} for d in data}), indent=1))
     return by
 
 
 def portrait_summary(by: dict) -> list[dict]:
-    """Compact per-ω lines (no arrays)."""
+    """Compact per-ω lines (no arrays) of :func:`run_portraits`' result.
+
+    Returns
+    -------
+    list of dict
+        ``omega``, ``lost``, ``squareness`` and ``q_span`` (peak-to-peak q) by increasing ω.
+    """
     out = []
     for w, d in sorted(by.items()):
         q = np.asarray(d["q"])

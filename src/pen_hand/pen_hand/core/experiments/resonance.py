@@ -15,9 +15,11 @@ import math
 
 import numpy as np
 
-#: the study's penetration band and the resonance band it quotes (section 6.1)
+__all__ = ["STUDY_DELTA_BAND", "resonant_frequency", "resonant_frequency_cfg", "study_band", "peak",
+           "self_consistent"]
+
+#: the study's penetration band [m] (section 6.1; it quotes 18.3-22.7 rad/s for it, see :func:`study_band`)
 STUDY_DELTA_BAND = (6e-5, 8e-5)
-STUDY_OMEGA_BAND = (18.3, 22.7)
 
 
 def resonant_frequency(delta, stiffness: float, tip_radius: float, pen_width: float,

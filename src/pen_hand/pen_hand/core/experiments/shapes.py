@@ -13,6 +13,9 @@ import math
 
 import numpy as np
 
+__all__ = ["ELLIPSE_SQUARENESS", "loop_area", "reversals", "squareness", "window"]
+
+#: squareness of an ellipse (a sinusoidal q): π/4
 ELLIPSE_SQUARENESS = math.pi / 4.0
 
 

@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+__all__ = ["Fine", "fine_of", "contact_phases"]
+
 # kernel record layout (pen_sim_node.core.kernel): duplicated as literals so that the
 # analyses (and their tests on synthetic data) need no numba import
 _X, _Y, _Q, _VX, _VY, _VQ, _TH, _RU, _RL, _VTH, _VRU, _VRL = range(12)
@@ -75,10 +77,17 @@ class Fine:
 
 
 def fine_of(traj) -> Fine:
-    """The :class:`Fine` series of a Trajectory (``traj.fine``: rows or a Fine)."""
+    """The :class:`Fine` series of a run.
+
+    Parameters
+    ----------
+    traj : Trajectory or similar
+        ``traj.fine`` is a dict of :data:`pen_hand.core.inprocess.FINE_FIELDS`
+        columns (in-process runs), kernel record rows (the imposed-wrist
+        runs), or empty / absent with ``traj.truth`` present (node-graph runs:
+        the sample-rate truth series).
+    """
     f = getattr(traj, "fine", None)
-    if isinstance(f, Fine):
-        return f
     if (f is None or (isinstance(f, dict) and len(f.get("t", ())) == 0)) and getattr(traj, "truth", None):
         # no high-rate rows (e.g. a node-graph run): the sample-rate truth series
         g = traj.truth
@@ -96,8 +105,6 @@ def fine_of(traj) -> Fine:
     if f is None:
         raise ValueError("this trajectory holds no high-rate plant record (run with record_rate_hz > 0)")
     if isinstance(f, dict):
-        if "rows" in f:
-            return Fine.from_rows(f["rows"])
         if "pen_angle" in f:
             # pen_hand.core.inprocess.FINE_FIELDS names
             g = {k: np.asarray(v) for k, v in f.items()}
@@ -112,8 +119,8 @@ def fine_of(traj) -> Fine:
                         normal_force_lower=g["contact_lower_normal_force"],
                         penetration_upper=g["contact_upper_penetration"],
                         penetration_lower=g["contact_lower_penetration"])
-        keys = {k: np.asarray(v) for k, v in f.items()}
-        return Fine(**{k: keys[k] for k in Fine.__dataclass_fields__})
+        raise ValueError(f"this trajectory's fine record names {sorted(f)[:4]}...; expected "
+                         f"pen_hand.core.inprocess.FINE_FIELDS")
     return Fine.from_rows(np.asarray(f))
 
 

@@ -27,12 +27,10 @@ from sensor_msgs.msg import JointState
 from pen_common.ros import graph
 from pen_common.core import wire
 from pen_common.core.records import FINGERS, JOINT_NAMES, LOWER, UPPER, ContactTruth, Perception, PlantTruth
-# the hand's interface (perceived topics) lives in pen_common, shared with the estimator and controller
-from pen_common.ros.conversions import (PerceptionMessages, applied_efforts, parse_value,  # noqa: F401
-                                        perception_from_messages, set_stamp, stamp_of)
+from pen_common.ros.perception_msgs import parse_value
+from pen_common.ros.stamps import set_stamp, stamp_ns
 
 NAN = float("nan")
-_SEC = 1_000_000_000
 
 SIM_JOINT_NAMES = list(JOINT_NAMES) + list(graph.PEN_JOINTS)
 SIM_CONTACT_NAMES = [f"{finger}_fingertip_{entry[0]}" for finger in FINGERS for entry in graph.SIM_CONTACT_ENTRIES]
@@ -72,12 +70,10 @@ class TruthMessages:
 
     def fill(self, t: PlantTruth) -> dict:
         """Copy ``t`` into the messages; returns ``{topic: message}``."""
-        sec, nsec = divmod(t.t_ns, _SEC)
         for m in (self.clock.clock, self.joints.header.stamp, self.contacts.header.stamp,
                   self.wrench[0].header.stamp, self.wrench[1].header.stamp, self.pose.header.stamp,
                   self.twist.header.stamp, self.accel.header.stamp):
-            m.sec = sec
-            m.nanosec = nsec
+            set_stamp(m, t.t_ns)
         j = self.joints
         j.position = [t.wrist_angle, t.finger_upper, t.finger_lower, t.pen_x, t.pen_y, t.pen_angle]
         j.velocity = [t.wrist_rate, t.finger_upper_rate, t.finger_lower_rate, t.pen_vx, t.pen_vy, t.pen_rate]
@@ -126,7 +122,7 @@ def truth_from_messages(joints, contacts, wrench_upper, wrench_lower, accel=None
             angle=float(cp[b]), angle_rate=float(cv[b]),
             force_x=float(w.wrench.force.x), force_y=float(w.wrench.force.y)))
     return PlantTruth(
-        t_ns=stamp_of(joints),
+        t_ns=stamp_ns(joints),
         pen_x=float(p[3]), pen_y=float(p[4]), pen_angle=float(p[5]),
         pen_vx=float(v[3]), pen_vy=float(v[4]), pen_rate=float(v[5]),
         pen_accel=float(accel.accel.angular.z) if accel is not None else NAN,

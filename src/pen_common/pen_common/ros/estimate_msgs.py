@@ -25,8 +25,8 @@ from geometry_msgs.msg import PoseStamped, TwistStamped
 from pen_common.ros import graph
 from pen_common.core import wire
 from pen_common.core.records import Estimate
+from pen_common.ros.stamps import set_stamps, stamp_ns
 
-_SEC = 1_000_000_000
 STATUS_NAME = "pen_estimator: estimate"
 STATUS_KEYS = ("detected", "position_reliable", "angular_acceleration", "s_upper", "s_lower")
 
@@ -43,14 +43,11 @@ class EstimateMessages:
         self.values = [KeyValue(key=k, value="") for k in STATUS_KEYS]
         self.entry = DiagnosticStatus(name=STATUS_NAME, hardware_id="pen", values=self.values)
         self.status.status = [self.entry]
-        self.by_topic = {"/pen/pose_estimate": self.pose, "/pen/twist_estimate": self.twist,
-                         "/pen/estimate_status": self.status}
+        # keyed in graph.ESTIMATE_INPUTS order
+        self.by_topic = dict(zip(graph.ESTIMATE_INPUTS, (self.pose, self.twist, self.status)))
 
     def fill(self, e: Estimate) -> dict:
-        sec, nsec = divmod(e.t_ns, _SEC)
-        for m in (self.pose, self.twist, self.status):
-            m.header.stamp.sec = sec
-            m.header.stamp.nanosec = nsec
+        set_stamps((self.pose, self.twist, self.status), e.t_ns)
         p = self.pose.pose
         p.position.x = e.x
         p.position.y = e.y
@@ -78,9 +75,8 @@ def estimate_from_messages(pose, twist, status) -> Estimate:
     """Estimate of one sample from the three estimator topics (rclpy or rosbags messages)."""
     p, t = pose.pose, twist.twist
     values = {kv.key: kv.value for kv in status.status[0].values}
-    s = pose.header.stamp
     return Estimate(
-        t_ns=int(s.sec) * _SEC + int(s.nanosec),
+        t_ns=stamp_ns(pose),
         detected=values["detected"] == "true", position_reliable=values["position_reliable"] == "true",
         x=float(p.position.x), y=float(p.position.y),
         angle=wire.quaternion_to_yaw(p.orientation.z, p.orientation.w),

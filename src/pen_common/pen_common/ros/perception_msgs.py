@@ -16,27 +16,15 @@ from __future__ import annotations
 
 import math
 
-from builtin_interfaces.msg import Time
 from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import JointState
 
 from pen_common.ros import graph
+from pen_common.ros.stamps import set_stamps, stamp_ns
 from pen_common.core.perception import normal_force
 from pen_common.core.records import JOINT_NAMES, LOWER, UPPER, Perception
 
 NAN = float("nan")
-_SEC = 1_000_000_000
-PERCEPTION_TOPICS = ("/joint_states", "/fingertip/upper/wrench", "/fingertip/lower/wrench", "/tactile/contacts")
-
-
-def set_stamp(stamp: Time, t_ns: int) -> None:
-    stamp.sec, stamp.nanosec = divmod(t_ns, _SEC)
-
-
-def stamp_of(msg) -> int:
-    """Integer nanoseconds of a stamped message's header."""
-    s = msg.header.stamp
-    return int(s.sec) * _SEC + int(s.nanosec)
 
 
 def parse_value(text: str):
@@ -63,20 +51,14 @@ class PerceptionMessages:
             w.header.frame_id = frame
         self.tactile = JointState()
         self.tactile.name = list(graph.CONTACT_JOINTS)
-        self.by_topic = {
-            "/joint_states": self.joints,
-            "/fingertip/upper/wrench": self.wrench[UPPER],
-            "/fingertip/lower/wrench": self.wrench[LOWER],
-            "/tactile/contacts": self.tactile,
-        }
+        # keyed in graph.PERCEPTION_INPUTS order
+        self.by_topic = dict(zip(graph.PERCEPTION_INPUTS,
+                                 (self.joints, self.wrench[UPPER], self.wrench[LOWER], self.tactile)))
 
     def fill(self, p: Perception, applied: tuple[float, float, float]) -> dict:
         """Copy ``p`` into the messages; ``applied`` = the efforts the hand's joint
         drivers report (T, F, F'), as ros2_control's effort state interfaces do."""
-        sec, nsec = divmod(p.t_ns, _SEC)
-        for m in (self.joints, self.wrench[0], self.wrench[1], self.tactile):
-            m.header.stamp.sec = sec
-            m.header.stamp.nanosec = nsec
+        set_stamps((self.joints, self.wrench[0], self.wrench[1], self.tactile), p.t_ns)
         j = self.joints
         j.position = [p.wrist_angle, p.finger_upper, p.finger_lower]
         j.velocity = [p.wrist_rate, p.finger_upper_rate, p.finger_lower_rate]
@@ -99,7 +81,7 @@ def perception_from_messages(joints, wrench_upper, wrench_lower, tactile) -> Per
     au, al = float(tp[0]), float(tp[1])
     fu, fl = wrench_upper.wrench.force, wrench_lower.wrench.force
     return Perception(
-        stamp_of(joints), not math.isnan(au), not math.isnan(al),
+        stamp_ns(joints), not math.isnan(au), not math.isnan(al),
         au, al, float(tv[0]), float(tv[1]),
         float(fu.x), float(fu.y), float(fl.x), float(fl.y),
         float(jp[1]), float(jp[2]), float(jp[0]), float(jv[1]), float(jv[2]), float(jv[0]))

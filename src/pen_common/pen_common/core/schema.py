@@ -1,0 +1,185 @@
+"""The parameter schema: what every parameter of every node may be (no rclpy).
+
+The YAML file (``config/pen_hand.yaml``) is the single source of values; this
+module is the single source of *what a value may be*: its type, unit, allowed
+range and meaning, with the study's symbol and equation.  The loader
+(:mod:`pen_common.core.params`), the typed sections
+(:mod:`pen_common.core.sections`) and the nodes' ROS parameter descriptors
+all read it.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+__all__ = ["SHARED", "NODES", "JITTER_KINDS", "CONTROLLER_KINDS", "Spec", "SCHEMA", "node_specs"]
+
+SHARED = "/**"
+NODES = ("pen_sim", "pen_sensors", "pen_estimator", "pen_controller", "pen_hand")
+#: how a delay's extra samples are drawn per sample [A-jitter]
+JITTER_KINDS = ("none", "uniform", "histogram")
+#: the selectable controllers (``pen_controller.kind``)
+CONTROLLER_KINDS = ("study", "predictive")
+
+
+@dataclass(frozen=True)
+class Spec:
+    """What one parameter may be.
+
+    Parameters
+    ----------
+    kind : {"float", "int", "bool", "str", "float_list"}
+    unit : str
+        SI unit, "" when dimensionless.
+    lo, hi : float or None
+        Allowed closed range; ``lo_open``/``hi_open`` make that end open.
+    doc : str
+        Meaning, with the study's symbol and equation.
+    choices : tuple, optional
+        Allowed values for strings.
+    """
+
+    kind: str
+    unit: str = ""
+    lo: float | None = None
+    hi: float | None = None
+    doc: str = ""
+    lo_open: bool = False
+    hi_open: bool = False
+    choices: tuple = ()
+
+    def allowed(self) -> str:
+        """What is allowed, in words (the end of every error message about this parameter)."""
+        if self.kind == "float_list":
+            return f"a non-empty list of finite numbers >= 0 with a positive sum{' [' + self.unit + ']' if self.unit else ''}"
+        if self.kind == "bool":
+            return "true or false"
+        if self.choices:
+            return "one of " + ", ".join(map(str, self.choices))
+        parts = []
+        if self.lo is not None:
+            parts.append(f"{'>' if self.lo_open else '>='} {self.lo:g}")
+        if self.hi is not None:
+            parts.append(f"{'<' if self.hi_open else '<='} {self.hi:g}")
+        rng = " and ".join(parts)
+        what = {"float": "a finite number", "int": "an integer", "str": "a string"}[self.kind]
+        return f"{what}{' ' + rng if rng else ''}{' [' + self.unit + ']' if self.unit else ''}"
+
+
+def _pos(unit: str, doc: str) -> Spec:
+    return Spec("float", unit, 0.0, None, doc, lo_open=True)
+
+
+def _nonneg(unit: str, doc: str) -> Spec:
+    return Spec("float", unit, 0.0, None, doc)
+
+
+# Every parameter of every section.  Keys are the dotted ROS parameter names.
+SCHEMA: dict[str, dict[str, Spec]] = {
+    SHARED: {
+        "use_sim_time": Spec("bool", doc="ROS: follow /clock"),
+        "gravity": _nonneg("m/s^2", "g, along -y [§2.1]"),
+        "pen.length": _pos("m", "pen length [§2]"),
+        "pen.width": _pos("m", "w, pen diameter [§2]"),
+        "pen.mass": _pos("kg", "m_p [Table 1]"),
+        "pen.inertia": _pos("kg m^2", "I_z,p about the pen's centre [Table 1]"),
+        "finger.mass": _pos("kg", "m_f, one finger [Table 1]"),
+        "finger.inertia": _nonneg("kg m^2", "finger inertia about its own z axis [Table 1]"),
+        "finger.tip_radius": _pos("m", "d, fingertip radius [§2]"),
+        "base.inertia": _pos("kg m^2", "wrist base inertia about z0 [Table 1]"),
+        "timing.physics_step": Spec("float", "s", 0.0, 1e-3, "fixed integrator step", lo_open=True),
+        "timing.sensor_period": _pos("s", "T_s, sensor sampling period [§4.1]"),
+        "timing.control_period": _pos("s", "estimator and controller period"),
+    },
+    "pen_sim": {
+        "contact.stiffness": _pos("N/m^a", "k of eq 2.2"),
+        "contact.exponent": Spec("float", "", 1.0, 3.0, "a of eq 2.1"),
+        "contact.restitution": Spec("float", "", 0.0, 1.0, "epsilon of eq 2.2", lo_open=True),
+        "contact.beta_from_restitution": Spec("bool", doc="derive beta from epsilon (Hunt-Crossley energy balance)"),
+        "contact.inverse_restitution": _nonneg("", "beta of eq 2.2 when not derived"),
+        "contact.approach_speed_floor": _pos("m/s", "lower bound of delta_dot_minus in eq 2.2"),
+        "friction.enabled": Spec("bool", doc="friction on (eqs 2.3-2.6) or frictionless"),
+        "friction.mu_static": _nonneg("", "mu_s, adhesion -> sliding threshold [§2.2.2]"),
+        "friction.mu_dynamic": _nonneg("", "mu_d of eq 2.5"),
+        "friction.stick_stiffness": _pos("N/m", "K_s of eq 2.3"),
+        "friction.stick_damping": _nonneg("s/m", "eta of eq 2.3"),
+        "friction.smoothing": _pos("1/m", "gamma of eq 2.3"),
+        "friction.damping_exponent_max": _nonneg("", "bound on the exponent of eq 2.3"),
+        "friction.stick_velocity": _pos("m/s", "v_lim, sliding -> adhesion [§2.2.2]"),
+        "hand.locked": Spec("bool", doc="wrist and fingers held still"),
+        "hand.servo.center_stiffness": _nonneg("N/m", "K_p,f of eq 5.1"),
+        "hand.servo.center_damping": _nonneg("N s/m", "K_d,f of eq 5.1"),
+        "hand.servo.finger_damping": _nonneg("N s/m", "K_v,f of eq 5.1"),
+        "hand.servo.center_ref": Spec("float", "m", -0.05, 0.05, "r_r of eq 5.1"),
+        "hand.command_delay_samples": Spec("int", "", 0, 1000, "outbound delay in sensor periods (one command per sample) [§7.2]"),
+        "hand.command_delay_jitter": Spec("str", "", doc="extra outbound delay drawn per command [A-jitter]",
+                                          choices=JITTER_KINDS),
+        "hand.command_delay_jitter_max_samples": Spec("int", "", 0, 1000, "uniform jitter: 0..this many extra sensor periods"),
+        "hand.command_delay_histogram": Spec("float_list", "", doc="histogram jitter: weight of 0, 1, 2, ... extra periods"),
+        "hand.command_delay_seed": Spec("int", "", 0, 2**31 - 1, "random seed of the outbound jitter"),
+        "initial.pen_x": Spec("float", "m", -0.2, 0.2, "pen centre x at t=0"),
+        "initial.pen_y": Spec("float", "m", -0.2, 0.2, "pen centre y at t=0"),
+        "initial.pen_angle": Spec("float", "rad", -math.pi, math.pi, "q at t=0"),
+        "initial.wrist_angle": Spec("float", "rad", -math.pi, math.pi, "theta at t=0"),
+        "initial.finger_upper": _pos("m", "r at t=0, along +y2"),
+        "initial.finger_lower": _pos("m", "r' at t=0, along -y2"),
+        "lost.max_distance": _pos("m", "pen centre beyond this distance from z0 = lost"),
+        "lost.max_no_contact_time": _pos("s", "no contact this long = lost"),
+    },
+    "pen_sensors": {
+        "force_threshold": _nonneg("N", "F_n above which a contact is felt [§4]"),
+        "noise.seed": Spec("int", "", 0, 2**31 - 1, "random seed of the sensor noise"),
+        "noise.angle": _nonneg("rad", "std of alpha noise"),
+        "noise.angle_rate": _nonneg("rad/s", "std of alpha_dot noise"),
+        "noise.force": _nonneg("N", "std of each force component"),
+        "noise.position": _nonneg("m", "std of r, r' noise"),
+        "noise.velocity": _nonneg("m/s", "std of r_dot, r'_dot noise"),
+        "noise.wrist_angle": _nonneg("rad", "std of theta noise"),
+        "noise.wrist_rate": _nonneg("rad/s", "std of theta_dot noise"),
+        "quantization.angle": _nonneg("rad", "quantisation step of angles"),
+        "quantization.force": _nonneg("N", "quantisation step of forces"),
+        "quantization.position": _nonneg("m", "quantisation step of positions"),
+        "delay_samples": Spec("int", "", 0, 1000, "inbound delay in sensor periods [§7.2]"),
+        "delay_jitter": Spec("str", "", doc="extra inbound delay drawn per sample [A-jitter]", choices=JITTER_KINDS),
+        "delay_jitter_max_samples": Spec("int", "", 0, 1000, "uniform jitter: 0..this many extra sensor periods"),
+        "delay_histogram": Spec("float_list", "", doc="histogram jitter: weight of 0, 1, 2, ... extra periods"),
+        "delay_seed": Spec("int", "", 0, 2**31 - 1, "random seed of the inbound jitter"),
+    },
+    "pen_estimator": {
+        "min_force_difference": _pos("N", "|F_n - F_n'| below which eq 4.12 is held"),
+    },
+    "pen_controller": {
+        "kind": Spec("str", "", doc="which controller: the study's (eqs 5.3, 5.10) or the delay-tolerant one",
+                     choices=CONTROLLER_KINDS),
+        "grasp.penetration_ref": _nonneg("m", "delta_r of eq 5.3"),
+        "grasp.gain": _nonneg("N/m", "K_p,delta of eq 5.3"),
+        "manipulation.stiffness": _nonneg("N m/rad", "K_T of eq 5.10"),
+        "manipulation.damping": _nonneg("N m s/rad", "D_T of eq 5.10"),
+        "reference.amplitude": Spec("float", "rad", 0.0, 3.0, "A of q_r = A sin(omega t) [§5.4]"),
+        "reference.frequency": Spec("float", "rad/s", 0.0, 1000.0, "omega of q_r [§5.4]"),
+        "finger_servo.enabled": Spec("bool", doc="run eq 5.1 in the controller at the control period "
+                                     "(timing study only; normally the hand runs it) [A-timing]"),
+        "finger_servo.center_stiffness": _nonneg("N/m", "K_p,f of eq 5.1 when run by the controller"),
+        "finger_servo.center_damping": _nonneg("N s/m", "K_d,f of eq 5.1 when run by the controller"),
+        "finger_servo.finger_damping": _nonneg("N s/m", "K_v,f of eq 5.1 when run by the controller"),
+        "predictive.squeeze_force": _nonneg("N", "feed-forward grasp force per finger [A-predictive]"),
+        "predictive.grasp_gain": _nonneg("N/m", "penetration correction gain [A-predictive]"),
+        "predictive.penetration_ref": _nonneg("m", "penetration the correction aims at [A-predictive]"),
+        "predictive.wrist_stiffness": _nonneg("N m/rad", "wrist stiffness towards the reference [A-predictive]"),
+        "predictive.wrist_damping": _nonneg("N m s/rad", "wrist damping on the predicted wrist rate [A-predictive]"),
+        "predictive.pen_stiffness": _nonneg("N m/rad", "pen-angle stiffness on the predicted q [A-predictive]"),
+        "predictive.pen_damping": _nonneg("N m s/rad", "pen-angle damping on the predicted q rate [A-predictive]"),
+        "predictive.motor_latency": _nonneg("s", "outbound latency the forward model assumes [A-predictive]"),
+        "predictive.rate_filter": _nonneg("s", "time constant of the rate filter (0: none) [A-predictive]"),
+    },
+    "pen_hand": {
+        "duration": Spec("float", "s", 0.0, 3600.0, "simulated seconds per run", lo_open=True),
+    },
+}
+
+
+def node_specs(node: str) -> dict[str, Spec]:
+    """Specs of every parameter a node declares (shared ones included)."""
+    specs = dict(SCHEMA[SHARED])
+    specs.update(SCHEMA[node])
+    return specs

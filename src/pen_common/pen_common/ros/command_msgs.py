@@ -1,0 +1,56 @@
+"""The controller's command as messages: ros2_control's shape, and a stamped twin that says its age.
+
+* ``/hand_effort_controller/commands``: ``std_msgs/Float64MultiArray`` with
+  ``data = [T, F_upper, F_lower]`` in the joint order of
+  :data:`pen_common.core.records.JOINT_NAMES` (``wrist_joint``,
+  ``upper_finger_joint``, ``lower_finger_joint``) and an empty layout: what
+  ``effort_controllers/JointGroupEffortController`` accepts, so a real hand's
+  ros2_control can take it unchanged.  It carries no time.
+* ``/hand_effort_controller/commands_stamped``: ``sensor_msgs/JointState``
+  with ``header.stamp`` = the control tick the command stands for (the sample
+  it answers), ``name`` = the joint names and ``effort`` = the same three
+  efforts (``position`` and ``velocity`` empty).  The simulated hand takes this
+  one, so it knows each command's age and, in lockstep, which sample it
+  answers (docs/model.md, "Time").
+
+Both are published for every command, with the same efforts.  Decoders accept
+rclpy messages and the ones ``rosbags`` deserialises alike.
+"""
+from __future__ import annotations
+
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from pen_common.core.records import JOINT_NAMES, Command
+from pen_common.ros.stamps import set_stamp, stamp_ns
+
+__all__ = ["CommandMessages", "command_from_message", "command_from_stamped"]
+
+
+class CommandMessages:
+    """The two pre-allocated messages of one command (unstamped and stamped)."""
+
+    def __init__(self):
+        self.array = Float64MultiArray()
+        self.stamped = JointState()
+        self.stamped.name = list(JOINT_NAMES)
+
+    def fill(self, c: Command) -> tuple[Float64MultiArray, JointState]:
+        """Copy ``c`` into both messages; returns (unstamped, stamped)."""
+        efforts = [c.wrist_torque, c.finger_upper_force, c.finger_lower_force]
+        self.array.data = efforts
+        set_stamp(self.stamped.header.stamp, c.t_ns)
+        self.stamped.effort = efforts
+        return self.array, self.stamped
+
+
+def command_from_message(msg) -> Command:
+    """Command of a ``Float64MultiArray`` (3 efforts, no time: t_ns = 0; ValueError otherwise)."""
+    return Command.from_list(msg.data)
+
+
+def command_from_stamped(msg) -> Command:
+    """Command of the stamped ``JointState`` twin (3 efforts in joint order; ValueError otherwise)."""
+    if list(msg.name) and tuple(msg.name) != JOINT_NAMES:
+        raise ValueError(f"stamped command names joints {list(msg.name)}; expected {list(JOINT_NAMES)}")
+    return Command.from_list(msg.effort, stamp_ns(msg))

@@ -1,0 +1,43 @@
+"""The controller a configuration asks for (``pen_controller.kind``), as a plain object (no rclpy).
+
+Every controller has the same interface, the one the in-process loop and the
+``pen_controller`` node call::
+
+    controller.update(perception, estimate, now_ns) -> Command   # once per sensor period
+    controller.reference(t) -> (q_r, q̇_r)
+    controller.reset()
+"""
+from __future__ import annotations
+
+from typing import Protocol
+
+from pen_common.core.params import Config
+from pen_common.core.records import Command, Estimate, Perception
+
+__all__ = ["Controller", "make_controller", "KINDS"]
+
+
+class Controller(Protocol):
+    """What the loop needs of a controller."""
+
+    kind: str
+
+    def reset(self) -> None: ...
+
+    def reference(self, t: float) -> tuple[float, float]: ...
+
+    def update(self, perception: Perception, estimate: Estimate, now_ns: int) -> Command: ...
+
+
+#: the selectable kinds (the schema's ``pen_controller.kind`` choices)
+KINDS = ("study", "predictive")
+
+
+def make_controller(cfg: Config) -> Controller:
+    """The controller of ``cfg.controller.kind`` built from ``cfg``."""
+    kind = cfg.controller.kind
+    if kind == "predictive":
+        from pen_controller_node.core.predictive import PredictiveController
+        return PredictiveController(cfg)
+    from pen_controller_node.core.controller import ImpedanceController
+    return ImpedanceController(cfg)

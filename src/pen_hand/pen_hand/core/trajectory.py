@@ -1,0 +1,214 @@
+"""A run's record: every sample as time series, one home for how a run is assembled (no rclpy).
+
+The in-process loop (:mod:`pen_hand.core.inprocess`) and the bag reader
+(:mod:`pen_hand.ros.bag`) both fill a :class:`TrajectoryBuilder` one sample
+at a time with the same records, so a trajectory means the same thing
+whichever runner produced it.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from pen_common.core.timebase import command_age_summary
+from pen_common.core.records import FINGERS, Command, ContactTruth, Estimate, Perception, PlantTruth
+from pen_sim_node.core import kernel as K
+
+__all__ = ["TRUTH_FIELDS", "PERCEPTION_FIELDS", "ESTIMATE_FIELDS", "COMMAND_FIELDS", "REFERENCE_FIELDS",
+           "FINE_FIELDS", "GROUPS", "columns", "truth_row", "truth_index",
+           "Trajectory", "TrajectoryBuilder"]
+
+_TRUTH_TOP = [f.name for f in fields(PlantTruth) if f.name != "contacts"]
+TRUTH_FIELDS = _TRUTH_TOP + [f"contact_{finger}_{f.name}" for finger in FINGERS for f in fields(ContactTruth)]
+PERCEPTION_FIELDS = [f.name for f in fields(Perception)]
+ESTIMATE_FIELDS = [f.name for f in fields(Estimate)]
+COMMAND_FIELDS = [f.name for f in fields(Command)]
+REFERENCE_FIELDS = ["q_r", "q_r_rate"]
+#: names of the columns of :meth:`Plant.recorded` (the kernel's one definition)
+FINE_FIELDS = list(K.REC_COLUMNS)
+GROUPS = ("truth", "perception", "estimate", "command", "reference", "fine")
+
+
+def columns(rows: list, names: list[str]) -> dict[str, np.ndarray]:
+    """Rows of Python scalars -> one typed array per column (bool, int64 or float64)."""
+    if not rows:
+        return {n: np.zeros(0) for n in names}
+    cols = list(zip(*rows))
+    out = {}
+    for name, col in zip(names, cols):
+        first = col[0]
+        dtype = bool if isinstance(first, bool) else (np.int64 if isinstance(first, int) else np.float64)
+        out[name] = np.asarray(col, dtype=dtype)
+    return out
+
+
+def truth_row(truth: PlantTruth) -> list:
+    """The :data:`TRUTH_FIELDS` values of one truth record, in order."""
+    d = truth.__dict__
+    row = [d[n] for n in _TRUTH_TOP]
+    cu, cl = truth.contacts
+    row.extend(cu.__dict__.values())
+    row.extend(cl.__dict__.values())
+    return row
+
+
+def truth_index(truth_t_ns: np.ndarray, t_ns: np.ndarray) -> np.ndarray:
+    """Row of the truth sample each stamp ``t_ns`` stands for (the latest one at or before it)."""
+    i = np.searchsorted(np.asarray(truth_t_ns), np.asarray(t_ns), side="right") - 1
+    return np.clip(i, 0, max(len(truth_t_ns) - 1, 0))
+
+
+@dataclass
+class Trajectory:
+    """Every sample of one closed-loop run, as time series.
+
+    Attributes
+    ----------
+    t : ndarray
+        Sample times t_k [s].
+    truth, perception, estimate, command, reference : dict of ndarray
+        One array per record field (the record dataclasses' field names, contacts as ``contact_<finger>_<field>``;
+        ``reference`` holds q_r and q̇_r), one entry per sample.
+    fine : dict of ndarray
+        The plant's high-rate rows (:data:`FINE_FIELDS`, kernel.NREC columns).
+    pen_lost, t_lost, lost_reason : bool, float or None, str or None
+    fault : str or None
+        The :class:`PlantFault` message if the plant faulted.
+    wall_s : float
+        Wall time of the loop (recording included) [s].
+    config_yaml : str
+        The configuration the run used.
+    """
+
+    t: np.ndarray
+    truth: dict
+    perception: dict
+    estimate: dict
+    command: dict
+    reference: dict
+    fine: dict
+    pen_lost: bool = False
+    t_lost: float | None = None
+    lost_reason: str | None = None
+    fault: str | None = None
+    wall_s: float = 0.0
+    config_yaml: str = ""
+    meta: dict = field(default_factory=dict)
+    t_end: float | None = None     # simulated time the plant reached [s]
+    timing: dict = field(default_factory=dict)   # command_age_ns (array), commands_held (int)
+
+    # --------------------------------------------------------------- summary
+    def summary(self) -> dict:
+        """Figures of the run: q_max, θ_max (max |q|, |θ| over the run, from the
+        fine rows when recorded), loss, durations, speed and estimator errors."""
+        src = self.fine if len(self.fine.get("t", ())) else self.truth
+        q = np.abs(src["pen_angle"])
+        th = np.abs(src["wrist_angle"])
+        if self.t_end is not None:
+            duration = float(self.t_end)
+        else:
+            duration = float(self.t[-1]) if len(self.t) else 0.0
+        tr, est = self.truth, self.estimate
+        if len(self.t):
+            # each estimate against the truth of the instant it stands for (a delayed perception is old)
+            i = truth_index(tr["t_ns"], est["t_ns"])
+            dq = np.angle(np.exp(1j * (est["angle"] - tr["pen_angle"][i])))   # wrapped: a Pose holds q mod 2π
+            dpos = np.hypot(est["x"] - tr["pen_x"][i], est["y"] - tr["pen_y"][i])
+            rms_q = float(np.sqrt(np.mean(dq ** 2)))
+            max_q = float(np.max(np.abs(dq)))
+            rms_pos = float(np.sqrt(np.mean(dpos ** 2)))
+            detected = float(np.mean(est["detected"]))
+        else:
+            rms_q = max_q = rms_pos = detected = float("nan")
+        return {
+            "q_max": float(q.max()) if q.size else float("nan"),
+            "theta_max": float(th.max()) if th.size else float("nan"),
+            "pen_lost": bool(self.pen_lost),
+            "t_lost": self.t_lost,
+            "lost_reason": self.lost_reason,
+            "fault": self.fault,
+            "duration_sim_s": duration,
+            "wall_s": self.wall_s,
+            "realtime_factor": duration / self.wall_s if self.wall_s > 0 else float("nan"),
+            "estimator_rms_q_err": rms_q,
+            "estimator_max_q_err": max_q,
+            "estimator_rms_pos_err": rms_pos,
+            "detected_fraction": detected,
+            "samples": int(len(self.t)),
+            **command_age_summary(self.timing.get("command_age_ns"), self.timing.get("commands_held")),
+        }
+
+    # ------------------------------------------------------------------- I/O
+    def save(self, path: str | Path) -> Path:
+        """Write the trajectory as a compressed ``.npz`` (keys ``group/field``)."""
+        path = Path(path)
+        arrays = {"t": self.t}
+        for group in GROUPS:
+            for name, value in getattr(self, group).items():
+                arrays[f"{group}/{name}"] = value
+        meta = {"pen_lost": self.pen_lost, "t_lost": self.t_lost, "lost_reason": self.lost_reason,
+                "fault": self.fault, "wall_s": self.wall_s, "meta": self.meta, "t_end": self.t_end,
+                "commands_held": self.timing.get("commands_held")}
+        if self.timing.get("command_age_ns") is not None:
+            arrays["timing/command_age_ns"] = np.asarray(self.timing["command_age_ns"], dtype=np.int64)
+        arrays["meta_json"] = np.array(json.dumps(meta))
+        arrays["config_yaml"] = np.array(self.config_yaml)
+        with open(path, "wb") as fh:
+            np.savez_compressed(fh, **arrays)
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> "Trajectory":
+        """Read a trajectory written by :meth:`save`."""
+        with np.load(path, allow_pickle=False) as z:
+            groups: dict[str, dict] = {g: {} for g in GROUPS}
+            for key in z.files:
+                group, _, name = key.partition("/")
+                if group in groups and name:
+                    groups[group][name] = z[key]
+            meta = json.loads(str(z["meta_json"]))
+            timing = {"commands_held": meta.get("commands_held")}
+            if "timing/command_age_ns" in z.files:
+                timing["command_age_ns"] = z["timing/command_age_ns"]
+            return cls(timing=timing, t=z["t"], **groups, pen_lost=meta["pen_lost"], t_lost=meta["t_lost"],
+                       lost_reason=meta["lost_reason"], fault=meta["fault"], wall_s=meta["wall_s"],
+                       config_yaml=str(z["config_yaml"]), meta=meta.get("meta", {}), t_end=meta.get("t_end"))
+
+
+class TrajectoryBuilder:
+    """Collects a run sample by sample (:meth:`add`) and makes its :class:`Trajectory` (:meth:`build`)."""
+
+    def __init__(self):
+        self.t: list[float] = []
+        self.rows: dict[str, list] = {g: [] for g in GROUPS if g != "fine"}
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    def add(self, truth: PlantTruth, perception: Perception, estimate: Estimate,
+            command: Command | None, reference: tuple[float, float]) -> None:
+        """One sample: the truth at t_k, what was perceived and estimated, the command issued, q_r."""
+        self.t.append(truth.t_ns * 1e-9)
+        self.rows["truth"].append(truth_row(truth))
+        self.rows["perception"].append(list(perception.__dict__.values()))
+        self.rows["estimate"].append(list(estimate.__dict__.values()))
+        self.rows["command"].append(list(command.__dict__.values()) if command is not None
+                                    else [float("nan")] * 3 + [-1])
+        self.rows["reference"].append(list(reference))
+
+    def build(self, fine: dict, config, **outcome) -> Trajectory:
+        """The :class:`Trajectory`; ``outcome``: pen_lost, t_lost, lost_reason, fault, wall_s, t_end, meta, timing."""
+        return Trajectory(
+            t=np.asarray(self.t),
+            truth=columns(self.rows["truth"], TRUTH_FIELDS),
+            perception=columns(self.rows["perception"], PERCEPTION_FIELDS),
+            estimate=columns(self.rows["estimate"], ESTIMATE_FIELDS),
+            command=columns(self.rows["command"], COMMAND_FIELDS),
+            reference=columns(self.rows["reference"], REFERENCE_FIELDS),
+            fine=fine,
+            config_yaml=yaml.safe_dump(config.to_yaml_dict(), sort_keys=False),
+            **outcome)

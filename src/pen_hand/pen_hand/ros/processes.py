@@ -1,0 +1,210 @@
+"""The node processes of a run: start, watch, stop.
+
+Each node runs as ``python -m <module> --ros-args --params-file <config>`` in
+its own session, its output in ``logs/<node>.log``, and dies with the
+orchestrator however the orchestrator ends (``PR_SET_PDEATHSIG``).  Stopping
+is SIGINT to every process group, then SIGKILL after :data:`STOP_GRACE_S`
+(a hung node is SIGKILLed at once: it may not be able to handle a signal).
+No rclpy.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Callable, Mapping
+
+from pen_common.ros import graph
+from pen_hand.ros.run_failure import RunFailure
+
+__all__ = ["STOP_GRACE_S", "set_pdeathsig", "node_command", "describe_exit", "log_tail", "NodeProcesses"]
+
+STOP_GRACE_S = 5.0        # SIGINT -> SIGKILL
+
+
+def set_pdeathsig() -> None:
+    """In a child before ``exec``: SIGTERM when the parent dies (``prctl(PR_SET_PDEATHSIG)``).
+
+    Does nothing where libc's ``prctl`` is not available.
+    """
+    try:
+        import ctypes
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)   # PR_SET_PDEATHSIG
+    except Exception:
+        pass
+
+
+def node_command(node: str, config_path: Path, realtime: bool, stop_after: float) -> list[str]:
+    """The command line of one node process.
+
+    Parameters
+    ----------
+    node : str
+        One of ``pen_common.ros.graph.NODES``.
+    config_path : Path
+        The run's resolved parameter file.
+    realtime : bool
+        ``pen_sim`` only: pace by the wall clock instead of lockstep.
+    stop_after : float
+        ``pen_sim`` only: simulated seconds to run (0: until stopped).
+
+    Returns
+    -------
+    list of str
+        ``[python, -m, module, --ros-args, --params-file, config, ...]``.
+    """
+    cmd = [sys.executable, "-m", graph.MODULE[node], "--ros-args", "--params-file", str(config_path)]
+    if node in (graph.SIM, graph.CONTROLLER):
+        # the simulator paces the run; the controller takes its control tick from the same mode
+        cmd += ["-p", f"clock_mode:={'realtime' if realtime else 'lockstep'}"]
+    if node == graph.SIM:
+        cmd += ["-p", f"stop_after:={stop_after!r}"]
+    return cmd
+
+
+def describe_exit(code: int) -> str:
+    """A process's return code in words.
+
+    Parameters
+    ----------
+    code : int
+        ``Popen.returncode``: negative for a signal.
+
+    Returns
+    -------
+    str
+        ``"killed by signal 9 (SIGKILL)"`` or ``"exited with code 1"``.
+    """
+    return f"killed by signal {-code} ({signal.Signals(-code).name})" if code < 0 else f"exited with code {code}"
+
+
+def log_tail(path: Path, limit: int = 300) -> str:
+    """The last line of a log file (at most ``limit`` characters), or ``""``.
+
+    Parameters
+    ----------
+    path : Path
+        The log file (missing or unreadable: ``""``).
+    limit : int
+        Characters kept from the end of the line.
+
+    Returns
+    -------
+    str
+        The line, without its newline.
+    """
+    try:
+        lines = path.read_text(errors="replace").strip().splitlines()
+        return lines[-1][-limit:] if lines else ""
+    except OSError:
+        return ""
+
+
+class NodeProcesses:
+    """The node processes of one run, with their logs in ``<folder>/logs``.
+
+    Parameters
+    ----------
+    folder : Path
+        The run folder.
+    say : callable, optional
+        Prints a progress line (``pen-hand: started ...``).
+    """
+
+    def __init__(self, folder: Path, say: Callable[[str], None] = lambda text: None):
+        self.folder = Path(folder)
+        self.say = say
+        self.procs: dict[str, subprocess.Popen] = {}
+        self.logs: dict = {}
+        self.exit_codes: dict[str, int | None] = {}
+
+    def log_path(self, node: str) -> Path:
+        """Where the output of ``node`` goes."""
+        return self.folder / "logs" / f"{node}.log"
+
+    def start(self, node: str, cmd: list[str], env: Mapping[str, str],
+              pass_fds: tuple[int, ...] = ()) -> subprocess.Popen:
+        """Start ``node`` (own session, stdin a pipe, output to its log).
+
+        Parameters
+        ----------
+        node : str
+            The node's name (log file and messages).
+        cmd : list of str
+            Its command line (:func:`node_command`).
+        env : mapping
+            Its whole environment.
+        pass_fds : tuple of int
+            File descriptors it inherits (the start barrier's pipe).
+
+        Returns
+        -------
+        subprocess.Popen
+            The started process.
+        """
+        (self.folder / "logs").mkdir(exist_ok=True)
+        log = open(self.log_path(node), "wb")
+        self.logs[node] = log
+        self.procs[node] = subprocess.Popen(
+            cmd, env=dict(env), stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.PIPE, pass_fds=pass_fds,
+            start_new_session=True, preexec_fn=set_pdeathsig)
+        self.say(f"pen-hand: started {node} (pid {self.procs[node].pid})")
+        return self.procs[node]
+
+    def stdins(self) -> list:
+        """The stdin pipe of every process, in start order."""
+        return [p.stdin for p in self.procs.values()]
+
+    def check(self) -> None:
+        """Raise :class:`RunFailure` naming the first process that has ended.
+
+        Raises
+        ------
+        RunFailure
+            With how it ended and the last line of its log.
+        """
+        for node, p in self.procs.items():
+            code = p.poll()
+            if code is not None:
+                tail = log_tail(self.log_path(node))
+                raise RunFailure(node, f"process {p.pid} {describe_exit(code)}" +
+                                 (f"; last log line: {tail}" if tail else ""))
+
+    def stop(self, hung: str | None = None, grace: float = STOP_GRACE_S) -> dict[str, int | None]:
+        """Stop every process and close the logs.
+
+        Parameters
+        ----------
+        hung : str, optional
+            A node that stopped answering: SIGKILL at once instead of SIGINT.
+        grace : float
+            Seconds from SIGINT to SIGKILL (for all processes together).
+
+        Returns
+        -------
+        dict
+            Exit code per node (also kept in :attr:`exit_codes`).
+        """
+        for node, p in self.procs.items():
+            if p.poll() is None:
+                try:
+                    os.killpg(p.pid, signal.SIGKILL if node == hung else signal.SIGINT)
+                except ProcessLookupError:
+                    pass
+        deadline = time.monotonic() + grace
+        for node, p in self.procs.items():
+            try:
+                p.wait(timeout=max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                try:
+                    os.killpg(p.pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
+                p.wait()
+            self.exit_codes[node] = p.returncode
+        for log in self.logs.values():
+            log.close()
+        return self.exit_codes

@@ -1,0 +1,203 @@
+"""``summary.json`` of a node-graph run, and its printed form.
+
+:func:`summarise` computes the in-process summary's keys from the recorded
+messages (the recorder's memory, or the bag for unbounded and long runs) and
+adds the graph's own: mode, domain, start-up and run wall times, tick
+latencies, failure, exit codes, endpoints.  :func:`minimal_summary` is what is
+written when no figures could be computed (the run's outcome must still be
+written down).  :func:`format_summary` prints a summary for a person.
+rclpy is imported only to decode the recorder's memory.
+"""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+from pen_common.core.params import Config
+from pen_common.ros import graph
+from pen_hand.ros.run_failure import RunFailure, failure_record
+
+__all__ = ["percentiles", "tick_latencies_ms", "recorded_messages", "summarise", "minimal_summary",
+           "write_summary", "format_summary"]
+
+
+def percentiles(values: Iterable[float]) -> tuple[float, float]:
+    """Median and 99th percentile of ``values`` (NaN, NaN when there are none).
+
+    Parameters
+    ----------
+    values : iterable of float
+
+    Returns
+    -------
+    (p50, p99) : tuple of float
+    """
+    values = list(values)
+    if not values:
+        return math.nan, math.nan
+    import numpy as np
+    a = np.asarray(values)
+    return float(np.percentile(a, 50)), float(np.percentile(a, 99))
+
+
+def tick_latencies_ms(messages: Iterable[tuple[str, int, Any]]) -> list[float]:
+    """Per sample: receive time of its /clock to receive time of its command [ms].
+
+    Parameters
+    ----------
+    messages : iterable of (topic, receive time [ns], message)
+        In receive order; the k-th /clock is paired with the k-th command.
+
+    Returns
+    -------
+    list of float
+    """
+    messages = list(messages)
+    clocks = [t for topic, t, _ in messages if topic == graph.CLOCK_TOPIC]
+    commands = [t for topic, t, _ in messages if topic == graph.COMMAND_TOPIC]
+    return [(c - k) * 1e-6 for k, c in zip(clocks, commands)]
+
+
+def recorded_messages(recorder, folder: Path) -> tuple[list, str]:
+    """Every recorded message, decoded, and where they came from.
+
+    Parameters
+    ----------
+    recorder : pen_hand.ros.recorder.Recorder
+        The run's (closed) recorder; with ``keep`` its memory is used.
+    folder : Path
+        The run folder (``bag/`` is read otherwise).
+
+    Returns
+    -------
+    messages : list of (topic, receive time [ns], message)
+    source : str
+        ``"recorder memory (rclpy)"`` or ``"bag (rosbags)"``.
+    """
+    if recorder.keep:
+        from rclpy.serialization import deserialize_message
+        from pen_common.ros.node_shell import message_class
+        classes = {t.name: message_class(t.type) for t in graph.TOPICS}
+        classes.update({name: message_class(type_name) for name, type_name in graph.INFRASTRUCTURE_TOPICS})
+        decoded = [(topic, t, deserialize_message(data, classes[topic])) for topic, t, data in recorder.messages]
+        return decoded, "recorder memory (rclpy)"
+    from pen_hand.ros import bag
+    return list(bag.read_messages(folder / "bag")), "bag (rosbags)"
+
+
+def summarise(recorder, cfg: Config, *, folder: Path, realtime: bool, keep_alive: bool,
+              env: Mapping[str, str], timing: Mapping[str, float], failure: RunFailure | None,
+              interrupted: str | None, exit_codes: Mapping[str, int | None], endpoints: Mapping) -> dict:
+    """The whole ``summary.json`` of a run.
+
+    Parameters
+    ----------
+    recorder : pen_hand.ros.recorder.Recorder
+        The run's closed recorder.
+    cfg : Config
+        The run's configuration.
+    folder : Path
+        The run folder.
+    realtime, keep_alive : bool
+        How the run was paced.
+    env : mapping
+        The graph's environment (``ROS_DOMAIN_ID``, ``ROS_AUTOMATIC_DISCOVERY_RANGE``).
+    timing : mapping
+        ``startup_s`` and ``run_wall_s`` where measured.
+    failure : RunFailure or None
+    interrupted : str or None
+        The signal that interrupted the run.
+    exit_codes : mapping
+        Per node.
+    endpoints : mapping
+        Per node, its subscriptions and publications as the recorder saw them.
+
+    Returns
+    -------
+    dict
+        The in-process summary's keys plus the graph's.
+    """
+    from pen_hand.ros import bag
+
+    decoded, source = recorded_messages(recorder, folder)
+    traj, counts, extras = bag.trajectory_from_messages(decoded, cfg, outcome=recorder.outcome())
+    summary = bag.summary_of(traj, counts, extras["outcome"])
+    p50, p99 = percentiles(tick_latencies_ms(decoded))
+    summary.update({
+        "mode": "realtime" if realtime else "lockstep",
+        "keep_alive": keep_alive,
+        "ros_domain_id": int(env["ROS_DOMAIN_ID"]),
+        "discovery_range": env.get("ROS_AUTOMATIC_DISCOVERY_RANGE"),
+        "startup_s": timing.get("startup_s"),
+        "run_wall_s": timing.get("run_wall_s"),
+        "tick_latency_ms_p50": p50,
+        "tick_latency_ms_p99": p99,
+        "summary_source": source,
+        "run_complete": recorder.run_status is not None,
+        "failure": failure_record(failure),
+        "interrupted": interrupted,
+        "exit_codes": exit_codes,
+        "graph": endpoints,
+        "run_folder": str(folder),
+    })
+    return summary
+
+
+def minimal_summary(error: BaseException, *, folder: Path, env: Mapping[str, str],
+                    timing: Mapping[str, float], failure: RunFailure | None, interrupted: str | None,
+                    exit_codes: Mapping[str, int | None]) -> dict:
+    """What ``summary.json`` holds when no figures could be computed.
+
+    Parameters
+    ----------
+    error : BaseException
+        Why :func:`summarise` failed.
+    folder, env, timing, failure, interrupted, exit_codes
+        As for :func:`summarise`.
+
+    Returns
+    -------
+    dict
+        ``failure`` (without ``kind``), ``interrupted``, ``summary_error``,
+        ``exit_codes``, ``startup_s``, ``ros_domain_id``, ``run_folder``.
+    """
+    return {"failure": failure_record(failure, with_kind=False),
+            "interrupted": interrupted, "summary_error": f"{type(error).__name__}: {error}",
+            "exit_codes": exit_codes, "startup_s": timing.get("startup_s"),
+            "ros_domain_id": int(env["ROS_DOMAIN_ID"]), "run_folder": str(folder)}
+
+
+def write_summary(folder: Path, summary: Mapping) -> None:
+    """Write ``<folder>/summary.json`` (indented JSON; anything else as its ``str``)."""
+    (Path(folder) / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
+
+
+def format_summary(s: Mapping) -> str:
+    """A summary for a person: the run's figures in a few lines.
+
+    Parameters
+    ----------
+    s : mapping
+        A :func:`summarise` result.
+
+    Returns
+    -------
+    str
+        Lines: mode, simulated and wall time, q_max, theta_max, tick latency,
+        held commands, fault, lost pen (when there are any), where it is saved.
+    """
+    lines = [f"node graph ({s['mode']}): {s['duration_sim_s']:.3f} s simulated, {s['samples']} samples, "
+             f"{s['wall_s']:.3f} s wall ({s['realtime_factor']:.2f}x real time), start-up {s['startup_s'] or 0:.2f} s",
+             f"  q_max     = {s['q_max']:.4f} rad   (max |pen angle|, 100 Hz samples)",
+             f"  theta_max = {s['theta_max']:.4f} rad   (max |wrist angle|)",
+             f"  tick latency p50 {s['tick_latency_ms_p50']:.2f} ms, p99 {s['tick_latency_ms_p99']:.2f} ms"]
+    if s.get("commands_held"):
+        lines.append(f"  commands held (late): {s['commands_held']}")
+    if s.get("fault"):
+        lines.append(f"  plant fault: {s['fault']}")
+    if s.get("pen_lost"):
+        lines.append(f"  pen LOST at t = {s['t_lost']:.3f} s: {s['lost_reason']}")
+    lines.append(f"  saved: {s['run_folder']}/bag, summary.json, config.yaml")
+    return "\n".join(lines)

@@ -1,0 +1,196 @@
+"""Linear model of the closed loop (pen_controller_node.linear_model): fast checks that can fail."""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+
+from pen_common.core.params import load_config
+from pen_controller_node.core import linear_model as lm
+from pen_controller_node.core.linear_model import (IDEAL, Gains, Linearisation, LoopParameters, continuous_model,
+                                              continuous_poles, delay_margin, discrete_closed_loop,
+                                              discrete_poles, ideal_characteristic_polynomial,
+                                              most_unstable_pair, operating_point, rolling_stiffness,
+                                              spectral_radius)
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return load_config()
+
+
+@pytest.fixture(scope="module")
+def params(cfg):
+    return LoopParameters.from_config(cfg)
+
+
+@pytest.fixture(scope="module")
+def gains(cfg):
+    return Gains.from_config(cfg)
+
+
+def test_from_config_reads_the_file(cfg, params, gains):
+    assert params.pen_inertia == cfg.get("pen.inertia") == pytest.approx(7.0999e-6)
+    assert params.contact_stiffness == cfg.get("pen_sim.contact.stiffness") == 2e5
+    assert params.inverse_restitution == pytest.approx(cfg.derived["contact.beta"])
+    assert params.servo_finger_damping == cfg.get("hand.servo.finger_damping")
+    assert params.sample_period == cfg.get("timing.sensor_period")
+    assert gains.grasp_gain == cfg.get("grasp.gain") and gains.stiffness == cfg.get("manipulation.stiffness")
+    assert dataclasses.is_dataclass(params) and all(isinstance(getattr(params, f.name), float)
+                                                    for f in dataclasses.fields(params))
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        params.pen_mass = 1.0
+
+
+def test_operating_point_balances_eq_5_3_and_gravity(params, gains):
+    op = operating_point(params, gains)
+    assert op.force_lower - op.force_upper == pytest.approx(params.pen_mass * params.gravity, rel=1e-9)
+    assert op.force_upper + op.force_lower == pytest.approx(
+        2 * gains.grasp_gain * (gains.penetration_ref - op.mean_penetration), rel=1e-9)
+    # eq 5.6-5.7: without gravity the grasp settles near δ* = 5.2e-5 m
+    op0 = operating_point(params, gains, gravity=False)
+    assert op0.mean_penetration == pytest.approx(5.2e-5, rel=0.03)
+    # the sag of docs/model.md: (m_p + 2 m_f) g / (2 K_p,f) for the finger centre point
+    c0 = 0.5 * (op.r_upper - op.r_lower)
+    assert c0 == pytest.approx(-0.2496e-3, rel=1e-3)
+
+
+def test_ideal_characteristic_polynomial_has_no_s3_term_and_matches_the_state_model(params, gains):
+    coeffs = ideal_characteristic_polynomial(params, gains)
+    assert coeffs[1] == 0.0 and np.all(coeffs[[0, 2, 3, 4]] > 0)
+    s = continuous_poles(params, gains, IDEAL, loop="angle")
+    assert len(s) == 4
+    np.testing.assert_allclose(np.poly(s), coeffs / coeffs[0], rtol=1e-7, atol=1e-12)
+    # zero s³ coefficient: the poles sum to 0, so with D_T > 0 one pair must be in the right half-plane
+    assert abs(s.sum().real) < 1e-8 * np.abs(s).max()
+    assert s.real.max() > 0
+
+
+def test_undamped_ideal_loop_has_its_poles_on_the_imaginary_axis(params, gains):
+    kc = rolling_stiffness(params, operating_point(params, gains, gravity=False).mean_penetration)
+    op = operating_point(params, gains, gravity=False)
+    iw = lm._wrist_inertia(params, op)
+    flutter = kc * (iw + params.pen_inertia) ** 2 / (4 * iw * params.pen_inertia)
+    below = continuous_poles(params, gains.replace(stiffness=0.5 * flutter, damping=0.0), IDEAL, loop="angle")
+    assert np.abs(below.real).max() < 1e-6 * np.abs(below).max()
+    above = continuous_poles(params, gains.replace(stiffness=2.0 * flutter, damping=0.0), IDEAL, loop="angle")
+    assert above.real.max() > 1.0
+
+
+def test_reviewer_pole_figures(params, gains):
+    # study gains K_T = 10, D_T = 0: a pair of modulus ~100 rad/s growing at ~70 /s
+    s = continuous_poles(params, Gains.study(), IDEAL, loop="angle")
+    p = s[np.argmax(s.real)]
+    assert 60 < p.real < 80 and 90 < abs(p) < 110
+    # calibrated gains: a pair at 19-27 rad/s growing at ~6 /s without dissipation
+    s = continuous_poles(params, gains, IDEAL, loop="angle")
+    p = s[np.argmax(s.real)]
+    assert 19 < abs(p.imag) < 27 and 4 < p.real < 8
+    # Coulomb friction (describing function) reduces it; slow enough slip damps it
+    g20 = most_unstable_pair(params, gains, lin=Linearisation(slip_speed=0.02), loop="angle")[1]
+    g5 = most_unstable_pair(params, gains, lin=Linearisation(slip_speed=0.005), loop="angle")[1]
+    assert 0 < g20 < p.real and g5 < 0
+
+
+def test_discrete_poles_are_expm_of_the_continuous_ones_without_feedback(params, gains):
+    open_loop = gains.replace(grasp_gain=0.0, stiffness=0.0, damping=0.0)
+    # keep the operating point of the real grasp
+    dbar = operating_point(params, gains).mean_penetration
+    for loop in ("grasp", "angle"):
+        s = continuous_poles(params, open_loop, Linearisation(), dbar, loop=loop)
+        z = discrete_poles(params, open_loop, 0, 0, Linearisation(), dbar, loop=loop)
+        zs = np.exp(s * params.sample_period)
+        # match as multisets
+        for zi in zs:
+            assert np.min(np.abs(z - zi)) < 1e-7
+        assert len(z) == len(zs)
+
+
+def test_delay_buffers_only_the_total_delay_matters(params, gains):
+    lin = Linearisation(slip_speed=0.005)
+    rho = [spectral_radius(discrete_poles(params, gains, i, 3 - i, lin)) for i in range(4)]
+    np.testing.assert_allclose(rho, rho[0], rtol=1e-9)
+    acl = discrete_closed_loop(params, gains, 2, 1, lin)
+    n_plant = 10          # p_x dropped (lin.axial False)
+    assert acl.shape == (n_plant + 2 * 6 + 1 * 3,) * 2
+
+
+def test_squeeze_mode_of_the_grasp_block_matches_a_hand_built_sampled_loop():
+    """Both fingers together (r = r'), no gravity: m r̈ + (K_v,f + c_n) ṙ + k_n r = -K_p,δ r_{k-1} (held).
+
+    That subspace is invariant (the centre-point servo and the pen's sag drop out),
+    so every pole of the hand-built loop must be a pole of the full grasp block.
+    """
+    p = LoopParameters()
+    g = Gains(grasp_gain=1500.0, stiffness=0.0, damping=0.0)
+    lin = Linearisation(gravity=False)
+    _, _, _, op = continuous_model(p, g, lin)
+    a = p.contact_exponent
+    kn = a * p.contact_stiffness * op.delta_upper ** (a - 1)
+    cn = p.inverse_restitution * op.force_upper / p.approach_speed
+    a_c = np.array([[0, 1], [-kn / p.finger_mass, -(p.servo_finger_damping + cn) / p.finger_mass]])
+    b_c = np.array([[0], [1 / p.finger_mass]])
+    M = sla.expm(np.block([[a_c, b_c], [np.zeros((1, 3))]]) * p.sample_period)
+    phi, gam = M[:2, :2], M[:2, 2:]
+    # z = [r, ṙ, v_{k-1}], v_k = -K r_k, u_k = v_{k-1}
+    acl = np.block([[phi, gam], [np.array([[-g.grasp_gain, 0.0]]), np.zeros((1, 1))]])
+    z_hand = np.linalg.eigvals(acl)
+    z_full = discrete_poles(p, g, 0, 1, lin, loop="grasp")
+    for zi in z_hand:
+        assert np.min(np.abs(z_full - zi)) < 1e-9
+    assert spectral_radius(z_hand) > 0.5          # not a trivial match
+
+
+def test_small_gain_grasp_is_delay_independent(params, gains):
+    soft = gains.replace(grasp_gain=1000.0, penetration_ref=1.25e-4)
+    op = operating_point(params, soft)
+    kn = params.contact_exponent * params.contact_stiffness * op.delta_upper ** (params.contact_exponent - 1)
+    assert soft.grasp_gain < kn
+    assert delay_margin(params, soft, max_samples=30)["grasp"].first_unstable is None
+    assert delay_margin(params, gains, max_samples=30)["grasp"].first_unstable is not None
+
+
+def test_sub_loops_refuse_coupled_gains(params, gains):
+    class Coupled(Gains):
+        def feedback(self):
+            G = super().feedback()
+            G[0, 4] = 1.0        # torque from the penetration
+            return G
+    with pytest.raises(ValueError):
+        continuous_poles(params, Coupled(), loop="angle")
+    assert len(continuous_poles(params, Coupled(), loop="both")) == 10
+
+
+def test_grasp_delay_margins_bracket_the_simulated_critical_delay(cfg, params, gains):
+    """Still grasp (A = 0), 5 s in-process runs, total delay split half in / half out."""
+    from pen_hand.core.inprocess import run
+
+    soft = gains.replace(grasp_gain=1000.0, penetration_ref=1.25e-4)
+    m_stiff = delay_margin(params, gains, max_samples=30)["grasp"]
+    m_soft = delay_margin(params, soft, max_samples=30)["grasp"]
+    n = 4                                         # 40 ms total
+    assert m_stiff.samples < n <= m_soft.samples
+
+    def lost(over, total):
+        c = cfg.with_overrides({**over, "reference.amplitude": 0.0, "pen_sensors.delay_samples": total // 2,
+                                "pen_sim.hand.command_delay_samples": total - total // 2})
+        return run(c, duration=5.0, record_rate_hz=None).summary()["pen_lost"]
+
+    assert lost({}, n)                                                       # beyond the stiff margin
+    assert not lost({"grasp.gain": 1000.0, "grasp.penetration_ref": 1.25e-4}, n)   # within the soft one
+    assert not lost({}, 1)                                                   # within the stiff margin
+
+
+def test_candidate_delay_tolerant_gains_have_a_100_ms_linear_margin(params):
+    """docs/analysis_draft.md §5: soft grasp + collocated low-bandwidth wrist PD, no q feedback."""
+    g = Gains(grasp_gain=1000.0, penetration_ref=2e-4, stiffness=0.0, damping=0.0,
+              wrist_stiffness=3e-4, wrist_damping=1e-4)
+    for V in (0.005, 0.07):
+        lin = Linearisation(slip_speed=V)
+        rho = {n: spectral_radius(discrete_poles(params, g, n // 2, n - n // 2, lin, loop="angle")) for n in (10, 22, 23)}
+        assert rho[10] < 1 and rho[22] < 1 <= rho[23]       # simulated: kept at 220 ms, lost at 230 ms
+        assert delay_margin(params, g, lin, max_samples=3)["grasp"].first_unstable is None
+    # the study's structure has none
+    assert delay_margin(params, Gains(), Linearisation(slip_speed=0.07), max_samples=5)["angle"].samples == -1
