@@ -29,13 +29,13 @@ OVERRIDES: list[str] = []      # --set, applied to every run
 def q_of_drop(dt: float) -> np.ndarray:
     base = load_config(overrides=[*OVERRIDES, f"timing.physics_step={dt!r}"])
     res = run_drop(duration=DROP_DURATION, base=base, record_every=int(round(1e-3 / dt)))
-    return res.rows[:, 1 + K.Q]
+    return res.rows[:, K.REC["pen_angle"]]
 
 
 def q_of_grasp(dt: float, duration: float) -> np.ndarray:
     cfg = load_config(overrides=[*OVERRIDES, f"timing.physics_step={dt!r}"])
     _, rows = driven_grasp(cfg, duration=duration)
-    return rows[:, 1 + K.Q]
+    return rows[:, K.REC["pen_angle"]]
 
 
 def event_sensitivity(dt: float = 2.5e-5, duration: float = 2.0) -> dict:
@@ -43,12 +43,12 @@ def event_sensitivity(dt: float = 2.5e-5, duration: float = 2.0) -> dict:
     without friction, and a 1e-9 rad nudge of the initial angle at one step."""
     out = {}
     for name, extra in (("friction", []), ("frictionless", ["friction.enabled=false"])):
-        qa = driven_grasp(load_config(overrides=[*OVERRIDES, f"timing.physics_step={dt!r}", *extra]), duration)[1][:, 1 + K.Q]
-        qb = driven_grasp(load_config(overrides=[*OVERRIDES, f"timing.physics_step={dt / 2!r}", *extra]), duration)[1][:, 1 + K.Q]
+        qa = driven_grasp(load_config(overrides=[*OVERRIDES, f"timing.physics_step={dt!r}", *extra]), duration)[1][:, K.REC["pen_angle"]]
+        qb = driven_grasp(load_config(overrides=[*OVERRIDES, f"timing.physics_step={dt / 2!r}", *extra]), duration)[1][:, K.REC["pen_angle"]]
         n = min(len(qa), len(qb))
         out[f"rms_change_halving_{name}"] = float(np.sqrt(np.mean((qa[:n] - qb[:n]) ** 2)) / np.sqrt(np.mean(qb[:n] ** 2)))
-    qa = driven_grasp(load_config(overrides=[*OVERRIDES, f"timing.physics_step={dt!r}"]), duration)[1][:, 1 + K.Q]
-    qb = driven_grasp(load_config(overrides=[*OVERRIDES, f"timing.physics_step={dt!r}", "initial.pen_angle=1e-9"]), duration)[1][:, 1 + K.Q]
+    qa = driven_grasp(load_config(overrides=[*OVERRIDES, f"timing.physics_step={dt!r}"]), duration)[1][:, K.REC["pen_angle"]]
+    qb = driven_grasp(load_config(overrides=[*OVERRIDES, f"timing.physics_step={dt!r}", "initial.pen_angle=1e-9"]), duration)[1][:, K.REC["pen_angle"]]
     out["max_change_after_1e-9_nudge"] = float(np.abs(qa - qb).max())
     return out
 

@@ -85,7 +85,7 @@ def test_drop_section_4_3():
     assert res.t_contact_upper is not None and res.t_contact_upper > res.t_contact_lower + 0.03
     i = int(np.argmax(res.t >= res.t_contact_upper))
     row = res.rows[i]
-    q, x, y = row[1 + K.Q], row[1 + K.X], row[1 + K.Y]
+    q, x, y = row[K.REC["pen_angle"]], row[K.REC["pen_x"]], row[K.REC["pen_y"]]
     assert q < -0.3
     # geometry at that instant: the upper fingertip centre is d + w/2 from the pen axis
     centre = 0.008 + TIP
@@ -94,10 +94,10 @@ def test_drop_section_4_3():
     # friction brings it to rest, wedged between both fingers
     assert res.lost_reason is None and res.t_rest is not None and res.t_rest < 0.6
     fin = res.rows[-1]
-    assert fin[1 + K.NSTATE] and fin[1 + K.NSTATE + 5]            # both contacts
-    assert fin[1 + K.NSTATE + 1] and fin[1 + K.NSTATE + 6]        # both sticking
+    assert fin[K.REC["contact_upper_active"]] and fin[K.REC["contact_lower_active"]]            # both contacts
+    assert fin[K.REC["contact_upper_sticking"]] and fin[K.REC["contact_lower_sticking"]]        # both sticking
     # both fingertips touch a straight pen: cos q = (2(d + w/2) - δ - δ') / (r + r')
-    d_u, d_l = fin[1 + K.NSTATE + 4], fin[1 + K.NSTATE + 9]
+    d_u, d_l = fin[K.REC["contact_upper_penetration"]], fin[K.REC["contact_lower_penetration"]]
     assert math.cos(res.final_angle) == pytest.approx((2 * (TIP + W / 2) - d_u - d_l) / (2 * centre), rel=1e-6)
 
 

@@ -16,7 +16,7 @@ import yaml
 
 from pen_common.core.timebase import command_age_summary
 from pen_common.core.records import FINGERS, Command, ContactTruth, Estimate, Perception, PlantTruth
-from pen_sim_node.core import kernel as K
+from pen_sim_node.core import layout as K
 
 __all__ = ["TRUTH_FIELDS", "PERCEPTION_FIELDS", "ESTIMATE_FIELDS", "COMMAND_FIELDS", "REFERENCE_FIELDS",
            "FINE_FIELDS", "GROUPS", "columns", "truth_row", "truth_index",

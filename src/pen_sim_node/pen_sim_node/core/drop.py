@@ -124,13 +124,13 @@ def run_drop(gap: float = DROP_GAP, offset: float = DROP_OFFSET, duration: float
         if lost:
             break
     rows = plant.recorded()
-    t = rows[:, 0]
-    up = rows[:, 1 + K.NSTATE + 0] > 0
-    lo = rows[:, 1 + K.NSTATE + 5] > 0
+    t = rows[:, K.REC["t"]]
+    up = rows[:, K.REC["contact_upper_active"]] > 0
+    lo = rows[:, K.REC["contact_lower_active"]] > 0
     t_lo = float(t[np.argmax(lo)]) if lo.any() else None
     t_up = float(t[np.argmax(up)]) if up.any() else None
-    speed = np.hypot(rows[:, 1 + K.VX], rows[:, 1 + K.VY])
-    rate = np.abs(rows[:, 1 + K.VQ])
+    speed = np.hypot(rows[:, K.REC["pen_vx"]], rows[:, K.REC["pen_vy"]])
+    rate = np.abs(rows[:, K.REC["pen_rate"]])
     moving = (speed > REST_SPEED) | (rate > REST_RATE)
     t_rest = None
     if lost is None and len(t) and not moving[-1]:

@@ -19,9 +19,9 @@ import math
 import numpy as np
 from numba import njit
 
-# --- state ---
-X, Y, Q, VX, VY, VQ, TH, RU, RL, VTH, VRU, VRL = range(12)
-NSTATE = 12
+# --- state and the recorded rows: the layout module (numba-free) is their one definition ---
+from pen_sim_node.core.layout import (NREC, NSTATE, Q, REC, REC_COLUMNS, RL, RU, STATE_NAMES, TH,  # noqa: E402,F401
+                                      VQ, VRL, VRU, VTH, VX, VY, X, Y)
 # --- contact memory ---
 CM_ACTIVE, CM_STICK, CM_SPRING, CM_APPROACH = range(4)
 NCM = 4
@@ -38,17 +38,6 @@ NAUX = 5
  P_FRICTION, P_MUS, P_MUD, P_KS, P_ETA, P_GAMMA, P_EXPMAX, P_VLIM,
  P_LOCKED, P_KPF, P_KDF, P_KVF, P_RREF) = range(28)
 NP = 28
-# --- recorded columns (one row every rec_every steps) ---
-# t, the 12 states, then per finger: active, sticking, F_n, F_t, delta.  REC_COLUMNS names them
-# (the one place a column is decoded: Plant.recorded_columns / record_columns use these names)
-STATE_NAMES = ("pen_x", "pen_y", "pen_angle", "pen_vx", "pen_vy", "pen_rate", "wrist_angle",
-               "finger_upper", "finger_lower", "wrist_rate", "finger_upper_rate", "finger_lower_rate")
-REC_PER_FINGER = ("active", "sticking", "normal_force", "tangential_force", "penetration")
-REC_COLUMNS = (("t",) + STATE_NAMES
-               + tuple(f"contact_{finger}_{name}" for finger in ("upper", "lower") for name in REC_PER_FINGER))
-NREC = len(REC_COLUMNS)
-REC = {name: j for j, name in enumerate(REC_COLUMNS)}
-
 STATUS_OK, STATUS_NONFINITE = 0, 1
 
 

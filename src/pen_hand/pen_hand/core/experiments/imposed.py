@@ -21,6 +21,7 @@ import time
 import numpy as np
 
 from pen_hand.core.experiments.defaults import AMPLITUDE, DURATION
+from pen_sim_node.core import layout as K
 
 __all__ = ["run_imposed", "imposed_point"]
 
@@ -89,8 +90,8 @@ class _ImposedRun:
     def summary(self) -> dict:
         """q_max, theta_max over the rows, and the loss / fault of the run."""
         r = self.fine
-        q = np.abs(r[:, 3]) if len(r) else np.zeros(0)
-        th = np.abs(r[:, 7]) if len(r) else np.zeros(0)
+        q = np.abs(r[:, K.REC["pen_angle"]]) if len(r) else np.zeros(0)
+        th = np.abs(r[:, K.REC["wrist_angle"]]) if len(r) else np.zeros(0)
         return {"q_max": float(q.max()) if q.size else float("nan"),
                 "theta_max": float(th.max()) if th.size else float("nan"),
                 "pen_lost": self.lost_reason is not None, "t_lost": self.t_lost,

@@ -12,13 +12,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+# the kernel's record layout, by name (no numba import needed)
+from pen_sim_node.core.layout import NREC, REC
+
 __all__ = ["Fine", "fine_of", "contact_phases"]
 
-# kernel record layout (pen_sim_node.core.kernel): duplicated as literals so that the
-# analyses (and their tests on synthetic data) need no numba import
-_X, _Y, _Q, _VX, _VY, _VQ, _TH, _RU, _RL, _VTH, _VRU, _VRL = range(12)
-_NSTATE = 12
-_PER_FINGER = ("active", "sticking", "normal_force", "tangential_force", "penetration")
 
 
 @dataclass
@@ -51,17 +49,18 @@ class Fine:
     def from_rows(cls, rows: np.ndarray) -> "Fine":
         """From kernel record rows (n, NREC)."""
         r = np.asarray(rows, dtype=float)
-        if r.ndim != 2 or r.shape[1] < 1 + _NSTATE + 10:
-            raise ValueError(f"fine record has shape {r.shape}; expected (n, {1 + _NSTATE + 10})")
+        if r.ndim != 2 or r.shape[1] != NREC:
+            raise ValueError(f"fine record has shape {r.shape}; expected (n, {NREC})")
 
-        def col(i):
-            return r[:, 1 + i]
+        def col(name):
+            return r[:, REC[name]]
 
         def fin(f, name):
-            return r[:, 1 + _NSTATE + 5 * f + _PER_FINGER.index(name)]
+            return col(f"contact_{('upper', 'lower')[f]}_{name}")
 
-        return cls(t=r[:, 0], x=col(_X), y=col(_Y), q=col(_Q), q_rate=col(_VQ), theta=col(_TH),
-                   theta_rate=col(_VTH), r_upper=col(_RU), r_lower=col(_RL),
+        return cls(t=col("t"), x=col("pen_x"), y=col("pen_y"), q=col("pen_angle"), q_rate=col("pen_rate"),
+                   theta=col("wrist_angle"), theta_rate=col("wrist_rate"), r_upper=col("finger_upper"),
+                   r_lower=col("finger_lower"),
                    active_upper=fin(0, "active") > 0.5, active_lower=fin(1, "active") > 0.5,
                    sticking_upper=fin(0, "sticking") > 0.5, sticking_lower=fin(1, "sticking") > 0.5,
                    normal_force_upper=fin(0, "normal_force"), normal_force_lower=fin(1, "normal_force"),
