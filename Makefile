@@ -1,7 +1,8 @@
 # The pen-wiggling hand: set-up, run, test, benchmarks.
 #
 #   make run     set up .venv if needed, then run the demo
-#   make test    set up .venv if needed, then run the test suite
+#   make test    set up .venv if needed, then `make lint`, then run the test suite
+#   make lint    set up .venv if needed, then ruff check, ruff format --check, mypy
 #   make bench   set up .venv if needed, then run every benchmarks/*.py
 #   make venv    only the set-up (idempotent: a second run installs nothing)
 #
@@ -26,7 +27,7 @@ STAMP := $(VENV)/.make-stamp
 LOCK := .make-stamp.lock
 PYTEST_ARGS ?=
 
-.PHONY: help venv run test bench
+.PHONY: help venv run lint test bench
 
 help:
 	@sed -n 's/^#   //p' $(firstword $(MAKEFILE_LIST))
@@ -48,8 +49,15 @@ $(STAMP): requirements.txt $(SETUP_FILES)
 run: $(STAMP)
 	$(VENV)/bin/pen-hand run
 
+# Settings in pyproject.toml (ruff: lint rules, format; mypy: src, scripts, benchmarks).
+# A few seconds; `make test` runs it first, so CI enforces it.
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+	$(VENV)/bin/mypy
+
 # pytest's exit code 5 ("no tests collected") fails too: this suite always has tests.
-test: $(STAMP)
+test: $(STAMP) lint
 	@export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST; \
 	rc=0; $(VPY) -m pytest $(PYTEST_ARGS) || rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests: failing" >&2; fi; \

@@ -22,7 +22,7 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
     t0 = time.perf_counter()
-    from pen_sim_node.core.exercises import driven_grasp   # imports (and JIT-loads) the kernel
+    from pen_sim_node.core.exercises import driven_grasp  # imports (and JIT-loads) the kernel
     cfg = load_config()
     driven_grasp(cfg, duration=0.002)                  # compile or load from the numba cache
     jit_s = time.perf_counter() - t0

@@ -61,6 +61,9 @@ pen_sim:
       command_delay_jitter_max_samples: 0   # uniform: 0..this many extra sensor periods [A-jitter]
       command_delay_histogram: [1.0]        # histogram: weights of 0, 1, 2, ... extra periods [A-jitter]
       command_delay_seed: 2                 # seed of the outbound jitter draws [A-jitter]
+      command_playout: adaptive   # the hand applies each command at its stamp + the largest age seen lately
+                                  # (a jitter buffer; same as 'newest' when the delay is steady) [A-playout]
+      command_playout_window: 1.0 # s, age history of the adaptive playout [A-playout]
     initial:                      # the pen starts at the origin, mass centre on z0 [§5.4]
       pen_x: 0.0                  # m
       pen_y: 0.0                  # m
@@ -115,16 +118,29 @@ pen_controller:
       center_stiffness: 729.0     # N/m, K_p,f [eq 5.2]
       center_damping: 10.4        # N s/m, K_d,f [§5.1]
       finger_damping: 10.0        # N s/m, K_v,f [§5.1]
-    predictive:                   # the delay-tolerant controller (kind: predictive) [A-predictive]
-      squeeze_force: 0.0736       # N per finger, feed-forward grasp: m_p g / (2 mu_d) [eq 5.5]
-      grasp_gain: 0.0             # N/m, penetration correction
-      penetration_ref: 8.0e-05    # m, delta_r of the correction [eq 5.3, §5.2]
-      wrist_stiffness: 0.0        # N m/rad
-      wrist_damping: 0.0          # N m s/rad
-      pen_stiffness: 0.00307651   # N m/rad
-      pen_damping: 4.15535e-4     # N m s/rad
-      motor_latency: 0.0          # s, outbound latency the forward model assumes
-      rate_filter: 0.0            # s, first-order filter on the 100 Hz rates (0: none)
+    predictive:                   # the delay-tolerant controller (kind: predictive); docs/model.md [A-predictive]
+      mu_dynamic: 0.3                 # assumed dynamic friction coefficient μ_d (eq 5.5) [A-predictive]
+      squeeze_factor: 2.0             # σ: safety factor on eq 5.5's normal force [A-predictive]
+      contact_stiffness: 200000.0     # N/m^a, k of eq 2.1 (assumed) [A-predictive]
+      contact_exponent: 1.5           # a of eq 2.1 (assumed) [A-predictive]
+      grasp_gain: 500.0               # N/m, K_g: penetration correction [A-predictive]
+      motor_latency: 0.05             # s, τ_m: assumed outbound latency [A-predictive]
+      hold_lead: 0.5                  # λ: fraction of the control period added for the hold [A-predictive]
+      stiffness: 0.00307651           # N m/rad, K_T (eq 5.10, calibrated) [A-predictive]
+      damping: 0.000415535            # N m s/rad, D_T (eq 5.10, calibrated) [A-predictive]
+      wrist_damping: 0.0004           # N m s/rad, D_θ on the predicted wrist rate [A-predictive]
+      wrist_stiffness: 0.0            # N m/rad, K_θ on the predicted wrist angle [A-predictive]
+      wrist_ratio: 0.7                # ρ: the wrist damping acts on θ̇_p - ρ q̇_r(t*) [A-predictive]
+      coupling_damping: 0.00014       # N m s/rad, c_c of the forward model [A-predictive]
+      coupling_scale: 1.0             # multiplier on the eq 6.6 rolling stiffness k_c [A-predictive]
+      ramp_time: 0.5                  # s, the reference amplitude rises smoothly from 0 over this (0: none) [A-predictive]
+      latency_search: 0.25            # s, identify τ_m online among 0, T_s, ... up to this (0: off, use τ_m) [A-predictive]
+      latency_memory: 0.5             # s, time constant of the identifier's error average [A-predictive]
+      latency_warmup: 0.2             # s, the prior τ_m is used until this much data has been seen [A-predictive]
+      rate_filter: 0.0                # s, low-pass time constant on the sensed rates (0: off) [A-predictive]
+      max_horizon: 0.3                # s, longest prediction [A-predictive]
+      model_step: 0.001               # s, forward-model integration step [A-predictive]
+      max_squeeze: 1.0                # N, bound on the closing force per finger [A-predictive]
 
 pen_hand:
   ros__parameters:

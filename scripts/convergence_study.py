@@ -14,6 +14,7 @@ import argparse
 import json
 import sys
 import time
+from typing import Any
 
 import numpy as np
 
@@ -29,6 +30,7 @@ OVERRIDES: list[str] = []      # --set, applied to every run
 def q_of_drop(dt: float) -> np.ndarray:
     base = load_config(overrides=[*OVERRIDES, f"timing.physics_step={dt!r}"])
     res = run_drop(duration=DROP_DURATION, base=base, record_every=int(round(1e-3 / dt)))
+    assert res.rows is not None    # record_every > 0: the rows are recorded
     return res.rows[:, K.REC["pen_angle"]]
 
 
@@ -61,7 +63,7 @@ def main(argv=None) -> int:
                     help="override a parameter for every run (repeatable)")
     args = ap.parse_args(argv)
     OVERRIDES[:] = args.overrides
-    rows = []
+    rows: list[dict[str, Any]] = []
     for name, fn in (("drop", q_of_drop), ("grasp", lambda dt: q_of_grasp(dt, args.grasp_duration))):
         prev = None
         for dt in STEPS:

@@ -13,10 +13,10 @@ from __future__ import annotations
 import argparse
 import json
 
+import numpy as np
+
 from pen_common.core.params import load_config
 from pen_hand.core.inprocess import run
-
-import numpy as np
 
 STIFFNESS = (10.0, 0.01, 0.004, 0.003, 0.002, 0.0015, 0.001, 0.0005)
 DAMPING = (0.0, 5e-5, 1e-4, 2e-4)

@@ -28,15 +28,28 @@ import json
 import math
 import sys
 import time
+from typing import Any
 
 import numpy as np
 
 from pen_common.core.params import load_config
-from pen_controller_node.core.linear_model import (IDEAL, Gains, Linearisation, LoopParameters, continuous_poles,
-                                              critical_slip_speed, delay_margin, discrete_poles,
-                                              eq66_frequency, loop_crossovers, loop_delay_margin_seconds,
-                                              most_unstable_pair,
-                                              operating_point, rolling_stiffness, spectral_radius)
+from pen_controller_node.core.linear_model import (
+    IDEAL,
+    Gains,
+    Linearisation,
+    LoopParameters,
+    continuous_poles,
+    critical_slip_speed,
+    delay_margin,
+    discrete_poles,
+    eq66_frequency,
+    loop_crossovers,
+    loop_delay_margin_seconds,
+    most_unstable_pair,
+    operating_point,
+    rolling_stiffness,
+    spectral_radius,
+)
 from pen_hand.core.inprocess import run
 
 OMEGAS = (4.0, 12.0, 19.0, 25.0, 46.0, 58.0)
@@ -172,7 +185,7 @@ def main() -> None:
     ts = P.sample_period
     n_max = int(round(args.max_ms * 1e-3 / ts))
     omegas = (19.0,) if args.quick else OMEGAS
-    out = {"linear": {}, "still": {}, "oscillating": {}, "params": P.__dict__, "duration_s": DURATION}
+    out: dict[str, Any] = {"linear": {}, "still": {}, "oscillating": {}, "params": P.__dict__, "duration_s": DURATION}
 
     # ---------------------------------------------------------------- linear table
     print("## Linear model (held grasp, operating point solved; T_s = 10 ms)\n")
@@ -180,7 +193,7 @@ def main() -> None:
           "| grasp margin [samples] (τ cont. [ms]) | grasp crossover ω_c [rad/s], PM [°] "
           "| V* at 0 / 10 / 20 ms [mm/s] | angle margin at V=5 / 20 / 70 mm/s [samples] |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
-    sets = [(k, v, {}) for k, v in GAIN_SETS.items()] + [CANDIDATE]
+    sets: list[tuple[str, dict, dict]] = [(k, v, {}) for k, v in GAIN_SETS.items()] + [CANDIDATE]
     for name, over, extra in sets:
         cfg = base0.with_overrides(over)
         g = Gains.from_config(cfg, **extra)
@@ -206,7 +219,10 @@ def main() -> None:
         gm = "∞ (≥ 40)" if dm["grasp"].first_unstable is None else str(dm["grasp"].samples)
         taus = "∞" if not math.isfinite(tau) else f"{tau * 1e3:.1f}"
         xs = ", ".join(f"{wc:.0f}, {math.degrees(pm):.0f}" for wc, pm in xo) or "none (|L| < 1)"
-        am = lambda d: "≥ 40" if d["angle"].first_unstable is None else str(d["angle"].samples)
+
+        def am(d):
+            return "≥ 40" if d["angle"].first_unstable is None else str(d["angle"].samples)
+
         print(f"| {name} | {op.mean_penetration:.3g} | {rec['k_c']:.3g} | {rec['eq66']:.1f} | "
               f"{abs(ip.imag):.1f} (|s| {abs(ip):.0f}), {ip.real:+.1f} | {f_d:.1f}, {s_d:+.2f} | {gm} ({taus}) | {xs} | "
               + " / ".join(f"{v * 1e3:.2f}" if math.isfinite(v) else "∞" for v in vstar)
@@ -228,7 +244,7 @@ def main() -> None:
               f"{fmt_n(sim['first_lost'], ts)} | {sim['largest_held'] * ts * 1e3:.0f} ms |")
 
     # ---------------------------------------------------------------- oscillating pen
-    print(f"\n## Oscillating pen (A = 0.7 rad): simulated vs predicted critical total delay\n")
+    print("\n## Oscillating pen (A = 0.7 rad): simulated vs predicted critical total delay\n")
     print("Prediction: linear model at the undelayed run's δ̄ and V (Coulomb describing function); "
           "first unstable total delay of the grasp loop / angle loop / both. Simulation: first total delay "
           "that loses the pen (step 10 ms to 100 ms, then 20 ms).\n")
@@ -262,7 +278,10 @@ def main() -> None:
         nt, tt = one_loop_scan(cfg, "torque")
         ng, tg = one_loop_scan(cfg, "grasp")
         out["one_loop"][name] = {"torque": [nt, tt], "grasp": [ng, tg]}
-        f = lambda n, t: "none ≤ 100 ms" if n is None else f"{n * ts * 1e3:.0f} ms (at {t:.1f} s)"
+
+        def f(n, t):
+            return "none ≤ 100 ms" if n is None else f"{n * ts * 1e3:.0f} ms (at {t:.1f} s)"
+
         print(f"| {name} | {f(nt, tt)} | {f(ng, tg)} |")
 
     out["wall_s"] = time.time() - t0
@@ -317,9 +336,9 @@ def draw(path, P, base0, out):
         sim = [r["first_lost"] if r["first_lost"] is not None else cap for r in rows]
         pb = [r["predicted"]["both"] if r["predicted"]["both"] is not None else cap for r in rows]
         pg = [r["predicted"]["grasp"] if r["predicted"]["grasp"] is not None else cap for r in rows]
-        l, = ax.plot(w, np.array(sim) * 10, mk[name] + "-", label=f"sim: {name}")
-        ax.plot(w, np.array(pg) * 10, mk[name] + ":", color=l.get_color(), alpha=0.6, label="pred. grasp")
-        ax.plot(w, np.array(pb) * 10, mk[name] + "--", color=l.get_color(), alpha=0.6, label="pred. both")
+        (line,) = ax.plot(w, np.array(sim) * 10, mk[name] + "-", label=f"sim: {name}")
+        ax.plot(w, np.array(pg) * 10, mk[name] + ":", color=line.get_color(), alpha=0.6, label="pred. grasp")
+        ax.plot(w, np.array(pb) * 10, mk[name] + "--", color=line.get_color(), alpha=0.6, label="pred. both")
     ax.set(xlabel="ω [rad/s]", ylabel="first unstable / lost total delay [ms] (210 = none ≤ 200)",
            title="oscillating pen (A = 0.7 rad)")
     ax.legend(fontsize=6)

@@ -71,9 +71,9 @@ def main() -> int:
                 cfg = base.with_overrides({"timing.sensor_period": period, "timing.control_period": period,
                                            "pen_controller.grasp.gain": m * gain})
                 s = run(cfg, duration=args.duration).summary()
-                kept = not (s["pen_lost"] or s["fault"])
-                margin.append({"factor": m, "period": period, "kept": kept, "t_lost": s["t_lost"], "q_max": s["q_max"]})
-                cells.append("kept" if kept else f"lost at {s['t_lost']:.2f} s")
+                held = not (s["pen_lost"] or s["fault"])
+                margin.append({"factor": m, "period": period, "kept": held, "t_lost": s["t_lost"], "q_max": s["q_max"]})
+                cells.append("kept" if held else f"lost at {s['t_lost']:.2f} s")
             print(f"| {m:g} | {cells[0]} | {cells[1]} |", flush=True)
     print(json.dumps({"rates": rows, "margin": margin}))
     return 0

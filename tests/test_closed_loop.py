@@ -3,7 +3,6 @@ the finger centre-point sag, loss ends a run, the trajectory file, the timing
 architecture, and bad input refused before anything runs."""
 import argparse
 import json
-import math
 
 import numpy as np
 import pytest

@@ -147,7 +147,7 @@ def test_drop_angle_follows_truth_while_the_pen_is_felt(drop):
 def test_drop_acceleration_follows_in_sustained_contact_not_at_impacts(drop):
     """Fig 4.3: eq 4.3 roughly follows the true q̈ but misses it where q̈ is large or
     changes fast (the contact events)."""
-    tr, est, per = drop.truth, drop.estimate, drop.perception
+    tr, est = drop.truth, drop.estimate
     felt, steady, event = contact_phases(drop)
     err = est["accel"] - tr["pen_accel"]
     rms_true = np.sqrt(np.mean(tr["pen_accel"][steady] ** 2))

@@ -6,7 +6,13 @@ import pytest
 
 from pen_common.core.params import load_config
 from pen_hand.core.experiments import claims
-from pen_hand.core.experiments.resonance import peak, resonant_frequency, resonant_frequency_cfg, self_consistent, study_band
+from pen_hand.core.experiments.resonance import (
+    peak,
+    resonant_frequency,
+    resonant_frequency_cfg,
+    self_consistent,
+    study_band,
+)
 from pen_hand.core.experiments.shapes import ELLIPSE_SQUARENESS, loop_area, squareness
 
 

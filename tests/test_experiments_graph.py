@@ -15,13 +15,13 @@ def test_graph_point_matches_the_in_process_point(tmp_path):
     graph = run_sweep(SweepSpec(runner="graph", **spec), cfg, tmp_path / "graph", jobs=2, plot=False,
                       point_fn=graph_point)
     local = run_sweep(SweepSpec(**spec), cfg, tmp_path / "local", jobs=1, plot=False)
-    g, l = graph.rows[0], local.rows[0]
-    assert g["runner"] == "graph" and l["runner"] == "inprocess"
-    assert g["pen_lost"] == l["pen_lost"]
+    g, loc = graph.rows[0], local.rows[0]
+    assert g["runner"] == "graph" and loc["runner"] == "inprocess"
+    assert g["pen_lost"] == loc["pen_lost"]
     # the graph's figures come from the 100 Hz truth topics, the in-process ones from the
     # 1 kHz record: the same run, sampled more coarsely (max over fewer samples <= max)
-    assert g["q_max"] == pytest.approx(l["q_max"], rel=0.02)
-    assert g["theta_max"] == pytest.approx(l["theta_max"], rel=0.02)
+    assert g["q_max"] == pytest.approx(loc["q_max"], rel=0.02)
+    assert g["theta_max"] == pytest.approx(loc["theta_max"], rel=0.02)
     # a graph folder is another experiment than an in-process one
     from pen_hand.core.experiments.sweep import SweepError
     with pytest.raises(SweepError, match="runner"):

@@ -4,8 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from pen_hand.core.experiments.period import (classify_period, classify_signal, poincare_section,
-                                         poincare_times)
+from pen_hand.core.experiments.period import classify_period, classify_signal, poincare_section, poincare_times
 
 OMEGA = 20.0
 T = 2 * math.pi / OMEGA

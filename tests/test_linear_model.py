@@ -9,11 +9,22 @@ import scipy.linalg as sla
 
 from pen_common.core.params import load_config
 from pen_controller_node.core import linear_model as lm
-from pen_controller_node.core.linear_model import (IDEAL, Gains, Linearisation, LoopParameters, continuous_model,
-                                              continuous_poles, delay_margin, discrete_closed_loop,
-                                              discrete_poles, ideal_characteristic_polynomial,
-                                              most_unstable_pair, operating_point, rolling_stiffness,
-                                              spectral_radius)
+from pen_controller_node.core.linear_model import (
+    IDEAL,
+    Gains,
+    Linearisation,
+    LoopParameters,
+    continuous_model,
+    continuous_poles,
+    delay_margin,
+    discrete_closed_loop,
+    discrete_poles,
+    ideal_characteristic_polynomial,
+    most_unstable_pair,
+    operating_point,
+    rolling_stiffness,
+    spectral_radius,
+)
 
 
 @pytest.fixture(scope="module")

@@ -57,7 +57,7 @@ def test_a_domain_whose_discovery_port_is_taken_is_in_use_and_skipped(monkeypatc
 def test_graph_environment():
     env = domain.graph_environment(7, {"ROS_LOCALHOST_ONLY": "1", "KEEP": "x"})
     assert env == {"ROS_DOMAIN_ID": "7", "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "KEEP": "x",
-                   "PYTHONUNBUFFERED": "1"}
+                   "PYTHONUNBUFFERED": "1", **domain.SINGLE_THREADED}
     assert domain.graph_environment(7, {"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"})[
         "ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SUBNET"
 

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from pen_common.core.params import ConfigError, load_config, beta_from_restitution
+from pen_common.core.params import ConfigError, beta_from_restitution, load_config
 from pen_common.core.records import Command
 from pen_sim_node.core import kernel as K
 from pen_sim_node.core.drop import run_drop

@@ -218,7 +218,7 @@ class PacingMonitor:
             time.sleep(self.PERIOD_S)
             self.late_ms.append((time.monotonic() - t - self.PERIOD_S) * 1e3)
 
-    def __enter__(self) -> "PacingMonitor":
+    def __enter__(self) -> PacingMonitor:
         self._t0, self._p0 = time.monotonic(), self._pressure_us()
         self._thread.start()
         return self

@@ -11,7 +11,8 @@ import math
 import numpy as np
 import pytest
 
-from .conftest import LOCKSTEP_DURATION as DURATION, alive
+from .conftest import LOCKSTEP_DURATION as DURATION
+from .conftest import alive
 
 # every test here reads a real graph run: the session's lockstep run (conftest.lockstep) or its own
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
@@ -19,8 +20,8 @@ pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
 @pytest.fixture(scope="module")
 def inprocess(lockstep):
-    from pen_hand.ros import bag
     from pen_hand.core import inprocess
+    from pen_hand.ros import bag
     cfg = bag.load_run_config(lockstep["out"])
     # the bag holds the 100 Hz samples: compare with the in-process run without its 1 kHz rows
     return inprocess.run(cfg, record_rate_hz=None)
@@ -89,7 +90,7 @@ def test_bag_is_rosbag2_mcap_readable_by_mcap_and_rosbags(lockstep):
     assert len(files) == 1 and (bag_dir / "metadata.yaml").exists()
     counts = {}
     with open(files[0], "rb") as fh:
-        for schema, channel, message in make_reader(fh).iter_messages():
+        for _schema, channel, _message in make_reader(fh).iter_messages():
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
             assert channel.message_encoding == "cdr"
     assert counts == {k: v for k, v in lockstep["summary"]["message_counts"].items() if v}
@@ -129,8 +130,8 @@ def test_estimator_and_controller_never_read_ground_truth(lockstep):
 def test_a_lost_pen_ends_the_graph_run_where_the_in_process_run_ends(graph_run_factory, budget, tmp_path):
     """The study's K_T = 10, D_T = 0 loses the pen (docs/model.md, [A-KT]): the
     graph must stop at the very sample the in-process run stops at."""
-    from pen_hand.ros import bag
     from pen_hand.core import inprocess
+    from pen_hand.ros import bag
     out = tmp_path / "lost"
     run = graph_run_factory("--set", "manipulation.stiffness=10", "--set", "manipulation.damping=0",
                             "--duration", "2", "--out", str(out))
@@ -157,8 +158,8 @@ def test_two_graphs_at_once_do_not_cross_talk(graph_run_factory, budget, tmp_pat
                                                     "/hand_effort_controller/commands")) == {100}
     # different references, so a cross-talk would show in the figures
     assert summaries[0]["q_max"] != summaries[1]["q_max"]
-    from pen_hand.ros import bag
     from pen_hand.core import inprocess
+    from pen_hand.ros import bag
     for i, s in enumerate(summaries):
         ref = inprocess.run(bag.load_run_config(tmp_path / f"r{i}"), record_rate_hz=None).summary()
         assert s["q_max"] == ref["q_max"] and s["estimator_rms_q_err"] == ref["estimator_rms_q_err"]
@@ -168,8 +169,8 @@ def test_parity_holds_with_noise_delays_and_a_slower_control_rate(graph_run_fact
     """The stateful parts of the cores (seeded noise, sensory and motor delay
     lines, zero-order hold of a slower controller) behave the same behind the
     nodes: the graph's trajectory is still the in-process one, bit for bit."""
-    from pen_hand.ros import bag
     from pen_hand.core import inprocess
+    from pen_hand.ros import bag
     out = tmp_path / "imperfect"
     run = graph_run_factory("--duration", "1", "--out", str(out),
                             "--set", "noise.seed=7", "--set", "noise.angle=0.002", "--set", "noise.force=0.01",

@@ -36,6 +36,7 @@ def _call(node, client, request, timeout):
 def realtime(tmp_path_factory, budget):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
+
     from pen_hand.ros.domain import pick_domain_id
 
     out = tmp_path_factory.mktemp("graph") / "rt"

@@ -20,11 +20,85 @@ from typing import Any, Generic, TypeVar
 
 import numpy as np
 
+from pen_common.core.schema import PLAYOUT_MODES
 from pen_common.core.sections import Latency
 
-__all__ = ["LatencyLine"]
+__all__ = ["Playout", "LatencyLine"]
 
 T = TypeVar("T")
+
+
+class Playout(Generic[T]):
+    """Which of the items that have arrived a consumer takes at a tick (newest first, in order).
+
+    ``mode = "newest"``: the newest item that has arrived (nothing waits).
+    ``mode = "adaptive"``: each item is taken ``P`` ticks after the tick it
+    was sent at, where ``P`` is the largest age (arrival tick minus send tick)
+    seen over the last ``window`` ticks: a jitter buffer, which turns a
+    jittered delay into a steady one as long as the jitter stays within what
+    the window has seen [A-playout].  With a steady delay both modes deliver
+    the same items at the same ticks.
+
+    Parameters
+    ----------
+    mode : {"newest", "adaptive"}
+    window : int
+        Ticks of age history that set ``P`` (adaptive only).
+    initial : optional
+        What the consumer has before anything arrives.
+
+    Attributes
+    ----------
+    held : int
+        Ticks at which nothing newer was taken (the consumer kept the last item).
+    overtaken : int
+        Items never taken because a newer one was taken first.
+    """
+
+    MODES = PLAYOUT_MODES
+
+    def __init__(self, mode: str = "newest", window: int = 100, initial: T | None = None):
+        if mode not in self.MODES:
+            raise ValueError(f"playout mode {mode!r}: allowed: {', '.join(self.MODES)}")
+        self.mode = mode
+        self.window = max(1, int(window))
+        self.initial = initial
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every item."""
+        self.current: Any = self.initial
+        self.current_sent = -1
+        self.arrived: list[tuple[int, Any]] = []       # (send tick, item), arrived and not yet taken
+        self.ages: list[tuple[int, int]] = []          # (arrival tick, age) of the last window
+        self.playout = 0
+        self.held = 0
+        self.overtaken = 0
+
+    def offer(self, item: T, sent: int, arrival: int) -> None:
+        """``item``, sent at tick ``sent``, arrived at tick ``arrival`` (>= sent)."""
+        if sent <= self.current_sent:
+            self.overtaken += 1                        # older than what the consumer already has
+            return
+        self.arrived.append((sent, item))
+        if self.mode == "adaptive":
+            self.ages.append((arrival, arrival - sent))
+
+    def take(self, tick: int) -> tuple[T, bool]:
+        """(what the consumer has at ``tick``, whether it is new)."""
+        if self.mode == "adaptive":
+            self.ages = [a for a in self.ages if a[0] > tick - self.window]
+            self.playout = max((age for _, age in self.ages), default=0)
+        due = tick - self.playout
+        eligible = [x for x in self.arrived if x[0] <= due]
+        if eligible:
+            sent, item = max(eligible, key=lambda x: x[0])
+            self.overtaken += sum(1 for x in eligible if x[0] < sent)
+            self.arrived = [x for x in self.arrived if x[0] > sent]
+            self.current, self.current_sent = item, sent
+            return item, True
+        self.held += 1
+        return self.current, False
 
 
 class LatencyLine(Generic[T]):
@@ -47,7 +121,7 @@ class LatencyLine(Generic[T]):
         Items never delivered because a newer one arrived first.
     """
 
-    def __init__(self, spec: Latency, initial: T | None = None):
+    def __init__(self, spec: Latency, initial: T | None = None, playout: str = "newest", window: int = 100):
         self.initial = initial
         self.fixed = int(spec.samples)
         self.kind = spec.jitter
@@ -57,7 +131,18 @@ class LatencyLine(Generic[T]):
         self.seed = int(spec.seed)
         self.jittered = (self.kind == "uniform" and self.jitter_max > 0) or (
             self.kind == "histogram" and self.weights.size > 1)
+        self.buffer: Playout[T] = Playout(playout, window, initial)
         self.reset()
+
+    @property
+    def held(self) -> int:
+        """Ticks at which nothing newer arrived (the consumer kept the last item)."""
+        return self.buffer.held
+
+    @property
+    def overtaken(self) -> int:
+        """Items never delivered because a newer one was delivered first."""
+        return self.buffer.overtaken
 
     @property
     def max_delay(self) -> int:
@@ -73,10 +158,7 @@ class LatencyLine(Generic[T]):
         self.rng = np.random.default_rng(self.seed)
         self.tick = 0
         self._in_flight: list[tuple[int, int, Any]] = []   # (arrival tick, send tick, item)
-        self._current: Any = self.initial
-        self._current_sent = -1
-        self.held = 0
-        self.overtaken = 0
+        self.buffer.reset()
 
     def draw(self) -> int:
         """The delay of the next item [ticks]: the fixed part plus its jitter."""
@@ -93,26 +175,15 @@ class LatencyLine(Generic[T]):
         """
         k = self.tick
         self.tick += 1
-        if self._current is None:
+        buf = self.buffer
+        if buf.current is None:
             # the first item: there all along (primed), whatever its delay
-            self._current, self._current_sent = item, k
-            return item, True
-        delay = self.draw()
-        if delay == 0 and not self._in_flight:
-            self._current, self._current_sent = item, k
-            return item, True
-        self._in_flight.append((k + delay, k, item))
+            buf.offer(item, k, k)
+            return buf.take(k)
+        self._in_flight.append((k + self.draw(), k, item))
         arrived = [x for x in self._in_flight if x[0] <= k]
         if arrived:
             self._in_flight = [x for x in self._in_flight if x[0] > k]
-            newest = max(arrived, key=lambda x: x[1])
-            if newest[1] > self._current_sent:
-                self.overtaken += sum(1 for x in arrived if x[1] < newest[1] and x[1] > self._current_sent)
-                self._current, self._current_sent = newest[2], newest[1]
-                # anything sent before what was just delivered can never be delivered now
-                dropped = [x for x in self._in_flight if x[1] < newest[1]]
-                self.overtaken += len(dropped)
-                self._in_flight = [x for x in self._in_flight if x[1] > newest[1]]
-                return self._current, True
-        self.held += 1
-        return self._current, False
+            for arrival, sent, it in sorted(arrived, key=lambda x: x[1]):
+                buf.offer(it, sent, arrival)
+        return buf.take(k)

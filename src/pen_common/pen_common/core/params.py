@@ -15,14 +15,15 @@ import copy
 import math
 import os
 import sys
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any
 
 import yaml
 
 from pen_common.core import sections as typed
-from pen_common.core.schema import NODES, SCHEMA, SHARED, Spec, node_specs
+from pen_common.core.schema import SCHEMA, SHARED, Spec
 
 
 def _default_config() -> Path:
@@ -225,7 +226,7 @@ class Config:
         """Write the configuration as a ROS 2 parameter file."""
         Path(path).write_text(yaml.safe_dump(self.to_yaml_dict(), sort_keys=False))
 
-    def with_overrides(self, overrides: Iterable[str] | Mapping[str, Any]) -> "Config":
+    def with_overrides(self, overrides: Iterable[str] | Mapping[str, Any]) -> Config:
         """A new, validated configuration with ``overrides`` (``"key=value"`` strings or a mapping) applied."""
         return validate(_apply_overrides(copy.deepcopy(self.sections), overrides), source=self.source)
 

@@ -174,7 +174,7 @@ class Command:
         return [self.wrist_torque, self.finger_upper_force, self.finger_lower_force]
 
     @classmethod
-    def from_list(cls, values, t_ns: int = 0) -> "Command":
+    def from_list(cls, values, t_ns: int = 0) -> Command:
         """A command of three efforts (ValueError naming the count otherwise)."""
         if len(values) != 3:
             raise ValueError(f"command must have 3 efforts (wrist, upper finger, lower finger), got {len(values)}")

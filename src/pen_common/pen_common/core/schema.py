@@ -12,12 +12,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-__all__ = ["SHARED", "NODES", "JITTER_KINDS", "CONTROLLER_KINDS", "Spec", "SCHEMA", "node_specs"]
+__all__ = ["SHARED", "NODES", "JITTER_KINDS", "PLAYOUT_MODES", "CONTROLLER_KINDS", "Spec", "SCHEMA", "node_specs"]
 
 SHARED = "/**"
 NODES = ("pen_sim", "pen_sensors", "pen_estimator", "pen_controller", "pen_hand")
 #: how a delay's extra samples are drawn per sample [A-jitter]
 JITTER_KINDS = ("none", "uniform", "histogram")
+#: how the hand picks the command to apply among those that arrived [A-playout]
+PLAYOUT_MODES = ("newest", "adaptive")
 #: the selectable controllers (``pen_controller.kind``)
 CONTROLLER_KINDS = ("study", "predictive")
 
@@ -117,6 +119,10 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "hand.command_delay_jitter_max_samples": Spec("int", "", 0, 1000, "uniform jitter: 0..this many extra sensor periods"),
         "hand.command_delay_histogram": Spec("float_list", "", doc="histogram jitter: weight of 0, 1, 2, ... extra periods"),
         "hand.command_delay_seed": Spec("int", "", 0, 2**31 - 1, "random seed of the outbound jitter"),
+        "hand.command_playout": Spec("str", "", doc="which arrived command the hand applies: the newest, or each "
+                                     "at its stamp + the largest recent age (a jitter buffer) [A-playout]",
+                                     choices=PLAYOUT_MODES),
+        "hand.command_playout_window": _pos("s", "age history of the adaptive playout [A-playout]"),
         "initial.pen_x": Spec("float", "m", -0.2, 0.2, "pen centre x at t=0"),
         "initial.pen_y": Spec("float", "m", -0.2, 0.2, "pen centre y at t=0"),
         "initial.pen_angle": Spec("float", "rad", -math.pi, math.pi, "q at t=0"),
@@ -162,15 +168,28 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "finger_servo.center_stiffness": _nonneg("N/m", "K_p,f of eq 5.1 when run by the controller"),
         "finger_servo.center_damping": _nonneg("N s/m", "K_d,f of eq 5.1 when run by the controller"),
         "finger_servo.finger_damping": _nonneg("N s/m", "K_v,f of eq 5.1 when run by the controller"),
-        "predictive.squeeze_force": _nonneg("N", "feed-forward grasp force per finger [A-predictive]"),
-        "predictive.grasp_gain": _nonneg("N/m", "penetration correction gain [A-predictive]"),
-        "predictive.penetration_ref": _nonneg("m", "penetration the correction aims at [A-predictive]"),
-        "predictive.wrist_stiffness": _nonneg("N m/rad", "wrist stiffness towards the reference [A-predictive]"),
-        "predictive.wrist_damping": _nonneg("N m s/rad", "wrist damping on the predicted wrist rate [A-predictive]"),
-        "predictive.pen_stiffness": _nonneg("N m/rad", "pen-angle stiffness on the predicted q [A-predictive]"),
-        "predictive.pen_damping": _nonneg("N m s/rad", "pen-angle damping on the predicted q rate [A-predictive]"),
-        "predictive.motor_latency": _nonneg("s", "outbound latency the forward model assumes [A-predictive]"),
-        "predictive.rate_filter": _nonneg("s", "time constant of the rate filter (0: none) [A-predictive]"),
+        "predictive.mu_dynamic": _pos("", "assumed dynamic friction coefficient μ_d the squeeze is sized for (eq 5.5) [A-predictive]"),
+        "predictive.squeeze_factor": _pos("", "σ: safety factor on eq 5.5's normal force [A-predictive]"),
+        "predictive.contact_stiffness": _pos("N/m^a", "k of eq 2.1 the controller assumes [A-predictive]"),
+        "predictive.contact_exponent": Spec("float", "", 1.0, 3.0, "a of eq 2.1 the controller assumes [A-predictive]"),
+        "predictive.grasp_gain": _nonneg("N/m", "K_g: penetration correction [A-predictive]"),
+        "predictive.motor_latency": _nonneg("s", "τ_m: assumed outbound latency [A-predictive]"),
+        "predictive.hold_lead": Spec("float", "", 0.0, 1.0, "λ: fraction of the control period added for the hold [A-predictive]"),
+        "predictive.stiffness": _nonneg("N m/rad", "K_T (eq 5.10, calibrated) [A-predictive]"),
+        "predictive.damping": _nonneg("N m s/rad", "D_T (eq 5.10, calibrated) [A-predictive]"),
+        "predictive.wrist_damping": _nonneg("N m s/rad", "D_θ on the predicted wrist rate [A-predictive]"),
+        "predictive.wrist_stiffness": _nonneg("N m/rad", "K_θ on the predicted wrist angle [A-predictive]"),
+        "predictive.wrist_ratio": Spec("float", "", 0.0, 1.0, "ρ: the wrist damping acts on θ̇_p - ρ q̇_r(t*) [A-predictive]"),
+        "predictive.coupling_damping": _nonneg("N m s/rad", "c_c of the forward model [A-predictive]"),
+        "predictive.coupling_scale": _nonneg("", "multiplier on the eq 6.6 rolling stiffness k_c [A-predictive]"),
+        "predictive.ramp_time": _nonneg("s", "the reference amplitude rises smoothly from 0 over this (0: none) [A-predictive]"),
+        "predictive.latency_search": _nonneg("s", "identify τ_m online among 0, T_s, ... up to this (0: off, use τ_m) [A-predictive]"),
+        "predictive.latency_memory": _pos("s", "time constant of the identifier's error average [A-predictive]"),
+        "predictive.latency_warmup": _nonneg("s", "the prior τ_m is used until this much data has been seen [A-predictive]"),
+        "predictive.rate_filter": _nonneg("s", "low-pass time constant on the sensed rates (0: off) [A-predictive]"),
+        "predictive.max_horizon": _pos("s", "longest prediction [A-predictive]"),
+        "predictive.model_step": _pos("s", "forward-model integration step [A-predictive]"),
+        "predictive.max_squeeze": _nonneg("N", "bound on the closing force per finger [A-predictive]"),
     },
     "pen_hand": {
         "duration": Spec("float", "s", 0.0, 3600.0, "simulated seconds per run", lo_open=True),

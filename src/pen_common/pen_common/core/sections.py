@@ -11,8 +11,9 @@ exactly, key for key.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Mapping, TypeVar, get_type_hints
+from typing import Any, TypeVar, get_type_hints
 
 __all__ = [
     "Pen", "Finger", "Timing", "World", "Contact", "Friction", "Servo", "Hand", "Initial", "Lost",
@@ -120,6 +121,8 @@ class Hand:
     locked: bool
     servo: Servo
     command_delay: Latency           # keys hand.command_delay_*
+    command_playout: str             # newest | adaptive [A-playout]
+    command_playout_window: float    # s
 
 
 @dataclass(frozen=True)
@@ -225,16 +228,30 @@ class FingerServo:
 
 @dataclass(frozen=True)
 class Predictive:
-    """The delay-tolerant controller's own gains: ``pen_controller.predictive.*``."""
-    squeeze_force: float             # N, feed-forward grasp force per finger
-    grasp_gain: float                # N/m
-    penetration_ref: float           # m
-    wrist_stiffness: float           # N m/rad
-    wrist_damping: float             # N m s/rad
-    pen_stiffness: float             # N m/rad
-    pen_damping: float               # N m s/rad
-    motor_latency: float             # s, assumed outbound latency
-    rate_filter: float               # s, time constant of the rate filter
+    """The delay-tolerant controller's gains and assumptions: ``pen_controller.predictive.*``
+    (their derivation: :class:`pen_controller_node.core.predictive.PredictiveGains`)."""
+    mu_dynamic: float                 # assumed dynamic friction coefficient μ_d (eq 5.5)
+    squeeze_factor: float             # σ: safety factor on eq 5.5's normal force
+    contact_stiffness: float          # N/m^a, k of eq 2.1 (assumed)
+    contact_exponent: float           # a of eq 2.1 (assumed)
+    grasp_gain: float                 # N/m, K_g: penetration correction
+    motor_latency: float              # s, τ_m: assumed outbound latency
+    hold_lead: float                  # λ: fraction of the control period added for the hold
+    stiffness: float                  # N m/rad, K_T (eq 5.10, calibrated)
+    damping: float                    # N m s/rad, D_T (eq 5.10, calibrated)
+    wrist_damping: float              # N m s/rad, D_θ on the predicted wrist rate
+    wrist_stiffness: float            # N m/rad, K_θ on the predicted wrist angle
+    wrist_ratio: float                # ρ: the wrist damping acts on θ̇_p - ρ q̇_r(t*)
+    coupling_damping: float           # N m s/rad, c_c of the forward model
+    coupling_scale: float             # multiplier on the eq 6.6 rolling stiffness k_c
+    ramp_time: float                  # s, the reference amplitude rises smoothly from 0 over this (0: none)
+    latency_search: float             # s, identify τ_m online among 0, T_s, ... up to this (0: off, use τ_m)
+    latency_memory: float             # s, time constant of the identifier's error average
+    latency_warmup: float             # s, the prior τ_m is used until this much data has been seen
+    rate_filter: float                # s, low-pass time constant on the sensed rates (0: off)
+    max_horizon: float                # s, longest prediction
+    model_step: float                 # s, forward-model integration step
+    max_squeeze: float                # N, bound on the closing force per finger
 
 
 @dataclass(frozen=True)
@@ -265,14 +282,14 @@ def build(cls: type[T], values: Mapping[str, Any], prefix: str = "", derived: Ma
     :class:`SimParams` named ``beta`` comes from ``derived["contact.beta"]``.
     """
     hints = get_type_hints(cls)
-    kwargs = {}
+    kwargs: dict[str, Any] = {}
     for f in dataclasses.fields(cls):  # type: ignore[arg-type]
-        kind = hints[f.name]
+        kind: Any = hints[f.name]
         if kind is World:
             kwargs[f.name] = build(World, values, "", derived)
         elif cls is SimParams and f.name == "beta":
             kwargs[f.name] = float((derived or {})["contact.beta"])
-        elif dataclasses.is_dataclass(kind):
+        elif isinstance(kind, type) and dataclasses.is_dataclass(kind):
             sep = "_" if kind is Latency else "."
             kwargs[f.name] = build(kind, values, f"{prefix}{f.name}{sep}", derived)
         else:
@@ -284,12 +301,12 @@ def build(cls: type[T], values: Mapping[str, Any], prefix: str = "", derived: Ma
 def field_keys(cls: type, prefix: str = "") -> list[str]:
     """The dotted parameter keys a dataclass reads (the shared ``/**`` keys excluded)."""
     hints = get_type_hints(cls)
-    out = []
+    out: list[str] = []
     for f in dataclasses.fields(cls):
-        kind = hints[f.name]
+        kind: Any = hints[f.name]
         if kind is World or (cls is SimParams and f.name == "beta"):
             continue
-        if dataclasses.is_dataclass(kind):
+        if isinstance(kind, type) and dataclasses.is_dataclass(kind):
             out += field_keys(kind, f"{prefix}{f.name}{'_' if kind is Latency else '.'}")
         else:
             out.append(f"{prefix}{f.name}")

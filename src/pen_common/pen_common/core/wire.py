@@ -12,6 +12,7 @@ bit-identical numbers (docs/architecture.md, step 3).
 from __future__ import annotations
 
 import math
+
 from pen_common.core.records import Estimate
 
 

@@ -22,9 +22,9 @@ from __future__ import annotations
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, TwistStamped
 
-from pen_common.ros import graph
 from pen_common.core import wire
 from pen_common.core.records import Estimate
+from pen_common.ros import graph
 from pen_common.ros.stamps import set_stamps, stamp_ns
 
 STATUS_NAME = "pen_estimator: estimate"

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-
 SIM, SENSORS, ESTIMATOR, CONTROLLER, RECORDER = "pen_sim", "pen_sensors", "pen_estimator", "pen_controller", "pen_hand"
 #: the four processes of the graph, in start order; the recorder (``pen_hand``) runs in the orchestrator
 NODES = (SIM, SENSORS, ESTIMATOR, CONTROLLER)

@@ -31,7 +31,8 @@ import math
 import os
 import signal
 import sys
-from typing import Any, Callable, Iterable
+from collections.abc import Callable, Iterable
+from typing import Any
 
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
@@ -41,12 +42,13 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from rclpy.timer import Timer
 
-from pen_common.ros import graph
-from pen_common.ros.stamps import stamp_ns
 from pen_common.core.params import ConfigError, check_value
 from pen_common.core.schema import SCHEMA, SHARED, Spec, node_specs
+from pen_common.ros import graph
 from pen_common.ros.parameters import node_config
+from pen_common.ros.stamps import stamp_ns
 from pen_common.ros.sync import StampSync
 
 _PTYPE = {"float": (Parameter.Type.DOUBLE, ParameterType.PARAMETER_DOUBLE),
@@ -141,7 +143,7 @@ class ShellNode(Node):
         self.subs: dict[str, Any] = {}
         self.started = False
         self._diag_pub = None
-        self._ready_timer = None
+        self._ready_timer: Timer | None = None
         self._announced = False
 
     # ------------------------------------------------------------ parameters
@@ -336,8 +338,9 @@ def spin(node_factory: Callable[[], Node], args: list[str] | None = None) -> int
                 if stop or not rclpy.ok():
                     break           # a stop arrived while an event was handed over
                 raise
-            if getattr(node, "exit_code", None) is not None:
-                code = node.exit_code
+            exit_code = getattr(node, "exit_code", None)
+            if exit_code is not None:
+                code = exit_code
                 break
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

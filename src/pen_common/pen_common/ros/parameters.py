@@ -1,7 +1,8 @@
 """A node's configuration from its declared ROS parameters (the same rules as the YAML loader)."""
 from __future__ import annotations
 
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 from pen_common.core.params import Config, ConfigError, check_value, cross_check
 from pen_common.core.schema import SCHEMA, SHARED, node_specs

@@ -19,10 +19,10 @@ import math
 from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import JointState
 
-from pen_common.ros import graph
-from pen_common.ros.stamps import set_stamps, stamp_ns
 from pen_common.core.perception import normal_force
 from pen_common.core.records import JOINT_NAMES, LOWER, UPPER, Perception
+from pen_common.ros import graph
+from pen_common.ros.stamps import set_stamps, stamp_ns
 
 NAN = float("nan")
 

@@ -4,7 +4,7 @@ Works for rclpy messages and for the ones ``rosbags`` deserialises alike.
 """
 from __future__ import annotations
 
-from typing import Iterable
+from collections.abc import Iterable
 
 from pen_common.core.timebase import join_ns, split_ns
 

@@ -70,8 +70,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Callable, Iterable, Sequence
 
 import numpy as np
 import scipy.linalg as sla
@@ -173,7 +173,7 @@ class LoopParameters:
     sample_period: float = 0.01
 
     @classmethod
-    def from_config(cls, cfg) -> "LoopParameters":
+    def from_config(cls, cfg) -> LoopParameters:
         """Read the parameters of a validated :class:`pen_common.core.params.Config`.
 
         Parameters
@@ -252,7 +252,7 @@ class Gains:
     feedforward_inertia: float = 0.0
 
     @classmethod
-    def from_config(cls, cfg, **extra) -> "Gains":
+    def from_config(cls, cfg, **extra) -> Gains:
         """K_p,δ, δ_r, K_T, D_T of a :class:`pen_common.core.params.Config`; ``extra`` sets the others."""
         g = cfg.get
         return cls(grasp_gain=float(g("grasp.gain")), penetration_ref=float(g("grasp.penetration_ref")),
@@ -260,11 +260,11 @@ class Gains:
                    **extra)
 
     @classmethod
-    def study(cls) -> "Gains":
+    def study(cls) -> Gains:
         """The study's gains read as SI: K_T = 10, D_T = 0 (§5.3), K_p,δ = 2630, δ_r = 8e-5 (§5.2)."""
         return cls(stiffness=10.0, damping=0.0)
 
-    def replace(self, **changes) -> "Gains":
+    def replace(self, **changes) -> Gains:
         """A copy with some fields changed."""
         return dataclasses.replace(self, **changes)
 
@@ -370,14 +370,15 @@ def operating_point(params: LoopParameters, gains: Gains, mean_penetration: floa
     OperatingPoint
     """
     p = params
-    k, a = p.contact_stiffness, p.contact_exponent
     wp = p.pen_mass * p.gravity if gravity else 0.0
 
     def split(dbar):
         # F_l - F_u = m_p g with (δ_u + δ_l)/2 = dbar
         if wp == 0.0:
             return dbar, dbar
-        f = lambda e: p.normal_force(dbar + e) - p.normal_force(dbar - e) - wp
+        def f(e):
+            return p.normal_force(dbar + e) - p.normal_force(dbar - e) - wp
+
         e = brentq(f, 0.0, dbar * (1 - 1e-12), xtol=1e-20, rtol=1e-14) if f(dbar * (1 - 1e-12)) > 0 else dbar
         return dbar - e, dbar + e
 
@@ -499,13 +500,19 @@ def continuous_model(params: LoopParameters, gains: Gains, lin: Linearisation = 
         A[v + PX, :] = 0.0
     # radial: dδ_u = -r + p_y, dδ_l = -r' - p_y ; normal force perturbations
     # F_u = kn_u dδ_u + cn_u dδ̇_u (on the finger outward, on the pen downward)
-    du = np.zeros(n); du[RU] = -1; du[PY] = 1
-    dl = np.zeros(n); dl[RL] = -1; dl[PY] = -1
+    du = np.zeros(n)
+    du[RU] = -1
+    du[PY] = 1
+    dl = np.zeros(n)
+    dl[RL] = -1
+    dl[PY] = -1
     Fu = kn_u * du + cn_u * np.roll(du, NQ)
     Fl = kn_l * dl + cn_l * np.roll(dl, NQ)
     A[v + PY] += (-Fu + Fl) / mp
     kpf, kdf, kvf = p.servo_stiffness, p.servo_center_damping, p.servo_finger_damping
-    cen = np.zeros(n); cen[RU] = 0.5; cen[RL] = -0.5
+    cen = np.zeros(n)
+    cen[RU] = 0.5
+    cen[RL] = -0.5
     cen_rate = np.roll(cen, NQ)
     A[v + RU] += (Fu - kpf * cen - kdf * cen_rate) / mf
     A[v + RU, v + RU] += -kvf / mf
@@ -516,18 +523,24 @@ def continuous_model(params: LoopParameters, gains: Gains, lin: Linearisation = 
     B[v + RU, 1] = 1 / mf
     B[v + RL, 2] = 1 / mf
     C = np.zeros((6, n))
-    C[0, Q] = 1; C[1, v + Q] = 1; C[2, TH] = 1; C[3, v + TH] = 1
+    C[0, Q] = 1
+    C[1, v + Q] = 1
+    C[2, TH] = 1
+    C[3, v + TH] = 1
     C[4, RU] = C[4, RL] = -0.5
     C[5, v + RU] = C[5, v + RL] = -0.5
     return A, B, C, op
 
 
-def _select(A, B, C, G, loop: str, lin: "Linearisation"):
+def _select(A, B, C, G, loop: str, lin: Linearisation):
     """Restrict (A, B, C, G) to one block; without ``lin.axial`` the p_x states are dropped."""
     drop = () if lin.axial else (PX, PX + NQ)
     if loop == "both":
-        xs = [i for i in range(A.shape[0]) if i not in drop]
-        return A[np.ix_(xs, xs)], B[xs], C[:, xs], G
+        keep = [i for i in range(A.shape[0]) if i not in drop]
+        return A[np.ix_(keep, keep)], B[keep], C[:, keep], G
+    xs: Sequence[int]
+    ys: Sequence[int]
+    us: Sequence[int]
     if loop == "angle":
         xs, ys, us = ANGLE_STATES, ANGLE_MEAS, ANGLE_INPUTS
     elif loop == "grasp":
@@ -584,8 +597,11 @@ def _closed_loop_matrices(Phi, Gam, C, G, H, nin, nout):
     N = n + nin * p + nout * m
     Acl = np.zeros((N, N))
     Bref = np.zeros((N, H.shape[1]))
-    iy = lambda j: slice(n + (j - 1) * p, n + j * p)           # y_{k-j}, j = 1..nin
-    iv = lambda j: slice(n + nin * p + (j - 1) * m, n + nin * p + j * m)   # v_{k-j}
+    def iy(j):  # y_{k-j}, j = 1..nin
+        return slice(n + (j - 1) * p, n + j * p)
+
+    def iv(j):  # v_{k-j}
+        return slice(n + nin * p + (j - 1) * m, n + nin * p + j * m)
 
     # v_k as a function of z_k: G y_{k-nin} (y_k = C x_k when nin == 0)
     def v_row():
@@ -602,7 +618,8 @@ def _closed_loop_matrices(Phi, Gam, C, G, H, nin, nout):
         U = vk
         Ur = H
     else:
-        U = np.zeros((m, N)); U[:, iv(nout)] = np.eye(m)
+        U = np.zeros((m, N))
+        U[:, iv(nout)] = np.eye(m)
         Ur = np.zeros((m, H.shape[1]))
     Acl[:n] = np.hstack([Phi, np.zeros((n, N - n))]) + Gam @ U
     Bref[:n] = Gam @ Ur

@@ -150,8 +150,9 @@ class PoseEstimator:
 
     def _update(self, per: Perception) -> Estimate:
         t_ns = per.t_ns
-        has_history = self.last_t_ns is not None
-        dt = (t_ns - self.last_t_ns) * 1e-9 if has_history else self.sample_period
+        last_t_ns = self.last_t_ns
+        has_history = last_t_ns is not None
+        dt = (t_ns - last_t_ns) * 1e-9 if last_t_ns is not None else self.sample_period
         self.last_t_ns = t_ns
         felt_u, felt_l = per.contact_upper, per.contact_lower
         theta = per.wrist_angle

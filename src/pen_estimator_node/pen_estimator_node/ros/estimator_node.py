@@ -12,11 +12,10 @@ from __future__ import annotations
 import sys
 
 from pen_common.ros import graph
+from pen_common.ros.estimate_msgs import EstimateMessages
 from pen_common.ros.node_shell import ShellNode, spin
 from pen_common.ros.perception_msgs import perception_from_messages
 from pen_estimator_node.core.estimator import PoseEstimator
-from pen_common.ros.estimate_msgs import EstimateMessages
-
 
 
 class EstimatorNode(ShellNode):

@@ -62,7 +62,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help="on an input error, show the full traceback instead of one line")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", title="commands")
     subparsers.required = True
-    examples = []
+    examples: list[str] = []
     for name in SUBCOMMANDS:
         module = _load_subcommand(name)
         module.register(subparsers)
@@ -76,7 +76,7 @@ def _examples(name: str, module: ModuleType, sub: argparse.ArgumentParser | None
     of the form ``example: CMD | CMD``, else ``pen-hand NAME --help``."""
     text = getattr(module, "EXAMPLE", None)
     if not text and sub is not None and (sub.epilog or "").lower().startswith("example"):
-        text = "\n".join(sub.epilog.partition(":")[2].split("|"))
+        text = "\n".join((sub.epilog or "").partition(":")[2].split("|"))
     lines = [line.strip() for line in (text or "").strip().splitlines() if line.strip()]
     return lines or [f"{PROG} {name} --help"]
 
@@ -99,6 +99,11 @@ class _VersionAction(argparse.Action):
 
 def main(argv: list[str] | None = None) -> int:
     """Run ``pen-hand``; returns the process exit code."""
+    import os
+    # one BLAS/OpenMP thread per process (the loop's arrays are tiny; a sweep's workers are the
+    # parallelism), unless the user set otherwise; before numpy is imported by a subcommand
+    for key in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(key, "1")
     parser = build_parser()
     args = parser.parse_args(argv)
     from pen_common.core.params import ConfigError

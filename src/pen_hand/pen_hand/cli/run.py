@@ -54,7 +54,6 @@ def format_summary(s: dict, folder=None) -> str:
 
 
 def main(args) -> int:
-    import sys
 
     from pen_common.core.params import load_config
     from pen_hand.core.inprocess import check_duration

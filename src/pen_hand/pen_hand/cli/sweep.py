@@ -1,6 +1,11 @@
 """`pen-hand sweep`: the frequency response of study Figure 6.3 (section 6.2)."""
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
+
 __all__ = ["EXAMPLE", "register", "spec_from_args", "main"]
 
 EXAMPLE = """\
@@ -75,7 +80,7 @@ def main(args) -> int:
     if args.jobs is not None and args.jobs < 1:
         raise SweepError(f"--jobs = {args.jobs}: allowed: an integer >= 1")
     cfg = load_config(args.config, args.set)
-    point_fn = None
+    point_fn: Callable | None = None
     if spec.runner == "graph":
         from pen_hand.ros.graph_point import graph_point as point_fn
     res = run_sweep(spec, cfg, args.out, jobs=args.jobs, progress=not args.no_progress, plot=not args.no_plot,

@@ -11,8 +11,9 @@ worker processes) is chosen in one place and the experiments never see it.
 from __future__ import annotations
 
 import os
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from typing import Any, Callable, Iterable, Iterator, Sequence
+from typing import Any
 
 __all__ = ["Executor", "SerialExecutor", "ProcessExecutor", "executor", "default_jobs"]
 
@@ -62,7 +63,7 @@ class Executor:
     def close(self) -> None:
         """Release the workers."""
 
-    def __enter__(self) -> "Executor":
+    def __enter__(self) -> Executor:
         return self
 
     def __exit__(self, *exc) -> None:

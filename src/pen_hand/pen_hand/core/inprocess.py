@@ -65,6 +65,7 @@ def run(cfg: Config, duration: float | None = None, record_rate_hz: float | None
     sensor_period, dt = timing.sensor_period, timing.physics_step
     schedule = RunSchedule.for_duration(duration, sensor_period)
     n_samples = schedule.n_samples
+    assert n_samples is not None    # check_duration: > 0, so the schedule is bounded
     record_every = 0
     capacity = 0
     if record_rate_hz:

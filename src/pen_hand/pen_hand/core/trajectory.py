@@ -10,12 +10,13 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field, fields
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import yaml
 
-from pen_common.core.timebase import command_age_summary
 from pen_common.core.records import FINGERS, Command, ContactTruth, Estimate, Perception, PlantTruth
+from pen_common.core.timebase import command_age_summary
 from pen_sim_node.core import layout as K
 
 __all__ = ["TRUTH_FIELDS", "PERCEPTION_FIELDS", "ESTIMATE_FIELDS", "COMMAND_FIELDS", "REFERENCE_FIELDS",
@@ -146,7 +147,7 @@ class Trajectory:
     def save(self, path: str | Path) -> Path:
         """Write the trajectory as a compressed ``.npz`` (keys ``group/field``)."""
         path = Path(path)
-        arrays = {"t": self.t}
+        arrays: dict[str, Any] = {"t": self.t}
         for group in GROUPS:
             for name, value in getattr(self, group).items():
                 arrays[f"{group}/{name}"] = value
@@ -162,7 +163,7 @@ class Trajectory:
         return path
 
     @classmethod
-    def load(cls, path: str | Path) -> "Trajectory":
+    def load(cls, path: str | Path) -> Trajectory:
         """Read a trajectory written by :meth:`save`."""
         with np.load(path, allow_pickle=False) as z:
             groups: dict[str, dict] = {g: {} for g in GROUPS}
@@ -182,7 +183,7 @@ class Trajectory:
 class TrajectoryBuilder:
     """Collects a run sample by sample (:meth:`add`) and makes its :class:`Trajectory` (:meth:`build`)."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.t: list[float] = []
         self.rows: dict[str, list] = {g: [] for g in GROUPS if g != "fine"}
 

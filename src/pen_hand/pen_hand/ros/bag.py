@@ -17,8 +17,9 @@ in-process run with ``record_rate_hz=None`` computes them the same way).
 """
 from __future__ import annotations
 
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Iterable
+from typing import Any
 
 from pen_common.core.params import Config, load_config
 from pen_common.ros import graph
@@ -33,7 +34,7 @@ PERCEPTION_TOPICS = graph.PERCEPTION_INPUTS
 ESTIMATE_TOPICS = graph.ESTIMATE_INPUTS
 
 
-def trajectory_from_messages(messages: Iterable[tuple[str, int, object]], cfg: Config,
+def trajectory_from_messages(messages: Iterable[tuple[str, int, Any]], cfg: Config,
                              outcome: dict | None = None):
     """Trajectory of a graph run from its messages.
 
@@ -111,8 +112,11 @@ def trajectory_from_messages(messages: Iterable[tuple[str, int, object]], cfg: C
         per_at = {p.t_ns: p for p in perceived}
         est_at = {e.t_ns: e for e in estimated}
         cmd_at = {c.t_ns: c for c in issued}
-        pairs = [(tr, per_at.get(tr.t_ns), est_at.get(tr.t_ns), cmd_at.get(tr.t_ns)) for tr in truths]
-        pairs = [x for x in pairs if x[1] is not None and x[2] is not None]
+        pairs = []
+        for tr in truths:
+            per, est = per_at.get(tr.t_ns), est_at.get(tr.t_ns)
+            if per is not None and est is not None:
+                pairs.append((tr, per, est, cmd_at.get(tr.t_ns)))
     reference = make_controller(cfg).reference
     record = TrajectoryBuilder()
     for truth, perception, estimate, command in pairs:

@@ -15,7 +15,8 @@ from __future__ import annotations
 import os
 import select
 import time
-from typing import IO, Callable, Iterable
+from collections.abc import Callable, Iterable
+from typing import IO
 
 from pen_hand.ros.run_failure import RunFailure
 
@@ -107,6 +108,8 @@ class StartBarrier:
         if not self.enabled:
             return
         for stdin in stdins:
+            if stdin is None:
+                continue
             try:
                 stdin.write(b"go\n")
                 stdin.close()

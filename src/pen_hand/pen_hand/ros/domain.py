@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import os
 import socket
-from typing import Mapping
+from collections.abc import Mapping
 
-__all__ = ["FORCE_ENV", "domain_in_use", "pick_domain_id", "graph_environment"]
+__all__ = ["FORCE_ENV", "SINGLE_THREADED", "domain_in_use", "pick_domain_id", "graph_environment"]
 
 #: environment variable that forces the domain id (0..232)
 FORCE_ENV = "PEN_HAND_DOMAIN_ID"
@@ -76,6 +76,10 @@ def pick_domain_id() -> int:
     raise RuntimeError("no free ROS_DOMAIN_ID in 1..100 on this host")
 
 
+#: one math-library thread per node process (the nodes do scalar work; extra BLAS threads only spin)
+SINGLE_THREADED = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+
 def graph_environment(domain: int, base: Mapping[str, str] | None = None) -> dict[str, str]:
     """The environment of every process of a run on ``domain``.
 
@@ -91,11 +95,16 @@ def graph_environment(domain: int, base: Mapping[str, str] | None = None) -> dic
     dict
         ``base`` with ``ROS_DOMAIN_ID`` set, ``ROS_AUTOMATIC_DISCOVERY_RANGE``
         defaulted to ``LOCALHOST``, the deprecated ``ROS_LOCALHOST_ONLY``
-        removed and ``PYTHONUNBUFFERED=1`` (log lines arrive as they happen).
+        removed, ``PYTHONUNBUFFERED=1`` (log lines arrive as they happen) and
+        one BLAS/OpenMP thread per process unless the caller set otherwise
+        (:data:`SINGLE_THREADED`: five processes each starting a thread per
+        core for 3-vectors only compete for the cores the loop needs).
     """
     env = dict(os.environ if base is None else base)
     env["ROS_DOMAIN_ID"] = str(domain)
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     env.pop("ROS_LOCALHOST_ONLY", None)
     env["PYTHONUNBUFFERED"] = "1"
+    for key, value in SINGLE_THREADED.items():
+        env.setdefault(key, value)
     return env

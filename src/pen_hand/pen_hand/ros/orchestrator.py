@@ -40,6 +40,7 @@ import signal
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from pen_common.core.params import Config
 from pen_common.ros import graph
@@ -89,8 +90,9 @@ class Graph:
         self.graph_endpoints: dict = {}
         self.timing: dict = {}
         self.t_launch = time.monotonic()
-        self.recorder = None
-        self.rclpy = None
+        # set by start(): rclpy and the recorder are imported only when a graph starts
+        self.recorder: Any = None
+        self.rclpy: Any = None
 
     @property
     def exit_codes(self) -> dict[str, int | None]:
@@ -106,6 +108,7 @@ class Graph:
         """Start the node processes behind the start barrier, then the recorder in this process."""
         import rclpy
         from rclpy.signals import SignalHandlerOptions
+
         from pen_common.ros.node_shell import make_executor
         from pen_hand.ros.recorder import Recorder
 

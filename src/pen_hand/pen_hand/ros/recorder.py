@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
+from typing import Final
 
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import StoragePlugin, Writer
@@ -25,7 +26,7 @@ from rosbags.typesys import Stores, get_typestore
 from pen_common.ros import graph
 from pen_common.ros.node_shell import ShellNode, message_class, qos_profile
 
-BAG_VERSION = 9   # rosbag2 metadata version of ROS 2 Jazzy
+BAG_VERSION: Final = 9   # rosbag2 metadata version of ROS 2 Jazzy
 
 
 def bag_qos(q: graph.Qos) -> Qos:

@@ -12,15 +12,25 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any
 
 from pen_common.core.params import Config
 from pen_common.ros import graph
 from pen_hand.ros.run_failure import RunFailure, failure_record
 
-__all__ = ["percentiles", "tick_latencies_ms", "recorded_messages", "summarise", "minimal_summary",
-           "write_summary", "format_summary"]
+__all__ = ["percentiles", "tick_latencies_ms", "HOPS", "hop_latencies_ms", "recorded_messages", "summarise",
+           "minimal_summary", "write_summary", "format_summary"]
+
+#: the pipeline's hops, each as (name, the topic that starts it, the topic that ends it); a sample's
+#: stage is done when its last output is out (pen_sim publishes /clock first and the lower
+#: fingertip's wrench last of what pen_sensors needs; pen_sensors /tactile/contacts last; ...)
+HOPS = (("sim: /clock -> truth out", graph.CLOCK_TOPIC, "/sim/fingertip/lower/wrench"),
+        ("sensors: truth -> perception", "/sim/fingertip/lower/wrench", "/tactile/contacts"),
+        ("estimator: perception -> estimate", "/tactile/contacts", "/pen/estimate_status"),
+        ("controller: estimate -> command", "/pen/estimate_status", graph.STAMPED_COMMAND_TOPIC),
+        ("hand: command -> next period", graph.STAMPED_COMMAND_TOPIC, graph.CLOCK_TOPIC))
 
 
 def percentiles(values: Iterable[float]) -> tuple[float, float]:
@@ -60,6 +70,62 @@ def tick_latencies_ms(messages: Iterable[tuple[str, int, Any]]) -> list[float]:
     return [(c - k) * 1e-6 for k, c in zip(clocks, commands)]
 
 
+def hop_latencies_ms(messages: Iterable[tuple[str, int, Any]]) -> dict[str, dict[str, float]]:
+    """Where a sample's time goes, hop by hop (:data:`HOPS`), from the recorder's receive times [ms].
+
+    One observer (the recorder) times every message, so its own delivery
+    latency is in both ends of a hop.  The first three hops pair the
+    messages of one sample by stamp (a perception's stamp is the truth's when
+    no simulated sensory delay is set); a command is paired with the latest
+    estimate received before it, and the hand's hop ends at the first
+    ``/clock`` after the command (the period that applies it).
+
+    Returns
+    -------
+    dict
+        ``{hop: {"p50": ms, "p99": ms, "max": ms, "n": count}}``; empty when nothing was recorded.
+    """
+    from pen_common.ros.stamps import stamp_ns
+
+    recv: dict[str, dict[int, int]] = {}
+    order: dict[str, list[int]] = {}
+    for topic, t, msg in messages:
+        order.setdefault(topic, []).append(t)
+        if topic == graph.CLOCK_TOPIC:
+            s = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
+        elif hasattr(msg, "header"):
+            s = stamp_ns(msg)
+        else:
+            continue
+        recv.setdefault(topic, {}).setdefault(s, t)
+    import bisect
+
+    out: dict[str, dict[str, float]] = {}
+    for name, a, b in HOPS:
+        if a not in recv or b not in recv:
+            continue
+        if b == graph.STAMPED_COMMAND_TOPIC or b == graph.CLOCK_TOPIC and a == graph.STAMPED_COMMAND_TOPIC:
+            starts = sorted(recv[a].values())
+            ends = sorted(order.get(b, []))
+            d = []
+            for t_end in (ends if b == graph.STAMPED_COMMAND_TOPIC else []):
+                i = bisect.bisect_right(starts, t_end) - 1
+                if i >= 0:
+                    d.append(t_end - starts[i])
+            for t_start in (starts if b == graph.CLOCK_TOPIC else []):
+                j = bisect.bisect_right(ends, t_start)
+                if j < len(ends):
+                    d.append(ends[j] - t_start)
+        else:
+            d = [recv[b][s] - t0 for s, t0 in recv[a].items() if s in recv[b]]
+        if d:
+            import numpy as np
+            ms = np.asarray(d, dtype=float) * 1e-6
+            out[name] = {"p50": float(np.percentile(ms, 50)), "p99": float(np.percentile(ms, 99)),
+                         "max": float(ms.max()), "n": int(ms.size)}
+    return out
+
+
 def recorded_messages(recorder, folder: Path) -> tuple[list, str]:
     """Every recorded message, decoded, and where they came from.
 
@@ -78,6 +144,7 @@ def recorded_messages(recorder, folder: Path) -> tuple[list, str]:
     """
     if recorder.keep:
         from rclpy.serialization import deserialize_message
+
         from pen_common.ros.node_shell import message_class
         classes = {t.name: message_class(t.type) for t in graph.TOPICS}
         classes.update({name: message_class(type_name) for name, type_name in graph.INFRASTRUCTURE_TOPICS})
@@ -134,6 +201,7 @@ def summarise(recorder, cfg: Config, *, folder: Path, realtime: bool, keep_alive
         "run_wall_s": timing.get("run_wall_s"),
         "tick_latency_ms_p50": p50,
         "tick_latency_ms_p99": p99,
+        "hop_latency_ms": hop_latencies_ms(decoded),
         "summary_source": source,
         "run_complete": recorder.run_status is not None,
         "failure": failure_record(failure),
@@ -193,8 +261,13 @@ def format_summary(s: Mapping) -> str:
              f"  q_max     = {s['q_max']:.4f} rad   (max |pen angle|, 100 Hz samples)",
              f"  theta_max = {s['theta_max']:.4f} rad   (max |wrist angle|)",
              f"  tick latency p50 {s['tick_latency_ms_p50']:.2f} ms, p99 {s['tick_latency_ms_p99']:.2f} ms"]
+    if s.get("command_age_ms_max"):
+        lines.append(f"  command age at the hand p50 {s['command_age_ms_p50']:.1f} ms, "
+                     f"p99 {s['command_age_ms_p99']:.1f} ms, max {s['command_age_ms_max']:.1f} ms")
     if s.get("commands_held"):
         lines.append(f"  commands held (late): {s['commands_held']}")
+    if s.get("commands_rejected"):
+        lines.append(f"  commands rejected (not the answer to the published sample): {s['commands_rejected']}")
     if s.get("fault"):
         lines.append(f"  plant fault: {s['fault']}")
     if s.get("pen_lost"):

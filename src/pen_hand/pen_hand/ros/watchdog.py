@@ -13,7 +13,7 @@ tested without a graph.  No rclpy.
 """
 from __future__ import annotations
 
-from typing import Mapping, Sequence
+from collections.abc import Mapping, Sequence
 
 from pen_common.ros import graph
 from pen_hand.ros.run_failure import RunFailure

@@ -56,8 +56,8 @@ class DropResult:
     final_y: float
     final_angle: float
     lost_reason: str | None
-    t: np.ndarray = field(repr=False, default=None)
-    rows: np.ndarray = field(repr=False, default=None)
+    t: np.ndarray | None = field(repr=False, default=None)
+    rows: np.ndarray | None = field(repr=False, default=None)
 
     def summary(self) -> dict:
         """The scalar outcome as a JSON-ready dict, with ``pen_lost``."""

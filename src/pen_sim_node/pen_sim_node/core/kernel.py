@@ -20,8 +20,26 @@ import numpy as np
 from numba import njit
 
 # --- state and the recorded rows: the layout module (numba-free) is their one definition ---
-from pen_sim_node.core.layout import (NREC, NSTATE, Q, REC, REC_COLUMNS, RL, RU, STATE_NAMES, TH,  # noqa: E402,F401
-                                      VQ, VRL, VRU, VTH, VX, VY, X, Y)
+from pen_sim_node.core.layout import (  # noqa: E402,F401
+    NREC,
+    NSTATE,
+    REC,
+    REC_COLUMNS,
+    RL,
+    RU,
+    STATE_NAMES,
+    TH,
+    VQ,
+    VRL,
+    VRU,
+    VTH,
+    VX,
+    VY,
+    Q,
+    X,
+    Y,
+)
+
 # --- contact memory ---
 CM_ACTIVE, CM_STICK, CM_SPRING, CM_APPROACH = range(4)
 NCM = 4

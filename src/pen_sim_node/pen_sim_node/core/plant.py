@@ -87,7 +87,9 @@ class Plant:
             raise ConfigError(f"parameter 'timing.physics_step' = {self.dt!r}: not a whole number of "
                               f"nanoseconds; allowed: a multiple of 1e-9 s")
         self.steps_per_sample = steps_per(s.world.timing.sensor_period, self.dt)
-        self.command_line: LatencyLine[Command] = LatencyLine(s.hand.command_delay, initial=Command(0.0, 0.0, 0.0, 0))
+        window = max(1, int(round(s.hand.command_playout_window / s.world.timing.sensor_period)))
+        self.command_line: LatencyLine[Command] = LatencyLine(
+            s.hand.command_delay, initial=Command(0.0, 0.0, 0.0, 0), playout=s.hand.command_playout, window=window)
         self.max_distance = s.lost.max_distance
         self.max_no_contact = s.lost.max_no_contact_time
         self.record_every = int(record_every)
@@ -183,8 +185,9 @@ class Plant:
         """The full state at :attr:`t_ns`, contact quantities of the same instant."""
         y = self.y
         co, aux = self._evaluate_now()
-        contacts = tuple(
-            ContactTruth(
+
+        def contact(i: int) -> ContactTruth:
+            return ContactTruth(
                 active=bool(co[i, K.CO_ACTIVE]), sticking=bool(co[i, K.CO_STICK]),
                 normal_force=float(co[i, K.CO_FN]), tangential_force=float(co[i, K.CO_FT]),
                 penetration=float(co[i, K.CO_DELTA]), penetration_rate=float(co[i, K.CO_DELTA_RATE]),
@@ -192,7 +195,8 @@ class Plant:
                 position_on_pen=float(co[i, K.CO_S]), angle=float(co[i, K.CO_ALPHA]),
                 angle_rate=float(co[i, K.CO_ALPHA_RATE]),
                 force_x=float(co[i, K.CO_FX]), force_y=float(co[i, K.CO_FY]))
-            for i in range(2))
+
+        contacts = (contact(0), contact(1))
         return PlantTruth(
             t_ns=self.t_ns,
             pen_x=float(y[K.X]), pen_y=float(y[K.Y]), pen_angle=float(y[K.Q]),

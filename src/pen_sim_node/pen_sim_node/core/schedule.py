@@ -31,7 +31,7 @@ class RunSchedule:
         self.n_samples = n_samples
 
     @classmethod
-    def for_duration(cls, duration: float, sensor_period: float) -> "RunSchedule":
+    def for_duration(cls, duration: float, sensor_period: float) -> RunSchedule:
         """The schedule of ``duration`` seconds (0 or less: unbounded)."""
         if duration <= 0.0:
             return cls(None)

@@ -25,13 +25,14 @@ old stamp, so its consumer knows its age (docs/model.md, "Sensing").
 """
 from __future__ import annotations
 
-import math
+from typing import Any
+
 import numpy as np
 
 from pen_common.core.latency import LatencyLine
 from pen_common.core.params import Config
 from pen_common.core.perception import contact_axes, normal_force, resolve_force, tangential_force  # noqa: F401 (re-exported)
-from pen_common.core.records import LOWER, UPPER, Perception, PlantTruth
+from pen_common.core.records import Perception, PlantTruth
 
 NAN = float("nan")
 
@@ -71,7 +72,7 @@ class SensorLayer:
         self.rng = np.random.default_rng(self.seed)
         self.line.reset()
 
-    def sense(self, truth: PlantTruth) -> list[float]:
+    def sense(self, truth: PlantTruth) -> list[Any]:
         """What is felt of ``truth`` now (noise and quantisation, no delay).
 
         Returns

@@ -26,9 +26,8 @@ import sys
 from pen_common.ros import graph
 from pen_common.ros.node_shell import ShellNode, spin
 from pen_common.ros.perception_msgs import PerceptionMessages
-from pen_sim_node.ros.truth_msgs import truth_from_messages
 from pen_sim_node.core.sensors import SensorLayer
-
+from pen_sim_node.ros.truth_msgs import truth_from_messages
 
 
 class SensorNode(ShellNode):

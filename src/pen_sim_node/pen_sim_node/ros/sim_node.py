@@ -38,12 +38,12 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import ParameterDescriptor
 
 from pen_common.core.records import Command
+from pen_common.core.timebase import command_age_summary
 from pen_common.ros import graph
 from pen_common.ros.command_msgs import command_from_stamped
 from pen_common.ros.node_shell import ShellNode, qos_profile, spin, steady_clock
 from pen_sim_node.core.plant import Plant, PlantFault
 from pen_sim_node.core.schedule import RunSchedule
-from pen_common.core.timebase import command_age_summary
 from pen_sim_node.ros.truth_msgs import TruthMessages, grasp_diagnostics, run_diagnostics
 
 MODES = ("lockstep", "realtime")

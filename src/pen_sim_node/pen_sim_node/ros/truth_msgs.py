@@ -16,18 +16,14 @@ with the same code the nodes use.
 """
 from __future__ import annotations
 
-import math
-
-from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped, WrenchStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from pen_common.ros import graph
 from pen_common.core import wire
-from pen_common.core.records import FINGERS, JOINT_NAMES, LOWER, UPPER, ContactTruth, Perception, PlantTruth
-from pen_common.ros.perception_msgs import parse_value
+from pen_common.core.records import FINGERS, JOINT_NAMES, LOWER, UPPER, ContactTruth, PlantTruth
+from pen_common.ros import graph
 from pen_common.ros.stamps import set_stamp, stamp_ns
 
 NAN = float("nan")

@@ -11,8 +11,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from pen_hand.core.experiments.defaults import (AMPLITUDE, DROP_FIGURE_DURATION, DROP_GAP, DROP_OFFSET, DURATION,
-                                                FIG_5_1_OMEGA)
+from pen_hand.core.experiments.defaults import (
+    AMPLITUDE,
+    DROP_FIGURE_DURATION,
+    DROP_GAP,
+    DROP_OFFSET,
+    DURATION,
+    FIG_5_1_OMEGA,
+)
 
 __all__ = ["CENTRED_MAX_OFFSET", "DROP_REST_BY", "centred", "drop_rest_time", "held_with_delay",
            "estimator_follows", "admissible"]

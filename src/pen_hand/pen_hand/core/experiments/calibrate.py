@@ -34,8 +34,13 @@ from pathlib import Path
 import numpy as np
 
 from pen_hand.core.executor import executor
-from pen_hand.core.experiments.admissibility import (admissible, centred, drop_rest_time, estimator_follows,
-                                                     held_with_delay)
+from pen_hand.core.experiments.admissibility import (
+    admissible,
+    centred,
+    drop_rest_time,
+    estimator_follows,
+    held_with_delay,
+)
 from pen_hand.core.experiments.claims import CLAIMS, SCORE_OMEGAS, score_claims, total
 from pen_hand.core.experiments.defaults import AMPLITUDE, DURATION
 from pen_hand.core.experiments.jsonio import json_safe

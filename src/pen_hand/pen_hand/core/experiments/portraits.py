@@ -114,7 +114,7 @@ def portrait_summary(by: dict) -> list[dict]:
         ``omega``, ``lost``, ``squareness`` and ``q_span`` (peak-to-peak q) by increasing ω.
     """
     out = []
-    for w, d in sorted(by.items()):
+    for _w, d in sorted(by.items()):
         q = np.asarray(d["q"])
         out.append({"omega": d["omega"], "lost": d["lost"], "squareness": d["squareness"],
                     "q_span": float(np.ptp(q)) if q.size else float("nan")})

@@ -29,14 +29,27 @@ import os
 import shutil
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from pen_hand.core.executor import default_jobs
 from pen_hand.core.experiments.claims import score_claims, total
-from pen_hand.core.experiments.defaults import (AMPLITUDE, BIFURCATION_PERIODS, BIFURCATION_SETTLE, DROP_FIGURE_DURATION,
-                                                DROP_FIGURE_RECORD_RATE_HZ, DROP_GAP, DROP_OFFSET, DURATION,
-                                                FIG_5_1_DURATION, FIG_5_1_OMEGA, OMEGA_MAX, OMEGA_MIN, OMEGA_STEP)
+from pen_hand.core.experiments.defaults import (
+    AMPLITUDE,
+    BIFURCATION_PERIODS,
+    BIFURCATION_SETTLE,
+    DROP_FIGURE_DURATION,
+    DROP_FIGURE_RECORD_RATE_HZ,
+    DROP_GAP,
+    DROP_OFFSET,
+    DURATION,
+    FIG_5_1_DURATION,
+    FIG_5_1_OMEGA,
+    OMEGA_MAX,
+    OMEGA_MIN,
+    OMEGA_STEP,
+)
 from pen_hand.core.experiments.jsonio import json_safe
 from pen_hand.core.experiments.report_markdown import render_markdown
 
@@ -45,10 +58,10 @@ __all__ = ["SWEEP_OMEGAS", "BIFURCATION", "CONTROLLER_ACTION", "DROP", "QUICK", 
 
 #: the report's experiments
 SWEEP_OMEGAS = (OMEGA_MIN, OMEGA_MAX, OMEGA_STEP)
-BIFURCATION = {"settle": BIFURCATION_SETTLE, "periods": BIFURCATION_PERIODS}
+BIFURCATION: dict[str, Any] = {"settle": BIFURCATION_SETTLE, "periods": BIFURCATION_PERIODS}
 CONTROLLER_ACTION = {"omega": FIG_5_1_OMEGA, "amplitude": AMPLITUDE, "duration": FIG_5_1_DURATION}
 DROP = {"gap": DROP_GAP, "offset": DROP_OFFSET, "duration": DROP_FIGURE_DURATION}
-QUICK = {"omegas": (4.0, 19.0, 58.0), "duration": 1.0, "settle": 0.5, "periods": 8}
+QUICK: dict[str, Any] = {"omegas": (4.0, 19.0, 58.0), "duration": 1.0, "settle": 0.5, "periods": 8}
 
 
 def _fresh_sweep_dir(path: Path, spec, cfg) -> None:

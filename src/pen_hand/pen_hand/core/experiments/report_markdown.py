@@ -9,8 +9,18 @@ import math
 from pathlib import Path
 
 from pen_hand.core.experiments.claims import CLAIMS
-from pen_hand.core.experiments.defaults import (AMPLITUDE, BIFURCATION_PERIODS, BIFURCATION_SETTLE, DROP_GAP,
-                                                DROP_OFFSET, DURATION, FIG_5_1_OMEGA, OMEGA_MAX, OMEGA_MIN, OMEGA_STEP)
+from pen_hand.core.experiments.defaults import (
+    AMPLITUDE,
+    BIFURCATION_PERIODS,
+    BIFURCATION_SETTLE,
+    DROP_GAP,
+    DROP_OFFSET,
+    DURATION,
+    FIG_5_1_OMEGA,
+    OMEGA_MAX,
+    OMEGA_MIN,
+    OMEGA_STEP,
+)
 
 __all__ = ["STUDY_TEXT", "render_markdown"]
 
@@ -131,7 +141,7 @@ def render_markdown(summary: dict, sw, portraits: dict) -> str:
              f"{BIFURCATION_PERIODS} periods; a "
              "period p fits when every sample returns within 5 % of the signal's range after p samples "
              "(`pen_hand/experiments/period.py`).\n")
-    classes = {}
+    classes: dict[str, list[float]] = {}
     for w, lab in summary["period_classes"].items():
         classes.setdefault(lab or "?", []).append(float(w))
     L.append("| class | frequencies [rad/s] |")

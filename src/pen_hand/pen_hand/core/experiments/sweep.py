@@ -30,16 +30,26 @@ runner or configuration) is refused before anything runs.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 from pen_hand.core.executor import default_jobs, executor
+
 # the sweep's parts, importable from here as one API
 from pen_hand.core.experiments.sweep_folder import CSV_COLUMNS, SweepFolder, SweepResult, write_outputs
 from pen_hand.core.experiments.sweep_point import evaluate, point_row, simulate_point
-from pen_hand.core.experiments.sweep_spec import (FORMAT_VERSION, KIND, PER_POINT_KEYS, SweepError, SweepSpec,
-                                                  config_identity, omega_grid, parse_omegas, point_config,
-                                                  point_name)
+from pen_hand.core.experiments.sweep_spec import (
+    FORMAT_VERSION,
+    KIND,
+    PER_POINT_KEYS,
+    SweepError,
+    SweepSpec,
+    config_identity,
+    omega_grid,
+    parse_omegas,
+    point_config,
+    point_name,
+)
 
 __all__ = ["run_sweep",
            # re-exported from sweep_spec, sweep_point, sweep_folder

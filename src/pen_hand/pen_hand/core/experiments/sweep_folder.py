@@ -68,7 +68,7 @@ class SweepFolder:
 
     def done(self) -> dict[float, dict]:
         """Finished points by ω (unreadable point files are ignored and rerun)."""
-        out = {}
+        out: dict[float, dict] = {}
         if not self.points_dir.is_dir():
             return out
         for f in sorted(self.points_dir.glob("omega_*.json")):

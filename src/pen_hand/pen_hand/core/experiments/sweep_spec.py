@@ -99,7 +99,7 @@ class SweepSpec:
     record_rate_hz: float = RECORD_RATE_HZ
     runner: str = "inprocess"
 
-    def validate(self) -> "SweepSpec":
+    def validate(self) -> SweepSpec:
         """This spec, checked.
 
         Raises
@@ -142,6 +142,7 @@ class SweepSpec:
         """Simulated seconds of the point at ω."""
         if self.duration is not None:
             return float(self.duration)
+        assert self.settle is not None and self.periods is not None    # validate(): both, without a duration
         return float(self.settle + self.periods * 2.0 * math.pi / omega)
 
     def settle_at(self, omega: float) -> float:
@@ -149,6 +150,7 @@ class SweepSpec:
         half the duration for fixed-duration sweeps."""
         if self.settle is not None:
             return float(self.settle)
+        assert self.duration is not None    # validate(): a duration, without a settle
         return 0.5 * float(self.duration)
 
     def identity(self) -> dict:

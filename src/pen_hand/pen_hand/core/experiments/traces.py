@@ -46,7 +46,7 @@ class Fine:
     penetration_lower: np.ndarray
 
     @classmethod
-    def from_rows(cls, rows: np.ndarray) -> "Fine":
+    def from_rows(cls, rows: np.ndarray) -> Fine:
         """From kernel record rows (n, NREC)."""
         r = np.asarray(rows, dtype=float)
         if r.ndim != 2 or r.shape[1] != NREC:

@@ -1,0 +1,98 @@
+"""The real-time node graph under load (issue 9): does the pen stay held when the machine is busy?
+
+    .venv/bin/python benchmarks/realtime_load.py [--runs 5] [--duration 60] [--kinds predictive,study]
+                                                 [--burners 2] [--set key=value ...]
+
+Runs ``pen-hand run --realtime --duration D --set pen_controller.kind=NAME --json`` RUNS times per
+controller while BURNERS CPU-bound processes of normal priority keep the cores busy (one per core
+by default), and reports per run whether the pen was kept, the commands held (late) and the command
+age the hand measured.  Target: the delay-tolerant controller keeps the pen in every run.  Last line
+JSON: the delay-tolerant controller's ``pen_lost`` (any run), ``commands_held`` (total),
+``command_age_ms_p99`` (worst run), ``runs``, ``runs_pen_kept``, and ``controllers`` with every
+controller's runs.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+DELAY_TOLERANT = "predictive"
+
+
+def burn() -> None:
+    """A CPU-bound loop at normal priority (a stand-in for other work on a shared machine)."""
+    x = 0
+    while True:
+        x += 1
+
+
+def one_run(kind: str, duration: float, overrides: list[str], out: Path) -> dict:
+    cmd = [str(Path(sys.executable).parent / "pen-hand"), "run", "--realtime", "--duration", str(duration),
+           "--set", f"pen_controller.kind={kind}", "--json", "--out", str(out)]
+    for o in overrides:
+        cmd += ["--set", o]
+    t0 = time.monotonic()
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=duration * 4 + 120)
+    wall = time.monotonic() - t0
+    try:
+        s = json.loads((out / "summary.json").read_text())
+    except (OSError, ValueError):
+        return {"kind": kind, "exit_code": done.returncode, "error": done.stderr[-400:], "wall_s": wall,
+                "pen_lost": True}
+    return {"kind": kind, "exit_code": done.returncode, "pen_lost": bool(s.get("pen_lost")),
+            "t_lost": s.get("t_lost"), "commands_held": s.get("commands_held"),
+            "command_age_ms_p50": s.get("command_age_ms_p50"), "command_age_ms_p99": s.get("command_age_ms_p99"),
+            "command_age_ms_max": s.get("command_age_ms_max"), "samples": s.get("samples"),
+            "tick_latency_ms_p99": s.get("tick_latency_ms_p99"), "hop_latency_ms": s.get("hop_latency_ms"),
+            "q_max": s.get("q_max"), "wall_s": wall}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=5)
+    ap.add_argument("--duration", type=float, default=60.0, help="simulated (= wall) seconds per run")
+    ap.add_argument("--kinds", default=f"{DELAY_TOLERANT},study", help="controllers, comma-separated")
+    ap.add_argument("--burners", type=int, default=os.cpu_count() or 2, help="CPU-bound load processes")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    args = ap.parse_args()
+    import multiprocessing as mp
+
+    kinds = [k for k in args.kinds.split(",") if k]
+    burners = [mp.Process(target=burn, daemon=True) for _ in range(args.burners)]
+    for b in burners:
+        b.start()
+    results: dict[str, list] = {k: [] for k in kinds}
+    try:
+        with tempfile.TemporaryDirectory(prefix="pen_rt_load_") as tmp:
+            for i in range(args.runs):
+                for kind in kinds:
+                    r = one_run(kind, args.duration, args.set, Path(tmp) / f"{kind}-{i}")
+                    results[kind].append(r)
+                    print(f"run {i + 1}/{args.runs} {kind:>10}: pen {'LOST at ' + format(r['t_lost'], '.2f') + ' s' if r['pen_lost'] and r.get('t_lost') is not None else ('lost' if r['pen_lost'] else 'kept')}, "
+                          f"commands held {r.get('commands_held')}, command age p99 {r.get('command_age_ms_p99')} ms "
+                          f"(max {r.get('command_age_ms_max')} ms)", flush=True)
+    finally:
+        for b in burners:
+            b.terminate()
+    main_kind = kinds[0]
+    rs = results[main_kind]
+    ages = [r["command_age_ms_p99"] for r in rs if r.get("command_age_ms_p99") is not None]
+    out = {"controller": main_kind, "pen_lost": any(r["pen_lost"] for r in rs),
+           "commands_held": sum(r.get("commands_held") or 0 for r in rs),
+           "command_age_ms_p99": max(ages) if ages else None, "runs": len(rs),
+           "runs_pen_kept": sum(not r["pen_lost"] for r in rs), "burners": args.burners,
+           "duration_s": args.duration,
+           "controllers": {k: {"runs": len(v), "runs_pen_kept": sum(not r["pen_lost"] for r in v), "details": v}
+                           for k, v in results.items()}}
+    print(json.dumps(out))
+    return 0 if out["runs_pen_kept"] == out["runs"] else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
