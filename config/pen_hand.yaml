@@ -64,6 +64,7 @@ pen_sim:
       command_playout: adaptive   # the hand applies each command at its stamp + the largest age seen lately
                                   # (a jitter buffer; same as 'newest' when the delay is steady) [A-playout]
       command_playout_window: 1.0 # s, age history of the adaptive playout [A-playout]
+      command_playout_quantile: 0.9   # the playout waits for this quantile of the recent ages [A-playout]
     initial:                      # the pen starts at the origin, mass centre on z0 [§5.4]
       pen_x: 0.0                  # m
       pen_y: 0.0                  # m

@@ -1,74 +1,77 @@
 #!/usr/bin/env python3
-"""Sensory and motor delays (the study's future work, section 7.2).
+"""Sensorimotor delays (the study's future work, section 7.2): the critical delay of every controller.
 
-"a delay of over 100 milliseconds should be enough to cause the pen to slip
-the fingertips' grasp."  For the default oscillation (A = 0.7 rad,
-ω = 19 rad/s, 5 s, in-process), add an inbound delay (pen_sensors.delay_samples)
-or an outbound delay (pen_sim.hand.command_delay_samples), or both split in
-half, in whole sensor periods, and record whether the pen is kept.  Usage:
+"a delay of over 100 milliseconds should be enough to cause the pen to slip the fingertips'
+grasp."  For each selectable controller (``pen_controller.kind``) and forcing frequency ω
+(A = 0.7 rad), scan the total delay (half sensory, half motor, whole 10 ms periods) upwards until
+the pen is first lost within 20 s, without and with 0-30 ms of uniform jitter on each channel
+(pen_hand.core.experiments.delays).  Usage:
 
-    .venv/bin/python scripts/delay_study.py [--max-ms 150] [--set key=value ...] [--png PATH]
+    .venv/bin/python scripts/delay_study.py [--omegas 4,12,19,25,46,58] [--max-ms 250] [--png PATH]
+                                            [--jobs N] [--set key=value ...]
 
-Prints a Markdown table; last line JSON.
+Prints a Markdown table; last line JSON (every scan).  About 2-4 minutes on 2 cores.
 """
 from __future__ import annotations
 
 import argparse
 import json
 
-from pen_common.core.params import load_config
-from pen_hand.core.inprocess import run
-
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--max-ms", type=float, default=150.0)
-    ap.add_argument("--step-ms", type=float, default=10.0)
+    ap.add_argument("--omegas", default=None, help="forcing frequencies [rad/s], comma-separated")
+    ap.add_argument("--max-ms", type=float, default=250.0)
+    ap.add_argument("--jobs", type=int, default=None)
     ap.add_argument("--set", dest="overrides", action="append", default=[])
-    ap.add_argument("--png", help="also draw q_max and the time of loss against the delay")
+    ap.add_argument("--png", help="draw the critical delay against ω")
     args = ap.parse_args()
+    from pen_common.core.params import load_config
+    from pen_common.core.schema import CONTROLLER_KINDS
+    from pen_hand.core.experiments.delays import DELAY_DURATION, DELAY_OMEGAS, JITTER_MS, critical_delays
+
     base = load_config(overrides=args.overrides)
-    ts = base.get("timing.sensor_period")
-    rows = []
-    n_max = int(round(args.max_ms * 1e-3 / ts))
-    step = max(1, int(round(args.step_ms * 1e-3 / ts)))
-    for n in range(0, n_max + 1, step):
-        for where in ("sensory", "motor", "both"):
-            if n == 0 and where != "sensory":
-                continue
-            inbound = n if where == "sensory" else (n // 2 if where == "both" else 0)
-            outbound = n if where == "motor" else (n - n // 2 if where == "both" else 0)
-            cfg = base.with_overrides({"pen_sensors.delay_samples": inbound,
-                                       "pen_sim.hand.command_delay_samples": outbound})
-            s = run(cfg, record_rate_hz=None).summary()
-            rows.append({"delay_ms": n * ts * 1e3, "where": "none" if n == 0 else where,
-                         "inbound_samples": inbound, "outbound_samples": outbound,
-                         "kept": not s["pen_lost"], "t_lost": s["t_lost"], "q_max": s["q_max"],
-                         "theta_max": s["theta_max"]})
-    print("| total delay [ms] | where | pen | q_max [rad] | θ_max [rad] |")
-    print("| --- | --- | --- | --- | --- |")
-    for r in rows:
-        pen = "kept" if r["kept"] else f"lost at {r['t_lost']:.2f} s"
-        print(f"| {r['delay_ms']:.0f} | {r['where']} | {pen} | {r['q_max']:.3f} | {r['theta_max']:.3f} |")
+    omegas = tuple(float(w) for w in args.omegas.split(",")) if args.omegas else DELAY_OMEGAS
+    scans = []
+    for jitter in (0.0, JITTER_MS):
+        scans += critical_delays(base, CONTROLLER_KINDS, omegas, jitter_ms=jitter, max_ms=args.max_ms,
+                                 jobs=args.jobs, progress=True)
+    print(f"Critical total delay [ms]: the pen kept {DELAY_DURATION:g} s at every delay up to it "
+          f"(A = {base.controller.reference.amplitude:g} rad; '—': lost without delay; "
+          f"'>= {args.max_ms:g}': never lost in the scan)\n")
+    print("| controller | jitter | " + " | ".join(f"ω = {w:g}" for w in omegas) + " |")
+    print("| --- | --- | " + " | ".join("---" for _ in omegas) + " |")
+
+    def cell(s):
+        if s.critical_ms is None:
+            return "—"
+        return f">= {s.critical_ms:g}" if s.first_lost_ms is None else f"{s.critical_ms:g}"
+    for kind in CONTROLLER_KINDS:
+        for jitter in (0.0, JITTER_MS):
+            row = [s for s in scans if s.kind == kind and s.jitter_ms == jitter]
+            print(f"| {kind} | {'0-%g ms' % jitter if jitter else 'none'} | " + " | ".join(cell(s) for s in row) + " |")
     if args.png:
         import matplotlib
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
-        fig, ax = plt.subplots(figsize=(7, 3.8))
-        duration = base.get("pen_hand.duration")
-        for where, mk in (("sensory", "o"), ("motor", "s"), ("both", "^")):
-            sel = [r for r in rows if r["where"] in (where, "none")]
-            held = [duration if r["kept"] else r["t_lost"] for r in sel]
-            ax.plot([r["delay_ms"] for r in sel], held, marker=mk, label=f"{where} delay")
-        ax.set_xlabel("total delay [ms]")
-        ax.set_ylabel("time the pen is held [s]")
-        ax.set_title(f"Delays at the default oscillation (A = {base.get('reference.amplitude'):g} rad, "
-                     f"ω = {base.get('reference.frequency'):g} rad/s, {duration:g} s)")
-        ax.legend()
+        fig, ax = plt.subplots(figsize=(7.5, 4.2))
+        for kind, colour in zip(CONTROLLER_KINDS, ("tab:red", "tab:blue")):
+            for jitter, ls, mk in ((0.0, "-", "o"), (JITTER_MS, "--", "s")):
+                row = [s for s in scans if s.kind == kind and s.jitter_ms == jitter]
+                ys = [-10.0 if s.critical_ms is None else s.critical_ms for s in row]
+                ax.plot(omegas, ys, ls=ls, marker=mk, color=colour,
+                        label=f"{kind}{', 0-%g ms jitter per channel' % jitter if jitter else ''}")
+        ax.axhline(100.0, color="k", lw=0.8, ls=":", label="100 ms (study §7.2; issue 9 target)")
+        ax.axhline(-10.0, color="0.6", lw=0.6)
+        ax.set_xlabel(r"forcing frequency $\omega$ [rad/s]")
+        ax.set_ylabel("critical total delay [ms]\n(-10: lost without delay)")
+        ax.set_title(f"Pen kept {DELAY_DURATION:g} s: largest total sensorimotor delay, half in / half out",
+                     fontsize=10)
         ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
         fig.tight_layout()
         fig.savefig(args.png, dpi=110)
-    print(json.dumps({"rows": rows}))
+    print(json.dumps({"scans": [s.to_dict() for s in scans]}))
 
 
 if __name__ == "__main__":

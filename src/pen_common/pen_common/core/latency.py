@@ -33,10 +33,10 @@ class Playout(Generic[T]):
 
     ``mode = "newest"``: the newest item that has arrived (nothing waits).
     ``mode = "adaptive"``: each item is taken ``P`` ticks after the tick it
-    was sent at, where ``P`` is the largest age (arrival tick minus send tick)
-    seen over the last ``window`` ticks: a jitter buffer, which turns a
-    jittered delay into a steady one as long as the jitter stays within what
-    the window has seen [A-playout].  With a steady delay both modes deliver
+    was sent at, where ``P`` is the ``quantile`` of the ages (arrival tick
+    minus send tick) seen over the last ``window`` ticks (1: the largest): a
+    jitter buffer, which turns a jittered delay into a steady one for all but
+    the rarest late items (those are skipped: the consumer holds) [A-playout].  With a steady delay both modes deliver
     the same items at the same ticks.
 
     Parameters
@@ -44,6 +44,8 @@ class Playout(Generic[T]):
     mode : {"newest", "adaptive"}
     window : int
         Ticks of age history that set ``P`` (adaptive only).
+    quantile : float
+        Which quantile of the ages sets ``P`` (adaptive only), in (0, 1].
     initial : optional
         What the consumer has before anything arrives.
 
@@ -57,11 +59,12 @@ class Playout(Generic[T]):
 
     MODES = PLAYOUT_MODES
 
-    def __init__(self, mode: str = "newest", window: int = 100, initial: T | None = None):
+    def __init__(self, mode: str = "newest", window: int = 100, initial: T | None = None, quantile: float = 1.0):
         if mode not in self.MODES:
             raise ValueError(f"playout mode {mode!r}: allowed: {', '.join(self.MODES)}")
         self.mode = mode
         self.window = max(1, int(window))
+        self.quantile = float(quantile)
         self.initial = initial
         self.reset()
 
@@ -88,7 +91,11 @@ class Playout(Generic[T]):
         """(what the consumer has at ``tick``, whether it is new)."""
         if self.mode == "adaptive":
             self.ages = [a for a in self.ages if a[0] > tick - self.window]
-            self.playout = max((age for _, age in self.ages), default=0)
+            if self.ages:
+                ages = sorted(age for _, age in self.ages)
+                self.playout = ages[min(len(ages) - 1, int(self.quantile * len(ages) + 0.999999) - 1)]
+            else:
+                self.playout = 0
         due = tick - self.playout
         eligible = [x for x in self.arrived if x[0] <= due]
         if eligible:
@@ -121,7 +128,8 @@ class LatencyLine(Generic[T]):
         Items never delivered because a newer one arrived first.
     """
 
-    def __init__(self, spec: Latency, initial: T | None = None, playout: str = "newest", window: int = 100):
+    def __init__(self, spec: Latency, initial: T | None = None, playout: str = "newest", window: int = 100,
+                 quantile: float = 1.0):
         self.initial = initial
         self.fixed = int(spec.samples)
         self.kind = spec.jitter
@@ -131,7 +139,7 @@ class LatencyLine(Generic[T]):
         self.seed = int(spec.seed)
         self.jittered = (self.kind == "uniform" and self.jitter_max > 0) or (
             self.kind == "histogram" and self.weights.size > 1)
-        self.buffer: Playout[T] = Playout(playout, window, initial)
+        self.buffer: Playout[T] = Playout(playout, window, initial, quantile)
         self.reset()
 
     @property

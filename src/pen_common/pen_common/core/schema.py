@@ -123,6 +123,8 @@ SCHEMA: dict[str, dict[str, Spec]] = {
                                      "at its stamp + the largest recent age (a jitter buffer) [A-playout]",
                                      choices=PLAYOUT_MODES),
         "hand.command_playout_window": _pos("s", "age history of the adaptive playout [A-playout]"),
+        "hand.command_playout_quantile": Spec("float", "", 0.0, 1.0, "quantile of the recent ages the adaptive "
+                                              "playout waits for (1: the largest) [A-playout]", lo_open=True),
         "initial.pen_x": Spec("float", "m", -0.2, 0.2, "pen centre x at t=0"),
         "initial.pen_y": Spec("float", "m", -0.2, 0.2, "pen centre y at t=0"),
         "initial.pen_angle": Spec("float", "rad", -math.pi, math.pi, "q at t=0"),

@@ -123,6 +123,7 @@ class Hand:
     command_delay: Latency           # keys hand.command_delay_*
     command_playout: str             # newest | adaptive [A-playout]
     command_playout_window: float    # s
+    command_playout_quantile: float  # (0, 1]
 
 
 @dataclass(frozen=True)

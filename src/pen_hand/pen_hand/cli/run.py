@@ -27,10 +27,22 @@ def register(subparsers) -> None:
                    help="run folder (default: runs/<timestamp>-inprocess/, or the graph runner's; never overwritten)")
     p.add_argument("--progress", action="store_true", help="show a progress bar (--in-process)")
     p.add_argument("--realtime", action="store_true",
-                   help="node graph only: pace the simulation clock by the wall clock instead of lockstep")
+                   help="node graph only: pace the simulation clock by the wall clock instead of lockstep; "
+                        "runs the delay-tolerant controller (pen_controller.kind=predictive) unless --set chooses")
     p.add_argument("--keep-alive", action="store_true",
                    help="node graph only: run in real time until Ctrl-C (for ros2 topic echo and the like)")
     p.set_defaults(func=main)
+
+
+#: the controller of a real-time run when none is asked for
+REALTIME_KIND = "predictive"
+
+
+def _sets_controller_kind(overrides) -> bool:
+    """Whether ``--set`` chose the controller."""
+    from pen_common.core.params import resolve_key
+
+    return any(resolve_key(o.partition("=")[0].strip()) == ("pen_controller", "kind") for o in overrides or ())
 
 
 def format_summary(s: dict, folder=None) -> str:
@@ -63,6 +75,13 @@ def main(args) -> int:
     duration = check_duration(args.duration) if args.duration is not None else cfg.get("pen_hand.duration")
     if not args.in_process:
         from pen_hand.ros.orchestrator import run_graph
+        if (args.realtime or args.keep_alive) and not _sets_controller_kind(args.set):
+            # real timing (latency, jitter) loses the study's controller within seconds; the real-time
+            # graph runs the delay-tolerant one unless asked otherwise (README, "Which controller")
+            cfg = cfg.with_overrides({"pen_controller.kind": REALTIME_KIND})
+            if not args.json:
+                print(f"pen-hand: real time: controller '{REALTIME_KIND}' (the delay-tolerant one; "
+                      f"--set pen_controller.kind=study for the study's)", flush=True)
         return run_graph(cfg, duration=duration, out=args.out, realtime=args.realtime,
                          keep_alive=args.keep_alive, quiet=args.json)
 

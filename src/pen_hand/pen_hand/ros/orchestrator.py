@@ -58,6 +58,10 @@ STARTUP_TIMEOUT_S = 60.0  # processes up and graph connected within this
 KEEP_IN_MEMORY_MAX_S = 600.0  # sim seconds: longer runs are summarised from the bag (memory)
 
 
+#: niceness the orchestrator's process (the recorder) adds to itself in real time
+RECORDER_NICE = 10
+
+
 class Graph:
     """The processes and the recorder of one run.
 
@@ -122,6 +126,13 @@ class Graph:
         if barrier.enabled:
             barrier.wait(timeout=STARTUP_TIMEOUT_S, check=self.processes.check, interrupted=lambda: self.interrupted)
             barrier.release(self.processes.stdins())
+        if self.realtime:
+            # the recorder does not gate the loop: on a busy machine it yields to the four nodes
+            # (raising their priority would need privileges; lowering our own does not)
+            try:
+                os.nice(RECORDER_NICE)
+            except OSError:
+                pass
         rclpy.init(args=[], domain_id=int(env["ROS_DOMAIN_ID"]), signal_handler_options=SignalHandlerOptions.NO)
         self.rclpy = rclpy
         # the summary is computed from the recorder's memory, or (unbounded or long runs) from the bag

@@ -129,13 +129,19 @@ class Recorder(ShellNode):
 
     def missing(self) -> dict[str, int]:
         """Per-sample topics with fewer messages than the samples the simulator
-        reported (``{topic: how many fewer}``); empty when the bag is complete."""
+        reported (``{topic: how many fewer}``); empty when the bag is complete.
+
+        In lockstep every stage answers every sample; in real time only the
+        simulator's own topics are complete by construction (a stage may skip
+        a sample it was too late for, and the last samples' answers may come
+        after the simulator stopped), so only those are checked."""
         outcome = self.outcome() or {}
         n = outcome.get("samples")
         if not n:
             return {}
+        lockstep = outcome.get("clock_mode", "lockstep") == "lockstep"
         return {t.name: n - self.counts[t.name] for t in graph.TOPICS
-                if t.per_sample and self.counts[t.name] < n}
+                if t.per_sample and (lockstep or t.publisher == graph.SIM) and self.counts[t.name] < n}
 
     def close(self) -> None:
         """Finalise the bag (idempotent)."""

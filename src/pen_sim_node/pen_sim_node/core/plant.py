@@ -89,7 +89,8 @@ class Plant:
         self.steps_per_sample = steps_per(s.world.timing.sensor_period, self.dt)
         window = max(1, int(round(s.hand.command_playout_window / s.world.timing.sensor_period)))
         self.command_line: LatencyLine[Command] = LatencyLine(
-            s.hand.command_delay, initial=Command(0.0, 0.0, 0.0, 0), playout=s.hand.command_playout, window=window)
+            s.hand.command_delay, initial=Command(0.0, 0.0, 0.0, 0), playout=s.hand.command_playout, window=window,
+            quantile=s.hand.command_playout_quantile)
         self.max_distance = s.lost.max_distance
         self.max_no_contact = s.lost.max_no_contact_time
         self.record_every = int(record_every)

@@ -19,9 +19,13 @@ Time (docs/model.md, "Node graph and time"):
 ``clock_mode: realtime``
     A wall-clock timer advances one sensor period every T_s whatever has
     arrived: the controller is asynchronous, and a command that is late holds
-    the last one (counted as ``commands_held``), as a real hand would impose;
-    the age of the command applied at each period (plant time minus its
-    stamp) is kept and reported (``command_age_ms_p50/p99/max``).
+    the last one (counted as ``commands_held``), as a real hand would impose.
+    Which arrived command is applied follows ``pen_sim.hand.command_playout``
+    (:class:`pen_common.core.latency.Playout`): the newest, or (``adaptive``)
+    each at its stamp plus the largest age seen lately, so that a jittered
+    pipeline acts as a steady delay the controller can identify.  The age
+    of the command applied at each period (plant time minus its stamp) is
+    kept and reported (``command_age_ms_p50/p99/max``).
 
 The run ends as :class:`pen_sim_node.core.schedule.RunSchedule` says for
 ``stop_after`` seconds of sim time (0: never), exactly where the in-process
@@ -37,6 +41,7 @@ import sys
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import ParameterDescriptor
 
+from pen_common.core.latency import Playout
 from pen_common.core.records import Command
 from pen_common.core.timebase import command_age_summary
 from pen_common.ros import graph
@@ -99,8 +104,12 @@ class SimNode(ShellNode):
         self.commands_received = 0
         self.commands_held = 0
         self.commands_rejected = 0
-        self._seen_commands = 0
-        self.latest = Command(0.0, 0.0, 0.0, 0)
+        hand = self.cfg.sim.hand
+        window = max(1, int(round(hand.command_playout_window / period)))
+        # the wire's own jitter (real time): the same playout rule as the simulated motor channel's
+        self.wire: Playout[Command] = Playout(hand.command_playout, window, initial=Command(0.0, 0.0, 0.0, 0),
+                                             quantile=hand.command_playout_quantile)
+        self.period_ns = int(round(period * 1e9))
         self._start_timer = self.create_timer(0.02, self.try_start, clock=steady_clock())
         self.get_logger().info(f"endpoints created: waiting for {sorted(self.wait_for)} to announce")
         self._rt_timer = None
@@ -142,17 +151,18 @@ class SimNode(ShellNode):
                                           f"{self.sample_t_ns} ns: ignored", throttle_duration_sec=1.0)
                 return
             self.step(command)
-        elif command.t_ns >= self.latest.t_ns:
-            self.latest = command
+        else:
+            sent = int(round(command.t_ns / self.period_ns))
+            self.wire.offer(command, min(sent, self.k), self.k)
 
     def on_wall_tick(self) -> None:
         if self.done:
             self.destroy_timer(self._rt_timer)
             return
-        if self.commands_received == self._seen_commands:
-            self.commands_held += 1      # the command for this sample is late: hold the last one
-        self._seen_commands = self.commands_received
-        self.step(self.latest)
+        command, new = self.wire.take(self.k)
+        if not new:
+            self.commands_held += 1      # no command due for this period: hold the last one
+        self.step(command)
 
     def step(self, command: Command) -> None:
         """Steps 5 and 1 of the per-sample sequence: apply, advance, publish (RunSchedule decides the end)."""
