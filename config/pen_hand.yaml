@@ -65,6 +65,8 @@ pen_sim:
                                   # (a jitter buffer; same as 'newest' when the delay is steady) [A-playout]
       command_playout_window: 1.0 # s, age history of the adaptive playout [A-playout]
       command_playout_quantile: 0.9   # the playout waits for this quantile of the recent ages [A-playout]
+      realtime_playout_min: 0.03      # s, real time only: no command applied sooner than this after its stamp
+                                      # (absorbs the pipeline's short stalls on a busy machine) [A-playout]
     initial:                      # the pen starts at the origin, mass centre on z0 [§5.4]
       pen_x: 0.0                  # m
       pen_y: 0.0                  # m

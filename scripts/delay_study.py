@@ -49,7 +49,8 @@ def main() -> None:
     for kind in CONTROLLER_KINDS:
         for jitter in (0.0, JITTER_MS):
             row = [s for s in scans if s.kind == kind and s.jitter_ms == jitter]
-            print(f"| {kind} | {'0-%g ms' % jitter if jitter else 'none'} | " + " | ".join(cell(s) for s in row) + " |")
+            label = f"0-{jitter:g} ms" if jitter else "none"
+            print(f"| {kind} | {label} | " + " | ".join(cell(s) for s in row) + " |")
     if args.png:
         import matplotlib
         matplotlib.use("Agg")
@@ -60,11 +61,15 @@ def main() -> None:
                 row = [s for s in scans if s.kind == kind and s.jitter_ms == jitter]
                 ys = [-10.0 if s.critical_ms is None else s.critical_ms for s in row]
                 ax.plot(omegas, ys, ls=ls, marker=mk, color=colour,
-                        label=f"{kind}{', 0-%g ms jitter per channel' % jitter if jitter else ''}")
+                        label=kind + (f", 0-{jitter:g} ms jitter per channel" if jitter else ""))
+                # never lost up to the end of the scan: at least that much (an upward arrow)
+                up = [(w, y) for w, y, s in zip(omegas, ys, row) if s.critical_ms is not None and s.first_lost_ms is None]
+                if up:
+                    ax.plot([w for w, _ in up], [y + 8 for _, y in up], ls="none", marker="^", color=colour, ms=7)
         ax.axhline(100.0, color="k", lw=0.8, ls=":", label="100 ms (study §7.2; issue 9 target)")
         ax.axhline(-10.0, color="0.6", lw=0.6)
         ax.set_xlabel(r"forcing frequency $\omega$ [rad/s]")
-        ax.set_ylabel("critical total delay [ms]\n(-10: lost without delay)")
+        ax.set_ylabel("critical total delay [ms]\n(-10: lost without delay; ▲: not lost up to the scan's end)")
         ax.set_title(f"Pen kept {DELAY_DURATION:g} s: largest total sensorimotor delay, half in / half out",
                      fontsize=10)
         ax.grid(alpha=0.3)

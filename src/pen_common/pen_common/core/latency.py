@@ -46,6 +46,9 @@ class Playout(Generic[T]):
         Ticks of age history that set ``P`` (adaptive only).
     quantile : float
         Which quantile of the ages sets ``P`` (adaptive only), in (0, 1].
+    minimum : int
+        ``P`` is never below this many ticks (adaptive only): a fixed part of
+        the jitter buffer that absorbs short stalls without holding.
     initial : optional
         What the consumer has before anything arrives.
 
@@ -59,12 +62,14 @@ class Playout(Generic[T]):
 
     MODES = PLAYOUT_MODES
 
-    def __init__(self, mode: str = "newest", window: int = 100, initial: T | None = None, quantile: float = 1.0):
+    def __init__(self, mode: str = "newest", window: int = 100, initial: T | None = None, quantile: float = 1.0,
+                 minimum: int = 0):
         if mode not in self.MODES:
             raise ValueError(f"playout mode {mode!r}: allowed: {', '.join(self.MODES)}")
         self.mode = mode
         self.window = max(1, int(window))
         self.quantile = float(quantile)
+        self.minimum = int(minimum)
         self.initial = initial
         self.reset()
 
@@ -96,6 +101,7 @@ class Playout(Generic[T]):
                 self.playout = ages[min(len(ages) - 1, int(self.quantile * len(ages) + 0.999999) - 1)]
             else:
                 self.playout = 0
+            self.playout = max(self.playout, self.minimum)
         due = tick - self.playout
         eligible = [x for x in self.arrived if x[0] <= due]
         if eligible:
@@ -129,7 +135,7 @@ class LatencyLine(Generic[T]):
     """
 
     def __init__(self, spec: Latency, initial: T | None = None, playout: str = "newest", window: int = 100,
-                 quantile: float = 1.0):
+                 quantile: float = 1.0, minimum: int = 0):
         self.initial = initial
         self.fixed = int(spec.samples)
         self.kind = spec.jitter
@@ -139,7 +145,7 @@ class LatencyLine(Generic[T]):
         self.seed = int(spec.seed)
         self.jittered = (self.kind == "uniform" and self.jitter_max > 0) or (
             self.kind == "histogram" and self.weights.size > 1)
-        self.buffer: Playout[T] = Playout(playout, window, initial, quantile)
+        self.buffer: Playout[T] = Playout(playout, window, initial, quantile, minimum)
         self.reset()
 
     @property

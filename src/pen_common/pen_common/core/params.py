@@ -1,13 +1,13 @@
-"""The parameter schema of the whole graph, and the one loader of `config/*.yaml`.
+"""The one loader of `config/*.yaml`, and :class:`Config`, a validated configuration (no rclpy).
 
-The YAML file is the single source of values; this module is the single source
-of *what a value may be*: its type, unit, allowed range and meaning.  Nodes use
-:func:`descriptor_table` to declare their ROS parameters with ranges; the
-in-process runner uses :func:`load_config`.  Both go through the same
-validation, so a bad file is refused the same way everywhere, before anything
-runs.
-
-No rclpy import here (functional core, thin ROS shell).
+The YAML file is the single source of values; :mod:`pen_common.core.schema`
+is the single source of *what a value may be* (type, unit, range, meaning).
+The nodes build their Config from their declared ROS parameters
+(:func:`pen_common.ros.parameters.node_config`), the in-process runner with
+:func:`load_config`; both go through the same checks (:func:`validate`,
+:func:`cross_check`), so a bad file is refused the same way everywhere,
+before anything runs.  The cores read typed sections of a Config
+(``cfg.sim``, ``cfg.controller``, ...: :mod:`pen_common.core.sections`).
 """
 from __future__ import annotations
 
@@ -23,7 +23,7 @@ from typing import Any
 import yaml
 
 from pen_common.core import sections as typed
-from pen_common.core.schema import SCHEMA, SHARED, Spec
+from pen_common.core.schema import SCHEMA, SHARED, ConfigError, check_value
 
 
 def _default_config() -> Path:
@@ -52,10 +52,6 @@ def _default_config() -> Path:
 DEFAULT_CONFIG = _default_config()
 
 
-class ConfigError(ValueError):
-    """A parameter is missing, unknown, of the wrong type or out of range."""
-
-
 def _flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     out: dict[str, Any] = {}
     for key, value in tree.items():
@@ -65,58 +61,6 @@ def _flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
         else:
             out[name] = value
     return out
-
-
-def check_value(section: str, key: str, value: Any, spec: Spec) -> Any:
-    """``value`` checked against ``spec`` and normalised (int/float/bool/str/list of float).
-
-    Raises
-    ------
-    ConfigError
-        Naming the parameter (``section.key``), the value and what is allowed.
-    """
-    where = f"{section}.{key}" if section != SHARED else key
-
-    def fail(why: str) -> None:
-        raise ConfigError(f"parameter '{where}' = {value!r}: {why}; allowed: {spec.allowed()}")
-
-    if spec.kind == "float_list":
-        if isinstance(value, (str, bytes, Mapping)) or not hasattr(value, "__iter__"):
-            fail("wrong type")
-        items = list(value)
-        if not items or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in items):
-            fail("wrong type")
-        floats = [float(v) for v in items]
-        if any(not math.isfinite(v) or v < 0.0 for v in floats) or sum(floats) <= 0.0:
-            fail("out of range")
-        return floats
-
-    if spec.kind == "bool":
-        if not isinstance(value, bool):
-            fail("wrong type")
-        return value
-    if spec.kind == "str":
-        if not isinstance(value, str):
-            fail("wrong type")
-        if spec.choices and value not in spec.choices:
-            fail("not an allowed value")
-        return value
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        fail("wrong type")
-    if spec.kind == "int":
-        if isinstance(value, float):
-            if not value.is_integer():
-                fail("not an integer")
-            value = int(value)
-    else:
-        value = float(value)
-        if not math.isfinite(value):
-            fail("not finite")
-    if spec.lo is not None and (value < spec.lo or (spec.lo_open and value == spec.lo)):
-        fail("out of range")
-    if spec.hi is not None and (value > spec.hi or (spec.hi_open and value == spec.hi)):
-        fail("out of range")
-    return value
 
 
 def beta_from_restitution(eps: float) -> float:

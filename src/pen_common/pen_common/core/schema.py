@@ -10,9 +10,12 @@ all read it.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
-__all__ = ["SHARED", "NODES", "JITTER_KINDS", "PLAYOUT_MODES", "CONTROLLER_KINDS", "Spec", "SCHEMA", "node_specs"]
+__all__ = ["SHARED", "NODES", "JITTER_KINDS", "PLAYOUT_MODES", "CONTROLLER_KINDS", "ConfigError", "Spec", "SCHEMA",
+           "node_specs", "check_value"]
 
 SHARED = "/**"
 NODES = ("pen_sim", "pen_sensors", "pen_estimator", "pen_controller", "pen_hand")
@@ -22,6 +25,10 @@ JITTER_KINDS = ("none", "uniform", "histogram")
 PLAYOUT_MODES = ("newest", "adaptive")
 #: the selectable controllers (``pen_controller.kind``)
 CONTROLLER_KINDS = ("study", "predictive")
+
+
+class ConfigError(ValueError):
+    """A parameter is missing, unknown, of the wrong type or out of range."""
 
 
 @dataclass(frozen=True)
@@ -123,6 +130,9 @@ SCHEMA: dict[str, dict[str, Spec]] = {
                                      "at its stamp + the largest recent age (a jitter buffer) [A-playout]",
                                      choices=PLAYOUT_MODES),
         "hand.command_playout_window": _pos("s", "age history of the adaptive playout [A-playout]"),
+        "hand.realtime_playout_min": _nonneg("s", "real time only: the hand applies no command sooner than this "
+                                             "after its stamp (a fixed jitter buffer for the pipeline's stalls) "
+                                             "[A-playout]"),
         "hand.command_playout_quantile": Spec("float", "", 0.0, 1.0, "quantile of the recent ages the adaptive "
                                               "playout waits for (1: the largest) [A-playout]", lo_open=True),
         "initial.pen_x": Spec("float", "m", -0.2, 0.2, "pen centre x at t=0"),
@@ -204,3 +214,55 @@ def node_specs(node: str) -> dict[str, Spec]:
     specs = dict(SCHEMA[SHARED])
     specs.update(SCHEMA[node])
     return specs
+
+
+def check_value(section: str, key: str, value: Any, spec: Spec) -> Any:
+    """``value`` checked against ``spec`` and normalised (int/float/bool/str/list of float).
+
+    Raises
+    ------
+    ConfigError
+        Naming the parameter (``section.key``), the value and what is allowed.
+    """
+    where = f"{section}.{key}" if section != SHARED else key
+
+    def fail(why: str) -> None:
+        raise ConfigError(f"parameter '{where}' = {value!r}: {why}; allowed: {spec.allowed()}")
+
+    if spec.kind == "float_list":
+        if isinstance(value, (str, bytes, Mapping)) or not hasattr(value, "__iter__"):
+            fail("wrong type")
+        items = list(value)
+        if not items or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in items):
+            fail("wrong type")
+        floats = [float(v) for v in items]
+        if any(not math.isfinite(v) or v < 0.0 for v in floats) or sum(floats) <= 0.0:
+            fail("out of range")
+        return floats
+
+    if spec.kind == "bool":
+        if not isinstance(value, bool):
+            fail("wrong type")
+        return value
+    if spec.kind == "str":
+        if not isinstance(value, str):
+            fail("wrong type")
+        if spec.choices and value not in spec.choices:
+            fail("not an allowed value")
+        return value
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        fail("wrong type")
+    if spec.kind == "int":
+        if isinstance(value, float):
+            if not value.is_integer():
+                fail("not an integer")
+            value = int(value)
+    else:
+        value = float(value)
+        if not math.isfinite(value):
+            fail("not finite")
+    if spec.lo is not None and (value < spec.lo or (spec.lo_open and value == spec.lo)):
+        fail("out of range")
+    if spec.hi is not None and (value > spec.hi or (spec.hi_open and value == spec.hi)):
+        fail("out of range")
+    return value

@@ -124,6 +124,7 @@ class Hand:
     command_playout: str             # newest | adaptive [A-playout]
     command_playout_window: float    # s
     command_playout_quantile: float  # (0, 1]
+    realtime_playout_min: float       # s
 
 
 @dataclass(frozen=True)

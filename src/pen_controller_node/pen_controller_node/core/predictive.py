@@ -193,8 +193,8 @@ class PredictiveController:
         self.count = 0
         self.held = Command(0.0, 0.0, 0.0, 0)
         self.sent: deque = deque()          # (issue time [ns], wrist torque [N m]) of past commands
-        self.rates = None                   # filtered (θ̇, q̇)
-        self.last_rate_ns = None
+        self.rates: tuple[float, float] | None = None   # filtered (θ̇, q̇)
+        self.last_rate_ns: int | None = None
         self.penetration = (0.0, 0.0)
         self.reference_value = (0.0, 0.0)
         self.predicted = (0.0, 0.0, 0.0, 0.0)   # θ, θ̇, q, q̇ at t*
@@ -204,7 +204,8 @@ class PredictiveController:
         n = int(math.floor(self.gains.latency_search / self.sensor_period + 1e-9))
         self.candidates = [j * period_ns for j in range(n + 1)] if self.gains.latency_search > 0 else []
         self.candidate_cost = [0.0] * len(self.candidates)
-        self.last_measured = None              # (t_ns, state, inertia) of the previous new sample
+        # (t_ns, state, inertia) of the previous new sample
+        self.last_measured: tuple[int, tuple[float, float, float, float], float] | None = None
         self.seen_s = 0.0
 
     def reference(self, t: float) -> tuple[float, float]:
@@ -303,7 +304,7 @@ class PredictiveController:
 
     def _filtered_rates(self, wrist_rate: float, pen_rate: float, t_ns: int) -> tuple[float, float]:
         tau = self.gains.rate_filter
-        if tau <= 0.0 or self.rates is None:
+        if tau <= 0.0 or self.rates is None or self.last_rate_ns is None:
             self.rates = (wrist_rate, pen_rate)
         elif t_ns != self.last_rate_ns:
             dt = max(0.0, (t_ns - self.last_rate_ns) * 1e-9)

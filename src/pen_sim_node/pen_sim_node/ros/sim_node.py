@@ -108,7 +108,8 @@ class SimNode(ShellNode):
         window = max(1, int(round(hand.command_playout_window / period)))
         # the wire's own jitter (real time): the same playout rule as the simulated motor channel's
         self.wire: Playout[Command] = Playout(hand.command_playout, window, initial=Command(0.0, 0.0, 0.0, 0),
-                                             quantile=hand.command_playout_quantile)
+                                             quantile=hand.command_playout_quantile,
+                                             minimum=int(round(hand.realtime_playout_min / period)))
         self.period_ns = int(round(period * 1e9))
         self._start_timer = self.create_timer(0.02, self.try_start, clock=steady_clock())
         self.get_logger().info(f"endpoints created: waiting for {sorted(self.wait_for)} to announce")
