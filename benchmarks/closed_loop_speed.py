@@ -7,6 +7,7 @@ Prints the wall time of each repeat and the per-sample cost; last line JSON
 with keys wall_s (the best repeat), target_s, ok, duration_sim_s, samples,
 us_per_sample, realtime_factor.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -26,20 +27,28 @@ def main() -> int:
 
     cfg = load_config(overrides=args.set)
     t0 = time.perf_counter()
-    run(cfg, duration=0.05)                        # JIT warm-up (numba cache or compile)
+    run(cfg, duration=0.05)  # JIT warm-up (numba cache or compile)
     print(f"warm-up: {time.perf_counter() - t0:.2f} s")
     walls = []
     for i in range(args.repeat):
         t0 = time.perf_counter()
-        traj = run(cfg)                            # default duration (pen_hand.duration, 5 s)
-        walls.append(time.perf_counter() - t0)     # whole call: set-up, loop and array packing
+        traj = run(cfg)  # default duration (pen_hand.duration, 5 s)
+        walls.append(time.perf_counter() - t0)  # whole call: set-up, loop and array packing
         s = traj.summary()
-        print(f"repeat {i}: {walls[-1]:.3f} s wall for {s['duration_sim_s']:.2f} s simulated "
-              f"(pen {'lost' if s['pen_lost'] else 'kept'})")
+        print(
+            f"repeat {i}: {walls[-1]:.3f} s wall for {s['duration_sim_s']:.2f} s simulated "
+            f"(pen {'lost' if s['pen_lost'] else 'kept'})"
+        )
     best = min(walls)
-    out = {"wall_s": best, "target_s": TARGET_S, "ok": best <= TARGET_S, "duration_sim_s": s["duration_sim_s"],
-           "samples": s["samples"], "us_per_sample": 1e6 * best / s["samples"],
-           "realtime_factor": s["duration_sim_s"] / best}
+    out = {
+        "wall_s": best,
+        "target_s": TARGET_S,
+        "ok": best <= TARGET_S,
+        "duration_sim_s": s["duration_sim_s"],
+        "samples": s["samples"],
+        "us_per_sample": 1e6 * best / s["samples"],
+        "realtime_factor": s["duration_sim_s"] / best,
+    }
     print(json.dumps(out))
     return 0
 

@@ -9,6 +9,7 @@ line per controller; last line JSON
 ``{"controllers": {NAME: {"critical_delay_ms": X, "critical_delay_jitter_ms": Y}, ...}, "target_ms": 100, "ok": ...}``.
 The figure against ω is scripts/delay_study.py's.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -35,20 +36,37 @@ def main() -> int:
     omega = cfg.controller.reference.frequency
     t0 = time.perf_counter()
     plain = critical_delays(cfg, CONTROLLER_KINDS, (omega,), max_ms=args.max_ms, jobs=args.jobs)
-    jittered = critical_delays(cfg, CONTROLLER_KINDS, (omega,), max_ms=args.max_ms, jitter_ms=JITTER_MS,
-                               jobs=args.jobs)
+    jittered = critical_delays(cfg, CONTROLLER_KINDS, (omega,), max_ms=args.max_ms, jitter_ms=JITTER_MS, jobs=args.jobs)
     out = {}
     for a, b in zip(plain, jittered):
-        out[a.kind] = {"critical_delay_ms": a.critical_ms, "critical_delay_jitter_ms": b.critical_ms,
-                       "first_lost_ms": a.first_lost_ms, "first_lost_jitter_ms": b.first_lost_ms}
-        print(f"{a.kind:>10}: pen kept {DELAY_DURATION:g} s up to {a.critical_ms} ms total delay "
-              f"(first lost at {a.first_lost_ms} ms); with 0-{JITTER_MS:g} ms jitter per channel up to "
-              f"{b.critical_ms} ms (first lost at {b.first_lost_ms} ms)")
+        out[a.kind] = {
+            "critical_delay_ms": a.critical_ms,
+            "critical_delay_jitter_ms": b.critical_ms,
+            "first_lost_ms": a.first_lost_ms,
+            "first_lost_jitter_ms": b.first_lost_ms,
+        }
+        print(
+            f"{a.kind:>10}: pen kept {DELAY_DURATION:g} s up to {a.critical_ms} ms total delay "
+            f"(first lost at {a.first_lost_ms} ms); with 0-{JITTER_MS:g} ms jitter per channel up to "
+            f"{b.critical_ms} ms (first lost at {b.first_lost_ms} ms)"
+        )
     best = out.get(DELAY_TOLERANT, {})
     ok = all((best.get(k) or 0.0) >= TARGET_MS for k in ("critical_delay_ms", "critical_delay_jitter_ms"))
-    print(json.dumps({"controllers": out, "omega": omega, "amplitude": cfg.controller.reference.amplitude,
-                      "duration_s": DELAY_DURATION, "jitter_ms": JITTER_MS, "max_ms": args.max_ms,
-                      "target_ms": TARGET_MS, "ok": ok, "wall_s": round(time.perf_counter() - t0, 1)}))
+    print(
+        json.dumps(
+            {
+                "controllers": out,
+                "omega": omega,
+                "amplitude": cfg.controller.reference.amplitude,
+                "duration_s": DELAY_DURATION,
+                "jitter_ms": JITTER_MS,
+                "max_ms": args.max_ms,
+                "target_ms": TARGET_MS,
+                "ok": ok,
+                "wall_s": round(time.perf_counter() - t0, 1),
+            }
+        )
+    )
     return 0 if ok else 1
 
 

@@ -18,6 +18,7 @@ Prints each repeat; last line JSON with wall_s, startup_s, tick_latency_ms_p50,
 tick_latency_ms_p99 (the median repeat by wall_s), targets, ok, and each
 repeat's figures.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -38,16 +39,27 @@ def one_run(duration: float, executor: str, barrier: bool = True) -> dict:
         out = Path(tmp) / "run"
         env = dict(os.environ, PEN_HAND_EXECUTOR=executor, PEN_HAND_START_BARRIER="1" if barrier else "0")
         t0 = time.perf_counter()
-        proc = subprocess.run([sys.executable, "-m", "pen_hand", "run", "--duration", str(duration),
-                               "--out", str(out), "--json"], capture_output=True, text=True, env=env)
+        proc = subprocess.run(
+            [sys.executable, "-m", "pen_hand", "run", "--duration", str(duration), "--out", str(out), "--json"],
+            capture_output=True,
+            text=True,
+            env=env,
+        )
         total = time.perf_counter() - t0
         if proc.returncode != 0:
             print(proc.stdout[-2000:], proc.stderr[-2000:], file=sys.stderr)
             raise SystemExit(f"pen-hand run failed with exit code {proc.returncode}")
         s = json.loads((out / "summary.json").read_text())
-    return {"wall_s": s["wall_s"], "startup_s": s["startup_s"], "tick_latency_ms_p50": s["tick_latency_ms_p50"],
-            "tick_latency_ms_p99": s["tick_latency_ms_p99"], "samples": s["samples"],
-            "duration_sim_s": s["duration_sim_s"], "pen_lost": s["pen_lost"], "command_s": total}
+    return {
+        "wall_s": s["wall_s"],
+        "startup_s": s["startup_s"],
+        "tick_latency_ms_p50": s["tick_latency_ms_p50"],
+        "tick_latency_ms_p99": s["tick_latency_ms_p99"],
+        "samples": s["samples"],
+        "duration_sim_s": s["duration_sim_s"],
+        "pen_lost": s["pen_lost"],
+        "command_s": total,
+    }
 
 
 def main() -> int:
@@ -55,23 +67,36 @@ def main() -> int:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--duration", type=float, default=5.0)
     ap.add_argument("--executor", choices=("events", "single"), default="events")
-    ap.add_argument("--no-barrier", action="store_true",
-                    help="let each node create its DDS participant as soon as it has imported (comparison)")
+    ap.add_argument(
+        "--no-barrier",
+        action="store_true",
+        help="let each node create its DDS participant as soon as it has imported (comparison)",
+    )
     args = ap.parse_args()
     runs = []
     for i in range(args.repeat):
         r = one_run(args.duration, args.executor, not args.no_barrier)
         runs.append(r)
-        print(f"repeat {i}: {r['duration_sim_s']:.2f} s simulated ({r['samples']} samples) in {r['wall_s']:.3f} s wall, "
-              f"start-up {r['startup_s']:.2f} s, tick latency p50 {r['tick_latency_ms_p50']:.2f} ms "
-              f"p99 {r['tick_latency_ms_p99']:.2f} ms, whole command {r['command_s']:.2f} s", flush=True)
+        print(
+            f"repeat {i}: {r['duration_sim_s']:.2f} s simulated ({r['samples']} samples) in {r['wall_s']:.3f} s wall, "
+            f"start-up {r['startup_s']:.2f} s, tick latency p50 {r['tick_latency_ms_p50']:.2f} ms "
+            f"p99 {r['tick_latency_ms_p99']:.2f} ms, whole command {r['command_s']:.2f} s",
+            flush=True,
+        )
     median = sorted(runs, key=lambda r: r["wall_s"])[len(runs) // 2]
-    out = {"wall_s": median["wall_s"], "startup_s": median["startup_s"],
-           "tick_latency_ms_p50": median["tick_latency_ms_p50"], "tick_latency_ms_p99": median["tick_latency_ms_p99"],
-           "wall_target_s": WALL_TARGET_S, "startup_target_s": STARTUP_TARGET_S,
-           "ok": median["wall_s"] <= WALL_TARGET_S and median["startup_s"] <= STARTUP_TARGET_S,
-           "duration_sim_s": median["duration_sim_s"], "executor": args.executor,
-           "start_barrier": not args.no_barrier, "repeats": runs}
+    out = {
+        "wall_s": median["wall_s"],
+        "startup_s": median["startup_s"],
+        "tick_latency_ms_p50": median["tick_latency_ms_p50"],
+        "tick_latency_ms_p99": median["tick_latency_ms_p99"],
+        "wall_target_s": WALL_TARGET_S,
+        "startup_target_s": STARTUP_TARGET_S,
+        "ok": median["wall_s"] <= WALL_TARGET_S and median["startup_s"] <= STARTUP_TARGET_S,
+        "duration_sim_s": median["duration_sim_s"],
+        "executor": args.executor,
+        "start_barrier": not args.no_barrier,
+        "repeats": runs,
+    }
     print(json.dumps(out))
     return 0 if out["ok"] else 1
 

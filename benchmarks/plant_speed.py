@@ -7,6 +7,7 @@ on one core.  JIT compile (or cache load) time is reported apart.
 
 Last line: JSON with realtime_factor (best of --repeat), jit_s, step_s.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -23,8 +24,9 @@ def main() -> None:
     args = ap.parse_args()
     t0 = time.perf_counter()
     from pen_sim_node.core.exercises import driven_grasp  # imports (and JIT-loads) the kernel
+
     cfg = load_config()
-    driven_grasp(cfg, duration=0.002)                  # compile or load from the numba cache
+    driven_grasp(cfg, duration=0.002)  # compile or load from the numba cache
     jit_s = time.perf_counter() - t0
     walls = []
     for _ in range(args.repeat):
@@ -32,11 +34,21 @@ def main() -> None:
         plant, _ = driven_grasp(cfg, duration=args.duration)
         walls.append(time.perf_counter() - t1)
     wall = min(walls)
-    out = {"benchmark": "plant_speed", "sim_s": plant.t, "wall_s": wall, "realtime_factor": plant.t / wall,
-           "jit_s": jit_s, "step_s": cfg.get("timing.physics_step"), "steps": plant.steps,
-           "ns_per_step": wall / plant.steps * 1e9, "pen_lost": plant.lost_reason() is not None}
-    print(f"{plant.t:.2f} s simulated in {wall:.3f} s wall: {out['realtime_factor']:.1f}x real time "
-          f"({out['ns_per_step']:.0f} ns per {out['step_s']:g} s step); JIT/cache {jit_s:.2f} s")
+    out = {
+        "benchmark": "plant_speed",
+        "sim_s": plant.t,
+        "wall_s": wall,
+        "realtime_factor": plant.t / wall,
+        "jit_s": jit_s,
+        "step_s": cfg.get("timing.physics_step"),
+        "steps": plant.steps,
+        "ns_per_step": wall / plant.steps * 1e9,
+        "pen_lost": plant.lost_reason() is not None,
+    }
+    print(
+        f"{plant.t:.2f} s simulated in {wall:.3f} s wall: {out['realtime_factor']:.1f}x real time "
+        f"({out['ns_per_step']:.0f} ns per {out['step_s']:g} s step); JIT/cache {jit_s:.2f} s"
+    )
     print(json.dumps(out))
 
 

@@ -11,6 +11,7 @@ JSON: the delay-tolerant controller's ``pen_lost`` (any run), ``commands_held`` 
 ``command_age_ms_p99`` (worst run), ``runs``, ``runs_pen_kept``, and ``controllers`` with every
 controller's runs.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -33,8 +34,18 @@ def burn() -> None:
 
 
 def one_run(kind: str, duration: float, overrides: list[str], out: Path) -> dict:
-    cmd = [str(Path(sys.executable).parent / "pen-hand"), "run", "--realtime", "--duration", str(duration),
-           "--set", f"pen_controller.kind={kind}", "--json", "--out", str(out)]
+    cmd = [
+        str(Path(sys.executable).parent / "pen-hand"),
+        "run",
+        "--realtime",
+        "--duration",
+        str(duration),
+        "--set",
+        f"pen_controller.kind={kind}",
+        "--json",
+        "--out",
+        str(out),
+    ]
     for o in overrides:
         cmd += ["--set", o]
     t0 = time.monotonic()
@@ -43,14 +54,28 @@ def one_run(kind: str, duration: float, overrides: list[str], out: Path) -> dict
     try:
         s = json.loads((out / "summary.json").read_text())
     except (OSError, ValueError):
-        return {"kind": kind, "exit_code": done.returncode, "error": done.stderr[-400:], "wall_s": wall,
-                "pen_lost": True}
-    return {"kind": kind, "exit_code": done.returncode, "pen_lost": bool(s.get("pen_lost")),
-            "t_lost": s.get("t_lost"), "commands_held": s.get("commands_held"),
-            "command_age_ms_p50": s.get("command_age_ms_p50"), "command_age_ms_p99": s.get("command_age_ms_p99"),
-            "command_age_ms_max": s.get("command_age_ms_max"), "samples": s.get("samples"),
-            "tick_latency_ms_p99": s.get("tick_latency_ms_p99"), "hop_latency_ms": s.get("hop_latency_ms"),
-            "q_max": s.get("q_max"), "wall_s": wall}
+        return {
+            "kind": kind,
+            "exit_code": done.returncode,
+            "error": done.stderr[-400:],
+            "wall_s": wall,
+            "pen_lost": True,
+        }
+    return {
+        "kind": kind,
+        "exit_code": done.returncode,
+        "pen_lost": bool(s.get("pen_lost")),
+        "t_lost": s.get("t_lost"),
+        "commands_held": s.get("commands_held"),
+        "command_age_ms_p50": s.get("command_age_ms_p50"),
+        "command_age_ms_p99": s.get("command_age_ms_p99"),
+        "command_age_ms_max": s.get("command_age_ms_max"),
+        "samples": s.get("samples"),
+        "tick_latency_ms_p99": s.get("tick_latency_ms_p99"),
+        "hop_latency_ms": s.get("hop_latency_ms"),
+        "q_max": s.get("q_max"),
+        "wall_s": wall,
+    }
 
 
 def main() -> int:
@@ -74,22 +99,32 @@ def main() -> int:
                 for kind in kinds:
                     r = one_run(kind, args.duration, args.set, Path(tmp) / f"{kind}-{i}")
                     results[kind].append(r)
-                    print(f"run {i + 1}/{args.runs} {kind:>10}: pen {'LOST at ' + format(r['t_lost'], '.2f') + ' s' if r['pen_lost'] and r.get('t_lost') is not None else ('lost' if r['pen_lost'] else 'kept')}, "
-                          f"commands held {r.get('commands_held')}, command age p99 {r.get('command_age_ms_p99')} ms "
-                          f"(max {r.get('command_age_ms_max')} ms)", flush=True)
+                    print(
+                        f"run {i + 1}/{args.runs} {kind:>10}: pen {'LOST at ' + format(r['t_lost'], '.2f') + ' s' if r['pen_lost'] and r.get('t_lost') is not None else ('lost' if r['pen_lost'] else 'kept')}, "
+                        f"commands held {r.get('commands_held')}, command age p99 {r.get('command_age_ms_p99')} ms "
+                        f"(max {r.get('command_age_ms_max')} ms)",
+                        flush=True,
+                    )
     finally:
         for b in burners:
             b.terminate()
     main_kind = kinds[0]
     rs = results[main_kind]
     ages = [r["command_age_ms_p99"] for r in rs if r.get("command_age_ms_p99") is not None]
-    out = {"controller": main_kind, "pen_lost": any(r["pen_lost"] for r in rs),
-           "commands_held": sum(r.get("commands_held") or 0 for r in rs),
-           "command_age_ms_p99": max(ages) if ages else None, "runs": len(rs),
-           "runs_pen_kept": sum(not r["pen_lost"] for r in rs), "burners": args.burners,
-           "duration_s": args.duration,
-           "controllers": {k: {"runs": len(v), "runs_pen_kept": sum(not r["pen_lost"] for r in v), "details": v}
-                           for k, v in results.items()}}
+    out = {
+        "controller": main_kind,
+        "pen_lost": any(r["pen_lost"] for r in rs),
+        "commands_held": sum(r.get("commands_held") or 0 for r in rs),
+        "command_age_ms_p99": max(ages) if ages else None,
+        "runs": len(rs),
+        "runs_pen_kept": sum(not r["pen_lost"] for r in rs),
+        "burners": args.burners,
+        "duration_s": args.duration,
+        "controllers": {
+            k: {"runs": len(v), "runs_pen_kept": sum(not r["pen_lost"] for r in v), "details": v}
+            for k, v in results.items()
+        },
+    }
     print(json.dumps(out))
     return 0 if out["runs_pen_kept"] == out["runs"] else 1
 

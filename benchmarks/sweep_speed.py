@@ -11,6 +11,7 @@ cache load of each worker are inside the measured time, as a user sees it.
 Last line JSON: wall_s (N workers), points, jobs, target_s, ok, wall_1job_s,
 speedup (1-job wall / N-job wall), cores.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -26,7 +27,7 @@ def timed_sweep(cfg, jobs: int) -> tuple[float, int, int]:
     from pen_hand.core.experiments.defaults import AMPLITUDE, DURATION
     from pen_hand.core.experiments.sweep import SweepSpec, omega_grid, run_sweep
 
-    spec = SweepSpec(omegas=omega_grid(), amplitude=AMPLITUDE, duration=DURATION)   # Figure 6.3's grid
+    spec = SweepSpec(omegas=omega_grid(), amplitude=AMPLITUDE, duration=DURATION)  # Figure 6.3's grid
     with tempfile.TemporaryDirectory(prefix="sweep_speed_") as tmp:
         t0 = time.perf_counter()
         res = run_sweep(spec, cfg, os.path.join(tmp, "sweep"), jobs=jobs, progress=False, plot=True)
@@ -49,13 +50,21 @@ def main() -> int:
     jobs = args.jobs or cores
     cfg = load_config(overrides=args.set)
     t0 = time.perf_counter()
-    run(cfg, duration=0.05)            # compile / load the numba cache once, outside the timings
+    run(cfg, duration=0.05)  # compile / load the numba cache once, outside the timings
     print(f"warm-up: {time.perf_counter() - t0:.2f} s")
     wall, points, lost = timed_sweep(cfg, jobs)
-    print(f"sweep {points} points x {DURATION:g} s with {jobs} worker(s): {wall:.2f} s wall "
-          f"({wall / points * 1e3:.0f} ms/point, {lost} points lost the pen), target <= {TARGET_S:g} s")
-    out = {"wall_s": round(wall, 3), "points": points, "jobs": jobs, "target_s": TARGET_S,
-           "ok": wall <= TARGET_S, "cores": cores}
+    print(
+        f"sweep {points} points x {DURATION:g} s with {jobs} worker(s): {wall:.2f} s wall "
+        f"({wall / points * 1e3:.0f} ms/point, {lost} points lost the pen), target <= {TARGET_S:g} s"
+    )
+    out = {
+        "wall_s": round(wall, 3),
+        "points": points,
+        "jobs": jobs,
+        "target_s": TARGET_S,
+        "ok": wall <= TARGET_S,
+        "cores": cores,
+    }
     if not args.no_scaling and jobs > 1:
         wall1, _, _ = timed_sweep(cfg, 1)
         print(f"same sweep with 1 worker: {wall1:.2f} s wall; speed-up x{wall1 / wall:.2f} with {jobs} workers")

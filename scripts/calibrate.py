@@ -12,6 +12,7 @@ pen_hand/experiments/calibrate.py.  Example (the committed search, docs/model.md
     python scripts/calibrate.py --out runs/calib --stage validate --top 60 --jobs 1
     python scripts/calibrate.py --out runs/calib --export docs/report/calibration
 """
+
 import sys
 
 from pen_hand.cli import main

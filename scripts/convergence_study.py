@@ -8,6 +8,7 @@ the step is halved, relative to the rms of q.  Usage:
 
     .venv/bin/python scripts/convergence_study.py [--json] [--grasp-duration S] [--set key=value ...]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -24,13 +25,13 @@ from pen_sim_node.core.drop import DROP_DURATION, run_drop
 from pen_sim_node.core.exercises import driven_grasp
 
 STEPS = (1e-4, 5e-5, 2.5e-5, 1.25e-5, 6.25e-6)
-OVERRIDES: list[str] = []      # --set, applied to every run
+OVERRIDES: list[str] = []  # --set, applied to every run
 
 
 def q_of_drop(dt: float) -> np.ndarray:
     base = load_config(overrides=[*OVERRIDES, f"timing.physics_step={dt!r}"])
     res = run_drop(duration=DROP_DURATION, base=base, record_every=int(round(1e-3 / dt)))
-    assert res.rows is not None    # record_every > 0: the rows are recorded
+    assert res.rows is not None  # record_every > 0: the rows are recorded
     return res.rows[:, K.REC["pen_angle"]]
 
 
@@ -45,12 +46,22 @@ def event_sensitivity(dt: float = 2.5e-5, duration: float = 2.0) -> dict:
     without friction, and a 1e-9 rad nudge of the initial angle at one step."""
     out = {}
     for name, extra in (("friction", []), ("frictionless", ["friction.enabled=false"])):
-        qa = driven_grasp(load_config(overrides=[*OVERRIDES, f"timing.physics_step={dt!r}", *extra]), duration)[1][:, K.REC["pen_angle"]]
-        qb = driven_grasp(load_config(overrides=[*OVERRIDES, f"timing.physics_step={dt / 2!r}", *extra]), duration)[1][:, K.REC["pen_angle"]]
+        qa = driven_grasp(load_config(overrides=[*OVERRIDES, f"timing.physics_step={dt!r}", *extra]), duration)[1][
+            :, K.REC["pen_angle"]
+        ]
+        qb = driven_grasp(load_config(overrides=[*OVERRIDES, f"timing.physics_step={dt / 2!r}", *extra]), duration)[1][
+            :, K.REC["pen_angle"]
+        ]
         n = min(len(qa), len(qb))
-        out[f"rms_change_halving_{name}"] = float(np.sqrt(np.mean((qa[:n] - qb[:n]) ** 2)) / np.sqrt(np.mean(qb[:n] ** 2)))
-    qa = driven_grasp(load_config(overrides=[*OVERRIDES, f"timing.physics_step={dt!r}"]), duration)[1][:, K.REC["pen_angle"]]
-    qb = driven_grasp(load_config(overrides=[*OVERRIDES, f"timing.physics_step={dt!r}", "initial.pen_angle=1e-9"]), duration)[1][:, K.REC["pen_angle"]]
+        out[f"rms_change_halving_{name}"] = float(
+            np.sqrt(np.mean((qa[:n] - qb[:n]) ** 2)) / np.sqrt(np.mean(qb[:n] ** 2))
+        )
+    qa = driven_grasp(load_config(overrides=[*OVERRIDES, f"timing.physics_step={dt!r}"]), duration)[1][
+        :, K.REC["pen_angle"]
+    ]
+    qb = driven_grasp(
+        load_config(overrides=[*OVERRIDES, f"timing.physics_step={dt!r}", "initial.pen_angle=1e-9"]), duration
+    )[1][:, K.REC["pen_angle"]]
     out["max_change_after_1e-9_nudge"] = float(np.abs(qa - qb).max())
     return out
 
@@ -59,8 +70,14 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--json", action="store_true", help="print only the JSON result")
     ap.add_argument("--grasp-duration", type=float, default=2.0, help="seconds of grasped oscillation")
-    ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                    help="override a parameter for every run (repeatable)")
+    ap.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a parameter for every run (repeatable)",
+    )
     args = ap.parse_args(argv)
     OVERRIDES[:] = args.overrides
     rows: list[dict[str, Any]] = []
@@ -74,9 +91,10 @@ def main(argv=None) -> int:
             if prev is not None:
                 n = min(len(prev), len(q))
                 diff = q[:n] - prev[:n]
-                row["rms_change_vs_2dt"] = float(np.sqrt(np.mean(diff ** 2)) / np.sqrt(np.mean(q[:n] ** 2)))
-                row["qmax_change_vs_2dt"] = float(abs(np.abs(q[:n]).max() - np.abs(prev[:n]).max())
-                                                  / np.abs(q[:n]).max())
+                row["rms_change_vs_2dt"] = float(np.sqrt(np.mean(diff**2)) / np.sqrt(np.mean(q[:n] ** 2)))
+                row["qmax_change_vs_2dt"] = float(
+                    abs(np.abs(q[:n]).max() - np.abs(prev[:n]).max()) / np.abs(q[:n]).max()
+                )
             rows.append(row)
             prev = q
     if not args.json:
@@ -88,9 +106,11 @@ def main(argv=None) -> int:
             print(f"| {r['case']} | {r['dt']:g} | {r['q_max']:.5f} | {rc} | {qc} |")
     sens = event_sensitivity()
     if not args.json:
-        print(f"grasp, halving 2.5e-5 s: rms change {sens['rms_change_halving_friction'] * 100:.3f} % with friction, "
-              f"{sens['rms_change_halving_frictionless'] * 100:.4f} % frictionless; a 1e-9 rad nudge at one step "
-              f"moves q by at most {sens['max_change_after_1e-9_nudge']:.1e} rad")
+        print(
+            f"grasp, halving 2.5e-5 s: rms change {sens['rms_change_halving_friction'] * 100:.3f} % with friction, "
+            f"{sens['rms_change_halving_frictionless'] * 100:.4f} % frictionless; a 1e-9 rad nudge at one step "
+            f"moves q by at most {sens['max_change_after_1e-9_nudge']:.1e} rad"
+        )
     print(json.dumps({"rows": rows, "event_sensitivity": sens}))
     return 0
 

@@ -12,6 +12,7 @@ the pen is first lost within 20 s, without and with 0-30 ms of uniform jitter on
 
 Prints a Markdown table; last line JSON (every scan).  About 2-4 minutes on 2 cores.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -34,11 +35,14 @@ def main() -> None:
     omegas = tuple(float(w) for w in args.omegas.split(",")) if args.omegas else DELAY_OMEGAS
     scans = []
     for jitter in (0.0, JITTER_MS):
-        scans += critical_delays(base, CONTROLLER_KINDS, omegas, jitter_ms=jitter, max_ms=args.max_ms,
-                                 jobs=args.jobs, progress=True)
-    print(f"Critical total delay [ms]: the pen kept {DELAY_DURATION:g} s at every delay up to it "
-          f"(A = {base.controller.reference.amplitude:g} rad; '—': lost without delay; "
-          f"'>= {args.max_ms:g}': never lost in the scan)\n")
+        scans += critical_delays(
+            base, CONTROLLER_KINDS, omegas, jitter_ms=jitter, max_ms=args.max_ms, jobs=args.jobs, progress=True
+        )
+    print(
+        f"Critical total delay [ms]: the pen kept {DELAY_DURATION:g} s at every delay up to it "
+        f"(A = {base.controller.reference.amplitude:g} rad; '—': lost without delay; "
+        f"'>= {args.max_ms:g}': never lost in the scan)\n"
+    )
     print("| controller | jitter | " + " | ".join(f"ω = {w:g}" for w in omegas) + " |")
     print("| --- | --- | " + " | ".join("---" for _ in omegas) + " |")
 
@@ -46,6 +50,7 @@ def main() -> None:
         if s.critical_ms is None:
             return "—"
         return f">= {s.critical_ms:g}" if s.first_lost_ms is None else f"{s.critical_ms:g}"
+
     for kind in CONTROLLER_KINDS:
         for jitter in (0.0, JITTER_MS):
             row = [s for s in scans if s.kind == kind and s.jitter_ms == jitter]
@@ -53,25 +58,36 @@ def main() -> None:
             print(f"| {kind} | {label} | " + " | ".join(cell(s) for s in row) + " |")
     if args.png:
         import matplotlib
+
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+
         fig, ax = plt.subplots(figsize=(7.5, 4.2))
         for kind, colour in zip(CONTROLLER_KINDS, ("tab:red", "tab:blue")):
             for jitter, ls, mk in ((0.0, "-", "o"), (JITTER_MS, "--", "s")):
                 row = [s for s in scans if s.kind == kind and s.jitter_ms == jitter]
                 ys = [-10.0 if s.critical_ms is None else s.critical_ms for s in row]
-                ax.plot(omegas, ys, ls=ls, marker=mk, color=colour,
-                        label=kind + (f", 0-{jitter:g} ms jitter per channel" if jitter else ""))
+                ax.plot(
+                    omegas,
+                    ys,
+                    ls=ls,
+                    marker=mk,
+                    color=colour,
+                    label=kind + (f", 0-{jitter:g} ms jitter per channel" if jitter else ""),
+                )
                 # never lost up to the end of the scan: at least that much (an upward arrow)
-                up = [(w, y) for w, y, s in zip(omegas, ys, row) if s.critical_ms is not None and s.first_lost_ms is None]
+                up = [
+                    (w, y) for w, y, s in zip(omegas, ys, row) if s.critical_ms is not None and s.first_lost_ms is None
+                ]
                 if up:
                     ax.plot([w for w, _ in up], [y + 8 for _, y in up], ls="none", marker="^", color=colour, ms=7)
         ax.axhline(100.0, color="k", lw=0.8, ls=":", label="100 ms (study §7.2; issue 9 target)")
         ax.axhline(-10.0, color="0.6", lw=0.6)
         ax.set_xlabel(r"forcing frequency $\omega$ [rad/s]")
         ax.set_ylabel("critical total delay [ms]\n(-10: lost without delay; ▲: not lost up to the scan's end)")
-        ax.set_title(f"Pen kept {DELAY_DURATION:g} s: largest total sensorimotor delay, half in / half out",
-                     fontsize=10)
+        ax.set_title(
+            f"Pen kept {DELAY_DURATION:g} s: largest total sensorimotor delay, half in / half out", fontsize=10
+        )
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
         fig.tight_layout()

@@ -19,6 +19,7 @@ Usage:
 
 Markdown table; last line JSON.  About 15 s.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -32,24 +33,26 @@ from pen_common.core.params import load_config
 from pen_common.core.records import Command
 from pen_controller_node.core.controller import ImpedanceController
 
-IW = 2.624e-5   # wrist inertia about z0 with the fingers at the grasp [kg m²]
+IW = 2.624e-5  # wrist inertia about z0 with the fingers at the grasp [kg m²]
 
 
 def make_controller(kth, dth, amp, jff, t_in, t_out, t_ramp):
     class WristFeedForward(ImpedanceController):
         def compute(self, perception, estimate, now_ns):
-            grasp = super().compute(perception, estimate, now_ns)   # eq 5.3 forces (eq 5.10 torque discarded)
+            grasp = super().compute(perception, estimate, now_ns)  # eq 5.3 forces (eq 5.10 torque discarded)
             t = now_ns * 1e-9
             w = self.frequency
 
             def env(tt):
                 return amp * (1.0 - math.exp(-max(tt, 0.0) / t_ramp))
+
             tm = t - t_in
             th_r, thd_r = env(tm) * math.sin(w * tm), env(tm) * w * math.cos(w * tm)
             ta = t + t_out
             ff = -jff * env(ta) * w * w * math.sin(w * ta)
             torque = kth * (th_r - perception.wrist_angle) + dth * (thd_r - perception.wrist_rate) + ff
             return Command(torque, grasp.finger_upper_force, grasp.finger_lower_force, now_ns)
+
     return WristFeedForward
 
 
@@ -72,20 +75,35 @@ def main() -> None:
             for dms in args.delays_ms:
                 n = int(round(dms * 1e-3 / ts))
                 nin, nout = n // 2, n - n // 2
-                cfg = base.with_overrides({"reference.frequency": w, "pen_sensors.delay_samples": nin,
-                                           "pen_sim.hand.command_delay_samples": nout})
-                inprocess.make_controller = make_controller(args.kth, args.dth, args.amp, IW,
-                                                                nin * ts, nout * ts, args.ramp)
+                cfg = base.with_overrides(
+                    {
+                        "reference.frequency": w,
+                        "pen_sensors.delay_samples": nin,
+                        "pen_sim.hand.command_delay_samples": nout,
+                    }
+                )
+                inprocess.make_controller = make_controller(
+                    args.kth, args.dth, args.amp, IW, nin * ts, nout * ts, args.ramp
+                )
                 tr = inprocess.run(cfg, duration=args.duration, record_rate_hz=None)
                 s = tr.summary()
                 sel = tr.t > tr.t[-1] - 2.0
-                rows.append({"omega": w, "delay_ms": n * ts * 1e3, "kept": not s["pen_lost"], "t_lost": s["t_lost"],
-                             "q_last2s": float(np.abs(tr.truth["pen_angle"][sel]).max()),
-                             "theta_last2s": float(np.abs(tr.truth["wrist_angle"][sel]).max())})
+                rows.append(
+                    {
+                        "omega": w,
+                        "delay_ms": n * ts * 1e3,
+                        "kept": not s["pen_lost"],
+                        "t_lost": s["t_lost"],
+                        "q_last2s": float(np.abs(tr.truth["pen_angle"][sel]).max()),
+                        "theta_last2s": float(np.abs(tr.truth["wrist_angle"][sel]).max()),
+                    }
+                )
     finally:
         inprocess.make_controller = original
-    print(f"K_p,δ = 1000 N/m, δ_r = 2e-4 m, K_θ = {args.kth:g}, D_θ = {args.dth:g}, J_ff = I_w = {IW:g}, "
-          f"B = {args.amp} rad (ramp {args.ramp} s), {args.duration:.0f} s runs, delay half in / half out\n")
+    print(
+        f"K_p,δ = 1000 N/m, δ_r = 2e-4 m, K_θ = {args.kth:g}, D_θ = {args.dth:g}, J_ff = I_w = {IW:g}, "
+        f"B = {args.amp} rad (ramp {args.ramp} s), {args.duration:.0f} s runs, delay half in / half out\n"
+    )
     print("| ω [rad/s] | total delay [ms] | pen | max |q| last 2 s [rad] | max |θ| last 2 s [rad] |")
     print("| --- | --- | --- | --- | --- |")
     for r in rows:

@@ -6,6 +6,7 @@ sensing in the default grasped oscillation.  Asserted in tests/test_estimator.py
 
 Last line: JSON of the figures.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -30,14 +31,17 @@ def drop_figures(base) -> dict:
     pos_err = np.hypot(est["x"] - tr["pen_x"], est["y"] - tr["pen_y"])
     worst = int(np.argmax(np.where(felt, pos_err, 0.0)))
     return {
-        "samples_felt": int(felt.sum()), "samples_not_felt": int((~felt).sum()),
-        "q_err_max_felt": float(q_err[felt].max()), "q_err_max_all": float(q_err.max()),
+        "samples_felt": int(felt.sum()),
+        "samples_not_felt": int((~felt).sum()),
+        "q_err_max_felt": float(q_err[felt].max()),
+        "q_err_max_all": float(q_err.max()),
         "accel_rms_true_steady": float(np.sqrt(np.mean(tr["pen_accel"][steady] ** 2))),
         "accel_rms_err_steady": float(np.sqrt(np.mean(a_err[steady] ** 2))),
         "accel_corr_steady": float(np.corrcoef(est["accel"][steady], tr["pen_accel"][steady])[0, 1]),
         "accel_max_err_events": float(np.abs(a_err[event]).max()),
         "accel_max_true": float(np.abs(tr["pen_accel"]).max()),
-        "pos_err_max": float(pos_err[worst]), "t_pos_err_max": float(traj.t[worst]),
+        "pos_err_max": float(pos_err[worst]),
+        "t_pos_err_max": float(traj.t[worst]),
         "q_err_at_pos_err_max": float(q_err[worst]),
         "pos_err_median_steady": float(np.median(pos_err[steady])),
         "pos_err_at_rest": float(pos_err[-1]),
@@ -52,11 +56,15 @@ def grasp_figures(base) -> dict:
     err = np.abs(est["angle"] - tr["pen_angle"])
     bound = np.abs(tr["pen_rate"] - tr["wrist_rate"]) * base.get("timing.physics_step")
     pos_err = np.hypot(est["x"] - tr["pen_x"], est["y"] - tr["pen_y"])
-    return {"q_err_max": float(err.max()), "q_err_rms": float(np.sqrt(np.mean(err ** 2))),
-            "max_err_over_bound": float(np.max(err / np.maximum(bound, 1e-300))),
-            "bound_max": float(bound.max()), "pos_err_rms": float(np.sqrt(np.mean(pos_err ** 2))),
-            "pos_err_max": float(pos_err.max()),
-            "unreliable_fraction": float(np.mean(~est["position_reliable"]))}
+    return {
+        "q_err_max": float(err.max()),
+        "q_err_rms": float(np.sqrt(np.mean(err**2))),
+        "max_err_over_bound": float(np.max(err / np.maximum(bound, 1e-300))),
+        "bound_max": float(bound.max()),
+        "pos_err_rms": float(np.sqrt(np.mean(pos_err**2))),
+        "pos_err_max": float(pos_err.max()),
+        "unreliable_fraction": float(np.mean(~est["position_reliable"])),
+    }
 
 
 def main() -> int:

@@ -8,6 +8,7 @@ and whether the grasp is kept: the evidence behind assumption [A-KT]
 
 Last line: JSON list of rows.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -31,10 +32,10 @@ def flutter_bound(cfg) -> dict:
     g, m_p, mu = cfg.get("gravity"), cfg.get("pen.mass"), cfg.get("friction.mu_dynamic")
     k, a = cfg.get("contact.stiffness"), cfg.get("contact.exponent")
     reach = cfg.get("finger.tip_radius") + 0.5 * cfg.get("pen.width")
-    delta = (m_p * g / (2 * mu) / k) ** (1 / a)                       # eq 5.6
-    k_c = 2 * k * (reach - delta) * delta ** a
+    delta = (m_p * g / (2 * mu) / k) ** (1 / a)  # eq 5.6
+    k_c = 2 * k * (reach - delta) * delta**a
     r0 = cfg.get("initial.finger_upper")
-    i_w = cfg.get("base.inertia") + 2 * cfg.get("finger.inertia") + 2 * cfg.get("finger.mass") * r0 ** 2
+    i_w = cfg.get("base.inertia") + 2 * cfg.get("finger.inertia") + 2 * cfg.get("finger.mass") * r0**2
     i_p = cfg.get("pen.inertia")
     return {"I_w": i_w, "I_p": i_p, "k_c": k_c, "delta": delta, "K_T_max": k_c * (i_w + i_p) ** 2 / (4 * i_w * i_p)}
 
@@ -48,27 +49,38 @@ def main() -> int:
     args = ap.parse_args()
     base = load_config(overrides=args.set)
     bound = flutter_bound(base)
-    print("two-inertia model: wrist I_w = {I_w:.4e} kg m^2, pen I_p = {I_p:.4e} kg m^2, contact coupling "
-          "k_c = 2 k (d + w/2 - delta) delta^a = {k_c:.4e} N m/rad at delta* = {delta:.3e} m (eq 6.6's numerator); "
-          "undamped P control of q through k_c flutters above K_T = k_c (I_w + I_p)^2 / (4 I_w I_p) = "
-          "{K_T_max:.4e} N m/rad".format(**bound))
+    print(
+        "two-inertia model: wrist I_w = {I_w:.4e} kg m^2, pen I_p = {I_p:.4e} kg m^2, contact coupling "
+        "k_c = 2 k (d + w/2 - delta) delta^a = {k_c:.4e} N m/rad at delta* = {delta:.3e} m (eq 6.6's numerator); "
+        "undamped P control of q through k_c flutters above K_T = k_c (I_w + I_p)^2 / (4 I_w I_p) = "
+        "{K_T_max:.4e} N m/rad".format(**bound)
+    )
     rows = []
-    print(f"{'K_T [N m/rad]':>14} {'D_T [N m s/rad]':>16} {'q_max':>7} {'theta_max':>9} {'q_last2s':>8} "
-          f"{'kept':>5} {'t_lost':>7} {'rms q err':>9}")
+    print(
+        f"{'K_T [N m/rad]':>14} {'D_T [N m s/rad]':>16} {'q_max':>7} {'theta_max':>9} {'q_last2s':>8} "
+        f"{'kept':>5} {'t_lost':>7} {'rms q err':>9}"
+    )
     for kt in args.stiffness:
         for dt in args.damping:
-            cfg = base.with_overrides({"pen_controller.manipulation.stiffness": kt,
-                                       "pen_controller.manipulation.damping": dt})
+            cfg = base.with_overrides(
+                {"pen_controller.manipulation.stiffness": kt, "pen_controller.manipulation.damping": dt}
+            )
             tr = run(cfg, duration=args.duration)
             s = tr.summary()
             t, q = tr.fine["t"], tr.fine["pen_angle"]
             last = np.abs(q[t >= t[-1] - 2.0]).max() if not s["pen_lost"] else float("nan")
-            row = {"K_T": kt, "D_T": dt, "q_max_last_2s": float(last),
-                   **{k: s[k] for k in ("q_max", "theta_max", "pen_lost", "t_lost", "estimator_rms_q_err", "fault")}}
+            row = {
+                "K_T": kt,
+                "D_T": dt,
+                "q_max_last_2s": float(last),
+                **{k: s[k] for k in ("q_max", "theta_max", "pen_lost", "t_lost", "estimator_rms_q_err", "fault")},
+            }
             rows.append(row)
             t_lost = f"{s['t_lost']:.3f}" if s["t_lost"] is not None else "-"
-            print(f"{kt:14g} {dt:16g} {s['q_max']:7.3f} {s['theta_max']:9.3f} {last:8.3f} {str(not s['pen_lost']):>5} "
-                  f"{t_lost:>7} {s['estimator_rms_q_err']:9.4f}" + (f"  fault: {s['fault']}" if s["fault"] else ""))
+            print(
+                f"{kt:14g} {dt:16g} {s['q_max']:7.3f} {s['theta_max']:9.3f} {last:8.3f} {str(not s['pen_lost']):>5} "
+                f"{t_lost:>7} {s['estimator_rms_q_err']:9.4f}" + (f"  fault: {s['fault']}" if s["fault"] else "")
+            )
     print(json.dumps({"flutter_bound": bound, "rows": rows}))
     return 0
 

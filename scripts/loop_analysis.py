@@ -21,6 +21,7 @@ Usage:
 
 Markdown tables on stdout; the last line is JSON of every number.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -60,9 +61,11 @@ GAIN_SETS = {
 }
 #: linear-only row: the delay-tolerant structure of docs/analysis_draft.md (no q feedback; a
 #: low-bandwidth collocated wrist PD, K_θ, D_θ; feed-forward does not change the poles)
-CANDIDATE = ("candidate (K_pδ=1000, δ_r=2e-4, K_θ=3e-4, D_θ=1e-4, no q feedback)",
-             {"grasp.gain": 1000.0, "grasp.penetration_ref": 2e-4, "manipulation.stiffness": 0.0,
-              "manipulation.damping": 0.0}, {"wrist_stiffness": 3e-4, "wrist_damping": 1e-4})
+CANDIDATE = (
+    "candidate (K_pδ=1000, δ_r=2e-4, K_θ=3e-4, D_θ=1e-4, no q feedback)",
+    {"grasp.gain": 1000.0, "grasp.penetration_ref": 2e-4, "manipulation.stiffness": 0.0, "manipulation.damping": 0.0},
+    {"wrist_stiffness": 3e-4, "wrist_damping": 1e-4},
+)
 DURATION = 20.0
 
 
@@ -93,7 +96,7 @@ def operating_figures(tr):
     d, v = np.concatenate(d), np.concatenate(v)
     if not len(d):
         return float("nan"), float("nan")
-    return float(np.mean(d)), float(math.sqrt(2.0) * np.sqrt(np.mean(v ** 2)))
+    return float(np.mean(d)), float(math.sqrt(2.0) * np.sqrt(np.mean(v**2)))
 
 
 def critical_delay(base, n_max, amplitude=None, omega=None, first_run=None):
@@ -129,17 +132,19 @@ def one_loop_delay_controller(n_torque, n_grasp):
             self._f.append((c.finger_upper_force, c.finger_lower_force))
             fu, fl = self._f.popleft()
             return Command(self._t.popleft(), fu, fl, now_ns)
+
     return OneLoopDelayed
 
 
 def one_loop_scan(cfg, which, n_max=10):
     """First delay (samples) on the torque or the grasp command alone that loses the pen."""
     import pen_hand.core.inprocess as inprocess
+
     original = inprocess.make_controller
     try:
         for n in range(n_max + 1):
             cls = one_loop_delay_controller(n if which == "torque" else 0, n if which == "grasp" else 0)
-            inprocess.make_controller = cls        # the loop builds its controller through this name
+            inprocess.make_controller = cls  # the loop builds its controller through this name
             s = inprocess.run(cfg, duration=DURATION, record_rate_hz=None).summary()
             if s["pen_lost"]:
                 return n, s["t_lost"]
@@ -189,9 +194,11 @@ def main() -> None:
 
     # ---------------------------------------------------------------- linear table
     print("## Linear model (held grasp, operating point solved; T_s = 10 ms)\n")
-    print("| gains | δ̄ [m] | k_c [N m/rad] | eq 6.6 ω_r | ideal pair: ω [rad/s], σ [1/s] | default lin.: ω, σ (discrete, 0 delay) "
-          "| grasp margin [samples] (τ cont. [ms]) | grasp crossover ω_c [rad/s], PM [°] "
-          "| V* at 0 / 10 / 20 ms [mm/s] | angle margin at V=5 / 20 / 70 mm/s [samples] |")
+    print(
+        "| gains | δ̄ [m] | k_c [N m/rad] | eq 6.6 ω_r | ideal pair: ω [rad/s], σ [1/s] | default lin.: ω, σ (discrete, 0 delay) "
+        "| grasp margin [samples] (τ cont. [ms]) | grasp crossover ω_c [rad/s], PM [°] "
+        "| V* at 0 / 10 / 20 ms [mm/s] | angle margin at V=5 / 20 / 70 mm/s [samples] |"
+    )
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     sets: list[tuple[str, dict, dict]] = [(k, v, {}) for k, v in GAIN_SETS.items()] + [CANDIDATE]
     for name, over, extra in sets:
@@ -207,14 +214,22 @@ def main() -> None:
         dm5 = delay_margin(P, g, Linearisation(slip_speed=0.005), max_samples=40)
         dm70 = delay_margin(P, g, Linearisation(slip_speed=0.07), max_samples=40)
         xo = loop_crossovers(P, g, "grasp")
-        rec = {"mean_penetration": op.mean_penetration, "k_c": rolling_stiffness(P, op.mean_penetration),
-               "eq66": eq66_frequency(P, op.mean_penetration),
-               "ideal_pair": [abs(ip.imag), ip.real, abs(ip)],
-               "default_pair": [f_d, s_d], "grasp_margin_samples": dm["grasp"].samples,
-               "grasp_first_unstable": dm["grasp"].first_unstable,
-               "grasp_tau_s": tau, "vstar": vstar, "angle_margin_V5mm": dm5["angle"].samples,
-               "angle_margin_default": dm["angle"].samples, "angle_margin_V70mm": dm70["angle"].samples,
-               "grasp_crossovers": xo, "angle_crossovers_V20mm": loop_crossovers(P, g, "angle")}
+        rec = {
+            "mean_penetration": op.mean_penetration,
+            "k_c": rolling_stiffness(P, op.mean_penetration),
+            "eq66": eq66_frequency(P, op.mean_penetration),
+            "ideal_pair": [abs(ip.imag), ip.real, abs(ip)],
+            "default_pair": [f_d, s_d],
+            "grasp_margin_samples": dm["grasp"].samples,
+            "grasp_first_unstable": dm["grasp"].first_unstable,
+            "grasp_tau_s": tau,
+            "vstar": vstar,
+            "angle_margin_V5mm": dm5["angle"].samples,
+            "angle_margin_default": dm["angle"].samples,
+            "angle_margin_V70mm": dm70["angle"].samples,
+            "grasp_crossovers": xo,
+            "angle_crossovers_V20mm": loop_crossovers(P, g, "angle"),
+        }
         out["linear"][name] = rec
         gm = "∞ (≥ 40)" if dm["grasp"].first_unstable is None else str(dm["grasp"].samples)
         taus = "∞" if not math.isfinite(tau) else f"{tau * 1e3:.1f}"
@@ -223,14 +238,18 @@ def main() -> None:
         def am(d):
             return "≥ 40" if d["angle"].first_unstable is None else str(d["angle"].samples)
 
-        print(f"| {name} | {op.mean_penetration:.3g} | {rec['k_c']:.3g} | {rec['eq66']:.1f} | "
-              f"{abs(ip.imag):.1f} (|s| {abs(ip):.0f}), {ip.real:+.1f} | {f_d:.1f}, {s_d:+.2f} | {gm} ({taus}) | {xs} | "
-              + " / ".join(f"{v * 1e3:.2f}" if math.isfinite(v) else "∞" for v in vstar)
-              + f" | {am(dm5)} / {am(dm)} / {am(dm70)} |")
+        print(
+            f"| {name} | {op.mean_penetration:.3g} | {rec['k_c']:.3g} | {rec['eq66']:.1f} | "
+            f"{abs(ip.imag):.1f} (|s| {abs(ip):.0f}), {ip.real:+.1f} | {f_d:.1f}, {s_d:+.2f} | {gm} ({taus}) | {xs} | "
+            + " / ".join(f"{v * 1e3:.2f}" if math.isfinite(v) else "∞" for v in vstar)
+            + f" | {am(dm5)} / {am(dm)} / {am(dm70)} |"
+        )
 
     # ---------------------------------------------------------------- still grasp
     print(f"\n## Still grasp (A = 0), simulated critical total delay ({DURATION:.0f} s runs, half in / half out)\n")
-    print("| gains | linear grasp loop: first unstable | linear angle loop (V=5 mm/s): first unstable | simulated: first lost | largest held |")
+    print(
+        "| gains | linear grasp loop: first unstable | linear angle loop (V=5 mm/s): first unstable | simulated: first lost | largest held |"
+    )
     print("| --- | --- | --- | --- | --- |")
     for name, over in GAIN_SETS.items():
         cfg = base0.with_overrides(over)
@@ -238,17 +257,26 @@ def main() -> None:
         dm = delay_margin(P, g, max_samples=n_max)
         dm5 = delay_margin(P, g, Linearisation(slip_speed=0.005), max_samples=n_max)
         sim = critical_delay(cfg, n_max, amplitude=0.0)
-        out["still"][name] = {"linear_grasp_first_unstable": dm["grasp"].first_unstable,
-                              "linear_angle_first_unstable_V5mm": dm5["angle"].first_unstable, **sim}
-        print(f"| {name} | {fmt_n(dm['grasp'].first_unstable, ts)} | {fmt_n(dm5['angle'].first_unstable, ts)} | "
-              f"{fmt_n(sim['first_lost'], ts)} | {sim['largest_held'] * ts * 1e3:.0f} ms |")
+        out["still"][name] = {
+            "linear_grasp_first_unstable": dm["grasp"].first_unstable,
+            "linear_angle_first_unstable_V5mm": dm5["angle"].first_unstable,
+            **sim,
+        }
+        print(
+            f"| {name} | {fmt_n(dm['grasp'].first_unstable, ts)} | {fmt_n(dm5['angle'].first_unstable, ts)} | "
+            f"{fmt_n(sim['first_lost'], ts)} | {sim['largest_held'] * ts * 1e3:.0f} ms |"
+        )
 
     # ---------------------------------------------------------------- oscillating pen
     print("\n## Oscillating pen (A = 0.7 rad): simulated vs predicted critical total delay\n")
-    print("Prediction: linear model at the undelayed run's δ̄ and V (Coulomb describing function); "
-          "first unstable total delay of the grasp loop / angle loop / both. Simulation: first total delay "
-          "that loses the pen (step 10 ms to 100 ms, then 20 ms).\n")
-    print("| gains | ω [rad/s] | δ̄ [m] | V [mm/s] | V* at 0 delay [mm/s] | predicted grasp / angle / both | simulated first lost | largest held |")
+    print(
+        "Prediction: linear model at the undelayed run's δ̄ and V (Coulomb describing function); "
+        "first unstable total delay of the grasp loop / angle loop / both. Simulation: first total delay "
+        "that loses the pen (step 10 ms to 100 ms, then 20 ms).\n"
+    )
+    print(
+        "| gains | ω [rad/s] | δ̄ [m] | V [mm/s] | V* at 0 delay [mm/s] | predicted grasp / angle / both | simulated first lost | largest held |"
+    )
     print("| --- | --- | --- | --- | --- | --- | --- | --- |")
     for name, over in GAIN_SETS.items():
         cfg = base0.with_overrides({**over, "reference.amplitude": 0.7})
@@ -260,11 +288,12 @@ def main() -> None:
             pred = linear_prediction(P, g, dbar, V)
             vs = critical_slip_speed(P, g, mean_penetration=dbar if math.isfinite(dbar) else None)
             sim = critical_delay(cfg, n_max, omega=w, first_run=tr0)
-            rows.append({"omega": w, "mean_penetration": dbar, "slip_speed": V, "vstar0": vs,
-                         "predicted": pred, **sim})
+            rows.append({"omega": w, "mean_penetration": dbar, "slip_speed": V, "vstar0": vs, "predicted": pred, **sim})
             p = " / ".join("none" if pred[k] is None else str(pred[k]) for k in ("grasp", "angle", "both"))
-            print(f"| {name} | {w:.0f} | {dbar:.3g} | {V * 1e3:.1f} | {vs * 1e3:.2f} | {p} | "
-                  f"{fmt_n(sim['first_lost'], ts)} | {sim['largest_held'] * ts * 1e3:.0f} ms |")
+            print(
+                f"| {name} | {w:.0f} | {dbar:.3g} | {V * 1e3:.1f} | {vs * 1e3:.2f} | {p} | "
+                f"{fmt_n(sim['first_lost'], ts)} | {sim['largest_held'] * ts * 1e3:.0f} ms |"
+            )
             sys.stdout.flush()
         out["oscillating"][name] = rows
 
@@ -294,8 +323,10 @@ def main() -> None:
 
 def draw(path, P, base0, out):
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     g0 = Gains.from_config(base0)
     fig, axs = plt.subplots(2, 2, figsize=(11, 8))
     ts = P.sample_period
@@ -324,8 +355,11 @@ def draw(path, P, base0, out):
         ax.semilogx(kts, gr, label=f"{n * 10} ms")
     ax.axhline(0, color="k", lw=0.8)
     ax.axvline(g0.stiffness, color="grey", ls=":", label="calibrated K_T")
-    ax.set(xlabel="K_T [N m/rad] (D_T calibrated)", ylabel="growth of the pair [1/s]",
-           title="angle loop, Coulomb DF at V = 5 mm/s")
+    ax.set(
+        xlabel="K_T [N m/rad] (D_T calibrated)",
+        ylabel="growth of the pair [1/s]",
+        title="angle loop, Coulomb DF at V = 5 mm/s",
+    )
     ax.legend(fontsize=7)
     # (d) predicted vs simulated critical delay
     ax = axs[1, 1]
@@ -339,8 +373,11 @@ def draw(path, P, base0, out):
         (line,) = ax.plot(w, np.array(sim) * 10, mk[name] + "-", label=f"sim: {name}")
         ax.plot(w, np.array(pg) * 10, mk[name] + ":", color=line.get_color(), alpha=0.6, label="pred. grasp")
         ax.plot(w, np.array(pb) * 10, mk[name] + "--", color=line.get_color(), alpha=0.6, label="pred. both")
-    ax.set(xlabel="ω [rad/s]", ylabel="first unstable / lost total delay [ms] (210 = none ≤ 200)",
-           title="oscillating pen (A = 0.7 rad)")
+    ax.set(
+        xlabel="ω [rad/s]",
+        ylabel="first unstable / lost total delay [ms] (210 = none ≤ 200)",
+        title="oscillating pen (A = 0.7 rad)",
+    )
     ax.legend(fontsize=6)
     fig.tight_layout()
     fig.savefig(path, dpi=110)

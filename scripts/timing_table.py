@@ -11,6 +11,7 @@ grasp loop's gain margin: eq 5.3's K_p,δ scaled up until the grasp is lost, at
 
 Prints Markdown tables; last line: JSON {"rates": [...], "margin": [...]}.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -19,8 +20,12 @@ import json
 from pen_common.core.params import load_config
 from pen_hand.core.inprocess import run
 
-SERVO_IN_CONTROLLER = {"pen_sim.hand.servo.center_stiffness": 0.0, "pen_sim.hand.servo.center_damping": 0.0,
-                       "pen_sim.hand.servo.finger_damping": 0.0, "pen_controller.finger_servo.enabled": True}
+SERVO_IN_CONTROLLER = {
+    "pen_sim.hand.servo.center_stiffness": 0.0,
+    "pen_sim.hand.servo.center_damping": 0.0,
+    "pen_sim.hand.servo.finger_damping": 0.0,
+    "pen_controller.finger_servo.enabled": True,
+}
 
 
 MARGIN_FACTORS = (1, 2, 3, 4, 5, 6, 8)
@@ -43,12 +48,16 @@ def main() -> int:
     args = ap.parse_args()
     base = load_config(overrides=args.set)
     if args.duration is None:
-        args.duration = base.get("pen_hand.duration")     # the default oscillation's
+        args.duration = base.get("pen_hand.duration")  # the default oscillation's
     rows = []
-    print(f"A = {base.get('reference.amplitude')} rad, omega = {base.get('reference.frequency')} rad/s, "
-          f"K_T = {base.get('manipulation.stiffness')}, D_T = {base.get('manipulation.damping')}, "
-          f"{args.duration} s simulated\n")
-    print("| eq 5.1 servo in | sensor = control rate | period [s] | q_max [rad] | θ_max [rad] | grasp | t_lost [s] | rms q̂ err [rad] | wall [s] |")
+    print(
+        f"A = {base.get('reference.amplitude')} rad, omega = {base.get('reference.frequency')} rad/s, "
+        f"K_T = {base.get('manipulation.stiffness')}, D_T = {base.get('manipulation.damping')}, "
+        f"{args.duration} s simulated\n"
+    )
+    print(
+        "| eq 5.1 servo in | sensor = control rate | period [s] | q_max [rad] | θ_max [rad] | grasp | t_lost [s] | rms q̂ err [rad] | wall [s] |"
+    )
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for servo, label, period, over in variants(base.get("timing.physics_step")):
         cfg = base.with_overrides(over)
@@ -56,20 +65,27 @@ def main() -> int:
         rows.append({"servo": servo, "rate": label, "period": period, **s})
         kept = "kept" if not (s["pen_lost"] or s["fault"]) else "lost"
         t_lost = f"{s['t_lost']:.3f}" if s["t_lost"] is not None else "-"
-        print(f"| {servo} | {label} | {period:g} | {s['q_max']:.3f} | {s['theta_max']:.3f} | {kept} | {t_lost} "
-              f"| {s['estimator_rms_q_err']:.2e} | {s['wall_s']:.1f} |", flush=True)
+        print(
+            f"| {servo} | {label} | {period:g} | {s['q_max']:.3f} | {s['theta_max']:.3f} | {kept} | {t_lost} "
+            f"| {s['estimator_rms_q_err']:.2e} | {s['wall_s']:.1f} |",
+            flush=True,
+        )
     margin = []
     if not args.no_margin:
         gain = base.get("grasp.gain")
-        print(f"\nGrasp gain margin: eq 5.3 with K_p,δ = m × {gain:g} N/m, servo in the hand, "
-              f"{args.duration} s\n")
+        print(f"\nGrasp gain margin: eq 5.3 with K_p,δ = m × {gain:g} N/m, servo in the hand, {args.duration} s\n")
         print("| m | 100 Hz | 1 kHz |")
         print("| --- | --- | --- |")
         for m in MARGIN_FACTORS:
             cells = []
             for period in (1e-2, 1e-3):
-                cfg = base.with_overrides({"timing.sensor_period": period, "timing.control_period": period,
-                                           "pen_controller.grasp.gain": m * gain})
+                cfg = base.with_overrides(
+                    {
+                        "timing.sensor_period": period,
+                        "timing.control_period": period,
+                        "pen_controller.grasp.gain": m * gain,
+                    }
+                )
                 s = run(cfg, duration=args.duration).summary()
                 held = not (s["pen_lost"] or s["fault"])
                 margin.append({"factor": m, "period": period, "kept": held, "t_lost": s["t_lost"], "q_max": s["q_max"]})

@@ -1,4 +1,5 @@
 """The `pen-hand` entry point: subcommand discovery, help, exit codes."""
+
 from __future__ import annotations
 
 import subprocess
@@ -17,6 +18,7 @@ PEN_HAND = Path(sys.executable).parent / "pen-hand"
 def extra_subcommands(tmp_path, monkeypatch):
     """Write subcommand modules into a directory searched as part of the
     pen_hand.cli package, and list them in SUBCOMMANDS."""
+
     def add(**modules: str) -> None:
         for name, body in modules.items():
             (tmp_path / f"{name}.py").write_text(textwrap.dedent(body))
@@ -52,13 +54,19 @@ def test_broken_subcommand_import_is_not_hidden(extra_subcommands):
         cli.build_parser()
 
 
-@pytest.mark.parametrize("body, code, message", [
-    ("raise ValueError('gap must be > 0, got -1')", 2, "pen-hand: error: gap must be > 0, got -1"),
-    ("from pen_common.core.params import load_config; load_config(overrides=['pen.mass=-1'])", 2,
-     "pen-hand: error: parameter 'pen.mass' = -1"),
-    ("raise KeyboardInterrupt", 130, "pen-hand: interrupted"),
-    ("return 3", 3, ""),
-])
+@pytest.mark.parametrize(
+    "body, code, message",
+    [
+        ("raise ValueError('gap must be > 0, got -1')", 2, "pen-hand: error: gap must be > 0, got -1"),
+        (
+            "from pen_common.core.params import load_config; load_config(overrides=['pen.mass=-1'])",
+            2,
+            "pen-hand: error: parameter 'pen.mass' = -1",
+        ),
+        ("raise KeyboardInterrupt", 130, "pen-hand: interrupted"),
+        ("return 3", 3, ""),
+    ],
+)
 def test_exit_codes(extra_subcommands, capsys, body, code, message):
     extra_subcommands(go=RAISES.format(name="go", exc="something", body=body))
     assert cli.main(["go"]) == code
@@ -86,11 +94,13 @@ def test_installed_help_lists_every_subcommand_with_an_example():
     the heavy libraries."""
     present = [n for n in cli.SUBCOMMANDS if (Path(cli.__file__).parent / f"{n}.py").is_file()]
     assert present, "no subcommand module at all"
-    probe = ("import sys, runpy; sys.argv = ['pen-hand', '--help']\n"
-             "try:\n    runpy.run_module('pen_hand', run_name='__main__')\n"
-             "except SystemExit:\n    pass\n"
-             "heavy = sorted(m for m in ('numpy', 'numba', 'rclpy', 'scipy', 'matplotlib') if m in sys.modules)\n"
-             "print('HEAVY', heavy)")
+    probe = (
+        "import sys, runpy; sys.argv = ['pen-hand', '--help']\n"
+        "try:\n    runpy.run_module('pen_hand', run_name='__main__')\n"
+        "except SystemExit:\n    pass\n"
+        "heavy = sorted(m for m in ('numpy', 'numba', 'rclpy', 'scipy', 'matplotlib') if m in sys.modules)\n"
+        "print('HEAVY', heavy)"
+    )
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stderr
     assert "HEAVY []" in done.stdout, "pen-hand --help imported a heavy module"

@@ -1,6 +1,7 @@
 """The closed loop in-process (issue 3): the default oscillation keeps the pen,
 the finger centre-point sag, loss ends a run, the trajectory file, the timing
 architecture, and bad input refused before anything runs."""
+
 import argparse
 import json
 
@@ -17,7 +18,7 @@ CFG = load_config()
 
 @pytest.fixture(scope="module")
 def default_run():
-    return run(CFG)          # A = 0.7 rad, ω = 19 rad/s, 5 s
+    return run(CFG)  # A = 0.7 rad, ω = 19 rad/s, 5 s
 
 
 def test_default_oscillation_keeps_the_pen_and_wiggles_it(default_run):
@@ -25,7 +26,7 @@ def test_default_oscillation_keeps_the_pen_and_wiggles_it(default_run):
     assert not s["pen_lost"] and s["fault"] is None
     assert s["duration_sim_s"] == pytest.approx(5.0)
     # near resonance the pen swings further than the wrist that drives it (§6.2)
-    assert s["q_max"] > 1.2 * s["theta_max"] > 0.2              # measured 0.678 and 0.512 rad
+    assert s["q_max"] > 1.2 * s["theta_max"] > 0.2  # measured 0.678 and 0.512 rad
     # the pen stays between the fingertips: its centre within 5 mm of the wrist axis
     f = default_run.fine
     assert np.hypot(f["pen_x"], f["pen_y"]).max() < 5e-3
@@ -40,7 +41,7 @@ def test_trajectory_holds_every_series_and_round_trips_through_npz(default_run, 
     assert tr.summary()["duration_sim_s"] == pytest.approx(5.0, abs=1e-12)
     for group in (tr.truth, tr.perception, tr.estimate, tr.command, tr.reference):
         assert all(len(v) == n for v in group.values())
-    assert set(tr.fine) == set(FINE_FIELDS) and len(tr.fine["t"]) == 5000    # 1 kHz rows
+    assert set(tr.fine) == set(FINE_FIELDS) and len(tr.fine["t"]) == 5000  # 1 kHz rows
     # the recorded reference is q_r = A sin(ωt) and the torque eq 5.10 of the held estimate
     A, w = CFG.get("reference.amplitude"), CFG.get("reference.frequency")
     assert np.allclose(tr.reference["q_r"], A * np.sin(w * tr.t), atol=1e-12)
@@ -57,7 +58,7 @@ def test_trajectory_holds_every_series_and_round_trips_through_npz(default_run, 
             np.testing.assert_array_equal(getattr(back, g)[k], v)
             assert getattr(back, g)[k].dtype == v.dtype
     assert load_config().with_overrides({}).sections == CFG.sections
-    assert "pen_controller" in back.config_yaml          # the config travels with the file
+    assert "pen_controller" in back.config_yaml  # the config travels with the file
 
 
 def test_runs_are_deterministic():
@@ -76,9 +77,9 @@ def test_finger_centre_point_sag_under_gravity():
     m_p, m_f, g = CFG.get("pen.mass"), CFG.get("finger.mass"), CFG.get("gravity")
     kpf = CFG.get("hand.servo.center_stiffness")
     expected = -(m_p + 2 * m_f) * g / (2 * kpf)
-    assert centre[-1] == pytest.approx(expected, rel=0.02)              # measured -0.250 mm
-    assert abs(centre[-1]) == pytest.approx(0.5 * 5e-4, rel=0.02)       # half the study's 0.5 mm (eq 5.2)
-    assert np.ptp(centre[-20:]) < 1e-6                                   # settled
+    assert centre[-1] == pytest.approx(expected, rel=0.02)  # measured -0.250 mm
+    assert abs(centre[-1]) == pytest.approx(0.5 * 5e-4, rel=0.02)  # half the study's 0.5 mm (eq 5.2)
+    assert np.ptp(centre[-20:]) < 1e-6  # settled
 
 
 def test_study_gain_loses_the_pen_and_ends_the_run():
@@ -94,12 +95,17 @@ def test_study_gain_loses_the_pen_and_ends_the_run():
 def test_finger_servo_at_100_hz_loses_the_pen_at_1_khz_keeps_it():
     """Timing: eq 5.1 in the controller at 100 Hz with zero-order hold (K_v,f T / m_f ≈ 6)
     loses the pen within 0.1 s; at 1 kHz it holds (docs/model.md, "Timing")."""
-    over = {"pen_sim.hand.servo.center_stiffness": 0.0, "pen_sim.hand.servo.center_damping": 0.0,
-            "pen_sim.hand.servo.finger_damping": 0.0, "pen_controller.finger_servo.enabled": True}
+    over = {
+        "pen_sim.hand.servo.center_stiffness": 0.0,
+        "pen_sim.hand.servo.center_damping": 0.0,
+        "pen_sim.hand.servo.finger_damping": 0.0,
+        "pen_controller.finger_servo.enabled": True,
+    }
     slow = run(CFG.with_overrides(over)).summary()
     assert slow["pen_lost"] and slow["t_lost"] <= 0.1
-    fast = run(CFG.with_overrides({**over, "timing.sensor_period": 1e-3, "timing.control_period": 1e-3}),
-               duration=1.0).summary()
+    fast = run(
+        CFG.with_overrides({**over, "timing.sensor_period": 1e-3, "timing.control_period": 1e-3}), duration=1.0
+    ).summary()
     assert not fast["pen_lost"]
 
 
@@ -111,22 +117,25 @@ def _cli(argv):
     return parser.parse_args(argv)
 
 
-@pytest.mark.parametrize("setting, name", [
-    ("timing.sensor_period=0.0100001", "timing.sensor_period"),     # not a whole number of physics steps
-    ("timing.sensor_period=1e-5", "timing.sensor_period"),          # above the physics rate
-    ("timing.control_period=0.015", "timing.control_period"),       # not a whole number of sensor periods
-    ("pen_sensors.delay_samples=-1", "pen_sensors.delay_samples"),
-    ("reference.amplitude=nan", "pen_controller.reference.amplitude"),
-    ("reference.frequency=.inf", "pen_controller.reference.frequency"),
-    ("reference.frequency=inf", "pen_controller.reference.frequency"),
-    ("no_such.key=1", "no_such.key"),
-])
+@pytest.mark.parametrize(
+    "setting, name",
+    [
+        ("timing.sensor_period=0.0100001", "timing.sensor_period"),  # not a whole number of physics steps
+        ("timing.sensor_period=1e-5", "timing.sensor_period"),  # above the physics rate
+        ("timing.control_period=0.015", "timing.control_period"),  # not a whole number of sensor periods
+        ("pen_sensors.delay_samples=-1", "pen_sensors.delay_samples"),
+        ("reference.amplitude=nan", "pen_controller.reference.amplitude"),
+        ("reference.frequency=.inf", "pen_controller.reference.frequency"),
+        ("reference.frequency=inf", "pen_controller.reference.frequency"),
+        ("no_such.key=1", "no_such.key"),
+    ],
+)
 def test_bad_input_is_refused_before_anything_runs(setting, name, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     args = _cli(["run", "--in-process", "--set", setting])
     with pytest.raises(ConfigError, match=f"'{name}'"):
         args.func(args)
-    assert not (tmp_path / "runs").exists()          # no run folder: nothing ran
+    assert not (tmp_path / "runs").exists()  # no run folder: nothing ran
 
 
 @pytest.mark.parametrize("duration", ["nan", "-1", "0", "inf", "abc"])
@@ -143,13 +152,21 @@ def test_cli_run_saves_the_trajectory_and_never_overwrites(tmp_path, monkeypatch
     args = _cli(["run", "--in-process", "--duration", "0.2", "--json"])
     assert args.func(args) == 0
     summary = json.loads(capsys.readouterr().out)
-    for key in ("q_max", "theta_max", "pen_lost", "t_lost", "duration_sim_s", "wall_s", "realtime_factor",
-                "estimator_rms_q_err"):
+    for key in (
+        "q_max",
+        "theta_max",
+        "pen_lost",
+        "t_lost",
+        "duration_sim_s",
+        "wall_s",
+        "realtime_factor",
+        "estimator_rms_q_err",
+    ):
         assert key in summary
     folder = tmp_path / summary["run_folder"]
     assert (folder / "trajectory.npz").is_file() and (folder / "config.yaml").is_file()
     assert Trajectory.load(folder / "trajectory.npz").summary()["duration_sim_s"] == pytest.approx(0.2)
-    assert args.func(args) == 0                      # a second run gets its own folder
+    assert args.func(args) == 0  # a second run gets its own folder
     assert len(list((tmp_path / "runs").iterdir())) == 2
     out = _cli(["run", "--in-process", "--duration", "0.1", "--out", str(folder)])
     with pytest.raises(ValueError, match="never overwritten"):

@@ -1,12 +1,18 @@
 """The three homes of a parameter agree: config/pen_hand.yaml (the value), the
 schema (what it may be) and the typed sections (what the cores read)."""
+
 from pen_common.core import sections as S
 from pen_common.core.params import load_config
 from pen_common.core.schema import SCHEMA, SHARED
 
-SECTION_CLASSES = {SHARED: S.World, "pen_sim": S.SimParams, "pen_sensors": S.SensorParams,
-                   "pen_estimator": S.EstimatorParams, "pen_controller": S.ControllerParams,
-                   "pen_hand": S.RunParams}
+SECTION_CLASSES = {
+    SHARED: S.World,
+    "pen_sim": S.SimParams,
+    "pen_sensors": S.SensorParams,
+    "pen_estimator": S.EstimatorParams,
+    "pen_controller": S.ControllerParams,
+    "pen_hand": S.RunParams,
+}
 
 
 def test_every_schema_section_has_a_typed_class():
@@ -19,6 +25,6 @@ def test_typed_sections_read_exactly_the_schema_keys():
 
 
 def test_the_yaml_file_holds_exactly_the_schema_keys():
-    cfg = load_config()       # refuses an unknown or a missing key
+    cfg = load_config()  # refuses an unknown or a missing key
     for section, specs in SCHEMA.items():
         assert set(cfg.sections[section]) == set(specs), section

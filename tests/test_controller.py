@@ -1,6 +1,7 @@
 """Impedance controller (study section 5): eq 5.3 from the estimated penetration,
 eq 5.10 towards q_r = A sin(ωt), zero-order hold at the control period, and the
 optional eq 5.1 in the controller (timing study)."""
+
 import math
 
 import pytest
@@ -18,8 +19,9 @@ NAN = float("nan")
 
 
 def per(t_ns=0, r=R, r_lower=R, theta=0.0, r_rate=0.0, r_lower_rate=0.0):
-    return Perception(t_ns, True, True, 0.0, 0.0, 0.0, 0.0, 0.0, 0.1, 0.0, -0.1,
-                      r, r_lower, theta, r_rate, r_lower_rate, 0.0)
+    return Perception(
+        t_ns, True, True, 0.0, 0.0, 0.0, 0.0, 0.0, 0.1, 0.0, -0.1, r, r_lower, theta, r_rate, r_lower_rate, 0.0
+    )
 
 
 def est(x=0.0, y=0.0, angle=0.0, rate=0.0, t_ns=0):
@@ -62,7 +64,7 @@ def test_wrist_torque_is_eq_5_10_towards_the_sine_reference():
     q_r, q_r_rate = A * math.sin(OMEGA * t), A * OMEGA * math.cos(OMEGA * t)
     assert c.reference(t) == pytest.approx((q_r, q_r_rate))
     cmd = c.compute(per(t_ns=int(t * 1e9)), est(angle=0.2, rate=-1.0), int(t * 1e9))
-    assert cmd.t_ns == int(t * 1e9)                      # stamped with the tick it answers
+    assert cmd.t_ns == int(t * 1e9)  # stamped with the tick it answers
     assert cmd.wrist_torque == pytest.approx(K_T * (q_r - 0.2) + D_T * (q_r_rate + 1.0), rel=1e-12)
 
 
@@ -89,8 +91,14 @@ def test_reference_follows_the_control_tick_not_the_sample_stamp():
 
 def test_finger_servo_in_the_controller_is_eq_5_1():
     kp, kd, kv = 729.0, 10.4, 10.0
-    cfg = CFG.with_overrides({"pen_controller.finger_servo.enabled": True, "pen_controller.grasp.gain": 0.0,
-                              "pen_controller.manipulation.stiffness": 0.0, "pen_controller.manipulation.damping": 0.0})
+    cfg = CFG.with_overrides(
+        {
+            "pen_controller.finger_servo.enabled": True,
+            "pen_controller.grasp.gain": 0.0,
+            "pen_controller.manipulation.stiffness": 0.0,
+            "pen_controller.manipulation.damping": 0.0,
+        }
+    )
     c = ImpedanceController(cfg)
     # fingers shifted up by 1 mm and moving up: both pushed back down (upper closes, lower opens)
     cmd = c.compute(per(r=R + 1e-3, r_lower=R - 1e-3, r_rate=0.01, r_lower_rate=-0.01), est(), 0)

@@ -1,4 +1,5 @@
 """Resonance (eq 6.6), loop squareness and the claim scores on data of known answer."""
+
 import math
 
 import numpy as np
@@ -28,16 +29,16 @@ def test_eq_6_6_gives_the_studys_band():
 
 def test_eq_6_6_shape():
     w = resonant_frequency(np.array([-1e-5, 0.0, 5e-5, 1e-4]), 2e5, 8.89e-3, 8e-3, 1.5, 7.0999e-6)
-    assert np.isnan(w[0]) and np.isnan(w[1])          # no contact, no restoring torque
-    assert w[3] > w[2] > 0                            # stiffer with deeper penetration (a > 0)
+    assert np.isnan(w[0]) and np.isnan(w[1])  # no contact, no restoring torque
+    assert w[3] > w[2] > 0  # stiffer with deeper penetration (a > 0)
     # omega_r^2 scales as delta^a for delta << d + w/2
-    assert (w[3] / w[2]) ** 2 == pytest.approx(2 ** 1.5, rel=0.01)
+    assert (w[3] / w[2]) ** 2 == pytest.approx(2**1.5, rel=0.01)
     assert resonant_frequency_cfg(load_config(), 6e-5) == pytest.approx(18.3, abs=0.05)
 
 
 def test_peak_and_self_consistent_crossing():
     w = np.arange(1.0, 11.0)
-    v = -(w - 6.0) ** 2
+    v = -((w - 6.0) ** 2)
     assert peak(w, v) == (6.0, 0.0)
     held = w != 6.0
     assert peak(w, v, held)[0] in (5.0, 7.0)
@@ -57,9 +58,15 @@ def test_squareness_of_known_loops():
 
 
 def _row(w, q, th, lost=False, period=None, sq=float("nan")):
-    return {"omega": w, "q_max": q, "theta_max": th, "pen_lost": lost, "fault": None,
-            "period": {"period": period, "label": f"period-{period}" if period else "aperiodic"},
-            "squareness": sq}
+    return {
+        "omega": w,
+        "q_max": q,
+        "theta_max": th,
+        "pen_lost": lost,
+        "fault": None,
+        "period": {"period": period, "label": f"period-{period}" if period else "aperiodic"},
+        "squareness": sq,
+    }
 
 
 def study_like_rows():
@@ -69,7 +76,7 @@ def study_like_rows():
         if w < 4:
             rows.append(_row(w, 0.7, 0.7))
         elif w <= 25:
-            rows.append(_row(w, 1.0 + 0.5 * math.exp(-((w - 19) / 4) ** 2), 0.5, sq=0.9))
+            rows.append(_row(w, 1.0 + 0.5 * math.exp(-(((w - 19) / 4) ** 2)), 0.5, sq=0.9))
         elif w < 45:
             rows.append(_row(w, 0.8, 0.4, lost=True))
         else:
@@ -102,6 +109,7 @@ def test_a_loop_with_lobes_is_not_square():
     # q with an extra wiggle: q_dot changes sign 4 times per period
     q = np.sin(s) + 0.4 * np.sin(3 * s)
     from pen_hand.core.experiments.shapes import reversals
+
     assert reversals(np.gradient(q, s)) > 2
     assert squareness(q, np.gradient(q, s)) == 0.0
     assert reversals(np.cos(s)) == 2

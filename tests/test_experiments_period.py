@@ -1,4 +1,5 @@
 """Period classifier and Poincaré section (pen_hand.core.experiments.period) on signals of known period."""
+
 import math
 
 import numpy as np
@@ -24,9 +25,9 @@ def logistic(r, n=200, x0=0.3, skip=500):
 def signal(kind, t):
     w = OMEGA
     if kind == 1:
-        return 0.5 * np.sin(w * t) + 0.2 * np.sin(2 * w * t + 0.3)      # harmonics keep period 1
+        return 0.5 * np.sin(w * t) + 0.2 * np.sin(2 * w * t + 0.3)  # harmonics keep period 1
     if kind == 2:
-        return 0.5 * np.sin(w * t) + 0.3 * np.sin(0.5 * w * t + 0.4)    # subharmonic: period doubling
+        return 0.5 * np.sin(w * t) + 0.3 * np.sin(0.5 * w * t + 0.4)  # subharmonic: period doubling
     if kind == 3:
         return 0.5 * np.sin(w * t) + 0.3 * np.cos(w * t / 3.0)
     if kind == "quasi":
@@ -54,8 +55,10 @@ def test_quasi_periodic_is_aperiodic():
     assert min(res.mismatch) > 0.05
 
 
-@pytest.mark.parametrize("r,category,period", [
-    (2.8, "period-1", 1), (3.2, "period-2", 2), (3.5, "higher", 4), (3.83, "higher", 3), (3.9, "aperiodic", None)])
+@pytest.mark.parametrize(
+    "r,category,period",
+    [(2.8, "period-1", 1), (3.2, "period-2", 2), (3.5, "higher", 4), (3.83, "higher", 3), (3.9, "aperiodic", None)],
+)
 def test_logistic_map(r, category, period):
     # the logistic map's own iterates are a Poincaré sequence of known period
     res = classify_period(logistic(r), tol=0.01, max_period=8)
@@ -90,6 +93,6 @@ def test_poincare_times_and_interpolation():
     assert np.allclose(ts / T, np.round(ts / T))
     t = np.linspace(0, 3, 30001)
     _, s = poincare_section(t, np.sin(OMEGA * t), OMEGA, 1.0)
-    assert np.max(np.abs(s)) < 1e-3          # sin(ω t_n) = 0 at t_n = 2πn/ω
+    assert np.max(np.abs(s)) < 1e-3  # sin(ω t_n) = 0 at t_n = 2πn/ω
     with pytest.raises(ValueError, match="omega"):
         poincare_times(0.0, 0.0, 1.0)

@@ -1,14 +1,24 @@
 """`pen-hand report --quick` end to end: every figure and the claims table are written
 (3 frequencies, 1 s runs: checks the pipeline, not the study)."""
+
 import json
 
 import pytest
 
 from pen_hand.cli import main
 
-FIGURES = ("fig_4_3_estimator_accel.png", "fig_4_4_estimator_position.png", "fig_5_1_controller_action.png",
-           "fig_6_3_frequency_response.png", "fig_6_4_portraits_low.png", "fig_6_5_portraits_high.png",
-           "fig_6_6_q_theta_58.png", "bifurcation.png", "resonance.png", "imposed_wrist_response.png")
+FIGURES = (
+    "fig_4_3_estimator_accel.png",
+    "fig_4_4_estimator_position.png",
+    "fig_5_1_controller_action.png",
+    "fig_6_3_frequency_response.png",
+    "fig_6_4_portraits_low.png",
+    "fig_6_5_portraits_high.png",
+    "fig_6_6_q_theta_58.png",
+    "bifurcation.png",
+    "resonance.png",
+    "imposed_wrist_response.png",
+)
 
 
 @pytest.mark.slow

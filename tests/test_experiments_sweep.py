@@ -1,5 +1,6 @@
 """Frequency sweep: bad input refused before anything runs, resume, folder identity,
 and a tiny real sweep through the in-process closed loop (parallel)."""
+
 import json
 import math
 
@@ -15,10 +16,20 @@ CALLS = []
 def fake_point(cfg, spec, omega):
     """A stand-in for the closed loop that records which ω it was asked for."""
     CALLS.append(omega)
-    return {"omega": omega, "q_max": 1.0 / omega, "theta_max": 0.5 / omega, "pen_lost": omega > 30,
-            "t_lost": 1.0 if omega > 30 else None, "lost_reason": None, "fault": None,
-            "period": {"category": "period-1", "label": "period-1", "period": 1},
-            "poincare_q": [0.1, 0.1], "squareness": 0.8, "mean_penetration": 5e-5, "omega_r": 16.0}
+    return {
+        "omega": omega,
+        "q_max": 1.0 / omega,
+        "theta_max": 0.5 / omega,
+        "pen_lost": omega > 30,
+        "t_lost": 1.0 if omega > 30 else None,
+        "lost_reason": None,
+        "fault": None,
+        "period": {"category": "period-1", "label": "period-1", "period": 1},
+        "poincare_q": [0.1, 0.1],
+        "squareness": 0.8,
+        "mean_penetration": 5e-5,
+        "omega_r": 16.0,
+    }
 
 
 class Interrupt(Exception):
@@ -37,14 +48,17 @@ def cfg():
 
 
 # ------------------------------------------------------------------ bad input
-@pytest.mark.parametrize("args,match", [
-    ((10.0, 5.0, 1.0), "reversed"),
-    ((0.0, 5.0, 1.0), "omega-min"),
-    ((-1.0, 5.0, 1.0), "omega-min"),
-    ((1.0, 5.0, 0.0), "omega-step"),
-    ((1.0, 5.0, -1.0), "omega-step"),
-    ((1.0, math.nan, 1.0), "omega-max"),
-])
+@pytest.mark.parametrize(
+    "args,match",
+    [
+        ((10.0, 5.0, 1.0), "reversed"),
+        ((0.0, 5.0, 1.0), "omega-min"),
+        ((-1.0, 5.0, 1.0), "omega-min"),
+        ((1.0, 5.0, 0.0), "omega-step"),
+        ((1.0, 5.0, -1.0), "omega-step"),
+        ((1.0, math.nan, 1.0), "omega-max"),
+    ],
+)
 def test_bad_frequency_range(args, match):
     with pytest.raises(SweepError, match=match):
         omega_grid(*args)
@@ -56,15 +70,18 @@ def test_grid_includes_both_ends():
     assert omega_grid(1, 2, 0.3) == (1.0, 1.3, 1.6, 1.9)
 
 
-@pytest.mark.parametrize("kw,match", [
-    (dict(omegas=()), "empty"),
-    (dict(omegas=(1.0,), duration=0.0), "duration"),
-    (dict(omegas=(1.0,), duration=-5.0), "duration"),
-    (dict(omegas=(1.0,), amplitude=0.0), "amplitude"),
-    (dict(omegas=(1.0,), amplitude=-0.7), "amplitude"),
-    (dict(omegas=(1.0,), duration=None, settle=1.0, periods=0), "periods"),
-    (dict(omegas=(1.0,), settle=1.0, periods=3), "either"),
-])
+@pytest.mark.parametrize(
+    "kw,match",
+    [
+        (dict(omegas=()), "empty"),
+        (dict(omegas=(1.0,), duration=0.0), "duration"),
+        (dict(omegas=(1.0,), duration=-5.0), "duration"),
+        (dict(omegas=(1.0,), amplitude=0.0), "amplitude"),
+        (dict(omegas=(1.0,), amplitude=-0.7), "amplitude"),
+        (dict(omegas=(1.0,), duration=None, settle=1.0, periods=0), "periods"),
+        (dict(omegas=(1.0,), settle=1.0, periods=3), "either"),
+    ],
+)
 def test_bad_spec(kw, match):
     with pytest.raises(SweepError, match=match):
         SweepSpec(**kw).validate()
@@ -104,8 +121,9 @@ def test_resume_skips_finished_points(cfg, tmp_path):
     assert [r["omega"] for r in res.rows] == [1.0, 2.0, 3.0, 4.0]
     # a wider range only adds points; a rerun of the same runs nothing
     CALLS.clear()
-    res = run_sweep(SweepSpec(omegas=(1.0, 2.0, 3.0, 4.0, 31.0), duration=0.5), cfg, out, jobs=1,
-                    point_fn=fake_point, plot=False)
+    res = run_sweep(
+        SweepSpec(omegas=(1.0, 2.0, 3.0, 4.0, 31.0), duration=0.5), cfg, out, jobs=1, point_fn=fake_point, plot=False
+    )
     assert CALLS == [31.0]
     assert res.lost.tolist() == [False, False, False, False, True]
     CALLS.clear()
@@ -129,17 +147,21 @@ def test_unreadable_point_is_rerun(cfg, tmp_path):
     assert CALLS == [2.0]
 
 
-@pytest.mark.parametrize("change,match", [
-    (dict(amplitude=0.5), "amplitude"),
-    (dict(duration=1.0), "duration"),
-])
+@pytest.mark.parametrize(
+    "change,match",
+    [
+        (dict(amplitude=0.5), "amplitude"),
+        (dict(duration=1.0), "duration"),
+    ],
+)
 def test_folder_of_another_experiment_is_refused(cfg, tmp_path, change, match):
     out = tmp_path / "sweep"
     run_sweep(SweepSpec(omegas=(1.0,), duration=0.5), cfg, out, jobs=1, point_fn=fake_point, plot=False)
     CALLS.clear()
     with pytest.raises(SweepError, match=f"different experiment.*{match}"):
-        run_sweep(SweepSpec(omegas=(2.0,), **{"duration": 0.5, **change}), cfg, out, jobs=1,
-                  point_fn=fake_point, plot=False)
+        run_sweep(
+            SweepSpec(omegas=(2.0,), **{"duration": 0.5, **change}), cfg, out, jobs=1, point_fn=fake_point, plot=False
+        )
     assert CALLS == []
 
 
@@ -190,6 +212,7 @@ def test_tiny_real_sweep_in_parallel(cfg, tmp_path):
 
 def test_cli_bad_input_exit_code(tmp_path, capsys):
     from pen_hand.cli import main
+
     out = tmp_path / "cli"
     assert main(["sweep", "--out", str(out), "--omega-min", "10", "--omega-max", "5"]) == 2
     assert "reversed" in capsys.readouterr().err

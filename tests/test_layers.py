@@ -2,6 +2,7 @@
 ``ros/`` folders, the command line in ``pen_hand/cli/``; manifests declare what
 the code imports.  Checked from the source (AST), folder by folder, so a new
 module is covered the day it is added."""
+
 from __future__ import annotations
 
 import ast
@@ -16,13 +17,32 @@ PACKAGES = ("pen_common", "pen_sim_node", "pen_estimator_node", "pen_controller_
 #: layer folders each package may have (pen_hand alone has a command line)
 LAYERS = {pkg: ("core", "ros") for pkg in PACKAGES} | {"pen_hand": ("core", "ros", "cli")}
 #: what a core module must never import: ROS client library, messages, bag I/O
-ROS_MODULES = ("rclpy", "rcl_interfaces", "builtin_interfaces", "rosgraph_msgs", "std_msgs", "sensor_msgs",
-               "geometry_msgs", "diagnostic_msgs", "visualization_msgs", "tf2_msgs", "rosbags", "mcap",
-               "ament_index_python")
+ROS_MODULES = (
+    "rclpy",
+    "rcl_interfaces",
+    "builtin_interfaces",
+    "rosgraph_msgs",
+    "std_msgs",
+    "sensor_msgs",
+    "geometry_msgs",
+    "diagnostic_msgs",
+    "visualization_msgs",
+    "tf2_msgs",
+    "rosbags",
+    "mcap",
+    "ament_index_python",
+)
 #: import name -> rosdep key of package.xml
-ROSDEP = {"numpy": "python3-numpy", "scipy": "python3-scipy", "yaml": "python3-yaml", "numba": "python3-numba",
-          "matplotlib": "python3-matplotlib", "tqdm": "python3-tqdm", "rosbags": "python3-rosbags-pip",
-          "mcap": "python3-mcap-pip"}
+ROSDEP = {
+    "numpy": "python3-numpy",
+    "scipy": "python3-scipy",
+    "yaml": "python3-yaml",
+    "numba": "python3-numba",
+    "matplotlib": "python3-matplotlib",
+    "tqdm": "python3-tqdm",
+    "rosbags": "python3-rosbags-pip",
+    "mcap": "python3-mcap-pip",
+}
 #: imported only for building or testing, never at run time
 NOT_RUNTIME = {"setuptools", "pytest"}
 
@@ -65,8 +85,9 @@ def test_core_folders_never_import_ros(pkg):
             top = name.split(".")[0]
             assert top not in ROS_MODULES, f"{f.relative_to(SRC)} imports {name}"
             parts = name.split(".")
-            assert not (top in PACKAGES and len(parts) > 1 and parts[1] in ("ros", "cli")), \
+            assert not (top in PACKAGES and len(parts) > 1 and parts[1] in ("ros", "cli")), (
                 f"{f.relative_to(SRC)} imports {name}: a core depends on cores only"
+            )
 
 
 def test_ros_layer_never_imports_the_command_line():
@@ -85,8 +106,9 @@ def test_manifest_declares_exactly_what_the_code_imports(pkg):
                 continue
             used.add(ROSDEP.get(top, top))
     if (SRC / pkg / pkg / "ros").is_dir():
-        used.add("rclpy")       # a package with ROS wiring declares its client library, even if only through pen_common
+        used.add("rclpy")  # a package with ROS wiring declares its client library, even if only through pen_common
     manifest = ET.parse(SRC / pkg / "package.xml").getroot()
     declared = {e.text for e in manifest.iter("exec_depend")}
-    assert declared == used, (f"{pkg}/package.xml: missing {sorted(used - declared)}, "
-                              f"declared but unused {sorted(declared - used)}")
+    assert declared == used, (
+        f"{pkg}/package.xml: missing {sorted(used - declared)}, declared but unused {sorted(declared - used)}"
+    )

@@ -1,4 +1,5 @@
 """Linear model of the closed loop (pen_controller_node.linear_model): fast checks that can fail."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -49,8 +50,9 @@ def test_from_config_reads_the_file(cfg, params, gains):
     assert params.servo_finger_damping == cfg.get("hand.servo.finger_damping")
     assert params.sample_period == cfg.get("timing.sensor_period")
     assert gains.grasp_gain == cfg.get("grasp.gain") and gains.stiffness == cfg.get("manipulation.stiffness")
-    assert dataclasses.is_dataclass(params) and all(isinstance(getattr(params, f.name), float)
-                                                    for f in dataclasses.fields(params))
+    assert dataclasses.is_dataclass(params) and all(
+        isinstance(getattr(params, f.name), float) for f in dataclasses.fields(params)
+    )
     with pytest.raises(dataclasses.FrozenInstanceError):
         params.pen_mass = 1.0
 
@@ -59,7 +61,8 @@ def test_operating_point_balances_eq_5_3_and_gravity(params, gains):
     op = operating_point(params, gains)
     assert op.force_lower - op.force_upper == pytest.approx(params.pen_mass * params.gravity, rel=1e-9)
     assert op.force_upper + op.force_lower == pytest.approx(
-        2 * gains.grasp_gain * (gains.penetration_ref - op.mean_penetration), rel=1e-9)
+        2 * gains.grasp_gain * (gains.penetration_ref - op.mean_penetration), rel=1e-9
+    )
     # eq 5.6-5.7: without gravity the grasp settles near δ* = 5.2e-5 m
     op0 = operating_point(params, gains, gravity=False)
     assert op0.mean_penetration == pytest.approx(5.2e-5, rel=0.03)
@@ -124,7 +127,7 @@ def test_delay_buffers_only_the_total_delay_matters(params, gains):
     rho = [spectral_radius(discrete_poles(params, gains, i, 3 - i, lin)) for i in range(4)]
     np.testing.assert_allclose(rho, rho[0], rtol=1e-9)
     acl = discrete_closed_loop(params, gains, 2, 1, lin)
-    n_plant = 10          # p_x dropped (lin.axial False)
+    n_plant = 10  # p_x dropped (lin.axial False)
     assert acl.shape == (n_plant + 2 * 6 + 1 * 3,) * 2
 
 
@@ -151,7 +154,7 @@ def test_squeeze_mode_of_the_grasp_block_matches_a_hand_built_sampled_loop():
     z_full = discrete_poles(p, g, 0, 1, lin, loop="grasp")
     for zi in z_hand:
         assert np.min(np.abs(z_full - zi)) < 1e-9
-    assert spectral_radius(z_hand) > 0.5          # not a trivial match
+    assert spectral_radius(z_hand) > 0.5  # not a trivial match
 
 
 def test_small_gain_grasp_is_delay_independent(params, gains):
@@ -167,8 +170,9 @@ def test_sub_loops_refuse_coupled_gains(params, gains):
     class Coupled(Gains):
         def feedback(self):
             G = super().feedback()
-            G[0, 4] = 1.0        # torque from the penetration
+            G[0, 4] = 1.0  # torque from the penetration
             return G
+
     with pytest.raises(ValueError):
         continuous_poles(params, Coupled(), loop="angle")
     assert len(continuous_poles(params, Coupled(), loop="both")) == 10
@@ -181,27 +185,36 @@ def test_grasp_delay_margins_bracket_the_simulated_critical_delay(cfg, params, g
     soft = gains.replace(grasp_gain=1000.0, penetration_ref=1.25e-4)
     m_stiff = delay_margin(params, gains, max_samples=30)["grasp"]
     m_soft = delay_margin(params, soft, max_samples=30)["grasp"]
-    n = 4                                         # 40 ms total
+    n = 4  # 40 ms total
     assert m_stiff.samples < n <= m_soft.samples
 
     def lost(over, total):
-        c = cfg.with_overrides({**over, "reference.amplitude": 0.0, "pen_sensors.delay_samples": total // 2,
-                                "pen_sim.hand.command_delay_samples": total - total // 2})
+        c = cfg.with_overrides(
+            {
+                **over,
+                "reference.amplitude": 0.0,
+                "pen_sensors.delay_samples": total // 2,
+                "pen_sim.hand.command_delay_samples": total - total // 2,
+            }
+        )
         return run(c, duration=5.0, record_rate_hz=None).summary()["pen_lost"]
 
-    assert lost({}, n)                                                       # beyond the stiff margin
-    assert not lost({"grasp.gain": 1000.0, "grasp.penetration_ref": 1.25e-4}, n)   # within the soft one
-    assert not lost({}, 1)                                                   # within the stiff margin
+    assert lost({}, n)  # beyond the stiff margin
+    assert not lost({"grasp.gain": 1000.0, "grasp.penetration_ref": 1.25e-4}, n)  # within the soft one
+    assert not lost({}, 1)  # within the stiff margin
 
 
 def test_candidate_delay_tolerant_gains_have_a_100_ms_linear_margin(params):
     """docs/analysis_draft.md §5: soft grasp + collocated low-bandwidth wrist PD, no q feedback."""
-    g = Gains(grasp_gain=1000.0, penetration_ref=2e-4, stiffness=0.0, damping=0.0,
-              wrist_stiffness=3e-4, wrist_damping=1e-4)
+    g = Gains(
+        grasp_gain=1000.0, penetration_ref=2e-4, stiffness=0.0, damping=0.0, wrist_stiffness=3e-4, wrist_damping=1e-4
+    )
     for V in (0.005, 0.07):
         lin = Linearisation(slip_speed=V)
-        rho = {n: spectral_radius(discrete_poles(params, g, n // 2, n - n // 2, lin, loop="angle")) for n in (10, 22, 23)}
-        assert rho[10] < 1 and rho[22] < 1 <= rho[23]       # simulated: kept at 220 ms, lost at 230 ms
+        rho = {
+            n: spectral_radius(discrete_poles(params, g, n // 2, n - n // 2, lin, loop="angle")) for n in (10, 22, 23)
+        }
+        assert rho[10] < 1 and rho[22] < 1 <= rho[23]  # simulated: kept at 220 ms, lost at 230 ms
         assert delay_margin(params, g, lin, max_samples=3)["grasp"].first_unstable is None
     # the study's structure has none
     assert delay_margin(params, Gains(), Linearisation(slip_speed=0.07), max_samples=5)["angle"].samples == -1

@@ -1,5 +1,6 @@
 """The node-graph orchestrator's parts, each alone and without a ROS graph:
 domain choice, process supervision, start barrier, hang detection, summary."""
+
 from __future__ import annotations
 
 import math
@@ -33,7 +34,7 @@ def test_the_picked_domain_is_free_and_derived_from_the_pid(monkeypatch):
     monkeypatch.delenv(domain.FORCE_ENV, raising=False)
     d = domain.pick_domain_id()
     assert 1 <= d <= 100 and not domain.domain_in_use(d)
-    monkeypatch.setattr(domain.os, "getpid", lambda: 1000 + 36)     # 1 + 1036 % 100 = 37, if free
+    monkeypatch.setattr(domain.os, "getpid", lambda: 1000 + 36)  # 1 + 1036 % 100 = 37, if free
     if not domain.domain_in_use(37):
         assert domain.pick_domain_id() == 37
 
@@ -44,7 +45,7 @@ def test_a_domain_whose_discovery_port_is_taken_is_in_use_and_skipped(monkeypatc
     if domain.domain_in_use(d):
         pytest.skip(f"domain {d} is in use on this host already")
     s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.bind(("", 7400 + 250 * d + 10 + 2 * 3))       # participant 3's unicast discovery port
+    s.bind(("", 7400 + 250 * d + 10 + 2 * 3))  # participant 3's unicast discovery port
     try:
         assert domain.domain_in_use(d)
         monkeypatch.setattr(domain.os, "getpid", lambda: 4321 + 55)
@@ -56,10 +57,17 @@ def test_a_domain_whose_discovery_port_is_taken_is_in_use_and_skipped(monkeypatc
 
 def test_graph_environment():
     env = domain.graph_environment(7, {"ROS_LOCALHOST_ONLY": "1", "KEEP": "x"})
-    assert env == {"ROS_DOMAIN_ID": "7", "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "KEEP": "x",
-                   "PYTHONUNBUFFERED": "1", **domain.SINGLE_THREADED}
-    assert domain.graph_environment(7, {"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"})[
-        "ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SUBNET"
+    assert env == {
+        "ROS_DOMAIN_ID": "7",
+        "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+        "KEEP": "x",
+        "PYTHONUNBUFFERED": "1",
+        **domain.SINGLE_THREADED,
+    }
+    assert (
+        domain.graph_environment(7, {"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"})["ROS_AUTOMATIC_DISCOVERY_RANGE"]
+        == "SUBNET"
+    )
 
 
 # --------------------------------------------------------------- watchdog
@@ -71,7 +79,7 @@ def counts(sim: int, sensors: int, estimator: int, controller: int) -> dict[str,
 def test_stages_are_the_pipeline_in_order():
     assert [node for node, _ in watchdog.STAGES] == list(graph.NODES)
     assert dict(watchdog.STAGES)[graph.CONTROLLER] == (graph.COMMAND_TOPIC, graph.STAMPED_COMMAND_TOPIC)
-    assert graph.DIAGNOSTICS_TOPIC not in dict(watchdog.STAGES)[graph.SIM]     # not one per sample
+    assert graph.DIAGNOSTICS_TOPIC not in dict(watchdog.STAGES)[graph.SIM]  # not one per sample
 
 
 def test_a_stage_has_finished_the_fewest_of_its_outputs():
@@ -80,13 +88,16 @@ def test_a_stage_has_finished_the_fewest_of_its_outputs():
     assert watchdog.stage_count(c, dict(watchdog.STAGES)[graph.ESTIMATOR]) == 8
 
 
-@pytest.mark.parametrize("fake, blamed", [
-    ((10, 10, 10, 10), graph.SIM),          # all level: the source stopped
-    ((10, 9, 9, 9), graph.SENSORS),
-    ((10, 10, 9, 9), graph.ESTIMATOR),
-    ((10, 10, 10, 9), graph.CONTROLLER),
-    ((10, 10, 9, 8), graph.ESTIMATOR),      # the first one behind its input
-])
+@pytest.mark.parametrize(
+    "fake, blamed",
+    [
+        ((10, 10, 10, 10), graph.SIM),  # all level: the source stopped
+        ((10, 9, 9, 9), graph.SENSORS),
+        ((10, 10, 9, 9), graph.ESTIMATOR),
+        ((10, 10, 10, 9), graph.CONTROLLER),
+        ((10, 10, 9, 8), graph.ESTIMATOR),  # the first one behind its input
+    ],
+)
 def test_the_hung_stage_is_the_first_behind_its_input(fake, blamed):
     assert watchdog.hung_stage(counts(*fake)) == blamed
 
@@ -94,9 +105,9 @@ def test_the_hung_stage_is_the_first_behind_its_input(fake, blamed):
 def test_the_watchdog_fires_only_after_the_timeout_without_progress():
     w = watchdog.Watchdog(timeout=2.5)
     w.reset(counts(0, 0, 0, 0), now=100.0)
-    for k in range(1, 5):                    # all moving
+    for k in range(1, 5):  # all moving
         w.check(counts(k, k, k, k), now=100.0 + k)
-    w.check(counts(5, 5, 4, 4), now=105.0)   # estimator stuck at 4 from t = 104 on
+    w.check(counts(5, 5, 4, 4), now=105.0)  # estimator stuck at 4 from t = 104 on
     w.check(counts(6, 6, 4, 4), now=106.4)
     with pytest.raises(RunFailure) as err:
         w.check(counts(7, 7, 4, 4), now=106.6)
@@ -145,10 +156,12 @@ def test_a_process_that_ends_is_named_and_stop_reports_every_exit_code(tmp_path)
 
 
 # ---------------------------------------------------------------- barrier
-CHILD = ("import os, sys\n"
-         "from pen_common.ros.node_shell import BARRIER_ENV\n"
-         "fd = int(os.environ[BARRIER_ENV]); os.write(fd, b'imported\\n'); os.close(fd)\n"
-         "print(sys.stdin.readline().strip())\n")
+CHILD = (
+    "import os, sys\n"
+    "from pen_common.ros.spin import BARRIER_ENV\n"
+    "fd = int(os.environ[BARRIER_ENV]); os.write(fd, b'imported\\n'); os.close(fd)\n"
+    "print(sys.stdin.readline().strip())\n"
+)
 
 
 def test_the_barrier_waits_for_every_node_then_says_go(tmp_path):
@@ -189,30 +202,49 @@ def test_a_disabled_barrier_does_nothing():
 
 # ---------------------------------------------------------------- summary
 def test_tick_latency_pairs_the_kth_clock_with_the_kth_command():
-    msgs = [(graph.CLOCK_TOPIC, 0, None), ("/joint_states", 1_000_000, None), (graph.COMMAND_TOPIC, 2_000_000, None),
-            (graph.CLOCK_TOPIC, 10_000_000, None), (graph.COMMAND_TOPIC, 15_000_000, None),
-            (graph.CLOCK_TOPIC, 20_000_000, None)]
+    msgs = [
+        (graph.CLOCK_TOPIC, 0, None),
+        ("/joint_states", 1_000_000, None),
+        (graph.COMMAND_TOPIC, 2_000_000, None),
+        (graph.CLOCK_TOPIC, 10_000_000, None),
+        (graph.COMMAND_TOPIC, 15_000_000, None),
+        (graph.CLOCK_TOPIC, 20_000_000, None),
+    ]
     assert run_summary.tick_latencies_ms(msgs) == [2.0, 5.0]
     p50, p99 = run_summary.percentiles([1.0, 2.0, 3.0])
     assert p50 == 2.0 and 2.9 < p99 < 3.0
     assert all(math.isnan(v) for v in run_summary.percentiles([]))
 
 
-SUMMARY = {"mode": "lockstep", "duration_sim_s": 2.0, "samples": 200, "wall_s": 0.9, "realtime_factor": 2.22,
-           "startup_s": None, "q_max": 1.1761, "theta_max": 0.9164, "tick_latency_ms_p50": 3.0,
-           "tick_latency_ms_p99": 10.5, "commands_held": 0, "fault": None, "pen_lost": False,
-           "run_folder": "/runs/x"}
+SUMMARY = {
+    "mode": "lockstep",
+    "duration_sim_s": 2.0,
+    "samples": 200,
+    "wall_s": 0.9,
+    "realtime_factor": 2.22,
+    "startup_s": None,
+    "q_max": 1.1761,
+    "theta_max": 0.9164,
+    "tick_latency_ms_p50": 3.0,
+    "tick_latency_ms_p99": 10.5,
+    "commands_held": 0,
+    "fault": None,
+    "pen_lost": False,
+    "run_folder": "/runs/x",
+}
 
 
 def test_format_summary():
     text = run_summary.format_summary(SUMMARY)
-    assert text.splitlines()[0] == ("node graph (lockstep): 2.000 s simulated, 200 samples, 0.900 s wall "
-                                    "(2.22x real time), start-up 0.00 s")
+    assert text.splitlines()[0] == (
+        "node graph (lockstep): 2.000 s simulated, 200 samples, 0.900 s wall (2.22x real time), start-up 0.00 s"
+    )
     assert "q_max     = 1.1761 rad" in text and "p99 10.50 ms" in text
     assert "held" not in text and "LOST" not in text and "fault" not in text
     assert text.splitlines()[-1] == "  saved: /runs/x/bag, summary.json, config.yaml"
-    lost = run_summary.format_summary({**SUMMARY, "pen_lost": True, "t_lost": 0.13, "lost_reason": "apart",
-                                       "commands_held": 3, "fault": "NaN state"})
+    lost = run_summary.format_summary(
+        {**SUMMARY, "pen_lost": True, "t_lost": 0.13, "lost_reason": "apart", "commands_held": 3, "fault": "NaN state"}
+    )
     assert "pen LOST at t = 0.130 s: apart" in lost and "commands held (late): 3" in lost
     assert "plant fault: NaN state" in lost
 
@@ -221,11 +253,23 @@ def test_failure_records_and_the_minimal_summary(tmp_path):
     assert failure_record(None) is None
     assert failure_record(RunFailure("pen_sim", "x")) == {"node": "pen_sim", "reason": "x", "kind": "died"}
     assert failure_record(RunFailure(None, "y"))["kind"] == "run"
-    m = run_summary.minimal_summary(RuntimeError("boom"), folder=tmp_path, env={"ROS_DOMAIN_ID": "5"},
-                                    timing={"startup_s": 1.5}, failure=RunFailure("pen_sim", "x", hung=True),
-                                    interrupted=None, exit_codes={"pen_sim": -9})
-    assert m == {"failure": {"node": "pen_sim", "reason": "x"}, "interrupted": None,
-                 "summary_error": "RuntimeError: boom", "exit_codes": {"pen_sim": -9}, "startup_s": 1.5,
-                 "ros_domain_id": 5, "run_folder": str(tmp_path)}
+    m = run_summary.minimal_summary(
+        RuntimeError("boom"),
+        folder=tmp_path,
+        env={"ROS_DOMAIN_ID": "5"},
+        timing={"startup_s": 1.5},
+        failure=RunFailure("pen_sim", "x", hung=True),
+        interrupted=None,
+        exit_codes={"pen_sim": -9},
+    )
+    assert m == {
+        "failure": {"node": "pen_sim", "reason": "x"},
+        "interrupted": None,
+        "summary_error": "RuntimeError: boom",
+        "exit_codes": {"pen_sim": -9},
+        "startup_s": 1.5,
+        "ros_domain_id": 5,
+        "run_folder": str(tmp_path),
+    }
     run_summary.write_summary(tmp_path, m)
     assert (tmp_path / "summary.json").read_text().endswith("}\n")

@@ -6,6 +6,7 @@ environment ``source install/setup.bash`` gives it (not from the venv's editable
 copy); (b) every package.xml is format 3, ament_python, with its resource marker
 and the dependencies the architecture implies.
 """
+
 from __future__ import annotations
 
 import configparser
@@ -48,10 +49,23 @@ def colcon_install(tmp_path_factory) -> Path:
     ws = tmp_path_factory.mktemp("colcon_ws")
     env = dict(os.environ, COLCON_HOME=str(ws / "colcon_home"))  # no user defaults.yaml
     env.pop("PEN_HAND_CONFIG", None)
-    cmd = [_colcon(), "--log-base", str(ws / "log"), "build",
-           "--base-paths", str(SRC),
-           "--build-base", str(ws / "build"), "--install-base", str(ws / "install"),
-           "--event-handlers", "console_direct-", "summary-", "status-", "desktop_notification-"]
+    cmd = [
+        _colcon(),
+        "--log-base",
+        str(ws / "log"),
+        "build",
+        "--base-paths",
+        str(SRC),
+        "--build-base",
+        str(ws / "build"),
+        "--install-base",
+        str(ws / "install"),
+        "--event-handlers",
+        "console_direct-",
+        "summary-",
+        "status-",
+        "desktop_notification-",
+    ]
     done = subprocess.run(cmd, cwd=ws, env=env, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, f"colcon build failed:\n{done.stdout}\n{done.stderr}"
     return ws / "install"
@@ -59,8 +73,11 @@ def colcon_install(tmp_path_factory) -> Path:
 
 def _sourced(install: Path, command: str) -> subprocess.CompletedProcess:
     """Run a bash command after `source install/setup.bash`, as a ROS user would."""
-    env = {k: v for k, v in os.environ.items()
-           if k not in ("PEN_HAND_CONFIG", "PYTHONPATH", "AMENT_PREFIX_PATH", "COLCON_PREFIX_PATH")}
+    env = {
+        k: v
+        for k, v in os.environ.items()
+        if k not in ("PEN_HAND_CONFIG", "PYTHONPATH", "AMENT_PREFIX_PATH", "COLCON_PREFIX_PATH")
+    }
     script = f'set -e; source "{install}/setup.bash"; {command}'
     return subprocess.run(["bash", "-c", script], env=env, capture_output=True, text=True, timeout=60)
 
@@ -103,8 +120,7 @@ def test_installed_entry_point_starts(colcon_install):
 @pytest.mark.slow
 def test_install_space_is_what_runs(colcon_install):
     """After sourcing, the code and the default config come from the install space."""
-    probe = ("import pen_hand.cli, pen_common.core.params as p; "
-             "print(pen_hand.cli.__file__); print(p.DEFAULT_CONFIG)")
+    probe = "import pen_hand.cli, pen_common.core.params as p; print(pen_hand.cli.__file__); print(p.DEFAULT_CONFIG)"
     done = _sourced(colcon_install, f'"{sys.executable}" -c "{probe}"')
     assert done.returncode == 0, done.stderr
     module_file, default_config = done.stdout.split()
@@ -115,8 +131,11 @@ def test_install_space_is_what_runs(colcon_install):
 @pytest.mark.slow
 def test_config_env_var_wins(colcon_install, tmp_path):
     chosen = tmp_path / "mine.yaml"
-    done = _sourced(colcon_install, f'PEN_HAND_CONFIG="{chosen}" "{sys.executable}" -c '
-                                    '"import pen_common.core.params as p; print(p.DEFAULT_CONFIG)"')
+    done = _sourced(
+        colcon_install,
+        f'PEN_HAND_CONFIG="{chosen}" "{sys.executable}" -c '
+        '"import pen_common.core.params as p; print(p.DEFAULT_CONFIG)"',
+    )
     assert done.returncode == 0, done.stderr
     assert Path(done.stdout.strip()) == chosen
 

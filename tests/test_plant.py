@@ -1,4 +1,5 @@
 """Plant physics (study section 2): equilibria, contact times, conservation, bad input."""
+
 import math
 
 import numpy as np
@@ -21,9 +22,16 @@ def test_beta_gives_restitution_of_a_single_impact():
     """eq 2.2 with β(ε) sends a pen back at ε times its impact speed (no gravity,
     so that nothing but the contact acts during the impact)."""
     for eps in (0.2, 0.5, 0.8):
-        cfg = load_config(overrides=[f"contact.restitution={eps}", "hand.locked=true", "gravity=0.0",
-                                     "friction.enabled=false", "initial.finger_upper=0.1",
-                                     f"initial.finger_lower={0.008 + TIP}"])
+        cfg = load_config(
+            overrides=[
+                f"contact.restitution={eps}",
+                "hand.locked=true",
+                "gravity=0.0",
+                "friction.enabled=false",
+                "initial.finger_upper=0.1",
+                f"initial.finger_lower={0.008 + TIP}",
+            ]
+        )
         plant = Plant(cfg)
         plant.y[K.VY] = -0.3
         v_in = None
@@ -46,7 +54,7 @@ def test_static_grasp_settles_at_delta_star():
     """eq 5.5/5.6: a vertical pen squeezed with m g / (2 μ_d) per finger sits at δ*."""
     force = M_P * G / (2 * MU_D)
     delta_star = (force / K_C) ** (1 / A)
-    assert delta_star == pytest.approx(5.2e-5, rel=0.02)          # the study's figure
+    assert delta_star == pytest.approx(5.2e-5, rel=0.02)  # the study's figure
     cfg = CFG.with_overrides({"initial.wrist_angle": math.pi / 2, "initial.pen_angle": math.pi / 2})
     plant = Plant(cfg)
     for _ in range(300):
@@ -94,8 +102,8 @@ def test_drop_section_4_3():
     # friction brings it to rest, wedged between both fingers
     assert res.lost_reason is None and res.t_rest is not None and res.t_rest < 0.6
     fin = res.rows[-1]
-    assert fin[K.REC["contact_upper_active"]] and fin[K.REC["contact_lower_active"]]            # both contacts
-    assert fin[K.REC["contact_upper_sticking"]] and fin[K.REC["contact_lower_sticking"]]        # both sticking
+    assert fin[K.REC["contact_upper_active"]] and fin[K.REC["contact_lower_active"]]  # both contacts
+    assert fin[K.REC["contact_upper_sticking"]] and fin[K.REC["contact_lower_sticking"]]  # both sticking
     # both fingertips touch a straight pen: cos q = (2(d + w/2) - δ - δ') / (r + r')
     d_u, d_l = fin[K.REC["contact_upper_penetration"]], fin[K.REC["contact_lower_penetration"]]
     assert math.cos(res.final_angle) == pytest.approx((2 * (TIP + W / 2) - d_u - d_l) / (2 * centre), rel=1e-6)
@@ -103,8 +111,14 @@ def test_drop_section_4_3():
 
 def test_drop_rest_is_a_static_equilibrium():
     res = run_drop(duration=0.8)
-    cfg = load_config().with_overrides({"hand.locked": True, "initial.finger_upper": 0.008 + TIP,
-                                        "initial.finger_lower": 0.008 + TIP, "initial.pen_x": 0.02})
+    cfg = load_config().with_overrides(
+        {
+            "hand.locked": True,
+            "initial.finger_upper": 0.008 + TIP,
+            "initial.finger_lower": 0.008 + TIP,
+            "initial.pen_x": 0.02,
+        }
+    )
     plant = Plant(cfg)
     plant.advance(int(round(0.8 / plant.dt)))
     truth = plant.truth()
@@ -124,12 +138,19 @@ def test_drop_rest_is_a_static_equilibrium():
 
 @pytest.mark.parametrize("x0", [0.0, 0.01])
 def test_frictionless_elastic_bounce_conserves_energy(x0):
-    cfg = load_config(overrides=["hand.locked=true", "friction.enabled=false", "contact.restitution=1.0",
-                                 "initial.finger_upper=0.1", f"initial.finger_lower={0.008 + TIP}",
-                                 f"initial.pen_x={x0}"])
+    cfg = load_config(
+        overrides=[
+            "hand.locked=true",
+            "friction.enabled=false",
+            "contact.restitution=1.0",
+            "initial.finger_upper=0.1",
+            f"initial.finger_lower={0.008 + TIP}",
+            f"initial.pen_x={x0}",
+        ]
+    )
     plant = Plant(cfg)
     e0 = plant.energy()
-    scale = M_P * G * 0.004                  # kinetic energy at impact
+    scale = M_P * G * 0.004  # kinetic energy at impact
     seen = False
     for _ in range(8000):
         plant.advance(1)
@@ -140,19 +161,20 @@ def test_frictionless_elastic_bounce_conserves_energy(x0):
     assert seen and not plant.co[1, K.CO_ACTIVE]
     assert abs(plant.energy() - e0) < 0.005 * scale
     if x0:
-        assert abs(plant.y[K.VQ]) > 1.0       # the off-centre impact spun the pen
+        assert abs(plant.y[K.VQ]) > 1.0  # the off-centre impact spun the pen
 
 
 def test_contact_ends_past_the_end_of_the_pen():
     """A fingertip beyond the pen's end does not touch it: the pen falls freely."""
-    cfg = load_config(overrides=["hand.locked=true", f"initial.pen_x={L / 2 + 0.003}",
-                                 f"initial.finger_lower={0.004 + TIP - 0.001}"])
+    cfg = load_config(
+        overrides=["hand.locked=true", f"initial.pen_x={L / 2 + 0.003}", f"initial.finger_lower={0.004 + TIP - 0.001}"]
+    )
     plant = Plant(cfg)
     n = 400
     plant.advance(n)
     assert not plant.co[1, K.CO_ACTIVE]
     # exactly semi-implicit Euler's free fall: y_n = -g dt^2 n (n + 1) / 2
-    assert plant.y[K.Y] == pytest.approx(-G * plant.dt ** 2 * n * (n + 1) / 2, rel=1e-9)
+    assert plant.y[K.Y] == pytest.approx(-G * plant.dt**2 * n * (n + 1) / 2, rel=1e-9)
 
 
 def test_non_finite_state_stops_with_time_and_quantity():
@@ -162,17 +184,20 @@ def test_non_finite_state_stops_with_time_and_quantity():
         plant.advance(1000)
 
 
-@pytest.mark.parametrize("override, pattern", [
-    (["nonsense.key=1"], "unknown parameter 'nonsense.key'"),
-    (["pen.mass=0"], r"'pen.mass' = 0.0: out of range; allowed: a finite number > 0"),
-    (["pen.mass=-0.1"], "'pen.mass'"),
-    (["timing.physics_step=0"], "'timing.physics_step'"),
-    (["pen.inertia=.nan"], "'pen.inertia' = nan: not finite"),
-    (["friction.mu_static=0.1"], "mu_static' = 0.1: below mu_dynamic"),
-    (["contact.beta_from_restitution=false", "contact.inverse_restitution=6"], "beta\\*epsilon"),
-    (["hand.locked=yes please"], "'pen_sim.hand.locked' = 'yes please': wrong type"),
-    (["timing.physics_step=3e-5"], "not a whole number of physics steps"),
-])
+@pytest.mark.parametrize(
+    "override, pattern",
+    [
+        (["nonsense.key=1"], "unknown parameter 'nonsense.key'"),
+        (["pen.mass=0"], r"'pen.mass' = 0.0: out of range; allowed: a finite number > 0"),
+        (["pen.mass=-0.1"], "'pen.mass'"),
+        (["timing.physics_step=0"], "'timing.physics_step'"),
+        (["pen.inertia=.nan"], "'pen.inertia' = nan: not finite"),
+        (["friction.mu_static=0.1"], "mu_static' = 0.1: below mu_dynamic"),
+        (["contact.beta_from_restitution=false", "contact.inverse_restitution=6"], "beta\\*epsilon"),
+        (["hand.locked=yes please"], "'pen_sim.hand.locked' = 'yes please': wrong type"),
+        (["timing.physics_step=3e-5"], "not a whole number of physics steps"),
+    ],
+)
 def test_bad_parameters_are_refused_before_running(override, pattern):
     with pytest.raises(ConfigError, match=pattern):
         load_config(overrides=override)
@@ -196,11 +221,18 @@ def test_free_hand_and_pen_conserve_momentum_and_energy():
     """No gravity, no servo, frictionless elastic contacts: the hand + pen system
     conserves angular momentum about z0 and mechanical energy (checks the
     contact reactions on the fingers and the wrist, and the Lagrangian terms)."""
-    cfg = load_config(overrides=["gravity=0.0", "friction.enabled=false", "contact.restitution=1.0",
-                                 "hand.servo.center_stiffness=0.0", "hand.servo.center_damping=0.0",
-                                 "hand.servo.finger_damping=0.0"])
+    cfg = load_config(
+        overrides=[
+            "gravity=0.0",
+            "friction.enabled=false",
+            "contact.restitution=1.0",
+            "hand.servo.center_stiffness=0.0",
+            "hand.servo.center_damping=0.0",
+            "hand.servo.finger_damping=0.0",
+        ]
+    )
     plant = Plant(cfg)
-    plant.y[K.VQ] = 3.0            # spin the pen inside the preloaded grasp
+    plant.y[K.VQ] = 3.0  # spin the pen inside the preloaded grasp
     plant.y[K.VTH] = -0.5
     P = plant.P
     m_p, i_p, m_f, i_f, i_b = P[K.P_PEN_M], P[K.P_PEN_I], P[K.P_FIN_M], P[K.P_FIN_I], P[K.P_BASE_I]

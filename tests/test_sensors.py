@@ -1,5 +1,6 @@
 """Sensor layer (study section 3.3): the 14 perceived variables, contact felt only
 with a normal force, noise, quantisation and inbound delay."""
+
 import math
 
 import numpy as np
@@ -31,18 +32,29 @@ def test_contact_quantities_exist_only_while_a_normal_force_is_felt():
     seen_none = seen_lower_only = False
     for truth in truths:
         p = sensors.sample(truth)
-        for felt, c, names in ((p.contact_upper, truth.contacts[0], ("alpha_upper", "alpha_rate_upper", "force_upper_x", "force_upper_y")),
-                               (p.contact_lower, truth.contacts[1], ("alpha_lower", "alpha_rate_lower", "force_lower_x", "force_lower_y"))):
+        for felt, c, names in (
+            (p.contact_upper, truth.contacts[0], ("alpha_upper", "alpha_rate_upper", "force_upper_x", "force_upper_y")),
+            (p.contact_lower, truth.contacts[1], ("alpha_lower", "alpha_rate_lower", "force_lower_x", "force_lower_y")),
+        ):
             assert felt == (c.active and c.normal_force > 0.0)
             values = [getattr(p, n) for n in names]
             assert all(math.isnan(v) for v in values) if not felt else all(math.isfinite(v) for v in values)
         # proprioception (variables 9-14) is always there
-        assert all(math.isfinite(v) for v in (p.finger_upper, p.finger_lower, p.wrist_angle,
-                                              p.finger_upper_rate, p.finger_lower_rate, p.wrist_rate))
+        assert all(
+            math.isfinite(v)
+            for v in (
+                p.finger_upper,
+                p.finger_lower,
+                p.wrist_angle,
+                p.finger_upper_rate,
+                p.finger_lower_rate,
+                p.wrist_rate,
+            )
+        )
         assert p.t_ns == truth.t_ns
         seen_none |= not (p.contact_upper or p.contact_lower)
         seen_lower_only |= p.contact_lower and not p.contact_upper
-    assert seen_none and seen_lower_only      # the drop starts in free fall, then lands on the lower finger
+    assert seen_none and seen_lower_only  # the drop starts in free fall, then lands on the lower finger
 
 
 def test_resolved_forces_are_the_contact_normal_and_friction():
@@ -61,7 +73,7 @@ def test_resolved_forces_are_the_contact_normal_and_friction():
             assert normal_force(p, finger) == pytest.approx(c.normal_force, rel=1e-12, abs=1e-15)
             assert tangential_force(p, finger) == pytest.approx(-c.tangential_force, rel=1e-12, abs=1e-15)
             checked += abs(c.tangential_force) > 1e-4 and abs(c.angle) > 0.1
-    assert checked > 10          # sliding contacts with the pen tilted were among them
+    assert checked > 10  # sliding contacts with the pen tilted were among them
 
 
 def test_resolve_force_geometry():
@@ -80,14 +92,23 @@ def test_force_threshold_hides_a_light_touch():
     fn = min(c.normal_force for c in truth.contacts)
     assert fn > 0
     below = SensorLayer(CFG.with_overrides({"pen_sensors.force_threshold": 0.5 * fn})).sample(truth)
-    above = SensorLayer(CFG.with_overrides({"pen_sensors.force_threshold": 2.0 * max(c.normal_force for c in truth.contacts)})).sample(truth)
+    above = SensorLayer(
+        CFG.with_overrides({"pen_sensors.force_threshold": 2.0 * max(c.normal_force for c in truth.contacts)})
+    ).sample(truth)
     assert below.contact_upper and below.contact_lower
     assert not above.contact_upper and not above.contact_lower and math.isnan(above.alpha_upper)
 
 
 def test_noise_is_seeded_gaussian_with_the_configured_std():
-    std = {"angle": 1e-3, "angle_rate": 0.02, "force": 5e-3, "position": 1e-5, "velocity": 1e-3,
-           "wrist_angle": 2e-3, "wrist_rate": 0.05}
+    std = {
+        "angle": 1e-3,
+        "angle_rate": 0.02,
+        "force": 5e-3,
+        "position": 1e-5,
+        "velocity": 1e-3,
+        "wrist_angle": 2e-3,
+        "wrist_rate": 0.05,
+    }
     cfg = CFG.with_overrides({f"pen_sensors.noise.{k}": v for k, v in std.items()})
     truth = Plant(cfg).truth()
     clean = SensorLayer(CFG).sample(truth)
@@ -95,30 +116,49 @@ def test_noise_is_seeded_gaussian_with_the_configured_std():
     rows = []
     for _ in range(4000):
         a, b = s1.sample(truth), s2.sample(truth)
-        assert a == b                 # same seed, same stream (the grasp: no NaN fields)
+        assert a == b  # same seed, same stream (the grasp: no NaN fields)
         rows.append(a)
+
     def spread(name):
         x = np.array([getattr(r, name) for r in rows]) - getattr(clean, name)
         return x.mean(), x.std()
-    for name, key in (("alpha_upper", "angle"), ("alpha_rate_lower", "angle_rate"), ("force_upper_y", "force"),
-                      ("force_lower_x", "force"), ("finger_upper", "position"), ("finger_lower_rate", "velocity"),
-                      ("wrist_angle", "wrist_angle"), ("wrist_rate", "wrist_rate")):
+
+    for name, key in (
+        ("alpha_upper", "angle"),
+        ("alpha_rate_lower", "angle_rate"),
+        ("force_upper_y", "force"),
+        ("force_lower_x", "force"),
+        ("finger_upper", "position"),
+        ("finger_lower_rate", "velocity"),
+        ("wrist_angle", "wrist_angle"),
+        ("wrist_rate", "wrist_rate"),
+    ):
         mean, sd = spread(name)
-        assert sd == pytest.approx(std[key], rel=0.06), name        # 4000 draws: ~1.1 % std error of a std
+        assert sd == pytest.approx(std[key], rel=0.06), name  # 4000 draws: ~1.1 % std error of a std
         assert abs(mean) < 4 * std[key] / math.sqrt(4000), name
     s1.reset()
-    assert s1.sample(truth) == rows[0]           # reset restarts the stream
+    assert s1.sample(truth) == rows[0]  # reset restarts the stream
 
 
 def test_quantisation_rounds_to_the_step():
-    cfg = CFG.with_overrides({"pen_sensors.quantization.angle": 1e-3, "pen_sensors.quantization.force": 1e-2,
-                              "pen_sensors.quantization.position": 1e-4})
+    cfg = CFG.with_overrides(
+        {
+            "pen_sensors.quantization.angle": 1e-3,
+            "pen_sensors.quantization.force": 1e-2,
+            "pen_sensors.quantization.position": 1e-4,
+        }
+    )
     _, truths = _drop_truths(40)
     sensors = SensorLayer(cfg)
     for truth in truths[5:]:
         p = sensors.sample(truth)
-        for name, step in (("wrist_angle", 1e-3), ("finger_upper", 1e-4), ("finger_lower", 1e-4),
-                           ("alpha_lower", 1e-3), ("force_lower_y", 1e-2)):
+        for name, step in (
+            ("wrist_angle", 1e-3),
+            ("finger_upper", 1e-4),
+            ("finger_lower", 1e-4),
+            ("alpha_lower", 1e-3),
+            ("force_lower_y", 1e-2),
+        ):
             v = getattr(p, name)
             if math.isfinite(v):
                 assert abs(v / step - round(v / step)) < 1e-9, name
@@ -134,7 +174,7 @@ def test_inbound_delay_delivers_old_samples_stamped_when_they_were_sensed():
     late = [delayed.sample(t) for t in truths]
     for k, p in enumerate(late):
         src = fresh[max(k - delay, 0)]
-        assert p.t_ns == truths[max(k - delay, 0)].t_ns          # the time it stands for
+        assert p.t_ns == truths[max(k - delay, 0)].t_ns  # the time it stands for
         for name in ("contact_lower", "finger_upper", "wrist_rate"):
             assert getattr(p, name) == getattr(src, name)
         assert (math.isnan(p.alpha_lower) and math.isnan(src.alpha_lower)) or p.alpha_lower == src.alpha_lower

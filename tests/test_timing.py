@@ -1,5 +1,6 @@
 """Time that is known (issue 9): latency channels with jitter, stamps that say what a sample
 stands for, command ages, and the same draws wherever the core runs."""
+
 from __future__ import annotations
 
 import math
@@ -42,18 +43,18 @@ def test_uniform_jitter_is_in_order_newest_wins_and_seeded():
     ch = line(samples=2, jitter="uniform", jmax=3, seed=7)
     got = [ch.send(k)[0] for k in range(400)]
     ages = [k - g for k, g in enumerate(got)]
-    assert all(b >= a for a, b in zip(got, got[1:]))              # never goes back in time
-    assert min(ages[10:]) >= 2 and max(ages) <= 2 + 3              # fixed part .. fixed + jitter
-    assert len(set(ages[10:])) > 2                                 # it does jitter
+    assert all(b >= a for a, b in zip(got, got[1:]))  # never goes back in time
+    assert min(ages[10:]) >= 2 and max(ages) <= 2 + 3  # fixed part .. fixed + jitter
+    assert len(set(ages[10:])) > 2  # it does jitter
     again = line(samples=2, jitter="uniform", jmax=3, seed=7)
-    assert [again.send(k)[0] for k in range(400)] == got           # the seed decides everything
+    assert [again.send(k)[0] for k in range(400)] == got  # the seed decides everything
     other = line(samples=2, jitter="uniform", jmax=3, seed=8)
     assert [other.send(k)[0] for k in range(400)] != got
     assert ch.held > 0 and a == [0]
 
 
 def test_histogram_jitter_draws_extra_delays_with_the_given_weights():
-    ch = line(samples=1, jitter="histogram", hist=(0.0, 1.0))       # always exactly 1 extra: fixed 2
+    ch = line(samples=1, jitter="histogram", hist=(0.0, 1.0))  # always exactly 1 extra: fixed 2
     assert [ch.send(k)[0] for k in range(6)] == [0, 0, 0, 1, 2, 3]
     assert line(jitter="histogram", hist=(1.0, 0.0, 3.0)).max_delay == 2
 
@@ -71,15 +72,14 @@ def test_perception_is_stamped_when_sensed_and_commands_with_their_tick():
     d = 3
     tr = run(CFG.with_overrides({"pen_sensors.delay_samples": d}), duration=0.3, record_rate_hz=None)
     t_ns = tr.truth["t_ns"]
-    assert np.array_equal(tr.perception["t_ns"][d:], t_ns[:-d])      # the time each stands for
+    assert np.array_equal(tr.perception["t_ns"][d:], t_ns[:-d])  # the time each stands for
     assert np.array_equal(tr.estimate["t_ns"], tr.perception["t_ns"])
-    assert np.array_equal(tr.command["t_ns"], t_ns)                  # the tick each answers
+    assert np.array_equal(tr.command["t_ns"], t_ns)  # the tick each answers
 
 
 def test_command_ages_are_measured_by_the_hand():
     d = 4
-    s = run(CFG.with_overrides({"pen_sim.hand.command_delay_samples": d}), duration=0.5,
-            record_rate_hz=None).summary()
+    s = run(CFG.with_overrides({"pen_sim.hand.command_delay_samples": d}), duration=0.5, record_rate_hz=None).summary()
     period_ms = CFG.world.timing.sensor_period * 1e3
     # after the first d periods (the zero command, stamped 0), every applied command is d periods old
     assert s["command_age_ms_p50"] == pytest.approx(d * period_ms)
@@ -90,15 +90,23 @@ def test_command_ages_are_measured_by_the_hand():
 
 
 def test_jittered_run_is_reproducible_and_differs_from_the_fixed_one():
-    over = {"pen_sensors.delay_samples": 1, "pen_sensors.delay_jitter": "uniform",
-            "pen_sensors.delay_jitter_max_samples": 2, "pen_sim.hand.command_delay_samples": 1,
-            "pen_sim.hand.command_delay_jitter": "uniform", "pen_sim.hand.command_delay_jitter_max_samples": 2}
+    over = {
+        "pen_sensors.delay_samples": 1,
+        "pen_sensors.delay_jitter": "uniform",
+        "pen_sensors.delay_jitter_max_samples": 2,
+        "pen_sim.hand.command_delay_samples": 1,
+        "pen_sim.hand.command_delay_jitter": "uniform",
+        "pen_sim.hand.command_delay_jitter_max_samples": 2,
+    }
     cfg = CFG.with_overrides(over)
     a = run(cfg, duration=0.5, record_rate_hz=None)
     b = run(cfg, duration=0.5, record_rate_hz=None)
     assert np.array_equal(a.truth["pen_angle"], b.truth["pen_angle"])
-    fixed = run(CFG.with_overrides({k: v for k, v in over.items() if k.endswith("samples") and "max" not in k}),
-                duration=0.5, record_rate_hz=None)
+    fixed = run(
+        CFG.with_overrides({k: v for k, v in over.items() if k.endswith("samples") and "max" not in k}),
+        duration=0.5,
+        record_rate_hz=None,
+    )
     assert not np.array_equal(a.truth["pen_angle"], fixed.truth["pen_angle"])
     ages = a.summary()
     assert 10.0 <= ages["command_age_ms_p50"] <= 30.0 and ages["command_age_ms_max"] <= 30.0 + 1e-9
@@ -108,12 +116,13 @@ def test_estimator_holds_its_belief_on_a_repeated_sample():
     from pen_estimator_node.core.estimator import PoseEstimator
     from pen_sim_node.core.plant import Plant
     from pen_sim_node.core.sensors import SensorLayer
+
     plant, sensors, est = Plant(CFG), SensorLayer(CFG), PoseEstimator(CFG)
     p = sensors.sample(plant.truth())
     e1 = est.update(p)
     plant.step_sample(Command(0.0, -0.07, -0.07))
     p2 = sensors.sample(plant.truth())
     e2 = est.update(p2)
-    assert est.update(p2) is e2 and est.stale == 1                  # the same sample: no new information
-    assert est.update(p) is e2 and est.stale == 2                   # an older one: held too
+    assert est.update(p2) is e2 and est.stale == 1  # the same sample: no new information
+    assert est.update(p) is e2 and est.stale == 2  # an older one: held too
     assert e1.t_ns < e2.t_ns and math.isfinite(e2.angle)

@@ -1,4 +1,5 @@
 """pen_common.core.wire: what a Pose message keeps of the estimate (docs/architecture.md, step 3)."""
+
 import math
 
 import numpy as np
@@ -34,11 +35,23 @@ def test_yaw_roundtrip_forgets_whole_turns():
 
 
 def test_estimate_roundtrip_changes_only_the_angle_and_copies():
-    e = Estimate(t_ns=123456789, detected=True, position_reliable=False, x=0.1 + 1e-17, y=-2.5e-4,
-                 angle=0.3 + 2 * math.pi, vx=1e-9, vy=-3.0, rate=17.25, accel=-1234.5, s_upper=0.01, s_lower=-0.02)
+    e = Estimate(
+        t_ns=123456789,
+        detected=True,
+        position_reliable=False,
+        x=0.1 + 1e-17,
+        y=-2.5e-4,
+        angle=0.3 + 2 * math.pi,
+        vx=1e-9,
+        vy=-3.0,
+        rate=17.25,
+        accel=-1234.5,
+        s_upper=0.01,
+        s_lower=-0.02,
+    )
     r = wire.estimate_roundtrip(e)
-    assert r is not e and e.angle == 0.3 + 2 * math.pi          # input untouched
+    assert r is not e and e.angle == 0.3 + 2 * math.pi  # input untouched
     assert abs(r.angle - 0.3) < 1e-14
     for name in ("t_ns", "detected", "position_reliable", "x", "y", "vx", "vy", "rate", "accel", "s_upper", "s_lower"):
-        assert getattr(r, name) == getattr(e, name), name     # float64-exact
+        assert getattr(r, name) == getattr(e, name), name  # float64-exact
     assert type(r.t_ns) is int and type(r.detected) is bool

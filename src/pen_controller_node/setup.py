@@ -1,4 +1,5 @@
 """ament_python packaging of pen_controller_node (also ``pip install -e`` into the venv)."""
+
 from setuptools import find_packages, setup
 
 package_name = "pen_controller_node"

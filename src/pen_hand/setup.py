@@ -1,4 +1,5 @@
 """ament_python packaging of pen_hand (also ``pip install -e`` into the venv)."""
+
 from pathlib import Path
 
 from setuptools import find_packages, setup

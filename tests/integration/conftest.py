@@ -10,6 +10,7 @@ proportionally longer waits.  A test that must measure real time (pacing,
 latency) watches the machine while it runs (:class:`PacingMonitor`) and skips,
 saying why, when the machine could not give real time.
 """
+
 from __future__ import annotations
 
 import json
@@ -47,9 +48,10 @@ class GraphRun:
         full_env["PYTHONUNBUFFERED"] = "1"
         self.args = [sys.executable, "-m", "pen_hand", "run", *args]
         self.t_launch = time.monotonic()
-        self.seen: dict[str, float] = {}       # pattern -> monotonic time wait_for first matched it
-        self.proc = subprocess.Popen(self.args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                     cwd=REPO, env=full_env, text=True)
+        self.seen: dict[str, float] = {}  # pattern -> monotonic time wait_for first matched it
+        self.proc = subprocess.Popen(
+            self.args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, cwd=REPO, env=full_env, text=True
+        )
         self.lines: list[str] = []
         self.times: list[float] = []
         self._reader = threading.Thread(target=self._read, daemon=True)
@@ -88,8 +90,11 @@ class GraphRun:
         return None
 
     def pids(self) -> dict[str, int]:
-        return {m.group(1): int(m.group(2)) for m in
-                (re.search(r"started (\w+) \(pid (\d+)\)", line) for line in list(self.lines)) if m}
+        return {
+            m.group(1): int(m.group(2))
+            for m in (re.search(r"started (\w+) \(pid (\d+)\)", line) for line in list(self.lines))
+            if m
+        }
 
     def domain_id(self, timeout: float) -> int:
         return int(self.wait_for(r"ROS_DOMAIN_ID=(\d+)", timeout).group(1))
@@ -142,6 +147,7 @@ class Budget:
         """Wait for "graph connected": a generous multiple of the measured start-up, and
         never shorter than the orchestrator's own start-up limit (it gives up by itself then)."""
         from pen_hand.ros.orchestrator import STARTUP_TIMEOUT_S
+
         return max(FLOOR_S, FACTOR * self.connect_s, FACTOR * self.launch_s + STARTUP_TIMEOUT_S)
 
     def run(self, sim_s: float = 0.0, realtime: bool = False) -> float:
@@ -178,7 +184,7 @@ def budget(lockstep) -> Budget:
     run, s = lockstep["run"], lockstep["summary"]
     launch = run.since_launch(r"ROS_DOMAIN_ID=") or 0.0
     connect = run.since_launch("graph connected")
-    if connect is None:         # the measuring run failed: its own test says why; wait as if slow
+    if connect is None:  # the measuring run failed: its own test says why; wait as if slow
         return Budget(launch_s=launch, connect_s=FIRST_RUN_TIMEOUT_S / FACTOR, wall_per_sim_s=10.0, tail_s=10.0)
     run_wall = s.get("run_wall_s") or LOCKSTEP_DURATION
     tail = max(0.0, lockstep["t_exit"] - run.t_launch - connect - run_wall)
@@ -196,8 +202,8 @@ class PacingMonitor:
     """
 
     PERIOD_S = 0.005
-    MAX_P99_LATE_MS = 5.0      # wake-ups later than this (1 in 100) and a 10 ms tick cannot be kept
-    MAX_CPU_PRESSURE = 0.9     # some task waited for a CPU 90 % of the time: the graph's own load is far less
+    MAX_P99_LATE_MS = 5.0  # wake-ups later than this (1 in 100) and a 10 ms tick cannot be kept
+    MAX_CPU_PRESSURE = 0.9  # some task waited for a CPU 90 % of the time: the graph's own load is far less
 
     def __init__(self):
         self.late_ms: list[float] = []
@@ -238,8 +244,9 @@ class PacingMonitor:
             reasons.append(f"p99 wake-up lateness {p99:.1f} ms > {self.MAX_P99_LATE_MS:g} ms")
         if self.pressure is not None and self.pressure > self.MAX_CPU_PRESSURE:
             reasons.append(f"CPU pressure {self.pressure:.0%} > {self.MAX_CPU_PRESSURE:.0%}")
-        return ("the machine could not give real time while the graph ran (" + "; ".join(reasons) + ")"
-                if reasons else None)
+        return (
+            "the machine could not give real time while the graph ran (" + "; ".join(reasons) + ")" if reasons else None
+        )
 
 
 @pytest.fixture

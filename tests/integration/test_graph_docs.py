@@ -6,6 +6,7 @@ the README must hold exactly it.  And the session's real lockstep run
 the topic in the live graph, every named subscriber node subscribes to it,
 and the bag holds it with the declared message type.
 """
+
 from pathlib import Path
 
 import pytest
@@ -42,15 +43,16 @@ def test_estimator_and_controller_are_declared_without_ground_truth():
 @pytest.mark.slow
 def test_every_topic_of_the_table_is_published_by_its_named_publisher_with_its_type(lockstep):
     from rosbags.rosbag2 import Reader
+
     s = lockstep["summary"]
     assert lockstep["code"] == 0, lockstep["run"].output
-    live = s["graph"]          # endpoints per node as the recorder saw them once the graph was connected
+    live = s["graph"]  # endpoints per node as the recorder saw them once the graph was connected
     with Reader(lockstep["out"] / "bag") as reader:
         bag_types = {c.topic: c.msgtype for c in reader.connections}
     for t in graph.TOPICS:
         assert t.name in live[t.publisher]["publications"], (t.name, t.publisher, live[t.publisher])
         for node in t.subscribers:
-            if node in graph.NODES:        # the recorder (pen_hand) is checked by the bag below
+            if node in graph.NODES:  # the recorder (pen_hand) is checked by the bag below
                 assert t.name in live[node]["subscriptions"], (t.name, node, live[node])
         assert bag_types.get(t.name) == t.type, (t.name, bag_types.get(t.name), t.type)
         expected = s["samples"] if t.per_sample else 1

@@ -4,6 +4,7 @@ Every time: the other processes stop within a bounded time, the bag is closed
 and readable (rosbags and the mcap package), summary.json says what
 happened, the exit code says it too, and no process is left behind.
 """
+
 from __future__ import annotations
 
 import json
@@ -17,7 +18,7 @@ from .conftest import FIRST_RUN_TIMEOUT_S, PacingMonitor, alive
 
 pytestmark = pytest.mark.integration
 
-LONG = "60"   # s of sim time: the run is still on when the fault is injected
+LONG = "60"  # s of sim time: the run is still on when the fault is injected
 #: a refusal starts no graph, so there is nothing to scale: wait until the command exits (it returns then)
 REFUSAL_TIMEOUT_S = FIRST_RUN_TIMEOUT_S
 
@@ -25,6 +26,7 @@ REFUSAL_TIMEOUT_S = FIRST_RUN_TIMEOUT_S
 def _bag_is_readable(run_dir):
     from mcap.reader import make_reader
     from rosbags.rosbag2 import Reader
+
     bag = run_dir / "bag"
     with Reader(bag) as reader:
         n_rosbags = sum(1 for _ in reader.messages())
@@ -37,7 +39,7 @@ def _bag_is_readable(run_dir):
 
 def _wait_stepping(run, budget):
     run.wait_for("graph connected", timeout=budget.connect())
-    time.sleep(0.5)      # well into the run
+    time.sleep(0.5)  # well into the run
     return run.pids()
 
 
@@ -93,17 +95,20 @@ def test_ctrl_c_stops_everything_with_exit_130(graph_run_factory, budget, tmp_pa
     assert time.monotonic() - t_int < budget.bound(10.0), budget
     s = json.loads((out / "summary.json").read_text())
     assert s["interrupted"] == "SIGINT" and s["failure"]["node"] is None
-    assert set(s["exit_codes"].values()) == {0}, s["exit_codes"]     # every node stopped cleanly
+    assert set(s["exit_codes"].values()) == {0}, s["exit_codes"]  # every node stopped cleanly
     assert _bag_is_readable(out) == sum(s["message_counts"].values())
     assert not any(alive(pid) for pid in pids.values())
 
 
-@pytest.mark.parametrize("args, needle", [
-    (["--set", "reference.frequency=-1"], "reference.frequency"),
-    (["--set", "no_such.parameter=1"], "no_such.parameter"),
-    (["--config", "/nonexistent/pen_hand.yaml"], "does not exist"),
-    (["--duration", "-2"], "duration"),
-])
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["--set", "reference.frequency=-1"], "reference.frequency"),
+        (["--set", "no_such.parameter=1"], "no_such.parameter"),
+        (["--config", "/nonexistent/pen_hand.yaml"], "does not exist"),
+        (["--duration", "-2"], "duration"),
+    ],
+)
 def test_bad_input_is_refused_before_any_process_starts(graph_run_factory, tmp_path, args, needle):
     out = tmp_path / "never"
     run = graph_run_factory(*args, "--out", str(out))
@@ -140,7 +145,7 @@ def test_keep_alive_runs_in_real_time_until_ctrl_c(graph_run_factory, budget, tm
         time.sleep(1.5)
     run.proc.send_signal(signal.SIGINT)
     code = run.wait(timeout=budget.run())
-    assert code == 0, run.output          # Ctrl-C is how a keep-alive run ends
+    assert code == 0, run.output  # Ctrl-C is how a keep-alive run ends
     s = json.loads((out / "summary.json").read_text())
     assert s["keep_alive"] and s["mode"] == "realtime" and s["summary_source"] == "bag (rosbags)"
     # (late commands under load may cost the pen in real time; that ends the run, not a failure)
@@ -162,7 +167,8 @@ def test_a_node_dying_at_start_up_is_named(graph_run_factory, budget, tmp_path):
     (inject / "sitecustomize.py").write_text(
         "import sys\n"
         "if 'pen_estimator_node.ros.estimator_node' in ' '.join(getattr(sys, 'orig_argv', [])):\n"
-        "    raise SystemExit('injected start-up failure')\n")
+        "    raise SystemExit('injected start-up failure')\n"
+    )
     out = tmp_path / "dead_on_arrival"
     env = {"PYTHONPATH": os.pathsep.join(filter(None, [str(inject), os.environ.get("PYTHONPATH")]))}
     run = graph_run_factory("--duration", "1", "--out", str(out), env=env)

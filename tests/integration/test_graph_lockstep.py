@@ -3,6 +3,7 @@
 Parity: the graph's trajectory, rebuilt from the bag, equals the in-process
 run's bit for bit, so every figure computed in-process speaks for the graph.
 """
+
 from __future__ import annotations
 
 import json
@@ -22,6 +23,7 @@ pytestmark = [pytest.mark.integration, pytest.mark.slow]
 def inprocess(lockstep):
     from pen_hand.core import inprocess
     from pen_hand.ros import bag
+
     cfg = bag.load_run_config(lockstep["out"])
     # the bag holds the 100 Hz samples: compare with the in-process run without its 1 kHz rows
     return inprocess.run(cfg, record_rate_hz=None)
@@ -40,6 +42,7 @@ def test_run_succeeds_and_leaves_a_run_folder(lockstep):
 
 def test_every_sample_topic_holds_one_message_per_sample(lockstep):
     from pen_common.ros import graph
+
     s = lockstep["summary"]
     # samples t = 0, T_s, ..., duration (as the in-process run): duration x 100 periods, 1 + that many samples
     n = int(round(DURATION / 0.01))
@@ -52,6 +55,7 @@ def test_every_sample_topic_holds_one_message_per_sample(lockstep):
 
 def test_graph_reproduces_the_in_process_trajectory_bit_for_bit(lockstep, inprocess):
     from pen_hand.ros import bag
+
     graph_traj = bag.trajectory_from_bag(lockstep["out"])
     assert np.array_equal(graph_traj.t, inprocess.t)
     for group in ("truth", "perception", "estimate", "command", "reference"):
@@ -76,6 +80,7 @@ def test_summary_has_the_in_process_figures(lockstep, inprocess):
 
 def test_bag_alone_recomputes_the_summary(lockstep):
     from pen_hand.ros import bag
+
     from_bag = bag.summary_from_bag(lockstep["out"])
     s = lockstep["summary"]
     for key, value in from_bag.items():
@@ -85,6 +90,7 @@ def test_bag_alone_recomputes_the_summary(lockstep):
 def test_bag_is_rosbag2_mcap_readable_by_mcap_and_rosbags(lockstep):
     from mcap.reader import make_reader
     from rosbags.rosbag2 import Reader
+
     bag_dir = lockstep["out"] / "bag"
     files = list(bag_dir.glob("*.mcap"))
     assert len(files) == 1 and (bag_dir / "metadata.yaml").exists()
@@ -104,6 +110,7 @@ def test_bag_is_rosbag2_mcap_readable_by_mcap_and_rosbags(lockstep):
 def test_diagnostics_report_the_grasp(lockstep):
     from pen_common.ros import graph
     from pen_hand.ros import bag
+
     states, contacts = [], set()
     for topic, _, msg in bag.read_messages(lockstep["out"] / "bag"):
         if topic != graph.DIAGNOSTICS_TOPIC:
@@ -132,9 +139,11 @@ def test_a_lost_pen_ends_the_graph_run_where_the_in_process_run_ends(graph_run_f
     graph must stop at the very sample the in-process run stops at."""
     from pen_hand.core import inprocess
     from pen_hand.ros import bag
+
     out = tmp_path / "lost"
-    run = graph_run_factory("--set", "manipulation.stiffness=10", "--set", "manipulation.damping=0",
-                            "--duration", "2", "--out", str(out))
+    run = graph_run_factory(
+        "--set", "manipulation.stiffness=10", "--set", "manipulation.damping=0", "--duration", "2", "--out", str(out)
+    )
     assert run.wait(timeout=budget.run(2.0)) == 0, run.output
     s = json.loads((out / "summary.json").read_text())
     ref = inprocess.run(bag.load_run_config(out), record_rate_hz=None).summary()
@@ -147,19 +156,25 @@ def test_a_lost_pen_ends_the_graph_run_where_the_in_process_run_ends(graph_run_f
 def test_two_graphs_at_once_do_not_cross_talk(graph_run_factory, budget, tmp_path):
     """Two runs side by side (distinct ROS_DOMAIN_IDs, localhost discovery):
     each gets exactly its own messages, and both equal the same in-process run."""
-    runs = [graph_run_factory("--duration", "1", "--out", str(tmp_path / f"r{i}"),
-                              *(["--set", "reference.amplitude=0.5"] if i else [])) for i in range(2)]
-    codes = [r.wait(timeout=2 * budget.run(1.0)) for r in runs]   # two at once: each may take twice as long
+    runs = [
+        graph_run_factory(
+            "--duration", "1", "--out", str(tmp_path / f"r{i}"), *(["--set", "reference.amplitude=0.5"] if i else [])
+        )
+        for i in range(2)
+    ]
+    codes = [r.wait(timeout=2 * budget.run(1.0)) for r in runs]  # two at once: each may take twice as long
     assert codes == [0, 0], [r.output for r in runs]
     summaries = [json.loads((tmp_path / f"r{i}" / "summary.json").read_text()) for i in range(2)]
     assert summaries[0]["ros_domain_id"] != summaries[1]["ros_domain_id"]
     for s in summaries:
-        assert set(s["message_counts"][t] for t in ("/clock", "/joint_states",
-                                                    "/hand_effort_controller/commands")) == {100}
+        assert set(s["message_counts"][t] for t in ("/clock", "/joint_states", "/hand_effort_controller/commands")) == {
+            100
+        }
     # different references, so a cross-talk would show in the figures
     assert summaries[0]["q_max"] != summaries[1]["q_max"]
     from pen_hand.core import inprocess
     from pen_hand.ros import bag
+
     for i, s in enumerate(summaries):
         ref = inprocess.run(bag.load_run_config(tmp_path / f"r{i}"), record_rate_hz=None).summary()
         assert s["q_max"] == ref["q_max"] and s["estimator_rms_q_err"] == ref["estimator_rms_q_err"]
@@ -171,12 +186,30 @@ def test_parity_holds_with_noise_delays_and_a_slower_control_rate(graph_run_fact
     nodes: the graph's trajectory is still the in-process one, bit for bit."""
     from pen_hand.core import inprocess
     from pen_hand.ros import bag
+
     out = tmp_path / "imperfect"
-    run = graph_run_factory("--duration", "1", "--out", str(out),
-                            "--set", "noise.seed=7", "--set", "noise.angle=0.002", "--set", "noise.force=0.01",
-                            "--set", "noise.wrist_rate=0.01", "--set", "quantization.force=0.001",
-                            "--set", "delay_samples=2", "--set", "hand.command_delay_samples=1",
-                            "--set", "timing.control_period=0.02")
+    run = graph_run_factory(
+        "--duration",
+        "1",
+        "--out",
+        str(out),
+        "--set",
+        "noise.seed=7",
+        "--set",
+        "noise.angle=0.002",
+        "--set",
+        "noise.force=0.01",
+        "--set",
+        "noise.wrist_rate=0.01",
+        "--set",
+        "quantization.force=0.001",
+        "--set",
+        "delay_samples=2",
+        "--set",
+        "hand.command_delay_samples=1",
+        "--set",
+        "timing.control_period=0.02",
+    )
     assert run.wait(timeout=budget.run(1.0)) == 0, run.output
     graph_traj = bag.trajectory_from_bag(out)
     ref = inprocess.run(bag.load_run_config(out), record_rate_hz=None)

@@ -5,6 +5,7 @@ ROS_DOMAIN_ID, looks at the graph (nodes, who subscribes to what, QoS), talks
 to the parameter services (get, describe, refused sets), and stalls the
 controller process for a moment to see the hand hold the last command.
 """
+
 from __future__ import annotations
 
 import json
@@ -18,7 +19,7 @@ from .conftest import GraphRun, PacingMonitor, alive
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
-DURATION = 6.0    # s on the reference machine; longer where the graph starts slower (the probe must fit in the run)
+DURATION = 6.0  # s on the reference machine; longer where the graph starts slower (the probe must fit in the run)
 STALL_S = 0.15
 
 
@@ -55,8 +56,9 @@ def realtime(tmp_path_factory, budget):
         executor = SingleThreadedExecutor(context=ctx)
         executor.add_node(node)
         node.executor_spin = lambda t: executor.spin_once(timeout_sec=t)
-        run = GraphRun("--realtime", "--duration", str(duration), "--out", str(out),
-                       env={"PEN_HAND_DOMAIN_ID": str(domain)})
+        run = GraphRun(
+            "--realtime", "--duration", str(duration), "--out", str(out), env={"PEN_HAND_DOMAIN_ID": str(domain)}
+        )
         assert run.domain_id(budget.connect()) == domain
         run.wait_for("graph connected", timeout=budget.connect())
         t_connected = time.monotonic()
@@ -73,8 +75,15 @@ def realtime(tmp_path_factory, budget):
             os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = old
         if run is not None:
             run.kill()
-    return {"code": code, "out": out, "run": run, "live": live, "machine": machine.verdict(), "duration": duration,
-            "summary": json.loads((out / "summary.json").read_text())}
+    return {
+        "code": code,
+        "out": out,
+        "run": run,
+        "live": live,
+        "machine": machine.verdict(),
+        "duration": duration,
+        "summary": json.loads((out / "summary.json").read_text()),
+    }
 
 
 def _needs_real_time(realtime):
@@ -97,20 +106,27 @@ def _probe(node, run, budget) -> dict:
         if wanted <= names:
             break
     found["nodes"] = names
-    found["subs"] = {n: sorted(t for t, _ in node.get_subscriber_names_and_types_by_node(n, "/"))
-                     for n in ("pen_sensors", "pen_estimator", "pen_controller")}
+    found["subs"] = {
+        n: sorted(t for t, _ in node.get_subscriber_names_and_types_by_node(n, "/"))
+        for n in ("pen_sensors", "pen_estimator", "pen_controller")
+    }
     found["command_publishers"] = node.get_publishers_info_by_topic("/hand_effort_controller/commands")
     found["sim_truth_subscribers"] = {
-        info.node_name for t, _ in node.get_topic_names_and_types() if t.startswith("/sim/")
-        for info in node.get_subscriptions_info_by_topic(t)}
+        info.node_name
+        for t, _ in node.get_topic_names_and_types()
+        if t.startswith("/sim/")
+        for info in node.get_subscriptions_info_by_topic(t)
+    }
 
     # parameters, as `ros2 param get/describe/set` do it
     get = node.create_client(GetParameters, "/pen_controller/get_parameters")
-    found["frequency"] = _call(node, get, GetParameters.Request(names=["reference.frequency"]),
-                               timeout).values[0].double_value
+    found["frequency"] = (
+        _call(node, get, GetParameters.Request(names=["reference.frequency"]), timeout).values[0].double_value
+    )
     describe = node.create_client(DescribeParameters, "/pen_sim/describe_parameters")
-    found["stiffness_descriptor"] = _call(node, describe, DescribeParameters.Request(names=["contact.stiffness"]),
-                                          timeout).descriptors[0]
+    found["stiffness_descriptor"] = _call(
+        node, describe, DescribeParameters.Request(names=["contact.stiffness"]), timeout
+    ).descriptors[0]
     setp = node.create_client(SetParameters, "/pen_controller/set_parameters")
 
     def set_double(name, value):
@@ -176,6 +192,7 @@ def test_live_graph_estimator_and_controller_do_not_subscribe_to_ground_truth(re
 
 def test_commands_are_reliable_float64_multi_array(realtime):
     from rclpy.qos import ReliabilityPolicy
+
     pubs = realtime["live"]["command_publishers"]
     assert [p.node_name for p in pubs] == ["pen_controller"]
     assert pubs[0].topic_type == "std_msgs/msg/Float64MultiArray"

@@ -1,6 +1,7 @@
 """Time in the node graph (issue 9): jittered delays stay bit-identical to the in-process run for a
 given seed, with either controller; commands are stamped with the sample they answer, the hand
 reports their age, and a command that answers no published sample does not move the plant."""
+
 from __future__ import annotations
 
 import json
@@ -12,16 +13,31 @@ from pen_common.core.schema import CONTROLLER_KINDS
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
-JITTER = ("--set", "delay_samples=1", "--set", "delay_jitter=uniform", "--set", "delay_jitter_max_samples=2",
-          "--set", "delay_seed=11", "--set", "hand.command_delay_samples=1",
-          "--set", "hand.command_delay_jitter=uniform", "--set", "hand.command_delay_jitter_max_samples=2",
-          "--set", "hand.command_delay_seed=12")
+JITTER = (
+    "--set",
+    "delay_samples=1",
+    "--set",
+    "delay_jitter=uniform",
+    "--set",
+    "delay_jitter_max_samples=2",
+    "--set",
+    "delay_seed=11",
+    "--set",
+    "hand.command_delay_samples=1",
+    "--set",
+    "hand.command_delay_jitter=uniform",
+    "--set",
+    "hand.command_delay_jitter_max_samples=2",
+    "--set",
+    "hand.command_delay_seed=12",
+)
 
 
 @pytest.mark.parametrize("kind", CONTROLLER_KINDS)
 def test_jittered_lockstep_graph_is_the_in_process_run_bit_for_bit(kind, graph_run_factory, budget, tmp_path):
     from pen_hand.core import inprocess
     from pen_hand.ros import bag
+
     out = tmp_path / kind
     run = graph_run_factory("--duration", "1", "--out", str(out), "--set", f"pen_controller.kind={kind}", *JITTER)
     assert run.wait(timeout=budget.run(1.0)) == 0, run.output
@@ -35,7 +51,7 @@ def test_jittered_lockstep_graph_is_the_in_process_run_bit_for_bit(kind, graph_r
     # the jitter is really on: perceptions arrive 1-3 samples old, some samples re-delivered
     age = ref.truth["t_ns"] - ref.perception["t_ns"]
     assert set(np.unique(age[10:]) // 10_000_000) <= {1, 2, 3} and len(np.unique(age[10:])) > 1
-    assert np.array_equal(ref.command["t_ns"], ref.truth["t_ns"])          # each command answers its sample
+    assert np.array_equal(ref.command["t_ns"], ref.truth["t_ns"])  # each command answers its sample
     s = json.loads((out / "summary.json").read_text())
     mine = ref.summary()
     for key in ("command_age_ms_p50", "command_age_ms_p99", "command_age_ms_max", "commands_held", "q_max"):

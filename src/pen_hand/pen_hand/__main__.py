@@ -1,4 +1,5 @@
 """``python -m pen_hand`` is ``pen-hand``."""
+
 import sys
 
 from pen_hand.cli import main

@@ -14,6 +14,7 @@ The draws come from a generator seeded by the channel's own seed, one draw
 per item sent, so the in-process loop and the node graph (each owning the same
 core) deliver exactly the same items at the same ticks.
 """
+
 from __future__ import annotations
 
 from typing import Any, Generic, TypeVar
@@ -62,8 +63,9 @@ class Playout(Generic[T]):
 
     MODES = PLAYOUT_MODES
 
-    def __init__(self, mode: str = "newest", window: int = 100, initial: T | None = None, quantile: float = 1.0,
-                 minimum: int = 0):
+    def __init__(
+        self, mode: str = "newest", window: int = 100, initial: T | None = None, quantile: float = 1.0, minimum: int = 0
+    ):
         if mode not in self.MODES:
             raise ValueError(f"playout mode {mode!r}: allowed: {', '.join(self.MODES)}")
         self.mode = mode
@@ -77,8 +79,8 @@ class Playout(Generic[T]):
         """Forget every item."""
         self.current: Any = self.initial
         self.current_sent = -1
-        self.arrived: list[tuple[int, Any]] = []       # (send tick, item), arrived and not yet taken
-        self.ages: list[tuple[int, int]] = []          # (arrival tick, age) of the last window
+        self.arrived: list[tuple[int, Any]] = []  # (send tick, item), arrived and not yet taken
+        self.ages: list[tuple[int, int]] = []  # (arrival tick, age) of the last window
         self.playout = 0
         self.held = 0
         self.overtaken = 0
@@ -86,7 +88,7 @@ class Playout(Generic[T]):
     def offer(self, item: T, sent: int, arrival: int) -> None:
         """``item``, sent at tick ``sent``, arrived at tick ``arrival`` (>= sent)."""
         if sent <= self.current_sent:
-            self.overtaken += 1                        # older than what the consumer already has
+            self.overtaken += 1  # older than what the consumer already has
             return
         self.arrived.append((sent, item))
         if self.mode == "adaptive":
@@ -134,8 +136,15 @@ class LatencyLine(Generic[T]):
         Items never delivered because a newer one arrived first.
     """
 
-    def __init__(self, spec: Latency, initial: T | None = None, playout: str = "newest", window: int = 100,
-                 quantile: float = 1.0, minimum: int = 0):
+    def __init__(
+        self,
+        spec: Latency,
+        initial: T | None = None,
+        playout: str = "newest",
+        window: int = 100,
+        quantile: float = 1.0,
+        minimum: int = 0,
+    ):
         self.initial = initial
         self.fixed = int(spec.samples)
         self.kind = spec.jitter
@@ -144,7 +153,8 @@ class LatencyLine(Generic[T]):
         self.weights = weights / weights.sum()
         self.seed = int(spec.seed)
         self.jittered = (self.kind == "uniform" and self.jitter_max > 0) or (
-            self.kind == "histogram" and self.weights.size > 1)
+            self.kind == "histogram" and self.weights.size > 1
+        )
         self.buffer: Playout[T] = Playout(playout, window, initial, quantile, minimum)
         self.reset()
 
@@ -171,7 +181,7 @@ class LatencyLine(Generic[T]):
         """Empty the channel and restart the jitter draws from the seed."""
         self.rng = np.random.default_rng(self.seed)
         self.tick = 0
-        self._in_flight: list[tuple[int, int, Any]] = []   # (arrival tick, send tick, item)
+        self._in_flight: list[tuple[int, int, Any]] = []  # (arrival tick, send tick, item)
         self.buffer.reset()
 
     def draw(self) -> int:

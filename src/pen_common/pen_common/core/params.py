@@ -8,7 +8,11 @@ The nodes build their Config from their declared ROS parameters
 :func:`cross_check`), so a bad file is refused the same way everywhere,
 before anything runs.  The cores read typed sections of a Config
 (``cfg.sim``, ``cfg.controller``, ...: :mod:`pen_common.core.sections`).
+
+Why this file is about 360 lines: the loader and :class:`Config` with its typed
+views belong together; the schema and the value checks are in :mod:`pen_common.core.schema`.
 """
+
 from __future__ import annotations
 
 import copy
@@ -249,8 +253,9 @@ def validate(sections: Mapping[str, Mapping[str, Any]], source: str = "<dict>") 
         for key in given:
             if key not in specs:
                 where = key if section == SHARED else f"{section}.{key}"
-                raise ConfigError(f"{source}: unknown parameter '{where}' = {given[key]!r}; "
-                                  f"known in this section: {', '.join(specs)}")
+                raise ConfigError(
+                    f"{source}: unknown parameter '{where}' = {given[key]!r}; known in this section: {', '.join(specs)}"
+                )
         flat = {}
         for key, spec in specs.items():
             if key not in given:
@@ -286,28 +291,38 @@ def cross_check(cfg: Config) -> None:
     sh, sim = cfg.sections[SHARED], cfg.sections.get("pen_sim")
     dt, ts, tc = sh["timing.physics_step"], sh["timing.sensor_period"], sh["timing.control_period"]
     if ts < dt:
-        raise ConfigError(f"parameter 'timing.sensor_period' = {ts!r}: the sensor rate is above the physics rate; "
-                          f"allowed: a whole multiple of timing.physics_step = {dt!r}")
+        raise ConfigError(
+            f"parameter 'timing.sensor_period' = {ts!r}: the sensor rate is above the physics rate; "
+            f"allowed: a whole multiple of timing.physics_step = {dt!r}"
+        )
     if not _is_multiple(ts, dt):
-        raise ConfigError(f"parameter 'timing.sensor_period' = {ts!r}: not a whole number of physics steps; "
-                          f"allowed: a whole multiple of timing.physics_step = {dt!r}")
+        raise ConfigError(
+            f"parameter 'timing.sensor_period' = {ts!r}: not a whole number of physics steps; "
+            f"allowed: a whole multiple of timing.physics_step = {dt!r}"
+        )
     if not _is_multiple(tc, ts):
-        raise ConfigError(f"parameter 'timing.control_period' = {tc!r}: not a whole number of sensor periods; "
-                          f"allowed: a whole multiple of timing.sensor_period = {ts!r}")
+        raise ConfigError(
+            f"parameter 'timing.control_period' = {tc!r}: not a whole number of sensor periods; "
+            f"allowed: a whole multiple of timing.sensor_period = {ts!r}"
+        )
     if sim is None:
         return
     mu_s, mu_d = sim["friction.mu_static"], sim["friction.mu_dynamic"]
     if mu_s < mu_d:
-        raise ConfigError(f"parameter 'pen_sim.friction.mu_static' = {mu_s!r}: below mu_dynamic = {mu_d!r}; "
-                          f"allowed: mu_static >= pen_sim.friction.mu_dynamic")
+        raise ConfigError(
+            f"parameter 'pen_sim.friction.mu_static' = {mu_s!r}: below mu_dynamic = {mu_d!r}; "
+            f"allowed: mu_static >= pen_sim.friction.mu_dynamic"
+        )
     eps = sim["contact.restitution"]
     if sim["contact.beta_from_restitution"]:
         beta = beta_from_restitution(eps)
     else:
         beta = sim["contact.inverse_restitution"]
         if beta * eps >= 1.0:
-            raise ConfigError(f"parameter 'pen_sim.contact.inverse_restitution' = {beta!r}: beta*epsilon = "
-                              f"{beta * eps:g} >= 1 makes eq 2.2 negative; allowed: < 1/epsilon = {1 / eps:g}")
+            raise ConfigError(
+                f"parameter 'pen_sim.contact.inverse_restitution' = {beta!r}: beta*epsilon = "
+                f"{beta * eps:g} >= 1 makes eq 2.2 negative; allowed: < 1/epsilon = {1 / eps:g}"
+            )
     cfg.derived["contact.beta"] = beta
 
 

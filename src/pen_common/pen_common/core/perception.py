@@ -5,6 +5,7 @@ normal and tangential forces, variables 5-8 of study section 3.3).
 Pure functions, no rclpy: used by the sensor layer, the estimator side and the
 message converters alike.
 """
+
 from __future__ import annotations
 
 import math
@@ -42,7 +43,7 @@ def resolve_force(fx: float, fy: float, alpha: float, finger: int) -> tuple[floa
     """
     ux, uy, nx, ny = contact_axes(alpha)
     along_n = fx * nx + fy * ny
-    normal = along_n if finger == UPPER else -along_n   # the upper finger sits on +n, the lower on -n
+    normal = along_n if finger == UPPER else -along_n  # the upper finger sits on +n, the lower on -n
     return normal, fx * ux + fy * uy
 
 

@@ -18,11 +18,22 @@ Frames and signs (docs/model.md, "Frames"):
 * finger forces: positive opens the finger (increases r or r').
 * wrist torque: positive anticlockwise.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-__all__ = ["UPPER", "LOWER", "FINGERS", "JOINT_NAMES", "ContactTruth", "PlantTruth", "Perception", "Estimate", "Command"]
+__all__ = [
+    "UPPER",
+    "LOWER",
+    "FINGERS",
+    "JOINT_NAMES",
+    "ContactTruth",
+    "PlantTruth",
+    "Perception",
+    "Estimate",
+    "Command",
+]
 
 UPPER, LOWER = 0, 1
 FINGERS = ("upper", "lower")
@@ -83,18 +94,18 @@ class PlantTruth:
     t_ns: int
     pen_x: float
     pen_y: float
-    pen_angle: float          # q [rad]
+    pen_angle: float  # q [rad]
     pen_vx: float
     pen_vy: float
-    pen_rate: float           # q̇ [rad/s]
-    pen_accel: float          # q̈ [rad/s^2] of the last physics step
-    wrist_angle: float        # θ [rad]
-    finger_upper: float       # r [m]
-    finger_lower: float       # r' [m]
+    pen_rate: float  # q̇ [rad/s]
+    pen_accel: float  # q̈ [rad/s^2] of the last physics step
+    wrist_angle: float  # θ [rad]
+    finger_upper: float  # r [m]
+    finger_lower: float  # r' [m]
     wrist_rate: float
     finger_upper_rate: float
     finger_lower_rate: float
-    wrist_torque: float       # applied T [N m] (command after delay)
+    wrist_torque: float  # applied T [N m] (command after delay)
     finger_upper_force: float  # total applied joint force, servo included [N]
     finger_lower_force: float
     contacts: tuple[ContactTruth, ContactTruth] = field(default_factory=lambda: (ContactTruth(), ContactTruth()))
@@ -117,20 +128,20 @@ class Perception:
     t_ns: int
     contact_upper: bool
     contact_lower: bool
-    alpha_upper: float        # α̂  (1)
-    alpha_lower: float        # α̂' (2)
-    alpha_rate_upper: float   # (3)
-    alpha_rate_lower: float   # (4)
-    force_upper_x: float      # force on the upper finger, frame 2 [N]
+    alpha_upper: float  # α̂  (1)
+    alpha_lower: float  # α̂' (2)
+    alpha_rate_upper: float  # (3)
+    alpha_rate_lower: float  # (4)
+    force_upper_x: float  # force on the upper finger, frame 2 [N]
     force_upper_y: float
     force_lower_x: float
     force_lower_y: float
-    finger_upper: float       # r̂  (9)
-    finger_lower: float       # r̂' (10)
-    wrist_angle: float        # θ̂  (11)
+    finger_upper: float  # r̂  (9)
+    finger_lower: float  # r̂' (10)
+    wrist_angle: float  # θ̂  (11)
     finger_upper_rate: float  # (12)
     finger_lower_rate: float  # (13)
-    wrist_rate: float         # (14)
+    wrist_rate: float  # (14)
 
     @property
     def t(self) -> float:
@@ -142,17 +153,17 @@ class Estimate:
     """The estimator's belief about the pen at ``t_ns`` (eqs 4.1-4.18)."""
 
     t_ns: int
-    detected: bool            # a normal force was felt this sample
-    position_reliable: bool   # eq 4.12 was solvable (not a symmetric grasp)
+    detected: bool  # a normal force was felt this sample
+    position_reliable: bool  # eq 4.12 was solvable (not a symmetric grasp)
     x: float
     y: float
-    angle: float              # q̂
+    angle: float  # q̂
     vx: float
     vy: float
-    rate: float               # dq̂/dt, eq 4.2
-    accel: float              # d²q̂/dt², eq 4.3
-    s_upper: float            # ŝ
-    s_lower: float            # ŝ'
+    rate: float  # dq̂/dt, eq 4.2
+    accel: float  # d²q̂/dt², eq 4.3
+    s_upper: float  # ŝ
+    s_lower: float  # ŝ'
 
 
 @dataclass
@@ -164,10 +175,10 @@ class Command:
     sample it answers); the hand measures a command's age against it.
     """
 
-    wrist_torque: float       # T [N m], eq 5.10
+    wrist_torque: float  # T [N m], eq 5.10
     finger_upper_force: float  # F_2 [N], eq 5.3 (positive opens)
     finger_lower_force: float  # F_2' [N]
-    t_ns: int = 0             # the control tick it answers [ns]
+    t_ns: int = 0  # the control tick it answers [ns]
 
     def as_list(self) -> list[float]:
         """The efforts [T, F, F'] in joint order."""

@@ -7,6 +7,7 @@ range and meaning, with the study's symbol and equation.  The loader
 (:mod:`pen_common.core.sections`) and the nodes' ROS parameter descriptors
 all read it.
 """
+
 from __future__ import annotations
 
 import math
@@ -14,8 +15,18 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["SHARED", "NODES", "JITTER_KINDS", "PLAYOUT_MODES", "CONTROLLER_KINDS", "ConfigError", "Spec", "SCHEMA",
-           "node_specs", "check_value"]
+__all__ = [
+    "SHARED",
+    "NODES",
+    "JITTER_KINDS",
+    "PLAYOUT_MODES",
+    "CONTROLLER_KINDS",
+    "ConfigError",
+    "Spec",
+    "SCHEMA",
+    "node_specs",
+    "check_value",
+]
 
 SHARED = "/**"
 NODES = ("pen_sim", "pen_sensors", "pen_estimator", "pen_controller", "pen_hand")
@@ -120,21 +131,41 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "hand.servo.center_damping": _nonneg("N s/m", "K_d,f of eq 5.1"),
         "hand.servo.finger_damping": _nonneg("N s/m", "K_v,f of eq 5.1"),
         "hand.servo.center_ref": Spec("float", "m", -0.05, 0.05, "r_r of eq 5.1"),
-        "hand.command_delay_samples": Spec("int", "", 0, 1000, "outbound delay in sensor periods (one command per sample) [§7.2]"),
-        "hand.command_delay_jitter": Spec("str", "", doc="extra outbound delay drawn per command [A-jitter]",
-                                          choices=JITTER_KINDS),
-        "hand.command_delay_jitter_max_samples": Spec("int", "", 0, 1000, "uniform jitter: 0..this many extra sensor periods"),
-        "hand.command_delay_histogram": Spec("float_list", "", doc="histogram jitter: weight of 0, 1, 2, ... extra periods"),
+        "hand.command_delay_samples": Spec(
+            "int", "", 0, 1000, "outbound delay in sensor periods (one command per sample) [§7.2]"
+        ),
+        "hand.command_delay_jitter": Spec(
+            "str", "", doc="extra outbound delay drawn per command [A-jitter]", choices=JITTER_KINDS
+        ),
+        "hand.command_delay_jitter_max_samples": Spec(
+            "int", "", 0, 1000, "uniform jitter: 0..this many extra sensor periods"
+        ),
+        "hand.command_delay_histogram": Spec(
+            "float_list", "", doc="histogram jitter: weight of 0, 1, 2, ... extra periods"
+        ),
         "hand.command_delay_seed": Spec("int", "", 0, 2**31 - 1, "random seed of the outbound jitter"),
-        "hand.command_playout": Spec("str", "", doc="which arrived command the hand applies: the newest, or each "
-                                     "at its stamp + the largest recent age (a jitter buffer) [A-playout]",
-                                     choices=PLAYOUT_MODES),
+        "hand.command_playout": Spec(
+            "str",
+            "",
+            doc="which arrived command the hand applies: the newest, or each "
+            "at its stamp + the largest recent age (a jitter buffer) [A-playout]",
+            choices=PLAYOUT_MODES,
+        ),
         "hand.command_playout_window": _pos("s", "age history of the adaptive playout [A-playout]"),
-        "hand.realtime_playout_min": _nonneg("s", "real time only: the hand applies no command sooner than this "
-                                             "after its stamp (a fixed jitter buffer for the pipeline's stalls) "
-                                             "[A-playout]"),
-        "hand.command_playout_quantile": Spec("float", "", 0.0, 1.0, "quantile of the recent ages the adaptive "
-                                              "playout waits for (1: the largest) [A-playout]", lo_open=True),
+        "hand.realtime_playout_min": _nonneg(
+            "s",
+            "real time only: the hand applies no command sooner than this "
+            "after its stamp (a fixed jitter buffer for the pipeline's stalls) "
+            "[A-playout]",
+        ),
+        "hand.command_playout_quantile": Spec(
+            "float",
+            "",
+            0.0,
+            1.0,
+            "quantile of the recent ages the adaptive playout waits for (1: the largest) [A-playout]",
+            lo_open=True,
+        ),
         "initial.pen_x": Spec("float", "m", -0.2, 0.2, "pen centre x at t=0"),
         "initial.pen_y": Spec("float", "m", -0.2, 0.2, "pen centre y at t=0"),
         "initial.pen_angle": Spec("float", "rad", -math.pi, math.pi, "q at t=0"),
@@ -167,37 +198,56 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "min_force_difference": _pos("N", "|F_n - F_n'| below which eq 4.12 is held"),
     },
     "pen_controller": {
-        "kind": Spec("str", "", doc="which controller: the study's (eqs 5.3, 5.10) or the delay-tolerant one",
-                     choices=CONTROLLER_KINDS),
+        "kind": Spec(
+            "str",
+            "",
+            doc="which controller: the study's (eqs 5.3, 5.10) or the delay-tolerant one",
+            choices=CONTROLLER_KINDS,
+        ),
         "grasp.penetration_ref": _nonneg("m", "delta_r of eq 5.3"),
         "grasp.gain": _nonneg("N/m", "K_p,delta of eq 5.3"),
         "manipulation.stiffness": _nonneg("N m/rad", "K_T of eq 5.10"),
         "manipulation.damping": _nonneg("N m s/rad", "D_T of eq 5.10"),
         "reference.amplitude": Spec("float", "rad", 0.0, 3.0, "A of q_r = A sin(omega t) [§5.4]"),
         "reference.frequency": Spec("float", "rad/s", 0.0, 1000.0, "omega of q_r [§5.4]"),
-        "finger_servo.enabled": Spec("bool", doc="run eq 5.1 in the controller at the control period "
-                                     "(timing study only; normally the hand runs it) [A-timing]"),
+        "finger_servo.enabled": Spec(
+            "bool",
+            doc="run eq 5.1 in the controller at the control period "
+            "(timing study only; normally the hand runs it) [A-timing]",
+        ),
         "finger_servo.center_stiffness": _nonneg("N/m", "K_p,f of eq 5.1 when run by the controller"),
         "finger_servo.center_damping": _nonneg("N s/m", "K_d,f of eq 5.1 when run by the controller"),
         "finger_servo.finger_damping": _nonneg("N s/m", "K_v,f of eq 5.1 when run by the controller"),
-        "predictive.mu_dynamic": _pos("", "assumed dynamic friction coefficient μ_d the squeeze is sized for (eq 5.5) [A-predictive]"),
+        "predictive.mu_dynamic": _pos(
+            "", "assumed dynamic friction coefficient μ_d the squeeze is sized for (eq 5.5) [A-predictive]"
+        ),
         "predictive.squeeze_factor": _pos("", "σ: safety factor on eq 5.5's normal force [A-predictive]"),
         "predictive.contact_stiffness": _pos("N/m^a", "k of eq 2.1 the controller assumes [A-predictive]"),
         "predictive.contact_exponent": Spec("float", "", 1.0, 3.0, "a of eq 2.1 the controller assumes [A-predictive]"),
         "predictive.grasp_gain": _nonneg("N/m", "K_g: penetration correction [A-predictive]"),
         "predictive.motor_latency": _nonneg("s", "τ_m: assumed outbound latency [A-predictive]"),
-        "predictive.hold_lead": Spec("float", "", 0.0, 1.0, "λ: fraction of the control period added for the hold [A-predictive]"),
+        "predictive.hold_lead": Spec(
+            "float", "", 0.0, 1.0, "λ: fraction of the control period added for the hold [A-predictive]"
+        ),
         "predictive.stiffness": _nonneg("N m/rad", "K_T (eq 5.10, calibrated) [A-predictive]"),
         "predictive.damping": _nonneg("N m s/rad", "D_T (eq 5.10, calibrated) [A-predictive]"),
         "predictive.wrist_damping": _nonneg("N m s/rad", "D_θ on the predicted wrist rate [A-predictive]"),
         "predictive.wrist_stiffness": _nonneg("N m/rad", "K_θ on the predicted wrist angle [A-predictive]"),
-        "predictive.wrist_ratio": Spec("float", "", 0.0, 1.0, "ρ: the wrist damping acts on θ̇_p - ρ q̇_r(t*) [A-predictive]"),
+        "predictive.wrist_ratio": Spec(
+            "float", "", 0.0, 1.0, "ρ: the wrist damping acts on θ̇_p - ρ q̇_r(t*) [A-predictive]"
+        ),
         "predictive.coupling_damping": _nonneg("N m s/rad", "c_c of the forward model [A-predictive]"),
         "predictive.coupling_scale": _nonneg("", "multiplier on the eq 6.6 rolling stiffness k_c [A-predictive]"),
-        "predictive.ramp_time": _nonneg("s", "the reference amplitude rises smoothly from 0 over this (0: none) [A-predictive]"),
-        "predictive.latency_search": _nonneg("s", "identify τ_m online among 0, T_s, ... up to this (0: off, use τ_m) [A-predictive]"),
+        "predictive.ramp_time": _nonneg(
+            "s", "the reference amplitude rises smoothly from 0 over this (0: none) [A-predictive]"
+        ),
+        "predictive.latency_search": _nonneg(
+            "s", "identify τ_m online among 0, T_s, ... up to this (0: off, use τ_m) [A-predictive]"
+        ),
         "predictive.latency_memory": _pos("s", "time constant of the identifier's error average [A-predictive]"),
-        "predictive.latency_warmup": _nonneg("s", "the prior τ_m is used until this much data has been seen [A-predictive]"),
+        "predictive.latency_warmup": _nonneg(
+            "s", "the prior τ_m is used until this much data has been seen [A-predictive]"
+        ),
         "predictive.rate_filter": _nonneg("s", "low-pass time constant on the sensed rates (0: off) [A-predictive]"),
         "predictive.max_horizon": _pos("s", "longest prediction [A-predictive]"),
         "predictive.model_step": _pos("s", "forward-model integration step [A-predictive]"),

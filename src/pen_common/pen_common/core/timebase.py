@@ -4,6 +4,7 @@ Every sample and command carries the time it stands for as integer
 nanoseconds (``t_ns``); seconds are derived as ``t_ns * 1e-9`` everywhere, the
 same expression in every runner so that they compute bit-identical numbers.
 """
+
 from __future__ import annotations
 
 __all__ = ["NS_PER_S", "ns_to_s", "s_to_ns", "split_ns", "join_ns", "command_age_summary"]
@@ -37,7 +38,15 @@ def command_age_summary(ages_ns, held) -> dict:
 
     a = np.asarray(ages_ns if ages_ns is not None else [], dtype=float) * 1e-6
     if a.size == 0:
-        return {"command_age_ms_p50": None, "command_age_ms_p99": None, "command_age_ms_max": None,
-                "commands_held": held}
-    return {"command_age_ms_p50": float(np.percentile(a, 50)), "command_age_ms_p99": float(np.percentile(a, 99)),
-            "command_age_ms_max": float(a.max()), "commands_held": held}
+        return {
+            "command_age_ms_p50": None,
+            "command_age_ms_p99": None,
+            "command_age_ms_max": None,
+            "commands_held": held,
+        }
+    return {
+        "command_age_ms_p50": float(np.percentile(a, 50)),
+        "command_age_ms_p99": float(np.percentile(a, 99)),
+        "command_age_ms_max": float(a.max()),
+        "commands_held": held,
+    }

@@ -9,6 +9,7 @@ estimate through :func:`estimate_roundtrip` and the ROS converters
 (``ros_conversions.py``) use these same functions, so that both paths compute
 bit-identical numbers (docs/architecture.md, step 3).
 """
+
 from __future__ import annotations
 
 import math

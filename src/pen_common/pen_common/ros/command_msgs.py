@@ -16,6 +16,7 @@
 Both are published for every command, with the same efforts.  Decoders accept
 rclpy messages and the ones ``rosbags`` deserialises alike.
 """
+
 from __future__ import annotations
 
 from sensor_msgs.msg import JointState

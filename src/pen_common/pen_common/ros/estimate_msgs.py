@@ -17,6 +17,7 @@ Decoding the quaternion with :func:`pen_common.core.wire.quaternion_to_yaw` give
 exactly :func:`pen_common.core.wire.estimate_roundtrip`'s angle, so the controller
 node sees what the in-process controller sees.
 """
+
 from __future__ import annotations
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -77,9 +78,15 @@ def estimate_from_messages(pose, twist, status) -> Estimate:
     values = {kv.key: kv.value for kv in status.status[0].values}
     return Estimate(
         t_ns=stamp_ns(pose),
-        detected=values["detected"] == "true", position_reliable=values["position_reliable"] == "true",
-        x=float(p.position.x), y=float(p.position.y),
+        detected=values["detected"] == "true",
+        position_reliable=values["position_reliable"] == "true",
+        x=float(p.position.x),
+        y=float(p.position.y),
         angle=wire.quaternion_to_yaw(p.orientation.z, p.orientation.w),
-        vx=float(t.linear.x), vy=float(t.linear.y), rate=float(t.angular.z),
-        accel=float(values["angular_acceleration"]), s_upper=float(values["s_upper"]),
-        s_lower=float(values["s_lower"]))
+        vx=float(t.linear.x),
+        vy=float(t.linear.y),
+        rate=float(t.angular.z),
+        accel=float(values["angular_acceleration"]),
+        s_upper=float(values["s_upper"]),
+        s_lower=float(values["s_lower"]),
+    )

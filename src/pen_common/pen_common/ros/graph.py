@@ -18,6 +18,7 @@ Also here: :func:`node_config`, the validated :class:`~pen_common.core.params.Co
 of one node built from its declared ROS parameters with the same rules as
 :func:`pen_common.core.params.load_config`.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -26,11 +27,20 @@ SIM, SENSORS, ESTIMATOR, CONTROLLER, RECORDER = "pen_sim", "pen_sensors", "pen_e
 #: the four processes of the graph, in start order; the recorder (``pen_hand``) runs in the orchestrator
 NODES = (SIM, SENSORS, ESTIMATOR, CONTROLLER)
 #: section of the parameter file each node reads (besides ``/**``)
-SECTION = {SIM: "pen_sim", SENSORS: "pen_sensors", ESTIMATOR: "pen_estimator",
-           CONTROLLER: "pen_controller", RECORDER: "pen_hand"}
+SECTION = {
+    SIM: "pen_sim",
+    SENSORS: "pen_sensors",
+    ESTIMATOR: "pen_estimator",
+    CONTROLLER: "pen_controller",
+    RECORDER: "pen_hand",
+}
 #: ``python -m`` module of each node process
-MODULE = {SIM: "pen_sim_node.ros.sim_node", SENSORS: "pen_sim_node.ros.sensor_node",
-          ESTIMATOR: "pen_estimator_node.ros.estimator_node", CONTROLLER: "pen_controller_node.ros.controller_node"}
+MODULE = {
+    SIM: "pen_sim_node.ros.sim_node",
+    SENSORS: "pen_sim_node.ros.sensor_node",
+    ESTIMATOR: "pen_estimator_node.ros.estimator_node",
+    CONTROLLER: "pen_controller_node.ros.controller_node",
+}
 
 WORLD = "world"
 UPPER_FINGERTIP, LOWER_FINGERTIP = "upper_fingertip", "lower_fingertip"
@@ -89,7 +99,7 @@ DATA_QOS = Qos()
 @dataclass(frozen=True)
 class Topic:
     name: str
-    type: str               # ROS 2 interface name, e.g. "sensor_msgs/msg/JointState"
+    type: str  # ROS 2 interface name, e.g. "sensor_msgs/msg/JointState"
     publisher: str
     subscribers: tuple
     rate: str
@@ -104,49 +114,175 @@ _PERCEIVED_SUBS = (ESTIMATOR, CONTROLLER, RECORDER)
 _ESTIMATE_SUBS = (CONTROLLER, RECORDER)
 
 TOPICS: tuple[Topic, ...] = (
-    Topic(CLOCK_TOPIC, "rosgraph_msgs/msg/Clock", SIM, (RECORDER,), "100 Hz (one tick per sample)", "—",
-          "sim time t_k = k T_s [s, ns]"),
-    Topic("/sim/joint_states", "sensor_msgs/msg/JointState", SIM, _TRUTH_SUBS, "100 Hz", "—",
-          "truth: wrist_joint θ [rad], upper/lower_finger_joint r, r' [m]; rates; effort = applied T [N m], "
-          "F [N] (servo included); pen_x, pen_y [m], pen_yaw q [rad] and rates (effort NaN)"),
-    Topic("/sim/contacts", "sensor_msgs/msg/JointState", SIM, _TRUTH_SUBS, "100 Hz", "—",
-          "truth per fingertip (upper_, lower_): fingertip_contact (α [rad], α̇ [rad/s], F_n [N]), "
-          "fingertip_normal (δ [m], δ̇ [m/s]), fingertip_friction (s_x [m], v_x [m/s], F_t [N]), "
-          "fingertip_point (s [m]), fingertip_active, fingertip_sticking (1 or 0); see below"),
-    Topic("/sim/fingertip/upper/wrench", "geometry_msgs/msg/WrenchStamped", SIM, _TRUTH_SUBS, "100 Hz",
-          UPPER_FINGERTIP, "truth: force of the pen on the finger, hand-frame-2 axes [N]"),
-    Topic("/sim/fingertip/lower/wrench", "geometry_msgs/msg/WrenchStamped", SIM, _TRUTH_SUBS, "100 Hz",
-          LOWER_FINGERTIP, "truth: force of the pen on the finger, hand-frame-2 axes [N]"),
-    Topic("/sim/pen/pose", "geometry_msgs/msg/PoseStamped", SIM, (RECORDER,), "100 Hz", WORLD,
-          "truth: pen centre [m], yaw q as a quaternion"),
-    Topic("/sim/pen/twist", "geometry_msgs/msg/TwistStamped", SIM, (RECORDER,), "100 Hz", WORLD,
-          "truth: pen centre velocity [m/s], q̇ [rad/s]"),
-    Topic("/sim/pen/accel", "geometry_msgs/msg/AccelStamped", SIM, (RECORDER,), "100 Hz", WORLD,
-          "truth: angular.z = q̈ [rad/s^2] (linear: NaN, not computed)"),
-    Topic(DIAGNOSTICS_TOPIC, "diagnostic_msgs/msg/DiagnosticArray", SIM, (RECORDER,), "10 Hz + events", "—",
-          "grasp state held / slipping / lost, stick / slip / apart per contact; end of the run; "
-          "each node's 'NODE: graph' status at start-up",
-          per_sample=False),
-    Topic("/joint_states", "sensor_msgs/msg/JointState", SENSORS, _PERCEIVED_SUBS, "100 Hz", "—",
-          "perceived θ̂ [rad], r̂, r̂' [m] and rates; effort = applied T [N m], F, F' [N]"),
-    Topic("/fingertip/upper/wrench", "geometry_msgs/msg/WrenchStamped", SENSORS, _PERCEIVED_SUBS, "100 Hz",
-          UPPER_FINGERTIP, "perceived force of the pen on the finger, hand-frame-2 axes [N]; NaN when not felt"),
-    Topic("/fingertip/lower/wrench", "geometry_msgs/msg/WrenchStamped", SENSORS, _PERCEIVED_SUBS, "100 Hz",
-          LOWER_FINGERTIP, "perceived force of the pen on the finger, hand-frame-2 axes [N]; NaN when not felt"),
-    Topic("/tactile/contacts", "sensor_msgs/msg/JointState", SENSORS, _PERCEIVED_SUBS, "100 Hz", "—",
-          "upper/lower_fingertip_contact: position α̂ [rad], velocity α̂̇ [rad/s], effort F̂_n [N]; NaN when not felt"),
-    Topic("/pen/pose_estimate", "geometry_msgs/msg/PoseStamped", ESTIMATOR, _ESTIMATE_SUBS, "100 Hz", WORLD,
-          "p̂ [m], q̂ as a quaternion (eqs 4.1, 4.13-4.18)"),
-    Topic("/pen/twist_estimate", "geometry_msgs/msg/TwistStamped", ESTIMATOR, _ESTIMATE_SUBS, "100 Hz", WORLD,
-          "p̂̇ [m/s], q̂̇ [rad/s] (eq 4.2)"),
-    Topic("/pen/estimate_status", "diagnostic_msgs/msg/DiagnosticArray", ESTIMATOR, _ESTIMATE_SUBS, "100 Hz",
-          "—", "detected, position_reliable, q̂̈ [rad/s^2] (eq 4.3), ŝ, ŝ' [m] (eqs 4.7-4.12)"),
-    Topic(COMMAND_TOPIC, "std_msgs/msg/Float64MultiArray", CONTROLLER, (RECORDER,), "100 Hz", "—",
-          "[T [N m], F_upper [N], F_lower [N]] in joint order wrist, upper, lower finger (eqs 5.3, 5.10); "
-          "what ros2_control's JointGroupEffortController takes"),
-    Topic(STAMPED_COMMAND_TOPIC, "sensor_msgs/msg/JointState", CONTROLLER, (SIM, RECORDER), "100 Hz", "—",
-          "the same efforts as effort [N m, N, N], joints wrist_joint, upper/lower_finger_joint; "
-          "header.stamp = the control tick the command answers (its age is measured against it)"),
+    Topic(
+        CLOCK_TOPIC,
+        "rosgraph_msgs/msg/Clock",
+        SIM,
+        (RECORDER,),
+        "100 Hz (one tick per sample)",
+        "—",
+        "sim time t_k = k T_s [s, ns]",
+    ),
+    Topic(
+        "/sim/joint_states",
+        "sensor_msgs/msg/JointState",
+        SIM,
+        _TRUTH_SUBS,
+        "100 Hz",
+        "—",
+        "truth: wrist_joint θ [rad], upper/lower_finger_joint r, r' [m]; rates; effort = applied T [N m], "
+        "F [N] (servo included); pen_x, pen_y [m], pen_yaw q [rad] and rates (effort NaN)",
+    ),
+    Topic(
+        "/sim/contacts",
+        "sensor_msgs/msg/JointState",
+        SIM,
+        _TRUTH_SUBS,
+        "100 Hz",
+        "—",
+        "truth per fingertip (upper_, lower_): fingertip_contact (α [rad], α̇ [rad/s], F_n [N]), "
+        "fingertip_normal (δ [m], δ̇ [m/s]), fingertip_friction (s_x [m], v_x [m/s], F_t [N]), "
+        "fingertip_point (s [m]), fingertip_active, fingertip_sticking (1 or 0); see below",
+    ),
+    Topic(
+        "/sim/fingertip/upper/wrench",
+        "geometry_msgs/msg/WrenchStamped",
+        SIM,
+        _TRUTH_SUBS,
+        "100 Hz",
+        UPPER_FINGERTIP,
+        "truth: force of the pen on the finger, hand-frame-2 axes [N]",
+    ),
+    Topic(
+        "/sim/fingertip/lower/wrench",
+        "geometry_msgs/msg/WrenchStamped",
+        SIM,
+        _TRUTH_SUBS,
+        "100 Hz",
+        LOWER_FINGERTIP,
+        "truth: force of the pen on the finger, hand-frame-2 axes [N]",
+    ),
+    Topic(
+        "/sim/pen/pose",
+        "geometry_msgs/msg/PoseStamped",
+        SIM,
+        (RECORDER,),
+        "100 Hz",
+        WORLD,
+        "truth: pen centre [m], yaw q as a quaternion",
+    ),
+    Topic(
+        "/sim/pen/twist",
+        "geometry_msgs/msg/TwistStamped",
+        SIM,
+        (RECORDER,),
+        "100 Hz",
+        WORLD,
+        "truth: pen centre velocity [m/s], q̇ [rad/s]",
+    ),
+    Topic(
+        "/sim/pen/accel",
+        "geometry_msgs/msg/AccelStamped",
+        SIM,
+        (RECORDER,),
+        "100 Hz",
+        WORLD,
+        "truth: angular.z = q̈ [rad/s^2] (linear: NaN, not computed)",
+    ),
+    Topic(
+        DIAGNOSTICS_TOPIC,
+        "diagnostic_msgs/msg/DiagnosticArray",
+        SIM,
+        (RECORDER,),
+        "10 Hz + events",
+        "—",
+        "grasp state held / slipping / lost, stick / slip / apart per contact; end of the run; "
+        "each node's 'NODE: graph' status at start-up",
+        per_sample=False,
+    ),
+    Topic(
+        "/joint_states",
+        "sensor_msgs/msg/JointState",
+        SENSORS,
+        _PERCEIVED_SUBS,
+        "100 Hz",
+        "—",
+        "perceived θ̂ [rad], r̂, r̂' [m] and rates; effort = applied T [N m], F, F' [N]",
+    ),
+    Topic(
+        "/fingertip/upper/wrench",
+        "geometry_msgs/msg/WrenchStamped",
+        SENSORS,
+        _PERCEIVED_SUBS,
+        "100 Hz",
+        UPPER_FINGERTIP,
+        "perceived force of the pen on the finger, hand-frame-2 axes [N]; NaN when not felt",
+    ),
+    Topic(
+        "/fingertip/lower/wrench",
+        "geometry_msgs/msg/WrenchStamped",
+        SENSORS,
+        _PERCEIVED_SUBS,
+        "100 Hz",
+        LOWER_FINGERTIP,
+        "perceived force of the pen on the finger, hand-frame-2 axes [N]; NaN when not felt",
+    ),
+    Topic(
+        "/tactile/contacts",
+        "sensor_msgs/msg/JointState",
+        SENSORS,
+        _PERCEIVED_SUBS,
+        "100 Hz",
+        "—",
+        "upper/lower_fingertip_contact: position α̂ [rad], velocity α̂̇ [rad/s], effort F̂_n [N]; NaN when not felt",
+    ),
+    Topic(
+        "/pen/pose_estimate",
+        "geometry_msgs/msg/PoseStamped",
+        ESTIMATOR,
+        _ESTIMATE_SUBS,
+        "100 Hz",
+        WORLD,
+        "p̂ [m], q̂ as a quaternion (eqs 4.1, 4.13-4.18)",
+    ),
+    Topic(
+        "/pen/twist_estimate",
+        "geometry_msgs/msg/TwistStamped",
+        ESTIMATOR,
+        _ESTIMATE_SUBS,
+        "100 Hz",
+        WORLD,
+        "p̂̇ [m/s], q̂̇ [rad/s] (eq 4.2)",
+    ),
+    Topic(
+        "/pen/estimate_status",
+        "diagnostic_msgs/msg/DiagnosticArray",
+        ESTIMATOR,
+        _ESTIMATE_SUBS,
+        "100 Hz",
+        "—",
+        "detected, position_reliable, q̂̈ [rad/s^2] (eq 4.3), ŝ, ŝ' [m] (eqs 4.7-4.12)",
+    ),
+    Topic(
+        COMMAND_TOPIC,
+        "std_msgs/msg/Float64MultiArray",
+        CONTROLLER,
+        (RECORDER,),
+        "100 Hz",
+        "—",
+        "[T [N m], F_upper [N], F_lower [N]] in joint order wrist, upper, lower finger (eqs 5.3, 5.10); "
+        "what ros2_control's JointGroupEffortController takes",
+    ),
+    Topic(
+        STAMPED_COMMAND_TOPIC,
+        "sensor_msgs/msg/JointState",
+        CONTROLLER,
+        (SIM, RECORDER),
+        "100 Hz",
+        "—",
+        "the same efforts as effort [N m, N, N], joints wrist_joint, upper/lower_finger_joint; "
+        "header.stamp = the control tick the command answers (its age is measured against it)",
+    ),
 )
 
 TOPIC = {t.name: t for t in TOPICS}
@@ -159,8 +295,10 @@ PERCEPTION_INPUTS = ("/joint_states", "/fingertip/upper/wrench", "/fingertip/low
 ESTIMATE_INPUTS = ("/pen/pose_estimate", "/pen/twist_estimate", "/pen/estimate_status")
 
 #: ROS's own topics every node publishes; the recorder records them too (as ``ros2 bag record -a``)
-INFRASTRUCTURE_TOPICS = (("/rosout", "rcl_interfaces/msg/Log"),
-                         ("/parameter_events", "rcl_interfaces/msg/ParameterEvent"))
+INFRASTRUCTURE_TOPICS = (
+    ("/rosout", "rcl_interfaces/msg/Log"),
+    ("/parameter_events", "rcl_interfaces/msg/ParameterEvent"),
+)
 
 
 def published_by(node: str) -> list[Topic]:
@@ -175,12 +313,16 @@ def subscribed_by(node: str) -> list[Topic]:
 
 def markdown_table() -> str:
     """The README's topic table."""
-    rows = ["| topic | type | rate | QoS | publisher | subscribers | frame | units / content |",
-            "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    rows = [
+        "| topic | type | rate | QoS | publisher | subscribers | frame | units / content |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
     for t in TOPICS:
         subs = ", ".join(t.subscribers)
         if t.name == CLOCK_TOPIC:
             subs += " + every node's use_sim_time clock"
-        rows.append(f"| `{t.name}` | `{t.type.replace('/msg/', '/')}` | {t.rate} | {t.qos.describe()} | "
-                    f"{t.publisher} | {subs} | {t.frame} | {t.units} |")
+        rows.append(
+            f"| `{t.name}` | `{t.type.replace('/msg/', '/')}` | {t.rate} | {t.qos.describe()} | "
+            f"{t.publisher} | {subs} | {t.frame} | {t.units} |"
+        )
     return "\n".join(rows)

@@ -24,24 +24,19 @@ A :class:`ShellNode`
   endpoint of its own has matched its peers, repeatedly until its first input
   arrives, so that the simulator starts stepping only on a connected graph.
 """
+
 from __future__ import annotations
 
 import importlib
 import math
-import os
-import signal
-import sys
 from collections.abc import Callable, Iterable
 from typing import Any
 
-import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 from rclpy.timer import Timer
 
 from pen_common.core.params import ConfigError, check_value
@@ -51,12 +46,14 @@ from pen_common.ros.parameters import node_config
 from pen_common.ros.stamps import stamp_ns
 from pen_common.ros.sync import StampSync
 
-_PTYPE = {"float": (Parameter.Type.DOUBLE, ParameterType.PARAMETER_DOUBLE),
-          "int": (Parameter.Type.INTEGER, ParameterType.PARAMETER_INTEGER),
-          "bool": (Parameter.Type.BOOL, ParameterType.PARAMETER_BOOL),
-          "str": (Parameter.Type.STRING, ParameterType.PARAMETER_STRING),
-          "float_list": (Parameter.Type.DOUBLE_ARRAY, ParameterType.PARAMETER_DOUBLE_ARRAY)}
-_INT64_MAX = 2 ** 63 - 1
+_PTYPE = {
+    "float": (Parameter.Type.DOUBLE, ParameterType.PARAMETER_DOUBLE),
+    "int": (Parameter.Type.INTEGER, ParameterType.PARAMETER_INTEGER),
+    "bool": (Parameter.Type.BOOL, ParameterType.PARAMETER_BOOL),
+    "str": (Parameter.Type.STRING, ParameterType.PARAMETER_STRING),
+    "float_list": (Parameter.Type.DOUBLE_ARRAY, ParameterType.PARAMETER_DOUBLE_ARRAY),
+}
+_INT64_MAX = 2**63 - 1
 
 
 def qos_profile(q: graph.Qos) -> QoSProfile:
@@ -65,7 +62,8 @@ def qos_profile(q: graph.Qos) -> QoSProfile:
         reliability=ReliabilityPolicy.RELIABLE if q.reliability == "reliable" else ReliabilityPolicy.BEST_EFFORT,
         durability=DurabilityPolicy.VOLATILE if q.durability == "volatile" else DurabilityPolicy.TRANSIENT_LOCAL,
         history=HistoryPolicy.KEEP_LAST if q.history == "keep_last" else HistoryPolicy.KEEP_ALL,
-        depth=q.depth)
+        depth=q.depth,
+    )
 
 
 def message_class(type_name: str):
@@ -77,16 +75,23 @@ def message_class(type_name: str):
 def descriptor(name: str, spec: Spec) -> ParameterDescriptor:
     """ParameterDescriptor of one schema entry (closed ROS range; open ends are
     checked by the on-set callback, which gives the schema's reason)."""
-    d = ParameterDescriptor(name=name, type=_PTYPE[spec.kind][1],
-                            description=f"{spec.doc}; allowed: {spec.allowed()}")
+    d = ParameterDescriptor(name=name, type=_PTYPE[spec.kind][1], description=f"{spec.doc}; allowed: {spec.allowed()}")
     if spec.kind == "float" and (spec.lo is not None or spec.hi is not None):
-        d.floating_point_range = [FloatingPointRange(
-            from_value=float(spec.lo) if spec.lo is not None else -math.inf,
-            to_value=float(spec.hi) if spec.hi is not None else math.inf, step=0.0)]
+        d.floating_point_range = [
+            FloatingPointRange(
+                from_value=float(spec.lo) if spec.lo is not None else -math.inf,
+                to_value=float(spec.hi) if spec.hi is not None else math.inf,
+                step=0.0,
+            )
+        ]
     elif spec.kind == "int" and (spec.lo is not None or spec.hi is not None):
-        d.integer_range = [IntegerRange(
-            from_value=int(spec.lo) if spec.lo is not None else -_INT64_MAX,
-            to_value=int(spec.hi) if spec.hi is not None else _INT64_MAX, step=1)]
+        d.integer_range = [
+            IntegerRange(
+                from_value=int(spec.lo) if spec.lo is not None else -_INT64_MAX,
+                to_value=int(spec.hi) if spec.hi is not None else _INT64_MAX,
+                step=1,
+            )
+        ]
     return d
 
 
@@ -119,18 +124,20 @@ class ShellNode(Node):
         self.extra_names = set()
         values = {}
         for key, spec in self.specs.items():
-            if key == "use_sim_time":        # declared by rclpy itself
+            if key == "use_sim_time":  # declared by rclpy itself
                 values[key] = self.get_parameter(key).value
                 continue
             self.declare_parameter(key, _PTYPE[spec.kind][0], descriptor(key, spec))
             try:
                 values[key] = self.get_parameter(key).value
-            except Exception:               # uninitialised: the file lacks it
+            except Exception:  # uninitialised: the file lacks it
                 values[key] = None
         missing = [k for k, v in values.items() if v is None]
         if missing:
-            self._die(f"missing parameter(s) {', '.join(missing)}: pass the one parameter file with "
-                      f"--ros-args --params-file config/pen_hand.yaml")
+            self._die(
+                f"missing parameter(s) {', '.join(missing)}: pass the one parameter file with "
+                f"--ros-args --params-file config/pen_hand.yaml"
+            )
         for key, (default, desc) in (extra or {}).items():
             self.declare_parameter(key, default, desc)
             self.extra_names.add(key)
@@ -159,8 +166,9 @@ class ShellNode(Node):
                 continue
             if p.name == "use_sim_time":
                 if p.value is not True:
-                    return SetParametersResult(successful=False,
-                                               reason="use_sim_time: the graph runs on /clock; allowed: true")
+                    return SetParametersResult(
+                        successful=False, reason="use_sim_time: the graph runs on /clock; allowed: true"
+                    )
                 continue
             spec = self.specs[p.name]
             where = SHARED if p.name in SCHEMA[SHARED] else self.section
@@ -179,16 +187,16 @@ class ShellNode(Node):
             return SetParametersResult(
                 successful=False,
                 reason=f"parameter(s) {', '.join(frozen)} are read at start-up only; restart the graph with "
-                       f"pen-hand run --set {frozen[0]}=<value>"
-                       + (f" (live: {', '.join(sorted(self.live))})" if self.live else ""))
+                f"pen-hand run --set {frozen[0]}=<value>"
+                + (f" (live: {', '.join(sorted(self.live))})" if self.live else ""),
+            )
         if changed:
             self.cfg = cfg
             self.on_config_change(cfg)
         return SetParametersResult(successful=True)
 
     def _current_values(self) -> dict[str, Any]:
-        return {key: self.cfg.sections[SHARED if key in SCHEMA[SHARED] else self.section][key]
-                for key in self.specs}
+        return {key: self.cfg.sections[SHARED if key in SCHEMA[SHARED] else self.section][key] for key in self.specs}
 
     def on_config_change(self, cfg) -> None:
         """Apply a validated change of a live key (override in a node)."""
@@ -229,6 +237,7 @@ class ShellNode(Node):
     def diagnostics_publisher(self):
         if self._diag_pub is None:
             from diagnostic_msgs.msg import DiagnosticArray
+
             t = graph.TOPIC[graph.DIAGNOSTICS_TOPIC]
             self._diag_pub = self.create_publisher(DiagnosticArray, t.name, qos_profile(t.qos))
         return self._diag_pub
@@ -265,95 +274,14 @@ class ShellNode(Node):
                 self._announced = True
                 self.get_logger().info("every endpoint matched: announcing on /diagnostics")
             msg = DiagnosticArray()
-            msg.status = [DiagnosticStatus(level=DiagnosticStatus.OK, name=f"{self.get_name()}: {graph.READY_STATUS}",
-                                           message="connected", hardware_id="pen_hand")]
+            msg.status = [
+                DiagnosticStatus(
+                    level=DiagnosticStatus.OK,
+                    name=f"{self.get_name()}: {graph.READY_STATUS}",
+                    message="connected",
+                    hardware_id="pen_hand",
+                )
+            ]
             pub.publish(msg)
 
         self._ready_timer = self.create_timer(period, tick, clock=steady_clock())
-
-
-BARRIER_ENV = "PEN_HAND_BARRIER_FD"
-
-
-def make_executor():
-    """The executor of every node (``$PEN_HAND_EXECUTOR``: single or events)."""
-    if os.environ.get("PEN_HAND_EXECUTOR", "events") == "events":
-        from rclpy.experimental import EventsExecutor
-        return EventsExecutor()
-    return SingleThreadedExecutor()
-
-
-def wait_at_start_barrier() -> None:
-    """When started by the orchestrator: say "imported" and wait for its "go".
-
-    DDS participants that come up within a fraction of a second of each other
-    discover each other at once; one that joins later waits for the others'
-    periodic announcement (3 s in Fast DDS).  So every node creates its
-    participant at the orchestrator's "go", sent once all have imported
-    their modules.  Without ``$PEN_HAND_BARRIER_FD`` (``ros2 run``) nothing waits.
-    """
-    fd = os.environ.pop(BARRIER_ENV, None)
-    if not fd:
-        return
-    try:
-        os.write(int(fd), b"imported\n")
-        os.close(int(fd))
-        sys.stdin.readline()
-    except OSError:
-        pass
-
-
-def spin(node_factory: Callable[[], Node], args: list[str] | None = None) -> int:
-    """Create the node and spin it until Ctrl-C / SIGTERM / shutdown; exit code.
-
-    Executor: rclpy's EventsExecutor, driven by a ``spin_once`` loop (its
-    ``spin()`` busy-waits and ignores signals).  It halves the graph's tick
-    latency against SingleThreadedExecutor, whose wait set is rebuilt on every
-    callback (``benchmarks/graph_speed.py``; ``PEN_HAND_EXECUTOR=single``
-    switches back).
-
-    Ctrl-C and SIGTERM only set a flag that the loop checks between
-    ``spin_once`` calls (at most 0.2 s apart): rclpy's own handler raises
-    KeyboardInterrupt wherever the main thread is, and inside an executor
-    callback hand-over that surfaced as a RuntimeError instead of a clean exit.
-    """
-    try:
-        wait_at_start_barrier()
-    except KeyboardInterrupt:
-        return 0
-    stop: list[int] = []
-    previous = {s: signal.signal(s, lambda signum, frame: stop.append(signum))
-                for s in (signal.SIGINT, signal.SIGTERM)}
-    rclpy.init(args=sys.argv if args is None else args, signal_handler_options=SignalHandlerOptions.NO)
-    node = None
-    code = 0
-    try:
-        node = node_factory()
-        executor = make_executor()
-        executor.add_node(node)
-        while rclpy.ok() and not stop:
-            try:
-                executor.spin_once(timeout_sec=0.2)
-            except RuntimeError:
-                if stop or not rclpy.ok():
-                    break           # a stop arrived while an event was handed over
-                raise
-            exit_code = getattr(node, "exit_code", None)
-            if exit_code is not None:
-                code = exit_code
-                break
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except SystemExit as exc:
-        print(exc, file=sys.stderr)
-        code = 2
-    finally:
-        if node is not None:
-            try:
-                node.destroy_node()
-            except Exception:
-                pass
-        rclpy.try_shutdown()
-        for s, handler in previous.items():
-            signal.signal(s, handler)
-    return code

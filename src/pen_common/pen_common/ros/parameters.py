@@ -1,4 +1,5 @@
 """A node's configuration from its declared ROS parameters (the same rules as the YAML loader)."""
+
 from __future__ import annotations
 
 from collections.abc import Mapping

@@ -12,6 +12,7 @@ Pure conversions, no rclpy import: the estimator and controller nodes depend
 on this package, not on the simulator's.  The decoders accept rclpy messages
 and the ones ``rosbags`` deserialises from a bag alike.
 """
+
 from __future__ import annotations
 
 import math
@@ -30,6 +31,7 @@ NAN = float("nan")
 def parse_value(text: str):
     """A diagnostics value written with ``repr`` back to Python (None, bool, int, float, str)."""
     import ast
+
     try:
         return ast.literal_eval(text)
     except (ValueError, SyntaxError):
@@ -52,8 +54,9 @@ class PerceptionMessages:
         self.tactile = JointState()
         self.tactile.name = list(graph.CONTACT_JOINTS)
         # keyed in graph.PERCEPTION_INPUTS order
-        self.by_topic = dict(zip(graph.PERCEPTION_INPUTS,
-                                 (self.joints, self.wrench[UPPER], self.wrench[LOWER], self.tactile)))
+        self.by_topic = dict(
+            zip(graph.PERCEPTION_INPUTS, (self.joints, self.wrench[UPPER], self.wrench[LOWER], self.tactile))
+        )
 
     def fill(self, p: Perception, applied: tuple[float, float, float]) -> dict:
         """Copy ``p`` into the messages; ``applied`` = the efforts the hand's joint
@@ -81,10 +84,24 @@ def perception_from_messages(joints, wrench_upper, wrench_lower, tactile) -> Per
     au, al = float(tp[0]), float(tp[1])
     fu, fl = wrench_upper.wrench.force, wrench_lower.wrench.force
     return Perception(
-        stamp_ns(joints), not math.isnan(au), not math.isnan(al),
-        au, al, float(tv[0]), float(tv[1]),
-        float(fu.x), float(fu.y), float(fl.x), float(fl.y),
-        float(jp[1]), float(jp[2]), float(jp[0]), float(jv[1]), float(jv[2]), float(jv[0]))
+        stamp_ns(joints),
+        not math.isnan(au),
+        not math.isnan(al),
+        au,
+        al,
+        float(tv[0]),
+        float(tv[1]),
+        float(fu.x),
+        float(fu.y),
+        float(fl.x),
+        float(fl.y),
+        float(jp[1]),
+        float(jp[2]),
+        float(jp[0]),
+        float(jv[1]),
+        float(jv[2]),
+        float(jv[0]),
+    )
 
 
 def applied_efforts(joints) -> tuple[float, float, float]:

@@ -2,6 +2,7 @@
 
 Works for rclpy messages and for the ones ``rosbags`` deserialises alike.
 """
+
 from __future__ import annotations
 
 from collections.abc import Iterable

@@ -1,4 +1,5 @@
 """Matching the messages of one sample across topics, by header stamp (no rclpy)."""
+
 from __future__ import annotations
 
 __all__ = ["StampSync"]

@@ -20,6 +20,7 @@ The controller is called once per sensor period; it recomputes the command
 every ``timing.control_period`` (a whole number of sensor periods, validated)
 and re-emits the held command in between (zero-order hold).
 """
+
 from __future__ import annotations
 
 import math
@@ -46,17 +47,17 @@ class ImpedanceController:
     def __init__(self, cfg: Config):
         c = cfg.controller
         w = c.world
-        self.reach = float(w.finger.tip_radius) + 0.5 * float(w.pen.width)   # d + w/2
-        self.penetration_ref = float(c.grasp.penetration_ref)      # δ_r, eq 5.3
-        self.grasp_gain = float(c.grasp.gain)                      # K_p,δ, eq 5.3
-        self.stiffness = float(c.manipulation.stiffness)           # K_T, eq 5.10
-        self.damping = float(c.manipulation.damping)               # D_T, eq 5.10
-        self.amplitude = float(c.reference.amplitude)              # A
-        self.frequency = float(c.reference.frequency)              # ω
+        self.reach = float(w.finger.tip_radius) + 0.5 * float(w.pen.width)  # d + w/2
+        self.penetration_ref = float(c.grasp.penetration_ref)  # δ_r, eq 5.3
+        self.grasp_gain = float(c.grasp.gain)  # K_p,δ, eq 5.3
+        self.stiffness = float(c.manipulation.stiffness)  # K_T, eq 5.10
+        self.damping = float(c.manipulation.damping)  # D_T, eq 5.10
+        self.amplitude = float(c.reference.amplitude)  # A
+        self.frequency = float(c.reference.frequency)  # ω
         self.servo = bool(c.finger_servo.enabled)
-        self.servo_kp = float(c.finger_servo.center_stiffness)     # K_p,f, eq 5.1
-        self.servo_kd = float(c.finger_servo.center_damping)       # K_d,f
-        self.servo_kv = float(c.finger_servo.finger_damping)       # K_v,f
+        self.servo_kp = float(c.finger_servo.center_stiffness)  # K_p,f, eq 5.1
+        self.servo_kd = float(c.finger_servo.center_damping)  # K_d,f
+        self.servo_kv = float(c.finger_servo.finger_damping)  # K_v,f
         self.samples_per_update = steps_per(w.timing.control_period, w.timing.sensor_period)
         self.reset()
 
@@ -64,8 +65,8 @@ class ImpedanceController:
         """Forget the held command; the next call computes a fresh one."""
         self.count = 0
         self.held = Command(0.0, 0.0, 0.0, 0)
-        self.penetration = (0.0, 0.0)        # δ̂, δ̂' of the last update
-        self.reference_value = (0.0, 0.0)    # q_r, q̇_r of the last update
+        self.penetration = (0.0, 0.0)  # δ̂, δ̂' of the last update
+        self.reference_value = (0.0, 0.0)  # q_r, q̇_r of the last update
 
     def reference(self, t: float) -> tuple[float, float]:
         """q_r = A sin(ωt) and q̇_r = Aω cos(ωt) [rad, rad/s] (§5.4)."""
@@ -97,7 +98,7 @@ class ImpedanceController:
         torque = self.stiffness * (q_r - estimate.angle) + self.damping * (q_r_rate - estimate.rate)  # eq 5.10
         d_u, d_l = self.estimated_penetration(perception, estimate)
         self.penetration = (d_u, d_l)
-        f_u = -self.grasp_gain * (self.penetration_ref - d_u)      # eq 5.3, positive opens
+        f_u = -self.grasp_gain * (self.penetration_ref - d_u)  # eq 5.3, positive opens
         f_l = -self.grasp_gain * (self.penetration_ref - d_l)
         if self.servo:
             # eq 5.1 with r_r = ṙ_r = 0; the lower finger's mirror image (r' along -y2)
@@ -129,5 +130,8 @@ class ImpedanceController:
             self.held = self.compute(perception, estimate, now_ns)
         self.count += 1
         held = self.held
-        return held if held.t_ns == now_ns else Command(held.wrist_torque, held.finger_upper_force,
-                                                        held.finger_lower_force, now_ns)
+        return (
+            held
+            if held.t_ns == now_ns
+            else Command(held.wrist_torque, held.finger_upper_force, held.finger_lower_force, now_ns)
+        )

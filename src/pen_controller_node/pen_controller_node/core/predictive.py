@@ -132,7 +132,11 @@ in-process, A = 0.7 rad, ω = 19 rad/s, 20 s, calibrated plant defaults):
 * ``model_step`` = 1 ms: ω dt ≈ 0.03 at the 27 rad/s two-mass mode;
   semi-implicit Euler is accurate there.
 * ``max_squeeze`` = 1 N: bound on the closing force per finger, ~7 F_ff.
+
+Why this file is over 350 lines: about a third of it is this docstring, the design
+record (the equations and where every gain comes from); the code is one class.
 """
+
 from __future__ import annotations
 
 import math
@@ -168,7 +172,7 @@ class PredictiveController:
         c = cfg.controller
         w = c.world
         self.gains = g = c.predictive if gains is None else gains
-        self.reach = float(w.finger.tip_radius) + 0.5 * float(w.pen.width)   # d + w/2
+        self.reach = float(w.finger.tip_radius) + 0.5 * float(w.pen.width)  # d + w/2
         self.pen_mass = float(w.pen.mass)
         self.pen_inertia = float(w.pen.inertia)
         self.gravity = float(w.gravity)
@@ -180,11 +184,11 @@ class PredictiveController:
         self.sensor_period = float(w.timing.sensor_period)
         self.control_period = float(w.timing.control_period)
         self.samples_per_update = steps_per(self.control_period, self.sensor_period)
-        self.squeeze = squeeze_force(self.pen_mass, self.gravity, g)                       # F_ff
+        self.squeeze = squeeze_force(self.pen_mass, self.gravity, g)  # F_ff
         self.squeeze_penetration = (self.squeeze / g.contact_stiffness) ** (1.0 / g.contact_exponent)  # δ_ff
         d = self.squeeze_penetration
         # eq 6.6: I_p ω_r² = 2 k δ^a (d + w/2 - δ)
-        self.coupling = 2.0 * g.contact_stiffness * d ** g.contact_exponent * (self.reach - d)   # k_c
+        self.coupling = 2.0 * g.contact_stiffness * d**g.contact_exponent * (self.reach - d)  # k_c
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -192,14 +196,14 @@ class PredictiveController:
         """Forget the command history, the filters and the held command."""
         self.count = 0
         self.held = Command(0.0, 0.0, 0.0, 0)
-        self.sent: deque = deque()          # (issue time [ns], wrist torque [N m]) of past commands
-        self.rates: tuple[float, float] | None = None   # filtered (θ̇, q̇)
+        self.sent: deque = deque()  # (issue time [ns], wrist torque [N m]) of past commands
+        self.rates: tuple[float, float] | None = None  # filtered (θ̇, q̇)
         self.last_rate_ns: int | None = None
         self.penetration = (0.0, 0.0)
         self.reference_value = (0.0, 0.0)
-        self.predicted = (0.0, 0.0, 0.0, 0.0)   # θ, θ̇, q, q̇ at t*
+        self.predicted = (0.0, 0.0, 0.0, 0.0)  # θ, θ̇, q, q̇ at t*
         self.horizon = 0.0
-        self.latency_ns = int(round(self.gains.motor_latency * 1e9))   # τ_m in use
+        self.latency_ns = int(round(self.gains.motor_latency * 1e9))  # τ_m in use
         period_ns = int(round(self.sensor_period * 1e9))
         n = int(math.floor(self.gains.latency_search / self.sensor_period + 1e-9))
         self.candidates = [j * period_ns for j in range(n + 1)] if self.gains.latency_search > 0 else []
@@ -261,8 +265,14 @@ class PredictiveController:
                 break
         return torque
 
-    def predict(self, state: tuple[float, float, float, float], t0_ns: int, t1_ns: int,
-                inertia: float, latency_ns: int | None = None) -> tuple[float, float, float, float]:
+    def predict(
+        self,
+        state: tuple[float, float, float, float],
+        t0_ns: int,
+        t1_ns: int,
+        inertia: float,
+        latency_ns: int | None = None,
+    ) -> tuple[float, float, float, float]:
         """Roll (θ, θ̇, q, q̇) from ``t0_ns`` to ``t1_ns`` under the torques already sent.
 
         Semi-implicit Euler on the two-mass model of the module docstring, in
@@ -291,7 +301,7 @@ class PredictiveController:
             while t < nxt:
                 h_ns = min(step_ns, nxt - t)
                 h = h_ns * 1e-9
-                tau = kc * (th - q) + cc * (thd - qd)          # torque of the hand on the pen
+                tau = kc * (th - q) + cc * (thd - qd)  # torque of the hand on the pen
                 thd += h * (torque - tau) / inertia
                 qd += h * tau / ip
                 th += h * thd
@@ -309,8 +319,10 @@ class PredictiveController:
         elif t_ns != self.last_rate_ns:
             dt = max(0.0, (t_ns - self.last_rate_ns) * 1e-9)
             b = dt / (tau + dt)
-            self.rates = (self.rates[0] + b * (wrist_rate - self.rates[0]),
-                          self.rates[1] + b * (pen_rate - self.rates[1]))
+            self.rates = (
+                self.rates[0] + b * (wrist_rate - self.rates[0]),
+                self.rates[1] + b * (pen_rate - self.rates[1]),
+            )
         self.last_rate_ns = t_ns
         return self.rates
 
@@ -359,9 +371,12 @@ class PredictiveController:
         self.horizon = (t_star - t_s) * 1e-9
         q_r, q_r_rate = self.reference(t_star * 1e-9)
         self.reference_value = (q_r, q_r_rate)
-        torque = (g.stiffness * (q_r - q) + g.damping * (q_r_rate - qd)
-                  - g.wrist_damping * (thd - g.wrist_ratio * q_r_rate)
-                  - g.wrist_stiffness * (th - g.wrist_ratio * q_r))
+        torque = (
+            g.stiffness * (q_r - q)
+            + g.damping * (q_r_rate - qd)
+            - g.wrist_damping * (thd - g.wrist_ratio * q_r_rate)
+            - g.wrist_stiffness * (th - g.wrist_ratio * q_r)
+        )
         # remember what was sent (for the forward model); drop what can no longer matter
         self.sent.append((now_ns, torque))
         longest = max([self.latency_ns] + self.candidates)
@@ -391,5 +406,8 @@ class PredictiveController:
             self.held = self.compute(perception, estimate, int(now_ns))
         self.count += 1
         held = self.held
-        return held if held.t_ns == now_ns else Command(held.wrist_torque, held.finger_upper_force,
-                                                        held.finger_lower_force, now_ns)
+        return (
+            held
+            if held.t_ns == now_ns
+            else Command(held.wrist_torque, held.finger_upper_force, held.finger_lower_force, now_ns)
+        )

@@ -7,6 +7,7 @@ Every controller has the same interface, the one the in-process loop and the
     controller.reference(t) -> (q_r, q̇_r)
     controller.reset()
 """
+
 from __future__ import annotations
 
 from typing import Protocol
@@ -38,6 +39,8 @@ def make_controller(cfg: Config) -> Controller:
     kind = cfg.controller.kind
     if kind == "predictive":
         from pen_controller_node.core.predictive import PredictiveController
+
         return PredictiveController(cfg)
     from pen_controller_node.core.controller import ImpedanceController
+
     return ImpedanceController(cfg)

@@ -21,6 +21,7 @@ Live-tunable parameters (``ros2 param set /pen_controller reference.frequency 12
 the reference, K_T, D_T and the grasp gains; a change rebuilds the controller
 core (its held command restarts).  Every other parameter is read at start-up.
 """
+
 from __future__ import annotations
 
 import sys
@@ -30,23 +31,37 @@ from rcl_interfaces.msg import ParameterDescriptor
 from pen_common.ros import graph
 from pen_common.ros.command_msgs import CommandMessages
 from pen_common.ros.estimate_msgs import estimate_from_messages
-from pen_common.ros.node_shell import ShellNode, spin
+from pen_common.ros.node_shell import ShellNode
 from pen_common.ros.perception_msgs import perception_from_messages
+from pen_common.ros.spin import spin
 from pen_controller_node.core.select import make_controller
 
 __all__ = ["ControllerNode", "LIVE", "main"]
 
-LIVE = ("grasp.penetration_ref", "grasp.gain", "manipulation.stiffness", "manipulation.damping",
-        "reference.amplitude", "reference.frequency")
+LIVE = (
+    "grasp.penetration_ref",
+    "grasp.gain",
+    "manipulation.stiffness",
+    "manipulation.damping",
+    "reference.amplitude",
+    "reference.frequency",
+)
 
 
 class ControllerNode(ShellNode):
     """The ``pen_controller`` node (see the module docstring)."""
 
     def __init__(self, **kwargs):
-        extra = {"clock_mode": ("lockstep", ParameterDescriptor(
-            description="lockstep: the control tick is the count of perceived samples times T_s; realtime: "
-                        "the node's clock (sim time); allowed: lockstep or realtime", read_only=True))}
+        extra = {
+            "clock_mode": (
+                "lockstep",
+                ParameterDescriptor(
+                    description="lockstep: the control tick is the count of perceived samples times T_s; realtime: "
+                    "the node's clock (sim time); allowed: lockstep or realtime",
+                    read_only=True,
+                ),
+            )
+        }
         super().__init__(graph.CONTROLLER, live=LIVE, extra=extra, **kwargs)
         self.mode = self.get_parameter("clock_mode").value
         if self.mode not in ("lockstep", "realtime"):

@@ -39,6 +39,7 @@ Decisions on the study's text (docs/model.md, "Estimator"):
   the first contact the belief is the hand's home: the pen at rest, centred on
   the wrist axis, along x0.
 """
+
 from __future__ import annotations
 
 import math
@@ -60,11 +61,11 @@ class PoseEstimator:
     def __init__(self, cfg: Config):
         e = cfg.estimator
         w = e.world
-        self.width = float(w.pen.width)                     # w
-        self.half_length = 0.5 * float(w.pen.length)        # L/2
-        self.inertia = float(w.pen.inertia)                 # I_z,p
-        self.tip_radius = float(w.finger.tip_radius)        # d
-        self.reach = self.tip_radius + 0.5 * self.width     # d + w/2
+        self.width = float(w.pen.width)  # w
+        self.half_length = 0.5 * float(w.pen.length)  # L/2
+        self.inertia = float(w.pen.inertia)  # I_z,p
+        self.tip_radius = float(w.finger.tip_radius)  # d
+        self.reach = self.tip_radius + 0.5 * self.width  # d + w/2
         self.min_force_difference = float(e.min_force_difference)
         self.sample_period = float(w.timing.sensor_period)  # T_s of eq 4.3
         self.reset()
@@ -80,28 +81,29 @@ class PoseEstimator:
         self.last_t_ns: int | None = None
         self.ever_detected = False
         self.last_estimate: Estimate | None = None
-        self.stale = 0          # perceptions not newer than the last one: the estimate was held
+        self.stale = 0  # perceptions not newer than the last one: the estimate was held
 
     # ----------------------------------------------------------------- pieces
-    def _solve_positions(self, alpha: float, accel: float, felt_u: bool, felt_l: bool,
-                         f1x: float, f1y: float, g1x: float, g1y: float) -> tuple[float, float, bool]:
+    def _solve_positions(
+        self, alpha: float, accel: float, felt_u: bool, felt_l: bool, f1x: float, f1y: float, g1x: float, g1y: float
+    ) -> tuple[float, float, bool]:
         """ŝ, ŝ' from the torque balance (eqs 4.7-4.12) and whether they were solvable.
 
         ``(f1x, f1y)`` and ``(g1x, g1y)`` are F̂_1 and F̂'_1, the forces on the
         pen in the pen frame (eqs 4.5-4.6).
         """
-        lam = 2.0 * self.reach * math.tan(alpha)            # λ, eq 4.4
+        lam = 2.0 * self.reach * math.tan(alpha)  # λ, eq 4.4
         hw = 0.5 * self.width
-        torque = self.inertia * accel                        # I_z,p q̈, left side of eq 4.10
+        torque = self.inertia * accel  # I_z,p q̈, left side of eq 4.10
         eps = self.min_force_difference
         reliable = True
         if felt_u and felt_l:
-            den = f1y + g1y                                  # |F'_n| - |F_n| (eq 4.12, see module doc)
+            den = f1y + g1y  # |F'_n| - |F_n| (eq 4.12, see module doc)
             if abs(den) >= eps:
                 s_lower = (torque + hw * f1x - lam * f1y - hw * g1x) / den
             else:
-                s_lower, reliable = self.s_lower, False      # symmetric grasp: a couple, hold ŝ'
-            s_upper = lam + s_lower                          # eq 4.7
+                s_lower, reliable = self.s_lower, False  # symmetric grasp: a couple, hold ŝ'
+            s_upper = lam + s_lower  # eq 4.7
         elif felt_u:
             # eq 4.10 with the upper contact alone: I q̈ = ŝ F̂_n - (w/2) F̂_t
             if abs(f1y) >= eps:
@@ -158,8 +160,9 @@ class PoseEstimator:
         theta = per.wrist_angle
         if not (felt_u or felt_l):
             # §4: the pen is where it was last detected; its rate is held, no torque acts
-            return Estimate(t_ns, False, False, self.x, self.y, self.angle, 0.0, 0.0,
-                            self.rate, 0.0, self.s_upper, self.s_lower)
+            return Estimate(
+                t_ns, False, False, self.x, self.y, self.angle, 0.0, 0.0, self.rate, 0.0, self.s_upper, self.s_lower
+            )
         # contact angle and its rate: the mean of the felt contacts (equal for a straight pen)
         if felt_u and felt_l:
             alpha = 0.5 * (per.alpha_upper + per.alpha_lower)
@@ -168,8 +171,8 @@ class PoseEstimator:
             alpha, alpha_rate = per.alpha_upper, per.alpha_rate_upper
         else:
             alpha, alpha_rate = per.alpha_lower, per.alpha_rate_lower
-        angle = theta + alpha                                # q̂ = θ̂ + α̂, eq 4.1
-        rate = per.wrist_rate + alpha_rate                   # eq 4.2
+        angle = theta + alpha  # q̂ = θ̂ + α̂, eq 4.1
+        rate = per.wrist_rate + alpha_rate  # eq 4.2
         # eq 4.3: finite difference over the sample period against the previous (or held)
         # rate; at a run's first sample there is no history
         accel = (rate - self.rate) / dt if (has_history and dt > 0.0) else 0.0
@@ -185,10 +188,10 @@ class PoseEstimator:
         s_upper, s_lower, reliable = self._solve_positions(alpha, accel, felt_u, felt_l, f1x, f1y, g1x, g1y)
         # eqs 4.14-4.16: Υ, the y2 coordinate of M (where the line of the fingers crosses x1)
         if felt_u and felt_l:
-            upsilon = 0.5 * (per.finger_upper - per.finger_lower)          # eq 4.14
+            upsilon = 0.5 * (per.finger_upper - per.finger_lower)  # eq 4.14
         else:
-            h = self.reach / math.cos(alpha)                 # eq 4.15 = sqrt((λ/2)² + (d + w/2)²)
-            upsilon = per.finger_upper - h if felt_u else h - per.finger_lower   # eq 4.16
+            h = self.reach / math.cos(alpha)  # eq 4.15 = sqrt((λ/2)² + (d + w/2)²)
+            upsilon = per.finger_upper - h if felt_u else h - per.finger_lower  # eq 4.16
         # eq 4.17 (M in the world) + eq 4.13 (from M back to the centre along -x1) = eq 4.18
         ct, st = math.cos(theta), math.sin(theta)
         cq, sq = math.cos(angle), math.sin(angle)

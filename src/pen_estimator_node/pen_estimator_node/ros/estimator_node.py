@@ -7,14 +7,16 @@ sample publishes ``/pen/pose_estimate``, ``/pen/twist_estimate`` and
 ``/pen/estimate_status`` with the sample's stamp
 (:mod:`pen_common.ros.estimate_msgs`).
 """
+
 from __future__ import annotations
 
 import sys
 
 from pen_common.ros import graph
 from pen_common.ros.estimate_msgs import EstimateMessages
-from pen_common.ros.node_shell import ShellNode, spin
+from pen_common.ros.node_shell import ShellNode
 from pen_common.ros.perception_msgs import perception_from_messages
+from pen_common.ros.spin import spin
 from pen_estimator_node.core.estimator import PoseEstimator
 
 

@@ -17,6 +17,7 @@ Errors: a :class:`pen_common.core.params.ConfigError` or a ``ValueError`` raised
 input validation prints ``pen-hand: error: <message>`` and exits 2 (``--traceback``
 shows the traceback instead); Ctrl-C exits 130.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -47,19 +48,30 @@ def add_config_arguments(parser: argparse.ArgumentParser) -> None:
     Hand both to ``pen_common.core.params.load_config(args.config, args.set)``;
     ``--config`` defaults to None, meaning ``pen_common.core.params.DEFAULT_CONFIG``.
     """
-    parser.add_argument("--config", metavar="PATH", default=None,
-                        help="parameter file (default: $PEN_HAND_CONFIG, else config/pen_hand.yaml)")
-    parser.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
-                        help="override one parameter, e.g. --set reference.frequency=19.0 (repeatable)")
+    parser.add_argument(
+        "--config",
+        metavar="PATH",
+        default=None,
+        help="parameter file (default: $PEN_HAND_CONFIG, else config/pen_hand.yaml)",
+    )
+    parser.add_argument(
+        "--set",
+        metavar="KEY=VALUE",
+        action="append",
+        default=[],
+        help="override one parameter, e.g. --set reference.frequency=19.0 (repeatable)",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``pen-hand`` parser with every subcommand that exists."""
-    parser = argparse.ArgumentParser(prog=PROG, description=DESCRIPTION,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog=PROG, description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--version", action=_VersionAction)
-    parser.add_argument("--traceback", action="store_true",
-                        help="on an input error, show the full traceback instead of one line")
+    parser.add_argument(
+        "--traceback", action="store_true", help="on an input error, show the full traceback instead of one line"
+    )
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", title="commands")
     subparsers.required = True
     examples: list[str] = []
@@ -85,12 +97,14 @@ class _VersionAction(argparse.Action):
     """``--version``, looked up only when asked (importlib.metadata is slow to import)."""
 
     def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None):
-        super().__init__(option_strings, dest, nargs=0, default=default,
-                         help=help or "show the installed version and exit")
+        super().__init__(
+            option_strings, dest, nargs=0, default=default, help=help or "show the installed version and exit"
+        )
 
     def __call__(self, parser, namespace, values, option_string=None):
         try:
             from importlib.metadata import version
+
             text = version("pen_hand")
         except Exception:  # a bare source tree, not installed
             text = "unknown (not installed)"
@@ -100,6 +114,7 @@ class _VersionAction(argparse.Action):
 def main(argv: list[str] | None = None) -> int:
     """Run ``pen-hand``; returns the process exit code."""
     import os
+
     # one BLAS/OpenMP thread per process (the loop's arrays are tiny; a sweep's workers are the
     # parallelism), unless the user set otherwise; before numpy is imported by a subcommand
     for key in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
@@ -107,6 +122,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     from pen_common.core.params import ConfigError
+
     try:
         return int(args.func(args) or 0)
     except KeyboardInterrupt:
@@ -115,6 +131,7 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:
         # the reader went away (`pen-hand ... | head`): not an error of ours
         import os
+
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 0

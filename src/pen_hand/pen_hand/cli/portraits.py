@@ -1,4 +1,5 @@
 """`pen-hand portraits`: the phase portraits of study Figures 6.4-6.6 (section 6.3)."""
+
 from __future__ import annotations
 
 __all__ = ["EXAMPLE", "register", "main"]
@@ -14,17 +15,20 @@ def register(subparsers) -> None:
     from pen_hand.core.experiments import defaults as D
 
     p = subparsers.add_parser(
-        "portraits", help="phase portraits (Figs 6.4-6.6): q–q̇ at 4/12/20 and 46/52/58 rad/s, q–θ at 58",
+        "portraits",
+        help="phase portraits (Figs 6.4-6.6): q–q̇ at 4/12/20 and 46/52/58 rad/s, q–θ at 58",
         description="Run the closed loop at 4, 12, 20, 46, 52 and 58 rad/s (A sin ωt, DURATION s) and draw q "
-                    "against q̇ over the last 4π/ω (Figs 6.4, 6.5) and q against θ at 58 rad/s over the last "
-                    "12π/ω (Fig 6.6), from the high-rate plant record.  Prints each loop's squareness "
-                    "(loop area / bounding box: an ellipse gives 0.79, a square 1).",
-        epilog="example: " + " | ".join(EXAMPLE.splitlines()))
+        "against q̇ over the last 4π/ω (Figs 6.4, 6.5) and q against θ at 58 rad/s over the last "
+        "12π/ω (Fig 6.6), from the high-rate plant record.  Prints each loop's squareness "
+        "(loop area / bounding box: an ellipse gives 0.79, a square 1).",
+        epilog="example: " + " | ".join(EXAMPLE.splitlines()),
+    )
     add_config_arguments(p)
     p.add_argument("--out", default="runs/portraits", help="output folder (default runs/portraits)")
     p.add_argument("--amplitude", type=float, default=D.AMPLITUDE, help=f"A [rad] (default {D.AMPLITUDE:g})")
-    p.add_argument("--duration", type=float, default=D.DURATION,
-                   help=f"simulated seconds per run (default {D.DURATION:g})")
+    p.add_argument(
+        "--duration", type=float, default=D.DURATION, help=f"simulated seconds per run (default {D.DURATION:g})"
+    )
     p.add_argument("--jobs", "-j", type=int, default=None, help="worker processes (default: all cores)")
     p.set_defaults(func=main)
 
@@ -42,7 +46,10 @@ def main(args) -> int:
     by = run_portraits(cfg, args.out, amplitude=args.amplitude, duration=args.duration, jobs=jobs)
     for row in portrait_summary(by):
         sq = row["squareness"]
-        print(f"  ω = {row['omega']:4g} rad/s: " + ("pen lost, " if row["lost"] else "")
-              + (f"squareness {sq:.2f}" if math.isfinite(sq) else "squareness n/a"))
+        print(
+            f"  ω = {row['omega']:4g} rad/s: "
+            + ("pen lost, " if row["lost"] else "")
+            + (f"squareness {sq:.2f}" if math.isfinite(sq) else "squareness n/a")
+        )
     print(f"wrote {args.out}/fig_6_4_portraits_low.png, fig_6_5_portraits_high.png, fig_6_6_q_theta_58.png")
     return 0

@@ -1,4 +1,5 @@
 """`pen-hand report`: regenerate every figure of the study and the claim-by-claim report."""
+
 from __future__ import annotations
 
 __all__ = ["EXAMPLE", "register", "main"]
@@ -13,17 +14,18 @@ def register(subparsers) -> None:
     from pen_hand.cli import add_config_arguments
 
     p = subparsers.add_parser(
-        "report", help="regenerate Figs 4.3-4.4, 5.1, 6.3-6.6, the bifurcation diagram and report.md",
+        "report",
+        help="regenerate Figs 4.3-4.4, 5.1, 6.3-6.6, the bifurcation diagram and report.md",
         description="Run every experiment of the study (frequency sweep, bifurcation sweep, phase portraits, "
-                    "drop exercise with the estimator, controller action, the imposed-wrist diagnostic) and "
-                    "write the figures and OUT/report.md, whose table sets each claim of the study beside "
-                    "this simulation's result.  Sweeps are kept in OUT/data and resumed on a rerun.",
-        epilog="example: " + " | ".join(EXAMPLE.splitlines()))
+        "drop exercise with the estimator, controller action, the imposed-wrist diagnostic) and "
+        "write the figures and OUT/report.md, whose table sets each claim of the study beside "
+        "this simulation's result.  Sweeps are kept in OUT/data and resumed on a rerun.",
+        epilog="example: " + " | ".join(EXAMPLE.splitlines()),
+    )
     add_config_arguments(p)
     p.add_argument("--out", default="docs/report", help="output folder (default docs/report)")
     p.add_argument("--jobs", "-j", type=int, default=None, help="worker processes (default: all cores)")
-    p.add_argument("--quick", action="store_true",
-                   help="3 frequencies, 1 s runs: checks the pipeline, not the study")
+    p.add_argument("--quick", action="store_true", help="3 frequencies, 1 s runs: checks the pipeline, not the study")
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=main)
 
@@ -38,8 +40,9 @@ def main(args) -> int:
 
     cfg = load_config(args.config, args.set)
     cmd = "pen-hand report " + " ".join(sys.argv[2:]) if sys.argv[1:2] == ["report"] else "pen-hand report"
-    out = build_report(cfg, args.out, jobs=args.jobs, progress=not args.no_progress, quick=args.quick,
-                       command=cmd.strip())
+    out = build_report(
+        cfg, args.out, jobs=args.jobs, progress=not args.no_progress, quick=args.quick, command=cmd.strip()
+    )
     summary = json.loads((out / "data" / "report.json").read_text())
     for k, c in summary["claims"].items():
         print(f"  ({k}) {c['verdict']:10s} {c['detail']}")

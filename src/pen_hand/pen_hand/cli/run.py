@@ -1,4 +1,5 @@
 """`pen-hand run`: the default oscillation (or any configuration), in-process or as the node graph."""
+
 from __future__ import annotations
 
 EXAMPLE = """\
@@ -8,29 +9,51 @@ pen-hand run --in-process --set reference.frequency=12 --duration 2 --json"""
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
-        "run", help="run the closed loop (plant, sensors, estimator, controller) and summarise it",
+        "run",
+        help="run the closed loop (plant, sensors, estimator, controller) and summarise it",
         description="Run the pen oscillation q_r = A sin(ωt) (default A = 0.7 rad, ω = 19 rad/s, 5 s). "
-                    "With --in-process the four cores run in this process without ROS "
-                    "(pen_hand.core.inprocess.run); otherwise the node graph runs (pen_hand.ros.orchestrator). "
-                    "The trajectory (every state, perceived variable, estimate, reference and command) is "
-                    "saved as trajectory.npz in the run folder with summary.json and the config used.",
-        epilog="example: pen-hand run --in-process | pen-hand run --in-process --set reference.frequency=12 --json")
+        "With --in-process the four cores run in this process without ROS "
+        "(pen_hand.core.inprocess.run); otherwise the node graph runs (pen_hand.ros.orchestrator). "
+        "The trajectory (every state, perceived variable, estimate, reference and command) is "
+        "saved as trajectory.npz in the run folder with summary.json and the config used.",
+        epilog="example: pen-hand run --in-process | pen-hand run --in-process --set reference.frequency=12 --json",
+    )
     p.add_argument("--in-process", action="store_true", help="run without ROS, in this process")
-    p.add_argument("--config", metavar="PATH", default=None,
-                   help="parameter file (default: $PEN_HAND_CONFIG, else config/pen_hand.yaml)")
-    p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
-                   help="override one parameter, e.g. --set reference.frequency=12 (repeatable)")
-    p.add_argument("--duration", metavar="S", default=None,
-                   help="simulated seconds (default: pen_hand.duration of the config)")
+    p.add_argument(
+        "--config",
+        metavar="PATH",
+        default=None,
+        help="parameter file (default: $PEN_HAND_CONFIG, else config/pen_hand.yaml)",
+    )
+    p.add_argument(
+        "--set",
+        metavar="KEY=VALUE",
+        action="append",
+        default=[],
+        help="override one parameter, e.g. --set reference.frequency=12 (repeatable)",
+    )
+    p.add_argument(
+        "--duration", metavar="S", default=None, help="simulated seconds (default: pen_hand.duration of the config)"
+    )
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
-    p.add_argument("--out", metavar="DIR", default=None,
-                   help="run folder (default: runs/<timestamp>-inprocess/, or the graph runner's; never overwritten)")
+    p.add_argument(
+        "--out",
+        metavar="DIR",
+        default=None,
+        help="run folder (default: runs/<timestamp>-inprocess/, or the graph runner's; never overwritten)",
+    )
     p.add_argument("--progress", action="store_true", help="show a progress bar (--in-process)")
-    p.add_argument("--realtime", action="store_true",
-                   help="node graph only: pace the simulation clock by the wall clock instead of lockstep; "
-                        "runs the delay-tolerant controller (pen_controller.kind=predictive) unless --set chooses")
-    p.add_argument("--keep-alive", action="store_true",
-                   help="node graph only: run in real time until Ctrl-C (for ros2 topic echo and the like)")
+    p.add_argument(
+        "--realtime",
+        action="store_true",
+        help="node graph only: pace the simulation clock by the wall clock instead of lockstep; "
+        "runs the delay-tolerant controller (pen_controller.kind=predictive) unless --set chooses",
+    )
+    p.add_argument(
+        "--keep-alive",
+        action="store_true",
+        help="node graph only: run in real time until Ctrl-C (for ros2 topic echo and the like)",
+    )
     p.set_defaults(func=main)
 
 
@@ -47,19 +70,23 @@ def _sets_controller_kind(overrides) -> bool:
 
 def format_summary(s: dict, folder=None) -> str:
     """The human-readable summary of a run."""
-    lines = [f"closed loop in-process: {s['duration_sim_s']:.3f} s simulated in {s['wall_s']:.3f} s wall "
-             f"({s['realtime_factor']:.1f}x real time)",
-             f"  q_max     = {s['q_max']:.4f} rad   (max |pen angle|)",
-             f"  theta_max = {s['theta_max']:.4f} rad   (max |wrist angle|)"]
+    lines = [
+        f"closed loop in-process: {s['duration_sim_s']:.3f} s simulated in {s['wall_s']:.3f} s wall "
+        f"({s['realtime_factor']:.1f}x real time)",
+        f"  q_max     = {s['q_max']:.4f} rad   (max |pen angle|)",
+        f"  theta_max = {s['theta_max']:.4f} rad   (max |wrist angle|)",
+    ]
     if s.get("fault"):
         lines.append(f"  plant fault: {s['fault']}")
     if s["pen_lost"]:
         lines.append(f"  pen LOST at t = {s['t_lost']:.3f} s: {s['lost_reason']}")
     else:
         lines.append("  pen kept for the whole run")
-    lines.append(f"  estimator: rms |q̂ - q| = {s['estimator_rms_q_err']:.3g} rad, "
-                 f"rms |p̂ - p| = {s['estimator_rms_pos_err'] * 1e3:.3g} mm, "
-                 f"pen felt in {100 * s['detected_fraction']:.1f} % of samples")
+    lines.append(
+        f"  estimator: rms |q̂ - q| = {s['estimator_rms_q_err']:.3g} rad, "
+        f"rms |p̂ - p| = {s['estimator_rms_pos_err'] * 1e3:.3g} mm, "
+        f"pen felt in {100 * s['detected_fraction']:.1f} % of samples"
+    )
     if folder is not None:
         lines.append(f"  saved: {folder}/trajectory.npz, summary.json, config.yaml")
     return "\n".join(lines)
@@ -75,15 +102,20 @@ def main(args) -> int:
     duration = check_duration(args.duration) if args.duration is not None else cfg.get("pen_hand.duration")
     if not args.in_process:
         from pen_hand.ros.orchestrator import run_graph
+
         if (args.realtime or args.keep_alive) and not _sets_controller_kind(args.set):
             # real timing (latency, jitter) loses the study's controller within seconds; the real-time
             # graph runs the delay-tolerant one unless asked otherwise (README, "Which controller")
             cfg = cfg.with_overrides({"pen_controller.kind": REALTIME_KIND})
             if not args.json:
-                print(f"pen-hand: real time: controller '{REALTIME_KIND}' (the delay-tolerant one; "
-                      f"--set pen_controller.kind=study for the study's)", flush=True)
-        return run_graph(cfg, duration=duration, out=args.out, realtime=args.realtime,
-                         keep_alive=args.keep_alive, quiet=args.json)
+                print(
+                    f"pen-hand: real time: controller '{REALTIME_KIND}' (the delay-tolerant one; "
+                    f"--set pen_controller.kind=study for the study's)",
+                    flush=True,
+                )
+        return run_graph(
+            cfg, duration=duration, out=args.out, realtime=args.realtime, keep_alive=args.keep_alive, quiet=args.json
+        )
 
     if args.realtime or args.keep_alive:
         raise ValueError("--realtime and --keep-alive apply to the node graph only (drop --in-process)")

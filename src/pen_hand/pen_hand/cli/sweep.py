@@ -1,4 +1,5 @@
 """`pen-hand sweep`: the frequency response of study Figure 6.3 (section 6.2)."""
+
 from __future__ import annotations
 
 from typing import TYPE_CHECKING
@@ -21,33 +22,49 @@ def register(subparsers) -> None:
     from pen_hand.core.experiments import defaults as D
 
     p = subparsers.add_parser(
-        "sweep", help="frequency response (Fig 6.3): q_max, θ_max and pen loss against ω",
+        "sweep",
+        help="frequency response (Fig 6.3): q_max, θ_max and pen loss against ω",
         description="Follow q_r = A sin(ωt) at each forcing frequency ω for DURATION simulated seconds and "
-                    "record q_max = max|q|, θ_max = max|θ|, whether and when the pen left the grasp, the "
-                    "Poincaré period class, the q–q̇ squareness and the eq 6.6 resonance of the mean "
-                    "penetration.  Points run in parallel in-process; each finished point is kept in "
-                    "OUT/points/, so rerunning resumes (a folder holding another experiment is refused). "
-                    "Writes OUT/sweep.csv, OUT/sweep.json and OUT/frequency_response.png.",
-        epilog="example: " + " | ".join(EXAMPLE.splitlines()))
+        "record q_max = max|q|, θ_max = max|θ|, whether and when the pen left the grasp, the "
+        "Poincaré period class, the q–q̇ squareness and the eq 6.6 resonance of the mean "
+        "penetration.  Points run in parallel in-process; each finished point is kept in "
+        "OUT/points/, so rerunning resumes (a folder holding another experiment is refused). "
+        "Writes OUT/sweep.csv, OUT/sweep.json and OUT/frequency_response.png.",
+        epilog="example: " + " | ".join(EXAMPLE.splitlines()),
+    )
     add_config_arguments(p)
     p.add_argument("--out", default="runs/sweep", help="output folder (default runs/sweep)")
-    p.add_argument("--amplitude", type=float, default=D.AMPLITUDE,
-                   help=f"A [rad] (default {D.AMPLITUDE:g}, section 5.4)")
+    p.add_argument(
+        "--amplitude", type=float, default=D.AMPLITUDE, help=f"A [rad] (default {D.AMPLITUDE:g}, section 5.4)"
+    )
     p.add_argument("--omega-min", type=float, default=D.OMEGA_MIN, help=f"first ω [rad/s] (default {D.OMEGA_MIN:g})")
     p.add_argument("--omega-max", type=float, default=D.OMEGA_MAX, help=f"last ω [rad/s] (default {D.OMEGA_MAX:g})")
     p.add_argument("--omega-step", type=float, default=D.OMEGA_STEP, help=f"ω step [rad/s] (default {D.OMEGA_STEP:g})")
     p.add_argument("--omegas", help="explicit comma-separated ω list instead of the range, e.g. 19,58")
-    p.add_argument("--duration", type=float, default=None,
-                   help=f"simulated seconds per point (default {D.DURATION:g}, section 6.2)")
-    p.add_argument("--settle", type=float, default=None,
-                   help="instead of --duration: transient seconds before the steady window")
-    p.add_argument("--periods", type=int, default=None,
-                   help="with --settle: forcing periods 2π/ω simulated after the transient")
-    p.add_argument("--record-rate", type=float, default=D.RECORD_RATE_HZ,
-                   help=f"high-rate plant record [Hz] (default {D.RECORD_RATE_HZ:g})")
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        help=f"simulated seconds per point (default {D.DURATION:g}, section 6.2)",
+    )
+    p.add_argument(
+        "--settle", type=float, default=None, help="instead of --duration: transient seconds before the steady window"
+    )
+    p.add_argument(
+        "--periods", type=int, default=None, help="with --settle: forcing periods 2π/ω simulated after the transient"
+    )
+    p.add_argument(
+        "--record-rate",
+        type=float,
+        default=D.RECORD_RATE_HZ,
+        help=f"high-rate plant record [Hz] (default {D.RECORD_RATE_HZ:g})",
+    )
     p.add_argument("--jobs", "-j", type=int, default=None, help="worker processes (default: all cores)")
-    p.add_argument("--graph", action="store_true",
-                   help="run the points through the ROS node graph (pen_hand.ros.orchestrator) instead of in-process")
+    p.add_argument(
+        "--graph",
+        action="store_true",
+        help="run the points through the ROS node graph (pen_hand.ros.orchestrator) instead of in-process",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-plot", action="store_true", help="do not draw frequency_response.png")
     p.add_argument("--json", action="store_true", help="print a JSON summary line at the end")
@@ -63,9 +80,15 @@ def spec_from_args(args):
     duration = args.duration
     if args.settle is None and args.periods is None and duration is None:
         duration = DURATION
-    return SweepSpec(omegas=omegas, amplitude=args.amplitude, duration=duration, settle=args.settle,
-                     periods=args.periods, record_rate_hz=args.record_rate,
-                     runner="graph" if args.graph else "inprocess").validate()
+    return SweepSpec(
+        omegas=omegas,
+        amplitude=args.amplitude,
+        duration=duration,
+        settle=args.settle,
+        periods=args.periods,
+        record_rate_hz=args.record_rate,
+        runner="graph" if args.graph else "inprocess",
+    ).validate()
 
 
 def main(args) -> int:
@@ -83,21 +106,34 @@ def main(args) -> int:
     point_fn: Callable | None = None
     if spec.runner == "graph":
         from pen_hand.ros.graph_point import graph_point as point_fn
-    res = run_sweep(spec, cfg, args.out, jobs=args.jobs, progress=not args.no_progress, plot=not args.no_plot,
-                    point_fn=point_fn)
+    res = run_sweep(
+        spec, cfg, args.out, jobs=args.jobs, progress=not args.no_progress, plot=not args.no_plot, point_fn=point_fn
+    )
     lost = [r["omega"] for r in res.rows if r["pen_lost"] or r.get("fault")]
     held = [r for r in res.rows if not (r["pen_lost"] or r.get("fault"))]
     peak = max(held, key=lambda r: r["q_max"]) if held else None
-    print(f"sweep: {len(res.rows)} points ({res.ran} run, {res.skipped} kept from {args.out}) "
-          f"in {res.wall_s:.1f} s wall")
+    print(
+        f"sweep: {len(res.rows)} points ({res.ran} run, {res.skipped} kept from {args.out}) in {res.wall_s:.1f} s wall"
+    )
     if peak:
         print(f"  q_max peak among held points: {peak['q_max']:.3f} rad at ω = {peak['omega']:g} rad/s")
-    print(f"  pen lost at {len(lost)} of {len(res.rows)} frequencies"
-          + (f": {', '.join(f'{w:g}' for w in lost)}" if lost and len(lost) <= 30 else ""))
+    print(
+        f"  pen lost at {len(lost)} of {len(res.rows)} frequencies"
+        + (f": {', '.join(f'{w:g}' for w in lost)}" if lost and len(lost) <= 30 else "")
+    )
     print(f"  wrote {args.out}/sweep.csv, sweep.json" + ("" if args.no_plot else ", frequency_response.png"))
     if args.json:
-        print(json.dumps({"points": len(res.rows), "ran": res.ran, "skipped": res.skipped,
-                          "wall_s": round(res.wall_s, 3), "lost": lost,
-                          "peak_omega": peak["omega"] if peak else None,
-                          "peak_q_max": peak["q_max"] if peak and math.isfinite(peak["q_max"]) else None}))
+        print(
+            json.dumps(
+                {
+                    "points": len(res.rows),
+                    "ran": res.ran,
+                    "skipped": res.skipped,
+                    "wall_s": round(res.wall_s, 3),
+                    "lost": lost,
+                    "peak_omega": peak["omega"] if peak else None,
+                    "peak_q_max": peak["q_max"] if peak and math.isfinite(peak["q_max"]) else None,
+                }
+            )
+        )
     return 0

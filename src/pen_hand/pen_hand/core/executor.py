@@ -8,6 +8,7 @@ worker processes) is chosen in one place and the experiments never see it.
 ...     for i, result in ex.imap_unordered(pow, [(2, 3), (3, 2)]):
 ...         pass
 """
+
 from __future__ import annotations
 
 import os
@@ -77,7 +78,7 @@ class SerialExecutor(Executor):
         fut: Future = Future()
         try:
             fut.set_result(fn(*args))
-        except BaseException as exc:   # delivered by result(), as a pool would
+        except BaseException as exc:  # delivered by result(), as a pool would
             fut.set_exception(exc)
         return fut
 

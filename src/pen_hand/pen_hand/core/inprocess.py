@@ -12,6 +12,7 @@ The run ends as :class:`pen_sim_node.core.schedule.RunSchedule` says (after
 ``duration``, or as soon as the pen is lost or the plant faults); what was
 recorded up to then is kept.
 """
+
 from __future__ import annotations
 
 import math
@@ -36,12 +37,15 @@ def check_duration(duration) -> float:
     except (TypeError, ValueError):
         raise ConfigError(f"parameter 'duration' = {duration!r}: not a number; allowed: > 0 and <= 3600 [s]") from None
     if not math.isfinite(value) or value <= 0.0 or value > 3600.0:
-        raise ConfigError(f"parameter 'duration' = {duration!r}: out of range; allowed: a finite number > 0 and <= 3600 [s]")
+        raise ConfigError(
+            f"parameter 'duration' = {duration!r}: out of range; allowed: a finite number > 0 and <= 3600 [s]"
+        )
     return value
 
 
-def run(cfg: Config, duration: float | None = None, record_rate_hz: float | None = 1000.0,
-        progress: bool = False) -> Trajectory:
+def run(
+    cfg: Config, duration: float | None = None, record_rate_hz: float | None = 1000.0, progress: bool = False
+) -> Trajectory:
     """Run the closed loop for ``duration`` simulated seconds (or until the pen is lost).
 
     Parameters
@@ -65,7 +69,7 @@ def run(cfg: Config, duration: float | None = None, record_rate_hz: float | None
     sensor_period, dt = timing.sensor_period, timing.physics_step
     schedule = RunSchedule.for_duration(duration, sensor_period)
     n_samples = schedule.n_samples
-    assert n_samples is not None    # check_duration: > 0, so the schedule is bounded
+    assert n_samples is not None  # check_duration: > 0, so the schedule is bounded
     record_every = 0
     capacity = 0
     if record_rate_hz:
@@ -86,18 +90,19 @@ def run(cfg: Config, duration: float | None = None, record_rate_hz: float | None
     bar = None
     if progress:
         from tqdm import tqdm
+
         bar = tqdm(total=n_samples, unit="sample", desc="closed loop")
     wall0 = time.perf_counter()
     k = 0
     while True:
-        truth = plant.truth()                                        # 1
-        perception = sensors.sample(truth)                           # 2
-        estimate = roundtrip(estimator.update(perception))           # 3
-        command = controller.update(perception, estimate, truth.t_ns)   # 4
+        truth = plant.truth()  # 1
+        perception = sensors.sample(truth)  # 2
+        estimate = roundtrip(estimator.update(perception))  # 3
+        command = controller.update(perception, estimate, truth.t_ns)  # 4
         record.add(truth, perception, estimate, command, controller.reference(truth.t_ns * 1e-9))
         if not schedule.advance_after_sample(lost_reason):
             break
-        plant.set_command(command)                                   # 5
+        plant.set_command(command)  # 5
         try:
             plant.advance(steps)
         except PlantFault as exc:
@@ -115,9 +120,19 @@ def run(cfg: Config, duration: float | None = None, record_rate_hz: float | None
     if bar is not None:
         bar.close()
     return record.build(
-        record_columns(plant.recorded()), cfg,
-        pen_lost=lost_reason is not None, t_lost=t_lost, lost_reason=lost_reason, fault=fault,
-        wall_s=wall, t_end=plant.t,
-        meta={"steps_per_sample": steps, "record_every": record_every, "source": cfg.source,
-              "controller": controller.kind},
-        timing={"command_age_ns": plant.command_ages_ns, "commands_held": plant.command_line.held})
+        record_columns(plant.recorded()),
+        cfg,
+        pen_lost=lost_reason is not None,
+        t_lost=t_lost,
+        lost_reason=lost_reason,
+        fault=fault,
+        wall_s=wall,
+        t_end=plant.t,
+        meta={
+            "steps_per_sample": steps,
+            "record_every": record_every,
+            "source": cfg.source,
+            "controller": controller.kind,
+        },
+        timing={"command_age_ns": plant.command_ages_ns, "commands_held": plant.command_line.held},
+    )

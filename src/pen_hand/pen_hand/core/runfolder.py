@@ -2,6 +2,7 @@
 
 Used by the in-process runner and the node-graph orchestrator alike.
 """
+
 from __future__ import annotations
 
 import time
@@ -35,8 +36,9 @@ def new_run_folder(out: str | Path | None, kind: str, root: str | Path = "runs")
     if out is not None:
         path = Path(out)
         if path.exists() and (not path.is_dir() or any(path.iterdir())):
-            raise RunFolderError(f"run folder '{out}' exists and is not an empty folder; "
-                                 f"a run folder is never overwritten")
+            raise RunFolderError(
+                f"run folder '{out}' exists and is not an empty folder; a run folder is never overwritten"
+            )
         path.mkdir(parents=True, exist_ok=True)
         return path
     stem = Path(root) / f"{time.strftime('%Y%m%d-%H%M%S')}-{kind}"

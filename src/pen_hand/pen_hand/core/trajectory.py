@@ -5,6 +5,7 @@ The in-process loop (:mod:`pen_hand.core.inprocess`) and the bag reader
 at a time with the same records, so a trajectory means the same thing
 whichever runner produced it.
 """
+
 from __future__ import annotations
 
 import json
@@ -19,9 +20,20 @@ from pen_common.core.records import FINGERS, Command, ContactTruth, Estimate, Pe
 from pen_common.core.timebase import command_age_summary
 from pen_sim_node.core import layout as K
 
-__all__ = ["TRUTH_FIELDS", "PERCEPTION_FIELDS", "ESTIMATE_FIELDS", "COMMAND_FIELDS", "REFERENCE_FIELDS",
-           "FINE_FIELDS", "GROUPS", "columns", "truth_row", "truth_index",
-           "Trajectory", "TrajectoryBuilder"]
+__all__ = [
+    "TRUTH_FIELDS",
+    "PERCEPTION_FIELDS",
+    "ESTIMATE_FIELDS",
+    "COMMAND_FIELDS",
+    "REFERENCE_FIELDS",
+    "FINE_FIELDS",
+    "GROUPS",
+    "columns",
+    "truth_row",
+    "truth_index",
+    "Trajectory",
+    "TrajectoryBuilder",
+]
 
 _TRUTH_TOP = [f.name for f in fields(PlantTruth) if f.name != "contacts"]
 TRUTH_FIELDS = _TRUTH_TOP + [f"contact_{finger}_{f.name}" for finger in FINGERS for f in fields(ContactTruth)]
@@ -99,8 +111,8 @@ class Trajectory:
     wall_s: float = 0.0
     config_yaml: str = ""
     meta: dict = field(default_factory=dict)
-    t_end: float | None = None     # simulated time the plant reached [s]
-    timing: dict = field(default_factory=dict)   # command_age_ns (array), commands_held (int)
+    t_end: float | None = None  # simulated time the plant reached [s]
+    timing: dict = field(default_factory=dict)  # command_age_ns (array), commands_held (int)
 
     # --------------------------------------------------------------- summary
     def summary(self) -> dict:
@@ -117,11 +129,11 @@ class Trajectory:
         if len(self.t):
             # each estimate against the truth of the instant it stands for (a delayed perception is old)
             i = truth_index(tr["t_ns"], est["t_ns"])
-            dq = np.angle(np.exp(1j * (est["angle"] - tr["pen_angle"][i])))   # wrapped: a Pose holds q mod 2π
+            dq = np.angle(np.exp(1j * (est["angle"] - tr["pen_angle"][i])))  # wrapped: a Pose holds q mod 2π
             dpos = np.hypot(est["x"] - tr["pen_x"][i], est["y"] - tr["pen_y"][i])
-            rms_q = float(np.sqrt(np.mean(dq ** 2)))
+            rms_q = float(np.sqrt(np.mean(dq**2)))
             max_q = float(np.max(np.abs(dq)))
-            rms_pos = float(np.sqrt(np.mean(dpos ** 2)))
+            rms_pos = float(np.sqrt(np.mean(dpos**2)))
             detected = float(np.mean(est["detected"]))
         else:
             rms_q = max_q = rms_pos = detected = float("nan")
@@ -151,9 +163,16 @@ class Trajectory:
         for group in GROUPS:
             for name, value in getattr(self, group).items():
                 arrays[f"{group}/{name}"] = value
-        meta = {"pen_lost": self.pen_lost, "t_lost": self.t_lost, "lost_reason": self.lost_reason,
-                "fault": self.fault, "wall_s": self.wall_s, "meta": self.meta, "t_end": self.t_end,
-                "commands_held": self.timing.get("commands_held")}
+        meta = {
+            "pen_lost": self.pen_lost,
+            "t_lost": self.t_lost,
+            "lost_reason": self.lost_reason,
+            "fault": self.fault,
+            "wall_s": self.wall_s,
+            "meta": self.meta,
+            "t_end": self.t_end,
+            "commands_held": self.timing.get("commands_held"),
+        }
         if self.timing.get("command_age_ns") is not None:
             arrays["timing/command_age_ns"] = np.asarray(self.timing["command_age_ns"], dtype=np.int64)
         arrays["meta_json"] = np.array(json.dumps(meta))
@@ -175,9 +194,19 @@ class Trajectory:
             timing = {"commands_held": meta.get("commands_held")}
             if "timing/command_age_ns" in z.files:
                 timing["command_age_ns"] = z["timing/command_age_ns"]
-            return cls(timing=timing, t=z["t"], **groups, pen_lost=meta["pen_lost"], t_lost=meta["t_lost"],
-                       lost_reason=meta["lost_reason"], fault=meta["fault"], wall_s=meta["wall_s"],
-                       config_yaml=str(z["config_yaml"]), meta=meta.get("meta", {}), t_end=meta.get("t_end"))
+            return cls(
+                timing=timing,
+                t=z["t"],
+                **groups,
+                pen_lost=meta["pen_lost"],
+                t_lost=meta["t_lost"],
+                lost_reason=meta["lost_reason"],
+                fault=meta["fault"],
+                wall_s=meta["wall_s"],
+                config_yaml=str(z["config_yaml"]),
+                meta=meta.get("meta", {}),
+                t_end=meta.get("t_end"),
+            )
 
 
 class TrajectoryBuilder:
@@ -190,15 +219,22 @@ class TrajectoryBuilder:
     def __len__(self) -> int:
         return len(self.t)
 
-    def add(self, truth: PlantTruth, perception: Perception, estimate: Estimate,
-            command: Command | None, reference: tuple[float, float]) -> None:
+    def add(
+        self,
+        truth: PlantTruth,
+        perception: Perception,
+        estimate: Estimate,
+        command: Command | None,
+        reference: tuple[float, float],
+    ) -> None:
         """One sample: the truth at t_k, what was perceived and estimated, the command issued, q_r."""
         self.t.append(truth.t_ns * 1e-9)
         self.rows["truth"].append(truth_row(truth))
         self.rows["perception"].append(list(perception.__dict__.values()))
         self.rows["estimate"].append(list(estimate.__dict__.values()))
-        self.rows["command"].append(list(command.__dict__.values()) if command is not None
-                                    else [float("nan")] * 3 + [-1])
+        self.rows["command"].append(
+            list(command.__dict__.values()) if command is not None else [float("nan")] * 3 + [-1]
+        )
         self.rows["reference"].append(list(reference))
 
     def build(self, fine: dict, config, **outcome) -> Trajectory:
@@ -212,4 +248,5 @@ class TrajectoryBuilder:
             reference=columns(self.rows["reference"], REFERENCE_FIELDS),
             fine=fine,
             config_yaml=yaml.safe_dump(config.to_yaml_dict(), sort_keys=False),
-            **outcome)
+            **outcome,
+        )

@@ -15,6 +15,7 @@ Graph-specific figures: ``wall_s`` is the recorded time from the first
 ``theta_max`` come from the 100 Hz truth (the bag has no 1 kHz rows; an
 in-process run with ``record_rate_hz=None`` computes them the same way).
 """
+
 from __future__ import annotations
 
 from collections.abc import Iterable
@@ -24,8 +25,15 @@ from typing import Any
 from pen_common.core.params import Config, load_config
 from pen_common.ros import graph
 
-__all__ = ["PER_SAMPLE", "trajectory_from_messages", "summary_of", "read_messages", "load_run_config",
-           "summary_from_bag", "trajectory_from_bag"]
+__all__ = [
+    "PER_SAMPLE",
+    "trajectory_from_messages",
+    "summary_of",
+    "read_messages",
+    "load_run_config",
+    "summary_from_bag",
+    "trajectory_from_bag",
+]
 
 PER_SAMPLE = [t.name for t in graph.TOPICS if t.per_sample]
 #: truth of one sample as truth_from_messages takes it: pen_sensors' inputs plus q̈
@@ -34,8 +42,7 @@ PERCEPTION_TOPICS = graph.PERCEPTION_INPUTS
 ESTIMATE_TOPICS = graph.ESTIMATE_INPUTS
 
 
-def trajectory_from_messages(messages: Iterable[tuple[str, int, Any]], cfg: Config,
-                             outcome: dict | None = None):
+def trajectory_from_messages(messages: Iterable[tuple[str, int, Any]], cfg: Config, outcome: dict | None = None):
     """Trajectory of a graph run from its messages.
 
     Samples are the truth samples (``/sim/joint_states``, by stamp).  What was
@@ -106,7 +113,7 @@ def trajectory_from_messages(messages: Iterable[tuple[str, int, Any]], cfg: Conf
     estimated = [estimate_from_messages(*row) for row in zip(*(seq[name] for name in ESTIMATE_TOPICS))]
     issued = [command_from_stamped(m) for m in commands]
     if lockstep:
-        n = min(n, len(perceived), len(estimated))     # a run cut in the middle of a sample ends before it
+        n = min(n, len(perceived), len(estimated))  # a run cut in the middle of a sample ends before it
         pairs = [(truths[i], perceived[i], estimated[i], issued[i] if i < len(issued) else None) for i in range(n)]
     else:
         per_at = {p.t_ns: p for p in perceived}
@@ -124,10 +131,17 @@ def trajectory_from_messages(messages: Iterable[tuple[str, int, Any]], cfg: Conf
     wall = (last_command - first_clock) * 1e-9 if first_clock is not None and last_command is not None else 0.0
     timing = {"commands_held": outcome.get("commands_held")}
     traj = record.build(
-        {}, cfg, pen_lost=bool(outcome.get("pen_lost", False)), t_lost=outcome.get("t_lost"),
-        lost_reason=outcome.get("lost_reason"), fault=outcome.get("fault"), wall_s=wall,
-        t_end=outcome.get("t_end"), meta={"source": "node graph", "pairing": "order" if lockstep else "stamp"},
-        timing=timing)
+        {},
+        cfg,
+        pen_lost=bool(outcome.get("pen_lost", False)),
+        t_lost=outcome.get("t_lost"),
+        lost_reason=outcome.get("lost_reason"),
+        fault=outcome.get("fault"),
+        wall_s=wall,
+        t_end=outcome.get("t_end"),
+        meta={"source": "node graph", "pairing": "order" if lockstep else "stamp"},
+        timing=timing,
+    )
     return traj, counts, {"wall_s": wall, "outcome": outcome}
 
 
@@ -135,8 +149,7 @@ def summary_of(traj, counts: dict, outcome: dict) -> dict:
     """The figures of summary.json that the messages determine (the hand's command ages from its report)."""
     s = traj.summary()
     s["message_counts"] = dict(counts)
-    for key in ("commands_held", "command_age_ms_p50", "command_age_ms_p99", "command_age_ms_max",
-                "commands_rejected"):
+    for key in ("commands_held", "command_age_ms_p50", "command_age_ms_p99", "command_age_ms_max", "commands_rejected"):
         s[key] = outcome.get(key)
     return s
 

@@ -10,6 +10,7 @@ the orchestrator writes "go" to all of them
 ``$PEN_HAND_START_BARRIER=0`` switches the barrier off (the benchmark's
 comparison).  No rclpy at import time.
 """
+
 from __future__ import annotations
 
 import os
@@ -38,7 +39,7 @@ class StartBarrier:
 
     def __init__(self, enabled: bool | None = None):
         self.enabled = os.environ.get(ENABLE_ENV, "1") != "0" if enabled is None else enabled
-        self.waiting: dict[str, int] = {}     # node -> read end, until it has said "imported"
+        self.waiting: dict[str, int] = {}  # node -> read end, until it has said "imported"
         self._write_ends: dict[str, int] = {}
 
     def child_side(self, node: str) -> tuple[dict[str, str], tuple[int, ...]]:
@@ -58,7 +59,8 @@ class StartBarrier:
         """
         if not self.enabled:
             return {}, ()
-        from pen_common.ros.node_shell import BARRIER_ENV
+        from pen_common.ros.spin import BARRIER_ENV
+
         read_end, write_end = os.pipe()
         self.waiting[node] = read_end
         self._write_ends[node] = write_end
@@ -70,8 +72,7 @@ class StartBarrier:
         if fd is not None:
             os.close(fd)
 
-    def wait(self, *, timeout: float, check: Callable[[], None],
-             interrupted: Callable[[], object]) -> None:
+    def wait(self, *, timeout: float, check: Callable[[], None], interrupted: Callable[[], object]) -> None:
         """Wait until every node has said "imported".
 
         Parameters

@@ -6,6 +6,7 @@ forces one.  Discovery is limited to the host
 (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) unless the environment already
 says otherwise.  No rclpy.
 """
+
 from __future__ import annotations
 
 import os

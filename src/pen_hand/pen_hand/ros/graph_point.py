@@ -1,4 +1,5 @@
 """A sweep point through the ROS node graph (the ``point_fn`` of ``pen-hand sweep --graph``)."""
+
 from __future__ import annotations
 
 import os
@@ -24,8 +25,10 @@ def run_graph_trajectory(cfg, duration: float):
         run_dir = tmp / "run"
         rc = run_graph(cfg, duration=float(duration), out=run_dir, quiet=True)
         if rc != 0:
-            raise RuntimeError(f"node-graph run failed with exit code {rc} at "
-                               f"ω = {cfg.get('pen_controller.reference.frequency'):g} rad/s (logs: {run_dir / 'logs'})")
+            raise RuntimeError(
+                f"node-graph run failed with exit code {rc} at "
+                f"ω = {cfg.get('pen_controller.reference.frequency'):g} rad/s (logs: {run_dir / 'logs'})"
+            )
         return trajectory_from_bag(run_dir)
     finally:
         if os.environ.get("PEN_HAND_KEEP_GRAPH_RUNS") is None:

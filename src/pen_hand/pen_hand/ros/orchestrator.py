@@ -31,7 +31,12 @@ keys computed from the recorded messages, message counts per topic, timing,
 failure if any, the graph's endpoints), ``logs/<node>.log``.
 
 Exit code: 0 done, 1 a node died or hung, 2 bad input, 130 Ctrl-C.
+
+Why this file is over 350 lines: it composes the run's parts (domain, processes,
+barrier, watchdog, summary: each its own module) in one readable sequence; what is
+left here is that sequence and its failure handling.
 """
+
 from __future__ import annotations
 
 import json
@@ -81,8 +86,7 @@ class Graph:
         Print no progress lines.
     """
 
-    def __init__(self, folder: Path, cfg: Config, realtime: bool, stop_after: float, keep_alive: bool,
-                 quiet: bool):
+    def __init__(self, folder: Path, cfg: Config, realtime: bool, stop_after: float, keep_alive: bool, quiet: bool):
         self.folder = folder
         self.cfg = cfg
         self.realtime = realtime
@@ -113,15 +117,19 @@ class Graph:
         import rclpy
         from rclpy.signals import SignalHandlerOptions
 
-        from pen_common.ros.node_shell import make_executor
+        from pen_common.ros.spin import make_executor
         from pen_hand.ros.recorder import Recorder
 
         config_path = self.folder / "config.yaml"
         barrier = StartBarrier()
         for node in graph.NODES:
             extra_env, fds = barrier.child_side(node)
-            self.processes.start(node, node_command(node, config_path, self.realtime, self.stop_after),
-                                 {**env, **extra_env}, pass_fds=fds)
+            self.processes.start(
+                node,
+                node_command(node, config_path, self.realtime, self.stop_after),
+                {**env, **extra_env},
+                pass_fds=fds,
+            )
             barrier.spawned(node)
         if barrier.enabled:
             barrier.wait(timeout=STARTUP_TIMEOUT_S, check=self.processes.check, interrupted=lambda: self.interrupted)
@@ -137,8 +145,9 @@ class Graph:
         self.rclpy = rclpy
         # the summary is computed from the recorder's memory, or (unbounded or long runs) from the bag
         keep = not self.keep_alive and self.stop_after <= KEEP_IN_MEMORY_MAX_S
-        self.recorder = Recorder(self.folder / "bag", keep=keep,
-                                 cli_args=["--ros-args", "--params-file", str(config_path)])
+        self.recorder = Recorder(
+            self.folder / "bag", keep=keep, cli_args=["--ros-args", "--params-file", str(config_path)]
+        )
         self.executor = make_executor()
         self.executor.add_node(self.recorder)
 
@@ -149,11 +158,13 @@ class Graph:
             try:
                 subs = node.get_subscriber_names_and_types_by_node(name, "/")
                 pubs = node.get_publisher_names_and_types_by_node(name, "/")
-            except Exception as exc:   # node not (yet) in the graph cache
+            except Exception as exc:  # node not (yet) in the graph cache
                 self.graph_endpoints[name] = {"error": str(exc)}
                 continue
-            self.graph_endpoints[name] = {"subscriptions": sorted(t for t, _ in subs),
-                                          "publications": sorted(t for t, _ in pubs)}
+            self.graph_endpoints[name] = {
+                "subscriptions": sorted(t for t, _ in subs),
+                "publications": sorted(t for t, _ in pubs),
+            }
 
     def run(self) -> dict:
         """Spin until the end of the run; returns timing figures. Raises RunFailure."""
@@ -177,8 +188,10 @@ class Graph:
                 if rec.started:
                     started_at = now
                     self.timing["startup_s"] = now - t0
-                    self.say(f"pen-hand: graph connected, stepping ({'real time' if self.realtime else 'lockstep'}) "
-                             f"after {now - t0:.2f} s")
+                    self.say(
+                        f"pen-hand: graph connected, stepping ({'real time' if self.realtime else 'lockstep'}) "
+                        f"after {now - t0:.2f} s"
+                    )
                     self.capture_endpoints()
                     watchdog.reset(rec.counts, now)
                 elif now - t0 > STARTUP_TIMEOUT_S:
@@ -213,8 +226,9 @@ class Graph:
             self.rclpy.try_shutdown()
 
 
-def _final_failure(recorder, failure: RunFailure | None, interrupted: str | None,
-                   keep_alive: bool) -> RunFailure | None:
+def _final_failure(
+    recorder, failure: RunFailure | None, interrupted: str | None, keep_alive: bool
+) -> RunFailure | None:
     """The run's failure once stopped: the bag must hold the simulator's end and every message."""
     if recorder is not None:
         recorder.close()
@@ -223,15 +237,24 @@ def _final_failure(recorder, failure: RunFailure | None, interrupted: str | None
         if failure is None and interrupted is None:
             missing = recorder.missing()
             if missing:
-                failure = RunFailure(graph.RECORDER, "the bag misses messages the graph published: " +
-                                     ", ".join(f"{t} {n}" for t, n in missing.items()))
+                failure = RunFailure(
+                    graph.RECORDER,
+                    "the bag misses messages the graph published: " + ", ".join(f"{t} {n}" for t, n in missing.items()),
+                )
     if interrupted and not keep_alive:
         failure = failure or RunFailure(None, f"interrupted by {interrupted}")
     return failure
 
 
-def run_graph(cfg: Config, *, duration: float | None = None, out: str | Path | None = None,
-              realtime: bool = False, keep_alive: bool = False, quiet: bool = False) -> int:
+def run_graph(
+    cfg: Config,
+    *,
+    duration: float | None = None,
+    out: str | Path | None = None,
+    realtime: bool = False,
+    keep_alive: bool = False,
+    quiet: bool = False,
+) -> int:
     """Run the node graph (see the module docstring); returns the exit code.
 
     Parameters
@@ -269,9 +292,11 @@ def run_graph(cfg: Config, *, duration: float | None = None, out: str | Path | N
     os.environ.pop("ROS_LOCALHOST_ONLY", None)
 
     g = Graph(folder, cfg, realtime, stop_after, keep_alive, quiet)
-    g.say(f"pen-hand: ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} "
-          f"ROS_AUTOMATIC_DISCOVERY_RANGE={env['ROS_AUTOMATIC_DISCOVERY_RANGE']}  "
-          f"(watch: export ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}; ros2 topic list)")
+    g.say(
+        f"pen-hand: ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} "
+        f"ROS_AUTOMATIC_DISCOVERY_RANGE={env['ROS_AUTOMATIC_DISCOVERY_RANGE']}  "
+        f"(watch: export ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}; ros2 topic list)"
+    )
     g.say(f"pen-hand: run folder {folder}")
 
     def on_signal(signum, frame):
@@ -299,13 +324,30 @@ def run_graph(cfg: Config, *, duration: float | None = None, out: str | Path | N
         try:
             if g.recorder is None:
                 raise RuntimeError("the graph did not start")
-            summary = summarise(g.recorder, cfg, folder=folder, realtime=g.realtime, keep_alive=keep_alive,
-                                env=env, timing=timing, failure=failure, interrupted=interrupted,
-                                exit_codes=g.exit_codes, endpoints=g.graph_endpoints)
-        except Exception as exc:     # the run's outcome must still be written down
+            summary = summarise(
+                g.recorder,
+                cfg,
+                folder=folder,
+                realtime=g.realtime,
+                keep_alive=keep_alive,
+                env=env,
+                timing=timing,
+                failure=failure,
+                interrupted=interrupted,
+                exit_codes=g.exit_codes,
+                endpoints=g.graph_endpoints,
+            )
+        except Exception as exc:  # the run's outcome must still be written down
             summary = None
-            minimal = minimal_summary(exc, folder=folder, env=env, timing=timing, failure=failure,
-                                      interrupted=interrupted, exit_codes=g.exit_codes)
+            minimal = minimal_summary(
+                exc,
+                folder=folder,
+                env=env,
+                timing=timing,
+                failure=failure,
+                interrupted=interrupted,
+                exit_codes=g.exit_codes,
+            )
             write_summary(folder, minimal)
             print(f"pen-hand: no figures for this run ({minimal['summary_error']})", file=sys.stderr)
             if failure is None and not interrupted:

@@ -7,6 +7,7 @@ is SIGINT to every process group, then SIGKILL after :data:`STOP_GRACE_S`
 (a hung node is SIGKILLed at once: it may not be able to handle a signal).
 No rclpy.
 """
+
 from __future__ import annotations
 
 import os
@@ -22,7 +23,7 @@ from pen_hand.ros.run_failure import RunFailure
 
 __all__ = ["STOP_GRACE_S", "set_pdeathsig", "node_command", "describe_exit", "log_tail", "NodeProcesses"]
 
-STOP_GRACE_S = 5.0        # SIGINT -> SIGKILL
+STOP_GRACE_S = 5.0  # SIGINT -> SIGKILL
 
 
 def set_pdeathsig() -> None:
@@ -32,7 +33,8 @@ def set_pdeathsig() -> None:
     """
     try:
         import ctypes
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)   # PR_SET_PDEATHSIG
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
     except Exception:
         pass
 
@@ -125,8 +127,9 @@ class NodeProcesses:
         """Where the output of ``node`` goes."""
         return self.folder / "logs" / f"{node}.log"
 
-    def start(self, node: str, cmd: list[str], env: Mapping[str, str],
-              pass_fds: tuple[int, ...] = ()) -> subprocess.Popen:
+    def start(
+        self, node: str, cmd: list[str], env: Mapping[str, str], pass_fds: tuple[int, ...] = ()
+    ) -> subprocess.Popen:
         """Start ``node`` (own session, stdin a pipe, output to its log).
 
         Parameters
@@ -149,8 +152,15 @@ class NodeProcesses:
         log = open(self.log_path(node), "wb")
         self.logs[node] = log
         self.procs[node] = subprocess.Popen(
-            cmd, env=dict(env), stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.PIPE, pass_fds=pass_fds,
-            start_new_session=True, preexec_fn=set_pdeathsig)
+            cmd,
+            env=dict(env),
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.PIPE,
+            pass_fds=pass_fds,
+            start_new_session=True,
+            preexec_fn=set_pdeathsig,
+        )
         self.say(f"pen-hand: started {node} (pid {self.procs[node].pid})")
         return self.procs[node]
 
@@ -170,8 +180,9 @@ class NodeProcesses:
             code = p.poll()
             if code is not None:
                 tail = log_tail(self.log_path(node))
-                raise RunFailure(node, f"process {p.pid} {describe_exit(code)}" +
-                                 (f"; last log line: {tail}" if tail else ""))
+                raise RunFailure(
+                    node, f"process {p.pid} {describe_exit(code)}" + (f"; last log line: {tail}" if tail else "")
+                )
 
     def stop(self, hung: str | None = None, grace: float = STOP_GRACE_S) -> dict[str, int | None]:
         """Stop every process and close the logs.

@@ -13,6 +13,7 @@ spins it; :meth:`close` finalises the bag, so a bag is readable whatever ended
 the run.  It also keeps what it wrote in memory for the run's summary (the
 bag is read back independently by :mod:`pen_hand.ros.bag`).
 """
+
 from __future__ import annotations
 
 import time
@@ -26,18 +27,23 @@ from rosbags.typesys import Stores, get_typestore
 from pen_common.ros import graph
 from pen_common.ros.node_shell import ShellNode, message_class, qos_profile
 
-BAG_VERSION: Final = 9   # rosbag2 metadata version of ROS 2 Jazzy
+BAG_VERSION: Final = 9  # rosbag2 metadata version of ROS 2 Jazzy
 
 
 def bag_qos(q: graph.Qos) -> Qos:
     """The offered QoS of a topic as rosbag2 metadata records it."""
     zero = QosTime(sec=0, nsec=0)
-    return Qos(history=QosHistory.KEEP_LAST if q.history == "keep_last" else QosHistory.KEEP_ALL,
-               depth=q.depth,
-               reliability=QosReliability.RELIABLE if q.reliability == "reliable" else QosReliability.BEST_EFFORT,
-               durability=QosDurability.VOLATILE if q.durability == "volatile" else QosDurability.TRANSIENT_LOCAL,
-               deadline=zero, lifespan=zero, liveliness=QosLiveliness.AUTOMATIC,
-               liveliness_lease_duration=zero, avoid_ros_namespace_conventions=False)
+    return Qos(
+        history=QosHistory.KEEP_LAST if q.history == "keep_last" else QosHistory.KEEP_ALL,
+        depth=q.depth,
+        reliability=QosReliability.RELIABLE if q.reliability == "reliable" else QosReliability.BEST_EFFORT,
+        durability=QosDurability.VOLATILE if q.durability == "volatile" else QosDurability.TRANSIENT_LOCAL,
+        deadline=zero,
+        lifespan=zero,
+        liveliness=QosLiveliness.AUTOMATIC,
+        liveliness_lease_duration=zero,
+        avoid_ros_namespace_conventions=False,
+    )
 
 
 class Recorder(ShellNode):
@@ -55,7 +61,8 @@ class Recorder(ShellNode):
     def __init__(self, bag_path: str | Path, keep: bool = True, **kwargs):
         super().__init__(graph.RECORDER, **kwargs)
         from rclpy.logging import LoggingSeverity
-        self.get_logger().set_level(LoggingSeverity.WARN)   # the orchestrator speaks for it
+
+        self.get_logger().set_level(LoggingSeverity.WARN)  # the orchestrator speaks for it
         self.typestore = get_typestore(Stores.ROS2_JAZZY)
         self.writer = Writer(Path(bag_path), version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
         self.writer.open()
@@ -66,19 +73,22 @@ class Recorder(ShellNode):
         self.counts.update({name: 0 for name, _ in graph.INFRASTRUCTURE_TOPICS})
         self.first_ns: dict[str, int] = {}
         self.last_ns: dict[str, int] = {}
-        self.run_status = None          # the simulator's final word (a DiagnosticStatus)
+        self.run_status = None  # the simulator's final word (a DiagnosticStatus)
         self.connections = {}
         for t in graph.TOPICS:
             self.connections[t.name] = self.writer.add_connection(
-                t.name, t.type, typestore=self.typestore, offered_qos_profiles=[bag_qos(t.qos)])
+                t.name, t.type, typestore=self.typestore, offered_qos_profiles=[bag_qos(t.qos)]
+            )
             self.subscribe(t.name, self._callback(t.name), raw=True)
         for name, type_name in graph.INFRASTRUCTURE_TOPICS:
             q = graph.Qos(depth=1000)
             self.connections[name] = self.writer.add_connection(
-                name, type_name, typestore=self.typestore, offered_qos_profiles=[bag_qos(q)])
+                name, type_name, typestore=self.typestore, offered_qos_profiles=[bag_qos(q)]
+            )
             self.infra_subs = getattr(self, "infra_subs", [])
-            self.infra_subs.append(self.create_subscription(
-                message_class(type_name), name, self._callback(name), qos_profile(q), raw=True))
+            self.infra_subs.append(
+                self.create_subscription(message_class(type_name), name, self._callback(name), qos_profile(q), raw=True)
+            )
         self.start_ready_announcements()
 
     def _callback(self, topic: str):
@@ -111,6 +121,7 @@ class Recorder(ShellNode):
     def _diagnostics(self, raw: bytes) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.serialization import deserialize_message
+
         for s in deserialize_message(raw, DiagnosticArray).status:
             if s.name == graph.RUN_STATUS:
                 self.run_status = s
@@ -120,6 +131,7 @@ class Recorder(ShellNode):
         if self.run_status is None:
             return None
         from pen_common.ros.perception_msgs import parse_value
+
         return {kv.key: parse_value(kv.value) for kv in self.run_status.values}
 
     def silent_for(self) -> float:
@@ -140,8 +152,11 @@ class Recorder(ShellNode):
         if not n:
             return {}
         lockstep = outcome.get("clock_mode", "lockstep") == "lockstep"
-        return {t.name: n - self.counts[t.name] for t in graph.TOPICS
-                if t.per_sample and (lockstep or t.publisher == graph.SIM) and self.counts[t.name] < n}
+        return {
+            t.name: n - self.counts[t.name]
+            for t in graph.TOPICS
+            if t.per_sample and (lockstep or t.publisher == graph.SIM) and self.counts[t.name] < n
+        }
 
     def close(self) -> None:
         """Finalise the bag (idempotent)."""

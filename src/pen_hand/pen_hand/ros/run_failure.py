@@ -4,6 +4,7 @@
 as a whole could not run); :func:`failure_record` is its form in
 ``summary.json``.  No rclpy.
 """
+
 from __future__ import annotations
 
 __all__ = ["RunFailure", "failure_record"]

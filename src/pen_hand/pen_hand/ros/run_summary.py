@@ -8,6 +8,7 @@ written when no figures could be computed (the run's outcome must still be
 written down).  :func:`format_summary` prints a summary for a person.
 rclpy is imported only to decode the recorder's memory.
 """
+
 from __future__ import annotations
 
 import json
@@ -20,17 +21,28 @@ from pen_common.core.params import Config
 from pen_common.ros import graph
 from pen_hand.ros.run_failure import RunFailure, failure_record
 
-__all__ = ["percentiles", "tick_latencies_ms", "HOPS", "hop_latencies_ms", "recorded_messages", "summarise",
-           "minimal_summary", "write_summary", "format_summary"]
+__all__ = [
+    "percentiles",
+    "tick_latencies_ms",
+    "HOPS",
+    "hop_latencies_ms",
+    "recorded_messages",
+    "summarise",
+    "minimal_summary",
+    "write_summary",
+    "format_summary",
+]
 
 #: the pipeline's hops, each as (name, the topic that starts it, the topic that ends it); a sample's
 #: stage is done when its last output is out (pen_sim publishes /clock first and the lower
 #: fingertip's wrench last of what pen_sensors needs; pen_sensors /tactile/contacts last; ...)
-HOPS = (("sim: /clock -> truth out", graph.CLOCK_TOPIC, "/sim/fingertip/lower/wrench"),
-        ("sensors: truth -> perception", "/sim/fingertip/lower/wrench", "/tactile/contacts"),
-        ("estimator: perception -> estimate", "/tactile/contacts", "/pen/estimate_status"),
-        ("controller: estimate -> command", "/pen/estimate_status", graph.STAMPED_COMMAND_TOPIC),
-        ("hand: command -> next period", graph.STAMPED_COMMAND_TOPIC, graph.CLOCK_TOPIC))
+HOPS = (
+    ("sim: /clock -> truth out", graph.CLOCK_TOPIC, "/sim/fingertip/lower/wrench"),
+    ("sensors: truth -> perception", "/sim/fingertip/lower/wrench", "/tactile/contacts"),
+    ("estimator: perception -> estimate", "/tactile/contacts", "/pen/estimate_status"),
+    ("controller: estimate -> command", "/pen/estimate_status", graph.STAMPED_COMMAND_TOPIC),
+    ("hand: command -> next period", graph.STAMPED_COMMAND_TOPIC, graph.CLOCK_TOPIC),
+)
 
 
 def percentiles(values: Iterable[float]) -> tuple[float, float]:
@@ -48,6 +60,7 @@ def percentiles(values: Iterable[float]) -> tuple[float, float]:
     if not values:
         return math.nan, math.nan
     import numpy as np
+
     a = np.asarray(values)
     return float(np.percentile(a, 50)), float(np.percentile(a, 99))
 
@@ -108,11 +121,11 @@ def hop_latencies_ms(messages: Iterable[tuple[str, int, Any]]) -> dict[str, dict
             starts = sorted(recv[a].values())
             ends = sorted(order.get(b, []))
             d = []
-            for t_end in (ends if b == graph.STAMPED_COMMAND_TOPIC else []):
+            for t_end in ends if b == graph.STAMPED_COMMAND_TOPIC else []:
                 i = bisect.bisect_right(starts, t_end) - 1
                 if i >= 0:
                     d.append(t_end - starts[i])
-            for t_start in (starts if b == graph.CLOCK_TOPIC else []):
+            for t_start in starts if b == graph.CLOCK_TOPIC else []:
                 j = bisect.bisect_right(ends, t_start)
                 if j < len(ends):
                     d.append(ends[j] - t_start)
@@ -120,9 +133,14 @@ def hop_latencies_ms(messages: Iterable[tuple[str, int, Any]]) -> dict[str, dict
             d = [recv[b][s] - t0 for s, t0 in recv[a].items() if s in recv[b]]
         if d:
             import numpy as np
+
             ms = np.asarray(d, dtype=float) * 1e-6
-            out[name] = {"p50": float(np.percentile(ms, 50)), "p99": float(np.percentile(ms, 99)),
-                         "max": float(ms.max()), "n": int(ms.size)}
+            out[name] = {
+                "p50": float(np.percentile(ms, 50)),
+                "p99": float(np.percentile(ms, 99)),
+                "max": float(ms.max()),
+                "n": int(ms.size),
+            }
     return out
 
 
@@ -146,17 +164,30 @@ def recorded_messages(recorder, folder: Path) -> tuple[list, str]:
         from rclpy.serialization import deserialize_message
 
         from pen_common.ros.node_shell import message_class
+
         classes = {t.name: message_class(t.type) for t in graph.TOPICS}
         classes.update({name: message_class(type_name) for name, type_name in graph.INFRASTRUCTURE_TOPICS})
         decoded = [(topic, t, deserialize_message(data, classes[topic])) for topic, t, data in recorder.messages]
         return decoded, "recorder memory (rclpy)"
     from pen_hand.ros import bag
+
     return list(bag.read_messages(folder / "bag")), "bag (rosbags)"
 
 
-def summarise(recorder, cfg: Config, *, folder: Path, realtime: bool, keep_alive: bool,
-              env: Mapping[str, str], timing: Mapping[str, float], failure: RunFailure | None,
-              interrupted: str | None, exit_codes: Mapping[str, int | None], endpoints: Mapping) -> dict:
+def summarise(
+    recorder,
+    cfg: Config,
+    *,
+    folder: Path,
+    realtime: bool,
+    keep_alive: bool,
+    env: Mapping[str, str],
+    timing: Mapping[str, float],
+    failure: RunFailure | None,
+    interrupted: str | None,
+    exit_codes: Mapping[str, int | None],
+    endpoints: Mapping,
+) -> dict:
     """The whole ``summary.json`` of a run.
 
     Parameters
@@ -192,30 +223,39 @@ def summarise(recorder, cfg: Config, *, folder: Path, realtime: bool, keep_alive
     traj, counts, extras = bag.trajectory_from_messages(decoded, cfg, outcome=recorder.outcome())
     summary = bag.summary_of(traj, counts, extras["outcome"])
     p50, p99 = percentiles(tick_latencies_ms(decoded))
-    summary.update({
-        "mode": "realtime" if realtime else "lockstep",
-        "keep_alive": keep_alive,
-        "ros_domain_id": int(env["ROS_DOMAIN_ID"]),
-        "discovery_range": env.get("ROS_AUTOMATIC_DISCOVERY_RANGE"),
-        "startup_s": timing.get("startup_s"),
-        "run_wall_s": timing.get("run_wall_s"),
-        "tick_latency_ms_p50": p50,
-        "tick_latency_ms_p99": p99,
-        "hop_latency_ms": hop_latencies_ms(decoded),
-        "summary_source": source,
-        "run_complete": recorder.run_status is not None,
-        "failure": failure_record(failure),
-        "interrupted": interrupted,
-        "exit_codes": exit_codes,
-        "graph": endpoints,
-        "run_folder": str(folder),
-    })
+    summary.update(
+        {
+            "mode": "realtime" if realtime else "lockstep",
+            "keep_alive": keep_alive,
+            "ros_domain_id": int(env["ROS_DOMAIN_ID"]),
+            "discovery_range": env.get("ROS_AUTOMATIC_DISCOVERY_RANGE"),
+            "startup_s": timing.get("startup_s"),
+            "run_wall_s": timing.get("run_wall_s"),
+            "tick_latency_ms_p50": p50,
+            "tick_latency_ms_p99": p99,
+            "hop_latency_ms": hop_latencies_ms(decoded),
+            "summary_source": source,
+            "run_complete": recorder.run_status is not None,
+            "failure": failure_record(failure),
+            "interrupted": interrupted,
+            "exit_codes": exit_codes,
+            "graph": endpoints,
+            "run_folder": str(folder),
+        }
+    )
     return summary
 
 
-def minimal_summary(error: BaseException, *, folder: Path, env: Mapping[str, str],
-                    timing: Mapping[str, float], failure: RunFailure | None, interrupted: str | None,
-                    exit_codes: Mapping[str, int | None]) -> dict:
+def minimal_summary(
+    error: BaseException,
+    *,
+    folder: Path,
+    env: Mapping[str, str],
+    timing: Mapping[str, float],
+    failure: RunFailure | None,
+    interrupted: str | None,
+    exit_codes: Mapping[str, int | None],
+) -> dict:
     """What ``summary.json`` holds when no figures could be computed.
 
     Parameters
@@ -231,10 +271,15 @@ def minimal_summary(error: BaseException, *, folder: Path, env: Mapping[str, str
         ``failure`` (without ``kind``), ``interrupted``, ``summary_error``,
         ``exit_codes``, ``startup_s``, ``ros_domain_id``, ``run_folder``.
     """
-    return {"failure": failure_record(failure, with_kind=False),
-            "interrupted": interrupted, "summary_error": f"{type(error).__name__}: {error}",
-            "exit_codes": exit_codes, "startup_s": timing.get("startup_s"),
-            "ros_domain_id": int(env["ROS_DOMAIN_ID"]), "run_folder": str(folder)}
+    return {
+        "failure": failure_record(failure, with_kind=False),
+        "interrupted": interrupted,
+        "summary_error": f"{type(error).__name__}: {error}",
+        "exit_codes": exit_codes,
+        "startup_s": timing.get("startup_s"),
+        "ros_domain_id": int(env["ROS_DOMAIN_ID"]),
+        "run_folder": str(folder),
+    }
 
 
 def write_summary(folder: Path, summary: Mapping) -> None:
@@ -256,14 +301,18 @@ def format_summary(s: Mapping) -> str:
         Lines: mode, simulated and wall time, q_max, theta_max, tick latency,
         held commands, fault, lost pen (when there are any), where it is saved.
     """
-    lines = [f"node graph ({s['mode']}): {s['duration_sim_s']:.3f} s simulated, {s['samples']} samples, "
-             f"{s['wall_s']:.3f} s wall ({s['realtime_factor']:.2f}x real time), start-up {s['startup_s'] or 0:.2f} s",
-             f"  q_max     = {s['q_max']:.4f} rad   (max |pen angle|, 100 Hz samples)",
-             f"  theta_max = {s['theta_max']:.4f} rad   (max |wrist angle|)",
-             f"  tick latency p50 {s['tick_latency_ms_p50']:.2f} ms, p99 {s['tick_latency_ms_p99']:.2f} ms"]
+    lines = [
+        f"node graph ({s['mode']}): {s['duration_sim_s']:.3f} s simulated, {s['samples']} samples, "
+        f"{s['wall_s']:.3f} s wall ({s['realtime_factor']:.2f}x real time), start-up {s['startup_s'] or 0:.2f} s",
+        f"  q_max     = {s['q_max']:.4f} rad   (max |pen angle|, 100 Hz samples)",
+        f"  theta_max = {s['theta_max']:.4f} rad   (max |wrist angle|)",
+        f"  tick latency p50 {s['tick_latency_ms_p50']:.2f} ms, p99 {s['tick_latency_ms_p99']:.2f} ms",
+    ]
     if s.get("command_age_ms_max"):
-        lines.append(f"  command age at the hand p50 {s['command_age_ms_p50']:.1f} ms, "
-                     f"p99 {s['command_age_ms_p99']:.1f} ms, max {s['command_age_ms_max']:.1f} ms")
+        lines.append(
+            f"  command age at the hand p50 {s['command_age_ms_p50']:.1f} ms, "
+            f"p99 {s['command_age_ms_p99']:.1f} ms, max {s['command_age_ms_max']:.1f} ms"
+        )
     if s.get("commands_held"):
         lines.append(f"  commands held (late): {s['commands_held']}")
     if s.get("commands_rejected"):

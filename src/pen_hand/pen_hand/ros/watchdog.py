@@ -11,6 +11,7 @@ orchestrator waits for the recorder to catch up (:func:`end_wait_over`).
 Everything here works on plain message counts (``{topic: n}``), so it is
 tested without a graph.  No rclpy.
 """
+
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
@@ -18,17 +19,25 @@ from collections.abc import Mapping, Sequence
 from pen_common.ros import graph
 from pen_hand.ros.run_failure import RunFailure
 
-__all__ = ["HANG_TIMEOUT_S", "END_WAIT_MAX_S", "END_GRACE_S", "STAGES", "Stages",
-           "stage_count", "hung_stage", "end_wait_over", "Watchdog"]
+__all__ = [
+    "HANG_TIMEOUT_S",
+    "END_WAIT_MAX_S",
+    "END_GRACE_S",
+    "STAGES",
+    "Stages",
+    "stage_count",
+    "hung_stage",
+    "end_wait_over",
+    "Watchdog",
+]
 
-HANG_TIMEOUT_S = 2.5      # a pipeline stage silent this long (while the run is on) has hung
-END_WAIT_MAX_S = 60.0     # after the end of the run, wait at most this long for the recorder to catch up
-END_GRACE_S = 1.0         # ... or until no message has arrived for this long
+HANG_TIMEOUT_S = 2.5  # a pipeline stage silent this long (while the run is on) has hung
+END_WAIT_MAX_S = 60.0  # after the end of the run, wait at most this long for the recorder to catch up
+END_GRACE_S = 1.0  # ... or until no message has arrived for this long
 
 Stages = Sequence[tuple[str, tuple[str, ...]]]
 #: pipeline stages, in order: a stage has finished a sample once all its per-sample topics are out
-STAGES: Stages = tuple((node, tuple(t.name for t in graph.published_by(node) if t.per_sample))
-                       for node in graph.NODES)
+STAGES: Stages = tuple((node, tuple(t.name for t in graph.published_by(node) if t.per_sample)) for node in graph.NODES)
 
 
 def stage_count(counts: Mapping[str, int], topics: Sequence[str]) -> int:
@@ -142,7 +151,10 @@ class Watchdog:
                 self.progress[node] = (c, now)
         stalled = min(t for _, t in self.progress.values())
         if now - stalled > self.timeout:
-            raise RunFailure(hung_stage(counts, self.stages),
-                             f"stopped answering: no progress for {self.timeout:g} s (samples finished: " +
-                             ", ".join(f"{n} {stage_count(counts, t)}" for n, t in self.stages) + ")",
-                             hung=True)
+            raise RunFailure(
+                hung_stage(counts, self.stages),
+                f"stopped answering: no progress for {self.timeout:g} s (samples finished: "
+                + ", ".join(f"{n} {stage_count(counts, t)}" for n, t in self.stages)
+                + ")",
+                hung=True,
+            )

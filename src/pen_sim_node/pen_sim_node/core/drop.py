@@ -15,6 +15,7 @@ numpy, the kernel and the configuration loader are imported inside the
 functions: the exercise's constants (:data:`DROP_GAP`, ...) are read by
 ``pen-hand --help``, which must stay free of heavy imports.
 """
+
 from __future__ import annotations
 
 import math
@@ -26,8 +27,16 @@ if TYPE_CHECKING:
 
     from pen_common.core.params import Config
 
-__all__ = ["DROP_GAP", "DROP_OFFSET", "DROP_DURATION", "REST_SPEED", "REST_RATE", "DropResult",
-           "drop_config", "run_drop"]
+__all__ = [
+    "DROP_GAP",
+    "DROP_OFFSET",
+    "DROP_DURATION",
+    "REST_SPEED",
+    "REST_RATE",
+    "DropResult",
+    "drop_config",
+    "run_drop",
+]
 
 #: surface gap between the still fingertips [m]: section 4.3's "16 centimeters", read as
 #: 16 mm (docs/model.md, "A-drop-gap")
@@ -37,8 +46,8 @@ DROP_OFFSET = 0.02
 #: simulated time of the exercise [s] (ours: the pen is at rest well before)
 DROP_DURATION = 1.0
 # a pen counts as at rest when its speeds stay below these to the end
-REST_SPEED = 1e-3        # m/s
-REST_RATE = 1e-2         # rad/s
+REST_SPEED = 1e-3  # m/s
+REST_RATE = 1e-2  # rad/s
 
 
 @dataclass
@@ -51,7 +60,7 @@ class DropResult:
     t_contact_lower: float | None
     t_contact_upper: float | None
     t_rest: float | None
-    t_free_fall: float            # analytic: sqrt(2 h / g) to the first contact
+    t_free_fall: float  # analytic: sqrt(2 h / g) to the first contact
     final_x: float
     final_y: float
     final_angle: float
@@ -61,15 +70,25 @@ class DropResult:
 
     def summary(self) -> dict:
         """The scalar outcome as a JSON-ready dict, with ``pen_lost``."""
-        keys = ("gap", "offset", "duration", "t_contact_lower", "t_contact_upper", "t_rest",
-                "t_free_fall", "final_x", "final_y", "final_angle", "lost_reason")
+        keys = (
+            "gap",
+            "offset",
+            "duration",
+            "t_contact_lower",
+            "t_contact_upper",
+            "t_rest",
+            "t_free_fall",
+            "final_x",
+            "final_y",
+            "final_angle",
+            "lost_reason",
+        )
         out = {k: getattr(self, k) for k in keys}
         out["pen_lost"] = self.lost_reason is not None
         return out
 
 
-def drop_config(gap: float = DROP_GAP, offset: float = DROP_OFFSET, base: Config | None = None,
-                overrides=()) -> Config:
+def drop_config(gap: float = DROP_GAP, offset: float = DROP_OFFSET, base: Config | None = None, overrides=()) -> Config:
     """Configuration of the exercise: hand locked, fingertip surfaces ``gap`` apart
     and symmetric about the wrist axis, pen horizontal at ``(offset, 0)``."""
     if not (math.isfinite(gap) and gap > 0):
@@ -78,21 +97,34 @@ def drop_config(gap: float = DROP_GAP, offset: float = DROP_OFFSET, base: Config
         raise ValueError(f"drop offset = {offset!r}: must be a finite number [m]")
     if not base:
         from pen_common.core.params import load_config
+
         base = load_config()
     tip = base.get("finger.tip_radius")
     width = base.get("pen.width")
     if gap < width:
         raise ValueError(f"drop gap = {gap!r} m: narrower than the pen (w = {width} m); allowed: >= w")
     centre = 0.5 * gap + tip
-    settings = {"hand.locked": True, "initial.finger_upper": centre, "initial.finger_lower": centre,
-                "initial.pen_x": offset, "initial.pen_y": 0.0, "initial.pen_angle": 0.0,
-                "initial.wrist_angle": 0.0}
+    settings = {
+        "hand.locked": True,
+        "initial.finger_upper": centre,
+        "initial.finger_lower": centre,
+        "initial.pen_x": offset,
+        "initial.pen_y": 0.0,
+        "initial.pen_angle": 0.0,
+        "initial.wrist_angle": 0.0,
+    }
     cfg = base.with_overrides(settings)
     return cfg.with_overrides(overrides) if overrides else cfg
 
 
-def run_drop(gap: float = DROP_GAP, offset: float = DROP_OFFSET, duration: float = DROP_DURATION,
-             base: Config | None = None, overrides=(), record_every: int = 4) -> DropResult:
+def run_drop(
+    gap: float = DROP_GAP,
+    offset: float = DROP_OFFSET,
+    duration: float = DROP_DURATION,
+    base: Config | None = None,
+    overrides=(),
+    record_every: int = 4,
+) -> DropResult:
     """Run the section 4.3 drop and time its events.
 
     Parameters
@@ -140,7 +172,18 @@ def run_drop(gap: float = DROP_GAP, offset: float = DROP_OFFSET, duration: float
     tip, width, g = cfg.get("finger.tip_radius"), cfg.get("pen.width"), cfg.get("gravity")
     fall = cfg.get("initial.finger_lower") - tip - 0.5 * width
     t_ff = math.sqrt(2 * fall / g) if g > 0 else math.inf
-    return DropResult(gap=gap, offset=offset, duration=duration, t_contact_lower=t_lo,
-                      t_contact_upper=t_up, t_rest=t_rest, t_free_fall=t_ff,
-                      final_x=float(plant.y[K.X]), final_y=float(plant.y[K.Y]),
-                      final_angle=float(plant.y[K.Q]), lost_reason=lost, t=t, rows=rows)
+    return DropResult(
+        gap=gap,
+        offset=offset,
+        duration=duration,
+        t_contact_lower=t_lo,
+        t_contact_upper=t_up,
+        t_rest=t_rest,
+        t_free_fall=t_ff,
+        final_x=float(plant.y[K.X]),
+        final_y=float(plant.y[K.Y]),
+        final_angle=float(plant.y[K.Q]),
+        lost_reason=lost,
+        t=t,
+        rows=rows,
+    )

@@ -6,6 +6,7 @@ wrist is driven by a stiff joint-space PD towards ``amplitude * sin(omega t)``.
 It is a test driver of the plant, not the study's controller (that is
 ``pen_controller_node.core.controller``).
 """
+
 from __future__ import annotations
 
 import math
@@ -17,12 +18,18 @@ from pen_common.core.records import Command
 from pen_sim_node.core import kernel as K
 from pen_sim_node.core.plant import Plant
 
-DRIVE_PERIOD = 1e-3   # s, how often the driver updates its command
+DRIVE_PERIOD = 1e-3  # s, how often the driver updates its command
 
 
-def driven_grasp(cfg: Config, duration: float = 5.0, amplitude: float = 0.3, omega: float = 19.0,
-                 wrist_stiffness: float = 0.01, wrist_damping: float = 2e-4,
-                 record_period: float = 1e-3) -> tuple[Plant, np.ndarray]:
+def driven_grasp(
+    cfg: Config,
+    duration: float = 5.0,
+    amplitude: float = 0.3,
+    omega: float = 19.0,
+    wrist_stiffness: float = 0.01,
+    wrist_damping: float = 2e-4,
+    record_period: float = 1e-3,
+) -> tuple[Plant, np.ndarray]:
     """Squeeze the pen with m g / (2 μ_d) per finger and swing the wrist.
 
     Parameters

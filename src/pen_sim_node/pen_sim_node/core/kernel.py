@@ -12,6 +12,7 @@ Layout of the arrays (indices below are the only place they are defined):
   efforts (wrist torque, upper and lower finger force, servo included).
 * ``P`` parameters, float64[NP] (see ``P_*``; filled by ``plant.pack_params``).
 """
+
 from __future__ import annotations
 
 import math
@@ -44,17 +45,56 @@ from pen_sim_node.core.layout import (  # noqa: E402,F401
 CM_ACTIVE, CM_STICK, CM_SPRING, CM_APPROACH = range(4)
 NCM = 4
 # --- contact outputs ---
-(CO_ACTIVE, CO_STICK, CO_FN, CO_FT, CO_DELTA, CO_DELTA_RATE, CO_SLIP, CO_SPRING,
- CO_S, CO_ALPHA, CO_ALPHA_RATE, CO_FX, CO_FY) = range(13)
+(
+    CO_ACTIVE,
+    CO_STICK,
+    CO_FN,
+    CO_FT,
+    CO_DELTA,
+    CO_DELTA_RATE,
+    CO_SLIP,
+    CO_SPRING,
+    CO_S,
+    CO_ALPHA,
+    CO_ALPHA_RATE,
+    CO_FX,
+    CO_FY,
+) = range(13)
 NCO = 13
 # --- aux ---
 AUX_T_LAST_CONTACT, AUX_QACC, AUX_TORQUE, AUX_FU, AUX_FL = range(5)
 NAUX = 5
 # --- parameters ---
-(P_DT, P_G, P_PEN_L, P_PEN_W, P_PEN_M, P_PEN_I, P_FIN_M, P_FIN_I, P_TIP_R, P_BASE_I,
- P_K, P_A, P_EPS, P_BETA, P_VFLOOR,
- P_FRICTION, P_MUS, P_MUD, P_KS, P_ETA, P_GAMMA, P_EXPMAX, P_VLIM,
- P_LOCKED, P_KPF, P_KDF, P_KVF, P_RREF) = range(28)
+(
+    P_DT,
+    P_G,
+    P_PEN_L,
+    P_PEN_W,
+    P_PEN_M,
+    P_PEN_I,
+    P_FIN_M,
+    P_FIN_I,
+    P_TIP_R,
+    P_BASE_I,
+    P_K,
+    P_A,
+    P_EPS,
+    P_BETA,
+    P_VFLOOR,
+    P_FRICTION,
+    P_MUS,
+    P_MUD,
+    P_KS,
+    P_ETA,
+    P_GAMMA,
+    P_EXPMAX,
+    P_VLIM,
+    P_LOCKED,
+    P_KPF,
+    P_KDF,
+    P_KVF,
+    P_RREF,
+) = range(28)
 NP = 28
 STATUS_OK, STATUS_NONFINITE = 0, 1
 
@@ -118,7 +158,7 @@ def _contact(i, cx, cy, cvx, cvy, y, cm, co, P, t):
     kk = normal_stiffness(delta_rate, cm[i, CM_APPROACH], P[P_K], P[P_EPS], P[P_BETA])
     a = P[P_A]
     # δ^a; a = 1.5 (the default) without the general power function
-    fn = kk * (delta * math.sqrt(delta) if a == 1.5 else delta ** a)
+    fn = kk * (delta * math.sqrt(delta) if a == 1.5 else delta**a)
     # tangential slip velocity of the pen's contact point relative to the finger's
     vx_rel = (y[VX] - cvx) * ux + (y[VY] - cvy) * uy - y[VQ] * sigma * half_w - y[VTH] * sigma * P[P_TIP_R]
     ft = 0.0
@@ -135,7 +175,7 @@ def _contact(i, cx, cy, cvx, cvy, y, cm, co, P, t):
                 e = emax
             elif e < -emax:
                 e = -emax
-            ft = -P[P_KS] * sx * math.exp(e)                       # eq 2.3
+            ft = -P[P_KS] * sx * math.exp(e)  # eq 2.3
             if abs(ft) > P[P_MUS] * fn:
                 # adhesion -> sliding (Coulomb limit); direction of the slip, or of
                 # the spring when the slip speed is still zero
@@ -148,10 +188,10 @@ def _contact(i, cx, cy, cvx, cvy, y, cm, co, P, t):
                 else:
                     ft = math.copysign(P[P_MUD] * fn, ft)
             else:
-                cm[i, CM_SPRING] = sx + vx_rel * dt               # eq 2.4
+                cm[i, CM_SPRING] = sx + vx_rel * dt  # eq 2.4
         else:
             if vx_rel > 0.0:
-                ft = -P[P_MUD] * fn                                # eq 2.5
+                ft = -P[P_MUD] * fn  # eq 2.5
             else:
                 ft = P[P_MUD] * fn
     # force on the pen: normal pushes it away from the finger, friction along u
@@ -190,8 +230,8 @@ def advance(y, cm, co, aux, P, cmd, t0, n_steps, rec, rec_every, rec_row):
     for k in range(n_steps):
         t = t0 + k * dt
         cth, sth = math.cos(y[TH]), math.sin(y[TH])
-        e1x, e1y = cth, sth          # x2
-        e2x, e2y = -sth, cth         # y2
+        e1x, e1y = cth, sth  # x2
+        e2x, e2y = -sth, cth  # y2
         # fingertip centres and velocities: c = +r e2 (upper), -r' e2 (lower); de2/dt = -θ' e1
         cux, cuy = y[RU] * e2x, y[RU] * e2y
         vux = y[VRU] * e2x - y[RU] * y[VTH] * e1x
@@ -229,7 +269,7 @@ def advance(y, cm, co, aux, P, cmd, t0, n_steps, rec, rec_every, rec_row):
             # contact reactions on the fingers, as generalised forces
             # upper: dc/dr = e2 ; lower: dc/dr' = -e2 ; wrist: torque of the reaction about z0
             qru = -(fux * e2x + fuy * e2y)
-            qrl = (flx * e2x + fly * e2y)
+            qrl = flx * e2x + fly * e2y
             # application points: on each fingertip's surface, towards the pen
             su = 1.0 if co[0, CO_ACTIVE] != 0.0 else 0.0
             sl = 1.0 if co[1, CO_ACTIVE] != 0.0 else 0.0
@@ -244,8 +284,9 @@ def advance(y, cm, co, aux, P, cmd, t0, n_steps, rec, rec_every, rec_row):
             ply = cly - sl * sgl * tip * ny
             qth = (pux * (-fuy) - puy * (-fux)) + (plx * (-fly) - ply * (-flx))
             m_wrist = ib + 2.0 * i_f + mf * (y[RU] * y[RU] + y[RL] * y[RL])
-            ath = (cmd[0] + qth + mf * g * sth * (y[RU] - y[RL])
-                   - 2.0 * mf * (y[RU] * y[VRU] + y[RL] * y[VRL]) * y[VTH]) / m_wrist
+            ath = (
+                cmd[0] + qth + mf * g * sth * (y[RU] - y[RL]) - 2.0 * mf * (y[RU] * y[VRU] + y[RL] * y[VRL]) * y[VTH]
+            ) / m_wrist
             aru = (fu + qru - mf * g * cth) / mf + y[RU] * y[VTH] * y[VTH]
             arl = (fl + qrl + mf * g * cth) / mf + y[RL] * y[VTH] * y[VTH]
         # semi-implicit Euler

@@ -8,17 +8,49 @@
 :mod:`pen_sim_node.core.kernel` (numba) re-exports these; analyses that only
 read rows import this module and need no compiler.
 """
+
 from __future__ import annotations
 
-__all__ = ["X", "Y", "Q", "VX", "VY", "VQ", "TH", "RU", "RL", "VTH", "VRU", "VRL", "NSTATE", "STATE_NAMES",
-           "REC_PER_FINGER", "REC_COLUMNS", "REC", "NREC"]
+__all__ = [
+    "X",
+    "Y",
+    "Q",
+    "VX",
+    "VY",
+    "VQ",
+    "TH",
+    "RU",
+    "RL",
+    "VTH",
+    "VRU",
+    "VRL",
+    "NSTATE",
+    "STATE_NAMES",
+    "REC_PER_FINGER",
+    "REC_COLUMNS",
+    "REC",
+    "NREC",
+]
 
 X, Y, Q, VX, VY, VQ, TH, RU, RL, VTH, VRU, VRL = range(12)
 NSTATE = 12
-STATE_NAMES = ("pen_x", "pen_y", "pen_angle", "pen_vx", "pen_vy", "pen_rate", "wrist_angle",
-               "finger_upper", "finger_lower", "wrist_rate", "finger_upper_rate", "finger_lower_rate")
+STATE_NAMES = (
+    "pen_x",
+    "pen_y",
+    "pen_angle",
+    "pen_vx",
+    "pen_vy",
+    "pen_rate",
+    "wrist_angle",
+    "finger_upper",
+    "finger_lower",
+    "wrist_rate",
+    "finger_upper_rate",
+    "finger_lower_rate",
+)
 REC_PER_FINGER = ("active", "sticking", "normal_force", "tangential_force", "penetration")
-REC_COLUMNS = (("t",) + STATE_NAMES
-               + tuple(f"contact_{finger}_{name}" for finger in ("upper", "lower") for name in REC_PER_FINGER))
+REC_COLUMNS = (
+    ("t",) + STATE_NAMES + tuple(f"contact_{finger}_{name}" for finger in ("upper", "lower") for name in REC_PER_FINGER)
+)
 NREC = len(REC_COLUMNS)
 REC = {name: j for j, name in enumerate(REC_COLUMNS)}

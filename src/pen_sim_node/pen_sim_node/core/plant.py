@@ -3,6 +3,7 @@ rotating wrist (study section 2), as a plain Python object over the numba
 kernel.  No rclpy import: the same object runs in-process and behind
 ``pen_sim`` (the ROS node).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -58,9 +59,20 @@ def pack_params(cfg: Config) -> np.ndarray:
     return P
 
 
-_STATE_NAMES = ("pen x", "pen y", "pen angle q", "pen vx", "pen vy", "pen rate dq/dt",
-                "wrist angle theta", "upper finger r", "lower finger r'", "wrist rate",
-                "upper finger rate", "lower finger rate")
+_STATE_NAMES = (
+    "pen x",
+    "pen y",
+    "pen angle q",
+    "pen vx",
+    "pen vy",
+    "pen rate dq/dt",
+    "wrist angle theta",
+    "upper finger r",
+    "lower finger r'",
+    "wrist rate",
+    "upper finger rate",
+    "lower finger rate",
+)
 
 
 class Plant:
@@ -84,13 +96,20 @@ class Plant:
         if abs(self.dt_ns * 1e-9 - self.dt) > 1e-15:
             # time is counted in integer nanoseconds (ROS stamps); refuse a step that is not
             from pen_common.core.params import ConfigError
-            raise ConfigError(f"parameter 'timing.physics_step' = {self.dt!r}: not a whole number of "
-                              f"nanoseconds; allowed: a multiple of 1e-9 s")
+
+            raise ConfigError(
+                f"parameter 'timing.physics_step' = {self.dt!r}: not a whole number of "
+                f"nanoseconds; allowed: a multiple of 1e-9 s"
+            )
         self.steps_per_sample = steps_per(s.world.timing.sensor_period, self.dt)
         window = max(1, int(round(s.hand.command_playout_window / s.world.timing.sensor_period)))
         self.command_line: LatencyLine[Command] = LatencyLine(
-            s.hand.command_delay, initial=Command(0.0, 0.0, 0.0, 0), playout=s.hand.command_playout, window=window,
-            quantile=s.hand.command_playout_quantile)
+            s.hand.command_delay,
+            initial=Command(0.0, 0.0, 0.0, 0),
+            playout=s.hand.command_playout,
+            window=window,
+            quantile=s.hand.command_playout_quantile,
+        )
         self.max_distance = s.lost.max_distance
         self.max_no_contact = s.lost.max_no_contact_time
         self.record_every = int(record_every)
@@ -113,7 +132,7 @@ class Plant:
         self.command_line.reset()
         self.applied_command = self.command_line.initial
         self.applied = np.zeros(3)
-        self.command_ages_ns: list[int] = []     # per sensor period advanced: its age when applied
+        self.command_ages_ns: list[int] = []  # per sensor period advanced: its age when applied
         # contact outputs at t = 0 (no force has acted yet)
         self._refresh_contacts_at_rest()
 
@@ -134,8 +153,19 @@ class Plant:
         of the same instant as the joint positions, so they are evaluated again
         here with a zero step on copies (the state and memory are untouched)."""
         self._aux_now[:] = self.aux
-        K.advance(self.y.copy(), self.cm.copy(), self._co_now, self._aux_now, self._P_now,
-                  self.applied, self.t, 1, self.rec, 0, 0)
+        K.advance(
+            self.y.copy(),
+            self.cm.copy(),
+            self._co_now,
+            self._aux_now,
+            self._P_now,
+            self.applied,
+            self.t,
+            1,
+            self.rec,
+            0,
+            0,
+        )
         return self._co_now, self._aux_now
 
     @property
@@ -166,8 +196,18 @@ class Plant:
             If the state turns non-finite, naming the time and the quantity.
         """
         status, done, self.rec_rows = K.advance(
-            self.y, self.cm, self.co, self.aux, self.P, self.applied, self.t, n_steps,
-            self.rec, self.record_every, self.rec_rows)
+            self.y,
+            self.cm,
+            self.co,
+            self.aux,
+            self.P,
+            self.applied,
+            self.t,
+            n_steps,
+            self.rec,
+            self.record_every,
+            self.rec_rows,
+        )
         self.steps += done
         if status != K.STATUS_OK:
             bad = [name for name, v in zip(_STATE_NAMES, self.y) if not np.isfinite(v)]
@@ -189,25 +229,42 @@ class Plant:
 
         def contact(i: int) -> ContactTruth:
             return ContactTruth(
-                active=bool(co[i, K.CO_ACTIVE]), sticking=bool(co[i, K.CO_STICK]),
-                normal_force=float(co[i, K.CO_FN]), tangential_force=float(co[i, K.CO_FT]),
-                penetration=float(co[i, K.CO_DELTA]), penetration_rate=float(co[i, K.CO_DELTA_RATE]),
-                slip_velocity=float(co[i, K.CO_SLIP]), spring=float(co[i, K.CO_SPRING]),
-                position_on_pen=float(co[i, K.CO_S]), angle=float(co[i, K.CO_ALPHA]),
+                active=bool(co[i, K.CO_ACTIVE]),
+                sticking=bool(co[i, K.CO_STICK]),
+                normal_force=float(co[i, K.CO_FN]),
+                tangential_force=float(co[i, K.CO_FT]),
+                penetration=float(co[i, K.CO_DELTA]),
+                penetration_rate=float(co[i, K.CO_DELTA_RATE]),
+                slip_velocity=float(co[i, K.CO_SLIP]),
+                spring=float(co[i, K.CO_SPRING]),
+                position_on_pen=float(co[i, K.CO_S]),
+                angle=float(co[i, K.CO_ALPHA]),
                 angle_rate=float(co[i, K.CO_ALPHA_RATE]),
-                force_x=float(co[i, K.CO_FX]), force_y=float(co[i, K.CO_FY]))
+                force_x=float(co[i, K.CO_FX]),
+                force_y=float(co[i, K.CO_FY]),
+            )
 
         contacts = (contact(0), contact(1))
         return PlantTruth(
             t_ns=self.t_ns,
-            pen_x=float(y[K.X]), pen_y=float(y[K.Y]), pen_angle=float(y[K.Q]),
-            pen_vx=float(y[K.VX]), pen_vy=float(y[K.VY]), pen_rate=float(y[K.VQ]),
+            pen_x=float(y[K.X]),
+            pen_y=float(y[K.Y]),
+            pen_angle=float(y[K.Q]),
+            pen_vx=float(y[K.VX]),
+            pen_vy=float(y[K.VY]),
+            pen_rate=float(y[K.VQ]),
             pen_accel=float(aux[K.AUX_QACC]),
-            wrist_angle=float(y[K.TH]), finger_upper=float(y[K.RU]), finger_lower=float(y[K.RL]),
-            wrist_rate=float(y[K.VTH]), finger_upper_rate=float(y[K.VRU]), finger_lower_rate=float(y[K.VRL]),
-            wrist_torque=float(aux[K.AUX_TORQUE]), finger_upper_force=float(aux[K.AUX_FU]),
+            wrist_angle=float(y[K.TH]),
+            finger_upper=float(y[K.RU]),
+            finger_lower=float(y[K.RL]),
+            wrist_rate=float(y[K.VTH]),
+            finger_upper_rate=float(y[K.VRU]),
+            finger_lower_rate=float(y[K.VRL]),
+            wrist_torque=float(aux[K.AUX_TORQUE]),
+            finger_upper_force=float(aux[K.AUX_FU]),
             finger_lower_force=float(aux[K.AUX_FL]),
-            contacts=contacts)
+            contacts=contacts,
+        )
 
     def lost_reason(self) -> str | None:
         """Why the pen counts as lost (docs/model.md, "Lost"), or None."""

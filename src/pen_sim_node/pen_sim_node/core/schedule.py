@@ -13,6 +13,7 @@ The in-process loop (``pen_hand.core.inprocess.run``) and the simulator node
 (``pen_sim``) both ask a :class:`RunSchedule`, so a run of the node graph has
 exactly the samples of the in-process run.
 """
+
 from __future__ import annotations
 
 __all__ = ["RunSchedule"]

@@ -23,6 +23,7 @@ whole sensor periods, fixed or jittered per sample
 time it stands for, the instant it was sensed: a delayed one arrives with its
 old stamp, so its consumer knows its age (docs/model.md, "Sensing").
 """
+
 from __future__ import annotations
 
 from typing import Any
@@ -51,8 +52,22 @@ class SensorLayer:
     """
 
     # order of the 16 noise draws of one sample (fixed, so a seed gives one stream)
-    _CHANNELS = ("angle", "angle", "angle_rate", "angle_rate", "force", "force", "force", "force",
-                 "position", "position", "wrist_angle", "velocity", "velocity", "wrist_rate")
+    _CHANNELS = (
+        "angle",
+        "angle",
+        "angle_rate",
+        "angle_rate",
+        "force",
+        "force",
+        "force",
+        "force",
+        "position",
+        "position",
+        "wrist_angle",
+        "velocity",
+        "velocity",
+        "wrist_rate",
+    )
 
     def __init__(self, cfg: Config):
         s = cfg.sensors
@@ -85,19 +100,44 @@ class SensorLayer:
         cu, cl = truth.contacts
         felt_u = cu.active and cu.normal_force > self.force_threshold
         felt_l = cl.active and cl.normal_force > self.force_threshold
-        v = [cu.angle, cl.angle, cu.angle_rate, cl.angle_rate,
-             cu.force_x, cu.force_y, cl.force_x, cl.force_y,
-             truth.finger_upper, truth.finger_lower, truth.wrist_angle,
-             truth.finger_upper_rate, truth.finger_lower_rate, truth.wrist_rate]
+        v = [
+            cu.angle,
+            cl.angle,
+            cu.angle_rate,
+            cl.angle_rate,
+            cu.force_x,
+            cu.force_y,
+            cl.force_x,
+            cl.force_y,
+            truth.finger_upper,
+            truth.finger_lower,
+            truth.wrist_angle,
+            truth.finger_upper_rate,
+            truth.finger_lower_rate,
+            truth.wrist_rate,
+        ]
         if self.noisy:
             # always draw all 14 so the stream does not depend on which contacts are felt
             e = self.rng.standard_normal(14) * self.noise_std
             v = [a + b for a, b in zip(v, e.tolist())]
         if self.quantised:
             qa, qf, qp = self.q_angle, self.q_force, self.q_position
-            v = [_quantise(v[0], qa), _quantise(v[1], qa), v[2], v[3],
-                 _quantise(v[4], qf), _quantise(v[5], qf), _quantise(v[6], qf), _quantise(v[7], qf),
-                 _quantise(v[8], qp), _quantise(v[9], qp), _quantise(v[10], qa), v[11], v[12], v[13]]
+            v = [
+                _quantise(v[0], qa),
+                _quantise(v[1], qa),
+                v[2],
+                v[3],
+                _quantise(v[4], qf),
+                _quantise(v[5], qf),
+                _quantise(v[6], qf),
+                _quantise(v[7], qf),
+                _quantise(v[8], qp),
+                _quantise(v[9], qp),
+                _quantise(v[10], qa),
+                v[11],
+                v[12],
+                v[13],
+            ]
         if not felt_u:
             v[0] = v[2] = v[4] = v[5] = NAN
         if not felt_l:

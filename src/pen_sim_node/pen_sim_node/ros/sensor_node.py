@@ -19,13 +19,15 @@ perceives, where a real hand's drivers would:
 Each message carries the sample's stamp t_k; noise, quantisation and delay are
 the core's (``pen_sensors`` parameters).
 """
+
 from __future__ import annotations
 
 import sys
 
 from pen_common.ros import graph
-from pen_common.ros.node_shell import ShellNode, spin
+from pen_common.ros.node_shell import ShellNode
 from pen_common.ros.perception_msgs import PerceptionMessages
+from pen_common.ros.spin import spin
 from pen_sim_node.core.sensors import SensorLayer
 from pen_sim_node.ros.truth_msgs import truth_from_messages
 

@@ -34,6 +34,7 @@ run ends; the node then publishes a ``pen_sim: run`` status on
 It starts stepping only when its own endpoints are matched and every node in
 ``wait_for`` has announced ``<node>: graph`` on ``/diagnostics``.
 """
+
 from __future__ import annotations
 
 import sys
@@ -46,7 +47,8 @@ from pen_common.core.records import Command
 from pen_common.core.timebase import command_age_summary
 from pen_common.ros import graph
 from pen_common.ros.command_msgs import command_from_stamped
-from pen_common.ros.node_shell import ShellNode, qos_profile, spin, steady_clock
+from pen_common.ros.node_shell import ShellNode, qos_profile, steady_clock
+from pen_common.ros.spin import spin
 from pen_sim_node.core.plant import Plant, PlantFault
 from pen_sim_node.core.schedule import RunSchedule
 from pen_sim_node.ros.truth_msgs import TruthMessages, grasp_diagnostics, run_diagnostics
@@ -59,16 +61,29 @@ class SimNode(ShellNode):
 
     def __init__(self, **kwargs):
         extra = {
-            "clock_mode": ("lockstep", ParameterDescriptor(
-                description="lockstep: advance a sensor period when the command for the current one arrived "
-                            "(deterministic); realtime: advance every sensor period of wall time, holding a late "
-                            "command; allowed: lockstep or realtime", read_only=True)),
-            "stop_after": (0.0, ParameterDescriptor(
-                description="end the run after this much sim time [s] (0: run until stopped); allowed: >= 0",
-                read_only=True)),
-            "wait_for": (list(graph.NODES[1:]) + [graph.RECORDER], ParameterDescriptor(
-                description="nodes whose '<node>: graph' status on /diagnostics must be seen before the first step",
-                read_only=True)),
+            "clock_mode": (
+                "lockstep",
+                ParameterDescriptor(
+                    description="lockstep: advance a sensor period when the command for the current one arrived "
+                    "(deterministic); realtime: advance every sensor period of wall time, holding a late "
+                    "command; allowed: lockstep or realtime",
+                    read_only=True,
+                ),
+            ),
+            "stop_after": (
+                0.0,
+                ParameterDescriptor(
+                    description="end the run after this much sim time [s] (0: run until stopped); allowed: >= 0",
+                    read_only=True,
+                ),
+            ),
+            "wait_for": (
+                list(graph.NODES[1:]) + [graph.RECORDER],
+                ParameterDescriptor(
+                    description="nodes whose '<node>: graph' status on /diagnostics must be seen before the first step",
+                    read_only=True,
+                ),
+            ),
         }
         super().__init__(graph.SIM, extra=extra, **kwargs)
         self.mode = self.get_parameter("clock_mode").value
@@ -92,8 +107,11 @@ class SimNode(ShellNode):
         self.subscribe(graph.STAMPED_COMMAND_TOPIC, self.on_command)
         self.ready_nodes: set[str] = set()
         self._ready_sub = self.create_subscription(
-            DiagnosticArray, graph.DIAGNOSTICS_TOPIC, self.on_diagnostics,
-            qos_profile(graph.TOPIC[graph.DIAGNOSTICS_TOPIC].qos))
+            DiagnosticArray,
+            graph.DIAGNOSTICS_TOPIC,
+            self.on_diagnostics,
+            qos_profile(graph.TOPIC[graph.DIAGNOSTICS_TOPIC].qos),
+        )
         self.k = 0
         self.published = 0
         self.sample_t_ns = 0
@@ -107,9 +125,13 @@ class SimNode(ShellNode):
         hand = self.cfg.sim.hand
         window = max(1, int(round(hand.command_playout_window / period)))
         # the wire's own jitter (real time): the same playout rule as the simulated motor channel's
-        self.wire: Playout[Command] = Playout(hand.command_playout, window, initial=Command(0.0, 0.0, 0.0, 0),
-                                             quantile=hand.command_playout_quantile,
-                                             minimum=int(round(hand.realtime_playout_min / period)))
+        self.wire: Playout[Command] = Playout(
+            hand.command_playout,
+            window,
+            initial=Command(0.0, 0.0, 0.0, 0),
+            quantile=hand.command_playout_quantile,
+            minimum=int(round(hand.realtime_playout_min / period)),
+        )
         self.period_ns = int(round(period * 1e9))
         self._start_timer = self.create_timer(0.02, self.try_start, clock=steady_clock())
         self.get_logger().info(f"endpoints created: waiting for {sorted(self.wait_for)} to announce")
@@ -148,8 +170,10 @@ class SimNode(ShellNode):
             if command.t_ns != self.sample_t_ns:
                 # not the answer to the sample this simulator published
                 self.commands_rejected += 1
-                self.get_logger().warning(f"command stamped {command.t_ns} ns does not answer the sample at "
-                                          f"{self.sample_t_ns} ns: ignored", throttle_duration_sec=1.0)
+                self.get_logger().warning(
+                    f"command stamped {command.t_ns} ns does not answer the sample at {self.sample_t_ns} ns: ignored",
+                    throttle_duration_sec=1.0,
+                )
                 return
             self.step(command)
         else:
@@ -162,7 +186,7 @@ class SimNode(ShellNode):
             return
         command, new = self.wire.take(self.k)
         if not new:
-            self.commands_held += 1      # no command due for this period: hold the last one
+            self.commands_held += 1  # no command due for this period: hold the last one
         self.step(command)
 
     def step(self, command: Command) -> None:
@@ -202,11 +226,18 @@ class SimNode(ShellNode):
 
     def finish(self) -> None:
         self.done = True
-        outcome = {"samples": self.published, "t_end": self.plant.t, "pen_lost": self.lost_reason is not None,
-                   "t_lost": self.t_lost, "lost_reason": self.lost_reason, "fault": self.fault,
-                   "commands_received": self.commands_received, "commands_rejected": self.commands_rejected,
-                   "clock_mode": self.mode,
-                   **command_age_summary(self.plant.command_ages_ns, self.held())}
+        outcome = {
+            "samples": self.published,
+            "t_end": self.plant.t,
+            "pen_lost": self.lost_reason is not None,
+            "t_lost": self.t_lost,
+            "lost_reason": self.lost_reason,
+            "fault": self.fault,
+            "commands_received": self.commands_received,
+            "commands_rejected": self.commands_rejected,
+            "clock_mode": self.mode,
+            **command_age_summary(self.plant.command_ages_ns, self.held()),
+        }
         self.diag.publish(run_diagnostics(self.plant.t_ns, outcome))
         self.get_logger().info(f"run over: {outcome}")
 

@@ -14,6 +14,7 @@ The decoders (``*_from_messages``) accept rclpy messages and the ones
 numpy arrays), so the recorder and :mod:`pen_hand.ros.bag` rebuild the records
 with the same code the nodes use.
 """
+
 from __future__ import annotations
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -66,9 +67,16 @@ class TruthMessages:
 
     def fill(self, t: PlantTruth) -> dict:
         """Copy ``t`` into the messages; returns ``{topic: message}``."""
-        for m in (self.clock.clock, self.joints.header.stamp, self.contacts.header.stamp,
-                  self.wrench[0].header.stamp, self.wrench[1].header.stamp, self.pose.header.stamp,
-                  self.twist.header.stamp, self.accel.header.stamp):
+        for m in (
+            self.clock.clock,
+            self.joints.header.stamp,
+            self.contacts.header.stamp,
+            self.wrench[0].header.stamp,
+            self.wrench[1].header.stamp,
+            self.pose.header.stamp,
+            self.twist.header.stamp,
+            self.accel.header.stamp,
+        ):
             set_stamp(m, t.t_ns)
         j = self.joints
         j.position = [t.wrist_angle, t.finger_upper, t.finger_lower, t.pen_x, t.pen_y, t.pen_angle]
@@ -76,8 +84,14 @@ class TruthMessages:
         j.effort = [t.wrist_torque, t.finger_upper_force, t.finger_lower_force, NAN, NAN, NAN]
         pos, vel, eff = [], [], []
         for c in t.contacts:
-            pos += [c.angle, c.penetration, c.spring, c.position_on_pen,
-                    1.0 if c.active else 0.0, 1.0 if c.sticking else 0.0]
+            pos += [
+                c.angle,
+                c.penetration,
+                c.spring,
+                c.position_on_pen,
+                1.0 if c.active else 0.0,
+                1.0 if c.sticking else 0.0,
+            ]
             vel += [c.angle_rate, c.penetration_rate, c.slip_velocity, NAN, NAN, NAN]
             eff += [c.normal_force, NAN, c.tangential_force, NAN, NAN, NAN]
         self.contacts.position = pos
@@ -110,22 +124,43 @@ def truth_from_messages(joints, contacts, wrench_upper, wrench_lower, accel=None
     out = []
     for i, w in enumerate((wrench_upper, wrench_lower)):
         b = i * _N_ENTRIES
-        out.append(ContactTruth(
-            active=bool(cp[b + 4] == 1.0), sticking=bool(cp[b + 5] == 1.0),
-            normal_force=float(ce[b]), tangential_force=float(ce[b + 2]),
-            penetration=float(cp[b + 1]), penetration_rate=float(cv[b + 1]),
-            slip_velocity=float(cv[b + 2]), spring=float(cp[b + 2]), position_on_pen=float(cp[b + 3]),
-            angle=float(cp[b]), angle_rate=float(cv[b]),
-            force_x=float(w.wrench.force.x), force_y=float(w.wrench.force.y)))
+        out.append(
+            ContactTruth(
+                active=bool(cp[b + 4] == 1.0),
+                sticking=bool(cp[b + 5] == 1.0),
+                normal_force=float(ce[b]),
+                tangential_force=float(ce[b + 2]),
+                penetration=float(cp[b + 1]),
+                penetration_rate=float(cv[b + 1]),
+                slip_velocity=float(cv[b + 2]),
+                spring=float(cp[b + 2]),
+                position_on_pen=float(cp[b + 3]),
+                angle=float(cp[b]),
+                angle_rate=float(cv[b]),
+                force_x=float(w.wrench.force.x),
+                force_y=float(w.wrench.force.y),
+            )
+        )
     return PlantTruth(
         t_ns=stamp_ns(joints),
-        pen_x=float(p[3]), pen_y=float(p[4]), pen_angle=float(p[5]),
-        pen_vx=float(v[3]), pen_vy=float(v[4]), pen_rate=float(v[5]),
+        pen_x=float(p[3]),
+        pen_y=float(p[4]),
+        pen_angle=float(p[5]),
+        pen_vx=float(v[3]),
+        pen_vy=float(v[4]),
+        pen_rate=float(v[5]),
         pen_accel=float(accel.accel.angular.z) if accel is not None else NAN,
-        wrist_angle=float(p[0]), finger_upper=float(p[1]), finger_lower=float(p[2]),
-        wrist_rate=float(v[0]), finger_upper_rate=float(v[1]), finger_lower_rate=float(v[2]),
-        wrist_torque=float(e[0]), finger_upper_force=float(e[1]), finger_lower_force=float(e[2]),
-        contacts=(out[0], out[1]))
+        wrist_angle=float(p[0]),
+        finger_upper=float(p[1]),
+        finger_lower=float(p[2]),
+        wrist_rate=float(v[0]),
+        finger_upper_rate=float(v[1]),
+        finger_lower_rate=float(v[2]),
+        wrist_torque=float(e[0]),
+        finger_upper_force=float(e[1]),
+        finger_lower_force=float(e[2]),
+        contacts=(out[0], out[1]),
+    )
 
 
 # ------------------------------------------------------------- diagnostics
@@ -162,9 +197,15 @@ def grasp_diagnostics(t: PlantTruth, lost_reason: str | None, extra: dict | None
         values.append(KeyValue(key=f"{name}_normal_force_N", value=repr(c.normal_force)))
     for key, value in (extra or {}).items():
         values.append(KeyValue(key=key, value=repr(value)))
-    msg.status = [DiagnosticStatus(level=_LEVEL[state], name=graph.GRASP_STATUS, hardware_id="pen_hand",
-                                   message=state if lost_reason is None else f"lost: {lost_reason}",
-                                   values=values)]
+    msg.status = [
+        DiagnosticStatus(
+            level=_LEVEL[state],
+            name=graph.GRASP_STATUS,
+            hardware_id="pen_hand",
+            message=state if lost_reason is None else f"lost: {lost_reason}",
+            values=values,
+        )
+    ]
     return msg
 
 
@@ -173,12 +214,20 @@ def run_diagnostics(t_ns: int, outcome: dict) -> DiagnosticArray:
     msg = DiagnosticArray()
     set_stamp(msg.header.stamp, t_ns)
     bad = outcome.get("fault") or outcome.get("pen_lost")
-    text = ("fault: " + outcome["fault"] if outcome.get("fault")
-            else f"lost at t = {outcome['t_lost']!r} s: {outcome['lost_reason']}" if outcome.get("pen_lost")
-            else "finished")
-    msg.status = [DiagnosticStatus(level=DiagnosticStatus.ERROR if bad else DiagnosticStatus.OK,
-                                   name=graph.RUN_STATUS, hardware_id="pen_hand", message=text,
-                                   values=[KeyValue(key=k, value=repr(v)) for k, v in outcome.items()])]
+    text = (
+        "fault: " + outcome["fault"]
+        if outcome.get("fault")
+        else f"lost at t = {outcome['t_lost']!r} s: {outcome['lost_reason']}"
+        if outcome.get("pen_lost")
+        else "finished"
+    )
+    msg.status = [
+        DiagnosticStatus(
+            level=DiagnosticStatus.ERROR if bad else DiagnosticStatus.OK,
+            name=graph.RUN_STATUS,
+            hardware_id="pen_hand",
+            message=text,
+            values=[KeyValue(key=k, value=repr(v)) for k, v in outcome.items()],
+        )
+    ]
     return msg
-
-

@@ -82,6 +82,7 @@ place callers import from):
 * :mod:`~pen_controller_node.core.linear_model.response`: reference response, ω sensitivity,
   critical slip speed.
 """
+
 from __future__ import annotations
 
 from pen_controller_node.core.linear_model.continuous import continuous_model, continuous_poles, select_block

@@ -5,6 +5,7 @@ states, the two decoupled blocks and the friction choices), the restriction
 to the angle or the grasp block, and ``eig(A + B G C)`` without sampling or
 delay.
 """
+
 from __future__ import annotations
 
 import math
@@ -37,8 +38,12 @@ __all__ = [
 ]
 
 
-def continuous_model(params: LoopParameters, gains: Gains, lin: Linearisation = DEFAULT_LINEARISATION,
-                     mean_penetration: float | None = None):
+def continuous_model(
+    params: LoopParameters,
+    gains: Gains,
+    lin: Linearisation = DEFAULT_LINEARISATION,
+    mean_penetration: float | None = None,
+):
     """Open-loop linear plant ``ẋ = A x + B u``, ``y = C x`` about the held grasp.
 
     Parameters
@@ -79,7 +84,7 @@ def continuous_model(params: LoopParameters, gains: Gains, lin: Linearisation = 
         ct_l = 4 * p.mu_dynamic * fl / (math.pi * lin.slip_speed)
     elif lin.friction == "stick":
         kt = p.stick_stiffness
-    k_rot = kc + hw * hw * 2 * kt                 # pen-wrist rotational stiffness
+    k_rot = kc + hw * hw * 2 * kt  # pen-wrist rotational stiffness
     c_rot = hw * hw * (ct_u + ct_l) + lin.extra_rotational_damping
     c0 = 0.5 * (op.r_upper - op.r_lower)
 
@@ -186,8 +191,13 @@ def select_block(A, B, C, G, loop: str, lin: Linearisation):
     return (A[np.ix_(xs, xs)], B[np.ix_(xs, us)], C[np.ix_(ys, xs)], G[np.ix_(us, ys)])
 
 
-def continuous_poles(params: LoopParameters, gains: Gains, lin: Linearisation = DEFAULT_LINEARISATION,
-                     mean_penetration: float | None = None, loop: str = "both") -> np.ndarray:
+def continuous_poles(
+    params: LoopParameters,
+    gains: Gains,
+    lin: Linearisation = DEFAULT_LINEARISATION,
+    mean_penetration: float | None = None,
+    loop: str = "both",
+) -> np.ndarray:
     """Poles of the continuous closed loop without sampling or delay, ``eig(A + B G C)``.
 
     Parameters

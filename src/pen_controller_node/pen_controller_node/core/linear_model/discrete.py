@@ -6,6 +6,7 @@ sensing delay (``delay_in`` samples, a measurement buffer) and an actuation
 delay (``delay_out`` samples, a command buffer); its poles, spectral radius
 and most unstable pair.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -78,6 +79,7 @@ def closed_loop_matrices(Phi, Gam, C, G, H, nin, nout):
     N = n + nin * p + nout * m
     Acl = np.zeros((N, N))
     Bref = np.zeros((N, H.shape[1]))
+
     def iy(j):  # y_{k-j}, j = 1..nin
         return slice(n + (j - 1) * p, n + j * p)
 
@@ -116,9 +118,17 @@ def closed_loop_matrices(Phi, Gam, C, G, H, nin, nout):
     return Acl, Bref
 
 
-def discrete_closed_loop(params: LoopParameters, gains: Gains, delay_in: int = 0, delay_out: int = 0,
-                         lin: Linearisation = DEFAULT_LINEARISATION, mean_penetration: float | None = None,
-                         loop: str = "both", delays: dict | None = None, return_reference: bool = False):
+def discrete_closed_loop(
+    params: LoopParameters,
+    gains: Gains,
+    delay_in: int = 0,
+    delay_out: int = 0,
+    lin: Linearisation = DEFAULT_LINEARISATION,
+    mean_penetration: float | None = None,
+    loop: str = "both",
+    delays: dict | None = None,
+    return_reference: bool = False,
+):
     """Closed-loop matrix of the sampled loop (ZOH at T_s, whole-sample delays).
 
     Parameters
@@ -171,9 +181,16 @@ def _split_delay_loop(params, A, B, C, G, H, delays, return_reference, lin):
     return (Acl, Bref) if return_reference else Acl
 
 
-def discrete_poles(params: LoopParameters, gains: Gains, delay_in: int = 0, delay_out: int = 0,
-                   lin: Linearisation = DEFAULT_LINEARISATION, mean_penetration: float | None = None,
-                   loop: str = "both", as_continuous: bool = False) -> np.ndarray:
+def discrete_poles(
+    params: LoopParameters,
+    gains: Gains,
+    delay_in: int = 0,
+    delay_out: int = 0,
+    lin: Linearisation = DEFAULT_LINEARISATION,
+    mean_penetration: float | None = None,
+    loop: str = "both",
+    as_continuous: bool = False,
+) -> np.ndarray:
     """Eigenvalues of :func:`discrete_closed_loop`.
 
     Parameters
@@ -211,9 +228,15 @@ def spectral_radius(z: np.ndarray) -> float:
     return float(np.max(np.abs(z))) if len(z) else 0.0
 
 
-def most_unstable_pair(params: LoopParameters, gains: Gains, delay_in: int = 0, delay_out: int = 0,
-                       lin: Linearisation = DEFAULT_LINEARISATION, mean_penetration: float | None = None,
-                       loop: str = "both") -> tuple[float, float]:
+def most_unstable_pair(
+    params: LoopParameters,
+    gains: Gains,
+    delay_in: int = 0,
+    delay_out: int = 0,
+    lin: Linearisation = DEFAULT_LINEARISATION,
+    mean_penetration: float | None = None,
+    loop: str = "both",
+) -> tuple[float, float]:
     """(frequency [rad/s], growth rate [1/s]) of the complex discrete pole of largest |z|, as s = ln z / T_s.
 
     Real poles are skipped unless there is no complex one.
@@ -235,4 +258,3 @@ def most_unstable_pair(params: LoopParameters, gains: Gains, delay_in: int = 0, 
     zi = z[np.argmax(np.abs(z))]
     s = np.log(complex(zi)) / params.sample_period
     return abs(s.imag), s.real
-

@@ -5,6 +5,7 @@ Names and index tuples shared by the continuous and the discrete model: the
 the 6 measurements the controller sees, the 3 inputs, and which of them
 belong to the angle block and to the grasp block.
 """
+
 from __future__ import annotations
 
 __all__ = [
@@ -26,8 +27,20 @@ __all__ = [
     "GRASP_INPUTS",
 ]
 
-STATE_NAMES = ("theta", "q", "p_x", "p_y", "r", "r_prime",
-               "theta_dot", "q_dot", "p_x_dot", "p_y_dot", "r_dot", "r_prime_dot")
+STATE_NAMES = (
+    "theta",
+    "q",
+    "p_x",
+    "p_y",
+    "r",
+    "r_prime",
+    "theta_dot",
+    "q_dot",
+    "p_x_dot",
+    "p_y_dot",
+    "r_dot",
+    "r_prime_dot",
+)
 #: what the controller sees (exact, delayed): pen angle and rate, wrist angle
 #: and rate, mean penetration δ̂ and its rate.
 MEASUREMENT_NAMES = ("q", "q_dot", "theta", "theta_dot", "delta", "delta_dot")

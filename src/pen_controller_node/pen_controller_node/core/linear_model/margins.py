@@ -5,6 +5,7 @@ first total delay at which the spectral radius reaches 1), and the
 frequency-domain view of one loop: its unit-gain crossovers with their phase
 margins, and the continuous-valued delay margin ``min PM / ω_c``.
 """
+
 from __future__ import annotations
 
 import math
@@ -50,9 +51,15 @@ def _split(n: int, split: str) -> tuple[int, int]:
     raise ValueError("split must be 'half', 'in' or 'out'")
 
 
-def delay_margin(params: LoopParameters, gains: Gains, lin: Linearisation = DEFAULT_LINEARISATION,
-                 mean_penetration: float | None = None, max_samples: int = 40, split: str = "half",
-                 tol: float = 1e-9) -> dict[str, DelayMargin]:
+def delay_margin(
+    params: LoopParameters,
+    gains: Gains,
+    lin: Linearisation = DEFAULT_LINEARISATION,
+    mean_penetration: float | None = None,
+    max_samples: int = 40,
+    split: str = "half",
+    tol: float = 1e-9,
+) -> dict[str, DelayMargin]:
     """Linear delay margins of the grasp loop, the angle loop, and both delayed together.
 
     Parameters
@@ -90,8 +97,14 @@ def delay_margin(params: LoopParameters, gains: Gains, lin: Linearisation = DEFA
     return out
 
 
-def loop_crossovers(params: LoopParameters, gains: Gains, loop: str, lin: Linearisation = DEFAULT_LINEARISATION,
-                    mean_penetration: float | None = None, n_freq: int = 4000) -> list[tuple[float, float]]:
+def loop_crossovers(
+    params: LoopParameters,
+    gains: Gains,
+    loop: str,
+    lin: Linearisation = DEFAULT_LINEARISATION,
+    mean_penetration: float | None = None,
+    n_freq: int = 4000,
+) -> list[tuple[float, float]]:
     """Unit-gain crossovers (ω_c [rad/s], phase margin [rad]) of one sampled loop, no extra delay.
 
     The loop is broken at the (common) command of that loop:
@@ -119,7 +132,7 @@ def loop_crossovers(params: LoopParameters, gains: Gains, loop: str, lin: Linear
     T = params.sample_period
     Phi, Gam = zoh(a, b, T)
     gcol = Gam @ np.ones((b.shape[1], 1))
-    grow = g[:1] @ c          # every row of a loop's G is the same law
+    grow = g[:1] @ c  # every row of a loop's G is the same law
     w = np.linspace(1e-3, math.pi / T, n_freq)
     n = a.shape[0]
     L = np.array([-(grow @ np.linalg.solve(np.exp(1j * wi * T) * np.eye(n) - Phi, gcol))[0, 0] for wi in w])
@@ -130,14 +143,19 @@ def loop_crossovers(params: LoopParameters, gains: Gains, loop: str, lin: Linear
             f = (1 - mag[i]) / (mag[i + 1] - mag[i])
             wc = w[i] + f * (w[i + 1] - w[i])
             Lc = L[i] + f * (L[i + 1] - L[i])
-            pm = (math.pi + np.angle(Lc)) % (2 * math.pi)   # angle of L above -180°
+            pm = (math.pi + np.angle(Lc)) % (2 * math.pi)  # angle of L above -180°
             out.append((float(wc), float(pm)))
     return out
 
 
-def loop_delay_margin_seconds(params: LoopParameters, gains: Gains, loop: str,
-                              lin: Linearisation = DEFAULT_LINEARISATION, mean_penetration: float | None = None,
-                              n_freq: int = 4000) -> float:
+def loop_delay_margin_seconds(
+    params: LoopParameters,
+    gains: Gains,
+    loop: str,
+    lin: Linearisation = DEFAULT_LINEARISATION,
+    mean_penetration: float | None = None,
+    n_freq: int = 4000,
+) -> float:
     """Continuous-valued delay margin [s] of one loop: ``min_i PM_i / ω_i`` over :func:`loop_crossovers`.
 
     Treats the extra delay as continuous (between whole samples).  Only

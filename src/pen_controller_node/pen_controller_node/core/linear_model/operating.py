@@ -5,6 +5,7 @@ contacts' rotational stiffness ``k_c`` and eq 6.6's frequency, the wrist
 inertia about the grasp, and the characteristic polynomial of the ideal angle
 loop (study sections 5 and 6.1).
 """
+
 from __future__ import annotations
 
 import math
@@ -42,8 +43,9 @@ class OperatingPoint:
         return 0.5 * (self.delta_upper + self.delta_lower)
 
 
-def operating_point(params: LoopParameters, gains: Gains, mean_penetration: float | None = None,
-                    gravity: bool = True) -> OperatingPoint:
+def operating_point(
+    params: LoopParameters, gains: Gains, mean_penetration: float | None = None, gravity: bool = True
+) -> OperatingPoint:
     """Static grasp of a horizontal pen, eqs 2.1, 5.1 and 5.3 in balance.
 
     Parameters
@@ -66,6 +68,7 @@ def operating_point(params: LoopParameters, gains: Gains, mean_penetration: floa
         # F_l - F_u = m_p g with (δ_u + δ_l)/2 = dbar
         if wp == 0.0:
             return dbar, dbar
+
         def f(e):
             return p.normal_force(dbar + e) - p.normal_force(dbar - e) - wp
 
@@ -73,9 +76,11 @@ def operating_point(params: LoopParameters, gains: Gains, mean_penetration: floa
         return dbar - e, dbar + e
 
     if mean_penetration is None:
+
         def h(dbar):
             du, dl = split(dbar)
             return p.normal_force(du) + p.normal_force(dl) - 2.0 * gains.grasp_gain * (gains.penetration_ref - dbar)
+
         mean_penetration = brentq(h, 1e-12, gains.penetration_ref, xtol=1e-20, rtol=1e-14)
     du, dl = split(mean_penetration)
     c0 = -(p.pen_mass + 2 * p.finger_mass) * p.gravity / (2 * p.servo_stiffness) if gravity else 0.0
@@ -134,7 +139,7 @@ def wrist_inertia(p: LoopParameters, op: OperatingPoint) -> float:
     float
         I_w [kg m²].
     """
-    return p.base_inertia + 2 * p.finger_inertia + p.finger_mass * (op.r_upper ** 2 + op.r_lower ** 2)
+    return p.base_inertia + 2 * p.finger_inertia + p.finger_mass * (op.r_upper**2 + op.r_lower**2)
 
 
 def ideal_characteristic_polynomial(params: LoopParameters, gains: Gains, delta: float | None = None) -> np.ndarray:
@@ -163,5 +168,6 @@ def ideal_characteristic_polynomial(params: LoopParameters, gains: Gains, delta:
     iw, ip = wrist_inertia(params, op), params.pen_inertia
     dth = gains.wrist_damping
     kth = gains.wrist_stiffness
-    return np.array([iw * ip, dth * ip, (iw + ip) * kc + kth * ip, (gains.damping + dth) * kc,
-                     (gains.stiffness + kth) * kc])
+    return np.array(
+        [iw * ip, dth * ip, (iw + ip) * kc + kth * ip, (gains.damping + dth) * kc, (gains.stiffness + kth) * kc]
+    )

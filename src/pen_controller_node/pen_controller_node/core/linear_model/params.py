@@ -6,6 +6,7 @@ and 5.10 plus optional extra terms, as the feedback matrix of
 :class:`Linearisation` (friction, damping and gravity choices; see the
 package docstring) and :data:`IDEAL`, the reviewer's ideal loop.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -93,18 +94,25 @@ class LoopParameters:
             raise ValueError("linear model assumes eq 5.1 in the hand (finger_servo.enabled false)")
         beta = cfg.derived.get("contact.beta", g("contact.inverse_restitution"))
         return cls(
-            pen_mass=float(g("pen.mass")), pen_inertia=float(g("pen.inertia")),
-            pen_width=float(g("pen.width")), finger_mass=float(g("finger.mass")),
-            finger_inertia=float(g("finger.inertia")), tip_radius=float(g("finger.tip_radius")),
-            base_inertia=float(g("base.inertia")), contact_stiffness=float(g("contact.stiffness")),
-            contact_exponent=float(g("contact.exponent")), inverse_restitution=float(beta),
+            pen_mass=float(g("pen.mass")),
+            pen_inertia=float(g("pen.inertia")),
+            pen_width=float(g("pen.width")),
+            finger_mass=float(g("finger.mass")),
+            finger_inertia=float(g("finger.inertia")),
+            tip_radius=float(g("finger.tip_radius")),
+            base_inertia=float(g("base.inertia")),
+            contact_stiffness=float(g("contact.stiffness")),
+            contact_exponent=float(g("contact.exponent")),
+            inverse_restitution=float(beta),
             approach_speed=float(g("contact.approach_speed_floor")),
-            mu_dynamic=float(g("friction.mu_dynamic")), mu_static=float(g("friction.mu_static")),
+            mu_dynamic=float(g("friction.mu_dynamic")),
+            mu_static=float(g("friction.mu_static")),
             stick_stiffness=float(g("friction.stick_stiffness")),
             servo_stiffness=float(g("hand.servo.center_stiffness")),
             servo_center_damping=float(g("hand.servo.center_damping")),
             servo_finger_damping=float(g("hand.servo.finger_damping")),
-            gravity=float(g("gravity")), sample_period=ts,
+            gravity=float(g("gravity")),
+            sample_period=ts,
         )
 
     @property
@@ -153,9 +161,13 @@ class Gains:
     def from_config(cls, cfg, **extra) -> Gains:
         """K_p,δ, δ_r, K_T, D_T of a :class:`pen_common.core.params.Config`; ``extra`` sets the others."""
         g = cfg.get
-        return cls(grasp_gain=float(g("grasp.gain")), penetration_ref=float(g("grasp.penetration_ref")),
-                   stiffness=float(g("manipulation.stiffness")), damping=float(g("manipulation.damping")),
-                   **extra)
+        return cls(
+            grasp_gain=float(g("grasp.gain")),
+            penetration_ref=float(g("grasp.penetration_ref")),
+            stiffness=float(g("manipulation.stiffness")),
+            damping=float(g("manipulation.damping")),
+            **extra,
+        )
 
     @classmethod
     def study(cls) -> Gains:

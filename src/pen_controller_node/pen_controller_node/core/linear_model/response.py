@@ -5,6 +5,7 @@ reference, poles and delay margins along an ω-dependent operating point, and
 the describing-function slip-speed amplitude at which the Coulomb-damped
 angle loop is marginal.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -30,9 +31,16 @@ __all__ = [
 ]
 
 
-def reference_response(params: LoopParameters, gains: Gains, omega: float, amplitude: float = 1.0,
-                       delay_in: int = 0, delay_out: int = 0, lin: Linearisation = DEFAULT_LINEARISATION,
-                       mean_penetration: float | None = None) -> dict[str, complex]:
+def reference_response(
+    params: LoopParameters,
+    gains: Gains,
+    omega: float,
+    amplitude: float = 1.0,
+    delay_in: int = 0,
+    delay_out: int = 0,
+    lin: Linearisation = DEFAULT_LINEARISATION,
+    mean_penetration: float | None = None,
+) -> dict[str, complex]:
     """Steady-state linear response of the angle loop to q_r = A sin ωt (sampled).
 
     Parameters
@@ -50,20 +58,25 @@ def reference_response(params: LoopParameters, gains: Gains, omega: float, ampli
         Complex amplitudes ``{"q", "theta", "alpha"}`` [rad] (α = q - θ) at the
         sample instants.  Only meaningful when the loop is stable.
     """
-    Acl, Bref = discrete_closed_loop(params, gains, delay_in, delay_out, lin, mean_penetration,
-                                     loop="angle", return_reference=True)
+    Acl, Bref = discrete_closed_loop(
+        params, gains, delay_in, delay_out, lin, mean_penetration, loop="angle", return_reference=True
+    )
     T = params.sample_period
     zw = np.exp(1j * omega * T)
-    r = amplitude * np.array([1.0, 1j * omega, -omega ** 2])
+    r = amplitude * np.array([1.0, 1j * omega, -(omega**2)])
     X = np.linalg.solve(zw * np.eye(Acl.shape[0]) - Acl, Bref @ r)
     # angle block state order: θ, q, (p_x,) ...
     return {"theta": X[0], "q": X[1], "alpha": X[1] - X[0]}
 
 
-def omega_sensitivity(params: LoopParameters, gains: Gains, omegas: Sequence[float],
-                      mean_penetration: Callable[[float], float] | Sequence[float],
-                      lin_for: Callable[[float], Linearisation] | Linearisation = DEFAULT_LINEARISATION,
-                      max_samples: int = 30) -> list[dict]:
+def omega_sensitivity(
+    params: LoopParameters,
+    gains: Gains,
+    omegas: Sequence[float],
+    mean_penetration: Callable[[float], float] | Sequence[float],
+    lin_for: Callable[[float], Linearisation] | Linearisation = DEFAULT_LINEARISATION,
+    max_samples: int = 30,
+) -> list[dict]:
     """Poles, margins and eq 6.6 at each ω when the operating point δ̄ depends on ω.
 
     Parameters
@@ -92,10 +105,19 @@ def omega_sensitivity(params: LoopParameters, gains: Gains, omegas: Sequence[flo
         lin = lin_for(w) if callable(lin_for) else lin_for
         f, gr = most_unstable_pair(params, gains, 0, 0, lin, d, loop="angle")
         dm = delay_margin(params, gains, lin, d, max_samples=max_samples)
-        rows.append({"omega": w, "mean_penetration": d, "k_c": rolling_stiffness(params, d),
-                     "eq66_omega_r": eq66_frequency(params, d), "pair_freq": f, "pair_growth": gr,
-                     "margin_grasp": dm["grasp"].samples, "margin_angle": dm["angle"].samples,
-                     "margin_both": dm["both"].samples})
+        rows.append(
+            {
+                "omega": w,
+                "mean_penetration": d,
+                "k_c": rolling_stiffness(params, d),
+                "eq66_omega_r": eq66_frequency(params, d),
+                "pair_freq": f,
+                "pair_growth": gr,
+                "margin_grasp": dm["grasp"].samples,
+                "margin_angle": dm["angle"].samples,
+                "margin_both": dm["both"].samples,
+            }
+        )
     for i, r in enumerate(rows):
         j0, j1 = max(i - 1, 0), min(i + 1, len(rows) - 1)
         dw = rows[j1]["omega"] - rows[j0]["omega"]
@@ -103,9 +125,16 @@ def omega_sensitivity(params: LoopParameters, gains: Gains, omegas: Sequence[flo
     return rows
 
 
-def critical_slip_speed(params: LoopParameters, gains: Gains, delay_in: int = 0, delay_out: int = 0,
-                        lin: Linearisation = DEFAULT_LINEARISATION, mean_penetration: float | None = None,
-                        lo: float = 1e-4, hi: float = 10.0) -> float:
+def critical_slip_speed(
+    params: LoopParameters,
+    gains: Gains,
+    delay_in: int = 0,
+    delay_out: int = 0,
+    lin: Linearisation = DEFAULT_LINEARISATION,
+    mean_penetration: float | None = None,
+    lo: float = 1e-4,
+    hi: float = 10.0,
+) -> float:
     """Slip-speed amplitude V* [m/s] at which the Coulomb-damped angle loop is marginal.
 
     Describing-function reading: the sliding friction's equivalent damping
@@ -128,9 +157,11 @@ def critical_slip_speed(params: LoopParameters, gains: Gains, delay_in: int = 0,
     float
         V* [m/s]; ``inf`` or 0 outside the bracket.
     """
+
     def rho(V):
         l2 = dataclasses.replace(lin, friction="coulomb", slip_speed=V)
         return spectral_radius(discrete_poles(params, gains, delay_in, delay_out, l2, mean_penetration, "angle"))
+
     if rho(hi) < 1.0:
         return float("inf")
     if rho(lo) >= 1.0:

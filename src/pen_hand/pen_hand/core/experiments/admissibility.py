@@ -7,6 +7,7 @@ delay, and the estimator of eq 4.3 still following q̈ in the drop.  Each check
 runs a short simulation (or reads the stored rows) and :func:`admissible`
 combines them.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -20,8 +21,15 @@ from pen_hand.core.experiments.defaults import (
     FIG_5_1_OMEGA,
 )
 
-__all__ = ["CENTRED_MAX_OFFSET", "DROP_REST_BY", "centred", "drop_rest_time", "held_with_delay",
-           "estimator_follows", "admissible"]
+__all__ = [
+    "CENTRED_MAX_OFFSET",
+    "DROP_REST_BY",
+    "centred",
+    "drop_rest_time",
+    "held_with_delay",
+    "estimator_follows",
+    "admissible",
+]
 
 #: how far the pen's centre may stray from the wrist axis at the Figure 5.1 operating
 #: point (:data:`.defaults.FIG_5_1_OMEGA`, A = :data:`.defaults.AMPLITUDE`, §5.4) [m]: a
@@ -66,9 +74,16 @@ def held_with_delay(base_cfg, params: dict, delay_samples: int = 1) -> bool:
     default."""
     from pen_hand.core.inprocess import run
 
-    cfg = base_cfg.with_overrides(dict(params, **{"pen_sim.hand.command_delay_samples": delay_samples,
-                                                  "pen_controller.reference.frequency": FIG_5_1_OMEGA,
-                                                  "pen_controller.reference.amplitude": AMPLITUDE}))
+    cfg = base_cfg.with_overrides(
+        dict(
+            params,
+            **{
+                "pen_sim.hand.command_delay_samples": delay_samples,
+                "pen_controller.reference.frequency": FIG_5_1_OMEGA,
+                "pen_controller.reference.amplitude": AMPLITUDE,
+            },
+        )
+    )
     return not run(cfg, duration=DURATION, record_rate_hz=None).pen_lost
 
 
@@ -81,8 +96,10 @@ def estimator_follows(base_cfg, params: dict) -> bool:
     from pen_hand.core.inprocess import run
     from pen_sim_node.core.drop import drop_config
 
-    traj = run(drop_config(gap=DROP_GAP, offset=DROP_OFFSET, base=base_cfg.with_overrides(params)),
-               duration=DROP_FIGURE_DURATION)
+    traj = run(
+        drop_config(gap=DROP_GAP, offset=DROP_OFFSET, base=base_cfg.with_overrides(params)),
+        duration=DROP_FIGURE_DURATION,
+    )
     tr, est = traj.truth, traj.estimate
     _, steady, _ = contact_phases(traj)
     if steady.sum() <= 30:
@@ -100,6 +117,10 @@ def admissible(result: dict) -> bool:
     5.1 point with one control period of command delay (:func:`held_with_delay`),
     and the estimator still following q̈ in the drop (:func:`estimator_follows`)."""
     t = result.get("drop_rest_s")
-    return (bool(centred(result)) and t is not None and t < DROP_REST_BY
-            and bool(result.get("held_with_delay")) and bool(result.get("estimator_follows")))
-
+    return (
+        bool(centred(result))
+        and t is not None
+        and t < DROP_REST_BY
+        and bool(result.get("held_with_delay"))
+        and bool(result.get("estimator_follows"))
+    )

@@ -23,6 +23,7 @@ Results are one JSON line per candidate in ``OUT/results.jsonl``; the best
 set is written to ``OUT/best.json`` and ``OUT/best_overrides.txt``.  What makes
 a set admissible beyond its score is in :mod:`.admissibility`.
 """
+
 from __future__ import annotations
 
 import json
@@ -36,19 +37,29 @@ import numpy as np
 from pen_hand.core.executor import executor
 from pen_hand.core.experiments.admissibility import (
     admissible,
-    centred,
     drop_rest_time,
     estimator_follows,
     held_with_delay,
 )
-from pen_hand.core.experiments.claims import CLAIMS, SCORE_OMEGAS, score_claims, total
+from pen_hand.core.experiments.claims import SCORE_OMEGAS, score_claims, total
 from pen_hand.core.experiments.defaults import AMPLITUDE, DURATION
 from pen_hand.core.experiments.jsonio import json_safe
 from pen_hand.core.experiments.sweep_spec import SweepError, SweepSpec, omega_grid
 
-__all__ = ["Dim", "SPACE", "candidates_random", "candidates_refine", "evaluate_candidate", "read_results",
-           "rescore", "rank", "run_search", "validate_top", "write_best", "describe", "COMMANDS",
-           "export_summary"]
+__all__ = [
+    "Dim",
+    "SPACE",
+    "candidates_random",
+    "candidates_refine",
+    "evaluate_candidate",
+    "read_results",
+    "rescore",
+    "rank",
+    "run_search",
+    "validate_top",
+    "write_best",
+]
+
 
 @dataclass(frozen=True)
 class Dim:
@@ -113,25 +124,46 @@ def candidates_refine(best: list[dict], n: int, seed: int, width: float = 0.25) 
     return out
 
 
-def evaluate_candidate(base_cfg, params: dict, omegas=SCORE_OMEGAS, duration: float = DURATION,
-                       amplitude: float = AMPLITUDE) -> dict:
+def evaluate_candidate(
+    base_cfg, params: dict, omegas=SCORE_OMEGAS, duration: float = DURATION, amplitude: float = AMPLITUDE
+) -> dict:
     """Run one parameter set at ``omegas`` and score the claims (a worker task)."""
     from pen_hand.core.experiments.sweep_point import simulate_point
 
     t0 = time.perf_counter()
     try:
         cfg = base_cfg.with_overrides(params)
-    except ValueError as exc:      # e.g. mu_static < mu_dynamic
+    except ValueError as exc:  # e.g. mu_static < mu_dynamic
         return {"params": params, "total": -1.0, "error": str(exc), "wall_s": 0.0}
     spec = SweepSpec(omegas=tuple(omegas), amplitude=amplitude, duration=duration)
     rows = [simulate_point(cfg, spec, w) for w in omegas]
     sc = score_claims(rows)
-    compact = [{k: r.get(k) for k in ("omega", "q_max", "theta_max", "pen_lost", "t_lost", "squareness",
-                                       "mean_penetration", "omega_r", "pen_offset_max")}
-               | {"period": (r.get("period") or {}).get("label")} for r in rows]
-    return {"params": params, "total": total(sc), "scores": {k: v.score for k, v in sc.items()},
-            "details": {k: v.detail for k, v in sc.items()}, "rows": compact,
-            "wall_s": time.perf_counter() - t0}
+    compact = [
+        {
+            k: r.get(k)
+            for k in (
+                "omega",
+                "q_max",
+                "theta_max",
+                "pen_lost",
+                "t_lost",
+                "squareness",
+                "mean_penetration",
+                "omega_r",
+                "pen_offset_max",
+            )
+        }
+        | {"period": (r.get("period") or {}).get("label")}
+        for r in rows
+    ]
+    return {
+        "params": params,
+        "total": total(sc),
+        "scores": {k: v.score for k, v in sc.items()},
+        "details": {k: v.detail for k, v in sc.items()},
+        "rows": compact,
+        "wall_s": time.perf_counter() - t0,
+    }
 
 
 def _task(base_cfg, cid, params, omegas, duration, drop=False):
@@ -166,22 +198,38 @@ def rescore(result: dict) -> dict:
     if "rows" not in result:
         return result
     sc = score_claims(result["rows"])
-    return dict(result, total=total(sc), scores={k: v.score for k, v in sc.items()},
-                details={k: v.detail for k, v in sc.items()})
-
+    return dict(
+        result,
+        total=total(sc),
+        scores={k: v.score for k, v in sc.items()},
+        details={k: v.detail for k, v in sc.items()},
+    )
 
 
 def rank(results: list[dict], require_admissible: bool = False) -> list[dict]:
     """Best first by total score (re-scored), then by id for determinism; with
     ``require_admissible``, sets that fail :func:`admissible` come after all that pass."""
+
     def key(r):
         return (bool(require_admissible and not admissible(r)), -r.get("total", -1.0), r.get("id", ""))
+
     return sorted([rescore(r) for r in results if "error" not in r], key=key)
 
 
-def run_search(base_cfg, out: str | Path, stage: str = "random", n: int = 100, seed: int = 0,
-               jobs: int = 1, top: int = 5, width: float = 0.25, omegas=SCORE_OMEGAS,
-               duration: float = DURATION, progress: bool = False, from_admissible: bool = False) -> list[dict]:
+def run_search(
+    base_cfg,
+    out: str | Path,
+    stage: str = "random",
+    n: int = 100,
+    seed: int = 0,
+    jobs: int = 1,
+    top: int = 5,
+    width: float = 0.25,
+    omegas=SCORE_OMEGAS,
+    duration: float = DURATION,
+    progress: bool = False,
+    from_admissible: bool = False,
+) -> list[dict]:
     """Evaluate one stage's candidates (skipping those already done); returns all results ranked."""
     if stage not in ("random", "refine"):
         raise SweepError(f"--stage = {stage!r}: allowed: random or refine")
@@ -195,14 +243,23 @@ def run_search(base_cfg, out: str | Path, stage: str = "random", n: int = 100, s
     out.mkdir(parents=True, exist_ok=True)
     res_path = out / "results.jsonl"
     meta_path = out / "search.json"
-    meta = {"omegas": list(omegas), "duration": duration, "space": [d.__dict__ for d in SPACE],
-            "base_config": base_cfg.source}
+    meta = {
+        "omegas": list(omegas),
+        "duration": duration,
+        "space": [d.__dict__ for d in SPACE],
+        "base_config": base_cfg.source,
+    }
     if meta_path.exists():
         have = json.loads(meta_path.read_text())
-        if have.get("omegas") != meta["omegas"] or have.get("duration") != meta["duration"] \
-                or have.get("space") != meta["space"]:
-            raise SweepError(f"calibration folder '{out}' holds a search with other frequencies, duration or "
-                             f"parameter box; use another --out")
+        if (
+            have.get("omegas") != meta["omegas"]
+            or have.get("duration") != meta["duration"]
+            or have.get("space") != meta["space"]
+        ):
+            raise SweepError(
+                f"calibration folder '{out}' holds a search with other frequencies, duration or "
+                f"parameter box; use another --out"
+            )
     else:
         meta_path.write_text(json.dumps(meta, indent=1))
     done = {r["id"] for r in read_results(res_path) if "id" in r}
@@ -222,6 +279,7 @@ def run_search(base_cfg, out: str | Path, stage: str = "random", n: int = 100, s
     bar = None
     if progress:
         from tqdm import tqdm
+
         bar = tqdm(total=len(cands), initial=len(cands) - len(todo), unit="set", desc=f"calibrate {stage}")
     # results are appended as they complete (in candidate order when jobs == 1)
     with open(res_path, "a") as fh, executor(jobs, tasks=len(todo)) as ex:
@@ -255,7 +313,7 @@ def validate_top(base_cfg, out: str | Path, top: int = 5, jobs: int = 1, progres
     path = out / "validated.jsonl"
     done = {r["id"] for r in read_results(path)}
     todo = [(r["id"], r["params"]) for r in ranked[:top] if r["id"] not in done]
-    grid = omega_grid()                 # the full grid of Figure 6.3
+    grid = omega_grid()  # the full grid of Figure 6.3
     # results are appended as they complete (in rank order when jobs == 1)
     with open(path, "a") as fh, executor(jobs, tasks=len(todo)) as ex:
         for _, r in ex.imap_unordered(_task, [(base_cfg, cid, p, grid, DURATION, True) for cid, p in todo]):
@@ -280,58 +338,3 @@ def write_best(best: dict, out: Path) -> None:
     (out / "best.json").write_text(json.dumps(best, indent=1))
     lines = [f"{k}={v:.6g}" for k, v in best["params"].items()]
     (out / "best_overrides.txt").write_text("\n".join(lines) + "\n")
-
-
-def describe(best: dict) -> str:
-    """Human-readable lines of a result."""
-    sym = {d.key: d.symbol for d in SPACE}
-    lines = [f"score {best['total']:.2f} / {len(CLAIMS)}  ({best.get('id', '?')})"]
-    for k, v in best["params"].items():
-        lines.append(f"  {sym.get(k, k):4s} {k} = {v:.4g}")
-    for k, s in (best.get("scores") or {}).items():
-        lines.append(f"  ({k}) {s if s is None else round(s, 2)}: {best['details'][k]}")
-    return "\n".join(lines)
-
-
-#: the committed search, in order (docs/model.md, "Experiments and calibration")
-COMMANDS = (
-    "pen-hand calibrate --out runs/calib --stage random --n 400 --seed 1 --jobs 1",
-    "pen-hand calibrate --out runs/calib --stage refine --n 300 --seed 2 --top 8 --width 0.2 --jobs 1",
-    "pen-hand calibrate --out runs/calib --stage refine --n 300 --seed 3 --top 6 --width 0.1 --jobs 1",
-    "pen-hand calibrate --out runs/calib --stage refine --n 300 --seed 4 --top 6 --width 0.08 --jobs 1",
-    "pen-hand calibrate --out runs/calib --stage validate --top 40 --jobs 1",
-    "pen-hand calibrate --out runs/calib --stage refine --n 300 --seed 5 --top 3 --width 0.06 --from-admissible --jobs 1",
-    "pen-hand calibrate --out runs/calib --stage validate --top 60 --jobs 1",
-)
-
-
-def export_summary(out: str | Path, dest: str | Path) -> dict:
-    """Write ``dest/summary.json`` (what the report quotes) and ``dest/top.csv``
-    (the 30 best sets of the search, scoring grid, with their claim scores)."""
-    out, dest = Path(out), Path(dest)
-    dest.mkdir(parents=True, exist_ok=True)
-    ranked = rank(read_results(out / "results.jsonl"))
-    val = rank(read_results(out / "validated.jsonl"), require_admissible=True)
-    if not ranked:
-        raise SweepError(f"no results in '{out / 'results.jsonl'}'")
-    best = val[0] if val else ranked[0]
-    summary = {
-        "command": " && ".join(COMMANDS), "evaluated": len(ranked), "validated": len(val),
-        "scoring_omegas": list(SCORE_OMEGAS), "space": [d.__dict__ for d in SPACE],
-        "best_id": best["id"], "best_total": best["total"], "best_grid_total": best.get("grid_total"),
-        "params": best["params"], "scores": best["scores"], "details": best["details"],
-        "validated_ranking": [{"id": r["id"], "total": r["total"], "grid_total": r.get("grid_total"),
-                               "centred_at_19": centred(r), "drop_rest_s": r.get("drop_rest_s"),
-                               "held_with_delay": r.get("held_with_delay"),
-                               "estimator_follows": r.get("estimator_follows"),
-                               "admissible": admissible(r)} for r in val],
-    }
-    (dest / "summary.json").write_text(json.dumps(json_safe(summary), indent=1))
-    keys = [d.key for d in SPACE]
-    lines = ["id,total," + ",".join(f"score_{k}" for k in CLAIMS) + "," + ",".join(k.split(".", 1)[1] for k in keys)]
-    for r in ranked[:30]:
-        lines.append(",".join([r["id"], f"{r['total']:.3f}"] + [f"{(r['scores'].get(k) or 0):.3f}" for k in CLAIMS]
-                              + [f"{r['params'][k]:.6g}" for k in keys]))
-    (dest / "top.csv").write_text("\n".join(lines) + "\n")
-    return summary
-

@@ -15,6 +15,7 @@ count how many of them a parameter set reproduces:
 
 A claim counts as reproduced at score >= 0.75, partly at >= 0.25.
 """
+
 from __future__ import annotations
 
 import math
@@ -22,9 +23,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["CLAIMS", "BAND_OSCILLATES", "BAND_ESCAPES", "BAND_HELD_AGAIN", "PEAK_BAND", "PORTRAIT_OMEGAS",
-           "DOUBLING_OMEGA", "OSC_MARGIN", "SQUARE_MIN", "SCORE_OMEGAS", "REPRODUCED", "PARTLY", "ClaimScore",
-           "score_claims", "total"]
+__all__ = [
+    "CLAIMS",
+    "BAND_OSCILLATES",
+    "BAND_ESCAPES",
+    "BAND_HELD_AGAIN",
+    "PEAK_BAND",
+    "PORTRAIT_OMEGAS",
+    "DOUBLING_OMEGA",
+    "OSC_MARGIN",
+    "SQUARE_MIN",
+    "SCORE_OMEGAS",
+    "REPRODUCED",
+    "PARTLY",
+    "ClaimScore",
+    "score_claims",
+    "total",
+]
 
 CLAIMS = {
     "a": "pen oscillates (q_max > θ_max) from about 4 to 25 rad/s",
@@ -38,7 +53,7 @@ CLAIMS = {
 BAND_OSCILLATES = (4.0, 25.0)
 BAND_ESCAPES = (27.0, 44.0)
 BAND_HELD_AGAIN = (46.0, 58.0)
-PEAK_BAND = (17.0, 23.0)              # "near 19", eq 6.6's 18.3-22.7 widened by the 1 rad/s grid step
+PEAK_BAND = (17.0, 23.0)  # "near 19", eq 6.6's 18.3-22.7 widened by the 1 rad/s grid step
 PORTRAIT_OMEGAS = (4.0, 12.0, 20.0)
 DOUBLING_OMEGA = 58.0
 #: q_max must exceed θ_max by this factor to count as oscillating relative to the hand
@@ -46,8 +61,27 @@ OSC_MARGIN = 1.05
 #: a q–q̇ loop is "square" above this squareness (an ellipse, i.e. a sinusoid, gives π/4 = 0.785)
 SQUARE_MIN = 0.85
 #: every frequency a calibration run needs to score all claims
-SCORE_OMEGAS = (2.0, 4.0, 8.0, 12.0, 16.0, 19.0, 20.0, 22.0, 25.0, 28.0, 32.0, 36.0, 40.0, 44.0,
-                46.0, 50.0, 52.0, 55.0, 58.0)
+SCORE_OMEGAS = (
+    2.0,
+    4.0,
+    8.0,
+    12.0,
+    16.0,
+    19.0,
+    20.0,
+    22.0,
+    25.0,
+    28.0,
+    32.0,
+    36.0,
+    40.0,
+    44.0,
+    46.0,
+    50.0,
+    52.0,
+    55.0,
+    58.0,
+)
 REPRODUCED, PARTLY = 0.75, 0.25
 
 
@@ -90,9 +124,12 @@ def score_claims(rows) -> dict[str, ClaimScore]:
     pts = band(*BAND_OSCILLATES)
     if pts:
         ok = [r for r in pts if _held(r) and _val(r, "q_max") > OSC_MARGIN * _val(r, "theta_max")]
-        out["a"] = ClaimScore("a", len(ok) / len(pts),
-                              f"{len(ok)}/{len(pts)} frequencies in {BAND_OSCILLATES[0]:g}-{BAND_OSCILLATES[1]:g} "
-                              f"held with q_max > {OSC_MARGIN:g} θ_max")
+        out["a"] = ClaimScore(
+            "a",
+            len(ok) / len(pts),
+            f"{len(ok)}/{len(pts)} frequencies in {BAND_OSCILLATES[0]:g}-{BAND_OSCILLATES[1]:g} "
+            f"held with q_max > {OSC_MARGIN:g} θ_max",
+        )
     else:
         out["a"] = ClaimScore("a", math.nan, "no frequency in the band")
     # the pen must be held through the oscillation band for a peak there (b) or an
@@ -111,28 +148,37 @@ def score_claims(rows) -> dict[str, ClaimScore]:
             # a peak outside the band is at best "partly": the claim is where it is
             dist = min(abs(wp - PEAK_BAND[0]), abs(wp - PEAK_BAND[1]))
             s = min(0.7, max(0.0, 1.0 - dist / 8.0))
-        out["b"] = ClaimScore("b", s * held_frac,
-                              f"q_max peak among held points at {wp:g} rad/s ({_val(best, 'q_max'):.2f} rad); "
-                              f"held at {held_frac:.0%} of {BAND_OSCILLATES[0]:g}-{BAND_OSCILLATES[1]:g} rad/s")
+        out["b"] = ClaimScore(
+            "b",
+            s * held_frac,
+            f"q_max peak among held points at {wp:g} rad/s ({_val(best, 'q_max'):.2f} rad); "
+            f"held at {held_frac:.0%} of {BAND_OSCILLATES[0]:g}-{BAND_OSCILLATES[1]:g} rad/s",
+        )
     else:
         out["b"] = ClaimScore("b", 0.0 if band(1.0, 30.0) else math.nan, "no held point at or below 30 rad/s")
     # (c)
     pts = band(*BAND_ESCAPES)
     if pts:
         lost = [r for r in pts if not _held(r)]
-        out["c"] = ClaimScore("c", len(lost) / len(pts) * held_frac,
-                              f"pen lost at {len(lost)}/{len(pts)} frequencies in "
-                              f"{BAND_ESCAPES[0]:g}-{BAND_ESCAPES[1]:g}, held at {held_frac:.0%} of "
-                              f"{BAND_OSCILLATES[0]:g}-{BAND_OSCILLATES[1]:g} rad/s")
+        out["c"] = ClaimScore(
+            "c",
+            len(lost) / len(pts) * held_frac,
+            f"pen lost at {len(lost)}/{len(pts)} frequencies in "
+            f"{BAND_ESCAPES[0]:g}-{BAND_ESCAPES[1]:g}, held at {held_frac:.0%} of "
+            f"{BAND_OSCILLATES[0]:g}-{BAND_OSCILLATES[1]:g} rad/s",
+        )
     else:
         out["c"] = ClaimScore("c", math.nan, "no frequency in the band")
     # (d)
     pts = band(*BAND_HELD_AGAIN)
     if pts:
         ok = [r for r in pts if _held(r) and _val(r, "theta_max") > _val(r, "q_max")]
-        out["d"] = ClaimScore("d", len(ok) / len(pts),
-                              f"{len(ok)}/{len(pts)} frequencies in {BAND_HELD_AGAIN[0]:g}-{BAND_HELD_AGAIN[1]:g} "
-                              f"held with θ_max > q_max")
+        out["d"] = ClaimScore(
+            "d",
+            len(ok) / len(pts),
+            f"{len(ok)}/{len(pts)} frequencies in {BAND_HELD_AGAIN[0]:g}-{BAND_HELD_AGAIN[1]:g} "
+            f"held with θ_max > q_max",
+        )
     else:
         out["d"] = ClaimScore("d", math.nan, "no frequency in the band")
     # (e)
@@ -141,7 +187,7 @@ def score_claims(rows) -> dict[str, ClaimScore]:
         out["e"] = ClaimScore("e", math.nan, f"{DOUBLING_OMEGA:g} rad/s not run")
     else:
         per = r.get("period") or {}
-        if isinstance(per, str):          # compact rows hold the label only
+        if isinstance(per, str):  # compact rows hold the label only
             label = per
             p = int(per.split("-")[1]) if per.startswith("period-") else None
         else:
@@ -154,10 +200,15 @@ def score_claims(rows) -> dict[str, ClaimScore]:
     if pts:
         sq = [_val(r, "squareness") if _held(r) else float("nan") for r in pts]
         ok = [s for s in sq if math.isfinite(s) and s >= SQUARE_MIN]
-        txt = ", ".join(f"{w:g}: {'lost' if not math.isfinite(s) else f'{s:.2f}'}"
-                        for w, s in zip([float(r['omega']) for r in pts], sq))
-        out["f"] = ClaimScore("f", len(ok) / len(pts),
-                              f"squareness (loop area / bounding box; ellipse 0.79) at {txt}; square >= {SQUARE_MIN:g}")
+        txt = ", ".join(
+            f"{w:g}: {'lost' if not math.isfinite(s) else f'{s:.2f}'}"
+            for w, s in zip([float(r["omega"]) for r in pts], sq)
+        )
+        out["f"] = ClaimScore(
+            "f",
+            len(ok) / len(pts),
+            f"squareness (loop area / bounding box; ellipse 0.79) at {txt}; square >= {SQUARE_MIN:g}",
+        )
     else:
         out["f"] = ClaimScore("f", math.nan, "no portrait frequency run")
     return out

@@ -11,14 +11,29 @@ The drop exercise's geometry belongs to the plant package
 (:mod:`pen_sim_node.core.drop`, which cannot import this one); it is defined
 there once and re-exported here.
 """
+
 from __future__ import annotations
 
 from pen_sim_node.core.drop import DROP_DURATION, DROP_GAP, DROP_OFFSET
 
-__all__ = ["AMPLITUDE", "DURATION", "FIG_5_1_OMEGA", "FIG_5_1_DURATION", "OMEGA_MIN", "OMEGA_MAX",
-           "OMEGA_STEP", "RECORD_RATE_HZ", "PORTRAIT_RECORD_RATE_HZ", "BIFURCATION_SETTLE",
-           "BIFURCATION_PERIODS", "DROP_GAP", "DROP_OFFSET", "DROP_DURATION", "DROP_FIGURE_DURATION",
-           "DROP_FIGURE_RECORD_RATE_HZ"]
+__all__ = [
+    "AMPLITUDE",
+    "DURATION",
+    "FIG_5_1_OMEGA",
+    "FIG_5_1_DURATION",
+    "OMEGA_MIN",
+    "OMEGA_MAX",
+    "OMEGA_STEP",
+    "RECORD_RATE_HZ",
+    "PORTRAIT_RECORD_RATE_HZ",
+    "BIFURCATION_SETTLE",
+    "BIFURCATION_PERIODS",
+    "DROP_GAP",
+    "DROP_OFFSET",
+    "DROP_DURATION",
+    "DROP_FIGURE_DURATION",
+    "DROP_FIGURE_RECORD_RATE_HZ",
+]
 
 #: A of the reference q_r = A sin(ω t) [rad] (study section 5.4; Figures 5.1, 6.3-6.6)
 AMPLITUDE = 0.7

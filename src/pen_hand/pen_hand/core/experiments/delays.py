@@ -10,14 +10,23 @@ run; the *critical delay* is the largest total delay up to which every delay
 of the scan (0, 1, 2, ... periods) is tolerated — the first loss ends the scan,
 so a lucky larger delay beyond a loss does not count.
 """
+
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
 from pen_hand.core.executor import executor
 
-__all__ = ["DELAY_DURATION", "DELAY_OMEGAS", "JITTER_MS", "delay_overrides", "kept_with_delay",
-           "DelayScan", "critical_delay", "critical_delays"]
+__all__ = [
+    "DELAY_DURATION",
+    "DELAY_OMEGAS",
+    "JITTER_MS",
+    "delay_overrides",
+    "kept_with_delay",
+    "DelayScan",
+    "critical_delay",
+    "critical_delays",
+]
 
 #: simulated seconds of one delay trial (issue 9's benchmark: 20 s runs)
 DELAY_DURATION = 20.0
@@ -30,26 +39,41 @@ JITTER_MS = 30.0
 def delay_overrides(total_samples: int, jitter_samples: int = 0, seed: int = 0) -> dict:
     """Config overrides for ``total_samples`` periods of delay, half in and half out, plus jitter."""
     inbound = total_samples // 2
-    out: dict[str, int | str] = {"pen_sensors.delay_samples": inbound,
-           "pen_sim.hand.command_delay_samples": total_samples - inbound}
+    out: dict[str, int | str] = {
+        "pen_sensors.delay_samples": inbound,
+        "pen_sim.hand.command_delay_samples": total_samples - inbound,
+    }
     if jitter_samples > 0:
-        out.update({"pen_sensors.delay_jitter": "uniform", "pen_sensors.delay_jitter_max_samples": jitter_samples,
-                    "pen_sensors.delay_seed": 1 + 2 * seed,
-                    "pen_sim.hand.command_delay_jitter": "uniform",
-                    "pen_sim.hand.command_delay_jitter_max_samples": jitter_samples,
-                    "pen_sim.hand.command_delay_seed": 2 + 2 * seed})
+        out.update(
+            {
+                "pen_sensors.delay_jitter": "uniform",
+                "pen_sensors.delay_jitter_max_samples": jitter_samples,
+                "pen_sensors.delay_seed": 1 + 2 * seed,
+                "pen_sim.hand.command_delay_jitter": "uniform",
+                "pen_sim.hand.command_delay_jitter_max_samples": jitter_samples,
+                "pen_sim.hand.command_delay_seed": 2 + 2 * seed,
+            }
+        )
     return out
 
 
-def kept_with_delay(cfg, total_samples: int, jitter_samples: int = 0, duration: float = DELAY_DURATION,
-                    seed: int = 0) -> dict:
+def kept_with_delay(
+    cfg, total_samples: int, jitter_samples: int = 0, duration: float = DELAY_DURATION, seed: int = 0
+) -> dict:
     """One trial: is the pen kept for ``duration`` s with that delay? (a worker task)."""
     from pen_hand.core.inprocess import run
 
-    s = run(cfg.with_overrides(delay_overrides(total_samples, jitter_samples, seed)), duration=duration,
-            record_rate_hz=None).summary()
-    return {"total_samples": total_samples, "kept": not (s["pen_lost"] or s["fault"]), "t_lost": s["t_lost"],
-            "q_max": s["q_max"], "theta_max": s["theta_max"], "command_age_ms_p99": s["command_age_ms_p99"]}
+    s = run(
+        cfg.with_overrides(delay_overrides(total_samples, jitter_samples, seed)), duration=duration, record_rate_hz=None
+    ).summary()
+    return {
+        "total_samples": total_samples,
+        "kept": not (s["pen_lost"] or s["fault"]),
+        "t_lost": s["t_lost"],
+        "q_max": s["q_max"],
+        "theta_max": s["theta_max"],
+        "command_age_ms_p99": s["command_age_ms_p99"],
+    }
 
 
 @dataclass
@@ -68,8 +92,15 @@ class DelayScan:
         return asdict(self)
 
 
-def critical_delay(cfg, *, max_ms: float = 250.0, jitter_ms: float = 0.0, duration: float = DELAY_DURATION,
-                   jobs: int | None = 1, seed: int = 0) -> DelayScan:
+def critical_delay(
+    cfg,
+    *,
+    max_ms: float = 250.0,
+    jitter_ms: float = 0.0,
+    duration: float = DELAY_DURATION,
+    jobs: int | None = 1,
+    seed: int = 0,
+) -> DelayScan:
     """Scan 0, 1, 2, ... sensor periods of total delay up to ``max_ms`` until the pen is first lost.
 
     With ``jobs`` > 1 the trials run in parallel batches of ``jobs`` (a batch
@@ -93,18 +124,37 @@ def critical_delay(cfg, *, max_ms: float = 250.0, jitter_ms: float = 0.0, durati
     trials = [t for t in trials if first_lost is None or t["total_samples"] <= first_lost]
     critical = None if first_lost == 0 else (n_max if first_lost is None else first_lost - 1) * period_ms
     c = cfg.controller
-    return DelayScan(c.kind, c.reference.frequency, jitter_ms, critical,
-                     None if first_lost is None else first_lost * period_ms, trials)
+    return DelayScan(
+        c.kind,
+        c.reference.frequency,
+        jitter_ms,
+        critical,
+        None if first_lost is None else first_lost * period_ms,
+        trials,
+    )
 
 
-def critical_delays(cfg, kinds, omegas, *, jitter_ms: float = 0.0, max_ms: float = 250.0,
-                    duration: float = DELAY_DURATION, jobs: int | None = None, progress: bool = False) -> list:
+def critical_delays(
+    cfg,
+    kinds,
+    omegas,
+    *,
+    jitter_ms: float = 0.0,
+    max_ms: float = 250.0,
+    duration: float = DELAY_DURATION,
+    jobs: int | None = None,
+    progress: bool = False,
+) -> list:
     """:func:`critical_delay` for every controller kind and ω, the scans in parallel."""
-    tasks = [(cfg.with_overrides({"pen_controller.kind": k, "pen_controller.reference.frequency": float(w)}),)
-             for k in kinds for w in omegas]
+    tasks = [
+        (cfg.with_overrides({"pen_controller.kind": k, "pen_controller.reference.frequency": float(w)}),)
+        for k in kinds
+        for w in omegas
+    ]
     bar = None
     if progress:
         from tqdm import tqdm
+
         bar = tqdm(total=len(tasks), unit="scan", desc=f"delay scans (jitter {jitter_ms:g} ms)")
     out: list = [None] * len(tasks)
     with executor(jobs, tasks=len(tasks)) as ex:

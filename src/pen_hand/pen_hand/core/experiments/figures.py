@@ -3,6 +3,7 @@
 Each function takes already computed data and a path; none runs a simulation.
 Figure numbers are the study's.
 """
+
 from __future__ import annotations
 
 import math
@@ -10,14 +11,25 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["plot_frequency_response", "plot_bifurcation", "plot_phase_portraits", "plot_q_theta", "plot_resonance",
-           "plot_controller_action", "plot_estimator_accel", "plot_estimator_position", "ensure_dir"]
+__all__ = [
+    "plot_frequency_response",
+    "plot_bifurcation",
+    "plot_phase_portraits",
+    "plot_q_theta",
+    "plot_resonance",
+    "plot_controller_action",
+    "plot_estimator_accel",
+    "plot_estimator_position",
+    "ensure_dir",
+]
 
 
 def _plt():
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     return plt
 
 
@@ -54,9 +66,16 @@ def plot_bifurcation(result, path, title: str | None = None) -> None:
     """Bifurcation diagram: the Poincaré samples of q (one per forcing period, after
     transients) against ω, coloured by the period class; lost points as crosses."""
     from pen_hand.core.experiments.period import CATEGORIES
+
     plt = _plt()
-    colours = {"period-1": "tab:blue", "period-2": "tab:orange", "higher": "tab:green",
-               "aperiodic": "tab:purple", "lost": "k", "undetermined": "0.6"}
+    colours = {
+        "period-1": "tab:blue",
+        "period-2": "tab:orange",
+        "higher": "tab:green",
+        "aperiodic": "tab:purple",
+        "lost": "k",
+        "undetermined": "0.6",
+    }
     fig, ax = plt.subplots(figsize=(8, 4.2))
     seen = set()
     for r in result.rows:
@@ -69,8 +88,7 @@ def plot_bifurcation(result, path, title: str | None = None) -> None:
         qs = np.asarray(r.get("poincare_q") or [], dtype=float)
         if qs.size == 0:
             continue
-        ax.plot(np.full(qs.size, w), qs, ".", ms=3, color=colours[cat],
-                label=cat if cat not in seen else None)
+        ax.plot(np.full(qs.size, w), qs, ".", ms=3, color=colours[cat], label=cat if cat not in seen else None)
         seen.add(cat)
     handles, labels = ax.get_legend_handles_labels()
     order = sorted(range(len(labels)), key=lambda i: CATEGORIES.index(labels[i]) if labels[i] in CATEGORIES else 99)
@@ -125,6 +143,7 @@ def plot_q_theta(portrait, path, title: str) -> None:
 def plot_resonance(result, omega_r, band, path) -> None:
     """eq 6.6 from the simulated mean penetration, beside the simulated q_max peak."""
     from pen_hand.core.experiments.resonance import peak
+
     plt = _plt()
     w = result.omegas
     q = result.column("q_max")

@@ -13,6 +13,7 @@ controller, to tell which of the study's results the plant itself produces.
 Not the study's controller; a diagnostic beside it (docs/model.md,
 "Experiments and calibration").
 """
+
 from __future__ import annotations
 
 import math
@@ -26,8 +27,14 @@ from pen_sim_node.core import layout as K
 __all__ = ["run_imposed", "imposed_point"]
 
 
-def run_imposed(cfg, omega: float, amplitude: float = AMPLITUDE, duration: float = DURATION,
-                servo_bandwidth: float = 400.0, servo_steps: int = 10):
+def run_imposed(
+    cfg,
+    omega: float,
+    amplitude: float = AMPLITUDE,
+    duration: float = DURATION,
+    servo_bandwidth: float = 400.0,
+    servo_steps: int = 10,
+):
     """Simulate the imposed-wrist system; returns a Trajectory-like object with
     ``fine``, ``summary()`` (q_max, theta_max, pen_lost, t_lost, lost_reason, fault).
 
@@ -41,7 +48,7 @@ def run_imposed(cfg, omega: float, amplitude: float = AMPLITUDE, duration: float
     c = cfg.node("pen_controller")
     dt = p["timing.physics_step"]
     J = p["base.inertia"] + 2 * p["finger.inertia"] + 2 * p["finger.mass"] * p["initial.finger_upper"] ** 2
-    kw = J * servo_bandwidth ** 2
+    kw = J * servo_bandwidth**2
     dw = 2.0 * J * servo_bandwidth
     dr, kp = c["grasp.penetration_ref"], c["grasp.gain"]
     n = int(round(duration / dt))
@@ -92,10 +99,14 @@ class _ImposedRun:
         r = self.fine
         q = np.abs(r[:, K.REC["pen_angle"]]) if len(r) else np.zeros(0)
         th = np.abs(r[:, K.REC["wrist_angle"]]) if len(r) else np.zeros(0)
-        return {"q_max": float(q.max()) if q.size else float("nan"),
-                "theta_max": float(th.max()) if th.size else float("nan"),
-                "pen_lost": self.lost_reason is not None, "t_lost": self.t_lost,
-                "lost_reason": self.lost_reason, "fault": self.fault}
+        return {
+            "q_max": float(q.max()) if q.size else float("nan"),
+            "theta_max": float(th.max()) if th.size else float("nan"),
+            "pen_lost": self.lost_reason is not None,
+            "t_lost": self.t_lost,
+            "lost_reason": self.lost_reason,
+            "fault": self.fault,
+        }
 
 
 def imposed_point(cfg, spec, omega: float) -> dict:

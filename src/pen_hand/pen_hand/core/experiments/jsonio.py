@@ -1,4 +1,5 @@
 """JSON output of the experiments: NaN-free, numpy-free values and atomic file writes."""
+
 from __future__ import annotations
 
 import math

@@ -10,6 +10,7 @@ against a tolerance relative to the signal's own range.
 
 Pure numpy; no simulation here.
 """
+
 from __future__ import annotations
 
 import math
@@ -87,8 +88,9 @@ def poincare_times(omega: float, t_start: float, t_end: float, phase: float = 0.
     return (np.arange(n0, n1 + 1) * period) + phase / omega
 
 
-def poincare_section(t: np.ndarray, signals: np.ndarray, omega: float, t_start: float,
-                     t_end: float | None = None, phase: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+def poincare_section(
+    t: np.ndarray, signals: np.ndarray, omega: float, t_start: float, t_end: float | None = None, phase: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
     """One sample per forcing period of one or more signals, by linear interpolation.
 
     Parameters
@@ -116,8 +118,14 @@ def poincare_section(t: np.ndarray, signals: np.ndarray, omega: float, t_start: 
     return ts, np.column_stack([np.interp(ts, t, x[:, j]) for j in range(x.shape[1])])
 
 
-def classify_period(samples: np.ndarray, scale: float | None = None, tol: float = 0.05,
-                    max_period: int = 8, min_returns: int = 3, lost: bool = False) -> PeriodResult:
+def classify_period(
+    samples: np.ndarray,
+    scale: float | None = None,
+    tol: float = 0.05,
+    max_period: int = 8,
+    min_returns: int = 3,
+    lost: bool = False,
+) -> PeriodResult:
     """Classify a Poincaré sequence as period-1, period-2, higher, aperiodic, lost.
 
     A period p fits when every sample returns within ``tol·scale`` after p
@@ -175,9 +183,17 @@ def classify_period(samples: np.ndarray, scale: float | None = None, tol: float 
     return PeriodResult(cat, found, mismatch, float(np.max(sc)), n)
 
 
-def classify_signal(t: np.ndarray, q: np.ndarray, omega: float, t_start: float,
-                    t_end: float | None = None, lost: bool = False, tol: float = 0.05,
-                    max_period: int = 8, rate: np.ndarray | None = None) -> tuple[PeriodResult, np.ndarray, np.ndarray]:
+def classify_signal(
+    t: np.ndarray,
+    q: np.ndarray,
+    omega: float,
+    t_start: float,
+    t_end: float | None = None,
+    lost: bool = False,
+    tol: float = 0.05,
+    max_period: int = 8,
+    rate: np.ndarray | None = None,
+) -> tuple[PeriodResult, np.ndarray, np.ndarray]:
     """Poincaré-section a continuous signal and classify it.
 
     Distances are relative to the continuous signal's range over the window

@@ -10,6 +10,7 @@
 read from the high-rate plant record.  A run whose pen escaped is drawn over
 its last window before the loss and labelled so.
 """
+
 from __future__ import annotations
 
 import json
@@ -23,14 +24,23 @@ from pen_hand.core.executor import executor
 from pen_hand.core.experiments.defaults import AMPLITUDE, DURATION, PORTRAIT_RECORD_RATE_HZ
 from pen_hand.core.experiments.jsonio import json_safe
 
-__all__ = ["LOW_OMEGAS", "HIGH_OMEGAS", "Q_THETA_OMEGA", "PORTRAIT_CYCLES", "Q_THETA_CYCLES", "portrait_data",
-           "run_portrait", "run_portraits", "portrait_summary"]
+__all__ = [
+    "LOW_OMEGAS",
+    "HIGH_OMEGAS",
+    "Q_THETA_OMEGA",
+    "PORTRAIT_CYCLES",
+    "Q_THETA_CYCLES",
+    "portrait_data",
+    "run_portrait",
+    "run_portraits",
+    "portrait_summary",
+]
 
-LOW_OMEGAS = (4.0, 12.0, 20.0)      # Figure 6.4
-HIGH_OMEGAS = (46.0, 52.0, 58.0)    # Figure 6.5
-Q_THETA_OMEGA = 58.0                # Figure 6.6
-PORTRAIT_CYCLES = 2                 # 4π/ω
-Q_THETA_CYCLES = 6                  # 12π/ω
+LOW_OMEGAS = (4.0, 12.0, 20.0)  # Figure 6.4
+HIGH_OMEGAS = (46.0, 52.0, 58.0)  # Figure 6.5
+Q_THETA_OMEGA = 58.0  # Figure 6.6
+PORTRAIT_CYCLES = 2  # 4π/ω
+Q_THETA_CYCLES = 6  # 12π/ω
 
 
 def portrait_data(traj, omega: float, cycles: int = PORTRAIT_CYCLES, q_theta_cycles: int = Q_THETA_CYCLES) -> dict:
@@ -49,17 +59,31 @@ def portrait_data(traj, omega: float, cycles: int = PORTRAIT_CYCLES, q_theta_cyc
     w6 = window(f.t, t_end, q_theta_cycles * T)
     w1 = window(f.t, t_end, T)
     return {
-        "omega": float(omega), "lost": lost, "t_lost": s.get("t_lost"), "lost_reason": s.get("lost_reason"),
-        "t_end": t_end, "q_max": s.get("q_max"), "theta_max": s.get("theta_max"),
-        "t": f.t[w2].tolist(), "q": f.q[w2].tolist(), "q_rate": f.q_rate[w2].tolist(),
+        "omega": float(omega),
+        "lost": lost,
+        "t_lost": s.get("t_lost"),
+        "lost_reason": s.get("lost_reason"),
+        "t_end": t_end,
+        "q_max": s.get("q_max"),
+        "theta_max": s.get("theta_max"),
+        "t": f.t[w2].tolist(),
+        "q": f.q[w2].tolist(),
+        "q_rate": f.q_rate[w2].tolist(),
         "theta": f.theta[w2].tolist(),
-        "t6": f.t[w6].tolist(), "q6": f.q[w6].tolist(), "theta6": f.theta[w6].tolist(),
+        "t6": f.t[w6].tolist(),
+        "q6": f.q[w6].tolist(),
+        "theta6": f.theta[w6].tolist(),
         "squareness": squareness(f.q[w1], f.q_rate[w1]) if w1.sum() >= 8 else float("nan"),
     }
 
 
-def run_portrait(cfg, omega: float, amplitude: float = AMPLITUDE, duration: float = DURATION,
-                 record_rate_hz: float = PORTRAIT_RECORD_RATE_HZ) -> dict:
+def run_portrait(
+    cfg,
+    omega: float,
+    amplitude: float = AMPLITUDE,
+    duration: float = DURATION,
+    record_rate_hz: float = PORTRAIT_RECORD_RATE_HZ,
+) -> dict:
     """Run the closed loop at ω and return :func:`portrait_data` (a worker task)."""
     from pen_hand.core.experiments.sweep_spec import SweepSpec, point_config
     from pen_hand.core.inprocess import run
@@ -73,8 +97,14 @@ def run_portrait(cfg, omega: float, amplitude: float = AMPLITUDE, duration: floa
     return d
 
 
-def run_portraits(cfg, out: str | Path, amplitude: float = AMPLITUDE, duration: float = DURATION,
-                  jobs: int = 1, record_rate_hz: float = PORTRAIT_RECORD_RATE_HZ) -> dict:
+def run_portraits(
+    cfg,
+    out: str | Path,
+    amplitude: float = AMPLITUDE,
+    duration: float = DURATION,
+    jobs: int = 1,
+    record_rate_hz: float = PORTRAIT_RECORD_RATE_HZ,
+) -> dict:
     """Figures 6.4-6.6 into ``out`` (fig_6_4_portraits_low.png, fig_6_5_portraits_high.png,
     fig_6_6_q_theta_58.png, portraits.json); returns the data by ω."""
     from pen_hand.core.experiments.figures import ensure_dir, plot_phase_portraits, plot_q_theta
@@ -88,20 +118,32 @@ def run_portraits(cfg, out: str | Path, amplitude: float = AMPLITUDE, duration: 
         raise SweepError(f"--jobs = {jobs!r}: allowed: an integer >= 1")
     out = ensure_dir(out)
     omegas = LOW_OMEGAS + HIGH_OMEGAS
-    with executor(jobs, tasks=len(omegas)) as ex:       # in the order of omegas
+    with executor(jobs, tasks=len(omegas)) as ex:  # in the order of omegas
         data = ex.map(run_portrait, [(cfg, w, amplitude, duration, record_rate_hz) for w in omegas])
     by = {d["omega"]: d for d in data}
-    plot_phase_portraits([by[w] for w in LOW_OMEGAS], out / "fig_6_4_portraits_low.png",
-                         f"Fig 6.4: q vs q̇ over 4π/ω at the end of {duration:g} s (A = {amplitude:g} rad)")
-    plot_phase_portraits([by[w] for w in HIGH_OMEGAS], out / "fig_6_5_portraits_high.png",
-                         f"Fig 6.5: q vs q̇ over 4π/ω at the end of {duration:g} s (A = {amplitude:g} rad)")
+    plot_phase_portraits(
+        [by[w] for w in LOW_OMEGAS],
+        out / "fig_6_4_portraits_low.png",
+        f"Fig 6.4: q vs q̇ over 4π/ω at the end of {duration:g} s (A = {amplitude:g} rad)",
+    )
+    plot_phase_portraits(
+        [by[w] for w in HIGH_OMEGAS],
+        out / "fig_6_5_portraits_high.png",
+        f"Fig 6.5: q vs q̇ over 4π/ω at the end of {duration:g} s (A = {amplitude:g} rad)",
+    )
     d58 = by[Q_THETA_OMEGA]
-    plot_q_theta({"q": d58["q6"], "theta": d58["theta6"]}, out / "fig_6_6_q_theta_58.png",
-                 f"Fig 6.6: q vs θ at {Q_THETA_OMEGA:g} rad/s over 12π/ω"
-                 + (" (pen lost)" if d58["lost"] else ""))
+    plot_q_theta(
+        {"q": d58["q6"], "theta": d58["theta6"]},
+        out / "fig_6_6_q_theta_58.png",
+        f"Fig 6.6: q vs θ at {Q_THETA_OMEGA:g} rad/s over 12π/ω" + (" (pen lost)" if d58["lost"] else ""),
+    )
     # the summary only: the windows themselves are in the figures (and would be megabytes)
-    (out / "portraits.json").write_text(json.dumps(json_safe(
-        {str(d["omega"]): {k: v for k, v in d.items() if not isinstance(v, list)} for d in data}), indent=1))
+    (out / "portraits.json").write_text(
+        json.dumps(
+            json_safe({str(d["omega"]): {k: v for k, v in d.items() if not isinstance(v, list)} for d in data}),
+            indent=1,
+        )
+    )
     return by
 
 
@@ -116,6 +158,12 @@ def portrait_summary(by: dict) -> list[dict]:
     out = []
     for _w, d in sorted(by.items()):
         q = np.asarray(d["q"])
-        out.append({"omega": d["omega"], "lost": d["lost"], "squareness": d["squareness"],
-                    "q_span": float(np.ptp(q)) if q.size else float("nan")})
+        out.append(
+            {
+                "omega": d["omega"],
+                "lost": d["lost"],
+                "squareness": d["squareness"],
+                "q_span": float(np.ptp(q)) if q.size else float("nan"),
+            }
+        )
     return out

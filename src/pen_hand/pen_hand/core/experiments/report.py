@@ -21,6 +21,7 @@ Sweeps are kept in data/ and resumed on a rerun with the same configuration;
 a data folder left by another configuration is replaced (it is generated).
 This module runs the experiments; :mod:`.report_markdown` renders report.md.
 """
+
 from __future__ import annotations
 
 import json
@@ -53,8 +54,17 @@ from pen_hand.core.experiments.defaults import (
 from pen_hand.core.experiments.jsonio import json_safe
 from pen_hand.core.experiments.report_markdown import render_markdown
 
-__all__ = ["SWEEP_OMEGAS", "BIFURCATION", "CONTROLLER_ACTION", "DROP", "QUICK", "run_sweeps", "drop_figures",
-           "controller_action_figure", "build_report"]
+__all__ = [
+    "SWEEP_OMEGAS",
+    "BIFURCATION",
+    "CONTROLLER_ACTION",
+    "DROP",
+    "QUICK",
+    "run_sweeps",
+    "drop_figures",
+    "controller_action_figure",
+    "build_report",
+]
 
 #: the report's experiments
 SWEEP_OMEGAS = (OMEGA_MIN, OMEGA_MAX, OMEGA_STEP)
@@ -89,9 +99,12 @@ def run_sweeps(cfg, data: Path, jobs: int, progress: bool, quick: bool = False):
     omegas = QUICK["omegas"] if quick else omega_grid(*SWEEP_OMEGAS)
     specs = {
         "sweep": SweepSpec(omegas=omegas, duration=QUICK["duration"] if quick else DURATION),
-        "bifurcation": SweepSpec(omegas=omegas, duration=None,
-                                 settle=QUICK["settle"] if quick else BIFURCATION["settle"],
-                                 periods=QUICK["periods"] if quick else BIFURCATION["periods"]),
+        "bifurcation": SweepSpec(
+            omegas=omegas,
+            duration=None,
+            settle=QUICK["settle"] if quick else BIFURCATION["settle"],
+            periods=QUICK["periods"] if quick else BIFURCATION["periods"],
+        ),
         "imposed": SweepSpec(omegas=omegas, duration=QUICK["duration"] if quick else DURATION),
     }
     out = {}
@@ -122,19 +135,22 @@ def drop_figures(cfg, out: Path, duration: float | None = None) -> dict:
     accel_true = np.gradient(f.q_rate, f.t) if f.t.size > 2 else f.q_rate * 0
     est = traj.estimate
     plot_estimator_accel(f.t, accel_true, traj.t, est["accel"], events, out / "fig_4_3_estimator_accel.png")
-    plot_estimator_position(f.t, f.x, f.y, traj.t, est["x"], est["y"], events,
-                            out / "fig_4_4_estimator_position.png")
+    plot_estimator_position(f.t, f.x, f.y, traj.t, est["x"], est["y"], events, out / "fig_4_4_estimator_position.png")
     # error after first contact, at the sample times
     after = traj.t >= (t_contact or 0.0)
     ex = est["x"] - np.interp(traj.t, f.t, f.x)
     ey = est["y"] - np.interp(traj.t, f.t, f.y)
     eq = est["angle"] - np.interp(traj.t, f.t, f.q)
     s = traj.summary()
-    return {"t_first_contact": t_contact, "t_contact_lower": t_lower, "t_contact_upper": t_upper,
-            "pen_lost": s["pen_lost"],
-            "max_position_error_mm": float(np.max(np.hypot(ex, ey)[after]) * 1e3) if after.any() else None,
-            "final_position_error_mm": float(np.hypot(ex[-1], ey[-1]) * 1e3),
-            "max_angle_error_rad": float(np.max(np.abs(eq[after]))) if after.any() else None}
+    return {
+        "t_first_contact": t_contact,
+        "t_contact_lower": t_lower,
+        "t_contact_upper": t_upper,
+        "pen_lost": s["pen_lost"],
+        "max_position_error_mm": float(np.max(np.hypot(ex, ey)[after]) * 1e3) if after.any() else None,
+        "final_position_error_mm": float(np.hypot(ex[-1], ey[-1]) * 1e3),
+        "max_angle_error_rad": float(np.max(np.abs(eq[after]))) if after.any() else None,
+    }
 
 
 def controller_action_figure(cfg, out: Path, duration: float | None = None) -> dict:
@@ -148,13 +164,23 @@ def controller_action_figure(cfg, out: Path, duration: float | None = None) -> d
     spec = SweepSpec(omegas=(c["omega"],), amplitude=c["amplitude"], duration=d)
     traj = run(point_config(cfg, spec, c["omega"]), duration=d, record_rate_hz=None)
     tr = traj.truth
-    title = (f"Fig 5.1: controller action, A = {c['amplitude']:g} rad, ω = {c['omega']:g} rad/s"
-             + (f" (pen lost at {traj.t_lost:.2f} s)" if traj.pen_lost else ""))
-    plot_controller_action(traj.t, traj.command["wrist_torque"], tr["finger_upper_force"],
-                           tr["finger_lower_force"], out / "fig_5_1_controller_action.png", title)
-    return {"torque_peak": float(np.max(np.abs(traj.command["wrist_torque"]))),
-            "force_upper_range": [float(np.min(tr["finger_upper_force"])), float(np.max(tr["finger_upper_force"]))],
-            "pen_lost": traj.pen_lost, "t_lost": traj.t_lost}
+    title = f"Fig 5.1: controller action, A = {c['amplitude']:g} rad, ω = {c['omega']:g} rad/s" + (
+        f" (pen lost at {traj.t_lost:.2f} s)" if traj.pen_lost else ""
+    )
+    plot_controller_action(
+        traj.t,
+        traj.command["wrist_torque"],
+        tr["finger_upper_force"],
+        tr["finger_lower_force"],
+        out / "fig_5_1_controller_action.png",
+        title,
+    )
+    return {
+        "torque_peak": float(np.max(np.abs(traj.command["wrist_torque"]))),
+        "force_upper_range": [float(np.min(tr["finger_upper_force"])), float(np.max(tr["finger_upper_force"]))],
+        "pen_lost": traj.pen_lost,
+        "t_lost": traj.t_lost,
+    }
 
 
 def _rows_with_bifurcation_periods(sweep_rows, bif_rows):
@@ -169,8 +195,14 @@ def _rows_with_bifurcation_periods(sweep_rows, bif_rows):
     return out
 
 
-def build_report(cfg, out: str | Path = "docs/report", jobs: int | None = None, progress: bool = False,
-                 quick: bool = False, command: str = "pen-hand report") -> Path:
+def build_report(
+    cfg,
+    out: str | Path = "docs/report",
+    jobs: int | None = None,
+    progress: bool = False,
+    quick: bool = False,
+    command: str = "pen-hand report",
+) -> Path:
     """Run every experiment and write the figures and report.md into ``out``."""
     from pen_hand.core.experiments.figures import ensure_dir, plot_bifurcation, plot_frequency_response, plot_resonance
     from pen_hand.core.experiments.portraits import run_portraits
@@ -187,11 +219,17 @@ def build_report(cfg, out: str | Path = "docs/report", jobs: int | None = None, 
     sweeps = run_sweeps(cfg, data, jobs, progress, quick)
     sw, bif, imp = sweeps["sweep"], sweeps["bifurcation"], sweeps["imposed"]
     plot_frequency_response(sw, out / "fig_6_3_frequency_response.png")
-    plot_bifurcation(bif, out / "bifurcation.png",
-                     title=f"Bifurcation diagram: q once per forcing period, {bif.spec.settle:g} s transient "
-                           f"+ {bif.spec.periods} periods")
-    plot_frequency_response(imp, out / "imposed_wrist_response.png",
-                            title="Section 6.1's simplified system: wrist θ = A sin ωt imposed (diagnostic)")
+    plot_bifurcation(
+        bif,
+        out / "bifurcation.png",
+        title=f"Bifurcation diagram: q once per forcing period, {bif.spec.settle:g} s transient "
+        f"+ {bif.spec.periods} periods",
+    )
+    plot_frequency_response(
+        imp,
+        out / "imposed_wrist_response.png",
+        title="Section 6.1's simplified system: wrist θ = A sin ωt imposed (diagnostic)",
+    )
     omega_r = sw.column("omega_r")
     band = study_band()
     plot_resonance(sw, omega_r, band, out / "resonance.png")
@@ -209,28 +247,46 @@ def build_report(cfg, out: str | Path = "docs/report", jobs: int | None = None, 
     wp_all, _ = peak(sw.omegas, sw.column("q_max"))
     crossings = self_consistent(sw.omegas, omega_r)
     deltas = sw.column("mean_penetration")
+
     def at(w):
         for row in sw.rows:
             if row["omega"] == w:
-                return {"omega": w, "delta": row.get("mean_penetration"), "omega_r": row.get("omega_r"),
-                        "held": not (row["pen_lost"] or row.get("fault"))}
+                return {
+                    "omega": w,
+                    "delta": row.get("mean_penetration"),
+                    "omega_r": row.get("omega_r"),
+                    "held": not (row["pen_lost"] or row.get("fault")),
+                }
         return None
+
     res = {
-        "study_band": band, "peak_held": [wp, qp], "peak_any": wp_all, "self_consistent": crossings,
+        "study_band": band,
+        "peak_held": [wp, qp],
+        "peak_any": wp_all,
+        "self_consistent": crossings,
         "at_peak": at(wp) if math.isfinite(wp) else None,
         "omega_r_at_19": (at(19.0) or {}).get("omega_r"),
         "table": [at(float(w)) for w in (4, 8, 12, 16, 19, 22, 25) if at(float(w))],
-        "mean_penetration_range": [float(np.nanmin(deltas)), float(np.nanmax(deltas))] if np.isfinite(deltas).any() else None,
+        "mean_penetration_range": [float(np.nanmin(deltas)), float(np.nanmax(deltas))]
+        if np.isfinite(deltas).any()
+        else None,
         "omega_r_range": [float(np.nanmin(omega_r)), float(np.nanmax(omega_r))] if np.isfinite(omega_r).any() else None,
     }
     calib = _calibration_summary(out)
     summary = {
-        "config": cfg.source, "command": command, "quick": quick, "wall_s": time.perf_counter() - t0,
+        "config": cfg.source,
+        "command": command,
+        "quick": quick,
+        "wall_s": time.perf_counter() - t0,
         "claims": {k: {"score": v.score, "verdict": v.verdict, "detail": v.detail} for k, v in scores.items()},
-        "claims_imposed_wrist": {k: {"score": v.score, "verdict": v.verdict, "detail": v.detail}
-                                 for k, v in imp_scores.items()},
-        "total": total(scores), "total_imposed_wrist": total(imp_scores),
-        "resonance": res, "drop": drop, "controller_action": action,
+        "claims_imposed_wrist": {
+            k: {"score": v.score, "verdict": v.verdict, "detail": v.detail} for k, v in imp_scores.items()
+        },
+        "total": total(scores),
+        "total_imposed_wrist": total(imp_scores),
+        "resonance": res,
+        "drop": drop,
+        "controller_action": action,
         "period_classes": {str(r["omega"]): (r.get("period") or {}).get("label") for r in bif.rows},
         "lost_omegas": [r["omega"] for r in sw.rows if r["pen_lost"] or r.get("fault")],
         "calibration": calib,
@@ -250,4 +306,3 @@ def _calibration_summary(out: Path):
         except (OSError, json.JSONDecodeError):
             return None
     return None
-

@@ -3,6 +3,7 @@
 Renders the summary that :func:`.report.build_report` computes (the same dict
 as ``data/report.json``) as Markdown; runs nothing.
 """
+
 from __future__ import annotations
 
 import math
@@ -26,12 +27,12 @@ __all__ = ["STUDY_TEXT", "render_markdown"]
 
 
 STUDY_TEXT = {
-    "a": "§6.2: \"At frequencies of 4 to 25 rad/s the pen begins to oscillate\" (q_max above θ_max in Fig 6.3)",
-    "b": "§6.1-6.2: q_max is largest \"at around 19 rad/s, found to be the resonant frequency\"; eq 6.6 gives 18.3-22.7 rad/s",
-    "c": "§6.2: \"At frequencies larger than 25 rad/s, the system becomes unstable\" (black crosses)",
-    "d": "§6.2: \"at frequencies of about 45 rad/s, the system becomes stable once again. However, θ_max > q_max\"",
-    "e": "§6.3: \"period doubling is clearly present\" at 58 rad/s (Figs 6.5-6.6)",
-    "f": "§6.3: \"the parametric plot has a square shape through all three frequencies\" (4, 12, 20 rad/s, Fig 6.4)",
+    "a": '§6.2: "At frequencies of 4 to 25 rad/s the pen begins to oscillate" (q_max above θ_max in Fig 6.3)',
+    "b": '§6.1-6.2: q_max is largest "at around 19 rad/s, found to be the resonant frequency"; eq 6.6 gives 18.3-22.7 rad/s',
+    "c": '§6.2: "At frequencies larger than 25 rad/s, the system becomes unstable" (black crosses)',
+    "d": '§6.2: "at frequencies of about 45 rad/s, the system becomes stable once again. However, θ_max > q_max"',
+    "e": '§6.3: "period doubling is clearly present" at 58 rad/s (Figs 6.5-6.6)',
+    "f": '§6.3: "the parametric plot has a square shape through all three frequencies" (4, 12, 20 rad/s, Fig 6.4)',
 }
 
 
@@ -44,35 +45,49 @@ def _why(key: str, sc, summary: dict) -> str:
     if key == "a":
         if v == "reproduced":
             return "the pen turns further than the wrist through the band: it rolls on the fingertips"
-        return ("where the pen is held it turns about as far as the wrist or less; "
-                + (f"lost at {len([w for w in lost if 4 <= w <= 25])} of the band's frequencies" if lost else "")
-                ).strip("; ")
+        return (
+            "where the pen is held it turns about as far as the wrist or less; "
+            + (f"lost at {len([w for w in lost if 4 <= w <= 25])} of the band's frequencies" if lost else "")
+        ).strip("; ")
     if key == "b":
         at = r.get("at_peak") or {}
-        txt = (f"eq 6.6 at the simulated mean penetration gives ω_r = {_f(at.get('omega_r'))} rad/s at the peak "
-               f"(δ̄ = {_f(at.get('delta'))} m) and {_f(r.get('omega_r_at_19'))} rad/s at 19 rad/s")
+        txt = (
+            f"eq 6.6 at the simulated mean penetration gives ω_r = {_f(at.get('omega_r'))} rad/s at the peak "
+            f"(δ̄ = {_f(at.get('delta'))} m) and {_f(r.get('omega_r_at_19'))} rad/s at 19 rad/s"
+        )
         if v != "reproduced":
             txt += "; the closed loop's own mode (wrist torque through the rolling contact) sets the peak"
         return txt
     if key == "c":
         band = [w for w in lost if 25 < w < 45]
-        return (f"lost at {_ranges(band)} rad/s: the pen is thrown out along its axis or loses contact"
-                if band else "the pen stays in the grasp above 25 rad/s")
+        return (
+            f"lost at {_ranges(band)} rad/s: the pen is thrown out along its axis or loses contact"
+            if band
+            else "the pen stays in the grasp above 25 rad/s"
+        )
     if key == "d":
         band = [w for w in lost if 45 <= w <= 58]
         held = [float(w) for w in range(46, 59) if float(w) not in lost]
-        return ((f"held at {_ranges(held)} rad/s with the pen lagging the wrist" if held else "")
-                + (f"; lost again at {_ranges(band)} rad/s" if band else "")).strip("; ")
+        return (
+            (f"held at {_ranges(held)} rad/s with the pen lagging the wrist" if held else "")
+            + (f"; lost again at {_ranges(band)} rad/s" if band else "")
+        ).strip("; ")
     if key == "e":
         p58 = classes.get("58.0", classes.get("58", "?"))
         doubling = [float(w) for w, c in classes.items() if c == "period-2"]
-        higher = [float(w) for w, c in classes.items() if c and c.startswith("period-") and c not in ("period-1", "period-2")]
-        return (f"Poincaré section ({BIFURCATION_SETTLE:g} s transient + {BIFURCATION_PERIODS} periods): {p58} at 58 rad/s"
-                + (f"; period-2 at {_ranges(doubling)}" if doubling else "")
-                + (f"; longer periods at {_ranges(higher)}" if higher else ""))
+        higher = [
+            float(w) for w, c in classes.items() if c and c.startswith("period-") and c not in ("period-1", "period-2")
+        ]
+        return (
+            f"Poincaré section ({BIFURCATION_SETTLE:g} s transient + {BIFURCATION_PERIODS} periods): {p58} at 58 rad/s"
+            + (f"; period-2 at {_ranges(doubling)}" if doubling else "")
+            + (f"; longer periods at {_ranges(higher)}" if higher else "")
+        )
     if key == "f":
-        return ("squareness = loop area / bounding box over one forcing period (a sinusoid gives 0.79); "
-                "the threshold 0.85 is ours")
+        return (
+            "squareness = loop area / bounding box over one forcing period (a sinusoid gives 0.79); "
+            "the threshold 0.85 is ours"
+        )
     return ""
 
 
@@ -90,57 +105,76 @@ def render_markdown(summary: dict, sw, portraits: dict) -> str:
     """
     L = []
     L.append("# The study's experiments, rerun\n")
-    L.append(f"Generated by `{summary['command']}` from `{_rel(summary['config'])}` "
-             f"({summary['wall_s']:.0f} s wall, {summary.get('reused_points', 0)} sweep points reused from data/"
-             f"{', QUICK mode: not the full experiments' if summary['quick'] else ''}). "
-             "Every figure here comes from that one command; the discussion is in docs/model.md, "
-             "\"Experiments and calibration\".\n")
+    L.append(
+        f"Generated by `{summary['command']}` from `{_rel(summary['config'])}` "
+        f"({summary['wall_s']:.0f} s wall, {summary.get('reused_points', 0)} sweep points reused from data/"
+        f"{', QUICK mode: not the full experiments' if summary['quick'] else ''}). "
+        "Every figure here comes from that one command; the discussion is in docs/model.md, "
+        '"Experiments and calibration".\n'
+    )
     L.append("## Claims of the study against this simulation\n")
-    L.append("Scores in [0, 1] (`pen_hand/experiments/claims.py`); reproduced >= 0.75, partly >= 0.25. "
-             "The closed loop is the study's (eqs 4.1-4.18 estimator, eqs 5.1-5.10 controller); the last "
-             "column is section 6.1's simplified system with the wrist's motion imposed (a diagnostic).\n")
+    L.append(
+        "Scores in [0, 1] (`pen_hand/experiments/claims.py`); reproduced >= 0.75, partly >= 0.25. "
+        "The closed loop is the study's (eqs 4.1-4.18 estimator, eqs 5.1-5.10 controller); the last "
+        "column is section 6.1's simplified system with the wrist's motion imposed (a diagnostic).\n"
+    )
     L.append("| claim | the study | this simulation | verdict | why | imposed wrist |")
     L.append("| --- | --- | --- | --- | --- | --- |")
     for k, text in CLAIMS.items():
         c = summary["claims"][k]
         ci = summary["claims_imposed_wrist"][k]
         sc = type("S", (), {"verdict": c["verdict"]})
-        L.append(f"| ({k}) {text} | {STUDY_TEXT[k]} | {c['detail']} | **{c['verdict']}** ({_f(c['score'])}) | "
-                 f"{_why(k, sc, summary)} | {ci['verdict']} ({_f(ci['score'])}) |")
+        L.append(
+            f"| ({k}) {text} | {STUDY_TEXT[k]} | {c['detail']} | **{c['verdict']}** ({_f(c['score'])}) | "
+            f"{_why(k, sc, summary)} | {ci['verdict']} ({_f(ci['score'])}) |"
+        )
     L.append(f"\nTotal: **{summary['total']:.2f} / 6** (imposed wrist: {summary['total_imposed_wrist']:.2f} / 6).\n")
     r = summary["resonance"]
     L.append("## Resonance (eq 6.6)\n")
-    L.append(f"- Study: δ = 6e-5 .. 8e-5 m gives ω_r = {r['study_band'][0]:.1f} .. {r['study_band'][1]:.1f} rad/s "
-             "(recomputed here from eq 6.6 with d = 8.89 mm, w = 8 mm, K = 2e5, a = 1.5, I_z,p of Table 1).")
+    L.append(
+        f"- Study: δ = 6e-5 .. 8e-5 m gives ω_r = {r['study_band'][0]:.1f} .. {r['study_band'][1]:.1f} rad/s "
+        "(recomputed here from eq 6.6 with d = 8.89 mm, w = 8 mm, K = 2e5, a = 1.5, I_z,p of Table 1)."
+    )
     if r.get("mean_penetration_range"):
-        L.append(f"- Simulated mean penetration over the sweep: {r['mean_penetration_range'][0]:.3g} .. "
-                 f"{r['mean_penetration_range'][1]:.3g} m, so eq 6.6 gives {r['omega_r_range'][0]:.1f} .. "
-                 f"{r['omega_r_range'][1]:.1f} rad/s.")
+        L.append(
+            f"- Simulated mean penetration over the sweep: {r['mean_penetration_range'][0]:.3g} .. "
+            f"{r['mean_penetration_range'][1]:.3g} m, so eq 6.6 gives {r['omega_r_range'][0]:.1f} .. "
+            f"{r['omega_r_range'][1]:.1f} rad/s."
+        )
     if r.get("table"):
-        L.append(f"- Per frequency ({DURATION:g} s runs; δ̄ = mean penetration of the active contacts after "
-                 f"{0.5 * DURATION:g} s):\n")
+        L.append(
+            f"- Per frequency ({DURATION:g} s runs; δ̄ = mean penetration of the active contacts after "
+            f"{0.5 * DURATION:g} s):\n"
+        )
         L.append("  | ω [rad/s] | held | δ̄ [m] | eq 6.6 ω_r [rad/s] |")
         L.append("  | --- | --- | --- | --- |")
         for row in r["table"]:
-            L.append(f"  | {row['omega']:g} | {'yes' if row['held'] else 'no'} | {_f(row['delta'])} | {_f(row['omega_r'])} |")
+            L.append(
+                f"  | {row['omega']:g} | {'yes' if row['held'] else 'no'} | {_f(row['delta'])} | {_f(row['omega_r'])} |"
+            )
         L.append("")
-    L.append(f"- Simulated q_max peak among held points: {_f(r['peak_held'][0])} rad/s "
-             f"(q_max = {_f(r['peak_held'][1])} rad); over all points: {_f(r['peak_any'])} rad/s.")
+    L.append(
+        f"- Simulated q_max peak among held points: {_f(r['peak_held'][0])} rad/s "
+        f"(q_max = {_f(r['peak_held'][1])} rad); over all points: {_f(r['peak_any'])} rad/s."
+    )
     if r.get("self_consistent"):
         L.append("- ω_r(δ̄(ω)) = ω at " + ", ".join(f"{w:.1f}" for w in r["self_consistent"]) + " rad/s.")
     L.append("\n![resonance](resonance.png)\n")
     L.append("## Frequency response (Fig 6.3)\n")
-    L.append(f"`pen-hand sweep` (A = {AMPLITUDE:g} rad, ω = {OMEGA_MIN:g}..{OMEGA_MAX:g} rad/s step {OMEGA_STEP:g}, "
-             f"{DURATION:g} s each).\n")
+    L.append(
+        f"`pen-hand sweep` (A = {AMPLITUDE:g} rad, ω = {OMEGA_MIN:g}..{OMEGA_MAX:g} rad/s step {OMEGA_STEP:g}, "
+        f"{DURATION:g} s each).\n"
+    )
     L.append("![Figure 6.3](fig_6_3_frequency_response.png)\n")
     lost = summary["lost_omegas"]
-    L.append(f"Pen lost at {len(lost)} of {len(sw.rows)} frequencies"
-             + (": " + _ranges(lost) if lost else "") + ".\n")
+    L.append(f"Pen lost at {len(lost)} of {len(sw.rows)} frequencies" + (": " + _ranges(lost) if lost else "") + ".\n")
     L.append("## Period detection (Poincaré section) and bifurcation diagram\n")
-    L.append(f"Each frequency is sampled once per forcing period after a {BIFURCATION_SETTLE:g} s transient, over "
-             f"{BIFURCATION_PERIODS} periods; a "
-             "period p fits when every sample returns within 5 % of the signal's range after p samples "
-             "(`pen_hand/experiments/period.py`).\n")
+    L.append(
+        f"Each frequency is sampled once per forcing period after a {BIFURCATION_SETTLE:g} s transient, over "
+        f"{BIFURCATION_PERIODS} periods; a "
+        "period p fits when every sample returns within 5 % of the signal's range after p samples "
+        "(`pen_hand/experiments/period.py`).\n"
+    )
     classes: dict[str, list[float]] = {}
     for w, lab in summary["period_classes"].items():
         classes.setdefault(lab or "?", []).append(float(w))
@@ -159,32 +193,41 @@ def render_markdown(summary: dict, sw, portraits: dict) -> str:
     L.append("![Figure 6.6](fig_6_6_q_theta_58.png)\n")
     L.append("## Estimator validation (Figs 4.3-4.4) and controller action (Fig 5.1)\n")
     d = summary["drop"]
-    L.append(f"Drop exercise of section 4.3 (hand locked, fingertip surfaces {DROP_GAP * 1e3:g} mm apart, "
-             f"pen at x = {DROP_OFFSET * 1e3:g} mm): "
-             f"first contact with the lower finger at {_f(d.get('t_contact_lower') and d['t_contact_lower'] * 1e3)} ms, "
-             f"with the upper finger at {_f(d.get('t_contact_upper') and d['t_contact_upper'] * 1e3)} ms "
-             f"(study: the pen meets the upper finger at about 110 ms); "
-             f"largest position error after contact {_f(d['max_position_error_mm'])} mm, at the end "
-             f"{_f(d['final_position_error_mm'])} mm; largest angle error {_f(d['max_angle_error_rad'])} rad.\n")
+    L.append(
+        f"Drop exercise of section 4.3 (hand locked, fingertip surfaces {DROP_GAP * 1e3:g} mm apart, "
+        f"pen at x = {DROP_OFFSET * 1e3:g} mm): "
+        f"first contact with the lower finger at {_f(d.get('t_contact_lower') and d['t_contact_lower'] * 1e3)} ms, "
+        f"with the upper finger at {_f(d.get('t_contact_upper') and d['t_contact_upper'] * 1e3)} ms "
+        f"(study: the pen meets the upper finger at about 110 ms); "
+        f"largest position error after contact {_f(d['max_position_error_mm'])} mm, at the end "
+        f"{_f(d['final_position_error_mm'])} mm; largest angle error {_f(d['max_angle_error_rad'])} rad.\n"
+    )
     L.append("![Figure 4.3](fig_4_3_estimator_accel.png)\n\n![Figure 4.4](fig_4_4_estimator_position.png)\n")
     a = summary["controller_action"]
-    L.append(f"Controller action at A = {AMPLITUDE:g} rad, ω = {FIG_5_1_OMEGA:g} rad/s: peak |T| = {a['torque_peak']:.3g} N m"
-             + (f"; pen lost at {a['t_lost']:.2f} s" if a["pen_lost"] else "") + ".\n")
+    L.append(
+        f"Controller action at A = {AMPLITUDE:g} rad, ω = {FIG_5_1_OMEGA:g} rad/s: peak |T| = {a['torque_peak']:.3g} N m"
+        + (f"; pen lost at {a['t_lost']:.2f} s" if a["pen_lost"] else "")
+        + ".\n"
+    )
     L.append("![Figure 5.1](fig_5_1_controller_action.png)\n")
     L.append("## Section 6.1's simplified system (wrist motion imposed)\n")
-    L.append("The wrist follows θ = A sin ωt through a stiff servo; the fingers hold the pen by eq 5.3 on the true "
-             "penetration; no estimator, no eq 5.10 (`pen_hand/experiments/imposed.py`).  It shows what the "
-             "plant does by itself, apart from the controller.\n")
+    L.append(
+        "The wrist follows θ = A sin ωt through a stiff servo; the fingers hold the pen by eq 5.3 on the true "
+        "penetration; no estimator, no eq 5.10 (`pen_hand/experiments/imposed.py`).  It shows what the "
+        "plant does by itself, apart from the controller.\n"
+    )
     L.append("![imposed wrist](imposed_wrist_response.png)\n")
     cal = summary.get("calibration")
     if cal:
         L.append("## Calibration\n")
         adm = sum(1 for r in cal.get("validated_ranking", []) if r.get("admissible"))
-        L.append(f"Search: `{cal.get('command', '?')}`; {cal.get('evaluated', '?')} parameter sets evaluated on the "
-                 f"scoring grid, {cal.get('validated', '?')} on the full grid, {adm} of them admissible (docs/model.md, "
-                 f"\"[A-calibrated]\"); the best admissible set, `{cal.get('best_id')}`, scores "
-                 f"{_f(cal.get('best_total'))} / 6 on the full grid and is the default config "
-                 "([A-calibrated] in config/pen_hand.yaml).\n")
+        L.append(
+            f"Search: `{cal.get('command', '?')}`; {cal.get('evaluated', '?')} parameter sets evaluated on the "
+            f"scoring grid, {cal.get('validated', '?')} on the full grid, {adm} of them admissible (docs/model.md, "
+            f'"[A-calibrated]"); the best admissible set, `{cal.get("best_id")}`, scores '
+            f"{_f(cal.get('best_total'))} / 6 on the full grid and is the default config "
+            "([A-calibrated] in config/pen_hand.yaml).\n"
+        )
         if cal.get("params"):
             L.append("| parameter | value |")
             L.append("| --- | --- |")

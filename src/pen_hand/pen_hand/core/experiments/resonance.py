@@ -9,21 +9,22 @@ pen's inertia (Table 1) and δ the mean penetration.  The study evaluates it for
 mean penetration at each forcing frequency, set beside the simulated peak of
 q_max.
 """
+
 from __future__ import annotations
 
 import math
 
 import numpy as np
 
-__all__ = ["STUDY_DELTA_BAND", "resonant_frequency", "resonant_frequency_cfg", "study_band", "peak",
-           "self_consistent"]
+__all__ = ["STUDY_DELTA_BAND", "resonant_frequency", "resonant_frequency_cfg", "study_band", "peak", "self_consistent"]
 
 #: the study's penetration band [m] (section 6.1; it quotes 18.3-22.7 rad/s for it, see :func:`study_band`)
 STUDY_DELTA_BAND = (6e-5, 8e-5)
 
 
-def resonant_frequency(delta, stiffness: float, tip_radius: float, pen_width: float,
-                       exponent: float, pen_inertia: float):
+def resonant_frequency(
+    delta, stiffness: float, tip_radius: float, pen_width: float, exponent: float, pen_inertia: float
+):
     """ω_r of eq 6.6 [rad/s] for penetration ``delta`` [m] (scalar or array).
 
     NaN where δ is not positive or not finite (no contact, no restoring torque).
@@ -39,8 +40,9 @@ def resonant_frequency(delta, stiffness: float, tip_radius: float, pen_width: fl
 def resonant_frequency_cfg(cfg, delta):
     """eq 6.6 with the geometry and contact law of a :class:`~pen_common.core.params.Config`."""
     p = cfg.node("pen_sim")
-    return resonant_frequency(delta, p["contact.stiffness"], p["finger.tip_radius"], p["pen.width"],
-                              p["contact.exponent"], p["pen.inertia"])
+    return resonant_frequency(
+        delta, p["contact.stiffness"], p["finger.tip_radius"], p["pen.width"], p["contact.exponent"], p["pen.inertia"]
+    )
 
 
 def study_band(cfg=None) -> tuple[float, float]:

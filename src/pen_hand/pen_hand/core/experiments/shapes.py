@@ -7,6 +7,7 @@ the loop encloses over one forcing period, as a fraction of its bounding box.
 A sinusoid (ellipse) gives π/4 ≈ 0.785, a triangle wave in q (rectangle) 1.0,
 a figure-eight or a V shape (Figure 6.6) much less.
 """
+
 from __future__ import annotations
 
 import math

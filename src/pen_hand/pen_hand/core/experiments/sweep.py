@@ -27,6 +27,7 @@ Rerunning with the same experiment skips the points already in ``points/``
 folder holding a different experiment (another amplitude, duration rule,
 runner or configuration) is refused before anything runs.
 """
+
 from __future__ import annotations
 
 import time
@@ -51,16 +52,38 @@ from pen_hand.core.experiments.sweep_spec import (
     point_name,
 )
 
-__all__ = ["run_sweep",
-           # re-exported from sweep_spec, sweep_point, sweep_folder
-           "FORMAT_VERSION", "KIND", "PER_POINT_KEYS", "SweepError", "SweepSpec", "omega_grid", "parse_omegas",
-           "config_identity", "point_config", "point_name", "evaluate", "simulate_point", "point_row",
-           "SweepFolder", "SweepResult", "CSV_COLUMNS", "write_outputs"]
+__all__ = [
+    "run_sweep",
+    # re-exported from sweep_spec, sweep_point, sweep_folder
+    "FORMAT_VERSION",
+    "KIND",
+    "PER_POINT_KEYS",
+    "SweepError",
+    "SweepSpec",
+    "omega_grid",
+    "parse_omegas",
+    "config_identity",
+    "point_config",
+    "point_name",
+    "evaluate",
+    "simulate_point",
+    "point_row",
+    "SweepFolder",
+    "SweepResult",
+    "CSV_COLUMNS",
+    "write_outputs",
+]
 
 
-def run_sweep(spec: SweepSpec, cfg, out: str | Path | None, jobs: int | None = None,
-              progress: bool = False, point_fn: Callable | None = None,
-              plot: bool = True) -> SweepResult:
+def run_sweep(
+    spec: SweepSpec,
+    cfg,
+    out: str | Path | None,
+    jobs: int | None = None,
+    progress: bool = False,
+    point_fn: Callable | None = None,
+    plot: bool = True,
+) -> SweepResult:
     """Run (or resume) a sweep.
 
     Parameters
@@ -89,9 +112,11 @@ def run_sweep(spec: SweepSpec, cfg, out: str | Path | None, jobs: int | None = N
         raise SweepError(f"--jobs = {jobs!r}: allowed: an integer >= 1")
     if spec.runner == "graph":
         if point_fn is None:
-            raise SweepError("runner = 'graph': pass the node graph's point function "
-                             "(pen_hand.ros.graph_point.graph_point) as point_fn")
-        jobs = 1                # the node graph is a set of processes of its own
+            raise SweepError(
+                "runner = 'graph': pass the node graph's point function "
+                "(pen_hand.ros.graph_point.graph_point) as point_fn"
+            )
+        jobs = 1  # the node graph is a set of processes of its own
     fn = point_fn or simulate_point
     folder = None
     done: dict = {}
@@ -106,6 +131,7 @@ def run_sweep(spec: SweepSpec, cfg, out: str | Path | None, jobs: int | None = N
     bar = None
     if progress:
         from tqdm import tqdm
+
         bar = tqdm(total=len(spec.omegas), initial=len(rows), unit="pt", desc="sweep", dynamic_ncols=True)
 
     def finish(row):
@@ -125,10 +151,14 @@ def run_sweep(spec: SweepSpec, cfg, out: str | Path | None, jobs: int | None = N
     finally:
         if bar is not None:
             bar.close()
-    result = SweepResult(spec, [rows[w] for w in sorted(rows)], folder.path if folder else None,
-                         ran=len(todo), skipped=len(spec.omegas) - len(todo),
-                         wall_s=time.perf_counter() - t0)
+    result = SweepResult(
+        spec,
+        [rows[w] for w in sorted(rows)],
+        folder.path if folder else None,
+        ran=len(todo),
+        skipped=len(spec.omegas) - len(todo),
+        wall_s=time.perf_counter() - t0,
+    )
     if folder is not None:
         write_outputs(result, folder.path, plot=plot)
     return result
-

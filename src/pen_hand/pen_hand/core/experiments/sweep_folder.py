@@ -2,6 +2,7 @@
 
 See :mod:`.sweep` for the folder's layout and the resume rule.
 """
+
 from __future__ import annotations
 
 import csv
@@ -47,24 +48,31 @@ class SweepFolder:
             try:
                 have = json.loads(meta.read_text())
             except (OSError, json.JSONDecodeError) as exc:
-                raise SweepError(f"output folder '{p}': unreadable experiment.json ({exc}); "
-                                 f"use another --out") from None
+                raise SweepError(
+                    f"output folder '{p}': unreadable experiment.json ({exc}); use another --out"
+                ) from None
             have_id = {k: have.get(k) for k in want}
             if have_id != want:
-                diff = ", ".join(f"{k}: folder has {have_id[k]!r}, this run {want[k]!r}"
-                                 for k in want if have_id[k] != want[k])
-                raise SweepError(f"output folder '{p}' holds a different experiment ({diff}); "
-                                 f"use another --out, or delete the folder to start over")
+                diff = ", ".join(
+                    f"{k}: folder has {have_id[k]!r}, this run {want[k]!r}" for k in want if have_id[k] != want[k]
+                )
+                raise SweepError(
+                    f"output folder '{p}' holds a different experiment ({diff}); "
+                    f"use another --out, or delete the folder to start over"
+                )
         elif p.exists() and any(p.iterdir()):
-            raise SweepError(f"output folder '{p}' is not empty and holds no experiment.json "
-                             f"(not a sweep folder); use another --out")
+            raise SweepError(
+                f"output folder '{p}' is not empty and holds no experiment.json (not a sweep folder); use another --out"
+            )
         p.mkdir(parents=True, exist_ok=True)
         self.points_dir.mkdir(exist_ok=True)
         if not meta.exists():
             import yaml
+
             (p / "config.yaml").write_text(yaml.safe_dump(config_tree, sort_keys=False))
-            atomic_write(meta, json.dumps(dict(want, created=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())),
-                                           indent=2))
+            atomic_write(
+                meta, json.dumps(dict(want, created=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())), indent=2)
+            )
 
     def done(self) -> dict[float, dict]:
         """Finished points by ω (unreadable point files are ignored and rerun)."""
@@ -82,7 +90,6 @@ class SweepFolder:
     def save_point(self, row: dict) -> None:
         """Keep one finished point (atomically: a killed sweep leaves no half file)."""
         atomic_write(self.points_dir / point_name(row["omega"]), json.dumps(json_safe(row), indent=1))
-
 
 
 @dataclass
@@ -111,8 +118,23 @@ class SweepResult:
         return np.array([bool(r["pen_lost"]) or r.get("fault") is not None for r in self.rows])
 
 
-CSV_COLUMNS = ("omega", "q_max", "theta_max", "pen_lost", "t_lost", "period_label", "squareness",
-               "q_amp", "theta_amp", "pen_offset_max", "mean_penetration", "omega_r", "wall_s", "lost_reason", "fault")
+CSV_COLUMNS = (
+    "omega",
+    "q_max",
+    "theta_max",
+    "pen_lost",
+    "t_lost",
+    "period_label",
+    "squareness",
+    "q_amp",
+    "theta_amp",
+    "pen_offset_max",
+    "mean_penetration",
+    "omega_r",
+    "wall_s",
+    "lost_reason",
+    "fault",
+)
 
 
 def write_outputs(result: SweepResult, folder: Path, plot: bool = True) -> None:
@@ -133,4 +155,5 @@ def write_outputs(result: SweepResult, folder: Path, plot: bool = True) -> None:
     (folder / "sweep.json").write_text(json.dumps(json_safe(summary), indent=1))
     if plot:
         from pen_hand.core.experiments.figures import plot_frequency_response
+
         plot_frequency_response(result, folder / "frequency_response.png")

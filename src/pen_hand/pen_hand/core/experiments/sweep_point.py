@@ -5,6 +5,7 @@ when the pen left the grasp, and, beyond the study, the Poincaré period class
 (:mod:`.period`), the q–q̇ squareness (:mod:`.shapes`) and the eq 6.6
 resonance of the mean penetration (:mod:`.resonance`).
 """
+
 from __future__ import annotations
 
 import math
@@ -17,8 +18,7 @@ from pen_hand.core.experiments.sweep_spec import SweepError, SweepSpec, point_co
 __all__ = ["evaluate", "simulate_point", "point_row"]
 
 
-def evaluate(traj, omega: float, amplitude: float, duration: float, settle: float,
-             cfg=None) -> dict:
+def evaluate(traj, omega: float, amplitude: float, duration: float, settle: float, cfg=None) -> dict:
     """Metrics of one run at ω (the sweep's row), from its Trajectory.
 
     ``settle`` is where the steady window starts; portraits and sections use
@@ -31,10 +31,17 @@ def evaluate(traj, omega: float, amplitude: float, duration: float, settle: floa
     s = traj.summary()
     lost = bool(s.get("pen_lost", False))
     fault = s.get("fault")
-    row = {"omega": float(omega), "amplitude": float(amplitude), "duration": float(duration),
-           "q_max": float(s["q_max"]), "theta_max": float(s["theta_max"]),
-           "pen_lost": lost, "t_lost": s.get("t_lost"), "lost_reason": s.get("lost_reason"),
-           "fault": fault}
+    row = {
+        "omega": float(omega),
+        "amplitude": float(amplitude),
+        "duration": float(duration),
+        "q_max": float(s["q_max"]),
+        "theta_max": float(s["theta_max"]),
+        "pen_lost": lost,
+        "t_lost": s.get("t_lost"),
+        "lost_reason": s.get("lost_reason"),
+        "fault": fault,
+    }
     f = fine_of(traj)
     t_end = float(f.t[-1]) if f.t.size else 0.0
     steady = f.t >= settle
@@ -59,6 +66,7 @@ def evaluate(traj, omega: float, amplitude: float, duration: float, settle: floa
     row["mean_penetration"] = delta
     if cfg is not None:
         from pen_hand.core.experiments.resonance import resonant_frequency_cfg
+
         row["omega_r"] = resonant_frequency_cfg(cfg, delta)
     else:
         row["omega_r"] = float("nan")
@@ -73,8 +81,10 @@ def simulate_point(cfg, spec: SweepSpec, omega: float) -> dict:
     is the ``point_fn`` the CLI passes; the core never imports it).
     """
     if spec.runner != "inprocess":
-        raise SweepError(f"runner = {spec.runner!r}: the core runs only 'inprocess' points; "
-                         f"pass the runner's point function as point_fn")
+        raise SweepError(
+            f"runner = {spec.runner!r}: the core runs only 'inprocess' points; "
+            f"pass the runner's point function as point_fn"
+        )
     from pen_hand.core.inprocess import run
 
     t0 = time.perf_counter()
@@ -90,4 +100,3 @@ def point_row(traj, spec: SweepSpec, omega: float, pcfg, wall_s: float) -> dict:
     row["wall_s"] = wall_s
     row["runner"] = spec.runner
     return row
-

@@ -5,6 +5,7 @@
 folders must share to hold the same experiment (:mod:`.sweep_folder`);
 :func:`point_config` is the configuration of one point.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -14,14 +15,23 @@ from dataclasses import dataclass
 
 from pen_hand.core.experiments.defaults import AMPLITUDE, DURATION, OMEGA_MAX, OMEGA_MIN, OMEGA_STEP, RECORD_RATE_HZ
 
-__all__ = ["FORMAT_VERSION", "KIND", "PER_POINT_KEYS", "SweepError", "omega_grid", "parse_omegas", "SweepSpec",
-           "config_identity", "point_config", "point_name"]
+__all__ = [
+    "FORMAT_VERSION",
+    "KIND",
+    "PER_POINT_KEYS",
+    "SweepError",
+    "omega_grid",
+    "parse_omegas",
+    "SweepSpec",
+    "config_identity",
+    "point_config",
+    "point_name",
+]
 
 FORMAT_VERSION = 1
 KIND = "frequency_response"
 # parameters the sweep sets per point; not part of a folder's identity
-PER_POINT_KEYS = ("pen_controller.reference.frequency", "pen_controller.reference.amplitude",
-                  "pen_hand.duration")
+PER_POINT_KEYS = ("pen_controller.reference.frequency", "pen_controller.reference.amplitude", "pen_hand.duration")
 
 
 class SweepError(ValueError):
@@ -44,8 +54,10 @@ def omega_grid(start: float = OMEGA_MIN, stop: float = OMEGA_MAX, step: float = 
     if step <= 0:
         raise SweepError(f"--omega-step = {step!r}: allowed: > 0 rad/s")
     if stop < start:
-        raise SweepError(f"frequency range {start:g}..{stop:g} rad/s is reversed (--omega-max < --omega-min); "
-                         f"allowed: --omega-min <= --omega-max")
+        raise SweepError(
+            f"frequency range {start:g}..{stop:g} rad/s is reversed (--omega-max < --omega-min); "
+            f"allowed: --omega-min <= --omega-max"
+        )
     n = int(math.floor((stop - start) / step + 1e-9)) + 1
     return tuple(round(start + i * step, 9) for i in range(n))
 
@@ -59,7 +71,9 @@ def parse_omegas(text: str) -> tuple[float, ...]:
         try:
             v = float(part)
         except ValueError:
-            raise SweepError(f"--omegas: '{part}' is not a number; allowed: comma-separated numbers > 0 [rad/s]") from None
+            raise SweepError(
+                f"--omegas: '{part}' is not a number; allowed: comma-separated numbers > 0 [rad/s]"
+            ) from None
         if not (math.isfinite(v) and v > 0):
             raise SweepError(f"--omegas: {v!r}: allowed: numbers > 0 [rad/s]")
         out.append(v)
@@ -113,10 +127,12 @@ class SweepSpec:
         for w in self.omegas:
             if not (isinstance(w, (int, float)) and math.isfinite(w) and w > 0):
                 raise SweepError(f"ω = {w!r}: allowed: > 0 rad/s")
-        if not (isinstance(self.amplitude, (int, float)) and math.isfinite(self.amplitude)
-                and 0 < self.amplitude <= 3.0):
-            raise SweepError(f"--amplitude = {self.amplitude!r}: allowed: > 0 and <= 3 rad "
-                             f"(A of q_r = A sin ωt, section 5.4)")
+        if not (
+            isinstance(self.amplitude, (int, float)) and math.isfinite(self.amplitude) and 0 < self.amplitude <= 3.0
+        ):
+            raise SweepError(
+                f"--amplitude = {self.amplitude!r}: allowed: > 0 and <= 3 rad (A of q_r = A sin ωt, section 5.4)"
+            )
         if (self.settle is None) != (self.periods is None):
             raise SweepError("--settle and --periods go together (transient seconds, then forcing periods)")
         if self.settle is not None:
@@ -127,8 +143,7 @@ class SweepSpec:
             if not (isinstance(self.periods, int) and self.periods >= 1):
                 raise SweepError(f"--periods = {self.periods!r}: allowed: an integer >= 1")
         else:
-            if not (isinstance(self.duration, (int, float)) and math.isfinite(self.duration)
-                    and self.duration > 0):
+            if not (isinstance(self.duration, (int, float)) and math.isfinite(self.duration) and self.duration > 0):
                 raise SweepError(f"--duration = {self.duration!r}: allowed: > 0 s of simulated time")
             if self.duration > 3600:
                 raise SweepError(f"--duration = {self.duration!r}: allowed: <= 3600 s")
@@ -142,7 +157,7 @@ class SweepSpec:
         """Simulated seconds of the point at ω."""
         if self.duration is not None:
             return float(self.duration)
-        assert self.settle is not None and self.periods is not None    # validate(): both, without a duration
+        assert self.settle is not None and self.periods is not None  # validate(): both, without a duration
         return float(self.settle + self.periods * 2.0 * math.pi / omega)
 
     def settle_at(self, omega: float) -> float:
@@ -150,14 +165,21 @@ class SweepSpec:
         half the duration for fixed-duration sweeps."""
         if self.settle is not None:
             return float(self.settle)
-        assert self.duration is not None    # validate(): a duration, without a settle
+        assert self.duration is not None  # validate(): a duration, without a settle
         return 0.5 * float(self.duration)
 
     def identity(self) -> dict:
         """What two folders must share to be the same experiment (the ω grid is not part of it)."""
-        return {"kind": KIND, "format": FORMAT_VERSION, "amplitude": float(self.amplitude),
-                "duration": self.duration, "settle": self.settle, "periods": self.periods,
-                "record_rate_hz": float(self.record_rate_hz), "runner": self.runner}
+        return {
+            "kind": KIND,
+            "format": FORMAT_VERSION,
+            "amplitude": float(self.amplitude),
+            "duration": self.duration,
+            "settle": self.settle,
+            "periods": self.periods,
+            "record_rate_hz": float(self.record_rate_hz),
+            "runner": self.runner,
+        }
 
 
 def config_identity(cfg) -> tuple[str, dict]:
@@ -176,12 +198,15 @@ def config_identity(cfg) -> tuple[str, dict]:
 
 def point_config(cfg, spec: SweepSpec, omega: float):
     """The configuration of the point at ω (reference and duration set)."""
-    return cfg.with_overrides({"pen_controller.reference.frequency": float(omega),
-                               "pen_controller.reference.amplitude": float(spec.amplitude),
-                               "pen_hand.duration": spec.duration_at(omega)})
+    return cfg.with_overrides(
+        {
+            "pen_controller.reference.frequency": float(omega),
+            "pen_controller.reference.amplitude": float(spec.amplitude),
+            "pen_hand.duration": spec.duration_at(omega),
+        }
+    )
 
 
 def point_name(omega: float) -> str:
     """File name of the point at ω in a sweep folder's ``points/``."""
     return f"omega_{omega:09.4f}.json"
-

@@ -6,6 +6,7 @@ holds high-rate plant rows in the kernel's record layout
 active, sticking, F_n, F_t, δ).  This module is the one place that knows that
 layout on the experiments' side, so the analyses take plain arrays.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -16,7 +17,6 @@ import numpy as np
 from pen_sim_node.core.layout import NREC, REC
 
 __all__ = ["Fine", "fine_of", "contact_phases"]
-
 
 
 @dataclass
@@ -58,20 +58,33 @@ class Fine:
         def fin(f, name):
             return col(f"contact_{('upper', 'lower')[f]}_{name}")
 
-        return cls(t=col("t"), x=col("pen_x"), y=col("pen_y"), q=col("pen_angle"), q_rate=col("pen_rate"),
-                   theta=col("wrist_angle"), theta_rate=col("wrist_rate"), r_upper=col("finger_upper"),
-                   r_lower=col("finger_lower"),
-                   active_upper=fin(0, "active") > 0.5, active_lower=fin(1, "active") > 0.5,
-                   sticking_upper=fin(0, "sticking") > 0.5, sticking_lower=fin(1, "sticking") > 0.5,
-                   normal_force_upper=fin(0, "normal_force"), normal_force_lower=fin(1, "normal_force"),
-                   penetration_upper=fin(0, "penetration"), penetration_lower=fin(1, "penetration"))
+        return cls(
+            t=col("t"),
+            x=col("pen_x"),
+            y=col("pen_y"),
+            q=col("pen_angle"),
+            q_rate=col("pen_rate"),
+            theta=col("wrist_angle"),
+            theta_rate=col("wrist_rate"),
+            r_upper=col("finger_upper"),
+            r_lower=col("finger_lower"),
+            active_upper=fin(0, "active") > 0.5,
+            active_lower=fin(1, "active") > 0.5,
+            sticking_upper=fin(0, "sticking") > 0.5,
+            sticking_lower=fin(1, "sticking") > 0.5,
+            normal_force_upper=fin(0, "normal_force"),
+            normal_force_lower=fin(1, "normal_force"),
+            penetration_upper=fin(0, "penetration"),
+            penetration_lower=fin(1, "penetration"),
+        )
 
     def mean_penetration(self, t_start: float = 0.0) -> float:
         """Mean δ over the samples (after ``t_start``) where a contact is active,
         both fingertips pooled; NaN if none (the δ of eq 6.6)."""
         w = self.t >= t_start
-        vals = np.concatenate([self.penetration_upper[w & self.active_upper],
-                               self.penetration_lower[w & self.active_lower]])
+        vals = np.concatenate(
+            [self.penetration_upper[w & self.active_upper], self.penetration_lower[w & self.active_lower]]
+        )
         return float(np.mean(vals)) if vals.size else float("nan")
 
 
@@ -90,36 +103,53 @@ def fine_of(traj) -> Fine:
     if (f is None or (isinstance(f, dict) and len(f.get("t", ())) == 0)) and getattr(traj, "truth", None):
         # no high-rate rows (e.g. a node-graph run): the sample-rate truth series
         g = traj.truth
-        return Fine(t=np.asarray(traj.t, dtype=float), x=g["pen_x"], y=g["pen_y"], q=g["pen_angle"],
-                    q_rate=g["pen_rate"], theta=g["wrist_angle"], theta_rate=g["wrist_rate"],
-                    r_upper=g["finger_upper"], r_lower=g["finger_lower"],
-                    active_upper=np.asarray(g["contact_upper_active"], dtype=bool),
-                    active_lower=np.asarray(g["contact_lower_active"], dtype=bool),
-                    sticking_upper=np.asarray(g["contact_upper_sticking"], dtype=bool),
-                    sticking_lower=np.asarray(g["contact_lower_sticking"], dtype=bool),
-                    normal_force_upper=g["contact_upper_normal_force"],
-                    normal_force_lower=g["contact_lower_normal_force"],
-                    penetration_upper=g["contact_upper_penetration"],
-                    penetration_lower=g["contact_lower_penetration"])
+        return Fine(
+            t=np.asarray(traj.t, dtype=float),
+            x=g["pen_x"],
+            y=g["pen_y"],
+            q=g["pen_angle"],
+            q_rate=g["pen_rate"],
+            theta=g["wrist_angle"],
+            theta_rate=g["wrist_rate"],
+            r_upper=g["finger_upper"],
+            r_lower=g["finger_lower"],
+            active_upper=np.asarray(g["contact_upper_active"], dtype=bool),
+            active_lower=np.asarray(g["contact_lower_active"], dtype=bool),
+            sticking_upper=np.asarray(g["contact_upper_sticking"], dtype=bool),
+            sticking_lower=np.asarray(g["contact_lower_sticking"], dtype=bool),
+            normal_force_upper=g["contact_upper_normal_force"],
+            normal_force_lower=g["contact_lower_normal_force"],
+            penetration_upper=g["contact_upper_penetration"],
+            penetration_lower=g["contact_lower_penetration"],
+        )
     if f is None:
         raise ValueError("this trajectory holds no high-rate plant record (run with record_rate_hz > 0)")
     if isinstance(f, dict):
         if "pen_angle" in f:
             # pen_hand.core.inprocess.FINE_FIELDS names
             g = {k: np.asarray(v) for k, v in f.items()}
-            return Fine(t=g["t"], x=g["pen_x"], y=g["pen_y"], q=g["pen_angle"], q_rate=g["pen_rate"],
-                        theta=g["wrist_angle"], theta_rate=g["wrist_rate"],
-                        r_upper=g["finger_upper"], r_lower=g["finger_lower"],
-                        active_upper=g["contact_upper_active"] > 0.5,
-                        active_lower=g["contact_lower_active"] > 0.5,
-                        sticking_upper=g["contact_upper_sticking"] > 0.5,
-                        sticking_lower=g["contact_lower_sticking"] > 0.5,
-                        normal_force_upper=g["contact_upper_normal_force"],
-                        normal_force_lower=g["contact_lower_normal_force"],
-                        penetration_upper=g["contact_upper_penetration"],
-                        penetration_lower=g["contact_lower_penetration"])
-        raise ValueError(f"this trajectory's fine record names {sorted(f)[:4]}...; expected "
-                         f"pen_hand.core.inprocess.FINE_FIELDS")
+            return Fine(
+                t=g["t"],
+                x=g["pen_x"],
+                y=g["pen_y"],
+                q=g["pen_angle"],
+                q_rate=g["pen_rate"],
+                theta=g["wrist_angle"],
+                theta_rate=g["wrist_rate"],
+                r_upper=g["finger_upper"],
+                r_lower=g["finger_lower"],
+                active_upper=g["contact_upper_active"] > 0.5,
+                active_lower=g["contact_lower_active"] > 0.5,
+                sticking_upper=g["contact_upper_sticking"] > 0.5,
+                sticking_lower=g["contact_lower_sticking"] > 0.5,
+                normal_force_upper=g["contact_upper_normal_force"],
+                normal_force_lower=g["contact_lower_normal_force"],
+                penetration_upper=g["contact_upper_penetration"],
+                penetration_lower=g["contact_lower_penetration"],
+            )
+        raise ValueError(
+            f"this trajectory's fine record names {sorted(f)[:4]}...; expected pen_hand.core.inprocess.FINE_FIELDS"
+        )
     return Fine.from_rows(np.asarray(f))
 
 
