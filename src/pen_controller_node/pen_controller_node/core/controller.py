@@ -29,7 +29,25 @@ from pen_common.core.params import Config, steps_per
 from pen_common.core.records import Command, Estimate, Perception
 from pen_common.core.timebase import ns_to_s
 
-__all__ = ["ImpedanceController"]
+__all__ = ["ImpedanceController", "estimated_penetration"]
+
+
+def estimated_penetration(perception: Perception, estimate: Estimate, reach: float) -> tuple[float, float]:
+    """δ̂, δ̂' of the upper and lower fingertip from the estimated pose [m] (δ̂ of eq 5.3).
+
+    The fingertip centres are at ``+r̂ y2`` and ``-r̂' y2`` (θ̂ from the
+    perception); the pen's axis passes through p̂_1 with direction q̂.  Each
+    fingertip penetrates by ``reach - |(c - p̂_1)·n̂|`` with reach = d + w/2;
+    negative means apart (then eq 5.3 closes that finger towards the believed pen).
+    """
+    ct, st = math.cos(perception.wrist_angle), math.sin(perception.wrist_angle)
+    nx, ny = -math.sin(estimate.angle), math.cos(estimate.angle)
+    # (c - p̂)·n̂ with c = ±r (-sin θ, cos θ)
+    e2n = -st * nx + ct * ny
+    pn = estimate.x * nx + estimate.y * ny
+    h_upper = perception.finger_upper * e2n - pn
+    h_lower = -perception.finger_lower * e2n - pn
+    return reach - abs(h_upper), reach - abs(h_lower)
 
 
 class ImpedanceController:
@@ -74,21 +92,8 @@ class ImpedanceController:
         return self.amplitude * math.sin(wt), self.amplitude * self.frequency * math.cos(wt)
 
     def estimated_penetration(self, perception: Perception, estimate: Estimate) -> tuple[float, float]:
-        """δ̂, δ̂' of the upper and lower fingertip from the estimated pose [m].
-
-        The fingertip centres are at ``+r̂ y2`` and ``-r̂' y2`` (θ̂ from the
-        perception); the pen's axis passes through p̂_1 with direction q̂.  Each
-        fingertip penetrates by ``d + w/2 - |(c - p̂_1)·n̂|``; negative means
-        apart (then eq 5.3 closes that finger towards the believed pen).
-        """
-        ct, st = math.cos(perception.wrist_angle), math.sin(perception.wrist_angle)
-        nx, ny = -math.sin(estimate.angle), math.cos(estimate.angle)
-        # (c - p̂)·n̂ with c = ±r (-sin θ, cos θ)
-        e2n = -st * nx + ct * ny
-        pn = estimate.x * nx + estimate.y * ny
-        h_upper = perception.finger_upper * e2n - pn
-        h_lower = -perception.finger_lower * e2n - pn
-        return self.reach - abs(h_upper), self.reach - abs(h_lower)
+        """δ̂, δ̂' of the upper and lower fingertip from the estimated pose [m] (:func:`estimated_penetration`)."""
+        return estimated_penetration(perception, estimate, self.reach)
 
     def compute(self, perception: Perception, estimate: Estimate, now_ns: int) -> Command:
         """The command of eqs 5.3 and 5.10 (plus 5.1 when enabled) at the tick ``now_ns``."""

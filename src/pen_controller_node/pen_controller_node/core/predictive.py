@@ -145,6 +145,7 @@ from collections import deque
 from pen_common.core.params import Config, steps_per
 from pen_common.core.records import Command, Estimate, Perception
 from pen_common.core.sections import Predictive as PredictiveGains
+from pen_controller_node.core.controller import estimated_penetration
 
 __all__ = ["PredictiveGains", "PredictiveController", "squeeze_force"]
 
@@ -231,13 +232,7 @@ class PredictiveController:
     # ------------------------------------------------------------- the parts
     def estimated_penetration(self, perception: Perception, estimate: Estimate) -> tuple[float, float]:
         """δ̂, δ̂' of the upper and lower fingertip from the estimated pose [m] (as eq 5.3)."""
-        ct, st = math.cos(perception.wrist_angle), math.sin(perception.wrist_angle)
-        nx, ny = -math.sin(estimate.angle), math.cos(estimate.angle)
-        e2n = -st * nx + ct * ny
-        pn = estimate.x * nx + estimate.y * ny
-        h_upper = perception.finger_upper * e2n - pn
-        h_lower = -perception.finger_lower * e2n - pn
-        return self.reach - abs(h_upper), self.reach - abs(h_lower)
+        return estimated_penetration(perception, estimate, self.reach)
 
     def grasp(self, perception: Perception, estimate: Estimate) -> tuple[float, float]:
         """Finger forces ``-F_ff + K_g (δ̂ - δ_ff)`` [N] (positive opens), closing force bounded."""

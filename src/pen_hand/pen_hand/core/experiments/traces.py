@@ -46,20 +46,18 @@ class Fine:
     penetration_lower: np.ndarray
 
     @classmethod
-    def from_rows(cls, rows: np.ndarray) -> Fine:
-        """From kernel record rows (n, NREC)."""
-        r = np.asarray(rows, dtype=float)
-        if r.ndim != 2 or r.shape[1] != NREC:
-            raise ValueError(f"fine record has shape {r.shape}; expected (n, {NREC})")
+    def from_named(cls, t: np.ndarray, g) -> Fine:
+        """From series named as the kernel's record columns and the truth record (``pen_x``, ...,
+        ``contact_upper_active``, ...: the same names), sampled at ``t``."""
 
         def col(name):
-            return r[:, REC[name]]
+            return np.asarray(g[name])
 
-        def fin(f, name):
-            return col(f"contact_{('upper', 'lower')[f]}_{name}")
+        def flag(name):
+            return np.asarray(g[name]).astype(float) > 0.5
 
         return cls(
-            t=col("t"),
+            t=t,
             x=col("pen_x"),
             y=col("pen_y"),
             q=col("pen_angle"),
@@ -68,15 +66,23 @@ class Fine:
             theta_rate=col("wrist_rate"),
             r_upper=col("finger_upper"),
             r_lower=col("finger_lower"),
-            active_upper=fin(0, "active") > 0.5,
-            active_lower=fin(1, "active") > 0.5,
-            sticking_upper=fin(0, "sticking") > 0.5,
-            sticking_lower=fin(1, "sticking") > 0.5,
-            normal_force_upper=fin(0, "normal_force"),
-            normal_force_lower=fin(1, "normal_force"),
-            penetration_upper=fin(0, "penetration"),
-            penetration_lower=fin(1, "penetration"),
+            active_upper=flag("contact_upper_active"),
+            active_lower=flag("contact_lower_active"),
+            sticking_upper=flag("contact_upper_sticking"),
+            sticking_lower=flag("contact_lower_sticking"),
+            normal_force_upper=col("contact_upper_normal_force"),
+            normal_force_lower=col("contact_lower_normal_force"),
+            penetration_upper=col("contact_upper_penetration"),
+            penetration_lower=col("contact_lower_penetration"),
         )
+
+    @classmethod
+    def from_rows(cls, rows: np.ndarray) -> Fine:
+        """From kernel record rows (n, NREC)."""
+        r = np.asarray(rows, dtype=float)
+        if r.ndim != 2 or r.shape[1] != NREC:
+            raise ValueError(f"fine record has shape {r.shape}; expected (n, {NREC})")
+        return cls.from_named(r[:, REC["t"]], {name: r[:, j] for name, j in REC.items()})
 
     def mean_penetration(self, t_start: float = 0.0) -> float:
         """Mean δ over the samples (after ``t_start``) where a contact is active,
@@ -101,52 +107,13 @@ def fine_of(traj) -> Fine:
     """
     f = getattr(traj, "fine", None)
     if (f is None or (isinstance(f, dict) and len(f.get("t", ())) == 0)) and getattr(traj, "truth", None):
-        # no high-rate rows (e.g. a node-graph run): the sample-rate truth series
-        g = traj.truth
-        return Fine(
-            t=np.asarray(traj.t, dtype=float),
-            x=g["pen_x"],
-            y=g["pen_y"],
-            q=g["pen_angle"],
-            q_rate=g["pen_rate"],
-            theta=g["wrist_angle"],
-            theta_rate=g["wrist_rate"],
-            r_upper=g["finger_upper"],
-            r_lower=g["finger_lower"],
-            active_upper=np.asarray(g["contact_upper_active"], dtype=bool),
-            active_lower=np.asarray(g["contact_lower_active"], dtype=bool),
-            sticking_upper=np.asarray(g["contact_upper_sticking"], dtype=bool),
-            sticking_lower=np.asarray(g["contact_lower_sticking"], dtype=bool),
-            normal_force_upper=g["contact_upper_normal_force"],
-            normal_force_lower=g["contact_lower_normal_force"],
-            penetration_upper=g["contact_upper_penetration"],
-            penetration_lower=g["contact_lower_penetration"],
-        )
+        # no high-rate rows (e.g. a node-graph run): the sample-rate truth series, same names
+        return Fine.from_named(np.asarray(traj.t, dtype=float), traj.truth)
     if f is None:
         raise ValueError("this trajectory holds no high-rate plant record (run with record_rate_hz > 0)")
     if isinstance(f, dict):
         if "pen_angle" in f:
-            # pen_hand.core.inprocess.FINE_FIELDS names
-            g = {k: np.asarray(v) for k, v in f.items()}
-            return Fine(
-                t=g["t"],
-                x=g["pen_x"],
-                y=g["pen_y"],
-                q=g["pen_angle"],
-                q_rate=g["pen_rate"],
-                theta=g["wrist_angle"],
-                theta_rate=g["wrist_rate"],
-                r_upper=g["finger_upper"],
-                r_lower=g["finger_lower"],
-                active_upper=g["contact_upper_active"] > 0.5,
-                active_lower=g["contact_lower_active"] > 0.5,
-                sticking_upper=g["contact_upper_sticking"] > 0.5,
-                sticking_lower=g["contact_lower_sticking"] > 0.5,
-                normal_force_upper=g["contact_upper_normal_force"],
-                normal_force_lower=g["contact_lower_normal_force"],
-                penetration_upper=g["contact_upper_penetration"],
-                penetration_lower=g["contact_lower_penetration"],
-            )
+            return Fine.from_named(np.asarray(f["t"]), f)  # kernel.REC_COLUMNS names
         raise ValueError(
             f"this trajectory's fine record names {sorted(f)[:4]}...; expected pen_hand.core.inprocess.FINE_FIELDS"
         )
