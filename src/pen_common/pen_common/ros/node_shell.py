@@ -43,6 +43,7 @@ from pen_common.core.params import ConfigError, check_value
 from pen_common.core.schema import SCHEMA, SHARED, Spec, node_specs
 from pen_common.ros import graph
 from pen_common.ros.parameters import node_config
+from pen_common.ros.stage_timing import StageTiming
 from pen_common.ros.stamps import stamp_ns
 from pen_common.ros.sync import StampSync
 
@@ -138,7 +139,16 @@ class ShellNode(Node):
                 f"missing parameter(s) {', '.join(missing)}: pass the one parameter file with "
                 f"--ros-args --params-file config/pen_hand.yaml"
             )
-        for key, (default, desc) in (extra or {}).items():
+        extra = dict(extra or {})
+        extra["timing_log"] = (
+            "",
+            ParameterDescriptor(
+                description="file to write this node's per-sample wall-clock instants to when it stops "
+                "(empty: none); the orchestrator sets it to logs/<node>.timing.json",
+                read_only=True,
+            ),
+        )
+        for key, (default, desc) in extra.items():
             self.declare_parameter(key, default, desc)
             self.extra_names.add(key)
         try:
@@ -149,6 +159,8 @@ class ShellNode(Node):
         self.pubs: dict[str, Any] = {}
         self.subs: dict[str, Any] = {}
         self.started = False
+        self.timing = StageTiming(name)
+        self.timing_log = str(self.get_parameter("timing_log").value)
         self._diag_pub = None
         self._ready_timer: Timer | None = None
         self._announced = False
@@ -198,6 +210,14 @@ class ShellNode(Node):
     def _current_values(self) -> dict[str, Any]:
         return {key: self.cfg.sections[SHARED if key in SCHEMA[SHARED] else self.section][key] for key in self.specs}
 
+    def write_timing(self) -> None:
+        """Write the per-sample instants to ``timing_log`` (when set); called when the node stops."""
+        if self.timing_log:
+            try:
+                self.timing.write(self.timing_log)
+            except OSError as exc:
+                self.get_logger().warning(f"could not write {self.timing_log}: {exc}")
+
     def on_config_change(self, cfg) -> None:
         """Apply a validated change of a live key (override in a node)."""
 
@@ -221,11 +241,16 @@ class ShellNode(Node):
         topics = tuple(topics)
         sync = StampSync(len(topics))
 
+        timing = self.timing
+
         def on_input(slot: int, msg) -> None:
             self.started = True
-            row = sync.add(slot, stamp_ns(msg), msg)
+            stamp = stamp_ns(msg)
+            row = sync.add(slot, stamp, msg)
             if row is not None:
+                timing.mark(stamp, "in")
                 on_sample(row)
+                timing.mark(stamp, "out")
 
         for slot, topic in enumerate(topics):
             self.subscribe(topic, lambda msg, slot=slot: on_input(slot, msg))

@@ -96,6 +96,9 @@ def spin(node_factory: Callable[[], Node], args: list[str] | None = None) -> int
         code = 2
     finally:
         if node is not None:
+            write = getattr(node, "write_timing", None)
+            if write is not None:
+                write()
             try:
                 node.destroy_node()
             except Exception:

@@ -91,6 +91,7 @@ class ControllerNode(ShellNode):
         perception = perception_from_messages(*row[:n])
         estimate = estimate_from_messages(*row[n:])
         command = self.controller.update(perception, estimate, self.now_ns())
+        self.timing.note(perception.t_ns, "command_stamp", command.t_ns)
         self.ticks += 1
         unstamped, stamped = self.messages.fill(command)
         self.pub.publish(unstamped)

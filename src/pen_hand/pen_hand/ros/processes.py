@@ -21,7 +21,15 @@ from pathlib import Path
 from pen_common.ros import graph
 from pen_hand.ros.run_failure import RunFailure
 
-__all__ = ["STOP_GRACE_S", "set_pdeathsig", "node_command", "describe_exit", "log_tail", "NodeProcesses"]
+__all__ = [
+    "timing_log_path",
+    "STOP_GRACE_S",
+    "set_pdeathsig",
+    "node_command",
+    "describe_exit",
+    "log_tail",
+    "NodeProcesses",
+]
 
 STOP_GRACE_S = 5.0  # SIGINT -> SIGKILL
 
@@ -64,7 +72,14 @@ def node_command(node: str, config_path: Path, realtime: bool, stop_after: float
         cmd += ["-p", f"clock_mode:={'realtime' if realtime else 'lockstep'}"]
     if node == graph.SIM:
         cmd += ["-p", f"stop_after:={stop_after!r}"]
+    # each node notes its samples' wall-clock instants next to its log (pen_common.ros.stage_timing)
+    cmd += ["-p", f"timing_log:={timing_log_path(config_path.parent, node)}"]
     return cmd
+
+
+def timing_log_path(folder: Path, node: str) -> Path:
+    """Where ``node`` of the run in ``folder`` writes its per-sample instants."""
+    return Path(folder) / "logs" / f"{node}.timing.json"
 
 
 def describe_exit(code: int) -> str:

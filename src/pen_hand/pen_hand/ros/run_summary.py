@@ -26,6 +26,8 @@ __all__ = [
     "tick_latencies_ms",
     "HOPS",
     "hop_latencies_ms",
+    "STAGES",
+    "stage_latencies_ms",
     "recorded_messages",
     "summarise",
     "minimal_summary",
@@ -144,6 +146,66 @@ def hop_latencies_ms(messages: Iterable[tuple[str, int, Any]]) -> dict[str, dict
     return out
 
 
+#: the pipeline's stages and hops, per sample, from the nodes' own wall-clock notes: (name, (node, mark)
+#: that starts it, (node, mark) that ends it); a command's marks at pen_sim are keyed by its own stamp
+STAGES = (
+    ("truth: pen_sim -> pen_sensors", ("pen_sim", "out"), ("pen_sensors", "in")),
+    ("pen_sensors (sensing, section 3.3)", ("pen_sensors", "in"), ("pen_sensors", "out")),
+    ("perception: pen_sensors -> pen_estimator", ("pen_sensors", "out"), ("pen_estimator", "in")),
+    ("pen_estimator (eqs 4.1-4.18)", ("pen_estimator", "in"), ("pen_estimator", "out")),
+    ("estimate: pen_estimator -> pen_controller", ("pen_estimator", "out"), ("pen_controller", "in")),
+    ("pen_controller", ("pen_controller", "in"), ("pen_controller", "out")),
+    ("command: pen_controller -> pen_sim", ("pen_controller", "out"), ("pen_sim", "command_in")),
+    ("pen_sim: command held until its period", ("pen_sim", "command_in"), ("pen_sim", "command_applied")),
+    ("total: sample out -> its command applied", ("pen_sim", "out"), ("pen_sim", "command_applied")),
+)
+
+
+def stage_latencies_ms(folder: Path) -> dict[str, dict[str, float]]:
+    """Per stage and hop of :data:`STAGES`: p50, p99, max [ms] and the samples counted.
+
+    Joins the nodes' ``logs/<node>.timing.json`` (written when they stop) by
+    the sample's stamp; the command's marks at ``pen_sim`` by the command
+    stamp the controller noted for that sample.  A node that did not stop
+    cleanly wrote nothing: its stages are missing.
+    """
+    import numpy as np
+
+    rows: dict[str, dict[int, dict[str, int]]] = {}
+    for node in graph.NODES:
+        path = Path(folder) / "logs" / f"{node}.timing.json"
+        try:
+            rows[node] = {int(s): v for s, v in json.loads(path.read_text())["rows"]}
+        except (OSError, ValueError, KeyError):
+            continue
+    ctl = rows.get("pen_controller", {})
+    sim = rows.get("pen_sim", {})
+
+    def at(node: str, mark: str, stamp: int):
+        if node == "pen_sim" and mark.startswith("command"):
+            c = ctl.get(stamp, {}).get("command_stamp")
+            return None if c is None else sim.get(c, {}).get(mark)
+        return rows.get(node, {}).get(stamp, {}).get(mark)
+
+    out: dict[str, dict[str, float]] = {}
+    stamps = sorted(rows.get("pen_sensors", {}))
+    for name, (n0, m0), (n1, m1) in STAGES:
+        d = []
+        for s in stamps:
+            a, b = at(n0, m0, s), at(n1, m1, s)
+            if a is not None and b is not None:
+                d.append(b - a)
+        if d:
+            ms = np.asarray(d, dtype=float) * 1e-6
+            out[name] = {
+                "p50": float(np.percentile(ms, 50)),
+                "p99": float(np.percentile(ms, 99)),
+                "max": float(ms.max()),
+                "n": int(ms.size),
+            }
+    return out
+
+
 def recorded_messages(recorder, folder: Path) -> tuple[list, str]:
     """Every recorded message, decoded, and where they came from.
 
@@ -233,7 +295,8 @@ def summarise(
             "run_wall_s": timing.get("run_wall_s"),
             "tick_latency_ms_p50": p50,
             "tick_latency_ms_p99": p99,
-            "hop_latency_ms": hop_latencies_ms(decoded),
+            "hop_latency_ms": stage_latencies_ms(folder),
+            "recorder_hop_latency_ms": hop_latencies_ms(decoded),
             "summary_source": source,
             "run_complete": recorder.run_status is not None,
             "failure": failure_record(failure),

@@ -164,6 +164,7 @@ class SimNode(ShellNode):
             self.commands_rejected += 1
             self.get_logger().warning(f"command rejected: {exc}", throttle_duration_sec=1.0)
             return
+        self.timing.mark(command.t_ns, "command_in")
         if self.mode == "lockstep":
             if not self.started or self.done:
                 return
@@ -195,6 +196,7 @@ class SimNode(ShellNode):
             self.finish()
             return
         self.plant.set_command(command)
+        self.timing.mark(self.plant.applied_command.t_ns, "command_applied")
         try:
             self.plant.advance(self.steps)
         except PlantFault as exc:
@@ -217,6 +219,7 @@ class SimNode(ShellNode):
         for pub, msg in self.publish_list:
             pub.publish(msg)
         self.published += 1
+        self.timing.mark(truth.t_ns, "out")
         if self.k % self.diag_every == 0 or self.lost_reason is not None:
             self.diag.publish(grasp_diagnostics(truth, self.lost_reason, {"commands_held": self.held()}))
 
