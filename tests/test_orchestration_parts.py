@@ -129,7 +129,12 @@ def test_node_command_passes_the_parameter_file_and_the_sim_its_clock(tmp_path):
     assert sim[:3] == [sys.executable, "-m", graph.MODULE[graph.SIM]]
     assert sim[3:6] == ["--ros-args", "--params-file", str(cfg)]
     assert "clock_mode:=realtime" in sim and "stop_after:=2.0" in sim
-    assert processes.node_command(graph.ESTIMATOR, cfg, realtime=True, stop_after=2.0)[-1] == str(cfg)
+    est = processes.node_command(graph.ESTIMATOR, cfg, realtime=True, stop_after=2.0)
+    assert est[5] == str(cfg) and not any(a.startswith(("clock_mode", "stop_after")) for a in est)
+    # every node notes its samples' instants next to its log
+    assert est[-2:] == ["-p", f"timing_log:={tmp_path / 'logs' / 'pen_estimator.timing.json'}"]
+    ctl = processes.node_command(graph.CONTROLLER, cfg, realtime=False, stop_after=2.0)
+    assert "clock_mode:=lockstep" in ctl
 
 
 def test_exit_codes_and_log_tails_in_words(tmp_path):
