@@ -126,3 +126,21 @@ def test_estimator_holds_its_belief_on_a_repeated_sample():
     assert est.update(p2) is e2 and est.stale == 1  # the same sample: no new information
     assert est.update(p) is e2 and est.stale == 2  # an older one: held too
     assert e1.t_ns < e2.t_ns and math.isfinite(e2.angle)
+
+
+def test_a_stamped_command_round_trips_and_bad_ones_are_refused():
+    from sensor_msgs.msg import JointState
+
+    from pen_common.ros.command_msgs import CommandMessages, command_from_stamped
+
+    unstamped, stamped = CommandMessages().fill(Command(1e-3, -0.1, -0.2, 1_230_000_000))
+    assert list(unstamped.data) == [1e-3, -0.1, -0.2]
+    assert command_from_stamped(stamped) == Command(1e-3, -0.1, -0.2, 1_230_000_000)
+    for name, effort, why in (
+        (["wrist_joint"], [0.0], "joints"),
+        ([], [0.0, 0.0], "3 efforts"),
+        ([], [0.0, float("nan"), 0.0], "non-finite"),
+    ):
+        bad = JointState(name=name, effort=effort)
+        with pytest.raises(ValueError, match=why):
+            command_from_stamped(bad)

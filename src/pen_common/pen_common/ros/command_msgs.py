@@ -19,6 +19,8 @@ rclpy messages and the ones ``rosbags`` deserialises alike.
 
 from __future__ import annotations
 
+import math
+
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -51,7 +53,15 @@ def command_from_message(msg) -> Command:
 
 
 def command_from_stamped(msg) -> Command:
-    """Command of the stamped ``JointState`` twin (3 efforts in joint order; ValueError otherwise)."""
+    """Command of the stamped ``JointState`` twin (3 finite efforts in joint order; ValueError otherwise).
+
+    Whatever arrives over DDS is untrusted: a wrong joint list, a wrong number
+    of efforts or a non-finite one is refused with the reason (the simulator
+    counts it as rejected and keeps the last good command).
+    """
     if list(msg.name) and tuple(msg.name) != JOINT_NAMES:
         raise ValueError(f"stamped command names joints {list(msg.name)}; expected {list(JOINT_NAMES)}")
-    return Command.from_list(msg.effort, stamp_ns(msg))
+    command = Command.from_list(msg.effort, stamp_ns(msg))
+    if not all(math.isfinite(v) for v in command.as_list()):
+        raise ValueError(f"stamped command has a non-finite effort: {command.as_list()}")
+    return command
