@@ -180,6 +180,12 @@ class Command:
     finger_lower_force: float  # F_2' [N]
     t_ns: int = 0  # the control tick it answers [ns]
 
+    def answering(self, t_ns: int) -> Command:
+        """These efforts as the answer to the tick ``t_ns`` (a held command re-emitted; itself if already so)."""
+        if t_ns == self.t_ns:
+            return self
+        return Command(self.wrist_torque, self.finger_upper_force, self.finger_lower_force, int(t_ns))
+
     def as_list(self) -> list[float]:
         """The efforts [T, F, F'] in joint order."""
         return [self.wrist_torque, self.finger_upper_force, self.finger_lower_force]

@@ -400,9 +400,4 @@ class PredictiveController:
         if self.count % self.samples_per_update == 0:
             self.held = self.compute(perception, estimate, int(now_ns))
         self.count += 1
-        held = self.held
-        return (
-            held
-            if held.t_ns == now_ns
-            else Command(held.wrist_torque, held.finger_upper_force, held.finger_lower_force, now_ns)
-        )
+        return self.held.answering(now_ns)

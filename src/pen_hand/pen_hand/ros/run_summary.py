@@ -24,6 +24,7 @@ from pen_hand.ros.run_failure import RunFailure, failure_record
 __all__ = [
     "percentiles",
     "tick_latencies_ms",
+    "latency_stats_ms",
     "HOPS",
     "hop_latencies_ms",
     "STAGES",
@@ -65,6 +66,19 @@ def percentiles(values: Iterable[float]) -> tuple[float, float]:
 
     a = np.asarray(values)
     return float(np.percentile(a, 50)), float(np.percentile(a, 99))
+
+
+def latency_stats_ms(durations_ns) -> dict[str, float]:
+    """``{"p50", "p99", "max"}`` [ms] and ``"n"`` of durations in integer nanoseconds."""
+    import numpy as np
+
+    ms = np.asarray(durations_ns, dtype=float) * 1e-6
+    return {
+        "p50": float(np.percentile(ms, 50)),
+        "p99": float(np.percentile(ms, 99)),
+        "max": float(ms.max()),
+        "n": int(ms.size),
+    }
 
 
 def tick_latencies_ms(messages: Iterable[tuple[str, int, Any]]) -> list[float]:
@@ -134,15 +148,7 @@ def hop_latencies_ms(messages: Iterable[tuple[str, int, Any]]) -> dict[str, dict
         else:
             d = [recv[b][s] - t0 for s, t0 in recv[a].items() if s in recv[b]]
         if d:
-            import numpy as np
-
-            ms = np.asarray(d, dtype=float) * 1e-6
-            out[name] = {
-                "p50": float(np.percentile(ms, 50)),
-                "p99": float(np.percentile(ms, 99)),
-                "max": float(ms.max()),
-                "n": int(ms.size),
-            }
+            out[name] = latency_stats_ms(d)
     return out
 
 
@@ -169,7 +175,6 @@ def stage_latencies_ms(folder: Path) -> dict[str, dict[str, float]]:
     stamp the controller noted for that sample.  A node that did not stop
     cleanly wrote nothing: its stages are missing.
     """
-    import numpy as np
 
     rows: dict[str, dict[int, dict[str, int]]] = {}
     for node in graph.NODES:
@@ -196,13 +201,7 @@ def stage_latencies_ms(folder: Path) -> dict[str, dict[str, float]]:
             if a is not None and b is not None:
                 d.append(b - a)
         if d:
-            ms = np.asarray(d, dtype=float) * 1e-6
-            out[name] = {
-                "p50": float(np.percentile(ms, 50)),
-                "p99": float(np.percentile(ms, 99)),
-                "max": float(ms.max()),
-                "n": int(ms.size),
-            }
+            out[name] = latency_stats_ms(d)
     return out
 
 
