@@ -43,6 +43,15 @@ pen_sim:
         finger_damping: 10.0
         center_ref: 0.0
       command_delay_samples: 0
+      command_delay_jitter: none
+      command_delay_jitter_max_samples: 0
+      command_delay_histogram:
+      - 1.0
+      command_delay_seed: 2
+      command_playout: adaptive
+      command_playout_window: 1.0
+      realtime_playout_min: 0.03
+      command_playout_quantile: 0.9
     initial:
       pen_x: 0.0
       pen_y: 0.0
@@ -70,11 +79,17 @@ pen_sensors:
       force: 0.0
       position: 0.0
     delay_samples: 0
+    delay_jitter: none
+    delay_jitter_max_samples: 0
+    delay_histogram:
+    - 1.0
+    delay_seed: 1
 pen_estimator:
   ros__parameters:
     min_force_difference: 0.001
 pen_controller:
   ros__parameters:
+    kind: study
     grasp:
       penetration_ref: 8.0e-05
       gain: 2630.0
@@ -87,5 +102,28 @@ pen_controller:
       center_stiffness: 729.0
       center_damping: 10.4
       finger_damping: 10.0
+    predictive:
+      mu_dynamic: 0.3
+      squeeze_factor: 2.0
+      contact_stiffness: 200000.0
+      contact_exponent: 1.5
+      grasp_gain: 500.0
+      motor_latency: 0.05
+      hold_lead: 0.5
+      stiffness: 0.00307651
+      damping: 0.000415535
+      wrist_damping: 0.0004
+      wrist_stiffness: 0.0
+      wrist_ratio: 0.7
+      coupling_damping: 0.00014
+      coupling_scale: 1.0
+      ramp_time: 0.5
+      latency_search: 0.25
+      latency_memory: 0.5
+      latency_warmup: 0.2
+      rate_filter: 0.0
+      max_horizon: 0.3
+      model_step: 0.001
+      max_squeeze: 1.0
 pen_hand:
   ros__parameters: {}

@@ -114,7 +114,7 @@ def render_markdown(summary: dict, sw, portraits: dict) -> str:
     )
     L.append("## Claims of the study against this simulation\n")
     L.append(
-        "Scores in [0, 1] (`pen_hand/experiments/claims.py`); reproduced >= 0.75, partly >= 0.25. "
+        "Scores in [0, 1] (`pen_hand/core/experiments/claims.py`); reproduced >= 0.75, partly >= 0.25. "
         "The closed loop is the study's (eqs 4.1-4.18 estimator, eqs 5.1-5.10 controller); the last "
         "column is section 6.1's simplified system with the wrist's motion imposed (a diagnostic).\n"
     )
@@ -173,7 +173,7 @@ def render_markdown(summary: dict, sw, portraits: dict) -> str:
         f"Each frequency is sampled once per forcing period after a {BIFURCATION_SETTLE:g} s transient, over "
         f"{BIFURCATION_PERIODS} periods; a "
         "period p fits when every sample returns within 5 % of the signal's range after p samples "
-        "(`pen_hand/experiments/period.py`).\n"
+        "(`pen_hand/core/experiments/period.py`).\n"
     )
     classes: dict[str, list[float]] = {}
     for w, lab in summary["period_classes"].items():
@@ -213,7 +213,7 @@ def render_markdown(summary: dict, sw, portraits: dict) -> str:
     L.append("## Section 6.1's simplified system (wrist motion imposed)\n")
     L.append(
         "The wrist follows θ = A sin ωt through a stiff servo; the fingers hold the pen by eq 5.3 on the true "
-        "penetration; no estimator, no eq 5.10 (`pen_hand/experiments/imposed.py`).  It shows what the "
+        "penetration; no estimator, no eq 5.10 (`pen_hand/core/experiments/imposed.py`).  It shows what the "
         "plant does by itself, apart from the controller.\n"
     )
     L.append("![imposed wrist](imposed_wrist_response.png)\n")
