@@ -5,6 +5,7 @@ reports their age, and a command that answers no published sample does not move 
 from __future__ import annotations
 
 import json
+import time
 
 import numpy as np
 import pytest
@@ -57,3 +58,48 @@ def test_jittered_lockstep_graph_is_the_in_process_run_bit_for_bit(kind, graph_r
     for key in ("command_age_ms_p50", "command_age_ms_p99", "command_age_ms_max", "commands_held", "q_max"):
         assert s[key] == mine[key], key
     assert 10.0 <= s["command_age_ms_p50"] <= 30.0 and s["commands_rejected"] == 0
+
+
+def test_a_stranger_cannot_step_the_lockstep_plant(graph_run_factory, budget, tmp_path):
+    """Commands from another participant, stamped with no published sample, are counted and ignored:
+    the run is still the in-process run bit for bit."""
+    import threading
+
+    import rclpy
+    from rclpy.context import Context
+    from sensor_msgs.msg import JointState
+
+    from pen_common.ros import graph
+    from pen_hand.core import inprocess
+    from pen_hand.ros import bag
+
+    out = tmp_path / "stranger"
+    run = graph_run_factory("--duration", "15", "--out", str(out))
+    domain = run.domain_id(timeout=budget.connect())
+    run.wait_for("graph connected", timeout=budget.connect())
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    stop = threading.Event()
+    try:
+        node = rclpy.create_node("stranger", context=ctx)
+        pub = node.create_publisher(JointState, graph.STAMPED_COMMAND_TOPIC, 10)
+        msg = JointState(name=["wrist_joint", "upper_finger_joint", "lower_finger_joint"], effort=[0.0, 0.0, 0.0])
+        msg.header.stamp.sec = 999  # answers no sample of a 15 s run
+
+        def spam():
+            while not stop.is_set() and run.proc.poll() is None:
+                pub.publish(msg)
+                time.sleep(0.005)
+
+        sender = threading.Thread(target=spam, daemon=True)
+        sender.start()
+        assert run.wait(timeout=budget.run(15.0)) == 0, run.output
+    finally:
+        stop.set()
+        rclpy.try_shutdown(context=ctx)
+    s = json.loads((out / "summary.json").read_text())
+    assert s["commands_rejected"] > 0, "the stranger was never heard: the test proves nothing"
+    ref = inprocess.run(bag.load_run_config(out), record_rate_hz=None)
+    graph_traj = bag.trajectory_from_bag(out)
+    assert len(graph_traj.t) == len(ref.t) == 1500
+    assert np.array_equal(graph_traj.truth["pen_angle"], ref.truth["pen_angle"])
