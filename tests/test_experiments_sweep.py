@@ -52,11 +52,11 @@ def cfg():
     "args,match",
     [
         ((10.0, 5.0, 1.0), "reversed"),
-        ((0.0, 5.0, 1.0), "omega-min"),
-        ((-1.0, 5.0, 1.0), "omega-min"),
-        ((1.0, 5.0, 0.0), "omega-step"),
-        ((1.0, 5.0, -1.0), "omega-step"),
-        ((1.0, math.nan, 1.0), "omega-max"),
+        ((0.0, 5.0, 1.0), "omega_min"),
+        ((-1.0, 5.0, 1.0), "omega_min"),
+        ((1.0, 5.0, 0.0), "omega_step"),
+        ((1.0, 5.0, -1.0), "omega_step"),
+        ((1.0, math.nan, 1.0), "omega_max"),
     ],
 )
 def test_bad_frequency_range(args, match):
@@ -217,7 +217,7 @@ def test_cli_bad_input_exit_code(tmp_path, capsys):
     assert main(["sweep", "--out", str(out), "--omega-min", "10", "--omega-max", "5"]) == 2
     assert "reversed" in capsys.readouterr().err
     assert main(["sweep", "--out", str(out), "--duration", "0"]) == 2
-    assert "--duration" in capsys.readouterr().err
+    assert "duration" in capsys.readouterr().err
     assert main(["sweep", "--out", str(out), "--amplitude", "-1"]) == 2
-    assert "--amplitude" in capsys.readouterr().err
+    assert "amplitude" in capsys.readouterr().err
     assert not out.exists()

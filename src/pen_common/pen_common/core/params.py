@@ -232,7 +232,7 @@ def _apply_overrides(sections: dict[str, dict[str, Any]], overrides) -> dict[str
 def _split_override(text: str) -> tuple[str, str]:
     key, eq, value = text.partition("=")
     if not eq or not key.strip():
-        raise ConfigError(f"--set '{text}': expected key=value")
+        raise ConfigError(f"override '{text}': expected key=value")
     return key.strip(), value.strip()
 
 

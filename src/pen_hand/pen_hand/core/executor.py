@@ -120,7 +120,7 @@ def executor(jobs: int | None = None, tasks: int | None = None) -> Executor:
     if jobs is None:
         jobs = default_jobs()
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
-        raise ValueError(f"--jobs = {jobs!r}: allowed: an integer >= 1")
+        raise ValueError(f"jobs = {jobs!r}: allowed: an integer >= 1")
     if tasks is not None:
         jobs = max(1, min(jobs, tasks))
     return SerialExecutor() if jobs == 1 else ProcessExecutor(jobs)

@@ -232,13 +232,13 @@ def run_search(
 ) -> list[dict]:
     """Evaluate one stage's candidates (skipping those already done); returns all results ranked."""
     if stage not in ("random", "refine"):
-        raise SweepError(f"--stage = {stage!r}: allowed: random or refine")
+        raise SweepError(f"stage = {stage!r}: allowed: random or refine")
     if not (isinstance(n, int) and n >= 1):
-        raise SweepError(f"--n = {n!r}: allowed: an integer >= 1")
+        raise SweepError(f"n = {n!r}: allowed: an integer >= 1")
     if not (isinstance(jobs, int) and jobs >= 1):
-        raise SweepError(f"--jobs = {jobs!r}: allowed: an integer >= 1")
+        raise SweepError(f"jobs = {jobs!r}: allowed: an integer >= 1")
     if not (duration > 0):
-        raise SweepError(f"--duration = {duration!r}: allowed: > 0 s")
+        raise SweepError(f"duration = {duration!r}: allowed: > 0 s")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     res_path = out / "results.jsonl"
@@ -258,7 +258,7 @@ def run_search(
         ):
             raise SweepError(
                 f"calibration folder '{out}' holds a search with other frequencies, duration or "
-                f"parameter box; use another --out"
+                f"parameter box; use another out"
             )
     else:
         meta_path.write_text(json.dumps(meta, indent=1))
@@ -273,7 +273,7 @@ def run_search(
         else:
             best = [r["params"] for r in rank(read_results(res_path))[:top]]
         if not best:
-            raise SweepError(f"--stage refine needs results in '{res_path}'; run --stage random first")
+            raise SweepError(f"stage refine needs results in '{res_path}'; run stage random first")
         cands = candidates_refine(best, n, seed, width)
     todo = [(cid, p) for cid, p in cands if cid not in done]
     bar = None
@@ -306,10 +306,10 @@ def validate_top(base_cfg, out: str | Path, top: int = 5, jobs: int = 1, progres
     set that is :func:`admissible` to ``OUT/best.json``."""
     out = Path(out)
     if not (isinstance(top, int) and top >= 1):
-        raise SweepError(f"--top = {top!r}: allowed: an integer >= 1")
+        raise SweepError(f"top = {top!r}: allowed: an integer >= 1")
     ranked = rank(read_results(out / "results.jsonl"))
     if not ranked:
-        raise SweepError(f"--stage validate needs results in '{out / 'results.jsonl'}'")
+        raise SweepError(f"stage validate needs results in '{out / 'results.jsonl'}'")
     path = out / "validated.jsonl"
     done = {r["id"] for r in read_results(path)}
     todo = [(r["id"], r["params"]) for r in ranked[:top] if r["id"] not in done]

@@ -111,11 +111,11 @@ def run_portraits(
     from pen_hand.core.experiments.sweep_spec import SweepError
 
     if not (math.isfinite(duration) and duration > 0):
-        raise SweepError(f"--duration = {duration!r}: allowed: > 0 s")
+        raise SweepError(f"duration = {duration!r}: allowed: > 0 s")
     if not (math.isfinite(amplitude) and 0 < amplitude <= 3):
-        raise SweepError(f"--amplitude = {amplitude!r}: allowed: > 0 and <= 3 rad")
+        raise SweepError(f"amplitude = {amplitude!r}: allowed: > 0 and <= 3 rad")
     if not (isinstance(jobs, int) and jobs >= 1):
-        raise SweepError(f"--jobs = {jobs!r}: allowed: an integer >= 1")
+        raise SweepError(f"jobs = {jobs!r}: allowed: an integer >= 1")
     out = ensure_dir(out)
     omegas = LOW_OMEGAS + HIGH_OMEGAS
     with executor(jobs, tasks=len(omegas)) as ex:  # in the order of omegas

@@ -212,7 +212,7 @@ def build_report(
     if jobs is None:
         jobs = default_jobs()
     if not (isinstance(jobs, int) and jobs >= 1):
-        raise SweepError(f"--jobs = {jobs!r}: allowed: an integer >= 1")
+        raise SweepError(f"jobs = {jobs!r}: allowed: an integer >= 1")
     t0 = time.perf_counter()
     out = ensure_dir(out)
     data = ensure_dir(out / "data")

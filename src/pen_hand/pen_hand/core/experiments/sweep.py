@@ -109,7 +109,7 @@ def run_sweep(
     if jobs is None:
         jobs = default_jobs()
     if not (isinstance(jobs, int) and jobs >= 1):
-        raise SweepError(f"--jobs = {jobs!r}: allowed: an integer >= 1")
+        raise SweepError(f"jobs = {jobs!r}: allowed: an integer >= 1")
     if spec.runner == "graph":
         if point_fn is None:
             raise SweepError(

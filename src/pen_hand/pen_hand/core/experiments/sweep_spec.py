@@ -46,17 +46,17 @@ def omega_grid(start: float = OMEGA_MIN, stop: float = OMEGA_MAX, step: float = 
     SweepError
         If the range is empty or reversed, or a bound or the step is not a positive finite number.
     """
-    for name, v in (("--omega-min", start), ("--omega-max", stop), ("--omega-step", step)):
+    for name, v in (("omega_min", start), ("omega_max", stop), ("omega_step", step)):
         if not (isinstance(v, (int, float)) and math.isfinite(v)):
             raise SweepError(f"{name} = {v!r}: not a finite number; allowed: a number > 0 [rad/s]")
     if start <= 0:
-        raise SweepError(f"--omega-min = {start!r}: allowed: > 0 rad/s (ω = 0 is no forcing)")
+        raise SweepError(f"omega_min = {start!r}: allowed: > 0 rad/s (ω = 0 is no forcing)")
     if step <= 0:
-        raise SweepError(f"--omega-step = {step!r}: allowed: > 0 rad/s")
+        raise SweepError(f"omega_step = {step!r}: allowed: > 0 rad/s")
     if stop < start:
         raise SweepError(
-            f"frequency range {start:g}..{stop:g} rad/s is reversed (--omega-max < --omega-min); "
-            f"allowed: --omega-min <= --omega-max"
+            f"frequency range {start:g}..{stop:g} rad/s is reversed (omega_max < omega_min); "
+            f"allowed: omega_min <= omega_max"
         )
     n = int(math.floor((stop - start) / step + 1e-9)) + 1
     return tuple(round(start + i * step, 9) for i in range(n))
@@ -72,13 +72,13 @@ def parse_omegas(text: str) -> tuple[float, ...]:
             v = float(part)
         except ValueError:
             raise SweepError(
-                f"--omegas: '{part}' is not a number; allowed: comma-separated numbers > 0 [rad/s]"
+                f"omegas: '{part}' is not a number; allowed: comma-separated numbers > 0 [rad/s]"
             ) from None
         if not (math.isfinite(v) and v > 0):
-            raise SweepError(f"--omegas: {v!r}: allowed: numbers > 0 [rad/s]")
+            raise SweepError(f"omegas: {v!r}: allowed: numbers > 0 [rad/s]")
         out.append(v)
     if not out:
-        raise SweepError(f"--omegas '{text}' holds no frequency; allowed: comma-separated numbers > 0 [rad/s]")
+        raise SweepError(f"omegas '{text}' holds no frequency; allowed: comma-separated numbers > 0 [rad/s]")
     return tuple(sorted(set(out)))
 
 
@@ -131,24 +131,24 @@ class SweepSpec:
             isinstance(self.amplitude, (int, float)) and math.isfinite(self.amplitude) and 0 < self.amplitude <= 3.0
         ):
             raise SweepError(
-                f"--amplitude = {self.amplitude!r}: allowed: > 0 and <= 3 rad (A of q_r = A sin ωt, section 5.4)"
+                f"amplitude = {self.amplitude!r}: allowed: > 0 and <= 3 rad (A of q_r = A sin ωt, section 5.4)"
             )
         if (self.settle is None) != (self.periods is None):
-            raise SweepError("--settle and --periods go together (transient seconds, then forcing periods)")
+            raise SweepError("settle and periods go together (transient seconds, then forcing periods)")
         if self.settle is not None:
             if self.duration is not None:
-                raise SweepError("give either --duration or --settle/--periods, not both")
+                raise SweepError("give either duration or settle/periods, not both")
             if not (math.isfinite(self.settle) and self.settle >= 0):
-                raise SweepError(f"--settle = {self.settle!r}: allowed: >= 0 s")
+                raise SweepError(f"settle = {self.settle!r}: allowed: >= 0 s")
             if not (isinstance(self.periods, int) and self.periods >= 1):
-                raise SweepError(f"--periods = {self.periods!r}: allowed: an integer >= 1")
+                raise SweepError(f"periods = {self.periods!r}: allowed: an integer >= 1")
         else:
             if not (isinstance(self.duration, (int, float)) and math.isfinite(self.duration) and self.duration > 0):
-                raise SweepError(f"--duration = {self.duration!r}: allowed: > 0 s of simulated time")
+                raise SweepError(f"duration = {self.duration!r}: allowed: > 0 s of simulated time")
             if self.duration > 3600:
-                raise SweepError(f"--duration = {self.duration!r}: allowed: <= 3600 s")
+                raise SweepError(f"duration = {self.duration!r}: allowed: <= 3600 s")
         if not (math.isfinite(self.record_rate_hz) and self.record_rate_hz > 0):
-            raise SweepError(f"--record-rate = {self.record_rate_hz!r}: allowed: > 0 Hz")
+            raise SweepError(f"record_rate = {self.record_rate_hz!r}: allowed: > 0 Hz")
         if self.runner not in ("inprocess", "graph"):
             raise SweepError(f"runner = {self.runner!r}: allowed: inprocess or graph")
         return self
