@@ -33,6 +33,9 @@ __all__ = [
     "DROP_DURATION",
     "DROP_FIGURE_DURATION",
     "DROP_FIGURE_RECORD_RATE_HZ",
+    "DELAY_DURATION",
+    "DELAY_OMEGAS",
+    "JITTER_MS",
 ]
 
 #: A of the reference q_r = A sin(ω t) [rad] (study section 5.4; Figures 5.1, 6.3-6.6)
@@ -62,3 +65,10 @@ BIFURCATION_PERIODS = 30
 DROP_FIGURE_DURATION = 0.5
 #: rate of the high-rate plant record of Figures 4.3-4.4 [Hz] (ours)
 DROP_FIGURE_RECORD_RATE_HZ = 10000.0
+#: simulated seconds of one delay trial [s] (ours, issue 9: long enough that a slowly growing
+#: oscillation shows; the 5 s of Figure 6.3 keeps pens that 20 s loses)
+DELAY_DURATION = 20.0
+#: forcing frequencies of the delay-margin comparison [rad/s] (study Figs 6.3-6.5's 4..58 rad/s)
+DELAY_OMEGAS = (4.0, 12.0, 19.0, 25.0, 46.0, 58.0)
+#: jitter on top of a delay: 0..this uniformly on each channel [ms] (ours, issue 9; [A-jitter])
+JITTER_MS = 30.0

@@ -16,6 +16,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 from pen_hand.core.executor import executor
+from pen_hand.core.experiments.defaults import DELAY_DURATION, DELAY_OMEGAS, JITTER_MS
 
 __all__ = [
     "DELAY_DURATION",
@@ -27,13 +28,6 @@ __all__ = [
     "critical_delay",
     "critical_delays",
 ]
-
-#: simulated seconds of one delay trial (issue 9's benchmark: 20 s runs)
-DELAY_DURATION = 20.0
-#: forcing frequencies of the delay-margin comparison [rad/s] (issue 9, item 1)
-DELAY_OMEGAS = (4.0, 12.0, 19.0, 25.0, 46.0, 58.0)
-#: the jitter of the benchmark: 0-30 ms uniform on each channel [ms]
-JITTER_MS = 30.0
 
 
 def delay_overrides(total_samples: int, jitter_samples: int = 0, seed: int = 0) -> dict:
