@@ -85,7 +85,6 @@ place callers import from):
 
 from __future__ import annotations
 
-from pen_controller_node.core.linear_model import layout as _layout
 from pen_controller_node.core.linear_model.continuous import continuous_model, continuous_poles, select_block
 from pen_controller_node.core.linear_model.discrete import (
     closed_loop_matrices,
@@ -163,14 +162,29 @@ __all__ = [
     "omega_sensitivity",
     "critical_slip_speed",
     "IDEAL",
+    "STATE_NAMES",
+    "MEASUREMENT_NAMES",
+    "INPUT_NAMES",
     "DEFAULT_LINEARISATION",
     # building blocks shared by the modules (private helpers of the former single module)
     "wrist_inertia",
     "select_block",
     "zoh",
     "closed_loop_matrices",
-    # state, measurement and input names and indices: the layout module's own list
-    *_layout.__all__,
+    # state, measurement and input indices (module attributes of the former single module)
+    "TH",
+    "Q",
+    "PX",
+    "PY",
+    "RU",
+    "RL",
+    "NQ",
+    "ANGLE_STATES",
+    "GRASP_STATES",
+    "ANGLE_MEAS",
+    "GRASP_MEAS",
+    "ANGLE_INPUTS",
+    "GRASP_INPUTS",
 ]
 
 #: the former private name, kept for callers of ``linear_model._wrist_inertia`` (tests/test_linear_model.py)
