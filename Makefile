@@ -3,7 +3,7 @@
 #   make run     set up .venv if needed, then run the demo
 #   make test    set up .venv if needed, then `make lint`, then run the test suite
 #   make lint    set up .venv if needed, then ruff check, ruff format --check, mypy
-#   make bench   set up .venv if needed, then run every benchmarks/*.py
+#   make bench   set up .venv if needed, then run every benchmarks/*.py (all of them; lists those that missed)
 #   make venv    only the set-up (idempotent: a second run installs nothing)
 #
 # The set-up needs only `python3` (3.11 on this machine kind) and PyPI: it
@@ -41,7 +41,8 @@ $(STAMP): requirements.txt $(SETUP_FILES)
 	set -x; \
 	[ -x $(VPY) ] || $(PYTHON) -m venv $(VENV); \
 	$(VPY) -m pip install --quiet --upgrade pip==$(PIP_VERSION); \
-	$(VPY) -m pip install --quiet -r requirements.txt; \
+	: "make venv: installing requirements.txt (0.5-5 min on first use; pip shows each package)"; \
+	$(VPY) -m pip install --progress-bar on -r requirements.txt; \
 	PYTHONWARNINGS='ignore:Editable installation' \
 	  $(VPY) -m pip install --quiet --no-deps --no-build-isolation $(foreach p,$(PACKAGES),-e src/$(p)); \
 	touch $@
@@ -66,4 +67,7 @@ test: $(STAMP) lint
 bench: $(STAMP)
 	@shopt -s nullglob; files=(benchmarks/*.py); \
 	if [ $${#files[@]} -eq 0 ]; then echo "make bench: no benchmarks/*.py" >&2; exit 1; fi; \
-	for f in "$${files[@]}"; do echo "== $$f"; $(VPY) "$$f"; done
+	missed=(); for f in "$${files[@]}"; do echo "== $$f"; $(VPY) "$$f" || missed+=("$$f"); done; \
+	if [ $${#missed[@]} -gt 0 ]; then \
+	  echo "make bench: $${#missed[@]} of $${#files[@]} missed their target (or failed): $${missed[*]}" >&2; exit 1; fi; \
+	echo "make bench: all $${#files[@]} benchmarks met their targets"

@@ -5,7 +5,8 @@ oscillation, after a JIT warm-up run, must take at most 0.5 s wall.
 
 Prints the wall time of each repeat and the per-sample cost; last line JSON
 with keys wall_s (the best repeat), target_s, ok, duration_sim_s, samples,
-us_per_sample, realtime_factor.
+us_per_sample, realtime_factor.  Exit code 1 when the target is missed (every
+benchmark: ``ok`` in the last line, exit 1 when false).
 """
 
 from __future__ import annotations
@@ -50,7 +51,7 @@ def main() -> int:
         "realtime_factor": s["duration_sim_s"] / best,
     }
     print(json.dumps(out))
-    return 0
+    return 0 if out["ok"] else 1
 
 
 if __name__ == "__main__":

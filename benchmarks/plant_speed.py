@@ -5,7 +5,8 @@ on one core.  JIT compile (or cache load) time is reported apart.
 
     .venv/bin/python benchmarks/plant_speed.py [--duration S] [--repeat N]
 
-Last line: JSON with realtime_factor (best of --repeat), jit_s, step_s.
+Last line: JSON with realtime_factor (best of --repeat), target_realtime_factor,
+ok, jit_s, step_s; exit code 1 when the target (40x real time) is missed.
 """
 
 from __future__ import annotations
@@ -16,8 +17,11 @@ import time
 
 from pen_common.core.params import load_config
 
+#: simulated seconds per wall second the plant must reach (README, "The plant")
+TARGET_REALTIME_FACTOR = 40.0
 
-def main() -> None:
+
+def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--duration", type=float, default=5.0)
     ap.add_argument("--repeat", type=int, default=3)
@@ -44,13 +48,16 @@ def main() -> None:
         "steps": plant.steps,
         "ns_per_step": wall / plant.steps * 1e9,
         "pen_lost": plant.lost_reason() is not None,
+        "target_realtime_factor": TARGET_REALTIME_FACTOR,
+        "ok": plant.t / wall >= TARGET_REALTIME_FACTOR,
     }
     print(
         f"{plant.t:.2f} s simulated in {wall:.3f} s wall: {out['realtime_factor']:.1f}x real time "
         f"({out['ns_per_step']:.0f} ns per {out['step_s']:g} s step); JIT/cache {jit_s:.2f} s"
     )
     print(json.dumps(out))
+    return 0 if out["ok"] else 1
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

@@ -118,6 +118,7 @@ def main() -> int:
         "command_age_ms_p99": max(ages) if ages else None,
         "runs": len(rs),
         "runs_pen_kept": sum(not r["pen_lost"] for r in rs),
+        "ok": all(not r["pen_lost"] for r in rs),
         "burners": args.burners,
         "duration_s": args.duration,
         "controllers": {
@@ -126,7 +127,7 @@ def main() -> int:
         },
     }
     print(json.dumps(out))
-    return 0 if out["runs_pen_kept"] == out["runs"] else 1
+    return 0 if out["ok"] else 1
 
 
 if __name__ == "__main__":

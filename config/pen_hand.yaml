@@ -56,6 +56,9 @@ pen_sim:
         center_damping: 10.4      # N s/m, K_d,f [§5.1]
         finger_damping: 10.0      # N s/m, K_v,f [§5.1]
         center_ref: 0.0           # m, r_r: finger centre-point reference [§5.1]
+      effort_limit:               # the hand's driver refuses a command beyond these and holds the last good one [A-effort-limit]
+        wrist: 10.0               # N m, largest |T| accepted: 700x the default run's largest, 1.8x the study's K_T = 10 losing the pen
+        finger: 1000.0            # N, largest |F|, |F'| accepted: 1000x the default run's largest, 3x K_T = 10 losing the pen
       command_delay_samples: 0    # outbound (motor) delay in sensor periods [§7.2]
       command_delay_jitter: none  # extra delay drawn per command: none, uniform or histogram [A-jitter]
       command_delay_jitter_max_samples: 0   # uniform: 0..this many extra sensor periods [A-jitter]
@@ -103,6 +106,8 @@ pen_sensors:
 pen_estimator:
   ros__parameters:
     min_force_difference: 0.001   # N, |F_n - F_n'| below which eq 4.12 is not solved [A-symmetric-grasp]
+    acceleration_instant: end     # end: eq 4.3's q̈ is the one at t_k, as the study reads it [eq 4.3]; midpoint: at t_k - T_s/2, eq 4.10 solved with the mean of this and the previous sample's forces and angle [A-estimator-midpoint]
+    hold_offset_when_unsolvable: false  # false: eq 4.12 unsolvable -> hold ŝ', off the pen -> clamp at ±L/2 [A-symmetric-grasp]; true: hold the last offset of M along the pen instead [A-estimator-midpoint]
 
 pen_controller:
   ros__parameters:

@@ -8,7 +8,7 @@ the pen is first lost within 20 s, without and with 0-30 ms of uniform jitter on
 (pen_hand.core.experiments.delays).  Usage:
 
     .venv/bin/python scripts/delay_study.py [--omegas 4,12,19,25,46,58] [--max-ms 250] [--png PATH]
-                                            [--jobs N] [--set key=value ...]
+                                            [--format png,svg,pdf] [--jobs N] [--set key=value ...]
 
 Prints a Markdown table; last line JSON (every scan).  About 2-4 minutes on 2 cores.
 """
@@ -25,7 +25,10 @@ def main() -> None:
     ap.add_argument("--max-ms", type=float, default=250.0)
     ap.add_argument("--jobs", type=int, default=None)
     ap.add_argument("--set", dest="overrides", action="append", default=[])
-    ap.add_argument("--png", help="draw the critical delay against ω")
+    ap.add_argument("--png", help="draw the critical delay against ω (PNG, plus --format's beside it)")
+    from pen_hand.cli import add_format_arguments
+
+    add_format_arguments(ap)
     args = ap.parse_args()
     from pen_common.core.params import load_config
     from pen_common.core.schema import CONTROLLER_KINDS
@@ -62,6 +65,8 @@ def main() -> None:
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
+        from pen_hand.core.experiments.figures import legend_outside, save_figure
+
         fig, ax = plt.subplots(figsize=(7.5, 4.2))
         for kind, colour in zip(CONTROLLER_KINDS, ("tab:red", "tab:blue")):
             for jitter, ls, mk in ((0.0, "-", "o"), (JITTER_MS, "--", "s")):
@@ -82,16 +87,17 @@ def main() -> None:
                 if up:
                     ax.plot([w for w, _ in up], [y + 8 for _, y in up], ls="none", marker="^", color=colour, ms=7)
         ax.axhline(100.0, color="k", lw=0.8, ls=":", label="100 ms (study §7.2; issue 9 target)")
-        ax.axhline(-10.0, color="0.6", lw=0.6)
+        ax.axhline(-10.0, color="0.6", lw=0.6, label="-10 ms: lost without delay")
+        ax.plot([], [], ls="none", marker="^", color="0.4", ms=7, label="not lost up to the scan's end (at least)")
         ax.set_xlabel(r"forcing frequency $\omega$ [rad/s]")
-        ax.set_ylabel("critical total delay [ms]\n(-10: lost without delay; ▲: not lost up to the scan's end)")
+        ax.set_ylabel("critical total delay [ms]")
         ax.set_title(
             f"Pen kept {DELAY_DURATION:g} s: largest total sensorimotor delay, half in / half out", fontsize=10
         )
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
+        legend_outside(ax)
         fig.tight_layout()
-        fig.savefig(args.png, dpi=110)
+        save_figure(fig, args.png, args.formats)
     print(json.dumps({"scans": [s.to_dict() for s in scans]}))
 
 

@@ -17,7 +17,7 @@ the soft grasp K_p,δ = 1000 N/m, δ_r = 1.25e-4 m) it prints
 
 Usage:
 
-    PYTHONPATH=... python scripts/loop_analysis.py [--png PATH] [--max-ms 200] [--quick]
+    PYTHONPATH=... python scripts/loop_analysis.py [--png PATH] [--format png,svg,pdf] [--max-ms 200] [--quick]
 
 Markdown tables on stdout; the last line is JSON of every number.
 """
@@ -183,6 +183,9 @@ def main() -> None:
     ap.add_argument("--png", help="draw poles / margins vs gain and predicted vs simulated critical delay")
     ap.add_argument("--max-ms", type=float, default=200.0, help="cap of the simulated delay scan")
     ap.add_argument("--quick", action="store_true", help="only ω = 19 rad/s (for a smoke test)")
+    from pen_hand.cli import add_format_arguments
+
+    add_format_arguments(ap)
     args = ap.parse_args()
     t0 = time.time()
     base0 = load_config()
@@ -315,32 +318,37 @@ def main() -> None:
 
     out["wall_s"] = time.time() - t0
     if args.png:
-        draw(args.png, P, base0, out)
+        written = draw(args.png, P, base0, out, formats=args.formats)
         out["png"] = args.png
+        out["figures"] = [str(f) for f in written]
     print(f"\n(wall {out['wall_s']:.0f} s)")
     print(json.dumps(_clean(out), default=str))
 
 
-def draw(path, P, base0, out):
+def draw(path, P, base0, out, formats=("png",)):
+    """The four panels into ``path`` (PNG, plus ``formats``' SVG/PDF beside it); returns the files."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from pen_hand.core.experiments.figures import legend_outside, parse_formats, save_figure
+
+    formats = parse_formats(formats)
     g0 = Gains.from_config(base0)
-    fig, axs = plt.subplots(2, 2, figsize=(11, 8))
+    fig, axs = plt.subplots(2, 2, figsize=(15, 8))
     ts = P.sample_period
     # (a) grasp loop: spectral radius vs K_pδ and delay
     kps = np.linspace(200, 4000, 40)
     ax = axs[0, 0]
     for n in (0, 1, 2, 3, 5, 10):
         rho = [spectral_radius(discrete_poles(P, g0.replace(grasp_gain=k), *_split(n), loop="grasp")) for k in kps]
-        ax.plot(kps, rho, label=f"{n * 10} ms")
+        ax.plot(kps, rho, label=f"total delay {n * 10} ms")
     kn = 1.5 * P.contact_stiffness * math.sqrt(operating_point(P, g0).mean_penetration)
-    ax.axhline(1, color="k", lw=0.8)
-    ax.axvline(kn, color="grey", ls=":", label="a k δ̄^(a-1)")
+    ax.axhline(1, color="k", lw=0.8, label="|z| = 1: stability limit")
+    ax.axvline(kn, color="grey", ls=":", label="contact stiffness a k δ̄^(a-1)")
     ax.set(xlabel="K_p,δ [N/m] (δ_r fixed)", ylabel="max |z| (grasp loop)", title="grasp loop")
-    ax.legend(fontsize=7)
+    legend_outside(ax)
     # (b) grasp delay margin vs K_pδ
     ax = axs[0, 1]
     dms = [delay_margin(P, g0.replace(grasp_gain=k), max_samples=25)["grasp"] for k in kps]
@@ -352,15 +360,15 @@ def draw(path, P, base0, out):
     lin = Linearisation(slip_speed=0.005)
     for n in (0, 2, 4, 8):
         gr = [most_unstable_pair(P, g0.replace(stiffness=k), *_split(n), lin, loop="angle")[1] for k in kts]
-        ax.semilogx(kts, gr, label=f"{n * 10} ms")
-    ax.axhline(0, color="k", lw=0.8)
+        ax.semilogx(kts, gr, label=f"total delay {n * 10} ms")
+    ax.axhline(0, color="k", lw=0.8, label="growth 0: stability limit")
     ax.axvline(g0.stiffness, color="grey", ls=":", label="calibrated K_T")
     ax.set(
         xlabel="K_T [N m/rad] (D_T calibrated)",
         ylabel="growth of the pair [1/s]",
         title="angle loop, Coulomb DF at V = 5 mm/s",
     )
-    ax.legend(fontsize=7)
+    legend_outside(ax)
     # (d) predicted vs simulated critical delay
     ax = axs[1, 1]
     mk = {"study (K_T=10, D_T=0)": "x", "calibrated defaults": "o", "soft grasp (K_pδ=1000, δ_r=1.25e-4)": "s"}
@@ -370,17 +378,21 @@ def draw(path, P, base0, out):
         sim = [r["first_lost"] if r["first_lost"] is not None else cap for r in rows]
         pb = [r["predicted"]["both"] if r["predicted"]["both"] is not None else cap for r in rows]
         pg = [r["predicted"]["grasp"] if r["predicted"]["grasp"] is not None else cap for r in rows]
-        (line,) = ax.plot(w, np.array(sim) * 10, mk[name] + "-", label=f"sim: {name}")
-        ax.plot(w, np.array(pg) * 10, mk[name] + ":", color=line.get_color(), alpha=0.6, label="pred. grasp")
-        ax.plot(w, np.array(pb) * 10, mk[name] + "--", color=line.get_color(), alpha=0.6, label="pred. both")
+        (line,) = ax.plot(w, np.array(sim) * 10, mk[name] + "-", label=f"simulated: {name}")
+        ax.plot(w, np.array(pg) * 10, mk[name] + ":", color=line.get_color(), alpha=0.6)
+        ax.plot(w, np.array(pb) * 10, mk[name] + "--", color=line.get_color(), alpha=0.6)
+    # one entry per line style for the predictions (the colour and marker say which gains)
+    ax.plot([], [], ":", color="0.4", label="predicted, grasp loop (linear)")
+    ax.plot([], [], "--", color="0.4", label="predicted, both loops (linear)")
+    ax.axhline(cap * 10, color="0.6", lw=0.6, label=f"{cap * 10} ms: none up to {(cap - 1) * 10} ms")
     ax.set(
         xlabel="ω [rad/s]",
         ylabel="first unstable / lost total delay [ms] (210 = none ≤ 200)",
         title="oscillating pen (A = 0.7 rad)",
     )
-    ax.legend(fontsize=6)
+    legend_outside(ax)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    return save_figure(fig, path, formats)
 
 
 if __name__ == "__main__":

@@ -96,3 +96,37 @@ def test_poincare_times_and_interpolation():
     assert np.max(np.abs(s)) < 1e-3  # sin(ω t_n) = 0 at t_n = 2πn/ω
     with pytest.raises(ValueError, match="omega"):
         poincare_times(0.0, 0.0, 1.0)
+
+
+# ---- period doubling seen properly (issue 13): a drift-tolerant test and the ω/2 spectrum
+
+
+def test_drift_tolerant_test_sees_period_two_on_a_drifting_mean():
+    """A period-2 orbit whose mean drifts (as the held pen at 50 rad/s): the plain test calls it
+    aperiodic, the drift-tolerant one period 2, and a drifting period-1 stays period 1."""
+    t = np.arange(0.0, 17 * T, T / 200)
+    drift = 0.1 * t / T  # 0.1 rad per forcing period: returns at lag 2 off by 7 % of the range
+    doubled = signal(2, t) + drift
+    plain, _, _ = classify_signal(t, doubled, OMEGA, t_start=5 * T)
+    tolerant, _, _ = classify_signal(t, doubled, OMEGA, t_start=5 * T, drift=True)
+    assert plain.category == "aperiodic"
+    assert tolerant.period == 2
+    single, _, _ = classify_signal(t, signal(1, t) + drift, OMEGA, t_start=5 * T, drift=True)
+    assert single.period == 1
+    # drift tolerance is not blindness: chaos stays aperiodic, on a drift or not
+    chaos = logistic(3.9, n=60)
+    assert classify_period(chaos + 0.01 * np.arange(60), drift=True).category == "aperiodic"
+    assert classify_period(logistic(3.2, n=60) + 0.01 * np.arange(60), drift=True).period == 2
+
+
+def test_subharmonic_ratio_measures_the_half_frequency_amplitude():
+    from pen_hand.core.experiments.period import subharmonic_ratio
+
+    t = np.arange(0.0, 30 * T, T / 100)
+    # 0.5 at ω and 0.3 at ω/2 (signal kind 2), plus a slow linear drift that must not count
+    s = subharmonic_ratio(t, signal(2, t) + 0.01 * t, OMEGA, t_start=5 * T)
+    assert s["ratio"] == pytest.approx(0.3 / 0.5, rel=0.02)
+    assert s["amp_forcing"] == pytest.approx(0.5, rel=0.02)
+    assert s["periods"] % 2 == 0 and s["periods"] >= 24
+    assert subharmonic_ratio(t, signal(1, t), OMEGA, t_start=5 * T)["ratio"] < 0.01
+    assert math.isnan(subharmonic_ratio(t[:50], signal(1, t[:50]), OMEGA, t_start=0.0)["ratio"])

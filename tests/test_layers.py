@@ -42,6 +42,8 @@ ROSDEP = {
     "tqdm": "python3-tqdm",
     "rosbags": "python3-rosbags-pip",
     "mcap": "python3-mcap-pip",
+    "dask": "python3-dask-pip",
+    "distributed": "python3-distributed-pip",
 }
 #: imported only for building or testing, never at run time
 NOT_RUNTIME = {"setuptools", "pytest"}
@@ -99,7 +101,8 @@ def test_ros_layer_never_imports_the_command_line():
 @pytest.mark.parametrize("pkg", PACKAGES)
 def test_manifest_declares_exactly_what_the_code_imports(pkg):
     used = set()
-    for f in modules(pkg):
+    # launch files (share/<pkg>/launch) run too: `ros2 launch` imports them
+    for f in modules(pkg) + sorted((SRC / pkg / "launch").glob("*.launch.py")):
         for name in imports(f):
             top = name.split(".")[0]
             if top in sys.stdlib_module_names or top in NOT_RUNTIME or top == pkg:

@@ -35,8 +35,9 @@ def test_the_picked_domain_is_free_and_derived_from_the_pid(monkeypatch):
     d = domain.pick_domain_id()
     assert 1 <= d <= 100 and not domain.domain_in_use(d)
     monkeypatch.setattr(domain.os, "getpid", lambda: 1000 + 36)  # 1 + 1036 % 100 = 37, if free
-    if not domain.domain_in_use(37):
-        assert domain.pick_domain_id() == 37
+    # the first id from 37 on that no run holds (its lock) and no participant uses (its ports):
+    # 37 itself unless parallel runs on this host hold a few
+    assert (domain.pick_domain_id() - 37) % 100 < 10
 
 
 def test_a_domain_whose_discovery_port_is_taken_is_in_use_and_skipped(monkeypatch):
@@ -246,7 +247,7 @@ def test_format_summary():
     )
     assert "q_max     = 1.1761 rad" in text and "p99 10.50 ms" in text
     assert "held" not in text and "LOST" not in text and "fault" not in text
-    assert text.splitlines()[-1] == "  saved: /runs/x/bag, summary.json, config.yaml"
+    assert text.splitlines()[-1] == "  saved: /runs/x/bag, trajectory.npz, summary.json, config.yaml"
     lost = run_summary.format_summary(
         {**SUMMARY, "pen_lost": True, "t_lost": 0.13, "lost_reason": "apart", "commands_held": 3, "fault": "NaN state"}
     )

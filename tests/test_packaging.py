@@ -30,7 +30,7 @@ SCRIPTS = {
     "pen_sim_node": ("pen_sim", "pen_sensors"),
     "pen_estimator_node": ("pen_estimator",),
     "pen_controller_node": ("pen_controller",),
-    "pen_hand": ("pen-hand",),
+    "pen_hand": ("pen-hand", "pen_recorder"),
 }
 
 
@@ -92,6 +92,9 @@ def test_colcon_build_installs_ros_layout(colcon_install):
             assert os.access(colcon_install / pkg / "lib" / pkg / script, os.X_OK), f"{pkg}: lib/{pkg}/{script}"
     installed = colcon_install / "pen_hand" / "share" / "pen_hand" / "config" / "pen_hand.yaml"
     assert installed.read_text() == (REPO / "config" / "pen_hand.yaml").read_text()
+    # ros2 launch pen_hand pen_hand.launch.py
+    launch = colcon_install / "pen_hand" / "share" / "pen_hand" / "launch" / "pen_hand.launch.py"
+    assert launch.read_text() == (SRC / "pen_hand" / "launch" / "pen_hand.launch.py").read_text()
 
 
 @pytest.mark.slow

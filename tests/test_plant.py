@@ -177,8 +177,14 @@ def test_contact_ends_past_the_end_of_the_pen():
     assert plant.y[K.Y] == pytest.approx(-G * plant.dt**2 * n * (n + 1) / 2, rel=1e-9)
 
 
-def test_non_finite_state_stops_with_time_and_quantity():
-    cfg = load_config(overrides=["contact.stiffness=1e305", "initial.finger_upper=0.006"])
+def test_non_finite_state_stops_with_time_and_quantity(monkeypatch):
+    overrides = ["contact.stiffness=1e305", "initial.finger_upper=0.006"]
+    with pytest.raises(ConfigError, match="stability bound"):  # refused before it runs (issue 11)...
+        load_config(overrides=overrides)
+    import pen_common.core.params as params
+
+    monkeypatch.setattr(params, "step_bound", lambda *a: (float("inf"), "none"))  # ...and if it ran anyway:
+    cfg = load_config(overrides=overrides)
     plant = Plant(cfg)
     with pytest.raises(PlantFault, match=r"t = .* s: .*(pen|finger|wrist)"):
         plant.advance(1000)

@@ -13,12 +13,18 @@
   <exec_depend>pen_sim_node</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <!-- launch, launch_ros: only launch/pen_hand.launch.py imports them (ros2 launch; not on PyPI) -->
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-dask-pip</exec_depend>
+  <exec_depend>python3-distributed-pip</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <!-- python3-rosbags-pip: rosdep's pip key; the version is pinned in the repository's requirements.txt -->
+  <!-- python3-rosbags-pip, python3-dask-pip, python3-distributed-pip: rosdep's pip keys; the versions are pinned in the repository's requirements.txt -->
   <test_depend>python3-pytest</test_depend>
 
   <export>

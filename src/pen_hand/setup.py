@@ -24,6 +24,13 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", [str(_CONFIG)]),
+        # a real hand's ros2_control side (README, "Pointing pen_controller at a real hand")
+        (
+            "share/" + package_name + "/config/ros2_control",
+            [str(_CONFIG.parent / "ros2_control" / f) for f in ("hand_controllers.yaml", "hand.ros2_control.xml")],
+        ),
+        # ros2 launch pen_hand pen_hand.launch.py
+        ("share/" + package_name + "/launch", ["launch/pen_hand.launch.py"]),
     ],
     install_requires=["setuptools"],
     zip_safe=False,
@@ -34,6 +41,8 @@ setup(
     entry_points={
         "console_scripts": [
             "pen-hand = pen_hand.cli:main",
+            # the recorder node on its own (ros2 run pen_hand pen_recorder --ros-args -p out:=DIR)
+            "pen_recorder = pen_hand.ros.recorder:main",
         ],
     },
 )

@@ -78,6 +78,19 @@ def test_summary_has_the_in_process_figures(lockstep, inprocess):
     assert not s["pen_lost"] and s["q_max"] > 0.1
 
 
+def test_run_folder_holds_the_trajectory_as_an_in_process_run_does(lockstep, inprocess):
+    """`pen-hand run` writes trajectory.npz for a graph run too: every analysis reads either runner's."""
+    from pen_hand.core.trajectory import Trajectory
+
+    saved = Trajectory.load(lockstep["out"] / "trajectory.npz")
+    assert np.array_equal(saved.t, inprocess.t)
+    for group in ("truth", "perception", "estimate", "command", "reference"):
+        a, b = getattr(inprocess, group), getattr(saved, group)
+        assert set(a) == set(b), group
+        for name in a:
+            assert np.array_equal(a[name], b[name], equal_nan=True), (group, name)
+
+
 def test_bag_alone_recomputes_the_summary(lockstep):
     from pen_hand.ros import bag
 

@@ -137,7 +137,7 @@ def _probe(node, run, budget) -> dict:
     found["set_nan_amplitude"] = set_double("reference.amplitude", float("nan"))
     found["set_frozen"] = set_double("pen.mass", 0.005)
     found["set_live_same"] = set_double("reference.amplitude", 0.7)
-    # an open end of a range (k > 0) is the schema's rule, not ROS's closed range
+    # a start-up-only parameter is read-only: ROS refuses the set before any rule is looked at
     set_sim = node.create_client(SetParameters, "/pen_sim/set_parameters")
     p = Parameter(name="contact.stiffness", value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=0.0))
     found["set_zero_stiffness"] = _call(node, set_sim, SetParameters.Request(parameters=[p]), timeout).results[0]
@@ -209,7 +209,8 @@ def test_parameters_are_declared_with_ranges_and_bad_sets_are_refused(realtime):
     nan = live["set_nan_amplitude"]
     assert not nan.successful and "reference.amplitude" in nan.reason
     frozen = live["set_frozen"]
-    assert not frozen.successful and "start-up" in frozen.reason
+    assert not frozen.successful and "read-only" in frozen.reason and "pen.mass" in frozen.reason
     assert live["set_live_same"].successful
+    assert d.read_only and "start-up" in d.additional_constraints
     zero = live["set_zero_stiffness"]
-    assert not zero.successful and "contact.stiffness" in zero.reason and "> 0" in zero.reason, zero.reason
+    assert not zero.successful and "contact.stiffness" in zero.reason and "read-only" in zero.reason, zero.reason

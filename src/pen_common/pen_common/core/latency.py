@@ -17,6 +17,7 @@ core) deliver exactly the same items at the same ticks.
 
 from __future__ import annotations
 
+from collections import Counter, deque
 from typing import Any, Generic, TypeVar
 
 import numpy as np
@@ -80,7 +81,9 @@ class Playout(Generic[T]):
         self.current: Any = self.initial
         self.current_sent = -1
         self.arrived: list[tuple[int, Any]] = []  # (send tick, item), arrived and not yet taken
-        self.ages: list[tuple[int, int]] = []  # (arrival tick, age) of the last window
+        self.ages: deque[tuple[int, int]] = deque()  # (arrival tick, age) of the last window
+        self._age_counts: Counter[int] = Counter()  # how many of self.ages have each age
+        self._arrivals_ordered = True  # arrival ticks offered in order: expire from the left
         self.playout = 0
         self.held = 0
         self.overtaken = 0
@@ -92,17 +95,36 @@ class Playout(Generic[T]):
             return
         self.arrived.append((sent, item))
         if self.mode == "adaptive":
+            if self.ages and arrival < self.ages[-1][0]:
+                self._arrivals_ordered = False
             self.ages.append((arrival, arrival - sent))
+            self._age_counts[arrival - sent] += 1
 
     def take(self, tick: int) -> tuple[T, bool]:
         """(what the consumer has at ``tick``, whether it is new)."""
         if self.mode == "adaptive":
-            self.ages = [a for a in self.ages if a[0] > tick - self.window]
-            if self.ages:
-                ages = sorted(age for _, age in self.ages)
-                self.playout = ages[min(len(ages) - 1, int(self.quantile * len(ages) + 0.999999) - 1)]
+            limit = tick - self.window
+            if self._arrivals_ordered:
+                while self.ages and self.ages[0][0] <= limit:
+                    _, age = self.ages.popleft()
+                    self._age_counts[age] -= 1
+                    if not self._age_counts[age]:
+                        del self._age_counts[age]
             else:
-                self.playout = 0
+                self.ages = deque(a for a in self.ages if a[0] > limit)
+                self._age_counts = Counter(age for _, age in self.ages)
+            n = len(self.ages)
+            self.playout = 0
+            if n:
+                # the element a sort of the window's ages would pick at this quantile, found by
+                # walking the few distinct ages (whole ticks) instead of sorting every tick
+                rank = min(n - 1, int(self.quantile * n + 0.999999) - 1)
+                seen = 0
+                for age in sorted(self._age_counts):
+                    seen += self._age_counts[age]
+                    if seen > rank:
+                        self.playout = age
+                        break
             self.playout = max(self.playout, self.minimum)
         due = tick - self.playout
         eligible = [x for x in self.arrived if x[0] <= due]

@@ -18,6 +18,7 @@ from __future__ import annotations
 import copy
 import math
 import os
+import stat
 import sys
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
@@ -28,6 +29,7 @@ import yaml
 
 from pen_common.core import sections as typed
 from pen_common.core.schema import SCHEMA, SHARED, ConfigError, check_value
+from pen_common.core.stability import MODES, step_bound
 
 
 def _default_config() -> Path:
@@ -192,7 +194,7 @@ def resolve_key(key: str) -> tuple[str, str]:
         return hits[0]
     if len(hits) > 1:
         raise ConfigError(f"parameter '{key}' is ambiguous: give its section, one of {[h[0] for h in hits]}")
-    raise ConfigError(f"unknown parameter '{key}'; known: {', '.join(all_keys())}")
+    raise ConfigError(f"unknown parameter '{key}'; {did_you_mean(key)}")
 
 
 def all_keys() -> list[str]:
@@ -200,11 +202,51 @@ def all_keys() -> list[str]:
     return [k if s == SHARED else f"{s}.{k}" for s, specs in SCHEMA.items() for k in specs]
 
 
+def did_you_mean(key: str, section: str | None = None) -> str:
+    """The end of an unknown-key message: the nearest known names, not all of them.
+
+    Parameters
+    ----------
+    key : str
+        The unknown name as given (``reference.frequncy``, ``pen_controller.reference.frequncy``).
+    section : str, optional
+        Look only in this section (a key of the parameter file's section).
+
+    Returns
+    -------
+    str
+        ``did you mean 'pen_controller.reference.frequency'?`` (the nearest names, up to three;
+        a full name and its suffix without the section both match), or where every name is listed.
+    """
+    import difflib
+
+    full = {}
+    for s, specs in SCHEMA.items():
+        if section is not None and s != section:
+            continue
+        for k in specs:
+            name = k if s == SHARED else f"{s}.{k}"
+            full[name] = name
+            full.setdefault(k, name)  # the suffix a --set may give
+    scored = sorted(((difflib.SequenceMatcher(None, key, k).ratio(), k) for k in full), reverse=True)
+    best = scored[0][0] if scored else 0.0
+    hits: list[str] = []
+    for ratio, match in scored:
+        # close enough, and about as close as the best (one typo: one name, not a list)
+        if ratio < 0.6 or ratio < best - 0.05:
+            break
+        if full[match] not in hits:
+            hits.append(full[match])
+    if hits:
+        return "did you mean " + " or ".join(f"'{h}'" for h in hits[:3]) + "?"
+    return "every parameter is in config/pen_hand.yaml (and pen_common/core/schema.py)"
+
+
 def _parse_scalar(text: str) -> Any:
     """YAML scalar of a ``--set`` value; numbers YAML 1.1 leaves as strings
     (``1e-6``, ``nan``) are read as floats."""
     try:
-        value = yaml.safe_load(text)
+        value = yaml.load(text, Loader=NoAliasLoader)
     except yaml.YAMLError:
         return text
     if isinstance(value, str):
@@ -254,7 +296,7 @@ def validate(sections: Mapping[str, Mapping[str, Any]], source: str = "<dict>") 
             if key not in specs:
                 where = key if section == SHARED else f"{section}.{key}"
                 raise ConfigError(
-                    f"{source}: unknown parameter '{where}' = {given[key]!r}; known in this section: {', '.join(specs)}"
+                    f"{source}: unknown parameter '{where}' = {given[key]!r}; {did_you_mean(key, section)}"
                 )
         flat = {}
         for key, spec in specs.items():
@@ -324,6 +366,72 @@ def cross_check(cfg: Config) -> None:
                 f"{beta * eps:g} >= 1 makes eq 2.2 negative; allowed: < 1/epsilon = {1 / eps:g}"
             )
     cfg.derived["contact.beta"] = beta
+    # the integrator's stability bound (pen_common.core.stability; docs/model.md, "Integrator stability")
+    bound, mode = step_bound(sh, sim, beta)
+    if dt > bound:
+        raise ConfigError(
+            f"parameter 'timing.physics_step' = {dt!r}: above the integrator's stability bound {bound:.3g} s "
+            f"that these parameters imply ({mode} mode: {MODES[mode]}; "
+            f"docs/model.md, 'Integrator stability'); allowed: <= {bound:.3g} s and a divisor of "
+            f"timing.sensor_period"
+        )
+
+
+#: the largest parameter file read (the repository's is about 15 kB)
+MAX_CONFIG_BYTES = 1 << 20
+
+
+class NoAliasLoader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` that refuses aliases (``*name``): a parameter file needs none, and nested
+    aliases expand exponentially (an "alias bomb" of a few hundred bytes fills the memory)."""
+
+    def compose_node(self, parent, index):
+        if self.check_event(yaml.events.AliasEvent):
+            event = self.peek_event()
+            raise yaml.composer.ComposerError(
+                None, None, "aliases (*name) are not allowed in a parameter file", event.start_mark
+            )
+        return super().compose_node(parent, index)
+
+
+def read_config_text(path: Path, what: str = "config file") -> str:
+    """The text of a parameter file, or ConfigError naming the file and why (one line, no traceback).
+
+    Refused: a missing path, a directory, anything but a regular file
+    (``/dev/zero``, a FIFO), a file over :data:`MAX_CONFIG_BYTES`, an unreadable
+    one, and one that is not UTF-8 text or holds NUL bytes (a binary file).
+    """
+    try:
+        st = path.stat()
+    except FileNotFoundError:
+        raise ConfigError(f"{what} '{path}' does not exist") from None
+    except OSError as exc:
+        raise ConfigError(f"{what} '{path}' cannot be read: {exc.strerror}") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise ConfigError(f"{what} '{path}' is a directory; give the parameter file (e.g. config/pen_hand.yaml)")
+    if not stat.S_ISREG(st.st_mode):
+        raise ConfigError(f"{what} '{path}' is not a regular file; give the parameter file (e.g. config/pen_hand.yaml)")
+    if st.st_size > MAX_CONFIG_BYTES:
+        raise ConfigError(
+            f"{what} '{path}' is {st.st_size} bytes; a parameter file is at most {MAX_CONFIG_BYTES} bytes"
+        )
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read(MAX_CONFIG_BYTES + 1)
+    except OSError as exc:
+        raise ConfigError(f"{what} '{path}' cannot be read: {exc.strerror}") from None
+    if len(data) > MAX_CONFIG_BYTES:
+        raise ConfigError(f"{what} '{path}' is over {MAX_CONFIG_BYTES} bytes; a parameter file is not that large")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            f"{what} '{path}' is not a text (UTF-8) file: byte {exc.start} is 0x{data[exc.start]:02x}; "
+            "is it the parameter file?"
+        ) from None
+    if "\x00" in text:
+        raise ConfigError(f"{what} '{path}' holds NUL bytes (a binary file?); is it the parameter file?")
+    return text
 
 
 def load_config(path: str | Path | None = None, overrides: Iterable[str] | Mapping[str, Any] = ()) -> Config:
@@ -343,12 +451,11 @@ def load_config(path: str | Path | None = None, overrides: Iterable[str] | Mappi
         File missing or unreadable, or any parameter invalid.
     """
     path = Path(path) if path is not None else DEFAULT_CONFIG
+    text = read_config_text(path)
     try:
-        tree = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"config file '{path}' does not exist") from None
+        tree = yaml.load(text, Loader=NoAliasLoader)
     except yaml.YAMLError as exc:
-        raise ConfigError(f"config file '{path}' is not valid YAML: {exc}") from None
+        raise ConfigError(f"config file '{path}' is not valid YAML: {' '.join(str(exc).split())}") from None
     if not isinstance(tree, Mapping):
         raise ConfigError(f"config file '{path}': expected a mapping of node names, got {type(tree).__name__}")
     sections: dict[str, dict[str, Any]] = {}

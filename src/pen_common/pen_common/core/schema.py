@@ -21,6 +21,7 @@ __all__ = [
     "JITTER_KINDS",
     "PLAYOUT_MODES",
     "CONTROLLER_KINDS",
+    "ACCELERATION_INSTANTS",
     "ConfigError",
     "Spec",
     "SCHEMA",
@@ -36,6 +37,8 @@ JITTER_KINDS = ("none", "uniform", "histogram")
 PLAYOUT_MODES = ("newest", "adaptive")
 #: the selectable controllers (``pen_controller.kind``)
 CONTROLLER_KINDS = ("study", "predictive")
+#: the instant eq 4.3's finite-difference q̈ is read at (``pen_estimator.acceleration_instant``)
+ACCELERATION_INSTANTS = ("end", "midpoint")
 
 
 class ConfigError(ValueError):
@@ -131,6 +134,8 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "hand.servo.center_damping": _nonneg("N s/m", "K_d,f of eq 5.1"),
         "hand.servo.finger_damping": _nonneg("N s/m", "K_v,f of eq 5.1"),
         "hand.servo.center_ref": Spec("float", "m", -0.05, 0.05, "r_r of eq 5.1"),
+        "hand.effort_limit.wrist": _pos("N m", "largest |T| the hand's driver accepts [A-effort-limit]"),
+        "hand.effort_limit.finger": _pos("N", "largest |F|, |F'| the hand's driver accepts [A-effort-limit]"),
         "hand.command_delay_samples": Spec(
             "int", "", 0, 1000, "outbound delay in sensor periods (one command per sample) [§7.2]"
         ),
@@ -196,6 +201,18 @@ SCHEMA: dict[str, dict[str, Spec]] = {
     },
     "pen_estimator": {
         "min_force_difference": _pos("N", "|F_n - F_n'| below which eq 4.12 is held"),
+        "acceleration_instant": Spec(
+            "str",
+            "",
+            doc="the instant eq 4.3's q̈ stands for: t_k (end, the study) or t_k - T_s/2 (midpoint: eq 4.10 "
+            "solved with the mean of this and the previous sample's forces and angle) [A-estimator-midpoint]",
+            choices=ACCELERATION_INSTANTS,
+        ),
+        "hold_offset_when_unsolvable": Spec(
+            "bool",
+            doc="eq 4.12 unsolvable or off the pen: hold M's last offset along the pen (true) instead of "
+            "holding ŝ' and clamping at ±L/2 (false, [A-symmetric-grasp]) [A-estimator-midpoint]",
+        ),
     },
     "pen_controller": {
         "kind": Spec(

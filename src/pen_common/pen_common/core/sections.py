@@ -27,6 +27,7 @@ __all__ = [
     "Contact",
     "Friction",
     "Servo",
+    "EffortLimit",
     "Hand",
     "Initial",
     "Lost",
@@ -136,6 +137,14 @@ class Servo:
 
 
 @dataclass(frozen=True)
+class EffortLimit:
+    """What the hand's driver accepts: ``pen_sim.hand.effort_limit.*`` [A-effort-limit]."""
+
+    wrist: float  # N m, largest |T|
+    finger: float  # N, largest |F|, |F'|
+
+
+@dataclass(frozen=True)
 class Latency:
     """A channel's latency in whole sensor periods, fixed or drawn per sample (§7.2).
 
@@ -155,6 +164,7 @@ class Hand:
 
     locked: bool
     servo: Servo
+    effort_limit: EffortLimit
     command_delay: Latency  # keys hand.command_delay_*
     command_playout: str  # newest | adaptive [A-playout]
     command_playout_window: float  # s
@@ -237,6 +247,8 @@ class EstimatorParams:
 
     world: World
     min_force_difference: float  # N
+    acceleration_instant: str  # "end" (eq 4.3 at t_k, the study) or "midpoint" (at t_k - T_s/2)
+    hold_offset_when_unsolvable: bool  # eq 4.12 unsolvable: hold M's offset along the pen, not ŝ'/the clamp
 
 
 # ------------------------------------------------------------------ pen_controller

@@ -19,13 +19,12 @@ rclpy messages and the ones ``rosbags`` deserialises alike.
 
 from __future__ import annotations
 
-import math
-
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from pen_common.core.records import JOINT_NAMES, Command
-from pen_common.ros.stamps import set_stamp, stamp_ns
+from pen_common.core.validate import check_efforts, check_stamp
+from pen_common.ros.stamps import set_stamp
 
 __all__ = ["CommandMessages", "command_from_message", "command_from_stamped"]
 
@@ -47,21 +46,21 @@ class CommandMessages:
         return self.array, self.stamped
 
 
-def command_from_message(msg) -> Command:
-    """Command of a ``Float64MultiArray`` (3 efforts, no time: t_ns = 0; ValueError otherwise)."""
-    return Command.from_list(msg.data)
+def command_from_message(msg, limits: tuple[float, float, float] | None = None) -> Command:
+    """Command of a ``Float64MultiArray`` (3 finite efforts within ``limits``, no time: t_ns = 0;
+    :class:`pen_common.core.validate.InvalidMessage`, a ValueError, otherwise)."""
+    return Command(*check_efforts(msg.data, limits), 0)
 
 
-def command_from_stamped(msg) -> Command:
-    """Command of the stamped ``JointState`` twin (3 finite efforts in joint order; ValueError otherwise).
+def command_from_stamped(msg, limits: tuple[float, float, float] | None = None) -> Command:
+    """Command of the stamped ``JointState`` twin (3 finite efforts in joint order, within ``limits``;
+    :class:`pen_common.core.validate.InvalidMessage`, a ValueError, otherwise).
 
     Whatever arrives over DDS is untrusted: a wrong joint list, a wrong number
-    of efforts or a non-finite one is refused with the reason (the simulator
-    counts it as rejected and keeps the last good command).
+    of efforts, a non-finite one, one beyond the hand's limit or an invalid
+    stamp is refused with the reason (:mod:`pen_common.core.validate`; the
+    simulator counts it as rejected and holds the last good command).
     """
-    if list(msg.name) and tuple(msg.name) != JOINT_NAMES:
-        raise ValueError(f"stamped command names joints {list(msg.name)}; expected {list(JOINT_NAMES)}")
-    command = Command.from_list(msg.effort, stamp_ns(msg))
-    if not all(math.isfinite(v) for v in command.as_list()):
-        raise ValueError(f"stamped command has a non-finite effort: {command.as_list()}")
-    return command
+    s = msg.header.stamp
+    t_ns = check_stamp(int(s.sec), int(s.nanosec))
+    return Command(*check_efforts(msg.effort, limits, msg.name), t_ns)

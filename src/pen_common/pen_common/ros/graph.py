@@ -4,7 +4,11 @@ One table, :data:`TOPICS`, says what every topic is: its message type, who
 publishes it, who subscribes to it, its rate, QoS, frame and units.  The nodes
 create their endpoints from it, the recorder records every topic in it, the
 orchestrator waits until every endpoint in it is matched, and the README's
-topic table is written from it (:func:`markdown_table`).
+topic table is written from it (:func:`markdown_table`).  Beside it, the
+nodes themselves: each node's module and ``ros2 run`` executable
+(:data:`MODULE`, :data:`EXECUTABLE`), its remappings (:data:`REMAPPINGS`)
+and the parameters a run sets on it (:func:`run_parameters`): what both
+``pen-hand run`` and ``launch/pen_hand.launch.py`` start.
 
 Naming follows what a ROS user expects: ground truth of the simulator under
 ``/sim/...`` (neither the estimator nor the controller subscribes to it), the
@@ -34,13 +38,64 @@ SECTION = {
     CONTROLLER: "pen_controller",
     RECORDER: "pen_hand",
 }
-#: ``python -m`` module of each node process
+#: ``python -m`` module of each node process (and of the recorder's own executable)
 MODULE = {
     SIM: "pen_sim_node.ros.sim_node",
     SENSORS: "pen_sim_node.ros.sensor_node",
     ESTIMATOR: "pen_estimator_node.ros.estimator_node",
     CONTROLLER: "pen_controller_node.ros.controller_node",
+    RECORDER: "pen_hand.ros.recorder",
 }
+#: ``ros2 run`` package and executable of each node (console scripts of the packages' setup.py;
+#: the orchestrator runs the same modules with ``python -m``, the launch file these executables)
+EXECUTABLE = {
+    SIM: ("pen_sim_node", "pen_sim"),
+    SENSORS: ("pen_sim_node", "pen_sensors"),
+    ESTIMATOR: ("pen_estimator_node", "pen_estimator"),
+    CONTROLLER: ("pen_controller_node", "pen_controller"),
+    RECORDER: ("pen_hand", "pen_recorder"),
+}
+#: ``pen_controller.kind`` of a real-time run when none is chosen (``pen-hand run --realtime``, the
+#: launch file's ``realtime:=true``): the study's controller loses the pen within seconds under real timing
+REALTIME_CONTROLLER = "predictive"
+#: topic remappings of each node: none, every node uses the names of :data:`TOPICS` as they are
+#: (a real hand's drivers are remapped onto them instead, README "Pointing pen_controller at a real hand")
+REMAPPINGS: dict[str, tuple[tuple[str, str], ...]] = {node: () for node in (*NODES, RECORDER)}
+
+
+def run_parameters(node: str, *, realtime: bool, stop_after: float, recorder: bool) -> dict[str, bool | float | str]:
+    """The parameters a run sets on ``node`` beyond the parameter file: the one table of the run's options.
+
+    ``pen-hand run`` (:func:`pen_hand.ros.processes.node_command`) and the launch file
+    (``pen_hand/launch/pen_hand.launch.py``) both pass exactly these, so both start the same graph.
+
+    Parameters
+    ----------
+    node : str
+        One of :data:`NODES`.
+    realtime : bool
+        ``clock_mode`` of ``pen_sim`` and ``pen_controller``: pace by the wall clock instead of lockstep.
+    stop_after : float
+        ``pen_sim``: simulated seconds of the run (0: until stopped).
+    recorder : bool
+        ``wait_for_recorder`` of every node: wait for the recorder ``pen_hand`` before the first sample
+        (the default, false, lets nodes started by hand run without one).
+
+    Returns
+    -------
+    dict
+        Parameter name -> value, in a fixed order.
+    """
+    out: dict[str, bool | float | str] = {}
+    if node in (SIM, CONTROLLER):
+        # the simulator paces the run; the controller takes its control tick from the same mode
+        out["clock_mode"] = "realtime" if realtime else "lockstep"
+    if node == SIM:
+        out["stop_after"] = float(stop_after)
+    if node in NODES:
+        out["wait_for_recorder"] = bool(recorder)
+    return out
+
 
 WORLD = "world"
 UPPER_FINGERTIP, LOWER_FINGERTIP = "upper_fingertip", "lower_fingertip"

@@ -16,13 +16,16 @@ A :class:`ShellNode`
   exits with the reason if they are bad;
 * refuses a runtime ``set_parameters`` that breaks a rule, with the reason
   (``add_on_set_parameters_callback``); values of the few live-tunable keys
-  are applied, every other key is read at start-up only and refused with that
-  reason;
+  are applied, every other key is read at start-up only: declared
+  ``read_only`` (``ros2 param describe``: "Read only: true"), so ROS itself
+  refuses a set of it;
 * creates its publishers and subscriptions from :data:`pen_common.ros.graph.TOPICS`
   (names, types, QoS);
 * announces on ``/diagnostics`` (status ``<node>: graph``, level OK) once every
-  endpoint of its own has matched its peers, repeatedly until its first input
-  arrives, so that the simulator starts stepping only on a connected graph.
+  endpoint of its own has matched its peers (the recorder ``pen_hand`` among
+  them only with ``wait_for_recorder: true``, which ``pen-hand run`` sets),
+  repeatedly until its first input arrives, so that the simulator starts
+  stepping only on a connected graph.
 """
 
 from __future__ import annotations
@@ -41,11 +44,15 @@ from rclpy.timer import Timer
 
 from pen_common.core.params import ConfigError, check_value
 from pen_common.core.schema import SCHEMA, SHARED, Spec, node_specs
+from pen_common.core.validate import InvalidMessage, Rejections
 from pen_common.ros import graph
+from pen_common.ros.inbound import check_input
 from pen_common.ros.parameters import node_config
 from pen_common.ros.stage_timing import StageTiming
-from pen_common.ros.stamps import stamp_ns
 from pen_common.ros.sync import StampSync
+
+#: the name of a node's refusal status on /diagnostics: ``<node>: refused`` (WARN, the topic, reason, count, publishers)
+REFUSED_STATUS = "refused"
 
 _PTYPE = {
     "float": (Parameter.Type.DOUBLE, ParameterType.PARAMETER_DOUBLE),
@@ -73,10 +80,23 @@ def message_class(type_name: str):
     return getattr(importlib.import_module(f"{package}.msg"), name)
 
 
-def descriptor(name: str, spec: Spec) -> ParameterDescriptor:
+def descriptor(name: str, spec: Spec, read_only: bool = False) -> ParameterDescriptor:
     """ParameterDescriptor of one schema entry (closed ROS range; open ends are
-    checked by the on-set callback, which gives the schema's reason)."""
-    d = ParameterDescriptor(name=name, type=_PTYPE[spec.kind][1], description=f"{spec.doc}; allowed: {spec.allowed()}")
+    checked by the on-set callback, which gives the schema's reason).
+
+    ``read_only``: the node reads the parameter at start-up only (every key
+    but a node's live ones); ROS then refuses any set itself ("Trying to set a
+    read-only parameter"), and ``ros2 param describe`` says "Read only: true".
+    The range stays: it is what the parameter file may hold.
+    """
+    d = ParameterDescriptor(
+        name=name,
+        type=_PTYPE[spec.kind][1],
+        description=f"{spec.doc}; allowed: {spec.allowed()}",
+        read_only=read_only,
+    )
+    if read_only:
+        d.additional_constraints = f"read at start-up only: restart the graph with pen-hand run --set {name}=<value>"
     if spec.kind == "float" and (spec.lo is not None or spec.hi is not None):
         d.floating_point_range = [
             FloatingPointRange(
@@ -111,7 +131,7 @@ class ShellNode(Node):
         :data:`pen_common.ros.graph.SECTION` of it.
     live : iterable of str
         Keys accepted at run time; :meth:`on_config_change` receives the new
-        Config.  Every other key is refused with the reason.
+        Config.  Every other key is declared read-only (refused by ROS).
     extra : dict
         Run-time options that are not physics (``clock_mode``...): name ->
         (default, ParameterDescriptor).
@@ -128,7 +148,7 @@ class ShellNode(Node):
             if key == "use_sim_time":  # declared by rclpy itself
                 values[key] = self.get_parameter(key).value
                 continue
-            self.declare_parameter(key, _PTYPE[spec.kind][0], descriptor(key, spec))
+            self.declare_parameter(key, _PTYPE[spec.kind][0], descriptor(key, spec, read_only=key not in self.live))
             try:
                 values[key] = self.get_parameter(key).value
             except Exception:  # uninitialised: the file lacks it
@@ -148,9 +168,20 @@ class ShellNode(Node):
                 read_only=True,
             ),
         )
+        if name != graph.RECORDER:
+            extra["wait_for_recorder"] = (
+                False,
+                ParameterDescriptor(
+                    description=f"wait until the recorder {graph.RECORDER} subscribes to this node's topics (pen_sim: "
+                    "and has announced) before the first sample; pen-hand run and the launch file's record:=true "
+                    "set it; default false: nodes started by hand run without a recorder",
+                    read_only=True,
+                ),
+            )
         for key, (default, desc) in extra.items():
             self.declare_parameter(key, default, desc)
             self.extra_names.add(key)
+        self.wait_for_recorder = bool(name != graph.RECORDER and self.get_parameter("wait_for_recorder").value)
         try:
             self.cfg = node_config(name, values, source=f"node {name} parameters")
         except ConfigError as exc:
@@ -162,6 +193,7 @@ class ShellNode(Node):
         self.timing = StageTiming(name)
         self.timing_log = str(self.get_parameter("timing_log").value)
         self._diag_pub = None
+        self.rejections = Rejections()
         self._ready_timer: Timer | None = None
         self._announced = False
 
@@ -237,23 +269,76 @@ class ShellNode(Node):
     def subscribe_synced(self, topics: Iterable[str], on_sample: Callable) -> None:
         """Subscribe to ``topics`` and call ``on_sample(messages)`` once per sample:
         when a message of the same stamp has arrived on every one of them (in
-        ``topics`` order).  Each stage of the lockstep chain waits this way."""
+        ``topics`` order).  Each stage of the lockstep chain waits this way.
+
+        A message that fails :func:`pen_common.ros.inbound.check_input` (bad
+        stamp, a stamp ahead of this node's clock, wrong shape, non-finite) is
+        refused (:meth:`refuse`) before it can enter a sample."""
         topics = tuple(topics)
         sync = StampSync(len(topics))
 
         timing = self.timing
 
         def on_input(slot: int, msg) -> None:
-            self.started = True
-            stamp = stamp_ns(msg)
+            topic = topics[slot]
+            try:
+                stamp = check_input(topic, msg, self.get_clock().now().nanoseconds)
+            except InvalidMessage as exc:
+                self.refuse(topic, str(exc))
+                return
             row = sync.add(slot, stamp, msg)
             if row is not None:
+                # started: the first whole sample (a stray message, refused or not, must not end the announcements)
+                self.started = True
                 timing.mark(stamp, "in")
                 on_sample(row)
                 timing.mark(stamp, "out")
 
         for slot, topic in enumerate(topics):
             self.subscribe(topic, lambda msg, slot=slot: on_input(slot, msg))
+
+    def publishers_of(self, topic: str) -> str:
+        """Who publishes ``topic`` now (the nodes the DDS graph names, those outside the topic table marked)."""
+        try:
+            infos = self.get_publishers_info_by_topic(topic)
+        except Exception:  # the graph query itself failed: say so rather than fail the refusal
+            return "an unknown publisher"
+        expected = {graph.TOPIC[topic].publisher} if topic in graph.TOPIC else set()
+        names = []
+        for info in infos:
+            name = info.node_name
+            gid = "".join(f"{b:02x}" for b in info.endpoint_gid)[:32]
+            names.append(f"/{name} (gid {gid})" + ("" if name in expected else " [not in the topic table]"))
+        return "publisher(s) " + ", ".join(sorted(set(names))) if names else "an unknown publisher"
+
+    def refuse(self, topic: str, reason: str) -> None:
+        """Count a refused message of ``topic``; warn (and report on /diagnostics) at most once a second per topic."""
+        now = self.get_clock().now().nanoseconds
+        text = self.rejections.note(topic, reason, "", steady_clock().now().nanoseconds * 1e-9)
+        if text is None:
+            return
+        who = self.publishers_of(topic)
+        self.rejections.last[topic]["publisher"] = who
+        self.get_logger().warning(f"{text}; {who}")
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+        msg = DiagnosticArray()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(max(0, now), 1_000_000_000)
+        msg.status = [
+            DiagnosticStatus(
+                level=DiagnosticStatus.WARN,
+                name=f"{self.get_name()}: {REFUSED_STATUS}",
+                hardware_id="pen_hand",
+                message=f"{topic}: {reason}",
+                values=[
+                    KeyValue(key="topic", value=topic),
+                    KeyValue(key="reason", value=reason),
+                    KeyValue(key="refused", value=repr(self.rejections.counts[topic])),
+                    KeyValue(key="publishers", value=who),
+                ],
+            )
+        ]
+        self.diagnostics_publisher().publish(msg)
 
     def publish_all(self, publish_list) -> None:
         for pub, msg in publish_list:
@@ -268,10 +353,12 @@ class ShellNode(Node):
         return self._diag_pub
 
     def unmatched(self) -> list[str]:
-        """Own endpoints not yet matched with every peer the topic table names."""
+        """Own endpoints not yet matched with every peer the topic table names
+        (the recorder counted only with ``wait_for_recorder``)."""
         out = []
         for name, pub in self.pubs.items():
-            need = len(graph.TOPIC[name].subscribers)
+            subscribers = graph.TOPIC[name].subscribers
+            need = len(subscribers) - int(graph.RECORDER in subscribers and not self.wait_for_recorder)
             if pub.get_subscription_count() < need:
                 out.append(f"{name} ({pub.get_subscription_count()}/{need} subscribers)")
         for name, sub in self.subs.items():

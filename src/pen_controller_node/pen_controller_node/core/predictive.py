@@ -142,10 +142,13 @@ from __future__ import annotations
 import math
 from collections import deque
 
+import numpy as np
+
 from pen_common.core.params import Config, steps_per
 from pen_common.core.records import Command, Estimate, Perception
 from pen_common.core.sections import Predictive as PredictiveGains
 from pen_controller_node.core.controller import estimated_penetration
+from pen_controller_node.core.forward_model import roll, roll_many, torque_history
 
 __all__ = ["PredictiveGains", "PredictiveController", "squeeze_force"]
 
@@ -209,6 +212,7 @@ class PredictiveController:
         n = int(math.floor(self.gains.latency_search / self.sensor_period + 1e-9))
         self.candidates = [j * period_ns for j in range(n + 1)] if self.gains.latency_search > 0 else []
         self.candidate_cost = [0.0] * len(self.candidates)
+        self._candidates_ns = np.asarray(self.candidates, dtype=np.int64)
         # (t_ns, state, inertia) of the previous new sample
         self.last_measured: tuple[int, tuple[float, float, float, float], float] | None = None
         self.seen_s = 0.0
@@ -267,44 +271,35 @@ class PredictiveController:
         t1_ns: int,
         inertia: float,
         latency_ns: int | None = None,
+        history: tuple | None = None,
     ) -> tuple[float, float, float, float]:
         """Roll (θ, θ̇, q, q̇) from ``t0_ns`` to ``t1_ns`` under the torques already sent.
 
         Semi-implicit Euler on the two-mass model of the module docstring, in
         steps of at most ``model_step``; the torque is piecewise constant
-        (each sent command from its issue time + τ_m).
+        (each sent command from its issue time + τ_m).  ``history``: the sent
+        commands as :func:`.forward_model.torque_history` arrays, when the
+        caller rolls several times over the same history.
         """
-        th, thd, q, qd = state
-        if t1_ns <= t0_ns:
-            return th, thd, q, qd
         g = self.gains
-        kc, cc, ip = self.coupling * g.coupling_scale, g.coupling_damping, self.pen_inertia
         lat = self.latency_ns if latency_ns is None else latency_ns
-        # breakpoints of the applied torque inside (t0, t1)
-        changes = [(issued + lat, value) for issued, value in self.sent]
-        torque = 0.0
-        idx = 0
-        while idx < len(changes) and changes[idx][0] <= t0_ns:
-            torque = changes[idx][1]
-            idx += 1
-        t = t0_ns
-        step_ns = max(1, int(round(g.model_step * 1e9)))
-        while t < t1_ns:
-            nxt = t1_ns
-            if idx < len(changes) and changes[idx][0] < nxt:
-                nxt = changes[idx][0]
-            while t < nxt:
-                h_ns = min(step_ns, nxt - t)
-                h = h_ns * 1e-9
-                tau = kc * (th - q) + cc * (thd - qd)  # torque of the hand on the pen
-                thd += h * (torque - tau) / inertia
-                qd += h * tau / ip
-                th += h * thd
-                q += h * qd
-                t += h_ns
-            while idx < len(changes) and changes[idx][0] <= t:
-                torque = changes[idx][1]
-                idx += 1
+        issued, values = torque_history(self.sent) if history is None else history
+        th, thd, q, qd = roll(
+            float(state[0]),
+            float(state[1]),
+            float(state[2]),
+            float(state[3]),
+            int(t0_ns),
+            int(t1_ns),
+            issued,
+            values,
+            int(lat),
+            self.coupling * g.coupling_scale,
+            g.coupling_damping,
+            self.pen_inertia,
+            float(inertia),
+            max(1, int(round(g.model_step * 1e9))),
+        )
         return th, thd, q, qd
 
     def _filtered_rates(self, wrist_rate: float, pen_rate: float, t_ns: int) -> tuple[float, float]:
@@ -337,8 +332,26 @@ class PredictiveController:
             t0, s0, i0 = last
             dt = (t_ns - t0) * 1e-9
             b = min(1.0, dt / max(self.gains.latency_memory, dt))
-            for j, lat in enumerate(self.candidates):
-                th, thd, _, _ = self.predict(s0, t0, t_ns, i0, lat)
+            issued, values = torque_history(self.sent)
+            g = self.gains
+            ths, thds = roll_many(
+                float(s0[0]),
+                float(s0[1]),
+                float(s0[2]),
+                float(s0[3]),
+                int(t0),
+                int(t_ns),
+                issued,
+                values,
+                self._candidates_ns,
+                self.coupling * g.coupling_scale,
+                g.coupling_damping,
+                self.pen_inertia,
+                float(i0),
+                max(1, int(round(g.model_step * 1e9))),
+            )
+            for j in range(len(self.candidates)):
+                th, thd = float(ths[j]), float(thds[j])
                 err = ((thd - state[1]) * dt) ** 2 + (th - state[0]) ** 2
                 self.candidate_cost[j] += b * (err - self.candidate_cost[j])
             self.seen_s += dt

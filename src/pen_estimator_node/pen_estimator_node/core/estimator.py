@@ -38,6 +38,14 @@ Decisions on the study's text (docs/model.md, "Estimator"):
   q̈ is reported as 0, so eq 4.3 is right again on the next contact.  Before
   the first contact the belief is the hand's home: the pen at rest, centred on
   the wrist axis, along x0.
+* Two options, both off by default (the study's reading; docs/model.md,
+  "[A-estimator-midpoint]"): ``pen_estimator.acceleration_instant: midpoint``
+  reads eq 4.3's backward difference as what it is, a centred estimate of q̈
+  at t_k - T_s/2, and solves eq 4.10 there, with the mean of this and the
+  previous sample's felt forces and contact angle;
+  ``hold_offset_when_unsolvable`` holds M's last offset (ŝ + ŝ')/2 along the
+  pen where eq 4.12 has no usable solution, instead of holding ŝ' and
+  clamping at ±L/2.  :data:`READINGS` names the two readings as overrides.
 """
 
 from __future__ import annotations
@@ -47,6 +55,15 @@ import math
 from pen_common.core.params import Config
 from pen_common.core.records import Estimate, Perception
 
+__all__ = ["READINGS", "PoseEstimator"]
+
+#: The two readings of section 4 as configuration overrides: the study's (the default) and the
+#: midpoint reading with the offset held where eq 4.12 is unsolvable [A-estimator-midpoint].
+READINGS: dict[str, dict[str, str | bool]] = {
+    "study": {"pen_estimator.acceleration_instant": "end", "pen_estimator.hold_offset_when_unsolvable": False},
+    "midpoint": {"pen_estimator.acceleration_instant": "midpoint", "pen_estimator.hold_offset_when_unsolvable": True},
+}
+
 
 class PoseEstimator:
     """Estimated pen pose from perception (eqs 4.1-4.18).
@@ -55,7 +72,8 @@ class PoseEstimator:
     ----------
     cfg : Config
         Validated configuration; reads the shared geometry and inertia and
-        ``pen_estimator.min_force_difference``.
+        ``pen_estimator.min_force_difference``, ``.acceleration_instant`` and
+        ``.hold_offset_when_unsolvable``.
     """
 
     def __init__(self, cfg: Config):
@@ -68,6 +86,10 @@ class PoseEstimator:
         self.reach = self.tip_radius + 0.5 * self.width  # d + w/2
         self.min_force_difference = float(e.min_force_difference)
         self.sample_period = float(w.timing.sensor_period)  # T_s of eq 4.3
+        # eq 4.3's q̈ stands for t_k (the study) or for t_k - T_s/2 (the middle of its interval)
+        self.midpoint = e.acceleration_instant == "midpoint"
+        # eq 4.12 unsolvable: hold M's last offset along the pen (True) or ŝ' / the clamp at L/2 (False)
+        self.hold_offset = bool(e.hold_offset_when_unsolvable)
         self.reset()
 
     def reset(self) -> None:
@@ -82,6 +104,11 @@ class PoseEstimator:
         self.ever_detected = False
         self.last_estimate: Estimate | None = None
         self.stale = 0  # perceptions not newer than the last one: the estimate was held
+        # the previous sample's felt angle (None: nothing felt) and felt forces (0 where not felt),
+        # for the midpoint reading of eq 4.3
+        self.prev_alpha: float | None = None
+        self.prev_felt = (False, False)
+        self.prev_forces = (0.0, 0.0, 0.0, 0.0)
 
     # ----------------------------------------------------------------- pieces
     def _solve_positions(
@@ -120,11 +147,38 @@ class PoseEstimator:
             s_upper = lam + s_lower
         # a contact lies on the pen: keep both within its half length
         lim = self.half_length
-        if not (-lim <= s_upper <= lim and -lim <= s_lower <= lim):
+        on_pen = -lim <= s_upper <= lim and -lim <= s_lower <= lim
+        if self.hold_offset and not (reliable and on_pen):
+            # eq 4.12 gave nothing usable: the centre is held where it was on the pen, i.e. M's
+            # last offset (ŝ + ŝ')/2 along it, with the contacts λ apart about it (eq 4.7)
+            held = 0.5 * (self.s_upper + self.s_lower)
+            return held + 0.5 * lam, held - 0.5 * lam, False
+        if not on_pen:
             reliable = False
             s_upper = min(max(s_upper, -lim), lim)
             s_lower = min(max(s_lower, -lim), lim)
         return s_upper, s_lower, reliable
+
+    def _solve_at_midpoint(self, per: Perception, alpha: float, accel: float) -> tuple[float, float, bool]:
+        """ŝ, ŝ' at t_k - T_s/2, the instant eq 4.3's backward difference is centred on.
+
+        Eq 4.10 is solved (eqs 4.4-4.12, :meth:`_solve_positions`) with the mean of this and
+        the previous sample's contact angle and felt forces: a contact felt in either sample
+        takes part, with no force in the sample where it was not felt.  After a sample
+        without contact there is no previous angle and this one's is used.
+        """
+        felt_u, felt_l = per.contact_upper, per.contact_lower
+        pux, puy, plx, ply = self.prev_forces
+        ux, uy = (per.force_upper_x, per.force_upper_y) if felt_u else (0.0, 0.0)
+        lx, ly = (per.force_lower_x, per.force_lower_y) if felt_l else (0.0, 0.0)
+        a = alpha if self.prev_alpha is None else 0.5 * (alpha + self.prev_alpha)
+        ux, uy, lx, ly = 0.5 * (ux + pux), 0.5 * (uy + puy), 0.5 * (lx + plx), 0.5 * (ly + ply)
+        # eqs 4.5-4.6 at the mean angle
+        ca, sa = math.cos(a), math.sin(a)
+        f1x, f1y = -(ca * ux + sa * uy), -(-sa * ux + ca * uy)
+        g1x, g1y = -(ca * lx + sa * ly), -(-sa * lx + ca * ly)
+        prev_u, prev_l = self.prev_felt
+        return self._solve_positions(a, accel, felt_u or prev_u, felt_l or prev_l, f1x, f1y, g1x, g1y)
 
     # ----------------------------------------------------------------- update
     def update(self, perception: Perception) -> Estimate:
@@ -160,6 +214,7 @@ class PoseEstimator:
         theta = per.wrist_angle
         if not (felt_u or felt_l):
             # §4: the pen is where it was last detected; its rate is held, no torque acts
+            self.prev_alpha, self.prev_felt, self.prev_forces = None, (False, False), (0.0, 0.0, 0.0, 0.0)
             return Estimate(
                 t_ns, False, False, self.x, self.y, self.angle, 0.0, 0.0, self.rate, 0.0, self.s_upper, self.s_lower
             )
@@ -185,7 +240,17 @@ class PoseEstimator:
         if felt_l:
             fx, fy = -per.force_lower_x, -per.force_lower_y
             g1x, g1y = ca * fx + sa * fy, -sa * fx + ca * fy
-        s_upper, s_lower, reliable = self._solve_positions(alpha, accel, felt_u, felt_l, f1x, f1y, g1x, g1y)
+        if self.midpoint:
+            s_upper, s_lower, reliable = self._solve_at_midpoint(per, alpha, accel)
+        else:
+            s_upper, s_lower, reliable = self._solve_positions(alpha, accel, felt_u, felt_l, f1x, f1y, g1x, g1y)
+        self.prev_alpha, self.prev_felt = alpha, (felt_u, felt_l)
+        self.prev_forces = (
+            per.force_upper_x if felt_u else 0.0,
+            per.force_upper_y if felt_u else 0.0,
+            per.force_lower_x if felt_l else 0.0,
+            per.force_lower_y if felt_l else 0.0,
+        )
         # eqs 4.14-4.16: Υ, the y2 coordinate of M (where the line of the fingers crosses x1)
         if felt_u and felt_l:
             upsilon = 0.5 * (per.finger_upper - per.finger_lower)  # eq 4.14

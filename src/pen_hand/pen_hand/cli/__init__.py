@@ -24,6 +24,10 @@ import argparse
 import importlib
 import sys
 from types import ModuleType
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from pen_hand.core.executor import Backend
 
 PROG = "pen-hand"
 
@@ -61,6 +65,49 @@ def add_config_arguments(parser: argparse.ArgumentParser) -> None:
         default=[],
         help="override one parameter, e.g. --set reference.frequency=19.0 (repeatable)",
     )
+
+
+def add_backend_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add ``--scheduler URL`` and ``--workers N`` (mutually exclusive) to a subcommand with ``--jobs``.
+
+    :func:`backend_of` combines them with ``--jobs`` into the
+    :class:`pen_hand.core.executor.Backend` that the experiment functions take
+    as ``jobs``.  Neither given: ``--jobs`` local processes, no scheduler.
+    """
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument(
+        "--scheduler",
+        metavar="URL",
+        default=None,
+        help="send the work to an existing Dask scheduler, e.g. tcp://HOST:8786 (started with `dask scheduler`; "
+        "its workers, `dask worker tcp://HOST:8786 --nthreads 1`, need this repository's venv); "
+        "--jobs is then unused; results are the same as on local processes",
+    )
+    group.add_argument(
+        "--workers",
+        metavar="N",
+        type=int,
+        default=None,
+        help="start a local Dask cluster of N single-threaded worker processes for this command, with its "
+        "dashboard (link printed at the start; closed at the end); --jobs is then unused",
+    )
+
+
+def backend_of(args: argparse.Namespace) -> Backend:
+    """The :class:`pen_hand.core.executor.Backend` of ``--jobs``, ``--scheduler`` and ``--workers``.
+
+    Raises
+    ------
+    pen_hand.core.executor.BackendError
+        (a ``ValueError``: exit 2) a value not allowed, named by its flag; before anything runs.
+    """
+    from pen_hand.core.executor import Backend, check_backend
+
+    jobs, scheduler, workers = (getattr(args, k, None) for k in ("jobs", "scheduler", "workers"))
+    check_backend(
+        jobs, scheduler, workers, names={"jobs": "--jobs", "scheduler": "--scheduler", "workers": "--workers"}
+    )
+    return Backend(jobs=jobs, scheduler=scheduler, workers=workers)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -111,14 +158,48 @@ class _VersionAction(argparse.Action):
         parser.exit(message=f"{PROG} {text}\n")
 
 
+def add_format_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add ``--format FMT[,FMT...]`` (repeatable) to a figure-drawing command.
+
+    ``args.formats`` is a tuple such as ``("png", "svg")``: always ``png`` first (report.md
+    embeds the PNGs), then each other format asked for once; default ``("png",)``.  Hand it to
+    the experiment functions' ``formats`` keyword.  An unknown format exits 2 with a message
+    naming it and what is allowed (:data:`pen_hand.core.experiments.figures.FIGURE_FORMATS`).
+    """
+    parser.add_argument(
+        "--format",
+        dest="formats",
+        metavar="FMT[,FMT]",
+        action=_FormatsAction,
+        default=("png",),
+        help="figure file formats: png (always written), svg, pdf; comma-separated or repeated, "
+        "e.g. --format png,svg,pdf (default png)",
+    )
+
+
+class _FormatsAction(argparse.Action):
+    """``--format``: validated at parse time, accumulated over repeats."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from pen_hand.core.experiments.figures import parse_formats
+
+        try:
+            new = parse_formats(values)
+        except ValueError as exc:
+            raise argparse.ArgumentError(self, str(exc)) from None
+        setattr(namespace, self.dest, parse_formats([*getattr(namespace, self.dest, ()), *new]))
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run ``pen-hand``; returns the process exit code."""
     import os
 
+    from pen_hand.core.executor import SINGLE_THREADED
+
     # one BLAS/OpenMP thread per process (the loop's arrays are tiny; a sweep's workers are the
     # parallelism), unless the user set otherwise; before numpy is imported by a subcommand
-    for key in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(key, "1")
+    for key, value in SINGLE_THREADED.items():
+        os.environ.setdefault(key, value)
     parser = build_parser()
     args = parser.parse_args(argv)
     from pen_common.core.params import ConfigError

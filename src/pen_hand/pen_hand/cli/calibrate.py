@@ -1,10 +1,22 @@
-"""`pen-hand calibrate`: search the study's open parameters for its section 6 results."""
+"""`pen-hand calibrate`: search the study's open parameters for its section 6 results.
+
+Two searches share the command.  The multi-objective one (issue 13; stages
+``front``, ``robust``, ``--export``) scores every claim separately, counts the
+fitted parameters, and keeps the Pareto front (:mod:`pen_hand.core.experiments.front`);
+the single-score one of the first calibration (stages ``random``, ``refine``,
+``validate``) sums the claims (:mod:`pen_hand.core.experiments.calibrate`).
+"""
 
 from __future__ import annotations
 
 __all__ = ["EXAMPLE", "register", "main"]
 
 EXAMPLE = """\
+pen-hand calibrate --out runs/front --stage front --n 5200 --seed 13 --jobs 2
+pen-hand calibrate --out runs/front --stage front-refine --n 1200 --seed 14 --top 20 --jobs 2
+pen-hand calibrate --out runs/front --stage front --n 100000 --seed 13 --scheduler tcp://HOST:8786
+pen-hand calibrate --out runs/front --stage robust --top 30 --jobs 2
+pen-hand calibrate --out runs/front --export docs/report/front
 pen-hand calibrate --out runs/calib --stage random --n 400 --seed 1 --jobs 1
 pen-hand calibrate --out runs/calib --stage refine --n 300 --seed 2 --top 8 --width 0.2
 pen-hand calibrate --out runs/calib --stage validate --top 40 --jobs 1
@@ -13,37 +25,52 @@ pen-hand calibrate --out runs/calib --export docs/report/calibration"""
 
 def register(subparsers) -> None:
     """Add the ``calibrate`` subcommand to ``subparsers``."""
-    from pen_hand.cli import add_config_arguments
+    from pen_hand.cli import add_backend_arguments, add_config_arguments, add_format_arguments
     from pen_hand.core.experiments import defaults as D
 
     p = subparsers.add_parser(
         "calibrate",
-        help="search μ_s, ε, K_s, η, γ, K_T, D_T for the study's claims (a)-(f)",
+        help="search the open parameters, gains and wrist inertia for the study's claims (a)-(f): a Pareto front",
         description=f"Evaluate candidate parameter sets (closed loop in-process, A = {D.AMPLITUDE:g} rad, "
-        f"{D.DURATION:g} s at each scoring frequency) and score how many of the study's section 6 claims each reproduces. "
-        "Deterministic from --seed; results are appended to OUT/results.jsonl and a rerun skips "
-        "candidates already evaluated.  The best set goes to OUT/best.json and "
-        "OUT/best_overrides.txt (usable as --set arguments).",
+        f"{D.DURATION:g} s at each scoring frequency) and score each of the study's section 6 claims. "
+        "Stage front (the multi-objective search): every claim its own objective plus the number of fitted "
+        "parameters, both controllers, candidate i of --seed always the same set (a larger --n extends a search); "
+        "a set is rejected at its first lost pen in 4-25 rad/s.  Stage robust: the front's --top best sets "
+        "evaluated in full, under ±10 % changes of each parameter, over 15 s runs and for their delay margin. "
+        "--export writes the front, the claim pairs, the predicted/fitted table and a figure.  "
+        "Results are appended to OUT/*.jsonl as they complete; a rerun skips what is done.  "
+        "Stages random/refine/validate: the single-score search of the first calibration "
+        "(best set in OUT/best.json and OUT/best_overrides.txt, usable as --set arguments).",
         epilog="example: " + " | ".join(EXAMPLE.splitlines()),
     )
     add_config_arguments(p)
     p.add_argument("--out", default="runs/calibration", help="results folder (default runs/calibration)")
     p.add_argument(
         "--stage",
-        choices=("random", "refine", "validate"),
-        default="random",
-        help="random: sample the box; refine: perturb the best sets so far; "
+        choices=("front", "front-refine", "robust", "random", "refine", "validate"),
+        default="front",
+        help="front: the multi-objective random search (default); front-refine: children of the front's --top "
+        "best sets and of the configured set (a local search; fitted parameters can return to nominal); "
+        "robust: robustness of the front's --top sets; "
+        "random: sample the box; refine: perturb the best sets so far; "
         f"validate: rerun the --top best on the full {D.OMEGA_MIN:g}..{D.OMEGA_MAX:g} rad/s grid "
         "and pick the best",
     )
     p.add_argument("--n", type=int, default=50, help="candidates in this stage (default 50)")
     p.add_argument("--seed", type=int, default=0, help="random seed of the stage (default 0)")
-    p.add_argument("--top", type=int, default=5, help="refine: how many best sets to perturb (default 5)")
+    p.add_argument(
+        "--top",
+        type=int,
+        default=None,
+        help="robust: how many of the front's best sets to measure (default 30); "
+        "refine: how many best sets to perturb (default 5); validate: how many to rerun (default 5)",
+    )
     p.add_argument(
         "--width",
         type=float,
-        default=0.25,
-        help="refine: perturbation width, decades (log dims) or fraction of the box (default 0.25)",
+        default=None,
+        help="refine, front-refine: perturbation width, decades (log dims) or fraction of the box "
+        "(default 0.25 for refine, 0.15 for front-refine)",
     )
     p.add_argument(
         "--from-admissible",
@@ -51,6 +78,8 @@ def register(subparsers) -> None:
         help="refine: perturb the admissible sets of the validation stage instead of the best scores",
     )
     p.add_argument("--jobs", "-j", type=int, default=1, help="worker processes (default 1: the CPU is shared)")
+    add_backend_arguments(p)
+    add_format_arguments(p)
     p.add_argument("--show", action="store_true", help="only print the best results so far")
     p.add_argument(
         "--export",
@@ -66,9 +95,24 @@ def main(args) -> int:
     from pathlib import Path
 
     from pen_common.core.params import load_config
+    from pen_hand.cli import backend_of
     from pen_hand.core.experiments.calibrate import rank, read_results, run_search
     from pen_hand.core.experiments.calibration_summary import describe
 
+    backend = backend_of(args)  # refuses a bad --jobs/--scheduler/--workers before anything runs
+    is_front = _is_front(Path(args.out)) or args.stage in ("front", "front-refine", "robust")
+    if args.export and is_front:
+        from pen_hand.core.experiments.front_summary import export_front
+
+        s = export_front(args.out, args.export, formats=getattr(args, "formats", ("png",)))
+        ch = s.get("chosen") or {}
+        print(
+            f"{s['evaluated']} sets, front of {s['front_size']}; chosen {ch.get('id', '-')} "
+            f"({ch.get('reproduced', '?')} claims reproduced); wrote {args.export}/"
+        )
+        return 0
+    if is_front and not args.show:
+        return _front_stage(args, backend)
     if args.export:
         from pen_hand.core.experiments.calibration_summary import export_summary
 
@@ -87,7 +131,7 @@ def main(args) -> int:
     if args.stage == "validate":
         from pen_hand.core.experiments.calibrate import validate_top
 
-        val = validate_top(cfg, args.out, top=args.top, jobs=args.jobs)
+        val = validate_top(cfg, args.out, top=args.top or 5, jobs=backend)
         for r in val:
             from pen_hand.core.experiments.admissibility import centred
 
@@ -114,12 +158,60 @@ def main(args) -> int:
         stage=args.stage,
         n=args.n,
         seed=args.seed,
-        jobs=args.jobs,
-        top=args.top,
-        width=args.width,
+        jobs=backend,
+        top=args.top or 5,
+        width=0.25 if args.width is None else args.width,
         progress=not args.no_progress,
         from_admissible=args.from_admissible,
     )
     print(describe(ranked[0]))
     print(f"{len(ranked)} candidates evaluated; best set in {args.out}/best.json")
+    return 0
+
+
+def _is_front(out) -> bool:
+    """Whether ``out`` holds a multi-objective search (its search.json says so)."""
+    import json
+
+    meta = out / "search.json"
+    try:
+        return json.loads(meta.read_text()).get("kind") == "front"
+    except (OSError, ValueError):
+        return False
+
+
+def _front_stage(args, backend) -> int:
+    """Stage ``front`` (the search) or ``robust`` of the multi-objective calibration; prints the front's head."""
+    from pen_common.core.params import load_config
+    from pen_hand.core.experiments import front as F
+    from pen_hand.core.experiments.front_summary import describe_set
+
+    cfg = load_config(args.config, args.set)
+    if args.stage == "robust":
+        rob = F.run_robust(cfg, args.out, top=args.top or 30, jobs=backend, progress=not args.no_progress)
+        chosen = F.choose_default(rob)
+        if chosen is not None:
+            print("chosen from the robust front:")
+            print(describe_set(chosen))
+        print(f"{len(rob)} sets measured; {args.out}/robust.jsonl")
+        return 0
+    if args.stage not in ("front", "front-refine"):
+        raise ValueError(
+            f"--stage {args.stage}: '{args.out}' holds a multi-objective search; use front, front-refine or robust"
+        )
+    results = F.run_front_search(
+        cfg,
+        args.out,
+        n=args.n,
+        seed=args.seed,
+        refine=args.stage == "front-refine",
+        top=args.top or 20,
+        width=0.15 if args.width is None else args.width,
+        jobs=backend,
+        progress=not args.no_progress,
+    )
+    front = F.pareto_front(results)
+    for r in front[:3]:
+        print(describe_set(r))
+    print(f"{len(results)} sets evaluated; front of {len(front)}; {args.out}/results.jsonl")
     return 0

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
-__all__ = ["register", "main", "plot_drop"]
+from collections.abc import Iterable
+from pathlib import Path
+
+__all__ = ["register", "main", "plot_drop", "check_writable"]
 
 
 def register(subparsers) -> None:
@@ -34,7 +37,12 @@ def register(subparsers) -> None:
         "--duration", type=float, default=DROP_DURATION, help=f"simulated time [s] (default {DROP_DURATION})"
     )
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
-    p.add_argument("--plot", metavar="PNG", help="also draw y, q and contact forces against time")
+    p.add_argument(
+        "--plot", metavar="PNG", help="also draw y, q and contact forces against time (as PNG, plus --format's)"
+    )
+    from pen_hand.cli import add_format_arguments
+
+    add_format_arguments(p)
     p.set_defaults(func=main)
 
 
@@ -46,11 +54,14 @@ def main(args) -> int:
     from pen_sim_node.core.drop import run_drop
 
     base = load_config(args.config, args.overrides)
+    if args.plot:
+        check_writable(args.plot)  # before simulating, not after
     res = run_drop(args.gap, args.offset, args.duration, base=base)
     summary = res.summary()
     if args.plot:
-        plot_drop(res, args.plot)
+        written = plot_drop(res, args.plot, formats=args.formats)
         summary["plot"] = args.plot
+        summary["plot_files"] = [str(f) for f in written]
     if args.json:
         print(json.dumps(summary, indent=2))
         return 0
@@ -73,33 +84,63 @@ def main(args) -> int:
     return 0
 
 
-def plot_drop(res, path: str) -> None:
-    """Pen centre, angle and normal forces of a drop against time, to the PNG ``path``."""
+def check_writable(path: str) -> None:
+    """ValueError (exit 2, one line) when a file cannot be written at ``path``: checked before any work."""
+    import os
+
+    target = Path(path)
+    parent = target.parent if str(target.parent) else Path(".")
+    if target.is_dir():
+        raise ValueError(f"--plot '{path}' is a directory; give a file name such as drop.png")
+    if not parent.is_dir():
+        raise ValueError(f"--plot '{path}': folder '{parent}' does not exist (or is not a folder)")
+    if target.exists() and not os.access(target, os.W_OK):
+        raise ValueError(f"--plot '{path}': the file cannot be overwritten (permission denied)")
+    import tempfile
+
+    try:  # the one sure test (root passes every access check; /proc and read-only mounts refuse a new file)
+        with tempfile.NamedTemporaryFile(dir=parent, prefix=".pen-hand-write-test-"):
+            pass
+    except OSError as exc:
+        raise ValueError(f"--plot '{path}': cannot write in '{parent}': {exc.strerror or exc}") from None
+
+
+def plot_drop(res, path: str, formats: Iterable[str] = ("png",)) -> list[Path]:
+    """Pen centre, angle and normal forces of a drop against time, to the PNG ``path`` (and
+    .svg/.pdf beside it as ``formats`` asks; :func:`pen_hand.core.experiments.figures.save_figure`).
+
+    Returns the files written.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from pen_hand.core.experiments.figures import legend_outside, parse_formats, save_figure
     from pen_sim_node.core import kernel as K
 
+    formats = parse_formats(formats)
+
     r = res.rows
-    fig, ax = plt.subplots(3, 1, sharex=True, figsize=(7, 7))
+    fig, ax = plt.subplots(3, 1, sharex=True, figsize=(9, 7))
     ax[0].plot(r[:, K.REC["t"]], r[:, K.REC["pen_x"]] * 1e3, label="x")
     ax[0].plot(r[:, K.REC["t"]], r[:, K.REC["pen_y"]] * 1e3, label="y")
     ax[0].set_ylabel("pen centre [mm]")
-    ax[0].legend()
-    ax[1].plot(r[:, K.REC["t"]], r[:, K.REC["pen_angle"]])
+    ax[1].plot(r[:, K.REC["t"]], r[:, K.REC["pen_angle"]], label="q")
     ax[1].set_ylabel("q [rad]")
     ax[2].plot(r[:, K.REC["t"]], r[:, K.REC["contact_upper_normal_force"]], label="F_n upper")
     ax[2].plot(r[:, K.REC["t"]], r[:, K.REC["contact_lower_normal_force"]], label="F_n lower")
     ax[2].set_ylabel("normal force [N]")
     ax[2].set_xlabel("t [s]")
-    ax[2].legend()
+    events = ((res.t_contact_lower, "k", "lower finger"), (res.t_contact_upper, "r", "upper finger"))
     for a in ax:
-        for tv, c in ((res.t_contact_lower, "k"), (res.t_contact_upper, "r")):
+        for tv, c, name in events:
             if tv is not None:
-                a.axvline(tv, color=c, lw=0.8, ls="--")
+                a.axvline(tv, color=c, lw=0.8, ls="--", label=f"first contact, {name}: {tv * 1e3:.1f} ms")
+    for a in ax:
+        handles, labels = a.get_legend_handles_labels()
+        keep = [i for i, lab in enumerate(labels) if a is ax[1] or not lab.startswith("first contact")]
+        legend_outside(a, [handles[i] for i in keep], [labels[i] for i in keep], fontsize=8)
     fig.suptitle(f"section 4.3 drop (gap {res.gap * 1e3:g} mm)")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    return save_figure(fig, path, formats)

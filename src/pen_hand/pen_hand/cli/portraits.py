@@ -11,7 +11,7 @@ pen-hand portraits --out runs/portraits --set manipulation.stiffness=0.001"""
 
 def register(subparsers) -> None:
     """Add the ``portraits`` subcommand to ``subparsers``."""
-    from pen_hand.cli import add_config_arguments
+    from pen_hand.cli import add_backend_arguments, add_config_arguments
     from pen_hand.core.experiments import defaults as D
 
     p = subparsers.add_parser(
@@ -29,7 +29,13 @@ def register(subparsers) -> None:
     p.add_argument(
         "--duration", type=float, default=D.DURATION, help=f"simulated seconds per run (default {D.DURATION:g})"
     )
-    p.add_argument("--jobs", "-j", type=int, default=None, help="worker processes (default: all cores)")
+    p.add_argument(
+        "--jobs", "-j", type=int, default=None, help="local worker processes (default: all cores; 1: in this process)"
+    )
+    add_backend_arguments(p)
+    from pen_hand.cli import add_format_arguments
+
+    add_format_arguments(p)
     p.set_defaults(func=main)
 
 
@@ -38,12 +44,12 @@ def main(args) -> int:
     import math
 
     from pen_common.core.params import load_config
-    from pen_hand.core.executor import default_jobs
+    from pen_hand.cli import backend_of
     from pen_hand.core.experiments.portraits import portrait_summary, run_portraits
 
+    jobs = backend_of(args)
     cfg = load_config(args.config, args.set)
-    jobs = args.jobs if args.jobs is not None else default_jobs()
-    by = run_portraits(cfg, args.out, amplitude=args.amplitude, duration=args.duration, jobs=jobs)
+    by = run_portraits(cfg, args.out, amplitude=args.amplitude, duration=args.duration, jobs=jobs, formats=args.formats)
     for row in portrait_summary(by):
         sq = row["squareness"]
         print(
@@ -51,5 +57,7 @@ def main(args) -> int:
             + ("pen lost, " if row["lost"] else "")
             + (f"squareness {sq:.2f}" if math.isfinite(sq) else "squareness n/a")
         )
-    print(f"wrote {args.out}/fig_6_4_portraits_low.png, fig_6_5_portraits_high.png, fig_6_6_q_theta_58.png")
+    ext = "{" + ",".join(args.formats) + "}" if len(args.formats) > 1 else "png"
+    names = ", ".join(f"{n}.{ext}" for n in ("fig_6_4_portraits_low", "fig_6_5_portraits_high", "fig_6_6_q_theta_58"))
+    print(f"wrote {args.out}/{names}")
     return 0

@@ -11,7 +11,7 @@ pen-hand report --out runs/report-quick --quick"""
 
 def register(subparsers) -> None:
     """Add the ``report`` subcommand to ``subparsers``."""
-    from pen_hand.cli import add_config_arguments
+    from pen_hand.cli import add_backend_arguments, add_config_arguments
 
     p = subparsers.add_parser(
         "report",
@@ -24,9 +24,15 @@ def register(subparsers) -> None:
     )
     add_config_arguments(p)
     p.add_argument("--out", default="docs/report", help="output folder (default docs/report)")
-    p.add_argument("--jobs", "-j", type=int, default=None, help="worker processes (default: all cores)")
+    p.add_argument(
+        "--jobs", "-j", type=int, default=None, help="local worker processes (default: all cores; 1: in this process)"
+    )
+    add_backend_arguments(p)
     p.add_argument("--quick", action="store_true", help="3 frequencies, 1 s runs: checks the pipeline, not the study")
     p.add_argument("--no-progress", action="store_true")
+    from pen_hand.cli import add_format_arguments
+
+    add_format_arguments(p)
     p.set_defaults(func=main)
 
 
@@ -36,13 +42,23 @@ def main(args) -> int:
     import sys
 
     from pen_common.core.params import load_config
+    from pen_hand.cli import backend_of
+    from pen_hand.core.executor import shared_backend
     from pen_hand.core.experiments.report import build_report
 
+    backend = backend_of(args)
     cfg = load_config(args.config, args.set)
     cmd = "pen-hand report " + " ".join(sys.argv[2:]) if sys.argv[1:2] == ["report"] else "pen-hand report"
-    out = build_report(
-        cfg, args.out, jobs=args.jobs, progress=not args.no_progress, quick=args.quick, command=cmd.strip()
-    )
+    with shared_backend(backend) as jobs:  # --workers N: one local cluster for every experiment
+        out = build_report(
+            cfg,
+            args.out,
+            jobs=jobs,
+            progress=not args.no_progress,
+            quick=args.quick,
+            command=cmd.strip(),
+            formats=args.formats,
+        )
     summary = json.loads((out / "data" / "report.json").read_text())
     for k, c in summary["claims"].items():
         print(f"  ({k}) {c['verdict']:10s} {c['detail']}")

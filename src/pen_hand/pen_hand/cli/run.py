@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pen_common.ros import graph
+
 EXAMPLE = """\
 pen-hand run --in-process
 pen-hand run --in-process --set reference.frequency=12 --duration 2 --json"""
@@ -15,8 +17,10 @@ def register(subparsers) -> None:
         "With --in-process the four cores run in this process without ROS "
         "(pen_hand.core.inprocess.run); otherwise the node graph runs (pen_hand.ros.orchestrator). "
         "The trajectory (every state, perceived variable, estimate, reference and command) is "
-        "saved as trajectory.npz in the run folder with summary.json and the config used.",
+        "saved as trajectory.npz in the run folder with summary.json and the config used "
+        "(a graph run also keeps its bag; its trajectory holds the 100 Hz samples).",
         epilog="example: pen-hand run --in-process | pen-hand run --in-process --set reference.frequency=12 --json",
+        allow_abbrev=False,  # --realtim is a typo, not --realtime
     )
     p.add_argument("--in-process", action="store_true", help="run without ROS, in this process")
     p.add_argument(
@@ -42,7 +46,7 @@ def register(subparsers) -> None:
         default=None,
         help="run folder (default: runs/<timestamp>-inprocess/, or the graph runner's; never overwritten)",
     )
-    p.add_argument("--progress", action="store_true", help="show a progress bar (--in-process)")
+    p.add_argument("--progress", action="store_true", help="show a progress bar of the simulated samples")
     p.add_argument(
         "--realtime",
         action="store_true",
@@ -57,8 +61,8 @@ def register(subparsers) -> None:
     p.set_defaults(func=main)
 
 
-#: the controller of a real-time run when none is asked for
-REALTIME_KIND = "predictive"
+#: the controller of a real-time run when none is asked for (one home: the graph's table, the launch file's too)
+REALTIME_KIND = graph.REALTIME_CONTROLLER
 
 
 def _sets_controller_kind(overrides) -> bool:
@@ -92,6 +96,20 @@ def format_summary(s: dict, folder=None) -> str:
     return "\n".join(lines)
 
 
+def _ignore_late_signals() -> None:
+    """The graph run's exit code is decided and said: as the ``pen-hand`` command itself (not a caller
+    of :func:`main` in its own process), ignore a Ctrl-C or SIGTERM that lands while the process ends,
+    so the exit code follows the first cause, never the late signal (issue 11)."""
+    import os
+    import signal
+    import sys
+
+    prog = os.path.normpath(sys.argv[0] if sys.argv else "")
+    if os.path.basename(prog) == "pen-hand" or prog.endswith(os.path.join("pen_hand", "__main__.py")):
+        for s in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(s, signal.SIG_IGN)
+
+
 def main(args) -> int:
 
     from pen_common.core.params import load_config
@@ -113,9 +131,17 @@ def main(args) -> int:
                     f"--set pen_controller.kind=study for the study's)",
                     flush=True,
                 )
-        return run_graph(
-            cfg, duration=duration, out=args.out, realtime=args.realtime, keep_alive=args.keep_alive, quiet=args.json
+        code = run_graph(
+            cfg,
+            duration=duration,
+            out=args.out,
+            realtime=args.realtime,
+            keep_alive=args.keep_alive,
+            quiet=args.json,
+            progress=args.progress,
         )
+        _ignore_late_signals()
+        return code
 
     if args.realtime or args.keep_alive:
         raise ValueError("--realtime and --keep-alive apply to the node graph only (drop --in-process)")

@@ -18,7 +18,7 @@ pen-hand sweep --graph --omegas 19,58 --out runs/graph"""
 
 def register(subparsers) -> None:
     """Add the ``sweep`` subcommand to ``subparsers``."""
-    from pen_hand.cli import add_config_arguments
+    from pen_hand.cli import add_backend_arguments, add_config_arguments
     from pen_hand.core.experiments import defaults as D
 
     p = subparsers.add_parser(
@@ -59,7 +59,10 @@ def register(subparsers) -> None:
         default=D.RECORD_RATE_HZ,
         help=f"high-rate plant record [Hz] (default {D.RECORD_RATE_HZ:g})",
     )
-    p.add_argument("--jobs", "-j", type=int, default=None, help="worker processes (default: all cores)")
+    p.add_argument(
+        "--jobs", "-j", type=int, default=None, help="local worker processes (default: all cores; 1: in this process)"
+    )
+    add_backend_arguments(p)
     p.add_argument(
         "--graph",
         action="store_true",
@@ -67,6 +70,9 @@ def register(subparsers) -> None:
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-plot", action="store_true", help="do not draw frequency_response.png")
+    from pen_hand.cli import add_format_arguments
+
+    add_format_arguments(p)
     p.add_argument("--json", action="store_true", help="print a JSON summary line at the end")
     p.set_defaults(func=main)
 
@@ -97,17 +103,29 @@ def main(args) -> int:
     import math
 
     from pen_common.core.params import load_config
+    from pen_hand.cli import backend_of
     from pen_hand.core.experiments.sweep import SweepError, run_sweep
 
     spec = spec_from_args(args)
-    if args.jobs is not None and args.jobs < 1:
-        raise SweepError(f"--jobs = {args.jobs}: allowed: an integer >= 1")
+    backend = backend_of(args)
+    if spec.runner == "graph" and backend.dask:
+        raise SweepError(
+            "--graph with --scheduler or --workers: the node graph runs on this host, over its own DDS domain; "
+            "use --jobs (local processes) or drop --graph"
+        )
     cfg = load_config(args.config, args.set)
     point_fn: Callable | None = None
     if spec.runner == "graph":
         from pen_hand.ros.graph_point import graph_point as point_fn
     res = run_sweep(
-        spec, cfg, args.out, jobs=args.jobs, progress=not args.no_progress, plot=not args.no_plot, point_fn=point_fn
+        spec,
+        cfg,
+        args.out,
+        jobs=backend,
+        progress=not args.no_progress,
+        plot=not args.no_plot,
+        point_fn=point_fn,
+        formats=args.formats,
     )
     lost = [r["omega"] for r in res.rows if r["pen_lost"] or r.get("fault")]
     held = [r for r in res.rows if not (r["pen_lost"] or r.get("fault"))]
@@ -121,7 +139,8 @@ def main(args) -> int:
         f"  pen lost at {len(lost)} of {len(res.rows)} frequencies"
         + (f": {', '.join(f'{w:g}' for w in lost)}" if lost and len(lost) <= 30 else "")
     )
-    print(f"  wrote {args.out}/sweep.csv, sweep.json" + ("" if args.no_plot else ", frequency_response.png"))
+    fig = ", ".join(f"frequency_response.{f}" for f in args.formats)
+    print(f"  wrote {args.out}/sweep.csv, sweep.json" + ("" if args.no_plot else f", {fig}"))
     if args.json:
         print(
             json.dumps(

@@ -1,22 +1,163 @@
-"""One way to run many independent tasks: serially, or on a local process pool (no rclpy).
+"""One way to run many independent tasks: serially, on local processes, or on Dask (no rclpy).
 
 Every experiment that runs many closed loops (sweeps, portraits, calibration)
-goes through :func:`executor`, so a backend (today: this process, or local
-worker processes) is chosen in one place and the experiments never see it.
+goes through :func:`executor`, so a backend is chosen in one place and the
+experiments never see it: this process (``jobs=1``), local worker processes
+(``jobs=N``, the default: every core, no scheduler to start), or a Dask
+cluster (:class:`Backend` with ``scheduler="tcp://HOST:8786"`` for an existing
+one, ``workers=N`` for a local one with its dashboard).  Every backend yields
+the same ``(index, result)`` pairs; only their order (completion order) and
+the wall time differ.
 
->>> with executor(jobs=2) as ex:
+>>> with executor(2) as ex:
 ...     for i, result in ex.imap_unordered(pow, [(2, 3), (3, 2)]):
 ...         pass
+
+Dask is imported only when a Dask backend is asked for (``import pen_hand``
+stays fast).  The shared arguments of a sweep or a calibration (the
+configuration: about 3.4 kB pickled) travel inside each task: scattering them
+once measured no faster at 40, 2 000 and 20 000 tasks on a LocalCluster, so
+they are not scattered.
 """
 
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Iterable, Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+import re
+import sys
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, wait
+from contextlib import contextmanager
+from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["Executor", "SerialExecutor", "ProcessExecutor", "executor", "default_jobs"]
+__all__ = [
+    "Backend",
+    "BackendError",
+    "DASK_SCHEMES",
+    "SINGLE_THREADED",
+    "Executor",
+    "SerialExecutor",
+    "ProcessExecutor",
+    "DaskExecutor",
+    "executor",
+    "as_backend",
+    "check_backend",
+    "shared_backend",
+    "local_cluster",
+    "DASHBOARD_PORT",
+    "default_jobs",
+]
+
+#: one math-library thread per worker process, unless the user set otherwise: the loop's arrays
+#: are tiny, the workers (processes, Dask workers, node processes) are the parallelism
+SINGLE_THREADED = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+#: address schemes of a Dask scheduler (``scheme://HOST:PORT``; ``inproc://`` has no port)
+DASK_SCHEMES = ("tcp", "tls", "ucx", "inproc")
+_HOST_PORT = re.compile(r"(?P<scheme>tcp|tls|ucx)://(?P<host>\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9._-]+):(?P<port>\d{1,5})")
+_INPROC = re.compile(r"inproc://\S+")
+#: the Dask dashboard's usual port (another one is picked when it is taken)
+DASHBOARD_PORT = 8787
+
+
+class BackendError(ValueError):
+    """A backend that cannot be used: bad arguments (raised before anything runs), or no
+    Dask scheduler answering at the address."""
+
+
+def _scheduler_problem(scheduler: object) -> bool:
+    if not isinstance(scheduler, str):
+        return True
+    m = _HOST_PORT.fullmatch(scheduler)
+    if m:
+        return not 1 <= int(m["port"]) <= 65535
+    return _INPROC.fullmatch(scheduler) is None
+
+
+def check_backend(
+    jobs: object = None, scheduler: object = None, workers: object = None, names: Mapping[str, str] | None = None
+) -> None:
+    """Raise :class:`BackendError` unless the three make a backend.
+
+    ``names`` maps ``jobs``, ``scheduler``, ``workers`` to what the message
+    calls them (a CLI passes its flags); default: the argument names.
+    """
+    n = {"jobs": "jobs", "scheduler": "scheduler", "workers": "workers"} | dict(names or {})
+
+    def whole(v: object) -> bool:
+        return isinstance(v, int) and not isinstance(v, bool) and v >= 1
+
+    if jobs is not None and not whole(jobs):
+        raise BackendError(f"{n['jobs']} = {jobs!r}: allowed: an integer >= 1 (local worker processes)")
+    if scheduler is not None and _scheduler_problem(scheduler):
+        raise BackendError(
+            f"{n['scheduler']} = {scheduler!r}: allowed: a Dask scheduler address tcp://HOST:PORT "
+            "(or tls://HOST:PORT, ucx://HOST:PORT, inproc://...), e.g. tcp://192.168.1.10:8786"
+        )
+    if workers is not None and not whole(workers):
+        raise BackendError(f"{n['workers']} = {workers!r}: allowed: an integer >= 1 (local Dask worker processes)")
+    if scheduler is not None and workers is not None:
+        raise BackendError(
+            f"{n['scheduler']} = {scheduler!r} and {n['workers']} = {workers!r}: give one of them "
+            f"({n['scheduler']} sends the work to an existing Dask cluster, {n['workers']} starts a local one)"
+        )
+
+
+@dataclass(frozen=True)
+class Backend:
+    """Where :func:`executor` runs the tasks.
+
+    Parameters
+    ----------
+    jobs : int, optional
+        Without ``scheduler`` and ``workers``: local worker processes (default:
+        every core; 1 runs serially in this process).  Unused on Dask.
+    scheduler : str, optional
+        Address of an existing Dask scheduler, ``tcp://HOST:PORT`` (or ``tls://``,
+        ``ucx://``, ``inproc://``); its workers run the tasks.  The cluster is
+        never closed by us.
+    workers : int, optional
+        Start a local Dask cluster of this many single-threaded worker
+        processes (with its dashboard) for the tasks, closed afterwards.
+
+    Raises
+    ------
+    BackendError
+        A value not allowed, or both ``scheduler`` and ``workers``.
+    """
+
+    jobs: int | None = None
+    scheduler: str | None = None
+    workers: int | None = None
+
+    def __post_init__(self) -> None:
+        check_backend(self.jobs, self.scheduler, self.workers)
+
+    @property
+    def dask(self) -> bool:
+        """Whether the tasks run on Dask."""
+        return self.scheduler is not None or self.workers is not None
+
+    def describe(self) -> str:
+        """One line for people: ``Dask scheduler tcp://...``, ``local Dask cluster of 2 workers``, ``2 local processes``."""
+        if self.scheduler is not None:
+            return f"Dask scheduler {self.scheduler}"
+        if self.workers is not None:
+            return f"local Dask cluster of {self.workers} worker process(es)"
+        jobs = self.jobs or default_jobs()
+        return "this process" if jobs == 1 else f"{jobs} local processes"
+
+
+def as_backend(spec: int | Backend | None) -> Backend:
+    """``spec`` as a :class:`Backend`: an integer is ``Backend(jobs=spec)``, None ``Backend()``.
+
+    Raises
+    ------
+    BackendError
+        ``spec`` is neither (``jobs = ...: allowed: an integer >= 1``).
+    """
+    return spec if isinstance(spec, Backend) else Backend(jobs=spec)
 
 
 def default_jobs() -> int:
@@ -92,6 +233,8 @@ class ProcessExecutor(Executor):
     """Local worker processes (``concurrent.futures.ProcessPoolExecutor``)."""
 
     def __init__(self, workers: int):
+        from concurrent.futures import ProcessPoolExecutor  # imported when used: keeps this module light
+
         self.workers = workers
         self._pool = ProcessPoolExecutor(max_workers=workers)
 
@@ -102,25 +245,164 @@ class ProcessExecutor(Executor):
         self._pool.shutdown(wait=True, cancel_futures=True)
 
 
-def executor(jobs: int | None = None, tasks: int | None = None) -> Executor:
-    """The executor for ``jobs`` workers (default: every core).
+class DaskExecutor(Executor):
+    """The workers of a Dask cluster: an existing one (``scheduler``) or a local one started here (``workers``).
+
+    A task whose worker dies (killed, out of memory, machine lost) is rerun by
+    the scheduler on another worker (up to ``distributed.scheduler.allowed-failures``
+    deaths, 3 by default; then its result raises ``KilledWorker``); an
+    exception raised by the task itself propagates, not retried.
+    """
+
+    def __init__(self, backend: Backend, tasks: int | None = None):
+        import distributed
+
+        if not backend.dask:
+            raise BackendError(f"backend = {backend!r}: allowed: one with scheduler or workers")
+        self.backend = backend
+        self._cluster: Any = None
+        self._client: Any = None
+        if backend.workers is not None:
+            n = backend.workers if tasks is None else max(1, min(backend.workers, tasks))
+            self._cluster = local_cluster(n)
+            try:
+                self._client = distributed.Client(self._cluster, set_as_default=False)
+            except BaseException:
+                self._cluster.close()
+                raise
+        else:
+            try:
+                self._client = distributed.Client(backend.scheduler, set_as_default=False)
+            except OSError as exc:  # TimeoutError, connection refused
+                raise BackendError(
+                    f"scheduler = {backend.scheduler!r}: no Dask scheduler answered there ({exc})"
+                ) from exc
+        # workers known now (an existing cluster may still be adding some)
+        self.workers = max(1, sum(self._client.nthreads().values()))
+
+    def submit(self, fn: Callable, *args: Any) -> Any:
+        """A ``distributed.Future`` of ``fn(*args)`` (a unique key: never deduplicated)."""
+        return self._client.submit(fn, *args, pure=False)
+
+    def imap_unordered(self, fn: Callable, arg_tuples: Iterable[Sequence]) -> Iterator[tuple[int, Any]]:
+        """``(index, fn(*args))`` in completion order (``distributed.as_completed``).
+
+        When the consumer stops early or an exception propagates, the tasks not
+        yet done are cancelled (a running one finishes on its worker, unheard).
+        """
+        from uuid import uuid4
+
+        from distributed import as_completed
+
+        tag = f"{getattr(fn, '__name__', 'task')}-{uuid4().hex[:8]}"  # readable on the dashboard
+        pending: dict[Any, tuple[int, Any]] = {}
+        try:
+            for i, args in enumerate(arg_tuples):
+                fut = self._client.submit(fn, *args, key=f"{tag}-{i}")
+                pending[fut.key] = (i, fut)
+            # on our client's event loop (not the default client's: ours is never made the default)
+            for fut in as_completed([f for _, f in pending.values()], loop=self._client.loop):
+                i, _ = pending[fut.key]
+                result = fut.result()  # a task's exception: raised here, its future cancelled below
+                del pending[fut.key]
+                fut.release()
+                yield i, result
+        finally:
+            if pending:
+                self._client.cancel([f for _, f in pending.values()])
+
+    def close(self) -> None:
+        """Close the client; close the cluster only if it was started here."""
+        client, self._client = self._client, None
+        if client is not None:
+            client.close()
+        cluster, self._cluster = self._cluster, None
+        if cluster is not None:
+            cluster.close()
+
+
+def _port_free(port: int) -> bool:
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as the dashboard's server binds
+        try:
+            s.bind(("", port))
+        except OSError:
+            return False
+    return True
+
+
+def local_cluster(workers: int) -> Any:
+    """Start a ``distributed.LocalCluster`` of ``workers`` single-threaded worker processes.
+
+    One BLAS/OpenMP thread per worker (:data:`SINGLE_THREADED`, unless set in
+    the environment); the dashboard on port :data:`DASHBOARD_PORT` if free,
+    else on any port, its link printed to stderr.  The caller closes it.
+    """
+    import importlib.util
+
+    import dask
+    import distributed
+
+    env = dict(dask.config.get("distributed.nanny.pre-spawn-environ", default={}) or {}) | SINGLE_THREADED
+    port = DASHBOARD_PORT if _port_free(DASHBOARD_PORT) else 0
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": env}):
+        cluster = distributed.LocalCluster(
+            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=f":{port}"
+        )
+    link = cluster.dashboard_link
+    note = ""
+    if importlib.util.find_spec("bokeh") is None:
+        base = link.rsplit("/", 1)[0]
+        note = f" (its graphs need bokeh >= 3.1, not installed; the tables: {base}/info/main/workers.html)"
+    size = f"{workers} worker{'s' if workers > 1 else ''}"
+    print(f"Dask dashboard of the local cluster ({size}): {link}{note}", file=sys.stderr, flush=True)
+    return cluster
+
+
+@contextmanager
+def shared_backend(spec: int | Backend | None) -> Iterator[int | Backend | None]:
+    """One local Dask cluster for several :func:`executor` calls in a row.
+
+    For ``Backend(workers=N)`` starts the cluster once (and prints its
+    dashboard once), yields ``Backend(scheduler=<its address>)`` for the
+    calls, and closes it on exit; any other ``spec`` is yielded unchanged.
+    """
+    backend = as_backend(spec)
+    if backend.workers is None:
+        yield spec
+        return
+    cluster = local_cluster(backend.workers)
+    try:
+        yield Backend(scheduler=cluster.scheduler_address)
+    finally:
+        cluster.close()
+
+
+def executor(spec: int | Backend | None = None, tasks: int | None = None) -> Executor:
+    """The executor of ``spec`` (default: every core, local processes).
 
     Parameters
     ----------
-    jobs : int, optional
-        Worker processes; 1 runs serially in this process.
+    spec : int or Backend, optional
+        An integer is local worker processes (1 runs serially in this
+        process); a :class:`Backend` may also name a Dask scheduler or ask for
+        a local Dask cluster.
     tasks : int, optional
-        How many tasks will be submitted: never more workers than tasks.
+        How many tasks will be submitted: never more local workers than tasks
+        (and with no task at all, no cluster is started or reached).
 
     Raises
     ------
-    ValueError
-        ``jobs`` is not an integer >= 1.
+    BackendError
+        (a ``ValueError``) ``spec`` is not an integer >= 1 or a Backend; or no
+        Dask scheduler answers at ``spec.scheduler``.
     """
-    if jobs is None:
-        jobs = default_jobs()
-    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
-        raise ValueError(f"jobs = {jobs!r}: allowed: an integer >= 1")
+    backend = as_backend(spec)
+    if backend.dask:
+        return SerialExecutor() if tasks == 0 else DaskExecutor(backend, tasks)
+    jobs = backend.jobs or default_jobs()
     if tasks is not None:
         jobs = max(1, min(jobs, tasks))
     return SerialExecutor() if jobs == 1 else ProcessExecutor(jobs)

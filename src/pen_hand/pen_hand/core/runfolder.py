@@ -39,7 +39,10 @@ def new_run_folder(out: str | Path | None, kind: str, root: str | Path = "runs")
             raise RunFolderError(
                 f"run folder '{out}' exists and is not an empty folder; a run folder is never overwritten"
             )
-        path.mkdir(parents=True, exist_ok=True)
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:  # under /proc, a read-only mount or a regular file: one line, before anything runs
+            raise RunFolderError(f"run folder '{out}' cannot be created: {exc.strerror or exc}") from None
         return path
     stem = Path(root) / f"{time.strftime('%Y%m%d-%H%M%S')}-{kind}"
     path, n = stem, 1
@@ -50,3 +53,5 @@ def new_run_folder(out: str | Path | None, kind: str, root: str | Path = "runs")
         except FileExistsError:
             path = stem.with_name(f"{stem.name}-{n}")
             n += 1
+        except OSError as exc:
+            raise RunFolderError(f"run folder '{path}' cannot be created: {exc.strerror or exc}") from None

@@ -68,33 +68,64 @@ def trajectory_from_messages(messages: Iterable[tuple[str, int, Any]], cfg: Conf
     Returns
     -------
     (Trajectory, counts, extras)
-        ``counts``: messages per topic; ``extras``: ``wall_s`` and the
-        outcome used.
+        ``counts``: messages per topic; ``extras``: ``wall_s``, the
+        outcome used and ``refused`` (per topic, the messages the nodes'
+        checks refuse, :func:`pen_common.ros.inbound.check_input`; they are
+        left out, as the nodes left them out).
+
+    The messages of each group of per-sample topics (truth, perception,
+    estimate) are matched into samples by stamp, as the nodes match them
+    (:class:`pen_common.ros.sync.StampSync`), so a stranger's message on a
+    per-sample topic does not shift the pairing; a command is the first
+    valid one stamped with its sample's time (lockstep).
     """
+    from pen_common.core.validate import InvalidMessage
     from pen_common.ros.command_msgs import command_from_stamped
     from pen_common.ros.estimate_msgs import estimate_from_messages
+    from pen_common.ros.inbound import check_input
     from pen_common.ros.perception_msgs import parse_value, perception_from_messages
+    from pen_common.ros.stamps import time_ns
+    from pen_common.ros.sync import StampSync
     from pen_controller_node.core.select import make_controller
     from pen_hand.core.trajectory import TrajectoryBuilder
     from pen_sim_node.ros.truth_msgs import truth_from_messages
 
     counts = {t.name: 0 for t in graph.TOPICS}
     counts.update({name: 0 for name, _ in graph.INFRASTRUCTURE_TOPICS})
-    seq: dict[str, list] = {name: [] for name in TRUTH_TOPICS + PERCEPTION_TOPICS + ESTIMATE_TOPICS}
+    groups = (TRUTH_TOPICS, PERCEPTION_TOPICS, ESTIMATE_TOPICS)
+    # each group's messages matched into samples as the nodes match them (StampSync, after the same checks)
+    syncs = [StampSync(len(g)) for g in groups]
+    slot_of = {name: (gi, si) for gi, g in enumerate(groups) for si, name in enumerate(g)}
+    rows: list[list] = [[] for _ in groups]
+    refused: dict[str, int] = {}
     commands = []
     first_clock = last_command = None
+    clock_ns = 0  # sim time before the first /clock, as a node's clock reads then
     found_outcome = None
     last_held = None
     for topic, t_recv, msg in messages:
         counts[topic] = counts.get(topic, 0) + 1
-        if topic in seq:
-            seq[topic].append(msg)
+        if topic in slot_of:
+            try:
+                stamp = check_input(topic, msg, clock_ns)
+            except InvalidMessage:
+                refused[topic] = refused.get(topic, 0) + 1
+                continue
+            gi, si = slot_of[topic]
+            row = syncs[gi].add(si, stamp, msg)
+            if row is not None:
+                rows[gi].append(row)
         elif topic == graph.STAMPED_COMMAND_TOPIC:
-            commands.append(msg)
+            try:
+                commands.append(command_from_stamped(msg))
+            except InvalidMessage:
+                refused[topic] = refused.get(topic, 0) + 1
+                continue
             last_command = t_recv
         elif topic == graph.CLOCK_TOPIC:
             if first_clock is None:
                 first_clock = t_recv
+            clock_ns = time_ns(msg.clock)
         elif topic == graph.DIAGNOSTICS_TOPIC:
             for s in msg.status:
                 if s.name == graph.RUN_STATUS:
@@ -107,14 +138,17 @@ def trajectory_from_messages(messages: Iterable[tuple[str, int, Any]], cfg: Conf
         # an unbounded (--keep-alive) run has no end-of-run status: the last grasp status counts
         outcome = found_outcome or {"commands_held": last_held}
     lockstep = outcome.get("clock_mode", "lockstep") == "lockstep"
-    n = min(len(seq[name]) for name in TRUTH_TOPICS)
-    truths = [truth_from_messages(*(seq[name][i] for name in TRUTH_TOPICS)) for i in range(n)]
-    perceived = [perception_from_messages(*row) for row in zip(*(seq[name] for name in PERCEPTION_TOPICS))]
-    estimated = [estimate_from_messages(*row) for row in zip(*(seq[name] for name in ESTIMATE_TOPICS))]
-    issued = [command_from_stamped(m) for m in commands]
+    truths = [truth_from_messages(*row) for row in rows[0]]
+    perceived = [perception_from_messages(*row) for row in rows[1]]
+    estimated = [estimate_from_messages(*row) for row in rows[2]]
+    issued = commands
     if lockstep:
-        n = min(n, len(perceived), len(estimated))  # a run cut in the middle of a sample ends before it
-        pairs = [(truths[i], perceived[i], estimated[i], issued[i] if i < len(issued) else None) for i in range(n)]
+        n = min(len(truths), len(perceived), len(estimated))  # a run cut in the middle of a sample ends before it
+        # the command of sample k is the first valid one stamped t_k: the one the simulator stepped on
+        answer: dict[int, Any] = {}
+        for c in issued:
+            answer.setdefault(c.t_ns, c)
+        pairs = [(truths[i], perceived[i], estimated[i], answer.get(truths[i].t_ns)) for i in range(n)]
     else:
         per_at = {p.t_ns: p for p in perceived}
         est_at = {e.t_ns: e for e in estimated}
@@ -142,14 +176,23 @@ def trajectory_from_messages(messages: Iterable[tuple[str, int, Any]], cfg: Conf
         meta={"source": "node graph", "pairing": "order" if lockstep else "stamp"},
         timing=timing,
     )
-    return traj, counts, {"wall_s": wall, "outcome": outcome}
+    return traj, counts, {"wall_s": wall, "outcome": outcome, "refused": refused}
 
 
-def summary_of(traj, counts: dict, outcome: dict) -> dict:
+def summary_of(traj, counts: dict, outcome: dict, refused: dict | None = None) -> dict:
     """The figures of summary.json that the messages determine (the hand's command ages from its report)."""
     s = traj.summary()
     s["message_counts"] = dict(counts)
-    for key in ("commands_held", "command_age_ms_p50", "command_age_ms_p99", "command_age_ms_max", "commands_rejected"):
+    # messages of the bag refused by the checks the nodes apply (pen_common.core.validate), by topic
+    s["messages_refused"] = dict(refused or {})
+    for key in (
+        "commands_held",
+        "command_age_ms_p50",
+        "command_age_ms_p99",
+        "command_age_ms_max",
+        "commands_rejected",
+        "commands_invalid",
+    ):
         s[key] = outcome.get(key)
     return s
 
@@ -179,7 +222,7 @@ def summary_from_bag(run_dir: str | Path) -> dict:
     run_dir = Path(run_dir)
     cfg = load_run_config(run_dir)
     traj, counts, extras = trajectory_from_messages(read_messages(run_dir / "bag"), cfg)
-    return summary_of(traj, counts, extras["outcome"])
+    return summary_of(traj, counts, extras["outcome"], extras["refused"])
 
 
 def trajectory_from_bag(run_dir: str | Path):

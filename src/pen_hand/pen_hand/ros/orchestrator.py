@@ -6,7 +6,8 @@ creates a fresh run folder (never overwritten), picks a free ``ROS_DOMAIN_ID``
 ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` unless the environment already
 says otherwise (:mod:`pen_hand.ros.domain`), then
 
-1. starts the recorder node ``pen_hand`` in this process and the four nodes
+1. starts the recorder node ``pen_hand`` in this process (the ``pen_recorder``
+   executable's code, with ``out`` and ``stop_at_end:=false``) and the four nodes
    ``pen_sim``, ``pen_sensors``, ``pen_estimator``, ``pen_controller`` as
    processes (``python -m <module> --ros-args --params-file <run>/config.yaml``;
    :mod:`pen_hand.ros.processes`), which create their DDS participants
@@ -15,7 +16,8 @@ says otherwise (:mod:`pen_hand.ros.domain`), then
    ``/diagnostics`` once all its endpoints are matched, and ``pen_sim``
    steps only after it has seen all of them;
 3. runs until ``pen_sim`` reports the end of the run (duration reached, pen
-   lost or plant fault), watching every process: a node that dies, or a
+   lost or plant fault; it then exits by itself, code 0, once every
+   subscriber has its messages), watching every process: a node that dies, or a
    pipeline stage that stops answering for
    :data:`~pen_hand.ros.watchdog.HANG_TIMEOUT_S`
    (:mod:`pen_hand.ros.watchdog`), is a failure, Ctrl-C an interruption;
@@ -51,11 +53,11 @@ from pen_common.core.params import Config
 from pen_common.ros import graph
 from pen_hand.core.runfolder import new_run_folder
 from pen_hand.ros.barrier import StartBarrier
-from pen_hand.ros.domain import graph_environment, pick_domain_id
+from pen_hand.ros.domain import graph_environment, reserve_domain_id
 from pen_hand.ros.processes import NodeProcesses, node_command
 from pen_hand.ros.run_failure import RunFailure
 from pen_hand.ros.run_summary import format_summary, minimal_summary, summarise, write_summary
-from pen_hand.ros.watchdog import Watchdog, end_wait_over
+from pen_hand.ros.watchdog import HANG_TIMEOUT_S, Watchdog, end_wait_over
 
 __all__ = ["STARTUP_TIMEOUT_S", "KEEP_IN_MEMORY_MAX_S", "RunFailure", "Graph", "run_graph"]
 
@@ -65,6 +67,8 @@ KEEP_IN_MEMORY_MAX_S = 600.0  # sim seconds: longer runs are summarised from the
 
 #: niceness the orchestrator's process (the recorder) adds to itself in real time
 RECORDER_NICE = 10
+#: the failure when pen_sim ended (code 0: a signal from outside) before its end of the run reached the recorder
+SIM_GONE = "process exited with code 0 before its end of the run reached the recorder"
 
 
 class Graph:
@@ -84,10 +88,22 @@ class Graph:
         Run until Ctrl-C.
     quiet : bool
         Print no progress lines.
+    progress : bool
+        Show a progress bar of the samples recorded (tqdm; not for an unbounded run).
     """
 
-    def __init__(self, folder: Path, cfg: Config, realtime: bool, stop_after: float, keep_alive: bool, quiet: bool):
+    def __init__(
+        self,
+        folder: Path,
+        cfg: Config,
+        realtime: bool,
+        stop_after: float,
+        keep_alive: bool,
+        quiet: bool,
+        progress: bool = False,
+    ):
         self.folder = folder
+        self.progress = progress and stop_after > 0
         self.cfg = cfg
         self.realtime = realtime
         self.stop_after = stop_after
@@ -96,8 +112,11 @@ class Graph:
         self.processes = NodeProcesses(folder, self.say)
         self.interrupted: str | None = None
         self.graph_endpoints: dict = {}
+        self.foreign_nodes: set[str] = set()  # nodes on this run's domain that are not this run's (issue 11)
+        self._foreign_checked = 0.0
         self.timing: dict = {}
         self.t_launch = time.monotonic()
+        self.bar: Any = None  # run(): the progress bar, when asked for
         # set by start(): rclpy and the recorder are imported only when a graph starts
         self.recorder: Any = None
         self.rclpy: Any = None
@@ -145,14 +164,36 @@ class Graph:
         self.rclpy = rclpy
         # the summary is computed from the recorder's memory, or (unbounded or long runs) from the bag
         keep = not self.keep_alive and self.stop_after <= KEEP_IN_MEMORY_MAX_S
-        self.recorder = Recorder(
-            self.folder / "bag", keep=keep, cli_args=["--ros-args", "--params-file", str(config_path)]
-        )
+        # the recorder's own executable's parameters, set explicitly: this bag, and the orchestrator ends the run
+        args = ["--ros-args", "--params-file", str(config_path)]
+        args += ["-p", f"out:={self.folder / 'bag'}", "-p", "stop_at_end:=false"]
+        self.recorder = Recorder(keep=keep, quiet=True, cli_args=args)
         self.executor = make_executor()
         self.executor.add_node(self.recorder)
 
+    def note_foreign_nodes(self) -> None:
+        """Say (once each) and keep every node on the domain that is not one of this run's: the domain is
+        reserved for the run, so one is a stranger (or the ros2 CLI); its messages are checked and counted."""
+        ours = {*graph.NODES, graph.RECORDER}
+        try:
+            names = self.recorder.get_node_names_and_namespaces()
+        except Exception:  # the graph query failed: nothing to report this time
+            return
+        for name, ns in names:
+            full = f"{ns.rstrip('/')}/{name}"
+            if name.startswith("_NODE_NAME_UNKNOWN_"):  # a participant whose node is not discovered yet
+                continue
+            if name not in ours or ns != "/":
+                if full not in self.foreign_nodes:
+                    self.foreign_nodes.add(full)
+                    self.say(
+                        f"pen-hand: WARNING: node {full} is not of this run but on its ROS_DOMAIN_ID "
+                        f"(foreign_nodes in summary.json)"
+                    )
+
     def capture_endpoints(self) -> None:
         """Note every node's subscriptions and publications as the recorder sees them."""
+        self.note_foreign_nodes()
         node = self.recorder
         for name in graph.NODES:
             try:
@@ -175,6 +216,7 @@ class Graph:
         last_check = 0.0
         watchdog = Watchdog()
         spin_once = self.executor.spin_once
+        bar = None  # the progress bar (closed by close())
         while True:
             spin_once(timeout_sec=0.02)
             now = time.monotonic()
@@ -183,7 +225,11 @@ class Graph:
             last_check = now
             if self.interrupted:
                 raise KeyboardInterrupt
-            self.processes.check()
+            # pen_sim exits by itself (code 0) once its final word is delivered
+            self.processes.check(may_end=(graph.SIM,))
+            sim_gone = self.processes.ended(graph.SIM)
+            if sim_gone and rec.run_status is None and rec.silent_for() > HANG_TIMEOUT_S:
+                raise RunFailure(graph.SIM, SIM_GONE)
             if started_at is None:
                 if rec.started:
                     started_at = now
@@ -194,19 +240,41 @@ class Graph:
                     )
                     self.capture_endpoints()
                     watchdog.reset(rec.counts, now)
+                    if self.progress:
+                        from tqdm import tqdm
+
+                        n = int(round(self.stop_after / self.cfg.get("timing.sensor_period")))
+                        bar = self.bar = tqdm(total=n, unit="sample", desc="pen-hand graph", leave=False)
                 elif now - t0 > STARTUP_TIMEOUT_S:
                     missing = ", ".join(rec.unmatched()) or "pen_sim did not start stepping"
                     raise RunFailure(None, f"graph not connected after {STARTUP_TIMEOUT_S:g} s: {missing}")
                 continue
+            if now - self._foreign_checked > 1.0:
+                self._foreign_checked = now
+                self.note_foreign_nodes()
+            if bar is not None:
+                bar.update(rec.counts[graph.CLOCK_TOPIC] - bar.n)
             if rec.run_status is not None:
+                n = (rec.outcome() or {}).get("samples", 0)
+                if bar is not None:
+                    bar.close()
+                    bar = self.bar = None
                 if end_seen_at is None:
                     end_seen_at = now
                     self.timing["run_wall_s"] = now - started_at
-                n = (rec.outcome() or {}).get("samples", 0)
+                    self.say(
+                        f"pen-hand: run over after {now - started_at:.2f} s wall ({n} samples); "
+                        "waiting until the recorder has every message"
+                    )
                 if end_wait_over(rec.counts, n, rec.silent_for(), now - end_seen_at):
                     return self.timing
                 continue
-            watchdog.check(rec.counts, now)
+            try:
+                watchdog.check(rec.counts, now)
+            except RunFailure:
+                if sim_gone:  # not a hang: the source is gone without its final word
+                    raise RunFailure(graph.SIM, SIM_GONE) from None
+                raise
 
     def stop(self, hung: str | None = None) -> None:
         """Stop every process (SIGINT, then SIGKILL; a ``hung`` node SIGKILL at
@@ -214,7 +282,10 @@ class Graph:
         self.processes.stop(hung=hung)
 
     def close(self) -> None:
-        """Close the recorder (the bag) and shut rclpy down."""
+        """Close the progress bar, the recorder (the bag) and shut rclpy down."""
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
         rec = self.recorder
         if rec is not None:
             rec.close()
@@ -254,6 +325,7 @@ def run_graph(
     realtime: bool = False,
     keep_alive: bool = False,
     quiet: bool = False,
+    progress: bool = False,
 ) -> int:
     """Run the node graph (see the module docstring); returns the exit code.
 
@@ -271,6 +343,8 @@ def run_graph(
         Real time until Ctrl-C (implies ``realtime``).
     quiet : bool
         Print only the JSON summary.
+    progress : bool
+        Show a progress bar of the recorded samples (not with ``keep_alive``).
 
     Raises
     ------
@@ -287,11 +361,13 @@ def run_graph(
     stop_after = 0.0 if keep_alive else float(duration)
     cfg.write(folder / "config.yaml")
 
-    env = graph_environment(pick_domain_id())
+    # held (an exclusive lock) until this run is over, so a parallel run cannot pick the same id
+    reservation = reserve_domain_id()
+    env = graph_environment(reservation.domain)
     os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")})
     os.environ.pop("ROS_LOCALHOST_ONLY", None)
 
-    g = Graph(folder, cfg, realtime, stop_after, keep_alive, quiet)
+    g = Graph(folder, cfg, realtime, stop_after, keep_alive, quiet, progress=progress)
     g.say(
         f"pen-hand: ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} "
         f"ROS_AUTOMATIC_DISCOVERY_RANGE={env['ROS_AUTOMATIC_DISCOVERY_RANGE']}  "
@@ -320,6 +396,7 @@ def run_graph(
             g.stop(hung=failure.node if failure is not None and failure.hung else None)
             # a fault's trace stays in the logs; stopping was clean if every node exited by itself
         summary = None
+        g.say("pen-hand: nodes stopped; writing the summary and trajectory.npz from the recorded messages")
         failure = _final_failure(g.recorder, failure, interrupted, keep_alive)
         try:
             if g.recorder is None:
@@ -353,23 +430,37 @@ def run_graph(
             if failure is None and not interrupted:
                 failure = RunFailure(None, minimal["summary_error"])
         else:
+            summary["foreign_nodes"] = sorted(g.foreign_nodes)
             write_summary(folder, summary)
+    except BaseException:
+        _restore(old)
+        raise
     finally:
         g.close()
-        for s, h in old.items():
-            signal.signal(s, h)
-    if summary is not None:
-        if quiet:
-            print(json.dumps(summary, indent=2, default=str))
-        else:
-            print(format_summary(summary))
-    if failure is not None and failure.node is not None:
-        print(f"pen-hand: FAILED: node {failure.node}: {failure.reason}", file=sys.stderr)
-    elif failure is not None and not interrupted:
-        print(f"pen-hand: FAILED: {failure.reason}", file=sys.stderr)
-    if interrupted:
-        print(f"pen-hand: interrupted ({interrupted}); graph stopped, bag closed: {folder}", file=sys.stderr)
-        return 0 if keep_alive else 130
-    if failure is not None:
-        return 1
-    return 1 if summary and summary.get("fault") else 0
+        reservation.release()
+    # our handlers stay until the exit code is decided and said: a Ctrl-C that lands now (after a
+    # failure was found, while it is reported) must not replace the first cause (issue 11)
+    try:
+        if summary is not None:
+            if quiet:
+                print(json.dumps(summary, indent=2, default=str))
+            else:
+                print(format_summary(summary))
+        if failure is not None and failure.node is not None:
+            print(f"pen-hand: FAILED: node {failure.node}: {failure.reason}", file=sys.stderr)
+        elif failure is not None and not interrupted:
+            print(f"pen-hand: FAILED: {failure.reason}", file=sys.stderr)
+        if interrupted:
+            print(f"pen-hand: interrupted ({interrupted}); graph stopped, bag closed: {folder}", file=sys.stderr)
+            return 0 if keep_alive else 130
+        if failure is not None:
+            return 1
+        return 1 if summary and summary.get("fault") else 0
+    finally:
+        _restore(old)
+
+
+def _restore(handlers) -> None:
+    """Put back the signal handlers ``run_graph`` replaced."""
+    for s, h in handlers.items():
+        signal.signal(s, h)

@@ -26,6 +26,7 @@ __all__ = [
     "STOP_GRACE_S",
     "set_pdeathsig",
     "node_command",
+    "ros_arg",
     "describe_exit",
     "log_tail",
     "NodeProcesses",
@@ -35,14 +36,19 @@ STOP_GRACE_S = 5.0  # SIGINT -> SIGKILL
 
 
 def set_pdeathsig() -> None:
-    """In a child before ``exec``: SIGTERM when the parent dies (``prctl(PR_SET_PDEATHSIG)``).
+    """In a child before ``exec``: SIGKILL when the parent dies (``prctl(PR_SET_PDEATHSIG)``).
 
+    SIGKILL, not SIGTERM: a stopped (SIGSTOP) node keeps a SIGTERM pending
+    until it is resumed, so it would outlive a killed orchestrator; SIGKILL
+    ends it stopped or not (issue 11).  Nothing graceful is lost: the
+    orchestrator stops its nodes itself (SIGINT) on every ending it lives
+    through; the death signal fires only when it is killed outright.
     Does nothing where libc's ``prctl`` is not available.
     """
     try:
         import ctypes
 
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
     except Exception:
         pass
 
@@ -57,24 +63,30 @@ def node_command(node: str, config_path: Path, realtime: bool, stop_after: float
     config_path : Path
         The run's resolved parameter file.
     realtime : bool
-        ``pen_sim`` only: pace by the wall clock instead of lockstep.
+        ``pen_sim`` and ``pen_controller``: pace by the wall clock instead of lockstep.
     stop_after : float
         ``pen_sim`` only: simulated seconds to run (0: until stopped).
 
     Returns
     -------
     list of str
-        ``[python, -m, module, --ros-args, --params-file, config, ...]``.
+        ``[python, -m, module, --ros-args, --params-file, config, -p, name:=value, ...]``: the
+        run's parameters of :func:`pen_common.ros.graph.run_parameters` (the launch file's too;
+        the recorder is this process's, so every node waits for it), then ``timing_log``.
     """
     cmd = [sys.executable, "-m", graph.MODULE[node], "--ros-args", "--params-file", str(config_path)]
-    if node in (graph.SIM, graph.CONTROLLER):
-        # the simulator paces the run; the controller takes its control tick from the same mode
-        cmd += ["-p", f"clock_mode:={'realtime' if realtime else 'lockstep'}"]
-    if node == graph.SIM:
-        cmd += ["-p", f"stop_after:={stop_after!r}"]
+    for key, value in graph.run_parameters(node, realtime=realtime, stop_after=stop_after, recorder=True).items():
+        cmd += ["-p", f"{key}:={ros_arg(value)}"]
     # each node notes its samples' wall-clock instants next to its log (pen_common.ros.stage_timing)
     cmd += ["-p", f"timing_log:={timing_log_path(config_path.parent, node)}"]
     return cmd
+
+
+def ros_arg(value: bool | float | str) -> str:
+    """A parameter value as ``--ros-args -p name:=value`` writes it (YAML: ``true``, ``2.0``, ``lockstep``)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return repr(value) if isinstance(value, float) else str(value)
 
 
 def timing_log_path(folder: Path, node: str) -> Path:
@@ -183,8 +195,13 @@ class NodeProcesses:
         """The stdin pipe of every process, in start order."""
         return [p.stdin for p in self.procs.values()]
 
-    def check(self) -> None:
+    def check(self, may_end: tuple[str, ...] = ()) -> None:
         """Raise :class:`RunFailure` naming the first process that has ended.
+
+        Parameters
+        ----------
+        may_end : tuple of str
+            Nodes that may end by themselves: exit code 0 of one is no failure.
 
         Raises
         ------
@@ -193,11 +210,16 @@ class NodeProcesses:
         """
         for node, p in self.procs.items():
             code = p.poll()
-            if code is not None:
+            if code is not None and not (code == 0 and node in may_end):
                 tail = log_tail(self.log_path(node))
                 raise RunFailure(
                     node, f"process {p.pid} {describe_exit(code)}" + (f"; last log line: {tail}" if tail else "")
                 )
+
+    def ended(self, node: str) -> bool:
+        """Whether the process of ``node`` has ended with exit code 0."""
+        p = self.procs.get(node)
+        return p is not None and p.poll() == 0
 
     def stop(self, hung: str | None = None, grace: float = STOP_GRACE_S) -> dict[str, int | None]:
         """Stop every process and close the logs.

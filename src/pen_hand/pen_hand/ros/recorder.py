@@ -12,10 +12,26 @@ It runs inside the orchestrator's process (``pen_hand.ros.orchestrator``), which
 spins it; :meth:`close` finalises the bag, so a bag is readable whatever ended
 the run.  It also keeps what it wrote in memory for the run's summary (the
 bag is read back independently by :mod:`pen_hand.ros.bag`).
+
+The same node is an executable of its own for a graph started by hand or by
+the launch file::
+
+    ros2 run pen_hand pen_recorder --ros-args --params-file config/pen_hand.yaml -p out:=DIR
+
+(``.venv/bin/pen_recorder`` in the venv).  Parameters: ``out``, the bag folder
+to create (must not exist; empty: ``pen_hand_bag_<time>`` in the working
+directory), and ``stop_at_end`` (default true): once the simulator has
+reported the end of the run and the bag holds every sample
+(:func:`pen_hand.ros.watchdog.end_wait_over`), close the bag and exit, 0 when
+the bag is complete, 1 when it misses messages.  Start the other nodes with
+``-p wait_for_recorder:=true`` so that none publishes before the recorder
+listens.  The orchestrator passes ``out`` and ``stop_at_end:=false`` (it ends
+the run itself).
 """
 
 from __future__ import annotations
 
+import sys
 import time
 from pathlib import Path
 from typing import Final
@@ -25,9 +41,12 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from pen_common.ros import graph
-from pen_common.ros.node_shell import ShellNode, message_class, qos_profile
+from pen_common.ros.node_shell import ShellNode, message_class, qos_profile, steady_clock
+from pen_hand.ros.watchdog import end_wait_over
 
 BAG_VERSION: Final = 9  # rosbag2 metadata version of ROS 2 Jazzy
+#: how often the stand-alone recorder looks whether the run is over [s]
+END_CHECK_PERIOD_S: Final = 0.1
 
 
 def bag_qos(q: graph.Qos) -> Qos:
@@ -49,24 +68,56 @@ def bag_qos(q: graph.Qos) -> Qos:
 class Recorder(ShellNode):
     """The ``pen_hand`` node: records every topic (see the module docstring).
 
+    The bag folder is the ``out`` parameter; ``stop_at_end`` makes the node end
+    itself after the run (``exit_code`` for :func:`pen_common.ros.spin.spin`).
+
     Parameters
     ----------
-    bag_path : path
-        Folder of the bag to create (must not exist).
     keep : bool
         Keep every message in memory too (:attr:`messages`) for the summary;
-        False for an unbounded (``--keep-alive``) run.
+        False for an unbounded (``--keep-alive``) run and stand-alone.
+    quiet : bool
+        Log warnings only (the orchestrator speaks for it).
     """
 
-    def __init__(self, bag_path: str | Path, keep: bool = True, **kwargs):
-        super().__init__(graph.RECORDER, **kwargs)
+    def __init__(self, keep: bool = True, quiet: bool = False, **kwargs):
+        from rcl_interfaces.msg import ParameterDescriptor
+
+        extra = {
+            "out": (
+                "",
+                ParameterDescriptor(
+                    description="folder of the bag to create (must not exist); empty: pen_hand_bag_<time> "
+                    "in the working directory",
+                    read_only=True,
+                ),
+            ),
+            "stop_at_end": (
+                True,
+                ParameterDescriptor(
+                    description="close the bag and exit once the simulator reported the end of the run and the "
+                    "bag holds every sample (exit code 1 if it misses messages); pen-hand run sets false",
+                    read_only=True,
+                ),
+            ),
+        }
+        super().__init__(graph.RECORDER, extra=extra, **kwargs)
         from rclpy.logging import LoggingSeverity
 
-        self.get_logger().set_level(LoggingSeverity.WARN)  # the orchestrator speaks for it
+        if quiet:
+            self.get_logger().set_level(LoggingSeverity.WARN)
+        self.closed = True  # until the writer is open
         self.typestore = get_typestore(Stores.ROS2_JAZZY)
-        self.writer = Writer(Path(bag_path), version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
-        self.writer.open()
+        bag_path = Path(str(self.get_parameter("out").value) or time.strftime("pen_hand_bag_%Y_%m_%d-%H_%M_%S"))
+        self.bag_path = bag_path
+        try:
+            self.writer = Writer(bag_path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
+            self.writer.open()
+        except Exception as exc:  # rosbags' WriterError: the folder exists, or cannot be created
+            self._die(f"parameter 'out' = {str(bag_path)!r}: {exc}")
         self.closed = False
+        self.exit_code: int | None = None
+        self._end_seen: float | None = None
         self.keep = keep
         self.messages: list[tuple[str, int, bytes]] = []
         self.counts = {t.name: 0 for t in graph.TOPICS}
@@ -90,6 +141,30 @@ class Recorder(ShellNode):
                 self.create_subscription(message_class(type_name), name, self._callback(name), qos_profile(q), raw=True)
             )
         self.start_ready_announcements()
+        if self.get_parameter("stop_at_end").value:
+            self.get_logger().info(f"recording to {bag_path}")
+            self._end_timer = self.create_timer(END_CHECK_PERIOD_S, self._check_end, clock=steady_clock())
+
+    def _check_end(self) -> None:
+        """Stand-alone: after the simulator's final word, end once the bag is complete (or nothing comes)."""
+        if self.run_status is None:
+            return
+        now = time.monotonic()
+        if self._end_seen is None:
+            self._end_seen = now
+        samples = (self.outcome() or {}).get("samples", 0)
+        if not end_wait_over(self.counts, samples, self.silent_for(), now - self._end_seen):
+            return
+        self.destroy_timer(self._end_timer)
+        self.close()
+        missing = self.missing()
+        if missing:
+            self.get_logger().error(
+                f"bag {self.bag_path} misses messages: " + ", ".join(f"{t} {n}" for t, n in missing.items())
+            )
+        else:
+            self.get_logger().info(f"run over; bag {self.bag_path} complete: {samples} samples")
+        self.exit_code = 1 if missing else 0
 
     def _callback(self, topic: str):
         conn = self.connections[topic]
@@ -163,3 +238,19 @@ class Recorder(ShellNode):
         if not self.closed:
             self.closed = True
             self.writer.close()
+
+    def destroy_node(self) -> None:
+        """Close the bag, then destroy the node (a stopped recorder leaves a readable bag)."""
+        self.close()
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    """``ros2 run pen_hand pen_recorder --ros-args -p out:=DIR`` (see the module docstring)."""
+    from pen_common.ros.spin import spin
+
+    return spin(lambda: Recorder(keep=False), args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

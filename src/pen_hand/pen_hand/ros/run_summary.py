@@ -249,7 +249,7 @@ def summarise(
     exit_codes: Mapping[str, int | None],
     endpoints: Mapping,
 ) -> dict:
-    """The whole ``summary.json`` of a run.
+    """The whole ``summary.json`` of a run; also writes the run's ``trajectory.npz``.
 
     Parameters
     ----------
@@ -282,7 +282,9 @@ def summarise(
 
     decoded, source = recorded_messages(recorder, folder)
     traj, counts, extras = bag.trajectory_from_messages(decoded, cfg, outcome=recorder.outcome())
-    summary = bag.summary_of(traj, counts, extras["outcome"])
+    # the same record an in-process run writes (its 100 Hz samples: the bag has no 1 kHz rows)
+    traj.save(folder / "trajectory.npz")
+    summary = bag.summary_of(traj, counts, extras["outcome"], extras["refused"])
     p50, p99 = percentiles(tick_latencies_ms(decoded))
     summary.update(
         {
@@ -383,5 +385,5 @@ def format_summary(s: Mapping) -> str:
         lines.append(f"  plant fault: {s['fault']}")
     if s.get("pen_lost"):
         lines.append(f"  pen LOST at t = {s['t_lost']:.3f} s: {s['lost_reason']}")
-    lines.append(f"  saved: {s['run_folder']}/bag, summary.json, config.yaml")
+    lines.append(f"  saved: {s['run_folder']}/bag, trajectory.npz, summary.json, config.yaml")
     return "\n".join(lines)

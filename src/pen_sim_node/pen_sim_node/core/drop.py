@@ -31,6 +31,7 @@ __all__ = [
     "DROP_GAP",
     "DROP_OFFSET",
     "DROP_DURATION",
+    "DROP_MAX_DURATION",
     "REST_SPEED",
     "REST_RATE",
     "DropResult",
@@ -45,6 +46,9 @@ DROP_GAP = 0.016
 DROP_OFFSET = 0.02
 #: simulated time of the exercise [s] (ours: the pen is at rest well before)
 DROP_DURATION = 1.0
+#: the longest drop simulated [s]: every physics step is recorded (23 float64 columns, 40 000 steps/s:
+#: 74 MB for 10 s); the pen is at rest after 0.35 s
+DROP_MAX_DURATION = 10.0
 # a pen counts as at rest when its speeds stay below these to the end
 REST_SPEED = 1e-3  # m/s
 REST_RATE = 1e-2  # rad/s
@@ -143,8 +147,8 @@ def run_drop(
     from pen_sim_node.core import kernel as K
     from pen_sim_node.core.plant import Plant
 
-    if not (math.isfinite(duration) and duration > 0):
-        raise ValueError(f"drop duration = {duration!r}: must be a finite number > 0 [s]")
+    if not (math.isfinite(duration) and 0 < duration <= DROP_MAX_DURATION):
+        raise ValueError(f"drop duration = {duration!r}: must be a finite number > 0 and <= {DROP_MAX_DURATION:g} [s]")
     cfg = drop_config(gap, offset, base, overrides)
     n_steps = int(round(duration / cfg.get("timing.physics_step")))
     plant = Plant(cfg, record_every=record_every, record_capacity=n_steps // record_every + 1)

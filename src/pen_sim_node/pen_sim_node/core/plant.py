@@ -11,12 +11,19 @@ import numpy as np
 from pen_common.core.latency import LatencyLine
 from pen_common.core.params import Config, steps_per
 from pen_common.core.records import Command, ContactTruth, PlantTruth
+from pen_common.core.validate import InvalidMessage, check_efforts
 from pen_sim_node.core import kernel as K
 
 
 def record_columns(rows: np.ndarray) -> dict[str, np.ndarray]:
     """Kernel record rows (n, ``kernel.NREC``) as ``{column name: array}`` (``kernel.REC_COLUMNS``; copies)."""
     return {name: rows[:, j].copy() for j, name in enumerate(K.REC_COLUMNS)}
+
+
+#: a lost pen moving faster than this [m/s], or found farther than this [m] from the wrist axis, ran away
+#: numerically (a pen flung by the hand leaves at about 1 m/s and is found lost within 80 mm)
+RUNAWAY_SPEED = 100.0
+RUNAWAY_DISTANCE = 1.0
 
 
 class PlantFault(RuntimeError):
@@ -103,6 +110,8 @@ class Plant:
             )
         self.steps_per_sample = steps_per(s.world.timing.sensor_period, self.dt)
         window = max(1, int(round(s.hand.command_playout_window / s.world.timing.sensor_period)))
+        limit = cfg.sim.hand.effort_limit
+        self.effort_limits = (limit.wrist, limit.finger, limit.finger)
         self.command_line: LatencyLine[Command] = LatencyLine(
             s.hand.command_delay,
             initial=Command(0.0, 0.0, 0.0, 0),
@@ -132,6 +141,9 @@ class Plant:
         self.command_line.reset()
         self.applied_command = self.command_line.initial
         self.applied = np.zeros(3)
+        # the last command the hand accepted (held on a refusal)
+        self.last_sent: Command = self.command_line.initial or Command(0.0, 0.0, 0.0, 0)
+        self.commands_refused = 0  # beyond the hand's effort limit or non-finite: held instead [A-effort-limit]
         self.command_ages_ns: list[int] = []  # per sensor period advanced: its age when applied
         # contact outputs at t = 0 (no force has acted yet)
         self._refresh_contacts_at_rest()
@@ -181,8 +193,18 @@ class Plant:
         """Send ``command`` to the hand now; apply what has arrived (after the motor delay).
 
         Called once per sensor period.  The applied command's age (now minus
-        the tick it stands for) is kept in :attr:`command_ages_ns`.
+        the tick it stands for) is kept in :attr:`command_ages_ns`.  A command
+        the hand's driver refuses (:func:`pen_common.core.validate.check_efforts`:
+        non-finite, or beyond ``pen_sim.hand.effort_limit``) is counted in
+        :attr:`commands_refused` and the last accepted one is sent again in its
+        place, as the graph's ``pen_sim`` does with a refused message.
         """
+        try:
+            check_efforts(command.as_list(), self.effort_limits)
+        except InvalidMessage:
+            self.commands_refused += 1
+            command = self.last_sent.answering(command.t_ns)
+        self.last_sent = command
         self.applied_command, _ = self.command_line.send(command)
         self.applied = np.array(self.applied_command.as_list(), dtype=float)
         self.command_ages_ns.append(self.t_ns - self.applied_command.t_ns)
@@ -270,7 +292,15 @@ class Plant:
         """Why the pen counts as lost (docs/model.md, "Lost"), or None."""
         dist = float(np.hypot(self.y[K.X], self.y[K.Y]))
         if dist > self.max_distance:
-            return f"pen centre {dist * 1e3:.1f} mm from the wrist axis (> {self.max_distance * 1e3:g} mm)"
+            why = f"pen centre {dist * 1e3:.1f} mm from the wrist axis (> {self.max_distance * 1e3:g} mm)"
+            speed = float(np.hypot(self.y[K.VX], self.y[K.VY]))
+            if speed > RUNAWAY_SPEED or dist > RUNAWAY_DISTANCE:
+                why += (
+                    f"; the state ran away numerically, not physically: the pen moves at {speed:.3g} m/s, "
+                    f"which no force of this hand gives it; the physics step is too coarse for these parameters "
+                    f"(docs/model.md, 'Integrator stability')"
+                )
+            return why
         since = self.t - (self.aux[K.AUX_T_LAST_CONTACT] if self.steps else 0.0)
         if self.steps and since > self.max_no_contact:
             return f"no fingertip touched the pen for {since:.3f} s (> {self.max_no_contact:g} s)"

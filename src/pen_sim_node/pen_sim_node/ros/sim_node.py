@@ -13,7 +13,11 @@ Time (docs/model.md, "Node graph and time"):
     Sample k is published, then the plant advances one sensor period only
     once the command stamped t_k (the answer to sample k) has arrived; a
     command with any other stamp is counted (``commands_rejected``) and
-    ignored.  This is the per-sample sequence of docs/architecture.md step
+    ignored.  A malformed, non-finite or over-limit command
+    (:mod:`pen_common.core.validate`) is refused, counted
+    (``commands_invalid``, part of ``commands_rejected``) and reported on
+    ``/diagnostics`` (``pen_sim: refused``); if its stamp answers the
+    published sample the plant still advances, on the last accepted command.  This is the per-sample sequence of docs/architecture.md step
     for step, so the graph reproduces :func:`pen_hand.core.inprocess.run` bit
     for bit.
 ``clock_mode: realtime``
@@ -30,14 +34,17 @@ Time (docs/model.md, "Node graph and time"):
 The run ends as :class:`pen_sim_node.core.schedule.RunSchedule` says for
 ``stop_after`` seconds of sim time (0: never), exactly where the in-process
 run ends; the node then publishes a ``pen_sim: run`` status on
-``/diagnostics`` and idles.
+``/diagnostics``, waits until every subscriber has acknowledged what it
+published (at most :data:`EXIT_ACK_TIMEOUT_S`) and exits with code 0.
 It starts stepping only when its own endpoints are matched and every node in
-``wait_for`` has announced ``<node>: graph`` on ``/diagnostics``.
+``wait_for`` (and, with ``wait_for_recorder``, the recorder ``pen_hand``) has
+announced ``<node>: graph`` on ``/diagnostics``.
 """
 
 from __future__ import annotations
 
 import sys
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import ParameterDescriptor
@@ -45,6 +52,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from pen_common.core.latency import Playout
 from pen_common.core.records import Command
 from pen_common.core.timebase import command_age_summary
+from pen_common.core.validate import InvalidMessage
 from pen_common.ros import graph
 from pen_common.ros.command_msgs import command_from_stamped
 from pen_common.ros.node_shell import ShellNode, qos_profile, steady_clock
@@ -54,6 +62,8 @@ from pen_sim_node.core.schedule import RunSchedule
 from pen_sim_node.ros.truth_msgs import TruthMessages, grasp_diagnostics, run_diagnostics
 
 MODES = ("lockstep", "realtime")
+#: at the end of the run, wait at most this long for the subscribers to acknowledge every message
+EXIT_ACK_TIMEOUT_S = 30.0
 
 
 class SimNode(ShellNode):
@@ -78,9 +88,10 @@ class SimNode(ShellNode):
                 ),
             ),
             "wait_for": (
-                list(graph.NODES[1:]) + [graph.RECORDER],
+                list(graph.NODES[1:]),
                 ParameterDescriptor(
-                    description="nodes whose '<node>: graph' status on /diagnostics must be seen before the first step",
+                    description="nodes whose '<node>: graph' status on /diagnostics must be seen before the first step "
+                    f"(with wait_for_recorder also {graph.RECORDER})",
                     read_only=True,
                 ),
             ),
@@ -92,7 +103,10 @@ class SimNode(ShellNode):
         stop_after = float(self.get_parameter("stop_after").value)
         if not stop_after >= 0.0:
             self._die(f"parameter 'stop_after' = {stop_after!r}: allowed: >= 0 [s]")
-        self.wait_for = set(self.get_parameter("wait_for").value)
+        self.wait_for = set(self.get_parameter("wait_for").value) | (
+            {graph.RECORDER} if self.wait_for_recorder else set()
+        )
+        self.exit_code: int | None = None  # set once the run is over: pen_common.ros.spin exits with it
         self.plant = Plant(self.cfg)
         self.steps = self.plant.steps_per_sample
         period = self.cfg.get("timing.sensor_period")
@@ -122,7 +136,9 @@ class SimNode(ShellNode):
         self.commands_received = 0
         self.commands_held = 0
         self.commands_rejected = 0
+        self.commands_invalid = 0  # of the rejected: malformed, non-finite or beyond the effort limit
         hand = self.cfg.sim.hand
+        self.effort_limits = (hand.effort_limit.wrist, hand.effort_limit.finger, hand.effort_limit.finger)
         window = max(1, int(round(hand.command_playout_window / period)))
         # the wire's own jitter (real time): the same playout rule as the simulated motor channel's
         self.wire: Playout[Command] = Playout(
@@ -159,10 +175,17 @@ class SimNode(ShellNode):
     def on_command(self, msg) -> None:
         self.commands_received += 1
         try:
-            command = command_from_stamped(msg)
-        except ValueError as exc:
+            command = command_from_stamped(msg, self.effort_limits)
+        except InvalidMessage as exc:
+            # malformed, non-finite or beyond the hand's limit (pen_common.core.validate): refused, counted,
+            # reported; in lockstep the answer to the published sample still advances it, on the held command
             self.commands_rejected += 1
-            self.get_logger().warning(f"command rejected: {exc}", throttle_duration_sec=1.0)
+            self.commands_invalid += 1
+            self.refuse(graph.STAMPED_COMMAND_TOPIC, str(exc))
+            stamp = msg.header.stamp
+            answers = (int(stamp.sec), int(stamp.nanosec)) == divmod(self.sample_t_ns, 1_000_000_000)
+            if self.mode == "lockstep" and self.started and not self.done and answers:
+                self.step(self.plant.last_sent.answering(self.sample_t_ns))
             return
         self.timing.mark(command.t_ns, "command_in")
         if self.mode == "lockstep":
@@ -238,11 +261,25 @@ class SimNode(ShellNode):
             "fault": self.fault,
             "commands_received": self.commands_received,
             "commands_rejected": self.commands_rejected,
+            "commands_invalid": self.commands_invalid,
             "clock_mode": self.mode,
             **command_age_summary(self.plant.command_ages_ns, self.held()),
         }
         self.diag.publish(run_diagnostics(self.plant.t_ns, outcome))
         self.get_logger().info(f"run over: {outcome}")
+        self.exit_when_delivered()
+
+    def exit_when_delivered(self) -> None:
+        """Wait until every subscriber has every message (reliable QoS), then let ``spin`` exit 0."""
+        from rclpy.duration import Duration
+
+        deadline = time.monotonic() + EXIT_ACK_TIMEOUT_S
+        for pub in [*self.pubs.values(), self.diag]:
+            left = max(0.0, deadline - time.monotonic())
+            if not pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
+                self.get_logger().warning(f"{pub.topic_name}: not acknowledged by every subscriber; exiting anyway")
+                break
+        self.exit_code = 0
 
 
 def main(args=None) -> int:

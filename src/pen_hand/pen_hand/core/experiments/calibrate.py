@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pen_hand.core.executor import executor
+from pen_hand.core.executor import Backend, executor
 from pen_hand.core.experiments.admissibility import (
     admissible,
     drop_rest_time,
@@ -222,7 +222,7 @@ def run_search(
     stage: str = "random",
     n: int = 100,
     seed: int = 0,
-    jobs: int = 1,
+    jobs: int | Backend = 1,
     top: int = 5,
     width: float = 0.25,
     omegas=SCORE_OMEGAS,
@@ -235,8 +235,8 @@ def run_search(
         raise SweepError(f"stage = {stage!r}: allowed: random or refine")
     if not (isinstance(n, int) and n >= 1):
         raise SweepError(f"n = {n!r}: allowed: an integer >= 1")
-    if not (isinstance(jobs, int) and jobs >= 1):
-        raise SweepError(f"jobs = {jobs!r}: allowed: an integer >= 1")
+    if not isinstance(jobs, Backend) and not (isinstance(jobs, int) and jobs >= 1):
+        raise SweepError(f"jobs = {jobs!r}: allowed: an integer >= 1 or a Backend")
     if not (duration > 0):
         raise SweepError(f"duration = {duration!r}: allowed: > 0 s")
     out = Path(out)
@@ -297,7 +297,9 @@ def run_search(
     return ranked
 
 
-def validate_top(base_cfg, out: str | Path, top: int = 5, jobs: int = 1, progress: bool = False) -> list[dict]:
+def validate_top(
+    base_cfg, out: str | Path, top: int = 5, jobs: int | Backend = 1, progress: bool = False
+) -> list[dict]:
     """Re-evaluate the ``top`` best sets of the search on the full grid of
     Figure 6.3 (ω = 1..60 rad/s, step 1, 5 s), where the claims' bands are
     sampled at every rad/s: the scoring grid is coarse, and a set can be lucky

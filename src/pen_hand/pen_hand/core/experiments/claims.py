@@ -10,7 +10,10 @@ count how many of them a parameter set reproduces:
     (b) and (c) are weighted by the fraction of 4-25 rad/s where the pen is held:
     a grasp that loses the pen everywhere has neither a resonance nor a threshold;
 (d) it is held again from about 45 to 58 rad/s, with θ_max > q_max (§6.2);
-(e) period doubling at 58 rad/s (§6.3, Figures 6.5-6.6);
+(e) period doubling at 58 rad/s (§6.3, Figures 6.5-6.6): 1 for period 2 by the
+    plain or the drift-tolerant Poincaré test (:mod:`.period`), 0.5 for an even
+    period or a motion mostly at ω/2 (:data:`SUBHARMONIC_MIN`) that is not a
+    clean period 2;
 (f) square-shaped q–q̇ portraits from 4 to 20 rad/s (§6.3, Figure 6.4).
 
 A claim counts as reproduced at score >= 0.75, partly at >= 0.25.
@@ -33,6 +36,7 @@ __all__ = [
     "DOUBLING_OMEGA",
     "OSC_MARGIN",
     "SQUARE_MIN",
+    "SUBHARMONIC_MIN",
     "SCORE_OMEGAS",
     "REPRODUCED",
     "PARTLY",
@@ -56,6 +60,8 @@ BAND_HELD_AGAIN = (46.0, 58.0)
 PEAK_BAND = (17.0, 23.0)  # "near 19", eq 6.6's 18.3-22.7 widened by the 1 rad/s grid step
 PORTRAIT_OMEGAS = (4.0, 12.0, 20.0)
 DOUBLING_OMEGA = 58.0
+#: the pen moves mostly at ω/2 when its ω/2 amplitude is at least this times its ω amplitude
+SUBHARMONIC_MIN = 1.0
 #: q_max must exceed θ_max by this factor to count as oscillating relative to the hand
 OSC_MARGIN = 1.05
 #: a q–q̇ loop is "square" above this squareness (an ellipse, i.e. a sinusoid, gives π/4 = 0.785)
@@ -108,6 +114,15 @@ class ClaimScore:
         if not math.isfinite(self.score):
             return "not tested"
         return "reproduced" if self.score >= REPRODUCED else ("partly" if self.score >= PARTLY else "not")
+
+
+def _period_of(per) -> tuple[str, int | None]:
+    """(label, period) of a row's period entry: a :class:`.period.PeriodResult` dict, or its label alone."""
+    if per is None:
+        return "?", None
+    if isinstance(per, str):  # compact rows hold the label only
+        return per, (int(per.split("-")[1]) if per.startswith("period-") else None)
+    return str(per.get("label", per.get("category", "?"))), per.get("period")
 
 
 def score_claims(rows) -> dict[str, ClaimScore]:
@@ -185,16 +200,25 @@ def score_claims(rows) -> dict[str, ClaimScore]:
     r = by.get(DOUBLING_OMEGA)
     if r is None:
         out["e"] = ClaimScore("e", math.nan, f"{DOUBLING_OMEGA:g} rad/s not run")
+    elif not _held(r):
+        out["e"] = ClaimScore("e", 0.0, f"pen lost at {DOUBLING_OMEGA:g} rad/s")
     else:
-        per = r.get("period") or {}
-        if isinstance(per, str):  # compact rows hold the label only
-            label = per
-            p = int(per.split("-")[1]) if per.startswith("period-") else None
+        label, p = _period_of(r.get("period"))
+        label_d, p_d = _period_of(r.get("period_drift"))
+        ratio = _val(r, "subharmonic_ratio")
+        if p == 2 or p_d == 2:
+            s = 1.0
+        elif (p is not None and p % 2 == 0) or (p_d is not None and p_d % 2 == 0) or ratio >= SUBHARMONIC_MIN:
+            # mostly at ω/2 (or an even period) but not a clean period 2: partly
+            s = 0.5
         else:
-            p = per.get("period")
-            label = per.get("label", per.get("category", "?"))
-        s = 1.0 if p == 2 else (0.5 if (p is not None and p % 2 == 0) else 0.0)
-        out["e"] = ClaimScore("e", s, f"Poincaré section at {DOUBLING_OMEGA:g} rad/s: {label}")
+            s = 0.0
+        out["e"] = ClaimScore(
+            "e",
+            s,
+            f"Poincaré section at {DOUBLING_OMEGA:g} rad/s: {label} (drift-tolerant: {label_d}); "
+            f"ω/2 : ω amplitude {ratio:.2f}",
+        )
     # (f)
     pts = [by[w] for w in PORTRAIT_OMEGAS if w in by]
     if pts:

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
-from pen_hand.core.executor import executor
+from pen_hand.core.executor import Backend, executor
 from pen_hand.core.experiments.defaults import DELAY_DURATION, DELAY_OMEGAS, JITTER_MS
 
 __all__ = [
@@ -92,13 +92,14 @@ def critical_delay(
     max_ms: float = 250.0,
     jitter_ms: float = 0.0,
     duration: float = DELAY_DURATION,
-    jobs: int | None = 1,
+    jobs: int | Backend | None = 1,
     seed: int = 0,
 ) -> DelayScan:
     """Scan 0, 1, 2, ... sensor periods of total delay up to ``max_ms`` until the pen is first lost.
 
     With ``jobs`` > 1 the trials run in parallel batches of ``jobs`` (a batch
-    past the first loss is wasted work, not a different answer).
+    past the first loss is wasted work, not a different answer); ``jobs`` may
+    be a :class:`~pen_hand.core.executor.Backend` (batches of its workers).
     """
     period_ms = cfg.world.timing.sensor_period * 1e3
     n_max = int(round(max_ms / period_ms))
@@ -136,10 +137,11 @@ def critical_delays(
     jitter_ms: float = 0.0,
     max_ms: float = 250.0,
     duration: float = DELAY_DURATION,
-    jobs: int | None = None,
+    jobs: int | Backend | None = None,
     progress: bool = False,
 ) -> list:
-    """:func:`critical_delay` for every controller kind and ω, the scans in parallel."""
+    """:func:`critical_delay` for every controller kind and ω, the scans in parallel
+    (``jobs``: local processes or a :class:`~pen_hand.core.executor.Backend`)."""
     tasks = [
         (cfg.with_overrides({"pen_controller.kind": k, "pen_controller.reference.frequency": float(w)}),)
         for k in kinds

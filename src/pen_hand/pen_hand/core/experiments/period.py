@@ -18,7 +18,15 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-__all__ = ["CATEGORIES", "PeriodResult", "poincare_times", "poincare_section", "classify_period", "classify_signal"]
+__all__ = [
+    "CATEGORIES",
+    "PeriodResult",
+    "poincare_times",
+    "poincare_section",
+    "classify_period",
+    "classify_signal",
+    "subharmonic_ratio",
+]
 
 #: category names, in the order the bifurcation diagram lists them
 CATEGORIES = ("period-1", "period-2", "higher", "aperiodic", "lost", "undetermined")
@@ -39,7 +47,8 @@ class PeriodResult:
         The smallest period p (in forcing periods) that returns within tolerance.
     mismatch : list of float
         For p = 1..max_period, the largest return distance max_n |x_{n+p} - x_n|
-        relative to the scale; ``mismatch[p-1] <= tol`` means period p fits.
+        relative to the scale (with ``drift``: the largest half second
+        difference at lag p); ``mismatch[p-1] <= tol`` means period p fits.
     scale : float
         What distances are measured against (range of the signal).
     n_samples : int
@@ -125,6 +134,7 @@ def classify_period(
     max_period: int = 8,
     min_returns: int = 3,
     lost: bool = False,
+    drift: bool = False,
 ) -> PeriodResult:
     """Classify a Poincaré sequence as period-1, period-2, higher, aperiodic, lost.
 
@@ -133,6 +143,14 @@ def classify_period(
     ``p + min_returns`` samples).  The smallest fitting p is reported; a
     period-2 orbit is never called period-4.  Vector samples (k, m) use the
     largest component distance, each component scaled by its own range.
+
+    With ``drift``, a period p fits when the samples return after p periods
+    up to a slowly varying offset: the test is on the second difference at
+    lag p, ``|x_{n+2p} - 2 x_{n+p} + x_n| / 2 <= tol·scale``, which is zero
+    for a period-p orbit riding on a linear drift (and small for any drift
+    slow against p forcing periods); it needs ``2p + min_returns`` samples.
+    The halving keeps the noise of the test equal to that of the plain one
+    for independent sample errors (variance 6σ²/4 against 2σ²).
 
     Parameters
     ----------
@@ -169,9 +187,13 @@ def classify_period(
     mismatch = []
     found = None
     for p in range(1, max_period + 1):
-        if n - p < min_returns:
+        lag = 2 * p if drift else p
+        if n - lag < min_returns:
             break
-        d = float(np.max(np.abs(z[p:] - z[:-p])))
+        if drift:
+            d = 0.5 * float(np.max(np.abs(z[2 * p :] - 2.0 * z[p:-p] + z[: -2 * p])))
+        else:
+            d = float(np.max(np.abs(z[p:] - z[:-p])))
         mismatch.append(d)
         if found is None and d <= tol:
             found = p
@@ -193,6 +215,7 @@ def classify_signal(
     tol: float = 0.05,
     max_period: int = 8,
     rate: np.ndarray | None = None,
+    drift: bool = False,
 ) -> tuple[PeriodResult, np.ndarray, np.ndarray]:
     """Poincaré-section a continuous signal and classify it.
 
@@ -200,7 +223,8 @@ def classify_signal(
     (so a period-1 orbit, whose section is one point, is judged against the
     size of its oscillation, not against its own tiny scatter).  When
     ``rate`` (e.g. q̇) is given, the section is two-dimensional (q, q̇): two
-    branches that cross in q but not in q̇ stay apart.
+    branches that cross in q but not in q̇ stay apart.  ``drift`` selects the
+    drift-tolerant test of :func:`classify_period`.
 
     Returns
     -------
@@ -221,5 +245,47 @@ def classify_signal(
         sig = np.column_stack([q, np.asarray(rate, dtype=float)])
         scale = np.ptp(sig[win], axis=0) if win.any() else np.ones(2)
     times, samples = poincare_section(t, sig, omega, t_start, t_end_)
-    res = classify_period(samples, scale=scale, tol=tol, max_period=max_period, lost=lost)
+    res = classify_period(samples, scale=scale, tol=tol, max_period=max_period, lost=lost, drift=drift)
     return res, times, samples
+
+
+def subharmonic_ratio(t: np.ndarray, q: np.ndarray, omega: float, t_start: float) -> dict:
+    """The spectral period-doubling measure: the amplitude of q at ω/2 against ω.
+
+    The window is the longest stretch ending at the last sample that holds a
+    whole, even number of forcing periods after ``t_start`` (so that ω/2 and
+    ω are both exact harmonics of it and do not leak into each other); q's
+    mean and linear trend over the window are removed first (a slow drift of
+    the pen's mean angle is not a subharmonic).  The amplitude at ν is
+    ``(2/T_w) |∫ q(t) e^{-iνt} dt|`` (trapezoid rule on the samples).
+
+    Returns
+    -------
+    dict
+        ``ratio`` = a(ω/2) / a(ω) (NaN when the window is shorter than two
+        periods or a(ω) is 0), ``amp_half`` and ``amp_forcing`` [rad], and
+        ``periods``: how many forcing periods the window holds.
+    """
+    t = np.asarray(t, dtype=float)
+    q = np.asarray(q, dtype=float)
+    nan = {"ratio": math.nan, "amp_half": math.nan, "amp_forcing": math.nan, "periods": 0}
+    if not omega > 0 or t.size < 8:
+        return nan
+    period = 2.0 * math.pi / omega
+    t_end = float(t[-1])
+    n_per = 2 * int(math.floor((t_end - max(t_start, float(t[0]))) / (2.0 * period) + 1e-9))
+    if n_per < 2:
+        return nan
+    win = t >= t_end - n_per * period - 1e-12
+    tw, qw = t[win], q[win]
+    if tw.size < 8 or not np.all(np.isfinite(qw)):
+        return nan
+    qw = qw - np.polyval(np.polyfit(tw - tw[0], qw, 1), tw - tw[0])
+    span = float(tw[-1] - tw[0])
+
+    def amp(nu: float) -> float:
+        return float(2.0 / span * abs(np.trapezoid(qw * np.exp(-1j * nu * tw), tw)))
+
+    a_half, a_forcing = amp(0.5 * omega), amp(omega)
+    ratio = a_half / a_forcing if a_forcing > 0 else math.nan
+    return {"ratio": ratio, "amp_half": a_half, "amp_forcing": a_forcing, "periods": n_per}

@@ -16,11 +16,12 @@ from __future__ import annotations
 import json
 import math
 import time
+from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
 
-from pen_hand.core.executor import executor
+from pen_hand.core.executor import Backend, as_backend, executor
 from pen_hand.core.experiments.defaults import AMPLITUDE, DURATION, PORTRAIT_RECORD_RATE_HZ
 from pen_hand.core.experiments.jsonio import json_safe
 
@@ -102,40 +103,49 @@ def run_portraits(
     out: str | Path,
     amplitude: float = AMPLITUDE,
     duration: float = DURATION,
-    jobs: int = 1,
+    jobs: int | Backend = 1,
     record_rate_hz: float = PORTRAIT_RECORD_RATE_HZ,
+    formats: Iterable[str] = ("png",),
 ) -> dict:
     """Figures 6.4-6.6 into ``out`` (fig_6_4_portraits_low.png, fig_6_5_portraits_high.png,
-    fig_6_6_q_theta_58.png, portraits.json); returns the data by ω."""
-    from pen_hand.core.experiments.figures import ensure_dir, plot_phase_portraits, plot_q_theta
+    fig_6_6_q_theta_58.png, each also as .svg/.pdf if ``formats`` asks; portraits.json);
+    returns the data by ω.  ``jobs``: local worker processes, or a
+    :class:`~pen_hand.core.executor.Backend` (a Dask cluster): the same data on every backend."""
+    from pen_hand.core.experiments.figures import ensure_dir, parse_formats, plot_phase_portraits, plot_q_theta
     from pen_hand.core.experiments.sweep_spec import SweepError
 
     if not (math.isfinite(duration) and duration > 0):
         raise SweepError(f"duration = {duration!r}: allowed: > 0 s")
     if not (math.isfinite(amplitude) and 0 < amplitude <= 3):
         raise SweepError(f"amplitude = {amplitude!r}: allowed: > 0 and <= 3 rad")
-    if not (isinstance(jobs, int) and jobs >= 1):
-        raise SweepError(f"jobs = {jobs!r}: allowed: an integer >= 1")
+    try:
+        backend = as_backend(jobs)
+    except ValueError as exc:
+        raise SweepError(str(exc)) from None
+    formats = parse_formats(formats)
     out = ensure_dir(out)
     omegas = LOW_OMEGAS + HIGH_OMEGAS
-    with executor(jobs, tasks=len(omegas)) as ex:  # in the order of omegas
+    with executor(backend, tasks=len(omegas)) as ex:  # in the order of omegas
         data = ex.map(run_portrait, [(cfg, w, amplitude, duration, record_rate_hz) for w in omegas])
     by = {d["omega"]: d for d in data}
     plot_phase_portraits(
         [by[w] for w in LOW_OMEGAS],
         out / "fig_6_4_portraits_low.png",
         f"Fig 6.4: q vs q̇ over 4π/ω at the end of {duration:g} s (A = {amplitude:g} rad)",
+        formats=formats,
     )
     plot_phase_portraits(
         [by[w] for w in HIGH_OMEGAS],
         out / "fig_6_5_portraits_high.png",
         f"Fig 6.5: q vs q̇ over 4π/ω at the end of {duration:g} s (A = {amplitude:g} rad)",
+        formats=formats,
     )
     d58 = by[Q_THETA_OMEGA]
     plot_q_theta(
         {"q": d58["q6"], "theta": d58["theta6"]},
         out / "fig_6_6_q_theta_58.png",
         f"Fig 6.6: q vs θ at {Q_THETA_OMEGA:g} rad/s over 12π/ω" + (" (pen lost)" if d58["lost"] else ""),
+        formats=formats,
     )
     # the summary only: the windows themselves are in the figures (and would be megabytes)
     (out / "portraits.json").write_text(

@@ -29,12 +29,14 @@ import math
 import os
 import shutil
 import time
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from pen_hand.core.executor import default_jobs
+from pen_estimator_node.core.estimator import READINGS
+from pen_hand.core.executor import Backend, as_backend
 from pen_hand.core.experiments.claims import score_claims, total
 from pen_hand.core.experiments.defaults import (
     AMPLITUDE,
@@ -62,6 +64,7 @@ __all__ = [
     "QUICK",
     "run_sweeps",
     "drop_figures",
+    "estimator_readings",
     "controller_action_figure",
     "build_report",
 ]
@@ -90,7 +93,7 @@ def _fresh_sweep_dir(path: Path, spec, cfg) -> None:
             raise
 
 
-def run_sweeps(cfg, data: Path, jobs: int, progress: bool, quick: bool = False):
+def run_sweeps(cfg, data: Path, jobs: int | Backend, progress: bool, quick: bool = False):
     """The report's three sweeps: Figure 6.3 (closed loop), the bifurcation
     sweep (settle + periods), and the imposed-wrist diagnostic."""
     from pen_hand.core.experiments.imposed import imposed_point
@@ -116,10 +119,10 @@ def run_sweeps(cfg, data: Path, jobs: int, progress: bool, quick: bool = False):
     return out
 
 
-def drop_figures(cfg, out: Path, duration: float | None = None) -> dict:
+def drop_figures(cfg, out: Path, duration: float | None = None, formats: Iterable[str] = ("png",)) -> dict:
     """Figures 4.3-4.4: the section 4.3 drop through sensors and estimator (hand locked)."""
     from pen_hand.core.experiments.figures import plot_estimator_accel, plot_estimator_position
-    from pen_hand.core.experiments.traces import fine_of
+    from pen_hand.core.experiments.traces import contact_phases, fine_of
     from pen_hand.core.inprocess import run
     from pen_sim_node.core.drop import drop_config
 
@@ -134,8 +137,42 @@ def drop_figures(cfg, out: Path, duration: float | None = None) -> dict:
     events = [(t_lower, "lower finger contact"), (t_upper, "upper finger contact")]
     accel_true = np.gradient(f.q_rate, f.t) if f.t.size > 2 else f.q_rate * 0
     est = traj.estimate
-    plot_estimator_accel(f.t, accel_true, traj.t, est["accel"], events, out / "fig_4_3_estimator_accel.png")
-    plot_estimator_position(f.t, f.x, f.y, traj.t, est["x"], est["y"], events, out / "fig_4_4_estimator_position.png")
+    # both readings of section 4 [A-estimator-midpoint]; the hand is locked, so they see the same drop
+    runs = {
+        name: traj
+        if all(dcfg.get(k) == v for k, v in ov.items())
+        else run(dcfg.with_overrides(ov), duration=d, record_rate_hz=DROP_FIGURE_RECORD_RATE_HZ)
+        for name, ov in READINGS.items()
+    }
+    study, mid = runs["study"].estimate, runs["midpoint"].estimate
+    half_period = 0.5 * cfg.world.timing.sensor_period  # eq 4.3 is centred at t_k - T_s/2
+    plot_estimator_accel(
+        f.t,
+        accel_true,
+        traj.t,
+        study["accel"],
+        events,
+        out / "fig_4_3_estimator_accel.png",
+        t_midpoint=traj.t - half_period,
+        formats=formats,
+    )
+    plot_estimator_position(
+        f.t,
+        f.x,
+        f.y,
+        traj.t,
+        study["x"],
+        study["y"],
+        events,
+        out / "fig_4_4_estimator_position.png",
+        midpoint=(mid["x"], mid["y"]),
+        formats=formats,
+    )
+    _, steady, _ = contact_phases(traj)
+    readings = {
+        name: _reading_errors(r, f, accel_true, t_contact, steady, half_period if name == "midpoint" else 0.0)
+        for name, r in runs.items()
+    }
     # error after first contact, at the sample times
     after = traj.t >= (t_contact or 0.0)
     ex = est["x"] - np.interp(traj.t, f.t, f.x)
@@ -150,10 +187,49 @@ def drop_figures(cfg, out: Path, duration: float | None = None) -> dict:
         "max_position_error_mm": float(np.max(np.hypot(ex, ey)[after]) * 1e3) if after.any() else None,
         "final_position_error_mm": float(np.hypot(ex[-1], ey[-1]) * 1e3),
         "max_angle_error_rad": float(np.max(np.abs(eq[after]))) if after.any() else None,
+        "readings": readings,
     }
 
 
-def controller_action_figure(cfg, out: Path, duration: float | None = None) -> dict:
+def _reading_errors(traj, f, accel_true, t_contact, steady, shift: float) -> dict:
+    """One reading's errors in the drop: the position after first contact [mm] and eq 4.3's q̈
+    in sustained contact against the true q̈ at the instant that reading gives it (t_k - ``shift``)."""
+    est = traj.estimate
+    after = traj.t >= (t_contact or 0.0)
+    err = np.hypot(est["x"] - np.interp(traj.t, f.t, f.x), est["y"] - np.interp(traj.t, f.t, f.y)) * 1e3
+    a_err = est["accel"] - np.interp(traj.t - shift, f.t, accel_true)
+    return {
+        "max_position_error_mm": float(err[after].max()) if after.any() else None,
+        "median_position_error_mm": float(np.median(err[after])) if after.any() else None,
+        "rms_position_error_mm": float(np.sqrt(np.mean(err[after] ** 2))) if after.any() else None,
+        "final_position_error_mm": float(err[-1]),
+        "accel_rms_error_steady": float(np.sqrt(np.mean(a_err[steady] ** 2))) if steady.any() else None,
+        "unreliable_fraction_after_contact": float(np.mean(~est["position_reliable"][after])) if after.any() else None,
+    }
+
+
+def estimator_readings(cfg, duration: float) -> dict:
+    """The position error [mm] of both readings of section 4 in the configured grasped oscillation
+    (perfect sensing unless the configuration says otherwise) [A-estimator-midpoint]."""
+    from pen_hand.core.inprocess import run
+
+    ref = cfg.controller.reference
+    out: dict[str, Any] = {"duration": duration, "amplitude": ref.amplitude, "frequency": ref.frequency}
+    for name, ov in READINGS.items():
+        traj = run(cfg.with_overrides(ov), duration=duration, record_rate_hz=None)
+        tr, est = traj.truth, traj.estimate
+        err = np.hypot(est["x"] - tr["pen_x"], est["y"] - tr["pen_y"]) * 1e3
+        out[name] = {
+            "rms_position_error_mm": float(np.sqrt(np.mean(err**2))),
+            "median_position_error_mm": float(np.median(err)),
+            "max_position_error_mm": float(err.max()),
+            "unreliable_fraction": float(np.mean(~est["position_reliable"])),
+            "pen_lost": traj.pen_lost,
+        }
+    return out
+
+
+def controller_action_figure(cfg, out: Path, duration: float | None = None, formats: Iterable[str] = ("png",)) -> dict:
     """Figure 5.1: T, F = F_1 + F_2, F' at A = 0.7 rad, ω = 19 rad/s (:data:`CONTROLLER_ACTION`)."""
     from pen_hand.core.experiments.figures import plot_controller_action
     from pen_hand.core.experiments.sweep_spec import SweepSpec, point_config
@@ -174,6 +250,7 @@ def controller_action_figure(cfg, out: Path, duration: float | None = None) -> d
         tr["finger_lower_force"],
         out / "fig_5_1_controller_action.png",
         title,
+        formats=formats,
     )
     return {
         "torque_peak": float(np.max(np.abs(traj.command["wrist_torque"]))),
@@ -198,46 +275,65 @@ def _rows_with_bifurcation_periods(sweep_rows, bif_rows):
 def build_report(
     cfg,
     out: str | Path = "docs/report",
-    jobs: int | None = None,
+    jobs: int | Backend | None = None,
     progress: bool = False,
     quick: bool = False,
     command: str = "pen-hand report",
+    formats: Iterable[str] = ("png",),
 ) -> Path:
-    """Run every experiment and write the figures and report.md into ``out``."""
-    from pen_hand.core.experiments.figures import ensure_dir, plot_bifurcation, plot_frequency_response, plot_resonance
+    """Run every experiment and write the figures and report.md into ``out``.
+
+    ``jobs``: local worker processes (default: every core) or a
+    :class:`~pen_hand.core.executor.Backend` (a Dask cluster; for ``workers=N``
+    wrap the call in :func:`~pen_hand.core.executor.shared_backend` to start one
+    local cluster, not one per experiment).  ``formats``: figure formats besides
+    the PNG that report.md embeds (``"svg"``, ``"pdf"``)."""
+    from pen_hand.core.experiments.figures import (
+        ensure_dir,
+        figure_paths,
+        parse_formats,
+        plot_bifurcation,
+        plot_frequency_response,
+        plot_resonance,
+    )
     from pen_hand.core.experiments.portraits import run_portraits
     from pen_hand.core.experiments.resonance import peak, self_consistent, study_band
     from pen_hand.core.experiments.sweep_spec import SweepError
 
-    if jobs is None:
-        jobs = default_jobs()
-    if not (isinstance(jobs, int) and jobs >= 1):
-        raise SweepError(f"jobs = {jobs!r}: allowed: an integer >= 1")
+    try:
+        jobs = as_backend(jobs)
+    except ValueError as exc:
+        raise SweepError(str(exc)) from None
+    formats = parse_formats(formats)
     t0 = time.perf_counter()
     out = ensure_dir(out)
     data = ensure_dir(out / "data")
     sweeps = run_sweeps(cfg, data, jobs, progress, quick)
     sw, bif, imp = sweeps["sweep"], sweeps["bifurcation"], sweeps["imposed"]
-    plot_frequency_response(sw, out / "fig_6_3_frequency_response.png")
+    plot_frequency_response(sw, out / "fig_6_3_frequency_response.png", formats=formats)
     plot_bifurcation(
         bif,
         out / "bifurcation.png",
         title=f"Bifurcation diagram: q once per forcing period, {bif.spec.settle:g} s transient "
         f"+ {bif.spec.periods} periods",
+        formats=formats,
     )
     plot_frequency_response(
         imp,
         out / "imposed_wrist_response.png",
         title="Section 6.1's simplified system: wrist θ = A sin ωt imposed (diagnostic)",
+        formats=formats,
     )
     omega_r = sw.column("omega_r")
     band = study_band()
-    plot_resonance(sw, omega_r, band, out / "resonance.png")
-    portraits = run_portraits(cfg, data, duration=QUICK["duration"] if quick else DURATION, jobs=jobs)
+    plot_resonance(sw, omega_r, band, out / "resonance.png", formats=formats)
+    portraits = run_portraits(cfg, data, duration=QUICK["duration"] if quick else DURATION, jobs=jobs, formats=formats)
     for name in ("fig_6_4_portraits_low.png", "fig_6_5_portraits_high.png", "fig_6_6_q_theta_58.png"):
-        os.replace(data / name, out / name)
-    drop = drop_figures(cfg, out, duration=0.2 if quick else None)
-    action = controller_action_figure(cfg, out, duration=0.5 if quick else None)
+        for p in figure_paths(data / name, formats):
+            os.replace(p, out / p.name)
+    drop = drop_figures(cfg, out, duration=0.2 if quick else None, formats=formats)
+    readings = estimator_readings(cfg, duration=QUICK["duration"] if quick else DURATION)
+    action = controller_action_figure(cfg, out, duration=0.5 if quick else None, formats=formats)
 
     rows = _rows_with_bifurcation_periods(sw.rows, bif.rows)
     scores = score_claims(rows)
@@ -286,15 +382,28 @@ def build_report(
         "total_imposed_wrist": total(imp_scores),
         "resonance": res,
         "drop": drop,
+        "estimator_readings": readings,
         "controller_action": action,
         "period_classes": {str(r["omega"]): (r.get("period") or {}).get("label") for r in bif.rows},
+        "period_classes_drift": {str(r["omega"]): (r.get("period_drift") or {}).get("label") for r in bif.rows},
+        "subharmonic_ratio": {str(r["omega"]): r.get("subharmonic_ratio") for r in bif.rows},
         "lost_omegas": [r["omega"] for r in sw.rows if r["pen_lost"] or r.get("fault")],
         "calibration": calib,
+        "front": _front_summary(out),
         "reused_points": sum(x.skipped for x in sweeps.values()),
     }
     (data / "report.json").write_text(json.dumps(json_safe(summary), indent=1))
     (out / "report.md").write_text(render_markdown(summary, sw, portraits))
     return out
+
+
+def _front_summary(out: Path):
+    """``out/front/front_summary.json`` (written by ``pen-hand calibrate --export OUT/front``), or None."""
+    p = out / "front" / "front_summary.json"
+    try:
+        return json.loads(p.read_text()) if p.exists() else None
+    except (OSError, json.JSONDecodeError):
+        return None
 
 
 def _calibration_summary(out: Path):

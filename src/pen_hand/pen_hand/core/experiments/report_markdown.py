@@ -175,13 +175,33 @@ def render_markdown(summary: dict, sw, portraits: dict) -> str:
         "period p fits when every sample returns within 5 % of the signal's range after p samples "
         "(`pen_hand/core/experiments/period.py`).\n"
     )
+    L.append(
+        "Beyond that plain return test, two more readings of period doubling (issue 13): a drift-tolerant "
+        "test (the returns after p periods agree up to a slowly varying offset: the half second difference at "
+        "lag p within the same 5 %) and the spectral measure, the amplitude of q at ω/2 against its amplitude "
+        "at ω over the window's last even number of periods, mean and linear trend removed (docs/model.md, "
+        '"Period doubling seen properly").\n'
+    )
     classes: dict[str, list[float]] = {}
     for w, lab in summary["period_classes"].items():
         classes.setdefault(lab or "?", []).append(float(w))
-    L.append("| class | frequencies [rad/s] |")
-    L.append("| --- | --- |")
-    for lab, ws in sorted(classes.items()):
-        L.append(f"| {lab} | {_ranges(ws)} |")
+    drift: dict[str, list[float]] = {}
+    for w, lab in (summary.get("period_classes_drift") or {}).items():
+        drift.setdefault(lab or "?", []).append(float(w))
+    L.append("| class | plain test [rad/s] | drift-tolerant test [rad/s] |")
+    L.append("| --- | --- | --- |")
+    for lab in sorted(set(classes) | set(drift)):
+        L.append(f"| {lab} | {_ranges(classes.get(lab, [])) or '-'} | {_ranges(drift.get(lab, [])) or '-'} |")
+    sub = {
+        float(w): v for w, v in (summary.get("subharmonic_ratio") or {}).items() if v is not None and math.isfinite(v)
+    }
+    mostly_half = sorted(w for w, v in sub.items() if v >= 1.0)
+    if sub:
+        top = max(sub, key=lambda w: sub[w])
+        L.append(
+            f"\nThe pen moves more at ω/2 than at ω (ratio >= 1) at {_ranges(mostly_half) or 'no frequency'} rad/s; "
+            f"the largest ratio is {sub[top]:.2f} at {top:g} rad/s.\n"
+        )
     L.append("\n![bifurcation](bifurcation.png)\n")
     L.append("## Phase portraits (Figs 6.4-6.6)\n")
     L.append(f"`pen-hand portraits` (last 4π/ω of a {DURATION:g} s run; q–θ over the last 12π/ω).\n")
@@ -202,6 +222,9 @@ def render_markdown(summary: dict, sw, portraits: dict) -> str:
         f"largest position error after contact {_f(d['max_position_error_mm'])} mm, at the end "
         f"{_f(d['final_position_error_mm'])} mm; largest angle error {_f(d['max_angle_error_rad'])} rad.\n"
     )
+    line = _readings_line(d.get("readings") or {}, summary.get("estimator_readings") or {})
+    if line:
+        L.append(line)
     L.append("![Figure 4.3](fig_4_3_estimator_accel.png)\n\n![Figure 4.4](fig_4_4_estimator_position.png)\n")
     a = summary["controller_action"]
     L.append(
@@ -234,6 +257,10 @@ def render_markdown(summary: dict, sw, portraits: dict) -> str:
             for k, v in cal["params"].items():
                 L.append(f"| `{k}` | {v:.4g} |")
             L.append("")
+    if summary.get("front"):
+        from pen_hand.core.experiments.report_front import render_front
+
+        L.append(render_front(summary["front"], summary))
     return "\n".join(L) + "\n"
 
 
@@ -244,6 +271,33 @@ def _rel(path: str) -> str:
         return str(Path(path).resolve().relative_to(root))
     except (ValueError, OSError):
         return str(path)
+
+
+def _readings_line(drop: dict, osc: dict) -> str:
+    """The two readings of eq 4.3 side by side (study / midpoint), or "" without their figures."""
+
+    def both(src, key):
+        return f"{_f(src['study'].get(key))} / {_f(src['midpoint'].get(key))}"
+
+    parts = [
+        "Both readings of eq 4.3, the study's (q̈ at t_k, the default) / the midpoint reading (q̈ at "
+        "t_k − T_s/2, the offset along the pen held where eq 4.12 is unsolvable; docs/model.md, "
+        '"[A-estimator-midpoint]"), sensing as configured (perfect by default)'
+    ]
+    if {"study", "midpoint"} <= set(osc):
+        parts.append(
+            f"in the grasped oscillation (A = {_f(osc.get('amplitude'))} rad, ω = {_f(osc.get('frequency'))} rad/s, "
+            f"{_f(osc.get('duration'))} s) "
+            f"the position error is {both(osc, 'rms_position_error_mm')} mm rms, "
+            f"{both(osc, 'median_position_error_mm')} mm median, {both(osc, 'max_position_error_mm')} mm at worst"
+        )
+    if {"study", "midpoint"} <= set(drop):
+        parts.append(
+            f"in the drop after first contact {both(drop, 'max_position_error_mm')} mm at worst, "
+            f"{both(drop, 'median_position_error_mm')} mm median, and eq 4.3's q̈ in sustained contact is off by "
+            f"{both(drop, 'accel_rms_error_steady')} rad/s² rms against the true q̈ at the instant each reading gives it"
+        )
+    return parts[0] + ": " + "; ".join(parts[1:]) + ".\n" if len(parts) > 1 else ""
 
 
 def _f(v) -> str:

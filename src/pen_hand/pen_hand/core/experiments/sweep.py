@@ -31,10 +31,10 @@ runner or configuration) is refused before anything runs.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 
-from pen_hand.core.executor import default_jobs, executor
+from pen_hand.core.executor import Backend, as_backend, executor
 
 # the sweep's parts, importable from here as one API
 from pen_hand.core.experiments.sweep_folder import CSV_COLUMNS, SweepFolder, SweepResult, write_outputs
@@ -79,10 +79,11 @@ def run_sweep(
     spec: SweepSpec,
     cfg,
     out: str | Path | None,
-    jobs: int | None = None,
+    jobs: int | Backend | None = None,
     progress: bool = False,
     point_fn: Callable | None = None,
     plot: bool = True,
+    formats: Iterable[str] = ("png",),
 ) -> SweepResult:
     """Run (or resume) a sweep.
 
@@ -93,30 +94,47 @@ def run_sweep(
         Base configuration; reference frequency, amplitude and duration are set per point.
     out : path or None
         Output folder (resumable); None keeps nothing on disk.
-    jobs : int, optional
-        Worker processes (default: all cores; forced to 1 for the node graph).
+    jobs : int or Backend, optional
+        Worker processes (default: all cores; forced to 1 for the node graph),
+        or a :class:`~pen_hand.core.executor.Backend` (a Dask cluster; not for
+        the node graph).  The rows are the same on every backend.
     progress : bool
         Show a tqdm progress bar.
     point_fn : callable(cfg, spec, omega) -> row, optional
         Replaces :func:`simulate_point` (a picklable top-level function).
+    plot : bool
+        Draw ``frequency_response.png`` into the folder.
+    formats : iterable of str
+        Figure formats besides the PNG (``"svg"``, ``"pdf"``; :func:`.figures.parse_formats`).
 
     Raises
     ------
     SweepError
         Bad range, duration, amplitude, jobs or output folder; before anything runs.
+    ValueError
+        An unknown figure format; before anything runs.
     """
     spec = spec.validate()
-    if jobs is None:
-        jobs = default_jobs()
-    if not (isinstance(jobs, int) and jobs >= 1):
-        raise SweepError(f"jobs = {jobs!r}: allowed: an integer >= 1")
+    if plot:
+        from pen_hand.core.experiments.figures import parse_formats
+
+        formats = parse_formats(formats)
+    try:
+        backend = as_backend(jobs)
+    except ValueError as exc:
+        raise SweepError(str(exc)) from None
     if spec.runner == "graph":
         if point_fn is None:
             raise SweepError(
                 "runner = 'graph': pass the node graph's point function "
                 "(pen_hand.ros.graph_point.graph_point) as point_fn"
             )
-        jobs = 1  # the node graph is a set of processes of its own
+        if backend.dask:
+            raise SweepError(
+                f"runner = 'graph' on a {backend.describe()}: the node graph runs on this host, over its own "
+                "DDS domain; allowed: jobs as an integer (local processes), not a Dask scheduler or workers"
+            )
+        backend = Backend(jobs=1)  # the node graph is a set of processes of its own
     fn = point_fn or simulate_point
     folder = None
     done: dict = {}
@@ -145,7 +163,7 @@ def run_sweep(
     # long points first: settle/periods sweeps are longest at low ω
     order = sorted(todo, key=lambda w: -spec.duration_at(w))
     try:
-        with executor(jobs, tasks=len(order)) as ex:
+        with executor(backend, tasks=len(order)) as ex:
             for _, row in ex.imap_unordered(fn, [(cfg, spec, w) for w in order]):
                 finish(row)
     finally:
@@ -160,5 +178,5 @@ def run_sweep(
         wall_s=time.perf_counter() - t0,
     )
     if folder is not None:
-        write_outputs(result, folder.path, plot=plot)
+        write_outputs(result, folder.path, plot=plot, formats=formats)
     return result

@@ -9,6 +9,7 @@ import csv
 import json
 import math
 import time
+from collections.abc import Iterable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -137,8 +138,8 @@ CSV_COLUMNS = (
 )
 
 
-def write_outputs(result: SweepResult, folder: Path, plot: bool = True) -> None:
-    """sweep.csv, sweep.json and frequency_response.png of a sweep."""
+def write_outputs(result: SweepResult, folder: Path, plot: bool = True, formats: Iterable[str] = ("png",)) -> None:
+    """sweep.csv, sweep.json and frequency_response.png (and .svg/.pdf as ``formats`` asks) of a sweep."""
     folder = Path(folder)
     with open(folder / "sweep.csv", "w", newline="") as fh:
         w = csv.writer(fh)
@@ -156,4 +157,4 @@ def write_outputs(result: SweepResult, folder: Path, plot: bool = True) -> None:
     if plot:
         from pen_hand.core.experiments.figures import plot_frequency_response
 
-        plot_frequency_response(result, folder / "frequency_response.png")
+        plot_frequency_response(result, folder / "frequency_response.png", formats=formats)

@@ -24,7 +24,7 @@ def evaluate(traj, omega: float, amplitude: float, duration: float, settle: floa
     ``settle`` is where the steady window starts; portraits and sections use
     the window [settle, end].
     """
-    from pen_hand.core.experiments.period import classify_signal
+    from pen_hand.core.experiments.period import classify_signal, subharmonic_ratio
     from pen_hand.core.experiments.shapes import squareness
     from pen_hand.core.experiments.traces import fine_of
 
@@ -52,6 +52,12 @@ def evaluate(traj, omega: float, amplitude: float, duration: float, settle: floa
     row["theta_amp"] = float(np.max(np.abs(f.theta[steady]))) if held and steady.any() else float("nan")
     res, times, samples = classify_signal(f.t, f.q, omega, settle, t_end, lost=not held, rate=f.q_rate)
     row["period"] = res.to_dict()
+    # period doubling seen two more ways: returns up to a slow drift, and the ω/2 spectrum
+    res_drift, _, _ = classify_signal(f.t, f.q, omega, settle, t_end, lost=not held, rate=f.q_rate, drift=True)
+    row["period_drift"] = res_drift.to_dict()
+    sub = subharmonic_ratio(f.t, f.q, omega, settle) if held else None
+    row["subharmonic_ratio"] = sub["ratio"] if sub else float("nan")
+    row["subharmonic_amp"] = sub["amp_half"] if sub else float("nan")
     row["poincare_t"] = [float(v) for v in times]
     row["poincare_q"] = [float(v) for v in (samples[:, 0] if samples.ndim == 2 else samples)]
     row["poincare_q_rate"] = [float(v) for v in samples[:, 1]] if samples.ndim == 2 else []

@@ -1,0 +1,123 @@
+"""Speed of the scale-out backend (issue 13): the same calibration evaluations on local
+processes and on a Dask LocalCluster, 1 and 2 workers each, in one run.
+
+    python benchmarks/scale_speed.py [--n 40] [--seed 1] [--set key=value ...]
+
+Evaluates the N parameter sets of ``candidates_random(N, seed)`` with
+``evaluate_candidate(base_cfg, params)`` (pen_hand.core.experiments.calibrate) four
+times: on local worker processes (``ProcessExecutor``; 1 worker is one worker
+process, not this one) with 1 and 2 workers, and on a ``distributed.LocalCluster``
+of 1 and 2 single-threaded worker processes.  Each wall time runs from asking for
+the backend to the last result, so pool / cluster start-up and each worker's numba
+cache load are inside it, as a user sees it; the start-up alone is reported
+beside it.  The results must be identical on all four (wall times aside).
+
+Last line JSON: n, local_1_s, local_2_s, dask_1_s, dask_2_s (and *_startup_s),
+dask_speedup_2_over_1, local_speedup_2_over_1, dask_overhead_1 and dask_overhead_2
+(dask wall / local wall - 1 at the same worker count), identical, the targets
+(speedup >= 1.8, overhead <= 0.10), ok, cores.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+
+SPEEDUP_TARGET = 1.8
+OVERHEAD_TARGET = 0.10
+
+
+def timed(make, tasks) -> tuple[float, float, dict]:
+    """Wall time (start-up included), start-up time and the results by index."""
+    from pen_hand.core.experiments.calibrate import evaluate_candidate
+
+    t0 = time.perf_counter()
+    with make() as ex:
+        started = time.perf_counter() - t0
+        results = dict(ex.imap_unordered(evaluate_candidate, tasks))
+    return time.perf_counter() - t0, started, results
+
+
+def comparable(result: dict) -> str:
+    """A result without its wall time, as exact text (floats by repr, NaN as NaN)."""
+    return json.dumps({k: v for k, v in result.items() if k != "wall_s"}, sort_keys=True, default=repr)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=40, help="calibration evaluations per backend (default 40)")
+    ap.add_argument("--seed", type=int, default=1, help="seed of candidates_random (default 1)")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a base parameter")
+    args = ap.parse_args()
+    if args.n < 1:
+        ap.error(f"--n = {args.n}: allowed: an integer >= 1")
+    from pen_hand.core.executor import SINGLE_THREADED
+
+    for key, value in SINGLE_THREADED.items():  # as `pen-hand` does, before numpy is imported
+        os.environ.setdefault(key, value)
+    from pen_common.core.params import load_config
+    from pen_hand.core.executor import Backend, ProcessExecutor, executor
+    from pen_hand.core.experiments.calibrate import candidates_random
+    from pen_hand.core.inprocess import run
+
+    cores = os.cpu_count() or 1
+    cfg = load_config(overrides=args.set)
+    t0 = time.perf_counter()
+    run(cfg, duration=0.05)  # compile / fill the numba cache once, outside the timings
+    print(f"warm-up: {time.perf_counter() - t0:.2f} s")
+    tasks = [(cfg, params) for _cid, params in candidates_random(args.n, args.seed)]
+    backends = {
+        # pairs at the same worker count run one after the other: the machine's load changes slowly
+        "local_1": lambda: ProcessExecutor(1),
+        "dask_1": lambda: executor(Backend(workers=1), tasks=len(tasks)),
+        "local_2": lambda: ProcessExecutor(2),
+        "dask_2": lambda: executor(Backend(workers=2), tasks=len(tasks)),
+    }
+    out: dict = {"n": args.n}
+    results = {}
+    for name, make in backends.items():
+        wall, started, results[name] = timed(make, tasks)
+        out[f"{name}_s"] = round(wall, 3)
+        out[f"{name}_startup_s"] = round(started, 3)
+        print(f"{name:8s}: {wall:7.2f} s wall for {args.n} evaluations (start-up {started:.2f} s)")
+    ref = results["local_1"]
+    identical = all(
+        len(r) == len(ref) and all(comparable(r[i]) == comparable(ref[i]) for i in ref) for r in results.values()
+    )
+    out["dask_speedup_2_over_1"] = round(out["dask_1_s"] / out["dask_2_s"], 3)
+    out["local_speedup_2_over_1"] = round(out["local_1_s"] / out["local_2_s"], 3)
+    for w in (1, 2):
+        out[f"dask_overhead_{w}"] = round(out[f"dask_{w}_s"] / out[f"local_{w}_s"] - 1, 3)
+    scores = sorted((r["total"] for r in ref.values()), reverse=True)
+    print(
+        f"speed-up 2 over 1 worker: Dask x{out['dask_speedup_2_over_1']:.2f} (target >= {SPEEDUP_TARGET:g}), "
+        f"local x{out['local_speedup_2_over_1']:.2f}"
+    )
+    print(
+        f"Dask overhead against local processes: {out['dask_overhead_1']:+.1%} with 1 worker, "
+        f"{out['dask_overhead_2']:+.1%} with 2 (target <= {OVERHEAD_TARGET:.0%})"
+    )
+    print(
+        f"results identical on all four backends: {'yes' if identical else 'NO'} "
+        f"(best score {scores[0]:.2f} / 6 of {len(scores)})"
+    )
+    ok = (
+        identical
+        and out["dask_speedup_2_over_1"] >= SPEEDUP_TARGET
+        and max(out["dask_overhead_1"], out["dask_overhead_2"]) <= OVERHEAD_TARGET
+    )
+    out.update(
+        identical=identical,
+        speedup_target=SPEEDUP_TARGET,
+        overhead_target=OVERHEAD_TARGET,
+        ok=ok,
+        cores=cores,
+    )
+    print(json.dumps(out))
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,76 @@
+"""The largest physics step the semi-implicit Euler integrator can take with given parameters (no rclpy).
+
+docs/model.md, "Integrator stability", derives it.  Each stiff mode of the
+plant is a mass m on a spring k with a damper c; semi-implicit (symplectic)
+Euler, v += dt (-k x - c v)/m, x += dt v, is stable iff ω² dt² + 2 γ dt < 4
+(ω² = k/m, γ = c/m: the Jury conditions of its 2×2 step matrix, whose
+determinant is 1 - γ dt), i.e. dt < 4 / (γ + sqrt(γ² + 4 ω²)).  The modes:
+
+* **contact** (eqs 2.1-2.2) of the held pen: at the grasp's penetration δ* of
+  eq 5.6 (friction carries the pen: 2 μ_d k δ*^a = m_p g), stiffness
+  a k δ*^(a-1) and damping k β δ*^a / δ̇₋ with δ̇₋ at its floor (a contact
+  present from t = 0 has no approach speed), on the pen against the finger,
+  1/m = 1/m_p + 1/m_f (a contact at the pen's centre: the heaviest effective
+  mass, so a step above this bound is unstable wherever the contact sits);
+* **adhesion spring** (eq 2.3): K_s on the pen's mass;
+* **finger servo** (eq 5.1): K_p,f and K_d,f + K_v,f on the finger's mass.
+
+A config whose step exceeds the bound is refused
+(:func:`pen_common.core.params.cross_check`): it is a necessary condition,
+not a guarantee of accuracy (that is the convergence study's, docs/model.md
+"Integrator: a step").  With the defaults the contact mode binds at
+5.1e-4 s; measured: the default oscillation keeps the pen at 5e-4 s and
+loses it at 1e-3 s within 0.02 s.  The section 4.3 drop, whose contacts
+strike off-centre (1/m gains (L/2)²/I_p: 3× lighter at the pen's end), leaves
+the hand from 2e-4 s, below the bound; the default step 2.5e-5 s is 20×
+below it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+__all__ = ["MODES", "mode_limit", "step_limits", "step_bound"]
+
+#: what each mode's limit rests on (the parameters a refusal names)
+MODES = {
+    "contact": "pen_sim.contact.stiffness, exponent, restitution, approach_speed_floor and friction.mu_dynamic "
+    "against pen.mass and finger.mass",
+    "adhesion spring": "pen_sim.friction.stick_stiffness against pen.mass",
+    "finger servo": "pen_sim.hand.servo.* against finger.mass",
+}
+
+
+def mode_limit(stiffness: float, damping: float, mass: float) -> float:
+    """The largest stable semi-implicit Euler step of m x'' + c x' + k x = 0 [s] (inf: no limit)."""
+    if not mass > 0.0:
+        return 0.0
+    gamma, omega2 = damping / mass, stiffness / mass
+    denom = gamma + math.sqrt(gamma * gamma + 4.0 * omega2)
+    return math.inf if denom <= 0.0 else 4.0 / denom
+
+
+def step_limits(shared: Mapping[str, Any], sim: Mapping[str, Any], beta: float) -> dict[str, float]:
+    """The step limit of each stiff mode [s], by name (``shared``: the ``/**`` keys, ``sim``: pen_sim's)."""
+    m_p = shared["pen.mass"]
+    m_f, g = shared["finger.mass"], shared["gravity"]
+    k, a = sim["contact.stiffness"], sim["contact.exponent"]
+    floor, mu_d = sim["contact.approach_speed_floor"], sim["friction.mu_dynamic"]
+    out: dict[str, float] = {}
+    if sim["friction.enabled"] and mu_d > 0.0 and g > 0.0:
+        delta = (m_p * g / (2.0 * mu_d * k)) ** (1.0 / a)  # eq 5.6's δ*
+        inv_m = 1.0 / m_p + 1.0 / m_f  # a contact at the pen's centre: the heaviest, most benign case
+        out["contact"] = mode_limit(a * k * delta ** (a - 1.0), k * beta * delta**a / floor, 1.0 / inv_m)
+        out["adhesion spring"] = mode_limit(sim["friction.stick_stiffness"], 0.0, m_p)
+    servo_c = sim["hand.servo.center_damping"] + sim["hand.servo.finger_damping"]
+    out["finger servo"] = mode_limit(sim["hand.servo.center_stiffness"], servo_c, m_f)
+    return out
+
+
+def step_bound(shared: Mapping[str, Any], sim: Mapping[str, Any], beta: float) -> tuple[float, str]:
+    """The binding limit [s] and its mode's name."""
+    limits = step_limits(shared, sim, beta)
+    name = min(limits, key=lambda n: limits[n])
+    return limits[name], name

@@ -1,0 +1,182 @@
+"""The multi-objective calibration: candidates, the Pareto front, the cheap rejection, the choice."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from pen_common.core.params import load_config
+from pen_hand.core.experiments import front as F
+from pen_hand.core.experiments.claims import CLAIMS, SCORE_OMEGAS
+from pen_hand.core.experiments.sweep_spec import SweepError
+
+
+def _res(id_, n_fitted=0, **scores):
+    sc = {k: 0.0 for k in CLAIMS} | scores
+    return {"id": id_, "kind": "study", "values": {}, "n_fitted": n_fitted, "scores": sc, "total": sum(sc.values())}
+
+
+def test_candidates_are_a_prefix_of_a_larger_search():
+    """Candidate i depends on (seed, i) only: --n 100000 starts with the sets of --n 50."""
+    small, large = F.candidates(50, 13), F.candidates(200, 13)
+    assert [c.to_dict() for c in small] == [c.to_dict() for c in large[:50]]
+    assert F.candidates(50, 14)[0].to_dict() != small[0].to_dict()
+
+
+def test_candidates_cover_every_fitted_count_and_both_controllers():
+    cs = F.candidates(1500, 1)
+    counts = {c.n_fitted for c in cs}
+    assert counts == set(range(1, 10 + 1))  # 10 dimensions per controller; 0 is the predicted set
+    share = sum(c.kind == "predictive" for c in cs) / len(cs)
+    assert abs(share - F.CONTROLLER_SHARE["predictive"]) < 0.05
+    for c in cs[:200]:
+        used = {d.name for d in c.dims()}
+        assert set(c.values) <= used
+        for d in c.dims():
+            v = c.value(d)
+            assert v == d.nominal if d.name not in c.values else (v == 0.0 or d.lo <= v <= d.hi)
+
+
+def test_overrides_map_dimensions_to_each_controllers_keys():
+    cfg = load_config()
+    for kind in ("study", "predictive"):
+        c = F.Candidate("x", kind, {d.name: d.hi for d in F.FRONT_SPACE if kind in d.keys})
+        o = c.overrides()
+        assert o["pen_controller.kind"] == kind
+        cfg2 = cfg.with_overrides(o)  # every key exists and every range admits the box's ends
+        if kind == "study":
+            assert cfg2.controller.grasp.gain == pytest.approx(1e4)
+            assert "pen_controller.predictive.grasp_gain" not in o
+        else:
+            assert cfg2.controller.predictive.squeeze_factor == pytest.approx(4.0)
+            assert "pen_controller.grasp.penetration_ref" not in o
+    nominal = F.nominal_candidate("study").overrides()
+    assert nominal["pen_controller.grasp.gain"] == 2630.0  # study eq 5.7
+    assert nominal["base.inertia"] == pytest.approx(1.7584e-5)  # study Table 1
+
+
+def test_pareto_front_keeps_exactly_the_non_dominated():
+    rs = [
+        _res("ab", 3, a=1.0, b=1.0),
+        _res("a-fewer", 1, a=1.0),  # fewer fitted: not dominated by "ab"
+        _res("a-more", 4, a=1.0),  # dominated by "a-fewer" (same scores, more fitted) and by "ab"
+        _res("cd", 5, c=1.0, d=0.5),
+        _res("c", 5, c=1.0, d=0.25),  # dominated by "cd"
+        _res("tie", 5, c=1.0, d=0.5),  # ties with "cd": both kept
+        {"id": "broken", "error": "mu_static < mu_dynamic"},
+    ]
+    ids = [r["id"] for r in F.pareto_front(rs)]
+    assert sorted(ids) == ["a-fewer", "ab", "cd", "tie"]
+    assert ids[0] == "ab"  # best total first
+    # brute force: nothing in the front is dominated, everything out of it is
+    obj = {r["id"]: F.objectives_of(r) for r in rs if "scores" in r}
+    for i, fi in obj.items():
+        dominated = any(np.all(fj >= fi) and np.any(fj > fi) for j, fj in obj.items() if j != i)
+        assert dominated == (i not in ids)
+
+
+def test_claim_pairs_counts_sets_reaching_both():
+    rs = [_res("1", a=1.0, b=0.8), _res("2", a=1.0, c=0.9), _res("3", b=0.2)]
+    p = F.claim_pairs(rs)
+    assert p["single"]["a"] == 2 and p["single"]["b"] == 1 and p["single"]["c"] == 1
+    assert p["pairs"]["ab"] == 1 and p["pairs"]["ac"] == 1 and p["pairs"]["bc"] == 0
+    assert p["best_together"] == 2
+    assert sum(p["histogram"].values()) == 3
+
+
+def test_choose_default_prefers_reproduced_claims_then_robustness():
+    a = _res("many", 6, a=1.0, b=1.0, c=1.0) | {"robust": {"perturbation_kept": 0.5, "long_run_kept": 1.0}}
+    b = _res("robust", 2, a=1.0, b=1.0) | {"robust": {"perturbation_kept": 1.0, "long_run_kept": 1.0}}
+    assert F.choose_default([a, b])["id"] == "many"
+    c = _res("many-robust", 6, a=1.0, b=1.0, c=1.0) | {"robust": {"perturbation_kept": 0.9, "long_run_kept": 1.0}}
+    assert F.choose_default([a, b, c])["id"] == "many-robust"
+    assert F.choose_default([]) is None
+
+
+def test_evaluation_order_runs_band_a_first():
+    order = F.evaluation_order(SCORE_OMEGAS)
+    assert sorted(order) == sorted(SCORE_OMEGAS)
+    band = [w for w in order if 4.0 <= w <= 25.0]
+    assert order[: len(band)] == sorted(band)
+
+
+def test_a_set_that_drops_the_pen_is_rejected_at_its_first_loss():
+    """The study's K_T = 10 read in SI throws the pen out at once: rejected at 4 rad/s, one run paid."""
+    cfg = load_config()
+    r = F.evaluate_set(cfg, F.study_literal_candidate())
+    assert r["rejected_at"] == 4.0
+    assert [row["omega"] for row in r["rows"]] == [4.0]
+    assert r["rows"][0]["pen_lost"]
+    assert r["scores"]["a"] == 0.0 and math.isnan(r["scores"]["d"])  # (d) not run: NaN, the front counts 0
+    assert F.objectives_of(r)[3] == 0.0
+
+
+def test_search_is_resumable_and_refuses_another_box(tmp_path):
+    cfg = load_config()
+    omegas = (4.0, 58.0)
+    out = tmp_path / "front"
+    rs = F.run_front_search(cfg, out, n=3, seed=5, jobs=1, omegas=omegas, duration=0.3)
+    assert len(rs) == 3
+    first = (out / "results.jsonl").read_text()
+    rs = F.run_front_search(cfg, out, n=4, seed=5, jobs=1, omegas=omegas, duration=0.3)
+    assert len(rs) == 4 and (out / "results.jsonl").read_text().startswith(first)  # 3 kept, 1 added
+    assert json.loads((out / "search.json").read_text())["stages"] == [{"stage": "random", "seed": 5, "n": 4}]
+    with pytest.raises(SweepError, match="duration"):
+        F.run_front_search(cfg, out, n=4, seed=5, jobs=1, omegas=omegas, duration=0.4)
+    # a refine stage around the front (and the committed set) adds its children to the same results
+    rs = F.run_front_search(cfg, out, n=2, seed=9, refine=True, top=3, jobs=1, omegas=omegas, duration=0.3)
+    assert len(rs) == 6 and sum(r["id"].startswith("r9-") for r in rs) == 2
+    stages = json.loads((out / "search.json").read_text())["stages"]
+    assert stages[1]["stage"] == "refine" and stages[1]["parents"][-1]["id"] == "round1-default"
+    with pytest.raises(SweepError, match="n = 0"):
+        F.run_front_search(cfg, out, n=0, seed=5)
+
+
+def test_configured_candidate_reads_the_committed_set():
+    """The round-1 default as a candidate: its seven calibrated values, the rest at their nominal ones."""
+    cfg = load_config()
+    c = F.configured_candidate(cfg)
+    assert c.kind == "study"
+    assert c.values["manipulation_stiffness"] == pytest.approx(cfg.controller.manipulation.stiffness)
+    assert "grasp_gain" not in c.values  # the committed K_p,δ is the study's 2630 N/m: nominal
+    back = cfg.with_overrides(c.overrides())
+    assert back.controller.manipulation.damping == cfg.controller.manipulation.damping
+    assert back.sim.friction.mu_static == cfg.sim.friction.mu_static
+
+
+@pytest.mark.slow
+def test_robustness_of_a_set_that_holds_nothing():
+    """The study's literal gains lose the pen at once: nothing reproduced to keep, nothing held to keep
+    over 15 s, no delay tolerated (lost without any)."""
+    rb = F.robustness(load_config(), F.study_literal_candidate())
+    assert rb["reproduced"] == [] and rb["perturbation_kept"] == 0.0
+    assert rb["long_run_kept"] == 0.0 and rb["delay_margin_ms"] is None
+
+
+def test_refine_children_are_deterministic_and_can_fit_fewer():
+    parent = F.Candidate("p", "study", {d.name: d.nominal * 1.5 for d in F.FRONT_SPACE[:6]})
+    kids = F.refine_candidates([parent], 400, seed=3, width=0.1)
+    assert [k.to_dict() for k in kids] == [k.to_dict() for k in F.refine_candidates([parent], 400, seed=3, width=0.1)]
+    counts = [k.n_fitted for k in kids]
+    assert min(counts) < parent.n_fitted < max(counts)  # parameters dropped back to nominal, and added
+    assert all(k.n_fitted >= 1 and k.kind == "study" for k in kids)
+    for k in kids[:50]:
+        for d in k.dims():
+            if d.name in k.values and k.values[d.name] != 0.0:
+                assert d.lo <= k.values[d.name] <= d.hi
+
+
+def test_cli_refuses_bad_backend_and_empty_export(tmp_path, capsys):
+    from pen_hand import cli
+
+    assert cli.main(["calibrate", "--stage", "front", "--n", "1", "--workers", "0", "--out", str(tmp_path / "a")]) == 2
+    assert "workers" in capsys.readouterr().err
+    assert cli.main(["calibrate", "--stage", "front", "--n", "0", "--out", str(tmp_path / "b")]) == 2
+    assert "n = 0" in capsys.readouterr().err
+    (tmp_path / "c").mkdir()
+    (tmp_path / "c" / "search.json").write_text('{"kind": "front"}')
+    assert cli.main(["calibrate", "--out", str(tmp_path / "c"), "--export", str(tmp_path / "d")]) == 2
+    assert "no results" in capsys.readouterr().err

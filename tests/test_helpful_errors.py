@@ -1,0 +1,50 @@
+"""A mistyped parameter name gets a "did you mean", not the list of every name (issue 12)."""
+
+from __future__ import annotations
+
+import pytest
+
+from pen_common.core.params import ConfigError, did_you_mean, load_config
+
+
+@pytest.mark.parametrize(
+    "typo, meant",
+    [
+        ("reference.frequncy", "pen_controller.reference.frequency"),
+        ("pen_controller.reference.frequncy", "pen_controller.reference.frequency"),
+        ("contact.stifness", "pen_sim.contact.stiffness"),
+        ("pen.mas", "pen.mass"),
+    ],
+)
+def test_a_mistyped_set_key_names_the_key_meant(typo, meant):
+    with pytest.raises(ConfigError) as err:
+        load_config(overrides=[f"{typo}=1"])
+    message = str(err.value)
+    assert f"unknown parameter '{typo}'; did you mean '{meant}'?" in message, message
+    assert message.count("'") <= 4, message  # one suggestion, not a list
+
+
+def test_no_near_name_says_where_the_names_are():
+    assert "config/pen_hand.yaml" in did_you_mean("nonsense.key")
+
+
+def test_a_mistyped_key_in_the_file_is_named_with_the_one_meant(tmp_path):
+    from pen_common.core.params import DEFAULT_CONFIG
+
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(DEFAULT_CONFIG.read_text().replace("stiffness: 200000.0", "stifness: 200000.0", 1))
+    with pytest.raises(
+        ConfigError,
+        match=r"unknown parameter 'pen_sim.contact.stifness' = 200000.0; did you mean "
+        r"'pen_sim.contact.stiffness'\?",
+    ):
+        load_config(bad)
+
+
+def test_an_abbreviated_option_of_run_is_refused(capsys):
+    from pen_hand.cli import main
+
+    with pytest.raises(SystemExit) as exit_:
+        main(["run", "--realtim", "--in-process"])
+    assert exit_.value.code == 2
+    assert "unrecognized arguments: --realtim" in capsys.readouterr().err
