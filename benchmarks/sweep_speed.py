@@ -20,7 +20,7 @@ import os
 import tempfile
 import time
 
-TARGET_S = 60.0
+TARGET_S = 5.0  # issue 13: the full default sweep under 5 s wall with 2 workers (issue 5 asked 60 s)
 
 
 def timed_sweep(cfg, jobs: int) -> tuple[float, int, int]:

@@ -42,6 +42,9 @@ pen_sim:
         center_damping: 10.4
         finger_damping: 10.0
         center_ref: 0.0
+      effort_limit:
+        wrist: 10.0
+        finger: 1000.0
       command_delay_samples: 0
       command_delay_jitter: none
       command_delay_jitter_max_samples: 0
@@ -87,6 +90,8 @@ pen_sensors:
 pen_estimator:
   ros__parameters:
     min_force_difference: 0.001
+    acceleration_instant: end
+    hold_offset_when_unsolvable: false
 pen_controller:
   ros__parameters:
     kind: study

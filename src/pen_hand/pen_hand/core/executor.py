@@ -277,6 +277,7 @@ class DaskExecutor(Executor):
                 raise BackendError(
                     f"scheduler = {backend.scheduler!r}: no Dask scheduler answered there ({exc})"
                 ) from exc
+        self._client.register_plugin(_switch_interval_plugin())
         # workers known now (an existing cluster may still be adding some)
         self.workers = max(1, sum(self._client.nthreads().values()))
 
@@ -333,6 +334,32 @@ def _port_free(port: int) -> bool:
     return True
 
 
+#: the GIL switch interval of a Dask worker process [s] (CPython's default: 0.005).  A worker
+#: runs each task in a thread beside its event loop; every 5 ms the task thread handed the GIL
+#: over to the loop's periodic callbacks, and for this GIL-bound loop that cost a lone worker
+#: 25-45 % against a local process (one batch of 14 evaluations: 22.0 s in a worker thread, 18.0 s
+#: with 0.1 s, 17.0 s in a plain process; benchmarks/scale_speed.py).  The loop still runs at
+#: least every WORKER_SWITCH_INTERVAL, far inside Dask's heartbeat and time-outs (seconds).
+WORKER_SWITCH_INTERVAL = 0.05
+
+
+def _switch_interval_plugin() -> Any:
+    """A worker plugin that sets :data:`WORKER_SWITCH_INTERVAL` on every worker, present and future.
+
+    On an existing cluster (``--scheduler``) it changes that cluster's workers too (only their
+    thread scheduling, never a result); defined here so that ``distributed`` stays a lazy import.
+    """
+    from distributed.diagnostics.plugin import WorkerPlugin
+
+    class SwitchInterval(WorkerPlugin):
+        name = "pen-hand-switch-interval"
+
+        def setup(self, worker) -> None:
+            sys.setswitchinterval(WORKER_SWITCH_INTERVAL)
+
+    return SwitchInterval()
+
+
 def local_cluster(workers: int) -> Any:
     """Start a ``distributed.LocalCluster`` of ``workers`` single-threaded worker processes.
 
@@ -347,7 +374,11 @@ def local_cluster(workers: int) -> Any:
 
     env = dict(dask.config.get("distributed.nanny.pre-spawn-environ", default={}) or {}) | SINGLE_THREADED
     port = DASHBOARD_PORT if _port_free(DASHBOARD_PORT) else 0
-    with dask.config.set({"distributed.nanny.pre-spawn-environ": env}):
+    # the worker's statistical profiler samples the task thread's stack every 10 ms, and
+    # for this GIL-bound Python loop that stole a third of a lone worker's time (measured by
+    # benchmarks/scale_speed.py: +50 % against a local process with 1 worker); off
+    settings = {"distributed.nanny.pre-spawn-environ": env, "distributed.worker.profile.enabled": False}
+    with dask.config.set(settings):
         cluster = distributed.LocalCluster(
             n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=f":{port}"
         )

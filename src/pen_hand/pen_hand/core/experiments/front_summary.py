@@ -35,7 +35,8 @@ __all__ = ["FRONT_COMMANDS", "describe_set", "verdicts", "export_front", "plot_f
 #: the committed search, in order (docs/model.md, "The Pareto front")
 FRONT_COMMANDS = (
     "pen-hand calibrate --out runs/front --stage front --n 5200 --seed 13 --jobs 2",
-    "pen-hand calibrate --out runs/front --stage robust --top 30 --jobs 2",
+    "pen-hand calibrate --out runs/front --stage front-refine --n 800 --seed 14 --top 20 --jobs 2",
+    "pen-hand calibrate --out runs/front --stage robust --top 40 --jobs 2",
     "pen-hand calibrate --out runs/front --export docs/report/front",
 )
 

@@ -261,13 +261,16 @@ def controller_action_figure(cfg, out: Path, duration: float | None = None, form
 
 
 def _rows_with_bifurcation_periods(sweep_rows, bif_rows):
-    """Sweep rows whose period class comes from the longer bifurcation runs."""
-    per = {r["omega"]: r.get("period") for r in bif_rows}
+    """Sweep rows whose period readings (plain, drift-tolerant, ω/2 ratio) all come from the
+    longer bifurcation runs: one run's, so that a pen lost there is lost for all three."""
+    bif = {r["omega"]: r for r in bif_rows}
     out = []
     for r in sweep_rows:
         r2 = dict(r)
-        if r["omega"] in per and per[r["omega"]] is not None:
-            r2["period"] = per[r["omega"]]
+        b = bif.get(r["omega"])
+        if b is not None and b.get("period") is not None:
+            for key in ("period", "period_drift", "subharmonic_ratio"):
+                r2[key] = b.get(key)
         out.append(r2)
     return out
 

@@ -111,7 +111,11 @@ def render_front(front: dict, summary: dict) -> str:
     L.append("")
     if chosen:
         L.append(
-            f"**The default chosen from the front**, `{chosen['id']}` ({chosen['kind']} controller), by the rule: {chosen.get('rule', '')}.\n"
+            f"**The set chosen from the front**, `{chosen['id']}` ({chosen['kind']} controller), by the rule: "
+            f"{chosen.get('rule', '')}.  It is not the committed default: its claims here are judged on the "
+            "scoring grid's 5 s runs, and this report's stricter reading (the full grid, period classes from the "
+            'longer bifurcation runs) must confirm them first; README.md, "The claims at scale", gives that '
+            "comparison.\n"
         )
         L.append("| parameter | value | nominal | |")
         L.append("| --- | --- | --- | --- |")
