@@ -111,3 +111,117 @@ def test_installed_help_lists_every_subcommand_with_an_example():
     for name in present:
         assert f"\n    {name} " in shown.stdout, name
         assert f"pen-hand {name}" in examples, name
+
+
+def test_version_goes_to_stdout(capsys):
+    with pytest.raises(SystemExit) as stop:
+        cli.main(["--version"])
+    assert stop.value.code == 0
+    out, err = capsys.readouterr()
+    assert out.startswith("pen-hand ") and not err
+
+
+def test_traceback_flag_after_the_subcommand(extra_subcommands, capsys):
+    extra_subcommands(go=RAISES.format(name="go", exc="ValueError", body="raise ValueError('x')"))
+    with pytest.raises(ValueError):
+        cli.main(["go", "--traceback"])
+    assert cli.main(["go"]) == 2  # not given anywhere: one line
+    assert "pen-hand: error: x" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("typo, meant", [("rnu", "run"), ("sweeep", "sweep"), ("portrait", "portraits")])
+def test_a_misspelled_subcommand_gets_did_you_mean(capsys, typo, meant):
+    with pytest.raises(SystemExit) as stop:
+        cli.main(["--traceback", typo, "--in-process"])
+    assert stop.value.code == 2
+    err = capsys.readouterr().err
+    assert f"unknown command '{typo}'; did you mean '{meant}'?" in err
+    assert "calibrate" not in err  # one suggestion, not the list
+
+
+def test_no_near_subcommand_lists_them(capsys):
+    with pytest.raises(SystemExit) as stop:
+        cli.main(["xyzzy"])
+    assert stop.value.code == 2
+    assert "choose from drop, run, sweep" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "argv, typo",
+    [
+        (["--traceb", "run"], "--traceb"),
+        (["run", "--realtim", "--in-process"], "--realtim"),
+        (["drop", "--ga", "0.01"], "--ga"),
+        (["sweep", "--omega-mi", "3"], "--omega-mi"),
+        (["portraits", "--jo", "2"], "--jo"),
+        (["report", "--qui"], "--qui"),
+    ],
+)
+def test_abbreviated_options_are_refused_everywhere(capsys, argv, typo):
+    with pytest.raises(SystemExit) as stop:
+        cli.main(argv)
+    assert stop.value.code == 2
+    assert typo in capsys.readouterr().err
+
+
+def test_portraits_refuses_a_folder_holding_something_else(tmp_path, capsys):
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "notes.txt").write_text("keep me")
+    assert cli.main(["portraits", "--out", str(out), "--jobs", "1"]) == 2
+    err = capsys.readouterr().err
+    assert f"output folder '{out}' is not empty and holds more than portraits (notes.txt)" in err
+    assert sorted(p.name for p in out.iterdir()) == ["notes.txt"]  # nothing written, nothing overwritten
+    file = tmp_path / "a_file"
+    file.write_text("x")
+    assert cli.main(["portraits", "--out", str(file)]) == 2
+    assert "exists and is not a folder" in capsys.readouterr().err
+
+
+def test_portraits_help_says_it_is_not_resumable(capsys):
+    with pytest.raises(SystemExit):
+        cli.main(["portraits", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "Not resumable" in text and "refused, never overwritten" in text and "--no-progress" in text
+
+
+def test_portraits_shows_progress_and_redraws_its_own_folder(tmp_path, capsys):
+    out = tmp_path / "portraits"
+    argv = ["portraits", "--out", str(out), "--duration", "0.3", "--jobs", "1"]
+    assert cli.main(argv) == 0
+    err = capsys.readouterr().err
+    assert "portraits: 100%" in err and "6/6" in err
+    first = {p.name for p in out.iterdir()}
+    assert "portraits.json" in first
+    assert cli.main([*argv, "--no-progress"]) == 0  # an earlier portraits folder is redrawn, not refused
+    assert "portraits:" not in capsys.readouterr().err
+    assert {p.name for p in out.iterdir()} == first
+
+
+def test_the_reports_progress_bars_carry_their_experiments_name(tmp_path, monkeypatch):
+    from pen_common.core.params import load_config
+    from pen_hand.core.experiments import report, sweep
+
+    labels = []
+
+    def fake_run_sweep(spec, cfg, folder, label="sweep", progress=False, **kw):
+        labels.append((label, progress))
+        return folder
+
+    monkeypatch.setattr(sweep, "run_sweep", fake_run_sweep)
+    report.run_sweeps(load_config(), tmp_path, jobs=1, progress=True, quick=True)
+    assert labels == [
+        ("frequency response (1/3)", True),
+        ("bifurcation (2/3)", True),
+        ("imposed wrist (3/3)", True),
+    ]
+
+
+def test_a_sweeps_progress_bar_shows_its_label(capsys):
+    from pen_common.core.params import load_config
+    from pen_hand.core.experiments.sweep import SweepSpec, run_sweep
+
+    spec = SweepSpec(omegas=(19.0,), duration=0.2)
+    run_sweep(spec, load_config(), None, jobs=1, progress=True, label="bifurcation (2/3)")
+    err = capsys.readouterr().err
+    assert "bifurcation (2/3): 100%" in err and "sweep:" not in err

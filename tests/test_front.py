@@ -180,3 +180,29 @@ def test_cli_refuses_bad_backend_and_empty_export(tmp_path, capsys):
     (tmp_path / "c" / "search.json").write_text('{"kind": "front"}')
     assert cli.main(["calibrate", "--out", str(tmp_path / "c"), "--export", str(tmp_path / "d")]) == 2
     assert "no results" in capsys.readouterr().err
+
+
+def test_export_writes_the_front_its_pairs_and_the_chosen_set(tmp_path):
+    """From a results folder to the committed summary: counts, the front, the claim pairs, the choice."""
+    from pen_hand.core.experiments.front_summary import export_front
+
+    out = tmp_path / "search"
+    out.mkdir()
+    rs = [
+        _res("s1-000000", 2, a=1.0, d=1.0) | {"rejected_at": None, "wall_s": 1.0},
+        _res("s1-000001", 1, a=1.0) | {"rejected_at": 8.0, "wall_s": 0.2},
+        _res("s1-000002", 3, c=1.0, b=0.8) | {"rejected_at": None, "wall_s": 1.0},
+    ]
+    (out / "results.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rs))
+    rob = {"perturbation_kept": 1.0, "long_run_kept": 1.0, "delay_margin_ms": 10.0}
+    robust = [rs[0] | {"robust": rob}, _res("nominal-study", 0, a=1.0) | {"robust": rob}]
+    (out / "robust.jsonl").write_text("".join(json.dumps(r) + "\n" for r in robust))
+    s = export_front(out, tmp_path / "dest")
+    assert s["evaluated"] == 3 and s["rejected"] == 1 and s["held_through_band_a"] == 2
+    assert s["front_size"] == 3  # none dominates another (the one-claim set fits fewer parameters)
+    assert s["claim_pairs"]["pairs"]["ad"] == 1 and "ad" not in s["exclusive_pairs"]
+    assert "bd" in s["exclusive_pairs"] and "cd" in s["exclusive_pairs"]
+    assert s["chosen"]["id"] == "s1-000000" and s["chosen"]["reproduced"] == 2
+    assert [r["id"] for r in s["predicted"]] == ["nominal-study"]
+    for name in ("front_summary.json", "front.csv", "results.jsonl.gz", "front.png", "overrides/s1-000000.txt"):
+        assert (tmp_path / "dest" / name).exists(), name

@@ -48,3 +48,29 @@ def test_an_abbreviated_option_of_run_is_refused(capsys):
         main(["run", "--realtim", "--in-process"])
     assert exit_.value.code == 2
     assert "unrecognized arguments: --realtim" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--gap", "-1"], "drop gap = -1.0: must be a finite number > 0"),
+        (["--gap", "0.001"], "narrower than the pen"),  # needs the config, not the kernel
+        (["--offset", "nan"], "drop offset = nan"),
+        (["--duration", "99"], "drop duration = 99.0"),
+    ],
+)
+def test_drop_refuses_a_bad_argument_before_the_heavy_imports(args, message):
+    import subprocess
+    import sys
+    import time
+
+    probe = (
+        "import sys\nfrom pen_hand.cli import main\ncode = main(['drop', *sys.argv[1:]])\n"
+        "print('CODE', code, 'NUMBA', 'numba' in sys.modules)"
+    )
+    start = time.monotonic()
+    done = subprocess.run([sys.executable, "-c", probe, *args], capture_output=True, text=True, timeout=60)
+    wall = time.monotonic() - start
+    assert "CODE 2 NUMBA False" in done.stdout, (done.stdout, done.stderr)
+    assert message in done.stderr, done.stderr
+    assert wall < 20, wall  # generous: a busy machine; the kernel's import is what is excluded above

@@ -14,8 +14,10 @@ module level, so that ``pen-hand --help`` stays fast.  :data:`SUBCOMMANDS` is th
 explicit list of subcommands.
 
 Errors: a :class:`pen_common.core.params.ConfigError` or a ``ValueError`` raised by
-input validation prints ``pen-hand: error: <message>`` and exits 2 (``--traceback``
-shows the traceback instead); Ctrl-C exits 130.
+input validation prints ``pen-hand: error: <message>`` and exits 2 (``--traceback``,
+before or after the subcommand, shows the traceback instead); Ctrl-C exits 130.  A
+misspelled subcommand gets a "did you mean" and exit 2; no parser takes abbreviated
+options (``--realtim`` is refused, not read as ``--realtime``).
 """
 
 from __future__ import annotations
@@ -112,22 +114,53 @@ def backend_of(args: argparse.Namespace) -> Backend:
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``pen-hand`` parser with every subcommand that exists."""
-    parser = argparse.ArgumentParser(
-        prog=PROG, description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter
+    parser = _Parser(
+        prog=PROG, description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter, allow_abbrev=False
     )
     parser.add_argument("--version", action=_VersionAction)
-    parser.add_argument(
-        "--traceback", action="store_true", help="on an input error, show the full traceback instead of one line"
+    parser.add_argument("--traceback", action="store_true", help=TRACEBACK_HELP)
+    subparsers = parser.add_subparsers(
+        dest="command", metavar="COMMAND", title="commands", parser_class=argparse.ArgumentParser
     )
-    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", title="commands")
     subparsers.required = True
+    parser.commands = subparsers.choices
     examples: list[str] = []
     for name in SUBCOMMANDS:
         module = _load_subcommand(name)
         module.register(subparsers)
         examples.extend(f"  {line}" for line in _examples(name, module, subparsers.choices.get(name)))
+    for sub in subparsers.choices.values():
+        # argparse reads allow_abbrev when parsing: --realtim is a typo in every subcommand, not an abbreviation
+        sub.allow_abbrev = False
+        if "--traceback" not in sub._option_string_actions:
+            # also after the subcommand; SUPPRESS keeps the top-level value when not given here
+            sub.add_argument("--traceback", action="store_true", default=argparse.SUPPRESS, help=TRACEBACK_HELP)
     parser.epilog = "examples:\n" + "\n".join(examples)
     return parser
+
+
+TRACEBACK_HELP = "on an input error, show the full traceback instead of one line"
+
+
+class _Parser(argparse.ArgumentParser):
+    """The top-level parser: a misspelled subcommand gets a "did you mean" (exit 2), not the list of all."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        #: the subcommands' parsers by name (set by :func:`build_parser`)
+        self.commands: dict[str, argparse.ArgumentParser] = {}
+
+    def parse_known_args(self, args=None, namespace=None):
+        argv = list(sys.argv[1:] if args is None else args)
+        # the top-level options take no value: the first word that is not an option is the subcommand
+        word = next((a for a in argv if not a.startswith("-")), None)
+        if word is not None and self.commands and word not in self.commands:
+            import difflib
+
+            close = difflib.get_close_matches(word, list(self.commands), n=1)
+            hint = f"did you mean '{close[0]}'?" if close else "choose from " + ", ".join(self.commands)
+            self.error(f"unknown command '{word}'; {hint}")
+        return super().parse_known_args(argv, namespace)
 
 
 def _examples(name: str, module: ModuleType, sub: argparse.ArgumentParser | None) -> list[str]:
@@ -155,7 +188,8 @@ class _VersionAction(argparse.Action):
             text = version("pen_hand")
         except Exception:  # a bare source tree, not installed
             text = "unknown (not installed)"
-        parser.exit(message=f"{PROG} {text}\n")
+        print(f"{PROG} {text}")  # to stdout, as python --version and most tools do
+        parser.exit()
 
 
 def add_format_arguments(parser: argparse.ArgumentParser) -> None:

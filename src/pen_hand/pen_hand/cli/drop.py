@@ -50,6 +50,10 @@ def main(args) -> int:
     """Run the drop of ``args``; print its events (or JSON) and optionally plot them."""
     import json
 
+    from pen_sim_node.core.drop import check_drop_inputs
+
+    # the arguments first, by arithmetic alone; then the configuration; the kernel (numba) only in run_drop
+    check_drop_inputs(args.gap, args.offset, args.duration)
     from pen_common.core.params import load_config
     from pen_sim_node.core.drop import run_drop
 

@@ -20,11 +20,17 @@ def register(subparsers) -> None:
         description="Run the closed loop at 4, 12, 20, 46, 52 and 58 rad/s (A sin ωt, DURATION s) and draw q "
         "against q̇ over the last 4π/ω (Figs 6.4, 6.5) and q against θ at 58 rad/s over the last "
         "12π/ω (Fig 6.6), from the high-rate plant record.  Prints each loop's squareness "
-        "(loop area / bounding box: an ellipse gives 0.79, a square 1).",
+        "(loop area / bounding box: an ellipse gives 0.79, a square 1).  Not resumable: every run is "
+        "recomputed; OUT may be new, empty or an earlier portraits folder (redrawn), and a folder holding "
+        "anything else is refused, never overwritten.",
         epilog="example: " + " | ".join(EXAMPLE.splitlines()),
     )
     add_config_arguments(p)
-    p.add_argument("--out", default="runs/portraits", help="output folder (default runs/portraits)")
+    p.add_argument(
+        "--out",
+        default="runs/portraits",
+        help="output folder (default runs/portraits): new, empty or an earlier portraits folder",
+    )
     p.add_argument("--amplitude", type=float, default=D.AMPLITUDE, help=f"A [rad] (default {D.AMPLITUDE:g})")
     p.add_argument(
         "--duration", type=float, default=D.DURATION, help=f"simulated seconds per run (default {D.DURATION:g})"
@@ -33,6 +39,7 @@ def register(subparsers) -> None:
         "--jobs", "-j", type=int, default=None, help="local worker processes (default: all cores; 1: in this process)"
     )
     add_backend_arguments(p)
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     from pen_hand.cli import add_format_arguments
 
     add_format_arguments(p)
@@ -45,11 +52,20 @@ def main(args) -> int:
 
     from pen_common.core.params import load_config
     from pen_hand.cli import backend_of
-    from pen_hand.core.experiments.portraits import portrait_summary, run_portraits
+    from pen_hand.core.experiments.portraits import check_portraits_folder, portrait_summary, run_portraits
 
     jobs = backend_of(args)
+    check_portraits_folder(args.out)  # before anything runs: a folder holding other things is refused
     cfg = load_config(args.config, args.set)
-    by = run_portraits(cfg, args.out, amplitude=args.amplitude, duration=args.duration, jobs=jobs, formats=args.formats)
+    by = run_portraits(
+        cfg,
+        args.out,
+        amplitude=args.amplitude,
+        duration=args.duration,
+        jobs=jobs,
+        formats=args.formats,
+        progress=not args.no_progress,
+    )
     for row in portrait_summary(by):
         sq = row["squareness"]
         print(

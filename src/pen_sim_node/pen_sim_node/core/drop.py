@@ -35,6 +35,7 @@ __all__ = [
     "REST_SPEED",
     "REST_RATE",
     "DropResult",
+    "check_drop_inputs",
     "drop_config",
     "run_drop",
 ]
@@ -92,13 +93,25 @@ class DropResult:
         return out
 
 
-def drop_config(gap: float = DROP_GAP, offset: float = DROP_OFFSET, base: Config | None = None, overrides=()) -> Config:
-    """Configuration of the exercise: hand locked, fingertip surfaces ``gap`` apart
-    and symmetric about the wrist axis, pen horizontal at ``(offset, 0)``."""
+def check_drop_inputs(gap: float = DROP_GAP, offset: float = DROP_OFFSET, duration: float = DROP_DURATION) -> None:
+    """ValueError naming the first of ``gap``, ``offset``, ``duration`` that is not allowed.
+
+    Arithmetic only (no numpy, no configuration, no kernel), so a command line can be
+    refused at once; the check against the pen's width needs the configuration and is
+    :func:`drop_config`'s.
+    """
     if not (math.isfinite(gap) and gap > 0):
         raise ValueError(f"drop gap = {gap!r}: must be a finite number > 0 [m]")
     if not math.isfinite(offset):
         raise ValueError(f"drop offset = {offset!r}: must be a finite number [m]")
+    if not (math.isfinite(duration) and 0 < duration <= DROP_MAX_DURATION):
+        raise ValueError(f"drop duration = {duration!r}: must be a finite number > 0 and <= {DROP_MAX_DURATION:g} [s]")
+
+
+def drop_config(gap: float = DROP_GAP, offset: float = DROP_OFFSET, base: Config | None = None, overrides=()) -> Config:
+    """Configuration of the exercise: hand locked, fingertip surfaces ``gap`` apart
+    and symmetric about the wrist axis, pen horizontal at ``(offset, 0)``."""
+    check_drop_inputs(gap, offset)
     if not base:
         from pen_common.core.params import load_config
 
@@ -142,14 +155,15 @@ def run_drop(
     record_every : int
         Physics steps between recorded rows (event times are resolved to it).
     """
+    # every input is checked before the kernel (numba) is imported: a bad one is refused at once
+    check_drop_inputs(gap, offset, duration)
+    cfg = drop_config(gap, offset, base, overrides)
+
     import numpy as np
 
     from pen_sim_node.core import kernel as K
     from pen_sim_node.core.plant import Plant
 
-    if not (math.isfinite(duration) and 0 < duration <= DROP_MAX_DURATION):
-        raise ValueError(f"drop duration = {duration!r}: must be a finite number > 0 and <= {DROP_MAX_DURATION:g} [s]")
-    cfg = drop_config(gap, offset, base, overrides)
     n_steps = int(round(duration / cfg.get("timing.physics_step")))
     plant = Plant(cfg, record_every=record_every, record_capacity=n_steps // record_every + 1)
     lost = None

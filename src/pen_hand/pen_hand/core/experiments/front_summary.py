@@ -4,7 +4,8 @@
 ``search.json``) into what is committed and quoted: ``front_summary.json``
 (counts, the front, which claims hold together, the robust sets, the chosen
 default and the predicted sets), ``front.csv``, every result as
-``results.jsonl.gz`` and the figure ``front.png``.
+``results.jsonl.gz``, the figure ``front.png`` and, for every set measured for
+robustness, its ``--set`` lines in ``overrides/ID.txt``.
 """
 
 from __future__ import annotations
@@ -143,6 +144,12 @@ def export_front(out: str | Path, dest: str | Path, formats=("png",)) -> dict:
             "over 15 s, then fewer fitted parameters, then the total score (front.choose_default)",
         }
         (dest / "chosen_overrides.txt").write_text("".join(f"{k}={v}\n" for k, v in cand.overrides().items()))
+    # every measured set as --set lines, so any of them can be rerun by `pen-hand report` or `sweep`
+    sets = dest / "overrides"
+    sets.mkdir(exist_ok=True)
+    for r in robust:
+        ov = Candidate.from_dict(r).overrides()
+        (sets / f"{r['id']}.txt").write_text("".join(f"{k}={v}\n" for k, v in ov.items()))
     (dest / "front_summary.json").write_text(json.dumps(json_safe(summary), indent=1))
     lines = [
         "id,kind,n_fitted,total,reproduced,"
@@ -161,7 +168,12 @@ def export_front(out: str | Path, dest: str | Path, formats=("png",)) -> dict:
             )
         )
     (dest / "front.csv").write_text("\n".join(lines) + "\n")
-    with open(out / "results.jsonl", "rb") as src, gzip.open(dest / "results.jsonl.gz", "wb", compresslevel=9) as gz:
+    # mtime 0: the same results give the same bytes (no churn in the committed file)
+    with (
+        open(out / "results.jsonl", "rb") as src,
+        open(dest / "results.jsonl.gz", "wb") as raw,
+        gzip.GzipFile(fileobj=raw, mode="wb", compresslevel=9, mtime=0) as gz,
+    ):
         shutil.copyfileobj(src, gz)
     if (out / "robust.jsonl").exists():
         shutil.copyfile(out / "robust.jsonl", dest / "robust.jsonl")
@@ -192,9 +204,19 @@ def plot_front(results, front, summary, path, formats=("png",)) -> list:
     for r in summary.get("predicted") or []:
         if r["id"].startswith("nominal-"):
             ax.plot([0], [r["total"]], "s", ms=7, color=colours[r["kind"]], mec="k", label=f"predicted, {r['kind']}")
+        elif r["id"] == "round1-default":
+            ax.plot([r["n_fitted"]], [r["total"]], "D", ms=7, color="w", mec="k", label="round 1 (committed config)")
     ch = summary.get("chosen")
     if ch:
-        ax.plot([ch["n_fitted"]], [ch["total"]], "*", ms=15, color="gold", mec="k", label=f"chosen default {ch['id']}")
+        ax.plot(
+            [ch["n_fitted"]],
+            [ch["total"]],
+            "*",
+            ms=15,
+            color="gold",
+            mec="k",
+            label=f"chosen by the rule, scoring grid: {ch['id']}",
+        )
     ax.axhline(6 * REPRODUCED, color="0.5", ls=":", lw=1, label=f"sum {6 * REPRODUCED:g}: six claims at {REPRODUCED:g}")
     ax.set_xlabel("fitted parameters (away from their nominal value)")
     ax.set_ylabel("claims score (a)-(f), sum")

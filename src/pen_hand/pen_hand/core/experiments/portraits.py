@@ -31,6 +31,8 @@ __all__ = [
     "Q_THETA_OMEGA",
     "PORTRAIT_CYCLES",
     "Q_THETA_CYCLES",
+    "PORTRAIT_FIGURES",
+    "check_portraits_folder",
     "portrait_data",
     "run_portrait",
     "run_portraits",
@@ -42,6 +44,38 @@ HIGH_OMEGAS = (46.0, 52.0, 58.0)  # Figure 6.5
 Q_THETA_OMEGA = 58.0  # Figure 6.6
 PORTRAIT_CYCLES = 2  # 4π/ω
 Q_THETA_CYCLES = 6  # 12π/ω
+#: the figures :func:`run_portraits` writes (without the extension: .png, and .svg/.pdf as asked)
+PORTRAIT_FIGURES = ("fig_6_4_portraits_low", "fig_6_5_portraits_high", "fig_6_6_q_theta_58")
+
+
+def check_portraits_folder(out: str | Path) -> None:
+    """Refuse an output folder that holds anything but portraits (before anything runs).
+
+    ``out`` may be missing, empty, or hold only what :func:`run_portraits` writes
+    (an earlier run's, which is then redrawn: portraits are not resumable, every run
+    is recomputed).  Anything else in it is never overwritten.
+
+    Raises
+    ------
+    SweepError
+        (a ``ValueError``: exit 2) ``out`` is a file, or a folder holding other files.
+    """
+    from pen_hand.core.experiments.figures import FIGURE_FORMATS
+    from pen_hand.core.experiments.sweep_spec import SweepError
+
+    p = Path(out)
+    if not p.exists():
+        return
+    if not p.is_dir():
+        raise SweepError(f"output '{p}' exists and is not a folder")
+    ours = {"portraits.json"} | {f"{name}.{ext}" for name in PORTRAIT_FIGURES for ext in FIGURE_FORMATS}
+    other = sorted(c.name for c in p.iterdir() if c.name not in ours)
+    if other:
+        shown = ", ".join(other[:3]) + (", ..." if len(other) > 3 else "")
+        raise SweepError(
+            f"output folder '{p}' is not empty and holds more than portraits ({shown}); "
+            "it is not overwritten: use another --out (a new or empty folder, or an earlier portraits folder)"
+        )
 
 
 def portrait_data(traj, omega: float, cycles: int = PORTRAIT_CYCLES, q_theta_cycles: int = Q_THETA_CYCLES) -> dict:
@@ -106,11 +140,14 @@ def run_portraits(
     jobs: int | Backend = 1,
     record_rate_hz: float = PORTRAIT_RECORD_RATE_HZ,
     formats: Iterable[str] = ("png",),
+    progress: bool = False,
 ) -> dict:
     """Figures 6.4-6.6 into ``out`` (fig_6_4_portraits_low.png, fig_6_5_portraits_high.png,
     fig_6_6_q_theta_58.png, each also as .svg/.pdf if ``formats`` asks; portraits.json);
     returns the data by ω.  ``jobs``: local worker processes, or a
-    :class:`~pen_hand.core.executor.Backend` (a Dask cluster): the same data on every backend."""
+    :class:`~pen_hand.core.executor.Backend` (a Dask cluster): the same data on every backend.
+    ``progress``: a tqdm bar ("portraits") of the runs.  ``out`` is not checked here (the
+    report writes into its data folder): :func:`check_portraits_folder` is the CLI's check."""
     from pen_hand.core.experiments.figures import ensure_dir, parse_formats, plot_phase_portraits, plot_q_theta
     from pen_hand.core.experiments.sweep_spec import SweepError
 
@@ -125,8 +162,25 @@ def run_portraits(
     formats = parse_formats(formats)
     out = ensure_dir(out)
     omegas = LOW_OMEGAS + HIGH_OMEGAS
-    with executor(backend, tasks=len(omegas)) as ex:  # in the order of omegas
-        data = ex.map(run_portrait, [(cfg, w, amplitude, duration, record_rate_hz) for w in omegas])
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(omegas), unit="run", desc="portraits", dynamic_ncols=True)
+    found: dict[int, dict] = {}
+    try:
+        with executor(backend, tasks=len(omegas)) as ex:
+            for i, d in ex.imap_unordered(
+                run_portrait, [(cfg, w, amplitude, duration, record_rate_hz) for w in omegas]
+            ):
+                found[i] = d
+                if bar is not None:
+                    bar.update(1)
+                    bar.set_postfix_str(f"ω={d['omega']:g}{' lost' if d['lost'] else ''}")
+    finally:
+        if bar is not None:
+            bar.close()
+    data = [found[i] for i in range(len(omegas))]  # in the order of omegas
     by = {d["omega"]: d for d in data}
     plot_phase_portraits(
         [by[w] for w in LOW_OMEGAS],

@@ -62,6 +62,7 @@ __all__ = [
     "CONTROLLER_ACTION",
     "DROP",
     "QUICK",
+    "SWEEP_LABELS",
     "run_sweeps",
     "drop_figures",
     "estimator_readings",
@@ -93,6 +94,10 @@ def _fresh_sweep_dir(path: Path, spec, cfg) -> None:
             raise
 
 
+#: the progress-bar label of each of the report's sweeps, by its folder name under data/
+SWEEP_LABELS = {"sweep": "frequency response", "bifurcation": "bifurcation", "imposed": "imposed wrist"}
+
+
 def run_sweeps(cfg, data: Path, jobs: int | Backend, progress: bool, quick: bool = False):
     """The report's three sweeps: Figure 6.3 (closed loop), the bifurcation
     sweep (settle + periods), and the imposed-wrist diagnostic."""
@@ -111,11 +116,12 @@ def run_sweeps(cfg, data: Path, jobs: int | Backend, progress: bool, quick: bool
         "imposed": SweepSpec(omegas=omegas, duration=QUICK["duration"] if quick else DURATION),
     }
     out = {}
-    for name, spec in specs.items():
+    for i, (name, spec) in enumerate(specs.items(), 1):
         folder = data / name
         _fresh_sweep_dir(folder, spec, cfg)
         fn = imposed_point if name == "imposed" else None
-        out[name] = run_sweep(spec, cfg, folder, jobs=jobs, progress=progress, point_fn=fn, plot=False)
+        label = f"{SWEEP_LABELS[name]} ({i}/{len(specs)})"
+        out[name] = run_sweep(spec, cfg, folder, jobs=jobs, progress=progress, point_fn=fn, plot=False, label=label)
     return out
 
 
@@ -330,7 +336,9 @@ def build_report(
     omega_r = sw.column("omega_r")
     band = study_band()
     plot_resonance(sw, omega_r, band, out / "resonance.png", formats=formats)
-    portraits = run_portraits(cfg, data, duration=QUICK["duration"] if quick else DURATION, jobs=jobs, formats=formats)
+    portraits = run_portraits(
+        cfg, data, duration=QUICK["duration"] if quick else DURATION, jobs=jobs, formats=formats, progress=progress
+    )
     for name in ("fig_6_4_portraits_low.png", "fig_6_5_portraits_high.png", "fig_6_6_q_theta_58.png"):
         for p in figure_paths(data / name, formats):
             os.replace(p, out / p.name)

@@ -84,6 +84,7 @@ def run_sweep(
     point_fn: Callable | None = None,
     plot: bool = True,
     formats: Iterable[str] = ("png",),
+    label: str = "sweep",
 ) -> SweepResult:
     """Run (or resume) a sweep.
 
@@ -100,6 +101,8 @@ def run_sweep(
         the node graph).  The rows are the same on every backend.
     progress : bool
         Show a tqdm progress bar.
+    label : str
+        The progress bar's label (the report names each of its sweeps).
     point_fn : callable(cfg, spec, omega) -> row, optional
         Replaces :func:`simulate_point` (a picklable top-level function).
     plot : bool
@@ -150,7 +153,7 @@ def run_sweep(
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=len(spec.omegas), initial=len(rows), unit="pt", desc="sweep", dynamic_ncols=True)
+        bar = tqdm(total=len(spec.omegas), initial=len(rows), unit="pt", desc=label, dynamic_ncols=True)
 
     def finish(row):
         rows[row["omega"]] = row
