@@ -115,7 +115,10 @@ def test_malformed_messages_are_refused_counted_and_the_run_goes_on(graph_run_fa
                 if st.name.endswith(": refused"):
                     refused[st.name] = {kv.key: kv.value for kv in st.values}
     assert {"pen_sim: refused", "pen_estimator: refused", "pen_controller: refused"} <= set(refused), refused
-    assert "/stranger" in refused["pen_estimator: refused"]["publishers"], refused
+    # the stranger is named, or, while DDS has not yet told its node name (a discovery race on a
+    # busy machine: "/_NODE_NAME_UNKNOWN_"), marked as a publisher that is not one of the graph's
+    pubs = refused["pen_estimator: refused"]["publishers"]
+    assert "/stranger" in pubs or "[not in the topic table]" in pubs, refused
     assert refused["pen_sim: refused"]["topic"] == "/hand_effort_controller/commands_stamped"
     assert 0 < sent[0] <= MAX_SENT + len(_attack_messages())
     assert "refused" in (out / "logs" / "pen_estimator.log").read_text()  # the rate-limited warning
