@@ -279,3 +279,18 @@ def test_failure_records_and_the_minimal_summary(tmp_path):
     }
     run_summary.write_summary(tmp_path, m)
     assert (tmp_path / "summary.json").read_text().endswith("}\n")
+
+
+def test_hang_timeout_comes_from_the_environment_and_is_checked(monkeypatch):
+    import pytest
+
+    from pen_hand.ros.watchdog import HANG_TIMEOUT_S, hang_timeout_s
+
+    monkeypatch.delenv("PEN_HAND_HANG_TIMEOUT", raising=False)
+    assert hang_timeout_s() == HANG_TIMEOUT_S
+    monkeypatch.setenv("PEN_HAND_HANG_TIMEOUT", "12.5")
+    assert hang_timeout_s() == 12.5
+    for bad in ("0", "-1", "nan", "soon"):
+        monkeypatch.setenv("PEN_HAND_HANG_TIMEOUT", bad)
+        with pytest.raises(ValueError, match="PEN_HAND_HANG_TIMEOUT"):
+            hang_timeout_s()

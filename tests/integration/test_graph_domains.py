@@ -15,9 +15,13 @@ N_RUNS = 2
 DURATION = 1.0
 
 
-def test_runs_started_together_get_different_domains_and_stay_exact(graph_run_factory, budget, tmp_path):
+def test_runs_started_together_get_different_domains_and_stay_exact(graph_run_factory, budget, tmp_path, monkeypatch):
     from pen_hand.core import inprocess
     from pen_hand.ros import bag
+
+    # two graphs (ten processes) on a 2-core machine stall a healthy stage past the default 2.5 s now
+    # and then; this test is about domains, so the hang watchdog is given the machine's measured pace
+    monkeypatch.setenv("PEN_HAND_HANG_TIMEOUT", f"{max(10.0, 4 * budget.connect()):.1f}")
 
     t0 = time.monotonic()
     runs = [

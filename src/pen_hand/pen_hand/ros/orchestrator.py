@@ -50,6 +50,7 @@ from pathlib import Path
 from typing import Any
 
 from pen_common.core.params import Config
+from pen_common.core.schema import ConfigError
 from pen_common.ros import graph
 from pen_hand.core.runfolder import new_run_folder
 from pen_hand.ros.barrier import StartBarrier
@@ -57,7 +58,7 @@ from pen_hand.ros.domain import graph_environment, reserve_domain_id
 from pen_hand.ros.processes import NodeProcesses, node_command
 from pen_hand.ros.run_failure import RunFailure
 from pen_hand.ros.run_summary import format_summary, minimal_summary, summarise, write_summary
-from pen_hand.ros.watchdog import HANG_TIMEOUT_S, Watchdog, end_wait_over
+from pen_hand.ros.watchdog import Watchdog, end_wait_over, hang_timeout_s
 
 __all__ = ["STARTUP_TIMEOUT_S", "KEEP_IN_MEMORY_MAX_S", "RunFailure", "Graph", "run_graph"]
 
@@ -214,7 +215,8 @@ class Graph:
         started_at = None
         end_seen_at = None
         last_check = 0.0
-        watchdog = Watchdog()
+        hang_s = hang_timeout_s()  # checked by run_graph before anything started
+        watchdog = Watchdog(timeout=hang_s)
         spin_once = self.executor.spin_once
         bar = None  # the progress bar (closed by close())
         while True:
@@ -228,7 +230,7 @@ class Graph:
             # pen_sim exits by itself (code 0) once its final word is delivered
             self.processes.check(may_end=(graph.SIM,))
             sim_gone = self.processes.ended(graph.SIM)
-            if sim_gone and rec.run_status is None and rec.silent_for() > HANG_TIMEOUT_S:
+            if sim_gone and rec.run_status is None and rec.silent_for() > hang_s:
                 raise RunFailure(graph.SIM, SIM_GONE)
             if started_at is None:
                 if rec.started:
@@ -349,12 +351,16 @@ def run_graph(
     Raises
     ------
     ConfigError, RunFolderError
-        Bad duration or run folder, before any process starts.
+        Bad duration, ``$PEN_HAND_HANG_TIMEOUT`` or run folder, before any process starts.
     """
     from pen_hand.core.inprocess import check_duration
 
     duration = check_duration(duration) if duration is not None else cfg.get("pen_hand.duration")
     cfg = cfg.with_overrides({"pen_hand.duration": duration})
+    try:
+        hang_timeout_s()  # a bad $PEN_HAND_HANG_TIMEOUT is refused before any process starts
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
     folder = new_run_folder(out, "graph")
     if keep_alive:
         realtime = True

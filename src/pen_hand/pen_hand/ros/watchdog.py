@@ -14,6 +14,8 @@ tested without a graph.  No rclpy.
 
 from __future__ import annotations
 
+import math
+import os
 from collections.abc import Mapping, Sequence
 
 from pen_common.ros import graph
@@ -21,6 +23,8 @@ from pen_hand.ros.run_failure import RunFailure
 
 __all__ = [
     "HANG_TIMEOUT_S",
+    "HANG_TIMEOUT_ENV",
+    "hang_timeout_s",
     "END_WAIT_MAX_S",
     "END_GRACE_S",
     "STAGES",
@@ -32,6 +36,31 @@ __all__ = [
 ]
 
 HANG_TIMEOUT_S = 2.5  # a pipeline stage silent this long (while the run is on) has hung
+#: the environment variable that overrides :data:`HANG_TIMEOUT_S` (a machine busy enough to stall a
+#: healthy stage that long: e.g. two graphs on two cores)
+HANG_TIMEOUT_ENV = "PEN_HAND_HANG_TIMEOUT"
+
+
+def hang_timeout_s() -> float:
+    """:data:`HANG_TIMEOUT_S`, or ``$PEN_HAND_HANG_TIMEOUT`` [s] when set.
+
+    Raises
+    ------
+    ValueError
+        The variable is set to something that is not a number > 0 (named, with its value).
+    """
+    text = os.environ.get(HANG_TIMEOUT_ENV)
+    if text is None or text == "":
+        return HANG_TIMEOUT_S
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not (value > 0 and math.isfinite(value)):
+        raise ValueError(f"{HANG_TIMEOUT_ENV} = {text!r}: allowed: a number of seconds > 0")
+    return value
+
+
 END_WAIT_MAX_S = 60.0  # after the end of the run, wait at most this long for the recorder to catch up
 END_GRACE_S = 1.0  # ... or until no message has arrived for this long
 
