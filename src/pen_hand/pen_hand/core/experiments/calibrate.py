@@ -27,7 +27,6 @@ a set admissible beyond its score is in :mod:`.admissibility`.
 from __future__ import annotations
 
 import json
-import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -41,6 +40,7 @@ from pen_hand.core.experiments.admissibility import (
     estimator_follows,
     held_with_delay,
 )
+from pen_hand.core.experiments.box import draw_in, perturb_in
 from pen_hand.core.experiments.claims import SCORE_OMEGAS, score_claims, total
 from pen_hand.core.experiments.defaults import AMPLITUDE, DURATION
 from pen_hand.core.experiments.jsonio import json_safe
@@ -76,21 +76,11 @@ class Dim:
 
     def draw(self, rng: np.random.Generator) -> float:
         """One value drawn from the box (log-uniform or uniform; exactly 0 with ``zero_p``)."""
-        if self.zero_p and rng.random() < self.zero_p:
-            return 0.0
-        if self.scale == "log":
-            return float(10 ** rng.uniform(math.log10(self.lo), math.log10(self.hi)))
-        return float(rng.uniform(self.lo, self.hi))
+        return draw_in(self.lo, self.hi, self.scale, self.zero_p, rng)
 
     def perturb(self, value: float, rng: np.random.Generator, width: float) -> float:
         """``value`` moved by a normal step of ``width`` (decades, or a fraction of the box), clipped to it."""
-        if value == 0.0 and self.zero_p:
-            return 0.0 if rng.random() < 0.5 else self.draw(rng)
-        if self.scale == "log":
-            v = value * 10 ** rng.normal(0.0, width)
-        else:
-            v = value + rng.normal(0.0, width) * (self.hi - self.lo)
-        return float(min(max(v, self.lo), self.hi))
+        return perturb_in(value, self.lo, self.hi, self.scale, self.zero_p, rng, width)
 
 
 #: the open parameters and the box searched

@@ -36,6 +36,11 @@ __all__ = [
     "DELAY_DURATION",
     "DELAY_OMEGAS",
     "JITTER_MS",
+    "ROBUST_PERTURBATION",
+    "ROBUST_DURATION",
+    "ROBUST_DELAY_OMEGA",
+    "ROBUST_DELAY_DURATION",
+    "ROBUST_DELAY_MAX_MS",
 ]
 
 #: A of the reference q_r = A sin(ω t) [rad] (study section 5.4; Figures 5.1, 6.3-6.6)
@@ -72,3 +77,14 @@ DELAY_DURATION = 20.0
 DELAY_OMEGAS = (4.0, 12.0, 19.0, 25.0, 46.0, 58.0)
 #: jitter on top of a delay: 0..this uniformly on each channel [ms] (ours, issue 9; [A-jitter])
 JITTER_MS = 30.0
+#: relative change of each parameter in the robustness check (issue 13: ±10 %)
+ROBUST_PERTURBATION = 0.10
+#: simulated time of the long runs of the robustness check [s] (issue 13: "15 s runs")
+ROBUST_DURATION = 15.0
+#: forcing frequency of the delay margin of the robustness check [rad/s]: Figure 5.1's operating point
+ROBUST_DELAY_OMEGA = FIG_5_1_OMEGA
+#: simulated time of each delay trial of the robustness check [s] (shorter than the
+#: 20 s of :data:`DELAY_DURATION`: a front of tens of sets is scanned)
+ROBUST_DELAY_DURATION = 10.0
+#: largest delay the robustness check scans [ms]
+ROBUST_DELAY_MAX_MS = 250.0

@@ -42,6 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from pen_hand.core.executor import Backend, executor
+from pen_hand.core.experiments.box import draw_in, perturb_in
 from pen_hand.core.experiments.claims import (
     BAND_OSCILLATES,
     CLAIMS,
@@ -51,7 +52,15 @@ from pen_hand.core.experiments.claims import (
     score_claims,
     total,
 )
-from pen_hand.core.experiments.defaults import AMPLITUDE, DURATION
+from pen_hand.core.experiments.defaults import (
+    AMPLITUDE,
+    DURATION,
+    ROBUST_DELAY_DURATION,
+    ROBUST_DELAY_MAX_MS,
+    ROBUST_DELAY_OMEGA,
+    ROBUST_DURATION,
+    ROBUST_PERTURBATION,
+)
 from pen_hand.core.experiments.jsonio import json_safe
 from pen_hand.core.experiments.sweep_spec import SweepError, SweepSpec
 
@@ -86,17 +95,6 @@ __all__ = [
 
 #: the claims, in order: each one objective (maximised)
 CLAIM_KEYS = tuple(CLAIMS)
-#: relative change of each parameter in the robustness check (issue 13: ±10 %)
-ROBUST_PERTURBATION = 0.10
-#: simulated time of the long runs of the robustness check [s] (issue 13: "15 s runs")
-ROBUST_DURATION = 15.0
-#: forcing frequency of the delay margin [rad/s]: the operating point of Figure 5.1
-ROBUST_DELAY_OMEGA = 19.0
-#: simulated time of each delay trial of the robustness check [s] (shorter than the
-#: 20 s of :data:`.defaults.DELAY_DURATION`: a front of tens of sets is scanned)
-ROBUST_DELAY_DURATION = 10.0
-#: largest delay scanned [ms]
-ROBUST_DELAY_MAX_MS = 250.0
 #: probability of each controller in the search
 CONTROLLER_SHARE = {"study": 0.75, "predictive": 0.25}
 
@@ -126,11 +124,7 @@ class FrontDim:
 
     def draw(self, rng: np.random.Generator) -> float:
         """A fitted value: log-uniform or uniform in the range (exactly 0 with ``zero_p``)."""
-        if self.zero_p and rng.random() < self.zero_p:
-            return 0.0
-        if self.scale == "log":
-            return float(10 ** rng.uniform(math.log10(self.lo), math.log10(self.hi)))
-        return float(rng.uniform(self.lo, self.hi))
+        return draw_in(self.lo, self.hi, self.scale, self.zero_p, rng)
 
     def to_dict(self) -> dict:
         """JSON-ready (the search's record of its box)."""
@@ -465,13 +459,7 @@ REFINE_ADD = 0.10
 
 def _perturb(d: FrontDim, value: float, rng: np.random.Generator, width: float) -> float:
     """``value`` moved by a normal step of ``width`` (decades, or a fraction of the range), kept in the range."""
-    if value == 0.0:
-        return 0.0 if rng.random() < 0.5 else d.draw(rng)
-    if d.scale == "log":
-        v = value * 10 ** rng.normal(0.0, width)
-    else:
-        v = value + rng.normal(0.0, width) * (d.hi - d.lo)
-    return float(min(max(v, d.lo), d.hi))
+    return perturb_in(value, d.lo, d.hi, d.scale, d.zero_p, rng, width)
 
 
 def refine_candidates(parents: list[Candidate], n: int, seed: int, width: float = 0.15) -> list[Candidate]:
