@@ -96,7 +96,10 @@ def test_malformed_messages_are_refused_counted_and_the_run_goes_on(graph_run_fa
     assert s["commands_invalid"] > 0 and s["commands_rejected"] >= s["commands_invalid"], s
     assert s["messages_refused"].get("/fingertip/upper/wrench", 0) > 0, s["messages_refused"]
     assert s["message_counts"]["/hand_effort_controller/commands"] > int(DURATION * 100)  # the bad ones recorded
-    assert s["foreign_nodes"] == ["/stranger"], s["foreign_nodes"]  # seen on the run's reserved domain
+    # seen on the run's reserved domain: by name, or (its name not yet told by DDS on a busy machine)
+    # as the one participant that is not the run's
+    foreign = s["foreign_nodes"]
+    assert foreign == ["/stranger"] or (len(foreign) == 1 and foreign[0].startswith("[unnamed participant ")), foreign
     # the graph still is the in-process run, bit for bit, and the bag alone gives the same figures
     ref = inprocess.run(bag.load_run_config(out), record_rate_hz=None)
     graph_traj = bag.trajectory_from_bag(out)

@@ -58,6 +58,7 @@ from pen_hand.ros.domain import graph_environment, reserve_domain_id
 from pen_hand.ros.processes import NodeProcesses, node_command
 from pen_hand.ros.run_failure import RunFailure
 from pen_hand.ros.run_summary import format_summary, minimal_summary, summarise, write_summary
+from pen_hand.ros.strangers import StrangerWatch
 from pen_hand.ros.watchdog import Watchdog, end_wait_over, hang_timeout_s
 
 __all__ = ["STARTUP_TIMEOUT_S", "KEEP_IN_MEMORY_MAX_S", "RunFailure", "Graph", "run_graph"]
@@ -113,7 +114,7 @@ class Graph:
         self.processes = NodeProcesses(folder, self.say)
         self.interrupted: str | None = None
         self.graph_endpoints: dict = {}
-        self.foreign_nodes: set[str] = set()  # nodes on this run's domain that are not this run's (issue 11)
+        self.strangers: StrangerWatch | None = None  # nodes on this run's domain that are not this run's (issue 11)
         self._foreign_checked = 0.0
         self.timing: dict = {}
         self.t_launch = time.monotonic()
@@ -174,23 +175,11 @@ class Graph:
 
     def note_foreign_nodes(self) -> None:
         """Say (once each) and keep every node on the domain that is not one of this run's: the domain is
-        reserved for the run, so one is a stranger (or the ros2 CLI); its messages are checked and counted."""
-        ours = {*graph.NODES, graph.RECORDER}
-        try:
-            names = self.recorder.get_node_names_and_namespaces()
-        except Exception:  # the graph query failed: nothing to report this time
-            return
-        for name, ns in names:
-            full = f"{ns.rstrip('/')}/{name}"
-            if name.startswith("_NODE_NAME_UNKNOWN_"):  # a participant whose node is not discovered yet
-                continue
-            if name not in ours or ns != "/":
-                if full not in self.foreign_nodes:
-                    self.foreign_nodes.add(full)
-                    self.say(
-                        f"pen-hand: WARNING: node {full} is not of this run but on its ROS_DOMAIN_ID "
-                        f"(foreign_nodes in summary.json)"
-                    )
+        reserved for the run, so one is a stranger (or the ros2 CLI); its messages are checked and counted
+        (:mod:`pen_hand.ros.strangers`: by name, or by participant while DDS has not yet told the name)."""
+        if self.strangers is None:
+            self.strangers = StrangerWatch(self.recorder, self.say)
+        self.strangers.check()
 
     def capture_endpoints(self) -> None:
         """Note every node's subscriptions and publications as the recorder sees them."""
@@ -269,6 +258,7 @@ class Graph:
                         "waiting until the recorder has every message"
                     )
                 if end_wait_over(rec.counts, n, rec.silent_for(), now - end_seen_at):
+                    self.note_foreign_nodes()  # a last look: a stranger's name may have come late
                     return self.timing
                 continue
             try:
@@ -436,7 +426,7 @@ def run_graph(
             if failure is None and not interrupted:
                 failure = RunFailure(None, minimal["summary_error"])
         else:
-            summary["foreign_nodes"] = sorted(g.foreign_nodes)
+            summary["foreign_nodes"] = g.strangers.strangers() if g.strangers is not None else []
             write_summary(folder, summary)
     except BaseException:
         _restore(old)
