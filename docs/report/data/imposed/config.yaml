@@ -12,7 +12,7 @@
       inertia: 1.6517e-06
       tip_radius: 0.00889
     base:
-      inertia: 1.7584e-05
+      inertia: 1.1021794456220264e-05
     timing:
       physics_step: 2.5e-05
       sensor_period: 0.01
@@ -22,17 +22,17 @@ pen_sim:
     contact:
       stiffness: 200000.0
       exponent: 1.5
-      restitution: 0.445511
+      restitution: 0.52661719538431
       beta_from_restitution: true
       inverse_restitution: 1.7558
       approach_speed_floor: 0.01
     friction:
       enabled: true
-      mu_static: 0.874667
+      mu_static: 1.2
       mu_dynamic: 0.3
-      stick_stiffness: 5312.45
-      stick_damping: 880.771
-      smoothing: 12612.0
+      stick_stiffness: 2000.0
+      stick_damping: 100.0
+      smoothing: 100000.0
       damping_exponent_max: 2.0
       stick_velocity: 0.001
     hand:
@@ -96,11 +96,11 @@ pen_controller:
   ros__parameters:
     kind: study
     grasp:
-      penetration_ref: 8.0e-05
+      penetration_ref: 9.090622945440459e-05
       gain: 2630.0
     manipulation:
-      stiffness: 0.00307651
-      damping: 0.000415535
+      stiffness: 0.0021340039741309107
+      damping: 0.00033182918037809995
     reference: {}
     finger_servo:
       enabled: false

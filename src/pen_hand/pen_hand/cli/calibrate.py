@@ -16,6 +16,7 @@ pen-hand calibrate --out runs/front --stage front --n 5200 --seed 13 --jobs 2
 pen-hand calibrate --out runs/front --stage front-refine --n 1200 --seed 14 --top 20 --jobs 2
 pen-hand calibrate --out runs/front --stage front --n 100000 --seed 13 --scheduler tcp://HOST:8786
 pen-hand calibrate --out runs/front --stage robust --top 30 --jobs 2
+pen-hand calibrate --out runs/front --stage front-check --top 6 --jobs 2
 pen-hand calibrate --out runs/front --export docs/report/front
 pen-hand calibrate --out runs/calib --stage random --n 400 --seed 1 --jobs 1
 pen-hand calibrate --out runs/calib --stage refine --n 300 --seed 2 --top 8 --width 0.2
@@ -37,7 +38,9 @@ def register(subparsers) -> None:
         "parameters, both controllers, candidate i of --seed always the same set (a larger --n extends a search); "
         "a set is rejected at its first lost pen in 4-25 rad/s.  Stage robust: the front's --top best sets "
         "evaluated in full, under ±10 % changes of each parameter, over 15 s runs and for their delay margin. "
-        "--export writes the front, the claim pairs, the predicted/fitted table and a figure.  "
+        "Stage front-check: the robust front's --top best sets by the rule read as `pen-hand report` reads them "
+        "(full grid, period classes from the longer bifurcation runs); the rule over those readings picks the "
+        "default.  --export writes the front, the claim pairs, the predicted/fitted table and a figure.  "
         "Results are appended to OUT/*.jsonl as they complete; a rerun skips what is done.  "
         "Stages random/refine/validate: the single-score search of the first calibration "
         "(best set in OUT/best.json and OUT/best_overrides.txt, usable as --set arguments).",
@@ -47,11 +50,12 @@ def register(subparsers) -> None:
     p.add_argument("--out", default="runs/calibration", help="results folder (default runs/calibration)")
     p.add_argument(
         "--stage",
-        choices=("front", "front-refine", "robust", "random", "refine", "validate"),
+        choices=("front", "front-refine", "robust", "front-check", "random", "refine", "validate"),
         default="front",
         help="front: the multi-objective random search (default); front-refine: children of the front's --top "
         "best sets and of the configured set (a local search; fitted parameters can return to nominal); "
-        "robust: robustness of the front's --top sets; "
+        "robust: robustness of the front's --top sets; front-check: the strict check of the robust front's "
+        "--top best (default 6), the last step of the rule that picks the default; "
         "random: sample the box; refine: perturb the best sets so far; "
         f"validate: rerun the --top best on the full {D.OMEGA_MIN:g}..{D.OMEGA_MAX:g} rad/s grid "
         "and pick the best",
@@ -62,7 +66,8 @@ def register(subparsers) -> None:
         "--top",
         type=int,
         default=None,
-        help="robust: how many of the front's best sets to measure (default 30); "
+        help="robust: how many of the front's best sets to measure (default 30); front-check: how many "
+        "of the robust front's best to read strictly (default 6); "
         "refine: how many best sets to perturb (default 5); validate: how many to rerun (default 5)",
     )
     p.add_argument(
@@ -100,7 +105,7 @@ def main(args) -> int:
     from pen_hand.core.experiments.calibration_summary import describe
 
     backend = backend_of(args)  # refuses a bad --jobs/--scheduler/--workers before anything runs
-    is_front = _is_front(Path(args.out)) or args.stage in ("front", "front-refine", "robust")
+    is_front = _is_front(Path(args.out)) or args.stage in ("front", "front-refine", "robust", "front-check")
     if args.export and is_front:
         from pen_hand.core.experiments.front_summary import export_front
 
@@ -195,9 +200,28 @@ def _front_stage(args, backend) -> int:
             print(describe_set(chosen))
         print(f"{len(rob)} sets measured; {args.out}/robust.jsonl")
         return 0
+    if args.stage == "front-check":
+        from pathlib import Path
+
+        from pen_hand.core.experiments import front_check as FC
+
+        marks = {"reproduced": "✔", "partly": "~", "not": "✘", "not tested": "?"}
+
+        checked = FC.run_check(cfg, args.out, top=args.top or FC.CHECK_TOP, jobs=backend, progress=not args.no_progress)
+        robust = F.read_jsonl(Path(args.out) / "robust.jsonl")
+        for c in checked:
+            st = c["strict"]
+            verdict = " ".join(f"({k}){marks[st['verdicts'][k]]}" for k in F.CLAIM_KEYS)
+            print(f"{c['id']:>16}  strict total {st['total']:.2f} / 6  {verdict}")
+        chosen = FC.choose_checked(robust, checked)
+        if chosen is not None:
+            print(f"chosen by the rule after the strict check: {chosen['id']} ({chosen['strict']['total']:.2f} / 6)")
+        print(f"{len(checked)} sets checked; {args.out}/check.jsonl")
+        return 0
     if args.stage not in ("front", "front-refine"):
         raise ValueError(
-            f"--stage {args.stage}: '{args.out}' holds a multi-objective search; use front, front-refine or robust"
+            f"--stage {args.stage}: '{args.out}' holds a multi-objective search; "
+            "use front, front-refine, robust or front-check"
         )
     results = F.run_front_search(
         cfg,

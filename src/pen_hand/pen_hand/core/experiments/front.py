@@ -89,6 +89,10 @@ __all__ = [
     "robustness",
     "predicted_candidates",
     "configured_candidate",
+    "round1_candidate",
+    "ROUND1_VALUES",
+    "rule_key",
+    "rank_robust",
     "run_robust",
     "choose_default",
 ]
@@ -558,7 +562,7 @@ def run_front_search(
             if not results:
                 raise SweepError(f"stage refine needs results in '{res_path}'; run the random stage first")
             parents = [Candidate.from_dict(r) for r in pareto_front(results)[:top]]
-            parents.append(configured_candidate(base_cfg))
+            parents.append(round1_candidate())
             stage |= {"top": top, "width": width, "parents": [c.to_dict() for c in parents]}
         meta["stages"].append(stage)
     stage["n"] = max(int(n), int(stage.get("n", 0)))
@@ -743,11 +747,11 @@ def _robust_task(base_cfg, cand_dict: dict) -> dict:
     return full | {"robust": robustness(base_cfg, cand, full["scores"])}
 
 
-def configured_candidate(cfg, cid: str = "round1-default") -> Candidate:
+def configured_candidate(cfg, cid: str = "configured") -> Candidate:
     """The set a configuration holds (its controller and each dimension's value; nominal ones not counted).
 
-    With the committed config/pen_hand.yaml: the single-score calibration of
-    the first round, the comparison the front must beat.
+    With the committed config/pen_hand.yaml: the set chosen from the front
+    (``r14-000773``, docs/model.md "The Pareto front").
     """
     from pen_common.core.params import resolve_key
 
@@ -759,6 +763,25 @@ def configured_candidate(cfg, cid: str = "round1-default") -> Candidate:
         if v != d.nominal:
             values[d.name] = v
     return Candidate(cid, kind, values)
+
+
+#: the single-score calibration of round 1 (config/pen_hand.yaml until issue 13 adopted the front's
+#: choice; docs/report/calibration): fixed here so that the committed search (its refine stage's
+#: parent, the robust stage's comparison) reruns the same whatever the configuration holds now
+ROUND1_VALUES = {
+    "manipulation_stiffness": 0.00307651,  # N m/rad, K_T
+    "manipulation_damping": 0.000415535,  # N m s/rad, D_T
+    "mu_static": 0.874667,  # μ_s
+    "restitution": 0.445511,  # ε
+    "stick_stiffness": 5312.45,  # N/m, K_s
+    "stick_damping": 880.771,  # s/m, η
+    "smoothing": 12612.0,  # 1/m, γ
+}
+
+
+def round1_candidate() -> Candidate:
+    """The round-1 calibrated set (:data:`ROUND1_VALUES`, study controller, the rest nominal)."""
+    return Candidate("round1-default", "study", dict(ROUND1_VALUES))
 
 
 def predicted_candidates() -> list[Candidate]:
@@ -784,7 +807,10 @@ def run_robust(
     if not results:
         raise SweepError(f"stage robust needs results in '{out / 'results.jsonl'}'; run the search first")
     picked = [Candidate.from_dict(r) for r in pareto_front(results)[:top]] + predicted_candidates()
-    picked.append(configured_candidate(base_cfg))
+    picked.append(round1_candidate())
+    configured = configured_candidate(base_cfg, "configured")
+    if all(configured.values != c.values or configured.kind != c.kind for c in picked):
+        picked.append(configured)  # a configuration that is none of them (a user's own set) is measured too
     path = out / "robust.jsonl"
     done = {r["id"] for r in read_jsonl(path)}
     todo = [c for c in picked if c.id not in done]
@@ -805,34 +831,39 @@ def run_robust(
     return [have[c.id] for c in picked if c.id in have]
 
 
-def choose_default(robust_results: list[dict]) -> dict | None:
-    """The default chosen from the robust front, by a stated rule.
+def rule_key(r: dict, scores: dict | None = None, score_total: float | None = None) -> tuple:
+    """The stated rule's sort key (smaller first): the most claims *reproduced* (score >= 0.75), then
+    the most *partly* (>= 0.25), then the largest ``perturbation_kept``, then ``long_run_kept``,
+    then fewer fitted parameters, then the total score.  ``scores``/``score_total`` replace the
+    result's own (the strict check's, :mod:`.front_check`)."""
+    sc = r.get("scores", {}) if scores is None else scores
+    rep = sum(claim_score(sc, k) >= REPRODUCED for k in CLAIM_KEYS)
+    part = sum(claim_score(sc, k) >= PARTLY for k in CLAIM_KEYS)
+    rb = r.get("robust") or {}
+    return (
+        -rep,
+        -part,
+        -float(rb.get("perturbation_kept", 0.0)),
+        -float(rb.get("long_run_kept", 0.0)),
+        int(r.get("n_fitted", 0)),
+        -float(r.get("total", 0.0) if score_total is None else score_total),
+        str(r["id"]),
+    )
 
-    Among the sets of the front measured for robustness (non-dominated on
-    the claims, fitted count and robustness together), the most claims
-    *reproduced* (score >= 0.75), then the most *partly* (>= 0.25), then the
-    largest ``perturbation_kept``, then ``long_run_kept``, then fewer fitted
-    parameters, then the total score.  Reproduced claims count first because
-    they are what the study asserts; robustness next because a claim that a
-    10 % change undoes is not a property of the hand.
-    """
+
+def rank_robust(robust_results: list[dict]) -> list[dict]:
+    """The robust front (non-dominated on the claims, fitted count and robustness together),
+    best first by :func:`rule_key`."""
     front = pareto_front([r for r in robust_results if "robust" in r], robust=True)
-    if not front:
-        return None
+    return sorted(front, key=rule_key)
 
-    def key(r):
-        sc = r.get("scores", {})
-        rep = sum(claim_score(sc, k) >= REPRODUCED for k in CLAIM_KEYS)
-        part = sum(claim_score(sc, k) >= PARTLY for k in CLAIM_KEYS)
-        rb = r["robust"]
-        return (
-            -rep,
-            -part,
-            -float(rb.get("perturbation_kept", 0.0)),
-            -float(rb.get("long_run_kept", 0.0)),
-            int(r.get("n_fitted", 0)),
-            -float(r.get("total", 0.0)),
-            str(r["id"]),
-        )
 
-    return sorted(front, key=key)[0]
+def choose_default(robust_results: list[dict]) -> dict | None:
+    """The set the stated rule picks from the robust front on the scoring grid (:func:`rule_key`).
+
+    Reproduced claims count first because they are what the study asserts;
+    robustness next because a claim that a 10 % change undoes is not a
+    property of the hand.  The committed default is this rule applied after
+    the strict check (:func:`.front_check.choose_checked`)."""
+    ranked = rank_robust(robust_results)
+    return ranked[0] if ranked else None

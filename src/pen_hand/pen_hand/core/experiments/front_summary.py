@@ -1,7 +1,7 @@
 """The multi-objective calibration's results for people and for the report.
 
 :func:`export_front` turns a search folder (``results.jsonl``, ``robust.jsonl``,
-``search.json``) into what is committed and quoted: ``front_summary.json``
+``search.json``, ``check.jsonl``) into what is committed and quoted: ``front_summary.json``
 (counts, the front, which claims hold together, the robust sets, the chosen
 default and the predicted sets), ``front.csv``, every result as
 ``results.jsonl.gz``, the figure ``front.png`` and, for every set measured for
@@ -28,6 +28,7 @@ from pen_hand.core.experiments.front import (
     pareto_front,
     read_jsonl,
 )
+from pen_hand.core.experiments.front_check import choose_checked
 from pen_hand.core.experiments.jsonio import json_safe
 from pen_hand.core.experiments.sweep_spec import SweepError
 
@@ -38,6 +39,7 @@ FRONT_COMMANDS = (
     "pen-hand calibrate --out runs/front --stage front --n 5200 --seed 13 --jobs 2",
     "pen-hand calibrate --out runs/front --stage front-refine --n 800 --seed 14 --top 20 --jobs 2",
     "pen-hand calibrate --out runs/front --stage robust --top 40 --jobs 2",
+    "pen-hand calibrate --out runs/front --stage front-check --top 6 --jobs 2",
     "pen-hand calibrate --out runs/front --export docs/report/front",
 )
 
@@ -104,7 +106,9 @@ def export_front(out: str | Path, dest: str | Path, formats=("png",)) -> dict:
     dest.mkdir(parents=True, exist_ok=True)
     front = pareto_front(results)
     held = [r for r in results if r.get("rejected_at") is None]
-    chosen = choose_default(robust)
+    checked = [r for r in read_jsonl(out / "check.jsonl") if "strict" in r]
+    on_grid = choose_default(robust)
+    chosen = choose_checked(robust, checked) if checked else None
     predicted = [r for r in robust if r["id"].startswith(("nominal-", "study-literal", "round1-default"))]
     by_kind = {k: sum(r["kind"] == k for r in results) for k in ("study", "predictive")}
     best_by_kind = {
@@ -134,14 +138,20 @@ def export_front(out: str | Path, dest: str | Path, formats=("png",)) -> dict:
         "best_score_by_kind": best_by_kind,
         "robust": [_row(r) for r in robust],
         "predicted": [_row(r) for r in predicted],
+        "checked": [
+            {k: c.get(k) for k in ("id", "kind", "n_fitted", "values")} | {"strict": c["strict"]} for c in checked
+        ],
+        "chosen_scoring_grid": _row(on_grid) if on_grid is not None else None,
         "chosen": None,
     }
     if chosen is not None:
         cand = Candidate.from_dict(chosen)
         summary["chosen"] = _row(chosen) | {
+            "strict": chosen["strict"],
             "overrides": cand.overrides(),
             "rule": "most claims reproduced, then most partly, then claims kept under ±10 %, then pen kept "
-            "over 15 s, then fewer fitted parameters, then the total score (front.choose_default)",
+            "over 15 s, then fewer fitted parameters, then the total score (front.rule_key), over the robust "
+            "front's best sets with their claims read as pen-hand report reads them (front_check.choose_checked)",
         }
         (dest / "chosen_overrides.txt").write_text("".join(f"{k}={v}\n" for k, v in cand.overrides().items()))
     # every measured set as --set lines, so any of them can be rerun by `pen-hand report` or `sweep`
@@ -175,8 +185,9 @@ def export_front(out: str | Path, dest: str | Path, formats=("png",)) -> dict:
         gzip.GzipFile(fileobj=raw, mode="wb", compresslevel=9, mtime=0) as gz,
     ):
         shutil.copyfileobj(src, gz)
-    if (out / "robust.jsonl").exists():
-        shutil.copyfile(out / "robust.jsonl", dest / "robust.jsonl")
+    for name in ("robust.jsonl", "check.jsonl"):
+        if (out / name).exists():
+            shutil.copyfile(out / name, dest / name)
     if (out / "search.json").exists():
         shutil.copyfile(out / "search.json", dest / "search.json")
     summary["figures"] = [str(p) for p in plot_front(results, front, summary, dest / "front.png", formats)]
@@ -205,8 +216,19 @@ def plot_front(results, front, summary, path, formats=("png",)) -> list:
         if r["id"].startswith("nominal-"):
             ax.plot([0], [r["total"]], "s", ms=7, color=colours[r["kind"]], mec="k", label=f"predicted, {r['kind']}")
         elif r["id"] == "round1-default":
-            ax.plot([r["n_fitted"]], [r["total"]], "D", ms=7, color="w", mec="k", label="round 1 (committed config)")
+            ax.plot([r["n_fitted"]], [r["total"]], "D", ms=7, color="w", mec="k", label="round 1 (single score)")
+    grid = summary.get("chosen_scoring_grid")
     ch = summary.get("chosen")
+    if grid and (not ch or grid["id"] != ch["id"]):
+        ax.plot(
+            [grid["n_fitted"]],
+            [grid["total"]],
+            "P",
+            ms=10,
+            color="0.6",
+            mec="k",
+            label=f"the rule's pick on the scoring grid alone: {grid['id']}",
+        )
     if ch:
         ax.plot(
             [ch["n_fitted"]],
@@ -215,7 +237,7 @@ def plot_front(results, front, summary, path, formats=("png",)) -> list:
             ms=15,
             color="gold",
             mec="k",
-            label=f"chosen by the rule, scoring grid: {ch['id']}",
+            label=f"chosen (the default; after the strict check): {ch['id']}",
         )
     ax.axhline(6 * REPRODUCED, color="0.5", ls=":", lw=1, label=f"sum {6 * REPRODUCED:g}: six claims at {REPRODUCED:g}")
     ax.set_xlabel("fitted parameters (away from their nominal value)")

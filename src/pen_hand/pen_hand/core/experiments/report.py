@@ -98,9 +98,11 @@ def _fresh_sweep_dir(path: Path, spec, cfg) -> None:
 SWEEP_LABELS = {"sweep": "frequency response", "bifurcation": "bifurcation", "imposed": "imposed wrist"}
 
 
-def run_sweeps(cfg, data: Path, jobs: int | Backend, progress: bool, quick: bool = False):
+def run_sweeps(
+    cfg, data: Path, jobs: int | Backend, progress: bool, quick: bool = False, names=("sweep", "bifurcation", "imposed")
+):
     """The report's three sweeps: Figure 6.3 (closed loop), the bifurcation
-    sweep (settle + periods), and the imposed-wrist diagnostic."""
+    sweep (settle + periods), and the imposed-wrist diagnostic (``names``: which of them)."""
     from pen_hand.core.experiments.imposed import imposed_point
     from pen_hand.core.experiments.sweep import SweepSpec, omega_grid, run_sweep
 
@@ -115,6 +117,7 @@ def run_sweeps(cfg, data: Path, jobs: int | Backend, progress: bool, quick: bool
         ),
         "imposed": SweepSpec(omegas=omegas, duration=QUICK["duration"] if quick else DURATION),
     }
+    specs = {name: spec for name, spec in specs.items() if name in names}
     out = {}
     for i, (name, spec) in enumerate(specs.items(), 1):
         folder = data / name
@@ -266,6 +269,11 @@ def controller_action_figure(cfg, out: Path, duration: float | None = None, form
     }
 
 
+def report_claims(sw, bif) -> dict:
+    """The report's reading of the claims: Figure 6.3's rows, every period reading from the bifurcation run."""
+    return score_claims(_rows_with_bifurcation_periods(sw.rows, bif.rows))
+
+
 def _rows_with_bifurcation_periods(sweep_rows, bif_rows):
     """Sweep rows whose period readings (plain, drift-tolerant, ω/2 ratio) all come from the
     longer bifurcation runs: one run's, so that a pen lost there is lost for all three."""
@@ -346,8 +354,7 @@ def build_report(
     readings = estimator_readings(cfg, duration=QUICK["duration"] if quick else DURATION)
     action = controller_action_figure(cfg, out, duration=0.5 if quick else None, formats=formats)
 
-    rows = _rows_with_bifurcation_periods(sw.rows, bif.rows)
-    scores = score_claims(rows)
+    scores = report_claims(sw, bif)
     imp_scores = score_claims(imp.rows)
     held = ~sw.lost
     wp, qp = peak(sw.omegas, sw.column("q_max"), held)

@@ -44,6 +44,13 @@ def _robust_cells(r: dict | None) -> list[str]:
     ]
 
 
+def _omegas(ws) -> str:
+    if not ws:
+        return "none"
+    ws = [float(w) for w in ws]
+    return f"{len(ws)}: {min(ws):g}-{max(ws):g}" if len(ws) > 3 else ", ".join(f"{w:g}" for w in ws)
+
+
 def render_front(front: dict, summary: dict) -> str:
     """The Markdown section."""
     L = ["## The claims at scale: a Pareto front (issue 13)\n"]
@@ -93,12 +100,12 @@ def render_front(front: dict, summary: dict) -> str:
         "grid, measured in full (no rejection).  *Predicted*: the study's numbers where it gives them "
         "(K_p,δ = 2630 N/m, δ_r = 8e-5 m, Table 1's masses and inertias), the rest at the documented values "
         "of docs/model.md (nothing fitted); the study's own K_T = 10 N m/rad, D_T = 0 read in SI is shown "
-        "apart.  *Fitted*: the single-score calibration of round 1 (the committed config) and the set chosen "
-        "from the front.\n"
+        "apart.  *Fitted*: the single-score calibration of round 1 and the set chosen from the front "
+        "(the committed default).\n"
     )
     cols = [(pid, head, pred.get(pid)) for pid, head in COLUMNS]
     if chosen:
-        cols.append(("chosen", f"fitted, chosen from the front ({chosen['id']})", chosen))
+        cols.append(("chosen", f"fitted, chosen from the front, the default ({chosen['id']})", chosen))
     L.append("| claim | " + " | ".join(h for _, h, _ in cols) + " |")
     L.append("| --- |" + " --- |" * len(cols))
     for k in CLAIM_KEYS:
@@ -109,13 +116,42 @@ def render_front(front: dict, summary: dict) -> str:
     ):
         L.append(f"| {name} | " + " | ".join(_robust_cells(r)[i] for _, _, r in cols) + " |")
     L.append("")
-    if chosen:
+    checked = front.get("checked") or []
+    if checked:
         L.append(
-            f"**The set chosen from the front**, `{chosen['id']}` ({chosen['kind']} controller), by the rule: "
-            f"{chosen.get('rule', '')}.  It is not the committed default: its claims here are judged on the "
-            "scoring grid's 5 s runs, and this report's stricter reading (the full grid, period classes from the "
-            'longer bifurcation runs) must confirm them first; README.md, "The claims at scale", gives that '
-            "comparison.\n"
+            "**The strict check** (`pen-hand calibrate --stage front-check`): the robust front's best sets by the "
+            "rule, and the round-1 set, read as this report reads the default's claims (the full grid of "
+            "Figure 6.3, every period reading from the longer bifurcation runs).  The scoring grid's 5 s runs "
+            "can show period doubling at 58 rad/s that a longer run loses.\n"
+        )
+        L.append(
+            "| set | fitted | " + " | ".join(f"({k})" for k in CLAIM_KEYS) + " | total, strict | pen lost at (rad/s) |"
+        )
+        L.append("| --- | --- |" + " --- |" * len(CLAIM_KEYS) + " --- | --- |")
+        for c in checked:
+            st = c["strict"]
+            lost = st.get("lost_omegas") or []
+            L.append(
+                f"| `{c['id']}` ({c['kind']}) | {c.get('n_fitted')} | "
+                + " | ".join(_cell(st["scores"], k) for k in CLAIM_KEYS)
+                + f" | {float(st['total']):.2f} | {_omegas(lost)} |"
+            )
+        L.append("")
+    grid = front.get("chosen_scoring_grid")
+    if chosen:
+        strict = chosen.get("strict") or {}
+        L.append(
+            f"**The set chosen from the front, the committed default**: `{chosen['id']}` ({chosen['kind']} "
+            f"controller), by the rule: {chosen.get('rule', '')}.  Strict score "
+            f"{float(strict.get('total', float('nan'))):.2f} / 6 (this report's claims table above is measured "
+            "with it, since config/pen_hand.yaml holds it)."
+            + (
+                f"  The rule on the scoring grid alone would pick `{grid['id']}` "
+                f"({float(grid['total']):.2f} / 6 there); the strict check above is why it is not the default."
+                if grid and grid["id"] != chosen["id"]
+                else ""
+            )
+            + "\n"
         )
         L.append("| parameter | value | nominal | |")
         L.append("| --- | --- | --- | --- |")

@@ -1,0 +1,95 @@
+"""The strict check, the last step of the rule that chooses the default from the front (issue 13).
+
+The search scores each set on the scoring grid's 5 s runs, as the study's figures are made; that
+reading is fragile for claim (e), period doubling at 58 rad/s: a set whose pen moves at ω/2 for
+5 s may lose it at 5.9 s (``r14-000512``, docs/model.md "The Pareto front").  The strict check
+reads the claims as ``pen-hand report`` does (:func:`.report.report_claims`): the full 1-60 rad/s
+grid of Figure 6.3 and every period reading from the longer bifurcation runs (3 s + 30 periods).
+
+Stage ``front-check`` (``pen-hand calibrate --out DIR --stage front-check --top 6``) runs it for
+the robust front's ``top`` best sets by the rule (:func:`.front.rank_robust`) and for the round-1
+set, appending to ``DIR/check.jsonl`` (sets already there are skipped; each set's sweeps resume
+from ``DIR/check/<id>/``).  :func:`choose_checked` then applies the same rule with the strict
+scores in place of the scoring grid's: that is the committed default.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from pen_hand.core.executor import Backend
+from pen_hand.core.experiments.claims import total
+from pen_hand.core.experiments.front import (
+    Candidate,
+    rank_robust,
+    read_jsonl,
+    round1_candidate,
+    rule_key,
+)
+from pen_hand.core.experiments.jsonio import json_safe
+from pen_hand.core.experiments.sweep_spec import SweepError
+
+__all__ = ["CHECK_TOP", "strict_scores", "run_check", "choose_checked"]
+
+#: how many of the robust front's best sets the strict check reads by default (about 30 s each with 2 workers)
+CHECK_TOP = 6
+
+
+def strict_scores(cfg, folder: Path, jobs: int | Backend = 1, progress: bool = False) -> dict:
+    """The claims as ``pen-hand report`` reads them, for configuration ``cfg`` (sweeps kept in ``folder``)."""
+    from pen_hand.core.experiments.report import report_claims, run_sweeps
+
+    sweeps = run_sweeps(cfg, Path(folder), jobs, progress, names=("sweep", "bifurcation"))
+    sw = sweeps["sweep"]
+    sc = report_claims(sw, sweeps["bifurcation"])
+    return {
+        "scores": {k: v.score for k, v in sc.items()},
+        "verdicts": {k: v.verdict for k, v in sc.items()},
+        "total": total(sc),
+        "lost_omegas": [r["omega"] for r in sw.rows if r["pen_lost"] or r.get("fault")],
+    }
+
+
+def run_check(
+    base_cfg, out: str | Path, *, top: int = CHECK_TOP, jobs: int | Backend = 1, progress: bool = False
+) -> list[dict]:
+    """Strict-check the robust front's ``top`` best sets and the round-1 set; return their check rows.
+
+    Needs ``OUT/robust.jsonl`` (stage ``robust``).  Each row: the set (id, kind, values,
+    n_fitted) and ``strict`` (:func:`strict_scores`).
+    """
+    if isinstance(top, bool) or not isinstance(top, int) or top < 1:
+        raise SweepError(f"top = {top!r}: allowed: an integer >= 1")
+    out = Path(out)
+    robust = [r for r in read_jsonl(out / "robust.jsonl") if "robust" in r]
+    if not robust:
+        raise SweepError(f"stage front-check needs '{out / 'robust.jsonl'}'; run stage robust first")
+    picked = rank_robust(robust)[:top]
+    r1 = round1_candidate()
+    if all(r["id"] != r1.id for r in picked):
+        picked += [r for r in robust if r["id"] == r1.id]
+    path = out / "check.jsonl"
+    done = {r["id"] for r in read_jsonl(path)}
+    for i, r in enumerate(picked, 1):
+        if r["id"] in done:
+            continue
+        cand = Candidate.from_dict(r)
+        if progress:
+            print(f"pen-hand: strict check {i}/{len(picked)}: {cand.id}", flush=True)
+        strict = strict_scores(base_cfg.with_overrides(cand.overrides()), out / "check" / cand.id, jobs, progress)
+        row = cand.to_dict() | {"n_fitted": cand.n_fitted, "strict": strict}
+        with open(path, "a") as fh:
+            fh.write(json.dumps(json_safe(row)) + "\n")
+    have = {r["id"]: r for r in read_jsonl(path)}
+    return [have[r["id"]] for r in picked if r["id"] in have]
+
+
+def choose_checked(robust_results: list[dict], checked: list[dict]) -> dict | None:
+    """The rule (:func:`.front.rule_key`) over the strict-checked sets of the robust front, their
+    strict scores in place of the scoring grid's: the robust result with ``strict`` added."""
+    strict = {c["id"]: c["strict"] for c in checked if "strict" in c}
+    pool = [r | {"strict": strict[r["id"]]} for r in rank_robust(robust_results) if r["id"] in strict]
+    if not pool:
+        return None
+    return min(pool, key=lambda r: rule_key(r, r["strict"]["scores"], r["strict"]["total"]))
