@@ -34,10 +34,14 @@ def test_grasp_force_is_eq_5_3_of_the_estimated_penetration():
         du, dl = c.estimated_penetration(per(r=R - delta, r_lower=R - delta), est())
         assert (du, dl) == pytest.approx((delta, delta), abs=1e-15)
     cmd = c.compute(per(r=R - 5.2e-5, r_lower=R - 5.2e-5), est(), 0)
-    # δ̂ = δ* < δ_r: both fingers close (negative = closing) with m g / (2 μ_d) (eq 5.7)
-    m, g, mu = CFG.get("pen.mass"), CFG.get("gravity"), CFG.get("friction.mu_dynamic")
+    # δ̂ = δ* < δ_r: both fingers close (negative = closing) with K_p,δ (δ_r - δ̂) (eq 5.3)
     assert cmd.finger_upper_force == pytest.approx(-K_D * (D_R - 5.2e-5))
-    assert cmd.finger_upper_force == pytest.approx(-m * g / (2 * mu), rel=0.02)
+    # with the study's δ_r = 8e-5 m that is m g / (2 μ_d), the study's design of eq 5.7 (the default's
+    # δ_r is fitted, issue 13: it squeezes harder)
+    study = ImpedanceController(CFG.with_overrides({"pen_controller.grasp.penetration_ref": 8.0e-5}))
+    m, g, mu = CFG.get("pen.mass"), CFG.get("gravity"), CFG.get("friction.mu_dynamic")
+    squeeze = study.compute(per(r=R - 5.2e-5, r_lower=R - 5.2e-5), est(), 0).finger_upper_force
+    assert squeeze == pytest.approx(-m * g / (2 * mu), rel=0.02)
     assert cmd.finger_lower_force == pytest.approx(cmd.finger_upper_force)
     # too deep: the finger opens
     assert c.compute(per(r=R - 2 * D_R, r_lower=R - 2 * D_R), est(), 0).finger_upper_force == pytest.approx(K_D * D_R)

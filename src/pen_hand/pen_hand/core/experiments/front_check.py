@@ -4,7 +4,12 @@ The search scores each set on the scoring grid's 5 s runs, as the study's figure
 reading is fragile for claim (e), period doubling at 58 rad/s: a set whose pen moves at ω/2 for
 5 s may lose it at 5.9 s (``r14-000512``, docs/model.md "The Pareto front").  The strict check
 reads the claims as ``pen-hand report`` does (:func:`.report.report_claims`): the full 1-60 rad/s
-grid of Figure 6.3 and every period reading from the longer bifurcation runs (3 s + 30 periods).
+grid of Figure 6.3 and every period reading from the longer bifurcation runs (3 s + 30 periods),
+and it checks what round 1's calibration required of a default beyond the claims
+(:mod:`.admissibility`): the pen centred at 19 rad/s, the section 4.3 drop at rest, the pen held
+with one 10 ms command delay, the estimator following q̈ in the drop.  A set that loses the
+section 4.3 pen is not a default, whatever its claims (``r14-000773`` does: the first adoption of
+it broke the drop, which is how this check came to be).
 
 Stage ``front-check`` (``pen-hand calibrate --out DIR --stage front-check --top 6``) runs it for
 the robust front's ``top`` best sets by the rule (:func:`.front.rank_robust`) and for the round-1
@@ -37,7 +42,8 @@ CHECK_TOP = 6
 
 
 def strict_scores(cfg, folder: Path, jobs: int | Backend = 1, progress: bool = False) -> dict:
-    """The claims as ``pen-hand report`` reads them, for configuration ``cfg`` (sweeps kept in ``folder``)."""
+    """The claims as ``pen-hand report`` reads them, for configuration ``cfg`` (sweeps kept in ``folder``),
+    and the study's other results that a default must keep (:func:`admissibility_of`)."""
     from pen_hand.core.experiments.report import report_claims, run_sweeps
 
     sweeps = run_sweeps(cfg, Path(folder), jobs, progress, names=("sweep", "bifurcation"))
@@ -48,6 +54,26 @@ def strict_scores(cfg, folder: Path, jobs: int | Backend = 1, progress: bool = F
         "verdicts": {k: v.verdict for k, v in sc.items()},
         "total": total(sc),
         "lost_omegas": [r["omega"] for r in sw.rows if r["pen_lost"] or r.get("fault")],
+        "admissibility": admissibility_of(cfg, sw.rows),
+    }
+
+
+def admissibility_of(cfg, rows) -> dict:
+    """The round-1 calibration's admissibility (:mod:`.admissibility`) of configuration ``cfg``: the pen
+    centred at the Figure 5.1 point (from the sweep ``rows``), the section 4.3 drop at rest within
+    :data:`~.admissibility.DROP_REST_BY` s, the pen held with one control period of command delay,
+    and eq 4.3's estimate following q̈ in the drop; ``admissible`` is all four."""
+    from pen_hand.core.experiments import admissibility as AD
+
+    result = {"rows": list(rows), "drop_rest_s": AD.drop_rest_time(cfg, {})}
+    result["held_with_delay"] = AD.held_with_delay(cfg, {})
+    result["estimator_follows"] = AD.estimator_follows(cfg, {})
+    return {
+        "centred": bool(AD.centred(result)),
+        "drop_rest_s": result["drop_rest_s"],
+        "held_with_delay": result["held_with_delay"],
+        "estimator_follows": result["estimator_follows"],
+        "admissible": AD.admissible(result),
     }
 
 
@@ -86,9 +112,15 @@ def run_check(
 
 
 def choose_checked(robust_results: list[dict], checked: list[dict]) -> dict | None:
-    """The rule (:func:`.front.rule_key`) over the strict-checked sets of the robust front, their
-    strict scores in place of the scoring grid's: the robust result with ``strict`` added."""
-    strict = {c["id"]: c["strict"] for c in checked if "strict" in c}
+    """The rule (:func:`.front.rule_key`) over the strict-checked, *admissible* sets of the robust front
+    (:func:`admissibility_of`: a default must keep the study's section 4.3 drop and a usable margin, as
+    round 1's did), their strict scores in place of the scoring grid's: the robust result with
+    ``strict`` added; None when no checked set is admissible."""
+    strict = {
+        c["id"]: c["strict"]
+        for c in checked
+        if "strict" in c and (c["strict"].get("admissibility") or {}).get("admissible")
+    }
     pool = [r | {"strict": strict[r["id"]]} for r in rank_robust(robust_results) if r["id"] in strict]
     if not pool:
         return None
