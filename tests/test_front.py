@@ -198,6 +198,21 @@ def test_export_writes_the_front_its_pairs_and_the_chosen_set(tmp_path):
     robust = [rs[0] | {"robust": rob}, _res("nominal-study", 0, a=1.0) | {"robust": rob}]
     (out / "robust.jsonl").write_text("".join(json.dumps(r) + "\n" for r in robust))
     s = export_front(out, tmp_path / "dest")
+    assert s["chosen"] is None and s["chosen_scoring_grid"]["id"] == "s1-000000"  # not strict-checked yet
+
+    # the strict check: the better-scoring set is not admissible (say, its section 4.3 drop loses the pen)
+    def strict(ok, **sc):
+        return {"scores": sc, "total": sum(sc.values()), "admissibility": {"admissible": ok}}
+
+    check = [
+        {"id": "nominal-study", "strict": strict(False, a=1.0, b=1.0, c=1.0)},
+        {"id": "s1-000000", "strict": strict(True, a=1.0, d=0.8)},
+    ]
+    (out / "check.jsonl").write_text("".join(json.dumps(r) + "\n" for r in check))
+    s = export_front(out, tmp_path / "dest")
+    assert s["chosen"]["id"] == "s1-000000" and s["chosen"]["strict"]["total"] == pytest.approx(1.8)
+    assert [c["id"] for c in s["checked"]] == ["nominal-study", "s1-000000"]
+    assert (tmp_path / "dest" / "check.jsonl").exists()
     assert s["evaluated"] == 3 and s["rejected"] == 1 and s["held_through_band_a"] == 2
     assert s["front_size"] == 3  # none dominates another (the one-claim set fits fewer parameters)
     assert s["claim_pairs"]["pairs"]["ad"] == 1 and "ad" not in s["exclusive_pairs"]

@@ -50,17 +50,24 @@ def register(subparsers) -> None:
     p.add_argument("--out", default="runs/calibration", help="results folder (default runs/calibration)")
     p.add_argument(
         "--stage",
-        choices=("front", "front-refine", "robust", "front-check", "random", "refine", "validate"),
+        choices=("front", "front-refine", "front-admissible", "robust", "front-check", "random", "refine", "validate"),
         default="front",
         help="front: the multi-objective random search (default); front-refine: children of the front's --top "
         "best sets and of the configured set (a local search; fitted parameters can return to nominal); "
-        "robust: robustness of the front's --top sets; front-check: the strict check of the robust front's "
+        "front-admissible: screen every set that held the pen through 4-25 rad/s for what a default must "
+        "keep (section 4.3 drop at rest, centred, one sample of delay, estimator); "
+        "robust: robustness of the front's --top sets (--admissible: of the admissible sets' front); front-check: the strict check of the robust front's "
         "--top best (default 6), the last step of the rule that picks the default; "
         "random: sample the box; refine: perturb the best sets so far; "
         f"validate: rerun the --top best on the full {D.OMEGA_MIN:g}..{D.OMEGA_MAX:g} rad/s grid "
         "and pick the best",
     )
     p.add_argument("--n", type=int, default=50, help="candidates in this stage (default 50)")
+    p.add_argument(
+        "--admissible",
+        action="store_true",
+        help="robust, front-check: only the sets stage front-admissible found admissible",
+    )
     p.add_argument("--seed", type=int, default=0, help="random seed of the stage (default 0)")
     p.add_argument(
         "--top",
@@ -105,7 +112,13 @@ def main(args) -> int:
     from pen_hand.core.experiments.calibration_summary import describe
 
     backend = backend_of(args)  # refuses a bad --jobs/--scheduler/--workers before anything runs
-    is_front = _is_front(Path(args.out)) or args.stage in ("front", "front-refine", "robust", "front-check")
+    is_front = _is_front(Path(args.out)) or args.stage in (
+        "front",
+        "front-refine",
+        "front-admissible",
+        "robust",
+        "front-check",
+    )
     if args.export and is_front:
         from pen_hand.core.experiments.front_summary import export_front
 
@@ -189,11 +202,30 @@ def _front_stage(args, backend) -> int:
     """Stage ``front`` (the search) or ``robust`` of the multi-objective calibration; prints the front's head."""
     from pen_common.core.params import load_config
     from pen_hand.core.experiments import front as F
+    from pen_hand.core.experiments import front_check as FC
     from pen_hand.core.experiments.front_summary import describe_set
 
     cfg = load_config(args.config, args.set)
+    only = None
+    if args.admissible:
+        only = FC.admissible_ids(args.out)
+        if only is None:
+            raise ValueError(f"--admissible: no '{args.out}/admissible.jsonl'; run --stage front-admissible first")
+    if args.stage == "front-admissible":
+        rows = FC.run_screen(cfg, args.out, jobs=backend, progress=not args.no_progress)
+        ok = sum(bool(r.get("admissible")) for r in rows)
+        failed: dict = {}
+        for r in rows:
+            if not r.get("admissible"):
+                failed[r.get("failed")] = failed.get(r.get("failed"), 0) + 1
+        print(
+            f"{len(rows)} sets screened: {ok} admissible; failed first at "
+            + ", ".join(f"{k} {n}" for k, n in sorted(failed.items(), key=lambda kv: -kv[1]))
+            + f"; {args.out}/admissible.jsonl"
+        )
+        return 0
     if args.stage == "robust":
-        rob = F.run_robust(cfg, args.out, top=args.top or 30, jobs=backend, progress=not args.no_progress)
+        rob = F.run_robust(cfg, args.out, top=args.top or 30, jobs=backend, progress=not args.no_progress, only=only)
         chosen = F.choose_default(rob)
         if chosen is not None:
             print("chosen from the robust front:")
@@ -203,11 +235,11 @@ def _front_stage(args, backend) -> int:
     if args.stage == "front-check":
         from pathlib import Path
 
-        from pen_hand.core.experiments import front_check as FC
-
         marks = {"reproduced": "✔", "partly": "~", "not": "✘", "not tested": "?"}
 
-        checked = FC.run_check(cfg, args.out, top=args.top or FC.CHECK_TOP, jobs=backend, progress=not args.no_progress)
+        checked = FC.run_check(
+            cfg, args.out, top=args.top or FC.CHECK_TOP, jobs=backend, progress=not args.no_progress, only=only
+        )
         robust = F.read_jsonl(Path(args.out) / "robust.jsonl")
         for c in checked:
             st = c["strict"]

@@ -790,11 +790,18 @@ def predicted_candidates() -> list[Candidate]:
 
 
 def run_robust(
-    base_cfg, out: str | Path, *, top: int = 30, jobs: int | Backend = 1, progress: bool = False
+    base_cfg,
+    out: str | Path,
+    *,
+    top: int = 30,
+    jobs: int | Backend = 1,
+    progress: bool = False,
+    only: set[str] | None = None,
 ) -> list[dict]:
     """Evaluate in full and measure :func:`robustness` for the ``top`` best sets of the front.
 
-    The front is that of the search's results (``OUT/results.jsonl``); its
+    The front is that of the search's results (``OUT/results.jsonl``; with
+    ``only``, of those ids alone: the admissible sets, :mod:`.front_check`); its
     sets are taken best total first, then fewer fitted parameters.  The
     predicted sets (:func:`predicted_candidates`) are always measured too.
     Results go to ``OUT/robust.jsonl`` (sets already there are skipped) and
@@ -806,6 +813,8 @@ def run_robust(
     results = read_jsonl(out / "results.jsonl")
     if not results:
         raise SweepError(f"stage robust needs results in '{out / 'results.jsonl'}'; run the search first")
+    if only is not None:
+        results = [r for r in results if r.get("id") in only]
     picked = [Candidate.from_dict(r) for r in pareto_front(results)[:top]] + predicted_candidates()
     picked.append(round1_candidate())
     configured = configured_candidate(base_cfg, "configured")

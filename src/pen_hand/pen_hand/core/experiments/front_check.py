@@ -35,7 +35,16 @@ from pen_hand.core.experiments.front import (
 from pen_hand.core.experiments.jsonio import json_safe
 from pen_hand.core.experiments.sweep_spec import SweepError
 
-__all__ = ["CHECK_TOP", "strict_scores", "run_check", "choose_checked"]
+__all__ = [
+    "CHECK_TOP",
+    "strict_scores",
+    "admissibility_of",
+    "screen_set",
+    "run_screen",
+    "admissible_ids",
+    "run_check",
+    "choose_checked",
+]
 
 #: how many of the robust front's best sets the strict check reads by default (about 30 s each with 2 workers)
 CHECK_TOP = 6
@@ -77,12 +86,82 @@ def admissibility_of(cfg, rows) -> dict:
     }
 
 
+def screen_set(base_cfg, result: dict) -> dict:
+    """The admissibility of one search result (a worker task), cheapest check first and stopping at the
+    first that fails: centred at 19 rad/s (from its scoring rows), the drop at rest (0.1 s of CPU),
+    the estimator in the drop (0.5 s), held with one sample of delay (a 5 s closed-loop run)."""
+    from pen_hand.core.experiments import admissibility as AD
+
+    cand = Candidate.from_dict(result)
+    out: dict = {"id": cand.id}
+    try:
+        cfg = base_cfg.with_overrides(cand.overrides())
+    except ValueError as exc:
+        return out | {"admissible": False, "failed": "config", "error": str(exc)}
+    out["centred"] = bool(AD.centred(result))
+    if not out["centred"]:
+        return out | {"admissible": False, "failed": "centred"}
+    out["drop_rest_s"] = AD.drop_rest_time(cfg, {})
+    if out["drop_rest_s"] is None or out["drop_rest_s"] >= AD.DROP_REST_BY:
+        return out | {"admissible": False, "failed": "drop"}
+    out["estimator_follows"] = AD.estimator_follows(cfg, {})
+    if not out["estimator_follows"]:
+        return out | {"admissible": False, "failed": "estimator"}
+    out["held_with_delay"] = AD.held_with_delay(cfg, {})
+    if not out["held_with_delay"]:
+        return out | {"admissible": False, "failed": "delay"}
+    return out | {"admissible": True, "failed": None}
+
+
+def run_screen(base_cfg, out: str | Path, *, jobs: int | Backend = 1, progress: bool = False) -> list[dict]:
+    """Screen every set of ``OUT/results.jsonl`` that held the pen through band (a) for admissibility
+    (:func:`screen_set`), appending to ``OUT/admissible.jsonl`` (sets already there are skipped)."""
+    from pen_hand.core.executor import executor
+
+    out = Path(out)
+    results = [r for r in read_jsonl(out / "results.jsonl") if "scores" in r and r.get("rejected_at") is None]
+    if not results:
+        raise SweepError(f"stage front-admissible needs results in '{out / 'results.jsonl'}'; run the search first")
+    path = out / "admissible.jsonl"
+    done = {r["id"] for r in read_jsonl(path)}
+    todo = [r for r in results if r["id"] not in done]
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(results), initial=len(results) - len(todo), unit="set", desc="admissibility")
+    with open(path, "a") as fh, executor(jobs, tasks=len(todo)) as ex:
+        for _, r in ex.imap_unordered(screen_set, [(base_cfg, r) for r in todo]):
+            fh.write(json.dumps(json_safe(r)) + "\n")
+            fh.flush()
+            if bar is not None:
+                bar.update(1)
+    if bar is not None:
+        bar.close()
+    return read_jsonl(path)
+
+
+def admissible_ids(out: str | Path) -> set[str] | None:
+    """The ids screened admissible in ``OUT/admissible.jsonl``; None when no screen was run."""
+    path = Path(out) / "admissible.jsonl"
+    if not path.exists():
+        return None
+    return {r["id"] for r in read_jsonl(path) if r.get("admissible")}
+
+
 def run_check(
-    base_cfg, out: str | Path, *, top: int = CHECK_TOP, jobs: int | Backend = 1, progress: bool = False
+    base_cfg,
+    out: str | Path,
+    *,
+    top: int = CHECK_TOP,
+    jobs: int | Backend = 1,
+    progress: bool = False,
+    only: set[str] | None = None,
 ) -> list[dict]:
     """Strict-check the robust front's ``top`` best sets and the round-1 set; return their check rows.
 
-    Needs ``OUT/robust.jsonl`` (stage ``robust``).  Each row: the set (id, kind, values,
+    Needs ``OUT/robust.jsonl`` (stage ``robust``); with ``only``, the robust front of those ids
+    (the screened admissible sets, :func:`admissible_ids`).  Each row: the set (id, kind, values,
     n_fitted) and ``strict`` (:func:`strict_scores`).
     """
     if isinstance(top, bool) or not isinstance(top, int) or top < 1:
@@ -91,6 +170,8 @@ def run_check(
     robust = [r for r in read_jsonl(out / "robust.jsonl") if "robust" in r]
     if not robust:
         raise SweepError(f"stage front-check needs '{out / 'robust.jsonl'}'; run stage robust first")
+    if only is not None:
+        robust = [r for r in robust if r["id"] in only]
     picked = rank_robust(robust)[:top]
     r1 = round1_candidate()
     if all(r["id"] != r1.id for r in picked):
