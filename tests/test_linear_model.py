@@ -63,8 +63,8 @@ def test_operating_point_balances_eq_5_3_and_gravity(params, gains):
     assert op.force_upper + op.force_lower == pytest.approx(
         2 * gains.grasp_gain * (gains.penetration_ref - op.mean_penetration), rel=1e-9
     )
-    # eq 5.6-5.7: without gravity the grasp settles near δ* = 5.2e-5 m
-    op0 = operating_point(params, gains, gravity=False)
+    # eq 5.6-5.7: with the study's δ_r = 8e-5 m and without gravity the grasp settles near δ* = 5.2e-5 m
+    op0 = operating_point(params, gains.replace(penetration_ref=8.0e-5), gravity=False)
     assert op0.mean_penetration == pytest.approx(5.2e-5, rel=0.03)
     # the sag of docs/model.md: (m_p + 2 m_f) g / (2 K_p,f) for the finger centre point
     c0 = 0.5 * (op.r_upper - op.r_lower)

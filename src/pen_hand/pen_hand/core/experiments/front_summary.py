@@ -28,7 +28,7 @@ from pen_hand.core.experiments.front import (
     pareto_front,
     read_jsonl,
 )
-from pen_hand.core.experiments.front_check import choose_checked
+from pen_hand.core.experiments.front_check import admissible_ids, choose_checked
 from pen_hand.core.experiments.jsonio import json_safe
 from pen_hand.core.experiments.sweep_spec import SweepError
 
@@ -116,6 +116,13 @@ def export_front(out: str | Path, dest: str | Path, formats=("png",)) -> dict:
         for k in by_kind
     }
     pairs_all = claim_pairs(results)
+    ok_ids = admissible_ids(out)
+    screened = read_jsonl(out / "admissible.jsonl")
+    admissible = [r for r in results if ok_ids is not None and r["id"] in ok_ids]
+    failed_first: dict = {}
+    for r in screened:
+        if not r.get("admissible"):
+            failed_first[str(r.get("failed"))] = failed_first.get(str(r.get("failed")), 0) + 1
     summary = {
         "command": " && ".join(FRONT_COMMANDS),
         "seed": meta.get("seed"),
@@ -134,6 +141,11 @@ def export_front(out: str | Path, dest: str | Path, formats=("png",)) -> dict:
         "claim_pairs": pairs_all,
         "claim_pairs_held": claim_pairs(held),
         "claim_pairs_partly": claim_pairs(results, level=PARTLY),
+        "screened": len(screened),
+        "admissible": len(admissible),
+        "inadmissible_first_failure": failed_first,
+        "front_admissible_size": len(pareto_front(admissible)) if admissible else 0,
+        "claim_pairs_admissible": claim_pairs(admissible) if admissible else None,
         "exclusive_pairs": _exclusive_pairs(pairs_all),
         "best_score_by_kind": best_by_kind,
         "robust": [_row(r) for r in robust],
@@ -185,7 +197,7 @@ def export_front(out: str | Path, dest: str | Path, formats=("png",)) -> dict:
         gzip.GzipFile(fileobj=raw, mode="wb", compresslevel=9, mtime=0) as gz,
     ):
         shutil.copyfileobj(src, gz)
-    for name in ("robust.jsonl", "check.jsonl"):
+    for name in ("robust.jsonl", "check.jsonl", "admissible.jsonl"):
         if (out / name).exists():
             shutil.copyfile(out / name, dest / name)
     if (out / "search.json").exists():

@@ -85,6 +85,26 @@ def render_front(front: dict, summary: dict) -> str:
         parts.append("reproduced by no set at all: " + ", ".join(f"({k})" for k in never))
     if parts:
         L.append("**Which exclude each other (in this search).**  " + "; ".join(parts) + ".\n")
+    pa = front.get("claim_pairs_admissible")
+    if pa:
+        fails = front.get("inadmissible_first_failure") or {}
+        names = {
+            "drop": "the section 4.3 drop not at rest by 0.6 s",
+            "centred": "the pen centre more than 5 mm off the wrist axis at 19 rad/s",
+            "estimator": "eq 4.3's q̈ estimate not following in the drop",
+            "delay": "the pen lost with one 10 ms command delay",
+            "config": "not a valid configuration",
+        }
+        L.append(
+            f"**What a default must also keep** (stage `front-admissible`, the round-1 calibration's admissibility, "
+            f"`experiments/admissibility.py`): of the {front.get('screened', 0)} sets that held the pen through "
+            f"4-25 rad/s, **{front.get('admissible', 0)} are admissible**; the others fail first at "
+            + ", ".join(f"{names.get(k, k)} ({n})" for k, n in sorted(fails.items(), key=lambda kv: -kv[1]))
+            + f".  Among the admissible sets the most claims reproduced together is **{pa['best_together']} of 6** "
+            f"(reproduced by at least one admissible set: "
+            + ", ".join(f"({k}) {n}" for k, n in pa["single"].items())
+            + f"); their front has {front.get('front_admissible_size', 0)} sets.\n"
+        )
     best = front.get("best_score_by_kind") or {}
     if best:
         L.append("Best score of each claim in the search, by controller:\n")
