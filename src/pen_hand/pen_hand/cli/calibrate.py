@@ -96,7 +96,9 @@ def register(subparsers) -> None:
     p.add_argument(
         "--export",
         metavar="DIR",
-        help="only write DIR/summary.json and DIR/top.csv from OUT (e.g. docs/report/calibration)",
+        help="only export OUT's results to DIR: a front folder (stages front, front-refine, robust, front-check) "
+        "as DIR/front_summary.json, front.csv, results.jsonl.gz and front.png (e.g. docs/report/front); "
+        "a single-score folder (random, refine, validate) as DIR/summary.json and top.csv (e.g. docs/report/calibration)",
     )
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=main)
@@ -245,9 +247,20 @@ def _front_stage(args, backend) -> int:
             st = c["strict"]
             verdict = " ".join(f"({k}){marks[st['verdicts'][k]]}" for k in F.CLAIM_KEYS)
             print(f"{c['id']:>16}  strict total {st['total']:.2f} / 6  {verdict}")
-        chosen = FC.choose_checked(robust, checked)
+        every = F.read_jsonl(Path(args.out) / "check.jsonl")  # this call's and earlier ones'
+        chosen = FC.choose_checked(robust, every)
+        best = FC.choose_checked(robust, every, kind=None)
         if chosen is not None:
-            print(f"chosen by the rule after the strict check: {chosen['id']} ({chosen['strict']['total']:.2f} / 6)")
+            print(
+                f"chosen by the rule after the strict check ({FC.DEFAULT_KIND} controller, admissible): "
+                f"{chosen['id']} ({chosen['strict']['total']:.2f} / 6)"
+            )
+        else:
+            print("no checked set is admissible: no default chosen")
+        if best is not None and (chosen is None or best["id"] != chosen["id"]):
+            print(
+                f"best admissible set of any controller: {best['id']} ({best['kind']}, {best['strict']['total']:.2f} / 6)"
+            )
         print(f"{len(checked)} sets checked; {args.out}/check.jsonl")
         return 0
     if args.stage not in ("front", "front-refine"):

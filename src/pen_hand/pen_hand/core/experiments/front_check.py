@@ -43,6 +43,7 @@ __all__ = [
     "run_screen",
     "admissible_ids",
     "run_check",
+    "DEFAULT_KIND",
     "choose_checked",
 ]
 
@@ -170,12 +171,11 @@ def run_check(
     robust = [r for r in read_jsonl(out / "robust.jsonl") if "robust" in r]
     if not robust:
         raise SweepError(f"stage front-check needs '{out / 'robust.jsonl'}'; run stage robust first")
-    if only is not None:
-        robust = [r for r in robust if r["id"] in only]
-    picked = rank_robust(robust)[:top]
+    pool = robust if only is None else [r for r in robust if r["id"] in only]
+    picked = rank_robust(pool)[:top]
     r1 = round1_candidate()
     if all(r["id"] != r1.id for r in picked):
-        picked += [r for r in robust if r["id"] == r1.id]
+        picked += [r for r in robust if r["id"] == r1.id]  # the incumbent, always read the same way
     path = out / "check.jsonl"
     done = {r["id"] for r in read_jsonl(path)}
     for i, r in enumerate(picked, 1):
@@ -192,17 +192,28 @@ def run_check(
     return [have[r["id"]] for r in picked if r["id"] in have]
 
 
-def choose_checked(robust_results: list[dict], checked: list[dict]) -> dict | None:
-    """The rule (:func:`.front.rule_key`) over the strict-checked, *admissible* sets of the robust front
-    (:func:`admissibility_of`: a default must keep the study's section 4.3 drop and a usable margin, as
-    round 1's did), their strict scores in place of the scoring grid's: the robust result with
-    ``strict`` added; None when no checked set is admissible."""
-    strict = {
-        c["id"]: c["strict"]
+#: the controller of the committed default: the study's (eqs 5.3, 5.10), because the default is what
+#: reruns the study; the best set of any controller is reported beside it (front_summary.json)
+DEFAULT_KIND = "study"
+
+
+def choose_checked(robust_results: list[dict], checked: list[dict], kind: str | None = DEFAULT_KIND) -> dict | None:
+    """The rule (:func:`.front.rule_key`) over the strict-checked, *admissible* sets, their strict scores
+    in place of the scoring grid's: the robust result with ``strict`` added; None when none is admissible.
+
+    The checked sets are the robust front's best (:func:`run_check`) and the incumbent round-1 set.
+    Admissible (:func:`admissibility_of`): a default must keep the study's section 4.3 drop and a
+    usable margin, as round 1's did.  ``kind``: only sets of that controller (default
+    :data:`DEFAULT_KIND`); None: any.
+    """
+    robust = {r["id"]: r for r in robust_results if "robust" in r}
+    pool = [
+        robust[c["id"]] | {"strict": c["strict"]}
         for c in checked
-        if "strict" in c and (c["strict"].get("admissibility") or {}).get("admissible")
-    }
-    pool = [r | {"strict": strict[r["id"]]} for r in rank_robust(robust_results) if r["id"] in strict]
+        if c["id"] in robust
+        and (c["strict"].get("admissibility") or {}).get("admissible")
+        and (kind is None or robust[c["id"]]["kind"] == kind)
+    ]
     if not pool:
         return None
     return min(pool, key=lambda r: rule_key(r, r["strict"]["scores"], r["strict"]["total"]))

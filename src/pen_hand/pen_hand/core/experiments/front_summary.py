@@ -109,6 +109,7 @@ def export_front(out: str | Path, dest: str | Path, formats=("png",)) -> dict:
     checked = [r for r in read_jsonl(out / "check.jsonl") if "strict" in r]
     on_grid = choose_default(robust)
     chosen = choose_checked(robust, checked) if checked else None
+    best_any = choose_checked(robust, checked, kind=None) if checked else None
     predicted = [r for r in robust if r["id"].startswith(("nominal-", "study-literal", "round1-default"))]
     by_kind = {k: sum(r["kind"] == k for r in results) for k in ("study", "predictive")}
     best_by_kind = {
@@ -154,6 +155,7 @@ def export_front(out: str | Path, dest: str | Path, formats=("png",)) -> dict:
             {k: c.get(k) for k in ("id", "kind", "n_fitted", "values")} | {"strict": c["strict"]} for c in checked
         ],
         "chosen_scoring_grid": _row(on_grid) if on_grid is not None else None,
+        "best_checked_any_controller": (_row(best_any) | {"strict": best_any["strict"]}) if best_any else None,
         "chosen": None,
     }
     if chosen is not None:
@@ -163,7 +165,9 @@ def export_front(out: str | Path, dest: str | Path, formats=("png",)) -> dict:
             "overrides": cand.overrides(),
             "rule": "most claims reproduced, then most partly, then claims kept under ±10 %, then pen kept "
             "over 15 s, then fewer fitted parameters, then the total score (front.rule_key), over the robust "
-            "front's best sets with their claims read as pen-hand report reads them (front_check.choose_checked)",
+            "front's best sets and the round-1 set with their claims read as pen-hand report reads them, "
+            "admissible (section 4.3 drop at rest, centred, one sample of delay, estimator) and with the "
+            "study's controller (front_check.choose_checked)",
         }
         (dest / "chosen_overrides.txt").write_text("".join(f"{k}={v}\n" for k, v in cand.overrides().items()))
     # every measured set as --set lines, so any of them can be rerun by `pen-hand report` or `sweep`
