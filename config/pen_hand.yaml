@@ -25,7 +25,7 @@
       inertia: 1.6517e-06         # kg m^2, about the finger's own z axis [T1] 1651.7 g mm^2
       tip_radius: 0.00889         # m, d: fingertip radius [§2] 8.89 mm
     base:
-      inertia: 1.1021794456220264e-05 # kg m^2, I_b: wrist base about z0 [A-front] fitted, set r14-000773 (T1: 1.7584e-05, 17584.0 g mm^2)
+      inertia: 1.7584e-05         # kg m^2, wrist base about z0 [T1] 17584.0 g mm^2
     timing:
       physics_step: 2.5e-05       # s, fixed integrator step [A-step] (scripts/convergence_study.py)
       sensor_period: 0.01         # s, T_s: mechanoreceptor sampling, 100 Hz [§4.1]
@@ -36,17 +36,17 @@ pen_sim:
     contact:
       stiffness: 200000.0         # N/m^a, k [§2.2.1] k = 2e5
       exponent: 1.5               # a: Hertz-like geometry exponent [A-exponent]; reproduces delta* of eq 5.6
-      restitution: 0.52661719538431 # epsilon [A-front] fitted, set r14-000773 (round 1: 0.445511 [A-calibrated]; first 0.2 [A-restitution])
+      restitution: 0.445511       # epsilon [A-calibrated] (was 0.2 [A-restitution]); the section 4.3 pen still comes to rest
       beta_from_restitution: true # derive beta from epsilon: beta(1+eps) = ln((1+beta)/(1-beta*eps)) [A-beta]
       inverse_restitution: 1.7558 # beta, used only when beta_from_restitution is false [eq 2.2]; = beta(epsilon)
       approach_speed_floor: 0.01  # m/s, lower bound of delta_dot_minus [A-approach-floor]
     friction:
       enabled: true               # false: frictionless contacts (energy tests)
-      mu_static: 1.2              # mu_s [A-front] fitted, set r14-000773 (round 1: 0.874667 [A-calibrated]; first 0.5 [A-mu-static])
+      mu_static: 0.874667         # mu_s [A-calibrated] (was 0.5 [A-mu-static])
       mu_dynamic: 0.3             # mu_d [A-mu-dynamic]; with a = 1.5 gives delta* = 5.2e-5 m (eq 5.6)
-      stick_stiffness: 2000.0     # N/m, K_s [A-stick-stiffness] nominal in set r14-000773 [A-front] (round 1: 5312.45 [A-calibrated])
-      stick_damping: 100.0        # s/m, eta [A-stick-damping] nominal in set r14-000773 [A-front] (round 1: 880.771 [A-calibrated])
-      smoothing: 100000.0         # 1/m, gamma in tanh(gamma s_x) [A-smoothing] nominal in set r14-000773 [A-front] (round 1: 12612 [A-calibrated])
+      stick_stiffness: 5312.45    # N/m, K_s [A-calibrated] (was 2000 [A-stick-stiffness])
+      stick_damping: 880.771      # s/m, eta [A-calibrated] (was 100 [A-stick-damping])
+      smoothing: 12612.0          # 1/m, gamma in tanh(gamma s_x) [A-calibrated] (was 1e5 [A-smoothing])
       damping_exponent_max: 2.0   # bound on |eta tanh(gamma s_x) v_x| in eq 2.3 [A-exp-bound]
       stick_velocity: 0.001       # m/s, v_lim: sliding -> adhesion below it [§2.2.2.2] ~1e-3
     hand:
@@ -113,11 +113,11 @@ pen_controller:
   ros__parameters:
     kind: study                   # study: eqs 5.3 + 5.10 as the study gives them; predictive: delay-tolerant [A-predictive]
     grasp:
-      penetration_ref: 9.090622945440459e-05 # m, delta_r [A-front] fitted, set r14-000773 (the study's 8e-05 [eq 5.3, §5.2])
+      penetration_ref: 8.0e-05    # m, delta_r [eq 5.3, §5.2]
       gain: 2630.0                # N/m, K_p,delta [eq 5.7]
     manipulation:
-      stiffness: 0.0021340039741309107 # N m/rad, K_T [A-front] fitted, set r14-000773 (round 1: 0.00307651 [A-calibrated]; first 0.002 [A-KT]; the study's 10 loses the pen in 0.13 s, scripts/kt_sweep.py)
-      damping: 0.00033182918037809995 # N m s/rad, D_T [A-front] fitted, set r14-000773 (round 1: 4.15535e-4 [A-calibrated]; first 1e-4 [A-KT]; the study's 0 lets q grow until lost)
+      stiffness: 0.00307651       # N m/rad, K_T [A-calibrated] (was 0.002 [A-KT]; the study's 10 loses the pen in 0.13 s, scripts/kt_sweep.py)
+      damping: 4.15535e-4         # N m s/rad, D_T [A-calibrated] (was 1e-4 [A-KT]; the study's 0 lets q grow until lost)
     reference:
       amplitude: 0.7              # rad, A [§5.4]
       frequency: 19.0             # rad/s, omega [§5.4]
