@@ -21,6 +21,11 @@ VPY := $(VENV)/bin/python
 PIP_VERSION := 26.3
 PACKAGES := pen_common pen_sim_node pen_estimator_node pen_controller_node pen_hand
 SETUP_FILES := $(foreach p,$(PACKAGES),src/$(p)/setup.py src/$(p)/setup.cfg)
+# tf2_msgs (/tf, /tf_static) is not on PyPI: built from its .msg into .venv by the ROS
+# interface generators of the pinned wheels (cmake and gcc of the machine; ~15 s)
+TF2_MSGS := interfaces/tf2_msgs
+TF2_FILES := $(TF2_MSGS)/CMakeLists.txt $(TF2_MSGS)/package.xml $(TF2_MSGS)/msg/TFMessage.msg
+TF2_BUILD := $(VENV)/build/tf2_msgs
 # Inside .venv, so that deleting .venv also forgets the set-up.
 STAMP := $(VENV)/.make-stamp
 # Several people may `make test` in one work tree at once: one set-up at a time.
@@ -34,7 +39,7 @@ help:
 
 venv: $(STAMP)
 
-$(STAMP): requirements.txt $(SETUP_FILES)
+$(STAMP): requirements.txt $(SETUP_FILES) $(TF2_FILES)
 	@exec 9>$(LOCK); flock 9; \
 	if [ -f $@ ] && [ -z "$$(find $^ -newer $@)" ]; then \
 	  echo "make venv: $(VENV) was set up meanwhile by another make"; exit 0; fi; \
@@ -45,6 +50,14 @@ $(STAMP): requirements.txt $(SETUP_FILES)
 	$(VPY) -m pip install --progress-bar on -r requirements.txt; \
 	PYTHONWARNINGS='ignore:Editable installation' \
 	  $(VPY) -m pip install --quiet --no-deps --no-build-isolation $(foreach p,$(PACKAGES),-e src/$(p)); \
+	: "make venv: building tf2_msgs from $(TF2_MSGS) into $(VENV) (log: $(TF2_BUILD).log)"; \
+	venv="$(CURDIR)/$(VENV)"; mkdir -p $(dir $(TF2_BUILD)); \
+	if ! { PATH="$$venv/bin:$$PATH" cmake -S $(TF2_MSGS) -B $(TF2_BUILD) -DCMAKE_PREFIX_PATH="$$venv" \
+	         -DCMAKE_INSTALL_PREFIX="$$venv" -DPython3_EXECUTABLE="$$venv/bin/python" -DBUILD_TESTING=OFF \
+	       && PATH="$$venv/bin:$$PATH" cmake --build $(TF2_BUILD) -j2 \
+	       && cmake --install $(TF2_BUILD); } >$(TF2_BUILD).log 2>&1; then \
+	  tail -n 40 $(TF2_BUILD).log >&2; echo "make venv: building tf2_msgs failed (all of it: $(TF2_BUILD).log)" >&2; exit 1; fi; \
+	$(VPY) -c "import tf2_msgs.msg"; \
 	touch $@
 
 run: $(STAMP)

@@ -3,10 +3,14 @@
 oscillating pen (pen_sim_node.core.exercises.driven_grasp) at the configured step,
 on one core.  JIT compile (or cache load) time is reported apart.
 
-    .venv/bin/python benchmarks/plant_speed.py [--duration S] [--repeat N]
+    .venv/bin/python benchmarks/plant_speed.py [--duration S] [--repeat N] [--compare]
 
 Last line: JSON with realtime_factor (best of --repeat), target_realtime_factor,
 ok, jit_s, step_s; exit code 1 when the target (40x real time) is missed.
+``--compare`` also runs the same workload with ``timing.locate_events: false``,
+interleaved with the located runs (so that both see the same machine load), and
+adds realtime_factor_unlocated and ratio_located_over_unlocated (issue 10: at
+least TARGET_LOCATED_RATIO) to the JSON; ok then also needs that ratio.
 """
 
 from __future__ import annotations
@@ -19,12 +23,17 @@ from pen_common.core.params import load_config
 
 #: simulated seconds per wall second the plant must reach (README, "The plant")
 TARGET_REALTIME_FACTOR = 40.0
+#: real-time factor with located events over that without, measured side by side (issue 10)
+TARGET_LOCATED_RATIO = 0.75
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--duration", type=float, default=5.0)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument(
+        "--compare", action="store_true", help="also time timing.locate_events=false, side by side (issue 10)"
+    )
     args = ap.parse_args()
     t0 = time.perf_counter()
     from pen_sim_node.core.exercises import driven_grasp  # imports (and JIT-loads) the kernel
@@ -32,11 +41,16 @@ def main() -> int:
     cfg = load_config()
     driven_grasp(cfg, duration=0.002)  # compile or load from the numba cache
     jit_s = time.perf_counter() - t0
-    walls = []
+    unlocated = cfg.with_overrides({"timing.locate_events": False})
+    walls, walls_unlocated = [], []
     for _ in range(args.repeat):
         t1 = time.perf_counter()
         plant, _ = driven_grasp(cfg, duration=args.duration)
         walls.append(time.perf_counter() - t1)
+        if args.compare:
+            t1 = time.perf_counter()
+            plant_unlocated, _ = driven_grasp(unlocated, duration=args.duration)
+            walls_unlocated.append(time.perf_counter() - t1)
     wall = min(walls)
     out = {
         "benchmark": "plant_speed",
@@ -50,11 +64,22 @@ def main() -> int:
         "pen_lost": plant.lost_reason() is not None,
         "target_realtime_factor": TARGET_REALTIME_FACTOR,
         "ok": plant.t / wall >= TARGET_REALTIME_FACTOR,
+        "locate_events": cfg.get("timing.locate_events"),
     }
     print(
         f"{plant.t:.2f} s simulated in {wall:.3f} s wall: {out['realtime_factor']:.1f}x real time "
         f"({out['ns_per_step']:.0f} ns per {out['step_s']:g} s step); JIT/cache {jit_s:.2f} s"
     )
+    if args.compare:
+        factor_unlocated = plant_unlocated.t / min(walls_unlocated)
+        out["realtime_factor_unlocated"] = factor_unlocated
+        out["ratio_located_over_unlocated"] = out["realtime_factor"] / factor_unlocated
+        out["target_located_ratio"] = TARGET_LOCATED_RATIO
+        out["ok"] = out["ok"] and out["ratio_located_over_unlocated"] >= TARGET_LOCATED_RATIO
+        print(
+            f"without event location: {factor_unlocated:.1f}x real time; "
+            f"located / unlocated = {out['ratio_located_over_unlocated']:.3f} (target >= {TARGET_LOCATED_RATIO})"
+        )
     print(json.dumps(out))
     return 0 if out["ok"] else 1
 

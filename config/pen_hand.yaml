@@ -20,6 +20,8 @@
       width: 0.008                # m, w: diameter of the pen [§2]
       mass: 0.0045                # kg, m_p [T1] 4.5 g
       inertia: 7.0999e-06         # kg m^2, I_z,p [T1] 7099.9 g mm^2
+      end_radius: 0.0             # m, rho: corners of the pen's outline rounded by this; 0 = flat ends with sharp
+                                  # corners (the study's cylinder [§2]), w/2 = hemispherical caps [A-pen-ends]
     finger:
       mass: 0.0163                # kg, m_f: whole finger moved by the prismatic joint [T1] 16.3 g
       inertia: 1.6517e-06         # kg m^2, about the finger's own z axis [T1] 1651.7 g mm^2
@@ -30,23 +32,27 @@
       physics_step: 2.5e-05       # s, fixed integrator step [A-step] (scripts/convergence_study.py)
       sensor_period: 0.01         # s, T_s: mechanoreceptor sampling, 100 Hz [§4.1]
       control_period: 0.01        # s, estimator + controller update period [A-timing]
+      locate_events: true         # locate contact begin/end and stick/slip switches inside the physics step
+                                  # (false: at whole steps, as before issue 10) [A-events]
 
 pen_sim:
   ros__parameters:
     contact:
       stiffness: 200000.0         # N/m^a, k [§2.2.1] k = 2e5
       exponent: 1.5               # a: Hertz-like geometry exponent [A-exponent]; reproduces delta* of eq 5.6
-      restitution: 0.445511       # epsilon [A-calibrated] (was 0.2 [A-restitution]); the section 4.3 pen still comes to rest
+      restitution: 0.2            # epsilon [A-restitution], nominal in the default set r14-000065 [A-front] (round 1 fitted 0.445511 [A-calibrated])
       beta_from_restitution: true # derive beta from epsilon: beta(1+eps) = ln((1+beta)/(1-beta*eps)) [A-beta]
       inverse_restitution: 1.7558 # beta, used only when beta_from_restitution is false [eq 2.2]; = beta(epsilon)
       approach_speed_floor: 0.01  # m/s, lower bound of delta_dot_minus [A-approach-floor]
+      approach_speed_memory: per_event  # delta_dot_minus of eq 2.2: per_event = set once when the contact begins
+                                  # (the study's reading); per_compression = refreshed at each new compression [A-approach-memory]
     friction:
       enabled: true               # false: frictionless contacts (energy tests)
-      mu_static: 0.874667         # mu_s [A-calibrated] (was 0.5 [A-mu-static])
+      mu_static: 1.1961645182635994 # mu_s [A-front] fitted, the default set r14-000065 (first 0.5 [A-mu-static]; round 1: 0.874667 [A-calibrated])
       mu_dynamic: 0.3             # mu_d [A-mu-dynamic]; with a = 1.5 gives delta* = 5.2e-5 m (eq 5.6)
-      stick_stiffness: 5312.45    # N/m, K_s [A-calibrated] (was 2000 [A-stick-stiffness])
-      stick_damping: 880.771      # s/m, eta [A-calibrated] (was 100 [A-stick-damping])
-      smoothing: 12612.0          # 1/m, gamma in tanh(gamma s_x) [A-calibrated] (was 1e5 [A-smoothing])
+      stick_stiffness: 2000.0     # N/m, K_s [A-stick-stiffness], nominal in r14-000065 [A-front] (round 1: 5312.45 [A-calibrated])
+      stick_damping: 100.0        # s/m, eta [A-stick-damping], nominal in r14-000065 [A-front] (round 1: 880.771 [A-calibrated])
+      smoothing: 100000.0         # 1/m, gamma in tanh(gamma s_x) [A-smoothing], nominal in r14-000065 [A-front] (round 1: 12612 [A-calibrated])
       damping_exponent_max: 2.0   # bound on |eta tanh(gamma s_x) v_x| in eq 2.3 [A-exp-bound]
       stick_velocity: 0.001       # m/s, v_lim: sliding -> adhesion below it [§2.2.2.2] ~1e-3
     hand:
@@ -116,8 +122,8 @@ pen_controller:
       penetration_ref: 8.0e-05    # m, delta_r [eq 5.3, §5.2]
       gain: 2630.0                # N/m, K_p,delta [eq 5.7]
     manipulation:
-      stiffness: 0.00307651       # N m/rad, K_T [A-calibrated] (was 0.002 [A-KT]; the study's 10 loses the pen in 0.13 s, scripts/kt_sweep.py)
-      damping: 4.15535e-4         # N m s/rad, D_T [A-calibrated] (was 1e-4 [A-KT]; the study's 0 lets q grow until lost)
+      stiffness: 0.002            # N m/rad, K_T [A-KT], nominal in r14-000065 [A-front] (round 1: 0.00307651 [A-calibrated]; the study's 10 loses the pen in 0.13 s, scripts/kt_sweep.py)
+      damping: 0.00038176227729132847 # N m s/rad, D_T [A-front] fitted, the default set r14-000065 (first 1e-4 [A-KT]; round 1: 4.15535e-4 [A-calibrated]; the study's 0 lets q grow until lost)
     reference:
       amplitude: 0.7              # rad, A [§5.4]
       frequency: 19.0             # rad/s, omega [§5.4]

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Convergence study of the fixed physics step (issue 2, item 6).
+"""Convergence study of the fixed physics step (issue 2, item 6; issue 10, item 3).
 
 For the section 4.3 drop (1 s) and an open-loop grasped oscillation
 (pen_sim_node.core.exercises.driven_grasp), run the plant at a ladder of steps, each
@@ -7,6 +7,13 @@ half the previous, and report the rms change of q(t) (sampled every 1 ms) when
 the step is halved, relative to the rms of q.  Usage:
 
     .venv/bin/python scripts/convergence_study.py [--json] [--grasp-duration S] [--set key=value ...]
+    .venv/bin/python scripts/convergence_study.py --table RESULT.json [UNLOCATED.json]
+
+Last line: JSON ``{"drop": {STEP: RMS_PCT, ...}, "grasp": {...}, "locate_events": ...,
+"rows": [...], "event_sensitivity": {...}}``: for each step (as text, "5e-05") the rms
+change of q(t) against twice that step, in percent.  ``--table`` prints the README's
+"Convergence" table from saved last lines (the second: the same study with
+``--set timing.locate_events=false``), without running anything.
 """
 
 from __future__ import annotations
@@ -42,8 +49,9 @@ def q_of_grasp(dt: float, duration: float) -> np.ndarray:
 
 
 def event_sensitivity(dt: float = 2.5e-5, duration: float = 2.0) -> dict:
-    """Why the grasp's rms does not shrink with the step: the same run with and
-    without friction, and a 1e-9 rad nudge of the initial angle at one step."""
+    """How much of the grasp's rms change friction brings: the same run with and
+    without friction, and a 1e-9 rad nudge of the initial angle at one step (the
+    system is not chaotic)."""
     out = {}
     for name, extra in (("friction", []), ("frictionless", ["friction.enabled=false"])):
         qa = driven_grasp(load_config(overrides=[*OVERRIDES, f"timing.physics_step={dt!r}", *extra]), duration)[1][
@@ -66,8 +74,32 @@ def event_sensitivity(dt: float = 2.5e-5, duration: float = 2.0) -> dict:
     return out
 
 
+def readme_table(result: dict, unlocated: dict | None = None) -> str:
+    """The README's "Convergence" table (markdown) from the study's last-line JSON."""
+    head = "| step [s] | drop: rms change of q(t) vs 2× step | grasp: rms change of q(t) vs 2× step |"
+    rule = "| --- | --- | --- |"
+    if unlocated:
+        head += " drop / grasp, events at whole steps |"
+        rule += " --- |"
+    lines = [head, rule]
+    for step in result["drop"]:
+        cells = [step, f"{result['drop'][step]:.4f} %", f"{result['grasp'][step]:.4f} %"]
+        if unlocated:
+            cells.append(f"{unlocated['drop'][step]:.4f} % / {unlocated['grasp'][step]:.4f} %")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def _last_json_line(path: str) -> dict:
+    with open(path, encoding="utf-8") as f:
+        return json.loads([line for line in f.read().splitlines() if line.strip()][-1])
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument(
+        "--table", nargs="+", metavar="JSON", help="print the README table from saved last lines; run nothing"
+    )
     ap.add_argument("--json", action="store_true", help="print only the JSON result")
     ap.add_argument("--grasp-duration", type=float, default=2.0, help="seconds of grasped oscillation")
     ap.add_argument(
@@ -79,6 +111,10 @@ def main(argv=None) -> int:
         help="override a parameter for every run (repeatable)",
     )
     args = ap.parse_args(argv)
+    if args.table:
+        saved = [_last_json_line(path) for path in args.table[:2]]
+        print(readme_table(saved[0], saved[1] if len(saved) > 1 else None))
+        return 0
     OVERRIDES[:] = args.overrides
     rows: list[dict[str, Any]] = []
     for name, fn in (("drop", q_of_drop), ("grasp", lambda dt: q_of_grasp(dt, args.grasp_duration))):
@@ -111,7 +147,14 @@ def main(argv=None) -> int:
             f"{sens['rms_change_halving_frictionless'] * 100:.4f} % frictionless; a 1e-9 rad nudge at one step "
             f"moves q by at most {sens['max_change_after_1e-9_nudge']:.1e} rad"
         )
-    print(json.dumps({"rows": rows, "event_sensitivity": sens}))
+    by_case = {
+        case: {
+            f"{r['dt']:g}": r["rms_change_vs_2dt"] * 100 for r in rows if r["case"] == case and "rms_change_vs_2dt" in r
+        }
+        for case in ("drop", "grasp")
+    }
+    locate = load_config(overrides=OVERRIDES).get("timing.locate_events")
+    print(json.dumps({**by_case, "locate_events": locate, "rows": rows, "event_sensitivity": sens}))
     return 0
 
 

@@ -143,7 +143,7 @@ def test_no_near_subcommand_lists_them(capsys):
     with pytest.raises(SystemExit) as stop:
         cli.main(["xyzzy"])
     assert stop.value.code == 2
-    assert "choose from drop, run, sweep" in capsys.readouterr().err
+    assert "choose from drop, run, animate, sweep" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize(

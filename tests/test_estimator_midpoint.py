@@ -140,11 +140,12 @@ def drop():
 
 
 def test_midpoint_reading_halves_the_position_error_in_the_default_oscillation(oscillation):
-    """Measured: rms 29.3 -> 12.2 mm, median 3.48 -> 1.01 mm, max 66.1 -> 57.6 mm."""
+    """Measured (default set r14-000065, issue 10 plant): rms 24.4 -> 7.9 mm, median 5.35 -> 1.25 mm,
+    max 65.7 -> 42.1 mm (the round-1 set, old plant: 29.3 -> 12.2, 3.48 -> 1.01, 66.1 -> 57.6 mm)."""
     e = {k: pos_err(t) for k, t in oscillation.items()}
     rms = {k: float(np.sqrt(np.mean(v**2))) for k, v in e.items()}
     med = {k: float(np.median(v)) for k, v in e.items()}
-    assert 0.02 < rms["study"] < 0.04 and 0.002 < med["study"] < 0.005  # today's, the study's reading
+    assert 0.015 < rms["study"] < 0.04 and 0.002 < med["study"] < 0.008  # today's, the study's reading
     assert rms["midpoint"] < 0.6 * rms["study"]
     assert med["midpoint"] < 0.5 * med["study"]
     assert e["midpoint"].max() < e["study"].max()

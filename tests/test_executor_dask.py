@@ -151,6 +151,13 @@ def test_plain_integers_stay_local():
         executor(0)
 
 
+def test_unknown_scheduler_host_is_refused_at_once():
+    # like the README's placeholder HOST: a name lookup says so at once (not distributed's 30 s connect time-out)
+    with pytest.raises(BackendError, match="host 'no-such-host.invalid' is not known"):
+        with executor(Backend(scheduler="tcp://no-such-host.invalid:8786"), tasks=1):
+            pass
+
+
 def test_no_task_starts_no_cluster():
     # a sweep whose every point is done: nothing to start, nothing to reach
     with executor(Backend(scheduler="tcp://127.0.0.1:1"), tasks=0) as ex:

@@ -136,15 +136,17 @@ def test_search_is_resumable_and_refuses_another_box(tmp_path):
 
 
 def test_configured_candidate_reads_the_committed_set():
-    """The round-1 default as a candidate: its seven calibrated values, the rest at their nominal ones."""
+    """The committed default as a candidate: its two fitted values (D_T, μ_s), the rest nominal."""
     cfg = load_config()
     c = F.configured_candidate(cfg)
     assert c.kind == "study"
-    assert c.values["manipulation_stiffness"] == pytest.approx(cfg.controller.manipulation.stiffness)
+    assert set(c.values) == {"manipulation_damping", "mu_static"}
+    assert c.values["manipulation_damping"] == pytest.approx(cfg.controller.manipulation.damping)
     assert "grasp_gain" not in c.values  # the committed K_p,δ is the study's 2630 N/m: nominal
     back = cfg.with_overrides(c.overrides())
-    assert back.controller.manipulation.damping == cfg.controller.manipulation.damping
+    assert back.controller.manipulation.stiffness == cfg.controller.manipulation.stiffness
     assert back.sim.friction.mu_static == cfg.sim.friction.mu_static
+    assert F.round1_candidate().n_fitted == 7  # the round-1 set stays a fixed comparison
 
 
 @pytest.mark.slow

@@ -98,6 +98,9 @@ def _orchestrator_parameters(node: str, config: str, realtime: bool, stop_after:
     assert rest[::2] == ["-p"] * (len(rest) // 2)
     pairs = dict(arg.split(":=", 1) for arg in rest[1::2])
     pairs.pop("timing_log")  # the orchestrator's per-run log files, not part of the graph
+    # pen-hand run's domain is reserved, so pen_sim refuses a stranger there at start-up; by hand and in
+    # the launch file the domain is the user's own, shared with the ros2 CLI: allowed (issue 11, item 3)
+    assert pairs.pop("allow_foreign", "false") == "false" if node == graph.SIM else "allow_foreign" not in pairs
     return {k: yaml.safe_load(v) for k, v in pairs.items()}
 
 

@@ -40,6 +40,8 @@ ROSDEP = {
     "numba": "python3-numba",
     "matplotlib": "python3-matplotlib",
     "tqdm": "python3-tqdm",
+    "PIL": "python3-pil",
+    "foxglove": "python3-foxglove-sdk-pip",
     "rosbags": "python3-rosbags-pip",
     "mcap": "python3-mcap-pip",
     "dask": "python3-dask-pip",

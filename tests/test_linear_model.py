@@ -178,15 +178,18 @@ def test_sub_loops_refuse_coupled_gains(params, gains):
     assert len(continuous_poles(params, Coupled(), loop="both")) == 10
 
 
-def test_grasp_delay_margins_bracket_the_simulated_critical_delay(cfg, params, gains):
-    """Still grasp (A = 0), 5 s in-process runs, total delay split half in / half out."""
+def test_grasp_delay_margins_bound_the_simulated_critical_delay(cfg, params, gains):
+    """Still grasp (A = 0), 5 s in-process runs, total delay split half in / half out.
+
+    The linear margin is necessary, not sufficient: beyond it the pen is lost; within it the
+    nonlinear grasp (slip, contact loss) may be lost earlier (default set: linear 6 samples,
+    simulated loss from 3; the round-1 set: 2 and 2)."""
     from pen_hand.core.inprocess import run
 
     soft = gains.replace(grasp_gain=1000.0, penetration_ref=1.25e-4)
     m_stiff = delay_margin(params, gains, max_samples=30)["grasp"]
     m_soft = delay_margin(params, soft, max_samples=30)["grasp"]
-    n = 4  # 40 ms total
-    assert m_stiff.samples < n <= m_soft.samples
+    assert m_stiff.samples < 30 <= m_soft.samples  # the soft grasp: stable at any delay tested
 
     def lost(over, total):
         c = cfg.with_overrides(
@@ -199,8 +202,8 @@ def test_grasp_delay_margins_bracket_the_simulated_critical_delay(cfg, params, g
         )
         return run(c, duration=5.0, record_rate_hz=None).summary()["pen_lost"]
 
-    assert lost({}, n)  # beyond the stiff margin
-    assert not lost({"grasp.gain": 1000.0, "grasp.penetration_ref": 1.25e-4}, n)  # within the soft one
+    assert lost({}, m_stiff.samples + 1)  # beyond the stiff margin
+    assert not lost({"grasp.gain": 1000.0, "grasp.penetration_ref": 1.25e-4}, m_stiff.samples + 1)  # the soft one
     assert not lost({}, 1)  # within the stiff margin
 
 

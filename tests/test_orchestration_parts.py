@@ -60,15 +60,18 @@ def test_graph_environment():
     env = domain.graph_environment(7, {"ROS_LOCALHOST_ONLY": "1", "KEEP": "x"})
     assert env == {
         "ROS_DOMAIN_ID": "7",
-        "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+        "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",  # no profile: ROS's own range only
         "KEEP": "x",
         "PYTHONUNBUFFERED": "1",
         **domain.SINGLE_THREADED,
     }
+    # the default network is localhost whatever the environment says; subnet is the opt-in
     assert (
         domain.graph_environment(7, {"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"})["ROS_AUTOMATIC_DISCOVERY_RANGE"]
-        == "SUBNET"
+        == "LOCALHOST"
     )
+    subnet = domain.graph_environment(7, {"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"}, network="subnet")
+    assert subnet["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SUBNET"
 
 
 # --------------------------------------------------------------- watchdog

@@ -129,7 +129,8 @@ def test_drop_rest_is_a_static_equilibrium():
     for c, sigma in zip(truth.contacts, (1.0, -1.0)):
         f = -sigma * c.normal_force * n + c.tangential_force * u
         total += f
-        torque += -sigma * c.position_on_pen * c.normal_force - sigma * W / 2 * c.tangential_force
+        # both forces act at the middle of the overlap, (w - δ)/2 from the axis [A-contact-point]
+        torque += -sigma * c.position_on_pen * c.normal_force - sigma * (W - c.penetration) / 2 * c.tangential_force
         assert abs(c.tangential_force) <= MU_S * c.normal_force
     assert total == pytest.approx([0.0, M_P * G], abs=1e-3 * M_P * G)
     assert abs(torque) < 1e-6
@@ -165,9 +166,11 @@ def test_frictionless_elastic_bounce_conserves_energy(x0):
 
 
 def test_contact_ends_past_the_end_of_the_pen():
-    """A fingertip beyond the pen's end does not touch it: the pen falls freely."""
+    """A fingertip beyond the pen's end, clear of its corner, does not touch it: the pen
+    falls freely.  (3 mm beyond, the flat end's corner would touch this fingertip: the
+    pen's outline, tests/test_plant_fidelity.py [A-pen-ends].)"""
     cfg = load_config(
-        overrides=["hand.locked=true", f"initial.pen_x={L / 2 + 0.003}", f"initial.finger_lower={0.004 + TIP - 0.001}"]
+        overrides=["hand.locked=true", f"initial.pen_x={L / 2 + 0.005}", f"initial.finger_lower={0.004 + TIP - 0.001}"]
     )
     plant = Plant(cfg)
     n = 400

@@ -46,8 +46,8 @@ def test_the_undamped_and_the_pure_damper_limits_are_the_textbook_ones():
 def test_the_default_step_is_well_inside_the_bound():
     cfg = load_config()
     bound, mode = _bound(cfg)
-    assert mode == "contact" and 4e-4 < bound < 6e-4
-    assert cfg.get("timing.physics_step") * 20 < bound
+    assert mode == "contact" and 1e-4 < bound < 1e-3  # 1.94e-4 s at the default ε = 0.2
+    assert cfg.get("timing.physics_step") * 5 < bound
     assert _bound(load_config(overrides={"contact.restitution": 0.05}))[0] > 2.5e-5  # the calibration's box
 
 
@@ -70,10 +70,18 @@ def test_an_impossible_step_is_refused_with_the_bound(overrides, mode, capsys):
 
 
 def test_a_step_just_inside_the_bound_keeps_the_default_grasp():
-    """The measurement behind the bound: 5e-4 s (bound 5.2e-4 s) still keeps the oscillating pen."""
+    """The measurement behind the bound: the largest step within it that divides the sensor period
+    (1.5625e-4 s against 1.94e-4 s at the default) still keeps the oscillating pen."""
     from pen_hand.core import inprocess
 
-    s = inprocess.run(load_config(overrides={"timing.physics_step": 5e-4}), duration=1.0, record_rate_hz=None).summary()
+    cfg = load_config()
+    bound, _ = _bound(cfg)
+    period_ns = round(cfg.get("timing.sensor_period") * 1e9)
+    n = math.ceil(period_ns / (bound * 1e9))
+    while period_ns % n:  # a whole number of nanoseconds that divides the period (1.5625e-4 s at the default)
+        n += 1
+    step = period_ns // n * 1e-9
+    s = inprocess.run(cfg.with_overrides({"timing.physics_step": step}), duration=1.0, record_rate_hz=None).summary()
     assert not s["pen_lost"] and s["fault"] is None
 
 

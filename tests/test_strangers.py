@@ -94,3 +94,16 @@ def test_a_failing_graph_query_reports_nothing_and_does_not_raise():
     w = StrangerWatch(Broken(), lambda _: None)
     w.check()
     assert w.strangers() == []
+
+
+def test_a_second_node_with_one_of_the_run_s_names_is_reported():
+    """A second /pen_controller (issue 11, item 2) on another participant: the one seen first is the run's."""
+    g, said = Graph(), []
+    _ours(g)
+    w = StrangerWatch(g, said.append)
+    w.check()
+    g.add(77, graph.CONTROLLER)
+    w.check()
+    (second,) = w.strangers()
+    assert second == f"/{graph.CONTROLLER} [second node of this name, participant {participant_of([77] * 12)}]"
+    assert len(said) == 1 and "not of this run" in said[0]

@@ -14,6 +14,7 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
   <!-- launch, launch_ros: only launch/pen_hand.launch.py imports them (ros2 launch; not on PyPI) -->
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
@@ -22,9 +23,13 @@
   <exec_depend>python3-dask-pip</exec_depend>
   <exec_depend>python3-distributed-pip</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
+  <exec_depend>python3-mcap-pip</exec_depend>
+  <exec_depend>python3-pil</exec_depend>
+  <!-- python3-foxglove-sdk-pip: the Foxglove server of pen-hand run with its foxglove option (pen_hand/ros/foxglove_bridge.py); a rosdep pip key, pinned in requirements.txt -->
+  <exec_depend>python3-foxglove-sdk-pip</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <!-- python3-rosbags-pip, python3-dask-pip, python3-distributed-pip: rosdep's pip keys; the versions are pinned in the repository's requirements.txt -->
+  <!-- python3-rosbags-pip, python3-mcap-pip, python3-dask-pip, python3-distributed-pip: rosdep's pip keys; the versions are pinned in the repository's requirements.txt -->
   <test_depend>python3-pytest</test_depend>
 
   <export>

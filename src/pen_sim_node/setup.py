@@ -12,6 +12,8 @@ setup(
         # ament resource marker: lets ament_index (ros2 run, get_package_share_directory) find the package
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
+        # the robot description of the default configuration (pen_common.core.urdf; RViz, Foxglove)
+        ("share/" + package_name + "/urdf", ["urdf/pen_hand.urdf"]),
     ],
     install_requires=["setuptools"],
     zip_safe=False,

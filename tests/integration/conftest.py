@@ -167,6 +167,13 @@ class Budget:
 @pytest.fixture(scope="session")
 def lockstep(tmp_path_factory):
     """One real lockstep run of the session (four processes + recorder), shared by every test that reads it."""
+    # compile (and cache, numba cache=True) the plant kernel and the forward model here first: on a fresh
+    # clone a node would otherwise compile them itself, minutes on a busy machine, inside the graph's start-up
+    from pen_common.core.params import load_config
+    from pen_hand.core import inprocess
+
+    for kind in ("study", "predictive"):
+        inprocess.run(load_config(overrides={"pen_controller.kind": kind}), duration=0.05, record_rate_hz=None)
     out = tmp_path_factory.mktemp("graph") / "run"
     run = GraphRun("--duration", str(LOCKSTEP_DURATION), "--out", str(out))
     try:

@@ -7,12 +7,15 @@ happened, the exit code says it too, and no process is left behind.
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import signal
 import time
 
 import pytest
+
+from pen_hand.ros import shm
 
 from .conftest import FIRST_RUN_TIMEOUT_S, PacingMonitor, alive
 
@@ -37,6 +40,23 @@ def _bag_is_readable(run_dir):
     return n_mcap
 
 
+def _shm_left(base):
+    return any((shm.SHM_DIR / name).exists() for name in sum(shm.files_of(base), []))
+
+
+def _shm_held(base):
+    """Whether a live process holds the lock of a shared-memory segment or port now."""
+    for name in shm.files_of(base)[0]:
+        try:
+            with open(shm.SHM_DIR / name, "rb") as fh:
+                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except FileNotFoundError:
+            continue
+        except OSError:
+            return True
+    return False
+
+
 def _wait_stepping(run, budget):
     run.wait_for("graph connected", timeout=budget.connect())
     time.sleep(0.5)  # well into the run
@@ -48,6 +68,8 @@ def test_a_killed_node_stops_the_graph_and_is_named(graph_run_factory, budget, t
     out = tmp_path / "killed"
     run = graph_run_factory("--duration", LONG, "--out", str(out))
     pids = _wait_stepping(run, budget)
+    # the Fast DDS shared-memory segment and ports the node owns (issue 11: a killed node's are removed)
+    owned = shm.owned_by(pids["pen_controller"])
     t_kill = time.monotonic()
     os.kill(pids["pen_controller"], signal.SIGKILL)
     code = run.wait(timeout=budget.run())
@@ -63,6 +85,10 @@ def test_a_killed_node_stops_the_graph_and_is_named(graph_run_factory, budget, t
     assert 0 < s["samples"] < 6000
     assert _bag_is_readable(out) == sum(s["message_counts"].values())
     assert not any(alive(pid) for pid in pids.values())
+    assert owned, "the node held no Fast DDS shared-memory lock"
+    # all gone, but for a port number another live participant (another run) has taken meanwhile
+    left = [base for base in owned if _shm_left(base) and not _shm_held(base)]
+    assert left == [] and s["network"]["shm_files_removed"] > 0, (left, s["network"])
 
 
 @pytest.mark.slow

@@ -58,8 +58,9 @@ def test_malformed_messages_are_refused_counted_and_the_run_goes_on(graph_run_fa
     from pen_hand.ros import bag
 
     out = tmp_path / "attacked"
-    run = graph_run_factory("--duration", str(DURATION), "--out", str(out))
-    domain = run.domain_id(timeout=budget.connect())  # the stranger joins while the graph starts up
+    # the stranger joins while the graph starts up: allowed (else pen_sim refuses to step, issue 11 item 3)
+    run = graph_run_factory("--duration", str(DURATION), "--out", str(out), env={"PEN_HAND_ALLOW_FOREIGN": "1"})
+    domain = run.domain_id(timeout=budget.connect())
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain)
     stop = threading.Event()

@@ -57,7 +57,13 @@ def realtime(tmp_path_factory, budget):
         executor.add_node(node)
         node.executor_spin = lambda t: executor.spin_once(timeout_sec=t)
         run = GraphRun(
-            "--realtime", "--duration", str(duration), "--out", str(out), env={"PEN_HAND_DOMAIN_ID": str(domain)}
+            "--realtime",
+            "--duration",
+            str(duration),
+            "--out",
+            str(out),
+            # the probe is there before the graph, as a ros2 CLI would be: allowed (issue 11, item 3)
+            env={"PEN_HAND_DOMAIN_ID": str(domain), "PEN_HAND_ALLOW_FOREIGN": "1"},
         )
         assert run.domain_id(budget.connect()) == domain
         run.wait_for("graph connected", timeout=budget.connect())

@@ -7,28 +7,31 @@
       width: 0.008
       mass: 0.0045
       inertia: 7.0999e-06
+      end_radius: 0.0
     finger:
       mass: 0.0163
       inertia: 1.6517e-06
       tip_radius: 0.00889
     base:
-      inertia: 1.1021794456220264e-05
+      inertia: 1.7584e-05
     timing:
       physics_step: 2.5e-05
       sensor_period: 0.01
       control_period: 0.01
+      locate_events: true
 pen_sim:
   ros__parameters:
     contact:
       stiffness: 200000.0
       exponent: 1.5
-      restitution: 0.52661719538431
+      restitution: 0.2
       beta_from_restitution: true
       inverse_restitution: 1.7558
       approach_speed_floor: 0.01
+      approach_speed_memory: per_event
     friction:
       enabled: true
-      mu_static: 1.2
+      mu_static: 1.1961645182635994
       mu_dynamic: 0.3
       stick_stiffness: 2000.0
       stick_damping: 100.0
@@ -96,11 +99,11 @@ pen_controller:
   ros__parameters:
     kind: study
     grasp:
-      penetration_ref: 9.090622945440459e-05
+      penetration_ref: 8.0e-05
       gain: 2630.0
     manipulation:
-      stiffness: 0.0021340039741309107
-      damping: 0.00033182918037809995
+      stiffness: 0.002
+      damping: 0.00038176227729132847
     reference: {}
     finger_servo:
       enabled: false

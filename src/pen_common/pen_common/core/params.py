@@ -69,17 +69,35 @@ def _flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
+#: the smallest ε whose β the energy balance gives in double precision (see :func:`beta_from_restitution`)
+RESTITUTION_MIN_DERIVED = 0.034
+
+
 def beta_from_restitution(eps: float) -> float:
     """Inverse restitution β that makes eq 2.2 return restitution ε.
 
     For ``F = k δ^a (1 + β δ̇/δ̇₋)`` the energy balance of one impact gives
     ``β (1 + ε) = ln((1 + β) / (1 - β ε))`` (docs/model.md, "A-beta").
     ε = 1 gives β = 0 (elastic); ε = 0.5 gives β ≈ 1.4317.
+
+    The root lies just below 1/ε, at ``1 - β ε ≈ (1 + 1/ε) exp(-(1 + ε)/ε)``: 1e-12 at
+    ε ≈ 0.0333, 1e-42 at ε = 0.01.  Below :data:`RESTITUTION_MIN_DERIVED` that gap is lost
+    in double precision (β ε rounds to 1, where eq 2.2's force vanishes at any exit speed and
+    its damping has no finite bound), so such an ε is refused with the limit in the message:
+    a nearly plastic contact is given by its β instead (``beta_from_restitution: false``).
     """
     from scipy.optimize import brentq
 
     if not 0.0 < eps <= 1.0:
         raise ConfigError(f"parameter 'pen_sim.contact.restitution' = {eps!r}: out of range; allowed: > 0 and <= 1")
+    if eps < RESTITUTION_MIN_DERIVED:
+        raise ConfigError(
+            f"parameter 'pen_sim.contact.restitution' = {eps!r}: too small to derive beta from "
+            f"(the energy balance's root lies within 1e-12 of 1/epsilon, beyond double precision); allowed with "
+            f"pen_sim.contact.beta_from_restitution: true: >= {RESTITUTION_MIN_DERIVED} and <= 1; for a "
+            f"more plastic contact set beta_from_restitution: false and pen_sim.contact.inverse_restitution "
+            f"(< 1/epsilon = {1.0 / eps:.6g})"
+        )
     if eps >= 1.0 - 1e-12:
         return 0.0
 
@@ -341,6 +359,12 @@ def cross_check(cfg: Config) -> None:
         raise ConfigError(
             f"parameter 'timing.sensor_period' = {ts!r}: not a whole number of physics steps; "
             f"allowed: a whole multiple of timing.physics_step = {dt!r}"
+        )
+    rho, w = sh["pen.end_radius"], sh["pen.width"]
+    if rho > 0.5 * w:
+        raise ConfigError(
+            f"parameter 'pen.end_radius' = {rho!r}: more than half the pen's width w = {w!r}; "
+            f"allowed: 0 (flat ends) to w/2 = {0.5 * w!r} (hemispherical caps) [A-pen-ends]"
         )
     if not _is_multiple(tc, ts):
         raise ConfigError(

@@ -22,6 +22,7 @@ __all__ = [
     "PLAYOUT_MODES",
     "CONTROLLER_KINDS",
     "ACCELERATION_INSTANTS",
+    "APPROACH_MEMORIES",
     "ConfigError",
     "Spec",
     "SCHEMA",
@@ -39,6 +40,8 @@ PLAYOUT_MODES = ("newest", "adaptive")
 CONTROLLER_KINDS = ("study", "predictive")
 #: the instant eq 4.3's finite-difference q̈ is read at (``pen_estimator.acceleration_instant``)
 ACCELERATION_INSTANTS = ("end", "midpoint")
+#: when eq 2.2's δ̇₋ is taken (``pen_sim.contact.approach_speed_memory``) [A-approach-memory]
+APPROACH_MEMORIES = ("per_event", "per_compression")
 
 
 class ConfigError(ValueError):
@@ -106,6 +109,9 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "pen.width": _pos("m", "w, pen diameter [§2]"),
         "pen.mass": _pos("kg", "m_p [Table 1]"),
         "pen.inertia": _pos("kg m^2", "I_z,p about the pen's centre [Table 1]"),
+        "pen.end_radius": _nonneg(
+            "m", "rho: the pen's outline is the L x w rectangle with corners rounded by rho, <= w/2 [A-pen-ends]"
+        ),
         "finger.mass": _pos("kg", "m_f, one finger [Table 1]"),
         "finger.inertia": _nonneg("kg m^2", "finger inertia about its own z axis [Table 1]"),
         "finger.tip_radius": _pos("m", "d, fingertip radius [§2]"),
@@ -113,6 +119,9 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "timing.physics_step": Spec("float", "s", 0.0, 1e-3, "fixed integrator step", lo_open=True),
         "timing.sensor_period": _pos("s", "T_s, sensor sampling period [§4.1]"),
         "timing.control_period": _pos("s", "estimator and controller period"),
+        "timing.locate_events": Spec(
+            "bool", doc="locate the contacts' mode switches inside the physics step [A-events]"
+        ),
     },
     "pen_sim": {
         "contact.stiffness": _pos("N/m^a", "k of eq 2.2"),
@@ -121,6 +130,12 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "contact.beta_from_restitution": Spec("bool", doc="derive beta from epsilon (Hunt-Crossley energy balance)"),
         "contact.inverse_restitution": _nonneg("", "beta of eq 2.2 when not derived"),
         "contact.approach_speed_floor": _pos("m/s", "lower bound of delta_dot_minus in eq 2.2"),
+        "contact.approach_speed_memory": Spec(
+            "str",
+            "",
+            doc="delta_dot_minus of eq 2.2: per contact event or per compression [A-approach-memory]",
+            choices=APPROACH_MEMORIES,
+        ),
         "friction.enabled": Spec("bool", doc="friction on (eqs 2.3-2.6) or frictionless"),
         "friction.mu_static": _nonneg("", "mu_s, adhesion -> sliding threshold [§2.2.2]"),
         "friction.mu_dynamic": _nonneg("", "mu_d of eq 2.5"),

@@ -60,6 +60,7 @@ class Pen:
     width: float  # m, w
     mass: float  # kg, m_p
     inertia: float  # kg m^2, I_z,p
+    end_radius: float  # m, rho: corner radius of the outline (0 flat ends, w/2 hemispherical caps) [A-pen-ends]
 
 
 @dataclass(frozen=True)
@@ -78,6 +79,7 @@ class Timing:
     physics_step: float  # s
     sensor_period: float  # s, T_s (§4.1)
     control_period: float  # s
+    locate_events: bool  # the contacts' mode switches located inside the step [A-events]
 
 
 @dataclass(frozen=True)
@@ -110,6 +112,7 @@ class Contact:
     beta_from_restitution: bool
     inverse_restitution: float  # beta when not derived
     approach_speed_floor: float  # m/s
+    approach_speed_memory: str  # per_event or per_compression: when δ̇₋ of eq 2.2 is taken [A-approach-memory]
 
 
 @dataclass(frozen=True)

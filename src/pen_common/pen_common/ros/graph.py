@@ -126,6 +126,10 @@ READY_STATUS = "graph"
 GRASP_STATUS = "pen_sim: grasp"
 #: status name of the simulator's final word (finished / lost / fault)
 RUN_STATUS = "pen_sim: run"
+#: what a viewer needs (README, "See it"): the robot description, the frames, the scene's markers
+DESCRIPTION_TOPIC = "/robot_description"
+TF_TOPIC, TF_STATIC_TOPIC = "/tf", "/tf_static"
+MARKERS_TOPIC = "/sim/markers"
 
 
 @dataclass(frozen=True)
@@ -149,6 +153,9 @@ class Qos:
 
 
 DATA_QOS = Qos()
+#: published once and kept for late joiners, as robot_state_publisher offers /robot_description and
+#: /tf_static (RViz's RobotModel and tf2's static listener subscribe reliable, transient local)
+LATCHED_QOS = Qos(durability="transient_local", depth=1)
 
 
 @dataclass(frozen=True)
@@ -243,6 +250,48 @@ TOPICS: tuple[Topic, ...] = (
         "100 Hz",
         WORLD,
         "truth: angular.z = q̈ [rad/s^2] (linear: NaN, not computed)",
+    ),
+    Topic(
+        DESCRIPTION_TOPIC,
+        "std_msgs/msg/String",
+        SIM,
+        (RECORDER,),
+        "once (latched)",
+        "—",
+        "URDF of the hand and the pen from the run's configuration (pen_common.core.urdf); "
+        "share/pen_sim_node/urdf/pen_hand.urdf holds the default one",
+        qos=LATCHED_QOS,
+        per_sample=False,
+    ),
+    Topic(
+        TF_STATIC_TOPIC,
+        "tf2_msgs/msg/TFMessage",
+        SIM,
+        (RECORDER,),
+        "once (latched)",
+        "world → base_link, fingers → fingertips",
+        "the description's fixed joints (identity)",
+        qos=LATCHED_QOS,
+        per_sample=False,
+    ),
+    Topic(
+        TF_TOPIC,
+        "tf2_msgs/msg/TFMessage",
+        SIM,
+        (RECORDER,),
+        "100 Hz",
+        "base_link → hand, hand → upper/lower_finger, world → pen",
+        "truth: wrist θ (yaw), fingers +r and −r' along y2 [m], pen x, y [m] and q (yaw)",
+    ),
+    Topic(
+        MARKERS_TOPIC,
+        "visualization_msgs/msg/MarkerArray",
+        SIM,
+        (RECORDER,),
+        "100 Hz",
+        WORLD,
+        "truth: pen (L × w), fingertips (radius d), finger bodies, wrist; contact forces as arrows "
+        "(0.1 m/N, pointing at the contact; green stick, orange slip); a lost pen greyed out, 'pen lost'",
     ),
     Topic(
         DIAGNOSTICS_TOPIC,

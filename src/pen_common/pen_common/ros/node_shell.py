@@ -311,15 +311,18 @@ class ShellNode(Node):
             names.append(f"/{name} (gid {gid})" + ("" if name in expected else " [not in the topic table]"))
         return "publisher(s) " + ", ".join(sorted(set(names))) if names else "an unknown publisher"
 
-    def refuse(self, topic: str, reason: str) -> None:
-        """Count a refused message of ``topic``; warn (and report on /diagnostics) at most once a second per topic."""
+    def refuse(self, topic: str, reason: str, publisher: str = "") -> None:
+        """Count a refused message of ``topic``; warn (and report on /diagnostics) at most once a second per topic.
+
+        ``publisher``: who sent it, when the node knows (a GID-identified subscription); else the
+        topic's publishers are named."""
         now = self.get_clock().now().nanoseconds
-        text = self.rejections.note(topic, reason, "", steady_clock().now().nanoseconds * 1e-9)
+        text = self.rejections.note(topic, reason, publisher, steady_clock().now().nanoseconds * 1e-9)
         if text is None:
             return
-        who = self.publishers_of(topic)
+        who = f"publisher {publisher}" if publisher else self.publishers_of(topic)
         self.rejections.last[topic]["publisher"] = who
-        self.get_logger().warning(f"{text}; {who}")
+        self.get_logger().warning(text if publisher else f"{text}; {who}")
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
         msg = DiagnosticArray()

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["roll", "torque_history"]
+__all__ = ["roll", "roll_many", "torque_history", "warm_up"]
 
 
 def torque_history(sent) -> tuple[np.ndarray, np.ndarray]:
@@ -80,3 +80,19 @@ def roll_many(
         th_out[j] = a
         thd_out[j] = b
     return th_out, thd_out
+
+
+_warm = False
+
+
+def warm_up() -> None:
+    """Load (or compile) :func:`roll` and :func:`roll_many` now, with the argument types the controller
+    passes: the first call costs 0.2 s (cache load) to minutes (a compile), which a real-time
+    controller must not pay on its first sample (it did: 474 ms late, 47 commands behind)."""
+    global _warm
+    if _warm:
+        return
+    issued, values = np.zeros(1, dtype=np.int64), np.zeros(1)
+    roll(0.0, 0.0, 0.0, 0.0, 0, 10, issued, values, 0, 1.0, 0.1, 1e-5, 1e-5, 100_000)
+    roll_many(0.0, 0.0, 0.0, 0.0, 0, 10, issued, values, np.zeros(2, dtype=np.int64), 1.0, 0.1, 1e-5, 1e-5, 100_000)
+    _warm = True

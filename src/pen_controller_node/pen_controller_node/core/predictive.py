@@ -148,7 +148,7 @@ from pen_common.core.params import Config, steps_per
 from pen_common.core.records import Command, Estimate, Perception
 from pen_common.core.sections import Predictive as PredictiveGains
 from pen_controller_node.core.controller import estimated_penetration
-from pen_controller_node.core.forward_model import roll, roll_many, torque_history
+from pen_controller_node.core.forward_model import roll, roll_many, torque_history, warm_up
 
 __all__ = ["PredictiveGains", "PredictiveController", "squeeze_force"]
 
@@ -193,6 +193,7 @@ class PredictiveController:
         d = self.squeeze_penetration
         # eq 6.6: I_p ω_r² = 2 k δ^a (d + w/2 - δ)
         self.coupling = 2.0 * g.contact_stiffness * d**g.contact_exponent * (self.reach - d)  # k_c
+        warm_up()  # the forward model ready before the first sample, not on it
         self.reset()
 
     # ------------------------------------------------------------------ state

@@ -34,7 +34,7 @@ if TYPE_CHECKING:
 PROG = "pen-hand"
 
 #: Subcommand module names, in the order ``--help`` lists them.
-SUBCOMMANDS = ("drop", "run", "sweep", "portraits", "report", "calibrate")
+SUBCOMMANDS = ("drop", "run", "animate", "sweep", "portraits", "report", "calibrate", "bag")
 
 DESCRIPTION = """\
 A bio-inspired robot hand wiggling a pen between two fingertips, simulated as a

@@ -43,6 +43,15 @@ def register(subparsers) -> None:
     from pen_hand.cli import add_format_arguments
 
     add_format_arguments(p)
+    p.add_argument(
+        "--animate",
+        metavar="FILE.gif|FILE.mp4",
+        default=None,
+        help="also draw the drop frame by frame (pen-hand animate's drawing); with --speed, --fps, --start, --end",
+    )
+    from pen_hand.cli.animate import add_animation_arguments
+
+    add_animation_arguments(p, out_help=None)
     p.set_defaults(func=main)
 
 
@@ -60,12 +69,26 @@ def main(args) -> int:
     base = load_config(args.config, args.overrides)
     if args.plot:
         check_writable(args.plot)  # before simulating, not after
+    anim_opts = None
+    if args.animate:
+        from pen_hand.cli.animate import animation_options
+
+        anim_opts = animation_options(args, args.animate, out_option="--animate")  # before simulating, not after
     res = run_drop(args.gap, args.offset, args.duration, base=base)
     summary = res.summary()
     if args.plot:
         written = plot_drop(res, args.plot, formats=args.formats)
         summary["plot"] = args.plot
         summary["plot_files"] = [str(f) for f in written]
+    if anim_opts is not None and res.rows is not None:
+        from pen_common.core.scene import Dimensions
+        from pen_hand.core.animation import series_of_rows, write_animation
+
+        title = f"section 4.3 drop: gap {res.gap * 1e3:g} mm, pen {res.offset * 1e3:g} mm off-centre"
+        series = series_of_rows(res.rows, Dimensions.from_config(base), title=title, lost_reason=res.lost_reason)
+        anim = write_animation(series, **anim_opts)
+        summary["animation"] = str(anim.path)
+        summary["animation_frames"] = anim.frames
     if args.json:
         print(json.dumps(summary, indent=2))
         return 0

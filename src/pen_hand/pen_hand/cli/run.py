@@ -58,6 +58,27 @@ def register(subparsers) -> None:
         action="store_true",
         help="node graph only: run in real time until Ctrl-C (for ros2 topic echo and the like)",
     )
+    p.add_argument(
+        "--foxglove",
+        action="store_true",
+        help="node graph only: serve every topic over the Foxglove WebSocket protocol while the run lasts "
+        "(ws://127.0.0.1:8765; in Foxglove: Open connection, Foxglove WebSocket; layout "
+        "config/foxglove/pen_hand_layout.json); best with --keep-alive",
+    )
+    p.add_argument(
+        "--foxglove-port",
+        metavar="PORT",
+        default=None,
+        help="with --foxglove: the TCP port, 0-65535 (default 8765; 0: any free port, printed)",
+    )
+    p.add_argument(
+        "--network",
+        choices=("localhost", "subnet"),
+        default=None,
+        help="node graph only: where its DDS traffic may go. localhost (default): loopback and shared "
+        "memory only, ROS_STATIC_PEERS ignored; subnet: Fast DDS's defaults (every interface, multicast "
+        "discovery, ROS_STATIC_PEERS honoured), to reach the graph from another machine deliberately",
+    )
     p.set_defaults(func=main)
 
 
@@ -110,6 +131,19 @@ def _ignore_late_signals() -> None:
             signal.signal(s, signal.SIG_IGN)
 
 
+def _foxglove_port(args) -> int | None:
+    """The Foxglove server's port of ``--foxglove``/``--foxglove-port`` (None: no server); checked."""
+    if args.foxglove_port is not None and not args.foxglove:
+        raise ValueError(f"--foxglove-port {args.foxglove_port!r}: applies with --foxglove only (add it)")
+    if not args.foxglove:
+        return None
+    if args.in_process:
+        raise ValueError("--foxglove serves the node graph's topics: it applies without --in-process only")
+    from pen_hand.ros.foxglove_bridge import DEFAULT_PORT, check_port
+
+    return check_port(args.foxglove_port if args.foxglove_port is not None else DEFAULT_PORT)
+
+
 def main(args) -> int:
 
     from pen_common.core.params import load_config
@@ -118,6 +152,7 @@ def main(args) -> int:
     # every input is checked before anything runs
     cfg = load_config(args.config, args.set)
     duration = check_duration(args.duration) if args.duration is not None else cfg.get("pen_hand.duration")
+    foxglove_port = _foxglove_port(args)
     if not args.in_process:
         from pen_hand.ros.orchestrator import run_graph
 
@@ -139,12 +174,16 @@ def main(args) -> int:
             keep_alive=args.keep_alive,
             quiet=args.json,
             progress=args.progress,
+            foxglove_port=foxglove_port,
+            network=args.network or "localhost",
         )
         _ignore_late_signals()
         return code
 
     if args.realtime or args.keep_alive:
         raise ValueError("--realtime and --keep-alive apply to the node graph only (drop --in-process)")
+    if args.network is not None:
+        raise ValueError("--network applies to the node graph only (drop --in-process)")
     import json
 
     from pen_hand.core.inprocess import run

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from collections.abc import Callable
 
-__all__ = ["EXAMPLE", "register", "spec_from_args", "main"]
+__all__ = ["EXAMPLE", "register", "spec_from_args", "point_line", "main"]
 
 EXAMPLE = """\
 pen-hand sweep --out runs/sweep
@@ -66,7 +66,9 @@ def register(subparsers) -> None:
     p.add_argument(
         "--graph",
         action="store_true",
-        help="run the points through the ROS node graph (pen_hand.ros.orchestrator) instead of in-process",
+        help="run each point as a whole run of the ROS node graph (pen_hand.ros.orchestrator) instead of "
+        "in-process, one after another; each point's run folder (bag, summary.json, trajectory.npz, logs) "
+        "is kept in OUT/runs/omega_<ω>/ and a line per point is printed as it finishes",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-plot", action="store_true", help="do not draw frequency_response.png")
@@ -97,6 +99,21 @@ def spec_from_args(args):
     ).validate()
 
 
+def point_line(row: dict, out) -> str:
+    """The line ``sweep --graph`` prints as a point finishes: ω, q_max, held or lost, wall time, run folder."""
+    from pathlib import Path
+
+    if row.get("fault"):
+        state = f"fault ({row['fault']})"
+    elif row["pen_lost"]:
+        t = row.get("t_lost")
+        state = "lost" + (f" at t = {t:.2f} s" if t is not None else "")
+    else:
+        state = "held"
+    where = f"  {Path(out) / row['run_folder']}" if row.get("run_folder") else ""
+    return f"  ω = {row['omega']:g} rad/s: q_max {row['q_max']:.3f} rad, {state}, {row['wall_s']:.1f} s wall{where}"
+
+
 def main(args) -> int:
     """Run (or resume) the sweep of ``args``; prints the peak and the losses."""
     import json
@@ -115,8 +132,13 @@ def main(args) -> int:
         )
     cfg = load_config(args.config, args.set)
     point_fn: Callable | None = None
+    on_point: Callable[[dict], None] | None = None
     if spec.runner == "graph":
         from pen_hand.ros.graph_point import graph_point as point_fn
+
+        def on_point(row: dict) -> None:
+            print(point_line(row, args.out), flush=True)
+
     res = run_sweep(
         spec,
         cfg,
@@ -126,6 +148,7 @@ def main(args) -> int:
         plot=not args.no_plot,
         point_fn=point_fn,
         formats=args.formats,
+        on_point=on_point,
     )
     lost = [r["omega"] for r in res.rows if r["pen_lost"] or r.get("fault")]
     held = [r for r in res.rows if not (r["pen_lost"] or r.get("fault"))]
@@ -140,7 +163,11 @@ def main(args) -> int:
         + (f": {', '.join(f'{w:g}' for w in lost)}" if lost and len(lost) <= 30 else "")
     )
     fig = ", ".join(f"frequency_response.{f}" for f in args.formats)
-    print(f"  wrote {args.out}/sweep.csv, sweep.json" + ("" if args.no_plot else f", {fig}"))
+    print(
+        f"  wrote {args.out}/sweep.csv, sweep.json"
+        + ("" if args.no_plot else f", {fig}")
+        + (", runs/ (each point's run folder)" if spec.runner == "graph" else "")
+    )
     if args.json:
         print(
             json.dumps(

@@ -66,6 +66,23 @@ class BackendError(ValueError):
     Dask scheduler answering at the address."""
 
 
+def _check_host(scheduler: str | None) -> None:
+    """Refuse a scheduler address whose host name does not resolve (e.g. the placeholder ``HOST``)."""
+    import socket
+
+    m = _HOST_PORT.fullmatch(scheduler or "")
+    if m is None:  # inproc://
+        return
+    host = m["host"].strip("[]")
+    try:
+        socket.getaddrinfo(host, int(m["port"]), type=socket.SOCK_STREAM)
+    except OSError as exc:  # socket.gaierror: unknown name
+        raise BackendError(
+            f"scheduler = {scheduler!r}: host {host!r} is not known ({exc}); allowed: the address of a "
+            "running Dask scheduler, tcp://HOST:PORT with HOST its machine's name or IP address"
+        ) from None
+
+
 def _scheduler_problem(scheduler: object) -> bool:
     if not isinstance(scheduler, str):
         return True
@@ -271,6 +288,7 @@ class DaskExecutor(Executor):
                 self._cluster.close()
                 raise
         else:
+            _check_host(backend.scheduler)  # an unknown host name is said at once, not after a time-out
             try:
                 self._client = distributed.Client(backend.scheduler, set_as_default=False)
             except OSError as exc:  # TimeoutError, connection refused

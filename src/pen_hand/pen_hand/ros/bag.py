@@ -10,8 +10,11 @@ on it plus the message count of every topic: the figures ``summary.json``
 holds.  :func:`trajectory_from_messages` is the shared part; the orchestrator
 feeds it the messages it recorded, deserialised by rclpy.
 
-Graph-specific figures: ``wall_s`` is the recorded time from the first
-``/clock`` to the last command (receive times in the bag), ``q_max`` and
+Graph-specific figures: ``wall_s`` is the wall-clock time from the first
+``/clock`` to the last stamped command received (the recorder's receive times:
+in memory, and in the bag's custom data, :data:`WALL_KEYS`, as the bag's log
+time is sim time; a bag without them, an older or a repaired one, gives its
+log-time span instead), ``q_max`` and
 ``theta_max`` come from the 100 Hz truth (the bag has no 1 kHz rows; an
 in-process run with ``record_rate_hz=None`` computes them the same way).
 """
@@ -36,13 +39,21 @@ __all__ = [
 ]
 
 PER_SAMPLE = [t.name for t in graph.TOPICS if t.per_sample]
+#: the bag's custom data (metadata.yaml) holding the recorder's wall-clock receive times [ns] of the
+#: first /clock and of the last stamped command: ``wall_s`` of a bag whose log time is sim time
+WALL_KEYS = ("pen_hand.wall_ns.first_clock", "pen_hand.wall_ns.last_command")
 #: truth of one sample as truth_from_messages takes it: pen_sensors' inputs plus q̈
 TRUTH_TOPICS = graph.TRUTH_INPUTS + ("/sim/pen/accel",)
 PERCEPTION_TOPICS = graph.PERCEPTION_INPUTS
 ESTIMATE_TOPICS = graph.ESTIMATE_INPUTS
 
 
-def trajectory_from_messages(messages: Iterable[tuple[str, int, Any]], cfg: Config, outcome: dict | None = None):
+def trajectory_from_messages(
+    messages: Iterable[tuple[str, int, Any]],
+    cfg: Config,
+    outcome: dict | None = None,
+    wall_ns: tuple[int, int] | None = None,
+):
     """Trajectory of a graph run from its messages.
 
     Samples are the truth samples (``/sim/joint_states``, by stamp).  What was
@@ -64,6 +75,10 @@ def trajectory_from_messages(messages: Iterable[tuple[str, int, Any]], cfg: Conf
     outcome : dict, optional
         The simulator's ``pen_sim: run`` values; found among ``messages`` when
         not given.
+    wall_ns : (int, int), optional
+        Wall-clock receive times of the first ``/clock`` and the last stamped
+        command [ns] (a bag's :data:`WALL_KEYS`); otherwise taken from the
+        messages' receive times.
 
     Returns
     -------
@@ -116,12 +131,12 @@ def trajectory_from_messages(messages: Iterable[tuple[str, int, Any]], cfg: Conf
             if row is not None:
                 rows[gi].append(row)
         elif topic == graph.STAMPED_COMMAND_TOPIC:
+            last_command = t_recv  # valid or not: the recorder's WALL_KEYS count every one
             try:
                 commands.append(command_from_stamped(msg))
             except InvalidMessage:
                 refused[topic] = refused.get(topic, 0) + 1
                 continue
-            last_command = t_recv
         elif topic == graph.CLOCK_TOPIC:
             if first_clock is None:
                 first_clock = t_recv
@@ -162,6 +177,8 @@ def trajectory_from_messages(messages: Iterable[tuple[str, int, Any]], cfg: Conf
     record = TrajectoryBuilder()
     for truth, perception, estimate, command in pairs:
         record.add(truth, perception, estimate, command, reference(truth.t_ns * 1e-9))
+    if wall_ns is not None:
+        first_clock, last_command = wall_ns
     wall = (last_command - first_clock) * 1e-9 if first_clock is not None and last_command is not None else 0.0
     timing = {"commands_held": outcome.get("commands_held")}
     traj = record.build(
@@ -192,6 +209,9 @@ def summary_of(traj, counts: dict, outcome: dict, refused: dict | None = None) -
         "command_age_ms_max",
         "commands_rejected",
         "commands_invalid",
+        "commands_foreign",
+        "second_controllers",
+        "foreign_at_start",
     ):
         s[key] = outcome.get(key)
     return s
@@ -208,6 +228,18 @@ def read_messages(bag_path: str | Path):
             yield conn.topic, t, typestore.deserialize_cdr(raw, conn.msgtype)
 
 
+def bag_wall_ns(bag_path: str | Path) -> tuple[int, int] | None:
+    """The recorder's wall-clock times of a bag (:data:`WALL_KEYS`), or None when it has none."""
+    import yaml
+
+    meta = Path(bag_path) / "metadata.yaml"
+    info = (yaml.safe_load(meta.read_text()) or {}).get("rosbag2_bagfile_information", {}) if meta.exists() else {}
+    custom = info.get("custom_data") or {}
+    if not all(k in custom for k in WALL_KEYS):
+        return None
+    return int(custom[WALL_KEYS[0]]), int(custom[WALL_KEYS[1]])
+
+
 def load_run_config(run_dir: str | Path) -> Config:
     """The configuration a run used (its ``config.yaml``)."""
     return load_config(Path(run_dir) / "config.yaml")
@@ -221,12 +253,16 @@ def summary_from_bag(run_dir: str | Path) -> dict:
     """
     run_dir = Path(run_dir)
     cfg = load_run_config(run_dir)
-    traj, counts, extras = trajectory_from_messages(read_messages(run_dir / "bag"), cfg)
+    bag_dir = run_dir / "bag"
+    traj, counts, extras = trajectory_from_messages(read_messages(bag_dir), cfg, wall_ns=bag_wall_ns(bag_dir))
     return summary_of(traj, counts, extras["outcome"], extras["refused"])
 
 
 def trajectory_from_bag(run_dir: str | Path):
     """The :class:`~pen_hand.core.inprocess.Trajectory` of a run, from its bag."""
     run_dir = Path(run_dir)
-    traj, _, _ = trajectory_from_messages(read_messages(run_dir / "bag"), load_run_config(run_dir))
+    bag_dir = run_dir / "bag"
+    traj, _, _ = trajectory_from_messages(
+        read_messages(bag_dir), load_run_config(run_dir), wall_ns=bag_wall_ns(bag_dir)
+    )
     return traj

@@ -7,9 +7,19 @@ exclusive ``flock`` on ``<runtime dir>/pen-hand/domains/<id>.lock`` for its
 whole life, and a domain is taken only when its lock is free *and* its RTPS
 ports are (the port check alone races: two runs started 0.36 s apart picked
 the same id before either bound a port).  The kernel releases the lock when
-the holder exits, even by SIGKILL, so a dead run never keeps a domain.  Discovery is limited to the host
-(``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) unless the environment already
-says otherwise.  No rclpy.
+the holder exits, even by SIGKILL, so a dead run never keeps a domain.
+
+Where the graph talks (issue 11, :data:`NETWORKS`): by default
+(``localhost``) every process of a run reads a Fast DDS XML profile the
+orchestrator writes into the run folder (:func:`write_loopback_profile`:
+UDPv4 on an interface allow-list of 127.0.0.1 plus shared memory, no builtin
+transports, discovery by unicast to 127.0.0.1 only), so no socket is bound
+beyond loopback and a peer elsewhere, even one naming this host in
+``ROS_STATIC_PEERS``, is never heard; ``ROS_STATIC_PEERS`` and the other
+settings that would open the graph are dropped (:data:`DROPPED_ON_LOOPBACK`).
+``subnet`` is the deliberate opt-in: Fast DDS's defaults (or the user's own
+profile), ``ROS_AUTOMATIC_DISCOVERY_RANGE`` as the environment says (else
+``SUBNET``), ``ROS_STATIC_PEERS`` honoured.  No rclpy.
 """
 
 from __future__ import annotations
@@ -25,6 +35,12 @@ from pen_hand.core.executor import SINGLE_THREADED  # the one home of the one-BL
 
 __all__ = [
     "FORCE_ENV",
+    "NETWORKS",
+    "PROFILE_FILE",
+    "PROFILES_ENV",
+    "DROPPED_ON_LOOPBACK",
+    "NETWORK_ENV",
+    "LOOPBACK_PARTICIPANTS",
     "SINGLE_THREADED",
     "DomainReservation",
     "lock_dir",
@@ -32,10 +48,39 @@ __all__ = [
     "reserve_domain_id",
     "pick_domain_id",
     "graph_environment",
+    "loopback_profile_xml",
+    "write_loopback_profile",
+    "dropped_settings",
 ]
 
 #: environment variable that forces the domain id (0..232)
 FORCE_ENV = "PEN_HAND_DOMAIN_ID"
+
+#: where a run's graph may talk: ``localhost`` (the default: loopback and shared memory only) or ``subnet``
+NETWORKS = ("localhost", "subnet")
+#: the run folder's Fast DDS profile (``localhost``)
+PROFILE_FILE = "fastdds_profile.xml"
+#: the variables naming a default XML profile file: Fast DDS 2.x (Jazzy's 2.14) reads the first, 3.x the second
+PROFILES_ENV = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
+#: settings that would open a ``localhost`` graph beyond loopback: dropped from its environment
+#: (static peers, a discovery server and the file Fast DDS watches for one, the deprecated localhost switch)
+DROPPED_ON_LOOPBACK = (
+    "ROS_STATIC_PEERS",
+    "ROS_DISCOVERY_SERVER",
+    "ROS_SUPER_CLIENT",
+    "FASTDDS_ENVIRONMENT_FILE",
+    "ROS_LOCALHOST_ONLY",
+)
+#: every variable :func:`graph_environment` may set or drop for the network (the orchestrator's own process too)
+NETWORK_ENV = (
+    *DROPPED_ON_LOOPBACK,
+    *PROFILES_ENV,
+    "SKIP_DEFAULT_XML_FILE",
+    "ROS_AUTOMATIC_DISCOVERY_RANGE",
+)
+#: participants on one host a loopback participant looks for (RTPS participant ids 0..n-1 on 127.0.0.1):
+#: the run's five and room for the ros2 CLI, its daemon and test probes (Fast DDS's default is 4)
+LOOPBACK_PARTICIPANTS = 32
 
 
 def _port_free(port: int) -> bool:
@@ -178,7 +223,98 @@ def pick_domain_id() -> int:
     return reservation.domain
 
 
-def graph_environment(domain: int, base: Mapping[str, str] | None = None) -> dict[str, str]:
+def loopback_profile_xml(participants: int = LOOPBACK_PARTICIPANTS) -> str:
+    """The Fast DDS XML profile of a ``localhost`` graph (the default participant profile).
+
+    UDPv4 with the interface allow-list ``127.0.0.1`` (every socket, input
+    and output, is bound to loopback) and shared memory; no builtin
+    transports (``useBuiltinTransports`` false); discovery by unicast only: the
+    metatraffic unicast locator is 127.0.0.1 (which also leaves out the
+    multicast locator) and the initial peers are 127.0.0.1's first
+    ``participants`` RTPS participant ports, so a ros2 CLI started on this host
+    with ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and no profile is found
+    whatever its participant id.  The processes run with
+    ``ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT``: rmw_fastrtps then leaves
+    this profile alone (its ``LOCALHOST`` adds an any-address unicast locator,
+    for which Fast DDS 2.14 opens output sockets on 0.0.0.0 and on every
+    interface despite the allow-list, and appends ``ROS_STATIC_PEERS``).
+
+    Parameters
+    ----------
+    participants : int
+        ``maxInitialPeersRange`` of the UDPv4 transport.
+
+    Returns
+    -------
+    str
+        The XML document.
+    """
+    lo = "127.0.0.1"
+    locator = f"<locator><udpv4><address>{lo}</address></udpv4></locator>"
+    return f"""<?xml version="1.0" encoding="UTF-8"?>
+<!-- written by pen-hand run for this run only (network: localhost; pen_hand.ros.domain.loopback_profile_xml) -->
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <profiles>
+    <transport_descriptors>
+      <transport_descriptor>
+        <transport_id>pen_hand_loopback_udpv4</transport_id>
+        <type>UDPv4</type>
+        <maxInitialPeersRange>{int(participants)}</maxInitialPeersRange>
+        <interfaceWhiteList>
+          <address>{lo}</address>
+        </interfaceWhiteList>
+      </transport_descriptor>
+      <transport_descriptor>
+        <transport_id>pen_hand_shm</transport_id>
+        <type>SHM</type>
+      </transport_descriptor>
+    </transport_descriptors>
+    <participant profile_name="pen_hand_loopback" is_default_profile="true">
+      <rtps>
+        <builtin>
+          <metatrafficUnicastLocatorList>
+            {locator}
+          </metatrafficUnicastLocatorList>
+          <initialPeersList>
+            {locator}
+          </initialPeersList>
+        </builtin>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <userTransports>
+          <transport_id>pen_hand_loopback_udpv4</transport_id>
+          <transport_id>pen_hand_shm</transport_id>
+        </userTransports>
+      </rtps>
+    </participant>
+  </profiles>
+</dds>
+"""
+
+
+def write_loopback_profile(folder: Path) -> Path:
+    """Write :func:`loopback_profile_xml` to ``folder/fastdds_profile.xml``; returns its path."""
+    path = Path(folder) / PROFILE_FILE
+    path.write_text(loopback_profile_xml())
+    return path
+
+
+def dropped_settings(network: str, base: Mapping[str, str] | None = None) -> list[str]:
+    """The variables of ``base`` (default ``os.environ``) a ``network`` run ignores (to say so), in order."""
+    env = os.environ if base is None else base
+    if network != "localhost":
+        return []
+    names = [k for k in DROPPED_ON_LOOPBACK if k in env and k != "ROS_LOCALHOST_ONLY"]
+    names += [k for k in PROFILES_ENV if k in env]
+    return names
+
+
+def graph_environment(
+    domain: int,
+    base: Mapping[str, str] | None = None,
+    *,
+    network: str = "localhost",
+    profile: Path | None = None,
+) -> dict[str, str]:
     """The environment of every process of a run on ``domain``.
 
     Parameters
@@ -187,21 +323,51 @@ def graph_environment(domain: int, base: Mapping[str, str] | None = None) -> dic
         The run's ROS_DOMAIN_ID.
     base : mapping, optional
         The environment to start from; default ``os.environ``.
+    network : str
+        ``localhost`` (default) or ``subnet`` (:data:`NETWORKS`).
+    profile : Path, optional
+        ``localhost``: the run's Fast DDS profile (:func:`write_loopback_profile`).
+        Without one, only ROS's ``LOCALHOST`` range limits discovery (sockets
+        are still bound beyond loopback).
 
     Returns
     -------
     dict
-        ``base`` with ``ROS_DOMAIN_ID`` set, ``ROS_AUTOMATIC_DISCOVERY_RANGE``
-        defaulted to ``LOCALHOST``, the deprecated ``ROS_LOCALHOST_ONLY``
-        removed, ``PYTHONUNBUFFERED=1`` (log lines arrive as they happen) and
+        ``base`` with ``ROS_DOMAIN_ID`` set; ``localhost``:
+        :data:`DROPPED_ON_LOOPBACK` removed and, with a profile, the profile
+        named in :data:`PROFILES_ENV`, ``SKIP_DEFAULT_XML_FILE=1`` (no
+        ``DEFAULT_FASTRTPS_PROFILES.xml`` of the working directory) and
+        ``ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT`` (the profile decides;
+        :func:`loopback_profile_xml`), without one ``LOCALHOST``; ``subnet``:
+        ``ROS_AUTOMATIC_DISCOVERY_RANGE`` defaulted to ``SUBNET``, the deprecated
+        ``ROS_LOCALHOST_ONLY`` removed, the rest as it is.  Always
+        ``PYTHONUNBUFFERED=1`` (log lines arrive as they happen) and
         one BLAS/OpenMP thread per process unless the caller set otherwise
         (:data:`SINGLE_THREADED`: five processes each starting a thread per
         core for 3-vectors only compete for the cores the loop needs).
+
+    Raises
+    ------
+    ValueError
+        ``network`` is not one of :data:`NETWORKS`.
     """
+    if network not in NETWORKS:
+        raise ValueError(f"network {network!r}: allowed: {', '.join(NETWORKS)}")
     env = dict(os.environ if base is None else base)
     env["ROS_DOMAIN_ID"] = str(domain)
-    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    env.pop("ROS_LOCALHOST_ONLY", None)
+    if network == "localhost":
+        for key in DROPPED_ON_LOOPBACK:
+            env.pop(key, None)
+        if profile is not None:
+            for key in PROFILES_ENV:
+                env[key] = str(profile)
+            env["SKIP_DEFAULT_XML_FILE"] = "1"
+            env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SYSTEM_DEFAULT"
+        else:
+            env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    else:
+        env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET")
+        env.pop("ROS_LOCALHOST_ONLY", None)
     env["PYTHONUNBUFFERED"] = "1"
     for key, value in SINGLE_THREADED.items():
         env.setdefault(key, value)

@@ -2,9 +2,10 @@
 
 :func:`run_graph` validates the configuration (nothing starts on a bad one),
 creates a fresh run folder (never overwritten), picks a free ``ROS_DOMAIN_ID``
-(printed, so ``ros2 topic list`` can join from another shell), sets
-``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` unless the environment already
-says otherwise (:mod:`pen_hand.ros.domain`), then
+(printed, so ``ros2 topic list`` can join from another shell), confines the
+graph to loopback and shared memory (a Fast DDS profile written to the run
+folder, ``ROS_STATIC_PEERS`` ignored) unless ``network="subnet"`` opens it
+(:mod:`pen_hand.ros.domain`), then
 
 1. starts the recorder node ``pen_hand`` in this process (the ``pen_recorder``
    executable's code, with ``out`` and ``stop_at_end:=false``) and the four nodes
@@ -54,10 +55,24 @@ from pen_common.core.schema import ConfigError
 from pen_common.ros import graph
 from pen_hand.core.runfolder import new_run_folder
 from pen_hand.ros.barrier import StartBarrier
-from pen_hand.ros.domain import graph_environment, reserve_domain_id
-from pen_hand.ros.processes import NodeProcesses, node_command
+from pen_hand.ros.domain import (
+    NETWORK_ENV,
+    NETWORKS,
+    dropped_settings,
+    graph_environment,
+    reserve_domain_id,
+    write_loopback_profile,
+)
+from pen_hand.ros.processes import NodeProcesses, allow_foreign, node_command
 from pen_hand.ros.run_failure import RunFailure
-from pen_hand.ros.run_summary import format_summary, minimal_summary, summarise, write_summary
+from pen_hand.ros.run_summary import (
+    format_summary,
+    minimal_summary,
+    release_summary_room,
+    reserve_summary_room,
+    summarise,
+    try_write_summary,
+)
 from pen_hand.ros.strangers import StrangerWatch
 from pen_hand.ros.watchdog import Watchdog, end_wait_over, hang_timeout_s
 
@@ -116,12 +131,15 @@ class Graph:
         self.graph_endpoints: dict = {}
         self.strangers: StrangerWatch | None = None  # nodes on this run's domain that are not this run's (issue 11)
         self._foreign_checked = 0.0
+        self._shm_noted = 0.0  # when the nodes' shared-memory files were last noted (issue 11)
         self.timing: dict = {}
         self.t_launch = time.monotonic()
         self.bar: Any = None  # run(): the progress bar, when asked for
         # set by start(): rclpy and the recorder are imported only when a graph starts
         self.recorder: Any = None
         self.rclpy: Any = None
+        #: the Foxglove WebSocket server fed by the recorder (``--foxglove``; pen_hand.ros.foxglove_bridge)
+        self.bridge: Any = None
 
     @property
     def exit_codes(self) -> dict[str, int | None]:
@@ -172,6 +190,8 @@ class Graph:
         self.recorder = Recorder(keep=keep, quiet=True, cli_args=args)
         self.executor = make_executor()
         self.executor.add_node(self.recorder)
+        if self.bridge is not None:
+            self.recorder.tap = self.bridge.forward
 
     def note_foreign_nodes(self) -> None:
         """Say (once each) and keep every node on the domain that is not one of this run's: the domain is
@@ -216,8 +236,13 @@ class Graph:
             last_check = now
             if self.interrupted:
                 raise KeyboardInterrupt
+            if rec.write_error is not None:  # the bag could not be written (a full disk): the run is over
+                raise RunFailure(None, recording_stopped(rec))
             # pen_sim exits by itself (code 0) once its final word is delivered
             self.processes.check(may_end=(graph.SIM,))
+            if now - self._shm_noted > 0.5:  # what a node owns, while it lives: cleaned if it is killed
+                self._shm_noted = now
+                self.processes.note_shm()
             sim_gone = self.processes.ended(graph.SIM)
             if sim_gone and rec.run_status is None and rec.silent_for() > hang_s:
                 raise RunFailure(graph.SIM, SIM_GONE)
@@ -236,6 +261,14 @@ class Graph:
 
                         n = int(round(self.stop_after / self.cfg.get("timing.sensor_period")))
                         bar = self.bar = tqdm(total=n, unit="sample", desc="pen-hand graph", leave=False)
+                elif rec.run_status is not None:
+                    # pen_sim ended the run before its first step: it refused to step (issue 11: a stranger
+                    # on the domain at start-up, or two nodes named pen_controller); its fault says why.
+                    # It exits by itself once its final word is delivered, as at a normal end
+                    end_seen_at = now if end_seen_at is None else end_seen_at
+                    if sim_gone or now - end_seen_at > hang_s:
+                        self.note_foreign_nodes()
+                        return self.timing
                 elif now - t0 > STARTUP_TIMEOUT_S:
                     missing = ", ".join(rec.unmatched()) or "pen_sim did not start stepping"
                     raise RunFailure(None, f"graph not connected after {STARTUP_TIMEOUT_S:g} s: {missing}")
@@ -285,8 +318,30 @@ class Graph:
                 rec.destroy_node()
             except Exception:
                 pass
+        if self.bridge is not None:
+            self.bridge.close()
         if self.rclpy is not None:
             self.rclpy.try_shutdown()
+
+
+def network_record(network: str, profile: Path | None, shm_removed: list[str]) -> dict:
+    """``summary.json``'s ``network``: the mode, the run's Fast DDS profile, the shared-memory files
+    its killed nodes left and the orchestrator removed (issue 11)."""
+    return {
+        "mode": network,
+        "profile": str(profile) if profile is not None else None,
+        "shm_files_removed": len(shm_removed),
+    }
+
+
+def recording_stopped(recorder) -> str:
+    """The failure of a run whose bag could not be written, in one line (path, error, free space)."""
+    state = (
+        "the bag is closed with what reached it"
+        if recorder.bag_closed
+        else f"the bag needs: pen-hand bag repair {recorder.bag_path.parent}"
+    )
+    return f"recording stopped: {recorder.write_error}; {state}"
 
 
 def _final_failure(
@@ -295,6 +350,8 @@ def _final_failure(
     """The run's failure once stopped: the bag must hold the simulator's end and every message."""
     if recorder is not None:
         recorder.close()
+        if failure is None and recorder.write_error is not None:  # closing the bag failed (a full disk)
+            failure = RunFailure(None, recording_stopped(recorder))
         if failure is None and interrupted is None and not recorder.run_status:
             failure = RunFailure(None, "the simulator did not report the end of the run")
         if failure is None and interrupted is None:
@@ -318,6 +375,9 @@ def run_graph(
     keep_alive: bool = False,
     quiet: bool = False,
     progress: bool = False,
+    print_summary: bool = True,
+    foxglove_port: int | None = None,
+    network: str = "localhost",
 ) -> int:
     """Run the node graph (see the module docstring); returns the exit code.
 
@@ -337,6 +397,16 @@ def run_graph(
         Print only the JSON summary.
     progress : bool
         Show a progress bar of the recorded samples (not with ``keep_alive``).
+    print_summary : bool
+        Print the summary at the end (JSON when ``quiet``); False for a caller that
+        reads ``summary.json`` and says what it needs itself (``sweep --graph``).
+    foxglove_port : int, optional
+        Serve every topic over the Foxglove WebSocket protocol on 127.0.0.1 at this port
+        (0: any free port; printed) for the run's life (:mod:`pen_hand.ros.foxglove_bridge`).
+    network : str
+        ``localhost`` (default): every process binds loopback and shared memory only, through the
+        Fast DDS profile written to ``<run>/fastdds_profile.xml``; ``ROS_STATIC_PEERS`` is ignored.
+        ``subnet``: Fast DDS's defaults, ``ROS_STATIC_PEERS`` honoured (:mod:`pen_hand.ros.domain`).
 
     Raises
     ------
@@ -349,26 +419,61 @@ def run_graph(
     cfg = cfg.with_overrides({"pen_hand.duration": duration})
     try:
         hang_timeout_s()  # a bad $PEN_HAND_HANG_TIMEOUT is refused before any process starts
+        allow_foreign()  # and a bad $PEN_HAND_ALLOW_FOREIGN
+        if network not in NETWORKS:
+            raise ValueError(f"--network {network!r}: allowed: {', '.join(NETWORKS)}")
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
-    folder = new_run_folder(out, "graph")
+    bridge = None
+    if foxglove_port is not None:  # a taken port is refused (exit 2) before any process starts
+        from pen_hand.ros.foxglove_bridge import FoxgloveBridge
+
+        bridge = FoxgloveBridge(cfg, foxglove_port)
+    try:
+        folder = new_run_folder(out, "graph")
+    except BaseException:
+        if bridge is not None:
+            bridge.close()
+        raise
     if keep_alive:
         realtime = True
     stop_after = 0.0 if keep_alive else float(duration)
     cfg.write(folder / "config.yaml")
+    reserve_summary_room(folder)  # summary.json fits even when the bag fills the disk (issue 11)
 
     # held (an exclusive lock) until this run is over, so a parallel run cannot pick the same id
     reservation = reserve_domain_id()
-    env = graph_environment(reservation.domain)
-    os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")})
-    os.environ.pop("ROS_LOCALHOST_ONLY", None)
+    # where the graph may talk (issue 11): loopback and shared memory unless --network subnet
+    profile = write_loopback_profile(folder) if network == "localhost" else None
+    ignored = dropped_settings(network)
+    env = graph_environment(reservation.domain, network=network, profile=profile)
+    os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
+    # the recorder's participant (this process) reads the same profile: Fast DDS loads it at the first one
+    for key in NETWORK_ENV:
+        if key in env:
+            os.environ[key] = env[key]
+        else:
+            os.environ.pop(key, None)
 
     g = Graph(folder, cfg, realtime, stop_after, keep_alive, quiet, progress=progress)
-    g.say(
-        f"pen-hand: ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} "
-        f"ROS_AUTOMATIC_DISCOVERY_RANGE={env['ROS_AUTOMATIC_DISCOVERY_RANGE']}  "
-        f"(watch: export ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}; ros2 topic list)"
-    )
+    g.bridge = bridge
+    if bridge is not None:
+        # said even with --json (on stderr then): a client needs the port, and 0 picks one
+        print(
+            f"pen-hand: Foxglove WebSocket server on {bridge.url} (Foxglove: Open connection, "
+            f"Foxglove WebSocket, {bridge.url}; layout: config/foxglove/pen_hand_layout.json)",
+            file=sys.stderr if quiet else sys.stdout,
+            flush=True,
+        )
+    if profile is not None:
+        where = f"network localhost: loopback and shared memory only ({profile.name}; --network subnet opens it)"
+        watch = f"export ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST"
+    else:
+        where = f"network subnet: ROS_AUTOMATIC_DISCOVERY_RANGE={env['ROS_AUTOMATIC_DISCOVERY_RANGE']}"
+        watch = f"export ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}"
+    g.say(f"pen-hand: ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} {where}  (watch: {watch}; ros2 topic list)")
+    if ignored:
+        g.say(f"pen-hand: ignored on loopback: {', '.join(ignored)} (--network subnet uses them)")
     g.say(f"pen-hand: run folder {folder}")
 
     def on_signal(signum, frame):
@@ -392,6 +497,7 @@ def run_graph(
             g.stop(hung=failure.node if failure is not None and failure.hung else None)
             # a fault's trace stays in the logs; stopping was clean if every node exited by itself
         summary = None
+        summary_unwritten: str | None = None
         g.say("pen-hand: nodes stopped; writing the summary and trajectory.npz from the recorded messages")
         failure = _final_failure(g.recorder, failure, interrupted, keep_alive)
         try:
@@ -421,27 +527,31 @@ def run_graph(
                 interrupted=interrupted,
                 exit_codes=g.exit_codes,
             )
-            write_summary(folder, minimal)
+            summary_unwritten = try_write_summary(folder, minimal)
             print(f"pen-hand: no figures for this run ({minimal['summary_error']})", file=sys.stderr)
             if failure is None and not interrupted:
                 failure = RunFailure(None, minimal["summary_error"])
         else:
             summary["foreign_nodes"] = g.strangers.strangers() if g.strangers is not None else []
-            write_summary(folder, summary)
+            summary["network"] = network_record(network, profile, g.processes.shm_removed)
+            summary_unwritten = try_write_summary(folder, summary)
     except BaseException:
         _restore(old)
         raise
     finally:
         g.close()
         reservation.release()
+        release_summary_room(folder)
     # our handlers stay until the exit code is decided and said: a Ctrl-C that lands now (after a
     # failure was found, while it is reported) must not replace the first cause (issue 11)
     try:
-        if summary is not None:
+        if summary is not None and print_summary:
             if quiet:
                 print(json.dumps(summary, indent=2, default=str))
             else:
-                print(format_summary(summary))
+                print(format_summary(summary, not_saved=["summary.json"] if summary_unwritten else []))
+        if summary_unwritten is not None:  # a full disk: said, not a traceback (issue 11)
+            print(f"pen-hand: summary.json not written: {summary_unwritten}", file=sys.stderr)
         if failure is not None and failure.node is not None:
             print(f"pen-hand: FAILED: node {failure.node}: {failure.reason}", file=sys.stderr)
         elif failure is not None and not interrupted:

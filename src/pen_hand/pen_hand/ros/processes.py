@@ -5,6 +5,9 @@ its own session, its output in ``logs/<node>.log``, and dies with the
 orchestrator however the orchestrator ends (``PR_SET_PDEATHSIG``).  Stopping
 is SIGINT to every process group, then SIGKILL after :data:`STOP_GRACE_S`
 (a hung node is SIGKILLed at once: it may not be able to handle a signal).
+Once all have ended, the Fast DDS shared-memory files of the ones that died
+without removing them are removed (:mod:`pen_hand.ros.shm`: only files whose
+lock a node of this run held, and only once no live process holds it).
 No rclpy.
 """
 
@@ -19,6 +22,7 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 
 from pen_common.ros import graph
+from pen_hand.ros import shm
 from pen_hand.ros.run_failure import RunFailure
 
 __all__ = [
@@ -77,9 +81,27 @@ def node_command(node: str, config_path: Path, realtime: bool, stop_after: float
     cmd = [sys.executable, "-m", graph.MODULE[node], "--ros-args", "--params-file", str(config_path)]
     for key, value in graph.run_parameters(node, realtime=realtime, stop_after=stop_after, recorder=True).items():
         cmd += ["-p", f"{key}:={ros_arg(value)}"]
+    if node == graph.SIM:
+        # the run's domain is reserved: a stranger on it at start-up is refused unless $PEN_HAND_ALLOW_FOREIGN=1
+        cmd += ["-p", f"allow_foreign:={ros_arg(allow_foreign())}"]
     # each node notes its samples' wall-clock instants next to its log (pen_common.ros.stage_timing)
     cmd += ["-p", f"timing_log:={timing_log_path(config_path.parent, node)}"]
     return cmd
+
+
+#: set to 1: in pen-hand run, pen_sim steps even if a node that is not of the run is on the domain when the graph
+#: connects (by hand and in the launch file it does by default)
+ALLOW_FOREIGN_ENV = "PEN_HAND_ALLOW_FOREIGN"
+
+
+def allow_foreign() -> bool:
+    """``$PEN_HAND_ALLOW_FOREIGN``: 1/true/yes or 0/false/no/unset; anything else raises ValueError."""
+    text = os.environ.get(ALLOW_FOREIGN_ENV, "").strip().lower()
+    if text in ("", "0", "false", "no"):
+        return False
+    if text in ("1", "true", "yes"):
+        return True
+    raise ValueError(f"${ALLOW_FOREIGN_ENV} = {text!r}: allowed: 1 (allow a foreign node at start-up) or 0 (refuse)")
 
 
 def ros_arg(value: bool | float | str) -> str:
@@ -149,6 +171,10 @@ class NodeProcesses:
         self.procs: dict[str, subprocess.Popen] = {}
         self.logs: dict = {}
         self.exit_codes: dict[str, int | None] = {}
+        #: per node, the Fast DDS shared-memory segments and ports it owns (noted while it lives)
+        self.shm_owned: dict[str, set[str]] = {}
+        #: the shared-memory files removed after the run (those its dead nodes left)
+        self.shm_removed: list[str] = []
 
     def log_path(self, node: str) -> Path:
         """Where the output of ``node`` goes."""
@@ -190,6 +216,12 @@ class NodeProcesses:
         )
         self.say(f"pen-hand: started {node} (pid {self.procs[node].pid})")
         return self.procs[node]
+
+    def note_shm(self) -> None:
+        """Note the Fast DDS shared-memory files each live node owns (:func:`pen_hand.ros.shm.owned_by`)."""
+        for node, p in self.procs.items():
+            if p.poll() is None:
+                self.shm_owned.setdefault(node, set()).update(shm.owned_by(p.pid))
 
     def stdins(self) -> list:
         """The stdin pipe of every process, in start order."""
@@ -236,6 +268,7 @@ class NodeProcesses:
         dict
             Exit code per node (also kept in :attr:`exit_codes`).
         """
+        self.note_shm()
         for node, p in self.procs.items():
             if p.poll() is None:
                 try:
@@ -255,4 +288,6 @@ class NodeProcesses:
             self.exit_codes[node] = p.returncode
         for log in self.logs.values():
             log.close()
+        # a node that ended cleanly removed its own; a killed one's are removed here (issue 11)
+        self.shm_removed = shm.remove_dead(set().union(*self.shm_owned.values()))
         return self.exit_codes

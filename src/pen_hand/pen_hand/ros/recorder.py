@@ -5,13 +5,25 @@ Subscribes to every topic of :data:`pen_common.ros.graph.TOPICS` (and ROS's own
 subscriptions (the CDR bytes as they arrived, never deserialised and
 re-serialised) and writes them with ``rosbags`` into a rosbag2 bag (MCAP
 storage, metadata version 9, what ``ros2 bag`` of Jazzy writes and reads).  A
-message's bag timestamp is its wall-clock receive time, as ``ros2 bag record``
-stores it; the sample time is in its header stamp.
+message's bag timestamp (log time) is sim time, as ``ros2 bag record
+--use-sim-time`` stores it: the latest ``/clock`` received (0 before the first;
+never going back, so the bag's order is the order received), so that in a
+lockstep run a plot over log time is a plot over simulated time.  The wall-clock
+receive times stay in memory (:attr:`Recorder.messages`, for the latency
+figures), and the two that ``wall_s`` is measured between go into the bag's
+custom data (:meth:`Recorder.wall_clock`).
 
 It runs inside the orchestrator's process (``pen_hand.ros.orchestrator``), which
 spins it; :meth:`close` finalises the bag, so a bag is readable whatever ended
 the run.  It also keeps what it wrote in memory for the run's summary (the
-bag is read back independently by :mod:`pen_hand.ros.bag`).
+bag is read back independently by :mod:`pen_hand.ros.bag`).  While it runs,
+the pending chunk goes to the file at least every
+:data:`~pen_hand.ros.bag_writer.FLUSH_PERIOD_S` (:mod:`pen_hand.ros.bag_writer`),
+so a crash of its process loses at most the last
+:data:`~pen_hand.ros.bag_writer.LOSS_WINDOW_S` and ``pen-hand bag repair``
+restores the rest.  A write that fails (a full disk) ends the recording:
+:attr:`Recorder.write_error` says it in one line (path, error, free space),
+the bag is cut back to its last complete chunk and closed if its index fits.
 
 The same node is an executable of its own for a graph started by hand or by
 the launch file::
@@ -31,20 +43,22 @@ the run itself).
 
 from __future__ import annotations
 
+import struct
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Final
 
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
-from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from pen_common.ros import graph
 from pen_common.ros.node_shell import ShellNode, message_class, qos_profile, steady_clock
+from pen_hand.core.diskspace import write_error_line
+from pen_hand.ros.bag_writer import BAG_VERSION, FLUSH_PERIOD_S, BagWriter
 from pen_hand.ros.watchdog import end_wait_over
 
-BAG_VERSION: Final = 9  # rosbag2 metadata version of ROS 2 Jazzy
 #: how often the stand-alone recorder looks whether the run is over [s]
 END_CHECK_PERIOD_S: Final = 0.1
 
@@ -63,6 +77,12 @@ def bag_qos(q: graph.Qos) -> Qos:
         liveliness_lease_duration=zero,
         avoid_ros_namespace_conventions=False,
     )
+
+
+def clock_ns(raw: bytes) -> int:
+    """The time [ns] of a serialised ``rosgraph_msgs/Clock`` (CDR: a 4-byte header, then int32 sec, uint32 nanosec)."""
+    sec, nanosec = struct.unpack_from("<iI" if raw[1] == 1 else ">iI", raw, 4)
+    return sec * 1_000_000_000 + nanosec
 
 
 class Recorder(ShellNode):
@@ -104,6 +124,7 @@ class Recorder(ShellNode):
         super().__init__(graph.RECORDER, extra=extra, **kwargs)
         from rclpy.logging import LoggingSeverity
 
+        self.quiet = quiet
         if quiet:
             self.get_logger().set_level(LoggingSeverity.WARN)
         self.closed = True  # until the writer is open
@@ -111,14 +132,23 @@ class Recorder(ShellNode):
         bag_path = Path(str(self.get_parameter("out").value) or time.strftime("pen_hand_bag_%Y_%m_%d-%H_%M_%S"))
         self.bag_path = bag_path
         try:
-            self.writer = Writer(bag_path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
+            self.writer = BagWriter(bag_path, version=BAG_VERSION)
             self.writer.open()
         except Exception as exc:  # rosbags' WriterError: the folder exists, or cannot be created
             self._die(f"parameter 'out' = {str(bag_path)!r}: {exc}")
         self.closed = False
+        #: one line (path, error, free space) once a write of the bag failed; the recording then stops
+        self.write_error: str | None = None
+        #: after a failed write: True when the bag was closed readable, False when it needs ``bag repair``
+        self.bag_closed: bool | None = None
+        self._flushed_ns = time.time_ns()
         self.exit_code: int | None = None
         self._end_seen: float | None = None
+        #: log time of the next message written [ns]: the latest /clock received (0 before the first)
+        self.log_ns = 0
         self.keep = keep
+        #: called with (topic, receive time [ns], CDR bytes) for every message recorded (--foxglove)
+        self.tap: Callable[[str, int, bytes], None] | None = None
         self.messages: list[tuple[str, int, bytes]] = []
         self.counts = {t.name: 0 for t in graph.TOPICS}
         self.counts.update({name: 0 for name, _ in graph.INFRASTRUCTURE_TOPICS})
@@ -141,6 +171,8 @@ class Recorder(ShellNode):
                 self.create_subscription(message_class(type_name), name, self._callback(name), qos_profile(q), raw=True)
             )
         self.start_ready_announcements()
+        # the pending chunk goes to the file at least every FLUSH_PERIOD_S, also when no message comes
+        self._flush_timer = self.create_timer(FLUSH_PERIOD_S, self._flush_if_due, clock=steady_clock())
         if self.get_parameter("stop_at_end").value:
             self.get_logger().info(f"recording to {bag_path}")
             self._end_timer = self.create_timer(END_CHECK_PERIOD_S, self._check_end, clock=steady_clock())
@@ -173,14 +205,21 @@ class Recorder(ShellNode):
         counts = self.counts
         diagnostics = topic == graph.DIAGNOSTICS_TOPIC
         clock = topic == graph.CLOCK_TOPIC
+        flush_ns = int(FLUSH_PERIOD_S * 1e9)
 
         def on_message(raw: bytes) -> None:
             now = time.time_ns()
             if self.closed:
                 return
-            write(conn, now, raw)
+            if clock:  # the bag's log time is sim time (as `ros2 bag record --use-sim-time`), never going back
+                self.log_ns = max(self.log_ns, clock_ns(raw))
+            write(conn, self.log_ns, raw)  # to memory: the file is written by _flush
+            if now - self._flushed_ns >= flush_ns:
+                self._flush(now)
             if keep is not None:
                 keep((topic, now, raw))
+            if self.tap is not None:  # pen-hand run --foxglove: the live view (pen_hand.ros.foxglove_bridge)
+                self.tap(topic, now, raw)
             n = counts[topic]
             counts[topic] = n + 1
             if n == 0:
@@ -192,6 +231,33 @@ class Recorder(ShellNode):
                 self._diagnostics(raw)
 
         return on_message
+
+    def _flush_if_due(self) -> None:
+        """Timer: flush when no message has done it for a period."""
+        now = time.time_ns()
+        if not self.closed and now - self._flushed_ns >= int(FLUSH_PERIOD_S * 1e9):
+            self._flush(now)
+
+    def _flush(self, now: int) -> None:
+        self._flushed_ns = now
+        try:
+            self.writer.flush()
+        except OSError as exc:
+            self._write_failed(exc)
+
+    def _write_failed(self, exc: OSError) -> None:
+        """A write of the bag failed: stop recording, keep what is complete on file, say it once."""
+        self.closed = True
+        free_then = self.writer.free_at_failure
+        for key, value in self.wall_clock().items():
+            self.writer.set_custom_data(key, value)
+        self.bag_closed = self.writer.close_after_failure()
+        self.write_error = write_error_line(
+            self.writer.mcap_path, exc, free_then=free_then, then="now, the unfinished chunk dropped"
+        )
+        tail = "closed with its index" if self.bag_closed else "left without its index: pen-hand bag repair"
+        if not self.quiet:  # in pen-hand run the orchestrator says it, in one line
+            self.get_logger().error(f"recording stopped: {self.write_error}; bag {tail}")
 
     def _diagnostics(self, raw: bytes) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
@@ -237,7 +303,22 @@ class Recorder(ShellNode):
         """Finalise the bag (idempotent)."""
         if not self.closed:
             self.closed = True
-            self.writer.close()
+            for key, value in self.wall_clock().items():
+                self.writer.set_custom_data(key, value)
+            try:
+                self.writer.close()
+            except OSError as exc:
+                self._write_failed(exc)
+
+    def wall_clock(self) -> dict[str, str]:
+        """The wall-clock receive times the summary's ``wall_s`` is measured between [ns], as the bag's
+        custom data (:data:`pen_hand.ros.bag.WALL_KEYS`): its log time is sim time."""
+        from pen_hand.ros.bag import WALL_KEYS
+
+        first, last = self.first_ns.get(graph.CLOCK_TOPIC), self.last_ns.get(graph.STAMPED_COMMAND_TOPIC)
+        if first is None or last is None:
+            return {}
+        return {WALL_KEYS[0]: str(first), WALL_KEYS[1]: str(last)}
 
     def destroy_node(self) -> None:
         """Close the bag, then destroy the node (a stopped recorder leaves a readable bag)."""

@@ -19,6 +19,7 @@ from typing import Any
 
 from pen_common.core.params import Config
 from pen_common.ros import graph
+from pen_hand.core.diskspace import write_error_line
 from pen_hand.ros.run_failure import RunFailure, failure_record
 
 __all__ = [
@@ -33,6 +34,9 @@ __all__ = [
     "summarise",
     "minimal_summary",
     "write_summary",
+    "try_write_summary",
+    "reserve_summary_room",
+    "release_summary_room",
     "format_summary",
 ]
 
@@ -281,11 +285,22 @@ def summarise(
     from pen_hand.ros import bag
 
     decoded, source = recorded_messages(recorder, folder)
-    traj, counts, extras = bag.trajectory_from_messages(decoded, cfg, outcome=recorder.outcome())
+    wall = recorder.wall_clock()  # the bag's log time is sim time: wall_s from the recorder's receive times
+    wall_ns = (int(wall[bag.WALL_KEYS[0]]), int(wall[bag.WALL_KEYS[1]])) if wall else None
+    traj, counts, extras = bag.trajectory_from_messages(decoded, cfg, outcome=recorder.outcome(), wall_ns=wall_ns)
+    # the receive-time figures need wall-clock receive times: the recorder's memory has them, the bag not
+    timed = decoded if recorder.keep else []
     # the same record an in-process run writes (its 100 Hz samples: the bag has no 1 kHz rows)
-    traj.save(folder / "trajectory.npz")
+    trajectory_error = None
+    try:
+        traj.save(folder / "trajectory.npz")
+    except OSError as exc:  # a full disk: the figures still go to summary.json if it fits (issue 11)
+        (folder / "trajectory.npz").unlink(missing_ok=True)
+        trajectory_error = write_error_line(folder / "trajectory.npz", exc)
     summary = bag.summary_of(traj, counts, extras["outcome"], extras["refused"])
-    p50, p99 = percentiles(tick_latencies_ms(decoded))
+    if trajectory_error is not None:
+        summary["trajectory_error"] = trajectory_error
+    p50, p99 = percentiles(tick_latencies_ms(timed))
     summary.update(
         {
             "mode": "realtime" if realtime else "lockstep",
@@ -297,7 +312,7 @@ def summarise(
             "tick_latency_ms_p50": p50,
             "tick_latency_ms_p99": p99,
             "hop_latency_ms": stage_latencies_ms(folder),
-            "recorder_hop_latency_ms": hop_latencies_ms(decoded),
+            "recorder_hop_latency_ms": hop_latencies_ms(timed),
             "summary_source": source,
             "run_complete": recorder.run_status is not None,
             "failure": failure_record(failure),
@@ -351,13 +366,54 @@ def write_summary(folder: Path, summary: Mapping) -> None:
     (Path(folder) / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
 
 
-def format_summary(s: Mapping) -> str:
+#: a file held in the run folder while the run goes on, so that summary.json fits on a disk the bag filled
+SUMMARY_RESERVE = ".summary-reserve"
+SUMMARY_RESERVE_BYTES = 64 * 1024  # a summary.json is 3-10 KiB
+
+
+def reserve_summary_room(folder: Path) -> None:
+    """Hold :data:`SUMMARY_RESERVE_BYTES` in the run folder (written, not sparse) until the summary is written."""
+    try:
+        with (Path(folder) / SUMMARY_RESERVE).open("wb") as fh:
+            fh.write(bytes(SUMMARY_RESERVE_BYTES))
+    except OSError:  # no room even for that: summary.json will say why it is missing
+        release_summary_room(folder)
+
+
+def release_summary_room(folder: Path) -> None:
+    """Free the room :func:`reserve_summary_room` held."""
+    try:
+        (Path(folder) / SUMMARY_RESERVE).unlink(missing_ok=True)
+    except OSError:
+        pass
+
+
+def try_write_summary(folder: Path, summary: Mapping) -> str | None:
+    """:func:`write_summary` into the room :func:`reserve_summary_room` held; on a failed write
+    (a full disk) no partial file is left and the reason comes back in one line (path, error,
+    free space) instead of an exception."""
+    path = Path(folder) / "summary.json"
+    release_summary_room(folder)
+    try:
+        write_summary(folder, summary)
+    except OSError as exc:
+        try:
+            path.unlink(missing_ok=True)
+        except OSError:
+            pass
+        return write_error_line(path, exc)
+    return None
+
+
+def format_summary(s: Mapping, not_saved: Iterable[str] = ()) -> str:
     """A summary for a person: the run's figures in a few lines.
 
     Parameters
     ----------
     s : mapping
         A :func:`summarise` result.
+    not_saved : iterable of str
+        Files of the run folder that could not be written (``summary.json`` on a full disk).
 
     Returns
     -------
@@ -381,9 +437,15 @@ def format_summary(s: Mapping) -> str:
         lines.append(f"  commands held (late): {s['commands_held']}")
     if s.get("commands_rejected"):
         lines.append(f"  commands rejected (not the answer to the published sample): {s['commands_rejected']}")
+    if s.get("commands_foreign"):
+        lines.append(f"  commands ignored (not from the run's /pen_controller): {s['commands_foreign']}")
+    if s.get("second_controllers"):
+        lines.append(f"  a second node named /pen_controller: {', '.join(s['second_controllers'])}")
     if s.get("fault"):
         lines.append(f"  plant fault: {s['fault']}")
     if s.get("pen_lost"):
         lines.append(f"  pen LOST at t = {s['t_lost']:.3f} s: {s['lost_reason']}")
-    lines.append(f"  saved: {s['run_folder']}/bag, trajectory.npz, summary.json, config.yaml")
+    missing = set(not_saved) | ({"trajectory.npz"} if s.get("trajectory_error") else set())
+    names = [n for n in ("bag", "trajectory.npz", "summary.json", "config.yaml") if n not in missing]
+    lines.append(f"  saved: {s['run_folder']}/" + ", ".join(names))
     return "\n".join(lines)

@@ -87,9 +87,21 @@ class StrangerWatch:
             return []  # one of the run's own may be the unnamed one: say nothing
         return [f"[unnamed participant {p}]" for p, names in self.participant_names.items() if not names]
 
+    def seconds(self) -> list[str]:
+        """A second node of one of the run's names on another participant (``[second ...]``): the
+        participant first seen with the name is taken as the run's (the simulator obeys only the one
+        it pinned at start-up, and reports the others itself: ``second_controllers``)."""
+        first: dict[str, str] = {}
+        out = []
+        for participant, names in self.participant_names.items():
+            for n in sorted(names & self.ours):
+                if first.setdefault(n, participant) != participant:
+                    out.append(f"/{n} [second node of this name, participant {participant}]")
+        return sorted(out)
+
     def strangers(self) -> list[str]:
-        """Every stranger so far: by name, and the still-unnamed participants."""
+        """Every stranger so far: by name, the second nodes of a run's name, and the still-unnamed participants."""
         by_name = set(self.named)
         for names in self.participant_names.values():
             by_name |= {("/" + n if not n.startswith("/") else n) for n in names if n not in self.ours}
-        return sorted(by_name) + sorted(self.unnamed())
+        return sorted(by_name) + self.seconds() + sorted(self.unnamed())

@@ -38,6 +38,9 @@ __all__ = [
     "check_drop_inputs",
     "drop_config",
     "run_drop",
+    "BOUNCE_HEIGHT",
+    "Bounce",
+    "apparent_restitution",
 ]
 
 #: surface gap between the still fingertips [m]: section 4.3's "16 centimeters", read as
@@ -204,4 +207,74 @@ def run_drop(
         lost_reason=lost,
         t=t,
         rows=rows,
+    )
+
+
+#: fall of the pen's lower face onto the lower fingertip in :func:`apparent_restitution` [m] (the drop's 4 mm)
+BOUNCE_HEIGHT = 0.004
+
+
+@dataclass
+class Bounce:
+    """One centred bounce of the pen on the lower fingertip (speeds in m/s, time in s)."""
+
+    restitution: float  # ε of eq 2.2, the parameter
+    impact_speed: float  # δ̇₋: the pen's speed when it touches
+    rebound_speed: float  # its upward speed when the contact ends (0 if it never does)
+    apparent_restitution: float  # rebound / impact speed
+    contact_duration: float | None  # s, None if the contact has not ended
+
+    def summary(self) -> dict:
+        return dict(self.__dict__)
+
+
+def apparent_restitution(
+    base: Config | None = None, height: float = BOUNCE_HEIGHT, overrides=(), duration: float = 0.1
+) -> Bounce:
+    """Drop the horizontal pen, centred, ``height`` onto the still lower fingertip and
+    measure its rebound: eq 2.2 returns ε·δ̇₋ from an impact under no other force, but
+    gravity keeps acting during the contact, so the apparent restitution (rebound
+    speed over impact speed) of a slow bounce is lower (docs/model.md, "δ̇₋ and the
+    apparent restitution" [A-approach-memory]).  Friction plays no part (no slip)."""
+    if not base:
+        from pen_common.core.params import load_config
+
+        base = load_config()
+    tip, width = base.get("finger.tip_radius"), base.get("pen.width")
+    settings = {
+        "hand.locked": True,
+        "initial.finger_upper": 0.1,
+        "initial.finger_lower": tip + 0.5 * width + height,
+        "initial.pen_x": 0.0,
+        "initial.pen_y": 0.0,
+        "initial.pen_angle": 0.0,
+        "initial.wrist_angle": 0.0,
+    }
+    cfg = base.with_overrides(settings)
+    if overrides:
+        cfg = cfg.with_overrides(overrides)
+
+    from pen_sim_node.core import kernel as K
+    from pen_sim_node.core.plant import Plant
+
+    plant = Plant(cfg)
+    n_max = int(round(duration / plant.dt))
+    impact, t_on, t_off = None, None, None
+    for _ in range(n_max):
+        plant.advance(1)
+        active = plant.co[1, K.CO_ACTIVE] != 0.0
+        if active and impact is None:
+            impact, t_on = float(plant.cm[1, K.CM_APPROACH]), plant.t
+        if impact is not None and not active:
+            t_off = plant.t
+            break
+    if impact is None:
+        raise ValueError(f"the pen did not reach the lower fingertip in {duration} s")
+    rebound = max(float(plant.y[K.VY]), 0.0) if t_off is not None else 0.0
+    return Bounce(
+        restitution=cfg.get("contact.restitution"),
+        impact_speed=impact,
+        rebound_speed=rebound,
+        apparent_restitution=rebound / impact,
+        contact_duration=None if t_off is None or t_on is None else t_off - t_on,
     )

@@ -6,11 +6,20 @@ physics steps without returning to Python.  :mod:`pen_sim_node.core.plant` wraps
 Layout of the arrays (indices below are the only place they are defined):
 
 * ``y``  state, float64[12]: pen x, y, q, ẋ, ẏ, q̇; wrist θ, fingers r, r', θ̇, ṙ, ṙ'.
-* ``cm`` contact memory, float64[2, 4]: active, sticking, s_x, δ̇₋ per finger.
-* ``co`` contact outputs of the last step, float64[2, NCO] (see ``CO_*``).
-* ``aux`` float64[NAUX]: time of the last contact, q̈ of the last step, applied
+* ``cm`` contact memory, float64[2, NCM] per finger (see ``CM_*``): active, sticking,
+  s_x (eq 2.4), δ̇₋ (eq 2.2), the pen side touched, compressing, δ at the onset of
+  the contact event, a count of the contact's mode switches, and of its sliding →
+  adhesion switches with, at the last one, eq 2.5's F_t just before and eq 2.3's just after.
+* ``co`` contact outputs at the state's instant, float64[2, NCO] (see ``CO_*``).
+* ``aux`` float64[NAUX]: time of the last contact, q̈ at the state, applied
   efforts (wrist torque, upper and lower finger force, servo included).
 * ``P`` parameters, float64[NP] (see ``P_*``; filled by ``plant.pack_params``).
+
+Each step is semi-implicit Euler with the forces of the step's start state.
+With ``P_LOCATE`` on, a mode switch of a contact (begin, end, sliding → adhesion,
+adhesion → sliding) found at the end of a step is located inside it: the step is
+cut at the instant its guard crosses zero, the new mode starts there and the step
+is finished from the event (docs/model.md, "Event location" [A-events]).
 """
 
 from __future__ import annotations
@@ -42,8 +51,20 @@ from pen_sim_node.core.layout import (  # noqa: E402,F401
 )
 
 # --- contact memory ---
-CM_ACTIVE, CM_STICK, CM_SPRING, CM_APPROACH = range(4)
-NCM = 4
+(
+    CM_ACTIVE,
+    CM_STICK,
+    CM_SPRING,
+    CM_APPROACH,
+    CM_SIDE,
+    CM_COMPRESSING,
+    CM_ONSET,
+    CM_SWITCHES,
+    CM_STICKS,
+    CM_SLIDE_FORCE,
+    CM_STICK_FORCE,
+) = range(11)
+NCM = 11
 # --- contact outputs ---
 (
     CO_ACTIVE,
@@ -59,8 +80,10 @@ NCM = 4
     CO_ALPHA_RATE,
     CO_FX,
     CO_FY,
-) = range(13)
-NCO = 13
+    CO_PX,
+    CO_PY,
+) = range(15)
+NCO = 15
 # --- aux ---
 AUX_T_LAST_CONTACT, AUX_QACC, AUX_TORQUE, AUX_FU, AUX_FL = range(5)
 NAUX = 5
@@ -94,12 +117,22 @@ NAUX = 5
     P_KDF,
     P_KVF,
     P_RREF,
-) = range(28)
-NP = 28
+    P_END_R,
+    P_LOCATE,
+    P_MEMORY,
+) = range(31)
+NP = 31
+#: ``P_MEMORY`` values: δ̇₋ remembered once per contact event (the study's literal reading), or
+#: refreshed at each new compression of a closed contact [A-approach-memory]
+MEMORY_PER_EVENT, MEMORY_PER_COMPRESSION = 0.0, 1.0
 STATUS_OK, STATUS_NONFINITE = 0, 1
+#: most located events in one physics step; beyond, the step's end state is taken as it is
+MAX_EVENTS_PER_STEP = 8
+#: an event's instant is located to this fraction of the physics step
+EVENT_TOLERANCE = 1e-7
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def normal_stiffness(delta_rate, approach, k, eps, beta):
     """K(δ̇) of eq 2.2 (Hunt-Crossley type); ``approach`` is δ̇₋ > 0."""
     if delta_rate >= -eps * approach:
@@ -108,34 +141,157 @@ def normal_stiffness(delta_rate, approach, k, eps, beta):
     return k * one * math.exp(beta / one * (delta_rate + eps * approach) / approach)
 
 
-@njit(cache=True)
-def _contact(i, cx, cy, cvx, cvy, y, cm, co, P, t):
-    """One fingertip (centre cx, cy; velocity cvx, cvy) against the pen.
+@njit(cache=True, inline="always", error_model="numpy")
+def normal_force(delta, delta_rate, approach, P):
+    """F_n = K(δ̇) δ^a of eqs 2.1-2.2 (the magnitude, δ ≥ 0)."""
+    kk = normal_stiffness(delta_rate, approach, P[P_K], P[P_EPS], P[P_BETA])
+    a = P[P_A]
+    # δ^a; a = 1.5 (the default) without the general power function
+    return kk * (delta * math.sqrt(delta) if a == 1.5 else delta**a)
 
-    Returns the force on the pen (fx, fy) and its torque about the pen's centre.
-    Updates the contact memory and writes the outputs.
+
+@njit(cache=True, inline="always", error_model="numpy")
+def adhesion_exponent(spring, slip, P):
+    """η tanh(γ s_x) v_x of eq 2.3, bounded by ±``P_EXPMAX`` [A-exp-bound]; and its d/ds_x."""
+    th = math.tanh(P[P_GAMMA] * spring)
+    e = P[P_ETA] * th * slip
+    emax = P[P_EXPMAX]
+    if e > emax:
+        return emax, 0.0
+    if e < -emax:
+        return -emax, 0.0
+    return e, P[P_ETA] * P[P_GAMMA] * (1.0 - th * th) * slip
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def adhesion_force(spring, slip, P):
+    """F_t,s = −K_s s_x exp(η tanh(γ s_x) v_x), eq 2.3."""
+    e, _ = adhesion_exponent(spring, slip, P)
+    return -P[P_KS] * spring * math.exp(e)
+
+
+@njit(cache=True, error_model="numpy")
+def stick_extension(force, slip, P):
+    """s_x(t₀) of eq 2.6 that makes eq 2.3 give ``force`` at slip speed v_x [A-stick-continuity].
+
+    Solves −K_s s exp(η tanh(γ s) v_x) = F by Newton's method from s = −F/K_s (the
+    study's eq 2.6, exact when the exponential factor is 1).  s exp(η tanh(γ s) v) is
+    monotonic in s while |η v_x| < 2.2 (|γ s sech²(γ s)| ≤ 0.45), which v_x < v_lim keeps.
     """
-    dt = P[P_DT]
-    cq, sq = math.cos(y[Q]), math.sin(y[Q])
-    ux, uy, nx, ny = cq, sq, -sq, cq
+    ks = P[P_KS]
+    s = -force / ks
+    if force == 0.0:
+        return 0.0
+    for _ in range(30):
+        e, de = adhesion_exponent(s, slip, P)
+        ex = math.exp(e)
+        g = ks * s * ex + force
+        dg = ks * ex * (1.0 + s * de)
+        if dg <= 0.0:
+            break
+        step = g / dg
+        s -= step
+        if abs(step) <= 1e-15 + 1e-13 * abs(s):
+            break
+    return s
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def tip_motion(y, lower, cth, sth):
+    """Centre (c_x, c_y) and velocity of the upper (``lower`` false) or lower fingertip in frame 0.
+
+    c = +r y2 (upper), −r' y2 (lower) [A-r-prime]; dy2/dt = −θ̇ x2; ``cth``, ``sth`` = cos θ, sin θ.
+    """
+    if lower:
+        return (
+            y[RL] * sth,
+            -y[RL] * cth,
+            y[VRL] * sth + y[RL] * y[VTH] * cth,
+            -y[VRL] * cth + y[RL] * y[VTH] * sth,
+        )
+    return (
+        -y[RU] * sth,
+        y[RU] * cth,
+        -y[VRU] * sth - y[RU] * y[VTH] * cth,
+        y[VRU] * cth - y[RU] * y[VTH] * sth,
+    )
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def contact_geometry(cx, cy, cvx, cvy, y, P, cq, sq):
+    """The pen's outline against one fingertip circle (centre c, velocity ċ, radius d).
+
+    The outline is the L × w rectangle with its four corners rounded by ρ = ``P_END_R``
+    (ρ = 0: flat ends with sharp corners, the study's cylinder; ρ = w/2: hemispherical
+    caps) [A-pen-ends]: the set of points within ρ of the core rectangle
+    (L − 2ρ) × (w − 2ρ).  With m the unit normal from the nearest core point to c:
+    δ = d + ρ − |c − core| (eq 2.1's penetration), δ̇ = m·(v_pen − v_finger) at the
+    contact point, v_x the slip along the tangent t (oriented as the pen's axis u on
+    both faces, σ = side of the axis the fingertip centre is on).  The contact point
+    P_c = c − (d − δ/2) m, in the middle of the overlap, is where both bodies feel the
+    normal and the tangential force (Newton's third law at one point) [A-contact-point].
+
+    ``cq``, ``sq`` = cos q, sin q.  Returns (δ, δ̇, v_x, s, σ, m_x, m_y, t_x, t_y, P_c,x, P_c,y).
+    """
     dx, dy = cx - y[X], cy - y[Y]
-    s = dx * ux + dy * uy
-    h = dx * nx + dy * ny
+    s = dx * cq + dy * sq
+    h = -dx * sq + dy * cq
     sigma = 1.0 if h >= 0.0 else -1.0
-    half_w = 0.5 * P[P_PEN_W]
-    delta = P[P_TIP_R] + half_w - abs(h)
-    # dh/dt = (c' - p')·n + (c - p)·n',  n' = -q' u
-    hdot = (cvx - y[VX]) * nx + (cvy - y[VY]) * ny - y[VQ] * s
-    delta_rate = -sigma * hdot
+    rho = P[P_END_R]
+    d = P[P_TIP_R]
+    a = 0.5 * P[P_PEN_L] - rho
+    b = 0.5 * P[P_PEN_W] - rho
+    if -a <= s <= a:
+        # facing a side: the normal is the side's (σ n), δ = d + w/2 − |h|
+        ms, mh = 0.0, sigma
+        delta = d + 0.5 * P[P_PEN_W] - abs(h)
+    else:
+        es = s - a if s > a else s + a
+        eh = h - min(max(h, -b), b)
+        dist = math.sqrt(es * es + eh * eh)
+        ms, mh = es / dist, eh / dist
+        delta = d + rho - dist
+    if delta < 0.0:
+        # apart: only δ and δ̇ (that of the pen's side face, −σ[(ċ − ṗ)·n − q̇ s]) are reported
+        hdot = (cvx - y[VX]) * -sq + (cvy - y[VY]) * cq - y[VQ] * s
+        return delta, -sigma * hdot, 0.0, s, sigma, 0.0, 0.0, 0.0, 0.0, cx, cy
+    mx = ms * cq - mh * sq
+    my = ms * sq + mh * cq
+    tx, ty = sigma * my, -sigma * mx
+    arm = d - 0.5 * delta
+    pcx, pcy = cx - arm * mx, cy - arm * my
+    # velocities of the pen's and of the finger's material points at P_c
+    vpx = y[VX] - y[VQ] * (pcy - y[Y])
+    vpy = y[VY] + y[VQ] * (pcx - y[X])
+    vfx = cvx + y[VTH] * arm * my
+    vfy = cvy - y[VTH] * arm * mx
+    wx, wy = vpx - vfx, vpy - vfy
+    return delta, wx * mx + wy * my, wx * tx + wy * ty, s, sigma, mx, my, tx, ty, pcx, pcy
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _contact(i, cx, cy, cvx, cvy, y, cm, co, P, cq, sq, cth, sth):
+    """One fingertip (centre cx, cy; velocity cvx, cvy) against the pen, at the state ``y``.
+
+    Applies the contact's mode switches at this state (Fig 2.3), writes the outputs
+    and returns the force on the pen (fx, fy) and its torque about the pen's centre.
+    The adhesion spring s_x is integrated by the caller over the step (eq 2.4).
+    """
+    delta, delta_rate, vx_rel, s, sigma, mx, my, tx, ty, pcx, pcy = contact_geometry(cx, cy, cvx, cvy, y, P, cq, sq)
     alpha = y[Q] - y[TH]
-    alpha = math.atan2(math.sin(alpha), math.cos(alpha))
+    if alpha > math.pi or alpha <= -math.pi:
+        alpha = math.atan2(math.sin(alpha), math.cos(alpha))
     co[i, CO_DELTA] = delta
     co[i, CO_DELTA_RATE] = delta_rate
     co[i, CO_S] = s
     co[i, CO_ALPHA] = alpha
     co[i, CO_ALPHA_RATE] = y[VQ] - y[VTH]
-    if delta < 0.0 or abs(s) > 0.5 * P[P_PEN_L]:
-        # apart, or the contact point has passed the end of the pen: event over
+    co[i, CO_PX] = pcx
+    co[i, CO_PY] = pcy
+    if delta < 0.0:
+        # apart: the contact event is over
+        if cm[i, CM_ACTIVE] != 0.0:
+            cm[i, CM_SWITCHES] += 1.0
         cm[i, CM_ACTIVE] = 0.0
         cm[i, CM_STICK] = 0.0
         cm[i, CM_SPRING] = 0.0
@@ -154,51 +310,71 @@ def _contact(i, cx, cy, cvx, cvy, y, cm, co, P, t):
         cm[i, CM_STICK] = 0.0
         cm[i, CM_SPRING] = 0.0
         cm[i, CM_APPROACH] = max(delta_rate, P[P_VFLOOR])
+        cm[i, CM_SIDE] = sigma
+        cm[i, CM_COMPRESSING] = 1.0 if delta_rate > 0.0 else 0.0
+        cm[i, CM_ONSET] = delta
+        cm[i, CM_SWITCHES] += 1.0
         co[i, CO_FT] = 0.0
-    kk = normal_stiffness(delta_rate, cm[i, CM_APPROACH], P[P_K], P[P_EPS], P[P_BETA])
-    a = P[P_A]
-    # δ^a; a = 1.5 (the default) without the general power function
-    fn = kk * (delta * math.sqrt(delta) if a == 1.5 else delta**a)
-    # tangential slip velocity of the pen's contact point relative to the finger's
-    vx_rel = (y[VX] - cvx) * ux + (y[VY] - cvy) * uy - y[VQ] * sigma * half_w - y[VTH] * sigma * P[P_TIP_R]
+    else:
+        if cm[i, CM_SIDE] != sigma:
+            # the fingertip centre crossed the pen's axis beyond an end: the tangent t turned
+            # over, so the tangential memory changes sign with it (the force itself does not)
+            cm[i, CM_SIDE] = sigma
+            cm[i, CM_SPRING] = -cm[i, CM_SPRING]
+            co[i, CO_FT] = -co[i, CO_FT]
+        if P[P_MEMORY] == MEMORY_PER_COMPRESSION:
+            # δ̇₋ of this compression: reset when δ̇ turns positive, then its largest value [A-approach-memory]
+            if delta_rate > 0.0:
+                if cm[i, CM_COMPRESSING] == 0.0:
+                    cm[i, CM_COMPRESSING] = 1.0
+                    cm[i, CM_APPROACH] = max(delta_rate, P[P_VFLOOR])
+                elif delta_rate > cm[i, CM_APPROACH]:
+                    cm[i, CM_APPROACH] = delta_rate
+            else:
+                cm[i, CM_COMPRESSING] = 0.0
+    fn = normal_force(delta, delta_rate, cm[i, CM_APPROACH], P)
     ft = 0.0
     if P[P_FRICTION] != 0.0:
+        mud_fn = P[P_MUD] * fn
         if cm[i, CM_STICK] == 0.0 and abs(vx_rel) < P[P_VLIM]:
-            # sliding -> adhesion; eq 2.6 with the sign that makes the force continuous
+            # sliding -> adhesion: s_x(t₀) such that eq 2.3 gives the sliding force of this
+            # instant (eq 2.6 with its sign [A-eq2.6-sign] and eq 2.3's factor [A-stick-continuity])
             cm[i, CM_STICK] = 1.0
-            cm[i, CM_SPRING] = -co[i, CO_FT] / P[P_KS]
+            cm[i, CM_SWITCHES] += 1.0
+            prev = co[i, CO_FT]
+            slide = 0.0 if prev == 0.0 else math.copysign(mud_fn, prev)
+            cm[i, CM_SPRING] = stick_extension(slide, vx_rel, P)
+            cm[i, CM_STICKS] += 1.0
+            cm[i, CM_SLIDE_FORCE] = slide
+            cm[i, CM_STICK_FORCE] = adhesion_force(cm[i, CM_SPRING], vx_rel, P)
         if cm[i, CM_STICK] != 0.0:
-            sx = cm[i, CM_SPRING]
-            e = P[P_ETA] * math.tanh(P[P_GAMMA] * sx) * vx_rel
-            emax = P[P_EXPMAX]
-            if e > emax:
-                e = emax
-            elif e < -emax:
-                e = -emax
-            ft = -P[P_KS] * sx * math.exp(e)  # eq 2.3
+            ft = adhesion_force(cm[i, CM_SPRING], vx_rel, P)  # eq 2.3
             if abs(ft) > P[P_MUS] * fn:
                 # adhesion -> sliding (Coulomb limit); direction of the slip, or of
                 # the spring when the slip speed is still zero
                 cm[i, CM_STICK] = 0.0
                 cm[i, CM_SPRING] = 0.0
+                cm[i, CM_SWITCHES] += 1.0
                 if vx_rel > 0.0:
-                    ft = -P[P_MUD] * fn
+                    ft = -mud_fn
                 elif vx_rel < 0.0:
-                    ft = P[P_MUD] * fn
+                    ft = mud_fn
                 else:
-                    ft = math.copysign(P[P_MUD] * fn, ft)
-            else:
-                cm[i, CM_SPRING] = sx + vx_rel * dt  # eq 2.4
+                    ft = math.copysign(mud_fn, ft)
+                if P[P_LOCATE] != 0.0 and abs(vx_rel) < P[P_VLIM]:
+                    # the same instant: still below v_lim, so Fig 2.3 sticks again at once,
+                    # from the sliding force (the chatter of [A-chatter], without a step of sliding)
+                    cm[i, CM_STICK] = 1.0
+                    cm[i, CM_SPRING] = stick_extension(ft, vx_rel, P)
         else:
             if vx_rel > 0.0:
-                ft = -P[P_MUD] * fn  # eq 2.5
+                ft = -mud_fn  # eq 2.5
             else:
-                ft = P[P_MUD] * fn
-    # force on the pen: normal pushes it away from the finger, friction along u
-    fx = -sigma * fn * nx + ft * ux
-    fy = -sigma * fn * ny + ft * uy
-    torque = -sigma * s * fn - sigma * half_w * ft
-    cth, sth = math.cos(y[TH]), math.sin(y[TH])
+                ft = mud_fn
+    # force on the pen: the normal pushes it away from the finger, friction along t
+    fx = -fn * mx + ft * tx
+    fy = -fn * my + ft * ty
+    torque = (pcx - y[X]) * fy - (pcy - y[Y]) * fx
     co[i, CO_ACTIVE] = 1.0
     co[i, CO_STICK] = cm[i, CM_STICK]
     co[i, CO_FN] = fn
@@ -211,97 +387,240 @@ def _contact(i, cx, cy, cvx, cvy, y, cm, co, P, t):
     return fx, fy, torque
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
+def _evaluate(y, cm, co, aux, P, cmd, t):
+    """Contact forces and accelerations at the state ``y`` (time ``t``).
+
+    Returns (ẍ, ÿ, q̈, θ̈, r̈, r̈') of the pen's Newton-Euler equations and the hand's
+    Lagrangian (docs/model.md, "Equations of motion").  Applies the contacts' mode
+    switches at this state.
+    """
+    g = P[P_G]
+    mp, ip = P[P_PEN_M], P[P_PEN_I]
+    mf, i_f, ib = P[P_FIN_M], P[P_FIN_I], P[P_BASE_I]
+    cth, sth = math.cos(y[TH]), math.sin(y[TH])
+    cq, sq = math.cos(y[Q]), math.sin(y[Q])
+    cux, cuy, vux, vuy = tip_motion(y, False, cth, sth)
+    clx, cly, vlx, vly = tip_motion(y, True, cth, sth)
+    fux, fuy, tqu = _contact(0, cux, cuy, vux, vuy, y, cm, co, P, cq, sq, cth, sth)
+    flx, fly, tql = _contact(1, clx, cly, vlx, vly, y, cm, co, P, cq, sq, cth, sth)
+    if co[0, CO_ACTIVE] != 0.0 or co[1, CO_ACTIVE] != 0.0:
+        aux[AUX_T_LAST_CONTACT] = t
+    ax = (fux + flx) / mp
+    ay = (fuy + fly) / mp - g
+    aq = (tqu + tql) / ip
+    aux[AUX_QACC] = aq
+    if P[P_LOCKED] != 0.0:
+        aux[AUX_TORQUE] = 0.0
+        aux[AUX_FU] = 0.0
+        aux[AUX_FL] = 0.0
+        return ax, ay, aq, 0.0, 0.0, 0.0
+    e2x, e2y = -sth, cth  # y2
+    # joint servo of eq 5.1 (hand side, physics rate) + commanded efforts
+    centre = 0.5 * (y[RU] - y[RL])
+    centre_rate = 0.5 * (y[VRU] - y[VRL])
+    f1u = P[P_KPF] * (P[P_RREF] - centre) + P[P_KDF] * (0.0 - centre_rate) - P[P_KVF] * y[VRU]
+    f1l = P[P_KPF] * (-P[P_RREF] + centre) + P[P_KDF] * (0.0 + centre_rate) - P[P_KVF] * y[VRL]
+    fu = f1u + cmd[1]
+    fl = f1l + cmd[2]
+    aux[AUX_TORQUE] = cmd[0]
+    aux[AUX_FU] = fu
+    aux[AUX_FL] = fl
+    # contact reactions on the fingers, as generalised forces
+    # upper: dc/dr = e2 ; lower: dc/dr' = -e2 ; wrist: moment of the reaction about z0,
+    # applied at the contact point P_c (the same point as on the pen [A-contact-point])
+    qru = -(fux * e2x + fuy * e2y)
+    qrl = flx * e2x + fly * e2y
+    qth = (co[0, CO_PX] * (-fuy) - co[0, CO_PY] * (-fux)) + (co[1, CO_PX] * (-fly) - co[1, CO_PY] * (-flx))
+    m_wrist = ib + 2.0 * i_f + mf * (y[RU] * y[RU] + y[RL] * y[RL])
+    ath = (
+        cmd[0] + qth + mf * g * sth * (y[RU] - y[RL]) - 2.0 * mf * (y[RU] * y[VRU] + y[RL] * y[VRL]) * y[VTH]
+    ) / m_wrist
+    aru = (fu + qru - mf * g * cth) / mf + y[RU] * y[VTH] * y[VTH]
+    arl = (fl + qrl + mf * g * cth) / mf + y[RL] * y[VTH] * y[VTH]
+    return ax, ay, aq, ath, aru, arl
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _substep(y, acc, h):
+    """Semi-implicit Euler over ``h`` with the accelerations ``acc`` (a 6-tuple) of the start state."""
+    y[VX] += acc[0] * h
+    y[VY] += acc[1] * h
+    y[VQ] += acc[2] * h
+    y[VTH] += acc[3] * h
+    y[VRU] += acc[4] * h
+    y[VRL] += acc[5] * h
+    y[X] += y[VX] * h
+    y[Y] += y[VY] * h
+    y[Q] += y[VQ] * h
+    y[TH] += y[VTH] * h
+    y[RU] += y[VRU] * h
+    y[RL] += y[VRL] * h
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _integrate_springs(cm, co, h):
+    """s_x += v_x h for each sticking contact, v_x of the step's start state (eq 2.4)."""
+    for i in range(2):
+        if cm[i, CM_STICK] != 0.0:
+            cm[i, CM_SPRING] += co[i, CO_SLIP] * h
+
+
+@njit(cache=True, error_model="numpy")
+def _guard(i, y, cm, co, P, h, kind):
+    """Value of contact ``i``'s switching guard at ``y`` (the start state advanced by ``h``),
+    modes held as in ``cm``; the switch happens where it turns positive.
+
+    ``kind`` (0: find it): 1 contact begins (δ), 2 it ends (−δ), 3 sliding -> adhesion
+    (v_lim − |v_x|), 4 adhesion -> sliding (|F_t,s| − μ_s F_n).  Returns (kind, value).
+    """
+    cx, cy, cvx, cvy = tip_motion(y, i == 1, math.cos(y[TH]), math.sin(y[TH]))
+    delta, delta_rate, vx_rel, s, sigma, mx, my, tx, ty, pcx, pcy = contact_geometry(
+        cx, cy, cvx, cvy, y, P, math.cos(y[Q]), math.sin(y[Q])
+    )
+    active = cm[i, CM_ACTIVE] != 0.0
+    if kind == 0:
+        if not active:
+            kind = 1
+        elif delta < 0.0:
+            kind = 2
+        elif P[P_FRICTION] == 0.0:
+            return 0, -1.0
+        elif cm[i, CM_STICK] == 0.0:
+            kind = 3
+        else:
+            kind = 4
+    if kind == 1:
+        # δ ≥ 0 begins a contact: nudge so that 0 counts as begun
+        return kind, delta + 1e-300
+    if kind == 2:
+        return kind, -delta
+    if kind == 3:
+        return kind, P[P_VLIM] - abs(vx_rel)
+    if delta < 0.0:
+        return kind, -1.0
+    spring = cm[i, CM_SPRING] + co[i, CO_SLIP] * h
+    if cm[i, CM_SIDE] != sigma:
+        spring = -spring
+    fn = normal_force(delta, delta_rate, cm[i, CM_APPROACH], P)
+    return kind, abs(adhesion_force(spring, vx_rel, P)) - P[P_MUS] * fn
+
+
+@njit(cache=True, error_model="numpy")
+def _advanced(y0, acc, h, out):
+    """``out`` = the state ``y0`` advanced by one semi-implicit Euler sub-step ``h``."""
+    for j in range(NSTATE):
+        out[j] = y0[j]
+    _substep(out, acc, h)
+
+
+@njit(cache=True, error_model="numpy")
+def _locate(y0, cm0, co0, acc, h, P, ytmp):
+    """Earliest instant in (0, h] where a contact's guard turns positive, modes held.
+
+    Regula falsi (Illinois) on each guard that is positive at ``h``, bracketed to
+    ``EVENT_TOLERANCE`` of the physics step; returns the upper end of the bracket (the
+    guard has crossed there), or −1 when no guard is positive at ``h``.
+    """
+    _advanced(y0, acc, h, ytmp)
+    best = -1.0
+    tol = EVENT_TOLERANCE * P[P_DT]
+    for i in range(2):
+        kind, fhi = _guard(i, ytmp, cm0, co0, P, h, 0)
+        if kind == 0 or not fhi > 0.0:
+            continue
+        _advanced(y0, acc, 0.0, ytmp)
+        _, flo = _guard(i, ytmp, cm0, co0, P, 0.0, kind)
+        lo, hi = 0.0, h
+        if best >= 0.0 and best < hi:
+            # only an earlier event matters: is this guard positive before the best so far?
+            _advanced(y0, acc, best, ytmp)
+            _, fb = _guard(i, ytmp, cm0, co0, P, best, kind)
+            if not fb > 0.0:
+                continue
+            hi, fhi = best, fb
+        if flo > 0.0:
+            return 0.0
+        side = 0
+        for _ in range(60):
+            if hi - lo <= tol:
+                break
+            den = fhi - flo
+            m = lo + (hi - lo) * (-flo / den) if den > 0.0 else 0.5 * (lo + hi)
+            if not (m > lo and m < hi):
+                m = 0.5 * (lo + hi)
+            _advanced(y0, acc, m, ytmp)
+            _, fm = _guard(i, ytmp, cm0, co0, P, m, kind)
+            if fm > 0.0:
+                hi, fhi = m, fm
+                if side == 1:
+                    flo *= 0.5
+                side = 1
+            else:
+                lo, flo = m, fm
+                if side == -1:
+                    fhi *= 0.5
+                side = -1
+        best = hi
+    return best
+
+
+@njit(cache=True, error_model="numpy")
+def _switches(cm):
+    return cm[0, CM_SWITCHES] + cm[1, CM_SWITCHES]
+
+
+@njit(cache=True, error_model="numpy")
 def advance(y, cm, co, aux, P, cmd, t0, n_steps, rec, rec_every, rec_row):
     """Advance ``n_steps`` physics steps of size ``P[P_DT]`` from time ``t0``.
 
     ``cmd`` = (wrist torque, upper finger force, lower finger force), held.
-    Semi-implicit (symplectic) Euler.  Writes a row of ``rec`` every
+    Semi-implicit (symplectic) Euler; with ``P[P_LOCATE]`` the contacts' mode switches
+    are located inside the step (module docstring).  Writes a row of ``rec`` every
     ``rec_every`` steps starting at row ``rec_row`` (no recording when
-    ``rec_every`` <= 0).  Returns (status, steps done, next rec row).
+    ``rec_every`` <= 0); a row holds the state and the contacts of the same instant.
+    Returns (status, steps done, next rec row).
     """
     dt = P[P_DT]
-    g = P[P_G]
-    mp, ip = P[P_PEN_M], P[P_PEN_I]
-    mf, i_f, ib = P[P_FIN_M], P[P_FIN_I], P[P_BASE_I]
-    tip = P[P_TIP_R]
-    locked = P[P_LOCKED] != 0.0
+    locate = P[P_LOCATE] != 0.0
     row = rec_row
+    before = 0.0
+    y0 = np.empty(NSTATE)
+    ytmp = np.empty(NSTATE)
+    cm0 = np.empty_like(cm)
+    co0 = np.empty_like(co)
+    # forces at the current state (its mode switches applied)
+    acc = _evaluate(y, cm, co, aux, P, cmd, t0)
+    acc0 = acc
     for k in range(n_steps):
         t = t0 + k * dt
-        cth, sth = math.cos(y[TH]), math.sin(y[TH])
-        e1x, e1y = cth, sth  # x2
-        e2x, e2y = -sth, cth  # y2
-        # fingertip centres and velocities: c = +r e2 (upper), -r' e2 (lower); de2/dt = -θ' e1
-        cux, cuy = y[RU] * e2x, y[RU] * e2y
-        vux = y[VRU] * e2x - y[RU] * y[VTH] * e1x
-        vuy = y[VRU] * e2y - y[RU] * y[VTH] * e1y
-        clx, cly = -y[RL] * e2x, -y[RL] * e2y
-        vlx = -y[VRL] * e2x + y[RL] * y[VTH] * e1x
-        vly = -y[VRL] * e2y + y[RL] * y[VTH] * e1y
-        fux, fuy, tqu = _contact(0, cux, cuy, vux, vuy, y, cm, co, P, t)
-        flx, fly, tql = _contact(1, clx, cly, vlx, vly, y, cm, co, P, t)
-        if co[0, CO_ACTIVE] != 0.0 or co[1, CO_ACTIVE] != 0.0:
-            aux[AUX_T_LAST_CONTACT] = t
-        # pen
-        ax = (fux + flx) / mp
-        ay = (fuy + fly) / mp - g
-        aq = (tqu + tql) / ip
-        aux[AUX_QACC] = aq
-        if locked:
-            ath = 0.0
-            aru = 0.0
-            arl = 0.0
-            aux[AUX_TORQUE] = 0.0
-            aux[AUX_FU] = 0.0
-            aux[AUX_FL] = 0.0
-        else:
-            # joint servo of eq 5.1 (hand side, physics rate) + commanded efforts
-            centre = 0.5 * (y[RU] - y[RL])
-            centre_rate = 0.5 * (y[VRU] - y[VRL])
-            f1u = P[P_KPF] * (P[P_RREF] - centre) + P[P_KDF] * (0.0 - centre_rate) - P[P_KVF] * y[VRU]
-            f1l = P[P_KPF] * (-P[P_RREF] + centre) + P[P_KDF] * (0.0 + centre_rate) - P[P_KVF] * y[VRL]
-            fu = f1u + cmd[1]
-            fl = f1l + cmd[2]
-            aux[AUX_TORQUE] = cmd[0]
-            aux[AUX_FU] = fu
-            aux[AUX_FL] = fl
-            # contact reactions on the fingers, as generalised forces
-            # upper: dc/dr = e2 ; lower: dc/dr' = -e2 ; wrist: torque of the reaction about z0
-            qru = -(fux * e2x + fuy * e2y)
-            qrl = flx * e2x + fly * e2y
-            # application points: on each fingertip's surface, towards the pen
-            su = 1.0 if co[0, CO_ACTIVE] != 0.0 else 0.0
-            sl = 1.0 if co[1, CO_ACTIVE] != 0.0 else 0.0
-            cq, sq = math.cos(y[Q]), math.sin(y[Q])
-            nx, ny = -sq, cq
-            # sigma of each contact: side of the pen axis the fingertip centre is on
-            sgu = 1.0 if ((cux - y[X]) * nx + (cuy - y[Y]) * ny) >= 0.0 else -1.0
-            sgl = 1.0 if ((clx - y[X]) * nx + (cly - y[Y]) * ny) >= 0.0 else -1.0
-            pux = cux - su * sgu * tip * nx
-            puy = cuy - su * sgu * tip * ny
-            plx = clx - sl * sgl * tip * nx
-            ply = cly - sl * sgl * tip * ny
-            qth = (pux * (-fuy) - puy * (-fux)) + (plx * (-fly) - ply * (-flx))
-            m_wrist = ib + 2.0 * i_f + mf * (y[RU] * y[RU] + y[RL] * y[RL])
-            ath = (
-                cmd[0] + qth + mf * g * sth * (y[RU] - y[RL]) - 2.0 * mf * (y[RU] * y[VRU] + y[RL] * y[VRL]) * y[VTH]
-            ) / m_wrist
-            aru = (fu + qru - mf * g * cth) / mf + y[RU] * y[VTH] * y[VTH]
-            arl = (fl + qrl + mf * g * cth) / mf + y[RL] * y[VTH] * y[VTH]
-        # semi-implicit Euler
-        y[VX] += ax * dt
-        y[VY] += ay * dt
-        y[VQ] += aq * dt
-        y[VTH] += ath * dt
-        y[VRU] += aru * dt
-        y[VRL] += arl * dt
-        y[X] += y[VX] * dt
-        y[Y] += y[VY] * dt
-        y[Q] += y[VQ] * dt
-        y[TH] += y[VTH] * dt
-        y[RU] += y[VRU] * dt
-        y[RL] += y[VRL] * dt
+        h_left = dt
+        events = 0
+        while True:
+            if locate:
+                y0[:] = y
+                cm0[:] = cm
+                co0[:] = co
+                acc0 = acc
+                before = _switches(cm)
+            _substep(y, acc, h_left)
+            _integrate_springs(cm, co, h_left)
+            t_end = t + dt
+            acc = _evaluate(y, cm, co, aux, P, cmd, t_end)
+            if not locate or h_left <= 0.0 or events >= MAX_EVENTS_PER_STEP or _switches(cm) == before:
+                break
+            # a mode switch at the end of the (sub)step: locate it inside and restart there
+            h_event = _locate(y0, cm0, co0, acc0, h_left, P, ytmp)
+            if h_event < 0.0 or h_event >= h_left:
+                break  # found at the end itself (or not found): the end state stands
+            y[:] = y0
+            cm[:] = cm0
+            co[:] = co0
+            _substep(y, acc0, h_event)
+            _integrate_springs(cm, co, h_event)
+            h_left -= h_event
+            acc = _evaluate(y, cm, co, aux, P, cmd, t_end - h_left)
+            events += 1
         for j in range(NSTATE):
             if not math.isfinite(y[j]):
                 return STATUS_NONFINITE, k, row

@@ -63,6 +63,9 @@ def pack_params(cfg: Config) -> np.ndarray:
     P[K.P_KDF] = servo.center_damping
     P[K.P_KVF] = servo.finger_damping
     P[K.P_RREF] = servo.center_ref
+    P[K.P_END_R] = w.pen.end_radius
+    P[K.P_LOCATE] = 1.0 if w.timing.locate_events else 0.0
+    P[K.P_MEMORY] = K.MEMORY_PER_COMPRESSION if c.approach_speed_memory == "per_compression" else K.MEMORY_PER_EVENT
     return P
 
 

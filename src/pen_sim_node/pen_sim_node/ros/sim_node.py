@@ -5,7 +5,10 @@ A thin shell over :class:`pen_sim_node.core.plant.Plant`: it publishes sim time 
 takes the effort commands from ``/hand_effort_controller/commands_stamped``
 (``sensor_msgs/JointState``: the efforts [T, F, F'] and the stamp of the tick
 each answers; the unstamped ros2_control twin carries the same efforts) and
-reports the grasp on ``/diagnostics``.
+reports the grasp on ``/diagnostics``.  For a viewer it publishes the robot
+description and the fixed frames once (``/robot_description``, ``/tf_static``,
+latched) and the moving frames and the scene's markers with every sample
+(``/tf``, ``/sim/markers``; :mod:`pen_sim_node.ros.scene_msgs`).
 
 Time (docs/model.md, "Node graph and time"):
 
@@ -39,10 +42,23 @@ published (at most :data:`EXIT_ACK_TIMEOUT_S`) and exits with code 0.
 It starts stepping only when its own endpoints are matched and every node in
 ``wait_for`` (and, with ``wait_for_recorder``, the recorder ``pen_hand``) has
 announced ``<node>: graph`` on ``/diagnostics``.
+
+Who it obeys (issue 11): each command arrives with its publisher's GID
+(:class:`pen_common.ros.identified.IdentifiedSubscription`); at start-up the
+simulator pins the one DDS participant whose node the graph names
+``/pen_controller`` and from then on obeys only its publishers
+(:class:`pen_common.core.sources.CommandSources`): anyone else's command, valid
+and stamped for the current sample or not, is ignored and counted
+(``commands_foreign``); a second ``/pen_controller`` is reported
+(``second_controllers``).  A node or participant that is not the run's, on the
+domain when the graph connects, makes it refuse to step (a fault naming them)
+when ``allow_foreign`` is false (``pen-hand run``'s default); two
+``/pen_controller`` nodes always do.
 """
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 
@@ -51,17 +67,24 @@ from rcl_interfaces.msg import ParameterDescriptor
 
 from pen_common.core.latency import Playout
 from pen_common.core.records import Command
+from pen_common.core.sources import CommandSources, Publisher, strangers
 from pen_common.core.timebase import command_age_summary
 from pen_common.core.validate import InvalidMessage
 from pen_common.ros import graph
 from pen_common.ros.command_msgs import command_from_stamped
-from pen_common.ros.node_shell import ShellNode, qos_profile, steady_clock
+from pen_common.ros.identified import IdentifiedSubscription, gid_hex
+from pen_common.ros.node_shell import ShellNode, message_class, qos_profile, steady_clock
 from pen_common.ros.spin import spin
 from pen_sim_node.core.plant import Plant, PlantFault
 from pen_sim_node.core.schedule import RunSchedule
+from pen_sim_node.ros.scene_msgs import SceneMessages, description_message, static_tf_message
 from pen_sim_node.ros.truth_msgs import TruthMessages, grasp_diagnostics, run_diagnostics
 
 MODES = ("lockstep", "realtime")
+#: a command publisher the graph has not named is looked up again at most this often [s]
+GRAPH_ASK_EVERY_S = 0.5
+#: the name rclpy gives an endpoint's node until DDS has told it
+UNKNOWN = "_NODE_NAME_UNKNOWN_"
 #: at the end of the run, wait at most this long for the subscribers to acknowledge every message
 EXIT_ACK_TIMEOUT_S = 30.0
 
@@ -87,6 +110,17 @@ class SimNode(ShellNode):
                     read_only=True,
                 ),
             ),
+            "allow_foreign": (
+                True,
+                ParameterDescriptor(
+                    description="step even if a node or participant that is not of the run is on the domain when "
+                    "the graph connects (warned); false: refuse to step (a fault naming them). Default true: a graph "
+                    "started by hand or by the launch file shares the user's domain with the ros2 CLI; pen-hand run, "
+                    "whose domain is reserved, sets it false unless $PEN_HAND_ALLOW_FOREIGN=1. Either way only the "
+                    "pinned /pen_controller's commands are obeyed",
+                    read_only=True,
+                ),
+            ),
             "wait_for": (
                 list(graph.NODES[1:]),
                 ParameterDescriptor(
@@ -103,6 +137,7 @@ class SimNode(ShellNode):
         stop_after = float(self.get_parameter("stop_after").value)
         if not stop_after >= 0.0:
             self._die(f"parameter 'stop_after' = {stop_after!r}: allowed: >= 0 [s]")
+        self.allow_foreign = bool(self.get_parameter("allow_foreign").value)
         self.wait_for = set(self.get_parameter("wait_for").value) | (
             {graph.RECORDER} if self.wait_for_recorder else set()
         )
@@ -118,7 +153,24 @@ class SimNode(ShellNode):
         self.make_publishers()
         self.diag = self.diagnostics_publisher()
         self.publish_list = [(self.pubs[name], msg) for name, msg in self.msgs.by_topic.items()]
-        self.subscribe(graph.STAMPED_COMMAND_TOPIC, self.on_command)
+        # what a viewer needs (README, "See it"): the description and the fixed frames once (latched),
+        # the moving frames and the markers with every sample (pen_sim_node.ros.scene_msgs)
+        self.scene = SceneMessages(self.cfg)
+        self.pubs[graph.DESCRIPTION_TOPIC].publish(description_message(self.cfg))
+        self.pubs[graph.TF_STATIC_TOPIC].publish(static_tf_message())
+        # each command with its publisher's GID: only the pinned /pen_controller's are obeyed (issue 11)
+        self.sources = CommandSources("/" + graph.CONTROLLER)
+        self.subs[graph.STAMPED_COMMAND_TOPIC] = IdentifiedSubscription(
+            self,
+            message_class(graph.TOPIC[graph.STAMPED_COMMAND_TOPIC].type),
+            graph.STAMPED_COMMAND_TOPIC,
+            qos_profile(graph.TOPIC[graph.STAMPED_COMMAND_TOPIC].qos),
+            self.on_identified_command,
+            on_error=lambda reason: self.refuse(graph.STAMPED_COMMAND_TOPIC, reason),
+        )
+        self.foreign_at_start: list[str] = []
+        self._graph_asked = -math.inf
+        self._not_pinned_said = ""
         self.ready_nodes: set[str] = set()
         self._ready_sub = self.create_subscription(
             DiagnosticArray,
@@ -160,11 +212,70 @@ class SimNode(ShellNode):
             if s.name.endswith(suffix):
                 self.ready_nodes.add(s.name[: -len(suffix)])
 
+    def command_publishers(self) -> list[Publisher]:
+        """The publishers of the stamped commands as the DDS graph names them now (none if the query fails)."""
+        try:
+            infos = self.get_publishers_info_by_topic(graph.STAMPED_COMMAND_TOPIC)
+        except Exception:
+            return []
+        return [Publisher(_full_name(i), gid_hex(i.endpoint_gid)) for i in infos]
+
+    def domain_strangers(self) -> list[str] | None:
+        """Who is on the domain that is not the run's (None while one of the run's own is not yet named)."""
+        ours = {"/" + n for n in (*graph.NODES, graph.RECORDER)}
+        try:
+            names = [
+                f"{ns.rstrip('/')}/{n}" for n, ns in self.get_node_names_and_namespaces() if not n.startswith(UNKNOWN)
+            ]
+        except Exception:
+            return None
+        if not {"/" + n for n in self.wait_for} <= set(names):
+            return None
+        endpoints = []
+        for topic in graph.TOPIC:
+            for query in (self.get_publishers_info_by_topic, self.get_subscriptions_info_by_topic):
+                try:
+                    infos = query(topic)
+                except Exception:
+                    continue
+                endpoints += [Publisher(_full_name(i), gid_hex(i.endpoint_gid)) for i in infos]
+        return strangers(names, endpoints, ours, named_first={"/" + n for n in (*self.wait_for, graph.SIM)})
+
+    def say_not_started(self, why: str) -> None:
+        if why != self._not_pinned_said:
+            self._not_pinned_said = why
+            self.get_logger().info(f"not stepping yet: {why}")
+
     def try_start(self) -> None:
         if self.unmatched() or not self.wait_for <= self.ready_nodes:
             return
+        found = self.domain_strangers()
+        if found is None:
+            self.say_not_started("a node of the run is not yet named by the DDS graph")
+            return
+        why = self.sources.pin(self.command_publishers())
+        if why is not None and why.startswith("no publisher"):
+            self.say_not_started(why)
+            return
         self.destroy_timer(self._start_timer)
         self.destroy_subscription(self._ready_sub)
+        self.foreign_at_start = found
+        refuse = None
+        if why is not None:
+            refuse = f"refused to step: {why}; which is the run's cannot be told"
+        elif found and not self.allow_foreign:
+            refuse = (
+                f"refused to step: not of this run but on its ROS_DOMAIN_ID at start-up: {', '.join(found)} "
+                f"(a stranger, or the ros2 CLI: stop it, e.g. 'ros2 daemon stop', or allow it with "
+                f"PEN_HAND_ALLOW_FOREIGN=1 / -p allow_foreign:=true)"
+            )
+        if refuse is not None:
+            self.get_logger().error(refuse)
+            self.fault = refuse
+            self.finish()
+            return
+        if found:
+            self.get_logger().warning(f"not of this run but on its domain (allowed): {', '.join(found)}")
         self.started = True
         self.get_logger().info(f"graph connected; stepping ({self.mode})")
         self.publish_sample()
@@ -172,21 +283,48 @@ class SimNode(ShellNode):
             self._rt_timer = self.create_timer(self.period, self.on_wall_tick, clock=steady_clock())
 
     # -------------------------------------------------------------- stepping
-    def on_command(self, msg) -> None:
+    def on_identified_command(self, msg, gid: str) -> None:
+        """A command and its publisher's GID: checked from anyone, obeyed only from the pinned ``/pen_controller``.
+
+        A malformed one is refused and counted (``commands_invalid``) whoever sent it, but only the
+        pinned controller's answer to the published sample still advances it (on the held command);
+        a valid one from anyone else is ignored and counted (``commands_foreign``)."""
         self.commands_received += 1
+        obeys = self.sources.obeys(gid)
+        if obeys is None:  # a publisher of the pinned participant not yet named: ask the graph once
+            self.sources.update(self.command_publishers())
+            obeys = self.sources.obeys(gid) is True
+        if not obeys and self.sources.pinned is not None and not self.sources.names.get(gid):
+            if time.monotonic() - self._graph_asked > GRAPH_ASK_EVERY_S:
+                # a publisher the graph has not named (yet): ask again, at most this often
+                self._graph_asked = time.monotonic()
+                self.sources.update(self.command_publishers())
+        who = self.sources.describe(gid)
         try:
             command = command_from_stamped(msg, self.effort_limits)
         except InvalidMessage as exc:
             # malformed, non-finite or beyond the hand's limit (pen_common.core.validate): refused, counted,
-            # reported; in lockstep the answer to the published sample still advances it, on the held command
+            # reported; in lockstep the controller's answer to the published sample still advances it, on the
+            # held command
             self.commands_rejected += 1
             self.commands_invalid += 1
-            self.refuse(graph.STAMPED_COMMAND_TOPIC, str(exc))
+            self.refuse(graph.STAMPED_COMMAND_TOPIC, str(exc), who)
             stamp = msg.header.stamp
             answers = (int(stamp.sec), int(stamp.nanosec)) == divmod(self.sample_t_ns, 1_000_000_000)
-            if self.mode == "lockstep" and self.started and not self.done and answers:
+            if obeys and self.mode == "lockstep" and self.started and not self.done and answers:
                 self.step(self.plant.last_sent.answering(self.sample_t_ns))
             return
+        if not obeys:
+            if self.sources.pinned is None:
+                return  # not started: nothing is obeyed yet
+            self.commands_rejected += 1  # commands_foreign is part of commands_rejected, as commands_invalid is
+            self.sources.count_foreign(gid)
+            self.refuse(graph.STAMPED_COMMAND_TOPIC, f"not from the run's {self.sources.expected}: ignored", who)
+            return
+        self.on_command(command)
+
+    def on_command(self, command: Command) -> None:
+        """A valid command of the run's controller."""
         self.timing.mark(command.t_ns, "command_in")
         if self.mode == "lockstep":
             if not self.started or self.done:
@@ -241,6 +379,8 @@ class SimNode(ShellNode):
         self.msgs.fill(truth)
         for pub, msg in self.publish_list:
             pub.publish(msg)
+        for name, msg in self.scene.fill(truth, self.lost_reason is not None).items():
+            self.pubs[name].publish(msg)
         self.published += 1
         self.timing.mark(truth.t_ns, "out")
         if self.k % self.diag_every == 0 or self.lost_reason is not None:
@@ -252,6 +392,8 @@ class SimNode(ShellNode):
 
     def finish(self) -> None:
         self.done = True
+        if self.sources.pinned is not None:
+            self.sources.update(self.command_publishers())  # a last look for a second pen_controller
         outcome = {
             "samples": self.published,
             "t_end": self.plant.t,
@@ -262,6 +404,10 @@ class SimNode(ShellNode):
             "commands_received": self.commands_received,
             "commands_rejected": self.commands_rejected,
             "commands_invalid": self.commands_invalid,
+            "commands_foreign": self.sources.commands_foreign,
+            "foreign_command_publishers": dict(self.sources.foreign),
+            "second_controllers": self.sources.second_nodes(),
+            "foreign_at_start": self.foreign_at_start,
             "clock_mode": self.mode,
             **command_age_summary(self.plant.command_ages_ns, self.held()),
         }
@@ -280,6 +426,19 @@ class SimNode(ShellNode):
                 self.get_logger().warning(f"{pub.topic_name}: not acknowledged by every subscriber; exiting anyway")
                 break
         self.exit_code = 0
+
+    def destroy_node(self) -> None:
+        sub = self.subs.get(graph.STAMPED_COMMAND_TOPIC)
+        if sub is not None:
+            sub.destroy()  # its taking thread first
+        super().destroy_node()
+
+
+def _full_name(info) -> str:
+    """``/ns/name`` of an endpoint's node ("" while DDS has not told it)."""
+    if info.node_name.startswith(UNKNOWN):
+        return ""
+    return f"{info.node_namespace.rstrip('/')}/{info.node_name}"
 
 
 def main(args=None) -> int:

@@ -39,7 +39,9 @@ FRONT_COMMANDS = (
     "pen-hand calibrate --out runs/front --stage front --n 5200 --seed 13 --jobs 2",
     "pen-hand calibrate --out runs/front --stage front-refine --n 800 --seed 14 --top 20 --jobs 2",
     "pen-hand calibrate --out runs/front --stage robust --top 40 --jobs 2",
-    "pen-hand calibrate --out runs/front --stage front-check --top 6 --jobs 2",
+    "pen-hand calibrate --out runs/front --stage front-admissible --jobs 2",
+    "pen-hand calibrate --out runs/front --stage robust --admissible --top 20 --jobs 2",
+    "pen-hand calibrate --out runs/front --stage front-check --admissible --top 8 --jobs 2",
     "pen-hand calibrate --out runs/front --export docs/report/front",
 )
 

@@ -19,6 +19,7 @@ A sweep lives in one output folder::
     experiment.json     what was run (kind, amplitude, durations, runner, config hash)
     config.yaml         the full configuration of the run
     points/omega_<ω>.json   one finished point each (written as it finishes)
+    runs/omega_<ω>/         node-graph sweeps only: each point's whole run (bag, summary.json, logs)
     sweep.csv, sweep.json   every point, assembled
     frequency_response.png  the Figure 6.3-style plot
 
@@ -85,6 +86,7 @@ def run_sweep(
     plot: bool = True,
     formats: Iterable[str] = ("png",),
     label: str = "sweep",
+    on_point: Callable[[dict], None] | None = None,
 ) -> SweepResult:
     """Run (or resume) a sweep.
 
@@ -104,7 +106,13 @@ def run_sweep(
     label : str
         The progress bar's label (the report names each of its sweeps).
     point_fn : callable(cfg, spec, omega) -> row, optional
-        Replaces :func:`simulate_point` (a picklable top-level function).
+        Replaces :func:`simulate_point` (a picklable top-level function).  With
+        ``spec.runner == "graph"`` it is called with a fourth argument, the folder
+        to keep the point's run in (``out/runs/omega_<ω>/``; None without ``out``),
+        and the row gets ``run_folder``, that folder relative to ``out``.
+    on_point : callable(row), optional
+        Called with each row as its point finishes (after it is kept in ``points/``),
+        e.g. to print a line per point; around the progress bar when there is one.
     plot : bool
         Draw ``frequency_response.png`` into the folder.
     formats : iterable of str
@@ -158,16 +166,29 @@ def run_sweep(
     def finish(row):
         rows[row["omega"]] = row
         if folder is not None:
+            if spec.runner == "graph":
+                row["run_folder"] = str(folder.run_dir(row["omega"]).relative_to(folder.path))
             folder.save_point(row)
+        if on_point is not None:
+            if bar is not None:
+                with bar.external_write_mode():
+                    on_point(row)
+            else:
+                on_point(row)
         if bar is not None:
             bar.update(1)
             bar.set_postfix_str(f"ω={row['omega']:g}{' lost' if row['pen_lost'] else ''}")
+
+    def task(w: float) -> tuple:
+        if spec.runner != "graph":
+            return (cfg, spec, w)
+        return (cfg, spec, w, folder.run_dir(w) if folder is not None else None)
 
     # long points first: settle/periods sweeps are longest at low ω
     order = sorted(todo, key=lambda w: -spec.duration_at(w))
     try:
         with executor(backend, tasks=len(order)) as ex:
-            for _, row in ex.imap_unordered(fn, [(cfg, spec, w) for w in order]):
+            for _, row in ex.imap_unordered(fn, [task(w) for w in order]):
                 finish(row)
     finally:
         if bar is not None:

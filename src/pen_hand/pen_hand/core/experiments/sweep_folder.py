@@ -32,6 +32,15 @@ class SweepFolder:
         """Where the finished points are kept, one JSON file each."""
         return self.path / "points"
 
+    @property
+    def runs_dir(self) -> Path:
+        """Where a node-graph sweep keeps each point's whole run (bag, summary, logs), one folder each."""
+        return self.path / "runs"
+
+    def run_dir(self, omega: float) -> Path:
+        """The run folder of the point at ω (``runs/omega_<ω>/``, named as its ``points/`` file)."""
+        return self.runs_dir / Path(point_name(omega)).stem
+
     def prepare(self, identity: dict, config_hash: str, config_tree: dict) -> None:
         """Check that the folder is new, empty or holds this same experiment; claim it.
 

@@ -1,0 +1,153 @@
+"""Whose commands the simulator obeys: the publisher it expects, by its DDS GID (issue 11, item 2).
+
+Plain data in, decisions out (no rclpy): the simulator's node feeds it the publishers the DDS
+graph names on the stamped command topic (``Node.get_publishers_info_by_topic``) and the GID
+of every command it receives (:mod:`pen_common.ros.identified`).
+
+A DDS endpoint GID is the participant's GUID prefix (12 bytes) and the endpoint's entity id
+(4 bytes).  Each of the run's processes is one participant.  At start-up the simulator *pins*
+the one participant that hosts a node named ``/pen_controller`` publishing the commands; from
+then on only that participant's publishers named ``/pen_controller`` are obeyed.  Anything
+else (a stranger's valid command stamped for the current sample included) is counted by
+publisher and ignored.  A node named ``/pen_controller`` on another participant is a second
+one: reported, never obeyed; two of them at start-up leave nothing to pin (refused).
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+__all__ = ["Publisher", "CommandSources", "participant_of", "PREFIX_HEX"]
+
+#: the participant's part of an endpoint GID (the GUID prefix: 12 bytes), in hex digits
+PREFIX_HEX = 24
+
+
+def participant_of(gid: str) -> str:
+    """The participant (GUID prefix, hex) of an endpoint GID given as hex."""
+    return gid[:PREFIX_HEX]
+
+
+@dataclass(frozen=True)
+class Publisher:
+    """One publisher the graph names: its node's full name (``/ns/name``) and its GID (hex)."""
+
+    node: str
+    gid: str
+
+    @property
+    def participant(self) -> str:
+        return participant_of(self.gid)
+
+
+class CommandSources:
+    """The expected publisher of the commands, and the count of everyone else's.
+
+    Parameters
+    ----------
+    expected : str
+        Full name of the node whose commands are obeyed (``/pen_controller``).
+    """
+
+    def __init__(self, expected: str) -> None:
+        self.expected = expected
+        self.pinned: str | None = None  # the participant of the expected node, once pinned
+        self.accepted: set[str] = set()  # its publishers' GIDs
+        self.foreign: Counter[str] = Counter()  # ignored commands per publisher ("name (gid)")
+        self.names: dict[str, str] = {}  # gid -> node name, as the graph last said
+        self.second: set[str] = set()  # other participants hosting a node named `expected`
+
+    # ------------------------------------------------------------ the graph
+    def candidates(self, publishers: Iterable[Publisher]) -> list[str]:
+        """Participants that host a publisher named :attr:`expected` (sorted)."""
+        return sorted({p.participant for p in publishers if p.node == self.expected})
+
+    def pin(self, publishers: Iterable[Publisher]) -> str | None:
+        """Pin the expected node's participant; returns why not (None: pinned).
+
+        Not pinned while no publisher is named :attr:`expected` yet (DDS may tell a node's name
+        after its endpoints), nor while two participants host one (which is the run's cannot be
+        told: the caller refuses to step)."""
+        publishers = list(publishers)
+        found = self.candidates(publishers)
+        if not found:
+            return f"no publisher named {self.expected} yet"
+        if len(found) > 1:
+            self.second = set(found)
+            return f"{len(found)} nodes named {self.expected} publish the commands (participants {', '.join(found)})"
+        self.pinned = found[0]
+        self.update(publishers)
+        return None
+
+    def update(self, publishers: Iterable[Publisher]) -> None:
+        """Take in what the graph says now: the pinned participant's publishers, and any second node."""
+        for p in publishers:
+            self.names[p.gid] = p.node
+            if p.node != self.expected:
+                continue
+            if p.participant == self.pinned:
+                self.accepted.add(p.gid)
+            elif self.pinned is not None:
+                self.second.add(p.participant)
+
+    # ------------------------------------------------------------ a command
+    def obeys(self, gid: str) -> bool | None:
+        """True: the expected publisher's; False: anyone else's; None: ask the graph again first
+        (a new publisher of the pinned participant, not yet named)."""
+        if gid in self.accepted:
+            return True
+        if self.pinned is not None and participant_of(gid) == self.pinned and gid not in self.names:
+            return None
+        return False
+
+    def describe(self, gid: str) -> str:
+        """Publisher ``gid`` as reported: the node the graph last named for it, and the GID."""
+        return f"{self.names.get(gid) or '[not named by the graph]'} (gid {gid})"
+
+    def count_foreign(self, gid: str) -> str:
+        """Count one ignored command of publisher ``gid``; returns the publisher as reported."""
+        who = self.describe(gid)
+        self.foreign[who] += 1
+        return who
+
+    @property
+    def commands_foreign(self) -> int:
+        return sum(self.foreign.values())
+
+    def second_nodes(self) -> list[str]:
+        """The other participants hosting a node named :attr:`expected`, as reported."""
+        return [f"{self.expected} [participant {p}]" for p in sorted(self.second - {self.pinned})]
+
+
+#: how a participant whose node DDS has not named yet is listed (as pen_hand.ros.strangers does)
+UNNAMED = "[unnamed participant {}]"
+
+
+def strangers(
+    node_names: Iterable[str],
+    endpoints: Iterable[Publisher],
+    ours: Iterable[str],
+    named_first: Iterable[str] | None = None,
+) -> list[str]:
+    """Who is on the domain that is not the run's: nodes by full name not in ``ours``, and participants
+    with endpoints but no named node yet (listed only once every node of ``named_first``, default
+    ``ours``, is named: until then an unnamed one may be the run's own).
+
+    ``node_names``: full names (``/ns/name``) the graph lists; names DDS has not told yet are left
+    out by the caller. ``endpoints``: endpoints on the run's topics, ``node`` empty while unnamed.
+    """
+    ours = set(ours)
+    first = ours if named_first is None else set(named_first)
+    named = set(node_names)
+    by_participant: dict[str, set[str]] = {}
+    for e in endpoints:
+        seen = by_participant.setdefault(e.participant, set())
+        if e.node:
+            seen.add(e.node)
+            named.add(e.node)
+    out = sorted(n for n in named if n not in ours)
+    if first <= named:
+        out += sorted(UNNAMED.format(p) for p, names in by_participant.items() if not names)
+    return out

@@ -1,0 +1,151 @@
+"""``pen-hand run --foxglove``: the graph's topics, live, over the Foxglove WebSocket protocol (foxglove-sdk).
+
+The server runs in the orchestrator's process and forwards what the recorder
+receives: every topic of :data:`pen_common.ros.graph.TOPICS` (and ``/rosout``,
+``/parameter_events``) as the CDR bytes that reached it, never deserialised,
+on one channel per topic with message encoding ``cdr`` and the topic's ROS 2
+message definition as its schema (encoding ``ros2msg``, the definition
+``rosbags`` writes into the bag's MCAP, so a live client and a bag reader see
+the same schema).  A message's log time is its wall-clock receive time (a live
+view's time; the bag's log time is sim time, and every plot of the layout uses
+the header stamps, sim time, either way).
+
+Why here and not a node of its own: the recorder already holds a raw
+subscription to every topic, so forwarding costs one ``Channel.log`` of bytes
+already in hand (the SDK queues them to each client off this thread); a node of
+its own would be one more DDS participant, discovered late by the others
+(README, "Watching it with the ros2 CLI": about 3 s), and would take every
+message a second time.  Only the channels a client subscribed to cost
+anything; without ``--foxglove`` nothing of this module is imported.
+
+Besides the ROS topics, one channel of its own: ``/pen/reference`` (JSON:
+``header.stamp``, ``q_r`` [rad], ``q_r_rate`` [rad/s]), the controller's
+reference q_r = A sin(ωt) at each truth sample's stamp, from the run's
+configuration (the controller publishes no reference topic; a live ``ros2
+param set`` of the reference is not followed).
+
+The port: 8765 (Foxglove's default) unless told; 0 asks for any free port, the
+port taken is printed (``ws://127.0.0.1:PORT``).  The server listens on
+127.0.0.1 only.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from typing import Any, Final
+
+from pen_common.core.params import Config
+from pen_common.ros import graph
+
+__all__ = ["DEFAULT_PORT", "HOST", "REFERENCE_TOPIC", "check_port", "FoxgloveBridge"]
+
+#: Foxglove's default WebSocket port (ws://localhost:8765)
+DEFAULT_PORT: Final = 8765
+#: loopback only: a run is watched from this machine (or through an ssh tunnel)
+HOST: Final = "127.0.0.1"
+#: the bridge's own channel: the reference q_r of the run's configuration
+REFERENCE_TOPIC: Final = "/pen/reference"
+REFERENCE_SCHEMA: Final = {
+    "type": "object",
+    "title": "pen_hand.Reference",
+    "description": "the controller's reference q_r = A sin(ωt) at a truth sample's stamp",
+    "properties": {
+        "header": {
+            "type": "object",
+            "properties": {
+                "stamp": {
+                    "type": "object",
+                    "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}},
+                }
+            },
+        },
+        "q_r": {"type": "number", "description": "reference pen angle [rad]"},
+        "q_r_rate": {"type": "number", "description": "its rate [rad/s]"},
+    },
+}
+#: the truth topic whose stamps the reference follows (one message per sample)
+_REFERENCE_CLOCK = "/sim/joint_states"
+
+
+def check_port(port) -> int:
+    """``--foxglove-port`` as an int, or a ``ValueError`` naming it, its value and what is allowed."""
+    try:
+        value = int(port)
+    except (TypeError, ValueError):
+        value = -1
+    if not 0 <= value <= 65535 or str(port).strip() != str(value):
+        raise ValueError(f"--foxglove-port {port!r}: allowed: an integer from 0 (any free port) to 65535")
+    return value
+
+
+class FoxgloveBridge:
+    """A Foxglove WebSocket server with one channel per topic of the graph.
+
+    Parameters
+    ----------
+    cfg : Config
+        The run's configuration (the reference channel's A and ω).
+    port : int
+        TCP port on 127.0.0.1; 0: any free one (:attr:`port` says which).
+
+    Raises
+    ------
+    ValueError
+        The port cannot be bound (in use), named with ``--foxglove-port``.
+    """
+
+    def __init__(self, cfg: Config, port: int = DEFAULT_PORT):
+        import foxglove
+        from rosbags.typesys import Stores, get_typestore
+
+        from pen_controller_node.core.select import make_controller
+
+        self._reference: Callable[[float], tuple[float, float]] = make_controller(cfg).reference
+        self.context = foxglove.Context()
+        typestore = get_typestore(Stores.ROS2_JAZZY)
+        topics = [(t.name, t.type) for t in graph.TOPICS] + list(graph.INFRASTRUCTURE_TOPICS)
+        self.channels: dict[str, Any] = {}
+        for name, msgtype in topics:
+            text, _ = typestore.generate_msgdef(msgtype, ros_version=2)
+            schema = foxglove.Schema(name=msgtype, encoding="ros2msg", data=text.encode())
+            self.channels[name] = foxglove.Channel(name, schema=schema, message_encoding="cdr", context=self.context)
+        self.reference_channel = foxglove.Channel(REFERENCE_TOPIC, schema=REFERENCE_SCHEMA, context=self.context)
+        try:
+            self.server: Any = foxglove.start_server(name="pen-hand", host=HOST, port=port, context=self.context)
+        except RuntimeError as exc:  # FoxgloveError: the port is taken
+            raise ValueError(
+                f"--foxglove-port {port}: cannot listen on {HOST}:{port} ({exc}); "
+                "allowed: a free port, or 0 for any free port"
+            ) from None
+        self.port: int = int(self.server.port)
+        self.forwarded = 0
+
+    @property
+    def url(self) -> str:
+        return f"ws://{HOST}:{self.port}"
+
+    def forward(self, topic: str, receive_ns: int, raw: bytes) -> None:
+        """Log one received message (CDR bytes) on its topic's channel (the recorder calls it)."""
+        channel = self.channels.get(topic)
+        if channel is None:
+            return
+        channel.log(raw, log_time=receive_ns)
+        self.forwarded += 1
+        if topic == _REFERENCE_CLOCK and self.reference_channel.has_sinks():
+            self._log_reference(receive_ns, raw)
+
+    def _log_reference(self, receive_ns: int, raw: bytes) -> None:
+        from rclpy.serialization import deserialize_message
+        from sensor_msgs.msg import JointState
+
+        stamp = deserialize_message(raw, JointState).header.stamp
+        q_r, q_r_rate = self._reference(stamp.sec + stamp.nanosec * 1e-9)
+        msg = {"header": {"stamp": {"sec": stamp.sec, "nsec": stamp.nanosec}}, "q_r": q_r, "q_r_rate": q_r_rate}
+        self.reference_channel.log(json.dumps(msg).encode(), log_time=receive_ns)
+
+    def close(self) -> None:
+        """Stop the server (idempotent)."""
+        server, self.server = getattr(self, "server", None), None
+        if server is not None:
+            server.stop()

@@ -1,0 +1,258 @@
+"""A stranger that drives lockstep with valid commands, a second ``pen_controller``, and a stranger on
+the domain at start-up (issue 11, items 2 and 3), with real rclpy participants on the run's own domain.
+
+* pen_sim obeys only the publisher GIDs of the ``/pen_controller`` it pinned at start-up
+  (:mod:`pen_common.core.sources`, :mod:`pen_common.ros.identified`): a stranger's *valid*
+  command stamped for the current sample does not step it; it is counted (``commands_foreign``)
+  and reported (``pen_sim: refused`` on /diagnostics, with the publisher);
+* a second node named ``pen_controller`` is reported (``second_controllers``, ``foreign_nodes``);
+* a node that is not the run's, on the domain when the graph connects, makes pen_sim refuse to
+  step (exit 1, the fault names it) unless ``$PEN_HAND_ALLOW_FOREIGN=1``.
+
+All traffic is on loopback and bounded (:data:`MAX_SENT` commands per stranger node)."""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+
+import numpy as np
+import pytest
+
+pytestmark = [pytest.mark.integration, pytest.mark.slow]
+
+DURATION = 4.0
+#: the driven run lasts long enough for a participant that joins after start-up to be discovered
+#: (Fast DDS announces every 3 s)
+DRIVEN_DURATION = 8.0
+#: each stranger node sends at most this many commands
+MAX_SENT = 2000
+
+
+class Stranger:
+    """Nodes in one participant of their own that answer every ``/clock`` tick with a valid
+    command stamped for that very sample (what moved lockstep before issue 11)."""
+
+    def __init__(self, domain: int, names: tuple[str, ...]):
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rosgraph_msgs.msg import Clock
+        from sensor_msgs.msg import JointState
+
+        from pen_common.core.records import JOINT_NAMES
+        from pen_common.ros import graph
+
+        self.rclpy = rclpy
+        self.ctx = Context()
+        rclpy.init(context=self.ctx, domain_id=domain)
+        self.executor = SingleThreadedExecutor(context=self.ctx)
+        self.sent = {name: 0 for name in names}
+        self.pubs = {}
+        for name in names:
+            node = rclpy.create_node(name, context=self.ctx)
+            pub = node.create_publisher(JointState, graph.STAMPED_COMMAND_TOPIC, 10)
+            self.pubs[name] = pub
+
+            def answer(clock, name=name, pub=pub):
+                if self.sent[name] >= MAX_SENT:
+                    return
+                msg = JointState(name=list(JOINT_NAMES), effort=[0.0, 0.0, 0.0])  # valid, within every limit
+                msg.header.stamp = clock.clock  # the answer to the sample just published
+                pub.publish(msg)
+                self.sent[name] += 1
+
+            node.create_subscription(Clock, graph.CLOCK_TOPIC, answer, 100)
+            self.executor.add_node(node)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        while not self._stop.is_set() and self.ctx.ok():
+            try:
+                self.executor.spin_once(timeout_sec=0.05)
+            except Exception:  # shutting down
+                break
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=5)
+        self.rclpy.try_shutdown(context=self.ctx)
+
+
+def test_a_stranger_s_valid_commands_do_not_step_lockstep_and_a_second_controller_is_reported(
+    graph_run_factory, budget, tmp_path
+):
+    from pen_hand.core import inprocess
+    from pen_hand.ros import bag
+
+    out = tmp_path / "driven"
+    # the first stranger is on the domain from the start: allowed here (else pen_sim refuses to step)
+    run = graph_run_factory("--duration", str(DRIVEN_DURATION), "--out", str(out), env={"PEN_HAND_ALLOW_FOREIGN": "1"})
+    domain = run.domain_id(timeout=budget.connect())
+    strangers = [Stranger(domain, ("stranger",))]
+    try:
+        run.wait_for("graph connected", timeout=budget.connect())
+        strangers.append(Stranger(domain, ("pen_controller",)))  # a second node of that name, after start-up
+        code = run.wait(timeout=budget.run(DRIVEN_DURATION))
+    finally:
+        for s in strangers:
+            s.close()
+    assert code == 0, run.output
+    s = json.loads((out / "summary.json").read_text())
+    n = int(round(DRIVEN_DURATION * 100))
+    assert s["samples"] == n and not s["pen_lost"] and s["fault"] is None, s
+    # every valid command of the strangers was ignored and counted; none stepped the plant
+    # (it hears /clock once DDS matched it: at once, or at a periodic announcement on a busy machine)
+    sent = strangers[0].sent["stranger"]
+    assert sent >= 10, f"the stranger was hardly heard ({strangers[0].sent}): the test proves little"
+    # both strangers' commands count, those that reached pen_sim: DDS matches each publisher on its own
+    # (one sent before its match is lost), and an answer to the last sample may come after pen_sim ended
+    total = sent + strangers[1].sent["pen_controller"]
+    assert 10 <= s["commands_foreign"] <= total, (s["commands_foreign"], total)
+    # part of commands_rejected; no command of the run's controller was out of step or invalid
+    assert s["commands_rejected"] == s["commands_foreign"] and s["commands_invalid"] == 0, s
+    # the plant, the perception and the estimate are the in-process run's, bit for bit (the bag's
+    # command column is not compared: the bag has no publisher identity, README "Faults")
+    cfg = bag.load_run_config(out)
+    ref = inprocess.run(cfg, record_rate_hz=None)
+    traj, _, _ = bag.trajectory_from_messages(bag.read_messages(out / "bag"), cfg)
+    assert len(traj.t) == len(ref.t) == n
+    for group in ("truth", "perception", "estimate"):
+        for name, a in getattr(ref, group).items():
+            assert np.array_equal(a, getattr(traj, group)[name], equal_nan=True), (group, name)
+    assert s["q_max"] == ref.summary()["q_max"]
+    # the second pen_controller is reported: by pen_sim once it commanded, by the orchestrator's
+    # watch (or, while DDS has not told its name, as an unnamed participant)
+    foreign = s["foreign_nodes"]
+    assert "/stranger" in foreign or any(f.startswith("[unnamed participant ") for f in foreign), foreign
+    assert strangers[1].sent["pen_controller"] > 0, "the second pen_controller was never matched: it proves nothing"
+    assert len(s["second_controllers"]) == 1 and "/pen_controller [participant " in s["second_controllers"][0]
+    assert any(f.startswith("/pen_controller [second node") for f in foreign) or s["second_controllers"], foreign
+    # /diagnostics names the refused publisher by its GID
+    refused = [
+        {kv.key: kv.value for kv in st.values}
+        for topic, _, msg in bag.read_messages(out / "bag")
+        if topic == "/diagnostics"
+        for st in msg.status
+        if st.name == "pen_sim: refused"
+    ]
+    assert refused and all(r["topic"] == "/hand_effort_controller/commands_stamped" for r in refused)
+    assert any("(gid " in r["publishers"] and "not from the run's /pen_controller" in r["reason"] for r in refused)
+
+
+def test_a_stranger_on_the_domain_at_start_up_makes_pen_sim_refuse_to_step(graph_run_factory, budget, tmp_path):
+    from pen_hand.ros.domain import pick_domain_id
+
+    # the stranger is on the domain before the run starts (the domain forced, as $PEN_HAND_DOMAIN_ID lets a user)
+    domain = pick_domain_id()
+    stranger = Stranger(domain, ("stranger",))
+    out = tmp_path / "refused"
+    t0 = time.monotonic()
+    try:
+        run = graph_run_factory("--duration", str(DURATION), "--out", str(out), env={"PEN_HAND_DOMAIN_ID": str(domain)})
+        code = run.wait(timeout=budget.run(0.0))
+    finally:
+        stranger.close()
+    wall = time.monotonic() - t0
+    assert code == 1, run.output
+    s = json.loads((out / "summary.json").read_text())
+    assert s["samples"] == 0 and stranger.sent["stranger"] == 0, s  # not one step
+    assert s["fault"].startswith("refused to step: not of this run but on its ROS_DOMAIN_ID at start-up"), s
+    assert "PEN_HAND_ALLOW_FOREIGN=1" in s["fault"]
+    assert s["foreign_at_start"] and all(
+        f == "/stranger" or f.startswith("[unnamed participant ") for f in s["foreign_at_start"]
+    ), s["foreign_at_start"]
+    assert "refused to step" in run.output
+    assert set(s["exit_codes"].values()) == {0}, s["exit_codes"]  # every node ended by itself, none killed
+    assert wall < budget.run(0.0)
+
+
+def test_two_pen_controllers_at_start_up_make_pen_sim_refuse_to_step(graph_run_factory, budget, tmp_path):
+    """A node named pen_controller publishing commands is there before the run's own: which one is the
+    run's cannot be told, so pen_sim refuses to step even with PEN_HAND_ALLOW_FOREIGN=1."""
+    out = tmp_path / "two"
+    run = graph_run_factory("--duration", str(DURATION), "--out", str(out), env={"PEN_HAND_ALLOW_FOREIGN": "1"})
+    domain = run.domain_id(timeout=budget.connect())
+    impostor = Stranger(domain, ("pen_controller",))
+    try:
+        code = run.wait(timeout=budget.run(DURATION))
+    finally:
+        impostor.close()
+    s = json.loads((out / "summary.json").read_text())
+    if s["samples"] == 0:
+        assert code == 1, run.output
+        assert s["fault"].startswith("refused to step: 2 nodes named /pen_controller publish the commands"), s
+        assert set(s["exit_codes"].values()) == {0}, s["exit_codes"]
+    else:
+        # DDS told the impostor's name only after pen_sim pinned the run's controller (a busy machine):
+        # then it is never obeyed, and reported
+        assert code == 0 and s["fault"] is None, run.output
+        assert s["second_controllers"] and s["commands_foreign"] > 0, s
+
+
+@pytest.mark.parametrize("executor", ["events", "single"])
+def test_each_message_comes_with_its_publisher_s_gid(executor, budget, monkeypatch):
+    """pen_common.ros.identified on real rclpy: two participants publish on one topic; every message is
+    delivered intact, in order per publisher, with the GID the DDS graph names for its publisher."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.qos import QoSProfile
+    from sensor_msgs.msg import JointState
+
+    from pen_common.ros.identified import IdentifiedSubscription, gid_hex
+    from pen_hand.ros.domain import reserve_domain_id
+
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    topic, n = "/identified_probe", 50
+    with reserve_domain_id() as reservation:
+        contexts = [Context(), Context()]
+        for ctx in contexts:
+            rclpy.init(context=ctx, domain_id=reservation.domain)
+        try:
+            listener = rclpy.create_node("listener", context=contexts[0])
+            got: list[tuple[str, int]] = []
+            sub = IdentifiedSubscription(
+                listener, JointState, topic, QoSProfile(depth=1000), lambda m, g: got.append((g, m.header.stamp.sec))
+            )
+            if executor == "events":
+                from rclpy.experimental import EventsExecutor
+
+                ex = EventsExecutor(context=contexts[0])
+            else:
+                from rclpy.executors import SingleThreadedExecutor
+
+                ex = SingleThreadedExecutor(context=contexts[0])
+            ex.add_node(listener)
+            talkers = [rclpy.create_node(f"talker_{i}", context=ctx) for i, ctx in enumerate(contexts)]
+            pubs = [t.create_publisher(JointState, topic, QoSProfile(depth=1000)) for t in talkers]
+            deadline = time.monotonic() + budget.probe(10.0)
+            while sub.get_publisher_count() < 2 or any(p.get_subscription_count() < 1 for p in pubs):
+                assert time.monotonic() < deadline, "not matched"
+                ex.spin_once(timeout_sec=0.05)
+            for k in range(n):
+                for i, p in enumerate(pubs):
+                    msg = JointState(effort=[float(k)])
+                    msg.header.stamp.sec = 1000 * i + k
+                    p.publish(msg)
+            while len(got) < 2 * n:
+                assert time.monotonic() < deadline, f"{len(got)} of {2 * n} delivered"
+                ex.spin_once(timeout_sec=0.05)
+            # each talker's own participant names its own publisher at once (another's name may lag)
+            named = {
+                gid_hex(i.endpoint_gid): i.node_name
+                for t in talkers
+                for i in t.get_publishers_info_by_topic(topic)
+                if i.node_name == t.get_name()
+            }
+            assert len(named) == 2, named
+            by_node: dict[str, list[int]] = {}
+            for g, sec in got:
+                by_node.setdefault(named[g], []).append(sec)
+            assert by_node == {"talker_0": list(range(n)), "talker_1": [1000 + k for k in range(n)]}
+            sub.destroy()
+        finally:
+            for ctx in contexts:
+                rclpy.try_shutdown(context=ctx)

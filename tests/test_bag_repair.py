@@ -1,0 +1,146 @@
+"""The recorder's bag writer and ``pen-hand bag repair`` without a graph (issue 11, item 4): a file
+cut anywhere is repaired up to its last complete chunk, a failed write leaves no half record, and
+bad input gets one line.  The graph-level proofs are in tests/integration/test_graph_bag_crash.py."""
+
+from __future__ import annotations
+
+import resource
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from pen_hand.ros.bag_repair import BagRepairError, bag_opens, repair_bag
+
+
+def _clock(ts, sec: int) -> bytes:
+    msg = ts.types["rosgraph_msgs/msg/Clock"](clock=ts.types["builtin_interfaces/msg/Time"](sec=sec, nanosec=0))
+    return ts.serialize_cdr(msg, "rosgraph_msgs/msg/Clock")
+
+
+def _write(folder: Path, n: int, flush_every: int, snapshot_at: int | None = None) -> Path | None:
+    """A bag of ``n`` /clock messages flushed every ``flush_every``; a copy of the run folder as it
+    was on disk after message ``snapshot_at`` (a crash there) is returned."""
+    from rosbags.typesys import Stores, get_typestore
+
+    from pen_hand.ros.bag_writer import BagWriter
+
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    writer = BagWriter(folder / "bag", version=9)
+    writer.open()
+    conn = writer.add_connection("/clock", "rosgraph_msgs/msg/Clock", typestore=ts)
+    snapshot = None
+    for i in range(n):
+        writer.write(conn, i * 10_000_000, _clock(ts, i))
+        if i % flush_every == flush_every - 1:
+            writer.flush()
+        if i == snapshot_at:
+            snapshot = folder.with_name(folder.name + "-crashed")
+            shutil.copytree(folder, snapshot)
+    writer.close()
+    return snapshot
+
+
+def _secs(bag: Path) -> list[int]:
+    from pen_hand.ros.bag import read_messages
+
+    return [m.clock.sec for _, _, m in read_messages(bag)]
+
+
+def test_a_crash_keeps_every_flushed_chunk_and_repair_restores_them(tmp_path):
+    crashed = _write(tmp_path / "run", n=3000, flush_every=1000, snapshot_at=2500)
+    assert crashed is not None
+    assert sorted(p.name for p in (crashed / "bag").iterdir()) == ["bag.mcap"]  # no metadata.yaml, no index
+    assert bag_opens(crashed / "bag") is None
+    report = repair_bag(crashed)
+    assert report.status == "repaired" and report.messages == 2000 and report.chunks == 2
+    assert _secs(crashed / "bag") == list(range(2000))  # every flushed message, in order
+    assert (crashed / "bag.unrepaired" / "bag.mcap").exists()
+    assert repair_bag(crashed).status == "intact"  # a second repair changes nothing
+    assert bag_opens(tmp_path / "run" / "bag") == 3000  # the bag closed normally opens as ever
+
+
+def test_a_file_cut_inside_a_chunk_is_repaired_up_to_the_chunk_before(tmp_path):
+    _write(tmp_path / "run", n=3000, flush_every=1000)
+    bag = tmp_path / "run" / "bag"
+    (bag / "metadata.yaml").unlink()
+    mcap = bag / "bag.mcap"
+    with mcap.open("r+b") as fh:
+        fh.truncate(mcap.stat().st_size * 2 // 3 - 1000)  # inside the third chunk
+    report = repair_bag(tmp_path / "run")
+    assert report.messages == 2000 and report.dropped_bytes > 0 and "cut short" in report.stopped_at
+    assert _secs(bag) == list(range(2000))
+    from mcap.reader import make_reader
+
+    with mcap.open("rb") as fh:
+        assert make_reader(fh).get_summary().statistics.message_count == 2000
+
+
+FILL = """
+import sys
+from pathlib import Path
+from rosbags.typesys import Stores, get_typestore
+from pen_hand.ros.bag_writer import BagWriter
+ts = get_typestore(Stores.ROS2_JAZZY)
+clock = ts.types["rosgraph_msgs/msg/Clock"]; time = ts.types["builtin_interfaces/msg/Time"]
+w = BagWriter(Path(sys.argv[1]), version=9); w.open()
+c = w.add_connection("/clock", "rosgraph_msgs/msg/Clock", typestore=ts)
+payload = ts.serialize_cdr(clock(clock=time(sec=1, nanosec=0)), "rosgraph_msgs/msg/Clock")
+for i in range(100000):
+    w.write(c, i, payload)
+    if i % 500 == 499:
+        try:
+            w.flush()
+        except OSError as exc:
+            print("closed" if w.close_after_failure() else "open", exc.errno)
+            break
+"""
+
+
+def test_a_failed_write_leaves_no_half_record_and_closes_the_bag_if_it_fits(tmp_path):
+    """A file-size limit (RLIMIT_FSIZE in a child: EFBIG, as ENOSPC would) stops the writer: the
+    file is cut back to its last complete chunk and closed with its index."""
+    limit = 200_000
+
+    def limited() -> None:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    bag = tmp_path / "bag"
+    done = subprocess.run(
+        [sys.executable, "-c", FILL, str(bag)], capture_output=True, text=True, preexec_fn=limited, timeout=120
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["closed", "27"], done.stdout  # EFBIG, then closed with its index
+    n = bag_opens(bag)
+    assert n is not None and n % 500 == 0 and n > 0
+    assert (bag / "bag.mcap").stat().st_size <= limit
+
+
+@pytest.mark.parametrize(
+    "make, needle",
+    [
+        (lambda p: p / "absent", "does not exist"),
+        (lambda p: (p / "file").write_text("x") and p / "file", "is not a folder"),
+        (lambda p: (p / "empty").mkdir() or p / "empty", "no MCAP bag"),
+        (
+            lambda p: (
+                (p / "junk" / "bag").mkdir(parents=True)
+                or (p / "junk/bag/bag.mcap").write_bytes(b"x" * 99)
+                and p / "junk"
+            ),
+            "nothing to recover",
+        ),
+    ],
+)
+def test_bad_input_gets_one_line_and_exit_2(tmp_path, make, needle):
+    folder = make(tmp_path)
+    with pytest.raises(BagRepairError, match=needle):
+        repair_bag(folder)
+    done = subprocess.run(
+        [sys.executable, "-m", "pen_hand", "bag", "repair", str(folder)], capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.count("\n") == 1 and done.stderr.startswith("pen-hand: error: "), done.stderr
+    assert "Traceback" not in done.stderr
