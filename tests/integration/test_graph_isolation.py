@@ -199,7 +199,9 @@ def test_a_peer_in_another_namespace_reaches_the_graph_only_after_the_opt_in(
         # depends on the participant ids the five processes got (Fast DDS tries a few per host)
         assert peer.wait_until(lambda: bool(set(peer.seen()) & set(OURS)), timeout=budget.probe(20.0)), peer.lines
         t_found = min(t for name, t in peer.seen().items() if name in OURS)
-        time.sleep(budget.probe(2.0))  # the orchestrator looks for strangers every second
+        # the orchestrator looks for strangers every second; DDS may tell it about the peer later than
+        # it told the peer about the graph (one more announcement period on a busy machine)
+        run.wait_for("is not of this run but on its ROS_DOMAIN_ID", timeout=budget.probe(20.0))
         s = _end(run, budget, out)
     finally:
         peer.stop()

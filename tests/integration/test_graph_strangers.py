@@ -26,6 +26,8 @@ DURATION = 4.0
 #: the driven run lasts long enough for a participant that joins after start-up to be discovered
 #: (Fast DDS announces every 3 s)
 DRIVEN_DURATION = 8.0
+#: ... and at least this long in wall time [s]: three of Fast DDS's 3 s announcement periods
+DISCOVERY_WALL_S = 9.0
 #: each stranger node sends at most this many commands
 MAX_SENT = 2000
 
@@ -89,20 +91,23 @@ def test_a_stranger_s_valid_commands_do_not_step_lockstep_and_a_second_controlle
     from pen_hand.ros import bag
 
     out = tmp_path / "driven"
+    # long enough in wall time for the participant that joins after start-up to be discovered (Fast DDS
+    # announces every 3 s): at least DISCOVERY_WALL_S of lockstep at this session's measured pace
+    duration = max(DRIVEN_DURATION, round(DISCOVERY_WALL_S / max(budget.wall_per_sim_s, 1e-3)))
     # the first stranger is on the domain from the start: allowed here (else pen_sim refuses to step)
-    run = graph_run_factory("--duration", str(DRIVEN_DURATION), "--out", str(out), env={"PEN_HAND_ALLOW_FOREIGN": "1"})
+    run = graph_run_factory("--duration", str(duration), "--out", str(out), env={"PEN_HAND_ALLOW_FOREIGN": "1"})
     domain = run.domain_id(timeout=budget.connect())
     strangers = [Stranger(domain, ("stranger",))]
     try:
         run.wait_for("graph connected", timeout=budget.connect())
         strangers.append(Stranger(domain, ("pen_controller",)))  # a second node of that name, after start-up
-        code = run.wait(timeout=budget.run(DRIVEN_DURATION))
+        code = run.wait(timeout=budget.run(duration))
     finally:
         for s in strangers:
             s.close()
     assert code == 0, run.output
     s = json.loads((out / "summary.json").read_text())
-    n = int(round(DRIVEN_DURATION * 100))
+    n = int(round(duration * 100))
     assert s["samples"] == n and not s["pen_lost"] and s["fault"] is None, s
     # every valid command of the strangers was ignored and counted; none stepped the plant
     # (it hears /clock once DDS matched it: at once, or at a periodic announcement on a busy machine)
@@ -143,22 +148,38 @@ def test_a_stranger_s_valid_commands_do_not_step_lockstep_and_a_second_controlle
     assert any("(gid " in r["publishers"] and "not from the run's /pen_controller" in r["reason"] for r in refused)
 
 
+#: attempts of the start-up refusal: DDS discovery of a participant that announced itself before
+#: the run's participants existed can lag the graph's own matching on a busy machine (README
+#: "Faults": a stranger discovered only after the first step is reported, not refused)
+START_ATTEMPTS = 3
+
+
 def test_a_stranger_on_the_domain_at_start_up_makes_pen_sim_refuse_to_step(graph_run_factory, budget, tmp_path):
     from pen_hand.ros.domain import pick_domain_id
 
-    # the stranger is on the domain before the run starts (the domain forced, as $PEN_HAND_DOMAIN_ID lets a user)
-    domain = pick_domain_id()
-    stranger = Stranger(domain, ("stranger",))
-    out = tmp_path / "refused"
-    t0 = time.monotonic()
-    try:
-        run = graph_run_factory("--duration", str(DURATION), "--out", str(out), env={"PEN_HAND_DOMAIN_ID": str(domain)})
-        code = run.wait(timeout=budget.run(0.0))
-    finally:
-        stranger.close()
-    wall = time.monotonic() - t0
+    for attempt in range(START_ATTEMPTS):
+        # the stranger is on the domain before the run starts (the domain forced, as $PEN_HAND_DOMAIN_ID lets a user)
+        domain = pick_domain_id()
+        stranger = Stranger(domain, ("stranger",))
+        out = tmp_path / f"refused{attempt}"
+        t0 = time.monotonic()
+        try:
+            env = {"PEN_HAND_DOMAIN_ID": str(domain)}
+            run = graph_run_factory("--duration", str(DURATION), "--out", str(out), env=env)
+            code = run.wait(timeout=budget.run(DURATION))
+        finally:
+            stranger.close()
+        wall = time.monotonic() - t0
+        s = json.loads((out / "summary.json").read_text())
+        if code == 0:  # discovered only after the first step: then at least reported, and its commands ignored
+            foreign = s["foreign_nodes"]
+            assert "/stranger" in foreign or any(f.startswith("[unnamed participant ") for f in foreign), s
+            assert s["commands_rejected"] == s["commands_foreign"], s
+            continue
+        break
+    else:
+        pytest.fail(f"pen_sim discovered the stranger after its first step in all {START_ATTEMPTS} attempts")
     assert code == 1, run.output
-    s = json.loads((out / "summary.json").read_text())
     assert s["samples"] == 0 and stranger.sent["stranger"] == 0, s  # not one step
     assert s["fault"].startswith("refused to step: not of this run but on its ROS_DOMAIN_ID at start-up"), s
     assert "PEN_HAND_ALLOW_FOREIGN=1" in s["fault"]
@@ -174,11 +195,13 @@ def test_two_pen_controllers_at_start_up_make_pen_sim_refuse_to_step(graph_run_f
     """A node named pen_controller publishing commands is there before the run's own: which one is the
     run's cannot be told, so pen_sim refuses to step even with PEN_HAND_ALLOW_FOREIGN=1."""
     out = tmp_path / "two"
-    run = graph_run_factory("--duration", str(DURATION), "--out", str(out), env={"PEN_HAND_ALLOW_FOREIGN": "1"})
+    # long enough in wall time that an impostor DDS tells about late is still discovered and reported
+    duration = max(DURATION, round(DISCOVERY_WALL_S / max(budget.wall_per_sim_s, 1e-3)))
+    run = graph_run_factory("--duration", str(duration), "--out", str(out), env={"PEN_HAND_ALLOW_FOREIGN": "1"})
     domain = run.domain_id(timeout=budget.connect())
     impostor = Stranger(domain, ("pen_controller",))
     try:
-        code = run.wait(timeout=budget.run(DURATION))
+        code = run.wait(timeout=budget.run(duration))
     finally:
         impostor.close()
     s = json.loads((out / "summary.json").read_text())

@@ -44,6 +44,24 @@ def _robust_cells(r: dict | None) -> list[str]:
     ]
 
 
+def _admissible(a: dict | None) -> str:
+    """✔, or the checks a strict-checked set fails (drop, centred, estimator, delay)."""
+    if not a:
+        return "-"
+    if a.get("admissible"):
+        return "✔"
+    failed = []
+    if not a.get("centred"):
+        failed.append("not centred")
+    if a.get("drop_rest_s") is None:
+        failed.append("drop not at rest")
+    if not a.get("estimator_follows"):
+        failed.append("estimator")
+    if not a.get("held_with_delay"):
+        failed.append("lost with 10 ms delay")
+    return "✘ " + ", ".join(failed or ["drop at rest too late"])
+
+
 def _omegas(ws) -> str:
     if not ws:
         return "none"
@@ -145,16 +163,18 @@ def render_front(front: dict, summary: dict) -> str:
             "can show period doubling at 58 rad/s that a longer run loses.\n"
         )
         L.append(
-            "| set | fitted | " + " | ".join(f"({k})" for k in CLAIM_KEYS) + " | total, strict | pen lost at (rad/s) |"
+            "| set | fitted | "
+            + " | ".join(f"({k})" for k in CLAIM_KEYS)
+            + " | total, strict | pen lost at (rad/s) | admissible |"
         )
-        L.append("| --- | --- |" + " --- |" * len(CLAIM_KEYS) + " --- | --- |")
+        L.append("| --- | --- |" + " --- |" * len(CLAIM_KEYS) + " --- | --- | --- |")
         for c in checked:
             st = c["strict"]
             lost = st.get("lost_omegas") or []
             L.append(
                 f"| `{c['id']}` ({c['kind']}) | {c.get('n_fitted')} | "
                 + " | ".join(_cell(st["scores"], k) for k in CLAIM_KEYS)
-                + f" | {float(st['total']):.2f} | {_omegas(lost)} |"
+                + f" | {float(st['total']):.2f} | {_omegas(lost)} | {_admissible(st.get('admissibility'))} |"
             )
         L.append("")
     grid = front.get("chosen_scoring_grid")
