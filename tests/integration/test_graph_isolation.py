@@ -189,7 +189,11 @@ def test_a_peer_in_another_namespace_reaches_the_graph_only_after_the_opt_in(
 ):
     # --network subnet, the deliberate opt-in: the peer that names this side finds the graph and is seen
     out = tmp_path / "subnet"
-    run = graph_run_factory("--duration", LONG, "--out", str(out), "--network", "subnet")
+    # as a user opening the graph would: the subnet range too (`make test` exports LOCALHOST, which
+    # --network subnet keeps when it is set, and with it the graph never looks beyond this host)
+    run = graph_run_factory(
+        "--duration", LONG, "--out", str(out), "--network", "subnet", env={"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"}
+    )
     domain = run.domain_id(timeout=budget.connect())
     run.wait_for("graph connected", timeout=budget.connect())
     opened = udp_binds([run.proc.pid, *run.pids().values()])
