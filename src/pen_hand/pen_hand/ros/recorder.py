@@ -79,9 +79,15 @@ def bag_qos(q: graph.Qos) -> Qos:
     )
 
 
-def clock_ns(raw: bytes) -> int:
-    """The time [ns] of a serialised ``rosgraph_msgs/Clock`` (CDR: a 4-byte header, then int32 sec, uint32 nanosec)."""
+def clock_ns(raw: bytes) -> int | None:
+    """The time [ns] of a serialised ``rosgraph_msgs/Clock`` (CDR: a 4-byte header, then int32 sec, uint32
+    nanosec); None when the bytes are not one (too short, an unknown encapsulation, sec < 0 or
+    nanosec >= 1e9): such a tick is recorded as received but does not move the bag's log time."""
+    if len(raw) < 12 or raw[0] != 0 or raw[1] not in (0, 1):
+        return None
     sec, nanosec = struct.unpack_from("<iI" if raw[1] == 1 else ">iI", raw, 4)
+    if sec < 0 or nanosec >= 1_000_000_000:
+        return None
     return sec * 1_000_000_000 + nanosec
 
 
@@ -212,7 +218,11 @@ class Recorder(ShellNode):
             if self.closed:
                 return
             if clock:  # the bag's log time is sim time (as `ros2 bag record --use-sim-time`), never going back
-                self.log_ns = max(self.log_ns, clock_ns(raw))
+                t = clock_ns(raw)
+                if t is not None:
+                    self.log_ns = max(self.log_ns, t)
+                else:  # untrusted bytes: counted, never a crash of the recorder
+                    self.refuse(topic, "not a valid rosgraph_msgs/Clock: the log time is left as it was")
             write(conn, self.log_ns, raw)  # to memory: the file is written by _flush
             if now - self._flushed_ns >= flush_ns:
                 self._flush(now)

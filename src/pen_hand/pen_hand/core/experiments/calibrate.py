@@ -43,6 +43,7 @@ from pen_hand.core.experiments.admissibility import (
 from pen_hand.core.experiments.box import draw_in, perturb_in
 from pen_hand.core.experiments.claims import SCORE_OMEGAS, score_claims, total
 from pen_hand.core.experiments.defaults import AMPLITUDE, DURATION
+from pen_hand.core.experiments.front import FRONT_SPACE
 from pen_hand.core.experiments.jsonio import json_safe
 from pen_hand.core.experiments.sweep_spec import SweepError, SweepSpec, omega_grid
 
@@ -83,15 +84,25 @@ class Dim:
         return perturb_in(value, self.lo, self.hi, self.scale, self.zero_p, rng, width)
 
 
+#: round 1's open parameters, in its draw order: the front's box for them (one box,
+#: :data:`.front.FRONT_SPACE`), except that round 1 drew η = 0 with probability 0.2
+ROUND1_DIMS = (
+    "manipulation_stiffness",
+    "manipulation_damping",
+    "mu_static",
+    "restitution",
+    "stick_stiffness",
+    "stick_damping",
+    "smoothing",
+)
+_ROUND1_ZERO_P = {"stick_damping": 0.2}
+
 #: the open parameters and the box searched
-SPACE = (
-    Dim("pen_controller.manipulation.stiffness", 1e-4, 3e-2, "log", symbol="K_T"),
-    Dim("pen_controller.manipulation.damping", 1e-7, 1e-3, "log", zero_p=0.3, symbol="D_T"),
-    Dim("pen_sim.friction.mu_static", 0.3, 1.2, "lin", symbol="μ_s"),
-    Dim("pen_sim.contact.restitution", 0.05, 0.95, "lin", symbol="ε"),
-    Dim("pen_sim.friction.stick_stiffness", 1e2, 1e5, "log", symbol="K_s"),
-    Dim("pen_sim.friction.stick_damping", 1.0, 1e3, "log", zero_p=0.2, symbol="η"),
-    Dim("pen_sim.friction.smoothing", 1e3, 1e6, "log", symbol="γ"),
+SPACE = tuple(
+    Dim(d.keys["study"], d.lo, d.hi, d.scale, _ROUND1_ZERO_P.get(d.name, d.zero_p), d.symbol)
+    for name in ROUND1_DIMS
+    for d in FRONT_SPACE
+    if d.name == name
 )
 
 

@@ -81,6 +81,7 @@ __all__ = [
     "evaluation_order",
     "evaluate_set",
     "run_front_search",
+    "append_results",
     "read_jsonl",
     "claim_score",
     "objectives_of",
@@ -444,6 +445,29 @@ def read_jsonl(path: Path) -> list[dict]:
     return out
 
 
+def append_results(path: Path, fn, tasks: list, *, jobs, total: int, desc: str, progress: bool, postfix=None) -> None:
+    """Run ``fn(*task)`` for every task on ``jobs`` and append each result to the JSON-lines file ``path``
+    as it completes (a killed run keeps what finished; a rerun skips it), with a progress bar of
+    ``total`` sets (``postfix(result)``: its text per result)."""
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=total, initial=total - len(tasks), unit="set", desc=desc, smoothing=0.02)
+    try:
+        with open(path, "a") as fh, executor(jobs, tasks=len(tasks)) as ex:
+            for _, r in ex.imap_unordered(fn, tasks):
+                fh.write(json.dumps(json_safe(r)) + "\n")
+                fh.flush()
+                if bar is not None:
+                    bar.update(1)
+                    if postfix is not None:
+                        bar.set_postfix_str(postfix(r))
+    finally:
+        if bar is not None:
+            bar.close()
+
+
 def _check_search_args(n, seed, duration) -> None:
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise SweepError(f"n = {n!r}: allowed: an integer >= 1 (candidates in the search)")
@@ -574,22 +598,16 @@ def run_front_search(
         cands = candidates(n, seed)
     done = {r["id"] for r in read_jsonl(res_path) if "id" in r}
     todo = [c for c in cands if c.id not in done]
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=n, initial=n - len(todo), unit="set", desc=f"calibrate front ({name})", smoothing=0.02)
-    with open(res_path, "a") as fh, executor(jobs, tasks=len(todo)) as ex:
-        for _, r in ex.imap_unordered(
-            _search_task, [(base_cfg, c.to_dict(), omegas, duration, reject_on_loss) for c in todo]
-        ):
-            fh.write(json.dumps(json_safe(r)) + "\n")
-            fh.flush()
-            if bar is not None:
-                bar.update(1)
-                bar.set_postfix_str(f"{r.get('total', -1):.2f}/6, {r.get('kind')}")
-    if bar is not None:
-        bar.close()
+    append_results(
+        res_path,
+        _search_task,
+        [(base_cfg, c.to_dict(), omegas, duration, reject_on_loss) for c in todo],
+        jobs=jobs,
+        total=n,
+        desc=f"calibrate front ({name})",
+        progress=progress,
+        postfix=lambda r: f"{r.get('total', -1):.2f}/6, {r.get('kind')}",
+    )
     return read_jsonl(res_path)
 
 
@@ -823,19 +841,8 @@ def run_robust(
     path = out / "robust.jsonl"
     done = {r["id"] for r in read_jsonl(path)}
     todo = [c for c in picked if c.id not in done]
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(picked), initial=len(picked) - len(todo), unit="set", desc="robustness")
-    with open(path, "a") as fh, executor(jobs, tasks=len(todo)) as ex:
-        for _, r in ex.imap_unordered(_robust_task, [(base_cfg, c.to_dict()) for c in todo]):
-            fh.write(json.dumps(json_safe(r)) + "\n")
-            fh.flush()
-            if bar is not None:
-                bar.update(1)
-    if bar is not None:
-        bar.close()
+    tasks = [(base_cfg, c.to_dict()) for c in todo]
+    append_results(path, _robust_task, tasks, jobs=jobs, total=len(picked), desc="robustness", progress=progress)
     have = {r["id"]: r for r in read_jsonl(path)}
     return [have[c.id] for c in picked if c.id in have]
 

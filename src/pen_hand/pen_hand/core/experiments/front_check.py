@@ -27,6 +27,7 @@ from pen_hand.core.executor import Backend
 from pen_hand.core.experiments.claims import total
 from pen_hand.core.experiments.front import (
     Candidate,
+    append_results,
     rank_robust,
     read_jsonl,
     round1_candidate,
@@ -117,8 +118,6 @@ def screen_set(base_cfg, result: dict) -> dict:
 def run_screen(base_cfg, out: str | Path, *, jobs: int | Backend = 1, progress: bool = False) -> list[dict]:
     """Screen every set of ``OUT/results.jsonl`` that held the pen through band (a) for admissibility
     (:func:`screen_set`), appending to ``OUT/admissible.jsonl`` (sets already there are skipped)."""
-    from pen_hand.core.executor import executor
-
     out = Path(out)
     results = [r for r in read_jsonl(out / "results.jsonl") if "scores" in r and r.get("rejected_at") is None]
     if not results:
@@ -126,19 +125,8 @@ def run_screen(base_cfg, out: str | Path, *, jobs: int | Backend = 1, progress: 
     path = out / "admissible.jsonl"
     done = {r["id"] for r in read_jsonl(path)}
     todo = [r for r in results if r["id"] not in done]
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(results), initial=len(results) - len(todo), unit="set", desc="admissibility")
-    with open(path, "a") as fh, executor(jobs, tasks=len(todo)) as ex:
-        for _, r in ex.imap_unordered(screen_set, [(base_cfg, r) for r in todo]):
-            fh.write(json.dumps(json_safe(r)) + "\n")
-            fh.flush()
-            if bar is not None:
-                bar.update(1)
-    if bar is not None:
-        bar.close()
+    tasks = [(base_cfg, r) for r in todo]
+    append_results(path, screen_set, tasks, jobs=jobs, total=len(results), desc="admissibility", progress=progress)
     return read_jsonl(path)
 
 
