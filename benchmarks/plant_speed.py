@@ -6,7 +6,7 @@ on one core.  JIT compile (or cache load) time is reported apart.
     .venv/bin/python benchmarks/plant_speed.py [--duration S] [--repeat N] [--compare]
 
 Last line: JSON with realtime_factor (best of --repeat), target_realtime_factor,
-ok, jit_s, step_s; exit code 1 when the target (40x real time) is missed.
+ok, jit_s, step_s; exit code 1 when the target (60x real time, issue 10) is missed.
 ``--compare`` also runs the same workload with ``timing.locate_events: false``,
 interleaved with the located runs (so that both see the same machine load), and
 adds realtime_factor_unlocated and ratio_located_over_unlocated (issue 10: at
@@ -22,7 +22,7 @@ import time
 from pen_common.core.params import load_config
 
 #: simulated seconds per wall second the plant must reach (README, "The plant")
-TARGET_REALTIME_FACTOR = 40.0
+TARGET_REALTIME_FACTOR = 60.0
 #: real-time factor with located events over that without, measured side by side (issue 10)
 TARGET_LOCATED_RATIO = 0.75
 

@@ -38,6 +38,24 @@ def test_no_delay_is_the_identity():
     assert [ch.send(k) for k in range(4)] == [(k, True) for k in range(4)]
 
 
+@pytest.mark.parametrize("playout", ["newest", "adaptive"])
+@pytest.mark.parametrize("initial", [None, "zero"])
+def test_the_no_delay_shortcut_delivers_what_the_general_path_does(playout, initial):
+    # the shortcut skips the playout's bookkeeping (issue 10's plant speed); it must not change
+    # what is delivered, when, or the counters
+    spec = Latency(0, "none", 0, (1.0,), 1)
+    fast = LatencyLine(spec, initial=initial, playout=playout, window=5, quantile=0.9)
+    general = LatencyLine(spec, initial=initial, playout=playout, window=5, quantile=0.9)
+    general.immediate = False
+    assert fast.immediate
+    for k in range(30):
+        assert fast.send(k) == general.send(k)
+    assert (fast.held, fast.overtaken) == (general.held, general.overtaken) == (0, 0)
+    # a playout floor or a delay takes the general path
+    assert not LatencyLine(spec, playout="adaptive", minimum=3).immediate
+    assert not line(samples=1).immediate
+
+
 def test_uniform_jitter_is_in_order_newest_wins_and_seeded():
     a = [line(samples=2, jitter="uniform", jmax=3, seed=7).send(k)[0] for k in range(1)]
     ch = line(samples=2, jitter="uniform", jmax=3, seed=7)

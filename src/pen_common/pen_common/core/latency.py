@@ -178,6 +178,10 @@ class LatencyLine(Generic[T]):
             self.kind == "histogram" and self.weights.size > 1
         )
         self.buffer: Playout[T] = Playout(playout, window, initial, quantile, minimum)
+        # no delay, no jitter and no playout floor: every age is 0, so both playouts deliver each item
+        # at the tick it is sent; the general path gives the same without its bookkeeping (the plant
+        # sends one item per command)
+        self.immediate = not self.jittered and self.fixed == 0 and int(minimum) == 0
         self.reset()
 
     @property
@@ -222,6 +226,9 @@ class LatencyLine(Generic[T]):
         k = self.tick
         self.tick += 1
         buf = self.buffer
+        if self.immediate:
+            buf.current, buf.current_sent = item, k
+            return item, True
         if buf.current is None:
             # the first item: there all along (primed), whatever its delay
             buf.offer(item, k, k)

@@ -65,6 +65,13 @@ def check_efforts(
     if len(efforts) != 3:
         raise InvalidMessage(f"command must have 3 efforts (wrist, upper finger, lower finger), got {len(efforts)}")
     values = (float(efforts[0]), float(efforts[1]), float(efforts[2]))
+    if (
+        limits is not None
+        and abs(values[0]) <= limits[0]
+        and abs(values[1]) <= limits[1]
+        and abs(values[2]) <= limits[2]
+    ):
+        return values  # finite and within the limits (NaN fails every comparison): the common case, checked once
     for name, v in zip(JOINT_NAMES, values):
         if not math.isfinite(v):
             raise InvalidMessage(f"command has a non-finite effort {v!r} for {name}")

@@ -25,6 +25,7 @@ is finished from the event (docs/model.md, "Event location" [A-events]).
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -130,9 +131,20 @@ STATUS_OK, STATUS_NONFINITE = 0, 1
 MAX_EVENTS_PER_STEP = 8
 #: an event's instant is located to this fraction of the physics step
 EVENT_TOLERANCE = 1e-7
+#: rows × columns of ``work``, the kernel's scratch (the step's start state and its copies)
+WORK_SHAPE = (4, max(NSTATE, 2 * NCM, 2 * NCO))
+
+#: compile options of every kernel function.  ``_nrt=False`` compiles without numba's
+#: reference-counted runtime: with it, numba increments and decrements (atomically) the
+#: count of each array argument at every inlined helper, which cost more than the physics
+#: (about 2x per step, ``benchmarks/plant_speed.py``; the results are the same bit for bit).
+#: Without the runtime a kernel function may not allocate: its scratch is the ``work``
+#: argument.  ``_nrt`` is numba's own (private) option, hence numba is pinned; if a numba
+#: release drops it, remove it here: the kernel runs the same, slower.
+JIT: dict[str, Any] = {"cache": True, "error_model": "numpy", "_nrt": False}
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**JIT)
 def normal_stiffness(delta_rate, approach, k, eps, beta):
     """K(δ̇) of eq 2.2 (Hunt-Crossley type); ``approach`` is δ̇₋ > 0."""
     if delta_rate >= -eps * approach:
@@ -141,7 +153,7 @@ def normal_stiffness(delta_rate, approach, k, eps, beta):
     return k * one * math.exp(beta / one * (delta_rate + eps * approach) / approach)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(inline="always", **JIT)
 def normal_force(delta, delta_rate, approach, P):
     """F_n = K(δ̇) δ^a of eqs 2.1-2.2 (the magnitude, δ ≥ 0)."""
     kk = normal_stiffness(delta_rate, approach, P[P_K], P[P_EPS], P[P_BETA])
@@ -150,7 +162,7 @@ def normal_force(delta, delta_rate, approach, P):
     return kk * (delta * math.sqrt(delta) if a == 1.5 else delta**a)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(inline="always", **JIT)
 def adhesion_exponent(spring, slip, P):
     """η tanh(γ s_x) v_x of eq 2.3, bounded by ±``P_EXPMAX`` [A-exp-bound]; and its d/ds_x."""
     th = math.tanh(P[P_GAMMA] * spring)
@@ -163,14 +175,14 @@ def adhesion_exponent(spring, slip, P):
     return e, P[P_ETA] * P[P_GAMMA] * (1.0 - th * th) * slip
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(inline="always", **JIT)
 def adhesion_force(spring, slip, P):
     """F_t,s = −K_s s_x exp(η tanh(γ s_x) v_x), eq 2.3."""
     e, _ = adhesion_exponent(spring, slip, P)
     return -P[P_KS] * spring * math.exp(e)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**JIT)
 def stick_extension(force, slip, P):
     """s_x(t₀) of eq 2.6 that makes eq 2.3 give ``force`` at slip speed v_x [A-stick-continuity].
 
@@ -196,7 +208,7 @@ def stick_extension(force, slip, P):
     return s
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(inline="always", **JIT)
 def tip_motion(y, lower, cth, sth):
     """Centre (c_x, c_y) and velocity of the upper (``lower`` false) or lower fingertip in frame 0.
 
@@ -217,7 +229,7 @@ def tip_motion(y, lower, cth, sth):
     )
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(inline="always", **JIT)
 def contact_geometry(cx, cy, cvx, cvy, y, P, cq, sq):
     """The pen's outline against one fingertip circle (centre c, velocity ċ, radius d).
 
@@ -269,7 +281,7 @@ def contact_geometry(cx, cy, cvx, cvy, y, P, cq, sq):
     return delta, wx * mx + wy * my, wx * tx + wy * ty, s, sigma, mx, my, tx, ty, pcx, pcy
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(inline="always", **JIT)
 def _contact(i, cx, cy, cvx, cvy, y, cm, co, P, cq, sq, cth, sth):
     """One fingertip (centre cx, cy; velocity cvx, cvy) against the pen, at the state ``y``.
 
@@ -387,7 +399,7 @@ def _contact(i, cx, cy, cvx, cvy, y, cm, co, P, cq, sq, cth, sth):
     return fx, fy, torque
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(inline="always", **JIT)
 def _evaluate(y, cm, co, aux, P, cmd, t):
     """Contact forces and accelerations at the state ``y`` (time ``t``).
 
@@ -441,7 +453,7 @@ def _evaluate(y, cm, co, aux, P, cmd, t):
     return ax, ay, aq, ath, aru, arl
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(inline="always", **JIT)
 def _substep(y, acc, h):
     """Semi-implicit Euler over ``h`` with the accelerations ``acc`` (a 6-tuple) of the start state."""
     y[VX] += acc[0] * h
@@ -458,7 +470,7 @@ def _substep(y, acc, h):
     y[RL] += y[VRL] * h
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(inline="always", **JIT)
 def _integrate_springs(cm, co, h):
     """s_x += v_x h for each sticking contact, v_x of the step's start state (eq 2.4)."""
     for i in range(2):
@@ -466,7 +478,7 @@ def _integrate_springs(cm, co, h):
             cm[i, CM_SPRING] += co[i, CO_SLIP] * h
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**JIT)
 def _guard(i, y, cm, co, P, h, kind):
     """Value of contact ``i``'s switching guard at ``y`` (the start state advanced by ``h``),
     modes held as in ``cm``; the switch happens where it turns positive.
@@ -506,7 +518,7 @@ def _guard(i, y, cm, co, P, h, kind):
     return kind, abs(adhesion_force(spring, vx_rel, P)) - P[P_MUS] * fn
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**JIT)
 def _advanced(y0, acc, h, out):
     """``out`` = the state ``y0`` advanced by one semi-implicit Euler sub-step ``h``."""
     for j in range(NSTATE):
@@ -514,7 +526,7 @@ def _advanced(y0, acc, h, out):
     _substep(out, acc, h)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**JIT)
 def _locate(y0, cm0, co0, acc, h, P, ytmp):
     """Earliest instant in (0, h] where a contact's guard turns positive, modes held.
 
@@ -565,13 +577,27 @@ def _locate(y0, cm0, co0, acc, h, P, ytmp):
     return best
 
 
-@njit(cache=True, error_model="numpy")
+@njit(inline="always", **JIT)
+def _copy_state(y, cm, co, y_to, cm_to, co_to):
+    """Copy the state, contact memory and outputs; element by element, which numba compiles
+    to straight stores (slice assignments were measurably slower in this
+    per-step loop: issue 10's speed)."""
+    for j in range(NSTATE):
+        y_to[j] = y[j]
+    for i in range(2):
+        for j in range(NCM):
+            cm_to[i, j] = cm[i, j]
+        for j in range(NCO):
+            co_to[i, j] = co[i, j]
+
+
+@njit(**JIT)
 def _switches(cm):
     return cm[0, CM_SWITCHES] + cm[1, CM_SWITCHES]
 
 
-@njit(cache=True, error_model="numpy")
-def advance(y, cm, co, aux, P, cmd, t0, n_steps, rec, rec_every, rec_row):
+@njit(**JIT)
+def advance(y, cm, co, aux, P, cmd, t0, n_steps, rec, rec_every, rec_row, work):
     """Advance ``n_steps`` physics steps of size ``P[P_DT]`` from time ``t0``.
 
     ``cmd`` = (wrist torque, upper finger force, lower finger force), held.
@@ -579,16 +605,18 @@ def advance(y, cm, co, aux, P, cmd, t0, n_steps, rec, rec_every, rec_row):
     are located inside the step (module docstring).  Writes a row of ``rec`` every
     ``rec_every`` steps starting at row ``rec_row`` (no recording when
     ``rec_every`` <= 0); a row holds the state and the contacts of the same instant.
+    ``work``: scratch of ``WORK_SHAPE`` (:func:`new_work`), overwritten.
     Returns (status, steps done, next rec row).
     """
     dt = P[P_DT]
     locate = P[P_LOCATE] != 0.0
     row = rec_row
     before = 0.0
-    y0 = np.empty(NSTATE)
-    ytmp = np.empty(NSTATE)
-    cm0 = np.empty_like(cm)
-    co0 = np.empty_like(co)
+    # views of the scratch (no allocation: see JIT)
+    y0 = work[0, :NSTATE]
+    ytmp = work[1, :NSTATE]
+    cm0 = work[2, : 2 * NCM].reshape((2, NCM))
+    co0 = work[3, : 2 * NCO].reshape((2, NCO))
     # forces at the current state (its mode switches applied)
     acc = _evaluate(y, cm, co, aux, P, cmd, t0)
     acc0 = acc
@@ -598,9 +626,7 @@ def advance(y, cm, co, aux, P, cmd, t0, n_steps, rec, rec_every, rec_row):
         events = 0
         while True:
             if locate:
-                y0[:] = y
-                cm0[:] = cm
-                co0[:] = co
+                _copy_state(y, cm, co, y0, cm0, co0)
                 acc0 = acc
                 before = _switches(cm)
             _substep(y, acc, h_left)
@@ -613,9 +639,7 @@ def advance(y, cm, co, aux, P, cmd, t0, n_steps, rec, rec_every, rec_row):
             h_event = _locate(y0, cm0, co0, acc0, h_left, P, ytmp)
             if h_event < 0.0 or h_event >= h_left:
                 break  # found at the end itself (or not found): the end state stands
-            y[:] = y0
-            cm[:] = cm0
-            co[:] = co0
+            _copy_state(y0, cm0, co0, y, cm, co)
             _substep(y, acc0, h_event)
             _integrate_springs(cm, co, h_event)
             h_left -= h_event
@@ -642,3 +666,8 @@ def advance(y, cm, co, aux, P, cmd, t0, n_steps, rec, rec_every, rec_row):
 def new_arrays():
     """Fresh zeroed (y, cm, co, aux) arrays."""
     return (np.zeros(NSTATE), np.zeros((2, NCM)), np.zeros((2, NCO)), np.zeros(NAUX))
+
+
+def new_work():
+    """Scratch for :func:`advance` (``WORK_SHAPE``)."""
+    return np.zeros(WORK_SHAPE)

@@ -6,6 +6,8 @@ kernel.  No rclpy import: the same object runs in-process and behind
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from pen_common.core.latency import LatencyLine
@@ -133,6 +135,7 @@ class Plant:
     def reset(self) -> None:
         init = self.cfg.sim.initial
         self.y, self.cm, self.co, self.aux = K.new_arrays()
+        self.work = K.new_work()
         self.y[K.X] = init.pen_x
         self.y[K.Y] = init.pen_y
         self.y[K.Q] = init.pen_angle
@@ -158,7 +161,7 @@ class Plant:
         self._co_now = np.zeros_like(self.co)
         self._aux_now = np.zeros_like(self.aux)
         y, cm, aux = self.y.copy(), self.cm.copy(), self.aux.copy()
-        K.advance(y, cm, self.co, aux, self._P_now, np.zeros(3), 0.0, 1, self.rec, 0, 0)
+        K.advance(y, cm, self.co, aux, self._P_now, np.zeros(3), 0.0, 1, self.rec, 0, 0, self.work)
 
     def _evaluate_now(self):
         """Contact forces, geometry and efforts *at the current state*.
@@ -180,6 +183,7 @@ class Plant:
             self.rec,
             0,
             0,
+            self.work,
         )
         return self._co_now, self._aux_now
 
@@ -208,9 +212,13 @@ class Plant:
             self.commands_refused += 1
             command = self.last_sent.answering(command.t_ns)
         self.last_sent = command
-        self.applied_command, _ = self.command_line.send(command)
-        self.applied = np.array(self.applied_command.as_list(), dtype=float)
-        self.command_ages_ns.append(self.t_ns - self.applied_command.t_ns)
+        applied, _ = self.command_line.send(command)
+        self.applied_command = applied
+        # in place: the kernel reads this array (no new one per command)
+        self.applied[0] = applied.wrist_torque
+        self.applied[1] = applied.finger_upper_force
+        self.applied[2] = applied.finger_lower_force
+        self.command_ages_ns.append(self.steps * self.dt_ns - applied.t_ns)
 
     def advance(self, n_steps: int) -> None:
         """Advance ``n_steps`` physics steps under the applied command.
@@ -232,6 +240,7 @@ class Plant:
             self.rec,
             self.record_every,
             self.rec_rows,
+            self.work,
         )
         self.steps += done
         if status != K.STATUS_OK:
@@ -293,7 +302,8 @@ class Plant:
 
     def lost_reason(self) -> str | None:
         """Why the pen counts as lost (docs/model.md, "Lost"), or None."""
-        dist = float(np.hypot(self.y[K.X], self.y[K.Y]))
+        y = self.y
+        dist = math.hypot(y[K.X], y[K.Y])
         if dist > self.max_distance:
             why = f"pen centre {dist * 1e3:.1f} mm from the wrist axis (> {self.max_distance * 1e3:g} mm)"
             speed = float(np.hypot(self.y[K.VX], self.y[K.VY]))
