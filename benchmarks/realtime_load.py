@@ -1,7 +1,7 @@
 """The real-time node graph under load (issue 9): does the pen stay held when the machine is busy?
 
     .venv/bin/python benchmarks/realtime_load.py [--runs 5] [--duration 60] [--kinds predictive,study]
-                                                 [--burners 2] [--set key=value ...]
+                                                 [--burners 2] [--set key=value ...] [--keep DIR]
 
 Runs ``pen-hand run --realtime --duration D --set pen_controller.kind=NAME --json`` RUNS times per
 controller while BURNERS CPU-bound processes of normal priority keep the cores busy (one per core
@@ -85,6 +85,12 @@ def main() -> int:
     ap.add_argument("--kinds", default=f"{DELAY_TOLERANT},study", help="controllers, comma-separated")
     ap.add_argument("--burners", type=int, default=os.cpu_count() or 2, help="CPU-bound load processes")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    ap.add_argument(
+        "--keep",
+        type=Path,
+        metavar="DIR",
+        help="keep each run's folder (bag, logs, summary.json) under DIR/KIND-I (default: a temporary folder, removed)",
+    )
     args = ap.parse_args()
     import multiprocessing as mp
 
@@ -94,7 +100,9 @@ def main() -> int:
         b.start()
     results: dict[str, list] = {k: [] for k in kinds}
     try:
-        with tempfile.TemporaryDirectory(prefix="pen_rt_load_") as tmp:
+        with tempfile.TemporaryDirectory(prefix="pen_rt_load_") as tmp_dir:
+            tmp = args.keep if args.keep is not None else Path(tmp_dir)
+            tmp.mkdir(parents=True, exist_ok=True)
             for i in range(args.runs):
                 for kind in kinds:
                     r = one_run(kind, args.duration, args.set, Path(tmp) / f"{kind}-{i}")
