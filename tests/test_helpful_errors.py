@@ -74,3 +74,20 @@ def test_drop_refuses_a_bad_argument_before_the_heavy_imports(args, message):
     assert "CODE 2 NUMBA False" in done.stdout, (done.stdout, done.stderr)
     assert message in done.stderr, done.stderr
     assert wall < 20, wall  # generous: a busy machine; the kernel's import is what is excluded above
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--realtime", "--rt-priority", "0"], "--rt-priority 0: allowed: 1 to 99"),
+        (["--realtime", "--rt-priority", "100"], "--rt-priority 100: allowed: 1 to 99"),
+        (["--rt-priority", "50"], "--rt-priority applies to --realtime or --keep-alive runs"),
+        (["--in-process", "--rt-priority", "50"], "--rt-priority applies to --realtime or --keep-alive runs"),
+    ],
+)
+def test_a_bad_rt_priority_is_refused_before_anything_runs(args, message, tmp_path, capsys):
+    from pen_hand.cli import main
+
+    assert main(["run", "--out", str(tmp_path / "run"), *args]) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "run").exists()  # nothing ran

@@ -3,6 +3,7 @@ domain choice, process supervision, start barrier, hang detection, summary."""
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import signal
@@ -152,9 +153,14 @@ def test_exit_codes_and_log_tails_in_words(tmp_path):
 
 def test_a_process_that_ends_is_named_and_stop_reports_every_exit_code(tmp_path):
     procs = processes.NodeProcesses(tmp_path)
-    procs.start("sleeper", [sys.executable, "-c", "import time; time.sleep(30)"], {})
+    procs.start("sleeper", [sys.executable, "-c", "import time; print('up', flush=True); time.sleep(30)"], {})
     procs.start("quitter", [sys.executable, "-c", "print('bye'); raise SystemExit(4)"], {})
     procs.procs["quitter"].wait(timeout=30)
+    # a SIGINT that lands before the child has exec'd Python is caught by the parent's inherited
+    # handler and lost (then only the grace's SIGKILL ends it): wait until the sleeper runs
+    deadline = time.monotonic() + 60
+    while "up" not in procs.log_path("sleeper").read_text() and time.monotonic() < deadline:
+        time.sleep(0.01)
     with pytest.raises(RunFailure) as err:
         procs.check()
     assert err.value.node == "quitter" and "exited with code 4; last log line: bye" in err.value.reason
@@ -162,6 +168,23 @@ def test_a_process_that_ends_is_named_and_stop_reports_every_exit_code(tmp_path)
     codes = procs.stop()
     assert time.monotonic() - t0 < processes.STOP_GRACE_S
     assert codes == {"sleeper": -signal.SIGINT, "quitter": 4}
+
+
+def test_a_node_stops_on_sigint_even_when_its_parent_ignores_it(tmp_path):
+    # an ignored signal is inherited across exec (a background job of a script ignores SIGINT):
+    # the node must still stop on the orchestrator's SIGINT, not be killed after the grace
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        procs = processes.NodeProcesses(tmp_path)
+        procs.start("sleeper", [sys.executable, "-c", "import time; print('up', flush=True); time.sleep(30)"], {})
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    deadline = time.monotonic() + 60
+    while "up" not in procs.log_path("sleeper").read_text() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    t0 = time.monotonic()
+    assert procs.stop() == {"sleeper": -signal.SIGINT}
+    assert time.monotonic() - t0 < processes.STOP_GRACE_S
 
 
 # ---------------------------------------------------------------- barrier
@@ -297,3 +320,36 @@ def test_hang_timeout_comes_from_the_environment_and_is_checked(monkeypatch):
         monkeypatch.setenv("PEN_HAND_HANG_TIMEOUT", bad)
         with pytest.raises(ValueError, match="PEN_HAND_HANG_TIMEOUT"):
             hang_timeout_s()
+
+
+def test_the_controller_s_notes_are_summarised_in_ms(tmp_path):
+    logs = tmp_path / "logs"
+    logs.mkdir()
+    rows = [
+        [k * 10_000_000, {"command_stamp": k * 10_000_000, "motor_latency_ns": lat}]
+        for k, lat in enumerate([50_000_000, 30_000_000, 30_000_000, 40_000_000])
+    ]
+    (logs / "pen_controller.timing.json").write_text(json.dumps({"node": "pen_controller", "rows": rows}))
+    notes = run_summary.controller_notes_ms(tmp_path)
+    assert notes == {"motor_latency": {"p50": 35.0, "min": 30.0, "max": 50.0, "last": 40.0, "n": 4}}
+    # a controller that notes nothing, or a node that wrote no file: nothing, no error
+    assert run_summary.controller_notes_ms(tmp_path / "nowhere") == {}
+
+
+def test_a_node_s_scheduling_policy_is_read_back_as_granted():
+    import subprocess
+
+    assert processes.scheduling_policy(os.getpid()) == "other"
+    probe = "import os; print(os.sched_getscheduler(0) == os.SCHED_FIFO)"
+    child = subprocess.Popen(
+        [sys.executable, "-c", "import sys; sys.stdin.read(); " + probe],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+        preexec_fn=processes.realtime_priority_setter(10),
+    )
+    seen = processes.scheduling_policy(child.pid)  # what the parent reports in summary.json
+    out, _ = child.communicate("", timeout=60)
+    # granted (CAP_SYS_NICE, as root here) or refused (an ordinary user): the report says which
+    assert seen in ("fifo", "other")
+    assert (seen == "fifo") == (out.strip() == "True")

@@ -139,6 +139,9 @@ def test_latency_identifier_recovers_the_motor_latency_of_a_model_plant():
         history.append((now + 10 * MS, state))
     assert c.latency_ns == 40 * MS
     assert max(abs(x) for x in state) > 0.1  # the test excited the model
+    # what the node logs per sample: the latency in use and the horizon (20 ms sensed late + 40 ms
+    # motor latency + the hold lead of half a period)
+    assert c.notes() == {"motor_latency_ns": 40 * MS, "horizon_ns": 65 * MS}
 
 
 def test_reference_and_hold():

@@ -113,6 +113,10 @@ class ImpedanceController:
             f_l += self.servo_kp * centre + self.servo_kd * centre_rate - self.servo_kv * perception.finger_lower_rate
         return Command(torque, f_u, f_l, now_ns)
 
+    def notes(self) -> dict[str, int]:
+        """Inner state to log per sample: none (eqs 5.3 and 5.10 keep nothing the command does not show)."""
+        return {}
+
     def update(self, perception: Perception, estimate: Estimate, now_ns: int) -> Command:
         """Command for this sensor period: a fresh one every control period, else the held one.
 

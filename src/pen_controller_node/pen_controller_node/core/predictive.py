@@ -394,6 +394,11 @@ class PredictiveController:
             self.sent.popleft()
         return Command(torque, f_u, f_l, now_ns)
 
+    def notes(self) -> dict[str, int]:
+        """Inner state to log per sample [ns]: the motor latency in use (identified, or the prior
+        τ_m) and the last prediction's horizon (from the sensed instant to the instant predicted for)."""
+        return {"motor_latency_ns": int(self.latency_ns), "horizon_ns": int(round(self.horizon * 1e9))}
+
     def update(self, perception: Perception, estimate: Estimate, now_ns: int) -> Command:
         """Command for this sensor period: a fresh one every control period, else the held one.
 

@@ -6,6 +6,7 @@ Every controller has the same interface, the one the in-process loop and the
     controller.update(perception, estimate, now_ns) -> Command   # once per sensor period
     controller.reference(t) -> (q_r, q̇_r)
     controller.reset()
+    controller.notes() -> {name: int}   # optional: inner state the node logs per sample
 """
 
 from __future__ import annotations
@@ -28,6 +29,8 @@ class Controller(Protocol):
     def reference(self, t: float) -> tuple[float, float]: ...
 
     def update(self, perception: Perception, estimate: Estimate, now_ns: int) -> Command: ...
+
+    # optional, so not declared here: ``notes() -> dict[str, int]`` (the node logs it per sample)
 
 
 #: the selectable kinds (the schema's ``pen_controller.kind`` choices)

@@ -17,6 +17,18 @@ k T_s: exactly one arrives per tick, so the tick is known without reading a
 clock and the graph stays bit-identical to the in-process loop);
 ``clock_mode: realtime`` reads the node's clock (sim time on ``/clock``).
 
+In real time the controller also keeps its own control clock: a timer of one
+sensor period (sim time) that, when no command has been published for more
+than a period and a half because no sample arrived (the sensing pipeline
+stalled on a busy machine: 100 ms and more were measured), computes a command
+from the newest sample it has, for the tick ``now``, as the in-process loop
+does at every tick; the predictive controller then predicts over the longer
+horizon.  Without it the hand held one torque for the whole stall and the pen
+was lost after stalls of 80-200 ms that the same controller rides out when it
+keeps ticking (docs/model.md, "Stalls" [A-control-clock]).  It bridges at
+most ``bridge_max_age`` of sensing silence (then the hand holds); counted in
+``logs/pen_controller.timing.json`` as ``commands_bridged``.
+
 Live-tunable parameters (``ros2 param set /pen_controller reference.frequency 12.0``):
 the reference, K_T, D_T and the grasp gains; a change rebuilds the controller
 core (its held command restarts).  Every other parameter is read at start-up.
@@ -24,6 +36,7 @@ core (its held command restarts).  Every other parameter is read at start-up.
 
 from __future__ import annotations
 
+import math
 import sys
 
 from rcl_interfaces.msg import ParameterDescriptor
@@ -34,9 +47,14 @@ from pen_common.ros.estimate_msgs import estimate_from_messages
 from pen_common.ros.node_shell import ShellNode
 from pen_common.ros.perception_msgs import perception_from_messages
 from pen_common.ros.spin import spin
+from pen_controller_node.core.control_clock import bridge_due
 from pen_controller_node.core.select import make_controller
 
-__all__ = ["ControllerNode", "LIVE", "main"]
+__all__ = ["ControllerNode", "LIVE", "BRIDGE_MAX_AGE_S", "main"]
+
+#: s, the longest sensing silence the real-time control clock bridges [A-control-clock]: the
+#: predictive controller's longest prediction (pen_controller.predictive.max_horizon, 0.3 s)
+BRIDGE_MAX_AGE_S = 0.3
 
 LIVE = (
     "grasp.penetration_ref",
@@ -60,14 +78,30 @@ class ControllerNode(ShellNode):
                     "the node's clock (sim time); allowed: lockstep or realtime",
                     read_only=True,
                 ),
-            )
+            ),
+            "bridge_max_age": (
+                BRIDGE_MAX_AGE_S,
+                ParameterDescriptor(
+                    description="s, realtime only: the longest sensing silence the control clock bridges with "
+                    "commands from the newest sample (0: none, answer samples only); allowed: >= 0",
+                    read_only=True,
+                ),
+            ),
         }
         super().__init__(graph.CONTROLLER, live=LIVE, extra=extra, **kwargs)
         self.mode = self.get_parameter("clock_mode").value
         if self.mode not in ("lockstep", "realtime"):
             self._die(f"parameter 'clock_mode' = {self.mode!r}: allowed: lockstep or realtime")
         self.period_ns = int(round(self.cfg.world.timing.sensor_period * 1e9))
+        bridge = self.get_parameter("bridge_max_age").value
+        if not isinstance(bridge, int | float) or not math.isfinite(bridge) or bridge < 0:
+            self._die(f"parameter 'bridge_max_age' = {bridge!r}: allowed: a number of seconds >= 0")
+        self.bridge_max_age_ns = int(round(float(bridge) * 1e9))
         self.ticks = 0
+        self.newest: tuple | None = None  # (perception, estimate) of the newest sample received
+        self.last_command_ns: int | None = None  # the control tick of the last command published
+        self.last_answered_ns: int | None = None  # ... of the last one that answered an arriving sample
+        self.commands_bridged = 0
         self.controller = make_controller(self.cfg)
         self.messages = CommandMessages()
         self.make_publishers()
@@ -75,6 +109,9 @@ class ControllerNode(ShellNode):
         self.pub_stamped = self.pubs[graph.STAMPED_COMMAND_TOPIC]
         self.n_perception = len(graph.PERCEPTION_INPUTS)
         self.subscribe_synced(graph.PERCEPTION_INPUTS + graph.ESTIMATE_INPUTS, self.on_sample)
+        if self.mode == "realtime" and self.bridge_max_age_ns > 0:
+            # the control clock: the node's clock is sim time (/clock), so it ticks with the hand
+            self.create_timer(self.cfg.world.timing.sensor_period, self.on_control_tick)
         self.start_ready_announcements()
 
     def on_config_change(self, cfg) -> None:
@@ -90,9 +127,42 @@ class ControllerNode(ShellNode):
         n = self.n_perception
         perception = perception_from_messages(*row[:n])
         estimate = estimate_from_messages(*row[n:])
-        command = self.controller.update(perception, estimate, self.now_ns())
-        self.timing.note(perception.t_ns, "command_stamp", command.t_ns)
+        if self.newest is None or perception.t_ns > self.newest[0].t_ns:
+            self.newest = (perception, estimate)
+        self.answer(perception, estimate, self.now_ns())
         self.ticks += 1
+
+    def on_control_tick(self) -> None:
+        """Real time: a command from the newest sample when no arriving sample was answered for
+        1.5 periods (the module docstring's control clock)."""
+        if self.newest is None:
+            return
+        now = self.now_ns()
+        perception, estimate = self.newest
+        due = bridge_due(
+            now,
+            last_answered_ns=self.last_answered_ns,
+            last_command_ns=self.last_command_ns,
+            newest_sample_ns=perception.t_ns,
+            period_ns=self.period_ns,
+            max_age_ns=self.bridge_max_age_ns,
+        )
+        if not due:
+            return
+        self.commands_bridged += 1
+        self.timing.note(now, "commands_bridged", self.commands_bridged)
+        self.answer(perception, estimate, now, noted=False)
+
+    def answer(self, perception, estimate, now_ns: int, noted: bool = True) -> None:
+        """Compute and publish the command for the tick ``now_ns`` from this sample."""
+        command = self.controller.update(perception, estimate, now_ns)
+        if noted:  # answering a sample; the stage timing joins the sample to its command
+            self.last_answered_ns = now_ns
+            self.timing.note(perception.t_ns, "command_stamp", command.t_ns)
+            notes = getattr(self.controller, "notes", None)  # optional (select.Controller)
+            for name, value in (notes() if notes is not None else {}).items():
+                self.timing.note(perception.t_ns, name, value)
+        self.last_command_ns = now_ns
         unstamped, stamped = self.messages.fill(command)
         self.pub.publish(unstamped)
         self.pub_stamped.publish(stamped)

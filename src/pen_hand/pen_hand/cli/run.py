@@ -59,6 +59,15 @@ def register(subparsers) -> None:
         help="node graph only: run in real time until Ctrl-C (for ros2 topic echo and the like)",
     )
     p.add_argument(
+        "--rt-priority",
+        metavar="N",
+        type=int,
+        default=None,
+        help="with --realtime/--keep-alive: run the four nodes SCHED_FIFO at priority N (1-99), as "
+        "ros2_control runs its loop; needs CAP_SYS_NICE or `ulimit -r` >= N, else said and ignored "
+        "(default: normal priority)",
+    )
+    p.add_argument(
         "--foxglove",
         action="store_true",
         help="node graph only: serve every topic over the Foxglove WebSocket protocol while the run lasts "
@@ -153,6 +162,11 @@ def main(args) -> int:
     cfg = load_config(args.config, args.set)
     duration = check_duration(args.duration) if args.duration is not None else cfg.get("pen_hand.duration")
     foxglove_port = _foxglove_port(args)
+    if args.rt_priority is not None:
+        if not 1 <= args.rt_priority <= 99:
+            raise ValueError(f"--rt-priority {args.rt_priority}: allowed: 1 to 99 (SCHED_FIFO priorities)")
+        if not (args.realtime or args.keep_alive):
+            raise ValueError("--rt-priority applies to --realtime or --keep-alive runs (lockstep needs no priority)")
     if not args.in_process:
         from pen_hand.ros.orchestrator import run_graph
 
@@ -176,6 +190,7 @@ def main(args) -> int:
             progress=args.progress,
             foxglove_port=foxglove_port,
             network=args.network or "localhost",
+            rt_priority=args.rt_priority or 0,
         )
         _ignore_late_signals()
         return code

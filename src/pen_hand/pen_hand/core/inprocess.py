@@ -20,7 +20,7 @@ import time
 
 from pen_common.core import wire
 from pen_common.core.params import Config, ConfigError
-from pen_controller_node.core.select import make_controller
+from pen_controller_node.core.select import Controller, make_controller
 from pen_estimator_node.core.estimator import PoseEstimator
 from pen_hand.core.trajectory import Trajectory, TrajectoryBuilder
 from pen_sim_node.core.plant import Plant, PlantFault, record_columns
@@ -44,7 +44,13 @@ def check_duration(duration) -> float:
 
 
 def run(
-    cfg: Config, duration: float | None = None, record_rate_hz: float | None = 1000.0, progress: bool = False
+    cfg: Config,
+    duration: float | None = None,
+    record_rate_hz: float | None = 1000.0,
+    progress: bool = False,
+    *,
+    controller: Controller | None = None,
+    sensors: SensorLayer | None = None,
 ) -> Trajectory:
     """Run the closed loop for ``duration`` simulated seconds (or until the pen is lost).
 
@@ -59,6 +65,12 @@ def run(
         Rounded to a whole number of physics steps, at most the physics rate.
     progress : bool
         Show a progress bar (tqdm).
+    controller : Controller, optional
+        A controller object to run instead of the one ``pen_controller.kind`` selects (the
+        interface of :class:`pen_controller_node.core.select.Controller`); it is reset first.
+    sensors : SensorLayer, optional
+        A sensor layer to run instead of ``SensorLayer(cfg)`` (e.g. one whose delivery
+        stalls, ``scripts/stall_study.py``); it is reset first.
 
     Returns
     -------
@@ -78,9 +90,15 @@ def run(
         record_every = max(1, int(round(1.0 / (record_rate_hz * dt))))
         capacity = (n_samples * int(round(sensor_period / dt))) // record_every + 2
     plant = Plant(cfg, record_every=record_every, record_capacity=capacity)
-    sensors = SensorLayer(cfg)
+    if sensors is None:
+        sensors = SensorLayer(cfg)
+    else:
+        sensors.reset()
     estimator = PoseEstimator(cfg)
-    controller = make_controller(cfg)
+    if controller is None:
+        controller = make_controller(cfg)
+    else:
+        controller.reset()
     steps = plant.steps_per_sample
     roundtrip = wire.estimate_roundtrip
 

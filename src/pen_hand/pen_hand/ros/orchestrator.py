@@ -63,7 +63,7 @@ from pen_hand.ros.domain import (
     reserve_domain_id,
     write_loopback_profile,
 )
-from pen_hand.ros.processes import NodeProcesses, allow_foreign, node_command
+from pen_hand.ros.processes import NodeProcesses, allow_foreign, node_command, scheduling_policy
 from pen_hand.ros.run_failure import RunFailure
 from pen_hand.ros.run_summary import (
     format_summary,
@@ -118,8 +118,11 @@ class Graph:
         keep_alive: bool,
         quiet: bool,
         progress: bool = False,
+        rt_priority: int = 0,
     ):
         self.folder = folder
+        self.rt_priority = rt_priority if realtime else 0
+        self.scheduling: dict[str, str | None] = {}  # per node: the policy it got
         self.progress = progress and stop_after > 0
         self.cfg = cfg
         self.realtime = realtime
@@ -163,13 +166,22 @@ class Graph:
         barrier = StartBarrier()
         for node in graph.NODES:
             extra_env, fds = barrier.child_side(node)
-            self.processes.start(
+            proc = self.processes.start(
                 node,
                 node_command(node, config_path, self.realtime, self.stop_after),
                 {**env, **extra_env},
                 pass_fds=fds,
+                rt_priority=self.rt_priority,
             )
+            self.scheduling[node] = scheduling_policy(proc.pid)
             barrier.spawned(node)
+        if self.rt_priority and any(p != "fifo" for p in self.scheduling.values()):
+            print(
+                f"pen-hand: --rt-priority {self.rt_priority}: SCHED_FIFO refused ({self.scheduling}); the nodes "
+                "run at normal priority (needs CAP_SYS_NICE or `ulimit -r` >= the priority)",
+                file=sys.stderr,
+                flush=True,
+            )
         if barrier.enabled:
             barrier.wait(timeout=STARTUP_TIMEOUT_S, check=self.processes.check, interrupted=lambda: self.interrupted)
             barrier.release(self.processes.stdins())
@@ -378,6 +390,7 @@ def run_graph(
     print_summary: bool = True,
     foxglove_port: int | None = None,
     network: str = "localhost",
+    rt_priority: int = 0,
 ) -> int:
     """Run the node graph (see the module docstring); returns the exit code.
 
@@ -407,6 +420,10 @@ def run_graph(
         ``localhost`` (default): every process binds loopback and shared memory only, through the
         Fast DDS profile written to ``<run>/fastdds_profile.xml``; ``ROS_STATIC_PEERS`` is ignored.
         ``subnet``: Fast DDS's defaults, ``ROS_STATIC_PEERS`` honoured (:mod:`pen_hand.ros.domain`).
+    rt_priority : int
+        Real time only: 0 (default) the nodes run at normal priority; 1-99 they ask for
+        ``SCHED_FIFO`` at this priority (refused without the privilege: said, and recorded in
+        ``summary.json``'s ``scheduling``) [A-rt-priority].
 
     Raises
     ------
@@ -422,6 +439,8 @@ def run_graph(
         allow_foreign()  # and a bad $PEN_HAND_ALLOW_FOREIGN
         if network not in NETWORKS:
             raise ValueError(f"--network {network!r}: allowed: {', '.join(NETWORKS)}")
+        if not (isinstance(rt_priority, int) and 0 <= rt_priority <= 99):
+            raise ValueError(f"rt_priority = {rt_priority!r}: allowed: an integer 0 (off) to 99")
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
     bridge = None
@@ -455,7 +474,7 @@ def run_graph(
         else:
             os.environ.pop(key, None)
 
-    g = Graph(folder, cfg, realtime, stop_after, keep_alive, quiet, progress=progress)
+    g = Graph(folder, cfg, realtime, stop_after, keep_alive, quiet, progress=progress, rt_priority=rt_priority)
     g.bridge = bridge
     if bridge is not None:
         # said even with --json (on stderr then): a client needs the port, and 0 picks one
@@ -534,6 +553,7 @@ def run_graph(
         else:
             summary["foreign_nodes"] = g.strangers.strangers() if g.strangers is not None else []
             summary["network"] = network_record(network, profile, g.processes.shm_removed)
+            summary["scheduling"] = {"rt_priority": g.rt_priority, "nodes": g.scheduling}
             summary_unwritten = try_write_summary(folder, summary)
     except BaseException:
         _restore(old)

@@ -39,6 +39,55 @@ __all__ = [
 STOP_GRACE_S = 5.0  # SIGINT -> SIGKILL
 
 
+def realtime_priority_setter(priority: int):
+    """A ``preexec_fn`` part: in the child before ``exec``, ask for ``SCHED_FIFO`` at ``priority``
+    (1-99) so the node and every thread it starts (DDS's too) run before normal-priority work,
+    as ros2_control's controller manager asks for its loop; a refusal (no CAP_SYS_NICE, rtprio
+    limit 0) leaves the normal policy: the parent reads which one the child got
+    (:func:`scheduling_policy`)."""
+
+    def set_priority() -> None:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        except (OSError, AttributeError):
+            pass
+
+    return set_priority
+
+
+def scheduling_policy(pid: int) -> str | None:
+    """``fifo``, ``rr``, ``other`` (normal), ... of the process ``pid``; None when it cannot be read."""
+    try:
+        policy = os.sched_getscheduler(pid)
+    except (OSError, AttributeError):
+        return None
+    names = {getattr(os, n): n[6:].lower() for n in dir(os) if n.startswith("SCHED_") and n != "SCHED_RESET_ON_FORK"}
+    return names.get(policy, str(policy))
+
+
+def default_stop_signals() -> None:
+    """In a child before ``exec``: SIGINT and SIGTERM back to their default disposition.
+
+    An ignored signal stays ignored across ``exec``, and Python then installs no handler for it:
+    started from a shell that ignores SIGINT (a background job of a script, ``nohup``) or from a
+    parent that ignores it while it ends a run, a node would not stop on the orchestrator's
+    SIGINT and would be killed after the grace, its logs unwritten."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def _preexec(rt_priority: int):
+    set_priority = realtime_priority_setter(rt_priority) if rt_priority > 0 else None
+
+    def child() -> None:
+        set_pdeathsig()
+        default_stop_signals()
+        if set_priority is not None:
+            set_priority()
+
+    return child
+
+
 def set_pdeathsig() -> None:
     """In a child before ``exec``: SIGKILL when the parent dies (``prctl(PR_SET_PDEATHSIG)``).
 
@@ -181,7 +230,12 @@ class NodeProcesses:
         return self.folder / "logs" / f"{node}.log"
 
     def start(
-        self, node: str, cmd: list[str], env: Mapping[str, str], pass_fds: tuple[int, ...] = ()
+        self,
+        node: str,
+        cmd: list[str],
+        env: Mapping[str, str],
+        pass_fds: tuple[int, ...] = (),
+        rt_priority: int = 0,
     ) -> subprocess.Popen:
         """Start ``node`` (own session, stdin a pipe, output to its log).
 
@@ -195,6 +249,9 @@ class NodeProcesses:
             Its whole environment.
         pass_fds : tuple of int
             File descriptors it inherits (the start barrier's pipe).
+        rt_priority : int
+            0: the normal scheduling policy; 1-99: ask for ``SCHED_FIFO`` at this priority
+            (:func:`realtime_priority_setter`; what was granted: :func:`scheduling_policy`).
 
         Returns
         -------
@@ -212,7 +269,7 @@ class NodeProcesses:
             stdin=subprocess.PIPE,
             pass_fds=pass_fds,
             start_new_session=True,
-            preexec_fn=set_pdeathsig,
+            preexec_fn=_preexec(rt_priority),
         )
         self.say(f"pen-hand: started {node} (pid {self.procs[node].pid})")
         return self.procs[node]

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import math
+import statistics
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -209,6 +210,32 @@ def stage_latencies_ms(folder: Path) -> dict[str, dict[str, float]]:
     return out
 
 
+def controller_notes_ms(folder: Path) -> dict[str, dict[str, float]]:
+    """The controller's per-sample notes ending in ``_ns`` (``Controller.notes``: the predictive
+    controller's ``motor_latency_ns`` and ``horizon_ns``) from ``logs/pen_controller.timing.json``,
+    as {name without ``_ns``: {p50, min, max, last, n}} in ms; empty when it noted none or wrote nothing."""
+    path = Path(folder) / "logs" / "pen_controller.timing.json"
+    try:
+        rows = json.loads(path.read_text())["rows"]
+    except (OSError, ValueError, KeyError):
+        return {}
+    series: dict[str, list[float]] = {}
+    for _, marks in sorted(rows, key=lambda r: int(r[0])):
+        for name, value in marks.items():
+            if name.endswith("_ns") and name != "command_stamp":
+                series.setdefault(name[: -len("_ns")], []).append(value * 1e-6)
+    return {
+        name: {
+            "p50": float(statistics.median(v)),
+            "min": float(min(v)),
+            "max": float(max(v)),
+            "last": float(v[-1]),
+            "n": len(v),
+        }
+        for name, v in series.items()
+    }
+
+
 def recorded_messages(recorder, folder: Path) -> tuple[list, str]:
     """Every recorded message, decoded, and where they came from.
 
@@ -313,6 +340,7 @@ def summarise(
             "tick_latency_ms_p99": p99,
             "hop_latency_ms": stage_latencies_ms(folder),
             "recorder_hop_latency_ms": hop_latencies_ms(timed),
+            "controller_notes_ms": controller_notes_ms(folder),
             "summary_source": source,
             "run_complete": recorder.run_status is not None,
             "failure": failure_record(failure),
