@@ -62,7 +62,11 @@ def hang_timeout_s() -> float:
 
 
 END_WAIT_MAX_S = 60.0  # after the end of the run, wait at most this long for the recorder to catch up
-END_GRACE_S = 1.0  # ... or until no message has arrived for this long
+# ... or until no message has arrived for this long: longer than Fast DDS's heartbeat period (3 s by
+# default), at which a reliable writer tells a reader what it missed (samples a busy machine drops in
+# transport at the end of a run arrive only then; with 1 s a lockstep run of two graphs on 2 cores was
+# failed for a bag missing its last 55 samples)
+END_GRACE_S = 4.0
 
 Stages = Sequence[tuple[str, tuple[str, ...]]]
 #: pipeline stages, in order: a stage has finished a sample once all its per-sample topics are out
