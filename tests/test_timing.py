@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from pen_common.core.latency import LatencyLine
+from pen_common.core.latency import LatencyLine, Playout
 from pen_common.core.params import ConfigError, load_config
 from pen_common.core.records import Command
 from pen_common.core.sections import Latency
@@ -162,3 +162,14 @@ def test_a_stamped_command_round_trips_and_bad_ones_are_refused():
         bad = JointState(name=name, effort=effort)
         with pytest.raises(ValueError, match=why):
             command_from_stamped(bad)
+
+
+def test_of_two_commands_for_one_tick_the_later_arrival_is_applied():
+    # the real-time controller may send two for one tick: its control clock's, then its answer to a
+    # sample that came late (fresher data); the hand applies the later one and counts the other
+    for mode in ("newest", "adaptive"):
+        p = Playout(mode, window=10)
+        p.offer("bridged", 5, 5)
+        p.offer("answer", 5, 5)
+        assert p.take(5) == ("answer", True)
+        assert p.overtaken == 1

@@ -129,8 +129,10 @@ class Playout(Generic[T]):
         due = tick - self.playout
         eligible = [x for x in self.arrived if x[0] <= due]
         if eligible:
-            sent, item = max(eligible, key=lambda x: x[0])
-            self.overtaken += sum(1 for x in eligible if x[0] < sent)
+            # the newest stamp; of two with the same stamp (the real-time controller's control clock
+            # and its answer to a late sample, for one tick) the one that arrived last
+            sent, item = max(reversed(eligible), key=lambda x: x[0])
+            self.overtaken += len(eligible) - 1
             self.arrived = [x for x in self.arrived if x[0] > sent]
             self.current, self.current_sent = item, sent
             return item, True
