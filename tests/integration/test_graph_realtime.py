@@ -23,14 +23,20 @@ DURATION = 6.0  # s on the reference machine; longer where the graph starts slow
 STALL_S = 0.15
 
 
-def _call(node, client, request, timeout):
+def _call(node, client, request, timeout, attempts=3):
+    """The service's answer, asked as a user would: again if none came (the first request of a new
+    client can be lost while the server's response writer is still matching the client's reader:
+    wait_for_service sees only the request side; seen once in a fresh-clone run, 2026-12-15)."""
     assert client.wait_for_service(timeout_sec=timeout), client.srv_name
-    future = client.call_async(request)
-    deadline = time.monotonic() + timeout
-    while not future.done() and time.monotonic() < deadline:
-        node.executor_spin(0.05)
-    assert future.done(), client.srv_name
-    return future.result()
+    for _ in range(attempts):
+        future = client.call_async(request)
+        deadline = time.monotonic() + timeout
+        while not future.done() and time.monotonic() < deadline:
+            node.executor_spin(0.05)
+        if future.done():
+            return future.result()
+        client.remove_pending_request(future)
+    raise AssertionError(f"{client.srv_name}: no answer to {attempts} requests of {timeout:g} s each")
 
 
 @pytest.fixture(scope="module")
