@@ -24,9 +24,10 @@ STALL_S = 0.15
 
 
 def _call(node, client, request, timeout, attempts=3):
-    """The service's answer, asked as a user would: again if none came (the first request of a new
-    client can be lost while the server's response writer is still matching the client's reader:
-    wait_for_service sees only the request side; seen once in a fresh-clone run, 2026-12-15)."""
+    """The service's answer, asked as a user would: again if none came.  The first request of a new
+    client can go unanswered: the server waits at most 100 ms for the client's response reader to
+    match before it sends (ros2/rmw_fastrtps#390), and discovery on a busy machine can take longer
+    (seen once in a fresh-clone run, 2026-12-15)."""
     assert client.wait_for_service(timeout_sec=timeout), client.srv_name
     for _ in range(attempts):
         future = client.call_async(request)
