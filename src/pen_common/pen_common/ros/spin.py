@@ -6,6 +6,7 @@ recorder use :func:`make_executor` too.
 
 from __future__ import annotations
 
+import gc
 import os
 import signal
 import sys
@@ -51,6 +52,20 @@ def wait_at_start_barrier() -> None:
         pass
 
 
+def freeze_startup_objects() -> None:
+    """Move every object alive after start-up out of the garbage collector's reach (``gc.freeze``).
+
+    A node holds some 130 000 objects once its imports (rclpy, numpy, numba, the messages) and its
+    core are built; each full (generation-2) collection walked them all, pausing the node for
+    18-91 ms on this 2-core machine under load (measured with ``gc.callbacks`` in loaded real-time
+    runs, 2026-12-15): the 90-110 ms stalls that lost the pen (docs/model.md, "Stalls").  They live
+    as long as the node, so nothing is lost by never collecting them; what is created later is
+    collected as before.
+    """
+    gc.collect()
+    gc.freeze()
+
+
 def spin(node_factory: Callable[[], Node], args: list[str] | None = None) -> int:
     """Create the node and spin it until Ctrl-C / SIGTERM / shutdown; exit code.
 
@@ -78,6 +93,7 @@ def spin(node_factory: Callable[[], Node], args: list[str] | None = None) -> int
         node = node_factory()
         executor = make_executor()
         executor.add_node(node)
+        freeze_startup_objects()
         while rclpy.ok() and not stop:
             try:
                 executor.spin_once(timeout_sec=0.2)
