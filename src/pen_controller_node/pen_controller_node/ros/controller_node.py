@@ -50,11 +50,11 @@ from pen_common.ros.spin import spin
 from pen_controller_node.core.control_clock import bridge_due
 from pen_controller_node.core.select import make_controller
 
-__all__ = ["ControllerNode", "LIVE", "BRIDGE_MAX_AGE_S", "main"]
+__all__ = ["ControllerNode", "LIVE", "main"]
 
-#: s, the longest sensing silence the real-time control clock bridges [A-control-clock]: the
-#: predictive controller's longest prediction (pen_controller.predictive.max_horizon, 0.3 s)
-BRIDGE_MAX_AGE_S = 0.3
+#: ``bridge_max_age`` default: take pen_controller.predictive.max_horizon from the configuration
+#: (the longest prediction the delay-tolerant controller makes) [A-control-clock]
+BRIDGE_FROM_CONFIG = -1.0
 
 LIVE = (
     "grasp.penetration_ref",
@@ -80,10 +80,11 @@ class ControllerNode(ShellNode):
                 ),
             ),
             "bridge_max_age": (
-                BRIDGE_MAX_AGE_S,
+                BRIDGE_FROM_CONFIG,
                 ParameterDescriptor(
                     description="s, realtime only: the longest sensing silence the control clock bridges with "
-                    "commands from the newest sample (0: none, answer samples only); allowed: >= 0",
+                    "commands from the newest sample (0: none, answer samples only; -1, the default: "
+                    "pen_controller.predictive.max_horizon); allowed: >= 0 or -1",
                     read_only=True,
                 ),
             ),
@@ -94,8 +95,10 @@ class ControllerNode(ShellNode):
             self._die(f"parameter 'clock_mode' = {self.mode!r}: allowed: lockstep or realtime")
         self.period_ns = int(round(self.cfg.world.timing.sensor_period * 1e9))
         bridge = self.get_parameter("bridge_max_age").value
+        if bridge == BRIDGE_FROM_CONFIG:
+            bridge = self.cfg.controller.predictive.max_horizon
         if not isinstance(bridge, int | float) or not math.isfinite(bridge) or bridge < 0:
-            self._die(f"parameter 'bridge_max_age' = {bridge!r}: allowed: a number of seconds >= 0")
+            self._die(f"parameter 'bridge_max_age' = {bridge!r}: allowed: a number of seconds >= 0, or -1")
         self.bridge_max_age_ns = int(round(float(bridge) * 1e9))
         self.ticks = 0
         self.newest: tuple | None = None  # (perception, estimate) of the newest sample received
