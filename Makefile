@@ -8,7 +8,7 @@
 #
 # The set-up needs only `python3` (3.11 on this machine kind) and PyPI: it
 # creates .venv, installs the pinned requirements.txt (ROS 2 Jazzy's rclpy and
-# messages included, as wheels) and the five src/ packages in editable mode,
+# messages included, as wheels) and the six src/ packages in editable mode,
 # built by the pinned setuptools (--no-build-isolation: nothing unpinned).
 
 SHELL := /bin/bash
@@ -19,7 +19,8 @@ PYTHON ?= python3
 VENV := .venv
 VPY := $(VENV)/bin/python
 PIP_VERSION := 26.3
-PACKAGES := pen_common pen_sim_node pen_estimator_node pen_controller_node pen_hand
+# in dependency order: pen_lab (the lab) depends on pen_hand (the product), never the other way
+PACKAGES := pen_common pen_sim_node pen_estimator_node pen_controller_node pen_hand pen_lab
 SETUP_FILES := $(foreach p,$(PACKAGES),src/$(p)/setup.py src/$(p)/setup.cfg)
 # tf2_msgs (/tf, /tf_static) is not on PyPI: built from its .msg into .venv by the ROS
 # interface generators of the pinned wheels (cmake and gcc of the machine; ~15 s)

@@ -30,7 +30,7 @@ def main() -> int:
     args = ap.parse_args()
     from pen_common.core.params import load_config
     from pen_common.core.schema import CONTROLLER_KINDS
-    from pen_hand.core.experiments.delays import DELAY_DURATION, JITTER_MS, critical_delays
+    from pen_lab.core.experiments.delays import DELAY_DURATION, JITTER_MS, critical_delays
 
     cfg = load_config(overrides=args.set)
     omega = cfg.controller.reference.frequency

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Plant speed: simulated seconds per wall second for 5 s of a grasped,
-oscillating pen (pen_sim_node.core.exercises.driven_grasp) at the configured step,
+oscillating pen (pen_lab.core.exercises.driven_grasp) at the configured step,
 on one core.  JIT compile (or cache load) time is reported apart.
 
     .venv/bin/python benchmarks/plant_speed.py [--duration S] [--repeat N] [--compare]
@@ -36,7 +36,7 @@ def main() -> int:
     )
     args = ap.parse_args()
     t0 = time.perf_counter()
-    from pen_sim_node.core.exercises import driven_grasp  # imports (and JIT-loads) the kernel
+    from pen_lab.core.exercises import driven_grasp  # imports (and JIT-loads) the kernel
 
     cfg = load_config()
     driven_grasp(cfg, duration=0.002)  # compile or load from the numba cache

@@ -9,7 +9,7 @@ included) are printed and reported beside them.
     python benchmarks/scale_speed.py [--n 40] [--seed 1] [--set key=value ...]
 
 Evaluates the N parameter sets of ``candidates_random(N, seed)`` with
-``evaluate_candidate(base_cfg, params)`` (pen_hand.core.experiments.calibrate) four
+``evaluate_candidate(base_cfg, params)`` (pen_lab.core.experiments.calibrate) four
 times: on local worker processes (``ProcessExecutor``; 1 worker is one worker
 process, not this one) with 1 and 2 workers, and on a ``distributed.LocalCluster``
 of 1 and 2 single-threaded worker processes.  The cold wall time runs from asking
@@ -53,7 +53,7 @@ def timed(make, tasks, workers: int, cfg) -> tuple[float, float, float, dict]:
     run.  Warm: the evaluations alone, every worker already warm: the engine's
     own overhead, which is what a long run pays.
     """
-    from pen_hand.core.experiments.calibrate import evaluate_candidate
+    from pen_lab.core.experiments.calibrate import evaluate_candidate
 
     t0 = time.perf_counter()
     with make() as ex:
@@ -78,14 +78,14 @@ def main() -> int:
     args = ap.parse_args()
     if args.n < 1:
         ap.error(f"--n = {args.n}: allowed: an integer >= 1")
-    from pen_hand.core.executor import SINGLE_THREADED
+    from pen_hand.core.threads import SINGLE_THREADED
 
     for key, value in SINGLE_THREADED.items():  # as `pen-hand` does, before numpy is imported
         os.environ.setdefault(key, value)
     from pen_common.core.params import load_config
-    from pen_hand.core.executor import Backend, ProcessExecutor, executor
-    from pen_hand.core.experiments.calibrate import candidates_random
     from pen_hand.core.inprocess import run
+    from pen_lab.core.executor import Backend, ProcessExecutor, executor
+    from pen_lab.core.experiments.calibrate import candidates_random
 
     cores = os.cpu_count() or 1
     cfg = load_config(overrides=args.set)

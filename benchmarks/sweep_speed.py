@@ -24,8 +24,8 @@ TARGET_S = 5.0  # issue 13: the full default sweep under 5 s wall with 2 workers
 
 
 def timed_sweep(cfg, jobs: int) -> tuple[float, int, int]:
-    from pen_hand.core.experiments.defaults import AMPLITUDE, DURATION
-    from pen_hand.core.experiments.sweep import SweepSpec, omega_grid, run_sweep
+    from pen_lab.core.experiments.defaults import AMPLITUDE, DURATION
+    from pen_lab.core.experiments.sweep import SweepSpec, omega_grid, run_sweep
 
     spec = SweepSpec(omegas=omega_grid(), amplitude=AMPLITUDE, duration=DURATION)  # Figure 6.3's grid
     with tempfile.TemporaryDirectory(prefix="sweep_speed_") as tmp:
@@ -43,8 +43,8 @@ def main() -> int:
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     args = ap.parse_args()
     from pen_common.core.params import load_config
-    from pen_hand.core.experiments.defaults import DURATION
     from pen_hand.core.inprocess import run
+    from pen_lab.core.experiments.defaults import DURATION
 
     cores = os.cpu_count() or 1
     jobs = args.jobs or cores

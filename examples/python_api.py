@@ -79,7 +79,7 @@ def main(argv: list[str] | None = None) -> int:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from pen_hand.core.experiments.sweep import SweepSpec, run_sweep
+    from pen_lab.core.experiments.sweep import SweepSpec, run_sweep
 
     result = run_sweep(SweepSpec(omegas=(4.0, 12.0, 19.0, 30.0)), load_config(), out / "sweep")  # 5 s each
     fig, ax = plt.subplots(figsize=(5, 3))

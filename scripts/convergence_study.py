@@ -2,7 +2,7 @@
 """Convergence study of the fixed physics step (issue 2, item 6; issue 10, item 3).
 
 For the section 4.3 drop (1 s) and an open-loop grasped oscillation
-(pen_sim_node.core.exercises.driven_grasp), run the plant at a ladder of steps, each
+(pen_lab.core.exercises.driven_grasp), run the plant at a ladder of steps, each
 half the previous, and report the rms change of q(t) (sampled every 1 ms) when
 the step is halved, relative to the rms of q.  Usage:
 
@@ -27,9 +27,9 @@ from typing import Any
 import numpy as np
 
 from pen_common.core.params import load_config
+from pen_lab.core.drop import DROP_DURATION, run_drop
+from pen_lab.core.exercises import driven_grasp
 from pen_sim_node.core import kernel as K
-from pen_sim_node.core.drop import DROP_DURATION, run_drop
-from pen_sim_node.core.exercises import driven_grasp
 
 STEPS = (1e-4, 5e-5, 2.5e-5, 1.25e-5, 6.25e-6)
 OVERRIDES: list[str] = []  # --set, applied to every run

@@ -5,7 +5,7 @@
 grasp."  For each selectable controller (``pen_controller.kind``) and forcing frequency ω
 (A = 0.7 rad), scan the total delay (half sensory, half motor, whole 10 ms periods) upwards until
 the pen is first lost within 20 s, without and with 0-30 ms of uniform jitter on each channel
-(pen_hand.core.experiments.delays).  Usage:
+(pen_lab.core.experiments.delays).  Usage:
 
     .venv/bin/python scripts/delay_study.py [--omegas 4,12,19,25,46,58] [--max-ms 250] [--png PATH]
                                             [--format png,svg,pdf] [--jobs N] [--set key=value ...]
@@ -26,13 +26,13 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=None)
     ap.add_argument("--set", dest="overrides", action="append", default=[])
     ap.add_argument("--png", help="draw the critical delay against ω (PNG, plus --format's beside it)")
-    from pen_hand.cli import add_format_arguments
+    from pen_lab.cli import add_format_arguments
 
     add_format_arguments(ap)
     args = ap.parse_args()
     from pen_common.core.params import load_config
     from pen_common.core.schema import CONTROLLER_KINDS
-    from pen_hand.core.experiments.delays import DELAY_DURATION, DELAY_OMEGAS, JITTER_MS, critical_delays
+    from pen_lab.core.experiments.delays import DELAY_DURATION, DELAY_OMEGAS, JITTER_MS, critical_delays
 
     base = load_config(overrides=args.overrides)
     omegas = tuple(float(w) for w in args.omegas.split(",")) if args.omegas else DELAY_OMEGAS
@@ -65,7 +65,7 @@ def main() -> None:
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        from pen_hand.core.experiments.figures import legend_outside, save_figure
+        from pen_lab.core.experiments.figures import legend_outside, save_figure
 
         fig, ax = plt.subplots(figsize=(7.5, 4.2))
         for kind, colour in zip(CONTROLLER_KINDS, ("tab:red", "tab:blue")):

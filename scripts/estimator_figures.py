@@ -19,10 +19,10 @@ import numpy as np
 
 from pen_common.core.params import load_config
 from pen_estimator_node.core.estimator import READINGS
-from pen_hand.core.experiments.defaults import DROP_FIGURE_DURATION, DROP_GAP, DROP_OFFSET
-from pen_hand.core.experiments.traces import contact_phases
 from pen_hand.core.inprocess import run
-from pen_sim_node.core.drop import drop_config
+from pen_lab.core.drop import drop_config
+from pen_lab.core.experiments.defaults import DROP_FIGURE_DURATION, DROP_GAP, DROP_OFFSET
+from pen_lab.core.experiments.traces import contact_phases
 
 
 def drop_figures(base) -> dict:

@@ -4,7 +4,7 @@
 For three gain sets (the study's K_T = 10, D_T = 0; the calibrated defaults;
 the soft grasp K_p,δ = 1000 N/m, δ_r = 1.25e-4 m) it prints
 
-1. the linear model (pen_controller_node.linear_model): most unstable pair
+1. the linear model (pen_lab.core.linear_model): most unstable pair
    of the ideal loop (reviewer's model: rolling stiffness only) and of the
    default linearisation (Hunt-Crossley normal damping, gravity, Coulomb
    friction as a describing function at V = 20 mm/s), the grasp loop's delay
@@ -34,7 +34,8 @@ from typing import Any
 import numpy as np
 
 from pen_common.core.params import load_config
-from pen_controller_node.core.linear_model import (
+from pen_hand.core.inprocess import run
+from pen_lab.core.linear_model import (
     IDEAL,
     Gains,
     Linearisation,
@@ -51,7 +52,6 @@ from pen_controller_node.core.linear_model import (
     rolling_stiffness,
     spectral_radius,
 )
-from pen_hand.core.inprocess import run
 
 OMEGAS = (4.0, 12.0, 19.0, 25.0, 46.0, 58.0)
 GAIN_SETS = {
@@ -183,7 +183,7 @@ def main() -> None:
     ap.add_argument("--png", help="draw poles / margins vs gain and predicted vs simulated critical delay")
     ap.add_argument("--max-ms", type=float, default=200.0, help="cap of the simulated delay scan")
     ap.add_argument("--quick", action="store_true", help="only ω = 19 rad/s (for a smoke test)")
-    from pen_hand.cli import add_format_arguments
+    from pen_lab.cli import add_format_arguments
 
     add_format_arguments(ap)
     args = ap.parse_args()
@@ -332,7 +332,7 @@ def draw(path, P, base0, out, formats=("png",)):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from pen_hand.core.experiments.figures import legend_outside, parse_formats, save_figure
+    from pen_lab.core.experiments.figures import legend_outside, parse_formats, save_figure
 
     formats = parse_formats(formats)
     g0 = Gains.from_config(base0)

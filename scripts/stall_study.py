@@ -26,7 +26,7 @@ import json
 import sys
 
 from pen_common.core.params import load_config
-from pen_hand.core.experiments.stalls import SCHEDULINGS, START_S, one
+from pen_lab.core.experiments.stalls import SCHEDULINGS, START_S, one
 
 
 def main() -> int:

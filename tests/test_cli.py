@@ -14,20 +14,37 @@ from pen_hand import cli
 PEN_HAND = Path(sys.executable).parent / "pen-hand"
 
 
+#: the verbs the installed packages register (entry-point group pen_hand.verbs), by package
+PRODUCT_VERBS = {"run": "pen_hand.cli.run", "animate": "pen_hand.cli.animate", "bag": "pen_hand.cli.bag"}
+LAB_VERBS = {
+    "drop": "pen_lab.cli.drop",
+    "sweep": "pen_lab.cli.sweep",
+    "portraits": "pen_lab.cli.portraits",
+    "report": "pen_lab.cli.report",
+    "calibrate": "pen_lab.cli.calibrate",
+}
+
+
 @pytest.fixture
 def extra_subcommands(tmp_path, monkeypatch):
-    """Write subcommand modules into a directory searched as part of the
-    pen_hand.cli package, and list them in SUBCOMMANDS."""
+    """Write verb modules into a directory on sys.path and make them the only registered verbs
+    (in place of the entry points of the installed packages)."""
 
     def add(**modules: str) -> None:
         for name, body in modules.items():
-            (tmp_path / f"{name}.py").write_text(textwrap.dedent(body))
-        monkeypatch.setattr(cli, "SUBCOMMANDS", tuple(modules))
-        for name in modules:
-            monkeypatch.delitem(sys.modules, f"pen_hand.cli.{name}", raising=False)
+            (tmp_path / f"verb_under_test_{name}.py").write_text(textwrap.dedent(body))
+            monkeypatch.delitem(sys.modules, f"verb_under_test_{name}", raising=False)
+        monkeypatch.setattr(cli, "verb_modules", lambda: {name: f"verb_under_test_{name}" for name in modules})
 
-    monkeypatch.setattr(cli, "__path__", [*cli.__path__, str(tmp_path)])
+    monkeypatch.syspath_prepend(str(tmp_path))
     return add
+
+
+def test_the_verbs_are_discovered_from_the_entry_points():
+    """pen_hand registers run, animate and bag; pen_lab the lab's verbs; --help lists them in a reading order."""
+    assert cli.verb_modules() == PRODUCT_VERBS | LAB_VERBS
+    names = list(cli.build_parser().commands)
+    assert names == ["drop", "run", "animate", "sweep", "portraits", "report", "calibrate", "bag"]
 
 
 RAISES = """
@@ -48,10 +65,34 @@ def test_subcommand_without_example_gets_a_help_line(extra_subcommands):
     assert "pen-hand ok --help" in parser.format_help()  # fallback example
 
 
-def test_broken_subcommand_import_is_not_hidden(extra_subcommands):
-    extra_subcommands(broken="import a_module_that_is_not_there_xyz\n")
-    with pytest.raises(ModuleNotFoundError, match="a_module_that_is_not_there_xyz"):
-        cli.build_parser()
+def test_a_broken_verb_is_one_warning_line_and_the_others_work(extra_subcommands, capsys):
+    extra_subcommands(
+        broken="import a_module_that_is_not_there_xyz\n",
+        empty="X = 1\n",
+        ok=RAISES.format(name="ok", exc="nothing", body="return 0"),
+    )
+    assert cli.main(["ok"]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 2, err
+    assert err[0].startswith("pen-hand: warning: command 'broken' (verb_under_test_broken) is not available: ")
+    assert "a_module_that_is_not_there_xyz" in err[0]
+    assert err[1].startswith("pen-hand: warning: command 'empty' (verb_under_test_empty) is not available: ")
+    assert "register" in err[1]
+    assert not any("Traceback" in line for line in err)
+
+
+def test_a_verb_whose_register_fails_is_one_warning_line(extra_subcommands, capsys):
+    extra_subcommands(
+        half="def register(subparsers):\n    subparsers.add_parser('half')\n    raise RuntimeError('oops')\n",
+        ok=RAISES.format(name="ok", exc="nothing", body="return 0"),
+    )
+    assert cli.main(["ok"]) == 0
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "command 'half' (verb_under_test_half) is not available: RuntimeError: oops" in err
+    with pytest.raises(SystemExit) as stop:
+        cli.main(["half"])
+    assert stop.value.code == 2
+    assert "command 'half' is not available" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize(
@@ -89,11 +130,10 @@ def test_no_command_is_a_usage_error(capsys):
 
 
 def test_installed_help_lists_every_subcommand_with_an_example():
-    """The console script in the venv answers --help with each subcommand that
-    exists in the source tree, and an example line for each, without importing
-    the heavy libraries."""
-    present = [n for n in cli.SUBCOMMANDS if (Path(cli.__file__).parent / f"{n}.py").is_file()]
-    assert present, "no subcommand module at all"
+    """The console script in the venv answers --help with each verb the installed packages register,
+    and an example line for each, without importing the heavy libraries."""
+    present = list(cli.verb_modules())
+    assert set(present) == set(PRODUCT_VERBS) | set(LAB_VERBS), "pen_hand or pen_lab not installed (make venv)"
     probe = (
         "import sys, runpy; sys.argv = ['pen-hand', '--help']\n"
         "try:\n    runpy.run_module('pen_hand', run_name='__main__')\n"
@@ -107,6 +147,7 @@ def test_installed_help_lists_every_subcommand_with_an_example():
     assert PEN_HAND.exists(), "pen-hand console script not installed in the venv (make venv)"
     shown = subprocess.run([str(PEN_HAND), "--help"], capture_output=True, text=True, timeout=60)
     assert shown.returncode == 0, shown.stderr
+    assert "warning" not in shown.stderr, shown.stderr
     examples = shown.stdout.partition("examples:")[2]
     for name in present:
         assert f"\n    {name} " in shown.stdout, name
@@ -200,7 +241,7 @@ def test_portraits_shows_progress_and_redraws_its_own_folder(tmp_path, capsys):
 
 def test_the_reports_progress_bars_carry_their_experiments_name(tmp_path, monkeypatch):
     from pen_common.core.params import load_config
-    from pen_hand.core.experiments import report, sweep
+    from pen_lab.core.experiments import report, sweep
 
     labels = []
 
@@ -219,7 +260,7 @@ def test_the_reports_progress_bars_carry_their_experiments_name(tmp_path, monkey
 
 def test_a_sweeps_progress_bar_shows_its_label(capsys):
     from pen_common.core.params import load_config
-    from pen_hand.core.experiments.sweep import SweepSpec, run_sweep
+    from pen_lab.core.experiments.sweep import SweepSpec, run_sweep
 
     spec = SweepSpec(omegas=(19.0,), duration=0.2)
     run_sweep(spec, load_config(), None, jobs=1, progress=True, label="bifurcation (2/3)")

@@ -7,7 +7,7 @@ import pytest
 
 from pen_common.core.params import load_config
 from pen_controller_node.core.control_clock import bridge_due
-from pen_hand.core.experiments.stalls import one
+from pen_lab.core.experiments.stalls import one
 
 MS = 1_000_000
 PERIOD = 10 * MS

@@ -10,9 +10,9 @@ import pytest
 from pen_common.core.params import load_config
 from pen_common.core.records import Perception
 from pen_estimator_node.core.estimator import PoseEstimator
-from pen_hand.core.experiments.traces import contact_phases
 from pen_hand.core.inprocess import run
-from pen_sim_node.core.drop import drop_config
+from pen_lab.core.drop import drop_config
+from pen_lab.core.experiments.traces import contact_phases
 
 CFG = load_config()
 W, TIP, I_P = CFG.get("pen.width"), CFG.get("finger.tip_radius"), CFG.get("pen.inertia")

@@ -11,10 +11,10 @@ import pytest
 from pen_common.core.params import load_config
 from pen_common.core.records import Perception
 from pen_estimator_node.core.estimator import READINGS, PoseEstimator
-from pen_hand.core.experiments.defaults import DROP_FIGURE_DURATION, DROP_GAP, DROP_OFFSET
-from pen_hand.core.experiments.traces import contact_phases
 from pen_hand.core.inprocess import run
-from pen_sim_node.core.drop import drop_config
+from pen_lab.core.drop import drop_config
+from pen_lab.core.experiments.defaults import DROP_FIGURE_DURATION, DROP_GAP, DROP_OFFSET
+from pen_lab.core.experiments.traces import contact_phases
 
 CFG = load_config()
 STUDY, MIDPOINT = (CFG.with_overrides(READINGS[k]) for k in ("study", "midpoint"))
@@ -196,8 +196,8 @@ def test_midpoint_needs_the_held_offset_in_the_drop():
 
 def test_the_report_carries_both_readings(tmp_path):
     """Figs 4.3-4.4 and report.json's drop figures hold both readings; report.md quotes both."""
-    from pen_hand.core.experiments.report import drop_figures, estimator_readings
-    from pen_hand.core.experiments.report_markdown import _readings_line
+    from pen_lab.core.experiments.report import drop_figures, estimator_readings
+    from pen_lab.core.experiments.report_markdown import _readings_line
 
     d = drop_figures(CFG, tmp_path, duration=0.3)
     for name in ("fig_4_3_estimator_accel.png", "fig_4_4_estimator_position.png"):

@@ -2,7 +2,7 @@
 worker's task rerun, finished points never recomputed, and clear errors for bad backends.
 
 The cluster tests start a real ``distributed.LocalCluster`` of two single-threaded worker
-processes (one for the module, through :func:`pen_hand.core.executor.local_cluster`); nothing
+processes (one for the module, through :func:`pen_lab.core.executor.local_cluster`); nothing
 is mocked.  Time-outs are generous: the machine is shared.
 """
 
@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from pen_hand.cli import main
-from pen_hand.core.executor import Backend, BackendError, DaskExecutor, executor
+from pen_lab.core.executor import Backend, BackendError, DaskExecutor, executor
 
 distributed = pytest.importorskip("distributed")
 
@@ -28,7 +28,7 @@ NOT_COMPARED = {"wall_s"}
 
 @pytest.fixture(scope="module")
 def cluster():
-    from pen_hand.core.executor import local_cluster
+    from pen_lab.core.executor import local_cluster
 
     c = local_cluster(2)
     try:
@@ -206,7 +206,7 @@ def test_cli_help_explains_the_backend_options(capsys):
 
 @pytest.mark.slow
 def test_sweep_rows_identical_on_serial_processes_and_dask(backend, cfg):
-    from pen_hand.core.experiments.sweep import SweepSpec, run_sweep
+    from pen_lab.core.experiments.sweep import SweepSpec, run_sweep
 
     spec = SweepSpec(omegas=OMEGAS, duration=1.0)
     rows = {
@@ -223,7 +223,7 @@ def test_sweep_rows_identical_on_serial_processes_and_dask(backend, cfg):
 
 @pytest.mark.slow
 def test_resumed_sweep_on_dask_computes_only_the_missing_points(backend, cfg, tmp_path):
-    from pen_hand.core.experiments.sweep import SweepSpec, run_sweep
+    from pen_lab.core.experiments.sweep import SweepSpec, run_sweep
 
     out = tmp_path / "sweep"
     first = run_sweep(SweepSpec(omegas=OMEGAS[:2], duration=1.0), cfg, out, jobs=1, plot=False)
@@ -290,7 +290,7 @@ def test_workers_backend_starts_and_closes_its_own_cluster(capsys):
 
 @pytest.mark.slow
 def test_shared_backend_starts_one_cluster_for_several_executors(capsys):
-    from pen_hand.core.executor import shared_backend
+    from pen_lab.core.executor import shared_backend
 
     with shared_backend(3) as same:
         assert same == 3  # local processes: nothing to share

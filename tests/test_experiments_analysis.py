@@ -6,15 +6,15 @@ import numpy as np
 import pytest
 
 from pen_common.core.params import load_config
-from pen_hand.core.experiments import claims
-from pen_hand.core.experiments.resonance import (
+from pen_lab.core.experiments import claims
+from pen_lab.core.experiments.resonance import (
     peak,
     resonant_frequency,
     resonant_frequency_cfg,
     self_consistent,
     study_band,
 )
-from pen_hand.core.experiments.shapes import ELLIPSE_SQUARENESS, loop_area, squareness
+from pen_lab.core.experiments.shapes import ELLIPSE_SQUARENESS, loop_area, squareness
 
 
 def test_eq_6_6_gives_the_studys_band():
@@ -108,7 +108,7 @@ def test_a_loop_with_lobes_is_not_square():
     s = np.linspace(0, 2 * math.pi, 4001)[:-1]
     # q with an extra wiggle: q_dot changes sign 4 times per period
     q = np.sin(s) + 0.4 * np.sin(3 * s)
-    from pen_hand.core.experiments.shapes import reversals
+    from pen_lab.core.experiments.shapes import reversals
 
     assert reversals(np.gradient(q, s)) > 2
     assert squareness(q, np.gradient(q, s)) == 0.0

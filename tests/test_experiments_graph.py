@@ -9,7 +9,7 @@ import sys
 import pytest
 
 from pen_common.core.params import load_config
-from pen_hand.core.experiments.sweep import SweepError, SweepSpec, run_sweep
+from pen_lab.core.experiments.sweep import SweepError, SweepSpec, run_sweep
 
 
 def _sweep(*args: str) -> subprocess.CompletedProcess:

@@ -1,11 +1,11 @@
-"""Period classifier and Poincaré section (pen_hand.core.experiments.period) on signals of known period."""
+"""Period classifier and Poincaré section (pen_lab.core.experiments.period) on signals of known period."""
 
 import math
 
 import numpy as np
 import pytest
 
-from pen_hand.core.experiments.period import classify_period, classify_signal, poincare_section, poincare_times
+from pen_lab.core.experiments.period import classify_period, classify_signal, poincare_section, poincare_times
 
 OMEGA = 20.0
 T = 2 * math.pi / OMEGA
@@ -120,7 +120,7 @@ def test_drift_tolerant_test_sees_period_two_on_a_drifting_mean():
 
 
 def test_subharmonic_ratio_measures_the_half_frequency_amplitude():
-    from pen_hand.core.experiments.period import subharmonic_ratio
+    from pen_lab.core.experiments.period import subharmonic_ratio
 
     t = np.arange(0.0, 30 * T, T / 100)
     # 0.5 at ω and 0.3 at ω/2 (signal kind 2), plus a slow linear drift that must not count

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from pen_common.core.params import load_config
-from pen_hand.core.experiments.sweep import SweepError, SweepSpec, omega_grid, parse_omegas, run_sweep
+from pen_lab.core.experiments.sweep import SweepError, SweepSpec, omega_grid, parse_omegas, run_sweep
 
 CALLS = []
 

@@ -19,10 +19,10 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 from pen_hand import cli  # noqa: E402
-from pen_hand.cli import drop as drop_cli  # noqa: E402
-from pen_hand.core.experiments import figures as F  # noqa: E402
-from pen_hand.core.experiments.sweep_folder import SweepResult  # noqa: E402
-from pen_hand.core.experiments.sweep_spec import SweepSpec  # noqa: E402
+from pen_lab.cli import drop as drop_cli  # noqa: E402
+from pen_lab.core.experiments import figures as F  # noqa: E402
+from pen_lab.core.experiments.sweep_folder import SweepResult  # noqa: E402
+from pen_lab.core.experiments.sweep_spec import SweepSpec  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 OMEGAS = tuple(float(w) for w in range(1, 61))
@@ -67,8 +67,8 @@ def portraits():
 
 
 def drop_result():
+    from pen_lab.core.drop import DropResult
     from pen_sim_node.core import kernel as K
-    from pen_sim_node.core.drop import DropResult
 
     t = np.linspace(0.0, 1.0, 200)
     rows = np.zeros((t.size, max(K.REC.values()) + 1))

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from pen_common.core.params import load_config
-from pen_hand.core.experiments import front as F
-from pen_hand.core.experiments.claims import CLAIMS, SCORE_OMEGAS
-from pen_hand.core.experiments.sweep_spec import SweepError
+from pen_lab.core.experiments import front as F
+from pen_lab.core.experiments.claims import CLAIMS, SCORE_OMEGAS
+from pen_lab.core.experiments.sweep_spec import SweepError
 
 
 def _res(id_, n_fitted=0, **scores):
@@ -186,7 +186,7 @@ def test_cli_refuses_bad_backend_and_empty_export(tmp_path, capsys):
 
 def test_export_writes_the_front_its_pairs_and_the_chosen_set(tmp_path):
     """From a results folder to the committed summary: counts, the front, the claim pairs, the choice."""
-    from pen_hand.core.experiments.front_summary import export_front
+    from pen_lab.core.experiments.front_summary import export_front
 
     out = tmp_path / "search"
     out.mkdir()

@@ -1,7 +1,8 @@
 """The tree shows its layers: rclpy-free cores in ``core/`` folders, ROS wiring in
-``ros/`` folders, the command line in ``pen_hand/cli/``; manifests declare what
-the code imports.  Checked from the source (AST), folder by folder, so a new
-module is covered the day it is added."""
+``ros/`` folders, the command line in ``cli/`` folders (pen_hand's and pen_lab's);
+the product never imports the lab; manifests declare what the code imports.
+Checked from the source (AST), folder by folder, so a new module is covered the
+day it is added."""
 
 from __future__ import annotations
 
@@ -13,9 +14,13 @@ from pathlib import Path
 import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src"
-PACKAGES = ("pen_common", "pen_sim_node", "pen_estimator_node", "pen_controller_node", "pen_hand")
-#: layer folders each package may have (pen_hand alone has a command line)
-LAYERS = {pkg: ("core", "ros") for pkg in PACKAGES} | {"pen_hand": ("core", "ros", "cli")}
+PACKAGES = ("pen_common", "pen_sim_node", "pen_estimator_node", "pen_controller_node", "pen_hand", "pen_lab")
+#: the lab: experiments, calibration, report; it may import the product, never the other way
+LAB = "pen_lab"
+#: the product: what runs a graph and reads its results, and the nodes it runs
+PRODUCT = tuple(p for p in PACKAGES if p != LAB)
+#: layer folders each package may have (pen_hand and pen_lab have a command line: pen-hand's verbs)
+LAYERS = {pkg: ("core", "ros") for pkg in PACKAGES} | {pkg: ("core", "ros", "cli") for pkg in ("pen_hand", LAB)}
 #: what a core module must never import: ROS client library, messages, bag I/O
 ROS_MODULES = (
     "rclpy",
@@ -97,7 +102,20 @@ def test_core_folders_never_import_ros(pkg):
 def test_ros_layer_never_imports_the_command_line():
     for pkg in PACKAGES:
         for f in sorted((SRC / pkg / pkg / "ros").rglob("*.py")):
-            assert not any(n.startswith("pen_hand.cli") for n in imports(f)), f
+            assert not any(n.split(".")[0] in PACKAGES and n.split(".")[1:2] == ["cli"] for n in imports(f)), f
+
+
+@pytest.mark.parametrize("pkg", PRODUCT)
+def test_the_product_never_imports_the_lab(pkg):
+    """pen_lab may import pen_hand, the nodes and pen_common; none of them imports pen_lab (not even
+    inside a function): the product installs and runs without the lab."""
+    files = modules(pkg) + sorted((SRC / pkg / "launch").glob("*.launch.py"))
+    assert files, pkg
+    for f in files:
+        lab = sorted(n for n in imports(f) if n.split(".")[0] == LAB)
+        assert not lab, f"{f.relative_to(SRC)} imports {lab}: the product never depends on the lab"
+    manifest = ET.parse(SRC / pkg / "package.xml").getroot()
+    assert LAB not in {e.text for e in manifest.iter("exec_depend")}, f"{pkg}/package.xml depends on {LAB}"
 
 
 @pytest.mark.parametrize("pkg", PACKAGES)

@@ -1,4 +1,4 @@
-"""Linear model of the closed loop (pen_controller_node.linear_model): fast checks that can fail."""
+"""Linear model of the closed loop (pen_lab.core.linear_model): fast checks that can fail."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ import pytest
 import scipy.linalg as sla
 
 from pen_common.core.params import load_config
-from pen_controller_node.core import linear_model as lm
-from pen_controller_node.core.linear_model import (
+from pen_lab.core import linear_model as lm
+from pen_lab.core.linear_model import (
     IDEAL,
     Gains,
     Linearisation,
@@ -85,7 +85,7 @@ def test_ideal_characteristic_polynomial_has_no_s3_term_and_matches_the_state_mo
 def test_undamped_ideal_loop_has_its_poles_on_the_imaginary_axis(params, gains):
     kc = rolling_stiffness(params, operating_point(params, gains, gravity=False).mean_penetration)
     op = operating_point(params, gains, gravity=False)
-    iw = lm._wrist_inertia(params, op)
+    iw = lm.wrist_inertia(params, op)
     flutter = kc * (iw + params.pen_inertia) ** 2 / (4 * iw * params.pen_inertia)
     below = continuous_poles(params, gains.replace(stiffness=0.5 * flutter, damping=0.0), IDEAL, loop="angle")
     assert np.abs(below.real).max() < 1e-6 * np.abs(below).max()

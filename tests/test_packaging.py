@@ -23,7 +23,7 @@ pytestmark = pytest.mark.integration
 
 REPO = Path(__file__).resolve().parents[1]
 SRC = REPO / "src"
-PACKAGES = ("pen_common", "pen_sim_node", "pen_estimator_node", "pen_controller_node", "pen_hand")
+PACKAGES = ("pen_common", "pen_sim_node", "pen_estimator_node", "pen_controller_node", "pen_hand", "pen_lab")
 CORE_DEPENDENTS = ("pen_sim_node", "pen_estimator_node", "pen_controller_node")
 # Console scripts and the directory ROS expects them in (lib/<package>, for `ros2 run`).
 SCRIPTS = {
@@ -121,6 +121,10 @@ def test_installed_entry_point_starts(colcon_install):
     assert done.returncode == 0, done.stderr
     assert done.stdout.startswith("usage: pen-hand")
     assert "commands:" in done.stdout
+    # the verbs of both packages, found through their installed entry points (pen_hand.verbs)
+    for verb in ("run", "animate", "bag", "drop", "sweep", "portraits", "report", "calibrate"):
+        assert f"\n    {verb} " in done.stdout, verb
+    assert "warning" not in done.stderr, done.stderr
 
 
 @pytest.mark.slow

@@ -7,8 +7,8 @@ import pytest
 
 from pen_common.core.params import ConfigError, beta_from_restitution, load_config
 from pen_common.core.records import Command
+from pen_lab.core.drop import run_drop
 from pen_sim_node.core import kernel as K
-from pen_sim_node.core.drop import run_drop
 from pen_sim_node.core.plant import Plant, PlantFault
 
 CFG = load_config()

@@ -8,8 +8,8 @@ import pytest
 
 from pen_common.core.params import ConfigError, load_config
 from pen_common.core.records import Command
+from pen_lab.core.drop import apparent_restitution, run_drop
 from pen_sim_node.core import kernel as K
-from pen_sim_node.core.drop import apparent_restitution, run_drop
 from pen_sim_node.core.plant import Plant
 
 CFG = load_config()
@@ -139,7 +139,7 @@ def test_sticking_starts_with_the_sliding_force():
     """At every sliding → adhesion switch of the drop (1 s) and of a 5 s grasped
     oscillation, eq 2.3's force at the switch equals eq 2.5's: |ΔF_t| < 1 % of the
     force before it (eq 2.6's s_x = −F/K_s alone misses by exp(η tanh(γ s_x) v_x))."""
-    from pen_sim_node.core.drop import drop_config
+    from pen_lab.core.drop import drop_config
 
     dt = CFG.get("timing.physics_step")
     drop = Plant(drop_config())

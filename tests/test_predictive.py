@@ -174,7 +174,7 @@ def test_closed_loop_keeps_the_pen_with_delay(inbound, outbound):
 
 
 def test_closed_loop_keeps_the_pen_with_jitter_on_both_channels():
-    from pen_hand.core.experiments.delays import delay_overrides
+    from pen_lab.core.experiments.delays import delay_overrides
 
     cfg = CFG.with_overrides(delay_overrides(10, jitter_samples=3))  # 100 ms + 0-30 ms on each side
     s = run(cfg, duration=5.0, record_rate_hz=None).summary()

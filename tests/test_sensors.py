@@ -8,7 +8,7 @@ import pytest
 
 from pen_common.core.params import load_config
 from pen_common.core.records import LOWER, UPPER, Command
-from pen_sim_node.core.drop import drop_config
+from pen_lab.core.drop import drop_config
 from pen_sim_node.core.plant import Plant
 from pen_sim_node.core.sensors import SensorLayer, normal_force, resolve_force, tangential_force
 

@@ -3,7 +3,7 @@
 <package format="3">
   <name>pen_hand</name>
   <version>0.1.0</version>
-  <description>The pen-wiggling hand as a whole: in-process closed loop, orchestrator of the node graph, bag recorder and reader, experiments, and the pen-hand command.</description>
+  <description>The pen-wiggling hand as a whole: in-process closed loop, orchestrator of the node graph, bag recorder and reader, and the pen-hand command (whose lab verbs pen_lab adds).</description>
   <maintainer email="maintainers@users.noreply.penhand.example">Penhand maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -20,8 +20,6 @@
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-dask-pip</exec_depend>
-  <exec_depend>python3-distributed-pip</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-mcap-pip</exec_depend>
   <exec_depend>python3-pil</exec_depend>
@@ -29,7 +27,7 @@
   <exec_depend>python3-foxglove-sdk-pip</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <!-- python3-rosbags-pip, python3-mcap-pip, python3-dask-pip, python3-distributed-pip: rosdep's pip keys; the versions are pinned in the repository's requirements.txt -->
+  <!-- python3-rosbags-pip, python3-mcap-pip: rosdep's pip keys; the versions are pinned in the repository's requirements.txt -->
   <test_depend>python3-pytest</test_depend>
 
   <export>

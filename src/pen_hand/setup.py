@@ -44,5 +44,11 @@ setup(
             # the recorder node on its own (ros2 run pen_hand pen_recorder --ros-args -p out:=DIR)
             "pen_recorder = pen_hand.ros.recorder:main",
         ],
+        # pen-hand's own verbs; pen_lab registers the lab's in the same group (pen_hand.cli finds them)
+        "pen_hand.verbs": [
+            "run = pen_hand.cli.run",
+            "animate = pen_hand.cli.animate",
+            "bag = pen_hand.cli.bag",
+        ],
     },
 )

@@ -1,1 +1,1 @@
-"""pen_hand: the pen-wiggling hand as a whole (in-process loop, node graph, experiments, the pen-hand command); see docs/architecture.md."""
+"""pen_hand: the pen-wiggling hand as a whole (in-process loop, node graph, recorder and bag, the pen-hand command); see docs/architecture.md."""

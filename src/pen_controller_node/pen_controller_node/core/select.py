@@ -15,6 +15,7 @@ from typing import Protocol
 
 from pen_common.core.params import Config
 from pen_common.core.records import Command, Estimate, Perception
+from pen_common.core.schema import CONTROLLER_KINDS
 
 __all__ = ["Controller", "make_controller", "KINDS"]
 
@@ -33,8 +34,8 @@ class Controller(Protocol):
     # optional, so not declared here: ``notes() -> dict[str, int]`` (the node logs it per sample)
 
 
-#: the selectable kinds (the schema's ``pen_controller.kind`` choices)
-KINDS = ("study", "predictive")
+#: the selectable kinds: the schema's ``pen_controller.kind`` choices, the one list of them
+KINDS = CONTROLLER_KINDS
 
 
 def make_controller(cfg: Config) -> Controller:

@@ -1,17 +1,26 @@
 """``pen-hand``: the one user entry point of the pen-wiggling hand.
 
-Subcommands live in modules ``pen_hand/cli/<name>.py``.  Each exposes
+Its commands (verbs) are found, as ros2cli finds its verbs, through the entry-point
+group :data:`VERB_GROUP` (``pen_hand.verbs``): each installed package lists
+``name = package.cli.module`` in its setup.py (pen_hand: ``run``, ``animate``,
+``bag``; pen_lab: ``drop``, ``sweep``, ``portraits``, ``report``, ``calibrate``).
+A verb module exposes
 
 ``register(subparsers)``
     adds its parser with ``subparsers.add_parser(name, help=..., ...)`` and sets
     ``func(args) -> int`` on it with ``parser.set_defaults(func=...)``;
 
 ``EXAMPLE`` (optional)
-    one or more example command lines, shown by ``pen-hand --help``.
+    one or more example command lines, shown by ``pen-hand --help``;
 
-A subcommand imports numpy, numba, rclpy and the like inside ``func``, never at
-module level, so that ``pen-hand --help`` stays fast.  :data:`SUBCOMMANDS` is the
-explicit list of subcommands.
+``ORDER`` (optional)
+    its place in ``pen-hand --help`` (smaller first, then by name; default
+    :data:`DEFAULT_ORDER`): what to run first comes first.
+
+A verb imports numpy, numba, rclpy and the like inside ``func``, never at module
+level, so that ``pen-hand --help`` stays fast.  A verb whose module does not
+import (a package half installed) is left out with a one-line warning; the
+others still work.
 
 Errors: a :class:`pen_common.core.params.ConfigError` or a ``ValueError`` raised by
 input validation prints ``pen-hand: error: <message>`` and exits 2 (``--traceback``,
@@ -26,15 +35,13 @@ import argparse
 import importlib
 import sys
 from types import ModuleType
-from typing import TYPE_CHECKING
-
-if TYPE_CHECKING:
-    from pen_hand.core.executor import Backend
 
 PROG = "pen-hand"
 
-#: Subcommand module names, in the order ``--help`` lists them.
-SUBCOMMANDS = ("drop", "run", "animate", "sweep", "portraits", "report", "calibrate", "bag")
+#: the entry-point group every package registers its ``pen-hand`` verbs in (``name = package.cli.module``)
+VERB_GROUP = "pen_hand.verbs"
+#: the ``--help`` place of a verb module without ``ORDER``
+DEFAULT_ORDER = 100
 
 DESCRIPTION = """\
 A bio-inspired robot hand wiggling a pen between two fingertips, simulated as a
@@ -43,13 +50,39 @@ controller), after the study in docs/model.md.  Parameters come from one file,
 config/pen_hand.yaml (or $PEN_HAND_CONFIG); SI units throughout."""
 
 
-def _load_subcommand(name: str) -> ModuleType:
-    """Import the subcommand module ``pen_hand.cli.<name>``."""
-    return importlib.import_module(f"pen_hand.cli.{name}")
+def verb_modules() -> dict[str, str]:
+    """Every registered verb: ``{name: module}`` from the installed packages' entry points
+    (group :data:`VERB_GROUP`); a name registered twice keeps its first module."""
+    from importlib.metadata import entry_points
+
+    out: dict[str, str] = {}
+    for ep in entry_points(group=VERB_GROUP):
+        out.setdefault(ep.name, ep.value)
+    return out
 
 
-def add_config_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add the usual ``--config PATH`` and ``--set KEY=VALUE`` options to a subcommand.
+def _load_verbs(verbs: dict[str, str]) -> list[tuple[str, ModuleType]]:
+    """The verb modules that import and have ``register``, in ``--help`` order; one warning line for each other."""
+    loaded = []
+    for name, target in verbs.items():
+        try:
+            module = importlib.import_module(target)
+            if not callable(getattr(module, "register", None)):
+                raise AttributeError(f"module {target} has no register(subparsers)")
+        except Exception as exc:  # a broken plugin must not take the other verbs down
+            _warn(f"command '{name}' ({target}) is not available: {type(exc).__name__}: {exc}")
+            continue
+        loaded.append((name, module))
+    return sorted(loaded, key=lambda nm: (getattr(nm[1], "ORDER", DEFAULT_ORDER), nm[0]))
+
+
+def _warn(message: str) -> None:
+    print(f"{PROG}: warning: {' '.join(message.split())}", file=sys.stderr)
+
+
+def add_config_arguments(parser: argparse.ArgumentParser, example: str = "reference.frequency=19.0") -> None:
+    """Add the usual ``--config PATH`` and ``--set KEY=VALUE`` options to a subcommand (every verb's one
+    declaration of them; ``example`` is the override its help shows).
 
     Hand both to ``pen_common.core.params.load_config(args.config, args.set)``;
     ``--config`` defaults to None, meaning ``pen_common.core.params.DEFAULT_CONFIG``.
@@ -65,51 +98,8 @@ def add_config_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="KEY=VALUE",
         action="append",
         default=[],
-        help="override one parameter, e.g. --set reference.frequency=19.0 (repeatable)",
+        help=f"override one parameter, e.g. --set {example} (repeatable)",
     )
-
-
-def add_backend_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add ``--scheduler URL`` and ``--workers N`` (mutually exclusive) to a subcommand with ``--jobs``.
-
-    :func:`backend_of` combines them with ``--jobs`` into the
-    :class:`pen_hand.core.executor.Backend` that the experiment functions take
-    as ``jobs``.  Neither given: ``--jobs`` local processes, no scheduler.
-    """
-    group = parser.add_mutually_exclusive_group()
-    group.add_argument(
-        "--scheduler",
-        metavar="URL",
-        default=None,
-        help="send the work to an existing Dask scheduler, e.g. tcp://HOST:8786 (started with `dask scheduler`; "
-        "its workers, `dask worker tcp://HOST:8786 --nthreads 1`, need this repository's venv); "
-        "--jobs is then unused; results are the same as on local processes",
-    )
-    group.add_argument(
-        "--workers",
-        metavar="N",
-        type=int,
-        default=None,
-        help="start a local Dask cluster of N single-threaded worker processes for this command, with its "
-        "dashboard (link printed at the start; closed at the end); --jobs is then unused",
-    )
-
-
-def backend_of(args: argparse.Namespace) -> Backend:
-    """The :class:`pen_hand.core.executor.Backend` of ``--jobs``, ``--scheduler`` and ``--workers``.
-
-    Raises
-    ------
-    pen_hand.core.executor.BackendError
-        (a ``ValueError``: exit 2) a value not allowed, named by its flag; before anything runs.
-    """
-    from pen_hand.core.executor import Backend, check_backend
-
-    jobs, scheduler, workers = (getattr(args, k, None) for k in ("jobs", "scheduler", "workers"))
-    check_backend(
-        jobs, scheduler, workers, names={"jobs": "--jobs", "scheduler": "--scheduler", "workers": "--workers"}
-    )
-    return Backend(jobs=jobs, scheduler=scheduler, workers=workers)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -125,9 +115,12 @@ def build_parser() -> argparse.ArgumentParser:
     subparsers.required = True
     parser.commands = subparsers.choices
     examples: list[str] = []
-    for name in SUBCOMMANDS:
-        module = _load_subcommand(name)
-        module.register(subparsers)
+    for name, module in _load_verbs(verb_modules()):
+        try:
+            module.register(subparsers)
+        except Exception as exc:  # as a module that does not import: one line, the other verbs stay
+            _warn(f"command '{name}' ({module.__name__}) is not available: {type(exc).__name__}: {exc}")
+            continue
         examples.extend(f"  {line}" for line in _examples(name, module, subparsers.choices.get(name)))
     for sub in subparsers.choices.values():
         # argparse reads allow_abbrev when parsing: --realtim is a typo in every subcommand, not an abbreviation
@@ -192,43 +185,11 @@ class _VersionAction(argparse.Action):
         parser.exit()
 
 
-def add_format_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add ``--format FMT[,FMT...]`` (repeatable) to a figure-drawing command.
-
-    ``args.formats`` is a tuple such as ``("png", "svg")``: always ``png`` first (report.md
-    embeds the PNGs), then each other format asked for once; default ``("png",)``.  Hand it to
-    the experiment functions' ``formats`` keyword.  An unknown format exits 2 with a message
-    naming it and what is allowed (:data:`pen_hand.core.experiments.figures.FIGURE_FORMATS`).
-    """
-    parser.add_argument(
-        "--format",
-        dest="formats",
-        metavar="FMT[,FMT]",
-        action=_FormatsAction,
-        default=("png",),
-        help="figure file formats: png (always written), svg, pdf; comma-separated or repeated, "
-        "e.g. --format png,svg,pdf (default png)",
-    )
-
-
-class _FormatsAction(argparse.Action):
-    """``--format``: validated at parse time, accumulated over repeats."""
-
-    def __call__(self, parser, namespace, values, option_string=None):
-        from pen_hand.core.experiments.figures import parse_formats
-
-        try:
-            new = parse_formats(values)
-        except ValueError as exc:
-            raise argparse.ArgumentError(self, str(exc)) from None
-        setattr(namespace, self.dest, parse_formats([*getattr(namespace, self.dest, ()), *new]))
-
-
 def main(argv: list[str] | None = None) -> int:
     """Run ``pen-hand``; returns the process exit code."""
     import os
 
-    from pen_hand.core.executor import SINGLE_THREADED
+    from pen_hand.core.threads import SINGLE_THREADED
 
     # one BLAS/OpenMP thread per process (the loop's arrays are tiny; a sweep's workers are the
     # parallelism), unless the user set otherwise; before numpy is imported by a subcommand
@@ -238,8 +199,11 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     from pen_common.core.params import ConfigError
 
+    func = getattr(args, "func", None)
+    if func is None:  # a verb whose register() failed half way (warned above)
+        parser.error(f"command '{args.command}' is not available")
     try:
-        return int(args.func(args) or 0)
+        return int(func(args) or 0)
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
         return 130

@@ -3,7 +3,10 @@ the wrist over time, with the contact forces and a time stamp (:mod:`pen_hand.co
 
 from __future__ import annotations
 
-__all__ = ["EXAMPLE", "register", "main", "add_animation_arguments", "animation_options"]
+__all__ = ["ORDER", "EXAMPLE", "register", "main", "add_animation_arguments", "animation_options"]
+
+#: pen-hand --help place: after run, whose folders it draws
+ORDER = 30
 
 EXAMPLE = """\
 pen-hand animate runs/<run> --out run.gif

@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import argparse
 
-__all__ = ["EXAMPLE", "register", "repair"]
+__all__ = ["ORDER", "EXAMPLE", "register", "repair"]
+
+#: pen-hand --help place: last, a repair tool
+ORDER = 80
 
 EXAMPLE = """\
 pen-hand bag repair runs/20260101-120000-graph

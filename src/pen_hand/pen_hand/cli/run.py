@@ -4,12 +4,17 @@ from __future__ import annotations
 
 from pen_common.ros import graph
 
+#: pen-hand --help place (pen_hand.cli): second, after the drop
+ORDER = 20
+
 EXAMPLE = """\
 pen-hand run --in-process
 pen-hand run --in-process --set reference.frequency=12 --duration 2 --json"""
 
 
 def register(subparsers) -> None:
+    from pen_hand.cli import add_config_arguments
+
     p = subparsers.add_parser(
         "run",
         help="run the closed loop (plant, sensors, estimator, controller) and summarise it",
@@ -23,19 +28,7 @@ def register(subparsers) -> None:
         allow_abbrev=False,  # --realtim is a typo, not --realtime
     )
     p.add_argument("--in-process", action="store_true", help="run without ROS, in this process")
-    p.add_argument(
-        "--config",
-        metavar="PATH",
-        default=None,
-        help="parameter file (default: $PEN_HAND_CONFIG, else config/pen_hand.yaml)",
-    )
-    p.add_argument(
-        "--set",
-        metavar="KEY=VALUE",
-        action="append",
-        default=[],
-        help="override one parameter, e.g. --set reference.frequency=12 (repeatable)",
-    )
+    add_config_arguments(p, example="reference.frequency=12")
     p.add_argument(
         "--duration", metavar="S", default=None, help="simulated seconds (default: pen_hand.duration of the config)"
     )

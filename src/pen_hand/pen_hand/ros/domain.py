@@ -31,7 +31,7 @@ import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 
-from pen_hand.core.executor import SINGLE_THREADED  # the one home of the one-BLAS-thread rule
+from pen_hand.core.threads import SINGLE_THREADED  # the one home of the one-BLAS-thread rule
 
 __all__ = [
     "FORCE_ENV",

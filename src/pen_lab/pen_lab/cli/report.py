@@ -1,0 +1,67 @@
+"""`pen-hand report`: regenerate every figure of the study and the claim-by-claim report."""
+
+from __future__ import annotations
+
+from pen_hand.cli import add_config_arguments
+from pen_lab.cli import add_backend_arguments, add_format_arguments, backend_of
+
+__all__ = ["ORDER", "EXAMPLE", "register", "main"]
+
+#: pen-hand --help place (pen_hand.cli): after portraits
+ORDER = 60
+
+EXAMPLE = """\
+pen-hand report --out docs/report
+pen-hand report --out runs/report-quick --quick"""
+
+
+def register(subparsers) -> None:
+    """Add the ``report`` subcommand to ``subparsers``."""
+    p = subparsers.add_parser(
+        "report",
+        help="regenerate Figs 4.3-4.4, 5.1, 6.3-6.6, the bifurcation diagram and report.md",
+        description="Run every experiment of the study (frequency sweep, bifurcation sweep, phase portraits, "
+        "drop exercise with the estimator, controller action, the imposed-wrist diagnostic) and "
+        "write the figures and OUT/report.md, whose table sets each claim of the study beside "
+        "this simulation's result.  Sweeps are kept in OUT/data and resumed on a rerun.",
+        epilog="example: " + " | ".join(EXAMPLE.splitlines()),
+    )
+    add_config_arguments(p)
+    p.add_argument("--out", default="docs/report", help="output folder (default docs/report)")
+    p.add_argument(
+        "--jobs", "-j", type=int, default=None, help="local worker processes (default: all cores; 1: in this process)"
+    )
+    add_backend_arguments(p)
+    p.add_argument("--quick", action="store_true", help="3 frequencies, 1 s runs: checks the pipeline, not the study")
+    p.add_argument("--no-progress", action="store_true")
+    add_format_arguments(p)
+    p.set_defaults(func=main)
+
+
+def main(args) -> int:
+    """Build the report of ``args`` and print the claims' verdicts."""
+    import json
+    import sys
+
+    from pen_common.core.params import load_config
+    from pen_lab.core.executor import shared_backend
+    from pen_lab.core.experiments.report import build_report
+
+    backend = backend_of(args)
+    cfg = load_config(args.config, args.set)
+    cmd = "pen-hand report " + " ".join(sys.argv[2:]) if sys.argv[1:2] == ["report"] else "pen-hand report"
+    with shared_backend(backend) as jobs:  # --workers N: one local cluster for every experiment
+        out = build_report(
+            cfg,
+            args.out,
+            jobs=jobs,
+            progress=not args.no_progress,
+            quick=args.quick,
+            command=cmd.strip(),
+            formats=args.formats,
+        )
+    summary = json.loads((out / "data" / "report.json").read_text())
+    for k, c in summary["claims"].items():
+        print(f"  ({k}) {c['verdict']:10s} {c['detail']}")
+    print(f"claims score {summary['total']:.2f} / 6; wrote {out}/report.md and figures in {summary['wall_s']:.0f} s")
+    return 0

@@ -1,0 +1,435 @@
+"""`pen-hand report`: every figure of the study, regenerated, and a claim-by-claim table.
+
+Into one folder (default docs/report):
+
+==================================  ==============================================
+fig_4_3_estimator_accel.png         estimated vs true q̈ in the section 4.3 drop
+fig_4_4_estimator_position.png      estimated vs true pen position, and the error
+fig_5_1_controller_action.png       T, F, F' at A = 0.7 rad, ω = 19 rad/s
+fig_6_3_frequency_response.png      q_max, θ_max vs ω, crosses where the pen escaped
+fig_6_4_portraits_low.png           q–q̇ at 4, 12, 20 rad/s over 4π/ω
+fig_6_5_portraits_high.png          q–q̇ at 46, 52, 58 rad/s over 4π/ω
+fig_6_6_q_theta_58.png              q–θ at 58 rad/s over 12π/ω
+bifurcation.png                     Poincaré section of q against ω, by period class
+resonance.png                       eq 6.6 at the simulated mean penetration vs the q_max peak
+imposed_wrist_response.png          section 6.1's simplified system (wrist motion imposed)
+report.md                           the table: each claim, our result, verdict, why
+data/                               the sweeps' folders (resumable), portraits.json, report.json
+==================================  ==============================================
+
+Sweeps are kept in data/ and resumed on a rerun with the same configuration;
+a data folder left by another configuration is replaced (it is generated).
+This module runs the experiments; :mod:`.report_markdown` renders report.md.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import time
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pen_estimator_node.core.estimator import READINGS
+from pen_lab.core.executor import Backend, as_backend
+from pen_lab.core.experiments.claims import score_claims, total
+from pen_lab.core.experiments.defaults import (
+    AMPLITUDE,
+    BIFURCATION_PERIODS,
+    BIFURCATION_SETTLE,
+    DROP_FIGURE_DURATION,
+    DROP_FIGURE_RECORD_RATE_HZ,
+    DROP_GAP,
+    DROP_OFFSET,
+    DURATION,
+    FIG_5_1_DURATION,
+    FIG_5_1_OMEGA,
+    OMEGA_MAX,
+    OMEGA_MIN,
+    OMEGA_STEP,
+)
+from pen_lab.core.experiments.jsonio import json_safe
+from pen_lab.core.experiments.report_markdown import render_markdown
+
+__all__ = [
+    "SWEEP_OMEGAS",
+    "BIFURCATION",
+    "CONTROLLER_ACTION",
+    "DROP",
+    "QUICK",
+    "SWEEP_LABELS",
+    "run_sweeps",
+    "drop_figures",
+    "estimator_readings",
+    "controller_action_figure",
+    "build_report",
+]
+
+#: the report's experiments
+SWEEP_OMEGAS = (OMEGA_MIN, OMEGA_MAX, OMEGA_STEP)
+BIFURCATION: dict[str, Any] = {"settle": BIFURCATION_SETTLE, "periods": BIFURCATION_PERIODS}
+CONTROLLER_ACTION = {"omega": FIG_5_1_OMEGA, "amplitude": AMPLITUDE, "duration": FIG_5_1_DURATION}
+DROP = {"gap": DROP_GAP, "offset": DROP_OFFSET, "duration": DROP_FIGURE_DURATION}
+QUICK: dict[str, Any] = {"omegas": (4.0, 19.0, 58.0), "duration": 1.0, "settle": 0.5, "periods": 8}
+
+
+def _fresh_sweep_dir(path: Path, spec, cfg) -> None:
+    """Remove a generated sweep folder that holds another experiment or configuration."""
+    from pen_lab.core.experiments.sweep import SweepError, SweepFolder, config_identity
+
+    if not path.exists():
+        return
+    h, tree = config_identity(cfg)
+    try:
+        SweepFolder(path).prepare(spec.identity(), h, tree)
+    except SweepError:
+        if (path / "experiment.json").exists():
+            shutil.rmtree(path)
+        else:
+            raise
+
+
+#: the progress-bar label of each of the report's sweeps, by its folder name under data/
+SWEEP_LABELS = {"sweep": "frequency response", "bifurcation": "bifurcation", "imposed": "imposed wrist"}
+
+
+def run_sweeps(
+    cfg, data: Path, jobs: int | Backend, progress: bool, quick: bool = False, names=("sweep", "bifurcation", "imposed")
+):
+    """The report's three sweeps: Figure 6.3 (closed loop), the bifurcation
+    sweep (settle + periods), and the imposed-wrist diagnostic (``names``: which of them)."""
+    from pen_lab.core.experiments.imposed import imposed_point
+    from pen_lab.core.experiments.sweep import SweepSpec, omega_grid, run_sweep
+
+    omegas = QUICK["omegas"] if quick else omega_grid(*SWEEP_OMEGAS)
+    specs = {
+        "sweep": SweepSpec(omegas=omegas, duration=QUICK["duration"] if quick else DURATION),
+        "bifurcation": SweepSpec(
+            omegas=omegas,
+            duration=None,
+            settle=QUICK["settle"] if quick else BIFURCATION["settle"],
+            periods=QUICK["periods"] if quick else BIFURCATION["periods"],
+        ),
+        "imposed": SweepSpec(omegas=omegas, duration=QUICK["duration"] if quick else DURATION),
+    }
+    specs = {name: spec for name, spec in specs.items() if name in names}
+    out = {}
+    for i, (name, spec) in enumerate(specs.items(), 1):
+        folder = data / name
+        _fresh_sweep_dir(folder, spec, cfg)
+        fn = imposed_point if name == "imposed" else None
+        label = f"{SWEEP_LABELS[name]} ({i}/{len(specs)})"
+        out[name] = run_sweep(spec, cfg, folder, jobs=jobs, progress=progress, point_fn=fn, plot=False, label=label)
+    return out
+
+
+def drop_figures(cfg, out: Path, duration: float | None = None, formats: Iterable[str] = ("png",)) -> dict:
+    """Figures 4.3-4.4: the section 4.3 drop through sensors and estimator (hand locked)."""
+    from pen_hand.core.inprocess import run
+    from pen_lab.core.drop import drop_config
+    from pen_lab.core.experiments.figures import plot_estimator_accel, plot_estimator_position
+    from pen_lab.core.experiments.traces import contact_phases, fine_of
+
+    dcfg = drop_config(DROP["gap"], DROP["offset"], base=cfg)
+    d = duration or DROP["duration"]
+    traj = run(dcfg, duration=d, record_rate_hz=DROP_FIGURE_RECORD_RATE_HZ)
+    f = fine_of(traj)
+    contact = f.active_upper | f.active_lower
+    t_contact = float(f.t[np.argmax(contact)]) if contact.any() else None
+    t_upper = float(f.t[np.argmax(f.active_upper)]) if f.active_upper.any() else None
+    t_lower = float(f.t[np.argmax(f.active_lower)]) if f.active_lower.any() else None
+    events = [(t_lower, "lower finger contact"), (t_upper, "upper finger contact")]
+    accel_true = np.gradient(f.q_rate, f.t) if f.t.size > 2 else f.q_rate * 0
+    est = traj.estimate
+    # both readings of section 4 [A-estimator-midpoint]; the hand is locked, so they see the same drop
+    runs = {
+        name: traj
+        if all(dcfg.get(k) == v for k, v in ov.items())
+        else run(dcfg.with_overrides(ov), duration=d, record_rate_hz=DROP_FIGURE_RECORD_RATE_HZ)
+        for name, ov in READINGS.items()
+    }
+    study, mid = runs["study"].estimate, runs["midpoint"].estimate
+    half_period = 0.5 * cfg.world.timing.sensor_period  # eq 4.3 is centred at t_k - T_s/2
+    plot_estimator_accel(
+        f.t,
+        accel_true,
+        traj.t,
+        study["accel"],
+        events,
+        out / "fig_4_3_estimator_accel.png",
+        t_midpoint=traj.t - half_period,
+        formats=formats,
+    )
+    plot_estimator_position(
+        f.t,
+        f.x,
+        f.y,
+        traj.t,
+        study["x"],
+        study["y"],
+        events,
+        out / "fig_4_4_estimator_position.png",
+        midpoint=(mid["x"], mid["y"]),
+        formats=formats,
+    )
+    _, steady, _ = contact_phases(traj)
+    readings = {
+        name: _reading_errors(r, f, accel_true, t_contact, steady, half_period if name == "midpoint" else 0.0)
+        for name, r in runs.items()
+    }
+    # error after first contact, at the sample times
+    after = traj.t >= (t_contact or 0.0)
+    ex = est["x"] - np.interp(traj.t, f.t, f.x)
+    ey = est["y"] - np.interp(traj.t, f.t, f.y)
+    eq = est["angle"] - np.interp(traj.t, f.t, f.q)
+    s = traj.summary()
+    return {
+        "t_first_contact": t_contact,
+        "t_contact_lower": t_lower,
+        "t_contact_upper": t_upper,
+        "pen_lost": s["pen_lost"],
+        "max_position_error_mm": float(np.max(np.hypot(ex, ey)[after]) * 1e3) if after.any() else None,
+        "final_position_error_mm": float(np.hypot(ex[-1], ey[-1]) * 1e3),
+        "max_angle_error_rad": float(np.max(np.abs(eq[after]))) if after.any() else None,
+        "readings": readings,
+    }
+
+
+def _reading_errors(traj, f, accel_true, t_contact, steady, shift: float) -> dict:
+    """One reading's errors in the drop: the position after first contact [mm] and eq 4.3's q̈
+    in sustained contact against the true q̈ at the instant that reading gives it (t_k - ``shift``)."""
+    est = traj.estimate
+    after = traj.t >= (t_contact or 0.0)
+    err = np.hypot(est["x"] - np.interp(traj.t, f.t, f.x), est["y"] - np.interp(traj.t, f.t, f.y)) * 1e3
+    a_err = est["accel"] - np.interp(traj.t - shift, f.t, accel_true)
+    return {
+        "max_position_error_mm": float(err[after].max()) if after.any() else None,
+        "median_position_error_mm": float(np.median(err[after])) if after.any() else None,
+        "rms_position_error_mm": float(np.sqrt(np.mean(err[after] ** 2))) if after.any() else None,
+        "final_position_error_mm": float(err[-1]),
+        "accel_rms_error_steady": float(np.sqrt(np.mean(a_err[steady] ** 2))) if steady.any() else None,
+        "unreliable_fraction_after_contact": float(np.mean(~est["position_reliable"][after])) if after.any() else None,
+    }
+
+
+def estimator_readings(cfg, duration: float) -> dict:
+    """The position error [mm] of both readings of section 4 in the configured grasped oscillation
+    (perfect sensing unless the configuration says otherwise) [A-estimator-midpoint]."""
+    from pen_hand.core.inprocess import run
+
+    ref = cfg.controller.reference
+    out: dict[str, Any] = {"duration": duration, "amplitude": ref.amplitude, "frequency": ref.frequency}
+    for name, ov in READINGS.items():
+        traj = run(cfg.with_overrides(ov), duration=duration, record_rate_hz=None)
+        tr, est = traj.truth, traj.estimate
+        err = np.hypot(est["x"] - tr["pen_x"], est["y"] - tr["pen_y"]) * 1e3
+        out[name] = {
+            "rms_position_error_mm": float(np.sqrt(np.mean(err**2))),
+            "median_position_error_mm": float(np.median(err)),
+            "max_position_error_mm": float(err.max()),
+            "unreliable_fraction": float(np.mean(~est["position_reliable"])),
+            "pen_lost": traj.pen_lost,
+        }
+    return out
+
+
+def controller_action_figure(cfg, out: Path, duration: float | None = None, formats: Iterable[str] = ("png",)) -> dict:
+    """Figure 5.1: T, F = F_1 + F_2, F' at A = 0.7 rad, ω = 19 rad/s (:data:`CONTROLLER_ACTION`)."""
+    from pen_hand.core.inprocess import run
+    from pen_lab.core.experiments.figures import plot_controller_action
+    from pen_lab.core.experiments.sweep_spec import SweepSpec, point_config
+
+    c = CONTROLLER_ACTION
+    d = duration or c["duration"]
+    spec = SweepSpec(omegas=(c["omega"],), amplitude=c["amplitude"], duration=d)
+    traj = run(point_config(cfg, spec, c["omega"]), duration=d, record_rate_hz=None)
+    tr = traj.truth
+    title = f"Fig 5.1: controller action, A = {c['amplitude']:g} rad, ω = {c['omega']:g} rad/s" + (
+        f" (pen lost at {traj.t_lost:.2f} s)" if traj.pen_lost else ""
+    )
+    plot_controller_action(
+        traj.t,
+        traj.command["wrist_torque"],
+        tr["finger_upper_force"],
+        tr["finger_lower_force"],
+        out / "fig_5_1_controller_action.png",
+        title,
+        formats=formats,
+    )
+    return {
+        "torque_peak": float(np.max(np.abs(traj.command["wrist_torque"]))),
+        "force_upper_range": [float(np.min(tr["finger_upper_force"])), float(np.max(tr["finger_upper_force"]))],
+        "pen_lost": traj.pen_lost,
+        "t_lost": traj.t_lost,
+    }
+
+
+def report_claims(sw, bif) -> dict:
+    """The report's reading of the claims: Figure 6.3's rows, every period reading from the bifurcation run."""
+    return score_claims(_rows_with_bifurcation_periods(sw.rows, bif.rows))
+
+
+def _rows_with_bifurcation_periods(sweep_rows, bif_rows):
+    """Sweep rows whose period readings (plain, drift-tolerant, ω/2 ratio) all come from the
+    longer bifurcation runs: one run's, so that a pen lost there is lost for all three."""
+    bif = {r["omega"]: r for r in bif_rows}
+    out = []
+    for r in sweep_rows:
+        r2 = dict(r)
+        b = bif.get(r["omega"])
+        if b is not None and b.get("period") is not None:
+            for key in ("period", "period_drift", "subharmonic_ratio"):
+                r2[key] = b.get(key)
+        out.append(r2)
+    return out
+
+
+def build_report(
+    cfg,
+    out: str | Path = "docs/report",
+    jobs: int | Backend | None = None,
+    progress: bool = False,
+    quick: bool = False,
+    command: str = "pen-hand report",
+    formats: Iterable[str] = ("png",),
+) -> Path:
+    """Run every experiment and write the figures and report.md into ``out``.
+
+    ``jobs``: local worker processes (default: every core) or a
+    :class:`~pen_lab.core.executor.Backend` (a Dask cluster; for ``workers=N``
+    wrap the call in :func:`~pen_lab.core.executor.shared_backend` to start one
+    local cluster, not one per experiment).  ``formats``: figure formats besides
+    the PNG that report.md embeds (``"svg"``, ``"pdf"``)."""
+    from pen_lab.core.experiments.figures import (
+        ensure_dir,
+        figure_paths,
+        parse_formats,
+        plot_bifurcation,
+        plot_frequency_response,
+        plot_resonance,
+    )
+    from pen_lab.core.experiments.portraits import run_portraits
+    from pen_lab.core.experiments.resonance import peak, self_consistent, study_band
+    from pen_lab.core.experiments.sweep_spec import SweepError
+
+    try:
+        jobs = as_backend(jobs)
+    except ValueError as exc:
+        raise SweepError(str(exc)) from None
+    formats = parse_formats(formats)
+    t0 = time.perf_counter()
+    out = ensure_dir(out)
+    data = ensure_dir(out / "data")
+    sweeps = run_sweeps(cfg, data, jobs, progress, quick)
+    sw, bif, imp = sweeps["sweep"], sweeps["bifurcation"], sweeps["imposed"]
+    plot_frequency_response(sw, out / "fig_6_3_frequency_response.png", formats=formats)
+    plot_bifurcation(
+        bif,
+        out / "bifurcation.png",
+        title=f"Bifurcation diagram: q once per forcing period, {bif.spec.settle:g} s transient "
+        f"+ {bif.spec.periods} periods",
+        formats=formats,
+    )
+    plot_frequency_response(
+        imp,
+        out / "imposed_wrist_response.png",
+        title="Section 6.1's simplified system: wrist θ = A sin ωt imposed (diagnostic)",
+        formats=formats,
+    )
+    omega_r = sw.column("omega_r")
+    band = study_band()
+    plot_resonance(sw, omega_r, band, out / "resonance.png", formats=formats)
+    portraits = run_portraits(
+        cfg, data, duration=QUICK["duration"] if quick else DURATION, jobs=jobs, formats=formats, progress=progress
+    )
+    for name in ("fig_6_4_portraits_low.png", "fig_6_5_portraits_high.png", "fig_6_6_q_theta_58.png"):
+        for p in figure_paths(data / name, formats):
+            os.replace(p, out / p.name)
+    drop = drop_figures(cfg, out, duration=0.2 if quick else None, formats=formats)
+    readings = estimator_readings(cfg, duration=QUICK["duration"] if quick else DURATION)
+    action = controller_action_figure(cfg, out, duration=0.5 if quick else None, formats=formats)
+
+    scores = report_claims(sw, bif)
+    imp_scores = score_claims(imp.rows)
+    held = ~sw.lost
+    wp, qp = peak(sw.omegas, sw.column("q_max"), held)
+    wp_all, _ = peak(sw.omegas, sw.column("q_max"))
+    crossings = self_consistent(sw.omegas, omega_r)
+    deltas = sw.column("mean_penetration")
+
+    def at(w):
+        for row in sw.rows:
+            if row["omega"] == w:
+                return {
+                    "omega": w,
+                    "delta": row.get("mean_penetration"),
+                    "omega_r": row.get("omega_r"),
+                    "held": not (row["pen_lost"] or row.get("fault")),
+                }
+        return None
+
+    res = {
+        "study_band": band,
+        "peak_held": [wp, qp],
+        "peak_any": wp_all,
+        "self_consistent": crossings,
+        "at_peak": at(wp) if math.isfinite(wp) else None,
+        "omega_r_at_19": (at(19.0) or {}).get("omega_r"),
+        "table": [at(float(w)) for w in (4, 8, 12, 16, 19, 22, 25) if at(float(w))],
+        "mean_penetration_range": [float(np.nanmin(deltas)), float(np.nanmax(deltas))]
+        if np.isfinite(deltas).any()
+        else None,
+        "omega_r_range": [float(np.nanmin(omega_r)), float(np.nanmax(omega_r))] if np.isfinite(omega_r).any() else None,
+    }
+    calib = _calibration_summary(out)
+    summary = {
+        "config": cfg.source,
+        "command": command,
+        "quick": quick,
+        "wall_s": time.perf_counter() - t0,
+        "claims": {k: {"score": v.score, "verdict": v.verdict, "detail": v.detail} for k, v in scores.items()},
+        "claims_imposed_wrist": {
+            k: {"score": v.score, "verdict": v.verdict, "detail": v.detail} for k, v in imp_scores.items()
+        },
+        "total": total(scores),
+        "total_imposed_wrist": total(imp_scores),
+        "resonance": res,
+        "drop": drop,
+        "estimator_readings": readings,
+        "controller_action": action,
+        "period_classes": {str(r["omega"]): (r.get("period") or {}).get("label") for r in bif.rows},
+        "period_classes_drift": {str(r["omega"]): (r.get("period_drift") or {}).get("label") for r in bif.rows},
+        "subharmonic_ratio": {str(r["omega"]): r.get("subharmonic_ratio") for r in bif.rows},
+        "lost_omegas": [r["omega"] for r in sw.rows if r["pen_lost"] or r.get("fault")],
+        "calibration": calib,
+        "front": _front_summary(out),
+        "reused_points": sum(x.skipped for x in sweeps.values()),
+    }
+    (data / "report.json").write_text(json.dumps(json_safe(summary), indent=1))
+    (out / "report.md").write_text(render_markdown(summary, sw, portraits))
+    return out
+
+
+def _front_summary(out: Path):
+    """``out/front/front_summary.json`` (written by ``pen-hand calibrate --export OUT/front``), or None."""
+    p = out / "front" / "front_summary.json"
+    try:
+        return json.loads(p.read_text()) if p.exists() else None
+    except (OSError, json.JSONDecodeError):
+        return None
+
+
+def _calibration_summary(out: Path):
+    """``out/calibration/summary.json`` (written by ``pen-hand calibrate --export``), or None."""
+    p = out / "calibration" / "summary.json"
+    if p.exists():
+        try:
+            return json.loads(p.read_text())
+        except (OSError, json.JSONDecodeError):
+            return None
+    return None

@@ -1,0 +1,209 @@
+"""report.md's section on the multi-objective calibration: the front, the claim pairs, predicted against fitted.
+
+Renders ``front_summary.json`` (:func:`.front_summary.export_front`); runs nothing.
+"""
+
+from __future__ import annotations
+
+import math
+
+from pen_lab.core.experiments.claims import CLAIMS, PARTLY, REPRODUCED
+from pen_lab.core.experiments.front import CLAIM_KEYS, FRONT_SPACE
+
+__all__ = ["render_front"]
+
+#: the columns of the predicted/fitted table: (id prefix, heading)
+COLUMNS = (
+    ("nominal-study", "predicted, study controller"),
+    ("nominal-predictive", "predicted, predictive controller"),
+    ("study-literal", "study's K_T = 10, D_T = 0"),
+    ("round1-default", "fitted, round 1 (single score)"),
+)
+
+
+def _cell(scores: dict | None, k: str) -> str:
+    if scores is None:
+        return "-"
+    v = scores.get(k)
+    if v is None or not math.isfinite(float(v)):
+        return "not run"
+    v = float(v)
+    tag = "✔" if v >= REPRODUCED else ("~" if v >= PARTLY else "✘")
+    return f"{v:.2f} {tag}"
+
+
+def _robust_cells(r: dict | None) -> list[str]:
+    rb = (r or {}).get("robust") or {}
+    if not rb:
+        return ["-", "-", "-"]
+    dm = rb.get("delay_margin_ms")
+    return [
+        f"{rb.get('perturbation_kept', 0.0):.0%}",
+        f"{rb.get('long_run_kept', 0.0):.0%}",
+        "lost without delay" if dm is None else f"{dm:g} ms",
+    ]
+
+
+def _admissible(a: dict | None) -> str:
+    """✔, or the checks a strict-checked set fails (drop, centred, estimator, delay)."""
+    if not a:
+        return "-"
+    if a.get("admissible"):
+        return "✔"
+    failed = []
+    if not a.get("centred"):
+        failed.append("not centred")
+    if a.get("drop_rest_s") is None:
+        failed.append("drop not at rest")
+    if not a.get("estimator_follows"):
+        failed.append("estimator")
+    if not a.get("held_with_delay"):
+        failed.append("lost with 10 ms delay")
+    return "✘ " + ", ".join(failed or ["drop at rest too late"])
+
+
+def _omegas(ws) -> str:
+    if not ws:
+        return "none"
+    ws = [float(w) for w in ws]
+    return f"{len(ws)}: {min(ws):g}-{max(ws):g}" if len(ws) > 3 else ", ".join(f"{w:g}" for w in ws)
+
+
+def render_front(front: dict, summary: dict) -> str:
+    """The Markdown section."""
+    L = ["## The claims at scale: a Pareto front (issue 13)\n"]
+    kinds = front.get("by_kind", {})
+    L.append(
+        f"Search: `{front.get('command', '?')}`.  {front['evaluated']} distinct parameter sets "
+        f"({kinds.get('study', 0)} with the study's controller, {kinds.get('predictive', 0)} with the predictive one), "
+        f"each scored on every claim separately on the scoring grid; {front['rejected']} were rejected at their first "
+        f"lost pen in 4-25 rad/s (the study's hand holds it there), {front['held_through_band_a']} held it through "
+        f"that band and ran every frequency.  The Pareto front (no set at least as good on every claim and on the "
+        f"number of fitted parameters, and better on one) has {front['front_size']} sets.  Cost: "
+        f"{front.get('wall_s_total', 0) / 3600:.2f} CPU-hours.\n"
+    )
+    L.append("![the front](front/front.png)\n")
+    pairs = front["claim_pairs"]
+    hist = pairs.get("histogram", {})
+    L.append(
+        f"**Which claims hold together.**  The most claims any one set reproduces (score >= {REPRODUCED:g}) is "
+        f"**{pairs['best_together']} of 6** "
+        f"({', '.join(f'{n} sets: {k}' for k, n in sorted(hist.items(), key=lambda kv: int(kv[0])) if int(k) > 0)}).  "
+        f"Claims reproduced by at least one set: " + ", ".join(f"({k}) {n}" for k, n in pairs["single"].items()) + ".\n"
+    )
+    ex = front.get("exclusive_pairs") or []
+    never = [k for k, n in pairs["single"].items() if n == 0]
+    parts = []
+    if ex:
+        parts.append(
+            "pairs that no set reproduces together although each is reproduced alone: "
+            + ", ".join(f"({p[0]})+({p[1]})" for p in ex)
+        )
+    if never:
+        parts.append("reproduced by no set at all: " + ", ".join(f"({k})" for k in never))
+    if parts:
+        L.append("**Which exclude each other (in this search).**  " + "; ".join(parts) + ".\n")
+    pa = front.get("claim_pairs_admissible")
+    if pa:
+        fails = front.get("inadmissible_first_failure") or {}
+        names = {
+            "drop": "the section 4.3 drop not at rest by 0.6 s",
+            "centred": "the pen centre more than 5 mm off the wrist axis at 19 rad/s",
+            "estimator": "eq 4.3's q̈ estimate not following in the drop",
+            "delay": "the pen lost with one 10 ms command delay",
+            "config": "not a valid configuration",
+        }
+        L.append(
+            f"**What a default must also keep** (stage `front-admissible`, the round-1 calibration's admissibility, "
+            f"`experiments/admissibility.py`): of the {front.get('screened', 0)} sets that held the pen through "
+            f"4-25 rad/s, **{front.get('admissible', 0)} are admissible**; the others fail first at "
+            + ", ".join(f"{names.get(k, k)} ({n})" for k, n in sorted(fails.items(), key=lambda kv: -kv[1]))
+            + f".  Among the admissible sets the most claims reproduced together is **{pa['best_together']} of 6** "
+            f"(reproduced by at least one admissible set: "
+            + ", ".join(f"({k}) {n}" for k, n in pa["single"].items())
+            + f"); their front has {front.get('front_admissible_size', 0)} sets.\n"
+        )
+    best = front.get("best_score_by_kind") or {}
+    if best:
+        L.append("Best score of each claim in the search, by controller:\n")
+        L.append("| controller | " + " | ".join(f"({k})" for k in CLAIM_KEYS) + " |")
+        L.append("| --- |" + " --- |" * len(CLAIM_KEYS))
+        for kind, sc in best.items():
+            L.append(f"| {kind} | " + " | ".join(f"{float(sc.get(k, 0.0)):.2f}" for k in CLAIM_KEYS) + " |")
+        L.append("")
+    pred = {r["id"]: r for r in front.get("predicted") or []}
+    chosen = front.get("chosen")
+    L.append(
+        "**Predicted against fitted.**  Each claim's score (✔ reproduced, ~ partly, ✘ not), all on the scoring "
+        "grid, measured in full (no rejection).  *Predicted*: the study's numbers where it gives them "
+        "(K_p,δ = 2630 N/m, δ_r = 8e-5 m, Table 1's masses and inertias), the rest at the documented values "
+        "of docs/model.md (nothing fitted); the study's own K_T = 10 N m/rad, D_T = 0 read in SI is shown "
+        "apart.  *Fitted*: the single-score calibration of round 1 and the set chosen from the front "
+        "(the committed default).\n"
+    )
+    cols = [(pid, head, pred.get(pid)) for pid, head in COLUMNS]
+    if chosen:
+        cols.append(("chosen", f"fitted, chosen from the front, the default ({chosen['id']})", chosen))
+    L.append("| claim | " + " | ".join(h for _, h, _ in cols) + " |")
+    L.append("| --- |" + " --- |" * len(cols))
+    for k in CLAIM_KEYS:
+        L.append(f"| ({k}) {CLAIMS[k]} | " + " | ".join(_cell((r or {}).get("scores"), k) for _, _, r in cols) + " |")
+    L.append("| fitted parameters | " + " | ".join(str((r or {}).get("n_fitted", "-")) for _, _, r in cols) + " |")
+    for i, name in enumerate(
+        ("claims kept under ±10 % changes", "pen kept over 15 s (of band (a) held in 5 s)", "delay margin at 19 rad/s")
+    ):
+        L.append(f"| {name} | " + " | ".join(_robust_cells(r)[i] for _, _, r in cols) + " |")
+    L.append("")
+    checked = front.get("checked") or []
+    if checked:
+        L.append(
+            "**The strict check** (`pen-hand calibrate --stage front-check`): the robust front's best sets by the "
+            "rule, and the round-1 set, read as this report reads the default's claims (the full grid of "
+            "Figure 6.3, every period reading from the longer bifurcation runs).  The scoring grid's 5 s runs "
+            "can show period doubling at 58 rad/s that a longer run loses.\n"
+        )
+        L.append(
+            "| set | fitted | "
+            + " | ".join(f"({k})" for k in CLAIM_KEYS)
+            + " | total, strict | pen lost at (rad/s) | admissible |"
+        )
+        L.append("| --- | --- |" + " --- |" * len(CLAIM_KEYS) + " --- | --- | --- |")
+        for c in checked:
+            st = c["strict"]
+            lost = st.get("lost_omegas") or []
+            L.append(
+                f"| `{c['id']}` ({c['kind']}) | {c.get('n_fitted')} | "
+                + " | ".join(_cell(st["scores"], k) for k in CLAIM_KEYS)
+                + f" | {float(st['total']):.2f} | {_omegas(lost)} | {_admissible(st.get('admissibility'))} |"
+            )
+        L.append("")
+    grid = front.get("chosen_scoring_grid")
+    if chosen:
+        strict = chosen.get("strict") or {}
+        L.append(
+            f"**The set chosen from the front, the committed default**: `{chosen['id']}` ({chosen['kind']} "
+            f"controller), by the rule: {chosen.get('rule', '')}.  Strict score "
+            f"{float(strict.get('total', float('nan'))):.2f} / 6 (this report's claims table above is measured "
+            "with it, since config/pen_hand.yaml holds it)."
+            + (
+                f"  The rule on the scoring grid alone would pick `{grid['id']}` "
+                f"({float(grid['total']):.2f} / 6 there); the strict check above is why it is not the default."
+                if grid and grid["id"] != chosen["id"]
+                else ""
+            )
+            + "\n"
+        )
+        L.append("| parameter | value | nominal | |")
+        L.append("| --- | --- | --- | --- |")
+        vals = chosen.get("values") or {}
+        for d in FRONT_SPACE:
+            if chosen["kind"] not in d.keys:
+                continue
+            v = vals.get(d.name, d.nominal)
+            L.append(
+                f"| {d.symbol} `{d.keys[chosen['kind']]}` | {float(v):.4g} {d.unit} | {d.nominal:.4g} | "
+                + ("fitted" if d.name in vals else "nominal")
+                + " |"
+            )
+        L.append("")
+    return "\n".join(L) + "\n"

@@ -1,0 +1,248 @@
+"""Parameters of the linear loop model: plant and timing, controller gains, modelling choices.
+
+:class:`LoopParameters` (physical and timing, SI), :class:`Gains` (eqs 5.3
+and 5.10 plus optional extra terms, as the feedback matrix of
+:data:`~pen_lab.core.linear_model.layout.MEASUREMENT_NAMES`),
+:class:`Linearisation` (friction, damping and gravity choices; see the
+package docstring) and :data:`IDEAL`, the reviewer's ideal loop.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = [
+    "LoopParameters",
+    "Gains",
+    "Linearisation",
+    "IDEAL",
+    "DEFAULT_LINEARISATION",
+]
+
+
+@dataclass(frozen=True)
+class LoopParameters:
+    """Physical and timing parameters of the loop, SI units.
+
+    Attributes
+    ----------
+    pen_mass, pen_inertia, pen_width : float
+        m_p [kg], I_z,p [kg m²], w [m].
+    finger_mass, finger_inertia, tip_radius : float
+        m_f [kg], I_f [kg m²], d [m].
+    base_inertia : float
+        I_b [kg m²], wrist base about z₀.
+    contact_stiffness, contact_exponent : float
+        k [N/m^a] and a of eq 2.1.
+    inverse_restitution : float
+        β of eq 2.2 (the derived value when the configuration derives it).
+    approach_speed : float
+        δ̇₋ [m/s] of eq 2.2 for the held contact (the configured floor).
+    mu_dynamic, mu_static, stick_stiffness : float
+        μ_d, μ_s, K_s [N/m] of eqs 2.3-2.5.
+    servo_stiffness, servo_center_damping, servo_finger_damping : float
+        K_p,f [N/m], K_d,f [N s/m], K_v,f [N s/m] of eq 5.1 (hand side).
+    gravity : float
+        g [m/s²].
+    sample_period : float
+        T_s [s], sensing and control period (zero-order hold).
+    """
+
+    pen_mass: float = 0.0045
+    pen_inertia: float = 7.0999e-6
+    pen_width: float = 0.008
+    finger_mass: float = 0.0163
+    finger_inertia: float = 1.6517e-6
+    tip_radius: float = 0.00889
+    base_inertia: float = 1.7584e-5
+    contact_stiffness: float = 2.0e5
+    contact_exponent: float = 1.5
+    inverse_restitution: float = 1.7558
+    approach_speed: float = 0.01
+    mu_dynamic: float = 0.3
+    mu_static: float = 0.874667
+    stick_stiffness: float = 5312.45
+    servo_stiffness: float = 729.0
+    servo_center_damping: float = 10.4
+    servo_finger_damping: float = 10.0
+    gravity: float = 9.81
+    sample_period: float = 0.01
+
+    @classmethod
+    def from_config(cls, cfg) -> LoopParameters:
+        """Read the parameters of a validated :class:`pen_common.core.params.Config`.
+
+        Parameters
+        ----------
+        cfg : pen_common.core.params.Config
+            Uses ``cfg.get`` with suffix keys and ``cfg.derived["contact.beta"]``.
+            The control period must equal the sensor period (the model holds
+            one command per sample).
+
+        Returns
+        -------
+        LoopParameters
+        """
+        g = cfg.get
+        ts, tc = float(g("timing.sensor_period")), float(g("timing.control_period"))
+        if abs(tc - ts) > 1e-12:
+            raise ValueError(f"linear model needs control_period == sensor_period (got {tc} vs {ts})")
+        if bool(g("pen_controller.finger_servo.enabled")):
+            raise ValueError("linear model assumes eq 5.1 in the hand (finger_servo.enabled false)")
+        beta = cfg.derived.get("contact.beta", g("contact.inverse_restitution"))
+        return cls(
+            pen_mass=float(g("pen.mass")),
+            pen_inertia=float(g("pen.inertia")),
+            pen_width=float(g("pen.width")),
+            finger_mass=float(g("finger.mass")),
+            finger_inertia=float(g("finger.inertia")),
+            tip_radius=float(g("finger.tip_radius")),
+            base_inertia=float(g("base.inertia")),
+            contact_stiffness=float(g("contact.stiffness")),
+            contact_exponent=float(g("contact.exponent")),
+            inverse_restitution=float(beta),
+            approach_speed=float(g("contact.approach_speed_floor")),
+            mu_dynamic=float(g("friction.mu_dynamic")),
+            mu_static=float(g("friction.mu_static")),
+            stick_stiffness=float(g("friction.stick_stiffness")),
+            servo_stiffness=float(g("hand.servo.center_stiffness")),
+            servo_center_damping=float(g("hand.servo.center_damping")),
+            servo_finger_damping=float(g("hand.servo.finger_damping")),
+            gravity=float(g("gravity")),
+            sample_period=ts,
+        )
+
+    @property
+    def reach(self) -> float:
+        """d + w/2 [m]: fingertip centre to pen axis at zero penetration."""
+        return self.tip_radius + 0.5 * self.pen_width
+
+    def normal_force(self, delta: float) -> float:
+        """k δ^a [N], eq 2.1 at rest."""
+        return self.contact_stiffness * max(delta, 0.0) ** self.contact_exponent
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Controller gains (SI).  Extend by subclassing and overriding :meth:`feedback`.
+
+    Attributes
+    ----------
+    grasp_gain : float
+        K_p,δ [N/m], eq 5.3.
+    penetration_ref : float
+        δ_r [m], eq 5.3 (sets the operating point only).
+    stiffness, damping : float
+        K_T [N m/rad], D_T [N m s/rad], eq 5.10 on the pen angle q̂.
+    wrist_damping : float
+        D_θ [N m s/rad]: extra ``-D_θ θ̂̇`` in the wrist torque (not in the study).
+    wrist_stiffness : float
+        K_θ [N m/rad]: extra ``-K_θ θ̂`` in the wrist torque (not in the study).
+    grasp_damping : float
+        K_d,δ [N s/m]: extra ``+K_d,δ δ̂̇`` in each finger force (not in the study).
+    feedforward_inertia : float
+        J_ff [kg m²]: torque feed-forward ``J_ff q̈_r`` (reference path only; no
+        effect on the poles).
+    """
+
+    grasp_gain: float = 2630.0
+    penetration_ref: float = 8.0e-5
+    stiffness: float = 3.07651e-3
+    damping: float = 4.15535e-4
+    wrist_damping: float = 0.0
+    wrist_stiffness: float = 0.0
+    grasp_damping: float = 0.0
+    feedforward_inertia: float = 0.0
+
+    @classmethod
+    def from_config(cls, cfg, **extra) -> Gains:
+        """K_p,δ, δ_r, K_T, D_T of a :class:`pen_common.core.params.Config`; ``extra`` sets the others."""
+        g = cfg.get
+        return cls(
+            grasp_gain=float(g("grasp.gain")),
+            penetration_ref=float(g("grasp.penetration_ref")),
+            stiffness=float(g("manipulation.stiffness")),
+            damping=float(g("manipulation.damping")),
+            **extra,
+        )
+
+    @classmethod
+    def study(cls) -> Gains:
+        """The study's gains read as SI: K_T = 10, D_T = 0 (§5.3), K_p,δ = 2630, δ_r = 8e-5 (§5.2)."""
+        return cls(stiffness=10.0, damping=0.0)
+
+    def replace(self, **changes) -> Gains:
+        """A copy with some fields changed."""
+        return dataclasses.replace(self, **changes)
+
+    def feedback(self) -> np.ndarray:
+        """Feedback matrix G, u = G y, y = :data:`MEASUREMENT_NAMES` (perturbations).
+
+        Returns
+        -------
+        ndarray, shape (3, 6)
+            Rows T, F_u, F_l.  Must keep the angle inputs on the angle
+            measurements and the grasp inputs on the grasp ones for the
+            sub-loop margins of :func:`delay_margin` to be meaningful.
+        """
+        G = np.zeros((3, 6))
+        G[0, 0] = -self.stiffness
+        G[0, 1] = -self.damping
+        G[0, 2] = -self.wrist_stiffness
+        G[0, 3] = -self.wrist_damping
+        G[1, 4] = G[2, 4] = self.grasp_gain
+        G[1, 5] = G[2, 5] = self.grasp_damping
+        return G
+
+    def reference_gain(self) -> np.ndarray:
+        """H, u = G y + H [q_r, q̇_r, q̈_r]: shape (3, 3)."""
+        H = np.zeros((3, 3))
+        H[0] = (self.stiffness, self.damping, self.feedforward_inertia)
+        return H
+
+
+@dataclass(frozen=True)
+class Linearisation:
+    """Modelling choices of the linearisation (see the module docstring).
+
+    Attributes
+    ----------
+    friction : {"coulomb", "none", "stick"}
+        Tangential contact model.
+    slip_speed : float
+        V [m/s], slip-speed amplitude of the Coulomb describing function.
+    normal_damping : bool
+        Include the Hunt-Crossley damping β k δ^a / δ̇₋ of eq 2.2 about δ̇ = 0.
+    gravity : bool
+        Gravity in the operating point and the small gravity stiffnesses.
+    extra_rotational_damping : float
+        Further pen-wrist damping [N m s/rad].
+    axial : bool
+        Keep the pen's axial slide p_x (gravity along a tilted pen).  Off by
+        default: with q_r zero-mean the slide is a slow real mode that the
+        sticking axial friction holds in the simulation; with ``friction="none"``
+        it is a real unstable pole of about 10 /s (the pen slides out).
+    """
+
+    friction: str = "coulomb"
+    slip_speed: float = 0.02
+    normal_damping: bool = True
+    gravity: bool = True
+    extra_rotational_damping: float = 0.0
+    axial: bool = False
+
+    def __post_init__(self):
+        if self.friction not in ("coulomb", "none", "stick"):
+            raise ValueError(f"friction must be 'coulomb', 'none' or 'stick', not {self.friction!r}")
+        if self.slip_speed <= 0:
+            raise ValueError("slip_speed must be > 0")
+
+
+#: the reviewer's ideal loop: rolling stiffness only, no dissipation in the plant, no gravity.
+IDEAL = Linearisation(friction="none", normal_damping=False, gravity=False)
+
+#: the default modelling choices, ``Linearisation()``: one shared (frozen) instance as every function's default.
+DEFAULT_LINEARISATION = Linearisation()
