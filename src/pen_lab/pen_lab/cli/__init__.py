@@ -17,13 +17,19 @@ if TYPE_CHECKING:
 __all__ = ["add_backend_arguments", "backend_of", "add_format_arguments"]
 
 
-def add_backend_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add ``--scheduler URL`` and ``--workers N`` (mutually exclusive) to a subcommand with ``--jobs``.
+def add_backend_arguments(
+    parser: argparse.ArgumentParser,
+    *,
+    jobs_default: int | None = None,
+    jobs_help: str = "local worker processes (default: all cores; 1: in this process)",
+) -> None:
+    """Add ``--jobs N`` and ``--scheduler URL`` / ``--workers N`` (mutually exclusive) to an experiment's verb.
 
-    :func:`backend_of` combines them with ``--jobs`` into the
-    :class:`pen_lab.core.executor.Backend` that the experiment functions take
-    as ``jobs``.  Neither given: ``--jobs`` local processes, no scheduler.
+    :func:`backend_of` combines them into the :class:`pen_lab.core.executor.Backend`
+    that the experiment functions take as ``jobs``.  Neither ``--scheduler`` nor
+    ``--workers`` given: ``--jobs`` local processes (``jobs_default``: None, every core).
     """
+    parser.add_argument("--jobs", "-j", type=int, default=jobs_default, help=jobs_help)
     group = parser.add_mutually_exclusive_group()
     group.add_argument(
         "--scheduler",

@@ -94,8 +94,7 @@ def register(subparsers) -> None:
         action="store_true",
         help="refine: perturb the admissible sets of the validation stage instead of the best scores",
     )
-    p.add_argument("--jobs", "-j", type=int, default=1, help="worker processes (default 1: the CPU is shared)")
-    add_backend_arguments(p)
+    add_backend_arguments(p, jobs_default=1, jobs_help="worker processes (default 1: the CPU is shared)")
     add_format_arguments(p)
     p.add_argument("--show", action="store_true", help="only print the best results so far")
     p.add_argument(

@@ -40,9 +40,6 @@ def register(subparsers) -> None:
     p.add_argument(
         "--duration", type=float, default=D.DURATION, help=f"simulated seconds per run (default {D.DURATION:g})"
     )
-    p.add_argument(
-        "--jobs", "-j", type=int, default=None, help="local worker processes (default: all cores; 1: in this process)"
-    )
     add_backend_arguments(p)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_format_arguments(p)

@@ -28,9 +28,6 @@ def register(subparsers) -> None:
     )
     add_config_arguments(p)
     p.add_argument("--out", default="docs/report", help="output folder (default docs/report)")
-    p.add_argument(
-        "--jobs", "-j", type=int, default=None, help="local worker processes (default: all cores; 1: in this process)"
-    )
     add_backend_arguments(p)
     p.add_argument("--quick", action="store_true", help="3 frequencies, 1 s runs: checks the pipeline, not the study")
     p.add_argument("--no-progress", action="store_true")

@@ -64,9 +64,6 @@ def register(subparsers) -> None:
         default=D.RECORD_RATE_HZ,
         help=f"high-rate plant record [Hz] (default {D.RECORD_RATE_HZ:g})",
     )
-    p.add_argument(
-        "--jobs", "-j", type=int, default=None, help="local worker processes (default: all cores; 1: in this process)"
-    )
     add_backend_arguments(p)
     p.add_argument(
         "--graph",
