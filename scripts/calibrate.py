@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Standalone calibration search (same as `pen-hand calibrate`); see
-pen_hand/experiments/calibrate.py.  Example (the committed search, docs/model.md
+pen_lab/core/experiments/calibrate.py.  Example (the committed search, docs/model.md
 "Experiments and calibration"):
 
     python scripts/calibrate.py --out runs/calib --stage random --n 400 --seed 1 --jobs 1

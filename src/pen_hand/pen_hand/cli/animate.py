@@ -5,7 +5,7 @@ from __future__ import annotations
 
 __all__ = ["ORDER", "EXAMPLE", "register", "main", "add_animation_arguments", "animation_options"]
 
-#: pen-hand --help place: after run, whose folders it draws
+#: place in ``pen-hand --help`` (smaller first; pen_hand.cli): after run, whose run folders it draws
 ORDER = 30
 
 EXAMPLE = """\

@@ -6,7 +6,7 @@ import argparse
 
 __all__ = ["ORDER", "EXAMPLE", "register", "repair"]
 
-#: pen-hand --help place: last, a repair tool
+#: place in ``pen-hand --help`` (smaller first; pen_hand.cli): last: a repair tool
 ORDER = 80
 
 EXAMPLE = """\

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pen_common.ros import graph
 
-#: pen-hand --help place (pen_hand.cli): second, after the drop
+#: place in ``pen-hand --help`` (smaller first; pen_hand.cli): after the drop
 ORDER = 20
 
 EXAMPLE = """\

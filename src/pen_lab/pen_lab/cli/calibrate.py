@@ -14,7 +14,7 @@ from pen_lab.cli import add_backend_arguments, add_format_arguments, backend_of
 
 __all__ = ["ORDER", "EXAMPLE", "register", "main"]
 
-#: pen-hand --help place (pen_hand.cli): after report
+#: place in ``pen-hand --help`` (smaller first; pen_hand.cli): after report
 ORDER = 70
 
 EXAMPLE = """\

@@ -10,7 +10,7 @@ from pen_lab.cli import add_format_arguments
 
 __all__ = ["ORDER", "register", "main", "plot_drop", "check_writable"]
 
-#: first in pen-hand --help: the first thing to run
+#: place in ``pen-hand --help`` (smaller first; pen_hand.cli): first: the first thing to run
 ORDER = 10
 
 

@@ -7,7 +7,7 @@ from pen_lab.cli import add_backend_arguments, add_format_arguments, backend_of
 
 __all__ = ["ORDER", "EXAMPLE", "register", "main"]
 
-#: pen-hand --help place (pen_hand.cli): after portraits
+#: place in ``pen-hand --help`` (smaller first; pen_hand.cli): after portraits
 ORDER = 60
 
 EXAMPLE = """\

@@ -12,7 +12,7 @@ if TYPE_CHECKING:
 
 __all__ = ["ORDER", "EXAMPLE", "register", "spec_from_args", "point_line", "main"]
 
-#: pen-hand --help place: the lab verbs after the product's run and animate
+#: place in ``pen-hand --help`` (smaller first; pen_hand.cli): the experiments after run and animate
 ORDER = 40
 
 EXAMPLE = """\
