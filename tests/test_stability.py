@@ -14,7 +14,7 @@ from pen_hand import cli
 
 
 def _bound(cfg):
-    return step_bound(cfg.sections["/**"], cfg.sections["pen_sim"], cfg.derived["contact.beta"])
+    return step_bound(cfg.world, cfg.sim)
 
 
 def _euler_grows(k: float, c: float, m: float, dt: float, steps: int = 20000) -> bool:

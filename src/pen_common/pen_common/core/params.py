@@ -1,16 +1,19 @@
 """The one loader of `config/*.yaml`, and :class:`Config`, a validated configuration (no rclpy).
 
-The YAML file is the single source of values; :mod:`pen_common.core.schema`
-is the single source of *what a value may be* (type, unit, range, meaning).
-The nodes build their Config from their declared ROS parameters
-(:func:`pen_common.ros.parameters.node_config`), the in-process runner with
-:func:`load_config`; both go through the same checks (:func:`validate`,
-:func:`cross_check`), so a bad file is refused the same way everywhere,
-before anything runs.  The cores read typed sections of a Config
-(``cfg.sim``, ``cfg.controller``, ...: :mod:`pen_common.core.sections`).
+The YAML file is the single source of values; the declarations of
+:mod:`pen_common.core.sections` (through :mod:`pen_common.core.schema`) the single
+source of *what a value may be* (type, unit, range, meaning).  One builder,
+:func:`build_config`, makes every Config: :func:`load_config` (the file and its
+``--set`` overrides), :meth:`Config.with_overrides` and the nodes, from their declared
+ROS parameters (:func:`pen_common.ros.parameters.node_config`).  It checks each value
+(:func:`~pen_common.core.spec.check_value`), computes the derived values
+(:func:`derived_values`) and checks the rules between parameters (:func:`cross_check`),
+so a bad file is refused the same way everywhere, before anything runs.  The cores read
+typed sections of a Config (``cfg.sim``, ``cfg.controller``, ...: :mod:`pen_common.core.sections`).
 
-Why this file is about 360 lines: the loader and :class:`Config` with its typed
-views belong together; the schema and the value checks are in :mod:`pen_common.core.schema`.
+Why this file is over 300 lines: the loader, the builder and :class:`Config` with its typed
+views belong together; the declarations are in :mod:`pen_common.core.sections`, the value
+checks in :mod:`pen_common.core.spec`.
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ import yaml
 
 from pen_common.core import sections as typed
 from pen_common.core.schema import SCHEMA, SHARED, ConfigError, check_value
+from pen_common.core.spec import parse_text
 from pen_common.core.stability import MODES, step_bound
 
 
@@ -113,9 +117,10 @@ def beta_from_restitution(eps: float) -> float:
 class Config:
     """A validated configuration: one flat ``{key: value}`` dict per section.
 
-    ``node(name)`` gives what that node sees: the shared ``/**`` parameters
-    merged with its own section.  ``derived`` holds values computed from the
-    file (β when derived from ε), never written back into it.
+    Made by :func:`build_config` only.  ``node(name)`` gives what that node sees: the
+    shared ``/**`` parameters merged with its own section.  ``derived`` holds the values
+    :func:`derived_values` computes from the file (β of eq 2.2), never written back into it;
+    the cores read them typed (``cfg.sim.beta``).
     """
 
     sections: dict[str, dict[str, Any]]
@@ -260,31 +265,25 @@ def did_you_mean(key: str, section: str | None = None) -> str:
     return "every parameter is in config/pen_hand.yaml (and pen_common/core/schema.py)"
 
 
-def _parse_scalar(text: str) -> Any:
-    """YAML scalar of a ``--set`` value; numbers YAML 1.1 leaves as strings
-    (``1e-6``, ``nan``) are read as floats."""
-    try:
-        value = yaml.load(text, Loader=NoAliasLoader)
-    except yaml.YAMLError:
-        return text
-    if isinstance(value, str):
-        try:
-            return int(value)
-        except ValueError:
-            pass
-        try:
-            return float(value)
-        except ValueError:
-            pass
-    return value
+def parse_overrides(overrides: Iterable[str] | Mapping[str, Any]) -> dict[tuple[str, str], Any]:
+    """Overrides as ``{(section, key): value}``, each ``"key=value"`` text read as its parameter's type.
 
-
-def _apply_overrides(sections: dict[str, dict[str, Any]], overrides) -> dict[str, dict[str, Any]]:
+    The one place a ``--set`` string becomes a value (:func:`pen_common.core.spec.parse_text`):
+    a mapping's values are taken as they are (already typed), and everything is checked by
+    :func:`build_config` as the file's values are.
+    """
     items = overrides.items() if isinstance(overrides, Mapping) else [_split_override(o) for o in overrides]
+    out: dict[tuple[str, str], Any] = {}
     for key, value in items:
         section, name = resolve_key(key)
         if isinstance(value, str) and not isinstance(overrides, Mapping):
-            value = _parse_scalar(value)
+            value = parse_text(key, value, SCHEMA[section][name], loader=StrictLoader)
+        out[(section, name)] = value
+    return out
+
+
+def _apply_overrides(sections: dict[str, dict[str, Any]], overrides) -> dict[str, dict[str, Any]]:
+    for (section, name), value in parse_overrides(overrides).items():
         sections.setdefault(section, {})[name] = value
     return sections
 
@@ -296,36 +295,57 @@ def _split_override(text: str) -> tuple[str, str]:
     return key.strip(), value.strip()
 
 
-def validate(sections: Mapping[str, Mapping[str, Any]], source: str = "<dict>") -> Config:
-    """Check every section against :data:`SCHEMA` and the cross-parameter rules.
+def build_config(
+    given: Mapping[str, Mapping[str, Any]], source: str = "<dict>", only: Iterable[str] | None = None
+) -> Config:
+    """The one builder of a :class:`Config`: every value checked against :data:`SCHEMA`,
+    the derived values computed (:func:`derived_values`), the rules between parameters
+    checked (:func:`cross_check`).
+
+    Parameters
+    ----------
+    given : mapping
+        ``{section: {dotted key: value}}``, values as read (the YAML's, typed overrides').
+    source : str
+        Where the values come from (the start of every error message).
+    only : iterable of str, optional
+        The sections to build (a node's: ``/**`` and its own); default every section.
 
     Raises
     ------
     ConfigError
         Naming the parameter, its value and what is allowed.
     """
-    unknown_sections = set(sections) - set(SCHEMA)
+    wanted = tuple(SCHEMA) if only is None else tuple(only)
+    unknown_sections = set(given) - set(wanted)
     if unknown_sections:
-        raise ConfigError(f"{source}: unknown section(s) {sorted(unknown_sections)}; allowed: {list(SCHEMA)}")
+        raise ConfigError(f"{source}: unknown section(s) {sorted(unknown_sections)}; allowed: {list(wanted)}")
     out: dict[str, dict[str, Any]] = {}
-    for section, specs in SCHEMA.items():
-        given = dict(sections.get(section, {}))
-        for key in given:
+    for section in wanted:
+        specs = SCHEMA[section]
+        values = dict(given.get(section, {}))
+        for key in values:
             if key not in specs:
                 where = key if section == SHARED else f"{section}.{key}"
                 raise ConfigError(
-                    f"{source}: unknown parameter '{where}' = {given[key]!r}; {did_you_mean(key, section)}"
+                    f"{source}: unknown parameter '{where}' = {values[key]!r}; {did_you_mean(key, section)}"
                 )
         flat = {}
         for key, spec in specs.items():
-            if key not in given:
+            if key not in values:
                 where = key if section == SHARED else f"{section}.{key}"
                 raise ConfigError(f"{source}: missing parameter '{where}'; allowed: {spec.allowed()}")
-            flat[key] = check_value(section, key, given[key], spec)
+            flat[key] = check_value(section, key, values[key], spec)
         out[section] = flat
-    cfg = Config(out, source=source)
+    check_periods(out[SHARED])
+    cfg = Config(out, source=source, derived=dict(derived_values(out)))
     cross_check(cfg)
     return cfg
+
+
+def validate(sections: Mapping[str, Mapping[str, Any]], source: str = "<dict>") -> Config:
+    """Every section built and checked (:func:`build_config` of all of them)."""
+    return build_config(sections, source)
 
 
 def _is_multiple(big: float, small: float) -> bool:
@@ -338,18 +358,9 @@ def steps_per(period: float, step: float) -> int:
     return int(round(period / step))
 
 
-def cross_check(cfg: Config) -> None:
-    """The rules between parameters (periods, friction coefficients, β); fills ``cfg.derived``.
-
-    Raises
-    ------
-    ConfigError
-        Naming the parameter that breaks a rule and what is allowed.
-    """
-    # a node's own Config holds only "/**" and its section (pen_common.ros.parameters.node_config):
-    # the pen_sim rules below then apply only where pen_sim is present
-    sh, sim = cfg.sections[SHARED], cfg.sections.get("pen_sim")
-    dt, ts, tc = sh["timing.physics_step"], sh["timing.sensor_period"], sh["timing.control_period"]
+def check_periods(shared: Mapping[str, Any]) -> None:
+    """The rules between the shared parameters (periods, the pen's ends); ConfigError naming the one broken."""
+    dt, ts, tc = shared["timing.physics_step"], shared["timing.sensor_period"], shared["timing.control_period"]
     if ts < dt:
         raise ConfigError(
             f"parameter 'timing.sensor_period' = {ts!r}: the sensor rate is above the physics rate; "
@@ -360,7 +371,7 @@ def cross_check(cfg: Config) -> None:
             f"parameter 'timing.sensor_period' = {ts!r}: not a whole number of physics steps; "
             f"allowed: a whole multiple of timing.physics_step = {dt!r}"
         )
-    rho, w = sh["pen.end_radius"], sh["pen.width"]
+    rho, w = shared["pen.end_radius"], shared["pen.width"]
     if rho > 0.5 * w:
         raise ConfigError(
             f"parameter 'pen.end_radius' = {rho!r}: more than half the pen's width w = {w!r}; "
@@ -371,27 +382,84 @@ def cross_check(cfg: Config) -> None:
             f"parameter 'timing.control_period' = {tc!r}: not a whole number of sensor periods; "
             f"allowed: a whole multiple of timing.sensor_period = {ts!r}"
         )
+
+
+def derived_values(sections: Mapping[str, Mapping[str, Any]]) -> Mapping[str, float]:
+    """The values computed from the parameters, by dotted name (``Config.derived``).
+
+    ``contact.beta``: β of eq 2.2, from ε by the energy balance
+    (:func:`beta_from_restitution`) or ``pen_sim.contact.inverse_restitution`` as given.
+    Empty without a ``pen_sim`` section (a node's own Config holds ``/**`` and its section).
+
+    Raises
+    ------
+    ConfigError
+        ε too small to derive β from.
+    """
+    sim = sections.get("pen_sim")
     if sim is None:
+        return {}
+    if sim["contact.beta_from_restitution"]:
+        return {"contact.beta": beta_from_restitution(sim["contact.restitution"])}
+    return {"contact.beta": sim["contact.inverse_restitution"]}
+
+
+#: the physics kernel's speed on this machine: steps per second of wall time, the fast end of
+#: ``benchmarks/plant_speed.py`` (its realtime_factor 76-116 x at 2.5e-5 s per step: 3-4.6e6 steps/s)
+PHYSICS_STEPS_PER_S = 4.6e6
+#: a configuration whose physics alone would take longer than this per run is refused [s]
+MAX_RUN_WALL_S = 600.0
+
+
+def estimated_wall_s(duration: float, physics_step: float) -> float:
+    """The least wall time [s] the physics of a ``duration`` run takes at ``physics_step``
+    (:data:`PHYSICS_STEPS_PER_S`; the graph and the sensing add to it)."""
+    return duration / physics_step / PHYSICS_STEPS_PER_S
+
+
+def cross_check(cfg: Config) -> None:
+    """The rules between parameters (periods, friction coefficients, β, the integrator's
+    stability bound, the run's estimated wall time); checks only.
+
+    Raises
+    ------
+    ConfigError
+        Naming the parameter that breaks a rule and what is allowed.
+    """
+    # a node's own Config holds only "/**" and its section (pen_common.ros.parameters.node_config):
+    # the pen_sim rules below then apply only where pen_sim is present
+    check_periods(cfg.sections[SHARED])
+    world = cfg.world
+    dt = world.timing.physics_step
+    if "pen_hand" in cfg.sections:
+        duration = cfg.run.duration
+        wall = estimated_wall_s(duration, dt)
+        if wall > MAX_RUN_WALL_S:
+            smallest = duration / (MAX_RUN_WALL_S * PHYSICS_STEPS_PER_S)
+            raise ConfigError(
+                f"parameter 'timing.physics_step' = {dt!r}: {duration:g} s of simulated time take "
+                f"{duration / dt:.3g} steps, at least {wall:.3g} s ({wall / 3600:.2g} h) of wall time at the plant's "
+                f"{PHYSICS_STEPS_PER_S:.3g} steps/s (benchmarks/plant_speed.py); allowed: a run of at most "
+                f"{MAX_RUN_WALL_S:g} s of physics, here timing.physics_step >= {smallest:.3g} s "
+                f"(or a shorter pen_hand.duration)"
+            )
+    if "pen_sim" not in cfg.sections:
         return
-    mu_s, mu_d = sim["friction.mu_static"], sim["friction.mu_dynamic"]
+    sim = cfg.sim
+    mu_s, mu_d = sim.friction.mu_static, sim.friction.mu_dynamic
     if mu_s < mu_d:
         raise ConfigError(
             f"parameter 'pen_sim.friction.mu_static' = {mu_s!r}: below mu_dynamic = {mu_d!r}; "
             f"allowed: mu_static >= pen_sim.friction.mu_dynamic"
         )
-    eps = sim["contact.restitution"]
-    if sim["contact.beta_from_restitution"]:
-        beta = beta_from_restitution(eps)
-    else:
-        beta = sim["contact.inverse_restitution"]
-        if beta * eps >= 1.0:
-            raise ConfigError(
-                f"parameter 'pen_sim.contact.inverse_restitution' = {beta!r}: beta*epsilon = "
-                f"{beta * eps:g} >= 1 makes eq 2.2 negative; allowed: < 1/epsilon = {1 / eps:g}"
-            )
-    cfg.derived["contact.beta"] = beta
+    eps, beta = sim.contact.restitution, sim.beta
+    if not sim.contact.beta_from_restitution and beta * eps >= 1.0:
+        raise ConfigError(
+            f"parameter 'pen_sim.contact.inverse_restitution' = {beta!r}: beta*epsilon = "
+            f"{beta * eps:g} >= 1 makes eq 2.2 negative; allowed: < 1/epsilon = {1 / eps:g}"
+        )
     # the integrator's stability bound (pen_common.core.stability; docs/model.md, "Integrator stability")
-    bound, mode = step_bound(sh, sim, beta)
+    bound, mode = step_bound(world, sim)
     if dt > bound:
         raise ConfigError(
             f"parameter 'timing.physics_step' = {dt!r}: above the integrator's stability bound {bound:.3g} s "
@@ -405,9 +473,24 @@ def cross_check(cfg: Config) -> None:
 MAX_CONFIG_BYTES = 1 << 20
 
 
-class NoAliasLoader(yaml.SafeLoader):
-    """``yaml.SafeLoader`` that refuses aliases (``*name``): a parameter file needs none, and nested
-    aliases expand exponentially (an "alias bomb" of a few hundred bytes fills the memory)."""
+#: the deepest nesting of mappings and lists a parameter file may have (the repository's has 4)
+MAX_YAML_DEPTH = 32
+
+
+class StrictLoader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` that refuses what a parameter file never needs and that would
+    otherwise fail late or silently:
+
+    * aliases (``*name``): nested aliases expand exponentially (an "alias bomb" of a few
+      hundred bytes fills the memory);
+    * nesting deeper than :data:`MAX_YAML_DEPTH` (the composer recurses per level: thousands
+      of ``[`` end in RecursionError);
+    * a key given twice in one mapping (YAML keeps the last one, silently).
+    """
+
+    def __init__(self, stream) -> None:
+        super().__init__(stream)
+        self._depth = 0
 
     def compose_node(self, parent, index):
         if self.check_event(yaml.events.AliasEvent):
@@ -415,7 +498,40 @@ class NoAliasLoader(yaml.SafeLoader):
             raise yaml.composer.ComposerError(
                 None, None, "aliases (*name) are not allowed in a parameter file", event.start_mark
             )
-        return super().compose_node(parent, index)
+        self._depth += 1
+        try:
+            if self._depth > MAX_YAML_DEPTH:
+                event = self.peek_event()
+                raise yaml.composer.ComposerError(
+                    None, None, f"nested deeper than {MAX_YAML_DEPTH} levels (a parameter file has 4)", event.start_mark
+                )
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
+
+    def construct_mapping(self, node, deep=False):
+        if isinstance(node, yaml.MappingNode):
+            self.flatten_mapping(node)
+            seen: dict[Any, int] = {}
+            for key_node, _ in node.value:
+                key = self.construct_object(key_node, deep=True)
+                try:
+                    first = seen.get(key)
+                except TypeError:  # an unhashable key: the base class names it
+                    continue
+                if first is not None:
+                    raise yaml.constructor.ConstructorError(
+                        None,
+                        None,
+                        f"key {key!r} given twice in one mapping (first on line {first + 1})",
+                        key_node.start_mark,
+                    )
+                seen[key] = key_node.start_mark.line
+        return super().construct_mapping(node, deep)
+
+
+#: the former name of :class:`StrictLoader`
+NoAliasLoader = StrictLoader
 
 
 def read_config_text(path: Path, what: str = "config file") -> str:
@@ -477,7 +593,7 @@ def load_config(path: str | Path | None = None, overrides: Iterable[str] | Mappi
     path = Path(path) if path is not None else DEFAULT_CONFIG
     text = read_config_text(path)
     try:
-        tree = yaml.load(text, Loader=NoAliasLoader)
+        tree = yaml.load(text, Loader=StrictLoader)
     except yaml.YAMLError as exc:
         raise ConfigError(f"config file '{path}' is not valid YAML: {' '.join(str(exc).split())}") from None
     if not isinstance(tree, Mapping):

@@ -73,11 +73,12 @@ class Dimensions:
     def from_config(cls, cfg: Any) -> Dimensions:
         """The dimensions of a run's configuration (``pen.length``, ``pen.width``, ``pen.end_radius``,
         ``finger.tip_radius``)."""
+        world = cfg.world
         return cls(
-            pen_length=float(cfg.get("pen.length")),
-            pen_width=float(cfg.get("pen.width")),
-            tip_radius=float(cfg.get("finger.tip_radius")),
-            pen_end_radius=float(cfg.get("pen.end_radius")),
+            pen_length=float(world.pen.length),
+            pen_width=float(world.pen.width),
+            tip_radius=float(world.finger.tip_radius),
+            pen_end_radius=float(world.pen.end_radius),
         )
 
 

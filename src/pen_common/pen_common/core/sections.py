@@ -1,28 +1,48 @@
-"""Typed, frozen views of a validated configuration, one per node section (no rclpy).
+"""The parameters, declared once: typed, frozen dataclasses, one per node section (no rclpy).
 
-The cores read parameters through these dataclasses (``cfg.sim.contact.stiffness``)
-rather than through string look-ups, so a reader and a type checker can follow a
-parameter from ``config/pen_hand.yaml`` to its use.  Each field is the parameter
-of the same dotted name in :data:`pen_common.core.schema.SCHEMA` (its unit,
-range and source are there and in the YAML); :func:`build` fills a dataclass
-from a validated section and a test checks that the fields cover the schema
-exactly, key for key.
+Each field is one parameter of ``config/pen_hand.yaml`` under the same dotted name
+(``pen_sim.contact.stiffness`` is ``SimParams.contact.stiffness``, read by the cores as
+``cfg.sim.contact.stiffness``).  Its declaration, :func:`~pen_common.core.spec.param` in the
+field's metadata, says what it may be: unit, allowed range or choices, meaning with the
+study's symbol and equation, source tag, and ``live=True`` when a running node accepts a
+new value.  Everything else is derived from here: :data:`pen_common.core.schema.SCHEMA`
+(the loader's checks), the nodes' ROS ``ParameterDescriptor``s and
+docs/reference/parameters.md (``python -m pen_common.core.schema --markdown``).
+Adding a parameter: a field here, its value in the YAML.
 
-Why this file is over 350 lines: it is declarations only, one frozen dataclass per
-parameter group with a unit comment per field; splitting it would scatter one schema.
+Every live parameter has a finite range: the parameter services are unauthenticated
+(anyone on the domain may call them without SROS2), so the range is what a stranger can set.
+
+Why this file is over 300 lines: it is declarations only, one frozen dataclass per
+parameter group with one declaration per field; splitting it would scatter one schema.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
+import typing
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, TypeVar, get_type_hints
+
+from pen_common.core.spec import (
+    ACCELERATION_INSTANTS,
+    APPROACH_MEMORIES,
+    CONTROLLER_KINDS,
+    JITTER_KINDS,
+    PARAM,
+    PLAYOUT_MODES,
+    derived,
+    group,
+    param,
+)
 
 __all__ = [
     "Pen",
     "Finger",
     "Timing",
+    "Base",
     "World",
     "Contact",
     "Friction",
@@ -44,8 +64,10 @@ __all__ = [
     "Predictive",
     "ControllerParams",
     "RunParams",
+    "SECTION_CLASSES",
     "build",
     "field_keys",
+    "declarations",
 ]
 
 T = TypeVar("T")
@@ -56,49 +78,56 @@ T = TypeVar("T")
 class Pen:
     """The pen (§2, Table 1): ``pen.*``."""
 
-    length: float  # m, L
-    width: float  # m, w
-    mass: float  # kg, m_p
-    inertia: float  # kg m^2, I_z,p
-    end_radius: float  # m, rho: corner radius of the outline (0 flat ends, w/2 hemispherical caps) [A-pen-ends]
+    length: float = param("pen length", unit="m", lo=0.0, lo_open=True, source="[§2]")
+    width: float = param("w, pen diameter", unit="m", lo=0.0, lo_open=True, source="[§2]")
+    mass: float = param("m_p", unit="kg", lo=0.0, lo_open=True, source="[Table 1]")
+    inertia: float = param("I_z,p about the pen's centre", unit="kg m^2", lo=0.0, lo_open=True, source="[Table 1]")
+    end_radius: float = param(
+        "rho: the pen's outline is the L x w rectangle with corners rounded by rho, <= w/2",
+        unit="m",
+        lo=0.0,
+        source="[A-pen-ends] [§2]",
+    )
 
 
 @dataclass(frozen=True)
 class Finger:
     """One finger (§2, Table 1): ``finger.*``."""
 
-    mass: float  # kg, m_f
-    inertia: float  # kg m^2
-    tip_radius: float  # m, d
+    mass: float = param("m_f, one finger", unit="kg", lo=0.0, lo_open=True, source="[Table 1]")
+    inertia: float = param("finger inertia about its own z axis", unit="kg m^2", lo=0.0, source="[Table 1]")
+    tip_radius: float = param("d, fingertip radius", unit="m", lo=0.0, lo_open=True, source="[§2]")
 
 
 @dataclass(frozen=True)
 class Timing:
     """Integrator and sampling periods: ``timing.*``."""
 
-    physics_step: float  # s
-    sensor_period: float  # s, T_s (§4.1)
-    control_period: float  # s
-    locate_events: bool  # the contacts' mode switches located inside the step [A-events]
+    physics_step: float = param("fixed integrator step", unit="s", lo=0.0, lo_open=True, hi=0.001, source="[A-step]")
+    sensor_period: float = param("T_s, sensor sampling period", unit="s", lo=0.0, lo_open=True, source="[§4.1]")
+    control_period: float = param(
+        "estimator and controller period", unit="s", lo=0.0, lo_open=True, source="[A-timing]"
+    )
+    locate_events: bool = param("locate the contacts' mode switches inside the physics step", source="[A-events]")
 
 
 @dataclass(frozen=True)
 class Base:
     """The wrist base (Table 1): ``base.*``."""
 
-    inertia: float  # kg m^2
+    inertia: float = param("wrist base inertia about z0", unit="kg m^2", lo=0.0, lo_open=True, source="[Table 1]")
 
 
 @dataclass(frozen=True)
 class World:
     """What every node knows of the world: the ``/**`` section."""
 
-    use_sim_time: bool
-    gravity: float  # m/s^2
-    pen: Pen
-    finger: Finger
-    base: Base
-    timing: Timing
+    use_sim_time: bool = param("ROS: follow /clock", source="[ROS]")
+    gravity: float = param("g, along -y", unit="m/s^2", lo=0.0, source="[§2.1]")
+    pen: Pen = group()
+    finger: Finger = group()
+    base: Base = group()
+    timing: Timing = group()
 
 
 # ------------------------------------------------------------------ pen_sim
@@ -106,45 +135,67 @@ class World:
 class Contact:
     """Normal contact law, eqs 2.1-2.2: ``pen_sim.contact.*``."""
 
-    stiffness: float  # N/m^a, k
-    exponent: float  # a
-    restitution: float  # epsilon
-    beta_from_restitution: bool
-    inverse_restitution: float  # beta when not derived
-    approach_speed_floor: float  # m/s
-    approach_speed_memory: str  # per_event or per_compression: when δ̇₋ of eq 2.2 is taken [A-approach-memory]
+    stiffness: float = param("k of eq 2.2", unit="N/m^a", lo=0.0, lo_open=True, source="[§2.2.1]")
+    exponent: float = param("a of eq 2.1", lo=1.0, hi=3.0, source="[A-exponent]")
+    restitution: float = param(
+        "epsilon of eq 2.2", lo=0.0, lo_open=True, hi=1.0, source="[A-restitution] [A-front] [A-calibrated]"
+    )
+    beta_from_restitution: bool = param("derive beta from epsilon (Hunt-Crossley energy balance)", source="[A-beta]")
+    inverse_restitution: float = param("beta of eq 2.2 when not derived", lo=0.0, source="[eq 2.2]")
+    approach_speed_floor: float = param(
+        "lower bound of delta_dot_minus in eq 2.2", unit="m/s", lo=0.0, lo_open=True, source="[A-approach-floor]"
+    )
+    approach_speed_memory: str = param(
+        "delta_dot_minus of eq 2.2: per contact event or per compression",
+        choices=APPROACH_MEMORIES,
+        source="[A-approach-memory]",
+    )
 
 
 @dataclass(frozen=True)
 class Friction:
     """Stick/slip friction, eqs 2.3-2.6: ``pen_sim.friction.*``."""
 
-    enabled: bool
-    mu_static: float
-    mu_dynamic: float
-    stick_stiffness: float  # N/m, K_s
-    stick_damping: float  # s/m, eta
-    smoothing: float  # 1/m, gamma
-    damping_exponent_max: float
-    stick_velocity: float  # m/s, v_lim
+    enabled: bool = param("friction on (eqs 2.3-2.6) or frictionless", source="[§2.2.2]")
+    mu_static: float = param(
+        "mu_s, adhesion -> sliding threshold", lo=0.0, source="[§2.2.2] [A-front] [A-mu-static] [A-calibrated]"
+    )
+    mu_dynamic: float = param("mu_d of eq 2.5", lo=0.0, source="[A-mu-dynamic]")
+    stick_stiffness: float = param(
+        "K_s of eq 2.3", unit="N/m", lo=0.0, lo_open=True, source="[A-stick-stiffness] [A-front] [A-calibrated]"
+    )
+    stick_damping: float = param(
+        "eta of eq 2.3", unit="s/m", lo=0.0, source="[A-stick-damping] [A-front] [A-calibrated]"
+    )
+    smoothing: float = param(
+        "gamma of eq 2.3", unit="1/m", lo=0.0, lo_open=True, source="[A-smoothing] [A-front] [A-calibrated]"
+    )
+    damping_exponent_max: float = param("bound on the exponent of eq 2.3", lo=0.0, source="[A-exp-bound]")
+    stick_velocity: float = param(
+        "v_lim, sliding -> adhesion", unit="m/s", lo=0.0, lo_open=True, source="[§2.2.2] [§2.2.2.2]"
+    )
 
 
 @dataclass(frozen=True)
 class Servo:
     """The hand's joint servo, eq 5.1: ``pen_sim.hand.servo.*``."""
 
-    center_stiffness: float  # N/m, K_p,f
-    center_damping: float  # N s/m, K_d,f
-    finger_damping: float  # N s/m, K_v,f
-    center_ref: float  # m, r_r
+    center_stiffness: float = param("K_p,f of eq 5.1", unit="N/m", lo=0.0, source="[eq 5.2]")
+    center_damping: float = param("K_d,f of eq 5.1", unit="N s/m", lo=0.0, source="[§5.1]")
+    finger_damping: float = param("K_v,f of eq 5.1", unit="N s/m", lo=0.0, source="[§5.1]")
+    center_ref: float = param("r_r of eq 5.1", unit="m", lo=-0.05, hi=0.05, source="[§5.1]")
 
 
 @dataclass(frozen=True)
 class EffortLimit:
     """What the hand's driver accepts: ``pen_sim.hand.effort_limit.*`` [A-effort-limit]."""
 
-    wrist: float  # N m, largest |T|
-    finger: float  # N, largest |F|, |F'|
+    wrist: float = param(
+        "largest |T| the hand's driver accepts", unit="N m", lo=0.0, lo_open=True, source="[A-effort-limit]"
+    )
+    finger: float = param(
+        "largest |F|, |F'| the hand's driver accepts", unit="N", lo=0.0, lo_open=True, source="[A-effort-limit]"
+    )
 
 
 @dataclass(frozen=True)
@@ -154,58 +205,81 @@ class Latency:
     Its keys join the field name with ``_`` (``delay_samples``, ``delay_jitter``, ...).
     """
 
-    samples: int  # the fixed part [sensor periods]
-    jitter: str  # none | uniform | histogram
-    jitter_max_samples: int  # uniform: 0..this many extra periods
-    histogram: tuple  # histogram: weight of 0, 1, 2, ... extra periods
-    seed: int
+    samples: int = param("{way} delay in whole sensor periods", lo=0, hi=1000, source="[§7.2]")
+    jitter: str = param(
+        "extra {way} delay drawn per sample: none, uniform or histogram", choices=JITTER_KINDS, source="[A-jitter]"
+    )
+    jitter_max_samples: int = param(
+        "uniform jitter: 0..this many extra sensor periods", lo=0, hi=1000, source="[A-jitter]"
+    )
+    histogram: tuple[float, ...] = param("histogram jitter: weight of 0, 1, 2, ... extra periods", source="[A-jitter]")
+    seed: int = param("random seed of the {way} jitter draws", lo=0, hi=2**31 - 1, source="[A-jitter]")
 
 
 @dataclass(frozen=True)
 class Hand:
     """The hand as the simulator drives it: ``pen_sim.hand.*``."""
 
-    locked: bool
-    servo: Servo
-    effort_limit: EffortLimit
-    command_delay: Latency  # keys hand.command_delay_*
-    command_playout: str  # newest | adaptive [A-playout]
-    command_playout_window: float  # s
-    command_playout_quantile: float  # (0, 1]
-    realtime_playout_min: float  # s
+    locked: bool = param("wrist and fingers held still", source="[§4.3]")
+    servo: Servo = group()
+    effort_limit: EffortLimit = group()
+    command_delay: Latency = group(sep="_", way="outbound (motor)")
+    command_playout: str = param(
+        "which arrived command the hand applies: the newest, or each at its stamp + the largest recent age (a jitter buffer)",
+        choices=PLAYOUT_MODES,
+        source="[A-playout]",
+    )
+    command_playout_window: float = param(
+        "age history of the adaptive playout", unit="s", lo=0.0, lo_open=True, source="[A-playout]"
+    )
+    realtime_playout_min: float = param(
+        "real time only: the hand applies no command sooner than this after its stamp (a fixed jitter buffer for the pipeline's stalls)",
+        unit="s",
+        lo=0.0,
+        source="[A-playout]",
+    )
+    command_playout_quantile: float = param(
+        "quantile of the recent ages the adaptive playout waits for (1: the largest)",
+        lo=0.0,
+        lo_open=True,
+        hi=1.0,
+        source="[A-playout]",
+    )
 
 
 @dataclass(frozen=True)
 class Initial:
     """State at t = 0: ``pen_sim.initial.*``."""
 
-    pen_x: float
-    pen_y: float
-    pen_angle: float
-    wrist_angle: float
-    finger_upper: float
-    finger_lower: float
+    pen_x: float = param("pen centre x at t=0", unit="m", lo=-0.2, hi=0.2, source="[§5.4]")
+    pen_y: float = param("pen centre y at t=0", unit="m", lo=-0.2, hi=0.2, source="[§5.4]")
+    pen_angle: float = param("q at t=0", unit="rad", lo=-math.pi, hi=math.pi, source="[§5.4]")
+    wrist_angle: float = param("theta at t=0", unit="rad", lo=-math.pi, hi=math.pi, source="[§5.4]")
+    finger_upper: float = param("r at t=0, along +y2", unit="m", lo=0.0, lo_open=True, source="[A-initial]")
+    finger_lower: float = param("r' at t=0, along -y2", unit="m", lo=0.0, lo_open=True, source="[A-r-prime]")
 
 
 @dataclass(frozen=True)
 class Lost:
     """When the pen counts as lost: ``pen_sim.lost.*``."""
 
-    max_distance: float  # m
-    max_no_contact_time: float  # s
+    max_distance: float = param(
+        "pen centre beyond this distance from z0 = lost", unit="m", lo=0.0, lo_open=True, source="[A-lost]"
+    )
+    max_no_contact_time: float = param("no contact this long = lost", unit="s", lo=0.0, lo_open=True, source="[A-lost]")
 
 
 @dataclass(frozen=True)
 class SimParams:
     """Everything ``pen_sim`` reads (``/**`` + ``pen_sim``)."""
 
-    world: World
-    contact: Contact
-    friction: Friction
-    hand: Hand
-    initial: Initial
-    lost: Lost
-    beta: float  # derived: beta of eq 2.2 actually used
+    world: World = group()
+    contact: Contact = group()
+    friction: Friction = group()
+    hand: Hand = group()
+    initial: Initial = group()
+    lost: Lost = group()
+    beta: float = derived("β of eq 2.2 actually used: derived from ε, or inverse_restitution")
 
 
 # ------------------------------------------------------------------ pen_sensors
@@ -213,34 +287,34 @@ class SimParams:
 class Noise:
     """Gaussian sensor noise, standard deviations: ``pen_sensors.noise.*``."""
 
-    seed: int
-    angle: float
-    angle_rate: float
-    force: float
-    position: float
-    velocity: float
-    wrist_angle: float
-    wrist_rate: float
+    seed: int = param("random seed of the sensor noise", lo=0, hi=2**31 - 1, source="[A-noise]")
+    angle: float = param("std of alpha noise", unit="rad", lo=0.0, source="[A-noise]")
+    angle_rate: float = param("std of alpha_dot noise", unit="rad/s", lo=0.0, source="[A-noise]")
+    force: float = param("std of each force component", unit="N", lo=0.0, source="[A-noise]")
+    position: float = param("std of r, r' noise", unit="m", lo=0.0, source="[A-noise]")
+    velocity: float = param("std of r_dot, r'_dot noise", unit="m/s", lo=0.0, source="[A-noise]")
+    wrist_angle: float = param("std of theta noise", unit="rad", lo=0.0, source="[A-noise]")
+    wrist_rate: float = param("std of theta_dot noise", unit="rad/s", lo=0.0, source="[A-noise]")
 
 
 @dataclass(frozen=True)
 class Quantization:
     """Quantisation steps (0: none): ``pen_sensors.quantization.*``."""
 
-    angle: float
-    force: float
-    position: float
+    angle: float = param("quantisation step of angles", unit="rad", lo=0.0, source="[A-noise]")
+    force: float = param("quantisation step of forces", unit="N", lo=0.0, source="[A-noise]")
+    position: float = param("quantisation step of positions", unit="m", lo=0.0, source="[A-noise]")
 
 
 @dataclass(frozen=True)
 class SensorParams:
     """Everything ``pen_sensors`` reads."""
 
-    world: World
-    force_threshold: float  # N
-    noise: Noise
-    quantization: Quantization
-    delay: Latency  # keys delay_*
+    world: World = group()
+    force_threshold: float = param("F_n above which a contact is felt", unit="N", lo=0.0, source="[§4]")
+    noise: Noise = group()
+    quantization: Quantization = group()
+    delay: Latency = group(sep="_", way="inbound (sensory)")
 
 
 # ------------------------------------------------------------------ pen_estimator
@@ -248,10 +322,19 @@ class SensorParams:
 class EstimatorParams:
     """Everything ``pen_estimator`` reads."""
 
-    world: World
-    min_force_difference: float  # N
-    acceleration_instant: str  # "end" (eq 4.3 at t_k, the study) or "midpoint" (at t_k - T_s/2)
-    hold_offset_when_unsolvable: bool  # eq 4.12 unsolvable: hold M's offset along the pen, not ŝ'/the clamp
+    world: World = group()
+    min_force_difference: float = param(
+        "|F_n - F_n'| below which eq 4.12 is held", unit="N", lo=0.0, lo_open=True, source="[A-symmetric-grasp]"
+    )
+    acceleration_instant: str = param(
+        "the instant eq 4.3's q̈ stands for: t_k (end, the study) or t_k - T_s/2 (midpoint: eq 4.10 solved with the mean of this and the previous sample's forces and angle)",
+        choices=ACCELERATION_INSTANTS,
+        source="[A-estimator-midpoint] [eq 4.3]",
+    )
+    hold_offset_when_unsolvable: bool = param(
+        "eq 4.12 unsolvable or off the pen: hold M's last offset along the pen (true) instead of holding ŝ' and clamping at ±L/2 (false,)",
+        source="[A-symmetric-grasp] [A-estimator-midpoint]",
+    )
 
 
 # ------------------------------------------------------------------ pen_controller
@@ -259,34 +342,41 @@ class EstimatorParams:
 class Grasp:
     """Eq 5.3: ``pen_controller.grasp.*``."""
 
-    penetration_ref: float  # m, delta_r
-    gain: float  # N/m, K_p,delta
+    penetration_ref: float = param("delta_r of eq 5.3", unit="m", lo=0.0, hi=0.001, source="[eq 5.3, §5.2]", live=True)
+    gain: float = param("K_p,delta of eq 5.3", unit="N/m", lo=0.0, hi=100000.0, source="[eq 5.7]", live=True)
 
 
 @dataclass(frozen=True)
 class Manipulation:
     """Eq 5.10: ``pen_controller.manipulation.*``."""
 
-    stiffness: float  # N m/rad, K_T
-    damping: float  # N m s/rad, D_T
+    stiffness: float = param(
+        "K_T of eq 5.10", unit="N m/rad", lo=0.0, hi=100.0, source="[A-KT] [A-front] [A-calibrated]", live=True
+    )
+    damping: float = param(
+        "D_T of eq 5.10", unit="N m s/rad", lo=0.0, hi=1.0, source="[A-front] [A-KT] [A-calibrated]", live=True
+    )
 
 
 @dataclass(frozen=True)
 class Reference:
     """q_r = A sin(omega t), §5.4: ``pen_controller.reference.*``."""
 
-    amplitude: float  # rad
-    frequency: float  # rad/s
+    amplitude: float = param("A of q_r = A sin(omega t)", unit="rad", lo=0.0, hi=3.0, source="[§5.4]", live=True)
+    frequency: float = param("omega of q_r", unit="rad/s", lo=0.0, hi=1000.0, source="[§5.4]", live=True)
 
 
 @dataclass(frozen=True)
 class FingerServo:
     """Eq 5.1 run by the controller (timing study only): ``pen_controller.finger_servo.*``."""
 
-    enabled: bool
-    center_stiffness: float
-    center_damping: float
-    finger_damping: float
+    enabled: bool = param(
+        "run eq 5.1 in the controller at the control period (timing study only; normally the hand runs it)",
+        source="[A-timing]",
+    )
+    center_stiffness: float = param("K_p,f of eq 5.1 when run by the controller", unit="N/m", lo=0.0, source="[eq 5.2]")
+    center_damping: float = param("K_d,f of eq 5.1 when run by the controller", unit="N s/m", lo=0.0, source="[§5.1]")
+    finger_damping: float = param("K_v,f of eq 5.1 when run by the controller", unit="N s/m", lo=0.0, source="[§5.1]")
 
 
 @dataclass(frozen=True)
@@ -294,86 +384,147 @@ class Predictive:
     """The delay-tolerant controller's gains and assumptions: ``pen_controller.predictive.*``
     (their derivation: :class:`pen_controller_node.core.predictive.PredictiveGains`)."""
 
-    mu_dynamic: float  # assumed dynamic friction coefficient μ_d (eq 5.5)
-    squeeze_factor: float  # σ: safety factor on eq 5.5's normal force
-    contact_stiffness: float  # N/m^a, k of eq 2.1 (assumed)
-    contact_exponent: float  # a of eq 2.1 (assumed)
-    grasp_gain: float  # N/m, K_g: penetration correction
-    motor_latency: float  # s, τ_m: assumed outbound latency
-    hold_lead: float  # λ: fraction of the control period added for the hold
-    stiffness: float  # N m/rad, K_T (eq 5.10, calibrated)
-    damping: float  # N m s/rad, D_T (eq 5.10, calibrated)
-    wrist_damping: float  # N m s/rad, D_θ on the predicted wrist rate
-    wrist_stiffness: float  # N m/rad, K_θ on the predicted wrist angle
-    wrist_ratio: float  # ρ: the wrist damping acts on θ̇_p - ρ q̇_r(t*)
-    coupling_damping: float  # N m s/rad, c_c of the forward model
-    coupling_scale: float  # multiplier on the eq 6.6 rolling stiffness k_c
-    ramp_time: float  # s, the reference amplitude rises smoothly from 0 over this (0: none)
-    latency_search: float  # s, identify τ_m online among 0, T_s, ... up to this (0: off, use τ_m)
-    latency_memory: float  # s, time constant of the identifier's error average
-    latency_warmup: float  # s, the prior τ_m is used until this much data has been seen
-    rate_filter: float  # s, low-pass time constant on the sensed rates (0: off)
-    max_horizon: float  # s, longest prediction
-    model_step: float  # s, forward-model integration step
-    max_squeeze: float  # N, bound on the closing force per finger
+    mu_dynamic: float = param(
+        "assumed dynamic friction coefficient μ_d the squeeze is sized for (eq 5.5)",
+        lo=0.0,
+        lo_open=True,
+        source="[A-predictive]",
+    )
+    squeeze_factor: float = param(
+        "σ: safety factor on eq 5.5's normal force", lo=0.0, lo_open=True, source="[A-predictive]"
+    )
+    contact_stiffness: float = param(
+        "k of eq 2.1 the controller assumes", unit="N/m^a", lo=0.0, lo_open=True, source="[A-predictive]"
+    )
+    contact_exponent: float = param("a of eq 2.1 the controller assumes", lo=1.0, hi=3.0, source="[A-predictive]")
+    grasp_gain: float = param("K_g: penetration correction", unit="N/m", lo=0.0, source="[A-predictive]")
+    motor_latency: float = param("τ_m: assumed outbound latency", unit="s", lo=0.0, source="[A-predictive]")
+    hold_lead: float = param(
+        "λ: fraction of the control period added for the hold", lo=0.0, hi=1.0, source="[A-predictive]"
+    )
+    stiffness: float = param("K_T (eq 5.10, calibrated)", unit="N m/rad", lo=0.0, source="[A-predictive]")
+    damping: float = param("D_T (eq 5.10, calibrated)", unit="N m s/rad", lo=0.0, source="[A-predictive]")
+    wrist_damping: float = param("D_θ on the predicted wrist rate", unit="N m s/rad", lo=0.0, source="[A-predictive]")
+    wrist_stiffness: float = param("K_θ on the predicted wrist angle", unit="N m/rad", lo=0.0, source="[A-predictive]")
+    wrist_ratio: float = param("ρ: the wrist damping acts on θ̇_p - ρ q̇_r(t*)", lo=0.0, hi=1.0, source="[A-predictive]")
+    coupling_damping: float = param("c_c of the forward model", unit="N m s/rad", lo=0.0, source="[A-predictive]")
+    coupling_scale: float = param("multiplier on the eq 6.6 rolling stiffness k_c", lo=0.0, source="[A-predictive]")
+    ramp_time: float = param(
+        "the reference amplitude rises smoothly from 0 over this (0: none)", unit="s", lo=0.0, source="[A-predictive]"
+    )
+    latency_search: float = param(
+        "identify τ_m online among 0, T_s, ... up to this (0: off, use τ_m)", unit="s", lo=0.0, source="[A-predictive]"
+    )
+    latency_memory: float = param(
+        "time constant of the identifier's error average", unit="s", lo=0.0, lo_open=True, source="[A-predictive]"
+    )
+    latency_warmup: float = param(
+        "the prior τ_m is used until this much data has been seen", unit="s", lo=0.0, source="[A-predictive]"
+    )
+    rate_filter: float = param(
+        "low-pass time constant on the sensed rates (0: off)", unit="s", lo=0.0, source="[A-predictive]"
+    )
+    max_horizon: float = param("longest prediction", unit="s", lo=0.0, lo_open=True, source="[A-predictive]")
+    model_step: float = param("forward-model integration step", unit="s", lo=0.0, lo_open=True, source="[A-predictive]")
+    max_squeeze: float = param("bound on the closing force per finger", unit="N", lo=0.0, source="[A-predictive]")
 
 
 @dataclass(frozen=True)
 class ControllerParams:
     """Everything ``pen_controller`` reads."""
 
-    world: World
-    kind: str
-    grasp: Grasp
-    manipulation: Manipulation
-    reference: Reference
-    finger_servo: FingerServo
-    predictive: Predictive
+    world: World = group()
+    kind: str = param(
+        "which controller: the study's (eqs 5.3, 5.10) or the delay-tolerant one",
+        choices=CONTROLLER_KINDS,
+        source="[A-predictive]",
+    )
+    grasp: Grasp = group()
+    manipulation: Manipulation = group()
+    reference: Reference = group()
+    finger_servo: FingerServo = group()
+    predictive: Predictive = group()
 
 
 @dataclass(frozen=True)
 class RunParams:
     """What a run is: ``pen_hand.*``."""
 
-    world: World
-    duration: float  # s
+    world: World = group()
+    duration: float = param("simulated seconds per run", unit="s", lo=0.0, lo_open=True, hi=3600.0, source="[§6.2]")
 
 
-# ------------------------------------------------------------------ building
+#: the dataclass of each section of the parameter file ("/**": what every node shares)
+SECTION_CLASSES: dict[str, type] = {
+    "/**": World,
+    "pen_sim": SimParams,
+    "pen_sensors": SensorParams,
+    "pen_estimator": EstimatorParams,
+    "pen_controller": ControllerParams,
+    "pen_hand": RunParams,
+}
+
+
+# ------------------------------------------------------------------ walking the declarations
+def _meta(f: dataclasses.Field) -> Any:
+    return f.metadata.get(PARAM)
+
+
+def _is_group(kind: Any) -> bool:
+    return isinstance(kind, type) and dataclasses.is_dataclass(kind)
+
+
+def declarations(cls: type, prefix: str = "", fill: Mapping[str, str] | None = None):
+    """``(key, field type, declaration)`` of every parameter ``cls`` reads, in field order
+    (the shared :class:`World` of a node's section and derived values excluded).
+
+    The declaration is the field's :class:`~pen_common.core.spec.Spec` as written (its
+    ``kind`` still empty), with the group's ``{name}`` placeholders of its doc filled.
+    """
+    hints = get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        kind: Any = hints[f.name]
+        meta = _meta(f)
+        if meta is None:
+            raise TypeError(f"{cls.__name__}.{f.name}: declare it with param(), group() or derived()")
+        if isinstance(meta, dict) and meta.get("derived"):
+            continue
+        if _is_group(kind):
+            if kind is World and cls is not World and prefix == "":
+                continue  # a node's section holds the shared keys under "/**"
+            yield from declarations(kind, f"{prefix}{f.name}{meta['sep']}", {**(fill or {}), **meta["fill"]})
+        else:
+            spec = meta if not fill else dataclasses.replace(meta, doc=meta.doc.format(**fill))
+            yield f"{prefix}{f.name}", kind, spec
+
+
 def build(cls: type[T], values: Mapping[str, Any], prefix: str = "", derived: Mapping[str, Any] | None = None) -> T:
-    """Fill dataclass ``cls`` from flat dotted ``values`` (``prefix + field``, nested by ``.``).
+    """Fill dataclass ``cls`` from flat dotted ``values`` (``prefix + field``, nested by its group's separator).
 
-    A field whose type is itself a dataclass is built from the keys under its
-    name; :class:`World` is built from the unprefixed shared keys; a field of
-    :class:`SimParams` named ``beta`` comes from ``derived["contact.beta"]``.
+    :class:`World` is built from the unprefixed shared keys; a :func:`derived` field
+    comes from ``derived`` under its dotted name (``SimParams.beta``: ``"contact.beta"``).
     """
     hints = get_type_hints(cls)
     kwargs: dict[str, Any] = {}
     for f in dataclasses.fields(cls):  # type: ignore[arg-type]
         kind: Any = hints[f.name]
-        if kind is World:
+        meta = _meta(f)
+        if isinstance(meta, dict) and meta.get("derived"):
+            kwargs[f.name] = float((derived or {})[DERIVED_KEYS[(cls, f.name)]])
+        elif kind is World:
             kwargs[f.name] = build(World, values, "", derived)
-        elif cls is SimParams and f.name == "beta":
-            kwargs[f.name] = float((derived or {})["contact.beta"])
-        elif isinstance(kind, type) and dataclasses.is_dataclass(kind):
-            sep = "_" if kind is Latency else "."
-            kwargs[f.name] = build(kind, values, f"{prefix}{f.name}{sep}", derived)
+        elif _is_group(kind):
+            kwargs[f.name] = build(kind, values, f"{prefix}{f.name}{meta['sep']}", derived)
         else:
             value = values[f"{prefix}{f.name}"]
-            kwargs[f.name] = tuple(value) if kind is tuple else value
+            kwargs[f.name] = tuple(value) if typing.get_origin(kind) is tuple else value
     return cls(**kwargs)
+
+
+#: where each derived field's value is in :func:`pen_common.core.params.derived_values`
+DERIVED_KEYS: dict[tuple[type, str], str] = {(SimParams, "beta"): "contact.beta"}
 
 
 def field_keys(cls: type, prefix: str = "") -> list[str]:
     """The dotted parameter keys a dataclass reads (the shared ``/**`` keys excluded)."""
-    hints = get_type_hints(cls)
-    out: list[str] = []
-    for f in dataclasses.fields(cls):
-        kind: Any = hints[f.name]
-        if kind is World or (cls is SimParams and f.name == "beta"):
-            continue
-        if isinstance(kind, type) and dataclasses.is_dataclass(kind):
-            out += field_keys(kind, f"{prefix}{f.name}{'_' if kind is Latency else '.'}")
-        else:
-            out.append(f"{prefix}{f.name}")
-    return out
+    return [key for key, _, _ in declarations(cls, prefix)]

@@ -29,8 +29,8 @@ below it.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
-from typing import Any
+
+from pen_common.core.sections import SimParams, World
 
 __all__ = ["MODES", "mode_limit", "step_limits", "step_bound"]
 
@@ -52,25 +52,27 @@ def mode_limit(stiffness: float, damping: float, mass: float) -> float:
     return math.inf if denom <= 0.0 else 4.0 / denom
 
 
-def step_limits(shared: Mapping[str, Any], sim: Mapping[str, Any], beta: float) -> dict[str, float]:
-    """The step limit of each stiff mode [s], by name (``shared``: the ``/**`` keys, ``sim``: pen_sim's)."""
-    m_p = shared["pen.mass"]
-    m_f, g = shared["finger.mass"], shared["gravity"]
-    k, a = sim["contact.stiffness"], sim["contact.exponent"]
-    floor, mu_d = sim["contact.approach_speed_floor"], sim["friction.mu_dynamic"]
+def step_limits(world: World, sim: SimParams) -> dict[str, float]:
+    """The step limit of each stiff mode [s], by name (β: ``sim.beta``, as the plant uses it)."""
+    m_p = world.pen.mass
+    m_f, g = world.finger.mass, world.gravity
+    k, a = sim.contact.stiffness, sim.contact.exponent
+    floor, mu_d = sim.contact.approach_speed_floor, sim.friction.mu_dynamic
+    beta = sim.beta
     out: dict[str, float] = {}
-    if sim["friction.enabled"] and mu_d > 0.0 and g > 0.0:
+    if sim.friction.enabled and mu_d > 0.0 and g > 0.0:
         delta = (m_p * g / (2.0 * mu_d * k)) ** (1.0 / a)  # eq 5.6's δ*
         inv_m = 1.0 / m_p + 1.0 / m_f  # a contact at the pen's centre: the heaviest, most benign case
         out["contact"] = mode_limit(a * k * delta ** (a - 1.0), k * beta * delta**a / floor, 1.0 / inv_m)
-        out["adhesion spring"] = mode_limit(sim["friction.stick_stiffness"], 0.0, m_p)
-    servo_c = sim["hand.servo.center_damping"] + sim["hand.servo.finger_damping"]
-    out["finger servo"] = mode_limit(sim["hand.servo.center_stiffness"], servo_c, m_f)
+        out["adhesion spring"] = mode_limit(sim.friction.stick_stiffness, 0.0, m_p)
+    servo = sim.hand.servo
+    servo_c = servo.center_damping + servo.finger_damping
+    out["finger servo"] = mode_limit(servo.center_stiffness, servo_c, m_f)
     return out
 
 
-def step_bound(shared: Mapping[str, Any], sim: Mapping[str, Any], beta: float) -> tuple[float, str]:
+def step_bound(world: World, sim: SimParams) -> tuple[float, str]:
     """The binding limit [s] and its mode's name."""
-    limits = step_limits(shared, sim, beta)
+    limits = step_limits(world, sim)
     name = min(limits, key=lambda n: limits[n])
     return limits[name], name

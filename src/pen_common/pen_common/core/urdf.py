@@ -152,14 +152,15 @@ def robot_description(cfg: Any) -> str:
     str
         The URDF document (XML), deterministic: the same configuration gives the same text.
     """
-    length, width = float(cfg.get("pen.length")), float(cfg.get("pen.width"))
-    pen_mass, pen_izz = float(cfg.get("pen.mass")), float(cfg.get("pen.inertia"))
-    finger_mass, finger_izz = float(cfg.get("finger.mass")), float(cfg.get("finger.inertia"))
-    tip = float(cfg.get("finger.tip_radius"))
-    base_izz = float(cfg.get("base.inertia"))
-    wrist_effort = float(cfg.get("hand.effort_limit.wrist"))
-    finger_effort = float(cfg.get("hand.effort_limit.finger"))
-    reach = float(cfg.get("lost.max_distance"))
+    world, sim = cfg.world, cfg.sim
+    length, width = float(world.pen.length), float(world.pen.width)
+    pen_mass, pen_izz = float(world.pen.mass), float(world.pen.inertia)
+    finger_mass, finger_izz = float(world.finger.mass), float(world.finger.inertia)
+    tip = float(world.finger.tip_radius)
+    base_izz = float(world.base.inertia)
+    wrist_effort = float(sim.hand.effort_limit.wrist)
+    finger_effort = float(sim.hand.effort_limit.finger)
+    reach = float(sim.lost.max_distance)
     half_pi = 1.5707963267948966
     body_w = tip  # the drawn finger body's width and depth [m]
     lines = [

@@ -9,14 +9,15 @@ A :class:`ShellNode`
 
 * declares every parameter of its section of ``config/pen_hand.yaml`` (and the
   shared ``/**`` ones) with a ``ParameterDescriptor``: type, range from
-  :data:`pen_common.core.params.SCHEMA` (``FloatingPointRange`` /
-  ``IntegerRange``), description with the unit;
+  :data:`pen_common.core.schema.SCHEMA`, derived from the declarations of
+  :mod:`pen_common.core.sections` (``FloatingPointRange`` / ``IntegerRange``),
+  description with the unit and source;
 * builds its :class:`~pen_common.core.params.Config` from the declared values with
   :func:`pen_common.ros.parameters.node_config` (the same rules as ``load_config``) and
   exits with the reason if they are bad;
 * refuses a runtime ``set_parameters`` that breaks a rule, with the reason
-  (``add_on_set_parameters_callback``); values of the few live-tunable keys
-  are applied, every other key is read at start-up only: declared
+  (``add_on_set_parameters_callback``); values of the few live keys (declared
+  ``live=True``, each with a finite range) are applied, every other key is read at start-up only: declared
   ``read_only`` (``ros2 param describe``: "Read only: true"), so ROS itself
   refuses a set of it;
 * creates its publishers and subscriptions from :data:`pen_common.ros.graph.TOPICS`
@@ -92,7 +93,7 @@ def descriptor(name: str, spec: Spec, read_only: bool = False) -> ParameterDescr
     d = ParameterDescriptor(
         name=name,
         type=_PTYPE[spec.kind][1],
-        description=f"{spec.doc}; allowed: {spec.allowed()}",
+        description=f"{spec.doc}{' ' + spec.source if spec.source else ''}; allowed: {spec.allowed()}",
         read_only=read_only,
     )
     if read_only:
@@ -129,19 +130,20 @@ class ShellNode(Node):
     name : str
         Node name (``pen_sim``, ...); its parameter section is
         :data:`pen_common.ros.graph.SECTION` of it.
-    live : iterable of str
-        Keys accepted at run time; :meth:`on_config_change` receives the new
-        Config.  Every other key is declared read-only (refused by ROS).
+    live : iterable of str, optional
+        Keys accepted at run time (default: those declared ``live=True``);
+        :meth:`on_config_change` receives the new Config.  Every other key is
+        declared read-only (refused by ROS).
     extra : dict
         Run-time options that are not physics (``clock_mode``...): name ->
         (default, ParameterDescriptor).
     """
 
-    def __init__(self, name: str, live: Iterable[str] = (), extra: dict | None = None, **kwargs):
+    def __init__(self, name: str, live: Iterable[str] | None = None, extra: dict | None = None, **kwargs):
         super().__init__(name, **kwargs)
         self.section = graph.SECTION[name]
         self.specs = node_specs(self.section)
-        self.live = set(live)
+        self.live = set(live) if live is not None else {key for key, spec in self.specs.items() if spec.live}
         self.extra_names = set()
         values = {}
         for key, spec in self.specs.items():

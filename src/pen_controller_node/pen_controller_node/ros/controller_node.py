@@ -41,6 +41,7 @@ import sys
 
 from rcl_interfaces.msg import ParameterDescriptor
 
+from pen_common.core.schema import live_keys
 from pen_common.ros import graph
 from pen_common.ros.command_msgs import CommandMessages
 from pen_common.ros.estimate_msgs import estimate_from_messages
@@ -56,14 +57,8 @@ __all__ = ["ControllerNode", "LIVE", "main"]
 #: (the longest prediction the delay-tolerant controller makes) [A-control-clock]
 BRIDGE_FROM_CONFIG = -1.0
 
-LIVE = (
-    "grasp.penetration_ref",
-    "grasp.gain",
-    "manipulation.stiffness",
-    "manipulation.damping",
-    "reference.amplitude",
-    "reference.frequency",
-)
+#: the parameters a running controller accepts (declared ``live=True`` in pen_common.core.sections)
+LIVE = live_keys(graph.SECTION[graph.CONTROLLER])
 
 
 class ControllerNode(ShellNode):

@@ -119,8 +119,8 @@ def drop_config(gap: float = DROP_GAP, offset: float = DROP_OFFSET, base: Config
         from pen_common.core.params import load_config
 
         base = load_config()
-    tip = base.get("finger.tip_radius")
-    width = base.get("pen.width")
+    tip = base.world.finger.tip_radius
+    width = base.world.pen.width
     if gap < width:
         raise ValueError(f"drop gap = {gap!r} m: narrower than the pen (w = {width} m); allowed: >= w")
     centre = 0.5 * gap + tip
@@ -167,7 +167,7 @@ def run_drop(
     from pen_sim_node.core import kernel as K
     from pen_sim_node.core.plant import Plant
 
-    n_steps = int(round(duration / cfg.get("timing.physics_step")))
+    n_steps = int(round(duration / cfg.world.timing.physics_step))
     plant = Plant(cfg, record_every=record_every, record_capacity=n_steps // record_every + 1)
     lost = None
     chunk = plant.steps_per_sample
@@ -190,8 +190,9 @@ def run_drop(
         last = np.nonzero(moving)[0]
         t_rest = float(t[last[-1] + 1]) if len(last) else float(t[0])
     # free fall of the pen's lower face onto the lower fingertip's top
-    tip, width, g = cfg.get("finger.tip_radius"), cfg.get("pen.width"), cfg.get("gravity")
-    fall = cfg.get("initial.finger_lower") - tip - 0.5 * width
+    world = cfg.world
+    tip, width, g = world.finger.tip_radius, world.pen.width, world.gravity
+    fall = cfg.sim.initial.finger_lower - tip - 0.5 * width
     t_ff = math.sqrt(2 * fall / g) if g > 0 else math.inf
     return DropResult(
         gap=gap,
@@ -240,7 +241,7 @@ def apparent_restitution(
         from pen_common.core.params import load_config
 
         base = load_config()
-    tip, width = base.get("finger.tip_radius"), base.get("pen.width")
+    tip, width = base.world.finger.tip_radius, base.world.pen.width
     settings = {
         "hand.locked": True,
         "initial.finger_upper": 0.1,
@@ -272,7 +273,7 @@ def apparent_restitution(
         raise ValueError(f"the pen did not reach the lower fingertip in {duration} s")
     rebound = max(float(plant.y[K.VY]), 0.0) if t_off is not None else 0.0
     return Bounce(
-        restitution=cfg.get("contact.restitution"),
+        restitution=cfg.sim.contact.restitution,
         impact_speed=impact,
         rebound_speed=rebound,
         apparent_restitution=rebound / impact,

@@ -48,14 +48,15 @@ def driven_grasp(
     plant, rows : Plant, ndarray
         The plant at the end and its recorded rows (kernel.NREC columns).
     """
-    dt = cfg.get("timing.physics_step")
+    world = cfg.world
+    dt = world.timing.physics_step
     per_drive = int(round(DRIVE_PERIOD / dt))
     per_rec = int(round(record_period / dt))
     if per_drive * dt != DRIVE_PERIOD and abs(per_drive * dt - DRIVE_PERIOD) > 1e-12:
         raise ValueError(f"timing.physics_step = {dt!r}: must divide the driver period {DRIVE_PERIOD} s")
     n_drive = int(round(duration / DRIVE_PERIOD))
     plant = Plant(cfg, record_every=per_rec, record_capacity=n_drive * per_drive // per_rec + 1)
-    squeeze = cfg.get("pen.mass") * cfg.get("gravity") / (2 * cfg.get("friction.mu_dynamic"))
+    squeeze = world.pen.mass * world.gravity / (2 * cfg.sim.friction.mu_dynamic)
     y = plant.y
     for k in range(n_drive):
         t = k * DRIVE_PERIOD

@@ -78,7 +78,7 @@ class LoopParameters:
         Parameters
         ----------
         cfg : pen_common.core.params.Config
-            Uses ``cfg.get`` with suffix keys and ``cfg.derived["contact.beta"]``.
+            Its typed sections ``cfg.world``, ``cfg.sim`` (β: ``cfg.sim.beta``) and ``cfg.controller``.
             The control period must equal the sensor period (the model holds
             one command per sample).
 
@@ -86,32 +86,32 @@ class LoopParameters:
         -------
         LoopParameters
         """
-        g = cfg.get
-        ts, tc = float(g("timing.sensor_period")), float(g("timing.control_period"))
+        world, sim = cfg.world, cfg.sim
+        ts, tc = float(world.timing.sensor_period), float(world.timing.control_period)
         if abs(tc - ts) > 1e-12:
             raise ValueError(f"linear model needs control_period == sensor_period (got {tc} vs {ts})")
-        if bool(g("pen_controller.finger_servo.enabled")):
+        if bool(cfg.controller.finger_servo.enabled):
             raise ValueError("linear model assumes eq 5.1 in the hand (finger_servo.enabled false)")
-        beta = cfg.derived.get("contact.beta", g("contact.inverse_restitution"))
+        pen, finger, contact, friction, servo = world.pen, world.finger, sim.contact, sim.friction, sim.hand.servo
         return cls(
-            pen_mass=float(g("pen.mass")),
-            pen_inertia=float(g("pen.inertia")),
-            pen_width=float(g("pen.width")),
-            finger_mass=float(g("finger.mass")),
-            finger_inertia=float(g("finger.inertia")),
-            tip_radius=float(g("finger.tip_radius")),
-            base_inertia=float(g("base.inertia")),
-            contact_stiffness=float(g("contact.stiffness")),
-            contact_exponent=float(g("contact.exponent")),
-            inverse_restitution=float(beta),
-            approach_speed=float(g("contact.approach_speed_floor")),
-            mu_dynamic=float(g("friction.mu_dynamic")),
-            mu_static=float(g("friction.mu_static")),
-            stick_stiffness=float(g("friction.stick_stiffness")),
-            servo_stiffness=float(g("hand.servo.center_stiffness")),
-            servo_center_damping=float(g("hand.servo.center_damping")),
-            servo_finger_damping=float(g("hand.servo.finger_damping")),
-            gravity=float(g("gravity")),
+            pen_mass=float(pen.mass),
+            pen_inertia=float(pen.inertia),
+            pen_width=float(pen.width),
+            finger_mass=float(finger.mass),
+            finger_inertia=float(finger.inertia),
+            tip_radius=float(finger.tip_radius),
+            base_inertia=float(world.base.inertia),
+            contact_stiffness=float(contact.stiffness),
+            contact_exponent=float(contact.exponent),
+            inverse_restitution=float(sim.beta),
+            approach_speed=float(contact.approach_speed_floor),
+            mu_dynamic=float(friction.mu_dynamic),
+            mu_static=float(friction.mu_static),
+            stick_stiffness=float(friction.stick_stiffness),
+            servo_stiffness=float(servo.center_stiffness),
+            servo_center_damping=float(servo.center_damping),
+            servo_finger_damping=float(servo.finger_damping),
+            gravity=float(world.gravity),
             sample_period=ts,
         )
 
@@ -160,12 +160,12 @@ class Gains:
     @classmethod
     def from_config(cls, cfg, **extra) -> Gains:
         """K_p,δ, δ_r, K_T, D_T of a :class:`pen_common.core.params.Config`; ``extra`` sets the others."""
-        g = cfg.get
+        grasp, manipulation = cfg.controller.grasp, cfg.controller.manipulation
         return cls(
-            grasp_gain=float(g("grasp.gain")),
-            penetration_ref=float(g("grasp.penetration_ref")),
-            stiffness=float(g("manipulation.stiffness")),
-            damping=float(g("manipulation.damping")),
+            grasp_gain=float(grasp.gain),
+            penetration_ref=float(grasp.penetration_ref),
+            stiffness=float(manipulation.stiffness),
+            damping=float(manipulation.damping),
             **extra,
         )
 

@@ -44,13 +44,12 @@ def run_imposed(
     from pen_common.core.records import Command
     from pen_sim_node.core.plant import Plant, PlantFault
 
-    p = cfg.node("pen_sim")
-    c = cfg.node("pen_controller")
-    dt = p["timing.physics_step"]
-    J = p["base.inertia"] + 2 * p["finger.inertia"] + 2 * p["finger.mass"] * p["initial.finger_upper"] ** 2
+    world, grasp = cfg.world, cfg.controller.grasp
+    dt = world.timing.physics_step
+    J = world.base.inertia + 2 * world.finger.inertia + 2 * world.finger.mass * cfg.sim.initial.finger_upper**2
     kw = J * servo_bandwidth**2
     dw = 2.0 * J * servo_bandwidth
-    dr, kp = c["grasp.penetration_ref"], c["grasp.gain"]
+    dr, kp = grasp.penetration_ref, grasp.gain
     n = int(round(duration / dt))
     # the kernel records every k-th step of each advance() call: record the
     # last step of each servo update (servo_steps * dt apart)

@@ -39,9 +39,9 @@ def resonant_frequency(
 
 def resonant_frequency_cfg(cfg, delta):
     """eq 6.6 with the geometry and contact law of a :class:`~pen_common.core.params.Config`."""
-    p = cfg.node("pen_sim")
+    world, contact = cfg.world, cfg.sim.contact
     return resonant_frequency(
-        delta, p["contact.stiffness"], p["finger.tip_radius"], p["pen.width"], p["contact.exponent"], p["pen.inertia"]
+        delta, contact.stiffness, world.finger.tip_radius, world.pen.width, contact.exponent, world.pen.inertia
     )
 
 
