@@ -1,18 +1,13 @@
-"""The three homes of a parameter agree: config/pen_hand.yaml (the value), the
-schema (what it may be) and the typed sections (what the cores read)."""
+"""The two homes of a parameter agree: config/pen_hand.yaml (the value) and its declaration,
+the typed field of pen_common.core.sections (what it may be and what the cores read), from
+which the schema is derived."""
 
 from pen_common.core import sections as S
 from pen_common.core.params import load_config
 from pen_common.core.schema import SCHEMA, SHARED
 
-SECTION_CLASSES = {
-    SHARED: S.World,
-    "pen_sim": S.SimParams,
-    "pen_sensors": S.SensorParams,
-    "pen_estimator": S.EstimatorParams,
-    "pen_controller": S.ControllerParams,
-    "pen_hand": S.RunParams,
-}
+SECTION_CLASSES = S.SECTION_CLASSES
+assert SECTION_CLASSES[SHARED] is S.World
 
 
 def test_every_schema_section_has_a_typed_class():

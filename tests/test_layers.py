@@ -1,7 +1,8 @@
 """The tree shows its layers: rclpy-free cores in ``core/`` folders, ROS wiring in
 ``ros/`` folders, the command line in ``pen_hand/cli/``; manifests declare what
-the code imports.  Checked from the source (AST), folder by folder, so a new
-module is covered the day it is added."""
+the code imports; a core reads parameters through the typed sections, never by a flat
+string key.  Checked from the source (AST), folder by folder, so a new module is
+covered the day it is added."""
 
 from __future__ import annotations
 
@@ -117,3 +118,63 @@ def test_manifest_declares_exactly_what_the_code_imports(pkg):
     assert declared == used, (
         f"{pkg}/package.xml: missing {sorted(used - declared)}, declared but unused {sorted(declared - used)}"
     )
+
+
+#: the loader and the declarations: the one place parameters are handled by their dotted names
+FLAT_KEY_HOMES = {"pen_common/core/params.py", "pen_common/core/schema.py", "pen_common/core/sections.py"}
+
+
+def _flat_parameter_names() -> set[str]:
+    from pen_common.core.params import derived_values, load_config
+    from pen_common.core.schema import SCHEMA, SHARED
+
+    names = set(derived_values(load_config().sections))
+    for section, specs in SCHEMA.items():
+        for key in specs:
+            names.add(key)
+            if section != SHARED:
+                names.add(f"{section}.{key}")
+    return {n for n in names if "." in n}  # undotted names ("kind", "duration") are every dict's keys too
+
+
+def flat_key_reads(path: Path, names: set[str]) -> list[str]:
+    """Where a file reads a parameter by its flat string key: ``x["pen.width"]``, ``x.get("pen.width")``,
+    ``cfg.node("pen_sim")`` (a flat dict of a section), ``cfg.sections[...]``, ``cfg.derived[...]``."""
+    from pen_common.core.schema import SCHEMA
+
+    out = []
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        where = f"{path.relative_to(SRC) if path.is_relative_to(SRC) else path.name}:{getattr(node, 'lineno', '?')}"
+        if isinstance(node, ast.Subscript):
+            s = node.slice
+            if isinstance(s, ast.Constant) and s.value in names:
+                out.append(f"{where}: [{s.value!r}]")
+            elif isinstance(node.value, ast.Attribute) and node.value.attr in ("sections", "derived"):
+                out.append(f"{where}: .{node.value.attr}[...]")
+        elif isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.args:
+            arg = node.args[0]
+            if not isinstance(arg, ast.Constant):
+                continue
+            if node.func.attr == "get" and arg.value in names:
+                out.append(f"{where}: .get({arg.value!r})")
+            elif node.func.attr == "node" and arg.value in SCHEMA:
+                out.append(f"{where}: .node({arg.value!r})")
+    return out
+
+
+def test_flat_key_reads_are_found(tmp_path):
+    probe = tmp_path / "probe.py"
+    probe.write_text(
+        'w = cfg.get("pen.width")\nk = p["contact.stiffness"]\nn = cfg.node("pen_sim")\ns = cfg.sections[x]\n'
+    )
+    assert len(flat_key_reads(probe, _flat_parameter_names())) == 4
+
+
+@pytest.mark.parametrize("pkg", PACKAGES)
+def test_cores_read_typed_sections_not_flat_keys(pkg):
+    names = _flat_parameter_names()
+    hits = []
+    for f in sorted((SRC / pkg / pkg / "core").rglob("*.py")):
+        if str(f.relative_to(SRC / pkg)) not in FLAT_KEY_HOMES:
+            hits += flat_key_reads(f, names)
+    assert not hits, "read the typed sections (cfg.world.pen.width, cfg.sim.contact.stiffness): " + ", ".join(hits)

@@ -340,15 +340,25 @@ class EstimatorParams:
 # ------------------------------------------------------------------ pen_controller
 @dataclass(frozen=True)
 class Grasp:
-    """Eq 5.3: ``pen_controller.grasp.*``."""
+    """Eq 5.3: ``pen_controller.grasp.*``.
 
-    penetration_ref: float = param("delta_r of eq 5.3", unit="m", lo=0.0, hi=0.001, source="[eq 5.3, §5.2]", live=True)
-    gain: float = param("K_p,delta of eq 5.3", unit="N/m", lo=0.0, hi=100000.0, source="[eq 5.7]", live=True)
+    Live, so bounded (docs/model.md, "Live parameters"): δ_r at most 1 mm (12.5x the study's
+    8e-5 m, an eighth of the pen's width); K_p,δ at most 1e5 N/m (38x the study's 2630 N/m;
+    the widest sweep, scripts/timing_table.py, reaches 8x).
+    """
+
+    penetration_ref: float = param("delta_r of eq 5.3", unit="m", lo=0.0, hi=1e-3, source="[eq 5.3] [§5.2]", live=True)
+    gain: float = param("K_p,delta of eq 5.3", unit="N/m", lo=0.0, hi=1e5, source="[eq 5.7]", live=True)
 
 
 @dataclass(frozen=True)
 class Manipulation:
-    """Eq 5.10: ``pen_controller.manipulation.*``."""
+    """Eq 5.10: ``pen_controller.manipulation.*``.
+
+    Live, so bounded (docs/model.md, "Live parameters"): K_T at most 100 N m/rad (10x the
+    study's 10, which loses the pen in 0.13 s), D_T at most 1 N m s/rad (at ω = 19 rad/s,
+    A = 0.7 rad it asks 13 N m, beyond the wrist's effort limit of 10 N m).
+    """
 
     stiffness: float = param(
         "K_T of eq 5.10", unit="N m/rad", lo=0.0, hi=100.0, source="[A-KT] [A-front] [A-calibrated]", live=True
@@ -360,7 +370,7 @@ class Manipulation:
 
 @dataclass(frozen=True)
 class Reference:
-    """q_r = A sin(omega t), §5.4: ``pen_controller.reference.*``."""
+    """q_r = A sin(omega t), §5.4: ``pen_controller.reference.*`` (live: A up to 3 rad, ω up to 1000 rad/s)."""
 
     amplitude: float = param("A of q_r = A sin(omega t)", unit="rad", lo=0.0, hi=3.0, source="[§5.4]", live=True)
     frequency: float = param("omega of q_r", unit="rad/s", lo=0.0, hi=1000.0, source="[§5.4]", live=True)

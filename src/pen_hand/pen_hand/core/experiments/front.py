@@ -771,13 +771,10 @@ def configured_candidate(cfg, cid: str = "configured") -> Candidate:
     With the committed config/pen_hand.yaml: the set chosen from the front
     (``r14-000773``, docs/model.md "The Pareto front").
     """
-    from pen_common.core.params import resolve_key
-
     kind = cfg.controller.kind
     values = {}
     for d in Candidate(cid, kind, {}).dims():
-        section, key = resolve_key(d.keys[kind])
-        v = float(cfg.sections[section][key])
+        v = float(cfg.get(d.keys[kind]))  # a dimension names its parameter by key
         if v != d.nominal:
             values[d.name] = v
     return Candidate(cid, kind, values)
