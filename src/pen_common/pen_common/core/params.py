@@ -21,7 +21,6 @@ from __future__ import annotations
 import copy
 import math
 import os
-import stat
 import sys
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
@@ -31,6 +30,10 @@ from typing import Any
 import yaml
 
 from pen_common.core import sections as typed
+from pen_common.core.param_file import MAX_CONFIG_BYTES as MAX_CONFIG_BYTES
+from pen_common.core.param_file import MAX_YAML_DEPTH as MAX_YAML_DEPTH
+from pen_common.core.param_file import NoAliasLoader as NoAliasLoader
+from pen_common.core.param_file import StrictLoader, read_config_text
 from pen_common.core.schema import SCHEMA, SHARED, ConfigError, check_value
 from pen_common.core.spec import parse_text
 from pen_common.core.stability import MODES, step_bound
@@ -467,111 +470,6 @@ def cross_check(cfg: Config) -> None:
             f"docs/model.md, 'Integrator stability'); allowed: <= {bound:.3g} s and a divisor of "
             f"timing.sensor_period"
         )
-
-
-#: the largest parameter file read (the repository's is about 15 kB)
-MAX_CONFIG_BYTES = 1 << 20
-
-
-#: the deepest nesting of mappings and lists a parameter file may have (the repository's has 4)
-MAX_YAML_DEPTH = 32
-
-
-class StrictLoader(yaml.SafeLoader):
-    """``yaml.SafeLoader`` that refuses what a parameter file never needs and that would
-    otherwise fail late or silently:
-
-    * aliases (``*name``): nested aliases expand exponentially (an "alias bomb" of a few
-      hundred bytes fills the memory);
-    * nesting deeper than :data:`MAX_YAML_DEPTH` (the composer recurses per level: thousands
-      of ``[`` end in RecursionError);
-    * a key given twice in one mapping (YAML keeps the last one, silently).
-    """
-
-    def __init__(self, stream) -> None:
-        super().__init__(stream)
-        self._depth = 0
-
-    def compose_node(self, parent, index):
-        if self.check_event(yaml.events.AliasEvent):
-            event = self.peek_event()
-            raise yaml.composer.ComposerError(
-                None, None, "aliases (*name) are not allowed in a parameter file", event.start_mark
-            )
-        self._depth += 1
-        try:
-            if self._depth > MAX_YAML_DEPTH:
-                event = self.peek_event()
-                raise yaml.composer.ComposerError(
-                    None, None, f"nested deeper than {MAX_YAML_DEPTH} levels (a parameter file has 4)", event.start_mark
-                )
-            return super().compose_node(parent, index)
-        finally:
-            self._depth -= 1
-
-    def construct_mapping(self, node, deep=False):
-        if isinstance(node, yaml.MappingNode):
-            self.flatten_mapping(node)
-            seen: dict[Any, int] = {}
-            for key_node, _ in node.value:
-                key = self.construct_object(key_node, deep=True)
-                try:
-                    first = seen.get(key)
-                except TypeError:  # an unhashable key: the base class names it
-                    continue
-                if first is not None:
-                    raise yaml.constructor.ConstructorError(
-                        None,
-                        None,
-                        f"key {key!r} given twice in one mapping (first on line {first + 1})",
-                        key_node.start_mark,
-                    )
-                seen[key] = key_node.start_mark.line
-        return super().construct_mapping(node, deep)
-
-
-#: the former name of :class:`StrictLoader`
-NoAliasLoader = StrictLoader
-
-
-def read_config_text(path: Path, what: str = "config file") -> str:
-    """The text of a parameter file, or ConfigError naming the file and why (one line, no traceback).
-
-    Refused: a missing path, a directory, anything but a regular file
-    (``/dev/zero``, a FIFO), a file over :data:`MAX_CONFIG_BYTES`, an unreadable
-    one, and one that is not UTF-8 text or holds NUL bytes (a binary file).
-    """
-    try:
-        st = path.stat()
-    except FileNotFoundError:
-        raise ConfigError(f"{what} '{path}' does not exist") from None
-    except OSError as exc:
-        raise ConfigError(f"{what} '{path}' cannot be read: {exc.strerror}") from None
-    if stat.S_ISDIR(st.st_mode):
-        raise ConfigError(f"{what} '{path}' is a directory; give the parameter file (e.g. config/pen_hand.yaml)")
-    if not stat.S_ISREG(st.st_mode):
-        raise ConfigError(f"{what} '{path}' is not a regular file; give the parameter file (e.g. config/pen_hand.yaml)")
-    if st.st_size > MAX_CONFIG_BYTES:
-        raise ConfigError(
-            f"{what} '{path}' is {st.st_size} bytes; a parameter file is at most {MAX_CONFIG_BYTES} bytes"
-        )
-    try:
-        with open(path, "rb") as fh:
-            data = fh.read(MAX_CONFIG_BYTES + 1)
-    except OSError as exc:
-        raise ConfigError(f"{what} '{path}' cannot be read: {exc.strerror}") from None
-    if len(data) > MAX_CONFIG_BYTES:
-        raise ConfigError(f"{what} '{path}' is over {MAX_CONFIG_BYTES} bytes; a parameter file is not that large")
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ConfigError(
-            f"{what} '{path}' is not a text (UTF-8) file: byte {exc.start} is 0x{data[exc.start]:02x}; "
-            "is it the parameter file?"
-        ) from None
-    if "\x00" in text:
-        raise ConfigError(f"{what} '{path}' holds NUL bytes (a binary file?); is it the parameter file?")
-    return text
 
 
 def load_config(path: str | Path | None = None, overrides: Iterable[str] | Mapping[str, Any] = ()) -> Config:
