@@ -69,10 +69,10 @@ def _flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     out: dict[str, Any] = {}
     for key, value in tree.items():
         name = f"{prefix}{key}"
-        if isinstance(value, Mapping):
-            out.update(_flatten(value, name + "."))
-        else:
-            out[name] = value
+        for flat, leaf in (_flatten(value, name + ".") if isinstance(value, Mapping) else {name: value}).items():
+            if flat in out:  # `pen.width:` beside `pen: {width:}`
+                raise ConfigError(f"parameter '{flat}' given twice (once nested, once with a dotted key)")
+            out[flat] = leaf
     return out
 
 
@@ -203,8 +203,10 @@ class Config:
         Path(path).write_text(yaml.safe_dump(self.to_yaml_dict(), sort_keys=False))
 
     def with_overrides(self, overrides: Iterable[str] | Mapping[str, Any]) -> Config:
-        """A new, validated configuration with ``overrides`` (``"key=value"`` strings or a mapping) applied."""
-        return validate(_apply_overrides(copy.deepcopy(self.sections), overrides), source=self.source)
+        """A new configuration with ``overrides`` (``"key=value"`` strings or a typed mapping) applied,
+        built and checked by :func:`build_config` (over the same sections as this one)."""
+        sections = _apply_overrides(copy.deepcopy(self.sections), overrides)
+        return build_config(sections, source=self.source, only=self.sections)
 
 
 def resolve_key(key: str) -> tuple[str, str]:
@@ -505,4 +507,4 @@ def load_config(path: str | Path | None = None, overrides: Iterable[str] | Mappi
             raise ConfigError(f"config file '{path}': '{section}.ros__parameters' must be a mapping")
         sections[section] = _flatten(params)
     sections = _apply_overrides(sections, overrides)
-    return validate(sections, source=str(path))
+    return build_config(sections, source=str(path))

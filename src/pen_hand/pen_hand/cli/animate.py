@@ -108,7 +108,7 @@ def main(args) -> int:
         from pen_hand.ros.bag import trajectory_from_bag
 
         traj, source = trajectory_from_bag(folder), "bag"
-    amp, freq = cfg.get("reference.amplitude"), cfg.get("reference.frequency")
+    amp, freq = cfg.controller.reference.amplitude, cfg.controller.reference.frequency
     title = f"{folder.name}: A = {amp:g} rad, ω = {freq:g} rad/s"
     anim = write_animation(series_of_trajectory(traj, Dimensions.from_config(cfg), title=title), **opts)
     print(

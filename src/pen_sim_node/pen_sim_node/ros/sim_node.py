@@ -144,7 +144,7 @@ class SimNode(ShellNode):
         self.exit_code: int | None = None  # set once the run is over: pen_common.ros.spin exits with it
         self.plant = Plant(self.cfg)
         self.steps = self.plant.steps_per_sample
-        period = self.cfg.get("timing.sensor_period")
+        period = self.cfg.world.timing.sensor_period
         self.period = period
         # as pen_hand.core.inprocess.run: samples k = 0 .. n_samples - 1 (duration x rate of them)
         self.schedule = RunSchedule.for_duration(stop_after, period)
