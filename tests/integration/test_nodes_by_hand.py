@@ -202,6 +202,11 @@ def test_start_up_only_parameters_are_read_only_over_dds(by_hand):
         assert set_double("pen_controller", "reference.frequency", 12.0).successful
         bad = set_double("pen_controller", "grasp.gain", -5.0)
         assert not bad.successful and "grasp.gain" in bad.reason
+        # a live gain has a finite range: a stranger on the domain cannot set 1e9 (the hand would spin)
+        gain = describe("pen_controller", "grasp.gain")
+        assert not gain.read_only and gain.floating_point_range[0].to_value == 1e5, gain
+        huge = set_double("pen_controller", "grasp.gain", 1e9)
+        assert not huge.successful and "grasp.gain" in huge.reason, huge
         node.destroy_node()
     finally:
         rclpy.shutdown(context=ctx)
