@@ -1,13 +1,14 @@
 # The one parameter file of the pen-wiggling hand.
 #
 # Read by every node (`--ros-args --params-file config/pen_hand.yaml`) and by the
-# in-process runner alike (pen_common.params.load_config).  ROS 2 form: `/**`
+# in-process runner alike (pen_common.core.params.load_config).  ROS 2 form: `/**`
 # applies to every node, the other sections to the node of that name.
 # SI units throughout.  Each value says its unit and its source:
 #   [T1]      study Table 1            [§x.y]  study section      [eq x.y]  study equation
 #   [A-name]  a named assumption; its rationale is in docs/model.md, "Assumptions".
-# Every key must be present; unknown keys are refused (pen_common/params.py holds
-# the schema: type, unit, allowed range).
+# Every key must be present, once; unknown keys are refused.  Each parameter is declared
+# (type, unit, allowed range, source, live or start-up only) in
+# src/pen_common/pen_common/core/sections.py; the table of all: docs/reference/parameters.md.
 
 /**:
   ros__parameters:

@@ -267,7 +267,7 @@ def did_you_mean(key: str, section: str | None = None) -> str:
             hits.append(full[match])
     if hits:
         return "did you mean " + " or ".join(f"'{h}'" for h in hits[:3]) + "?"
-    return "every parameter is in config/pen_hand.yaml (and pen_common/core/schema.py)"
+    return "every parameter is in config/pen_hand.yaml and docs/reference/parameters.md"
 
 
 def parse_overrides(overrides: Iterable[str] | Mapping[str, Any]) -> dict[tuple[str, str], Any]:

@@ -9,7 +9,7 @@ declares as ROS parameters) and docs/reference/parameters.md::
 
     python -m pen_common.core.schema --markdown > docs/reference/parameters.md
 
-(``tests/test_config_schema.py`` checks the file equals that output).
+(``tests/test_param_declarations.py`` checks the file equals that output).
 """
 
 from __future__ import annotations
