@@ -143,7 +143,7 @@ class Config:
     @property
     def world(self) -> typed.World:
         """The shared ``/**`` parameters, typed."""
-        return typed.build(typed.World, self.sections[SHARED])
+        return self._typed(typed.World, SHARED)
 
     @property
     def sim(self) -> typed.SimParams:

@@ -279,7 +279,7 @@ class SimParams:
     hand: Hand = group()
     initial: Initial = group()
     lost: Lost = group()
-    beta: float = derived("β of eq 2.2 actually used: derived from ε, or inverse_restitution")
+    beta: float = derived("β of eq 2.2 actually used: derived from ε, or inverse_restitution", key="contact.beta")
 
 
 # ------------------------------------------------------------------ pen_sensors
@@ -500,7 +500,7 @@ def declarations(cls: type, prefix: str = "", fill: Mapping[str, str] | None = N
         if isinstance(meta, dict) and meta.get("derived"):
             continue
         if _is_group(kind):
-            if kind is World and cls is not World and prefix == "":
+            if kind is World:
                 continue  # a node's section holds the shared keys under "/**"
             yield from declarations(kind, f"{prefix}{f.name}{meta['sep']}", {**(fill or {}), **meta["fill"]})
         else:
@@ -520,7 +520,7 @@ def build(cls: type[T], values: Mapping[str, Any], prefix: str = "", derived: Ma
         kind: Any = hints[f.name]
         meta = _meta(f)
         if isinstance(meta, dict) and meta.get("derived"):
-            kwargs[f.name] = float((derived or {})[DERIVED_KEYS[(cls, f.name)]])
+            kwargs[f.name] = float((derived or {})[meta["key"]])
         elif kind is World:
             kwargs[f.name] = build(World, values, "", derived)
         elif _is_group(kind):
@@ -529,10 +529,6 @@ def build(cls: type[T], values: Mapping[str, Any], prefix: str = "", derived: Ma
             value = values[f"{prefix}{f.name}"]
             kwargs[f.name] = tuple(value) if typing.get_origin(kind) is tuple else value
     return cls(**kwargs)
-
-
-#: where each derived field's value is in :func:`pen_common.core.params.derived_values`
-DERIVED_KEYS: dict[tuple[type, str], str] = {(SimParams, "beta"): "contact.beta"}
 
 
 def field_keys(cls: type, prefix: str = "") -> list[str]:

@@ -142,10 +142,10 @@ def group(*, sep: str = ".", **fill: str) -> Any:
     return dataclasses.field(metadata={PARAM: {"group": True, "sep": sep, "fill": fill}})
 
 
-def derived(doc: str) -> Any:
-    """The field of a value computed from the parameters (:func:`pen_common.core.params.derived_values`),
-    never read from the file."""
-    return dataclasses.field(metadata={PARAM: {"derived": True, "doc": doc}})
+def derived(doc: str, *, key: str) -> Any:
+    """The field of a value computed from the parameters, never read from the file: ``key`` of
+    :func:`pen_common.core.params.derived_values`."""
+    return dataclasses.field(metadata={PARAM: {"derived": True, "doc": doc, "key": key}})
 
 
 def check_value(section: str, key: str, value: Any, spec: Spec) -> Any:
