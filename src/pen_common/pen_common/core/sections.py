@@ -103,7 +103,15 @@ class Finger:
 class Timing:
     """Integrator and sampling periods: ``timing.*``."""
 
-    physics_step: float = param("fixed integrator step", unit="s", lo=0.0, lo_open=True, hi=0.001, source="[A-step]")
+    physics_step: float = param(
+        "fixed integrator step; also at most the integrator's stability bound, and refused when a run's "
+        "physics would take over 10 min of wall time (docs/model.md, 'Speed')",
+        unit="s",
+        lo=0.0,
+        lo_open=True,
+        hi=1e-3,
+        source="[A-step]",
+    )
     sensor_period: float = param("T_s, sensor sampling period", unit="s", lo=0.0, lo_open=True, source="[§4.1]")
     control_period: float = param(
         "estimator and controller period", unit="s", lo=0.0, lo_open=True, source="[A-timing]"
