@@ -13,11 +13,13 @@ __all__ = ["EXAMPLE", "register", "main"]
 
 EXAMPLE = """\
 pen-hand calibrate --out runs/front --stage front --n 5200 --seed 13 --jobs 2
-pen-hand calibrate --out runs/front --stage front-refine --n 1200 --seed 14 --top 20 --jobs 2
-pen-hand calibrate --out runs/front --stage front --n 100000 --seed 13 --scheduler tcp://HOST:8786
-pen-hand calibrate --out runs/front --stage robust --top 30 --jobs 2
-pen-hand calibrate --out runs/front --stage front-check --top 6 --jobs 2
+pen-hand calibrate --out runs/front --stage front-refine --n 800 --seed 14 --top 20 --jobs 2
+pen-hand calibrate --out runs/front --stage robust --top 40 --jobs 2
+pen-hand calibrate --out runs/front --stage front-admissible --jobs 2
+pen-hand calibrate --out runs/front --stage robust --admissible --top 20 --jobs 2
+pen-hand calibrate --out runs/front --stage front-check --admissible --top 8 --jobs 2
 pen-hand calibrate --out runs/front --export docs/report/front
+pen-hand calibrate --out runs/front --stage front --n 100000 --seed 13 --scheduler tcp://HOST:8786
 pen-hand calibrate --out runs/calib --stage random --n 400 --seed 1 --jobs 1
 pen-hand calibrate --out runs/calib --stage refine --n 300 --seed 2 --top 8 --width 0.2
 pen-hand calibrate --out runs/calib --stage validate --top 40 --jobs 1
