@@ -1,7 +1,7 @@
-"""The README's topic table is the graph's table, and the graph that runs is the table.
+"""The documented topic table is the graph's table, and the graph that runs is the table.
 
 The table is written from ``pen_common.ros.graph.TOPICS`` (:func:`markdown_table`);
-the README must hold exactly it.  And the session's real lockstep run
+docs/reference/topics.md must hold exactly it.  And the session's real lockstep run
 (``conftest.lockstep``) must show every row: the named publisher publishes
 the topic in the live graph, every named subscriber node subscribes to it,
 and the bag holds it with the declared message type.
@@ -15,14 +15,14 @@ from pen_common.ros import graph
 
 pytestmark = pytest.mark.integration
 
-README = Path(__file__).resolve().parents[2] / "README.md"
+TOPICS_DOC = Path(__file__).resolve().parents[2] / "docs" / "reference" / "topics.md"
 
 
-def readme_topic_table() -> str:
-    """The README's table whose header is the topic table's."""
+def documented_topic_table() -> str:
+    """The table of docs/reference/topics.md whose header is the topic table's."""
     header = graph.markdown_table().splitlines()[0]
-    lines = README.read_text().splitlines()
-    assert lines.count(header) == 1, "the README must hold one topic table"
+    lines = TOPICS_DOC.read_text().splitlines()
+    assert lines.count(header) == 1, "docs/reference/topics.md must hold one topic table"
     start = lines.index(header)
     end = start
     while end < len(lines) and lines[end].startswith("|"):
@@ -30,8 +30,10 @@ def readme_topic_table() -> str:
     return "\n".join(lines[start:end])
 
 
-def test_readme_topic_table_is_the_graphs_table():
-    assert readme_topic_table() == graph.markdown_table()
+def test_documented_topic_table_is_the_graphs_table():
+    assert documented_topic_table() == graph.markdown_table(), (
+        "paste pen_common.ros.graph.markdown_table() into docs/reference/topics.md"
+    )
 
 
 def test_estimator_and_controller_are_declared_without_ground_truth():

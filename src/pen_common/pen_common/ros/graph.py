@@ -416,7 +416,7 @@ def subscribed_by(node: str) -> list[Topic]:
 
 
 def markdown_table() -> str:
-    """The README's topic table."""
+    """The topic table of docs/reference/topics.md."""
     rows = [
         "| topic | type | rate | QoS | publisher | subscribers | frame | units / content |",
         "| --- | --- | --- | --- | --- | --- | --- | --- |",
