@@ -7,7 +7,10 @@ controller (at the control rate, hand servo off).  A second table gives the
 grasp loop's gain margin: eq 5.3's K_p,δ scaled up until the grasp is lost, at
 100 Hz and at 1 kHz.  Usage:
 
-    python scripts/timing_table.py [--duration S] [--no-margin] [--set key=value ...]
+    python scripts/timing_table.py [--duration S] [--no-margin] [--rate LABEL ...] [--set key=value ...]
+
+``--rate "100 Hz"`` computes only that row of each placement (the cheap check of
+tests/test_docs_numbers.py; the whole table takes 25 s on a quiet machine).
 
 Prints Markdown tables; last line: JSON {"rates": [...], "margin": [...]}.
 """
@@ -31,9 +34,16 @@ SERVO_IN_CONTROLLER = {
 MARGIN_FACTORS = (1, 2, 3, 4, 5, 6, 8)
 
 
-def variants(physics_step: float):
+#: the rows' sensor = control rates, by label (None: the physics step of the configuration)
+RATES = {"physics rate": None, "1 kHz": 1e-3, "100 Hz": 1e-2}
+
+
+def variants(physics_step: float, labels=tuple(RATES)):
     for servo in ("hand", "controller"):
-        for label, period in (("physics rate", physics_step), ("1 kHz", 1e-3), ("100 Hz", 1e-2)):
+        for label, period in RATES.items():
+            if label not in labels:
+                continue
+            period = physics_step if period is None else period
             over = {"timing.sensor_period": period, "timing.control_period": period}
             if servo == "controller":
                 over.update(SERVO_IN_CONTROLLER)
@@ -45,6 +55,13 @@ def main() -> int:
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--duration", type=float, default=None, help="simulated seconds (default: pen_hand.duration)")
     ap.add_argument("--no-margin", action="store_true", help="skip the K_p,delta gain-margin table")
+    ap.add_argument(
+        "--rate",
+        action="append",
+        choices=tuple(RATES),
+        default=None,
+        help="only this row of each placement (repeatable)",
+    )
     args = ap.parse_args()
     base = load_config(overrides=args.set)
     if args.duration is None:
@@ -59,7 +76,7 @@ def main() -> int:
         "| eq 5.1 servo in | sensor = control rate | period [s] | q_max [rad] | θ_max [rad] | grasp | t_lost [s] | rms q̂ err [rad] | wall [s] |"
     )
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
-    for servo, label, period, over in variants(base.get("timing.physics_step")):
+    for servo, label, period, over in variants(base.get("timing.physics_step"), args.rate or tuple(RATES)):
         cfg = base.with_overrides(over)
         s = run(cfg, duration=args.duration).summary()
         rows.append({"servo": servo, "rate": label, "period": period, **s})
