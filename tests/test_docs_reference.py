@@ -132,18 +132,33 @@ def test_user_facing_docs_hold_no_issue_numbers(doc):
     assert not hits, f"{doc.relative_to(ROOT)} names issues (say what, not which ticket): {hits}"
 
 
-LINK = re.compile(r"\]\(([^)#\s]+)(?:#[^)]*)?\)")
+LINK = re.compile(r"\]\(([^)\s]*)\)")
 #: written by its own generator on another branch; remove once it is merged
 PENDING = {REFERENCE / "parameters.md"}
 
 
+def anchors(doc: Path) -> set[str]:
+    """The anchors of a Markdown file as GitHub makes them: each heading's slug, and every ``<a id>``."""
+    text = doc.read_text()
+    out = set(re.findall(r'<a id="([^"]+)"', text))
+    for heading in re.findall(r"^#+ (.+)$", text, re.M):
+        slug = re.sub(r"[^\w\- ]", "", heading.strip().lower()).replace(" ", "-")
+        out.add(slug)
+    return out
+
+
 @pytest.mark.parametrize("doc", USER_DOCS, ids=lambda p: str(p.relative_to(ROOT)))
 def test_relative_links_resolve(doc):
-    for target in LINK.findall(doc.read_text()):
+    for link in LINK.findall(doc.read_text()):
+        target, _, anchor = link.partition("#")
         if "://" in target or target.startswith("mailto:"):
             continue
-        path = (doc.parent / target).resolve()
-        assert path.exists() or path in PENDING, f"{doc.relative_to(ROOT)} links to {target}, which does not exist"
+        path = (doc.parent / target).resolve() if target else doc
+        if path in PENDING:
+            continue
+        assert path.exists(), f"{doc.relative_to(ROOT)} links to {target}, which does not exist"
+        if anchor and path.suffix == ".md":
+            assert anchor in anchors(path), f"{doc.relative_to(ROOT)} links to {link}: no such heading"
 
 
 def test_every_pinned_package_is_explained():
