@@ -23,7 +23,7 @@ from pen_common.core import environment
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
 REFERENCE = DOCS / "reference"
-#: the documents a user reads (docs/report is written by `pen-hand report`, docs/analysis by scripts)
+#: the documents a user reads (docs/report is written by `pen-hand report`: its text lives in the lab's code)
 USER_DOCS = [
     ROOT / "README.md",
     DOCS / "guide.md",
@@ -31,6 +31,7 @@ USER_DOCS = [
     DOCS / "model.md",
     DOCS / "architecture.md",
     *sorted(REFERENCE.glob("*.md")),
+    *sorted((DOCS / "analysis").glob("*.md")),
 ]
 
 #: upper-case strings in files that touch the environment which are not variable names
