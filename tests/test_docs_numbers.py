@@ -79,6 +79,12 @@ def run_drop(tmp: Path) -> str:
     return _pen_hand(["drop"])
 
 
+def run_drop_r14_000773(tmp: Path) -> str:
+    """The drop with the set that loses the pen (its overrides file, as ``$(sed 's/^/--set /' FILE)`` gives them)."""
+    lines = (ROOT / "docs/report/front/overrides/r14-000773.txt").read_text().split()
+    return _pen_hand(["drop", *[a for line in lines for a in ("--set", line)]])
+
+
 def run_inprocess(tmp: Path) -> str:
     return _pen_hand(["run", "--in-process", "--out", str(tmp / "run")])
 
@@ -95,6 +101,7 @@ def run_timing_table(tmp: Path) -> str:
 #: of the timing table, whose block names the whole script
 COMMANDS = {
     "pen-hand drop": (run_drop, False),
+    "pen-hand drop $(sed 's/^/--set /' docs/report/front/overrides/r14-000773.txt)": (run_drop_r14_000773, False),
     "pen-hand run --in-process": (run_inprocess, False),
     "python scripts/timing_table.py": (run_timing_table, True),
 }
