@@ -89,6 +89,18 @@ def run_inprocess(tmp: Path) -> str:
     return _pen_hand(["run", "--in-process", "--out", str(tmp / "run")])
 
 
+def run_convergence_table(tmp: Path) -> str:
+    """The convergence table from the saved studies (the studies themselves take minutes: scripts/convergence_study.py)."""
+    return _script(
+        [
+            "scripts/convergence_study.py",
+            "--table",
+            "docs/analysis/convergence_study.txt",
+            "docs/analysis/convergence_study_unlocated.txt",
+        ]
+    )
+
+
 def run_timing_100hz(tmp: Path) -> str:
     return _script(["scripts/timing_table.py", "--no-margin", "--rate", "100 Hz"])
 
@@ -103,6 +115,8 @@ COMMANDS = {
     "pen-hand drop": (run_drop, False),
     "pen-hand drop $(sed 's/^/--set /' docs/report/front/overrides/r14-000773.txt)": (run_drop_r14_000773, False),
     "pen-hand run --in-process": (run_inprocess, False),
+    "python scripts/convergence_study.py --table docs/analysis/convergence_study.txt "
+    "docs/analysis/convergence_study_unlocated.txt": (run_convergence_table, False),
     "python scripts/timing_table.py": (run_timing_table, True),
 }
 
