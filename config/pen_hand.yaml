@@ -124,6 +124,12 @@ pen_controller:
     manipulation:
       stiffness: 0.002            # N m/rad, K_T [A-KT], nominal in r14-000065 [A-front] (round 1: 0.00307651 [A-calibrated]; the study's 10 loses the pen in 0.13 s, scripts/kt_sweep.py)
       damping: 0.00038176227729132847 # N m s/rad, D_T [A-front] fitted, the default set r14-000065 (first 1e-4 [A-KT]; round 1: 4.15535e-4 [A-calibrated]; the study's 0 lets q grow until lost)
+      # readings of eq 5.10 where the study's text leaves room [A-readings]; these four are the literal reading
+      feedback: pen               # pen: T fed back q̂ (eq 5.10 as written); wrist: θ̂ (collocated servo); blend: w q̂ + (1-w) θ̂
+      blend_weight: 1.0           # w, used when feedback = blend [A-readings]
+      rate_reference: true        # true: D_T (q̇_r - rate) as eq 5.10; false: -D_T rate alone (a plain PD servo) [A-readings]
+      gain_units: N_m_per_rad     # unit of stiffness/damping above: N_m_per_rad (SI) or N_mm_per_rad (x 1e-3) [A-readings]
+      rate: sampled               # sampled: once per control period, held; continuous: every physics step on the latest sample (in process only) [A-readings]
     reference:
       amplitude: 0.7              # rad, A [§5.4]
       frequency: 19.0             # rad/s, omega [§5.4]

@@ -21,6 +21,9 @@ __all__ = [
     "JITTER_KINDS",
     "PLAYOUT_MODES",
     "CONTROLLER_KINDS",
+    "FEEDBACK_READINGS",
+    "GAIN_UNITS",
+    "CONTROL_RATES",
     "ACCELERATION_INSTANTS",
     "APPROACH_MEMORIES",
     "ConfigError",
@@ -38,6 +41,13 @@ JITTER_KINDS = ("none", "uniform", "histogram")
 PLAYOUT_MODES = ("newest", "adaptive")
 #: the selectable controllers (``pen_controller.kind``)
 CONTROLLER_KINDS = ("study", "predictive")
+# -- readings of the study's wrist loop, eq 5.10 (``pen_controller.manipulation.*``) [A-readings]
+#: what eq 5.10 feeds back: the estimated pen angle q̂ (literal), the wrist angle θ̂ (a collocated servo), a blend
+FEEDBACK_READINGS = ("pen", "wrist", "blend")
+#: the unit the values of K_T, D_T are written in (the study gives K_T = 10 without one)
+GAIN_UNITS = ("N_m_per_rad", "N_mm_per_rad")
+#: how often eq 5.10 is evaluated: once per sensor sample (held), or at every physics step on the latest sample
+CONTROL_RATES = ("sampled", "continuous")
 #: the instant eq 4.3's finite-difference q̈ is read at (``pen_estimator.acceleration_instant``)
 ACCELERATION_INSTANTS = ("end", "midpoint")
 #: when eq 2.2's δ̇₋ is taken (``pen_sim.contact.approach_speed_memory``) [A-approach-memory]
@@ -240,6 +250,33 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "grasp.gain": _nonneg("N/m", "K_p,delta of eq 5.3"),
         "manipulation.stiffness": _nonneg("N m/rad", "K_T of eq 5.10"),
         "manipulation.damping": _nonneg("N m s/rad", "D_T of eq 5.10"),
+        # readings of eq 5.10 [A-readings]; the defaults are the literal reading
+        "manipulation.feedback": Spec(
+            "str",
+            doc="what eq 5.10 feeds back: pen (q̂, q̂̇; the study's text), wrist (θ̂, θ̂̇: a collocated servo) "
+            "or blend (w q̂ + (1 - w) θ̂, w = manipulation.blend_weight) [A-readings]",
+            choices=FEEDBACK_READINGS,
+        ),
+        "manipulation.blend_weight": Spec(
+            "float", "", 0.0, 1.0, "w: weight of the pen angle q̂ when feedback = blend (1: pen, 0: wrist) [A-readings]"
+        ),
+        "manipulation.rate_reference": Spec(
+            "bool",
+            doc="true: D_T acts on q̇_r minus the fed-back rate (eq 5.10 as written); false: on minus the "
+            "fed-back rate alone (T = K_T (q_r - θ̂) - D_T θ̂̇ for wrist, a plain PD servo) [A-readings]",
+        ),
+        "manipulation.gain_units": Spec(
+            "str",
+            doc="unit of the values of K_T and D_T: N_m_per_rad (SI, as written) or N_mm_per_rad "
+            "(the values times 1e-3 in SI; the study's K_T = 10 is then 0.01 N m/rad) [A-readings]",
+            choices=GAIN_UNITS,
+        ),
+        "manipulation.rate": Spec(
+            "str",
+            doc="sampled: eqs 5.3 and 5.10 once per control period, held; continuous: re-evaluated at every "
+            "physics step on the latest sample (in-process runner only; the node graph refuses it) [A-readings]",
+            choices=CONTROL_RATES,
+        ),
         "reference.amplitude": Spec("float", "rad", 0.0, 3.0, "A of q_r = A sin(omega t) [§5.4]"),
         "reference.frequency": Spec("float", "rad/s", 0.0, 1000.0, "omega of q_r [§5.4]"),
         "finger_servo.enabled": Spec(

@@ -267,8 +267,14 @@ class Grasp:
 class Manipulation:
     """Eq 5.10: ``pen_controller.manipulation.*``."""
 
-    stiffness: float  # N m/rad, K_T
-    damping: float  # N m s/rad, D_T
+    stiffness: float  # N m/rad, K_T (in gain_units)
+    damping: float  # N m s/rad, D_T (in gain_units)
+    # readings of eq 5.10 [A-readings]; the defaults are the literal reading
+    feedback: str  # pen | wrist | blend
+    blend_weight: float  # w of q̂ in a blend
+    rate_reference: bool  # D_T on q̇_r - rate (eq 5.10) or on -rate alone
+    gain_units: str  # N_m_per_rad | N_mm_per_rad
+    rate: str  # sampled | continuous
 
 
 @dataclass(frozen=True)

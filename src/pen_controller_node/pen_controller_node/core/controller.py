@@ -19,6 +19,20 @@ here, at the control period, from the perceived r̂, r̂' and their rates.
 The controller is called once per sensor period; it recomputes the command
 every ``timing.control_period`` (a whole number of sensor periods, validated)
 and re-emits the held command in between (zero-order hold).
+
+Readings of eq 5.10 where the study's text leaves room (``pen_controller.manipulation.*``,
+docs/model.md "[A-readings]"; the defaults are the literal reading):
+
+* ``feedback``: what is fed back, q̂ (``pen``, as written), θ̂ and θ̂̇ (``wrist``:
+  ``T = K_T (q_r - θ̂) + D_T (q̇_r - θ̂̇)``, a collocated servo), or
+  ``w q̂ + (1 - w) θ̂`` and the same of the rates (``blend``, w = ``blend_weight``);
+* ``rate_reference``: D_T on ``q̇_r`` minus the fed-back rate (as written) or on
+  minus the rate alone (``T = K_T (q_r - θ̂) - D_T θ̂̇``, a plain PD servo);
+* ``gain_units``: the values of K_T, D_T in N m/rad (as written) or N mm/rad (times 1e-3);
+* ``rate``: ``sampled`` (the hold above) or ``continuous``: the runner asks
+  :meth:`ImpedanceController.between_samples` at every physics step, which
+  evaluates eqs 5.3 and 5.10 at that step's time on the latest sample (only q_r(t)
+  and q̇_r(t) move between samples).
 """
 
 from __future__ import annotations
@@ -29,7 +43,10 @@ from pen_common.core.params import Config, steps_per
 from pen_common.core.records import Command, Estimate, Perception
 from pen_common.core.timebase import ns_to_s
 
-__all__ = ["ImpedanceController", "estimated_penetration"]
+__all__ = ["ImpedanceController", "estimated_penetration", "GAIN_SCALE"]
+
+#: SI value of one unit of ``manipulation.gain_units`` [N m/rad per unit] (same factor for D_T)
+GAIN_SCALE = {"N_m_per_rad": 1.0, "N_mm_per_rad": 1e-3}
 
 
 def estimated_penetration(perception: Perception, estimate: Estimate, reach: float) -> tuple[float, float]:
@@ -68,8 +85,14 @@ class ImpedanceController:
         self.reach = float(w.finger.tip_radius) + 0.5 * float(w.pen.width)  # d + w/2
         self.penetration_ref = float(c.grasp.penetration_ref)  # δ_r, eq 5.3
         self.grasp_gain = float(c.grasp.gain)  # K_p,δ, eq 5.3
-        self.stiffness = float(c.manipulation.stiffness)  # K_T, eq 5.10
-        self.damping = float(c.manipulation.damping)  # D_T, eq 5.10
+        m = c.manipulation
+        scale = GAIN_SCALE[m.gain_units]  # [A-readings]
+        self.stiffness = float(m.stiffness) * scale  # K_T, eq 5.10 [N m/rad]
+        self.damping = float(m.damping) * scale  # D_T, eq 5.10 [N m s/rad]
+        self.feedback = str(m.feedback)  # pen | wrist | blend [A-readings]
+        self.blend_weight = float(m.blend_weight)
+        self.rate_reference = bool(m.rate_reference)  # D_T on q̇_r - rate (eq 5.10), or on -rate alone
+        self.continuous = m.rate == "continuous"
         self.amplitude = float(c.reference.amplitude)  # A
         self.frequency = float(c.reference.frequency)  # ω
         self.servo = bool(c.finger_servo.enabled)
@@ -100,7 +123,11 @@ class ImpedanceController:
         t = ns_to_s(now_ns)
         q_r, q_r_rate = self.reference(t)
         self.reference_value = (q_r, q_r_rate)
-        torque = self.stiffness * (q_r - estimate.angle) + self.damping * (q_r_rate - estimate.rate)  # eq 5.10
+        angle, rate = self.fed_back(perception, estimate)
+        if self.rate_reference:
+            torque = self.stiffness * (q_r - angle) + self.damping * (q_r_rate - rate)  # eq 5.10
+        else:  # a plain PD servo: the reference's rate is not fed forward [A-readings]
+            torque = self.stiffness * (q_r - angle) - self.damping * rate
         d_u, d_l = self.estimated_penetration(perception, estimate)
         self.penetration = (d_u, d_l)
         f_u = -self.grasp_gain * (self.penetration_ref - d_u)  # eq 5.3, positive opens
@@ -112,6 +139,32 @@ class ImpedanceController:
             f_u += -self.servo_kp * centre - self.servo_kd * centre_rate - self.servo_kv * perception.finger_upper_rate
             f_l += self.servo_kp * centre + self.servo_kd * centre_rate - self.servo_kv * perception.finger_lower_rate
         return Command(torque, f_u, f_l, now_ns)
+
+    def fed_back(self, perception: Perception, estimate: Estimate) -> tuple[float, float]:
+        """The angle and rate eq 5.10 compares with q_r, q̇_r [rad, rad/s] (``manipulation.feedback``).
+
+        ``pen``: q̂, q̂̇ (the study's text); ``wrist``: θ̂, θ̂̇ (collocated: the wrist's
+        own joint sense, section 3.2); ``blend``: ``w q̂ + (1 - w) θ̂`` and the same of the rates.
+        """
+        if self.feedback == "pen":
+            return estimate.angle, estimate.rate
+        if self.feedback == "wrist":
+            return perception.wrist_angle, perception.wrist_rate
+        w = self.blend_weight
+        return (
+            w * estimate.angle + (1.0 - w) * perception.wrist_angle,
+            w * estimate.rate + (1.0 - w) * perception.wrist_rate,
+        )
+
+    def between_samples(self, perception: Perception, estimate: Estimate, now_ns: int) -> Command:
+        """``rate: continuous``: the command at a physics step ``now_ns`` between two samples.
+
+        Eqs 5.3 and 5.10 evaluated at ``now_ns`` on the latest sample (perception and
+        estimate as the last :meth:`update` received them): the reference q_r(t), q̇_r(t)
+        is the only input that moves, as in a continuous-time simulation whose sensing
+        is sampled.  The zero-order hold of :meth:`update` does not apply.
+        """
+        return self.compute(perception, estimate, now_ns)
 
     def notes(self) -> dict[str, int]:
         """Inner state to log per sample: none (eqs 5.3 and 5.10 keep nothing the command does not show)."""

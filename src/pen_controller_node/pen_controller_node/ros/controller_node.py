@@ -90,6 +90,12 @@ class ControllerNode(ShellNode):
             ),
         }
         super().__init__(graph.CONTROLLER, live=LIVE, extra=extra, **kwargs)
+        if self.cfg.controller.manipulation.rate == "continuous":
+            # commands cross a topic once per sample: the graph cannot re-evaluate eq 5.10 per physics step
+            self._die(
+                "parameter 'manipulation.rate' = 'continuous': the node graph evaluates the controller once per "
+                "sensor sample (its commands cross a topic); allowed here: sampled (continuous runs in process only)"
+            )
         self.mode = self.get_parameter("clock_mode").value
         if self.mode not in ("lockstep", "realtime"):
             self._die(f"parameter 'clock_mode' = {self.mode!r}: allowed: lockstep or realtime")

@@ -8,6 +8,10 @@ Exactly the per-sample sequence of docs/architecture.md (one sensor period k):
 4. ``command_k = controller.update(perception_k, estimate_k, t_k)``
 5. ``plant.set_command(command_k); plant.advance(plant.steps_per_sample)``
 
+With ``pen_controller.manipulation.rate: continuous`` step 5 advances one physics
+step at a time and applies ``controller.between_samples(perception_k, estimate_k, t)``
+before each step after the first (docs/model.md [A-readings]).
+
 The run ends as :class:`pen_sim_node.core.schedule.RunSchedule` says (after
 ``duration``, or as soon as the pen is lost or the plant faults); what was
 recorded up to then is kept.
@@ -19,7 +23,7 @@ import math
 import time
 
 from pen_common.core import wire
-from pen_common.core.params import Config, ConfigError
+from pen_common.core.params import Config, ConfigError, steps_per
 from pen_controller_node.core.select import Controller, make_controller
 from pen_estimator_node.core.estimator import PoseEstimator
 from pen_hand.core.trajectory import Trajectory, TrajectoryBuilder
@@ -27,7 +31,7 @@ from pen_sim_node.core.plant import Plant, PlantFault, record_columns
 from pen_sim_node.core.schedule import RunSchedule
 from pen_sim_node.core.sensors import SensorLayer
 
-__all__ = ["check_duration", "run"]
+__all__ = ["check_duration", "check_continuous", "run"]
 
 
 def check_duration(duration) -> float:
@@ -41,6 +45,47 @@ def check_duration(duration) -> float:
             f"parameter 'duration' = {duration!r}: out of range; allowed: a finite number > 0 and <= 3600 [s]"
         )
     return value
+
+
+def check_continuous(cfg: Config, controller: Controller):
+    """The controller's per-step function when ``manipulation.rate`` is ``continuous``, else None.
+
+    Raises
+    ------
+    ConfigError
+        ``continuous`` with something it cannot honour: a controller without
+        ``between_samples`` (``kind: predictive``), a motor delay, or a control
+        period longer than the sensor period.
+    """
+    if cfg.controller.manipulation.rate != "continuous":
+        return None
+    name = "parameter 'pen_controller.manipulation.rate' = 'continuous'"
+    between = getattr(controller, "between_samples", None)
+    if between is None:
+        raise ConfigError(f"{name}: the {controller.kind!r} controller has no per-step law; allowed: sampled")
+    delay = cfg.sim.hand.command_delay
+    if delay.samples != 0 or delay.jitter != "none":
+        raise ConfigError(
+            f"{name}: needs commands applied when computed, but pen_sim.hand.command_delay_samples = "
+            f"{delay.samples!r}, command_delay_jitter = {delay.jitter!r}; "
+            f"allowed: sampled, or no motor delay (0, none)"
+        )
+    timing = cfg.world.timing
+    if steps_per(timing.control_period, timing.sensor_period) != 1:
+        raise ConfigError(
+            f"{name}: re-evaluates at every physics step, but timing.control_period = "
+            f"{timing.control_period!r} holds several sensor periods; allowed: sampled, or "
+            f"control_period = sensor_period = {timing.sensor_period!r}"
+        )
+    return between
+
+
+def _advance_continuous(plant: Plant, between, perception, estimate, steps: int) -> None:
+    """One sensor period, one physics step at a time, the command re-evaluated before each step after the first."""
+    plant.advance(1)
+    for _ in range(steps - 1):
+        plant.apply_between_samples(between(perception, estimate, plant.t_ns))
+        plant.advance(1)
 
 
 def run(
@@ -99,6 +144,7 @@ def run(
         controller = make_controller(cfg)
     else:
         controller.reset()
+    between = check_continuous(cfg, controller)
     steps = plant.steps_per_sample
     roundtrip = wire.estimate_roundtrip
 
@@ -122,7 +168,10 @@ def run(
             break
         plant.set_command(command)  # 5
         try:
-            plant.advance(steps)
+            if between is None:
+                plant.advance(steps)
+            else:
+                _advance_continuous(plant, between, perception, estimate, steps)
         except PlantFault as exc:
             fault = str(exc)
             break

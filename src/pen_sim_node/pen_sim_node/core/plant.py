@@ -220,6 +220,23 @@ class Plant:
         self.applied[2] = applied.finger_lower_force
         self.command_ages_ns.append(self.steps * self.dt_ns - applied.t_ns)
 
+    def apply_between_samples(self, command: Command) -> None:
+        """Apply ``command`` from the next physics step on, within the sensor period.
+
+        For ``pen_controller.manipulation.rate: continuous`` (docs/model.md [A-readings]):
+        the command goes to the joints at once, not through the motor latency line (the
+        in-process runner allows that rate only without a motor delay) and counts no age;
+        one the hand's driver refuses is counted and not applied (the last one stays).
+        """
+        try:
+            check_efforts(command.as_list(), self.effort_limits)
+        except InvalidMessage:
+            self.commands_refused += 1
+            return
+        self.applied[0] = command.wrist_torque
+        self.applied[1] = command.finger_upper_force
+        self.applied[2] = command.finger_lower_force
+
     def advance(self, n_steps: int) -> None:
         """Advance ``n_steps`` physics steps under the applied command.
 
