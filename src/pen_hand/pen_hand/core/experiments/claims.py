@@ -42,6 +42,7 @@ __all__ = [
     "PARTLY",
     "ClaimScore",
     "score_claims",
+    "doubling_at",
     "total",
 ]
 
@@ -125,6 +126,25 @@ def _period_of(per) -> tuple[str, int | None]:
     return str(per.get("label", per.get("category", "?"))), per.get("period")
 
 
+def doubling_at(r) -> tuple[float, str]:
+    """Claim (e)'s test at one row: 1 for period 2 (plain or drift-tolerant Poincaré test), 0.5 for
+    an even period or a motion mostly at ω/2 that is not a clean period 2, 0 otherwise or lost."""
+    w = float(r["omega"])
+    if not _held(r):
+        return 0.0, f"pen lost at {w:g} rad/s"
+    label, p = _period_of(r.get("period"))
+    label_d, p_d = _period_of(r.get("period_drift"))
+    ratio = _val(r, "subharmonic_ratio")
+    if p == 2 or p_d == 2:
+        s = 1.0
+    elif (p is not None and p % 2 == 0) or (p_d is not None and p_d % 2 == 0) or ratio >= SUBHARMONIC_MIN:
+        # mostly at ω/2 (or an even period) but not a clean period 2: partly
+        s = 0.5
+    else:
+        s = 0.0
+    return s, f"Poincaré section at {w:g} rad/s: {label} (drift-tolerant: {label_d}); ω/2 : ω amplitude {ratio:.2f}"
+
+
 def score_claims(rows) -> dict[str, ClaimScore]:
     """Score claims (a)-(f) from sweep rows (dicts with omega, q_max, theta_max,
     pen_lost, period, squareness).  A claim whose frequencies are absent scores NaN."""
@@ -200,25 +220,9 @@ def score_claims(rows) -> dict[str, ClaimScore]:
     r = by.get(DOUBLING_OMEGA)
     if r is None:
         out["e"] = ClaimScore("e", math.nan, f"{DOUBLING_OMEGA:g} rad/s not run")
-    elif not _held(r):
-        out["e"] = ClaimScore("e", 0.0, f"pen lost at {DOUBLING_OMEGA:g} rad/s")
     else:
-        label, p = _period_of(r.get("period"))
-        label_d, p_d = _period_of(r.get("period_drift"))
-        ratio = _val(r, "subharmonic_ratio")
-        if p == 2 or p_d == 2:
-            s = 1.0
-        elif (p is not None and p % 2 == 0) or (p_d is not None and p_d % 2 == 0) or ratio >= SUBHARMONIC_MIN:
-            # mostly at ω/2 (or an even period) but not a clean period 2: partly
-            s = 0.5
-        else:
-            s = 0.0
-        out["e"] = ClaimScore(
-            "e",
-            s,
-            f"Poincaré section at {DOUBLING_OMEGA:g} rad/s: {label} (drift-tolerant: {label_d}); "
-            f"ω/2 : ω amplitude {ratio:.2f}",
-        )
+        s, detail = doubling_at(r)
+        out["e"] = ClaimScore("e", s, detail)
     # (f)
     pts = [by[w] for w in PORTRAIT_OMEGAS if w in by]
     if pts:

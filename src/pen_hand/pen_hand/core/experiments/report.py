@@ -274,6 +274,23 @@ def report_claims(sw, bif) -> dict:
     return score_claims(_rows_with_bifurcation_periods(sw.rows, bif.rows))
 
 
+def claim_e_readings(sw, bif, total_point: float) -> dict:
+    """(e) at 58 rad/s and over 45-58 rad/s in the study's window (Figure 6.3's runs) and the steady one
+    (the bifurcation runs, the window the report counts), and the total with (e)'s stricter reading there
+    (:mod:`.doubling_band`)."""
+    from pen_hand.core.experiments.doubling_band import doubling_readings, strict_total
+
+    d = sw.spec.duration_at(1.0)
+    readings = {
+        "study": doubling_readings(sw.rows, f"the study's {d:g} s runs, sections from {sw.spec.settle_at(1.0):g} s"),
+        "steady": doubling_readings(
+            _rows_with_bifurcation_periods(sw.rows, bif.rows),
+            f"{bif.spec.settle:g} s settle + {bif.spec.periods} forcing periods (counted)",
+        ),
+    }
+    return {"claim_e_readings": readings, "total_strict": strict_total(total_point, readings["steady"])}
+
+
 def _rows_with_bifurcation_periods(sweep_rows, bif_rows):
     """Sweep rows whose period readings (plain, drift-tolerant, ω/2 ratio) all come from the
     longer bifurcation runs: one run's, so that a pen lost there is lost for all three."""
@@ -410,6 +427,7 @@ def build_report(
         "front": _front_summary(out),
         "reused_points": sum(x.skipped for x in sweeps.values()),
     }
+    summary.update(claim_e_readings(sw, bif, summary["total"]))
     (data / "report.json").write_text(json.dumps(json_safe(summary), indent=1))
     (out / "report.md").write_text(render_markdown(summary, sw, portraits))
     return out

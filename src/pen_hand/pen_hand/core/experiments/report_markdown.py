@@ -128,7 +128,14 @@ def render_markdown(summary: dict, sw, portraits: dict) -> str:
             f"| ({k}) {text} | {STUDY_TEXT[k]} | {c['detail']} | **{c['verdict']}** ({_f(c['score'])}) | "
             f"{_why(k, sc, summary)} | {ci['verdict']} ({_f(ci['score'])}) |"
         )
-    L.append(f"\nTotal: **{summary['total']:.2f} / 6** (imposed wrist: {summary['total_imposed_wrist']:.2f} / 6).\n")
+    if "claim_e_readings" in summary:
+        from pen_hand.core.experiments.doubling_band import markdown_lines
+
+        L.extend(markdown_lines(summary))
+    else:
+        L.append(
+            f"\nTotal: **{summary['total']:.2f} / 6** (imposed wrist: {summary['total_imposed_wrist']:.2f} / 6).\n"
+        )
     r = summary["resonance"]
     L.append("## Resonance (eq 6.6)\n")
     L.append(
