@@ -86,6 +86,7 @@ def _window_rows(traj, schedule: FrequencySchedule, window: str) -> list[dict]:
         start = t0 if window == "study" else 0.5 * (t0 + t1)
         sel = (f.t >= start) & (f.t <= t1)
         lost_before = t_lost is not None and t_lost <= t1
+        lost_here = t_lost is not None and t0 < t_lost <= t1
         rows.append(
             {
                 "omega": float(w),
@@ -93,7 +94,7 @@ def _window_rows(traj, schedule: FrequencySchedule, window: str) -> list[dict]:
                 "q_max": float(np.max(np.abs(f.q[sel]))) if sel.any() and not lost_before else float("nan"),
                 "theta_max": float(np.max(np.abs(f.theta[sel]))) if sel.any() and not lost_before else float("nan"),
                 "pen_lost": bool(lost_before),
-                "lost_here": bool(lost_before and t_lost > t0),
+                "lost_here": lost_here,
                 "t_lost": t_lost,
                 "fault": None,
             }

@@ -1,0 +1,37 @@
+"""The collocated wrist servo, a reading of eq 5.10 (docs/model.md [A-readings]), by bandwidth and damping.
+
+``manipulation.feedback: wrist`` with ``rate_reference: false`` is the servo
+``T = K (q_r - θ̂) - D θ̂̇``; written as a second-order loop of bandwidth ω_w and
+damping ratio ζ on the hand-and-pen inertia J it is ``K = J ω_w²``, ``D = 2 ζ J ω_w``.
+"""
+
+from __future__ import annotations
+
+__all__ = ["servo_inertia", "servo_overrides", "servo_gain"]
+
+
+def servo_inertia(cfg) -> float:
+    """J = I_b + 2 (I_f + m_f r0²) + I_z,p: base, fingers (at the initial grasp r0) and pen about the wrist axis [kg m²]."""
+    r0 = cfg.get("initial.finger_upper")
+    return (
+        cfg.get("base.inertia")
+        + 2.0 * (cfg.get("finger.inertia") + cfg.get("finger.mass") * r0 * r0)
+        + cfg.get("pen.inertia")
+    )
+
+
+def servo_overrides(cfg, omega_w: float, zeta: float) -> dict:
+    """The servo of bandwidth ω_w [rad/s] and damping ratio ζ as parameter overrides (gains in N m/rad)."""
+    j = servo_inertia(cfg)
+    return {
+        "pen_controller.manipulation.feedback": "wrist",
+        "pen_controller.manipulation.rate_reference": False,
+        "pen_controller.manipulation.gain_units": "N_m_per_rad",
+        "pen_controller.manipulation.stiffness": j * omega_w**2,
+        "pen_controller.manipulation.damping": 2.0 * zeta * j * omega_w,
+    }
+
+
+def servo_gain(omega: float, omega_w: float, zeta: float) -> float:
+    """|θ/q_r| of the servo on J alone (no pen contact) at the forcing frequency ω."""
+    return omega_w**2 / abs(complex(omega_w**2 - omega**2, 2.0 * zeta * omega_w * omega))
