@@ -17,7 +17,9 @@ Usage (about 20 s of CPU per cell at 2 workers; sweeps kept, resumable, in ``--r
     nice .venv/bin/python scripts/wrist_servo_map.py [--omega-w 24 27 29 30 33] [--zeta 0.3 0.4 0.55 0.7]
         [--omegas 2,4,...] [--jobs 2] [--runs runs/wrist_servo_map] [--figure docs/analysis/wrist_servo_map.png]
 
-Markdown table on stdout; last line JSON (one entry per cell).
+Markdown table on stdout; last line JSON (one entry per cell).  ``--trace 29:0.4:32,29:0.4:46``
+prints instead, per 0.25 s of a 3 s run at each point, the pen's offset along its own axis,
+max |q - θ|, max |q̇| and the mean normal force (the mechanism in docs/model.md).
 """
 
 from __future__ import annotations
@@ -142,6 +144,29 @@ def draw(cells, path: Path) -> None:
     save_figure(fig, path)
 
 
+def trace(base, omega_w: float, zeta: float, omega: float, duration: float = 3.0) -> list[str]:
+    """The mechanism at one point: per 0.25 s, the pen centre's offset along its own axis, max |q - θ|,
+    max |q̇| and the mean normal force (what the walk-out along the axis is made of)."""
+    from pen_hand.core.inprocess import run
+
+    cfg = base.with_overrides({**servo_overrides(base, omega_w, zeta), "pen_controller.reference.frequency": omega})
+    traj = run(cfg, duration=duration, record_rate_hz=4000.0)
+    f = traj.fine
+    t, q, th = f["t"], f["pen_angle"], f["wrist_angle"]
+    axial = f["pen_x"] * np.cos(q) + f["pen_y"] * np.sin(q)
+    fn = 0.5 * (f["contact_upper_normal_force"] + f["contact_lower_normal_force"])
+    lines = [f"ω = {omega:g} rad/s (ω_w {omega_w:g}, ζ {zeta:g}): t_lost = {traj.t_lost}"]
+    for a in np.arange(0.0, duration, 0.25):
+        sel = (t >= a) & (t < a + 0.25)
+        if not sel.any():
+            break
+        lines.append(
+            f"  {a:4.2f} s: axial offset {axial[sel][-1] * 1e3:+6.1f} mm, max|q-θ| {np.max(np.abs(q[sel] - th[sel])):.2f}"
+            f" rad, max|q̇| {np.max(np.abs(f['pen_rate'][sel])):5.1f} rad/s, mean F_n {np.mean(fn[sel]):.4f} N"
+        )
+    return lines
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--omega-w", type=float, nargs="+", default=OMEGA_W, help="servo bandwidths ω_w [rad/s]")
@@ -152,8 +177,14 @@ def main() -> int:
     ap.add_argument("--runs", default="runs/wrist_servo_map", help="sweep folders (resumable); '' keeps none")
     ap.add_argument("--figure", default="docs/analysis/wrist_servo_map.png")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    ap.add_argument("--trace", default="", help="'w:z:ω,...': print the mechanism per 0.25 s at these points, no map")
     args = ap.parse_args()
     base = load_config(overrides=args.set)
+    if args.trace:
+        for item in args.trace.split(","):
+            w, z, om = (float(v) for v in item.split(":"))
+            print("\n".join(trace(base, w, z, om)), flush=True)
+        return 0
     omegas = [float(v) for v in args.omegas.split(",")]
     if args.cells:
         pairs = [tuple(float(x) for x in c.split(":")) for c in args.cells.split(",")]

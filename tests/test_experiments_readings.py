@@ -69,3 +69,23 @@ def test_a_continuous_sweep_reads_each_dwell_and_keeps_a_lost_pen_lost():
     res = run_direction(lossy, (4.0, 19.0), 0.3, "study", "up")
     assert res["omega_lost"] == 4.0 and all(r["pen_lost"] for r in res["rows"])
     assert [r["lost_here"] for r in res["rows"]] == [True, False]
+
+
+def test_the_report_shows_both_readings_of_e_in_both_windows_and_totals_the_stricter():
+    from types import SimpleNamespace
+
+    from pen_hand.core.experiments.doubling_band import markdown_lines
+    from pen_hand.core.experiments.report import claim_e_readings
+    from pen_hand.core.experiments.sweep import SweepSpec
+
+    sweep_rows = [row(w) for w in (46.0, 50.0)] + [row(58.0, period=2)]
+    bif_rows = [row(w, period=2) for w in (46.0, 50.0, 58.0)]
+    sw = SimpleNamespace(spec=SweepSpec(omegas=(46.0, 50.0, 58.0), duration=5.0), rows=sweep_rows)
+    bif = SimpleNamespace(spec=SweepSpec(omegas=(46.0,), duration=None, settle=3.0, periods=30), rows=bif_rows)
+    out = claim_e_readings(sw, bif, 4.0)
+    er = out["claim_e_readings"]
+    assert er["study"]["band"]["score"] == pytest.approx(1 / 3) and er["study"]["counted"] == "band"
+    assert "5 s runs" in er["study"]["window"] and "30 forcing periods" in er["steady"]["window"]
+    assert er["steady"]["counted"] == "point" and out["total_strict"] == pytest.approx(4.0)
+    text = "\n".join(markdown_lines({**out, "total": 4.0, "total_imposed_wrist": 1.0}))
+    assert "over 45-58 rad/s" in text and "4.00 / 6" in text and "30 forcing periods" in text
