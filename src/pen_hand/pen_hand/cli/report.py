@@ -62,5 +62,9 @@ def main(args) -> int:
     summary = json.loads((out / "data" / "report.json").read_text())
     for k, c in summary["claims"].items():
         print(f"  ({k}) {c['verdict']:10s} {c['detail']}")
-    print(f"claims score {summary['total']:.2f} / 6; wrote {out}/report.md and figures in {summary['wall_s']:.0f} s")
+    strict = summary.get("total_strict", summary["total"])  # (e) by its stricter reading (doubling_band)
+    print(
+        f"claims score {strict:.2f} / 6 ((e) at 58 rad/s alone: {summary['total']:.2f}); wrote {out}/report.md "
+        f"and figures in {summary['wall_s']:.0f} s"
+    )
     return 0
