@@ -10,7 +10,7 @@
 Each column gives, per ω: ``q/θ`` (q_max/θ_max, rad), or ``lost`` (``LOST`` where the
 pen left).  Claims (a)-(d) are scored per column (:mod:`pen_hand.core.experiments.claims`).
 
-Usage (about 3 CPU-minutes at 2 workers):
+Usage (about 1.5 min wall at 2 workers):
 
     nice .venv/bin/python scripts/sweep_protocols.py [--servo 29:0.4] [--set key=value ...] [--jobs 2]
 
