@@ -29,7 +29,10 @@ from typing import Any, TypeVar, get_type_hints
 from pen_common.core.spec import (
     ACCELERATION_INSTANTS,
     APPROACH_MEMORIES,
+    CONTROL_RATES,
     CONTROLLER_KINDS,
+    FEEDBACK_READINGS,
+    GAIN_UNITS,
     JITTER_KINDS,
     PARAM,
     PLAYOUT_MODES,
@@ -369,10 +372,37 @@ class Manipulation:
     """
 
     stiffness: float = param(
-        "K_T of eq 5.10", unit="N m/rad", lo=0.0, hi=100.0, source="[A-KT] [A-front] [A-calibrated]", live=True
+        "K_T of eq 5.10 (in manipulation.gain_units)", unit="N m/rad", lo=0.0, hi=100.0, source="[A-KT] [A-front] [A-calibrated]", live=True
     )
     damping: float = param(
-        "D_T of eq 5.10", unit="N m s/rad", lo=0.0, hi=1.0, source="[A-front] [A-KT] [A-calibrated]", live=True
+        "D_T of eq 5.10 (in manipulation.gain_units)", unit="N m s/rad", lo=0.0, hi=1.0, source="[A-front] [A-KT] [A-calibrated]", live=True
+    )
+    # readings of eq 5.10 [A-readings]; the defaults are the literal reading
+    feedback: str = param(
+        "what eq 5.10 feeds back: pen (q̂, q̂̇; the study's text), wrist (θ̂, θ̂̇: a collocated servo) "
+        "or blend (w q̂ + (1 - w) θ̂, w = manipulation.blend_weight)",
+        choices=FEEDBACK_READINGS,
+        source="[A-readings]",
+    )
+    blend_weight: float = param(
+        "w: weight of the pen angle q̂ when feedback = blend (1: pen, 0: wrist)", lo=0.0, hi=1.0, source="[A-readings]"
+    )
+    rate_reference: bool = param(
+        "true: D_T acts on q̇_r minus the fed-back rate (eq 5.10 as written); false: on minus the "
+        "fed-back rate alone (T = K_T (q_r - θ̂) - D_T θ̂̇ for wrist, a plain PD servo)",
+        source="[A-readings]",
+    )
+    gain_units: str = param(
+        "unit of the values of K_T and D_T: N_m_per_rad (SI, as written) or N_mm_per_rad "
+        "(the values times 1e-3 in SI; the study's K_T = 10 is then 0.01 N m/rad)",
+        choices=GAIN_UNITS,
+        source="[A-readings]",
+    )
+    rate: str = param(
+        "sampled: eqs 5.3 and 5.10 once per control period, held; continuous: re-evaluated at every "
+        "physics step on the latest sample (in-process runner only; the node graph refuses it)",
+        choices=CONTROL_RATES,
+        source="[A-readings]",
     )
 
 

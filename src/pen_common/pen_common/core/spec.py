@@ -25,6 +25,9 @@ __all__ = [
     "CONTROLLER_KINDS",
     "ACCELERATION_INSTANTS",
     "APPROACH_MEMORIES",
+    "FEEDBACK_READINGS",
+    "GAIN_UNITS",
+    "CONTROL_RATES",
     "PARAM",
     "ConfigError",
     "Spec",
@@ -45,6 +48,13 @@ CONTROLLER_KINDS = ("study", "predictive")
 ACCELERATION_INSTANTS = ("end", "midpoint")
 #: when eq 2.2's δ̇₋ is taken (``pen_sim.contact.approach_speed_memory``) [A-approach-memory]
 APPROACH_MEMORIES = ("per_event", "per_compression")
+# -- readings of the study's wrist loop, eq 5.10 (``pen_controller.manipulation.*``) [A-readings]
+#: what eq 5.10 feeds back: the estimated pen angle q̂ (literal), the wrist angle θ̂ (a collocated servo), a blend
+FEEDBACK_READINGS = ("pen", "wrist", "blend")
+#: the unit the values of K_T, D_T are written in (the study gives K_T = 10 without one)
+GAIN_UNITS = ("N_m_per_rad", "N_mm_per_rad")
+#: how often eq 5.10 is evaluated: once per sensor sample (held), or at every physics step on the latest sample
+CONTROL_RATES = ("sampled", "continuous")
 
 #: the metadata key of a field's declaration: a :class:`Spec` (kind filled from the field's type)
 #: for a parameter, a dict for a group of parameters or a derived value
