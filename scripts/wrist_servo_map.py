@@ -44,8 +44,8 @@ ZETA = (0.3, 0.4, 0.55, 0.7)
 
 def map_point(cfg, spec: SweepSpec, omega: float) -> dict:
     """A sweep row plus the wrist's peak acceleration and the largest |q - θ| (a picklable point function)."""
-    from pen_lab.core.experiments.traces import fine_of
     from pen_hand.core.inprocess import run
+    from pen_lab.core.experiments.traces import fine_of
 
     t0 = time.perf_counter()
     pcfg = point_config(cfg, spec, omega)

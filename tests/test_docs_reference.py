@@ -135,6 +135,7 @@ def test_user_facing_docs_hold_no_issue_numbers(doc):
 
 LINK = re.compile(r"\]\(([^)\s]*)\)")
 
+
 def anchors(doc: Path) -> set[str]:
     """The anchors of a Markdown file as GitHub makes them: each heading's slug, and every ``<a id>``."""
     text = doc.read_text()

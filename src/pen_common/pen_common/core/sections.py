@@ -372,10 +372,20 @@ class Manipulation:
     """
 
     stiffness: float = param(
-        "K_T of eq 5.10 (in manipulation.gain_units)", unit="N m/rad", lo=0.0, hi=100.0, source="[A-KT] [A-front] [A-calibrated]", live=True
+        "K_T of eq 5.10 (in manipulation.gain_units)",
+        unit="N m/rad",
+        lo=0.0,
+        hi=100.0,
+        source="[A-KT] [A-front] [A-calibrated]",
+        live=True,
     )
     damping: float = param(
-        "D_T of eq 5.10 (in manipulation.gain_units)", unit="N m s/rad", lo=0.0, hi=1.0, source="[A-front] [A-KT] [A-calibrated]", live=True
+        "D_T of eq 5.10 (in manipulation.gain_units)",
+        unit="N m s/rad",
+        lo=0.0,
+        hi=1.0,
+        source="[A-front] [A-KT] [A-calibrated]",
+        live=True,
     )
     # readings of eq 5.10 [A-readings]; the defaults are the literal reading
     feedback: str = param(
