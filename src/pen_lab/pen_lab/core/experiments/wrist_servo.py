@@ -12,12 +12,9 @@ __all__ = ["servo_inertia", "servo_overrides", "servo_gain"]
 
 def servo_inertia(cfg) -> float:
     """J = I_b + 2 (I_f + m_f r0²) + I_z,p: base, fingers (at the initial grasp r0) and pen about the wrist axis [kg m²]."""
-    r0 = cfg.get("initial.finger_upper")
-    return (
-        cfg.get("base.inertia")
-        + 2.0 * (cfg.get("finger.inertia") + cfg.get("finger.mass") * r0 * r0)
-        + cfg.get("pen.inertia")
-    )
+    world = cfg.world
+    r0 = cfg.sim.initial.finger_upper
+    return world.base.inertia + 2.0 * (world.finger.inertia + world.finger.mass * r0 * r0) + world.pen.inertia
 
 
 def servo_overrides(cfg, omega_w: float, zeta: float) -> dict:
