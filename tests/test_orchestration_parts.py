@@ -14,7 +14,7 @@ import time
 import pytest
 
 from pen_common.ros import graph
-from pen_hand.ros import barrier, domain, processes, run_summary, watchdog
+from pen_hand.ros import barrier, domain, processes, run_latency, run_summary, watchdog
 from pen_hand.ros.run_failure import RunFailure, failure_record
 
 
@@ -242,10 +242,10 @@ def test_tick_latency_pairs_the_kth_clock_with_the_kth_command():
         (graph.COMMAND_TOPIC, 15_000_000, None),
         (graph.CLOCK_TOPIC, 20_000_000, None),
     ]
-    assert run_summary.tick_latencies_ms(msgs) == [2.0, 5.0]
-    p50, p99 = run_summary.percentiles([1.0, 2.0, 3.0])
+    assert run_latency.tick_latencies_ms(msgs) == [2.0, 5.0]
+    p50, p99 = run_latency.percentiles([1.0, 2.0, 3.0])
     assert p50 == 2.0 and 2.9 < p99 < 3.0
-    assert all(math.isnan(v) for v in run_summary.percentiles([]))
+    assert all(math.isnan(v) for v in run_latency.percentiles([]))
 
 
 SUMMARY = {
@@ -330,10 +330,10 @@ def test_the_controller_s_notes_are_summarised_in_ms(tmp_path):
         for k, lat in enumerate([50_000_000, 30_000_000, 30_000_000, 40_000_000])
     ]
     (logs / "pen_controller.timing.json").write_text(json.dumps({"node": "pen_controller", "rows": rows}))
-    notes = run_summary.controller_notes_ms(tmp_path)
+    notes = run_latency.controller_notes_ms(tmp_path)
     assert notes == {"motor_latency": {"p50": 35.0, "min": 30.0, "max": 50.0, "last": 40.0, "n": 4}}
     # a controller that notes nothing, or a node that wrote no file: nothing, no error
-    assert run_summary.controller_notes_ms(tmp_path / "nowhere") == {}
+    assert run_latency.controller_notes_ms(tmp_path / "nowhere") == {}
 
 
 def test_a_node_s_scheduling_policy_is_read_back_as_granted():

@@ -5,7 +5,7 @@ instants one node notes (its input complete, its output published) and the
 next node's can be subtracted: a hop's transport and a stage's work, per
 sample, without an observer in between.  Every node writes its notes to the
 file its ``timing_log`` parameter names when it stops; the orchestrator joins
-them (:func:`pen_hand.ros.run_summary.stage_latencies_ms`).
+them (:func:`pen_hand.ros.run_latency.stage_latencies_ms`).
 """
 
 from __future__ import annotations

@@ -2,12 +2,13 @@
 
 :class:`RunFailure` names the node that died or hung (or none, when the graph
 as a whole could not run); :func:`failure_record` is its form in
-``summary.json``.  No rclpy.
+``summary.json``; :func:`recording_stopped` is the failure of a run whose bag
+could not be written.  No rclpy.
 """
 
 from __future__ import annotations
 
-__all__ = ["RunFailure", "failure_record"]
+__all__ = ["RunFailure", "failure_record", "recording_stopped"]
 
 
 class RunFailure(RuntimeError):
@@ -57,3 +58,19 @@ def failure_record(failure: RunFailure | None, *, with_kind: bool = True) -> dic
     if with_kind:
         record["kind"] = failure.kind
     return record
+
+
+def recording_stopped(recorder) -> str:
+    """The failure of a run whose bag could not be written, in one line (path, error, free space).
+
+    Parameters
+    ----------
+    recorder : pen_hand.ros.recorder.Recorder
+        Its ``write_error`` is set.
+    """
+    state = (
+        "the bag is closed with what reached it"
+        if recorder.bag_closed
+        else f"the bag needs: pen-hand bag repair {recorder.bag_path.parent}"
+    )
+    return f"recording stopped: {recorder.write_error}; {state}"

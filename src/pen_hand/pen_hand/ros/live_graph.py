@@ -1,0 +1,341 @@
+"""The life of one node graph: its processes and its recorder, from start to stop.
+
+:class:`Graph` goes through four phases (:class:`Phase`), one method each:
+
+* :meth:`Graph.start` (``starting``): the four node processes behind the start barrier
+  (:mod:`pen_hand.ros.barrier`), then the recorder in this process; until the first
+  ``/clock`` is recorded (:meth:`Graph._starting`: the graph is connected), or the
+  simulator refused to step (its final word before a step), or
+  :data:`STARTUP_TIMEOUT_S` passed;
+* :meth:`Graph._stepping`: ``pen_sim`` steps; the watchdog (:mod:`pen_hand.ros.watchdog`)
+  names a stage that stops answering, until the simulator's final word is recorded;
+* :meth:`Graph._draining`: until the recorder holds every message
+  (:func:`~pen_hand.ros.watchdog.end_wait_over`);
+* :meth:`Graph.stop` (``stopping``): every process stopped (SIGINT, then SIGKILL).
+
+:meth:`Graph.live` runs the four and returns :class:`Ended` (failure,
+interruption, timing); every phase also watches what may end a run at any time
+(:meth:`Graph._watch`: a signal, a bag that cannot be written, a node that died).
+"""
+
+from __future__ import annotations
+
+import enum
+import os
+import sys
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import rclpy
+from rclpy.signals import SignalHandlerOptions
+from tqdm import tqdm
+
+from pen_common.core.params import Config
+from pen_common.ros import graph
+from pen_common.ros.spin import make_executor
+from pen_hand.ros.barrier import StartBarrier
+from pen_hand.ros.processes import NodeProcesses, node_command, scheduling_policy
+from pen_hand.ros.recorder import Recorder
+from pen_hand.ros.run_failure import RunFailure, recording_stopped
+from pen_hand.ros.run_options import RunOptions
+from pen_hand.ros.run_setup import Interrupts, PreparedRun
+from pen_hand.ros.strangers import StrangerWatch
+from pen_hand.ros.watchdog import Watchdog, end_wait_over, hang_timeout_s
+
+__all__ = ["STARTUP_TIMEOUT_S", "RECORDER_NICE", "SIM_GONE", "Phase", "Ended", "Graph"]
+
+STARTUP_TIMEOUT_S = 60.0  # processes up and graph connected within this
+#: niceness the orchestrator's process (the recorder) adds to itself in real time
+RECORDER_NICE = 10
+#: the failure when pen_sim ended (code 0: a signal from outside) before its end of the run reached the recorder
+SIM_GONE = "process exited with code 0 before its end of the run reached the recorder"
+#: how often the loop looks at the processes and the recorder's counts [s] (it spins in between)
+CHECK_PERIOD_S = 0.05
+#: how long one spin waits for a message [s]
+SPIN_TIMEOUT_S = 0.02
+#: how often the nodes' shared-memory files are noted (cleaned if a node is killed) [s]
+SHM_NOTE_PERIOD_S = 0.5
+#: how often the domain is searched for nodes that are not the run's [s]
+STRANGER_PERIOD_S = 1.0
+
+
+class Phase(enum.Enum):
+    """Where the graph's life is."""
+
+    STARTING = "starting"
+    STEPPING = "stepping"
+    DRAINING = "draining"
+    STOPPING = "stopping"
+
+
+@dataclass(frozen=True)
+class Ended:
+    """How the graph's life ended: a failure, or an interruption (the signal's name), or neither."""
+
+    failure: RunFailure | None
+    interrupted: str | None
+
+
+class Graph:
+    """The processes and the recorder of one run (see the module docstring).
+
+    Parameters
+    ----------
+    run : PreparedRun
+        Where the run happens (folder with ``config.yaml``, environment, step marks, Foxglove server).
+    cfg : Config
+        The run's configuration.
+    options : RunOptions
+        Resolved.
+    interrupts : Interrupts
+        The signals caught while the run is on.
+    """
+
+    def __init__(self, *, run: PreparedRun, cfg: Config, options: RunOptions, interrupts: Interrupts):
+        self.run = run
+        self.cfg = cfg
+        self.options = options
+        self.interrupts = interrupts
+        self.say = run.say
+        self.phase = Phase.STARTING
+        self.processes = NodeProcesses(run.folder, run.say)
+        self.scheduling: dict[str, str | None] = {}  # per node: the policy it got
+        self.graph_endpoints: dict = {}
+        self.strangers: StrangerWatch | None = None  # nodes on this run's domain that are not this run's
+        #: ``startup_s`` and ``run_wall_s`` as measured (summary.json)
+        self.timing: dict[str, float] = {}
+        self.hang_s = hang_timeout_s()  # checked by RunOptions.resolved before anything started
+        self.watchdog = Watchdog(timeout=self.hang_s)
+        self.recorder: Recorder | None = None  # start(): the recorder, once the nodes are released
+        self.bar: Any = None  # the progress bar, while stepping (when asked for)
+        self._rclpy_up = False
+        self._t_launch = self._started_at = 0.0
+        self._end_seen_at: float | None = None
+        self._sim_gone = False
+        self._shm_noted = self._strangers_checked = 0.0
+
+    @property
+    def exit_codes(self) -> dict[str, int | None]:
+        """Exit code per node, once stopped."""
+        return self.processes.exit_codes
+
+    def __enter__(self) -> Graph:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def live(self) -> Ended:
+        """Start, step, drain, stop; a failure or an interruption ends it early (the processes stop anyway)."""
+        failure = interrupted = None
+        try:
+            self.start()
+            handlers = {Phase.STARTING: self._starting, Phase.STEPPING: self._stepping, Phase.DRAINING: self._draining}
+            spin_once = self.executor.spin_once
+            last_check = 0.0
+            while self.phase is not Phase.STOPPING:
+                spin_once(timeout_sec=SPIN_TIMEOUT_S)
+                now = time.monotonic()
+                if now - last_check < CHECK_PERIOD_S:
+                    continue
+                last_check = now
+                self._watch(now)
+                self.phase = handlers[self.phase](now)
+            self.run.mark("drained")
+        except KeyboardInterrupt:
+            interrupted = self.interrupts.signal or "SIGINT"
+        except RunFailure as exc:
+            failure = exc
+        finally:
+            self.phase = Phase.STOPPING
+            self.stop(hung=failure.node if failure is not None and failure.hung else None)
+            # a fault's trace stays in the logs; stopping was clean if every node exited by itself
+        return Ended(failure=failure, interrupted=interrupted)
+
+    def start(self) -> None:
+        """``starting``: the node processes behind the start barrier, then the recorder in this process."""
+        self._t_launch = time.monotonic()
+        options, env = self.options, self.run.env
+        config_path = self.run.folder / "config.yaml"
+        barrier = StartBarrier()
+        for node in graph.NODES:
+            extra_env, fds = barrier.child_side(node)
+            proc = self.processes.start(
+                node,
+                node_command(node, config_path, options.realtime, options.stop_after),
+                {**env, **extra_env},
+                pass_fds=fds,
+                rt_priority=options.priority,
+            )
+            self.scheduling[node] = scheduling_policy(proc.pid)
+            barrier.spawned(node)
+        self.run.mark("spawned")
+        if options.priority and any(p != "fifo" for p in self.scheduling.values()):
+            print(
+                f"pen-hand: --rt-priority {options.priority}: SCHED_FIFO refused ({self.scheduling}); the nodes "
+                "run at normal priority (needs CAP_SYS_NICE or `ulimit -r` >= the priority)",
+                file=sys.stderr,
+                flush=True,
+            )
+        if barrier.enabled:
+            barrier.wait(
+                timeout=STARTUP_TIMEOUT_S, check=self.processes.check, interrupted=lambda: self.interrupts.signal
+            )
+            barrier.release(self.processes.stdins())
+        self.run.mark("released")
+        if options.realtime:
+            # the recorder does not gate the loop: on a busy machine it yields to the four nodes
+            # (raising their priority would need privileges; lowering our own does not)
+            try:
+                os.nice(RECORDER_NICE)
+            except OSError:
+                pass
+        rclpy.init(args=[], domain_id=self.run.domain_id, signal_handler_options=SignalHandlerOptions.NO)
+        self._rclpy_up = True
+        # the recorder's own executable's parameters, set explicitly: this bag, and the orchestrator ends the run
+        args = ["--ros-args", "--params-file", str(config_path)]
+        args += ["-p", f"out:={self.run.folder / 'bag'}", "-p", "stop_at_end:=false"]
+        self.recorder = Recorder(keep=options.keep_in_memory, quiet=True, cli_args=args)
+        self.executor = make_executor()
+        self.executor.add_node(self.recorder)
+        if self.run.bridge is not None:
+            self.recorder.tap = self.run.bridge.forward
+        self.run.mark("recorder_up")
+
+    def _watch(self, now: float) -> None:
+        """Every phase: what ends a run at any time (a signal, a bag not written, a node that died)."""
+        rec = self._recorder()
+        if self.interrupts.signal:
+            raise KeyboardInterrupt
+        if rec.write_error is not None:  # the bag could not be written (a full disk): the run is over
+            raise RunFailure(None, recording_stopped(rec))
+        # pen_sim exits by itself (code 0) once its final word is delivered
+        self.processes.check(may_end=(graph.SIM,))
+        if now - self._shm_noted > SHM_NOTE_PERIOD_S:  # what a node owns, while it lives: cleaned if it is killed
+            self._shm_noted = now
+            self.processes.note_shm()
+        self._sim_gone = self.processes.ended(graph.SIM)
+        if self._sim_gone and rec.run_status is None and rec.silent_for() > self.hang_s:
+            raise RunFailure(graph.SIM, SIM_GONE)
+
+    def _starting(self, now: float) -> Phase:
+        """Until the first ``/clock`` is recorded (or the simulator refused to step)."""
+        rec = self._recorder()
+        if rec.started:
+            self._started_at = now
+            self.timing["startup_s"] = now - self._t_launch
+            self.run.mark("connected")
+            mode = "real time" if self.options.realtime else "lockstep"
+            self.say(f"pen-hand: graph connected, stepping ({mode}) after {now - self._t_launch:.2f} s")
+            self.capture_endpoints()
+            self.watchdog.reset(rec.counts, now)
+            if self.options.progress_bar:
+                n = int(round(self.options.stop_after / self.cfg.get("timing.sensor_period")))
+                self.bar = tqdm(total=n, unit="sample", desc="pen-hand graph", leave=False)
+            return Phase.STEPPING
+        if rec.run_status is not None:
+            # pen_sim ended the run before its first step: it refused to step (a stranger on the domain
+            # at start-up, or two nodes named pen_controller); its fault says why. It exits by itself
+            # once its final word is delivered, as at a normal end
+            self._end_seen_at = now if self._end_seen_at is None else self._end_seen_at
+            if self._sim_gone or now - self._end_seen_at > self.hang_s:
+                self.note_foreign_nodes()
+                return Phase.STOPPING
+        elif now - self._t_launch > STARTUP_TIMEOUT_S:
+            missing = ", ".join(rec.unmatched()) or "pen_sim did not start stepping"
+            raise RunFailure(None, f"graph not connected after {STARTUP_TIMEOUT_S:g} s: {missing}")
+        return Phase.STARTING
+
+    def _stepping(self, now: float) -> Phase:
+        """Until the simulator's final word; a stage that stops answering is a failure."""
+        rec = self._recorder()
+        self._look_for_strangers(now)
+        if self.bar is not None:
+            self.bar.update(rec.counts[graph.CLOCK_TOPIC] - self.bar.n)
+        if rec.run_status is not None:
+            self._close_bar()
+            self._end_seen_at = now
+            self.timing["run_wall_s"] = now - self._started_at
+            self.run.mark("final_word")
+            n = (rec.outcome() or {}).get("samples", 0)
+            self.say(
+                f"pen-hand: run over after {now - self._started_at:.2f} s wall ({n} samples); "
+                "waiting until the recorder has every message"
+            )
+            return self._draining(now)
+        try:
+            self.watchdog.check(rec.counts, now)
+        except RunFailure:
+            if self._sim_gone:  # not a hang: the source is gone without its final word
+                raise RunFailure(graph.SIM, SIM_GONE) from None
+            raise
+        return Phase.STEPPING
+
+    def _draining(self, now: float) -> Phase:
+        """Until the recorder holds every message (or nothing more comes)."""
+        rec = self._recorder()
+        self._look_for_strangers(now)
+        n = (rec.outcome() or {}).get("samples", 0)
+        waited = now - (self._end_seen_at if self._end_seen_at is not None else now)
+        if end_wait_over(rec.counts, n, rec.silent_for(), waited):
+            self.note_foreign_nodes()  # a last look: a stranger's name may have come late
+            return Phase.STOPPING
+        return Phase.DRAINING
+
+    def stop(self, hung: str | None = None) -> None:
+        """``stopping``: every process (SIGINT, then SIGKILL; a ``hung`` node SIGKILL at
+        once: it may not be able to handle a signal); exit codes recorded."""
+        self.processes.stop(hung=hung)
+        self.run.mark("stopped")
+
+    def note_foreign_nodes(self) -> None:
+        """Say (once each) and keep every node on the domain that is not one of this run's: the domain is
+        reserved for the run, so one is a stranger (or the ros2 CLI); its messages are checked and counted
+        (:mod:`pen_hand.ros.strangers`: by name, or by participant while DDS has not yet told the name)."""
+        if self.strangers is None:
+            self.strangers = StrangerWatch(self._recorder(), self.say)
+        self.strangers.check()
+
+    def _look_for_strangers(self, now: float) -> None:
+        if now - self._strangers_checked > STRANGER_PERIOD_S:
+            self._strangers_checked = now
+            self.note_foreign_nodes()
+
+    def capture_endpoints(self) -> None:
+        """Note every node's subscriptions and publications as the recorder sees them."""
+        self.note_foreign_nodes()
+        node = self._recorder()
+        for name in graph.NODES:
+            try:
+                subs = node.get_subscriber_names_and_types_by_node(name, "/")
+                pubs = node.get_publisher_names_and_types_by_node(name, "/")
+            except Exception as exc:  # node not (yet) in the graph cache
+                self.graph_endpoints[name] = {"error": str(exc)}
+                continue
+            self.graph_endpoints[name] = {
+                "subscriptions": sorted(t for t, _ in subs),
+                "publications": sorted(t for t, _ in pubs),
+            }
+
+    def _recorder(self) -> Recorder:
+        assert self.recorder is not None, "the graph has not started"
+        return self.recorder
+
+    def _close_bar(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+
+    def close(self) -> None:
+        """Close the progress bar, the recorder (the bag) and shut rclpy down."""
+        self._close_bar()
+        rec = self.recorder
+        if rec is not None:
+            rec.close()
+            try:
+                rec.destroy_node()
+            except Exception:
+                pass
+        if self._rclpy_up:
+            rclpy.try_shutdown()

@@ -1,0 +1,158 @@
+"""After the graph stopped: the run's final failure, its ``summary.json``, what is said, the exit code.
+
+:func:`report_run` closes the bag, decides the run's failure (the bag must hold
+the simulator's end and every message) and writes ``summary.json`` and
+``trajectory.npz`` from the recorded messages (a minimal summary when no
+figures could be computed: the outcome must still be written down);
+:func:`finish_run` prints the summary and the failure and returns the exit
+code: 0 done, 1 a node died or hung (or the plant faulted), 130 Ctrl-C (0 for
+``keep_alive``, which runs until one).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from pen_common.core.params import Config
+from pen_common.ros import graph
+from pen_hand.ros.live_graph import Ended, Graph
+from pen_hand.ros.recorder import Recorder
+from pen_hand.ros.run_failure import RunFailure, recording_stopped
+from pen_hand.ros.run_options import RunOptions
+from pen_hand.ros.run_setup import PreparedRun, network_record
+from pen_hand.ros.run_summary import format_summary, minimal_summary, summarise, try_write_summary
+
+__all__ = ["RUN_STEPS", "RunReport", "final_failure", "step_durations", "report_run", "finish_run"]
+
+#: the run's steps as ``summary.json``'s ``timing.steps_s`` gives them: (name, mark at its start, mark at its end)
+RUN_STEPS = (
+    ("prepare", "entered", "prepared"),  # run folder, domain, environment
+    ("process_start", "prepared", "spawned"),  # the four processes forked
+    ("node_imports", "spawned", "released"),  # every node imported (the start barrier)
+    ("recorder_start", "released", "recorder_up"),  # rclpy and the recorder in this process
+    ("discovery", "recorder_up", "connected"),  # DDS discovery, every endpoint matched, the first /clock
+    ("stepping", "connected", "final_word"),  # the run itself
+    ("drain", "final_word", "drained"),  # the recorder catching up
+    ("stop", "drained", "stopped"),  # every process stopped
+    ("bag_close_and_decode", "stopped", "decoded"),  # the bag closed, the recorded messages decoded
+    ("trajectory_rebuild", "decoded", "rebuilt"),  # every sample's record from the messages
+    ("trajectory_save", "rebuilt", "saved"),  # trajectory.npz
+    ("summary", "saved", "summarised"),  # the figures (latencies, hops)
+)
+
+
+@dataclass(frozen=True)
+class RunReport:
+    """What :func:`finish_run` says: the summary (None when no figures could be computed), why
+    ``summary.json`` could not be written (None: it was), the failure and the interruption."""
+
+    summary: dict | None
+    summary_unwritten: str | None
+    failure: RunFailure | None
+    interrupted: str | None
+
+
+def final_failure(
+    recorder: Recorder | None, failure: RunFailure | None, interrupted: str | None, keep_alive: bool
+) -> RunFailure | None:
+    """The run's failure once stopped (the bag closed): the bag must hold the simulator's end and every message."""
+    if recorder is not None:
+        recorder.close()
+        if failure is None and recorder.write_error is not None:  # closing the bag failed (a full disk)
+            failure = RunFailure(None, recording_stopped(recorder))
+        if failure is None and interrupted is None and not recorder.run_status:
+            failure = RunFailure(None, "the simulator did not report the end of the run")
+        if failure is None and interrupted is None:
+            missing = recorder.missing()
+            if missing:
+                failure = RunFailure(
+                    graph.RECORDER,
+                    "the bag misses messages the graph published: " + ", ".join(f"{t} {n}" for t, n in missing.items()),
+                )
+    if interrupted and not keep_alive:
+        failure = failure or RunFailure(None, f"interrupted by {interrupted}")
+    return failure
+
+
+def step_durations(marks: dict[str, float]) -> dict[str, float]:
+    """Seconds per step of :data:`RUN_STEPS` whose both marks were noted (a run that failed early has fewer)."""
+    return {name: marks[b] - marks[a] for name, a, b in RUN_STEPS if a in marks and b in marks}
+
+
+def report_run(g: Graph, ended: Ended, run: PreparedRun, cfg: Config, options: RunOptions) -> RunReport:
+    """Close the bag, decide the failure, write ``summary.json`` (and ``trajectory.npz``); nothing printed
+    but the step's line and, when no figures could be computed, why."""
+    g.say("pen-hand: nodes stopped; writing the summary and trajectory.npz from the recorded messages")
+    interrupted = ended.interrupted
+    failure = final_failure(g.recorder, ended.failure, interrupted, options.keep_alive)
+    folder, env = run.folder, run.env
+    try:
+        if g.recorder is None:
+            raise RuntimeError("the graph did not start")
+        summary = summarise(
+            g.recorder,
+            cfg,
+            folder=folder,
+            realtime=options.realtime,
+            keep_alive=options.keep_alive,
+            env=env,
+            timing=g.timing,
+            failure=failure,
+            interrupted=interrupted,
+            exit_codes=g.exit_codes,
+            endpoints=g.graph_endpoints,
+            mark=run.mark,
+        )
+    except Exception as exc:  # the run's outcome must still be written down
+        minimal = minimal_summary(
+            exc,
+            folder=folder,
+            env=env,
+            timing=g.timing,
+            failure=failure,
+            interrupted=interrupted,
+            exit_codes=g.exit_codes,
+        )
+        unwritten = try_write_summary(folder, minimal)
+        print(f"pen-hand: no figures for this run ({minimal['summary_error']})", file=sys.stderr)
+        if failure is None and not interrupted:
+            failure = RunFailure(None, minimal["summary_error"])
+        return RunReport(summary=None, summary_unwritten=unwritten, failure=failure, interrupted=interrupted)
+    summary["foreign_nodes"] = g.strangers.strangers() if g.strangers is not None else []
+    summary["network"] = network_record(run.network, run.profile, g.processes.shm_removed)
+    summary["scheduling"] = {"rt_priority": options.priority, "nodes": g.scheduling}
+    run.mark("summarised")
+    summary["timing"] = {"at_unix_s": dict(run.marks), "steps_s": step_durations(run.marks)}
+    unwritten = try_write_summary(folder, summary)
+    return RunReport(summary=summary, summary_unwritten=unwritten, failure=failure, interrupted=interrupted)
+
+
+def finish_run(report: RunReport, options: RunOptions, folder: Path) -> int:
+    """Say the summary (JSON when quiet) and the failure; the exit code.
+
+    Returns
+    -------
+    int
+        0 done; 1 a failure, or a plant fault; 130 interrupted (0 when ``keep_alive``).
+    """
+    summary, failure, interrupted = report.summary, report.failure, report.interrupted
+    if summary is not None and options.print_summary:
+        if options.quiet:
+            print(json.dumps(summary, indent=2, default=str))
+        else:
+            print(format_summary(summary, not_saved=["summary.json"] if report.summary_unwritten else []))
+    if report.summary_unwritten is not None:  # a full disk: said, not a traceback
+        print(f"pen-hand: summary.json not written: {report.summary_unwritten}", file=sys.stderr)
+    if failure is not None and failure.node is not None:
+        print(f"pen-hand: FAILED: node {failure.node}: {failure.reason}", file=sys.stderr)
+    elif failure is not None and not interrupted:
+        print(f"pen-hand: FAILED: {failure.reason}", file=sys.stderr)
+    if interrupted:
+        print(f"pen-hand: interrupted ({interrupted}); graph stopped, bag closed: {folder}", file=sys.stderr)
+        return 0 if options.keep_alive else 130
+    if failure is not None:
+        return 1
+    return 1 if summary and summary.get("fault") else 0
