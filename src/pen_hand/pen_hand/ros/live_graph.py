@@ -16,6 +16,9 @@
 :meth:`Graph.live` runs the four and returns :class:`Ended` (failure,
 interruption, timing); every phase also watches what may end a run at any time
 (:meth:`Graph._watch`: a signal, a bag that cannot be written, a node that died).
+
+Why this file is over 300 lines: the four phases share the recorder, the processes and
+the clock of one run; one class with one method per phase reads in the order they happen.
 """
 
 from __future__ import annotations

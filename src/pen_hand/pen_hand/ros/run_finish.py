@@ -37,7 +37,8 @@ RUN_STEPS = (
     ("stepping", "connected", "final_word"),  # the run itself
     ("drain", "final_word", "drained"),  # the recorder catching up
     ("stop", "drained", "stopped"),  # every process stopped
-    ("bag_close_and_decode", "stopped", "decoded"),  # the bag closed, the recorded messages decoded
+    ("bag_close", "stopped", "bag_closed"),  # the bag's index and footer written
+    ("decode", "bag_closed", "decoded"),  # the recorded messages the summary reads, decoded
     ("trajectory_rebuild", "decoded", "rebuilt"),  # every sample's record from the messages
     ("trajectory_save", "rebuilt", "saved"),  # trajectory.npz
     ("summary", "saved", "summarised"),  # the figures (latencies, hops)
@@ -88,6 +89,7 @@ def report_run(g: Graph, ended: Ended, run: PreparedRun, cfg: Config, options: R
     g.say("pen-hand: nodes stopped; writing the summary and trajectory.npz from the recorded messages")
     interrupted = ended.interrupted
     failure = final_failure(g.recorder, ended.failure, interrupted, options.keep_alive)
+    run.mark("bag_closed")
     folder, env = run.folder, run.env
     try:
         if g.recorder is None:

@@ -18,8 +18,10 @@ from pathlib import Path
 from pen_common.core.params import Config
 from pen_common.ros import graph
 from pen_hand.core.diskspace import write_error_line
+from pen_hand.ros import bag
 from pen_hand.ros.run_failure import RunFailure, failure_record
 from pen_hand.ros.run_latency import (
+    HOPS,
     controller_notes_ms,
     hop_latencies_ms,
     percentiles,
@@ -39,8 +41,20 @@ __all__ = [
 ]
 
 
+#: the topics whose fields the summary reads (:func:`pen_hand.ros.bag.trajectory_from_messages`, the
+#: hops of :func:`~pen_hand.ros.run_latency.hop_latencies_ms`); every other topic is only counted, so its
+#: messages stay undecoded bytes (decoding them was over half the decode: the scene's markers alone 40 %)
+DECODED_TOPICS = frozenset(
+    bag.TRUTH_TOPICS
+    + bag.PERCEPTION_TOPICS
+    + bag.ESTIMATE_TOPICS
+    + (graph.STAMPED_COMMAND_TOPIC, graph.CLOCK_TOPIC, graph.DIAGNOSTICS_TOPIC)
+    + tuple(topic for _, a, b in HOPS for topic in (a, b))
+)
+
+
 def recorded_messages(recorder, folder: Path) -> tuple[list, str]:
-    """Every recorded message, decoded, and where they came from.
+    """Every recorded message, decoded where the summary reads it, and where they came from.
 
     Parameters
     ----------
@@ -52,6 +66,7 @@ def recorded_messages(recorder, folder: Path) -> tuple[list, str]:
     Returns
     -------
     messages : list of (topic, receive time [ns], message)
+        From the recorder's memory, a message of a topic not in :data:`DECODED_TOPICS` is its CDR bytes.
     source : str
         ``"recorder memory (rclpy)"`` or ``"bag (rosbags)"``.
     """
@@ -60,12 +75,12 @@ def recorded_messages(recorder, folder: Path) -> tuple[list, str]:
 
         from pen_common.ros.node_shell import message_class
 
-        classes = {t.name: message_class(t.type) for t in graph.TOPICS}
-        classes.update({name: message_class(type_name) for name, type_name in graph.INFRASTRUCTURE_TOPICS})
-        decoded = [(topic, t, deserialize_message(data, classes[topic])) for topic, t, data in recorder.messages]
+        classes = {t.name: message_class(t.type) for t in graph.TOPICS if t.name in DECODED_TOPICS}
+        decoded = [
+            (topic, t, deserialize_message(data, classes[topic]) if topic in classes else data)
+            for topic, t, data in recorder.messages
+        ]
         return decoded, "recorder memory (rclpy)"
-    from pen_hand.ros import bag
-
     return list(bag.read_messages(folder / "bag")), "bag (rosbags)"
 
 
@@ -115,8 +130,6 @@ def summarise(
     dict
         The in-process summary's keys plus the graph's.
     """
-    from pen_hand.ros import bag
-
     decoded, source = recorded_messages(recorder, folder)
     mark("decoded")
     wall = recorder.wall_clock()  # the bag's log time is sim time: wall_s from the recorder's receive times
