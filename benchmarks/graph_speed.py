@@ -12,11 +12,24 @@ dir): four node processes plus the recorder, over DDS on loopback.
 * ``wall_s``: first /clock -> last command recorded (the run itself);
 * ``tick_latency_ms_p50/_p99``: per sample, /clock received -> that sample's
   command received, at the recorder: the pipeline sim -> sensors -> estimator
-  -> controller -> (recorder) latency.
+  -> controller -> (recorder) latency;
+* ``budget_s``: the whole command, step by step, from the wall-clock marks the
+  run writes into ``summary.json``'s ``timing`` (``at_unix_s``, ``steps_s``) and
+  this script's own launch and exit times: ``imports`` (interpreter, imports,
+  configuration: launch -> the run entered), ``process_start`` (the four
+  processes forked and imported, up to the start barrier's go), ``discovery``
+  (rclpy and the recorder, DDS discovery, every endpoint matched, the first
+  /clock), ``stepping``, ``drain`` (the recorder catching up), ``stop`` (every
+  process stopped), ``bag_close``, ``summary`` (decoding the recorded messages,
+  the figures), ``trajectory_rebuild`` (every sample's record, trajectory.npz),
+  ``exit`` (summary written, rclpy shut down, the process gone), ``other``
+  (the rest: the run folder, domain); they add up to ``command_s``;
+* ``stepping_ms_per_sample`` and ``hop_ms_p50``: the stepping per sample, and
+  per hop of a sample the nodes' own wall-clock notes (``hop_latency_ms``).
 
 Prints each repeat; last line JSON with wall_s, startup_s, tick_latency_ms_p50,
-tick_latency_ms_p99 (the median repeat by wall_s), targets, ok, and each
-repeat's figures.
+tick_latency_ms_p99, budget_s, stepping_ms_per_sample, hop_ms_p50 (the median
+repeat by wall_s), the load average, targets, ok, and each repeat's figures.
 """
 
 from __future__ import annotations
@@ -33,12 +46,35 @@ from pathlib import Path
 WALL_TARGET_S = 3.0
 STARTUP_TARGET_S = 5.0
 
+#: the budget's parts, each the sum of the run's own steps (``summary.json``'s ``timing.steps_s``)
+BUDGET_PARTS = {
+    "process_start": ("process_start", "node_imports"),
+    "discovery": ("recorder_start", "discovery"),
+    "stepping": ("stepping",),
+    "drain": ("drain",),
+    "stop": ("stop",),
+    "bag_close": ("bag_close",),
+    "summary": ("decode", "summary"),
+    "trajectory_rebuild": ("trajectory_rebuild", "trajectory_save"),
+}
+
+
+def budget(summary: dict, t_launch: float, t_exit: float) -> dict[str, float]:
+    """The whole command's seconds, part by part (:data:`BUDGET_PARTS`, ``imports``, ``exit``, ``other``)."""
+    at, steps = summary["timing"]["at_unix_s"], summary["timing"]["steps_s"]
+    out = {"imports": at["entered"] - t_launch}
+    out.update({part: sum(steps.get(s, 0.0) for s in names) for part, names in BUDGET_PARTS.items()})
+    out["exit"] = t_exit - at["summarised"]
+    out["other"] = (t_exit - t_launch) - sum(out.values())
+    return out
+
 
 def one_run(duration: float, executor: str, barrier: bool = True) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "run"
         env = dict(os.environ, PEN_HAND_EXECUTOR=executor, PEN_HAND_START_BARRIER="1" if barrier else "0")
         t0 = time.perf_counter()
+        t_launch = time.time()  # wall clock: compared with the run's own marks
         proc = subprocess.run(
             [sys.executable, "-m", "pen_hand", "run", "--duration", str(duration), "--out", str(out), "--json"],
             capture_output=True,
@@ -46,6 +82,7 @@ def one_run(duration: float, executor: str, barrier: bool = True) -> dict:
             env=env,
         )
         total = time.perf_counter() - t0
+        t_exit = time.time()
         if proc.returncode != 0:
             print(proc.stdout[-2000:], proc.stderr[-2000:], file=sys.stderr)
             raise SystemExit(f"pen-hand run failed with exit code {proc.returncode}")
@@ -59,6 +96,9 @@ def one_run(duration: float, executor: str, barrier: bool = True) -> dict:
         "duration_sim_s": s["duration_sim_s"],
         "pen_lost": s["pen_lost"],
         "command_s": total,
+        "budget_s": budget(s, t_launch, t_exit),
+        "stepping_ms_per_sample": 1e3 * s["timing"]["steps_s"]["stepping"] / max(1, s["samples"]),
+        "hop_ms_p50": {hop: v["p50"] for hop, v in s["hop_latency_ms"].items()},
     }
 
 
@@ -83,12 +123,18 @@ def main() -> int:
             f"p99 {r['tick_latency_ms_p99']:.2f} ms, whole command {r['command_s']:.2f} s",
             flush=True,
         )
+        print("  budget: " + ", ".join(f"{k} {v:.2f} s" for k, v in r["budget_s"].items()), flush=True)
     median = sorted(runs, key=lambda r: r["wall_s"])[len(runs) // 2]
     out = {
         "wall_s": median["wall_s"],
         "startup_s": median["startup_s"],
         "tick_latency_ms_p50": median["tick_latency_ms_p50"],
         "tick_latency_ms_p99": median["tick_latency_ms_p99"],
+        "command_s": median["command_s"],
+        "budget_s": median["budget_s"],
+        "stepping_ms_per_sample": median["stepping_ms_per_sample"],
+        "hop_ms_p50": median["hop_ms_p50"],
+        "load_average": os.getloadavg(),
         "wall_target_s": WALL_TARGET_S,
         "startup_target_s": STARTUP_TARGET_S,
         "ok": median["wall_s"] <= WALL_TARGET_S and median["startup_s"] <= STARTUP_TARGET_S,

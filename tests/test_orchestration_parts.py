@@ -353,3 +353,46 @@ def test_a_node_s_scheduling_policy_is_read_back_as_granted():
     # granted (CAP_SYS_NICE, as root here) or refused (an ordinary user): the report says which
     assert seen in ("fifo", "other")
     assert (seen == "fifo") == (out.strip() == "True")
+
+
+# ------------------------------------------------------------------ the run's steps
+def test_run_options_are_frozen_keyword_only_and_resolved_before_anything_starts():
+    import dataclasses
+
+    from pen_common.core.params import ConfigError, load_config
+    from pen_hand.ros.run_options import RunOptions
+
+    with pytest.raises(TypeError):
+        RunOptions(5.0)  # type: ignore[misc]  # a positional choice is refused
+    opts, cfg = RunOptions(duration=2.0, keep_alive=True, rt_priority=5).resolved(load_config())
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        opts.realtime = False  # type: ignore[misc]
+    assert opts.realtime and opts.stop_after == 0.0 and opts.priority == 5 and not opts.keep_in_memory
+    assert cfg.get("pen_hand.duration") == 2.0
+    lockstep, _ = RunOptions(rt_priority=5, progress=True).resolved(load_config())
+    assert lockstep.priority == 0 and lockstep.stop_after == load_config().get("pen_hand.duration")
+    assert lockstep.progress_bar and lockstep.keep_in_memory
+    with pytest.raises(ConfigError, match="--network 'moon'"):
+        RunOptions(network="moon").resolved(load_config())
+    with pytest.raises(ConfigError, match="duration"):
+        RunOptions(duration=-1.0).resolved(load_config())
+
+
+def test_step_durations_cover_the_steps_both_of_whose_marks_were_noted():
+    from pen_hand.ros.run_finish import RUN_STEPS, step_durations
+
+    marks = {"entered": 10.0, "prepared": 10.5, "spawned": 11.0, "stopped": 20.0}
+    assert step_durations(marks) == {"prepare": 0.5, "process_start": 0.5}
+    ends = [b for _, _, b in RUN_STEPS]
+    assert [a for _, a, _ in RUN_STEPS][1:] == ends[:-1]  # each step starts where the last ended
+
+
+def test_interrupts_name_the_signal_and_give_the_handlers_back():
+    from pen_hand.ros.run_setup import Interrupts
+
+    before = signal.getsignal(signal.SIGTERM)
+    with Interrupts() as caught:
+        assert caught.signal is None
+        os.kill(os.getpid(), signal.SIGTERM)  # delivered to this thread before kill returns; handled next bytecode
+        assert caught.signal == "SIGTERM"
+    assert signal.getsignal(signal.SIGTERM) is before
