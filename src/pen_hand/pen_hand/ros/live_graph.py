@@ -14,7 +14,7 @@
 * :meth:`Graph.stop` (``stopping``): every process stopped (SIGINT, then SIGKILL).
 
 :meth:`Graph.live` runs the four and returns :class:`Ended` (failure,
-interruption, timing); every phase also watches what may end a run at any time
+or interruption; the times in :attr:`Graph.timing`); every phase also watches what may end a run at any time
 (:meth:`Graph._watch`: a signal, a bag that cannot be written, a node that died).
 
 Why this file is over 300 lines: the four phases share the recorder, the processes and
