@@ -4,7 +4,7 @@
 #   make test    set up .venv if needed, then `make lint`, then run the test suite
 #   make lint    set up .venv if needed, then ruff check, ruff format --check, mypy
 #   make bench   set up .venv if needed, then run every benchmarks/*.py (all of them; lists those that missed)
-#   make venv    only the set-up (idempotent: a second run installs nothing)
+#   make venv    only the set-up, numba kernels compiled included (idempotent: a second run installs nothing)
 #
 # The set-up needs only `python3` (3.11 on this machine kind) and PyPI: it
 # creates .venv, installs the pinned requirements.txt (ROS 2 Jazzy's rclpy and
@@ -58,6 +58,8 @@ $(STAMP): requirements.txt $(SETUP_FILES) $(TF2_FILES)
 	       && cmake --install $(TF2_BUILD); } >$(TF2_BUILD).log 2>&1; then \
 	  tail -n 40 $(TF2_BUILD).log >&2; echo "make venv: building tf2_msgs failed (all of it: $(TF2_BUILD).log)" >&2; exit 1; fi; \
 	$(VPY) -c "import tf2_msgs.msg"; \
+	: "make venv: compiling the nodes' numba kernels into their cache (~40 s of CPU once; a node would otherwise compile them at its first start)"; \
+	$(VPY) -m pen_hand.core.kernels; \
 	touch $@
 
 run: $(STAMP)

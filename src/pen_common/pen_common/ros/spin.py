@@ -17,7 +17,9 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-__all__ = ["BARRIER_ENV", "make_executor", "wait_at_start_barrier", "spin"]
+from pen_common.core import jit_warmup
+
+__all__ = ["BARRIER_ENV", "barrier_fd", "make_executor", "node_label", "wait_at_start_barrier", "spin"]
 
 
 BARRIER_ENV = "PEN_HAND_BARRIER_FD"
@@ -32,24 +34,42 @@ def make_executor():
     return SingleThreadedExecutor()
 
 
-def wait_at_start_barrier() -> None:
-    """When started by the orchestrator: say "imported" and wait for its "go".
+def barrier_fd() -> int | None:
+    """The write end of the orchestrator's start-barrier pipe (taken out of the environment), if any."""
+    fd = os.environ.pop(BARRIER_ENV, None)
+    try:
+        return int(fd) if fd else None
+    except ValueError:
+        return None
+
+
+def wait_at_start_barrier(fd: int | None) -> None:
+    """When started by the orchestrator: say "imported" on ``fd`` and wait for its "go".
 
     DDS participants that come up within a fraction of a second of each other
     discover each other at once; one that joins later waits for the others'
     periodic announcement (3 s in Fast DDS).  So every node creates its
     participant at the orchestrator's "go", sent once all have imported
-    their modules.  Without ``$PEN_HAND_BARRIER_FD`` (``ros2 run``) nothing waits.
+    their modules (and loaded their kernels).  Without ``$PEN_HAND_BARRIER_FD``
+    (``ros2 run``, ``ros2 launch``) nothing waits.
     """
-    fd = os.environ.pop(BARRIER_ENV, None)
-    if not fd:
+    if fd is None:
         return
     try:
-        os.write(int(fd), b"imported\n")
-        os.close(int(fd))
+        os.write(fd, b"imported\n")
+        os.close(fd)
         sys.stdin.readline()
     except OSError:
         pass
+
+
+def node_label(argv: list[str], default: str) -> str:
+    """The node's name as its command line sets it (``-r __node:=NAME``), else ``default``."""
+    for arg in argv:
+        for prefix in ("__node:=", "__name:="):
+            if arg.startswith(prefix):
+                return arg[len(prefix) :]
+    return default
 
 
 def freeze_startup_objects() -> None:
@@ -66,8 +86,17 @@ def freeze_startup_objects() -> None:
     gc.freeze()
 
 
-def spin(node_factory: Callable[[], Node], args: list[str] | None = None) -> int:
-    """Create the node and spin it until Ctrl-C / SIGTERM / shutdown; exit code.
+def spin(
+    node_factory: Callable[[], Node],
+    args: list[str] | None = None,
+    warm_up: tuple[Callable[[], None], ...] = (),
+    name: str = "node",
+) -> int:
+    """Load the kernels, create the node and spin it until Ctrl-C / SIGTERM / shutdown; exit code.
+
+    ``warm_up``: the node's numba kernels, loaded (or compiled, announced) before the start
+    barrier's "imported" (:mod:`pen_common.core.jit_warmup`); ``name``: the node in those lines
+    when the command line does not rename it.
 
     Executor: rclpy's EventsExecutor, driven by a ``spin_once`` loop (its
     ``spin()`` busy-waits and ignores signals).  It halves the graph's tick
@@ -79,14 +108,34 @@ def spin(node_factory: Callable[[], Node], args: list[str] | None = None) -> int
     ``spin_once`` calls (at most 0.2 s apart): rclpy's own handler raises
     KeyboardInterrupt wherever the main thread is, and inside an executor
     callback hand-over that surfaced as a RuntimeError instead of a clean exit.
+    The flag handler stays installed until the process ends: ``ros2 launch``'s
+    Ctrl-C gives each node two SIGINTs (the terminal's to the process group, then
+    launch's own), and a second one raised as KeyboardInterrupt inside rclpy's
+    teardown aborted the node (exit -6).  Before the node exists (kernels, barrier)
+    the first signal interrupts at once (exit 0).
     """
+    argv = sys.argv if args is None else args
+    stop: list[int] = []
+    joined = False
+
+    def on_signal(signum, frame) -> None:
+        first = not stop
+        stop.append(signum)
+        if first and not joined:
+            raise KeyboardInterrupt  # still loading or waiting at the barrier: nothing to tear down
+
+    for s in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(s, on_signal)
     try:
-        wait_at_start_barrier()
+        fd = barrier_fd()
+        jit_warmup.warm_up(node_label(argv, name), warm_up, barrier_fd=fd)
+        wait_at_start_barrier(fd)
     except KeyboardInterrupt:
         return 0
-    stop: list[int] = []
-    previous = {s: signal.signal(s, lambda signum, frame: stop.append(signum)) for s in (signal.SIGINT, signal.SIGTERM)}
-    rclpy.init(args=sys.argv if args is None else args, signal_handler_options=SignalHandlerOptions.NO)
+    joined = True
+    if stop:
+        return 0
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     code = 0
     try:
@@ -120,6 +169,4 @@ def spin(node_factory: Callable[[], Node], args: list[str] | None = None) -> int
             except Exception:
                 pass
         rclpy.try_shutdown()
-        for s, handler in previous.items():
-            signal.signal(s, handler)
     return code

@@ -173,7 +173,10 @@ class ControllerNode(ShellNode):
 
 def main(args=None) -> int:
     """``ros2 run pen_controller_node pen_controller``."""
-    return spin(ControllerNode, args)
+    from pen_controller_node.core import forward_model
+
+    # the predictive controller's forward model loaded (or compiled, announced) before the barrier
+    return spin(ControllerNode, args, warm_up=(forward_model.warm_up,), name=graph.CONTROLLER)
 
 
 if __name__ == "__main__":

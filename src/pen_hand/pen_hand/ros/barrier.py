@@ -9,22 +9,78 @@ the orchestrator writes "go" to all of them
 (``pen_common.ros.node_shell.wait_at_start_barrier`` is the node's side).
 ``$PEN_HAND_START_BARRIER=0`` switches the barrier off (the benchmark's
 comparison).  No rclpy at import time.
+
+A node loads its numba kernels before it says "imported"; on a cold cache that is a compile of
+a minute or more on a busy machine, which the node announces with a "compiling" line on the same
+pipe (:mod:`pen_common.core.jit_warmup`).  The start-up limit (:func:`startup_timeout_s`,
+``$PEN_HAND_STARTUP_TIMEOUT``) does not end a compile that makes progress: past it, a compiling
+node is waited for as long as its CPU time grows (``/proc/PID/stat``), up to
+:data:`COMPILE_MAX_FACTOR` times the limit.  A node that is stopped (SIGSTOP) is named at once.
 """
 
 from __future__ import annotations
 
+import math
 import os
 import select
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping
 from typing import IO
 
+from pen_hand.ros import proc_stat
 from pen_hand.ros.run_failure import RunFailure
 
-__all__ = ["ENABLE_ENV", "StartBarrier"]
+__all__ = [
+    "ENABLE_ENV",
+    "STARTUP_TIMEOUT_S",
+    "STARTUP_TIMEOUT_ENV",
+    "COMPILE_MAX_FACTOR",
+    "NO_PROGRESS_S",
+    "startup_timeout_s",
+    "StartBarrier",
+]
 
 #: environment variable: ``"0"`` starts the nodes without the barrier
 ENABLE_ENV = "PEN_HAND_START_BARRIER"
+#: seconds for every node to load (kernels from the cache included) and, after "go", for the graph to
+#: connect; measured: 2-15 s on this 2-core machine at load 1-8
+STARTUP_TIMEOUT_S = 60.0
+#: the environment variable that overrides :data:`STARTUP_TIMEOUT_S`
+STARTUP_TIMEOUT_ENV = "PEN_HAND_STARTUP_TIMEOUT"
+#: a node compiling its kernels is waited for up to this many start-up limits, while it makes progress
+COMPILE_MAX_FACTOR = 10.0
+#: past the limit, a compiling node whose CPU time has not grown for this long has stopped progressing
+#: (a compile is pure CPU: on 2 cores shared by 8 busy processes it still gets some every second)
+NO_PROGRESS_S = 10.0
+#: while a node compiles, a progress line this often [s]
+SAY_EVERY_S = 15.0
+#: a node found stopped (SIGSTOP) for this long is named at once [s]
+STOPPED_FOR_S = 1.0
+
+
+def startup_timeout_s() -> float:
+    """:data:`STARTUP_TIMEOUT_S`, or ``$PEN_HAND_STARTUP_TIMEOUT`` [s] when set.
+
+    Raises
+    ------
+    ValueError
+        The variable is set to something that is not a number > 0 (named, with its value).
+    """
+    text = os.environ.get(STARTUP_TIMEOUT_ENV)
+    if text is None or text == "":
+        return STARTUP_TIMEOUT_S
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not (value > 0 and math.isfinite(value)):
+        raise ValueError(f"{STARTUP_TIMEOUT_ENV} = {text!r}: allowed: a number of seconds > 0")
+    return value
+
+
+def limit_hint() -> str:
+    """The sentence a start-up failure ends with: which setting changes the limit."""
+    return f"set {STARTUP_TIMEOUT_ENV} (seconds; now {startup_timeout_s():g}) to wait longer"
 
 
 class StartBarrier:
@@ -72,37 +128,114 @@ class StartBarrier:
         if fd is not None:
             os.close(fd)
 
-    def wait(self, *, timeout: float, check: Callable[[], None], interrupted: Callable[[], object]) -> None:
+    def wait(
+        self,
+        *,
+        timeout: float,
+        check: Callable[[], None],
+        interrupted: Callable[[], object],
+        pids: Mapping[str, int] | None = None,
+        say: Callable[[str], None] = lambda text: None,
+    ) -> None:
         """Wait until every node has said "imported".
 
         Parameters
         ----------
         timeout : float
-            Seconds; a node silent longer has not started.
+            Seconds; a node silent longer has not started, unless it said "compiling" and its
+            CPU time still grows (then up to :data:`COMPILE_MAX_FACTOR` times this).
         check : callable
             Called every 50 ms; raises (:class:`RunFailure`) when a process died.
         interrupted : callable
             Truthy once Ctrl-C or SIGTERM arrived.
+        pids : mapping, optional
+            Process id per node: its CPU progress and run state are read from ``/proc``.
+        say : callable
+            Progress lines (a node compiling).
 
         Raises
         ------
         RunFailure
-            A node did not start within ``timeout`` (the first by name).
+            A node did not start within ``timeout`` (the first by name), stopped progressing
+            while compiling, or was stopped by a signal: named, with why and the setting.
         KeyboardInterrupt
             Interrupted while waiting.
         """
-        deadline = time.monotonic() + timeout
+        t0 = time.monotonic()
+        pids = dict(pids or {})
         waiting = self.waiting
+        compiling: dict[str, float] = {}  # node -> when it said so
+        cpu: dict[str, tuple[float, float]] = {}  # node -> (CPU seconds, when they last grew)
+        stopped_since: dict[str, float] = {}
+        said_at = 0.0
         while waiting:
             if interrupted():
                 raise KeyboardInterrupt
             check()
-            if time.monotonic() > deadline:
-                raise RunFailure(sorted(waiting)[0], f"did not start within {timeout:g} s")
+            now = time.monotonic()
+            for node in sorted(waiting):
+                stat = proc_stat.read(pids[node]) if node in pids else None
+                if stat is None:
+                    continue
+                if stat.stopped:
+                    since = stopped_since.setdefault(node, now)
+                    if now - since > STOPPED_FOR_S:
+                        raise RunFailure(node, f"is stopped (state {stat.state}: SIGSTOP?) during start-up")
+                else:
+                    stopped_since.pop(node, None)
+                last = cpu.get(node)
+                if last is None or stat.cpu_s > last[0]:
+                    cpu[node] = (stat.cpu_s, now)
+            if now - t0 > timeout:
+                self._give_up_or_wait(now - t0, timeout, now, compiling, cpu)
+            if compiling and now - said_at > SAY_EVERY_S:
+                said_at = now
+                say(
+                    "pen-hand: waiting for "
+                    + ", ".join(
+                        f"{n} (compiling its numba kernels, {cpu.get(n, (0.0, 0.0))[0]:.0f} s of CPU)"
+                        for n in sorted(compiling)
+                        if n in waiting
+                    )
+                    + f" [{now - t0:.0f} s]"
+                )
             ready, _, _ = select.select(list(waiting.values()), [], [], 0.05)
             for node in [n for n, fd in waiting.items() if fd in ready]:
-                os.read(waiting[node], 64)
-                os.close(waiting.pop(node))
+                text = os.read(waiting[node], 256)
+                if b"imported" in text or not text:  # not text: the write end closed (checked as a death)
+                    os.close(waiting.pop(node))
+                    compiling.pop(node, None)
+                elif b"compiling" in text and node not in compiling:
+                    compiling[node] = now
+                    said_at = 0.0
+
+    def _give_up_or_wait(
+        self,
+        waited: float,
+        timeout: float,
+        now: float,
+        compiling: Mapping[str, float],
+        cpu: Mapping[str, tuple[float, float]],
+    ) -> None:
+        """Past the limit: raise for the first node not worth waiting for, else return (keep waiting)."""
+        hint = limit_hint()
+        for node in sorted(self.waiting):
+            used, grew_at = cpu.get(node, (float("nan"), now))
+            if node not in compiling:
+                cpu_text = "" if math.isnan(used) else f"; {used:.1f} s of CPU used"
+                raise RunFailure(node, f"did not start within {timeout:g} s (still importing{cpu_text}); {hint}")
+            if now - grew_at > NO_PROGRESS_S:
+                raise RunFailure(
+                    node,
+                    f"did not start within {waited:.0f} s: compiling its numba kernels made no progress for "
+                    f"{now - grew_at:.0f} s ({used:.1f} s of CPU used); {hint}",
+                )
+            if waited > COMPILE_MAX_FACTOR * timeout:
+                raise RunFailure(
+                    node,
+                    f"did not start within {waited:.0f} s: still compiling its numba kernels ({used:.1f} s of CPU "
+                    f"used; `make venv` compiles them once beforehand); {hint}",
+                )
 
     def release(self, stdins: Iterable[IO[bytes] | None]) -> None:
         """Say "go" to every node (on its stdin, which is then closed)."""

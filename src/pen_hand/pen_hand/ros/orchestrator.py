@@ -54,7 +54,7 @@ from pen_common.core.params import Config
 from pen_common.core.schema import ConfigError
 from pen_common.ros import graph
 from pen_hand.core.runfolder import new_run_folder
-from pen_hand.ros.barrier import StartBarrier
+from pen_hand.ros.barrier import STARTUP_TIMEOUT_S, StartBarrier, limit_hint, startup_timeout_s
 from pen_hand.ros.domain import (
     NETWORK_ENV,
     NETWORKS,
@@ -78,7 +78,6 @@ from pen_hand.ros.watchdog import Watchdog, end_wait_over, hang_timeout_s
 
 __all__ = ["STARTUP_TIMEOUT_S", "KEEP_IN_MEMORY_MAX_S", "RunFailure", "Graph", "run_graph"]
 
-STARTUP_TIMEOUT_S = 60.0  # processes up and graph connected within this
 KEEP_IN_MEMORY_MAX_S = 600.0  # sim seconds: longer runs are summarised from the bag (memory)
 
 
@@ -183,8 +182,13 @@ class Graph:
                 flush=True,
             )
         if barrier.enabled:
-            barrier.wait(timeout=STARTUP_TIMEOUT_S, check=self.processes.check, interrupted=lambda: self.interrupted)
+            pids = {n: p.pid for n, p in self.processes.procs.items()}
+            barrier.wait(
+                timeout=startup_timeout_s(), check=self.processes.check, interrupted=lambda: self.interrupted,
+                pids=pids, say=self.say,
+            )  # fmt: skip
             barrier.release(self.processes.stdins())
+        self.t_go = time.monotonic()  # the graph-connect limit counts from here (a compile may precede it)
         if self.realtime:
             # the recorder does not gate the loop: on a busy machine it yields to the four nodes
             # (raising their priority would need privileges; lowering our own does not)
@@ -281,9 +285,11 @@ class Graph:
                     if sim_gone or now - end_seen_at > hang_s:
                         self.note_foreign_nodes()
                         return self.timing
-                elif now - t0 > STARTUP_TIMEOUT_S:
+                elif now - self.t_go > startup_timeout_s():
                     missing = ", ".join(rec.unmatched()) or "pen_sim did not start stepping"
-                    raise RunFailure(None, f"graph not connected after {STARTUP_TIMEOUT_S:g} s: {missing}")
+                    raise RunFailure(
+                        None, f"graph not connected {startup_timeout_s():g} s after go: {missing}; {limit_hint()}"
+                    )
                 continue
             if now - self._foreign_checked > 1.0:
                 self._foreign_checked = now
@@ -436,6 +442,7 @@ def run_graph(
     cfg = cfg.with_overrides({"pen_hand.duration": duration})
     try:
         hang_timeout_s()  # a bad $PEN_HAND_HANG_TIMEOUT is refused before any process starts
+        startup_timeout_s()  # and a bad $PEN_HAND_STARTUP_TIMEOUT
         allow_foreign()  # and a bad $PEN_HAND_ALLOW_FOREIGN
         if network not in NETWORKS:
             raise ValueError(f"--network {network!r}: allowed: {', '.join(NETWORKS)}")

@@ -671,3 +671,14 @@ def new_arrays():
 def new_work():
     """Scratch for :func:`advance` (``WORK_SHAPE``)."""
     return np.zeros(WORK_SHAPE)
+
+
+def warm_up() -> None:
+    """Load (or, on a cold cache, compile) :func:`advance` with the argument types
+    :class:`pen_sim_node.core.plant.Plant` passes: float64 arrays of the layouts above, a float
+    time and int counts.  numba's cache (``cache=True``, in ``__pycache__`` beside this file or
+    under ``$NUMBA_CACHE_DIR``) is keyed by this file's path and those types, so ``make venv``
+    calling this fills the cache the node processes then load (0.2 s) instead of compiling
+    (36 s of CPU).  Zero steps: nothing is integrated."""
+    y, cm, co, aux = new_arrays()
+    advance(y, cm, co, aux, np.zeros(NP), np.zeros(3), 0.0, 0, np.zeros((0, NREC)), 0, 0, new_work())

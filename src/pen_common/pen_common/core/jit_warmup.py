@@ -1,0 +1,90 @@
+"""Load a node's numba kernels before it joins the graph, and say so when that means compiling.
+
+numba's cache (``cache=True``) is filled by ``make venv`` (:mod:`pen_hand.core.kernels`); a node
+then loads its kernels in about 0.2 s.  On a cold cache (a fresh ``$NUMBA_CACHE_DIR``, a kernel
+source changed since the set-up, another Python) the first load compiles: 36 s of CPU for the
+plant, a minute or more of wall time on a busy machine.  That happens here, before the node says
+"imported" at the orchestrator's start barrier: the node is not yet on the graph, so nothing
+waits for its topics, and it tells the barrier (and its log) that it is compiling, so the
+orchestrator keeps waiting while the compile uses CPU (:mod:`pen_hand.ros.barrier`).  No rclpy.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterable
+
+__all__ = ["COMPILING", "NOTICE_AFTER_S", "cache_location", "warm_up"]
+
+#: the line a node writes on the start barrier's pipe while it compiles (before "imported")
+COMPILING = b"compiling\n"
+#: a load from the cache takes ~0.2 s: one still running after this is a compile, and is announced
+NOTICE_AFTER_S = 1.0
+
+
+def cache_location() -> str:
+    """Where numba keeps the compiled kernels, as a user would look for them."""
+    return os.environ.get("NUMBA_CACHE_DIR") or "__pycache__ beside each kernel's source"
+
+
+def warm_up(
+    name: str,
+    kernels: Iterable[Callable[[], None]],
+    barrier_fd: int | None = None,
+    notice_after_s: float = NOTICE_AFTER_S,
+    log: Callable[[str], None] = lambda text: print(text, file=sys.stderr, flush=True),
+) -> float:
+    """Call every kernel's warm-up; if that takes longer than ``notice_after_s``, say it is compiling.
+
+    Parameters
+    ----------
+    name : str
+        The node (in the log lines).
+    kernels : iterable of callable
+        Warm-up functions (``pen_sim_node.core.kernel.warm_up``, ...), called in order.
+    barrier_fd : int, optional
+        The write end of the start barrier's pipe: :data:`COMPILING` is written on it once the
+        warm-up is seen to compile (the pipe stays open for the node's "imported").
+    notice_after_s : float
+        Seconds before the compile is announced.
+    log : callable
+        Where the announcement goes (the node's log: stderr).
+
+    Returns
+    -------
+    float
+        Wall seconds the warm-up took.
+    """
+    kernels = tuple(kernels)
+    if not kernels:
+        return 0.0
+    t0 = time.monotonic()
+    announced = threading.Event()
+
+    def announce() -> None:
+        announced.set()
+        log(
+            f"{name}: compiling its numba kernels (a cold cache: {cache_location()}); "
+            "once, tens of seconds of CPU, then cached"
+        )
+        if barrier_fd is not None:
+            try:
+                os.write(barrier_fd, COMPILING)
+            except OSError:
+                pass
+
+    timer = threading.Timer(notice_after_s, announce)
+    timer.daemon = True
+    timer.start()
+    try:
+        for kernel in kernels:
+            kernel()
+    finally:
+        timer.cancel()
+    took = time.monotonic() - t0
+    if announced.is_set():
+        log(f"{name}: numba kernels compiled and cached in {took:.1f} s")
+    return took

@@ -1,0 +1,62 @@
+"""Compile and cache every numba kernel of the nodes: ``python -m pen_hand.core.kernels`` (``make venv``).
+
+A node loads its kernels before it joins the graph (:mod:`pen_common.core.jit_warmup`); from
+numba's cache that takes ~0.2 s, from a cold cache it compiles (the plant alone: 36 s of CPU,
+55-100 s of wall time at load 5-8), which the first ``make run`` on a fresh clone paid inside
+its start-up.  This fills the cache with the very functions the nodes call (the same source
+files, hence the same cache entries; the same argument types, hence the same signatures),
+with a progress line per kernel.  The cache is in ``__pycache__`` beside each source, or under
+``$NUMBA_CACHE_DIR`` when set (then set it alike for the runs).  No rclpy.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable
+
+__all__ = ["KERNELS", "warm_all", "main"]
+
+
+def _plant() -> None:
+    from pen_sim_node.core import kernel
+
+    kernel.warm_up()
+
+
+def _forward_model() -> None:
+    from pen_controller_node.core import forward_model
+
+    forward_model.warm_up()
+
+
+#: (what, warm-up): every node's kernels, as the nodes load them
+KERNELS: tuple[tuple[str, Callable[[], None]], ...] = (
+    ("pen_sim's plant (pen_sim_node.core.kernel.advance)", _plant),
+    ("pen_controller's forward model (pen_controller_node.core.forward_model.roll, roll_many)", _forward_model),
+)
+
+
+def warm_all(say: Callable[[str], None] = print) -> float:
+    """Load or compile every kernel of :data:`KERNELS`, one progress line each; total seconds."""
+    from pen_common.core.jit_warmup import cache_location
+
+    say(f"numba kernels: compiling or loading {len(KERNELS)} (cache: {cache_location()})")
+    t_all = time.monotonic()
+    for i, (what, warm) in enumerate(KERNELS, 1):
+        t0 = time.monotonic()
+        say(f"numba kernels: [{i}/{len(KERNELS)}] {what} ...")
+        warm()
+        say(f"numba kernels: [{i}/{len(KERNELS)}] done in {time.monotonic() - t0:.1f} s")
+    return time.monotonic() - t_all
+
+
+def main() -> int:
+    """The command line: warm every kernel; exit 0."""
+    took = warm_all(lambda text: print(text, flush=True))
+    print(f"numba kernels: all cached ({took:.1f} s)", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
