@@ -433,6 +433,16 @@ def try_write_summary(folder: Path, summary: Mapping) -> str | None:
     return None
 
 
+def _finite(value) -> bool:
+    """A number to print (a run that failed before stepping has none: NaN or None)."""
+    return isinstance(value, int | float) and math.isfinite(value)
+
+
+def _fixed(value, digits: int) -> str:
+    """``value`` with ``digits`` decimals, or "n/a" when there is none."""
+    return f"{value:.{digits}f}" if _finite(value) else "n/a"
+
+
 def format_summary(s: Mapping, not_saved: Iterable[str] = ()) -> str:
     """A summary for a person: the run's figures in a few lines.
 
@@ -449,13 +459,24 @@ def format_summary(s: Mapping, not_saved: Iterable[str] = ()) -> str:
         Lines: mode, simulated and wall time, q_max, theta_max, tick latency,
         held commands, fault, lost pen (when there are any), where it is saved.
     """
+    wall = f"{s['wall_s']:.3f} s wall" if _finite(s.get("wall_s")) else "no wall time measured"
+    if _finite(s.get("realtime_factor")):
+        wall += f" ({s['realtime_factor']:.2f}x real time)"
     lines = [
-        f"node graph ({s['mode']}): {s['duration_sim_s']:.3f} s simulated, {s['samples']} samples, "
-        f"{s['wall_s']:.3f} s wall ({s['realtime_factor']:.2f}x real time), start-up {s['startup_s'] or 0:.2f} s",
-        f"  q_max     = {s['q_max']:.4f} rad   (max |pen angle|, 100 Hz samples)",
-        f"  theta_max = {s['theta_max']:.4f} rad   (max |wrist angle|)",
-        f"  tick latency p50 {s['tick_latency_ms_p50']:.2f} ms, p99 {s['tick_latency_ms_p99']:.2f} ms",
+        f"node graph ({s['mode']}): {_fixed(s.get('duration_sim_s'), 3)} s simulated, {s['samples']} samples, "
+        f"{wall}, start-up {s['startup_s'] or 0:.2f} s",
     ]
+    if _finite(s.get("q_max")):
+        lines += [
+            f"  q_max     = {s['q_max']:.4f} rad   (max |pen angle|, 100 Hz samples)",
+            f"  theta_max = {_fixed(s.get('theta_max'), 4)} rad   (max |wrist angle|)",
+        ]
+    else:
+        lines.append("  q_max, theta_max: no sample recorded")
+    if _finite(s.get("tick_latency_ms_p50")):
+        lines.append(
+            f"  tick latency p50 {s['tick_latency_ms_p50']:.2f} ms, p99 {_fixed(s.get('tick_latency_ms_p99'), 2)} ms"
+        )
     if s.get("command_age_ms_max"):
         lines.append(
             f"  command age at the hand p50 {s['command_age_ms_p50']:.1f} ms, "
@@ -469,6 +490,8 @@ def format_summary(s: Mapping, not_saved: Iterable[str] = ()) -> str:
         lines.append(f"  commands ignored (not from the run's /pen_controller): {s['commands_foreign']}")
     if s.get("second_controllers"):
         lines.append(f"  a second node named /pen_controller: {', '.join(s['second_controllers'])}")
+    if s.get("second_simulators"):
+        lines.append(f"  a second node named /pen_sim joined (refused to step): {s['second_simulators']}")
     if s.get("fault"):
         lines.append(f"  plant fault: {s['fault']}")
     if s.get("pen_lost"):
