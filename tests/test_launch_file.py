@@ -167,3 +167,79 @@ def test_setup_installs_the_launch_file_and_the_recorder():
     setup = (REPO / "src" / "pen_hand" / "setup.py").read_text()
     assert '("share/" + package_name + "/launch", ["launch/pen_hand.launch.py"])' in setup
     assert '"pen_recorder = pen_hand.ros.recorder:main"' in setup
+
+
+# --- what the nodes receive: the argv launch_ros gives them, read by rcl itself ---------------------------------
+
+
+def launch_ros_argv(node: dict, folder: Path) -> list[str]:
+    """The ``--ros-args`` launch_ros (Jazzy, ``launch_ros/actions/node.py``) gives a ``Node(...)``.
+
+    Its rules, restated (not its code): ``-r __node:=NAME``, then ``-r __ns:=NS`` when a namespace is
+    given; then per entry of ``parameters`` in order, a file as ``--params-file FILE``, a dict written
+    to a temporary ``launch_params_XXXX`` as ``{KEY: {ros__parameters: dict}}`` and passed the same way,
+    where KEY is the node's full name when its name and namespace are both given, else ``/**``.
+    """
+    name, namespace = node["name"], node.get("namespace")
+    argv = ["--ros-args", "-r", f"__node:={name}"]
+    if namespace is not None:
+        argv += ["-r", f"__ns:={namespace}"]
+    key = ("/" + name if namespace == "/" else f"{namespace}/{name}") if namespace is not None else "/**"
+    for i, entry in enumerate(node["parameters"]):
+        if isinstance(entry, dict):
+            path = folder / f"launch_params_{name}_{i}"
+            path.write_text(yaml.dump({key: {"ros__parameters": entry}}, default_flow_style=False))
+            entry = str(path)
+        argv += ["--params-file", str(entry)]
+    return argv
+
+
+def parameters_seen(argv: list[str], monkeypatch) -> dict:
+    """The parameters rcl gives a node started with ``argv`` (every override declared), in a private
+    context with discovery off on a reserved domain: nothing of it is visible to other graphs."""
+    import rclpy
+
+    from pen_hand.ros.domain import reserve_domain_id
+
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")
+    with reserve_domain_id() as domain:
+        context = rclpy.Context()
+        rclpy.init(args=["launched", *argv], context=context, domain_id=domain.domain)
+        try:
+            node = rclpy.create_node(
+                "launched",
+                context=context,
+                automatically_declare_parameters_from_overrides=True,
+                start_parameter_services=False,
+                enable_rosout=False,
+            )
+            seen = {name: p.value for name, p in node._parameters.items()}
+            node.destroy_node()
+        finally:
+            rclpy.shutdown(context=context)
+    return seen
+
+
+def test_launch_arguments_win_over_the_configs_node_sections(launch_nodes, tmp_path, monkeypatch):
+    nodes = launch_nodes(controller="predictive", realtime="true", duration="7")
+    controller = parameters_seen(launch_ros_argv(nodes[graph.CONTROLLER], tmp_path), monkeypatch)
+    # the config's `pen_controller: kind: study` loses to the launch argument
+    assert load_config().get("pen_controller.kind") == "study"
+    assert controller["kind"] == "predictive"
+    assert controller["clock_mode"] == "realtime"
+    sim = parameters_seen(launch_ros_argv(nodes[graph.SIM], tmp_path), monkeypatch)
+    assert sim["clock_mode"] == "realtime" and sim["stop_after"] == 7.0
+    # realtime without controller:= launches the controller pen-hand run --realtime uses
+    from pen_hand.cli.run import REALTIME_KIND
+
+    plain = launch_nodes(realtime="true")[graph.CONTROLLER]
+    assert parameters_seen(launch_ros_argv(plain, tmp_path), monkeypatch)["kind"] == REALTIME_KIND
+
+
+def test_without_a_namespace_launch_ros_would_lose_the_arguments(launch_nodes, tmp_path, monkeypatch):
+    """Why the launch file names the root namespace: under ``/**`` the config's node section wins."""
+    node = dict(launch_nodes(controller="predictive")[graph.CONTROLLER])
+    node.pop("namespace")
+    argv = launch_ros_argv(node, tmp_path)
+    assert yaml.safe_load(Path(argv[-1]).read_text()) == {"/**": {"ros__parameters": node["parameters"][1]}}
+    assert parameters_seen(argv, monkeypatch)["kind"] == "study"

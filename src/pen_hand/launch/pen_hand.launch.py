@@ -18,6 +18,12 @@ Arguments (``ros2 launch pen_hand pen_hand.launch.py --show-args``)::
     record:=true     start the recorder too, and make every node wait for it
     out:=DIR         the recorder's bag folder (must not exist; default pen_hand_bag_<time>)
 
+The launch arguments win over the file: each node is given the root namespace, so launch_ros
+writes the arguments' parameters under the node's own name (``/pen_controller:``) in the
+temporary file it passes after the configuration; a node-specific value of the later file wins.
+Without a namespace launch_ros writes them under ``/**``, which loses to the file's node-specific
+section (``pen_controller: kind: study``): ``controller:=predictive`` was silently ignored.
+
 The launch ends with the run: when the recorder has closed a complete bag
 (``record:=true``), else when ``pen_sim`` exits after ``duration``.  What
 ``pen-hand run`` adds around the same graph: a run folder with
@@ -83,6 +89,8 @@ def _nodes(context) -> list:
                 package=package,
                 executable=executable,
                 name=node,
+                # a namespace makes the node's name fully specified: its parameters are keyed by it (module doc)
+                namespace="/",
                 parameters=[config, params],
                 remappings=list(graph.REMAPPINGS[node]),
                 output="screen",
