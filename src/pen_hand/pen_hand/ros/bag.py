@@ -211,6 +211,7 @@ def summary_of(traj, counts: dict, outcome: dict, refused: dict | None = None) -
         "commands_invalid",
         "commands_foreign",
         "second_controllers",
+        "second_simulators",
         "foreign_at_start",
     ):
         s[key] = outcome.get(key)

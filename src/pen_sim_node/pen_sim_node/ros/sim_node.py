@@ -53,12 +53,16 @@ and stamped for the current sample or not, is ignored and counted
 (``second_controllers``).  A node or participant that is not the run's, on the
 domain when the graph connects, makes it refuse to step (a fault naming them)
 when ``allow_foreign`` is false (``pen-hand run``'s default); two
-``/pen_controller`` nodes always do.
+``/pen_controller`` nodes always do.  One simulator per run: a ``pen_sim`` that finds another node
+named ``/pen_sim`` on the domain before it has stepped refuses to run (an error naming it, exit 1,
+nothing published on ``/diagnostics``, which the run's own simulator owns); one already stepping
+warns and reports it (``second_simulators``).
 """
 
 from __future__ import annotations
 
 import math
+import os
 import sys
 import time
 
@@ -87,6 +91,8 @@ GRAPH_ASK_EVERY_S = 0.5
 UNKNOWN = "_NODE_NAME_UNKNOWN_"
 #: at the end of the run, wait at most this long for the subscribers to acknowledge every message
 EXIT_ACK_TIMEOUT_S = 30.0
+#: how often the graph is asked for a second /pen_sim [s]
+SIMULATORS_CHECK_S = 0.25
 
 
 class SimNode(ShellNode):
@@ -153,11 +159,10 @@ class SimNode(ShellNode):
         self.make_publishers()
         self.diag = self.diagnostics_publisher()
         self.publish_list = [(self.pubs[name], msg) for name, msg in self.msgs.by_topic.items()]
-        # what a viewer needs (README, "See it"): the description and the fixed frames once (latched),
-        # the moving frames and the markers with every sample (pen_sim_node.ros.scene_msgs)
+        # what a viewer needs (README, "See it"): the description and the fixed frames once (latched, when the
+        # graph starts: a simulator that refuses to run publishes nothing), the moving frames and the markers
+        # with every sample (pen_sim_node.ros.scene_msgs)
         self.scene = SceneMessages(self.cfg)
-        self.pubs[graph.DESCRIPTION_TOPIC].publish(description_message(self.cfg))
-        self.pubs[graph.TF_STATIC_TOPIC].publish(static_tf_message())
         # each command with its publisher's GID: only the pinned /pen_controller's are obeyed (issue 11)
         self.sources = CommandSources("/" + graph.CONTROLLER)
         self.subs[graph.STAMPED_COMMAND_TOPIC] = IdentifiedSubscription(
@@ -204,6 +209,8 @@ class SimNode(ShellNode):
         self._start_timer = self.create_timer(0.02, self.try_start, clock=steady_clock())
         self.get_logger().info(f"endpoints created: waiting for {sorted(self.wait_for)} to announce")
         self._rt_timer = None
+        self.second_simulators = 0  # other nodes named /pen_sim seen on the domain (one simulator per run)
+        self._sims_timer = self.create_timer(SIMULATORS_CHECK_S, self.check_one_simulator, clock=steady_clock())
 
     # ---------------------------------------------------------------- start
     def on_diagnostics(self, msg: DiagnosticArray) -> None:
@@ -241,6 +248,30 @@ class SimNode(ShellNode):
                 endpoints += [Publisher(_full_name(i), gid_hex(i.endpoint_gid)) for i in infos]
         return strangers(names, endpoints, ours, named_first={"/" + n for n in (*self.wait_for, graph.SIM)})
 
+    def check_one_simulator(self) -> None:
+        """One simulator per run: refuse to run (before the first step) or report (after) another ``/pen_sim``."""
+        try:
+            n = sum(1 for name, ns in self.get_node_names_and_namespaces() if name == graph.SIM and ns in ("/", ""))
+        except Exception:
+            return
+        if n < 2 or n - 1 <= self.second_simulators:
+            return
+        self.second_simulators = n - 1
+        domain = os.environ.get("ROS_DOMAIN_ID", "0")
+        if not self.started and not self.done:
+            self.fault = (
+                f"refused to run: {n} nodes named /{graph.SIM} on ROS_DOMAIN_ID {domain}; one simulator per run "
+                "(stop the other, or start this graph on another ROS_DOMAIN_ID)"
+            )
+            self.get_logger().error(self.fault)
+            self.done = True
+            self.exit_code = 1  # nothing published on /diagnostics: a run's end there is its own simulator's
+            return
+        self.get_logger().warning(
+            f"a second node named /{graph.SIM} joined ROS_DOMAIN_ID {domain}: it refuses to step "
+            "(one simulator per run); reported as second_simulators"
+        )
+
     def say_not_started(self, why: str) -> None:
         if why != self._not_pinned_said:
             self._not_pinned_said = why
@@ -277,6 +308,8 @@ class SimNode(ShellNode):
         if found:
             self.get_logger().warning(f"not of this run but on its domain (allowed): {', '.join(found)}")
         self.started = True
+        self.pubs[graph.DESCRIPTION_TOPIC].publish(description_message(self.cfg))
+        self.pubs[graph.TF_STATIC_TOPIC].publish(static_tf_message())
         self.get_logger().info(f"graph connected; stepping ({self.mode})")
         self.publish_sample()
         if self.mode == "realtime":
@@ -407,6 +440,7 @@ class SimNode(ShellNode):
             "commands_foreign": self.sources.commands_foreign,
             "foreign_command_publishers": dict(self.sources.foreign),
             "second_controllers": self.sources.second_nodes(),
+            "second_simulators": self.second_simulators,
             "foreign_at_start": self.foreign_at_start,
             "clock_mode": self.mode,
             **command_age_summary(self.plant.command_ages_ns, self.held()),
@@ -442,7 +476,10 @@ def _full_name(info) -> str:
 
 
 def main(args=None) -> int:
-    return spin(SimNode, args)
+    """``ros2 run pen_sim_node pen_sim``: the plant's kernel loaded (or compiled, announced) first."""
+    from pen_sim_node.core import kernel
+
+    return spin(SimNode, args, warm_up=(kernel.warm_up,), name=graph.SIM)
 
 
 if __name__ == "__main__":
