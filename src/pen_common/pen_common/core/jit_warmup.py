@@ -21,8 +21,11 @@ __all__ = ["COMPILING", "NOTICE_AFTER_S", "cache_location", "warm_up"]
 
 #: the line a node writes on the start barrier's pipe while it compiles (before "imported")
 COMPILING = b"compiling\n"
-#: a load from the cache takes ~0.2 s: one still running after this is a compile, and is announced
-NOTICE_AFTER_S = 1.0
+#: a load from the cache costs ~0.2 s of CPU (more wall time on a busy machine); a warm-up that has used
+#: this much CPU is compiling, and is announced
+NOTICE_AFTER_S = 2.0
+#: how often the warm-up's CPU time is looked at [s]
+POLL_S = 0.25
 
 
 def cache_location() -> str:
@@ -49,7 +52,7 @@ def warm_up(
         The write end of the start barrier's pipe: :data:`COMPILING` is written on it once the
         warm-up is seen to compile (the pipe stays open for the node's "imported").
     notice_after_s : float
-        Seconds before the compile is announced.
+        CPU seconds (of this process) after which the warm-up is a compile, and is announced.
     log : callable
         Where the announcement goes (the node's log: stderr).
 
@@ -62,7 +65,9 @@ def warm_up(
     if not kernels:
         return 0.0
     t0 = time.monotonic()
+    cpu0 = time.process_time()
     announced = threading.Event()
+    finished = threading.Event()
 
     def announce() -> None:
         announced.set()
@@ -76,14 +81,20 @@ def warm_up(
             except OSError:
                 pass
 
-    timer = threading.Timer(notice_after_s, announce)
-    timer.daemon = True
-    timer.start()
+    def watch() -> None:
+        while not finished.wait(POLL_S):
+            if time.process_time() - cpu0 > notice_after_s:
+                announce()
+                return
+
+    watcher = threading.Thread(target=watch, name="jit-warmup-watch", daemon=True)
+    watcher.start()
     try:
         for kernel in kernels:
             kernel()
     finally:
-        timer.cancel()
+        finished.set()
+        watcher.join()
     took = time.monotonic() - t0
     if announced.is_set():
         log(f"{name}: numba kernels compiled and cached in {took:.1f} s")

@@ -78,9 +78,11 @@ def startup_timeout_s() -> float:
     return value
 
 
-def limit_hint() -> str:
-    """The sentence a start-up failure ends with: which setting changes the limit."""
-    return f"set {STARTUP_TIMEOUT_ENV} (seconds; now {startup_timeout_s():g}) to wait longer"
+def limit_hint(limit: float | None = None) -> str:
+    """The sentence a start-up failure ends with: which setting changes the limit (``limit``: the one in use)."""
+    return (
+        f"set {STARTUP_TIMEOUT_ENV} (seconds; now {startup_timeout_s() if limit is None else limit:g}) to wait longer"
+    )
 
 
 class StartBarrier:
@@ -218,7 +220,7 @@ class StartBarrier:
         cpu: Mapping[str, tuple[float, float]],
     ) -> None:
         """Past the limit: raise for the first node not worth waiting for, else return (keep waiting)."""
-        hint = limit_hint()
+        hint = limit_hint(timeout)
         for node in sorted(self.waiting):
             used, grew_at = cpu.get(node, (float("nan"), now))
             if node not in compiling:

@@ -1,0 +1,81 @@
+"""The start barrier waits for a node that compiles while it makes CPU progress, and names the one that does not."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+
+import pytest
+
+from pen_hand.ros import barrier as barrier_mod
+from pen_hand.ros.barrier import STARTUP_TIMEOUT_ENV, StartBarrier, startup_timeout_s
+from pen_hand.ros.run_failure import RunFailure
+
+#: a node's side: "compiling", then CPU work (or a sleep) of the given seconds, then "imported"
+CHILD = """
+import os, sys, time
+fd = int(os.environ["PEN_HAND_BARRIER_FD"])
+os.write(fd, b"compiling\\n")
+t0 = time.process_time() if sys.argv[1] == "cpu" else time.monotonic()
+clock = time.process_time if sys.argv[1] == "cpu" else time.monotonic
+while clock() - t0 < float(sys.argv[2]):
+    if sys.argv[1] != "cpu":
+        time.sleep(0.05)
+os.write(fd, b"imported\\n")
+sys.stdin.readline()
+"""
+
+
+def _start(barrier: StartBarrier, node: str, *args: str) -> subprocess.Popen:
+    env, fds = barrier.child_side(node)
+    proc = subprocess.Popen([sys.executable, "-c", CHILD, *args], env=env, pass_fds=fds, stdin=subprocess.PIPE)
+    barrier.spawned(node)
+    return proc
+
+
+def _wait(barrier: StartBarrier, procs: dict[str, subprocess.Popen], timeout: float) -> None:
+    def check() -> None:  # as the orchestrator's: a node that ended is a failure (here: of the test)
+        ended = {n: p.returncode for n, p in procs.items() if p.poll() is not None}
+        assert not ended, ended
+
+    try:
+        barrier.wait(timeout=timeout, check=check, interrupted=lambda: False, pids={n: p.pid for n, p in procs.items()})
+    finally:
+        for p in procs.values():
+            p.kill()
+            p.wait()
+
+
+def test_a_compile_that_uses_cpu_is_waited_for_past_the_limit(monkeypatch):
+    monkeypatch.setattr(barrier_mod, "COMPILE_MAX_FACTOR", 1e6)  # a busy machine may take long for 2.5 s of CPU
+    b = StartBarrier(enabled=True)
+    _wait(b, {"pen_sim": _start(b, "pen_sim", "cpu", "2.5")}, timeout=0.5)
+    assert not b.waiting
+
+
+def test_a_compile_without_cpu_progress_is_named_with_the_setting(monkeypatch):
+    monkeypatch.setattr(barrier_mod, "NO_PROGRESS_S", 1.0)
+    b = StartBarrier(enabled=True)
+    with pytest.raises(RunFailure) as failure:
+        _wait(b, {"pen_sim": _start(b, "pen_sim", "sleep", "30")}, timeout=0.5)
+    assert failure.value.node == "pen_sim"
+    assert "compiling its numba kernels made no progress" in str(failure.value)
+    assert STARTUP_TIMEOUT_ENV in str(failure.value)
+
+
+def test_a_stopped_node_is_named_at_once():
+    b = StartBarrier(enabled=True)
+    proc = _start(b, "pen_estimator", "sleep", "30")
+    proc.send_signal(signal.SIGSTOP)
+    with pytest.raises(RunFailure, match="stopped") as failure:
+        _wait(b, {"pen_estimator": proc}, timeout=60.0)
+    assert failure.value.node == "pen_estimator"
+
+
+def test_the_startup_limit_is_a_setting(monkeypatch):
+    monkeypatch.setenv(STARTUP_TIMEOUT_ENV, "90")
+    assert startup_timeout_s() == 90.0
+    monkeypatch.setenv(STARTUP_TIMEOUT_ENV, "soon")
+    with pytest.raises(ValueError, match=STARTUP_TIMEOUT_ENV):
+        startup_timeout_s()
