@@ -58,6 +58,16 @@ class ByHand:
         log.close()
         return self.procs[executable]
 
+    def start_argv(self, executable: str, argv: list[str]) -> subprocess.Popen:
+        """``executable`` with exactly ``argv`` (e.g. what launch_ros gives it), in a process group of its own."""
+        exe = BIN / executable
+        log = open(self.logs / f"{executable}.log", "wb")
+        self.procs[executable] = subprocess.Popen(
+            [str(exe), *argv], cwd=REPO, env=self.env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True
+        )
+        log.close()
+        return self.procs[executable]
+
     def log(self, executable: str) -> str:
         return (self.logs / f"{executable}.log").read_text(errors="replace")
 
@@ -211,3 +221,51 @@ def test_start_up_only_parameters_are_read_only_over_dds(by_hand):
             os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = old
     assert by_hand.interrupt("pen_sim") == 0, by_hand.logs_text()
     assert by_hand.interrupt("pen_controller") == 0, by_hand.logs_text()
+
+
+def test_launched_as_launch_ros_does_the_arguments_reach_the_nodes_and_two_sigints_stop_each_cleanly(
+    by_hand, tmp_path, monkeypatch
+):
+    """Each node started with exactly the argv launch_ros gives it for the launch file's ``Node``
+    (``--params-file`` the config, then launch_ros's temporary file of the arguments), then Ctrl-C as
+    ``ros2 launch`` delivers it: the terminal's SIGINT to the process group and launch's own, two each."""
+    import rclpy
+    from launch_stand_in import launch_file_nodes, launch_ros_argv
+    from rcl_interfaces.srv import GetParameters
+    from rclpy.executors import SingleThreadedExecutor
+
+    from pen_common.ros import graph
+
+    nodes = launch_file_nodes(monkeypatch)(
+        config=str(REPO / "config" / "pen_hand.yaml"), controller="predictive", duration="0"
+    )
+    old = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE")
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=by_hand.domain)
+    try:
+        probe = rclpy.create_node("launch_probe", context=ctx)  # before the nodes: no late-joiner wait
+        executor = SingleThreadedExecutor(context=ctx)
+        executor.add_node(probe)
+        for node in nodes.values():
+            by_hand.start_argv(node["executable"], launch_ros_argv(node, tmp_path))
+        deadline = time.monotonic() + RUN_TIMEOUT_S
+        while "graph connected; stepping" not in by_hand.log("pen_sim"):
+            assert time.monotonic() < deadline and by_hand.procs["pen_sim"].poll() is None, by_hand.logs_text()
+            time.sleep(0.1)
+        client = probe.create_client(GetParameters, f"/{graph.CONTROLLER}/get_parameters")
+        reply = _call(probe, executor, client, GetParameters.Request(names=["kind", "clock_mode"]), 120.0)
+        assert [v.string_value for v in reply.values] == ["predictive", "lockstep"]
+        probe.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)
+        if old is None:
+            os.environ.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)
+        else:
+            os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = old
+    for p in by_hand.procs.values():
+        for _ in range(2):
+            p.send_signal(signal.SIGINT)
+            time.sleep(0.005)
+    codes = {name: by_hand.wait(name, STOP_TIMEOUT_S) for name in list(by_hand.procs)}
+    assert codes == {name: 0 for name in codes}, by_hand.logs_text()
