@@ -269,3 +269,35 @@ def test_launched_as_launch_ros_does_the_arguments_reach_the_nodes_and_two_sigin
             time.sleep(0.005)
     codes = {name: by_hand.wait(name, STOP_TIMEOUT_S) for name in list(by_hand.procs)}
     assert codes == {name: 0 for name in codes}, by_hand.logs_text()
+
+
+def test_a_second_simulator_on_the_domain_is_named_and_refused(by_hand, tmp_path):
+    """One simulator per run: a pen_sim started once the graph steps refuses to run (exit 1, saying why),
+    and the run's own keeps stepping, reporting it."""
+    by_hand.start("pen_sim", "-p", "stop_after:=0.0")
+    for executable in ("pen_sensors", "pen_estimator", "pen_controller"):
+        by_hand.start(executable)
+    deadline = time.monotonic() + RUN_TIMEOUT_S
+    while "graph connected; stepping" not in by_hand.log("pen_sim"):
+        assert time.monotonic() < deadline and by_hand.procs["pen_sim"].poll() is None, by_hand.logs_text()
+        time.sleep(0.1)
+    exe = BIN / "pen_sim"
+    log = tmp_path / "second_sim.log"
+    with open(log, "wb") as fh:
+        second = subprocess.Popen([str(exe), *PARAMS], cwd=REPO, env=by_hand.env, stdout=fh, stderr=subprocess.STDOUT)
+    try:
+        code = second.wait(timeout=RUN_TIMEOUT_S)
+    finally:
+        if second.poll() is None:
+            second.kill()
+            second.wait()
+    text = log.read_text(errors="replace")
+    assert code == 1, text
+    assert f"refused to run: 2 nodes named /pen_sim on ROS_DOMAIN_ID {by_hand.domain}; one simulator per run" in text
+    assert by_hand.procs["pen_sim"].poll() is None, by_hand.logs_text()  # the run's own simulator steps on
+    deadline = time.monotonic() + STOP_TIMEOUT_S
+    while "a second node named /pen_sim joined" not in by_hand.log("pen_sim"):
+        assert time.monotonic() < deadline, by_hand.logs_text()
+        time.sleep(0.1)
+    for executable in ("pen_sim", "pen_sensors", "pen_estimator", "pen_controller"):
+        assert by_hand.interrupt(executable) == 0, by_hand.logs_text()
