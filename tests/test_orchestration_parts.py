@@ -110,14 +110,70 @@ def test_the_hung_stage_is_the_first_behind_its_input(fake, blamed):
 def test_the_watchdog_fires_only_after_the_timeout_without_progress():
     w = watchdog.Watchdog(timeout=2.5)
     w.reset(counts(0, 0, 0, 0), now=100.0)
-    for k in range(1, 5):  # all moving
-        w.check(counts(k, k, k, k), now=100.0 + k)
-    w.check(counts(5, 5, 4, 4), now=105.0)  # estimator stuck at 4 from t = 104 on
-    w.check(counts(6, 6, 4, 4), now=106.4)
+    for k in range(1, 41):  # all moving, a sample every 0.1 s
+        w.check(counts(k, k, k, k), now=100.0 + 0.1 * k)
+    w.check(counts(41, 41, 40, 40), now=104.1)  # estimator stuck at 40 from t = 104 on
+    for k in range(42, 66):
+        w.check(counts(k, k, 40, 40), now=100.0 + 0.1 * k)  # up to 106.5: 2.5 s
     with pytest.raises(RunFailure) as err:
-        w.check(counts(7, 7, 4, 4), now=106.6)
+        w.check(counts(67, 67, 40, 40), now=106.7)
     assert err.value.node == graph.ESTIMATOR and err.value.hung and err.value.kind == "hung"
-    assert "no progress for 2.5 s" in err.value.reason and "pen_estimator 4" in err.value.reason
+    assert "no progress for 2.7 s" in err.value.reason and "pen_estimator 40" in err.value.reason
+    assert "set PEN_HAND_HANG_TIMEOUT (seconds; now 2.5)" in err.value.reason
+
+
+def test_the_hang_limit_follows_the_runs_pace_and_a_paused_watcher_blames_no_one():
+    w = watchdog.Watchdog(timeout=2.5)
+    w.reset(counts(0, 0, 0, 0), now=0.0)
+    for i in range(1, 21):  # checked every 50 ms, a gap of 0.95 s between two samples: the limit becomes 4.75 s
+        w.check(counts(1 if i < 20 else 2, 1 if i < 20 else 2, 1 if i < 20 else 2, 1 if i < 20 else 2), now=0.05 * i)
+    assert w.limit_s == pytest.approx(watchdog.PACE_FACTOR * 0.95)
+    for i in range(1, 60):
+        w.check(counts(2, 2, 2, 2), now=1.0 + 0.05 * i)  # 3 s of silence: within the limit
+    w.check(counts(2, 2, 2, 2), now=30.0)  # the watcher itself did not run for 26 s: not counted
+    w.check(counts(2, 2, 2, 2), now=30.05)
+    with pytest.raises(RunFailure):
+        for i in range(1, 200):
+            w.check(counts(2, 2, 2, 2), now=30.0 + 0.05 * i)
+
+
+def test_a_slow_process_is_waited_for_a_stopped_or_blocked_one_is_hung():
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    busy = subprocess.Popen(
+        [sys.executable, "-c", "import time\nend = time.monotonic() + 30\nwhile time.monotonic() < end: pass"]
+    )
+    idle = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
+    try:
+
+        def watch(pid: int) -> watchdog.Watchdog:
+            w = watchdog.Watchdog(timeout=0.5, pids={graph.SIM: pid})
+            t0 = time.monotonic()
+            w.reset(counts(5, 5, 5, 5), now=t0)
+            return w
+
+        def silent_for(w: watchdog.Watchdog, seconds: float) -> None:
+            end = time.monotonic() + seconds
+            while time.monotonic() < end:
+                w.check(counts(5, 5, 5, 5), now=time.monotonic())  # all level: pen_sim is blamed
+                time.sleep(0.05)
+
+        w = watch(busy.pid)
+        silent_for(w, 1.5)  # busy: slow, not hung (past the 0.5 s limit)
+        assert graph.SIM in w.slow
+        with pytest.raises(RunFailure, match="blocked, not busy") as err:
+            silent_for(watch(idle.pid), 3.0)
+        assert err.value.node == graph.SIM and err.value.hung
+        busy.send_signal(signal.SIGSTOP)
+        with pytest.raises(RunFailure, match="stopped"):
+            silent_for(watch(busy.pid), 3.0)
+    finally:
+        for p in (busy, idle):
+            p.kill()
+            p.wait()
 
 
 def test_end_wait_is_over_when_complete_silent_or_too_long():

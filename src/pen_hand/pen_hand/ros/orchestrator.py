@@ -241,7 +241,7 @@ class Graph:
         end_seen_at = None
         last_check = 0.0
         hang_s = hang_timeout_s()  # checked by run_graph before anything started
-        watchdog = Watchdog(timeout=hang_s)
+        watchdog = Watchdog(timeout=hang_s, pids={n: p.pid for n, p in self.processes.procs.items()})
         spin_once = self.executor.spin_once
         bar = None  # the progress bar (closed by close())
         while True:
