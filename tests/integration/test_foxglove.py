@@ -128,3 +128,54 @@ def test_foxglove_client_sees_the_pen_and_the_hand(graph_run_factory, budget, tm
         for _, array in got[c["topic"]]:
             assert all(m.header.frame_id for m in array.markers)
     assert code == 0, run.output  # a lockstep run ends by itself, --keep-alive with Ctrl-C: exit 0
+
+
+def _subscribe_and_collect(url: str, topics: set[str], deadline: float, want: int) -> dict[str, list]:
+    """Connect, subscribe to ``topics``, collect decoded messages until each has ``want`` (or ``deadline``)."""
+    with websockets_sync.connect(url, subprotocols=SUBPROTOCOLS, max_size=None, open_timeout=30) as ws:
+        subscriptions: dict[int, dict] = {}
+        decoders: dict[int, object] = {}
+        got: dict[str, list] = {t: [] for t in topics}
+        while time.monotonic() < deadline and not all(len(v) >= want for v in got.values()):
+            try:
+                frame = ws.recv(timeout=max(0.1, min(1.0, deadline - time.monotonic())))
+            except TimeoutError:
+                continue
+            if isinstance(frame, str):
+                op = json.loads(frame)
+                if op["op"] == "advertise":
+                    new = []
+                    for c in op["channels"]:
+                        if c["topic"] in topics:
+                            sub = len(subscriptions) + 1
+                            subscriptions[sub], decoders[sub] = c, _decoder(c)
+                            new.append({"id": sub, "channelId": c["id"]})
+                    if new:
+                        ws.send(json.dumps({"op": "subscribe", "subscriptions": new}))
+                continue
+            if frame[0] != 0x01:
+                continue
+            sub, _ = struct.unpack_from("<IQ", frame, 1)
+            got[subscriptions[sub]["topic"]].append(decoders[sub](frame[13:]))
+        return got
+
+
+def test_a_late_viewer_gets_the_robot_description_and_the_static_frames(graph_run_factory, budget, tmp_path):
+    """A client that connects once the graph has long published /robot_description and /tf_static (once,
+    latched) still gets the latest of each on subscribing, as a late ROS subscriber would."""
+    from pen_common.ros import graph
+
+    run = graph_run_factory("--keep-alive", "--foxglove", "--foxglove-port", "0", "--out", str(tmp_path / "run"))
+    url = run.wait_for(r"Foxglove WebSocket server on (ws://127\.0\.0\.1:\d+)", budget.connect()).group(1)
+    run.wait_for("graph connected", budget.connect())
+    deadline = time.monotonic() + budget.connect() + budget.run(2.0, realtime=True)
+    # the run is well on (the latched topics long out) before the late viewer connects
+    assert len(_subscribe_and_collect(url, {POSE}, deadline, WANT)[POSE]) >= WANT
+    latched = {graph.DESCRIPTION_TOPIC, graph.TF_STATIC_TOPIC}
+    got = _subscribe_and_collect(url, latched, time.monotonic() + budget.probe(10.0), 1)
+    run.proc.send_signal(signal.SIGINT)
+    code = run.wait(timeout=budget.run(LOCKSTEP_S, realtime=True))
+    assert len(got[graph.DESCRIPTION_TOPIC]) == 1 and "<robot" in got[graph.DESCRIPTION_TOPIC][0].data
+    (tf_static,) = got[graph.TF_STATIC_TOPIC]
+    assert graph.WORLD in {t.header.frame_id for t in tf_static.transforms}  # world -> base_link and the fixed frames
+    assert code == 0, run.output

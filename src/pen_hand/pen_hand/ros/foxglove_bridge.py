@@ -24,6 +24,16 @@ reference q_r = A sin(ωt) at each truth sample's stamp, from the run's
 configuration (the controller publishes no reference topic; a live ``ros2
 param set`` of the reference is not followed).
 
+Late viewers: ROS keeps the last message of a transient-local ("latched") topic for a
+subscriber that joins later (``/robot_description``, ``/tf_static``: published once, when the
+graph starts); so does the bridge.  It keeps the latest message of each such topic and, when a
+client subscribes to its channel, logs it again to that client alone (the SDK's ``sink_id``: a
+WebSocket client's id), so a Foxglove app that connects mid-run still gets the robot model and
+the fixed frames.  Subprotocols: foxglove-sdk 0.30.3 accepts ``foxglove.sdk.v1`` (and ``.v1.1``)
+only; a client that offers nothing but the older ``foxglove.websocket.v1`` (the npm
+``@foxglove/ws-protocol`` 0.8.0 client) is refused with HTTP 400 by the SDK, which has no option
+to accept it (checked in its binary and by connecting, 2026-12-23).
+
 The port: 8765 (Foxglove's default) unless told; 0 asks for any free port, the
 port taken is printed (``ws://127.0.0.1:PORT``).  The server listens on
 127.0.0.1 only.
@@ -38,7 +48,7 @@ from typing import Any, Final
 from pen_common.core.params import Config
 from pen_common.ros import graph
 
-__all__ = ["DEFAULT_PORT", "HOST", "REFERENCE_TOPIC", "check_port", "FoxgloveBridge"]
+__all__ = ["DEFAULT_PORT", "HOST", "REFERENCE_TOPIC", "LATCHED_TOPICS", "check_port", "FoxgloveBridge"]
 
 #: Foxglove's default WebSocket port (ws://localhost:8765)
 DEFAULT_PORT: Final = 8765
@@ -64,6 +74,8 @@ REFERENCE_SCHEMA: Final = {
         "q_r_rate": {"type": "number", "description": "its rate [rad/s]"},
     },
 }
+#: transient-local topics: their latest message is given to every client that subscribes later
+LATCHED_TOPICS: Final = frozenset(t.name for t in graph.TOPICS if t.qos.durability == "transient_local")
 #: the truth topic whose stamps the reference follows (one message per sample)
 _REFERENCE_CLOCK = "/sim/joint_states"
 
@@ -97,6 +109,7 @@ class FoxgloveBridge:
 
     def __init__(self, cfg: Config, port: int = DEFAULT_PORT):
         import foxglove
+        from foxglove.websocket import ServerListener
         from rosbags.typesys import Stores, get_typestore
 
         from pen_controller_node.core.select import make_controller
@@ -111,8 +124,19 @@ class FoxgloveBridge:
             schema = foxglove.Schema(name=msgtype, encoding="ros2msg", data=text.encode())
             self.channels[name] = foxglove.Channel(name, schema=schema, message_encoding="cdr", context=self.context)
         self.reference_channel = foxglove.Channel(REFERENCE_TOPIC, schema=REFERENCE_SCHEMA, context=self.context)
+        #: the latest (CDR bytes, log time) of each latched topic, for a client that subscribes later
+        self.latest: dict[str, tuple[bytes, int]] = {}
+        self.replayed = 0  # latched messages given again to a late subscriber
+        bridge = self
+
+        class LateViewers(ServerListener):
+            def on_subscribe(self, client, channel) -> None:  # the SDK's thread
+                bridge.replay_latched(channel.topic, client.id)
+
         try:
-            self.server: Any = foxglove.start_server(name="pen-hand", host=HOST, port=port, context=self.context)
+            self.server: Any = foxglove.start_server(
+                name="pen-hand", host=HOST, port=port, context=self.context, server_listener=LateViewers()
+            )
         except RuntimeError as exc:  # FoxgloveError: the port is taken
             raise ValueError(
                 f"--foxglove-port {port}: cannot listen on {HOST}:{port} ({exc}); "
@@ -130,10 +154,23 @@ class FoxgloveBridge:
         channel = self.channels.get(topic)
         if channel is None:
             return
+        if topic in LATCHED_TOPICS:
+            self.latest[topic] = (raw, receive_ns)  # one tuple, replaced whole: read safely by replay_latched
         channel.log(raw, log_time=receive_ns)
         self.forwarded += 1
         if topic == _REFERENCE_CLOCK and self.reference_channel.has_sinks():
             self._log_reference(receive_ns, raw)
+
+    def replay_latched(self, topic: str, client_id: int) -> None:
+        """A client subscribed to ``topic``: if it is latched, log its latest message again to that client only
+        (one that subscribes before the message exists gets it live, as every client)."""
+        latest = self.latest.get(topic)
+        channel = self.channels.get(topic)
+        if latest is None or channel is None:
+            return
+        raw, log_time = latest
+        channel.log(raw, log_time=log_time, sink_id=client_id)
+        self.replayed += 1
 
     def _log_reference(self, receive_ns: int, raw: bytes) -> None:
         from rclpy.serialization import deserialize_message
