@@ -74,7 +74,7 @@ from pen_hand.ros.run_summary import (
     try_write_summary,
 )
 from pen_hand.ros.strangers import StrangerWatch
-from pen_hand.ros.watchdog import Watchdog, end_wait_over, hang_timeout_s
+from pen_hand.ros.watchdog import Watchdog, end_wait_over, hang_hint, hang_timeout_s
 
 __all__ = ["STARTUP_TIMEOUT_S", "KEEP_IN_MEMORY_MAX_S", "RunFailure", "Graph", "run_graph"]
 
@@ -261,7 +261,7 @@ class Graph:
                 self.processes.note_shm()
             sim_gone = self.processes.ended(graph.SIM)
             if sim_gone and rec.run_status is None and rec.silent_for() > hang_s:
-                raise RunFailure(graph.SIM, SIM_GONE)
+                raise RunFailure(graph.SIM, f"{SIM_GONE}; {hang_hint(hang_s)}")
             if started_at is None:
                 if rec.started:
                     started_at = now
@@ -288,7 +288,8 @@ class Graph:
                 elif now - self.t_go > startup_timeout_s():
                     missing = ", ".join(rec.unmatched()) or "pen_sim did not start stepping"
                     raise RunFailure(
-                        None, f"graph not connected {startup_timeout_s():g} s after go: {missing}; {limit_hint()}"
+                        None,
+                        f"graph not connected {startup_timeout_s():g} s after the nodes loaded: {missing}; {limit_hint()}",
                     )
                 continue
             if now - self._foreign_checked > 1.0:
@@ -316,7 +317,7 @@ class Graph:
                 watchdog.check(rec.counts, now)
             except RunFailure:
                 if sim_gone:  # not a hang: the source is gone without its final word
-                    raise RunFailure(graph.SIM, SIM_GONE) from None
+                    raise RunFailure(graph.SIM, f"{SIM_GONE}; {hang_hint(hang_s)}") from None
                 raise
 
     def stop(self, hung: str | None = None) -> None:
