@@ -203,3 +203,24 @@ def test_a_node_dying_at_start_up_is_named(graph_run_factory, budget, tmp_path):
     s = json.loads((out / "summary.json").read_text())
     assert s["failure"]["node"] == "pen_estimator"
     assert not any(alive(pid) for pid in run.pids().values())
+
+
+@pytest.mark.slow
+def test_a_node_stopped_during_start_up_is_named_at_once(graph_run_factory, budget, tmp_path):
+    """SIGSTOP of a node while the graph starts: named (stopped) within seconds, not at the start-up limit."""
+    out = tmp_path / "stopped"
+    run = graph_run_factory("--duration", LONG, "--out", str(out), env={"PEN_HAND_STARTUP_TIMEOUT": "600"})
+    pid = int(run.wait_for(r"started pen_estimator \(pid (\d+)\)", budget.connect()).group(1))
+    t_stop = time.monotonic()
+    os.kill(pid, signal.SIGSTOP)
+    try:
+        code = run.wait(timeout=budget.run())
+    finally:
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    elapsed = time.monotonic() - t_stop
+    assert code == 1, run.output
+    assert "pen_estimator" in run.output and "stopped" in run.output, run.output
+    assert elapsed < budget.bound(10.0) < 600, (elapsed, budget)

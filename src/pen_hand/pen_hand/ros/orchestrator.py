@@ -285,12 +285,15 @@ class Graph:
                     if sim_gone or now - end_seen_at > hang_s:
                         self.note_foreign_nodes()
                         return self.timing
-                elif now - self.t_go > startup_timeout_s():
-                    missing = ", ".join(rec.unmatched()) or "pen_sim did not start stepping"
-                    raise RunFailure(
-                        None,
-                        f"graph not connected {startup_timeout_s():g} s after the nodes loaded: {missing}; {limit_hint()}",
-                    )
+                else:
+                    self.processes.check_stopped(now)  # a node stopped while the graph connects: named at once
+                    if now - self.t_go > startup_timeout_s():
+                        missing = ", ".join(rec.unmatched()) or "pen_sim did not start stepping"
+                        raise RunFailure(
+                            None,
+                            f"graph not connected {startup_timeout_s():g} s after the nodes loaded: {missing}; "
+                            + limit_hint(),
+                        )
                 continue
             if now - self._foreign_checked > 1.0:
                 self._foreign_checked = now

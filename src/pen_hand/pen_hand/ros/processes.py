@@ -22,7 +22,7 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 
 from pen_common.ros import graph
-from pen_hand.ros import shm
+from pen_hand.ros import proc_stat, shm
 from pen_hand.ros.run_failure import RunFailure
 
 __all__ = [
@@ -37,6 +37,8 @@ __all__ = [
 ]
 
 STOP_GRACE_S = 5.0  # SIGINT -> SIGKILL
+#: a node found stopped (SIGSTOP) this long while the graph connects is named at once [s]
+STOPPED_FOR_S = 1.0
 
 
 def realtime_priority_setter(priority: int):
@@ -224,6 +226,7 @@ class NodeProcesses:
         self.shm_owned: dict[str, set[str]] = {}
         #: the shared-memory files removed after the run (those its dead nodes left)
         self.shm_removed: list[str] = []
+        self._stopped_since: dict[str, float] = {}
 
     def log_path(self, node: str) -> Path:
         """Where the output of ``node`` goes."""
@@ -304,6 +307,16 @@ class NodeProcesses:
                 raise RunFailure(
                     node, f"process {p.pid} {describe_exit(code)}" + (f"; last log line: {tail}" if tail else "")
                 )
+
+    def check_stopped(self, now: float) -> None:
+        """Raise :class:`RunFailure` naming a process stopped by a signal (SIGSTOP) for :data:`STOPPED_FOR_S`:
+        while the graph connects, a stopped node would otherwise be seen only when the start-up limit ends."""
+        for node, p in self.procs.items():
+            stat = proc_stat.read(p.pid)
+            if stat is None or not stat.stopped:
+                self._stopped_since.pop(node, None)
+            elif now - self._stopped_since.setdefault(node, now) > STOPPED_FOR_S:
+                raise RunFailure(node, f"process {p.pid} is stopped (state {stat.state}: SIGSTOP?) during start-up")
 
     def ended(self, node: str) -> bool:
         """Whether the process of ``node`` has ended with exit code 0."""
