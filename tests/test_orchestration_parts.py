@@ -337,6 +337,15 @@ def test_format_summary():
     assert "plant fault: NaN state" in lost
 
 
+def test_a_run_that_never_stepped_prints_no_nan():
+    nan = float("nan")
+    never = {**SUMMARY, "samples": 0, "wall_s": nan, "realtime_factor": nan, "q_max": nan, "theta_max": nan}
+    never |= {"tick_latency_ms_p50": nan, "tick_latency_ms_p99": nan, "duration_sim_s": 0.0}
+    text = run_summary.format_summary(never)
+    assert "nan" not in text.lower(), text
+    assert "no wall time measured" in text and "no sample recorded" in text
+
+
 def test_failure_records_and_the_minimal_summary(tmp_path):
     assert failure_record(None) is None
     assert failure_record(RunFailure("pen_sim", "x")) == {"node": "pen_sim", "reason": "x", "kind": "died"}
