@@ -224,3 +224,21 @@ def test_a_node_stopped_during_start_up_is_named_at_once(graph_run_factory, budg
     assert code == 1, run.output
     assert "pen_estimator" in run.output and "stopped" in run.output, run.output
     assert elapsed < budget.bound(10.0) < 600, (elapsed, budget)
+
+
+@pytest.mark.slow
+def test_a_paused_orchestrator_blames_no_healthy_node(graph_run_factory, budget, tmp_path):
+    """SIGSTOP of pen-hand itself for 4 s, then SIGCONT (a suspended terminal, a swapping machine): the nodes
+    ran on meanwhile, so the silence the watchdog did not watch is nobody's hang."""
+    out = tmp_path / "paused"
+    run = graph_run_factory("--realtime", "--duration", "8", "--out", str(out))
+    _wait_stepping(run, budget)
+    run.proc.send_signal(signal.SIGSTOP)
+    try:
+        time.sleep(4.0)  # the pause itself (not a wait for something)
+    finally:
+        run.proc.send_signal(signal.SIGCONT)
+    run.wait(timeout=budget.run(8.0, realtime=True))
+    assert "stopped answering" not in run.output, run.output
+    s = json.loads((out / "summary.json").read_text())
+    assert s["failure"] is None, s["failure"]
