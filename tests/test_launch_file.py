@@ -17,12 +17,11 @@ from __future__ import annotations
 
 import importlib.metadata
 import importlib.util
-import sys
-import types
 from pathlib import Path
 
 import pytest
 import yaml
+from launch_stand_in import launch_file_nodes, launch_ros_argv
 
 from pen_common.core.params import DEFAULT_CONFIG, load_config
 from pen_common.ros import graph
@@ -32,62 +31,10 @@ REPO = Path(__file__).resolve().parents[1]
 LAUNCH_FILE = REPO / "src" / "pen_hand" / "launch" / "pen_hand.launch.py"
 
 
-class _Action:
-    def __init__(self, *args, **kwargs):
-        self.args, self.kwargs = args, kwargs
-
-
-class _LaunchConfiguration:
-    def __init__(self, name: str):
-        self.name = name
-
-    def perform(self, context) -> str:
-        return context.launch_configurations[self.name]
-
-
-def _stand_ins() -> dict[str, types.ModuleType]:
-    launch = types.ModuleType("launch")
-    launch.LaunchDescription = lambda entities: list(entities)  # type: ignore[attr-defined]
-    actions = types.ModuleType("launch.actions")
-    substitutions = types.ModuleType("launch.substitutions")
-    launch_ros = types.ModuleType("launch_ros")
-    ros_actions = types.ModuleType("launch_ros.actions")
-    for name in ("DeclareLaunchArgument", "OpaqueFunction", "Shutdown"):
-        setattr(actions, name, type(name, (_Action,), {}))
-    substitutions.LaunchConfiguration = _LaunchConfiguration  # type: ignore[attr-defined]
-    ros_actions.Node = type("Node", (_Action,), {})  # type: ignore[attr-defined]
-    return {
-        "launch": launch,
-        "launch.actions": actions,
-        "launch.substitutions": substitutions,
-        "launch_ros": launch_ros,
-        "launch_ros.actions": ros_actions,
-    }
-
-
 @pytest.fixture
 def launch_nodes(monkeypatch):
     """``launch_nodes(**arguments)`` -> the Node actions the launch file creates, by node name."""
-    for name, module in _stand_ins().items():
-        monkeypatch.setitem(sys.modules, name, module)
-    spec = importlib.util.spec_from_file_location("pen_hand_launch_under_test", LAUNCH_FILE)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    entities = module.generate_launch_description()
-
-    def run(**arguments: str) -> dict:
-        declared = {
-            a.args[0]: a.kwargs["default_value"] for a in entities if type(a).__name__ == "DeclareLaunchArgument"
-        }
-        unknown = set(arguments) - set(declared)
-        assert not unknown, f"not launch arguments: {unknown}"
-        context = types.SimpleNamespace(launch_configurations={**declared, **arguments})
-        (opaque,) = [a for a in entities if type(a).__name__ == "OpaqueFunction"]
-        nodes = opaque.kwargs["function"](context)
-        return {n.kwargs["name"]: n.kwargs for n in nodes}
-
-    return run
+    return launch_file_nodes(monkeypatch)
 
 
 def _orchestrator_parameters(node: str, config: str, realtime: bool, stop_after: float) -> dict:
@@ -167,3 +114,57 @@ def test_setup_installs_the_launch_file_and_the_recorder():
     setup = (REPO / "src" / "pen_hand" / "setup.py").read_text()
     assert '("share/" + package_name + "/launch", ["launch/pen_hand.launch.py"])' in setup
     assert '"pen_recorder = pen_hand.ros.recorder:main"' in setup
+
+
+# --- what the nodes receive: the argv launch_ros gives them, read by rcl itself ---------------------------------
+
+
+def parameters_seen(argv: list[str], monkeypatch) -> dict:
+    """The parameters rcl gives a node started with ``argv`` (every override declared), in a private
+    context with discovery off on a reserved domain: nothing of it is visible to other graphs."""
+    import rclpy
+
+    from pen_hand.ros.domain import reserve_domain_id
+
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")
+    with reserve_domain_id() as domain:
+        context = rclpy.Context()
+        rclpy.init(args=["launched", *argv], context=context, domain_id=domain.domain)
+        try:
+            node = rclpy.create_node(
+                "launched",
+                context=context,
+                automatically_declare_parameters_from_overrides=True,
+                start_parameter_services=False,
+                enable_rosout=False,
+            )
+            seen = {name: p.value for name, p in node._parameters.items()}
+            node.destroy_node()
+        finally:
+            rclpy.shutdown(context=context)
+    return seen
+
+
+def test_launch_arguments_win_over_the_configs_node_sections(launch_nodes, tmp_path, monkeypatch):
+    nodes = launch_nodes(controller="predictive", realtime="true", duration="7")
+    controller = parameters_seen(launch_ros_argv(nodes[graph.CONTROLLER], tmp_path), monkeypatch)
+    # the config's `pen_controller: kind: study` loses to the launch argument
+    assert load_config().get("pen_controller.kind") == "study"
+    assert controller["kind"] == "predictive"
+    assert controller["clock_mode"] == "realtime"
+    sim = parameters_seen(launch_ros_argv(nodes[graph.SIM], tmp_path), monkeypatch)
+    assert sim["clock_mode"] == "realtime" and sim["stop_after"] == 7.0
+    # realtime without controller:= launches the controller pen-hand run --realtime uses
+    from pen_hand.cli.run import REALTIME_KIND
+
+    plain = launch_nodes(realtime="true")[graph.CONTROLLER]
+    assert parameters_seen(launch_ros_argv(plain, tmp_path), monkeypatch)["kind"] == REALTIME_KIND
+
+
+def test_without_a_namespace_launch_ros_would_lose_the_arguments(launch_nodes, tmp_path, monkeypatch):
+    """Why the launch file names the root namespace: under ``/**`` the config's node section wins."""
+    node = dict(launch_nodes(controller="predictive")[graph.CONTROLLER])
+    node.pop("namespace")
+    argv = launch_ros_argv(node, tmp_path)
+    assert yaml.safe_load(Path(argv[-1]).read_text()) == {"/**": {"ros__parameters": node["parameters"][1]}}
+    assert parameters_seen(argv, monkeypatch)["kind"] == "study"

@@ -180,3 +180,12 @@ def test_interrupts_name_the_signal_and_give_the_handlers_back():
         os.kill(os.getpid(), signal.SIGTERM)  # delivered to this thread before kill returns; handled next bytecode
         assert caught.signal == "SIGTERM"
     assert signal.getsignal(signal.SIGTERM) is before
+
+
+def test_a_run_that_never_stepped_prints_no_nan():
+    nan = float("nan")
+    never = {**SUMMARY, "samples": 0, "wall_s": nan, "realtime_factor": nan, "q_max": nan, "theta_max": nan}
+    never |= {"tick_latency_ms_p50": nan, "tick_latency_ms_p99": nan, "duration_sim_s": 0.0}
+    text = run_summary.format_summary(never)
+    assert "nan" not in text.lower(), text
+    assert "no wall time measured" in text and "no sample recorded" in text

@@ -6,7 +6,8 @@
   (:mod:`pen_hand.ros.barrier`), then the recorder in this process; until the first
   ``/clock`` is recorded (:meth:`Graph._starting`: the graph is connected), or the
   simulator refused to step (its final word before a step), or
-  :data:`STARTUP_TIMEOUT_S` passed;
+  the start-up limit passed (``$PEN_HAND_STARTUP_TIMEOUT``, :func:`~pen_hand.ros.barrier.startup_timeout_s`,
+  counted from the barrier's release);
 * :meth:`Graph._stepping`: ``pen_sim`` steps; the watchdog (:mod:`pen_hand.ros.watchdog`)
   names a stage that stops answering, until the simulator's final word is recorded;
 * :meth:`Graph._draining`: until the recorder holds every message
@@ -37,18 +38,17 @@ from tqdm import tqdm
 from pen_common.core.params import Config
 from pen_common.ros import graph
 from pen_common.ros.spin import make_executor
-from pen_hand.ros.barrier import StartBarrier
+from pen_hand.ros.barrier import STARTUP_TIMEOUT_S, StartBarrier, limit_hint, startup_timeout_s
 from pen_hand.ros.processes import NodeProcesses, node_command, scheduling_policy
 from pen_hand.ros.recorder import Recorder
 from pen_hand.ros.run_failure import RunFailure, recording_stopped
 from pen_hand.ros.run_options import RunOptions
 from pen_hand.ros.run_setup import Interrupts, PreparedRun
 from pen_hand.ros.strangers import StrangerWatch
-from pen_hand.ros.watchdog import Watchdog, end_wait_over, hang_timeout_s
+from pen_hand.ros.watchdog import Watchdog, end_wait_over, hang_hint, hang_timeout_s
 
 __all__ = ["STARTUP_TIMEOUT_S", "RECORDER_NICE", "SIM_GONE", "Phase", "Ended", "Graph"]
 
-STARTUP_TIMEOUT_S = 60.0  # processes up and graph connected within this
 #: niceness the orchestrator's process (the recorder) adds to itself in real time
 RECORDER_NICE = 10
 #: the failure when pen_sim ended (code 0: a signal from outside) before its end of the run reached the recorder
@@ -113,7 +113,7 @@ class Graph:
         self.recorder: Recorder | None = None  # start(): the recorder, once the nodes are released
         self.bar: Any = None  # the progress bar, while stepping (when asked for)
         self._rclpy_up = False
-        self._t_launch = self._started_at = 0.0
+        self._t_launch = self._t_go = self._started_at = 0.0
         self._end_seen_at: float | None = None
         self._sim_gone = False
         self._shm_noted = self._strangers_checked = 0.0
@@ -181,11 +181,18 @@ class Graph:
                 file=sys.stderr,
                 flush=True,
             )
+        pids = {n: p.pid for n, p in self.processes.procs.items()}
+        self.watchdog = Watchdog(timeout=self.hang_s, pids=pids)  # CPU progress tells slow from hung
         if barrier.enabled:
             barrier.wait(
-                timeout=STARTUP_TIMEOUT_S, check=self.processes.check, interrupted=lambda: self.interrupts.signal
+                timeout=startup_timeout_s(),
+                check=self.processes.check,
+                interrupted=lambda: self.interrupts.signal,
+                pids=pids,
+                say=self.say,
             )
             barrier.release(self.processes.stdins())
+        self._t_go = time.monotonic()  # the graph-connect limit counts from here (a compile may precede it)
         self.run.mark("released")
         if options.realtime:
             # the recorder does not gate the loop: on a busy machine it yields to the four nodes
@@ -220,7 +227,7 @@ class Graph:
             self.processes.note_shm()
         self._sim_gone = self.processes.ended(graph.SIM)
         if self._sim_gone and rec.run_status is None and rec.silent_for() > self.hang_s:
-            raise RunFailure(graph.SIM, SIM_GONE)
+            raise RunFailure(graph.SIM, f"{SIM_GONE}; {hang_hint(self.hang_s)}")
 
     def _starting(self, now: float) -> Phase:
         """Until the first ``/clock`` is recorded (or the simulator refused to step)."""
@@ -245,9 +252,14 @@ class Graph:
             if self._sim_gone or now - self._end_seen_at > self.hang_s:
                 self.note_foreign_nodes()
                 return Phase.STOPPING
-        elif now - self._t_launch > STARTUP_TIMEOUT_S:
-            missing = ", ".join(rec.unmatched()) or "pen_sim did not start stepping"
-            raise RunFailure(None, f"graph not connected after {STARTUP_TIMEOUT_S:g} s: {missing}")
+        else:
+            self.processes.check_stopped(now)  # a node stopped while the graph connects: named at once
+            if now - self._t_go > startup_timeout_s():
+                missing = ", ".join(rec.unmatched()) or "pen_sim did not start stepping"
+                raise RunFailure(
+                    None,
+                    f"graph not connected {startup_timeout_s():g} s after the nodes loaded: {missing}; " + limit_hint(),
+                )
         return Phase.STARTING
 
     def _stepping(self, now: float) -> Phase:
@@ -271,7 +283,7 @@ class Graph:
             self.watchdog.check(rec.counts, now)
         except RunFailure:
             if self._sim_gone:  # not a hang: the source is gone without its final word
-                raise RunFailure(graph.SIM, SIM_GONE) from None
+                raise RunFailure(graph.SIM, f"{SIM_GONE}; {hang_hint(self.hang_s)}") from None
             raise
         return Phase.STEPPING
 

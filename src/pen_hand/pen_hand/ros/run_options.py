@@ -17,6 +17,7 @@ from pathlib import Path
 from pen_common.core.params import Config
 from pen_common.core.schema import ConfigError
 from pen_hand.core.inprocess import check_duration
+from pen_hand.ros.barrier import startup_timeout_s
 from pen_hand.ros.domain import NETWORKS
 from pen_hand.ros.processes import allow_foreign
 from pen_hand.ros.watchdog import hang_timeout_s
@@ -83,13 +84,14 @@ class RunOptions:
         Raises
         ------
         ConfigError
-            Bad duration, ``$PEN_HAND_HANG_TIMEOUT``, ``$PEN_HAND_ALLOW_FOREIGN``, network or
+            Bad duration, ``$PEN_HAND_HANG_TIMEOUT``, ``$PEN_HAND_STARTUP_TIMEOUT``, ``$PEN_HAND_ALLOW_FOREIGN``, network or
             priority (one line naming it), before any process starts or any file is written.
         """
         duration = check_duration(self.duration) if self.duration is not None else cfg.get("pen_hand.duration")
         cfg = cfg.with_overrides({"pen_hand.duration": duration})
         try:
             hang_timeout_s()  # a bad $PEN_HAND_HANG_TIMEOUT is refused before any process starts
+            startup_timeout_s()  # and a bad $PEN_HAND_STARTUP_TIMEOUT
             allow_foreign()  # and a bad $PEN_HAND_ALLOW_FOREIGN
             if self.network not in NETWORKS:
                 raise ValueError(f"--network {self.network!r}: allowed: {', '.join(NETWORKS)}")
