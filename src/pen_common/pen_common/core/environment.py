@@ -68,6 +68,13 @@ VARIABLES: tuple[EnvironmentVariable, ...] = (
         "pen_hand.ros.watchdog",
     ),
     EnvironmentVariable(
+        "PEN_HAND_STARTUP_TIMEOUT",
+        "`60`",
+        "seconds the nodes may take to load (and the graph to connect after they loaded) before a run is "
+        "refused; a node still compiling its numba kernels, and using CPU, is waited for past it; a number > 0",
+        "pen_hand.ros.barrier",
+    ),
+    EnvironmentVariable(
         "PEN_HAND_EXECUTOR",
         "`events`",
         "`single` spins the nodes with rclpy's SingleThreadedExecutor (the graph benchmark's "
@@ -169,6 +176,14 @@ VARIABLES: tuple[EnvironmentVariable, ...] = (
         "`PEN_HAND_CONFIG` names one and there is no source tree",
         "pen_common.core.params",
         owner="ROS 2",
+    ),
+    EnvironmentVariable(
+        "NUMBA_CACHE_DIR",
+        "unset: `__pycache__` beside each kernel's source",
+        "where numba keeps the compiled kernels; `make venv` fills the default place, and a node that finds "
+        "an empty one compiles before it joins the graph (and says so)",
+        "pen_common.core.jit_warmup",
+        owner="numba",
     ),
     *(
         EnvironmentVariable(
