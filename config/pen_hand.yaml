@@ -55,6 +55,8 @@ pen_sim:
       smoothing: 100000.0         # 1/m, gamma in tanh(gamma s_x) [A-smoothing], nominal in r14-000065 [A-front] (round 1: 12612 [A-calibrated])
       damping_exponent_max: 2.0   # bound on |eta tanh(gamma s_x) v_x| in eq 2.3 [A-exp-bound]
       stick_velocity: 0.001       # m/s, v_lim: sliding -> adhesion below it [§2.2.2.2] ~1e-3
+      restick: after_reversal     # after a break-away below v_lim: stick again once the slip reverses or has
+                                  # passed v_lim (at_once: Fig 2.3 literally, chatters at the step's rate) [A-restick]
     hand:
       locked: false               # true: wrist and fingers held still (section 4.3 drop)
       servo:                      # eq 5.1, run by the hand at the physics rate [A-timing]

@@ -42,6 +42,8 @@ CONTROLLER_KINDS = ("study", "predictive")
 ACCELERATION_INSTANTS = ("end", "midpoint")
 #: when eq 2.2's δ̇₋ is taken (``pen_sim.contact.approach_speed_memory``) [A-approach-memory]
 APPROACH_MEMORIES = ("per_event", "per_compression")
+#: when a contact that broke away below v_lim may stick again (``pen_sim.friction.restick``) [A-restick]
+RESTICK_RULES = ("after_reversal", "at_once")
 
 
 class ConfigError(ValueError):
@@ -144,6 +146,13 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "friction.smoothing": _pos("1/m", "gamma of eq 2.3"),
         "friction.damping_exponent_max": _nonneg("", "bound on the exponent of eq 2.3"),
         "friction.stick_velocity": _pos("m/s", "v_lim, sliding -> adhesion [§2.2.2]"),
+        "friction.restick": Spec(
+            "str",
+            "",
+            doc="after a break-away below v_lim, stick again once the slip reverses or passes v_lim "
+            "(after_reversal) or at once (at_once, Fig 2.3 literally) [A-restick]",
+            choices=RESTICK_RULES,
+        ),
         "hand.locked": Spec("bool", doc="wrist and fingers held still"),
         "hand.servo.center_stiffness": _nonneg("N/m", "K_p,f of eq 5.1"),
         "hand.servo.center_damping": _nonneg("N s/m", "K_d,f of eq 5.1"),

@@ -127,6 +127,7 @@ class Friction:
     smoothing: float  # 1/m, gamma
     damping_exponent_max: float
     stick_velocity: float  # m/s, v_lim
+    restick: str  # after_reversal or at_once: sticking again after a break-away below v_lim [A-restick]
 
 
 @dataclass(frozen=True)

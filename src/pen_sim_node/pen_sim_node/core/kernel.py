@@ -9,7 +9,9 @@ Layout of the arrays (indices below are the only place they are defined):
 * ``cm`` contact memory, float64[2, NCM] per finger (see ``CM_*``): active, sticking,
   s_x (eq 2.4), δ̇₋ (eq 2.2), the pen side touched, compressing, δ at the onset of
   the contact event, a count of the contact's mode switches, and of its sliding →
-  adhesion switches with, at the last one, eq 2.5's F_t just before and eq 2.3's just after.
+  adhesion switches with, at the last one, eq 2.5's F_t just before and eq 2.3's just after;
+  what a sliding contact waits for to stick again (``CM_RESTICK``: 0, |v_x| < v_lim; ±1, v_x
+  of that sign, after a break-away below v_lim [A-restick]).
 * ``co`` contact outputs at the state's instant, float64[2, NCO] (see ``CO_*``).
 * ``aux`` float64[NAUX]: time of the last contact, q̈ at the state, applied
   efforts (wrist torque, upper and lower finger force, servo included).
@@ -64,8 +66,9 @@ from pen_sim_node.core.layout import (  # noqa: E402,F401
     CM_STICKS,
     CM_SLIDE_FORCE,
     CM_STICK_FORCE,
-) = range(11)
-NCM = 11
+    CM_RESTICK,
+) = range(12)
+NCM = 12
 # --- contact outputs ---
 (
     CO_ACTIVE,
@@ -121,11 +124,16 @@ NAUX = 5
     P_END_R,
     P_LOCATE,
     P_MEMORY,
-) = range(31)
-NP = 31
+    P_RESTICK,
+) = range(32)
+NP = 32
 #: ``P_MEMORY`` values: δ̇₋ remembered once per contact event (the study's literal reading), or
 #: refreshed at each new compression of a closed contact [A-approach-memory]
 MEMORY_PER_EVENT, MEMORY_PER_COMPRESSION = 0.0, 1.0
+#: ``P_RESTICK`` values: after a break-away below v_lim the contact sticks again at once (Fig 2.3
+#: read literally: it chatters at the step's rate), or once its slip has reversed or has risen
+#: above v_lim and fallen below it again [A-restick]
+RESTICK_AT_ONCE, RESTICK_AFTER_REVERSAL = 0.0, 1.0
 STATUS_OK, STATUS_NONFINITE = 0, 1
 #: most located events in one physics step; beyond, the step's end state is taken as it is
 MAX_EVENTS_PER_STEP = 8
@@ -282,12 +290,15 @@ def contact_geometry(cx, cy, cvx, cvy, y, P, cq, sq):
 
 
 @njit(inline="always", **JIT)
-def _contact(i, cx, cy, cvx, cvy, y, cm, co, P, cq, sq, cth, sth):
+def _contact(i, cx, cy, cvx, cvy, y, cm, co, P, cq, sq, cth, sth, h):
     """One fingertip (centre cx, cy; velocity cvx, cvy) against the pen, at the state ``y``.
 
-    Applies the contact's mode switches at this state (Fig 2.3), writes the outputs
-    and returns the force on the pen (fx, fy) and its torque about the pen's centre.
-    The adhesion spring s_x is integrated by the caller over the step (eq 2.4).
+    ``y`` is the state at the end of a (sub)step of length ``h`` (0: no step).  A contact
+    that was sticking over it first advances its adhesion spring, s_x += v_x h with the
+    slip speed v_x of this state, i.e. of the updated velocities (eq 2.4, semi-implicit
+    like the positions: docs/model.md, "Integrator stability").  Then applies the
+    contact's mode switches at this state (Fig 2.3), writes the outputs and returns the
+    force on the pen (fx, fy) and its torque about the pen's centre.
     """
     delta, delta_rate, vx_rel, s, sigma, mx, my, tx, ty, pcx, pcy = contact_geometry(cx, cy, cvx, cvy, y, P, cq, sq)
     alpha = y[Q] - y[TH]
@@ -326,6 +337,7 @@ def _contact(i, cx, cy, cvx, cvy, y, cm, co, P, cq, sq, cth, sth):
         cm[i, CM_COMPRESSING] = 1.0 if delta_rate > 0.0 else 0.0
         cm[i, CM_ONSET] = delta
         cm[i, CM_SWITCHES] += 1.0
+        cm[i, CM_RESTICK] = 0.0
         co[i, CO_FT] = 0.0
     else:
         if cm[i, CM_SIDE] != sigma:
@@ -333,7 +345,11 @@ def _contact(i, cx, cy, cvx, cvy, y, cm, co, P, cq, sq, cth, sth):
             # over, so the tangential memory changes sign with it (the force itself does not)
             cm[i, CM_SIDE] = sigma
             cm[i, CM_SPRING] = -cm[i, CM_SPRING]
+            cm[i, CM_RESTICK] = -cm[i, CM_RESTICK]
             co[i, CO_FT] = -co[i, CO_FT]
+        if cm[i, CM_STICK] != 0.0:
+            # eq 2.4 over the step, with the slip speed of the updated velocities
+            cm[i, CM_SPRING] += vx_rel * h
         if P[P_MEMORY] == MEMORY_PER_COMPRESSION:
             # δ̇₋ of this compression: reset when δ̇ turns positive, then its largest value [A-approach-memory]
             if delta_rate > 0.0:
@@ -348,10 +364,13 @@ def _contact(i, cx, cy, cvx, cvy, y, cm, co, P, cq, sq, cth, sth):
     ft = 0.0
     if P[P_FRICTION] != 0.0:
         mud_fn = P[P_MUD] * fn
-        if cm[i, CM_STICK] == 0.0 and abs(vx_rel) < P[P_VLIM]:
-            # sliding -> adhesion: s_x(t₀) such that eq 2.3 gives the sliding force of this
+        wait = cm[i, CM_RESTICK]
+        if cm[i, CM_STICK] == 0.0 and (abs(vx_rel) < P[P_VLIM] if wait == 0.0 else vx_rel * wait > 0.0):
+            # sliding -> adhesion (Fig 2.3; after a break-away below v_lim, once the slip has
+            # reversed [A-restick]): s_x(t₀) such that eq 2.3 gives the sliding force of this
             # instant (eq 2.6 with its sign [A-eq2.6-sign] and eq 2.3's factor [A-stick-continuity])
             cm[i, CM_STICK] = 1.0
+            cm[i, CM_RESTICK] = 0.0
             cm[i, CM_SWITCHES] += 1.0
             prev = co[i, CO_FT]
             slide = 0.0 if prev == 0.0 else math.copysign(mud_fn, prev)
@@ -373,16 +392,23 @@ def _contact(i, cx, cy, cvx, cvy, y, cm, co, P, cq, sq, cth, sth):
                     ft = mud_fn
                 else:
                     ft = math.copysign(mud_fn, ft)
-                if P[P_LOCATE] != 0.0 and abs(vx_rel) < P[P_VLIM]:
-                    # the same instant: still below v_lim, so Fig 2.3 sticks again at once,
-                    # from the sliding force (the chatter of [A-chatter], without a step of sliding)
-                    cm[i, CM_STICK] = 1.0
-                    cm[i, CM_SPRING] = stick_extension(ft, vx_rel, P)
+                if abs(vx_rel) < P[P_VLIM]:
+                    if P[P_RESTICK] == RESTICK_AFTER_REVERSAL:
+                        # still below v_lim: slide until v_x takes the sliding force's direction
+                        # (the slip reversed) or rises above v_lim [A-restick]
+                        cm[i, CM_RESTICK] = 1.0 if ft > 0.0 else -1.0
+                    elif P[P_LOCATE] != 0.0:
+                        # the same instant: still below v_lim, so Fig 2.3 read literally sticks
+                        # again at once, from the sliding force (the chatter of [A-restick])
+                        cm[i, CM_STICK] = 1.0
+                        cm[i, CM_SPRING] = stick_extension(ft, vx_rel, P)
         else:
             if vx_rel > 0.0:
                 ft = -mud_fn  # eq 2.5
             else:
                 ft = mud_fn
+            if wait != 0.0 and abs(vx_rel) >= P[P_VLIM]:
+                cm[i, CM_RESTICK] = 0.0  # above v_lim: Fig 2.3's rule again [A-restick]
     # force on the pen: the normal pushes it away from the finger, friction along t
     fx = -fn * mx + ft * tx
     fy = -fn * my + ft * ty
@@ -400,8 +426,9 @@ def _contact(i, cx, cy, cvx, cvy, y, cm, co, P, cq, sq, cth, sth):
 
 
 @njit(inline="always", **JIT)
-def _evaluate(y, cm, co, aux, P, cmd, t):
-    """Contact forces and accelerations at the state ``y`` (time ``t``).
+def _evaluate(y, cm, co, aux, P, cmd, t, h):
+    """Contact forces and accelerations at the state ``y`` (time ``t``), the end of a
+    (sub)step of length ``h`` over which the sticking contacts' springs advance (0: none).
 
     Returns (ẍ, ÿ, q̈, θ̈, r̈, r̈') of the pen's Newton-Euler equations and the hand's
     Lagrangian (docs/model.md, "Equations of motion").  Applies the contacts' mode
@@ -414,8 +441,8 @@ def _evaluate(y, cm, co, aux, P, cmd, t):
     cq, sq = math.cos(y[Q]), math.sin(y[Q])
     cux, cuy, vux, vuy = tip_motion(y, False, cth, sth)
     clx, cly, vlx, vly = tip_motion(y, True, cth, sth)
-    fux, fuy, tqu = _contact(0, cux, cuy, vux, vuy, y, cm, co, P, cq, sq, cth, sth)
-    flx, fly, tql = _contact(1, clx, cly, vlx, vly, y, cm, co, P, cq, sq, cth, sth)
+    fux, fuy, tqu = _contact(0, cux, cuy, vux, vuy, y, cm, co, P, cq, sq, cth, sth, h)
+    flx, fly, tql = _contact(1, clx, cly, vlx, vly, y, cm, co, P, cq, sq, cth, sth, h)
     if co[0, CO_ACTIVE] != 0.0 or co[1, CO_ACTIVE] != 0.0:
         aux[AUX_T_LAST_CONTACT] = t
     ax = (fux + flx) / mp
@@ -470,21 +497,13 @@ def _substep(y, acc, h):
     y[RL] += y[VRL] * h
 
 
-@njit(inline="always", **JIT)
-def _integrate_springs(cm, co, h):
-    """s_x += v_x h for each sticking contact, v_x of the step's start state (eq 2.4)."""
-    for i in range(2):
-        if cm[i, CM_STICK] != 0.0:
-            cm[i, CM_SPRING] += co[i, CO_SLIP] * h
-
-
 @njit(**JIT)
 def _guard(i, y, cm, co, P, h, kind):
     """Value of contact ``i``'s switching guard at ``y`` (the start state advanced by ``h``),
     modes held as in ``cm``; the switch happens where it turns positive.
 
     ``kind`` (0: find it): 1 contact begins (δ), 2 it ends (−δ), 3 sliding -> adhesion
-    (v_lim − |v_x|), 4 adhesion -> sliding (|F_t,s| − μ_s F_n).  Returns (kind, value).
+    (v_lim − |v_x|, or ±v_x after a break-away below v_lim [A-restick]), 4 adhesion -> sliding (|F_t,s| − μ_s F_n).  Returns (kind, value).
     """
     cx, cy, cvx, cvy = tip_motion(y, i == 1, math.cos(y[TH]), math.sin(y[TH]))
     delta, delta_rate, vx_rel, s, sigma, mx, my, tx, ty, pcx, pcy = contact_geometry(
@@ -508,12 +527,18 @@ def _guard(i, y, cm, co, P, h, kind):
     if kind == 2:
         return kind, -delta
     if kind == 3:
-        return kind, P[P_VLIM] - abs(vx_rel)
+        wait = cm[i, CM_RESTICK]
+        if wait == 0.0:
+            return kind, P[P_VLIM] - abs(vx_rel)
+        # after a break-away below v_lim: the slip's reversal [A-restick]
+        return kind, vx_rel * (wait if cm[i, CM_SIDE] == sigma else -wait)
     if delta < 0.0:
         return kind, -1.0
-    spring = cm[i, CM_SPRING] + co[i, CO_SLIP] * h
+    # the spring as _contact advances it: s_x + v_x h with this state's slip speed
+    spring = cm[i, CM_SPRING]
     if cm[i, CM_SIDE] != sigma:
         spring = -spring
+    spring += vx_rel * h
     fn = normal_force(delta, delta_rate, cm[i, CM_APPROACH], P)
     return kind, abs(adhesion_force(spring, vx_rel, P)) - P[P_MUS] * fn
 
@@ -618,7 +643,7 @@ def advance(y, cm, co, aux, P, cmd, t0, n_steps, rec, rec_every, rec_row, work):
     cm0 = work[2, : 2 * NCM].reshape((2, NCM))
     co0 = work[3, : 2 * NCO].reshape((2, NCO))
     # forces at the current state (its mode switches applied)
-    acc = _evaluate(y, cm, co, aux, P, cmd, t0)
+    acc = _evaluate(y, cm, co, aux, P, cmd, t0, 0.0)
     acc0 = acc
     for k in range(n_steps):
         t = t0 + k * dt
@@ -630,9 +655,8 @@ def advance(y, cm, co, aux, P, cmd, t0, n_steps, rec, rec_every, rec_row, work):
                 acc0 = acc
                 before = _switches(cm)
             _substep(y, acc, h_left)
-            _integrate_springs(cm, co, h_left)
             t_end = t + dt
-            acc = _evaluate(y, cm, co, aux, P, cmd, t_end)
+            acc = _evaluate(y, cm, co, aux, P, cmd, t_end, h_left)
             if not locate or h_left <= 0.0 or events >= MAX_EVENTS_PER_STEP or _switches(cm) == before:
                 break
             # a mode switch at the end of the (sub)step: locate it inside and restart there
@@ -641,9 +665,8 @@ def advance(y, cm, co, aux, P, cmd, t0, n_steps, rec, rec_every, rec_row, work):
                 break  # found at the end itself (or not found): the end state stands
             _copy_state(y0, cm0, co0, y, cm, co)
             _substep(y, acc0, h_event)
-            _integrate_springs(cm, co, h_event)
             h_left -= h_event
-            acc = _evaluate(y, cm, co, aux, P, cmd, t_end - h_left)
+            acc = _evaluate(y, cm, co, aux, P, cmd, t_end - h_left, h_event)
             events += 1
         for j in range(NSTATE):
             if not math.isfinite(y[j]):

@@ -68,6 +68,7 @@ def pack_params(cfg: Config) -> np.ndarray:
     P[K.P_END_R] = w.pen.end_radius
     P[K.P_LOCATE] = 1.0 if w.timing.locate_events else 0.0
     P[K.P_MEMORY] = K.MEMORY_PER_COMPRESSION if c.approach_speed_memory == "per_compression" else K.MEMORY_PER_EVENT
+    P[K.P_RESTICK] = K.RESTICK_AT_ONCE if f.restick == "at_once" else K.RESTICK_AFTER_REVERSAL
     return P
 
 
