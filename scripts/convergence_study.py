@@ -1,17 +1,20 @@
 #!/usr/bin/env python3
-"""Convergence study of the fixed physics step (issue 2, item 6; issue 10, item 3).
+"""Convergence study of the fixed physics step.
 
-For the section 4.3 drop (1 s) and an open-loop grasped oscillation
-(pen_sim_node.core.exercises.driven_grasp), run the plant at a ladder of steps, each
-half the previous, and report the rms change of q(t) (sampled every 1 ms) when
-the step is halved, relative to the rms of q.  Usage:
+For the section 4.3 drop (1 s), an open-loop grasped oscillation
+(pen_sim_node.core.exercises.driven_grasp) and the default closed loop (5 s at the
+configured ω, 19 rad/s: plant, sensors, estimator and controller in process), run at a
+ladder of steps, each half the previous, from 4× down to 1/8 of the configured
+``timing.physics_step``, and report the rms change of q(t) (sampled every 1 ms) when the
+step is halved, relative to the rms of q.  Usage:
 
-    .venv/bin/python scripts/convergence_study.py [--json] [--grasp-duration S] [--set key=value ...]
+    .venv/bin/python scripts/convergence_study.py [--json] [--grasp-duration S] [--closed-duration S]
+                                                  [--set key=value ...]
     .venv/bin/python scripts/convergence_study.py --table RESULT.json [UNLOCATED.json]
 
-Last line: JSON ``{"drop": {STEP: RMS_PCT, ...}, "grasp": {...}, "locate_events": ...,
-"rows": [...], "event_sensitivity": {...}}``: for each step (as text, "5e-05") the rms
-change of q(t) against twice that step, in percent.  ``--table`` prints the README's
+Last line: JSON ``{"drop": {STEP: RMS_PCT, ...}, "grasp": {...}, "closed": {...},
+"locate_events": ..., "rows": [...], "event_sensitivity": {...}}``: for each step (as
+text, "5e-05") the rms change of q(t) against twice that step, in percent.  ``--table`` prints the README's
 "Convergence" table from saved last lines (the second: the same study with
 ``--set timing.locate_events=false``), without running anything.
 """
@@ -31,8 +34,15 @@ from pen_sim_node.core import kernel as K
 from pen_sim_node.core.drop import DROP_DURATION, run_drop
 from pen_sim_node.core.exercises import driven_grasp
 
-STEPS = (1e-4, 5e-5, 2.5e-5, 1.25e-5, 6.25e-6)
+#: the ladder, as powers of two times the configured step (4x down to 1/8: three halvings below it)
+LADDER = (2, 1, 0, -1, -2, -3)
 OVERRIDES: list[str] = []  # --set, applied to every run
+
+
+def steps() -> list[float]:
+    """The ladder of steps [s] around the configured ``timing.physics_step`` (after --set)."""
+    dt = load_config(overrides=OVERRIDES).get("timing.physics_step")
+    return [dt * 2.0**k for k in LADDER]
 
 
 def q_of_drop(dt: float) -> np.ndarray:
@@ -48,7 +58,15 @@ def q_of_grasp(dt: float, duration: float) -> np.ndarray:
     return rows[:, K.REC["pen_angle"]]
 
 
-def event_sensitivity(dt: float = 2.5e-5, duration: float = 2.0) -> dict:
+def q_of_closed(dt: float, duration: float) -> np.ndarray:
+    """q(t) of the default closed loop (pen_hand.core.inprocess), fine rows every 1 ms."""
+    from pen_hand.core import inprocess
+
+    cfg = load_config(overrides=[*OVERRIDES, f"timing.physics_step={dt!r}"])
+    return np.asarray(inprocess.run(cfg, duration=duration, record_rate_hz=1000.0).fine["pen_angle"])
+
+
+def event_sensitivity(dt: float, duration: float = 2.0) -> dict:
     """How much of the grasp's rms change friction brings: the same run with and
     without friction, and a 1e-9 rad nudge of the initial angle at one step (the
     system is not chaotic)."""
@@ -78,12 +96,18 @@ def readme_table(result: dict, unlocated: dict | None = None) -> str:
     """The README's "Convergence" table (markdown) from the study's last-line JSON."""
     head = "| step [s] | drop: rms change of q(t) vs 2× step | grasp: rms change of q(t) vs 2× step |"
     rule = "| --- | --- | --- |"
+    closed = "closed" in result
+    if closed:
+        head += " closed loop: rms change of q(t) vs 2× step |"
+        rule += " --- |"
     if unlocated:
         head += " drop / grasp, events at whole steps |"
         rule += " --- |"
     lines = [head, rule]
     for step in result["drop"]:
         cells = [step, f"{result['drop'][step]:.4f} %", f"{result['grasp'][step]:.4f} %"]
+        if closed:
+            cells.append(f"{result['closed'][step]:.4f} %" if step in result["closed"] else "—")
         if unlocated:
             cells.append(f"{unlocated['drop'][step]:.4f} % / {unlocated['grasp'][step]:.4f} %")
         lines.append("| " + " | ".join(cells) + " |")
@@ -102,6 +126,7 @@ def main(argv=None) -> int:
     )
     ap.add_argument("--json", action="store_true", help="print only the JSON result")
     ap.add_argument("--grasp-duration", type=float, default=2.0, help="seconds of grasped oscillation")
+    ap.add_argument("--closed-duration", type=float, default=5.0, help="seconds of the default closed loop")
     ap.add_argument(
         "--set",
         dest="overrides",
@@ -117,9 +142,15 @@ def main(argv=None) -> int:
         return 0
     OVERRIDES[:] = args.overrides
     rows: list[dict[str, Any]] = []
-    for name, fn in (("drop", q_of_drop), ("grasp", lambda dt: q_of_grasp(dt, args.grasp_duration))):
+    cases = (
+        ("drop", q_of_drop),
+        ("grasp", lambda dt: q_of_grasp(dt, args.grasp_duration)),
+        ("closed", lambda dt: q_of_closed(dt, args.closed_duration)),
+    )
+    ladder = steps()
+    for name, fn in cases:
         prev = None
-        for dt in STEPS:
+        for dt in ladder:
             t0 = time.perf_counter()
             q = fn(dt)
             wall = time.perf_counter() - t0
@@ -140,10 +171,10 @@ def main(argv=None) -> int:
             rc = f"{r['rms_change_vs_2dt'] * 100:.4f} %" if "rms_change_vs_2dt" in r else "—"
             qc = f"{r['qmax_change_vs_2dt'] * 100:.4f} %" if "qmax_change_vs_2dt" in r else "—"
             print(f"| {r['case']} | {r['dt']:g} | {r['q_max']:.5f} | {rc} | {qc} |")
-    sens = event_sensitivity()
+    sens = event_sensitivity(ladder[LADDER.index(0)])
     if not args.json:
         print(
-            f"grasp, halving 2.5e-5 s: rms change {sens['rms_change_halving_friction'] * 100:.3f} % with friction, "
+            f"grasp, halving {ladder[LADDER.index(0)]:g} s: rms change {sens['rms_change_halving_friction'] * 100:.3f} % with friction, "
             f"{sens['rms_change_halving_frictionless'] * 100:.4f} % frictionless; a 1e-9 rad nudge at one step "
             f"moves q by at most {sens['max_change_after_1e-9_nudge']:.1e} rad"
         )
@@ -151,7 +182,7 @@ def main(argv=None) -> int:
         case: {
             f"{r['dt']:g}": r["rms_change_vs_2dt"] * 100 for r in rows if r["case"] == case and "rms_change_vs_2dt" in r
         }
-        for case in ("drop", "grasp")
+        for case in ("drop", "grasp", "closed")
     }
     locate = load_config(overrides=OVERRIDES).get("timing.locate_events")
     print(json.dumps({**by_case, "locate_events": locate, "rows": rows, "event_sensitivity": sens}))
