@@ -45,25 +45,27 @@ def steps() -> list[float]:
     return [dt * 2.0**k for k in LADDER]
 
 
-def q_of_drop(dt: float) -> np.ndarray:
+def q_of_drop(dt: float) -> tuple[np.ndarray, int]:
+    """q(t) of the drop every 1 ms, and its number of contact mode switches."""
     base = load_config(overrides=[*OVERRIDES, f"timing.physics_step={dt!r}"])
     res = run_drop(duration=DROP_DURATION, base=base, record_every=int(round(1e-3 / dt)))
     assert res.rows is not None  # record_every > 0: the rows are recorded
-    return res.rows[:, K.REC["pen_angle"]]
+    return res.rows[:, K.REC["pen_angle"]], res.contact_switches
 
 
-def q_of_grasp(dt: float, duration: float) -> np.ndarray:
+def q_of_grasp(dt: float, duration: float) -> tuple[np.ndarray, int]:
     cfg = load_config(overrides=[*OVERRIDES, f"timing.physics_step={dt!r}"])
-    _, rows = driven_grasp(cfg, duration=duration)
-    return rows[:, K.REC["pen_angle"]]
+    plant, rows = driven_grasp(cfg, duration=duration)
+    return rows[:, K.REC["pen_angle"]], plant.contact_switches()
 
 
-def q_of_closed(dt: float, duration: float) -> np.ndarray:
+def q_of_closed(dt: float, duration: float) -> tuple[np.ndarray, int]:
     """q(t) of the default closed loop (pen_hand.core.inprocess), fine rows every 1 ms."""
     from pen_hand.core import inprocess
 
     cfg = load_config(overrides=[*OVERRIDES, f"timing.physics_step={dt!r}"])
-    return np.asarray(inprocess.run(cfg, duration=duration, record_rate_hz=1000.0).fine["pen_angle"])
+    run = inprocess.run(cfg, duration=duration, record_rate_hz=1000.0)
+    return np.asarray(run.fine["pen_angle"]), int(run.meta["contact_switches"])
 
 
 def event_sensitivity(dt: float, duration: float = 2.0) -> dict:
@@ -152,9 +154,10 @@ def main(argv=None) -> int:
         prev = None
         for dt in ladder:
             t0 = time.perf_counter()
-            q = fn(dt)
+            q, switches = fn(dt)
             wall = time.perf_counter() - t0
             row = {"case": name, "dt": dt, "q_max": float(np.abs(q).max()), "wall_s": wall, "n": len(q)}
+            row["switches"] = switches
             if prev is not None:
                 n = min(len(prev), len(q))
                 diff = q[:n] - prev[:n]
@@ -165,12 +168,12 @@ def main(argv=None) -> int:
             rows.append(row)
             prev = q
     if not args.json:
-        print("| case | step [s] | q_max [rad] | rms change of q(t) vs 2x step | q_max change |")
-        print("| --- | --- | --- | --- | --- |")
+        print("| case | step [s] | q_max [rad] | rms change of q(t) vs 2x step | q_max change | contact switches |")
+        print("| --- | --- | --- | --- | --- | --- |")
         for r in rows:
             rc = f"{r['rms_change_vs_2dt'] * 100:.4f} %" if "rms_change_vs_2dt" in r else "—"
             qc = f"{r['qmax_change_vs_2dt'] * 100:.4f} %" if "qmax_change_vs_2dt" in r else "—"
-            print(f"| {r['case']} | {r['dt']:g} | {r['q_max']:.5f} | {rc} | {qc} |")
+            print(f"| {r['case']} | {r['dt']:g} | {r['q_max']:.5f} | {rc} | {qc} | {r['switches']} |")
     sens = event_sensitivity(ladder[LADDER.index(0)])
     if not args.json:
         print(

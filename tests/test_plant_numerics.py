@@ -66,7 +66,7 @@ def test_the_adhesion_spring_mode_does_not_grow():
 
 def _switches(plant):
     """All mode switches of both contacts so far (begin, end, stick, slip)."""
-    return float(plant.cm[:, K.CM_SWITCHES].sum())
+    return plant.contact_switches()
 
 
 def _drop_switches(dt):
@@ -91,33 +91,24 @@ def test_the_switch_count_converges_as_the_step_halves(count):
         assert abs(fine - coarse) < 0.1 * coarse, counts
 
 
-def _closed_loop_switches(dt, restick, monkeypatch):
+def _closed_loop_switches(dt, restick):
     from pen_hand.core import inprocess
-    from pen_sim_node.core import plant as plant_module
 
-    made = []
-
-    class Kept(plant_module.Plant):  # the run's plant, kept to read its contact memory
-        def __init__(self, *args, **kwargs):
-            super().__init__(*args, **kwargs)
-            made.append(self)
-
-    monkeypatch.setattr(inprocess, "Plant", Kept)
     cfg = load_config(overrides=[f"timing.physics_step={dt!r}", f"friction.restick={restick}"])
-    summary = inprocess.run(cfg, duration=5.0, record_rate_hz=None).summary()
-    assert not summary["pen_lost"]
-    return _switches(made[-1])
+    run = inprocess.run(cfg, duration=5.0, record_rate_hz=None)
+    assert not run.pen_lost
+    return run.meta["contact_switches"]
 
 
-def test_the_default_closed_loop_does_not_chatter(monkeypatch):
+def test_the_default_closed_loop_does_not_chatter():
     """The default closed loop (5 s at 19 rad/s): with Fig 2.3 read literally (``at_once``) a
     contact that breaks away below v_lim sticks again at once, and while its normal force fades
     (the upper fingertip lifting off) it breaks and sticks again at every step, so the count
     doubles when the step halves (1025 at 2.5e-5 s, 1872 at 1.25e-5 s); waiting for the slip to
     reverse (``after_reversal``, the default) makes it the same at both steps."""
-    literal = [_closed_loop_switches(dt, "at_once", monkeypatch) for dt in (DT, DT / 2)]
+    literal = [_closed_loop_switches(dt, "at_once") for dt in (DT, DT / 2)]
     assert literal[1] > 1.5 * literal[0], literal
-    counts = [_closed_loop_switches(dt, "after_reversal", monkeypatch) for dt in (DT, DT / 2)]
+    counts = [_closed_loop_switches(dt, "after_reversal") for dt in (DT, DT / 2)]
     assert abs(counts[1] - counts[0]) < 0.1 * counts[0], counts
     assert counts[0] < 0.5 * literal[0], (counts, literal)
 

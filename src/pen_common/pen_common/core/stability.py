@@ -12,18 +12,15 @@ determinant is 1 - γ dt), i.e. dt < 4 / (γ + sqrt(γ² + 4 ω²)).  The modes:
   present from t = 0 has no approach speed), on the pen against the finger,
   1/m = 1/m_p + 1/m_f (a contact at the pen's centre: the heaviest effective
   mass, so a step above this bound is unstable wherever the contact sits);
-* **adhesion spring** (eq 2.3): K_s on the pen's mass;
+* **adhesion spring** (eqs 2.3-2.4): both contacts' K_s on the pen's mass (its axial
+  mode), s_x advanced semi-implicitly with the updated slip speed like the positions;
 * **finger servo** (eq 5.1): K_p,f and K_d,f + K_v,f on the finger's mass.
 
 A config whose step exceeds the bound is refused
 (:func:`pen_common.core.params.cross_check`): it is a necessary condition,
 not a guarantee of accuracy (that is the convergence study's, docs/model.md
-"Integrator: a step").  With the defaults the contact mode binds at
-5.1e-4 s; measured: the default oscillation keeps the pen at 5e-4 s and
-loses it at 1e-3 s within 0.02 s.  The section 4.3 drop, whose contacts
-strike off-centre (1/m gains (L/2)²/I_p: 3× lighter at the pen's end), leaves
-the hand from 2e-4 s, below the bound; the default step 2.5e-5 s is 20×
-below it.
+"Integrator").  With the defaults the contact mode binds at 1.94e-4 s
+(the default ε = 0.2); the default step 2.5e-5 s is 7.8× below it.
 """
 
 from __future__ import annotations
@@ -63,7 +60,8 @@ def step_limits(shared: Mapping[str, Any], sim: Mapping[str, Any], beta: float) 
         delta = (m_p * g / (2.0 * mu_d * k)) ** (1.0 / a)  # eq 5.6's δ*
         inv_m = 1.0 / m_p + 1.0 / m_f  # a contact at the pen's centre: the heaviest, most benign case
         out["contact"] = mode_limit(a * k * delta ** (a - 1.0), k * beta * delta**a / floor, 1.0 / inv_m)
-        out["adhesion spring"] = mode_limit(sim["friction.stick_stiffness"], 0.0, m_p)
+        # both contacts' springs hold the pen along its axis: 2 K_s on m_p (the 150 Hz axial mode)
+        out["adhesion spring"] = mode_limit(2.0 * sim["friction.stick_stiffness"], 0.0, m_p)
     servo_c = sim["hand.servo.center_damping"] + sim["hand.servo.finger_damping"]
     out["finger servo"] = mode_limit(sim["hand.servo.center_stiffness"], servo_c, m_f)
     return out

@@ -151,6 +151,8 @@ def run(
             "record_every": record_every,
             "source": cfg.source,
             "controller": controller.kind,
+            # every contact mode switch of the run (begin, end, stick, slip; both fingertips)
+            "contact_switches": plant.contact_switches(),
         },
         timing={"command_age_ns": plant.command_ages_ns, "commands_held": plant.command_line.held},
     )

@@ -73,6 +73,7 @@ class DropResult:
     final_y: float
     final_angle: float
     lost_reason: str | None
+    contact_switches: int = 0  # every contact mode switch (begin, end, stick, slip; both fingertips)
     t: np.ndarray | None = field(repr=False, default=None)
     rows: np.ndarray | None = field(repr=False, default=None)
 
@@ -205,6 +206,7 @@ def run_drop(
         final_y=float(plant.y[K.Y]),
         final_angle=float(plant.y[K.Q]),
         lost_reason=lost,
+        contact_switches=plant.contact_switches(),
         t=t,
         rows=rows,
     )

@@ -320,6 +320,10 @@ class Plant:
             return f"no fingertip touched the pen for {since:.3f} s (> {self.max_no_contact:g} s)"
         return None
 
+    def contact_switches(self) -> int:
+        """Every mode switch of both contacts so far: begin, end, sliding → adhesion, adhesion → sliding."""
+        return int(self.cm[:, K.CM_SWITCHES].sum())
+
     def recorded(self) -> np.ndarray:
         """Recorded rows so far (columns: ``kernel.REC_COLUMNS``)."""
         return self.rec[: self.rec_rows]
