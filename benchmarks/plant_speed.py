@@ -3,9 +3,10 @@
 oscillating pen (pen_sim_node.core.exercises.driven_grasp) at the configured step,
 on one core.  JIT compile (or cache load) time is reported apart.
 
-    .venv/bin/python benchmarks/plant_speed.py [--duration S] [--repeat N] [--compare]
+    .venv/bin/python benchmarks/plant_speed.py [--duration S] [--repeat N] [--compare] [--set key=value ...]
 
-Last line: JSON with realtime_factor (best of --repeat), target_realtime_factor,
+Last line: JSON with realtime_factor (best of --repeat), realtime_factor_cpu (the same on the
+process's CPU time, for a machine shared with other load), target_realtime_factor,
 ok, jit_s, step_s; exit code 1 when the target (60x real time, issue 10) is missed.
 ``--compare`` also runs the same workload with ``timing.locate_events: false``,
 interleaved with the located runs (so that both see the same machine load), and
@@ -34,19 +35,28 @@ def main() -> int:
     ap.add_argument(
         "--compare", action="store_true", help="also time timing.locate_events=false, side by side (issue 10)"
     )
+    ap.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a parameter (repeatable), e.g. timing.physics_step=2e-05",
+    )
     args = ap.parse_args()
     t0 = time.perf_counter()
     from pen_sim_node.core.exercises import driven_grasp  # imports (and JIT-loads) the kernel
 
-    cfg = load_config()
+    cfg = load_config(overrides=args.overrides)
     driven_grasp(cfg, duration=0.002)  # compile or load from the numba cache
     jit_s = time.perf_counter() - t0
     unlocated = cfg.with_overrides({"timing.locate_events": False})
-    walls, walls_unlocated = [], []
+    walls, walls_unlocated, cpus = [], [], []
     for _ in range(args.repeat):
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), time.process_time()
         plant, _ = driven_grasp(cfg, duration=args.duration)
         walls.append(time.perf_counter() - t1)
+        cpus.append(time.process_time() - c1)
         if args.compare:
             t1 = time.perf_counter()
             plant_unlocated, _ = driven_grasp(unlocated, duration=args.duration)
@@ -57,6 +67,8 @@ def main() -> int:
         "sim_s": plant.t,
         "wall_s": wall,
         "realtime_factor": plant.t / wall,
+        # on the CPU time the process got (best of --repeat): what a loaded machine's wall clock hides
+        "realtime_factor_cpu": plant.t / min(cpus),
         "jit_s": jit_s,
         "step_s": cfg.get("timing.physics_step"),
         "steps": plant.steps,
