@@ -29,7 +29,7 @@
     base:
       inertia: 1.7584e-05         # kg m^2, wrist base about z0 [T1] 17584.0 g mm^2
     timing:
-      physics_step: 2.5e-05       # s, fixed integrator step [A-step] (scripts/convergence_study.py)
+      physics_step: 2.0e-05       # s, fixed integrator step [A-step]: the closed loop within 0.1 % of dt/2 (scripts/convergence_study.py)
       sensor_period: 0.01         # s, T_s: mechanoreceptor sampling, 100 Hz [§4.1]
       control_period: 0.01        # s, estimator + controller update period [A-timing]
       locate_events: true         # locate contact begin/end and stick/slip switches inside the physics step

@@ -20,7 +20,7 @@ A config whose step exceeds the bound is refused
 (:func:`pen_common.core.params.cross_check`): it is a necessary condition,
 not a guarantee of accuracy (that is the convergence study's, docs/model.md
 "Integrator").  With the defaults the contact mode binds at 1.94e-4 s
-(the default ε = 0.2); the default step 2.5e-5 s is 7.8× below it.
+(the default ε = 0.2); the default step 2e-5 s is 9.7× below it.
 """
 
 from __future__ import annotations

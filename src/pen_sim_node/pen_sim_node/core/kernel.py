@@ -17,7 +17,10 @@ Layout of the arrays (indices below are the only place they are defined):
   efforts (wrist torque, upper and lower finger force, servo included).
 * ``P`` parameters, float64[NP] (see ``P_*``; filled by ``plant.pack_params``).
 
-Each step is semi-implicit Euler with the forces of the step's start state.
+Each step is semi-implicit Euler with the forces of the step's start state: velocities
+first, then positions with the updated velocities, and each sticking contact's adhesion
+spring s_x with the slip speed of the updated state (eq 2.4; docs/model.md, "Integrator
+stability").
 With ``P_LOCATE`` on, a mode switch of a contact (begin, end, sliding → adhesion,
 adhesion → sliding) found at the end of a step is located inside it: the step is
 cut at the instant its guard crosses zero, the new mode starts there and the step
@@ -503,7 +506,8 @@ def _guard(i, y, cm, co, P, h, kind):
     modes held as in ``cm``; the switch happens where it turns positive.
 
     ``kind`` (0: find it): 1 contact begins (δ), 2 it ends (−δ), 3 sliding -> adhesion
-    (v_lim − |v_x|, or ±v_x after a break-away below v_lim [A-restick]), 4 adhesion -> sliding (|F_t,s| − μ_s F_n).  Returns (kind, value).
+    (v_lim − |v_x|, or ±v_x after a break-away below v_lim [A-restick]), 4 adhesion ->
+    sliding (|F_t,s| − μ_s F_n).  Returns (kind, value).
     """
     cx, cy, cvx, cvy = tip_motion(y, i == 1, math.cos(y[TH]), math.sin(y[TH]))
     delta, delta_rate, vx_rel, s, sigma, mx, my, tx, ty, pcx, pcy = contact_geometry(
