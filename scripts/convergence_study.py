@@ -4,7 +4,7 @@
 For the section 4.3 drop (1 s), an open-loop grasped oscillation
 (pen_sim_node.core.exercises.driven_grasp) and the default closed loop (5 s at the
 configured ω, 19 rad/s: plant, sensors, estimator and controller in process), run at a
-ladder of steps, each half the previous, from 4× down to 1/8 of the configured
+ladder of steps, each half the previous, from 2× down to 1/8 of the configured
 ``timing.physics_step``, and report the rms change of q(t) (sampled every 1 ms) when the
 step is halved, relative to the rms of q.  Usage:
 
@@ -34,8 +34,9 @@ from pen_sim_node.core import kernel as K
 from pen_sim_node.core.drop import DROP_DURATION, run_drop
 from pen_sim_node.core.exercises import driven_grasp
 
-#: the ladder, as powers of two times the configured step (4x down to 1/8: three halvings below it)
-LADDER = (2, 1, 0, -1, -2, -3)
+#: the ladder, as powers of two times the configured step (2x down to 1/8: three halvings below it; 4x of
+#: the default 2e-5 s would not divide the grasp driver's 1 ms)
+LADDER = (1, 0, -1, -2, -3)
 OVERRIDES: list[str] = []  # --set, applied to every run
 
 
