@@ -104,7 +104,7 @@ def test_the_default_closed_loop_does_not_chatter():
     """The default closed loop (5 s at 19 rad/s): with Fig 2.3 read literally (``at_once``) a
     contact that breaks away below v_lim sticks again at once, and while its normal force fades
     (the upper fingertip lifting off) it breaks and sticks again at every step, so the count
-    doubles when the step halves (1025 at 2.5e-5 s, 1872 at 1.25e-5 s); waiting for the slip to
+    doubles when the step halves (1233 at 2e-5 s, 2295 at 1e-5 s); waiting for the slip to
     reverse (``after_reversal``, the default) makes it the same at both steps."""
     literal = [_closed_loop_switches(dt, "at_once") for dt in (DT, DT / 2)]
     assert literal[1] > 1.5 * literal[0], literal
