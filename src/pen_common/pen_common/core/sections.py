@@ -36,6 +36,7 @@ from pen_common.core.spec import (
     JITTER_KINDS,
     PARAM,
     PLAYOUT_MODES,
+    RESTICK_RULES,
     derived,
     group,
     param,
@@ -184,6 +185,12 @@ class Friction:
     damping_exponent_max: float = param("bound on the exponent of eq 2.3", lo=0.0, source="[A-exp-bound]")
     stick_velocity: float = param(
         "v_lim, sliding -> adhesion", unit="m/s", lo=0.0, lo_open=True, source="[§2.2.2] [§2.2.2.2]"
+    )
+    restick: str = param(
+        "after a break-away below v_lim, stick again once the slip reverses or passes v_lim "
+        "(after_reversal) or at once (at_once, Fig 2.3 literally)",
+        choices=RESTICK_RULES,
+        source="[A-restick]",
     )
 
 

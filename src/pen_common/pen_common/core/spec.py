@@ -25,6 +25,7 @@ __all__ = [
     "CONTROLLER_KINDS",
     "ACCELERATION_INSTANTS",
     "APPROACH_MEMORIES",
+    "RESTICK_RULES",
     "FEEDBACK_READINGS",
     "GAIN_UNITS",
     "CONTROL_RATES",
@@ -48,6 +49,8 @@ CONTROLLER_KINDS = ("study", "predictive")
 ACCELERATION_INSTANTS = ("end", "midpoint")
 #: when eq 2.2's δ̇₋ is taken (``pen_sim.contact.approach_speed_memory``) [A-approach-memory]
 APPROACH_MEMORIES = ("per_event", "per_compression")
+#: when a contact that broke away below v_lim may stick again (``pen_sim.friction.restick``) [A-restick]
+RESTICK_RULES = ("after_reversal", "at_once")
 # -- readings of the study's wrist loop, eq 5.10 (``pen_controller.manipulation.*``) [A-readings]
 #: what eq 5.10 feeds back: the estimated pen angle q̂ (literal), the wrist angle θ̂ (a collocated servo), a blend
 FEEDBACK_READINGS = ("pen", "wrist", "blend")

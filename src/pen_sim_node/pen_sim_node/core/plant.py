@@ -68,6 +68,7 @@ def pack_params(cfg: Config) -> np.ndarray:
     P[K.P_END_R] = w.pen.end_radius
     P[K.P_LOCATE] = 1.0 if w.timing.locate_events else 0.0
     P[K.P_MEMORY] = K.MEMORY_PER_COMPRESSION if c.approach_speed_memory == "per_compression" else K.MEMORY_PER_EVENT
+    P[K.P_RESTICK] = K.RESTICK_AT_ONCE if f.restick == "at_once" else K.RESTICK_AFTER_REVERSAL
     return P
 
 
@@ -335,6 +336,10 @@ class Plant:
         if self.steps and since > self.max_no_contact:
             return f"no fingertip touched the pen for {since:.3f} s (> {self.max_no_contact:g} s)"
         return None
+
+    def contact_switches(self) -> int:
+        """Every mode switch of both contacts so far: begin, end, sliding → adhesion, adhesion → sliding."""
+        return int(self.cm[:, K.CM_SWITCHES].sum())
 
     def recorded(self) -> np.ndarray:
         """Recorded rows so far (columns: ``kernel.REC_COLUMNS``)."""
