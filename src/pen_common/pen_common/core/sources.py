@@ -19,7 +19,7 @@ from collections import Counter
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-__all__ = ["Publisher", "CommandSources", "participant_of", "PREFIX_HEX"]
+__all__ = ["Publisher", "CommandSources", "Senders", "participant_of", "PREFIX_HEX", "MAX_SENDERS"]
 
 #: the participant's part of an endpoint GID (the GUID prefix: 12 bytes), in hex digits
 PREFIX_HEX = 24
@@ -151,3 +151,109 @@ def strangers(
     if first <= named:
         out += sorted(UNNAMED.format(p) for p, names in by_participant.items() if not names)
     return out
+
+
+#: at most this many senders are told apart per topic (a stranger may open any number of publishers);
+#: the rest are counted together as :data:`OTHER_SENDERS`
+MAX_SENDERS = 32
+OTHER_SENDERS = "[other senders]"
+
+
+class Senders:
+    """Whose messages a consumer accepts on each topic: the participant of the node the topic table
+    names as its publisher, pinned by name from the DDS graph (each of the run's processes is one
+    participant); everyone else's are counted per topic and sender and never used.
+
+    Plain data: the node feeds it what the graph names (:meth:`update`) and asks, per message,
+    :meth:`accepts` with the GID (hex) the message came with.
+
+    A node name is pinned once exactly one participant hosts it; while two do, neither is
+    (:attr:`ambiguous`: which is the run's cannot be told), and a later one is a second node
+    (:attr:`second`), never accepted.
+
+    Parameters
+    ----------
+    ours : iterable of str
+        Full names (``/pen_sim``, ...) of the run's nodes.
+    """
+
+    def __init__(self, ours: Iterable[str]) -> None:
+        self.ours = set(ours)
+        self.pinned: dict[str, str] = {}  # node full name -> its participant
+        self.node_at: dict[str, str] = {}  # participant -> the run's node pinned to it
+        self.names: dict[str, str] = {}  # participant -> the node name the graph last gave it
+        self.ambiguous: dict[str, list[str]] = {}  # node name -> the participants hosting it, unpinned
+        self.second: set[tuple[str, str]] = set()  # (node name, participant) of a second node of a run's name
+        self.foreign: dict[str, Counter[str]] = {}  # topic -> ignored messages per sender
+
+    def update(self, publishers: Iterable[Publisher]) -> bool:
+        """Take in what the graph names now; True when a node was pinned by this call."""
+        hosts: dict[str, set[str]] = {}
+        for p in publishers:
+            if p.node:
+                self.names[p.participant] = p.node
+                if p.node in self.ours:
+                    hosts.setdefault(p.node, set()).add(p.participant)
+        pinned = False
+        for name, parts in hosts.items():
+            if name in self.pinned:
+                self.second |= {(name, q) for q in parts if q != self.pinned[name]}
+            elif len(parts) == 1 and name not in self.ambiguous:
+                (part,) = parts
+                if part in self.node_at:  # the participant is another of the run's nodes: not this one
+                    continue
+                self.pinned[name] = part
+                self.node_at[part] = name
+                pinned = True
+            else:
+                self.ambiguous[name] = sorted(parts | set(self.ambiguous.get(name, ())))
+        return pinned
+
+    def identified(self, expected: Iterable[str]) -> bool:
+        """Every node of ``expected`` pinned."""
+        return all(n in self.pinned for n in expected)
+
+    def accepts(self, gid: str, expected: Iterable[str]) -> bool | None:
+        """True: a message of one of the ``expected`` nodes; False: anyone else's; None: not known
+        yet (an expected node is not pinned and the sender's participant is not one of the run's)."""
+        part = participant_of(gid)
+        node = self.node_at.get(part)
+        if node is not None:
+            return node in expected
+        expected = tuple(expected)
+        if self.identified(expected):
+            return False  # every expected participant is known: this is not one of them
+        name = self.names.get(part)
+        if name and name not in self.ours:
+            return False  # the graph names it, and not as one of the run's nodes
+        return None
+
+    def describe(self, gid: str) -> str:
+        """A sender as reported: the node the graph names for its participant, and the participant."""
+        part = participant_of(gid)
+        return f"{self.names.get(part) or '[not named by the graph]'} (participant {part})"
+
+    def count_foreign(self, topic: str, gid: str) -> str:
+        """Count one ignored message of ``topic`` from ``gid``; returns the sender as counted."""
+        counts = self.foreign.setdefault(topic, Counter())
+        who = self.describe(gid)
+        if who not in counts and len(counts) >= MAX_SENDERS:
+            who = OTHER_SENDERS
+        counts[who] += 1
+        return who
+
+    def foreign_counts(self) -> dict[str, dict[str, int]]:
+        """``{topic: {sender: messages ignored}}``."""
+        return {t: dict(c) for t, c in self.foreign.items() if c}
+
+    def not_identified(self, expected: Iterable[str]) -> list[str]:
+        """Why the ``expected`` nodes are not all pinned yet (empty when they are)."""
+        out = []
+        for n in expected:
+            if n in self.pinned:
+                continue
+            if n in self.ambiguous:
+                out.append(f"{len(self.ambiguous[n])} participants host a node named {n}: which is the run's is unknown")
+            else:
+                out.append(f"{n} not yet named by the DDS graph")
+        return out

@@ -405,6 +405,15 @@ INFRASTRUCTURE_TOPICS = (
 )
 
 
+def expected_publishers(topic: str) -> frozenset[str]:
+    """Full names (``/pen_sim``) of the nodes whose messages on ``topic`` a consumer accepts: the
+    topic's publisher; on ``/diagnostics`` any node of the run (each announces itself and reports its
+    refusals there; the end of the run is taken from ``pen_sim``'s alone, :data:`RUN_STATUS`)."""
+    if topic == DIAGNOSTICS_TOPIC:
+        return frozenset("/" + n for n in (*NODES, RECORDER))
+    return frozenset({"/" + TOPIC[topic].publisher})
+
+
 def published_by(node: str) -> list[Topic]:
     """Topics ``node`` publishes."""
     return [t for t in TOPICS if t.publisher == node]

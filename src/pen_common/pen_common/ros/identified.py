@@ -31,7 +31,7 @@ from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message
 from rclpy.type_support import check_for_type_support
 
-__all__ = ["IdentifiedSubscription", "gid_hex"]
+__all__ = ["IdentifiedSubscription", "IdentifiedTaker", "gid_hex", "PARTICIPANT_HEX"]
 
 #: RMW_GID_STORAGE_SIZE of ROS 2 Jazzy's rmw (24 before Iron)
 GID_BYTES = 16
@@ -45,6 +45,8 @@ QUEUE_MAX = 1000
 QUEUE_FULL_PAUSE_S = 0.002
 #: a sample larger than this is dropped, not decoded (a command is ~100 bytes)
 MAX_SAMPLE_BYTES = 1 << 20
+#: the participant's part of a GID (the GUID prefix, 12 bytes) in hex digits
+PARTICIPANT_HEX = 24
 
 
 def gid_hex(gid) -> str:
@@ -111,8 +113,170 @@ def _libs():
     return _LIBS["rcl"], _LIBS["rcutils"]
 
 
+class _Entry:
+    """One subscription of an :class:`IdentifiedTaker`."""
+
+    __slots__ = ("handle", "msg_type", "topic", "callback", "on_error", "raw", "skip")
+
+    def __init__(self, handle, msg_type, topic, callback, on_error, raw):
+        self.handle = handle
+        self.msg_type = msg_type
+        self.topic = topic
+        self.callback = callback
+        self.on_error = on_error
+        self.raw = raw
+        #: participants (GUID prefix, hex) whose samples are counted but never decoded (strangers)
+        self.skip: set[str] = set()
+
+    def get_publisher_count(self) -> int:
+        with self.handle:
+            return self.handle.get_publisher_count()
+
+
+class IdentifiedTaker:
+    """Subscriptions whose every sample comes with its publisher's GID, taken by one thread.
+
+    :meth:`subscribe` adds one (``callback(msg, gid)`` on the node's executor, in the order the
+    samples were received across every subscription of the taker: rmw's ``received_timestamp``);
+    ``raw=True`` hands over the CDR bytes undecoded (the recorder).  A sample from a participant in
+    the subscription's ``skip`` set (a stranger already known) is not decoded: the callback gets
+    ``None`` and the GID, so a flood costs a take and a count, not a deserialisation.
+    """
+
+    def __init__(self, node) -> None:
+        _libs()  # here, not in the thread: a missing rcl is an error of the node's start-up
+        self._node = node
+        self._context = node.context
+        self._entries: list[_Entry] = []
+        self._queue: collections.deque = collections.deque()
+        self._errors: collections.deque = collections.deque()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._lock = threading.Lock()
+
+    def subscribe(
+        self,
+        msg_type,
+        topic: str,
+        qos: QoSProfile,
+        callback: Callable[[Any, str], None],
+        on_error: Callable[[str], None] | None = None,
+        raw: bool = False,
+    ) -> _Entry:
+        check_for_type_support(msg_type)
+        with self._node.handle:
+            handle = _rclpy.Subscription(self._node.handle, msg_type, topic, qos.get_c_qos_profile())
+        entry = _Entry(handle, msg_type, topic, callback, on_error, raw)
+        with self._lock:
+            self._entries = [*self._entries, entry]
+        if self._thread is None:
+            self._thread = threading.Thread(target=self._wait_and_take, name=f"take {topic} ...", daemon=True)
+            self._thread.start()
+        return entry
+
+    # ------------------------------------------------------------ the thread
+    def _wait_and_take(self) -> None:
+        rcl, rcutils = _libs()
+        allocator = rcutils.rcutils_get_default_allocator()
+        buf = _Uint8Array()
+        if rcutils.rcutils_uint8_array_init(ctypes.byref(buf), 512, ctypes.byref(allocator)) != 0:
+            self._errors.append((None, "could not allocate the take buffer"))
+            return
+        info = _MessageInfo()
+        wait_set = None
+        size = 0
+        try:
+            while not self._stop.is_set():
+                entries = self._entries
+                if len(entries) != size:  # a subscription was added: a wait set of the new size
+                    if wait_set is not None:
+                        wait_set.destroy_when_not_in_use()
+                    size = len(entries)
+                    wait_set = _rclpy.WaitSet(size, 0, 0, 0, 0, 0, self._context.handle)
+                assert wait_set is not None
+                wait_set.clear_entities()
+                for e in entries:
+                    with e.handle:
+                        wait_set.add_subscription(e.handle)
+                try:
+                    wait_set.wait(int(WAIT_SLICE_S * 1e9))
+                except Exception:  # the context is shutting down
+                    break
+                batch: list = []
+                for e in entries:
+                    self._take_all(rcl, e, buf, info, batch)
+                if batch:
+                    batch.sort(key=lambda item: item[0])  # in the order received, across the topics
+                    self._queue.extend(item[1:] for item in batch)
+                if batch or self._errors or self._queue:  # (a queue left: taken before the node was spun)
+                    executor = self._node.executor
+                    if executor is None:  # not spun yet: the samples wait in the queue
+                        continue
+                    try:
+                        executor.create_task(self._deliver)
+                    except Exception:  # the executor is shutting down
+                        break
+                if len(self._queue) >= QUEUE_MAX:
+                    # the executor is behind (a flood): leave the rest to DDS's own history (keep_last)
+                    self._stop.wait(QUEUE_FULL_PAUSE_S)
+        finally:
+            rcutils.rcutils_uint8_array_fini(ctypes.byref(buf))
+            if wait_set is not None:
+                wait_set.destroy_when_not_in_use()
+
+    def _take_all(self, rcl, e: _Entry, buf, info, batch: list) -> None:
+        """Take every sample waiting on ``e`` (at most up to a full queue) into ``batch``."""
+        while not self._stop.is_set() and len(self._queue) + len(batch) < QUEUE_MAX:
+            with e.handle:
+                ret = rcl.rcl_take_serialized_message(e.handle.pointer, ctypes.byref(buf), ctypes.byref(info), None)
+            if ret == RCL_RET_SUBSCRIPTION_TAKE_FAILED:
+                return
+            if ret != 0:
+                self._errors.append((e, f"rcl_take_serialized_message returned {ret}"))
+                self._stop.wait(WAIT_SLICE_S)  # never a busy loop on a failing take
+                return
+            gid = bytes(info.publisher_gid.data).hex()
+            if buf.buffer_length > MAX_SAMPLE_BYTES:
+                self._errors.append((e, f"a sample of {buf.buffer_length} bytes (more than {MAX_SAMPLE_BYTES})"))
+                continue
+            if gid[:PARTICIPANT_HEX] in e.skip:
+                batch.append((info.received_timestamp, e, None, gid))
+                continue
+            data = ctypes.string_at(buf.buffer, buf.buffer_length)
+            if e.raw:
+                batch.append((info.received_timestamp, e, data, gid))
+                continue
+            try:
+                msg = deserialize_message(data, e.msg_type)
+            except Exception as exc:  # not a valid sample of the type: refused, never a crash
+                self._errors.append((e, f"undecodable sample from publisher {gid}: {exc}"))
+                continue
+            batch.append((info.received_timestamp, e, msg, gid))
+
+    # ----------------------------------------------------- the node's thread
+    def _deliver(self) -> None:
+        while self._errors:
+            e, reason = self._errors.popleft()
+            if e is not None and e.on_error is not None:
+                e.on_error(reason)
+        while self._queue:
+            e, msg, gid = self._queue.popleft()
+            e.callback(msg, gid)
+
+    def destroy(self) -> None:
+        """Stop the thread and destroy the subscriptions (idempotent)."""
+        if self._stop.is_set():
+            return
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2 * WAIT_SLICE_S + 1.0)
+        for e in self._entries:
+            e.handle.destroy_when_not_in_use()
+
+
 class IdentifiedSubscription:
-    """Subscribe to ``topic`` and call ``callback(msg, gid)`` on the node's executor for each sample.
+    """Subscribe to ``topic`` and call ``callback(msg, gid)`` on the node's executor for each sample:
+    an :class:`IdentifiedTaker` of one subscription.
 
     ``on_error(reason)`` (optional) hears of a sample that could not be read (it is dropped: never a
     crash). :meth:`get_publisher_count` is that of a subscription; :meth:`destroy` ends the thread.
@@ -127,99 +291,13 @@ class IdentifiedSubscription:
         callback: Callable[[Any, str], None],
         on_error: Callable[[str], None] | None = None,
     ) -> None:
-        check_for_type_support(msg_type)
-        _libs()  # here, not in the thread: a missing rcl is an error of the node's start-up
-        self.msg_type = msg_type
         self.topic = topic
-        self.callback = callback
-        self.on_error = on_error
-        with node.handle:
-            self.handle = _rclpy.Subscription(node.handle, msg_type, topic, qos.get_c_qos_profile())
-        self._context = node.context
-        self._queue: collections.deque = collections.deque()
-        self._errors: collections.deque = collections.deque()
-        self._stop = threading.Event()
-        self._node = node
-        self._thread = threading.Thread(target=self._wait_and_take, name=f"take {topic}", daemon=True)
-        self._thread.start()
+        self._taker = IdentifiedTaker(node)
+        self._entry = self._taker.subscribe(msg_type, topic, qos, callback, on_error)
 
     def get_publisher_count(self) -> int:
-        with self.handle:
-            return self.handle.get_publisher_count()
-
-    # ------------------------------------------------------------ the thread
-    def _wait_and_take(self) -> None:
-        rcl, rcutils = _libs()
-        allocator = rcutils.rcutils_get_default_allocator()
-        buf = _Uint8Array()
-        if rcutils.rcutils_uint8_array_init(ctypes.byref(buf), 512, ctypes.byref(allocator)) != 0:
-            self._errors.append("could not allocate the take buffer")
-            return
-        wait_set = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, self._context.handle)
-        info = _MessageInfo()
-        try:
-            while not self._stop.is_set():
-                wait_set.clear_entities()
-                with self.handle:
-                    wait_set.add_subscription(self.handle)
-                try:
-                    wait_set.wait(int(WAIT_SLICE_S * 1e9))
-                except Exception:  # the context is shutting down
-                    break
-                took = False
-                while not self._stop.is_set():
-                    if len(self._queue) >= QUEUE_MAX:
-                        # the executor is behind (a flood): leave the rest to DDS's own history (keep_last)
-                        self._stop.wait(QUEUE_FULL_PAUSE_S)
-                        break
-                    with self.handle:
-                        ret = rcl.rcl_take_serialized_message(
-                            self.handle.pointer, ctypes.byref(buf), ctypes.byref(info), None
-                        )
-                    if ret == RCL_RET_SUBSCRIPTION_TAKE_FAILED:
-                        break
-                    if ret != 0:
-                        self._errors.append(f"rcl_take_serialized_message returned {ret}")
-                        self._stop.wait(WAIT_SLICE_S)  # never a busy loop on a failing take
-                        break
-                    took = True
-                    gid = bytes(info.publisher_gid.data).hex()
-                    if buf.buffer_length > MAX_SAMPLE_BYTES:
-                        self._errors.append(f"a sample of {buf.buffer_length} bytes (more than {MAX_SAMPLE_BYTES})")
-                        continue
-                    data = ctypes.string_at(buf.buffer, buf.buffer_length)
-                    try:
-                        msg = deserialize_message(data, self.msg_type)
-                    except Exception as exc:  # not a valid sample of the type: refused, never a crash
-                        self._errors.append(f"undecodable sample from publisher {gid}: {exc}")
-                        continue
-                    self._queue.append((msg, gid))
-                if took or self._errors or self._queue:  # (a queue left: taken before the node was spun)
-                    executor = self._node.executor
-                    if executor is None:  # not spun yet: the samples wait in the queue
-                        continue
-                    try:
-                        executor.create_task(self._deliver)
-                    except Exception:  # the executor is shutting down
-                        break
-        finally:
-            rcutils.rcutils_uint8_array_fini(ctypes.byref(buf))
-            wait_set.destroy_when_not_in_use()
-
-    # ----------------------------------------------------- the node's thread
-    def _deliver(self) -> None:
-        while self._errors:
-            reason = self._errors.popleft()
-            if self.on_error is not None:
-                self.on_error(reason)
-        while self._queue:
-            msg, gid = self._queue.popleft()
-            self.callback(msg, gid)
+        return self._entry.get_publisher_count()
 
     def destroy(self) -> None:
         """Stop the thread and destroy the subscription (idempotent)."""
-        if self._stop.is_set():
-            return
-        self._stop.set()
-        self._thread.join(timeout=2 * WAIT_SLICE_S + 1.0)
-        self.handle.destroy_when_not_in_use()
+        self._taker.destroy()

@@ -48,6 +48,7 @@ from pen_common.core.validate import InvalidMessage, Rejections
 from pen_common.ros import graph
 from pen_common.ros.inbound import check_input
 from pen_common.ros.parameters import node_config
+from pen_common.ros.senders import SenderGate
 from pen_common.ros.stage_timing import StageTiming
 from pen_common.ros.sync import StampSync
 
@@ -196,6 +197,15 @@ class ShellNode(Node):
         self.rejections = Rejections()
         self._ready_timer: Timer | None = None
         self._announced = False
+        self._gate: SenderGate | None = None
+
+    @property
+    def gate(self) -> SenderGate:
+        """This node's identified subscriptions: each input accepted from its expected publisher only
+        (:mod:`pen_common.ros.senders`)."""
+        if self._gate is None:
+            self._gate = SenderGate(self, self.refuse)
+        return self._gate
 
     # ------------------------------------------------------------ parameters
     def _die(self, reason: str) -> None:
@@ -273,7 +283,8 @@ class ShellNode(Node):
 
         A message that fails :func:`pen_common.ros.inbound.check_input` (bad
         stamp, a stamp ahead of this node's clock, wrong shape, non-finite) is
-        refused (:meth:`refuse`) before it can enter a sample."""
+        refused (:meth:`refuse`) before it can enter a sample; a message from anyone but the topic's
+        expected publisher never reaches it (:attr:`gate`)."""
         topics = tuple(topics)
         sync = StampSync(len(topics))
 
@@ -295,7 +306,11 @@ class ShellNode(Node):
                 timing.mark(stamp, "out")
 
         for slot, topic in enumerate(topics):
-            self.subscribe(topic, lambda msg, slot=slot: on_input(slot, msg))
+            t = graph.TOPIC[topic]
+            # only the topic's expected publisher's messages come through (a stranger's are counted)
+            self.subs[topic] = self.gate.subscribe(
+                message_class(t.type), topic, qos_profile(t.qos), lambda msg, gid, slot=slot: on_input(slot, msg)
+            )
 
     def publishers_of(self, topic: str) -> str:
         """Who publishes ``topic`` now (the nodes the DDS graph names, those outside the topic table marked)."""
@@ -369,7 +384,14 @@ class ShellNode(Node):
                 continue
             if sub.get_publisher_count() < 1:
                 out.append(f"{name} (no publisher)")
+        if self._gate is not None:  # whom to accept must be known before the first sample
+            out += self._gate.waiting()
         return out
+
+    def destroy_node(self) -> None:
+        if self._gate is not None:
+            self._gate.destroy()  # its taking thread first
+        super().destroy_node()
 
     def start_ready_announcements(self, period: float = 0.05) -> None:
         """Publish ``<node>: graph`` OK on /diagnostics while every own endpoint is

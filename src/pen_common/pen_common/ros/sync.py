@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import collections
+
 __all__ = ["StampSync"]
 
 
@@ -18,17 +20,20 @@ class StampSync:
     the time the sample stands for), and that is a sample of its own.
     """
 
-    def __init__(self, n_inputs: int, keep: int = 8):
+    def __init__(self, n_inputs: int, keep: int = 8, remember: int = 64):
         self.n = n_inputs
         self.keep = keep
         self.pending: dict[int, list] = {}
         self.last_done = -1
         self.dropped = 0
+        #: the stamps of the last ``remember`` messages or partial rows dropped (to name them)
+        self.dropped_stamps: collections.deque[int] = collections.deque(maxlen=remember)
 
     def add(self, slot: int, t_ns: int, msg):
         """Message ``msg`` of stamp ``t_ns`` on input ``slot``; the complete row of that stamp, or None."""
         if t_ns < self.last_done:
             self.dropped += 1
+            self.dropped_stamps.append(t_ns)
             return None
         row = self.pending.get(t_ns)
         if row is None:
@@ -38,6 +43,7 @@ class StampSync:
                 oldest = min(self.pending)
                 del self.pending[oldest]
                 self.dropped += 1
+                self.dropped_stamps.append(oldest)
         if row[slot] is None:
             row[self.n] += 1
         row[slot] = msg
@@ -47,5 +53,6 @@ class StampSync:
         for old in [s for s in self.pending if s < t_ns]:
             del self.pending[old]
             self.dropped += 1
+            self.dropped_stamps.append(old)
         self.last_done = t_ns
         return row[: self.n]

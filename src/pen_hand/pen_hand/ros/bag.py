@@ -36,9 +36,47 @@ __all__ = [
     "load_run_config",
     "summary_from_bag",
     "trajectory_from_bag",
+    "read_sourced_messages",
+    "SampleLoss",
 ]
 
 PER_SAMPLE = [t.name for t in graph.TOPICS if t.per_sample]
+#: MCAP channel metadata of the recorder: whose messages the channel holds, ``expected`` (the topic
+#: table's publisher) or ``stranger``; and :data:`SENDER_NODE_KEY`, the sender as named
+SENDER_KEY = "pen_hand.publisher"
+SENDER_NODE_KEY = "pen_hand.sender"
+EXPECTED, STRANGER = "expected", "stranger"
+#: the bag's custom data: the run's nodes by DDS participant, and the strangers' messages per topic and sender
+PUBLISHERS_KEY = "pen_hand.publishers"
+FOREIGN_KEY = "pen_hand.messages_foreign"
+
+
+class SampleLoss(ValueError):
+    """Assembling a trajectory would drop samples the bag holds (the text names them)."""
+
+
+def sender_metadata(kind: str, who: str) -> dict[str, str]:
+    """The channel metadata that says whose messages a bag channel holds."""
+    return {SENDER_KEY: kind, SENDER_NODE_KEY: who}
+
+
+def _samples_named(stamps: Iterable[int], period_ns: int, limit: int = 12) -> str:
+    """Stamps [ns] as sample ranges: ``samples 434-465 (t = 4.340-4.650 s), 700 (t = 7.000 s)``."""
+    ks = sorted({int(round(t / period_ns)) for t in stamps})
+    runs: list[list[int]] = []
+    for k in ks:
+        if runs and k == runs[-1][1] + 1:
+            runs[-1][1] = k
+        else:
+            runs.append([k, k])
+    parts = [
+        f"{a} (t = {a * period_ns * 1e-9:.3f} s)"
+        if a == b
+        else f"{a}-{b} (t = {a * period_ns * 1e-9:.3f}-{b * period_ns * 1e-9:.3f} s)"
+        for a, b in runs[:limit]
+    ]
+    more = f" and {len(runs) - limit} more ranges" if len(runs) > limit else ""
+    return f"{len(ks)} sample(s): " + ", ".join(parts) + more
 #: the bag's custom data (metadata.yaml) holding the recorder's wall-clock receive times [ns] of the
 #: first /clock and of the last stamped command: ``wall_s`` of a bag whose log time is sim time
 WALL_KEYS = ("pen_hand.wall_ns.first_clock", "pen_hand.wall_ns.last_command")
@@ -108,8 +146,10 @@ def trajectory_from_messages(
     counts = {t.name: 0 for t in graph.TOPICS}
     counts.update({name: 0 for name, _ in graph.INFRASTRUCTURE_TOPICS})
     groups = (TRUTH_TOPICS, PERCEPTION_TOPICS, ESTIMATE_TOPICS)
-    # each group's messages matched into samples as the nodes match them (StampSync, after the same checks)
-    syncs = [StampSync(len(g)) for g in groups]
+    # each group's messages matched into samples as the nodes match them (StampSync, after the same checks);
+    # the bag is finite, so every partial row is kept until it completes (the recorder may have taken one
+    # topic's messages well after another's)
+    syncs = [StampSync(len(g), keep=2**62, remember=2**62) for g in groups]
     slot_of = {name: (gi, si) for gi, g in enumerate(groups) for si, name in enumerate(g)}
     rows: list[list] = [[] for _ in groups]
     refused: dict[str, int] = {}
@@ -118,8 +158,14 @@ def trajectory_from_messages(
     clock_ns = 0  # sim time before the first /clock, as a node's clock reads then
     found_outcome = None
     last_held = None
-    for topic, t_recv, msg in messages:
+    foreign: dict[str, dict[str, int]] = {}
+    for item in messages:
+        topic, t_recv, msg = item[0], item[1], item[2]
         counts[topic] = counts.get(topic, 0) + 1
+        if len(item) > 3 and item[3] is not None:  # a stranger's (the recorder's sender record): never used
+            by_sender = foreign.setdefault(topic, {})
+            by_sender[item[3]] = by_sender.get(item[3], 0) + 1
+            continue
         if topic in slot_of:
             try:
                 stamp = check_input(topic, msg, clock_ns)
@@ -158,6 +204,7 @@ def trajectory_from_messages(
     estimated = [estimate_from_messages(*row) for row in rows[2]]
     issued = commands
     if lockstep:
+        _check_lockstep_complete(syncs, truths, perceived, estimated, cfg)
         n = min(len(truths), len(perceived), len(estimated))  # a run cut in the middle of a sample ends before it
         # the command of sample k is the first valid one stamped t_k: the one the simulator stepped on
         answer: dict[int, Any] = {}
@@ -193,15 +240,42 @@ def trajectory_from_messages(
         meta={"source": "node graph", "pairing": "order" if lockstep else "stamp"},
         timing=timing,
     )
-    return traj, counts, {"wall_s": wall, "outcome": outcome, "refused": refused}
+    return traj, counts, {"wall_s": wall, "outcome": outcome, "refused": refused, "foreign": foreign}
 
 
-def summary_of(traj, counts: dict, outcome: dict, refused: dict | None = None) -> dict:
+def _check_lockstep_complete(syncs, truths, perceived, estimated, cfg: Config) -> None:
+    """Lockstep pairs sample k's messages by order: one lost message would shift every later pair, and a
+    sample whose messages the bag holds must not vanish.  So a message that matched no complete sample
+    (a partial sample in the middle of the run), or a run of truths with no perception or estimate
+    beyond the one sample a cut run may end in, fails loudly (:class:`SampleLoss`), naming the samples."""
+    period_ns = int(round(cfg.get("timing.sensor_period") * 1e9))
+    partial = sorted({t for sync in syncs for t in sync.dropped_stamps})
+    if partial:
+        raise SampleLoss(
+            f"the bag holds {_samples_named(partial, period_ns)} whose messages make no complete sample "
+            "(a message lost in the middle of a lockstep run); the trajectory would drop them or pair "
+            "the samples after them wrongly: refused"
+        )
+    n = min(len(truths), len(perceived), len(estimated))
+    if len(truths) - n > 1:  # in lockstep one sample at most is in flight when a run is cut
+        stamps = [tr.t_ns for tr in truths[n:-1]]
+        raise SampleLoss(
+            f"the bag holds the truth of {_samples_named(stamps, period_ns)} with no perception or estimate "
+            f"({len(truths)} truths, {len(perceived)} perceptions, {len(estimated)} estimates): the trajectory "
+            "would drop them: refused"
+        )
+
+
+def summary_of(
+    traj, counts: dict, outcome: dict, refused: dict | None = None, foreign: dict | None = None
+) -> dict:
     """The figures of summary.json that the messages determine (the hand's command ages from its report)."""
     s = traj.summary()
     s["message_counts"] = dict(counts)
     # messages of the bag refused by the checks the nodes apply (pen_common.core.validate), by topic
     s["messages_refused"] = dict(refused or {})
+    # messages of the bag from anyone but each topic's expected publisher, per topic and sender (never used)
+    s["messages_foreign"] = dict(foreign or {})
     for key in (
         "commands_held",
         "command_age_ms_p50",
@@ -226,6 +300,34 @@ def read_messages(bag_path: str | Path):
     with Reader(Path(bag_path)) as reader:
         for conn, t, raw in reader.messages():
             yield conn.topic, t, typestore.deserialize_cdr(raw, conn.msgtype)
+
+
+def read_sourced_messages(bag_path: str | Path):
+    """(topic, receive time, message, sender) of every message of a bag, in log-time order; ``sender`` is
+    None for the topic's expected publisher and the stranger as the recorder named it otherwise (the MCAP
+    channel's :data:`SENDER_KEY`; a bag without it, an older one, counts every message as expected).
+    A stranger's message that does not decode is yielded as None: it is counted, never used."""
+    from mcap.reader import make_reader
+    from rosbags.typesys import Stores, get_typestore
+
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    bag_path = Path(bag_path)
+    files = sorted(bag_path.glob("*.mcap"))
+    if not files:
+        raise FileNotFoundError(f"no .mcap file in {bag_path}")
+    for path in files:
+        with path.open("rb") as fh:
+            for schema, channel, message in make_reader(fh).iter_messages(log_time_order=True):
+                stranger = channel.metadata.get(SENDER_KEY) == STRANGER
+                who = channel.metadata.get(SENDER_NODE_KEY, "[unnamed]") if stranger else None
+                type_name = schema.name if schema is not None else ""
+                try:
+                    msg = typestore.deserialize_cdr(message.data, type_name)
+                except Exception:
+                    if not stranger:
+                        raise
+                    msg = None
+                yield channel.topic, message.log_time, msg, who
 
 
 def bag_wall_ns(bag_path: str | Path) -> tuple[int, int] | None:
@@ -254,8 +356,10 @@ def summary_from_bag(run_dir: str | Path) -> dict:
     run_dir = Path(run_dir)
     cfg = load_run_config(run_dir)
     bag_dir = run_dir / "bag"
-    traj, counts, extras = trajectory_from_messages(read_messages(bag_dir), cfg, wall_ns=bag_wall_ns(bag_dir))
-    return summary_of(traj, counts, extras["outcome"], extras["refused"])
+    traj, counts, extras = trajectory_from_messages(
+        read_sourced_messages(bag_dir), cfg, wall_ns=bag_wall_ns(bag_dir)
+    )
+    return summary_of(traj, counts, extras["outcome"], extras["refused"], extras["foreign"])
 
 
 def trajectory_from_bag(run_dir: str | Path):
@@ -263,6 +367,6 @@ def trajectory_from_bag(run_dir: str | Path):
     run_dir = Path(run_dir)
     bag_dir = run_dir / "bag"
     traj, _, _ = trajectory_from_messages(
-        read_messages(bag_dir), load_run_config(run_dir), wall_ns=bag_wall_ns(bag_dir)
+        read_sourced_messages(bag_dir), load_run_config(run_dir), wall_ns=bag_wall_ns(bag_dir)
     )
     return traj

@@ -176,6 +176,8 @@ def _recover_into(mcap: Path, new_bag: Path, report: RepairReport) -> None:
                                 typestore=typestore,
                                 serialization_format=rec.message_encoding,
                                 offered_qos_profiles=parse_qos(rec.metadata.get("offered_qos_profiles", "")),
+                                # who published the channel's messages (the recorder's sender record) kept
+                                channel_metadata={k: v for k, v in rec.metadata.items() if k != "offered_qos_profiles"},
                             )
                         elif isinstance(rec, Message):
                             writer.write(connections[rec.channel_id], rec.log_time, rec.data)
@@ -283,7 +285,7 @@ def _rebuild_summary(run: Path, report: RepairReport) -> None:
     if not missing:
         return
     cfg = bagread.load_run_config(run)
-    traj, counts, extras = bagread.trajectory_from_messages(bagread.read_messages(run / "bag"), cfg)
+    traj, counts, extras = bagread.trajectory_from_messages(bagread.read_sourced_messages(run / "bag"), cfg)
     target = files["trajectory.npz"]
     try:
         if "trajectory.npz" in missing:
@@ -291,7 +293,7 @@ def _rebuild_summary(run: Path, report: RepairReport) -> None:
             report.written.append("trajectory.npz")
         target = files["summary.json"]
         if "summary.json" in missing:
-            s = bagread.summary_of(traj, counts, extras["outcome"], extras["refused"])
+            s = bagread.summary_of(traj, counts, extras["outcome"], extras["refused"], extras["foreign"])
             s.update(
                 {
                     "summary_source": "bag (rosbags), after pen-hand bag repair",

@@ -35,7 +35,7 @@ from typing import Final
 
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.enums import CompressionMode
-from rosbags.rosbag2.storage_mcap import McapWriter, PendingChunk
+from rosbags.rosbag2.storage_mcap import Channel, McapWriter, PendingChunk, write_channel, write_string
 
 __all__ = ["BAG_VERSION", "FLUSH_PERIOD_S", "LOSS_WINDOW_S", "BagWriter"]
 
@@ -117,6 +117,28 @@ class FlushingMcapWriter(McapWriter):
         fd = os.dup(buffered.fileno())
         buffered.close()
         self.bio = _ChunkFile(fd, position)  # type: ignore[assignment]
+        #: extra MCAP channel metadata of the next channel added (BagWriter.add_connection)
+        self.extra_metadata: dict[str, str] = {}
+
+    def add_connection(self, connection, offered_qos_profiles: str) -> None:
+        """rosbags' channel record, with :attr:`extra_metadata` beside ``offered_qos_profiles``."""
+        metadata = BytesIO()
+        write_string(metadata, "offered_qos_profiles")
+        write_string(metadata, offered_qos_profiles)
+        for key, value in self.extra_metadata.items():
+            write_string(metadata, key)
+            write_string(metadata, value)
+        self.channels.append(
+            Channel(
+                connection.id,
+                connection.msgtype,
+                connection.topic,
+                connection.ext.serialization_format,
+                metadata.getvalue(),
+            )
+        )
+        self.channel_stats[connection.id] = 0
+        write_channel(self.chunk.bio, self.channels[-1], self.schemas)
 
     @property
     def _file(self) -> _ChunkFile:
@@ -155,6 +177,25 @@ class BagWriter(Writer):
         self._counts_on_file: dict[int, int] = {}
         self._span_on_file = (2**63 - 1, 0)
         self._free_at_failure: int | None = None
+
+    def add_connection(self, topic: str, msgtype: str, *, channel_metadata: dict[str, str] | None = None, **kwargs):
+        """rosbags' ``add_connection``, with ``channel_metadata`` written into the MCAP channel record
+        (:data:`pen_hand.ros.bag.SENDER_KEY`: who published the channel's messages).  With it a topic may
+        have several channels of one type and QoS, one per sender: rosbags refuses a second such
+        connection, so the first ones are hidden from its check while the new one is added."""
+        storage = self.storage
+        if not channel_metadata or not isinstance(storage, FlushingMcapWriter):
+            return super().add_connection(topic, msgtype, **kwargs)
+        saved = self.connections
+        self.connections = [c._replace(topic=c.topic + "\0") if c.topic == topic else c for c in saved]
+        storage.extra_metadata = dict(channel_metadata)
+        try:
+            connection = super().add_connection(topic, msgtype, **kwargs)
+        finally:
+            storage.extra_metadata = {}
+            self.connections = saved
+        self.connections.append(connection)
+        return connection
 
     @property
     def mcap_path(self) -> Path:

@@ -13,6 +13,16 @@ receive times stay in memory (:attr:`Recorder.messages`, for the latency
 figures), and the two that ``wall_s`` is measured between go into the bag's
 custom data (:meth:`Recorder.wall_clock`).
 
+Who sent each message (issue 11): every subscription takes its messages with the publisher's GID
+(:mod:`pen_common.ros.senders`).  The expected publisher's (the topic table's node, pinned by name
+from the DDS graph before the recorder announces itself) go to the topic's channel of the bag; a
+stranger's go to a channel of their own per topic and sender (at most
+:data:`~pen_common.core.sources.MAX_SENDERS`, then one for the rest), marked in the MCAP channel's
+metadata (:data:`pen_hand.ros.bag.SENDER_KEY`), so the bag reader keeps them out of the
+trajectory.  A stranger's message never moves the log time, counts as a sample (:attr:`Recorder.counts`),
+ends the run (the end is ``pen_sim``'s ``/diagnostics`` word only) or reaches the live view; it is
+counted per topic and sender (:attr:`Recorder.foreign`, also in the bag's custom data).
+
 It runs inside the orchestrator's process (``pen_hand.ros.orchestrator``), which
 spins it; :meth:`close` finalises the bag, so a bag is readable whatever ended
 the run.  It also keeps what it wrote in memory for the run's summary (the
@@ -48,14 +58,16 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Final
+from typing import Any, Final
 
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.typesys import Stores, get_typestore
 
+from pen_common.core.sources import MAX_SENDERS, OTHER_SENDERS, participant_of
 from pen_common.ros import graph
 from pen_common.ros.node_shell import ShellNode, message_class, qos_profile, steady_clock
 from pen_hand.core.diskspace import write_error_line
+from pen_hand.ros.bag import EXPECTED, STRANGER, sender_metadata
 from pen_hand.ros.bag_writer import BAG_VERSION, FLUSH_PERIOD_S, BagWriter
 from pen_hand.ros.watchdog import end_wait_over
 
@@ -155,18 +167,34 @@ class Recorder(ShellNode):
         self.keep = keep
         #: called with (topic, receive time [ns], CDR bytes) for every message recorded (--foxglove)
         self.tap: Callable[[str, int, bytes], None] | None = None
-        self.messages: list[tuple[str, int, bytes]] = []
+        #: (topic, receive time, CDR bytes) of the expected publishers, (..., sender) of a stranger's
+        self.messages: list[tuple] = []
         self.counts = {t.name: 0 for t in graph.TOPICS}
         self.counts.update({name: 0 for name, _ in graph.INFRASTRUCTURE_TOPICS})
         self.first_ns: dict[str, int] = {}
         self.last_ns: dict[str, int] = {}
         self.run_status = None  # the simulator's final word (a DiagnosticStatus)
         self.connections = {}
+        #: strangers' messages (issue 11): {topic: {sender: count}}, and their own bag channels
+        self.foreign: dict[str, dict[str, int]] = {}
+        self._foreign_connections: dict[tuple[str, str], Any] = {}
         for t in graph.TOPICS:
             self.connections[t.name] = self.writer.add_connection(
-                t.name, t.type, typestore=self.typestore, offered_qos_profiles=[bag_qos(t.qos)]
+                t.name,
+                t.type,
+                typestore=self.typestore,
+                offered_qos_profiles=[bag_qos(t.qos)],
+                channel_metadata=sender_metadata(EXPECTED, ", ".join(sorted(graph.expected_publishers(t.name)))),
             )
-            self.subscribe(t.name, self._callback(t.name), raw=True)
+            # the expected publisher's messages, and apart from them everyone else's (pen_common.ros.senders)
+            self.subs[t.name] = self.gate.subscribe(
+                message_class(t.type),
+                t.name,
+                qos_profile(t.qos),
+                self._callback(t.name),
+                raw=True,
+                foreign=self._foreign_callback(t.name),
+            )
         for name, type_name in graph.INFRASTRUCTURE_TOPICS:
             q = graph.Qos(depth=1000)
             self.connections[name] = self.writer.add_connection(
@@ -213,7 +241,7 @@ class Recorder(ShellNode):
         clock = topic == graph.CLOCK_TOPIC
         flush_ns = int(FLUSH_PERIOD_S * 1e9)
 
-        def on_message(raw: bytes) -> None:
+        def on_message(raw: bytes, gid: str = "") -> None:
             now = time.time_ns()
             if self.closed:
                 return
@@ -238,9 +266,44 @@ class Recorder(ShellNode):
             if clock:
                 self.started = True
             elif diagnostics:
-                self._diagnostics(raw)
+                self._diagnostics(raw, gid)
 
         return on_message
+
+    def _foreign_callback(self, topic: str):
+        """A stranger's message of ``topic``: written to its sender's own channel of the bag, counted;
+        it never moves the log time, counts as a sample, ends the run or reaches the live view."""
+        t = graph.TOPIC[topic]
+        senders = self.gate.senders
+
+        def on_foreign(raw: bytes, gid: str) -> None:
+            if self.closed:
+                return
+            key = (topic, participant_of(gid))
+            known = self._foreign_connections.get(key)
+            if known is None:
+                if sum(1 for k in self._foreign_connections if k[0] == topic) >= MAX_SENDERS:
+                    key = (topic, OTHER_SENDERS)
+                    known = self._foreign_connections.get(key)
+                if known is None:
+                    # the sender as named when its first message came: the channel's for good
+                    who = OTHER_SENDERS if key[1] == OTHER_SENDERS else senders.describe(gid)
+                    conn = self.writer.add_connection(
+                        topic,
+                        t.type,
+                        typestore=self.typestore,
+                        offered_qos_profiles=[bag_qos(t.qos)],
+                        channel_metadata=sender_metadata(STRANGER, who),
+                    )
+                    known = self._foreign_connections[key] = (conn, who)
+            conn, who = known
+            counts = self.foreign.setdefault(topic, {})
+            counts[who] = counts.get(who, 0) + 1
+            self.writer.write(conn, self.log_ns, raw)
+            if self.keep:
+                self.messages.append((topic, time.time_ns(), raw, who))
+
+        return on_foreign
 
     def _flush_if_due(self) -> None:
         """Timer: flush when no message has done it for a period."""
@@ -259,7 +322,7 @@ class Recorder(ShellNode):
         """A write of the bag failed: stop recording, keep what is complete on file, say it once."""
         self.closed = True
         free_then = self.writer.free_at_failure
-        for key, value in self.wall_clock().items():
+        for key, value in {**self.wall_clock(), **self.sender_record()}.items():
             self.writer.set_custom_data(key, value)
         self.bag_closed = self.writer.close_after_failure()
         self.write_error = write_error_line(
@@ -269,11 +332,17 @@ class Recorder(ShellNode):
         if not self.quiet:  # in pen-hand run the orchestrator says it, in one line
             self.get_logger().error(f"recording stopped: {self.write_error}; bag {tail}")
 
-    def _diagnostics(self, raw: bytes) -> None:
+    def _diagnostics(self, raw: bytes, gid: str) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.serialization import deserialize_message
 
-        for s in deserialize_message(raw, DiagnosticArray).status:
+        if self.gate.senders.node_at.get(participant_of(gid)) != "/" + graph.SIM:
+            return  # the end of the run is pen_sim's word alone (another node's status is recorded only)
+        try:
+            statuses = deserialize_message(raw, DiagnosticArray).status
+        except Exception:  # untrusted bytes: recorded, never a crash of the recorder
+            return
+        for s in statuses:
             if s.name == graph.RUN_STATUS:
                 self.run_status = s
 
@@ -313,12 +382,24 @@ class Recorder(ShellNode):
         """Finalise the bag (idempotent)."""
         if not self.closed:
             self.closed = True
-            for key, value in self.wall_clock().items():
+            for key, value in {**self.wall_clock(), **self.sender_record()}.items():
                 self.writer.set_custom_data(key, value)
             try:
                 self.writer.close()
             except OSError as exc:
                 self._write_failed(exc)
+
+    def sender_record(self) -> dict[str, str]:
+        """Who published what, as the bag's custom data: the run's nodes by participant
+        (:data:`pen_hand.ros.bag.PUBLISHERS_KEY`) and the strangers' messages per topic and sender."""
+        import json
+
+        from pen_hand.ros.bag import FOREIGN_KEY, PUBLISHERS_KEY
+
+        return {
+            PUBLISHERS_KEY: json.dumps(dict(sorted(self.gate.senders.pinned.items()))),
+            FOREIGN_KEY: json.dumps(self.foreign),
+        }
 
     def wall_clock(self) -> dict[str, str]:
         """The wall-clock receive times the summary's ``wall_s`` is measured between [ns], as the bag's

@@ -259,11 +259,17 @@ def recorded_messages(recorder, folder: Path) -> tuple[list, str]:
 
         classes = {t.name: message_class(t.type) for t in graph.TOPICS}
         classes.update({name: message_class(type_name) for name, type_name in graph.INFRASTRUCTURE_TOPICS})
-        decoded = [(topic, t, deserialize_message(data, classes[topic])) for topic, t, data in recorder.messages]
+        # a stranger's message (with its sender: the recorder's fourth field) is counted, never decoded
+        decoded = [
+            (item[0], item[1], deserialize_message(item[2], classes[item[0]]))
+            if len(item) == 3
+            else (item[0], item[1], None, item[3])
+            for item in recorder.messages
+        ]
         return decoded, "recorder memory (rclpy)"
     from pen_hand.ros import bag
 
-    return list(bag.read_messages(folder / "bag")), "bag (rosbags)"
+    return list(bag.read_sourced_messages(folder / "bag")), "bag (rosbags)"
 
 
 def summarise(
@@ -316,7 +322,7 @@ def summarise(
     wall_ns = (int(wall[bag.WALL_KEYS[0]]), int(wall[bag.WALL_KEYS[1]])) if wall else None
     traj, counts, extras = bag.trajectory_from_messages(decoded, cfg, outcome=recorder.outcome(), wall_ns=wall_ns)
     # the receive-time figures need wall-clock receive times: the recorder's memory has them, the bag not
-    timed = decoded if recorder.keep else []
+    timed = [m for m in decoded if len(m) == 3] if recorder.keep else []  # the expected publishers' only
     # the same record an in-process run writes (its 100 Hz samples: the bag has no 1 kHz rows)
     trajectory_error = None
     try:
@@ -324,7 +330,7 @@ def summarise(
     except OSError as exc:  # a full disk: the figures still go to summary.json if it fits (issue 11)
         (folder / "trajectory.npz").unlink(missing_ok=True)
         trajectory_error = write_error_line(folder / "trajectory.npz", exc)
-    summary = bag.summary_of(traj, counts, extras["outcome"], extras["refused"])
+    summary = bag.summary_of(traj, counts, extras["outcome"], extras["refused"], extras["foreign"])
     if trajectory_error is not None:
         summary["trajectory_error"] = trajectory_error
     p50, p99 = percentiles(tick_latencies_ms(timed))
