@@ -253,7 +253,9 @@ class Senders:
             if n in self.pinned:
                 continue
             if n in self.ambiguous:
-                out.append(f"{len(self.ambiguous[n])} participants host a node named {n}: which is the run's is unknown")
+                out.append(
+                    f"{len(self.ambiguous[n])} participants host a node named {n}: which is the run's is unknown"
+                )
             else:
                 out.append(f"{n} not yet named by the DDS graph")
         return out

@@ -305,12 +305,13 @@ class ShellNode(Node):
                 on_sample(row)
                 timing.mark(stamp, "out")
 
+        def on_slot(slot: int) -> Callable[[Any, str], None]:
+            return lambda msg, gid: on_input(slot, msg)
+
         for slot, topic in enumerate(topics):
             t = graph.TOPIC[topic]
             # only the topic's expected publisher's messages come through (a stranger's are counted)
-            self.subs[topic] = self.gate.subscribe(
-                message_class(t.type), topic, qos_profile(t.qos), lambda msg, gid, slot=slot: on_input(slot, msg)
-            )
+            self.subs[topic] = self.gate.subscribe(message_class(t.type), topic, qos_profile(t.qos), on_slot(slot))
 
     def publishers_of(self, topic: str) -> str:
         """Who publishes ``topic`` now (the nodes the DDS graph names, those outside the topic table marked)."""

@@ -77,6 +77,8 @@ def _samples_named(stamps: Iterable[int], period_ns: int, limit: int = 12) -> st
     ]
     more = f" and {len(runs) - limit} more ranges" if len(runs) > limit else ""
     return f"{len(ks)} sample(s): " + ", ".join(parts) + more
+
+
 #: the bag's custom data (metadata.yaml) holding the recorder's wall-clock receive times [ns] of the
 #: first /clock and of the last stamped command: ``wall_s`` of a bag whose log time is sim time
 WALL_KEYS = ("pen_hand.wall_ns.first_clock", "pen_hand.wall_ns.last_command")
@@ -266,9 +268,7 @@ def _check_lockstep_complete(syncs, truths, perceived, estimated, cfg: Config) -
         )
 
 
-def summary_of(
-    traj, counts: dict, outcome: dict, refused: dict | None = None, foreign: dict | None = None
-) -> dict:
+def summary_of(traj, counts: dict, outcome: dict, refused: dict | None = None, foreign: dict | None = None) -> dict:
     """The figures of summary.json that the messages determine (the hand's command ages from its report)."""
     s = traj.summary()
     s["message_counts"] = dict(counts)
@@ -356,9 +356,7 @@ def summary_from_bag(run_dir: str | Path) -> dict:
     run_dir = Path(run_dir)
     cfg = load_run_config(run_dir)
     bag_dir = run_dir / "bag"
-    traj, counts, extras = trajectory_from_messages(
-        read_sourced_messages(bag_dir), cfg, wall_ns=bag_wall_ns(bag_dir)
-    )
+    traj, counts, extras = trajectory_from_messages(read_sourced_messages(bag_dir), cfg, wall_ns=bag_wall_ns(bag_dir))
     return summary_of(traj, counts, extras["outcome"], extras["refused"], extras["foreign"])
 
 
