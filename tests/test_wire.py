@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+import pytest
 
 from pen_common.core import wire
 from pen_common.core.records import Estimate
@@ -55,3 +56,17 @@ def test_estimate_roundtrip_changes_only_the_angle_and_copies():
     for name in ("t_ns", "detected", "position_reliable", "x", "y", "vx", "vy", "rate", "accel", "s_upper", "s_lower"):
         assert getattr(r, name) == getattr(e, name), name  # float64-exact
     assert type(r.t_ns) is int and type(r.detected) is bool
+
+
+def test_the_reference_goes_on_the_wire_exactly_and_a_bad_one_is_refused():
+    from pen_common.core.validate import InvalidMessage
+    from pen_common.ros.command_msgs import ReferenceMessage, reference_from
+
+    msg = ReferenceMessage().fill(1_230_000_000, (0.3 + 1e-17, -2.75))
+    assert reference_from(msg) == (1_230_000_000, 0.3 + 1e-17, -2.75)  # float64-exact, the tick's stamp
+    msg.velocity = [math.nan]
+    with pytest.raises(InvalidMessage, match="non-finite"):
+        reference_from(msg)
+    msg.velocity, msg.name = [0.0], ["wrist_joint"]
+    with pytest.raises(InvalidMessage, match="pen_yaw"):
+        reference_from(msg)

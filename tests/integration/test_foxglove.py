@@ -114,14 +114,16 @@ def test_foxglove_client_sees_the_pen_and_the_hand(graph_run_factory, budget, tm
     for _, joints in got[JOINTS]:
         assert list(joints.name)[:3] == ["wrist_joint", "upper_finger_joint", "lower_finger_joint"]
         assert len(joints.position) == len(joints.name)
-    # the reference follows the truth's stamps: the run's controller's q_r (the predictive one ramps in)
+    # the reference is the controller's, from the wire, at each command's tick (the predictive one ramps in)
     from pen_common.core.params import load_config
     from pen_controller_node.core.select import make_controller
 
     reference = make_controller(load_config(tmp_path / "run" / "config.yaml")).reference
     for _, ref in got[REFERENCE]:
-        t = ref["header"]["stamp"]["sec"] + ref["header"]["stamp"]["nsec"] * 1e-9
-        assert ref["q_r"] == pytest.approx(reference(t)[0], abs=1e-12)
+        assert list(ref.name) == [graph.REFERENCE_JOINT]
+        t = ref.header.stamp.sec + ref.header.stamp.nanosec * 1e-9
+        assert ref.position[0] == pytest.approx(reference(t)[0], abs=1e-12)
+        assert ref.velocity[0] == pytest.approx(reference(t)[1], abs=1e-9)
     markers = [c for c in channels.values() if c["schemaName"] == MARKERS_SCHEMA]
     for c in markers:  # the scene's markers, once the graph publishes them
         assert len(got.get(c["topic"], ())) >= WANT, c["topic"]

@@ -1,6 +1,8 @@
-"""Malformed messages from a stranger (issue 11, item 1): every node checks what it receives
-(pen_common.core.validate), refuses with a count and a /diagnostics entry naming the topic and
-the publishers, keeps running, and the summary reads the bag that holds the bad messages.
+"""Malformed messages from a stranger (issue 11, item 1): every node accepts a topic's messages from
+its expected publisher only (pen_common.ros.senders) and checks those (pen_common.core.validate);
+a stranger's are refused with a count per sender and a /diagnostics entry naming the topic and the
+sender, the run keeps going, and the summary reads the bag that holds the stranger's messages on
+channels of their own.
 
 All traffic is on loopback (the run's own ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST)
 and bounded: at most :data:`MAX_SENT` messages, sent while the run lasts."""
@@ -95,7 +97,10 @@ def test_malformed_messages_are_refused_counted_and_the_run_goes_on(graph_run_fa
     assert s["samples"] == int(DURATION * 100) and not s["pen_lost"] and s["fault"] is None, s
     assert s["q_max"] > 0.5
     assert s["commands_invalid"] > 0 and s["commands_rejected"] >= s["commands_invalid"], s
-    assert s["messages_refused"].get("/fingertip/upper/wrench", 0) > 0, s["messages_refused"]
+    # the stranger's wrenches, malformed or not, are not the expected publisher's: counted per sender, never used
+    foreign = s["messages_foreign"]
+    assert sum(foreign.get("/fingertip/upper/wrench", {}).values()) > 0, foreign
+    assert all("participant " in who for who in foreign["/fingertip/upper/wrench"]), foreign
     assert s["message_counts"]["/hand_effort_controller/commands"] > int(DURATION * 100)  # the bad ones recorded
     # seen on the run's reserved domain: by name, or (its name not yet told by DDS on a busy machine)
     # as the one participant that is not the run's
@@ -109,7 +114,7 @@ def test_malformed_messages_are_refused_counted_and_the_run_goes_on(graph_run_fa
         for name, a in getattr(ref, group).items():
             assert np.array_equal(a, getattr(graph_traj, group)[name], equal_nan=True), (group, name)
     again = bag.summary_from_bag(out)
-    for key in ("q_max", "theta_max", "samples", "messages_refused"):
+    for key in ("q_max", "theta_max", "samples", "messages_refused", "messages_foreign"):
         assert again[key] == s[key], key
     # the refusals are on /diagnostics, naming the topic and the stranger
     refused = {}
@@ -120,9 +125,10 @@ def test_malformed_messages_are_refused_counted_and_the_run_goes_on(graph_run_fa
                     refused[st.name] = {kv.key: kv.value for kv in st.values}
     assert {"pen_sim: refused", "pen_estimator: refused", "pen_controller: refused"} <= set(refused), refused
     # the stranger is named, or, while DDS has not yet told its node name (a discovery race on a
-    # busy machine: "/_NODE_NAME_UNKNOWN_"), marked as a publisher that is not one of the graph's
+    # busy machine), marked as a sender the graph has not named, by its participant
     pubs = refused["pen_estimator: refused"]["publishers"]
-    assert "/stranger" in pubs or "[not in the topic table]" in pubs, refused
+    assert "/stranger" in pubs or "[not named by the graph]" in pubs, refused
+    assert "not from the run's /pen_sensors" in refused["pen_estimator: refused"]["reason"], refused
     assert refused["pen_sim: refused"]["topic"] == "/hand_effort_controller/commands_stamped"
     assert 0 < sent[0] <= MAX_SENT + len(_attack_messages())
     assert "refused" in (out / "logs" / "pen_estimator.log").read_text()  # the rate-limited warning

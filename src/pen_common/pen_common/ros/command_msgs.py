@@ -13,8 +13,12 @@
   one, so it knows each command's age and, in lockstep, which sample it
   answers (docs/model.md, "Time").
 
-Both are published for every command, with the same efforts.  Decoders accept
-rclpy messages and the ones ``rosbags`` deserialises alike.
+Both are published for every command, with the same efforts; beside them the
+reference the controller in use gives at that tick (``/pen/reference``:
+``sensor_msgs/JointState`` of the joint ``pen_yaw``, ``position`` = [q_r],
+``velocity`` = [q̇_r], the command's stamp), so that a live change of the
+reference is recorded.  Decoders accept rclpy messages and the ones
+``rosbags`` deserialises alike.
 """
 
 from __future__ import annotations
@@ -23,10 +27,11 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from pen_common.core.records import JOINT_NAMES, Command
-from pen_common.core.validate import check_efforts, check_stamp
+from pen_common.core.validate import InvalidMessage, check_efforts, check_finite, check_stamp
+from pen_common.ros import graph
 from pen_common.ros.stamps import set_stamp
 
-__all__ = ["CommandMessages", "command_from_message", "command_from_stamped"]
+__all__ = ["CommandMessages", "ReferenceMessage", "command_from_message", "command_from_stamped", "reference_from"]
 
 
 class CommandMessages:
@@ -44,6 +49,33 @@ class CommandMessages:
         set_stamp(self.stamped.header.stamp, c.t_ns)
         self.stamped.effort = efforts
         return self.array, self.stamped
+
+
+class ReferenceMessage:
+    """The pre-allocated ``/pen/reference`` message: q_r, q̇_r at a tick."""
+
+    def __init__(self):
+        self.msg = JointState()
+        self.msg.name = [graph.REFERENCE_JOINT]
+
+    def fill(self, t_ns: int, reference: tuple[float, float]) -> JointState:
+        set_stamp(self.msg.header.stamp, t_ns)
+        self.msg.position = [float(reference[0])]
+        self.msg.velocity = [float(reference[1])]
+        return self.msg
+
+
+def reference_from(msg) -> tuple[int, float, float]:
+    """(tick [ns], q_r [rad], q̇_r [rad/s]) of a ``/pen/reference`` message (InvalidMessage otherwise)."""
+    s = msg.header.stamp
+    t_ns = check_stamp(int(s.sec), int(s.nanosec))
+    if list(msg.name) != [graph.REFERENCE_JOINT] or len(msg.position) != 1 or len(msg.velocity) != 1:
+        raise InvalidMessage(
+            f"{graph.REFERENCE_TOPIC} must be joint {graph.REFERENCE_JOINT} with one position and velocity"
+        )
+    values = [float(msg.position[0]), float(msg.velocity[0])]
+    check_finite(graph.REFERENCE_TOPIC, values)
+    return t_ns, values[0], values[1]
 
 
 def command_from_message(msg, limits: tuple[float, float, float] | None = None) -> Command:

@@ -116,6 +116,10 @@ SIM_CONTACT_ENTRIES = (
 COMMAND_TOPIC = "/hand_effort_controller/commands"
 #: the stamped twin of COMMAND_TOPIC (header.stamp = the tick the command answers); the simulator takes it
 STAMPED_COMMAND_TOPIC = "/hand_effort_controller/commands_stamped"
+#: the reference the controller used at each tick (q_r, q̇_r), stamped with the tick: live changes are on the wire
+REFERENCE_TOPIC = "/pen/reference"
+#: the joint name of the reference's JointState (the pen's yaw, as in /sim/joint_states)
+REFERENCE_JOINT = "pen_yaw"
 DIAGNOSTICS_TOPIC = "/diagnostics"
 CLOCK_TOPIC = "/clock"
 #: /diagnostics rate: the grasp state is also in /sim/contacts every sample
@@ -376,6 +380,16 @@ TOPICS: tuple[Topic, ...] = (
         "—",
         "[T [N m], F_upper [N], F_lower [N]] in joint order wrist, upper, lower finger (eqs 5.3, 5.10); "
         "what ros2_control's JointGroupEffortController takes",
+    ),
+    Topic(
+        REFERENCE_TOPIC,
+        "sensor_msgs/msg/JointState",
+        CONTROLLER,
+        (RECORDER,),
+        "100 Hz (with each command)",
+        "—",
+        "joint pen_yaw: position q_r [rad], velocity q̇_r [rad/s] (§5.4) of the controller in use at the tick "
+        "header.stamp (a live reference.* change included)",
     ),
     Topic(
         STAMPED_COMMAND_TOPIC,

@@ -9,7 +9,8 @@ command twice: ``std_msgs/Float64MultiArray`` [T, F, F'] on
 ``/hand_effort_controller/commands`` (what ros2_control's
 ``effort_controllers/JointGroupEffortController`` takes) and its stamped twin
 on ``/hand_effort_controller/commands_stamped`` (``sensor_msgs/JointState``,
-header stamp = the control tick it answers).
+header stamp = the control tick it answers), and beside it the reference
+q_r, q̇_r of that tick on ``/pen/reference`` (so a live change is recorded).
 
 The control tick ``now`` (the reference's time and the command's stamp):
 ``clock_mode: lockstep`` counts the perceived samples (sample k is at
@@ -42,7 +43,7 @@ import sys
 from rcl_interfaces.msg import ParameterDescriptor
 
 from pen_common.ros import graph
-from pen_common.ros.command_msgs import CommandMessages
+from pen_common.ros.command_msgs import CommandMessages, ReferenceMessage
 from pen_common.ros.estimate_msgs import estimate_from_messages
 from pen_common.ros.node_shell import ShellNode
 from pen_common.ros.perception_msgs import perception_from_messages
@@ -107,9 +108,11 @@ class ControllerNode(ShellNode):
         self.commands_bridged = 0
         self.controller = make_controller(self.cfg)
         self.messages = CommandMessages()
+        self.reference_message = ReferenceMessage()
         self.make_publishers()
         self.pub = self.pubs[graph.COMMAND_TOPIC]
         self.pub_stamped = self.pubs[graph.STAMPED_COMMAND_TOPIC]
+        self.pub_reference = self.pubs[graph.REFERENCE_TOPIC]
         self.n_perception = len(graph.PERCEPTION_INPUTS)
         self.subscribe_synced(graph.PERCEPTION_INPUTS + graph.ESTIMATE_INPUTS, self.on_sample)
         if self.mode == "realtime" and self.bridge_max_age_ns > 0:
@@ -169,6 +172,8 @@ class ControllerNode(ShellNode):
         unstamped, stamped = self.messages.fill(command)
         self.pub.publish(unstamped)
         self.pub_stamped.publish(stamped)
+        # the reference of the controller in use at this tick (a live change included), on the wire
+        self.pub_reference.publish(self.reference_message.fill(now_ns, self.controller.reference(now_ns * 1e-9)))
 
 
 def main(args=None) -> int:

@@ -21,6 +21,7 @@ in-process run with ``record_rate_hz=None`` computes them the same way).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -135,7 +136,7 @@ def trajectory_from_messages(
     valid one stamped with its sample's time (lockstep).
     """
     from pen_common.core.validate import InvalidMessage
-    from pen_common.ros.command_msgs import command_from_stamped
+    from pen_common.ros.command_msgs import command_from_stamped, reference_from
     from pen_common.ros.estimate_msgs import estimate_from_messages
     from pen_common.ros.inbound import check_input
     from pen_common.ros.perception_msgs import parse_value, perception_from_messages
@@ -156,6 +157,7 @@ def trajectory_from_messages(
     rows: list[list] = [[] for _ in groups]
     refused: dict[str, int] = {}
     commands = []
+    references: dict[int, tuple[float, float]] = {}  # tick [ns] -> (q_r, q̇_r) as the controller sent them
     first_clock = last_command = None
     clock_ns = 0  # sim time before the first /clock, as a node's clock reads then
     found_outcome = None
@@ -185,6 +187,13 @@ def trajectory_from_messages(
             except InvalidMessage:
                 refused[topic] = refused.get(topic, 0) + 1
                 continue
+        elif topic == graph.REFERENCE_TOPIC:
+            try:
+                t_ref, q_r, q_r_rate = reference_from(msg)
+            except InvalidMessage:
+                refused[topic] = refused.get(topic, 0) + 1
+                continue
+            references.setdefault(t_ref, (q_r, q_r_rate))  # the one sent with the command the hand took
         elif topic == graph.CLOCK_TOPIC:
             if first_clock is None:
                 first_clock = t_recv
@@ -222,10 +231,15 @@ def trajectory_from_messages(
             per, est = per_at.get(tr.t_ns), est_at.get(tr.t_ns)
             if per is not None and est is not None:
                 pairs.append((tr, per, est, cmd_at.get(tr.t_ns)))
-    reference = make_controller(cfg).reference
     record = TrajectoryBuilder()
-    for truth, perception, estimate, command in pairs:
-        record.add(truth, perception, estimate, command, reference(truth.t_ns * 1e-9))
+    if references:  # the reference the controller used, from the wire (a live change included)
+        unsent = (math.nan, math.nan)  # a sample the controller did not answer (real time) has none
+        for truth, perception, estimate, command in pairs:
+            record.add(truth, perception, estimate, command, references.get(truth.t_ns, unsent))
+    else:  # a bag of a version that did not record it: the start-up configuration's
+        reference = make_controller(cfg).reference
+        for truth, perception, estimate, command in pairs:
+            record.add(truth, perception, estimate, command, reference(truth.t_ns * 1e-9))
     if wall_ns is not None:
         first_clock, last_command = wall_ns
     wall = (last_command - first_clock) * 1e-9 if first_clock is not None and last_command is not None else 0.0
@@ -251,7 +265,12 @@ def _check_lockstep_complete(syncs, truths, perceived, estimated, cfg: Config) -
     (a partial sample in the middle of the run), or a run of truths with no perception or estimate
     beyond the one sample a cut run may end in, fails loudly (:class:`SampleLoss`), naming the samples."""
     period_ns = int(round(cfg.get("timing.sensor_period") * 1e9))
-    partial = sorted({t for sync in syncs for t in sync.dropped_stamps})
+    # a sample's stamp (on the grid of sensor periods) dropped and never completed; a stray stamp off the
+    # grid (a stranger's message in a bag that does not say who sent what) is no sample
+    completed = [{x.t_ns for x in truths}, {x.t_ns for x in perceived}, {x.t_ns for x in estimated}]
+    partial = sorted(
+        {t for sync, done in zip(syncs, completed) for t in sync.dropped_stamps if t % period_ns == 0 and t not in done}
+    )
     if partial:
         raise SampleLoss(
             f"the bag holds {_samples_named(partial, period_ns)} whose messages make no complete sample "

@@ -18,11 +18,9 @@ its own would be one more DDS participant, discovered late by the others
 message a second time.  Only the channels a client subscribed to cost
 anything; without ``--foxglove`` nothing of this module is imported.
 
-Besides the ROS topics, one channel of its own: ``/pen/reference`` (JSON:
-``header.stamp``, ``q_r`` [rad], ``q_r_rate`` [rad/s]), the controller's
-reference q_r = A sin(ωt) at each truth sample's stamp, from the run's
-configuration (the controller publishes no reference topic; a live ``ros2
-param set`` of the reference is not followed).
+The reference q_r is one of those topics: ``/pen/reference`` (``sensor_msgs/JointState``,
+position [q_r], velocity [q̇_r]) as the controller sent it with each command, so a live
+``ros2 param set`` of the reference shows as it happened.
 
 The port: 8765 (Foxglove's default) unless told; 0 asks for any free port, the
 port taken is printed (``ws://127.0.0.1:PORT``).  The server listens on
@@ -31,8 +29,6 @@ port taken is printed (``ws://127.0.0.1:PORT``).  The server listens on
 
 from __future__ import annotations
 
-import json
-from collections.abc import Callable
 from typing import Any, Final
 
 from pen_common.core.params import Config
@@ -44,28 +40,8 @@ __all__ = ["DEFAULT_PORT", "HOST", "REFERENCE_TOPIC", "check_port", "FoxgloveBri
 DEFAULT_PORT: Final = 8765
 #: loopback only: a run is watched from this machine (or through an ssh tunnel)
 HOST: Final = "127.0.0.1"
-#: the bridge's own channel: the reference q_r of the run's configuration
-REFERENCE_TOPIC: Final = "/pen/reference"
-REFERENCE_SCHEMA: Final = {
-    "type": "object",
-    "title": "pen_hand.Reference",
-    "description": "the controller's reference q_r = A sin(ωt) at a truth sample's stamp",
-    "properties": {
-        "header": {
-            "type": "object",
-            "properties": {
-                "stamp": {
-                    "type": "object",
-                    "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}},
-                }
-            },
-        },
-        "q_r": {"type": "number", "description": "reference pen angle [rad]"},
-        "q_r_rate": {"type": "number", "description": "its rate [rad/s]"},
-    },
-}
-#: the truth topic whose stamps the reference follows (one message per sample)
-_REFERENCE_CLOCK = "/sim/joint_states"
+#: the reference q_r, a ROS topic of the graph like the others (the controller's, from the wire)
+REFERENCE_TOPIC: Final = graph.REFERENCE_TOPIC
 
 
 def check_port(port) -> int:
@@ -85,7 +61,7 @@ class FoxgloveBridge:
     Parameters
     ----------
     cfg : Config
-        The run's configuration (the reference channel's A and ω).
+        The run's configuration (kept for the interface; every channel comes from the wire).
     port : int
         TCP port on 127.0.0.1; 0: any free one (:attr:`port` says which).
 
@@ -99,9 +75,6 @@ class FoxgloveBridge:
         import foxglove
         from rosbags.typesys import Stores, get_typestore
 
-        from pen_controller_node.core.select import make_controller
-
-        self._reference: Callable[[float], tuple[float, float]] = make_controller(cfg).reference
         self.context = foxglove.Context()
         typestore = get_typestore(Stores.ROS2_JAZZY)
         topics = [(t.name, t.type) for t in graph.TOPICS] + list(graph.INFRASTRUCTURE_TOPICS)
@@ -110,7 +83,6 @@ class FoxgloveBridge:
             text, _ = typestore.generate_msgdef(msgtype, ros_version=2)
             schema = foxglove.Schema(name=msgtype, encoding="ros2msg", data=text.encode())
             self.channels[name] = foxglove.Channel(name, schema=schema, message_encoding="cdr", context=self.context)
-        self.reference_channel = foxglove.Channel(REFERENCE_TOPIC, schema=REFERENCE_SCHEMA, context=self.context)
         try:
             self.server: Any = foxglove.start_server(name="pen-hand", host=HOST, port=port, context=self.context)
         except RuntimeError as exc:  # FoxgloveError: the port is taken
@@ -132,17 +104,6 @@ class FoxgloveBridge:
             return
         channel.log(raw, log_time=receive_ns)
         self.forwarded += 1
-        if topic == _REFERENCE_CLOCK and self.reference_channel.has_sinks():
-            self._log_reference(receive_ns, raw)
-
-    def _log_reference(self, receive_ns: int, raw: bytes) -> None:
-        from rclpy.serialization import deserialize_message
-        from sensor_msgs.msg import JointState
-
-        stamp = deserialize_message(raw, JointState).header.stamp
-        q_r, q_r_rate = self._reference(stamp.sec + stamp.nanosec * 1e-9)
-        msg = {"header": {"stamp": {"sec": stamp.sec, "nsec": stamp.nanosec}}, "q_r": q_r, "q_r_rate": q_r_rate}
-        self.reference_channel.log(json.dumps(msg).encode(), log_time=receive_ns)
 
     def close(self) -> None:
         """Stop the server (idempotent)."""
