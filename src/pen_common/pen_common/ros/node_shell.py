@@ -198,6 +198,24 @@ class ShellNode(Node):
         self._ready_timer: Timer | None = None
         self._announced = False
         self._gate: SenderGate | None = None
+        self._clock_from_sim_only()
+
+    def _clock_from_sim_only(self) -> None:
+        """Sim time from ``pen_sim``'s ``/clock`` alone: rclpy's time source subscribes to anyone's, so a
+        stranger's clock far ahead (or going back) would move this node's time, its timers and the
+        future-stamp check; its subscription is replaced by one of :attr:`gate` that feeds it."""
+        source = getattr(self, "_time_source", None)
+        sub = getattr(source, "_clock_sub", None)
+        if source is None or sub is None:
+            return
+        from rosgraph_msgs.msg import Clock
+
+        self.destroy_subscription(sub)
+        source._clock_sub = None
+        qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)  # rclpy's own time source QoS
+        self._clock_entry = self.gate.subscribe(
+            Clock, graph.CLOCK_TOPIC, qos, lambda msg, gid: source.clock_callback(msg)
+        )
 
     @property
     def gate(self) -> SenderGate:

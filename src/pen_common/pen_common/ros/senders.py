@@ -70,7 +70,6 @@ class SenderGate:
         self.expected: dict[str, frozenset[str]] = {}  # topic -> the nodes accepted on it
         self.held: dict[str, collections.deque] = {}  # gid -> messages waiting for the sender to be known
         self.held_dropped = 0
-        self.foreign_callbacks: dict[str, Callable[[Any, str], None] | None] = {}
         self._asked = -math.inf
 
     def subscribe(
@@ -88,11 +87,10 @@ class SenderGate:
         them apart); without it they are counted, reported and never decoded again."""
         expected = graph.expected_publishers(topic)
         self.expected[topic] = expected
-        self.foreign_callbacks[topic] = foreign
         holder: list = []
 
         def on_message(msg, gid: str) -> None:
-            self._on(topic, holder[0], msg, gid, callback)
+            self._on(topic, holder[0], msg, gid, callback, foreign)
 
         entry = self.taker.subscribe(
             msg_type, topic, qos, on_message, on_error=lambda reason: self.refuse(topic, reason, ""), raw=raw
@@ -101,24 +99,23 @@ class SenderGate:
         return entry
 
     # ------------------------------------------------------------ messages
-    def _on(self, topic: str, entry, msg, gid: str, callback) -> None:
+    def _on(self, topic: str, entry, msg, gid: str, callback, foreign) -> None:
         expected = self.expected[topic]
         ok = self.senders.accepts(gid, expected)
         if ok is None:
             self.ask()
             ok = self.senders.accepts(gid, expected)
         if ok is None:
-            self._hold(gid, (topic, entry, msg, callback))
+            self._hold(gid, (topic, entry, msg, callback, foreign))
         elif ok:
             if gid in self.held:  # what came earlier from this sender goes first
                 self._release()
             callback(msg, gid)
         else:
-            self._foreign(topic, entry, gid, msg)
+            self._foreign(topic, entry, gid, msg, foreign)
 
-    def _foreign(self, topic: str, entry, gid: str, msg) -> None:
+    def _foreign(self, topic: str, entry, gid: str, msg, hear) -> None:
         who = self.senders.count_foreign(topic, gid)
-        hear = self.foreign_callbacks.get(topic)
         if hear is not None:
             hear(msg, gid)
             return
@@ -145,7 +142,7 @@ class SenderGate:
         for gid in list(self.held):
             queue = self.held[gid]
             while queue:
-                topic, entry, msg, callback = queue[0]
+                topic, entry, msg, callback, foreign = queue[0]
                 ok = self.senders.accepts(gid, self.expected[topic])
                 if ok is None:
                     break
@@ -153,7 +150,7 @@ class SenderGate:
                 if ok:
                     callback(msg, gid)
                 else:
-                    self._foreign(topic, entry, gid, msg)
+                    self._foreign(topic, entry, gid, msg, foreign)
             if not queue:
                 del self.held[gid]
 

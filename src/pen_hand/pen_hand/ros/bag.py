@@ -10,6 +10,16 @@ on it plus the message count of every topic: the figures ``summary.json``
 holds.  :func:`trajectory_from_messages` is the shared part; the orchestrator
 feeds it the messages it recorded, deserialised by rclpy.
 
+Who sent what: the recorder writes a stranger's messages (anyone but a topic's expected publisher)
+to channels of their own, marked in the MCAP channel metadata (:data:`SENDER_KEY`);
+:func:`read_sourced_messages` yields each message with its sender, and the trajectory and the end
+of the run are built from the expected publishers' messages only (the strangers' are counted per
+topic and sender: ``messages_foreign``).  The reference q_r of each sample is the one the controller
+sent on ``/pen/reference`` (a live change included); a bag without it (an older recorder) gets the
+configuration's.  A lockstep bag whose messages would leave a sample out of the trajectory, or pair
+the samples after it wrongly, is refused (:class:`SampleLoss`, naming the samples) rather than read
+with a sample missing.
+
 Graph-specific figures: ``wall_s`` is the wall-clock time from the first
 ``/clock`` to the last stamped command received (the recorder's receive times:
 in memory, and in the bag's custom data, :data:`WALL_KEYS`, as the bag's log
