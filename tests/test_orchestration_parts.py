@@ -83,7 +83,11 @@ def counts(sim: int, sensors: int, estimator: int, controller: int) -> dict[str,
 
 def test_stages_are_the_pipeline_in_order():
     assert [node for node, _ in watchdog.STAGES] == list(graph.NODES)
-    assert dict(watchdog.STAGES)[graph.CONTROLLER] == (graph.COMMAND_TOPIC, graph.STAMPED_COMMAND_TOPIC)
+    assert dict(watchdog.STAGES)[graph.CONTROLLER] == (
+        graph.COMMAND_TOPIC,
+        graph.STAMPED_COMMAND_TOPIC,
+        graph.REFERENCE_TOPIC,
+    )
     assert graph.DIAGNOSTICS_TOPIC not in dict(watchdog.STAGES)[graph.SIM]  # not one per sample
 
 

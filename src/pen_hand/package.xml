@@ -14,7 +14,6 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
-  <exec_depend>sensor_msgs</exec_depend>
   <!-- launch, launch_ros: only launch/pen_hand.launch.py imports them (ros2 launch; not on PyPI) -->
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>

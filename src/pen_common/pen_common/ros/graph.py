@@ -382,16 +382,6 @@ TOPICS: tuple[Topic, ...] = (
         "what ros2_control's JointGroupEffortController takes",
     ),
     Topic(
-        REFERENCE_TOPIC,
-        "sensor_msgs/msg/JointState",
-        CONTROLLER,
-        (RECORDER,),
-        "100 Hz (with each command)",
-        "—",
-        "joint pen_yaw: position q_r [rad], velocity q̇_r [rad/s] (§5.4) of the controller in use at the tick "
-        "header.stamp (a live reference.* change included)",
-    ),
-    Topic(
         STAMPED_COMMAND_TOPIC,
         "sensor_msgs/msg/JointState",
         CONTROLLER,
@@ -400,6 +390,16 @@ TOPICS: tuple[Topic, ...] = (
         "—",
         "the same efforts as effort [N m, N, N], joints wrist_joint, upper/lower_finger_joint; "
         "header.stamp = the control tick the command answers (its age is measured against it)",
+    ),
+    Topic(
+        REFERENCE_TOPIC,
+        "sensor_msgs/msg/JointState",
+        CONTROLLER,
+        (RECORDER,),
+        "100 Hz (with each command)",
+        "—",
+        "joint pen_yaw: position q_r [rad], velocity q̇_r [rad/s] (§5.4) of the controller in use at the tick "
+        "header.stamp (a live reference.* change included)",
     ),
 )
 
