@@ -156,3 +156,66 @@ def test_pre_stamped_messages_and_a_fake_end_from_a_stranger_change_nothing(grap
     again = bag.summary_from_bag(out)
     for key in ("q_max", "samples", "messages_foreign", "messages_refused"):
         assert again[key] == s[key], key
+
+
+#: the live reference change: the amplitude the test sets while the run goes on [rad]
+LIVE_AMPLITUDE = 0.35
+
+
+def test_a_live_reference_change_is_recorded_from_the_wire(graph_run_factory, budget, tmp_path):
+    """``ros2 param set /pen_controller reference.amplitude`` mid-run: the trajectory's q_r is the one the
+    controller sent on /pen/reference, the start-up amplitude before the change and the new one after."""
+    import time
+
+    import rclpy
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+
+    from pen_controller_node.core.select import make_controller
+    from pen_hand.core.trajectory import Trajectory
+    from pen_hand.ros import bag
+
+    out = tmp_path / "live"
+    # long enough in wall time for the service call to land while the run goes on
+    duration = max(6.0, round(12.0 / max(budget.wall_per_sim_s, 1e-3)))
+    run = graph_run_factory("--duration", str(duration), "--out", str(out), env={"PEN_HAND_ALLOW_FOREIGN": "1"})
+    domain = run.domain_id(timeout=budget.connect())
+    run.wait_for("graph connected", timeout=budget.connect())
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    try:
+        node = rclpy.create_node("user", context=ctx)
+        executor = SingleThreadedExecutor(context=ctx)
+        executor.add_node(node)
+        client = node.create_client(SetParameters, "/pen_controller/set_parameters")
+        assert client.wait_for_service(timeout_sec=budget.probe(10.0))
+        value = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=LIVE_AMPLITUDE)
+        request = SetParameters.Request(parameters=[Parameter(name="reference.amplitude", value=value)])
+        result = None
+        for _ in range(3):  # a new client's first request can go unanswered (ros2/rmw_fastrtps#390): ask again
+            future = client.call_async(request)
+            deadline = time.monotonic() + budget.probe(5.0)
+            while not future.done() and time.monotonic() < deadline:
+                executor.spin_once(timeout_sec=0.05)
+            if future.done():
+                result = future.result().results[0]
+                break
+            client.remove_pending_request(future)
+        assert result is not None and result.successful, result
+        code = run.wait(timeout=budget.run(duration))
+    finally:
+        rclpy.try_shutdown(context=ctx)
+    assert code == 0, run.output
+    cfg = bag.load_run_config(out)
+    before = make_controller(cfg).reference
+    after = make_controller(cfg.with_overrides({"reference.amplitude": LIVE_AMPLITUDE})).reference
+    for traj in (bag.trajectory_from_bag(out), Trajectory.load(out / "trajectory.npz")):
+        q_r = traj.reference["q_r"]
+        old = [abs(q - before(t)[0]) < 1e-12 for t, q in zip(traj.t, q_r)]
+        new = [abs(q - after(t)[0]) < 1e-12 for t, q in zip(traj.t, q_r)]
+        assert all(o or n for o, n in zip(old, new)), "a q_r that is neither amplitude's"
+        # the start-up amplitude first, the live one from the change on (sin(ωt) = 0 fits both)
+        changed = next(k for k, (o, n) in enumerate(zip(old, new)) if n and not o)
+        assert 0 < changed < len(q_r) - 1 and all(new[changed:]) and all(old[:changed]), changed
