@@ -119,13 +119,14 @@ def test_a_stranger_s_valid_commands_do_not_step_lockstep_and_a_second_controlle
     assert 10 <= s["commands_foreign"] <= total, (s["commands_foreign"], total)
     # part of commands_rejected; no command of the run's controller was out of step or invalid
     assert s["commands_rejected"] == s["commands_foreign"] and s["commands_invalid"] == 0, s
-    # the plant, the perception and the estimate are the in-process run's, bit for bit (the bag's
-    # command column is not compared: the bag has no publisher identity, README "Faults")
+    # the plant, the perception, the estimate and the commands are the in-process run's, bit for bit:
+    # the bag keeps the strangers' commands on channels of their own, which the reader leaves out
     cfg = bag.load_run_config(out)
     ref = inprocess.run(cfg, record_rate_hz=None)
-    traj, _, _ = bag.trajectory_from_messages(bag.read_messages(out / "bag"), cfg)
+    traj = bag.trajectory_from_bag(out)
     assert len(traj.t) == len(ref.t) == n
-    for group in ("truth", "perception", "estimate"):
+    assert sum(s["messages_foreign"]["/hand_effort_controller/commands_stamped"].values()) > 0, s
+    for group in ("truth", "perception", "estimate", "command"):
         for name, a in getattr(ref, group).items():
             assert np.array_equal(a, getattr(traj, group)[name], equal_nan=True), (group, name)
     assert s["q_max"] == ref.summary()["q_max"]
