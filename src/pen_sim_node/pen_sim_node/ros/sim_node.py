@@ -67,13 +67,14 @@ from rcl_interfaces.msg import ParameterDescriptor
 
 from pen_common.core.latency import Playout
 from pen_common.core.records import Command
-from pen_common.core.sources import CommandSources, Publisher, strangers
+from pen_common.core.sources import CommandSources, Publisher, participant_of, strangers
 from pen_common.core.timebase import command_age_summary
 from pen_common.core.validate import InvalidMessage
 from pen_common.ros import graph
 from pen_common.ros.command_msgs import command_from_stamped
 from pen_common.ros.identified import IdentifiedSubscription, gid_hex
 from pen_common.ros.node_shell import ShellNode, message_class, qos_profile, steady_clock
+from pen_common.ros.senders import publishers_on
 from pen_common.ros.spin import spin
 from pen_sim_node.core.plant import Plant, PlantFault
 from pen_sim_node.core.schedule import RunSchedule
@@ -172,11 +173,13 @@ class SimNode(ShellNode):
         self._graph_asked = -math.inf
         self._not_pinned_said = ""
         self.ready_nodes: set[str] = set()
-        self._ready_sub = self.create_subscription(
+        # each announcement with its sender: only node X's own participant may say "X: graph"
+        self._ready_sub = IdentifiedSubscription(
+            self,
             DiagnosticArray,
             graph.DIAGNOSTICS_TOPIC,
-            self.on_diagnostics,
             qos_profile(graph.TOPIC[graph.DIAGNOSTICS_TOPIC].qos),
+            self.on_diagnostics,
         )
         self.k = 0
         self.published = 0
@@ -206,11 +209,20 @@ class SimNode(ShellNode):
         self._rt_timer = None
 
     # ---------------------------------------------------------------- start
-    def on_diagnostics(self, msg: DiagnosticArray) -> None:
+    def on_diagnostics(self, msg: DiagnosticArray, gid: str) -> None:
+        """A node's "<node>: graph" announcement counts only when the DDS graph names its sender's
+        participant as that node (a stranger cannot start the run early by announcing for one)."""
         suffix = ": " + graph.READY_STATUS
-        for s in msg.status:
-            if s.name.endswith(suffix):
-                self.ready_nodes.add(s.name[: -len(suffix)])
+        names = [s.name[: -len(suffix)] for s in msg.status if s.name.endswith(suffix)]
+        if not names:
+            return
+        senders = self.gate.senders
+        part = participant_of(gid)
+        if part not in senders.names:  # not named yet: ask the graph (the announcements repeat)
+            senders.update(publishers_on(self, graph.DIAGNOSTICS_TOPIC))
+        for name in names:
+            if senders.names.get(part) == "/" + name:
+                self.ready_nodes.add(name)
 
     def command_publishers(self) -> list[Publisher]:
         """The publishers of the stamped commands as the DDS graph names them now (none if the query fails)."""
@@ -258,7 +270,7 @@ class SimNode(ShellNode):
             self.say_not_started(why)
             return
         self.destroy_timer(self._start_timer)
-        self.destroy_subscription(self._ready_sub)
+        self._ready_sub.destroy()
         self.foreign_at_start = found
         refuse = None
         if why is not None:
@@ -428,9 +440,10 @@ class SimNode(ShellNode):
         self.exit_code = 0
 
     def destroy_node(self) -> None:
+        self._ready_sub.destroy()  # the taking threads first (idempotent)
         sub = self.subs.get(graph.STAMPED_COMMAND_TOPIC)
         if sub is not None:
-            sub.destroy()  # its taking thread first
+            sub.destroy()
         super().destroy_node()
 
 
