@@ -70,6 +70,8 @@ class SenderGate:
         self.expected: dict[str, frozenset[str]] = {}  # topic -> the nodes accepted on it
         self.held: dict[str, collections.deque] = {}  # gid -> messages waiting for the sender to be known
         self.held_dropped = 0
+        #: whether :meth:`waiting` waits on a name two participants host (see there)
+        self.wait_on_ambiguous = True
         self._asked = -math.inf
 
     def subscribe(
@@ -167,12 +169,17 @@ class SenderGate:
             self._release()
 
     def waiting(self) -> list[str]:
-        """The inputs whose expected publisher is not identified yet, with why (empty: all are)."""
+        """The inputs whose expected publisher is not identified yet, with why (empty: all are).
+
+        With :attr:`wait_on_ambiguous` false (the recorder), a name two participants host is not waited
+        for: waiting cannot resolve it, and the recorder must let the run start so that ``pen_sim``
+        refuses to step with the fault naming them (its own rule for two ``/pen_controller``)."""
         out = []
         for topic, expected in self.expected.items():
             if not self.senders.identified(expected):
                 self.ask()
-                out += [f"{topic} ({why})" for why in self.senders.not_identified(expected)]
+                wanted = [n for n in expected if self.wait_on_ambiguous or n not in self.senders.ambiguous]
+                out += [f"{topic} ({why})" for why in self.senders.not_identified(wanted)]
         return out
 
     def foreign_counts(self) -> dict[str, dict[str, int]]:

@@ -174,6 +174,7 @@ class Recorder(ShellNode):
         self.first_ns: dict[str, int] = {}
         self.last_ns: dict[str, int] = {}
         self.run_status = None  # the simulator's final word (a DiagnosticStatus)
+        self.gate.wait_on_ambiguous = False  # two nodes of one name: pen_sim refuses to step, with the fault
         self.connections = {}
         #: strangers' messages (issue 11): {topic: {sender: count}}, and their own bag channels
         self.foreign: dict[str, dict[str, int]] = {}
