@@ -129,7 +129,9 @@ def test_foxglove_layout_plots_topics_the_graph_has():
     wanted = {"q": "/sim/pen/pose.", "q̂": "/pen/pose_estimate.", "θ": "/sim/joint_states.position[0]"}
     for what, prefix in wanted.items():
         assert any(p.startswith(prefix) for p in paths), what
-    assert any(p.startswith("/sim/contacts.effort") for p in paths) and f"{REFERENCE_TOPIC}.q_r" in paths
+    # q_r as the controller sent it (position [q_r] of /pen/reference, a graph topic)
+    assert any(p.startswith("/sim/contacts.effort") for p in paths) and f"{REFERENCE_TOPIC}.position[0]" in paths
+    assert REFERENCE_TOPIC in graph.TOPIC
 
 
 @pytest.mark.parametrize("port", ["-1", "65536", "http", "1.5"])
