@@ -14,6 +14,9 @@ takes from it: a thread waits on it (an rcl wait set, the GIL released), takes e
 with its GID, queues them and hands the node's executor a task (``create_task``: thread-safe in
 both of rclpy's executors; the EventsExecutor supports no guard condition); the executor then
 calls ``callback(msg, gid)`` in arrival order, on its own thread, as it would a subscription's.
+:class:`IdentifiedTaker` takes from any number of such subscriptions with one thread and one wait
+set (a node's inputs, the recorder's every topic), in the order received across them
+(``received_timestamp``), raw or decoded; :class:`IdentifiedSubscription` is one of them alone.
 The GID is the 16 bytes of ``rmw_gid_t.data`` as hex, the same as ``endpoint_gid`` of
 ``Node.get_publishers_info_by_topic`` (the publisher a DDS graph query names).
 """

@@ -20,12 +20,17 @@ A :class:`ShellNode`
   ``read_only`` (``ros2 param describe``: "Read only: true"), so ROS itself
   refuses a set of it;
 * creates its publishers and subscriptions from :data:`pen_common.ros.graph.TOPICS`
-  (names, types, QoS);
+  (names, types, QoS); its per-sample inputs and its sim time (``/clock``) accept
+  only each topic's expected publisher (:attr:`ShellNode.gate`, :mod:`pen_common.ros.senders`),
+  and it announces itself only once it knows them;
 * announces on ``/diagnostics`` (status ``<node>: graph``, level OK) once every
   endpoint of its own has matched its peers (the recorder ``pen_hand`` among
   them only with ``wait_for_recorder: true``, which ``pen-hand run`` sets),
   repeatedly until its first input arrives, so that the simulator starts
   stepping only on a connected graph.
+
+Why this file is over 300 lines: it is the base every node shares (parameters, endpoints, refusals,
+readiness); the accepted senders live in :mod:`pen_common.ros.senders`.
 """
 
 from __future__ import annotations

@@ -27,6 +27,9 @@ time is sim time; a bag without them, an older or a repaired one, gives its
 log-time span instead), ``q_max`` and
 ``theta_max`` come from the 100 Hz truth (the bag has no 1 kHz rows; an
 in-process run with ``record_rate_hz=None`` computes them the same way).
+
+Why this file is over 300 lines: the one reader of a run's bag; the assembly, its loss check and
+the sourced reading are steps of one sequence the summary, the repair and the tests share.
 """
 
 from __future__ import annotations

@@ -49,6 +49,9 @@ the bag is complete, 1 when it misses messages.  Start the other nodes with
 ``-p wait_for_recorder:=true`` so that none publishes before the recorder
 listens.  The orchestrator passes ``out`` and ``stop_at_end:=false`` (it ends
 the run itself).
+
+Why this file is over 300 lines: one node whose parts (the bag and its senders' channels, the end
+of the run, a failed write) share its state; split, each part would reach into the others.
 """
 
 from __future__ import annotations
