@@ -30,9 +30,9 @@ from typing import Any
 import numpy as np
 
 from pen_common.core.params import load_config
-from pen_sim_node.core import kernel as K
 from pen_lab.core.drop import DROP_DURATION, run_drop
 from pen_lab.core.exercises import driven_grasp
+from pen_sim_node.core import kernel as K
 
 #: the ladder, as powers of two times the configured step (2x down to 1/8: three halvings below it; 4x of
 #: the default 2e-5 s would not divide the grasp driver's 1 ms)

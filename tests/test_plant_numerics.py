@@ -9,9 +9,9 @@ import pytest
 
 from pen_common.core.params import load_config
 from pen_common.core.records import Command
-from pen_sim_node.core import kernel as K
 from pen_lab.core.drop import drop_config
 from pen_lab.core.exercises import driven_grasp
+from pen_sim_node.core import kernel as K
 from pen_sim_node.core.plant import Plant
 
 DT = load_config().get("timing.physics_step")

@@ -116,6 +116,10 @@ SIM_CONTACT_ENTRIES = (
 COMMAND_TOPIC = "/hand_effort_controller/commands"
 #: the stamped twin of COMMAND_TOPIC (header.stamp = the tick the command answers); the simulator takes it
 STAMPED_COMMAND_TOPIC = "/hand_effort_controller/commands_stamped"
+#: the reference the controller used at each tick (q_r, q̇_r), stamped with the tick: live changes are on the wire
+REFERENCE_TOPIC = "/pen/reference"
+#: the joint name of the reference's JointState (the pen's yaw, as in /sim/joint_states)
+REFERENCE_JOINT = "pen_yaw"
 DIAGNOSTICS_TOPIC = "/diagnostics"
 CLOCK_TOPIC = "/clock"
 #: /diagnostics rate: the grasp state is also in /sim/contacts every sample
@@ -387,6 +391,16 @@ TOPICS: tuple[Topic, ...] = (
         "the same efforts as effort [N m, N, N], joints wrist_joint, upper/lower_finger_joint; "
         "header.stamp = the control tick the command answers (its age is measured against it)",
     ),
+    Topic(
+        REFERENCE_TOPIC,
+        "sensor_msgs/msg/JointState",
+        CONTROLLER,
+        (RECORDER,),
+        "100 Hz (with each command)",
+        "—",
+        "joint pen_yaw: position q_r [rad], velocity q̇_r [rad/s] (§5.4) of the controller in use at the tick "
+        "header.stamp (a live reference.* change included)",
+    ),
 )
 
 TOPIC = {t.name: t for t in TOPICS}
@@ -403,6 +417,15 @@ INFRASTRUCTURE_TOPICS = (
     ("/rosout", "rcl_interfaces/msg/Log"),
     ("/parameter_events", "rcl_interfaces/msg/ParameterEvent"),
 )
+
+
+def expected_publishers(topic: str) -> frozenset[str]:
+    """Full names (``/pen_sim``) of the nodes whose messages on ``topic`` a consumer accepts: the
+    topic's publisher; on ``/diagnostics`` any node of the run (each announces itself and reports its
+    refusals there; the end of the run is taken from ``pen_sim``'s alone, :data:`RUN_STATUS`)."""
+    if topic == DIAGNOSTICS_TOPIC:
+        return frozenset("/" + n for n in (*NODES, RECORDER))
+    return frozenset({"/" + TOPIC[topic].publisher})
 
 
 def published_by(node: str) -> list[Topic]:

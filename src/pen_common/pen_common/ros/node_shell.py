@@ -21,12 +21,17 @@ A :class:`ShellNode`
   ``read_only`` (``ros2 param describe``: "Read only: true"), so ROS itself
   refuses a set of it;
 * creates its publishers and subscriptions from :data:`pen_common.ros.graph.TOPICS`
-  (names, types, QoS);
+  (names, types, QoS); its per-sample inputs and its sim time (``/clock``) accept
+  only each topic's expected publisher (:attr:`ShellNode.gate`, :mod:`pen_common.ros.senders`),
+  and it announces itself only once it knows them;
 * announces on ``/diagnostics`` (status ``<node>: graph``, level OK) once every
   endpoint of its own has matched its peers (the recorder ``pen_hand`` among
   them only with ``wait_for_recorder: true``, which ``pen-hand run`` sets),
   repeatedly until its first input arrives, so that the simulator starts
   stepping only on a connected graph.
+
+Why this file is over 300 lines: it is the base every node shares (parameters, endpoints, refusals,
+readiness); the accepted senders live in :mod:`pen_common.ros.senders`.
 """
 
 from __future__ import annotations
@@ -49,6 +54,7 @@ from pen_common.core.validate import InvalidMessage, Rejections
 from pen_common.ros import graph
 from pen_common.ros.inbound import check_input
 from pen_common.ros.parameters import node_config
+from pen_common.ros.senders import SenderGate
 from pen_common.ros.stage_timing import StageTiming
 from pen_common.ros.sync import StampSync
 
@@ -198,6 +204,33 @@ class ShellNode(Node):
         self.rejections = Rejections()
         self._ready_timer: Timer | None = None
         self._announced = False
+        self._gate: SenderGate | None = None
+        self._clock_from_sim_only()
+
+    def _clock_from_sim_only(self) -> None:
+        """Sim time from ``pen_sim``'s ``/clock`` alone: rclpy's time source subscribes to anyone's, so a
+        stranger's clock far ahead (or going back) would move this node's time, its timers and the
+        future-stamp check; its subscription is replaced by one of :attr:`gate` that feeds it."""
+        source = getattr(self, "_time_source", None)
+        sub = getattr(source, "_clock_sub", None)
+        if source is None or sub is None:
+            return
+        from rosgraph_msgs.msg import Clock
+
+        self.destroy_subscription(sub)
+        source._clock_sub = None
+        qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)  # rclpy's own time source QoS
+        self._clock_entry = self.gate.subscribe(
+            Clock, graph.CLOCK_TOPIC, qos, lambda msg, gid: source.clock_callback(msg)
+        )
+
+    @property
+    def gate(self) -> SenderGate:
+        """This node's identified subscriptions: each input accepted from its expected publisher only
+        (:mod:`pen_common.ros.senders`)."""
+        if self._gate is None:
+            self._gate = SenderGate(self, self.refuse)
+        return self._gate
 
     # ------------------------------------------------------------ parameters
     def _die(self, reason: str) -> None:
@@ -275,7 +308,8 @@ class ShellNode(Node):
 
         A message that fails :func:`pen_common.ros.inbound.check_input` (bad
         stamp, a stamp ahead of this node's clock, wrong shape, non-finite) is
-        refused (:meth:`refuse`) before it can enter a sample."""
+        refused (:meth:`refuse`) before it can enter a sample; a message from anyone but the topic's
+        expected publisher never reaches it (:attr:`gate`)."""
         topics = tuple(topics)
         sync = StampSync(len(topics))
 
@@ -296,8 +330,13 @@ class ShellNode(Node):
                 on_sample(row)
                 timing.mark(stamp, "out")
 
+        def on_slot(slot: int) -> Callable[[Any, str], None]:
+            return lambda msg, gid: on_input(slot, msg)
+
         for slot, topic in enumerate(topics):
-            self.subscribe(topic, lambda msg, slot=slot: on_input(slot, msg))
+            t = graph.TOPIC[topic]
+            # only the topic's expected publisher's messages come through (a stranger's are counted)
+            self.subs[topic] = self.gate.subscribe(message_class(t.type), topic, qos_profile(t.qos), on_slot(slot))
 
     def publishers_of(self, topic: str) -> str:
         """Who publishes ``topic`` now (the nodes the DDS graph names, those outside the topic table marked)."""
@@ -371,7 +410,14 @@ class ShellNode(Node):
                 continue
             if sub.get_publisher_count() < 1:
                 out.append(f"{name} (no publisher)")
+        if self._gate is not None:  # whom to accept must be known before the first sample
+            out += self._gate.waiting()
         return out
+
+    def destroy_node(self) -> None:
+        if self._gate is not None:
+            self._gate.destroy()  # its taking thread first
+        super().destroy_node()
 
     def start_ready_announcements(self, period: float = 0.05) -> None:
         """Publish ``<node>: graph`` OK on /diagnostics while every own endpoint is

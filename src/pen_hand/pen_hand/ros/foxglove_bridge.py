@@ -18,11 +18,9 @@ its own would be one more DDS participant, discovered late by the others
 message a second time.  Only the channels a client subscribed to cost
 anything; without ``--foxglove`` nothing of this module is imported.
 
-Besides the ROS topics, one channel of its own: ``/pen/reference`` (JSON:
-``header.stamp``, ``q_r`` [rad], ``q_r_rate`` [rad/s]), the controller's
-reference q_r = A sin(ωt) at each truth sample's stamp, from the run's
-configuration (the controller publishes no reference topic; a live ``ros2
-param set`` of the reference is not followed).
+The reference q_r is one of those topics: ``/pen/reference`` (``sensor_msgs/JointState``,
+position [q_r], velocity [q̇_r]) as the controller sent it with each command, so a live
+``ros2 param set`` of the reference shows as it happened.
 
 Late viewers: ROS keeps the last message of a transient-local ("latched") topic for a
 subscriber that joins later (``/robot_description``, ``/tf_static``: published once, when the
@@ -41,8 +39,6 @@ port taken is printed (``ws://127.0.0.1:PORT``).  The server listens on
 
 from __future__ import annotations
 
-import json
-from collections.abc import Callable
 from typing import Any, Final
 
 from pen_common.core.params import Config
@@ -54,30 +50,10 @@ __all__ = ["DEFAULT_PORT", "HOST", "REFERENCE_TOPIC", "LATCHED_TOPICS", "check_p
 DEFAULT_PORT: Final = 8765
 #: loopback only: a run is watched from this machine (or through an ssh tunnel)
 HOST: Final = "127.0.0.1"
-#: the bridge's own channel: the reference q_r of the run's configuration
-REFERENCE_TOPIC: Final = "/pen/reference"
-REFERENCE_SCHEMA: Final = {
-    "type": "object",
-    "title": "pen_hand.Reference",
-    "description": "the controller's reference q_r = A sin(ωt) at a truth sample's stamp",
-    "properties": {
-        "header": {
-            "type": "object",
-            "properties": {
-                "stamp": {
-                    "type": "object",
-                    "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}},
-                }
-            },
-        },
-        "q_r": {"type": "number", "description": "reference pen angle [rad]"},
-        "q_r_rate": {"type": "number", "description": "its rate [rad/s]"},
-    },
-}
+#: the reference q_r, a ROS topic of the graph like the others (the controller's, from the wire)
+REFERENCE_TOPIC: Final = graph.REFERENCE_TOPIC
 #: transient-local topics: their latest message is given to every client that subscribes later
 LATCHED_TOPICS: Final = frozenset(t.name for t in graph.TOPICS if t.qos.durability == "transient_local")
-#: the truth topic whose stamps the reference follows (one message per sample)
-_REFERENCE_CLOCK = "/sim/joint_states"
 
 
 def check_port(port) -> int:
@@ -97,7 +73,7 @@ class FoxgloveBridge:
     Parameters
     ----------
     cfg : Config
-        The run's configuration (the reference channel's A and ω).
+        The run's configuration (kept for the interface; every channel comes from the wire).
     port : int
         TCP port on 127.0.0.1; 0: any free one (:attr:`port` says which).
 
@@ -112,9 +88,6 @@ class FoxgloveBridge:
         from foxglove.websocket import ServerListener
         from rosbags.typesys import Stores, get_typestore
 
-        from pen_controller_node.core.select import make_controller
-
-        self._reference: Callable[[float], tuple[float, float]] = make_controller(cfg).reference
         self.context = foxglove.Context()
         typestore = get_typestore(Stores.ROS2_JAZZY)
         topics = [(t.name, t.type) for t in graph.TOPICS] + list(graph.INFRASTRUCTURE_TOPICS)
@@ -123,7 +96,6 @@ class FoxgloveBridge:
             text, _ = typestore.generate_msgdef(msgtype, ros_version=2)
             schema = foxglove.Schema(name=msgtype, encoding="ros2msg", data=text.encode())
             self.channels[name] = foxglove.Channel(name, schema=schema, message_encoding="cdr", context=self.context)
-        self.reference_channel = foxglove.Channel(REFERENCE_TOPIC, schema=REFERENCE_SCHEMA, context=self.context)
         #: the latest (CDR bytes, log time) of each latched topic, for a client that subscribes later
         self.latest: dict[str, tuple[bytes, int]] = {}
         self.replayed = 0  # latched messages given again to a late subscriber
@@ -158,8 +130,6 @@ class FoxgloveBridge:
             self.latest[topic] = (raw, receive_ns)  # one tuple, replaced whole: read safely by replay_latched
         channel.log(raw, log_time=receive_ns)
         self.forwarded += 1
-        if topic == _REFERENCE_CLOCK and self.reference_channel.has_sinks():
-            self._log_reference(receive_ns, raw)
 
     def replay_latched(self, topic: str, client_id: int) -> None:
         """A client subscribed to ``topic``: if it is latched, log its latest message again to that client only
@@ -171,15 +141,6 @@ class FoxgloveBridge:
         raw, log_time = latest
         channel.log(raw, log_time=log_time, sink_id=client_id)
         self.replayed += 1
-
-    def _log_reference(self, receive_ns: int, raw: bytes) -> None:
-        from rclpy.serialization import deserialize_message
-        from sensor_msgs.msg import JointState
-
-        stamp = deserialize_message(raw, JointState).header.stamp
-        q_r, q_r_rate = self._reference(stamp.sec + stamp.nanosec * 1e-9)
-        msg = {"header": {"stamp": {"sec": stamp.sec, "nsec": stamp.nanosec}}, "q_r": q_r, "q_r_rate": q_r_rate}
-        self.reference_channel.log(json.dumps(msg).encode(), log_time=receive_ns)
 
     def close(self) -> None:
         """Stop the server (idempotent)."""

@@ -76,13 +76,17 @@ def recorded_messages(recorder, folder: Path) -> tuple[list, str]:
 
         from pen_common.ros.node_shell import message_class
 
-        classes = {t.name: message_class(t.type) for t in graph.TOPICS if t.name in DECODED_TOPICS}
+        types = [(t.name, t.type) for t in graph.TOPICS] + list(graph.INFRASTRUCTURE_TOPICS)
+        classes = {name: message_class(type_name) for name, type_name in types if name in DECODED_TOPICS}
+        # a stranger's message (with its sender: the recorder's fourth field) is counted, never decoded
         decoded = [
-            (topic, t, deserialize_message(data, classes[topic]) if topic in classes else data)
-            for topic, t, data in recorder.messages
+            (item[0], item[1], deserialize_message(item[2], classes[item[0]]) if item[0] in classes else item[2])
+            if len(item) == 3
+            else (item[0], item[1], None, item[3])
+            for item in recorder.messages
         ]
         return decoded, "recorder memory (rclpy)"
-    return list(bag.read_messages(folder / "bag")), "bag (rosbags)"
+    return list(bag.read_sourced_messages(folder / "bag")), "bag (rosbags)"
 
 
 def summarise(
@@ -138,7 +142,7 @@ def summarise(
     traj, counts, extras = bag.trajectory_from_messages(decoded, cfg, outcome=recorder.outcome(), wall_ns=wall_ns)
     mark("rebuilt")
     # the receive-time figures need wall-clock receive times: the recorder's memory has them, the bag not
-    timed = decoded if recorder.keep else []
+    timed = [m for m in decoded if len(m) == 3] if recorder.keep else []  # the expected publishers' only
     # the same record an in-process run writes (its 100 Hz samples: the bag has no 1 kHz rows)
     trajectory_error = None
     try:
@@ -147,7 +151,7 @@ def summarise(
         (folder / "trajectory.npz").unlink(missing_ok=True)
         trajectory_error = write_error_line(folder / "trajectory.npz", exc)
     mark("saved")
-    summary = bag.summary_of(traj, counts, extras["outcome"], extras["refused"])
+    summary = bag.summary_of(traj, counts, extras["outcome"], extras["refused"], extras["foreign"])
     if trajectory_error is not None:
         summary["trajectory_error"] = trajectory_error
     p50, p99 = percentiles(tick_latencies_ms(timed))
