@@ -83,8 +83,9 @@ def run_graph(cfg: Config, **options: Any) -> int:
     """
     entered = {"entered": time.time()}
     opts, cfg = RunOptions(**options).resolved(cfg)
-    with prepare_run(cfg, opts, marks=entered) as run, Interrupts() as interrupts:
-        # the handlers stay until the exit code is decided and said (Interrupts)
+    # the handlers are caught first and restored last: they stay through prepare_run's clean-up until the
+    # exit code is decided and said, so a late Ctrl-C never replaces the first cause (Interrupts)
+    with Interrupts() as interrupts, prepare_run(cfg, opts, marks=entered) as run:
         with Graph(run=run, cfg=cfg, options=opts, interrupts=interrupts) as g:
             ended = g.live()
             report = report_run(g, ended, run, cfg, opts)
