@@ -49,7 +49,7 @@ DECODED_TOPICS = frozenset(
     bag.TRUTH_TOPICS
     + bag.PERCEPTION_TOPICS
     + bag.ESTIMATE_TOPICS
-    + (graph.STAMPED_COMMAND_TOPIC, graph.CLOCK_TOPIC, graph.DIAGNOSTICS_TOPIC)
+    + (graph.STAMPED_COMMAND_TOPIC, graph.REFERENCE_TOPIC, graph.CLOCK_TOPIC, graph.DIAGNOSTICS_TOPIC)
     + tuple(topic for _, a, b in HOPS for topic in (a, b))
 )
 
