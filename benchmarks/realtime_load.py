@@ -2,15 +2,19 @@
 
     .venv/bin/python benchmarks/realtime_load.py [--runs 5] [--duration 60] [--kinds predictive,study]
                                                  [--burners 2] [--set key=value ...] [--keep DIR]
-                                                 [--rt-priority N]
+                                                 [--rt-priority N] [--drain-limit S]
 
 Runs ``pen-hand run --realtime --duration D --set pen_controller.kind=NAME --json`` RUNS times per
 controller while BURNERS CPU-bound processes of normal priority keep the cores busy (one per core
 by default), and reports per run whether the pen was kept, the commands held (late) and the command
 age the hand measured.  Target: the delay-tolerant controller keeps the pen in every run.  Last line
 JSON: the delay-tolerant controller's ``pen_lost`` (any run), ``commands_held`` (total),
-``command_age_ms_p99`` (worst run), ``runs``, ``runs_pen_kept``, and ``controllers`` with every
-controller's runs.
+``command_age_ms_p99`` (worst run), ``runs``, ``runs_pen_kept``, ``runs_on_time`` (a run is on time
+when it ended within its duration plus ``--drain-limit`` seconds after its start-up; one still running
+at four times its duration plus 120 s is stopped and counted late), ``stage_latency_ms_p99_9`` (per
+pipeline stage of ``summary.json`` ``hop_latency_ms``, the worst run's 99.9th percentile [ms], with
+``tick latency`` for the whole reaction), ``stalls`` (the nodes' stall probes, ``logs/<node>.stalls.json``:
+stalls per node and kind, over every run) and ``controllers`` with every controller's runs.
 """
 
 from __future__ import annotations
@@ -18,13 +22,22 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
+from pen_common.ros import graph
+from pen_hand.ros import run_latency
+
 DELAY_TOLERANT = "predictive"
+#: seconds a run may take after its start-up beyond its duration (the recorder's end grace, the nodes'
+#: stop) and still count as on time
+DRAIN_LIMIT_S = 10.0
 
 
 def burn() -> None:
@@ -34,7 +47,53 @@ def burn() -> None:
         x += 1
 
 
-def one_run(kind: str, duration: float, overrides: list[str], out: Path, rt_priority: int = 0) -> dict:
+def stage_p99_9_ms(folder: Path) -> dict[str, float]:
+    """Per pipeline stage (the nodes' timing notes) and the tick latency: the run's p99.9 [ms]."""
+    out = {}
+    for name, d in run_latency.stage_latencies_ms(folder).items():
+        out[name] = round(d["p99.9"], 2)
+    ticks = run_latency.tick_latencies_ms(folder)
+    if ticks:
+        out["tick latency"] = round(float(np.percentile(ticks, 99.9)), 2)
+    return out
+
+
+def stall_counts(folder: Path) -> dict[str, dict]:
+    """Per node: its stall probe's counts by kind and its longest stall [ms] (``logs/<node>.stalls.json``)."""
+    out = {}
+    for node in graph.NODES:
+        try:
+            data = json.loads((folder / "logs" / f"{node}.stalls.json").read_text())
+        except (OSError, ValueError):
+            continue
+        longest = max(
+            (r.get("late_ms") or r.get("busy_ms_at_least") or r.get("duration_ms") or 0.0 for r in data["stalls"]),
+            default=0.0,
+        )
+        out[node] = {"counts": data.get("counts", {}), "longest_ms": longest}
+    return out
+
+
+def run_bounded(cmd: list[str], timeout_s: float) -> tuple[int | None, str, float]:
+    """Run ``cmd`` in its own session; after ``timeout_s`` SIGINT it, then SIGKILL its group. (code, stderr, wall)."""
+    t0 = time.monotonic()
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        _, err = proc.communicate(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGINT)
+        try:
+            _, err = proc.communicate(timeout=15)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            _, err = proc.communicate()
+        err = f"still running after {timeout_s:g} s: stopped. " + (err or "")
+    return proc.returncode, err or "", time.monotonic() - t0
+
+
+def one_run(
+    kind: str, duration: float, overrides: list[str], out: Path, rt_priority: int = 0, drain_limit: float = DRAIN_LIMIT_S
+) -> dict:
     cmd = [
         str(Path(sys.executable).parent / "pen-hand"),
         "run",
@@ -54,19 +113,27 @@ def one_run(kind: str, duration: float, overrides: list[str], out: Path, rt_prio
     if out.exists() and any(out.iterdir()):
         # pen-hand refuses a used folder: its old summary.json must not be read as this run's
         return {"kind": kind, "exit_code": None, "error": f"{out} is not empty", "wall_s": 0.0, "pen_lost": True}
-    t0 = time.monotonic()
-    done = subprocess.run(cmd, capture_output=True, text=True, timeout=duration * 4 + 120)
-    wall = time.monotonic() - t0
+    code, stderr, wall = run_bounded(cmd, duration * 4 + 120)
     try:
         s = json.loads((out / "summary.json").read_text())
     except (OSError, ValueError):
         return {
             "kind": kind,
-            "exit_code": done.returncode,
-            "error": done.stderr[-400:],
+            "exit_code": code,
+            "error": stderr[-400:],
             "wall_s": wall,
+            "on_time": False,
             "pen_lost": True,
         }
+    after_start = wall - float(s.get("startup_s") or 0.0)
+    timing = {
+        "wall_s": wall,
+        "after_startup_s": round(after_start, 2),
+        "on_time": after_start <= duration + drain_limit,
+        "stage_latency_ms_p99_9": stage_p99_9_ms(out),
+        "stalls": stall_counts(out),
+        "load_average": [round(x, 2) for x in os.getloadavg()],
+    }
     simulated = float(s.get("duration_sim_s") or 0.0)
     if not s.get("pen_lost") and simulated < duration - 0.02:
         # neither lost nor run to the end (interrupted, a node failed): not a kept pen
@@ -74,12 +141,12 @@ def one_run(kind: str, duration: float, overrides: list[str], out: Path, rt_prio
             "kind": kind,
             "exit_code": done.returncode,
             "error": f"ran {simulated:.2f} s of {duration:g} s: {s.get('failure')}",
-            "wall_s": wall,
             "pen_lost": True,
+            **timing,
         }
     return {
         "kind": kind,
-        "exit_code": done.returncode,
+        "exit_code": code,
         "pen_lost": bool(s.get("pen_lost")),
         "t_lost": s.get("t_lost"),
         "commands_held": s.get("commands_held"),
@@ -92,7 +159,7 @@ def one_run(kind: str, duration: float, overrides: list[str], out: Path, rt_prio
         "q_max": s.get("q_max"),
         "scheduling": s.get("scheduling"),
         "commands_bridged": bridged(out),
-        "wall_s": wall,
+        **timing,
     }
 
 
@@ -101,8 +168,9 @@ def outcome(r: dict) -> str:
     if "error" in r:
         return f"NOT COUNTED as kept: {r['error']}"
     pen = f"LOST at {r['t_lost']:.2f} s" if r["pen_lost"] and r.get("t_lost") is not None else "kept"
+    late = "" if r.get("on_time") else f", LATE: ended {r.get('after_startup_s')} s after start-up"
     return (
-        f"pen {pen}, commands held {r.get('commands_held')}, bridged {r.get('commands_bridged')}, "
+        late.lstrip(", ") + ("; " if late else "") + f"pen {pen}, commands held {r.get('commands_held')}, bridged {r.get('commands_bridged')}, "
         f"command age p99 {r.get('command_age_ms_p99')} ms (max {r.get('command_age_ms_max')} ms)"
     )
 
@@ -136,6 +204,13 @@ def main() -> int:
         metavar="DIR",
         help="keep each run's folder (bag, logs, summary.json) under DIR/KIND-I (default: a temporary folder, removed)",
     )
+    ap.add_argument(
+        "--drain-limit",
+        type=float,
+        default=DRAIN_LIMIT_S,
+        metavar="S",
+        help=f"seconds after its duration (and start-up) within which a run must end to be on time (default {DRAIN_LIMIT_S:g})",
+    )
     args = ap.parse_args()
     import multiprocessing as mp
 
@@ -144,13 +219,16 @@ def main() -> int:
     for b in burners:
         b.start()
     results: dict[str, list] = {k: [] for k in kinds}
+    load_start = [round(x, 2) for x in os.getloadavg()]
     try:
         with tempfile.TemporaryDirectory(prefix="pen_rt_load_") as tmp_dir:
             tmp = args.keep if args.keep is not None else Path(tmp_dir)
             tmp.mkdir(parents=True, exist_ok=True)
             for i in range(args.runs):
                 for kind in kinds:
-                    r = one_run(kind, args.duration, args.set, Path(tmp) / f"{kind}-{i}", args.rt_priority)
+                    r = one_run(
+                        kind, args.duration, args.set, Path(tmp) / f"{kind}-{i}", args.rt_priority, args.drain_limit
+                    )
                     results[kind].append(r)
                     print(f"run {i + 1}/{args.runs} {kind:>10}: {outcome(r)}", flush=True)
     finally:
@@ -159,6 +237,17 @@ def main() -> int:
     main_kind = kinds[0]
     rs = results[main_kind]
     ages = [r["command_age_ms_p99"] for r in rs if r.get("command_age_ms_p99") is not None]
+    worst: dict[str, float] = {}
+    for r in rs:
+        for stage, v in (r.get("stage_latency_ms_p99_9") or {}).items():
+            worst[stage] = max(worst.get(stage, 0.0), v)
+    stalls: dict[str, dict] = {}
+    for r in rs:
+        for node, st in (r.get("stalls") or {}).items():
+            acc = stalls.setdefault(node, {"longest_ms": 0.0})
+            acc["longest_ms"] = max(acc["longest_ms"], st["longest_ms"])
+            for k, n in st["counts"].items():
+                acc[k] = acc.get(k, 0) + n
     out = {
         "controller": main_kind,
         "pen_lost": any(r["pen_lost"] for r in rs),
@@ -166,10 +255,16 @@ def main() -> int:
         "command_age_ms_p99": max(ages) if ages else None,
         "runs": len(rs),
         "runs_pen_kept": sum(not r["pen_lost"] for r in rs),
-        "ok": all(not r["pen_lost"] for r in rs),
+        "runs_on_time": sum(bool(r.get("on_time")) for r in rs),
+        "ok": all(not r["pen_lost"] and r.get("on_time") for r in rs),
+        "stage_latency_ms_p99_9": worst,
+        "stalls": stalls,
+        "load_average_start": load_start,
+        "load_average_end": [round(x, 2) for x in os.getloadavg()],
         "burners": args.burners,
         "rt_priority": args.rt_priority,
         "duration_s": args.duration,
+        "drain_limit_s": args.drain_limit,
         "controllers": {
             k: {"runs": len(v), "runs_pen_kept": sum(not r["pen_lost"] for r in v), "details": v}
             for k, v in results.items()

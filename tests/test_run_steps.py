@@ -17,16 +17,28 @@ from pen_hand.ros.run_failure import RunFailure, failure_record
 
 
 # ---------------------------------------------------------------- summary
-def test_tick_latency_pairs_the_kth_clock_with_the_kth_command():
-    msgs = [
-        (graph.CLOCK_TOPIC, 0, None),
-        ("/joint_states", 1_000_000, None),
-        (graph.COMMAND_TOPIC, 2_000_000, None),
-        (graph.CLOCK_TOPIC, 10_000_000, None),
-        (graph.COMMAND_TOPIC, 15_000_000, None),
-        (graph.CLOCK_TOPIC, 20_000_000, None),
-    ]
-    assert run_latency.tick_latencies_ms(msgs) == [2.0, 5.0]
+def _write_notes(folder, node: str, rows: dict) -> None:
+    (folder / "logs").mkdir(parents=True, exist_ok=True)
+    (folder / "logs" / f"{node}.timing.json").write_text(json.dumps({"node": node, "rows": sorted(rows.items())}))
+
+
+def test_tick_latency_pairs_each_sample_with_the_command_stamped_for_it_and_is_never_negative(tmp_path):
+    ms = 1_000_000
+    # samples 0, 10, 20 ms sent at 100, 110, 120 ms; the controller answers 0 and 20 (not 10), and its
+    # control clock bridged a command stamped 30 ms before the late answer of sample 20 (also stamped 30)
+    _write_notes(
+        tmp_path,
+        "pen_sim",
+        {
+            0: {"out": 100 * ms},
+            10 * ms: {"out": 110 * ms, "command_in": 103 * ms},
+            20 * ms: {"out": 120 * ms},
+            30 * ms: {"out": 130 * ms, "command_in": 119 * ms},
+        },
+    )
+    _write_notes(tmp_path, "pen_controller", {0: {"command_stamp": 10 * ms}, 20 * ms: {"command_stamp": 30 * ms}})
+    assert run_latency.tick_latencies_ms(tmp_path) == [3.0, 0.0]
+    assert run_latency.tick_latencies_ms(tmp_path / "none") == []
     p50, p99 = run_latency.percentiles([1.0, 2.0, 3.0])
     assert p50 == 2.0 and 2.9 < p99 < 3.0
     assert all(math.isnan(v) for v in run_latency.percentiles([]))

@@ -82,6 +82,14 @@ VARIABLES: tuple[EnvironmentVariable, ...] = (
         "pen_common.ros.spin",
     ),
     EnvironmentVariable(
+        "PEN_HAND_STALL_LIMIT_MS",
+        "`30`",
+        "milliseconds by which a node's main thread may miss its 10 ms period (or run one callback) before "
+        "its stall probe records the main thread's stack in `logs/<node>.stalls.json`; `0` switches the "
+        "probe off; a number >= 0",
+        "pen_common.ros.stall_probe",
+    ),
+    EnvironmentVariable(
         "PEN_HAND_START_BARRIER",
         "`1`",
         "`0` lets the node processes create their DDS participants as they come up (the graph benchmark's "

@@ -18,8 +18,17 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from pen_common.core import jit_warmup
+from pen_common.ros import stall_probe
 
-__all__ = ["BARRIER_ENV", "barrier_fd", "make_executor", "node_label", "wait_at_start_barrier", "spin"]
+__all__ = [
+    "BARRIER_ENV",
+    "barrier_fd",
+    "make_executor",
+    "node_label",
+    "wait_at_start_barrier",
+    "start_stall_probe",
+    "spin",
+]
 
 
 BARRIER_ENV = "PEN_HAND_BARRIER_FD"
@@ -86,6 +95,26 @@ def freeze_startup_objects() -> None:
     gc.freeze()
 
 
+def start_stall_probe(node: Node, loop_code) -> stall_probe.StallProbe | None:
+    """Watch this (the main) thread for stalls (:mod:`pen_common.ros.stall_probe`); None when off.
+
+    ``loop_code``: the spin loop's code object, where the main thread waits between callbacks.
+    ``$PEN_HAND_STALL_LIMIT_MS`` sets the limit (default 30 ms, 0 off); what it sees goes to
+    ``logs/<node>.stalls.json`` beside the node's timing log when the node stops; a node without a
+    timing log (``ros2 run``) has nowhere to write it and runs no probe.
+    """
+    try:
+        limit_s = stall_probe.limit_from_environment()
+    except ValueError as exc:
+        raise SystemExit(str(exc)) from None
+    if limit_s <= 0 or not stall_probe.stalls_log_path(str(getattr(node, "timing_log", "") or "")):
+        return None
+    rclpy_dir = os.path.dirname(rclpy.__file__)
+    return stall_probe.StallProbe(
+        limit_s, idle_code=loop_code, idle_paths=(rclpy_dir,), name=node.get_name()
+    ).start()
+
+
 def spin(
     node_factory: Callable[[], Node],
     args: list[str] | None = None,
@@ -137,15 +166,19 @@ def spin(
         return 0
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     node = None
+    probe = None
     code = 0
     try:
         node = node_factory()
         executor = make_executor()
         executor.add_node(node)
         freeze_startup_objects()
+        probe = start_stall_probe(node, sys._getframe().f_code)
         while rclpy.ok() and not stop:
             try:
                 executor.spin_once(timeout_sec=0.2)
+                if probe is not None:
+                    probe.beat()
             except RuntimeError:
                 if stop or not rclpy.ok():
                     break  # a stop arrived while an event was handed over
@@ -160,6 +193,12 @@ def spin(
         print(exc, file=sys.stderr)
         code = 2
     finally:
+        if probe is not None:
+            probe.stop()
+            try:
+                probe.write(stall_probe.stalls_log_path(str(getattr(node, "timing_log", "") or "")))
+            except OSError as exc:
+                print(f"{probe.name}: could not write its stalls log: {exc}", file=sys.stderr)
         if node is not None:
             write = getattr(node, "write_timing", None)
             if write is not None:

@@ -1,10 +1,9 @@
 """Where a graph run's time goes, sample by sample: latency figures of ``summary.json``.
 
-From the recorder's receive times: :func:`tick_latencies_ms` (a sample's
-``/clock`` to its command) and :func:`hop_latencies_ms` (hop by hop,
-:data:`HOPS`); from the nodes' own wall-clock notes
-(``logs/<node>.timing.json``): :func:`stage_latencies_ms` (:data:`STAGES`) and
-:func:`controller_notes_ms`.  No rclpy.
+From the recorder's receive times: :func:`hop_latencies_ms` (hop by hop,
+:data:`HOPS`); from the nodes' own wall-clock notes (``logs/<node>.timing.json``):
+:func:`tick_latencies_ms` (a sample sent by ``pen_sim`` to its command back there),
+:func:`stage_latencies_ms` (:data:`STAGES`) and :func:`controller_notes_ms`.  No rclpy.
 """
 
 from __future__ import annotations
@@ -64,32 +63,51 @@ def percentiles(values: Iterable[float]) -> tuple[float, float]:
 
 
 def latency_stats_ms(durations_ns) -> dict[str, float]:
-    """``{"p50", "p99", "max"}`` [ms] and ``"n"`` of durations in integer nanoseconds."""
+    """``{"p50", "p99", "p99.9", "max"}`` [ms] and ``"n"`` of durations in integer nanoseconds."""
     ms = np.asarray(durations_ns, dtype=float) * 1e-6
     return {
         "p50": float(np.percentile(ms, 50)),
         "p99": float(np.percentile(ms, 99)),
+        "p99.9": float(np.percentile(ms, 99.9)),
         "max": float(ms.max()),
         "n": int(ms.size),
     }
 
 
-def tick_latencies_ms(messages: Iterable[tuple[str, int, Any]]) -> list[float]:
-    """Per sample: receive time of its /clock to receive time of its command [ms].
+def tick_latencies_ms(folder: Path) -> list[float]:
+    """Per answered sample: ``pen_sim`` sends it -> the command that answers it is back at ``pen_sim`` [ms].
 
-    Parameters
-    ----------
-    messages : iterable of (topic, receive time [ns], message)
-        In receive order; the k-th /clock is paired with the k-th command.
-
-    Returns
-    -------
-    list of float
+    The graph's reaction time, sample by sample: from ``pen_sim``'s "out" mark of a sample (its
+    ``/clock`` and truth published) to its "command_in" mark of the command the controller stamped
+    for that sample (the controller's ``command_stamp`` note), both in ``logs/<node>.timing.json``
+    and both taken by ``pen_sim`` on one clock, so a run that loses samples or adds commands (the
+    real-time control clock's bridged ones) cannot shift the pairing.  Never negative: a command
+    answers a sample already sent; when another command of the same stamp (a bridged one) arrived
+    first, its arrival is the one noted, and a mark order inverted by that is counted as 0.  Samples
+    the controller did not answer are not counted; empty when a node wrote no notes.
     """
-    messages = list(messages)
-    clocks = [t for topic, t, _ in messages if topic == graph.CLOCK_TOPIC]
-    commands = [t for topic, t, _ in messages if topic == graph.COMMAND_TOPIC]
-    return [(c - k) * 1e-6 for k, c in zip(clocks, commands)]
+    rows = _timing_rows(folder)
+    ctl, sim = rows.get("pen_controller", {}), rows.get("pen_sim", {})
+    out = []
+    for stamp, notes in sorted(ctl.items()):
+        c = notes.get("command_stamp")
+        sent = sim.get(stamp, {}).get("out")
+        back = None if c is None else sim.get(c, {}).get("command_in")
+        if sent is not None and back is not None:
+            out.append(max(0, back - sent) * 1e-6)
+    return out
+
+
+def _timing_rows(folder: Path) -> dict[str, dict[int, dict[str, int]]]:
+    """Each node's ``logs/<node>.timing.json`` rows by sample stamp (a node that wrote none: absent)."""
+    rows: dict[str, dict[int, dict[str, int]]] = {}
+    for node in graph.NODES:
+        path = Path(folder) / "logs" / f"{node}.timing.json"
+        try:
+            rows[node] = {int(s): v for s, v in json.loads(path.read_text())["rows"]}
+        except (OSError, ValueError, KeyError, TypeError):
+            continue
+    return rows
 
 
 def hop_latencies_ms(messages: Iterable[tuple[str, int, Any]]) -> dict[str, dict[str, float]]:
@@ -164,14 +182,7 @@ def stage_latencies_ms(folder: Path) -> dict[str, dict[str, float]]:
     stamp the controller noted for that sample.  A node that did not stop
     cleanly wrote nothing: its stages are missing.
     """
-
-    rows: dict[str, dict[int, dict[str, int]]] = {}
-    for node in graph.NODES:
-        path = Path(folder) / "logs" / f"{node}.timing.json"
-        try:
-            rows[node] = {int(s): v for s, v in json.loads(path.read_text())["rows"]}
-        except (OSError, ValueError, KeyError):
-            continue
+    rows = _timing_rows(folder)
     ctl = rows.get("pen_controller", {})
     sim = rows.get("pen_sim", {})
 

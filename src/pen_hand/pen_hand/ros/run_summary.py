@@ -150,7 +150,7 @@ def summarise(
     summary = bag.summary_of(traj, counts, extras["outcome"], extras["refused"])
     if trajectory_error is not None:
         summary["trajectory_error"] = trajectory_error
-    p50, p99 = percentiles(tick_latencies_ms(timed))
+    p50, p99 = percentiles(tick_latencies_ms(folder))
     summary.update(
         {
             "mode": "realtime" if realtime else "lockstep",
@@ -298,7 +298,8 @@ def format_summary(s: Mapping, not_saved: Iterable[str] = ()) -> str:
         lines.append("  q_max, theta_max: no sample recorded")
     if _finite(s.get("tick_latency_ms_p50")):
         lines.append(
-            f"  tick latency p50 {s['tick_latency_ms_p50']:.2f} ms, p99 {_fixed(s.get('tick_latency_ms_p99'), 2)} ms"
+            f"  tick latency (sample sent -> its command back at pen_sim) p50 {s['tick_latency_ms_p50']:.2f} ms, "
+            f"p99 {_fixed(s.get('tick_latency_ms_p99'), 2)} ms"
         )
     if s.get("command_age_ms_max"):
         lines.append(

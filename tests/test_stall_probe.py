@@ -1,0 +1,107 @@
+"""The stall probe: a blocked main thread is recorded with its stack; a quiet one records nothing."""
+
+from __future__ import annotations
+
+import json
+import sys
+import threading
+import time
+
+import pytest
+
+from pen_common.ros import stall_probe
+from pen_common.ros.stall_probe import StallProbe
+
+
+def _idle_loop(probe: StallProbe, until: threading.Event, work) -> None:
+    """A stand-in for the spin loop: waits (idle) in short sleeps, runs ``work`` once, beats."""
+    done = False
+    while not until.is_set():
+        time.sleep(0.002)
+        if not done:
+            work()
+            done = True
+        probe.beat()
+
+
+def _watch(work, limit_s: float = 0.03) -> StallProbe:
+    """Run ``work`` once inside a spin-like loop on a fresh thread watched by a probe; its records."""
+    until = threading.Event()
+    holder: dict = {}
+
+    def target() -> None:
+        probe = StallProbe(limit_s, thread_id=threading.get_ident(), idle_code=_idle_loop.__code__, name="t")
+        holder["probe"] = probe.start()
+        _idle_loop(probe, until, work)
+
+    t = threading.Thread(target=target)
+    t.start()
+    time.sleep(0.4)
+    until.set()
+    t.join(5)
+    probe = holder["probe"]
+    probe.stop()
+    return probe
+
+
+def busy_callback_for(seconds: float) -> None:
+    """A callback that keeps the main thread busy in Python (it holds the GIL between switches)."""
+    end = time.monotonic() + seconds
+    x = 0
+    while time.monotonic() < end:
+        x += 1
+
+
+def test_a_blocked_main_thread_is_recorded_with_its_stack():
+    probe = _watch(lambda: busy_callback_for(0.15))
+    busy = [r for r in probe.records if r["kind"] == "busy_callback"]
+    assert len(busy) == 1, probe.records
+    assert any("busy_callback_for" in line for line in busy[0]["stack"]), busy[0]["stack"]
+    assert busy[0]["busy_ms_at_least"] > 30.0
+
+
+def test_a_quiet_main_thread_records_nothing():
+    probe = _watch(lambda: busy_callback_for(0.002))
+    assert probe.records == []
+    assert probe.wakeups > 10  # it was watching
+
+
+def test_a_callback_shorter_than_the_limit_is_not_recorded_however_often_it_runs():
+    probe = _watch(lambda: [busy_callback_for(0.01) for _ in range(10)], limit_s=0.06)
+    # ten 10 ms pieces inside one call are one 100 ms callback: recorded once
+    assert [r["kind"] for r in probe.records] == ["busy_callback"]
+
+
+def test_a_main_thread_that_holds_the_gil_shows_as_a_late_wakeup_with_its_cpu():
+    # a long C call that keeps the GIL: sorting a big list of Python ints
+    data = list(range(3_000_000, 0, -1))
+    probe = _watch(lambda: sorted(data * 2))
+    late = [r for r in probe.records if r["kind"] == "late_wakeup"]
+    if not late:
+        pytest.skip("the sort finished within the limit on this machine")
+    assert late[0]["late_ms"] > 30.0
+    assert late[0]["main_cpu_ms"] > 0.0
+
+
+def test_the_log_is_written_beside_the_timing_log(tmp_path):
+    assert stall_probe.stalls_log_path(str(tmp_path / "logs" / "pen_sim.timing.json")) == str(
+        tmp_path / "logs" / "pen_sim.stalls.json"
+    )
+    assert stall_probe.stalls_log_path("") == ""
+    probe = _watch(lambda: busy_callback_for(0.1))
+    path = tmp_path / "logs" / "x.stalls.json"
+    probe.write(str(path))
+    data = json.loads(path.read_text())
+    assert data["counts"].get("busy_callback") == 1 and data["limit_ms"] == pytest.approx(30.0)
+
+
+@pytest.mark.parametrize("text", ["abc", "-1", "inf", "nan"])
+def test_a_bad_limit_is_refused_naming_the_variable(text):
+    with pytest.raises(ValueError, match=stall_probe.LIMIT_ENV):
+        stall_probe.limit_from_environment({stall_probe.LIMIT_ENV: text})
+
+
+def test_the_limit_defaults_to_30_ms_and_0_switches_it_off():
+    assert stall_probe.limit_from_environment({}) == pytest.approx(0.03)
+    assert stall_probe.limit_from_environment({stall_probe.LIMIT_ENV: "0"}) == 0.0
+    assert sys.getswitchinterval() < 0.03  # the probe thread gets the GIL while a callback runs
