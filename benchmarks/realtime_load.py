@@ -92,7 +92,12 @@ def run_bounded(cmd: list[str], timeout_s: float) -> tuple[int | None, str, floa
 
 
 def one_run(
-    kind: str, duration: float, overrides: list[str], out: Path, rt_priority: int = 0, drain_limit: float = DRAIN_LIMIT_S
+    kind: str,
+    duration: float,
+    overrides: list[str],
+    out: Path,
+    rt_priority: int = 0,
+    drain_limit: float = DRAIN_LIMIT_S,
 ) -> dict:
     cmd = [
         str(Path(sys.executable).parent / "pen-hand"),
@@ -139,7 +144,7 @@ def one_run(
         # neither lost nor run to the end (interrupted, a node failed): not a kept pen
         return {
             "kind": kind,
-            "exit_code": done.returncode,
+            "exit_code": code,
             "error": f"ran {simulated:.2f} s of {duration:g} s: {s.get('failure')}",
             "pen_lost": True,
             **timing,
@@ -170,7 +175,9 @@ def outcome(r: dict) -> str:
     pen = f"LOST at {r['t_lost']:.2f} s" if r["pen_lost"] and r.get("t_lost") is not None else "kept"
     late = "" if r.get("on_time") else f", LATE: ended {r.get('after_startup_s')} s after start-up"
     return (
-        late.lstrip(", ") + ("; " if late else "") + f"pen {pen}, commands held {r.get('commands_held')}, bridged {r.get('commands_bridged')}, "
+        late.lstrip(", ")
+        + ("; " if late else "")
+        + f"pen {pen}, commands held {r.get('commands_held')}, bridged {r.get('commands_bridged')}, "
         f"command age p99 {r.get('command_age_ms_p99')} ms (max {r.get('command_age_ms_max')} ms)"
     )
 

@@ -11,7 +11,6 @@ import sys
 
 import pytest
 
-from pen_common.ros import graph
 from pen_hand.ros import processes, run_latency, run_summary
 from pen_hand.ros.run_failure import RunFailure, failure_record
 

@@ -33,15 +33,14 @@ def _watch(work, limit_s: float = 0.03) -> StallProbe:
         probe = StallProbe(limit_s, thread_id=threading.get_ident(), idle_code=_idle_loop.__code__, name="t")
         holder["probe"] = probe.start()
         _idle_loop(probe, until, work)
+        probe.stop()
 
     t = threading.Thread(target=target)
     t.start()
     time.sleep(0.4)
     until.set()
     t.join(5)
-    probe = holder["probe"]
-    probe.stop()
-    return probe
+    return holder["probe"]
 
 
 def busy_callback_for(seconds: float) -> None:

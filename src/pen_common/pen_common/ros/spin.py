@@ -110,9 +110,7 @@ def start_stall_probe(node: Node, loop_code) -> stall_probe.StallProbe | None:
     if limit_s <= 0 or not stall_probe.stalls_log_path(str(getattr(node, "timing_log", "") or "")):
         return None
     rclpy_dir = os.path.dirname(rclpy.__file__)
-    return stall_probe.StallProbe(
-        limit_s, idle_code=loop_code, idle_paths=(rclpy_dir,), name=node.get_name()
-    ).start()
+    return stall_probe.StallProbe(limit_s, idle_code=loop_code, idle_paths=(rclpy_dir,), name=node.get_name()).start()
 
 
 def spin(

@@ -163,7 +163,13 @@ class StallProbe:
             )
 
     def _main_cpu_s(self) -> float:
-        return time.clock_gettime(self._cpu_clock) if self._cpu_clock is not None else float("nan")
+        """The watched thread's CPU time [s] (NaN once it has ended, or where the clock is missing)."""
+        if self._cpu_clock is None:
+            return float("nan")
+        try:
+            return time.clock_gettime(self._cpu_clock)
+        except OSError:
+            return float("nan")
 
     def _callback_frame(self, frame: FrameType | None) -> FrameType | None:
         """The outermost frame above the spin loop's that is not rclpy's: the running callback, if any."""
