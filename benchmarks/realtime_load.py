@@ -10,8 +10,9 @@ by default), and reports per run whether the pen was kept, the commands held (la
 age the hand measured.  Target: the delay-tolerant controller keeps the pen in every run.  Last line
 JSON: the delay-tolerant controller's ``pen_lost`` (any run), ``commands_held`` (total),
 ``command_age_ms_p99`` (worst run), ``runs``, ``runs_pen_kept``, ``runs_on_time`` (a run is on time
-when it ended within its duration plus ``--drain-limit`` seconds after its start-up; one still running
-at four times its duration plus 120 s is stopped and counted late), ``stage_latency_ms_p99_9`` (per
+when its nodes stopped and its bag closed within its duration plus ``--drain-limit`` seconds after its
+first step, by summary.json's ``timing.steps_s``; the summary's decoding afterwards is reported as
+``summary_s``; a run still going at four times its duration plus 120 s is stopped and counted late), ``stage_latency_ms_p99_9`` (per
 pipeline stage of ``summary.json`` ``hop_latency_ms``, the worst run's 99.9th percentile [ms], with
 ``tick latency`` for the whole reaction), ``stalls`` (the nodes' stall probes, ``logs/<node>.stalls.json``:
 stalls per node and kind, over every run) and ``controllers`` with every controller's runs.
@@ -74,6 +75,19 @@ def stall_counts(folder: Path) -> dict[str, dict]:
     return out
 
 
+#: the steps of summary.json ``timing.steps_s`` from the first step to the bag closed: the run itself
+RUN_STEPS = ("stepping", "drain", "stop", "bag_close")
+
+
+def run_end_s(summary: dict) -> float | None:
+    """Seconds from the first step until the nodes stopped and the bag closed (the run itself, without
+    the summary's decoding afterwards); None when summary.json does not say."""
+    steps = (summary.get("timing") or {}).get("steps_s") or {}
+    if "stepping" not in steps:
+        return None
+    return float(sum(steps.get(k) or 0.0 for k in RUN_STEPS))
+
+
 def run_bounded(cmd: list[str], timeout_s: float) -> tuple[int | None, str, float]:
     """Run ``cmd`` in its own session; after ``timeout_s`` SIGINT it, then SIGKILL its group. (code, stderr, wall)."""
     t0 = time.monotonic()
@@ -130,11 +144,12 @@ def one_run(
             "on_time": False,
             "pen_lost": True,
         }
-    after_start = wall - float(s.get("startup_s") or 0.0)
+    ended = run_end_s(s)
     timing = {
         "wall_s": wall,
-        "after_startup_s": round(after_start, 2),
-        "on_time": after_start <= duration + drain_limit,
+        "ended_after_s": None if ended is None else round(ended, 2),
+        "summary_s": round(wall - float(s.get("startup_s") or 0.0) - (ended or 0.0), 2),
+        "on_time": ended is not None and ended <= duration + drain_limit,
         "stage_latency_ms_p99_9": stage_p99_9_ms(out),
         "stalls": stall_counts(out),
         "load_average": [round(x, 2) for x in os.getloadavg()],
@@ -173,7 +188,7 @@ def outcome(r: dict) -> str:
     if "error" in r:
         return f"NOT COUNTED as kept: {r['error']}"
     pen = f"LOST at {r['t_lost']:.2f} s" if r["pen_lost"] and r.get("t_lost") is not None else "kept"
-    late = "" if r.get("on_time") else f", LATE: ended {r.get('after_startup_s')} s after start-up"
+    late = "" if r.get("on_time") else f", LATE: ended {r.get('ended_after_s')} s after its first step"
     return (
         late.lstrip(", ")
         + ("; " if late else "")

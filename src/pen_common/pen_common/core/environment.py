@@ -84,7 +84,7 @@ VARIABLES: tuple[EnvironmentVariable, ...] = (
     EnvironmentVariable(
         "PEN_HAND_STALL_LIMIT_MS",
         "`30`",
-        "milliseconds by which a node's main thread may miss its 10 ms period (or run one callback) before "
+        "milliseconds by which a node's stall probe (a thread waking every 20 ms) may wake late, or its main thread run one callback, before "
         "its stall probe records the main thread's stack in `logs/<node>.stalls.json`; `0` switches the "
         "probe off; a number >= 0",
         "pen_common.ros.stall_probe",

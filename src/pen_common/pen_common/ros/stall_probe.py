@@ -11,11 +11,14 @@ CPU burners, so a node that answers 90-120 ms late was stopped by something insi
   main thread's stack as it is when the GIL came free;
 * **busy main thread** - when the main thread has been inside one callback (no
   :meth:`StallProbe.beat` from the spin loop, and a frame outside rclpy above the spin loop's) for
-  more than ``limit_s``, it records that callback's stack while it is still running.
+  more than ``limit_s``, it records that callback's stack while it is still running, and the main
+  thread's CPU time since the callback was first seen (near the busy time: it computed; far below:
+  it was preempted or waited inside the callback).
 
 Garbage collections longer than ``gc_limit_s`` are recorded too (``gc.callbacks``), with their
 generation.  When nothing stalls the thread costs one wake-up per period (a ``sys._current_frames``
-look-up, microseconds) and the spin loop one counter increment per event.  No rclpy import.
+look-up and a walk of the main thread's few frames; ~50 us of CPU per wake-up, 0.25 % of a core)
+and the spin loop one counter increment per event.  No rclpy import.
 """
 
 from __future__ import annotations
@@ -35,8 +38,10 @@ __all__ = ["LIMIT_ENV", "StallProbe", "limit_from_environment", "stalls_log_path
 #: the stall limit in milliseconds (``0`` switches the probe off); see pen_common.core.environment
 LIMIT_ENV = "PEN_HAND_STALL_LIMIT_MS"
 DEFAULT_LIMIT_MS = 30.0
-#: the probe's wake-up period [s]: the graph's control period (10 ms), so a missed period is seen
-DEFAULT_PERIOD_S = 0.01
+#: the probe's wake-up period [s]: a wake-up's lateness is measured from when it was due, so any
+#: period below the limit sees every stall over the limit; 20 ms rather than the graph's 10 ms halves
+#: its cost (one thread wake-up, ~30-50 us of CPU on this 2-core VM under load, measured 2026-12-23)
+DEFAULT_PERIOD_S = 0.02
 #: at most this many stalls are kept (a node that stalls all the time need not fill the disk)
 MAX_RECORDS = 200
 #: frames of a recorded stack (innermost last)
@@ -190,11 +195,11 @@ class StallProbe:
     def _run(self) -> None:
         due = time.monotonic() + self.period_s
         cpu_before = self._main_cpu_s()
-        busy_beat, busy_since, busy_reported = -1, 0.0, False
+        busy_beat, busy_since, busy_reported, busy_cpu = -1, 0.0, False, cpu_before
         while not self._stop.is_set():
             delay = due - time.monotonic()
             if delay > 0:
-                self._stop.wait(delay)
+                time.sleep(delay)  # cheaper than an Event's timed wait; stop() waits at most a period
             now = time.monotonic()
             self.wakeups += 1
             cpu_now = self._main_cpu_s()
@@ -215,6 +220,7 @@ class StallProbe:
             beats = self.beats
             if callback is None or beats != busy_beat:
                 busy_beat, busy_since, busy_reported = (beats if callback is not None else -1), now, False
+                busy_cpu = cpu_now
             elif not busy_reported and now - busy_since > self.limit_s:
                 busy_reported = True
                 self._record(
@@ -222,6 +228,7 @@ class StallProbe:
                         "kind": "busy_callback",
                         "t_s": round(busy_since - self._t0, 4),
                         "busy_ms_at_least": round((now - busy_since) * 1e3, 2),
+                        "main_cpu_ms": round((cpu_now - busy_cpu) * 1e3, 2),
                         "stack": _stack(frame),
                     }
                 )
