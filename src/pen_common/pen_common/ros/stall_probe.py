@@ -6,9 +6,10 @@ CPU burners, so a node that answers 90-120 ms late was stopped by something insi
 
 * **late wake-up** - when it wakes more than ``limit_s`` after it was due, the process could not run
   Python for that long (the GIL held by C code: a garbage collection, a kernel call, DDS; or the
-  process not scheduled).  It records the lateness, how much CPU the main thread used meanwhile
-  (near the lateness: the main thread ran and held the GIL; near 0: nobody in the process ran) and the
-  main thread's stack as it is when the GIL came free;
+  process not scheduled).  It records the lateness, how much CPU the main thread and the whole
+  process used meanwhile (the main thread's near the lateness: it ran and held the GIL; the process's
+  well above the main thread's: its other threads ran, DDS's; both near 0: the process was not
+  scheduled, or waited holding the GIL) and the main thread's stack as it is when the GIL came free;
 * **busy main thread** - when the main thread has been inside one callback (no
   :meth:`StallProbe.beat` from the spin loop, and a frame outside rclpy above the spin loop's) for
   more than ``limit_s``, it records that callback's stack while it is still running, and the main
@@ -195,6 +196,7 @@ class StallProbe:
     def _run(self) -> None:
         due = time.monotonic() + self.period_s
         cpu_before = self._main_cpu_s()
+        process_before = time.process_time()
         busy_beat, busy_since, busy_reported, busy_cpu = -1, 0.0, False, cpu_before
         while not self._stop.is_set():
             delay = due - time.monotonic()
@@ -203,6 +205,7 @@ class StallProbe:
             now = time.monotonic()
             self.wakeups += 1
             cpu_now = self._main_cpu_s()
+            process_now = time.process_time()
             late = now - due
             frame = sys._current_frames().get(self.thread_id)
             if late > self.limit_s:
@@ -212,6 +215,7 @@ class StallProbe:
                         "t_s": round(due - self._t0, 4),
                         "late_ms": round(late * 1e3, 2),
                         "main_cpu_ms": round((cpu_now - cpu_before) * 1e3, 2),
+                        "process_cpu_ms": round((process_now - process_before) * 1e3, 2),
                         "stack": _stack(frame),
                     }
                 )
@@ -233,7 +237,7 @@ class StallProbe:
                     }
                 )
             del frame, callback
-            cpu_before = cpu_now
+            cpu_before, process_before = cpu_now, process_now
             due += self.period_s
             if due < now:  # missed several periods: the next one is counted from now
                 due = now + self.period_s
