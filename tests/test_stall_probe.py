@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import random
 import sys
 import threading
 import time
@@ -80,14 +81,16 @@ def test_a_callback_shorter_than_the_limit_is_not_recorded_however_often_it_runs
 
 
 def test_a_main_thread_that_holds_the_gil_shows_as_a_late_wakeup_with_its_cpu():
-    # a long C call that keeps the GIL: sorting a big list of Python ints
-    data = list(range(3_000_000, 0, -1))
-    probe = _watch(lambda: sorted(data * 2), limit_s=0.03)
+    # one long C call that keeps the GIL: sorting a million random floats (~0.35 s of CPU)
+    rng = random.Random(1)
+    data = [rng.random() for _ in range(1_000_000)]
+    probe = _watch(lambda: sorted(data), window_s=2.0)
     late = [r for r in probe.records if r["kind"] == "late_wakeup"]
     if not late:
         pytest.skip("the sort finished within the limit on this machine")
-    # the main thread ran (held the GIL) for much of the time the probe waited
-    assert max(r["main_cpu_ms"] / r["late_ms"] for r in late) > 0.3, late
+    # the main thread computed (held the GIL) for a good part of the longest wait, whatever the load
+    longest = max(late, key=lambda r: r["late_ms"])
+    assert longest["late_ms"] > LIMIT_S * 1e3 and longest["main_cpu_ms"] > 100.0, late
 
 
 def test_the_log_is_written_beside_the_timing_log(tmp_path):
