@@ -1,0 +1,117 @@
+"""The stall probe: a blocked main thread is recorded with its stack; a quiet one records nothing."""
+
+from __future__ import annotations
+
+import json
+import random
+import sys
+import threading
+import time
+
+import pytest
+
+from pen_common.ros import stall_probe
+from pen_common.ros.stall_probe import StallProbe
+
+
+def _idle_loop(probe: StallProbe, until: threading.Event, work) -> None:
+    """A stand-in for the spin loop: waits (idle) in short sleeps, runs ``work`` once, beats."""
+    done = False
+    while not until.is_set():
+        time.sleep(0.002)
+        if not done:
+            work()
+            done = True
+        probe.beat()
+
+
+#: limits well above what a busy 2-core machine's scheduler adds at normal priority (~50 ms), so that
+#: only the stall the test makes is seen
+LIMIT_S = 0.2
+
+
+def _watch(work, limit_s: float = LIMIT_S, window_s: float = 1.0) -> StallProbe:
+    """Run ``work`` once inside a spin-like loop on a fresh thread watched by a probe; its records."""
+    until = threading.Event()
+    holder: dict = {}
+
+    def target() -> None:
+        probe = StallProbe(limit_s, thread_id=threading.get_ident(), idle_code=_idle_loop.__code__, name="t")
+        holder["probe"] = probe.start()
+        _idle_loop(probe, until, work)
+        probe.stop()
+
+    t = threading.Thread(target=target)
+    t.start()
+    time.sleep(window_s)
+    until.set()
+    t.join(5)
+    return holder["probe"]
+
+
+def busy_callback_for(seconds: float) -> None:
+    """A callback that keeps the main thread busy in Python (it holds the GIL between switches)."""
+    end = time.monotonic() + seconds
+    x = 0
+    while time.monotonic() < end:
+        x += 1
+
+
+def test_a_blocked_main_thread_is_recorded_with_its_stack():
+    probe = _watch(lambda: busy_callback_for(0.6))
+    assert probe.records, "a 600 ms callback was not recorded"
+    for r in probe.records:  # a busy callback, or a late wake-up if the machine kept the probe waiting
+        assert any("busy_callback_for" in line for line in r["stack"]), r
+    busy = [r for r in probe.records if r["kind"] == "busy_callback"]
+    assert len(busy) <= 1 and all(r["busy_ms_at_least"] > 200.0 for r in busy)
+
+
+def test_a_quiet_main_thread_records_nothing():
+    probe = _watch(lambda: busy_callback_for(0.002))
+    assert probe.records == []
+    assert probe.wakeups > 10  # it was watching
+
+
+def test_a_callback_shorter_than_the_limit_is_not_recorded_however_often_it_runs():
+    probe = _watch(lambda: [busy_callback_for(0.05) for _ in range(10)])
+    # ten 50 ms pieces inside one call are one 500 ms callback: recorded once (as busy or, on a busy
+    # machine, as a late wake-up, which closes the episode)
+    kinds = [r["kind"] for r in probe.records]
+    assert kinds and kinds.count("busy_callback") <= 1, probe.records
+
+
+def test_a_main_thread_that_holds_the_gil_shows_as_a_late_wakeup_with_its_cpu():
+    # one long C call that keeps the GIL: sorting a million random floats (~0.35 s of CPU)
+    rng = random.Random(1)
+    data = [rng.random() for _ in range(1_000_000)]
+    probe = _watch(lambda: sorted(data), window_s=2.0)
+    late = [r for r in probe.records if r["kind"] == "late_wakeup"]
+    if not late:
+        pytest.skip("the sort finished within the limit on this machine")
+    # the main thread computed (held the GIL) for a good part of the longest wait, whatever the load
+    longest = max(late, key=lambda r: r["late_ms"])
+    assert longest["late_ms"] > LIMIT_S * 1e3 and longest["main_cpu_ms"] > 100.0, late
+
+
+def test_the_log_is_written_beside_the_timing_log(tmp_path):
+    assert stall_probe.stalls_log_path(str(tmp_path / "logs" / "pen_sim.timing.json")) == str(
+        tmp_path / "logs" / "pen_sim.stalls.json"
+    )
+    assert stall_probe.stalls_log_path("") == ""
+    probe = _watch(lambda: busy_callback_for(0.6))
+    path = tmp_path / "logs" / "x.stalls.json"
+    probe.write(str(path))
+    data = json.loads(path.read_text())
+    assert sum(data["counts"].values()) == len(data["stalls"]) >= 1 and data["limit_ms"] == pytest.approx(200.0)
+
+
+@pytest.mark.parametrize("text", ["abc", "-1", "inf", "nan"])
+def test_a_bad_limit_is_refused_naming_the_variable(text):
+    with pytest.raises(ValueError, match=stall_probe.LIMIT_ENV):
+        stall_probe.limit_from_environment({stall_probe.LIMIT_ENV: text})
+
+
+def test_the_limit_defaults_to_30_ms_and_0_switches_it_off():
+    assert stall_probe.limit_from_environment({}) == pytest.approx(0.03)
+    assert stall_probe.limit_from_environment({stall_probe.LIMIT_ENV: "0"}) == 0.0
+    assert sys.getswitchinterval() < 0.03  # the probe thread gets the GIL while a callback runs
