@@ -15,7 +15,7 @@
     base:
       inertia: 1.7584e-05
     timing:
-      physics_step: 2.5e-05
+      physics_step: 2.0e-05
       sensor_period: 0.01
       control_period: 0.01
       locate_events: true
@@ -38,6 +38,7 @@ pen_sim:
       smoothing: 100000.0
       damping_exponent_max: 2.0
       stick_velocity: 0.001
+      restick: after_reversal
     hand:
       locked: false
       servo:
@@ -104,6 +105,11 @@ pen_controller:
     manipulation:
       stiffness: 0.002
       damping: 0.00038176227729132847
+      feedback: pen
+      blend_weight: 1.0
+      rate_reference: true
+      gain_units: N_m_per_rad
+      rate: sampled
     reference: {}
     finger_servo:
       enabled: false
