@@ -21,7 +21,7 @@ import time
 
 from pen_common.core.params import load_config
 
-#: simulated seconds per wall second the plant must reach (README, "The plant")
+#: simulated seconds per wall second the plant must reach (docs/results.md, "The plant")
 TARGET_REALTIME_FACTOR = 60.0
 #: real-time factor with located events over that without, measured side by side (issue 10)
 TARGET_LOCATED_RATIO = 0.75

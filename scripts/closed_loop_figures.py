@@ -1,4 +1,4 @@
-"""Figures of the closed loop in-process (docs/model.md "Controller", README
+"""Figures of the closed loop in-process (docs/model.md "Controller", docs/results.md
 "Closed loop in-process"): the default oscillation's summary, the same over
 20 s (does it settle or grow?), and the finger centre-point sag with the pen
 held still (A = 0).  Asserted in tests/test_closed_loop.py.

@@ -11,8 +11,8 @@ the step is halved, relative to the rms of q.  Usage:
 
 Last line: JSON ``{"drop": {STEP: RMS_PCT, ...}, "grasp": {...}, "locate_events": ...,
 "rows": [...], "event_sensitivity": {...}}``: for each step (as text, "5e-05") the rms
-change of q(t) against twice that step, in percent.  ``--table`` prints the README's
-"Convergence" table from saved last lines (the second: the same study with
+change of q(t) against twice that step, in percent.  ``--table`` prints the
+"Convergence" table of docs/results.md from saved last lines (the second: the same study with
 ``--set timing.locate_events=false``), without running anything.
 """
 
@@ -75,7 +75,7 @@ def event_sensitivity(dt: float = 2.5e-5, duration: float = 2.0) -> dict:
 
 
 def readme_table(result: dict, unlocated: dict | None = None) -> str:
-    """The README's "Convergence" table (markdown) from the study's last-line JSON."""
+    """The "Convergence" table of docs/results.md (markdown) from the study's last-line JSON."""
     head = "| step [s] | drop: rms change of q(t) vs 2× step | grasp: rms change of q(t) vs 2× step |"
     rule = "| --- | --- | --- |"
     if unlocated:
@@ -98,7 +98,7 @@ def _last_json_line(path: str) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument(
-        "--table", nargs="+", metavar="JSON", help="print the README table from saved last lines; run nothing"
+        "--table", nargs="+", metavar="JSON", help="print docs/results.md's table from saved last lines; run nothing"
     )
     ap.add_argument("--json", action="store_true", help="print only the JSON result")
     ap.add_argument("--grasp-duration", type=float, default=2.0, help="seconds of grasped oscillation")

@@ -152,7 +152,7 @@ def test_plain_integers_stay_local():
 
 
 def test_unknown_scheduler_host_is_refused_at_once():
-    # like the README's placeholder HOST: a name lookup says so at once (not distributed's 30 s connect time-out)
+    # like docs/guide.md's placeholder HOST ("Clusters"): a name lookup says so at once (not distributed's 30 s connect time-out)
     with pytest.raises(BackendError, match="host 'no-such-host.invalid' is not known"):
         with executor(Backend(scheduler="tcp://no-such-host.invalid:8786"), tasks=1):
             pass

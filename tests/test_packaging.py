@@ -95,7 +95,7 @@ def test_colcon_build_installs_ros_layout(colcon_install):
     # ros2 launch pen_hand pen_hand.launch.py
     launch = colcon_install / "pen_hand" / "share" / "pen_hand" / "launch" / "pen_hand.launch.py"
     assert launch.read_text() == (SRC / "pen_hand" / "launch" / "pen_hand.launch.py").read_text()
-    # the robot description RViz's RobotModel and Foxglove's URDF layer load (README, "See it")
+    # the robot description RViz's RobotModel and Foxglove's URDF layer load (docs/guide.md, "Viewers")
     urdf = colcon_install / "pen_sim_node" / "share" / "pen_sim_node" / "urdf" / "pen_hand.urdf"
     assert urdf.read_text() == (SRC / "pen_sim_node" / "urdf" / "pen_hand.urdf").read_text()
 

@@ -24,7 +24,7 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", [str(_CONFIG)]),
-        # a real hand's ros2_control side (README, "Pointing pen_controller at a real hand")
+        # a real hand's ros2_control side (docs/guide.md, "Pointing `pen_controller` at a real hand")
         (
             "share/" + package_name + "/config/ros2_control",
             [str(_CONFIG.parent / "ros2_control" / f) for f in ("hand_controllers.yaml", "hand.ros2_control.xml")],

@@ -189,8 +189,8 @@ def test_a_peer_in_another_namespace_reaches_the_graph_only_after_the_opt_in(
 ):
     # --network subnet, the deliberate opt-in: the peer that names this side finds the graph.  (Whether the
     # graph's own stranger watch then sees the peer depends on the discovery range in the environment,
-    # LOCALHOST under `make test`; with SUBNET forced one run here had the estimator stall: README
-    # "Faults", not guaranteed.  So this half proves only what the opt-in opens.)
+    # LOCALHOST under `make test`; with SUBNET forced one run here had the estimator stall: docs/reference/
+    # faults.md, "Not guaranteed".  So this half proves only what the opt-in opens.)
     out = tmp_path / "subnet"
     run = graph_run_factory("--duration", LONG, "--out", str(out), "--network", "subnet")
     domain = run.domain_id(timeout=budget.connect())
@@ -217,7 +217,7 @@ def test_a_peer_in_another_namespace_reaches_the_graph_only_after_the_opt_in(
     binds = udp_binds(pids)
     assert binds and {addr for addr, _ in binds} == {"127.0.0.1"}, binds
     assert (out / "fastdds_profile.xml").is_file()
-    # a ros2 CLI on this host, as the README says: the printed domain, LOCALHOST, no profile of ours
+    # a ros2 CLI on this host, as docs/guide.md says ("Watching it with the ros2 CLI"): the printed domain, LOCALHOST, no profile of ours
     cli_env = {k: v for k, v in os.environ.items() if "PROFILES_FILE" not in k}
     cli_env.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
     cli = subprocess.run(

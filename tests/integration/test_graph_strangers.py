@@ -120,7 +120,7 @@ def test_a_stranger_s_valid_commands_do_not_step_lockstep_and_a_second_controlle
     # part of commands_rejected; no command of the run's controller was out of step or invalid
     assert s["commands_rejected"] == s["commands_foreign"] and s["commands_invalid"] == 0, s
     # the plant, the perception and the estimate are the in-process run's, bit for bit (the bag's
-    # command column is not compared: the bag has no publisher identity, README "Faults")
+    # command column is not compared: the bag has no publisher identity, docs/reference/faults.md)
     cfg = bag.load_run_config(out)
     ref = inprocess.run(cfg, record_rate_hz=None)
     traj, _, _ = bag.trajectory_from_messages(bag.read_messages(out / "bag"), cfg)
@@ -149,8 +149,8 @@ def test_a_stranger_s_valid_commands_do_not_step_lockstep_and_a_second_controlle
 
 
 #: attempts of the start-up refusal: DDS discovery of a participant that announced itself before
-#: the run's participants existed can lag the graph's own matching on a busy machine (README
-#: "Faults": a stranger discovered only after the first step is reported, not refused)
+#: the run's participants existed can lag the graph's own matching on a busy machine (docs/reference/
+#: faults.md: a stranger discovered only after the first step is reported, not refused)
 START_ATTEMPTS = 5
 
 
@@ -178,7 +178,7 @@ def test_a_stranger_on_the_domain_at_start_up_makes_pen_sim_refuse_to_step(graph
     else:
         pytest.skip(
             f"DDS did not tell pen_sim of the stranger before its first step in {START_ATTEMPTS} attempts "
-            "(the discovery race README 'Faults' names): the refusal was not exercised"
+            "(the discovery race docs/reference/faults.md names): the refusal was not exercised"
         )
     assert code == 1, run.output
     assert s["samples"] == 0 and stranger.sent["stranger"] == 0, s  # not one step

@@ -3,8 +3,8 @@
 One table, :data:`TOPICS`, says what every topic is: its message type, who
 publishes it, who subscribes to it, its rate, QoS, frame and units.  The nodes
 create their endpoints from it, the recorder records every topic in it, the
-orchestrator waits until every endpoint in it is matched, and the README's
-topic table is written from it (:func:`markdown_table`).  Beside it, the
+orchestrator waits until every endpoint in it is matched, and
+docs/reference/topics.md is written from it (:func:`markdown_table`).  Beside it, the
 nodes themselves: each node's module and ``ros2 run`` executable
 (:data:`MODULE`, :data:`EXECUTABLE`), its remappings (:data:`REMAPPINGS`)
 and the parameters a run sets on it (:func:`run_parameters`): what both
@@ -59,7 +59,7 @@ EXECUTABLE = {
 #: launch file's ``realtime:=true``): the study's controller loses the pen within seconds under real timing
 REALTIME_CONTROLLER = "predictive"
 #: topic remappings of each node: none, every node uses the names of :data:`TOPICS` as they are
-#: (a real hand's drivers are remapped onto them instead, README "Pointing pen_controller at a real hand")
+#: (a real hand's drivers are remapped onto them instead, docs/guide.md "Pointing `pen_controller` at a real hand")
 REMAPPINGS: dict[str, tuple[tuple[str, str], ...]] = {node: () for node in (*NODES, RECORDER)}
 
 
@@ -126,7 +126,7 @@ READY_STATUS = "graph"
 GRASP_STATUS = "pen_sim: grasp"
 #: status name of the simulator's final word (finished / lost / fault)
 RUN_STATUS = "pen_sim: run"
-#: what a viewer needs (README, "See it"): the robot description, the frames, the scene's markers
+#: what a viewer needs (docs/guide.md, "Viewers"): the robot description, the frames, the scene's markers
 DESCRIPTION_TOPIC = "/robot_description"
 TF_TOPIC, TF_STATIC_TOPIC = "/tf", "/tf_static"
 MARKERS_TOPIC = "/sim/markers"

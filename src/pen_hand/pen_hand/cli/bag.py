@@ -1,4 +1,4 @@
-"""`pen-hand bag repair`: make the bag of a crashed run readable again (issue 11)."""
+"""`pen-hand bag repair`: make the bag of a crashed run readable again."""
 
 from __future__ import annotations
 

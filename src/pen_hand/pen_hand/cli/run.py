@@ -165,7 +165,7 @@ def main(args) -> int:
 
         if (args.realtime or args.keep_alive) and not _sets_controller_kind(args.set):
             # real timing (latency, jitter) loses the study's controller within seconds; the real-time
-            # graph runs the delay-tolerant one unless asked otherwise (README, "Which controller")
+            # graph runs the delay-tolerant one unless asked otherwise (docs/guide.md, "Controllers and time")
             cfg = cfg.with_overrides({"pen_controller.kind": REALTIME_KIND})
             if not args.json:
                 print(

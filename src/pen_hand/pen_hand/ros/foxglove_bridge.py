@@ -14,7 +14,7 @@ Why here and not a node of its own: the recorder already holds a raw
 subscription to every topic, so forwarding costs one ``Channel.log`` of bytes
 already in hand (the SDK queues them to each client off this thread); a node of
 its own would be one more DDS participant, discovered late by the others
-(README, "Watching it with the ros2 CLI": about 3 s), and would take every
+(docs/guide.md, "Watching it with the ros2 CLI": about 3 s), and would take every
 message a second time.  Only the channels a client subscribed to cost
 anything; without ``--foxglove`` nothing of this module is imported.
 

@@ -1,6 +1,6 @@
 """`pen-hand calibrate`: search the study's open parameters for its section 6 results.
 
-Two searches share the command.  The multi-objective one (issue 13; stages
+Two searches share the command.  The multi-objective one (stages
 ``front``, ``robust``, ``--export``) scores every claim separately, counts the
 fitted parameters, and keeps the Pareto front (:mod:`pen_lab.core.experiments.front`);
 the single-score one of the first calibration (stages ``random``, ``refine``,

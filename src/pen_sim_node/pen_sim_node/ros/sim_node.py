@@ -159,7 +159,7 @@ class SimNode(ShellNode):
         self.make_publishers()
         self.diag = self.diagnostics_publisher()
         self.publish_list = [(self.pubs[name], msg) for name, msg in self.msgs.by_topic.items()]
-        # what a viewer needs (README, "See it"): the description and the fixed frames once (latched, when the
+        # what a viewer needs (docs/guide.md, "Viewers"): the description and the fixed frames once (latched, when the
         # graph starts: a simulator that refuses to run publishes nothing), the moving frames and the markers
         # with every sample (pen_sim_node.ros.scene_msgs)
         self.scene = SceneMessages(self.cfg)

@@ -71,7 +71,7 @@ def _omegas(ws) -> str:
 
 def render_front(front: dict, summary: dict) -> str:
     """The Markdown section."""
-    L = ["## The claims at scale: a Pareto front (issue 13)\n"]
+    L = ["## The claims at scale: a Pareto front\n"]
     kinds = front.get("by_kind", {})
     L.append(
         f"Search: `{front.get('command', '?')}`.  {front['evaluated']} distinct parameter sets "

@@ -183,7 +183,7 @@ def render_markdown(summary: dict, sw, portraits: dict) -> str:
         "(`pen_lab/core/experiments/period.py`).\n"
     )
     L.append(
-        "Beyond that plain return test, two more readings of period doubling (issue 13): a drift-tolerant "
+        "Beyond that plain return test, two more readings of period doubling: a drift-tolerant "
         "test (the returns after p periods agree up to a slowly varying offset: the half second difference at "
         "lag p within the same 5 %) and the spectral measure, the amplitude of q at ω/2 against its amplitude "
         "at ω over the window's last even number of periods, mean and linear trend removed (docs/model.md, "
