@@ -39,6 +39,7 @@ from pen_lab.core.linear_model import (
     IDEAL,
     Gains,
     Linearisation,
+    LoopCase,
     LoopParameters,
     continuous_poles,
     critical_slip_speed,
@@ -71,6 +72,12 @@ DURATION = 20.0
 
 def _split(n):
     return n // 2, n - n // 2
+
+
+def _case(P, g, n, lin=None, loop="both"):
+    """The loop with a total delay of n samples split as the simulation splits it (:func:`_split`)."""
+    din, dout = _split(n)
+    return LoopCase(P, g, lin if lin is not None else Linearisation(), loop=loop, delay_in=din, delay_out=dout)
 
 
 def sim_run(base, n, amplitude=None, omega=None):
@@ -168,7 +175,7 @@ def _clean(o):
 def linear_prediction(P, g, dbar, V):
     """Predicted first unstable total delay [samples] of grasp, angle and both at (δ̄, V)."""
     lin = Linearisation(slip_speed=V if (V and V > 0 and math.isfinite(V)) else 0.02)
-    dm = delay_margin(P, g, lin, mean_penetration=dbar if math.isfinite(dbar) else None, max_samples=20)
+    dm = delay_margin(LoopCase(P, g, lin, dbar if math.isfinite(dbar) else None), max_samples=20)
     return {k: (v.first_unstable if v.first_unstable is not None else None) for k, v in dm.items()}
 
 
@@ -208,15 +215,15 @@ def main() -> None:
         cfg = base0.with_overrides(over)
         g = Gains.from_config(cfg, **extra)
         op = operating_point(P, g)
-        sp = continuous_poles(P, g, IDEAL, loop="angle")
+        sp = continuous_poles(LoopCase(P, g, IDEAL, loop="angle"))
         ip = sp[np.argmax(sp.real)]
-        f_d, s_d = most_unstable_pair(P, g, loop="angle")
-        dm = delay_margin(P, g, max_samples=40)
-        tau = loop_delay_margin_seconds(P, g, "grasp")
-        vstar = [critical_slip_speed(P, g, *_split(n)) for n in (0, 1, 2)]
-        dm5 = delay_margin(P, g, Linearisation(slip_speed=0.005), max_samples=40)
-        dm70 = delay_margin(P, g, Linearisation(slip_speed=0.07), max_samples=40)
-        xo = loop_crossovers(P, g, "grasp")
+        f_d, s_d = most_unstable_pair(LoopCase(P, g, loop="angle"))
+        dm = delay_margin(LoopCase(P, g), max_samples=40)
+        tau = loop_delay_margin_seconds(LoopCase(P, g, loop="grasp"))
+        vstar = [critical_slip_speed(_case(P, g, n)) for n in (0, 1, 2)]
+        dm5 = delay_margin(LoopCase(P, g, Linearisation(slip_speed=0.005)), max_samples=40)
+        dm70 = delay_margin(LoopCase(P, g, Linearisation(slip_speed=0.07)), max_samples=40)
+        xo = loop_crossovers(LoopCase(P, g, loop="grasp"))
         rec = {
             "mean_penetration": op.mean_penetration,
             "k_c": rolling_stiffness(P, op.mean_penetration),
@@ -231,7 +238,7 @@ def main() -> None:
             "angle_margin_default": dm["angle"].samples,
             "angle_margin_V70mm": dm70["angle"].samples,
             "grasp_crossovers": xo,
-            "angle_crossovers_V20mm": loop_crossovers(P, g, "angle"),
+            "angle_crossovers_V20mm": loop_crossovers(LoopCase(P, g, loop="angle")),
         }
         out["linear"][name] = rec
         gm = "∞ (≥ 40)" if dm["grasp"].first_unstable is None else str(dm["grasp"].samples)
@@ -257,8 +264,8 @@ def main() -> None:
     for name, over in GAIN_SETS.items():
         cfg = base0.with_overrides(over)
         g = Gains.from_config(cfg)
-        dm = delay_margin(P, g, max_samples=n_max)
-        dm5 = delay_margin(P, g, Linearisation(slip_speed=0.005), max_samples=n_max)
+        dm = delay_margin(LoopCase(P, g), max_samples=n_max)
+        dm5 = delay_margin(LoopCase(P, g, Linearisation(slip_speed=0.005)), max_samples=n_max)
         sim = critical_delay(cfg, n_max, amplitude=0.0)
         out["still"][name] = {
             "linear_grasp_first_unstable": dm["grasp"].first_unstable,
@@ -289,7 +296,7 @@ def main() -> None:
             tr0 = sim_run(cfg, 0, omega=w)
             dbar, V = operating_figures(tr0)
             pred = linear_prediction(P, g, dbar, V)
-            vs = critical_slip_speed(P, g, mean_penetration=dbar if math.isfinite(dbar) else None)
+            vs = critical_slip_speed(LoopCase(P, g, mean_penetration=dbar if math.isfinite(dbar) else None))
             sim = critical_delay(cfg, n_max, omega=w, first_run=tr0)
             rows.append({"omega": w, "mean_penetration": dbar, "slip_speed": V, "vstar0": vs, "predicted": pred, **sim})
             p = " / ".join("none" if pred[k] is None else str(pred[k]) for k in ("grasp", "angle", "both"))
@@ -342,7 +349,7 @@ def draw(path, P, base0, out, formats=("png",)):
     kps = np.linspace(200, 4000, 40)
     ax = axs[0, 0]
     for n in (0, 1, 2, 3, 5, 10):
-        rho = [spectral_radius(discrete_poles(P, g0.replace(grasp_gain=k), *_split(n), loop="grasp")) for k in kps]
+        rho = [spectral_radius(discrete_poles(_case(P, g0.replace(grasp_gain=k), n, loop="grasp"))) for k in kps]
         ax.plot(kps, rho, label=f"total delay {n * 10} ms")
     kn = 1.5 * P.contact_stiffness * math.sqrt(operating_point(P, g0).mean_penetration)
     ax.axhline(1, color="k", lw=0.8, label="|z| = 1: stability limit")
@@ -351,7 +358,7 @@ def draw(path, P, base0, out, formats=("png",)):
     legend_outside(ax)
     # (b) grasp delay margin vs K_pδ
     ax = axs[0, 1]
-    dms = [delay_margin(P, g0.replace(grasp_gain=k), max_samples=25)["grasp"] for k in kps]
+    dms = [delay_margin(LoopCase(P, g0.replace(grasp_gain=k)), max_samples=25)["grasp"] for k in kps]
     ax.plot(kps, [(d.samples if d.first_unstable is not None else 25) * ts * 1e3 for d in dms], "o-", ms=3)
     ax.set(xlabel="K_p,δ [N/m]", ylabel="linear grasp delay margin [ms] (cap 250)", title="grasp delay margin")
     # (c) angle loop: growth of the pair vs K_T for delays, V = 5 mm/s
@@ -359,7 +366,7 @@ def draw(path, P, base0, out, formats=("png",)):
     kts = np.geomspace(3e-4, 3e-2, 30)
     lin = Linearisation(slip_speed=0.005)
     for n in (0, 2, 4, 8):
-        gr = [most_unstable_pair(P, g0.replace(stiffness=k), *_split(n), lin, loop="angle")[1] for k in kts]
+        gr = [most_unstable_pair(_case(P, g0.replace(stiffness=k), n, lin, loop="angle"))[1] for k in kts]
         ax.semilogx(kts, gr, label=f"total delay {n * 10} ms")
     ax.axhline(0, color="k", lw=0.8, label="growth 0: stability limit")
     ax.axvline(g0.stiffness, color="grey", ls=":", label="calibrated K_T")

@@ -14,6 +14,7 @@ from pen_lab.core.linear_model import (
     IDEAL,
     Gains,
     Linearisation,
+    LoopCase,
     LoopParameters,
     continuous_model,
     continuous_poles,
@@ -74,7 +75,7 @@ def test_operating_point_balances_eq_5_3_and_gravity(params, gains):
 def test_ideal_characteristic_polynomial_has_no_s3_term_and_matches_the_state_model(params, gains):
     coeffs = ideal_characteristic_polynomial(params, gains)
     assert coeffs[1] == 0.0 and np.all(coeffs[[0, 2, 3, 4]] > 0)
-    s = continuous_poles(params, gains, IDEAL, loop="angle")
+    s = continuous_poles(LoopCase(params, gains, IDEAL, loop="angle"))
     assert len(s) == 4
     np.testing.assert_allclose(np.poly(s), coeffs / coeffs[0], rtol=1e-7, atol=1e-12)
     # zero s³ coefficient: the poles sum to 0, so with D_T > 0 one pair must be in the right half-plane
@@ -87,24 +88,24 @@ def test_undamped_ideal_loop_has_its_poles_on_the_imaginary_axis(params, gains):
     op = operating_point(params, gains, gravity=False)
     iw = lm.wrist_inertia(params, op)
     flutter = kc * (iw + params.pen_inertia) ** 2 / (4 * iw * params.pen_inertia)
-    below = continuous_poles(params, gains.replace(stiffness=0.5 * flutter, damping=0.0), IDEAL, loop="angle")
+    below = continuous_poles(LoopCase(params, gains.replace(stiffness=0.5 * flutter, damping=0.0), IDEAL, loop="angle"))
     assert np.abs(below.real).max() < 1e-6 * np.abs(below).max()
-    above = continuous_poles(params, gains.replace(stiffness=2.0 * flutter, damping=0.0), IDEAL, loop="angle")
+    above = continuous_poles(LoopCase(params, gains.replace(stiffness=2.0 * flutter, damping=0.0), IDEAL, loop="angle"))
     assert above.real.max() > 1.0
 
 
 def test_reviewer_pole_figures(params, gains):
     # study gains K_T = 10, D_T = 0: a pair of modulus ~100 rad/s growing at ~70 /s
-    s = continuous_poles(params, Gains.study(), IDEAL, loop="angle")
+    s = continuous_poles(LoopCase(params, Gains.study(), IDEAL, loop="angle"))
     p = s[np.argmax(s.real)]
     assert 60 < p.real < 80 and 90 < abs(p) < 110
     # calibrated gains: a pair at 19-27 rad/s growing at ~6 /s without dissipation
-    s = continuous_poles(params, gains, IDEAL, loop="angle")
+    s = continuous_poles(LoopCase(params, gains, IDEAL, loop="angle"))
     p = s[np.argmax(s.real)]
     assert 19 < abs(p.imag) < 27 and 4 < p.real < 8
     # Coulomb friction (describing function) reduces it; slow enough slip damps it
-    g20 = most_unstable_pair(params, gains, lin=Linearisation(slip_speed=0.02), loop="angle")[1]
-    g5 = most_unstable_pair(params, gains, lin=Linearisation(slip_speed=0.005), loop="angle")[1]
+    g20 = most_unstable_pair(LoopCase(params, gains, Linearisation(slip_speed=0.02), loop="angle"))[1]
+    g5 = most_unstable_pair(LoopCase(params, gains, Linearisation(slip_speed=0.005), loop="angle"))[1]
     assert 0 < g20 < p.real and g5 < 0
 
 
@@ -113,8 +114,8 @@ def test_discrete_poles_are_expm_of_the_continuous_ones_without_feedback(params,
     # keep the operating point of the real grasp
     dbar = operating_point(params, gains).mean_penetration
     for loop in ("grasp", "angle"):
-        s = continuous_poles(params, open_loop, Linearisation(), dbar, loop=loop)
-        z = discrete_poles(params, open_loop, 0, 0, Linearisation(), dbar, loop=loop)
+        s = continuous_poles(LoopCase(params, open_loop, Linearisation(), dbar, loop=loop))
+        z = discrete_poles(LoopCase(params, open_loop, Linearisation(), dbar, loop=loop))
         zs = np.exp(s * params.sample_period)
         # match as multisets
         for zi in zs:
@@ -124,9 +125,9 @@ def test_discrete_poles_are_expm_of_the_continuous_ones_without_feedback(params,
 
 def test_delay_buffers_only_the_total_delay_matters(params, gains):
     lin = Linearisation(slip_speed=0.005)
-    rho = [spectral_radius(discrete_poles(params, gains, i, 3 - i, lin)) for i in range(4)]
+    rho = [spectral_radius(discrete_poles(LoopCase(params, gains, lin, delay_in=i, delay_out=3 - i))) for i in range(4)]
     np.testing.assert_allclose(rho, rho[0], rtol=1e-9)
-    acl = discrete_closed_loop(params, gains, 2, 1, lin)
+    acl = discrete_closed_loop(LoopCase(params, gains, lin, delay_in=2, delay_out=1))
     n_plant = 10  # p_x dropped (lin.axial False)
     assert acl.shape == (n_plant + 2 * 6 + 1 * 3,) * 2
 
@@ -140,7 +141,7 @@ def test_squeeze_mode_of_the_grasp_block_matches_a_hand_built_sampled_loop():
     p = LoopParameters()
     g = Gains(grasp_gain=1500.0, stiffness=0.0, damping=0.0)
     lin = Linearisation(gravity=False)
-    _, _, _, op = continuous_model(p, g, lin)
+    _, _, _, op = continuous_model(LoopCase(p, g, lin))
     a = p.contact_exponent
     kn = a * p.contact_stiffness * op.delta_upper ** (a - 1)
     cn = p.inverse_restitution * op.force_upper / p.approach_speed
@@ -151,7 +152,7 @@ def test_squeeze_mode_of_the_grasp_block_matches_a_hand_built_sampled_loop():
     # z = [r, ṙ, v_{k-1}], v_k = -K r_k, u_k = v_{k-1}
     acl = np.block([[phi, gam], [np.array([[-g.grasp_gain, 0.0]]), np.zeros((1, 1))]])
     z_hand = np.linalg.eigvals(acl)
-    z_full = discrete_poles(p, g, 0, 1, lin, loop="grasp")
+    z_full = discrete_poles(LoopCase(p, g, lin, loop="grasp", delay_out=1))
     for zi in z_hand:
         assert np.min(np.abs(z_full - zi)) < 1e-9
     assert spectral_radius(z_hand) > 0.5  # not a trivial match
@@ -162,8 +163,8 @@ def test_small_gain_grasp_is_delay_independent(params, gains):
     op = operating_point(params, soft)
     kn = params.contact_exponent * params.contact_stiffness * op.delta_upper ** (params.contact_exponent - 1)
     assert soft.grasp_gain < kn
-    assert delay_margin(params, soft, max_samples=30)["grasp"].first_unstable is None
-    assert delay_margin(params, gains, max_samples=30)["grasp"].first_unstable is not None
+    assert delay_margin(LoopCase(params, soft), max_samples=30)["grasp"].first_unstable is None
+    assert delay_margin(LoopCase(params, gains), max_samples=30)["grasp"].first_unstable is not None
 
 
 def test_sub_loops_refuse_coupled_gains(params, gains):
@@ -174,8 +175,8 @@ def test_sub_loops_refuse_coupled_gains(params, gains):
             return G
 
     with pytest.raises(ValueError):
-        continuous_poles(params, Coupled(), loop="angle")
-    assert len(continuous_poles(params, Coupled(), loop="both")) == 10
+        continuous_poles(LoopCase(params, Coupled(), loop="angle"))
+    assert len(continuous_poles(LoopCase(params, Coupled(), loop="both"))) == 10
 
 
 def test_grasp_delay_margins_bound_the_simulated_critical_delay(cfg, params, gains):
@@ -187,8 +188,8 @@ def test_grasp_delay_margins_bound_the_simulated_critical_delay(cfg, params, gai
     from pen_hand.core.inprocess import run
 
     soft = gains.replace(grasp_gain=1000.0, penetration_ref=1.25e-4)
-    m_stiff = delay_margin(params, gains, max_samples=30)["grasp"]
-    m_soft = delay_margin(params, soft, max_samples=30)["grasp"]
+    m_stiff = delay_margin(LoopCase(params, gains), max_samples=30)["grasp"]
+    m_soft = delay_margin(LoopCase(params, soft), max_samples=30)["grasp"]
     assert m_stiff.samples < 30 <= m_soft.samples  # the soft grasp: stable at any delay tested
 
     def lost(over, total):
@@ -215,9 +216,12 @@ def test_candidate_delay_tolerant_gains_have_a_100_ms_linear_margin(params):
     for V in (0.005, 0.07):
         lin = Linearisation(slip_speed=V)
         rho = {
-            n: spectral_radius(discrete_poles(params, g, n // 2, n - n // 2, lin, loop="angle")) for n in (10, 22, 23)
+            n: spectral_radius(
+                discrete_poles(LoopCase(params, g, lin, loop="angle", delay_in=n // 2, delay_out=n - n // 2))
+            )
+            for n in (10, 22, 23)
         }
         assert rho[10] < 1 and rho[22] < 1 <= rho[23]  # simulated: kept at 220 ms, lost at 230 ms
-        assert delay_margin(params, g, lin, max_samples=3)["grasp"].first_unstable is None
+        assert delay_margin(LoopCase(params, g, lin), max_samples=3)["grasp"].first_unstable is None
     # the study's structure has none
-    assert delay_margin(params, Gains(), Linearisation(slip_speed=0.07), max_samples=5)["angle"].samples == -1
+    assert delay_margin(LoopCase(params, Gains(), Linearisation(slip_speed=0.07)), max_samples=5)["angle"].samples == -1

@@ -114,6 +114,7 @@ from pen_lab.core.linear_model.params import (
     IDEAL,
     Gains,
     Linearisation,
+    LoopCase,
     LoopParameters,
 )
 from pen_lab.core.linear_model.response import (
@@ -126,6 +127,7 @@ __all__ = [
     "LoopParameters",
     "Gains",
     "Linearisation",
+    "LoopCase",
     "OperatingPoint",
     "DelayMargin",
     "operating_point",

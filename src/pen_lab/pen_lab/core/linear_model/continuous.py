@@ -29,7 +29,7 @@ from pen_lab.core.linear_model.layout import (
     Q,
 )
 from pen_lab.core.linear_model.operating import operating_point, wrist_inertia
-from pen_lab.core.linear_model.params import DEFAULT_LINEARISATION, Gains, Linearisation, LoopParameters
+from pen_lab.core.linear_model.params import Linearisation, LoopCase
 
 __all__ = [
     "continuous_model",
@@ -38,22 +38,14 @@ __all__ = [
 ]
 
 
-def continuous_model(
-    params: LoopParameters,
-    gains: Gains,
-    lin: Linearisation = DEFAULT_LINEARISATION,
-    mean_penetration: float | None = None,
-):
+def continuous_model(case: LoopCase):
     """Open-loop linear plant ``ẋ = A x + B u``, ``y = C x`` about the held grasp.
 
     Parameters
     ----------
-    params : LoopParameters
-    gains : Gains
-        Only δ_r and K_p,δ (they fix the operating point).
-    lin : Linearisation
-    mean_penetration : float, optional
-        Impose δ̄ [m] (see :func:`operating_point`).
+    case : LoopCase
+        Its params, lin, mean_penetration and, of the gains, only δ_r and
+        K_p,δ (they fix the operating point); its loop and delays are not used.
 
     Returns
     -------
@@ -62,8 +54,8 @@ def continuous_model(
     C : ndarray (6, 12)
     op : OperatingPoint
     """
-    p = params
-    op = operating_point(p, gains, mean_penetration, gravity=lin.gravity)
+    p, gains, lin = case.params, case.gains, case.lin
+    op = operating_point(p, gains, case.mean_penetration, gravity=lin.gravity)
     g = p.gravity if lin.gravity else 0.0
     k, a = p.contact_stiffness, p.contact_exponent
     mp, mf, ip = p.pen_mass, p.finger_mass, p.pen_inertia
@@ -191,27 +183,19 @@ def select_block(A, B, C, G, loop: str, lin: Linearisation):
     return (A[np.ix_(xs, xs)], B[np.ix_(xs, us)], C[np.ix_(ys, xs)], G[np.ix_(us, ys)])
 
 
-def continuous_poles(
-    params: LoopParameters,
-    gains: Gains,
-    lin: Linearisation = DEFAULT_LINEARISATION,
-    mean_penetration: float | None = None,
-    loop: str = "both",
-) -> np.ndarray:
+def continuous_poles(case: LoopCase) -> np.ndarray:
     """Poles of the continuous closed loop without sampling or delay, ``eig(A + B G C)``.
 
     Parameters
     ----------
-    params, gains, lin, mean_penetration
-        As :func:`continuous_model`.
-    loop : {"both", "angle", "grasp"}
-        Restrict to one block.
+    case : LoopCase
+        As :func:`continuous_model`; its loop restricts to one block (its delays are not used).
 
     Returns
     -------
     ndarray of complex
         Poles s [1/s].
     """
-    A, B, C, _ = continuous_model(params, gains, lin, mean_penetration)
-    A, B, C, G = select_block(A, B, C, gains.feedback(), loop, lin)
+    A, B, C, _ = continuous_model(case)
+    A, B, C, G = select_block(A, B, C, case.gains.feedback(), case.loop, case.lin)
     return np.linalg.eigvals(A + B @ G @ C)

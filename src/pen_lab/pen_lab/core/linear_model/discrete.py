@@ -13,7 +13,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from pen_lab.core.linear_model.continuous import continuous_model, select_block
-from pen_lab.core.linear_model.params import DEFAULT_LINEARISATION, Gains, Linearisation, LoopParameters
+from pen_lab.core.linear_model.params import LoopCase
 
 __all__ = [
     "zoh",
@@ -118,31 +118,21 @@ def closed_loop_matrices(Phi, Gam, C, G, H, nin, nout):
     return Acl, Bref
 
 
-def discrete_closed_loop(
-    params: LoopParameters,
-    gains: Gains,
-    delay_in: int = 0,
-    delay_out: int = 0,
-    lin: Linearisation = DEFAULT_LINEARISATION,
-    mean_penetration: float | None = None,
-    loop: str = "both",
-    delays: dict | None = None,
-    return_reference: bool = False,
-):
+def discrete_closed_loop(case: LoopCase, delays: dict | None = None, return_reference: bool = False):
     """Closed-loop matrix of the sampled loop (ZOH at T_s, whole-sample delays).
 
     Parameters
     ----------
-    params, gains, lin, mean_penetration
-        As :func:`continuous_model`.
-    delay_in, delay_out : int
-        Sensing and actuation delays [samples].  The controller sees
+    case : LoopCase
+        Its params, gains, lin, mean_penetration as :func:`continuous_model`;
+        its delay_in, delay_out [samples]: the controller sees
         ``y_{k - delay_in}`` at sample k and its command acts from sample
         ``k + delay_out`` for one period (the in-process order: perception,
-        estimate, command, advance; the reference time is not delayed).
-    loop : {"both", "angle", "grasp"}
-        Which block to build; with "both", ``delays`` may give per-loop
-        ``{"angle": (din, dout), "grasp": (din, dout)}`` to delay one loop only.
+        estimate, command, advance; the reference time is not delayed); its
+        loop, {"both", "angle", "grasp"}, the block to build.
+    delays : dict, optional
+        With loop "both", per-loop ``{"angle": (din, dout), "grasp": (din, dout)}``
+        instead of the case's delays, to delay one loop only.
     return_reference : bool
         Also return the reference input matrix (r_k = [q_r, q̇_r, q̈_r]).
 
@@ -153,8 +143,9 @@ def discrete_closed_loop(
         the selected block.
     Bref : ndarray, only with ``return_reference``
     """
-    A, B, C, _ = continuous_model(params, gains, lin, mean_penetration)
-    G, H = gains.feedback(), gains.reference_gain()
+    params, loop, lin = case.params, case.loop, case.lin
+    A, B, C, _ = continuous_model(case)
+    G, H = case.gains.feedback(), case.gains.reference_gain()
     if loop == "both" and delays:
         return _split_delay_loop(params, A, B, C, G, H, delays, return_reference, lin)
     A, B, C, G = select_block(A, B, C, G, loop, lin)
@@ -163,7 +154,7 @@ def discrete_closed_loop(
     elif loop == "angle":
         H = H[:1]
     Phi, Gam = zoh(A, B, params.sample_period)
-    Acl, Bref = closed_loop_matrices(Phi, Gam, C, G, H, int(delay_in), int(delay_out))
+    Acl, Bref = closed_loop_matrices(Phi, Gam, C, G, H, int(case.delay_in), int(case.delay_out))
     return (Acl, Bref) if return_reference else Acl
 
 
@@ -181,21 +172,12 @@ def _split_delay_loop(params, A, B, C, G, H, delays, return_reference, lin):
     return (Acl, Bref) if return_reference else Acl
 
 
-def discrete_poles(
-    params: LoopParameters,
-    gains: Gains,
-    delay_in: int = 0,
-    delay_out: int = 0,
-    lin: Linearisation = DEFAULT_LINEARISATION,
-    mean_penetration: float | None = None,
-    loop: str = "both",
-    as_continuous: bool = False,
-) -> np.ndarray:
+def discrete_poles(case: LoopCase, as_continuous: bool = False) -> np.ndarray:
     """Eigenvalues of :func:`discrete_closed_loop`.
 
     Parameters
     ----------
-    params, gains, delay_in, delay_out, lin, mean_penetration, loop
+    case : LoopCase
         As :func:`discrete_closed_loop`.
     as_continuous : bool
         Map z to s = ln(z) / T_s (the delay buffers' poles at z = 0 dropped).
@@ -205,10 +187,10 @@ def discrete_poles(
     ndarray of complex
         z (or s [1/s]); stable when every |z| < 1.
     """
-    z = np.linalg.eigvals(discrete_closed_loop(params, gains, delay_in, delay_out, lin, mean_penetration, loop))
+    z = np.linalg.eigvals(discrete_closed_loop(case))
     if as_continuous:
         z = z[np.abs(z) > 1e-14]
-        return np.log(z.astype(complex)) / params.sample_period
+        return np.log(z.astype(complex)) / case.params.sample_period
     return z
 
 
@@ -228,22 +210,14 @@ def spectral_radius(z: np.ndarray) -> float:
     return float(np.max(np.abs(z))) if len(z) else 0.0
 
 
-def most_unstable_pair(
-    params: LoopParameters,
-    gains: Gains,
-    delay_in: int = 0,
-    delay_out: int = 0,
-    lin: Linearisation = DEFAULT_LINEARISATION,
-    mean_penetration: float | None = None,
-    loop: str = "both",
-) -> tuple[float, float]:
+def most_unstable_pair(case: LoopCase) -> tuple[float, float]:
     """(frequency [rad/s], growth rate [1/s]) of the complex discrete pole of largest |z|, as s = ln z / T_s.
 
     Real poles are skipped unless there is no complex one.
 
     Parameters
     ----------
-    params, gains, delay_in, delay_out, lin, mean_penetration, loop
+    case : LoopCase
         As :func:`discrete_closed_loop`.
 
     Returns
@@ -251,10 +225,10 @@ def most_unstable_pair(
     tuple of float
         (|Im s| [rad/s], Re s [1/s]) of that pole.
     """
-    z = discrete_poles(params, gains, delay_in, delay_out, lin, mean_penetration, loop)
+    z = discrete_poles(case)
     cz = z[np.abs(z.imag) > 1e-9]
     if len(cz):
         z = cz
     zi = z[np.argmax(np.abs(z))]
-    s = np.log(complex(zi)) / params.sample_period
+    s = np.log(complex(zi)) / case.params.sample_period
     return abs(s.imag), s.real

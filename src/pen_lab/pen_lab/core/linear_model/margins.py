@@ -15,7 +15,7 @@ import numpy as np
 
 from pen_lab.core.linear_model.continuous import continuous_model, select_block
 from pen_lab.core.linear_model.discrete import discrete_poles, spectral_radius, zoh
-from pen_lab.core.linear_model.params import DEFAULT_LINEARISATION, Gains, Linearisation, LoopParameters
+from pen_lab.core.linear_model.params import LoopCase
 
 __all__ = [
     "DelayMargin",
@@ -52,10 +52,7 @@ def _split(n: int, split: str) -> tuple[int, int]:
 
 
 def delay_margin(
-    params: LoopParameters,
-    gains: Gains,
-    lin: Linearisation = DEFAULT_LINEARISATION,
-    mean_penetration: float | None = None,
+    case: LoopCase,
     max_samples: int = 40,
     split: str = "half",
     tol: float = 1e-9,
@@ -64,8 +61,8 @@ def delay_margin(
 
     Parameters
     ----------
-    params, gains, lin, mean_penetration
-        As :func:`continuous_model`.
+    case : LoopCase
+        As :func:`continuous_model` (its loop and delays are the scan's own).
     max_samples : int
         Cap of the scan [samples].
     split : {"half", "in", "out"}
@@ -87,24 +84,17 @@ def delay_margin(
         first = None
         for n in range(max_samples + 1):
             din, dout = _split(n, split)
-            rho = spectral_radius(discrete_poles(params, gains, din, dout, lin, mean_penetration, loop))
+            rho = spectral_radius(discrete_poles(case.replace(delay_in=din, delay_out=dout, loop=loop)))
             radii.append(rho)
             if rho >= 1.0 - tol:
                 first = n
                 break
         m = (first - 1) if first is not None else max_samples
-        out[loop] = DelayMargin(m, m * params.sample_period, first, tuple(radii))
+        out[loop] = DelayMargin(m, m * case.params.sample_period, first, tuple(radii))
     return out
 
 
-def loop_crossovers(
-    params: LoopParameters,
-    gains: Gains,
-    loop: str,
-    lin: Linearisation = DEFAULT_LINEARISATION,
-    mean_penetration: float | None = None,
-    n_freq: int = 4000,
-) -> list[tuple[float, float]]:
+def loop_crossovers(case: LoopCase, n_freq: int = 4000) -> list[tuple[float, float]]:
     """Unit-gain crossovers (ω_c [rad/s], phase margin [rad]) of one sampled loop, no extra delay.
 
     The loop is broken at the (common) command of that loop:
@@ -114,10 +104,9 @@ def loop_crossovers(
 
     Parameters
     ----------
-    params, gains, lin, mean_penetration
-        As :func:`pen_lab.core.linear_model.continuous.continuous_model`.
-    loop : {"angle", "grasp"}
-        Which loop to break.
+    case : LoopCase
+        As :func:`pen_lab.core.linear_model.continuous.continuous_model`; its loop,
+        {"angle", "grasp"}, the loop to break (its delays are not used).
     n_freq : int
         Number of frequencies of the grid, 1e-3 rad/s to the Nyquist frequency.
 
@@ -127,9 +116,9 @@ def loop_crossovers(
         (ω_c [rad/s], phase margin [rad]) at each crossing of |L| = 1, by
         linear interpolation on the grid.
     """
-    A, B, C, _ = continuous_model(params, gains, lin, mean_penetration)
-    a, b, c, g = select_block(A, B, C, gains.feedback(), loop, lin)
-    T = params.sample_period
+    A, B, C, _ = continuous_model(case)
+    a, b, c, g = select_block(A, B, C, case.gains.feedback(), case.loop, case.lin)
+    T = case.params.sample_period
     Phi, Gam = zoh(a, b, T)
     gcol = Gam @ np.ones((b.shape[1], 1))
     grow = g[:1] @ c  # every row of a loop's G is the same law
@@ -148,14 +137,7 @@ def loop_crossovers(
     return out
 
 
-def loop_delay_margin_seconds(
-    params: LoopParameters,
-    gains: Gains,
-    loop: str,
-    lin: Linearisation = DEFAULT_LINEARISATION,
-    mean_penetration: float | None = None,
-    n_freq: int = 4000,
-) -> float:
+def loop_delay_margin_seconds(case: LoopCase, n_freq: int = 4000) -> float:
     """Continuous-valued delay margin [s] of one loop: ``min_i PM_i / ω_i`` over :func:`loop_crossovers`.
 
     Treats the extra delay as continuous (between whole samples).  Only
@@ -164,7 +146,7 @@ def loop_delay_margin_seconds(
 
     Parameters
     ----------
-    params, gains, loop, lin, mean_penetration, n_freq
+    case, n_freq
         As :func:`loop_crossovers`.
 
     Returns
@@ -172,7 +154,7 @@ def loop_delay_margin_seconds(
     float
         The delay margin [s]; ``inf`` without crossover, ``nan`` when unstable.
     """
-    if spectral_radius(discrete_poles(params, gains, 0, 0, lin, mean_penetration, loop)) >= 1.0:
+    if spectral_radius(discrete_poles(case.replace(delay_in=0, delay_out=0))) >= 1.0:
         return float("nan")
-    cs = loop_crossovers(params, gains, loop, lin, mean_penetration, n_freq)
+    cs = loop_crossovers(case, n_freq)
     return min((pm / wc for wc, pm in cs), default=float("inf"))

@@ -4,7 +4,8 @@
 and 5.10 plus optional extra terms, as the feedback matrix of
 :data:`~pen_lab.core.linear_model.layout.MEASUREMENT_NAMES`),
 :class:`Linearisation` (friction, damping and gravity choices; see the
-package docstring) and :data:`IDEAL`, the reviewer's ideal loop.
+package docstring), :data:`IDEAL`, the reviewer's ideal loop, and
+:class:`LoopCase`, the one loop an analysis is asked about.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ __all__ = [
     "Linearisation",
     "IDEAL",
     "DEFAULT_LINEARISATION",
+    "LoopCase",
 ]
 
 
@@ -246,3 +248,34 @@ IDEAL = Linearisation(friction="none", normal_damping=False, gravity=False)
 
 #: the default modelling choices, ``Linearisation()``: one shared (frozen) instance as every function's default.
 DEFAULT_LINEARISATION = Linearisation()
+
+
+@dataclass(frozen=True)
+class LoopCase:
+    """The loop one analysis is asked about: what every function of this package takes first.
+
+    Attributes
+    ----------
+    params : LoopParameters
+    gains : Gains
+    lin : Linearisation
+    mean_penetration : float, optional
+        Impose δ̄ [m] (see :func:`~pen_lab.core.linear_model.operating.operating_point`).
+    loop : {"both", "angle", "grasp"}
+        Which block (a function that needs one block says which it uses).
+    delay_in, delay_out : int
+        Sensing and actuation delays [samples] of the sampled loop
+        (:func:`~pen_lab.core.linear_model.discrete.discrete_closed_loop`).
+    """
+
+    params: LoopParameters
+    gains: Gains
+    lin: Linearisation = DEFAULT_LINEARISATION
+    mean_penetration: float | None = None
+    loop: str = "both"
+    delay_in: int = 0
+    delay_out: int = 0
+
+    def replace(self, **changes) -> LoopCase:
+        """A copy with some fields changed."""
+        return dataclasses.replace(self, **changes)

@@ -22,7 +22,7 @@ from pen_lab.core.linear_model.discrete import (
 )
 from pen_lab.core.linear_model.margins import delay_margin
 from pen_lab.core.linear_model.operating import eq66_frequency, rolling_stiffness
-from pen_lab.core.linear_model.params import DEFAULT_LINEARISATION, Gains, Linearisation, LoopParameters
+from pen_lab.core.linear_model.params import DEFAULT_LINEARISATION, Gains, Linearisation, LoopCase, LoopParameters
 
 __all__ = [
     "reference_response",
@@ -31,22 +31,13 @@ __all__ = [
 ]
 
 
-def reference_response(
-    params: LoopParameters,
-    gains: Gains,
-    omega: float,
-    amplitude: float = 1.0,
-    delay_in: int = 0,
-    delay_out: int = 0,
-    lin: Linearisation = DEFAULT_LINEARISATION,
-    mean_penetration: float | None = None,
-) -> dict[str, complex]:
+def reference_response(case: LoopCase, omega: float, amplitude: float = 1.0) -> dict[str, complex]:
     """Steady-state linear response of the angle loop to q_r = A sin ωt (sampled).
 
     Parameters
     ----------
-    params, gains, delay_in, delay_out, lin, mean_penetration
-        As :func:`discrete_closed_loop` (angle block).
+    case : LoopCase
+        As :func:`discrete_closed_loop` (the angle block, whatever its loop says).
     omega : float
         Reference frequency [rad/s].
     amplitude : float
@@ -58,10 +49,8 @@ def reference_response(
         Complex amplitudes ``{"q", "theta", "alpha"}`` [rad] (α = q - θ) at the
         sample instants.  Only meaningful when the loop is stable.
     """
-    Acl, Bref = discrete_closed_loop(
-        params, gains, delay_in, delay_out, lin, mean_penetration, loop="angle", return_reference=True
-    )
-    T = params.sample_period
+    Acl, Bref = discrete_closed_loop(case.replace(loop="angle"), return_reference=True)
+    T = case.params.sample_period
     zw = np.exp(1j * omega * T)
     r = amplitude * np.array([1.0, 1j * omega, -(omega**2)])
     X = np.linalg.solve(zw * np.eye(Acl.shape[0]) - Acl, Bref @ r)
@@ -103,8 +92,9 @@ def omega_sensitivity(
     rows = []
     for w, d in zip(omegas, dbar):
         lin = lin_for(w) if callable(lin_for) else lin_for
-        f, gr = most_unstable_pair(params, gains, 0, 0, lin, d, loop="angle")
-        dm = delay_margin(params, gains, lin, d, max_samples=max_samples)
+        case = LoopCase(params, gains, lin, d)
+        f, gr = most_unstable_pair(case.replace(loop="angle"))
+        dm = delay_margin(case, max_samples=max_samples)
         rows.append(
             {
                 "omega": w,
@@ -125,16 +115,7 @@ def omega_sensitivity(
     return rows
 
 
-def critical_slip_speed(
-    params: LoopParameters,
-    gains: Gains,
-    delay_in: int = 0,
-    delay_out: int = 0,
-    lin: Linearisation = DEFAULT_LINEARISATION,
-    mean_penetration: float | None = None,
-    lo: float = 1e-4,
-    hi: float = 10.0,
-) -> float:
+def critical_slip_speed(case: LoopCase, lo: float = 1e-4, hi: float = 10.0) -> float:
     """Slip-speed amplitude V* [m/s] at which the Coulomb-damped angle loop is marginal.
 
     Describing-function reading: the sliding friction's equivalent damping
@@ -146,9 +127,9 @@ def critical_slip_speed(
 
     Parameters
     ----------
-    params, gains, delay_in, delay_out, lin, mean_penetration
+    case : LoopCase
         As :func:`pen_lab.core.linear_model.discrete.discrete_closed_loop`
-        (angle block; ``lin``'s friction and slip speed are replaced).
+        (the angle block, whatever its loop says; its lin's friction and slip speed are replaced).
     lo, hi : float
         Bracket of the bisection [m/s].
 
@@ -159,8 +140,8 @@ def critical_slip_speed(
     """
 
     def rho(V):
-        l2 = dataclasses.replace(lin, friction="coulomb", slip_speed=V)
-        return spectral_radius(discrete_poles(params, gains, delay_in, delay_out, l2, mean_penetration, "angle"))
+        l2 = dataclasses.replace(case.lin, friction="coulomb", slip_speed=V)
+        return spectral_radius(discrete_poles(case.replace(lin=l2, loop="angle")))
 
     if rho(hi) < 1.0:
         return float("inf")
