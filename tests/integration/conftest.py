@@ -21,6 +21,8 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -121,6 +123,43 @@ def alive(pid: int) -> bool:
             return fh.read().split(")")[-1].split()[0] != "Z"
     except FileNotFoundError:
         return False
+
+
+def assert_all_end(pids: dict[str, int], within_s: float) -> None:
+    """Every process of ``pids`` ends within ``within_s`` (polled), or the test fails naming the living.
+
+    Whatever still lives then is killed, by its pid: the run's own processes only, never by name."""
+    try:
+        deadline = time.monotonic() + within_s
+        while time.monotonic() < deadline and any(alive(p) for p in pids.values()):
+            time.sleep(0.05)
+        assert not any(alive(p) for p in pids.values()), {n: alive(p) for n, p in pids.items()}
+    finally:
+        for p in pids.values():
+            if alive(p):
+                os.kill(p, signal.SIGKILL)
+
+
+@contextmanager
+def probe_context(domain_id: int) -> Iterator:
+    """An rclpy context of a test's probe on ``domain_id``, discovery limited to localhost while it lives.
+
+    The probe's participant should exist before the graph's: one that joins a running graph is
+    discovered only at Fast DDS's next periodic announcement (~3 s)."""
+    import rclpy  # here, not at the top: the graph-run tests of this folder need no rclpy in the test process
+
+    old = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE")
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain_id)
+    try:
+        yield ctx
+    finally:
+        rclpy.shutdown(context=ctx)
+        if old is None:
+            os.environ.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)
+        else:
+            os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = old
 
 
 @dataclass(frozen=True)

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from .conftest import REPO, GraphRun, alive
+from .conftest import REPO, GraphRun, alive, assert_all_end
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
@@ -80,15 +80,7 @@ def test_a_sigkilled_orchestrator_s_bag_is_repaired_up_to_the_loss_window(graph_
     t_kill_ns = time.time_ns()
     run.proc.wait()
     assert set(pids) >= {"pen_sim", "pen_sensors", "pen_estimator", "pen_controller"}, run.output
-    try:
-        gone = time.monotonic() + budget.bound(10.0)
-        while time.monotonic() < gone and any(alive(p) for p in pids.values()):
-            time.sleep(0.05)
-        assert not any(alive(p) for p in pids.values()), {n: alive(p) for n, p in pids.items()}
-    finally:
-        for p in pids.values():  # the run's own processes only, by pid
-            if alive(p):
-                os.kill(p, signal.SIGKILL)
+    assert_all_end(pids, budget.bound(10.0))
     assert not (out / "bag" / "metadata.yaml").exists()
     # the file's last write (a flush: every message received before it is on file) against the kill
     loss_s = (t_kill_ns - mcap.stat().st_mtime_ns) * 1e-9

@@ -15,7 +15,7 @@ import time
 
 import pytest
 
-from .conftest import GraphRun, PacingMonitor, alive
+from .conftest import GraphRun, PacingMonitor, alive, probe_context
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
@@ -52,40 +52,32 @@ def realtime(tmp_path_factory, budget):
     # the probe's DDS participant exists before the graph's: a participant that joins a
     # running graph is discovered only at Fast DDS's next periodic announcement (~3 s)
     domain = pick_domain_id()
-    old = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE")
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=domain)
     live = {}
     run = None
     try:
-        node = rclpy.create_node("graph_probe", context=ctx)
-        executor = SingleThreadedExecutor(context=ctx)
-        executor.add_node(node)
-        node.executor_spin = lambda t: executor.spin_once(timeout_sec=t)
-        run = GraphRun(
-            "--realtime",
-            "--duration",
-            str(duration),
-            "--out",
-            str(out),
-            # the probe is there before the graph, as a ros2 CLI would be: allowed (issue 11, item 3)
-            env={"PEN_HAND_DOMAIN_ID": str(domain), "PEN_HAND_ALLOW_FOREIGN": "1"},
-        )
-        assert run.domain_id(budget.connect()) == domain
-        run.wait_for("graph connected", timeout=budget.connect())
-        t_connected = time.monotonic()
-        with PacingMonitor() as machine:
-            live.update(_probe(node, run, budget))
-            live["probe_s"] = time.monotonic() - t_connected
-            node.destroy_node()
-            code = run.wait(timeout=budget.run(duration, realtime=True))
+        with probe_context(domain) as ctx:
+            node = rclpy.create_node("graph_probe", context=ctx)
+            executor = SingleThreadedExecutor(context=ctx)
+            executor.add_node(node)
+            node.executor_spin = lambda t: executor.spin_once(timeout_sec=t)
+            run = GraphRun(
+                "--realtime",
+                "--duration",
+                str(duration),
+                "--out",
+                str(out),
+                # the probe is there before the graph, as a ros2 CLI would be: allowed (issue 11, item 3)
+                env={"PEN_HAND_DOMAIN_ID": str(domain), "PEN_HAND_ALLOW_FOREIGN": "1"},
+            )
+            assert run.domain_id(budget.connect()) == domain
+            run.wait_for("graph connected", timeout=budget.connect())
+            t_connected = time.monotonic()
+            with PacingMonitor() as machine:
+                live.update(_probe(node, run, budget))
+                live["probe_s"] = time.monotonic() - t_connected
+                node.destroy_node()
+                code = run.wait(timeout=budget.run(duration, realtime=True))
     finally:
-        rclpy.shutdown(context=ctx)
-        if old is None:
-            os.environ.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)
-        else:
-            os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = old
         if run is not None:
             run.kill()
     return {

@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-from .conftest import alive
+from .conftest import assert_all_end
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
@@ -26,14 +26,8 @@ def test_a_stopped_node_dies_with_a_killed_orchestrator(graph_run_factory, budge
     os.kill(pids["pen_estimator"], signal.SIGSTOP)
     try:
         run.kill()  # SIGKILL: no clean-up of its own; the nodes' death signal must end them all
-        deadline = time.monotonic() + budget.bound(10.0)
-        while time.monotonic() < deadline and any(alive(p) for p in pids.values()):
-            time.sleep(0.05)
-        assert not any(alive(p) for p in pids.values()), {n: alive(p) for n, p in pids.items()}
     finally:
-        for p in pids.values():  # the run's own processes only, by pid
-            if alive(p):
-                os.kill(p, signal.SIGKILL)
+        assert_all_end(pids, budget.bound(10.0))
 
 
 def test_a_ctrl_c_after_a_failure_keeps_exit_1(graph_run_factory, budget, tmp_path):

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 
-from .conftest import REPO
+from .conftest import REPO, probe_context
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
@@ -178,11 +178,7 @@ def test_start_up_only_parameters_are_read_only_over_dds(by_hand):
     from rclpy.executors import SingleThreadedExecutor
 
     # the probe's participant exists before the nodes' (a late joiner waits for the periodic announcement)
-    old = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE")
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=by_hand.domain)
-    try:
+    with probe_context(by_hand.domain) as ctx:
         node = rclpy.create_node("param_probe", context=ctx)
         executor = SingleThreadedExecutor(context=ctx)
         executor.add_node(node)
@@ -218,12 +214,6 @@ def test_start_up_only_parameters_are_read_only_over_dds(by_hand):
         huge = set_double("pen_controller", "grasp.gain", 1e9)
         assert not huge.successful and "grasp.gain" in huge.reason, huge
         node.destroy_node()
-    finally:
-        rclpy.shutdown(context=ctx)
-        if old is None:
-            os.environ.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)
-        else:
-            os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = old
     assert by_hand.interrupt("pen_sim") == 0, by_hand.logs_text()
     assert by_hand.interrupt("pen_controller") == 0, by_hand.logs_text()
 
@@ -244,11 +234,7 @@ def test_launched_as_launch_ros_does_the_arguments_reach_the_nodes_and_two_sigin
     nodes = launch_file_nodes(monkeypatch)(
         config=str(REPO / "config" / "pen_hand.yaml"), controller="predictive", duration="0"
     )
-    old = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE")
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=by_hand.domain)
-    try:
+    with probe_context(by_hand.domain) as ctx:
         probe = rclpy.create_node("launch_probe", context=ctx)  # before the nodes: no late-joiner wait
         executor = SingleThreadedExecutor(context=ctx)
         executor.add_node(probe)
@@ -262,12 +248,6 @@ def test_launched_as_launch_ros_does_the_arguments_reach_the_nodes_and_two_sigin
         reply = _call(probe, executor, client, GetParameters.Request(names=["kind", "clock_mode"]), 120.0)
         assert [v.string_value for v in reply.values] == ["predictive", "lockstep"]
         probe.destroy_node()
-    finally:
-        rclpy.shutdown(context=ctx)
-        if old is None:
-            os.environ.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)
-        else:
-            os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = old
     for p in by_hand.procs.values():
         for _ in range(2):
             p.send_signal(signal.SIGINT)
