@@ -1,4 +1,4 @@
-"""The strict check, the last step of the rule that chooses the default from the front (issue 13).
+"""The strict check, the last step of the rule that chooses the default from the front.
 
 The search scores each set on the scoring grid's 5 s runs, as the study's figures are made; that
 reading is fragile for claim (e), period doubling at 58 rad/s: a set whose pen moves at ω/2 for
