@@ -19,6 +19,7 @@ checks in :mod:`pen_common.core.spec`.
 from __future__ import annotations
 
 import copy
+import difflib
 import math
 import os
 import sys
@@ -246,8 +247,6 @@ def did_you_mean(key: str, section: str | None = None) -> str:
         ``did you mean 'pen_controller.reference.frequency'?`` (the nearest names, up to three;
         a full name and its suffix without the section both match), or where every name is listed.
     """
-    import difflib
-
     full = {}
     for s, specs in SCHEMA.items():
         if section is not None and s != section:

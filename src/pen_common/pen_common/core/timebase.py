@@ -7,6 +7,8 @@ same expression in every runner so that they compute bit-identical numbers.
 
 from __future__ import annotations
 
+import numpy as np
+
 __all__ = ["NS_PER_S", "ns_to_s", "s_to_ns", "split_ns", "join_ns", "command_age_summary"]
 
 NS_PER_S = 1_000_000_000
@@ -34,8 +36,6 @@ def join_ns(sec: int, nanosec: int) -> int:
 
 def command_age_summary(ages_ns, held) -> dict:
     """``command_age_ms_p50``, ``_p99``, ``_max`` of the applied commands' ages, and ``commands_held``."""
-    import numpy as np
-
     a = np.asarray(ages_ns if ages_ns is not None else [], dtype=float) * 1e-6
     if a.size == 0:
         return {

@@ -41,6 +41,7 @@ import sys
 from dataclasses import dataclass
 from typing import Any
 
+from pen_common.core.params import load_config
 from pen_common.core.records import JOINT_NAMES
 from pen_common.core.scene import FINGER_BODY_LENGTH, WRIST_RADIUS
 
@@ -231,8 +232,6 @@ def robot_description(cfg: Any) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m pen_common.core.urdf [CONFIG]``: print the URDF of a parameter file (default: the default)."""
-    from pen_common.core.params import load_config
-
     args = sys.argv[1:] if argv is None else argv
     sys.stdout.write(robot_description(load_config(args[0] if args else None)))
     return 0

@@ -15,6 +15,7 @@ and the ones ``rosbags`` deserialises from a bag alike.
 
 from __future__ import annotations
 
+import ast
 import math
 
 from geometry_msgs.msg import WrenchStamped
@@ -30,8 +31,6 @@ NAN = float("nan")
 
 def parse_value(text: str):
     """A diagnostics value written with ``repr`` back to Python (None, bool, int, float, str)."""
-    import ast
-
     try:
         return ast.literal_eval(text)
     except (ValueError, SyntaxError):

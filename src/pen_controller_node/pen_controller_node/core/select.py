@@ -16,6 +16,7 @@ from typing import Protocol
 from pen_common.core.params import Config
 from pen_common.core.records import Command, Estimate, Perception
 from pen_common.core.schema import CONTROLLER_KINDS
+from pen_controller_node.core.controller import ImpedanceController
 
 __all__ = ["Controller", "make_controller", "KINDS"]
 
@@ -45,6 +46,4 @@ def make_controller(cfg: Config) -> Controller:
         from pen_controller_node.core.predictive import PredictiveController
 
         return PredictiveController(cfg)
-    from pen_controller_node.core.controller import ImpedanceController
-
     return ImpedanceController(cfg)

@@ -23,14 +23,17 @@ from __future__ import annotations
 
 import math
 import os
+import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from tqdm import tqdm
 
 from pen_common.core.scene import Dimensions, Scene, scene_of
 from pen_hand.core.animation_request import FORMATS, MAX_FPS, MAX_FRAMES, MAX_SPEED, check_animation_request
+from pen_sim_node.core.layout import REC
 
 if TYPE_CHECKING:
     from pen_hand.core.trajectory import Trajectory
@@ -120,8 +123,6 @@ def series_of_trajectory(traj: Trajectory, dims: Dimensions, *, title: str = "")
 def series_of_rows(rows: np.ndarray, dims: Dimensions, *, title: str = "", lost_reason: str | None = None):
     """The series of the plant's recorded rows (:data:`pen_sim_node.core.layout.REC_COLUMNS`), e.g. a drop's;
     a lost pen (``lost_reason``) is lost at the last row (the exercise stops there)."""
-    from pen_sim_node.core.layout import REC
-
     cols = {name: rows[:, j] for name, j in REC.items()}
     t_lost = float(cols["t"][-1]) if lost_reason and len(rows) else None
     return AnimationSeries(scene=scene_of(cols["t"], cols, dims), t_lost=t_lost, lost_reason=lost_reason, title=title)
@@ -400,8 +401,6 @@ def write_animation(
     drawing = _Drawing(series, dpi=100, size_px=size_px, window=(t0, max(float(times[-1]), t0 + 1e-3)))
     bar = None
     if progress:
-        from tqdm import tqdm
-
         bar = tqdm(total=len(times), unit="frame", desc=f"pen-hand animate {path.name}", leave=False)
     try:
         if path.suffix.lower() == ".gif":
@@ -453,8 +452,6 @@ def _write_gif(drawing: _Drawing, times, index, path: Path, fps: int, bar) -> No
 
 def _write_mp4(drawing: _Drawing, times, index, path: Path, fps: int, bar) -> None:
     """H.264 in an MP4 by ffmpeg, fed raw RGB frames on its standard input."""
-    import subprocess
-
     tmp = path.with_name(f".{path.stem}.part.mp4")
     first = True
     proc = None

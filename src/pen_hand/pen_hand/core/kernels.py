@@ -15,6 +15,8 @@ import sys
 import time
 from collections.abc import Callable
 
+from pen_common.core.jit_warmup import cache_location
+
 __all__ = ["KERNELS", "warm_all", "main"]
 
 
@@ -39,8 +41,6 @@ KERNELS: tuple[tuple[str, Callable[[], None]], ...] = (
 
 def warm_all(say: Callable[[str], None] = print) -> float:
     """Load or compile every kernel of :data:`KERNELS`, one progress line each; total seconds."""
-    from pen_common.core.jit_warmup import cache_location
-
     say(f"numba kernels: compiling or loading {len(KERNELS)} (cache: {cache_location()})")
     t_all = time.monotonic()
     for i, (what, warm) in enumerate(KERNELS, 1):

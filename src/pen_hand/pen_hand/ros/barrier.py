@@ -27,6 +27,7 @@ import time
 from collections.abc import Callable, Iterable, Mapping
 from typing import IO
 
+from pen_common.ros.spin import BARRIER_ENV
 from pen_hand.ros import proc_stat
 from pen_hand.ros.run_failure import RunFailure
 
@@ -117,8 +118,6 @@ class StartBarrier:
         """
         if not self.enabled:
             return {}, ()
-        from pen_common.ros.spin import BARRIER_ENV
-
         read_end, write_end = os.pipe()
         self.waiting[node] = read_end
         self._write_ends[node] = write_end

@@ -116,7 +116,7 @@ def drop_config(gap: float = DROP_GAP, offset: float = DROP_OFFSET, base: Config
     and symmetric about the wrist axis, pen horizontal at ``(offset, 0)``."""
     check_drop_inputs(gap, offset)
     if not base:
-        from pen_common.core.params import load_config
+        from pen_common.core.params import load_config  # not at the top: numpy and yaml, see run_drop
 
         base = load_config()
     tip = base.world.finger.tip_radius
@@ -162,6 +162,7 @@ def run_drop(
     check_drop_inputs(gap, offset, duration)
     cfg = drop_config(gap, offset, base, overrides)
 
+    # here, not at the top: `pen-hand --help` reads this module's defaults, and must not load numpy and numba
     import numpy as np
 
     from pen_sim_node.core import kernel as K
@@ -255,7 +256,7 @@ def apparent_restitution(
     if overrides:
         cfg = cfg.with_overrides(overrides)
 
-    from pen_sim_node.core import kernel as K
+    from pen_sim_node.core import kernel as K  # not at the top: see run_drop
     from pen_sim_node.core.plant import Plant
 
     plant = Plant(cfg)

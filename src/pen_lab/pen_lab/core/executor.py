@@ -22,14 +22,17 @@ they are not scattered.
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import re
+import socket
 import sys
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, wait
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
+from uuid import uuid4
 
 from pen_hand.core.threads import SINGLE_THREADED  # the one home of the one-BLAS-thread rule
 
@@ -66,8 +69,6 @@ class BackendError(ValueError):
 
 def _check_host(scheduler: str | None) -> None:
     """Refuse a scheduler address whose host name does not resolve (e.g. the placeholder ``HOST``)."""
-    import socket
-
     m = _HOST_PORT.fullmatch(scheduler or "")
     if m is None:  # inproc://
         return
@@ -248,8 +249,6 @@ class ProcessExecutor(Executor):
     """Local worker processes (``concurrent.futures.ProcessPoolExecutor``)."""
 
     def __init__(self, workers: int):
-        from concurrent.futures import ProcessPoolExecutor  # imported when used: keeps this module light
-
         self.workers = workers
         self._pool = ProcessPoolExecutor(max_workers=workers)
 
@@ -307,8 +306,6 @@ class DaskExecutor(Executor):
         When the consumer stops early or an exception propagates, the tasks not
         yet done are cancelled (a running one finishes on its worker, unheard).
         """
-        from uuid import uuid4
-
         from distributed import as_completed
 
         tag = f"{getattr(fn, '__name__', 'task')}-{uuid4().hex[:8]}"  # readable on the dashboard
@@ -339,8 +336,6 @@ class DaskExecutor(Executor):
 
 
 def _port_free(port: int) -> bool:
-    import socket
-
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as the dashboard's server binds
         try:
@@ -383,8 +378,6 @@ def local_cluster(workers: int) -> Any:
     the environment); the dashboard on port :data:`DASHBOARD_PORT` if free,
     else on any port, its link printed to stderr.  The caller closes it.
     """
-    import importlib.util
-
     import dask
     import distributed
 

@@ -16,6 +16,11 @@ import tempfile
 import time
 from pathlib import Path
 
+from pen_hand.core.trajectory import Trajectory
+from pen_hand.ros.bag import trajectory_from_bag
+from pen_hand.ros.orchestrator import run_graph
+from pen_lab.core.experiments.sweep import point_config, point_row
+
 __all__ = ["graph_point", "run_graph_trajectory"]
 
 
@@ -39,10 +44,6 @@ def run_graph_trajectory(cfg, duration: float, *, run_dir: str | Path | None = N
     RuntimeError
         The run failed (its exit code and its logs folder in the message).
     """
-    from pen_hand.core.trajectory import Trajectory
-    from pen_hand.ros.bag import trajectory_from_bag
-    from pen_hand.ros.orchestrator import run_graph
-
     tmp = None
     if run_dir is None:
         tmp = Path(tempfile.mkdtemp(prefix="pen_sweep_graph_"))
@@ -66,8 +67,6 @@ def run_graph_trajectory(cfg, duration: float, *, run_dir: str | Path | None = N
 
 def graph_point(cfg, spec, omega: float, run_dir: str | Path | None = None) -> dict:
     """The sweep row at ω, run through the node graph and kept in ``run_dir`` (see :func:`run_graph_trajectory`)."""
-    from pen_lab.core.experiments.sweep import point_config, point_row
-
     t0 = time.perf_counter()
     pcfg = point_config(cfg, spec, omega)
     traj = run_graph_trajectory(pcfg, spec.duration_at(omega), run_dir=run_dir)

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from pen_hand.core.inprocess import run
+from pen_lab.core.drop import drop_config, run_drop
 from pen_lab.core.experiments.defaults import (
     AMPLITUDE,
     DROP_FIGURE_DURATION,
@@ -20,6 +22,7 @@ from pen_lab.core.experiments.defaults import (
     DURATION,
     FIG_5_1_OMEGA,
 )
+from pen_lab.core.experiments.traces import contact_phases
 
 __all__ = [
     "CENTRED_MAX_OFFSET",
@@ -60,8 +63,6 @@ DROP_REST_BY = 0.6
 def drop_rest_time(base_cfg, params: dict):
     """When the section 4.3 drop comes to rest with these parameters [s], or None
     (lost, or still moving after 1 s)."""
-    from pen_lab.core.drop import run_drop
-
     res = run_drop(base=base_cfg.with_overrides(params))
     return res.t_rest if res.lost_reason is None else None
 
@@ -72,8 +73,6 @@ def held_with_delay(base_cfg, params: dict, delay_samples: int = 1) -> bool:
     periods late.  The node graph in real time holds a late command, which is
     such a delay: a set that needs the exact lockstep timing is not a usable
     default."""
-    from pen_hand.core.inprocess import run
-
     cfg = base_cfg.with_overrides(
         dict(
             params,
@@ -92,10 +91,6 @@ def estimator_follows(base_cfg, params: dict) -> bool:
     follows the true q̈ wherever the contact state has been steady for two
     samples (rms error below 0.2 of the rms q̈, correlation above 0.97), the
     same figures as tests/test_estimator.py."""
-    from pen_hand.core.inprocess import run
-    from pen_lab.core.drop import drop_config
-    from pen_lab.core.experiments.traces import contact_phases
-
     traj = run(
         drop_config(gap=DROP_GAP, offset=DROP_OFFSET, base=base_cfg.with_overrides(params)),
         duration=DROP_FIGURE_DURATION,

@@ -52,6 +52,7 @@ from pen_lab.core.experiments.claims import SCORE_OMEGAS, score_claims, total
 from pen_lab.core.experiments.defaults import AMPLITUDE, DURATION
 from pen_lab.core.experiments.front import FRONT_SPACE, append_results, read_jsonl
 from pen_lab.core.experiments.jsonio import json_safe
+from pen_lab.core.experiments.sweep_point import simulate_point
 from pen_lab.core.experiments.sweep_spec import SweepError, SweepSpec, omega_grid
 
 __all__ = [
@@ -124,8 +125,6 @@ def evaluate_candidate(
     base_cfg, params: dict, omegas=SCORE_OMEGAS, duration: float = DURATION, amplitude: float = AMPLITUDE
 ) -> dict:
     """Run one parameter set at ``omegas`` and score the claims (a worker task)."""
-    from pen_lab.core.experiments.sweep_point import simulate_point
-
     t0 = time.perf_counter()
     try:
         cfg = base_cfg.with_overrides(params)

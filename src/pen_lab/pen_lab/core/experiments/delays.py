@@ -15,6 +15,9 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
+from tqdm import tqdm
+
+from pen_hand.core.inprocess import run
 from pen_lab.core.executor import Backend, executor
 from pen_lab.core.experiments.defaults import DELAY_DURATION, DELAY_OMEGAS, JITTER_MS
 
@@ -55,8 +58,6 @@ def kept_with_delay(
     cfg, total_samples: int, jitter_samples: int = 0, duration: float = DELAY_DURATION, seed: int = 0
 ) -> dict:
     """One trial: is the pen kept for ``duration`` s with that delay? (a worker task)."""
-    from pen_hand.core.inprocess import run
-
     s = run(
         cfg.with_overrides(delay_overrides(total_samples, jitter_samples, seed)), duration=duration, record_rate_hz=None
     ).summary()
@@ -149,8 +150,6 @@ def critical_delays(
     ]
     bar = None
     if progress:
-        from tqdm import tqdm
-
         bar = tqdm(total=len(tasks), unit="scan", desc=f"delay scans (jitter {jitter_ms:g} ms)")
     out: list = [None] * len(tasks)
     with executor(jobs, tasks=len(tasks)) as ex:

@@ -16,6 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
+from pen_lab.core.experiments.claims import SQUARE_MIN, SUBHARMONIC_MIN
+from pen_lab.core.experiments.period import CATEGORIES
+from pen_lab.core.experiments.resonance import peak
+
 __all__ = [
     "FIGURE_FORMATS",
     "parse_formats",
@@ -224,9 +228,6 @@ def plot_bifurcation(result, path, title: str | None = None, formats: Iterable[s
     the amplitude of q at ω/2 against ω (:func:`.period.subharmonic_ratio`),
     with its threshold labelled.  Lost points sit in a strip of their own.
     """
-    from pen_lab.core.experiments.claims import SUBHARMONIC_MIN
-    from pen_lab.core.experiments.period import CATEGORIES
-
     plt = _plt()
     colours = {
         "period-1": "tab:blue",
@@ -292,8 +293,6 @@ def plot_bifurcation(result, path, title: str | None = None, formats: Iterable[s
 def plot_phase_portraits(portraits, path, title: str, formats: Iterable[str] = ("png",)) -> None:
     """Figures 6.4/6.5: q against q̇, one curve per ω, each over 4π/ω after transients; the
     legend (outside the axes) gives each loop's squareness and the claim's threshold."""
-    from pen_lab.core.experiments.claims import SQUARE_MIN
-
     plt = _plt()
     fig, ax = plt.subplots(figsize=(8, 5))
     for p in portraits:
@@ -337,8 +336,6 @@ def plot_q_theta(portrait, path, title: str, formats: Iterable[str] = ("png",)) 
 def plot_resonance(result, omega_r, band, path, formats: Iterable[str] = ("png",)) -> None:
     """eq 6.6 from the simulated mean penetration, beside the simulated q_max peak; the band,
     the peak and ω_r = ω labelled in the legend (outside the axes), lost points in a strip below."""
-    from pen_lab.core.experiments.resonance import peak
-
     plt = _plt()
     w = result.omegas
     q = result.column("q_max")

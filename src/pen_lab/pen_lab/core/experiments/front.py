@@ -54,6 +54,7 @@ from pen_lab.core.experiments.defaults import (
     ROBUST_DURATION,
     ROBUST_PERTURBATION,
 )
+from pen_lab.core.experiments.delays import critical_delay
 from pen_lab.core.experiments.front_evaluate import (
     _search_task,
     append_results,
@@ -86,6 +87,7 @@ from pen_lab.core.experiments.front_space import (
     study_literal_candidate,
 )
 from pen_lab.core.experiments.jsonio import json_safe
+from pen_lab.core.experiments.sweep_point import simulate_point
 from pen_lab.core.experiments.sweep_spec import SweepError, SweepSpec
 
 __all__ = [
@@ -245,9 +247,6 @@ def robustness(base_cfg, cand: Candidate, scores: dict | None = None) -> dict:
     * ``delay_margin_ms``: :func:`.delays.critical_delay` at
       :data:`ROBUST_DELAY_OMEGA` (total sensory + motor delay kept, ms).
     """
-    from pen_lab.core.experiments.delays import critical_delay
-    from pen_lab.core.experiments.sweep_point import simulate_point
-
     t0 = time.perf_counter()
     if scores is None:
         scores = evaluate_set(base_cfg, cand, reject_on_loss=False).get("scores", {})

@@ -24,6 +24,7 @@ import json
 from pathlib import Path
 
 from pen_lab.core.executor import Backend
+from pen_lab.core.experiments import admissibility as AD
 from pen_lab.core.experiments.claims import total
 from pen_lab.core.experiments.front import (
     Candidate,
@@ -34,6 +35,7 @@ from pen_lab.core.experiments.front import (
     rule_key,
 )
 from pen_lab.core.experiments.jsonio import json_safe
+from pen_lab.core.experiments.report import report_claims, run_sweeps
 from pen_lab.core.experiments.sweep_spec import SweepError
 
 __all__ = [
@@ -55,8 +57,6 @@ CHECK_TOP = 6
 def strict_scores(cfg, folder: Path, jobs: int | Backend = 1, progress: bool = False) -> dict:
     """The claims as ``pen-hand report`` reads them, for configuration ``cfg`` (sweeps kept in ``folder``),
     and the study's other results that a default must keep (:func:`admissibility_of`)."""
-    from pen_lab.core.experiments.report import report_claims, run_sweeps
-
     sweeps = run_sweeps(cfg, Path(folder), jobs, progress, names=("sweep", "bifurcation"))
     sw = sweeps["sweep"]
     sc = report_claims(sw, sweeps["bifurcation"])
@@ -74,8 +74,6 @@ def admissibility_of(cfg, rows) -> dict:
     centred at the Figure 5.1 point (from the sweep ``rows``), the section 4.3 drop at rest within
     :data:`~.admissibility.DROP_REST_BY` s, the pen held with one control period of command delay,
     and eq 4.3's estimate following q̈ in the drop; ``admissible`` is all four."""
-    from pen_lab.core.experiments import admissibility as AD
-
     result = {"rows": list(rows), "drop_rest_s": AD.drop_rest_time(cfg, {})}
     result["held_with_delay"] = AD.held_with_delay(cfg, {})
     result["estimator_follows"] = AD.estimator_follows(cfg, {})
@@ -92,8 +90,6 @@ def screen_set(base_cfg, result: dict) -> dict:
     """The admissibility of one search result (a worker task), cheapest check first and stopping at the
     first that fails: centred at 19 rad/s (from its scoring rows), the drop at rest (0.1 s of CPU),
     the estimator in the drop (0.5 s), held with one sample of delay (a 5 s closed-loop run)."""
-    from pen_lab.core.experiments import admissibility as AD
-
     cand = Candidate.from_dict(result)
     out: dict = {"id": cand.id}
     try:

@@ -2,16 +2,20 @@
 
 from __future__ import annotations
 
+import gzip
 import json
 import math
 import time
 from pathlib import Path
+
+from tqdm import tqdm
 
 from pen_lab.core.executor import executor
 from pen_lab.core.experiments.claims import BAND_OSCILLATES, SCORE_OMEGAS, score_claims, total
 from pen_lab.core.experiments.defaults import AMPLITUDE, DURATION
 from pen_lab.core.experiments.front_space import Candidate
 from pen_lab.core.experiments.jsonio import json_safe
+from pen_lab.core.experiments.sweep_point import simulate_point
 from pen_lab.core.experiments.sweep_spec import SweepSpec
 
 __all__ = ["evaluation_order", "evaluate_set", "read_jsonl", "append_results"]
@@ -70,8 +74,6 @@ def evaluate_set(
     it ran (``rejected_at`` names the frequency); the claims whose
     frequencies did not run score NaN, which the front counts as 0.
     """
-    from pen_lab.core.experiments.sweep_point import simulate_point
-
     t0 = time.perf_counter()
     res: dict = cand.to_dict() | {"n_fitted": cand.n_fitted}
     try:
@@ -109,8 +111,6 @@ def read_jsonl(path: Path) -> list[dict]:
     if path.exists():
         opener = open
         if path.suffix == ".gz":
-            import gzip
-
             opener = gzip.open  # type: ignore[assignment]
         with opener(path, "rt") as fh:
             for line in fh:
@@ -129,8 +129,6 @@ def append_results(path: Path, fn, tasks: list, *, jobs, total: int, desc: str, 
     ``total`` sets (``postfix(result)``: its text per result)."""
     bar = None
     if progress:
-        from tqdm import tqdm
-
         bar = tqdm(total=total, initial=total - len(tasks), unit="set", desc=desc, smoothing=0.02)
     try:
         with open(path, "a") as fh, executor(jobs, tasks=len(tasks)) as ex:

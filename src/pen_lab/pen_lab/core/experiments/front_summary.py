@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from pen_lab.core.experiments.claims import CLAIMS, PARTLY, REPRODUCED
+from pen_lab.core.experiments.figures import _plt, legend_outside, save_figure
 from pen_lab.core.experiments.front import (
     CLAIM_KEYS,
     FRONT_SPACE,
@@ -215,8 +216,6 @@ def export_front(out: str | Path, dest: str | Path, formats=("png",)) -> dict:
 def plot_front(results, front, summary, path, formats=("png",)) -> list:
     """Two panels: every set's total against its fitted count (the front ringed, the chosen and predicted
     sets marked); and how many sets reproduce each pair of claims."""
-    from pen_lab.core.experiments.figures import _plt, legend_outside, save_figure
-
     plt = _plt()
     fig, (ax, axm) = plt.subplots(1, 2, figsize=(14.0, 4.8), gridspec_kw={"width_ratios": [1.4, 1.0]})
     rng = np.random.default_rng(0)

@@ -21,8 +21,12 @@ import time
 
 import numpy as np
 
+from pen_common.core.records import Command
 from pen_lab.core.experiments.defaults import AMPLITUDE, DURATION
+from pen_lab.core.experiments.sweep_point import evaluate
+from pen_lab.core.experiments.sweep_spec import point_config
 from pen_sim_node.core import layout as K
+from pen_sim_node.core.plant import Plant, PlantFault
 
 __all__ = ["run_imposed", "imposed_point"]
 
@@ -41,9 +45,6 @@ def run_imposed(
     The plant's rows are recorded once per servo update (every ``servo_steps``
     physics steps), whatever a sweep's record rate.
     """
-    from pen_common.core.records import Command
-    from pen_sim_node.core.plant import Plant, PlantFault
-
     world, grasp = cfg.world, cfg.controller.grasp
     dt = world.timing.physics_step
     J = world.base.inertia + 2 * world.finger.inertia + 2 * world.finger.mass * cfg.sim.initial.finger_upper**2
@@ -110,9 +111,6 @@ class _ImposedRun:
 
 def imposed_point(cfg, spec, omega: float) -> dict:
     """A sweep point of the imposed-wrist system (``point_fn`` of :func:`run_sweep`)."""
-    from pen_lab.core.experiments.sweep_point import evaluate
-    from pen_lab.core.experiments.sweep_spec import point_config
-
     t0 = time.perf_counter()
     pcfg = point_config(cfg, spec, omega)
     d = spec.duration_at(omega)

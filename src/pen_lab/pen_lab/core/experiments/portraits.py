@@ -20,10 +20,22 @@ from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
+from pen_hand.core.inprocess import run
 from pen_lab.core.executor import Backend, as_backend, executor
 from pen_lab.core.experiments.defaults import AMPLITUDE, DURATION, PORTRAIT_RECORD_RATE_HZ
+from pen_lab.core.experiments.figures import (
+    FIGURE_FORMATS,
+    ensure_dir,
+    parse_formats,
+    plot_phase_portraits,
+    plot_q_theta,
+)
 from pen_lab.core.experiments.jsonio import json_safe
+from pen_lab.core.experiments.shapes import squareness, window
+from pen_lab.core.experiments.sweep_spec import SweepError, SweepSpec, point_config
+from pen_lab.core.experiments.traces import fine_of
 
 __all__ = [
     "LOW_OMEGAS",
@@ -60,9 +72,6 @@ def check_portraits_folder(out: str | Path) -> None:
     SweepError
         (a ``ValueError``: exit 2) ``out`` is a file, or a folder holding other files.
     """
-    from pen_lab.core.experiments.figures import FIGURE_FORMATS
-    from pen_lab.core.experiments.sweep_spec import SweepError
-
     p = Path(out)
     if not p.exists():
         return
@@ -82,9 +91,6 @@ def portrait_data(traj, omega: float, cycles: int = PORTRAIT_CYCLES, q_theta_cyc
     """Windows of one run for the portraits: the last ``cycles`` and
     ``q_theta_cycles`` forcing periods of q, q̇, θ, with the loop's squareness
     over the last period."""
-    from pen_lab.core.experiments.shapes import squareness, window
-    from pen_lab.core.experiments.traces import fine_of
-
     f = fine_of(traj)
     s = traj.summary()
     lost = bool(s.get("pen_lost")) or s.get("fault") is not None
@@ -120,9 +126,6 @@ def run_portrait(
     record_rate_hz: float = PORTRAIT_RECORD_RATE_HZ,
 ) -> dict:
     """Run the closed loop at ω and return :func:`portrait_data` (a worker task)."""
-    from pen_hand.core.inprocess import run
-    from pen_lab.core.experiments.sweep_spec import SweepSpec, point_config
-
     spec = SweepSpec(omegas=(omega,), amplitude=amplitude, duration=duration)
     pcfg = point_config(cfg, spec, omega)
     t0 = time.perf_counter()
@@ -148,9 +151,6 @@ def run_portraits(
     :class:`~pen_lab.core.executor.Backend` (a Dask cluster): the same data on every backend.
     ``progress``: a tqdm bar ("portraits") of the runs.  ``out`` is not checked here (the
     report writes into its data folder): :func:`check_portraits_folder` is the CLI's check."""
-    from pen_lab.core.experiments.figures import ensure_dir, parse_formats, plot_phase_portraits, plot_q_theta
-    from pen_lab.core.experiments.sweep_spec import SweepError
-
     if not (math.isfinite(duration) and duration > 0):
         raise SweepError(f"duration = {duration!r}: allowed: > 0 s")
     if not (math.isfinite(amplitude) and 0 < amplitude <= 3):
@@ -164,8 +164,6 @@ def run_portraits(
     omegas = LOW_OMEGAS + HIGH_OMEGAS
     bar = None
     if progress:
-        from tqdm import tqdm
-
         bar = tqdm(total=len(omegas), unit="run", desc="portraits", dynamic_ncols=True)
     found: dict[int, dict] = {}
     try:

@@ -36,6 +36,8 @@ from typing import Any
 import numpy as np
 
 from pen_estimator_node.core.estimator import READINGS
+from pen_hand.core.inprocess import run
+from pen_lab.core.drop import drop_config
 from pen_lab.core.executor import Backend, as_backend
 from pen_lab.core.experiments.claims import score_claims, total
 from pen_lab.core.experiments.defaults import (
@@ -53,8 +55,26 @@ from pen_lab.core.experiments.defaults import (
     OMEGA_MIN,
     OMEGA_STEP,
 )
+from pen_lab.core.experiments.doubling_band import doubling_readings, strict_total
+from pen_lab.core.experiments.figures import (
+    ensure_dir,
+    figure_paths,
+    parse_formats,
+    plot_bifurcation,
+    plot_controller_action,
+    plot_estimator_accel,
+    plot_estimator_position,
+    plot_frequency_response,
+    plot_resonance,
+)
+from pen_lab.core.experiments.imposed import imposed_point
 from pen_lab.core.experiments.jsonio import json_safe
+from pen_lab.core.experiments.portraits import run_portraits
 from pen_lab.core.experiments.report_markdown import render_markdown
+from pen_lab.core.experiments.resonance import peak, self_consistent, study_band
+from pen_lab.core.experiments.sweep import SweepFolder, config_identity, omega_grid, run_sweep
+from pen_lab.core.experiments.sweep_spec import SweepError, SweepSpec, point_config
+from pen_lab.core.experiments.traces import contact_phases, fine_of
 
 __all__ = [
     "SWEEP_OMEGAS",
@@ -80,8 +100,6 @@ QUICK: dict[str, Any] = {"omegas": (4.0, 19.0, 58.0), "duration": 1.0, "settle":
 
 def _fresh_sweep_dir(path: Path, spec, cfg) -> None:
     """Remove a generated sweep folder that holds another experiment or configuration."""
-    from pen_lab.core.experiments.sweep import SweepError, SweepFolder, config_identity
-
     if not path.exists():
         return
     h, tree = config_identity(cfg)
@@ -103,9 +121,6 @@ def run_sweeps(
 ):
     """The report's three sweeps: Figure 6.3 (closed loop), the bifurcation
     sweep (settle + periods), and the imposed-wrist diagnostic (``names``: which of them)."""
-    from pen_lab.core.experiments.imposed import imposed_point
-    from pen_lab.core.experiments.sweep import SweepSpec, omega_grid, run_sweep
-
     omegas = QUICK["omegas"] if quick else omega_grid(*SWEEP_OMEGAS)
     specs = {
         "sweep": SweepSpec(omegas=omegas, duration=QUICK["duration"] if quick else DURATION),
@@ -130,11 +145,6 @@ def run_sweeps(
 
 def drop_figures(cfg, out: Path, duration: float | None = None, formats: Iterable[str] = ("png",)) -> dict:
     """Figures 4.3-4.4: the section 4.3 drop through sensors and estimator (hand locked)."""
-    from pen_hand.core.inprocess import run
-    from pen_lab.core.drop import drop_config
-    from pen_lab.core.experiments.figures import plot_estimator_accel, plot_estimator_position
-    from pen_lab.core.experiments.traces import contact_phases, fine_of
-
     dcfg = drop_config(DROP["gap"], DROP["offset"], base=cfg)
     d = duration or DROP["duration"]
     traj = run(dcfg, duration=d, record_rate_hz=DROP_FIGURE_RECORD_RATE_HZ)
@@ -220,8 +230,6 @@ def _reading_errors(traj, f, accel_true, t_contact, steady, shift: float) -> dic
 def estimator_readings(cfg, duration: float) -> dict:
     """The position error [mm] of both readings of section 4 in the configured grasped oscillation
     (perfect sensing unless the configuration says otherwise) [A-estimator-midpoint]."""
-    from pen_hand.core.inprocess import run
-
     ref = cfg.controller.reference
     out: dict[str, Any] = {"duration": duration, "amplitude": ref.amplitude, "frequency": ref.frequency}
     for name, ov in READINGS.items():
@@ -240,10 +248,6 @@ def estimator_readings(cfg, duration: float) -> dict:
 
 def controller_action_figure(cfg, out: Path, duration: float | None = None, formats: Iterable[str] = ("png",)) -> dict:
     """Figure 5.1: T, F = F_1 + F_2, F' at A = 0.7 rad, ω = 19 rad/s (:data:`CONTROLLER_ACTION`)."""
-    from pen_hand.core.inprocess import run
-    from pen_lab.core.experiments.figures import plot_controller_action
-    from pen_lab.core.experiments.sweep_spec import SweepSpec, point_config
-
     c = CONTROLLER_ACTION
     d = duration or c["duration"]
     spec = SweepSpec(omegas=(c["omega"],), amplitude=c["amplitude"], duration=d)
@@ -278,8 +282,6 @@ def claim_e_readings(sw, bif, total_point: float) -> dict:
     """(e) at 58 rad/s and over 45-58 rad/s in the study's window (Figure 6.3's runs) and the steady one
     (the bifurcation runs, the window the report counts), and the total with (e)'s stricter reading there
     (:mod:`.doubling_band`)."""
-    from pen_lab.core.experiments.doubling_band import doubling_readings, strict_total
-
     d = sw.spec.duration_at(1.0)
     readings = {
         "study": doubling_readings(sw.rows, f"the study's {d:g} s runs, sections from {sw.spec.settle_at(1.0):g} s"),
@@ -322,18 +324,6 @@ def build_report(
     wrap the call in :func:`~pen_lab.core.executor.shared_backend` to start one
     local cluster, not one per experiment).  ``formats``: figure formats besides
     the PNG that report.md embeds (``"svg"``, ``"pdf"``)."""
-    from pen_lab.core.experiments.figures import (
-        ensure_dir,
-        figure_paths,
-        parse_formats,
-        plot_bifurcation,
-        plot_frequency_response,
-        plot_resonance,
-    )
-    from pen_lab.core.experiments.portraits import run_portraits
-    from pen_lab.core.experiments.resonance import peak, self_consistent, study_band
-    from pen_lab.core.experiments.sweep_spec import SweepError
-
     try:
         jobs = as_backend(jobs)
     except ValueError as exc:

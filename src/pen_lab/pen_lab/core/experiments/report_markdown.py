@@ -22,6 +22,8 @@ from pen_lab.core.experiments.defaults import (
     OMEGA_MIN,
     OMEGA_STEP,
 )
+from pen_lab.core.experiments.doubling_band import markdown_lines
+from pen_lab.core.experiments.report_front import render_front
 
 __all__ = ["STUDY_TEXT", "render_markdown"]
 
@@ -129,8 +131,6 @@ def render_markdown(summary: dict, sw, portraits: dict) -> str:
             f"{_why(k, sc, summary)} | {ci['verdict']} ({_f(ci['score'])}) |"
         )
     if "claim_e_readings" in summary:
-        from pen_lab.core.experiments.doubling_band import markdown_lines
-
         L.extend(markdown_lines(summary))
     else:
         L.append(
@@ -265,8 +265,6 @@ def render_markdown(summary: dict, sw, portraits: dict) -> str:
                 L.append(f"| `{k}` | {v:.4g} |")
             L.append("")
     if summary.get("front"):
-        from pen_lab.core.experiments.report_front import render_front
-
         L.append(render_front(summary["front"], summary))
     return "\n".join(L) + "\n"
 

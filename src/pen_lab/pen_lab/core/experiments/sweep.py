@@ -35,7 +35,10 @@ import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
+from tqdm import tqdm
+
 from pen_lab.core.executor import Backend, as_backend, executor
+from pen_lab.core.experiments.figures import parse_formats
 
 # the sweep's parts, importable from here as one API
 from pen_lab.core.experiments.sweep_folder import CSV_COLUMNS, SweepFolder, SweepResult, write_outputs
@@ -127,8 +130,6 @@ def run_sweep(
     """
     spec = spec.validate()
     if plot:
-        from pen_lab.core.experiments.figures import parse_formats
-
         formats = parse_formats(formats)
     try:
         backend = as_backend(jobs)
@@ -159,8 +160,6 @@ def run_sweep(
     rows = {w: done[w] for w in spec.omegas if w in done}
     bar = None
     if progress:
-        from tqdm import tqdm
-
         bar = tqdm(total=len(spec.omegas), initial=len(rows), unit="pt", desc=label, dynamic_ncols=True)
 
     def finish(row):

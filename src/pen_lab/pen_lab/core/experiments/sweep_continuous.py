@@ -25,6 +25,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from pen_controller_node.core.controller import ImpedanceController
+from pen_hand.core.inprocess import run
+from pen_lab.core.executor import executor
+from pen_lab.core.experiments.traces import fine_of
 
 __all__ = ["WINDOWS", "DIRECTIONS", "FrequencySchedule", "ScheduledController", "run_direction", "continuous_sweep"]
 
@@ -76,8 +79,6 @@ class ScheduledController(ImpedanceController):
 
 
 def _window_rows(traj, schedule: FrequencySchedule, window: str) -> list[dict]:
-    from pen_lab.core.experiments.traces import fine_of
-
     f = fine_of(traj)
     t_lost = traj.t_lost if traj.pen_lost else None
     rows = []
@@ -108,8 +109,6 @@ def run_direction(cfg, omegas, dwell: float, window: str, direction: str) -> dic
     Returns ``{"direction", "window", "dwell", "rows", "t_lost", "omega_lost"}``; a row's
     ``pen_lost`` is true from the dwell the pen was lost in on (it is never picked up again).
     """
-    from pen_hand.core.inprocess import run
-
     if window not in WINDOWS:
         raise ValueError(f"window = {window!r}: allowed: {', '.join(WINDOWS)}")
     if direction not in DIRECTIONS:
@@ -137,8 +136,6 @@ def continuous_sweep(cfg, omegas, dwell: float = 5.0, window: str = "study", job
     ``hysteresis`` lists, per ω, whether each direction held the pen there and the
     difference of q_max (up minus down) where both did.
     """
-    from pen_lab.core.executor import executor
-
     with executor(jobs, tasks=2) as ex:
         res = ex.map(run_direction, [(cfg, omegas, dwell, window, d) for d in DIRECTIONS])
     up, down = res

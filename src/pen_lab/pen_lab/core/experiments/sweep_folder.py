@@ -14,7 +14,9 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
+import yaml
 
+from pen_lab.core.experiments.figures import plot_frequency_response
 from pen_lab.core.experiments.jsonio import atomic_write, json_safe
 from pen_lab.core.experiments.sweep_spec import SweepError, SweepSpec, point_name
 
@@ -77,8 +79,6 @@ class SweepFolder:
         p.mkdir(parents=True, exist_ok=True)
         self.points_dir.mkdir(exist_ok=True)
         if not meta.exists():
-            import yaml
-
             (p / "config.yaml").write_text(yaml.safe_dump(config_tree, sort_keys=False))
             atomic_write(
                 meta, json.dumps(dict(want, created=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())), indent=2)
@@ -164,6 +164,4 @@ def write_outputs(result: SweepResult, folder: Path, plot: bool = True, formats:
     summary = {"spec": asdict(result.spec), "points": result.rows}
     (folder / "sweep.json").write_text(json.dumps(json_safe(summary), indent=1))
     if plot:
-        from pen_lab.core.experiments.figures import plot_frequency_response
-
         plot_frequency_response(result, folder / "frequency_response.png", formats=formats)

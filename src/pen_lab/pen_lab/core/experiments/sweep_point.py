@@ -13,7 +13,12 @@ import time
 
 import numpy as np
 
+from pen_hand.core.inprocess import run
+from pen_lab.core.experiments.period import classify_signal, subharmonic_ratio
+from pen_lab.core.experiments.resonance import resonant_frequency_cfg
+from pen_lab.core.experiments.shapes import squareness
 from pen_lab.core.experiments.sweep_spec import SweepError, SweepSpec, point_config
+from pen_lab.core.experiments.traces import fine_of
 
 __all__ = ["evaluate", "simulate_point", "point_row"]
 
@@ -24,10 +29,6 @@ def evaluate(traj, omega: float, amplitude: float, duration: float, settle: floa
     ``settle`` is where the steady window starts; portraits and sections use
     the window [settle, end].
     """
-    from pen_lab.core.experiments.period import classify_signal, subharmonic_ratio
-    from pen_lab.core.experiments.shapes import squareness
-    from pen_lab.core.experiments.traces import fine_of
-
     s = traj.summary()
     lost = bool(s.get("pen_lost", False))
     fault = s.get("fault")
@@ -71,8 +72,6 @@ def evaluate(traj, omega: float, amplitude: float, duration: float, settle: floa
     delta = f.mean_penetration(settle) if held else f.mean_penetration(0.0)
     row["mean_penetration"] = delta
     if cfg is not None:
-        from pen_lab.core.experiments.resonance import resonant_frequency_cfg
-
         row["omega_r"] = resonant_frequency_cfg(cfg, delta)
     else:
         row["omega_r"] = float("nan")
@@ -91,8 +90,6 @@ def simulate_point(cfg, spec: SweepSpec, omega: float) -> dict:
             f"runner = {spec.runner!r}: the core runs only 'inprocess' points; "
             f"pass the runner's point function as point_fn"
         )
-    from pen_hand.core.inprocess import run
-
     t0 = time.perf_counter()
     pcfg = point_config(cfg, spec, omega)
     duration = spec.duration_at(omega)
