@@ -158,7 +158,7 @@ class _Drawing:
     """The figure and its artists; :meth:`show` moves them to one instant."""
 
     def __init__(self, series: AnimationSeries, dpi: int, size_px: int, window: tuple[float, float]):
-        import matplotlib
+        import matplotlib  # here: matplotlib only when drawing, and its backend chosen before pyplot
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
@@ -315,7 +315,7 @@ class _Drawing:
         return np.asarray(canvas.buffer_rgba())[..., :3].copy()
 
     def close(self) -> None:
-        import matplotlib.pyplot as plt
+        import matplotlib.pyplot as plt  # here: see __init__
 
         plt.close(self.fig)
 
@@ -324,7 +324,7 @@ def _palette_image(first: np.ndarray):
     """A Pillow palette (≤ 64 colours) made from the first frame and every colour of :data:`COLORS`
     blended with white (anti-aliased edges): frames that show a colour the first one lacks (a sliding
     contact, a lost pen) keep it."""
-    from matplotlib.colors import to_rgb
+    from matplotlib.colors import to_rgb  # here: matplotlib and PIL only when an animation is written
     from PIL import Image
 
     swatch = []
@@ -423,7 +423,7 @@ def write_animation(
 
 
 def _write_gif(drawing: _Drawing, times, index, path: Path, fps: int, bar) -> None:
-    from PIL import Image
+    from PIL import Image  # here: as in _palette
 
     frames = []
     palette = None

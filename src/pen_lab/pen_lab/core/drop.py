@@ -116,7 +116,7 @@ def drop_config(gap: float = DROP_GAP, offset: float = DROP_OFFSET, base: Config
     and symmetric about the wrist axis, pen horizontal at ``(offset, 0)``."""
     check_drop_inputs(gap, offset)
     if not base:
-        from pen_common.core.params import load_config  # not at the top: numpy and yaml, see run_drop
+        from pen_common.core.params import load_config  # not at the top: see run_drop
 
         base = load_config()
     tip = base.world.finger.tip_radius
@@ -239,7 +239,7 @@ def apparent_restitution(
     speed over impact speed) of a slow bounce is lower (docs/model.md, "δ̇₋ and the
     apparent restitution" [A-approach-memory]).  Friction plays no part (no slip)."""
     if not base:
-        from pen_common.core.params import load_config
+        from pen_common.core.params import load_config  # not at the top: see run_drop
 
         base = load_config()
     tip, width = base.world.finger.tip_radius, base.world.pen.width

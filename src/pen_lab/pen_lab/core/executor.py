@@ -269,7 +269,7 @@ class DaskExecutor(Executor):
     """
 
     def __init__(self, backend: Backend, tasks: int | None = None):
-        import distributed
+        import distributed  # here: Dask only for a Dask backend (a serial or pool run never loads it)
 
         if not backend.dask:
             raise BackendError(f"backend = {backend!r}: allowed: one with scheduler or workers")
@@ -306,7 +306,7 @@ class DaskExecutor(Executor):
         When the consumer stops early or an exception propagates, the tasks not
         yet done are cancelled (a running one finishes on its worker, unheard).
         """
-        from distributed import as_completed
+        from distributed import as_completed  # here: see __init__
 
         tag = f"{getattr(fn, '__name__', 'task')}-{uuid4().hex[:8]}"  # readable on the dashboard
         pending: dict[Any, tuple[int, Any]] = {}
@@ -360,7 +360,7 @@ def _switch_interval_plugin() -> Any:
     On an existing cluster (``--scheduler``) it changes that cluster's workers too (only their
     thread scheduling, never a result); defined here so that ``distributed`` stays a lazy import.
     """
-    from distributed.diagnostics.plugin import WorkerPlugin
+    from distributed.diagnostics.plugin import WorkerPlugin  # here: see the docstring
 
     class SwitchInterval(WorkerPlugin):
         name = "pen-hand-switch-interval"
@@ -378,7 +378,7 @@ def local_cluster(workers: int) -> Any:
     the environment); the dashboard on port :data:`DASHBOARD_PORT` if free,
     else on any port, its link printed to stderr.  The caller closes it.
     """
-    import dask
+    import dask  # here: Dask only for a Dask backend
     import distributed
 
     env = dict(dask.config.get("distributed.nanny.pre-spawn-environ", default={}) or {}) | SINGLE_THREADED
