@@ -21,6 +21,7 @@ import pytest  # noqa: E402
 from pen_hand import cli  # noqa: E402
 from pen_lab.cli import drop as drop_cli  # noqa: E402
 from pen_lab.core.experiments import figures as F  # noqa: E402
+from pen_lab.core.experiments import figures_run, figures_sweep  # noqa: E402
 from pen_lab.core.experiments.sweep_folder import SweepResult  # noqa: E402
 from pen_lab.core.experiments.sweep_spec import SweepSpec  # noqa: E402
 
@@ -243,7 +244,8 @@ def drawn(monkeypatch):
         seen.append({"hits": covered_points(fig), "fig": fig, **_lost_geometry(fig)})
         return real(fig, path, formats)
 
-    monkeypatch.setattr(F, "save_figure", spy)
+    for module in (F, figures_sweep, figures_run):  # the modules whose figures call it by that name
+        monkeypatch.setattr(module, "save_figure", spy)
     return seen
 
 
