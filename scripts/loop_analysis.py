@@ -1,6 +1,8 @@
 #!/usr/bin/env python3
 """Linear loop analysis against the simulation: poles, delay margins, critical delays.
 
+Why this file is over 300 lines: its steps (poles, margins, simulated critical delays, figures) share the same gain sets and runs.
+
 For three gain sets (the study's K_T = 10, D_T = 0; the calibrated defaults;
 the soft grasp K_p,δ = 1000 N/m, δ_r = 1.25e-4 m) it prints
 

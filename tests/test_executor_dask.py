@@ -1,5 +1,7 @@
-"""Dask as the scale-out backend (issue 13, item 1): the same rows on every backend, a killed
+"""Dask as the scale-out backend: the same rows on every backend, a killed
 worker's task rerun, finished points never recomputed, and clear errors for bad backends.
+
+Why this file is over 300 lines: the tests on a real LocalCluster share one, started once for the module (a second file would start its own).
 
 The cluster tests start a real ``distributed.LocalCluster`` of two single-threaded worker
 processes (one for the module, through :func:`pen_lab.core.executor.local_cluster`); nothing

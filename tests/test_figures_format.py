@@ -1,5 +1,7 @@
-"""Figures people can publish (issue 13 item 6): every figure as PNG plus SVG/PDF on request,
+"""Figures people can publish: every figure as PNG plus SVG/PDF on request,
 legends that do not cover data, lost points off the data, the ``--format`` option.
+
+Why this file is over 300 lines: the checker of legends over data and of the lost strip is shared by every figure's test.
 
 Synthetic data only (no simulation): each plot function draws in well under a second.
 """

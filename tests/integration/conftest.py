@@ -1,5 +1,7 @@
 """Helpers of the node-graph tests: real processes over DDS on loopback, no mocks.
 
+Why this file is over 300 lines: the fixtures every graph-test file shares (the run, its time budget, the machine's pacing, the probe) live together.
+
 Each graph run gets its own ROS_DOMAIN_ID (the orchestrator picks a free one
 from its pid and prints it), discovery is limited to localhost.
 

@@ -1,5 +1,7 @@
 """An animation of a run: the pen, the fingertips, the fingers and the wrist over time (no rclpy).
 
+Why this file is over 300 lines: :class:`_Drawing` (one frame of the scene, 165 lines) and the writer that feeds it belong together.
+
 The scene of every frame comes from :func:`pen_common.core.scene.scene_of` (the
 one home of the geometry); this module only draws it with matplotlib, with
 each contact's force on the pen as an arrow pointing at the contact from the

@@ -1,5 +1,7 @@
 """The ``ROS_DOMAIN_ID`` of a node-graph run, and the environment its processes get.
 
+Why this file is over 300 lines: the domain reservation and the Fast DDS loopback profile are one decision, where the graph talks.
+
 A run takes a domain no DDS participant on this host uses (so parallel runs
 never cross-talk), derived from the orchestrator's pid; ``$PEN_HAND_DOMAIN_ID``
 forces one.  The choice is atomic (:func:`reserve_domain_id`): a run holds an

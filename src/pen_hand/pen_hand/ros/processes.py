@@ -1,5 +1,7 @@
 """The node processes of a run: start, watch, stop.
 
+Why this file is over 300 lines: :class:`NodeProcesses` and the per-process settings it applies (priority, death signal, stop signals).
+
 Each node runs as ``python -m <module> --ros-args --params-file <config>`` in
 its own session, its output in ``logs/<node>.log``, and dies with the
 orchestrator however the orchestrator ends (``PR_SET_PDEATHSIG``).  Stopping

@@ -1,5 +1,7 @@
 """One way to run many independent tasks: serially, on local processes, or on Dask (no rclpy).
 
+Why this file is over 300 lines: the three backends (serial, processes, Dask) and Dask's local cluster implement one contract.
+
 Every experiment that runs many closed loops (sweeps, portraits, calibration)
 goes through :func:`executor`, so a backend is chosen in one place and the
 experiments never see it: this process (``jobs=1``), local worker processes

@@ -1,5 +1,7 @@
 """Round 1's single-score calibration: a preset of the Pareto front's machinery (:mod:`.front`).
 
+Why this file is over 300 lines: round 1's whole search (draw, score, rank, validate) kept in one preset so that its committed results rerun.
+
 Kept because docs/report/calibration (the committed round-1 search, which the
 report quotes and :data:`.front.ROUND1_VALUES` fixes) is reproduced by it; it
 searches a box of the front's own :class:`.box.SearchDim` (:data:`SPACE`: seven of

@@ -1,5 +1,7 @@
 """The multi-objective calibration: every claim its own objective, a Pareto front.
 
+Why this file is over 300 lines: the search and the robustness stage share the search folder's records and checks; the rest is split out.
+
 Why several objectives.  The single score of :mod:`.calibrate` (claims (a)-(f)
 summed) hides trade-offs: a set that reproduces (b) and (e) but not (c) ties
 with one that reproduces (c) and (d).  Here each claim's score is its own

@@ -1,5 +1,7 @@
 """report.md of `pen-hand report`: the claims table, resonance, periods, portraits, estimator.
 
+Why this file is over 300 lines: :func:`render_markdown` is one template of report.md's sections, in their order (175 lines).
+
 Renders the summary that :func:`.report.build_report` computes (the same dict
 as ``data/report.json``) as Markdown; runs nothing.
 """
