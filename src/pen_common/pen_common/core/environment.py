@@ -14,9 +14,11 @@ told about them.
 
 from __future__ import annotations
 
+import math
+import os
 from dataclasses import dataclass
 
-__all__ = ["EnvironmentVariable", "VARIABLES", "names", "markdown_table"]
+__all__ = ["EnvironmentVariable", "VARIABLES", "names", "markdown_table", "seconds_from_environment"]
 
 
 @dataclass(frozen=True)
@@ -197,6 +199,26 @@ VARIABLES: tuple[EnvironmentVariable, ...] = (
         for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
     ),
 )
+
+
+def seconds_from_environment(name: str, default: float) -> float:
+    """``$name`` as a number of seconds > 0, or ``default`` when it is unset or empty.
+
+    Raises
+    ------
+    ValueError
+        The variable is set to something that is not a number > 0 (named, with its value).
+    """
+    text = os.environ.get(name)
+    if text is None or text == "":
+        return default
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not (value > 0 and math.isfinite(value)):
+        raise ValueError(f"{name} = {text!r}: allowed: a number of seconds > 0")
+    return value
 
 
 def names() -> tuple[str, ...]:

@@ -27,6 +27,7 @@ import time
 from collections.abc import Callable, Iterable, Mapping
 from typing import IO
 
+from pen_common.core.environment import seconds_from_environment
 from pen_common.ros.spin import BARRIER_ENV
 from pen_hand.ros import proc_stat
 from pen_hand.ros.run_failure import RunFailure
@@ -67,16 +68,7 @@ def startup_timeout_s() -> float:
     ValueError
         The variable is set to something that is not a number > 0 (named, with its value).
     """
-    text = os.environ.get(STARTUP_TIMEOUT_ENV)
-    if text is None or text == "":
-        return STARTUP_TIMEOUT_S
-    try:
-        value = float(text)
-    except ValueError:
-        value = float("nan")
-    if not (value > 0 and math.isfinite(value)):
-        raise ValueError(f"{STARTUP_TIMEOUT_ENV} = {text!r}: allowed: a number of seconds > 0")
-    return value
+    return seconds_from_environment(STARTUP_TIMEOUT_ENV, STARTUP_TIMEOUT_S)
 
 
 def limit_hint(limit: float | None = None) -> str:

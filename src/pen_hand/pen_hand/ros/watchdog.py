@@ -14,11 +14,10 @@ tested without a graph.  No rclpy.
 
 from __future__ import annotations
 
-import math
-import os
 from collections import deque
 from collections.abc import Mapping, Sequence
 
+from pen_common.core.environment import seconds_from_environment
 from pen_common.ros import graph
 from pen_hand.ros import proc_stat
 from pen_hand.ros.run_failure import RunFailure
@@ -72,16 +71,7 @@ def hang_timeout_s() -> float:
     ValueError
         The variable is set to something that is not a number > 0 (named, with its value).
     """
-    text = os.environ.get(HANG_TIMEOUT_ENV)
-    if text is None or text == "":
-        return HANG_TIMEOUT_S
-    try:
-        value = float(text)
-    except ValueError:
-        value = float("nan")
-    if not (value > 0 and math.isfinite(value)):
-        raise ValueError(f"{HANG_TIMEOUT_ENV} = {text!r}: allowed: a number of seconds > 0")
-    return value
+    return seconds_from_environment(HANG_TIMEOUT_ENV, HANG_TIMEOUT_S)
 
 
 END_WAIT_MAX_S = 60.0  # after the end of the run, wait at most this long for the recorder to catch up
