@@ -1,25 +1,12 @@
-"""Bad files and paths get one line, not a traceback (issue 11, item 5): refused before anything
+"""Bad files and paths get one line, not a traceback: refused before anything
 runs, exit 2, one line naming the file and what is wrong with it."""
 
 from __future__ import annotations
 
-import time
-
 import pytest
+from cli_checks import one_line_exit_2
 
 from pen_common.core.params import MAX_CONFIG_BYTES, ConfigError, load_config
-from pen_hand import cli
-
-
-def _one_line_exit_2(capsys, argv, *needles):
-    t0 = time.monotonic()
-    code = cli.main(argv)
-    err = capsys.readouterr().err.strip()
-    assert code == 2, err
-    assert len(err.splitlines()) == 1 and "Traceback" not in err, err
-    for needle in needles:
-        assert needle in err, err
-    return time.monotonic() - t0
 
 
 @pytest.fixture
@@ -51,13 +38,13 @@ def alias_bomb(tmp_path):
 def test_a_bad_config_file_is_one_line_naming_it(capsys, tmp_path, make, needle):
     path = str(make(tmp_path))
     for argv in (["run", "--in-process", "--config", path], ["run", "--config", path], ["drop", "--config", path]):
-        _one_line_exit_2(capsys, argv, needle, f"config file '{path}'")
+        one_line_exit_2(capsys, argv, needle, f"config file '{path}'")
 
 
 def test_an_alias_bomb_is_refused_at_once(alias_bomb, capsys):
     with pytest.raises(ConfigError, match="aliases"):
         load_config(alias_bomb)
-    assert _one_line_exit_2(capsys, ["run", "--in-process", "--config", str(alias_bomb)], "aliases") < 30.0
+    assert one_line_exit_2(capsys, ["run", "--in-process", "--config", str(alias_bomb)], "aliases") < 30.0
 
 
 def test_an_alias_in_a_set_value_is_not_expanded():
@@ -75,7 +62,7 @@ def test_an_impossible_run_folder_is_refused_before_anything_runs(capsys, tmp_pa
     regular = tmp_path / "regular"
     regular.write_text("x")
     out = out.format(file=regular)
-    _one_line_exit_2(capsys, ["run", *mode, "--duration", "0.1", "--out", out], needle)
+    one_line_exit_2(capsys, ["run", *mode, "--duration", "0.1", "--out", out], needle)
 
 
 def test_drop_refuses_an_unwritable_plot_before_simulating(capsys, tmp_path):
@@ -87,9 +74,9 @@ def test_drop_refuses_an_unwritable_plot_before_simulating(capsys, tmp_path):
         (str(tmp_path), "is a directory"),
         (str(tmp_path / "missing" / "drop.png"), "does not exist"),
     ):
-        assert _one_line_exit_2(capsys, ["drop", "--plot", plot], needle) < 30.0
+        assert one_line_exit_2(capsys, ["drop", "--plot", plot], needle) < 30.0
 
 
 @pytest.mark.parametrize("duration", ["1e9", "inf", "nan", "-1", "11"])
 def test_drop_refuses_a_duration_it_cannot_hold(capsys, duration):
-    _one_line_exit_2(capsys, ["drop", "--duration", duration], "drop duration")
+    one_line_exit_2(capsys, ["drop", "--duration", duration], "drop duration")

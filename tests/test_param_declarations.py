@@ -10,28 +10,18 @@ import re
 from pathlib import Path
 
 import pytest
+from cli_checks import one_line_exit_2
 
 from pen_common.core import schema
 from pen_common.core import sections as S
 from pen_common.core.params import DEFAULT_CONFIG, MAX_YAML_DEPTH, ConfigError, load_config
 from pen_common.core.schema import SCHEMA, SHARED, live_keys
 from pen_common.core.spec import PARAM
-from pen_hand import cli
 
 REPO = Path(__file__).resolve().parents[1]
 REFERENCE = REPO / "docs" / "reference" / "parameters.md"
 #: a source tag: the study's section, equation or table, an assumption, or ROS itself
 SOURCE = re.compile(r"^(\[(§[\d.]+|eq [\d.–-]+|Table 1|A-[A-Za-z-]+|ROS)\] ?)+$")
-
-
-def _one_line_exit_2(capsys, argv, *needles):
-    code = cli.main(argv)
-    err = capsys.readouterr().err.strip()
-    assert code == 2, err
-    assert len(err.splitlines()) == 1 and "Traceback" not in err, err
-    for needle in needles:
-        assert needle in err, err
-    return err
 
 
 def test_the_reference_table_is_the_generators_output():
@@ -133,7 +123,7 @@ def test_a_400_digit_integer_for_a_float_is_one_line(tmp_path, capsys):
     path = _file(tmp_path, DEFAULT_CONFIG.read_text().replace("mass: 0.0045 ", f"mass: {huge} ", 1))
     with pytest.raises(ConfigError, match=r"'pen.mass' = 99.*\(400 characters\): a number too large for a float"):
         load_config(path)
-    _one_line_exit_2(capsys, ["run", "--in-process", "--config", str(path)], "pen.mass", "allowed")
+    one_line_exit_2(capsys, ["run", "--in-process", "--config", str(path)], "pen.mass", "allowed")
     with pytest.raises(ConfigError, match="pen.mass"):
         load_config(overrides=[f"pen.mass={huge}"])
     with pytest.raises(ConfigError, match="hand.command_delay_histogram"):
@@ -145,7 +135,7 @@ def test_deeply_nested_yaml_is_one_line(tmp_path, capsys, depth):
     path = _file(tmp_path, DEFAULT_CONFIG.read_text() + "\nextra:\n  ros__parameters:\n    x: " + "[" * depth + "\n")
     with pytest.raises(ConfigError, match=f"nested deeper than {MAX_YAML_DEPTH} levels"):
         load_config(path)
-    _one_line_exit_2(capsys, ["run", "--in-process", "--config", str(path)], "nested deeper")
+    one_line_exit_2(capsys, ["run", "--in-process", "--config", str(path)], "nested deeper")
     with pytest.raises(ConfigError):
         load_config(overrides=["hand.command_delay_histogram=" + "[" * depth])
 
@@ -155,7 +145,7 @@ def test_a_key_given_twice_in_one_mapping_is_refused(tmp_path, capsys):
     path = _file(tmp_path, text)
     with pytest.raises(ConfigError, match=r"key 'length' given twice in one mapping \(first on line \d+\)"):
         load_config(path)
-    _one_line_exit_2(capsys, ["run", "--in-process", "--config", str(path)], "given twice")
+    one_line_exit_2(capsys, ["run", "--in-process", "--config", str(path)], "given twice")
     with pytest.raises(ConfigError, match="given twice"):
         load_config(_file(tmp_path, "a: {b: 1, b: 2}\n"))
 
@@ -163,5 +153,5 @@ def test_a_key_given_twice_in_one_mapping_is_refused(tmp_path, capsys):
 def test_a_step_so_small_a_run_would_take_hours_is_refused_with_the_estimate(capsys):
     with pytest.raises(ConfigError, match=r"'timing.physics_step' = 1e-09: .* 5e\+09 steps, at least 1.09e\+03 s"):
         load_config(overrides=["timing.physics_step=1e-9"])
-    _one_line_exit_2(capsys, ["run", "--in-process", "--set", "timing.physics_step=1e-9"], "timing.physics_step")
+    one_line_exit_2(capsys, ["run", "--in-process", "--set", "timing.physics_step=1e-9"], "timing.physics_step")
     load_config(overrides=["timing.physics_step=1e-6"])  # 5e6 steps: about a second
