@@ -241,7 +241,7 @@ def test_portraits_shows_progress_and_redraws_its_own_folder(tmp_path, capsys):
 
 def test_the_reports_progress_bars_carry_their_experiments_name(tmp_path, monkeypatch):
     from pen_common.core.params import load_config
-    from pen_lab.core.experiments import report, sweep
+    from pen_lab.core.experiments import report
 
     labels = []
 
@@ -249,7 +249,7 @@ def test_the_reports_progress_bars_carry_their_experiments_name(tmp_path, monkey
         labels.append((label, progress))
         return folder
 
-    monkeypatch.setattr(sweep, "run_sweep", fake_run_sweep)
+    monkeypatch.setattr(report, "run_sweep", fake_run_sweep)  # the name report.run_sweeps calls
     report.run_sweeps(load_config(), tmp_path, jobs=1, progress=True, quick=True)
     assert labels == [
         ("frequency response (1/3)", True),
