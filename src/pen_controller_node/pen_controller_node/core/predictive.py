@@ -1,5 +1,8 @@
 """A delay-tolerant grasp and pen-angle controller (beyond the study, §7.2).
 
+Why this file is over 300 lines: about a third of it is this docstring, the design record
+(the equations and where every gain comes from); the code is one class.
+
 Plain Python, no rclpy.  :class:`PredictiveController` has the interface of
 :class:`~pen_controller_node.controller.ImpedanceController` plus the
 controller's own clock ``now_ns``; it is meant to replace the study's
@@ -132,9 +135,6 @@ in-process, A = 0.7 rad, ω = 19 rad/s, 20 s, calibrated plant defaults):
 * ``model_step`` = 1 ms: ω dt ≈ 0.03 at the 27 rad/s two-mass mode;
   semi-implicit Euler is accurate there.
 * ``max_squeeze`` = 1 N: bound on the closing force per finger, ~7 F_ff.
-
-Why this file is over 350 lines: about a third of it is this docstring, the design
-record (the equations and where every gain comes from); the code is one class.
 """
 
 from __future__ import annotations
