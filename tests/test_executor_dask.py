@@ -1,5 +1,7 @@
-"""Dask as the scale-out backend (issue 13, item 1): the same rows on every backend, a killed
+"""Dask as the scale-out backend: the same rows on every backend, a killed
 worker's task rerun, finished points never recomputed, and clear errors for bad backends.
+
+Why this file is over 300 lines: the tests on a real LocalCluster share one, started once for the module (a second file would start its own).
 
 The cluster tests start a real ``distributed.LocalCluster`` of two single-threaded worker
 processes (one for the module, through :func:`pen_lab.core.executor.local_cluster`); nothing
@@ -152,7 +154,7 @@ def test_plain_integers_stay_local():
 
 
 def test_unknown_scheduler_host_is_refused_at_once():
-    # like the README's placeholder HOST: a name lookup says so at once (not distributed's 30 s connect time-out)
+    # like docs/guide.md's placeholder HOST ("Clusters"): a name lookup says so at once (not distributed's 30 s connect time-out)
     with pytest.raises(BackendError, match="host 'no-such-host.invalid' is not known"):
         with executor(Backend(scheduler="tcp://no-such-host.invalid:8786"), tasks=1):
             pass

@@ -19,6 +19,7 @@ checks in :mod:`pen_common.core.spec`.
 from __future__ import annotations
 
 import copy
+import difflib
 import math
 import os
 import sys
@@ -93,7 +94,7 @@ def beta_from_restitution(eps: float) -> float:
     its damping has no finite bound), so such an ε is refused with the limit in the message:
     a nearly plastic contact is given by its β instead (``beta_from_restitution: false``).
     """
-    from scipy.optimize import brentq
+    from scipy.optimize import brentq  # here: only with beta_from_restitution; the nodes need no scipy
 
     if not 0.0 < eps <= 1.0:
         raise ConfigError(f"parameter 'pen_sim.contact.restitution' = {eps!r}: out of range; allowed: > 0 and <= 1")
@@ -246,8 +247,6 @@ def did_you_mean(key: str, section: str | None = None) -> str:
         ``did you mean 'pen_controller.reference.frequency'?`` (the nearest names, up to three;
         a full name and its suffix without the section both match), or where every name is listed.
     """
-    import difflib
-
     full = {}
     for s, specs in SCHEMA.items():
         if section is not None and s != section:

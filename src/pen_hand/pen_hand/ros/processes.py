@@ -1,5 +1,7 @@
 """The node processes of a run: start, watch, stop.
 
+Why this file is over 300 lines: :class:`NodeProcesses` and the per-process settings it applies (priority, death signal, stop signals).
+
 Each node runs as ``python -m <module> --ros-args --params-file <config>`` in
 its own session, its output in ``logs/<node>.log``, and dies with the
 orchestrator however the orchestrator ends (``PR_SET_PDEATHSIG``).  Stopping
@@ -101,7 +103,7 @@ def set_pdeathsig() -> None:
     Does nothing where libc's ``prctl`` is not available.
     """
     try:
-        import ctypes
+        import ctypes  # inside the try: without ctypes or libc this does nothing, as documented
 
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
     except Exception:

@@ -1,5 +1,7 @@
 """One way to run many independent tasks: serially, on local processes, or on Dask (no rclpy).
 
+Why this file is over 300 lines: the three backends (serial, processes, Dask) and Dask's local cluster implement one contract.
+
 Every experiment that runs many closed loops (sweeps, portraits, calibration)
 goes through :func:`executor`, so a backend is chosen in one place and the
 experiments never see it: this process (``jobs=1``), local worker processes
@@ -22,14 +24,17 @@ they are not scattered.
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import re
+import socket
 import sys
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, wait
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
+from uuid import uuid4
 
 from pen_hand.core.threads import SINGLE_THREADED  # the one home of the one-BLAS-thread rule
 
@@ -66,8 +71,6 @@ class BackendError(ValueError):
 
 def _check_host(scheduler: str | None) -> None:
     """Refuse a scheduler address whose host name does not resolve (e.g. the placeholder ``HOST``)."""
-    import socket
-
     m = _HOST_PORT.fullmatch(scheduler or "")
     if m is None:  # inproc://
         return
@@ -248,8 +251,6 @@ class ProcessExecutor(Executor):
     """Local worker processes (``concurrent.futures.ProcessPoolExecutor``)."""
 
     def __init__(self, workers: int):
-        from concurrent.futures import ProcessPoolExecutor  # imported when used: keeps this module light
-
         self.workers = workers
         self._pool = ProcessPoolExecutor(max_workers=workers)
 
@@ -270,7 +271,7 @@ class DaskExecutor(Executor):
     """
 
     def __init__(self, backend: Backend, tasks: int | None = None):
-        import distributed
+        import distributed  # here: Dask only for a Dask backend (a serial or pool run never loads it)
 
         if not backend.dask:
             raise BackendError(f"backend = {backend!r}: allowed: one with scheduler or workers")
@@ -307,9 +308,7 @@ class DaskExecutor(Executor):
         When the consumer stops early or an exception propagates, the tasks not
         yet done are cancelled (a running one finishes on its worker, unheard).
         """
-        from uuid import uuid4
-
-        from distributed import as_completed
+        from distributed import as_completed  # here: see __init__
 
         tag = f"{getattr(fn, '__name__', 'task')}-{uuid4().hex[:8]}"  # readable on the dashboard
         pending: dict[Any, tuple[int, Any]] = {}
@@ -339,8 +338,6 @@ class DaskExecutor(Executor):
 
 
 def _port_free(port: int) -> bool:
-    import socket
-
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as the dashboard's server binds
         try:
@@ -365,7 +362,7 @@ def _switch_interval_plugin() -> Any:
     On an existing cluster (``--scheduler``) it changes that cluster's workers too (only their
     thread scheduling, never a result); defined here so that ``distributed`` stays a lazy import.
     """
-    from distributed.diagnostics.plugin import WorkerPlugin
+    from distributed.diagnostics.plugin import WorkerPlugin  # here: see the docstring
 
     class SwitchInterval(WorkerPlugin):
         name = "pen-hand-switch-interval"
@@ -383,9 +380,7 @@ def local_cluster(workers: int) -> Any:
     the environment); the dashboard on port :data:`DASHBOARD_PORT` if free,
     else on any port, its link printed to stderr.  The caller closes it.
     """
-    import importlib.util
-
-    import dask
+    import dask  # here: Dask only for a Dask backend
     import distributed
 
     env = dict(dask.config.get("distributed.nanny.pre-spawn-environ", default={}) or {}) | SINGLE_THREADED

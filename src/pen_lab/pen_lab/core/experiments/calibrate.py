@@ -1,5 +1,7 @@
 """Round 1's single-score calibration: a preset of the Pareto front's machinery (:mod:`.front`).
 
+Why this file is over 300 lines: round 1's whole search (draw, score, rank, validate) kept in one preset so that its committed results rerun.
+
 Kept because docs/report/calibration (the committed round-1 search, which the
 report quotes and :data:`.front.ROUND1_VALUES` fixes) is reproduced by it; it
 searches a box of the front's own :class:`.box.SearchDim` (:data:`SPACE`: seven of
@@ -52,6 +54,7 @@ from pen_lab.core.experiments.claims import SCORE_OMEGAS, score_claims, total
 from pen_lab.core.experiments.defaults import AMPLITUDE, DURATION
 from pen_lab.core.experiments.front import FRONT_SPACE, append_results, read_jsonl
 from pen_lab.core.experiments.jsonio import json_safe
+from pen_lab.core.experiments.sweep_point import simulate_point
 from pen_lab.core.experiments.sweep_spec import SweepError, SweepSpec, omega_grid
 
 __all__ = [
@@ -124,8 +127,6 @@ def evaluate_candidate(
     base_cfg, params: dict, omegas=SCORE_OMEGAS, duration: float = DURATION, amplitude: float = AMPLITUDE
 ) -> dict:
     """Run one parameter set at ``omegas`` and score the claims (a worker task)."""
-    from pen_lab.core.experiments.sweep_point import simulate_point
-
     t0 = time.perf_counter()
     try:
         cfg = base_cfg.with_overrides(params)

@@ -1,5 +1,7 @@
 """report.md of `pen-hand report`: the claims table, resonance, periods, portraits, estimator.
 
+Why this file is over 300 lines: :func:`render_markdown` is one template of report.md's sections, in their order (175 lines).
+
 Renders the summary that :func:`.report.build_report` computes (the same dict
 as ``data/report.json``) as Markdown; runs nothing.
 """
@@ -22,6 +24,8 @@ from pen_lab.core.experiments.defaults import (
     OMEGA_MIN,
     OMEGA_STEP,
 )
+from pen_lab.core.experiments.doubling_band import markdown_lines
+from pen_lab.core.experiments.report_front import render_front
 
 __all__ = ["STUDY_TEXT", "render_markdown"]
 
@@ -129,8 +133,6 @@ def render_markdown(summary: dict, sw, portraits: dict) -> str:
             f"{_why(k, sc, summary)} | {ci['verdict']} ({_f(ci['score'])}) |"
         )
     if "claim_e_readings" in summary:
-        from pen_lab.core.experiments.doubling_band import markdown_lines
-
         L.extend(markdown_lines(summary))
     else:
         L.append(
@@ -183,7 +185,7 @@ def render_markdown(summary: dict, sw, portraits: dict) -> str:
         "(`pen_lab/core/experiments/period.py`).\n"
     )
     L.append(
-        "Beyond that plain return test, two more readings of period doubling (issue 13): a drift-tolerant "
+        "Beyond that plain return test, two more readings of period doubling: a drift-tolerant "
         "test (the returns after p periods agree up to a slowly varying offset: the half second difference at "
         "lag p within the same 5 %) and the spectral measure, the amplitude of q at ω/2 against its amplitude "
         "at ω over the window's last even number of periods, mean and linear trend removed (docs/model.md, "
@@ -265,8 +267,6 @@ def render_markdown(summary: dict, sw, portraits: dict) -> str:
                 L.append(f"| `{k}` | {v:.4g} |")
             L.append("")
     if summary.get("front"):
-        from pen_lab.core.experiments.report_front import render_front
-
         L.append(render_front(summary["front"], summary))
     return "\n".join(L) + "\n"
 
