@@ -20,6 +20,7 @@ parameter group with one declaration per field; splitting it would scatter one s
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import typing
 from collections.abc import Mapping
@@ -556,26 +557,49 @@ def declarations(cls: type, prefix: str = "", fill: Mapping[str, str] | None = N
             yield f"{prefix}{f.name}", kind, spec
 
 
+@functools.cache
+def _build_plan(cls: type) -> tuple[tuple[str, str, Any], ...]:
+    """``(field name, how, what)`` for each field of ``cls``, in field order, resolved once per class.
+
+    Why a cache: :func:`build` runs for every typed section of every configuration (a sweep
+    builds one configuration per frequency) and ``get_type_hints`` re-evaluates every
+    annotation string each time, which cost more than the values' checks.  ``how`` is
+    ``derived`` (``what``: its dotted key), ``world``, ``group`` (``what``: (type, separator))
+    or ``value`` (``what``: True when the field is a tuple).
+    """
+    hints = get_type_hints(cls)
+    plan: list[tuple[str, str, Any]] = []
+    for f in dataclasses.fields(cls):  # type: ignore[arg-type]
+        kind: Any = hints[f.name]
+        meta = _meta(f)
+        if isinstance(meta, dict) and meta.get("derived"):
+            plan.append((f.name, "derived", meta["key"]))
+        elif kind is World:
+            plan.append((f.name, "world", None))
+        elif _is_group(kind):
+            plan.append((f.name, "group", (kind, meta["sep"])))
+        else:
+            plan.append((f.name, "value", typing.get_origin(kind) is tuple))
+    return tuple(plan)
+
+
 def build(cls: type[T], values: Mapping[str, Any], prefix: str = "", derived: Mapping[str, Any] | None = None) -> T:
     """Fill dataclass ``cls`` from flat dotted ``values`` (``prefix + field``, nested by its group's separator).
 
     :class:`World` is built from the unprefixed shared keys; a :func:`derived` field
     comes from ``derived`` under its dotted name (``SimParams.beta``: ``"contact.beta"``).
     """
-    hints = get_type_hints(cls)
     kwargs: dict[str, Any] = {}
-    for f in dataclasses.fields(cls):  # type: ignore[arg-type]
-        kind: Any = hints[f.name]
-        meta = _meta(f)
-        if isinstance(meta, dict) and meta.get("derived"):
-            kwargs[f.name] = float((derived or {})[meta["key"]])
-        elif kind is World:
-            kwargs[f.name] = build(World, values, "", derived)
-        elif _is_group(kind):
-            kwargs[f.name] = build(kind, values, f"{prefix}{f.name}{meta['sep']}", derived)
+    for name, how, what in _build_plan(cls):
+        if how == "derived":
+            kwargs[name] = float((derived or {})[what])
+        elif how == "world":
+            kwargs[name] = build(World, values, "", derived)
+        elif how == "group":
+            kwargs[name] = build(what[0], values, f"{prefix}{name}{what[1]}", derived)
         else:
-            value = values[f"{prefix}{f.name}"]
-            kwargs[f.name] = tuple(value) if typing.get_origin(kind) is tuple else value
+            value = values[f"{prefix}{name}"]
+            kwargs[name] = tuple(value) if what else value
     return cls(**kwargs)
 
 
