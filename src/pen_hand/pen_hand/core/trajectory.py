@@ -95,8 +95,12 @@ class Trajectory:
         The :class:`PlantFault` message if the plant faulted.
     wall_s : float
         Wall time of the loop (recording included) [s].
+    config : Config or None
+        The configuration the run used (None for a trajectory read from a file).
     config_yaml : str
-        The configuration the run used.
+        That configuration as ROS parameter YAML (a property: dumped from ``config`` when
+        first read, since a sweep or a search never reads it and the dump cost as much as
+        scoring the run; read from the file for a loaded trajectory).
     """
 
     t: np.ndarray
@@ -111,10 +115,24 @@ class Trajectory:
     lost_reason: str | None = None
     fault: str | None = None
     wall_s: float = 0.0
-    config_yaml: str = ""
+    config: Any = field(default=None, repr=False, compare=False)
     meta: dict = field(default_factory=dict)
     t_end: float | None = None  # simulated time the plant reached [s]
     timing: dict = field(default_factory=dict)  # command_age_ns (array), commands_held (int)
+    _config_yaml: str | None = field(default=None, init=False, repr=False, compare=False)
+
+    @property
+    def config_yaml(self) -> str:
+        """The configuration the run used, as ROS parameter YAML ("" if unknown)."""
+        if self._config_yaml is None:
+            # libyaml's emitter when present: the same text, six times faster
+            dumped = (
+                ""
+                if self.config is None
+                else yaml.dump(self.config.to_yaml_dict(), Dumper=_SAFE_DUMPER, sort_keys=False)
+            )
+            self._config_yaml = dumped
+        return self._config_yaml
 
     # --------------------------------------------------------------- summary
     def summary(self) -> dict:
@@ -196,7 +214,7 @@ class Trajectory:
             timing = {"commands_held": meta.get("commands_held")}
             if "timing/command_age_ns" in z.files:
                 timing["command_age_ns"] = z["timing/command_age_ns"]
-            return cls(
+            traj = cls(
                 timing=timing,
                 t=z["t"],
                 **groups,
@@ -205,10 +223,11 @@ class Trajectory:
                 lost_reason=meta["lost_reason"],
                 fault=meta["fault"],
                 wall_s=meta["wall_s"],
-                config_yaml=str(z["config_yaml"]),
                 meta=meta.get("meta", {}),
                 t_end=meta.get("t_end"),
             )
+            traj._config_yaml = str(z["config_yaml"])
+            return traj
 
 
 class TrajectoryBuilder:
@@ -249,7 +268,6 @@ class TrajectoryBuilder:
             command=columns(self.rows["command"], COMMAND_FIELDS),
             reference=columns(self.rows["reference"], REFERENCE_FIELDS),
             fine=fine,
-            # libyaml's emitter when present: the same text, six times faster (it is written every run)
-            config_yaml=yaml.dump(config.to_yaml_dict(), Dumper=_SAFE_DUMPER, sort_keys=False),
+            config=config,  # its YAML text is dumped only when read (Trajectory.config_yaml)
             **outcome,
         )
