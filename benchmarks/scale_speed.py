@@ -6,7 +6,7 @@ cost per task, what a long calibration pays); the cold figures (pool or
 cluster start-up and each worker's first import and numba cache load
 included) are printed and reported beside them.
 
-    python benchmarks/scale_speed.py [--n 40] [--seed 1] [--set key=value ...]
+    python benchmarks/scale_speed.py [--n 40] [--seed 1] [--set key=value ...] [--serial-only]
 
 Evaluates the N parameter sets of ``candidates_random(N, seed)`` with
 ``evaluate_candidate(base_cfg, params)`` (pen_lab.core.experiments.calibrate) four
@@ -18,7 +18,12 @@ imports and numba cache load are inside it, as a user sees a short run; the warm
 one times the evaluations alone, after one warm-up task per worker.  The results
 must be identical on all four (wall times aside).
 
-Last line JSON: n, local_1_s, local_2_s, dask_1_s, dask_2_s (warm; *_cold_s and *_startup_s too),
+First, the same N evaluations run one after the other in this process, timed in CPU
+seconds (``time.process_time``): ``evals_per_cpu_s`` and ``cpu_s_per_eval`` are what one
+core pays per evaluation, whatever the machine's load (a search of 10 000 sets on two
+cores within an hour needs ``evals_per_cpu_s`` >= 1.4).  ``--serial-only`` stops there.
+
+Last line JSON: n, evals_per_cpu_s, cpu_s_per_eval, local_1_s, local_2_s, dask_1_s, dask_2_s (warm; *_cold_s and *_startup_s too),
 dask_speedup_2_over_1, local_speedup_2_over_1, dask_overhead_1 and dask_overhead_2
 (dask wall / local wall - 1 at the same worker count), identical, the targets
 (speedup >= 1.8, overhead <= 0.10), ok, cores.
@@ -70,11 +75,17 @@ def comparable(result: dict) -> str:
     return json.dumps({k: v for k, v in result.items() if k != "wall_s"}, sort_keys=True, default=repr)
 
 
+def comparable_all(a: dict, b: dict) -> bool:
+    """Whether two {index: result} maps hold the same results, wall times aside."""
+    return len(a) == len(b) and all(comparable(a[i]) == comparable(b[i]) for i in b)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=40, help="calibration evaluations per backend (default 40)")
     ap.add_argument("--seed", type=int, default=1, help="seed of candidates_random (default 1)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a base parameter")
+    ap.add_argument("--serial-only", action="store_true", help="only the in-process CPU seconds per evaluation")
     args = ap.parse_args()
     if args.n < 1:
         ap.error(f"--n = {args.n}: allowed: an integer >= 1")
@@ -85,7 +96,7 @@ def main() -> int:
     from pen_common.core.params import load_config
     from pen_hand.core.inprocess import run
     from pen_lab.core.executor import Backend, ProcessExecutor, executor
-    from pen_lab.core.experiments.calibrate import candidates_random
+    from pen_lab.core.experiments.calibrate import candidates_random, evaluate_candidate
 
     cores = os.cpu_count() or 1
     cfg = load_config(overrides=args.set)
@@ -93,6 +104,14 @@ def main() -> int:
     run(cfg, duration=0.05)  # compile / fill the numba cache once, outside the timings
     print(f"warm-up: {time.perf_counter() - t0:.2f} s")
     tasks = [(cfg, params) for _cid, params in candidates_random(args.n, args.seed)]
+    c0 = time.process_time()
+    serial = {i: evaluate_candidate(*task) for i, task in enumerate(tasks)}
+    cpu = time.process_time() - c0
+    out: dict = {"n": args.n, "evals_per_cpu_s": round(args.n / cpu, 3), "cpu_s_per_eval": round(cpu / args.n, 4)}
+    print(f"serial  : {cpu:7.2f} CPU s for {args.n} evaluations in this process: {args.n / cpu:.3f} per CPU second")
+    if args.serial_only:
+        print(json.dumps(out | {"cores": cores}))
+        return 0
     backends = {
         # pairs at the same worker count run one after the other: the machine's load changes slowly
         "local_1": lambda: ProcessExecutor(1),
@@ -100,7 +119,6 @@ def main() -> int:
         "local_2": lambda: ProcessExecutor(2),
         "dask_2": lambda: executor(Backend(workers=2), tasks=len(tasks)),
     }
-    out: dict = {"n": args.n}
     results = {}
     for name, make in backends.items():
         wall, started, warm, results[name] = timed(make, tasks, int(name[-1]), cfg)
@@ -112,7 +130,7 @@ def main() -> int:
             f"(start-up {started:.2f} s, then one warm-up task per worker)"
         )
     ref = results["local_1"]
-    identical = all(
+    identical = comparable_all(serial, ref) and all(
         len(r) == len(ref) and all(comparable(r[i]) == comparable(ref[i]) for i in ref) for r in results.values()
     )
     out["dask_speedup_2_over_1"] = round(out["dask_1_s"] / out["dask_2_s"], 3)

@@ -25,7 +25,7 @@ import math
 import typing
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, TypeVar, get_type_hints
+from typing import Any, TypeVar, cast, get_type_hints
 
 from pen_common.core.spec import (
     ACCELERATION_INSTANTS,
@@ -569,7 +569,7 @@ def _build_plan(cls: type) -> tuple[tuple[str, str, Any], ...]:
     """
     hints = get_type_hints(cls)
     plan: list[tuple[str, str, Any]] = []
-    for f in dataclasses.fields(cls):  # type: ignore[arg-type]
+    for f in dataclasses.fields(cls):
         kind: Any = hints[f.name]
         meta = _meta(f)
         if isinstance(meta, dict) and meta.get("derived"):
@@ -590,7 +590,7 @@ def build(cls: type[T], values: Mapping[str, Any], prefix: str = "", derived: Ma
     comes from ``derived`` under its dotted name (``SimParams.beta``: ``"contact.beta"``).
     """
     kwargs: dict[str, Any] = {}
-    for name, how, what in _build_plan(cls):
+    for name, how, what in _build_plan(cast(type, cls)):
         if how == "derived":
             kwargs[name] = float((derived or {})[what])
         elif how == "world":
