@@ -453,6 +453,14 @@ def _evaluate(y, cm, co, aux, P, cmd, t):
     return ax, ay, aq, ath, aru, arl
 
 
+@njit(**JIT)
+def _evaluate_called(y, cm, co, aux, P, cmd, t):
+    """:func:`_evaluate` as a call (not inlined), for :func:`advance`'s rare evaluations (its start
+    and after a located event): inlined at all three sites, its body was compiled three times
+    (most of the kernel's compile time); inlined at the per-step one only, the step stays as fast."""
+    return _evaluate(y, cm, co, aux, P, cmd, t)
+
+
 @njit(inline="always", **JIT)
 def _substep(y, acc, h):
     """Semi-implicit Euler over ``h`` with the accelerations ``acc`` (a 6-tuple) of the start state."""
@@ -538,7 +546,8 @@ def _locate(y0, cm0, co0, acc, h, P, ytmp):
     best = -1.0
     tol = EVENT_TOLERANCE * P[P_DT]
     for i in range(2):
-        kind, fhi = _guard(i, ytmp, cm0, co0, P, h, 0)
+        # np.int64(0), not 0: a literal argument compiles a second specialisation of _guard
+        kind, fhi = _guard(i, ytmp, cm0, co0, P, h, np.int64(0))
         if kind == 0 or not fhi > 0.0:
             continue
         _advanced(y0, acc, 0.0, ytmp)
@@ -618,7 +627,7 @@ def advance(y, cm, co, aux, P, cmd, t0, n_steps, rec, rec_every, rec_row, work):
     cm0 = work[2, : 2 * NCM].reshape((2, NCM))
     co0 = work[3, : 2 * NCO].reshape((2, NCO))
     # forces at the current state (its mode switches applied)
-    acc = _evaluate(y, cm, co, aux, P, cmd, t0)
+    acc = _evaluate_called(y, cm, co, aux, P, cmd, t0)
     acc0 = acc
     for k in range(n_steps):
         t = t0 + k * dt
@@ -643,7 +652,7 @@ def advance(y, cm, co, aux, P, cmd, t0, n_steps, rec, rec_every, rec_row, work):
             _substep(y, acc0, h_event)
             _integrate_springs(cm, co, h_event)
             h_left -= h_event
-            acc = _evaluate(y, cm, co, aux, P, cmd, t_end - h_left)
+            acc = _evaluate_called(y, cm, co, aux, P, cmd, t_end - h_left)
             events += 1
         for j in range(NSTATE):
             if not math.isfinite(y[j]):
