@@ -50,7 +50,7 @@ VARIABLES: tuple[EnvironmentVariable, ...] = (
         "PEN_HAND_DOMAIN_ID",
         "unset: a free id picked from the pid and reserved by a lock",
         "force the run's `ROS_DOMAIN_ID` (an integer 0-232) instead of picking a free one; "
-        "used even when another run holds it",
+        "refused (exit 2) when another run holds it",
         "pen_hand.ros.domain",
     ),
     EnvironmentVariable(
@@ -73,6 +73,13 @@ VARIABLES: tuple[EnvironmentVariable, ...] = (
         "seconds the nodes may take to load (and the graph to connect after they loaded) before a run is "
         "refused; a node still compiling its numba kernels, and using CPU, is waited for past it; a number > 0",
         "pen_hand.ros.barrier",
+    ),
+    EnvironmentVariable(
+        "PEN_HAND_DASK_TIMEOUT",
+        "`10`",
+        "seconds a Dask connection (`--scheduler`) may take before the command says no scheduler answered "
+        "(exit 2); a number > 0",
+        "pen_lab.core.executor",
     ),
     EnvironmentVariable(
         "PEN_HAND_EXECUTOR",
@@ -102,6 +109,23 @@ VARIABLES: tuple[EnvironmentVariable, ...] = (
         "the pipe of the start barrier, passed by the orchestrator to each node it starts",
         "pen_common.ros.spin",
         internal=True,
+    ),
+    EnvironmentVariable(
+        "RMW_IMPLEMENTATION",
+        "unset: `rmw_fastrtps_cpp`",
+        "ROS 2's middleware; `pen-hand run` refuses (exit 2) one whose library is not installed, and on "
+        "`--network localhost` (the default) one that is not Fast DDS, whose loopback profile it would ignore",
+        "pen_hand.ros.domain",
+        owner="ROS 2",
+    ),
+    EnvironmentVariable(
+        "ROS_LOG_DIR",
+        "unset: `pen-hand run` sets `<run folder>/logs/ros` for its processes",
+        "ROS 2's log-file folder; when unset, `pen-hand run` points it into the run folder for every process of "
+        "the run (the orchestrator's too), so that a read-only, unset or impossible `HOME` cannot stop rcl's "
+        "logging; a value the user sets is kept",
+        "pen_hand.ros.run_setup",
+        owner="ROS 2",
     ),
     EnvironmentVariable(
         "ROS_DOMAIN_ID",

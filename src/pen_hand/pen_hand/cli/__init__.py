@@ -24,7 +24,10 @@ others still work.
 
 Errors: a :class:`pen_common.core.params.ConfigError` or a ``ValueError`` raised by
 input validation prints ``pen-hand: error: <message>`` and exits 2 (``--traceback``,
-before or after the subcommand, shows the traceback instead); Ctrl-C exits 130.  A
+before or after the subcommand, shows the traceback instead); an ``OSError`` (a path
+the system refuses) is said in one line too, exit 2 (1 for a full disk, with the
+free space); running out of memory (a small ``ulimit -v``) is one line, exit 1;
+Ctrl-C exits 130.  A
 misspelled subcommand gets a "did you mean" and exit 2; no parser takes abbreviated
 options (``--realtim`` is refused, not read as ``--realtime``).
 """
@@ -185,6 +188,30 @@ class _VersionAction(argparse.Action):
         parser.exit()
 
 
+#: what an allocation that failed says, in the messages of the libraries a command loads
+_NO_MEMORY = ("cannot allocate memory", "failed to map segment", "out of memory", "std::bad_alloc", "memoryerror")
+
+
+def out_of_memory_line(exc: BaseException) -> str | None:
+    """One line for an error that is the process running out of (address-space) memory, else None.
+
+    Under a small ``ulimit -v`` numpy, numba, llvmlite and rclpy fail as a MemoryError, an
+    ImportError ("failed to map segment from shared object") or a RuntimeError ("std::bad_alloc").
+    """
+    text = f"{type(exc).__name__}: {exc}"
+    if not isinstance(exc, MemoryError) and not any(m in text.lower() for m in _NO_MEMORY):
+        return None
+    import resource
+
+    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    limit = "unlimited" if soft == resource.RLIM_INFINITY else f"{soft // 1024} KiB"
+    first = " ".join(text.split())[:200]
+    return (
+        f"out of memory ({first}); the address-space limit (`ulimit -v`) is {limit}; allowed: "
+        "a limit of about 2 GiB or more for a graph run (`ulimit -v unlimited`)"
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run ``pen-hand``; returns the process exit code."""
     import os
@@ -219,6 +246,20 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # a path the system refuses, a full disk: one line, not a traceback
+        if args.traceback:
+            raise
+        from pen_hand.core.diskspace import FULL_DISK_ERRNOS, os_error_line
+
+        print(f"{PROG}: error: {os_error_line(exc)}", file=sys.stderr)
+        return 1 if exc.errno in FULL_DISK_ERRNOS else 2
+    except (MemoryError, ImportError, RuntimeError) as exc:
+        # out of memory (a small `ulimit -v`) shows as any of these, from numpy, numba, llvmlite or rclpy
+        line = out_of_memory_line(exc)
+        if line is None or args.traceback:
+            raise
+        print(f"{PROG}: error: {line}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -103,14 +103,7 @@ def main(args) -> int:
     from pen_hand.core.animation import series_of_trajectory, write_animation
 
     cfg = load_config(config)
-    if npz.is_file():
-        from pen_hand.core.trajectory import Trajectory
-
-        traj, source = Trajectory.load(npz), "trajectory.npz"
-    else:
-        from pen_hand.ros.bag import trajectory_from_bag
-
-        traj, source = trajectory_from_bag(folder), "bag"
+    traj, source = _read_run(folder, npz)
     amp, freq = cfg.controller.reference.amplitude, cfg.controller.reference.frequency
     title = f"{folder.name}: A = {amp:g} rad, ω = {freq:g} rad/s"
     anim = write_animation(series_of_trajectory(traj, Dimensions.from_config(cfg), title=title), **opts)
@@ -119,3 +112,28 @@ def main(args) -> int:
         f"t = {anim.start:.3f} .. {anim.end:.3f} s, {anim.bytes / 1024:.0f} kB) from {folder / source}"
     )
     return 0
+
+
+def _read_run(folder, npz):
+    """The run's trajectory, from ``trajectory.npz`` (else its bag), and which it was; a ValueError in one
+    line when neither can be read (an empty, zero-byte, random, truncated or half-written file, bad
+    metadata, a message the reader does not know): what the reader said, and what would do."""
+    if npz.is_file():
+        from pen_hand.core.trajectory import Trajectory
+
+        reader, source = (lambda: Trajectory.load(npz)), "trajectory.npz"
+    else:
+        from pen_hand.ros.bag import trajectory_from_bag
+
+        reader, source = (lambda: trajectory_from_bag(folder)), "bag"
+    try:
+        return reader(), source
+    except (MemoryError, RecursionError):
+        raise
+    except Exception as exc:  # the readers' errors are of every kind (rosbags, mcap, numpy, zipfile, yaml)
+        reason = " ".join(f"{type(exc).__name__}: {exc}".split())[:300]
+        repair = f"; or rebuild it: pen-hand bag repair {folder}" if source == "bag" else ""
+        raise ValueError(
+            f"RUN_FOLDER '{folder}': its {source} cannot be read ({reason}); allowed: a run folder "
+            f"written by `pen-hand run`{repair}"
+        ) from exc

@@ -129,7 +129,7 @@ def _ignore_late_signals() -> None:
 
     prog = os.path.normpath(sys.argv[0] if sys.argv else "")
     if os.path.basename(prog) == "pen-hand" or prog.endswith(os.path.join("pen_hand", "__main__.py")):
-        for s in (signal.SIGINT, signal.SIGTERM):
+        for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
             signal.signal(s, signal.SIG_IGN)
 
 
@@ -195,14 +195,14 @@ def main(args) -> int:
     import json
 
     from pen_hand.core.inprocess import run
-    from pen_hand.core.runfolder import new_run_folder
+    from pen_hand.core.runfolder import new_run_folder, write_first_file
 
     folder = new_run_folder(args.out, "inprocess")
+    write_first_file(folder, "config.yaml", cfg.write)  # a full disk is found now, not after the run
     traj = run(cfg, duration=duration, progress=args.progress)
     summary = traj.summary()
     summary["run_folder"] = str(folder)
     traj.save(folder / "trajectory.npz")
-    cfg.write(folder / "config.yaml")
     (folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     if args.json:
         print(json.dumps(summary, indent=2))

@@ -11,6 +11,8 @@ import os
 import shutil
 from pathlib import Path
 
+from pen_hand.core.writable import check_writable_file
+
 __all__ = ["FORMATS", "MAX_SPEED", "MAX_FPS", "MAX_FRAMES", "check_animation_request"]
 
 #: file suffix -> what writes it
@@ -55,11 +57,5 @@ def check_animation_request(
             raise ValueError(f"{name} {v!r}: allowed: a number >= 0 [s of simulated time]")
     if start is not None and end is not None and end <= start:
         raise ValueError(f"--end {end!r}: allowed: a time after --start {start!r} [s]")
-    parent = path.parent if str(path.parent) else Path(".")
-    if path.is_dir():
-        raise ValueError(f"{out_option} {str(out)!r} is a folder; allowed: a file name such as run.gif")
-    if not parent.is_dir():
-        raise ValueError(f"{out_option} {str(out)!r}: folder '{parent}' does not exist")
-    if not os.access(parent, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
-        raise ValueError(f"{out_option} {str(out)!r}: cannot write there (permission denied)")
+    check_writable_file(path, out_option, "run.gif")  # /proc, a read-only mount, a name beyond PATH_MAX
     return path

@@ -8,10 +8,16 @@ say a full disk the same way::
 
 from __future__ import annotations
 
+import errno
 import os
 from pathlib import Path
 
-__all__ = ["free_bytes", "format_bytes", "write_error_line"]
+__all__ = ["FULL_DISK_ERRNOS", "free_bytes", "format_bytes", "write_error_line", "os_error_line"]
+
+#: the errors of a write that found no room: a full file system, a full quota, a file-size limit
+FULL_DISK_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG})
+#: the longest path a message repeats whole (a longer one is cut, its length said)
+_SAID_MAX = 120
 
 
 def free_bytes(path: str | Path) -> int | None:
@@ -49,3 +55,20 @@ def write_error_line(path: str | Path, exc: OSError, *, free_then: int | None = 
     if free_then is None:
         return f"cannot write {path}: {reason}; {now} free on its file system"
     return f"cannot write {path}: {reason}; {format_bytes(free_then)} free on its file system ({now} {then})"
+
+
+def _said(path: object) -> str:
+    text = os.fsdecode(path) if isinstance(path, (str, bytes, os.PathLike)) else str(path)
+    return text if len(text) <= _SAID_MAX else f"{text[: _SAID_MAX // 2]}... ({len(text)} characters)"
+
+
+def os_error_line(exc: OSError) -> str:
+    """An ``OSError`` that reached the command line, in one line: a full disk as :func:`write_error_line`
+    says it (with the free space), anything else as ``PATH: reason`` (a path beyond PATH_MAX cut short)."""
+    if exc.errno in FULL_DISK_ERRNOS and exc.filename is not None:
+        return write_error_line(_said(exc.filename), exc)
+    reason = exc.strerror or str(exc) or type(exc).__name__
+    if exc.filename is None:
+        return reason
+    extra = f" -> {_said(exc.filename2)}" if exc.filename2 is not None else ""
+    return f"{_said(exc.filename)}{extra}: {reason}"

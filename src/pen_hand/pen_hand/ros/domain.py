@@ -2,7 +2,7 @@
 
 A run takes a domain no DDS participant on this host uses (so parallel runs
 never cross-talk), derived from the orchestrator's pid; ``$PEN_HAND_DOMAIN_ID``
-forces one.  The choice is atomic (:func:`reserve_domain_id`): a run holds an
+forces one (refused when another run holds it).  The choice is atomic (:func:`reserve_domain_id`): a run holds an
 exclusive ``flock`` on ``<runtime dir>/pen-hand/domains/<id>.lock`` for its
 whole life, and a domain is taken only when its lock is free *and* its RTPS
 ports are (the port check alone races: two runs started 0.36 s apart picked
@@ -42,7 +42,9 @@ __all__ = [
     "NETWORK_ENV",
     "LOOPBACK_PARTICIPANTS",
     "SINGLE_THREADED",
+    "DomainError",
     "DomainReservation",
+    "forced_domain_id",
     "lock_dir",
     "domain_in_use",
     "reserve_domain_id",
@@ -51,6 +53,9 @@ __all__ = [
     "loopback_profile_xml",
     "write_loopback_profile",
     "dropped_settings",
+    "RMW_ENV",
+    "installed_rmws",
+    "check_rmw",
 ]
 
 #: environment variable that forces the domain id (0..232)
@@ -112,20 +117,39 @@ def domain_in_use(domain: int) -> bool:
     return not all(_port_free(base + 2 * i) for i in range(8))
 
 
+class DomainError(ValueError):
+    """The run's domain cannot be had: a bad or held ``$PEN_HAND_DOMAIN_ID``, or no folder for the locks
+    (a ValueError: ``pen-hand`` says it in one line and exits 2, before any process starts)."""
+
+
 def lock_dir() -> Path:
-    """Where the domain locks live: ``$XDG_RUNTIME_DIR/pen-hand/domains`` (else the temp dir, per user)."""
+    """Where the domain locks live: ``$XDG_RUNTIME_DIR/pen-hand/domains`` (else the temp dir, per user).
+
+    Raises
+    ------
+    DomainError
+        The folder cannot be made or written (``XDG_RUNTIME_DIR=/proc``, a read-only temp dir).
+    """
     runtime = os.environ.get("XDG_RUNTIME_DIR")
     if runtime and os.path.isdir(runtime):
         d = Path(runtime) / "pen-hand" / "domains"
+        where = f"XDG_RUNTIME_DIR={runtime}"
     else:
         d = Path(tempfile.gettempdir()) / f"pen-hand-{os.getuid()}" / "domains"
-    d.mkdir(parents=True, exist_ok=True, mode=0o700)
+        where = "the temporary folder (TMPDIR)"
+    try:
+        d.mkdir(parents=True, exist_ok=True, mode=0o700)
+    except OSError as exc:
+        raise DomainError(
+            f"no folder for the domain locks: {d}: {exc.strerror or exc} (under {where}); allowed: "
+            "XDG_RUNTIME_DIR (or, unset, TMPDIR) naming a folder this user can write"
+        ) from None
     return d
 
 
 class DomainReservation:
     """One ROS_DOMAIN_ID held by this process: an exclusive ``flock`` on its lock file until :meth:`release`
-    (or the process's end).  ``locked`` is False only for a forced id another run holds (used anyway)."""
+    (or the process's end)."""
 
     def __init__(self, domain: int, fd: int | None):
         self.domain = domain
@@ -150,7 +174,10 @@ class DomainReservation:
 def _try_lock(domain: int) -> int | None:
     """The descriptor of ``domain``'s lock file, exclusively locked; None when another holds it."""
     path = lock_dir() / f"{domain}.lock"
-    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o600)
+    try:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o600)
+    except OSError as exc:
+        raise DomainError(f"cannot open the domain lock {path}: {exc.strerror or exc}") from None
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError:
@@ -167,21 +194,25 @@ def reserve_domain_id() -> DomainReservation:
     A domain is taken when its lock file can be locked exclusively and none
     of its discovery ports is in use (:func:`domain_in_use`); the lock is
     held until the reservation is released or this process ends.  A forced id
-    is locked when it can be and used regardless (the user asked for it).
+    is refused when another run holds it (the two would cross-talk).
 
     Raises
     ------
-    ValueError
-        ``$PEN_HAND_DOMAIN_ID`` is outside 0..232 (or not an integer).
-    RuntimeError
-        Every domain in 1..100 is reserved or in use on this host.
+    DomainError
+        ``$PEN_HAND_DOMAIN_ID`` is not an integer in 0..232, or another run holds it; no folder for the
+        locks; every domain in 1..100 is reserved or in use on this host.
     """
     forced = os.environ.get(FORCE_ENV)
     if forced:
-        value = int(forced)
-        if not 0 <= value <= 232:
-            raise ValueError(f"{FORCE_ENV} = {forced!r}: allowed: 0..232")
-        return DomainReservation(value, _try_lock(value))
+        value = forced_domain_id(forced)
+        fd = _try_lock(value)
+        if fd is None:
+            raise DomainError(
+                f"{FORCE_ENV}={value}: another pen-hand run holds that domain (its lock "
+                f"{lock_dir() / f'{value}.lock'}); allowed: a domain no run holds, or unset {FORCE_ENV} "
+                "to pick a free one"
+            )
+        return DomainReservation(value, fd)
     start = os.getpid() % 100
     for i in range(100):
         d = 1 + (start + i) % 100
@@ -192,7 +223,24 @@ def reserve_domain_id() -> DomainReservation:
             os.close(fd)
             continue
         return DomainReservation(d, fd)
-    raise RuntimeError("no free ROS_DOMAIN_ID in 1..100 on this host")
+    raise DomainError("no free ROS_DOMAIN_ID in 1..100 on this host (each is locked by a run or its ports are in use)")
+
+
+def forced_domain_id(text: str) -> int:
+    """``$PEN_HAND_DOMAIN_ID``'s value as a domain id, checked.
+
+    Raises
+    ------
+    DomainError
+        Not an integer in 0..232 (ROS 2's domains on Linux).
+    """
+    try:
+        value = int(text.strip())
+    except ValueError:
+        value = -1
+    if not 0 <= value <= 232:
+        raise DomainError(f"{FORCE_ENV}={text!r}: allowed: an integer from 0 to 232 (a ROS_DOMAIN_ID), or unset")
+    return value
 
 
 #: reservations of :func:`pick_domain_id`, held for this process's life
@@ -213,10 +261,8 @@ def pick_domain_id() -> int:
 
     Raises
     ------
-    ValueError
-        ``$PEN_HAND_DOMAIN_ID`` is outside 0..232 (or not an integer).
-    RuntimeError
-        Every domain in 1..100 is in use on this host.
+    DomainError
+        As :func:`reserve_domain_id`.
     """
     reservation = reserve_domain_id()
     _HELD.append(reservation)
@@ -296,6 +342,64 @@ def write_loopback_profile(folder: Path) -> Path:
     path = Path(folder) / PROFILE_FILE
     path.write_text(loopback_profile_xml())
     return path
+
+
+#: the variable that chooses ROS 2's middleware (rmw) implementation
+RMW_ENV = "RMW_IMPLEMENTATION"
+#: the implementations a ``localhost`` run can confine to loopback: its profile is Fast DDS XML
+FAST_DDS_RMWS = ("rmw_fastrtps_cpp", "rmw_fastrtps_dynamic_cpp")
+
+
+def _library_dirs(environ: Mapping[str, str]) -> list[Path]:
+    """Where rmw_implementation looks for ``lib<rmw>.so``: the ament prefixes' ``lib``, the library
+    path, and this Python's prefix (the wheels' install)."""
+    import sys
+
+    dirs = [Path(p) / "lib" for p in environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+    dirs += [Path(p) for p in environ.get("LD_LIBRARY_PATH", "").split(os.pathsep) if p]
+    dirs.append(Path(sys.prefix) / "lib")
+    return dirs
+
+
+def installed_rmws(environ: Mapping[str, str] | None = None) -> list[str]:
+    """The rmw implementations whose library is installed where ROS 2 looks (``rmw_*_cpp``)."""
+    env = os.environ if environ is None else environ
+    found: set[str] = set()
+    for d in _library_dirs(env):
+        try:
+            names = [p.name for p in d.glob("librmw_*_cpp.so")]
+        except OSError:
+            continue
+        found.update(n[3:-3] for n in names if not n.endswith(("_shared_cpp.so",)) and "__" not in n)
+    found.discard("rmw_dds_common")
+    return sorted(found)
+
+
+def check_rmw(network: str, environ: Mapping[str, str] | None = None) -> None:
+    """Refuse an ``$RMW_IMPLEMENTATION`` the run cannot use, before anything starts.
+
+    Raises
+    ------
+    DomainError
+        Its library is not installed (rcl would end every node with a raw exit code 102), or it is not
+        Fast DDS on a ``localhost`` run (the run's loopback confinement is a Fast DDS profile).
+    """
+    env = os.environ if environ is None else environ
+    name = env.get(RMW_ENV, "").strip()
+    if not name:
+        return
+    installed = installed_rmws(env)
+    if name not in installed:
+        raise DomainError(
+            f"{RMW_ENV}={name!r}: not installed (no lib{name}.so where ROS 2 looks); allowed: "
+            f"{', '.join(installed) or 'none found'}, or unset it"
+        )
+    if network == "localhost" and name not in FAST_DDS_RMWS:
+        raise DomainError(
+            f"{RMW_ENV}={name!r}: a localhost run keeps its traffic on loopback with a Fast DDS profile, "
+            f"which {name} does not read; allowed: {', '.join(n for n in FAST_DDS_RMWS if n in installed)}, "
+            "or --network subnet"
+        )
 
 
 def dropped_settings(network: str, base: Mapping[str, str] | None = None) -> list[str]:

@@ -5,8 +5,9 @@ the simulator's end and every message) and writes ``summary.json`` and
 ``trajectory.npz`` from the recorded messages (a minimal summary when no
 figures could be computed: the outcome must still be written down);
 :func:`finish_run` prints the summary and the failure and returns the exit
-code: 0 done, 1 a node died or hung (or the plant faulted), 130 Ctrl-C (0 for
-``keep_alive``, which runs until one).
+code: 0 done, 1 a node died or hung (or the plant faulted), 128 + the signal's
+number when one stopped it (130 Ctrl-C, 143 SIGTERM, 129 SIGHUP: the terminal
+closed; 0 for ``keep_alive``, which runs until a Ctrl-C or SIGTERM).
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from pen_hand.ros.live_graph import Ended, Graph
 from pen_hand.ros.recorder import Recorder
 from pen_hand.ros.run_failure import RunFailure, recording_stopped
 from pen_hand.ros.run_options import RunOptions
-from pen_hand.ros.run_setup import PreparedRun, network_record
+from pen_hand.ros.run_setup import PreparedRun, network_record, signal_exit_code
 from pen_hand.ros.run_summary import format_summary, minimal_summary, summarise, try_write_summary
 
 __all__ = ["RUN_STEPS", "RunReport", "final_failure", "step_durations", "report_run", "finish_run"]
@@ -138,23 +139,34 @@ def finish_run(report: RunReport, options: RunOptions, folder: Path) -> int:
     Returns
     -------
     int
-        0 done; 1 a failure, or a plant fault; 130 interrupted (0 when ``keep_alive``).
+        0 done; 1 a failure, or a plant fault; 128 + the signal's number when one interrupted it
+        (0 when ``keep_alive`` and the signal is not SIGHUP).
     """
     summary, failure, interrupted = report.summary, report.failure, report.interrupted
     if summary is not None and options.print_summary:
         if options.quiet:
-            print(json.dumps(summary, indent=2, default=str))
+            _say(json.dumps(summary, indent=2, default=str), sys.stdout)
         else:
-            print(format_summary(summary, not_saved=["summary.json"] if report.summary_unwritten else []))
+            _say(format_summary(summary, not_saved=["summary.json"] if report.summary_unwritten else []), sys.stdout)
     if report.summary_unwritten is not None:  # a full disk: said, not a traceback
-        print(f"pen-hand: summary.json not written: {report.summary_unwritten}", file=sys.stderr)
+        _say(f"pen-hand: summary.json not written: {report.summary_unwritten}")
     if failure is not None and failure.node is not None:
-        print(f"pen-hand: FAILED: node {failure.node}: {failure.reason}", file=sys.stderr)
+        _say(f"pen-hand: FAILED: node {failure.node}: {failure.reason}")
     elif failure is not None and not interrupted:
-        print(f"pen-hand: FAILED: {failure.reason}", file=sys.stderr)
+        _say(f"pen-hand: FAILED: {failure.reason}")
     if interrupted:
-        print(f"pen-hand: interrupted ({interrupted}); graph stopped, bag closed: {folder}", file=sys.stderr)
-        return 0 if options.keep_alive else 130
+        _say(f"pen-hand: interrupted ({interrupted}); graph stopped, bag closed: {folder}")
+        # --keep-alive is ended on purpose (Ctrl-C, a service manager's SIGTERM); a closed terminal is not
+        return 0 if options.keep_alive and interrupted != "SIGHUP" else signal_exit_code(interrupted)
     if failure is not None:
         return 1
     return 1 if summary and summary.get("fault") else 0
+
+
+def _say(text: str, stream=None) -> None:
+    """Print ``text`` (to stderr by default); a terminal that was closed (SIGHUP: EIO) or a reader that
+    went away (EPIPE) loses the words, never the exit code nor the run folder already written."""
+    try:
+        print(text, file=stream if stream is not None else sys.stderr, flush=True)
+    except OSError:
+        pass

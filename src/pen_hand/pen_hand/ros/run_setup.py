@@ -5,12 +5,14 @@ when asked (a taken port is refused before anything is written), creates a
 fresh run folder with the resolved ``config.yaml`` and the room
 ``summary.json`` needs on a full disk, reserves a free ``ROS_DOMAIN_ID`` (a
 lock held until the run is over, so a parallel run cannot pick it), writes the
-loopback-only Fast DDS profile unless ``network="subnet"``, and sets this
-process's own environment (the recorder's participant reads the same); it
+loopback-only Fast DDS profile unless ``network="subnet"``, points ROS 2's
+log files (``ROS_LOG_DIR``, unless the user set it) into the run folder's
+``logs/ros``, and sets this process's own environment (the recorder's participant reads the same); it
 says where the graph is and how to watch it.  On exit it gives all of it back.
-:class:`Interrupts` catches SIGINT and SIGTERM while a run is on (the graph
-stops by itself and the bag is closed, instead of a KeyboardInterrupt at any
-bytecode).  No rclpy.
+:class:`Interrupts` catches SIGINT, SIGTERM and SIGHUP (the terminal closed)
+while a run is on (the graph stops by itself, the bag is closed and
+``summary.json`` written, instead of a KeyboardInterrupt at any bytecode or,
+for SIGHUP, the process ending at once).  No rclpy.
 """
 
 from __future__ import annotations
@@ -27,10 +29,11 @@ from types import FrameType
 from typing import Any
 
 from pen_common.core.params import Config
-from pen_hand.core.runfolder import new_run_folder
+from pen_hand.core.runfolder import new_run_folder, write_first_file
 from pen_hand.ros.domain import (
     NETWORK_ENV,
     DomainReservation,
+    check_rmw,
     dropped_settings,
     graph_environment,
     reserve_domain_id,
@@ -40,7 +43,7 @@ from pen_hand.ros.foxglove_bridge import FoxgloveBridge
 from pen_hand.ros.run_options import RunOptions
 from pen_hand.ros.run_summary import release_summary_room, reserve_summary_room
 
-__all__ = ["PreparedRun", "prepare_run", "Interrupts", "network_record"]
+__all__ = ["PreparedRun", "prepare_run", "Interrupts", "network_record", "signal_exit_code"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -106,11 +109,21 @@ def _set_own_environment(env: dict[str, str]) -> None:
     """This process's environment as the graph's: the recorder's participant reads the same profile
     (Fast DDS loads it at the first one)."""
     os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
+    if LOG_DIR_ENV in env:
+        os.environ[LOG_DIR_ENV] = env[LOG_DIR_ENV]
     for key in NETWORK_ENV:
         if key in env:
             os.environ[key] = env[key]
         else:
             os.environ.pop(key, None)
+
+
+#: ROS 2's variable for the folder of its log files (rcl's logging); default ``$ROS_HOME/log``, else ``~/.ros/log``
+LOG_DIR_ENV = "ROS_LOG_DIR"
+#: where a run's processes write ROS 2's log files when the user has not set :data:`LOG_DIR_ENV`: inside
+#: the run folder, which is known to be writable (a read-only, unset or impossible ``HOME`` otherwise ends
+#: every node in rcl's "failed to initialize logging")
+ROS_LOG_SUBDIR = "logs/ros"
 
 
 @contextmanager
@@ -134,16 +147,21 @@ def prepare_run(cfg: Config, options: RunOptions, *, marks: dict[str, float] | N
         The Foxglove port is taken.
     """
     say = _quiet_or_say(options.quiet)
+    check_rmw(options.network)  # an rmw not installed would end every node in rcl's raw exit 102
     bridge = FoxgloveBridge(cfg, options.foxglove_port) if options.foxglove_port is not None else None
     reservation: DomainReservation | None = None
     folder: Path | None = None
+    log_dir_before: Any = ...  # not looked at yet
     try:
         folder = new_run_folder(options.out, "graph")
-        cfg.write(folder / "config.yaml")
+        write_first_file(folder, "config.yaml", cfg.write)  # a disk already full: refused now, in one line
         reserve_summary_room(folder)  # summary.json fits even when the bag fills the disk
         reservation = reserve_domain_id()
         profile = write_loopback_profile(folder) if options.network == "localhost" else None
         env = graph_environment(reservation.domain, network=options.network, profile=profile)
+        log_dir_before = os.environ.get(LOG_DIR_ENV)
+        if not log_dir_before:
+            env[LOG_DIR_ENV] = str(folder / ROS_LOG_SUBDIR)
         _set_own_environment(env)
         run = PreparedRun(
             folder=folder,
@@ -164,6 +182,10 @@ def prepare_run(cfg: Config, options: RunOptions, *, marks: dict[str, float] | N
             reservation.release()
         if folder is not None:
             release_summary_room(folder)
+        if log_dir_before is None:
+            os.environ.pop(LOG_DIR_ENV, None)
+        elif log_dir_before is not ...:
+            os.environ[LOG_DIR_ENV] = log_dir_before
 
 
 def _say_where(run: PreparedRun, options: RunOptions, ignored: list[str]) -> None:
@@ -189,14 +211,26 @@ def _say_where(run: PreparedRun, options: RunOptions, ignored: list[str]) -> Non
     run.say(f"pen-hand: run folder {run.folder}")
 
 
+def signal_exit_code(name: str) -> int:
+    """The exit code of a run a signal stopped: 128 + its number, as a shell reports a process that
+    signal ended (130 SIGINT, 143 SIGTERM, 129 SIGHUP)."""
+    try:
+        return 128 + int(signal.Signals[name])
+    except KeyError:
+        return 128 + int(signal.SIGINT)
+
+
 class Interrupts:
-    """SIGINT and SIGTERM, caught while entered: :attr:`signal` names the last one (None: none came).
+    """SIGINT, SIGTERM and SIGHUP, caught while entered: :attr:`signal` names the last one (None: none came).
+
+    SIGHUP (the terminal was closed) ends a run as Ctrl-C does: its default action would end the
+    orchestrator at once, leaving no ``summary.json`` and a bag that needs repair.
 
     The handlers stay until the exit code is decided and said (the context's end): a Ctrl-C that
     lands after a failure was found, while it is reported, must not replace the first cause.
     """
 
-    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+    SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
     def __init__(self) -> None:
         self.signal: str | None = None

@@ -109,23 +109,9 @@ def main(args) -> int:
 
 def check_writable(path: str) -> None:
     """ValueError (exit 2, one line) when a file cannot be written at ``path``: checked before any work."""
-    import os
+    from pen_hand.core.writable import check_writable_file
 
-    target = Path(path)
-    parent = target.parent if str(target.parent) else Path(".")
-    if target.is_dir():
-        raise ValueError(f"--plot '{path}' is a directory; give a file name such as drop.png")
-    if not parent.is_dir():
-        raise ValueError(f"--plot '{path}': folder '{parent}' does not exist (or is not a folder)")
-    if target.exists() and not os.access(target, os.W_OK):
-        raise ValueError(f"--plot '{path}': the file cannot be overwritten (permission denied)")
-    import tempfile
-
-    try:  # the one sure test (root passes every access check; /proc and read-only mounts refuse a new file)
-        with tempfile.NamedTemporaryFile(dir=parent, prefix=".pen-hand-write-test-"):
-            pass
-    except OSError as exc:
-        raise ValueError(f"--plot '{path}': cannot write in '{parent}': {exc.strerror or exc}") from None
+    check_writable_file(path, "--plot", "drop.png")
 
 
 def plot_drop(res, path: str, formats: Iterable[str] = ("png",)) -> list[Path]:

@@ -41,11 +41,13 @@ def main(args) -> int:
     import sys
 
     from pen_common.core.params import load_config
+    from pen_hand.core.writable import check_writable_folder
     from pen_lab.core.executor import shared_backend
     from pen_lab.core.experiments.report import build_report
 
     backend = backend_of(args)
     cfg = load_config(args.config, args.set)
+    check_writable_folder(args.out, "--out")  # before the experiments run, not after them
     cmd = "pen-hand report " + " ".join(sys.argv[2:]) if sys.argv[1:2] == ["report"] else "pen-hand report"
     with shared_backend(backend) as jobs:  # --workers N: one local cluster for every experiment
         out = build_report(

@@ -22,6 +22,7 @@ they are not scattered.
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import sys
@@ -46,6 +47,7 @@ __all__ = [
     "check_backend",
     "shared_backend",
     "local_cluster",
+    "connect_timeout_s",
     "DASHBOARD_PORT",
     "default_jobs",
 ]
@@ -57,6 +59,34 @@ _HOST_PORT = re.compile(r"(?P<scheme>tcp|tls|ucx)://(?P<host>\[[0-9A-Fa-f:.]+\]|
 _INPROC = re.compile(r"inproc://\S+")
 #: the Dask dashboard's usual port (another one is picked when it is taken)
 DASHBOARD_PORT = 8787
+#: where the local cluster's dashboard and scheduler listen: loopback only (the dashboard shows the
+#: tasks and offers a profiler to anyone who reaches it; Dask's own default is every interface)
+LOCAL_HOST = "127.0.0.1"
+#: environment variable: seconds a Dask connection (``--scheduler``) may take before it is given up
+CONNECT_TIMEOUT_ENV = "PEN_HAND_DASK_TIMEOUT"
+#: its default [s]: Dask's own connect time-out is 30 s, and a listener that accepts the connection
+#: but never answers kept a sweep waiting past 240 s; a scheduler on a LAN answers in milliseconds
+CONNECT_TIMEOUT_S = 10.0
+
+
+def connect_timeout_s() -> float:
+    """``$PEN_HAND_DASK_TIMEOUT`` (a number > 0), else :data:`CONNECT_TIMEOUT_S`.
+
+    Raises
+    ------
+    BackendError
+        Not a number > 0.
+    """
+    text = os.environ.get(CONNECT_TIMEOUT_ENV)
+    if not text:
+        return CONNECT_TIMEOUT_S
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not (value > 0 and math.isfinite(value)):
+        raise BackendError(f"{CONNECT_TIMEOUT_ENV}={text!r}: allowed: a number of seconds > 0")
+    return value
 
 
 class BackendError(ValueError):
@@ -287,12 +317,7 @@ class DaskExecutor(Executor):
                 raise
         else:
             _check_host(backend.scheduler)  # an unknown host name is said at once, not after a time-out
-            try:
-                self._client = distributed.Client(backend.scheduler, set_as_default=False)
-            except OSError as exc:  # TimeoutError, connection refused
-                raise BackendError(
-                    f"scheduler = {backend.scheduler!r}: no Dask scheduler answered there ({exc})"
-                ) from exc
+            self._client = _connect(distributed, backend.scheduler)
         self._client.register_plugin(_switch_interval_plugin())
         # workers known now (an existing cluster may still be adding some)
         self.workers = max(1, sum(self._client.nthreads().values()))
@@ -338,13 +363,39 @@ class DaskExecutor(Executor):
             cluster.close()
 
 
+def _connect(distributed: Any, scheduler: str) -> Any:
+    """A ``distributed.Client`` of the scheduler at ``scheduler``, within :func:`connect_timeout_s`.
+
+    Raises
+    ------
+    BackendError
+        Nothing answered in time (a listener that accepts and stays silent too), the connection was
+        refused, or what answered is no Dask scheduler (an ``inproc://`` address of no cluster in this
+        process, a server speaking another protocol): one line naming the address.
+    """
+    import dask
+
+    timeout = connect_timeout_s()
+    settings = {"distributed.comm.timeouts.connect": f"{timeout}s"}
+    hint = f"allowed: the address of a running Dask scheduler (time-out {timeout:g} s: {CONNECT_TIMEOUT_ENV})"
+    try:
+        with dask.config.set(settings):
+            return distributed.Client(scheduler, timeout=timeout, set_as_default=False)
+    except (OSError, TimeoutError) as exc:  # refused, or no answer in time
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise BackendError(f"scheduler = {scheduler!r}: no Dask scheduler answered there ({reason}); {hint}") from None
+    except Exception as exc:  # what answered is not a scheduler (Dask's own errors are of every kind)
+        reason = f"{type(exc).__name__}: {exc}".splitlines()[0]
+        raise BackendError(f"scheduler = {scheduler!r}: not a Dask scheduler ({reason}); {hint}") from None
+
+
 def _port_free(port: int) -> bool:
     import socket
 
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as the dashboard's server binds
         try:
-            s.bind(("", port))
+            s.bind((LOCAL_HOST, port))
         except OSError:
             return False
     return True
@@ -380,7 +431,8 @@ def local_cluster(workers: int) -> Any:
     """Start a ``distributed.LocalCluster`` of ``workers`` single-threaded worker processes.
 
     One BLAS/OpenMP thread per worker (:data:`SINGLE_THREADED`, unless set in
-    the environment); the dashboard on port :data:`DASHBOARD_PORT` if free,
+    the environment); scheduler and dashboard on loopback (:data:`LOCAL_HOST`), the
+    dashboard on port :data:`DASHBOARD_PORT` if free,
     else on any port, its link printed to stderr.  The caller closes it.
     """
     import importlib.util
@@ -396,7 +448,11 @@ def local_cluster(workers: int) -> Any:
     settings = {"distributed.nanny.pre-spawn-environ": env, "distributed.worker.profile.enabled": False}
     with dask.config.set(settings):
         cluster = distributed.LocalCluster(
-            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=f":{port}"
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            host=LOCAL_HOST,
+            dashboard_address=f"{LOCAL_HOST}:{port}",
         )
     link = cluster.dashboard_link
     note = ""
