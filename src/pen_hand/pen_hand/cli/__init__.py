@@ -188,6 +188,27 @@ class _VersionAction(argparse.Action):
         parser.exit()
 
 
+#: the smallest address-space limit (``ulimit -v``, KiB) a command is started under.  Measured on
+#: this machine (``pen-hand run --duration 0.2``, graph and in-process): 1.5 GiB runs; 1.1 GiB ends a
+#: node in a segmentation fault, 0.6 GiB in ``std::bad_alloc`` (abort), 0.2 GiB in llvmlite's
+#: "could not load libllvmlite.so": none of them a message that names the limit
+MIN_ADDRESS_SPACE_KIB = 1536 * 1024
+
+
+def address_space_problem() -> str | None:
+    """One line when ``ulimit -v`` is below :data:`MIN_ADDRESS_SPACE_KIB`, else None."""
+    import resource
+
+    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    if soft == resource.RLIM_INFINITY or soft >= MIN_ADDRESS_SPACE_KIB * 1024:
+        return None
+    return (
+        f"the address-space limit (`ulimit -v`) is {soft // 1024} KiB; allowed: {MIN_ADDRESS_SPACE_KIB} KiB "
+        "(1.5 GiB) or more, or unlimited (numpy, numba and the ROS 2 middleware map that much; "
+        "less ends a node in a crash)"
+    )
+
+
 #: what an allocation that failed says, in the messages of the libraries a command loads
 _NO_MEMORY = ("cannot allocate memory", "failed to map segment", "out of memory", "std::bad_alloc", "memoryerror")
 
@@ -208,7 +229,7 @@ def out_of_memory_line(exc: BaseException) -> str | None:
     first = " ".join(text.split())[:200]
     return (
         f"out of memory ({first}); the address-space limit (`ulimit -v`) is {limit}; allowed: "
-        "a limit of about 2 GiB or more for a graph run (`ulimit -v unlimited`)"
+        f"{MIN_ADDRESS_SPACE_KIB} KiB (1.5 GiB) or more, or `ulimit -v unlimited`"
     )
 
 
@@ -229,6 +250,10 @@ def main(argv: list[str] | None = None) -> int:
     func = getattr(args, "func", None)
     if func is None:  # a verb whose register() failed half way (warned above)
         parser.error(f"command '{args.command}' is not available")
+    memory = address_space_problem()
+    if memory is not None:  # before numpy, numba or rclpy is loaded: they fail below it with no useful word
+        print(f"{PROG}: error: {memory}", file=sys.stderr)
+        return 2
     try:
         return int(func(args) or 0)
     except KeyboardInterrupt:

@@ -161,6 +161,10 @@ def main(args) -> int:
         if not (args.realtime or args.keep_alive):
             raise ValueError("--rt-priority applies to --realtime or --keep-alive runs (lockstep needs no priority)")
     if not args.in_process:
+        from pen_hand.ros.domain import check_rmw
+
+        # before rclpy is imported: loading rcl with an rmw it cannot find ends the process (exit 102)
+        check_rmw(args.network or "localhost")
         from pen_hand.ros.orchestrator import run_graph
 
         if (args.realtime or args.keep_alive) and not _sets_controller_kind(args.set):
