@@ -366,27 +366,81 @@ class DaskExecutor(Executor):
 def _connect(distributed: Any, scheduler: str) -> Any:
     """A ``distributed.Client`` of the scheduler at ``scheduler``, within :func:`connect_timeout_s`.
 
+    Dask bounds the TCP connect but not the handshake after it (each side writes its own, then
+    reads the other's with no time-out), so a listener that accepts and stays silent would hold
+    the client for ever: a ``tcp://`` scheduler is first asked for its handshake's first byte
+    (:func:`_probe`).  An ``inproc://`` address exists only inside the process that made it.
+
     Raises
     ------
     BackendError
-        Nothing answered in time (a listener that accepts and stays silent too), the connection was
-        refused, or what answered is no Dask scheduler (an ``inproc://`` address of no cluster in this
-        process, a server speaking another protocol): one line naming the address.
+        Nothing answered in time, the connection was refused, or what answered is no Dask
+        scheduler: one line naming the address.
     """
     import dask
 
     timeout = connect_timeout_s()
-    settings = {"distributed.comm.timeouts.connect": f"{timeout}s"}
     hint = f"allowed: the address of a running Dask scheduler (time-out {timeout:g} s: {CONNECT_TIMEOUT_ENV})"
+    if scheduler.startswith("inproc://"):
+        from distributed.comm.inproc import global_manager
+
+        try:
+            listener = global_manager.get_listener_for(scheduler[len("inproc://") :])
+        except Exception:  # not of the form IP/PID/N, or another process's
+            listener = None
+        if listener is None:
+            raise BackendError(
+                f"scheduler = {scheduler!r}: no Dask scheduler of this process there (an inproc:// address "
+                f"lives inside the process that made it); {hint}, tcp://HOST:PORT"
+            )
+    m = _HOST_PORT.fullmatch(scheduler)
+    if m is not None and m.group("scheme") == "tcp":
+        _probe(m.group("host").strip("[]"), int(m.group("port")), timeout, scheduler, hint)
+    client = distributed.Client.__new__(distributed.Client)
     try:
-        with dask.config.set(settings):
-            return distributed.Client(scheduler, timeout=timeout, set_as_default=False)
+        with dask.config.set({"distributed.comm.timeouts.connect": f"{timeout}s"}):
+            client.__init__(scheduler, timeout=timeout, set_as_default=False)
+        return client
     except (OSError, TimeoutError) as exc:  # refused, or no answer in time
+        _discard(client)
         reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise BackendError(f"scheduler = {scheduler!r}: no Dask scheduler answered there ({reason}); {hint}") from None
     except Exception as exc:  # what answered is not a scheduler (Dask's own errors are of every kind)
+        _discard(client)
         reason = f"{type(exc).__name__}: {exc}".splitlines()[0]
         raise BackendError(f"scheduler = {scheduler!r}: not a Dask scheduler ({reason}); {hint}") from None
+
+
+def _probe(host: str, port: int, timeout: float, scheduler: str, hint: str) -> None:
+    """Connect to ``host:port`` and wait up to ``timeout`` for the first byte a Dask scheduler sends
+    (its handshake, written at once on every connection); a BackendError otherwise."""
+    import socket
+
+    try:
+        with socket.create_connection((host, port), timeout=timeout) as sock:
+            sock.settimeout(timeout)
+            first = sock.recv(1)
+    except TimeoutError:
+        raise BackendError(
+            f"scheduler = {scheduler!r}: something listens there but said nothing in {timeout:g} s "
+            f"(a Dask scheduler answers at once); {hint}"
+        ) from None
+    except OSError as exc:
+        raise BackendError(
+            f"scheduler = {scheduler!r}: no Dask scheduler answered there ({exc.strerror or exc}); {hint}"
+        ) from None
+    if not first:
+        raise BackendError(f"scheduler = {scheduler!r}: the listener there closed the connection at once; {hint}")
+
+
+def _discard(client: Any) -> None:
+    """Close a client whose start failed, at once: left to its ``__del__``, it waits 20 s for a
+    scheduler that never was, then prints a traceback."""
+    try:
+        client.close(timeout=1)
+    except Exception:
+        pass
+    client._Client__loop = None  # its __del__ then has nothing to close
 
 
 def _port_free(port: int) -> bool:
