@@ -166,3 +166,6 @@ pen_controller:
 pen_hand:
   ros__parameters:
     duration: 5.0                 # s of simulated time per run [§6.2]
+    runaway:                      # a state beyond these ran away: reported as such, exit 1 [A-runaway]
+      max_pen_angle: 6.283185307  # rad, |q|: a full turn of the pen
+      max_wrist_speed: 100.0      # rad/s, |theta_dot|: 7.5x the default run's 13.2 rad/s

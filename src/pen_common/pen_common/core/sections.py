@@ -67,6 +67,7 @@ __all__ = [
     "Predictive",
     "ControllerParams",
     "RunParams",
+    "Runaway",
     "SECTION_CLASSES",
     "build",
     "field_keys",
@@ -505,11 +506,36 @@ class ControllerParams:
 
 
 @dataclass(frozen=True)
+class Runaway:
+    """When a run's state ran away (a numerical or a control runaway, not a result): ``pen_hand.runaway.*``.
+
+    Checked on the recorded trajectory after the run (docs/model.md, [A-runaway]); a run beyond
+    either bound is reported as a runaway, not as "pen kept".
+    """
+
+    max_pen_angle: float = param(
+        "|q| beyond this = a runaway (a full turn: no grasp of the study turns the pen that far)",
+        unit="rad",
+        lo=0.0,
+        lo_open=True,
+        source="[A-runaway]",
+    )
+    max_wrist_speed: float = param(
+        "|θ̇| beyond this = a runaway (7.5x the default run's 13.2 rad/s)",
+        unit="rad/s",
+        lo=0.0,
+        lo_open=True,
+        source="[A-runaway]",
+    )
+
+
+@dataclass(frozen=True)
 class RunParams:
     """What a run is: ``pen_hand.*``."""
 
     world: World = group()
     duration: float = param("simulated seconds per run", unit="s", lo=0.0, lo_open=True, hi=3600.0, source="[§6.2]")
+    runaway: Runaway = group()
 
 
 #: the dataclass of each section of the parameter file ("/**": what every node shares)

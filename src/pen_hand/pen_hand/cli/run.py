@@ -105,9 +105,11 @@ def format_summary(s: dict, folder=None) -> str:
     ]
     if s.get("fault"):
         lines.append(f"  plant fault: {s['fault']}")
+    if s.get("runaway"):
+        lines.append(f"  RUNAWAY: the state left its physical bounds: {s['runaway']}")
     if s["pen_lost"]:
         lines.append(f"  pen LOST at t = {s['t_lost']:.3f} s: {s['lost_reason']}")
-    else:
+    elif not s.get("runaway"):
         lines.append("  pen kept for the whole run")
     lines.append(
         f"  estimator: rms |q̂ - q| = {s['estimator_rms_q_err']:.3g} rad, "
@@ -199,12 +201,15 @@ def main(args) -> int:
     import json
 
     from pen_hand.core.inprocess import run
+    from pen_hand.core.runaway import runaway_reason
     from pen_hand.core.runfolder import new_run_folder, write_first_file
 
     folder = new_run_folder(args.out, "inprocess")
     write_first_file(folder, "config.yaml", cfg.write)  # a full disk is found now, not after the run
     traj = run(cfg, duration=duration, progress=args.progress)
     summary = traj.summary()
+    bounds = cfg.run.runaway
+    summary["runaway"] = runaway_reason(traj, bounds.max_pen_angle, bounds.max_wrist_speed)
     summary["run_folder"] = str(folder)
     traj.save(folder / "trajectory.npz")
     (folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
@@ -212,4 +217,4 @@ def main(args) -> int:
         print(json.dumps(summary, indent=2))
     else:
         print(format_summary(summary, folder))
-    return 1 if summary["fault"] else 0
+    return 1 if summary["fault"] or summary["runaway"] else 0

@@ -139,7 +139,7 @@ def finish_run(report: RunReport, options: RunOptions, folder: Path) -> int:
     Returns
     -------
     int
-        0 done; 1 a failure, or a plant fault; 128 + the signal's number when one interrupted it
+        0 done; 1 a failure, a plant fault or a runaway; 128 + the signal's number when one interrupted it
         (0 when ``keep_alive`` and the signal is not SIGHUP).
     """
     summary, failure, interrupted = report.summary, report.failure, report.interrupted
@@ -160,7 +160,7 @@ def finish_run(report: RunReport, options: RunOptions, folder: Path) -> int:
         return 0 if options.keep_alive and interrupted != "SIGHUP" else signal_exit_code(interrupted)
     if failure is not None:
         return 1
-    return 1 if summary and summary.get("fault") else 0
+    return 1 if summary and (summary.get("fault") or summary.get("runaway")) else 0
 
 
 def _say(text: str, stream=None) -> None:

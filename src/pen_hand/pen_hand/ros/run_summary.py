@@ -19,6 +19,7 @@ from pathlib import Path
 from pen_common.core.params import Config
 from pen_common.ros import graph
 from pen_hand.core.diskspace import write_error_line
+from pen_hand.core.runaway import runaway_reason
 from pen_hand.ros import bag
 from pen_hand.ros.run_failure import RunFailure, failure_record
 from pen_hand.ros.run_latency import (
@@ -148,6 +149,8 @@ def summarise(
         trajectory_error = write_error_line(folder / "trajectory.npz", exc)
     mark("saved")
     summary = bag.summary_of(traj, counts, extras["outcome"], extras["refused"])
+    bounds = cfg.run.runaway
+    summary["runaway"] = runaway_reason(traj, bounds.max_pen_angle, bounds.max_wrist_speed)
     if trajectory_error is not None:
         summary["trajectory_error"] = trajectory_error
     p50, p99 = percentiles(tick_latencies_ms(timed))
@@ -317,6 +320,8 @@ def format_summary(s: Mapping, not_saved: Iterable[str] = ()) -> str:
         lines.append(f"  a second node named /pen_sim joined (refused to step): {s['second_simulators']}")
     if s.get("fault"):
         lines.append(f"  plant fault: {s['fault']}")
+    if s.get("runaway"):
+        lines.append(f"  RUNAWAY: the state left its physical bounds: {s['runaway']}")
     if s.get("pen_lost"):
         lines.append(f"  pen LOST at t = {s['t_lost']:.3f} s: {s['lost_reason']}")
     missing = set(not_saved) | ({"trajectory.npz"} if s.get("trajectory_error") else set())
