@@ -135,6 +135,16 @@ def _ignore_late_signals() -> None:
             signal.signal(s, signal.SIG_IGN)
 
 
+def _named(path, write) -> None:
+    """``write(path)``; an OSError that does not name its file (numpy's zip writer) is given ``path``."""
+    try:
+        write(path)
+    except OSError as exc:
+        if exc.filename is None:
+            exc.filename = str(path)
+        raise
+
+
 def _foxglove_port(args) -> int | None:
     """The Foxglove server's port of ``--foxglove``/``--foxglove-port`` (None: no server); checked."""
     if args.foxglove_port is not None and not args.foxglove:
@@ -211,8 +221,8 @@ def main(args) -> int:
     bounds = cfg.run.runaway
     summary["runaway"] = runaway_reason(traj, bounds.max_pen_angle, bounds.max_wrist_speed)
     summary["run_folder"] = str(folder)
-    traj.save(folder / "trajectory.npz")
-    (folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    _named(folder / "trajectory.npz", traj.save)  # a disk that fills now: one line naming the file (pen_hand.cli)
+    _named(folder / "summary.json", lambda p: p.write_text(json.dumps(summary, indent=2) + "\n"))
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
