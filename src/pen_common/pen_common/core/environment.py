@@ -202,6 +202,14 @@ VARIABLES: tuple[EnvironmentVariable, ...] = (
         owner="ROS 2",
     ),
     EnvironmentVariable(
+        "LD_LIBRARY_PATH",
+        "as the system or a sourced ROS 2 set it",
+        "read (never set) by `pen-hand run` to find the installed `RMW_IMPLEMENTATION` libraries "
+        "(with `AMENT_PREFIX_PATH` and the venv's `lib`), as rmw_implementation looks for them",
+        "pen_hand.ros.domain",
+        owner="the dynamic linker",
+    ),
+    EnvironmentVariable(
         "NUMBA_CACHE_DIR",
         "unset: `__pycache__` beside each kernel's source",
         "where numba keeps the compiled kernels; `make venv` fills the default place, and a node that finds "

@@ -37,7 +37,8 @@ configuration every node read), ``summary.json`` (the in-process summary's
 keys computed from the recorded messages, message counts per topic, timing,
 failure if any, the graph's endpoints), ``logs/<node>.log``.
 
-Exit code: 0 done, 1 a node died or hung, 2 bad input, 130 Ctrl-C.
+Exit code: 0 done, 1 a node died or hung (or the state ran away), 2 bad input, 128 + the signal's
+number when one stopped the run (130 Ctrl-C, 143 SIGTERM, 129 SIGHUP).
 """
 
 from __future__ import annotations
