@@ -317,7 +317,7 @@ class DaskExecutor(Executor):
                 raise
         else:
             _check_host(backend.scheduler)  # an unknown host name is said at once, not after a time-out
-            self._client = _connect(distributed, backend.scheduler)
+            self._client = _connect(distributed, str(backend.scheduler))
         self._client.register_plugin(_switch_interval_plugin())
         # workers known now (an existing cluster may still be adding some)
         self.workers = max(1, sum(self._client.nthreads().values()))
