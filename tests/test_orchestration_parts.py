@@ -19,7 +19,8 @@ from pen_hand.ros.run_failure import RunFailure
 # ------------------------------------------------------------------ domain
 def test_a_forced_domain_id_wins(monkeypatch):
     monkeypatch.setenv(domain.FORCE_ENV, "42")
-    assert domain.pick_domain_id() == 42
+    with domain.reserve_domain_id() as forced:  # released: a forced id held by another is refused
+        assert forced.domain == 42
 
 
 @pytest.mark.parametrize("value", ["233", "-1"])

@@ -45,13 +45,14 @@ def realtime(tmp_path_factory, budget):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
-    from pen_hand.ros.domain import pick_domain_id
+    from pen_hand.ros.domain import reserve_domain_id
 
     out = tmp_path_factory.mktemp("graph") / "rt"
     duration = round(DURATION * budget.scale, 2)
     # the probe's DDS participant exists before the graph's: a participant that joins a
     # running graph is discovered only at Fast DDS's next periodic announcement (~3 s)
-    domain = pick_domain_id()
+    with reserve_domain_id() as free:  # released: the run, forced onto it, takes its lock (a held one is refused)
+        domain = free.domain
     old = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE")
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     ctx = rclpy.Context()

@@ -155,11 +155,12 @@ START_ATTEMPTS = 5
 
 
 def test_a_stranger_on_the_domain_at_start_up_makes_pen_sim_refuse_to_step(graph_run_factory, budget, tmp_path):
-    from pen_hand.ros.domain import pick_domain_id
+    from pen_hand.ros.domain import reserve_domain_id
 
     for attempt in range(START_ATTEMPTS):
         # the stranger is on the domain before the run starts (the domain forced, as $PEN_HAND_DOMAIN_ID lets a user)
-        domain = pick_domain_id()
+        with reserve_domain_id() as free:  # released: the run, forced onto it, takes its lock
+            domain = free.domain
         stranger = Stranger(domain, ("stranger",))
         out = tmp_path / f"refused{attempt}"
         t0 = time.monotonic()
