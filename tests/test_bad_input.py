@@ -357,3 +357,25 @@ def test_the_local_dask_dashboard_and_scheduler_bind_loopback():
         assert hosts == {"127.0.0.1"}, hosts  # Dask's default was 0.0.0.0: every interface
     finally:
         cluster.close()
+
+
+# ----------------------------------------------------------------------------- signals
+def test_sighup_is_caught_like_ctrl_c_unless_nohup_ignored_it():
+    import signal
+
+    from pen_hand.ros.run_setup import Interrupts, signal_exit_code
+
+    before = signal.getsignal(signal.SIGHUP)
+    try:
+        signal.signal(signal.SIGHUP, signal.SIG_DFL)
+        with Interrupts() as caught:
+            os.kill(os.getpid(), signal.SIGHUP)  # the default would end this process at once
+            assert caught.signal == "SIGHUP"
+        assert signal.getsignal(signal.SIGHUP) == signal.SIG_DFL
+        signal.signal(signal.SIGHUP, signal.SIG_IGN)  # `nohup pen-hand run`: asked to outlive the terminal
+        with Interrupts() as caught:
+            os.kill(os.getpid(), signal.SIGHUP)
+            assert caught.signal is None
+    finally:
+        signal.signal(signal.SIGHUP, before)
+    assert (signal_exit_code("SIGINT"), signal_exit_code("SIGTERM"), signal_exit_code("SIGHUP")) == (130, 143, 129)

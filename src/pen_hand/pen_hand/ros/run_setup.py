@@ -240,7 +240,9 @@ class Interrupts:
         self.signal = signal.Signals(signum).name
 
     def __enter__(self) -> Interrupts:
-        self._old = {s: signal.signal(s, self._caught) for s in self.SIGNALS}
+        # a SIGHUP ignored on entry stays ignored: `nohup pen-hand run ...` asked to outlive its terminal
+        watched = [s for s in self.SIGNALS if not (s == signal.SIGHUP and signal.getsignal(s) == signal.SIG_IGN)]
+        self._old = {s: signal.signal(s, self._caught) for s in watched}
         return self
 
     def __exit__(self, *exc: object) -> None:
