@@ -52,7 +52,7 @@ VARIABLES: tuple[EnvironmentVariable, ...] = (
         "PEN_HAND_DOMAIN_ID",
         "unset: a free id picked from the pid and reserved by a lock",
         "force the run's `ROS_DOMAIN_ID` (an integer 0-232) instead of picking a free one; "
-        "used even when another run holds it",
+        "refused (exit 2) when another run holds it",
         "pen_hand.ros.domain",
     ),
     EnvironmentVariable(
@@ -75,6 +75,13 @@ VARIABLES: tuple[EnvironmentVariable, ...] = (
         "seconds the nodes may take to load (and the graph to connect after they loaded) before a run is "
         "refused; a node still compiling its numba kernels, and using CPU, is waited for past it; a number > 0",
         "pen_hand.ros.barrier",
+    ),
+    EnvironmentVariable(
+        "PEN_HAND_DASK_TIMEOUT",
+        "`10`",
+        "seconds a Dask connection (`--scheduler`) may take before the command says no scheduler answered "
+        "(exit 2); a number > 0",
+        "pen_lab.core.executor",
     ),
     EnvironmentVariable(
         "PEN_HAND_EXECUTOR",
@@ -112,6 +119,23 @@ VARIABLES: tuple[EnvironmentVariable, ...] = (
         "the pipe of the start barrier, passed by the orchestrator to each node it starts",
         "pen_common.ros.spin",
         internal=True,
+    ),
+    EnvironmentVariable(
+        "RMW_IMPLEMENTATION",
+        "unset: `rmw_fastrtps_cpp`",
+        "ROS 2's middleware; `pen-hand run` refuses (exit 2) one whose library is not installed, and on "
+        "`--network localhost` (the default) one that is not Fast DDS, whose loopback profile it would ignore",
+        "pen_hand.ros.domain",
+        owner="ROS 2",
+    ),
+    EnvironmentVariable(
+        "ROS_LOG_DIR",
+        "unset: `pen-hand run` sets `<run folder>/logs/ros` for its processes",
+        "ROS 2's log-file folder; when unset, `pen-hand run` points it into the run folder for every process of "
+        "the run (the orchestrator's too), so that a read-only, unset or impossible `HOME` cannot stop rcl's "
+        "logging; a value the user sets is kept",
+        "pen_hand.ros.run_setup",
+        owner="ROS 2",
     ),
     EnvironmentVariable(
         "ROS_DOMAIN_ID",
@@ -186,6 +210,14 @@ VARIABLES: tuple[EnvironmentVariable, ...] = (
         "`PEN_HAND_CONFIG` names one and there is no source tree",
         "pen_common.core.params",
         owner="ROS 2",
+    ),
+    EnvironmentVariable(
+        "LD_LIBRARY_PATH",
+        "as the system or a sourced ROS 2 set it",
+        "read (never set) by `pen-hand run` to find the installed `RMW_IMPLEMENTATION` libraries "
+        "(with `AMENT_PREFIX_PATH` and the venv's `lib`), as rmw_implementation looks for them",
+        "pen_hand.ros.domain",
+        owner="the dynamic linker",
     ),
     EnvironmentVariable(
         "NUMBA_CACHE_DIR",

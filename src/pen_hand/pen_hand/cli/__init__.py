@@ -24,7 +24,10 @@ others still work.
 
 Errors: a :class:`pen_common.core.params.ConfigError` or a ``ValueError`` raised by
 input validation prints ``pen-hand: error: <message>`` and exits 2 (``--traceback``,
-before or after the subcommand, shows the traceback instead); Ctrl-C exits 130.  A
+before or after the subcommand, shows the traceback instead); an ``OSError`` (a path
+the system refuses) is said in one line too, exit 2 (1 for a full disk, with the
+free space); running out of memory (a small ``ulimit -v``) is one line, exit 1;
+Ctrl-C exits 130.  A
 misspelled subcommand gets a "did you mean" and exit 2; no parser takes abbreviated
 options (``--realtim`` is refused, not read as ``--realtime``).
 """
@@ -185,6 +188,51 @@ class _VersionAction(argparse.Action):
         parser.exit()
 
 
+#: the smallest address-space limit (``ulimit -v``, KiB) a command is started under.  Measured on
+#: this machine (``pen-hand run --duration 0.2``, graph and in-process): 1.5 GiB runs; 1.1 GiB ends a
+#: node in a segmentation fault, 0.6 GiB in ``std::bad_alloc`` (abort), 0.2 GiB in llvmlite's
+#: "could not load libllvmlite.so": none of them a message that names the limit
+MIN_ADDRESS_SPACE_KIB = 1536 * 1024
+
+
+def address_space_problem() -> str | None:
+    """One line when ``ulimit -v`` is below :data:`MIN_ADDRESS_SPACE_KIB`, else None."""
+    import resource
+
+    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    if soft == resource.RLIM_INFINITY or soft >= MIN_ADDRESS_SPACE_KIB * 1024:
+        return None
+    return (
+        f"the address-space limit (`ulimit -v`) is {soft // 1024} KiB; allowed: {MIN_ADDRESS_SPACE_KIB} KiB "
+        "(1.5 GiB) or more, or unlimited (numpy, numba and the ROS 2 middleware map that much; "
+        "less ends a node in a crash)"
+    )
+
+
+#: what an allocation that failed says, in the messages of the libraries a command loads
+_NO_MEMORY = ("cannot allocate memory", "failed to map segment", "out of memory", "std::bad_alloc", "memoryerror")
+
+
+def out_of_memory_line(exc: BaseException) -> str | None:
+    """One line for an error that is the process running out of (address-space) memory, else None.
+
+    Under a small ``ulimit -v`` numpy, numba, llvmlite and rclpy fail as a MemoryError, an
+    ImportError ("failed to map segment from shared object") or a RuntimeError ("std::bad_alloc").
+    """
+    text = f"{type(exc).__name__}: {exc}"
+    if not isinstance(exc, MemoryError) and not any(m in text.lower() for m in _NO_MEMORY):
+        return None
+    import resource
+
+    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    limit = "unlimited" if soft == resource.RLIM_INFINITY else f"{soft // 1024} KiB"
+    first = " ".join(text.split())[:200]
+    return (
+        f"out of memory ({first}); the address-space limit (`ulimit -v`) is {limit}; allowed: "
+        f"{MIN_ADDRESS_SPACE_KIB} KiB (1.5 GiB) or more, or `ulimit -v unlimited`"
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run ``pen-hand``; returns the process exit code."""
     import os
@@ -202,6 +250,10 @@ def main(argv: list[str] | None = None) -> int:
     func = getattr(args, "func", None)
     if func is None:  # a verb whose register() failed half way (warned above)
         parser.error(f"command '{args.command}' is not available")
+    memory = address_space_problem()
+    if memory is not None:  # before numpy, numba or rclpy is loaded: they fail below it with no useful word
+        print(f"{PROG}: error: {memory}", file=sys.stderr)
+        return 2
     try:
         return int(func(args) or 0)
     except KeyboardInterrupt:
@@ -219,6 +271,20 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # a path the system refuses, a full disk: one line, not a traceback
+        if args.traceback:
+            raise
+        from pen_hand.core.diskspace import FULL_DISK_ERRNOS, os_error_line
+
+        print(f"{PROG}: error: {os_error_line(exc)}", file=sys.stderr)
+        return 1 if exc.errno in FULL_DISK_ERRNOS else 2
+    except (MemoryError, ImportError, RuntimeError) as exc:
+        # out of memory (a small `ulimit -v`) shows as any of these, from numpy, numba, llvmlite or rclpy
+        line = out_of_memory_line(exc)
+        if line is None or args.traceback:
+            raise
+        print(f"{PROG}: error: {line}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -105,9 +105,11 @@ def format_summary(s: dict, folder=None) -> str:
     ]
     if s.get("fault"):
         lines.append(f"  plant fault: {s['fault']}")
+    if s.get("runaway"):
+        lines.append(f"  RUNAWAY: the state left its physical bounds: {s['runaway']}")
     if s["pen_lost"]:
         lines.append(f"  pen LOST at t = {s['t_lost']:.3f} s: {s['lost_reason']}")
-    else:
+    elif not s.get("runaway"):
         lines.append("  pen kept for the whole run")
     lines.append(
         f"  estimator: rms |q̂ - q| = {s['estimator_rms_q_err']:.3g} rad, "
@@ -129,8 +131,18 @@ def _ignore_late_signals() -> None:
 
     prog = os.path.normpath(sys.argv[0] if sys.argv else "")
     if os.path.basename(prog) == "pen-hand" or prog.endswith(os.path.join("pen_hand", "__main__.py")):
-        for s in (signal.SIGINT, signal.SIGTERM):
+        for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
             signal.signal(s, signal.SIG_IGN)
+
+
+def _named(path, write) -> None:
+    """``write(path)``; an OSError that does not name its file (numpy's zip writer) is given ``path``."""
+    try:
+        write(path)
+    except OSError as exc:
+        if exc.filename is None:
+            exc.filename = str(path)
+        raise
 
 
 def _foxglove_port(args) -> int | None:
@@ -161,6 +173,10 @@ def main(args) -> int:
         if not (args.realtime or args.keep_alive):
             raise ValueError("--rt-priority applies to --realtime or --keep-alive runs (lockstep needs no priority)")
     if not args.in_process:
+        from pen_hand.ros.domain import check_rmw
+
+        # before rclpy is imported: loading rcl with an rmw it cannot find ends the process (exit 102)
+        check_rmw(args.network or "localhost")
         from pen_hand.ros.orchestrator import run_graph
 
         if (args.realtime or args.keep_alive) and not _sets_controller_kind(args.set):
@@ -195,17 +211,20 @@ def main(args) -> int:
     import json
 
     from pen_hand.core.inprocess import run
-    from pen_hand.core.runfolder import new_run_folder
+    from pen_hand.core.runaway import runaway_reason
+    from pen_hand.core.runfolder import new_run_folder, write_first_file
 
     folder = new_run_folder(args.out, "inprocess")
+    write_first_file(folder, "config.yaml", cfg.write)  # a full disk is found now, not after the run
     traj = run(cfg, duration=duration, progress=args.progress)
     summary = traj.summary()
+    bounds = cfg.run.runaway
+    summary["runaway"] = runaway_reason(traj, bounds.max_pen_angle, bounds.max_wrist_speed)
     summary["run_folder"] = str(folder)
-    traj.save(folder / "trajectory.npz")
-    cfg.write(folder / "config.yaml")
-    (folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    _named(folder / "trajectory.npz", traj.save)  # a disk that fills now: one line naming the file (pen_hand.cli)
+    _named(folder / "summary.json", lambda p: p.write_text(json.dumps(summary, indent=2) + "\n"))
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
         print(format_summary(summary, folder))
-    return 1 if summary["fault"] else 0
+    return 1 if summary["fault"] or summary["runaway"] else 0

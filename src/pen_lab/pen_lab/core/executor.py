@@ -25,6 +25,7 @@ they are not scattered.
 from __future__ import annotations
 
 import importlib.util
+import math
 import os
 import re
 import socket
@@ -51,6 +52,7 @@ __all__ = [
     "check_backend",
     "shared_backend",
     "local_cluster",
+    "connect_timeout_s",
     "DASHBOARD_PORT",
     "default_jobs",
 ]
@@ -62,6 +64,34 @@ _HOST_PORT = re.compile(r"(?P<scheme>tcp|tls|ucx)://(?P<host>\[[0-9A-Fa-f:.]+\]|
 _INPROC = re.compile(r"inproc://\S+")
 #: the Dask dashboard's usual port (another one is picked when it is taken)
 DASHBOARD_PORT = 8787
+#: where the local cluster's dashboard and scheduler listen: loopback only (the dashboard shows the
+#: tasks and offers a profiler to anyone who reaches it; Dask's own default is every interface)
+LOCAL_HOST = "127.0.0.1"
+#: environment variable: seconds a Dask connection (``--scheduler``) may take before it is given up
+CONNECT_TIMEOUT_ENV = "PEN_HAND_DASK_TIMEOUT"
+#: its default [s]: Dask's own connect time-out is 30 s, and a listener that accepts the connection
+#: but never answers kept a sweep waiting past 240 s; a scheduler on a LAN answers in milliseconds
+CONNECT_TIMEOUT_S = 10.0
+
+
+def connect_timeout_s() -> float:
+    """``$PEN_HAND_DASK_TIMEOUT`` (a number > 0), else :data:`CONNECT_TIMEOUT_S`.
+
+    Raises
+    ------
+    BackendError
+        Not a number > 0.
+    """
+    text = os.environ.get(CONNECT_TIMEOUT_ENV)
+    if not text:
+        return CONNECT_TIMEOUT_S
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not (value > 0 and math.isfinite(value)):
+        raise BackendError(f"{CONNECT_TIMEOUT_ENV}={text!r}: allowed: a number of seconds > 0")
+    return value
 
 
 class BackendError(ValueError):
@@ -288,12 +318,7 @@ class DaskExecutor(Executor):
                 raise
         else:
             _check_host(backend.scheduler)  # an unknown host name is said at once, not after a time-out
-            try:
-                self._client = distributed.Client(backend.scheduler, set_as_default=False)
-            except OSError as exc:  # TimeoutError, connection refused
-                raise BackendError(
-                    f"scheduler = {backend.scheduler!r}: no Dask scheduler answered there ({exc})"
-                ) from exc
+            self._client = _connect(distributed, str(backend.scheduler))
         self._client.register_plugin(_switch_interval_plugin())
         # workers known now (an existing cluster may still be adding some)
         self.workers = max(1, sum(self._client.nthreads().values()))
@@ -337,11 +362,91 @@ class DaskExecutor(Executor):
             cluster.close()
 
 
+def _connect(distributed: Any, scheduler: str) -> Any:
+    """A ``distributed.Client`` of the scheduler at ``scheduler``, within :func:`connect_timeout_s`.
+
+    Dask bounds the TCP connect but not the handshake after it (each side writes its own, then
+    reads the other's with no time-out), so a listener that accepts and stays silent would hold
+    the client for ever: a ``tcp://`` scheduler is first asked for its handshake's first byte
+    (:func:`_probe`).  An ``inproc://`` address exists only inside the process that made it.
+
+    Raises
+    ------
+    BackendError
+        Nothing answered in time, the connection was refused, or what answered is no Dask
+        scheduler: one line naming the address.
+    """
+    import dask
+
+    timeout = connect_timeout_s()
+    hint = f"allowed: the address of a running Dask scheduler (time-out {timeout:g} s: {CONNECT_TIMEOUT_ENV})"
+    if scheduler.startswith("inproc://"):
+        from distributed.comm.inproc import global_manager
+
+        try:
+            listener = global_manager.get_listener_for(scheduler[len("inproc://") :])
+        except Exception:  # not of the form IP/PID/N, or another process's
+            listener = None
+        if listener is None:
+            raise BackendError(
+                f"scheduler = {scheduler!r}: no Dask scheduler of this process there (an inproc:// address "
+                f"lives inside the process that made it); {hint}, tcp://HOST:PORT"
+            )
+    m = _HOST_PORT.fullmatch(scheduler)
+    if m is not None and m.group("scheme") == "tcp":
+        _probe(m.group("host").strip("[]"), int(m.group("port")), timeout, scheduler, hint)
+    client = distributed.Client.__new__(distributed.Client)
+    try:
+        with dask.config.set({"distributed.comm.timeouts.connect": f"{timeout}s"}):
+            client.__init__(scheduler, timeout=timeout, set_as_default=False)
+        return client
+    except (OSError, TimeoutError) as exc:  # refused, or no answer in time
+        _discard(client)
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise BackendError(f"scheduler = {scheduler!r}: no Dask scheduler answered there ({reason}); {hint}") from None
+    except Exception as exc:  # what answered is not a scheduler (Dask's own errors are of every kind)
+        _discard(client)
+        reason = f"{type(exc).__name__}: {exc}".splitlines()[0]
+        raise BackendError(f"scheduler = {scheduler!r}: not a Dask scheduler ({reason}); {hint}") from None
+
+
+def _probe(host: str, port: int, timeout: float, scheduler: str, hint: str) -> None:
+    """Connect to ``host:port`` and wait up to ``timeout`` for the first byte a Dask scheduler sends
+    (its handshake, written at once on every connection); a BackendError otherwise."""
+    import socket
+
+    try:
+        with socket.create_connection((host, port), timeout=timeout) as sock:
+            sock.settimeout(timeout)
+            first = sock.recv(1)
+    except TimeoutError:
+        raise BackendError(
+            f"scheduler = {scheduler!r}: something listens there but said nothing in {timeout:g} s "
+            f"(a Dask scheduler answers at once); {hint}"
+        ) from None
+    except OSError as exc:
+        raise BackendError(
+            f"scheduler = {scheduler!r}: no Dask scheduler answered there ({exc.strerror or exc}); {hint}"
+        ) from None
+    if not first:
+        raise BackendError(f"scheduler = {scheduler!r}: the listener there closed the connection at once; {hint}")
+
+
+def _discard(client: Any) -> None:
+    """Close a client whose start failed, at once: left to its ``__del__``, it waits 20 s for a
+    scheduler that never was, then prints a traceback."""
+    try:
+        client.close(timeout=1)
+    except Exception:
+        pass
+    client._Client__loop = None  # its __del__ then has nothing to close
+
+
 def _port_free(port: int) -> bool:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as the dashboard's server binds
         try:
-            s.bind(("", port))
+            s.bind((LOCAL_HOST, port))
         except OSError:
             return False
     return True
@@ -377,7 +482,8 @@ def local_cluster(workers: int) -> Any:
     """Start a ``distributed.LocalCluster`` of ``workers`` single-threaded worker processes.
 
     One BLAS/OpenMP thread per worker (:data:`SINGLE_THREADED`, unless set in
-    the environment); the dashboard on port :data:`DASHBOARD_PORT` if free,
+    the environment); scheduler and dashboard on loopback (:data:`LOCAL_HOST`), the
+    dashboard on port :data:`DASHBOARD_PORT` if free,
     else on any port, its link printed to stderr.  The caller closes it.
     """
     import dask  # here: Dask only for a Dask backend
@@ -391,7 +497,11 @@ def local_cluster(workers: int) -> Any:
     settings = {"distributed.nanny.pre-spawn-environ": env, "distributed.worker.profile.enabled": False}
     with dask.config.set(settings):
         cluster = distributed.LocalCluster(
-            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=f":{port}"
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            host=LOCAL_HOST,
+            dashboard_address=f"{LOCAL_HOST}:{port}",
         )
     link = cluster.dashboard_link
     note = ""
