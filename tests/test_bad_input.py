@@ -261,16 +261,28 @@ def test_two_runs_given_one_out_at_once_never_share_it(tmp_path):
 
 # ----------------------------------------------------------------------------- a runaway
 def test_a_runaway_is_reported_as_such_not_as_pen_kept(capsys, tmp_path):
-    """The wrist damping at the top of its live range spins the hand (783 rad/s): reported as a
-    runaway in summary.json and the printed summary, exit 1; never "pen kept"."""
+    """The wrist damping at the top of its live range spins the hand (800 rad/s) and then loses the
+    pen: both are said (RUNAWAY and the loss, never "pen kept"), and the run exits 0 as every lost pen
+    does; a run that keeps the pen but leaves the bounds (here a bound set below the default run's
+    wrist speed) exits 1: it must not pass for a good run."""
     out = tmp_path / "runaway"
     code = cli.main(
         ["run", "--in-process", "--duration", "0.3", "--set", "manipulation.damping=1.0", "--out", str(out)]
     )
     printed = capsys.readouterr().out
-    assert code == 1, printed
+    assert code == 0, printed
     s = json.loads((out / "summary.json").read_text())
     assert s["runaway"] and "pen_hand.runaway.max_wrist_speed" in s["runaway"], s["runaway"]
+    assert s["pen_lost"], s
+    assert "RUNAWAY" in printed and "pen LOST" in printed and "pen kept" not in printed, printed
+    kept = tmp_path / "kept"
+    code = cli.main(
+        ["run", "--in-process", "--duration", "0.3", "--set", "runaway.max_wrist_speed=1.0", "--out", str(kept)]
+    )
+    printed = capsys.readouterr().out
+    assert code == 1, printed
+    s = json.loads((kept / "summary.json").read_text())
+    assert s["runaway"] and not s["pen_lost"], s
     assert "RUNAWAY" in printed and "pen kept" not in printed, printed
 
 

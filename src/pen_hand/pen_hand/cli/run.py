@@ -227,4 +227,5 @@ def main(args) -> int:
         print(json.dumps(summary, indent=2))
     else:
         print(format_summary(summary, folder))
-    return 1 if summary["fault"] or summary["runaway"] else 0
+    # a runaway fails a run that would otherwise say the pen was kept; a lost pen is the outcome either way
+    return 1 if summary["fault"] or (summary["runaway"] and not summary["pen_lost"]) else 0

@@ -139,7 +139,7 @@ def finish_run(report: RunReport, options: RunOptions, folder: Path) -> int:
     Returns
     -------
     int
-        0 done; 1 a failure, a plant fault or a runaway; 128 + the signal's number when one interrupted it
+        0 done; 1 a failure, a plant fault or a runaway of a run that kept the pen; 128 + the signal's number when one interrupted it
         (0 when ``keep_alive`` and the signal is not SIGHUP).
     """
     summary, failure, interrupted = report.summary, report.failure, report.interrupted
@@ -160,7 +160,9 @@ def finish_run(report: RunReport, options: RunOptions, folder: Path) -> int:
         return 0 if options.keep_alive and interrupted != "SIGHUP" else signal_exit_code(interrupted)
     if failure is not None:
         return 1
-    return 1 if summary and (summary.get("fault") or summary.get("runaway")) else 0
+    # a runaway fails a run that would otherwise say the pen was kept; a lost pen is the outcome either way
+    runaway_kept = summary and summary.get("runaway") and not summary.get("pen_lost")
+    return 1 if summary and (summary.get("fault") or runaway_kept) else 0
 
 
 def _say(text: str, stream=None) -> None:
