@@ -1,5 +1,7 @@
 """The node graph as data: nodes, topics, QoS, frames (no rclpy).
 
+Why this file is over 300 lines: :data:`TOPICS`, the graph's one table, is 220 of them, one documented topic each.
+
 One table, :data:`TOPICS`, says what every topic is: its message type, who
 publishes it, who subscribes to it, its rate, QoS, frame and units.  The nodes
 create their endpoints from it, the recorder records every topic in it, the

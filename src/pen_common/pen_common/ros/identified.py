@@ -1,5 +1,7 @@
 """A subscription that tells who sent each message: the publisher GID of every sample (issue 11).
 
+Why this file is over 300 lines: the ctypes mirror of rcl's structs, the taking thread and the subscription are one workaround, of no use apart; a tenth of it is this docstring.
+
 rclpy 7.1.6 hands a callback the message and, with a second argument, a MessageInfo ``dict`` of
 ``source_timestamp``, ``received_timestamp`` and the two sequence numbers only: the publisher's
 GID that rmw puts in every ``rmw_message_info_t`` is dropped by its binding (and rclpy's

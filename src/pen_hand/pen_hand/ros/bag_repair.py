@@ -1,5 +1,7 @@
 """``pen-hand bag repair``: a bag whose writer crashed made readable again (issue 11).
 
+Why this file is over 300 lines: one verb's steps (find the bag, recover its chunks, rebuild the summary, report), each used only by it.
+
 A recorder killed mid-run (SIGKILL, OOM, a full disk) leaves an MCAP file
 without its index, footer and ``metadata.yaml``; neither ``rosbags`` nor
 ``ros2 bag`` opens it.  Its complete chunks are still there: the recorder

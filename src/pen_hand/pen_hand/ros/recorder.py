@@ -1,5 +1,7 @@
 """``pen_hand``: the recorder node, writing every topic of the graph to a rosbag2 bag.
 
+Why this file is over 300 lines: :class:`Recorder` is one node (about 315 lines): raw subscriptions, the bag writer, sim-time stamps and the end-of-run check share its state.
+
 Subscribes to every topic of :data:`pen_common.ros.graph.TOPICS` (and ROS's own
 ``/rosout`` and ``/parameter_events``) with rclpy *raw*
 subscriptions (the CDR bytes as they arrived, never deserialised and

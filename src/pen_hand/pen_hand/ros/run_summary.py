@@ -1,5 +1,7 @@
 """``summary.json`` of a node-graph run, and its printed form.
 
+Why this file is over 300 lines: computing, writing (with its reserved room) and printing ``summary.json`` share its keys.
+
 :func:`summarise` computes the in-process summary's keys from the recorded
 messages (the recorder's memory, or the bag for unbounded and long runs) and
 adds the graph's own: mode, domain, start-up and run wall times, tick

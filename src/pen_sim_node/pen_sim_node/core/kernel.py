@@ -1,5 +1,7 @@
 """Numba kernel of the plant: pen, wrist and two fingers, study section 2.
 
+Why this file is over 300 lines: the array layout is defined once here and every jitted function indexes it; the contact model and event location form one compiled loop.
+
 Plain arrays in, plain arrays out, so that one compiled loop advances many
 physics steps without returning to Python.  :mod:`pen_sim_node.core.plant` wraps it.
 

@@ -2,6 +2,8 @@
 rotating wrist (study section 2), as a plain Python object over the numba
 kernel.  No rclpy import: the same object runs in-process and behind
 ``pen_sim`` (the ROS node).
+
+Why this file is over 300 lines: :class:`Plant` is one class over the kernel; the parameter packing and state names beside it are its own.
 """
 
 from __future__ import annotations

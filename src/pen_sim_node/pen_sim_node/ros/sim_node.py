@@ -1,5 +1,7 @@
 """``pen_sim``: the plant (study section 2) and the hand's joint servo (eq 5.1), as a ROS 2 node.
 
+Why this file is over 300 lines: :class:`SimNode` is one node (about 385 lines): stepping, publishing and the lockstep handshake share its state.
+
 A thin shell over :class:`pen_sim_node.core.plant.Plant`: it publishes sim time on
 ``/clock`` and the ground truth under ``/sim/...`` once per sensor period,
 takes the effort commands from ``/hand_effort_controller/commands_stamped``

@@ -1,5 +1,7 @@
 """`pen-hand report`: every figure of the study, regenerated, and a claim-by-claim table.
 
+Why this file is over 300 lines: the figure table below and :func:`build_report`, which runs the report's experiments in order (115 lines), are one recipe.
+
 Into one folder (default docs/report):
 
 ==================================  ==============================================
