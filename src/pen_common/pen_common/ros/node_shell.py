@@ -41,12 +41,14 @@ import math
 from collections.abc import Callable, Iterable
 from typing import Any
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.timer import Timer
+from rosgraph_msgs.msg import Clock as ClockMessage
 
 from pen_common.core.params import ConfigError, check_value
 from pen_common.core.schema import SCHEMA, SHARED, Spec, node_specs
@@ -215,13 +217,11 @@ class ShellNode(Node):
         sub = getattr(source, "_clock_sub", None)
         if source is None or sub is None:
             return
-        from rosgraph_msgs.msg import Clock
-
         self.destroy_subscription(sub)
         source._clock_sub = None
         qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)  # rclpy's own time source QoS
         self._clock_entry = self.gate.subscribe(
-            Clock, graph.CLOCK_TOPIC, qos, lambda msg, gid: source.clock_callback(msg)
+            ClockMessage, graph.CLOCK_TOPIC, qos, lambda msg, gid: source.clock_callback(msg)
         )
 
     @property
@@ -364,8 +364,6 @@ class ShellNode(Node):
         who = f"publisher {publisher}" if publisher else self.publishers_of(topic)
         self.rejections.last[topic]["publisher"] = who
         self.get_logger().warning(text if publisher else f"{text}; {who}")
-        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-
         msg = DiagnosticArray()
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(max(0, now), 1_000_000_000)
         msg.status = [
@@ -390,8 +388,6 @@ class ShellNode(Node):
 
     def diagnostics_publisher(self):
         if self._diag_pub is None:
-            from diagnostic_msgs.msg import DiagnosticArray
-
             t = graph.TOPIC[graph.DIAGNOSTICS_TOPIC]
             self._diag_pub = self.create_publisher(DiagnosticArray, t.name, qos_profile(t.qos))
         return self._diag_pub
@@ -423,8 +419,6 @@ class ShellNode(Node):
         """Publish ``<node>: graph`` OK on /diagnostics while every own endpoint is
         matched, until :attr:`started` (first input) is set."""
         pub = self.diagnostics_publisher()
-        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-
         self.get_logger().info("endpoints created: waiting until they are matched")
 
         def tick():

@@ -22,6 +22,8 @@ from __future__ import annotations
 import math
 import time
 
+from tqdm import tqdm
+
 from pen_common.core import wire
 from pen_common.core.params import Config, ConfigError, steps_per
 from pen_controller_node.core.select import Controller, make_controller
@@ -153,8 +155,6 @@ def run(
     t_lost = None
     bar = None
     if progress:
-        from tqdm import tqdm
-
         bar = tqdm(total=n_samples, unit="sample", desc="closed loop")
     wall0 = time.perf_counter()
     k = 0

@@ -9,6 +9,8 @@ import os
 import time
 from pathlib import Path
 
+from pen_hand.core.diskspace import write_error_line
+
 __all__ = ["RunFolderError", "new_run_folder", "write_first_file", "CLAIM_FILE"]
 
 #: the file whose exclusive creation (``O_EXCL``) makes a folder one run's: the run's ``config.yaml``,
@@ -94,8 +96,6 @@ def write_first_file(folder: Path, name: str, write) -> None:
     """Write the run's first file (``write(folder / name)``) before anything runs: a disk already full
     is then refused as bad input (a RunFolderError, one line with the free space), not found after
     the run."""
-    from pen_hand.core.diskspace import write_error_line
-
     try:
         write(folder / name)
     except OSError as exc:

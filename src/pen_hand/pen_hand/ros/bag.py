@@ -39,8 +39,23 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
+import yaml
+from mcap.reader import make_reader
+from rosbags.rosbag2 import Reader
+from rosbags.typesys import Stores, get_typestore
+
 from pen_common.core.params import Config, load_config
+from pen_common.core.validate import InvalidMessage
 from pen_common.ros import graph
+from pen_common.ros.command_msgs import command_from_stamped, reference_from
+from pen_common.ros.estimate_msgs import estimate_from_messages
+from pen_common.ros.inbound import check_input
+from pen_common.ros.perception_msgs import parse_value, perception_from_messages
+from pen_common.ros.stamps import time_ns
+from pen_common.ros.sync import StampSync
+from pen_controller_node.core.select import make_controller
+from pen_hand.core.trajectory import TrajectoryBuilder
+from pen_sim_node.ros.truth_msgs import truth_from_messages
 
 __all__ = [
     "PER_SAMPLE",
@@ -148,17 +163,6 @@ def trajectory_from_messages(
     per-sample topic does not shift the pairing; a command is the first
     valid one stamped with its sample's time (lockstep).
     """
-    from pen_common.core.validate import InvalidMessage
-    from pen_common.ros.command_msgs import command_from_stamped, reference_from
-    from pen_common.ros.estimate_msgs import estimate_from_messages
-    from pen_common.ros.inbound import check_input
-    from pen_common.ros.perception_msgs import parse_value, perception_from_messages
-    from pen_common.ros.stamps import time_ns
-    from pen_common.ros.sync import StampSync
-    from pen_controller_node.core.select import make_controller
-    from pen_hand.core.trajectory import TrajectoryBuilder
-    from pen_sim_node.ros.truth_msgs import truth_from_messages
-
     counts = {t.name: 0 for t in graph.TOPICS}
     counts.update({name: 0 for name, _ in graph.INFRASTRUCTURE_TOPICS})
     groups = (TRUTH_TOPICS, PERCEPTION_TOPICS, ESTIMATE_TOPICS)
@@ -326,9 +330,6 @@ def summary_of(traj, counts: dict, outcome: dict, refused: dict | None = None, f
 
 def read_messages(bag_path: str | Path):
     """(topic, receive time, message) of every message of a bag, in bag order (rosbags)."""
-    from rosbags.rosbag2 import Reader
-    from rosbags.typesys import Stores, get_typestore
-
     typestore = get_typestore(Stores.ROS2_JAZZY)
     with Reader(Path(bag_path)) as reader:
         for conn, t, raw in reader.messages():
@@ -340,9 +341,6 @@ def read_sourced_messages(bag_path: str | Path):
     None for the topic's expected publisher and the stranger as the recorder named it otherwise (the MCAP
     channel's :data:`SENDER_KEY`; a bag without it, an older one, counts every message as expected).
     A stranger's message that does not decode is yielded as None: it is counted, never used."""
-    from mcap.reader import make_reader
-    from rosbags.typesys import Stores, get_typestore
-
     typestore = get_typestore(Stores.ROS2_JAZZY)
     bag_path = Path(bag_path)
     files = sorted(bag_path.glob("*.mcap"))
@@ -365,8 +363,6 @@ def read_sourced_messages(bag_path: str | Path):
 
 def bag_wall_ns(bag_path: str | Path) -> tuple[int, int] | None:
     """The recorder's wall-clock times of a bag (:data:`WALL_KEYS`), or None when it has none."""
-    import yaml
-
     meta = Path(bag_path) / "metadata.yaml"
     info = (yaml.safe_load(meta.read_text()) or {}).get("rosbag2_bagfile_information", {}) if meta.exists() else {}
     custom = info.get("custom_data") or {}

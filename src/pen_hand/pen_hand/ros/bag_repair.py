@@ -30,7 +30,17 @@ import shutil
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+import yaml
+from mcap.exceptions import McapError
+from mcap.records import Channel, Chunk, DataEnd, Footer, Message, Schema
+from mcap.stream_reader import StreamReader, breakup_chunk
+from rosbags.rosbag2 import Reader
+from rosbags.rosbag2.metadata import parse_qos
+from rosbags.typesys import Stores, get_typestore
+
 from pen_hand.core.diskspace import format_bytes, free_bytes, write_error_line
+from pen_hand.ros import bag as bagread
+from pen_hand.ros.bag_writer import BAG_VERSION, BagWriter
 
 __all__ = ["BagRepairError", "RepairReport", "find_bag", "bag_opens", "repair_bag"]
 
@@ -107,8 +117,6 @@ def find_bag(folder: str | Path) -> tuple[Path, Path]:
 
 def bag_opens(bag: Path) -> int | None:
     """The message count of a bag ``rosbags`` opens (metadata and index), else None."""
-    from rosbags.rosbag2 import Reader
-
     try:
         with Reader(bag) as reader:
             return int(reader.message_count)
@@ -127,8 +135,6 @@ def _unused(path: Path) -> Path:
 
 def _custom_data(bag: Path) -> dict[str, str]:
     """The custom data of the bag's ``metadata.yaml``, if there is one that reads ({} otherwise)."""
-    import yaml
-
     try:
         info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
         return {str(k): str(v) for k, v in (info.get("custom_data") or {}).items()}
@@ -138,14 +144,6 @@ def _custom_data(bag: Path) -> dict[str, str]:
 
 def _recover_into(mcap: Path, new_bag: Path, report: RepairReport) -> None:
     """Copy every message of the complete chunks of ``mcap`` into a new bag at ``new_bag``."""
-    from mcap.exceptions import McapError
-    from mcap.records import Channel, Chunk, DataEnd, Footer, Message, Schema
-    from mcap.stream_reader import StreamReader, breakup_chunk
-    from rosbags.rosbag2.metadata import parse_qos
-    from rosbags.typesys import Stores, get_typestore
-
-    from pen_hand.ros.bag_writer import BAG_VERSION, BagWriter
-
     typestore = get_typestore(Stores.ROS2_JAZZY)
     size = mcap.stat().st_size
     schemas: dict[int, Schema] = {}
@@ -279,8 +277,6 @@ def repair_bag(folder: str | Path, *, summary: bool = False, force: bool = False
 
 def _rebuild_summary(run: Path, report: RepairReport) -> None:
     """``summary.json`` and ``trajectory.npz`` from the (repaired) bag, where missing."""
-    from pen_hand.ros import bag as bagread
-
     files = {"summary.json": run / "summary.json", "trajectory.npz": run / "trajectory.npz"}
     missing = [name for name, path in files.items() if not path.exists()]
     report.kept = [name for name in files if name not in missing]

@@ -29,6 +29,7 @@ from __future__ import annotations
 import fcntl
 import os
 import socket
+import sys
 import tempfile
 from collections.abc import Mapping
 from pathlib import Path
@@ -355,8 +356,6 @@ FAST_DDS_RMWS = ("rmw_fastrtps_cpp", "rmw_fastrtps_dynamic_cpp")
 def _library_dirs(environ: Mapping[str, str]) -> list[Path]:
     """Where rmw_implementation looks for ``lib<rmw>.so``: the ament prefixes' ``lib``, the library
     path, and this Python's prefix (the wheels' install)."""
-    import sys
-
     dirs = [Path(p) / "lib" for p in environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
     dirs += [Path(p) for p in environ.get("LD_LIBRARY_PATH", "").split(os.pathsep) if p]
     dirs.append(Path(sys.prefix) / "lib")

@@ -58,6 +58,7 @@ of the run, a failed write) share its state; split, each part would reach into t
 
 from __future__ import annotations
 
+import json
 import struct
 import sys
 import time
@@ -65,14 +66,20 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Final
 
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.logging import LoggingSeverity
+from rclpy.serialization import deserialize_message
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.typesys import Stores, get_typestore
 
 from pen_common.core.sources import MAX_SENDERS, OTHER_SENDERS, participant_of
 from pen_common.ros import graph
 from pen_common.ros.node_shell import ShellNode, message_class, qos_profile, steady_clock
+from pen_common.ros.perception_msgs import parse_value
+from pen_common.ros.spin import spin
 from pen_hand.core.diskspace import write_error_line
-from pen_hand.ros.bag import EXPECTED, STRANGER, sender_metadata
+from pen_hand.ros.bag import EXPECTED, FOREIGN_KEY, PUBLISHERS_KEY, STRANGER, WALL_KEYS, sender_metadata
 from pen_hand.ros.bag_writer import BAG_VERSION, FLUSH_PERIOD_S, BagWriter
 from pen_hand.ros.watchdog import end_wait_over
 
@@ -124,8 +131,6 @@ class Recorder(ShellNode):
     """
 
     def __init__(self, keep: bool = True, quiet: bool = False, **kwargs):
-        from rcl_interfaces.msg import ParameterDescriptor
-
         extra = {
             "out": (
                 "",
@@ -145,8 +150,6 @@ class Recorder(ShellNode):
             ),
         }
         super().__init__(graph.RECORDER, extra=extra, **kwargs)
-        from rclpy.logging import LoggingSeverity
-
         self.quiet = quiet
         if quiet:
             self.get_logger().set_level(LoggingSeverity.WARN)
@@ -339,9 +342,6 @@ class Recorder(ShellNode):
             self.get_logger().error(f"recording stopped: {self.write_error}; bag {tail}")
 
     def _diagnostics(self, raw: bytes, gid: str) -> None:
-        from diagnostic_msgs.msg import DiagnosticArray
-        from rclpy.serialization import deserialize_message
-
         if self.gate.senders.node_at.get(participant_of(gid)) != "/" + graph.SIM:
             return  # the end of the run is pen_sim's word alone (another node's status is recorded only)
         try:
@@ -356,8 +356,6 @@ class Recorder(ShellNode):
         """The simulator's end-of-run values (samples, pen_lost, t_lost, ...), or None."""
         if self.run_status is None:
             return None
-        from pen_common.ros.perception_msgs import parse_value
-
         return {kv.key: parse_value(kv.value) for kv in self.run_status.values}
 
     def silent_for(self) -> float:
@@ -398,10 +396,6 @@ class Recorder(ShellNode):
     def sender_record(self) -> dict[str, str]:
         """Who published what, as the bag's custom data: the run's nodes by participant
         (:data:`pen_hand.ros.bag.PUBLISHERS_KEY`) and the strangers' messages per topic and sender."""
-        import json
-
-        from pen_hand.ros.bag import FOREIGN_KEY, PUBLISHERS_KEY
-
         return {
             PUBLISHERS_KEY: json.dumps(dict(sorted(self.gate.senders.pinned.items()))),
             FOREIGN_KEY: json.dumps(self.foreign),
@@ -410,8 +404,6 @@ class Recorder(ShellNode):
     def wall_clock(self) -> dict[str, str]:
         """The wall-clock receive times the summary's ``wall_s`` is measured between [ns], as the bag's
         custom data (:data:`pen_hand.ros.bag.WALL_KEYS`): its log time is sim time."""
-        from pen_hand.ros.bag import WALL_KEYS
-
         first, last = self.first_ns.get(graph.CLOCK_TOPIC), self.last_ns.get(graph.STAMPED_COMMAND_TOPIC)
         if first is None or last is None:
             return {}
@@ -425,8 +417,6 @@ class Recorder(ShellNode):
 
 def main(args: list[str] | None = None) -> int:
     """``ros2 run pen_hand pen_recorder --ros-args -p out:=DIR`` (see the module docstring)."""
-    from pen_common.ros.spin import spin
-
     return spin(lambda: Recorder(keep=False), args)
 
 

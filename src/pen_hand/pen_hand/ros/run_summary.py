@@ -8,7 +8,7 @@ adds the graph's own: mode, domain, start-up and run wall times, tick
 latencies, failure, exit codes, endpoints.  :func:`minimal_summary` is what is
 written when no figures could be computed (the run's outcome must still be
 written down).  :func:`format_summary` prints a summary for a person.
-rclpy is imported only to decode the recorder's memory.
+rclpy decodes the recorder's memory.
 """
 
 from __future__ import annotations
@@ -18,8 +18,11 @@ import math
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 
+from rclpy.serialization import deserialize_message
+
 from pen_common.core.params import Config
 from pen_common.ros import graph
+from pen_common.ros.node_shell import message_class
 from pen_hand.core.diskspace import write_error_line
 from pen_hand.core.runaway import runaway_reason
 from pen_hand.ros import bag
@@ -75,10 +78,6 @@ def recorded_messages(recorder, folder: Path) -> tuple[list, str]:
         ``"recorder memory (rclpy)"`` or ``"bag (rosbags)"``.
     """
     if recorder.keep:
-        from rclpy.serialization import deserialize_message
-
-        from pen_common.ros.node_shell import message_class
-
         types = [(t.name, t.type) for t in graph.TOPICS] + list(graph.INFRASTRUCTURE_TOPICS)
         classes = {name: message_class(type_name) for name, type_name in types if name in DECODED_TOPICS}
         # a stranger's message (with its sender: the recorder's fourth field) is counted, never decoded

@@ -413,8 +413,6 @@ def _connect(distributed: Any, scheduler: str) -> Any:
 def _probe(host: str, port: int, timeout: float, scheduler: str, hint: str) -> None:
     """Connect to ``host:port`` and wait up to ``timeout`` for the first byte a Dask scheduler sends
     (its handshake, written at once on every connection); a BackendError otherwise."""
-    import socket
-
     try:
         with socket.create_connection((host, port), timeout=timeout) as sock:
             sock.settimeout(timeout)

@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from pen_common.core.latency import LatencyLine
-from pen_common.core.params import Config, steps_per
+from pen_common.core.params import Config, ConfigError, steps_per
 from pen_common.core.records import Command, ContactTruth, PlantTruth
 from pen_common.core.validate import InvalidMessage, check_efforts
 from pen_sim_node.core import kernel as K
@@ -110,8 +110,6 @@ class Plant:
         self.dt_ns = int(round(self.dt * 1e9))
         if abs(self.dt_ns * 1e-9 - self.dt) > 1e-15:
             # time is counted in integer nanoseconds (ROS stamps); refuse a step that is not
-            from pen_common.core.params import ConfigError
-
             raise ConfigError(
                 f"parameter 'timing.physics_step' = {self.dt!r}: not a whole number of "
                 f"nanoseconds; allowed: a multiple of 1e-9 s"

@@ -70,6 +70,7 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.duration import Duration
 
 from pen_common.core.latency import Playout
 from pen_common.core.records import Command
@@ -82,6 +83,7 @@ from pen_common.ros.identified import IdentifiedSubscription, gid_hex
 from pen_common.ros.node_shell import ShellNode, message_class, qos_profile, steady_clock
 from pen_common.ros.senders import publishers_on
 from pen_common.ros.spin import spin
+from pen_sim_node.core import kernel
 from pen_sim_node.core.plant import Plant, PlantFault
 from pen_sim_node.core.schedule import RunSchedule
 from pen_sim_node.ros.scene_msgs import SceneMessages, description_message, static_tf_message
@@ -465,8 +467,6 @@ class SimNode(ShellNode):
 
     def exit_when_delivered(self) -> None:
         """Wait until every subscriber has every message (reliable QoS), then let ``spin`` exit 0."""
-        from rclpy.duration import Duration
-
         deadline = time.monotonic() + EXIT_ACK_TIMEOUT_S
         for pub in [*self.pubs.values(), self.diag]:
             left = max(0.0, deadline - time.monotonic())
@@ -492,8 +492,6 @@ def _full_name(info) -> str:
 
 def main(args=None) -> int:
     """``ros2 run pen_sim_node pen_sim``: the plant's kernel loaded (or compiled, announced) first."""
-    from pen_sim_node.core import kernel
-
     return spin(SimNode, args, warm_up=(kernel.warm_up,), name=graph.SIM)
 
 
