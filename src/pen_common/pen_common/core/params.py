@@ -94,7 +94,7 @@ def beta_from_restitution(eps: float) -> float:
     its damping has no finite bound), so such an ε is refused with the limit in the message:
     a nearly plastic contact is given by its β instead (``beta_from_restitution: false``).
     """
-    from scipy.optimize import brentq  # here: only with beta_from_restitution; the nodes need no scipy
+    from scipy.optimize import brentq  # lazy: only with beta_from_restitution; the nodes need no scipy
 
     if not 0.0 < eps <= 1.0:
         raise ConfigError(f"parameter 'pen_sim.contact.restitution' = {eps!r}: out of range; allowed: > 0 and <= 1")

@@ -37,7 +37,7 @@ BARRIER_ENV = "PEN_HAND_BARRIER_FD"
 def make_executor():
     """The executor of every node (``$PEN_HAND_EXECUTOR``: single or events)."""
     if os.environ.get("PEN_HAND_EXECUTOR", "events") == "events":
-        from rclpy.experimental import EventsExecutor  # here: the experimental executor only when chosen
+        from rclpy.experimental import EventsExecutor  # lazy: the experimental executor only when chosen
 
         return EventsExecutor()
     return SingleThreadedExecutor()

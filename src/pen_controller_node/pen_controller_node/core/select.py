@@ -43,7 +43,7 @@ def make_controller(cfg: Config) -> Controller:
     """The controller of ``cfg.controller.kind`` built from ``cfg``."""
     kind = cfg.controller.kind
     if kind == "predictive":
-        # here: only the predictive controller loads its numba forward model
+        # lazy: only the predictive controller loads its numba forward model
         from pen_controller_node.core.predictive import PredictiveController
 
         return PredictiveController(cfg)

@@ -179,7 +179,7 @@ class ControllerNode(ShellNode):
 
 def main(args=None) -> int:
     """``ros2 run pen_controller_node pen_controller``."""
-    from pen_controller_node.core import forward_model
+    from pen_controller_node.core import forward_model  # lazy: numba only in the node process, not for importers
 
     # the predictive controller's forward model loaded (or compiled, announced) before the barrier
     return spin(ControllerNode, args, warm_up=(forward_model.warm_up,), name=graph.CONTROLLER)

@@ -179,7 +179,7 @@ def write_animation(
 
 
 def _write_gif(drawing: FrameDrawing, times, index, path: Path, fps: int, bar) -> None:
-    from PIL import Image  # here: as in animation_drawing.palette_image
+    from PIL import Image  # lazy: as in animation_drawing.palette_image
 
     frames = []
     palette = None

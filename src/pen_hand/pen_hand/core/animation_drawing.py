@@ -84,7 +84,7 @@ class FrameDrawing:
     """The figure and its artists; :meth:`show` moves them to one instant."""
 
     def __init__(self, series: AnimationSeries, dpi: int, size_px: int, window: tuple[float, float]):
-        import matplotlib  # here: matplotlib only when drawing, and its backend chosen before pyplot
+        import matplotlib  # lazy: matplotlib only when drawing, and its backend chosen before pyplot
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
@@ -241,7 +241,7 @@ class FrameDrawing:
         return np.asarray(canvas.buffer_rgba())[..., :3].copy()
 
     def close(self) -> None:
-        import matplotlib.pyplot as plt  # here: see __init__
+        import matplotlib.pyplot as plt  # lazy: see __init__
 
         plt.close(self.fig)
 
@@ -250,7 +250,7 @@ def palette_image(first: np.ndarray):
     """A Pillow palette (≤ 64 colours) made from the first frame and every colour of :data:`COLORS`
     blended with white (anti-aliased edges): frames that show a colour the first one lacks (a sliding
     contact, a lost pen) keep it."""
-    from matplotlib.colors import to_rgb  # here: matplotlib and PIL only when an animation is written
+    from matplotlib.colors import to_rgb  # lazy: matplotlib and PIL only when an animation is written
     from PIL import Image
 
     swatch = []

@@ -21,13 +21,13 @@ __all__ = ["KERNELS", "warm_all", "main"]
 
 
 def _plant() -> None:
-    from pen_sim_node.core import kernel  # here: importing it is the load (or compile) this step times
+    from pen_sim_node.core import kernel  # lazy: importing it is the load (or compile) this step times
 
     kernel.warm_up()
 
 
 def _forward_model() -> None:
-    from pen_controller_node.core import forward_model  # here: as in _plant
+    from pen_controller_node.core import forward_model  # lazy: as in _plant
 
     forward_model.warm_up()
 

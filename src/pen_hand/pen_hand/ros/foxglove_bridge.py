@@ -84,7 +84,7 @@ class FoxgloveBridge:
     """
 
     def __init__(self, cfg: Config, port: int = DEFAULT_PORT):
-        import foxglove
+        import foxglove  # lazy: the viewer bridge's packages only when --foxglove asks for it
         from foxglove.websocket import ServerListener
         from rosbags.typesys import Stores, get_typestore
 

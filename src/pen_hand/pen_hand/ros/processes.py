@@ -103,7 +103,7 @@ def set_pdeathsig() -> None:
     Does nothing where libc's ``prctl`` is not available.
     """
     try:
-        import ctypes  # inside the try: without ctypes or libc this does nothing, as documented
+        import ctypes  # lazy: inside the try: without ctypes or libc this does nothing, as documented
 
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
     except Exception:

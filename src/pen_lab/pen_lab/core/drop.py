@@ -117,7 +117,7 @@ def drop_config(gap: float = DROP_GAP, offset: float = DROP_OFFSET, base: Config
     and symmetric about the wrist axis, pen horizontal at ``(offset, 0)``."""
     check_drop_inputs(gap, offset)
     if not base:
-        from pen_common.core.params import load_config  # not at the top: see run_drop
+        from pen_common.core.params import load_config  # lazy: see run_drop
 
         base = load_config()
     tip = base.world.finger.tip_radius
@@ -163,7 +163,7 @@ def run_drop(
     check_drop_inputs(gap, offset, duration)
     cfg = drop_config(gap, offset, base, overrides)
 
-    # here, not at the top: `pen-hand --help` reads this module's defaults, and must not load numpy and numba
+    # lazy: `pen-hand --help` reads this module's defaults, and must not load numpy and numba
     import numpy as np
 
     from pen_sim_node.core import kernel as K
@@ -241,7 +241,7 @@ def apparent_restitution(
     speed over impact speed) of a slow bounce is lower (docs/model.md, "δ̇₋ and the
     apparent restitution" [A-approach-memory]).  Friction plays no part (no slip)."""
     if not base:
-        from pen_common.core.params import load_config  # not at the top: see run_drop
+        from pen_common.core.params import load_config  # lazy: see run_drop
 
         base = load_config()
     tip, width = base.world.finger.tip_radius, base.world.pen.width
@@ -258,7 +258,7 @@ def apparent_restitution(
     if overrides:
         cfg = cfg.with_overrides(overrides)
 
-    from pen_sim_node.core import kernel as K  # not at the top: see run_drop
+    from pen_sim_node.core import kernel as K  # lazy: see run_drop
     from pen_sim_node.core.plant import Plant
 
     plant = Plant(cfg)

@@ -301,7 +301,7 @@ class DaskExecutor(Executor):
     """
 
     def __init__(self, backend: Backend, tasks: int | None = None):
-        import distributed  # here: Dask only for a Dask backend (a serial or pool run never loads it)
+        import distributed  # lazy: Dask only for a Dask backend (a serial or pool run never loads it)
 
         if not backend.dask:
             raise BackendError(f"backend = {backend!r}: allowed: one with scheduler or workers")
@@ -333,7 +333,7 @@ class DaskExecutor(Executor):
         When the consumer stops early or an exception propagates, the tasks not
         yet done are cancelled (a running one finishes on its worker, unheard).
         """
-        from distributed import as_completed  # here: see __init__
+        from distributed import as_completed  # lazy: see __init__
 
         tag = f"{getattr(fn, '__name__', 'task')}-{uuid4().hex[:8]}"  # readable on the dashboard
         pending: dict[Any, tuple[int, Any]] = {}
@@ -376,12 +376,12 @@ def _connect(distributed: Any, scheduler: str) -> Any:
         Nothing answered in time, the connection was refused, or what answered is no Dask
         scheduler: one line naming the address.
     """
-    import dask
+    import dask  # lazy: Dask only for a Dask backend
 
     timeout = connect_timeout_s()
     hint = f"allowed: the address of a running Dask scheduler (time-out {timeout:g} s: {CONNECT_TIMEOUT_ENV})"
     if scheduler.startswith("inproc://"):
-        from distributed.comm.inproc import global_manager
+        from distributed.comm.inproc import global_manager  # lazy: as above
 
         try:
             listener = global_manager.get_listener_for(scheduler[len("inproc://") :])
@@ -465,7 +465,7 @@ def _switch_interval_plugin() -> Any:
     On an existing cluster (``--scheduler``) it changes that cluster's workers too (only their
     thread scheduling, never a result); defined here so that ``distributed`` stays a lazy import.
     """
-    from distributed.diagnostics.plugin import WorkerPlugin  # here: see the docstring
+    from distributed.diagnostics.plugin import WorkerPlugin  # lazy: see the docstring
 
     class SwitchInterval(WorkerPlugin):
         name = "pen-hand-switch-interval"
@@ -484,7 +484,7 @@ def local_cluster(workers: int) -> Any:
     dashboard on port :data:`DASHBOARD_PORT` if free,
     else on any port, its link printed to stderr.  The caller closes it.
     """
-    import dask  # here: Dask only for a Dask backend
+    import dask  # lazy: Dask only for a Dask backend
     import distributed
 
     env = dict(dask.config.get("distributed.nanny.pre-spawn-environ", default={}) or {}) | SINGLE_THREADED

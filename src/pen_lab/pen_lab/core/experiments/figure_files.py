@@ -27,7 +27,7 @@ __all__ = [
 
 
 def _plt():
-    import matplotlib  # here: matplotlib only when drawing, and its backend chosen before pyplot
+    import matplotlib  # lazy: matplotlib only when drawing, and its backend chosen before pyplot
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -98,7 +98,7 @@ def save_figure(fig, path, formats: str | Iterable[str] | None = ("png",)) -> li
     ValueError
         An unknown format (before anything is written; the figure is closed all the same).
     """
-    import matplotlib  # here: see _plt
+    import matplotlib  # lazy: see _plt
 
     plt = _plt()
     try:
