@@ -122,6 +122,7 @@ def trajectory_from_messages(
     cfg: Config,
     outcome: dict | None = None,
     wall_ns: tuple[int, int] | None = None,
+    lockstep: bool | None = None,
 ):
     """Trajectory of a graph run from its messages.
 
@@ -148,6 +149,9 @@ def trajectory_from_messages(
         Wall-clock receive times of the first ``/clock`` and the last stamped
         command [ns] (a bag's :data:`WALL_KEYS`); otherwise taken from the
         messages' receive times.
+    lockstep : bool, optional
+        How the run was paced, for a run whose outcome does not say (``--keep-alive``, or cut by a
+        signal before the simulator's final word); default lockstep.
 
     Returns
     -------
@@ -226,7 +230,12 @@ def trajectory_from_messages(
     if outcome is None:
         # an unbounded (--keep-alive) run has no end-of-run status: the last grasp status counts
         outcome = found_outcome or {"commands_held": last_held}
-    lockstep = outcome.get("clock_mode", "lockstep") == "lockstep"
+    # how the run was paced: the simulator's final word says; a run without one (--keep-alive, or cut by
+    # a signal before it) takes the caller's knowledge, else lockstep (a bag alone)
+    if "clock_mode" in outcome:
+        lockstep = outcome["clock_mode"] == "lockstep"
+    elif lockstep is None:
+        lockstep = True
     truths = [truth_from_messages(*row) for row in rows[0]]
     perceived = [perception_from_messages(*row) for row in rows[1]]
     estimated = [estimate_from_messages(*row) for row in rows[2]]

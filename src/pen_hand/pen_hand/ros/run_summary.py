@@ -141,7 +141,9 @@ def summarise(
     mark("decoded")
     wall = recorder.wall_clock()  # the bag's log time is sim time: wall_s from the recorder's receive times
     wall_ns = (int(wall[bag.WALL_KEYS[0]]), int(wall[bag.WALL_KEYS[1]])) if wall else None
-    traj, counts, extras = bag.trajectory_from_messages(decoded, cfg, outcome=recorder.outcome(), wall_ns=wall_ns)
+    traj, counts, extras = bag.trajectory_from_messages(
+        decoded, cfg, outcome=recorder.outcome(), wall_ns=wall_ns, lockstep=not realtime
+    )
     mark("rebuilt")
     # the receive-time figures need wall-clock receive times: the recorder's memory has them, the bag not
     timed = [m for m in decoded if len(m) == 3] if recorder.keep else []  # the expected publishers' only
