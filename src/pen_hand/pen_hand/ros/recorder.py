@@ -376,10 +376,17 @@ class Recorder(ShellNode):
         if not n:
             return {}
         lockstep = outcome.get("clock_mode", "lockstep") == "lockstep"
+        # a publisher whose name two processes claim was never pinned here (which is the run's cannot be
+        # told), so its messages are counted as a stranger's: its topics are not judged incomplete (pen_sim,
+        # which pinned its controller before the second appeared, says whether it stepped)
+        unpinned = {name.lstrip("/") for name in self.gate.senders.ambiguous}
         return {
             t.name: n - self.counts[t.name]
             for t in graph.TOPICS
-            if t.per_sample and (lockstep or t.publisher == graph.SIM) and self.counts[t.name] < n
+            if t.per_sample
+            and (lockstep or t.publisher == graph.SIM)
+            and t.publisher not in unpinned
+            and self.counts[t.name] < n
         }
 
     def close(self) -> None:
