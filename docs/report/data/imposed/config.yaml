@@ -140,4 +140,7 @@ pen_controller:
       model_step: 0.001
       max_squeeze: 1.0
 pen_hand:
-  ros__parameters: {}
+  ros__parameters:
+    runaway:
+      max_pen_angle: 6.283185307
+      max_wrist_speed: 100.0
