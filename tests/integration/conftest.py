@@ -27,6 +27,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -309,3 +310,29 @@ def graph_run_factory():
     yield make
     for run in runs:
         run.kill()
+
+
+class BackgroundSpin:
+    """A test's stranger node spun on a thread of its own until :meth:`close` (its ``rclpy``, ``ctx`` and
+    ``executor`` attributes set first): the stranger tests' one spinning loop."""
+
+    rclpy: Any
+    ctx: Any
+    executor: Any
+
+    def start_spinning(self) -> None:
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        while not self._stop.is_set() and self.ctx.ok():
+            try:
+                self.executor.spin_once(timeout_sec=0.05)
+            except Exception:  # shutting down
+                break
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=5)
+        self.rclpy.try_shutdown(context=self.ctx)

@@ -14,10 +14,11 @@ All traffic is on loopback and bounded (:data:`MAX_SENT` messages)."""
 from __future__ import annotations
 
 import json
-import threading
 
 import numpy as np
 import pytest
+
+from .conftest import BackgroundSpin
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
@@ -30,7 +31,7 @@ BURST = 20
 TARGETS = ("/pen/pose_estimate", "/pen/estimate_status", "/joint_states", "/sim/contacts")
 
 
-class PreStamper:
+class PreStamper(BackgroundSpin):
     """A node in a participant of its own that answers each ``/clock`` tick t with valid-looking messages
     stamped t + k T_s (k = 1 .. BURST) on :data:`TARGETS`, and a fake end of the run on /diagnostics."""
 
@@ -102,21 +103,7 @@ class PreStamper:
 
         node.create_subscription(Clock, graph.CLOCK_TOPIC, answer, 100)
         self.executor.add_node(node)
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self) -> None:
-        while not self._stop.is_set() and self.ctx.ok():
-            try:
-                self.executor.spin_once(timeout_sec=0.05)
-            except Exception:  # shutting down
-                break
-
-    def close(self) -> None:
-        self._stop.set()
-        self._thread.join(timeout=5)
-        self.rclpy.try_shutdown(context=self.ctx)
+        self.start_spinning()
 
 
 def test_pre_stamped_messages_and_a_fake_end_from_a_stranger_change_nothing(graph_run_factory, budget, tmp_path):

@@ -14,11 +14,12 @@ All traffic is on loopback and bounded (:data:`MAX_SENT` commands per stranger n
 from __future__ import annotations
 
 import json
-import threading
 import time
 
 import numpy as np
 import pytest
+
+from .conftest import BackgroundSpin
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
@@ -32,7 +33,7 @@ DISCOVERY_WALL_S = 9.0
 MAX_SENT = 2000
 
 
-class Stranger:
+class Stranger(BackgroundSpin):
     """Nodes in one participant of their own that answer every ``/clock`` tick with a valid
     command stamped for that very sample (what moved lockstep before issue 11)."""
 
@@ -67,21 +68,7 @@ class Stranger:
 
             node.create_subscription(Clock, graph.CLOCK_TOPIC, answer, 100)
             self.executor.add_node(node)
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self) -> None:
-        while not self._stop.is_set() and self.ctx.ok():
-            try:
-                self.executor.spin_once(timeout_sec=0.05)
-            except Exception:  # shutting down
-                break
-
-    def close(self) -> None:
-        self._stop.set()
-        self._thread.join(timeout=5)
-        self.rclpy.try_shutdown(context=self.ctx)
+        self.start_spinning()
 
 
 def test_a_stranger_s_valid_commands_do_not_step_lockstep_and_a_second_controller_is_reported(
