@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import os
 import resource
+import shutil
 import signal
 import subprocess
 import sys
@@ -200,6 +201,15 @@ def test_a_full_disk_ends_the_run_in_one_line_with_a_summary_and_a_readable_bag(
     assert not any(alive(p) for p in pids.values())
     if "the bag needs: pen-hand bag repair" in failed[0]:
         done = _repair(out, timeout=budget.probe(60.0))
+        if done.returncode != 0:
+            # Repair writes a copy of the bag; on the still-full disk it must refuse in one line and
+            # say what to do, and the advice (copy the run folder elsewhere) must work.
+            assert done.returncode == 2 and "no room to repair" in done.stderr, done.stderr
+            assert "copy the run folder elsewhere" in done.stderr and "Traceback" not in done.stderr
+            moved = tmp_path / "copied"
+            shutil.copytree(out, moved)
+            out = moved
+            done = _repair(out, timeout=budget.probe(60.0))
         assert done.returncode == 0, done.stderr
     with Reader(out / "bag") as reader:
         n = reader.message_count
