@@ -172,7 +172,9 @@ def test_every_pinned_package_is_explained():
 
 def test_the_readme_is_one_screenful():
     lines = (ROOT / "README.md").read_text().splitlines()
-    assert len(lines) <= 200, f"README.md has {len(lines)} lines; move the detail to docs/guide.md"
+    assert len(lines) <= 100, (
+        f"README.md has {len(lines)} lines (one screenful: at most 100); move the detail to docs/guide.md"
+    )
 
 
 def _normalized(text: str) -> str:
