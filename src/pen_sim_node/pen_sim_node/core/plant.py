@@ -9,6 +9,7 @@ Why this file is over 300 lines: :class:`Plant` is one class over the kernel; th
 from __future__ import annotations
 
 import math
+import operator
 
 import numpy as np
 
@@ -28,6 +29,23 @@ def record_columns(rows: np.ndarray) -> dict[str, np.ndarray]:
 #: numerically (a pen flung by the hand leaves at about 1 m/s and is found lost within 80 mm)
 RUNAWAY_SPEED = 100.0
 RUNAWAY_DISTANCE = 1.0
+
+
+#: the kernel's contact output columns of :class:`ContactTruth`'s fields after ``active`` and
+#: ``sticking``, in the dataclass's order (its positional arguments)
+_contact_values = operator.itemgetter(
+    K.CO_FN,
+    K.CO_FT,
+    K.CO_DELTA,
+    K.CO_DELTA_RATE,
+    K.CO_SLIP,
+    K.CO_SPRING,
+    K.CO_S,
+    K.CO_ALPHA,
+    K.CO_ALPHA_RATE,
+    K.CO_FX,
+    K.CO_FY,
+)
 
 
 class PlantFault(RuntimeError):
@@ -276,46 +294,33 @@ class Plant:
     # ----------------------------------------------------------------- output
     def truth(self) -> PlantTruth:
         """The full state at :attr:`t_ns`, contact quantities of the same instant."""
-        y = self.y
         co, aux = self._evaluate_now()
-
-        def contact(i: int) -> ContactTruth:
-            return ContactTruth(
-                active=bool(co[i, K.CO_ACTIVE]),
-                sticking=bool(co[i, K.CO_STICK]),
-                normal_force=float(co[i, K.CO_FN]),
-                tangential_force=float(co[i, K.CO_FT]),
-                penetration=float(co[i, K.CO_DELTA]),
-                penetration_rate=float(co[i, K.CO_DELTA_RATE]),
-                slip_velocity=float(co[i, K.CO_SLIP]),
-                spring=float(co[i, K.CO_SPRING]),
-                position_on_pen=float(co[i, K.CO_S]),
-                angle=float(co[i, K.CO_ALPHA]),
-                angle_rate=float(co[i, K.CO_ALPHA_RATE]),
-                force_x=float(co[i, K.CO_FX]),
-                force_y=float(co[i, K.CO_FY]),
-            )
-
-        contacts = (contact(0), contact(1))
+        # one conversion of each array to Python floats (the same values as float() of each
+        # element; element by element cost most of a sample's Python time)
+        y = self.y.tolist()
+        a = aux.tolist()
+        contacts = tuple(
+            ContactTruth(bool(c[K.CO_ACTIVE]), bool(c[K.CO_STICK]), *_contact_values(c)) for c in co.tolist()
+        )
         return PlantTruth(
-            t_ns=self.t_ns,
-            pen_x=float(y[K.X]),
-            pen_y=float(y[K.Y]),
-            pen_angle=float(y[K.Q]),
-            pen_vx=float(y[K.VX]),
-            pen_vy=float(y[K.VY]),
-            pen_rate=float(y[K.VQ]),
-            pen_accel=float(aux[K.AUX_QACC]),
-            wrist_angle=float(y[K.TH]),
-            finger_upper=float(y[K.RU]),
-            finger_lower=float(y[K.RL]),
-            wrist_rate=float(y[K.VTH]),
-            finger_upper_rate=float(y[K.VRU]),
-            finger_lower_rate=float(y[K.VRL]),
-            wrist_torque=float(aux[K.AUX_TORQUE]),
-            finger_upper_force=float(aux[K.AUX_FU]),
-            finger_lower_force=float(aux[K.AUX_FL]),
-            contacts=contacts,
+            self.steps * self.dt_ns,
+            y[K.X],
+            y[K.Y],
+            y[K.Q],
+            y[K.VX],
+            y[K.VY],
+            y[K.VQ],
+            a[K.AUX_QACC],
+            y[K.TH],
+            y[K.RU],
+            y[K.RL],
+            y[K.VTH],
+            y[K.VRU],
+            y[K.VRL],
+            a[K.AUX_TORQUE],
+            a[K.AUX_FU],
+            a[K.AUX_FL],
+            contacts,  # type: ignore[arg-type]  # two: the kernel's rows of the upper and lower contact
         )
 
     def lost_reason(self) -> str | None:
