@@ -96,6 +96,7 @@ def run(
     record_rate_hz: float | None = 1000.0,
     progress: bool = False,
     *,
+    samples: bool = True,
     controller: Controller | None = None,
     sensors: SensorLayer | None = None,
 ) -> Trajectory:
@@ -112,6 +113,12 @@ def run(
         Rounded to a whole number of physics steps, at most the physics rate.
     progress : bool
         Show a progress bar (tqdm).
+    samples : bool
+        Record every sample's truth, perception, estimate, command and reference (the
+        trajectory's per-sample groups).  False: those groups stay empty (no ``t``, so
+        :meth:`Trajectory.summary` gives no estimator errors) and only the fine rows and the
+        outcome are kept, for a caller that reads nothing else (a sweep's point: a third of
+        its Python time per sample was this recording); the run itself is the same.
     controller : Controller, optional
         A controller object to run instead of the one ``pen_controller.kind`` selects (the
         interface of :class:`pen_controller_node.core.select.Controller`); it is reset first.
@@ -151,6 +158,7 @@ def run(
     roundtrip = wire.estimate_roundtrip
 
     record = TrajectoryBuilder()
+    add = record.add if samples else None
     lost_reason = fault = None
     t_lost = None
     bar = None
@@ -163,7 +171,8 @@ def run(
         perception = sensors.sample(truth)  # 2
         estimate = roundtrip(estimator.update(perception))  # 3
         command = controller.update(perception, estimate, truth.t_ns)  # 4
-        record.add(truth, perception, estimate, command, controller.reference(truth.t_ns * 1e-9))
+        if add is not None:
+            add(truth, perception, estimate, command, controller.reference(truth.t_ns * 1e-9))
         if not schedule.advance_after_sample(lost_reason):
             break
         plant.set_command(command)  # 5
