@@ -264,3 +264,53 @@ def test_free_hand_and_pen_conserve_momentum_and_energy():
         assert momentum(plant.y) == pytest.approx(l0, rel=2e-4)
     assert contacts > 0
     assert energy(plant.y) == pytest.approx(e0, rel=5e-3)
+
+
+def test_truth_reports_each_kernel_output_under_its_own_name():
+    """Plant.truth builds its records positionally from the kernel's arrays: each field must be the
+    column of its name (contacts of the same instant, the state, the applied efforts)."""
+    plant = Plant(CFG)
+    plant.set_command(Command(0.001, -0.2, -0.3, 0))
+    plant.advance(2000)  # in the grasp: both contacts active, forces felt
+    truth = plant.truth()
+    co, aux, y = plant._co_now, plant._aux_now, plant.y
+    columns = {
+        "normal_force": K.CO_FN,
+        "tangential_force": K.CO_FT,
+        "penetration": K.CO_DELTA,
+        "penetration_rate": K.CO_DELTA_RATE,
+        "slip_velocity": K.CO_SLIP,
+        "spring": K.CO_SPRING,
+        "position_on_pen": K.CO_S,
+        "angle": K.CO_ALPHA,
+        "angle_rate": K.CO_ALPHA_RATE,
+        "force_x": K.CO_FX,
+        "force_y": K.CO_FY,
+    }
+    for i, contact in enumerate(truth.contacts):
+        assert contact.active is bool(co[i, K.CO_ACTIVE]) and contact.sticking is bool(co[i, K.CO_STICK])
+        for name, j in columns.items():
+            value = getattr(contact, name)
+            assert type(value) is float and value == co[i, j], name
+    assert truth.contacts[0].active and truth.contacts[1].active
+    state = {
+        "pen_x": y[K.X],
+        "pen_y": y[K.Y],
+        "pen_angle": y[K.Q],
+        "pen_vx": y[K.VX],
+        "pen_vy": y[K.VY],
+        "pen_rate": y[K.VQ],
+        "wrist_angle": y[K.TH],
+        "finger_upper": y[K.RU],
+        "finger_lower": y[K.RL],
+        "wrist_rate": y[K.VTH],
+        "finger_upper_rate": y[K.VRU],
+        "finger_lower_rate": y[K.VRL],
+        "pen_accel": aux[K.AUX_QACC],
+        "wrist_torque": aux[K.AUX_TORQUE],
+        "finger_upper_force": aux[K.AUX_FU],
+        "finger_lower_force": aux[K.AUX_FL],
+    }
+    for name, value in state.items():
+        assert type(getattr(truth, name)) is float and getattr(truth, name) == value, name
+    assert truth.t_ns == 2000 * plant.dt_ns and truth.wrist_torque == 0.001

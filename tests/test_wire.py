@@ -70,3 +70,11 @@ def test_the_reference_goes_on_the_wire_exactly_and_a_bad_one_is_refused():
     msg.velocity, msg.name = [0.0], ["wrist_joint"]
     with pytest.raises(InvalidMessage, match="pen_yaw"):
         reference_from(msg)
+
+
+def test_yaw_roundtrip_is_the_quaternion_and_back_bit_for_bit():
+    # yaw_roundtrip writes out yaw_to_quaternion then quaternion_to_yaw (the graph's two halves)
+    rng = np.random.default_rng(3)
+    yaws = np.concatenate([rng.uniform(-10.0, 10.0, 2000), [0.0, -0.0, np.pi, -np.pi, 1e-300, 7.0 * np.pi]])
+    for yaw in yaws.tolist():
+        assert wire.yaw_roundtrip(yaw).hex() == wire.quaternion_to_yaw(*wire.yaw_to_quaternion(yaw)).hex()

@@ -51,9 +51,15 @@ def quaternion_to_yaw(z: float, w: float) -> float:
 
 
 def yaw_roundtrip(yaw: float) -> float:
-    """``yaw`` as it comes back out of a Pose message."""
-    z, w = yaw_to_quaternion(yaw)
-    return quaternion_to_yaw(z, w)
+    """``yaw`` as it comes back out of a Pose message: :func:`yaw_to_quaternion`, then
+    :func:`quaternion_to_yaw`, the same operations written out (this runs every sample)."""
+    half = 0.5 * float(yaw)
+    out = 2.0 * math.atan2(math.sin(half), math.cos(half))
+    if out > math.pi:
+        out -= 2.0 * math.pi
+    elif out <= -math.pi:
+        out += 2.0 * math.pi
+    return out
 
 
 def estimate_roundtrip(estimate: Estimate) -> Estimate:

@@ -9,6 +9,7 @@ whichever runner produced it.
 from __future__ import annotations
 
 import json
+import operator
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -61,14 +62,13 @@ def columns(rows: list, names: list[str]) -> dict[str, np.ndarray]:
     return out
 
 
-def truth_row(truth: PlantTruth) -> list:
+_truth_top = operator.attrgetter(*_TRUTH_TOP)
+
+
+def truth_row(truth: PlantTruth) -> tuple:
     """The :data:`TRUTH_FIELDS` values of one truth record, in order."""
-    d = truth.__dict__
-    row = [d[n] for n in _TRUTH_TOP]
     cu, cl = truth.contacts
-    row.extend(cu.__dict__.values())
-    row.extend(cl.__dict__.values())
-    return row
+    return _truth_top(truth) + tuple(cu.__dict__.values()) + tuple(cl.__dict__.values())
 
 
 def truth_index(truth_t_ns: np.ndarray, t_ns: np.ndarray) -> np.ndarray:
@@ -236,6 +236,10 @@ class TrajectoryBuilder:
     def __init__(self) -> None:
         self.t: list[float] = []
         self.rows: dict[str, list] = {g: [] for g in GROUPS if g != "fine"}
+        # each group's list, bound once: add runs every sample
+        self._truth, self._perception, self._estimate, self._command, self._reference = (
+            self.rows[g] for g in ("truth", "perception", "estimate", "command", "reference")
+        )
 
     def __len__(self) -> int:
         return len(self.t)
@@ -250,13 +254,13 @@ class TrajectoryBuilder:
     ) -> None:
         """One sample: the truth at t_k, what was perceived and estimated, the command issued, q_r."""
         self.t.append(truth.t_ns * 1e-9)
-        self.rows["truth"].append(truth_row(truth))
-        self.rows["perception"].append(list(perception.__dict__.values()))
-        self.rows["estimate"].append(list(estimate.__dict__.values()))
-        self.rows["command"].append(
-            list(command.__dict__.values()) if command is not None else [float("nan")] * 3 + [-1]
+        self._truth.append(truth_row(truth))
+        self._perception.append(tuple(perception.__dict__.values()))
+        self._estimate.append(tuple(estimate.__dict__.values()))
+        self._command.append(
+            tuple(command.__dict__.values()) if command is not None else (float("nan"),) * 3 + (-1,)
         )
-        self.rows["reference"].append(list(reference))
+        self._reference.append(tuple(reference))
 
     def build(self, fine: dict, config, **outcome) -> Trajectory:
         """The :class:`Trajectory`; ``outcome``: pen_lost, t_lost, lost_reason, fault, wall_s, t_end, meta, timing."""

@@ -197,7 +197,7 @@ class Plant:
             self._aux_now,
             self._P_now,
             self.applied,
-            self.t,
+            self.steps * self.dt_ns * 1e-9,  # self.t, without the two property calls (per sample)
             1,
             self.rec,
             0,
@@ -225,11 +225,19 @@ class Plant:
         :attr:`commands_refused` and the last accepted one is sent again in its
         place, as the graph's ``pen_sim`` does with a refused message.
         """
-        try:
-            check_efforts(command.as_list(), self.effort_limits)
-        except InvalidMessage:
-            self.commands_refused += 1
-            command = self.last_sent.answering(command.t_ns)
+        lim = self.effort_limits
+        if not (
+            abs(command.wrist_torque) <= lim[0]
+            and abs(command.finger_upper_force) <= lim[1]
+            and abs(command.finger_lower_force) <= lim[2]
+        ):
+            # check_efforts's own first test, done here for the common case (finite, within the
+            # limits: NaN fails every comparison); anything else is judged by check_efforts
+            try:
+                check_efforts(command.as_list(), lim)
+            except InvalidMessage:
+                self.commands_refused += 1
+                command = self.last_sent.answering(command.t_ns)
         self.last_sent = command
         applied, _ = self.command_line.send(command)
         self.applied_command = applied
@@ -271,7 +279,7 @@ class Plant:
             self.aux,
             self.P,
             self.applied,
-            self.t,
+            self.steps * self.dt_ns * 1e-9,  # self.t
             n_steps,
             self.rec,
             self.record_every,
@@ -337,8 +345,10 @@ class Plant:
                     f"(docs/model.md, 'Integrator stability')"
                 )
             return why
-        since = self.t - (self.aux[K.AUX_T_LAST_CONTACT] if self.steps else 0.0)
-        if self.steps and since > self.max_no_contact:
+        if not self.steps:
+            return None
+        since = self.steps * self.dt_ns * 1e-9 - float(self.aux[K.AUX_T_LAST_CONTACT])
+        if since > self.max_no_contact:
             return f"no fingertip touched the pen for {since:.3f} s (> {self.max_no_contact:g} s)"
         return None
 
