@@ -7,6 +7,8 @@ cluster start-up and each worker's first import and numba cache load
 included) are printed and reported beside them.
 
     python benchmarks/scale_speed.py [--n 40] [--seed 1] [--set key=value ...] [--serial-only]
+    python benchmarks/scale_speed.py --serial-only --breakdown [--n 8]
+    python benchmarks/scale_speed.py --vs OLD_CHECKOUT [--rounds 3] [--n 8]
 
 Evaluates the N parameter sets of ``candidates_random(N, seed)`` with
 ``evaluate_candidate(base_cfg, params)`` (pen_lab.core.experiments.calibrate) four
@@ -23,6 +25,21 @@ seconds (``time.process_time``): ``evals_per_cpu_s`` and ``cpu_s_per_eval`` are 
 core pays per evaluation, whatever the machine's load (a search of 10 000 sets on two
 cores within an hour needs ``evals_per_cpu_s`` >= 1.4).  ``--serial-only`` stops there.
 
+``--breakdown`` (with ``--serial-only``) times the parts of those serial evaluations
+(``eval_parts.py``: the kernel's physics steps and its zero-step truth evaluation, the
+closed loop's other per-sample Python, each run's set-up and arrays, the points'
+configurations, the rows' metrics, the scoring) and adds them to the JSON as ``parts``
+(CPU seconds per evaluation).  2026-12-23, load 5-8 (CPU seconds per evaluation; before
+this work / after it): kernel steps 0.53 / 0.53, zero-step truth evaluation 0.01 / 0.01,
+the loop's other per-sample Python 0.41 / 0.21, run set-up and arrays 0.08 / 0.02, point
+configurations 0.01 / 0.01, row metrics 0.04 / 0.04.
+
+``--vs OLD_CHECKOUT`` measures this code against another checkout's (e.g. a git worktree
+of the commit before a change) side by side: ``--rounds`` rounds, each running the
+``--serial-only`` evaluations once with each code in turn (a fresh process each, its
+warm-up outside the timing), and prints the ratio old / new of the CPU seconds per
+evaluation per round and their median (``speedup``) beside each side's median.
+
 Last line JSON: n, evals_per_cpu_s, cpu_s_per_eval, local_1_s, local_2_s, dask_1_s, dask_2_s (warm; *_cold_s and *_startup_s too),
 dask_speedup_2_over_1, local_speedup_2_over_1, dask_overhead_1 and dask_overhead_2
 (dask wall / local wall - 1 at the same worker count), identical, the targets
@@ -34,7 +51,11 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import statistics
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 SPEEDUP_TARGET = 1.8
 OVERHEAD_TARGET = 0.10
@@ -80,15 +101,63 @@ def comparable_all(a: dict, b: dict) -> bool:
     return len(a) == len(b) and all(comparable(a[i]) == comparable(b[i]) for i in b)
 
 
+PACKAGES = ("pen_common", "pen_sim_node", "pen_estimator_node", "pen_controller_node", "pen_hand", "pen_lab")
+
+
+def serial_in(checkout: Path, args) -> float:
+    """CPU seconds per evaluation of ``--serial-only`` run on ``checkout``'s code (a fresh process)."""
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(str(checkout / "src" / p) for p in PACKAGES))
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--serial-only", "--n", str(args.n), "--seed", str(args.seed)]
+    for kv in args.set:
+        cmd += ["--set", kv]
+    done = subprocess.run(cmd, env=env, cwd=checkout, capture_output=True, text=True, check=True)
+    return float(json.loads(done.stdout.strip().splitlines()[-1])["cpu_s_per_eval"])
+
+
+def side_by_side(args) -> int:
+    """``--vs``: this checkout against another, in turn, ``--rounds`` times."""
+    new = Path(__file__).resolve().parents[1]
+    old = Path(args.vs).resolve()
+    if not (old / "src" / "pen_hand").is_dir():
+        print(f"--vs {args.vs!r}: not a checkout of this project (no src/pen_hand); allowed: a checkout's top folder")
+        return 2
+    pairs = []
+    for r in range(args.rounds):
+        a, b = serial_in(old, args), serial_in(new, args)
+        pairs.append((a, b))
+        print(f"round {r}: {a:.4f} CPU s per evaluation before, {b:.4f} after: x{a / b:.3f}")
+    ratios = [a / b for a, b in pairs]
+    out = {
+        "n": args.n,
+        "rounds": args.rounds,
+        "cpu_s_per_eval_old": round(statistics.median(a for a, _ in pairs), 4),
+        "cpu_s_per_eval_new": round(statistics.median(b for _, b in pairs), 4),
+        "speedup": round(statistics.median(ratios), 3),
+        "speedup_min": round(min(ratios), 3),
+        "speedup_max": round(max(ratios), 3),
+        "old": str(old),
+        "cores": os.cpu_count() or 1,
+    }
+    print(json.dumps(out))
+    return 0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=40, help="calibration evaluations per backend (default 40)")
     ap.add_argument("--seed", type=int, default=1, help="seed of candidates_random (default 1)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a base parameter")
     ap.add_argument("--serial-only", action="store_true", help="only the in-process CPU seconds per evaluation")
+    ap.add_argument("--breakdown", action="store_true", help="with --serial-only: the parts of an evaluation")
+    ap.add_argument("--vs", metavar="OLD_CHECKOUT", help="measure against another checkout's code, side by side")
+    ap.add_argument("--rounds", type=int, default=3, help="with --vs: rounds of (old, new) (default 3)")
     args = ap.parse_args()
     if args.n < 1:
         ap.error(f"--n = {args.n}: allowed: an integer >= 1")
+    if args.vs:
+        if args.rounds < 1:
+            ap.error(f"--rounds = {args.rounds}: allowed: an integer >= 1")
+        return side_by_side(args)
     from pen_hand.core.threads import SINGLE_THREADED
 
     for key, value in SINGLE_THREADED.items():  # as `pen-hand` does, before numpy is imported
@@ -110,6 +179,15 @@ def main() -> int:
     out: dict = {"n": args.n, "evals_per_cpu_s": round(args.n / cpu, 3), "cpu_s_per_eval": round(cpu / args.n, 4)}
     print(f"serial  : {cpu:7.2f} CPU s for {args.n} evaluations in this process: {args.n / cpu:.3f} per CPU second")
     if args.serial_only:
+        if args.breakdown:
+            from eval_parts import breakdown
+
+            parts = breakdown(tasks, evaluate_candidate)
+            print(f"parts (CPU s per evaluation of {parts['cpu_s_per_eval']:.3f}, timers on):")
+            for name, value in parts["parts"].items():
+                print(f"  {name:22s} {value:7.3f}")
+            print(f"  ({parts['samples']} samples and {parts['steps']} physics steps per evaluation)")
+            out |= {"parts": parts["parts"], "samples": parts["samples"], "steps": parts["steps"]}
         print(json.dumps(out | {"cores": cores}))
         return 0
     backends = {
