@@ -43,9 +43,7 @@ def breakdown(tasks, evaluate) -> dict:
     from pen_sim_node.core import kernel
 
     pc = time.perf_counter
-    acc = dict.fromkeys(
-        ("kernel_steps", "kernel_truth", "loop", "run", "point_config", "row_metrics"), 0.0
-    )
+    acc = dict.fromkeys(("kernel_steps", "kernel_truth", "loop", "run", "point_config", "row_metrics"), 0.0)
     counts = {"samples": 0, "steps": 0}
 
     def timed_advance(advance):

@@ -180,7 +180,7 @@ def main() -> int:
     print(f"serial  : {cpu:7.2f} CPU s for {args.n} evaluations in this process: {args.n / cpu:.3f} per CPU second")
     if args.serial_only:
         if args.breakdown:
-            from eval_parts import breakdown
+            from eval_parts import breakdown  # type: ignore[import-not-found]  # a sibling file (benchmarks/ is no package)
 
             parts = breakdown(tasks, evaluate_candidate)
             print(f"parts (CPU s per evaluation of {parts['cpu_s_per_eval']:.3f}, timers on):")

@@ -257,9 +257,7 @@ class TrajectoryBuilder:
         self._truth.append(truth_row(truth))
         self._perception.append(tuple(perception.__dict__.values()))
         self._estimate.append(tuple(estimate.__dict__.values()))
-        self._command.append(
-            tuple(command.__dict__.values()) if command is not None else (float("nan"),) * 3 + (-1,)
-        )
+        self._command.append(tuple(command.__dict__.values()) if command is not None else (float("nan"),) * 3 + (-1,))
         self._reference.append(tuple(reference))
 
     def build(self, fine: dict, config, **outcome) -> Trajectory:
