@@ -29,10 +29,13 @@ cores within an hour needs ``evals_per_cpu_s`` >= 1.4).  ``--serial-only`` stops
 (``eval_parts.py``: the kernel's physics steps and its zero-step truth evaluation, the
 closed loop's other per-sample Python, each run's set-up and arrays, the points'
 configurations, the rows' metrics, the scoring) and adds them to the JSON as ``parts``
-(CPU seconds per evaluation).  2026-12-23, load 5-8 (CPU seconds per evaluation; before
-this work / after it): kernel steps 0.53 / 0.53, zero-step truth evaluation 0.01 / 0.01,
-the loop's other per-sample Python 0.41 / 0.21, run set-up and arrays 0.08 / 0.02, point
-configurations 0.01 / 0.01, row metrics 0.04 / 0.04.
+(CPU seconds per evaluation).  2026-12-23 19:15-19:27, load 8-9 on the 2 cores, 4 sets
+(8903 samples, 4.44 million physics steps per evaluation), the code before the per-sample
+work / after it: kernel physics steps 0.94 / 0.94, the zero-step truth evaluation 0.02 /
+0.01, the loop's other per-sample Python 0.46 / 0.29, run set-up and arrays 0.08 / 0.02,
+point configurations 0.01 / 0.01, row metrics 0.06 / 0.05, the rest 0.002.  What is left is
+the kernel's: no Python cut brings an evaluation below its physics steps (about 0.5 CPU s
+on a quiet machine; the load stretches them most).
 
 ``--vs OLD_CHECKOUT`` measures this code against another checkout's (e.g. a git worktree
 of the commit before a change) side by side: ``--rounds`` rounds, each running the
@@ -43,7 +46,10 @@ evaluation per round and their median (``speedup``) beside each side's median.
 Last line JSON: n, evals_per_cpu_s, cpu_s_per_eval, local_1_s, local_2_s, dask_1_s, dask_2_s (warm; *_cold_s and *_startup_s too),
 dask_speedup_2_over_1, local_speedup_2_over_1, dask_overhead_1 and dask_overhead_2
 (dask wall / local wall - 1 at the same worker count), identical, the targets
-(speedup >= 1.8, overhead <= 0.10), ok, cores.
+(speedup >= 1.8, overhead <= 0.10), ok, cores; with --serial-only only n, evals_per_cpu_s,
+cpu_s_per_eval, cores (and parts, samples, steps with --breakdown); with --vs: n, rounds,
+cpu_s_per_eval_old, cpu_s_per_eval_new, speedup (median of the rounds' old / new),
+speedup_min, speedup_max, old, cores.
 """
 
 from __future__ import annotations
