@@ -38,10 +38,11 @@ the kernel's: no Python cut brings an evaluation below its physics steps (about 
 on a quiet machine; the load stretches them most).
 
 ``--vs OLD_CHECKOUT`` measures this code against another checkout's (e.g. a git worktree
-of the commit before a change) side by side: ``--rounds`` rounds, each running the
-``--serial-only`` evaluations once with each code in turn (a fresh process each, its
-warm-up outside the timing), and prints the ratio old / new of the CPU seconds per
-evaluation per round and their median (``speedup``) beside each side's median.
+of the commit before a change) side by side: one process on each code (imports and warm-up
+outside the timing) evaluates the same N sets, each set by both in turn (which goes first
+alternates), ``--rounds`` times; it prints the ratio old / new of the CPU seconds per
+evaluation of each round, their median (``speedup``), and whether the two codes' results
+were identical set by set (exit 1 if not).
 
 Last line JSON: n, evals_per_cpu_s, cpu_s_per_eval, local_1_s, local_2_s, dask_1_s, dask_2_s (warm; *_cold_s and *_startup_s too),
 dask_speedup_2_over_1, local_speedup_2_over_1, dask_overhead_1 and dask_overhead_2
@@ -49,7 +50,7 @@ dask_speedup_2_over_1, local_speedup_2_over_1, dask_overhead_1 and dask_overhead
 (speedup >= 1.8, overhead <= 0.10), ok, cores; with --serial-only only n, evals_per_cpu_s,
 cpu_s_per_eval, cores (and parts, samples, steps with --breakdown); with --vs: n, rounds,
 cpu_s_per_eval_old, cpu_s_per_eval_new, speedup (median of the rounds' old / new),
-speedup_min, speedup_max, old, cores.
+speedup_min, speedup_max, identical, old, cores.
 """
 
 from __future__ import annotations
@@ -110,28 +111,66 @@ def comparable_all(a: dict, b: dict) -> bool:
 PACKAGES = ("pen_common", "pen_sim_node", "pen_estimator_node", "pen_controller_node", "pen_hand", "pen_lab")
 
 
-def serial_in(checkout: Path, args) -> float:
-    """CPU seconds per evaluation of ``--serial-only`` run on ``checkout``'s code (a fresh process)."""
+def start_worker(checkout: Path, args) -> subprocess.Popen:
+    """This script in ``--worker`` mode on ``checkout``'s code: it evaluates the sets it is sent."""
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(str(checkout / "src" / p) for p in PACKAGES))
-    cmd = [sys.executable, str(Path(__file__).resolve()), "--serial-only", "--n", str(args.n), "--seed", str(args.seed)]
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", "--n", str(args.n), "--seed", str(args.seed)]
     for kv in args.set:
         cmd += ["--set", kv]
-    done = subprocess.run(cmd, env=env, cwd=checkout, capture_output=True, text=True, check=True)
-    return float(json.loads(done.stdout.strip().splitlines()[-1])["cpu_s_per_eval"])
+    proc = subprocess.Popen(cmd, env=env, cwd=checkout, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    assert proc.stdout is not None
+    while proc.stdout.readline().strip() != "ready":  # after its imports and warm-up
+        if proc.poll() is not None:
+            raise RuntimeError(f"the worker on {checkout} ended before it was ready")
+    return proc
+
+
+def ask(proc: subprocess.Popen, i: int) -> dict:
+    """Set ``i`` evaluated by a worker: its CPU seconds and its result as exact text."""
+    assert proc.stdin is not None and proc.stdout is not None
+    proc.stdin.write(f"{i}\n")
+    proc.stdin.flush()
+    return json.loads(proc.stdout.readline())
+
+
+def worker(tasks, evaluate) -> int:
+    """``--worker``: evaluate the set of each index read from stdin, answer one JSON line each."""
+    print("ready", flush=True)
+    for line in sys.stdin:
+        c0 = time.process_time()
+        result = evaluate(*tasks[int(line)])
+        cpu = time.process_time() - c0
+        print(json.dumps({"cpu_s": cpu, "result": comparable(result)}), flush=True)
+    return 0
 
 
 def side_by_side(args) -> int:
-    """``--vs``: this checkout against another, in turn, ``--rounds`` times."""
+    """``--vs``: this checkout against another, each set evaluated by both in turn, ``--rounds`` times."""
     new = Path(__file__).resolve().parents[1]
     old = Path(args.vs).resolve()
     if not (old / "src" / "pen_hand").is_dir():
         print(f"--vs {args.vs!r}: not a checkout of this project (no src/pen_hand); allowed: a checkout's top folder")
         return 2
+    procs = {"old": start_worker(old, args), "new": start_worker(new, args)}
     pairs = []
-    for r in range(args.rounds):
-        a, b = serial_in(old, args), serial_in(new, args)
-        pairs.append((a, b))
-        print(f"round {r}: {a:.4f} CPU s per evaluation before, {b:.4f} after: x{a / b:.3f}")
+    identical = True
+    try:
+        for r in range(args.rounds):
+            cpu = {"old": 0.0, "new": 0.0}
+            for i in range(args.n):
+                # each set by both codes one after the other, the first in turn: the machine's load is shared
+                answers = {
+                    side: ask(procs[side], i) for side in (("old", "new") if (i + r) % 2 == 0 else ("new", "old"))
+                }
+                identical &= answers["old"]["result"] == answers["new"]["result"]
+                for side, a in answers.items():
+                    cpu[side] += a["cpu_s"]
+            a, b = cpu["old"] / args.n, cpu["new"] / args.n
+            pairs.append((a, b))
+            print(f"round {r}: {a:.4f} CPU s per evaluation before, {b:.4f} after: x{a / b:.3f}")
+    finally:
+        for proc in procs.values():
+            proc.communicate(timeout=60)  # stdin closed: the worker's loop ends
     ratios = [a / b for a, b in pairs]
     out = {
         "n": args.n,
@@ -141,11 +180,13 @@ def side_by_side(args) -> int:
         "speedup": round(statistics.median(ratios), 3),
         "speedup_min": round(min(ratios), 3),
         "speedup_max": round(max(ratios), 3),
+        "identical": identical,
         "old": str(old),
         "cores": os.cpu_count() or 1,
     }
+    print(f"results identical, set by set: {'yes' if identical else 'NO'}")
     print(json.dumps(out))
-    return 0
+    return 0 if identical else 1
 
 
 def main() -> int:
@@ -157,6 +198,7 @@ def main() -> int:
     ap.add_argument("--breakdown", action="store_true", help="with --serial-only: the parts of an evaluation")
     ap.add_argument("--vs", metavar="OLD_CHECKOUT", help="measure against another checkout's code, side by side")
     ap.add_argument("--rounds", type=int, default=3, help="with --vs: rounds of (old, new) (default 3)")
+    ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)  # --vs's evaluating process
     args = ap.parse_args()
     if args.n < 1:
         ap.error(f"--n = {args.n}: allowed: an integer >= 1")
@@ -179,6 +221,8 @@ def main() -> int:
     run(cfg, duration=0.05)  # compile / fill the numba cache once, outside the timings
     print(f"warm-up: {time.perf_counter() - t0:.2f} s")
     tasks = [(cfg, params) for _cid, params in candidates_random(args.n, args.seed)]
+    if args.worker:
+        return worker(tasks, evaluate_candidate)
     c0 = time.process_time()
     serial = {i: evaluate_candidate(*task) for i, task in enumerate(tasks)}
     cpu = time.process_time() - c0
