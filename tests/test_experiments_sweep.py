@@ -221,3 +221,20 @@ def test_cli_bad_input_exit_code(tmp_path, capsys):
     assert main(["sweep", "--out", str(out), "--amplitude", "-1"]) == 2
     assert "amplitude" in capsys.readouterr().err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("record_rate_hz", [1000.0, 1.0])
+def test_a_point_without_its_samples_gives_the_row_a_full_run_gives(cfg, record_rate_hz):
+    """simulate_point runs without recording the per-sample groups (its row reads the fine rows
+    and the outcome); its row is the one of a run that records everything, number for number,
+    also when the run writes no fine row at all (1 Hz over 0.4 s: the row then reads the truth)."""
+    from pen_hand.core.inprocess import run
+    from pen_lab.core.experiments.sweep_point import point_row, simulate_point
+    from pen_lab.core.experiments.sweep_spec import point_config
+
+    spec = SweepSpec(omegas=(19.0,), duration=0.4, record_rate_hz=record_rate_hz)
+    row = simulate_point(cfg, spec, 19.0)
+    pcfg = point_config(cfg, spec, 19.0)
+    full = point_row(run(pcfg, duration=0.4, record_rate_hz=record_rate_hz), spec, 19.0, pcfg, 0.0)
+    as_text = lambda r: json.dumps({k: v for k, v in r.items() if k != "wall_s"}, sort_keys=True, default=repr)  # noqa: E731
+    assert as_text(row) == as_text(full)

@@ -96,8 +96,8 @@ def simulate_point(cfg, spec: SweepSpec, omega: float) -> dict:
     # the row reads the fine rows and the outcome only (evaluate), so the per-sample groups are not recorded
     traj = run(pcfg, duration=duration, record_rate_hz=spec.record_rate_hz, progress=False, samples=False)
     if not len(traj.fine.get("t", ())):
-        # no fine row at all (a fault within the first record period): the row reads the
-        # sample-rate truth instead (traces.fine_of), so the run is repeated with its samples
+        # no fine row at all (a run that ended within its first record period): the row reads
+        # the sample-rate truth instead (traces.fine_of), so the run is repeated with its samples
         traj = run(pcfg, duration=duration, record_rate_hz=spec.record_rate_hz, progress=False)
     return point_row(traj, spec, omega, pcfg, time.perf_counter() - t0)
 
