@@ -47,11 +47,11 @@ def breakdown(tasks, evaluate) -> dict:
     counts = {"samples": 0, "steps": 0}
 
     def timed_advance(advance):
-        def call(y, cm, co, aux, P, cmd, t, n, rec, rec_every, rec_row, work):
+        def call(*args):
             t0 = pc()
-            out = advance(y, cm, co, aux, P, cmd, t, n, rec, rec_every, rec_row, work)
+            out = advance(*args)
             dt = pc() - t0
-            if P[kernel.P_DT] == 0.0:  # Plant.truth's zero-step evaluation
+            if args[4][kernel.P_DT] == 0.0:  # the parameters P with a zero step: Plant.truth's evaluation
                 acc["kernel_truth"] += dt
                 counts["samples"] += 1
             else:
