@@ -155,6 +155,12 @@ WORK_SHAPE = (4, max(NSTATE, 2 * NCM, 2 * NCO))
 #: argument.  ``_nrt`` is numba's own (private) option, hence numba is pinned; if a numba
 #: release drops it, remove it here: the kernel runs the same, slower.
 JIT: dict[str, Any] = {"cache": True, "error_model": "numpy", "_nrt": False}
+#: compile options of the helpers of the per-step path: numba compiles each once, as a function
+#: of its own, and LLVM inlines it into its callers (``forceinline``: LLVM's ``alwaysinline``),
+#: so the step runs as fast as with numba's own inlining (``inline="always"``), which copied and
+#: typed each helper's IR again at every call site, nested: 22 of the 25 s of CPU the kernel's
+#: cold compile took (``benchmarks/compile_speed.py``).  Like ``_nrt``, a numba option (pinned).
+INLINE: dict[str, Any] = {**JIT, "forceinline": True}
 
 
 @njit(**JIT)
@@ -166,7 +172,7 @@ def normal_stiffness(delta_rate, approach, k, eps, beta):
     return k * one * math.exp(beta / one * (delta_rate + eps * approach) / approach)
 
 
-@njit(inline="always", **JIT)
+@njit(**INLINE)
 def normal_force(delta, delta_rate, approach, P):
     """F_n = K(δ̇) δ^a of eqs 2.1-2.2 (the magnitude, δ ≥ 0)."""
     kk = normal_stiffness(delta_rate, approach, P[P_K], P[P_EPS], P[P_BETA])
@@ -175,7 +181,7 @@ def normal_force(delta, delta_rate, approach, P):
     return kk * (delta * math.sqrt(delta) if a == 1.5 else delta**a)
 
 
-@njit(inline="always", **JIT)
+@njit(**INLINE)
 def adhesion_exponent(spring, slip, P):
     """η tanh(γ s_x) v_x of eq 2.3, bounded by ±``P_EXPMAX`` [A-exp-bound]; and its d/ds_x."""
     th = math.tanh(P[P_GAMMA] * spring)
@@ -188,7 +194,7 @@ def adhesion_exponent(spring, slip, P):
     return e, P[P_ETA] * P[P_GAMMA] * (1.0 - th * th) * slip
 
 
-@njit(inline="always", **JIT)
+@njit(**INLINE)
 def adhesion_force(spring, slip, P):
     """F_t,s = −K_s s_x exp(η tanh(γ s_x) v_x), eq 2.3."""
     e, _ = adhesion_exponent(spring, slip, P)
@@ -221,7 +227,7 @@ def stick_extension(force, slip, P):
     return s
 
 
-@njit(inline="always", **JIT)
+@njit(**INLINE)
 def tip_motion(y, lower, cth, sth):
     """Centre (c_x, c_y) and velocity of the upper (``lower`` false) or lower fingertip in frame 0.
 
@@ -242,7 +248,7 @@ def tip_motion(y, lower, cth, sth):
     )
 
 
-@njit(inline="always", **JIT)
+@njit(**INLINE)
 def contact_geometry(cx, cy, cvx, cvy, y, P, cq, sq):
     """The pen's outline against one fingertip circle (centre c, velocity ċ, radius d).
 
@@ -294,7 +300,7 @@ def contact_geometry(cx, cy, cvx, cvy, y, P, cq, sq):
     return delta, wx * mx + wy * my, wx * tx + wy * ty, s, sigma, mx, my, tx, ty, pcx, pcy
 
 
-@njit(inline="always", **JIT)
+@njit(**INLINE)
 def _contact(i, cx, cy, cvx, cvy, y, cm, co, P, cq, sq, cth, sth, h):
     """One fingertip (centre cx, cy; velocity cvx, cvy) against the pen, at the state ``y``.
 
@@ -430,7 +436,7 @@ def _contact(i, cx, cy, cvx, cvy, y, cm, co, P, cq, sq, cth, sth, h):
     return fx, fy, torque
 
 
-@njit(inline="always", **JIT)
+@njit(**INLINE)
 def _evaluate(y, cm, co, aux, P, cmd, t, h):
     """Contact forces and accelerations at the state ``y`` (time ``t``), the end of a
     (sub)step of length ``h`` over which the sticking contacts' springs advance (0: none).
@@ -444,10 +450,17 @@ def _evaluate(y, cm, co, aux, P, cmd, t, h):
     mf, i_f, ib = P[P_FIN_M], P[P_FIN_I], P[P_BASE_I]
     cth, sth = math.cos(y[TH]), math.sin(y[TH])
     cq, sq = math.cos(y[Q]), math.sin(y[Q])
-    cux, cuy, vux, vuy = tip_motion(y, False, cth, sth)
-    clx, cly, vlx, vly = tip_motion(y, True, cth, sth)
-    fux, fuy, tqu = _contact(0, cux, cuy, vux, vuy, y, cm, co, P, cq, sq, cth, sth, h)
-    flx, fly, tql = _contact(1, clx, cly, vlx, vly, y, cm, co, P, cq, sq, cth, sth, h)
+    fux = fuy = tqu = flx = fly = tql = 0.0
+    # a loop over the two fingers (the upper first), not two calls with the literals 0 and 1:
+    # the contact is compiled once (a literal argument compiles a specialisation of its own)
+    for i in range(2):
+        lower = i == 1
+        cx, cy, cvx, cvy = tip_motion(y, lower, cth, sth)
+        fx, fy, tq = _contact(i, cx, cy, cvx, cvy, y, cm, co, P, cq, sq, cth, sth, h)
+        if lower:
+            flx, fly, tql = fx, fy, tq
+        else:
+            fux, fuy, tqu = fx, fy, tq
     if co[0, CO_ACTIVE] != 0.0 or co[1, CO_ACTIVE] != 0.0:
         aux[AUX_T_LAST_CONTACT] = t
     ax = (fux + flx) / mp
@@ -485,15 +498,7 @@ def _evaluate(y, cm, co, aux, P, cmd, t, h):
     return ax, ay, aq, ath, aru, arl
 
 
-@njit(**JIT)
-def _evaluate_called(y, cm, co, aux, P, cmd, t, h):
-    """:func:`_evaluate` as a call (not inlined), for :func:`advance`'s rare evaluations (its start
-    and after a located event): inlined at all three sites, its body was compiled three times
-    (most of the kernel's compile time); inlined at the per-step one only, the step stays as fast."""
-    return _evaluate(y, cm, co, aux, P, cmd, t, h)
-
-
-@njit(inline="always", **JIT)
+@njit(**INLINE)
 def _substep(y, acc, h):
     """Semi-implicit Euler over ``h`` with the accelerations ``acc`` (a 6-tuple) of the start state."""
     y[VX] += acc[0] * h
@@ -617,7 +622,7 @@ def _locate(y0, cm0, co0, acc, h, P, ytmp):
     return best
 
 
-@njit(inline="always", **JIT)
+@njit(**INLINE)
 def _copy_state(y, cm, co, y_to, cm_to, co_to):
     """Copy the state, contact memory and outputs; element by element, which numba compiles
     to straight stores (slice assignments were measurably slower in this
@@ -634,6 +639,10 @@ def _copy_state(y, cm, co, y_to, cm_to, co_to):
 @njit(**JIT)
 def _switches(cm):
     return cm[0, CM_SWITCHES] + cm[1, CM_SWITCHES]
+
+
+#: what the force evaluation at the head of :func:`advance`'s loop follows
+_AT_START, _AFTER_STEP, _AFTER_EVENT = 0, 1, 2
 
 
 @njit(**JIT)
@@ -657,48 +666,63 @@ def advance(y, cm, co, aux, P, cmd, t0, n_steps, rec, rec_every, rec_row, work):
     ytmp = work[1, :NSTATE]
     cm0 = work[2, : 2 * NCM].reshape((2, NCM))
     co0 = work[3, : 2 * NCO].reshape((2, NCO))
-    # forces at the current state (its mode switches applied)
-    acc = _evaluate_called(y, cm, co, aux, P, cmd, t0, 0.0)
-    acc0 = acc
-    for k in range(n_steps):
-        t = t0 + k * dt
-        h_left = dt
-        events = 0
-        while True:
-            if locate:
-                _copy_state(y, cm, co, y0, cm0, co0)
-                acc0 = acc
-                before = _switches(cm)
-            _substep(y, acc, h_left)
-            t_end = t + dt
-            acc = _evaluate(y, cm, co, aux, P, cmd, t_end, h_left)
-            if not locate or h_left <= 0.0 or events >= MAX_EVENTS_PER_STEP or _switches(cm) == before:
-                break
-            # a mode switch at the end of the (sub)step: locate it inside and restart there
-            h_event = _locate(y0, cm0, co0, acc0, h_left, P, ytmp)
-            if h_event < 0.0 or h_event >= h_left:
-                break  # found at the end itself (or not found): the end state stands
-            _copy_state(y0, cm0, co0, y, cm, co)
-            _substep(y, acc0, h_event)
-            h_left -= h_event
-            acc = _evaluate_called(y, cm, co, aux, P, cmd, t_end - h_left, h_event)
-            events += 1
-        for j in range(NSTATE):
-            if not math.isfinite(y[j]):
-                return STATUS_NONFINITE, k, row
-        if rec_every > 0 and (k + 1) % rec_every == 0 and row < rec.shape[0]:
-            rec[row, 0] = t + dt
+    # One call of _evaluate, at the head of this loop, so that its body is inlined (and
+    # optimised) once: the forces at the start state (``phase`` _AT_START), at the end of
+    # each (sub)step (_AFTER_STEP) and after a located event (_AFTER_EVENT).  The operations
+    # are those of the plain nesting (for each step, sub-steps until no event is located
+    # inside; an evaluation before the loop and one after each event), in the same order.
+    phase = _AT_START
+    t_eval, h_eval = t0, 0.0
+    k = -1  # the step under way
+    t, t_end, h_left, events = t0, t0, dt, 0
+    acc0 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    while True:
+        acc = _evaluate(y, cm, co, aux, P, cmd, t_eval, h_eval)
+        if phase == _AFTER_STEP:
+            if not (not locate or h_left <= 0.0 or events >= MAX_EVENTS_PER_STEP or _switches(cm) == before):
+                # a mode switch at the end of the (sub)step: locate it inside and restart there
+                h_event = _locate(y0, cm0, co0, acc0, h_left, P, ytmp)
+                if not (h_event < 0.0 or h_event >= h_left):
+                    _copy_state(y0, cm0, co0, y, cm, co)
+                    _substep(y, acc0, h_event)
+                    h_left -= h_event
+                    t_eval, h_eval = t_end - h_left, h_event
+                    phase = _AFTER_EVENT
+                    continue
+                # found at the end itself (or not found): the end state stands
+            # the step is done
             for j in range(NSTATE):
-                rec[row, 1 + j] = y[j]
-            for i in range(2):
-                b = 1 + NSTATE + 5 * i
-                rec[row, b] = co[i, CO_ACTIVE]
-                rec[row, b + 1] = co[i, CO_STICK]
-                rec[row, b + 2] = co[i, CO_FN]
-                rec[row, b + 3] = co[i, CO_FT]
-                rec[row, b + 4] = co[i, CO_DELTA]
-            row += 1
-    return STATUS_OK, n_steps, row
+                if not math.isfinite(y[j]):
+                    return STATUS_NONFINITE, k, row
+            if rec_every > 0 and (k + 1) % rec_every == 0 and row < rec.shape[0]:
+                rec[row, 0] = t + dt
+                for j in range(NSTATE):
+                    rec[row, 1 + j] = y[j]
+                for i in range(2):
+                    b = 1 + NSTATE + 5 * i
+                    rec[row, b] = co[i, CO_ACTIVE]
+                    rec[row, b + 1] = co[i, CO_STICK]
+                    rec[row, b + 2] = co[i, CO_FN]
+                    rec[row, b + 3] = co[i, CO_FT]
+                    rec[row, b + 4] = co[i, CO_DELTA]
+                row += 1
+        if phase == _AFTER_EVENT:
+            events += 1  # the rest of the step, from the event
+        else:
+            k += 1  # the next step
+            if k >= n_steps:
+                return STATUS_OK, n_steps, row
+            t = t0 + k * dt
+            h_left = dt
+            events = 0
+        if locate:
+            _copy_state(y, cm, co, y0, cm0, co0)
+            acc0 = acc
+            before = _switches(cm)
+        _substep(y, acc, h_left)
+        t_end = t + dt
+        t_eval, h_eval = t_end, h_left
+        phase = _AFTER_STEP
 
 
 def new_arrays():
