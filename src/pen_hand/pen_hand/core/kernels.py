@@ -1,12 +1,13 @@
 """Compile and cache every numba kernel of the nodes: ``python -m pen_hand.core.kernels`` (``make venv``).
 
 A node loads its kernels before it joins the graph (:mod:`pen_common.core.jit_warmup`); from
-numba's cache that takes ~0.2 s, from a cold cache it compiles (the plant alone: 36 s of CPU,
-55-100 s of wall time at load 5-8), which the first ``make run`` on a fresh clone paid inside
-its start-up.  This fills the cache with the very functions the nodes call (the same source
-files, hence the same cache entries; the same argument types, hence the same signatures),
-with a progress line per kernel.  The cache is in ``__pycache__`` beside each source, or under
-``$NUMBA_CACHE_DIR`` when set (then set it alike for the runs).  No rclpy.
+numba's cache that takes ~0.2 s, from a cold cache it compiles (all of them: about 7 s of CPU,
+``benchmarks/compile_speed.py``; more wall time on a busy machine), which the first ``make run``
+on a fresh clone paid inside its start-up.  This fills the cache with the very functions the
+nodes call (the same source files, hence the same cache entries; the same argument types, hence
+the same signatures: one each, so a first run compiles nothing), with a progress line per
+kernel.  The cache is in ``__pycache__`` beside each source, or under ``$NUMBA_CACHE_DIR`` when
+set (then set it alike for the runs).  No rclpy.
 """
 
 from __future__ import annotations
@@ -44,10 +45,11 @@ def warm_all(say: Callable[[str], None] = print) -> float:
     say(f"numba kernels: compiling or loading {len(KERNELS)} (cache: {cache_location()})")
     t_all = time.monotonic()
     for i, (what, warm) in enumerate(KERNELS, 1):
-        t0 = time.monotonic()
+        t0, cpu0 = time.monotonic(), time.process_time()
         say(f"numba kernels: [{i}/{len(KERNELS)}] {what} ...")
         warm()
-        say(f"numba kernels: [{i}/{len(KERNELS)}] done in {time.monotonic() - t0:.1f} s")
+        took, cpu = time.monotonic() - t0, time.process_time() - cpu0
+        say(f"numba kernels: [{i}/{len(KERNELS)}] done in {took:.1f} s ({cpu:.1f} s of CPU)")
     return time.monotonic() - t_all
 
 

@@ -155,15 +155,21 @@ WORK_SHAPE = (4, max(NSTATE, 2 * NCM, 2 * NCO))
 #: argument.  ``_nrt`` is numba's own (private) option, hence numba is pinned; if a numba
 #: release drops it, remove it here: the kernel runs the same, slower.
 JIT: dict[str, Any] = {"cache": True, "error_model": "numpy", "_nrt": False}
+#: compile options of the functions only compiled code calls: no Python entry point (wrappers)
+#: and no cache entry of their own (the cache entry of :func:`advance`, the kernel's entry,
+#: holds their machine code); 1.3 of the kernel's 7 s of cold-compile CPU
+CALLEE: dict[str, Any] = {**JIT, "cache": False, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
 #: compile options of the helpers of the per-step path: numba compiles each once, as a function
 #: of its own, and LLVM inlines it into its callers (``forceinline``: LLVM's ``alwaysinline``),
 #: so the step runs as fast as with numba's own inlining (``inline="always"``), which copied and
 #: typed each helper's IR again at every call site, nested: 22 of the 25 s of CPU the kernel's
-#: cold compile took (``benchmarks/compile_speed.py``).  Like ``_nrt``, a numba option (pinned).
-INLINE: dict[str, Any] = {**JIT, "forceinline": True}
+#: cold compile took (``benchmarks/compile_speed.py``).  Like ``_nrt``, numba's options (pinned).
+INLINE: dict[str, Any] = {**CALLEE, "forceinline": True}
+#: :data:`INLINE` for a helper the tests also call from Python
+INLINE_CALLABLE: dict[str, Any] = {**JIT, "forceinline": True}
 
 
-@njit(**JIT)
+@njit(**CALLEE)
 def normal_stiffness(delta_rate, approach, k, eps, beta):
     """K(δ̇) of eq 2.2 (Hunt-Crossley type); ``approach`` is δ̇₋ > 0."""
     if delta_rate >= -eps * approach:
@@ -194,7 +200,7 @@ def adhesion_exponent(spring, slip, P):
     return e, P[P_ETA] * P[P_GAMMA] * (1.0 - th * th) * slip
 
 
-@njit(**INLINE)
+@njit(**INLINE_CALLABLE)
 def adhesion_force(spring, slip, P):
     """F_t,s = −K_s s_x exp(η tanh(γ s_x) v_x), eq 2.3."""
     e, _ = adhesion_exponent(spring, slip, P)
@@ -515,7 +521,7 @@ def _substep(y, acc, h):
     y[RL] += y[VRL] * h
 
 
-@njit(**JIT)
+@njit(**CALLEE)
 def _guard(i, y, cm, co, P, h, kind):
     """Value of contact ``i``'s switching guard at ``y`` (the start state advanced by ``h``),
     modes held as in ``cm``; the switch happens where it turns positive.
@@ -562,7 +568,7 @@ def _guard(i, y, cm, co, P, h, kind):
     return kind, abs(adhesion_force(spring, vx_rel, P)) - P[P_MUS] * fn
 
 
-@njit(**JIT)
+@njit(**CALLEE)
 def _advanced(y0, acc, h, out):
     """``out`` = the state ``y0`` advanced by one semi-implicit Euler sub-step ``h``."""
     for j in range(NSTATE):
@@ -570,7 +576,7 @@ def _advanced(y0, acc, h, out):
     _substep(out, acc, h)
 
 
-@njit(**JIT)
+@njit(**CALLEE)
 def _locate(y0, cm0, co0, acc, h, P, ytmp):
     """Earliest instant in (0, h] where a contact's guard turns positive, modes held.
 
@@ -636,7 +642,7 @@ def _copy_state(y, cm, co, y_to, cm_to, co_to):
             co_to[i, j] = co[i, j]
 
 
-@njit(**JIT)
+@njit(**CALLEE)
 def _switches(cm):
     return cm[0, CM_SWITCHES] + cm[1, CM_SWITCHES]
 
