@@ -59,7 +59,7 @@ $(STAMP): requirements.txt $(SETUP_FILES) $(TF2_FILES)
 	       && cmake --install $(TF2_BUILD); } >$(TF2_BUILD).log 2>&1; then \
 	  tail -n 40 $(TF2_BUILD).log >&2; echo "make venv: building tf2_msgs failed (all of it: $(TF2_BUILD).log)" >&2; exit 1; fi; \
 	$(VPY) -c "import tf2_msgs.msg"; \
-	: "make venv: compiling the nodes' numba kernels into their cache (~40 s of CPU once; a node would otherwise compile them at its first start)"; \
+	: "make venv: compiling the nodes' numba kernels into their cache (~10 s of CPU once; a node would otherwise compile them at its first start)"; \
 	$(VPY) -m pen_hand.core.kernels; \
 	touch $@
 

@@ -2,8 +2,8 @@
 
 numba's cache (``cache=True``) is filled by ``make venv`` (:mod:`pen_hand.core.kernels`); a node
 then loads its kernels in about 0.2 s.  On a cold cache (a fresh ``$NUMBA_CACHE_DIR``, a kernel
-source changed since the set-up, another Python) the first load compiles: 36 s of CPU for the
-plant, a minute or more of wall time on a busy machine.  That happens here, before the node says
+source changed since the set-up, another Python) the first load compiles: 6-10 s of CPU for the
+plant (``benchmarks/compile_speed.py``), tens of seconds of wall time on a busy machine.  That happens here, before the node says
 "imported" at the orchestrator's start barrier: the node is not yet on the graph, so nothing
 waits for its topics, and it tells the barrier (and its log) that it is compiling, so the
 orchestrator keeps waiting while the compile uses CPU (:mod:`pen_hand.ros.barrier`).  No rclpy.
@@ -73,7 +73,7 @@ def warm_up(
         announced.set()
         log(
             f"{name}: compiling its numba kernels (a cold cache: {cache_location()}); "
-            "once, tens of seconds of CPU, then cached"
+            "once, some seconds of CPU, then cached"
         )
         if barrier_fd is not None:
             try:

@@ -11,7 +11,7 @@ the orchestrator writes "go" to all of them
 comparison).  No rclpy at import time.
 
 A node loads its numba kernels before it says "imported"; on a cold cache that is a compile of
-a minute or more on a busy machine, which the node announces with a "compiling" line on the same
+tens of seconds on a busy machine, which the node announces with a "compiling" line on the same
 pipe (:mod:`pen_common.core.jit_warmup`).  The start-up limit (:func:`startup_timeout_s`,
 ``$PEN_HAND_STARTUP_TIMEOUT``) does not end a compile that makes progress: past it, a compiling
 node is waited for as long as its CPU time grows (``/proc/PID/stat``), up to

@@ -157,13 +157,14 @@ WORK_SHAPE = (4, max(NSTATE, 2 * NCM, 2 * NCO))
 JIT: dict[str, Any] = {"cache": True, "error_model": "numpy", "_nrt": False}
 #: compile options of the functions only compiled code calls: no Python entry point (wrappers)
 #: and no cache entry of their own (the cache entry of :func:`advance`, the kernel's entry,
-#: holds their machine code); 1.3 of the kernel's 7 s of cold-compile CPU
+#: holds their machine code); that saves about 1 s of the cold compile's CPU
 CALLEE: dict[str, Any] = {**JIT, "cache": False, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
 #: compile options of the helpers of the per-step path: numba compiles each once, as a function
 #: of its own, and LLVM inlines it into its callers (``forceinline``: LLVM's ``alwaysinline``),
 #: so the step runs as fast as with numba's own inlining (``inline="always"``), which copied and
-#: typed each helper's IR again at every call site, nested: 22 of the 25 s of CPU the kernel's
-#: cold compile took (``benchmarks/compile_speed.py``).  Like ``_nrt``, numba's options (pinned).
+#: typed each helper's IR again at every call site, nested: with it the kernel's cold compile took
+#: 23-25 s of CPU, with this 5-8 s (``benchmarks/compile_speed.py``; docs/results.md, "Search
+#: speed").  Like ``_nrt``, numba's own options (numba is pinned).
 INLINE: dict[str, Any] = {**CALLEE, "forceinline": True}
 #: :data:`INLINE` for a helper the tests also call from Python
 INLINE_CALLABLE: dict[str, Any] = {**JIT, "forceinline": True}
@@ -747,6 +748,6 @@ def warm_up() -> None:
     time and int counts.  numba's cache (``cache=True``, in ``__pycache__`` beside this file or
     under ``$NUMBA_CACHE_DIR``) is keyed by this file's path and those types, so ``make venv``
     calling this fills the cache the node processes then load (0.2 s) instead of compiling
-    (36 s of CPU).  Zero steps: nothing is integrated."""
+    (5-8 s of CPU).  Zero steps: nothing is integrated."""
     y, cm, co, aux = new_arrays()
     advance(y, cm, co, aux, np.zeros(NP), np.zeros(3), 0.0, 0, np.zeros((0, NREC)), 0, 0, new_work())
