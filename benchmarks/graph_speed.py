@@ -49,7 +49,7 @@ STARTUP_TARGET_S = 5.0
 #: the budget's parts, each the sum of the run's own steps (``summary.json``'s ``timing.steps_s``)
 BUDGET_PARTS = {
     "process_start": ("process_start", "node_imports"),
-    "discovery": ("recorder_start", "discovery"),
+    "discovery": ("discovery",),
     "stepping": ("stepping",),
     "drain": ("drain",),
     "stop": ("stop",),

@@ -162,11 +162,11 @@ def test_run_options_are_frozen_keyword_only_and_resolved_before_anything_starts
     opts, cfg = RunOptions(duration=2.0, keep_alive=True, rt_priority=5).resolved(load_config())
     with pytest.raises(dataclasses.FrozenInstanceError):
         opts.realtime = False  # type: ignore[misc]
-    assert opts.realtime and opts.stop_after == 0.0 and opts.priority == 5 and not opts.keep_in_memory
+    assert opts.realtime and opts.stop_after == 0.0 and opts.priority == 5
     assert cfg.get("pen_hand.duration") == 2.0
     lockstep, _ = RunOptions(rt_priority=5, progress=True).resolved(load_config())
     assert lockstep.priority == 0 and lockstep.stop_after == load_config().get("pen_hand.duration")
-    assert lockstep.progress_bar and lockstep.keep_in_memory
+    assert lockstep.progress_bar
     with pytest.raises(ConfigError, match="--network 'moon'"):
         RunOptions(network="moon").resolved(load_config())
     with pytest.raises(ConfigError, match="duration"):

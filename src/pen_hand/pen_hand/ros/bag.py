@@ -345,11 +345,15 @@ def read_messages(bag_path: str | Path):
             yield conn.topic, t, typestore.deserialize_cdr(raw, conn.msgtype)
 
 
-def read_sourced_messages(bag_path: str | Path):
+def read_sourced_messages(bag_path: str | Path, *, receive_times: bool = False, decode=None):
     """(topic, receive time, message, sender) of every message of a bag, in log-time order; ``sender`` is
     None for the topic's expected publisher and the stranger as the recorder named it otherwise (the MCAP
     channel's :data:`SENDER_KEY`; a bag without it, an older one, counts every message as expected).
-    A stranger's message that does not decode is yielded as None: it is counted, never used."""
+    A stranger's message that does not decode is yielded as None: it is counted, never used.
+
+    ``receive_times``: a fifth field, the message's MCAP publish time, where the recorder puts its
+    wall-clock receive time [ns] (the "receive time" of the first is the log time: sim time).
+    ``decode``: the topics whose messages are decoded (None: all); any other's is its CDR bytes."""
     typestore = get_typestore(Stores.ROS2_JAZZY)
     bag_path = Path(bag_path)
     files = sorted(bag_path.glob("*.mcap"))
@@ -361,13 +365,19 @@ def read_sourced_messages(bag_path: str | Path):
                 stranger = channel.metadata.get(SENDER_KEY) == STRANGER
                 who = channel.metadata.get(SENDER_NODE_KEY, "[unnamed]") if stranger else None
                 type_name = schema.name if schema is not None else ""
-                try:
-                    msg = typestore.deserialize_cdr(message.data, type_name)
-                except Exception:
-                    if not stranger:
-                        raise
-                    msg = None
-                yield channel.topic, message.log_time, msg, who
+                if decode is not None and channel.topic not in decode:
+                    msg = None if stranger else message.data
+                else:
+                    try:
+                        msg = typestore.deserialize_cdr(message.data, type_name)
+                    except Exception:
+                        if not stranger:
+                            raise
+                        msg = None
+                if receive_times:
+                    yield channel.topic, message.log_time, msg, who, message.publish_time
+                else:
+                    yield channel.topic, message.log_time, msg, who
 
 
 def bag_wall_ns(bag_path: str | Path) -> tuple[int, int] | None:

@@ -35,7 +35,17 @@ from typing import Final
 
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.enums import CompressionMode
-from rosbags.rosbag2.storage_mcap import Channel, McapWriter, PendingChunk, write_channel, write_string
+from rosbags.rosbag2.storage_mcap import (
+    Channel,
+    McapWriter,
+    PendingChunk,
+    write_channel,
+    write_record,
+    write_string,
+    write_uint16,
+    write_uint32,
+    write_uint64,
+)
 
 __all__ = ["BAG_VERSION", "FLUSH_PERIOD_S", "LOSS_WINDOW_S", "BagWriter"]
 
@@ -140,6 +150,25 @@ class FlushingMcapWriter(McapWriter):
         self.channel_stats[connection.id] = 0
         write_channel(self.chunk.bio, self.channels[-1], self.schemas)
 
+    def write(self, connection, timestamp: int, data, publish_time: int | None = None) -> None:
+        """rosbags' message record, with the MCAP ``publish_time`` given apart from the log time (rosbags
+        writes the log time into both): the recorder puts its wall-clock receive time there."""
+        self.message_start_time = min(timestamp, self.message_start_time)
+        self.message_end_time = max(timestamp, self.message_end_time)
+        self.channel_stats[connection.id] += 1
+        self.chunk.message_start_time = min(timestamp, self.chunk.message_start_time)
+        self.chunk.message_end_time = max(timestamp, self.chunk.message_end_time)
+        self.chunk.msgs[connection.id].append((timestamp, self.chunk.bio.tell()))
+        rec = BytesIO()
+        write_uint16(rec, connection.id)
+        write_uint32(rec, 0)
+        write_uint64(rec, timestamp)
+        write_uint64(rec, timestamp if publish_time is None else publish_time)
+        rec.write(data)
+        write_record(self.chunk.bio, 0x05, rec)
+        if self.chunk.bio.tell() > 2**20:
+            self.close_chunk()
+
     @property
     def _file(self) -> _ChunkFile:
         return self.bio  # type: ignore[return-value]
@@ -196,6 +225,15 @@ class BagWriter(Writer):
             self.connections = saved
         self.connections.append(connection)
         return connection
+
+    def write_received(self, connection, log_ns: int, receive_ns: int, data: bytes) -> None:
+        """:meth:`write` with the wall-clock receive time [ns] as the message's MCAP ``publish_time``
+        (the log time is sim time): the summary's receive-time figures read it back from the bag."""
+        storage = self._storage
+        storage.write(connection, log_ns, data, publish_time=receive_ns)
+        self.counts[connection.id] += 1
+        self.min_timestamp = min(log_ns, self.min_timestamp)
+        self.max_timestamp = max(log_ns, self.max_timestamp)
 
     @property
     def mcap_path(self) -> Path:

@@ -1,22 +1,27 @@
-"""The life of one node graph: its processes and its recorder, from start to stop.
+"""The life of one node graph: its processes (the recorder one of them), from start to stop.
 
 :class:`Graph` goes through four phases (:class:`Phase`), one method each:
 
-* :meth:`Graph.start` (``starting``): the four node processes behind the start barrier
-  (:mod:`pen_hand.ros.barrier`), then the recorder in this process; until the first
-  ``/clock`` is recorded (:meth:`Graph._starting`: the graph is connected), or the
+* :meth:`Graph.start` (``starting``): the four node processes and the recorder's
+  (:mod:`pen_hand.ros.recorder`, with the nodes' priority) behind the start barrier
+  (:mod:`pen_hand.ros.barrier`); until the recorder has the first ``/clock``
+  (:meth:`Graph._starting`: the graph is connected), or the
   simulator refused to step (its final word before a step), or
   the start-up limit passed (``$PEN_HAND_STARTUP_TIMEOUT``, :func:`~pen_hand.ros.barrier.startup_timeout_s`,
   counted from the barrier's release);
 * :meth:`Graph._stepping`: ``pen_sim`` steps; the watchdog (:mod:`pen_hand.ros.watchdog`)
-  names a stage that stops answering, until the simulator's final word is recorded;
+  names a stage that stops answering, until the simulator's final word (recorded, or its own
+  end-of-run report: :func:`~pen_hand.ros.recorder_link.sim_outcome`);
 * :meth:`Graph._draining`: until the recorder holds every message
   (:func:`~pen_hand.ros.watchdog.end_wait_over`);
-* :meth:`Graph.stop` (``stopping``): every process stopped (SIGINT, then SIGKILL).
+* :meth:`Graph.stop` (``stopping``): the four nodes stopped, then the recorder (SIGINT, then SIGKILL),
+  whose last status is its end-of-recording report.
 
+What the recorder knows reaches this process on a pipe (:class:`~pen_hand.ros.recorder_link.RecorderLink`):
+this process holds no DDS participant and no message.
 :meth:`Graph.live` runs the four and returns :class:`Ended` (failure,
 or interruption; the times in :attr:`Graph.timing`); every phase also watches what may end a run at any time
-(:meth:`Graph._watch`: a signal, a bag that cannot be written, a node that died).
+(:meth:`Graph._watch`: a signal, a bag that cannot be written, a node or the recorder that died).
 
 Why this file is over 300 lines: the four phases share the recorder, the processes and
 the clock of one run; one class with one method per phase reads in the order they happen.
@@ -26,41 +31,35 @@ from __future__ import annotations
 
 import enum
 import os
+import signal
 import sys
 import time
 from dataclasses import dataclass
 from typing import Any
 
-import rclpy
-from rclpy.signals import SignalHandlerOptions
 from tqdm import tqdm
 
 from pen_common.core.params import Config
 from pen_common.ros import graph
-from pen_common.ros.spin import make_executor
 from pen_hand.ros.barrier import STARTUP_TIMEOUT_S, StartBarrier, limit_hint, startup_timeout_s
-from pen_hand.ros.processes import NodeProcesses, node_command, scheduling_policy
-from pen_hand.ros.recorder import Recorder
+from pen_hand.ros.processes import STOP_GRACE_S, NodeProcesses, node_command, recorder_command, scheduling_policy
+from pen_hand.ros.recorder_link import RecorderLink
 from pen_hand.ros.run_failure import RunFailure, recording_stopped
 from pen_hand.ros.run_options import RunOptions
 from pen_hand.ros.run_setup import Interrupts, PreparedRun
-from pen_hand.ros.strangers import StrangerWatch
 from pen_hand.ros.watchdog import Watchdog, end_wait_over, hang_hint, hang_timeout_s
 
-__all__ = ["STARTUP_TIMEOUT_S", "RECORDER_NICE", "SIM_GONE", "Phase", "Ended", "Graph"]
+__all__ = ["STARTUP_TIMEOUT_S", "SIM_GONE", "Phase", "Ended", "Graph"]
 
-#: niceness the orchestrator's process (the recorder) adds to itself in real time
-RECORDER_NICE = 10
-#: the failure when pen_sim ended (code 0: a signal from outside) before its end of the run reached the recorder
-SIM_GONE = "process exited with code 0 before its end of the run reached the recorder"
-#: how often the loop looks at the processes and the recorder's counts [s] (it spins in between)
+#: the failure when pen_sim ended (code 0: a signal from outside) with no end of the run (neither recorded nor
+#: in its own report)
+SIM_GONE = "process exited with code 0 without reporting the end of the run"
+#: how often the loop looks at the processes and the recorder's counts [s] (it reads its status in between)
 CHECK_PERIOD_S = 0.05
-#: how long one spin waits for a message [s]
+#: how long one wait for the recorder's status lasts [s]
 SPIN_TIMEOUT_S = 0.02
 #: how often the nodes' shared-memory files are noted (cleaned if a node is killed) [s]
 SHM_NOTE_PERIOD_S = 0.5
-#: how often the domain is searched for nodes that are not the run's [s]
-STRANGER_PERIOD_S = 1.0
 
 
 class Phase(enum.Enum):
@@ -81,7 +80,7 @@ class Ended:
 
 
 class Graph:
-    """The processes and the recorder of one run (see the module docstring).
+    """The processes of one run, the recorder's among them (see the module docstring).
 
     Parameters
     ----------
@@ -103,25 +102,27 @@ class Graph:
         self.say = run.say
         self.phase = Phase.STARTING
         self.processes = NodeProcesses(run.folder, run.say)
-        self.scheduling: dict[str, str | None] = {}  # per node: the policy it got
+        #: the recorder's process, apart: stopped after the nodes (it records until they are gone)
+        self.recorder_process = NodeProcesses(run.folder, run.say)
+        self.scheduling: dict[str, str | None] = {}  # per node (and the recorder): the policy it got
         self.graph_endpoints: dict = {}
-        self.strangers: StrangerWatch | None = None  # nodes on this run's domain that are not this run's
+        #: nodes on this run's domain that are not this run's (as the recorder saw them), said once each
+        self.foreign_nodes: list[str] = []
         #: ``startup_s`` and ``run_wall_s`` as measured (summary.json)
         self.timing: dict[str, float] = {}
         self.hang_s = hang_timeout_s()  # checked by RunOptions.resolved before anything started
         self.watchdog = Watchdog(timeout=self.hang_s)
-        self.recorder: Recorder | None = None  # start(): the recorder, once the nodes are released
+        self.recorder: RecorderLink | None = None  # start(): the recorder's state, from its process
         self.bar: Any = None  # the progress bar, while stepping (when asked for)
-        self._rclpy_up = False
         self._t_launch = self._t_go = self._started_at = 0.0
         self._end_seen_at: float | None = None
         self._sim_gone = False
-        self._shm_noted = self._strangers_checked = 0.0
+        self._shm_noted = 0.0
 
     @property
     def exit_codes(self) -> dict[str, int | None]:
-        """Exit code per node, once stopped."""
-        return self.processes.exit_codes
+        """Exit code per node (and the recorder's), once stopped."""
+        return {**self.processes.exit_codes, **self.recorder_process.exit_codes}
 
     def __enter__(self) -> Graph:
         return self
@@ -135,10 +136,10 @@ class Graph:
         try:
             self.start()
             handlers = {Phase.STARTING: self._starting, Phase.STEPPING: self._stepping, Phase.DRAINING: self._draining}
-            spin_once = self.executor.spin_once
+            poll = self._recorder().poll
             last_check = 0.0
             while self.phase is not Phase.STOPPING:
-                spin_once(timeout_sec=SPIN_TIMEOUT_S)
+                poll(SPIN_TIMEOUT_S)
                 now = time.monotonic()
                 if now - last_check < CHECK_PERIOD_S:
                     continue
@@ -157,22 +158,27 @@ class Graph:
         return Ended(failure=failure, interrupted=interrupted)
 
     def start(self) -> None:
-        """``starting``: the node processes behind the start barrier, then the recorder in this process."""
+        """``starting``: the node processes and the recorder's, behind the start barrier."""
         self._t_launch = time.monotonic()
         options, env = self.options, self.run.env
         config_path = self.run.folder / "config.yaml"
         barrier = StartBarrier()
-        for node in graph.NODES:
+        self.recorder = link = RecorderLink(self.run.folder)
+        port = None
+        if self.run.bridge is not None:  # the port was checked free; the recorder's process serves it
+            port = self.run.bridge.port
+            self.run.bridge.close()
+        commands = {node: node_command(node, config_path, options.realtime, options.stop_after) for node in graph.NODES}
+        commands[graph.RECORDER] = recorder_command(config_path, port)
+        for node, cmd in commands.items():
             extra_env, fds = barrier.child_side(node)
-            proc = self.processes.start(
-                node,
-                node_command(node, config_path, options.realtime, options.stop_after),
-                {**env, **extra_env},
-                pass_fds=fds,
-                rt_priority=options.priority,
-            )
+            procs = self.processes
+            if node == graph.RECORDER:
+                procs, extra_env, fds = self.recorder_process, {**extra_env, **link.child_env()}, (*fds, link.write_fd)
+            proc = procs.start(node, cmd, {**env, **extra_env}, pass_fds=fds, rt_priority=options.priority)
             self.scheduling[node] = scheduling_policy(proc.pid)
             barrier.spawned(node)
+        link.spawned()
         self.run.mark("spawned")
         if options.priority and any(p != "fifo" for p in self.scheduling.values()):
             print(
@@ -186,32 +192,19 @@ class Graph:
         if barrier.enabled:
             barrier.wait(
                 timeout=startup_timeout_s(),
-                check=self.processes.check,
+                check=self._check_processes,
                 interrupted=lambda: self.interrupts.signal,
-                pids=pids,
+                pids={**pids, graph.RECORDER: self.recorder_process.procs[graph.RECORDER].pid},
                 say=self.say,
             )
-            barrier.release(self.processes.stdins())
+            barrier.release(self.processes.stdins() + self.recorder_process.stdins())
         self._t_go = time.monotonic()  # the graph-connect limit counts from here (a compile may precede it)
         self.run.mark("released")
-        if options.realtime:
-            # the recorder does not gate the loop: on a busy machine it yields to the four nodes
-            # (raising their priority would need privileges; lowering our own does not)
-            try:
-                os.nice(RECORDER_NICE)
-            except OSError:
-                pass
-        rclpy.init(args=[], domain_id=self.run.domain_id, signal_handler_options=SignalHandlerOptions.NO)
-        self._rclpy_up = True
-        # the recorder's own executable's parameters, set explicitly: this bag, and the orchestrator ends the run
-        args = ["--ros-args", "--params-file", str(config_path)]
-        args += ["-p", f"out:={self.run.folder / 'bag'}", "-p", "stop_at_end:=false"]
-        self.recorder = Recorder(keep=options.keep_in_memory, quiet=True, cli_args=args)
-        self.executor = make_executor()
-        self.executor.add_node(self.recorder)
-        if self.run.bridge is not None:
-            self.recorder.tap = self.run.bridge.forward
-        self.run.mark("recorder_up")
+
+    def _check_processes(self) -> None:
+        """A node or the recorder that ended is a failure (pen_sim may end by itself, code 0)."""
+        self.processes.check(may_end=(graph.SIM,))
+        self.recorder_process.check()
 
     def _watch(self, now: float) -> None:
         """Every phase: what ends a run at any time (a signal, a bag not written, a node that died)."""
@@ -221,10 +214,11 @@ class Graph:
         if rec.write_error is not None:  # the bag could not be written (a full disk): the run is over
             raise RunFailure(None, recording_stopped(rec))
         # pen_sim exits by itself (code 0) once its final word is delivered
-        self.processes.check(may_end=(graph.SIM,))
+        self._check_processes()
         if now - self._shm_noted > SHM_NOTE_PERIOD_S:  # what a node owns, while it lives: cleaned if it is killed
             self._shm_noted = now
             self.processes.note_shm()
+            self.recorder_process.note_shm()
         self._sim_gone = self.processes.ended(graph.SIM)
         if self._sim_gone and rec.run_status is None and rec.silent_for() > self.hang_s:
             raise RunFailure(graph.SIM, f"{SIM_GONE}; {hang_hint(self.hang_s)}")
@@ -238,8 +232,8 @@ class Graph:
             self.run.mark("connected")
             mode = "real time" if self.options.realtime else "lockstep"
             self.say(f"pen-hand: graph connected, stepping ({mode}) after {now - self._t_launch:.2f} s")
-            self.capture_endpoints()
-            self.watchdog.reset(rec.counts, now)
+            self.note_foreign_nodes()
+            self.watchdog.reset(rec.counts, rec.status_mono or now)
             if self.options.progress_bar:
                 n = int(round(self.options.stop_after / self.cfg.get("timing.sensor_period")))
                 self.bar = tqdm(total=n, unit="sample", desc="pen-hand graph", leave=False)
@@ -254,6 +248,7 @@ class Graph:
                 return Phase.STOPPING
         else:
             self.processes.check_stopped(now)  # a node stopped while the graph connects: named at once
+            self.recorder_process.check_stopped(now)
             if now - self._t_go > startup_timeout_s():
                 missing = ", ".join(rec.unmatched()) or "pen_sim did not start stepping"
                 raise RunFailure(
@@ -265,7 +260,7 @@ class Graph:
     def _stepping(self, now: float) -> Phase:
         """Until the simulator's final word; a stage that stops answering is a failure."""
         rec = self._recorder()
-        self._look_for_strangers(now)
+        self.note_foreign_nodes()
         if self.bar is not None:
             self.bar.update(rec.counts[graph.CLOCK_TOPIC] - self.bar.n)
         if rec.run_status is not None:
@@ -280,7 +275,9 @@ class Graph:
             )
             return self._draining(now)
         try:
-            self.watchdog.check(rec.counts, now)
+            # at the time of the recorder's status: a recorder that was late to send (stopped, starved) is a
+            # pause of the watcher, not a silence of the nodes (the recorder is the watchdog's eyes)
+            self.watchdog.check(rec.counts, rec.status_mono or now)
         except RunFailure:
             if self._sim_gone:  # not a hang: the source is gone without its final word
                 raise RunFailure(graph.SIM, f"{SIM_GONE}; {hang_hint(self.hang_s)}") from None
@@ -290,7 +287,7 @@ class Graph:
     def _draining(self, now: float) -> Phase:
         """Until the recorder holds every message (or nothing more comes)."""
         rec = self._recorder()
-        self._look_for_strangers(now)
+        self.note_foreign_nodes()
         n = (rec.outcome() or {}).get("samples", 0)
         waited = now - (self._end_seen_at if self._end_seen_at is not None else now)
         if end_wait_over(rec.counts, n, rec.silent_for(), waited):
@@ -299,41 +296,42 @@ class Graph:
         return Phase.DRAINING
 
     def stop(self, hung: str | None = None) -> None:
-        """``stopping``: every process (SIGINT, then SIGKILL; a ``hung`` node SIGKILL at
-        once: it may not be able to handle a signal); exit codes recorded."""
+        """``stopping``: every node process (SIGINT, then SIGKILL; a ``hung`` node SIGKILL at once: it may not be
+        able to handle a signal), then the recorder, whose status is read until it has closed the bag and said
+        its last (its end-of-recording report); exit codes recorded."""
         self.processes.stop(hung=hung)
+        link = self.recorder
+        proc = self.recorder_process.procs.get(graph.RECORDER)
+        if link is not None and proc is not None:
+            if proc.poll() is None:
+                try:
+                    os.killpg(proc.pid, signal.SIGINT)
+                except ProcessLookupError:
+                    pass
+            deadline = time.monotonic() + STOP_GRACE_S
+            while proc.poll() is None and time.monotonic() < deadline:
+                link.poll(SPIN_TIMEOUT_S)
+            link.poll(0.0)
+        self.recorder_process.stop(grace=0.5)  # SIGKILL if it is still there (it had its grace); its log closed
+        if link is not None:
+            link.poll(0.0)  # what it said before it ended
+            link.read_report()
+            self.graph_endpoints = link.endpoints
         self.run.mark("stopped")
 
     def note_foreign_nodes(self) -> None:
-        """Say (once each) and keep every node on the domain that is not one of this run's: the domain is
-        reserved for the run, so one is a stranger (or the ros2 CLI); its messages are checked and counted
-        (:mod:`pen_hand.ros.strangers`: by name, or by participant while DDS has not yet told the name)."""
-        if self.strangers is None:
-            self.strangers = StrangerWatch(self._recorder(), self.say)
-        self.strangers.check()
+        """Say (once each) every node on the domain that is not one of this run's, as the recorder saw it: the
+        domain is reserved for the run, so one is a stranger (or the ros2 CLI); its messages are checked and
+        counted (:mod:`pen_hand.ros.strangers`: by name, or by participant while DDS has not yet told the name)."""
+        for who in self._recorder().strangers:
+            if who not in self.foreign_nodes:
+                self.foreign_nodes.append(who)
+                self.say(
+                    f"pen-hand: WARNING: node {who} is not of this run but on its ROS_DOMAIN_ID "
+                    f"(foreign_nodes in summary.json)"
+                )
 
-    def _look_for_strangers(self, now: float) -> None:
-        if now - self._strangers_checked > STRANGER_PERIOD_S:
-            self._strangers_checked = now
-            self.note_foreign_nodes()
-
-    def capture_endpoints(self) -> None:
-        """Note every node's subscriptions and publications as the recorder sees them."""
-        self.note_foreign_nodes()
-        node = self._recorder()
-        for name in graph.NODES:
-            try:
-                subs = node.get_subscriber_names_and_types_by_node(name, "/")
-                pubs = node.get_publisher_names_and_types_by_node(name, "/")
-            except Exception as exc:  # node not (yet) in the graph cache
-                self.graph_endpoints[name] = {"error": str(exc)}
-                continue
-            self.graph_endpoints[name] = {
-                "subscriptions": sorted(t for t, _ in subs),
-                "publications": sorted(t for t, _ in pubs),
-            }
-
-    def _recorder(self) -> Recorder:
+    def _recorder(self) -> RecorderLink:
         assert self.recorder is not None, "the graph has not started"
         return self.recorder
 
@@ -343,14 +341,7 @@ class Graph:
             self.bar = None
 
     def close(self) -> None:
-        """Close the progress bar, the recorder (the bag) and shut rclpy down."""
+        """Close the progress bar and the recorder's status pipe."""
         self._close_bar()
-        rec = self.recorder
-        if rec is not None:
-            rec.close()
-            try:
-                rec.destroy_node()
-            except Exception:
-                pass
-        if self._rclpy_up:
-            rclpy.try_shutdown()
+        if self.recorder is not None:
+            self.recorder.close()

@@ -7,24 +7,29 @@ graph to loopback and shared memory (a Fast DDS profile written to the run
 folder, ``ROS_STATIC_PEERS`` ignored) unless ``network="subnet"`` opens it
 (:mod:`pen_hand.ros.domain`), then
 
-1. starts the recorder node ``pen_hand`` in this process (the ``pen_recorder``
-   executable's code, with ``out`` and ``stop_at_end:=false``) and the four nodes
-   ``pen_sim``, ``pen_sensors``, ``pen_estimator``, ``pen_controller`` as
-   processes (``python -m <module> --ros-args --params-file <run>/config.yaml``;
+1. starts the four nodes ``pen_sim``, ``pen_sensors``, ``pen_estimator``, ``pen_controller``
+   and the recorder ``pen_hand`` as processes, all with the same priority
+   (``python -m <module> --ros-args --params-file <run>/config.yaml``;
    :mod:`pen_hand.ros.processes`), which create their DDS participants
-   together (:mod:`pen_hand.ros.barrier`);
+   together (:mod:`pen_hand.ros.barrier`); the recorder streams every topic to
+   the bag and tells this process its counts on a pipe (:mod:`pen_hand.ros.recorder_link`:
+   this process holds no DDS participant and no message);
 2. waits until the graph is connected: every node announces on
    ``/diagnostics`` once all its endpoints are matched, and ``pen_sim``
    steps only after it has seen all of them;
 3. runs until ``pen_sim`` reports the end of the run (duration reached, pen
-   lost or plant fault; it then exits by itself, code 0, once every
+   lost or plant fault; it writes its end-of-run report and exits by itself, code 0, once every
    subscriber has its messages), watching every process: a node that dies, or a
    pipeline stage that stops answering for
    :data:`~pen_hand.ros.watchdog.HANG_TIMEOUT_S`
    (:mod:`pen_hand.ros.watchdog`), is a failure, Ctrl-C an interruption;
-4. stops every process (SIGINT, then SIGKILL after
-   :data:`~pen_hand.ros.processes.STOP_GRACE_S`), closes the bag (always
-   readable), writes ``summary.json`` (:mod:`pen_hand.ros.run_summary`).
+4. stops the nodes, then the recorder (SIGINT, then SIGKILL after
+   :data:`~pen_hand.ros.processes.STOP_GRACE_S`), which closes the bag (always
+   readable) and writes its end-of-recording report, and writes ``summary.json``
+   from the bag read back and ``pen_sim``'s report (:mod:`pen_hand.ros.run_summary`).
+   In lockstep the bag must hold every message; in real time it is best effort, as
+   rosbag2's: what a recorder that fell behind dropped is counted (``recorder_dropped``),
+   never a failure of a run ``pen_sim`` completed.
 
 This module only composes those parts, in steps: :class:`RunOptions` (what is
 asked, checked before anything starts), :func:`prepare_run` (folder, domain,
@@ -34,8 +39,10 @@ stepping, draining, stopping), :func:`report_run` (``summary.json``) and
 
 Run folder: ``bag/`` (rosbag2, MCAP), ``config.yaml`` (the resolved
 configuration every node read), ``summary.json`` (the in-process summary's
-keys computed from the recorded messages, message counts per topic, timing,
-failure if any, the graph's endpoints), ``logs/<node>.log``.
+keys computed from the bag, message counts per topic, timing,
+failure if any, the graph's endpoints), ``recording.json`` (the recorder's end-of-recording
+report: counts per topic, drops, strangers), ``logs/<node>.log`` (and ``logs/pen_sim.outcome.json``,
+the simulator's end-of-run report).
 
 Exit code: 0 done, 1 a node died or hung (or the state ran away), 2 bad input, 128 + the signal's
 number when one stopped the run (130 Ctrl-C, 143 SIGTERM, 129 SIGHUP).
@@ -50,12 +57,11 @@ from pen_common.core.params import Config
 from pen_hand.ros.live_graph import STARTUP_TIMEOUT_S, Graph
 from pen_hand.ros.run_failure import RunFailure
 from pen_hand.ros.run_finish import finish_run, report_run
-from pen_hand.ros.run_options import KEEP_IN_MEMORY_MAX_S, RunOptions
+from pen_hand.ros.run_options import RunOptions
 from pen_hand.ros.run_setup import Interrupts, prepare_run
 
 __all__ = [
     "STARTUP_TIMEOUT_S",
-    "KEEP_IN_MEMORY_MAX_S",
     "RunFailure",
     "RunOptions",
     "Graph",

@@ -32,6 +32,7 @@ __all__ = [
     "STOP_GRACE_S",
     "set_pdeathsig",
     "node_command",
+    "recorder_command",
     "ros_arg",
     "describe_exit",
     "log_tail",
@@ -129,7 +130,7 @@ def node_command(node: str, config_path: Path, realtime: bool, stop_after: float
     list of str
         ``[python, -m, module, --ros-args, --params-file, config, -p, name:=value, ...]``: the
         run's parameters of :func:`pen_common.ros.graph.run_parameters` (the launch file's too;
-        the recorder is this process's, so every node waits for it), then ``timing_log``.
+        the recorder is the run's, so every node waits for it), then ``timing_log``.
     """
     cmd = [sys.executable, "-m", graph.MODULE[node], "--ros-args", "--params-file", str(config_path)]
     for key, value in graph.run_parameters(node, realtime=realtime, stop_after=stop_after, recorder=True).items():
@@ -139,6 +140,32 @@ def node_command(node: str, config_path: Path, realtime: bool, stop_after: float
         cmd += ["-p", f"allow_foreign:={ros_arg(allow_foreign())}"]
     # each node notes its samples' wall-clock instants next to its log (pen_common.ros.stage_timing)
     cmd += ["-p", f"timing_log:={timing_log_path(config_path.parent, node)}"]
+    return cmd
+
+
+def recorder_command(config_path: Path, foxglove_port: int | None = None) -> list[str]:
+    """The command line of the recorder process (``pen_hand``: :mod:`pen_hand.ros.recorder`).
+
+    Parameters
+    ----------
+    config_path : Path
+        The run's resolved parameter file (``<run>/config.yaml``): the bag goes to ``<run>/bag``,
+        the end-of-recording report to ``<run>/recording.json``.
+    foxglove_port : int, optional
+        Serve the live view on this port (None: no server).
+
+    Returns
+    -------
+    list of str
+        ``[python, -m, pen_hand.ros.recorder, --ros-args, --params-file, config, -p, out:=..., ...]``;
+        ``stop_at_end:=false``: the orchestrator ends the run (and stops the recorder last).
+    """
+    folder = config_path.parent
+    cmd = [sys.executable, "-m", graph.MODULE[graph.RECORDER], "--ros-args", "--params-file", str(config_path)]
+    cmd += ["-p", f"out:={folder / 'bag'}", "-p", "stop_at_end:=false"]
+    cmd += ["-p", f"report:={folder / 'recording.json'}"]
+    if foxglove_port is not None:
+        cmd += ["-p", f"foxglove_port:={int(foxglove_port)}"]
     return cmd
 
 

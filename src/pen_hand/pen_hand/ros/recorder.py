@@ -1,6 +1,8 @@
-"""``pen_hand``: the recorder node, writing every topic of the graph to a rosbag2 bag.
+"""``pen_hand``: the recorder node, streaming every topic of the graph to a rosbag2 bag.
 
-Why this file is over 300 lines: :class:`Recorder` is one node (about 315 lines): raw subscriptions, the bag writer, sim-time stamps and the end-of-run check share its state.
+Why this file is over 300 lines: :class:`Recorder` is one node: raw subscriptions, the bag writer, sim-time
+stamps, its status to the orchestrator and the end of the run share its state; split, each part would reach
+into the others.
 
 Subscribes to every topic of :data:`pen_common.ros.graph.TOPICS` (and ROS's own
 ``/rosout`` and ``/parameter_events``) with rclpy *raw*
@@ -10,10 +12,19 @@ storage, metadata version 9, what ``ros2 bag`` of Jazzy writes and reads).  A
 message's bag timestamp (log time) is sim time, as ``ros2 bag record
 --use-sim-time`` stores it: the latest ``/clock`` received (0 before the first;
 never going back, so the bag's order is the order received), so that in a
-lockstep run a plot over log time is a plot over simulated time.  The wall-clock
-receive times stay in memory (:attr:`Recorder.messages`, for the latency
-figures), and the two that ``wall_s`` is measured between go into the bag's
-custom data (:meth:`Recorder.wall_clock`).
+lockstep run a plot over log time is a plot over simulated time.  Its wall-clock
+receive time is the MCAP message's ``publish_time`` (the summary's receive-time
+figures read it back), and the two that ``wall_s`` is measured between go into
+the bag's custom data (:meth:`Recorder.wall_clock`).
+
+Nothing is kept in memory but the pending chunk of the bag (at most
+:data:`~pen_hand.ros.bag_writer.FLUSH_PERIOD_S` of messages, or 1 MiB) and counts: the pending
+chunk goes to the file at least every :data:`~pen_hand.ros.bag_writer.FLUSH_PERIOD_S`
+(:mod:`pen_hand.ros.bag_writer`), so a crash of its process loses at most the last
+:data:`~pen_hand.ros.bag_writer.LOSS_WINDOW_S` and ``pen-hand bag repair`` restores the rest.
+A write that fails (a full disk) ends the recording: :attr:`Recorder.write_error` says it in
+one line (path, error, free space), the bag is cut back to its last complete chunk and closed
+if its index fits.
 
 Who sent each message (issue 11): every subscription takes its messages with the publisher's GID
 (:mod:`pen_common.ros.senders`).  The expected publisher's (the topic table's node, pinned by name
@@ -22,20 +33,25 @@ stranger's go to a channel of their own per topic and sender (at most
 :data:`~pen_common.core.sources.MAX_SENDERS`, then one for the rest), marked in the MCAP channel's
 metadata (:data:`pen_hand.ros.bag.SENDER_KEY`), so the bag reader keeps them out of the
 trajectory.  A stranger's message never moves the log time, counts as a sample (:attr:`Recorder.counts`),
-ends the run (the end is ``pen_sim``'s ``/diagnostics`` word only) or reaches the live view; it is
-counted per topic and sender (:attr:`Recorder.foreign`, also in the bag's custom data).
+ends the run or reaches the live view; it is counted per topic and sender (:attr:`Recorder.foreign`,
+also in the bag's custom data).  The nodes on the domain that are not the run's are watched here too
+(:mod:`pen_hand.ros.strangers`).
 
-It runs inside the orchestrator's process (``pen_hand.ros.orchestrator``), which
-spins it; :meth:`close` finalises the bag, so a bag is readable whatever ended
-the run.  It also keeps what it wrote in memory for the run's summary (the
-bag is read back independently by :mod:`pen_hand.ros.bag`).  While it runs,
-the pending chunk goes to the file at least every
-:data:`~pen_hand.ros.bag_writer.FLUSH_PERIOD_S` (:mod:`pen_hand.ros.bag_writer`),
-so a crash of its process loses at most the last
-:data:`~pen_hand.ros.bag_writer.LOSS_WINDOW_S` and ``pen-hand bag repair``
-restores the rest.  A write that fails (a full disk) ends the recording:
-:attr:`Recorder.write_error` says it in one line (path, error, free space),
-the bag is cut back to its last complete chunk and closed if its index fits.
+``pen-hand run`` starts it as a process of its own, like the four nodes and with their priority
+(:mod:`pen_hand.ros.live_graph`): ``python -m pen_hand.ros.recorder --ros-args --params-file
+<run>/config.yaml -p out:=<run>/bag -p stop_at_end:=false -p report:=<run>/recording.json``, with
+``$PEN_HAND_RECORDER_STATUS_FD`` (:data:`STATUS_FD_ENV`) the write end of a pipe on which it sends
+its state (:meth:`Recorder.status`: counts, the simulator's final word, a failed write, strangers)
+every :data:`STATUS_PERIOD_S`, one JSON line each, never blocking (a line the orchestrator does not
+read in time is dropped; the next one says everything again). ``foxglove_port`` (>= 0) makes it
+serve the live view too (:mod:`pen_hand.ros.foxglove_bridge`: it forwards what it receives).
+
+The bag is complete in lockstep (every stage answers every sample and the recorder is a reliable
+subscriber with 10 s of history; a missing message fails the run) and best effort in real time, as
+rosbag2's is: a recorder that falls behind loses messages, which are counted
+(:meth:`Recorder.dropped`, the simulator's per-sample topics against its own sample count), and the
+run's outcome is the simulator's own report.  On :meth:`close` it writes the end-of-recording report
+(``report``: :meth:`Recorder.status` with ``closed`` true) beside the bag.
 
 The same node is an executable of its own for a graph started by hand or by
 the launch file::
@@ -44,21 +60,18 @@ the launch file::
 
 (``.venv/bin/pen_recorder`` in the venv).  Parameters: ``out``, the bag folder
 to create (must not exist; empty: ``pen_hand_bag_<time>`` in the working
-directory), and ``stop_at_end`` (default true): once the simulator has
-reported the end of the run and the bag holds every sample
+directory), ``report`` (empty: none), ``foxglove_port`` (-1: none) and ``stop_at_end`` (default true):
+once the simulator has reported the end of the run and the bag holds every sample
 (:func:`pen_hand.ros.watchdog.end_wait_over`), close the bag and exit, 0 when
-the bag is complete, 1 when it misses messages.  Start the other nodes with
-``-p wait_for_recorder:=true`` so that none publishes before the recorder
-listens.  The orchestrator passes ``out`` and ``stop_at_end:=false`` (it ends
-the run itself).
-
-Why this file is over 300 lines: one node whose parts (the bag and its senders' channels, the end
-of the run, a failed write) share its state; split, each part would reach into the others.
+the bag is complete (or, in real time, misses only what a lagging recorder dropped), 1 when a lockstep
+bag misses messages.  Start the other nodes with ``-p wait_for_recorder:=true`` so that none publishes
+before the recorder listens.  ``pen-hand run`` passes ``stop_at_end:=false`` (it ends the run itself).
 """
 
 from __future__ import annotations
 
 import json
+import os
 import struct
 import sys
 import time
@@ -81,10 +94,32 @@ from pen_common.ros.spin import spin
 from pen_hand.core.diskspace import write_error_line
 from pen_hand.ros.bag import EXPECTED, FOREIGN_KEY, PUBLISHERS_KEY, STRANGER, WALL_KEYS, sender_metadata
 from pen_hand.ros.bag_writer import BAG_VERSION, FLUSH_PERIOD_S, BagWriter
+from pen_hand.ros.recorder_link import STATUS_FD_ENV, fewer_than_samples
+from pen_hand.ros.strangers import StrangerWatch
 from pen_hand.ros.watchdog import end_wait_over
 
 #: how often the stand-alone recorder looks whether the run is over [s]
 END_CHECK_PERIOD_S: Final = 0.1
+#: how often the recorder sends its state on that pipe [s] (the orchestrator looks every 50 ms)
+STATUS_PERIOD_S: Final = 0.05
+#: how often the domain is searched for nodes that are not the run's [s]
+STRANGER_PERIOD_S: Final = 1.0
+
+
+def status_fd() -> int | None:
+    """The status pipe's write end (:data:`STATUS_FD_ENV`, taken out of the environment), non-blocking; None
+    when not started by ``pen-hand run``."""
+    value = os.environ.pop(STATUS_FD_ENV, None)
+    try:
+        fd = int(value) if value else None
+    except ValueError:
+        return None
+    if fd is not None:
+        try:
+            os.set_blocking(fd, False)
+        except OSError:
+            return None
+    return fd
 
 
 def bag_qos(q: graph.Qos) -> Qos:
@@ -123,20 +158,36 @@ class Recorder(ShellNode):
 
     Parameters
     ----------
-    keep : bool
-        Keep every message in memory too (:attr:`messages`) for the summary;
-        False for an unbounded (``--keep-alive``) run and stand-alone.
     quiet : bool
-        Log warnings only (the orchestrator speaks for it).
+        Log warnings only (the orchestrator speaks for it); default: when started by ``pen-hand run``
+        (a status pipe given).
     """
 
-    def __init__(self, keep: bool = True, quiet: bool = False, **kwargs):
+    def __init__(self, quiet: bool | None = None, **kwargs):
+        self.status_fd = status_fd()
+        quiet = self.status_fd is not None if quiet is None else quiet
         extra = {
             "out": (
                 "",
                 ParameterDescriptor(
                     description="folder of the bag to create (must not exist); empty: pen_hand_bag_<time> "
                     "in the working directory",
+                    read_only=True,
+                ),
+            ),
+            "report": (
+                "",
+                ParameterDescriptor(
+                    description="file to write the end-of-recording report to (JSON: counts per topic, "
+                    "messages dropped, strangers, the simulator's final word); empty: none",
+                    read_only=True,
+                ),
+            ),
+            "foxglove_port": (
+                -1,
+                ParameterDescriptor(
+                    description="serve the recorded topics live over the Foxglove WebSocket protocol on "
+                    "127.0.0.1 at this port (0: any free one); -1: no server",
                     read_only=True,
                 ),
             ),
@@ -163,6 +214,7 @@ class Recorder(ShellNode):
         except Exception as exc:  # rosbags' WriterError: the folder exists, or cannot be created
             self._die(f"parameter 'out' = {str(bag_path)!r}: {exc}")
         self.closed = False
+        self._reported = False
         #: one line (path, error, free space) once a write of the bag failed; the recording then stops
         self.write_error: str | None = None
         #: after a failed write: True when the bag was closed readable, False when it needs ``bag repair``
@@ -172,11 +224,23 @@ class Recorder(ShellNode):
         self._end_seen: float | None = None
         #: log time of the next message written [ns]: the latest /clock received (0 before the first)
         self.log_ns = 0
-        self.keep = keep
         #: called with (topic, receive time [ns], CDR bytes) for every message recorded (--foxglove)
         self.tap: Callable[[str, int, bytes], None] | None = None
-        #: (topic, receive time, CDR bytes) of the expected publishers, (..., sender) of a stranger's
-        self.messages: list[tuple] = []
+        self.bridge: Any = None
+        port = int(self.get_parameter("foxglove_port").value)
+        if port >= 0:
+            from pen_hand.ros.foxglove_bridge import FoxgloveBridge  # lazy: only when a live view is asked for
+
+            try:
+                self.bridge = FoxgloveBridge(self.cfg, port)
+            except ValueError as exc:
+                self._die(str(exc))
+            self.tap = self.bridge.forward
+        self.report_path = str(self.get_parameter("report").value)
+        #: the nodes on the domain that are not the run's (the orchestrator says them)
+        self.strangers = StrangerWatch(self, lambda text: None)
+        #: per node, its subscriptions and publications as seen once the run started stepping
+        self.endpoints: dict[str, dict] = {}
         self.counts = {t.name: 0 for t in graph.TOPICS}
         self.counts.update({name: 0 for name, _ in graph.INFRASTRUCTURE_TOPICS})
         self.first_ns: dict[str, int] = {}
@@ -216,6 +280,9 @@ class Recorder(ShellNode):
         self.start_ready_announcements()
         # the pending chunk goes to the file at least every FLUSH_PERIOD_S, also when no message comes
         self._flush_timer = self.create_timer(FLUSH_PERIOD_S, self._flush_if_due, clock=steady_clock())
+        self._strangers_timer = self.create_timer(STRANGER_PERIOD_S, self.strangers.check, clock=steady_clock())
+        if self.status_fd is not None:
+            self._status_timer = self.create_timer(STATUS_PERIOD_S, self._send_status, clock=steady_clock())
         if self.get_parameter("stop_at_end").value:
             self.get_logger().info(f"recording to {bag_path}")
             self._end_timer = self.create_timer(END_CHECK_PERIOD_S, self._check_end, clock=steady_clock())
@@ -232,10 +299,15 @@ class Recorder(ShellNode):
             return
         self.destroy_timer(self._end_timer)
         self.close()
-        missing = self.missing()
+        missing, dropped = self.missing(), self.dropped()
         if missing:
             self.get_logger().error(
                 f"bag {self.bag_path} misses messages: " + ", ".join(f"{t} {n}" for t, n in missing.items())
+            )
+        elif dropped:  # real time: the bag is best effort, the run's outcome is the simulator's
+            self.get_logger().warning(
+                f"run over; bag {self.bag_path}: {samples} samples, dropped (the recorder was late): "
+                + ", ".join(f"{t} {n}" for t, n in dropped.items())
             )
         else:
             self.get_logger().info(f"run over; bag {self.bag_path} complete: {samples} samples")
@@ -243,8 +315,7 @@ class Recorder(ShellNode):
 
     def _callback(self, topic: str):
         conn = self.connections[topic]
-        write = self.writer.write
-        keep = self.messages.append if self.keep else None
+        write = self.writer.write_received
         counts = self.counts
         diagnostics = topic == graph.DIAGNOSTICS_TOPIC
         clock = topic == graph.CLOCK_TOPIC
@@ -260,11 +331,9 @@ class Recorder(ShellNode):
                     self.log_ns = max(self.log_ns, t)
                 else:  # untrusted bytes: counted, never a crash of the recorder
                     self.refuse(topic, "not a valid rosgraph_msgs/Clock: the log time is left as it was")
-            write(conn, self.log_ns, raw)  # to memory: the file is written by _flush
+            write(conn, self.log_ns, now, raw)  # to the pending chunk: the file is written by _flush
             if now - self._flushed_ns >= flush_ns:
                 self._flush(now)
-            if keep is not None:
-                keep((topic, now, raw))
             if self.tap is not None:  # pen-hand run --foxglove: the live view (pen_hand.ros.foxglove_bridge)
                 self.tap(topic, now, raw)
             n = counts[topic]
@@ -308,9 +377,7 @@ class Recorder(ShellNode):
             conn, who = known
             counts = self.foreign.setdefault(topic, {})
             counts[who] = counts.get(who, 0) + 1
-            self.writer.write(conn, self.log_ns, raw)
-            if self.keep:
-                self.messages.append((topic, time.time_ns(), raw, who))
+            self.writer.write_received(conn, self.log_ns, time.time_ns(), raw)
 
         return on_foreign
 
@@ -364,41 +431,113 @@ class Recorder(ShellNode):
         return (time.time_ns() - last) * 1e-9 if last else float("inf")
 
     def missing(self) -> dict[str, int]:
-        """Per-sample topics with fewer messages than the samples the simulator
-        reported (``{topic: how many fewer}``); empty when the bag is complete.
+        """In lockstep, the per-sample topics with fewer messages than the samples the simulator
+        reported (``{topic: how many fewer}``); empty when the bag is complete, and in real time,
+        where the bag is best effort (:meth:`dropped` counts what a late recorder lost).
 
-        In lockstep every stage answers every sample; in real time only the
-        simulator's own topics are complete by construction (a stage may skip
-        a sample it was too late for, and the last samples' answers may come
-        after the simulator stopped), so only those are checked."""
+        In lockstep every stage answers every sample, so every per-sample topic is checked."""
         outcome = self.outcome() or {}
-        n = outcome.get("samples")
-        if not n:
+        if outcome.get("clock_mode", "lockstep") != "lockstep":
             return {}
-        lockstep = outcome.get("clock_mode", "lockstep") == "lockstep"
-        # a publisher whose name two processes claim was never pinned here (which is the run's cannot be
-        # told), so its messages are counted as a stranger's: its topics are not judged incomplete (pen_sim,
-        # which pinned its controller before the second appeared, says whether it stepped)
-        unpinned = {name.lstrip("/") for name in self.gate.senders.ambiguous}
-        return {
-            t.name: n - self.counts[t.name]
-            for t in graph.TOPICS
-            if t.per_sample
-            and (lockstep or t.publisher == graph.SIM)
-            and t.publisher not in unpinned
-            and self.counts[t.name] < n
-        }
+        return self._fewer_than_samples(lockstep=True)
+
+    def dropped(self) -> dict[str, int]:
+        """In real time, the messages of the simulator's per-sample topics the bag lacks against the samples
+        it reported (``{topic: how many}``): what a recorder that fell behind lost (the other stages may skip a
+        sample they were too late for, and the last samples' answers may come after the simulator stopped, so
+        their topics are complete by no construction and are not counted). Empty in lockstep (:meth:`missing`)."""
+        outcome = self.outcome() or {}
+        if outcome.get("clock_mode", "lockstep") == "lockstep":
+            return {}
+        return self._fewer_than_samples(lockstep=False)
+
+    def _fewer_than_samples(self, lockstep: bool) -> dict[str, int]:
+        return fewer_than_samples(self.counts, (self.outcome() or {}).get("samples"), lockstep, self.unpinned())
+
+    def unpinned(self) -> list[str]:
+        """The run's nodes whose name two processes claim: never pinned here (which is the run's cannot be told),
+        so their messages are counted as a stranger's and their topics are not judged incomplete."""
+        return sorted(name.lstrip("/") for name in self.gate.senders.ambiguous)
 
     def close(self) -> None:
-        """Finalise the bag (idempotent)."""
+        """Finalise the bag, then write the end-of-recording report and send the last status (idempotent)."""
+        if getattr(self, "_reported", True):  # True: the writer never opened (nothing to report)
+            return
         if not self.closed:
             self.closed = True
             for key, value in {**self.wall_clock(), **self.sender_record()}.items():
                 self.writer.set_custom_data(key, value)
             try:
                 self.writer.close()
+                self.bag_closed = True
             except OSError as exc:
                 self._write_failed(exc)
+        self._reported = True
+        status = self.status(final=True)
+        if self.report_path:
+            write_report(Path(self.report_path), status)
+        self._send_status(status)
+
+    def status(self, final: bool = False) -> dict[str, Any]:
+        """The recorder's state as the orchestrator reads it (a JSON object; ``closed`` once final).
+
+        Keys: ``mono`` (this process's ``time.monotonic()``: the clock is the machine's), ``started`` (the
+        first ``/clock`` recorded), ``counts`` per topic, ``last_ns`` (wall-clock receive time of the
+        latest message), ``outcome`` (the simulator's final word, or None), ``write_error`` and
+        ``bag_closed`` (a failed write), ``unmatched`` (own endpoints not matched yet), ``foreign``
+        (strangers' messages per topic and sender), ``strangers`` (nodes on the domain not of the run),
+        ``endpoints`` (per node), ``missing`` (lockstep) and ``dropped`` (real time), ``wall`` (the bag's
+        wall-clock custom data), ``bag`` (its folder), ``closed``."""
+        return {
+            "mono": time.monotonic(),
+            "started": bool(self.started),
+            "counts": dict(self.counts),
+            "last_ns": max(self.last_ns.values(), default=0),
+            "outcome": self.outcome(),
+            "write_error": self.write_error,
+            "bag_closed": self.bag_closed,
+            "unmatched": [] if self.started else self.unmatched(),
+            "foreign": self.foreign,
+            "strangers": self.strangers.strangers(),
+            "endpoints": self.endpoints,
+            "unpinned": self.unpinned(),
+            "missing": self.missing(),
+            "dropped": self.dropped(),
+            "wall": self.wall_clock(),
+            "bag": str(self.bag_path),
+            "closed": bool(final),
+        }
+
+    def _send_status(self, status: dict[str, Any] | None = None) -> None:
+        """One JSON line of :meth:`status` on the status pipe; never blocks (a full pipe drops the line)."""
+        fd = self.status_fd
+        if fd is None:
+            return
+        if self.started and not self.endpoints:
+            self.capture_endpoints()
+        line = (json.dumps(status if status is not None else self.status(), default=str) + "\n").encode()
+        try:
+            if os.write(fd, line) < len(line):  # a part only: the reader skips the broken line
+                os.write(fd, b"\n")
+        except BlockingIOError:
+            pass
+        except OSError:  # the orchestrator is gone: nobody to tell
+            self.status_fd = None
+
+    def capture_endpoints(self) -> None:
+        """Note every node's subscriptions and publications as this node sees them (``graph`` of summary.json)."""
+        self.strangers.check()
+        for name in graph.NODES:
+            try:
+                subs = self.get_subscriber_names_and_types_by_node(name, "/")
+                pubs = self.get_publisher_names_and_types_by_node(name, "/")
+            except Exception as exc:  # node not (yet) in the graph cache
+                self.endpoints[name] = {"error": str(exc)}
+                continue
+            self.endpoints[name] = {
+                "subscriptions": sorted(t for t, _ in subs),
+                "publications": sorted(t for t, _ in pubs),
+            }
 
     def sender_record(self) -> dict[str, str]:
         """Who published what, as the bag's custom data: the run's nodes by participant
@@ -417,14 +556,29 @@ class Recorder(ShellNode):
         return {WALL_KEYS[0]: str(first), WALL_KEYS[1]: str(last)}
 
     def destroy_node(self) -> None:
-        """Close the bag, then destroy the node (a stopped recorder leaves a readable bag)."""
+        """Close the bag (and the live view), then destroy the node (a stopped recorder leaves a readable bag)."""
         self.close()
+        if self.bridge is not None:
+            self.bridge.close()
         super().destroy_node()
+
+
+def write_report(path: Path, status: dict[str, Any]) -> None:
+    """The end-of-recording report (JSON), whole or not at all: a full disk leaves no partial file."""
+    tmp = path.with_name(path.name + ".tmp")
+    try:
+        tmp.write_text(json.dumps(status, indent=2, default=str) + "\n")
+        tmp.replace(path)
+    except OSError:
+        try:
+            tmp.unlink(missing_ok=True)
+        except OSError:
+            pass
 
 
 def main(args: list[str] | None = None) -> int:
     """``ros2 run pen_hand pen_recorder --ros-args -p out:=DIR`` (see the module docstring)."""
-    return spin(lambda: Recorder(keep=False), args)
+    return spin(Recorder, args, name=graph.RECORDER)
 
 
 if __name__ == "__main__":

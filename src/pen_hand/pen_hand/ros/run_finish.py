@@ -1,8 +1,9 @@
 """After the graph stopped: the run's final failure, its ``summary.json``, what is said, the exit code.
 
-:func:`report_run` closes the bag, decides the run's failure (the bag must hold
-the simulator's end and every message) and writes ``summary.json`` and
-``trajectory.npz`` from the recorded messages (a minimal summary when no
+:func:`report_run` decides the run's failure once the recorder has closed the bag (the
+simulator must have reported the end of the run; in lockstep the bag must hold every message,
+in real time it is best effort: what a late recorder dropped is counted) and writes
+``summary.json`` and ``trajectory.npz`` from the bag and the simulator's report (a minimal summary when no
 figures could be computed: the outcome must still be written down);
 :func:`finish_run` prints the summary and the failure and returns the exit
 code: 0 done, 1 a node died or hung (or the plant faulted), 128 + the signal's
@@ -20,7 +21,7 @@ from pathlib import Path
 from pen_common.core.params import Config
 from pen_common.ros import graph
 from pen_hand.ros.live_graph import Ended, Graph
-from pen_hand.ros.recorder import Recorder
+from pen_hand.ros.recorder_link import RecorderLink
 from pen_hand.ros.run_failure import RunFailure, recording_stopped
 from pen_hand.ros.run_options import RunOptions
 from pen_hand.ros.run_setup import PreparedRun, network_record, signal_exit_code
@@ -32,13 +33,12 @@ __all__ = ["RUN_STEPS", "RunReport", "final_failure", "step_durations", "report_
 RUN_STEPS = (
     ("prepare", "entered", "prepared"),  # run folder, domain, environment
     ("process_start", "prepared", "spawned"),  # the four processes forked
-    ("node_imports", "spawned", "released"),  # every node imported (the start barrier)
-    ("recorder_start", "released", "recorder_up"),  # rclpy and the recorder in this process
-    ("discovery", "recorder_up", "connected"),  # DDS discovery, every endpoint matched, the first /clock
+    ("node_imports", "spawned", "released"),  # every node and the recorder imported (the start barrier)
+    ("discovery", "released", "connected"),  # DDS discovery, every endpoint matched, the first /clock
     ("stepping", "connected", "final_word"),  # the run itself
     ("drain", "final_word", "drained"),  # the recorder catching up
-    ("stop", "drained", "stopped"),  # every process stopped
-    ("bag_close", "stopped", "bag_closed"),  # the bag's index and footer written
+    ("stop", "drained", "stopped"),  # every node stopped, then the recorder (it closes the bag)
+    ("bag_close", "stopped", "bag_closed"),  # the recording's end judged (its report and the simulator's)
     ("decode", "bag_closed", "decoded"),  # the recorded messages the summary reads, decoded
     ("trajectory_rebuild", "decoded", "rebuilt"),  # every sample's record from the messages
     ("trajectory_save", "rebuilt", "saved"),  # trajectory.npz
@@ -58,11 +58,12 @@ class RunReport:
 
 
 def final_failure(
-    recorder: Recorder | None, failure: RunFailure | None, interrupted: str | None, keep_alive: bool
+    recorder: RecorderLink | None, failure: RunFailure | None, interrupted: str | None, keep_alive: bool
 ) -> RunFailure | None:
-    """The run's failure once stopped (the bag closed): the bag must hold the simulator's end and every message."""
+    """The run's failure once stopped (the recorder closed the bag): the simulator must have reported the end
+    of the run and, in lockstep, the bag must hold every message (in real time it is best effort, as
+    rosbag2's: a late recorder's drops are counted, never a failure of a run the simulator completed)."""
     if recorder is not None:
-        recorder.close()
         if failure is None and recorder.write_error is not None:  # closing the bag failed (a full disk)
             failure = RunFailure(None, recording_stopped(recorder))
         if failure is None and interrupted is None and not recorder.run_status:
@@ -87,7 +88,7 @@ def step_durations(marks: dict[str, float]) -> dict[str, float]:
 def report_run(g: Graph, ended: Ended, run: PreparedRun, cfg: Config, options: RunOptions) -> RunReport:
     """Close the bag, decide the failure, write ``summary.json`` (and ``trajectory.npz``); nothing printed
     but the step's line and, when no figures could be computed, why."""
-    g.say("pen-hand: nodes stopped; writing the summary and trajectory.npz from the recorded messages")
+    g.say("pen-hand: nodes stopped; writing the summary and trajectory.npz from the bag")
     interrupted = ended.interrupted
     failure = final_failure(g.recorder, ended.failure, interrupted, options.keep_alive)
     run.mark("bag_closed")
@@ -124,7 +125,7 @@ def report_run(g: Graph, ended: Ended, run: PreparedRun, cfg: Config, options: R
         if failure is None and not interrupted:
             failure = RunFailure(None, minimal["summary_error"])
         return RunReport(summary=None, summary_unwritten=unwritten, failure=failure, interrupted=interrupted)
-    summary["foreign_nodes"] = g.strangers.strangers() if g.strangers is not None else []
+    summary["foreign_nodes"] = sorted(set(g.foreign_nodes) | set(g.recorder.strangers if g.recorder else []))
     summary["network"] = network_record(run.network, run.profile, g.processes.shm_removed)
     summary["scheduling"] = {"rt_priority": options.priority, "nodes": g.scheduling}
     run.mark("summarised")

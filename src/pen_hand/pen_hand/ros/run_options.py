@@ -22,9 +22,7 @@ from pen_hand.ros.domain import NETWORKS
 from pen_hand.ros.processes import allow_foreign
 from pen_hand.ros.watchdog import hang_timeout_s
 
-__all__ = ["KEEP_IN_MEMORY_MAX_S", "RunOptions"]
-
-KEEP_IN_MEMORY_MAX_S = 600.0  # sim seconds: longer runs are summarised from the bag (memory)
+__all__ = ["RunOptions"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -110,11 +108,6 @@ class RunOptions:
     def priority(self) -> int:
         """The ``SCHED_FIFO`` priority the nodes ask for: :attr:`rt_priority` in real time, else 0."""
         return self.rt_priority if self.realtime else 0
-
-    @property
-    def keep_in_memory(self) -> bool:
-        """Whether the recorder keeps every message in memory for the summary (else it is read from the bag)."""
-        return not self.keep_alive and self.stop_after <= KEEP_IN_MEMORY_MAX_S
 
     @property
     def progress_bar(self) -> bool:

@@ -2,13 +2,12 @@
 
 Why this file is over 300 lines: computing, writing (with its reserved room) and printing ``summary.json`` share its keys.
 
-:func:`summarise` computes the in-process summary's keys from the recorded
-messages (the recorder's memory, or the bag for unbounded and long runs) and
+:func:`summarise` computes the in-process summary's keys from the bag (read back
+once the recorder closed it) and the simulator's end-of-run report, and
 adds the graph's own: mode, domain, start-up and run wall times, tick
-latencies, failure, exit codes, endpoints.  :func:`minimal_summary` is what is
+latencies, what the recorder dropped, failure, exit codes, endpoints.  :func:`minimal_summary` is what is
 written when no figures could be computed (the run's outcome must still be
-written down).  :func:`format_summary` prints a summary for a person.
-rclpy decodes the recorder's memory.
+written down).  :func:`format_summary` prints a summary for a person.  No rclpy.
 """
 
 from __future__ import annotations
@@ -18,11 +17,8 @@ import math
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 
-from rclpy.serialization import deserialize_message
-
 from pen_common.core.params import Config
 from pen_common.ros import graph
-from pen_common.ros.node_shell import message_class
 from pen_hand.core.diskspace import write_error_line
 from pen_hand.core.runaway import runaway_reason
 from pen_hand.ros import bag
@@ -37,7 +33,6 @@ from pen_hand.ros.run_latency import (
 )
 
 __all__ = [
-    "recorded_messages",
     "summarise",
     "minimal_summary",
     "write_summary",
@@ -60,37 +55,6 @@ DECODED_TOPICS = frozenset(
 )
 
 
-def recorded_messages(recorder, folder: Path) -> tuple[list, str]:
-    """Every recorded message, decoded where the summary reads it, and where they came from.
-
-    Parameters
-    ----------
-    recorder : pen_hand.ros.recorder.Recorder
-        The run's (closed) recorder; with ``keep`` its memory is used.
-    folder : Path
-        The run folder (``bag/`` is read otherwise).
-
-    Returns
-    -------
-    messages : list of (topic, receive time [ns], message)
-        From the recorder's memory, a message of a topic not in :data:`DECODED_TOPICS` is its CDR bytes.
-    source : str
-        ``"recorder memory (rclpy)"`` or ``"bag (rosbags)"``.
-    """
-    if recorder.keep:
-        types = [(t.name, t.type) for t in graph.TOPICS] + list(graph.INFRASTRUCTURE_TOPICS)
-        classes = {name: message_class(type_name) for name, type_name in types if name in DECODED_TOPICS}
-        # a stranger's message (with its sender: the recorder's fourth field) is counted, never decoded
-        decoded = [
-            (item[0], item[1], deserialize_message(item[2], classes[item[0]]) if item[0] in classes else item[2])
-            if len(item) == 3
-            else (item[0], item[1], None, item[3])
-            for item in recorder.messages
-        ]
-        return decoded, "recorder memory (rclpy)"
-    return list(bag.read_sourced_messages(folder / "bag")), "bag (rosbags)"
-
-
 def summarise(
     recorder,
     cfg: Config,
@@ -110,8 +74,8 @@ def summarise(
 
     Parameters
     ----------
-    recorder : pen_hand.ros.recorder.Recorder
-        The run's closed recorder.
+    recorder : pen_hand.ros.recorder_link.RecorderLink
+        The recorder's last state (its end-of-recording report) and the simulator's outcome.
     cfg : Config
         The run's configuration.
     folder : Path
@@ -137,16 +101,18 @@ def summarise(
     dict
         The in-process summary's keys plus the graph's.
     """
-    decoded, source = recorded_messages(recorder, folder)
+    # (topic, log time, message, sender, receive time): the receive time is the MCAP publish time
+    decoded = list(bag.read_sourced_messages(folder / "bag", receive_times=True, decode=DECODED_TOPICS))
+    source = "bag (rosbags)"
     mark("decoded")
     wall = recorder.wall_clock()  # the bag's log time is sim time: wall_s from the recorder's receive times
-    wall_ns = (int(wall[bag.WALL_KEYS[0]]), int(wall[bag.WALL_KEYS[1]])) if wall else None
+    wall_ns = (int(wall[bag.WALL_KEYS[0]]), int(wall[bag.WALL_KEYS[1]])) if wall else bag.bag_wall_ns(folder / "bag")
     traj, counts, extras = bag.trajectory_from_messages(
         decoded, cfg, outcome=recorder.outcome(), wall_ns=wall_ns, lockstep=not realtime
     )
     mark("rebuilt")
-    # the receive-time figures need wall-clock receive times: the recorder's memory has them, the bag not
-    timed = [m for m in decoded if len(m) == 3] if recorder.keep else []  # the expected publishers' only
+    # the receive-time figures: the expected publishers' messages at the recorder's wall-clock receive times
+    timed = [(m[0], m[4], m[2]) for m in decoded if m[3] is None]
     # the same record an in-process run writes (its 100 Hz samples: the bag has no 1 kHz rows)
     trajectory_error = None
     try:
@@ -176,6 +142,15 @@ def summarise(
             "controller_notes_ms": controller_notes_ms(folder),
             "summary_source": source,
             "run_complete": recorder.run_status is not None,
+            # real time: messages of the simulator's per-sample topics a late recorder did not record
+            "recorder_dropped": recorder.dropped(),
+            "outcome_source": (
+                "recorded"
+                if recorder.recorded_outcome is not None
+                else "pen_sim report"
+                if recorder.outcome()
+                else None
+            ),
             "failure": failure_record(failure),
             "interrupted": interrupted,
             "exit_codes": exit_codes,

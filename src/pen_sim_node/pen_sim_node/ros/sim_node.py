@@ -63,10 +63,12 @@ warns and reports it (``second_simulators``).
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import sys
 import time
+from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import ParameterDescriptor
@@ -96,6 +98,8 @@ GRAPH_ASK_EVERY_S = 0.5
 UNKNOWN = "_NODE_NAME_UNKNOWN_"
 #: at the end of the run, wait at most this long for the subscribers to acknowledge every message
 EXIT_ACK_TIMEOUT_S = 30.0
+#: the timing log's name ends so (``logs/pen_sim.timing.json``); the end-of-run report beside it ends so
+TIMING_SUFFIX, OUTCOME_SUFFIX = ".timing.json", ".outcome.json"
 #: how often the graph is asked for a second /pen_sim [s]
 SIMULATORS_CHECK_S = 0.25
 
@@ -461,9 +465,25 @@ class SimNode(ShellNode):
             "clock_mode": self.mode,
             **command_age_summary(self.plant.command_ages_ns, self.held()),
         }
+        self.write_outcome(outcome)
         self.diag.publish(run_diagnostics(self.plant.t_ns, outcome))
         self.get_logger().info(f"run over: {outcome}")
         self.exit_when_delivered()
+
+    def write_outcome(self, outcome: dict) -> None:
+        """The end-of-run report as a file of its own, beside the timing log (``<node>.outcome.json``; none
+        without a timing log): the run's outcome even for a recorder that missed the final word (real time,
+        a recorder that fell behind). Written whole or not at all; a failed write (a full disk) is logged."""
+        if not self.timing_log or not self.timing_log.endswith(TIMING_SUFFIX):
+            return
+        path = Path(self.timing_log[: -len(TIMING_SUFFIX)] + OUTCOME_SUFFIX)
+        tmp = path.with_name(path.name + ".tmp")
+        try:
+            tmp.write_text(json.dumps(outcome, default=str) + "\n")
+            tmp.replace(path)
+        except OSError as exc:
+            self.get_logger().warning(f"could not write {path}: {exc}")
+            tmp.unlink(missing_ok=True)
 
     def exit_when_delivered(self) -> None:
         """Wait until every subscriber has every message (reliable QoS), then let ``spin`` exit 0."""
