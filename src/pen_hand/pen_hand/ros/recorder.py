@@ -12,7 +12,9 @@ storage, metadata version 9, what ``ros2 bag`` of Jazzy writes and reads).  A
 message's bag timestamp (log time) is sim time, as ``ros2 bag record
 --use-sim-time`` stores it: the latest ``/clock`` received (0 before the first;
 never going back, so the bag's order is the order received), so that in a
-lockstep run a plot over log time is a plot over simulated time.  Its wall-clock
+lockstep run a plot over log time is a plot over simulated time; a message stamped
+ahead of it (a recorder that fell behind took one topic's backlog before ``/clock``'s)
+is logged at its own stamp instead, so it still follows its sample's ``/clock`` when read back.  Its wall-clock
 receive time is the MCAP message's ``publish_time`` (the summary's receive-time
 figures read it back), and the two that ``wall_s`` is measured between go into
 the bag's custom data (:meth:`Recorder.wall_clock`).
@@ -248,6 +250,10 @@ class Recorder(ShellNode):
         self.run_status = None  # the simulator's final word (a DiagnosticStatus)
         self.gate.wait_on_ambiguous = False  # two nodes of one name: pen_sim refuses to step, with the fault
         self.connections = {}
+        #: the topics whose messages begin with a std_msgs/Header (its stamp: sim time)
+        self.stamped_topics = frozenset(
+            t.name for t in graph.TOPICS if self.typestore.fielddefs[t.type][1][0][0] == "header"
+        )
         #: strangers' messages (issue 11): {topic: {sender: count}}, and their own bag channels
         self.foreign: dict[str, dict[str, int]] = {}
         self._foreign_connections: dict[tuple[str, str], Any] = {}
@@ -319,19 +325,28 @@ class Recorder(ShellNode):
         counts = self.counts
         diagnostics = topic == graph.DIAGNOSTICS_TOPIC
         clock = topic == graph.CLOCK_TOPIC
+        stamped = topic in self.stamped_topics
         flush_ns = int(FLUSH_PERIOD_S * 1e9)
 
         def on_message(raw: bytes, gid: str = "") -> None:
             now = time.time_ns()
             if self.closed:
                 return
+            log_ns = self.log_ns
             if clock:  # the bag's log time is sim time (as `ros2 bag record --use-sim-time`), never going back
                 t = clock_ns(raw)
                 if t is not None:
-                    self.log_ns = max(self.log_ns, t)
+                    log_ns = self.log_ns = max(self.log_ns, t)
                 else:  # untrusted bytes: counted, never a crash of the recorder
                     self.refuse(topic, "not a valid rosgraph_msgs/Clock: the log time is left as it was")
-            write(conn, self.log_ns, now, raw)  # to the pending chunk: the file is written by _flush
+            elif stamped:
+                # a message stamped ahead of the latest /clock received: this recorder fell behind and took the
+                # backlog of this topic before that of /clock; logged at its stamp, so that read back in log-time
+                # order it still follows the /clock of its sample (a recorder in step never sees one: no change)
+                t = clock_ns(raw)  # a Header's stamp has the layout of a Clock
+                if t is not None and t > log_ns:
+                    log_ns = t
+            write(conn, log_ns, now, raw)  # to the pending chunk: the file is written by _flush
             if now - self._flushed_ns >= flush_ns:
                 self._flush(now)
             if self.tap is not None:  # pen-hand run --foxglove: the live view (pen_hand.ros.foxglove_bridge)
@@ -481,7 +496,8 @@ class Recorder(ShellNode):
     def status(self, final: bool = False) -> dict[str, Any]:
         """The recorder's state as the orchestrator reads it (a JSON object; ``closed`` once final).
 
-        Keys: ``mono`` (this process's ``time.monotonic()``: the clock is the machine's), ``started`` (the
+        Keys: ``mono`` and ``wall_ns`` (this process's ``time.monotonic()`` and ``time.time_ns()`` as it was
+        said: the clocks are the machine's), ``started`` (the
         first ``/clock`` recorded), ``counts`` per topic, ``last_ns`` (wall-clock receive time of the
         latest message), ``outcome`` (the simulator's final word, or None), ``write_error`` and
         ``bag_closed`` (a failed write), ``unmatched`` (own endpoints not matched yet), ``foreign``
@@ -490,6 +506,7 @@ class Recorder(ShellNode):
         wall-clock custom data), ``bag`` (its folder), ``closed``."""
         return {
             "mono": time.monotonic(),
+            "wall_ns": time.time_ns(),
             "started": bool(self.started),
             "counts": dict(self.counts),
             "last_ns": max(self.last_ns.values(), default=0),

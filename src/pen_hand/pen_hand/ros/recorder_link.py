@@ -237,9 +237,12 @@ class RecorderLink:
         return list(self.state.get("unmatched") or [])
 
     def silent_for(self) -> float:
-        """Seconds since the last message reached the recorder (inf: none yet)."""
+        """Seconds the recorder had received nothing for when it last said its state (inf: nothing yet).
+        By its own clock: a recorder that was stopped or starved has not been silent, it was not there
+        (its messages wait in its reader's history; :func:`~pen_hand.ros.watchdog.end_wait_over` bounds the wait)."""
         last = int(self.state.get("last_ns") or 0)
-        return (time.time_ns() - last) * 1e-9 if last else math.inf
+        said = int(self.state.get("wall_ns") or 0) or time.time_ns()
+        return max(0.0, (said - last) * 1e-9) if last else math.inf
 
     def wall_clock(self) -> dict[str, str]:
         """The bag's wall-clock custom data (:data:`pen_hand.ros.bag.WALL_KEYS`), as the recorder set it."""
