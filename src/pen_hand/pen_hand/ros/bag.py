@@ -8,7 +8,7 @@ same :class:`pen_hand.core.trajectory.TrajectoryBuilder` the in-process loop
 fills, and computes :meth:`pen_hand.core.trajectory.Trajectory.summary`
 on it plus the message count of every topic: the figures ``summary.json``
 holds.  :func:`trajectory_from_messages` is the shared part; the orchestrator
-feeds it the messages it recorded, deserialised by rclpy.
+feeds it the bag's messages once the recorder (a process of its own) has closed it.
 
 Who sent what: the recorder writes a stranger's messages (anyone but a topic's expected publisher)
 to channels of their own, marked in the MCAP channel metadata (:data:`SENDER_KEY`);
@@ -22,8 +22,8 @@ with a sample missing.
 
 Graph-specific figures: ``wall_s`` is the wall-clock time from the first
 ``/clock`` to the last stamped command received (the recorder's receive times:
-in memory, and in the bag's custom data, :data:`WALL_KEYS`, as the bag's log
-time is sim time; a bag without them, an older or a repaired one, gives its
+in the bag's custom data, :data:`WALL_KEYS`, as the bag's log time is sim time; every
+message's own is its MCAP publish time, ``read_sourced_messages(receive_times=True)``; a bag without them, an older or a repaired one, gives its
 log-time span instead), ``q_max`` and
 ``theta_max`` come from the 100 Hz truth (the bag has no 1 kHz rows; an
 in-process run with ``record_rate_hz=None`` computes them the same way).
@@ -138,8 +138,9 @@ def trajectory_from_messages(
 
     Parameters
     ----------
-    messages : iterable of (topic, receive time [ns], message)
-        In receive order; rclpy or rosbags messages.
+    messages : iterable of (topic, log time [ns], message[, sender[, receive time]])
+        A bag's, in log-time order (the log time is sim time: the recorder's latest ``/clock``, or a
+        message's own stamp when it came ahead of it); rosbags messages.
     cfg : Config
         The run's configuration (``config.yaml`` of the run folder).
     outcome : dict, optional
@@ -191,6 +192,10 @@ def trajectory_from_messages(
             by_sender = foreign.setdefault(topic, {})
             by_sender[item[3]] = by_sender.get(item[3], 0) + 1
             continue
+        if topic != graph.CLOCK_TOPIC and t_recv > clock_ns:
+            # logged ahead of the latest /clock read: a late recorder took this topic's backlog before that of
+            # /clock (or lost its /clock), and logged the message at its stamp; the sim time had reached it
+            clock_ns = t_recv
         if topic in slot_of:
             try:
                 stamp = check_input(topic, msg, clock_ns)

@@ -272,7 +272,7 @@ def pick_domain_id() -> int:
     return reservation.domain
 
 
-def loopback_profile_xml(participants: int = LOOPBACK_PARTICIPANTS) -> str:
+def loopback_profile_xml(participants: int = LOOPBACK_PARTICIPANTS, shm: bool = True) -> str:
     """The Fast DDS XML profile of a ``localhost`` graph (the default participant profile).
 
     UDPv4 with the interface allow-list ``127.0.0.1`` (every socket, input
@@ -292,6 +292,9 @@ def loopback_profile_xml(participants: int = LOOPBACK_PARTICIPANTS) -> str:
     ----------
     participants : int
         ``maxInitialPeersRange`` of the UDPv4 transport.
+    shm : bool
+        Shared memory too (False: loopback UDP only, the real-time recorder's: a shared-memory reader
+        that falls behind holds its writers' buffers and slows them, a UDP one drops instead).
 
     Returns
     -------
@@ -300,6 +303,16 @@ def loopback_profile_xml(participants: int = LOOPBACK_PARTICIPANTS) -> str:
     """
     lo = "127.0.0.1"
     locator = f"<locator><udpv4><address>{lo}</address></udpv4></locator>"
+    shm_descriptor = (
+        """
+      <transport_descriptor>
+        <transport_id>pen_hand_shm</transport_id>
+        <type>SHM</type>
+      </transport_descriptor>"""
+        if shm
+        else ""
+    )
+    shm_transport = "\n          <transport_id>pen_hand_shm</transport_id>" if shm else ""
     return f"""<?xml version="1.0" encoding="UTF-8"?>
 <!-- written by pen-hand run for this run only (network: localhost; pen_hand.ros.domain.loopback_profile_xml) -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
@@ -312,11 +325,7 @@ def loopback_profile_xml(participants: int = LOOPBACK_PARTICIPANTS) -> str:
         <interfaceWhiteList>
           <address>{lo}</address>
         </interfaceWhiteList>
-      </transport_descriptor>
-      <transport_descriptor>
-        <transport_id>pen_hand_shm</transport_id>
-        <type>SHM</type>
-      </transport_descriptor>
+      </transport_descriptor>{shm_descriptor}
     </transport_descriptors>
     <participant profile_name="pen_hand_loopback" is_default_profile="true">
       <rtps>
@@ -330,8 +339,7 @@ def loopback_profile_xml(participants: int = LOOPBACK_PARTICIPANTS) -> str:
         </builtin>
         <useBuiltinTransports>false</useBuiltinTransports>
         <userTransports>
-          <transport_id>pen_hand_loopback_udpv4</transport_id>
-          <transport_id>pen_hand_shm</transport_id>
+          <transport_id>pen_hand_loopback_udpv4</transport_id>{shm_transport}
         </userTransports>
       </rtps>
     </participant>
@@ -340,10 +348,10 @@ def loopback_profile_xml(participants: int = LOOPBACK_PARTICIPANTS) -> str:
 """
 
 
-def write_loopback_profile(folder: Path) -> Path:
-    """Write :func:`loopback_profile_xml` to ``folder/fastdds_profile.xml``; returns its path."""
-    path = Path(folder) / PROFILE_FILE
-    path.write_text(loopback_profile_xml())
+def write_loopback_profile(folder: Path, name: str = PROFILE_FILE, shm: bool = True) -> Path:
+    """Write :func:`loopback_profile_xml` (``shm``: with shared memory) to ``folder/name``; returns its path."""
+    path = Path(folder) / name
+    path.write_text(loopback_profile_xml(shm=shm))
     return path
 
 

@@ -42,6 +42,7 @@ from tqdm import tqdm
 from pen_common.core.params import Config
 from pen_common.ros import graph
 from pen_hand.ros.barrier import STARTUP_TIMEOUT_S, StartBarrier, limit_hint, startup_timeout_s
+from pen_hand.ros.domain import PROFILES_ENV, write_loopback_profile
 from pen_hand.ros.processes import STOP_GRACE_S, NodeProcesses, node_command, recorder_command, scheduling_policy
 from pen_hand.ros.recorder_link import RecorderLink
 from pen_hand.ros.run_failure import RunFailure, recording_stopped
@@ -54,6 +55,8 @@ __all__ = ["STARTUP_TIMEOUT_S", "SIM_GONE", "Phase", "Ended", "Graph"]
 #: the failure when pen_sim ended (code 0: a signal from outside) with no end of the run (neither recorded nor
 #: in its own report)
 SIM_GONE = "process exited with code 0 without reporting the end of the run"
+#: the real-time recorder's own Fast DDS profile in the run folder (loopback UDP, no shared memory)
+RECORDER_PROFILE_FILE = "fastdds_profile_recorder.xml"
 #: how often the loop looks at the processes and the recorder's counts [s] (it reads its status in between)
 CHECK_PERIOD_S = 0.05
 #: how long one wait for the recorder's status lasts [s]
@@ -174,7 +177,8 @@ class Graph:
             extra_env, fds = barrier.child_side(node)
             procs = self.processes
             if node == graph.RECORDER:
-                procs, extra_env, fds = self.recorder_process, {**extra_env, **link.child_env()}, (*fds, link.write_fd)
+                procs, fds = self.recorder_process, (*fds, link.write_fd)
+                extra_env = {**extra_env, **link.child_env(), **self._recorder_transport()}
             proc = procs.start(node, cmd, {**env, **extra_env}, pass_fds=fds, rt_priority=options.priority)
             self.scheduling[node] = scheduling_policy(proc.pid)
             barrier.spawned(node)
@@ -200,6 +204,18 @@ class Graph:
             barrier.release(self.processes.stdins() + self.recorder_process.stdins())
         self._t_go = time.monotonic()  # the graph-connect limit counts from here (a compile may precede it)
         self.run.mark("released")
+
+    def _recorder_transport(self) -> dict[str, str]:
+        """In real time on loopback, the recorder's participant uses loopback UDP only (its own profile,
+        ``fastdds_profile_recorder.xml``): a shared-memory reader that falls behind holds its writers'
+        buffers and slows them (``pen_sim`` stepped at half its pace while the recorder was stopped); over UDP
+        the writers keep their 10 s of history for it and go on (what falls out of it before the recorder
+        catches up is lost, and counted). In lockstep it shares the nodes' transports (the graph may be
+        paced to the recorder: every message is needed)."""
+        if not self.options.realtime or self.run.profile is None:
+            return {}
+        profile = write_loopback_profile(self.run.folder, RECORDER_PROFILE_FILE, shm=False)
+        return {key: str(profile) for key in PROFILES_ENV}
 
     def _check_processes(self) -> None:
         """A node or the recorder that ended is a failure (pen_sim may end by itself, code 0)."""

@@ -144,6 +144,7 @@ def summarise(
             "run_complete": recorder.run_status is not None,
             # real time: messages of the simulator's per-sample topics a late recorder did not record
             "recorder_dropped": recorder.dropped(),
+            "samples_simulated": (recorder.outcome() or {}).get("samples"),
             "outcome_source": (
                 "recorded"
                 if recorder.recorded_outcome is not None
@@ -301,6 +302,12 @@ def format_summary(s: Mapping, not_saved: Iterable[str] = ()) -> str:
         lines.append(f"  a second node named /pen_controller: {', '.join(s['second_controllers'])}")
     if s.get("second_simulators"):
         lines.append(f"  a second node named /pen_sim joined (refused to step): {s['second_simulators']}")
+    if s.get("recorder_dropped"):
+        most = max(s["recorder_dropped"].values())
+        lines.append(
+            f"  recorder late: up to {most} of pen_sim's {s.get('samples_simulated')} samples per topic not in "
+            "the bag (real time: the bag is best effort; the outcome is pen_sim's own report)"
+        )
     if s.get("fault"):
         lines.append(f"  plant fault: {s['fault']}")
     if s.get("runaway"):
