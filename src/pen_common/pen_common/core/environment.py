@@ -121,6 +121,14 @@ VARIABLES: tuple[EnvironmentVariable, ...] = (
         internal=True,
     ),
     EnvironmentVariable(
+        "PEN_HAND_RECORDER_STATUS_FD",
+        "unset (a recorder started by hand tells its state to nobody)",
+        "the pipe on which the recorder process tells the orchestrator its counts, the simulator's final word "
+        "and a failed write, passed by the orchestrator to the recorder it starts",
+        "pen_hand.ros.recorder_link",
+        internal=True,
+    ),
+    EnvironmentVariable(
         "RMW_IMPLEMENTATION",
         "unset: `rmw_fastrtps_cpp`",
         "ROS 2's middleware; `pen-hand run` refuses (exit 2) one whose library is not installed, and on "
