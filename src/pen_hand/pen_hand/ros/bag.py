@@ -370,6 +370,7 @@ def read_sourced_messages(bag_path: str | Path, *, receive_times: bool = False, 
                 stranger = channel.metadata.get(SENDER_KEY) == STRANGER
                 who = channel.metadata.get(SENDER_NODE_KEY, "[unnamed]") if stranger else None
                 type_name = schema.name if schema is not None else ""
+                msg: Any
                 if decode is not None and channel.topic not in decode:
                     msg = None if stranger else message.data
                 else:
