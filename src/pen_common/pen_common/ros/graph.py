@@ -30,7 +30,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 SIM, SENSORS, ESTIMATOR, CONTROLLER, RECORDER = "pen_sim", "pen_sensors", "pen_estimator", "pen_controller", "pen_hand"
-#: the four processes of the graph, in start order; the recorder (``pen_hand``) runs in the orchestrator
+#: the four node processes of the graph, in start order; the recorder (``pen_hand``) is a process of its own beside them
 NODES = (SIM, SENSORS, ESTIMATOR, CONTROLLER)
 #: section of the parameter file each node reads (besides ``/**``)
 SECTION = {

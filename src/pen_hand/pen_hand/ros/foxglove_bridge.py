@@ -1,6 +1,7 @@
 """``pen-hand run --foxglove``: the graph's topics, live, over the Foxglove WebSocket protocol (foxglove-sdk).
 
-The server runs in the orchestrator's process and forwards what the recorder
+The server runs in the recorder's process (``foxglove_port``; ``pen-hand run`` checks the port is free
+before anything starts, then hands it over) and forwards what the recorder
 receives: every topic of :data:`pen_common.ros.graph.TOPICS` (and ``/rosout``,
 ``/parameter_events``) as the CDR bytes that reached it, never deserialised,
 on one channel per topic with message encoding ``cdr`` and the topic's ROS 2
