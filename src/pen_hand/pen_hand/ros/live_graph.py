@@ -47,7 +47,7 @@ from pen_hand.ros.processes import STOP_GRACE_S, NodeProcesses, node_command, re
 from pen_hand.ros.recorder_link import RecorderLink
 from pen_hand.ros.run_failure import RunFailure, recording_stopped
 from pen_hand.ros.run_options import RunOptions
-from pen_hand.ros.run_setup import Interrupts, PreparedRun
+from pen_hand.ros.run_setup import Interrupts, PreparedRun, say_foxglove
 from pen_hand.ros.watchdog import Watchdog, end_wait_over, hang_hint, hang_timeout_s
 
 __all__ = ["STARTUP_TIMEOUT_S", "SIM_GONE", "Phase", "Ended", "Graph"]
@@ -121,6 +121,7 @@ class Graph:
         self._end_seen_at: float | None = None
         self._sim_gone = False
         self._shm_noted = 0.0
+        self._said_foxglove = False
 
     @property
     def exit_codes(self) -> dict[str, int | None]:
@@ -225,6 +226,9 @@ class Graph:
     def _watch(self, now: float) -> None:
         """Every phase: what ends a run at any time (a signal, a bag not written, a node that died)."""
         rec = self._recorder()
+        if rec.foxglove_url and not self._said_foxglove:
+            self._said_foxglove = True
+            say_foxglove(rec.foxglove_url, self.options.quiet)
         if self.interrupts.signal:
             raise KeyboardInterrupt
         if rec.write_error is not None:  # the bag could not be written (a full disk): the run is over

@@ -503,7 +503,8 @@ class Recorder(ShellNode):
         ``bag_closed`` (a failed write), ``unmatched`` (own endpoints not matched yet), ``foreign``
         (strangers' messages per topic and sender), ``strangers`` (nodes on the domain not of the run),
         ``endpoints`` (per node), ``missing`` (lockstep) and ``dropped`` (real time), ``wall`` (the bag's
-        wall-clock custom data), ``bag`` (its folder), ``closed``."""
+        wall-clock custom data), ``bag`` (its folder), ``foxglove_url`` (the live view's server, once up),
+        ``closed``."""
         return {
             "mono": time.monotonic(),
             "wall_ns": time.time_ns(),
@@ -522,6 +523,7 @@ class Recorder(ShellNode):
             "dropped": self.dropped(),
             "wall": self.wall_clock(),
             "bag": str(self.bag_path),
+            "foxglove_url": self.bridge.url if self.bridge is not None else None,
             "closed": bool(final),
         }
 

@@ -230,6 +230,11 @@ class RecorderLink:
         """Per node, its subscriptions and publications as the recorder saw them once stepping started."""
         return dict(self.state.get("endpoints") or {})
 
+    @property
+    def foxglove_url(self) -> str | None:
+        """The live view's server in the recorder's process, once it listens (``--foxglove``)."""
+        return self.state.get("foxglove_url")
+
     def unmatched(self) -> list[str]:
         """The recorder's own endpoints not yet matched (while the graph connects)."""
         if not self.state:

@@ -1,7 +1,8 @@
 """Before a graph runs and after it: the run folder, the domain, the environment, the signals.
 
 :func:`prepare_run` is a context manager: on entry it opens the Foxglove server
-when asked (a taken port is refused before anything is written), creates a
+when asked (a taken port is refused before anything is written; the graph hands the port over to the
+recorder's process, which serves it), creates a
 fresh run folder with the resolved ``config.yaml`` and the room
 ``summary.json`` needs on a full disk, reserves a free ``ROS_DOMAIN_ID`` (a
 lock held until the run is over, so a parallel run cannot pick it), writes the
@@ -43,7 +44,7 @@ from pen_hand.ros.foxglove_bridge import FoxgloveBridge
 from pen_hand.ros.run_options import RunOptions
 from pen_hand.ros.run_summary import release_summary_room, reserve_summary_room
 
-__all__ = ["PreparedRun", "prepare_run", "Interrupts", "network_record", "signal_exit_code"]
+__all__ = ["PreparedRun", "prepare_run", "Interrupts", "network_record", "say_foxglove", "signal_exit_code"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -189,16 +190,8 @@ def prepare_run(cfg: Config, options: RunOptions, *, marks: dict[str, float] | N
 
 
 def _say_where(run: PreparedRun, options: RunOptions, ignored: list[str]) -> None:
-    """The Foxglove server's address, the domain and how to watch it, the settings ignored, the folder."""
+    """The domain and how to watch it, the settings ignored, the folder."""
     env = run.env
-    if run.bridge is not None:
-        # said even with --json (on stderr then): a client needs the port, and 0 picks one
-        print(
-            f"pen-hand: Foxglove WebSocket server on {run.bridge.url} (Foxglove: Open connection, "
-            f"Foxglove WebSocket, {run.bridge.url}; layout: config/foxglove/pen_hand_layout.json)",
-            file=sys.stderr if options.quiet else sys.stdout,
-            flush=True,
-        )
     if run.profile is not None:
         where = f"network localhost: loopback and shared memory only ({run.profile.name}; --network subnet opens it)"
         watch = f"export ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST"
@@ -209,6 +202,18 @@ def _say_where(run: PreparedRun, options: RunOptions, ignored: list[str]) -> Non
     if ignored:
         run.say(f"pen-hand: ignored on loopback: {', '.join(ignored)} (--network subnet uses them)")
     run.say(f"pen-hand: run folder {run.folder}")
+
+
+def say_foxglove(url: str, quiet: bool) -> None:
+    """The Foxglove server's address, once it listens (in the recorder's process: the port was checked free
+    by :func:`prepare_run`, then handed over); said even with --json (on stderr then): a client needs the
+    port, and 0 picks one."""
+    print(
+        f"pen-hand: Foxglove WebSocket server on {url} (Foxglove: Open connection, "
+        f"Foxglove WebSocket, {url}; layout: config/foxglove/pen_hand_layout.json)",
+        file=sys.stderr if quiet else sys.stdout,
+        flush=True,
+    )
 
 
 def signal_exit_code(name: str) -> int:
