@@ -1,0 +1,117 @@
+"""The orchestrator's side of the recorder process: its status pipe, its report, the run's outcome and drops.
+
+No ROS: the pipe is written here as the recorder writes it (one JSON line per state).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+
+from pen_common.ros import graph
+from pen_hand.ros.recorder_link import REPORT_NAME, RecorderLink, fewer_than_samples, sim_outcome_path
+
+SIM_TOPICS = [t.name for t in graph.TOPICS if t.per_sample and t.publisher == graph.SIM]
+PER_SAMPLE = [t.name for t in graph.TOPICS if t.per_sample]
+
+
+def _state(**kw) -> dict:
+    return {"mono": time.monotonic(), "wall_ns": time.time_ns(), "counts": {}, "closed": False, **kw}
+
+
+def _send(link: RecorderLink, text: bytes) -> None:
+    os.write(link.write_fd, text)
+
+
+def test_lockstep_judges_every_per_sample_topic_real_time_the_simulator_s_only():
+    counts = {name: 10 for name in PER_SAMPLE} | {graph.CLOCK_TOPIC: 7, "/joint_states": 8}
+    assert fewer_than_samples(counts, 10, lockstep=True) == {graph.CLOCK_TOPIC: 3, "/joint_states": 2}
+    assert fewer_than_samples(counts, 10, lockstep=False) == {graph.CLOCK_TOPIC: 3}  # a stage may skip
+    assert fewer_than_samples(counts, 10, lockstep=True, unpinned=[graph.SENSORS]) == {graph.CLOCK_TOPIC: 3}
+    assert fewer_than_samples(counts, None, lockstep=True) == {}
+
+
+def test_the_latest_whole_status_line_is_kept_and_a_broken_one_skipped(tmp_path):
+    link = RecorderLink(tmp_path)
+    try:
+        assert link.unmatched() == ["the recorder (pen_hand) has not started"] and not link.started
+        _send(link, (json.dumps(_state(counts={graph.CLOCK_TOPIC: 1}, started=True)) + "\n").encode())
+        _send(link, b'{"counts": {"/clock": 99\n')  # written in part (a full pipe): skipped
+        assert link.poll(1.0)
+        assert link.started and link.counts[graph.CLOCK_TOPIC] == 1
+        _send(link, (json.dumps(_state(counts={graph.CLOCK_TOPIC: 5})) + "\n").encode()[:20])  # not yet whole
+        assert not link.poll(0.2) and link.counts[graph.CLOCK_TOPIC] == 1
+        _send(link, (json.dumps(_state(counts={graph.CLOCK_TOPIC: 5})) + "\n").encode()[20:])
+        assert link.poll(1.0) and link.counts[graph.CLOCK_TOPIC] == 5
+        link.spawned()  # the write end closed: the end of file closes the read end too
+        link.poll(1.0)
+        assert link.read_fd == -1
+    finally:
+        link.close()
+
+
+def test_silence_is_measured_on_the_recorder_s_own_clock(tmp_path):
+    link = RecorderLink(tmp_path)
+    try:
+        said = time.time_ns() - 60 * 10**9  # said a minute ago (then stopped): it had just received
+        _send(link, (json.dumps(_state(wall_ns=said, last_ns=said - 10**9)) + "\n").encode())
+        link.poll(1.0)
+        assert abs(link.silent_for() - 1.0) < 1e-6
+    finally:
+        link.close()
+
+
+def test_the_outcome_is_pen_sim_s_own_report_when_the_recorder_missed_its_final_word(tmp_path):
+    link = RecorderLink(tmp_path)
+    try:
+        counts = {name: 100 for name in PER_SAMPLE} | {name: 60 for name in SIM_TOPICS}
+        _send(link, (json.dumps(_state(counts=counts)) + "\n").encode())
+        link.poll(1.0)
+        assert link.run_status is None and link.dropped() == {} and link.missing() == {}
+        path = sim_outcome_path(tmp_path)
+        path.parent.mkdir()
+        path.write_text(json.dumps({"samples": 100, "pen_lost": False, "clock_mode": "realtime"}))
+        assert link.run_status == {"samples": 100, "pen_lost": False, "clock_mode": "realtime"}
+        assert link.recorded_outcome is None
+        assert link.dropped() == {name: 40 for name in SIM_TOPICS} and link.missing() == {}
+        # in lockstep the same counts are a bag that misses messages (the run fails)
+        path.write_text(json.dumps({"samples": 100, "clock_mode": "lockstep"}))
+        link._sim_outcome = None
+        assert link.missing() == {name: 40 for name in SIM_TOPICS} and link.dropped() == {}
+    finally:
+        link.close()
+
+
+def test_the_end_of_recording_report_stands_in_for_a_lost_last_line(tmp_path):
+    link = RecorderLink(tmp_path)
+    try:
+        _send(link, (json.dumps(_state(counts={graph.CLOCK_TOPIC: 3})) + "\n").encode())
+        link.poll(1.0)
+        (tmp_path / REPORT_NAME).write_text(json.dumps(_state(counts={graph.CLOCK_TOPIC: 9}, closed=True)))
+        link.read_report()
+        assert link.closed and link.counts[graph.CLOCK_TOPIC] == 9
+    finally:
+        link.close()
+
+
+def test_the_bag_holds_each_message_s_receive_time_as_its_publish_time(tmp_path):
+    from rosbags.typesys import Stores, get_typestore
+
+    from pen_hand.ros import bag
+    from pen_hand.ros.bag_writer import BagWriter
+
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    clock = ts.types["rosgraph_msgs/msg/Clock"]
+    time_t = ts.types["builtin_interfaces/msg/Time"]
+    writer = BagWriter(tmp_path / "bag", version=9)
+    writer.open()
+    conn = writer.add_connection(graph.CLOCK_TOPIC, "rosgraph_msgs/msg/Clock", typestore=ts)
+    for i in range(3):
+        raw = ts.serialize_cdr(clock(clock=time_t(sec=i, nanosec=0)), "rosgraph_msgs/msg/Clock")
+        writer.write_received(conn, i * 10**9, 1_700_000_000_000_000_000 + i, bytes(raw))
+    writer.close()
+    got = list(bag.read_sourced_messages(tmp_path / "bag", receive_times=True))
+    assert [(t, recv) for _, t, _, _, recv in got] == [(i * 10**9, 1_700_000_000_000_000_000 + i) for i in range(3)]
+    assert [m.clock.sec for _, _, m, _, _ in got] == [0, 1, 2]
+    assert [m for _, _, m, _ in bag.read_sourced_messages(tmp_path / "bag", decode=frozenset())][0][:1] == b"\x00"
