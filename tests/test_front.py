@@ -27,9 +27,11 @@ def test_candidates_are_a_prefix_of_a_larger_search():
 
 
 def test_candidates_cover_every_fitted_count_and_both_controllers():
+    literal = F.candidates(1500, 1, ("literal",))
+    assert {c.n_fitted for c in literal} == set(range(1, 10 + 1))  # 10 dimensions per controller; 0: predicted
     cs = F.candidates(1500, 1)
     counts = {c.n_fitted for c in cs}
-    assert counts == set(range(1, 10 + 1))  # 10 dimensions per controller; 0 is the predicted set
+    assert counts == set(range(1, 12 + 1))  # and a blend's weight, and the structure itself
     share = sum(c.kind == "predictive" for c in cs) / len(cs)
     assert abs(share - F.CONTROLLER_SHARE["predictive"]) < 0.05
     for c in cs[:200]:

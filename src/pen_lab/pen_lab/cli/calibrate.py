@@ -35,6 +35,7 @@ pen-hand calibrate --out runs/calib --export docs/report/calibration"""
 def register(subparsers) -> None:
     """Add the ``calibrate`` subcommand to ``subparsers``."""
     from pen_lab.core.experiments import defaults as D
+    from pen_lab.core.experiments.front_readings import READINGS, SEARCH_READINGS
 
     p = subparsers.add_parser(
         "calibrate",
@@ -76,6 +77,13 @@ def register(subparsers) -> None:
         help="robust, front-check: only the sets stage front-admissible found admissible",
     )
     p.add_argument("--seed", type=int, default=0, help="random seed of the stage (default 0)")
+    p.add_argument(
+        "--readings",
+        default=",".join(SEARCH_READINGS),
+        help="front: the readings of eq 5.10 the study controller's sets are drawn from, comma-separated "
+        f"(default {','.join(SEARCH_READINGS)}; allowed: {', '.join(READINGS)}; literal alone draws the sets "
+        "of the search in docs/report/front)",
+    )
     p.add_argument(
         "--top",
         type=int,
@@ -284,6 +292,7 @@ def _front_stage(args, backend) -> int:
         width=0.15 if args.width is None else args.width,
         jobs=backend,
         progress=not args.no_progress,
+        readings=[r.strip() for r in args.readings.split(",") if r.strip()],
     )
     front = F.pareto_front(results)
     for r in front[:3]:

@@ -80,6 +80,7 @@ from pen_lab.core.experiments.front_space import (
     ROUND1_VALUES,
     Candidate,
     candidates,
+    collocated_wrist_candidate,
     configured_candidate,
     draw_candidate,
     nominal_candidate,
@@ -88,6 +89,7 @@ from pen_lab.core.experiments.front_space import (
     round1_candidate,
     study_literal_candidate,
 )
+from pen_lab.core.experiments.front_readings import BLEND_WEIGHT, LITERAL, SEARCH_READINGS, check_readings
 from pen_lab.core.experiments.jsonio import json_safe
 from pen_lab.core.experiments.sweep_point import simulate_point
 from pen_lab.core.experiments.sweep_spec import SweepError, SweepSpec
@@ -118,6 +120,7 @@ __all__ = [
     "predicted_candidates",
     "configured_candidate",
     "round1_candidate",
+    "collocated_wrist_candidate",
     "ROUND1_VALUES",
     "rule_key",
     "rank_robust",
@@ -136,7 +139,7 @@ def _check_search_args(n, seed, duration) -> None:
 
 
 #: what must match for a rerun into the same folder to extend its search
-_SEARCH_IDENTITY = ("kind", "omegas", "duration", "space", "controller_share", "reject_on_loss")
+_SEARCH_IDENTITY = ("kind", "omegas", "duration", "space", "controller_share", "reject_on_loss", "readings")
 
 
 def run_front_search(
@@ -153,20 +156,23 @@ def run_front_search(
     duration: float = DURATION,
     reject_on_loss: bool = True,
     progress: bool = False,
+    readings=SEARCH_READINGS,
 ) -> list[dict]:
     """Evaluate candidates 0..n-1 of a stage not yet in ``OUT/results.jsonl``; all results returned.
 
-    The stage is the random search of ``seed`` (:func:`draw_candidate`), or
+    The stage is the random search of ``seed`` over ``readings`` (:func:`draw_candidate`), or
     with ``refine`` the children of the front's ``top`` best sets and of the
     set ``base_cfg`` holds (:func:`refine_candidates`; the parents are
     recorded in ``OUT/search.json`` the first time, so a rerun of the same
     seed refines the same parents).  ``OUT/search.json`` records the box,
-    frequencies, duration and rejection rule; a rerun into the same folder
+    frequencies, duration, rejection rule and readings (a folder from before
+    the readings searched ``literal`` alone); a rerun into the same folder
     with a different one of them is refused (its results would not be
     comparable).  ``jobs`` is anything :func:`pen_lab.core.executor.executor`
     takes (an int or a Backend).
     """
     _check_search_args(n, seed, duration)
+    readings = check_readings(readings)
     if not (isinstance(width, (int, float)) and width > 0):
         raise SweepError(f"width = {width!r}: allowed: > 0 (decades, or a fraction of the range)")
     out = Path(out)
@@ -179,12 +185,14 @@ def run_front_search(
         "space": [d.to_dict() for d in FRONT_SPACE],
         "controller_share": CONTROLLER_SHARE,
         "reject_on_loss": bool(reject_on_loss),
+        "readings": list(readings),
         "base_config": base_cfg.source,
         "stages": [],
     }
     meta_path = out / "search.json"
     if meta_path.exists():
         have = json.loads(meta_path.read_text())
+        have.setdefault("readings", [LITERAL])  # searched before the readings: eq 5.10 as written
         diff = [k for k in _SEARCH_IDENTITY if have.get(k) != meta[k]]
         if diff:
             raise SweepError(
@@ -211,7 +219,7 @@ def run_front_search(
         parents = [Candidate.from_dict(c) for c in stage["parents"]]
         cands = refine_candidates(parents, n, seed, float(stage["width"]))
     else:
-        cands = candidates(n, seed)
+        cands = candidates(n, seed, readings)
     done = {r["id"] for r in read_jsonl(res_path) if "id" in r}
     todo = [c for c in cands if c.id not in done]
     append_results(
@@ -233,7 +241,9 @@ def run_front_search(
 def _perturbed(cand: Candidate, dim: SearchDim, factor: float) -> Candidate:
     values = dict(cand.values)
     values[dim.name] = cand.value(dim) * factor
-    return Candidate(f"{cand.id}:{dim.name}x{factor:g}", cand.kind, values)
+    if dim.name == BLEND_WEIGHT.name:  # a weight: 1.1 of w = 1 is not a blend
+        values[dim.name] = min(max(values[dim.name], BLEND_WEIGHT.lo), BLEND_WEIGHT.hi)
+    return Candidate(f"{cand.id}:{dim.name}x{factor:g}", cand.kind, values, cand.reading)
 
 
 def robustness(base_cfg, cand: Candidate, scores: dict | None = None) -> dict:
@@ -327,9 +337,9 @@ def run_robust(
     if only is not None:
         results = [r for r in results if r.get("id") in only]
     picked = [Candidate.from_dict(r) for r in pareto_front(results)[:top]] + predicted_candidates()
-    picked.append(round1_candidate())
+    picked += [round1_candidate(), collocated_wrist_candidate()]
     configured = configured_candidate(base_cfg, "configured")
-    if all(configured.values != c.values or configured.kind != c.kind for c in picked):
+    if all((configured.values, configured.kind, configured.reading) != (c.values, c.kind, c.reading) for c in picked):
         picked.append(configured)  # a configuration that is none of them (a user's own set) is measured too
     path = out / "robust.jsonl"
     done = {r["id"] for r in read_jsonl(path)}

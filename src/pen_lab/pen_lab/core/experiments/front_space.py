@@ -19,6 +19,14 @@ import numpy as np
 
 from pen_lab.core.experiments.box import SearchDim
 from pen_lab.core.experiments.claims import CLAIMS
+from pen_lab.core.experiments.front_readings import (
+    LITERAL,
+    SEARCH_READINGS,
+    check_readings,
+    reading_dims,
+    reading_overrides,
+    reading_of_config,
+)
 from pen_lab.core.experiments.sweep_spec import SweepError
 
 __all__ = [
@@ -34,6 +42,8 @@ __all__ = [
     "predicted_candidates",
     "configured_candidate",
     "round1_candidate",
+    "collocated_wrist_candidate",
+    "COLLOCATED_WRIST_VALUES",
     "ROUND1_VALUES",
     "REFINE_DROP",
     "REFINE_ADD",
@@ -176,20 +186,23 @@ FRONT_SPACE: tuple[SearchDim, ...] = (
 
 @dataclass
 class Candidate:
-    """One parameter set: ``values`` by dimension name (the fitted ones only), the controller."""
+    """One parameter set: ``values`` by dimension name (the fitted ones only), the controller, the reading
+    of eq 5.10 (:mod:`.front_readings`; ``literal`` for the predictive controller, which has none)."""
 
     id: str
     kind: str
     values: dict = field(default_factory=dict)
+    reading: str = LITERAL
 
     def dims(self) -> list[SearchDim]:
-        """The dimensions this candidate's controller uses."""
-        return [d for d in FRONT_SPACE if self.kind in d.keys]
+        """The dimensions this candidate's controller and reading use."""
+        return [d for d in FRONT_SPACE if self.kind in d.keys] + reading_dims(self.kind, self.reading)
 
     @property
     def n_fitted(self) -> int:
-        """How many parameters are away from their nominal value (the controller choice not counted)."""
-        return len(self.values)
+        """How many parameters are away from their nominal value, plus one for a non-literal reading
+        (a structural choice is fitted too; the controller choice is not counted)."""
+        return len(self.values) + (self.reading != LITERAL)
 
     def value(self, dim: SearchDim) -> float:
         """This candidate's value of ``dim`` (fitted or nominal)."""
@@ -197,23 +210,34 @@ class Candidate:
 
     def overrides(self) -> dict:
         """Configuration overrides of the whole set: every used dimension, nominal ones included."""
-        out: dict = {"pen_controller.kind": self.kind}
+        out: dict = {"pen_controller.kind": self.kind} | reading_overrides(self.kind, self.reading)
         for d in self.dims():
             out[d.keys[self.kind]] = self.value(d)
         return out
 
     def to_dict(self) -> dict:
         """JSON-ready."""
-        return {"id": self.id, "kind": self.kind, "values": dict(self.values)}
+        return {"id": self.id, "kind": self.kind, "reading": self.reading, "values": dict(self.values)}
 
     @classmethod
     def from_dict(cls, d: dict) -> Candidate:
-        """The inverse of :meth:`to_dict`."""
-        return cls(str(d["id"]), str(d["kind"]), {str(k): float(v) for k, v in d.get("values", {}).items()})
+        """The inverse of :meth:`to_dict` (a result from before the readings has none: ``literal``)."""
+        reading = check_readings([d.get("reading") or LITERAL])[0]
+        values = {str(k): float(v) for k, v in d.get("values", {}).items()}
+        return cls(str(d["id"]), str(d["kind"]), values, reading)
 
 
-def draw_candidate(seed: int, index: int) -> Candidate:
-    """Candidate ``index`` of ``seed``: its own random stream, so any prefix of a search is a search."""
+def draw_candidate(seed: int, index: int, readings=SEARCH_READINGS) -> Candidate:
+    """Candidate ``index`` of ``seed``: its own random stream, so any prefix of a search is a search.
+
+    The controller and FRONT_SPACE's values are drawn first, exactly as before
+    the readings; then, for the study controller and more than one of
+    ``readings``, the reading (equal shares) and, for a blend, its weight
+    from the same stream.  So ``readings=("literal",)`` gives the sets of the
+    searches before the readings (docs/report/front), and with more readings
+    candidate i keeps those values and gains a reading.
+    """
+    readings = check_readings(readings)
     rng = np.random.default_rng([int(seed), int(index)])
     kinds = list(CONTROLLER_SHARE)
     kind = kinds[int(rng.choice(len(kinds), p=[CONTROLLER_SHARE[k] for k in kinds]))]
@@ -225,12 +249,17 @@ def draw_candidate(seed: int, index: int) -> Candidate:
         n_fit = int(rng.integers(1, len(dims) + 1))
     chosen = sorted(rng.choice(len(dims), size=n_fit, replace=False).tolist()) if n_fit else []
     values = {dims[j].name: dims[j].draw(rng) for j in chosen}
-    return Candidate(f"s{seed}-{index:06d}", kind, values)
+    reading = LITERAL
+    if kind == "study":
+        reading = readings[int(rng.integers(0, len(readings)))] if len(readings) > 1 else readings[0]
+        for d in reading_dims(kind, reading):
+            values[d.name] = d.draw(rng)
+    return Candidate(f"s{seed}-{index:06d}", kind, values, reading)
 
 
-def candidates(n: int, seed: int) -> list[Candidate]:
-    """The first ``n`` candidates of ``seed``."""
-    return [draw_candidate(seed, i) for i in range(n)]
+def candidates(n: int, seed: int, readings=SEARCH_READINGS) -> list[Candidate]:
+    """The first ``n`` candidates of ``seed`` (over ``readings``)."""
+    return [draw_candidate(seed, i, readings) for i in range(n)]
 
 
 def nominal_candidate(kind: str = "study") -> Candidate:
@@ -282,7 +311,7 @@ def refine_candidates(parents: list[Candidate], n: int, seed: int, width: float 
             dims = parent.dims()
             d = dims[int(rng.integers(0, len(dims)))]
             values[d.name] = d.perturb(d.nominal, rng, width)
-        out.append(Candidate(f"r{seed}-{j:06d}", parent.kind, values))
+        out.append(Candidate(f"r{seed}-{j:06d}", parent.kind, values, parent.reading))
     return out
 
 
@@ -293,12 +322,16 @@ def configured_candidate(cfg, cid: str = "configured") -> Candidate:
     (``r14-000773``, docs/model.md "The Pareto front").
     """
     kind = cfg.controller.kind
+    reading = reading_of_config(cfg) if kind == "study" else LITERAL
+    scale = 1e-3 if kind == "study" and cfg.controller.manipulation.gain_units == "N_mm_per_rad" else 1.0
+    gains = ("manipulation_stiffness", "manipulation_damping")
     values = {}
-    for d in Candidate(cid, kind, {}).dims():
+    for d in Candidate(cid, kind, {}, reading).dims():
         v = float(cfg.get(d.keys[kind]))  # a dimension names its parameter by key
+        v = v * scale if d.name in gains else v  # the search's gains are in SI
         if v != d.nominal:
             values[d.name] = v
-    return Candidate(cid, kind, values)
+    return Candidate(cid, kind, values, reading)
 
 
 #: the single-score calibration of round 1 (config/pen_hand.yaml until the Pareto search's
@@ -318,6 +351,22 @@ ROUND1_VALUES = {
 def round1_candidate() -> Candidate:
     """The round-1 calibrated set (:data:`ROUND1_VALUES`, study controller, the rest nominal)."""
     return Candidate("round1-default", "study", dict(ROUND1_VALUES))
+
+
+#: the collocated wrist servo of scripts/wrist_servo_map.py (:mod:`.wrist_servo`) on the default set
+#: r14-000065: K = J ω_w², D = 2 ζ J ω_w with ω_w = 29 rad/s, ζ = 0.4 on J = 3.333683e-5 kg m² (the
+#: committed hand), and the default's fitted μ_s; fixed here as numbers so that it stays the same set
+#: whatever a configuration holds
+COLLOCATED_WRIST_VALUES = {
+    "manipulation_stiffness": 0.02803627643526,  # N m/rad, K_T = J ω_w²
+    "manipulation_damping": 0.000773414522352,  # N m s/rad, D_T = 2 ζ J ω_w
+    "mu_static": 1.1961645182635994,  # μ_s of r14-000065
+}
+
+
+def collocated_wrist_candidate() -> Candidate:
+    """The collocated wrist servo (ω_w = 29 rad/s, ζ = 0.4) on the default set: 4 fitted (K, D, μ_s, structure)."""
+    return Candidate("collocated-wrist", "study", dict(COLLOCATED_WRIST_VALUES), "collocated")
 
 
 def predicted_candidates() -> list[Candidate]:
