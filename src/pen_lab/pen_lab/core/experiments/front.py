@@ -73,6 +73,7 @@ from pen_lab.core.experiments.front_rank import (
     rank_robust,
     rule_key,
 )
+from pen_lab.core.experiments.front_readings import BLEND_WEIGHT, LITERAL, SEARCH_READINGS, check_readings
 from pen_lab.core.experiments.front_space import (
     CLAIM_KEYS,
     CONTROLLER_SHARE,
@@ -89,7 +90,6 @@ from pen_lab.core.experiments.front_space import (
     round1_candidate,
     study_literal_candidate,
 )
-from pen_lab.core.experiments.front_readings import BLEND_WEIGHT, LITERAL, SEARCH_READINGS, check_readings
 from pen_lab.core.experiments.jsonio import json_safe
 from pen_lab.core.experiments.sweep_point import simulate_point
 from pen_lab.core.experiments.sweep_spec import SweepError, SweepSpec

@@ -96,12 +96,13 @@ def reading_overrides(kind: str, reading: str) -> dict:
 def reading_of_config(cfg) -> str:
     """The reading a configuration's study controller uses (gains read in SI: the caller converts units)."""
     m = cfg.controller.manipulation
-    rate_ref = m.feedback != "wrist"  # the reading's own rate_reference
     for name, r in READINGS.items():
         if r["feedback"] == m.feedback and r["rate"] == m.rate and bool(m.rate_reference) == r["rate_reference"]:
             return name
     raise SweepError(
         f"pen_controller.manipulation: feedback = {m.feedback!r}, rate_reference = {m.rate_reference!r}, "
-        f"rate = {m.rate!r} is none of the search's readings ({', '.join(READINGS)}; rate_reference "
-        f"{str(rate_ref).lower()} with feedback {m.feedback})"
+        f"rate = {m.rate!r} is none of the search's readings: allowed: "
+        + ", ".join(
+            f"{n} ({r['feedback']}, rate_reference {r['rate_reference']}, {r['rate']})" for n, r in READINGS.items()
+        )
     )

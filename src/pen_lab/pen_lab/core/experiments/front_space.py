@@ -24,8 +24,8 @@ from pen_lab.core.experiments.front_readings import (
     SEARCH_READINGS,
     check_readings,
     reading_dims,
-    reading_overrides,
     reading_of_config,
+    reading_overrides,
 )
 from pen_lab.core.experiments.sweep_spec import SweepError
 

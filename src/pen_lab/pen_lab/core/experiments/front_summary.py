@@ -6,6 +6,8 @@
 default and the predicted sets), ``front.csv``, every result as
 ``results.jsonl.gz``, the figure ``front.png`` and, for every set measured for
 robustness, its ``--set`` lines in ``overrides/ID.txt``.
+
+Why this file is over 300 lines: the summary, its CSV and its figure are one format, kept together.
 """
 
 from __future__ import annotations
@@ -30,10 +32,12 @@ from pen_lab.core.experiments.front import (
     read_jsonl,
 )
 from pen_lab.core.experiments.front_check import admissible_ids, choose_checked
+from pen_lab.core.experiments.front_reading_summary import by_reading, exclusive_pairs
+from pen_lab.core.experiments.front_readings import BLEND_WEIGHT, LITERAL, SEARCH_READINGS
 from pen_lab.core.experiments.jsonio import json_safe
 from pen_lab.core.experiments.sweep_spec import SweepError
 
-__all__ = ["FRONT_COMMANDS", "describe_set", "verdicts", "export_front", "plot_front"]
+__all__ = ["FRONT_COMMANDS", "search_commands", "describe_set", "verdicts", "export_front", "plot_front"]
 
 #: the committed search, in order (docs/model.md, "The Pareto front")
 FRONT_COMMANDS = (
@@ -47,6 +51,37 @@ FRONT_COMMANDS = (
 )
 
 
+#: the named sets measured in full by every robust stage (the predicted/fitted table's fixed columns)
+NAMED_PREFIXES = ("nominal-", "study-literal", "round1-default", "collocated-wrist")
+
+
+def search_commands(out: Path, dest: Path, meta: dict) -> tuple[str, ...]:
+    """The commands that made a search folder: :data:`FRONT_COMMANDS` for the committed literal search
+    (a folder from before the readings), else its stages as recorded in ``search.json``."""
+    if "readings" not in meta:
+        return FRONT_COMMANDS
+
+    def rel(p: Path) -> str:
+        try:
+            return str(p.resolve().relative_to(Path.cwd().resolve()))
+        except ValueError:
+            return str(p)
+
+    tail = "" if tuple(meta["readings"]) == SEARCH_READINGS else f" --readings {','.join(meta['readings'])}"
+    cmds = []
+    for st in meta.get("stages") or []:
+        if st.get("stage") == "random":
+            cmds.append(
+                f"pen-hand calibrate --out {rel(out)} --stage front --n {st['n']} --seed {st['seed']} --jobs 2{tail}"
+            )
+        elif st.get("stage") == "refine":
+            cmds.append(
+                f"pen-hand calibrate --out {rel(out)} --stage front-refine --n {st['n']} --seed {st['seed']} "
+                f"--top {st.get('top')} --jobs 2"
+            )
+    return (*cmds, f"pen-hand calibrate --out {rel(out)} --export {rel(dest)}")
+
+
 def verdicts(scores: dict) -> tuple[int, int]:
     """(claims reproduced, claims at least partly) of a score dict."""
     vals = [claim_score(scores, k) for k in CLAIM_KEYS]
@@ -57,7 +92,7 @@ def describe_set(r: dict) -> str:
     """Human-readable lines of one result of the front search."""
     rep, part = verdicts(r.get("scores", {}))
     lines = [
-        f"{r.get('id')} ({r.get('kind')}): {r.get('total', float('nan')):.2f} / 6, {rep} reproduced, "
+        f"{r.get('id')} ({r.get('kind')}, {r.get('reading') or LITERAL} reading): {r.get('total', float('nan')):.2f} / 6, {rep} reproduced, "
         f"{part} at least partly, {r.get('n_fitted')} fitted"
         + (f"; rejected at {r['rejected_at']:g} rad/s" if r.get("rejected_at") else "")
     ]
@@ -82,6 +117,7 @@ def _row(r: dict) -> dict:
     return {
         "id": r["id"],
         "kind": r["kind"],
+        "reading": r.get("reading") or LITERAL,
         "n_fitted": r.get("n_fitted"),
         "total": r.get("total"),
         "reproduced": rep,
@@ -91,11 +127,6 @@ def _row(r: dict) -> dict:
         "values": r.get("values"),
         "robust": {k: v for k, v in (r.get("robust") or {}).items() if k != "wall_s"} or None,
     }
-
-
-def _exclusive_pairs(pairs: dict) -> list[str]:
-    single, both = pairs["single"], pairs["pairs"]
-    return [ab for ab, n in both.items() if n == 0 and single[ab[0]] > 0 and single[ab[1]] > 0]
 
 
 def export_front(out: str | Path, dest: str | Path, formats=("png",)) -> dict:
@@ -113,7 +144,7 @@ def export_front(out: str | Path, dest: str | Path, formats=("png",)) -> dict:
     on_grid = choose_default(robust)
     chosen = choose_checked(robust, checked) if checked else None
     best_any = choose_checked(robust, checked, kind=None) if checked else None
-    predicted = [r for r in robust if r["id"].startswith(("nominal-", "study-literal", "round1-default"))]
+    predicted = [r for r in robust if r["id"].startswith(NAMED_PREFIXES)]
     by_kind = {k: sum(r["kind"] == k for r in results) for k in ("study", "predictive")}
     best_by_kind = {
         k: {c: max((claim_score(r["scores"], c) for r in results if r["kind"] == k), default=0.0) for c in CLAIMS}
@@ -128,13 +159,12 @@ def export_front(out: str | Path, dest: str | Path, formats=("png",)) -> dict:
         if not r.get("admissible"):
             failed_first[str(r.get("failed"))] = failed_first.get(str(r.get("failed")), 0) + 1
     summary = {
-        "command": " && ".join(FRONT_COMMANDS),
+        "command": " && ".join(search_commands(out, dest, meta)),
+        "readings": meta.get("readings", [LITERAL]),
         "seed": meta.get("seed"),
         "omegas": meta.get("omegas"),
         "evaluated": len(results),
-        "distinct": len(
-            {json.dumps(Candidate.from_dict(r).to_dict()["values"], sort_keys=True) + r["kind"] for r in results}
-        ),
+        "distinct": len({json.dumps(Candidate.from_dict(r).to_dict() | {"id": None}, sort_keys=True) for r in results}),
         "by_kind": by_kind,
         "rejected": len(results) - len(held),
         "held_through_band_a": len(held),
@@ -150,8 +180,9 @@ def export_front(out: str | Path, dest: str | Path, formats=("png",)) -> dict:
         "inadmissible_first_failure": failed_first,
         "front_admissible_size": len(pareto_front(admissible)) if admissible else 0,
         "claim_pairs_admissible": claim_pairs(admissible) if admissible else None,
-        "exclusive_pairs": _exclusive_pairs(pairs_all),
+        "exclusive_pairs": exclusive_pairs(pairs_all),
         "best_score_by_kind": best_by_kind,
+        "by_reading": by_reading(results),
         "robust": [_row(r) for r in robust],
         "predicted": [_row(r) for r in predicted],
         "checked": [
@@ -185,6 +216,8 @@ def export_front(out: str | Path, dest: str | Path, formats=("png",)) -> dict:
         + ",".join(f"score_{k}" for k in CLAIMS)
         + ","
         + ",".join(d.name for d in FRONT_SPACE)
+        + ",reading,"
+        + BLEND_WEIGHT.name
     ]
     for r in front:
         cand = Candidate.from_dict(r)
@@ -194,6 +227,7 @@ def export_front(out: str | Path, dest: str | Path, formats=("png",)) -> dict:
                 [r["id"], r["kind"], str(r["n_fitted"]), f"{r['total']:.3f}", str(rep)]
                 + [f"{claim_score(r['scores'], k):.3f}" for k in CLAIMS]
                 + [f"{cand.value(d):.6g}" if r["kind"] in d.keys else "" for d in FRONT_SPACE]
+                + [cand.reading, f"{cand.value(BLEND_WEIGHT):.6g}" if BLEND_WEIGHT in cand.dims() else ""]
             )
         )
     (dest / "front.csv").write_text("\n".join(lines) + "\n")

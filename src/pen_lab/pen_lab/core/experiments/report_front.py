@@ -18,7 +18,52 @@ COLUMNS = (
     ("nominal-predictive", "predicted, predictive controller"),
     ("study-literal", "study's K_T = 10, D_T = 0"),
     ("round1-default", "fitted, round 1 (single score)"),
+    ("collocated-wrist", "collocated wrist servo, ω_w = 29 rad/s, ζ = 0.4"),
 )
+
+#: how the report names a reading (:mod:`.front_readings`)
+READING_NAMES = {
+    "literal": "literal (q̂ fed back, eq 5.10 as written)",
+    "collocated": "collocated (wrist servo on θ̂)",
+    "blend": "blend (w q̂ + (1 - w) θ̂)",
+    "literal-continuous": "literal, continuous rate",
+    "collocated-continuous": "collocated, continuous rate",
+    "blend-continuous": "blend, continuous rate",
+}
+
+
+def _pairs(ps) -> str:
+    return ", ".join(f"({p[0]})+({p[1]})" for p in ps) if ps else "none"
+
+
+def render_readings(by_reading: dict) -> list[str]:
+    """The per-reading table of the search (``front_summary.json``'s ``by_reading``)."""
+    if not by_reading:
+        return []
+    L = [
+        "**Per reading of eq 5.10** (the study controller's sets; a non-literal reading counts as one fitted "
+        "parameter, the blend's weight as one more).  *Together*: the most claims one set reproduces "
+        f"(>= {REPRODUCED:g}; in brackets at least partly, >= {PARTLY:g}); *best*: the set the rule ranks first "
+        "on the scoring grid, its claim vector and total; *exclusive*: pairs each reproduced by some set but "
+        "never both by one; *peak*: of the sets that held the pen through 4-25 rad/s, how many peak in "
+        "claim (b)'s band, and the range of their peak frequencies.\n",
+        "| reading | sets | held 4-25 | together | best set | (a) (b) (c) (d) (e) (f) | total | fitted "
+        "| exclusive (reproduced) | exclusive (partly) | peak in band, range |",
+        "| --- |" + " --- |" * 10,
+    ]
+    for name, s in by_reading.items():
+        b = s.get("best") or {}
+        vec = " ".join(f"{float(v):.2f}" for v in (b.get("scores") or {}).values()) or "-"
+        rng = s.get("held_peak_range")
+        peak = f"{s.get('held_peak_in_band', 0)}, " + (f"{rng[0]:g}-{rng[1]:g} rad/s" if rng else "none held")
+        L.append(
+            f"| {READING_NAMES.get(name, name)} | {s['evaluated']} | {s['held_through_band_a']} | "
+            f"{s['best_together']} ({s['best_together_partly']}) | `{b.get('id', '-')}` | {vec} | "
+            f"{float(b.get('total', 0.0)):.2f} | {b.get('n_fitted', '-')} | {_pairs(s['exclusive_pairs'])} | "
+            f"{_pairs(s['exclusive_pairs_partly'])} | {peak} |"
+        )
+    L.append("")
+    return L
 
 
 def _cell(scores: dict | None, k: str) -> str:
@@ -131,6 +176,7 @@ def render_front(front: dict, summary: dict) -> str:
         for kind, sc in best.items():
             L.append(f"| {kind} | " + " | ".join(f"{float(sc.get(k, 0.0)):.2f}" for k in CLAIM_KEYS) + " |")
         L.append("")
+    L += render_readings(front.get("by_reading") or {})
     pred = {r["id"]: r for r in front.get("predicted") or []}
     chosen = front.get("chosen")
     L.append(
@@ -141,7 +187,14 @@ def render_front(front: dict, summary: dict) -> str:
         "apart.  *Fitted*: the single-score calibration of round 1 and the set chosen from the front "
         "(the committed default).\n"
     )
-    cols = [(pid, head, pred.get(pid)) for pid, head in COLUMNS]
+    cols = [(pid, head, pred.get(pid)) for pid, head in COLUMNS if pid != "collocated-wrist" or pid in pred]
+    by_reading = front.get("by_reading") or {}
+    if len(by_reading) > 1:  # a search over readings: its best set of each, as searched (rejected sets: not run)
+        cols += [
+            (name, f"best of the search, {READING_NAMES.get(name, name)} (`{s['best']['id']}`)", s["best"])
+            for name, s in by_reading.items()
+            if s.get("best")
+        ]
     if chosen:
         cols.append(("chosen", f"fitted, chosen from the front, the default ({chosen['id']})", chosen))
     L.append("| claim | " + " | ".join(h for _, h, _ in cols) + " |")
