@@ -138,6 +138,10 @@ def test_the_export_and_the_report_show_the_readings(tmp_path):
     md = render_front(json.loads((tmp_path / "dest" / "front_summary.json").read_text()), {})
     assert "Per reading of eq 5.10" in md and "best of the search, collocated" in md
     assert "collocated" in (tmp_path / "dest" / "front.csv").read_text().splitlines()[1]
+    from pen_lab.core.experiments.report_front import render_readings_search
+
+    section = render_readings_search(json.loads((tmp_path / "dest" / "front_summary.json").read_text()))
+    assert section.startswith("## The readings of eq 5.10, searched") and "| collocated (wrist servo" in section
 
 
 def test_a_search_folder_from_before_the_readings_extends_only_as_the_literal_search(tmp_path):

@@ -76,6 +76,11 @@ def register(subparsers) -> None:
         action="store_true",
         help="robust, front-check: only the sets stage front-admissible found admissible",
     )
+    p.add_argument(
+        "--per-reading",
+        action="store_true",
+        help="robust: the --top best of each reading's own front (the study controller's), not of the whole front",
+    )
     p.add_argument("--seed", type=int, default=0, help="random seed of the stage (default 0)")
     p.add_argument(
         "--readings",
@@ -241,7 +246,15 @@ def _front_stage(args, backend) -> int:
         )
         return 0
     if args.stage == "robust":
-        rob = F.run_robust(cfg, args.out, top=args.top or 30, jobs=backend, progress=not args.no_progress, only=only)
+        rob = F.run_robust(
+            cfg,
+            args.out,
+            top=args.top or 30,
+            jobs=backend,
+            progress=not args.no_progress,
+            only=only,
+            per_reading=args.per_reading,
+        )
         chosen = F.choose_default(rob)
         if chosen is not None:
             print("chosen from the robust front:")

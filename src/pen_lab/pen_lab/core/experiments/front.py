@@ -318,8 +318,13 @@ def run_robust(
     jobs: int | Backend = 1,
     progress: bool = False,
     only: set[str] | None = None,
+    per_reading: bool = False,
 ) -> list[dict]:
     """Evaluate in full and measure :func:`robustness` for the ``top`` best sets of the front.
+
+    With ``per_reading``, the ``top`` best of each reading's own front instead
+    (the study controller's sets of each reading of eq 5.10, taken in turn:
+    every reading's best first), so that each reading's robustness is measured.
 
     The front is that of the search's results (``OUT/results.jsonl``; with
     ``only``, of those ids alone: the admissible sets, :mod:`.front_check`); its
@@ -336,7 +341,16 @@ def run_robust(
         raise SweepError(f"stage robust needs results in '{out / 'results.jsonl'}'; run the search first")
     if only is not None:
         results = [r for r in results if r.get("id") in only]
-    picked = [Candidate.from_dict(r) for r in pareto_front(results)[:top]] + predicted_candidates()
+    if per_reading:
+        groups = {}
+        for r in results:
+            if r.get("kind") == "study" and "scores" in r:
+                groups.setdefault(r.get("reading") or LITERAL, []).append(r)
+        fronts = [pareto_front(rs)[:top] for rs in groups.values()]
+        picked = [Candidate.from_dict(f[i]) for i in range(top) for f in fronts if i < len(f)]
+    else:
+        picked = [Candidate.from_dict(r) for r in pareto_front(results)[:top]]
+    picked += predicted_candidates()
     picked += [round1_candidate(), collocated_wrist_candidate()]
     configured = configured_candidate(base_cfg, "configured")
     if all((configured.values, configured.kind, configured.reading) != (c.values, c.kind, c.reading) for c in picked):

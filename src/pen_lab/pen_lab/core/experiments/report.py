@@ -278,6 +278,7 @@ def build_report(
         "lost_omegas": [r["omega"] for r in sw.rows if r["pen_lost"] or r.get("fault")],
         "calibration": calib,
         "front": _front_summary(out),
+        "front_readings": _front_summary(out, "front_readings"),
         "reused_points": sum(x.skipped for x in sweeps.values()),
     }
     summary.update(claim_e_readings(sw, bif, summary["total"]))
@@ -286,9 +287,9 @@ def build_report(
     return out
 
 
-def _front_summary(out: Path):
-    """``out/front/front_summary.json`` (written by ``pen-hand calibrate --export OUT/front``), or None."""
-    p = out / "front" / "front_summary.json"
+def _front_summary(out: Path, name: str = "front"):
+    """``out/NAME/front_summary.json`` (written by ``pen-hand calibrate --export OUT/NAME``), or None."""
+    p = out / name / "front_summary.json"
     try:
         return json.loads(p.read_text()) if p.exists() else None
     except (OSError, json.JSONDecodeError):
