@@ -156,3 +156,10 @@ def test_a_search_folder_from_before_the_readings_extends_only_as_the_literal_se
     with pytest.raises(SweepError, match="another readings"):
         F.run_front_search(cfg, out, n=1, seed=4, jobs=1, omegas=(4.0,), duration=0.05)
     F.run_front_search(cfg, out, n=1, seed=4, jobs=1, omegas=(4.0,), duration=0.05, readings=("literal",))
+
+
+def test_the_command_line_offers_the_readings_defined():
+    """defaults.py names the readings for ``pen-hand calibrate --help`` without importing numpy."""
+    from pen_lab.core.experiments.front_readings import READING_NAMES
+
+    assert tuple(READINGS) == READING_NAMES and set(SEARCH_READINGS) <= set(READINGS)

@@ -35,7 +35,6 @@ pen-hand calibrate --out runs/calib --export docs/report/calibration"""
 def register(subparsers) -> None:
     """Add the ``calibrate`` subcommand to ``subparsers``."""
     from pen_lab.core.experiments import defaults as D
-    from pen_lab.core.experiments.front_readings import READINGS, SEARCH_READINGS
 
     p = subparsers.add_parser(
         "calibrate",
@@ -84,9 +83,9 @@ def register(subparsers) -> None:
     p.add_argument("--seed", type=int, default=0, help="random seed of the stage (default 0)")
     p.add_argument(
         "--readings",
-        default=",".join(SEARCH_READINGS),
+        default=",".join(D.SEARCH_READINGS),
         help="front: the readings of eq 5.10 the study controller's sets are drawn from, comma-separated "
-        f"(default {','.join(SEARCH_READINGS)}; allowed: {', '.join(READINGS)}; literal alone draws the sets "
+        f"(default {','.join(D.SEARCH_READINGS)}; allowed: {', '.join(D.READING_NAMES)}; literal alone draws the sets "
         "of the search in docs/report/front)",
     )
     p.add_argument(

@@ -88,3 +88,14 @@ ROBUST_DELAY_OMEGA = FIG_5_1_OMEGA
 ROBUST_DELAY_DURATION = 10.0
 #: largest delay the robustness check scans [ms]
 ROBUST_DELAY_MAX_MS = 250.0
+#: the readings of eq 5.10 a front search can draw (:mod:`.front_readings`, which defines each), and those it
+#: draws by default: the sampled ones (a continuous-rate set costs about 15x the CPU)
+READING_NAMES = (
+    "literal",
+    "collocated",
+    "blend",
+    "literal-continuous",
+    "collocated-continuous",
+    "blend-continuous",
+)
+SEARCH_READINGS = ("literal", "collocated", "blend")

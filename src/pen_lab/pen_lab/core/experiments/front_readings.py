@@ -22,10 +22,12 @@ always ``literal``.
 from __future__ import annotations
 
 from pen_lab.core.experiments.box import SearchDim
+from pen_lab.core.experiments.defaults import READING_NAMES, SEARCH_READINGS
 from pen_lab.core.experiments.sweep_spec import SweepError
 
 __all__ = [
     "READINGS",
+    "READING_NAMES",
     "SEARCH_READINGS",
     "LITERAL",
     "BLEND_WEIGHT",
@@ -49,8 +51,6 @@ for _rate in ("sampled", "continuous"):
 for _r in READINGS.values():
     _r["gain_units"] = "N_m_per_rad"
 
-#: the readings a search draws from by default (equal shares): the sampled ones
-SEARCH_READINGS = ("literal", "collocated", "blend")
 
 #: w of ``feedback: blend``: a searched dimension of the blend readings only (not of FRONT_SPACE, so that
 #: the draw of FRONT_SPACE's dimensions stays that of the searches before readings)
