@@ -163,3 +163,19 @@ def test_the_command_line_offers_the_readings_defined():
     from pen_lab.core.experiments.front_readings import READING_NAMES
 
     assert tuple(READINGS) == READING_NAMES and set(SEARCH_READINGS) <= set(READINGS)
+
+
+def test_a_search_of_one_controller_skips_the_others_sets_and_says_so(tmp_path):
+    from pen_lab.core.experiments.front_summary import search_commands
+
+    cfg = load_config()
+    out = tmp_path / "s"
+    drawn = F.candidates(8, 21)
+    rs = F.run_front_search(cfg, out, n=8, seed=21, jobs=1, omegas=(4.0,), duration=0.05, kinds=("study",))
+    assert sorted(r["id"] for r in rs) == sorted(c.id for c in drawn if c.kind == "study")
+    meta = json.loads((out / "search.json").read_text())
+    assert meta["stages"][0]["kinds"] == ["study"] and meta["readings"] == list(SEARCH_READINGS)
+    cmds = search_commands(out, tmp_path / "dest", meta)
+    assert cmds[0].endswith("--stage front --n 8 --seed 21 --jobs 2 --kinds study") and "--export" in cmds[-1]
+    with pytest.raises(SweepError, match="kinds"):
+        F.run_front_search(cfg, out, n=8, seed=21, kinds=("pid",))

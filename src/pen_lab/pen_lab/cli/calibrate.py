@@ -76,6 +76,12 @@ def register(subparsers) -> None:
         help="robust, front-check: only the sets stage front-admissible found admissible",
     )
     p.add_argument(
+        "--kinds",
+        default="study,predictive",
+        help="front: the controllers whose candidates run, comma-separated (default study,predictive); the "
+        "others are drawn but skipped (candidate i stays the same set; a rerun with both fills them in)",
+    )
+    p.add_argument(
         "--per-reading",
         action="store_true",
         help="robust: the --top best of each reading's own front (the study controller's), not of the whole front",
@@ -305,6 +311,7 @@ def _front_stage(args, backend) -> int:
         jobs=backend,
         progress=not args.no_progress,
         readings=[r.strip() for r in args.readings.split(",") if r.strip()],
+        kinds=[k.strip() for k in args.kinds.split(",") if k.strip()],
     )
     front = F.pareto_front(results)
     for r in front[:3]:

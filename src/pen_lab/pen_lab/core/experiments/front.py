@@ -157,6 +157,7 @@ def run_front_search(
     reject_on_loss: bool = True,
     progress: bool = False,
     readings=SEARCH_READINGS,
+    kinds=tuple(CONTROLLER_SHARE),
 ) -> list[dict]:
     """Evaluate candidates 0..n-1 of a stage not yet in ``OUT/results.jsonl``; all results returned.
 
@@ -169,9 +170,15 @@ def run_front_search(
     the readings searched ``literal`` alone); a rerun into the same folder
     with a different one of them is refused (its results would not be
     comparable).  ``jobs`` is anything :func:`pen_lab.core.executor.executor`
-    takes (an int or a Backend).
+    takes (an int or a Backend).  ``kinds``: the controllers whose candidates
+    run; the others are drawn (candidate i stays the same set) but skipped, so
+    a search of the study controller's readings does not pay for the
+    predictive sets (a rerun with both kinds fills them in).
     """
     _check_search_args(n, seed, duration)
+    kinds = tuple(str(k) for k in kinds)
+    if not kinds or any(k not in CONTROLLER_SHARE for k in kinds):
+        raise SweepError(f"kinds = {list(kinds)!r}: allowed: one or more of {', '.join(CONTROLLER_SHARE)}")
     readings = check_readings(readings)
     if not (isinstance(width, (int, float)) and width > 0):
         raise SweepError(f"width = {width!r}: allowed: > 0 (decades, or a fraction of the range)")
@@ -198,6 +205,8 @@ def run_front_search(
             raise SweepError(
                 f"calibration folder '{out}' holds a search with another {', '.join(diff)}; use another --out"
             )
+        if have.get("robust"):
+            meta["robust"] = have["robust"]  # the robust stages run on this folder (run_robust)
         meta["stages"] = have.get("stages") or (
             [{"stage": "random", "seed": have["seed"], "n": have.get("n_requested", 0)}] if "seed" in have else []
         )
@@ -214,6 +223,10 @@ def run_front_search(
             stage |= {"top": top, "width": width, "parents": [c.to_dict() for c in parents]}
         meta["stages"].append(stage)
     stage["n"] = max(int(n), int(stage.get("n", 0)))
+    if not refine and set(kinds) != set(CONTROLLER_SHARE):
+        stage["kinds"] = list(kinds)  # the last call's: a search of one controller says so
+    else:
+        stage.pop("kinds", None)
     meta_path.write_text(json.dumps(json_safe(meta), indent=1))
     if refine:
         parents = [Candidate.from_dict(c) for c in stage["parents"]]
@@ -221,7 +234,7 @@ def run_front_search(
     else:
         cands = candidates(n, seed, readings)
     done = {r["id"] for r in read_jsonl(res_path) if "id" in r}
-    todo = [c for c in cands if c.id not in done]
+    todo = [c for c in cands if c.id not in done and c.kind in kinds]
     append_results(
         res_path,
         _search_task,
@@ -342,7 +355,7 @@ def run_robust(
     if only is not None:
         results = [r for r in results if r.get("id") in only]
     if per_reading:
-        groups = {}
+        groups: dict[str, list[dict]] = {}
         for r in results:
             if r.get("kind") == "study" and "scores" in r:
                 groups.setdefault(r.get("reading") or LITERAL, []).append(r)
@@ -355,6 +368,13 @@ def run_robust(
     configured = configured_candidate(base_cfg, "configured")
     if all((configured.values, configured.kind, configured.reading) != (c.values, c.kind, c.reading) for c in picked):
         picked.append(configured)  # a configuration that is none of them (a user's own set) is measured too
+    meta_path = out / "search.json"
+    if meta_path.exists():  # the stages the folder went through, for the commands its export records
+        meta = json.loads(meta_path.read_text())
+        call = {"top": top, "per_reading": bool(per_reading), "admissible": only is not None}
+        if call not in meta.setdefault("robust", []):
+            meta["robust"].append(call)
+            meta_path.write_text(json.dumps(json_safe(meta), indent=1))
     path = out / "robust.jsonl"
     done = {r["id"] for r in read_jsonl(path)}
     todo = [c for c in picked if c.id not in done]

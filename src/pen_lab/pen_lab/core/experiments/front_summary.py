@@ -71,14 +71,23 @@ def search_commands(out: Path, dest: Path, meta: dict) -> tuple[str, ...]:
     cmds = []
     for st in meta.get("stages") or []:
         if st.get("stage") == "random":
+            kinds = "" if len(st.get("kinds") or "xx") > 1 else f" --kinds {st['kinds'][0]}"
             cmds.append(
-                f"pen-hand calibrate --out {rel(out)} --stage front --n {st['n']} --seed {st['seed']} --jobs 2{tail}"
+                f"pen-hand calibrate --out {rel(out)} --stage front --n {st['n']} --seed {st['seed']} --jobs 2"
+                + tail
+                + kinds
             )
         elif st.get("stage") == "refine":
             cmds.append(
                 f"pen-hand calibrate --out {rel(out)} --stage front-refine --n {st['n']} --seed {st['seed']} "
                 f"--top {st.get('top')} --jobs 2"
             )
+    for rb in meta.get("robust") or []:
+        cmds.append(
+            f"pen-hand calibrate --out {rel(out)} --stage robust --top {rb['top']} --jobs 2"
+            + (" --per-reading" if rb.get("per_reading") else "")
+            + (" --admissible" if rb.get("admissible") else "")
+        )
     return (*cmds, f"pen-hand calibrate --out {rel(out)} --export {rel(dest)}")
 
 
