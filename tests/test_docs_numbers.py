@@ -101,6 +101,11 @@ def run_convergence_table(tmp: Path) -> str:
     )
 
 
+def run_front_readings_table(tmp: Path) -> str:
+    """The readings search's tables from its committed summary (the search itself takes hours)."""
+    return _script(["scripts/front_readings_table.py", "docs/report/front_readings/front_summary.json"])
+
+
 def run_timing_100hz(tmp: Path) -> str:
     return _script(["scripts/timing_table.py", "--no-margin", "--rate", "100 Hz"])
 
@@ -117,6 +122,10 @@ COMMANDS = {
     "pen-hand run --in-process": (run_inprocess, False),
     "python scripts/convergence_study.py --table docs/analysis/convergence_study.txt "
     "docs/analysis/convergence_study_unlocated.txt": (run_convergence_table, False),
+    "python scripts/front_readings_table.py docs/report/front_readings/front_summary.json": (
+        run_front_readings_table,
+        False,
+    ),
     "python scripts/timing_table.py": (run_timing_table, True),
 }
 

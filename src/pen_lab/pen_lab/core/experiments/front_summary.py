@@ -51,8 +51,9 @@ FRONT_COMMANDS = (
 )
 
 
-#: the named sets measured in full by every robust stage (the predicted/fitted table's fixed columns)
-NAMED_PREFIXES = ("nominal-", "study-literal", "round1-default", "collocated-wrist")
+#: the named sets measured in full by every robust stage (the predicted/fitted table's fixed columns; "configured":
+#: the set the configuration held, when it is none of the others)
+NAMED_PREFIXES = ("nominal-", "study-literal", "round1-default", "collocated-wrist", "configured")
 
 
 def search_commands(out: Path, dest: Path, meta: dict) -> tuple[str, ...]:
