@@ -6,7 +6,9 @@ Prints the search's size, one row per reading (sets, held through 4-25 rad/s,
 the most claims reproduced together, the best set by the rule and its claim
 vector on the scoring grid, the claim pairs that exclude each other, where
 the held sets' q_max peaks) and the named sets measured in full with their
-robustness.  The summary is written by
+robustness; and, from the ``results.jsonl.gz`` beside the summary, the
+collocated reading's sets as wrist servos (bandwidth and damping ratio).
+The summary is written by
 ``pen-hand calibrate --out runs/front-readings --export docs/report/front_readings``.
 """
 
@@ -75,7 +77,52 @@ def main(argv=None) -> int:
                 + f" | {float(r.get('total') or 0.0):.2f} | {rb.get('perturbation_kept', 0.0):.0%} | "
                 f"{rb.get('long_run_kept', 0.0):.0%} | {'lost' if dm is None else f'{dm:g}'} |"
             )
+    results = Path(ap.parse_args(argv).summary).with_name("results.jsonl.gz")
+    if results.exists():
+        servo_table(results)
     return 0
+
+
+def servo_table(path: Path) -> None:
+    """The collocated reading's sets as wrist servos: bandwidth ω_w = sqrt(K_T / J) and damping ratio
+    ζ = D_T / (2 J ω_w) on each set's own J (scripts/wrist_servo_map.py), in bands of ω_w."""
+    import gzip
+
+    from pen_common.core.params import load_config
+    from pen_lab.core.experiments.front_space import Candidate
+    from pen_lab.core.experiments.wrist_servo import servo_inertia
+
+    base = load_config()
+    edges = (0.0, 10.0, 20.0, 25.0, 31.0, math.inf)
+    bands: dict = {}
+    with gzip.open(path, "rt") as fh:
+        for line in fh:
+            r = json.loads(line)
+            if r.get("reading") != "collocated" or "scores" not in r:
+                continue
+            cfg = base.with_overrides(Candidate.from_dict(r).overrides())
+            j, m = servo_inertia(cfg), cfg.controller.manipulation
+            w = math.sqrt(m.stiffness / j)
+            z = m.damping / (2.0 * j * w)
+            i = next(k for k in range(len(edges) - 1) if edges[k] <= w < edges[k + 1])
+            b = bands.setdefault(i, {"n": 0, "held": 0, "z": [], "hits": {k: 0 for k in CLAIMS}})
+            b["n"] += 1
+            b["held"] += r.get("rejected_at") is None
+            b["z"].append(z)
+            for k in CLAIMS:
+                b["hits"][k] += (r["scores"].get(k) or 0.0) >= 0.75
+    print()
+    print("| ω_w [rad/s] | sets | held 4-25 | ζ median | ζ max | " + " | ".join(f"({k}) sets" for k in CLAIMS) + " |")
+    print("| --- |" + " --- |" * (4 + len(CLAIMS)))
+    for i in sorted(bands):
+        b = bands[i]
+        zs = sorted(b["z"])
+        hi = "" if math.isinf(edges[i + 1]) else f"{edges[i + 1]:g}"
+        print(
+            f"| {edges[i]:g}-{hi} | {b['n']} | {b['held']} | {zs[len(zs) // 2]:.2g} | {zs[-1]:.2g} | "
+            + " | ".join(str(b["hits"][k]) for k in CLAIMS)
+            + " |"
+        )
 
 
 if __name__ == "__main__":
