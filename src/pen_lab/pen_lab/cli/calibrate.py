@@ -26,6 +26,9 @@ pen-hand calibrate --out runs/front --stage robust --admissible --top 20 --jobs 
 pen-hand calibrate --out runs/front --stage front-check --admissible --top 8 --jobs 2
 pen-hand calibrate --out runs/front --export docs/report/front
 pen-hand calibrate --out runs/front --stage front --n 100000 --seed 13 --scheduler tcp://HOST:8786
+pen-hand calibrate --out runs/front-readings --stage front --n 6800 --seed 21 --jobs 2 --kinds study
+pen-hand calibrate --out runs/front-readings --stage robust --per-reading --top 1 --jobs 2
+pen-hand calibrate --out runs/front-readings --export docs/report/front_readings
 pen-hand calibrate --out runs/calib --stage random --n 400 --seed 1 --jobs 1
 pen-hand calibrate --out runs/calib --stage refine --n 300 --seed 2 --top 8 --width 0.2
 pen-hand calibrate --out runs/calib --stage validate --top 40 --jobs 1
