@@ -26,6 +26,9 @@ pen-hand calibrate --out runs/front --stage robust --admissible --top 20 --jobs 
 pen-hand calibrate --out runs/front --stage front-check --admissible --top 8 --jobs 2
 pen-hand calibrate --out runs/front --export docs/report/front
 pen-hand calibrate --out runs/front --stage front --n 100000 --seed 13 --scheduler tcp://HOST:8786
+pen-hand calibrate --out runs/front-readings --stage front --n 6800 --seed 21 --jobs 2 --kinds study
+pen-hand calibrate --out runs/front-readings --stage robust --per-reading --top 1 --jobs 2
+pen-hand calibrate --out runs/front-readings --export docs/report/front_readings
 pen-hand calibrate --out runs/calib --stage random --n 400 --seed 1 --jobs 1
 pen-hand calibrate --out runs/calib --stage refine --n 300 --seed 2 --top 8 --width 0.2
 pen-hand calibrate --out runs/calib --stage validate --top 40 --jobs 1
@@ -75,7 +78,25 @@ def register(subparsers) -> None:
         action="store_true",
         help="robust, front-check: only the sets stage front-admissible found admissible",
     )
+    p.add_argument(
+        "--kinds",
+        default="study,predictive",
+        help="front: the controllers whose candidates run, comma-separated (default study,predictive); the "
+        "others are drawn but skipped (candidate i stays the same set; a rerun with both fills them in)",
+    )
+    p.add_argument(
+        "--per-reading",
+        action="store_true",
+        help="robust: the --top best of each reading's own front (the study controller's), not of the whole front",
+    )
     p.add_argument("--seed", type=int, default=0, help="random seed of the stage (default 0)")
+    p.add_argument(
+        "--readings",
+        default=",".join(D.SEARCH_READINGS),
+        help="front: the readings of eq 5.10 the study controller's sets are drawn from, comma-separated "
+        f"(default {','.join(D.SEARCH_READINGS)}; allowed: {', '.join(D.READING_NAMES)}; literal alone draws the sets "
+        "of the search in docs/report/front)",
+    )
     p.add_argument(
         "--top",
         type=int,
@@ -233,7 +254,15 @@ def _front_stage(args, backend) -> int:
         )
         return 0
     if args.stage == "robust":
-        rob = F.run_robust(cfg, args.out, top=args.top or 30, jobs=backend, progress=not args.no_progress, only=only)
+        rob = F.run_robust(
+            cfg,
+            args.out,
+            top=args.top or 30,
+            jobs=backend,
+            progress=not args.no_progress,
+            only=only,
+            per_reading=args.per_reading,
+        )
         chosen = F.choose_default(rob)
         if chosen is not None:
             print("chosen from the robust front:")
@@ -284,6 +313,8 @@ def _front_stage(args, backend) -> int:
         width=0.15 if args.width is None else args.width,
         jobs=backend,
         progress=not args.no_progress,
+        readings=[r.strip() for r in args.readings.split(",") if r.strip()],
+        kinds=[k.strip() for k in args.kinds.split(",") if k.strip()],
     )
     front = F.pareto_front(results)
     for r in front[:3]:

@@ -73,6 +73,7 @@ from pen_lab.core.experiments.front_rank import (
     rank_robust,
     rule_key,
 )
+from pen_lab.core.experiments.front_readings import BLEND_WEIGHT, LITERAL, SEARCH_READINGS, check_readings
 from pen_lab.core.experiments.front_space import (
     CLAIM_KEYS,
     CONTROLLER_SHARE,
@@ -80,6 +81,7 @@ from pen_lab.core.experiments.front_space import (
     ROUND1_VALUES,
     Candidate,
     candidates,
+    collocated_wrist_candidate,
     configured_candidate,
     draw_candidate,
     nominal_candidate,
@@ -118,6 +120,7 @@ __all__ = [
     "predicted_candidates",
     "configured_candidate",
     "round1_candidate",
+    "collocated_wrist_candidate",
     "ROUND1_VALUES",
     "rule_key",
     "rank_robust",
@@ -136,7 +139,7 @@ def _check_search_args(n, seed, duration) -> None:
 
 
 #: what must match for a rerun into the same folder to extend its search
-_SEARCH_IDENTITY = ("kind", "omegas", "duration", "space", "controller_share", "reject_on_loss")
+_SEARCH_IDENTITY = ("kind", "omegas", "duration", "space", "controller_share", "reject_on_loss", "readings")
 
 
 def run_front_search(
@@ -153,20 +156,30 @@ def run_front_search(
     duration: float = DURATION,
     reject_on_loss: bool = True,
     progress: bool = False,
+    readings=SEARCH_READINGS,
+    kinds=tuple(CONTROLLER_SHARE),
 ) -> list[dict]:
     """Evaluate candidates 0..n-1 of a stage not yet in ``OUT/results.jsonl``; all results returned.
 
-    The stage is the random search of ``seed`` (:func:`draw_candidate`), or
+    The stage is the random search of ``seed`` over ``readings`` (:func:`draw_candidate`), or
     with ``refine`` the children of the front's ``top`` best sets and of the
     set ``base_cfg`` holds (:func:`refine_candidates`; the parents are
     recorded in ``OUT/search.json`` the first time, so a rerun of the same
     seed refines the same parents).  ``OUT/search.json`` records the box,
-    frequencies, duration and rejection rule; a rerun into the same folder
+    frequencies, duration, rejection rule and readings (a folder from before
+    the readings searched ``literal`` alone); a rerun into the same folder
     with a different one of them is refused (its results would not be
     comparable).  ``jobs`` is anything :func:`pen_lab.core.executor.executor`
-    takes (an int or a Backend).
+    takes (an int or a Backend).  ``kinds``: the controllers whose candidates
+    run; the others are drawn (candidate i stays the same set) but skipped, so
+    a search of the study controller's readings does not pay for the
+    predictive sets (a rerun with both kinds fills them in).
     """
     _check_search_args(n, seed, duration)
+    kinds = tuple(str(k) for k in kinds)
+    if not kinds or any(k not in CONTROLLER_SHARE for k in kinds):
+        raise SweepError(f"kinds = {list(kinds)!r}: allowed: one or more of {', '.join(CONTROLLER_SHARE)}")
+    readings = check_readings(readings)
     if not (isinstance(width, (int, float)) and width > 0):
         raise SweepError(f"width = {width!r}: allowed: > 0 (decades, or a fraction of the range)")
     out = Path(out)
@@ -179,17 +192,21 @@ def run_front_search(
         "space": [d.to_dict() for d in FRONT_SPACE],
         "controller_share": CONTROLLER_SHARE,
         "reject_on_loss": bool(reject_on_loss),
+        "readings": list(readings),
         "base_config": base_cfg.source,
         "stages": [],
     }
     meta_path = out / "search.json"
     if meta_path.exists():
         have = json.loads(meta_path.read_text())
+        have.setdefault("readings", [LITERAL])  # searched before the readings: eq 5.10 as written
         diff = [k for k in _SEARCH_IDENTITY if have.get(k) != meta[k]]
         if diff:
             raise SweepError(
                 f"calibration folder '{out}' holds a search with another {', '.join(diff)}; use another --out"
             )
+        if have.get("robust"):
+            meta["robust"] = have["robust"]  # the robust stages run on this folder (run_robust)
         meta["stages"] = have.get("stages") or (
             [{"stage": "random", "seed": have["seed"], "n": have.get("n_requested", 0)}] if "seed" in have else []
         )
@@ -206,14 +223,18 @@ def run_front_search(
             stage |= {"top": top, "width": width, "parents": [c.to_dict() for c in parents]}
         meta["stages"].append(stage)
     stage["n"] = max(int(n), int(stage.get("n", 0)))
+    if not refine and set(kinds) != set(CONTROLLER_SHARE):
+        stage["kinds"] = list(kinds)  # the last call's: a search of one controller says so
+    else:
+        stage.pop("kinds", None)
     meta_path.write_text(json.dumps(json_safe(meta), indent=1))
     if refine:
         parents = [Candidate.from_dict(c) for c in stage["parents"]]
         cands = refine_candidates(parents, n, seed, float(stage["width"]))
     else:
-        cands = candidates(n, seed)
+        cands = candidates(n, seed, readings)
     done = {r["id"] for r in read_jsonl(res_path) if "id" in r}
-    todo = [c for c in cands if c.id not in done]
+    todo = [c for c in cands if c.id not in done and c.kind in kinds]
     append_results(
         res_path,
         _search_task,
@@ -233,7 +254,9 @@ def run_front_search(
 def _perturbed(cand: Candidate, dim: SearchDim, factor: float) -> Candidate:
     values = dict(cand.values)
     values[dim.name] = cand.value(dim) * factor
-    return Candidate(f"{cand.id}:{dim.name}x{factor:g}", cand.kind, values)
+    if dim.name == BLEND_WEIGHT.name:  # a weight: 1.1 of w = 1 is not a blend
+        values[dim.name] = min(max(values[dim.name], BLEND_WEIGHT.lo), BLEND_WEIGHT.hi)
+    return Candidate(f"{cand.id}:{dim.name}x{factor:g}", cand.kind, values, cand.reading)
 
 
 def robustness(base_cfg, cand: Candidate, scores: dict | None = None) -> dict:
@@ -308,8 +331,13 @@ def run_robust(
     jobs: int | Backend = 1,
     progress: bool = False,
     only: set[str] | None = None,
+    per_reading: bool = False,
 ) -> list[dict]:
     """Evaluate in full and measure :func:`robustness` for the ``top`` best sets of the front.
+
+    With ``per_reading``, the ``top`` best of each reading's own front instead
+    (the study controller's sets of each reading of eq 5.10, taken in turn:
+    every reading's best first), so that each reading's robustness is measured.
 
     The front is that of the search's results (``OUT/results.jsonl``; with
     ``only``, of those ids alone: the admissible sets, :mod:`.front_check`); its
@@ -326,11 +354,27 @@ def run_robust(
         raise SweepError(f"stage robust needs results in '{out / 'results.jsonl'}'; run the search first")
     if only is not None:
         results = [r for r in results if r.get("id") in only]
-    picked = [Candidate.from_dict(r) for r in pareto_front(results)[:top]] + predicted_candidates()
-    picked.append(round1_candidate())
+    if per_reading:
+        groups: dict[str, list[dict]] = {}
+        for r in results:
+            if r.get("kind") == "study" and "scores" in r:
+                groups.setdefault(r.get("reading") or LITERAL, []).append(r)
+        fronts = [pareto_front(rs)[:top] for rs in groups.values()]
+        picked = [Candidate.from_dict(f[i]) for i in range(top) for f in fronts if i < len(f)]
+    else:
+        picked = [Candidate.from_dict(r) for r in pareto_front(results)[:top]]
+    picked += predicted_candidates()
+    picked += [round1_candidate(), collocated_wrist_candidate()]
     configured = configured_candidate(base_cfg, "configured")
-    if all(configured.values != c.values or configured.kind != c.kind for c in picked):
+    if all((configured.values, configured.kind, configured.reading) != (c.values, c.kind, c.reading) for c in picked):
         picked.append(configured)  # a configuration that is none of them (a user's own set) is measured too
+    meta_path = out / "search.json"
+    if meta_path.exists():  # the stages the folder went through, for the commands its export records
+        meta = json.loads(meta_path.read_text())
+        call = {"top": top, "per_reading": bool(per_reading), "admissible": only is not None}
+        if call not in meta.setdefault("robust", []):
+            meta["robust"].append(call)
+            meta_path.write_text(json.dumps(json_safe(meta), indent=1))
     path = out / "robust.jsonl"
     done = {r["id"] for r in read_jsonl(path)}
     todo = [c for c in picked if c.id not in done]

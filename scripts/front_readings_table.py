@@ -1,0 +1,129 @@
+"""The readings search's findings per reading of eq 5.10, from an exported front summary (runs nothing).
+
+    python scripts/front_readings_table.py docs/report/front_readings/front_summary.json
+
+Prints the search's size, one row per reading (sets, held through 4-25 rad/s,
+the most claims reproduced together, the best set by the rule and its claim
+vector on the scoring grid, the claim pairs that exclude each other, where
+the held sets' q_max peaks) and the named sets measured in full with their
+robustness; and, from the ``results.jsonl.gz`` beside the summary, the
+collocated reading's sets as wrist servos (bandwidth and damping ratio).
+The summary is written by
+``pen-hand calibrate --out runs/front-readings --export docs/report/front_readings``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+CLAIMS = "abcdef"
+
+
+def _pairs(ps) -> str:
+    return " ".join(f"{p[0]}{p[1]}" for p in ps) if ps else "none"
+
+
+def _score(v) -> str:
+    return "-" if v is None or not math.isfinite(float(v)) else f"{float(v):.2f}"
+
+
+def main(argv=None) -> int:
+    """Print the tables of ``argv``'s summary."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("summary", nargs="?", default="docs/report/front_readings/front_summary.json")
+    s = json.loads(Path(ap.parse_args(argv).summary).read_text())
+    kinds = s.get("by_kind", {})
+    print(
+        f"{s['evaluated']} sets ({kinds.get('study', 0)} study controller, {kinds.get('predictive', 0)} predictive), "
+        f"{s['held_through_band_a']} held through 4-25 rad/s, readings {', '.join(s.get('readings') or [])}"
+    )
+    print()
+    print(
+        "| reading | sets | held 4-25 | together | best set | fitted | "
+        + " | ".join(f"({k})" for k in CLAIMS)
+        + " | total | best peak [rad/s] | exclusive, both >= 0.75 | exclusive, both >= 0.25 | held peaks in 17-23 |"
+    )
+    print("| --- |" + " --- |" * (11 + len(CLAIMS)))
+    for name, r in (s.get("by_reading") or {}).items():
+        b = r.get("best") or {}
+        sc = b.get("scores") or {}
+        peak = b.get("peak_omega")
+        print(
+            f"| {name} | {r['evaluated']} | {r['held_through_band_a']} | {r['best_together']} | {b.get('id', '-')} | "
+            f"{b.get('n_fitted', '-')} | "
+            + " | ".join(_score(sc.get(k)) for k in CLAIMS)
+            + f" | {float(b.get('total', 0.0)):.2f} | {'-' if peak is None else f'{peak:g}'} | "
+            f"{_pairs(r['exclusive_pairs'])} | {_pairs(r['exclusive_pairs_partly'])} | {r['held_peak_in_band']} |"
+        )
+    named = s.get("predicted") or []
+    if named:
+        print()
+        print(
+            "| set | reading | fitted | "
+            + " | ".join(f"({k})" for k in CLAIMS)
+            + " | total | claims kept ±10 % | pen kept 15 s | delay margin [ms] |"
+        )
+        print("| --- |" + " --- |" * (6 + len(CLAIMS)))
+        for r in sorted(named, key=lambda r: r["id"]):
+            rb = r.get("robust") or {}
+            sc = r.get("scores") or {}
+            dm = rb.get("delay_margin_ms")
+            print(
+                f"| {r['id']} | {r.get('reading', 'literal')} | {r.get('n_fitted')} | "
+                + " | ".join(_score(sc.get(k)) for k in CLAIMS)
+                + f" | {float(r.get('total') or 0.0):.2f} | {rb.get('perturbation_kept', 0.0):.0%} | "
+                f"{rb.get('long_run_kept', 0.0):.0%} | {'lost' if dm is None else f'{dm:g}'} |"
+            )
+    results = Path(ap.parse_args(argv).summary).with_name("results.jsonl.gz")
+    if results.exists():
+        servo_table(results)
+    return 0
+
+
+def servo_table(path: Path) -> None:
+    """The collocated reading's sets as wrist servos: bandwidth ω_w = sqrt(K_T / J) and damping ratio
+    ζ = D_T / (2 J ω_w) on each set's own J (scripts/wrist_servo_map.py), in bands of ω_w."""
+    import gzip
+
+    from pen_common.core.params import load_config
+    from pen_lab.core.experiments.front_space import Candidate
+    from pen_lab.core.experiments.wrist_servo import servo_inertia
+
+    base = load_config()
+    edges = (0.0, 10.0, 20.0, 25.0, 31.0, math.inf)
+    bands: dict = {}
+    with gzip.open(path, "rt") as fh:
+        for line in fh:
+            r = json.loads(line)
+            if r.get("reading") != "collocated" or "scores" not in r:
+                continue
+            cfg = base.with_overrides(Candidate.from_dict(r).overrides())
+            j, m = servo_inertia(cfg), cfg.controller.manipulation
+            w = math.sqrt(m.stiffness / j)
+            z = m.damping / (2.0 * j * w)
+            i = next(k for k in range(len(edges) - 1) if edges[k] <= w < edges[k + 1])
+            b = bands.setdefault(i, {"n": 0, "held": 0, "z": [], "hits": {k: 0 for k in CLAIMS}})
+            b["n"] += 1
+            b["held"] += r.get("rejected_at") is None
+            b["z"].append(z)
+            for k in CLAIMS:
+                b["hits"][k] += (r["scores"].get(k) or 0.0) >= 0.75
+    print()
+    print("| ω_w [rad/s] | sets | held 4-25 | ζ median | ζ max | " + " | ".join(f"({k}) sets" for k in CLAIMS) + " |")
+    print("| --- |" + " --- |" * (4 + len(CLAIMS)))
+    for i in sorted(bands):
+        b = bands[i]
+        zs = sorted(b["z"])
+        hi = "" if math.isinf(edges[i + 1]) else f"{edges[i + 1]:g}"
+        print(
+            f"| {edges[i]:g}-{hi} | {b['n']} | {b['held']} | {zs[len(zs) // 2]:.2g} | {zs[-1]:.2g} | "
+            + " | ".join(str(b["hits"][k]) for k in CLAIMS)
+            + " |"
+        )
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
