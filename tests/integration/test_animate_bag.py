@@ -9,6 +9,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
+pytestmark = [pytest.mark.integration, pytest.mark.slow]  # graph runs: not in the fast loop
+
 REPO = Path(__file__).resolve().parents[2]
 
 

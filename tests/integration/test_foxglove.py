@@ -19,6 +19,8 @@ import time
 
 import pytest
 
+pytestmark = [pytest.mark.integration, pytest.mark.slow]  # graph runs: not in the fast loop
+
 websockets_sync = pytest.importorskip("websockets.sync.client")
 
 SUBPROTOCOLS = ["foxglove.websocket.v1", "foxglove.sdk.v1"]
