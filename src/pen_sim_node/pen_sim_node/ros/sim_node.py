@@ -98,6 +98,8 @@ GRAPH_ASK_EVERY_S = 0.5
 UNKNOWN = "_NODE_NAME_UNKNOWN_"
 #: at the end of the run, wait at most this long for the subscribers to acknowledge every message
 EXIT_ACK_TIMEOUT_S = 30.0
+#: each wait for the acknowledgements is this short (ns), so that the GIL is released between waits
+ACK_POLL_NS = 5_000_000
 #: the timing log's name ends so (``logs/pen_sim.timing.json``); the end-of-run report beside it ends so
 TIMING_SUFFIX, OUTCOME_SUFFIX = ".timing.json", ".outcome.json"
 #: how often the graph is asked for a second /pen_sim [s]
@@ -489,8 +491,7 @@ class SimNode(ShellNode):
         """Wait until every subscriber has every message (reliable QoS), then let ``spin`` exit 0."""
         deadline = time.monotonic() + EXIT_ACK_TIMEOUT_S
         for pub in [*self.pubs.values(), self.diag]:
-            left = max(0.0, deadline - time.monotonic())
-            if not pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
+            if not _acked_by(pub, deadline):
                 self.get_logger().warning(f"{pub.topic_name}: not acknowledged by every subscriber; exiting anyway")
                 break
         self.exit_code = 0
@@ -501,6 +502,20 @@ class SimNode(ShellNode):
         if sub is not None:
             sub.destroy()
         super().destroy_node()
+
+
+def _acked_by(pub, deadline: float) -> bool:
+    """Whether every subscriber acknowledged ``pub``'s messages before ``deadline`` (monotonic s).
+
+    Polled in short waits: rclpy's ``wait_for_all_acked`` holds the GIL while it blocks (0.8-2.1 s at
+    a run's end were measured), which would stop this process's other threads (the taking threads,
+    the stall probe) for the whole wait."""
+    while True:
+        if pub.wait_for_all_acked(Duration(nanoseconds=ACK_POLL_NS)):
+            return True
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(ACK_POLL_NS * 1e-9)
 
 
 def _full_name(info) -> str:
