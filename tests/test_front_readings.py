@@ -49,7 +49,7 @@ def test_the_seeded_draw_is_reproducible_and_keeps_the_sets_of_the_literal_searc
         F.candidates(3, 21, ("literal", "pen"))
 
 
-@pytest.mark.parametrize("reading", list(READINGS))
+@pytest.mark.parametrize("reading", [r for r in READINGS if r != "servo"])  # servo: tests/test_front_servo.py
 def test_a_readings_overrides_set_the_controller_parameters_it_names(reading):
     values = {"manipulation_stiffness": 0.028} | ({"blend_weight": 0.25} if "blend" in reading else {})
     cfg = load_config().with_overrides(F.Candidate("x", "study", values, reading).overrides())

@@ -97,5 +97,6 @@ READING_NAMES = (
     "literal-continuous",
     "collocated-continuous",
     "blend-continuous",
+    "servo",
 )
 SEARCH_READINGS = ("literal", "collocated", "blend")

@@ -22,10 +22,14 @@ from pen_lab.core.experiments.claims import CLAIMS
 from pen_lab.core.experiments.front_readings import (
     LITERAL,
     SEARCH_READINGS,
+    SERVO_BANDWIDTH,
+    SERVO_DAMPING_RATIO,
     check_readings,
     reading_dims,
     reading_of_config,
     reading_overrides,
+    replaced_dims,
+    servo_gains,
 )
 from pen_lab.core.experiments.sweep_spec import SweepError
 
@@ -195,8 +199,10 @@ class Candidate:
     reading: str = LITERAL
 
     def dims(self) -> list[SearchDim]:
-        """The dimensions this candidate's controller and reading use."""
-        return [d for d in FRONT_SPACE if self.kind in d.keys] + reading_dims(self.kind, self.reading)
+        """The dimensions this candidate's controller and reading use (the servo's ω_w, ζ in place of K_T, D_T)."""
+        gone = replaced_dims(self.kind, self.reading)
+        box = [d for d in FRONT_SPACE if self.kind in d.keys and d.name not in gone]
+        return box + reading_dims(self.kind, self.reading)
 
     @property
     def n_fitted(self) -> int:
@@ -205,13 +211,21 @@ class Candidate:
         return len(self.values) + (self.reading != LITERAL)
 
     def value(self, dim: SearchDim) -> float:
-        """This candidate's value of ``dim`` (fitted or nominal)."""
+        """This candidate's value of ``dim`` (fitted or nominal; a gain the servo replaces: from its ω_w, ζ)."""
+        if dim.name in replaced_dims(self.kind, self.reading):
+            gains = servo_gains(self.value(SERVO_BANDWIDTH), self.value(SERVO_DAMPING_RATIO))
+            return float(gains[dim.name])
         return float(self.values.get(dim.name, dim.nominal))
 
     def overrides(self) -> dict:
         """Configuration overrides of the whole set: every used dimension, nominal ones included."""
         out: dict = {"pen_controller.kind": self.kind} | reading_overrides(self.kind, self.reading)
+        servo = (SERVO_BANDWIDTH, SERVO_DAMPING_RATIO)
         for d in self.dims():
+            if d not in servo:  # servo coordinates: no parameter of their own, set as K_T and D_T below
+                out[d.keys[self.kind]] = self.value(d)
+        for name in replaced_dims(self.kind, self.reading):
+            d = next(d for d in FRONT_SPACE if d.name == name)
             out[d.keys[self.kind]] = self.value(d)
         return out
 
@@ -233,7 +247,7 @@ def draw_candidate(seed: int, index: int, readings=SEARCH_READINGS) -> Candidate
     The controller and FRONT_SPACE's values are drawn first, exactly as before
     the readings; then, for the study controller and more than one of
     ``readings``, the reading (equal shares) and, for a blend, its weight
-    from the same stream.  So ``readings=("literal",)`` gives the sets of the
+    (for the servo: K_T and D_T dropped, then ω_w and ζ) from the same stream.  So ``readings=("literal",)`` gives the sets of the
     searches before the readings (docs/report/front), and with more readings
     candidate i keeps those values and gains a reading.
     """
@@ -252,6 +266,8 @@ def draw_candidate(seed: int, index: int, readings=SEARCH_READINGS) -> Candidate
     reading = LITERAL
     if kind == "study":
         reading = readings[int(rng.integers(0, len(readings)))] if len(readings) > 1 else readings[0]
+        for name in replaced_dims(kind, reading):  # drawn as the collocated reading draws them, then replaced
+            values.pop(name, None)
         for d in reading_dims(kind, reading):
             values[d.name] = d.draw(rng)
     return Candidate(f"s{seed}-{index:06d}", kind, values, reading)

@@ -33,7 +33,13 @@ from pen_lab.core.experiments.front import (
 )
 from pen_lab.core.experiments.front_check import admissible_ids, choose_checked
 from pen_lab.core.experiments.front_reading_summary import by_reading, exclusive_pairs
-from pen_lab.core.experiments.front_readings import BLEND_WEIGHT, LITERAL, SEARCH_READINGS
+from pen_lab.core.experiments.front_readings import (
+    BLEND_WEIGHT,
+    LITERAL,
+    SEARCH_READINGS,
+    SERVO_BANDWIDTH,
+    SERVO_DAMPING_RATIO,
+)
 from pen_lab.core.experiments.jsonio import json_safe
 from pen_lab.core.experiments.sweep_spec import SweepError
 
@@ -227,7 +233,7 @@ def export_front(out: str | Path, dest: str | Path, formats=("png",)) -> dict:
         + ","
         + ",".join(d.name for d in FRONT_SPACE)
         + ",reading,"
-        + BLEND_WEIGHT.name
+        + ",".join(d.name for d in (BLEND_WEIGHT, SERVO_BANDWIDTH, SERVO_DAMPING_RATIO))
     ]
     for r in front:
         cand = Candidate.from_dict(r)
@@ -237,7 +243,11 @@ def export_front(out: str | Path, dest: str | Path, formats=("png",)) -> dict:
                 [r["id"], r["kind"], str(r["n_fitted"]), f"{r['total']:.3f}", str(rep)]
                 + [f"{claim_score(r['scores'], k):.3f}" for k in CLAIMS]
                 + [f"{cand.value(d):.6g}" if r["kind"] in d.keys else "" for d in FRONT_SPACE]
-                + [cand.reading, f"{cand.value(BLEND_WEIGHT):.6g}" if BLEND_WEIGHT in cand.dims() else ""]
+                + [cand.reading]
+                + [
+                    f"{cand.value(d):.6g}" if d in cand.dims() else ""
+                    for d in (BLEND_WEIGHT, SERVO_BANDWIDTH, SERVO_DAMPING_RATIO)
+                ]
             )
         )
     (dest / "front.csv").write_text("\n".join(lines) + "\n")

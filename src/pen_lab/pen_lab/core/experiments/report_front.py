@@ -29,6 +29,7 @@ READING_NAMES = {
     "literal-continuous": "literal, continuous rate",
     "collocated-continuous": "collocated, continuous rate",
     "blend-continuous": "blend, continuous rate",
+    "servo": "servo (collocated, searched by ω_w and ζ)",
 }
 
 
