@@ -41,6 +41,15 @@ def test_the_gains_are_the_servos_of_its_bandwidth_and_damping_ratio():
     assert reading_of_config(cfg) == "collocated"  # the same structure in a configuration
 
 
+def test_a_set_that_fits_the_wrist_inertia_keeps_its_bandwidth_and_damping_ratio_on_its_own_inertia():
+    cand = F.Candidate("x", "study", {_W: 41.0, _Z: 0.3, "base_inertia": 6.0e-5}, "servo")
+    cfg = load_config().with_overrides(cand.overrides())
+    j, m = servo_inertia(cfg), cfg.controller.manipulation
+    assert j == pytest.approx(SERVO_INERTIA - 1.7584e-5 + 6.0e-5, rel=1e-6)
+    assert math.sqrt(m.stiffness / j) == pytest.approx(41.0, rel=1e-6)
+    assert m.damping / (2.0 * j * 41.0) == pytest.approx(0.3, rel=1e-6)
+
+
 def test_the_structure_counts_one_and_the_bandwidth_and_damping_ratio_replace_the_gains():
     cand = F.Candidate("x", "study", {_W: 29.0, _Z: 0.4, "mu_static": 0.9}, "servo")
     assert cand.n_fitted == 4  # ω_w, ζ, μ_s, the structure

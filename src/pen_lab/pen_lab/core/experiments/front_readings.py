@@ -11,7 +11,7 @@ wrist loop (the study controller's ``pen_controller.manipulation.*``):
 * ``servo``: the collocated structure searched in servo coordinates: the
   bandwidth ω_w (:data:`SERVO_BANDWIDTH`) and damping ratio ζ
   (:data:`SERVO_DAMPING_RATIO`) are drawn and K_T = J ω_w², D_T = 2 ζ J ω_w
-  on the committed hand's J (:data:`SERVO_INERTIA`); drawn independently,
+  on the set's J (:func:`servo_gains`); drawn independently,
   K_T and D_T almost never give a fast servo a damping ratio above 0.25
   (docs/results.md); not in :data:`SEARCH_READINGS` (the committed searches stay as drawn);
 * the same three with ``-continuous``: eqs 5.3 and 5.10 re-evaluated at every
@@ -82,10 +82,12 @@ BLEND_WEIGHT = SearchDim(
 )
 
 
-#: J of :func:`.wrist_servo.servo_inertia` on the committed hand [kg m²]: I_b + 2 (I_f + m_f r0²) + I_z,p,
-#: fixed as a number so that a servo set's K_T, D_T depend on (ω_w, ζ) only (the box's I_b moves the
-#: servo's true bandwidth by sqrt(J / J'), as it moves every other reading's)
+#: J of :func:`.wrist_servo.servo_inertia` on the committed hand [kg m²]: I_b + 2 (I_f + m_f r0²) + I_z,p
+#: (fixed as a number: a servo set's gains depend on its values only); a set that fits I_b has its own J
+#: (:func:`servo_gains`), so that its ω_w and ζ are its servo's true bandwidth and damping ratio
 SERVO_INERTIA = 3.333683e-5
+#: I_b of the committed hand [kg m²] (FRONT_SPACE's nominal, study Table 1)
+_BASE_INERTIA = 1.7584e-5
 
 #: ω_w of the servo reading: log-uniform (a bandwidth is a scale; K_T goes as its square) over 10-60 rad/s,
 #: from below the study's resonance (eq 6.6, 18.3-22.7 rad/s) to the top of its sweep; nominal: the
@@ -114,12 +116,11 @@ SERVO_DAMPING_RATIO = SearchDim(
 _SERVO_REPLACES = ("manipulation_stiffness", "manipulation_damping")
 
 
-def servo_gains(omega_w: float, zeta: float) -> dict:
-    """K_T = J ω_w² [N m/rad] and D_T = 2 ζ J ω_w [N m s/rad] of the servo reading, by dimension name."""
-    return {
-        "manipulation_stiffness": SERVO_INERTIA * omega_w**2,
-        "manipulation_damping": 2.0 * zeta * SERVO_INERTIA * omega_w,
-    }
+def servo_gains(omega_w: float, zeta: float, base_inertia: float = _BASE_INERTIA) -> dict:
+    """K_T = J ω_w² [N m/rad] and D_T = 2 ζ J ω_w [N m s/rad] of the servo reading, by dimension name,
+    on J = :data:`SERVO_INERTIA` with the set's own I_b (``base_inertia``) in place of the committed one."""
+    j = SERVO_INERTIA - _BASE_INERTIA + base_inertia
+    return {"manipulation_stiffness": j * omega_w**2, "manipulation_damping": 2.0 * zeta * j * omega_w}
 
 
 def replaced_dims(kind: str, reading: str) -> tuple[str, ...]:

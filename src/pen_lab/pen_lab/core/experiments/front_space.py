@@ -213,7 +213,8 @@ class Candidate:
     def value(self, dim: SearchDim) -> float:
         """This candidate's value of ``dim`` (fitted or nominal; a gain the servo replaces: from its ω_w, ζ)."""
         if dim.name in replaced_dims(self.kind, self.reading):
-            gains = servo_gains(self.value(SERVO_BANDWIDTH), self.value(SERVO_DAMPING_RATIO))
+            i_b = next(d for d in FRONT_SPACE if d.name == "base_inertia")
+            gains = servo_gains(self.value(SERVO_BANDWIDTH), self.value(SERVO_DAMPING_RATIO), self.value(i_b))
             return float(gains[dim.name])
         return float(self.values.get(dim.name, dim.nominal))
 
