@@ -7,7 +7,9 @@ the most claims reproduced together, the best set by the rule and its claim
 vector on the scoring grid, the claim pairs that exclude each other, where
 the held sets' q_max peaks) and the named sets measured in full with their
 robustness; and, from the ``results.jsonl.gz`` beside the summary, the
-collocated reading's sets as wrist servos (bandwidth and damping ratio).
+collocated reading's sets as wrist servos (bandwidth and damping ratio) and
+the servo reading's sets on a map of their (ω_w, ζ), with the sets that
+reproduce the most claims together.
 The summary is written by
 ``pen-hand calibrate --out runs/front-readings --export docs/report/front_readings``.
 """
@@ -80,6 +82,7 @@ def main(argv=None) -> int:
     results = Path(ap.parse_args(argv).summary).with_name("results.jsonl.gz")
     if results.exists():
         servo_table(results)
+        servo_map(results)
     return 0
 
 
@@ -122,6 +125,66 @@ def servo_table(path: Path) -> None:
             f"| {edges[i]:g}-{hi} | {b['n']} | {b['held']} | {zs[len(zs) // 2]:.2g} | {zs[-1]:.2g} | "
             + " | ".join(str(b["hits"][k]) for k in CLAIMS)
             + " |"
+        )
+
+
+def servo_map(path: Path) -> None:
+    """The servo reading's sets (drawn in ω_w, ζ: ``--readings servo``) on a map of (ω_w, ζ): per cell,
+    the sets with (c) and (d) both >= 0.75 / those held through 4-25 rad/s / all; then the sets with the
+    most claims reproduced (>= 0.75) together.  Prints nothing for a search without servo sets."""
+    import gzip
+
+    rows = []
+    with gzip.open(path, "rt") as fh:
+        for line in fh:
+            r = json.loads(line)
+            if r.get("reading") == "servo" and "scores" in r:
+                rows.append(r)
+    if not rows:
+        return
+    w_edges = (10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 45.0, 60.0)
+    z_edges = (0.05, 0.1, 0.2, 0.3, 0.45, 0.7, 1.0, 1.5)
+
+    def cell(v: float, edges) -> int:
+        return min(max(next((k for k in range(len(edges) - 1) if v < edges[k + 1]), len(edges) - 2), 0), len(edges) - 2)
+
+    grid: dict = {}
+    for r in rows:
+        v = r["values"]
+        key = (cell(v["servo_bandwidth"], w_edges), cell(v["servo_damping_ratio"], z_edges))
+        g = grid.setdefault(key, [0, 0, 0])
+        sc = r["scores"]
+        g[0] += (sc.get("c") or 0.0) >= 0.75 and (sc.get("d") or 0.0) >= 0.75
+        g[1] += r.get("rejected_at") is None
+        g[2] += 1
+    print()
+    print(f"servo reading, {len(rows)} sets: (c) and (d) both >= 0.75 / held 4-25 rad/s / sets, by ω_w and ζ")
+    print()
+    print(
+        "| ω_w [rad/s] \\ ζ | "
+        + " | ".join(f"{z_edges[j]:g}-{z_edges[j + 1]:g}" for j in range(len(z_edges) - 1))
+        + " |"
+    )
+    print("| --- |" + " --- |" * (len(z_edges) - 1))
+    for i in range(len(w_edges) - 1):
+        cells = ["/".join(str(x) for x in grid.get((i, j), (0, 0, 0))) for j in range(len(z_edges) - 1)]
+        print(f"| {w_edges[i]:g}-{w_edges[i + 1]:g} | " + " | ".join(cells) + " |")
+
+    def together(r) -> int:
+        return sum((r["scores"].get(k) or 0.0) >= 0.75 for k in CLAIMS)
+
+    most = max(together(r) for r in rows)
+    best = sorted((r for r in rows if together(r) >= max(most - 1, 1)), key=lambda r: (-together(r), -r["total"]))
+    print()
+    print(f"most claims together: {most}; the sets with {max(most - 1, 1)} or more (up to 12)")
+    print()
+    print("| set | together | ω_w [rad/s] | ζ | fitted | " + " | ".join(f"({k})" for k in CLAIMS) + " | total |")
+    print("| --- |" + " --- |" * (5 + len(CLAIMS)))
+    for r in best[:12]:
+        v = r["values"]
+        print(
+            f"| {r['id']} | {together(r)} | {v['servo_bandwidth']:.1f} | {v['servo_damping_ratio']:.2f} | "
+            f"{r['n_fitted']} | " + " | ".join(_score(r["scores"].get(k)) for k in CLAIMS) + f" | {r['total']:.2f} |"
         )
 
 
