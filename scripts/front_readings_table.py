@@ -114,6 +114,8 @@ def servo_table(path: Path) -> None:
             b["z"].append(z)
             for k in CLAIMS:
                 b["hits"][k] += (r["scores"].get(k) or 0.0) >= 0.75
+    if not bands:
+        return
     print()
     print("| ω_w [rad/s] | sets | held 4-25 | ζ median | ζ max | " + " | ".join(f"({k}) sets" for k in CLAIMS) + " |")
     print("| --- |" + " --- |" * (4 + len(CLAIMS)))

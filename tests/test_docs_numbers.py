@@ -106,6 +106,11 @@ def run_front_readings_table(tmp: Path) -> str:
     return _script(["scripts/front_readings_table.py", "docs/report/front_readings/front_summary.json"])
 
 
+def run_front_servo_table(tmp: Path) -> str:
+    """The servo reading's search tables from its committed summary (the search itself takes half an hour)."""
+    return _script(["scripts/front_readings_table.py", "docs/report/front_servo/front_summary.json"])
+
+
 def run_timing_100hz(tmp: Path) -> str:
     return _script(["scripts/timing_table.py", "--no-margin", "--rate", "100 Hz"])
 
@@ -126,6 +131,7 @@ COMMANDS = {
         run_front_readings_table,
         False,
     ),
+    "python scripts/front_readings_table.py docs/report/front_servo/front_summary.json": (run_front_servo_table, False),
     "python scripts/timing_table.py": (run_timing_table, True),
 }
 
