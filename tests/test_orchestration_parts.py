@@ -17,7 +17,9 @@ from pen_hand.ros.run_failure import RunFailure
 
 
 # ------------------------------------------------------------------ domain
-def test_a_forced_domain_id_wins(monkeypatch):
+def test_a_forced_domain_id_wins(monkeypatch, tmp_path):
+    # locks of its own: another suite or run on this host may hold domain 42 in the shared folder
+    monkeypatch.setenv("XDG_RUNTIME_DIR", str(tmp_path))
     monkeypatch.setenv(domain.FORCE_ENV, "42")
     with domain.reserve_domain_id() as forced:  # released: a forced id held by another is refused
         assert forced.domain == 42
