@@ -22,7 +22,8 @@ def test_a_cache_load_is_quiet_and_a_compile_is_announced_on_the_barrier_pipe():
     try:
         jit_warmup.warm_up("pen_sim", [lambda: _burn(0.8)], barrier_fd=write_end, notice_after_s=0.3, log=said.append)
         os.close(write_end)
-        assert os.read(read_end, 64) == jit_warmup.COMPILING
+        # "loading" before the first kernel (the barrier waits while the CPU time grows), "compiling" once seen
+        assert os.read(read_end, 64) == jit_warmup.LOADING + jit_warmup.COMPILING
     finally:
         os.close(read_end)
     assert said[0].startswith("pen_sim: compiling its numba kernels (a cold cache: ")

@@ -1,4 +1,5 @@
-"""The start barrier waits for a node that compiles while it makes CPU progress, and names the one that does not."""
+"""The start barrier waits for a node that loads or compiles its kernels while it makes CPU progress, and names
+the one that does not, or that is still importing past the limit."""
 
 from __future__ import annotations
 
@@ -12,11 +13,14 @@ from pen_hand.ros import barrier as barrier_mod
 from pen_hand.ros.barrier import STARTUP_TIMEOUT_ENV, StartBarrier, startup_timeout_s
 from pen_hand.ros.run_failure import RunFailure
 
-#: a node's side: "compiling", then CPU work (or a sleep) of the given seconds, then "imported"
+#: a node's side: what it says first ("compiling", "loading", or "-": nothing, still importing), then CPU work
+#: (or a sleep) of the given seconds, then "imported"
 CHILD = """
 import os, sys, time
 fd = int(os.environ["PEN_HAND_BARRIER_FD"])
-os.write(fd, b"compiling\\n")
+first = sys.argv.pop(1)
+if first != "-":
+    os.write(fd, first.encode() + b"\\n")
 t0 = time.process_time() if sys.argv[1] == "cpu" else time.monotonic()
 clock = time.process_time if sys.argv[1] == "cpu" else time.monotonic
 while clock() - t0 < float(sys.argv[2]):
@@ -27,9 +31,9 @@ sys.stdin.readline()
 """
 
 
-def _start(barrier: StartBarrier, node: str, *args: str) -> subprocess.Popen:
+def _start(barrier: StartBarrier, node: str, *args: str, first: str = "compiling") -> subprocess.Popen:
     env, fds = barrier.child_side(node)
-    proc = subprocess.Popen([sys.executable, "-c", CHILD, *args], env=env, pass_fds=fds, stdin=subprocess.PIPE)
+    proc = subprocess.Popen([sys.executable, "-c", CHILD, first, *args], env=env, pass_fds=fds, stdin=subprocess.PIPE)
     barrier.spawned(node)
     return proc
 
@@ -52,6 +56,30 @@ def test_a_compile_that_uses_cpu_is_waited_for_past_the_limit(monkeypatch):
     b = StartBarrier(enabled=True)
     _wait(b, {"pen_sim": _start(b, "pen_sim", "cpu", "2.5")}, timeout=0.5)
     assert not b.waiting
+
+
+def test_a_kernel_load_not_yet_seen_as_a_compile_is_waited_for_past_the_limit(monkeypatch):
+    # what ended a fresh clone's cold-cache run under load: the controller had used 1.9 s of CPU, its
+    # compile not yet announced (after 2 s of warm-up CPU), when the limit passed
+    monkeypatch.setattr(barrier_mod, "COMPILE_MAX_FACTOR", 1e6)
+    b = StartBarrier(enabled=True)
+    _wait(b, {"pen_controller": _start(b, "pen_controller", "cpu", "1.5", first="loading")}, timeout=0.3)
+    assert not b.waiting
+
+
+def test_a_node_still_importing_past_the_limit_is_named_though_it_uses_cpu():
+    b = StartBarrier(enabled=True)
+    with pytest.raises(RunFailure, match="still importing") as failure:
+        _wait(b, {"pen_estimator": _start(b, "pen_estimator", "cpu", "30", first="-")}, timeout=0.5)
+    assert failure.value.node == "pen_estimator"
+    assert STARTUP_TIMEOUT_ENV in str(failure.value)
+
+
+def test_a_kernel_load_without_cpu_progress_is_named(monkeypatch):
+    monkeypatch.setattr(barrier_mod, "NO_PROGRESS_S", 1.0)
+    b = StartBarrier(enabled=True)
+    with pytest.raises(RunFailure, match="loading its numba kernels made no progress"):
+        _wait(b, {"pen_controller": _start(b, "pen_controller", "sleep", "30", first="loading")}, timeout=0.5)
 
 
 def test_a_compile_without_cpu_progress_is_named_with_the_setting(monkeypatch):

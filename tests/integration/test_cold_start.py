@@ -11,7 +11,11 @@ of CPU (``benchmarks/compile_speed.py``), its wall time whatever share of the co
 nodes' imports side by side under the same burners are timed first; the limit is
 :data:`LIMIT_OVER_IMPORTS` times that, which the nodes' own imports fit in while ``pen_sim``'s
 imports and compile (about 7 times the imports' CPU) outlast it: measured at load 8 with the
-burners, the imports took 14.3 s side by side and the cold graph connected after 33.2 s.
+burners, the imports took 14.3 s side by side and the cold graph connected after 33.2 s.  The
+controller compiles a kernel too, announced only after 2 s of CPU: on CI's machine it was still
+below that when a 1.6× limit passed, and was ended as "still importing" (the barrier now waits for
+any node whose kernels are loading while its CPU time grows; the margin is 2× since the graph
+starts six processes, not four).
 """
 
 from __future__ import annotations
@@ -28,7 +32,7 @@ from .conftest import GraphRun
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
 #: the start-up limit over the wall time of :data:`NODES` imports side by side, timed under the burners
-LIMIT_OVER_IMPORTS = 1.6
+LIMIT_OVER_IMPORTS = 2.0
 #: what a node imports before its kernels (measured: 1.1 s of CPU), as many processes as the graph has nodes
 IMPORTS, NODES = "import numba, numpy, rclpy, pen_sim_node.ros.sim_node", 4
 #: the whole cold run may take this long (the compile under two burners on 2 cores: minutes)

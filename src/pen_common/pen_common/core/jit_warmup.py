@@ -17,8 +17,13 @@ import threading
 import time
 from collections.abc import Callable, Iterable
 
-__all__ = ["COMPILING", "NOTICE_AFTER_S", "cache_location", "warm_up"]
+__all__ = ["LOADING", "COMPILING", "NOTICE_AFTER_S", "cache_location", "warm_up"]
 
+#: the line a node writes on the start barrier's pipe when its kernels start loading (imports done):
+#: from then on the barrier waits past its limit while the node's CPU time grows, since a load that
+#: turns out to be a compile is announced only after :data:`NOTICE_AFTER_S` of CPU, which a busy
+#: machine may take longer than the limit to give it
+LOADING = b"loading\n"
 #: the line a node writes on the start barrier's pipe while it compiles (before "imported")
 COMPILING = b"compiling\n"
 #: a load from the cache costs ~0.2 s of CPU (more wall time on a busy machine); a warm-up that has used
@@ -49,8 +54,9 @@ def warm_up(
     kernels : iterable of callable
         Warm-up functions (``pen_sim_node.core.kernel.warm_up``, ...), called in order.
     barrier_fd : int, optional
-        The write end of the start barrier's pipe: :data:`COMPILING` is written on it once the
-        warm-up is seen to compile (the pipe stays open for the node's "imported").
+        The write end of the start barrier's pipe: :data:`LOADING` is written on it first, and
+        :data:`COMPILING` once the warm-up is seen to compile (the pipe stays open for the node's
+        "imported").
     notice_after_s : float
         CPU seconds (of this process) after which the warm-up is a compile, and is announced.
     log : callable
@@ -64,6 +70,11 @@ def warm_up(
     kernels = tuple(kernels)
     if not kernels:
         return 0.0
+    if barrier_fd is not None:
+        try:
+            os.write(barrier_fd, LOADING)
+        except OSError:
+            pass
     t0 = time.monotonic()
     cpu0 = time.process_time()
     announced = threading.Event()

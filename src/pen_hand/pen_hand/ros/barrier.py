@@ -10,12 +10,16 @@ the orchestrator writes "go" to all of them
 ``$PEN_HAND_START_BARRIER=0`` switches the barrier off (the benchmark's
 comparison).  No rclpy at import time.
 
-A node loads its numba kernels before it says "imported"; on a cold cache that is a compile of
-tens of seconds on a busy machine, which the node announces with a "compiling" line on the same
-pipe (:mod:`pen_common.core.jit_warmup`).  The start-up limit (:func:`startup_timeout_s`,
-``$PEN_HAND_STARTUP_TIMEOUT``) does not end a compile that makes progress: past it, a compiling
-node is waited for as long as its CPU time grows (``/proc/PID/stat``), up to
-:data:`COMPILE_MAX_FACTOR` times the limit.  A node that is stopped (SIGSTOP) is named at once.
+A node loads its numba kernels before it says "imported" ("loading" on the same pipe once its
+imports are done); on a cold cache that is a compile of tens of seconds on a busy machine, which
+the node announces with a "compiling" line once it has used some CPU
+(:mod:`pen_common.core.jit_warmup`).  The start-up limit (:func:`startup_timeout_s`,
+``$PEN_HAND_STARTUP_TIMEOUT``) does not end a kernel load or compile that makes progress: past
+it, such a node is waited for as long as its CPU time grows (``/proc/PID/stat``), up to
+:data:`COMPILE_MAX_FACTOR` times the limit.  (A compile is announced only after seconds of CPU,
+which a busy machine may take longer than the limit to give: waiting on "compiling" alone ended a
+compiling controller as "still importing".)  A node still importing past the limit is named; one
+that is stopped (SIGSTOP) is named at once.
 """
 
 from __future__ import annotations
@@ -49,7 +53,7 @@ ENABLE_ENV = "PEN_HAND_START_BARRIER"
 STARTUP_TIMEOUT_S = 60.0
 #: the environment variable that overrides :data:`STARTUP_TIMEOUT_S`
 STARTUP_TIMEOUT_ENV = "PEN_HAND_STARTUP_TIMEOUT"
-#: a node compiling its kernels is waited for up to this many start-up limits, while it makes progress
+#: a node loading or compiling its kernels is waited for up to this many start-up limits, while it makes progress
 COMPILE_MAX_FACTOR = 10.0
 #: past the limit, a compiling node whose CPU time has not grown for this long has stopped progressing
 #: (a compile is pure CPU: on 2 cores shared by 8 busy processes it still gets some every second)
@@ -135,8 +139,8 @@ class StartBarrier:
         Parameters
         ----------
         timeout : float
-            Seconds; a node silent longer has not started, unless it said "compiling" and its
-            CPU time still grows (then up to :data:`COMPILE_MAX_FACTOR` times this).
+            Seconds; a node silent longer has not started, unless it said "loading" (or
+            "compiling") and its CPU time still grows (then up to :data:`COMPILE_MAX_FACTOR` times this).
         check : callable
             Called every 50 ms; raises (:class:`RunFailure`) when a process died.
         interrupted : callable
@@ -157,6 +161,7 @@ class StartBarrier:
         t0 = time.monotonic()
         pids = dict(pids or {})
         waiting = self.waiting
+        loading: dict[str, float] = {}  # node -> when it said its kernels started loading
         compiling: dict[str, float] = {}  # node -> when it said so
         cpu: dict[str, tuple[float, float]] = {}  # node -> (CPU seconds, when they last grew)
         stopped_since: dict[str, float] = {}
@@ -180,7 +185,7 @@ class StartBarrier:
                 if last is None or stat.cpu_s > last[0]:
                     cpu[node] = (stat.cpu_s, now)
             if now - t0 > timeout:
-                self._give_up_or_wait(now - t0, timeout, now, compiling, cpu)
+                self._give_up_or_wait(now - t0, timeout, now, loading, compiling, cpu)
             if compiling and now - said_at > SAY_EVERY_S:
                 said_at = now
                 say(
@@ -197,8 +202,13 @@ class StartBarrier:
                 text = os.read(waiting[node], 256)
                 if b"imported" in text or not text:  # not text: the write end closed (checked as a death)
                     os.close(waiting.pop(node))
+                    loading.pop(node, None)
                     compiling.pop(node, None)
-                elif b"compiling" in text and node not in compiling:
+                    continue
+                if b"loading" in text:
+                    loading.setdefault(node, now)
+                if b"compiling" in text and node not in compiling:
+                    loading.setdefault(node, now)
                     compiling[node] = now
                     said_at = 0.0
 
@@ -207,6 +217,7 @@ class StartBarrier:
         waited: float,
         timeout: float,
         now: float,
+        loading: Mapping[str, float],
         compiling: Mapping[str, float],
         cpu: Mapping[str, tuple[float, float]],
     ) -> None:
@@ -214,19 +225,20 @@ class StartBarrier:
         hint = limit_hint(timeout)
         for node in sorted(self.waiting):
             used, grew_at = cpu.get(node, (float("nan"), now))
-            if node not in compiling:
+            if node not in loading:
                 cpu_text = "" if math.isnan(used) else f"; {used:.1f} s of CPU used"
                 raise RunFailure(node, f"did not start within {timeout:g} s (still importing{cpu_text}); {hint}")
+            doing = "compiling" if node in compiling else "loading"
             if now - grew_at > NO_PROGRESS_S:
                 raise RunFailure(
                     node,
-                    f"did not start within {waited:.0f} s: compiling its numba kernels made no progress for "
+                    f"did not start within {waited:.0f} s: {doing} its numba kernels made no progress for "
                     f"{now - grew_at:.0f} s ({used:.1f} s of CPU used); {hint}",
                 )
             if waited > COMPILE_MAX_FACTOR * timeout:
                 raise RunFailure(
                     node,
-                    f"did not start within {waited:.0f} s: still compiling its numba kernels ({used:.1f} s of CPU "
+                    f"did not start within {waited:.0f} s: still {doing} its numba kernels ({used:.1f} s of CPU "
                     f"used; `make venv` compiles them once beforehand); {hint}",
                 )
 
