@@ -73,7 +73,7 @@ VARIABLES: tuple[EnvironmentVariable, ...] = (
         "PEN_HAND_STARTUP_TIMEOUT",
         "`60`",
         "seconds the nodes may take to load (and the graph to connect after they loaded) before a run is "
-        "refused; a node still compiling its numba kernels, and using CPU, is waited for past it; a number > 0",
+        "refused; a node still loading or compiling its numba kernels, and using CPU, is waited for past it; a number > 0",
         "pen_hand.ros.barrier",
     ),
     EnvironmentVariable(
