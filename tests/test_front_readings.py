@@ -142,6 +142,9 @@ def test_the_export_and_the_report_show_the_readings(tmp_path):
 
     section = render_readings_search(json.loads((tmp_path / "dest" / "front_summary.json").read_text()))
     assert section.startswith("## The readings of eq 5.10, searched") and "| collocated (wrist servo" in section
+    servo = render_readings_search(json.loads((tmp_path / "dest" / "front_summary.json").read_text()), "front_servo")
+    assert servo.startswith("## The collocated servo searched by bandwidth and damping ratio")
+    assert "(front_servo/front.png)" in servo
 
 
 def test_a_search_folder_from_before_the_readings_extends_only_as_the_literal_search(tmp_path):

@@ -59,6 +59,7 @@ from pen_lab.core.experiments.figures import (
 from pen_lab.core.experiments.imposed import imposed_point
 from pen_lab.core.experiments.jsonio import json_safe
 from pen_lab.core.experiments.portraits import run_portraits
+from pen_lab.core.experiments.report_front import READINGS_SEARCHES
 from pen_lab.core.experiments.report_markdown import render_markdown
 from pen_lab.core.experiments.report_runs import (
     CONTROLLER_ACTION,
@@ -278,7 +279,7 @@ def build_report(
         "lost_omegas": [r["omega"] for r in sw.rows if r["pen_lost"] or r.get("fault")],
         "calibration": calib,
         "front": _front_summary(out),
-        "front_readings": _front_summary(out, "front_readings"),
+        **{name: _front_summary(out, name) for name in READINGS_SEARCHES},
         "reused_points": sum(x.skipped for x in sweeps.values()),
     }
     summary.update(claim_e_readings(sw, bif, summary["total"]))

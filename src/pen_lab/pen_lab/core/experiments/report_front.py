@@ -10,7 +10,7 @@ import math
 from pen_lab.core.experiments.claims import CLAIMS, PARTLY, REPRODUCED
 from pen_lab.core.experiments.front import CLAIM_KEYS, FRONT_SPACE
 
-__all__ = ["render_front", "render_readings", "render_readings_search"]
+__all__ = ["READINGS_SEARCHES", "render_front", "render_readings", "render_readings_search"]
 
 #: the columns of the predicted/fitted table: (id prefix, heading)
 COLUMNS = (
@@ -263,17 +263,25 @@ def render_front(front: dict, summary: dict) -> str:
     return "\n".join(L) + "\n"
 
 
-def render_readings_search(front: dict) -> str:
-    """The section on the search over the readings of eq 5.10 (``front_readings/front_summary.json``)."""
+#: the report's searches of the readings: summary key (the folder under the report) -> section title
+READINGS_SEARCHES = {
+    "front_readings": "The readings of eq 5.10, searched",
+    "front_servo": "The collocated servo searched by bandwidth and damping ratio",
+}
+
+
+def render_readings_search(front: dict, name: str = "front_readings") -> str:
+    """The section on one search over the readings of eq 5.10 (``NAME/front_summary.json``, NAME in
+    :data:`READINGS_SEARCHES`)."""
     kinds = front.get("by_kind", {})
     L = [
-        "## The readings of eq 5.10, searched\n",
+        f"## {READINGS_SEARCHES[name]}\n",
         f"Search: `{front.get('command', '?')}`, on the current plant.  {front['evaluated']} sets "
         f"({kinds.get('study', 0)} with the study's controller, each with a reading drawn from "
         f"{', '.join(front.get('readings') or [])}; {kinds.get('predictive', 0)} with the predictive one), scored "
         f"as the front above; {front['held_through_band_a']} held the pen through 4-25 rad/s.  Cost: "
         f"{front.get('wall_s_total', 0) / 3600:.2f} worker-hours.\n",
-        "![the readings front](front_readings/front.png)\n",
+        f"![the readings front]({name}/front.png)\n",
     ]
     L += render_readings(front.get("by_reading") or {})
     return "\n".join(L) + "\n"

@@ -25,7 +25,7 @@ from pen_lab.core.experiments.defaults import (
     OMEGA_STEP,
 )
 from pen_lab.core.experiments.doubling_band import markdown_lines
-from pen_lab.core.experiments.report_front import render_front, render_readings_search
+from pen_lab.core.experiments.report_front import READINGS_SEARCHES, render_front, render_readings_search
 
 __all__ = ["STUDY_TEXT", "render_markdown"]
 
@@ -268,8 +268,9 @@ def render_markdown(summary: dict, sw, portraits: dict) -> str:
             L.append("")
     if summary.get("front"):
         L.append(render_front(summary["front"], summary))
-    if summary.get("front_readings"):
-        L.append(render_readings_search(summary["front_readings"]))
+    for name in READINGS_SEARCHES:
+        if summary.get(name):
+            L.append(render_readings_search(summary[name], name))
     return "\n".join(L) + "\n"
 
 
