@@ -85,7 +85,9 @@ def draw(summary: dict, path: Path) -> None:
     for ax, m in zip(axes[0], mus):
         for s in (s for s in summary["results"] if f"{s['mu_s']:g}" == m):
             c, d = s["scores"]["c"] >= 0.75, s["scores"]["d"] >= 0.75
-            kind = "lost" if s["rejected_at"] is not None else ("both" if c and d else "c" if c else "d" if d else "none")
+            kind = (
+                "lost" if s["rejected_at"] is not None else ("both" if c and d else "c" if c else "d" if d else "none")
+            )
             mk, col, ms, _ = style[kind]
             ax.plot(s["zeta"], s["omega_w"], mk, color=col, ms=ms)
         ax.set_title(f"μ_s = {float(m):.4g}", fontsize=9)

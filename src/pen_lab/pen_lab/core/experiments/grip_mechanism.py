@@ -100,7 +100,8 @@ def grip_quantities(
     h = -x * sq + y * cq  # ... and across it (n)
     vn = -vx * sq + vy * cq
     load = m * g * sq - m * qd**2 * s - m * np.gradient(qd, t) * h - 2.0 * m * qd * (vn - qd * s)
-    tips = {}
+    tips: dict[str, dict] = {}
+    held = np.zeros(t.size, dtype=bool)  # some fingertip in adhesion
     for tip in ("upper", "lower"):
         active = np.asarray(f[f"contact_{tip}_active"]) > 0
         stuck = active & (np.asarray(f[f"contact_{tip}_sticking"]) > 0)
@@ -110,8 +111,8 @@ def grip_quantities(
         # adhesion -> sliding while in contact: the demand |F_t| exceeded mu_s F_n (Fig 2.3)
         breaks = np.flatnonzero(stuck[:-1] & active[1:] & ~stuck[1:]) + 1
         in_w = breaks[w[breaks]]
+        held |= stuck
         tips[tip] = {
-            "stuck": stuck,
             "normal_force_mean": float(np.mean(fn[w])),
             "apart_fraction": _frac(~active[w]),
             "slide_fraction": _frac((active & ~stuck)[w]),
@@ -120,7 +121,7 @@ def grip_quantities(
             "breakaways": int(in_w.size),
             "first_breakaway": float(t[in_w[0]]) if in_w.size else None,
         }
-    free = ~(tips["upper"].pop("stuck") | tips["lower"].pop("stuck"))
+    free = ~held
     tw = t[w]
     th_amp, th_phase = phase_fit(tw, th[w], omega)
     q_amp, q_phase = phase_fit(tw, q[w], omega)
