@@ -22,8 +22,9 @@ import json
 import math
 
 HEAD = (
-    "| ω_w [rad/s] | ζ | μ_s | ω [rad/s] | pen | θ amplitude [rad] | θ phase [deg] | θ̈ amplitude [rad/s²] "
-    "| q amplitude [rad] | max q̇ [rad/s] | lower tip sliding | lower tip break-aways | upper tip apart "
+    "| ω [rad/s] | pen | θ amplitude [rad] | θ phase [deg] | θ̈ amplitude [rad/s²] "
+    "| q amplitude [rad] | max q̇ [rad/s] | lower tip sliding | lower tip break-aways "
+    "| at them: F_n, m a·u [mN], upper apart | upper tip apart "
     "| free | free axial load [mN] |"
 )
 
@@ -32,14 +33,20 @@ def _pct(v: float) -> str:
     return "-" if not math.isfinite(v) else f"{100 * v:.0f} %"
 
 
-def line(cell: tuple[float, float, float], r: dict) -> str:
-    w, z, m = cell
+def _at(tip: dict) -> str:
+    if not tip["breakaways"]:
+        return "-"
+    f, a = 1e3 * tip["breakaway_normal_force"], 1e3 * tip["breakaway_axial_inertia"]
+    return f"{f:.0f}, {a:.0f}, {_pct(tip['breakaway_other_apart'])}"
+
+
+def line(r: dict) -> str:
     low, up = r["tips"]["lower"], r["tips"]["upper"]
     pen = "held" if not r["pen_lost"] else f"lost {r['t_lost']:.2f} s"
     return (
-        f"| {w:g} | {z:g} | {m:.4g} | {r['omega']:g} | {pen} | {r['theta_amplitude']:.2f} | "
+        f"| {r['omega']:g} | {pen} | {r['theta_amplitude']:.2f} | "
         f"{math.degrees(r['theta_phase']):.0f} | {r['theta_accel_amplitude']:.0f} | {r['q_amplitude']:.2f} | "
-        f"{r['pen_rate_max']:.1f} | {_pct(low['slide_fraction'])} | {low['breakaways']} | "
+        f"{r['pen_rate_max']:.1f} | {_pct(low['slide_fraction'])} | {low['breakaways']} | {_at(low)} | "
         f"{_pct(up['apart_fraction'])} | {_pct(r['free_fraction'])} | {1e3 * r['free_axial_load']:.2f} |"
     )
 
@@ -110,6 +117,7 @@ def main(argv=None) -> int:
     from pen_common.core.params import load_config
     from pen_lab.core.experiments.front_space import collocated_wrist_candidate
     from pen_lab.core.experiments.grip_mechanism import grip_quantities
+    from pen_lab.core.experiments.jsonio import json_safe
     from pen_lab.core.experiments.servo_grid import grid_candidate
 
     base = load_config()
@@ -128,21 +136,24 @@ def main(argv=None) -> int:
                     for w, r in rs.items()
                 }
             )
-        print(json.dumps(out, default=float))
+        print(json.dumps(json_safe(out)))
         return 0
     cells = [tuple(float(v) for v in c.split(":")) for c in args.cells.split(",")]
     omegas = [float(v) for v in args.omegas.split(",")]
-    print(HEAD)
-    print("| --- |" + " --- |" * (HEAD.count("|") - 2))
     for w, z, m in cells:
         # the grid's set of (ω_w, ζ, μ_s) (scripts/servo_grid.py): (29, 0.4, 1.196) is collocated-wrist
         cfg = base.with_overrides(grid_candidate(w, z, m).overrides())
+        print(f"ω_w = {w:g} rad/s, ζ = {z:g}, μ_s = {m:.4g}")
+        print()
+        print(HEAD)
+        print("| --- |" + " --- |" * (HEAD.count("|") - 2))
         for om in omegas:
             r = grip_quantities(cfg, om)
-            print(line((w, z, m), r), flush=True)
+            print(line(r), flush=True)
             r.pop("wall_s")
             out.append({"omega_w": w, "zeta": z, "mu_s": m} | r)
-    print(json.dumps(out, default=float))
+        print()
+    print(json.dumps(json_safe(out)))
     return 0
 
 

@@ -57,7 +57,7 @@ def print_tables(summary: dict) -> None:
         print()
         print(f"μ_s = {float(m):.4g}: (c)/(d) scores (bold: both >= 0.75; x ω: pen lost at ω in 4-25 rad/s)")
         print()
-        print("| ω_w [rad/s] \\ ζ | " + " | ".join(f"{z:g}" for z in zetas) + " |")
+        print(f"| ω_w [rad/s] at μ_s {float(m):.4g} \\ ζ | " + " | ".join(f"{z:g}" for z in zetas) + " |")
         print("| --- |" + " --- |" * len(zetas))
         for w in sorted({s["omega_w"] for s in ms}):
             row = {s["zeta"]: s for s in ms if s["omega_w"] == w}

@@ -111,6 +111,21 @@ def run_front_servo_table(tmp: Path) -> str:
     return _script(["scripts/front_readings_table.py", "docs/report/front_servo/front_summary.json"])
 
 
+def run_grip_mechanism(tmp: Path) -> str:
+    """The grip's numbers of collocated-wrist at the 19 scoring frequencies (19 closed loops of 5 s, about 3 s of CPU)."""
+    return _script(["scripts/grip_mechanism.py"])
+
+
+def run_grip_mechanism_changes(tmp: Path) -> str:
+    """The same for its 20 ±10 % changes at 11 frequencies (231 closed loops, about 15 s of CPU)."""
+    return _script(["scripts/grip_mechanism.py", "--changes"])
+
+
+def run_servo_grid_table(tmp: Path) -> str:
+    """The focused servo grid's tables from its committed summary (the grid itself takes about 10 CPU-minutes)."""
+    return _script(["scripts/servo_grid.py", "--table", "docs/report/servo_grid/servo_grid.json"])
+
+
 def run_timing_100hz(tmp: Path) -> str:
     return _script(["scripts/timing_table.py", "--no-margin", "--rate", "100 Hz"])
 
@@ -132,8 +147,13 @@ COMMANDS = {
         False,
     ),
     "python scripts/front_readings_table.py docs/report/front_servo/front_summary.json": (run_front_servo_table, False),
+    "python scripts/grip_mechanism.py": (run_grip_mechanism, False),
+    "python scripts/grip_mechanism.py --changes": (run_grip_mechanism_changes, True),
+    "python scripts/servo_grid.py --table docs/report/servo_grid/servo_grid.json": (run_servo_grid_table, False),
     "python scripts/timing_table.py": (run_timing_table, True),
 }
+#: the slow commands with no test of their own (the timing table has two: its 100 Hz rows, and the whole)
+_SLOW_OTHERS = [c for c, (_, slow) in COMMANDS.items() if slow and c != "python scripts/timing_table.py"]
 
 
 def text_lines(body: str) -> list[str]:
@@ -207,6 +227,16 @@ def test_every_marked_block_names_a_command_this_test_runs():
 
 @pytest.mark.parametrize("cmd", [c for c, (_, slow) in COMMANDS.items() if not slow])
 def test_quoted_output_is_the_commands_output(cmd, tmp_path):
+    run, _ = COMMANDS[cmd]
+    output = run(tmp_path)
+    for doc, c, body in blocks():
+        if c == cmd:
+            compare(doc, c, body, output)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("cmd", _SLOW_OTHERS)
+def test_slow_quoted_output_is_the_commands_output(cmd, tmp_path):
     run, _ = COMMANDS[cmd]
     output = run(tmp_path)
     for doc, c, body in blocks():

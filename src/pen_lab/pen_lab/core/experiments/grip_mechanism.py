@@ -99,9 +99,12 @@ def grip_quantities(
     s = x * cq + y * sq  # the pen centre along its own axis u, from the wrist axis
     h = -x * sq + y * cq  # ... and across it (n)
     vn = -vx * sq + vy * cq
+    # the pen's axial inertial force m p̈·u (what adhesion must give along u, besides gravity and the other tip)
+    inertia = m * (np.gradient(vx, t) * cq + np.gradient(vy, t) * sq)
     load = m * g * sq - m * qd**2 * s - m * np.gradient(qd, t) * h - 2.0 * m * qd * (vn - qd * s)
     tips: dict[str, dict] = {}
     held = np.zeros(t.size, dtype=bool)  # some fingertip in adhesion
+    other = {"upper": "lower", "lower": "upper"}
     for tip in ("upper", "lower"):
         active = np.asarray(f[f"contact_{tip}_active"]) > 0
         stuck = active & (np.asarray(f[f"contact_{tip}_sticking"]) > 0)
@@ -120,6 +123,10 @@ def grip_quantities(
             "friction_use_p99": float(np.quantile(use[w & stuck], 0.99)) if (w & stuck).any() else math.nan,
             "breakaways": int(in_w.size),
             "first_breakaway": float(t[in_w[0]]) if in_w.size else None,
+            # at the break-aways (the row before each): this tip's F_n, the pen's |m p̈·u|, the other tip apart
+            "breakaway_normal_force": float(np.mean(fn[in_w - 1])) if in_w.size else math.nan,
+            "breakaway_axial_inertia": float(np.mean(np.abs(inertia[in_w - 1]))) if in_w.size else math.nan,
+            "breakaway_other_apart": _frac(np.asarray(f[f"contact_{other[tip]}_active"])[in_w - 1] <= 0),
         }
     free = ~held
     tw = t[w]
