@@ -126,6 +126,11 @@ def run_servo_grid_table(tmp: Path) -> str:
     return _script(["scripts/servo_grid.py", "--table", "docs/report/servo_grid/servo_grid.json"])
 
 
+def run_servo_grid_fine_table(tmp: Path) -> str:
+    """The fine slice of the servo grid around the hand-placed servo, from its committed summary."""
+    return _script(["scripts/servo_grid.py", "--table", "docs/report/servo_grid/servo_grid_fine.json"])
+
+
 def run_timing_100hz(tmp: Path) -> str:
     return _script(["scripts/timing_table.py", "--no-margin", "--rate", "100 Hz"])
 
@@ -150,6 +155,10 @@ COMMANDS = {
     "python scripts/grip_mechanism.py": (run_grip_mechanism, False),
     "python scripts/grip_mechanism.py --changes": (run_grip_mechanism_changes, True),
     "python scripts/servo_grid.py --table docs/report/servo_grid/servo_grid.json": (run_servo_grid_table, False),
+    "python scripts/servo_grid.py --table docs/report/servo_grid/servo_grid_fine.json": (
+        run_servo_grid_fine_table,
+        False,
+    ),
     "python scripts/timing_table.py": (run_timing_table, True),
 }
 #: the slow commands with no test of their own (the timing table has two: its 100 Hz rows, and the whole)
