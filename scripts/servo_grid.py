@@ -45,12 +45,14 @@ def print_tables(summary: dict) -> None:
         f"4 or more claims in {summary['four_claims']}, best total {summary['best_total']:.2f}"
     )
     print()
-    print("| μ_s | sets | held 4-25 | (c) and (d) | ω_w of those [rad/s] | ζ of those |")
-    print("| --- | --- | --- | --- | --- | --- |")
+    print("| μ_s | sets | held 4-25 | (c) and (d) | ω_w of those [rad/s] | ζ of those | best total (ω_w, ζ) |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
     for m, b in summary["by_mu_s"].items():
         ws = ", ".join(f"{w:g}" for w in b["omega_w"]) or "-"
         zs = ", ".join(f"{z:g}" for z in b["zeta"]) or "-"
-        print(f"| {float(m):.4g} | {b['sets']} | {b['held_4_25']} | {b['both_cd']} | {ws} | {zs} |")
+        best = max((s for s in sets if f"{s['mu_s']:g}" == m), key=lambda s: s["total"])
+        top = f"{best['total']:.2f} ({best['omega_w']:g}, {best['zeta']:g})"
+        print(f"| {float(m):.4g} | {b['sets']} | {b['held_4_25']} | {b['both_cd']} | {ws} | {zs} | {top} |")
     for m in summary["by_mu_s"]:
         ms = [s for s in sets if f"{s['mu_s']:g}" == m]
         zetas = sorted({s["zeta"] for s in ms})
