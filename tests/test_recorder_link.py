@@ -115,3 +115,37 @@ def test_the_bag_holds_each_message_s_receive_time_as_its_publish_time(tmp_path)
     assert [(t, recv) for _, t, _, _, recv in got] == [(i * 10**9, 1_700_000_000_000_000_000 + i) for i in range(3)]
     assert [m.clock.sec for _, _, m, _, _ in got] == [0, 1, 2]
     assert [m for _, _, m, _ in bag.read_sourced_messages(tmp_path / "bag", decode=frozenset())][0][:1] == b"\x00"
+
+
+def test_every_topic_s_drops_are_counted_by_the_publishers_sequence_numbers(tmp_path):
+    """Real time: what a late recorder lost of any topic (not only pen_sim's) is counted, by the sequence
+    numbers of the run's publishers as the recorder followed them; pen_sim's topics at least by its samples."""
+    link = RecorderLink(tmp_path)
+    try:
+        counts = {name: 100 for name in PER_SAMPLE} | {name: 60 for name in SIM_TOPICS}
+        in_sequence = {"/pen/pose_estimate": 7, "/rosout": 2, graph.CLOCK_TOPIC: 30}
+        _send(link, (json.dumps(_state(counts=counts, dropped_in_sequence=in_sequence)) + "\n").encode())
+        link.poll(1.0)
+        path = sim_outcome_path(tmp_path)
+        path.parent.mkdir()
+        path.write_text(json.dumps({"samples": 100, "pen_lost": False, "clock_mode": "realtime"}))
+        dropped = link.dropped()
+        assert dropped["/pen/pose_estimate"] == 7 and dropped["/rosout"] == 2
+        # the sample count's figure includes the gaps and the samples lost at the end: the larger one stands
+        assert {t: dropped[t] for t in SIM_TOPICS} == {t: 40 for t in SIM_TOPICS}
+    finally:
+        link.close()
+
+
+def test_sequence_gaps_count_what_was_published_between_two_taken_and_never_taken():
+    from pen_common.ros.identified import _note_sequence, sequence_gaps
+
+    seq: dict[str, list[int]] = {}
+    for n in [*range(1, 11), *range(16, 21), 12]:  # 11, 13, 14, 15 never taken; 12 out of order
+        _note_sequence(seq, "a" * 32, n)
+    for n in range(5, 9):  # a publisher first heard at 5: what came before it is not a gap
+        _note_sequence(seq, "b" * 32, n)
+    assert sequence_gaps(seq) == 4
+    assert sequence_gaps(seq, {"b" * 32}) == 0
+    _note_sequence(seq, "c" * 32, (1 << 64) - 1)  # an rmw that does not number its samples: not followed
+    assert "c" * 32 not in seq

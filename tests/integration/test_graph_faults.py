@@ -226,19 +226,47 @@ def test_a_node_stopped_during_start_up_is_named_at_once(graph_run_factory, budg
     assert elapsed < budget.bound(10.0) < 600, (elapsed, budget)
 
 
+#: how long the orchestrator and the recorder are suspended: more than twice the hang limit (2.5 s)
+PAUSE_S = 6.0
+#: the nodes are stopped this long before the watcher and after it (a machine freezing and thawing raggedly):
+#: long enough for the orchestrator to read the last counts before its pause, far within the hang limit
+EDGE_S = 0.4
+
+
 @pytest.mark.slow
 def test_a_paused_orchestrator_blames_no_healthy_node(graph_run_factory, budget, tmp_path):
-    """SIGSTOP of pen-hand itself for 4 s, then SIGCONT (a suspended terminal, a swapping machine): the nodes
-    ran on meanwhile, so the silence the watchdog did not watch is nobody's hang."""
+    """The whole run frozen for longer than the hang limit, raggedly (a machine that swapped or slept): the nodes
+    stop first, then the orchestrator and the recorder; the orchestrator and the recorder come back first and
+    the nodes a moment later.  The orchestrator's first checks after its pause see counts that have not moved
+    for longer than the limit and ``pen_sim`` stopped: only the watchdog's rule that its own pause is nobody's
+    silence (:data:`pen_hand.ros.watchdog.WATCHER_PAUSE_S`) keeps it from blaming a node that ran within the
+    limit of every instant it watched.  (Without that rule this run fails with ``pen_sim: stopped answering``;
+    the orchestrator alone paused proves nothing: the nodes run on and the counts have moved on its return.)"""
+    from pen_common.ros import graph
+    from pen_hand.ros import watchdog
+
+    assert PAUSE_S > 2 * watchdog.HANG_TIMEOUT_S and PAUSE_S > watchdog.WATCHER_PAUSE_S
+    assert 2 * EDGE_S < watchdog.HANG_TIMEOUT_S
     out = tmp_path / "paused"
     run = graph_run_factory("--realtime", "--duration", "8", "--out", str(out))
-    _wait_stepping(run, budget)
-    run.proc.send_signal(signal.SIGSTOP)
+    pids = _wait_stepping(run, budget)
+    nodes = [pids[n] for n in graph.NODES]
+    for pid in nodes:
+        os.kill(pid, signal.SIGSTOP)
     try:
-        time.sleep(4.0)  # the pause itself (not a wait for something)
-    finally:
+        time.sleep(EDGE_S)  # the orchestrator reads the counts that will not move (a pause, not a wait)
+        run.proc.send_signal(signal.SIGSTOP)
+        os.kill(pids[graph.RECORDER], signal.SIGSTOP)
+        time.sleep(PAUSE_S)
+        os.kill(pids[graph.RECORDER], signal.SIGCONT)
         run.proc.send_signal(signal.SIGCONT)
-    run.wait(timeout=budget.run(8.0, realtime=True))
+        time.sleep(EDGE_S)  # the orchestrator watches again while the nodes are still stopped
+    finally:
+        for pid in (*nodes, pids[graph.RECORDER]):
+            os.kill(pid, signal.SIGCONT)
+        run.proc.send_signal(signal.SIGCONT)
+    code = run.wait(timeout=budget.run(8.0, realtime=True) + PAUSE_S)
     assert "stopped answering" not in run.output, run.output
     s = json.loads((out / "summary.json").read_text())
     assert s["failure"] is None, s["failure"]
+    assert code == 0, run.output

@@ -51,7 +51,8 @@ serve the live view too (:mod:`pen_hand.ros.foxglove_bridge`: it forwards what i
 The bag is complete in lockstep (every stage answers every sample and the recorder is a reliable
 subscriber with 10 s of history; a missing message fails the run) and best effort in real time, as
 rosbag2's is: a recorder that falls behind loses messages, which are counted
-(:meth:`Recorder.dropped`, the simulator's per-sample topics against its own sample count), and the
+(:meth:`Recorder.dropped`, per topic: by the run's publishers' sequence numbers, and for the simulator's
+per-sample topics against its own sample count too), and the
 run's outcome is the simulator's own report.  On :meth:`close` it writes the end-of-recording report
 (``report``: :meth:`Recorder.status` with ``closed`` true) beside the bag.
 
@@ -90,13 +91,14 @@ from rosbags.typesys import Stores, get_typestore
 
 from pen_common.core.sources import MAX_SENDERS, OTHER_SENDERS, participant_of
 from pen_common.ros import graph
+from pen_common.ros.identified import sequence_gaps
 from pen_common.ros.node_shell import ShellNode, message_class, qos_profile, steady_clock
 from pen_common.ros.perception_msgs import parse_value
 from pen_common.ros.spin import spin
 from pen_hand.core.diskspace import write_error_line
 from pen_hand.ros.bag import EXPECTED, FOREIGN_KEY, PUBLISHERS_KEY, STRANGER, WALL_KEYS, sender_metadata
 from pen_hand.ros.bag_writer import BAG_VERSION, FLUSH_PERIOD_S, BagWriter
-from pen_hand.ros.recorder_link import STATUS_FD_ENV, fewer_than_samples
+from pen_hand.ros.recorder_link import STATUS_FD_ENV, fewer_than_samples, merge_dropped
 from pen_hand.ros.strangers import StrangerWatch
 from pen_hand.ros.watchdog import end_wait_over
 
@@ -274,14 +276,16 @@ class Recorder(ShellNode):
                 raw=True,
                 foreign=self._foreign_callback(t.name),
             )
+        #: ROS's own topics (every node publishes them): taken with their senders too, unfiltered, so that
+        #: what the recorder lost of them is counted by the run's publishers' sequence numbers
+        self.infra_subs: dict[str, Any] = {}
         for name, type_name in graph.INFRASTRUCTURE_TOPICS:
             q = graph.Qos(depth=1000)
             self.connections[name] = self.writer.add_connection(
                 name, type_name, typestore=self.typestore, offered_qos_profiles=[bag_qos(q)]
             )
-            self.infra_subs = getattr(self, "infra_subs", [])
-            self.infra_subs.append(
-                self.create_subscription(message_class(type_name), name, self._callback(name), qos_profile(q), raw=True)
+            self.infra_subs[name] = self.gate.taker.subscribe(
+                message_class(type_name), name, qos_profile(q), self._callback(name), raw=True
             )
         self.start_ready_announcements()
         # the pending chunk goes to the file at least every FLUSH_PERIOD_S, also when no message comes
@@ -457,14 +461,32 @@ class Recorder(ShellNode):
         return self._fewer_than_samples(lockstep=True)
 
     def dropped(self) -> dict[str, int]:
-        """In real time, the messages of the simulator's per-sample topics the bag lacks against the samples
-        it reported (``{topic: how many}``): what a recorder that fell behind lost (the other stages may skip a
-        sample they were too late for, and the last samples' answers may come after the simulator stopped, so
-        their topics are complete by no construction and are not counted). Empty in lockstep (:meth:`missing`)."""
+        """In real time, per recorded topic, the messages of the run's publishers the bag lacks
+        (``{topic: how many}``): what a recorder that fell behind lost.  For every topic, by the publishers'
+        sequence numbers (:meth:`dropped_in_sequence`: published between two messages recorded and never
+        recorded); for the simulator's per-sample topics at least its sample count minus the bag's (which also
+        counts the last samples lost).  Empty in lockstep (:meth:`missing`)."""
         outcome = self.outcome() or {}
         if outcome.get("clock_mode", "lockstep") == "lockstep":
             return {}
-        return self._fewer_than_samples(lockstep=False)
+        return merge_dropped(self._fewer_than_samples(lockstep=False), self.dropped_in_sequence())
+
+    def dropped_in_sequence(self) -> dict[str, int]:
+        """Per recorded topic, the run's publishers' messages that their sequence numbers say were published
+        and never recorded (:func:`pen_common.ros.identified.sequence_gaps`); a stranger's are not counted."""
+        out = {}
+        for topic in self.subs:
+            n = self.gate.sequence_gaps(topic)
+            if n:
+                out[topic] = n
+        ours = frozenset("/" + n for n in (*graph.NODES, graph.RECORDER))
+        node_at = self.gate.senders.node_at
+        for topic, entry in self.infra_subs.items():
+            gids = {g for g in list(entry.sequence) if node_at.get(participant_of(g)) in ours}
+            n = sequence_gaps(entry.sequence, gids)
+            if n:
+                out[topic] = n
+        return out
 
     def _fewer_than_samples(self, lockstep: bool) -> dict[str, int]:
         return fewer_than_samples(self.counts, (self.outcome() or {}).get("samples"), lockstep, self.unpinned())
@@ -502,7 +524,9 @@ class Recorder(ShellNode):
         latest message), ``outcome`` (the simulator's final word, or None), ``write_error`` and
         ``bag_closed`` (a failed write), ``unmatched`` (own endpoints not matched yet), ``foreign``
         (strangers' messages per topic and sender), ``strangers`` (nodes on the domain not of the run),
-        ``endpoints`` (per node), ``missing`` (lockstep) and ``dropped`` (real time), ``wall`` (the bag's
+        ``endpoints`` (per node), ``missing`` (lockstep) and ``dropped`` (real time, every topic),
+        ``dropped_in_sequence`` (by the publishers' sequence numbers, both modes), ``foreign_dropped`` (samples the
+        taking thread dropped unrecorded: a flood's beyond what one sender may have waiting), ``wall`` (the bag's
         wall-clock custom data), ``bag`` (its folder), ``foxglove_url`` (the live view's server, once up),
         ``closed``."""
         return {
@@ -521,6 +545,8 @@ class Recorder(ShellNode):
             "unpinned": self.unpinned(),
             "missing": self.missing(),
             "dropped": self.dropped(),
+            "dropped_in_sequence": self.dropped_in_sequence(),
+            "foreign_dropped": self.gate.dropped,
             "wall": self.wall_clock(),
             "bag": str(self.bag_path),
             "foxglove_url": self.bridge.url if self.bridge is not None else None,

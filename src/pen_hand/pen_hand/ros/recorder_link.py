@@ -34,6 +34,7 @@ __all__ = [
     "REPORT_NAME",
     "OUTCOME_SUFFIX",
     "fewer_than_samples",
+    "merge_dropped",
     "sim_outcome_path",
     "sim_outcome",
     "RecorderLink",
@@ -76,6 +77,16 @@ def fewer_than_samples(
         and (lockstep or t.publisher == graph.SIM)
         and t.publisher not in skip
         and counts.get(t.name, 0) < samples
+    }
+
+
+def merge_dropped(by_samples: Mapping[str, int], in_sequence: Mapping[str, int]) -> dict[str, int]:
+    """What a late recorder lost per topic: the larger of the two counts (the sample count's includes the gaps
+    in the simulator's sequence and the samples lost at the end; the sequence numbers' cover every topic)."""
+    return {
+        t: max(int(by_samples.get(t, 0)), int(in_sequence.get(t, 0)))
+        for t in sorted({*by_samples, *in_sequence})
+        if max(int(by_samples.get(t, 0)), int(in_sequence.get(t, 0))) > 0
     }
 
 
@@ -221,6 +232,11 @@ class RecorderLink:
         return dict(self.state.get("foreign") or {})
 
     @property
+    def foreign_dropped(self) -> dict[str, dict[str, int]]:
+        """Samples the recorder's taking thread dropped unrecorded, per topic and sender (a flood)."""
+        return dict(self.state.get("foreign_dropped") or {})
+
+    @property
     def strangers(self) -> list[str]:
         """The nodes on the domain that are not the run's (``foreign_nodes`` of summary.json)."""
         return list(self.state.get("strangers") or [])
@@ -284,9 +300,11 @@ class RecorderLink:
         return fewer_than_samples(self.counts, samples, True, self.state.get("unpinned") or ())
 
     def dropped(self) -> dict[str, int]:
-        """In real time: what a recorder that fell behind did not record, per topic of the simulator's
-        (counted against its own sample count; the run's outcome stays its report); empty in lockstep."""
+        """In real time: what a recorder that fell behind did not record, per recorded topic (by the run's
+        publishers' sequence numbers, as the recorder counted them; for the simulator's per-sample topics at
+        least its sample count minus the bag's; the run's outcome stays its report); empty in lockstep."""
         if self._lockstep():
             return {}
         samples = (self.outcome() or {}).get("samples")
-        return fewer_than_samples(self.counts, samples, False, self.state.get("unpinned") or ())
+        by_samples = fewer_than_samples(self.counts, samples, False, self.state.get("unpinned") or ())
+        return merge_dropped(by_samples, self.state.get("dropped_in_sequence") or {})

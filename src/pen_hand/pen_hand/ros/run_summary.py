@@ -142,8 +142,10 @@ def summarise(
             "controller_notes_ms": controller_notes_ms(folder),
             "summary_source": source,
             "run_complete": recorder.run_status is not None,
-            # real time: messages of the simulator's per-sample topics a late recorder did not record
+            # real time: messages of the run's publishers a late recorder did not record, per topic
             "recorder_dropped": recorder.dropped(),
+            # strangers' messages the recorder dropped unrecorded (a flood beyond what one sender may have waiting)
+            "recorder_dropped_foreign": recorder.foreign_dropped,
             "samples_simulated": (recorder.outcome() or {}).get("samples"),
             "outcome_source": (
                 "recorded"
@@ -303,10 +305,12 @@ def format_summary(s: Mapping, not_saved: Iterable[str] = ()) -> str:
     if s.get("second_simulators"):
         lines.append(f"  a second node named /pen_sim joined (refused to step): {s['second_simulators']}")
     if s.get("recorder_dropped"):
-        most = max(s["recorder_dropped"].values())
+        dropped = s["recorder_dropped"]
+        topic, most = max(dropped.items(), key=lambda kv: kv[1])
         lines.append(
-            f"  recorder late: up to {most} of pen_sim's {s.get('samples_simulated')} samples per topic not in "
-            "the bag (real time: the bag is best effort; the outcome is pen_sim's own report)"
+            f"  recorder late: {sum(dropped.values())} messages of {len(dropped)} topics not in the bag (most: "
+            f"{most} of {topic}; pen_sim ran {s.get('samples_simulated')} samples) (real time: the bag is best "
+            "effort; the outcome is pen_sim's own report)"
         )
     if s.get("fault"):
         lines.append(f"  plant fault: {s['fault']}")
