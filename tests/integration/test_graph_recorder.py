@@ -4,7 +4,8 @@ One real-time run whose recorder process (``pen_hand``) is stopped (SIGSTOP) for
 10 s of history the writers keep for it, then resumed: ``pen_sim`` completes the run, the run
 exits 0 with no failure, its outcome is ``pen_sim``'s own end-of-run report, and what the
 recorder could not take is counted (``recorder_dropped``: with what the bag holds, exactly the
-samples ``pen_sim`` reported), said in one line, and in the recorder's end-of-recording report.
+samples ``pen_sim`` reported; the other stages' topics by their publishers' sequence numbers), said in one
+line, and in the recorder's end-of-recording report.
 The bag is readable and gives the summary's figures again. Real processes over DDS on loopback.
 """
 
@@ -69,6 +70,19 @@ def test_a_recorder_stopped_longer_than_the_history_drops_counts_and_the_run_sti
     during = sum(1 for _, marks in rows if t_stop <= marks.get("out", 0) <= t_cont)
     if during > HISTORY + 100:
         assert dropped.get(graph.CLOCK_TOPIC, 0) >= during - HISTORY - 100, (during, dropped)
+    # every other stage's topics are counted too, by their publishers' sequence numbers: what is in the bag
+    # and what was dropped never exceeds what the node published (its own timing log), and the stop shows
+    for node, topics in (
+        (graph.SENSORS, ("/joint_states", "/tactile/contacts")),
+        (graph.ESTIMATOR, ("/pen/pose_estimate",)),
+    ):
+        node_rows = json.loads((out / "logs" / f"{node}.timing.json").read_text())["rows"]
+        published = sum(1 for _, marks in node_rows if "out" in marks)
+        node_during = sum(1 for _, marks in node_rows if t_stop <= marks.get("out", 0) <= t_cont)
+        for topic in topics:
+            assert s["message_counts"][topic] + dropped.get(topic, 0) <= published, (topic, dropped, published)
+            if node_during > HISTORY + 100:
+                assert dropped.get(topic, 0) >= node_during - HISTORY - 100, (topic, node_during, dropped)
     if dropped:
         assert "recorder late:" in run.output, run.output
     # the recorder's end-of-recording report says the same; the bag is closed and gives the figures again

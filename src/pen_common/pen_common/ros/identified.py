@@ -20,18 +20,10 @@ calls ``callback(msg, gid)`` in arrival order, on its own thread, as it would a 
 set (a node's inputs, the recorder's every topic), in the order received across them
 (``received_timestamp``), raw or decoded; :class:`IdentifiedSubscription` is one of them alone.
 The GID is the 16 bytes of ``rmw_gid_t.data`` as hex, the same as ``endpoint_gid`` of
-``Node.get_publishers_info_by_topic`` (the publisher a DDS graph query names).
-
-No sender can push another's samples out: a subscription's DDS history (keep_last, the topic's depth)
-is shared by every writer, so a thread that stopped taking while a stranger floods would let the flood
-displace the expected publisher's samples before they were read.  So the thread takes on whatever comes
-and bounds the samples waiting for the executor *per sender*: the trusted participants' (the expected
-publisher's, :attr:`_Entry.trusted`, set by the owner once pinned) together up to :data:`QUEUE_MAX`, beyond
-which the thread waits and leaves them to DDS (the executor is behind its own inputs); every other
-sender's up to :data:`QUEUE_MAX` each, beyond which they are dropped here undecoded and counted
-(``on_dropped``); a known stranger's (``skip``) are counted and dropped at once.  The publishers' sequence
-numbers (``publication_sequence_number``, per writer) are followed per subscription (:func:`sequence_gaps`):
-what they skip was published and never taken (lost in transport, or out of a history before it was read).
+``Node.get_publishers_info_by_topic`` (the publisher a DDS graph query names).  The publishers' sequence
+numbers (``publication_sequence_number``, per writer, from 1) are followed per subscription
+(:attr:`_Entry.sequence`, :func:`sequence_gaps`): what they skip was published and never taken (lost in
+transport, or pushed out of a history before it was read).
 """
 
 from __future__ import annotations
@@ -46,8 +38,6 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message
 from rclpy.type_support import check_for_type_support
-
-from pen_common.core.sources import MAX_SENDERS
 
 __all__ = ["IdentifiedSubscription", "IdentifiedTaker", "gid_hex", "sequence_gaps", "PARTICIPANT_HEX"]
 
@@ -65,10 +55,10 @@ QUEUE_FULL_PAUSE_S = 0.002
 MAX_SAMPLE_BYTES = 1 << 20
 #: the participant's part of a GID (the GUID prefix, 12 bytes) in hex digits
 PARTICIPANT_HEX = 24
-#: the key under which the senders beyond the ones told apart are counted together
-OTHERS = ""
 #: RMW_MESSAGE_INFO_SEQUENCE_NUMBER_UNSUPPORTED (UINT64_MAX): an rmw that does not number its samples
 UNSUPPORTED_SEQUENCE = (1 << 64) - 1
+#: publishers per subscription whose sequence numbers are followed (:attr:`_Entry.sequence`); more are not
+SEQUENCE_SENDERS = 64
 
 
 def gid_hex(gid) -> str:
@@ -135,29 +125,10 @@ def _libs():
     return _LIBS["rcl"], _LIBS["rcutils"]
 
 
-#: publishers per subscription whose sequence numbers are followed (:attr:`_Entry.sequence`); more are not
-SEQUENCE_SENDERS = 64
-
-
 class _Entry:
     """One subscription of an :class:`IdentifiedTaker`."""
 
-    __slots__ = (
-        "handle",
-        "msg_type",
-        "topic",
-        "callback",
-        "on_error",
-        "raw",
-        "skip",
-        "sequence",
-        "trusted",
-        "on_dropped",
-        "queued",
-        "delivered",
-        "dropped",
-        "told",
-    )
+    __slots__ = ("handle", "msg_type", "topic", "callback", "on_error", "raw", "skip", "sequence")
 
     def __init__(self, handle, msg_type, topic, callback, on_error, raw):
         self.handle = handle
@@ -171,16 +142,6 @@ class _Entry:
         #: per publisher GID (hex): [first, highest] publication sequence number taken and the samples taken
         #: (written by the taking thread only; :func:`sequence_gaps` reads it)
         self.sequence: dict[str, list[int]] = {}
-        #: participants whose backlog is waited for (the expected publisher's: its samples are left in DDS's
-        #: history while the executor is behind); every other sender has at most QUEUE_MAX samples waiting
-        self.trusted: frozenset[str] = frozenset()
-        #: ``on_dropped(gid, n)`` on the executor: n samples of ``gid`` dropped by the taking thread (a
-        #: stranger in ``skip``, or an untrusted sender beyond its QUEUE_MAX waiting)
-        self.on_dropped: Callable[[str, int], None] | None = None
-        self.queued: dict[str, int] = {}  # untrusted participant -> samples queued (the thread writes)
-        self.delivered: dict[str, int] = {}  # ... -> samples delivered (the executor writes)
-        self.dropped: dict[str, int] = {}  # gid -> samples dropped by the thread (the thread writes)
-        self.told: dict[str, int] = {}  # gid -> of those, told to on_dropped (the executor writes)
 
     def get_publisher_count(self) -> int:
         with self.handle:
@@ -207,10 +168,6 @@ class IdentifiedTaker:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._lock = threading.Lock()
-        # the trusted senders' samples queued (the thread counts) and delivered (the executor counts)
-        self._trusted_queued = 0
-        self._trusted_delivered = 0
-        self._dropped_news = False  # samples dropped by the thread since the executor last looked
 
     def subscribe(
         self,
@@ -266,7 +223,7 @@ class IdentifiedTaker:
                 if batch:
                     batch.sort(key=lambda item: item[0])  # in the order received, across the topics
                     self._queue.extend(item[1:] for item in batch)
-                if batch or self._errors or self._queue or self._dropped_news:  # (a queue left: taken before spin)
+                if batch or self._errors or self._queue:  # (a queue left: taken before the node was spun)
                     executor = self._node.executor
                     if executor is None:  # not spun yet: the samples wait in the queue
                         continue
@@ -274,9 +231,8 @@ class IdentifiedTaker:
                         executor.create_task(self._deliver)
                     except Exception:  # the executor is shutting down
                         break
-                if self._trusted_waiting() >= QUEUE_MAX:
-                    # the executor is behind the expected publishers: leave the rest to DDS's own history
-                    # (keep_last); a stranger's backlog never makes the thread wait (it is dropped here)
+                if len(self._queue) >= QUEUE_MAX:
+                    # the executor is behind (a flood): leave the rest to DDS's own history (keep_last)
                     self._stop.wait(QUEUE_FULL_PAUSE_S)
         finally:
             rcutils.rcutils_uint8_array_fini(ctypes.byref(buf))
@@ -284,11 +240,8 @@ class IdentifiedTaker:
                 wait_set.destroy_when_not_in_use()
 
     def _take_all(self, rcl, e: _Entry, buf, info, batch: list) -> None:
-        """Take every sample waiting on ``e`` into ``batch`` (while the trusted senders' backlog is under
-        QUEUE_MAX): a stranger's in ``skip`` and an untrusted sender's beyond its own QUEUE_MAX waiting are
-        counted and dropped here, undecoded, so that no sender can fill the queue, or stop this thread and
-        leave the expected publisher's samples to be pushed out of DDS's history."""
-        while not self._stop.is_set() and self._trusted_waiting() < QUEUE_MAX:
+        """Take every sample waiting on ``e`` (at most up to a full queue) into ``batch``."""
+        while not self._stop.is_set() and len(self._queue) + len(batch) < QUEUE_MAX:
             with e.handle:
                 ret = rcl.rcl_take_serialized_message(e.handle.pointer, ctypes.byref(buf), ctypes.byref(info), None)
             if ret == RCL_RET_SUBSCRIPTION_TAKE_FAILED:
@@ -302,41 +255,19 @@ class IdentifiedTaker:
             if buf.buffer_length > MAX_SAMPLE_BYTES:
                 self._errors.append((e, f"a sample of {buf.buffer_length} bytes (more than {MAX_SAMPLE_BYTES})"))
                 continue
-            part = gid[:PARTICIPANT_HEX]
-            key = None  # a trusted sender's
-            if part in e.skip:
-                self._drop(e, gid)
+            if gid[:PARTICIPANT_HEX] in e.skip:
+                batch.append((info.received_timestamp, e, None, gid))
                 continue
-            if part not in e.trusted:
-                key = part if part in e.queued or len(e.queued) < MAX_SENDERS else OTHERS
-                if e.queued.get(key, 0) - e.delivered.get(key, 0) >= QUEUE_MAX:
-                    self._drop(e, gid)
-                    continue
             data = ctypes.string_at(buf.buffer, buf.buffer_length)
             if e.raw:
-                msg = data
-            else:
-                try:
-                    msg = deserialize_message(data, e.msg_type)
-                except Exception as exc:  # not a valid sample of the type: refused, never a crash
-                    self._errors.append((e, f"undecodable sample from publisher {gid}: {exc}"))
-                    continue
-            if key is None:
-                self._trusted_queued += 1
-            else:
-                e.queued[key] = e.queued.get(key, 0) + 1
-            batch.append((info.received_timestamp, e, msg, gid, key))
-
-    def _drop(self, e: _Entry, gid: str) -> None:
-        """Count one sample dropped by this thread (told to ``e.on_dropped`` on the executor)."""
-        if gid not in e.dropped and len(e.dropped) >= SEQUENCE_SENDERS:
-            gid = OTHERS
-        e.dropped[gid] = e.dropped.get(gid, 0) + 1
-        self._dropped_news = True
-
-    def _trusted_waiting(self) -> int:
-        """The trusted senders' samples queued and not yet delivered."""
-        return self._trusted_queued - self._trusted_delivered
+                batch.append((info.received_timestamp, e, data, gid))
+                continue
+            try:
+                msg = deserialize_message(data, e.msg_type)
+            except Exception as exc:  # not a valid sample of the type: refused, never a crash
+                self._errors.append((e, f"undecodable sample from publisher {gid}: {exc}"))
+                continue
+            batch.append((info.received_timestamp, e, msg, gid))
 
     # ----------------------------------------------------- the node's thread
     def _deliver(self) -> None:
@@ -344,21 +275,8 @@ class IdentifiedTaker:
             e, reason = self._errors.popleft()
             if e is not None and e.on_error is not None:
                 e.on_error(reason)
-        if self._dropped_news:
-            self._dropped_news = False
-            for e in self._entries:
-                for gid, n in list(e.dropped.items()):
-                    new = n - e.told.get(gid, 0)
-                    if new > 0:
-                        e.told[gid] = n
-                        if e.on_dropped is not None:
-                            e.on_dropped(gid, new)
         while self._queue:
-            e, msg, gid, key = self._queue.popleft()
-            if key is None:
-                self._trusted_delivered += 1
-            else:
-                e.delivered[key] = e.delivered.get(key, 0) + 1
+            e, msg, gid = self._queue.popleft()
             e.callback(msg, gid)
 
     def destroy(self) -> None:
@@ -420,17 +338,6 @@ class IdentifiedSubscription:
 
     def get_publisher_count(self) -> int:
         return self._entry.get_publisher_count()
-
-    def trust(self, participants, on_dropped: Callable[[str, int], None] | None = None) -> None:
-        """The expected publisher's participants (their backlog is waited for; every other sender's is bounded),
-        and who hears of the samples dropped (``on_dropped(gid, n)``)."""
-        self._entry.trusted = frozenset(participants)
-        if on_dropped is not None:
-            self._entry.on_dropped = on_dropped
-
-    def sequence_gaps(self, gids=None) -> int:
-        """Samples of these publishers (None: all) never taken, by their sequence numbers (:func:`sequence_gaps`)."""
-        return sequence_gaps(self._entry.sequence, gids)
 
     def destroy(self) -> None:
         """Stop the thread and destroy the subscription (idempotent)."""

@@ -23,7 +23,7 @@ from typing import Any
 
 from pen_common.core.sources import MAX_SENDERS, Publisher, Senders, participant_of
 from pen_common.ros import graph
-from pen_common.ros.identified import QUEUE_MAX, IdentifiedTaker, gid_hex, sequence_gaps
+from pen_common.ros.identified import IdentifiedTaker, gid_hex, sequence_gaps
 
 __all__ = ["SenderGate", "publishers_on", "HOLD_PER_SENDER", "UNKNOWN"]
 
@@ -71,9 +71,6 @@ class SenderGate:
         self.held: dict[str, collections.deque] = {}  # gid -> messages waiting for the sender to be known
         self.held_dropped = 0
         self.entries: dict[str, Any] = {}  # topic -> its subscription of the taker
-        #: samples the taking thread dropped: {topic: {sender: n}} (a known stranger's, or a flood's beyond
-        #: QUEUE_MAX waiting from one sender)
-        self.dropped: dict[str, dict[str, int]] = {}
         #: whether :meth:`waiting` waits on a name two participants host (see there)
         self.wait_on_ambiguous = True
         self._asked = -math.inf
@@ -101,42 +98,18 @@ class SenderGate:
         entry = self.taker.subscribe(
             msg_type, topic, qos, on_message, on_error=lambda reason: self.refuse(topic, reason, ""), raw=raw
         )
-        entry.on_dropped = lambda gid, n: self._dropped(topic, gid, n)
         holder.append(entry)
         self.entries[topic] = entry
-        self._trust(topic)
         return entry
 
-    def _trust(self, topic: str) -> None:
-        """The taker waits for the expected publishers' backlog only (pen_common.ros.identified)."""
-        pinned = self.senders.pinned
-        self.entries[topic].trusted = frozenset(pinned[n] for n in self.expected[topic] if n in pinned)
-
-    def _dropped(self, topic: str, gid: str, n: int) -> None:
-        """``n`` samples of ``gid`` dropped by the taking thread: a known stranger's, or beyond what one sender
-        may have waiting (a flood): counted (``dropped`` per topic and sender) and reported."""
-        known = self.senders.accepts(gid, self.expected[topic])
-        counts = self.dropped.setdefault(topic, {})
-        if known is False:  # a stranger's, as when it reaches the callback
-            who = self.senders.count_foreign(topic, gid, n)
-            counts[who] = counts.get(who, 0) + n
-            self.refuse(topic, f"not from the run's {', '.join(sorted(self.expected[topic]))}: ignored", who)
-            return
-        who = self.senders.describe(gid)
-        if known is None:
-            self.held_dropped += n
-        counts[who] = counts.get(who, 0) + n
-        self.refuse(topic, f"{n} dropped: {QUEUE_MAX} from this sender already waiting (a flood)", who)
-
-    def sequence_gaps(self, topic: str, expected: frozenset[str] | None = None) -> int:
-        """Samples of ``topic``'s expected publishers (or of these nodes) that were published and never taken,
-        by their sequence numbers (:func:`pen_common.ros.identified.sequence_gaps`)."""
+    def sequence_gaps(self, topic: str) -> int:
+        """Samples of ``topic``'s expected publishers that were published and never taken, by their sequence
+        numbers (:func:`pen_common.ros.identified.sequence_gaps`)."""
         entry = self.entries.get(topic)
         if entry is None:
             return 0
-        nodes = self.expected[topic] if expected is None else expected
-        node_at = self.senders.node_at
-        gids = {g for g in list(entry.sequence) if node_at.get(participant_of(g)) in nodes}
+        node_at, expected = self.senders.node_at, self.expected[topic]
+        gids = {g for g in list(entry.sequence) if node_at.get(participant_of(g)) in expected}
         return sequence_gaps(entry.sequence, gids)
 
     # ------------------------------------------------------------ messages
@@ -203,9 +176,7 @@ class SenderGate:
             return
         self._asked = now
         publishers = [p for topic in self.expected for p in publishers_on(self.node, topic)]
-        if self.senders.update(publishers):
-            for topic in self.entries:
-                self._trust(topic)
+        self.senders.update(publishers)
         if self.held:
             self._release()
 

@@ -525,8 +525,7 @@ class Recorder(ShellNode):
         ``bag_closed`` (a failed write), ``unmatched`` (own endpoints not matched yet), ``foreign``
         (strangers' messages per topic and sender), ``strangers`` (nodes on the domain not of the run),
         ``endpoints`` (per node), ``missing`` (lockstep) and ``dropped`` (real time, every topic),
-        ``dropped_in_sequence`` (by the publishers' sequence numbers, both modes), ``foreign_dropped`` (samples the
-        taking thread dropped unrecorded: a flood's beyond what one sender may have waiting), ``wall`` (the bag's
+        ``dropped_in_sequence`` (by the publishers' sequence numbers, both modes), ``wall`` (the bag's
         wall-clock custom data), ``bag`` (its folder), ``foxglove_url`` (the live view's server, once up),
         ``closed``."""
         return {
@@ -546,7 +545,6 @@ class Recorder(ShellNode):
             "missing": self.missing(),
             "dropped": self.dropped(),
             "dropped_in_sequence": self.dropped_in_sequence(),
-            "foreign_dropped": self.gate.dropped,
             "wall": self.wall_clock(),
             "bag": str(self.bag_path),
             "foxglove_url": self.bridge.url if self.bridge is not None else None,

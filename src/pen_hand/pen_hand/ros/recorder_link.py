@@ -232,11 +232,6 @@ class RecorderLink:
         return dict(self.state.get("foreign") or {})
 
     @property
-    def foreign_dropped(self) -> dict[str, dict[str, int]]:
-        """Samples the recorder's taking thread dropped unrecorded, per topic and sender (a flood)."""
-        return dict(self.state.get("foreign_dropped") or {})
-
-    @property
     def strangers(self) -> list[str]:
         """The nodes on the domain that are not the run's (``foreign_nodes`` of summary.json)."""
         return list(self.state.get("strangers") or [])

@@ -144,8 +144,6 @@ def summarise(
             "run_complete": recorder.run_status is not None,
             # real time: messages of the run's publishers a late recorder did not record, per topic
             "recorder_dropped": recorder.dropped(),
-            # strangers' messages the recorder dropped unrecorded (a flood beyond what one sender may have waiting)
-            "recorder_dropped_foreign": recorder.foreign_dropped,
             "samples_simulated": (recorder.outcome() or {}).get("samples"),
             "outcome_source": (
                 "recorded"

@@ -310,8 +310,6 @@ class SimNode(ShellNode):
         if why is not None and why.startswith("no publisher"):
             self.say_not_started(why)
             return
-        if self.sources.pinned is not None:  # its backlog is waited for; any other sender's is bounded
-            self.subs[graph.STAMPED_COMMAND_TOPIC].trust({self.sources.pinned}, self.on_commands_dropped)
         self.destroy_timer(self._start_timer)
         self._ready_sub.destroy()
         self.foreign_at_start = found
@@ -379,15 +377,6 @@ class SimNode(ShellNode):
             self.refuse(graph.STAMPED_COMMAND_TOPIC, f"not from the run's {self.sources.expected}: ignored", who)
             return
         self.on_command(command)
-
-    def on_commands_dropped(self, gid: str, n: int) -> None:
-        """``n`` commands of publisher ``gid`` dropped undecoded by the taking thread (a flood: more than its
-        share waiting): never the pinned controller's; counted as a stranger's."""
-        self.commands_received += n
-        self.commands_rejected += n
-        for _ in range(n):
-            who = self.sources.count_foreign(gid)
-        self.refuse(graph.STAMPED_COMMAND_TOPIC, f"not from the run's {self.sources.expected}: ignored", who)
 
     def on_command(self, command: Command) -> None:
         """A valid command of the run's controller."""
