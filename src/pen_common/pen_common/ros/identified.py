@@ -20,7 +20,10 @@ calls ``callback(msg, gid)`` in arrival order, on its own thread, as it would a 
 set (a node's inputs, the recorder's every topic), in the order received across them
 (``received_timestamp``), raw or decoded; :class:`IdentifiedSubscription` is one of them alone.
 The GID is the 16 bytes of ``rmw_gid_t.data`` as hex, the same as ``endpoint_gid`` of
-``Node.get_publishers_info_by_topic`` (the publisher a DDS graph query names).
+``Node.get_publishers_info_by_topic`` (the publisher a DDS graph query names).  The publishers' sequence
+numbers (``publication_sequence_number``, per writer, from 1) are followed per subscription
+(:attr:`_Entry.sequence`, :func:`sequence_gaps`): what they skip was published and never taken (lost in
+transport, or pushed out of a history before it was read).
 """
 
 from __future__ import annotations
@@ -36,7 +39,7 @@ from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message
 from rclpy.type_support import check_for_type_support
 
-__all__ = ["IdentifiedSubscription", "IdentifiedTaker", "gid_hex", "PARTICIPANT_HEX"]
+__all__ = ["IdentifiedSubscription", "IdentifiedTaker", "gid_hex", "sequence_gaps", "PARTICIPANT_HEX"]
 
 #: RMW_GID_STORAGE_SIZE of ROS 2 Jazzy's rmw (24 before Iron)
 GID_BYTES = 16
@@ -52,6 +55,10 @@ QUEUE_FULL_PAUSE_S = 0.002
 MAX_SAMPLE_BYTES = 1 << 20
 #: the participant's part of a GID (the GUID prefix, 12 bytes) in hex digits
 PARTICIPANT_HEX = 24
+#: RMW_MESSAGE_INFO_SEQUENCE_NUMBER_UNSUPPORTED (UINT64_MAX): an rmw that does not number its samples
+UNSUPPORTED_SEQUENCE = (1 << 64) - 1
+#: publishers per subscription whose sequence numbers are followed (:attr:`_Entry.sequence`); more are not
+SEQUENCE_SENDERS = 64
 
 
 def gid_hex(gid) -> str:
@@ -121,7 +128,7 @@ def _libs():
 class _Entry:
     """One subscription of an :class:`IdentifiedTaker`."""
 
-    __slots__ = ("handle", "msg_type", "topic", "callback", "on_error", "raw", "skip")
+    __slots__ = ("handle", "msg_type", "topic", "callback", "on_error", "raw", "skip", "sequence")
 
     def __init__(self, handle, msg_type, topic, callback, on_error, raw):
         self.handle = handle
@@ -132,6 +139,9 @@ class _Entry:
         self.raw = raw
         #: participants (GUID prefix, hex) whose samples are counted but never decoded (strangers)
         self.skip: set[str] = set()
+        #: per publisher GID (hex): [first, highest] publication sequence number taken and the samples taken
+        #: (written by the taking thread only; :func:`sequence_gaps` reads it)
+        self.sequence: dict[str, list[int]] = {}
 
     def get_publisher_count(self) -> int:
         with self.handle:
@@ -241,6 +251,7 @@ class IdentifiedTaker:
                 self._stop.wait(WAIT_SLICE_S)  # never a busy loop on a failing take
                 return
             gid = bytes(info.publisher_gid.data).hex()
+            _note_sequence(e.sequence, gid, int(info.publication_sequence_number))
             if buf.buffer_length > MAX_SAMPLE_BYTES:
                 self._errors.append((e, f"a sample of {buf.buffer_length} bytes (more than {MAX_SAMPLE_BYTES})"))
                 continue
@@ -277,6 +288,31 @@ class IdentifiedTaker:
             self._thread.join(timeout=2 * WAIT_SLICE_S + 1.0)
         for e in self._entries:
             e.handle.destroy_when_not_in_use()
+
+
+def _note_sequence(sequence: dict[str, list[int]], gid: str, number: int) -> None:
+    """Note one sample of publisher ``gid`` with its publication sequence number (rmw's, per writer, from 1)."""
+    seen = sequence.get(gid)
+    if seen is None:
+        if len(sequence) < SEQUENCE_SENDERS and 0 < number < UNSUPPORTED_SEQUENCE:
+            sequence[gid] = [number, number, 1]
+        return
+    if number < seen[0]:
+        seen[0] = number
+    if number > seen[1]:
+        seen[1] = number
+    seen[2] += 1
+
+
+def sequence_gaps(sequence: dict[str, list[int]], gids=None) -> int:
+    """Samples that the publishers' sequence numbers say were published between the first and the last one
+    taken and never taken: lost in transport, pushed out of the reader's history or of a writer's before it
+    was read (``gids``: only those publishers; None: every one followed)."""
+    total = 0
+    for gid, (first, last, taken) in list(sequence.items()):
+        if gids is None or gid in gids:
+            total += max(0, last - first + 1 - taken)
+    return total
 
 
 class IdentifiedSubscription:

@@ -23,7 +23,7 @@ from typing import Any
 
 from pen_common.core.sources import MAX_SENDERS, Publisher, Senders, participant_of
 from pen_common.ros import graph
-from pen_common.ros.identified import IdentifiedTaker, gid_hex
+from pen_common.ros.identified import IdentifiedTaker, gid_hex, sequence_gaps
 
 __all__ = ["SenderGate", "publishers_on", "HOLD_PER_SENDER", "UNKNOWN"]
 
@@ -70,6 +70,7 @@ class SenderGate:
         self.expected: dict[str, frozenset[str]] = {}  # topic -> the nodes accepted on it
         self.held: dict[str, collections.deque] = {}  # gid -> messages waiting for the sender to be known
         self.held_dropped = 0
+        self.entries: dict[str, Any] = {}  # topic -> its subscription of the taker
         #: whether :meth:`waiting` waits on a name two participants host (see there)
         self.wait_on_ambiguous = True
         self._asked = -math.inf
@@ -98,7 +99,18 @@ class SenderGate:
             msg_type, topic, qos, on_message, on_error=lambda reason: self.refuse(topic, reason, ""), raw=raw
         )
         holder.append(entry)
+        self.entries[topic] = entry
         return entry
+
+    def sequence_gaps(self, topic: str) -> int:
+        """Samples of ``topic``'s expected publishers that were published and never taken, by their sequence
+        numbers (:func:`pen_common.ros.identified.sequence_gaps`)."""
+        entry = self.entries.get(topic)
+        if entry is None:
+            return 0
+        node_at, expected = self.senders.node_at, self.expected[topic]
+        gids = {g for g in list(entry.sequence) if node_at.get(participant_of(g)) in expected}
+        return sequence_gaps(entry.sequence, gids)
 
     # ------------------------------------------------------------ messages
     def _on(self, topic: str, entry, msg, gid: str, callback, foreign) -> None:
