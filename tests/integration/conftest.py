@@ -44,10 +44,17 @@ FIRST_RUN_TIMEOUT_S = 300.0
 LOCKSTEP_DURATION = 2.0
 
 
+def _hangup_default() -> None:
+    """In the child before exec: SIGHUP at its default action (a disposition survives exec only if ignored)."""
+    signal.signal(signal.SIGHUP, signal.SIG_DFL)
+
+
 class GraphRun:
     """``python -m pen_hand run ...`` as a child process, its output collected by a thread."""
 
-    def __init__(self, *args: str, env: dict | None = None):
+    def __init__(self, *args: str, env: dict | None = None, hangup: bool = False):
+        """``hangup``: start it with SIGHUP at its default action, as a process of a terminal has it
+        (a harness started under ``nohup`` has it ignored, which the run rightly keeps)."""
         full_env = dict(os.environ)
         full_env.update(env or {})
         full_env["PYTHONUNBUFFERED"] = "1"
@@ -55,7 +62,13 @@ class GraphRun:
         self.t_launch = time.monotonic()
         self.seen: dict[str, float] = {}  # pattern -> monotonic time wait_for first matched it
         self.proc = subprocess.Popen(
-            self.args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, cwd=REPO, env=full_env, text=True
+            self.args,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            cwd=REPO,
+            env=full_env,
+            text=True,
+            preexec_fn=_hangup_default if hangup else None,
         )
         self.lines: list[str] = []
         self.times: list[float] = []

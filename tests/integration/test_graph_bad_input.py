@@ -25,9 +25,11 @@ def _bag_messages(run_dir) -> int:
 
 def test_sighup_ends_a_run_like_ctrl_c_with_a_summary(graph_run_factory, budget, tmp_path):
     """The terminal closed: every node stopped cleanly, the bag closed and readable, summary.json
-    written with ``interrupted: SIGHUP``, exit 129 (128 + SIGHUP), as a shell reports it."""
+    written with ``interrupted: SIGHUP``, exit 129 (128 + SIGHUP), as a shell reports it.  Started as
+    from a terminal (SIGHUP not ignored): under ``nohup`` the run keeps ignoring it, by design
+    (``tests/test_bad_input.py``), and this test once failed on a suite started under ``nohup``."""
     out = tmp_path / "hung-up"
-    run = graph_run_factory("--duration", LONG, "--out", str(out))
+    run = graph_run_factory("--duration", LONG, "--out", str(out), hangup=True)
     run.wait_for("graph connected", timeout=budget.connect())
     time.sleep(0.5)
     pids = run.pids()
