@@ -193,6 +193,25 @@ def test_interrupts_name_the_signal_and_give_the_handlers_back():
     assert signal.getsignal(signal.SIGTERM) is before
 
 
+def test_the_command_s_interrupts_leave_the_signals_ignored_once_the_exit_code_is_decided():
+    """A Ctrl-C between the run's end and the process's exit must not raise KeyboardInterrupt (it would end the
+    ``pen-hand`` command by SIGINT and lose the first cause): ``ignore_after`` leaves every signal ignored."""
+    from pen_hand.ros.run_setup import Interrupts
+
+    before = {s: signal.getsignal(s) for s in Interrupts.SIGNALS}
+    try:
+        signal.signal(signal.SIGHUP, signal.SIG_DFL)
+        with Interrupts(ignore_after=True) as caught:
+            os.kill(os.getpid(), signal.SIGINT)
+            assert caught.signal == "SIGINT"
+        assert all(signal.getsignal(s) == signal.SIG_IGN for s in Interrupts.SIGNALS)
+        os.kill(os.getpid(), signal.SIGINT)  # ignored: no KeyboardInterrupt, no handler to name it
+        assert caught.signal == "SIGINT"
+    finally:
+        for s, h in before.items():
+            signal.signal(s, h)
+
+
 def test_a_run_that_never_stepped_prints_no_nan():
     nan = float("nan")
     never = {**SUMMARY, "samples": 0, "wall_s": nan, "realtime_factor": nan, "q_max": nan, "theta_max": nan}

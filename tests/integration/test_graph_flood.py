@@ -7,11 +7,12 @@ consumer that fell behind a flood would let it displace the samples it waits for
 processes flood both topics for the whole run: the run must end complete, every message of the run's own
 publishers in the bag, and equal to the in-process run bit for bit, the flood recorded apart.  Real rclpy
 participants on the run's own domain, loopback only; the flood is bounded (:data:`MAX_SENT` per process and
-topic).  The recorder, which takes the strangers' messages too (it records them apart), reads with ten times
-the topics' depth (:data:`pen_hand.ros.recorder.READER_DEPTH_FACTOR`): with the topics' own 1 000 it lost
-/joint_states and /clock messages to this flood in 3 of 4 runs (the run then fails: the bag misses
-messages), with 10 000 in none of 3.  A consumer starved of CPU for longer than its history's worth of a
-flood still loses samples (docs/reference/faults.md).
+topic).  Every reader of the run (the nodes' inputs and the recorder, which takes the
+strangers' messages too: it records them apart) reads with ten times the topics' depth
+(:data:`pen_common.ros.graph.READER_DEPTH_FACTOR`): with the topics' own 1 000 the recorder lost /joint_states
+and /clock messages to this flood in 3 of 4 runs, and once in CI the controller lost its /joint_states sample
+(the run then stops: a stage without its input stops answering); with 10 000 neither.  A consumer starved of
+CPU for longer than its history's worth of a flood still loses samples (docs/reference/faults.md).
 """
 
 from __future__ import annotations

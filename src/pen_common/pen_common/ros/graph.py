@@ -27,6 +27,7 @@ of one node built from its declared ROS parameters with the same rules as
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 SIM, SENSORS, ESTIMATOR, CONTROLLER, RECORDER = "pen_sim", "pen_sensors", "pen_estimator", "pen_controller", "pen_hand"
@@ -162,6 +163,21 @@ DATA_QOS = Qos()
 #: published once and kept for late joiners, as robot_state_publisher offers /robot_description and
 #: /tf_static (RViz's RobotModel and tf2's static listener subscribe reliable, transient local)
 LATCHED_QOS = Qos(durability="transient_local", depth=1)
+
+#: every reader of the run (the nodes' inputs, the recorder) keeps this many times the topic's depth: a DDS
+#: reader's history (keep_last) is shared by every writer of its topic, so a stranger's flood fills it for
+#: everyone while the reader's thread is behind; the depth a reader keeps is its own (not part of QoS
+#: matching), the writers keep theirs.  Three flooding processes pushed the recorder's (1 000) messages out
+#: in 3 of 4 lockstep runs and, once in CI, the controller's; with 10 000 neither (tests/integration/test_graph_flood.py)
+READER_DEPTH_FACTOR = 10
+
+
+def reader_qos(q: Qos) -> Qos:
+    """The QoS a reader of the run subscribes a topic with: the topic's, with :data:`READER_DEPTH_FACTOR`
+    times its depth when it keeps the last messages (a latched topic keeps its depth: it is one message)."""
+    if q.history != "keep_last" or q.durability != "volatile":
+        return q
+    return dataclasses.replace(q, depth=q.depth * READER_DEPTH_FACTOR)
 
 
 @dataclass(frozen=True)

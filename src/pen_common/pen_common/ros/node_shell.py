@@ -336,7 +336,9 @@ class ShellNode(Node):
         for slot, topic in enumerate(topics):
             t = graph.TOPIC[topic]
             # only the topic's expected publisher's messages come through (a stranger's are counted)
-            self.subs[topic] = self.gate.subscribe(message_class(t.type), topic, qos_profile(t.qos), on_slot(slot))
+            self.subs[topic] = self.gate.subscribe(
+                message_class(t.type), topic, qos_profile(graph.reader_qos(t.qos)), on_slot(slot)
+            )
 
     def publishers_of(self, topic: str) -> str:
         """Who publishes ``topic`` now (the nodes the DDS graph names, those outside the topic table marked)."""

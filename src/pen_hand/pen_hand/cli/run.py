@@ -121,18 +121,16 @@ def format_summary(s: dict, folder=None) -> str:
     return "\n".join(lines)
 
 
-def _ignore_late_signals() -> None:
-    """The graph run's exit code is decided and said: as the ``pen-hand`` command itself (not a caller
-    of :func:`main` in its own process), ignore a Ctrl-C or SIGTERM that lands while the process ends,
-    so the exit code follows the first cause, never the late signal (issue 11)."""
+def _is_the_command() -> bool:
+    """Whether this process is the ``pen-hand`` command itself (not a caller of :func:`main` in its own
+    process): its run then leaves Ctrl-C, SIGTERM and SIGHUP ignored once the exit code is decided and
+    said, so the exit code follows the first cause, never a late signal (issue 11;
+    :class:`pen_hand.ros.run_setup.Interrupts`)."""
     import os
-    import signal
     import sys
 
     prog = os.path.normpath(sys.argv[0] if sys.argv else "")
-    if os.path.basename(prog) == "pen-hand" or prog.endswith(os.path.join("pen_hand", "__main__.py")):
-        for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
-            signal.signal(s, signal.SIG_IGN)
+    return os.path.basename(prog) == "pen-hand" or prog.endswith(os.path.join("pen_hand", "__main__.py"))
 
 
 def _named(path, write) -> None:
@@ -200,8 +198,8 @@ def main(args) -> int:
             foxglove_port=foxglove_port,
             network=args.network or "localhost",
             rt_priority=args.rt_priority or 0,
+            ignore_signals_after=_is_the_command(),
         )
-        _ignore_late_signals()
         return code
 
     if args.realtime or args.keep_alive:

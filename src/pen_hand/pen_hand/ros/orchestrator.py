@@ -81,7 +81,7 @@ def run_graph(cfg: Config, **options: Any) -> int:
     **options
         The fields of :class:`RunOptions`, by keyword: ``duration``, ``out``, ``realtime``,
         ``keep_alive``, ``quiet``, ``progress``, ``print_summary``, ``foxglove_port``,
-        ``network``, ``rt_priority`` (an unknown one is a TypeError).
+        ``network``, ``rt_priority``, ``ignore_signals_after`` (an unknown one is a TypeError).
 
     Raises
     ------
@@ -92,7 +92,7 @@ def run_graph(cfg: Config, **options: Any) -> int:
     opts, cfg = RunOptions(**options).resolved(cfg)
     # the handlers are caught first and restored last: they stay through prepare_run's clean-up until the
     # exit code is decided and said, so a late Ctrl-C never replaces the first cause (Interrupts)
-    with Interrupts() as interrupts, prepare_run(cfg, opts, marks=entered) as run:
+    with Interrupts(ignore_after=opts.ignore_signals_after) as interrupts, prepare_run(cfg, opts, marks=entered) as run:
         with Graph(run=run, cfg=cfg, options=opts, interrupts=interrupts) as g:
             ended = g.live()
             report = report_run(g, ended, run, cfg, opts)

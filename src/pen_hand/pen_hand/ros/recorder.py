@@ -73,7 +73,6 @@ before the recorder listens.  ``pen-hand run`` passes ``stop_at_end:=false`` (it
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import os
 import struct
@@ -141,20 +140,6 @@ def bag_qos(q: graph.Qos) -> Qos:
         liveliness_lease_duration=zero,
         avoid_ros_namespace_conventions=False,
     )
-
-
-#: the recorder's readers keep this many times the topic's depth: a DDS reader's history (keep_last) is shared
-#: by every writer of its topic, so a stranger's flood fills it for everyone while the recorder's thread is
-#: behind; the depth a reader keeps is its own (not part of QoS matching), the writers keep theirs
-READER_DEPTH_FACTOR: Final = 10
-
-
-def reader_qos(q: graph.Qos) -> graph.Qos:
-    """The QoS the recorder subscribes a topic with: the topic's, with :data:`READER_DEPTH_FACTOR` times its
-    depth when it keeps the last messages (a latched topic keeps its depth: it is one message)."""
-    if q.history != "keep_last" or q.durability != "volatile":
-        return q
-    return dataclasses.replace(q, depth=q.depth * READER_DEPTH_FACTOR)
 
 
 def clock_ns(raw: bytes) -> int | None:
@@ -286,7 +271,7 @@ class Recorder(ShellNode):
             self.subs[t.name] = self.gate.subscribe(
                 message_class(t.type),
                 t.name,
-                qos_profile(reader_qos(t.qos)),
+                qos_profile(graph.reader_qos(t.qos)),
                 self._callback(t.name),
                 raw=True,
                 foreign=self._foreign_callback(t.name),

@@ -57,6 +57,10 @@ class RunOptions:
         Real time only: 0 (default) the nodes run at normal priority; 1-99 they ask for
         ``SCHED_FIFO`` at this priority (refused without the privilege: said, and recorded in
         ``summary.json``'s ``scheduling``) [A-rt-priority].
+    ignore_signals_after : bool
+        SIGINT, SIGTERM and SIGHUP stay ignored once the run has ended (its exit code decided and said):
+        for the ``pen-hand`` command, whose process then exits with that code; False (default): the
+        caller's handlers are given back (:class:`pen_hand.ros.run_setup.Interrupts`).
     """
 
     duration: float | None = None
@@ -69,6 +73,7 @@ class RunOptions:
     foxglove_port: int | None = None
     network: str = "localhost"
     rt_priority: int = 0
+    ignore_signals_after: bool = False
 
     def resolved(self, cfg: Config) -> tuple[RunOptions, Config]:
         """These options checked and completed, and the configuration with their duration.

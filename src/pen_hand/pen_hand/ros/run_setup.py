@@ -233,12 +233,16 @@ class Interrupts:
 
     The handlers stay until the exit code is decided and said (the context's end): a Ctrl-C that
     lands after a failure was found, while it is reported, must not replace the first cause.
+    ``ignore_after``: at the end the signals are ignored instead of given back (the ``pen-hand`` command,
+    whose process ends with that exit code: a Ctrl-C between the end and the exit would otherwise raise
+    KeyboardInterrupt and end it by SIGINT, the first cause lost); a library caller gets its handlers back.
     """
 
     SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
-    def __init__(self) -> None:
+    def __init__(self, ignore_after: bool = False) -> None:
         self.signal: str | None = None
+        self.ignore_after = ignore_after
         self._old: dict[int, Any] = {}
 
     def _caught(self, signum: int, frame: FrameType | None) -> None:
@@ -252,4 +256,4 @@ class Interrupts:
 
     def __exit__(self, *exc: object) -> None:
         for s, h in self._old.items():
-            signal.signal(s, h)
+            signal.signal(s, signal.SIG_IGN if self.ignore_after else h)

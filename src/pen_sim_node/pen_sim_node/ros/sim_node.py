@@ -180,7 +180,7 @@ class SimNode(ShellNode):
             self,
             message_class(graph.TOPIC[graph.STAMPED_COMMAND_TOPIC].type),
             graph.STAMPED_COMMAND_TOPIC,
-            qos_profile(graph.TOPIC[graph.STAMPED_COMMAND_TOPIC].qos),
+            qos_profile(graph.reader_qos(graph.TOPIC[graph.STAMPED_COMMAND_TOPIC].qos)),
             self.on_identified_command,
             on_error=lambda reason: self.refuse(graph.STAMPED_COMMAND_TOPIC, reason),
         )
