@@ -3,7 +3,9 @@
 A set found by the search (:mod:`.calibrate`) must keep the study's other
 results and a usable margin: the pen centred at the Figure 5.1 point, the
 section 4.3 drop at rest, the grasp robust to one control period of command
-delay, and the estimator of eq 4.3 still following q̈ in the drop.  Each check
+delay, the estimator of eq 4.3 still following q̈ in the drop, and the pen held
+at the low frequencies where Figure 6.3 starts (1-3 rad/s, below the scoring
+band: a servo set that lost it there once scored best).  Each check
 runs a short simulation (or reads the stored rows) and :func:`admissible`
 combines them.
 """
@@ -21,6 +23,7 @@ from pen_lab.core.experiments.defaults import (
     DROP_OFFSET,
     DURATION,
     FIG_5_1_OMEGA,
+    LOW_OMEGAS,
 )
 from pen_lab.core.experiments.traces import contact_phases
 
@@ -31,7 +34,9 @@ __all__ = [
     "drop_rest_time",
     "held_with_delay",
     "estimator_follows",
+    "held_at_low_frequencies",
     "admissible",
+    "strict_admissible",
 ]
 
 #: how far the pen's centre may stray from the wrist axis at the Figure 5.1 operating
@@ -105,12 +110,34 @@ def estimator_follows(base_cfg, params: dict) -> bool:
     return bool(np.sqrt(np.mean(err[steady] ** 2)) < 0.2 * rms_true and corr > 0.97)
 
 
+def held_at_low_frequencies(base_cfg, params: dict, rows=None) -> bool:
+    """The pen is held for the 5 s of a Figure 6.3 run at each of :data:`.defaults.LOW_OMEGAS` (1-3 rad/s,
+    A = 0.7 rad): the study's frequency response starts there with the pen held and tracking, and the scoring
+    band (4-25 rad/s) does not see it.  ``rows``: a sweep's rows that hold these frequencies (a full-grid
+    sweep), read instead of running them."""
+    if rows is not None:
+        by_omega = {r.get("omega"): r for r in rows}
+        if all(w in by_omega for w in LOW_OMEGAS):
+            return not any(by_omega[w].get("pen_lost") or by_omega[w].get("fault") for w in LOW_OMEGAS)
+    for omega in LOW_OMEGAS:
+        cfg = base_cfg.with_overrides(
+            dict(
+                params, **{"pen_controller.reference.frequency": omega, "pen_controller.reference.amplitude": AMPLITUDE}
+            )
+        )
+        traj = run(cfg, duration=DURATION, record_rate_hz=None)
+        if traj.pen_lost or traj.fault:
+            return False
+    return True
+
+
 def admissible(result: dict) -> bool:
     """The set keeps the study's other results and a usable margin: the pen
     centred at the Figure 5.1 point (:func:`centred`), the section 4.3 drop at
     rest within :data:`DROP_REST_BY` s, and the pen still held at the Figure
     5.1 point with one control period of command delay (:func:`held_with_delay`),
-    and the estimator still following q̈ in the drop (:func:`estimator_follows`)."""
+    the estimator still following q̈ in the drop (:func:`estimator_follows`), and
+    the pen held at 1-3 rad/s (:func:`held_at_low_frequencies`; ``held_low``)."""
     t = result.get("drop_rest_s")
     return (
         bool(centred(result))
@@ -118,4 +145,14 @@ def admissible(result: dict) -> bool:
         and t < DROP_REST_BY
         and bool(result.get("held_with_delay"))
         and bool(result.get("estimator_follows"))
+        and bool(result.get("held_low"))
     )
+
+
+def strict_admissible(strict: dict) -> bool:
+    """Whether a strict check's set is admissible: its ``admissibility`` (:func:`.front_check.admissibility_of`), the
+    1-3 rad/s check read from its full-grid ``lost_omegas`` when the row was written before that check existed."""
+    a = strict.get("admissibility") or {}
+    if "held_low" not in a and a.get("admissible"):
+        return not any(w in LOW_OMEGAS for w in strict.get("lost_omegas", ()))
+    return bool(a.get("admissible"))

@@ -35,6 +35,7 @@ __all__ = [
     "DROP_FIGURE_RECORD_RATE_HZ",
     "DELAY_DURATION",
     "DELAY_OMEGAS",
+    "LOW_OMEGAS",
     "JITTER_MS",
     "ROBUST_PERTURBATION",
     "ROBUST_DURATION",
@@ -75,6 +76,9 @@ DROP_FIGURE_RECORD_RATE_HZ = 10000.0
 DELAY_DURATION = 20.0
 #: forcing frequencies of the delay-margin comparison [rad/s] (study Figs 6.3-6.5's 4..58 rad/s)
 DELAY_OMEGAS = (4.0, 12.0, 19.0, 25.0, 46.0, 58.0)
+#: the grid's frequencies below claim (a)'s band [rad/s]: the scoring runs start at 4 rad/s, but Figure 6.3 starts
+#: at 1 with the pen held and tracking; a default must keep the pen there too (admissibility, issue 20)
+LOW_OMEGAS = (1.0, 2.0, 3.0)
 #: jitter on top of a delay: 0..this uniformly on each channel [ms] (ours, issue 9; [A-jitter])
 JITTER_MS = 30.0
 #: relative change of each parameter in the robustness check (issue 13: ±10 %)

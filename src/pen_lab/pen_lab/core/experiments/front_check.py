@@ -73,15 +73,18 @@ def admissibility_of(cfg, rows) -> dict:
     """The round-1 calibration's admissibility (:mod:`.admissibility`) of configuration ``cfg``: the pen
     centred at the Figure 5.1 point (from the sweep ``rows``), the section 4.3 drop at rest within
     :data:`~.admissibility.DROP_REST_BY` s, the pen held with one control period of command delay,
-    and eq 4.3's estimate following q̈ in the drop; ``admissible`` is all four."""
+    eq 4.3's estimate following q̈ in the drop, and the pen held at 1-3 rad/s (read from the full-grid
+    ``rows``); ``admissible`` is all five."""
     result = {"rows": list(rows), "drop_rest_s": AD.drop_rest_time(cfg, {})}
     result["held_with_delay"] = AD.held_with_delay(cfg, {})
     result["estimator_follows"] = AD.estimator_follows(cfg, {})
+    result["held_low"] = AD.held_at_low_frequencies(cfg, {}, rows=result["rows"])
     return {
         "centred": bool(AD.centred(result)),
         "drop_rest_s": result["drop_rest_s"],
         "held_with_delay": result["held_with_delay"],
         "estimator_follows": result["estimator_follows"],
+        "held_low": result["held_low"],
         "admissible": AD.admissible(result),
     }
 
@@ -89,7 +92,8 @@ def admissibility_of(cfg, rows) -> dict:
 def screen_set(base_cfg, result: dict) -> dict:
     """The admissibility of one search result (a worker task), cheapest check first and stopping at the
     first that fails: centred at 19 rad/s (from its scoring rows), the drop at rest (0.1 s of CPU),
-    the estimator in the drop (0.5 s), held with one sample of delay (a 5 s closed-loop run)."""
+    the estimator in the drop (0.5 s), held with one sample of delay (a 5 s closed-loop run), held at 1-3 rad/s
+    (three 5 s runs)."""
     cand = Candidate.from_dict(result)
     out: dict = {"id": cand.id}
     try:
@@ -108,7 +112,16 @@ def screen_set(base_cfg, result: dict) -> dict:
     out["held_with_delay"] = AD.held_with_delay(cfg, {})
     if not out["held_with_delay"]:
         return out | {"admissible": False, "failed": "delay"}
+    out["held_low"] = AD.held_at_low_frequencies(cfg, {})
+    if not out["held_low"]:
+        return out | {"admissible": False, "failed": "low"}
     return out | {"admissible": True, "failed": None}
+
+
+def screened(row: dict) -> bool:
+    """Whether a row of ``admissible.jsonl`` is final: refused by a check, or admissible after every check
+    (a set found admissible before the 1-3 rad/s check existed, with no ``held_low``, is screened again)."""
+    return not row.get("admissible") or "held_low" in row
 
 
 def run_screen(base_cfg, out: str | Path, *, jobs: int | Backend = 1, progress: bool = False) -> list[dict]:
@@ -119,7 +132,10 @@ def run_screen(base_cfg, out: str | Path, *, jobs: int | Backend = 1, progress: 
     if not results:
         raise SweepError(f"stage front-admissible needs results in '{out / 'results.jsonl'}'; run the search first")
     path = out / "admissible.jsonl"
-    done = {r["id"] for r in read_jsonl(path)}
+    rows = read_jsonl(path)
+    done = {r["id"] for r in rows if screened(r)}
+    if len(done) < len(rows):  # screened before a check was added: those rows go, their sets are screened again
+        path.write_text("".join(json.dumps(r) + "\n" for r in rows if r["id"] in done))
     todo = [r for r in results if r["id"] not in done]
     tasks = [(base_cfg, r) for r in todo]
     append_results(path, screen_set, tasks, jobs=jobs, total=len(results), desc="admissibility", progress=progress)
@@ -127,11 +143,12 @@ def run_screen(base_cfg, out: str | Path, *, jobs: int | Backend = 1, progress: 
 
 
 def admissible_ids(out: str | Path) -> set[str] | None:
-    """The ids screened admissible in ``OUT/admissible.jsonl``; None when no screen was run."""
+    """The ids screened admissible in ``OUT/admissible.jsonl`` by every check (:func:`screened`); None when
+    no screen was run."""
     path = Path(out) / "admissible.jsonl"
     if not path.exists():
         return None
-    return {r["id"] for r in read_jsonl(path) if r.get("admissible")}
+    return {r["id"] for r in read_jsonl(path) if r.get("admissible") and screened(r)}
 
 
 def run_check(
@@ -194,9 +211,7 @@ def choose_checked(robust_results: list[dict], checked: list[dict], kind: str | 
     pool = [
         robust[c["id"]] | {"strict": c["strict"]}
         for c in checked
-        if c["id"] in robust
-        and (c["strict"].get("admissibility") or {}).get("admissible")
-        and (kind is None or robust[c["id"]]["kind"] == kind)
+        if c["id"] in robust and AD.strict_admissible(c["strict"]) and (kind is None or robust[c["id"]]["kind"] == kind)
     ]
     if not pool:
         return None

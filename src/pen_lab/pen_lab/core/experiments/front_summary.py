@@ -216,7 +216,7 @@ def export_front(out: str | Path, dest: str | Path, formats=("png",)) -> dict:
             "rule": "most claims reproduced, then most partly, then claims kept under ±10 %, then pen kept "
             "over 15 s, then fewer fitted parameters, then the total score (front.rule_key), over the robust "
             "front's best sets and the round-1 set with their claims read as pen-hand report reads them, "
-            "admissible (section 4.3 drop at rest, centred, one sample of delay, estimator) and with the "
+            "admissible (section 4.3 drop at rest, centred, one sample of delay, estimator, held at 1-3 rad/s) and with the "
             "study's controller (front_check.choose_checked)",
         }
         (dest / "chosen_overrides.txt").write_text("".join(f"{k}={v}\n" for k, v in cand.overrides().items()))

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 
+from pen_lab.core.experiments.admissibility import strict_admissible
 from pen_lab.core.experiments.claims import CLAIMS, PARTLY, REPRODUCED
 from pen_lab.core.experiments.front import CLAIM_KEYS, FRONT_SPACE
 
@@ -90,12 +91,16 @@ def _robust_cells(r: dict | None) -> list[str]:
     ]
 
 
-def _admissible(a: dict | None) -> str:
-    """✔, or the checks a strict-checked set fails (drop, centred, estimator, delay)."""
+def _admissible(st: dict) -> str:
+    """✔, or the checks a strict-checked set fails (drop, centred, estimator, delay, 1-3 rad/s; the last read
+    from the full grid's lost frequencies for a row written before that check, :func:`strict_admissible`)."""
+    a = st.get("admissibility")
     if not a:
         return "-"
-    if a.get("admissible"):
+    if strict_admissible(st):
         return "✔"
+    if a.get("admissible"):
+        return "✘ lost at 1-3 rad/s"
     failed = []
     if not a.get("centred"):
         failed.append("not centred")
@@ -105,6 +110,8 @@ def _admissible(a: dict | None) -> str:
         failed.append("estimator")
     if not a.get("held_with_delay"):
         failed.append("lost with 10 ms delay")
+    if a.get("held_low") is False:
+        failed.append("lost at 1-3 rad/s")
     return "✘ " + ", ".join(failed or ["drop at rest too late"])
 
 
@@ -157,6 +164,7 @@ def render_front(front: dict, summary: dict) -> str:
             "centred": "the pen centre more than 5 mm off the wrist axis at 19 rad/s",
             "estimator": "eq 4.3's q̈ estimate not following in the drop",
             "delay": "the pen lost with one 10 ms command delay",
+            "low": "the pen lost at 1-3 rad/s",
             "config": "not a valid configuration",
         }
         L.append(
@@ -228,7 +236,7 @@ def render_front(front: dict, summary: dict) -> str:
             L.append(
                 f"| `{c['id']}` ({c['kind']}) | {c.get('n_fitted')} | "
                 + " | ".join(_cell(st["scores"], k) for k in CLAIM_KEYS)
-                + f" | {float(st['total']):.2f} | {_omegas(lost)} | {_admissible(st.get('admissibility'))} |"
+                + f" | {float(st['total']):.2f} | {_omegas(lost)} | {_admissible(st)} |"
             )
         L.append("")
     grid = front.get("chosen_scoring_grid")
