@@ -95,3 +95,36 @@ def test_a_strict_check_written_before_the_low_frequency_check_is_read_from_its_
     assert AD.strict_admissible(dict(old, lost_omegas=[29.0, 30.0]))
     assert AD.strict_admissible({"admissibility": {"admissible": True, "held_low": True}, "lost_omegas": []})
     assert not AD.strict_admissible({"admissibility": {"admissible": False}, "lost_omegas": []})
+
+
+def test_the_rule_across_searches_ranks_every_admissible_checked_set_and_keeps_the_round_1_set_once(tmp_path):
+    import json
+
+    def write(folder, rows):
+        folder.mkdir()
+        robust = [{"id": i, "kind": "study", "n_fitted": n, "robust": {"perturbation_kept": 1.0}} for i, n, _ in rows]
+        check = [{"id": i, "kind": "study", "n_fitted": n, "strict": st} for i, n, st in rows]
+        for name, data in (("robust.jsonl", robust), ("check.jsonl", check)):
+            (folder / name).write_text("".join(json.dumps(r) + "\n" for r in data))
+
+    def strict(lost=(), ok=True, **sc):
+        return {"scores": sc, "total": sum(sc.values()), "lost_omegas": list(lost), "admissibility": {"admissible": ok}}
+
+    write(
+        tmp_path / "front",
+        [("d", 2, strict(a=1.0, d=1.0)), ("round1-default", 7, strict(a=1.0, c=1.0, b=0.5))],
+    )
+    write(
+        tmp_path / "other",
+        [
+            ("three", 9, strict(a=1.0, d=1.0, e=1.0)),  # three claims: first, whatever it fits
+            ("low", 3, strict(lost=(1.0, 2.0), a=1.0, b=1.0, d=1.0, c=1.0)),  # four, but lost at 1-2 rad/s (old row)
+            ("bad", 1, strict(ok=False, a=1.0, b=1.0, c=1.0, d=1.0)),  # four, inadmissible
+            ("round1-default", 7, strict(a=0.0)),  # the second search's copy of the round-1 set: not read again
+        ],
+    )
+    ranked = FC.rank_across([tmp_path / "front", tmp_path / "other"])
+    assert [r["id"] for r in ranked] == ["three", "round1-default", "d"]  # round 1: 2 reproduced + 1 partly
+    assert ranked[0]["search"] == str(tmp_path / "other") and ranked[1]["search"] == str(tmp_path / "front")
+    with pytest.raises(Exception, match="robust.jsonl. not found"):
+        FC.rank_across([tmp_path / "missing"])

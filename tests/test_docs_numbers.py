@@ -131,6 +131,11 @@ def run_servo_grid_fine_table(tmp: Path) -> str:
     return _script(["scripts/servo_grid.py", "--table", "docs/report/servo_grid/servo_grid_fine.json"])
 
 
+def run_rule_over_searches(tmp: Path) -> str:
+    """The rule over the three committed searches' strict checks (runs nothing: reads their exports)."""
+    return _script(["scripts/rule_over_searches.py"])
+
+
 def run_timing_100hz(tmp: Path) -> str:
     return _script(["scripts/timing_table.py", "--no-margin", "--rate", "100 Hz"])
 
@@ -159,6 +164,7 @@ COMMANDS = {
         run_servo_grid_fine_table,
         False,
     ),
+    "python scripts/rule_over_searches.py": (run_rule_over_searches, False),
     "python scripts/timing_table.py": (run_timing_table, True),
 }
 #: the slow commands with no test of their own (the timing table has two: its 100 Hz rows, and the whole)

@@ -48,6 +48,8 @@ __all__ = [
     "run_check",
     "DEFAULT_KIND",
     "choose_checked",
+    "rank_checked",
+    "rank_across",
 ]
 
 #: how many of the robust front's best sets the strict check reads by default (about 30 s each with 2 workers)
@@ -198,6 +200,18 @@ def run_check(
 DEFAULT_KIND = "study"
 
 
+def rank_checked(robust_results: list[dict], checked: list[dict], kind: str | None = DEFAULT_KIND) -> list[dict]:
+    """The strict-checked, admissible sets in the rule's order (best first), each the robust result with
+    ``strict`` added (:func:`choose_checked` takes the first).  ``kind``: only that controller's (None: any)."""
+    robust = {r["id"]: r for r in robust_results if "robust" in r}
+    pool = [
+        robust[c["id"]] | {"strict": c["strict"]}
+        for c in checked
+        if c["id"] in robust and AD.strict_admissible(c["strict"]) and (kind is None or robust[c["id"]]["kind"] == kind)
+    ]
+    return sorted(pool, key=lambda r: rule_key(r, r["strict"]["scores"], r["strict"]["total"]))
+
+
 def choose_checked(robust_results: list[dict], checked: list[dict], kind: str | None = DEFAULT_KIND) -> dict | None:
     """The rule (:func:`.front.rule_key`) over the strict-checked, *admissible* sets, their strict scores
     in place of the scoring grid's: the robust result with ``strict`` added; None when none is admissible.
@@ -207,12 +221,23 @@ def choose_checked(robust_results: list[dict], checked: list[dict], kind: str | 
     usable margin, as round 1's did.  ``kind``: only sets of that controller (default
     :data:`DEFAULT_KIND`); None: any.
     """
-    robust = {r["id"]: r for r in robust_results if "robust" in r}
-    pool = [
-        robust[c["id"]] | {"strict": c["strict"]}
-        for c in checked
-        if c["id"] in robust and AD.strict_admissible(c["strict"]) and (kind is None or robust[c["id"]]["kind"] == kind)
-    ]
-    if not pool:
-        return None
-    return min(pool, key=lambda r: rule_key(r, r["strict"]["scores"], r["strict"]["total"]))
+    ranked = rank_checked(robust_results, checked, kind)
+    return ranked[0] if ranked else None
+
+
+def rank_across(folders: list[str | Path], kind: str | None = DEFAULT_KIND) -> list[dict]:
+    """:func:`rank_checked` over several searches' folders (each with ``robust.jsonl`` and ``check.jsonl``,
+    as a search's run folder or its export): the rule applied to every strict-checked set at once, each row
+    with ``search`` (its folder).  A set checked in more than one folder (the round-1 set) is kept once."""
+    robust: list[dict] = []
+    checked: list[dict] = []
+    seen: set[str] = set()
+    for folder in map(Path, folders):
+        for name in ("robust.jsonl", "check.jsonl"):
+            if not (folder / name).exists():
+                raise SweepError(f"'{folder / name}' not found: the rule across searches reads each one's strict check")
+        ids = {c["id"] for c in read_jsonl(folder / "check.jsonl")} - seen
+        robust += [r | {"search": str(folder)} for r in read_jsonl(folder / "robust.jsonl") if r["id"] in ids]
+        checked += [c for c in read_jsonl(folder / "check.jsonl") if c["id"] in ids]
+        seen |= ids
+    return rank_checked(robust, checked, kind)

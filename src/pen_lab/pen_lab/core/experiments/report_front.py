@@ -216,29 +216,7 @@ def render_front(front: dict, summary: dict) -> str:
     ):
         L.append(f"| {name} | " + " | ".join(_robust_cells(r)[i] for _, _, r in cols) + " |")
     L.append("")
-    checked = front.get("checked") or []
-    if checked:
-        L.append(
-            "**The strict check** (`pen-hand calibrate --stage front-check`): the robust front's best sets by the "
-            "rule, and the round-1 set, read as this report reads the default's claims (the full grid of "
-            "Figure 6.3, every period reading from the longer bifurcation runs).  The scoring grid's 5 s runs "
-            "can show period doubling at 58 rad/s that a longer run loses.\n"
-        )
-        L.append(
-            "| set | fitted | "
-            + " | ".join(f"({k})" for k in CLAIM_KEYS)
-            + " | total, strict | pen lost at (rad/s) | admissible |"
-        )
-        L.append("| --- | --- |" + " --- |" * len(CLAIM_KEYS) + " --- | --- | --- |")
-        for c in checked:
-            st = c["strict"]
-            lost = st.get("lost_omegas") or []
-            L.append(
-                f"| `{c['id']}` ({c['kind']}) | {c.get('n_fitted')} | "
-                + " | ".join(_cell(st["scores"], k) for k in CLAIM_KEYS)
-                + f" | {float(st['total']):.2f} | {_omegas(lost)} | {_admissible(st)} |"
-            )
-        L.append("")
+    L += _strict_table(front.get("checked") or [])
     grid = front.get("chosen_scoring_grid")
     if chosen:
         strict = chosen.get("strict") or {}
@@ -271,6 +249,32 @@ def render_front(front: dict, summary: dict) -> str:
     return "\n".join(L) + "\n"
 
 
+def _strict_table(checked: list[dict]) -> list[str]:
+    """The strict check's table (:mod:`.front_check`): each checked set read as the report reads the default."""
+    if not checked:
+        return []
+    L = [
+        "**The strict check** (`pen-hand calibrate --stage front-check`): the robust front's best sets by the "
+        "rule, and the round-1 set, read as this report reads the default's claims (the full grid of "
+        "Figure 6.3, every period reading from the longer bifurcation runs).  The scoring grid's 5 s runs "
+        "can show period doubling at 58 rad/s that a longer run loses.\n",
+        "| set | fitted | "
+        + " | ".join(f"({k})" for k in CLAIM_KEYS)
+        + " | total, strict | pen lost at (rad/s) | admissible |",
+        "| --- | --- |" + " --- |" * len(CLAIM_KEYS) + " --- | --- | --- |",
+    ]
+    for c in checked:
+        st = c["strict"]
+        reading = f", {READING_NAMES.get(c['reading'], c['reading'])}" if c.get("reading") else ""
+        L.append(
+            f"| `{c['id']}` ({c['kind']}{reading}) | {c.get('n_fitted')} | "
+            + " | ".join(_cell(st["scores"], k) for k in CLAIM_KEYS)
+            + f" | {float(st['total']):.2f} | {_omegas(st.get('lost_omegas') or [])} | {_admissible(st)} |"
+        )
+    L.append("")
+    return L
+
+
 #: the report's searches of the readings: summary key (the folder under the report) -> section title
 READINGS_SEARCHES = {
     "front_readings": "The readings of eq 5.10, searched",
@@ -292,4 +296,19 @@ def render_readings_search(front: dict, name: str = "front_readings") -> str:
         f"![the readings front]({name}/front.png)\n",
     ]
     L += render_readings(front.get("by_reading") or {})
+    fails = front.get("inadmissible_first_failure") or {}
+    if front.get("screened"):
+        L.append(
+            f"**Screened** (stage `front-admissible`): {front.get('admissible', 0)} of the {front['screened']} sets "
+            "that held the pen through 4-25 rad/s are admissible; the others fail first at "
+            + ", ".join(f"{k} ({n})" for k, n in sorted(fails.items(), key=lambda kv: -kv[1]))
+            + ".\n"
+        )
+    L += _strict_table(front.get("checked") or [])
+    chosen = front.get("chosen")
+    if chosen:
+        L.append(
+            f"**The rule's pick in this search** (not the default, which the rule picks over every search: "
+            f"docs/results.md): `{chosen['id']}`, strict {float(chosen['strict']['total']):.2f} / 6.\n"
+        )
     return "\n".join(L) + "\n"
