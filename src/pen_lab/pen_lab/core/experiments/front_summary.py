@@ -202,7 +202,8 @@ def export_front(out: str | Path, dest: str | Path, formats=("png",)) -> dict:
         "robust": [_row(r) for r in robust],
         "predicted": [_row(r) for r in predicted],
         "checked": [
-            {k: c.get(k) for k in ("id", "kind", "n_fitted", "values")} | {"strict": c["strict"]} for c in checked
+            {k: c.get(k) for k in ("id", "kind", "reading", "n_fitted", "values")} | {"strict": c["strict"]}
+            for c in checked
         ],
         "chosen_scoring_grid": _row(on_grid) if on_grid is not None else None,
         "best_checked_any_controller": (_row(best_any) | {"strict": best_any["strict"]}) if best_any else None,

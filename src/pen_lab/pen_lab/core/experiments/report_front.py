@@ -91,6 +91,17 @@ def _robust_cells(r: dict | None) -> list[str]:
     ]
 
 
+#: the admissibility screen's first failed check (``failed`` of admissible.jsonl), as the report says it
+FAILURE_NAMES = {
+    "drop": "the section 4.3 drop not at rest by 0.6 s",
+    "centred": "the pen centre more than 5 mm off the wrist axis at 19 rad/s",
+    "estimator": "eq 4.3's q̈ estimate not following in the drop",
+    "delay": "the pen lost with one 10 ms command delay",
+    "low": "the pen lost at 1-3 rad/s",
+    "config": "not a valid configuration",
+}
+
+
 def _admissible(st: dict) -> str:
     """✔, or the checks a strict-checked set fails (drop, centred, estimator, delay, 1-3 rad/s; the last read
     from the full grid's lost frequencies for a row written before that check, :func:`strict_admissible`)."""
@@ -159,14 +170,7 @@ def render_front(front: dict, summary: dict) -> str:
     pa = front.get("claim_pairs_admissible")
     if pa:
         fails = front.get("inadmissible_first_failure") or {}
-        names = {
-            "drop": "the section 4.3 drop not at rest by 0.6 s",
-            "centred": "the pen centre more than 5 mm off the wrist axis at 19 rad/s",
-            "estimator": "eq 4.3's q̈ estimate not following in the drop",
-            "delay": "the pen lost with one 10 ms command delay",
-            "low": "the pen lost at 1-3 rad/s",
-            "config": "not a valid configuration",
-        }
+        names = FAILURE_NAMES
         L.append(
             f"**What a default must also keep** (stage `front-admissible`, the round-1 calibration's admissibility, "
             f"`experiments/admissibility.py`): of the {front.get('screened', 0)} sets that held the pen through "
@@ -265,7 +269,7 @@ def _strict_table(checked: list[dict]) -> list[str]:
     ]
     for c in checked:
         st = c["strict"]
-        reading = f", {READING_NAMES.get(c['reading'], c['reading'])}" if c.get("reading") else ""
+        reading = f", {c['reading']}" if c.get("reading") else ""
         L.append(
             f"| `{c['id']}` ({c['kind']}{reading}) | {c.get('n_fitted')} | "
             + " | ".join(_cell(st["scores"], k) for k in CLAIM_KEYS)
@@ -301,7 +305,7 @@ def render_readings_search(front: dict, name: str = "front_readings") -> str:
         L.append(
             f"**Screened** (stage `front-admissible`): {front.get('admissible', 0)} of the {front['screened']} sets "
             "that held the pen through 4-25 rad/s are admissible; the others fail first at "
-            + ", ".join(f"{k} ({n})" for k, n in sorted(fails.items(), key=lambda kv: -kv[1]))
+            + ", ".join(f"{FAILURE_NAMES.get(k, k)} ({n})" for k, n in sorted(fails.items(), key=lambda kv: -kv[1]))
             + ".\n"
         )
     L += _strict_table(front.get("checked") or [])
