@@ -16,7 +16,8 @@ import pytest
 from pen_common.core import urdf
 from pen_common.ros import graph
 
-pytestmark = pytest.mark.integration
+# slow: it reads the shared lockstep graph run (about 11 s to start when this module is the first to need it)
+pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
 VIEWER_TOPICS = (graph.DESCRIPTION_TOPIC, graph.TF_STATIC_TOPIC, graph.TF_TOPIC, graph.MARKERS_TOPIC)
 
