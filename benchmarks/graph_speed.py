@@ -25,11 +25,18 @@ dir): four node processes plus the recorder, over DDS on loopback.
   ``exit`` (summary written, rclpy shut down, the process gone), ``other``
   (the rest: the run folder, domain); they add up to ``command_s``;
 * ``stepping_ms_per_sample`` and ``hop_ms_p50``: the stepping per sample, and
-  per hop of a sample the nodes' own wall-clock notes (``hop_latency_ms``).
+  per hop of a sample the nodes' own wall-clock notes (``hop_latency_ms``);
+* ``cpu_s_per_sim_s``: per process (the four nodes and the recorder ``pen_hand``)
+  and in ``total``, CPU seconds (user + system, ``/proc/<pid>/stat``, read every
+  :data:`CPU_POLL_S` by this script) spent while the graph stepped (the run's
+  ``connected`` -> ``final_word`` marks, readings interpolated to them) per
+  simulated second; ``cpu_s_whole`` per process: its whole life's CPU seconds
+  (imports and start-up included), its last reading before it ended.
 
 Prints each repeat; last line JSON with wall_s, startup_s, tick_latency_ms_p50,
 tick_latency_ms_p99, budget_s, stepping_ms_per_sample, hop_ms_p50 (the median
-repeat by wall_s), the load average, targets, ok, and each repeat's figures.
+repeat by wall_s), cpu_s_per_sim_s (per process, the median repeat by total),
+the load average, targets, ok, and each repeat's figures.
 """
 
 from __future__ import annotations
@@ -42,6 +49,9 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+from pen_common.ros import graph
+from pen_hand.ros import proc_stat
 
 WALL_TARGET_S = 3.0
 STARTUP_TARGET_S = 5.0
@@ -69,24 +79,100 @@ def budget(summary: dict, t_launch: float, t_exit: float) -> dict[str, float]:
     return out
 
 
+#: seconds between two readings of the run's processes' CPU time (the kernel counts in 10 ms ticks)
+CPU_POLL_S = 0.02
+#: a process's name in ``cpu_s_per_sim_s``, from the module its command line runs (``-m MODULE``)
+PROCESS_OF_MODULE = {module: node for node, module in graph.MODULE.items()}
+
+
+def child_processes(parent: int) -> dict[int, str]:
+    """The run's processes, children of ``parent`` (the ``pen-hand run`` process): pid -> node name."""
+    out = {}
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/stat", "rb") as f:
+                stat = f.read().decode("ascii", "replace")
+            if int(stat[stat.rfind(")") + 2 :].split()[1]) != parent:
+                continue
+            with open(f"/proc/{entry}/cmdline", "rb") as f:
+                argv = f.read().decode("utf-8", "replace").split("\0")
+        except (OSError, ValueError, IndexError):
+            continue
+        if "-m" in argv and argv.index("-m") + 1 < len(argv):
+            name = PROCESS_OF_MODULE.get(argv[argv.index("-m") + 1])
+            if name is not None:
+                out[int(entry)] = name
+    return out
+
+
+def watch_cpu(proc: subprocess.Popen) -> dict[str, list[tuple[float, float]]]:
+    """Until ``proc`` ends: per process of the run, its (unix time, CPU seconds) readings."""
+    readings: dict[str, list[tuple[float, float]]] = {}
+    known: dict[int, str] = {}
+    while proc.poll() is None:
+        if len(known) < len(graph.MODULE):  # /proc is listed only until every process is known: cheap polling
+            known.update(child_processes(proc.pid))
+        now = time.time()
+        for pid, name in known.items():
+            stat = proc_stat.read(pid)
+            if stat is not None and stat.state != "Z":
+                readings.setdefault(name, []).append((now, stat.cpu_s))
+        time.sleep(CPU_POLL_S)
+    return readings
+
+
+def cpu_at(readings: list[tuple[float, float]], t: float) -> float:
+    """CPU seconds at unix time ``t``, interpolated between the two readings around it."""
+    times = [r[0] for r in readings]
+    cpus = [r[1] for r in readings]
+    if t <= times[0]:
+        return cpus[0]
+    for i in range(1, len(times)):
+        if times[i] >= t:
+            w = (t - times[i - 1]) / max(1e-9, times[i] - times[i - 1])
+            return cpus[i - 1] + w * (cpus[i] - cpus[i - 1])
+    return cpus[-1]
+
+
+def cpu_figures(readings: dict[str, list[tuple[float, float]]], summary: dict) -> tuple[dict, dict]:
+    """Per process: CPU seconds while stepping per simulated second (and ``total``), and whole-life CPU seconds."""
+    at = summary["timing"]["at_unix_s"]
+    sim_s = max(1e-9, summary["duration_sim_s"])
+    per_sim = {}
+    for name, r in sorted(readings.items()):
+        per_sim[name] = round((cpu_at(r, at["final_word"]) - cpu_at(r, at["connected"])) / sim_s, 4)
+    per_sim["total"] = round(sum(per_sim.values()), 4)
+    whole = {name: round(r[-1][1], 3) for name, r in sorted(readings.items())}
+    return per_sim, whole
+
+
 def one_run(duration: float, executor: str, barrier: bool = True) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "run"
         env = dict(os.environ, PEN_HAND_EXECUTOR=executor, PEN_HAND_START_BARRIER="1" if barrier else "0")
         t0 = time.perf_counter()
         t_launch = time.time()  # wall clock: compared with the run's own marks
-        proc = subprocess.run(
-            [sys.executable, "-m", "pen_hand", "run", "--duration", str(duration), "--out", str(out), "--json"],
-            capture_output=True,
-            text=True,
-            env=env,
-        )
+        with tempfile.TemporaryFile("w+") as stdout, tempfile.TemporaryFile("w+") as stderr:
+            popen = subprocess.Popen(
+                [sys.executable, "-m", "pen_hand", "run", "--duration", str(duration), "--out", str(out), "--json"],
+                stdout=stdout,
+                stderr=stderr,
+                text=True,
+                env=env,
+            )
+            readings = watch_cpu(popen)
+            stdout.seek(0)
+            stderr.seek(0)
+            proc = subprocess.CompletedProcess(popen.args, popen.returncode, stdout.read(), stderr.read())
         total = time.perf_counter() - t0
         t_exit = time.time()
         if proc.returncode != 0:
             print(proc.stdout[-2000:], proc.stderr[-2000:], file=sys.stderr)
             raise SystemExit(f"pen-hand run failed with exit code {proc.returncode}")
         s = json.loads((out / "summary.json").read_text())
+    cpu_per_sim_s, cpu_whole = cpu_figures(readings, s)
     return {
         "wall_s": s["wall_s"],
         "startup_s": s["startup_s"],
@@ -99,6 +185,8 @@ def one_run(duration: float, executor: str, barrier: bool = True) -> dict:
         "budget_s": budget(s, t_launch, t_exit),
         "stepping_ms_per_sample": 1e3 * s["timing"]["steps_s"]["stepping"] / max(1, s["samples"]),
         "hop_ms_p50": {hop: v["p50"] for hop, v in s["hop_latency_ms"].items()},
+        "cpu_s_per_sim_s": cpu_per_sim_s,
+        "cpu_s_whole": cpu_whole,
     }
 
 
@@ -124,7 +212,9 @@ def main() -> int:
             flush=True,
         )
         print("  budget: " + ", ".join(f"{k} {v:.2f} s" for k, v in r["budget_s"].items()), flush=True)
+        print("  CPU s per sim s: " + ", ".join(f"{k} {v:.3f}" for k, v in r["cpu_s_per_sim_s"].items()), flush=True)
     median = sorted(runs, key=lambda r: r["wall_s"])[len(runs) // 2]
+    median_cpu = sorted(runs, key=lambda r: r["cpu_s_per_sim_s"]["total"])[len(runs) // 2]
     out = {
         "wall_s": median["wall_s"],
         "startup_s": median["startup_s"],
@@ -134,6 +224,7 @@ def main() -> int:
         "budget_s": median["budget_s"],
         "stepping_ms_per_sample": median["stepping_ms_per_sample"],
         "hop_ms_p50": median["hop_ms_p50"],
+        "cpu_s_per_sim_s": median_cpu["cpu_s_per_sim_s"],
         "load_average": os.getloadavg(),
         "wall_target_s": WALL_TARGET_S,
         "startup_target_s": STARTUP_TARGET_S,
