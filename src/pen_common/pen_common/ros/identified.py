@@ -200,6 +200,7 @@ class IdentifiedTaker:
         info = _MessageInfo()
         wait_set = None
         size = 0
+        by_pointer: dict[int, _Entry] = {}
         try:
             while not self._stop.is_set():
                 entries = self._entries
@@ -208,6 +209,10 @@ class IdentifiedTaker:
                         wait_set.destroy_when_not_in_use()
                     size = len(entries)
                     wait_set = _rclpy.WaitSet(size, 0, 0, 0, 0, 0, self._context.handle)
+                    by_pointer = {}
+                    for e in entries:
+                        with e.handle:
+                            by_pointer[e.handle.pointer] = e
                 assert wait_set is not None
                 wait_set.clear_entities()
                 for e in entries:
@@ -218,8 +223,13 @@ class IdentifiedTaker:
                 except Exception:  # the context is shutting down
                     break
                 batch: list = []
-                for e in entries:
-                    self._take_all(rcl, e, buf, info, batch)
+                # only the subscriptions the wait found ready (rcl nulls the others): the recorder waits on
+                # some 30 topics and wakes for each sample, and a take on every one of them per wake-up
+                # was most of its CPU (a sample arriving meanwhile on another one wakes the next wait at once)
+                for pointer in wait_set.get_ready_entities("subscription"):
+                    e = by_pointer.get(pointer)
+                    if e is not None:
+                        self._take_all(rcl, e, buf, info, batch)
                 if batch:
                     batch.sort(key=lambda item: item[0])  # in the order received, across the topics
                     self._queue.extend(item[1:] for item in batch)
