@@ -8,8 +8,8 @@ GID that rmw puts in every ``rmw_message_info_t`` is dropped by its binding (and
 EventsExecutor fails on a two-argument callback: ``SystemError: null argument to internal
 routine``).  So this module takes the samples itself, with rcl's own C call
 ``rcl_take_serialized_message`` (through :mod:`ctypes`, on the ``rcl_subscription_t`` rclpy
-created), which fills the whole ``rmw_message_info_t``; the bytes are deserialised with
-:func:`rclpy.serialization.deserialize_message`.
+created), which fills the whole ``rmw_message_info_t``; the bytes are deserialised by
+:mod:`pen_common.ros.cdr_decode` (the message :func:`rclpy.serialization.deserialize_message` gives).
 
 The subscription is created with rclpy's binding but is not one of the node's, so no executor
 takes from it: a thread waits on it (an rcl wait set, the GIL released), takes every sample
@@ -29,6 +29,7 @@ transport, or pushed out of a history before it was read).
 from __future__ import annotations
 
 import collections
+import contextlib
 import ctypes
 import threading
 from collections.abc import Callable
@@ -36,8 +37,9 @@ from typing import Any
 
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.qos import QoSProfile
-from rclpy.serialization import deserialize_message
 from rclpy.type_support import check_for_type_support
+
+from pen_common.ros import cdr_decode
 
 __all__ = ["IdentifiedSubscription", "IdentifiedTaker", "gid_hex", "sequence_gaps", "PARTICIPANT_HEX"]
 
@@ -128,11 +130,13 @@ def _libs():
 class _Entry:
     """One subscription of an :class:`IdentifiedTaker`."""
 
-    __slots__ = ("handle", "msg_type", "topic", "callback", "on_error", "raw", "skip", "sequence")
+    __slots__ = ("handle", "msg_type", "decode", "topic", "callback", "on_error", "raw", "skip", "sequence")
 
     def __init__(self, handle, msg_type, topic, callback, on_error, raw):
         self.handle = handle
         self.msg_type = msg_type
+        #: CDR bytes -> message (:mod:`pen_common.ros.cdr_decode`: the message deserialize_message gives, faster)
+        self.decode = cdr_decode.decoder(msg_type)
         self.topic = topic
         self.callback = callback
         self.on_error = on_error
@@ -198,26 +202,34 @@ class IdentifiedTaker:
             self._errors.append((None, "could not allocate the take buffer"))
             return
         info = _MessageInfo()
+        refs = (ctypes.byref(buf), ctypes.byref(info))  # made once: the take is per sample
         wait_set = None
         size = 0
         by_pointer: dict[int, _Entry] = {}
+        handles: list = []
+        # every subscription of the wait set is held in use ("with handle") for as long as the wait set
+        # lives, not entered and left per wake-up and per take: a destroy meanwhile is deferred until the
+        # thread lets go, as it was per call
+        in_use = contextlib.ExitStack()
         try:
             while not self._stop.is_set():
                 entries = self._entries
                 if len(entries) != size:  # a subscription was added: a wait set of the new size
                     if wait_set is not None:
                         wait_set.destroy_when_not_in_use()
+                    in_use.close()
+                    in_use = contextlib.ExitStack()
                     size = len(entries)
                     wait_set = _rclpy.WaitSet(size, 0, 0, 0, 0, 0, self._context.handle)
                     by_pointer = {}
                     for e in entries:
-                        with e.handle:
-                            by_pointer[e.handle.pointer] = e
+                        in_use.enter_context(e.handle)
+                        by_pointer[e.handle.pointer] = e
+                    handles = [e.handle for e in entries]
                 assert wait_set is not None
                 wait_set.clear_entities()
-                for e in entries:
-                    with e.handle:
-                        wait_set.add_subscription(e.handle)
+                for handle in handles:
+                    wait_set.add_subscription(handle)
                 try:
                     wait_set.wait(int(WAIT_SLICE_S * 1e9))
                 except Exception:  # the context is shutting down
@@ -229,7 +241,7 @@ class IdentifiedTaker:
                 for pointer in wait_set.get_ready_entities("subscription"):
                     e = by_pointer.get(pointer)
                     if e is not None:
-                        self._take_all(rcl, e, buf, info, batch)
+                        self._take_all(rcl, e, buf, info, refs, batch)
                 if batch:
                     batch.sort(key=lambda item: item[0])  # in the order received, across the topics
                     self._queue.extend(item[1:] for item in batch)
@@ -245,15 +257,21 @@ class IdentifiedTaker:
                     # the executor is behind (a flood): leave the rest to DDS's own history (keep_last)
                     self._stop.wait(QUEUE_FULL_PAUSE_S)
         finally:
+            in_use.close()
             rcutils.rcutils_uint8_array_fini(ctypes.byref(buf))
             if wait_set is not None:
                 wait_set.destroy_when_not_in_use()
 
-    def _take_all(self, rcl, e: _Entry, buf, info, batch: list) -> None:
-        """Take every sample waiting on ``e`` (at most up to a full queue) into ``batch``."""
+    def _take_all(self, rcl, e: _Entry, buf, info, refs: tuple, batch: list) -> None:
+        """Take every sample waiting on ``e`` (at most up to a full queue) into ``batch``.
+
+        ``e.handle`` is in use (the thread holds it while ``e`` is in its wait set); ``refs``:
+        ``byref(buf), byref(info)``."""
+        take = rcl.rcl_take_serialized_message
+        pointer = e.handle.pointer
+        buf_ref, info_ref = refs
         while not self._stop.is_set() and len(self._queue) + len(batch) < QUEUE_MAX:
-            with e.handle:
-                ret = rcl.rcl_take_serialized_message(e.handle.pointer, ctypes.byref(buf), ctypes.byref(info), None)
+            ret = take(pointer, buf_ref, info_ref, None)
             if ret == RCL_RET_SUBSCRIPTION_TAKE_FAILED:
                 return
             if ret != 0:
@@ -273,7 +291,7 @@ class IdentifiedTaker:
                 batch.append((info.received_timestamp, e, data, gid))
                 continue
             try:
-                msg = deserialize_message(data, e.msg_type)
+                msg = e.decode(data)
             except Exception as exc:  # not a valid sample of the type: refused, never a crash
                 self._errors.append((e, f"undecodable sample from publisher {gid}: {exc}"))
                 continue
