@@ -28,6 +28,7 @@ for ``pen-hand bag repair``.
 from __future__ import annotations
 
 import os
+import struct
 from collections import defaultdict
 from io import BytesIO
 from pathlib import Path
@@ -40,11 +41,7 @@ from rosbags.rosbag2.storage_mcap import (
     McapWriter,
     PendingChunk,
     write_channel,
-    write_record,
     write_string,
-    write_uint16,
-    write_uint32,
-    write_uint64,
 )
 
 __all__ = ["BAG_VERSION", "FLUSH_PERIOD_S", "LOSS_WINDOW_S", "BagWriter"]
@@ -53,6 +50,10 @@ BAG_VERSION: Final = 9  # rosbag2 metadata version of ROS 2 Jazzy
 
 #: the pending chunk is closed and written at least this often while messages come [s]
 FLUSH_PERIOD_S: Final = 0.5
+#: an MCAP message record's head: opcode, record length, channel id, sequence, log time, publish time
+_MESSAGE_HEAD: Final = struct.Struct("<BQHIQQ")
+#: the record's fields before the data (channel id, sequence, log time, publish time) [bytes]
+_MESSAGE_FIELDS_BYTES: Final = 2 + 4 + 8 + 8
 #: what a crash of the writer's process may lose: the messages received in this last span [s]
 #: (the flush period, plus as long again for a recorder that is late to run on a busy machine)
 LOSS_WINDOW_S: Final = 1.0
@@ -158,15 +159,15 @@ class FlushingMcapWriter(McapWriter):
         self.channel_stats[connection.id] += 1
         self.chunk.message_start_time = min(timestamp, self.chunk.message_start_time)
         self.chunk.message_end_time = max(timestamp, self.chunk.message_end_time)
-        self.chunk.msgs[connection.id].append((timestamp, self.chunk.bio.tell()))
-        rec = BytesIO()
-        write_uint16(rec, connection.id)
-        write_uint32(rec, 0)
-        write_uint64(rec, timestamp)
-        write_uint64(rec, timestamp if publish_time is None else publish_time)
-        rec.write(data)
-        write_record(self.chunk.bio, 0x05, rec)
-        if self.chunk.bio.tell() > 2**20:
+        bio = self.chunk.bio
+        self.chunk.msgs[connection.id].append((timestamp, bio.tell()))
+        # the bytes of rosbags' write_record(0x05, channel id, sequence 0, log time, publish time, data),
+        # packed at once: its field-by-field writes through a BytesIO per message were a fifth of the
+        # recorder's CPU (some 20 messages per sample)
+        publish = timestamp if publish_time is None else publish_time
+        bio.write(_MESSAGE_HEAD.pack(0x05, _MESSAGE_FIELDS_BYTES + len(data), connection.id, 0, timestamp, publish))
+        bio.write(data)
+        if bio.tell() > 2**20:
             self.close_chunk()
 
     @property
