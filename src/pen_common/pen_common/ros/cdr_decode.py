@@ -99,7 +99,7 @@ def _read_strings(buf: bytes, off: int) -> tuple[list[str], int]:
 
 def _field_reader(slot_type) -> Callable[[bytes, int], tuple[Any, int]]:
     """``read(buf, off) -> (value, off)`` of one field of rosidl type ``slot_type``."""
-    from rosidl_parser import definition as d  # lazy: only where a decoder is built
+    from rosidl_parser import definition as d  # type: ignore[import-untyped]  # lazy: only where a decoder is built
 
     if isinstance(slot_type, d.BasicType):
         fmt, size = _PRIMITIVE.get(slot_type.typename, (None, 0))
@@ -159,7 +159,7 @@ def _field_reader(slot_type) -> Callable[[bytes, int], tuple[Any, int]]:
     raise Unsupported(type(slot_type).__name__)
 
 
-_BY_CLASS: dict[type, Callable[[bytes, int], tuple[Any, int]]] = {}
+_BY_CLASS: dict[Any, Callable[[bytes, int], tuple[Any, int]]] = {}
 
 
 def decoder_of_type(namespaced) -> Callable[[bytes, int], tuple[Any, int]]:
@@ -170,7 +170,7 @@ def decoder_of_type(namespaced) -> Callable[[bytes, int], tuple[Any, int]]:
     return _struct_reader(getattr(module, namespaced.name))
 
 
-def _struct_reader(cls: type) -> Callable[[bytes, int], tuple[Any, int]]:
+def _struct_reader(cls: Any) -> Callable[[bytes, int], tuple[Any, int]]:
     """``read(buf, off) -> (message, off)`` of message class ``cls``: fields in declaration order,
     consecutive primitives that stay aligned read by one :class:`struct.Struct`."""
     known = _BY_CLASS.get(cls)

@@ -239,9 +239,9 @@ class IdentifiedTaker:
                 # some 30 topics and wakes for each sample, and a take on every one of them per wake-up
                 # was most of its CPU (a sample arriving meanwhile on another one wakes the next wait at once)
                 for pointer in wait_set.get_ready_entities("subscription"):
-                    e = by_pointer.get(pointer)
-                    if e is not None:
-                        self._take_all(rcl, e, buf, info, refs, batch)
+                    ready = by_pointer.get(pointer)
+                    if ready is not None:
+                        self._take_all(rcl, ready, buf, info, refs, batch)
                 if batch:
                     batch.sort(key=lambda item: item[0])  # in the order received, across the topics
                     self._queue.extend(item[1:] for item in batch)
