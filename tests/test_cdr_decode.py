@@ -133,3 +133,9 @@ def test_truncated_or_garbled_samples_refused_as_rclpy_refuses_them():
             assert (ours is None) == (theirs is None), (cls.__name__, v)
             if ours is not None:
                 _same(ours, theirs)
+
+
+def test_every_type_the_nodes_decode_is_read_by_the_fast_path():
+    """No fallback to rclpy for the types of the nodes' inputs (a silent fallback would cost the CPU back)."""
+    for cls in (JointState, WrenchStamped, PoseStamped, TwistStamped, DiagnosticArray, Clock, Float64MultiArray):
+        cdr_decode._struct_reader(cls)  # raises Unsupported for a type it would leave to rclpy

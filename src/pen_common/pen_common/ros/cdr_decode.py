@@ -56,6 +56,16 @@ class Unsupported(Exception):
     """A field this decoder does not read: the type is left to ``deserialize_message``."""
 
 
+#: rosidl_parser.definition's classes of a field type, by name (a generated message's SLOT_TYPES hold
+#: them; matched by exact name, so a kind not listed here, a wide string, a fixed array, is unsupported)
+_STRINGS = ("UnboundedString", "BoundedString")
+_SEQUENCES = ("UnboundedSequence", "BoundedSequence")
+
+
+def _kind(slot_type) -> str:
+    return type(slot_type).__name__
+
+
 def _align(off: int, size: int) -> int:
     return (off + size - 1) & -size
 
@@ -99,9 +109,8 @@ def _read_strings(buf: bytes, off: int) -> tuple[list[str], int]:
 
 def _field_reader(slot_type) -> Callable[[bytes, int], tuple[Any, int]]:
     """``read(buf, off) -> (value, off)`` of one field of rosidl type ``slot_type``."""
-    from rosidl_parser import definition as d  # type: ignore[import-untyped]  # lazy: only where a decoder is built
-
-    if isinstance(slot_type, d.BasicType):
+    kind = _kind(slot_type)
+    if kind == "BasicType":
         fmt, size = _PRIMITIVE.get(slot_type.typename, (None, 0))
         if fmt is None:
             raise Unsupported(slot_type.typename)
@@ -112,14 +121,14 @@ def _field_reader(slot_type) -> Callable[[bytes, int], tuple[Any, int]]:
             return one.unpack_from(buf, off)[0], off + size
 
         return read_basic
-    if isinstance(slot_type, (d.UnboundedString, d.BoundedString)):
+    if kind in _STRINGS:
         return _read_string
-    if isinstance(slot_type, d.NamespacedType):
+    if kind == "NamespacedType":
         inner = decoder_of_type(slot_type)
         return inner
-    if isinstance(slot_type, (d.UnboundedSequence, d.BoundedSequence)):
+    if kind in _SEQUENCES:
         value_type = slot_type.value_type
-        if isinstance(value_type, d.BasicType) and value_type.typename in _ARRAY_CODE:
+        if _kind(value_type) == "BasicType" and value_type.typename in _ARRAY_CODE:
             code = _ARRAY_CODE[value_type.typename]
             size = _PRIMITIVE[value_type.typename][1]
 
@@ -137,9 +146,9 @@ def _field_reader(slot_type) -> Callable[[bytes, int], tuple[Any, int]]:
                 return out, end
 
             return read_array
-        if isinstance(value_type, d.BasicType):  # octet, boolean, char sequences: rclpy's own types
+        if _kind(value_type) == "BasicType":  # octet, boolean, char sequences: rclpy's own types
             raise Unsupported(f"sequence of {value_type.typename}")
-        if isinstance(value_type, (d.UnboundedString, d.BoundedString)):
+        if _kind(value_type) in _STRINGS:
             return _read_strings
         element = _field_reader(value_type)
 
@@ -176,13 +185,12 @@ def _struct_reader(cls: Any) -> Callable[[bytes, int], tuple[Any, int]]:
     known = _BY_CLASS.get(cls)
     if known is not None:
         return known
-    from rosidl_parser import definition as d  # lazy: only where a decoder is built
 
     slots = ["_" + name for name in cls.get_fields_and_field_types()]
     # a run of primitives: [alignment, struct format, slot names, size so far]; else a reader
     steps: list[Any] = []
     for slot, slot_type in zip(slots, cls.SLOT_TYPES):
-        prim = _PRIMITIVE.get(slot_type.typename) if isinstance(slot_type, d.BasicType) else None
+        prim = _PRIMITIVE.get(slot_type.typename) if _kind(slot_type) == "BasicType" else None
         if prim is not None:
             fmt, size = prim
             run = steps[-1] if steps and isinstance(steps[-1], list) else None
