@@ -44,6 +44,29 @@ def gains(cfg):
     return Gains.from_config(cfg)
 
 
+def test_the_gains_follow_the_reading_of_eq_5_10_the_controller_uses(cfg):
+    """The linear model's feedback is the controller's: w K_T on q and (1 - w) K_T on θ (eq 5.10 on
+    w q̂ + (1 - w) θ̂), K_T and D_T in the configured units; the literal reading is w = 1."""
+    k, d = cfg.get("manipulation.stiffness"), cfg.get("manipulation.damping")
+    lit = Gains.from_config(cfg)
+    assert (lit.stiffness, lit.damping, lit.wrist_stiffness, lit.wrist_damping) == (k, d, 0.0, 0.0)
+    wrist = Gains.from_config(cfg.with_overrides({"pen_controller.manipulation.feedback": "wrist"}))
+    assert (wrist.stiffness, wrist.damping, wrist.wrist_stiffness, wrist.wrist_damping) == (0.0, 0.0, k, d)
+    blend = Gains.from_config(
+        cfg.with_overrides(
+            {"pen_controller.manipulation.feedback": "blend", "pen_controller.manipulation.blend_weight": 0.25}
+        )
+    )
+    assert blend.stiffness == pytest.approx(0.25 * k) and blend.wrist_stiffness == pytest.approx(0.75 * k)
+    assert blend.damping == pytest.approx(0.25 * d) and blend.wrist_damping == pytest.approx(0.75 * d)
+    mm = Gains.from_config(cfg.with_overrides({"pen_controller.manipulation.gain_units": "N_mm_per_rad"}))
+    assert mm.stiffness == pytest.approx(1e-3 * k) and mm.damping == pytest.approx(1e-3 * d)
+    extra = Gains.from_config(cfg, wrist_damping=1e-4, grasp_damping=2.0)  # an extra term adds to the reading's
+    assert extra.wrist_damping == 1e-4 and extra.grasp_damping == 2.0
+    # the poles move with the reading: the wrist servo's loop is not the literal one
+    assert not np.allclose(wrist.feedback(), lit.feedback())
+
+
 def test_from_config_reads_the_file(cfg, params, gains):
     assert params.pen_inertia == cfg.get("pen.inertia") == pytest.approx(7.0999e-6)
     assert params.contact_stiffness == cfg.get("pen_sim.contact.stiffness") == 2e5

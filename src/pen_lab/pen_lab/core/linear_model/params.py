@@ -161,13 +161,30 @@ class Gains:
 
     @classmethod
     def from_config(cls, cfg, **extra) -> Gains:
-        """K_p,δ, δ_r, K_T, D_T of a :class:`pen_common.core.params.Config`; ``extra`` sets the others."""
+        """K_p,δ, δ_r, K_T, D_T of a :class:`pen_common.core.params.Config`, read as its controller reads
+        them (``manipulation.gain_units``, ``feedback``, ``blend_weight`` [A-readings]); ``extra`` sets
+        the others (``wrist_stiffness``, ``wrist_damping`` are added to what the reading gives).
+
+        Eq 5.10's feedback ``K_T fb + D_T ḟb`` with ``fb = w q̂ + (1 - w) θ̂`` is ``w K_T`` on q and
+        ``(1 - w) K_T`` on θ (the same for D_T): ``pen`` is w = 1, ``wrist`` w = 0.  Only the
+        feedback is modelled; the reference path (``rate_reference``) does not move the poles.
+        """
+        from pen_controller_node.core.controller import GAIN_SCALE  # the controller's one table of units
+
         grasp, manipulation = cfg.controller.grasp, cfg.controller.manipulation
+        scale = GAIN_SCALE[manipulation.gain_units]
+        k_t, d_t = float(manipulation.stiffness) * scale, float(manipulation.damping) * scale
+        w = {"pen": 1.0, "wrist": 0.0}.get(str(manipulation.feedback))
+        if w is None:
+            w = float(manipulation.blend_weight)
+        extra = dict(extra)
         return cls(
             grasp_gain=float(grasp.gain),
             penetration_ref=float(grasp.penetration_ref),
-            stiffness=float(manipulation.stiffness),
-            damping=float(manipulation.damping),
+            stiffness=w * k_t,
+            damping=w * d_t,
+            wrist_stiffness=(1.0 - w) * k_t + float(extra.pop("wrist_stiffness", 0.0)),
+            wrist_damping=(1.0 - w) * d_t + float(extra.pop("wrist_damping", 0.0)),
             **extra,
         )
 
