@@ -81,6 +81,63 @@ def test_the_collocated_wrist_set_is_the_wrist_servo_of_the_committed_hand():
     assert k.lo <= got.stiffness <= k.hi and d.lo <= got.damping <= d.hi  # inside the searched box
 
 
+def test_the_predicted_sets_carry_each_reading_searched_and_the_study_gains_in_either_unit():
+    cfg = load_config()
+    ids = [c.id for c in F.predicted_candidates(("literal", "collocated", "blend"))]
+    assert ids == [
+        "nominal-study",
+        "nominal-predictive",
+        "study-literal",
+        "study-mm",
+        "nominal-study-collocated",
+        "nominal-study-blend",
+    ]
+    assert [c.id for c in F.predicted_candidates()] == ids[:4]  # a literal search: no structure to choose
+    for c in F.predicted_candidates(("collocated", "blend")):
+        if c.id.startswith("nominal-study-"):
+            assert c.values == {} and c.n_fitted == 1  # only the structure chosen
+            m = cfg.with_overrides(c.overrides()).controller.manipulation
+            assert m.feedback == READINGS[c.reading]["feedback"]
+            assert c.reading != "blend" or m.blend_weight == BLEND_WEIGHT.nominal  # w at its nominal, the midpoint
+    mm = cfg.with_overrides(F.study_mm_candidate().overrides())
+    m = mm.controller.manipulation
+    assert (m.stiffness * (1e-3 if m.gain_units == "N_mm_per_rad" else 1.0), m.damping) == (0.01, 0.0)
+    # K_T = 10 N·mm/rad over the wrist and the pen's inertia (I_b + I_z,p) is eq 6.6's resonance, 20.1 rad/s
+    omega = (0.01 / (cfg.world.base.inertia + cfg.world.pen.inertia)) ** 0.5
+    assert 18.3 < omega < 22.7 and omega == pytest.approx(20.1, abs=0.1)
+
+
+def test_the_readings_section_tables_the_predicted_sets_each_readings_best_and_the_pick():
+    from pen_lab.core.experiments.report_front import render_readings_predicted
+
+    sc = {k: 0.0 for k in CLAIMS}
+    rob = {"perturbation_kept": 0.5, "long_run_kept": 1.0, "delay_margin_ms": 30.0}
+    named = [
+        {"id": "nominal-study", "scores": sc | {"a": 1.0}, "n_fitted": 0, "robust": rob},
+        {"id": "study-mm", "scores": sc, "n_fitted": 2, "robust": rob | {"delay_margin_ms": None}},
+        {"id": "nominal-study-collocated", "scores": sc | {"e": 0.3}, "n_fitted": 1, "robust": rob},
+        {"id": "configured", "scores": sc | {"d": 1.0}, "n_fitted": 2, "robust": rob},
+    ]
+    best = {"id": "s1-000002", "scores": sc | {"b": 1.0}, "n_fitted": 5}
+    front = {
+        "predicted": named,
+        "robust": named + [best | {"robust": rob | {"perturbation_kept": 0.25}}],
+        "by_reading": {"collocated": {"best": best}},
+        "chosen": {"id": "s1-000003", "scores": sc | {"c": 1.0}, "n_fitted": 3, "robust": rob},
+    }
+    lines = render_readings_predicted(front)
+    head = lines[1]
+    order = ["predicted, literal", "predicted, collocated", "in N·mm/rad", "best of collocated (`s1-000002`)"]
+    order += ["the rule's pick here (`s1-000003`)", "the configured default"]
+    assert [head.index(h) for h in order] == sorted(head.index(h) for h in order)
+    cells = {ln.split(" |")[0]: [c.strip() for c in ln.strip("|").split("|")[1:]] for ln in lines[3:] if ln}
+    assert cells["| (e) period doubling at 58 rad/s"][1] == "0.30 ~"  # the collocated prediction, partly
+    assert cells["| claims kept under ±10 % changes"][3] == "25%"  # the best set's robustness, from the robust stage
+    assert cells["| delay margin at 19 rad/s"][2] == "lost without delay"
+    assert cells["| fitted parameters"] == ["0", "1", "2", "5", "3", "2"]
+    assert render_readings_predicted({}) == []
+
+
 def _res(id_, reading, kind="study", rejected_at=None, peak=20.0, **scores):
     sc = {k: 0.0 for k in CLAIMS} | scores
     rows = [{"omega": w, "q_max": 1.0 - abs(w - peak) / 100, "pen_lost": False} for w in (4.0, 12.0, 20.0, 50.0)]

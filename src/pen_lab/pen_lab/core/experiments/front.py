@@ -73,7 +73,7 @@ from pen_lab.core.experiments.front_rank import (
     rank_robust,
     rule_key,
 )
-from pen_lab.core.experiments.front_readings import BLEND_WEIGHT, LITERAL, SEARCH_READINGS, check_readings
+from pen_lab.core.experiments.front_readings import BLEND_WEIGHT, LITERAL, READINGS, SEARCH_READINGS, check_readings
 from pen_lab.core.experiments.front_space import (
     CLAIM_KEYS,
     CONTROLLER_SHARE,
@@ -89,6 +89,7 @@ from pen_lab.core.experiments.front_space import (
     refine_candidates,
     round1_candidate,
     study_literal_candidate,
+    study_mm_candidate,
 )
 from pen_lab.core.experiments.jsonio import json_safe
 from pen_lab.core.experiments.sweep_point import simulate_point
@@ -107,6 +108,7 @@ __all__ = [
     "refine_candidates",
     "nominal_candidate",
     "study_literal_candidate",
+    "study_mm_candidate",
     "evaluation_order",
     "evaluate_set",
     "run_front_search",
@@ -342,7 +344,8 @@ def run_robust(
     The front is that of the search's results (``OUT/results.jsonl``; with
     ``only``, of those ids alone: the admissible sets, :mod:`.front_check`); its
     sets are taken best total first, then fewer fitted parameters.  The
-    predicted sets (:func:`predicted_candidates`) are always measured too.
+    predicted sets (:func:`predicted_candidates`, with each reading the search drew) are always
+    measured too.
     Results go to ``OUT/robust.jsonl`` (sets already there are skipped) and
     are returned, for the picked sets only.
     """
@@ -363,7 +366,9 @@ def run_robust(
         picked = [Candidate.from_dict(f[i]) for i in range(top) for f in fronts if i < len(f)]
     else:
         picked = [Candidate.from_dict(r) for r in pareto_front(results)[:top]]
-    picked += predicted_candidates()
+    drawn = {r.get("reading") or LITERAL for r in results if r.get("kind") == "study"}
+    readings = [r for r in READINGS if r in drawn]
+    picked += predicted_candidates(readings)
     picked += [round1_candidate(), collocated_wrist_candidate()]
     configured = configured_candidate(base_cfg, "configured")
     if all((configured.values, configured.kind, configured.reading) != (c.values, c.kind, c.reading) for c in picked):

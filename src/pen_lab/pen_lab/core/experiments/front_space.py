@@ -43,6 +43,7 @@ __all__ = [
     "refine_candidates",
     "nominal_candidate",
     "study_literal_candidate",
+    "study_mm_candidate",
     "predicted_candidates",
     "configured_candidate",
     "round1_candidate",
@@ -386,6 +387,17 @@ def collocated_wrist_candidate() -> Candidate:
     return Candidate("collocated-wrist", "study", dict(COLLOCATED_WRIST_VALUES), "collocated")
 
 
-def predicted_candidates() -> list[Candidate]:
-    """The *predicted* sets: every parameter nominal, each controller; and the study's literal eq 5.10 gains."""
-    return [nominal_candidate("study"), nominal_candidate("predictive"), study_literal_candidate()]
+def study_mm_candidate() -> Candidate:
+    """The study's eq 5.10 gains read in N·mm/rad (``gain_units: N_mm_per_rad``): K_T = 10 N·mm/rad =
+    0.01 N m/rad, D_T = 0, the rest nominal; sqrt(0.01 / (I_b + I_z,p)) = 20.1 rad/s is eq 6.6's
+    resonance (docs/model.md, "A-readings")."""
+    return Candidate("study-mm", "study", {"manipulation_stiffness": 0.01, "manipulation_damping": 0.0})
+
+
+def predicted_candidates(readings=(LITERAL,)) -> list[Candidate]:
+    """The *predicted* sets: every parameter nominal, each controller; the study's eq 5.10 gains read in
+    SI and in N·mm/rad; and, for each non-literal reading of ``readings`` (a search over readings), the
+    study controller with every parameter nominal under that reading (``nominal-study-READING``: only
+    the structure chosen, one fitted parameter)."""
+    out = [nominal_candidate("study"), nominal_candidate("predictive"), study_literal_candidate(), study_mm_candidate()]
+    return out + [Candidate(f"nominal-study-{r}", "study", {}, r) for r in readings if r != LITERAL]

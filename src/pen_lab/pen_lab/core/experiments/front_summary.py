@@ -59,7 +59,7 @@ FRONT_COMMANDS = (
 
 #: the named sets measured in full by every robust stage (the predicted/fitted table's fixed columns; "configured":
 #: the set the configuration held, when it is none of the others)
-NAMED_PREFIXES = ("nominal-", "study-literal", "round1-default", "collocated-wrist", "configured")
+NAMED_PREFIXES = ("nominal-", "study-literal", "study-mm", "round1-default", "collocated-wrist", "configured")
 
 
 def search_commands(out: Path, dest: Path, meta: dict) -> tuple[str, ...]:

@@ -11,7 +11,13 @@ from pen_lab.core.experiments.admissibility import strict_admissible
 from pen_lab.core.experiments.claims import CLAIMS, PARTLY, REPRODUCED
 from pen_lab.core.experiments.front import CLAIM_KEYS, FRONT_SPACE
 
-__all__ = ["READINGS_SEARCHES", "render_front", "render_readings", "render_readings_search"]
+__all__ = [
+    "READINGS_SEARCHES",
+    "render_front",
+    "render_readings",
+    "render_readings_predicted",
+    "render_readings_search",
+]
 
 #: the columns of the predicted/fitted table: (id prefix, heading)
 COLUMNS = (
@@ -210,16 +216,7 @@ def render_front(front: dict, summary: dict) -> str:
         ]
     if chosen:
         cols.append(("chosen", f"fitted, chosen from the front, the default ({chosen['id']})", chosen))
-    L.append("| claim | " + " | ".join(h for _, h, _ in cols) + " |")
-    L.append("| --- |" + " --- |" * len(cols))
-    for k in CLAIM_KEYS:
-        L.append(f"| ({k}) {CLAIMS[k]} | " + " | ".join(_cell((r or {}).get("scores"), k) for _, _, r in cols) + " |")
-    L.append("| fitted parameters | " + " | ".join(str((r or {}).get("n_fitted", "-")) for _, _, r in cols) + " |")
-    for i, name in enumerate(
-        ("claims kept under ±10 % changes", "pen kept over 15 s (of band (a) held in 5 s)", "delay margin at 19 rad/s")
-    ):
-        L.append(f"| {name} | " + " | ".join(_robust_cells(r)[i] for _, _, r in cols) + " |")
-    L.append("")
+    L += _predicted_table(cols)
     L += _strict_table(front.get("checked") or [])
     grid = front.get("chosen_scoring_grid")
     if chosen:
@@ -251,6 +248,61 @@ def render_front(front: dict, summary: dict) -> str:
             )
         L.append("")
     return "\n".join(L) + "\n"
+
+
+def _predicted_table(cols: list[tuple]) -> list[str]:
+    """The predicted/fitted table: a column per (key, heading, row); a row without scores shows "-"."""
+    L = ["| claim | " + " | ".join(h for _, h, _ in cols) + " |", "| --- |" + " --- |" * len(cols)]
+    for k in CLAIM_KEYS:
+        L.append(f"| ({k}) {CLAIMS[k]} | " + " | ".join(_cell((r or {}).get("scores"), k) for _, _, r in cols) + " |")
+    L.append("| fitted parameters | " + " | ".join(str((r or {}).get("n_fitted", "-")) for _, _, r in cols) + " |")
+    for i, name in enumerate(
+        ("claims kept under ±10 % changes", "pen kept over 15 s (of band (a) held in 5 s)", "delay margin at 19 rad/s")
+    ):
+        L.append(f"| {name} | " + " | ".join(_robust_cells(r)[i] for _, _, r in cols) + " |")
+    L.append("")
+    return L
+
+
+#: the readings search's predicted columns, when measured (:func:`.front_space.predicted_candidates`): (id, heading)
+READING_COLUMNS = (
+    ("nominal-study", "predicted, literal"),
+    ("nominal-study-collocated", "predicted, collocated"),
+    ("nominal-study-blend", "predicted, blend (w = 0.5)"),
+    ("nominal-study-servo", "predicted, servo (ω_w = 29 rad/s, ζ = 0.4)"),
+    ("study-literal", "study's K_T = 10, D_T = 0 in N m/rad"),
+    ("study-mm", "study's K_T = 10, D_T = 0 in N·mm/rad"),
+    ("collocated-wrist", "collocated servo placed by hand"),
+)
+
+
+def render_readings_predicted(front: dict) -> list[str]:
+    """A readings search's predicted/fitted table: the study's numbers under each reading it drew (only the
+    structure chosen), its gains in either unit, the servo placed by hand, each reading's best set on the
+    scoring grid, the search's own pick and the configured default; the columns that were measured."""
+    named = {r["id"]: r for r in front.get("predicted") or []}
+    robust = {r["id"]: r for r in front.get("robust") or []}
+    cols = [(pid, head, named[pid]) for pid, head in READING_COLUMNS if pid in named]
+    for name, s in (front.get("by_reading") or {}).items():
+        b = s.get("best")
+        if b:
+            row = robust.get(b["id"], b)  # measured in full by the robust stage (--per-reading), else as searched
+            cols.append((name, f"best of {name} (`{b['id']}`)", row))
+    chosen = front.get("chosen")
+    if chosen:
+        cols.append(("chosen", f"the rule's pick here (`{chosen['id']}`)", chosen))
+    if "configured" in named:
+        cols.append(("configured", "the configured default", named["configured"]))
+    if not cols:
+        return []
+    L = [
+        "**Predicted against fitted, per reading.**  As the front's table above, on the scoring grid measured in "
+        "full: *predicted, READING*: every parameter at its documented value with only eq 5.10's reading chosen "
+        "(one fitted parameter, the structure); the study's own gains read in either unit; the collocated "
+        "servo placed by hand; each reading's best set (the rule's first on the scoring grid; robustness where "
+        "the robust stage measured it); the search's own pick after the strict check; the configured default.\n",
+    ]
+    return L + _predicted_table(cols)
 
 
 def _strict_table(checked: list[dict]) -> list[str]:
@@ -300,6 +352,7 @@ def render_readings_search(front: dict, name: str = "front_readings") -> str:
         f"![the readings front]({name}/front.png)\n",
     ]
     L += render_readings(front.get("by_reading") or {})
+    L += render_readings_predicted(front)
     fails = front.get("inadmissible_first_failure") or {}
     if front.get("screened"):
         L.append(
