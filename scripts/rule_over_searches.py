@@ -31,7 +31,12 @@ def _claims(scores: dict, level: float) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("folders", nargs="*", default=list(SEARCHES), help="search folders (default: %(default)s)")
-    ap.add_argument("--top", type=int, default=8, help="rows printed (default %(default)s)")
+    ap.add_argument(
+        "--top",
+        type=int,
+        default=8,
+        help="rows printed (default %(default)s; the committed default's row is printed too)",
+    )
     ap.add_argument("--kind", default="study", help="controller: study (the rule's), predictive or any")
     ap.add_argument("--default", default="docs/report/front/front_summary.json", help="the committed front's summary")
     a = ap.parse_args(argv)
@@ -44,7 +49,9 @@ def main(argv=None) -> int:
     default_id = (json.loads(p.read_text()).get("chosen") or {}).get("id") if p.exists() else None
     print(f"{len(ranked)} admissible strict-checked sets over {len(a.folders)} searches, in the rule's order:")
     print(f"{'rank':>4}  {'set':<16} {'reading':<11} {'fitted':>6}  reproduced  partly+  strict total  search")
-    for i, r in enumerate(ranked[: a.top], 1):
+    for i, r in enumerate(ranked, 1):
+        if i > a.top and r["id"] != default_id:  # the committed default's row always shows, where it ranks
+            continue
         sc = r["strict"]["scores"]
         mark = "  <- the committed default" if r["id"] == default_id else ""
         print(
