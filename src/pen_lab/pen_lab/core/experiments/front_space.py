@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from pen_controller_node.core.controller import GAIN_SCALE  # the controller's one table of gain units
 from pen_lab.core.experiments.box import SearchDim
 from pen_lab.core.experiments.claims import CLAIMS
 from pen_lab.core.experiments.front_readings import (
@@ -341,7 +342,7 @@ def configured_candidate(cfg, cid: str = "configured") -> Candidate:
     """
     kind = cfg.controller.kind
     reading = reading_of_config(cfg) if kind == "study" else LITERAL
-    scale = 1e-3 if kind == "study" and cfg.controller.manipulation.gain_units == "N_mm_per_rad" else 1.0
+    scale = GAIN_SCALE[cfg.controller.manipulation.gain_units] if kind == "study" else 1.0
     gains = ("manipulation_stiffness", "manipulation_damping")
     values = {}
     for d in Candidate(cid, kind, {}, reading).dims():
@@ -391,7 +392,8 @@ def study_mm_candidate() -> Candidate:
     """The study's eq 5.10 gains read in N·mm/rad (``gain_units: N_mm_per_rad``): K_T = 10 N·mm/rad =
     0.01 N m/rad, D_T = 0, the rest nominal; sqrt(0.01 / (I_b + I_z,p)) = 20.1 rad/s is eq 6.6's
     resonance (docs/model.md, "A-readings")."""
-    return Candidate("study-mm", "study", {"manipulation_stiffness": 0.01, "manipulation_damping": 0.0})
+    si = study_literal_candidate().values  # the same numbers, scaled as the controller scales them
+    return Candidate("study-mm", "study", {k: v * GAIN_SCALE["N_mm_per_rad"] for k, v in si.items()})
 
 
 def predicted_candidates(readings=(LITERAL,)) -> list[Candidate]:
