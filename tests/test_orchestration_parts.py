@@ -6,13 +6,14 @@ from __future__ import annotations
 import os
 import signal
 import socket
+import subprocess
 import sys
 import time
 
 import pytest
 
 from pen_common.ros import graph
-from pen_hand.ros import barrier, domain, processes, watchdog
+from pen_hand.ros import barrier, domain, processes, stacks, watchdog
 from pen_hand.ros.run_failure import RunFailure
 
 
@@ -246,6 +247,66 @@ def test_a_node_stops_on_sigint_even_when_its_parent_ignores_it(tmp_path):
     t0 = time.monotonic()
     assert procs.stop() == {"sleeper": -signal.SIGINT}
     assert time.monotonic() - t0 < processes.STOP_GRACE_S
+
+
+STUCK = (
+    "import faulthandler, signal, threading, time\n"
+    "faulthandler.register(signal.SIGUSR1, all_threads=True)\n"  # as every node does (spin.py)
+    "signal.signal(signal.SIGINT, signal.SIG_IGN)\n"
+    "threading.Thread(target=time.sleep, args=(60,), daemon=True).start()\n"
+    "def stuck_in_teardown():\n"
+    "    print('up', flush=True)\n"
+    "    time.sleep(60)\n"
+    "stuck_in_teardown()\n"
+)
+
+
+def test_a_node_still_running_after_the_grace_is_killed_and_says_where_it_was(tmp_path):
+    said: list[str] = []
+    procs = processes.NodeProcesses(tmp_path, say=said.append)
+    procs.start("stuck", [sys.executable, "-c", STUCK], {})
+    deadline = time.monotonic() + 60
+    while "up" not in procs.log_path("stuck").read_text() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    t0 = time.monotonic()
+    assert procs.stop(grace=0.5) == {"stuck": -signal.SIGKILL}
+    assert time.monotonic() - t0 < 0.5 + 2 * stacks.DUMP_WAIT_S + 5.0  # the grace, the dump, the kill
+    killed = procs.killed["stuck"]
+    assert killed["why"] == "still running 0.5 s after SIGINT"
+    # every thread's stack is in its log, and the line names the main thread's innermost frames
+    threads = [t for t in killed["stacks"].splitlines() if t.startswith(("Thread 0x", "Current thread 0x"))]
+    assert len(threads) == 2 and "stuck_in_teardown" in killed["stacks"], killed["stacks"]
+    line = [t for t in said if t.startswith("pen-hand: stuck killed")][0]
+    assert "in stuck_in_teardown" in line and str(procs.log_path("stuck")) in line, line
+    assert "stuck_in_teardown" in procs.log_path("stuck").read_text()
+
+
+def test_a_process_without_the_dump_handler_is_not_sent_the_signal(tmp_path):
+    # SIGUSR1's default action ends a process: one still importing (no faulthandler yet) is not asked
+    p = subprocess.Popen(
+        [sys.executable, "-c", "import time; print('up', flush=True); time.sleep(30)"], stdout=subprocess.PIPE
+    )
+    try:
+        assert p.stdout.readline().strip() == b"up"
+        assert not stacks.catches(p.pid, stacks.DUMP_SIGNAL)
+        assert stacks.dump_stacks(p.pid, tmp_path / "none.log") == ""
+        assert p.poll() is None  # not ended by the signal: it was never sent
+    finally:
+        p.kill()
+        p.wait()
+    assert stacks.catches(os.getpid(), signal.SIGINT)  # Python's own KeyboardInterrupt handler
+
+
+def test_the_main_thread_is_the_last_block_of_a_dump():
+    dump = (
+        "Thread 0x1 (most recent call first):\n"
+        '  File "t.py", line 3 in worker\n\n'
+        "Current thread 0x2 (most recent call first):\n"
+        '  File "m.py", line 9 in inner\n'
+        '  File "m.py", line 2 in <module>\n'
+    )
+    assert stacks.innermost_frames(dump, n=1) == ['File "m.py", line 9 in inner']
+    assert stacks.innermost_frames("") == []
 
 
 # ---------------------------------------------------------------- barrier

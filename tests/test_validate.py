@@ -59,6 +59,19 @@ def test_refusals_are_counted_always_and_warned_at_most_once_a_second():
     assert r.total == 502
 
 
+def test_refusals_told_in_bulk_count_as_many_as_one_by_one():
+    # a known stranger's flood is counted by the taking thread and told in batches (identified.Skipped)
+    one, bulk = Rejections(), Rejections()
+    for i in range(300):
+        one.note("/t", "bad", "s", now_s=0.01 * i)
+    first = bulk.note("/t", "bad", "s", now_s=0.0, n=100)
+    assert first is not None and "99 more since the last warning" in first  # the batch's others, said
+    assert bulk.note("/t", "bad", "s", now_s=0.5, n=100) is None
+    later = bulk.note("/t", "bad", "s", now_s=1.2, n=100)
+    assert later is not None and "199 more since the last warning" in later
+    assert bulk.counts == one.counts == {"/t": 300}
+
+
 def test_the_per_topic_checks_accept_what_the_nodes_publish_and_refuse_the_rest():
     from geometry_msgs.msg import WrenchStamped
     from sensor_msgs.msg import JointState

@@ -38,7 +38,7 @@ def test_sighup_ends_a_run_like_ctrl_c_with_a_summary(graph_run_factory, budget,
     assert code == 128 + signal.SIGHUP, (code, run.output)
     s = json.loads((out / "summary.json").read_text())
     assert s["interrupted"] == "SIGHUP" and s["failure"]["node"] is None, s["failure"]
-    assert set(s["exit_codes"].values()) == {0}, s["exit_codes"]
+    assert set(s["exit_codes"].values()) == {0}, (s["exit_codes"], s.get("killed"))
     assert _bag_messages(out) == sum(s["message_counts"].values())
     assert not any(alive(p) for p in pids.values())
 

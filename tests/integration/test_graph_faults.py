@@ -104,6 +104,9 @@ def test_a_hung_node_is_detected_and_named(graph_run_factory, budget, tmp_path):
     assert "pen_estimator" in run.output
     s = json.loads((out / "summary.json").read_text())
     assert s["failure"]["node"] == "pen_estimator" and s["failure"]["kind"] == "hung"
+    # killed as hung; a stopped process cannot write its stacks, and says so
+    assert s["killed"] == {"pen_estimator": {"why": "stopped answering", "main_thread": []}}, s["killed"]
+    assert "pen-hand: pen_estimator killed (stopped answering); it wrote no stack" in run.output, run.output
     assert elapsed < budget.bound(10.0), (elapsed, budget)
     _bag_is_readable(out)
     assert not any(alive(pid) for pid in pids.values())
@@ -121,7 +124,7 @@ def test_ctrl_c_stops_everything_with_exit_130(graph_run_factory, budget, tmp_pa
     assert time.monotonic() - t_int < budget.bound(10.0), budget
     s = json.loads((out / "summary.json").read_text())
     assert s["interrupted"] == "SIGINT" and s["failure"]["node"] is None
-    assert set(s["exit_codes"].values()) == {0}, s["exit_codes"]  # every node stopped cleanly
+    assert set(s["exit_codes"].values()) == {0}, (s["exit_codes"], s.get("killed"))  # every node stopped cleanly
     assert _bag_is_readable(out) == sum(s["message_counts"].values())
     assert not any(alive(pid) for pid in pids.values())
 

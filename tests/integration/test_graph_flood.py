@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -36,9 +37,10 @@ FLOODED = ("/joint_states", "/clock")
 PROCESSES = 3
 
 
-def flood_process(domain: int, stop, sent) -> None:
-    """One stranger participant publishing valid-looking messages on :data:`FLOODED` as fast as it can, from a
-    thread per topic, until ``stop`` or :data:`MAX_SENT` per topic; ``sent[i]``: the messages sent per topic."""
+def flood_process(domain: int, ready, go, stop, sent) -> None:
+    """One stranger participant: its publishers on :data:`FLOODED` made, it says ``ready`` and waits for ``go``,
+    then publishes valid-looking messages as fast as it can, from a thread per topic, until ``stop`` or
+    :data:`MAX_SENT` per topic; ``sent[i]``: the messages sent per topic."""
     import rclpy
     from rclpy.context import Context
     from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -53,10 +55,12 @@ def flood_process(domain: int, stop, sent) -> None:
     qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
     joint = JointState(name=list(JOINT_NAMES), position=[0.0] * 3, velocity=[0.0] * 3, effort=[0.0] * 3)
     messages = {"/joint_states": (JointState, joint), "/clock": (Clock, Clock())}
+    pubs = [node.create_publisher(messages[t][0], t, qos) for t in FLOODED]
+    ready.set()
 
     def run(i: int, topic: str) -> None:
-        pub = node.create_publisher(messages[topic][0], topic, qos)
-        msg = messages[topic][1]
+        pub, msg = pubs[i], messages[topic][1]
+        go.wait()
         while not stop.is_set() and sent[i] < MAX_SENT:
             if pub.get_subscription_count() == 0:  # not matched yet: nothing to flood
                 stop.wait(0.01)
@@ -74,17 +78,30 @@ def flood_process(domain: int, stop, sent) -> None:
 
 
 class Flood:
-    """:data:`PROCESSES` flooding processes (:func:`flood_process`), started at once, stopped by :meth:`close`."""
+    """:data:`PROCESSES` flooding processes (:func:`flood_process`) on ``domain``: started at once, flooding
+    from :meth:`start` (once :meth:`wait_ready`), stopped by :meth:`close`."""
 
     def __init__(self, domain: int):
         import multiprocessing as mp
 
         ctx = mp.get_context("spawn")  # a fresh rclpy in each (no fork of this process's DDS threads)
-        self.stop = ctx.Event()
+        self.stop, self.go = ctx.Event(), ctx.Event()
+        self.ready = [ctx.Event() for _ in range(PROCESSES)]
         self.counts = [ctx.Array("q", len(FLOODED)) for _ in range(PROCESSES)]
-        self.procs = [ctx.Process(target=flood_process, args=(domain, self.stop, c), daemon=True) for c in self.counts]
+        self.procs = [
+            ctx.Process(target=flood_process, args=(domain, r, self.go, self.stop, c), daemon=True)
+            for r, c in zip(self.ready, self.counts)
+        ]
         for p in self.procs:
             p.start()
+
+    def wait_ready(self, timeout: float) -> None:
+        deadline = time.monotonic() + timeout
+        for r in self.ready:
+            assert r.wait(max(0.0, deadline - time.monotonic())), f"a flooding process was not up in {timeout:g} s"
+
+    def start(self) -> None:
+        self.go.set()
 
     @property
     def sent(self) -> dict[str, int]:
@@ -92,6 +109,7 @@ class Flood:
 
     def close(self) -> None:
         self.stop.set()
+        self.go.set()
         for p in self.procs:
             p.join(timeout=10.0)
             if p.is_alive():
@@ -102,13 +120,22 @@ class Flood:
 def test_a_flood_from_a_stranger_does_not_displace_the_run_s_own_messages(graph_run_factory, budget, tmp_path):
     from pen_hand.core import inprocess
     from pen_hand.ros import bag
+    from pen_hand.ros.domain import reserve_domain_id
 
     out = tmp_path / "flooded"
-    # the flood is on the domain once the graph is up: allowed (a stranger at start-up makes pen_sim refuse)
-    run = graph_run_factory("--duration", str(DURATION), "--out", str(out), env={"PEN_HAND_ALLOW_FOREIGN": "1"})
-    domain = run.domain_id(timeout=budget.connect())
+    with reserve_domain_id() as free:  # released: the run, forced onto it, takes its lock
+        domain = free.domain
+    # the flooders are on the domain, matched, before the graph starts: allowed (a stranger at start-up makes
+    # pen_sim refuse); they flood from the first step on (once they started at the run's start and were still
+    # starting when a fast run ended: the recorder heard 3 of their messages)
     flood = Flood(domain)
     try:
+        flood.wait_ready(timeout=budget.connect())
+        env = {"PEN_HAND_DOMAIN_ID": str(domain), "PEN_HAND_ALLOW_FOREIGN": "1"}
+        run = graph_run_factory("--duration", str(DURATION), "--out", str(out), env=env)
+        assert run.domain_id(timeout=budget.connect()) == domain
+        run.wait_for("graph connected", timeout=budget.connect())
+        flood.start()
         code = run.wait(timeout=budget.run(DURATION))
     finally:
         flood.close()

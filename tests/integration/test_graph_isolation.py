@@ -241,7 +241,7 @@ def test_a_peer_in_another_namespace_reaches_the_graph_only_after_the_opt_in(
     assert "/intruder" not in s["foreign_nodes"], s["foreign_nodes"]
     assert s["network"]["mode"] == "localhost" and s["network"]["profile"].endswith("fastdds_profile.xml")
     assert s["interrupted"] == "SIGINT" and s["failure"]["node"] is None, s["failure"]
-    assert set(s["exit_codes"].values()) == {0}, s["exit_codes"]  # every node stopped cleanly
+    assert set(s["exit_codes"].values()) == {0}, (s["exit_codes"], s.get("killed"))  # every node stopped cleanly
     assert not any(alive(pid) for pid in pids[1:])
     print(f"\nUDP binds: subnet {opened}\nlocalhost {binds}\npeer found the opened graph after {t_found:.2f} s")
 

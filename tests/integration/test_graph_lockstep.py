@@ -36,7 +36,8 @@ def test_run_succeeds_and_leaves_a_run_folder(lockstep):
         assert (out / name).exists(), name
     s = lockstep["summary"]
     assert s["failure"] is None and s["run_complete"]
-    assert set(s["exit_codes"].values()) == {0}, s["exit_codes"]
+    assert set(s["exit_codes"].values()) == {0}, (s["exit_codes"], s.get("killed"))
+    assert s["killed"] == {}, s["killed"]
     assert not any(alive(pid) for pid in lockstep["run"].pids().values())
 
 

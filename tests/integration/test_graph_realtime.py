@@ -166,9 +166,17 @@ def test_realtime_run_is_paced_by_the_wall_clock(realtime):
     n = s["samples"]
     assert n == int(round(realtime["duration"] / 0.01)) or s["pen_lost"], s
     assert s["message_counts"]["/clock"] == s["message_counts"]["/joint_states"] == n
-    # real time: the wall time of the run is its simulated time (lockstep is ~3x faster)
+    # real time: pen_sim publishes its samples at the wall clock's pace (lockstep is ~3x faster), read
+    # from its own timing log.  Not from the summary's wall_s, which ends at the last command the recorder
+    # heard: a controller catching up after the stall adds its lag to that, and a run that lost the pen a
+    # second in (seen in CI, 2026-12-23: 1.23 s for 0.90 s simulated) is all lag and no pace
+    rows = json.loads((realtime["out"] / "logs" / "pen_sim.timing.json").read_text())["rows"]
+    out_ns = [marks["out"] for _, marks in rows if "out" in marks]
+    assert len(out_ns) == n, (len(out_ns), n)
     simulated = (n - 1) * 0.01
-    assert 0.95 * simulated < s["wall_s"] < 1.3 * simulated, (s["wall_s"], simulated)
+    paced = (max(out_ns) - min(out_ns)) * 1e-9
+    assert 0.95 * simulated < paced < 1.3 * simulated, (paced, simulated)
+    assert s["wall_s"] >= 0.95 * simulated, (s["wall_s"], simulated)
 
 
 def test_a_stalled_controller_is_not_waited_for_its_last_command_is_held(realtime):

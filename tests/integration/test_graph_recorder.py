@@ -55,7 +55,8 @@ def test_a_recorder_stopped_longer_than_the_history_drops_counts_and_the_run_sti
     s = json.loads((out / "summary.json").read_text())
     report = json.loads((out / "logs" / f"{graph.SIM}.outcome.json").read_text())  # pen_sim's own
     assert s["failure"] is None and s["run_complete"], s["failure"]
-    assert s["exit_codes"] == {**{n: 0 for n in graph.NODES}, graph.RECORDER: 0}, s["exit_codes"]
+    assert s["exit_codes"] == {**{n: 0 for n in graph.NODES}, graph.RECORDER: 0}, (s["exit_codes"], s["killed"])
+    assert s["killed"] == {}
     # the outcome is pen_sim's
     assert s["samples_simulated"] == report["samples"]
     for key in ("pen_lost", "t_lost", "lost_reason", "fault"):

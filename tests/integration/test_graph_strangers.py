@@ -177,7 +177,10 @@ def test_a_stranger_on_the_domain_at_start_up_makes_pen_sim_refuse_to_step(graph
         f == "/stranger" or f.startswith("[unnamed participant ") for f in s["foreign_at_start"]
     ), s["foreign_at_start"]
     assert "refused to step" in run.output
-    assert set(s["exit_codes"].values()) == {0}, s["exit_codes"]  # every node ended by itself, none killed
+    assert set(s["exit_codes"].values()) == {0}, (
+        s["exit_codes"],
+        s.get("killed"),
+    )  # every node ended by itself, none killed
     assert wall < budget.run(0.0)
 
 
@@ -198,7 +201,7 @@ def test_two_pen_controllers_at_start_up_make_pen_sim_refuse_to_step(graph_run_f
     if s["samples"] == 0:
         assert code == 1, run.output
         assert s["fault"].startswith("refused to step: 2 nodes named /pen_controller publish the commands"), s
-        assert set(s["exit_codes"].values()) == {0}, s["exit_codes"]
+        assert set(s["exit_codes"].values()) == {0}, (s["exit_codes"], s.get("killed"))
     else:
         # DDS told the impostor's name only after pen_sim pinned the run's controller (a busy machine):
         # then it is never obeyed, and reported

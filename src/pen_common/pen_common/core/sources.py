@@ -233,13 +233,13 @@ class Senders:
         part = participant_of(gid)
         return f"{self.names.get(part) or '[not named by the graph]'} (participant {part})"
 
-    def count_foreign(self, topic: str, gid: str) -> str:
-        """Count one ignored message of ``topic`` from ``gid``; returns the sender as counted."""
+    def count_foreign(self, topic: str, gid: str, n: int = 1) -> str:
+        """Count ``n`` ignored messages of ``topic`` from ``gid``; returns the sender as counted."""
         counts = self.foreign.setdefault(topic, Counter())
         who = self.describe(gid)
         if who not in counts and len(counts) >= MAX_SENDERS:
             who = OTHER_SENDERS
-        counts[who] += 1
+        counts[who] += n
         return who
 
     def foreign_counts(self) -> dict[str, dict[str, int]]:

@@ -131,15 +131,16 @@ class Rejections:
     _warned_at: dict[str, float] = field(default_factory=dict)
     _unlogged: dict[str, int] = field(default_factory=dict)
 
-    def note(self, topic: str, reason: str, publisher: str, now_s: float) -> str | None:
-        self.counts[topic] = self.counts.get(topic, 0) + 1
+    def note(self, topic: str, reason: str, publisher: str, now_s: float, n: int = 1) -> str | None:
+        """Count ``n`` refusals of ``topic`` (one reason, one publisher); the warning to log now, or None."""
+        self.counts[topic] = self.counts.get(topic, 0) + n
         self.last[topic] = {"reason": reason, "publisher": publisher}
         t = self._warned_at.get(topic)
         if t is not None and now_s - t < self.warn_every_s:
-            self._unlogged[topic] = self._unlogged.get(topic, 0) + 1
+            self._unlogged[topic] = self._unlogged.get(topic, 0) + n
             return None
         self._warned_at[topic] = now_s
-        quiet = self._unlogged.pop(topic, 0)
+        quiet = self._unlogged.pop(topic, 0) + n - 1
         more = f" ({quiet} more since the last warning)" if quiet else ""
         src = f" from {publisher}" if publisher else ""
         return f"{topic}: message{src} refused: {reason}{more}"

@@ -32,6 +32,7 @@ import collections
 import contextlib
 import ctypes
 import threading
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -41,7 +42,7 @@ from rclpy.type_support import check_for_type_support
 
 from pen_common.ros import cdr_decode
 
-__all__ = ["IdentifiedSubscription", "IdentifiedTaker", "gid_hex", "sequence_gaps", "PARTICIPANT_HEX"]
+__all__ = ["IdentifiedSubscription", "IdentifiedTaker", "Skipped", "gid_hex", "sequence_gaps", "PARTICIPANT_HEX"]
 
 #: RMW_GID_STORAGE_SIZE of ROS 2 Jazzy's rmw (24 before Iron)
 GID_BYTES = 16
@@ -61,6 +62,13 @@ PARTICIPANT_HEX = 24
 UNSUPPORTED_SEQUENCE = (1 << 64) - 1
 #: publishers per subscription whose sequence numbers are followed (:attr:`_Entry.sequence`); more are not
 SEQUENCE_SENDERS = 64
+#: a known stranger's samples are counted by the taking thread and told to the node at most this often [s]
+SKIPPED_TELL_EVERY_S = 0.05
+
+
+class Skipped(int):
+    """What the callback gets instead of a message for a known stranger's samples (:attr:`_Entry.skip`): how
+    many were taken and dropped undecoded since the last time it was told (an ``int``)."""
 
 
 def gid_hex(gid) -> str:
@@ -130,7 +138,18 @@ def _libs():
 class _Entry:
     """One subscription of an :class:`IdentifiedTaker`."""
 
-    __slots__ = ("handle", "msg_type", "decode", "topic", "callback", "on_error", "raw", "skip", "sequence")
+    __slots__ = (
+        "handle",
+        "msg_type",
+        "decode",
+        "topic",
+        "callback",
+        "on_error",
+        "raw",
+        "skip",
+        "sequence",
+        "skipped",
+    )
 
     def __init__(self, handle, msg_type, topic, callback, on_error, raw):
         self.handle = handle
@@ -143,6 +162,8 @@ class _Entry:
         self.raw = raw
         #: participants (GUID prefix, hex) whose samples are counted but never decoded (strangers)
         self.skip: set[str] = set()
+        #: per publisher GID: samples of a skipped participant taken and not yet told (written by the thread)
+        self.skipped: dict[str, int] = {}
         #: per publisher GID (hex): [first, highest] publication sequence number taken and the samples taken
         #: (written by the taking thread only; :func:`sequence_gaps` reads it)
         self.sequence: dict[str, list[int]] = {}
@@ -158,8 +179,9 @@ class IdentifiedTaker:
     :meth:`subscribe` adds one (``callback(msg, gid)`` on the node's executor, in the order the
     samples were received across every subscription of the taker: rmw's ``received_timestamp``);
     ``raw=True`` hands over the CDR bytes undecoded (the recorder).  A sample from a participant in
-    the subscription's ``skip`` set (a stranger already known) is not decoded: the callback gets
-    ``None`` and the GID, so a flood costs a take and a count, not a deserialisation.
+    the subscription's ``skip`` set (a stranger already known) is not decoded nor queued: the thread
+    counts it, and every :data:`SKIPPED_TELL_EVERY_S` the callback gets a :class:`Skipped` count and
+    the GID, so a flood costs a take and a count, not a deserialisation and a callback.
     """
 
     def __init__(self, node) -> None:
@@ -211,6 +233,7 @@ class IdentifiedTaker:
         # lives, not entered and left per wake-up and per take: a destroy meanwhile is deferred until the
         # thread lets go, as it was per call
         in_use = contextlib.ExitStack()
+        told = time.monotonic()
         try:
             while not self._stop.is_set():
                 entries = self._entries
@@ -245,14 +268,17 @@ class IdentifiedTaker:
                 if batch:
                     batch.sort(key=lambda item: item[0])  # in the order received, across the topics
                     self._queue.extend(item[1:] for item in batch)
+                now = time.monotonic()
+                if now - told >= SKIPPED_TELL_EVERY_S:
+                    told = now
+                    self._tell_skipped(entries)
                 if batch or self._errors or self._queue:  # (a queue left: taken before the node was spun)
                     executor = self._node.executor
-                    if executor is None:  # not spun yet: the samples wait in the queue
-                        continue
-                    try:
-                        executor.create_task(self._deliver)
-                    except Exception:  # the executor is shutting down
-                        break
+                    if executor is not None:  # else not spun yet: the samples wait in the queue
+                        try:
+                            executor.create_task(self._deliver)
+                        except Exception:  # the executor is shutting down
+                            break
                 if len(self._queue) >= QUEUE_MAX:
                     # the executor is behind (a flood): leave the rest to DDS's own history (keep_last)
                     self._stop.wait(QUEUE_FULL_PAUSE_S)
@@ -263,14 +289,18 @@ class IdentifiedTaker:
                 wait_set.destroy_when_not_in_use()
 
     def _take_all(self, rcl, e: _Entry, buf, info, refs: tuple, batch: list) -> None:
-        """Take every sample waiting on ``e`` (at most up to a full queue) into ``batch``.
+        """Take every sample waiting on ``e`` (at most up to a full queue, and :data:`QUEUE_MAX` takes) into
+        ``batch``.
 
         ``e.handle`` is in use (the thread holds it while ``e`` is in its wait set); ``refs``:
-        ``byref(buf), byref(info)``."""
+        ``byref(buf), byref(info)``.  The bound on takes hands what was taken over and lets the other
+        subscriptions be taken from while a stranger floods this one faster than it is emptied."""
         take = rcl.rcl_take_serialized_message
         pointer = e.handle.pointer
         buf_ref, info_ref = refs
-        while not self._stop.is_set() and len(self._queue) + len(batch) < QUEUE_MAX:
+        for _ in range(QUEUE_MAX):
+            if self._stop.is_set() or len(self._queue) + len(batch) >= QUEUE_MAX:
+                return
             ret = take(pointer, buf_ref, info_ref, None)
             if ret == RCL_RET_SUBSCRIPTION_TAKE_FAILED:
                 return
@@ -284,7 +314,9 @@ class IdentifiedTaker:
                 self._errors.append((e, f"a sample of {buf.buffer_length} bytes (more than {MAX_SAMPLE_BYTES})"))
                 continue
             if gid[:PARTICIPANT_HEX] in e.skip:
-                batch.append((info.received_timestamp, e, None, gid))
+                # counted here, told in bulk (_tell_skipped): a flood neither fills the queue nor costs the
+                # node's thread a callback per sample, so the taking outruns the flooders
+                e.skipped[gid] = e.skipped.get(gid, 0) + 1
                 continue
             data = ctypes.string_at(buf.buffer, buf.buffer_length)
             if e.raw:
@@ -296,6 +328,13 @@ class IdentifiedTaker:
                 self._errors.append((e, f"undecodable sample from publisher {gid}: {exc}"))
                 continue
             batch.append((info.received_timestamp, e, msg, gid))
+
+    def _tell_skipped(self, entries) -> None:
+        """Queue the known strangers' counts taken since the last call (one :class:`Skipped` per publisher)."""
+        for e in entries:
+            if e.skipped:
+                counts, e.skipped = e.skipped, {}
+                self._queue.extend((e, Skipped(n), gid) for gid, n in counts.items())
 
     # ----------------------------------------------------- the node's thread
     def _deliver(self) -> None:

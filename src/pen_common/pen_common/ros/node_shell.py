@@ -354,13 +354,14 @@ class ShellNode(Node):
             names.append(f"/{name} (gid {gid})" + ("" if name in expected else " [not in the topic table]"))
         return "publisher(s) " + ", ".join(sorted(set(names))) if names else "an unknown publisher"
 
-    def refuse(self, topic: str, reason: str, publisher: str = "") -> None:
-        """Count a refused message of ``topic``; warn (and report on /diagnostics) at most once a second per topic.
+    def refuse(self, topic: str, reason: str, publisher: str = "", n: int = 1) -> None:
+        """Count ``n`` refused messages of ``topic``; warn (and report on /diagnostics) at most once a second per
+        topic.
 
         ``publisher``: who sent it, when the node knows (a GID-identified subscription); else the
         topic's publishers are named."""
         now = self.get_clock().now().nanoseconds
-        text = self.rejections.note(topic, reason, publisher, steady_clock().now().nanoseconds * 1e-9)
+        text = self.rejections.note(topic, reason, publisher, steady_clock().now().nanoseconds * 1e-9, n)
         if text is None:
             return
         who = f"publisher {publisher}" if publisher else self.publishers_of(topic)

@@ -23,7 +23,7 @@ from typing import Any
 
 from pen_common.core.sources import MAX_SENDERS, Publisher, Senders, participant_of
 from pen_common.ros import graph
-from pen_common.ros.identified import IdentifiedTaker, gid_hex, sequence_gaps
+from pen_common.ros.identified import IdentifiedTaker, Skipped, gid_hex, sequence_gaps
 
 __all__ = ["SenderGate", "publishers_on", "HOLD_PER_SENDER", "UNKNOWN"]
 
@@ -59,10 +59,10 @@ class SenderGate:
     node : rclpy Node
         The node (its executor delivers the messages, its graph names the senders).
     refuse : callable
-        ``refuse(topic, reason, sender)``: report a refused message (the node's rate-limited warning).
+        ``refuse(topic, reason, sender, n)``: report ``n`` refused messages (the node's rate-limited warning).
     """
 
-    def __init__(self, node, refuse: Callable[[str, str, str], None]) -> None:
+    def __init__(self, node, refuse: Callable[..., None]) -> None:
         self.node = node
         self.refuse = refuse
         self.senders = Senders({"/" + n for n in (*graph.NODES, graph.RECORDER)})
@@ -129,13 +129,15 @@ class SenderGate:
             self._foreign(topic, entry, gid, msg, foreign)
 
     def _foreign(self, topic: str, entry, gid: str, msg, hear) -> None:
-        who = self.senders.count_foreign(topic, gid)
+        # a Skipped: that many samples of a stranger already known, counted by the taking thread
+        n = int(msg) if isinstance(msg, Skipped) else 1
+        who = self.senders.count_foreign(topic, gid, n)
         if hear is not None:
             hear(msg, gid)
             return
         entry.skip.add(participant_of(gid))  # never decoded again
         expected = ", ".join(sorted(self.expected[topic]))
-        self.refuse(topic, f"not from the run's {expected}: ignored", who)
+        self.refuse(topic, f"not from the run's {expected}: ignored", who, n)
 
     def _hold(self, gid: str, item: tuple) -> None:
         queue = self.held.get(gid)

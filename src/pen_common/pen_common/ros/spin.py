@@ -6,6 +6,7 @@ recorder use :func:`make_executor` too.
 
 from __future__ import annotations
 
+import faulthandler
 import gc
 import os
 import signal
@@ -153,6 +154,9 @@ def spin(
 
     for s in (signal.SIGINT, signal.SIGTERM):
         signal.signal(s, on_signal)
+    # SIGUSR1: every thread's stack to stderr (the node's log), even when stuck: the orchestrator asks
+    # before it kills a node (pen_hand.ros.stacks)
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     try:
         fd = barrier_fd()
         jit_warmup.warm_up(node_label(argv, name), warm_up, barrier_fd=fd)

@@ -41,6 +41,7 @@ from tqdm import tqdm
 
 from pen_common.core.params import Config
 from pen_common.ros import graph
+from pen_hand.ros import stacks
 from pen_hand.ros.barrier import STARTUP_TIMEOUT_S, StartBarrier, limit_hint, startup_timeout_s
 from pen_hand.ros.domain import PROFILES_ENV, write_loopback_profile
 from pen_hand.ros.processes import STOP_GRACE_S, NodeProcesses, node_command, recorder_command, scheduling_policy
@@ -127,6 +128,13 @@ class Graph:
     def exit_codes(self) -> dict[str, int | None]:
         """Exit code per node (and the recorder's), once stopped."""
         return {**self.processes.exit_codes, **self.recorder_process.exit_codes}
+
+    @property
+    def killed(self) -> dict[str, dict]:
+        """The processes SIGKILLed at stop: why, and their main thread's innermost frames then
+        (:mod:`pen_hand.ros.stacks`; every thread's stack is in the node's log)."""
+        both = {**self.processes.killed, **self.recorder_process.killed}
+        return {n: {"why": k["why"], "main_thread": stacks.innermost_frames(k["stacks"])} for n, k in both.items()}
 
     def __enter__(self) -> Graph:
         return self

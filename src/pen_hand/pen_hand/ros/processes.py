@@ -6,7 +6,8 @@ Each node runs as ``python -m <module> --ros-args --params-file <config>`` in
 its own session, its output in ``logs/<node>.log``, and dies with the
 orchestrator however the orchestrator ends (``PR_SET_PDEATHSIG``).  Stopping
 is SIGINT to every process group, then SIGKILL after :data:`STOP_GRACE_S`
-(a hung node is SIGKILLed at once: it may not be able to handle a signal).
+(a hung node is SIGKILLed at once: it may not be able to handle a signal);
+before a kill the node is asked where its threads are (:mod:`pen_hand.ros.stacks`).
 Once all have ended, the Fast DDS shared-memory files of the ones that died
 without removing them are removed (:mod:`pen_hand.ros.shm`: only files whose
 lock a node of this run held, and only once no live process holds it).
@@ -24,7 +25,7 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 
 from pen_common.ros import graph
-from pen_hand.ros import proc_stat, shm
+from pen_hand.ros import proc_stat, shm, stacks
 from pen_hand.ros.run_failure import RunFailure
 
 __all__ = [
@@ -256,6 +257,8 @@ class NodeProcesses:
         #: the shared-memory files removed after the run (those its dead nodes left)
         self.shm_removed: list[str] = []
         self._stopped_since: dict[str, float] = {}
+        #: the nodes SIGKILLed at stop: why, and the stacks they dumped first (:mod:`pen_hand.ros.stacks`)
+        self.killed: dict[str, dict[str, str]] = {}
 
     def log_path(self, node: str) -> Path:
         """Where the output of ``node`` goes."""
@@ -352,6 +355,20 @@ class NodeProcesses:
         p = self.procs.get(node)
         return p is not None and p.poll() == 0
 
+    def _kill(self, node: str, p: subprocess.Popen, why: str) -> None:
+        """SIGKILL ``node``'s process group, having asked it where its threads were (:mod:`pen_hand.ros.stacks`):
+        said in one line, the dump kept in :attr:`killed`."""
+        dump = stacks.dump_stacks(p.pid, self.log_path(node)) if p.poll() is None else ""
+        try:
+            os.killpg(p.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        p.wait()
+        frames = stacks.innermost_frames(dump)
+        self.killed[node] = {"why": why, "stacks": dump}
+        where = "; its main thread in: " + " <- ".join(frames) if frames else "; it wrote no stack (stopped?)"
+        self.say(f"pen-hand: {node} killed ({why}){where} (every thread: {self.log_path(node)})")
+
     def stop(self, hung: str | None = None, grace: float = STOP_GRACE_S) -> dict[str, int | None]:
         """Stop every process and close the logs.
 
@@ -370,8 +387,11 @@ class NodeProcesses:
         self.note_shm()
         for node, p in self.procs.items():
             if p.poll() is None:
+                if node == hung:
+                    self._kill(node, p, "stopped answering")
+                    continue
                 try:
-                    os.killpg(p.pid, signal.SIGKILL if node == hung else signal.SIGINT)
+                    os.killpg(p.pid, signal.SIGINT)
                 except ProcessLookupError:
                     pass
         deadline = time.monotonic() + grace
@@ -379,11 +399,7 @@ class NodeProcesses:
             try:
                 p.wait(timeout=max(0.0, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
-                try:
-                    os.killpg(p.pid, signal.SIGKILL)
-                except ProcessLookupError:
-                    pass
-                p.wait()
+                self._kill(node, p, f"still running {grace:g} s after SIGINT")
             self.exit_codes[node] = p.returncode
         for log in self.logs.values():
             log.close()

@@ -128,6 +128,7 @@ def report_run(g: Graph, ended: Ended, run: PreparedRun, cfg: Config, options: R
     summary["foreign_nodes"] = sorted(set(g.foreign_nodes) | set(g.recorder.strangers if g.recorder else []))
     summary["network"] = network_record(run.network, run.profile, g.processes.shm_removed)
     summary["scheduling"] = {"rt_priority": options.priority, "nodes": g.scheduling}
+    summary["killed"] = g.killed  # {} when every process ended by itself
     run.mark("summarised")
     summary["timing"] = {"at_unix_s": dict(run.marks), "steps_s": step_durations(run.marks)}
     unwritten = try_write_summary(folder, summary)
