@@ -81,16 +81,35 @@ def main(argv=None) -> int:
             )
     results = Path(ap.parse_args(argv).summary).with_name("results.jsonl.gz")
     if results.exists():
-        servo_table(results)
-        servo_map(results)
+        rows = servo_rows(results)
+        servo_table(rows)
+        servo_map(rows)
     return 0
 
 
-def servo_table(path: Path) -> None:
-    """The collocated reading's sets as wrist servos: bandwidth ω_w = sqrt(K_T / J) and damping ratio
-    ζ = D_T / (2 J ω_w) on each set's own J (scripts/wrist_servo_map.py), in bands of ω_w."""
+def servo_rows(path: Path) -> list[dict]:
+    """The scored sets of the collocated and servo readings in a ``results.jsonl.gz``, read once (a line that
+    names neither reading is not decoded: two thirds of the readings search)."""
     import gzip
 
+    rows = []
+    with gzip.open(path, "rt") as fh:
+        for line in fh:
+            if '"collocated"' not in line and '"servo"' not in line:
+                continue
+            r = json.loads(line)
+            if r.get("reading") in ("collocated", "servo") and "scores" in r:
+                rows.append(r)
+    return rows
+
+
+#: the parameters the servo's inertia J reads (wrist_servo.servo_inertia), by how their names end
+J_KEYS = ("base.inertia", "finger.inertia", "finger.mass", "pen.inertia", "initial.finger_upper")
+
+
+def servo_table(rows: list[dict]) -> None:
+    """The collocated reading's sets as wrist servos: bandwidth ω_w = sqrt(K_T / J) and damping ratio
+    ζ = D_T / (2 J ω_w) on each set's own J (scripts/wrist_servo_map.py), in bands of ω_w."""
     from pen_common.core.params import load_config
     from pen_lab.core.experiments.front_space import Candidate
     from pen_lab.core.experiments.wrist_servo import servo_inertia
@@ -98,22 +117,33 @@ def servo_table(path: Path) -> None:
     base = load_config()
     edges = (0.0, 10.0, 20.0, 25.0, 31.0, math.inf)
     bands: dict = {}
-    with gzip.open(path, "rt") as fh:
-        for line in fh:
-            r = json.loads(line)
-            if r.get("reading") != "collocated" or "scores" not in r:
-                continue
-            cfg = base.with_overrides(Candidate.from_dict(r).overrides())
-            j, m = servo_inertia(cfg), cfg.controller.manipulation
-            w = math.sqrt(m.stiffness / j)
-            z = m.damping / (2.0 * j * w)
-            i = next(k for k in range(len(edges) - 1) if edges[k] <= w < edges[k + 1])
-            b = bands.setdefault(i, {"n": 0, "held": 0, "z": [], "hits": {k: 0 for k in CLAIMS}})
-            b["n"] += 1
-            b["held"] += r.get("rejected_at") is None
-            b["z"].append(z)
-            for k in CLAIMS:
-                b["hits"][k] += (r["scores"].get(k) or 0.0) >= 0.75
+    inertia_of: dict = {}  # J per set of the overrides it reads: a whole configuration per set took 2-3 ms
+    for r in rows:
+        if r.get("reading") != "collocated":
+            continue
+        over = Candidate.from_dict(r).overrides()
+        if over.get("pen_controller.manipulation.gain_units", "N_m_per_rad") != "N_m_per_rad":
+            m = base.with_overrides(over).controller.manipulation  # gains not in SI: as the controller reads them
+            k_t, d_t = m.stiffness, m.damping
+        else:
+            k_t = float(over.get("pen_controller.manipulation.stiffness", base.controller.manipulation.stiffness))
+            d_t = float(over.get("pen_controller.manipulation.damping", base.controller.manipulation.damping))
+        key = tuple(sorted((k, v) for k, v in over.items() if k.endswith(J_KEYS)))
+        if [k for k, _ in key] == ["base.inertia"]:  # the readings search fits I_b alone of these
+            j = servo_inertia(base, base_inertia=float(key[0][1]))
+        else:
+            if key not in inertia_of:
+                inertia_of[key] = servo_inertia(base.with_overrides(dict(key)))
+            j = inertia_of[key]
+        w = math.sqrt(k_t / j)
+        z = d_t / (2.0 * j * w)
+        i = next(k for k in range(len(edges) - 1) if edges[k] <= w < edges[k + 1])
+        b = bands.setdefault(i, {"n": 0, "held": 0, "z": [], "hits": {k: 0 for k in CLAIMS}})
+        b["n"] += 1
+        b["held"] += r.get("rejected_at") is None
+        b["z"].append(z)
+        for k in CLAIMS:
+            b["hits"][k] += (r["scores"].get(k) or 0.0) >= 0.75
     if not bands:
         return
     print()
@@ -130,18 +160,11 @@ def servo_table(path: Path) -> None:
         )
 
 
-def servo_map(path: Path) -> None:
+def servo_map(rows: list[dict]) -> None:
     """The servo reading's sets (drawn in ω_w, ζ: ``--readings servo``) on a map of (ω_w, ζ): per cell,
     the sets with (c) and (d) both >= 0.75 / those held through 4-25 rad/s / all; then the sets with the
     most claims reproduced (>= 0.75) together.  Prints nothing for a search without servo sets."""
-    import gzip
-
-    rows = []
-    with gzip.open(path, "rt") as fh:
-        for line in fh:
-            r = json.loads(line)
-            if r.get("reading") == "servo" and "scores" in r:
-                rows.append(r)
+    rows = [r for r in rows if r.get("reading") == "servo"]
     if not rows:
         return
     w_edges = (10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 45.0, 60.0)

@@ -10,11 +10,15 @@ from __future__ import annotations
 __all__ = ["servo_inertia", "servo_overrides", "servo_gain"]
 
 
-def servo_inertia(cfg) -> float:
-    """J = I_b + 2 (I_f + m_f r0²) + I_z,p: base, fingers (at the initial grasp r0) and pen about the wrist axis [kg m²]."""
+def servo_inertia(cfg, base_inertia: float | None = None) -> float:
+    """J = I_b + 2 (I_f + m_f r0²) + I_z,p: base, fingers (at the initial grasp r0) and pen about the wrist axis [kg m²].
+
+    ``base_inertia``: I_b instead of the configuration's (a set that fits only I_b, without a configuration of its own).
+    """
     world = cfg.world
     r0 = cfg.sim.initial.finger_upper
-    return world.base.inertia + 2.0 * (world.finger.inertia + world.finger.mass * r0 * r0) + world.pen.inertia
+    i_b = world.base.inertia if base_inertia is None else base_inertia
+    return i_b + 2.0 * (world.finger.inertia + world.finger.mass * r0 * r0) + world.pen.inertia
 
 
 def servo_overrides(cfg, omega_w: float, zeta: float) -> dict:
