@@ -2,6 +2,7 @@
 
     python scripts/rule_over_searches.py                     # the committed front, servo and readings searches
     python scripts/rule_over_searches.py runs/front runs/front-servo --top 5 --kind any
+    python scripts/rule_over_searches.py --max-fitted 3         # within issue 20's target: <= 3 fitted
 
 Each search folder (a run folder of ``pen-hand calibrate`` or its ``--export``) holds the robust
 stage's ``robust.jsonl`` and the strict check's ``check.jsonl``.  The rule (docs/model.md, "The
@@ -39,15 +40,28 @@ def main(argv=None) -> int:
     )
     ap.add_argument("--kind", default="study", help="controller: study (the rule's), predictive or any")
     ap.add_argument("--default", default="docs/report/front/front_summary.json", help="the committed front's summary")
+    ap.add_argument(
+        "--max-fitted",
+        type=int,
+        default=None,
+        help="only the sets with at most this many fitted parameters, the structure counted as one (issue 20's "
+        "target: 3); default: every set",
+    )
     a = ap.parse_args(argv)
+    if a.max_fitted is not None and a.max_fitted < 0:
+        print(f"rule_over_searches: --max-fitted {a.max_fitted}: must be >= 0", file=sys.stderr)
+        return 2
     try:
         ranked = rank_across(a.folders, kind=None if a.kind == "any" else a.kind)
     except Exception as exc:  # a missing folder or file: one line
         print(f"rule_over_searches: {exc}", file=sys.stderr)
         return 2
+    if a.max_fitted is not None:  # the rule's order kept, the sets beyond the bound left out
+        ranked = [r for r in ranked if r["n_fitted"] <= a.max_fitted]
     p = Path(a.default)
     default_id = (json.loads(p.read_text()).get("chosen") or {}).get("id") if p.exists() else None
-    print(f"{len(ranked)} admissible strict-checked sets over {len(a.folders)} searches, in the rule's order:")
+    bound = "" if a.max_fitted is None else f" with at most {a.max_fitted} fitted"
+    print(f"{len(ranked)} admissible strict-checked sets{bound} over {len(a.folders)} searches, in the rule's order:")
     print(f"{'rank':>4}  {'set':<16} {'reading':<11} {'fitted':>6}  reproduced  partly+  strict total  search")
     for i, r in enumerate(ranked, 1):
         if i > a.top and r["id"] != default_id:  # the committed default's row always shows, where it ranks
@@ -65,6 +79,7 @@ def main(argv=None) -> int:
         "pick_reading": (ranked[0].get("reading") or "literal") if ranked else None,
         "default": default_id,
         "default_rank": rank_of_default,
+        "max_fitted": a.max_fitted,
         "ranking": [
             {
                 "id": r["id"],

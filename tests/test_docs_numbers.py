@@ -136,6 +136,11 @@ def run_rule_over_searches(tmp: Path) -> str:
     return _script(["scripts/rule_over_searches.py"])
 
 
+def run_rule_within_the_target(tmp: Path) -> str:
+    """The same rule among the sets with at most 3 fitted parameters (issue 20's target)."""
+    return _script(["scripts/rule_over_searches.py", "--max-fitted", "3"])
+
+
 def run_timing_100hz(tmp: Path) -> str:
     return _script(["scripts/timing_table.py", "--no-margin", "--rate", "100 Hz"])
 
@@ -165,6 +170,7 @@ COMMANDS = {
         False,
     ),
     "python scripts/rule_over_searches.py": (run_rule_over_searches, False),
+    "python scripts/rule_over_searches.py --max-fitted 3": (run_rule_within_the_target, False),
     "python scripts/timing_table.py": (run_timing_table, True),
 }
 #: the slow commands with no test of their own (the timing table has two: its 100 Hz rows, and the whole)
