@@ -272,13 +272,46 @@ def test_a_node_still_running_after_the_grace_is_killed_and_says_where_it_was(tm
     assert procs.stop(grace=0.5) == {"stuck": -signal.SIGKILL}
     assert time.monotonic() - t0 < 0.5 + 2 * stacks.DUMP_WAIT_S + 5.0  # the grace, the dump, the kill
     killed = procs.killed["stuck"]
-    assert killed["why"] == "still running 0.5 s after SIGINT"
+    assert killed["why"] == "still running 0.5 s after SIGINT, blocked"
     # every thread's stack is in its log, and the line names the main thread's innermost frames
     threads = [t for t in killed["stacks"].splitlines() if t.startswith(("Thread 0x", "Current thread 0x"))]
     assert len(threads) == 2 and "stuck_in_teardown" in killed["stacks"], killed["stacks"]
     line = [t for t in said if t.startswith("pen-hand: stuck killed")][0]
     assert "in stuck_in_teardown" in line and str(procs.log_path("stuck")) in line, line
     assert "stuck_in_teardown" in procs.log_path("stuck").read_text()
+
+
+BUSY_TEARDOWN = (
+    "import signal, sys, time\n"
+    "def on_int(*_):\n"  # a teardown that keeps a core busy for argv[1] seconds of wall time, then ends
+    "    t = time.monotonic()\n"
+    "    while time.monotonic() - t < float(sys.argv[1]):\n"
+    "        pass\n"
+    "    raise SystemExit(0)\n"
+    "signal.signal(signal.SIGINT, on_int)\n"
+    "print('up', flush=True)\n"
+    "time.sleep(60)\n"
+)
+GRACE = 0.4  # the test's grace: the busy limit is STOP_BUSY_FACTOR times it (1.2 s)
+
+
+@pytest.mark.parametrize("busy_s, killed", [(0.8, False), (60.0, True)])
+def test_a_teardown_still_using_cpu_is_waited_for_up_to_three_graces(tmp_path, busy_s, killed):
+    procs = processes.NodeProcesses(tmp_path)
+    procs.start("busy", [sys.executable, "-c", BUSY_TEARDOWN, str(busy_s)], {})
+    deadline = time.monotonic() + 60
+    while "up" not in procs.log_path("busy").read_text() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    t0 = time.monotonic()
+    codes = procs.stop(grace=GRACE)
+    took = time.monotonic() - t0
+    last = processes.STOP_BUSY_FACTOR * GRACE
+    if killed:  # busy past STOP_BUSY_FACTOR graces: killed, saying so
+        assert codes == {"busy": -signal.SIGKILL} and procs.killed["busy"]["why"].endswith("after SIGINT, still busy")
+        assert last <= took < last + 5.0, took
+    else:  # past the grace, but using CPU all along: waited for, and it ended by itself
+        assert codes == {"busy": 0} and procs.killed == {}, procs.killed
+        assert GRACE < took, took
 
 
 def test_a_process_without_the_dump_handler_is_not_sent_the_signal(tmp_path):

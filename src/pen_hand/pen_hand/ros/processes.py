@@ -5,8 +5,10 @@ Why this file is over 300 lines: :class:`NodeProcesses` and the per-process sett
 Each node runs as ``python -m <module> --ros-args --params-file <config>`` in
 its own session, its output in ``logs/<node>.log``, and dies with the
 orchestrator however the orchestrator ends (``PR_SET_PDEATHSIG``).  Stopping
-is SIGINT to every process group, then SIGKILL after :data:`STOP_GRACE_S`
-(a hung node is SIGKILLed at once: it may not be able to handle a signal);
+is SIGINT to every process group, then SIGKILL after :data:`STOP_GRACE_S`, or
+later while the process still uses CPU (:data:`STOP_BUSY_FACTOR`: hung means hung,
+not slow, as for the watchdog); a hung node is SIGKILLed at once (it may not be
+able to handle a signal);
 before a kill the node is asked where its threads are (:mod:`pen_hand.ros.stacks`).
 Once all have ended, the Fast DDS shared-memory files of the ones that died
 without removing them are removed (:mod:`pen_hand.ros.shm`: only files whose
@@ -41,8 +43,20 @@ __all__ = [
 ]
 
 STOP_GRACE_S = 5.0  # SIGINT -> SIGKILL
+#: ... unless the process is still using CPU then (tearing down on a busy machine): checked every
+#: STOP_BUSY_CHECK_S, killed at STOP_BUSY_FACTOR x the grace at the latest
+STOP_BUSY_FACTOR = 3.0
+STOP_BUSY_CHECK_S = 1.0
+#: a process using less than this fraction of a core since the last check is blocked, not busy (as the watchdog)
+BUSY_CPU_FRACTION = 0.05
 #: a node found stopped (SIGSTOP) this long while the graph connects is named at once [s]
 STOPPED_FOR_S = 1.0
+
+
+def _cpu_s(pid: int) -> float:
+    """CPU seconds process ``pid`` has used (0 when it cannot be read: ended)."""
+    stat = proc_stat.read(pid)
+    return stat.cpu_s if stat is not None else 0.0
 
 
 def realtime_priority_setter(priority: int):
@@ -377,7 +391,8 @@ class NodeProcesses:
         hung : str, optional
             A node that stopped answering: SIGKILL at once instead of SIGINT.
         grace : float
-            Seconds from SIGINT to SIGKILL (for all processes together).
+            Seconds from SIGINT to SIGKILL (for all processes together); a process still using CPU then is
+            waited for up to :data:`STOP_BUSY_FACTOR` times as long (one blocked is killed at once).
 
         Returns
         -------
@@ -394,12 +409,26 @@ class NodeProcesses:
                     os.killpg(p.pid, signal.SIGINT)
                 except ProcessLookupError:
                     pass
-        deadline = time.monotonic() + grace
+        t0 = time.monotonic()
+        deadline, last = t0 + grace, t0 + STOP_BUSY_FACTOR * grace
+        cpu = {node: _cpu_s(p.pid) for node, p in self.procs.items()}
         for node, p in self.procs.items():
-            try:
-                p.wait(timeout=max(0.0, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                self._kill(node, p, f"still running {grace:g} s after SIGINT")
+            checked = t0
+            while True:
+                try:
+                    p.wait(timeout=max(0.0, deadline - time.monotonic()))
+                    break
+                except subprocess.TimeoutExpired:
+                    now, used = time.monotonic(), _cpu_s(p.pid)
+                    # still tearing down (using CPU: a busy machine), not stuck: waited for up to the last limit
+                    busy = used - cpu[node] >= BUSY_CPU_FRACTION * max(now - checked, 1e-3)
+                    if busy and now < last:
+                        cpu[node], checked = used, now
+                        deadline = min(last, now + STOP_BUSY_CHECK_S)
+                        continue
+                    why = "still busy" if busy else "blocked"
+                    self._kill(node, p, f"still running {now - t0:.1f} s after SIGINT, {why}")
+                    break
             self.exit_codes[node] = p.returncode
         for log in self.logs.values():
             log.close()
