@@ -122,7 +122,8 @@ def servo_table(rows: list[dict]) -> None:
         if r.get("reading") != "collocated":
             continue
         over = Candidate.from_dict(r).overrides()
-        if over.get("pen_controller.manipulation.gain_units", "N_m_per_rad") != "N_m_per_rad":
+        units = over.get("pen_controller.manipulation.gain_units", base.controller.manipulation.gain_units)
+        if units != "N_m_per_rad":
             m = base.with_overrides(over).controller.manipulation  # gains not in SI: as the controller reads them
             k_t, d_t = m.stiffness, m.damping
         else:

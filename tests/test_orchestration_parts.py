@@ -319,18 +319,36 @@ def test_a_process_without_the_dump_handler_is_not_sent_the_signal(tmp_path):
     p = subprocess.Popen(
         [sys.executable, "-c", "import time; print('up', flush=True); time.sleep(30)"], stdout=subprocess.PIPE
     )
+    log = tmp_path / "its.log"
+    log.write_text("")
     try:
         assert p.stdout.readline().strip() == b"up"
         assert not stacks.catches(p.pid, stacks.DUMP_SIGNAL)
-        assert stacks.dump_stacks(p.pid, tmp_path / "none.log") == ""
-        assert p.poll() is None  # not ended by the signal: it was never sent
+        assert stacks.dump_stacks(p.pid, log) == ""
+        with pytest.raises(subprocess.TimeoutExpired):  # not ended by SIGUSR1's default action: never sent
+            p.wait(timeout=0.5)
     finally:
         p.kill()
         p.wait()
-    assert stacks.catches(os.getpid(), signal.SIGINT)  # Python's own KeyboardInterrupt handler
+    # and one that registered it (as every node does) is seen to catch it
+    q = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "import faulthandler, signal, time; faulthandler.register(signal.SIGUSR1); "
+            "print('up', flush=True); time.sleep(30)",
+        ],
+        stdout=subprocess.PIPE,
+    )
+    try:
+        assert q.stdout.readline().strip() == b"up"
+        assert stacks.catches(q.pid, stacks.DUMP_SIGNAL)
+    finally:
+        q.kill()
+        q.wait()
 
 
-def test_the_main_thread_is_the_last_block_of_a_dump():
+def test_innermost_frames_reads_the_last_block_of_a_dump_innermost_first():
     dump = (
         "Thread 0x1 (most recent call first):\n"
         '  File "t.py", line 3 in worker\n\n'

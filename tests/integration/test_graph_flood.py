@@ -123,14 +123,17 @@ def test_a_flood_from_a_stranger_does_not_displace_the_run_s_own_messages(graph_
     from pen_hand.ros.domain import reserve_domain_id
 
     out = tmp_path / "flooded"
-    with reserve_domain_id() as free:  # released: the run, forced onto it, takes its lock
-        domain = free.domain
     # the flooders are on the domain, matched, before the graph starts: allowed (a stranger at start-up makes
     # pen_sim refuse); they flood from the first step on (once they started at the run's start and were still
-    # starting when a fast run ended: the recorder heard 3 of their messages)
-    flood = Flood(domain)
+    # starting when a fast run ended: the recorder heard 3 of their messages).  The domain stays reserved
+    # until their participants hold its ports (another run on this host would otherwise pick it meanwhile);
+    # released then: the run, forced onto it, takes its lock
+    flood = None
     try:
-        flood.wait_ready(timeout=budget.connect())
+        with reserve_domain_id() as free:
+            domain = free.domain
+            flood = Flood(domain)
+            flood.wait_ready(timeout=budget.connect())
         env = {"PEN_HAND_DOMAIN_ID": str(domain), "PEN_HAND_ALLOW_FOREIGN": "1"}
         run = graph_run_factory("--duration", str(DURATION), "--out", str(out), env=env)
         assert run.domain_id(timeout=budget.connect()) == domain
@@ -138,7 +141,8 @@ def test_a_flood_from_a_stranger_does_not_displace_the_run_s_own_messages(graph_
         flood.start()
         code = run.wait(timeout=budget.run(DURATION))
     finally:
-        flood.close()
+        if flood is not None:
+            flood.close()
     assert code == 0, run.output
     s = json.loads((out / "summary.json").read_text())
     n = int(round(DURATION * 100))

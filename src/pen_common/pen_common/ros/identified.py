@@ -149,6 +149,7 @@ class _Entry:
         "skip",
         "sequence",
         "skipped",
+        "skipped_gid",
     )
 
     def __init__(self, handle, msg_type, topic, callback, on_error, raw):
@@ -162,8 +163,9 @@ class _Entry:
         self.raw = raw
         #: participants (GUID prefix, hex) whose samples are counted but never decoded (strangers)
         self.skip: set[str] = set()
-        #: per publisher GID: samples of a skipped participant taken and not yet told (written by the thread)
+        #: per skipped participant: its samples taken and not yet told, and one of its GIDs (written by the thread)
         self.skipped: dict[str, int] = {}
+        self.skipped_gid: dict[str, str] = {}
         #: per publisher GID (hex): [first, highest] publication sequence number taken and the samples taken
         #: (written by the taking thread only; :func:`sequence_gaps` reads it)
         self.sequence: dict[str, list[int]] = {}
@@ -313,10 +315,13 @@ class IdentifiedTaker:
             if buf.buffer_length > MAX_SAMPLE_BYTES:
                 self._errors.append((e, f"a sample of {buf.buffer_length} bytes (more than {MAX_SAMPLE_BYTES})"))
                 continue
-            if gid[:PARTICIPANT_HEX] in e.skip:
+            part = gid[:PARTICIPANT_HEX]
+            if part in e.skip:
                 # counted here, told in bulk (_tell_skipped): a flood neither fills the queue nor costs the
-                # node's thread a callback per sample, so the taking outruns the flooders
-                e.skipped[gid] = e.skipped.get(gid, 0) + 1
+                # node's thread a callback per sample, so the taking outruns the flooders; per participant (as
+                # they are counted and reported), so a stranger's thousand writers are one item, not a thousand
+                e.skipped[part] = e.skipped.get(part, 0) + 1
+                e.skipped_gid.setdefault(part, gid)
                 continue
             data = ctypes.string_at(buf.buffer, buf.buffer_length)
             if e.raw:
@@ -330,11 +335,11 @@ class IdentifiedTaker:
             batch.append((info.received_timestamp, e, msg, gid))
 
     def _tell_skipped(self, entries) -> None:
-        """Queue the known strangers' counts taken since the last call (one :class:`Skipped` per publisher)."""
+        """Queue the known strangers' counts taken since the last call (one :class:`Skipped` per participant)."""
         for e in entries:
             if e.skipped:
-                counts, e.skipped = e.skipped, {}
-                self._queue.extend((e, Skipped(n), gid) for gid, n in counts.items())
+                counts, gids, e.skipped, e.skipped_gid = e.skipped, e.skipped_gid, {}, {}
+                self._queue.extend((e, Skipped(n), gids[part]) for part, n in counts.items())
 
     # ----------------------------------------------------- the node's thread
     def _deliver(self) -> None:

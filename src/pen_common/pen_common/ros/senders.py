@@ -114,6 +114,9 @@ class SenderGate:
 
     # ------------------------------------------------------------ messages
     def _on(self, topic: str, entry, msg, gid: str, callback, foreign) -> None:
+        if isinstance(msg, Skipped):  # counts of a stranger already judged: never held, never delivered
+            self._foreign(topic, entry, gid, msg, foreign)
+            return
         expected = self.expected[topic]
         ok = self.senders.accepts(gid, expected)
         if ok is None:

@@ -372,15 +372,24 @@ class NodeProcesses:
     def _kill(self, node: str, p: subprocess.Popen, why: str) -> None:
         """SIGKILL ``node``'s process group, having asked it where its threads were (:mod:`pen_hand.ros.stacks`):
         said in one line, the dump kept in :attr:`killed`."""
-        dump = stacks.dump_stacks(p.pid, self.log_path(node)) if p.poll() is None else ""
+        if p.poll() is not None:  # it ended by itself meanwhile: not killed
+            return
+        dump = stacks.dump_stacks(p.pid, self.log_path(node))
         try:
             os.killpg(p.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
+        except ProcessLookupError:  # not its own group leader any more: the process itself
+            try:
+                p.kill()
+            except ProcessLookupError:
+                pass
         p.wait()
         frames = stacks.innermost_frames(dump)
         self.killed[node] = {"why": why, "stacks": dump}
-        where = "; its main thread in: " + " <- ".join(frames) if frames else "; it wrote no stack (stopped?)"
+        where = (
+            "; its main thread in: " + " <- ".join(frames)
+            if frames
+            else "; it wrote no stack (stopped, past Python's teardown, or not yet spinning)"
+        )
         self.say(f"pen-hand: {node} killed ({why}){where} (every thread: {self.log_path(node)})")
 
     def stop(self, hung: str | None = None, grace: float = STOP_GRACE_S) -> dict[str, int | None]:
