@@ -103,16 +103,13 @@ def servo_rows(path: Path) -> list[dict]:
     return rows
 
 
-#: the parameters the servo's inertia J reads (wrist_servo.servo_inertia), by how their names end
-J_KEYS = ("base.inertia", "finger.inertia", "finger.mass", "pen.inertia", "initial.finger_upper")
-
-
 def servo_table(rows: list[dict]) -> None:
     """The collocated reading's sets as wrist servos: bandwidth ω_w = sqrt(K_T / J) and damping ratio
     ζ = D_T / (2 J ω_w) on each set's own J (scripts/wrist_servo_map.py), in bands of ω_w."""
     from pen_common.core.params import load_config
+    from pen_controller_node.core.controller import GAIN_SCALE
     from pen_lab.core.experiments.front_space import Candidate
-    from pen_lab.core.experiments.wrist_servo import servo_inertia
+    from pen_lab.core.experiments.wrist_servo import SERVO_INERTIA_KEYS, servo_inertia
 
     base = load_config()
     edges = (0.0, 10.0, 20.0, 25.0, 31.0, math.inf)
@@ -122,14 +119,13 @@ def servo_table(rows: list[dict]) -> None:
         if r.get("reading") != "collocated":
             continue
         over = Candidate.from_dict(r).overrides()
-        units = over.get("pen_controller.manipulation.gain_units", base.controller.manipulation.gain_units)
-        if units != "N_m_per_rad":
-            m = base.with_overrides(over).controller.manipulation  # gains not in SI: as the controller reads them
-            k_t, d_t = m.stiffness, m.damping
-        else:
-            k_t = float(over.get("pen_controller.manipulation.stiffness", base.controller.manipulation.stiffness))
-            d_t = float(over.get("pen_controller.manipulation.damping", base.controller.manipulation.damping))
-        key = tuple(sorted((k, v) for k, v in over.items() if k.endswith(J_KEYS)))
+        m = base.controller.manipulation
+        scale = GAIN_SCALE[
+            over.get("pen_controller.manipulation.gain_units", m.gain_units)
+        ]  # as the controller reads them
+        k_t = float(over.get("pen_controller.manipulation.stiffness", m.stiffness)) * scale
+        d_t = float(over.get("pen_controller.manipulation.damping", m.damping)) * scale
+        key = tuple(sorted((k, v) for k, v in over.items() if k.endswith(SERVO_INERTIA_KEYS)))
         if [k for k, _ in key] == ["base.inertia"]:  # the readings search fits I_b alone of these
             j = servo_inertia(base, base_inertia=float(key[0][1]))
         else:

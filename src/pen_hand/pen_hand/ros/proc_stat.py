@@ -11,10 +11,14 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 
-__all__ = ["ProcStat", "read", "STOPPED_STATES"]
+__all__ = ["ProcStat", "read", "STOPPED_STATES", "BUSY_CPU_FRACTION"]
 
 #: ``T`` stopped by a signal, ``t`` stopped by a tracer
 STOPPED_STATES = ("T", "t")
+#: a process that used less than this fraction of a core over a window is blocked, not busy: an idle node
+#: waiting for its input wakes 5 times a second and uses well under 1 % (the watchdog's hang test and the
+#: stop grace's both read it here)
+BUSY_CPU_FRACTION = 0.05
 _TICK_S = 1.0 / os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 0.01
 
 

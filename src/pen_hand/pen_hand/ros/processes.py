@@ -47,8 +47,6 @@ STOP_GRACE_S = 5.0  # SIGINT -> SIGKILL
 #: STOP_BUSY_CHECK_S, killed at STOP_BUSY_FACTOR x the grace at the latest
 STOP_BUSY_FACTOR = 3.0
 STOP_BUSY_CHECK_S = 1.0
-#: a process using less than this fraction of a core since the last check is blocked, not busy (as the watchdog)
-BUSY_CPU_FRACTION = 0.05
 #: a node found stopped (SIGSTOP) this long while the graph connects is named at once [s]
 STOPPED_FOR_S = 1.0
 
@@ -430,7 +428,7 @@ class NodeProcesses:
                 except subprocess.TimeoutExpired:
                     now, used = time.monotonic(), _cpu_s(p.pid)
                     # still tearing down (using CPU: a busy machine), not stuck: waited for up to the last limit
-                    busy = used - cpu[node] >= BUSY_CPU_FRACTION * max(now - checked, 1e-3)
+                    busy = used - cpu[node] >= proc_stat.BUSY_CPU_FRACTION * max(now - checked, 1e-3)
                     if busy and now < last:
                         cpu[node], checked = used, now
                         deadline = min(last, now + STOP_BUSY_CHECK_S)

@@ -48,9 +48,8 @@ HANG_TIMEOUT_ENV = "PEN_HAND_HANG_TIMEOUT"
 
 #: the hang limit is at least this many times the longest gap between two samples the run has shown
 PACE_FACTOR = 5.0
-#: a blamed process that used less than this fraction of a core over the limit's window is blocked (hung);
-#: an idle node waiting for its input wakes 5 times a second and uses well under 1 %
-BUSY_CPU_FRACTION = 0.05
+#: a blamed process that used less than this fraction of a core over the limit's window is blocked (hung)
+BUSY_CPU_FRACTION = proc_stat.BUSY_CPU_FRACTION
 #: the orchestrator checks every 50 ms: a longer gap between two checks than this is a pause of the
 #: watcher itself (SIGSTOP, a swapped machine), whose silence is not counted against the nodes [s]
 WATCHER_PAUSE_S = 1.0

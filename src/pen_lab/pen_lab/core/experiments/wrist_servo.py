@@ -7,7 +7,11 @@ damping ratio ζ on the hand-and-pen inertia J it is ``K = J ω_w²``, ``D = 2 �
 
 from __future__ import annotations
 
-__all__ = ["servo_inertia", "servo_overrides", "servo_gain"]
+__all__ = ["servo_inertia", "SERVO_INERTIA_KEYS", "servo_overrides", "servo_gain"]
+
+#: the parameters :func:`servo_inertia` reads, by how their dotted names end (a caller that caches J per set
+#: keys it on these)
+SERVO_INERTIA_KEYS = ("base.inertia", "finger.inertia", "finger.mass", "pen.inertia", "initial.finger_upper")
 
 
 def servo_inertia(cfg, base_inertia: float | None = None) -> float:
