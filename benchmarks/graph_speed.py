@@ -62,7 +62,7 @@ BUDGET_PARTS = {
     "discovery": ("discovery",),
     "stepping": ("stepping",),
     "drain": ("drain",),
-    "stop": ("stop",),
+    "stop": ("stop_nodes", "stop_recorder"),
     "bag_close": ("bag_close",),
     "summary": ("decode", "summary"),
     "trajectory_rebuild": ("trajectory_rebuild", "trajectory_save"),

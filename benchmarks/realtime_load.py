@@ -76,7 +76,7 @@ def stall_counts(folder: Path) -> dict[str, dict]:
 
 
 #: the steps of summary.json ``timing.steps_s`` from the first step to the bag closed: the run itself
-RUN_STEPS = ("stepping", "drain", "stop", "bag_close")
+RUN_STEPS = ("stepping", "drain", "stop_nodes", "stop_recorder", "bag_close")
 
 
 def run_end_s(summary: dict) -> float | None:

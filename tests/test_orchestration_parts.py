@@ -170,6 +170,11 @@ def test_a_slow_process_is_waited_for_a_stopped_or_blocked_one_is_hung():
         w = watch(busy.pid)
         silent_for(w, 1.5)  # busy: slow, not hung (past the 0.5 s limit)
         assert graph.SIM in w.slow
+        # a first check only after the limit (a busy orchestrator) judges by the CPU used since the reset
+        w = watch(busy.pid)
+        time.sleep(0.8)
+        w.check(counts(5, 5, 5, 5), now=time.monotonic())
+        assert graph.SIM in w.slow
         with pytest.raises(RunFailure, match="blocked, not busy") as err:
             silent_for(watch(idle.pid), 3.0)
         assert err.value.node == graph.SIM and err.value.hung

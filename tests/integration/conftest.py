@@ -178,6 +178,37 @@ def probe_context(domain_id: int) -> Iterator:
             os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = old
 
 
+def call_service(spin, client, request, timeout: float, resend_s: float = 1.0):
+    """The service's answer, asked as a user would: again every ``resend_s`` until one comes, for at most ``timeout``.
+
+    ``spin(seconds)`` runs the probe's executor.  A request can go unanswered: the server waits at most
+    100 ms for the client's response reader to match before it sends (ros2/rmw_fastrtps#390), and
+    discovery on a busy machine takes longer.  Asking once and waiting the whole time-out lost a run
+    that ended meanwhile (CI, 2026-12-24: a 10 s wait in a 6 s real-time run); a later answer to an
+    earlier request is as good (the requests here are reads, or sets of the same value)."""
+    t0 = time.monotonic()
+    deadline = t0 + timeout
+    assert client.wait_for_service(timeout_sec=timeout), f"{client.srv_name}: no server in {timeout:g} s"
+    pending = []
+    while time.monotonic() < deadline:
+        pending.append(client.call_async(request))
+        resend_at = min(deadline, time.monotonic() + resend_s)
+        while time.monotonic() < resend_at:
+            spin(0.02)
+            for future in pending:
+                if future.done():
+                    for other in pending:
+                        if other is not future and not other.done():
+                            client.remove_pending_request(other)
+                    return future.result()
+    for future in pending:
+        client.remove_pending_request(future)
+    raise AssertionError(
+        f"{client.srv_name}: no answer to {len(pending)} requests in {time.monotonic() - t0:.1f} s "
+        f"(one every {resend_s:g} s)"
+    )
+
+
 @dataclass(frozen=True)
 class Budget:
     """Waits derived from one measured graph run (the session's lockstep run).

@@ -18,7 +18,7 @@ import json
 import numpy as np
 import pytest
 
-from .conftest import BackgroundSpin
+from .conftest import BackgroundSpin, call_service
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
@@ -152,7 +152,6 @@ LIVE_AMPLITUDE = 0.35
 def test_a_live_reference_change_is_recorded_from_the_wire(graph_run_factory, budget, tmp_path):
     """``ros2 param set /pen_controller reference.amplitude`` mid-run: the trajectory's q_r is the one the
     controller sent on /pen/reference, the start-up amplitude before the change and the new one after."""
-    import time
 
     import rclpy
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
@@ -177,19 +176,10 @@ def test_a_live_reference_change_is_recorded_from_the_wire(graph_run_factory, bu
         executor = SingleThreadedExecutor(context=ctx)
         executor.add_node(node)
         client = node.create_client(SetParameters, "/pen_controller/set_parameters")
-        assert client.wait_for_service(timeout_sec=budget.probe(10.0))
         value = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=LIVE_AMPLITUDE)
         request = SetParameters.Request(parameters=[Parameter(name="reference.amplitude", value=value)])
-        result = None
-        for _ in range(3):  # a new client's first request can go unanswered (ros2/rmw_fastrtps#390): ask again
-            future = client.call_async(request)
-            deadline = time.monotonic() + budget.probe(5.0)
-            while not future.done() and time.monotonic() < deadline:
-                executor.spin_once(timeout_sec=0.05)
-            if future.done():
-                result = future.result().results[0]
-                break
-            client.remove_pending_request(future)
+        spin = lambda t: executor.spin_once(timeout_sec=t)  # noqa: E731
+        result = call_service(spin, client, request, budget.probe(10.0)).results[0]
         assert result is not None and result.successful, result
         code = run.wait(timeout=budget.run(duration))
     finally:

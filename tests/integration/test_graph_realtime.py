@@ -15,29 +15,12 @@ import time
 
 import pytest
 
-from .conftest import GraphRun, PacingMonitor, alive, probe_context
+from .conftest import GraphRun, PacingMonitor, alive, call_service, probe_context
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
-DURATION = 6.0  # s on the reference machine; longer where the graph starts slower (the probe must fit in the run)
+DURATION = 8.0  # s on the reference machine; longer where the graph starts slower (the probe must fit in the run)
 STALL_S = 0.15
-
-
-def _call(node, client, request, timeout, attempts=3):
-    """The service's answer, asked as a user would: again if none came.  The first request of a new
-    client can go unanswered: the server waits at most 100 ms for the client's response reader to
-    match before it sends (ros2/rmw_fastrtps#390), and discovery on a busy machine can take longer
-    (seen once in a fresh-clone run, 2026-12-15)."""
-    assert client.wait_for_service(timeout_sec=timeout), client.srv_name
-    for _ in range(attempts):
-        future = client.call_async(request)
-        deadline = time.monotonic() + timeout
-        while not future.done() and time.monotonic() < deadline:
-            node.executor_spin(0.05)
-        if future.done():
-            return future.result()
-        client.remove_pending_request(future)
-    raise AssertionError(f"{client.srv_name}: no answer to {attempts} requests of {timeout:g} s each")
 
 
 @pytest.fixture(scope="module")
@@ -61,6 +44,8 @@ def realtime(tmp_path_factory, budget):
             executor = SingleThreadedExecutor(context=ctx)
             executor.add_node(node)
             node.executor_spin = lambda t: executor.spin_once(timeout_sec=t)
+            # the clients exist before the servers do: their endpoints are matched while the graph starts
+            clients = _clients(node)
             run = GraphRun(
                 "--realtime",
                 "--duration",
@@ -74,7 +59,7 @@ def realtime(tmp_path_factory, budget):
             run.wait_for("graph connected", timeout=budget.connect())
             t_connected = time.monotonic()
             with PacingMonitor() as machine:
-                live.update(_probe(node, run, budget))
+                live.update(_probe(node, clients, run, budget))
                 live["probe_s"] = time.monotonic() - t_connected
                 node.destroy_node()
                 code = run.wait(timeout=budget.run(duration, realtime=True))
@@ -98,7 +83,19 @@ def _needs_real_time(realtime):
         pytest.skip(realtime["machine"])
 
 
-def _probe(node, run, budget) -> dict:
+def _clients(node) -> dict:
+    """The parameter services' clients the probe uses, as `ros2 param get/describe/set` make them."""
+    from rcl_interfaces.srv import DescribeParameters, GetParameters, SetParameters
+
+    return {
+        "get": node.create_client(GetParameters, "/pen_controller/get_parameters"),
+        "describe": node.create_client(DescribeParameters, "/pen_sim/describe_parameters"),
+        "set": node.create_client(SetParameters, "/pen_controller/set_parameters"),
+        "set_sim": node.create_client(SetParameters, "/pen_sim/set_parameters"),
+    }
+
+
+def _probe(node, clients, run, budget) -> dict:
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import DescribeParameters, GetParameters, SetParameters
 
@@ -106,53 +103,71 @@ def _probe(node, run, budget) -> dict:
     timeout = budget.probe(5.0)
     deadline = time.monotonic() + timeout
     wanted = {"pen_sim", "pen_sensors", "pen_estimator", "pen_controller", "pen_hand"}
-    while time.monotonic() < deadline:
-        node.executor_spin(0.05)
+
+    def look() -> dict:
         names = set(node.get_node_names())
-        if wanted <= names:
-            break
-    found["nodes"] = names
-    found["subs"] = {
-        n: sorted(t for t, _ in node.get_subscriber_names_and_types_by_node(n, "/"))
-        for n in ("pen_sensors", "pen_estimator", "pen_controller")
-    }
-    found["command_publishers"] = node.get_publishers_info_by_topic("/hand_effort_controller/commands")
-    found["sim_truth_subscribers"] = {
-        info.node_name
-        for t, _ in node.get_topic_names_and_types()
-        if t.startswith("/sim/")
-        for info in node.get_subscriptions_info_by_topic(t)
-    }
+        return {
+            "nodes": names,
+            "subs": {
+                n: sorted(t for t, _ in node.get_subscriber_names_and_types_by_node(n, "/")) if n in names else []
+                for n in ("pen_sensors", "pen_estimator", "pen_controller")
+            },
+            "command_publishers": node.get_publishers_info_by_topic("/hand_effort_controller/commands"),
+            "sim_truth_subscribers": {
+                info.node_name
+                for t, _ in node.get_topic_names_and_types()
+                if t.startswith("/sim/")
+                for info in node.get_subscriptions_info_by_topic(t)
+            },
+        }
+
+    def complete(seen: dict) -> bool:
+        # node names can be known before all of their endpoints are: look until everything is there
+        return (
+            wanted <= seen["nodes"]
+            and all(seen["subs"].values())
+            and {"/joint_states", "/pen/pose_estimate"} <= set(seen["subs"]["pen_controller"])
+            and seen["command_publishers"]
+            and {"pen_sensors", "pen_hand"} <= seen["sim_truth_subscribers"]
+        )
+
+    seen = look()
+    while not complete(seen) and time.monotonic() < deadline:
+        node.executor_spin(0.05)
+        seen = look()
+    found.update(seen)
 
     # parameters, as `ros2 param get/describe/set` do it
-    get = node.create_client(GetParameters, "/pen_controller/get_parameters")
-    found["frequency"] = (
-        _call(node, get, GetParameters.Request(names=["reference.frequency"]), timeout).values[0].double_value
-    )
-    describe = node.create_client(DescribeParameters, "/pen_sim/describe_parameters")
-    found["stiffness_descriptor"] = _call(
-        node, describe, DescribeParameters.Request(names=["contact.stiffness"]), timeout
+    def call(client, request):
+        return call_service(node.executor_spin, clients[client], request, timeout)
+
+    found["frequency"] = call("get", GetParameters.Request(names=["reference.frequency"])).values[0].double_value
+    found["stiffness_descriptor"] = call(
+        "describe", DescribeParameters.Request(names=["contact.stiffness"])
     ).descriptors[0]
-    setp = node.create_client(SetParameters, "/pen_controller/set_parameters")
 
     def set_double(name, value):
         p = Parameter(name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value))
-        return _call(node, setp, SetParameters.Request(parameters=[p]), timeout).results[0]
+        return call("set", SetParameters.Request(parameters=[p])).results[0]
 
     found["set_negative_gain"] = set_double("grasp.gain", -5.0)
     found["set_nan_amplitude"] = set_double("reference.amplitude", float("nan"))
     found["set_frozen"] = set_double("pen.mass", 0.005)
     found["set_live_same"] = set_double("reference.amplitude", 0.7)
     # a start-up-only parameter is read-only: ROS refuses the set before any rule is looked at
-    set_sim = node.create_client(SetParameters, "/pen_sim/set_parameters")
     p = Parameter(name="contact.stiffness", value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=0.0))
-    found["set_zero_stiffness"] = _call(node, set_sim, SetParameters.Request(parameters=[p]), timeout).results[0]
+    found["set_zero_stiffness"] = call("set_sim", SetParameters.Request(parameters=[p])).results[0]
 
-    # stall the controller: the hand keeps stepping in real time and holds the last command
+    # stall the controller: the hand keeps stepping in real time and holds the last command.  Last, as a
+    # stall may cost the pen and end the run; on a machine so slow that the run is over, say so
     pid = run.pids()["pen_controller"]
-    os.kill(pid, signal.SIGSTOP)
-    time.sleep(STALL_S)
-    os.kill(pid, signal.SIGCONT)
+    try:
+        os.kill(pid, signal.SIGSTOP)
+        time.sleep(STALL_S)
+        os.kill(pid, signal.SIGCONT)
+        found["stalled"] = True
+    except ProcessLookupError:
+        found["stalled"] = False
     return found
 
 
@@ -181,6 +196,8 @@ def test_realtime_run_is_paced_by_the_wall_clock(realtime):
 
 def test_a_stalled_controller_is_not_waited_for_its_last_command_is_held(realtime):
     _needs_real_time(realtime)
+    if not realtime["live"]["stalled"]:
+        pytest.skip(f"the probe took {realtime['live']['probe_s']:.1f} s: the controller had ended before the stall")
     s = realtime["summary"]
     assert realtime["live"]["probe_s"] < realtime["duration"] - 0.5, "the stall must happen during the run"
     stalled_periods = int(STALL_S / 0.01)

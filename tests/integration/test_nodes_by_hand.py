@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 
-from .conftest import REPO, probe_context
+from .conftest import REPO, call_service, probe_context
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
@@ -161,13 +161,7 @@ def test_nodes_and_recorder_by_hand_record_the_run_of_the_in_process_runner(by_h
 
 
 def _call(node, executor, client, request, timeout: float):
-    assert client.wait_for_service(timeout_sec=timeout), client.srv_name
-    future = client.call_async(request)
-    deadline = time.monotonic() + timeout
-    while not future.done() and time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.05)
-    assert future.done(), client.srv_name
-    return future.result()
+    return call_service(lambda t: executor.spin_once(timeout_sec=t), client, request, timeout)
 
 
 def test_start_up_only_parameters_are_read_only_over_dds(by_hand):

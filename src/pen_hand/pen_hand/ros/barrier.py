@@ -60,8 +60,6 @@ COMPILE_MAX_FACTOR = 10.0
 NO_PROGRESS_S = 10.0
 #: while a node compiles, a progress line this often [s]
 SAY_EVERY_S = 15.0
-#: a node found stopped (SIGSTOP) for this long is named at once [s]
-STOPPED_FOR_S = 1.0
 
 
 def startup_timeout_s() -> float:
@@ -177,8 +175,8 @@ class StartBarrier:
                     continue
                 if stat.stopped:
                     since = stopped_since.setdefault(node, now)
-                    if now - since > STOPPED_FOR_S:
-                        raise RunFailure(node, f"is stopped (state {stat.state}: SIGSTOP?) during start-up")
+                    if now - since > proc_stat.STOPPED_FOR_S:
+                        raise RunFailure(node, f"is stopped (state {stat.state}: SIGSTOP?) during start-up", hung=True)
                 else:
                     stopped_since.pop(node, None)
                 last = cpu.get(node)

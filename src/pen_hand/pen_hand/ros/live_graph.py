@@ -44,7 +44,14 @@ from pen_common.ros import graph
 from pen_hand.ros import stacks
 from pen_hand.ros.barrier import STARTUP_TIMEOUT_S, StartBarrier, limit_hint, startup_timeout_s
 from pen_hand.ros.domain import PROFILES_ENV, write_loopback_profile
-from pen_hand.ros.processes import STOP_GRACE_S, NodeProcesses, node_command, recorder_command, scheduling_policy
+from pen_hand.ros.processes import (
+    STOP_GRACE_S,
+    NodeProcesses,
+    StopGrace,
+    node_command,
+    recorder_command,
+    scheduling_policy,
+)
 from pen_hand.ros.recorder_link import RecorderLink
 from pen_hand.ros.run_failure import RunFailure, recording_stopped
 from pen_hand.ros.run_options import RunOptions
@@ -328,6 +335,7 @@ class Graph:
         able to handle a signal), then the recorder, whose status is read until it has closed the bag and said
         its last (its end-of-recording report); exit codes recorded."""
         self.processes.stop(hung=hung)
+        self.run.mark("nodes_stopped")
         link = self.recorder
         proc = self.recorder_process.procs.get(graph.RECORDER)
         if link is not None and proc is not None:
@@ -336,8 +344,11 @@ class Graph:
                     os.killpg(proc.pid, signal.SIGINT)
                 except ProcessLookupError:
                     pass
-            deadline = time.monotonic() + STOP_GRACE_S
-            while proc.poll() is None and time.monotonic() < deadline:
+            grace = StopGrace(proc.pid, STOP_GRACE_S, time.monotonic())  # as the nodes': longer while it is busy
+            while proc.poll() is None:
+                now = time.monotonic()
+                if now >= grace.deadline and grace.over(now) is not None:
+                    break
                 link.poll(SPIN_TIMEOUT_S)
             link.poll(0.0)
         self.recorder_process.stop(grace=0.5)  # SIGKILL if it is still there (it had its grace); its log closed

@@ -11,7 +11,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 
-__all__ = ["ProcStat", "read", "STOPPED_STATES", "BUSY_CPU_FRACTION"]
+__all__ = ["ProcStat", "read", "STOPPED_STATES", "BUSY_CPU_FRACTION", "STOPPED_FOR_S"]
 
 #: ``T`` stopped by a signal, ``t`` stopped by a tracer
 STOPPED_STATES = ("T", "t")
@@ -19,6 +19,9 @@ STOPPED_STATES = ("T", "t")
 #: waiting for its input wakes 5 times a second and uses well under 1 % (the watchdog's hang test and the
 #: stop grace's both read it here)
 BUSY_CPU_FRACTION = 0.05
+#: a node found stopped (SIGSTOP) this long while the graph starts or connects is named at once, and
+#: SIGKILLed as hung (a stopped process cannot act on SIGINT) [s]
+STOPPED_FOR_S = 1.0
 _TICK_S = 1.0 / os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 0.01
 
 

@@ -40,6 +40,7 @@ __all__ = [
     "describe_exit",
     "log_tail",
     "NodeProcesses",
+    "StopGrace",
 ]
 
 STOP_GRACE_S = 5.0  # SIGINT -> SIGKILL
@@ -47,14 +48,34 @@ STOP_GRACE_S = 5.0  # SIGINT -> SIGKILL
 #: STOP_BUSY_CHECK_S, killed at STOP_BUSY_FACTOR x the grace at the latest
 STOP_BUSY_FACTOR = 3.0
 STOP_BUSY_CHECK_S = 1.0
-#: a node found stopped (SIGSTOP) this long while the graph connects is named at once [s]
-STOPPED_FOR_S = 1.0
 
 
 def _cpu_s(pid: int) -> float:
     """CPU seconds process ``pid`` has used (0 when it cannot be read: ended)."""
     stat = proc_stat.read(pid)
     return stat.cpu_s if stat is not None else 0.0
+
+
+class StopGrace:
+    """SIGINT -> SIGKILL for one process, the rule in one home: ``grace`` seconds from ``t0``, longer while
+    the process still uses CPU (tearing down on a busy machine), checked every :data:`STOP_BUSY_CHECK_S`
+    up to :data:`STOP_BUSY_FACTOR` x ``grace``; one that is blocked is killed at the deadline."""
+
+    def __init__(self, pid: int, grace: float, t0: float):
+        self.pid, self.t0 = pid, t0
+        self.deadline, self.last = t0 + grace, t0 + STOP_BUSY_FACTOR * grace
+        self.cpu, self.checked = _cpu_s(pid), t0
+
+    def over(self, now: float) -> str | None:
+        """At or past :attr:`deadline`: why the process is to be killed now, or None (and a later
+        :attr:`deadline`) while it used CPU since the last look and the last limit is not reached."""
+        used = _cpu_s(self.pid)
+        busy = used - self.cpu >= proc_stat.BUSY_CPU_FRACTION * max(now - self.checked, 1e-3)
+        if busy and now < self.last:
+            self.cpu, self.checked = used, now
+            self.deadline = min(self.last, now + STOP_BUSY_CHECK_S)
+            return None
+        return f"still running {now - self.t0:.1f} s after SIGINT, {'still busy' if busy else 'blocked'}"
 
 
 def realtime_priority_setter(priority: int):
@@ -353,14 +374,16 @@ class NodeProcesses:
                 )
 
     def check_stopped(self, now: float) -> None:
-        """Raise :class:`RunFailure` naming a process stopped by a signal (SIGSTOP) for :data:`STOPPED_FOR_S`:
+        """Raise :class:`RunFailure` naming a process stopped by a signal (SIGSTOP) for :data:`~pen_hand.ros.proc_stat.STOPPED_FOR_S`:
         while the graph connects, a stopped node would otherwise be seen only when the start-up limit ends."""
         for node, p in self.procs.items():
             stat = proc_stat.read(p.pid)
             if stat is None or not stat.stopped:
                 self._stopped_since.pop(node, None)
-            elif now - self._stopped_since.setdefault(node, now) > STOPPED_FOR_S:
-                raise RunFailure(node, f"process {p.pid} is stopped (state {stat.state}: SIGSTOP?) during start-up")
+            elif now - self._stopped_since.setdefault(node, now) > proc_stat.STOPPED_FOR_S:
+                raise RunFailure(
+                    node, f"process {p.pid} is stopped (state {stat.state}: SIGSTOP?) during start-up", hung=True
+                )
 
     def ended(self, node: str) -> bool:
         """Whether the process of ``node`` has ended with exit code 0."""
@@ -417,25 +440,18 @@ class NodeProcesses:
                 except ProcessLookupError:
                     pass
         t0 = time.monotonic()
-        deadline, last = t0 + grace, t0 + STOP_BUSY_FACTOR * grace
-        cpu = {node: _cpu_s(p.pid) for node, p in self.procs.items()}
+        graces = {node: StopGrace(p.pid, grace, t0) for node, p in self.procs.items()}
         for node, p in self.procs.items():
-            checked = t0
+            g = graces[node]
             while True:
                 try:
-                    p.wait(timeout=max(0.0, deadline - time.monotonic()))
+                    p.wait(timeout=max(0.0, g.deadline - time.monotonic()))
                     break
                 except subprocess.TimeoutExpired:
-                    now, used = time.monotonic(), _cpu_s(p.pid)
-                    # still tearing down (using CPU: a busy machine), not stuck: waited for up to the last limit
-                    busy = used - cpu[node] >= proc_stat.BUSY_CPU_FRACTION * max(now - checked, 1e-3)
-                    if busy and now < last:
-                        cpu[node], checked = used, now
-                        deadline = min(last, now + STOP_BUSY_CHECK_S)
-                        continue
-                    why = "still busy" if busy else "blocked"
-                    self._kill(node, p, f"still running {now - t0:.1f} s after SIGINT, {why}")
-                    break
+                    why = g.over(time.monotonic())
+                    if why is not None:
+                        self._kill(node, p, why)
+                        break
             self.exit_codes[node] = p.returncode
         for log in self.logs.values():
             log.close()

@@ -37,7 +37,8 @@ RUN_STEPS = (
     ("discovery", "released", "connected"),  # DDS discovery, every endpoint matched, the first /clock
     ("stepping", "connected", "final_word"),  # the run itself
     ("drain", "final_word", "drained"),  # the recorder catching up
-    ("stop", "drained", "stopped"),  # every node stopped, then the recorder (it closes the bag)
+    ("stop_nodes", "drained", "nodes_stopped"),  # every node stopped (SIGINT, its teardown)
+    ("stop_recorder", "nodes_stopped", "stopped"),  # then the recorder (it closes the bag)
     ("bag_close", "stopped", "bag_closed"),  # the recording's end judged (its report and the simulator's)
     ("decode", "bag_closed", "decoded"),  # the recorded messages the summary reads, decoded
     ("trajectory_rebuild", "decoded", "rebuilt"),  # every sample's record from the messages

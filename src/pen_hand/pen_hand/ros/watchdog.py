@@ -194,6 +194,9 @@ class Watchdog:
         """Start watching: every stage's count as of ``now`` (monotonic seconds)."""
         self.progress = {node: (stage_count(counts, topics), now) for node, topics in self.stages}
         self.last_check = now
+        # CPU readings from the same moment as the counts: a stage silent past the limit is then always
+        # judged by its CPU (read first at the next check, a busy one was blamed "by its messages")
+        self._note_cpu(now)
 
     def _note_cpu(self, now: float) -> None:
         keep = SLOW_MAX_FACTOR * self.limit_s
