@@ -29,10 +29,25 @@ __all__ = [
     "wait_at_start_barrier",
     "start_stall_probe",
     "spin",
+    "stop_requested",
 ]
 
 
 BARRIER_ENV = "PEN_HAND_BARRIER_FD"
+#: how long the spin loop's ``spin_once`` may wait for an event [s]: a stop signal is acted on within it
+SPIN_SLICE_S = 0.05
+
+#: the stop signals (SIGINT, SIGTERM) :func:`spin` has seen in this process
+_stop_signals: list[int] = []
+
+
+def stop_requested() -> bool:
+    """Whether this process has been asked to stop (SIGINT or SIGTERM, seen by :func:`spin`).
+
+    A node's own blocking wait checks it and gives up: ``pen_sim``'s wait at the end of a run for every
+    subscriber's acknowledgements (Fast DDS acknowledges at its next heartbeat: up to a second) is
+    pointless once the orchestrator, whose recorder has every message, has asked it to stop."""
+    return bool(_stop_signals)
 
 
 def make_executor():
@@ -133,7 +148,8 @@ def spin(
     switches back).
 
     Ctrl-C and SIGTERM only set a flag that the loop checks between
-    ``spin_once`` calls (at most 0.2 s apart): rclpy's own handler raises
+    ``spin_once`` calls (at most :data:`SPIN_SLICE_S` apart; a node's own wait
+    reads it with :func:`stop_requested`): rclpy's own handler raises
     KeyboardInterrupt wherever the main thread is, and inside an executor
     callback hand-over that surfaced as a RuntimeError instead of a clean exit.
     The flag handler stays installed until the process ends: ``ros2 launch``'s
@@ -143,7 +159,8 @@ def spin(
     the first signal interrupts at once (exit 0).
     """
     argv = sys.argv if args is None else args
-    stop: list[int] = []
+    stop = _stop_signals
+    stop.clear()
     joined = False
 
     def on_signal(signum, frame) -> None:
@@ -178,7 +195,7 @@ def spin(
         probe = start_stall_probe(node, sys._getframe().f_code)
         while rclpy.ok() and not stop:
             try:
-                executor.spin_once(timeout_sec=0.2)
+                executor.spin_once(timeout_sec=SPIN_SLICE_S)
                 if probe is not None:
                     probe.beat()
             except RuntimeError:

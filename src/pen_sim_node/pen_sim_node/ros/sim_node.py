@@ -84,7 +84,7 @@ from pen_common.ros.command_msgs import command_from_stamped
 from pen_common.ros.identified import IdentifiedSubscription, gid_hex
 from pen_common.ros.node_shell import ShellNode, message_class, qos_profile, steady_clock
 from pen_common.ros.senders import publishers_on
-from pen_common.ros.spin import spin
+from pen_common.ros.spin import spin, stop_requested
 from pen_sim_node.core import kernel
 from pen_sim_node.core.plant import Plant, PlantFault
 from pen_sim_node.core.schedule import RunSchedule
@@ -488,10 +488,15 @@ class SimNode(ShellNode):
             tmp.unlink(missing_ok=True)
 
     def exit_when_delivered(self) -> None:
-        """Wait until every subscriber has every message (reliable QoS), then let ``spin`` exit 0."""
+        """Wait until every subscriber has every message (reliable QoS), or the process is asked to stop
+        (the orchestrator's recorder has them all then), and let ``spin`` exit 0."""
         deadline = time.monotonic() + EXIT_ACK_TIMEOUT_S
         for pub in [*self.pubs.values(), self.diag]:
-            if not _acked_by(pub, deadline):
+            acked = _acked_by(pub, deadline)
+            if acked is None:
+                self.get_logger().info("asked to stop before every subscriber acknowledged: exiting")
+                break
+            if not acked:
                 self.get_logger().warning(f"{pub.topic_name}: not acknowledged by every subscriber; exiting anyway")
                 break
         self.exit_code = 0
@@ -504,8 +509,9 @@ class SimNode(ShellNode):
         super().destroy_node()
 
 
-def _acked_by(pub, deadline: float) -> bool:
-    """Whether every subscriber acknowledged ``pub``'s messages before ``deadline`` (monotonic s).
+def _acked_by(pub, deadline: float) -> bool | None:
+    """Whether every subscriber acknowledged ``pub``'s messages before ``deadline`` (monotonic s); None
+    when the process was asked to stop first.
 
     Polled in short waits: rclpy's ``wait_for_all_acked`` holds the GIL while it blocks (0.8-2.1 s at
     a run's end were measured), which would stop this process's other threads (the taking threads,
@@ -513,6 +519,8 @@ def _acked_by(pub, deadline: float) -> bool:
     while True:
         if pub.wait_for_all_acked(Duration(nanoseconds=ACK_POLL_NS)):
             return True
+        if stop_requested():
+            return None
         if time.monotonic() >= deadline:
             return False
         time.sleep(ACK_POLL_NS * 1e-9)
