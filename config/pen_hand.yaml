@@ -43,7 +43,7 @@ pen_sim:
       exponent: 1.5               # a: Hertz-like geometry exponent [A-exponent]; reproduces delta* of eq 5.6
       restitution: 0.2            # epsilon [A-restitution], nominal in the default set r14-000065 [A-front] (round 1 fitted 0.445511 [A-calibrated])
       beta_from_restitution: true # derive beta from epsilon: beta(1+eps) = ln((1+beta)/(1-beta*eps)) [A-beta]
-      inverse_restitution: 1.7558 # beta, used only when beta_from_restitution is false [eq 2.2]; = beta(epsilon)
+      inverse_restitution: 4.9192 # beta, used only when beta_from_restitution is false [eq 2.2]; = beta(epsilon) to 4 decimals
       approach_speed_floor: 0.01  # m/s, lower bound of delta_dot_minus [A-approach-floor]
       approach_speed_memory: per_event  # delta_dot_minus of eq 2.2: per_event = set once when the contact begins
                                   # (the study's reading); per_compression = refreshed at each new compression [A-approach-memory]

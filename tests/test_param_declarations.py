@@ -111,6 +111,16 @@ def test_derived_values_are_returned_not_checked():
     assert derived_values({SHARED: cfg.sections[SHARED]}) == {}
 
 
+def test_the_shipped_inverse_restitution_is_the_derived_beta():
+    """Turning ``beta_from_restitution`` off keeps the shipped contact: its β is β(ε) to the 4 decimals
+    the YAML gives (it had stayed at the β of an earlier ε, 0.445511, when the default set went back to 0.2)."""
+    from pen_common.core.params import beta_from_restitution
+
+    c = load_config().sim.contact
+    assert c.beta_from_restitution
+    assert c.inverse_restitution == pytest.approx(beta_from_restitution(c.restitution), abs=5e-5)
+
+
 # ------------------------------------------------------------------ what the loader refuses in one line
 def _file(tmp_path, text: str) -> Path:
     path = tmp_path / "bad.yaml"
