@@ -56,3 +56,31 @@ def test_the_limit_is_where_the_solver_s_bracket_ends():
     upper = (1.0 - 1e-12) / RESTITUTION_MIN_DERIVED
     assert _balance(upper, RESTITUTION_MIN_DERIVED) > 0.0
     assert _balance((1.0 - 1e-12) / 0.033, 0.033) < 0.0
+
+
+def test_the_shipped_betas_are_the_solver_s_bit_for_bit_and_the_shipped_restitution_is_one():
+    """SHIPPED_BETA only saves the scipy import: every entry is exactly what the solver gives, and the
+    shipped configuration's ε has one (else every start-up pays the import again)."""
+    from pen_common.core.params import SHIPPED_BETA, solve_beta
+
+    assert SHIPPED_BETA
+    for eps, beta in SHIPPED_BETA.items():
+        assert solve_beta(eps) == beta, eps
+    assert load_config().sim.contact.restitution in SHIPPED_BETA
+
+
+def test_the_orchestrator_and_the_shipped_configuration_import_neither_numba_nor_scipy_optimize():
+    """What `pen-hand run` loads before any node starts: no plant kernels (numba: 0.3-0.45 s) and no
+    root solver (scipy.optimize: 0.3 s), which only the in-process run and an unshipped ε need."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from pen_common.core.params import load_config\n"
+        "from pen_hand.ros.orchestrator import run_graph\n"
+        "load_config()\n"
+        "print(sorted(m for m in ('numba', 'scipy.optimize') if m in sys.modules))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]", out

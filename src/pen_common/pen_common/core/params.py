@@ -79,6 +79,10 @@ def _flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
 
 #: the smallest ε whose β the energy balance gives in double precision (see :func:`beta_from_restitution`)
 RESTITUTION_MIN_DERIVED = 0.034
+#: β of the shipped ε (config/pen_hand.yaml), exactly as :func:`solve_beta` gives it (tests/test_restitution.py
+#: checks it bit for bit): a start-up on the shipped contact needs no scipy.optimize, whose import is 0.3 s of CPU
+#: in each process that loads the configuration (the orchestrator and pen_sim, both before a run can start)
+SHIPPED_BETA = {0.2: 4.919166715790786}
 
 
 def beta_from_restitution(eps: float) -> float:
@@ -94,8 +98,6 @@ def beta_from_restitution(eps: float) -> float:
     its damping has no finite bound), so such an ε is refused with the limit in the message:
     a nearly plastic contact is given by its β instead (``beta_from_restitution: false``).
     """
-    from scipy.optimize import brentq  # lazy: only with beta_from_restitution; the nodes need no scipy
-
     if not 0.0 < eps <= 1.0:
         raise ConfigError(f"parameter 'pen_sim.contact.restitution' = {eps!r}: out of range; allowed: > 0 and <= 1")
     if eps < RESTITUTION_MIN_DERIVED:
@@ -108,6 +110,13 @@ def beta_from_restitution(eps: float) -> float:
         )
     if eps >= 1.0 - 1e-12:
         return 0.0
+    shipped = SHIPPED_BETA.get(eps)
+    return shipped if shipped is not None else solve_beta(eps)
+
+
+def solve_beta(eps: float) -> float:
+    """The root β of the energy balance of :func:`beta_from_restitution` for ``RESTITUTION_MIN_DERIVED <= eps < 1``."""
+    from scipy.optimize import brentq  # lazy: only for an ε not in SHIPPED_BETA; the nodes need no scipy
 
     def f(beta: float) -> float:
         return math.log1p(beta) - math.log1p(-beta * eps) - beta * (1.0 + eps)
@@ -406,6 +415,20 @@ def derived_values(sections: Mapping[str, Mapping[str, Any]]) -> Mapping[str, fl
     if sim["contact.beta_from_restitution"]:
         return {"contact.beta": beta_from_restitution(sim["contact.restitution"])}
     return {"contact.beta": sim["contact.inverse_restitution"]}
+
+
+def check_duration(duration) -> float:
+    """``duration`` [s] of a run as a float, or ConfigError naming it (here, not beside the in-process run: the
+    graph's orchestrator checks it without importing the plant's kernels and numba)."""
+    try:
+        value = float(duration)
+    except (TypeError, ValueError):
+        raise ConfigError(f"parameter 'duration' = {duration!r}: not a number; allowed: > 0 and <= 3600 [s]") from None
+    if not math.isfinite(value) or value <= 0.0 or value > 3600.0:
+        raise ConfigError(
+            f"parameter 'duration' = {duration!r}: out of range; allowed: a finite number > 0 and <= 3600 [s]"
+        )
+    return value
 
 
 #: the physics kernel's speed on this machine: steps per second of wall time, the fast end of

@@ -158,8 +158,7 @@ def _foxglove_port(args) -> int | None:
 
 def main(args) -> int:
 
-    from pen_common.core.params import load_config
-    from pen_hand.core.inprocess import check_duration
+    from pen_common.core.params import check_duration, load_config
 
     # every input is checked before anything runs
     cfg = load_config(args.config, args.set)

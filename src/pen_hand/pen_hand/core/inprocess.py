@@ -25,7 +25,7 @@ import time
 from tqdm import tqdm
 
 from pen_common.core import wire
-from pen_common.core.params import Config, ConfigError, steps_per
+from pen_common.core.params import Config, ConfigError, check_duration, steps_per
 from pen_controller_node.core.select import Controller, make_controller
 from pen_estimator_node.core.estimator import PoseEstimator
 from pen_hand.core.trajectory import Trajectory, TrajectoryBuilder
@@ -34,19 +34,6 @@ from pen_sim_node.core.schedule import RunSchedule
 from pen_sim_node.core.sensors import SensorLayer
 
 __all__ = ["check_duration", "check_continuous", "run"]
-
-
-def check_duration(duration) -> float:
-    """``duration`` as a float, or ConfigError naming it."""
-    try:
-        value = float(duration)
-    except (TypeError, ValueError):
-        raise ConfigError(f"parameter 'duration' = {duration!r}: not a number; allowed: > 0 and <= 3600 [s]") from None
-    if not math.isfinite(value) or value <= 0.0 or value > 3600.0:
-        raise ConfigError(
-            f"parameter 'duration' = {duration!r}: out of range; allowed: a finite number > 0 and <= 3600 [s]"
-        )
-    return value
 
 
 def check_continuous(cfg: Config, controller: Controller):

@@ -14,9 +14,8 @@ import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
-from pen_common.core.params import Config
+from pen_common.core.params import Config, check_duration
 from pen_common.core.schema import ConfigError
-from pen_hand.core.inprocess import check_duration
 from pen_hand.ros.barrier import startup_timeout_s
 from pen_hand.ros.domain import NETWORKS
 from pen_hand.ros.processes import allow_foreign
