@@ -368,7 +368,7 @@ def test_innermost_frames_reads_the_last_block_of_a_dump_innermost_first():
 # ---------------------------------------------------------------- barrier
 CHILD = (
     "import os, sys\n"
-    "from pen_common.ros.spin import BARRIER_ENV\n"
+    "from pen_common.core.environment import BARRIER_ENV\n"
     "fd = int(os.environ[BARRIER_ENV]); os.write(fd, b'imported\\n'); os.close(fd)\n"
     "print(sys.stdin.readline().strip())\n"
 )

@@ -18,7 +18,11 @@ import math
 import os
 from dataclasses import dataclass
 
-__all__ = ["EnvironmentVariable", "VARIABLES", "names", "markdown_table", "seconds_from_environment"]
+__all__ = ["BARRIER_ENV", "EnvironmentVariable", "VARIABLES", "names", "markdown_table", "seconds_from_environment"]
+
+#: the start barrier's pipe, passed by the orchestrator to each node it starts (here, not in the spin loop's
+#: module: the orchestrator reads it without importing rclpy)
+BARRIER_ENV = "PEN_HAND_BARRIER_FD"
 
 
 @dataclass(frozen=True)
@@ -114,7 +118,7 @@ VARIABLES: tuple[EnvironmentVariable, ...] = (
         "pen_lab.ros.graph_point",
     ),
     EnvironmentVariable(
-        "PEN_HAND_BARRIER_FD",
+        BARRIER_ENV,
         "unset (a node started by hand waits for nothing)",
         "the pipe of the start barrier, passed by the orchestrator to each node it starts",
         "pen_common.ros.spin",

@@ -19,6 +19,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from pen_common.core import jit_warmup
+from pen_common.core.environment import BARRIER_ENV
 from pen_common.ros import stall_probe
 
 __all__ = [
@@ -33,7 +34,6 @@ __all__ = [
 ]
 
 
-BARRIER_ENV = "PEN_HAND_BARRIER_FD"
 #: how long the spin loop's ``spin_once`` may wait for an event [s]: a stop signal is acted on within it
 SPIN_SLICE_S = 0.05
 

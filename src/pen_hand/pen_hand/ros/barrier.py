@@ -31,8 +31,7 @@ import time
 from collections.abc import Callable, Iterable, Mapping
 from typing import IO
 
-from pen_common.core.environment import seconds_from_environment
-from pen_common.ros.spin import BARRIER_ENV
+from pen_common.core.environment import BARRIER_ENV, seconds_from_environment
 from pen_hand.ros import proc_stat
 from pen_hand.ros.run_failure import RunFailure
 
