@@ -107,3 +107,16 @@ def test_a_second_node_with_one_of_the_run_s_names_is_reported():
     (second,) = w.strangers()
     assert second == f"/{graph.CONTROLLER} [second node of this name, participant {participant_of([77] * 12)}]"
     assert len(said) == 1 and "not of this run" in said[0]
+
+
+def test_a_participant_listed_unnamed_then_by_name_is_one_stranger():
+    """The summary's foreign_nodes once listed a stranger twice: unnamed while DDS had not told its name
+    (seen in a loaded run, 2026-12-24), then by name.  A named stranger that left stays listed."""
+    from pen_common.core.sources import UNNAMED, merge_strangers
+
+    unnamed = UNNAMED.format("010f78fdab78a96b00000100")
+    known, new = merge_strangers([], ["/ros2cli", unnamed])
+    assert known == new == ["/ros2cli", unnamed]
+    known, new = merge_strangers(known, ["/stranger"])  # named now; /ros2cli has left
+    assert known == ["/ros2cli", "/stranger"] and new == ["/stranger"]
+    assert merge_strangers(known, ["/stranger"]) == (known, [])

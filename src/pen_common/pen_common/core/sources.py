@@ -19,7 +19,17 @@ from collections import Counter
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-__all__ = ["Publisher", "CommandSources", "Senders", "participant_of", "PREFIX_HEX", "MAX_SENDERS"]
+__all__ = [
+    "Publisher",
+    "CommandSources",
+    "Senders",
+    "participant_of",
+    "PREFIX_HEX",
+    "MAX_SENDERS",
+    "UNNAMED",
+    "UNNAMED_PREFIX",
+    "merge_strangers",
+]
 
 #: the participant's part of an endpoint GID (the GUID prefix: 12 bytes), in hex digits
 PREFIX_HEX = 24
@@ -123,6 +133,19 @@ class CommandSources:
 
 #: how a participant whose node DDS has not named yet is listed (as pen_hand.ros.strangers does)
 UNNAMED = "[unnamed participant {}]"
+#: what every such label starts with
+UNNAMED_PREFIX = UNNAMED.split("{", 1)[0]
+
+
+def merge_strangers(known: list[str], current: list[str]) -> tuple[list[str], list[str]]:
+    """``known`` strangers (everyone listed so far, in order) with the ``current`` list: (all, new ones).
+
+    A stranger stays once listed (it may have left), except an unnamed participant: it is listed by its
+    name once DDS has told it, the same stranger, so its unnamed label goes when the current list drops it
+    (the lists of :mod:`pen_hand.ros.strangers` and :func:`strangers` drop such a label only then)."""
+    kept = [w for w in known if not w.startswith(UNNAMED_PREFIX) or w in current]
+    new = [w for w in current if w not in kept]
+    return kept + new, new
 
 
 def strangers(

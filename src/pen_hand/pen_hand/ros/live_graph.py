@@ -40,6 +40,7 @@ from typing import Any
 from tqdm import tqdm
 
 from pen_common.core.params import Config
+from pen_common.core.sources import merge_strangers
 from pen_common.ros import graph
 from pen_hand.ros import stacks
 from pen_hand.ros.barrier import STARTUP_TIMEOUT_S, StartBarrier, limit_hint, startup_timeout_s
@@ -362,13 +363,11 @@ class Graph:
         """Say (once each) every node on the domain that is not one of this run's, as the recorder saw it: the
         domain is reserved for the run, so one is a stranger (or the ros2 CLI); its messages are checked and
         counted (:mod:`pen_hand.ros.strangers`: by name, or by participant while DDS has not yet told the name)."""
-        for who in self._recorder().strangers:
-            if who not in self.foreign_nodes:
-                self.foreign_nodes.append(who)
-                self.say(
-                    f"pen-hand: WARNING: node {who} is not of this run but on its ROS_DOMAIN_ID "
-                    f"(foreign_nodes in summary.json)"
-                )
+        self.foreign_nodes, new = merge_strangers(self.foreign_nodes, self._recorder().strangers)
+        for who in new:
+            self.say(
+                f"pen-hand: WARNING: node {who} is not of this run but on its ROS_DOMAIN_ID (foreign_nodes in summary.json)"
+            )
 
     def _recorder(self) -> RecorderLink:
         assert self.recorder is not None, "the graph has not started"

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from pen_common.core.params import Config
+from pen_common.core.sources import merge_strangers
 from pen_common.ros import graph
 from pen_hand.ros.live_graph import Ended, Graph
 from pen_hand.ros.recorder_link import RecorderLink
@@ -126,7 +127,7 @@ def report_run(g: Graph, ended: Ended, run: PreparedRun, cfg: Config, options: R
         if failure is None and not interrupted:
             failure = RunFailure(None, minimal["summary_error"])
         return RunReport(summary=None, summary_unwritten=unwritten, failure=failure, interrupted=interrupted)
-    summary["foreign_nodes"] = sorted(set(g.foreign_nodes) | set(g.recorder.strangers if g.recorder else []))
+    summary["foreign_nodes"] = sorted(merge_strangers(g.foreign_nodes, g.recorder.strangers if g.recorder else [])[0])
     summary["network"] = network_record(run.network, run.profile, g.processes.shm_removed)
     summary["scheduling"] = {"rt_priority": options.priority, "nodes": g.scheduling}
     summary["killed"] = g.killed  # {} when every process ended by itself

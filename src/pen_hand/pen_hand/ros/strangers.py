@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable
 
+from pen_common.core.sources import UNNAMED
 from pen_common.ros import graph
 
 UNKNOWN = "_NODE_NAME_UNKNOWN_"
@@ -85,7 +86,7 @@ class StrangerWatch:
         named_ours = {n for names in self.participant_names.values() for n in names if n in self.ours}
         if not set(graph.NODES) <= named_ours | {graph.RECORDER}:
             return []  # one of the run's own may be the unnamed one: say nothing
-        return [f"[unnamed participant {p}]" for p, names in self.participant_names.items() if not names]
+        return [UNNAMED.format(p) for p, names in self.participant_names.items() if not names]
 
     def seconds(self) -> list[str]:
         """A second node of one of the run's names on another participant (``[second ...]``): the
