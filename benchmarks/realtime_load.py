@@ -75,8 +75,13 @@ def stall_counts(folder: Path) -> dict[str, dict]:
     return out
 
 
-#: the steps of summary.json ``timing.steps_s`` from the first step to the bag closed: the run itself
-RUN_STEPS = ("stepping", "drain", "stop_nodes", "stop_recorder", "bag_close")
+def _run_itself_steps() -> tuple[str, ...]:
+    """The steps of summary.json ``timing.steps_s`` from the first step to the bag closed: the run itself
+    (from the run's own list of steps, :data:`pen_hand.ros.run_finish.RUN_STEPS`)."""
+    from pen_hand.ros.run_finish import RUN_STEPS
+
+    names = [name for name, _, _ in RUN_STEPS]
+    return tuple(names[names.index("stepping") : names.index("bag_close") + 1])
 
 
 def run_end_s(summary: dict) -> float | None:
@@ -85,7 +90,7 @@ def run_end_s(summary: dict) -> float | None:
     steps = (summary.get("timing") or {}).get("steps_s") or {}
     if "stepping" not in steps:
         return None
-    return float(sum(steps.get(k) or 0.0 for k in RUN_STEPS))
+    return float(sum(steps.get(k) or 0.0 for k in _run_itself_steps()))
 
 
 def run_bounded(cmd: list[str], timeout_s: float) -> tuple[int | None, str, float]:

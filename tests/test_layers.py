@@ -196,3 +196,24 @@ def test_cores_read_typed_sections_not_flat_keys(pkg):
         if str(f.relative_to(SRC / pkg)) not in FLAT_KEY_HOMES:
             hits += flat_key_reads(f, names)
     assert not hits, "read the typed sections (cfg.world.pen.width, cfg.sim.contact.stiffness): " + ", ".join(hits)
+
+
+def test_pen_hand_run_s_own_process_imports_neither_rclpy_nor_numba_nor_scipy_optimize():
+    """What `pen-hand run` loads before any node starts (the CLI, the rmw check, the orchestrator, the shipped
+    configuration): no rclpy (its nodes and recorder hold the DDS participants), no plant kernels (numba:
+    0.3-0.45 s) and no root solver (scipy.optimize: 0.3 s; only an unshipped restitution needs it)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "import pen_hand.cli.run\n"
+        "from pen_common.core.params import load_config\n"
+        "from pen_hand.ros.domain import check_rmw\n"
+        "from pen_hand.ros.orchestrator import run_graph\n"
+        "load_config()\n"
+        "check_rmw('localhost')\n"
+        "print(sorted(m for m in ('rclpy', 'numba', 'scipy.optimize') if m in sys.modules))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]", out

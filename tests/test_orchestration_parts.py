@@ -172,8 +172,8 @@ def test_a_slow_process_is_waited_for_a_stopped_or_blocked_one_is_hung():
         assert graph.SIM in w.slow
         # a first check only after the limit (a busy orchestrator) judges by the CPU used since the reset
         w = watch(busy.pid)
-        time.sleep(0.8)
-        w.check(counts(5, 5, 5, 5), now=time.monotonic())
+        time.sleep(0.8)  # the check's clock says 0.8 s even if the sleep overran (a gap > 1 s is a paused watcher)
+        w.check(counts(5, 5, 5, 5), now=w.last_check + 0.8)
         assert graph.SIM in w.slow
         with pytest.raises(RunFailure, match="blocked, not busy") as err:
             silent_for(watch(idle.pid), 3.0)

@@ -67,20 +67,3 @@ def test_the_shipped_betas_are_the_solver_s_bit_for_bit_and_the_shipped_restitut
     for eps, beta in SHIPPED_BETA.items():
         assert solve_beta(eps) == beta, eps
     assert load_config().sim.contact.restitution in SHIPPED_BETA
-
-
-def test_the_orchestrator_and_the_shipped_configuration_import_neither_numba_nor_scipy_optimize():
-    """What `pen-hand run` loads before any node starts: no plant kernels (numba: 0.3-0.45 s) and no
-    root solver (scipy.optimize: 0.3 s), which only the in-process run and an unshipped ε need."""
-    import subprocess
-    import sys
-
-    code = (
-        "import sys\n"
-        "from pen_common.core.params import load_config\n"
-        "from pen_hand.ros.orchestrator import run_graph\n"
-        "load_config()\n"
-        "print(sorted(m for m in ('numba', 'scipy.optimize') if m in sys.modules))\n"
-    )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    assert out.strip() == "[]", out

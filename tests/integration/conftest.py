@@ -179,16 +179,17 @@ def probe_context(domain_id: int) -> Iterator:
 
 
 def call_service(spin, client, request, timeout: float, resend_s: float = 1.0):
-    """The service's answer, asked as a user would: again every ``resend_s`` until one comes, for at most ``timeout``.
+    """The service's answer, asked as a user would: again every ``resend_s`` until one comes, for at most
+    ``timeout`` once the server is seen (and that wait is at most ``timeout`` too).
 
     ``spin(seconds)`` runs the probe's executor.  A request can go unanswered: the server waits at most
     100 ms for the client's response reader to match before it sends (ros2/rmw_fastrtps#390), and
     discovery on a busy machine takes longer.  Asking once and waiting the whole time-out lost a run
     that ended meanwhile (CI, 2026-12-24: a 10 s wait in a 6 s real-time run); a later answer to an
     earlier request is as good (the requests here are reads, or sets of the same value)."""
+    assert client.wait_for_service(timeout_sec=timeout), f"{client.srv_name}: no server in {timeout:g} s"
     t0 = time.monotonic()
     deadline = t0 + timeout
-    assert client.wait_for_service(timeout_sec=timeout), f"{client.srv_name}: no server in {timeout:g} s"
     pending = []
     while time.monotonic() < deadline:
         pending.append(client.call_async(request))

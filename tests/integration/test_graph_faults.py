@@ -227,6 +227,10 @@ def test_a_node_stopped_during_start_up_is_named_at_once(graph_run_factory, budg
     assert code == 1, run.output
     assert "pen_estimator" in run.output and "stopped" in run.output, run.output
     assert elapsed < budget.bound(10.0) < 600, (elapsed, budget)
+    # SIGKILLed at once as hung (a stopped process cannot act on SIGINT: the 5 s grace is not waited out)
+    s = json.loads((out / "summary.json").read_text())
+    assert s["failure"]["kind"] == "hung" and s["failure"]["node"] == "pen_estimator", s["failure"]
+    assert "stopped" in s["killed"]["pen_estimator"]["why"], s["killed"]
 
 
 #: how long the orchestrator and the recorder are suspended: more than twice the hang limit (2.5 s)

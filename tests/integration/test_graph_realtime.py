@@ -104,14 +104,17 @@ def _probe(node, clients, run, budget) -> dict:
     deadline = time.monotonic() + timeout
     wanted = {"pen_sim", "pen_sensors", "pen_estimator", "pen_controller", "pen_hand"}
 
+    def subscriptions(name: str, names: set) -> list:
+        try:
+            return sorted(t for t, _ in node.get_subscriber_names_and_types_by_node(name, "/")) if name in names else []
+        except Exception:  # the node left between the two questions (the run ended): nothing seen this time
+            return []
+
     def look() -> dict:
         names = set(node.get_node_names())
         return {
             "nodes": names,
-            "subs": {
-                n: sorted(t for t, _ in node.get_subscriber_names_and_types_by_node(n, "/")) if n in names else []
-                for n in ("pen_sensors", "pen_estimator", "pen_controller")
-            },
+            "subs": {n: subscriptions(n, names) for n in ("pen_sensors", "pen_estimator", "pen_controller")},
             "command_publishers": node.get_publishers_info_by_topic("/hand_effort_controller/commands"),
             "sim_truth_subscribers": {
                 info.node_name

@@ -26,6 +26,7 @@ import sys
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 import yaml
@@ -82,7 +83,7 @@ RESTITUTION_MIN_DERIVED = 0.034
 #: β of the shipped ε (config/pen_hand.yaml), exactly as :func:`solve_beta` gives it (tests/test_restitution.py
 #: checks it bit for bit): a start-up on the shipped contact needs no scipy.optimize, whose import is 0.3 s of CPU
 #: in each process that loads the configuration (the orchestrator and pen_sim, both before a run can start)
-SHIPPED_BETA = {0.2: 4.919166715790786}
+SHIPPED_BETA: Mapping[float, float] = MappingProxyType({0.2: 4.919166715790786})
 
 
 def beta_from_restitution(eps: float) -> float:
@@ -420,13 +421,17 @@ def derived_values(sections: Mapping[str, Mapping[str, Any]]) -> Mapping[str, fl
 def check_duration(duration) -> float:
     """``duration`` [s] of a run as a float, or ConfigError naming it (here, not beside the in-process run: the
     graph's orchestrator checks it without importing the plant's kernels and numba)."""
+    hi = SCHEMA["pen_hand"]["duration"].hi  # the declaration's bound (pen_hand.duration)
+    assert hi is not None
     try:
         value = float(duration)
     except (TypeError, ValueError):
-        raise ConfigError(f"parameter 'duration' = {duration!r}: not a number; allowed: > 0 and <= 3600 [s]") from None
-    if not math.isfinite(value) or value <= 0.0 or value > 3600.0:
         raise ConfigError(
-            f"parameter 'duration' = {duration!r}: out of range; allowed: a finite number > 0 and <= 3600 [s]"
+            f"parameter 'duration' = {duration!r}: not a number; allowed: > 0 and <= {hi:g} [s]"
+        ) from None
+    if not math.isfinite(value) or value <= 0.0 or value > hi:
+        raise ConfigError(
+            f"parameter 'duration' = {duration!r}: out of range; allowed: a finite number > 0 and <= {hi:g} [s]"
         )
     return value
 

@@ -141,8 +141,9 @@ def merge_strangers(known: list[str], current: list[str]) -> tuple[list[str], li
     """``known`` strangers (everyone listed so far, in order) with the ``current`` list: (all, new ones).
 
     A stranger stays once listed (it may have left), except an unnamed participant: it is listed by its
-    name once DDS has told it, the same stranger, so its unnamed label goes when the current list drops it
-    (the lists of :mod:`pen_hand.ros.strangers` and :func:`strangers` drop such a label only then)."""
+    name once DDS has told it, the same stranger, so its unnamed label goes when the current list drops it.
+    ``current`` is the recorder's list (:class:`pen_hand.ros.strangers.StrangerWatch`), which is cumulative
+    and drops such a label only then (not :func:`strangers`, a snapshot that also drops one that left)."""
     kept = [w for w in known if not w.startswith(UNNAMED_PREFIX) or w in current]
     new = [w for w in current if w not in kept]
     return kept + new, new

@@ -23,7 +23,6 @@ from pen_common.core.environment import BARRIER_ENV
 from pen_common.ros import stall_probe
 
 __all__ = [
-    "BARRIER_ENV",
     "barrier_fd",
     "make_executor",
     "node_label",

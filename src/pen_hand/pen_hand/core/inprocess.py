@@ -33,7 +33,7 @@ from pen_sim_node.core.plant import Plant, PlantFault, record_columns
 from pen_sim_node.core.schedule import RunSchedule
 from pen_sim_node.core.sensors import SensorLayer
 
-__all__ = ["check_duration", "check_continuous", "run"]
+__all__ = ["check_continuous", "run"]
 
 
 def check_continuous(cfg: Config, controller: Controller):

@@ -173,7 +173,10 @@ class Graph:
             failure = exc
         finally:
             self.phase = Phase.STOPPING
-            self.stop(hung=failure.node if failure is not None and failure.hung else None)
+            if failure is not None and failure.hung:
+                self.stop(hung=failure.node, why=failure.reason)
+            else:
+                self.stop()
             # a fault's trace stays in the logs; stopping was clean if every node exited by itself
         return Ended(failure=failure, interrupted=interrupted)
 
@@ -331,15 +334,17 @@ class Graph:
             return Phase.STOPPING
         return Phase.DRAINING
 
-    def stop(self, hung: str | None = None) -> None:
-        """``stopping``: every node process (SIGINT, then SIGKILL; a ``hung`` node SIGKILL at once: it may not be
-        able to handle a signal), then the recorder, whose status is read until it has closed the bag and said
-        its last (its end-of-recording report); exit codes recorded."""
-        self.processes.stop(hung=hung)
+    def stop(self, hung: str | None = None, why: str = "stopped answering") -> None:
+        """``stopping``: every node process (SIGINT, then SIGKILL; a ``hung`` node, or recorder, SIGKILL at once
+        for ``why``: it may not be able to handle a signal), then the recorder, whose status is read until it has
+        closed the bag and said its last (its end-of-recording report); exit codes recorded."""
+        self.processes.stop(hung=hung, why=why)
         self.run.mark("nodes_stopped")
         link = self.recorder
         proc = self.recorder_process.procs.get(graph.RECORDER)
-        if link is not None and proc is not None:
+        if hung == graph.RECORDER:
+            self.recorder_process.kill(graph.RECORDER, why)
+        elif link is not None and proc is not None:
             if proc.poll() is None:
                 try:
                     os.killpg(proc.pid, signal.SIGINT)
@@ -348,11 +353,13 @@ class Graph:
             grace = StopGrace(proc.pid, STOP_GRACE_S, time.monotonic())  # as the nodes': longer while it is busy
             while proc.poll() is None:
                 now = time.monotonic()
-                if now >= grace.deadline and grace.over(now) is not None:
+                reason = grace.kill_reason(now) if now >= grace.deadline else None
+                if reason is not None:
+                    self.recorder_process.kill(graph.RECORDER, reason)
                     break
                 link.poll(SPIN_TIMEOUT_S)
             link.poll(0.0)
-        self.recorder_process.stop(grace=0.5)  # SIGKILL if it is still there (it had its grace); its log closed
+        self.recorder_process.stop(grace=0.5)  # nothing left to stop but its log, normally: closed
         if link is not None:
             link.poll(0.0)  # what it said before it ended
             link.read_report()

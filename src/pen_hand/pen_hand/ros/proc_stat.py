@@ -16,7 +16,7 @@ __all__ = ["ProcStat", "read", "STOPPED_STATES", "BUSY_CPU_FRACTION", "STOPPED_F
 #: ``T`` stopped by a signal, ``t`` stopped by a tracer
 STOPPED_STATES = ("T", "t")
 #: a process that used less than this fraction of a core over a window is blocked, not busy: an idle node
-#: waiting for its input wakes 5 times a second and uses well under 1 % (the watchdog's hang test and the
+#: waiting for its input wakes 20 times a second (``spin.SPIN_SLICE_S``) and uses well under 1 % (the watchdog's hang test and the
 #: stop grace's both read it here)
 BUSY_CPU_FRACTION = 0.05
 #: a node found stopped (SIGSTOP) this long while the graph starts or connects is named at once, and

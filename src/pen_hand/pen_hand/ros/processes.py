@@ -66,7 +66,7 @@ class StopGrace:
         self.deadline, self.last = t0 + grace, t0 + STOP_BUSY_FACTOR * grace
         self.cpu, self.checked = _cpu_s(pid), t0
 
-    def over(self, now: float) -> str | None:
+    def kill_reason(self, now: float) -> str | None:
         """At or past :attr:`deadline`: why the process is to be killed now, or None (and a later
         :attr:`deadline`) while it used CPU since the last look and the last limit is not reached."""
         used = _cpu_s(self.pid)
@@ -390,6 +390,12 @@ class NodeProcesses:
         p = self.procs.get(node)
         return p is not None and p.poll() == 0
 
+    def kill(self, node: str, why: str) -> None:
+        """SIGKILL ``node``'s process now (see :meth:`_kill`), ``why`` said and kept in :attr:`killed`."""
+        p = self.procs.get(node)
+        if p is not None:
+            self._kill(node, p, why)
+
     def _kill(self, node: str, p: subprocess.Popen, why: str) -> None:
         """SIGKILL ``node``'s process group, having asked it where its threads were (:mod:`pen_hand.ros.stacks`):
         said in one line, the dump kept in :attr:`killed`."""
@@ -413,13 +419,15 @@ class NodeProcesses:
         )
         self.say(f"pen-hand: {node} killed ({why}){where} (every thread: {self.log_path(node)})")
 
-    def stop(self, hung: str | None = None, grace: float = STOP_GRACE_S) -> dict[str, int | None]:
+    def stop(
+        self, hung: str | None = None, grace: float = STOP_GRACE_S, why: str = "stopped answering"
+    ) -> dict[str, int | None]:
         """Stop every process and close the logs.
 
         Parameters
         ----------
         hung : str, optional
-            A node that stopped answering: SIGKILL at once instead of SIGINT.
+            A node that stopped answering: SIGKILL at once instead of SIGINT, ``why`` said.
         grace : float
             Seconds from SIGINT to SIGKILL (for all processes together); a process still using CPU then is
             waited for up to :data:`STOP_BUSY_FACTOR` times as long (one blocked is killed at once).
@@ -433,7 +441,7 @@ class NodeProcesses:
         for node, p in self.procs.items():
             if p.poll() is None:
                 if node == hung:
-                    self._kill(node, p, "stopped answering")
+                    self._kill(node, p, why)
                     continue
                 try:
                     os.killpg(p.pid, signal.SIGINT)
@@ -448,9 +456,9 @@ class NodeProcesses:
                     p.wait(timeout=max(0.0, g.deadline - time.monotonic()))
                     break
                 except subprocess.TimeoutExpired:
-                    why = g.over(time.monotonic())
-                    if why is not None:
-                        self._kill(node, p, why)
+                    reason = g.kill_reason(time.monotonic())
+                    if reason is not None:
+                        self._kill(node, p, reason)
                         break
             self.exit_codes[node] = p.returncode
         for log in self.logs.values():

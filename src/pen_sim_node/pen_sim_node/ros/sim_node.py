@@ -40,7 +40,7 @@ The run ends as :class:`pen_sim_node.core.schedule.RunSchedule` says for
 ``stop_after`` seconds of sim time (0: never), exactly where the in-process
 run ends; the node then publishes a ``pen_sim: run`` status on
 ``/diagnostics``, waits until every subscriber has acknowledged what it
-published (at most :data:`EXIT_ACK_TIMEOUT_S`) and exits with code 0.
+published (at most :data:`EXIT_ACK_TIMEOUT_S`, or until it is asked to stop) and exits with code 0.
 It starts stepping only when its own endpoints are matched and every node in
 ``wait_for`` (and, with ``wait_for_recorder``, the recorder ``pen_hand``) has
 announced ``<node>: graph`` on ``/diagnostics``.
@@ -488,13 +488,15 @@ class SimNode(ShellNode):
             tmp.unlink(missing_ok=True)
 
     def exit_when_delivered(self) -> None:
-        """Wait until every subscriber has every message (reliable QoS), or the process is asked to stop
-        (the orchestrator's recorder has them all then), and let ``spin`` exit 0."""
+        """Wait until every subscriber has every message (reliable QoS), or the process is asked to stop, and let
+        ``spin`` exit 0.  The orchestrator asks once its recorder has every message, or has waited for them as
+        long as it will (the drain's limits: ``pen_hand.ros.watchdog.end_wait_over``); what was not acknowledged
+        by then is said."""
         deadline = time.monotonic() + EXIT_ACK_TIMEOUT_S
         for pub in [*self.pubs.values(), self.diag]:
             acked = _acked_by(pub, deadline)
             if acked is None:
-                self.get_logger().info("asked to stop before every subscriber acknowledged: exiting")
+                self.get_logger().info(f"{pub.topic_name}: asked to stop before every subscriber acknowledged: exiting")
                 break
             if not acked:
                 self.get_logger().warning(f"{pub.topic_name}: not acknowledged by every subscriber; exiting anyway")
