@@ -229,8 +229,8 @@ def test_a_node_stopped_during_start_up_is_named_at_once(graph_run_factory, budg
     assert elapsed < budget.bound(10.0) < 600, (elapsed, budget)
     # SIGKILLed at once as hung (a stopped process cannot act on SIGINT: the 5 s grace is not waited out)
     s = json.loads((out / "summary.json").read_text())
-    assert s["failure"]["kind"] == "hung" and s["failure"]["node"] == "pen_estimator", s["failure"]
-    assert "stopped" in s["killed"]["pen_estimator"]["why"], s["killed"]
+    assert s["failure"]["node"] == "pen_estimator" and "is stopped" in s["failure"]["reason"], s["failure"]
+    assert s["killed"] == {"pen_estimator": {"why": "stopped answering", "main_thread": []}}, s["killed"]
 
 
 #: how long the orchestrator and the recorder are suspended: more than twice the hang limit (2.5 s)

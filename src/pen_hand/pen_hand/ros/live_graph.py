@@ -173,10 +173,7 @@ class Graph:
             failure = exc
         finally:
             self.phase = Phase.STOPPING
-            if failure is not None and failure.hung:
-                self.stop(hung=failure.node, why=failure.reason)
-            else:
-                self.stop()
+            self.stop(hung=failure.node if failure is not None and failure.hung else None)
             # a fault's trace stays in the logs; stopping was clean if every node exited by itself
         return Ended(failure=failure, interrupted=interrupted)
 
@@ -334,16 +331,16 @@ class Graph:
             return Phase.STOPPING
         return Phase.DRAINING
 
-    def stop(self, hung: str | None = None, why: str = "stopped answering") -> None:
-        """``stopping``: every node process (SIGINT, then SIGKILL; a ``hung`` node, or recorder, SIGKILL at once
-        for ``why``: it may not be able to handle a signal), then the recorder, whose status is read until it has
-        closed the bag and said its last (its end-of-recording report); exit codes recorded."""
-        self.processes.stop(hung=hung, why=why)
+    def stop(self, hung: str | None = None) -> None:
+        """``stopping``: every node process (SIGINT, then SIGKILL; a ``hung`` node, or recorder, SIGKILL at once:
+        it may not be able to handle a signal), then the recorder, whose status is read until it has closed the
+        bag and said its last (its end-of-recording report); exit codes recorded."""
+        self.processes.stop(hung=hung)
         self.run.mark("nodes_stopped")
         link = self.recorder
         proc = self.recorder_process.procs.get(graph.RECORDER)
         if hung == graph.RECORDER:
-            self.recorder_process.kill(graph.RECORDER, why)
+            self.recorder_process.kill(graph.RECORDER, "stopped answering")
         elif link is not None and proc is not None:
             if proc.poll() is None:
                 try:

@@ -419,15 +419,13 @@ class NodeProcesses:
         )
         self.say(f"pen-hand: {node} killed ({why}){where} (every thread: {self.log_path(node)})")
 
-    def stop(
-        self, hung: str | None = None, grace: float = STOP_GRACE_S, why: str = "stopped answering"
-    ) -> dict[str, int | None]:
+    def stop(self, hung: str | None = None, grace: float = STOP_GRACE_S) -> dict[str, int | None]:
         """Stop every process and close the logs.
 
         Parameters
         ----------
         hung : str, optional
-            A node that stopped answering: SIGKILL at once instead of SIGINT, ``why`` said.
+            A node that stopped answering: SIGKILL at once instead of SIGINT.
         grace : float
             Seconds from SIGINT to SIGKILL (for all processes together); a process still using CPU then is
             waited for up to :data:`STOP_BUSY_FACTOR` times as long (one blocked is killed at once).
@@ -441,7 +439,7 @@ class NodeProcesses:
         for node, p in self.procs.items():
             if p.poll() is None:
                 if node == hung:
-                    self._kill(node, p, why)
+                    self._kill(node, p, "stopped answering")
                     continue
                 try:
                     os.killpg(p.pid, signal.SIGINT)

@@ -122,6 +122,7 @@ def report_run(g: Graph, ended: Ended, run: PreparedRun, cfg: Config, options: R
             interrupted=interrupted,
             exit_codes=g.exit_codes,
         )
+        minimal["killed"] = g.killed  # what was killed, and where it was, even when no figures could be computed
         unwritten = try_write_summary(folder, minimal)
         print(f"pen-hand: no figures for this run ({minimal['summary_error']})", file=sys.stderr)
         if failure is None and not interrupted:
