@@ -30,6 +30,7 @@ __all__ = [
     "start_stall_probe",
     "spin",
     "stop_requested",
+    "end_process",
 ]
 
 
@@ -226,4 +227,29 @@ def spin(
             except Exception:
                 pass
         rclpy.try_shutdown()
+    # here only when nothing is raised (a crash keeps its traceback and exit code 1, the interpreter's way)
+    end_process(code)
     return code
+
+
+def end_process(code: int) -> None:
+    """End this node process now with ``code``, its ROS context finalised (the DDS participant deleted: its
+    shared-memory files removed) and its output flushed, without the interpreter's teardown.
+
+    That teardown frees numba's and LLVM's state and every module: 0.2-0.45 s of CPU in a node process, at
+    the end of every run, after everything the node writes is closed (its logs, bag, timing and outcome
+    files).  Nothing in numba, llvmlite or rclpy persists anything at exit once the context is finalised."""
+    import ctypes
+
+    context = rclpy.get_default_context()
+    context.destroy()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    try:
+        ctypes.CDLL(None).fflush(None)  # the C library's buffers too (a native library's printf)
+    except (OSError, AttributeError):
+        pass
+    os._exit(code)
