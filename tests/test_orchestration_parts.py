@@ -4,6 +4,7 @@ domain choice, process supervision, start barrier, hang detection (the summary: 
 from __future__ import annotations
 
 import os
+import re
 import signal
 import socket
 import subprocess
@@ -277,7 +278,9 @@ def test_a_node_still_running_after_the_grace_is_killed_and_says_where_it_was(tm
     assert procs.stop(grace=0.5) == {"stuck": -signal.SIGKILL}
     assert time.monotonic() - t0 < 0.5 + 2 * stacks.DUMP_WAIT_S + 5.0  # the grace, the dump, the kill
     killed = procs.killed["stuck"]
-    assert killed["why"] == "still running 0.5 s after SIGINT, blocked"
+    # the seconds are when the kill was decided: the grace, or a little later on a busy machine (wait's polling)
+    m = re.fullmatch(r"still running (\d+\.\d) s after SIGINT, blocked", killed["why"])
+    assert m is not None and 0.5 <= float(m.group(1)) < 0.5 + 5.0, killed["why"]
     # every thread's stack is in its log, and the line names the main thread's innermost frames
     threads = [t for t in killed["stacks"].splitlines() if t.startswith(("Thread 0x", "Current thread 0x"))]
     assert len(threads) == 2 and "stuck_in_teardown" in killed["stacks"], killed["stacks"]
