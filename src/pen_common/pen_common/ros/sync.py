@@ -18,12 +18,21 @@ class StampSync:
     The stamp of the last completed sample may come again: a delayed channel
     re-delivers its newest sample when nothing newer has arrived (the stamp is
     the time the sample stands for), and that is a sample of its own.
+
+    With ``repeats`` a stamp's message whose input is already filled in that
+    stamp's pending row starts the stamp's next row, instead of replacing the
+    message: for a bag, whose log order may interleave the topics of two
+    samples that stand for the same stamp (a re-delivery logged before another
+    topic's first delivery), each topic's messages being in order.
     """
 
-    def __init__(self, n_inputs: int, keep: int = 8, remember: int = 64):
+    def __init__(self, n_inputs: int, keep: int = 8, remember: int = 64, repeats: bool = False):
         self.n = n_inputs
         self.keep = keep
+        self.repeats = repeats
         self.pending: dict[int, list] = {}
+        #: with ``repeats``: the rows of a pending stamp after its first, in order
+        self.later: dict[int, collections.deque[list]] = {}
         self.last_done = -1
         self.dropped = 0
         #: the stamps of the last ``remember`` messages or partial rows dropped (to name them)
@@ -40,19 +49,34 @@ class StampSync:
             row = self.pending[t_ns] = [None] * (self.n + 1)
             row[self.n] = 0
             if len(self.pending) > self.keep:
-                oldest = min(self.pending)
-                del self.pending[oldest]
-                self.dropped += 1
-                self.dropped_stamps.append(oldest)
+                self._drop(min(self.pending))
+        if row[slot] is not None and self.repeats:
+            queue = self.later.setdefault(t_ns, collections.deque())
+            row = next((r for r in queue if r[slot] is None), None)
+            if row is None:
+                row = [None] * self.n + [0]
+                queue.append(row)
         if row[slot] is None:
             row[self.n] += 1
         row[slot] = msg
         if row[self.n] < self.n:
             return None
-        del self.pending[t_ns]
+        later = self.later.get(t_ns)
+        # the stamp's next row is pending now (a later row fills only inputs its first has: it completes after)
+        if later:
+            self.pending[t_ns] = later.popleft()
+            if not later:
+                del self.later[t_ns]
+        else:
+            del self.pending[t_ns]
         for old in [s for s in self.pending if s < t_ns]:
-            del self.pending[old]
-            self.dropped += 1
-            self.dropped_stamps.append(old)
+            self._drop(old)
         self.last_done = t_ns
         return row[: self.n]
+
+    def _drop(self, t_ns: int) -> None:
+        """Drop the pending rows of stamp ``t_ns``, counted (each row of a repeated stamp once)."""
+        del self.pending[t_ns]
+        for _ in range(1 + len(self.later.pop(t_ns, ()))):
+            self.dropped += 1
+            self.dropped_stamps.append(t_ns)

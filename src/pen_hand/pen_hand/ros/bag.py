@@ -173,8 +173,9 @@ def trajectory_from_messages(
     groups = (TRUTH_TOPICS, PERCEPTION_TOPICS, ESTIMATE_TOPICS)
     # each group's messages matched into samples as the nodes match them (StampSync, after the same checks);
     # the bag is finite, so every partial row is kept until it completes (the recorder may have taken one
-    # topic's messages well after another's)
-    syncs = [StampSync(len(g), keep=2**62, remember=2**62) for g in groups]
+    # topic's messages well after another's: a busy one's log order may put a topic's re-delivery of a
+    # stamp before another topic's first delivery of it, so a stamp's rows are filled in order, `repeats`)
+    syncs = [StampSync(len(g), keep=2**62, remember=2**62, repeats=True) for g in groups]
     slot_of = {name: (gi, si) for gi, g in enumerate(groups) for si, name in enumerate(g)}
     rows: list[list] = [[] for _ in groups]
     refused: dict[str, int] = {}

@@ -1,0 +1,45 @@
+"""Matching one sample's messages across topics by stamp (:class:`pen_common.ros.sync.StampSync`).
+
+A delayed channel re-delivers its newest sample when nothing newer has come, so two samples in a
+row may stand for one stamp.  A node sees each sample's messages before the next sample exists
+(lockstep); a bag's log order may not: a busy recorder logged a topic's re-delivery before another
+topic's first delivery, and the rebuild made one sample of two (99 samples of 100, make test's
+parallel phase, the jittered graph test).  ``repeats`` fills a stamp's rows in order.
+"""
+
+from __future__ import annotations
+
+from pen_common.ros.sync import StampSync
+
+S, T = 10_000_000, 20_000_000  # two stamps [ns], one sensor period apart
+
+
+def test_a_re_delivery_logged_before_another_topic_s_first_is_a_row_of_its_own():
+    sync = StampSync(2, repeats=True)
+    rows = [sync.add(slot, t, msg) for slot, t, msg in [(0, S, "a1"), (0, S, "a2"), (1, S, "b1"), (1, S, "b2")]]
+    assert rows == [None, None, ["a1", "b1"], ["a2", "b2"]]
+    assert sync.dropped == 0 and not sync.pending and not sync.later
+
+
+def test_without_repeats_the_second_message_replaces_the_first_as_a_node_s_sync_does():
+    sync = StampSync(2)
+    rows = [sync.add(slot, t, msg) for slot, t, msg in [(0, S, "a1"), (0, S, "a2"), (1, S, "b1"), (1, S, "b2")]]
+    assert rows == [None, None, ["a2", "b1"], None]  # the control: one row where the bag holds two samples
+
+
+def test_in_order_messages_give_the_same_rows_with_or_without_repeats():
+    stream = [(0, S, "a1"), (1, S, "b1"), (0, S, "a2"), (1, S, "b2"), (0, T, "a3"), (1, T, "b3")]
+    for repeats in (False, True):
+        sync = StampSync(2, repeats=repeats)
+        assert [r for r in (sync.add(*m) for m in stream) if r] == [["a1", "b1"], ["a2", "b2"], ["a3", "b3"]]
+
+
+def test_a_later_stamp_s_row_drops_every_pending_row_of_an_older_stamp_counted():
+    sync = StampSync(2, repeats=True)
+    for slot, t, msg in [(0, S, "a1"), (0, S, "a2"), (0, T, "a3")]:
+        assert sync.add(slot, t, msg) is None
+    assert sync.add(1, T, "b3") == ["a3", "b3"]
+    # the two partial rows of stamp S are dropped, each counted and named
+    assert sync.dropped == 2 and list(sync.dropped_stamps) == [S, S]
+    assert not sync.pending and not sync.later
+    assert sync.add(1, S, "late") is None and sync.dropped == 3  # older than a completed stamp
