@@ -1,7 +1,7 @@
 # The pen-wiggling hand: set-up, run, test, benchmarks.
 #
 #   make run     set up .venv if needed, then run the demo
-#   make test    set up .venv if needed, then `make lint`, then run the test suite
+#   make test    set up .venv if needed, then `make lint`, then the test suite (TEST_JOBS=2 workers, then the exclusive tests alone)
 #   make lint    set up .venv if needed, then ruff check, ruff format --check, mypy
 #   make bench   set up .venv if needed, then run every benchmarks/*.py (all of them; lists those that missed)
 #   make venv    only the set-up, numba kernels compiled included (idempotent: a second run installs nothing)
@@ -73,12 +73,22 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff format --check .
 	$(VENV)/bin/mypy
 
-# pytest's exit code 5 ("no tests collected") fails too: this suite always has tests.
+# Two phases (tests/conftest.py): every test that may share the machine, on TEST_JOBS pytest-xdist
+# workers with a whole module per worker (a module's graph run starts once); then the few marked
+# `exclusive` (they measure the machine's pace) alone.  Both run, whatever the first gives.
+# pytest's exit code 5 ("no tests collected") fails only when neither phase collected a test
+# (PYTEST_ARGS may select tests of one phase only): this suite always has tests.
+TEST_JOBS ?= 2
 test: $(STAMP) lint
 	@export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST; \
-	rc=0; $(VPY) -m pytest $(PYTEST_ARGS) || rc=$$?; \
-	if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests: failing" >&2; fi; \
-	exit $$rc
+	echo "make test: phase 1 of 2, the tests that may share the machine, on $(TEST_JOBS) workers"; \
+	shared=0; $(VPY) -m pytest -n $(TEST_JOBS) --dist loadscope --exclusive=skip $(PYTEST_ARGS) || shared=$$?; \
+	echo "make test: phase 2 of 2, the tests that measure the machine's pace, alone"; \
+	alone=0; $(VPY) -m pytest --exclusive=only $(PYTEST_ARGS) || alone=$$?; \
+	if [ $$shared -eq 5 ] && [ $$alone -eq 5 ]; then echo "make test: pytest collected no tests: failing" >&2; exit 5; fi; \
+	for rc in $$shared $$alone; do if [ $$rc -ne 0 ] && [ $$rc -ne 5 ]; then \
+	  echo "make test: failed (phase 1 exit $$shared, phase 2 exit $$alone)" >&2; exit $$rc; fi; done; \
+	echo "make test: both phases passed"
 
 bench: $(STAMP)
 	@shopt -s nullglob; files=(benchmarks/*.py); \

@@ -29,7 +29,8 @@ import pytest
 
 from .conftest import GraphRun
 
-pytestmark = [pytest.mark.integration, pytest.mark.slow]
+# exclusive: the limit is derived from imports timed just before; another test beside would change the pace between
+pytestmark = [pytest.mark.integration, pytest.mark.slow, pytest.mark.exclusive]
 
 #: the start-up limit over the wall time of :data:`NODES` imports side by side, timed under the burners
 LIMIT_OVER_IMPORTS = 2.0

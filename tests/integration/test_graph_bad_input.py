@@ -57,14 +57,19 @@ def test_a_home_where_ros_cannot_log_does_not_stop_the_run(graph_run_factory, bu
 def test_a_forced_domain_another_run_holds_is_refused(graph_run_factory, budget, tmp_path):
     """Two runs forced onto one ROS_DOMAIN_ID would cross-talk: the second is refused, one line, exit 2,
     while the first goes on."""
-    forced = {"PEN_HAND_DOMAIN_ID": "211"}
+    from pen_hand.ros.domain import reserve_domain_id
+
+    # a domain free now, not a fixed one: another run of the suite (make test's other worker) may hold any
+    with reserve_domain_id() as free:  # released: the first run, forced onto it, takes its lock
+        domain = free.domain
+    forced = {"PEN_HAND_DOMAIN_ID": str(domain)}
     first = graph_run_factory("--duration", LONG, "--out", str(tmp_path / "first"), env=forced)
-    first.wait_for("ROS_DOMAIN_ID=211", timeout=budget.connect())
+    first.wait_for(f"ROS_DOMAIN_ID={domain}", timeout=budget.connect())
     second = graph_run_factory("--duration", "0.3", "--out", str(tmp_path / "second"), env=forced)
     code = second.wait(timeout=budget.connect())
     assert code == 2, second.output
     errors = [line for line in second.lines if line.startswith("pen-hand: error:")]
-    assert len(errors) == 1 and "PEN_HAND_DOMAIN_ID=211" in errors[0] and "another" in errors[0], second.output
+    assert len(errors) == 1 and f"PEN_HAND_DOMAIN_ID={domain}" in errors[0] and "another" in errors[0], second.output
     assert "Traceback" not in second.output
     assert first.proc.poll() is None, first.output
     first.proc.send_signal(signal.SIGINT)

@@ -166,6 +166,7 @@ def test_a_run_folder_is_never_overwritten(graph_run_factory, tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.exclusive  # its pacing check skips when another test shares the machine
 def test_keep_alive_runs_in_real_time_until_ctrl_c(graph_run_factory, budget, tmp_path):
     out = tmp_path / "alive"
     run = graph_run_factory("--keep-alive", "--out", str(out))

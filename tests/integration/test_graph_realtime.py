@@ -17,7 +17,8 @@ import pytest
 
 from .conftest import GraphRun, PacingMonitor, alive, call_service, probe_context
 
-pytestmark = [pytest.mark.integration, pytest.mark.slow]
+# exclusive: its pacing checks skip when another test shares the machine (tests/conftest.py)
+pytestmark = [pytest.mark.integration, pytest.mark.slow, pytest.mark.exclusive]
 
 DURATION = 8.0  # s on the reference machine; longer where the graph starts slower (the probe must fit in the run)
 STALL_S = 0.15
