@@ -75,7 +75,8 @@ lint: $(STAMP)
 
 # Two phases (tests/conftest.py): every test that may share the machine, on TEST_JOBS pytest-xdist
 # workers with a whole module per worker (a module's graph run starts once); then the few marked
-# `exclusive` (they measure the machine's pace) alone.  Both run, whatever the first gives.
+# `exclusive` (they measure the machine's pace or a wall-clock window) alone, on one process whatever
+# PYTEST_ARGS says.  Both run, whatever the first gives, unless it was interrupted (Ctrl-C).
 # pytest's exit code 5 ("no tests collected") fails only when neither phase collected a test
 # (PYTEST_ARGS may select tests of one phase only): this suite always has tests.
 TEST_JOBS ?= 2
@@ -83,8 +84,9 @@ test: $(STAMP) lint
 	@export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST; \
 	echo "make test: phase 1 of 2, the tests that may share the machine, on $(TEST_JOBS) workers"; \
 	shared=0; $(VPY) -m pytest -n $(TEST_JOBS) --dist loadscope --exclusive=skip $(PYTEST_ARGS) || shared=$$?; \
+	if [ $$shared -eq 2 ]; then echo "make test: interrupted in phase 1" >&2; exit 2; fi; \
 	echo "make test: phase 2 of 2, the tests that measure the machine's pace, alone"; \
-	alone=0; $(VPY) -m pytest --exclusive=only $(PYTEST_ARGS) || alone=$$?; \
+	alone=0; $(VPY) -m pytest --exclusive=only $(PYTEST_ARGS) -n 0 || alone=$$?; \
 	if [ $$shared -eq 5 ] && [ $$alone -eq 5 ]; then echo "make test: pytest collected no tests: failing" >&2; exit 5; fi; \
 	for rc in $$shared $$alone; do if [ $$rc -ne 0 ] && [ $$rc -ne 5 ]; then \
 	  echo "make test: failed (phase 1 exit $$shared, phase 2 exit $$alone)" >&2; exit $$rc; fi; done; \

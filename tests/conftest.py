@@ -3,9 +3,10 @@
 Most tests may share the machine: ``make test`` runs them first on two
 pytest-xdist workers, whole modules per worker (``--dist loadscope``), so
 that a module's graph run is started once and the two cores are both used.
-A test marked ``exclusive`` measures the machine's own pace (a real-time run's
-pacing, a compile limit derived from timed imports); beside another worker it
-would skip or measure the wrong thing, so the second phase runs those alone.
+A test marked ``exclusive`` measures the machine's own pace or a wall-clock
+window (a real-time run's pacing, a compile limit derived from timed imports,
+late wake-ups, a bag's loss window); beside another worker it would skip or
+measure the wrong thing, so the second phase runs those alone.
 ``--exclusive`` picks the phase; the default runs everything, as a plain
 ``pytest`` always did.
 """

@@ -23,6 +23,8 @@ sub = node.create_subscription(String, "/end_process_probe", lambda m: None, 10)
 for _ in range(5):
     pub.publish(String(data="x"))
     rclpy.spin_once(node, timeout_sec=0.05)
+from pen_hand.ros.shm import owned_by
+print(*sorted(b for b in owned_by(os.getpid()) if not b.startswith("fastrtps_port")), file=sys.stderr, flush=True)
 if sys.argv[1] == "bare":
     os._exit(0)
 node.destroy_node()
@@ -33,19 +35,21 @@ end_process(3)
 """
 
 
-def _segments() -> set[str]:
-    # Fast DDS's per-participant segments; the shared port files (fastrtps_port*) outlive any one process
-    return {p.name for p in SHM.glob("fastrtps_*") if not p.name.startswith("fastrtps_port")}
-
-
 def _run(mode: str) -> tuple[subprocess.CompletedProcess, set[str]]:
-    from pen_hand.ros.domain import reserve_domain_id
+    """The child's run and its own segments' files still in /dev/shm after it ended.
 
-    before = _segments()
+    Only its own: another test's graph (make test's other worker) makes and deletes segments meanwhile.  The
+    child names the segments it holds (``shm.owned_by``; the shared port files outlive any one process)."""
+    from pen_hand.ros.domain import reserve_domain_id
+    from pen_hand.ros.shm import files_of
+
     with reserve_domain_id() as free:  # a domain no graph run of this machine is on
         env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(free.domain))
         done = subprocess.run([sys.executable, "-c", NODE, mode], capture_output=True, text=True, env=env, timeout=120)
-    return done, _segments() - before
+    owned = done.stderr.strip().splitlines()[-1].split() if done.stderr.strip() else []
+    assert owned and all(b.startswith("fastrtps_") for b in owned), done.stderr  # it had segments to leave
+    files = {name for base in owned for name in sum(files_of(base), [])}
+    return done, {name for name in files if (SHM / name).exists()}
 
 
 @pytest.mark.skipif(not SHM.is_dir(), reason="no /dev/shm: Fast DDS uses no shared memory here")
@@ -57,5 +61,5 @@ def test_end_process_keeps_the_exit_code_and_the_output_and_leaves_no_shared_mem
     bare, leaked = _run("bare")
     assert bare.returncode == 0, bare.stderr
     assert leaked, "a bare os._exit left no segment: this test could not tell"
-    for name in leaked:  # the control's leftovers, removed (no process owns them)
+    for name in leaked:  # the control's leftovers, removed (their process is gone; nobody else's are touched)
         (SHM / name).unlink(missing_ok=True)

@@ -13,6 +13,10 @@ import pytest
 from pen_common.ros import stall_probe
 from pen_common.ros.stall_probe import StallProbe
 
+# exclusive: any wake-up 0.2 s late is a record, whatever delayed it; a graph of make test's other worker
+# could make one where these tests assert none (tests/conftest.py)
+pytestmark = pytest.mark.exclusive
+
 
 def _idle_loop(probe: StallProbe, until: threading.Event, work) -> None:
     """A stand-in for the spin loop: waits (idle) in short sleeps, runs ``work`` once, beats."""

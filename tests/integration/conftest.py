@@ -156,6 +156,28 @@ def assert_all_end(pids: dict[str, int], within_s: float) -> None:
                 os.kill(p, signal.SIGKILL)
 
 
+#: where :func:`forcible_domain` looks: above the 1..100 that runs pick for themselves (pen_hand.ros.domain)
+FORCIBLE_DOMAINS = range(101, 233)
+
+
+def forcible_domain() -> int:
+    """A ROS_DOMAIN_ID for a test to force on a run (``$PEN_HAND_DOMAIN_ID``): free now (no lock held, no port
+    in use) and outside the range runs pick from, so that a run of make test's other worker, picking its own,
+    cannot take it between this check and the forced run's lock; the start is derived from the pid."""
+    from pen_hand.ros.domain import _try_lock, domain_in_use
+
+    n = len(FORCIBLE_DOMAINS)
+    for i in range(n):
+        domain = FORCIBLE_DOMAINS[(os.getpid() + i) % n]
+        fd = _try_lock(domain)
+        if fd is None:
+            continue
+        os.close(fd)  # released: the run forced onto it takes the lock
+        if not domain_in_use(domain):
+            return domain
+    pytest.fail(f"no free ROS_DOMAIN_ID in {FORCIBLE_DOMAINS.start}..{FORCIBLE_DOMAINS.stop - 1}")
+
+
 @contextmanager
 def probe_context(domain_id: int) -> Iterator:
     """An rclpy context of a test's probe on ``domain_id``, discovery limited to localhost while it lives.

@@ -9,7 +9,7 @@ import time
 
 import pytest
 
-from .conftest import alive
+from .conftest import alive, forcible_domain
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
@@ -57,11 +57,7 @@ def test_a_home_where_ros_cannot_log_does_not_stop_the_run(graph_run_factory, bu
 def test_a_forced_domain_another_run_holds_is_refused(graph_run_factory, budget, tmp_path):
     """Two runs forced onto one ROS_DOMAIN_ID would cross-talk: the second is refused, one line, exit 2,
     while the first goes on."""
-    from pen_hand.ros.domain import reserve_domain_id
-
-    # a domain free now, not a fixed one: another run of the suite (make test's other worker) may hold any
-    with reserve_domain_id() as free:  # released: the first run, forced onto it, takes its lock
-        domain = free.domain
+    domain = forcible_domain()  # free, and no run of make test's other worker picks it
     forced = {"PEN_HAND_DOMAIN_ID": str(domain)}
     first = graph_run_factory("--duration", LONG, "--out", str(tmp_path / "first"), env=forced)
     first.wait_for(f"ROS_DOMAIN_ID={domain}", timeout=budget.connect())

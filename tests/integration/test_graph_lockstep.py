@@ -167,9 +167,12 @@ def test_a_lost_pen_ends_the_graph_run_where_the_in_process_run_ends(graph_run_f
     assert s["samples"] < 200 and s["message_counts"]["/joint_states"] == s["samples"]
 
 
-def test_two_graphs_at_once_do_not_cross_talk(graph_run_factory, budget, tmp_path):
+def test_two_graphs_at_once_do_not_cross_talk(graph_run_factory, budget, tmp_path, monkeypatch):
     """Two runs side by side (distinct ROS_DOMAIN_IDs, localhost discovery):
     each gets exactly its own messages, and both equal the same in-process run."""
+    # two graphs (three with make test's other worker) on 2 cores stall a healthy stage past the default
+    # 2.5 s now and then; this test is about cross-talk, so the hang watchdog gets the machine's measured pace
+    monkeypatch.setenv("PEN_HAND_HANG_TIMEOUT", f"{max(10.0, 4 * budget.connect()):.1f}")
     runs = [
         graph_run_factory(
             "--duration", "1", "--out", str(tmp_path / f"r{i}"), *(["--set", "reference.amplitude=0.5"] if i else [])

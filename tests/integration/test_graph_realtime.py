@@ -15,7 +15,7 @@ import time
 
 import pytest
 
-from .conftest import GraphRun, PacingMonitor, alive, call_service, probe_context
+from .conftest import GraphRun, PacingMonitor, alive, call_service, forcible_domain, probe_context
 
 # exclusive: its pacing checks skip when another test shares the machine (tests/conftest.py)
 pytestmark = [pytest.mark.integration, pytest.mark.slow, pytest.mark.exclusive]
@@ -29,14 +29,11 @@ def realtime(tmp_path_factory, budget):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
-    from pen_hand.ros.domain import reserve_domain_id
-
     out = tmp_path_factory.mktemp("graph") / "rt"
     duration = round(DURATION * budget.scale, 2)
     # the probe's DDS participant exists before the graph's: a participant that joins a
     # running graph is discovered only at Fast DDS's next periodic announcement (~3 s)
-    with reserve_domain_id() as free:  # released: the run, forced onto it, takes its lock (a held one is refused)
-        domain = free.domain
+    domain = forcible_domain()  # free; the run, forced onto it, takes its lock (a held one is refused)
     live = {}
     run = None
     try:

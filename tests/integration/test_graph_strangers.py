@@ -19,7 +19,7 @@ import time
 import numpy as np
 import pytest
 
-from .conftest import BackgroundSpin
+from .conftest import BackgroundSpin, forcible_domain
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
@@ -143,12 +143,9 @@ START_ATTEMPTS = 5
 
 
 def test_a_stranger_on_the_domain_at_start_up_makes_pen_sim_refuse_to_step(graph_run_factory, budget, tmp_path):
-    from pen_hand.ros.domain import reserve_domain_id
-
     for attempt in range(START_ATTEMPTS):
         # the stranger is on the domain before the run starts (the domain forced, as $PEN_HAND_DOMAIN_ID lets a user)
-        with reserve_domain_id() as free:  # released: the run, forced onto it, takes its lock
-            domain = free.domain
+        domain = forcible_domain()  # free; the run, forced onto it, takes its lock
         stranger = Stranger(domain, ("stranger",))
         out = tmp_path / f"refused{attempt}"
         t0 = time.monotonic()
