@@ -117,3 +117,27 @@ def test_a_lockstep_trajectory_never_drops_a_sample_silently():
     _check_lockstep_complete(syncs, truths, truths[:4], truths[:4], cfg)  # one sample in flight: a cut run
     with pytest.raises(SampleLoss, match="no perception or estimate"):
         _check_lockstep_complete(syncs, truths, truths[:2], truths[:2], cfg)
+
+
+def test_a_lost_second_delivery_of_a_re_delivered_stamp_is_a_loss_not_a_cut_run():
+    """A delayed channel re-delivers stamp S as the next sample: S completed once does not excuse a second S
+    sample that lost a message (it would pass as a cut run's last sample and shift every later pair)."""
+    from pen_common.core.params import load_config
+    from pen_common.ros.sync import StampSync
+    from pen_hand.ros.bag import SampleLoss, _check_lockstep_complete
+
+    S, T, U = 10_000_000, 20_000_000, 30_000_000
+    # the perceptions of samples 0-3 stand for 0, S, S (re-delivered), T; sample 2's second message is lost
+    sensed = StampSync(2, keep=2**62, remember=2**62, repeats=True)
+    stream = [(0, 0, "a0"), (1, 0, "b0"), (0, S, "a1"), (1, S, "b1"), (0, S, "a2"), (0, T, "a3"), (1, T, "b3")]
+    rows = [r for r in (sensed.add(*m) for m in stream) if r]
+    assert rows == [["a0", "b0"], ["a1", "b1"], ["a3", "b3"]]  # the second S sample never completed
+
+    def stamped(*stamps):
+        return [type("M", (), {"t_ns": t})() for t in stamps]
+
+    truths, estimated = stamped(0, S, T, U), stamped(0, S, T, U)
+    with pytest.raises(SampleLoss, match=r"1 sample\(s\): 1 \(t = 0.010 s\)"):
+        _check_lockstep_complete(
+            [StampSync(1), sensed, StampSync(1)], truths, stamped(0, S, T), estimated, load_config()
+        )

@@ -297,12 +297,11 @@ def _check_lockstep_complete(syncs, truths, perceived, estimated, cfg: Config) -
     (a partial sample in the middle of the run), or a run of truths with no perception or estimate
     beyond the one sample a cut run may end in, fails loudly (:class:`SampleLoss`), naming the samples."""
     period_ns = int(round(cfg.get("timing.sensor_period") * 1e9))
-    # a sample's stamp (on the grid of sensor periods) dropped and never completed; a stray stamp off the
-    # grid (a stranger's message in a bag that does not say who sent what) is no sample
-    completed = [{x.t_ns for x in truths}, {x.t_ns for x in perceived}, {x.t_ns for x in estimated}]
-    partial = sorted(
-        {t for sync, done in zip(syncs, completed) for t in sync.dropped_stamps if t % period_ns == 0 and t not in done}
-    )
+    # a partial sample dropped, its stamp on the grid of sensor periods: even a stamp that also completed,
+    # since a delayed channel re-delivers a stamp as a sample of its own (its second delivery's loss would
+    # otherwise pass as a cut run's last sample and shift every later pair); a stray stamp off the grid (a
+    # stranger's message in a bag that does not say who sent what) is no sample
+    partial = sorted({t for sync in syncs for t in sync.dropped_stamps if t % period_ns == 0})
     if partial:
         raise SampleLoss(
             f"the bag holds {_samples_named(partial, period_ns)} whose messages make no complete sample "
