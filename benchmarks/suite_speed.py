@@ -9,8 +9,8 @@ minutes.  ``--tier fast`` is the fast tier (``-m "not slow"``, target :data:`TAR
 ``all`` everything ``make test`` proves (target :data:`TARGET_ALL_S`).  Lint and set-up are not
 included.  Wall time on a machine shared with other work: quote the load average (printed).
 
-Last line JSON: tier, jobs, phases_s, total_s, target_s, ok, serial_s (or null), ratio (or null),
-passed (every phase passed), load_average_1min.  Exit code 1 when a phase failed or the target
+Last line JSON: tier, jobs, phases_s, total_s, target_s, ok, serial_s and serial_passed (or null),
+ratio (or null), passed (every phase passed), load_average_1min.  Exit code 1 when a phase failed or the target
 was missed.
 """
 
@@ -29,6 +29,8 @@ REPO = Path(__file__).resolve().parent.parent
 TARGET_FAST_S, TARGET_ALL_S = 30.0, 300.0
 #: pytest's exit codes that are no failure of a phase: passed, or nothing selected in it
 NO_FAILURE = (0, 5)
+#: pytest's exit code of a run interrupted (Ctrl-C)
+INTERRUPTED = 2
 
 
 def _pytest(args: list[str]) -> tuple[float, int]:
@@ -51,21 +53,25 @@ def main(argv: list[str] | None = None) -> int:
     select = ["-m", "not slow"] if args.tier == "fast" else []
     target = TARGET_FAST_S if args.tier == "fast" else TARGET_ALL_S
     load = [os.getloadavg()[0]]
-    serial_s = None
+    serial_s, serial_passed = None, None
     if args.serial:
         print(f"suite_speed: the {args.tier} tier on one process", flush=True)
         serial_s, code = _pytest(select)
-        if code not in NO_FAILURE:
+        serial_passed = code in NO_FAILURE
+        if not serial_passed:
             print(f"suite_speed: the serial run failed (pytest exit {code})", file=sys.stderr)
     phases, codes = [], []
     for name, extra in (
         ("shared", ["-n", str(args.jobs), "--dist", "loadscope", "--exclusive=skip"]),
-        ("alone", ["--exclusive=only"]),
+        ("alone", ["--exclusive=only", "-n", "0"]),
     ):
         print(f"suite_speed: phase {name}", flush=True)
         seconds, code = _pytest([*select, *extra])
         phases.append(round(seconds, 1))
         codes.append(code)
+        if code == INTERRUPTED:  # as make test: an interrupted first phase ends the run
+            print("suite_speed: interrupted", file=sys.stderr)
+            return 2
     load.append(os.getloadavg()[0])
     total = round(sum(phases), 1)
     passed = all(c in NO_FAILURE for c in codes) and not all(c == 5 for c in codes)
@@ -84,6 +90,7 @@ def main(argv: list[str] | None = None) -> int:
         "target_s": target,
         "ok": ok,
         "serial_s": None if serial_s is None else round(serial_s, 1),
+        "serial_passed": serial_passed,
         "ratio": None if not serial_s else round(total / serial_s, 3),
         "passed": passed,
         "load_average_1min": [round(x, 2) for x in load],

@@ -300,7 +300,8 @@ def _check_lockstep_complete(syncs, truths, perceived, estimated, cfg: Config) -
     # a partial sample dropped, its stamp on the grid of sensor periods: even a stamp that also completed,
     # since a delayed channel re-delivers a stamp as a sample of its own (its second delivery's loss would
     # otherwise pass as a cut run's last sample and shift every later pair); a stray stamp off the grid (a
-    # stranger's message in a bag that does not say who sent what) is no sample
+    # stranger's message in a bag that does not say who sent what) is no sample.  In such an old bag a
+    # stranger's message stamped exactly on a sample is refused too: before, it could take the sample's slot
     partial = sorted({t for sync in syncs for t in sync.dropped_stamps if t % period_ns == 0})
     if partial:
         raise SampleLoss(
