@@ -144,3 +144,22 @@ def test_bad_input_gets_one_line_and_exit_2(tmp_path, make, needle):
     assert done.returncode == 2, done.stderr
     assert done.stderr.count("\n") == 1 and done.stderr.startswith("pen-hand: error: "), done.stderr
     assert "Traceback" not in done.stderr
+
+
+@pytest.mark.parametrize("mode, pairing", [("realtime", "stamp"), ("lockstep", "order"), (None, "order")])
+def test_a_bag_cut_before_the_final_word_is_paced_as_its_grasp_status_says(mode, pairing):
+    """A real-time run's bag repaired after a SIGKILL has no end-of-run status; rebuilt as lockstep (by order)
+    its skipped samples were a SampleLoss or shifted pairs.  The grasp status, sent all along, carries the
+    clock mode; a bag without it (cut before its first, or of an older version) is lockstep as before."""
+    from types import SimpleNamespace as Msg
+
+    from pen_common.core.params import load_config
+    from pen_common.ros import graph
+    from pen_hand.ros import bag
+
+    values = [Msg(key="grasp", value="held"), Msg(key="commands_held", value="0")]
+    if mode is not None:
+        values.append(Msg(key="clock_mode", value=repr(mode)))
+    status = Msg(status=[Msg(name=graph.GRASP_STATUS, values=values)])
+    traj, _, _ = bag.trajectory_from_messages([(graph.DIAGNOSTICS_TOPIC, 50_000_000, status)], load_config())
+    assert traj.meta["pairing"] == pairing

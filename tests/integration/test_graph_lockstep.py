@@ -125,7 +125,7 @@ def test_diagnostics_report_the_grasp(lockstep):
     from pen_common.ros import graph
     from pen_hand.ros import bag
 
-    states, contacts = [], set()
+    states, contacts, modes = [], set(), set()
     for topic, _, msg in bag.read_messages(lockstep["out"] / "bag"):
         if topic != graph.DIAGNOSTICS_TOPIC:
             continue
@@ -134,6 +134,8 @@ def test_diagnostics_report_the_grasp(lockstep):
                 values = {kv.key: kv.value for kv in status.values}
                 states.append(values["grasp"])
                 contacts.update((values["upper_contact"], values["lower_contact"]))
+                modes.add(values["clock_mode"])
+    assert modes == {"'lockstep'"}  # each grasp status says how the run is paced (a cut bag's only word)
     assert len(states) >= int(DURATION * 10)
     # the default oscillation keeps the pen: never lost, and the fingertips touch it
     assert "lost" not in states and "held" in states

@@ -185,6 +185,7 @@ def trajectory_from_messages(
     clock_ns = 0  # sim time before the first /clock, as a node's clock reads then
     found_outcome = None
     last_held = None
+    grasp_mode = None  # the grasp status's clock_mode (a bag of a version that did not send it: None)
     foreign: dict[str, dict[str, int]] = {}
     for item in messages:
         topic, t_recv, msg = item[0], item[1], item[2]
@@ -233,13 +234,18 @@ def trajectory_from_messages(
                     for kv in s.values:
                         if kv.key == "commands_held":
                             last_held = parse_value(kv.value)
+                        elif kv.key == "clock_mode" and kv.value in ("'lockstep'", "'realtime'"):
+                            grasp_mode = parse_value(kv.value)
     if outcome is None:
         # an unbounded (--keep-alive) run has no end-of-run status: the last grasp status counts
         outcome = found_outcome or {"commands_held": last_held}
     # how the run was paced: the simulator's final word says; a run without one (--keep-alive, or cut by
-    # a signal before it) takes the caller's knowledge, else lockstep (a bag alone)
+    # a signal before it: a bag repaired after a SIGKILL) takes the grasp status's word, else the caller's
+    # knowledge, else lockstep (a bag alone, cut before its first grasp status)
     if "clock_mode" in outcome:
         lockstep = outcome["clock_mode"] == "lockstep"
+    elif grasp_mode is not None:
+        lockstep = grasp_mode == "lockstep"
     elif lockstep is None:
         lockstep = True
     truths = [truth_from_messages(*row) for row in rows[0]]

@@ -439,7 +439,9 @@ class SimNode(ShellNode):
         self.published += 1
         self.timing.mark(truth.t_ns, "out")
         if self.k % self.diag_every == 0 or self.lost_reason is not None:
-            self.diag.publish(grasp_diagnostics(truth, self.lost_reason, {"commands_held": self.held()}))
+            # the clock mode too: a bag cut before the run's end (no final word) still says how it was paced
+            extra = {"commands_held": self.held(), "clock_mode": self.mode}
+            self.diag.publish(grasp_diagnostics(truth, self.lost_reason, extra))
 
     def held(self) -> int:
         """Periods with no new command: late on the wire (real time) or not yet through the motor delay."""
