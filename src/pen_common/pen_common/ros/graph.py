@@ -322,7 +322,8 @@ TOPICS: tuple[Topic, ...] = (
         (RECORDER,),
         "10 Hz + events",
         "—",
-        "grasp state held / slipping / lost, stick / slip / apart per contact; end of the run; "
+        "grasp state held / slipping / lost, stick / slip / apart per contact, the clock mode (a bag cut before the "
+        "run's end is rebuilt as it was paced); end of the run; "
         "each node's 'NODE: graph' status at start-up",
         per_sample=False,
     ),
