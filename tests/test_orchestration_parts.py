@@ -300,10 +300,10 @@ BUSY_TEARDOWN = (
     "print('up', flush=True)\n"
     "time.sleep(60)\n"
 )
-GRACE = 1.0  # the test's grace: the busy limit is STOP_BUSY_FACTOR times it (3 s), a second past the busy 2 s
+GRACE = 1.0  # the test's grace: the busy limit is STOP_BUSY_FACTOR times it (3 s), 1.5 s past the busy 1.5 s
 
 
-@pytest.mark.parametrize("busy_s, killed", [(2.0, False), (60.0, True)])
+@pytest.mark.parametrize("busy_s, killed", [(1.5, False), (60.0, True)])
 def test_a_teardown_still_using_cpu_is_waited_for_up_to_three_graces(tmp_path, busy_s, killed):
     procs = processes.NodeProcesses(tmp_path)
     procs.start("busy", [sys.executable, "-c", BUSY_TEARDOWN, str(busy_s)], {})

@@ -14,13 +14,14 @@ from pen_hand.ros.barrier import STARTUP_TIMEOUT_ENV, StartBarrier, startup_time
 from pen_hand.ros.run_failure import RunFailure
 
 #: a node's side: what it says first ("compiling", "loading", or "-": nothing, still importing), then CPU work
-#: (or a sleep) of the given seconds, then "imported"
+#: (or a sleep) of the given seconds, then "imported"; "ready" on stdout once the first word is said
 CHILD = """
 import os, sys, time
 fd = int(os.environ["PEN_HAND_BARRIER_FD"])
 first = sys.argv.pop(1)
 if first != "-":
     os.write(fd, first.encode() + b"\\n")
+print("ready", flush=True)
 t0 = time.process_time() if sys.argv[1] == "cpu" else time.monotonic()
 clock = time.process_time if sys.argv[1] == "cpu" else time.monotonic
 while clock() - t0 < float(sys.argv[2]):
@@ -32,9 +33,18 @@ sys.stdin.readline()
 
 
 def _start(barrier: StartBarrier, node: str, *args: str, first: str = "compiling") -> subprocess.Popen:
+    """The child, once it has said its first word: the limits here are a fraction of a second, and an
+    interpreter's start on a busy machine (make test's other worker beside) can take longer than that."""
     env, fds = barrier.child_side(node)
-    proc = subprocess.Popen([sys.executable, "-c", CHILD, first, *args], env=env, pass_fds=fds, stdin=subprocess.PIPE)
+    proc = subprocess.Popen(
+        [sys.executable, "-c", CHILD, first, *args],
+        env=env,
+        pass_fds=fds,
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+    )
     barrier.spawned(node)
+    assert proc.stdout is not None and proc.stdout.readline() == b"ready\n", "the child did not start"
     return proc
 
 
