@@ -10,7 +10,14 @@ import os
 import time
 
 from pen_common.ros import graph
-from pen_hand.ros.recorder_link import REPORT_NAME, RecorderLink, fewer_than_samples, sim_outcome_path
+from pen_hand.ros.recorder_link import (
+    REPORT_NAME,
+    STOPPED_SUFFIX,
+    RecorderLink,
+    fewer_than_samples,
+    sim_outcome_path,
+    sim_stopped_report,
+)
 
 SIM_TOPICS = [t.name for t in graph.TOPICS if t.per_sample and t.publisher == graph.SIM]
 PER_SAMPLE = [t.name for t in graph.TOPICS if t.per_sample]
@@ -79,6 +86,25 @@ def test_the_outcome_is_pen_sim_s_own_report_when_the_recorder_missed_its_final_
         path.write_text(json.dumps({"samples": 100, "clock_mode": "lockstep"}))
         link._sim_outcome = None
         assert link.missing() == {name: 40 for name in SIM_TOPICS} and link.dropped() == {}
+    finally:
+        link.close()
+
+
+def test_a_stopped_simulator_s_report_gives_counts_but_does_not_end_the_run(tmp_path):
+    link = RecorderLink(tmp_path)
+    try:
+        assert sim_stopped_report(tmp_path) is None  # none written: a run that ended by itself, or killed
+        path = sim_outcome_path(tmp_path, STOPPED_SUFFIX)
+        path.parent.mkdir()
+        path.write_text(json.dumps({"samples": 42, "commands_foreign": 3, "clock_mode": "lockstep"}))
+        assert sim_stopped_report(tmp_path) is None  # not a stopped node's report: no "stopped"
+        path.write_text(json.dumps({"samples": 42, "commands_foreign": 3, "stopped": "asked to stop"}))
+        assert sim_stopped_report(tmp_path)["commands_foreign"] == 3
+        # the run is not over for that: no outcome, no run status, no judgement of a complete bag
+        assert link.outcome() is None and link.run_status is None and link.missing() == {}
+        from pen_sim_node.ros import sim_node
+
+        assert sim_node.STOPPED_SUFFIX == STOPPED_SUFFIX  # where pen_sim writes it
     finally:
         link.close()
 

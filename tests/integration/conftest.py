@@ -131,6 +131,35 @@ class GraphRun:
             self.proc.send_signal(signal.SIGKILL)
             self.proc.wait()
 
+    def interrupt(self, timeout: float) -> int:
+        """Ctrl-C: how a test ends a long run once it has seen what it waited for; the exit code."""
+        self.proc.send_signal(signal.SIGINT)
+        return self.wait(timeout=timeout)
+
+
+#: a run that a test ends with Ctrl-C once it has seen what it needs [s of sim time]: longer than any wait
+LONG_RUN = "600"
+
+
+def assert_cut_run_is_the_in_process_run(out: Path, groups=("truth", "perception", "estimate", "command")) -> int:
+    """A lockstep run ended by Ctrl-C: every sample of its bag but the last (whose command the cut may have
+    lost) is the in-process run's, bit for bit, group by group.  Returns how many samples that is."""
+    import numpy as np
+
+    from pen_hand.core import inprocess
+    from pen_hand.ros import bag
+
+    traj = bag.trajectory_from_bag(out)
+    n = len(traj.t) - 1
+    assert n > 0, "the run was cut before its first sample"
+    cfg = bag.load_run_config(out).with_overrides({"pen_hand.duration": (n + 1) * 0.01})
+    ref = inprocess.run(cfg, record_rate_hz=None)
+    assert np.array_equal(traj.t[:n], ref.t[:n])
+    for group in groups:
+        for name, a in getattr(ref, group).items():
+            assert np.array_equal(a[:n], getattr(traj, group)[name][:n], equal_nan=True), (group, name)
+    return n
+
 
 def alive(pid: int) -> bool:
     """True while ``pid`` exists and is not a zombie."""

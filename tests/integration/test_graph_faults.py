@@ -125,6 +125,12 @@ def test_ctrl_c_stops_everything_with_exit_130(graph_run_factory, budget, tmp_pa
     s = json.loads((out / "summary.json").read_text())
     assert s["interrupted"] == "SIGINT" and s["failure"]["node"] is None
     assert set(s["exit_codes"].values()) == {0}, (s["exit_codes"], s.get("killed"))  # every node stopped cleanly
+    # not over, but pen_sim's counts are there: from the report it wrote as it stopped
+    assert s["run_complete"] is False and s["outcome_source"] == "pen_sim report when stopped", s
+    report = json.loads((out / "logs" / "pen_sim.stopped.json").read_text())
+    assert report["samples"] >= s["samples"] > 0 and report["stopped"], (report, s["samples"])
+    assert s["commands_rejected"] == s["commands_invalid"] == s["commands_foreign"] == 0, s
+    assert s["second_controllers"] == [] and s["commands_held"] == 0, s
     assert _bag_is_readable(out) == sum(s["message_counts"].values())
     assert not any(alive(pid) for pid in pids.values())
 

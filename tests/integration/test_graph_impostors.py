@@ -14,11 +14,12 @@ All traffic is on loopback and bounded (:data:`MAX_SENT` messages)."""
 from __future__ import annotations
 
 import json
+import time
 
 import numpy as np
 import pytest
 
-from .conftest import BackgroundSpin, call_service
+from .conftest import LONG_RUN, BackgroundSpin, call_service
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
@@ -147,6 +148,8 @@ def test_pre_stamped_messages_and_a_fake_end_from_a_stranger_change_nothing(grap
 
 #: the live reference change: the amplitude the test sets while the run goes on [rad]
 LIVE_AMPLITUDE = 0.35
+#: the run is cut once this many references were heard after the change (at most as many samples)
+AFTER_CHANGE = 30
 
 
 def test_a_live_reference_change_is_recorded_from_the_wire(graph_run_factory, budget, tmp_path):
@@ -158,15 +161,16 @@ def test_a_live_reference_change_is_recorded_from_the_wire(graph_run_factory, bu
     from rcl_interfaces.srv import SetParameters
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
+    from sensor_msgs.msg import JointState
 
+    from pen_common.ros import graph
     from pen_controller_node.core.select import make_controller
     from pen_hand.core.trajectory import Trajectory
     from pen_hand.ros import bag
 
     out = tmp_path / "live"
-    # long enough in wall time for the service call to land while the run goes on
-    duration = max(6.0, round(12.0 / max(budget.wall_per_sim_s, 1e-3)))
-    run = graph_run_factory("--duration", str(duration), "--out", str(out), env={"PEN_HAND_ALLOW_FOREIGN": "1"})
+    # a long run, cut (Ctrl-C) once the controller has sent references after the change for a while
+    run = graph_run_factory("--duration", LONG_RUN, "--out", str(out), env={"PEN_HAND_ALLOW_FOREIGN": "1"})
     domain = run.domain_id(timeout=budget.connect())
     run.wait_for("graph connected", timeout=budget.connect())
     ctx = Context()
@@ -175,23 +179,30 @@ def test_a_live_reference_change_is_recorded_from_the_wire(graph_run_factory, bu
         node = rclpy.create_node("user", context=ctx)
         executor = SingleThreadedExecutor(context=ctx)
         executor.add_node(node)
+        heard = []  # /pen/reference from the controller, whose service answers: matched with it
+        node.create_subscription(JointState, graph.REFERENCE_TOPIC, heard.append, 1000)
         client = node.create_client(SetParameters, "/pen_controller/set_parameters")
         value = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=LIVE_AMPLITUDE)
         request = SetParameters.Request(parameters=[Parameter(name="reference.amplitude", value=value)])
         spin = lambda t: executor.spin_once(timeout_sec=t)  # noqa: E731
         result = call_service(spin, client, request, budget.probe(10.0)).results[0]
         assert result is not None and result.successful, result
-        code = run.wait(timeout=budget.run(duration))
+        heard.clear()
+        deadline = time.monotonic() + budget.probe(20.0)
+        while len(heard) < AFTER_CHANGE and run.proc.poll() is None and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        assert len(heard) >= AFTER_CHANGE, f"{len(heard)} references heard after the change"
+        code = run.interrupt(timeout=budget.run())
     finally:
         rclpy.try_shutdown(context=ctx)
-    assert code == 0, run.output
+    assert code == 130, run.output
     cfg = bag.load_run_config(out)
     before = make_controller(cfg).reference
     after = make_controller(cfg.with_overrides({"reference.amplitude": LIVE_AMPLITUDE})).reference
     for traj in (bag.trajectory_from_bag(out), Trajectory.load(out / "trajectory.npz")):
-        q_r = traj.reference["q_r"]
-        old = [abs(q - before(t)[0]) < 1e-12 for t, q in zip(traj.t, q_r)]
-        new = [abs(q - after(t)[0]) < 1e-12 for t, q in zip(traj.t, q_r)]
+        q_r, t_s = traj.reference["q_r"][:-1], traj.t[:-1]  # the last sample the cut may have left unanswered
+        old = [abs(q - before(t)[0]) < 1e-12 for t, q in zip(t_s, q_r)]
+        new = [abs(q - after(t)[0]) < 1e-12 for t, q in zip(t_s, q_r)]
         assert all(o or n for o, n in zip(old, new)), "a q_r that is neither amplitude's"
         # the start-up amplitude first, the live one from the change on (sin(ωt) = 0 fits both)
         changed = next(k for k, (o, n) in enumerate(zip(old, new)) if n and not o)

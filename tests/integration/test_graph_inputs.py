@@ -16,11 +16,14 @@ import time
 import numpy as np
 import pytest
 
+from .conftest import LONG_RUN, assert_cut_run_is_the_in_process_run
+
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
 #: the stranger sends at most this many messages in all
 MAX_SENT = 3000
-DURATION = 8.0
+#: the run is cut (Ctrl-C) once the stranger has sent every malformed message this many times, every node matched
+ROUNDS = 20
 
 
 def _attack_messages():
@@ -56,12 +59,11 @@ def test_malformed_messages_are_refused_counted_and_the_run_goes_on(graph_run_fa
     from rclpy.context import Context
 
     from pen_common.ros import graph
-    from pen_hand.core import inprocess
     from pen_hand.ros import bag
 
     out = tmp_path / "attacked"
     # the stranger joins while the graph starts up: allowed (else pen_sim refuses to step, issue 11 item 3)
-    run = graph_run_factory("--duration", str(DURATION), "--out", str(out), env={"PEN_HAND_ALLOW_FOREIGN": "1"})
+    run = graph_run_factory("--duration", LONG_RUN, "--out", str(out), env={"PEN_HAND_ALLOW_FOREIGN": "1"})
     domain = run.domain_id(timeout=budget.connect())
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain)
@@ -87,32 +89,30 @@ def test_malformed_messages_are_refused_counted_and_the_run_goes_on(graph_run_fa
 
         sender = threading.Thread(target=spam, daemon=True)
         sender.start()
-        code = run.wait(timeout=budget.run(DURATION))
+        deadline = time.monotonic() + budget.probe(20.0)
+        while sent[0] < ROUNDS * len(attack) and run.proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert sent[0] >= ROUNDS * len(attack), f"the stranger was not matched in {budget.probe(20.0):.0f} s: {sent}"
+        code = run.interrupt(timeout=budget.run())
     finally:
         stop.set()
         rclpy.try_shutdown(context=ctx)
-    assert code == 0, run.output
+    assert code == 130, run.output
     s = json.loads((out / "summary.json").read_text())
     # the plant was never hurt, its figures are all there, and the refusals are counted
-    assert s["samples"] == int(DURATION * 100) and not s["pen_lost"] and s["fault"] is None, s
-    assert s["q_max"] > 0.5
+    assert s["samples"] > 0 and not s["pen_lost"] and s["fault"] is None, s
     assert s["commands_invalid"] > 0 and s["commands_rejected"] >= s["commands_invalid"], s
     # the stranger's wrenches, malformed or not, are not the expected publisher's: counted per sender, never used
     foreign = s["messages_foreign"]
     assert sum(foreign.get("/fingertip/upper/wrench", {}).values()) > 0, foreign
     assert all("participant " in who for who in foreign["/fingertip/upper/wrench"]), foreign
-    assert s["message_counts"]["/hand_effort_controller/commands"] > int(DURATION * 100)  # the bad ones recorded
+    assert s["message_counts"]["/hand_effort_controller/commands"] > s["samples"]  # the bad ones recorded
     # seen on the run's reserved domain: by name, or (its name not yet told by DDS on a busy machine)
     # as the one participant that is not the run's
     foreign = s["foreign_nodes"]
     assert foreign == ["/stranger"] or (len(foreign) == 1 and foreign[0].startswith("[unnamed participant ")), foreign
-    # the graph still is the in-process run, bit for bit, and the bag alone gives the same figures
-    ref = inprocess.run(bag.load_run_config(out), record_rate_hz=None)
-    graph_traj = bag.trajectory_from_bag(out)
-    assert len(graph_traj.t) == len(ref.t) == int(DURATION * 100)
-    for group in ("truth", "perception", "estimate", "command"):
-        for name, a in getattr(ref, group).items():
-            assert np.array_equal(a, getattr(graph_traj, group)[name], equal_nan=True), (group, name)
+    # the graph still is the in-process run, bit for bit (up to the cut), and the bag alone gives the same figures
+    assert assert_cut_run_is_the_in_process_run(out) > 0
     again = bag.summary_from_bag(out)
     for key in ("q_max", "theta_max", "samples", "messages_refused", "messages_foreign"):
         assert again[key] == s[key], key

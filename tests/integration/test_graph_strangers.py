@@ -16,17 +16,18 @@ from __future__ import annotations
 import json
 import time
 
-import numpy as np
 import pytest
 
-from .conftest import BackgroundSpin, forcible_domain
+from .conftest import LONG_RUN, BackgroundSpin, assert_cut_run_is_the_in_process_run, forcible_domain
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
 DURATION = 4.0
-#: the driven run lasts long enough for a participant that joins after start-up to be discovered
-#: (Fast DDS announces every 3 s)
-DRIVEN_DURATION = 8.0
+#: the driven run ends (Ctrl-C) once each stranger has answered this many samples (each a valid command) ...
+ANSWERED = 50
+#: ... which they must within this long in wall time [s, before the session's pace scaling]: a
+#: participant that joins after start-up is matched within a few of Fast DDS's 3 s announcement periods
+MATCH_WAIT_S = 20.0
 #: ... and at least this long in wall time [s]: three of Fast DDS's 3 s announcement periods
 DISCOVERY_WALL_S = 9.0
 #: each stranger node sends at most this many commands
@@ -74,54 +75,54 @@ class Stranger(BackgroundSpin):
 def test_a_stranger_s_valid_commands_do_not_step_lockstep_and_a_second_controller_is_reported(
     graph_run_factory, budget, tmp_path
 ):
-    from pen_hand.core import inprocess
     from pen_hand.ros import bag
 
     out = tmp_path / "driven"
-    # long enough in wall time for the participant that joins after start-up to be discovered (Fast DDS
-    # announces every 3 s): at least DISCOVERY_WALL_S of lockstep at this session's measured pace
-    duration = max(DRIVEN_DURATION, round(DISCOVERY_WALL_S / max(budget.wall_per_sim_s, 1e-3)))
-    # the first stranger is on the domain from the start: allowed here (else pen_sim refuses to step)
-    run = graph_run_factory("--duration", str(duration), "--out", str(out), env={"PEN_HAND_ALLOW_FOREIGN": "1"})
+    # the run goes on until both strangers have answered enough samples, then Ctrl-C ends it: a participant
+    # that joins after start-up is matched at once or at a periodic announcement (Fast DDS: every 3 s; a
+    # stranger without the run's profile announces itself to the first 4 participant ports only), so no
+    # run length fixed in advance is long enough on every machine (a 9 s one once ended before the match)
+    run = graph_run_factory("--duration", LONG_RUN, "--out", str(out), env={"PEN_HAND_ALLOW_FOREIGN": "1"})
     domain = run.domain_id(timeout=budget.connect())
+    # the first stranger is on the domain from the start: allowed here (else pen_sim refuses to step)
     strangers = [Stranger(domain, ("stranger",))]
     try:
         run.wait_for("graph connected", timeout=budget.connect())
         strangers.append(Stranger(domain, ("pen_controller",)))  # a second node of that name, after start-up
-        code = run.wait(timeout=budget.run(duration))
+        deadline = time.monotonic() + budget.probe(MATCH_WAIT_S)
+
+        def heard() -> bool:
+            return strangers[0].sent["stranger"] >= ANSWERED and strangers[1].sent["pen_controller"] >= ANSWERED
+
+        while not heard() and run.proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert heard(), (
+            f"the strangers were not matched in {budget.probe(MATCH_WAIT_S):.0f} s: {[x.sent for x in strangers]}"
+        )
+        code = run.interrupt(timeout=budget.run())
     finally:
-        for s in strangers:
-            s.close()
-    assert code == 0, run.output
+        for x in strangers:
+            x.close()
+    assert code == 130, run.output
     s = json.loads((out / "summary.json").read_text())
-    n = int(round(duration * 100))
-    assert s["samples"] == n and not s["pen_lost"] and s["fault"] is None, s
+    assert s["interrupted"] == "SIGINT" and not s["pen_lost"] and s["fault"] is None, s
     # every valid command of the strangers was ignored and counted; none stepped the plant
-    # (it hears /clock once DDS matched it: at once, or at a periodic announcement on a busy machine)
-    sent = strangers[0].sent["stranger"]
-    assert sent >= 10, f"the stranger was hardly heard ({strangers[0].sent}): the test proves little"
     # both strangers' commands count, those that reached pen_sim: DDS matches each publisher on its own
     # (one sent before its match is lost), and an answer to the last sample may come after pen_sim ended
-    total = sent + strangers[1].sent["pen_controller"]
-    assert 10 <= s["commands_foreign"] <= total, (s["commands_foreign"], total)
+    total = strangers[0].sent["stranger"] + strangers[1].sent["pen_controller"]
+    assert ANSWERED <= s["commands_foreign"] <= total, (s["commands_foreign"], total)
     # part of commands_rejected; no command of the run's controller was out of step or invalid
     assert s["commands_rejected"] == s["commands_foreign"] and s["commands_invalid"] == 0, s
-    # the plant, the perception, the estimate and the commands are the in-process run's, bit for bit:
-    # the bag keeps the strangers' commands on channels of their own, which the reader leaves out
-    cfg = bag.load_run_config(out)
-    ref = inprocess.run(cfg, record_rate_hz=None)
-    traj = bag.trajectory_from_bag(out)
-    assert len(traj.t) == len(ref.t) == n
+    # the plant, the perception, the estimate and the commands are the in-process run's, bit for bit, up
+    # to the sample the Ctrl-C cut: the bag keeps the strangers' commands on channels of their own, which
+    # the reader leaves out
+    n = assert_cut_run_is_the_in_process_run(out)
+    assert n >= ANSWERED and s["samples"] >= n, (n, s["samples"])
     assert sum(s["messages_foreign"]["/hand_effort_controller/commands_stamped"].values()) > 0, s
-    for group in ("truth", "perception", "estimate", "command"):
-        for name, a in getattr(ref, group).items():
-            assert np.array_equal(a, getattr(traj, group)[name], equal_nan=True), (group, name)
-    assert s["q_max"] == ref.summary()["q_max"]
     # the second pen_controller is reported: by pen_sim once it commanded, by the orchestrator's
     # watch (or, while DDS has not told its name, as an unnamed participant)
     foreign = s["foreign_nodes"]
     assert "/stranger" in foreign or any(f.startswith("[unnamed participant ") for f in foreign), foreign
-    assert strangers[1].sent["pen_controller"] > 0, "the second pen_controller was never matched: it proves nothing"
     assert len(s["second_controllers"]) == 1 and "/pen_controller [participant " in s["second_controllers"][0]
     assert any(f.startswith("/pen_controller [second node") for f in foreign) or s["second_controllers"], foreign
     # /diagnostics names the refused publisher by its GID

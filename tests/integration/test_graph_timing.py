@@ -12,7 +12,12 @@ import pytest
 
 from pen_common.core.schema import CONTROLLER_KINDS
 
+from .conftest import LONG_RUN, assert_cut_run_is_the_in_process_run
+
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
+
+#: the stranger's commands sent after its match before the run is cut (each 5 ms apart)
+STRANGER_SENT = 100
 
 JITTER = (
     "--set",
@@ -70,36 +75,42 @@ def test_a_stranger_cannot_step_the_lockstep_plant(graph_run_factory, budget, tm
     from sensor_msgs.msg import JointState
 
     from pen_common.ros import graph
-    from pen_hand.core import inprocess
-    from pen_hand.ros import bag
 
     out = tmp_path / "stranger"
-    run = graph_run_factory("--duration", "15", "--out", str(out))
+    # a long run, ended (Ctrl-C) once pen_sim has had the stranger's commands for a while: a participant that
+    # joins a running graph is matched at once or at a periodic announcement (Fast DDS: every 3 s)
+    run = graph_run_factory("--duration", LONG_RUN, "--out", str(out))
     domain = run.domain_id(timeout=budget.connect())
     run.wait_for("graph connected", timeout=budget.connect())
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain)
     stop = threading.Event()
+    sent_matched = [0]  # sent once every subscriber of the run (pen_sim, the recorder) was matched
+    subscribers = len(graph.TOPIC[graph.STAMPED_COMMAND_TOPIC].subscribers)
     try:
         node = rclpy.create_node("stranger", context=ctx)
         pub = node.create_publisher(JointState, graph.STAMPED_COMMAND_TOPIC, 10)
         msg = JointState(name=["wrist_joint", "upper_finger_joint", "lower_finger_joint"], effort=[0.0, 0.0, 0.0])
-        msg.header.stamp.sec = 999  # answers no sample of a 15 s run
+        msg.header.stamp.sec = 999  # answers no sample of the run (it is cut long before)
 
         def spam():
             while not stop.is_set() and run.proc.poll() is None:
                 pub.publish(msg)
+                if pub.get_subscription_count() >= subscribers:
+                    sent_matched[0] += 1
                 time.sleep(0.005)
 
         sender = threading.Thread(target=spam, daemon=True)
         sender.start()
-        assert run.wait(timeout=budget.run(15.0)) == 0, run.output
+        deadline = time.monotonic() + budget.probe(20.0)
+        while sent_matched[0] < STRANGER_SENT and run.proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert sent_matched[0] >= STRANGER_SENT, f"the stranger was not matched in {budget.probe(20.0):.0f} s"
+        assert run.interrupt(timeout=budget.run()) == 130, run.output
     finally:
         stop.set()
         rclpy.try_shutdown(context=ctx)
     s = json.loads((out / "summary.json").read_text())
     assert s["commands_rejected"] > 0, "the stranger was never heard: the test proves nothing"
-    ref = inprocess.run(bag.load_run_config(out), record_rate_hz=None)
-    graph_traj = bag.trajectory_from_bag(out)
-    assert len(graph_traj.t) == len(ref.t) == 1500
-    assert np.array_equal(graph_traj.truth["pen_angle"], ref.truth["pen_angle"])
+    assert s["commands_rejected"] == s["commands_foreign"] and s["commands_invalid"] == 0, s
+    assert assert_cut_run_is_the_in_process_run(out) > 0

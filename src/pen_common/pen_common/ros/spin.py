@@ -219,9 +219,14 @@ def spin(
             except OSError as exc:
                 print(f"{probe.name}: could not write its stalls log: {exc}", file=sys.stderr)
         if node is not None:
-            write = getattr(node, "write_timing", None)
-            if write is not None:
-                write()
+            # what the node writes as it stops: its timing log, and the simulator's report of a run cut short
+            for hook in ("write_timing", "write_stopped_report"):
+                write = getattr(node, hook, None)
+                try:
+                    if write is not None:
+                        write()
+                except Exception as exc:  # one failed write must not keep the node from ending cleanly
+                    print(f"{node.get_name()}: {hook} failed: {exc!r}", file=sys.stderr)
             try:
                 node.destroy_node()
             except Exception:

@@ -42,7 +42,8 @@ configuration every node read), ``summary.json`` (the in-process summary's
 keys computed from the bag, message counts per topic, timing,
 failure if any, the graph's endpoints), ``recording.json`` (the recorder's end-of-recording
 report: counts per topic, drops, strangers), ``logs/<node>.log`` (and ``logs/pen_sim.outcome.json``,
-the simulator's end-of-run report).
+the simulator's end-of-run report, or ``logs/pen_sim.stopped.json``, its counts when it was stopped
+before the run's end).
 
 Exit code: 0 done, 1 a node died or hung (or the state ran away), 2 bad input, 128 + the signal's
 number when one stopped the run (130 Ctrl-C, 143 SIGTERM, 129 SIGHUP).

@@ -33,10 +33,12 @@ __all__ = [
     "STATUS_FD_ENV",
     "REPORT_NAME",
     "OUTCOME_SUFFIX",
+    "STOPPED_SUFFIX",
     "fewer_than_samples",
     "merge_dropped",
     "sim_outcome_path",
     "sim_outcome",
+    "sim_stopped_report",
     "RecorderLink",
 ]
 
@@ -46,6 +48,8 @@ STATUS_FD_ENV: Final = "PEN_HAND_RECORDER_STATUS_FD"
 REPORT_NAME: Final = "recording.json"
 #: ``logs/<node><suffix>``: the simulator's own end-of-run report, next to its timing log
 OUTCOME_SUFFIX: Final = ".outcome.json"
+#: ``logs/<node><suffix>``: the simulator's report when it was stopped before its run's end (its counts)
+STOPPED_SUFFIX: Final = ".stopped.json"
 #: a status line longer than this is not one (the read buffer is bounded)
 MAX_LINE_BYTES: Final = 1 << 20
 
@@ -90,18 +94,26 @@ def merge_dropped(by_samples: Mapping[str, int], in_sequence: Mapping[str, int])
     }
 
 
-def sim_outcome_path(folder: Path) -> Path:
+def sim_outcome_path(folder: Path, suffix: str = OUTCOME_SUFFIX) -> Path:
     """Where ``pen_sim`` writes its end-of-run report in a run folder (beside its timing log)."""
-    return Path(folder) / "logs" / f"{graph.SIM}{OUTCOME_SUFFIX}"
+    return Path(folder) / "logs" / f"{graph.SIM}{suffix}"
 
 
-def sim_outcome(folder: Path) -> dict | None:
+def sim_outcome(folder: Path, suffix: str = OUTCOME_SUFFIX) -> dict | None:
     """The simulator's own end-of-run report (its final word's values), or None when it wrote none."""
     try:
-        value = json.loads(sim_outcome_path(folder).read_text())
+        value = json.loads(sim_outcome_path(folder, suffix).read_text())
     except (OSError, ValueError):
         return None
     return value if isinstance(value, dict) and "samples" in value else None
+
+
+def sim_stopped_report(folder: Path) -> dict | None:
+    """The simulator's report when it was stopped before its run's end (Ctrl-C; a ``--keep-alive`` run's
+    end): the end-of-run report's counts, ``stopped`` set; None when it wrote none (it ended by itself,
+    or was killed).  It does not say the run is over (:attr:`RecorderLink.run_status`)."""
+    value = sim_outcome(folder, STOPPED_SUFFIX)
+    return value if value is not None and "stopped" in value else None
 
 
 class RecorderLink:

@@ -22,6 +22,7 @@ from pen_common.ros import graph
 from pen_hand.core.diskspace import write_error_line
 from pen_hand.core.runaway import runaway_reason
 from pen_hand.ros import bag
+from pen_hand.ros.recorder_link import sim_stopped_report
 from pen_hand.ros.run_failure import RunFailure, failure_record
 from pen_hand.ros.run_latency import (
     HOPS,
@@ -107,8 +108,11 @@ def summarise(
     mark("decoded")
     wall = recorder.wall_clock()  # the bag's log time is sim time: wall_s from the recorder's receive times
     wall_ns = (int(wall[bag.WALL_KEYS[0]]), int(wall[bag.WALL_KEYS[1]])) if wall else bag.bag_wall_ns(folder / "bag")
+    # the simulator's end-of-run report; of a run stopped before its end (Ctrl-C), the one it wrote as it
+    # stopped: the counts the bag does not hold (commands refused, strangers), not a run that is over
+    stopped = None if recorder.outcome() else sim_stopped_report(folder)
     traj, counts, extras = bag.trajectory_from_messages(
-        decoded, cfg, outcome=recorder.outcome(), wall_ns=wall_ns, lockstep=not realtime
+        decoded, cfg, outcome=recorder.outcome() or stopped, wall_ns=wall_ns, lockstep=not realtime
     )
     mark("rebuilt")
     # the receive-time figures: the expected publishers' messages at the recorder's wall-clock receive times
@@ -150,6 +154,8 @@ def summarise(
                 if recorder.recorded_outcome is not None
                 else "pen_sim report"
                 if recorder.outcome()
+                else "pen_sim report when stopped"
+                if stopped
                 else None
             ),
             "failure": failure_record(failure),

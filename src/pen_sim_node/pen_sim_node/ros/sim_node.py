@@ -100,8 +100,9 @@ UNKNOWN = "_NODE_NAME_UNKNOWN_"
 EXIT_ACK_TIMEOUT_S = 30.0
 #: each wait for the acknowledgements is this short (ns), so that the GIL is released between waits
 ACK_POLL_NS = 5_000_000
-#: the timing log's name ends so (``logs/pen_sim.timing.json``); the end-of-run report beside it ends so
-TIMING_SUFFIX, OUTCOME_SUFFIX = ".timing.json", ".outcome.json"
+#: the timing log's name ends so (``logs/pen_sim.timing.json``); the end-of-run report beside it ends so,
+#: and the report of a node stopped before its run's end so
+TIMING_SUFFIX, OUTCOME_SUFFIX, STOPPED_SUFFIX = ".timing.json", ".outcome.json", ".stopped.json"
 #: how often the graph is asked for a second /pen_sim [s]
 SIMULATORS_CHECK_S = 0.25
 
@@ -451,7 +452,15 @@ class SimNode(ShellNode):
         self.done = True
         if self.sources.pinned is not None:
             self.sources.update(self.command_publishers())  # a last look for a second pen_controller
-        outcome = {
+        outcome = self.report()
+        self.write_outcome(outcome)
+        self.diag.publish(run_diagnostics(self.plant.t_ns, outcome))
+        self.get_logger().info(f"run over: {outcome}")
+        self.exit_when_delivered()
+
+    def report(self) -> dict:
+        """The end-of-run report's values: what ran, how it ended, and every command counted."""
+        return {
             "samples": self.published,
             "t_end": self.plant.t,
             "pen_lost": self.lost_reason is not None,
@@ -469,18 +478,28 @@ class SimNode(ShellNode):
             "clock_mode": self.mode,
             **command_age_summary(self.plant.command_ages_ns, self.held()),
         }
-        self.write_outcome(outcome)
-        self.diag.publish(run_diagnostics(self.plant.t_ns, outcome))
-        self.get_logger().info(f"run over: {outcome}")
-        self.exit_when_delivered()
 
-    def write_outcome(self, outcome: dict) -> None:
+    def write_stopped_report(self) -> None:
+        """When asked to stop before its run's end (Ctrl-C, the end of a ``--keep-alive`` run): the same
+        report, ``stopped`` set, as ``<node>.stopped.json`` beside the timing log (called by
+        :func:`pen_common.ros.spin.spin` as the node stops), so that the run's summary still has its
+        counts.  Not the end-of-run report: the run did not end by itself."""
+        if self.done:
+            return
+        if self.sources.pinned is not None:
+            try:
+                self.sources.update(self.command_publishers())  # the last look that finish() takes too
+            except Exception as exc:  # the context already shut down: the counts so far
+                self.get_logger().warning(f"no last look for a second pen_controller: {exc!r}")
+        self.write_outcome({**self.report(), "stopped": "asked to stop before the run's end"}, STOPPED_SUFFIX)
+
+    def write_outcome(self, outcome: dict, suffix: str = OUTCOME_SUFFIX) -> None:
         """The end-of-run report as a file of its own, beside the timing log (``<node>.outcome.json``; none
         without a timing log): the run's outcome even for a recorder that missed the final word (real time,
         a recorder that fell behind). Written whole or not at all; a failed write (a full disk) is logged."""
         if not self.timing_log or not self.timing_log.endswith(TIMING_SUFFIX):
             return
-        path = Path(self.timing_log[: -len(TIMING_SUFFIX)] + OUTCOME_SUFFIX)
+        path = Path(self.timing_log[: -len(TIMING_SUFFIX)] + suffix)
         tmp = path.with_name(path.name + ".tmp")
         try:
             tmp.write_text(json.dumps(outcome, default=str) + "\n")
