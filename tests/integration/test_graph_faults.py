@@ -187,6 +187,10 @@ def test_keep_alive_runs_in_real_time_until_ctrl_c(graph_run_factory, budget, tm
     # (late commands under load may cost the pen in real time; that ends the run, not a failure)
     assert s["failure"] is None
     assert not any(alive(pid) for pid in pids.values())
+    # pen_sim's counts are there: from the report it wrote as it stopped (or its own end, the pen lost)
+    assert s["commands_rejected"] is not None and s["commands_held"] is not None, s
+    ended = ("recorded", "pen_sim report") if s["pen_lost"] else ("pen_sim report when stopped",)
+    assert s["outcome_source"] in ended, s
     # paced by the wall clock: about 100 samples per second (lockstep would be ~3x more); this
     # measures real time, so only where the machine gave it
     if machine.verdict():
