@@ -152,7 +152,8 @@ def assert_cut_run_is_the_in_process_run(out: Path, groups=("truth", "perception
     traj = bag.trajectory_from_bag(out)
     n = len(traj.t) - 1
     assert n > 0, "the run was cut before its first sample"
-    cfg = bag.load_run_config(out).with_overrides({"pen_hand.duration": (n + 1) * 0.01})
+    cfg = bag.load_run_config(out)
+    cfg = cfg.with_overrides({"pen_hand.duration": (n + 1) * cfg.get("timing.sensor_period")})
     ref = inprocess.run(cfg, record_rate_hz=None)
     assert np.array_equal(traj.t[:n], ref.t[:n])
     for group in groups:

@@ -128,7 +128,7 @@ def test_ctrl_c_stops_everything_with_exit_130(graph_run_factory, budget, tmp_pa
     # not over, but pen_sim's counts are there: from the report it wrote as it stopped
     assert s["run_complete"] is False and s["outcome_source"] == "pen_sim report when stopped", s
     report = json.loads((out / "logs" / "pen_sim.stopped.json").read_text())
-    assert report["samples"] >= s["samples"] > 0 and report["stopped"], (report, s["samples"])
+    assert report["samples"] >= s["samples"] > 0 and report["stopped"] == "SIGINT before the run's end", report
     assert s["commands_rejected"] == s["commands_invalid"] == s["commands_foreign"] == 0, s
     assert s["second_controllers"] == [] and s["commands_held"] == 0, s
     assert _bag_is_readable(out) == sum(s["message_counts"].values())
@@ -189,7 +189,9 @@ def test_keep_alive_runs_in_real_time_until_ctrl_c(graph_run_factory, budget, tm
     assert not any(alive(pid) for pid in pids.values())
     # pen_sim's counts are there: from the report it wrote as it stopped (or its own end, the pen lost)
     assert s["commands_rejected"] is not None and s["commands_held"] is not None, s
-    ended = ("recorded", "pen_sim report") if s["pen_lost"] else ("pen_sim report when stopped",)
+    # (the pen lost in the very tick of the Ctrl-C: pen_sim stopped before its own end took the report)
+    ended = ("recorded", "pen_sim report", "pen_sim report when stopped")
+    ended = ended if s["pen_lost"] else ended[2:]
     assert s["outcome_source"] in ended, s
     # paced by the wall clock: about 100 samples per second (lockstep would be ~3x more); this
     # measures real time, so only where the machine gave it

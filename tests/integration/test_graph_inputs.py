@@ -22,7 +22,7 @@ pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
 #: the stranger sends at most this many messages in all
 MAX_SENT = 3000
-#: the run is cut (Ctrl-C) once the stranger has sent every malformed message this many times, every node matched
+#: the run is cut (Ctrl-C) once the stranger has sent every malformed message this many times while it steps
 ROUNDS = 20
 
 
@@ -89,10 +89,19 @@ def test_malformed_messages_are_refused_counted_and_the_run_goes_on(graph_run_fa
 
         sender = threading.Thread(target=spam, daemon=True)
         sender.start()
+        # ROUNDS of the attack while the graph steps: from its first step on, every node matched
+        run.wait_for("graph connected", timeout=budget.connect())
         deadline = time.monotonic() + budget.probe(20.0)
         while sent[0] < ROUNDS * len(attack) and run.proc.poll() is None and time.monotonic() < deadline:
             time.sleep(0.05)
-        assert sent[0] >= ROUNDS * len(attack), f"the stranger was not matched in {budget.probe(20.0):.0f} s: {sent}"
+        stepping = sent[0]
+        while sent[0] < stepping + ROUNDS * len(attack) and run.proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert sent[0] >= stepping + ROUNDS * len(attack), (
+            f"the stranger was not matched in {budget.probe(20.0):.0f} s: {sent}"
+        )
+        # the run's own watch has seen it (the recorder may hear of it only at a periodic announcement)
+        run.wait_for(r"WARNING: node (/stranger|\[unnamed participant \w+\])", timeout=budget.probe(20.0))
         code = run.interrupt(timeout=budget.run())
     finally:
         stop.set()

@@ -22,14 +22,16 @@ from .conftest import LONG_RUN, BackgroundSpin, assert_cut_run_is_the_in_process
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
+#: the start-up refusals' runs [s of sim time]
 DURATION = 4.0
+#: the two-controllers run lasts at least this long in wall time [s], so that an impostor DDS tells
+#: about late is still discovered: three of Fast DDS's 3 s announcement periods
+DISCOVERY_WALL_S = 9.0
 #: the driven run ends (Ctrl-C) once each stranger has answered this many samples (each a valid command) ...
 ANSWERED = 50
 #: ... which they must within this long in wall time [s, before the session's pace scaling]: a
 #: participant that joins after start-up is matched within a few of Fast DDS's 3 s announcement periods
 MATCH_WAIT_S = 20.0
-#: ... and at least this long in wall time [s]: three of Fast DDS's 3 s announcement periods
-DISCOVERY_WALL_S = 9.0
 #: each stranger node sends at most this many commands
 MAX_SENT = 2000
 
@@ -99,6 +101,10 @@ def test_a_stranger_s_valid_commands_do_not_step_lockstep_and_a_second_controlle
         assert heard(), (
             f"the strangers were not matched in {budget.probe(MATCH_WAIT_S):.0f} s: {[x.sent for x in strangers]}"
         )
+        # ... and the run's own watch has named both (the recorder, a participant of its own, may hear of a
+        # stranger only at a periodic announcement, later than pen_sim)
+        for who in (r"(/stranger|\[unnamed participant \w+\])", r"/pen_controller \[second node"):
+            run.wait_for(rf"WARNING: node {who}", timeout=budget.probe(MATCH_WAIT_S))
         code = run.interrupt(timeout=budget.run())
     finally:
         for x in strangers:
@@ -106,6 +112,8 @@ def test_a_stranger_s_valid_commands_do_not_step_lockstep_and_a_second_controlle
     assert code == 130, run.output
     s = json.loads((out / "summary.json").read_text())
     assert s["interrupted"] == "SIGINT" and not s["pen_lost"] and s["fault"] is None, s
+    # pen_sim's counts: from the report it wrote as it stopped (a pen_sim killed at the grace writes none)
+    assert s["outcome_source"] == "pen_sim report when stopped", (s["outcome_source"], run.output)
     # every valid command of the strangers was ignored and counted; none stepped the plant
     # both strangers' commands count, those that reached pen_sim: DDS matches each publisher on its own
     # (one sent before its match is lost), and an answer to the last sample may come after pen_sim ended

@@ -187,6 +187,7 @@ def spin(
     node = None
     probe = None
     code = 0
+    shut_down = False  # the ROS context shut down under the loop (not by this process's own stop)
     try:
         node = node_factory()
         executor = make_executor()
@@ -206,12 +207,20 @@ def spin(
             if exit_code is not None:
                 code = exit_code
                 break
-    except (KeyboardInterrupt, ExternalShutdownException):
+        shut_down = not stop and not rclpy.ok()
+    except KeyboardInterrupt:
         pass
+    except ExternalShutdownException:
+        shut_down = True
     except SystemExit as exc:
         print(exc, file=sys.stderr)
         code = 2
     finally:
+        # asked to stop (a signal, or the context shut down): the simulator's report of a run cut short,
+        # first, since it is small and the run's summary needs it; not after a crash (its traceback says)
+        stopped_by = signal.Signals(stop[0]).name if stop else "the ROS context shut down" if shut_down else None
+        if node is not None and stopped_by is not None:
+            _stop_hook(node, "write_stopped_report", stopped_by)
         if probe is not None:
             probe.stop()
             try:
@@ -219,14 +228,7 @@ def spin(
             except OSError as exc:
                 print(f"{probe.name}: could not write its stalls log: {exc}", file=sys.stderr)
         if node is not None:
-            # what the node writes as it stops: its timing log, and the simulator's report of a run cut short
-            for hook in ("write_timing", "write_stopped_report"):
-                write = getattr(node, hook, None)
-                try:
-                    if write is not None:
-                        write()
-                except Exception as exc:  # one failed write must not keep the node from ending cleanly
-                    print(f"{node.get_name()}: {hook} failed: {exc!r}", file=sys.stderr)
+            _stop_hook(node, "write_timing")
             try:
                 node.destroy_node()
             except Exception:
@@ -235,6 +237,17 @@ def spin(
     # here only when nothing is raised (a crash keeps its traceback and exit code 1, the interpreter's way)
     end_process(code)
     return code
+
+
+def _stop_hook(node: Node, name: str, *args) -> None:
+    """Call ``node.<name>(*args)`` if the node has it; a failure is said, never raised (the node must end)."""
+    hook = getattr(node, name, None)
+    if hook is None:
+        return
+    try:
+        hook(*args)
+    except Exception as exc:
+        print(f"{node.get_name()}: {name} failed: {exc!r}", file=sys.stderr)
 
 
 def end_process(code: int) -> None:

@@ -325,6 +325,22 @@ def _check_lockstep_complete(syncs, truths, perceived, estimated, cfg: Config) -
         )
 
 
+#: the figures of summary.json that only pen_sim's own report holds (its final word, or the report it
+#: writes when stopped before its end): what it counted, not what the messages show
+SIM_REPORT_KEYS = (
+    "commands_held",
+    "command_age_ms_p50",
+    "command_age_ms_p99",
+    "command_age_ms_max",
+    "commands_rejected",
+    "commands_invalid",
+    "commands_foreign",
+    "second_controllers",
+    "second_simulators",
+    "foreign_at_start",
+)
+
+
 def summary_of(traj, counts: dict, outcome: dict, refused: dict | None = None, foreign: dict | None = None) -> dict:
     """The figures of summary.json that the messages determine (the hand's command ages from its report)."""
     s = traj.summary()
@@ -333,18 +349,7 @@ def summary_of(traj, counts: dict, outcome: dict, refused: dict | None = None, f
     s["messages_refused"] = dict(refused or {})
     # messages of the bag from anyone but each topic's expected publisher, per topic and sender (never used)
     s["messages_foreign"] = dict(foreign or {})
-    for key in (
-        "commands_held",
-        "command_age_ms_p50",
-        "command_age_ms_p99",
-        "command_age_ms_max",
-        "commands_rejected",
-        "commands_invalid",
-        "commands_foreign",
-        "second_controllers",
-        "second_simulators",
-        "foreign_at_start",
-    ):
+    for key in SIM_REPORT_KEYS:
         s[key] = outcome.get(key)
     return s
 

@@ -108,11 +108,13 @@ def summarise(
     mark("decoded")
     wall = recorder.wall_clock()  # the bag's log time is sim time: wall_s from the recorder's receive times
     wall_ns = (int(wall[bag.WALL_KEYS[0]]), int(wall[bag.WALL_KEYS[1]])) if wall else bag.bag_wall_ns(folder / "bag")
-    # the simulator's end-of-run report; of a run stopped before its end (Ctrl-C), the one it wrote as it
-    # stopped: the counts the bag does not hold (commands refused, strangers), not a run that is over
+    # the simulator's end-of-run report; of a run stopped before its end (Ctrl-C), the report it wrote as
+    # it stopped, for its counts only (commands refused, strangers: what the bag does not hold), the
+    # rest (t_end, the pen lost) from the bag as before, so that the bag alone gives the same figures
     stopped = None if recorder.outcome() else sim_stopped_report(folder)
+    counted = None if stopped is None else {k: stopped.get(k) for k in bag.SIM_REPORT_KEYS}
     traj, counts, extras = bag.trajectory_from_messages(
-        decoded, cfg, outcome=recorder.outcome() or stopped, wall_ns=wall_ns, lockstep=not realtime
+        decoded, cfg, outcome=recorder.outcome() or counted, wall_ns=wall_ns, lockstep=not realtime
     )
     mark("rebuilt")
     # the receive-time figures: the expected publishers' messages at the recorder's wall-clock receive times
@@ -148,7 +150,7 @@ def summarise(
             "run_complete": recorder.run_status is not None,
             # real time: messages of the run's publishers a late recorder did not record, per topic
             "recorder_dropped": recorder.dropped(),
-            "samples_simulated": (recorder.outcome() or {}).get("samples"),
+            "samples_simulated": (recorder.outcome() or stopped or {}).get("samples"),
             "outcome_source": (
                 "recorded"
                 if recorder.recorded_outcome is not None

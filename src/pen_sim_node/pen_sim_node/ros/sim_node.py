@@ -479,11 +479,13 @@ class SimNode(ShellNode):
             **command_age_summary(self.plant.command_ages_ns, self.held()),
         }
 
-    def write_stopped_report(self) -> None:
-        """When asked to stop before its run's end (Ctrl-C, the end of a ``--keep-alive`` run): the same
-        report, ``stopped`` set, as ``<node>.stopped.json`` beside the timing log (called by
-        :func:`pen_common.ros.spin.spin` as the node stops), so that the run's summary still has its
-        counts.  Not the end-of-run report: the run did not end by itself."""
+    def write_stopped_report(self, stopped_by: str) -> None:
+        """When asked to stop before its run's end (``stopped_by``: the signal, SIGINT for Ctrl-C, a
+        ``--keep-alive`` run's end or the orchestrator stopping the graph after another node failed; or the
+        ROS context shut down): the end-of-run report so far, ``stopped`` saying why, as
+        ``<node>.stopped.json`` beside the timing log, so that the run's summary still has its counts.
+        Called by :func:`pen_common.ros.spin.spin` as the node stops (not after a crash).  Not the
+        end-of-run report: it does not say the run is over."""
         if self.done:
             return
         if self.sources.pinned is not None:
@@ -491,7 +493,8 @@ class SimNode(ShellNode):
                 self.sources.update(self.command_publishers())  # the last look that finish() takes too
             except Exception as exc:  # the context already shut down: the counts so far
                 self.get_logger().warning(f"no last look for a second pen_controller: {exc!r}")
-        self.write_outcome({**self.report(), "stopped": "asked to stop before the run's end"}, STOPPED_SUFFIX)
+        report = {**self.report(), "stopped": f"{stopped_by} before the run's end"}
+        self.write_outcome(report, STOPPED_SUFFIX)
 
     def write_outcome(self, outcome: dict, suffix: str = OUTCOME_SUFFIX) -> None:
         """The end-of-run report as a file of its own, beside the timing log (``<node>.outcome.json``; none
