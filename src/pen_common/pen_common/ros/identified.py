@@ -194,6 +194,10 @@ class IdentifiedTaker:
         self._queue: collections.deque = collections.deque()
         self._errors: collections.deque = collections.deque()
         self._stop = threading.Event()
+        # wakes the thread's wait at once when it must stop (else it would see the stop only at the end of
+        # its WAIT_SLICE_S wait: up to 0.1 s per taker of every node at every run's end)
+        with self._context.handle:
+            self._wake = _rclpy.GuardCondition(self._context.handle)
         self._thread: threading.Thread | None = None
         self._lock = threading.Lock()
 
@@ -245,7 +249,8 @@ class IdentifiedTaker:
                     in_use.close()
                     in_use = contextlib.ExitStack()
                     size = len(entries)
-                    wait_set = _rclpy.WaitSet(size, 0, 0, 0, 0, 0, self._context.handle)
+                    wait_set = _rclpy.WaitSet(size, 1, 0, 0, 0, 0, self._context.handle)
+                    in_use.enter_context(self._wake)
                     by_pointer = {}
                     for e in entries:
                         in_use.enter_context(e.handle)
@@ -255,6 +260,7 @@ class IdentifiedTaker:
                 wait_set.clear_entities()
                 for handle in handles:
                     wait_set.add_subscription(handle)
+                wait_set.add_guard_condition(self._wake)
                 try:
                     wait_set.wait(int(WAIT_SLICE_S * 1e9))
                 except Exception:  # the context is shutting down
@@ -356,10 +362,16 @@ class IdentifiedTaker:
         if self._stop.is_set():
             return
         self._stop.set()
+        try:
+            with self._wake:
+                self._wake.trigger_guard_condition()
+        except Exception:  # the context already shut down: the wait ends by itself
+            pass
         if self._thread is not None:
             self._thread.join(timeout=2 * WAIT_SLICE_S + 1.0)
         for e in self._entries:
             e.handle.destroy_when_not_in_use()
+        self._wake.destroy_when_not_in_use()
 
 
 def _note_sequence(sequence: dict[str, list[int]], gid: str, number: int) -> None:
