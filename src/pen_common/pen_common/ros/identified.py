@@ -14,7 +14,7 @@ created), which fills the whole ``rmw_message_info_t``; the bytes are deserialis
 The subscription is created with rclpy's binding but is not one of the node's, so no executor
 takes from it: a thread waits on it (an rcl wait set, the GIL released), takes every sample
 with its GID, queues them and hands the node's executor a task (``create_task``: thread-safe in
-both of rclpy's executors; the EventsExecutor supports no guard condition); the executor then
+both of rclpy's executors, though the EventsExecutor supports no guard condition of the node's); the executor then
 calls ``callback(msg, gid)`` in arrival order, on its own thread, as it would a subscription's.
 :class:`IdentifiedTaker` takes from any number of such subscriptions with one thread and one wait
 set (a node's inputs, the recorder's every topic), in the order received across them
@@ -48,7 +48,8 @@ __all__ = ["IdentifiedSubscription", "IdentifiedTaker", "Skipped", "gid_hex", "s
 GID_BYTES = 16
 #: rcl_ret_t of a take that found nothing
 RCL_RET_SUBSCRIPTION_TAKE_FAILED = 401
-#: the waiting thread wakes at least this often to see whether it must stop [s]
+#: the waiting thread wakes at least this often to see whether it must stop [s]: a fallback, since
+#: ``destroy()`` wakes it at once with the taker's guard condition
 WAIT_SLICE_S = 0.1
 #: at most this many samples wait for the executor (the topics' depth); beyond, they wait in DDS
 QUEUE_MAX = 1000
