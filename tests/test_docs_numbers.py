@@ -136,6 +136,11 @@ def run_rule_over_searches(tmp: Path) -> str:
     return _script(["scripts/rule_over_searches.py"])
 
 
+def run_speed_table(tmp: Path) -> str:
+    """The README's speed table, from the recorded benchmark results (runs no benchmark)."""
+    return _script(["scripts/speed_table.py"])
+
+
 def run_rule_within_the_target(tmp: Path) -> str:
     """The same rule among the sets with at most 3 fitted parameters (issue 20's target)."""
     return _script(["scripts/rule_over_searches.py", "--max-fitted", "3"])
@@ -171,6 +176,7 @@ COMMANDS = {
     ),
     "python scripts/rule_over_searches.py": (run_rule_over_searches, False),
     "python scripts/rule_over_searches.py --max-fitted 3": (run_rule_within_the_target, False),
+    "python scripts/speed_table.py": (run_speed_table, False),
     "python scripts/timing_table.py": (run_timing_table, True),
 }
 #: the slow commands with no test of their own (the timing table has two: its 100 Hz rows, and the whole)
