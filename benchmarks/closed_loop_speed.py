@@ -1,5 +1,5 @@
-"""Speed of the in-process closed loop (issue 3, item 8): the default 5 s
-oscillation, after a JIT warm-up run, must take at most 0.5 s wall.
+"""Speed of the in-process closed loop: the default 5 s oscillation, after a JIT
+warm-up run, must take at most 0.05 s wall (the speed issue's target; 0.5 s before it).
 
     python benchmarks/closed_loop_speed.py [--repeat N] [--set key=value ...]
 
@@ -15,7 +15,7 @@ import argparse
 import json
 import time
 
-TARGET_S = 0.5
+TARGET_S = 0.05
 
 
 def main() -> int:

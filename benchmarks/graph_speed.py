@@ -1,6 +1,8 @@
-"""Speed of the lockstep node graph (issue 4, item 7): 5 s of sim time through
-the four-process graph in at most 3 s wall after start-up, and start-up to the
-first step in at most 5 s, on this 2-core machine.
+"""Speed of the lockstep node graph: the whole ``pen-hand run`` command for 5 s of
+sim time through the four-process graph in at most 3 s, of which the stepping at
+most 1 s and the start-up (the processes' start to the first /clock) at most 1 s,
+on this 2-core machine (the speed issue's targets; before it, 3 s of wall after
+start-up and a start-up of at most 5 s).
 
     python benchmarks/graph_speed.py [--repeat N] [--duration S] [--executor events|single] [--no-barrier]
 
@@ -53,8 +55,8 @@ from pathlib import Path
 from pen_common.ros import graph
 from pen_hand.ros import proc_stat
 
-WALL_TARGET_S = 3.0
-STARTUP_TARGET_S = 5.0
+#: the targets [s]: the whole command, its stepping, its start-up (``startup_s``)
+COMMAND_TARGET_S, STEPPING_TARGET_S, STARTUP_TARGET_S = 3.0, 1.0, 1.0
 
 #: the budget's parts, each the sum of the run's own steps (``summary.json``'s ``timing.steps_s``)
 BUDGET_PARTS = {
@@ -226,9 +228,12 @@ def main() -> int:
         "hop_ms_p50": median["hop_ms_p50"],
         "cpu_s_per_sim_s": median_cpu["cpu_s_per_sim_s"],
         "load_average": os.getloadavg(),
-        "wall_target_s": WALL_TARGET_S,
+        "command_target_s": COMMAND_TARGET_S,
+        "stepping_target_s": STEPPING_TARGET_S,
         "startup_target_s": STARTUP_TARGET_S,
-        "ok": median["wall_s"] <= WALL_TARGET_S and median["startup_s"] <= STARTUP_TARGET_S,
+        "ok": median["command_s"] <= COMMAND_TARGET_S
+        and median["budget_s"]["stepping"] <= STEPPING_TARGET_S
+        and median["startup_s"] <= STARTUP_TARGET_S,
         "duration_sim_s": median["duration_sim_s"],
         "executor": args.executor,
         "start_barrier": not args.no_barrier,

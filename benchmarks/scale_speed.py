@@ -65,6 +65,8 @@ import time
 from pathlib import Path
 
 SPEEDUP_TARGET = 1.8
+#: one evaluation's CPU seconds (the speed issue's target: a third of what it cost when the issue was filed)
+TARGET_CPU_S_PER_EVAL = 0.35
 OVERHEAD_TARGET = 0.10
 
 
@@ -226,7 +228,12 @@ def main() -> int:
     c0 = time.process_time()
     serial = {i: evaluate_candidate(*task) for i, task in enumerate(tasks)}
     cpu = time.process_time() - c0
-    out: dict = {"n": args.n, "evals_per_cpu_s": round(args.n / cpu, 3), "cpu_s_per_eval": round(cpu / args.n, 4)}
+    out: dict = {
+        "n": args.n,
+        "evals_per_cpu_s": round(args.n / cpu, 3),
+        "cpu_s_per_eval": round(cpu / args.n, 4),
+        "target_cpu_s_per_eval": TARGET_CPU_S_PER_EVAL,
+    }
     print(f"serial  : {cpu:7.2f} CPU s for {args.n} evaluations in this process: {args.n / cpu:.3f} per CPU second")
     if args.serial_only:
         if args.breakdown:
