@@ -15,10 +15,9 @@ import threading
 import time
 from pathlib import Path
 
-import numpy as np
 import pytest
 
-from .conftest import REPO, GraphRun, alive, assert_all_end
+from .conftest import REPO, GraphRun, alive, assert_all_end, assert_cut_run_is_the_in_process_run
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
@@ -64,7 +63,6 @@ def test_a_sigkilled_orchestrator_s_bag_is_repaired_up_to_the_loss_window(graph_
     flush, which writes every message received before it) against the wall-clock time of the kill."""
     from rosbags.rosbag2 import Reader
 
-    from pen_hand.core import inprocess
     from pen_hand.ros import bag
     from pen_hand.ros.bag_repair import bag_opens
     from pen_hand.ros.bag_writer import LOSS_WINDOW_S
@@ -104,16 +102,8 @@ def test_a_sigkilled_orchestrator_s_bag_is_repaired_up_to_the_loss_window(graph_
     assert loss_s <= budget.bound(LOSS_WINDOW_S), (loss_s, report)
 
     # every sample before the loss window: the repaired bag is the in-process run's beginning, bit for bit
-    traj, _, _ = bag.trajectory_from_messages(bag.read_messages(out / "bag"), bag.load_run_config(out))
-    n = len(traj.t) - 1  # the last sample may lack its command
+    n = assert_cut_run_is_the_in_process_run(out)  # (the last sample may lack its command)
     assert n * 0.01 >= KILL_AT_SIM_S - 0.5, n
-    cfg = bag.load_run_config(out).with_overrides({"pen_hand.duration": (n + 1) * 0.01})
-    ref = inprocess.run(cfg, record_rate_hz=None)
-    assert np.array_equal(traj.t[:n], ref.t[:n])
-    for group in ("truth", "perception", "estimate", "command"):
-        a, b = getattr(ref, group), getattr(traj, group)
-        for name in a:
-            assert np.array_equal(a[name][:n], b[name][:n], equal_nan=True), (group, name)
     s = json.loads((out / "summary.json").read_text())  # --summary: rebuilt from the repaired bag
     assert s["run_complete"] is False and s["samples"] >= n and s["bag_repair"]["status"] == "repaired"
     assert (out / "trajectory.npz").exists()

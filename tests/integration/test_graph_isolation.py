@@ -23,11 +23,10 @@ import time
 
 import pytest
 
-from .conftest import alive
+from .conftest import LONG_RUN, alive
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
-LONG = "600"  # s of sim time (lockstep): the run is on for the whole test and ended by Ctrl-C
 OURS = ("pen_sim", "pen_sensors", "pen_estimator", "pen_controller", "pen_hand")
 
 #: the peer: an rclpy node that notes every node name it discovers, one line each, until killed or `secs`
@@ -192,7 +191,7 @@ def test_a_peer_in_another_namespace_reaches_the_graph_only_after_the_opt_in(
     # LOCALHOST under `make test`; with SUBNET forced one run here had the estimator stall: docs/reference/
     # faults.md, "Not guaranteed".  So this half proves only what the opt-in opens.)
     out = tmp_path / "subnet"
-    run = graph_run_factory("--duration", LONG, "--out", str(out), "--network", "subnet")
+    run = graph_run_factory("--duration", LONG_RUN, "--out", str(out), "--network", "subnet")
     domain = run.domain_id(timeout=budget.connect())
     run.wait_for("graph connected", timeout=budget.connect())
     opened = udp_binds([run.proc.pid, *run.pids().values()])
@@ -210,7 +209,7 @@ def test_a_peer_in_another_namespace_reaches_the_graph_only_after_the_opt_in(
 
     # the default: loopback and shared memory only; the same peer, given three times as long, finds nothing
     out = tmp_path / "localhost"
-    run = graph_run_factory("--duration", LONG, "--out", str(out))
+    run = graph_run_factory("--duration", LONG_RUN, "--out", str(out))
     domain = run.domain_id(timeout=budget.connect())
     run.wait_for("graph connected", timeout=budget.connect())
     pids = [run.proc.pid, *run.pids().values()]
