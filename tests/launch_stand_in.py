@@ -2,7 +2,8 @@
 gives a node: shared by ``tests/test_launch_file.py`` and ``tests/integration/test_nodes_by_hand.py``.
 
 Each stand-in action just keeps its arguments; :func:`launch_file_nodes` runs the launch file's own
-logic with them; :func:`launch_ros_argv` restates launch_ros's rules for a ``Node``'s command line.
+logic with them; :func:`launch_ros_argv` restates launch_ros's rules for a ``Node``'s command line;
+:func:`parameters_seen` asks rcl which parameters a command line gives a node.
 """
 
 from __future__ import annotations
@@ -95,3 +96,30 @@ def launch_ros_argv(node: dict, folder: Path) -> list[str]:
             entry = str(path)
         argv += ["--params-file", str(entry)]
     return argv
+
+
+def parameters_seen(argv: list[str], monkeypatch, name: str = "launched") -> dict:
+    """The parameters rcl gives a node named ``name`` in its code, started with ``argv`` (every override
+    declared), in a private context with discovery off on a reserved domain: nothing of it is visible
+    to other graphs."""
+    import rclpy
+
+    from pen_hand.ros.domain import reserve_domain_id
+
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")
+    with reserve_domain_id() as domain:
+        context = rclpy.Context()
+        rclpy.init(args=["launched", *argv], context=context, domain_id=domain.domain)
+        try:
+            node = rclpy.create_node(
+                name,
+                context=context,
+                automatically_declare_parameters_from_overrides=True,
+                start_parameter_services=False,
+                enable_rosout=False,
+            )
+            seen = {name: p.value for name, p in node._parameters.items()}
+            node.destroy_node()
+        finally:
+            rclpy.shutdown(context=context)
+    return seen

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from launch_stand_in import launch_file_nodes, launch_ros_argv
+from launch_stand_in import launch_file_nodes, launch_ros_argv, parameters_seen
 
 from pen_common.core.params import DEFAULT_CONFIG, load_config
 from pen_common.ros import graph
@@ -117,32 +117,6 @@ def test_setup_installs_the_launch_file_and_the_recorder():
 
 
 # --- what the nodes receive: the argv launch_ros gives them, read by rcl itself ---------------------------------
-
-
-def parameters_seen(argv: list[str], monkeypatch) -> dict:
-    """The parameters rcl gives a node started with ``argv`` (every override declared), in a private
-    context with discovery off on a reserved domain: nothing of it is visible to other graphs."""
-    import rclpy
-
-    from pen_hand.ros.domain import reserve_domain_id
-
-    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")
-    with reserve_domain_id() as domain:
-        context = rclpy.Context()
-        rclpy.init(args=["launched", *argv], context=context, domain_id=domain.domain)
-        try:
-            node = rclpy.create_node(
-                "launched",
-                context=context,
-                automatically_declare_parameters_from_overrides=True,
-                start_parameter_services=False,
-                enable_rosout=False,
-            )
-            seen = {name: p.value for name, p in node._parameters.items()}
-            node.destroy_node()
-        finally:
-            rclpy.shutdown(context=context)
-    return seen
 
 
 def test_launch_arguments_win_over_the_configs_node_sections(launch_nodes, tmp_path, monkeypatch):

@@ -42,17 +42,19 @@ import sys
 
 from rcl_interfaces.msg import ParameterDescriptor
 
+from pen_common.core import jit_warmup
 from pen_common.core.schema import live_keys
 from pen_common.ros import graph
+from pen_common.ros.argv_params import parameter_from_argv
 from pen_common.ros.command_msgs import CommandMessages, ReferenceMessage
 from pen_common.ros.estimate_msgs import estimate_from_messages
 from pen_common.ros.node_shell import ShellNode
 from pen_common.ros.perception_msgs import perception_from_messages
-from pen_common.ros.spin import spin
+from pen_common.ros.spin import node_label, spin
 from pen_controller_node.core.control_clock import bridge_due
 from pen_controller_node.core.select import make_controller
 
-__all__ = ["ControllerNode", "LIVE", "main"]
+__all__ = ["ControllerNode", "LIVE", "kernels_for", "main"]
 
 #: ``bridge_max_age`` default: take pen_controller.predictive.max_horizon from the configuration
 #: (the longest prediction the delay-tolerant controller makes) [A-control-clock]
@@ -108,6 +110,12 @@ class ControllerNode(ShellNode):
         self.last_answered_ns: int | None = None  # ... of the last one that answered an arriving sample
         self.commands_bridged = 0
         self.controller = make_controller(self.cfg)
+        if self.controller.kind == "predictive":
+            # loaded before the start barrier unless the command line hid the kind (kernels_for);
+            # then here, before the first sample, never at a control tick (microseconds if loaded)
+            from pen_controller_node.core import forward_model
+
+            jit_warmup.warm_up(self.get_name(), (forward_model.warm_up,))
         self.messages = CommandMessages()
         self.reference_message = ReferenceMessage()
         self.make_publishers()
@@ -177,12 +185,23 @@ class ControllerNode(ShellNode):
         self.pub_reference.publish(self.reference_message.fill(now_ns, self.controller.reference(now_ns * 1e-9)))
 
 
+def kernels_for(argv: list[str]) -> tuple:
+    """The kernels to load before the start barrier: the predictive controller's forward model, unless
+    the command line surely selects another ``kind`` (the study's controller uses no kernel; numba's
+    import and the model's load cost it 1.2 s of CPU at every start)."""
+    kind = parameter_from_argv(argv, node_label(argv, graph.CONTROLLER), "kind")
+    if isinstance(kind, str) and kind != "predictive":
+        return ()
+    from pen_controller_node.core import forward_model  # lazy: numba only when it is used
+
+    return (forward_model.warm_up,)
+
+
 def main(args=None) -> int:
     """``ros2 run pen_controller_node pen_controller``."""
-    from pen_controller_node.core import forward_model  # lazy: numba only in the node process, not for importers
-
-    # the predictive controller's forward model loaded (or compiled, announced) before the barrier
-    return spin(ControllerNode, args, warm_up=(forward_model.warm_up,), name=graph.CONTROLLER)
+    argv = sys.argv if args is None else args
+    # the forward model loaded (or compiled, announced) before the barrier, when it will be used
+    return spin(ControllerNode, args, warm_up=kernels_for(argv), name=graph.CONTROLLER)
 
 
 if __name__ == "__main__":
