@@ -118,8 +118,10 @@ def parameters_seen(argv: list[str], monkeypatch, name: str = "launched") -> dic
                 start_parameter_services=False,
                 enable_rosout=False,
             )
-            seen = {name: p.value for name, p in node._parameters.items()}
-            node.destroy_node()
+            try:
+                seen = {key: p.value for key, p in node._parameters.items()}
+            finally:
+                node.destroy_node()
         finally:
             rclpy.shutdown(context=context)
     return seen

@@ -39,18 +39,19 @@ from __future__ import annotations
 
 import math
 import sys
+from collections.abc import Callable
 
 from rcl_interfaces.msg import ParameterDescriptor
 
 from pen_common.core import jit_warmup
-from pen_common.core.schema import live_keys
+from pen_common.core.argv_params import choice_from_argv
+from pen_common.core.schema import CONTROLLER_KINDS, live_keys
 from pen_common.ros import graph
-from pen_common.ros.argv_params import parameter_from_argv
 from pen_common.ros.command_msgs import CommandMessages, ReferenceMessage
 from pen_common.ros.estimate_msgs import estimate_from_messages
 from pen_common.ros.node_shell import ShellNode
 from pen_common.ros.perception_msgs import perception_from_messages
-from pen_common.ros.spin import node_label, spin
+from pen_common.ros.spin import spin
 from pen_controller_node.core.control_clock import bridge_due
 from pen_controller_node.core.select import make_controller
 
@@ -109,13 +110,13 @@ class ControllerNode(ShellNode):
         self.last_command_ns: int | None = None  # the control tick of the last command published
         self.last_answered_ns: int | None = None  # ... of the last one that answered an arriving sample
         self.commands_bridged = 0
-        self.controller = make_controller(self.cfg)
-        if self.controller.kind == "predictive":
-            # loaded before the start barrier unless the command line hid the kind (kernels_for);
-            # then here, before the first sample, never at a control tick (microseconds if loaded)
+        if self.cfg.controller.kind == "predictive":
+            # loaded before the start barrier unless kernels_for misread the command line; then here,
+            # a compile announced in the log (microseconds when loaded), before make_controller needs it
             from pen_controller_node.core import forward_model
 
             jit_warmup.warm_up(self.get_name(), (forward_model.warm_up,))
+        self.controller = make_controller(self.cfg)
         self.messages = CommandMessages()
         self.reference_message = ReferenceMessage()
         self.make_publishers()
@@ -185,12 +186,12 @@ class ControllerNode(ShellNode):
         self.pub_reference.publish(self.reference_message.fill(now_ns, self.controller.reference(now_ns * 1e-9)))
 
 
-def kernels_for(argv: list[str]) -> tuple:
+def kernels_for(argv: list[str]) -> tuple[Callable[[], None], ...]:
     """The kernels to load before the start barrier: the predictive controller's forward model, unless
     the command line surely selects another ``kind`` (the study's controller uses no kernel; numba's
     import and the model's load cost it 1.2 s of CPU at every start)."""
-    kind = parameter_from_argv(argv, node_label(argv, graph.CONTROLLER), "kind")
-    if isinstance(kind, str) and kind != "predictive":
+    kind = choice_from_argv(argv, graph.CONTROLLER, "kind")  # the remaps applied there, as rcl does
+    if kind in CONTROLLER_KINDS and kind != "predictive":
         return ()
     from pen_controller_node.core import forward_model  # lazy: numba only when it is used
 
