@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import os
 import signal
+import statistics
 import time
 
 import pytest
@@ -191,7 +192,13 @@ def test_realtime_run_is_paced_by_the_wall_clock(realtime):
     assert len(out_ns) == n, (len(out_ns), n)
     simulated = (n - 1) * 0.01
     paced = (max(out_ns) - min(out_ns)) * 1e-9
-    assert 0.95 * simulated < paced < 1.3 * simulated, (paced, simulated)
+    assert paced > 0.95 * simulated, (paced, simulated)  # never ahead of the wall clock
+    # one sample per 10 ms tick: the median interval, not the span's ratio.  A late tick is not made up
+    # (docs/model.md, "Stalls"), so one stall weighs on the span by its whole length: in a run that lost the
+    # pen a second in (2026-12-24, phase 2 alone: pen_sim's publish blocked 0.32 s in Fast DDS, GIL held)
+    # the span was 1.27 s for 0.94 s simulated, while the median interval was 10.04 ms
+    period = statistics.median(b - a for a, b in zip(out_ns, out_ns[1:])) * 1e-9
+    assert 0.9 * 0.01 < period < 1.15 * 0.01, (period, paced, simulated)
     assert s["wall_s"] >= 0.95 * simulated, (s["wall_s"], simulated)
 
 
