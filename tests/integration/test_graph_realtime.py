@@ -197,6 +197,7 @@ def test_realtime_run_is_paced_by_the_wall_clock(realtime):
     # (docs/model.md, "Stalls"), so one stall weighs on the span by its whole length: in a run that lost the
     # pen a second in (2026-12-24, phase 2 alone: pen_sim's publish blocked 0.32 s in Fast DDS, GIL held)
     # the span was 1.27 s for 0.94 s simulated, while the median interval was 10.04 ms
+    assert n >= 2, s  # the pen lost at once: no interval to judge
     period = statistics.median(b - a for a, b in zip(out_ns, out_ns[1:])) * 1e-9
     assert 0.9 * 0.01 < period < 1.15 * 0.01, (period, paced, simulated)
     assert s["wall_s"] >= 0.95 * simulated, (s["wall_s"], simulated)

@@ -1,13 +1,14 @@
 """A choice parameter's value as a node's command line sets it, read before rcl starts (no rclpy).
 
 A node process must decide some things before ``rclpy.init`` (which its start barrier holds back):
-``pen_controller`` loads the predictive controller's numba kernel there, 1.2 s of CPU that the
-study's controller never uses.  :func:`choice_from_argv` reads the ``--ros-args`` of the command
-line (``--params-file``, ``-p``, the ``__node`` and ``__ns`` remaps) and answers only when every
-place that sets the parameter for this node agrees; whatever it does not restate of rcl's reading
-(nested node keys, node patterns, node-prefixed rules, a file rcl would read otherwise) makes the
-answer None, and the caller assumes the costly case.  ``tests/test_argv_params.py`` checks the
-answers against rcl's own resolution of the same command lines.
+``pen_controller`` loads the predictive controller's numba kernel there, 1.2 s of CPU (numba's
+import and the model's load, in a node started alone) that the study's controller never uses.
+:func:`choice_from_argv` reads the ``--ros-args`` of the command line (``--params-file``, ``-p``,
+the ``__node`` and ``__ns`` remaps) and answers only when every place that sets the parameter for
+this node agrees; whatever it does not restate of rcl's reading (nested node keys, node patterns,
+node-prefixed rules, a file rcl would read otherwise) makes the answer None, and the caller
+assumes the costly case.  ``tests/test_argv_params.py`` checks the answers against rcl's own
+resolution of the same command lines.
 """
 
 from __future__ import annotations

@@ -111,8 +111,8 @@ class ControllerNode(ShellNode):
         self.last_answered_ns: int | None = None  # ... of the last one that answered an arriving sample
         self.commands_bridged = 0
         if self.cfg.controller.kind == "predictive":
-            # loaded before the start barrier unless kernels_for misread the command line; then here,
-            # a compile announced in the log (microseconds when loaded), before make_controller needs it
+            # loaded before the start barrier unless kernels_for misread the command line; then here:
+            # PredictiveController loads it anyway, this says so in the log if that is a compile
             from pen_controller_node.core import forward_model
 
             jit_warmup.warm_up(self.get_name(), (forward_model.warm_up,))
@@ -189,7 +189,7 @@ class ControllerNode(ShellNode):
 def kernels_for(argv: list[str]) -> tuple[Callable[[], None], ...]:
     """The kernels to load before the start barrier: the predictive controller's forward model, unless
     the command line surely selects another ``kind`` (the study's controller uses no kernel; numba's
-    import and the model's load cost it 1.2 s of CPU at every start)."""
+    import and the model's load, 1.2 s of CPU in a node started alone, 0.7-0.9 s in graph runs)."""
     kind = choice_from_argv(argv, graph.CONTROLLER, "kind")  # the remaps applied there, as rcl does
     if kind in CONTROLLER_KINDS and kind != "predictive":
         return ()
