@@ -43,3 +43,17 @@ def test_a_later_stamp_s_row_drops_every_pending_row_of_an_older_stamp_counted()
     assert sync.dropped == 2 and list(sync.dropped_stamps) == [S, S]
     assert not sync.pending and not sync.later
     assert sync.add(1, S, "late") is None and sync.dropped == 3  # older than a completed stamp
+
+
+def test_drained_names_each_superseded_stamp_once_as_a_node_notes_it():
+    """A stage behind (real time, after a stall) completes a newer sample first: the older partial one is
+    dropped, and ``drained`` hands its stamp to the node's timing log once (``node_shell.subscribe_synced``)."""
+    sync = StampSync(2)
+    assert [sync.add(*m) for m in [(0, S, "a1"), (0, T, "a2"), (1, T, "b2")]] == [None, None, ["a2", "b2"]]
+    assert sync.drained() == [S] and sync.drained() == []
+    assert sync.add(1, S, "b1") is None  # the superseded stamp's late half: dropped, named again
+    assert sync.drained() == [S] and sync.dropped == 2
+    keep = StampSync(2, keep=2)  # more partial stamps pending than kept: the oldest goes
+    for t in (S, T, 3 * S):
+        keep.add(0, t, "a")
+    assert keep.drained() == [S] and sorted(keep.pending) == [T, 3 * S]

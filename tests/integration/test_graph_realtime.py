@@ -76,6 +76,12 @@ def realtime(tmp_path_factory, budget):
     }
 
 
+def _superseded(out, node: str) -> set:
+    """The stamps ``node`` never completed because a newer sample completed first (its timing log)."""
+    rows = json.loads((out / "logs" / f"{node}.timing.json").read_text())["rows"]
+    return {stamp for stamp, marks in rows if "superseded" in marks and "out" not in marks}
+
+
 def _needs_real_time(realtime):
     """This test measures real time: skip (saying why) where the machine did not give it during the run."""
     if realtime["machine"]:
@@ -180,9 +186,20 @@ def test_realtime_run_is_paced_by_the_wall_clock(realtime):
     assert not any(alive(pid) for pid in realtime["run"].pids().values())
     _needs_real_time(realtime)
     # the stall below may cost the pen (a held wrist torque swings it): then the run ends early
-    n = s["samples"]
+    n = s["samples_simulated"]
     assert n == int(round(realtime["duration"] / 0.01)) or s["pen_lost"], s
-    assert s["message_counts"]["/clock"] == s["message_counts"]["/joint_states"] == n
+    counts = s["message_counts"]
+    assert counts["/clock"] == n, (counts["/clock"], n)  # every sample pen_sim published is in the bag
+    # each reached the sensing as a sample of its own, or was superseded there by a newer one (a stage behind
+    # after a stall drops a late partial sample: pen_common.ros.sync.StampSync), marked in its timing log.
+    # Once, before the marks, 19 went missing after pen_sensors' publish blocked 0.24 s: docs/model.md, Stalls
+    superseded = _superseded(realtime["out"], "pen_sensors")
+    assert counts["/joint_states"] + len(superseded) == n, (counts["/joint_states"], sorted(superseded), n)
+    # and one stage further: every perceived sample became an estimate or was superseded at the estimator
+    later = _superseded(realtime["out"], "pen_estimator")
+    assert counts["/pen/pose_estimate"] + len(later) == counts["/joint_states"], (counts, sorted(later))
+    if not any(_superseded(realtime["out"], node) for node in ("pen_sensors", "pen_estimator", "pen_controller")):
+        assert s["samples"] == n, (s["samples"], n)
     # real time: pen_sim publishes its samples at the wall clock's pace (lockstep is ~3x faster), read
     # from its own timing log.  Not from the summary's wall_s, which ends at the last command the recorder
     # heard: a controller catching up after the stall adds its lag to that, and a run that lost the pen a

@@ -312,10 +312,12 @@ class ShellNode(Node):
         expected publisher never reaches it (:attr:`gate`)."""
         topics = tuple(topics)
         sync = StampSync(len(topics))
+        noted = 0  # sync.dropped when last noted
 
         timing = self.timing
 
         def on_input(slot: int, msg) -> None:
+            nonlocal noted
             topic = topics[slot]
             try:
                 stamp = check_input(topic, msg, self.get_clock().now().nanoseconds)
@@ -323,6 +325,12 @@ class ShellNode(Node):
                 self.refuse(topic, str(exc))
                 return
             row = sync.add(slot, stamp, msg)
+            if sync.dropped != noted:
+                # a late partial sample superseded by a newer one (real time, a stage behind): noted, so that the
+                # timing log accounts for every sample this node never completed
+                noted = sync.dropped
+                for old in sync.drained():
+                    timing.note(old, "superseded", 1)
             if row is not None:
                 # started: the first whole sample (a stray message, refused or not, must not end the announcements)
                 self.started = True

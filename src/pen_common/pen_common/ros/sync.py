@@ -37,12 +37,14 @@ class StampSync:
         self.dropped = 0
         #: the stamps of the last ``remember`` messages or partial rows dropped (to name them)
         self.dropped_stamps: collections.deque[int] = collections.deque(maxlen=remember)
+        self._fresh: list[int] = []  # dropped since the last drained()
 
     def add(self, slot: int, t_ns: int, msg):
         """Message ``msg`` of stamp ``t_ns`` on input ``slot``; the complete row of that stamp, or None."""
         if t_ns < self.last_done:
             self.dropped += 1
             self.dropped_stamps.append(t_ns)
+            self._fresh.append(t_ns)
             return None
         row = self.pending.get(t_ns)
         if row is None:
@@ -80,3 +82,9 @@ class StampSync:
         for _ in range(1 + len(self.later.pop(t_ns, ()))):
             self.dropped += 1
             self.dropped_stamps.append(t_ns)
+            self._fresh.append(t_ns)
+
+    def drained(self) -> list[int]:
+        """The stamps dropped since the last call, in order (a stamp once per message or row dropped)."""
+        fresh, self._fresh = self._fresh, []
+        return fresh
