@@ -46,8 +46,9 @@ def test_a_later_stamp_s_row_drops_every_pending_row_of_an_older_stamp_counted()
 
 
 def test_drained_names_each_superseded_stamp_once_as_a_node_notes_it():
-    """A stage behind (real time, after a stall) completes a newer sample first: the older partial one is
-    dropped, and ``drained`` hands its stamp to the node's timing log once (``node_shell.subscribe_synced``)."""
+    """A stage behind (real time, after a stall) completes a newer sample first, or holds more partial ones
+    than it keeps: the older partial one is dropped, and ``drained`` hands its stamp to the node's timing log
+    (``node_shell.subscribe_synced``), once per message or row dropped."""
     sync = StampSync(2)
     assert [sync.add(*m) for m in [(0, S, "a1"), (0, T, "a2"), (1, T, "b2")]] == [None, None, ["a2", "b2"]]
     assert sync.drained() == [S] and sync.drained() == []

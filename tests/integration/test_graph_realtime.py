@@ -76,10 +76,19 @@ def realtime(tmp_path_factory, budget):
     }
 
 
+def _rows(out, node: str) -> list:
+    return json.loads((out / "logs" / f"{node}.timing.json").read_text())["rows"]
+
+
+def _completed(out, node: str) -> set:
+    """The stamps ``node`` published a sample for (its timing log's ``out``)."""
+    return {stamp for stamp, marks in _rows(out, node) if "out" in marks}
+
+
 def _superseded(out, node: str) -> set:
-    """The stamps ``node`` never completed because a newer sample completed first (its timing log)."""
-    rows = json.loads((out / "logs" / f"{node}.timing.json").read_text())["rows"]
-    return {stamp for stamp, marks in rows if "superseded" in marks and "out" not in marks}
+    """The stamps ``node`` dropped unfinished (``superseded``: a newer sample completed first, or more newer
+    partial ones were pending than it keeps) and never completed (its timing log)."""
+    return {stamp for stamp, marks in _rows(out, node) if "superseded" in marks and "out" not in marks}
 
 
 def _needs_real_time(realtime):
@@ -188,18 +197,22 @@ def test_realtime_run_is_paced_by_the_wall_clock(realtime):
     # the stall below may cost the pen (a held wrist torque swings it): then the run ends early
     n = s["samples_simulated"]
     assert n == int(round(realtime["duration"] / 0.01)) or s["pen_lost"], s
-    counts = s["message_counts"]
-    assert counts["/clock"] == n, (counts["/clock"], n)  # every sample pen_sim published is in the bag
-    # each reached the sensing as a sample of its own, or was superseded there by a newer one (a stage behind
-    # after a stall drops a late partial sample: pen_common.ros.sync.StampSync), marked in its timing log.
-    # Once, before the marks, 19 went missing after pen_sensors' publish blocked 0.24 s: docs/model.md, Stalls
-    superseded = _superseded(realtime["out"], "pen_sensors")
-    assert counts["/joint_states"] + len(superseded) == n, (counts["/joint_states"], sorted(superseded), n)
-    # and one stage further: every perceived sample became an estimate or was superseded at the estimator
-    later = _superseded(realtime["out"], "pen_estimator")
-    assert counts["/pen/pose_estimate"] + len(later) == counts["/joint_states"], (counts, sorted(later))
-    if not any(_superseded(realtime["out"], node) for node in ("pen_sensors", "pen_estimator", "pen_controller")):
-        assert s["samples"] == n, (s["samples"], n)
+    counts, lost = s["message_counts"], s["recorder_dropped"]
+    assert counts["/clock"] + lost.get("/clock", 0) == n, (counts["/clock"], lost, n)  # all in the bag or counted
+    # each reached the sensing as a sample of its own, or was superseded there (a stage behind after a stall drops
+    # a late partial sample: pen_common.ros.sync.StampSync), marked in its timing log; and so on at the
+    # estimator.  By the nodes' own logs, not the bag's counts (the recorder may drop, counted above; a
+    # delayed channel's re-delivery would count twice there).  Once, before the marks, 19 went missing after
+    # pen_sensors' publish blocked 0.24 s: docs/model.md, Stalls
+    done = {node: _completed(realtime["out"], node) for node in ("pen_sim", "pen_sensors", "pen_estimator")}
+    assert len(done["pen_sim"]) == n, (len(done["pen_sim"]), n)
+    gone = done["pen_sim"] - done["pen_sensors"] - _superseded(realtime["out"], "pen_sensors")
+    assert not gone, sorted(gone)
+    gone = done["pen_sensors"] - done["pen_estimator"] - _superseded(realtime["out"], "pen_estimator")
+    assert not gone, sorted(gone)
+    stages = ("pen_sensors", "pen_estimator", "pen_controller")
+    if not lost and not any(_superseded(realtime["out"], node) for node in stages):
+        assert s["samples"] == n, (s["samples"], n)  # nothing dropped anywhere: the bag rebuilds every sample
     # real time: pen_sim publishes its samples at the wall clock's pace (lockstep is ~3x faster), read
     # from its own timing log.  Not from the summary's wall_s, which ends at the last command the recorder
     # heard: a controller catching up after the stall adds its lag to that, and a run that lost the pen a

@@ -37,7 +37,7 @@ class StampSync:
         self.dropped = 0
         #: the stamps of the last ``remember`` messages or partial rows dropped (to name them)
         self.dropped_stamps: collections.deque[int] = collections.deque(maxlen=remember)
-        self._fresh: list[int] = []  # dropped since the last drained()
+        self._fresh: collections.deque[int] = collections.deque(maxlen=remember)  # since the last drained()
 
     def add(self, slot: int, t_ns: int, msg):
         """Message ``msg`` of stamp ``t_ns`` on input ``slot``; the complete row of that stamp, or None."""
@@ -86,5 +86,6 @@ class StampSync:
 
     def drained(self) -> list[int]:
         """The stamps dropped since the last call, in order (a stamp once per message or row dropped)."""
-        fresh, self._fresh = self._fresh, []
+        fresh = list(self._fresh)
+        self._fresh.clear()
         return fresh
