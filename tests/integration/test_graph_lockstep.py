@@ -52,6 +52,8 @@ def test_every_sample_topic_holds_one_message_per_sample(lockstep):
         if t.per_sample:
             assert s["message_counts"][t.name] == n, t.name
     assert s["message_counts"]["/diagnostics"] >= n // 10
+    # lockstep: every stage completes every sample, none superseded (a count per node with a timing log)
+    assert s["superseded"] == dict.fromkeys(graph.NODES, 0), s["superseded"]
 
 
 def test_graph_reproduces_the_in_process_trajectory_bit_for_bit(lockstep, inprocess):

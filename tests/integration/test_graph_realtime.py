@@ -211,6 +211,7 @@ def test_realtime_run_is_paced_by_the_wall_clock(realtime):
     gone = done["pen_sensors"] - done["pen_estimator"] - _superseded(realtime["out"], "pen_estimator")
     assert not gone, sorted(gone)
     stages = ("pen_sensors", "pen_estimator", "pen_controller")
+    assert s["superseded"] == {"pen_sim": 0} | {node: len(_superseded(realtime["out"], node)) for node in stages}
     if not lost and not any(_superseded(realtime["out"], node) for node in stages):
         assert s["samples"] == n, (s["samples"], n)  # nothing dropped anywhere: the bag rebuilds every sample
     # real time: pen_sim publishes its samples at the wall clock's pace (lockstep is ~3x faster), read

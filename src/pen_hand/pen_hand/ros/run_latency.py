@@ -30,6 +30,7 @@ __all__ = [
     "STAGES",
     "stage_latencies_ms",
     "controller_notes_ms",
+    "superseded_counts",
 ]
 
 #: the pipeline's hops, each as (name, the topic that starts it, the topic that ends it); a sample's
@@ -96,6 +97,15 @@ def tick_latencies_ms(folder: Path) -> list[float]:
         if sent is not None and back is not None:
             out.append(max(0, back - sent) * 1e-6)
     return out
+
+
+def superseded_counts(folder: Path) -> dict[str, int]:
+    """Per node with a timing log, the samples it dropped unfinished and never completed (``superseded``:
+    real time, a stage behind after a stall; ``pen_common.ros.node_shell.subscribe_synced``)."""
+    return {
+        node: sum(1 for marks in rows.values() if "superseded" in marks and "out" not in marks)
+        for node, rows in _timing_rows(folder).items()
+    }
 
 
 def _timing_rows(folder: Path) -> dict[str, dict[int, dict[str, int]]]:

@@ -30,6 +30,7 @@ from pen_hand.ros.run_latency import (
     hop_latencies_ms,
     percentiles,
     stage_latencies_ms,
+    superseded_counts,
     tick_latencies_ms,
 )
 
@@ -150,6 +151,8 @@ def summarise(
             "run_complete": recorder.run_status is not None,
             # real time: messages of the run's publishers a late recorder did not record, per topic
             "recorder_dropped": recorder.dropped(),
+            # real time: samples each node dropped unfinished, a newer one done first (its timing log's marks)
+            "superseded": superseded_counts(folder),
             "samples_simulated": (recorder.outcome() or stopped or {}).get("samples"),
             "outcome_source": (
                 "recorded"
