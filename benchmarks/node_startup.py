@@ -37,8 +37,12 @@ TIMEOUT_S = 120.0
 
 
 def _cpu_s(pid: int) -> float:
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    from pen_hand.ros import proc_stat
+
+    stat = proc_stat.read(pid)
+    if stat is None:
+        raise RuntimeError(f"process {pid} ended before its CPU time was read")
+    return stat.cpu_s
 
 
 def _has_numba(pid: int) -> bool:

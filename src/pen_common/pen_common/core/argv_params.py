@@ -14,12 +14,15 @@ resolution of the same command lines.
 from __future__ import annotations
 
 import re
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import yaml
 
-from pen_common.core.param_file import StrictLoader
+from pen_common.core.param_file import StrictLoader, read_config_text
+from pen_common.core.params import flatten_parameters
+from pen_common.core.spec import ConfigError
 
 __all__ = ["choice_from_argv"]
 
@@ -66,24 +69,12 @@ def _ros_args(argv: Sequence[str]) -> list[str]:
     return out
 
 
-def _flat(parameters: Any, prefix: str = "") -> Iterator[tuple[str, Any]]:
-    """(dotted name, value) of a ``ros__parameters`` mapping, nested mappings flattened as rcl does."""
-    if not isinstance(parameters, dict):
-        raise _Unsure
-    for key, value in parameters.items():
-        name = f"{prefix}{key}"
-        if isinstance(value, dict):
-            yield from _flat(value, name + ".")
-        else:
-            yield name, value
-
-
 def _file_values(path: str, full_name: str, name: str) -> list[str]:
     """The values one parameter file gives ``name`` for the node ``full_name`` (``/ns/node``)."""
     try:
-        with open(path, encoding="utf-8") as f:
-            content = yaml.load(f, Loader=StrictLoader)  # a key twice: rcl merges, YAML keeps one
-    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+        # the loader's own reading (size, type, text) and YAML (a key twice: rcl merges, YAML keeps one)
+        content = yaml.load(read_config_text(Path(path), "parameter file"), Loader=StrictLoader)
+    except (ConfigError, yaml.YAMLError) as exc:
         raise _Unsure from exc
     if not isinstance(content, dict):
         raise _Unsure
@@ -93,10 +84,15 @@ def _file_values(path: str, full_name: str, name: str) -> list[str]:
         if not (isinstance(entry, dict) and list(entry) == ["ros__parameters"]):
             raise _Unsure  # nested node keys (``/**: {node: {ros__parameters: ...}}``) and the like
         if key in ("/**", "**") or "/" + key.lstrip("/") == full_name:
-            flat = [v for n, v in _flat(entry["ros__parameters"]) if n == name]
-            if len(flat) > 1:
-                raise _Unsure  # flat and nested spellings of one name: rcl's order decides
-            values += [_choice(v) for v in flat]
+            parameters = entry["ros__parameters"]
+            if not isinstance(parameters, dict):
+                raise _Unsure
+            try:
+                flat = flatten_parameters(parameters)
+            except ConfigError as exc:  # flat and nested spellings of one name: rcl's order decides
+                raise _Unsure from exc
+            if name in flat:
+                values.append(_choice(flat[name]))
         elif "*" in key:
             raise _Unsure
     return values

@@ -67,11 +67,15 @@ def _default_config() -> Path:
 DEFAULT_CONFIG = _default_config()
 
 
-def _flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+def flatten_parameters(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """A ``ros__parameters`` mapping as dotted names (as rcl reads nested keys); ConfigError for a name
+    given twice, nested and dotted."""
     out: dict[str, Any] = {}
     for key, value in tree.items():
         name = f"{prefix}{key}"
-        for flat, leaf in (_flatten(value, name + ".") if isinstance(value, Mapping) else {name: value}).items():
+        for flat, leaf in (
+            flatten_parameters(value, name + ".") if isinstance(value, Mapping) else {name: value}
+        ).items():
             if flat in out:  # `pen.width:` beside `pen: {width:}`
                 raise ConfigError(f"parameter '{flat}' given twice (once nested, once with a dotted key)")
             out[flat] = leaf
@@ -532,6 +536,6 @@ def load_config(path: str | Path | None = None, overrides: Iterable[str] | Mappi
         params = body["ros__parameters"] or {}
         if not isinstance(params, Mapping):
             raise ConfigError(f"config file '{path}': '{section}.ros__parameters' must be a mapping")
-        sections[section] = _flatten(params)
+        sections[section] = flatten_parameters(params)
     sections = _apply_overrides(sections, overrides)
     return build_config(sections, source=str(path))
