@@ -16,6 +16,8 @@ import time
 
 import pytest
 
+from pen_common.core.params import load_config
+
 from .conftest import GraphRun, PacingMonitor, alive, call_service, forcible_domain, probe_context
 
 # exclusive: its pacing checks skip when another test shares the machine (tests/conftest.py)
@@ -23,6 +25,8 @@ pytestmark = [pytest.mark.integration, pytest.mark.slow, pytest.mark.exclusive]
 
 DURATION = 8.0  # s on the reference machine; longer where the graph starts slower (the probe must fit in the run)
 STALL_S = 0.15
+#: T_s of the run (config/pen_hand.yaml's timing.sensor_period; the run is the default's) [s]
+SENSOR_PERIOD_S = load_config().world.timing.sensor_period
 
 
 @pytest.fixture(scope="module")
@@ -196,7 +200,7 @@ def test_realtime_run_is_paced_by_the_wall_clock(realtime):
     _needs_real_time(realtime)
     # the stall below may cost the pen (a held wrist torque swings it): then the run ends early
     n = s["samples_simulated"]
-    assert n == int(round(realtime["duration"] / 0.01)) or s["pen_lost"], s
+    assert n == int(round(realtime["duration"] / SENSOR_PERIOD_S)) or s["pen_lost"], s
     counts, lost = s["message_counts"], s["recorder_dropped"]
     assert counts["/clock"] + lost.get("/clock", 0) == n, (counts["/clock"], lost, n)  # all in the bag or counted
     # each reached the sensing as a sample of its own, or was superseded there (a stage behind after a stall drops
@@ -221,7 +225,7 @@ def test_realtime_run_is_paced_by_the_wall_clock(realtime):
     rows = json.loads((realtime["out"] / "logs" / "pen_sim.timing.json").read_text())["rows"]
     out_ns = [marks["out"] for _, marks in rows if "out" in marks]
     assert len(out_ns) == n, (len(out_ns), n)
-    simulated = (n - 1) * 0.01
+    simulated = (n - 1) * SENSOR_PERIOD_S
     paced = (max(out_ns) - min(out_ns)) * 1e-9
     assert paced > 0.95 * simulated, (paced, simulated)  # never ahead of the wall clock
     # one sample per 10 ms tick: the median interval, not the span's ratio.  A late tick is not made up
@@ -230,7 +234,7 @@ def test_realtime_run_is_paced_by_the_wall_clock(realtime):
     # the span was 1.27 s for 0.94 s simulated, while the median interval was 10.04 ms
     assert n >= 2, s  # the pen lost at once: no interval to judge
     period = statistics.median(b - a for a, b in zip(out_ns, out_ns[1:])) * 1e-9
-    assert 0.9 * 0.01 < period < 1.15 * 0.01, (period, paced, simulated)
+    assert 0.9 * SENSOR_PERIOD_S < period < 1.15 * SENSOR_PERIOD_S, (period, paced, simulated)
     assert s["wall_s"] >= 0.95 * simulated, (s["wall_s"], simulated)
 
 
@@ -240,10 +244,13 @@ def test_a_stalled_controller_is_not_waited_for_its_last_command_is_held(realtim
         pytest.skip(f"the probe took {realtime['live']['probe_s']:.1f} s: the controller had ended before the stall")
     s = realtime["summary"]
     assert realtime["live"]["probe_s"] < realtime["duration"] - 0.5, "the stall must happen during the run"
-    stalled_periods = int(STALL_S / 0.01)
+    stalled_periods = int(STALL_S / SENSOR_PERIOD_S)
     assert s["commands_held"] >= stalled_periods - 2, s["commands_held"]
     # the held periods are those of the stall: the run was still on when it began
-    assert s["samples"] * 0.01 > realtime["live"]["probe_s"] - STALL_S, (s["samples"], realtime["live"]["probe_s"])
+    assert s["samples"] * SENSOR_PERIOD_S > realtime["live"]["probe_s"] - STALL_S, (
+        s["samples"],
+        realtime["live"]["probe_s"],
+    )
 
 
 def test_live_graph_has_the_five_nodes(realtime):
