@@ -4,10 +4,13 @@ most 1 s and the start-up (the processes' start to the first /clock) at most 1 s
 on this 2-core machine (the speed issue's targets; before it, 3 s of wall after
 start-up and a start-up of at most 5 s).
 
-    python benchmarks/graph_speed.py [--repeat N] [--duration S] [--executor events|single] [--no-barrier]
+    python benchmarks/graph_speed.py [--repeat N] [--duration S] [--executor events|single] [--no-barrier] [--node-server]
 
 Each repeat is one ``pen-hand run`` (lockstep, a fresh run folder in a temp
-dir): four node processes plus the recorder, over DDS on loopback.
+dir): four node processes plus the recorder, over DDS on loopback.  With
+``--node-server`` a node server (``pen_hand.ros.node_server``) is started and
+warmed first, and every repeat has it fork the five processes
+(``$PEN_HAND_NODE_SERVER``): what a user who keeps one running waits for.
 
 * ``startup_s``: orchestrator start of the processes -> first /clock recorded
   (imports, DDS discovery, every endpoint matched);
@@ -44,6 +47,7 @@ the load average, targets, ok, and each repeat's figures.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import subprocess
@@ -54,6 +58,7 @@ from pathlib import Path
 
 from pen_common.ros import graph
 from pen_hand.ros import proc_stat
+from pen_hand.ros.served_process import NODE_SERVER_ENV
 
 #: the targets [s]: the whole command, its stepping, its start-up (``startup_s``)
 COMMAND_TARGET_S, STEPPING_TARGET_S, STARTUP_TARGET_S = 3.0, 1.0, 1.0
@@ -87,8 +92,10 @@ CPU_POLL_S = 0.02
 PROCESS_OF_MODULE = {module: node for node, module in graph.MODULE.items()}
 
 
-def child_processes(parent: int) -> dict[int, str]:
-    """The run's processes, children of ``parent`` (the ``pen-hand run`` process): pid -> node name."""
+def child_processes(parent: int, server: int | None = None) -> dict[int, str]:
+    """The run's processes, children of ``parent`` (the ``pen-hand run`` process): pid -> node name, from
+    the module its command line runs; with ``server`` (a node server's pid), its children too, named by their
+    ``comm`` (the server names each after its node; its own command line is theirs)."""
     out = {}
     for entry in os.listdir("/proc"):
         if not entry.isdigit():
@@ -96,26 +103,32 @@ def child_processes(parent: int) -> dict[int, str]:
         try:
             with open(f"/proc/{entry}/stat", "rb") as f:
                 stat = f.read().decode("ascii", "replace")
-            if int(stat[stat.rfind(")") + 2 :].split()[1]) != parent:
+            ppid = int(stat[stat.rfind(")") + 2 :].split()[1])
+            if server is not None and ppid == server:
+                name = Path(f"/proc/{entry}/comm").read_text().strip()
+                if name in graph.MODULE:
+                    out[int(entry)] = name
+                continue
+            if ppid != parent:
                 continue
             with open(f"/proc/{entry}/cmdline", "rb") as f:
                 argv = f.read().decode("utf-8", "replace").split("\0")
         except (OSError, ValueError, IndexError):
             continue
         if "-m" in argv and argv.index("-m") + 1 < len(argv):
-            name = PROCESS_OF_MODULE.get(argv[argv.index("-m") + 1])
-            if name is not None:
-                out[int(entry)] = name
+            node = PROCESS_OF_MODULE.get(argv[argv.index("-m") + 1])
+            if node is not None:
+                out[int(entry)] = node
     return out
 
 
-def watch_cpu(proc: subprocess.Popen) -> dict[str, list[tuple[float, float]]]:
+def watch_cpu(proc: subprocess.Popen, server: int | None = None) -> dict[str, list[tuple[float, float]]]:
     """Until ``proc`` ends: per process of the run, its (unix time, CPU seconds) readings."""
     readings: dict[str, list[tuple[float, float]]] = {}
     known: dict[int, str] = {}
     while proc.poll() is None:
         if len(known) < len(graph.MODULE):  # /proc is listed only until every process is known: cheap polling
-            known.update(child_processes(proc.pid))
+            known.update(child_processes(proc.pid, server))
         now = time.time()
         for pid, name in known.items():
             stat = proc_stat.read(pid)
@@ -150,10 +163,12 @@ def cpu_figures(readings: dict[str, list[tuple[float, float]]], summary: dict) -
     return per_sim, whole
 
 
-def one_run(duration: float, executor: str, barrier: bool = True) -> dict:
+def one_run(duration: float, executor: str, barrier: bool = True, server: tuple[int, str] | None = None) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "run"
         env = dict(os.environ, PEN_HAND_EXECUTOR=executor, PEN_HAND_START_BARRIER="1" if barrier else "0")
+        if server is not None:
+            env[NODE_SERVER_ENV] = server[1]
         t0 = time.perf_counter()
         t_launch = time.time()  # wall clock: compared with the run's own marks
         with tempfile.TemporaryFile("w+") as stdout, tempfile.TemporaryFile("w+") as stderr:
@@ -164,7 +179,7 @@ def one_run(duration: float, executor: str, barrier: bool = True) -> dict:
                 text=True,
                 env=env,
             )
-            readings = watch_cpu(popen)
+            readings = watch_cpu(popen, server[0] if server is not None else None)
             stdout.seek(0)
             stderr.seek(0)
             proc = subprocess.CompletedProcess(popen.args, popen.returncode, stdout.read(), stderr.read())
@@ -202,19 +217,60 @@ def main() -> int:
         action="store_true",
         help="let each node create its DDS participant as soon as it has imported (comparison)",
     )
+    ap.add_argument(
+        "--node-server",
+        action="store_true",
+        help="start the node processes from a node server (pen_hand.ros.node_server, started and warmed first)",
+    )
     args = ap.parse_args()
-    runs = []
-    for i in range(args.repeat):
-        r = one_run(args.duration, args.executor, not args.no_barrier)
-        runs.append(r)
-        print(
-            f"repeat {i}: {r['duration_sim_s']:.2f} s simulated ({r['samples']} samples) in {r['wall_s']:.3f} s wall, "
-            f"start-up {r['startup_s']:.2f} s, tick latency p50 {r['tick_latency_ms_p50']:.2f} ms "
-            f"p99 {r['tick_latency_ms_p99']:.2f} ms, whole command {r['command_s']:.2f} s",
-            flush=True,
-        )
-        print("  budget: " + ", ".join(f"{k} {v:.2f} s" for k, v in r["budget_s"].items()), flush=True)
-        print("  CPU s per sim s: " + ", ".join(f"{k} {v:.3f}" for k, v in r["cpu_s_per_sim_s"].items()), flush=True)
+    with contextlib.ExitStack() as stack:
+        server = stack.enter_context(node_server()) if args.node_server else None
+        runs = [one_run_said(i, args, server) for i in range(args.repeat)]
+    return report(args, runs)
+
+
+@contextlib.contextmanager
+def node_server():
+    """A node server on a socket of its own, warmed (its "ready" line seen): (pid, socket)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        sock, log_path = Path(tmp) / "ns.sock", Path(tmp) / "ns.log"
+        with open(log_path, "wb") as log:
+            proc = subprocess.Popen(
+                [sys.executable, "-m", "pen_hand.ros.node_server", "--socket", str(sock)],
+                stdin=subprocess.DEVNULL,
+                stdout=log,
+                stderr=subprocess.STDOUT,
+                start_new_session=True,
+            )
+        try:
+            deadline = time.monotonic() + 300
+            while "node_server: ready" not in log_path.read_text():
+                if proc.poll() is not None or time.monotonic() > deadline:
+                    raise SystemExit(f"the node server did not get ready: {log_path.read_text()[-2000:]}")
+                time.sleep(0.1)
+            print(log_path.read_text().strip().splitlines()[-1], flush=True)
+            yield proc.pid, str(sock)
+        finally:
+            proc.terminate()
+            proc.wait(timeout=60)
+
+
+def one_run_said(i: int, args: argparse.Namespace, server: tuple[int, str] | None) -> dict:
+    """One repeat, printed."""
+    r = one_run(args.duration, args.executor, not args.no_barrier, server)
+    print(
+        f"repeat {i}: {r['duration_sim_s']:.2f} s simulated ({r['samples']} samples) in {r['wall_s']:.3f} s wall, "
+        f"start-up {r['startup_s']:.2f} s, tick latency p50 {r['tick_latency_ms_p50']:.2f} ms "
+        f"p99 {r['tick_latency_ms_p99']:.2f} ms, whole command {r['command_s']:.2f} s",
+        flush=True,
+    )
+    print("  budget: " + ", ".join(f"{k} {v:.2f} s" for k, v in r["budget_s"].items()), flush=True)
+    print("  CPU s per sim s: " + ", ".join(f"{k} {v:.3f}" for k, v in r["cpu_s_per_sim_s"].items()), flush=True)
+    return r
+
+
+def report(args: argparse.Namespace, runs: list[dict]) -> int:
+    """The last line (JSON) from the repeats; exit code 0 when the targets are met."""
     median = sorted(runs, key=lambda r: r["wall_s"])[len(runs) // 2]
     median_cpu = sorted(runs, key=lambda r: r["cpu_s_per_sim_s"]["total"])[len(runs) // 2]
     out = {
@@ -237,6 +293,7 @@ def main() -> int:
         "duration_sim_s": median["duration_sim_s"],
         "executor": args.executor,
         "start_barrier": not args.no_barrier,
+        "node_server": args.node_server,
         "repeats": runs,
     }
     print(json.dumps(out))

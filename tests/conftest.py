@@ -13,6 +13,15 @@ measure the wrong thing, so the second phase runs those alone.
 
 from __future__ import annotations
 
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
 import pytest
 
 PHASES = ("include", "skip", "only")
@@ -46,3 +55,61 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
         # that the last modules handed out are short and neither worker idles long at the end
         slow_modules = {item.nodeid.split("::")[0] for item in items if item.get_closest_marker("slow") is not None}
         items.sort(key=lambda item: item.nodeid.split("::")[0] not in slow_modules)
+
+
+#: how long the node server may take to listen (it listens before it imports and loads the kernels)
+NODE_SERVER_LISTEN_S = 60.0
+
+
+def _runs_graphs(items: list[pytest.Item]) -> bool:
+    """Whether the session holds tests that may start a node graph (those of tests/integration, and the
+    slow ones elsewhere): only then is a node server worth its start (about 2 s of CPU)."""
+    return any("/integration/" in str(item.path) or item.get_closest_marker("slow") for item in items)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def node_server(request: pytest.FixtureRequest):
+    """One node server per test process (pen_hand.ros.node_server): the graph runs of the suite have it
+    fork their node processes instead of starting fresh interpreters (about 3 s of CPU less per run).
+
+    Set in the environment before the session, ``PEN_HAND_NODE_SERVER`` is left as it is (empty: no
+    server, every node fresh).  The tests that must prove the fresh start (``ros2 launch``'s command
+    lines, a cold numba cache, the node processes started by hand) start their processes themselves or
+    with an environment the server refuses; tests/integration/test_node_server.py proves the two give the same run.
+    """
+    from pen_hand.ros.served_process import NODE_SERVER_ENV
+
+    if NODE_SERVER_ENV in os.environ or not _runs_graphs(request.session.items):
+        yield os.environ.get(NODE_SERVER_ENV) or None
+        return
+    folder = Path(tempfile.mkdtemp(prefix="pen-hand-ns-"))
+    sock = folder / "node-server.sock"
+    with open(folder / "node-server.log", "wb") as log:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "pen_hand.ros.node_server", "--socket", str(sock)],
+            stdin=subprocess.DEVNULL,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
+    deadline = time.monotonic() + NODE_SERVER_LISTEN_S
+    while not sock.exists() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    if not sock.exists():
+        proc.kill()
+        proc.wait()
+        text = (folder / "node-server.log").read_text(errors="replace")[-3000:]
+        shutil.rmtree(folder, ignore_errors=True)
+        raise RuntimeError(f"the suite's node server did not listen within {NODE_SERVER_LISTEN_S:g} s: {text}")
+    os.environ[NODE_SERVER_ENV] = str(sock)
+    try:
+        yield str(sock)
+    finally:
+        os.environ.pop(NODE_SERVER_ENV, None)
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+        shutil.rmtree(folder, ignore_errors=True)

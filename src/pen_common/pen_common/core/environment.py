@@ -67,6 +67,15 @@ VARIABLES: tuple[EnvironmentVariable, ...] = (
         "pen_hand.ros.processes",
     ),
     EnvironmentVariable(
+        "PEN_HAND_NODE_SERVER",
+        "unset: every node process starts as a fresh interpreter",
+        "the Unix socket of a running node server (`python -m pen_hand.ros.node_server --socket PATH`): "
+        "`pen-hand run` then has it fork the node processes, already imported, with their kernels loaded "
+        "(about 3 s of CPU less per run); a node it refuses (another `NUMBA_CACHE_DIR`, ...) starts fresh, "
+        "and a socket nobody answers on ends the run (exit 2)",
+        "pen_hand.ros.served_process",
+    ),
+    EnvironmentVariable(
         "PEN_HAND_HANG_TIMEOUT",
         "`2.5`",
         "seconds a pipeline stage may make no progress before the run is stopped as hung (raise it on a "
@@ -229,6 +238,15 @@ VARIABLES: tuple[EnvironmentVariable, ...] = (
         "read (never set) by `pen-hand run` to find the installed `RMW_IMPLEMENTATION` libraries "
         "(with `AMENT_PREFIX_PATH` and the venv's `lib`), as rmw_implementation looks for them",
         "pen_hand.ros.domain",
+        owner="the dynamic linker",
+    ),
+    EnvironmentVariable(
+        "LD_PRELOAD",
+        "unset",
+        "compared (never set) by the node server (`PEN_HAND_NODE_SERVER`): a node whose `LD_PRELOAD`, "
+        "`LD_LIBRARY_PATH` (as a set), `NUMBA_*`, `PYTHON*`, `RMW_IMPLEMENTATION` or BLAS thread counts differ "
+        "from the server's, which its imports fixed, is started fresh",
+        "pen_hand.ros.node_server",
         owner="the dynamic linker",
     ),
     EnvironmentVariable(

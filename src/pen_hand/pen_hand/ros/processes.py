@@ -27,7 +27,7 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 
 from pen_common.ros import graph
-from pen_hand.ros import proc_stat, shm, stacks
+from pen_hand.ros import proc_stat, served_process, shm, stacks
 from pen_hand.ros.run_failure import RunFailure
 
 __all__ = [
@@ -282,7 +282,7 @@ class NodeProcesses:
     def __init__(self, folder: Path, say: Callable[[str], None] = lambda text: None):
         self.folder = Path(folder)
         self.say = say
-        self.procs: dict[str, subprocess.Popen] = {}
+        self.procs: dict[str, subprocess.Popen | served_process.ServedProcess] = {}
         self.logs: dict = {}
         self.exit_codes: dict[str, int | None] = {}
         #: per node, the Fast DDS shared-memory segments and ports it owns (noted while it lives)
@@ -304,8 +304,9 @@ class NodeProcesses:
         env: Mapping[str, str],
         pass_fds: tuple[int, ...] = (),
         rt_priority: int = 0,
-    ) -> subprocess.Popen:
-        """Start ``node`` (own session, stdin a pipe, output to its log).
+    ) -> subprocess.Popen | served_process.ServedProcess:
+        """Start ``node`` (own session, stdin a pipe, output to its log); forked by the node server when
+        ``env`` names one (:data:`~pen_hand.ros.served_process.NODE_SERVER_ENV`) and it can start ``cmd``.
 
         Parameters
         ----------
@@ -323,12 +324,23 @@ class NodeProcesses:
 
         Returns
         -------
-        subprocess.Popen
+        subprocess.Popen or ServedProcess
             The started process.
         """
         (self.folder / "logs").mkdir(exist_ok=True)
         log = open(self.log_path(node), "wb")
         self.logs[node] = log
+        server = env.get(served_process.NODE_SERVER_ENV)
+        if server and served_process.servable(cmd):
+            try:
+                self.procs[node] = served_process.start(
+                    server, cmd, env, stdout=log.fileno(), pass_fds=pass_fds, rt_priority=rt_priority
+                )
+            except served_process.Refused as why:
+                self.say(f"pen-hand: the node server refused {node} ({why}): started as a fresh process")
+            else:
+                self.say(f"pen-hand: started {node} (pid {self.procs[node].pid}), forked by the node server")
+                return self.procs[node]
         self.procs[node] = subprocess.Popen(
             cmd,
             env=dict(env),
@@ -396,7 +408,7 @@ class NodeProcesses:
         if p is not None:
             self._kill(node, p, why)
 
-    def _kill(self, node: str, p: subprocess.Popen, why: str) -> None:
+    def _kill(self, node: str, p: subprocess.Popen | served_process.ServedProcess, why: str) -> None:
         """SIGKILL ``node``'s process group, having asked it where its threads were (:mod:`pen_hand.ros.stacks`):
         said in one line, the dump kept in :attr:`killed`."""
         if p.poll() is not None:  # it ended by itself meanwhile: not killed

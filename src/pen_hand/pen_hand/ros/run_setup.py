@@ -31,6 +31,7 @@ from typing import Any
 
 from pen_common.core.params import Config
 from pen_hand.core.runfolder import new_run_folder, write_first_file
+from pen_hand.ros import served_process
 from pen_hand.ros.domain import (
     NETWORK_ENV,
     DomainReservation,
@@ -145,10 +146,11 @@ def prepare_run(cfg: Config, options: RunOptions, *, marks: dict[str, float] | N
     RunFolderError
         The run folder exists and is not empty, or cannot be made.
     OSError
-        The Foxglove port is taken.
+        The Foxglove port is taken, or ``$PEN_HAND_NODE_SERVER`` names a socket no node server listens on.
     """
     say = _quiet_or_say(options.quiet)
     check_rmw(options.network)  # an rmw not installed would end every node in rcl's raw exit 102
+    served_process.check_server()  # a node server named and not there: refused before the run folder
     bridge = FoxgloveBridge(cfg, options.foxglove_port) if options.foxglove_port is not None else None
     reservation: DomainReservation | None = None
     folder: Path | None = None

@@ -1,0 +1,241 @@
+"""The node server (pen_hand.ros.node_server): a node it forks is the node a fresh ``python -m`` starts.
+
+Its own server per module (not the suite's, tests/conftest.py): real processes, real signals, the real
+graph.  The same lockstep run, served and fresh, gives the same trajectory bit for bit; a served node
+ends with a fresh one's exit code and message, gets its descriptors at their numbers, its own session
+and its node's name, and dies with the process that asked for it and with the server.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pen_common.core.environment import BARRIER_ENV
+from pen_common.core.params import DEFAULT_CONFIG
+from pen_common.ros import graph
+from pen_hand.core.threads import SINGLE_THREADED
+from pen_hand.ros import served_process
+from pen_hand.ros.served_process import NODE_SERVER_ENV
+
+pytestmark = pytest.mark.slow
+
+ESTIMATOR = graph.MODULE[graph.ESTIMATOR]
+#: a parameter out of its range: the node raises while it declares it (a traceback, exit 1)
+BAD_ARGV = ["--ros-args", "--params-file", str(DEFAULT_CONFIG), "-p", "timing.sensor_period:=-1.0"]
+GONE_WITHIN_S = 10.0
+
+
+def _start_server(folder: Path) -> tuple[subprocess.Popen, str]:
+    sock = folder / "ns.sock"
+    log = open(folder / "ns.log", "wb")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "pen_hand.ros.node_server", "--socket", str(sock)],
+        stdin=subprocess.DEVNULL,
+        stdout=log,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
+    log.close()
+    deadline = time.monotonic() + 60
+    while not sock.exists():
+        assert proc.poll() is None and time.monotonic() < deadline, (folder / "ns.log").read_text()
+        time.sleep(0.05)
+    return proc, str(sock)
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    proc, sock = _start_server(tmp_path_factory.mktemp("server"))
+    yield sock
+    _stop(proc)
+    assert proc.returncode == 0, "the server stops cleanly on SIGTERM"
+
+
+def _env(**extra: str) -> dict[str, str]:
+    """This process's environment as the orchestrator gives it to a node (one BLAS thread), no server named."""
+    env = {k: v for k, v in os.environ.items() if k != NODE_SERVER_ENV}
+    return {**SINGLE_THREADED, **env, **extra}
+
+
+def _gone(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return True
+    return state == "Z"
+
+
+def _wait_gone(pid: int) -> bool:
+    deadline = time.monotonic() + GONE_WITHIN_S
+    while not _gone(pid):
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.05)
+    return True
+
+
+def test_a_served_node_that_fails_ends_as_a_fresh_one_exit_code_and_message(server, tmp_path):
+    fresh = subprocess.run(
+        [sys.executable, "-m", ESTIMATOR, *BAD_ARGV], env=_env(), capture_output=True, text=True, timeout=120
+    )
+    with open(tmp_path / "served.log", "wb") as log:
+        p = served_process.start(server, [sys.executable, "-m", ESTIMATOR, *BAD_ARGV], _env(), stdout=log.fileno())
+    p.stdin.close()
+    code = p.wait(timeout=120)
+    served = (tmp_path / "served.log").read_text()
+    assert fresh.returncode == code == 1, (fresh.returncode, code, served)
+    last = fresh.stderr.strip().splitlines()[-1]
+    assert "timing.sensor_period" in last and served.strip().splitlines()[-1] == last
+
+
+def test_refused_requests_say_why_and_the_orchestrator_would_start_them_fresh(server, tmp_path):
+    with open(tmp_path / "x.log", "wb") as log:
+        with pytest.raises(served_process.Refused, match="not a node of the graph"):
+            served_process.start(server, [sys.executable, "-m", "json.tool"], _env(), stdout=log.fileno())
+        cmd = [sys.executable, "-m", ESTIMATOR, *BAD_ARGV]
+        for name in ("NUMBA_CACHE_DIR", "PYTHONPATH", "OMP_NUM_THREADS"):  # a name, each kind of rule
+            with pytest.raises(served_process.Refused, match=name):
+                served_process.start(server, cmd, _env(**{name: str(tmp_path)}), stdout=log.fileno())
+    assert not served_process.servable(["/usr/bin/python3.9", "-m", ESTIMATOR])
+    assert not served_process.servable([sys.executable, "-m", "json.tool"])
+    assert served_process.servable([sys.executable, "-m", ESTIMATOR, "--ros-args"])
+
+
+def test_no_server_at_the_socket_is_one_clear_error_before_the_run_folder(tmp_path):
+    none = str(tmp_path / "none.sock")
+    with (
+        open(tmp_path / "x.log", "wb") as log,
+        pytest.raises(OSError, match=r"\$PEN_HAND_NODE_SERVER=.*no node server"),
+    ):
+        served_process.start(none, [sys.executable, "-m", ESTIMATOR], _env(), stdout=log.fileno())
+    out = tmp_path / "run"
+    done = subprocess.run(
+        [sys.executable, "-m", "pen_hand", "run", "--duration", "0.5", "--out", str(out)],
+        env=_env(**{NODE_SERVER_ENV: none}),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 2 and not out.exists(), done.stdout + done.stderr
+    assert (
+        done.stderr.strip().splitlines()[-1].startswith(f"pen-hand: error: ${NODE_SERVER_ENV}={none}: no node server")
+    )
+
+
+def test_a_served_node_has_its_descriptors_session_and_name_and_stops_on_sigint(server, tmp_path):
+    """The start barrier's pipe arrives at its own number: the node says "imported" on it and waits for
+    "go" on its stdin; then it spins until SIGINT to its process group, and exits 0 as a fresh one does."""
+    r, w = os.pipe()
+    os.set_inheritable(w, True)
+    env = _env(**{BARRIER_ENV: str(w)})
+    argv = ["--ros-args", "--params-file", str(DEFAULT_CONFIG)]
+    with open(tmp_path / "served.log", "wb") as log:
+        p = served_process.start(
+            server, [sys.executable, "-m", ESTIMATOR, *argv], env, stdout=log.fileno(), pass_fds=(w,)
+        )
+    os.close(w)
+    assert os.getsid(p.pid) == p.pid, "its own session, as start_new_session gives a fresh one"
+    assert Path(f"/proc/{p.pid}/comm").read_text().strip() == graph.ESTIMATOR
+    said = b""
+    deadline = time.monotonic() + 60
+    while b"imported" not in said and time.monotonic() < deadline:
+        chunk = os.read(r, 4096)
+        if not chunk:
+            break
+        said += chunk
+    os.close(r)
+    assert b"imported" in said, (said, (tmp_path / "served.log").read_text())
+    p.stdin.write(b"go\n")
+    p.stdin.close()
+    deadline = time.monotonic() + 60
+    while "endpoints created" not in (tmp_path / "served.log").read_text():
+        assert p.poll() is None and time.monotonic() < deadline, (tmp_path / "served.log").read_text()
+        time.sleep(0.05)
+    os.killpg(p.pid, signal.SIGINT)
+    assert p.wait(timeout=30) == 0, (tmp_path / "served.log").read_text()
+
+
+_ASKER = """
+import os, sys, time
+from pen_hand.ros import served_process
+log = open(sys.argv[2], "wb")
+p = served_process.start(sys.argv[1], [sys.executable, "-m", sys.argv[3], *sys.argv[4:]], dict(os.environ), stdout=log.fileno())
+print(p.pid, flush=True)
+time.sleep(600)
+"""
+
+
+def test_a_served_node_dies_with_the_process_that_asked_for_it(server, tmp_path):
+    argv = ["--ros-args", "--params-file", str(DEFAULT_CONFIG)]
+    asker = subprocess.Popen(
+        [sys.executable, "-c", _ASKER, server, str(tmp_path / "node.log"), ESTIMATOR, *argv],
+        env=_env(),
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    pid = int(asker.stdout.readline())
+    assert not _gone(pid)
+    asker.kill()  # SIGKILL: nothing of it runs on; its connection closes with it
+    asker.wait()
+    assert _wait_gone(pid), f"the node {pid} outlived the process that asked for it"
+
+
+def test_served_nodes_die_with_the_server(tmp_path):
+    proc, sock = _start_server(tmp_path)
+    try:
+        argv = ["--ros-args", "--params-file", str(DEFAULT_CONFIG)]
+        with open(tmp_path / "node.log", "wb") as log:
+            p = served_process.start(sock, [sys.executable, "-m", ESTIMATOR, *argv], _env(), stdout=log.fileno())
+        proc.kill()
+        proc.wait()
+        assert p.wait(timeout=GONE_WITHIN_S) == -signal.SIGKILL
+        assert _wait_gone(p.pid)
+    finally:
+        _stop(proc)
+
+
+def test_the_same_lockstep_run_served_and_fresh_is_the_same_trajectory(server, tmp_path):
+    """The run the suite's graph tests make through the server is the run a user's fresh processes make."""
+    runs = {}
+    for how, env in (("served", _env(**{NODE_SERVER_ENV: server})), ("fresh", _env())):
+        out = tmp_path / how
+        done = subprocess.run(
+            [sys.executable, "-m", "pen_hand", "run", "--duration", "1", "--out", str(out)],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+        assert done.returncode == 0, done.stdout + done.stderr
+        forked = done.stdout.count("forked by the node server") + done.stderr.count("forked by the node server")
+        assert forked == (len(graph.MODULE) if how == "served" else 0), done.stdout + done.stderr
+        runs[how] = np.load(out / "trajectory.npz")
+        assert json.loads((out / "summary.json").read_text())["exit_codes"] == dict.fromkeys(graph.MODULE, 0)
+    served, fresh = runs["served"], runs["fresh"]
+    assert sorted(served.files) == sorted(fresh.files)
+    differ = [
+        k
+        for k in fresh.files
+        if k != "meta_json" and not np.array_equal(served[k], fresh[k], equal_nan=fresh[k].dtype.kind == "f")
+    ]
+    assert not differ, differ
+    assert len(fresh["t"]) == 100
