@@ -92,6 +92,15 @@ CPU_POLL_S = 0.02
 PROCESS_OF_MODULE = {module: node for node, module in graph.MODULE.items()}
 
 
+def _ppid(pid: int) -> int | None:
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as f:
+            stat = f.read().decode("ascii", "replace")
+        return int(stat[stat.rfind(")") + 2 :].split()[1])
+    except (OSError, ValueError, IndexError):
+        return None
+
+
 def child_processes(parent: int, server: int | None = None) -> dict[int, str]:
     """The run's processes, children of ``parent`` (the ``pen-hand run`` process): pid -> node name, from
     the module its command line runs; with ``server`` (a node server's pid), its children too, named by their
@@ -101,9 +110,7 @@ def child_processes(parent: int, server: int | None = None) -> dict[int, str]:
         if not entry.isdigit():
             continue
         try:
-            with open(f"/proc/{entry}/stat", "rb") as f:
-                stat = f.read().decode("ascii", "replace")
-            ppid = int(stat[stat.rfind(")") + 2 :].split()[1])
+            ppid = _ppid(int(entry))
             if server is not None and ppid == server:
                 name = Path(f"/proc/{entry}/comm").read_text().strip()
                 if name in graph.MODULE:
@@ -122,13 +129,19 @@ def child_processes(parent: int, server: int | None = None) -> dict[int, str]:
     return out
 
 
-def watch_cpu(proc: subprocess.Popen, server: int | None = None) -> dict[str, list[tuple[float, float]]]:
-    """Until ``proc`` ends: per process of the run, its (unix time, CPU seconds) readings."""
+def watch_cpu(
+    proc: subprocess.Popen, server: int | None = None, served: set[str] | None = None
+) -> dict[str, list[tuple[float, float]]]:
+    """Until ``proc`` ends: per process of the run, its (unix time, CPU seconds) readings; ``served``
+    gets the names of those that were children of ``server``."""
     readings: dict[str, list[tuple[float, float]]] = {}
     known: dict[int, str] = {}
     while proc.poll() is None:
         if len(known) < len(graph.MODULE):  # /proc is listed only until every process is known: cheap polling
-            known.update(child_processes(proc.pid, server))
+            found = child_processes(proc.pid, server)
+            known.update(found)
+            if served is not None and server is not None:
+                served.update(name for pid, name in found.items() if _ppid(pid) == server)
         now = time.time()
         for pid, name in known.items():
             stat = proc_stat.read(pid)
@@ -179,7 +192,8 @@ def one_run(duration: float, executor: str, barrier: bool = True, server: tuple[
                 text=True,
                 env=env,
             )
-            readings = watch_cpu(popen, server[0] if server is not None else None)
+            served: set[str] = set()
+            readings = watch_cpu(popen, server[0] if server is not None else None, served)
             stdout.seek(0)
             stderr.seek(0)
             proc = subprocess.CompletedProcess(popen.args, popen.returncode, stdout.read(), stderr.read())
@@ -189,6 +203,8 @@ def one_run(duration: float, executor: str, barrier: bool = True, server: tuple[
             print(proc.stdout[-2000:], proc.stderr[-2000:], file=sys.stderr)
             raise SystemExit(f"pen-hand run failed with exit code {proc.returncode}")
         s = json.loads((out / "summary.json").read_text())
+    if server is not None and served != set(graph.MODULE):
+        raise SystemExit(f"--node-server: the server forked only {sorted(served)} (the rest started fresh)")
     cpu_per_sim_s, cpu_whole = cpu_figures(readings, s)
     return {
         "wall_s": s["wall_s"],

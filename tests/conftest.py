@@ -9,6 +9,9 @@ late wake-ups, a bag's loss window); beside another worker it would skip or
 measure the wrong thing, so the second phase runs those alone.
 ``--exclusive`` picks the phase; the default runs everything, as a plain
 ``pytest`` always did.
+
+Each test process that may start a node graph runs a node server (:func:`node_server`), which the
+graph runs of its tests have fork their node processes.
 """
 
 from __future__ import annotations

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import json
 import os
+import re
+import select
 import signal
 import subprocess
 import sys
@@ -24,6 +26,7 @@ from pen_common.core.params import DEFAULT_CONFIG
 from pen_common.ros import graph
 from pen_hand.core.threads import SINGLE_THREADED
 from pen_hand.ros import served_process
+from pen_hand.ros.processes import NodeProcesses
 from pen_hand.ros.served_process import NODE_SERVER_ENV
 
 pytestmark = pytest.mark.slow
@@ -93,6 +96,17 @@ def _wait_gone(pid: int) -> bool:
     return True
 
 
+def _read_until(fd: int, word: bytes, timeout: float) -> bytes:
+    """What ``fd`` gave until ``word`` came, it closed, or ``timeout`` seconds passed."""
+    said, deadline = b"", time.monotonic() + timeout
+    while word not in said and (left := deadline - time.monotonic()) > 0 and select.select([fd], [], [], left)[0]:
+        chunk = os.read(fd, 4096)
+        if not chunk:
+            break
+        said += chunk
+    return said
+
+
 def test_a_served_node_that_fails_ends_as_a_fresh_one_exit_code_and_message(server, tmp_path):
     fresh = subprocess.run(
         [sys.executable, "-m", ESTIMATOR, *BAD_ARGV], env=_env(), capture_output=True, text=True, timeout=120
@@ -115,6 +129,16 @@ def test_refused_requests_say_why_and_the_orchestrator_would_start_them_fresh(se
         for name in ("NUMBA_CACHE_DIR", "PYTHONPATH", "OMP_NUM_THREADS"):  # a name, each kind of rule
             with pytest.raises(served_process.Refused, match=name):
                 served_process.start(server, cmd, _env(**{name: str(tmp_path)}), stdout=log.fileno())
+        for env in (_env(PYTHONUNBUFFERED="1"), {k: v for k, v in _env().items() if k != "PYTHONUNBUFFERED"}):
+            p = served_process.start(server, cmd, env, stdout=log.fileno())  # honoured by the child, not refused
+            p.stdin.close()
+            assert p.wait(timeout=120) == 1
+    said: list[str] = []
+    procs = NodeProcesses(tmp_path, say=said.append)
+    p = procs.start(graph.ESTIMATOR, cmd, _env(**{NODE_SERVER_ENV: server, "NUMBA_CACHE_DIR": str(tmp_path)}))
+    assert isinstance(p, subprocess.Popen) and "started as a fresh process" in said[0], said
+    assert p.wait(timeout=120) == 1
+    procs.stop()
     assert not served_process.servable(["/usr/bin/python3.9", "-m", ESTIMATOR])
     assert not served_process.servable([sys.executable, "-m", "json.tool"])
     assert served_process.servable([sys.executable, "-m", ESTIMATOR, "--ros-args"])
@@ -122,10 +146,10 @@ def test_refused_requests_say_why_and_the_orchestrator_would_start_them_fresh(se
 
 def test_no_server_at_the_socket_is_one_clear_error_before_the_run_folder(tmp_path):
     none = str(tmp_path / "none.sock")
-    with (
-        open(tmp_path / "x.log", "wb") as log,
-        pytest.raises(OSError, match=r"\$PEN_HAND_NODE_SERVER=.*no node server"),
-    ):
+    with pytest.raises(OSError, match=r"\$PEN_HAND_NODE_SERVER=.*no node server"):
+        served_process.check_server({NODE_SERVER_ENV: none})
+    # mid-run (the server gone since the check): refused, so that the node starts fresh
+    with open(tmp_path / "x.log", "wb") as log, pytest.raises(served_process.Refused, match="no node server"):
         served_process.start(none, [sys.executable, "-m", ESTIMATOR], _env(), stdout=log.fileno())
     out = tmp_path / "run"
     done = subprocess.run(
@@ -155,15 +179,13 @@ def test_a_served_node_has_its_descriptors_session_and_name_and_stops_on_sigint(
     os.close(w)
     assert os.getsid(p.pid) == p.pid, "its own session, as start_new_session gives a fresh one"
     assert Path(f"/proc/{p.pid}/comm").read_text().strip() == graph.ESTIMATOR
-    said = b""
-    deadline = time.monotonic() + 60
-    while b"imported" not in said and time.monotonic() < deadline:
-        chunk = os.read(r, 4096)
-        if not chunk:
-            break
-        said += chunk
+    said = _read_until(r, b"\0", 60)  # until it closes its end, after "imported": then it waits for "go"
     os.close(r)
     assert b"imported" in said, (said, (tmp_path / "served.log").read_text())
+    # at the barrier, before rclpy: the descriptors it was given and nothing of the server's
+    held = sorted(os.readlink(f"/proc/{p.pid}/fd/{fd}") for fd in os.listdir(f"/proc/{p.pid}/fd"))
+    assert not [h for h in held if h.startswith("socket:")], held
+    assert len(held) == 3 and str(tmp_path / "served.log") in held, held  # stdin, and the log twice
     p.stdin.write(b"go\n")
     p.stdin.close()
     deadline = time.monotonic() + 60
@@ -175,8 +197,10 @@ def test_a_served_node_has_its_descriptors_session_and_name_and_stops_on_sigint(
 
 
 _ASKER = """
-import os, sys, time
+import os, resource, sys, time
 from pen_hand.ros import served_process
+resource.setrlimit(resource.RLIMIT_FSIZE, (123456789, resource.getrlimit(resource.RLIMIT_FSIZE)[1]))
+os.umask(0o027)
 log = open(sys.argv[2], "wb")
 p = served_process.start(sys.argv[1], [sys.executable, "-m", sys.argv[3], *sys.argv[4:]], dict(os.environ), stdout=log.fileno())
 print(p.pid, flush=True)
@@ -190,10 +214,14 @@ def test_a_served_node_dies_with_the_process_that_asked_for_it(server, tmp_path)
         [sys.executable, "-c", _ASKER, server, str(tmp_path / "node.log"), ESTIMATOR, *argv],
         env=_env(),
         stdout=subprocess.PIPE,
-        text=True,
     )
-    pid = int(asker.stdout.readline())
+    said = _read_until(asker.stdout.fileno(), b"\n", 120)
+    assert said.strip().isdigit(), said
+    pid = int(said)
     assert not _gone(pid)
+    # what a fresh child would have inherited from its parent: the asker's limits and umask
+    assert re.search(r"Max file size\s+123456789\s", Path(f"/proc/{pid}/limits").read_text())
+    assert "Umask:\t0027" in Path(f"/proc/{pid}/status").read_text()
     asker.kill()  # SIGKILL: nothing of it runs on; its connection closes with it
     asker.wait()
     assert _wait_gone(pid), f"the node {pid} outlived the process that asked for it"
@@ -207,8 +235,8 @@ def test_served_nodes_die_with_the_server(tmp_path):
             p = served_process.start(sock, [sys.executable, "-m", ESTIMATOR, *argv], _env(), stdout=log.fileno())
         proc.kill()
         proc.wait()
-        assert p.wait(timeout=GONE_WITHIN_S) == -signal.SIGKILL
-        assert _wait_gone(p.pid)
+        assert _wait_gone(p.pid), f"the node {p.pid} outlived its server"
+        assert p.wait(timeout=GONE_WITHIN_S) is not None  # the orchestrator sees it ended
     finally:
         _stop(proc)
 

@@ -33,6 +33,7 @@ import select
 import selectors
 import signal
 import socket
+import stat
 import struct
 import sys
 import time
@@ -49,6 +50,8 @@ __all__ = ["FIXED_AT_IMPORT", "FIXED_PREFIXES", "MAX_REQUEST", "MAX_FDS", "refus
 #: (these names, and every name that starts with one of :data:`FIXED_PREFIXES`)
 FIXED_AT_IMPORT = ("LD_PRELOAD", "LD_LIBRARY_PATH", "RMW_IMPLEMENTATION", *SINGLE_THREADED)
 FIXED_PREFIXES = ("NUMBA_", "PYTHON")
+#: ... except these, which the child honours itself (its streams written through; no bytecode written)
+HONOURED = ("PYTHONUNBUFFERED", "PYTHONDONTWRITEBYTECODE")
 #: the largest request (JSON) and the most descriptors one may pass
 MAX_REQUEST, MAX_FDS = 1 << 20, 16
 #: how long a child may take from the fork to "set up" [s]
@@ -66,7 +69,7 @@ def _fixed(env: dict[str, str]) -> dict[str, object]:
     return {
         k: frozenset(filter(None, v.split(os.pathsep))) if k in UNORDERED else v
         for k, v in env.items()
-        if k in FIXED_AT_IMPORT or k.startswith(FIXED_PREFIXES)
+        if (k in FIXED_AT_IMPORT or k.startswith(FIXED_PREFIXES)) and k not in HONOURED
     }
 
 
@@ -86,6 +89,11 @@ def refusal(request: object) -> str | None:
     targets = request.get("targets")
     if not (isinstance(targets, list) and all(isinstance(t, int) and t >= 0 for t in targets)):
         return "targets must list descriptor numbers"
+    attributes = request.get("attributes")
+    if not (
+        isinstance(attributes, dict) and set(attributes) >= {"rlimits", "umask", "nice", "affinity", "ignored_signals"}
+    ):
+        return "attributes (rlimits, umask, nice, affinity, ignored_signals) are required"
     if request.get("executable") != sys.executable:
         return f"the server runs {sys.executable}, the request wants {request.get('executable')}"
     mine, theirs = _fixed(dict(os.environ)), _fixed(env)
@@ -109,14 +117,17 @@ class _Server:
         self.wake_r, self.wake_w = socket.socketpair()
         self.selector = selectors.DefaultSelector()
         self.children: dict[int, socket.socket | None] = {}  # pid -> the connection it belongs to
-        self.conns: dict[socket.socket, int | None] = {}  # connection -> its child's pid (None: not yet)
+        self.conns: dict[socket.socket, int] = {}  # connection -> its child's pid
+        self.ended: set[int] = set()  # children ended, their status sent, not yet reaped
         self.pid = os.getpid()
         self.stopping = self.stop_requested = False
         self.kill_at = float("inf")
-        self.served = 0
+        self.served = self.refused = 0
 
     def bind(self) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
+        if self.path.exists() and not stat.S_ISSOCK(self.path.stat().st_mode):
+            raise SystemExit(f"node_server: --socket {self.path}: exists and is not a socket")
         if self.path.exists():
             probe = socket.socket(socket.AF_UNIX, socket.SOCK_SEQPACKET)
             try:
@@ -157,7 +168,6 @@ class _Server:
                     self._closed(key.fileobj)  # type: ignore[arg-type]  # only connections are left
             self._reap()
         self.selector.close()
-        self.listener.close()
 
     def _on_signal(self, signum: int, frame: object) -> None:
         if signum != signal.SIGCHLD:
@@ -167,6 +177,7 @@ class _Server:
         """No new requests; the children still running are stopped as a run would stop them."""
         self.stopping, self.kill_at = True, time.monotonic() + STOP_GRACE_S
         self.selector.unregister(self.listener)
+        self.listener.close()  # a client that asks now is refused at once (and starts its node fresh)
         for pid in self.children:
             _killpg(pid, signal.SIGINT)
 
@@ -196,17 +207,15 @@ class _Server:
         if not data and not fds:  # a probe (served_process.check_server): it only looked
             conn.close()
             return
-        request, why = _parse(data, flags, fds)
-        if request is None:
-            _send(conn, {"refused": why})
-            conn.close()
+        try:
+            request, why = _parse(data, flags, fds)
+            pid, error = self._fork(request, fds, conn) if request is not None else (None, why)
+        finally:
             for fd in fds:
                 os.close(fd)
-            return
-        pid, error = self._fork(request, fds)
-        for fd in fds:
-            os.close(fd)
-        if error is not None:
+        if pid is None or error is not None:
+            self.refused += 1
+            self.say(f"node_server: refused a request: {error}")
             _send(conn, {"refused": error})
             conn.close()
             return
@@ -216,25 +225,34 @@ class _Server:
         self.selector.register(conn, selectors.EVENT_READ)
         _send(conn, {"pid": pid})
 
-    def _fork(self, request: dict, fds: list[int]) -> tuple[int, str | None]:
+    def _fork(self, request: dict, fds: list[int], conn: socket.socket) -> tuple[int | None, str | None]:
+        """Fork the child and wait for its set-up: (its pid, None) or (pid or None, why it failed)."""
         ready_r, ready_w = os.pipe()
-        sys.stdout.flush()
-        sys.stderr.flush()
-        pid = os.fork()
-        if pid == 0:  # the child: never returns
+        try:
+            sys.stdout.flush()
+            sys.stderr.flush()
+            pid = os.fork()
+            if pid == 0:  # the child: never returns
+                os.close(ready_r)
+                become(request, fds, ready_w, [*self._own_sockets(), conn])
+        except OSError as exc:  # no fork (no memory, a process limit)
             os.close(ready_r)
-            become(request, fds, ready_w, self._own_sockets())
-        os.close(ready_w)
+            return None, f"no fork: {exc}"
+        finally:
+            if os.getpid() == self.pid:
+                os.close(ready_w)
         deadline, said = time.monotonic() + SETUP_TIMEOUT_S, b""
-        while (left := deadline - time.monotonic()) > 0 and select.select([ready_r], [], [], left)[0]:
-            chunk = os.read(ready_r, 65536)  # the child writes once, then closes (or dies)
-            if not chunk:
-                break
-            said += chunk
-        os.close(ready_r)
+        try:
+            while (left := deadline - time.monotonic()) > 0 and select.select([ready_r], [], [], left)[0]:
+                chunk = os.read(ready_r, 65536)  # the child writes once, then closes (or dies)
+                if not chunk:
+                    break
+                said += chunk
+        finally:
+            os.close(ready_r)
         if said != b"ok":
             _killpg(pid, signal.SIGKILL)
-            self.children[pid] = None  # reaped later
+            self.children[pid] = None  # reaped once it has ended
             return pid, f"the child's set-up failed: {said.decode(errors='replace') or 'it died or hung'}"
         return pid, None
 
@@ -242,29 +260,55 @@ class _Server:
         return [self.selector, self.listener, self.wake_r, self.wake_w, *self.conns]
 
     def _closed(self, conn: socket.socket) -> None:
-        """A client's connection is readable: it closed (or broke the protocol): its child is killed."""
-        pid = self.conns.get(conn)
-        if pid is not None and pid in self.children:
+        """A client's connection is readable: it closed (or broke the protocol). Its child, if still
+        running, is killed; once ended it is reaped (its pid was held until now, as a zombie)."""
+        pid = self._drop(conn)
+        if pid in self.ended:
+            self._reaped(pid)
+        else:
             _killpg(pid, signal.SIGKILL)
-            self.children[pid] = None  # reaped later, nobody to tell
+            self.children[pid] = None  # nobody to tell: reaped once it has ended
+
+    def _drop(self, conn: socket.socket) -> int:
+        """Forget and close a client's connection; its child's pid."""
+        pid = self.conns.pop(conn)
         self.selector.unregister(conn)
-        del self.conns[conn]
         conn.close()
+        return pid
 
     def _reap(self) -> None:
-        while self.children:
-            try:
-                pid, status = os.waitpid(-1, os.WNOHANG)
-            except ChildProcessError:
-                return
-            if pid == 0:
-                return
-            conn = self.children.pop(pid, None)
-            if conn is not None:
-                _send(conn, {"returncode": os.waitstatus_to_exitcode(status)})
-                self.selector.unregister(conn)
-                del self.conns[conn]
-                conn.close()
+        """Every child that has ended: its exit status to its client, which then closes the connection,
+        and only then is it reaped, so that its pid cannot be reused while its client may still signal
+        it (as a Popen's child stays a zombie until waited for).  Stopping, or with nobody to tell: at once."""
+        for pid, conn in list(self.children.items()):
+            if pid not in self.ended:
+                try:
+                    info = os.waitid(os.P_PID, pid, os.WEXITED | os.WNOHANG | os.WNOWAIT)
+                except ChildProcessError:
+                    self.children.pop(pid, None)
+                    continue
+                if info is None or info.si_pid == 0:
+                    continue
+                self.ended.add(pid)
+                if conn is not None:
+                    _send(conn, {"returncode": _returncode(info)})
+            if pid in self.ended and (conn is None or self.stopping):
+                if conn is not None:
+                    self._drop(conn)
+                self._reaped(pid)
+
+    def _reaped(self, pid: int) -> None:
+        try:
+            os.waitpid(pid, 0)
+        except ChildProcessError:
+            pass
+        self.children.pop(pid, None)
+        self.ended.discard(pid)
+
+
+def _returncode(info: os.waitid_result) -> int:
+    """``Popen.returncode`` of a ``waitid`` result: the exit code, or minus the signal that ended it."""
+    return info.si_status if info.si_code == os.CLD_EXITED else -info.si_status
 
 
 def _parse(data: bytes, flags: int, fds: list[int]) -> tuple[dict | None, str]:
@@ -322,7 +366,7 @@ def serve(*, socket_path: str | Path, say: Callable[[str], None] = print) -> int
     finally:
         if os.getpid() == me:  # not in a child on its way out
             server.path.unlink(missing_ok=True)
-    say(f"node_server: stopped after serving {server.served} node processes")
+    say(f"node_server: stopped; {server.served} node processes served, {server.refused} requests refused")
     return 0
 
 

@@ -7,10 +7,12 @@ default signals, the death signal, ``SCHED_FIFO`` when asked) and runs the modul
 
 from __future__ import annotations
 
+import io
 import os
 import runpy
 import signal
 import sys
+import time
 
 from pen_common.ros import graph
 
@@ -42,45 +44,107 @@ def become(request: dict, fds: list[int], ready_w: int, own: list) -> None:
 
     What the module raises goes up to the interpreter's top, as under ``python -m`` (``SystemExit``'s
     code, a traceback and 1, an uncaught Ctrl-C's death by SIGINT); a module that returns raises
-    :class:`ChildExit` (0).  A set-up that fails is said to the server and ends the child (127)."""
-    from pen_hand.ros.processes import default_stop_signals, realtime_priority_setter, set_pdeathsig
-
-    server = os.getppid()
+    :class:`ChildExit` (0).  A set-up that fails is said to the server, which refuses the request, and
+    ends the child (127)."""
+    server, ready = os.getppid(), ready_w
     try:
-        signal.set_wakeup_fd(-1)
-        for s in (signal.SIGCHLD, signal.SIGHUP):
-            signal.signal(s, signal.SIG_DFL)
-        default_stop_signals()
-        signal.signal(signal.SIGINT, signal.default_int_handler)  # what a fresh interpreter installs
-        import fcntl
+        from pen_hand.ros.processes import realtime_priority_setter, set_pdeathsig
 
-        high = [fcntl.fcntl(fd, fcntl.F_DUPFD_CLOEXEC, 256) for fd in fds]  # above any target
-        for thing in own:
-            thing.close()
-        for fd in fds:
-            os.close(fd)
-        for fd, target in zip(high, request["targets"]):
-            os.dup2(fd, target, inheritable=True)
-        for fd in high:
-            os.close(fd)
+        ready = _descriptors(request["targets"], fds, ready_w, own)
+        _signals(request["attributes"]["ignored_signals"])
         os.setsid()
         name_process(request["module"])
         set_pdeathsig()
         if os.getppid() != server:  # the server died before the death signal was set
             os._exit(1)
+        _attributes(request["attributes"])
         if request["rt_priority"] > 0:
             realtime_priority_setter(request["rt_priority"])()
         os.chdir(request["cwd"])
         os.environ.clear()
         os.environ.update(request["env"])
+        time.tzset()
+        sys.dont_write_bytecode = bool(request["env"].get("PYTHONDONTWRITEBYTECODE"))
         sys.argv = [request["module"], *request["argv"]]  # runpy sets argv[0] to the module's file
-        sys.stdin = open(0, encoding="utf-8", closefd=False)
-        sys.stdout = open(1, "w", encoding="utf-8", closefd=False)
-        sys.stderr = open(2, "w", encoding="utf-8", errors="backslashreplace", buffering=1, closefd=False)
+        sys.path[0] = request["cwd"]  # what python -m puts first
+        _streams(bool(request["env"].get("PYTHONUNBUFFERED")))
+        sys.modules.pop(request["module"], None)  # run as __main__ only, as python -m runs it
     except BaseException as exc:  # noqa: BLE001 - said to the server, which refuses the request
-        os.write(ready_w, f"{type(exc).__name__}: {exc}".encode())
-        os._exit(127)
-    os.write(ready_w, b"ok")
-    os.close(ready_w)
+        try:
+            os.write(ready, f"{type(exc).__name__}: {exc}".encode())
+        finally:
+            os._exit(127)
+    os.write(ready, b"ok")
+    os.close(ready)
     runpy.run_module(request["module"], run_name="__main__", alter_sys=True)
     raise ChildExit(0)
+
+
+def _descriptors(targets: list[int], fds: list[int], ready_w: int, own: list) -> int:
+    """The passed descriptors at their numbers, nothing else open but the ready pipe (as ``close_fds``);
+    the ready pipe's new number."""
+    import fcntl
+
+    above = max([2, *targets]) + 1  # copies above every target, so that no dup2 lands on one in use
+    moved = [fcntl.fcntl(fd, fcntl.F_DUPFD_CLOEXEC, above) for fd in fds]
+    ready = fcntl.fcntl(ready_w, fcntl.F_DUPFD_CLOEXEC, above)
+    for thing in own:  # the server's sockets and selector, closed through their objects
+        thing.close()
+    for fd in {*fds, ready_w}:
+        os.close(fd)
+    for fd, target in zip(moved, targets):
+        os.dup2(fd, target, inheritable=True)
+    keep = {*targets, ready}
+    for name in os.listdir("/proc/self/fd"):
+        fd = int(name)
+        if fd not in keep:
+            try:
+                os.close(fd)
+            except OSError:  # the listing's own descriptor, gone
+                pass
+    return ready
+
+
+def _signals(ignored: list[int]) -> None:
+    """The dispositions a fresh interpreter would start with: what its parent ignored stays ignored
+    (SIGINT and SIGTERM excepted: the orchestrator's children get them back), the rest default; then
+    Python's own (SIGINT raises KeyboardInterrupt; SIGPIPE and SIGXFSZ ignored)."""
+    signal.set_wakeup_fd(-1)
+    for signum in signal.valid_signals():
+        if signum in (signal.SIGKILL, signal.SIGSTOP):
+            continue
+        keep_ignored = signum in ignored and signum not in (signal.SIGINT, signal.SIGTERM)
+        try:
+            signal.signal(signum, signal.SIG_IGN if keep_ignored else signal.SIG_DFL)
+        except (OSError, ValueError):  # real-time signals the C library keeps
+            pass
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    for signum in (signal.SIGPIPE, signal.SIGXFSZ):
+        signal.signal(signum, signal.SIG_IGN)
+
+
+def _attributes(attributes: dict) -> None:
+    """The asking process's limits, umask, niceness and CPUs, which a fresh child would inherit from it
+    (an ``OSError`` or ``ValueError``: a limit the server cannot give; the request is refused)."""
+    import resource
+
+    for name, (soft, hard) in attributes["rlimits"].items():
+        resource.setrlimit(getattr(resource, name), (soft, hard))
+    os.umask(attributes["umask"])
+    os.setpriority(os.PRIO_PROCESS, 0, attributes["nice"])
+    os.sched_setaffinity(0, attributes["affinity"])
+
+
+def _streams(unbuffered: bool) -> None:
+    """sys.stdin, stdout and stderr on descriptors 0-2, buffered as a fresh interpreter's
+    (``PYTHONUNBUFFERED``: written through)."""
+    encoding, errors = sys.stdout.encoding, sys.stdout.errors
+    sys.stdin = open(0, encoding=encoding, closefd=False)
+    if unbuffered:
+        sys.stdout = io.TextIOWrapper(io.FileIO(1, "w", closefd=False), encoding, errors, write_through=True)
+        sys.stderr = io.TextIOWrapper(
+            io.FileIO(2, "w", closefd=False), encoding, "backslashreplace", write_through=True
+        )
+    else:
+        sys.stdout = open(1, "w", encoding=encoding, errors=errors, closefd=False)
+        sys.stderr = open(2, "w", encoding=encoding, errors="backslashreplace", buffering=1, closefd=False)

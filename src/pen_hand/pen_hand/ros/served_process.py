@@ -3,8 +3,9 @@
 
 :func:`servable` says whether a command line is one the server can start (``python -m <a node's module>``,
 this interpreter); :func:`start` asks the server at ``$PEN_HAND_NODE_SERVER`` and returns a
-:class:`ServedProcess`, or raises :class:`Refused` (the server said why: start the node fresh) or an
-``OSError`` naming the variable (nothing answers there).  The process is not this one's child: its exit
+:class:`ServedProcess`, or raises :class:`Refused` (the server said why, or failed: start the node
+fresh); :func:`check_server`, before a run, raises an ``OSError`` naming the variable when nothing
+answers there.  The process is not this one's child: its exit
 status comes over the connection, and closing the connection (this process ending) kills it.  No rclpy.
 """
 
@@ -51,7 +52,14 @@ class ServedProcess:
         self.returncode: int | None = None
 
     def _take(self, timeout: float | None) -> int | None:
-        if self.returncode is not None or self._conn is None:
+        """The exit status, if it has come (waiting up to ``timeout`` seconds for it)."""
+        if self.returncode is not None:
+            return self.returncode
+        if self._conn is None:  # the server is gone: its death signal (SIGKILL) ends the node
+            if _alive(self.pid):
+                time.sleep(min(timeout or 0.0, 0.05))
+                return None
+            self.returncode = -signal.SIGKILL  # assumed: the status went with the server
             return self.returncode
         if not select.select([self._conn], [], [], timeout)[0]:
             return None
@@ -63,12 +71,10 @@ class ServedProcess:
             code = json.loads(data)["returncode"] if data else None
         except (ValueError, KeyError, TypeError):
             code = None
-        if code is None:  # the server died: its death signal (SIGKILL) ended the node
-            if _alive(self.pid):
-                return None
-            code = -signal.SIGKILL
-        self._conn.close()
+        self._conn.close()  # the server reaps the child now
         self._conn = None
+        if code is None:
+            return self._take(0.0)
         self.returncode = int(code)
         return self.returncode
 
@@ -104,6 +110,31 @@ def _alive(pid: int) -> bool:
         with open(f"/proc/{pid}/stat") as f:
             return f.read().rsplit(")", 1)[1].split()[0] != "Z"
     except (OSError, IndexError):
+        return False
+
+
+def process_attributes() -> dict:
+    """What a fresh child inherits from this process and a forked one must be given: its resource
+    limits, umask, niceness, CPUs and the signals it ignores."""
+    import resource
+
+    umask = os.umask(0)
+    os.umask(umask)
+    return {
+        "rlimits": {
+            n: list(resource.getrlimit(getattr(resource, n))) for n in dir(resource) if n.startswith("RLIMIT_")
+        },
+        "umask": umask,
+        "nice": os.getpriority(os.PRIO_PROCESS, 0),
+        "affinity": sorted(os.sched_getaffinity(0)),
+        "ignored_signals": [int(s) for s in signal.valid_signals() if _ignored(s)],
+    }
+
+
+def _ignored(signum: int) -> bool:
+    try:
+        return signal.getsignal(signum) is signal.SIG_IGN
+    except (OSError, ValueError):
         return False
 
 
@@ -143,9 +174,9 @@ def start(
     Raises
     ------
     Refused
-        The server refused, saying why.
-    OSError
-        No server answers at ``socket_path`` (the message names :data:`NODE_SERVER_ENV`).
+        The server refused, saying why, or failed (nothing answers at ``socket_path`` any more, it
+        stopped, it broke the protocol): start the node fresh.  Before a run, :func:`check_server`
+        makes a socket nobody answers on an error instead.
     """
     conn = socket.socket(socket.AF_UNIX, socket.SOCK_SEQPACKET)
     stdin_r, stdin_w = os.pipe()
@@ -153,8 +184,9 @@ def start(
         try:
             conn.connect(socket_path)
         except OSError as exc:
-            raise _no_server(socket_path, exc) from None
+            raise Refused(str(_no_server(socket_path, exc))) from None
         request = {
+            "attributes": process_attributes(),
             "executable": sys.executable,
             "module": cmd[2],
             "argv": cmd[3:],
@@ -163,14 +195,17 @@ def start(
             "rt_priority": rt_priority,
             "targets": [0, 1, 2, *pass_fds],
         }
-        socket.send_fds(conn, [json.dumps(request).encode()], [stdin_r, stdout, stdout, *pass_fds])
-        if not select.select([conn], [], [], ANSWER_TIMEOUT_S)[0]:
-            raise OSError(f"${NODE_SERVER_ENV}={socket_path}: the node server did not answer in {ANSWER_TIMEOUT_S:g} s")
-        data = conn.recv(65536)
-        answer = json.loads(data) if data else {"refused": "the server closed the connection"}
-        if "refused" in answer:
-            raise Refused(str(answer["refused"]))
-        pid = int(answer["pid"])
+        try:
+            socket.send_fds(conn, [json.dumps(request).encode()], [stdin_r, stdout, stdout, *pass_fds])
+            if not select.select([conn], [], [], ANSWER_TIMEOUT_S)[0]:
+                raise Refused(f"no answer in {ANSWER_TIMEOUT_S:g} s")
+            data = conn.recv(65536)
+            answer = json.loads(data) if data else {"refused": "the server closed the connection (stopping?)"}
+            if "refused" in answer:
+                raise Refused(str(answer["refused"]))
+            pid = int(answer["pid"])
+        except (OSError, ValueError, KeyError, TypeError) as exc:  # a server that stops or breaks: start fresh
+            raise Refused(f"the node server at {socket_path} failed: {type(exc).__name__}: {exc}") from None
     except BaseException:
         conn.close()
         os.close(stdin_w)
