@@ -34,6 +34,10 @@ README_MARK = "<!-- from: python scripts/speed_table.py -->"
 #: name -> (what a user waits for, the benchmark and its arguments); the order of the table
 BENCHMARKS = {
     "graph": ("`pen-hand run` (5 s lockstep), whole command", ["graph_speed.py", "--repeat", "3"]),
+    "graph_served": (
+        "the same, its nodes forked by a running node server (`$PEN_HAND_NODE_SERVER`)",
+        ["graph_speed.py", "--repeat", "3", "--node-server"],
+    ),
     "compile": ("first run's numba compile, paid at set-up", ["compile_speed.py"]),
     "evaluation": ("one calibration evaluation", ["scale_speed.py", "--serial-only", "--n", "8"]),
     "closed_loop": ("closed loop in-process, 5 s", ["closed_loop_speed.py"]),
@@ -47,7 +51,7 @@ BENCHMARKS = {
 
 def _figures(name: str, r: dict) -> tuple[str, str, bool]:
     """(now, target, met) of one benchmark's last-line JSON ``r``, judged by the targets it printed."""
-    if name == "graph":
+    if name in ("graph", "graph_served"):
         stepping = r["budget_s"]["stepping"]
         now = f"{r['command_s']:.1f} s; stepping {stepping:.1f} s, start-up {r['startup_s']:.1f} s"
         target = (

@@ -80,6 +80,7 @@ def node_server(request: pytest.FixtureRequest):
     lines, a cold numba cache, the node processes started by hand) start their processes themselves or
     with an environment the server refuses; tests/integration/test_node_server.py proves the two give the same run.
     """
+    from pen_hand.ros.processes import set_pdeathsig
     from pen_hand.ros.served_process import NODE_SERVER_ENV
 
     if NODE_SERVER_ENV in os.environ or not _runs_graphs(request.session.items):
@@ -94,6 +95,7 @@ def node_server(request: pytest.FixtureRequest):
             stdout=log,
             stderr=subprocess.STDOUT,
             start_new_session=True,
+            preexec_fn=set_pdeathsig,  # a test process killed outright takes its server (and its nodes) along
         )
     deadline = time.monotonic() + NODE_SERVER_LISTEN_S
     while not sock.exists() and proc.poll() is None and time.monotonic() < deadline:

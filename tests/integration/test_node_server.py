@@ -196,6 +196,35 @@ def test_a_served_node_has_its_descriptors_session_and_name_and_stops_on_sigint(
     assert p.wait(timeout=30) == 0, (tmp_path / "served.log").read_text()
 
 
+def test_sigint_at_the_start_barrier_ends_a_served_node_as_a_fresh_one(server, tmp_path):
+    """Stopped before "go" (a run stopped during start-up): spin returns 0, the module's sys.exit(0)
+    goes up to the interpreter's top through the server's frames in a served node, and both exit 0."""
+    argv = ["--ros-args", "--params-file", str(DEFAULT_CONFIG)]
+    codes = {}
+    for how in ("fresh", "served"):
+        r, w = os.pipe()
+        os.set_inheritable(w, True)
+        env = _env(**{BARRIER_ENV: str(w)})
+        with open(tmp_path / f"{how}.log", "wb") as log:
+            cmd = [sys.executable, "-m", ESTIMATOR, *argv]
+            if how == "served":
+                p = served_process.start(server, cmd, env, stdout=log.fileno(), pass_fds=(w,))
+            else:
+                p = subprocess.Popen(
+                    cmd, env=env, stdin=subprocess.PIPE, stdout=log, stderr=subprocess.STDOUT,
+                    pass_fds=(w,), start_new_session=True,
+                )  # fmt: skip
+        os.close(w)
+        said = _read_until(r, b"\0", 60)
+        os.close(r)
+        assert b"imported" in said, (how, said, (tmp_path / f"{how}.log").read_text())
+        os.killpg(p.pid, signal.SIGINT)
+        codes[how] = p.wait(timeout=60)
+        p.stdin.close()
+    assert codes == {"fresh": 0, "served": 0}, (codes, (tmp_path / "served.log").read_text()[-2000:])
+    assert "Error" not in (tmp_path / "served.log").read_text()
+
+
 _ASKER = """
 import os, resource, sys, time
 from pen_hand.ros import served_process

@@ -211,8 +211,9 @@ class _Server:
             request, why = _parse(data, flags, fds)
             pid, error = self._fork(request, fds, conn) if request is not None else (None, why)
         finally:
-            for fd in fds:
-                os.close(fd)
+            if os.getpid() == self.pid:  # not in a child on its way out (it closed them itself)
+                for fd in fds:
+                    os.close(fd)
         if pid is None or error is not None:
             self.refused += 1
             self.say(f"node_server: refused a request: {error}")
@@ -228,19 +229,23 @@ class _Server:
     def _fork(self, request: dict, fds: list[int], conn: socket.socket) -> tuple[int | None, str | None]:
         """Fork the child and wait for its set-up: (its pid, None) or (pid or None, why it failed)."""
         ready_r, ready_w = os.pipe()
+        sys.stdout.flush()
+        sys.stderr.flush()
+        # no signal handler of the server's may run in the child: blocked until it has its own
+        mask = signal.pthread_sigmask(signal.SIG_BLOCK, signal.valid_signals())
         try:
-            sys.stdout.flush()
-            sys.stderr.flush()
             pid = os.fork()
-            if pid == 0:  # the child: never returns
-                os.close(ready_r)
-                become(request, fds, ready_w, [*self._own_sockets(), conn])
         except OSError as exc:  # no fork (no memory, a process limit)
             os.close(ready_r)
+            os.close(ready_w)
             return None, f"no fork: {exc}"
         finally:
             if os.getpid() == self.pid:
-                os.close(ready_w)
+                signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+        if pid == 0:  # the child: raises ChildExit, up to main()
+            os.close(ready_r)
+            become(request, fds, ready_w, [*self._own_sockets(), conn])
+        os.close(ready_w)
         deadline, said = time.monotonic() + SETUP_TIMEOUT_S, b""
         try:
             while (left := deadline - time.monotonic()) > 0 and select.select([ready_r], [], [], left)[0]:
@@ -377,8 +382,10 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     try:
         return serve(socket_path=args.socket, say=lambda text: print(text, flush=True))
-    except ChildExit as child:  # a node forked from the server, whose module returned
-        return child.code
+    except ChildExit as child:  # a node forked from the server has ended: as python -m would end
+        if child.outcome is None:
+            return 0
+        raise child.outcome from None  # SystemExit's code; else a traceback and 1, or death by SIGINT
 
 
 if __name__ == "__main__":

@@ -30,24 +30,30 @@ def name_process(module: str) -> None:
         pass
 
 
-class ChildExit(Exception):
-    """Raised in a forked child whose module returned: up to :func:`pen_hand.ros.node_server.main`, out of the server's frames, so
-    that the child ends through the interpreter's own exit (threads joined, ``atexit``, finalization)."""
+class ChildExit(BaseException):
+    """How a forked child's node ended, carried out of the server's frames to the top of the program
+    (:func:`pen_hand.ros.node_server.main`), so that the child ends through the interpreter's own exit
+    (threads joined, ``atexit``, finalization).  A ``BaseException`` that wraps whatever the module
+    raised: no ``except Exception`` or ``except OSError`` of the server's catches it on the way, and
+    the server's ``finally`` blocks do nothing in a child (they check the pid).
 
-    def __init__(self, code: int):
-        super().__init__(code)
-        self.code = code
+    ``outcome``: ``None`` (the module returned), the module's ``SystemExit``, or any other exception
+    it raised (re-raised at the top: a traceback and 1, or an uncaught Ctrl-C's death by SIGINT)."""
+
+    def __init__(self, outcome: BaseException | None):
+        super().__init__(outcome)
+        self.outcome = outcome
 
 
 def become(request: dict, fds: list[int], ready_w: int, own: list) -> None:
-    """In the forked child: become the node and run it; never returns.
+    """In the forked child: become the node and run it; never returns, raises :class:`ChildExit`.
 
-    What the module raises goes up to the interpreter's top, as under ``python -m`` (``SystemExit``'s
-    code, a traceback and 1, an uncaught Ctrl-C's death by SIGINT); a module that returns raises
-    :class:`ChildExit` (0).  A set-up that fails is said to the server, which refuses the request, and
-    ends the child (127)."""
+    A set-up that fails is said to the server, which refuses the request, and ends the child (127).
+    Signals stay blocked (as the server blocked them around the fork) until the child's own
+    dispositions are in place."""
     server, ready = os.getppid(), ready_w
     try:
+        signal.set_wakeup_fd(-1)  # first: the server's wake-up socket is closed below, its number reused
         from pen_hand.ros.processes import realtime_priority_setter, set_pdeathsig
 
         ready = _descriptors(request["targets"], fds, ready_w, own)
@@ -69,15 +75,24 @@ def become(request: dict, fds: list[int], ready_w: int, own: list) -> None:
         sys.path[0] = request["cwd"]  # what python -m puts first
         _streams(bool(request["env"].get("PYTHONUNBUFFERED")))
         sys.modules.pop(request["module"], None)  # run as __main__ only, as python -m runs it
+        os.write(ready, b"ok")
+        os.close(ready)
     except BaseException as exc:  # noqa: BLE001 - said to the server, which refuses the request
         try:
             os.write(ready, f"{type(exc).__name__}: {exc}".encode())
         finally:
             os._exit(127)
-    os.write(ready, b"ok")
-    os.close(ready)
-    runpy.run_module(request["module"], run_name="__main__", alter_sys=True)
-    raise ChildExit(0)
+    signal.pthread_sigmask(signal.SIG_SETMASK, request_mask(request))
+    try:
+        runpy.run_module(request["module"], run_name="__main__", alter_sys=True)
+    except BaseException as exc:  # noqa: BLE001 - carried to the top, re-raised there
+        raise ChildExit(exc) from None
+    raise ChildExit(None)
+
+
+def request_mask(request: dict) -> set[int]:
+    """The signal mask the child runs with: the asking process's (a fresh child inherits it)."""
+    return set(request["attributes"].get("blocked_signals", []))
 
 
 def _descriptors(targets: list[int], fds: list[int], ready_w: int, own: list) -> int:
@@ -124,14 +139,24 @@ def _signals(ignored: list[int]) -> None:
 
 
 def _attributes(attributes: dict) -> None:
-    """The asking process's limits, umask, niceness and CPUs, which a fresh child would inherit from it
-    (an ``OSError`` or ``ValueError``: a limit the server cannot give; the request is refused)."""
+    """The asking process's limits, umask, niceness and CPUs, which a fresh child would inherit from it.
+    One the server cannot give (a hard limit above its own, a niceness below its own without the
+    privilege) raises, saying which: the request is refused and that node started fresh."""
     import resource
 
     for name, (soft, hard) in attributes["rlimits"].items():
-        resource.setrlimit(getattr(resource, name), (soft, hard))
+        which = getattr(resource, name)
+        try:
+            resource.setrlimit(which, (soft, hard))
+        except (OSError, ValueError) as exc:
+            raise ValueError(f"{name} {soft, hard}: the server has {resource.getrlimit(which)} ({exc})") from None
     os.umask(attributes["umask"])
-    os.setpriority(os.PRIO_PROCESS, 0, attributes["nice"])
+    try:
+        os.setpriority(os.PRIO_PROCESS, 0, attributes["nice"])
+    except OSError as exc:
+        raise ValueError(
+            f"niceness {attributes['nice']}: the server's is {os.getpriority(os.PRIO_PROCESS, 0)} ({exc})"
+        ) from None
     os.sched_setaffinity(0, attributes["affinity"])
 
 

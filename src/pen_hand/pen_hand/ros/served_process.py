@@ -57,7 +57,7 @@ class ServedProcess:
             return self.returncode
         if self._conn is None:  # the server is gone: its death signal (SIGKILL) ends the node
             if _alive(self.pid):
-                time.sleep(min(timeout or 0.0, 0.05))
+                time.sleep(0.05 if timeout is None else min(timeout, 0.05))
                 return None
             self.returncode = -signal.SIGKILL  # assumed: the status went with the server
             return self.returncode
@@ -115,11 +115,11 @@ def _alive(pid: int) -> bool:
 
 def process_attributes() -> dict:
     """What a fresh child inherits from this process and a forked one must be given: its resource
-    limits, umask, niceness, CPUs and the signals it ignores."""
+    limits, umask, niceness, CPUs, and the signals it ignores and blocks."""
     import resource
 
-    umask = os.umask(0)
-    os.umask(umask)
+    with open("/proc/self/status") as f:  # read, not set and reset: another thread may create files
+        umask = int(next(line for line in f if line.startswith("Umask:")).split()[1], 8)
     return {
         "rlimits": {
             n: list(resource.getrlimit(getattr(resource, n))) for n in dir(resource) if n.startswith("RLIMIT_")
@@ -128,6 +128,7 @@ def process_attributes() -> dict:
         "nice": os.getpriority(os.PRIO_PROCESS, 0),
         "affinity": sorted(os.sched_getaffinity(0)),
         "ignored_signals": [int(s) for s in signal.valid_signals() if _ignored(s)],
+        "blocked_signals": [int(s) for s in signal.pthread_sigmask(signal.SIG_BLOCK, [])],
     }
 
 
