@@ -65,9 +65,9 @@ NODE_SERVER_LISTEN_S = 60.0
 
 
 def _runs_graphs(items: list[pytest.Item]) -> bool:
-    """Whether the session holds tests that may start a node graph (those of tests/integration, and the
-    slow ones elsewhere): only then is a node server worth its start (about 2 s of CPU)."""
-    return any("/integration/" in str(item.path) or item.get_closest_marker("slow") for item in items)
+    """Whether the session holds tests that start node graphs, the ``slow`` ones: only then is a node
+    server worth its start (about 2 s of CPU per test process; the fast tier starts no graph)."""
+    return any(item.get_closest_marker("slow") for item in items)
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -67,7 +67,8 @@ def test_a_blocked_main_thread_is_recorded_with_its_stack():
     for r in probe.records:  # a busy callback, or a late wake-up if the machine kept the probe waiting
         assert any("busy_callback_for" in line for line in r["stack"]), r
     busy = [r for r in probe.records if r["kind"] == "busy_callback"]
-    assert len(busy) <= 1 and all(r["busy_ms_at_least"] > 200.0 for r in busy)
+    # recorded at the probe's first look past the limit: at least the limit (exactly it, when that look is on time)
+    assert len(busy) <= 1 and all(r["busy_ms_at_least"] >= LIMIT_S * 1e3 for r in busy), busy
 
 
 def test_a_quiet_main_thread_records_nothing():
