@@ -247,28 +247,15 @@ def main() -> int:
 
 @contextlib.contextmanager
 def node_server():
-    """A node server on a socket of its own, warmed (its "ready" line seen): (pid, socket)."""
-    with tempfile.TemporaryDirectory() as tmp:
-        sock, log_path = Path(tmp) / "ns.sock", Path(tmp) / "ns.log"
-        with open(log_path, "wb") as log:
-            proc = subprocess.Popen(
-                [sys.executable, "-m", "pen_hand.ros.node_server", "--socket", str(sock)],
-                stdin=subprocess.DEVNULL,
-                stdout=log,
-                stderr=subprocess.STDOUT,
-                start_new_session=True,
-            )
-        try:
-            deadline = time.monotonic() + 300
-            while "node_server: ready" not in log_path.read_text():
-                if proc.poll() is not None or time.monotonic() > deadline:
-                    raise SystemExit(f"the node server did not get ready: {log_path.read_text()[-2000:]}")
-                time.sleep(0.1)
-            print(log_path.read_text().strip().splitlines()[-1], flush=True)
-            yield proc.pid, str(sock)
-        finally:
-            proc.terminate()
-            proc.wait(timeout=60)
+    """A node server, ready (imported and loaded): (pid, socket)."""
+    from pen_hand.ros.served_process import start_server
+
+    server = start_server()
+    print(server.log.read_text().strip().splitlines()[-1], flush=True)
+    try:
+        yield server.pid, server.socket
+    finally:
+        server.stop()
 
 
 def one_run_said(i: int, args: argparse.Namespace, server: tuple[int, str] | None) -> dict:

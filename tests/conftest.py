@@ -17,13 +17,7 @@ graph runs of its tests have fork their node processes.
 from __future__ import annotations
 
 import os
-import shutil
-import signal
-import subprocess
-import sys
-import tempfile
-import time
-from pathlib import Path
+import warnings
 
 import pytest
 
@@ -60,10 +54,6 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
         items.sort(key=lambda item: item.nodeid.split("::")[0] not in slow_modules)
 
 
-#: how long the node server may take to listen (it listens before it imports and loads the kernels)
-NODE_SERVER_LISTEN_S = 60.0
-
-
 def _runs_graphs(items: list[pytest.Item]) -> bool:
     """Whether the session holds tests that start node graphs, the ``slow`` ones: only then is a node
     server worth its start (about 2 s of CPU per test process; the fast tier starts no graph)."""
@@ -76,45 +66,24 @@ def node_server(request: pytest.FixtureRequest):
     fork their node processes instead of starting fresh interpreters (about 3 s of CPU less per run).
 
     Set in the environment before the session, ``PEN_HAND_NODE_SERVER`` is left as it is (empty: no
-    server, every node fresh).  The tests that must prove the fresh start (``ros2 launch``'s command
+    server, every node fresh); a server that cannot start is a warning, and every node starts fresh.  The tests that must prove the fresh start (``ros2 launch``'s command
     lines, a cold numba cache, the node processes started by hand) start their processes themselves or
     with an environment the server refuses; tests/integration/test_node_server.py proves the two give the same run.
     """
-    from pen_hand.ros.processes import set_pdeathsig
-    from pen_hand.ros.served_process import NODE_SERVER_ENV
+    from pen_hand.ros.served_process import NODE_SERVER_ENV, start_server
 
     if NODE_SERVER_ENV in os.environ or not _runs_graphs(request.session.items):
         yield os.environ.get(NODE_SERVER_ENV) or None
         return
-    folder = Path(tempfile.mkdtemp(prefix="pen-hand-ns-"))
-    sock = folder / "node-server.sock"
-    with open(folder / "node-server.log", "wb") as log:
-        proc = subprocess.Popen(
-            [sys.executable, "-m", "pen_hand.ros.node_server", "--socket", str(sock)],
-            stdin=subprocess.DEVNULL,
-            stdout=log,
-            stderr=subprocess.STDOUT,
-            start_new_session=True,
-            preexec_fn=set_pdeathsig,  # a test process killed outright takes its server (and its nodes) along
-        )
-    deadline = time.monotonic() + NODE_SERVER_LISTEN_S
-    while not sock.exists() and proc.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.05)
-    if not sock.exists():
-        proc.kill()
-        proc.wait()
-        text = (folder / "node-server.log").read_text(errors="replace")[-3000:]
-        shutil.rmtree(folder, ignore_errors=True)
-        raise RuntimeError(f"the suite's node server did not listen within {NODE_SERVER_LISTEN_S:g} s: {text}")
-    os.environ[NODE_SERVER_ENV] = str(sock)
     try:
-        yield str(sock)
+        server = start_server()  # ready: imported and loaded; dies with this process
+    except (OSError, RuntimeError) as exc:  # the suite still proves everything, each node started fresh
+        warnings.warn(f"no node server for this test process ({exc}): every node starts fresh", stacklevel=1)
+        yield None
+        return
+    os.environ[NODE_SERVER_ENV] = server.socket
+    try:
+        yield server.socket
     finally:
         os.environ.pop(NODE_SERVER_ENV, None)
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-        shutil.rmtree(folder, ignore_errors=True)
+        server.stop()

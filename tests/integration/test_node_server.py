@@ -25,11 +25,11 @@ from pen_common.core.environment import BARRIER_ENV
 from pen_common.core.params import DEFAULT_CONFIG
 from pen_common.ros import graph
 from pen_hand.core.threads import SINGLE_THREADED
-from pen_hand.ros import served_process
+from pen_hand.ros import proc_stat, served_process
 from pen_hand.ros.processes import NodeProcesses
 from pen_hand.ros.served_process import NODE_SERVER_ENV
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.integration, pytest.mark.slow]  # real servers and graph runs
 
 ESTIMATOR = graph.MODULE[graph.ESTIMATOR]
 #: a parameter out of its range: the node raises while it declares it (a traceback, exit 1)
@@ -37,40 +37,11 @@ BAD_ARGV = ["--ros-args", "--params-file", str(DEFAULT_CONFIG), "-p", "timing.se
 GONE_WITHIN_S = 10.0
 
 
-def _start_server(folder: Path) -> tuple[subprocess.Popen, str]:
-    sock = folder / "ns.sock"
-    log = open(folder / "ns.log", "wb")
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "pen_hand.ros.node_server", "--socket", str(sock)],
-        stdin=subprocess.DEVNULL,
-        stdout=log,
-        stderr=subprocess.STDOUT,
-        start_new_session=True,
-    )
-    log.close()
-    deadline = time.monotonic() + 60
-    while not sock.exists():
-        assert proc.poll() is None and time.monotonic() < deadline, (folder / "ns.log").read_text()
-        time.sleep(0.05)
-    return proc, str(sock)
-
-
-def _stop(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-
-
 @pytest.fixture(scope="module")
-def server(tmp_path_factory):
-    proc, sock = _start_server(tmp_path_factory.mktemp("server"))
-    yield sock
-    _stop(proc)
-    assert proc.returncode == 0, "the server stops cleanly on SIGTERM"
+def server():
+    running = served_process.start_server()
+    yield running.socket
+    assert running.stop() == 0, "the server stops cleanly on SIGTERM"
 
 
 def _env(**extra: str) -> dict[str, str]:
@@ -80,11 +51,8 @@ def _env(**extra: str) -> dict[str, str]:
 
 
 def _gone(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except (OSError, IndexError):
-        return True
-    return state == "Z"
+    stat = proc_stat.read(pid)
+    return stat is None or stat.state == "Z"
 
 
 def _wait_gone(pid: int) -> bool:
@@ -227,7 +195,7 @@ def test_sigint_at_the_start_barrier_ends_a_served_node_as_a_fresh_one(server, t
 
 _ASKER = """
 import os, resource, sys, time
-from pen_hand.ros import served_process
+from pen_hand.ros import proc_stat, served_process
 resource.setrlimit(resource.RLIMIT_FSIZE, (123456789, resource.getrlimit(resource.RLIMIT_FSIZE)[1]))
 os.umask(0o027)
 log = open(sys.argv[2], "wb")
@@ -257,17 +225,20 @@ def test_a_served_node_dies_with_the_process_that_asked_for_it(server, tmp_path)
 
 
 def test_served_nodes_die_with_the_server(tmp_path):
-    proc, sock = _start_server(tmp_path)
+    running = served_process.start_server()
     try:
         argv = ["--ros-args", "--params-file", str(DEFAULT_CONFIG)]
         with open(tmp_path / "node.log", "wb") as log:
-            p = served_process.start(sock, [sys.executable, "-m", ESTIMATOR, *argv], _env(), stdout=log.fileno())
-        proc.kill()
-        proc.wait()
+            p = served_process.start(
+                running.socket, [sys.executable, "-m", ESTIMATOR, *argv], _env(), stdout=log.fileno()
+            )
+        running.proc.kill()
+        running.proc.wait()
         assert _wait_gone(p.pid), f"the node {p.pid} outlived its server"
-        assert p.wait(timeout=GONE_WITHIN_S) is not None  # the orchestrator sees it ended
+        # the status went with the server: the orchestrator is told what the death signal did
+        assert p.wait(timeout=GONE_WITHIN_S) == -signal.SIGKILL
     finally:
-        _stop(proc)
+        running.stop()
 
 
 def test_the_same_lockstep_run_served_and_fresh_is_the_same_trajectory(server, tmp_path):

@@ -244,8 +244,9 @@ VARIABLES: tuple[EnvironmentVariable, ...] = (
         "LD_PRELOAD",
         "unset",
         "compared (never set) by the node server (`PEN_HAND_NODE_SERVER`): a node whose `LD_PRELOAD`, "
-        "`LD_LIBRARY_PATH` (as a set), `NUMBA_*`, `PYTHON*`, `RMW_IMPLEMENTATION` or BLAS thread counts differ "
-        "from the server's, which its imports fixed, is started fresh",
+        "`LD_LIBRARY_PATH` (as a set), `NUMBA_*`, `PYTHON*` (but `PYTHONUNBUFFERED` and `PYTHONDONTWRITEBYTECODE`, "
+        "which the forked node honours), `RMW_IMPLEMENTATION` or BLAS thread counts differ from the server's, "
+        "which its imports fixed, is started fresh",
         "pen_hand.ros.node_server",
         owner="the dynamic linker",
     ),

@@ -43,6 +43,7 @@ from pathlib import Path
 from pen_common.ros import graph
 from pen_hand.core.threads import SINGLE_THREADED
 from pen_hand.ros.node_server_child import ChildExit, become
+from pen_hand.ros.processes import STOP_GRACE_S
 
 __all__ = ["FIXED_AT_IMPORT", "FIXED_PREFIXES", "MAX_REQUEST", "MAX_FDS", "refusal", "serve", "main"]
 
@@ -56,8 +57,6 @@ HONOURED = ("PYTHONUNBUFFERED", "PYTHONDONTWRITEBYTECODE")
 MAX_REQUEST, MAX_FDS = 1 << 20, 16
 #: how long a child may take from the fork to "set up" [s]
 SETUP_TIMEOUT_S = 10.0
-#: on the server's own stop: SIGINT to its children, SIGKILL after this [s] (the orchestrator's grace)
-STOP_GRACE_S = 5.0
 SERVED_MODULES = frozenset(graph.MODULE.values())
 
 
@@ -94,8 +93,11 @@ def refusal(request: object) -> str | None:
         isinstance(attributes, dict) and set(attributes) >= {"rlimits", "umask", "nice", "affinity", "ignored_signals"}
     ):
         return "attributes (rlimits, umask, nice, affinity, ignored_signals) are required"
-    if request.get("executable") != sys.executable:
-        return f"the server runs {sys.executable}, the request wants {request.get('executable')}"
+    executable, prefix = request.get("executable"), request.get("prefix")
+    if not (isinstance(executable, str) and os.path.realpath(executable) == os.path.realpath(sys.executable)):
+        return f"the server runs {sys.executable}, the request wants {executable}"
+    if prefix != sys.prefix:
+        return f"the server's environment is {sys.prefix}, the request's {prefix}"
     mine, theirs = _fixed(dict(os.environ)), _fixed(env)
     differ = sorted(k for k in set(mine) | set(theirs) if mine.get(k) != theirs.get(k))
     if differ:
@@ -132,8 +134,10 @@ class _Server:
             probe = socket.socket(socket.AF_UNIX, socket.SOCK_SEQPACKET)
             try:
                 probe.connect(str(self.path))
-            except OSError:
+            except ConnectionRefusedError:
                 self.path.unlink()  # a dead server's socket
+            except OSError as exc:  # another user's (EACCES), or worse: not ours to remove
+                raise SystemExit(f"node_server: --socket {self.path}: {exc.strerror}; choose another path") from None
             else:
                 raise SystemExit(f"node_server: --socket {self.path}: another node server answers there")
             finally:
@@ -175,7 +179,7 @@ class _Server:
 
     def _stop(self) -> None:
         """No new requests; the children still running are stopped as a run would stop them."""
-        self.stopping, self.kill_at = True, time.monotonic() + STOP_GRACE_S
+        self.stopping, self.kill_at = True, time.monotonic() + STOP_GRACE_S  # the orchestrator's grace
         self.selector.unregister(self.listener)
         self.listener.close()  # a client that asks now is refused at once (and starts its node fresh)
         for pid in self.children:

@@ -14,23 +14,38 @@ from __future__ import annotations
 import json
 import os
 import select
+import shutil
 import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Mapping
+from pathlib import Path
 
 from pen_common.ros import graph
+from pen_hand.ros import proc_stat
 
-__all__ = ["NODE_SERVER_ENV", "Refused", "ServedProcess", "check_server", "servable", "start"]
+__all__ = [
+    "NODE_SERVER_ENV",
+    "Refused",
+    "RunningServer",
+    "ServedProcess",
+    "check_server",
+    "servable",
+    "start",
+    "start_server",
+]
 
 #: the node server's socket: set, the orchestrator has the server start the nodes it can
 NODE_SERVER_ENV = "PEN_HAND_NODE_SERVER"
 
-#: how long the server may take to answer a request: it may still be importing and loading the kernels
-#: (about 2 s of CPU; a first run's cold cache compiles them)
+#: how long the server may take to answer a request, or to be ready: it may still be importing and
+#: loading the kernels (about 2 s of CPU; a first run's cold cache compiles them)
 ANSWER_TIMEOUT_S = 300.0
+#: the longest path of a Unix socket (``sun_path`` less its terminating NUL)
+MAX_SOCKET_PATH = 107
 
 
 class Refused(Exception):
@@ -106,11 +121,8 @@ class ServedProcess:
 
 
 def _alive(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
-    except (OSError, IndexError):
-        return False
+    stat = proc_stat.read(pid)
+    return stat is not None and stat.state != "Z"
 
 
 def process_attributes() -> dict:
@@ -139,6 +151,15 @@ def _ignored(signum: int) -> bool:
         return False
 
 
+def _check_peer(conn: socket.socket, socket_path: str) -> None:
+    """Refuse a server of another user: it would get this process's environment and descriptors."""
+    import struct
+
+    uid = struct.unpack("3i", conn.getsockopt(socket.SOL_SOCKET, socket.SO_PEERCRED, 12))[1]
+    if uid != os.getuid():
+        raise Refused(f"the server at {socket_path} runs as uid {uid}, not this user's {os.getuid()}")
+
+
 def _no_server(socket_path: str, exc: OSError) -> OSError:
     return OSError(
         exc.errno,
@@ -158,6 +179,10 @@ def check_server(environ: Mapping[str, str] | None = None) -> None:
             probe.connect(socket_path)
         except OSError as exc:
             raise _no_server(socket_path, exc) from None
+        try:
+            _check_peer(probe, socket_path)
+        except Refused as exc:
+            raise OSError(f"${NODE_SERVER_ENV}={socket_path}: {exc}") from None
 
 
 def start(
@@ -186,9 +211,11 @@ def start(
             conn.connect(socket_path)
         except OSError as exc:
             raise Refused(str(_no_server(socket_path, exc))) from None
+        _check_peer(conn, socket_path)
         request = {
             "attributes": process_attributes(),
             "executable": sys.executable,
+            "prefix": sys.prefix,
             "module": cmd[2],
             "argv": cmd[3:],
             "env": dict(env),
@@ -214,3 +241,71 @@ def start(
     finally:
         os.close(stdin_r)
     return ServedProcess(conn, pid, list(cmd), open(stdin_w, "wb"))
+
+
+class RunningServer:
+    """A node server this process started (:func:`start_server`): ``pid``, ``socket``, ``log``; :meth:`stop`."""
+
+    def __init__(self, proc: subprocess.Popen, socket_path: Path, log: Path, folder: Path | None):
+        self.proc, self.pid, self.socket, self.log, self._folder = proc, proc.pid, str(socket_path), log, folder
+
+    def stop(self, timeout: float = 30.0) -> int:
+        """SIGTERM (the server stops its children as a run would), SIGKILL after ``timeout``; its exit code."""
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        if self._folder is not None:
+            shutil.rmtree(self._folder, ignore_errors=True)
+        return self.proc.returncode
+
+
+def start_server(
+    *, folder: Path | None = None, timeout: float = ANSWER_TIMEOUT_S, dies_with_me: bool = True
+) -> RunningServer:
+    """Start a node server (``python -m pen_hand.ros.node_server``) and wait until it is ready.
+
+    Parameters
+    ----------
+    folder : Path, optional
+        Where its socket and log go; default a new folder under ``/tmp`` (short: a socket's path is at
+        most :data:`MAX_SOCKET_PATH` characters), removed by :meth:`RunningServer.stop`.
+    timeout : float
+        Seconds it may take to import and load (a cold numba cache compiles).
+    dies_with_me : bool
+        SIGKILL when this process dies (``PR_SET_PDEATHSIG``), with every node it forked.
+
+    Raises
+    ------
+    RuntimeError
+        It ended, or was not ready within ``timeout`` (its log's end in the message).
+    """
+    from pen_hand.ros.processes import set_pdeathsig
+
+    own = folder is None
+    if folder is None:
+        folder = Path(tempfile.mkdtemp(prefix="pen-hand-ns-", dir="/tmp" if os.access("/tmp", os.W_OK) else None))
+    sock, log = Path(folder) / "node-server.sock", Path(folder) / "node-server.log"
+    if len(str(sock)) > MAX_SOCKET_PATH:
+        raise RuntimeError(f"node server: socket path {sock} is longer than {MAX_SOCKET_PATH} characters")
+    with open(log, "wb") as out:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "pen_hand.ros.node_server", "--socket", str(sock)],
+            stdin=subprocess.DEVNULL,
+            stdout=out,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+            preexec_fn=set_pdeathsig if dies_with_me else None,
+        )
+    server = RunningServer(proc, sock, log, folder if own else None)
+    deadline = time.monotonic() + timeout
+    while "node_server: ready" not in log.read_text(errors="replace"):
+        if proc.poll() is not None or time.monotonic() > deadline:
+            text = log.read_text(errors="replace")[-2000:]
+            server.stop()
+            raise RuntimeError(f"the node server was not ready (exit {proc.returncode}): {text}")
+        time.sleep(0.05)
+    return server
