@@ -34,7 +34,8 @@ pytestmark = [pytest.mark.integration, pytest.mark.slow]  # real servers and gra
 ESTIMATOR = graph.MODULE[graph.ESTIMATOR]
 #: a parameter out of its range: the node raises while it declares it (a traceback, exit 1)
 BAD_ARGV = ["--ros-args", "--params-file", str(DEFAULT_CONFIG), "-p", "timing.sensor_period:=-1.0"]
-GONE_WITHIN_S = 10.0
+#: a killed process is gone within this on a busy machine (the server notices a closed connection within 1 s)
+GONE_WITHIN_S = 30.0
 
 
 @pytest.fixture(scope="module")

@@ -237,12 +237,11 @@ def main(argv: list[str] | None = None) -> int:
     """Run ``pen-hand``; returns the process exit code."""
     import os
 
-    from pen_hand.core.threads import SINGLE_THREADED
+    from pen_hand.core.threads import single_threaded
 
     # one BLAS/OpenMP thread per process (the loop's arrays are tiny; a sweep's workers are the
     # parallelism), unless the user set otherwise; before numpy is imported by a subcommand
-    for key, value in SINGLE_THREADED.items():
-        os.environ.setdefault(key, value)
+    single_threaded(os.environ)
     parser = build_parser()
     args = parser.parse_args(argv)
     from pen_common.core.params import ConfigError

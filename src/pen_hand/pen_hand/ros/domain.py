@@ -34,7 +34,7 @@ import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 
-from pen_hand.core.threads import SINGLE_THREADED  # the one home of the one-BLAS-thread rule
+from pen_hand.core.threads import SINGLE_THREADED, single_threaded  # the one home of the one-BLAS-thread rule
 
 __all__ = [
     "FORCE_ENV",
@@ -482,6 +482,5 @@ def graph_environment(
         env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET")
         env.pop("ROS_LOCALHOST_ONLY", None)
     env["PYTHONUNBUFFERED"] = "1"
-    for key, value in SINGLE_THREADED.items():
-        env.setdefault(key, value)
+    single_threaded(env)
     return env

@@ -41,7 +41,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from pen_common.ros import graph
-from pen_hand.core.threads import SINGLE_THREADED
+from pen_hand.core.threads import SINGLE_THREADED, single_threaded
 from pen_hand.ros.node_server_child import ChildExit, become
 from pen_hand.ros.processes import STOP_GRACE_S
 
@@ -363,8 +363,7 @@ def warm(say: Callable[[str], None]) -> float:
 
 def serve(*, socket_path: str | Path, say: Callable[[str], None] = print) -> int:
     """Listen on ``socket_path``, warm up, serve until SIGINT/SIGTERM/SIGHUP (then stop the children); 0."""
-    for key, value in SINGLE_THREADED.items():  # as every process the hand starts (before numpy)
-        os.environ.setdefault(key, value)
+    single_threaded(os.environ)  # as every process the hand starts (before numpy)
     server, me = _Server(Path(socket_path), say), os.getpid()
     server.bind()
     try:
