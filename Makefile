@@ -1,7 +1,7 @@
 # The pen-wiggling hand: set-up, run, test, benchmarks.
 #
 #   make run     set up .venv if needed, then run the demo
-#   make test    set up .venv if needed, then `make lint`, then the test suite (TEST_JOBS=2 workers, then the exclusive tests alone)
+#   make test    set up .venv if needed, then `make lint`, then the test suite (TEST_JOBS=3 workers, then the exclusive tests alone)
 #   make lint    set up .venv if needed, then ruff check, ruff format --check, mypy
 #   make bench   set up .venv if needed, then run every benchmarks/*.py (all of them; lists those that missed)
 #   make venv    only the set-up, numba kernels compiled included (idempotent: a second run installs nothing)
@@ -79,7 +79,10 @@ lint: $(STAMP)
 # PYTEST_ARGS says.  Both run, whatever the first gives, unless it was interrupted (Ctrl-C).
 # pytest's exit code 5 ("no tests collected") fails only when neither phase collected a test
 # (PYTEST_ARGS may select tests of one phase only): this suite always has tests.
-TEST_JOBS ?= 2
+# Three workers on this 2-core machine kind: a graph test spends much of its time waiting (DDS
+# discovery, a stopped recorder, real-time runs), which a third worker's CPU work fills; measured in
+# turn, phase 1 took 302 s on 3, 354 s on 2 and 336 s on 4 (docs/results.md, "Test suite").
+TEST_JOBS ?= 3
 test: $(STAMP) lint
 	@export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST; \
 	echo "make test: phase 1 of 2, the tests that may share the machine, on $(TEST_JOBS) workers"; \

@@ -10,7 +10,8 @@ minutes.  ``--tier fast`` is the fast tier (``-m "not slow"``, target :data:`TAR
 included.  Wall time on a machine shared with other work: quote the load average (printed).
 
 Last line JSON: tier, jobs, phases_s, total_s, target_s, ok, serial_s and serial_passed (or null),
-ratio (or null), passed (every phase passed), load_average_1min.  Exit code 1 when a phase failed or the target
+ratio (or null), passed (every phase passed), load_average_1min, pythondontwritebytecode (whether
+that variable was set).  Exit code 1 when a phase failed or the target
 was missed.
 """
 
@@ -19,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import subprocess
 import sys
 import time
@@ -31,6 +33,16 @@ TARGET_FAST_S, TARGET_ALL_S = 30.0, 300.0
 NO_FAILURE = (0, 5)
 #: pytest's exit code of a run interrupted (Ctrl-C)
 INTERRUPTED = 2
+#: the fast tier's workers: its tests use the CPU throughout, and a third worker measured no faster
+FAST_JOBS = 2
+
+
+def make_test_jobs() -> int:
+    """The Makefile's default ``TEST_JOBS`` (its one home): the workers of ``make test``'s first phase."""
+    found = re.search(r"^TEST_JOBS \?= (\d+)$", (REPO / "Makefile").read_text(), re.M)
+    if found is None:
+        raise SystemExit("suite_speed: no 'TEST_JOBS ?= N' line in the Makefile")
+    return int(found[1])
 
 
 def _pytest(args: list[str]) -> tuple[float, int]:
@@ -45,9 +57,16 @@ def _pytest(args: list[str]) -> tuple[float, int]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--tier", choices=("fast", "all"), default="fast", help="the fast tier or all (default fast)")
-    parser.add_argument("--jobs", type=int, default=2, help="workers of the first phase (default 2, as make test)")
+    parser.add_argument(
+        "--jobs",
+        type=int,
+        default=None,
+        help=f"workers of the first phase (default: all, the Makefile's TEST_JOBS, as make test; fast, {FAST_JOBS})",
+    )
     parser.add_argument("--serial", action="store_true", help="also run the same tests on one process, first")
     args = parser.parse_args(argv)
+    if args.jobs is None:
+        args.jobs = make_test_jobs() if args.tier == "all" else FAST_JOBS
     if args.jobs < 1:
         parser.error(f"--jobs {args.jobs}: allowed: 1 or more")
     select = ["-m", "not slow"] if args.tier == "fast" else []
@@ -94,6 +113,8 @@ def main(argv: list[str] | None = None) -> int:
         "ratio": None if not serial_s else round(total / serial_s, 3),
         "passed": passed,
         "load_average_1min": [round(x, 2) for x in load],
+        # set, it stops pytest caching its rewritten test modules: each collection costs about twice
+        "pythondontwritebytecode": bool(os.environ.get("PYTHONDONTWRITEBYTECODE")),
     }
     print(json.dumps(out))
     return 0 if ok else 1

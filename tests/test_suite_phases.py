@@ -1,8 +1,14 @@
 """make test's two phases together run exactly the suite (tests/conftest.py): every test once, the
-``exclusive`` ones (pytest's own ``-m exclusive`` is the check) in the second phase and no other there."""
+``exclusive`` ones in the second phase and no other there.
+
+Two collections of the whole suite, one per phase; in each, the plugin ``tests/phase_report.py``
+records what was found before the phase's selection and what it kept.
+"""
 
 from __future__ import annotations
 
+import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -11,25 +17,35 @@ import pytest
 
 REPO = Path(__file__).resolve().parent.parent
 
-pytestmark = pytest.mark.slow  # four collections of the whole suite
+pytestmark = pytest.mark.slow  # two collections of the whole suite
 
 
-def _collected(*args: str) -> list[str]:
+def _collected(tmp_path: Path, phase: str) -> dict:
+    report = tmp_path / f"{phase}.json"
+    pythonpath = os.pathsep.join(p for p in (str(REPO / "tests"), os.environ.get("PYTHONPATH")) if p)
     done = subprocess.run(
-        [sys.executable, "-m", "pytest", "--collect-only", "-q", "-p", "no:cacheprovider", *args],
+        [sys.executable, "-m", "pytest", "--collect-only", "-q", "-p", "no:cacheprovider", "-p", "phase_report"]
+        + [f"--exclusive={phase}"],
         cwd=REPO,
+        env=dict(os.environ, PHASE_REPORT=str(report), PYTHONPATH=pythonpath),
         capture_output=True,
         text=True,
         timeout=600,
     )
     assert done.returncode in (0, 5), done.stdout[-2000:] + done.stderr[-2000:]
-    return [line for line in done.stdout.splitlines() if "::" in line]
+    printed = [line for line in done.stdout.splitlines() if "::" in line]
+    got = json.loads(report.read_text())
+    assert printed == got["kept"], "the plugin's record is not what pytest collected"
+    return got
 
 
-def test_the_two_phases_partition_the_suite_and_the_second_holds_the_exclusive_tests():
-    everything = _collected()
-    shared, alone = _collected("--exclusive=skip"), _collected("--exclusive=only")
+def test_the_two_phases_partition_the_suite_and_the_second_holds_the_exclusive_tests(tmp_path):
+    skip, only = _collected(tmp_path, "skip"), _collected(tmp_path, "only")
+    everything = skip["found"]
+    assert sorted(only["found"]) == sorted(everything)
     assert len(everything) == len(set(everything)) > 700
+    shared, alone = skip["kept"], only["kept"]
     assert not set(shared) & set(alone)
     assert sorted(shared + alone) == sorted(everything)
-    assert sorted(alone) == sorted(_collected("-m", "exclusive")) and alone
+    marked = [nodeid for nodeid, names in skip["markers"].items() if "exclusive" in names]
+    assert alone and sorted(alone) == sorted(marked)
