@@ -81,7 +81,7 @@ lint: $(STAMP)
 # (PYTEST_ARGS may select tests of one phase only): this suite always has tests.
 # Three workers on this 2-core machine kind: a graph test spends much of its time waiting (DDS
 # discovery, a stopped recorder, real-time runs), which a third worker's CPU work fills; measured in
-# turn, phase 1 took 302 s on 3, 354 s on 2 and 336 s on 4 (docs/results.md, "Test suite").
+# turn, phase 1 took 304-355 s on 3 workers against 358-410 s on 2, and 336 s on 4 (docs/results.md, "Set-up").
 TEST_JOBS ?= 3
 test: $(STAMP) lint
 	@export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST; \

@@ -93,12 +93,8 @@ PROCESS_OF_MODULE = {module: node for node, module in graph.MODULE.items()}
 
 
 def _ppid(pid: int) -> int | None:
-    try:
-        with open(f"/proc/{pid}/stat", "rb") as f:
-            stat = f.read().decode("ascii", "replace")
-        return int(stat[stat.rfind(")") + 2 :].split()[1])
-    except (OSError, ValueError, IndexError):
-        return None
+    stat = proc_stat.read(pid)
+    return None if stat is None else stat.ppid
 
 
 def child_processes(parent: int, server: int | None = None) -> dict[int, str]:

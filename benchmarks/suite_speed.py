@@ -1,4 +1,4 @@
-"""The test suite's wall time, as ``make test`` runs it, and on one process for comparison.
+"""The test suite's wall time in ``make test``'s two phases, and on one process for comparison.
 
     python benchmarks/suite_speed.py [--tier fast|all] [--jobs N] [--serial]
 
@@ -34,6 +34,7 @@ NO_FAILURE = (0, 5)
 #: pytest's exit code of a run interrupted (Ctrl-C)
 INTERRUPTED = 2
 #: the fast tier's workers: its tests use the CPU throughout, and a third worker measured no faster
+#: (docs/results.md, "Set-up")
 FAST_JOBS = 2
 
 

@@ -1,8 +1,9 @@
 """The suite's two phases (``make test``; docs/guide.md, "Set-up").
 
-Most tests may share the machine: ``make test`` runs them first on two
-pytest-xdist workers, whole modules per worker (``--dist loadscope``), so
-that a module's graph run is started once and the two cores are both used.
+Most tests may share the machine: ``make test`` runs them first on ``TEST_JOBS``
+pytest-xdist workers (three on this 2-core machine kind), whole modules per worker
+(``--dist loadscope``), so that a module's graph run is started once and both cores
+stay busy while a graph test waits.
 A test marked ``exclusive`` measures the machine's own pace or a wall-clock
 window (a real-time run's pacing, a compile limit derived from timed imports,
 late wake-ups, a bag's loss window); beside another worker it would skip or
@@ -49,7 +50,7 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
             items[:] = keep
     if hasattr(config, "workerinput"):
         # an xdist worker: modules holding slow tests first (stable, a module's tests kept together), so
-        # that the last modules handed out are short and neither worker idles long at the end
+        # that the last modules handed out are short and no worker idles long at the end
         slow_modules = {item.nodeid.split("::")[0] for item in items if item.get_closest_marker("slow") is not None}
         items.sort(key=lambda item: item.nodeid.split("::")[0] not in slow_modules)
 

@@ -13,9 +13,13 @@ import pytest
 
 @pytest.hookimpl(hookwrapper=True, tryfirst=True)
 def pytest_collection_modifyitems(items: list[pytest.Item]):
-    found = [item.nodeid for item in items]
-    markers = {item.nodeid: sorted({m.name for m in item.iter_markers()}) for item in items}
+    found = list(items)
     yield
-    report = {"found": found, "kept": [item.nodeid for item in items], "markers": markers}
+    report = {
+        "found": [item.nodeid for item in found],
+        "kept": [item.nodeid for item in items],
+        # read after every modifyitems hook ran, as pytest's own -m reads them
+        "markers": {item.nodeid: sorted({m.name for m in item.iter_markers()}) for item in found},
+    }
     with open(os.environ["PHASE_REPORT"], "w") as f:
         json.dump(report, f)

@@ -38,7 +38,7 @@ end_process(3)
 def _run(mode: str) -> tuple[subprocess.CompletedProcess, set[str]]:
     """The child's run and its own segments' files still in /dev/shm after it ended.
 
-    Only its own: another test's graph (make test's other worker) makes and deletes segments meanwhile.  The
+    Only its own: another test's graph (make test's other workers) makes and deletes segments meanwhile.  The
     child names the segments it holds (``shm.owned_by``; the shared port files outlive any one process)."""
     from pen_hand.ros.domain import reserve_domain_id
     from pen_hand.ros.shm import files_of

@@ -13,7 +13,7 @@ import pytest
 from pen_common.ros import stall_probe
 from pen_common.ros.stall_probe import StallProbe
 
-# exclusive: any wake-up 0.2 s late is a record, whatever delayed it; a graph of make test's other worker
+# exclusive: any wake-up 0.2 s late is a record, whatever delayed it; a graph of make test's other workers
 # could make one where these tests assert none (tests/conftest.py)
 pytestmark = pytest.mark.exclusive
 

@@ -34,7 +34,7 @@ sys.stdin.readline()
 
 def _start(barrier: StartBarrier, node: str, *args: str, first: str = "compiling") -> subprocess.Popen:
     """The child, once it has said its first word: the limits here are a fraction of a second, and an
-    interpreter's start on a busy machine (make test's other worker beside) can take longer than that."""
+    interpreter's start on a busy machine (make test's other workers beside) can take longer than that."""
     env, fds = barrier.child_side(node)
     proc = subprocess.Popen(
         [sys.executable, "-c", CHILD, first, *args],

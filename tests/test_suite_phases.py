@@ -1,8 +1,8 @@
 """make test's two phases together run exactly the suite (tests/conftest.py): every test once, the
 ``exclusive`` ones in the second phase and no other there.
 
-Two collections of the whole suite, one per phase; in each, the plugin ``tests/phase_report.py``
-records what was found before the phase's selection and what it kept.
+Three collections of the whole suite: a plain one (the reference), then one per phase; in each, the
+plugin ``tests/phase_report.py`` records what was found before any selection and what was kept.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import pytest
 
 REPO = Path(__file__).resolve().parent.parent
 
-pytestmark = pytest.mark.slow  # two collections of the whole suite
+pytestmark = pytest.mark.slow  # three collections of the whole suite
 
 
 def _collected(tmp_path: Path, phase: str) -> dict:
@@ -40,12 +40,13 @@ def _collected(tmp_path: Path, phase: str) -> dict:
 
 
 def test_the_two_phases_partition_the_suite_and_the_second_holds_the_exclusive_tests(tmp_path):
-    skip, only = _collected(tmp_path, "skip"), _collected(tmp_path, "only")
-    everything = skip["found"]
-    assert sorted(only["found"]) == sorted(everything)
+    plain = _collected(tmp_path, "include")
+    everything = plain["kept"]
     assert len(everything) == len(set(everything)) > 700
+    skip, only = _collected(tmp_path, "skip"), _collected(tmp_path, "only")
+    assert sorted(skip["found"]) == sorted(only["found"]) == sorted(everything)
     shared, alone = skip["kept"], only["kept"]
     assert not set(shared) & set(alone)
     assert sorted(shared + alone) == sorted(everything)
-    marked = [nodeid for nodeid, names in skip["markers"].items() if "exclusive" in names]
+    marked = [nodeid for nodeid, names in plain["markers"].items() if "exclusive" in names]
     assert alone and sorted(alone) == sorted(marked)

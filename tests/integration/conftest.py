@@ -192,7 +192,7 @@ FORCIBLE_DOMAINS = range(101, 233)
 
 def forcible_domain() -> int:
     """A ROS_DOMAIN_ID for a test to force on a run (``$PEN_HAND_DOMAIN_ID``): free now (no lock held, no port
-    in use) and outside the range runs pick from, so that a run of make test's other worker, picking its own,
+    in use) and outside the range runs pick from, so that a run of make test's other workers, picking its own,
     cannot take it between this check and the forced run's lock; the start is derived from the pid."""
     from pen_hand.ros.domain import _try_lock, domain_in_use
 

@@ -57,7 +57,7 @@ def test_a_home_where_ros_cannot_log_does_not_stop_the_run(graph_run_factory, bu
 def test_a_forced_domain_another_run_holds_is_refused(graph_run_factory, budget, tmp_path):
     """Two runs forced onto one ROS_DOMAIN_ID would cross-talk: the second is refused, one line, exit 2,
     while the first goes on."""
-    domain = forcible_domain()  # free, and no run of make test's other worker picks it
+    domain = forcible_domain()  # free, and no run of make test's other workers picks it
     forced = {"PEN_HAND_DOMAIN_ID": str(domain)}
     first = graph_run_factory("--duration", LONG, "--out", str(tmp_path / "first"), env=forced)
     first.wait_for(f"ROS_DOMAIN_ID={domain}", timeout=budget.connect())

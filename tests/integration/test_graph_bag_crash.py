@@ -53,7 +53,7 @@ def _repair(out: Path, timeout: float) -> subprocess.CompletedProcess:
     return subprocess.run(cmd, capture_output=True, text=True, cwd=REPO, timeout=timeout)
 
 
-@pytest.mark.exclusive  # the loss window is wall-clock: a graph of the other worker would stretch it unmeasured
+@pytest.mark.exclusive  # the loss window is wall-clock: a graph of another worker would stretch it unmeasured
 def test_a_sigkilled_orchestrator_s_bag_is_repaired_up_to_the_loss_window(graph_run_factory, budget, tmp_path):
     """SIGKILL ``pen-hand run --duration 10`` once about 3 s of simulated time are on file: no node is
     left, ``pen-hand bag repair`` rebuilds index, footer and metadata.yaml, and the repaired bag holds

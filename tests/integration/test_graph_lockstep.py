@@ -174,7 +174,7 @@ def test_a_lost_pen_ends_the_graph_run_where_the_in_process_run_ends(graph_run_f
 def test_two_graphs_at_once_do_not_cross_talk(graph_run_factory, budget, tmp_path, monkeypatch):
     """Two runs side by side (distinct ROS_DOMAIN_IDs, localhost discovery):
     each gets exactly its own messages, and both equal the same in-process run."""
-    # two graphs (three with make test's other worker) on 2 cores stall a healthy stage past the default
+    # two graphs (four with make test's other workers) on 2 cores stall a healthy stage past the default
     # 2.5 s now and then; this test is about cross-talk, so the hang watchdog gets the machine's measured pace
     monkeypatch.setenv("PEN_HAND_HANG_TIMEOUT", f"{max(10.0, 4 * budget.connect()):.1f}")
     runs = [

@@ -15,6 +15,7 @@ import sys
 import time
 
 from pen_common.ros import graph
+from pen_hand.ros.processes import PR_SET_NAME, prctl, realtime_priority_setter, set_pdeathsig
 
 __all__ = ["ChildExit", "become", "name_process"]
 
@@ -22,12 +23,7 @@ __all__ = ["ChildExit", "become", "name_process"]
 def name_process(module: str) -> None:
     """The child's name in ``ps`` and ``top`` (``/proc/PID/comm``): its node's, not the server's ``python``."""
     name = next((n for n, m in graph.MODULE.items() if m == module), module)
-    try:
-        import ctypes
-
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(15, name.encode()[:15], 0, 0, 0)  # PR_SET_NAME
-    except Exception:  # noqa: BLE001 - a name is a convenience
-        pass
+    prctl(PR_SET_NAME, name.encode()[:15])
 
 
 class ChildExit(BaseException):
@@ -54,8 +50,6 @@ def become(request: dict, fds: list[int], ready_w: int, own: list) -> None:
     server, ready = os.getppid(), ready_w
     try:
         signal.set_wakeup_fd(-1)  # first: the server's wake-up socket is closed below, its number reused
-        from pen_hand.ros.processes import realtime_priority_setter, set_pdeathsig
-
         ready = _descriptors(request["targets"], fds, ready_w, own)
         _signals(request["attributes"]["ignored_signals"])
         os.setsid()

@@ -27,11 +27,12 @@ _TICK_S = 1.0 / os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 0.01
 
 @dataclass(frozen=True)
 class ProcStat:
-    """One reading: ``state`` (R running, S sleeping, D disk, T stopped, Z zombie, ...) and
-    ``cpu_s``, user + system CPU seconds of the process so far."""
+    """One reading: ``state`` (R running, S sleeping, D disk, T stopped, Z zombie, ...),
+    ``cpu_s``, user + system CPU seconds of the process so far, and ``ppid``, its parent's pid."""
 
     state: str
     cpu_s: float
+    ppid: int
 
     @property
     def stopped(self) -> bool:
@@ -49,7 +50,7 @@ def read(pid: int) -> ProcStat | None:
     # "pid (comm) state ...": comm may hold spaces and parentheses, so split after the last ")"
     fields = text[text.rfind(")") + 2 :].split()
     try:
-        # fields[0] is field 3 (state); utime and stime are fields 14 and 15
-        return ProcStat(state=fields[0], cpu_s=(int(fields[11]) + int(fields[12])) * _TICK_S)
+        # fields[0] is field 3 (state), fields[1] field 4 (ppid); utime and stime are fields 14 and 15
+        return ProcStat(state=fields[0], cpu_s=(int(fields[11]) + int(fields[12])) * _TICK_S, ppid=int(fields[1]))
     except (IndexError, ValueError):
         return None

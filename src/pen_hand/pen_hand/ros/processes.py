@@ -34,6 +34,9 @@ __all__ = [
     "timing_log_path",
     "STOP_GRACE_S",
     "set_pdeathsig",
+    "prctl",
+    "PR_SET_PDEATHSIG",
+    "PR_SET_NAME",
     "node_command",
     "recorder_command",
     "ros_arg",
@@ -42,6 +45,9 @@ __all__ = [
     "NodeProcesses",
     "StopGrace",
 ]
+
+#: ``prctl`` options (linux/prctl.h)
+PR_SET_PDEATHSIG, PR_SET_NAME = 1, 15
 
 STOP_GRACE_S = 5.0  # SIGINT -> SIGKILL
 #: ... unless the process is still using CPU then (tearing down on a busy machine): checked every
@@ -137,11 +143,17 @@ def set_pdeathsig() -> None:
     through; the death signal fires only when it is killed outright.
     Does nothing where libc's ``prctl`` is not available.
     """
+    prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+
+
+def prctl(option: int, arg: int | bytes) -> None:
+    """libc's ``prctl(option, arg)``; does nothing where it is not available (no ``ctypes``, no
+    glibc): what it sets (a death signal, a name) is a safeguard or a convenience."""
     try:
         import ctypes  # lazy: inside the try: without ctypes or libc this does nothing, as documented
 
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-    except Exception:
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(option, arg, 0, 0, 0)
+    except Exception:  # noqa: BLE001 - see above
         pass
 
 
