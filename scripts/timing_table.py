@@ -7,10 +7,11 @@ controller (at the control rate, hand servo off).  A second table gives the
 grasp loop's gain margin: eq 5.3's K_p,δ scaled up until the grasp is lost, at
 100 Hz and at 1 kHz.  Usage:
 
-    python scripts/timing_table.py [--duration S] [--no-margin] [--rate LABEL ...] [--set key=value ...]
+    python scripts/timing_table.py [--duration S] [--no-margin] [--rate LABEL ...] [--jobs N] [--set key=value ...]
 
 ``--rate "100 Hz"`` computes only that row of each placement (the cheap check of
-tests/test_docs_numbers.py; the whole table takes 25 s on a quiet machine).
+tests/test_docs_numbers.py).  The runs are independent: they run on ``--jobs`` worker processes
+(default every core; pen_lab.core.experiments.timing_rows), the same numbers in the same order.
 
 Prints Markdown tables; last line: JSON {"rates": [...], "margin": [...]}.
 """
@@ -21,33 +22,7 @@ import argparse
 import json
 
 from pen_common.core.params import load_config
-from pen_hand.core.inprocess import run
-
-SERVO_IN_CONTROLLER = {
-    "pen_sim.hand.servo.center_stiffness": 0.0,
-    "pen_sim.hand.servo.center_damping": 0.0,
-    "pen_sim.hand.servo.finger_damping": 0.0,
-    "pen_controller.finger_servo.enabled": True,
-}
-
-
-MARGIN_FACTORS = (1, 2, 3, 4, 5, 6, 8)
-
-
-#: the rows' sensor = control rates, by label (None: the physics step of the configuration)
-RATES = {"physics rate": None, "1 kHz": 1e-3, "100 Hz": 1e-2}
-
-
-def variants(physics_step: float, labels=tuple(RATES)):
-    for servo in ("hand", "controller"):
-        for label, period in RATES.items():
-            if label not in labels:
-                continue
-            period = physics_step if period is None else period
-            over = {"timing.sensor_period": period, "timing.control_period": period}
-            if servo == "controller":
-                over.update(SERVO_IN_CONTROLLER)
-            yield servo, label, period, over
+from pen_lab.core.experiments.timing_rows import RATES, margin_overrides, run_summaries, variants
 
 
 def main() -> int:
@@ -62,7 +37,12 @@ def main() -> int:
         default=None,
         help="only this row of each placement (repeatable)",
     )
+    ap.add_argument(
+        "--jobs", type=int, default=None, help="worker processes (default: every core; 1: this process); same results"
+    )
     args = ap.parse_args()
+    if args.jobs is not None and args.jobs < 1:
+        ap.error(f"--jobs {args.jobs}: allowed: 1 or more")
     base = load_config(overrides=args.set)
     if args.duration is None:
         args.duration = base.get("pen_hand.duration")  # the default oscillation's
@@ -75,39 +55,39 @@ def main() -> int:
     print(
         "| eq 5.1 servo in | sensor = control rate | period [s] | q_max [rad] | θ_max [rad] | grasp | t_lost [s] | rms q̂ err [rad] | wall [s] |"
     )
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
-    for servo, label, period, over in variants(base.get("timing.physics_step"), args.rate or tuple(RATES)):
-        cfg = base.with_overrides(over)
-        s = run(cfg, duration=args.duration).summary()
-        rows.append({"servo": servo, "rate": label, "period": period, **s})
-        kept = "kept" if not (s["pen_lost"] or s["fault"]) else "lost"
-        t_lost = f"{s['t_lost']:.3f}" if s["t_lost"] is not None else "-"
-        print(
-            f"| {servo} | {label} | {period:g} | {s['q_max']:.3f} | {s['theta_max']:.3f} | {kept} | {t_lost} "
-            f"| {s['estimator_rms_q_err']:.2e} | {s['wall_s']:.1f} |",
-            flush=True,
-        )
-    margin = []
-    if not args.no_margin:
-        gain = base.get("grasp.gain")
-        print(f"\nGrasp gain margin: eq 5.3 with K_p,δ = m × {gain:g} N/m, servo in the hand, {args.duration} s\n")
-        print("| m | 100 Hz | 1 kHz |")
-        print("| --- | --- | --- |")
-        for m in MARGIN_FACTORS:
-            cells = []
-            for period in (1e-2, 1e-3):
-                cfg = base.with_overrides(
-                    {
-                        "timing.sensor_period": period,
-                        "timing.control_period": period,
-                        "pen_controller.grasp.gain": m * gain,
-                    }
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |", flush=True)
+    table = list(variants(base.get("timing.physics_step"), args.rate or tuple(RATES)))
+    margin_cells = [] if args.no_margin else list(margin_overrides(base.get("grasp.gain")))
+    configs = [base.with_overrides(over) for *_, over in table] + [
+        base.with_overrides(over) for *_, over in margin_cells
+    ]
+    margin, cells = [], []
+    for i, s in run_summaries(configs, args.duration, jobs=args.jobs):
+        if i < len(table):
+            servo, label, period, _ = table[i]
+            rows.append({"servo": servo, "rate": label, "period": period, **s})
+            kept = "kept" if not (s["pen_lost"] or s["fault"]) else "lost"
+            t_lost = f"{s['t_lost']:.3f}" if s["t_lost"] is not None else "-"
+            print(
+                f"| {servo} | {label} | {period:g} | {s['q_max']:.3f} | {s['theta_max']:.3f} | {kept} | {t_lost} "
+                f"| {s['estimator_rms_q_err']:.2e} | {s['wall_s']:.1f} |",
+                flush=True,
+            )
+            if i == len(table) - 1 and margin_cells:
+                gain = base.get("grasp.gain")
+                print(
+                    f"\nGrasp gain margin: eq 5.3 with K_p,δ = m × {gain:g} N/m, servo in the hand, {args.duration} s\n"
                 )
-                s = run(cfg, duration=args.duration).summary()
-                held = not (s["pen_lost"] or s["fault"])
-                margin.append({"factor": m, "period": period, "kept": held, "t_lost": s["t_lost"], "q_max": s["q_max"]})
-                cells.append("kept" if held else f"lost at {s['t_lost']:.2f} s")
+                print("| m | 100 Hz | 1 kHz |")
+                print("| --- | --- | --- |", flush=True)
+            continue
+        m, period, _ = margin_cells[i - len(table)]
+        held = not (s["pen_lost"] or s["fault"])
+        margin.append({"factor": m, "period": period, "kept": held, "t_lost": s["t_lost"], "q_max": s["q_max"]})
+        cells.append("kept" if held else f"lost at {s['t_lost']:.2f} s")
+        if len(cells) == 2:
             print(f"| {m:g} | {cells[0]} | {cells[1]} |", flush=True)
+            cells = []
     print(json.dumps({"rates": rows, "margin": margin}))
     return 0
 
