@@ -80,8 +80,9 @@ lint: $(STAMP)
 # pytest's exit code 5 ("no tests collected") fails only when neither phase collected a test
 # (PYTEST_ARGS may select tests of one phase only): this suite always has tests.
 # Three workers on this 2-core machine kind: a graph test spends much of its time waiting (DDS
-# discovery, a stopped recorder, real-time runs), which a third worker's CPU work fills; measured in
-# turn, phase 1 took 304-355 s on 3 workers against 358-410 s on 2, and 336 s on 4 (docs/results.md, "Set-up").
+# discovery, a stopped recorder, real-time runs), which a third worker's CPU work fills.  Phase 1
+# alone, in turn: 302 s on 3 workers, 354 s on 2, 336 s on 4; both phases, twice in turn, x0.88 and
+# x0.89 on 3 against 2 (docs/results.md, "Set-up").  TEST_JOBS=N overrides it.
 TEST_JOBS ?= 3
 test: $(STAMP) lint
 	@export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST; \

@@ -11,7 +11,9 @@ grasp loop's gain margin: eq 5.3's K_p,δ scaled up until the grasp is lost, at
 
 ``--rate "100 Hz"`` computes only that row of each placement (the cheap check of
 tests/test_docs_numbers.py).  The runs are independent: they run on ``--jobs`` worker processes
-(default every core; pen_lab.core.experiments.timing_rows), the same numbers in the same order.
+(default every core; or ``--scheduler``/``--workers``, Dask; pen_lab.core.experiments.timing_rows),
+the same numbers in the same order.  A failing run shows once the runs under way have ended;
+``--jobs 1`` runs them in this process, with the exact traceback.
 
 Prints Markdown tables; last line: JSON {"rates": [...], "margin": [...]}.
 """
@@ -22,6 +24,7 @@ import argparse
 import json
 
 from pen_common.core.params import load_config
+from pen_lab.cli import add_backend_arguments, backend_of
 from pen_lab.core.experiments.timing_rows import RATES, margin_overrides, run_summaries, variants
 
 
@@ -37,12 +40,14 @@ def main() -> int:
         default=None,
         help="only this row of each placement (repeatable)",
     )
-    ap.add_argument(
-        "--jobs", type=int, default=None, help="worker processes (default: every core; 1: this process); same results"
+    add_backend_arguments(
+        ap, jobs_help="worker processes (default: every core; 1: this process, a failing run's exact traceback)"
     )
     args = ap.parse_args()
-    if args.jobs is not None and args.jobs < 1:
-        ap.error(f"--jobs {args.jobs}: allowed: 1 or more")
+    try:
+        backend = backend_of(args)
+    except ValueError as exc:  # BackendError: the flag, its value and what is allowed
+        ap.error(str(exc))
     base = load_config(overrides=args.set)
     if args.duration is None:
         args.duration = base.get("pen_hand.duration")  # the default oscillation's
@@ -55,6 +60,7 @@ def main() -> int:
     print(
         "| eq 5.1 servo in | sensor = control rate | period [s] | q_max [rad] | θ_max [rad] | grasp | t_lost [s] | rms q̂ err [rad] | wall [s] |"
     )
+    # flushed before the workers are forked: each would write its copy of what is buffered when it exits
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |", flush=True)
     table = list(variants(base.get("timing.physics_step"), args.rate or tuple(RATES)))
     margin_cells = [] if args.no_margin else list(margin_overrides(base.get("grasp.gain")))
@@ -62,7 +68,7 @@ def main() -> int:
         base.with_overrides(over) for *_, over in margin_cells
     ]
     margin, cells = [], []
-    for i, s in run_summaries(configs, args.duration, jobs=args.jobs):
+    for i, s in run_summaries(configs, args.duration, jobs=backend):
         if i < len(table):
             servo, label, period, _ = table[i]
             rows.append({"servo": servo, "rate": label, "period": period, **s})
@@ -73,14 +79,12 @@ def main() -> int:
                 f"| {s['estimator_rms_q_err']:.2e} | {s['wall_s']:.1f} |",
                 flush=True,
             )
-            if i == len(table) - 1 and margin_cells:
-                gain = base.get("grasp.gain")
-                print(
-                    f"\nGrasp gain margin: eq 5.3 with K_p,δ = m × {gain:g} N/m, servo in the hand, {args.duration} s\n"
-                )
-                print("| m | 100 Hz | 1 kHz |")
-                print("| --- | --- | --- |", flush=True)
             continue
+        if i == len(table):  # the margin's first cell: its table's heading
+            gain = base.get("grasp.gain")
+            print(f"\nGrasp gain margin: eq 5.3 with K_p,δ = m × {gain:g} N/m, servo in the hand, {args.duration} s\n")
+            print("| m | 100 Hz | 1 kHz |")
+            print("| --- | --- | --- |", flush=True)
         m, period, _ = margin_cells[i - len(table)]
         held = not (s["pen_lost"] or s["fault"])
         margin.append({"factor": m, "period": period, "kept": held, "t_lost": s["t_lost"], "q_max": s["q_max"]})

@@ -147,7 +147,8 @@ def run_rule_within_the_target(tmp: Path) -> str:
 
 
 def run_timing_100hz(tmp: Path) -> str:
-    return _script(["scripts/timing_table.py", "--no-margin", "--rate", "100 Hz"])
+    # --jobs 1: the same rows; two runs of 0.1 s gain nothing from worker processes
+    return _script(["scripts/timing_table.py", "--no-margin", "--rate", "100 Hz", "--jobs", "1"])
 
 
 def run_timing_table(tmp: Path) -> str:

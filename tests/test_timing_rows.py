@@ -4,6 +4,7 @@ same runs as in this process, given back in the order asked for."""
 from __future__ import annotations
 
 from pen_common.core.params import load_config
+from pen_lab.core.executor import executor
 from pen_lab.core.experiments.timing_rows import MARGIN_FACTORS, RATES, margin_overrides, run_summaries, variants
 
 
@@ -20,12 +21,23 @@ def test_the_rows_cover_both_servo_placements_at_every_rate_and_the_margin_every
     assert all(over["pen_controller.grasp.gain"] == 2.0 * m for m, _, over in cells)
 
 
-def test_runs_on_two_workers_are_the_runs_of_this_process_in_the_order_asked():
+def test_runs_on_two_workers_are_the_runs_of_this_process_in_the_order_asked(monkeypatch):
+    from pen_lab.core.experiments import timing_rows
+
+    made = []
+
+    def spy(*args, **kwargs):
+        ex = executor(*args, **kwargs)
+        made.append(type(ex).__name__)
+        return ex
+
+    monkeypatch.setattr(timing_rows, "executor", spy)
     base = load_config()
     # a held grasp, a lost one (the controller's servo at 100 Hz loses the pen at once) and a short 1 kHz run
     configs = [base.with_overrides(over) for *_, over in variants(base.get("timing.physics_step"), ("1 kHz", "100 Hz"))]
     here = list(run_summaries(configs, 0.3, jobs=1))
     there = list(run_summaries(configs, 0.3, jobs=2))
+    assert made == ["SerialExecutor", "ProcessExecutor"]  # jobs=2 ran on worker processes
     assert [i for i, _ in here] == [i for i, _ in there] == list(range(len(configs)))
     for (_, a), (_, b) in zip(here, there, strict=True):
         a, b = dict(a), dict(b)

@@ -31,7 +31,7 @@ MARGIN_FACTORS = (1, 2, 3, 4, 5, 6, 8)
 RATES = {"physics rate": None, "1 kHz": 1e-3, "100 Hz": 1e-2}
 
 
-def variants(physics_step: float, labels=tuple(RATES)) -> Iterator[tuple[str, str, float, dict]]:
+def variants(physics_step: float, labels: tuple[str, ...] = tuple(RATES)) -> Iterator[tuple[str, str, float, dict]]:
     """(servo placement, rate label, period [s], overrides) of each row of the rates table."""
     for servo in ("hand", "controller"):
         for label, period in RATES.items():
@@ -66,12 +66,31 @@ def _summary(cfg: Config, duration: float) -> dict:
 def run_summaries(
     configs: list[Config], duration: float, jobs: int | Backend | None = None
 ) -> Iterator[tuple[int, dict]]:
-    """``(i, summary)`` of the in-process run of each configuration for ``duration`` s, in the
-    order of ``configs`` (each yielded as soon as it and those before it are done).
+    """The in-process run of each configuration, in the order of ``configs``.
 
-    ``jobs``: local worker processes (default: every core, at most one per run), 1 in this
-    process, or a :class:`~pen_lab.core.executor.Backend`.  A run's ``wall_s`` is its own loop's,
-    in whichever process ran it."""
+    Parameters
+    ----------
+    configs : list of Config
+        One validated configuration per run.
+    duration : float
+        Simulated seconds of each run [s] (a lost pen ends a run sooner).
+    jobs : int or Backend, optional
+        Local worker processes (default: every core, at most one per run), 1 in this process, or a
+        :class:`~pen_lab.core.executor.Backend` (a Dask cluster).
+
+    Yields
+    ------
+    tuple of (int, dict)
+        ``(i, summary)``: :meth:`pen_hand.core.trajectory.Trajectory.summary` of ``configs[i]``'s
+        run, each as soon as it and every run before it are done.  The same numbers whatever
+        ``jobs``, but ``wall_s`` and ``realtime_factor`` (the run's own loop, where it ran).
+
+    Raises
+    ------
+    Exception
+        A run's own, once the runs under way have ended; the runs not started are cancelled
+        (and so they are when the consumer stops early).
+    """
     done: dict[int, dict] = {}
     following = 0
     with executor(jobs, tasks=len(configs)) as ex:
