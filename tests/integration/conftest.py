@@ -163,12 +163,11 @@ def assert_cut_run_is_the_in_process_run(out: Path, groups=("truth", "perception
 
 
 def alive(pid: int) -> bool:
-    """True while ``pid`` exists and is not a zombie."""
-    try:
-        with open(f"/proc/{pid}/stat") as fh:
-            return fh.read().split(")")[-1].split()[0] != "Z"
-    except FileNotFoundError:
-        return False
+    """True while ``pid`` exists and is not a zombie (``/proc/PID/stat``, as the orchestrator reads it)."""
+    from pen_hand.ros import proc_stat
+
+    stat = proc_stat.read(pid)
+    return stat is not None and stat.state != "Z"
 
 
 def assert_all_end(pids: dict[str, int], within_s: float) -> None:
