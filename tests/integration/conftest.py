@@ -313,7 +313,11 @@ def lockstep(tmp_path_factory):
     for kind in ("study", "predictive"):
         inprocess.run(load_config(overrides={"pen_controller.kind": kind}), duration=0.05, record_rate_hz=None)
     out = tmp_path_factory.mktemp("graph") / "run"
-    run = GraphRun("--duration", str(LOCKSTEP_DURATION), "--out", str(out))
+    # fresh node processes, not the node server's (tests/conftest.py): the session's waits (budget) are
+    # derived from this run's start-up, and a test whose nodes start fresh must not be held to a served one's
+    from pen_hand.ros.served_process import NODE_SERVER_ENV
+
+    run = GraphRun("--duration", str(LOCKSTEP_DURATION), "--out", str(out), env={NODE_SERVER_ENV: ""})
     try:
         code = run.wait(timeout=FIRST_RUN_TIMEOUT_S)
         t_exit = time.monotonic()

@@ -17,8 +17,14 @@ pytestmark = [pytest.mark.integration, pytest.mark.slow]
 LONG = "60"  # s of sim time: the run is still on when the fault is injected
 
 
-def test_a_stopped_node_dies_with_a_killed_orchestrator(graph_run_factory, budget, tmp_path):
-    run = graph_run_factory("--duration", LONG, "--out", str(tmp_path / "stopped"))
+@pytest.mark.parametrize("nodes", ["fresh", "served"])
+def test_a_stopped_node_dies_with_a_killed_orchestrator(graph_run_factory, budget, tmp_path, nodes):
+    """Fresh nodes end by their death signal (PR_SET_PDEATHSIG); forked ones when the node server sees
+    the orchestrator's connection close.  With no server in this session both runs are fresh."""
+    from pen_hand.ros.served_process import NODE_SERVER_ENV
+
+    env = {NODE_SERVER_ENV: ""} if nodes == "fresh" else {}
+    run = graph_run_factory("--duration", LONG, "--out", str(tmp_path / "stopped"), env=env)
     run.wait_for("graph connected", timeout=budget.connect())
     time.sleep(0.5)
     pids = run.pids()

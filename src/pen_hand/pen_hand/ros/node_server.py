@@ -34,7 +34,6 @@ import selectors
 import signal
 import socket
 import stat
-import struct
 import sys
 import time
 from collections.abc import Callable
@@ -42,14 +41,16 @@ from pathlib import Path
 
 from pen_common.ros import graph
 from pen_hand.core.threads import SINGLE_THREADED, single_threaded
+from pen_hand.ros.domain import RMW_ENV
 from pen_hand.ros.node_server_child import ChildExit, become
 from pen_hand.ros.processes import STOP_GRACE_S
+from pen_hand.ros.served_process import peer_uid
 
 __all__ = ["FIXED_AT_IMPORT", "FIXED_PREFIXES", "MAX_REQUEST", "MAX_FDS", "refusal", "serve", "main"]
 
 #: environment variables read once, when the server imported the nodes: a request must agree on them
 #: (these names, and every name that starts with one of :data:`FIXED_PREFIXES`)
-FIXED_AT_IMPORT = ("LD_PRELOAD", "LD_LIBRARY_PATH", "RMW_IMPLEMENTATION", *SINGLE_THREADED)
+FIXED_AT_IMPORT = ("LD_PRELOAD", "LD_LIBRARY_PATH", RMW_ENV, *SINGLE_THREADED)
 FIXED_PREFIXES = ("NUMBA_", "PYTHON")
 #: ... except these, which the child honours itself (its streams written through; no bytecode written)
 HONOURED = ("PYTHONUNBUFFERED", "PYTHONDONTWRITEBYTECODE")
@@ -72,12 +73,47 @@ def _fixed(env: dict[str, str]) -> dict[str, object]:
     }
 
 
+def _whole(value: object) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _attributes_refusal(attributes: dict) -> str | None:
+    """Why the process attributes of a request are malformed (None: well formed): each is what
+    :func:`pen_hand.ros.served_process.process_attributes` sends, checked before the fork."""
+    import resource
+
+    rlimits = attributes["rlimits"]
+    if not (
+        isinstance(rlimits, dict)
+        and all(
+            isinstance(name, str)
+            and name.startswith("RLIMIT_")
+            and hasattr(resource, name)
+            and isinstance(pair, list)
+            and len(pair) == 2
+            and all(_whole(v) for v in pair)
+            for name, pair in rlimits.items()
+        )
+    ):
+        return "rlimits must map RLIMIT_ names of this system to [soft, hard] integers"
+    if not (_whole(attributes["umask"]) and 0 <= attributes["umask"] <= 0o777 and _whole(attributes["nice"])):
+        return "umask (0-0o777) and nice must be integers"
+    for key in ("affinity", "ignored_signals", "blocked_signals"):
+        values = attributes[key]
+        if not (isinstance(values, list) and all(_whole(v) and v >= 0 for v in values)):
+            return f"{key} must list non-negative integers"
+    valid = {int(s) for s in signal.valid_signals()}
+    if not set(attributes["ignored_signals"]) | set(attributes["blocked_signals"]) <= valid:
+        return "ignored_signals and blocked_signals must be signals of this system"
+    return None
+
+
 def refusal(request: object) -> str | None:
     """Why ``request`` cannot be served (None: it can): its shape, its module, its environment."""
     if not isinstance(request, dict):
         return "a request is a JSON object"
     module, argv, env = request.get("module"), request.get("argv"), request.get("env")
-    if module not in SERVED_MODULES:
+    if not isinstance(module, str) or module not in SERVED_MODULES:
         return f"module {module!r} is not a node of the graph (served: {', '.join(sorted(SERVED_MODULES))})"
     if not (isinstance(argv, list) and all(isinstance(a, str) for a in argv)):
         return "argv must be a list of strings"
@@ -90,9 +126,13 @@ def refusal(request: object) -> str | None:
         return "targets must list descriptor numbers"
     attributes = request.get("attributes")
     if not (
-        isinstance(attributes, dict) and set(attributes) >= {"rlimits", "umask", "nice", "affinity", "ignored_signals"}
+        isinstance(attributes, dict)
+        and set(attributes) >= {"rlimits", "umask", "nice", "affinity", "ignored_signals", "blocked_signals"}
     ):
-        return "attributes (rlimits, umask, nice, affinity, ignored_signals) are required"
+        return "attributes (rlimits, umask, nice, affinity, ignored_signals, blocked_signals) are required"
+    why = _attributes_refusal(attributes)
+    if why is not None:
+        return why
     executable, prefix = request.get("executable"), request.get("prefix")
     if not (isinstance(executable, str) and os.path.realpath(executable) == os.path.realpath(sys.executable)):
         return f"the server runs {sys.executable}, the request wants {executable}"
@@ -196,7 +236,7 @@ class _Server:
 
     def _accept(self) -> None:
         conn, _ = self.listener.accept()
-        uid = struct.unpack("3i", conn.getsockopt(socket.SOL_SOCKET, socket.SO_PEERCRED, 12))[1]
+        uid = peer_uid(conn)
         if uid != os.getuid():
             self.say(f"node_server: refused a connection of uid {uid}")
             conn.close()

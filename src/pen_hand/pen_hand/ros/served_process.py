@@ -33,6 +33,7 @@ __all__ = [
     "RunningServer",
     "ServedProcess",
     "check_server",
+    "peer_uid",
     "servable",
     "start",
     "start_server",
@@ -86,6 +87,8 @@ class ServedProcess:
             code = json.loads(data)["returncode"] if data else None
         except (ValueError, KeyError, TypeError):
             code = None
+        if not (code is None or (isinstance(code, int) and not isinstance(code, bool))):
+            code = None  # not an exit status: taken as the connection's loss
         self._conn.close()  # the server reaps the child now
         self._conn = None
         if code is None:
@@ -151,11 +154,16 @@ def _ignored(signum: int) -> bool:
         return False
 
 
-def _check_peer(conn: socket.socket, socket_path: str) -> None:
-    """Refuse a server of another user: it would get this process's environment and descriptors."""
+def peer_uid(conn: socket.socket) -> int:
+    """The user id of the process at the other end of a Unix socket (``SO_PEERCRED``: pid, uid, gid)."""
     import struct
 
-    uid = struct.unpack("3i", conn.getsockopt(socket.SOL_SOCKET, socket.SO_PEERCRED, 12))[1]
+    return struct.unpack("3i", conn.getsockopt(socket.SOL_SOCKET, socket.SO_PEERCRED, 12))[1]
+
+
+def _check_peer(conn: socket.socket, socket_path: str) -> None:
+    """Refuse a server of another user: it would get this process's environment and descriptors."""
+    uid = peer_uid(conn)
     if uid != os.getuid():
         raise Refused(f"the server at {socket_path} runs as uid {uid}, not this user's {os.getuid()}")
 
@@ -231,7 +239,10 @@ def start(
             answer = json.loads(data) if data else {"refused": "the server closed the connection (stopping?)"}
             if "refused" in answer:
                 raise Refused(str(answer["refused"]))
-            pid = int(answer["pid"])
+            pid = answer["pid"]
+            if not (isinstance(pid, int) and not isinstance(pid, bool) and pid > 1):
+                # 0 or -1 would make a later killpg/kill signal this process's group or every process
+                raise ValueError(f"the server answered pid {pid!r}, not a child's")
         except (OSError, ValueError, KeyError, TypeError) as exc:  # a server that stops or breaks: start fresh
             raise Refused(f"the node server at {socket_path} failed: {type(exc).__name__}: {exc}") from None
     except BaseException:
