@@ -166,8 +166,7 @@ def alive(pid: int) -> bool:
     """True while ``pid`` exists and is not a zombie (``/proc/PID/stat``, as the orchestrator reads it)."""
     from pen_hand.ros import proc_stat
 
-    stat = proc_stat.read(pid)
-    return stat is not None and stat.state != "Z"
+    return proc_stat.alive(pid)
 
 
 def assert_all_end(pids: dict[str, int], within_s: float) -> None:

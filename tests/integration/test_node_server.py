@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 from pen_common.core.environment import BARRIER_ENV
-from pen_common.core.params import DEFAULT_CONFIG
+from pen_common.core.params import DEFAULT_CONFIG, load_config
 from pen_common.ros import graph
 from pen_hand.core.threads import SINGLE_THREADED
 from pen_hand.ros import proc_stat, served_process
@@ -51,14 +51,9 @@ def _env(**extra: str) -> dict[str, str]:
     return {**SINGLE_THREADED, **env, **extra}
 
 
-def _gone(pid: int) -> bool:
-    stat = proc_stat.read(pid)
-    return stat is None or stat.state == "Z"
-
-
 def _wait_gone(pid: int) -> bool:
     deadline = time.monotonic() + GONE_WITHIN_S
-    while not _gone(pid):
+    while proc_stat.alive(pid):
         if time.monotonic() > deadline:
             return False
         time.sleep(0.05)
@@ -216,7 +211,7 @@ def test_a_served_node_dies_with_the_process_that_asked_for_it(server, tmp_path)
     said = _read_until(asker.stdout.fileno(), b"\n", 120)
     assert said.strip().isdigit(), said
     pid = int(said)
-    assert not _gone(pid)
+    assert proc_stat.alive(pid)
     # what a fresh child would have inherited from its parent: the asker's limits and umask
     assert re.search(r"Max file size\s+123456789\s", Path(f"/proc/{pid}/limits").read_text())
     assert "Umask:\t0027" in Path(f"/proc/{pid}/status").read_text()
@@ -244,11 +239,11 @@ def test_served_nodes_die_with_the_server(tmp_path):
 
 def test_the_same_lockstep_run_served_and_fresh_is_the_same_trajectory(server, tmp_path):
     """The run the suite's graph tests make through the server is the run a user's fresh processes make."""
-    runs = {}
+    runs, run_s = {}, 1.0
     for how, env in (("served", _env(**{NODE_SERVER_ENV: server})), ("fresh", _env())):
         out = tmp_path / how
         done = subprocess.run(
-            [sys.executable, "-m", "pen_hand", "run", "--duration", "1", "--out", str(out)],
+            [sys.executable, "-m", "pen_hand", "run", "--duration", str(run_s), "--out", str(out)],
             env=env,
             capture_output=True,
             text=True,
@@ -267,4 +262,4 @@ def test_the_same_lockstep_run_served_and_fresh_is_the_same_trajectory(server, t
         if k != "meta_json" and not np.array_equal(served[k], fresh[k], equal_nan=fresh[k].dtype.kind == "f")
     ]
     assert not differ, differ
-    assert len(fresh["t"]) == 100
+    assert len(fresh["t"]) == round(run_s / load_config().get("timing.sensor_period"))  # every sample of the run

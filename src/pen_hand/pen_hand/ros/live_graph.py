@@ -30,7 +30,6 @@ the clock of one run; one class with one method per phase reads in the order the
 from __future__ import annotations
 
 import enum
-import os
 import signal
 import sys
 import time
@@ -52,6 +51,7 @@ from pen_hand.ros.processes import (
     node_command,
     recorder_command,
     scheduling_policy,
+    signal_group,
 )
 from pen_hand.ros.recorder_link import RecorderLink
 from pen_hand.ros.run_failure import RunFailure, recording_stopped
@@ -343,10 +343,7 @@ class Graph:
             self.recorder_process.kill(graph.RECORDER, "stopped answering")
         elif link is not None and proc is not None:
             if proc.poll() is None:
-                try:
-                    os.killpg(proc.pid, signal.SIGINT)
-                except ProcessLookupError:
-                    pass
+                signal_group(proc.pid, signal.SIGINT)
             grace = StopGrace(proc.pid, STOP_GRACE_S, time.monotonic())  # as the nodes': longer while it is busy
             while proc.poll() is None:
                 now = time.monotonic()

@@ -43,7 +43,7 @@ from pen_common.ros import graph
 from pen_hand.core.threads import SINGLE_THREADED, single_threaded
 from pen_hand.ros.domain import RMW_ENV
 from pen_hand.ros.node_server_child import ChildExit, become
-from pen_hand.ros.processes import STOP_GRACE_S
+from pen_hand.ros.processes import STOP_GRACE_S, StopGrace, signal_group
 from pen_hand.ros.served_process import peer_uid
 
 __all__ = ["FIXED_AT_IMPORT", "FIXED_PREFIXES", "MAX_REQUEST", "MAX_FDS", "refusal", "serve", "main"]
@@ -58,6 +58,9 @@ HONOURED = ("PYTHONUNBUFFERED", "PYTHONDONTWRITEBYTECODE")
 MAX_REQUEST, MAX_FDS = 1 << 20, 16
 #: how long a child may take from the fork to "set up" [s]
 SETUP_TIMEOUT_S = 10.0
+#: how long a client may take to send its request once connected [s]: a stalled one holds up the others
+#: (the server is single-threaded), so it is cut off, never waited for
+REQUEST_TIMEOUT_S = 5.0
 SERVED_MODULES = frozenset(graph.MODULE.values())
 
 
@@ -163,7 +166,7 @@ class _Server:
         self.ended: set[int] = set()  # children ended, their status sent, not yet reaped
         self.pid = os.getpid()
         self.stopping = self.stop_requested = False
-        self.kill_at = float("inf")
+        self.graces: dict[int, StopGrace] = {}  # once stopping: each child's SIGINT -> SIGKILL
         self.served = self.refused = 0
 
     def bind(self) -> None:
@@ -200,9 +203,7 @@ class _Server:
         while not self.stopping or self.children:
             if self.stop_requested and not self.stopping:
                 self._stop()
-            if time.monotonic() > self.kill_at:
-                for pid in self.children:
-                    _killpg(pid, signal.SIGKILL)
+            self._kill_past_grace(time.monotonic())
             for key, _ in self.selector.select(timeout=1.0):
                 if key.fileobj is self.listener:
                     self._accept_safely()
@@ -219,11 +220,22 @@ class _Server:
 
     def _stop(self) -> None:
         """No new requests; the children still running are stopped as a run would stop them."""
-        self.stopping, self.kill_at = True, time.monotonic() + STOP_GRACE_S  # the orchestrator's grace
+        self.stopping = True
         self.selector.unregister(self.listener)
         self.listener.close()  # a client that asks now is refused at once (and starts its node fresh)
+        now = time.monotonic()
         for pid in self.children:
-            _killpg(pid, signal.SIGINT)
+            signal_group(pid, signal.SIGINT)
+            self.graces[pid] = StopGrace(pid, STOP_GRACE_S, now)  # the orchestrator's rule
+
+    def _kill_past_grace(self, now: float) -> None:
+        """SIGKILL each child still running past its stop grace (longer while it uses CPU: StopGrace)."""
+        for pid, grace in list(self.graces.items()):
+            if pid not in self.children:
+                del self.graces[pid]
+            elif now >= grace.deadline and grace.kill_reason(now) is not None:
+                signal_group(pid, signal.SIGKILL)
+                del self.graces[pid]
 
     def _accept_safely(self) -> None:
         """One request; what goes wrong with it is said and ends that request, not the server."""
@@ -241,7 +253,7 @@ class _Server:
             self.say(f"node_server: refused a connection of uid {uid}")
             conn.close()
             return
-        conn.settimeout(5.0)
+        conn.settimeout(REQUEST_TIMEOUT_S)
         try:
             data, fds, flags, _ = socket.recv_fds(conn, MAX_REQUEST, MAX_FDS)
         except OSError as exc:
@@ -300,7 +312,7 @@ class _Server:
         finally:
             os.close(ready_r)
         if said != b"ok":
-            _killpg(pid, signal.SIGKILL)
+            signal_group(pid, signal.SIGKILL)
             self.children[pid] = None  # reaped once it has ended
             return pid, f"the child's set-up failed: {said.decode(errors='replace') or 'it died or hung'}"
         return pid, None
@@ -315,7 +327,7 @@ class _Server:
         if pid in self.ended:
             self._reaped(pid)
         else:
-            _killpg(pid, signal.SIGKILL)
+            signal_group(pid, signal.SIGKILL)
             self.children[pid] = None  # nobody to tell: reaped once it has ended
 
     def _drop(self, conn: socket.socket) -> int:
@@ -372,16 +384,6 @@ def _parse(data: bytes, flags: int, fds: list[int]) -> tuple[dict | None, str]:
     if why is None and len(fds) != len(request["targets"]):
         why = f"{len(fds)} descriptors passed for {len(request['targets'])} targets"
     return (None, why) if why is not None else (request, "")
-
-
-def _killpg(pid: int, sig: int) -> None:
-    try:
-        os.killpg(pid, sig)
-    except OSError:
-        try:
-            os.kill(pid, sig)
-        except OSError:
-            pass
 
 
 def warm(say: Callable[[str], None]) -> float:

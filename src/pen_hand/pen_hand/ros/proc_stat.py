@@ -11,7 +11,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 
-__all__ = ["ProcStat", "read", "STOPPED_STATES", "BUSY_CPU_FRACTION", "STOPPED_FOR_S"]
+__all__ = ["ProcStat", "read", "alive", "STOPPED_STATES", "BUSY_CPU_FRACTION", "STOPPED_FOR_S"]
 
 #: ``T`` stopped by a signal, ``t`` stopped by a tracer
 STOPPED_STATES = ("T", "t")
@@ -54,3 +54,9 @@ def read(pid: int) -> ProcStat | None:
         return ProcStat(state=fields[0], cpu_s=(int(fields[11]) + int(fields[12])) * _TICK_S, ppid=int(fields[1]))
     except (IndexError, ValueError):
         return None
+
+
+def alive(pid: int) -> bool:
+    """Whether ``pid`` exists and has not ended (a zombie, ended but not yet reaped, has)."""
+    stat = read(pid)
+    return stat is not None and stat.state != "Z"

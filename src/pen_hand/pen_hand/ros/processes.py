@@ -44,6 +44,7 @@ __all__ = [
     "log_tail",
     "NodeProcesses",
     "StopGrace",
+    "signal_group",
 ]
 
 #: ``prctl`` options (linux/prctl.h)
@@ -54,6 +55,18 @@ STOP_GRACE_S = 5.0  # SIGINT -> SIGKILL
 #: STOP_BUSY_CHECK_S, killed at STOP_BUSY_FACTOR x the grace at the latest
 STOP_BUSY_FACTOR = 3.0
 STOP_BUSY_CHECK_S = 1.0
+
+
+def signal_group(pid: int, sig: int) -> None:
+    """Send ``sig`` to the process group ``pid`` leads (every node is started as its group's leader, so
+    that its children get it too), or to the process alone once it leads none; nothing if it is gone."""
+    try:
+        os.killpg(pid, sig)
+    except ProcessLookupError:
+        try:
+            os.kill(pid, sig)
+        except ProcessLookupError:
+            pass
 
 
 def _cpu_s(pid: int) -> float:
@@ -426,13 +439,7 @@ class NodeProcesses:
         if p.poll() is not None:  # it ended by itself meanwhile: not killed
             return
         dump = stacks.dump_stacks(p.pid, self.log_path(node))
-        try:
-            os.killpg(p.pid, signal.SIGKILL)
-        except ProcessLookupError:  # not its own group leader any more: the process itself
-            try:
-                p.kill()
-            except ProcessLookupError:
-                pass
+        signal_group(p.pid, signal.SIGKILL)
         p.wait()
         frames = stacks.innermost_frames(dump)
         self.killed[node] = {"why": why, "stacks": dump}
@@ -465,10 +472,7 @@ class NodeProcesses:
                 if node == hung:
                     self._kill(node, p, "stopped answering")
                     continue
-                try:
-                    os.killpg(p.pid, signal.SIGINT)
-                except ProcessLookupError:
-                    pass
+                signal_group(p.pid, signal.SIGINT)
         t0 = time.monotonic()
         graces = {node: StopGrace(p.pid, grace, t0) for node, p in self.procs.items()}
         for node, p in self.procs.items():

@@ -72,7 +72,7 @@ class ServedProcess:
         if self.returncode is not None:
             return self.returncode
         if self._conn is None:  # the server is gone: its death signal (SIGKILL) ends the node
-            if _alive(self.pid):
+            if proc_stat.alive(self.pid):
                 time.sleep(0.05 if timeout is None else min(timeout, 0.05))
                 return None
             self.returncode = -signal.SIGKILL  # assumed: the status went with the server
@@ -121,11 +121,6 @@ class ServedProcess:
 
     def kill(self) -> None:
         self.send_signal(signal.SIGKILL)
-
-
-def _alive(pid: int) -> bool:
-    stat = proc_stat.read(pid)
-    return stat is not None and stat.state != "Z"
 
 
 def process_attributes() -> dict:
