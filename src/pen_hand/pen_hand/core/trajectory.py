@@ -50,13 +50,15 @@ GROUPS = ("truth", "perception", "estimate", "command", "reference", "fine")
 
 
 def columns(rows: list, names: list[str]) -> dict[str, np.ndarray]:
-    """Rows of Python scalars -> one typed array per column (bool, int64 or float64, by the first row's value)."""
+    """Rows of equal length holding numbers (or None) -> one typed array per column (bool, int64 or float64,
+    by the first row's value), as np.asarray makes each column (None -> nan, an int in a float column, a
+    float in an int column truncated, an int beyond int64 an OverflowError)."""
     if not rows:
         return {n: np.zeros(0) for n in names}
     kinds = [bool if isinstance(v, bool) else (np.int64 if isinstance(v, int) else np.float64) for v in rows[0]]
-    # the float columns from one 2-D conversion, the others read straight from the rows: the values (None -> nan
-    # included) and errors of np.asarray on each column, in a third of the time (a 5 s run at the physics rate,
-    # 250 000 samples, built for 5.7 s when the rows were transposed first)
+    # the float columns from one 2-D conversion, the others read straight from the rows (never through a
+    # float: an int beyond 2**53 stays exact): less than half the time of transposing the rows first (a 5 s
+    # run at the physics rate, 250 000 samples, built for 5.7 s, now 2.2-2.4 s)
     table = np.array(rows, dtype=np.float64)
     out = {}
     for j, (name, kind) in enumerate(zip(names, kinds)):

@@ -225,8 +225,16 @@ class _Server:
         self.listener.close()  # a client that asks now is refused at once (and starts its node fresh)
         now = time.monotonic()
         for pid in self.children:
-            signal_group(pid, signal.SIGINT)
+            self._signal(pid, signal.SIGINT)
             self.graces[pid] = StopGrace(pid, STOP_GRACE_S, now)  # the orchestrator's rule
+
+    def _signal(self, pid: int, sig: int) -> None:
+        """``sig`` to a child's group (processes.signal_group); what the kernel refuses is said, never raised:
+        the server, and every child it serves, must outlive one child that cannot be signalled."""
+        try:
+            signal_group(pid, sig)
+        except OSError as exc:
+            self.say(f"node_server: could not send {signal.Signals(sig).name} to {pid}: {exc}")
 
     def _kill_past_grace(self, now: float) -> None:
         """SIGKILL each child still running past its stop grace (longer while it uses CPU: StopGrace)."""
@@ -234,7 +242,7 @@ class _Server:
             if pid not in self.children:
                 del self.graces[pid]
             elif now >= grace.deadline and grace.kill_reason(now) is not None:
-                signal_group(pid, signal.SIGKILL)
+                self._signal(pid, signal.SIGKILL)
                 del self.graces[pid]
 
     def _accept_safely(self) -> None:
@@ -312,7 +320,7 @@ class _Server:
         finally:
             os.close(ready_r)
         if said != b"ok":
-            signal_group(pid, signal.SIGKILL)
+            self._signal(pid, signal.SIGKILL)
             self.children[pid] = None  # reaped once it has ended
             return pid, f"the child's set-up failed: {said.decode(errors='replace') or 'it died or hung'}"
         return pid, None
@@ -327,7 +335,7 @@ class _Server:
         if pid in self.ended:
             self._reaped(pid)
         else:
-            signal_group(pid, signal.SIGKILL)
+            self._signal(pid, signal.SIGKILL)
             self.children[pid] = None  # nobody to tell: reaped once it has ended
 
     def _drop(self, conn: socket.socket) -> int:
