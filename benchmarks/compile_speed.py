@@ -19,6 +19,7 @@ load_average_1min.  Exit code 1 when not ok.
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import re
@@ -83,7 +84,9 @@ def _child(code: str, env: dict[str, str]) -> tuple[str, float]:
     return proc.stdout, cpu
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
+    # no options: the parser answers --help (before, --help ran the whole cold compile) and refuses the unknown
+    argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter).parse_args(argv)
     with tempfile.TemporaryDirectory(prefix="numba-cache-") as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
         out, cpu_s = _child(SET_UP, env)
