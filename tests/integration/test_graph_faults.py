@@ -88,7 +88,12 @@ def test_a_killed_node_stops_the_graph_and_is_named(graph_run_factory, budget, t
     assert owned, "the node held no Fast DDS shared-memory lock"
     # all gone, but for a port number another live participant (another run) has taken meanwhile
     left = [base for base in owned if _shm_left(base) and not _shm_held(base)]
-    assert left == [] and s["network"]["shm_files_removed"] > 0, (left, s["network"])
+    assert left == [], (left, s["network"])
+    # removed by the orchestrator; beside make test's other workers, a participant of another run that starts
+    # meanwhile may clean the dead node's files first (Fast DDS takes over a dead process's ports), leaving
+    # the orchestrator none to remove: so that part is asserted when no other run can be there
+    if "PYTEST_XDIST_WORKER" not in os.environ:
+        assert s["network"]["shm_files_removed"] > 0, s["network"]
 
 
 @pytest.mark.slow
