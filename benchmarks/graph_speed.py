@@ -88,8 +88,6 @@ def budget(summary: dict, t_launch: float, t_exit: float) -> dict[str, float]:
 
 #: seconds between two readings of the run's processes' CPU time (the kernel counts in 10 ms ticks)
 CPU_POLL_S = 0.02
-#: a process's name in ``cpu_s_per_sim_s``, from the module its command line runs (``-m MODULE``)
-PROCESS_OF_MODULE = {module: node for node, module in graph.MODULE.items()}
 
 
 def _ppid(pid: int) -> int | None:
@@ -119,7 +117,7 @@ def child_processes(parent: int, server: int | None = None) -> dict[int, str]:
         except (OSError, ValueError, IndexError):
             continue
         if "-m" in argv and argv.index("-m") + 1 < len(argv):
-            node = PROCESS_OF_MODULE.get(argv[argv.index("-m") + 1])
+            node = graph.NODE_OF_MODULE.get(argv[argv.index("-m") + 1])  # its name in cpu_s_per_sim_s
             if node is not None:
                 out[int(entry)] = node
     return out

@@ -49,6 +49,8 @@ MODULE = {
     CONTROLLER: "pen_controller_node.ros.controller_node",
     RECORDER: "pen_hand.ros.recorder",
 }
+#: the node (process) name of each module of :data:`MODULE`: whom a ``python -m MODULE`` process runs
+NODE_OF_MODULE = {module: node for node, module in MODULE.items()}
 #: ``ros2 run`` package and executable of each node (console scripts of the packages' setup.py;
 #: the orchestrator runs the same modules with ``python -m``, the launch file these executables)
 EXECUTABLE = {

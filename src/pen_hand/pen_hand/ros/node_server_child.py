@@ -22,7 +22,7 @@ __all__ = ["ChildExit", "become", "name_process"]
 
 def name_process(module: str) -> None:
     """The child's name in ``ps`` and ``top`` (``/proc/PID/comm``): its node's, not the server's ``python``."""
-    name = next((n for n, m in graph.MODULE.items() if m == module), module)
+    name = graph.NODE_OF_MODULE.get(module, module)
     prctl(PR_SET_NAME, name.encode()[:15])
 
 
