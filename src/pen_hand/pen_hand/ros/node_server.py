@@ -44,7 +44,7 @@ from pen_hand.core.threads import SINGLE_THREADED, single_threaded
 from pen_hand.ros.domain import RMW_ENV
 from pen_hand.ros.node_server_child import ChildExit, become
 from pen_hand.ros.processes import STOP_GRACE_S, StopGrace, signal_group
-from pen_hand.ros.served_process import peer_uid
+from pen_hand.ros.served_process import peer_uid, whole_number
 
 __all__ = ["FIXED_AT_IMPORT", "FIXED_PREFIXES", "MAX_REQUEST", "MAX_FDS", "refusal", "serve", "main"]
 
@@ -76,10 +76,6 @@ def _fixed(env: dict[str, str]) -> dict[str, object]:
     }
 
 
-def _whole(value: object) -> bool:
-    return isinstance(value, int) and not isinstance(value, bool)
-
-
 def _attributes_refusal(attributes: dict) -> str | None:
     """Why the process attributes of a request are malformed (None: well formed): each is what
     :func:`pen_hand.ros.served_process.process_attributes` sends, checked before the fork."""
@@ -94,16 +90,18 @@ def _attributes_refusal(attributes: dict) -> str | None:
             and hasattr(resource, name)
             and isinstance(pair, list)
             and len(pair) == 2
-            and all(_whole(v) for v in pair)
+            and all(whole_number(v) for v in pair)
             for name, pair in rlimits.items()
         )
     ):
         return "rlimits must map RLIMIT_ names of this system to [soft, hard] integers"
-    if not (_whole(attributes["umask"]) and 0 <= attributes["umask"] <= 0o777 and _whole(attributes["nice"])):
+    if not (
+        whole_number(attributes["umask"]) and 0 <= attributes["umask"] <= 0o777 and whole_number(attributes["nice"])
+    ):
         return "umask (0-0o777) and nice must be integers"
     for key in ("affinity", "ignored_signals", "blocked_signals"):
         values = attributes[key]
-        if not (isinstance(values, list) and all(_whole(v) and v >= 0 for v in values)):
+        if not (isinstance(values, list) and all(whole_number(v) and v >= 0 for v in values)):
             return f"{key} must list non-negative integers"
     valid = {int(s) for s in signal.valid_signals()}
     if not set(attributes["ignored_signals"]) | set(attributes["blocked_signals"]) <= valid:

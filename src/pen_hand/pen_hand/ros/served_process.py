@@ -23,6 +23,7 @@ import tempfile
 import time
 from collections.abc import Mapping
 from pathlib import Path
+from typing import TypeGuard
 
 from pen_common.ros import graph
 from pen_hand.ros import proc_stat
@@ -34,6 +35,7 @@ __all__ = [
     "ServedProcess",
     "check_server",
     "peer_uid",
+    "whole_number",
     "servable",
     "start",
     "start_server",
@@ -87,7 +89,7 @@ class ServedProcess:
             code = json.loads(data)["returncode"] if data else None
         except (ValueError, KeyError, TypeError):
             code = None
-        if not (code is None or (isinstance(code, int) and not isinstance(code, bool))):
+        if not (code is None or whole_number(code)):
             code = None  # not an exit status: taken as the connection's loss
         self._conn.close()  # the server reaps the child now
         self._conn = None
@@ -147,6 +149,11 @@ def _ignored(signum: int) -> bool:
         return signal.getsignal(signum) is signal.SIG_IGN
     except (OSError, ValueError):
         return False
+
+
+def whole_number(value: object) -> TypeGuard[int]:
+    """Whether ``value`` (decoded JSON of the server's protocol) is an integer, a bool not counted as one."""
+    return isinstance(value, int) and not isinstance(value, bool)
 
 
 def peer_uid(conn: socket.socket) -> int:
@@ -235,7 +242,7 @@ def start(
             if "refused" in answer:
                 raise Refused(str(answer["refused"]))
             pid = answer["pid"]
-            if not (isinstance(pid, int) and not isinstance(pid, bool) and pid > 1):
+            if not (whole_number(pid) and pid > 1):
                 # 0 or -1 would make a later killpg/kill signal this process's group or every process
                 raise ValueError(f"the server answered pid {pid!r}, not a child's")
         except (OSError, ValueError, KeyError, TypeError) as exc:  # a server that stops or breaks: start fresh
