@@ -5,6 +5,7 @@ on this 2-core machine (the speed issue's targets; before it, 3 s of wall after
 start-up and a start-up of at most 5 s).
 
     python benchmarks/graph_speed.py [--repeat N] [--duration S] [--executor events|single] [--no-barrier] [--node-server]
+                                     [--delivery thread|executor|both]
 
 Each repeat is one ``pen-hand run`` (lockstep, a fresh run folder in a temp
 dir): four node processes plus the recorder, over DDS on loopback.  With
@@ -38,6 +39,11 @@ warmed first, and every repeat has it fork the five processes
   simulated second; ``cpu_s_whole`` per process: its whole life's CPU seconds
   (imports and start-up included), its last reading before it ended.
 
+* ``--delivery both``: every repeat twice in turn, the nodes' per-sample callbacks on their taking
+  threads and then on their executors' (``$PEN_HAND_DELIVERY``); ``delivery_ratio`` gives thread over
+  executor per pair and the pairs' median, for the stepping per sample, the CPU per simulated second
+  and the sample's way round the loop (the headline figures are the thread delivery's).
+
 Prints each repeat; last line JSON with wall_s, startup_s, tick_latency_ms_p50,
 tick_latency_ms_p99, budget_s, stepping_ms_per_sample, hop_ms_p50 (the median
 repeat by wall_s), cpu_s_per_sim_s (per process, the median repeat by total),
@@ -50,6 +56,7 @@ import argparse
 import contextlib
 import json
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -57,6 +64,7 @@ import time
 from pathlib import Path
 
 from pen_common.ros import graph
+from pen_common.ros.identified import DELIVERY_ENV
 from pen_hand.ros import proc_stat
 from pen_hand.ros.served_process import NODE_SERVER_ENV
 
@@ -170,10 +178,17 @@ def cpu_figures(readings: dict[str, list[tuple[float, float]]], summary: dict) -
     return per_sim, whole
 
 
-def one_run(duration: float, executor: str, barrier: bool = True, server: tuple[int, str] | None = None) -> dict:
+def one_run(
+    duration: float,
+    executor: str,
+    barrier: bool = True,
+    server: tuple[int, str] | None = None,
+    delivery: str = "thread",
+) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "run"
         env = dict(os.environ, PEN_HAND_EXECUTOR=executor, PEN_HAND_START_BARRIER="1" if barrier else "0")
+        env[DELIVERY_ENV] = delivery
         if server is not None:
             env[NODE_SERVER_ENV] = server[1]
         t0 = time.perf_counter()
@@ -214,6 +229,7 @@ def one_run(duration: float, executor: str, barrier: bool = True, server: tuple[
         "hop_ms_p50": {hop: v["p50"] for hop, v in s["hop_latency_ms"].items()},
         "cpu_s_per_sim_s": cpu_per_sim_s,
         "cpu_s_whole": cpu_whole,
+        "delivery": delivery,
     }
 
 
@@ -232,10 +248,18 @@ def main() -> int:
         action="store_true",
         help="start the node processes from a node server (pen_hand.ros.node_server, started and warmed first)",
     )
+    ap.add_argument(
+        "--delivery",
+        choices=("thread", "executor", "both"),
+        default="thread",
+        help="where the nodes' per-sample callbacks run ($PEN_HAND_DELIVERY): on the taking thread (default), "
+        "on the executor's, or both in turn, repeat by repeat (--repeat N each), their ratio in delivery_ratio",
+    )
     args = ap.parse_args()
     with contextlib.ExitStack() as stack:
         server = stack.enter_context(node_server()) if args.node_server else None
-        runs = [one_run_said(i, args, server) for i in range(args.repeat)]
+        deliveries = ("thread", "executor") if args.delivery == "both" else (args.delivery,)
+        runs = [one_run_said(i, args, server, d) for i in range(args.repeat) for d in deliveries]
     return report(args, runs)
 
 
@@ -252,11 +276,11 @@ def node_server():
         server.stop()
 
 
-def one_run_said(i: int, args: argparse.Namespace, server: tuple[int, str] | None) -> dict:
+def one_run_said(i: int, args: argparse.Namespace, server: tuple[int, str] | None, delivery: str) -> dict:
     """One repeat, printed."""
-    r = one_run(args.duration, args.executor, not args.no_barrier, server)
+    r = one_run(args.duration, args.executor, not args.no_barrier, server, delivery)
     print(
-        f"repeat {i}: {r['duration_sim_s']:.2f} s simulated ({r['samples']} samples) in {r['wall_s']:.3f} s wall, "
+        f"repeat {i} ({delivery} delivery): {r['duration_sim_s']:.2f} s simulated ({r['samples']} samples) in {r['wall_s']:.3f} s wall, "
         f"start-up {r['startup_s']:.2f} s, tick latency p50 {r['tick_latency_ms_p50']:.2f} ms "
         f"p99 {r['tick_latency_ms_p99']:.2f} ms, whole command {r['command_s']:.2f} s",
         flush=True,
@@ -267,7 +291,11 @@ def one_run_said(i: int, args: argparse.Namespace, server: tuple[int, str] | Non
 
 
 def report(args: argparse.Namespace, runs: list[dict]) -> int:
-    """The last line (JSON) from the repeats; exit code 0 when the targets are met."""
+    """The last line (JSON) from the repeats (with ``--delivery both``, the headline from the thread
+    delivery's); exit code 0 when the targets are met."""
+    everything = runs
+    if args.delivery == "both":
+        runs = [r for r in everything if r["delivery"] == "thread"]
     median = sorted(runs, key=lambda r: r["wall_s"])[len(runs) // 2]
     median_cpu = sorted(runs, key=lambda r: r["cpu_s_per_sim_s"]["total"])[len(runs) // 2]
     out = {
@@ -291,10 +319,30 @@ def report(args: argparse.Namespace, runs: list[dict]) -> int:
         "executor": args.executor,
         "start_barrier": not args.no_barrier,
         "node_server": args.node_server,
-        "repeats": runs,
+        "delivery": args.delivery,
+        "repeats": everything,
     }
+    if args.delivery == "both":
+        out["delivery_ratio"] = delivery_ratio(everything)
     print(json.dumps(out))
     return 0 if out["ok"] else 1
+
+
+def delivery_ratio(runs: list[dict]) -> dict:
+    """Thread delivery over executor delivery, per pair of repeats run in turn: the median ratio of the
+    stepping per sample, of the graph's CPU per simulated second and of the sample's way round the loop."""
+    pairs = list(zip(runs[0::2], runs[1::2], strict=True))
+    loop = "total: sample out -> its command applied"
+
+    def ratios(get) -> list[float]:
+        return [round(get(t) / get(e), 3) for t, e in pairs]
+
+    out = {
+        "stepping_ms_per_sample": ratios(lambda r: r["stepping_ms_per_sample"]),
+        "cpu_s_per_sim_s": ratios(lambda r: r["cpu_s_per_sim_s"]["total"]),
+        "loop_ms_p50": ratios(lambda r: r["hop_ms_p50"][loop]),
+    }
+    return {f"{k}_median": statistics.median(v) for k, v in out.items()} | {"per_pair": out}
 
 
 if __name__ == "__main__":

@@ -120,3 +120,33 @@ def test_the_limit_defaults_to_30_ms_and_0_switches_it_off():
     assert stall_probe.limit_from_environment({}) == pytest.approx(0.03)
     assert stall_probe.limit_from_environment({stall_probe.LIMIT_ENV: "0"}) == 0.0
     assert sys.getswitchinterval() < 0.03  # the probe thread gets the GIL while a callback runs
+
+
+def test_a_busy_callback_on_a_watched_second_thread_is_recorded_with_that_thread():
+    # the main thread stays idle; a second thread (as a taking thread runs a node's per-sample callbacks)
+    # runs one 600 ms callback: recorded once, named by that thread, with its stack
+    until = threading.Event()
+    rounds = [0]
+
+    def taking_loop() -> None:
+        done = False
+        while not until.is_set():
+            rounds[0] += 1
+            time.sleep(0.002)
+            if not done:
+                busy_callback_for(0.6)
+                done = True
+
+    probe = StallProbe(LIMIT_S, thread_id=threading.get_ident(), idle_code=_idle_loop.__code__, name="t")
+    taker = threading.Thread(target=taking_loop, name="take /probe ...")
+    taker.start()
+    probe.watch(taker.ident, taking_loop.__code__, lambda: rounds[0], taker.name)
+    probe.start()
+    threading.Timer(1.0, until.set).start()
+    _idle_loop(probe, until, lambda: None)  # the main thread: idle for the second
+    probe.stop()
+    taker.join(5)
+    busy = [r for r in probe.records if r["kind"] == "busy_callback"]
+    assert [r["thread"] for r in busy] == ["take /probe ..."], probe.records
+    assert any("busy_callback_for" in line for line in busy[0]["stack"]), busy
+    assert busy[0]["busy_ms_at_least"] >= LIMIT_S * 1e3 and "thread_cpu_ms" in busy[0], busy

@@ -104,11 +104,19 @@ VARIABLES: tuple[EnvironmentVariable, ...] = (
         "pen_common.ros.spin",
     ),
     EnvironmentVariable(
+        "PEN_HAND_DELIVERY",
+        "`thread`",
+        "`executor`: a node's per-sample inputs call back on its executor's thread, handed over by the thread "
+        "that takes them (the graph benchmark's `--delivery executor`: about a quarter more CPU per sample); "
+        "anything else: on that taking thread, under the node's callback lock",
+        "pen_common.ros.identified",
+    ),
+    EnvironmentVariable(
         "PEN_HAND_STALL_LIMIT_MS",
         "`30`",
-        "milliseconds by which a node's stall probe (a thread waking every 20 ms) may wake late, or its main thread run one callback, before "
-        "its stall probe records the main thread's stack in `logs/<node>.stalls.json`; `0` switches the "
-        "probe off; a number >= 0",
+        "milliseconds by which a node's stall probe (a thread waking every 20 ms) may wake late, or its main thread "
+        "or a taking thread run one callback, before its stall probe records that thread's stack in "
+        "`logs/<node>.stalls.json`; `0` switches the probe off; a number >= 0",
         "pen_common.ros.stall_probe",
     ),
     EnvironmentVariable(

@@ -12,10 +12,22 @@ created), which fills the whole ``rmw_message_info_t``; the bytes are deserialis
 :mod:`pen_common.ros.cdr_decode` (the message :func:`rclpy.serialization.deserialize_message` gives).
 
 The subscription is created with rclpy's binding but is not one of the node's, so no executor
-takes from it: a thread waits on it (an rcl wait set, the GIL released), takes every sample
-with its GID, queues them and hands the node's executor a task (``create_task``: thread-safe in
-both of rclpy's executors, though the EventsExecutor supports no guard condition of the node's); the executor then
-calls ``callback(msg, gid)`` in arrival order, on its own thread, as it would a subscription's.
+takes from it: a thread waits on it (an rcl wait set, the GIL released) and takes every sample
+with its GID.  Where ``callback(msg, gid)`` then runs, in arrival order (:func:`delivery_lock`):
+
+* a node with a ``callback_lock`` (every :class:`~pen_common.ros.node_shell.ShellNode`): on the taking
+  thread itself, holding that lock, which the node's executor callbacks (timers, parameter changes,
+  plain subscriptions) hold too, so no two callbacks of the node ever overlap.  A sample then wakes
+  one thread of the process, not two: handing it to the executor's thread cost a second wake-up per
+  message and hop, about a quarter of the lockstep graph's CPU (``benchmarks/graph_speed.py
+  --delivery``);
+* else (a plain rclpy node; ``$PEN_HAND_DELIVERY=executor``): the thread queues the samples and hands
+  the node's executor a task (``create_task``: thread-safe in both of rclpy's executors, though the
+  EventsExecutor supports no guard condition of the node's), which calls them on the executor's thread.
+
+Either way a callback's exception is kept and raised by the node's spin loop (:func:`raise_failure`), not
+let out of an executor task: in rclpy 7.1.6 one that leaves an EventsExecutor task kills the process with
+SIGSEGV and no traceback (ros2/rclpy#1641, fixed upstream after 7.1.6).
 :class:`IdentifiedTaker` takes from any number of such subscriptions with one thread and one wait
 set (a node's inputs, the recorder's every topic), in the order received across them
 (``received_timestamp``), raw or decoded; :class:`IdentifiedSubscription` is one of them alone.
@@ -31,8 +43,10 @@ from __future__ import annotations
 import collections
 import contextlib
 import ctypes
+import os
 import threading
 import time
+import weakref
 from collections.abc import Callable
 from typing import Any
 
@@ -42,7 +56,19 @@ from rclpy.type_support import check_for_type_support
 
 from pen_common.ros import cdr_decode
 
-__all__ = ["IdentifiedSubscription", "IdentifiedTaker", "Skipped", "gid_hex", "sequence_gaps", "PARTICIPANT_HEX"]
+__all__ = [
+    "DELIVERY_ENV",
+    "IdentifiedSubscription",
+    "IdentifiedTaker",
+    "Skipped",
+    "delivering_threads",
+    "delivery_lock",
+    "gid_hex",
+    "hold_delivery",
+    "raise_failure",
+    "sequence_gaps",
+    "PARTICIPANT_HEX",
+]
 
 #: RMW_GID_STORAGE_SIZE of ROS 2 Jazzy's rmw (24 before Iron)
 GID_BYTES = 16
@@ -53,6 +79,8 @@ RCL_RET_SUBSCRIPTION_TAKE_FAILED = 401
 WAIT_SLICE_S = 0.1
 #: at most this many samples wait for the executor (the topics' depth); beyond, they wait in DDS
 QUEUE_MAX = 1000
+#: a taking thread waiting for its node's callback lock looks this often whether it must stop [s]
+LOCK_SLICE_S = 0.005
 #: how long the thread pauses when the queue is full [s]
 QUEUE_FULL_PAUSE_S = 0.002
 #: a sample larger than this is dropped, not decoded (a command is ~100 bytes)
@@ -65,6 +93,51 @@ UNSUPPORTED_SEQUENCE = (1 << 64) - 1
 SEQUENCE_SENDERS = 64
 #: a known stranger's samples are counted by the taking thread and told to the node at most this often [s]
 SKIPPED_TELL_EVERY_S = 0.05
+
+
+#: ``executor`` hands every sample to the node's executor thread instead of calling back on the taking thread
+DELIVERY_ENV = "PEN_HAND_DELIVERY"
+
+#: every taker of this process (:func:`hold_delivery`, :func:`raise_failure`, :func:`delivering_threads`)
+_TAKERS: weakref.WeakSet = weakref.WeakSet()
+
+
+def delivery_lock(node):
+    """The lock a taker of ``node`` holds while it calls back on its own thread; None: call back on the
+    node's executor instead (a node without ``callback_lock``, or ``$PEN_HAND_DELIVERY=executor``)."""
+    if os.environ.get(DELIVERY_ENV, "thread") == "executor":
+        return None
+    return getattr(node, "callback_lock", None)
+
+
+def hold_delivery(node) -> None:
+    """From now on no taker of ``node`` calls back (they still take and count): the node is stopping, and
+    what it writes at its end (its report, its timing log) must see no callback run meanwhile.  Returns
+    once a callback under way has finished (it holds the node's lock)."""
+    for taker in list(_TAKERS):
+        if taker._node is node and taker._callback_lock is not None:
+            with taker._callback_lock:
+                taker._held = True
+
+
+def delivering_threads(node) -> list[tuple[int, Any, Callable[[], int], str]]:
+    """The taking threads of ``node`` that call back on their own: (thread id, the code of the frame they
+    wait in, a count of their wake-ups, their name), for :meth:`pen_common.ros.stall_probe.StallProbe.watch`."""
+    out = []
+    for taker in list(_TAKERS):
+        thread = taker._thread
+        if taker._node is node and taker._callback_lock is not None and thread is not None and thread.ident is not None:
+            out.append((thread.ident, IdentifiedTaker._wait_and_take.__code__, taker.rounds, thread.name))
+    return out
+
+
+def raise_failure(node) -> None:
+    """Raise the exception a callback of ``node``'s takers raised, if one did (the spin loop calls this
+    after each ``spin_once``: a callback's crash ends the node with its traceback)."""
+    for taker in list(_TAKERS):
+        if taker._node is node and taker.failure is not None:
+            failure, taker.failure = taker.failure, None
+            raise failure
 
 
 class Skipped(int):
@@ -184,7 +257,8 @@ class IdentifiedTaker:
     ``raw=True`` hands over the CDR bytes undecoded (the recorder).  A sample from a participant in
     the subscription's ``skip`` set (a stranger already known) is not decoded nor queued: the thread
     counts it, and every :data:`SKIPPED_TELL_EVERY_S` the callback gets a :class:`Skipped` count and
-    the GID, so a flood costs a take and a count, not a deserialisation and a callback.
+    the GID, so a flood costs a take and a count, not a deserialisation and a callback.  The callbacks
+    run on this thread under the node's lock, or on its executor (module docstring, :func:`delivery_lock`).
     """
 
     def __init__(self, node) -> None:
@@ -201,6 +275,16 @@ class IdentifiedTaker:
             self._wake = _rclpy.GuardCondition(self._context.handle)
         self._thread: threading.Thread | None = None
         self._lock = threading.Lock()
+        #: held while this thread calls back (the node's ``callback_lock``); None: the executor calls back
+        self._callback_lock = delivery_lock(node)
+        #: the exception a callback raised on this thread (:func:`raise_failure` raises it in the spin loop)
+        self.failure: BaseException | None = None
+        #: set by :func:`hold_delivery`: the node is stopping, no callback runs any more
+        self._held = False
+        self._destroyed = False
+        #: the thread's wake-ups so far (one callback episode each, for the stall probe)
+        self._rounds = 0
+        _TAKERS.add(self)
 
     def subscribe(
         self,
@@ -243,6 +327,7 @@ class IdentifiedTaker:
         told = time.monotonic()
         try:
             while not self._stop.is_set():
+                self._rounds += 1
                 entries = self._entries
                 if len(entries) != size:  # a subscription was added: a wait set of the new size
                     if wait_set is not None:
@@ -283,9 +368,14 @@ class IdentifiedTaker:
                     self._tell_skipped(entries)
                 if batch or self._errors or self._queue:  # (a queue left: taken before the node was spun)
                     executor = self._node.executor
-                    if executor is not None:  # else not spun yet: the samples wait in the queue
+                    if executor is None:
+                        pass  # not spun yet: the samples wait in the queue
+                    elif self._callback_lock is not None:
+                        if not self._deliver_here(executor):
+                            break
+                    else:
                         try:
-                            executor.create_task(self._deliver)
+                            executor.create_task(self._deliver_on_executor)
                         except Exception:  # the executor is shutting down
                             break
                 if len(self._queue) >= QUEUE_MAX:
@@ -348,6 +438,49 @@ class IdentifiedTaker:
                 counts, gids, e.skipped, e.skipped_gid = e.skipped, e.skipped_gid, {}, {}
                 self._queue.extend((e, Skipped(n), gids[part]) for part, n in counts.items())
 
+    def rounds(self) -> int:
+        """The taking thread's wake-ups so far."""
+        return self._rounds
+
+    def _deliver_on_executor(self) -> None:
+        """The executor's task: call back; a callback's exception is kept for the spin loop (module docstring)."""
+        if self.failure is not None:
+            return  # the spin loop is about to end the node with it
+        try:
+            self._deliver()
+        except BaseException as exc:
+            self.failure = exc
+            self._stop.set()  # the taking ends, as on the taking thread's own failure
+            with contextlib.suppress(Exception), self._wake:
+                self._wake.trigger_guard_condition()
+
+    def _deliver_here(self, executor) -> bool:
+        """Call back on this thread, holding the node's lock; False once a callback has raised (this thread
+        then only stops: the spin loop, woken, raises the exception)."""
+        lock = self._callback_lock
+        # in slices, not one blocking acquire: a callback of the executor's thread that destroys this taker
+        # (``destroy`` joins this thread) holds the lock meanwhile
+        while not lock.acquire(timeout=LOCK_SLICE_S):
+            if self._stop.is_set():
+                return False
+        try:
+            if self._held or self._stop.is_set():
+                self._queue.clear()
+                self._errors.clear()
+                return not self._stop.is_set()
+            self._deliver()
+        except BaseException as exc:  # SystemExit too: the spin loop ends the node with it
+            self.failure = exc
+            with contextlib.suppress(Exception):
+                executor.wake()
+            return False
+        finally:
+            lock.release()
+        if getattr(self._node, "exit_code", None) is not None:
+            with contextlib.suppress(Exception):
+                executor.wake()  # a callback decided the node's end: the spin loop sees it now, not a slice later
+        return True
+
     # ----------------------------------------------------- the node's thread
     def _deliver(self) -> None:
         while self._errors:
@@ -360,15 +493,16 @@ class IdentifiedTaker:
 
     def destroy(self) -> None:
         """Stop the thread and destroy the subscriptions (idempotent)."""
-        if self._stop.is_set():
+        if self._destroyed:
             return
+        self._destroyed = True
         self._stop.set()
         try:
             with self._wake:
                 self._wake.trigger_guard_condition()
         except Exception:  # the context already shut down: the wait ends by itself
             pass
-        if self._thread is not None:
+        if self._thread is not None and self._thread is not threading.current_thread():  # (a callback of its own)
             self._thread.join(timeout=2 * WAIT_SLICE_S + 1.0)
         for e in self._entries:
             e.handle.destroy_when_not_in_use()

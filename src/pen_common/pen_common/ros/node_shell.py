@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import importlib
 import math
+import threading
 from collections.abc import Callable, Iterable
 from typing import Any
 
@@ -145,9 +146,18 @@ class ShellNode(Node):
     extra : dict
         Run-time options that are not physics (``clock_mode``...): name ->
         (default, ParameterDescriptor).
+
+    Notes
+    -----
+    Its identified subscriptions (every per-sample input and ``/clock``) call back on their taking
+    thread (:mod:`pen_common.ros.identified`), its timers, parameter changes and plain subscriptions
+    on the executor's: each holds :attr:`callback_lock` while it runs, so the node's callbacks never
+    overlap, as on one thread.
     """
 
     def __init__(self, name: str, live: Iterable[str] | None = None, extra: dict | None = None, **kwargs):
+        #: held by every callback of this node, whichever thread runs it (class notes)
+        self.callback_lock = threading.RLock()
         super().__init__(name, **kwargs)
         self.section = graph.SECTION[name]
         self.specs = node_specs(self.section)
@@ -196,7 +206,7 @@ class ShellNode(Node):
             self.cfg = node_config(name, values, source=f"node {name} parameters")
         except ConfigError as exc:
             self._die(str(exc))
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_on_set_parameters_callback(self.locked(self._on_set_parameters))
         self.pubs: dict[str, Any] = {}
         self.subs: dict[str, Any] = {}
         self.started = False
@@ -295,9 +305,23 @@ class ShellNode(Node):
                 continue
             self.pubs[t.name] = self.create_publisher(message_class(t.type), t.name, qos_profile(t.qos))
 
+    def locked(self, callback: Callable) -> Callable:
+        """``callback`` holding :attr:`callback_lock` while it runs."""
+        lock = self.callback_lock
+
+        def run(*args, **kwargs):
+            with lock:
+                return callback(*args, **kwargs)
+
+        return run
+
+    def create_timer(self, timer_period_sec, callback, *args, **kwargs) -> Timer:
+        """rclpy's ``create_timer``, the callback holding :attr:`callback_lock`."""
+        return super().create_timer(timer_period_sec, self.locked(callback), *args, **kwargs)
+
     def subscribe(self, topic: str, callback: Callable, raw: bool = False):
         t = graph.TOPIC[topic]
-        sub = self.create_subscription(message_class(t.type), topic, callback, qos_profile(t.qos), raw=raw)
+        sub = self.create_subscription(message_class(t.type), topic, self.locked(callback), qos_profile(t.qos), raw=raw)
         self.subs[topic] = sub
         return sub
 

@@ -20,7 +20,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from pen_common.core import jit_warmup
 from pen_common.core.environment import BARRIER_ENV
-from pen_common.ros import stall_probe
+from pen_common.ros import identified, stall_probe
 
 __all__ = [
     "barrier_fd",
@@ -112,7 +112,8 @@ def freeze_startup_objects() -> None:
 
 
 def start_stall_probe(node: Node, loop_code) -> stall_probe.StallProbe | None:
-    """Watch this (the main) thread for stalls (:mod:`pen_common.ros.stall_probe`); None when off.
+    """Watch this (the main) thread and the node's taking threads, which run its per-sample callbacks, for
+    stalls (:mod:`pen_common.ros.stall_probe`); None when off.
 
     ``loop_code``: the spin loop's code object, where the main thread waits between callbacks.
     ``$PEN_HAND_STALL_LIMIT_MS`` sets the limit (default 30 ms, 0 off); what it sees goes to
@@ -126,7 +127,10 @@ def start_stall_probe(node: Node, loop_code) -> stall_probe.StallProbe | None:
     if limit_s <= 0 or not stall_probe.stalls_log_path(str(getattr(node, "timing_log", "") or "")):
         return None
     rclpy_dir = os.path.dirname(rclpy.__file__)
-    return stall_probe.StallProbe(limit_s, idle_code=loop_code, idle_paths=(rclpy_dir,), name=node.get_name()).start()
+    probe = stall_probe.StallProbe(limit_s, idle_code=loop_code, idle_paths=(rclpy_dir,), name=node.get_name())
+    for thread_id, idle_code, beats, name in identified.delivering_threads(node):
+        probe.watch(thread_id, idle_code, beats, name)  # the per-sample callbacks run there
+    return probe.start()
 
 
 def spin(
@@ -199,6 +203,7 @@ def spin(
                 executor.spin_once(timeout_sec=SPIN_SLICE_S)
                 if probe is not None:
                     probe.beat()
+                identified.raise_failure(node)  # a callback's exception on a taking thread: as one of spin_once's
             except RuntimeError:
                 if stop or not rclpy.ok():
                     break  # a stop arrived while an event was handed over
@@ -219,6 +224,8 @@ def spin(
         # asked to stop (a signal, or the context shut down): the simulator's report of a run cut short,
         # first, since it is small and the run's summary needs it; not after a crash (its traceback says)
         stopped_by = signal.Signals(stop[0]).name if stop else "the ROS context shut down" if shut_down else None
+        if node is not None:
+            identified.hold_delivery(node)  # no callback on a taking thread while the node ends
         if node is not None and stopped_by is not None:
             _stop_hook(node, "write_stopped_report", stopped_by)
         if probe is not None:

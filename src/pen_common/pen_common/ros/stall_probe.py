@@ -14,7 +14,9 @@ CPU burners, so a node that answers 90-120 ms late was stopped by something insi
   :meth:`StallProbe.beat` from the spin loop, and a frame outside rclpy above the spin loop's) for
   more than ``limit_s``, it records that callback's stack while it is still running, and the main
   thread's CPU time since the callback was first seen (near the busy time: it computed; far below:
-  it was preempted or waited inside the callback).
+  it was preempted or waited inside the callback).  The same for each thread :meth:`StallProbe.watch`
+  adds (the taking threads, which run a node's per-sample callbacks: :mod:`pen_common.ros.identified`),
+  with that thread's name in the record.
 
 Garbage collections longer than ``gc_limit_s`` are recorded too (``gc.callbacks``), with their
 generation.  When nothing stalls the thread costs one wake-up per period (a ``sys._current_frames``
@@ -31,6 +33,7 @@ import sys
 import threading
 import time
 import traceback
+from collections.abc import Callable
 from pathlib import Path
 from types import CodeType, FrameType
 
@@ -86,6 +89,30 @@ def _stack(frame: FrameType | None) -> list[str]:
     return [f"{Path(f.filename).name}:{f.lineno} {f.name}" for f in summary]
 
 
+class _Watched:
+    """One thread whose callbacks the probe times: where it idles, its episode counter, its busy state."""
+
+    def __init__(self, thread_id: int, idle_code: CodeType | None, beats: Callable[[], int], name: str) -> None:
+        self.thread_id = thread_id
+        self.idle_code = idle_code
+        self.beats = beats
+        self.name = name
+        try:
+            self.cpu_clock: int | None = time.pthread_getcpuclockid(thread_id)
+        except (AttributeError, OSError):
+            self.cpu_clock = None
+        self.busy_beat, self.busy_since, self.busy_reported, self.busy_cpu = -1, 0.0, False, float("nan")
+
+    def cpu_s(self) -> float:
+        """The thread's CPU time [s] (NaN once it has ended, or where the clock is missing)."""
+        if self.cpu_clock is None:
+            return float("nan")
+        try:
+            return time.clock_gettime(self.cpu_clock)
+        except OSError:
+            return float("nan")
+
+
 class StallProbe:
     """Watch ``thread_id`` (default: the calling thread) for stalls longer than ``limit_s``.
 
@@ -122,10 +149,14 @@ class StallProbe:
         self._thread: threading.Thread | None = None
         self._t0 = time.monotonic()
         self._gc_start = 0.0
-        try:
-            self._cpu_clock: int | None = time.pthread_getcpuclockid(self.thread_id)
-        except (AttributeError, OSError):
-            self._cpu_clock = None
+        self._main = _Watched(self.thread_id, idle_code, lambda: self.beats, "main")
+        self._watched: list[_Watched] = [self._main]
+
+    def watch(self, thread_id: int, idle_code: CodeType, beats: Callable[[], int], name: str) -> None:
+        """Time the callbacks of one more thread: ``idle_code``, the code of the frame it waits in between
+        callbacks; ``beats()``, a count it raises once per callback episode (as :meth:`beat` for the main
+        thread); ``name`` goes into its records."""
+        self._watched.append(_Watched(thread_id, idle_code, beats, name))
 
     # ------------------------------------------------------------ main thread
     def beat(self) -> None:
@@ -168,25 +199,17 @@ class StallProbe:
                 }
             )
 
-    def _main_cpu_s(self) -> float:
-        """The watched thread's CPU time [s] (NaN once it has ended, or where the clock is missing)."""
-        if self._cpu_clock is None:
-            return float("nan")
-        try:
-            return time.clock_gettime(self._cpu_clock)
-        except OSError:
-            return float("nan")
-
-    def _callback_frame(self, frame: FrameType | None) -> FrameType | None:
-        """The outermost frame above the spin loop's that is not rclpy's: the running callback, if any."""
+    def _callback_frame(self, frame: FrameType | None, idle_code: CodeType | None) -> FrameType | None:
+        """The outermost frame above the idle frame (``idle_code``'s) that is not rclpy's: the running
+        callback, if any."""
         chain: list[FrameType] = []
         while frame is not None:
-            if self.idle_code is not None and frame.f_code is self.idle_code:
+            if idle_code is not None and frame.f_code is idle_code:
                 break
             chain.append(frame)
             frame = frame.f_back
         else:
-            if self.idle_code is not None:
+            if idle_code is not None:
                 return None  # not under the spin loop (start-up, teardown)
         for f in reversed(chain):
             if not f.f_code.co_filename.startswith(self.idle_paths) or not self.idle_paths:
@@ -195,20 +218,22 @@ class StallProbe:
 
     def _run(self) -> None:
         due = time.monotonic() + self.period_s
-        cpu_before = self._main_cpu_s()
+        cpu_before = self._main.cpu_s()
         process_before = time.process_time()
-        busy_beat, busy_since, busy_reported, busy_cpu = -1, 0.0, False, cpu_before
         while not self._stop.is_set():
             delay = due - time.monotonic()
             if delay > 0:
                 time.sleep(delay)  # cheaper than an Event's timed wait; stop() waits at most a period
             now = time.monotonic()
             self.wakeups += 1
-            cpu_now = self._main_cpu_s()
+            cpu_now = self._main.cpu_s()
             process_now = time.process_time()
             late = now - due
-            frame = sys._current_frames().get(self.thread_id)
+            frames = sys._current_frames()
             if late > self.limit_s:
+                # the stack of a watched thread inside a callback (it ran and held the GIL), else the main thread's
+                running = [w for w in self._watched if self._callback_frame(frames.get(w.thread_id), w.idle_code)]
+                shown = running[0] if running else self._main
                 self._record(
                     {
                         "kind": "late_wakeup",
@@ -216,31 +241,39 @@ class StallProbe:
                         "late_ms": round(late * 1e3, 2),
                         "main_cpu_ms": round((cpu_now - cpu_before) * 1e3, 2),
                         "process_cpu_ms": round((process_now - process_before) * 1e3, 2),
-                        "stack": _stack(frame),
+                        "thread": shown.name,
+                        "stack": _stack(frames.get(shown.thread_id)),
                     }
                 )
-                busy_beat = -1  # the lateness is this episode's record
-            callback = self._callback_frame(frame)
-            beats = self.beats
-            if callback is None or beats != busy_beat:
-                busy_beat, busy_since, busy_reported = (beats if callback is not None else -1), now, False
-                busy_cpu = cpu_now
-            elif not busy_reported and now - busy_since > self.limit_s:
-                busy_reported = True
-                self._record(
-                    {
-                        "kind": "busy_callback",
-                        "t_s": round(busy_since - self._t0, 4),
-                        "busy_ms_at_least": round((now - busy_since) * 1e3, 2),
-                        "main_cpu_ms": round((cpu_now - busy_cpu) * 1e3, 2),
-                        "stack": _stack(frame),
-                    }
-                )
-            del frame, callback
+                for w in self._watched:
+                    w.busy_beat = -1  # the lateness is this episode's record
+            for w in self._watched:
+                self._check_busy(w, frames.get(w.thread_id), now)
+            del frames
             cpu_before, process_before = cpu_now, process_now
             due += self.period_s
             if due < now:  # missed several periods: the next one is counted from now
                 due = now + self.period_s
+
+    def _check_busy(self, w: _Watched, frame: FrameType | None, now: float) -> None:
+        """Record ``w``'s callback once it has run longer than the limit (one record per episode)."""
+        callback = self._callback_frame(frame, w.idle_code)
+        beats = w.beats()
+        if callback is None or beats != w.busy_beat:
+            w.busy_beat, w.busy_since, w.busy_reported = (beats if callback is not None else -1), now, False
+            w.busy_cpu = w.cpu_s()
+        elif not w.busy_reported and now - w.busy_since > self.limit_s:
+            w.busy_reported = True
+            self._record(
+                {
+                    "kind": "busy_callback",
+                    "t_s": round(w.busy_since - self._t0, 4),
+                    "busy_ms_at_least": round((now - w.busy_since) * 1e3, 2),
+                    "main_cpu_ms" if w is self._main else "thread_cpu_ms": round((w.cpu_s() - w.busy_cpu) * 1e3, 2),
+                    "thread": w.name,
+                    "stack": _stack(frame),
+                }
+            )
 
     # ------------------------------------------------------------------ file
     def summary(self) -> dict:
