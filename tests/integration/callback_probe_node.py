@@ -40,6 +40,8 @@ class CallbackProbe(ShellNode):
         self.pub = self.create_publisher(String, TOPIC, QoSProfile(depth=50))
         self.sub = identified.IdentifiedSubscription(self, String, TOPIC, QoSProfile(depth=50), self.on_sample)
         self.create_timer(0.002, self.on_tick, clock=steady_clock())
+        #: what this node would wait for before announcing itself: nobody publishes /clock here
+        self.clock_unmatched = [why for why in self.unmatched() if why.startswith(graph.CLOCK_TOPIC)]
 
     def _stay_inside(self) -> None:
         if self.inside:
@@ -62,6 +64,7 @@ class CallbackProbe(ShellNode):
         self.sample_threads.add("main" if threading.get_ident() == main else "other")
         if self.samples == SAMPLES:
             report = {"overlaps": self.overlaps, "ticks": self.ticks, "samples": self.samples}
+            report["clock_unmatched"] = self.clock_unmatched
             print(json.dumps({**report, "sample_threads": sorted(self.sample_threads)}), flush=True)
             self.exit_code = 0
 

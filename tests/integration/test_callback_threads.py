@@ -1,6 +1,7 @@
 """Where a node's callbacks run (pen_common.ros.identified): a per-sample input calls back on its taking
 thread, a timer on the executor's, and the node's callback lock keeps the two from ever overlapping; a
-callback that raises on the taking thread ends the node with its traceback, as on the executor's.
+callback that raises on the taking thread ends the node with its traceback, as on the executor's; a
+node on sim time counts its /clock input among the endpoints it waits for.
 
 Real rclpy processes (tests/integration/callback_probe_node.py) on a reserved domain, on loopback."""
 
@@ -47,6 +48,13 @@ def test_samples_call_back_on_the_taking_thread_and_never_overlap_a_timer():
     assert report["sample_threads"] == ["other"], report
     assert report["ticks"] >= report["samples"] > 0, report
     assert report["overlaps"] == 0, report
+
+
+def test_a_node_on_sim_time_waits_for_a_clock_publisher_before_it_announces_itself():
+    # a /clock reader matched only after the first steps left a node's clock at 0 while the samples'
+    # stamps passed it, until, a second of sim time on, every input was refused as ahead of the clock
+    report = _report(_probe("count"))
+    assert "/clock (no publisher)" in report["clock_unmatched"], report
 
 
 def test_executor_delivery_calls_back_on_the_main_thread():

@@ -441,6 +441,11 @@ class ShellNode(Node):
                 continue
             if sub.get_publisher_count() < 1:
                 out.append(f"{name} (no publisher)")
+        clock = getattr(self, "_clock_entry", None)
+        if clock is not None and clock.get_publisher_count() < 1:
+            # the sim time too: a /clock reader matched after the first steps leaves this node's clock at 0 while
+            # the samples' stamps pass it, and past FUTURE_SLACK_NS every input is refused as ahead of it (seen once)
+            out.append(f"{graph.CLOCK_TOPIC} (no publisher)")
         if self._gate is not None:  # whom to accept must be known before the first sample
             out += self._gate.waiting()
         return out
