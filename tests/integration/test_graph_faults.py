@@ -22,6 +22,8 @@ from .conftest import FIRST_RUN_TIMEOUT_S, PacingMonitor, alive
 pytestmark = pytest.mark.integration
 
 LONG = "60"  # s of sim time: the run is still on when the fault is injected
+#: how long a port file left by the killed node may stand unlocked while another run's participant takes it over [s]
+TAKE_OVER_S = 5.0
 #: a refusal starts no graph, so there is nothing to scale: wait until the command exits (it returns then)
 REFUSAL_TIMEOUT_S = FIRST_RUN_TIMEOUT_S
 
@@ -57,6 +59,11 @@ def _shm_held(base):
     return False
 
 
+def _left_over(owned):
+    """The segments and ports of ``owned`` with a file left that no live process holds the lock of."""
+    return [base for base in owned if _shm_left(base) and not _shm_held(base)]
+
+
 def _wait_stepping(run, budget):
     run.wait_for("graph connected", timeout=budget.connect())
     time.sleep(0.5)  # well into the run
@@ -87,7 +94,15 @@ def test_a_killed_node_stops_the_graph_and_is_named(graph_run_factory, budget, t
     assert not any(alive(pid) for pid in pids.values())
     assert owned, "the node held no Fast DDS shared-memory lock"
     # all gone, but for a port number another live participant (another run) has taken meanwhile
-    left = [base for base in owned if _shm_left(base) and not _shm_held(base)]
+    left = _left_over(owned)
+    if "PYTEST_XDIST_WORKER" in os.environ:
+        # beside make test's other workers, a participant of another run that takes over the dead node's port
+        # creates its files one by one: seen once, `fastrtps_port7001` there and its lock not yet. A leak stays;
+        # a take-over is locked within moments
+        deadline = time.monotonic() + TAKE_OVER_S
+        while left and time.monotonic() < deadline:
+            time.sleep(0.05)
+            left = _left_over(owned)
     assert left == [], (left, s["network"])
     # removed by the orchestrator; beside make test's other workers, a participant of another run that starts
     # meanwhile may clean the dead node's files first (Fast DDS takes over a dead process's ports), leaving
