@@ -150,3 +150,43 @@ def test_a_busy_callback_on_a_watched_second_thread_is_recorded_with_that_thread
     assert [r["thread"] for r in busy] == ["take /probe ..."], probe.records
     assert any("busy_callback_for" in line for line in busy[0]["stack"]), busy
     assert busy[0]["busy_ms_at_least"] >= LIMIT_S * 1e3 and "thread_cpu_ms" in busy[0], busy
+
+
+def test_a_thread_waiting_for_the_node_lock_is_not_recorded_as_busy():
+    # a taking thread holds the node's callback lock for 600 ms inside a callback; the main thread's timer
+    # callback waits for the lock meanwhile (node_shell.locked_call): one record, the holder's, not the waiter's
+    from pen_common.ros.node_shell import locked_call
+
+    lock = threading.RLock()
+    until = threading.Event()
+    callbacks = [0]
+    holding = threading.Event()
+
+    def deliver() -> None:  # stands for IdentifiedTaker._deliver: callbacks are called from here
+        callbacks[0] += 1
+        with lock:
+            holding.set()
+            busy_callback_for(0.6)
+
+    def taking_loop() -> None:
+        deliver()
+        until.wait(5)
+
+    probe = StallProbe(
+        LIMIT_S,
+        thread_id=threading.get_ident(),
+        idle_code=_idle_loop.__code__,
+        name="t",
+        wait_codes=(locked_call.__code__,),
+    )
+    taker = threading.Thread(target=taking_loop, name="take /probe ...")
+    taker.start()
+    probe.watch(taker.ident, deliver.__code__, lambda: callbacks[0], taker.name)
+    probe.start()
+    holding.wait(5)
+    threading.Timer(1.0, until.set).start()
+    _idle_loop(probe, until, lambda: locked_call(lock, lambda: None, (), {}))  # the timer callback waits for the lock
+    probe.stop()
+    taker.join(5)
+    busy = [r for r in probe.records if r["kind"] == "busy_callback"]
+    assert [r["thread"] for r in busy] == ["take /probe ..."], probe.records

@@ -64,6 +64,7 @@ __all__ = [
     "delivering_threads",
     "delivery_lock",
     "gid_hex",
+    "take_failure",
     "hold_delivery",
     "raise_failure",
     "sequence_gaps",
@@ -77,7 +78,7 @@ RCL_RET_SUBSCRIPTION_TAKE_FAILED = 401
 #: the waiting thread wakes at least this often to see whether it must stop [s]: a fallback, since
 #: ``destroy()`` wakes it at once with the taker's guard condition
 WAIT_SLICE_S = 0.1
-#: at most this many samples wait for the executor (the topics' depth); beyond, they wait in DDS
+#: at most this many samples wait to be called back (the topics' depth); beyond, they wait in DDS
 QUEUE_MAX = 1000
 #: a taking thread waiting for its node's callback lock looks this often whether it must stop [s]
 LOCK_SLICE_S = 0.005
@@ -121,23 +122,44 @@ def hold_delivery(node) -> None:
 
 
 def delivering_threads(node) -> list[tuple[int, Any, Callable[[], int], str]]:
-    """The taking threads of ``node`` that call back on their own: (thread id, the code of the frame they
-    wait in, a count of their wake-ups, their name), for :meth:`pen_common.ros.stall_probe.StallProbe.watch`."""
+    """The taking threads of ``node`` that call back on their own: (thread id, the code of the frame their
+    callbacks are called from, a count of the callbacks begun, their name), for
+    :meth:`pen_common.ros.stall_probe.StallProbe.watch`: only time inside a callback counts as busy, not the
+    thread's wait, its takes or its wait for the node's lock."""
     out = []
     for taker in list(_TAKERS):
         thread = taker._thread
         if taker._node is node and taker._callback_lock is not None and thread is not None and thread.ident is not None:
-            out.append((thread.ident, IdentifiedTaker._wait_and_take.__code__, taker.rounds, thread.name))
+            out.append((thread.ident, IdentifiedTaker._deliver.__code__, taker.callbacks, thread.name))
     return out
+
+
+def _nudge(executor) -> None:
+    """Make the spin loop's ``spin_once`` return now: a task that does nothing (``wake`` is not enough: the
+    EventsExecutor's only refreshes its entities, and ``spin_once`` returns after a callback)."""
+    with contextlib.suppress(Exception):  # the executor is shutting down
+        executor.create_task(_nothing)
+
+
+def _nothing() -> None:
+    pass
+
+
+def take_failure(node) -> BaseException | None:
+    """The exception a callback of ``node``'s takers raised and nobody has raised yet (None: none), taken."""
+    for taker in list(_TAKERS):
+        if taker._node is node and taker.failure is not None:
+            failure, taker.failure = taker.failure, None
+            return failure
+    return None
 
 
 def raise_failure(node) -> None:
     """Raise the exception a callback of ``node``'s takers raised, if one did (the spin loop calls this
     after each ``spin_once``: a callback's crash ends the node with its traceback)."""
-    for taker in list(_TAKERS):
-        if taker._node is node and taker.failure is not None:
-            failure, taker.failure = taker.failure, None
-            raise failure
+    failure = take_failure(node)
+    if failure is not None:
+        raise failure
 
 
 class Skipped(int):
@@ -252,8 +274,8 @@ class _Entry:
 class IdentifiedTaker:
     """Subscriptions whose every sample comes with its publisher's GID, taken by one thread.
 
-    :meth:`subscribe` adds one (``callback(msg, gid)`` on the node's executor, in the order the
-    samples were received across every subscription of the taker: rmw's ``received_timestamp``);
+    :meth:`subscribe` adds one (``callback(msg, gid)``, in the order the samples were received across
+    every subscription of the taker: rmw's ``received_timestamp``);
     ``raw=True`` hands over the CDR bytes undecoded (the recorder).  A sample from a participant in
     the subscription's ``skip`` set (a stranger already known) is not decoded nor queued: the thread
     counts it, and every :data:`SKIPPED_TELL_EVERY_S` the callback gets a :class:`Skipped` count and
@@ -282,8 +304,9 @@ class IdentifiedTaker:
         #: set by :func:`hold_delivery`: the node is stopping, no callback runs any more
         self._held = False
         self._destroyed = False
-        #: the thread's wake-ups so far (one callback episode each, for the stall probe)
-        self._rounds = 0
+        self._nudged = False
+        #: callbacks begun so far (one episode each, for the stall probe)
+        self._callbacks = 0
         _TAKERS.add(self)
 
     def subscribe(
@@ -327,7 +350,6 @@ class IdentifiedTaker:
         told = time.monotonic()
         try:
             while not self._stop.is_set():
-                self._rounds += 1
                 entries = self._entries
                 if len(entries) != size:  # a subscription was added: a wait set of the new size
                     if wait_set is not None:
@@ -438,9 +460,9 @@ class IdentifiedTaker:
                 counts, gids, e.skipped, e.skipped_gid = e.skipped, e.skipped_gid, {}, {}
                 self._queue.extend((e, Skipped(n), gids[part]) for part, n in counts.items())
 
-    def rounds(self) -> int:
-        """The taking thread's wake-ups so far."""
-        return self._rounds
+    def callbacks(self) -> int:
+        """The callbacks this taker has begun so far."""
+        return self._callbacks
 
     def _deliver_on_executor(self) -> None:
         """The executor's task: call back; a callback's exception is kept for the spin loop (module docstring)."""
@@ -471,24 +493,25 @@ class IdentifiedTaker:
             self._deliver()
         except BaseException as exc:  # SystemExit too: the spin loop ends the node with it
             self.failure = exc
-            with contextlib.suppress(Exception):
-                executor.wake()
+            _nudge(executor)
             return False
         finally:
             lock.release()
-        if getattr(self._node, "exit_code", None) is not None:
-            with contextlib.suppress(Exception):
-                executor.wake()  # a callback decided the node's end: the spin loop sees it now, not a slice later
+        if getattr(self._node, "exit_code", None) is not None and not self._nudged:
+            self._nudged = True
+            _nudge(executor)  # a callback decided the node's end: the spin loop sees it now, not a slice later
         return True
 
-    # ----------------------------------------------------- the node's thread
+    # ----------------------------------------------------- the callbacks (this thread or the executor's)
     def _deliver(self) -> None:
         while self._errors:
             e, reason = self._errors.popleft()
             if e is not None and e.on_error is not None:
+                self._callbacks += 1
                 e.on_error(reason)
         while self._queue:
             e, msg, gid = self._queue.popleft()
+            self._callbacks += 1
             e.callback(msg, gid)
 
     def destroy(self) -> None:
@@ -535,7 +558,8 @@ def sequence_gaps(sequence: dict[str, list[int]], gids=None) -> int:
 
 
 class IdentifiedSubscription:
-    """Subscribe to ``topic`` and call ``callback(msg, gid)`` on the node's executor for each sample:
+    """Subscribe to ``topic`` and call ``callback(msg, gid)`` for each sample (on the taking thread or the
+    node's executor, :func:`delivery_lock`):
     an :class:`IdentifiedTaker` of one subscription.
 
     ``on_error(reason)`` (optional) hears of a sample that could not be read (it is dropped: never a

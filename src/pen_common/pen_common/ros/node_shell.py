@@ -36,6 +36,7 @@ readiness); the accepted senders live in :mod:`pen_common.ros.senders`.
 
 from __future__ import annotations
 
+import functools
 import importlib
 import math
 import threading
@@ -124,6 +125,13 @@ def descriptor(name: str, spec: Spec, read_only: bool = False) -> ParameterDescr
             )
         ]
     return d
+
+
+def locked_call(lock, callback: Callable, args: tuple, kwargs: dict):
+    """``callback(*args, **kwargs)`` holding ``lock`` (the stall probe counts a thread whose innermost frame
+    is this one as waiting for the lock, not as busy in a callback)."""
+    with lock:
+        return callback(*args, **kwargs)
 
 
 def steady_clock() -> Clock:
@@ -306,17 +314,22 @@ class ShellNode(Node):
             self.pubs[t.name] = self.create_publisher(message_class(t.type), t.name, qos_profile(t.qos))
 
     def locked(self, callback: Callable) -> Callable:
-        """``callback`` holding :attr:`callback_lock` while it runs."""
+        """``callback`` holding :attr:`callback_lock` while it runs (its signature kept: rclpy inspects a
+        timer callback's to decide what to pass it)."""
         lock = self.callback_lock
 
+        @functools.wraps(callback)
         def run(*args, **kwargs):
-            with lock:
-                return callback(*args, **kwargs)
+            return locked_call(lock, callback, args, kwargs)
 
         return run
 
     def create_timer(self, timer_period_sec, callback, *args, **kwargs) -> Timer:
-        """rclpy's ``create_timer``, the callback holding :attr:`callback_lock`."""
+        """rclpy's ``create_timer``, the callback holding :attr:`callback_lock`.
+
+        A timer on the node's ROS clock (no ``clock=``) is best made at start-up: the EventsExecutor
+        registers a time-jump callback on that clock for its first such timer, on the executor's thread,
+        while ``/clock`` sets the clock on the taking thread (rcl's list of jump callbacks has no lock)."""
         return super().create_timer(timer_period_sec, self.locked(callback), *args, **kwargs)
 
     def subscribe(self, topic: str, callback: Callable, raw: bool = False):

@@ -11,6 +11,7 @@ import gc
 import os
 import signal
 import sys
+import traceback
 from collections.abc import Callable
 
 import rclpy
@@ -127,7 +128,11 @@ def start_stall_probe(node: Node, loop_code) -> stall_probe.StallProbe | None:
     if limit_s <= 0 or not stall_probe.stalls_log_path(str(getattr(node, "timing_log", "") or "")):
         return None
     rclpy_dir = os.path.dirname(rclpy.__file__)
-    probe = stall_probe.StallProbe(limit_s, idle_code=loop_code, idle_paths=(rclpy_dir,), name=node.get_name())
+    from pen_common.ros.node_shell import locked_call  # (node_shell imports the messages: only when probing)
+
+    probe = stall_probe.StallProbe(
+        limit_s, idle_code=loop_code, idle_paths=(rclpy_dir,), name=node.get_name(), wait_codes=(locked_call.__code__,)
+    )
     for thread_id, idle_code, beats, name in identified.delivering_threads(node):
         probe.watch(thread_id, idle_code, beats, name)  # the per-sample callbacks run there
     return probe.start()
@@ -226,6 +231,10 @@ def spin(
         stopped_by = signal.Signals(stop[0]).name if stop else "the ROS context shut down" if shut_down else None
         if node is not None:
             identified.hold_delivery(node)  # no callback on a taking thread while the node ends
+            late = identified.take_failure(node)  # a callback's exception the loop did not get to raise
+            if late is not None:
+                traceback.print_exception(late)
+                code = 1
         if node is not None and stopped_by is not None:
             _stop_hook(node, "write_stopped_report", stopped_by)
         if probe is not None:

@@ -131,6 +131,7 @@ class StallProbe:
         idle_paths: tuple[str, ...] = (),
         gc_limit_s: float | None = None,
         name: str = "node",
+        wait_codes: tuple[CodeType, ...] = (),
     ) -> None:
         if not limit_s > 0 or not period_s > 0:
             raise ValueError(f"stall probe: limit_s = {limit_s!r}, period_s = {period_s!r}: allowed: > 0")
@@ -140,6 +141,8 @@ class StallProbe:
         self.thread_id = threading.get_ident() if thread_id is None else thread_id
         self.idle_code = idle_code
         self.idle_paths = tuple(idle_paths)
+        #: a thread whose innermost frame runs one of these waits (for a lock), it is not busy
+        self.wait_codes = tuple(wait_codes)
         self.name = name
         self.records: list[dict] = []
         self.dropped = 0
@@ -201,7 +204,9 @@ class StallProbe:
 
     def _callback_frame(self, frame: FrameType | None, idle_code: CodeType | None) -> FrameType | None:
         """The outermost frame above the idle frame (``idle_code``'s) that is not rclpy's: the running
-        callback, if any."""
+        callback, if any; None too while the innermost frame is one of ``wait_codes`` (a wait for a lock)."""
+        if frame is not None and frame.f_code in self.wait_codes:
+            return None
         chain: list[FrameType] = []
         while frame is not None:
             if idle_code is not None and frame.f_code is idle_code:
