@@ -111,12 +111,17 @@ def delivery_lock(node):
     return getattr(node, "callback_lock", None)
 
 
+def _takers_of(node) -> list[IdentifiedTaker]:
+    """The takers of ``node`` alive in this process."""
+    return [taker for taker in list(_TAKERS) if taker._node is node]
+
+
 def hold_delivery(node) -> None:
     """From now on no taker of ``node`` calls back (they still take and count): the node is stopping, and
     what it writes at its end (its report, its timing log) must see no callback run meanwhile.  Returns
     once a callback under way has finished (it holds the node's lock)."""
-    for taker in list(_TAKERS):
-        if taker._node is node and taker._callback_lock is not None:
+    for taker in _takers_of(node):
+        if taker._callback_lock is not None:
             with taker._callback_lock:
                 taker._held = True
 
@@ -127,9 +132,9 @@ def delivering_threads(node) -> list[tuple[int, Any, Callable[[], int], str]]:
     :meth:`pen_common.ros.stall_probe.StallProbe.watch`: only time inside a callback counts as busy, not the
     thread's wait, its takes or its wait for the node's lock."""
     out = []
-    for taker in list(_TAKERS):
+    for taker in _takers_of(node):
         thread = taker._thread
-        if taker._node is node and taker._callback_lock is not None and thread is not None and thread.ident is not None:
+        if taker._callback_lock is not None and thread is not None and thread.ident is not None:
             out.append((thread.ident, IdentifiedTaker._deliver.__code__, taker.callbacks, thread.name))
     return out
 
@@ -147,8 +152,8 @@ def _nothing() -> None:
 
 def take_failure(node) -> BaseException | None:
     """The exception a callback of ``node``'s takers raised and nobody has raised yet (None: none), taken."""
-    for taker in list(_TAKERS):
-        if taker._node is node and taker.failure is not None:
+    for taker in _takers_of(node):
+        if taker.failure is not None:
             failure, taker.failure = taker.failure, None
             return failure
     return None

@@ -159,8 +159,9 @@ class ShellNode(Node):
     -----
     Its identified subscriptions (every per-sample input and ``/clock``) call back on their taking
     thread (:mod:`pen_common.ros.identified`), its timers, parameter changes and plain subscriptions
-    on the executor's: each holds :attr:`callback_lock` while it runs, so the node's callbacks never
-    overlap, as on one thread.
+    on the executor's: each holds :attr:`callback_lock` while it runs, so the node's own callbacks never
+    overlap, as on one thread (rclpy's parameter services and its time source's parameter check run
+    outside it and touch none of the node's state).
     """
 
     def __init__(self, name: str, live: Iterable[str] | None = None, extra: dict | None = None, **kwargs):
