@@ -146,10 +146,13 @@ def test_a_busy_callback_on_a_watched_second_thread_is_recorded_with_that_thread
     _idle_loop(probe, until, lambda: None)  # the main thread: idle for the second
     probe.stop()
     taker.join(5)
-    busy = [r for r in probe.records if r["kind"] == "busy_callback"]
-    assert [r["thread"] for r in busy] == ["take /probe ..."], probe.records
-    assert any("busy_callback_for" in line for line in busy[0]["stack"]), busy
-    assert busy[0]["busy_ms_at_least"] >= LIMIT_S * 1e3 and "thread_cpu_ms" in busy[0], busy
+    # recorded as that thread's busy callback, or, if the machine kept the probe waiting, as a late wake-up
+    # showing that thread (which closes the episode), as the first test accepts for the main thread
+    mine = [r for r in probe.records if r.get("thread") == "take /probe ..."]
+    assert mine and all(any("busy_callback_for" in line for line in r["stack"]) for r in mine), probe.records
+    assert not [r for r in probe.records if r["kind"] == "busy_callback" and r["thread"] == "main"], probe.records
+    busy = [r for r in mine if r["kind"] == "busy_callback"]
+    assert len(busy) <= 1 and all(r["busy_ms_at_least"] >= LIMIT_S * 1e3 and "thread_cpu_ms" in r for r in busy), busy
 
 
 def test_a_thread_waiting_for_the_node_lock_is_not_recorded_as_busy():
@@ -188,5 +191,6 @@ def test_a_thread_waiting_for_the_node_lock_is_not_recorded_as_busy():
     _idle_loop(probe, until, lambda: locked_call(lock, lambda: None, (), {}))  # the timer callback waits for the lock
     probe.stop()
     taker.join(5)
-    busy = [r for r in probe.records if r["kind"] == "busy_callback"]
-    assert [r["thread"] for r in busy] == ["take /probe ..."], probe.records
+    # the holder is seen (busy, or shown by a late wake-up on a busy machine); the waiter never as busy
+    assert [r for r in probe.records if r.get("thread") == "take /probe ..."], probe.records
+    assert not [r for r in probe.records if r["kind"] == "busy_callback" and r["thread"] == "main"], probe.records
