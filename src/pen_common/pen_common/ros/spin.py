@@ -225,6 +225,12 @@ def spin(
     except SystemExit as exc:
         print(exc, file=sys.stderr)
         code = 2
+    except Exception:
+        # a crash (a callback's exception): its traceback and exit 1, then the same quick end as any other;
+        # left to the interpreter, its teardown with rclpy's and Fast DDS's threads alive aborted the process
+        # now and then after the traceback ("terminate called without an active exception", exit -6)
+        traceback.print_exc()
+        code = 1
     finally:
         # asked to stop (a signal, or the context shut down): the simulator's report of a run cut short,
         # first, since it is small and the run's summary needs it; not after a crash (its traceback says)
@@ -250,7 +256,7 @@ def spin(
             except Exception:
                 pass
         rclpy.try_shutdown()
-    # here only when nothing is raised (a crash keeps its traceback and exit code 1, the interpreter's way)
+    # here after a crash too (its traceback printed, code 1); only an exception of the teardown itself gets past
     end_process(code)
     return code
 
