@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import os
 import warnings
+from fnmatch import fnmatch
+from pathlib import Path
 
 import pytest
 
@@ -33,6 +35,18 @@ def pytest_addoption(parser: pytest.Parser) -> None:
         help="tests marked exclusive (they measure the machine's pace): run them with the rest (include, "
         "the default), leave them out (skip: make test's parallel phase) or run only them (only: its second phase)",
     )
+
+
+def pytest_ignore_collect(collection_path: Path, config: pytest.Config) -> bool | None:
+    """The second phase (``--exclusive=only``) does not import a test module whose text never names the
+    marker: it holds no exclusive test, and importing the whole suite cost that phase about 3 s of its
+    11 (its modules' imports: matplotlib, scipy, dask, the kernels).  A marker that reached a test some
+    other way would be missed here: tests/test_suite_phases.py would fail (the phase would lack it)."""
+    if config.getoption("--exclusive") != "only" or not any(
+        fnmatch(collection_path.name, pattern) for pattern in config.getini("python_files")
+    ):
+        return None
+    return True if "exclusive" not in collection_path.read_text(encoding="utf-8") else None
 
 
 def _exclusive(item: pytest.Item) -> bool:

@@ -44,7 +44,10 @@ def test_the_two_phases_partition_the_suite_and_the_second_holds_the_exclusive_t
     everything = plain["kept"]
     assert len(everything) == len(set(everything)) > 700
     skip, only = _collected(tmp_path, "skip"), _collected(tmp_path, "only")
-    assert sorted(skip["found"]) == sorted(only["found"]) == sorted(everything)
+    assert sorted(skip["found"]) == sorted(everything)
+    # the second phase imports only the modules that name the marker (tests/conftest.py); what it keeps is
+    # checked against every marked test of the plain collection below
+    assert set(only["found"]) < set(everything)
     shared, alone = skip["kept"], only["kept"]
     assert not set(shared) & set(alone)
     assert sorted(shared + alone) == sorted(everything)
