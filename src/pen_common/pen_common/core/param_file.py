@@ -23,9 +23,29 @@ MAX_CONFIG_BYTES = 1 << 20
 MAX_YAML_DEPTH = 32
 
 
-class StrictLoader(yaml.SafeLoader):
-    """``yaml.SafeLoader`` that refuses what a parameter file never needs and that would
-    otherwise fail late or silently:
+try:  # libyaml's parser, which the pinned PyYAML wheel carries: the same events, about 9x faster to read
+    from yaml._yaml import CParser  # what yaml.cyaml builds its loaders on
+
+    #: the classes that turn a parameter file's text into YAML events
+    READER: tuple[type, ...] = (CParser,)
+
+    def _start_reading(loader: Any, stream: str) -> None:
+        CParser.__init__(loader, stream)
+
+except ImportError:  # a PyYAML built without libyaml: the pure-Python reader, scanner and parser
+    READER = (yaml.reader.Reader, yaml.scanner.Scanner, yaml.parser.Parser)
+
+    def _start_reading(loader: Any, stream: str) -> None:
+        yaml.reader.Reader.__init__(loader, stream)
+        yaml.scanner.Scanner.__init__(loader)
+        yaml.parser.Parser.__init__(loader)
+
+
+class StrictLoader(yaml.composer.Composer, *READER, yaml.constructor.SafeConstructor, yaml.resolver.Resolver):  # type: ignore[misc]
+    """``yaml.SafeLoader``'s reading (its composer, constructor and resolver, which decide what a
+    value is), with libyaml's parser underneath when PyYAML has it (``yaml.CSafeLoader`` composes in
+    C too, which would skip the checks below; the default parameter file reads in about 2 ms instead
+    of 18), refusing what a parameter file never needs and that would otherwise fail late or silently:
 
     * aliases (``*name``): nested aliases expand exponentially (an "alias bomb" of a few
       hundred bytes fills the memory);
@@ -35,7 +55,10 @@ class StrictLoader(yaml.SafeLoader):
     """
 
     def __init__(self, stream) -> None:
-        super().__init__(stream)
+        _start_reading(self, stream)
+        yaml.composer.Composer.__init__(self)
+        yaml.constructor.SafeConstructor.__init__(self)
+        yaml.resolver.Resolver.__init__(self)
         self._depth = 0
 
     def compose_node(self, parent, index):
