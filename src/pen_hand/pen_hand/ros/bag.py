@@ -362,6 +362,17 @@ def read_messages(bag_path: str | Path):
             yield conn.topic, t, typestore.deserialize_cdr(raw, conn.msgtype)
 
 
+def _in_log_time_order(path: Path) -> list:
+    """(schema, channel, message) of one MCAP file, ordered by log time, ties in file order: the order
+    of ``iter_messages(log_time_order=True)``, whose heap compares in Python (half of a 5 s run's read
+    of its bag, 0.06 of 0.13 CPU-s); a stable sort of the file's order gives the same, at C speed.
+    (A file without an index, a crashed recording's, is sorted too: mcap yields it in file order.)"""
+    with path.open("rb") as fh:
+        found = list(make_reader(fh).iter_messages(log_time_order=False))
+    found.sort(key=lambda item: item[2].log_time)
+    return found
+
+
 def read_sourced_messages(bag_path: str | Path, *, receive_times: bool = False, decode=None):
     """(topic, receive time, message, sender) of every message of a bag, in log-time order; ``sender`` is
     None for the topic's expected publisher and the stranger as the recorder named it otherwise (the MCAP
@@ -377,25 +388,24 @@ def read_sourced_messages(bag_path: str | Path, *, receive_times: bool = False, 
     if not files:
         raise FileNotFoundError(f"no .mcap file in {bag_path}")
     for path in files:
-        with path.open("rb") as fh:
-            for schema, channel, message in make_reader(fh).iter_messages(log_time_order=True):
-                stranger = channel.metadata.get(SENDER_KEY) == STRANGER
-                who = channel.metadata.get(SENDER_NODE_KEY, "[unnamed]") if stranger else None
-                type_name = schema.name if schema is not None else ""
-                msg: Any
-                if decode is not None and channel.topic not in decode:
-                    msg = None if stranger else message.data
-                else:
-                    try:
-                        msg = typestore.deserialize_cdr(message.data, type_name)
-                    except Exception:
-                        if not stranger:
-                            raise
-                        msg = None
-                if receive_times:
-                    yield channel.topic, message.log_time, msg, who, message.publish_time
-                else:
-                    yield channel.topic, message.log_time, msg, who
+        for schema, channel, message in _in_log_time_order(path):
+            stranger = channel.metadata.get(SENDER_KEY) == STRANGER
+            who = channel.metadata.get(SENDER_NODE_KEY, "[unnamed]") if stranger else None
+            type_name = schema.name if schema is not None else ""
+            msg: Any
+            if decode is not None and channel.topic not in decode:
+                msg = None if stranger else message.data
+            else:
+                try:
+                    msg = typestore.deserialize_cdr(message.data, type_name)
+                except Exception:
+                    if not stranger:
+                        raise
+                    msg = None
+            if receive_times:
+                yield channel.topic, message.log_time, msg, who, message.publish_time
+            else:
+                yield channel.topic, message.log_time, msg, who
 
 
 def bag_wall_ns(bag_path: str | Path) -> tuple[int, int] | None:
