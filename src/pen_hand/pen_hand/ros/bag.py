@@ -34,13 +34,18 @@ the sourced reading are steps of one sequence the summary, the repair and the te
 
 from __future__ import annotations
 
+import heapq
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
 import yaml
+from mcap.data_stream import ReadDataStream
 from mcap.reader import make_reader
+from mcap.records import Chunk
+from mcap.records import Message as McapMessage
+from mcap.stream_reader import breakup_chunk
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
@@ -362,15 +367,36 @@ def read_messages(bag_path: str | Path):
             yield conn.topic, t, typestore.deserialize_cdr(raw, conn.msgtype)
 
 
-def _in_log_time_order(path: Path) -> list:
-    """(schema, channel, message) of one MCAP file, ordered by log time, ties in file order: the order
-    of ``iter_messages(log_time_order=True)``, whose heap compares in Python (half of a 5 s run's read
-    of its bag, 0.06 of 0.13 CPU-s); a stable sort of the file's order gives the same, at C speed.
-    (A file without an index, a crashed recording's, is sorted too: mcap yields it in file order.)"""
+def _in_log_time_order(path: Path) -> Iterator[tuple]:
+    """(schema, channel, message) of one MCAP file in mcap's own log-time order (by log time, ties by
+    chunk, then by place in the chunk), read as ``iter_messages(log_time_order=True)`` reads it: a
+    chunk is loaded once the merge reaches its first log time, so memory holds only the chunks that
+    overlap in time.  The merge's keys are plain tuples: mcap's heap compares its items in Python,
+    half of a 5 s run's read of its bag (43-46 against 99-127 CPU-ms).  A file without a chunk index
+    (a crashed recording's) is left to mcap's own reading."""
     with path.open("rb") as fh:
-        found = list(make_reader(fh).iter_messages(log_time_order=False))
-    found.sort(key=lambda item: item[2].log_time)
-    return found
+        reader = make_reader(fh)
+        summary = reader.get_summary()
+        if summary is None or not summary.chunk_indexes:
+            yield from reader.iter_messages(log_time_order=True)
+            return
+        # a chunk's entry: (its first log time, its offset, -1, which); a message's: (log time, its chunk's offset, its place)
+        merge: list[tuple] = [
+            (c.message_start_time, c.chunk_start_offset, -1, i) for i, c in enumerate(summary.chunk_indexes)
+        ]
+        heapq.heapify(merge)
+        while merge:
+            _, offset, place, item = heapq.heappop(merge)
+            if place >= 0:
+                yield item
+                continue
+            fh.seek(offset + 1 + 8)  # past the record's opcode and length, as mcap's reader does
+            records = breakup_chunk(Chunk.read(ReadDataStream(fh)), validate_crc=False)
+            for k, record in enumerate(records):
+                if isinstance(record, McapMessage):
+                    channel = summary.channels[record.channel_id]
+                    schema = summary.schemas[channel.schema_id] if channel.schema_id != 0 else None
+                    heapq.heappush(merge, (record.log_time, offset, k, (schema, channel, record)))
 
 
 def read_sourced_messages(bag_path: str | Path, *, receive_times: bool = False, decode=None):
