@@ -144,10 +144,14 @@ def test_a_400_digit_integer_for_a_float_is_one_line(tmp_path, capsys):
 def test_deeply_nested_yaml_is_one_line(tmp_path, capsys, depth):
     path = _file(tmp_path, DEFAULT_CONFIG.read_text() + "\nextra:\n  ros__parameters:\n    x: " + "[" * depth + "\n")
     # ours past MAX_YAML_DEPTH; libyaml's parser (param_file.READER) refuses past its own limit of 1000 first
-    nested = f"nested deeper than {MAX_YAML_DEPTH} levels" if depth < 1000 else "nest(ed deeper than|ing depth)"
+    nested = f"nested deeper than {MAX_YAML_DEPTH} levels" if depth < 1000 else "exceeded maximum nesting depth"
     with pytest.raises(ConfigError, match=nested):
         load_config(path)
-    one_line_exit_2(capsys, ["run", "--in-process", "--config", str(path)], "nest")
+    one_line_exit_2(
+        capsys,
+        ["run", "--in-process", "--config", str(path)],
+        "nested deeper" if depth < 1000 else "exceeded maximum nesting depth",
+    )
     with pytest.raises(ConfigError):
         load_config(overrides=["hand.command_delay_histogram=" + "[" * depth])
 

@@ -4,8 +4,6 @@ what a parameter file never needs (aliases, deep nesting, a key twice)."""
 
 from __future__ import annotations
 
-import importlib
-import sys
 from pathlib import Path
 
 import pytest
@@ -55,26 +53,14 @@ def _typed(value):
     return (type(value).__name__, repr(value))
 
 
-def _pure_python_module(monkeypatch):
-    """param_file imported again with libyaml's parser hidden: the fallback a PyYAML without it takes."""
-    monkeypatch.setitem(sys.modules, "yaml._yaml", None)
-    fresh = importlib.reload(param_file)
-    monkeypatch.undo()
-    return fresh
-
-
 @pytest.fixture(params=["libyaml", "pure-python"])
-def loader(request, monkeypatch):
-    if request.param == "libyaml":
-        if not yaml.__with_libyaml__:
-            pytest.skip("this PyYAML has no libyaml")
-        assert param_file.READER[0].__name__ == "CParser"
-        yield param_file.StrictLoader
-        return
-    fresh = _pure_python_module(monkeypatch)
-    assert fresh.READER[0] is yaml.reader.Reader
-    yield fresh.StrictLoader
-    importlib.reload(param_file)  # back to the module every other test imported
+def loader(request):
+    if request.param == "pure-python":
+        return param_file.PythonStrictLoader
+    if not yaml.__with_libyaml__:
+        pytest.skip("this PyYAML has no libyaml")
+    assert "CParser" in [c.__name__ for c in param_file.StrictLoader.__mro__]
+    return param_file.StrictLoader
 
 
 @pytest.mark.parametrize("path", sorted(str(p.relative_to(REPO)) for p in (REPO / "config").rglob("*.yaml")))
@@ -105,3 +91,14 @@ def test_what_a_parameter_file_never_needs_is_refused_on_either_parser(loader, t
 def test_bad_yaml_is_an_error_of_the_parser(loader):
     with pytest.raises(yaml.YAMLError):
         yaml.load("a: [1, 2\nb: 3\n", Loader=loader)
+
+
+class _Text(str):
+    pass
+
+
+def test_a_text_python_keeps_undecodable_bytes_in_is_refused_as_safe_loader_refuses_it(loader):
+    # a command line's bytes that are not UTF-8 reach Python as lone surrogates (--set x=$'\xff')
+    with pytest.raises(yaml.reader.ReaderError, match="special characters are not allowed"):
+        yaml.load("a: \udcff", Loader=loader)
+    assert yaml.load(_Text("a: [1, 2]"), Loader=loader) == {"a": [1, 2]}  # a str subclass is a str

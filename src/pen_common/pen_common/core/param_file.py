@@ -13,7 +13,14 @@ import yaml
 
 from pen_common.core.spec import ConfigError
 
-__all__ = ["MAX_CONFIG_BYTES", "MAX_YAML_DEPTH", "StrictLoader", "NoAliasLoader", "read_config_text"]
+__all__ = [
+    "MAX_CONFIG_BYTES",
+    "MAX_YAML_DEPTH",
+    "StrictLoader",
+    "PythonStrictLoader",
+    "NoAliasLoader",
+    "read_config_text",
+]
 
 #: the largest parameter file read (the repository's is about 15 kB)
 MAX_CONFIG_BYTES = 1 << 20
@@ -23,39 +30,20 @@ MAX_CONFIG_BYTES = 1 << 20
 MAX_YAML_DEPTH = 32
 
 
-try:  # libyaml's parser, which the pinned PyYAML wheel carries: the same events, about 9x faster to read
-    from yaml._yaml import CParser  # what yaml.cyaml builds its loaders on
-
-    #: the classes that turn a parameter file's text into YAML events
-    READER: tuple[type, ...] = (CParser,)
-
-    def _start_reading(loader: Any, stream: str) -> None:
-        CParser.__init__(loader, stream)
-
-except ImportError:  # a PyYAML built without libyaml: the pure-Python reader, scanner and parser
-    READER = (yaml.reader.Reader, yaml.scanner.Scanner, yaml.parser.Parser)
-
-    def _start_reading(loader: Any, stream: str) -> None:
-        yaml.reader.Reader.__init__(loader, stream)
-        yaml.scanner.Scanner.__init__(loader)
-        yaml.parser.Parser.__init__(loader)
-
-
-class StrictLoader(yaml.composer.Composer, *READER, yaml.constructor.SafeConstructor, yaml.resolver.Resolver):  # type: ignore[misc]
-    """``yaml.SafeLoader``'s reading (its composer, constructor and resolver, which decide what a
-    value is), with libyaml's parser underneath when PyYAML has it (``yaml.CSafeLoader`` composes in
-    C too, which would skip the checks below; the default parameter file reads in about 2 ms instead
-    of 18), refusing what a parameter file never needs and that would otherwise fail late or silently:
+class _Strict(yaml.composer.Composer, yaml.constructor.SafeConstructor, yaml.resolver.Resolver):
+    """``yaml.SafeLoader``'s composer, constructor and resolver (which decide what a value is),
+    refusing what a parameter file never needs and that would otherwise fail late or silently:
 
     * aliases (``*name``): nested aliases expand exponentially (an "alias bomb" of a few
       hundred bytes fills the memory);
     * nesting deeper than :data:`MAX_YAML_DEPTH` (the composer recurses per level: thousands
       of ``[`` end in RecursionError);
     * a key given twice in one mapping (YAML keeps the last one, silently).
+
+    The parser under it is a subclass's: :class:`StrictLoader`.
     """
 
-    def __init__(self, stream) -> None:
-        _start_reading(self, stream)
+    def _start_composing(self) -> None:
         yaml.composer.Composer.__init__(self)
         yaml.constructor.SafeConstructor.__init__(self)
         yaml.resolver.Resolver.__init__(self)
@@ -98,6 +86,49 @@ class StrictLoader(yaml.composer.Composer, *READER, yaml.constructor.SafeConstru
                 seen[key] = key_node.start_mark.line
         return super().construct_mapping(node, deep)
 
+
+class PythonStrictLoader(_Strict, yaml.reader.Reader, yaml.scanner.Scanner, yaml.parser.Parser):
+    """:class:`_Strict` on PyYAML's pure-Python reader, scanner and parser (``yaml.SafeLoader``'s)."""
+
+    def __init__(self, stream) -> None:
+        yaml.reader.Reader.__init__(self, stream)
+        yaml.scanner.Scanner.__init__(self)
+        yaml.parser.Parser.__init__(self)
+        self._start_composing()
+
+
+def _unacceptable(text: str) -> yaml.reader.ReaderError | None:
+    """PyYAML's reader's error for a text libyaml's parser cannot take (a lone surrogate, which is how
+    Python keeps a command line's bytes that are not UTF-8), else None."""
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError as exc:
+        return yaml.reader.ReaderError(
+            "<unicode string>", exc.start, ord(text[exc.start]), "unicode", "special characters are not allowed"
+        )
+    return None
+
+
+try:  # libyaml's parser, which the pinned PyYAML wheel carries: the same events, about 9x faster to read
+    from yaml._yaml import CParser  # what yaml.cyaml builds its loaders on
+except ImportError:  # a PyYAML built without libyaml
+    #: the loader of every parameter file: :class:`_Strict` on libyaml's parser when PyYAML has it
+    #: (``yaml.CSafeLoader`` composes in C too, which would skip the checks; the default parameter
+    #: file reads in about 2.4 ms instead of 17.6), else :class:`PythonStrictLoader`
+    StrictLoader: Any = PythonStrictLoader  # Any: the yaml stubs name only their own loaders
+else:
+
+    class _LibyamlStrictLoader(_Strict, CParser):
+        """:class:`_Strict` on libyaml's parser: the same events as PyYAML's, and its marks' lines."""
+
+        def __init__(self, stream) -> None:
+            text = str(stream) if isinstance(stream, str) else stream  # libyaml takes str itself, not a subclass
+            if isinstance(text, str) and not text.isascii() and (error := _unacceptable(text)) is not None:
+                raise error
+            CParser.__init__(self, text)
+            self._start_composing()
+
+    StrictLoader = _LibyamlStrictLoader
 
 #: the former name of :class:`StrictLoader`
 NoAliasLoader = StrictLoader

@@ -35,6 +35,7 @@ the sourced reading are steps of one sequence the summary, the repair and the te
 from __future__ import annotations
 
 import heapq
+import itertools
 import math
 from collections.abc import Iterable, Iterator
 from pathlib import Path
@@ -367,6 +368,10 @@ def read_messages(bag_path: str | Path):
             yield conn.topic, t, typestore.deserialize_cdr(raw, conn.msgtype)
 
 
+#: an MCAP record's opcode (1 byte) and length (8): a chunk's body starts past them (mcap's reader skips the same)
+_RECORD_HEAD = 1 + 8
+
+
 def _in_log_time_order(path: Path) -> Iterator[tuple]:
     """(schema, channel, message) of one MCAP file in mcap's own log-time order (by log time, ties by
     chunk, then by place in the chunk), read as ``iter_messages(log_time_order=True)`` reads it: a
@@ -380,23 +385,26 @@ def _in_log_time_order(path: Path) -> Iterator[tuple]:
         if summary is None or not summary.chunk_indexes:
             yield from reader.iter_messages(log_time_order=True)
             return
-        # a chunk's entry: (its first log time, its offset, -1, which); a message's: (log time, its chunk's offset, its place)
+        # a chunk's entry: (its first log time, its offset, -1, n, which); a message's: (log time, its
+        # chunk's offset, its place, n, it).  n, a count, keeps the tuples apart when an index lists a
+        # chunk twice, so that the comparison never reaches the last field
+        n = itertools.count()
         merge: list[tuple] = [
-            (c.message_start_time, c.chunk_start_offset, -1, i) for i, c in enumerate(summary.chunk_indexes)
+            (c.message_start_time, c.chunk_start_offset, -1, next(n), i) for i, c in enumerate(summary.chunk_indexes)
         ]
         heapq.heapify(merge)
         while merge:
-            _, offset, place, item = heapq.heappop(merge)
+            _, offset, place, _, item = heapq.heappop(merge)
             if place >= 0:
                 yield item
                 continue
-            fh.seek(offset + 1 + 8)  # past the record's opcode and length, as mcap's reader does
+            fh.seek(offset + _RECORD_HEAD)
             records = breakup_chunk(Chunk.read(ReadDataStream(fh)), validate_crc=False)
             for k, record in enumerate(records):
                 if isinstance(record, McapMessage):
                     channel = summary.channels[record.channel_id]
                     schema = summary.schemas[channel.schema_id] if channel.schema_id != 0 else None
-                    heapq.heappush(merge, (record.log_time, offset, k, (schema, channel, record)))
+                    heapq.heappush(merge, (record.log_time, offset, k, next(n), (schema, channel, record)))
 
 
 def read_sourced_messages(bag_path: str | Path, *, receive_times: bool = False, decode=None):
