@@ -159,13 +159,31 @@ def set_pdeathsig() -> None:
     prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
 
 
+def _libc_prctl() -> Callable[..., int] | None:
+    """libc's ``prctl``, looked up once, in the parent: the child between ``fork`` and ``exec`` (a
+    ``preexec_fn``) must neither import nor load a library.  Another thread of the parent may hold
+    a module's import lock at the fork, and the child then waits for it forever: a trial that
+    imported the summary's modules on a thread while the nodes were spawned hung one run in ten
+    in ``import ctypes`` here."""
+    try:
+        import ctypes
+
+        return ctypes.CDLL("libc.so.6", use_errno=True).prctl
+    except Exception:  # noqa: BLE001 - no ctypes or no glibc: prctl does nothing, as documented
+        return None
+
+
+_PRCTL = _libc_prctl()
+
+
 def prctl(option: int, arg: int | bytes) -> None:
     """libc's ``prctl(option, arg)``; does nothing where it is not available (no ``ctypes``, no
-    glibc): what it sets (a death signal, a name) is a safeguard or a convenience."""
+    glibc): what it sets (a death signal, a name) is a safeguard or a convenience.  Safe in a
+    ``preexec_fn``: it imports and loads nothing (:func:`_libc_prctl`)."""
+    if _PRCTL is None:
+        return
     try:
-        import ctypes  # lazy: inside the try: without ctypes or libc this does nothing, as documented
-
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(option, arg, 0, 0, 0)
+        _PRCTL(option, arg, 0, 0, 0)
     except Exception:  # noqa: BLE001 - see above
         pass
 
