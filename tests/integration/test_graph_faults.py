@@ -22,7 +22,8 @@ from .conftest import FIRST_RUN_TIMEOUT_S, PacingMonitor, alive
 pytestmark = pytest.mark.integration
 
 LONG = "60"  # s of sim time: the run is still on when the fault is injected
-#: how long a port file left by the killed node may stand unlocked while another run's participant takes it over [s]
+#: how long a port file left by the killed node may stand unlocked while another run's participant takes it over [s],
+#: on a quiet machine (scaled by the run's budget)
 TAKE_OVER_S = 5.0
 #: a refusal starts no graph, so there is nothing to scale: wait until the command exits (it returns then)
 REFUSAL_TIMEOUT_S = FIRST_RUN_TIMEOUT_S
@@ -99,7 +100,7 @@ def test_a_killed_node_stops_the_graph_and_is_named(graph_run_factory, budget, t
         # beside make test's other workers, a participant of another run that takes over the dead node's port
         # creates its files one by one: seen once, `fastrtps_port7001` there and its lock not yet. A leak stays;
         # a take-over is locked within moments
-        deadline = time.monotonic() + TAKE_OVER_S
+        deadline = time.monotonic() + budget.probe(TAKE_OVER_S)  # scaled with the machine's measured pace
         while left and time.monotonic() < deadline:
             time.sleep(0.05)
             left = _left_over(owned)
