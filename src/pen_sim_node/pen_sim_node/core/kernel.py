@@ -14,7 +14,8 @@ Layout of the arrays (indices below are the only place they are defined):
   adhesion switches with, at the last one, eq 2.5's F_t just before and eq 2.3's just after;
   what a sliding contact waits for to stick again (``CM_RESTICK``: 0, |v_x| < v_lim; ±1, v_x
   of that sign, after a break-away below v_lim [A-restick]).
-* ``co`` contact outputs at the state's instant, float64[2, NCO] (see ``CO_*``).
+* ``co`` contact outputs at the state's instant, float64[2, NCO] (see ``CO_*``): all of them at
+  the end of a call and of each recorded step; between, only those the kernel reads again.
 * ``aux`` float64[NAUX]: time of the last contact, q̈ at the state, applied
   efforts (wrist torque, upper and lower finger force, servo included).
 * ``P`` parameters, float64[NP] (see ``P_*``; filled by ``plant.pack_params``).
@@ -145,7 +146,7 @@ MAX_EVENTS_PER_STEP = 8
 #: an event's instant is located to this fraction of the physics step
 EVENT_TOLERANCE = 1e-7
 #: rows × columns of ``work``, the kernel's scratch (the step's start state and its copies)
-WORK_SHAPE = (4, max(NSTATE, 2 * NCM, 2 * NCO))
+WORK_SHAPE = (4, max(NSTATE, 2 * NCM))
 
 #: compile options of every kernel function.  ``_nrt=False`` compiles without numba's
 #: reference-counted runtime: with it, numba increments and decrements (atomically) the
@@ -191,6 +192,9 @@ def normal_force(delta, delta_rate, approach, P):
 @njit(**INLINE)
 def adhesion_exponent(spring, slip, P):
     """η tanh(γ s_x) v_x of eq 2.3, bounded by ±``P_EXPMAX`` [A-exp-bound]; and its d/ds_x."""
+    if P[P_ETA] == 0.0:
+        # η = 0 (a search draws it): both are zero, as computed in full, without the tanh
+        return 0.0, 0.0
     th = math.tanh(P[P_GAMMA] * spring)
     e = P[P_ETA] * th * slip
     emax = P[P_EXPMAX]
@@ -204,6 +208,8 @@ def adhesion_exponent(spring, slip, P):
 @njit(**INLINE_CALLABLE)
 def adhesion_force(spring, slip, P):
     """F_t,s = −K_s s_x exp(η tanh(γ s_x) v_x), eq 2.3."""
+    if P[P_ETA] == 0.0:
+        return -P[P_KS] * spring  # η = 0: the factor exp(0) is 1, so the same value without tanh and exp
     e, _ = adhesion_exponent(spring, slip, P)
     return -P[P_KS] * spring * math.exp(e)
 
@@ -308,7 +314,7 @@ def contact_geometry(cx, cy, cvx, cvy, y, P, cq, sq):
 
 
 @njit(**INLINE)
-def _contact(i, cx, cy, cvx, cvy, y, cm, co, P, cq, sq, cth, sth, h):
+def _contact(i, cx, cy, cvx, cvy, y, cm, co, P, cq, sq, cth, sth, h, full):
     """One fingertip (centre cx, cy; velocity cvx, cvy) against the pen, at the state ``y``.
 
     ``y`` is the state at the end of a (sub)step of length ``h`` (0: no step).  A contact
@@ -317,16 +323,21 @@ def _contact(i, cx, cy, cvx, cvy, y, cm, co, P, cq, sq, cth, sth, h):
     like the positions: docs/model.md, "Integrator stability").  Then applies the
     contact's mode switches at this state (Fig 2.3), writes the outputs and returns the
     force on the pen (fx, fy) and its torque about the pen's centre.
+
+    ``full`` false writes only the outputs the kernel itself reads again (active, F_t and the
+    contact point): an evaluation whose outputs nobody reads (a step neither recorded nor the
+    call's last) skips the other stores.
     """
     delta, delta_rate, vx_rel, s, sigma, mx, my, tx, ty, pcx, pcy = contact_geometry(cx, cy, cvx, cvy, y, P, cq, sq)
-    alpha = y[Q] - y[TH]
-    if alpha > math.pi or alpha <= -math.pi:
-        alpha = math.atan2(math.sin(alpha), math.cos(alpha))
-    co[i, CO_DELTA] = delta
-    co[i, CO_DELTA_RATE] = delta_rate
-    co[i, CO_S] = s
-    co[i, CO_ALPHA] = alpha
-    co[i, CO_ALPHA_RATE] = y[VQ] - y[VTH]
+    if full:
+        alpha = y[Q] - y[TH]
+        if alpha > math.pi or alpha <= -math.pi:
+            alpha = math.atan2(math.sin(alpha), math.cos(alpha))
+        co[i, CO_DELTA] = delta
+        co[i, CO_DELTA_RATE] = delta_rate
+        co[i, CO_S] = s
+        co[i, CO_ALPHA] = alpha
+        co[i, CO_ALPHA_RATE] = y[VQ] - y[VTH]
     co[i, CO_PX] = pcx
     co[i, CO_PY] = pcy
     if delta < 0.0:
@@ -337,13 +348,14 @@ def _contact(i, cx, cy, cvx, cvy, y, cm, co, P, cq, sq, cth, sth, h):
         cm[i, CM_STICK] = 0.0
         cm[i, CM_SPRING] = 0.0
         co[i, CO_ACTIVE] = 0.0
-        co[i, CO_STICK] = 0.0
-        co[i, CO_FN] = 0.0
         co[i, CO_FT] = 0.0
-        co[i, CO_SLIP] = 0.0
-        co[i, CO_SPRING] = 0.0
-        co[i, CO_FX] = 0.0
-        co[i, CO_FY] = 0.0
+        if full:
+            co[i, CO_STICK] = 0.0
+            co[i, CO_FN] = 0.0
+            co[i, CO_SLIP] = 0.0
+            co[i, CO_SPRING] = 0.0
+            co[i, CO_FX] = 0.0
+            co[i, CO_FY] = 0.0
         return 0.0, 0.0, 0.0
     if cm[i, CM_ACTIVE] == 0.0:
         # a new contact event: remember the approach speed (eq 2.2), start sliding (Fig 2.3)
@@ -432,21 +444,23 @@ def _contact(i, cx, cy, cvx, cvy, y, cm, co, P, cq, sq, cth, sth, h):
     fy = -fn * my + ft * ty
     torque = (pcx - y[X]) * fy - (pcy - y[Y]) * fx
     co[i, CO_ACTIVE] = 1.0
-    co[i, CO_STICK] = cm[i, CM_STICK]
-    co[i, CO_FN] = fn
     co[i, CO_FT] = ft
-    co[i, CO_SLIP] = vx_rel
-    co[i, CO_SPRING] = cm[i, CM_SPRING]
-    # reaction on the finger, in the hand frame 2
-    co[i, CO_FX] = -(fx * cth + fy * sth)
-    co[i, CO_FY] = -(-fx * sth + fy * cth)
+    if full:
+        co[i, CO_STICK] = cm[i, CM_STICK]
+        co[i, CO_FN] = fn
+        co[i, CO_SLIP] = vx_rel
+        co[i, CO_SPRING] = cm[i, CM_SPRING]
+        # reaction on the finger, in the hand frame 2
+        co[i, CO_FX] = -(fx * cth + fy * sth)
+        co[i, CO_FY] = -(-fx * sth + fy * cth)
     return fx, fy, torque
 
 
 @njit(**INLINE)
-def _evaluate(y, cm, co, aux, P, cmd, t, h):
+def _evaluate(y, cm, co, aux, P, cmd, t, h, full):
     """Contact forces and accelerations at the state ``y`` (time ``t``), the end of a
-    (sub)step of length ``h`` over which the sticking contacts' springs advance (0: none).
+    (sub)step of length ``h`` over which the sticking contacts' springs advance (0: none);
+    ``full``: every output written (:func:`_contact`).
 
     Returns (ẍ, ÿ, q̈, θ̈, r̈, r̈') of the pen's Newton-Euler equations and the hand's
     Lagrangian (docs/model.md, "Equations of motion").  Applies the contacts' mode
@@ -463,7 +477,7 @@ def _evaluate(y, cm, co, aux, P, cmd, t, h):
     for i in range(2):
         lower = i == 1
         cx, cy, cvx, cvy = tip_motion(y, lower, cth, sth)
-        fx, fy, tq = _contact(i, cx, cy, cvx, cvy, y, cm, co, P, cq, sq, cth, sth, h)
+        fx, fy, tq = _contact(i, cx, cy, cvx, cvy, y, cm, co, P, cq, sq, cth, sth, h, full)
         if lower:
             flx, fly, tql = fx, fy, tq
         else:
@@ -523,7 +537,7 @@ def _substep(y, acc, h):
 
 
 @njit(**CALLEE)
-def _guard(i, y, cm, co, P, h, kind):
+def _guard(i, y, cm, P, h, kind):
     """Value of contact ``i``'s switching guard at ``y`` (the start state advanced by ``h``),
     modes held as in ``cm``; the switch happens where it turns positive.
 
@@ -578,7 +592,7 @@ def _advanced(y0, acc, h, out):
 
 
 @njit(**CALLEE)
-def _locate(y0, cm0, co0, acc, h, P, ytmp):
+def _locate(y0, cm0, acc, h, P, ytmp):
     """Earliest instant in (0, h] where a contact's guard turns positive, modes held.
 
     Regula falsi (Illinois) on each guard that is positive at ``h``, bracketed to
@@ -590,16 +604,16 @@ def _locate(y0, cm0, co0, acc, h, P, ytmp):
     tol = EVENT_TOLERANCE * P[P_DT]
     for i in range(2):
         # np.int64(0), not 0: a literal argument compiles a second specialisation of _guard
-        kind, fhi = _guard(i, ytmp, cm0, co0, P, h, np.int64(0))
+        kind, fhi = _guard(i, ytmp, cm0, P, h, np.int64(0))
         if kind == 0 or not fhi > 0.0:
             continue
         _advanced(y0, acc, 0.0, ytmp)
-        _, flo = _guard(i, ytmp, cm0, co0, P, 0.0, kind)
+        _, flo = _guard(i, ytmp, cm0, P, 0.0, kind)
         lo, hi = 0.0, h
         if best >= 0.0 and best < hi:
             # only an earlier event matters: is this guard positive before the best so far?
             _advanced(y0, acc, best, ytmp)
-            _, fb = _guard(i, ytmp, cm0, co0, P, best, kind)
+            _, fb = _guard(i, ytmp, cm0, P, best, kind)
             if not fb > 0.0:
                 continue
             hi, fhi = best, fb
@@ -614,7 +628,7 @@ def _locate(y0, cm0, co0, acc, h, P, ytmp):
             if not (m > lo and m < hi):
                 m = 0.5 * (lo + hi)
             _advanced(y0, acc, m, ytmp)
-            _, fm = _guard(i, ytmp, cm0, co0, P, m, kind)
+            _, fm = _guard(i, ytmp, cm0, P, m, kind)
             if fm > 0.0:
                 hi, fhi = m, fm
                 if side == 1:
@@ -630,17 +644,38 @@ def _locate(y0, cm0, co0, acc, h, P, ytmp):
 
 
 @njit(**INLINE)
-def _copy_state(y, cm, co, y_to, cm_to, co_to):
-    """Copy the state, contact memory and outputs; element by element, which numba compiles
-    to straight stores (slice assignments were measurably slower in this
-    per-step loop: issue 10's speed)."""
+def _copy_state(y, cm, co, y_to, cm_to, ft_to):
+    """Copy the state, the contact memory and, of the outputs, F_t (``ft_to[i]``); element by
+    element, which numba compiles to straight stores (slice assignments were measurably slower
+    in this per-step loop).  F_t is the one output :func:`_contact` reads before it writes it
+    (the sliding force a new adhesion starts from; its sign at a side change): a restart from
+    the step's start needs it, every other output is written again first."""
     for j in range(NSTATE):
         y_to[j] = y[j]
     for i in range(2):
         for j in range(NCM):
             cm_to[i, j] = cm[i, j]
-        for j in range(NCO):
-            co_to[i, j] = co[i, j]
+        ft_to[i] = co[i, CO_FT]
+
+
+@njit(**INLINE)
+def _restore_state(y0, cm0, ft0, y, cm, co):
+    """:func:`_copy_state` back: the step's start state, memory and F_t into ``y``, ``cm``, ``co``."""
+    for j in range(NSTATE):
+        y[j] = y0[j]
+    for i in range(2):
+        for j in range(NCM):
+            cm[i, j] = cm0[i, j]
+        co[i, CO_FT] = ft0[i]
+
+
+@njit(**INLINE)
+def _finite(y):
+    """Whether every element of the state is finite."""
+    for j in range(NSTATE):
+        if not math.isfinite(y[j]):
+            return False
+    return True
 
 
 @njit(**CALLEE)
@@ -672,7 +707,7 @@ def advance(y, cm, co, aux, P, cmd, t0, n_steps, rec, rec_every, rec_row, work):
     y0 = work[0, :NSTATE]
     ytmp = work[1, :NSTATE]
     cm0 = work[2, : 2 * NCM].reshape((2, NCM))
-    co0 = work[3, : 2 * NCO].reshape((2, NCO))
+    ft0 = work[3, :2]
     # One call of _evaluate, at the head of this loop, so that its body is inlined (and
     # optimised) once: the forces at the start state (``phase`` _AT_START), at the end of
     # each (sub)step (_AFTER_STEP) and after a located event (_AFTER_EVENT).  The operations
@@ -680,28 +715,34 @@ def advance(y, cm, co, aux, P, cmd, t0, n_steps, rec, rec_every, rec_row, work):
     # inside; an evaluation before the loop and one after each event), in the same order.
     phase = _AT_START
     t_eval, h_eval = t0, 0.0
+    # every output at the start state (a call of zero steps returns them) and at the end of a step
+    # that is recorded, the call's last or non-finite (the fault's); the evaluations between write
+    # only what the kernel reads again
+    full, finite = True, True
+    # the next step recorded (a count, not k % rec_every: an integer division per step cost more than the stores)
+    rec_next = rec_every - 1 if rec_every > 0 else -1
     k = -1  # the step under way
     t, t_end, h_left, events = t0, t0, dt, 0
     acc0 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     while True:
-        acc = _evaluate(y, cm, co, aux, P, cmd, t_eval, h_eval)
+        acc = _evaluate(y, cm, co, aux, P, cmd, t_eval, h_eval, full)
         if phase == _AFTER_STEP:
             if not (not locate or h_left <= 0.0 or events >= MAX_EVENTS_PER_STEP or _switches(cm) == before):
                 # a mode switch at the end of the (sub)step: locate it inside and restart there
-                h_event = _locate(y0, cm0, co0, acc0, h_left, P, ytmp)
+                h_event = _locate(y0, cm0, acc0, h_left, P, ytmp)
                 if not (h_event < 0.0 or h_event >= h_left):
-                    _copy_state(y0, cm0, co0, y, cm, co)
+                    _restore_state(y0, cm0, ft0, y, cm, co)
                     _substep(y, acc0, h_event)
                     h_left -= h_event
                     t_eval, h_eval = t_end - h_left, h_event
                     phase = _AFTER_EVENT
+                    full = False  # the rest of the step follows, and its end is evaluated
                     continue
                 # found at the end itself (or not found): the end state stands
             # the step is done
-            for j in range(NSTATE):
-                if not math.isfinite(y[j]):
-                    return STATUS_NONFINITE, k, row
-            if rec_every > 0 and (k + 1) % rec_every == 0 and row < rec.shape[0]:
+            if not finite:
+                return STATUS_NONFINITE, k, row
+            if k == rec_next and row < rec.shape[0]:
                 rec[row, 0] = t + dt
                 for j in range(NSTATE):
                     rec[row, 1 + j] = y[j]
@@ -713,6 +754,8 @@ def advance(y, cm, co, aux, P, cmd, t0, n_steps, rec, rec_every, rec_row, work):
                     rec[row, b + 3] = co[i, CO_FT]
                     rec[row, b + 4] = co[i, CO_DELTA]
                 row += 1
+            if k == rec_next:
+                rec_next += rec_every
         if phase == _AFTER_EVENT:
             events += 1  # the rest of the step, from the event
         else:
@@ -723,13 +766,15 @@ def advance(y, cm, co, aux, P, cmd, t0, n_steps, rec, rec_every, rec_row, work):
             h_left = dt
             events = 0
         if locate:
-            _copy_state(y, cm, co, y0, cm0, co0)
+            _copy_state(y, cm, co, y0, cm0, ft0)
             acc0 = acc
             before = _switches(cm)
         _substep(y, acc, h_left)
         t_end = t + dt
         t_eval, h_eval = t_end, h_left
         phase = _AFTER_STEP
+        finite = _finite(y)  # the evaluation does not change y: this is the step's end state, checked
+        full = not finite or k + 1 >= n_steps or k == rec_next
 
 
 def new_arrays():
