@@ -192,8 +192,8 @@ def normal_force(delta, delta_rate, approach, P):
 @njit(**INLINE)
 def adhesion_exponent(spring, slip, P):
     """η tanh(γ s_x) v_x of eq 2.3, bounded by ±``P_EXPMAX`` [A-exp-bound]; and its d/ds_x."""
-    if P[P_ETA] == 0.0:
-        # η = 0 (a search draws it): both are zero, as computed in full, without the tanh
+    if P[P_ETA] == 0.0 and math.isfinite(slip):
+        # η = 0 (a search draws it): both are zero, as computed in full (0 · tanh · v_x), without the tanh
         return 0.0, 0.0
     th = math.tanh(P[P_GAMMA] * spring)
     e = P[P_ETA] * th * slip
@@ -208,7 +208,7 @@ def adhesion_exponent(spring, slip, P):
 @njit(**INLINE_CALLABLE)
 def adhesion_force(spring, slip, P):
     """F_t,s = −K_s s_x exp(η tanh(γ s_x) v_x), eq 2.3."""
-    if P[P_ETA] == 0.0:
+    if P[P_ETA] == 0.0 and math.isfinite(slip):
         return -P[P_KS] * spring  # η = 0: the factor exp(0) is 1, so the same value without tanh and exp
     e, _ = adhesion_exponent(spring, slip, P)
     return -P[P_KS] * spring * math.exp(e)
