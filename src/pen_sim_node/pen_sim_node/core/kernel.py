@@ -644,29 +644,15 @@ def _locate(y0, cm0, acc, h, P, ytmp):
 
 
 @njit(**INLINE)
-def _copy_state(y, cm, co, y_to, cm_to, ft_to):
-    """Copy the state, the contact memory and, of the outputs, F_t (``ft_to[i]``); element by
-    element, which numba compiles to straight stores (slice assignments were measurably slower
-    in this per-step loop).  F_t is the one output :func:`_contact` reads before it writes it
-    (the sliding force a new adhesion starts from; its sign at a side change): a restart from
-    the step's start needs it, every other output is written again first."""
+def _copy_state(y, cm, y_to, cm_to):
+    """Copy the state and the contact memory (either way: the step's start kept, or restored);
+    element by element, which numba compiles to straight stores (slice assignments were
+    measurably slower in this per-step loop)."""
     for j in range(NSTATE):
         y_to[j] = y[j]
     for i in range(2):
         for j in range(NCM):
             cm_to[i, j] = cm[i, j]
-        ft_to[i] = co[i, CO_FT]
-
-
-@njit(**INLINE)
-def _restore_state(y0, cm0, ft0, y, cm, co):
-    """:func:`_copy_state` back: the step's start state, memory and F_t into ``y``, ``cm``, ``co``."""
-    for j in range(NSTATE):
-        y[j] = y0[j]
-    for i in range(2):
-        for j in range(NCM):
-            cm[i, j] = cm0[i, j]
-        co[i, CO_FT] = ft0[i]
 
 
 @njit(**INLINE)
@@ -731,7 +717,8 @@ def advance(y, cm, co, aux, P, cmd, t0, n_steps, rec, rec_every, rec_row, work):
                 # a mode switch at the end of the (sub)step: locate it inside and restart there
                 h_event = _locate(y0, cm0, acc0, h_left, P, ytmp)
                 if not (h_event < 0.0 or h_event >= h_left):
-                    _restore_state(y0, cm0, ft0, y, cm, co)
+                    _copy_state(y0, cm0, y, cm)
+                    co[0, CO_FT], co[1, CO_FT] = ft0[0], ft0[1]
                     _substep(y, acc0, h_event)
                     h_left -= h_event
                     t_eval, h_eval = t_end - h_left, h_event
@@ -766,7 +753,10 @@ def advance(y, cm, co, aux, P, cmd, t0, n_steps, rec, rec_every, rec_row, work):
             h_left = dt
             events = 0
         if locate:
-            _copy_state(y, cm, co, y0, cm0, ft0)
+            _copy_state(y, cm, y0, cm0)
+            # of the outputs, F_t is the one _contact reads before it writes it (the sliding force a new
+            # adhesion starts from; its sign at a side change): a restart needs it, the others are written first
+            ft0[0], ft0[1] = co[0, CO_FT], co[1, CO_FT]
             acc0 = acc
             before = _switches(cm)
         _substep(y, acc, h_left)
