@@ -33,11 +33,28 @@ import sys
 import time
 from typing import Any
 
-import numpy as np
 
-from pen_common.core.params import load_config
-from pen_hand.core.inprocess import run
-from pen_lab.core.linear_model import (
+def parse_arguments(argv: list[str] | None = None) -> argparse.Namespace:
+    """The command line (``--help``, ``--format``), read before the imports below: they take about a
+    second (scipy, the kernels), which ``--help`` or a bad option should not wait for."""
+    from pen_lab.cli import add_format_arguments
+
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--png", help="draw poles / margins vs gain and predicted vs simulated critical delay")
+    ap.add_argument("--max-ms", type=float, default=200.0, help="cap of the simulated delay scan")
+    ap.add_argument("--quick", action="store_true", help="only ω = 19 rad/s (for a smoke test)")
+    add_format_arguments(ap)
+    return ap.parse_args(argv)
+
+
+if __name__ == "__main__":
+    ARGS = parse_arguments()
+
+import numpy as np  # noqa: E402
+
+from pen_common.core.params import load_config  # noqa: E402
+from pen_hand.core.inprocess import run  # noqa: E402
+from pen_lab.core.linear_model import (  # noqa: E402
     IDEAL,
     Gains,
     Linearisation,
@@ -187,15 +204,7 @@ def fmt_n(n, ts):
     return f"{n} ({n * ts * 1e3:.0f} ms)"
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--png", help="draw poles / margins vs gain and predicted vs simulated critical delay")
-    ap.add_argument("--max-ms", type=float, default=200.0, help="cap of the simulated delay scan")
-    ap.add_argument("--quick", action="store_true", help="only ω = 19 rad/s (for a smoke test)")
-    from pen_lab.cli import add_format_arguments
-
-    add_format_arguments(ap)
-    args = ap.parse_args()
+def main(args: argparse.Namespace) -> None:
     t0 = time.time()
     base0 = load_config()
     P = LoopParameters.from_config(base0)
@@ -405,4 +414,4 @@ def draw(path, P, base0, out, formats=("png",)):
 
 
 if __name__ == "__main__":
-    main()
+    main(ARGS)

@@ -63,10 +63,15 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
             config.hook.pytest_deselected(items=drop)
             items[:] = keep
     if hasattr(config, "workerinput"):
-        # an xdist worker: modules holding slow tests first (stable, a module's tests kept together), so
-        # that the last modules handed out are short and no worker idles long at the end
-        slow_modules = {item.nodeid.split("::")[0] for item in items if item.get_closest_marker("slow") is not None}
-        items.sort(key=lambda item: item.nodeid.split("::")[0] not in slow_modules)
+        # an xdist worker: modules holding slow tests first, then those that wait out seconds of wall-clock
+        # windows (stable, a module's tests kept together), so that the last modules handed out are short
+        # and no worker idles long at the end.  --dist loadscope keeps this order only with
+        # --no-loadscope-reorder (pytest.ini); its default hands out the modules with most tests first
+        def modules(marker: str) -> set[str]:
+            return {item.nodeid.split("::")[0] for item in items if item.get_closest_marker(marker) is not None}
+
+        slow, waits = modules("slow"), modules("waits")
+        items.sort(key=lambda item: (item.nodeid.split("::")[0] not in slow, item.nodeid.split("::")[0] not in waits))
 
 
 def _runs_graphs(items: list[pytest.Item]) -> bool:

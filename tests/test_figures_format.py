@@ -141,14 +141,15 @@ LEGEND_CHECKED = ("frequency_response", "phase_portraits", "q_theta", "resonance
 
 
 @pytest.mark.parametrize("name", sorted(PLOTS))
-def test_every_figure_writes_png_and_on_request_svg_and_pdf(name, tmp_path):
-    PLOTS[name](tmp_path / "fig.png", ("svg", "pdf"))
-    assert (tmp_path / "fig.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    root = ET.parse(tmp_path / "fig.svg").getroot()
+def test_every_figure_writes_png_and_on_request_svg_and_pdf(name, drawing):
+    d = drawing(name)
+    folder = d["folder"]
+    assert (folder / "fig.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    root = ET.parse(folder / "fig.svg").getroot()
     assert root.tag.rpartition("}")[2] == "svg"
-    assert (tmp_path / "fig.pdf").read_bytes()[:5] == b"%PDF-"
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["fig.pdf", "fig.png", "fig.svg"]
-    assert plt.get_fignums() == [], "the figure was not closed"
+    assert (folder / "fig.pdf").read_bytes()[:5] == b"%PDF-"
+    assert sorted(p.name for p in folder.iterdir()) == ["fig.pdf", "fig.png", "fig.svg"]
+    assert d["open_after"] == [], "the figure was not closed"
 
 
 @pytest.mark.parametrize("name", ["frequency_response", "drop"])
@@ -236,9 +237,8 @@ def covered_points(fig) -> list[tuple[str, str]]:
     return hits
 
 
-@pytest.fixture
-def drawn(monkeypatch):
-    """The figures handed to save_figure, inspected before they are written and closed."""
+def _spy_on_save_figure(monkeypatch: pytest.MonkeyPatch) -> list:
+    """The figures handed to save_figure from now on, inspected before they are written and closed."""
     seen: list = []
     real = F.save_figure
 
@@ -249,6 +249,31 @@ def drawn(monkeypatch):
     for module in (F, figures_sweep, figures_run):  # the modules whose figures call it by that name
         monkeypatch.setattr(module, "save_figure", spy)
     return seen
+
+
+@pytest.fixture
+def drawn(monkeypatch):
+    """The figures handed to save_figure during the test, inspected before they are written and closed."""
+    return _spy_on_save_figure(monkeypatch)
+
+
+@pytest.fixture(scope="module")
+def drawing(tmp_path_factory):
+    """``drawing(name)``: PLOTS[name] drawn once for this module's tests (a PDF's font subsetting alone
+    takes about 0.5 s), written as PNG, SVG and PDF: its folder, the figures save_figure was handed
+    (``seen``, as :func:`drawn`'s) and the figures still open after it (``open_after``)."""
+    done: dict[str, dict] = {}
+
+    def draw(name: str) -> dict:
+        if name not in done:
+            folder = tmp_path_factory.mktemp(name)
+            with pytest.MonkeyPatch.context() as mp:
+                seen = _spy_on_save_figure(mp)
+                PLOTS[name](folder / "fig.png", ("svg", "pdf"))
+            done[name] = {"folder": folder, "seen": seen, "open_after": plt.get_fignums()}
+        return done[name]
+
+    return draw
 
 
 def _lost_geometry(fig) -> dict:
@@ -274,18 +299,17 @@ def test_the_overlap_check_finds_a_legend_on_dense_data():
 
 
 @pytest.mark.parametrize("name", LEGEND_CHECKED)
-def test_legends_cover_no_data(name, tmp_path, drawn):
-    PLOTS[name](tmp_path / "fig.png", ("png",))
-    assert drawn, "the figure did not go through save_figure"
-    for d in drawn:
+def test_legends_cover_no_data(name, drawing):
+    seen = drawing(name)["seen"]
+    assert seen, "the figure did not go through save_figure"
+    for d in seen:
         assert any(a.get_legend() is not None for a in d["fig"].axes), "no legend at all"
         assert d["hits"] == [], f"legend covers data: {d['hits']}"
 
 
 @pytest.mark.parametrize("name", ["frequency_response", "resonance"])
-def test_lost_points_sit_in_their_own_strip_below_the_data(name, tmp_path, drawn):
-    PLOTS[name](tmp_path / "fig.png", ("png",))
-    (d,) = drawn
+def test_lost_points_sit_in_their_own_strip_below_the_data(name, drawing):
+    (d,) = drawing(name)["seen"]
     assert d["strip"] is not None, "no 'pen lost' strip"
     assert len(d["marks"]) == len(LOST)
     assert d["marks_inside"] == [], "a lost point is drawn inside the data axes"
@@ -308,13 +332,11 @@ def test_no_strip_when_nothing_is_lost(tmp_path, drawn):
     assert d["fig"].axes[0].get_xlabel(), "the x label went missing"
 
 
-def test_reference_lines_are_labelled(tmp_path, drawn):
+def test_reference_lines_are_labelled(drawing):
     """The study's bands and 19 rad/s (Fig 6.3), eq 6.6's band (resonance) and the squareness
     threshold (Figs 6.4-6.5) are named in the legends."""
-    for name in ("frequency_response", "resonance", "phase_portraits"):
-        PLOTS[name](tmp_path / f"{name}.png", ("png",))
     texts = []
-    for d in drawn:
+    for d in [d for name in ("frequency_response", "resonance", "phase_portraits") for d in drawing(name)["seen"]]:
         for a in d["fig"].axes:
             leg = a.get_legend()
             if leg is not None:

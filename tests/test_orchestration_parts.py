@@ -12,10 +12,14 @@ import sys
 import time
 
 import pytest
+from busy_child import BUSY_FOR
 
 from pen_common.ros import graph
 from pen_hand.ros import barrier, domain, processes, stacks, watchdog
 from pen_hand.ros.run_failure import RunFailure
+
+#: seconds of grace periods and start-up limits, waited out
+pytestmark = pytest.mark.waits
 
 
 # ------------------------------------------------------------------ domain
@@ -150,9 +154,7 @@ def test_a_slow_process_is_waited_for_a_stopped_or_blocked_one_is_hung():
     import sys
     import time
 
-    busy = subprocess.Popen(
-        [sys.executable, "-c", "import time\nend = time.monotonic() + 30\nwhile time.monotonic() < end: pass"]
-    )
+    busy = subprocess.Popen([sys.executable, "-c", BUSY_FOR + "busy_for(30)"])
     idle = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
     try:
 
@@ -176,12 +178,12 @@ def test_a_slow_process_is_waited_for_a_stopped_or_blocked_one_is_hung():
         time.sleep(0.8)  # the check's clock says 0.8 s even if the sleep overran (a gap > 1 s is a paused watcher)
         w.check(counts(5, 5, 5, 5), now=w.last_check + 0.8)
         assert graph.SIM in w.slow
+        busy.send_signal(signal.SIGSTOP)  # stopped before the idle check: it would use CPU through it
+        with pytest.raises(RunFailure, match="stopped"):
+            silent_for(watch(busy.pid), 3.0)
         with pytest.raises(RunFailure, match="blocked, not busy") as err:
             silent_for(watch(idle.pid), 3.0)
         assert err.value.node == graph.SIM and err.value.hung
-        busy.send_signal(signal.SIGSTOP)
-        with pytest.raises(RunFailure, match="stopped"):
-            silent_for(watch(busy.pid), 3.0)
     finally:
         for p in (busy, idle):
             p.kill()
@@ -289,12 +291,10 @@ def test_a_node_still_running_after_the_grace_is_killed_and_says_where_it_was(tm
     assert "stuck_in_teardown" in procs.log_path("stuck").read_text()
 
 
-BUSY_TEARDOWN = (
+BUSY_TEARDOWN = BUSY_FOR + (
     "import signal, sys, time\n"
-    "def on_int(*_):\n"  # a teardown that keeps a core busy for argv[1] seconds of wall time, then ends
-    "    t = time.monotonic()\n"
-    "    while time.monotonic() - t < float(sys.argv[1]):\n"
-    "        pass\n"
+    "def on_int(*_):\n"  # a teardown that uses CPU for argv[1] seconds of wall time, then ends
+    "    busy_for(float(sys.argv[1]))\n"
     "    raise SystemExit(0)\n"
     "signal.signal(signal.SIGINT, on_int)\n"
     "print('up', flush=True)\n"

@@ -8,28 +8,35 @@ import subprocess
 import sys
 
 import pytest
+from busy_child import BUSY_FOR
 
 from pen_hand.ros import barrier as barrier_mod
 from pen_hand.ros.barrier import STARTUP_TIMEOUT_ENV, StartBarrier, startup_timeout_s
 from pen_hand.ros.run_failure import RunFailure
 
-#: a node's side: what it says first ("compiling", "loading", or "-": nothing, still importing), then CPU work
-#: (or a sleep) of the given seconds, then "imported"; "ready" on stdout once the first word is said
-CHILD = """
+#: seconds of grace periods and start-up limits, waited out
+pytestmark = pytest.mark.waits
+
+#: a node's side: what it says first ("compiling", "loading", or "-": nothing, still importing), then the
+#: given seconds using CPU ("cpu": half a core, tests/busy_child.py) or asleep ("sleep"), then "imported";
+#: "ready" on stdout once the first word is said
+CHILD = (
+    BUSY_FOR
+    + """
 import os, sys, time
 fd = int(os.environ["PEN_HAND_BARRIER_FD"])
 first = sys.argv.pop(1)
 if first != "-":
     os.write(fd, first.encode() + b"\\n")
 print("ready", flush=True)
-t0 = time.process_time() if sys.argv[1] == "cpu" else time.monotonic()
-clock = time.process_time if sys.argv[1] == "cpu" else time.monotonic
-while clock() - t0 < float(sys.argv[2]):
-    if sys.argv[1] != "cpu":
-        time.sleep(0.05)
+if sys.argv[1] == "cpu":
+    busy_for(float(sys.argv[2]))
+else:
+    time.sleep(float(sys.argv[2]))
 os.write(fd, b"imported\\n")
 sys.stdin.readline()
 """
+)
 
 
 def _start(barrier: StartBarrier, node: str, *args: str, first: str = "compiling") -> subprocess.Popen:
@@ -62,7 +69,9 @@ def _wait(barrier: StartBarrier, procs: dict[str, subprocess.Popen], timeout: fl
 
 
 def test_a_compile_that_uses_cpu_is_waited_for_past_the_limit(monkeypatch):
-    monkeypatch.setattr(barrier_mod, "COMPILE_MAX_FACTOR", 1e6)  # a busy machine may take long for 2.5 s of CPU
+    monkeypatch.setattr(barrier_mod, "COMPILE_MAX_FACTOR", 1e6)  # a busy machine may start the child late
+    # the no-progress window of the sleeping compile's test below: CPU that grows keeps the node waited for
+    monkeypatch.setattr(barrier_mod, "NO_PROGRESS_S", 1.0)
     b = StartBarrier(enabled=True)
     _wait(b, {"pen_sim": _start(b, "pen_sim", "cpu", "2.5")}, timeout=0.5)
     assert not b.waiting
@@ -72,6 +81,7 @@ def test_a_kernel_load_not_yet_seen_as_a_compile_is_waited_for_past_the_limit(mo
     # what ended a fresh clone's cold-cache run under load: the controller had used 1.9 s of CPU, its
     # compile not yet announced (after 2 s of warm-up CPU), when the limit passed
     monkeypatch.setattr(barrier_mod, "COMPILE_MAX_FACTOR", 1e6)
+    monkeypatch.setattr(barrier_mod, "NO_PROGRESS_S", 1.0)
     b = StartBarrier(enabled=True)
     _wait(b, {"pen_controller": _start(b, "pen_controller", "cpu", "1.5", first="loading")}, timeout=0.3)
     assert not b.waiting
