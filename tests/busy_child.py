@@ -2,8 +2,9 @@
 
 The orchestrator counts a process as busy from :data:`pen_hand.ros.proc_stat.BUSY_CPU_FRACTION` (5 %)
 of a core; a child spinning a whole core would only take CPU from the tests that run beside it
-(``make test`` runs them on parallel workers).  10 ms of CPU then 10 ms asleep stays above that
-fraction on a machine fifteen times slower than a quiet one.
+(``make test`` runs them on parallel workers).  10 ms of CPU then 10 ms asleep is half a core on a quiet
+machine; given 1/15 of a core it is 6.2 % (a whole-core spinner: 6.7 %), about where either would
+start to look blocked.
 """
 
 from __future__ import annotations

@@ -53,6 +53,7 @@ def _exclusive(item: pytest.Item) -> bool:
     return item.get_closest_marker("exclusive") is not None
 
 
+@pytest.hookimpl(trylast=True)  # after -m's selection: a module's slow tests left out do not put it first
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     phase = config.getoption("--exclusive")
     if phase != "include":
@@ -66,7 +67,8 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
         # an xdist worker: modules holding slow tests first, then those that wait out seconds of wall-clock
         # windows (stable, a module's tests kept together), so that the last modules handed out are short
         # and no worker idles long at the end.  --dist loadscope keeps this order only with
-        # --no-loadscope-reorder (pytest.ini); its default hands out the modules with most tests first
+        # --no-loadscope-reorder (the Makefile, benchmarks/suite_speed.py); its default hands out the modules
+        # with most tests first
         def modules(marker: str) -> set[str]:
             return {item.nodeid.split("::")[0] for item in items if item.get_closest_marker(marker) is not None}
 

@@ -261,7 +261,9 @@ def drawn(monkeypatch):
 def drawing(tmp_path_factory):
     """``drawing(name)``: PLOTS[name] drawn once for this module's tests (a PDF's font subsetting alone
     takes about 0.5 s), written as PNG, SVG and PDF: its folder, the figures save_figure was handed
-    (``seen``, as :func:`drawn`'s) and the figures still open after it (``open_after``)."""
+    (``seen``, as :func:`drawn`'s) and the figures still open after it (``open_after``).  The spy draws
+    each canvas once before it is written (the legend check needs the layout); the product writes an
+    undrawn one, as :func:`test_png_only_by_default` and the figure commands' own tests do."""
     done: dict[str, dict] = {}
 
     def draw(name: str) -> dict:

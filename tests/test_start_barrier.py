@@ -69,7 +69,8 @@ def _wait(barrier: StartBarrier, procs: dict[str, subprocess.Popen], timeout: fl
 
 
 def test_a_compile_that_uses_cpu_is_waited_for_past_the_limit(monkeypatch):
-    monkeypatch.setattr(barrier_mod, "COMPILE_MAX_FACTOR", 1e6)  # a busy machine may start the child late
+    # a slow test process may see the child's 2.5 s as more than COMPILE_MAX_FACTOR limits
+    monkeypatch.setattr(barrier_mod, "COMPILE_MAX_FACTOR", 1e6)
     # the no-progress window of the sleeping compile's test below: CPU that grows keeps the node waited for
     monkeypatch.setattr(barrier_mod, "NO_PROGRESS_S", 1.0)
     b = StartBarrier(enabled=True)
