@@ -74,10 +74,9 @@ lint: $(STAMP)
 	$(VENV)/bin/mypy
 
 # Two phases (tests/conftest.py): every test that may share the machine, on TEST_JOBS pytest-xdist
-# workers with a whole module per worker (a module's graph run starts once), handed out in the
-# conftest's order (--no-loadscope-reorder: modules with slow tests, then those that wait, first);
-# then the few marked `exclusive` (they measure the machine's pace or a wall-clock window) alone, on
-# one process whatever PYTEST_ARGS says.  Both run, whatever the first gives, unless it was interrupted (Ctrl-C).
+# workers with a whole module per worker (a module's graph run starts once); then the few marked
+# `exclusive` (they measure the machine's pace or a wall-clock window) alone, on one process whatever
+# PYTEST_ARGS says.  Both run, whatever the first gives, unless it was interrupted (Ctrl-C).
 # pytest's exit code 5 ("no tests collected") fails only when neither phase collected a test
 # (PYTEST_ARGS may select tests of one phase only): this suite always has tests.
 # Three workers on this 2-core machine kind: a graph test spends much of its time waiting (DDS
@@ -88,7 +87,7 @@ TEST_JOBS ?= 3
 test: $(STAMP) lint
 	@export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST; \
 	echo "make test: phase 1 of 2, the tests that may share the machine, on $(TEST_JOBS) workers"; \
-	shared=0; $(VPY) -m pytest -n $(TEST_JOBS) --dist loadscope --no-loadscope-reorder --exclusive=skip $(PYTEST_ARGS) || shared=$$?; \
+	shared=0; $(VPY) -m pytest -n $(TEST_JOBS) --dist loadscope --exclusive=skip $(PYTEST_ARGS) || shared=$$?; \
 	if [ $$shared -eq 2 ]; then echo "make test: interrupted in phase 1" >&2; exit 2; fi; \
 	echo "make test: phase 2 of 2, the tests that measure the machine's pace, alone"; \
 	alone=0; $(VPY) -m pytest --exclusive=only $(PYTEST_ARGS) -n 0 || alone=$$?; \

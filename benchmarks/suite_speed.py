@@ -82,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"suite_speed: the serial run failed (pytest exit {code})", file=sys.stderr)
     phases, codes = [], []
     for name, extra in (
-        ("shared", ["-n", str(args.jobs), "--dist", "loadscope", "--no-loadscope-reorder", "--exclusive=skip"]),
+        ("shared", ["-n", str(args.jobs), "--dist", "loadscope", "--exclusive=skip"]),
         ("alone", ["--exclusive=only", "-n", "0"]),
     ):
         print(f"suite_speed: phase {name}", flush=True)

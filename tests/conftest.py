@@ -53,7 +53,6 @@ def _exclusive(item: pytest.Item) -> bool:
     return item.get_closest_marker("exclusive") is not None
 
 
-@pytest.hookimpl(trylast=True)  # after -m's selection: a module's slow tests left out do not put it first
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     phase = config.getoption("--exclusive")
     if phase != "include":
@@ -63,17 +62,11 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
         if drop:
             config.hook.pytest_deselected(items=drop)
             items[:] = keep
-    if hasattr(config, "workerinput"):
-        # an xdist worker: modules holding slow tests first, then those that wait out seconds of wall-clock
-        # windows (stable, a module's tests kept together), so that the last modules handed out are short
-        # and no worker idles long at the end.  --dist loadscope keeps this order only with
-        # --no-loadscope-reorder (the Makefile, benchmarks/suite_speed.py); its default hands out the modules
-        # with most tests first
-        def modules(marker: str) -> set[str]:
-            return {item.nodeid.split("::")[0] for item in items if item.get_closest_marker(marker) is not None}
-
-        slow, waits = modules("slow"), modules("waits")
-        items.sort(key=lambda item: (item.nodeid.split("::")[0] not in slow, item.nodeid.split("::")[0] not in waits))
+    # No order of our own: --dist loadscope hands out the modules with most tests first (xdist's default
+    # reorder).  Modules with slow tests first (--no-loadscope-reorder and a sort here) put the graph
+    # modules on every worker at once: 2 of its 3 runs had graph tests fail (a node blocked in Fast DDS's
+    # teardown; a discovery that never completed), none of 3 in this order, and no gain in time that
+    # the machine's noise lets one see (docs/results.md, "Set-up")
 
 
 def _runs_graphs(items: list[pytest.Item]) -> bool:

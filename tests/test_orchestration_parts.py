@@ -18,9 +18,6 @@ from pen_common.ros import graph
 from pen_hand.ros import barrier, domain, processes, stacks, watchdog
 from pen_hand.ros.run_failure import RunFailure
 
-#: seconds of grace periods and start-up limits, waited out
-pytestmark = pytest.mark.waits
-
 
 # ------------------------------------------------------------------ domain
 def test_a_forced_domain_id_wins(monkeypatch, tmp_path):

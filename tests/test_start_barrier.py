@@ -14,9 +14,6 @@ from pen_hand.ros import barrier as barrier_mod
 from pen_hand.ros.barrier import STARTUP_TIMEOUT_ENV, StartBarrier, startup_timeout_s
 from pen_hand.ros.run_failure import RunFailure
 
-#: seconds of grace periods and start-up limits, waited out
-pytestmark = pytest.mark.waits
-
 #: a node's side: what it says first ("compiling", "loading", or "-": nothing, still importing), then the
 #: given seconds using CPU ("cpu": half a core, tests/busy_child.py) or asleep ("sleep"), then "imported";
 #: "ready" on stdout once the first word is said
