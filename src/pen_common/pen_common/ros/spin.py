@@ -69,8 +69,8 @@ def barrier_fd() -> int | None:
         return None
 
 
-def wait_at_start_barrier(fd: int | None) -> None:
-    """When started by the orchestrator: say "imported" on ``fd`` and wait for its "go".
+def wait_at_start_barrier(fd: int | None) -> bool:
+    """When started by the orchestrator: say "imported" on ``fd`` and wait for its "go"; whether to go on.
 
     DDS participants that come up within a fraction of a second of each other
     discover each other at once; one that joins later waits for the others'
@@ -78,15 +78,19 @@ def wait_at_start_barrier(fd: int | None) -> None:
     participant at the orchestrator's "go", sent once all have imported
     their modules (and loaded their kernels).  Without ``$PEN_HAND_BARRIER_FD``
     (``ros2 run``, ``ros2 launch``) nothing waits.
+
+    False when stdin ends without "go": the orchestrator called the start off (it closes every
+    node's stdin before its SIGINT).  That ends a node whose SIGINT never became a
+    KeyboardInterrupt: one such ``pen_sim`` waited here until it was killed after the grace.
     """
     if fd is None:
-        return
+        return True
     try:
         os.write(fd, b"imported\n")
         os.close(fd)
-        sys.stdin.readline()
+        return sys.stdin.readline().strip() == "go"
     except OSError:
-        pass
+        return True
 
 
 def node_label(argv: list[str], default: str) -> str:
@@ -165,7 +169,11 @@ def spin(
     Ctrl-C gives each node two SIGINTs (the terminal's to the process group, then
     launch's own), and a second one raised as KeyboardInterrupt inside rclpy's
     teardown aborted the node (exit -6).  Before the node exists (kernels, barrier)
-    the first signal interrupts at once (exit 0).
+    the first signal ends the process at once (exit 0), as does a start called off
+    at the barrier.  Not by a KeyboardInterrupt: raised during numba's kernel load it
+    lands in llvmlite's object-cache callback, a ctypes one, which prints and drops it
+    ("Exception ignored on calling ctypes callback function"), and the node then waited
+    at the barrier until it was killed (``tests/test_start_called_off.py``).
     """
     argv = sys.argv if args is None else args
     stop = _stop_signals
@@ -175,22 +183,21 @@ def spin(
     def on_signal(signum, frame) -> None:
         first = not stop
         stop.append(signum)
-        if first and not joined:
-            raise KeyboardInterrupt  # still loading or waiting at the barrier: nothing to tear down
+        if first and not joined:  # still loading or waiting at the barrier: nothing to tear down
+            _flush_and_exit(0)
 
     for s in (signal.SIGINT, signal.SIGTERM):
         signal.signal(s, on_signal)
     # SIGUSR1: every thread's stack to stderr (the node's log), even when stuck: the orchestrator asks
     # before it kills a node (pen_hand.ros.stacks)
     faulthandler.register(signal.SIGUSR1, all_threads=True)
-    try:
-        fd = barrier_fd()
-        jit_warmup.warm_up(node_label(argv, name), warm_up, barrier_fd=fd)
-        wait_at_start_barrier(fd)
-    except KeyboardInterrupt:
-        return 0
+    fd = barrier_fd()
+    jit_warmup.warm_up(node_label(argv, name), warm_up, barrier_fd=fd)
+    go = wait_at_start_barrier(fd)
     joined = True
-    if stop:
+    if not go:
+        print(f"{node_label(argv, name)}: the start was called off before its go; not starting", file=sys.stderr)
+    if stop or not go:
         return 0
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     node = None
@@ -279,14 +286,19 @@ def end_process(code: int) -> None:
     That teardown frees numba's and LLVM's state and every module: 0.2-0.45 s of CPU in a node process, at
     the end of every run, after everything the node writes is closed (its logs, bag, timing and outcome
     files).  Nothing in numba, llvmlite or rclpy persists anything at exit once the context is finalised."""
-    import ctypes
-
     context = rclpy.get_default_context()
     context.destroy()
+    _flush_and_exit(code)
+
+
+def _flush_and_exit(code: int) -> None:
+    """``os._exit(code)`` once Python's and the C library's output buffers are flushed."""
+    import ctypes
+
     for stream in (sys.stdout, sys.stderr):
         try:
             stream.flush()
-        except (OSError, ValueError):
+        except (OSError, ValueError, RuntimeError):  # (RuntimeError: a signal's exit inside the stream's own write)
             pass
     try:
         ctypes.CDLL(None).fflush(None)  # the C library's buffers too (a native library's printf)

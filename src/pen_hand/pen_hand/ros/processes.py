@@ -407,6 +407,17 @@ class NodeProcesses:
         """The stdin pipe of every process, in start order."""
         return [p.stdin for p in self.procs.values()]
 
+    def call_off_start(self) -> None:
+        """Close every process's stdin: one still waiting at the start barrier reads its end without "go" and
+        ends (exit 0) even when its SIGINT was lost (``pen_common.ros.spin.wait_at_start_barrier``); after
+        the go the pipes are closed already."""
+        for p in self.procs.values():
+            if p.stdin is not None and not p.stdin.closed:
+                try:
+                    p.stdin.close()
+                except OSError:  # a node that died with "go" unread
+                    pass
+
     def check(self, may_end: tuple[str, ...] = ()) -> None:
         """Raise :class:`RunFailure` naming the first process that has ended.
 
@@ -469,7 +480,7 @@ class NodeProcesses:
         self.say(f"pen-hand: {node} killed ({why}){where} (every thread: {self.log_path(node)})")
 
     def stop(self, hung: str | None = None, grace: float = STOP_GRACE_S) -> dict[str, int | None]:
-        """Stop every process and close the logs.
+        """Call the start off (:meth:`call_off_start`), stop every process and close the logs.
 
         Parameters
         ----------
@@ -485,6 +496,7 @@ class NodeProcesses:
             Exit code per node (also kept in :attr:`exit_codes`).
         """
         self.note_shm()
+        self.call_off_start()
         for node, p in self.procs.items():
             if p.poll() is None:
                 if node == hung:
