@@ -80,8 +80,8 @@ def wait_at_start_barrier(fd: int | None) -> bool:
     (``ros2 run``, ``ros2 launch``) nothing waits.
 
     False when stdin ends without "go": the orchestrator called the start off (it closes every
-    node's stdin before its SIGINT).  That ends a node whose SIGINT never became a
-    KeyboardInterrupt: one such ``pen_sim`` waited here until it was killed after the grace.
+    node's stdin before its SIGINT).  That ends a node whose SIGINT was lost (:func:`spin` says
+    how one was: that ``pen_sim`` waited here until it was killed after the grace).
     """
     if fd is None:
         return True
