@@ -5,6 +5,7 @@ the orchestrator closes its stdin without "go" (``Processes.stop`` does, before 
 from __future__ import annotations
 
 import os
+import select
 import subprocess
 import sys
 import time
@@ -51,10 +52,18 @@ def _start(mode: str) -> tuple[subprocess.Popen, int]:
     return p, r
 
 
-def _said(r: int) -> str:
-    """What the node said on the barrier pipe until it closed it."""
-    with os.fdopen(r, "rb") as f:
-        return f.read().decode()
+def _said(r: int, timeout: float = 120.0) -> str:
+    """What the node said on the barrier pipe until it closed it (or ``timeout`` seconds passed)."""
+    said, deadline = b"", time.monotonic() + timeout
+    try:
+        while (left := deadline - time.monotonic()) > 0 and select.select([r], [], [], left)[0]:
+            chunk = os.read(r, 4096)
+            if not chunk:
+                break
+            said += chunk
+    finally:
+        os.close(r)
+    return said.decode()
 
 
 def test_a_sigint_that_lands_in_a_ctypes_callback_still_ends_the_node_before_it_joins():

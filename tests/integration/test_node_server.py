@@ -160,9 +160,11 @@ def test_a_served_node_has_its_descriptors_session_and_name_and_stops_on_sigint(
     assert p.wait(timeout=30) == 0, (tmp_path / "served.log").read_text()
 
 
-def test_sigint_at_the_start_barrier_ends_a_served_node_as_a_fresh_one(server, tmp_path):
-    """Stopped before "go" (a run stopped during start-up): spin returns 0, the module's sys.exit(0)
-    goes up to the interpreter's top through the server's frames in a served node, and both exit 0."""
+@pytest.mark.parametrize("stop", ["sigint", "stdin closed"])
+def test_a_start_stopped_at_the_barrier_ends_a_served_node_as_a_fresh_one(server, tmp_path, stop):
+    """Stopped before "go" (a run stopped during start-up), both exit 0.  SIGINT: the handler ends the process at
+    once.  Its stdin closed without "go" (the orchestrator's call-off): spin returns 0, and the module's
+    sys.exit(0) goes up to the interpreter's top, through the server's frames in a served node."""
     argv = ["--ros-args", "--params-file", str(DEFAULT_CONFIG)]
     codes = {}
     for how in ("fresh", "served"):
@@ -182,11 +184,16 @@ def test_sigint_at_the_start_barrier_ends_a_served_node_as_a_fresh_one(server, t
         said = _read_until(r, b"\0", 60)
         os.close(r)
         assert b"imported" in said, (how, said, (tmp_path / f"{how}.log").read_text())
-        os.killpg(p.pid, signal.SIGINT)
+        if stop == "sigint":
+            os.killpg(p.pid, signal.SIGINT)
+        else:
+            p.stdin.close()
         codes[how] = p.wait(timeout=60)
         p.stdin.close()
-    assert codes == {"fresh": 0, "served": 0}, (codes, (tmp_path / "served.log").read_text()[-2000:])
-    assert "Error" not in (tmp_path / "served.log").read_text()
+    served_log = (tmp_path / "served.log").read_text()
+    assert codes == {"fresh": 0, "served": 0}, (codes, served_log[-2000:])
+    assert "Error" not in served_log
+    assert ("called off" in served_log) == (stop == "stdin closed"), served_log[-2000:]
 
 
 _ASKER = """

@@ -292,16 +292,16 @@ def end_process(code: int) -> None:
 
 
 def _flush_and_exit(code: int) -> None:
-    """``os._exit(code)`` once Python's and the C library's output buffers are flushed."""
+    """``os._exit(code)`` once Python's and the C library's output buffers are flushed (as far as they can be:
+    called from a signal handler too, it must end the process whatever a flush raises)."""
     import ctypes
 
-    for stream in (sys.stdout, sys.stderr):
-        try:
-            stream.flush()
-        except (OSError, ValueError, RuntimeError):  # (RuntimeError: a signal's exit inside the stream's own write)
-            pass
     try:
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except Exception:  # noqa: BLE001 - closed, None, or a signal's exit inside the stream's own write
+                pass
         ctypes.CDLL(None).fflush(None)  # the C library's buffers too (a native library's printf)
-    except (OSError, AttributeError):
-        pass
-    os._exit(code)
+    finally:
+        os._exit(code)

@@ -334,7 +334,10 @@ class Graph:
     def stop(self, hung: str | None = None) -> None:
         """``stopping``: every node process (SIGINT, then SIGKILL; a ``hung`` node, or recorder, SIGKILL at once:
         it may not be able to handle a signal), then the recorder, whose status is read until it has closed the
-        bag and said its last (its end-of-recording report); exit codes recorded."""
+        bag and said its last (its end-of-recording report); exit codes recorded.  The recorder's start is
+        called off first too (:meth:`~pen_hand.ros.processes.NodeProcesses.call_off_start`): it waits at the
+        same barrier."""
+        self.recorder_process.call_off_start()
         self.processes.stop(hung=hung)
         self.run.mark("nodes_stopped")
         link = self.recorder
