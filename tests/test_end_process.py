@@ -1,6 +1,8 @@
 """A node process that stopped cleanly ends without the interpreter's teardown (``spin.end_process``) and still
 leaves nothing behind: its ROS context is finalised first, so Fast DDS deletes its participant and the
-participant's shared-memory segments.  A bare ``os._exit`` in the same place leaves them (the control)."""
+participant's shared-memory segments.  A bare ``os._exit`` in the same place leaves them (the control).
+(A bare node: one of the graph's is held by its taking threads and its EventsExecutor, and keeps its
+participant; docs/architecture.md, "Stops".)"""
 
 from __future__ import annotations
 

@@ -42,19 +42,24 @@ def _report(done: subprocess.CompletedProcess) -> dict:
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
-def test_samples_call_back_on_the_taking_thread_and_never_overlap_a_timer():
-    report = _report(_probe("count"))
+@pytest.fixture(scope="module")
+def counted() -> dict:
+    """One probe run's report, default delivery (on the taking thread)."""
+    return _report(_probe("count"))
+
+
+def test_samples_call_back_on_the_taking_thread_and_never_overlap_a_timer(counted):
+    report = counted
     # both kinds ran many times, on two threads, each inside for a millisecond: without the lock they overlap
     assert report["sample_threads"] == ["other"], report
     assert report["ticks"] >= report["samples"] > 0, report
     assert report["overlaps"] == 0, report
 
 
-def test_a_node_on_sim_time_waits_for_a_clock_publisher_before_it_announces_itself():
+def test_a_node_on_sim_time_waits_for_a_clock_publisher_before_it_announces_itself(counted):
     # a /clock reader matched only after the first steps left a node's clock at 0 while the samples'
     # stamps passed it, until, a second of sim time on, every input was refused as ahead of the clock
-    report = _report(_probe("count"))
-    assert "/clock (no publisher)" in report["clock_unmatched"], report
+    assert "/clock (no publisher)" in counted["clock_unmatched"], counted
 
 
 def test_executor_delivery_calls_back_on_the_main_thread():

@@ -280,8 +280,10 @@ def _stop_hook(node: Node, name: str, *args) -> None:
 
 
 def end_process(code: int) -> None:
-    """End this node process now with ``code``, its ROS context finalised (the DDS participant deleted: its
-    shared-memory files removed) and its output flushed, without the interpreter's teardown.
+    """End this node process now with ``code``, its ROS context finalised and its output flushed, without the
+    interpreter's teardown.  (The context's DDS participant is deleted only when no node of it is held: a
+    node here is, by its taking threads and its EventsExecutor, so its shared-memory files stay for the
+    orchestrator to remove; docs/architecture.md, "Stops", says why it is not destroyed.)
 
     That teardown frees numba's and LLVM's state and every module: 0.2-0.45 s of CPU in a node process, at
     the end of every run, after everything the node writes is closed (its logs, bag, timing and outcome

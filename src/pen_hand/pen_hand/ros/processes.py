@@ -519,6 +519,6 @@ class NodeProcesses:
             self.exit_codes[node] = p.returncode
         for log in self.logs.values():
             log.close()
-        # a node that ended cleanly removed its own; a killed one's are removed here (issue 11)
+        # what the nodes left: a killed one's, and every other's (their participants outlive them: spin.end_process)
         self.shm_removed = shm.remove_dead(set().union(*self.shm_owned.values()))
         return self.exit_codes

@@ -3,9 +3,10 @@
 Fast DDS's shared-memory transport keeps, per participant, a segment
 (``fastrtps_<16 hex>`` and its lock ``fastrtps_<16 hex>_el``) and a port per
 listening locator (``fastrtps_port<N>``, its lock ``fastrtps_port<N>_el`` or
-``_sl``, and its semaphore ``sem.fastrtps_port<N>_mutex``).  A process that
-ends cleanly removes its own; a SIGKILLed one leaves them (about 0.5 MB a
-segment).  The lock file of each is ``flock``-ed by its owner for as long as
+``_sl``, and its semaphore ``sem.fastrtps_port<N>_mutex``).  A participant
+deleted cleanly removes its own; a SIGKILLed process leaves them (about 0.5 MB a
+segment), and so does every node here, whose participant outlives its end
+(docs/architecture.md, "Stops").  The lock file of each is ``flock``-ed by its owner for as long as
 the owner lives, so the kernel frees the lock when the owner dies: that is
 ``fastdds shm clean``'s rule for a zombie, and it is the rule here, restricted
 to the run's own files:
