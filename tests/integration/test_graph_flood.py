@@ -5,14 +5,19 @@ messages (issue 11, item 8: a flood on ``/joint_states`` or ``/clock`` once ende
 Every subscription's DDS history (keep_last, 1 000 messages) is shared by all the writers of its topic; a
 consumer that fell behind a flood would let it displace the samples it waits for.  Here three stranger
 processes flood both topics for the whole run: the run must end complete, every message of the run's own
-publishers in the bag, and equal to the in-process run bit for bit, the flood recorded apart.  Real rclpy
+publishers in the bag, and equal to the in-process run bit for bit, the flood recorded apart (the first
+:data:`~pen_hand.ros.recorder.STRANGER_MESSAGES_WRITTEN` of each stranger's channel; the rest counted).  Real rclpy
 participants on the run's own domain, loopback only; the flood is bounded (:data:`MAX_SENT` per process and
 topic).  Every reader of the run (the nodes' inputs and the recorder, which takes the
 strangers' messages too: it records them apart) reads with ten times the topics' depth
 (:data:`pen_common.ros.graph.READER_DEPTH_FACTOR`): with the topics' own 1 000 the recorder lost /joint_states
 and /clock messages to this flood in 3 of 4 runs, and once in CI the controller lost its /joint_states sample
 (the run then stops: a stage without its input stops answering); with 10 000 neither.  A consumer starved of
-CPU for longer than its history's worth of a flood still loses samples (docs/reference/faults.md).
+CPU for longer than its history's worth of a flood still loses samples (docs/reference/faults.md).  Once
+in CI a run here was stopped with ``pen_sensors`` blamed as "stopped answering" while it was idle: the
+recorder, writing every stranger's message then and taking its flooded ``/clock`` first at every wake-up,
+had fallen seconds behind on the other topics, and the watchdog sees the graph through the recorder; it now
+writes a stranger's first messages only and takes its topics in turn.
 """
 
 from __future__ import annotations
@@ -121,6 +126,7 @@ def test_a_flood_from_a_stranger_does_not_displace_the_run_s_own_messages(graph_
     from pen_hand.core import inprocess
     from pen_hand.ros import bag
     from pen_hand.ros.domain import reserve_domain_id
+    from pen_hand.ros.recorder import STRANGER_MESSAGES_WRITTEN
 
     out = tmp_path / "flooded"
     # the flooders are on the domain, matched, before the graph starts: allowed (a stranger at start-up makes
@@ -156,6 +162,15 @@ def test_a_flood_from_a_stranger_does_not_displace_the_run_s_own_messages(graph_
         assert recorded[topic] == n, (topic, recorded[topic])
         flooded = sum(s["messages_foreign"].get(topic, {}).values())
         assert flooded > 1000, (topic, flooded)
+    # the bag holds the first STRANGER_MESSAGES_WRITTEN of each stranger's channel; the rest were counted only
+    written: dict[tuple[str, str], int] = {}
+    for topic, _, _, who in bag.read_sourced_messages(out / "bag", decode=()):
+        if who is not None:
+            written[(topic, who)] = written.get((topic, who), 0) + 1
+    counted = {(t, who): n for t, by in s["messages_foreign"].items() for who, n in by.items()}
+    assert set(written) == set(counted), (written, counted)
+    assert all(written[k] == min(n, STRANGER_MESSAGES_WRITTEN) for k, n in counted.items()), (written, counted)
+    assert any(n > STRANGER_MESSAGES_WRITTEN for n in counted.values()), counted
     cfg = bag.load_run_config(out)
     ref = inprocess.run(cfg, record_rate_hz=None)
     traj = bag.trajectory_from_bag(out)

@@ -110,6 +110,7 @@ class PreStamper(BackgroundSpin):
 def test_pre_stamped_messages_and_a_fake_end_from_a_stranger_change_nothing(graph_run_factory, budget, tmp_path):
     from pen_hand.core import inprocess
     from pen_hand.ros import bag
+    from pen_hand.ros.recorder import STRANGER_MESSAGES_WRITTEN
 
     out = tmp_path / "impostor"
     run = graph_run_factory("--duration", str(DURATION), "--out", str(out), env={"PEN_HAND_ALLOW_FOREIGN": "1"})
@@ -131,7 +132,8 @@ def test_pre_stamped_messages_and_a_fake_end_from_a_stranger_change_nothing(grap
     assert len(heard) >= 3, foreign
     for topic in heard:
         assert all("participant " in who for who in foreign[topic]), foreign[topic]
-        assert s["message_counts"][topic] >= sum(foreign[topic].values())
+        # the bag holds the first STRANGER_MESSAGES_WRITTEN of each sender's (its counts: all of them)
+        assert s["message_counts"][topic] >= sum(min(v, STRANGER_MESSAGES_WRITTEN) for v in foreign[topic].values())
     # the graph is the in-process run, bit for bit, read from the bag and from the recorder's memory
     cfg = bag.load_run_config(out)
     ref = inprocess.run(cfg, record_rate_hz=None)

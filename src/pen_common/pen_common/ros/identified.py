@@ -353,6 +353,7 @@ class IdentifiedTaker:
         # thread lets go, as it was per call
         in_use = contextlib.ExitStack()
         told = time.monotonic()
+        turn = 0  # which ready subscription is taken from first
         try:
             while not self._stop.is_set():
                 entries = self._entries
@@ -382,7 +383,15 @@ class IdentifiedTaker:
                 # only the subscriptions the wait found ready (rcl nulls the others): the recorder waits on
                 # some 30 topics and wakes for each sample, and a take on every one of them per wake-up
                 # was most of its CPU (a sample arriving meanwhile on another one wakes the next wait at once)
-                for pointer in wait_set.get_ready_entities("subscription"):
+                found = wait_set.get_ready_entities("subscription")
+                if len(found) > 1:
+                    # another one first at each wake-up: the first is taken up to the queue's room, so a
+                    # flooded one always first kept the others' samples in DDS while a slow consumer left
+                    # little room (the recorder's /sim topics waited seconds behind a /clock flood)
+                    turn += 1
+                    k = turn % len(found)
+                    found = [*found[k:], *found[:k]]
+                for pointer in found:
                     ready = by_pointer.get(pointer)
                     if ready is not None:
                         self._take_all(rcl, ready, buf, info, refs, batch)

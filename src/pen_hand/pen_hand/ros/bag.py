@@ -36,8 +36,9 @@ from __future__ import annotations
 
 import heapq
 import itertools
+import json
 import math
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -73,6 +74,7 @@ __all__ = [
     "trajectory_from_bag",
     "read_sourced_messages",
     "SampleLoss",
+    "foreign_counts",
 ]
 
 PER_SAMPLE = [t.name for t in graph.TOPICS if t.per_sample]
@@ -442,14 +444,39 @@ def read_sourced_messages(bag_path: str | Path, *, receive_times: bool = False, 
                 yield channel.topic, message.log_time, msg, who
 
 
-def bag_wall_ns(bag_path: str | Path) -> tuple[int, int] | None:
-    """The recorder's wall-clock times of a bag (:data:`WALL_KEYS`), or None when it has none."""
+def _custom_data(bag_path: str | Path) -> dict:
+    """The custom data the recorder wrote to a bag's ``metadata.yaml`` (empty when it has none)."""
     meta = Path(bag_path) / "metadata.yaml"
     info = (yaml.safe_load(meta.read_text()) or {}).get("rosbag2_bagfile_information", {}) if meta.exists() else {}
-    custom = info.get("custom_data") or {}
+    return info.get("custom_data") or {}
+
+
+def bag_wall_ns(bag_path: str | Path) -> tuple[int, int] | None:
+    """The recorder's wall-clock times of a bag (:data:`WALL_KEYS`), or None when it has none."""
+    custom = _custom_data(bag_path)
     if not all(k in custom for k in WALL_KEYS):
         return None
     return int(custom[WALL_KEYS[0]]), int(custom[WALL_KEYS[1]])
+
+
+def foreign_counts(bag_path: str | Path, in_bag: Mapping[str, Mapping[str, int]]) -> dict[str, dict[str, int]]:
+    """The strangers' messages per topic and sender (``messages_foreign``): the recorder's own counts, the
+    bag's custom data (:data:`FOREIGN_KEY`: every message it took, written to the bag or only counted,
+    :data:`pen_hand.ros.recorder.STRANGER_MESSAGES_WRITTEN`), where they are more than the ``in_bag``
+    counts of the bag's stranger channels (a bag the recorder did not close has only those)."""
+    try:
+        recorded = json.loads(_custom_data(bag_path).get(FOREIGN_KEY) or "{}")
+    except ValueError:
+        recorded = {}
+    out = {topic: dict(by) for topic, by in in_bag.items()}
+    for topic, by in recorded.items() if isinstance(recorded, dict) else ():
+        if not isinstance(by, dict):
+            continue
+        mine = out.setdefault(str(topic), {})
+        for who, n in by.items():
+            if isinstance(n, int) and n > mine.get(str(who), 0):
+                mine[str(who)] = n
+    return out
 
 
 def load_run_config(run_dir: str | Path) -> Config:
@@ -467,7 +494,7 @@ def summary_from_bag(run_dir: str | Path) -> dict:
     cfg = load_run_config(run_dir)
     bag_dir = run_dir / "bag"
     traj, counts, extras = trajectory_from_messages(read_sourced_messages(bag_dir), cfg, wall_ns=bag_wall_ns(bag_dir))
-    return summary_of(traj, counts, extras["outcome"], extras["refused"], extras["foreign"])
+    return summary_of(traj, counts, extras["outcome"], extras["refused"], foreign_counts(bag_dir, extras["foreign"]))
 
 
 def trajectory_from_bag(run_dir: str | Path):

@@ -291,7 +291,8 @@ def _rebuild_summary(run: Path, report: RepairReport) -> None:
             report.written.append("trajectory.npz")
         target = files["summary.json"]
         if "summary.json" in missing:
-            s = bagread.summary_of(traj, counts, extras["outcome"], extras["refused"], extras["foreign"])
+            foreign = bagread.foreign_counts(run / "bag", extras["foreign"])
+            s = bagread.summary_of(traj, counts, extras["outcome"], extras["refused"], foreign)
             s.update(
                 {
                     "summary_source": "bag (rosbags), after pen-hand bag repair",

@@ -34,7 +34,8 @@ from the DDS graph before the recorder announces itself) go to the topic's chann
 stranger's go to a channel of their own per topic and sender (at most
 :data:`~pen_common.core.sources.MAX_SENDERS`, then one for the rest), marked in the MCAP channel's
 metadata (:data:`pen_hand.ros.bag.SENDER_KEY`), so the bag reader keeps them out of the
-trajectory.  A stranger's message never moves the log time, counts as a sample (:attr:`Recorder.counts`),
+trajectory; the first :data:`STRANGER_MESSAGES_WRITTEN` of each channel are written, the rest counted
+undecoded by the taking thread (a flood costs the recorder no write).  A stranger's message never moves the log time, counts as a sample (:attr:`Recorder.counts`),
 ends the run or reaches the live view; it is counted per topic and sender (:attr:`Recorder.foreign`,
 also in the bag's custom data).  The nodes on the domain that are not the run's are watched here too
 (:mod:`pen_hand.ros.strangers`).
@@ -91,7 +92,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from pen_common.core.sources import MAX_SENDERS, OTHER_SENDERS, participant_of
 from pen_common.ros import graph
-from pen_common.ros.identified import sequence_gaps
+from pen_common.ros.identified import Skipped, sequence_gaps
 from pen_common.ros.node_shell import ShellNode, message_class, qos_profile, steady_clock
 from pen_common.ros.perception_msgs import parse_value
 from pen_common.ros.spin import spin
@@ -108,6 +109,19 @@ END_CHECK_PERIOD_S: Final = 0.1
 STATUS_PERIOD_S: Final = 0.05
 #: how often the domain is searched for nodes that are not the run's [s]
 STRANGER_PERIOD_S: Final = 1.0
+#: a stranger's messages written to the bag per channel (topic and sender); the rest are counted only: a
+#: flood written in full kept the recorder's thread seconds behind the run (the watchdog, which sees through
+#: the recorder, then blamed an idle node: CI, 2026-12-25) and would fill the disk at the flood's rate
+STRANGER_MESSAGES_WRITTEN: Final = 1000
+
+
+class _StrangerChannel:
+    """A stranger's bag channel: its connection, the sender it names, the messages written to it."""
+
+    __slots__ = ("connection", "who", "written")
+
+    def __init__(self, connection: Any, who: str):
+        self.connection, self.who, self.written = connection, who, 0
 
 
 def status_fd() -> int | None:
@@ -258,7 +272,9 @@ class Recorder(ShellNode):
         )
         #: strangers' messages (issue 11): {topic: {sender: count}}, and their own bag channels
         self.foreign: dict[str, dict[str, int]] = {}
-        self._foreign_connections: dict[tuple[str, str], Any] = {}
+        self._foreign_connections: dict[tuple[str, str], _StrangerChannel] = {}
+        #: (topic, participant) -> its channel (the shared one for a sender beyond MAX_SENDERS)
+        self._stranger_channels: dict[tuple[str, str], _StrangerChannel] = {}
         for t in graph.TOPICS:
             self.connections[t.name] = self.writer.add_connection(
                 t.name,
@@ -368,37 +384,55 @@ class Recorder(ShellNode):
         return on_message
 
     def _foreign_callback(self, topic: str):
-        """A stranger's message of ``topic``: written to its sender's own channel of the bag, counted;
-        it never moves the log time, counts as a sample, ends the run or reaches the live view."""
-        t = graph.TOPIC[topic]
-        senders = self.gate.senders
+        """A stranger's message of ``topic``: written to its sender's own channel of the bag (the first
+        :data:`STRANGER_MESSAGES_WRITTEN` of the channel), counted; it never moves the log time, counts as a
+        sample, ends the run or reaches the live view.  Once the channel holds that many, the sender is
+        skipped by the taking thread (:attr:`pen_common.ros.identified._Entry.skip`), which counts the rest
+        undecoded and tells them in bulk (an :class:`~pen_common.ros.identified.Skipped`): a flood then costs
+        the recorder's own thread nothing per message, as it costs the nodes'."""
 
-        def on_foreign(raw: bytes, gid: str) -> None:
+        def on_foreign(raw, gid: str) -> None:
             if self.closed:
                 return
-            key = (topic, participant_of(gid))
-            known = self._foreign_connections.get(key)
-            if known is None:
-                if sum(1 for k in self._foreign_connections if k[0] == topic) >= MAX_SENDERS:
-                    key = (topic, OTHER_SENDERS)
-                    known = self._foreign_connections.get(key)
-                if known is None:
-                    # the sender as named when its first message came: the channel's for good
-                    who = OTHER_SENDERS if key[1] == OTHER_SENDERS else senders.describe(gid)
-                    conn = self.writer.add_connection(
-                        topic,
-                        t.type,
-                        typestore=self.typestore,
-                        offered_qos_profiles=[bag_qos(t.qos)],
-                        channel_metadata=sender_metadata(STRANGER, who),
-                    )
-                    known = self._foreign_connections[key] = (conn, who)
-            conn, who = known
+            part = participant_of(gid)
+            channel = self._stranger_channels.get((topic, part))
+            if channel is None:
+                channel = self._stranger_channels[(topic, part)] = self._stranger_channel(topic, part, gid)
             counts = self.foreign.setdefault(topic, {})
-            counts[who] = counts.get(who, 0) + 1
-            self.writer.write_received(conn, self.log_ns, time.time_ns(), raw)
+            if isinstance(raw, Skipped):
+                counts[channel.who] = counts.get(channel.who, 0) + int(raw)
+                return
+            counts[channel.who] = counts.get(channel.who, 0) + 1
+            if channel.written >= STRANGER_MESSAGES_WRITTEN:
+                self.subs[topic].skip.add(part)  # the rest: counted by the taking thread
+                return
+            channel.written += 1
+            self.writer.write_received(channel.connection, self.log_ns, time.time_ns(), raw)
 
         return on_foreign
+
+    def _stranger_channel(self, topic: str, part: str, gid: str) -> _StrangerChannel:
+        """The bag channel of a stranger (participant ``part``) on ``topic``: its own, or beyond
+        :data:`~pen_common.core.sources.MAX_SENDERS` on the topic the one shared by the rest; the sender as
+        named when its first message came names the channel for good."""
+        shared = (topic, OTHER_SENDERS)
+        if sum(1 for k in self._foreign_connections if k[0] == topic) >= MAX_SENDERS:
+            key = shared
+        else:
+            key = (topic, part)
+        known = self._foreign_connections.get(key)
+        if known is None:
+            who = OTHER_SENDERS if key == shared else self.gate.senders.describe(gid)
+            t = graph.TOPIC[topic]
+            conn = self.writer.add_connection(
+                topic,
+                t.type,
+                typestore=self.typestore,
+                offered_qos_profiles=[bag_qos(t.qos)],
+                channel_metadata=sender_metadata(STRANGER, who),
+            )
+            known = self._foreign_connections[key] = _StrangerChannel(conn, who)
+        return known
 
     def _flush_if_due(self) -> None:
         """Timer: flush when no message has done it for a period."""

@@ -128,7 +128,8 @@ def summarise(
         (folder / "trajectory.npz").unlink(missing_ok=True)
         trajectory_error = write_error_line(folder / "trajectory.npz", exc)
     mark("saved")
-    summary = bag.summary_of(traj, counts, extras["outcome"], extras["refused"], extras["foreign"])
+    foreign = bag.foreign_counts(folder / "bag", extras["foreign"])
+    summary = bag.summary_of(traj, counts, extras["outcome"], extras["refused"], foreign)
     bounds = cfg.run.runaway
     summary["runaway"] = runaway_reason(traj, bounds.max_pen_angle, bounds.max_wrist_speed)
     if trajectory_error is not None:

@@ -1,0 +1,71 @@
+"""pen_common.ros.identified's taking thread takes from its ready subscriptions in turn: one flooded topic
+does not keep another's samples waiting in DDS until the flood is drained.  The taking is bounded by the
+queue's room, so with a slow consumer the subscription taken from first gets all of it; before, the first
+in the wait set always went first (the recorder's ``/sim`` samples waited seconds behind a ``/clock``
+flood, and the watchdog, which sees through the recorder, blamed an idle node).  Real rclpy, one context."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+from pen_common.ros import identified
+
+#: samples waiting on the flooded topic when the other one's sample arrives
+BACKLOG = 5 * identified.QUEUE_MAX
+
+
+def test_a_sample_behind_a_flood_on_another_topic_is_delivered_within_three_queues(monkeypatch):
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import String
+
+    from pen_hand.ros.domain import reserve_domain_id
+
+    class Locked(Node):
+        def __init__(self, context) -> None:
+            self.callback_lock = threading.RLock()
+            super().__init__("fair_probe", context=context)
+
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    monkeypatch.delenv(identified.DELIVERY_ENV, raising=False)
+    with reserve_domain_id() as reservation:
+        ctx = Context()
+        rclpy.init(context=ctx, domain_id=reservation.domain)
+        taker = None
+        try:
+            node = Locked(ctx)
+            qos = QoSProfile(depth=2 * BACKLOG, reliability=ReliabilityPolicy.RELIABLE)
+            order: list[str] = []
+            taker = identified.IdentifiedTaker(node)
+            # the flooded topic first in the wait set: the one that used to be taken from first every time
+            flooded = taker.subscribe(String, "/fair_flooded", qos, lambda msg, gid: order.append("flooded"))
+            taker.subscribe(String, "/fair_other", qos, lambda msg, gid: order.append("other"))
+            pubs = [node.create_publisher(String, t, qos) for t in ("/fair_flooded", "/fair_other")]
+            deadline = time.monotonic() + 30.0
+            while min(p.get_subscription_count() for p in pubs) < 1 and time.monotonic() < deadline:
+                time.sleep(0.01)
+            # no executor yet: nothing is called back; the thread fills its queue and leaves the rest in DDS
+            for _ in range(BACKLOG):
+                pubs[0].publish(String(data="f"))
+            while sum(n for _, _, n in flooded.sequence.values()) < identified.QUEUE_MAX:
+                assert time.monotonic() < deadline, "the taking thread did not fill its queue"
+                time.sleep(0.01)
+            pubs[1].publish(String(data="o"))
+            time.sleep(0.2)  # in the reader's history, behind the flood's
+            executor = SingleThreadedExecutor(context=ctx)
+            executor.add_node(node)  # never spun: the callbacks run on the taking thread, under the lock
+            while "other" not in order and time.monotonic() < deadline:
+                time.sleep(0.01)
+            assert "other" in order, f"the other topic's sample never came ({len(order)} flooded ones did)"
+            # the queue taken before the sample came, at most one more queue's worth before its turn, and
+            # the rest of the batch it is taken in (a batch is delivered in the order received); first in
+            # the wait set every time, the flood went first until drained: at BACKLOG
+            assert order.index("other") < 3 * identified.QUEUE_MAX, order.index("other")
+        finally:
+            if taker is not None:
+                taker.destroy()  # (a taking thread left at the interpreter's exit aborts it)
+            rclpy.try_shutdown(context=ctx)
