@@ -62,6 +62,12 @@ def test_the_profile_binds_loopback_and_shared_memory_only(tmp_path):
     builtin = rtps.find(f"{NS}builtin")
     for kind in ("metatrafficUnicastLocatorList", "initialPeersList"):
         assert [a.text for a in builtin.find(f"{NS}{kind}").iter(f"{NS}address")] == ["127.0.0.1"], kind
+    # every writer's heartbeat: a sample lost in a full shared-memory port is sent again within it
+    (writer,) = root.iter(f"{NS}data_writer")
+    assert writer.get("is_default_profile") == "true"
+    period = writer.find(f"{NS}times/{NS}heartbeatPeriod")
+    seconds = int(period.findtext(f"{NS}sec")) + int(period.findtext(f"{NS}nanosec")) * 1e-9
+    assert seconds == pytest.approx(domain.HEARTBEAT_PERIOD_S) and seconds <= 0.1
 
 
 def _port(d, n):

@@ -187,6 +187,51 @@ def test_a_slow_process_is_waited_for_a_stopped_or_blocked_one_is_hung():
             p.wait()
 
 
+def test_an_idle_stage_is_waited_for_while_the_recorder_that_counts_is_busy():
+    # the counts are the recorder's: behind a flood (CI, 2026-12-25) it saw no sample for seconds while the
+    # graph, idle, had finished them; an idle stage is then unseen, not hung, for up to SLOW_MAX_FACTOR limits
+    import subprocess
+    import time
+
+    busy = subprocess.Popen(
+        [sys.executable, "-c", "print('up', flush=True)\n" + BUSY_FOR + "busy_for(60)"], stdout=subprocess.PIPE
+    )
+    idle = subprocess.Popen(
+        [sys.executable, "-c", "print('up', flush=True); import time; time.sleep(60)"], stdout=subprocess.PIPE
+    )
+    try:
+        for p in (busy, idle):  # both past their start-up (the idle one's would count as busy)
+            assert p.stdout is not None and p.stdout.readline() == b"up\n"
+        limit = 0.5
+        w = watchdog.Watchdog(timeout=limit, pids={graph.SIM: idle.pid, graph.RECORDER: busy.pid}, eyes=graph.RECORDER)
+        t0 = time.monotonic()
+        w.reset(counts(5, 5, 5, 5), now=t0)
+        with pytest.raises(RunFailure, match="blocked, not busy") as err:
+            while time.monotonic() < t0 + 30:
+                w.check(counts(5, 5, 5, 5), now=time.monotonic())  # all level: pen_sim is blamed
+                time.sleep(0.05)
+        waited = time.monotonic() - t0
+        assert (
+            graph.RECORDER in w.slow
+            and err.value.node == graph.SIM
+            and "the recorder (pen_hand), busy" in str(err.value)
+        )
+        assert waited >= watchdog.SLOW_MAX_FACTOR * limit, waited
+        # the recorder idle too: blamed at the limit
+        w = watchdog.Watchdog(timeout=limit, pids={graph.SIM: idle.pid, graph.RECORDER: idle.pid}, eyes=graph.RECORDER)
+        t0 = time.monotonic()
+        w.reset(counts(5, 5, 5, 5), now=t0)
+        with pytest.raises(RunFailure, match="blocked, not busy"):
+            while time.monotonic() < t0 + 30:
+                w.check(counts(5, 5, 5, 5), now=time.monotonic())
+                time.sleep(0.05)
+        assert time.monotonic() - t0 < watchdog.SLOW_MAX_FACTOR * limit and graph.RECORDER not in w.slow
+    finally:
+        for p in (busy, idle):
+            p.kill()
+            p.wait()
+
+
 def test_end_wait_is_over_when_complete_silent_or_too_long():
     assert watchdog.end_wait_over(counts(5, 5, 5, 5), 5, silent_s=0.0, waited_s=0.0)
     assert not watchdog.end_wait_over(counts(5, 5, 5, 4), 5, silent_s=0.5, waited_s=1.0)

@@ -44,6 +44,7 @@ __all__ = [
     "DROPPED_ON_LOOPBACK",
     "NETWORK_ENV",
     "LOOPBACK_PARTICIPANTS",
+    "HEARTBEAT_PERIOD_S",
     "SINGLE_THREADED",
     "DomainError",
     "DomainReservation",
@@ -86,6 +87,12 @@ NETWORK_ENV = (
     "SKIP_DEFAULT_XML_FILE",
     "ROS_AUTOMATIC_DISCOVERY_RANGE",
 )
+#: a reliable writer's periodic heartbeat in a ``localhost`` graph [s] (Fast DDS's default: 3 s).  A sample
+#: lost in transport (a full shared-memory port: a flood of strangers, a starved reader) is sent again only
+#: once a heartbeat has told the reader of it, and a lockstep graph waits for each one: bursts into a
+#: 4-message port were complete after 0.3-3.1 s with 3 s, after 0.08-0.14 s with 0.1 s
+#: (tests/integration/test_heartbeat_repair.py, one CPU burner beside)
+HEARTBEAT_PERIOD_S = 0.1
 #: participants on one host a loopback participant looks for (RTPS participant ids 0..n-1 on 127.0.0.1):
 #: the run's five and room for the ros2 CLI, its daemon and test probes (Fast DDS's default is 4)
 LOOPBACK_PARTICIPANTS = 32
@@ -287,6 +294,8 @@ def loopback_profile_xml(participants: int = LOOPBACK_PARTICIPANTS, shm: bool = 
     this profile alone (its ``LOCALHOST`` adds an any-address unicast locator,
     for which Fast DDS 2.14 opens output sockets on 0.0.0.0 and on every
     interface despite the allow-list, and appends ``ROS_STATIC_PEERS``).
+    Every writer's heartbeat period is :data:`HEARTBEAT_PERIOD_S` (the default
+    ``data_writer`` profile; rmw_fastrtps sets only the ROS QoS over it).
 
     Parameters
     ----------
@@ -313,6 +322,7 @@ def loopback_profile_xml(participants: int = LOOPBACK_PARTICIPANTS, shm: bool = 
         else ""
     )
     shm_transport = "\n          <transport_id>pen_hand_shm</transport_id>" if shm else ""
+    sec, nanosec = divmod(round(HEARTBEAT_PERIOD_S * 1e9), 1_000_000_000)
     return f"""<?xml version="1.0" encoding="UTF-8"?>
 <!-- written by pen-hand run for this run only (network: localhost; pen_hand.ros.domain.loopback_profile_xml) -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
@@ -343,6 +353,11 @@ def loopback_profile_xml(participants: int = LOOPBACK_PARTICIPANTS, shm: bool = 
         </userTransports>
       </rtps>
     </participant>
+    <data_writer profile_name="pen_hand_writer" is_default_profile="true">
+      <times>
+        <heartbeatPeriod><sec>{sec}</sec><nanosec>{nanosec}</nanosec></heartbeatPeriod>
+      </times>
+    </data_writer>
   </profiles>
 </dds>
 """

@@ -209,13 +209,17 @@ class Graph:
                 flush=True,
             )
         pids = {n: p.pid for n, p in self.processes.procs.items()}
-        self.watchdog = Watchdog(timeout=self.hang_s, pids=pids)  # CPU progress tells slow from hung
+        recorder = self.recorder_process.procs.get(graph.RECORDER)
+        if recorder is not None:
+            pids[graph.RECORDER] = recorder.pid
+        # CPU progress tells slow from hung; the counts are the recorder's, so its CPU too (behind, or hung)
+        self.watchdog = Watchdog(timeout=self.hang_s, pids=pids, eyes=graph.RECORDER)
         if barrier.enabled:
             barrier.wait(
                 timeout=startup_timeout_s(),
                 check=self._check_processes,
                 interrupted=lambda: self.interrupts.signal,
-                pids={**pids, graph.RECORDER: self.recorder_process.procs[graph.RECORDER].pid},
+                pids=pids,
                 say=self.say,
             )
             barrier.release(self.processes.stdins() + self.recorder_process.stdins())

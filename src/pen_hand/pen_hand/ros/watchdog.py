@@ -163,7 +163,9 @@ class Watchdog:
     :data:`SLOW_MAX_FACTOR` limits.  The limit follows the run's measured pace: at least
     :data:`PACE_FACTOR` times the longest gap seen so far between two samples of a stage.  A pause of
     the watcher itself (the orchestrator stopped, the machine swapping) blames no one: the silence it
-    did not watch is not counted.
+    did not watch is not counted.  The counts are what the recorder took (``eyes``): while its process is
+    busy, a silent stage whose process is idle may only be unseen (the recorder behind the graph: a flood
+    of strangers' messages, a starved core), and is waited for as a slow one.
 
     Parameters
     ----------
@@ -173,10 +175,19 @@ class Watchdog:
         Seconds without progress of some stage that count as a hang (``$PEN_HAND_HANG_TIMEOUT``).
     pids : mapping, optional
         Process id per node; without one a node is judged by its messages alone.
+    eyes : str, optional
+        The process (a key of ``pids``) whose counts these are: the recorder's.
     """
 
-    def __init__(self, stages: Stages = STAGES, timeout: float = HANG_TIMEOUT_S, pids: Mapping[str, int] | None = None):
+    def __init__(
+        self,
+        stages: Stages = STAGES,
+        timeout: float = HANG_TIMEOUT_S,
+        pids: Mapping[str, int] | None = None,
+        eyes: str | None = None,
+    ):
         self.stages = tuple(stages)
+        self.eyes = eyes
         self.timeout = timeout
         self.pids = dict(pids or {})
         self.progress: dict[str, tuple[int, float]] = {}
@@ -275,6 +286,18 @@ class Watchdog:
         if used is None:
             return "judged by its messages (no CPU readings yet)"
         if used < BUSY_CPU_FRACTION * limit:
+            # the recorder judged over the whole silence (at most what is kept): busy behind a flood through it
+            window = min(silent, SLOW_MAX_FACTOR * limit)
+            seeing = self._cpu_over(self.eyes, window, now) if self.eyes is not None else None
+            if self.eyes is not None and seeing is not None and seeing >= BUSY_CPU_FRACTION * window:
+                if silent <= SLOW_MAX_FACTOR * limit:
+                    self.slow.add(self.eyes)  # the recorder busy: perhaps behind, the stage unseen
+                    return None
+                return (
+                    f"its process used {used:.2f} s of CPU in the last {limit:g} s (blocked, not busy), and "
+                    f"the recorder ({self.eyes}), busy ({seeing:.2f} s of CPU in {window:.1f} s), saw no sample "
+                    f"in {SLOW_MAX_FACTOR:g} limits"
+                )
             return f"its process used {used:.2f} s of CPU in the last {limit:g} s (blocked, not busy)"
         if silent > SLOW_MAX_FACTOR * limit:
             return f"its process is busy ({used:.2f} s of CPU in {limit:g} s) but finished no sample"
