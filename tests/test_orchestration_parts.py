@@ -187,22 +187,24 @@ def test_a_slow_process_is_waited_for_a_stopped_or_blocked_one_is_hung():
             p.wait()
 
 
-def test_an_idle_stage_is_waited_for_while_the_recorder_that_counts_is_busy():
+def test_an_idle_stage_is_waited_for_while_the_recorder_that_counts_is_busy(monkeypatch):
     # the counts are the recorder's: behind a flood (CI, 2026-12-25) it saw no sample for seconds while the
     # graph, idle, had finished them; an idle stage is then unseen, not hung, for up to SLOW_MAX_FACTOR limits
     import subprocess
     import time
 
-    busy = subprocess.Popen(
-        [sys.executable, "-c", "print('up', flush=True)\n" + BUSY_FOR + "busy_for(60)"], stdout=subprocess.PIPE
-    )
+    # the recorder behind a flood takes all the CPU it gets: a whole core here, for the test's 2 s (a
+    # half-core child's share over a limit this short fell under the 5 % once in 18 runs at load 11)
+    spin = "print('up', flush=True)\nimport time\nend = time.monotonic() + 60\nwhile time.monotonic() < end: pass"
+    busy = subprocess.Popen([sys.executable, "-c", spin], stdout=subprocess.PIPE)
     idle = subprocess.Popen(
         [sys.executable, "-c", "print('up', flush=True); import time; time.sleep(60)"], stdout=subprocess.PIPE
     )
     try:
         for p in (busy, idle):  # both past their start-up (the idle one's would count as busy)
             assert p.stdout is not None and p.stdout.readline() == b"up\n"
-        limit = 0.5
+        limit = 0.4
+        monkeypatch.setattr(watchdog, "SLOW_MAX_FACTOR", 4.0)  # (10 limits: a longer test, the same rule)
         w = watchdog.Watchdog(timeout=limit, pids={graph.SIM: idle.pid, graph.RECORDER: busy.pid}, eyes=graph.RECORDER)
         t0 = time.monotonic()
         w.reset(counts(5, 5, 5, 5), now=t0)

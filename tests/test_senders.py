@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import pytest
 
-from pen_common.core.sources import MAX_SENDERS, OTHER_SENDERS, Publisher, Senders
+from pen_common.core.sources import MAX_SENDERS, OTHER_SENDERS, Publisher, Senders, sender_slot
 
 OURS = {"/pen_sim", "/pen_sensors", "/pen_estimator", "/pen_controller", "/pen_hand"}
 
@@ -141,3 +141,12 @@ def test_a_lost_second_delivery_of_a_re_delivered_stamp_is_a_loss_not_a_cut_run(
         _check_lockstep_complete(
             [StampSync(1), sensed, StampSync(1)], truths, stamped(0, S, T), estimated, load_config()
         )
+
+
+def test_senders_are_told_apart_up_to_the_limit_then_counted_together():
+    known: dict[str, int] = {}
+    for i in range(MAX_SENDERS + 3):
+        known[sender_slot(f"p{i}", known)] = 1
+    assert len(known) == MAX_SENDERS + 1 and OTHER_SENDERS in known
+    assert sender_slot("p0", known) == "p0"  # one told apart stays so
+    assert sender_slot("new", known) == OTHER_SENDERS

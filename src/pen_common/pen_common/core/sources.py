@@ -16,7 +16,7 @@ one: reported, never obeyed; two of them at start-up leave nothing to pin (refus
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Iterable
+from collections.abc import Collection, Iterable
 from dataclasses import dataclass
 
 __all__ = [
@@ -26,6 +26,7 @@ __all__ = [
     "participant_of",
     "PREFIX_HEX",
     "MAX_SENDERS",
+    "sender_slot",
     "UNNAMED",
     "UNNAMED_PREFIX",
     "merge_strangers",
@@ -183,6 +184,12 @@ MAX_SENDERS = 32
 OTHER_SENDERS = "[other senders]"
 
 
+def sender_slot(who: str, known: Collection[str]) -> str:
+    """Where a sender is counted among the ``known`` ones of a topic: ``who`` itself while fewer than
+    :data:`MAX_SENDERS` are told apart (or it is one of them), :data:`OTHER_SENDERS` beyond."""
+    return who if who in known or len(known) < MAX_SENDERS else OTHER_SENDERS
+
+
 class Senders:
     """Whose messages a consumer accepts on each topic: the participant of the node the topic table
     names as its publisher, pinned by name from the DDS graph (each of the run's processes is one
@@ -260,9 +267,7 @@ class Senders:
     def count_foreign(self, topic: str, gid: str, n: int = 1) -> str:
         """Count ``n`` ignored messages of ``topic`` from ``gid``; returns the sender as counted."""
         counts = self.foreign.setdefault(topic, Counter())
-        who = self.describe(gid)
-        if who not in counts and len(counts) >= MAX_SENDERS:
-            who = OTHER_SENDERS
+        who = sender_slot(self.describe(gid), counts)
         counts[who] += n
         return who
 

@@ -75,6 +75,7 @@ __all__ = [
     "read_sourced_messages",
     "SampleLoss",
     "foreign_counts",
+    "custom_data",
 ]
 
 PER_SAMPLE = [t.name for t in graph.TOPICS if t.per_sample]
@@ -444,38 +445,52 @@ def read_sourced_messages(bag_path: str | Path, *, receive_times: bool = False, 
                 yield channel.topic, message.log_time, msg, who
 
 
-def _custom_data(bag_path: str | Path) -> dict:
-    """The custom data the recorder wrote to a bag's ``metadata.yaml`` (empty when it has none)."""
+def custom_data(bag_path: str | Path, *, strict: bool = False) -> dict[str, str]:
+    """The custom data the recorder wrote to a bag's ``metadata.yaml``; {} when there is none (a bag the
+    recorder did not close).  A damaged file (cut short, not YAML, not a bag's) gives {} too, or with
+    ``strict`` raises what reading it raised (a bag read for its trajectory: it cannot be read)."""
     meta = Path(bag_path) / "metadata.yaml"
-    info = (yaml.safe_load(meta.read_text()) or {}).get("rosbag2_bagfile_information", {}) if meta.exists() else {}
-    return info.get("custom_data") or {}
+    if not meta.exists():
+        return {}
+    try:
+        info = (yaml.safe_load(meta.read_text()) or {}).get("rosbag2_bagfile_information", {})
+        return {str(k): str(v) for k, v in (info.get("custom_data") or {}).items()}
+    except Exception:
+        if strict:
+            raise
+        return {}
 
 
 def bag_wall_ns(bag_path: str | Path) -> tuple[int, int] | None:
     """The recorder's wall-clock times of a bag (:data:`WALL_KEYS`), or None when it has none."""
-    custom = _custom_data(bag_path)
+    custom = custom_data(bag_path, strict=True)
     if not all(k in custom for k in WALL_KEYS):
         return None
     return int(custom[WALL_KEYS[0]]), int(custom[WALL_KEYS[1]])
 
 
-def foreign_counts(bag_path: str | Path, in_bag: Mapping[str, Mapping[str, int]]) -> dict[str, dict[str, int]]:
-    """The strangers' messages per topic and sender (``messages_foreign``): the recorder's own counts, the
-    bag's custom data (:data:`FOREIGN_KEY`: every message it took, written to the bag or only counted,
-    :data:`pen_hand.ros.recorder.STRANGER_MESSAGES_WRITTEN`), where they are more than the ``in_bag``
-    counts of the bag's stranger channels (a bag the recorder did not close has only those)."""
+def foreign_counts(
+    bag_path: str | Path, in_bag: Mapping[str, Mapping[str, int]], live: Mapping | None = None
+) -> dict[str, dict[str, int]]:
+    """The strangers' messages per topic and sender (``messages_foreign``): the most that any record says.
+
+    ``in_bag``: the messages the bag's stranger channels hold (at most
+    :data:`pen_hand.ros.recorder.STRANGER_MESSAGES_WRITTEN` each); the recorder's own counts of every one
+    it took, written or only counted: the bag's custom data (:data:`FOREIGN_KEY`, written as it closed the
+    bag) and ``live``, its last state over the status pipe (a recorder killed before closing the bag)."""
     try:
-        recorded = json.loads(_custom_data(bag_path).get(FOREIGN_KEY) or "{}")
+        recorded = json.loads(custom_data(bag_path).get(FOREIGN_KEY) or "{}")
     except ValueError:
         recorded = {}
     out = {topic: dict(by) for topic, by in in_bag.items()}
-    for topic, by in recorded.items() if isinstance(recorded, dict) else ():
-        if not isinstance(by, dict):
-            continue
-        mine = out.setdefault(str(topic), {})
-        for who, n in by.items():
-            if isinstance(n, int) and n > mine.get(str(who), 0):
-                mine[str(who)] = n
+    for counts in (recorded, live or {}):
+        for topic, by in counts.items() if isinstance(counts, Mapping) else ():
+            if not isinstance(by, Mapping):
+                continue
+            mine = out.setdefault(str(topic), {})
+            for who, n in by.items():
+                if isinstance(n, int) and n > mine.get(str(who), 0):
+                    mine[str(who)] = n
     return out
 
 

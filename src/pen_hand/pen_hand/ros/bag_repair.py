@@ -30,7 +30,6 @@ import shutil
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-import yaml
 from mcap.exceptions import McapError
 from mcap.records import Channel, Chunk, DataEnd, Footer, Message, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
@@ -133,15 +132,6 @@ def _unused(path: Path) -> Path:
     return candidate
 
 
-def _custom_data(bag: Path) -> dict[str, str]:
-    """The custom data of the bag's ``metadata.yaml``, if there is one that reads ({} otherwise)."""
-    try:
-        info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
-        return {str(k): str(v) for k, v in (info.get("custom_data") or {}).items()}
-    except Exception:  # missing or damaged: nothing to keep
-        return {}
-
-
 def _recover_into(mcap: Path, new_bag: Path, report: RepairReport) -> None:
     """Copy every message of the complete chunks of ``mcap`` into a new bag at ``new_bag``."""
     typestore = get_typestore(Stores.ROS2_JAZZY)
@@ -149,7 +139,7 @@ def _recover_into(mcap: Path, new_bag: Path, report: RepairReport) -> None:
     schemas: dict[int, Schema] = {}
     connections: dict = {}
     writer = BagWriter(new_bag, version=BAG_VERSION)
-    for key, value in _custom_data(mcap.parent).items():  # kept from a metadata.yaml that survived
+    for key, value in bagread.custom_data(mcap.parent).items():  # kept from a metadata.yaml that survived
         writer.set_custom_data(key, value)
     writer.open()
     good_end = 0

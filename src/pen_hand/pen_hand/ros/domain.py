@@ -90,8 +90,8 @@ NETWORK_ENV = (
 #: a reliable writer's periodic heartbeat in a ``localhost`` graph [s] (Fast DDS's default: 3 s).  A sample
 #: lost in transport (a full shared-memory port: a flood of strangers, a starved reader) is sent again only
 #: once a heartbeat has told the reader of it, and a lockstep graph waits for each one: bursts into a
-#: 4-message port were complete after 0.3-3.1 s with 3 s, after 0.08-0.14 s with 0.1 s
-#: (tests/integration/test_heartbeat_repair.py, one CPU burner beside)
+#: 4-message port were complete after up to 3.2 s with 3 s, after 0.16-0.36 s with 0.1 s, depending on
+#: the machine's load (``pytest -s tests/integration/test_heartbeat_repair.py`` prints them)
 HEARTBEAT_PERIOD_S = 0.1
 #: participants on one host a loopback participant looks for (RTPS participant ids 0..n-1 on 127.0.0.1):
 #: the run's five and room for the ros2 CLI, its daemon and test probes (Fast DDS's default is 4)

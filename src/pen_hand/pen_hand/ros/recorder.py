@@ -90,7 +90,7 @@ from rclpy.serialization import deserialize_message
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.typesys import Stores, get_typestore
 
-from pen_common.core.sources import MAX_SENDERS, OTHER_SENDERS, participant_of
+from pen_common.core.sources import OTHER_SENDERS, participant_of, sender_slot
 from pen_common.ros import graph
 from pen_common.ros.identified import Skipped, sequence_gaps
 from pen_common.ros.node_shell import ShellNode, message_class, qos_profile, steady_clock
@@ -272,7 +272,8 @@ class Recorder(ShellNode):
         )
         #: strangers' messages (issue 11): {topic: {sender: count}}, and their own bag channels
         self.foreign: dict[str, dict[str, int]] = {}
-        self._foreign_connections: dict[tuple[str, str], _StrangerChannel] = {}
+        #: per topic, the strangers' channels by participant (beyond MAX_SENDERS, OTHER_SENDERS: one shared)
+        self._foreign_connections: dict[str, dict[str, _StrangerChannel]] = {}
         #: (topic, participant) -> its channel (the shared one for a sender beyond MAX_SENDERS)
         self._stranger_channels: dict[tuple[str, str], _StrangerChannel] = {}
         for t in graph.TOPICS:
@@ -415,14 +416,11 @@ class Recorder(ShellNode):
         """The bag channel of a stranger (participant ``part``) on ``topic``: its own, or beyond
         :data:`~pen_common.core.sources.MAX_SENDERS` on the topic the one shared by the rest; the sender as
         named when its first message came names the channel for good."""
-        shared = (topic, OTHER_SENDERS)
-        if sum(1 for k in self._foreign_connections if k[0] == topic) >= MAX_SENDERS:
-            key = shared
-        else:
-            key = (topic, part)
-        known = self._foreign_connections.get(key)
+        on_topic = self._foreign_connections.setdefault(topic, {})
+        slot = sender_slot(part, on_topic)
+        known = on_topic.get(slot)
         if known is None:
-            who = OTHER_SENDERS if key == shared else self.gate.senders.describe(gid)
+            who = OTHER_SENDERS if slot == OTHER_SENDERS else self.gate.senders.describe(gid)
             t = graph.TOPIC[topic]
             conn = self.writer.add_connection(
                 topic,
@@ -431,7 +429,7 @@ class Recorder(ShellNode):
                 offered_qos_profiles=[bag_qos(t.qos)],
                 channel_metadata=sender_metadata(STRANGER, who),
             )
-            known = self._foreign_connections[key] = _StrangerChannel(conn, who)
+            known = on_topic[slot] = _StrangerChannel(conn, who)
         return known
 
     def _flush_if_due(self) -> None:

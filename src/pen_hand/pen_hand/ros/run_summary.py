@@ -128,7 +128,7 @@ def summarise(
         (folder / "trajectory.npz").unlink(missing_ok=True)
         trajectory_error = write_error_line(folder / "trajectory.npz", exc)
     mark("saved")
-    foreign = bag.foreign_counts(folder / "bag", extras["foreign"])
+    foreign = bag.foreign_counts(folder / "bag", extras["foreign"], recorder.foreign)
     summary = bag.summary_of(traj, counts, extras["outcome"], extras["refused"], foreign)
     bounds = cfg.run.runaway
     summary["runaway"] = runaway_reason(traj, bounds.max_pen_angle, bounds.max_wrist_speed)

@@ -165,7 +165,8 @@ class Watchdog:
     the watcher itself (the orchestrator stopped, the machine swapping) blames no one: the silence it
     did not watch is not counted.  The counts are what the recorder took (``eyes``): while its process is
     busy, a silent stage whose process is idle may only be unseen (the recorder behind the graph: a flood
-    of strangers' messages, a starved core), and is waited for as a slow one.
+    of strangers' messages, a starved core), and is waited for as a slow one (up to :data:`SLOW_MAX_FACTOR`
+    limits: a stage that hangs while the recorder is busy is named that much later).
 
     Parameters
     ----------
@@ -286,16 +287,15 @@ class Watchdog:
         if used is None:
             return "judged by its messages (no CPU readings yet)"
         if used < BUSY_CPU_FRACTION * limit:
-            # the recorder judged over the whole silence (at most what is kept): busy behind a flood through it
-            window = min(silent, SLOW_MAX_FACTOR * limit)
-            seeing = self._cpu_over(self.eyes, window, now) if self.eyes is not None else None
-            if self.eyes is not None and seeing is not None and seeing >= BUSY_CPU_FRACTION * window:
+            # the recorder judged as a stage is, over the last limit: busy now, perhaps behind (a flood)
+            seeing = self._cpu_over(self.eyes, limit, now) if self.eyes is not None else None
+            if self.eyes is not None and seeing is not None and seeing >= BUSY_CPU_FRACTION * limit:
                 if silent <= SLOW_MAX_FACTOR * limit:
                     self.slow.add(self.eyes)  # the recorder busy: perhaps behind, the stage unseen
                     return None
                 return (
                     f"its process used {used:.2f} s of CPU in the last {limit:g} s (blocked, not busy), and "
-                    f"the recorder ({self.eyes}), busy ({seeing:.2f} s of CPU in {window:.1f} s), saw no sample "
+                    f"the recorder ({self.eyes}), busy ({seeing:.2f} s of CPU in the last {limit:g} s), saw no sample "
                     f"in {SLOW_MAX_FACTOR:g} limits"
                 )
             return f"its process used {used:.2f} s of CPU in the last {limit:g} s (blocked, not busy)"
