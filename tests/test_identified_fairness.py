@@ -54,8 +54,7 @@ def test_a_sample_behind_a_flood_on_another_topic_is_delivered_within_three_queu
             while sum(n for _, _, n in flooded.sequence.values()) < identified.QUEUE_MAX:
                 assert time.monotonic() < deadline, "the taking thread did not fill its queue"
                 time.sleep(0.01)
-            pubs[1].publish(String(data="o"))
-            time.sleep(0.2)  # in the reader's history, behind the flood's
+            pubs[1].publish(String(data="o"))  # in the reader's history at once (one participant: no transport)
             executor = SingleThreadedExecutor(context=ctx)
             executor.add_node(node)  # never spun: the callbacks run on the taking thread, under the lock
             while "other" not in order and time.monotonic() < deadline:
