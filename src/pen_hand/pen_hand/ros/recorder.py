@@ -35,8 +35,8 @@ stranger's go to a channel of their own per topic and sender (at most
 :data:`~pen_common.core.sources.MAX_SENDERS`, then one for the rest), marked in the MCAP channel's
 metadata (:data:`pen_hand.ros.bag.SENDER_KEY`), so the bag reader keeps them out of the
 trajectory; the first :data:`STRANGER_MESSAGES_WRITTEN` of each channel are written, the rest counted
-undecoded by the taking thread (a flood costs the recorder no write).  A stranger's message never moves the log time, counts as a sample (:attr:`Recorder.counts`),
-ends the run or reaches the live view; it is counted per topic and sender (:attr:`Recorder.foreign`,
+undecoded by the taking thread (a flood costs the recorder no write).  A stranger's message never
+moves the log time, counts as a sample (:attr:`Recorder.counts`), ends the run or reaches the live view; it is counted per topic and sender (:attr:`Recorder.foreign`,
 also in the bag's custom data).  The nodes on the domain that are not the run's are watched here too
 (:mod:`pen_hand.ros.strangers`).
 
