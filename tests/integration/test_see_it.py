@@ -15,6 +15,7 @@ import pytest
 
 from pen_common.core import urdf
 from pen_common.ros import graph
+from pen_hand.ros.domain import HEARTBEAT_PERIOD_S
 
 # slow: it reads the shared lockstep graph run (about 11 s to start when this module is the first to need it)
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
@@ -103,6 +104,10 @@ def test_log_time_is_sim_time(lockstep, decoded):
     for topic, t, msg in decoded:
         if topic in graph.TOPIC and graph.TOPIC[topic].per_sample and hasattr(msg, "header"):
             stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-            # the latest /clock when it arrived: its own sample's, or one a few periods later (a busy recorder)
-            assert -3 * period_ns <= t - stamp <= 10 * period_ns, (topic, t, stamp)
+            # the latest /clock when it arrived: its own sample's, or one a few periods later (a busy recorder),
+            # or, for a sample lost in transport and sent again after the next heartbeats, up to 3 of those
+            # later (a fresh clone's suite beside a CPU burner: a /sim/pen/twist sample logged 17 periods late;
+            # with Fast DDS's 3 s heartbeat it would have been up to 300)
+            late_ns = 10 * period_ns + round(3 * HEARTBEAT_PERIOD_S * 1e9)
+            assert -3 * period_ns <= t - stamp <= late_ns, (topic, t, stamp)
     assert log[-1] <= lockstep["summary"]["samples"] * period_ns  # nothing in wall-clock time
