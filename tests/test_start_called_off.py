@@ -5,10 +5,11 @@ the orchestrator closes its stdin without "go" (``Processes.stop`` does, before 
 from __future__ import annotations
 
 import os
-import select
 import subprocess
 import sys
 import time
+
+from pipe_reads import read_until
 
 from pen_common.core.environment import BARRIER_ENV
 from pen_hand.ros import processes
@@ -54,16 +55,10 @@ def _start(mode: str) -> tuple[subprocess.Popen, int]:
 
 def _said(r: int, timeout: float = 120.0) -> str:
     """What the node said on the barrier pipe until it closed it (or ``timeout`` seconds passed)."""
-    said, deadline = b"", time.monotonic() + timeout
     try:
-        while (left := deadline - time.monotonic()) > 0 and select.select([r], [], [], left)[0]:
-            chunk = os.read(r, 4096)
-            if not chunk:
-                break
-            said += chunk
+        return read_until(r, timeout).decode()
     finally:
         os.close(r)
-    return said.decode()
 
 
 def test_a_sigint_that_lands_in_a_ctypes_callback_still_ends_the_node_before_it_joins():

@@ -43,6 +43,9 @@ node.create_subscription(Int32, "/repair", lambda m: got.setdefault(m.data, time
                          QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE))
 print("up", flush=True)
 end = time.monotonic() + float(sys.argv[2])
+while node.count_publishers("/repair") < 1 and time.monotonic() < end:
+    rclpy.spin_once(node, timeout_sec=0.02)
+print("matched", flush=True)  # this reader takes the writer's samples from now on
 while time.monotonic() < end and len(got) < int(sys.argv[3]):
     rclpy.spin_once(node, timeout_sec=0.02)
 print(json.dumps(got), flush=True)
@@ -58,7 +61,7 @@ pub = node.create_publisher(Int32, "/repair", QoSProfile(depth=5000, reliability
 deadline = time.monotonic() + 60
 while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
     time.sleep(0.01)
-time.sleep(0.5)  # matched both ways
+sys.stdin.readline()  # the reader has matched this writer too (the test's word)
 sent, k = {}, 0
 for _ in range(int(sys.argv[2])):
     t = time.monotonic()
@@ -96,9 +99,14 @@ def _start(profile, domain_id: int):
     writer = subprocess.Popen(
         [sys.executable, "-c", WRITER, str(domain_id), str(BURSTS), str(PER_BURST), str(GAP_S)],
         env=env,
+        stdin=subprocess.PIPE,
         stdout=subprocess.PIPE,
         text=True,
     )
+    assert reader.stdout.readline().strip() == "matched"
+    assert writer.stdin is not None
+    writer.stdin.write("go\n")
+    writer.stdin.flush()
     return reader, writer
 
 

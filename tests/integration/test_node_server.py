@@ -11,7 +11,6 @@ from __future__ import annotations
 import json
 import os
 import re
-import select
 import signal
 import subprocess
 import sys
@@ -20,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from pipe_reads import read_until
 
 from pen_common.core.environment import BARRIER_ENV
 from pen_common.core.params import DEFAULT_CONFIG, load_config
@@ -58,17 +58,6 @@ def _wait_gone(pid: int) -> bool:
             return False
         time.sleep(0.05)
     return True
-
-
-def _read_until(fd: int, word: bytes, timeout: float) -> bytes:
-    """What ``fd`` gave until ``word`` came, it closed, or ``timeout`` seconds passed."""
-    said, deadline = b"", time.monotonic() + timeout
-    while word not in said and (left := deadline - time.monotonic()) > 0 and select.select([fd], [], [], left)[0]:
-        chunk = os.read(fd, 4096)
-        if not chunk:
-            break
-        said += chunk
-    return said
 
 
 def test_a_served_node_that_fails_ends_as_a_fresh_one_exit_code_and_message(server, tmp_path):
@@ -143,7 +132,7 @@ def test_a_served_node_has_its_descriptors_session_and_name_and_stops_on_sigint(
     os.close(w)
     assert os.getsid(p.pid) == p.pid, "its own session, as start_new_session gives a fresh one"
     assert Path(f"/proc/{p.pid}/comm").read_text().strip() == graph.ESTIMATOR
-    said = _read_until(r, b"\0", 60)  # until it closes its end, after "imported": then it waits for "go"
+    said = read_until(r, 60, b"\0")  # until it closes its end, after "imported": then it waits for "go"
     os.close(r)
     assert b"imported" in said, (said, (tmp_path / "served.log").read_text())
     # at the barrier, before rclpy: the descriptors it was given and nothing of the server's
@@ -181,7 +170,7 @@ def test_a_start_stopped_at_the_barrier_ends_a_served_node_as_a_fresh_one(server
                     pass_fds=(w,), start_new_session=True,
                 )  # fmt: skip
         os.close(w)
-        said = _read_until(r, b"\0", 60)
+        said = read_until(r, 60, b"\0")
         os.close(r)
         assert b"imported" in said, (how, said, (tmp_path / f"{how}.log").read_text())
         if stop == "sigint":
@@ -215,7 +204,7 @@ def test_a_served_node_dies_with_the_process_that_asked_for_it(server, tmp_path)
         env=_env(),
         stdout=subprocess.PIPE,
     )
-    said = _read_until(asker.stdout.fileno(), b"\n", 120)
+    said = read_until(asker.stdout.fileno(), 120, b"\n")
     assert said.strip().isdigit(), said
     pid = int(said)
     assert proc_stat.alive(pid)
