@@ -18,36 +18,63 @@ from pen_common.ros.stall_probe import StallProbe
 pytestmark = pytest.mark.exclusive
 
 
-def _idle_loop(probe: StallProbe, until: threading.Event, work) -> None:
-    """A stand-in for the spin loop: waits (idle) in short sleeps, runs ``work`` once, beats."""
+def _idle_loop(probe: StallProbe, until: threading.Event, work, worked: threading.Event | None = None) -> None:
+    """A stand-in for the spin loop: waits (idle) in short sleeps, runs ``work`` once (then sets ``worked``),
+    beats."""
     done = False
     while not until.is_set():
         time.sleep(0.002)
         if not done:
             work()
             done = True
+            if worked is not None:
+                worked.set()
         probe.beat()
 
 
 #: limits well above what a busy 2-core machine's scheduler adds at normal priority (~50 ms), so that
 #: only the stall the test makes is seen
 LIMIT_S = 0.2
+#: the probe's looks after the work has ended that a window waits for: a busy callback is recorded during
+#: it, a late wake-up at the first look once the GIL is back; the window then ends (no fixed length)
+LOOKS_AFTER = 3
+#: the quiet test's window [s]: 25 of the probe's looks
+QUIET_S = 0.5
 
 
-def _watch(work, limit_s: float = LIMIT_S, window_s: float = 1.0) -> StallProbe:
-    """Run ``work`` once inside a spin-like loop on a fresh thread watched by a probe; its records."""
-    until = threading.Event()
+def _looked_after(probe: StallProbe, worked: threading.Event, min_s: float = 0.0) -> None:
+    """Return once ``worked`` is set and the probe has looked :data:`LOOKS_AFTER` times since, and ``min_s``
+    has passed (each wait bounded: a test that cannot see its work end fails on its records, not here)."""
+    t0 = time.monotonic()
+    assert worked.wait(10), "the work never ended"
+    seen = probe.wakeups
+    end = time.monotonic() + 5.0
+    while (probe.wakeups < seen + LOOKS_AFTER or time.monotonic() - t0 < min_s) and time.monotonic() < end:
+        time.sleep(0.005)
+
+
+def _end_after(probe: StallProbe, worked: threading.Event, until: threading.Event) -> None:
+    """Set ``until`` from a thread of its own once the probe has looked again after ``worked``."""
+    threading.Thread(target=lambda: (_looked_after(probe, worked), until.set()), daemon=True).start()
+
+
+def _watch(work, limit_s: float = LIMIT_S, min_s: float = 0.0) -> StallProbe:
+    """Run ``work`` once inside a spin-like loop on a fresh thread watched by a probe, until the probe has
+    looked again after it (:func:`_looked_after`; at least ``min_s``); the probe."""
+    until, worked, started = threading.Event(), threading.Event(), threading.Event()
     holder: dict = {}
 
     def target() -> None:
         probe = StallProbe(limit_s, thread_id=threading.get_ident(), idle_code=_idle_loop.__code__, name="t")
         holder["probe"] = probe.start()
-        _idle_loop(probe, until, work)
+        started.set()
+        _idle_loop(probe, until, work, worked)
         probe.stop()
 
     t = threading.Thread(target=target)
     t.start()
-    time.sleep(window_s)
+    assert started.wait(10)
+    _looked_after(holder["probe"], worked, min_s)
     until.set()
     t.join(5)
     return holder["probe"]
@@ -72,7 +99,7 @@ def test_a_blocked_main_thread_is_recorded_with_its_stack():
 
 
 def test_a_quiet_main_thread_records_nothing():
-    probe = _watch(lambda: busy_callback_for(0.002))
+    probe = _watch(lambda: busy_callback_for(0.002), min_s=QUIET_S)
     assert probe.records == []
     assert probe.wakeups > 10  # it was watching
 
@@ -89,7 +116,7 @@ def test_a_main_thread_that_holds_the_gil_shows_as_a_late_wakeup_with_its_cpu():
     # one long C call that keeps the GIL: sorting a million random floats (~0.35 s of CPU)
     rng = random.Random(1)
     data = [rng.random() for _ in range(1_000_000)]
-    probe = _watch(lambda: sorted(data), window_s=2.0)
+    probe = _watch(lambda: sorted(data))
     late = [r for r in probe.records if r["kind"] == "late_wakeup"]
     if not late:
         pytest.skip("the sort finished within the limit on this machine")
@@ -125,7 +152,7 @@ def test_the_limit_defaults_to_30_ms_and_0_switches_it_off():
 def test_a_busy_callback_on_a_watched_second_thread_is_recorded_with_that_thread():
     # the main thread stays idle; a second thread (as a taking thread runs a node's per-sample callbacks)
     # runs one 600 ms callback: recorded once, named by that thread, with its stack
-    until = threading.Event()
+    until, worked = threading.Event(), threading.Event()
     rounds = [0]
 
     def taking_loop() -> None:
@@ -136,13 +163,14 @@ def test_a_busy_callback_on_a_watched_second_thread_is_recorded_with_that_thread
             if not done:
                 busy_callback_for(0.6)
                 done = True
+                worked.set()
 
     probe = StallProbe(LIMIT_S, thread_id=threading.get_ident(), idle_code=_idle_loop.__code__, name="t")
     taker = threading.Thread(target=taking_loop, name="take /probe ...")
     taker.start()
     probe.watch(taker.ident, taking_loop.__code__, lambda: rounds[0], taker.name)
     probe.start()
-    threading.Timer(1.0, until.set).start()
+    _end_after(probe, worked, until)
     _idle_loop(probe, until, lambda: None)  # the main thread: idle for the second
     probe.stop()
     taker.join(5)
@@ -161,7 +189,7 @@ def test_a_thread_waiting_for_the_node_lock_is_not_recorded_as_busy():
     from pen_common.ros.node_shell import locked_call
 
     lock = threading.RLock()
-    until = threading.Event()
+    until, worked = threading.Event(), threading.Event()
     callbacks = [0]
     holding = threading.Event()
 
@@ -173,6 +201,7 @@ def test_a_thread_waiting_for_the_node_lock_is_not_recorded_as_busy():
 
     def taking_loop() -> None:
         deliver()
+        worked.set()
         until.wait(5)
 
     probe = StallProbe(
@@ -187,7 +216,7 @@ def test_a_thread_waiting_for_the_node_lock_is_not_recorded_as_busy():
     probe.watch(taker.ident, deliver.__code__, lambda: callbacks[0], taker.name)
     probe.start()
     holding.wait(5)
-    threading.Timer(1.0, until.set).start()
+    _end_after(probe, worked, until)
     _idle_loop(probe, until, lambda: locked_call(lock, lambda: None, (), {}))  # the timer callback waits for the lock
     probe.stop()
     taker.join(5)
