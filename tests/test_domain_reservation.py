@@ -7,7 +7,6 @@ import os
 import subprocess
 import sys
 import textwrap
-import time
 
 import pytest
 
@@ -15,14 +14,15 @@ from pen_hand.ros import domain
 
 N_RACERS = 8
 
-#: a child: wait for the go file, reserve (every child derives the same first candidate from one fake pid),
-#: print the id, hold it until the release file appears
+#: a child: say it is ready, wait for the go file, reserve (every child derives the same first candidate
+#: from one fake pid), print the id, hold it until the release file appears
 CHILD = textwrap.dedent(
     """
     import os, sys, time
     from pen_hand.ros import domain
     go, release = sys.argv[1], sys.argv[2]
     os.getpid = lambda: 4242  # all racers start from the same candidate: only the lock can tell them apart
+    print("ready", flush=True)
     while not os.path.exists(go):
         time.sleep(0.001)
     r = domain.reserve_domain_id()
@@ -45,7 +45,8 @@ def test_eight_racing_reservations_get_eight_different_ids(tmp_path, monkeypatch
         for _ in range(N_RACERS)
     ]
     try:
-        time.sleep(2.0)  # let every child import and wait (no harm if one is late: it just races later)
+        for p in procs:  # every child imported and waiting: they race at once
+            assert p.stdout.readline() == "ready\n", "a racer died before it was ready"
         go.touch()
         lines = []
         for p in procs:
