@@ -228,6 +228,20 @@ def test_an_idle_stage_is_waited_for_while_the_recorder_that_counts_is_busy(monk
                 w.check(counts(5, 5, 5, 5), now=time.monotonic())
                 time.sleep(0.05)
         assert time.monotonic() - t0 < watchdog.SLOW_MAX_FACTOR * limit and graph.RECORDER not in w.slow
+        # the recorder busy but seeing the upstream stages move (a real-time run goes on around a hung
+        # controller): not behind, so the idle controller is blamed at the limit
+        pids = {graph.CONTROLLER: idle.pid, graph.RECORDER: busy.pid}
+        w = watchdog.Watchdog(timeout=limit, pids=pids, eyes=graph.RECORDER)
+        t0 = time.monotonic()
+        w.reset(counts(5, 5, 5, 5), now=t0)
+        k = 5
+        with pytest.raises(RunFailure, match="blocked, not busy") as err:
+            while time.monotonic() < t0 + 30:
+                k += 1
+                w.check(counts(k, k, k, 5), now=time.monotonic())
+                time.sleep(0.05)
+        assert err.value.node == graph.CONTROLLER and "the recorder" not in str(err.value), err.value
+        assert time.monotonic() - t0 < watchdog.SLOW_MAX_FACTOR * limit and graph.RECORDER not in w.slow
     finally:
         for p in (busy, idle):
             p.kill()

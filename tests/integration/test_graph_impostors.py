@@ -108,6 +108,7 @@ class PreStamper(BackgroundSpin):
 
 
 def test_pre_stamped_messages_and_a_fake_end_from_a_stranger_change_nothing(graph_run_factory, budget, tmp_path):
+    from pen_common.ros import graph
     from pen_hand.core import inprocess
     from pen_hand.ros import bag
     from pen_hand.ros.recorder import STRANGER_MESSAGES_WRITTEN
@@ -132,8 +133,11 @@ def test_pre_stamped_messages_and_a_fake_end_from_a_stranger_change_nothing(grap
     assert len(heard) >= 3, foreign
     for topic in heard:
         assert all("participant " in who for who in foreign[topic]), foreign[topic]
-        # the bag holds the first STRANGER_MESSAGES_WRITTEN of each sender's (its counts: all of them)
-        assert s["message_counts"][topic] >= sum(min(v, STRANGER_MESSAGES_WRITTEN) for v in foreign[topic].values())
+        # the bag holds the first STRANGER_MESSAGES_WRITTEN of each sender's (its counts: all of them), besides
+        # the run's own: one a sample on a per-sample topic, none lost and none taken for a stranger's
+        written = sum(min(v, STRANGER_MESSAGES_WRITTEN) for v in foreign[topic].values())
+        own = s["message_counts"][topic] - written
+        assert own == n if graph.TOPIC[topic].per_sample else own > 0, (topic, own, written)
     # the graph is the in-process run, bit for bit, read from the bag and from the recorder's memory
     cfg = bag.load_run_config(out)
     ref = inprocess.run(cfg, record_rate_hz=None)

@@ -164,9 +164,11 @@ class Watchdog:
     :data:`PACE_FACTOR` times the longest gap seen so far between two samples of a stage.  A pause of
     the watcher itself (the orchestrator stopped, the machine swapping) blames no one: the silence it
     did not watch is not counted.  The counts are what the recorder took (``eyes``): while its process is
-    busy, a silent stage whose process is idle may only be unseen (the recorder behind the graph: a flood
-    of strangers' messages, a starved core), and is waited for as a slow one (up to :data:`SLOW_MAX_FACTOR`
-    limits: a stage that hangs while the recorder is busy is named that much later).
+    busy and it has seen no stage move over the last limit, a silent stage whose process is idle may only be
+    unseen (the recorder behind the graph: a flood of strangers' messages, a starved core), and is waited for
+    as a slow one (up to :data:`SLOW_MAX_FACTOR` limits: a graph that hangs whole while the recorder is busy
+    is named that much later).  A recorder that sees other stages move is not behind: in real time the
+    graph goes on around a stage that hangs, which is then named at the limit.
 
     Parameters
     ----------
@@ -287,9 +289,12 @@ class Watchdog:
         if used is None:
             return "judged by its messages (no CPU readings yet)"
         if used < BUSY_CPU_FRACTION * limit:
-            # the recorder judged as a stage is, over the last limit: busy now, perhaps behind (a flood)
+            # the recorder judged as a stage is, over the last limit: busy now and seeing no stage move,
+            # perhaps behind (a flood); one that sees the others move is not behind (a real-time run goes on
+            # around a stage that hangs)
             seeing = self._cpu_over(self.eyes, limit, now) if self.eyes is not None else None
-            if self.eyes is not None and seeing is not None and seeing >= BUSY_CPU_FRACTION * limit:
+            saw_any = max(t for _, t in self.progress.values()) > now - limit
+            if self.eyes is not None and not saw_any and seeing is not None and seeing >= BUSY_CPU_FRACTION * limit:
                 if silent <= SLOW_MAX_FACTOR * limit:
                     self.slow.add(self.eyes)  # the recorder busy: perhaps behind, the stage unseen
                     return None
