@@ -33,9 +33,6 @@ TARGET_FAST_S, TARGET_ALL_S = 30.0, 300.0
 NO_FAILURE = (0, 5)
 #: pytest's exit code of a run interrupted (Ctrl-C)
 INTERRUPTED = 2
-#: the fast tier's workers: its tests use the CPU throughout, and a third worker measured no faster
-#: (docs/results.md, "Set-up")
-FAST_JOBS = 2
 
 
 def make_test_jobs() -> int:
@@ -62,12 +59,12 @@ def main(argv: list[str] | None = None) -> int:
         "--jobs",
         type=int,
         default=None,
-        help=f"workers of the first phase (default: all, the Makefile's TEST_JOBS, as make test; fast, {FAST_JOBS})",
+        help="workers of the first phase (default: the Makefile's TEST_JOBS, as make test, for either tier)",
     )
     parser.add_argument("--serial", action="store_true", help="also run the same tests on one process, first")
     args = parser.parse_args(argv)
     if args.jobs is None:
-        args.jobs = make_test_jobs() if args.tier == "all" else FAST_JOBS
+        args.jobs = make_test_jobs()
     if args.jobs < 1:
         parser.error(f"--jobs {args.jobs}: allowed: 1 or more")
     select = ["-m", "not slow"] if args.tier == "fast" else []
