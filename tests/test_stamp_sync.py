@@ -9,7 +9,9 @@ parallel phase, the jittered graph test).  ``repeats`` fills a stamp's rows in o
 
 from __future__ import annotations
 
-from pen_common.ros.sync import StampSync
+import pytest
+
+from pen_common.ros.sync import KEEP_PENDING, StampSync
 
 S, T = 10_000_000, 20_000_000  # two stamps [ns], one sensor period apart
 
@@ -58,3 +60,33 @@ def test_drained_names_each_superseded_stamp_once_as_a_node_notes_it():
     for t in (S, T, 3 * S):
         keep.add(0, t, "a")
     assert keep.drained() == [S] and sorted(keep.pending) == [T, 3 * S]
+
+
+@pytest.mark.parametrize("lag", [1, 8, 12, KEEP_PENDING - 1])
+def test_an_input_that_lags_the_others_still_completes_every_row(lag):
+    # real time: the perception of each sample (two topics, slots 0 and 1) arrives at once, its estimate
+    # (slot 2) ``lag`` samples later; every row completes, in order (with 8 kept, none did from a lag of 8)
+    sync = StampSync(3)
+    done = []
+    n = 3 * KEEP_PENDING
+    for k in range(n + lag):
+        if k < n:
+            for slot in (0, 1):
+                assert sync.add(slot, k * S, k) is None
+        if k >= lag:
+            row = sync.add(2, (k - lag) * S, k - lag)
+            assert row is not None, (k, lag)
+            done.append(row[2])
+    assert done == list(range(n)) and sync.dropped == 0
+
+
+def test_an_input_that_lags_by_more_than_it_keeps_completes_no_row():
+    # the limit: the oldest pending stamp, the next to complete, is pushed out by each new one
+    keep, lag = 4, 5
+    sync = StampSync(2, keep=keep)
+    rows = []
+    for k in range(40):
+        rows.append(sync.add(0, k * S, k))
+        if k >= lag:
+            rows.append(sync.add(1, (k - lag) * S, k - lag))
+    assert all(r is None for r in rows) and sync.dropped > 0

@@ -4,7 +4,13 @@ from __future__ import annotations
 
 import collections
 
-__all__ = ["StampSync"]
+__all__ = ["StampSync", "KEEP_PENDING"]
+
+#: partial stamps a sync keeps pending (the oldest is dropped past them): 1.28 s of samples at 100 Hz.  An
+#: input that lags the others by more than this completes no row at all (each new stamp pushes out the
+#: oldest, the next one to complete); with 8, a controller whose estimates came 80 ms after the
+#: perception (a loaded machine, an estimator catching up in real time) went silent
+KEEP_PENDING = 128
 
 
 class StampSync:
@@ -26,7 +32,7 @@ class StampSync:
     topic's first delivery), each topic's messages being in order.
     """
 
-    def __init__(self, n_inputs: int, keep: int = 8, remember: int = 64, repeats: bool = False):
+    def __init__(self, n_inputs: int, keep: int = KEEP_PENDING, remember: int = 64, repeats: bool = False):
         self.n = n_inputs
         self.keep = keep
         self.repeats = repeats
