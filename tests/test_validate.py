@@ -92,6 +92,14 @@ def test_the_per_topic_checks_accept_what_the_nodes_publish_and_refuse_the_rest(
         check_input("/joint_states", j, 0)
     t = JointState(name=list(graph.CONTACT_JOINTS), position=[math.nan] * 2, velocity=[math.nan] * 2, effort=[0.0] * 2)
     assert check_input("/tactile/contacts", t, 0) == 0
+    # a felt contact (α̂ finite) is felt whole: a NaN rate or force would make the estimate NaN for good
+    for field in ("velocity", "effort"):
+        felt = JointState(name=list(graph.CONTACT_JOINTS), position=[0.1, math.nan], velocity=[0.0, math.nan])
+        felt.effort = [1.0, math.nan]
+        assert check_input("/tactile/contacts", felt, 0) == 0
+        getattr(felt, field)[0] = math.nan
+        with pytest.raises(InvalidMessage, match=f"upper_fingertip_contact: felt .* {field}"):
+            check_input("/tactile/contacts", felt, 0)
     t.header.stamp.sec = 999
     with pytest.raises(InvalidMessage, match="ahead of the clock"):
         check_input("/tactile/contacts", t, 10**9)

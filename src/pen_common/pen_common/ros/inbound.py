@@ -26,6 +26,20 @@ def _wrench(topic: str, msg) -> None:
     check_finite(f"{topic} wrench", [0.0 if v != v else v for v in values])
 
 
+def _felt_whole(topic: str, msg) -> None:
+    """A contact of ``/tactile/contacts`` felt (α̂ finite) is felt whole: its α̂̇ and F̂_n finite too.  The
+    estimator uses the rate and force of every felt contact: one NaN among them would make the pen's
+    estimate NaN from then on (eq 4.2, held in a symmetric grasp).  A contact not felt (α̂ NaN) is not
+    read further, whatever its other values."""
+    for j, joint in enumerate(graph.CONTACT_JOINTS):
+        alpha, rate, force = float(msg.position[j]), float(msg.velocity[j]), float(msg.effort[j])
+        if alpha == alpha and not (rate == rate and force == force):
+            raise InvalidMessage(
+                f"{topic} {joint}: felt (position {alpha!r}) with velocity {rate!r} and effort {force!r}: "
+                "allowed: a felt contact's velocity and effort finite, or position NaN (not felt)"
+            )
+
+
 def check_input(topic: str, msg, now_ns: int | None = None) -> int:
     """The stamp [ns] of ``msg`` received on ``topic``, after checking it (InvalidMessage otherwise).
 
@@ -38,6 +52,7 @@ def check_input(topic: str, msg, now_ns: int | None = None) -> int:
         check_joint_state(topic, msg.name, JOINT_NAMES, (msg.position, msg.velocity, msg.effort), finite=True)
     elif topic == "/tactile/contacts":
         check_joint_state(topic, msg.name, graph.CONTACT_JOINTS, (msg.position, msg.velocity, msg.effort), finite=False)
+        _felt_whole(topic, msg)
     elif topic == "/sim/joint_states":
         check_joint_state(topic, msg.name, _SIM_JOINTS, (msg.position, msg.velocity), finite=True)
         if len(msg.effort) != len(_SIM_JOINTS):
