@@ -251,10 +251,13 @@ class _Entry:
         "sequence",
         "skipped",
         "skipped_gid",
+        "first",
     )
 
-    def __init__(self, handle, msg_type, topic, callback, on_error, raw):
+    def __init__(self, handle, msg_type, topic, callback, on_error, raw, first=False):
         self.handle = handle
+        #: its samples are delivered before every sample still queued (a clock: the time now)
+        self.first = first
         self.msg_type = msg_type
         #: CDR bytes -> message (:mod:`pen_common.ros.cdr_decode`: the message deserialize_message gives, faster)
         self.decode = cdr_decode.decoder(msg_type)
@@ -322,11 +325,15 @@ class IdentifiedTaker:
         callback: Callable[[Any, str], None],
         on_error: Callable[[str], None] | None = None,
         raw: bool = False,
+        first: bool = False,
     ) -> _Entry:
+        """``first``: its samples go before every sample still queued, of any subscription (a node's
+        ``/clock``: after a stall, the backlog is then judged and answered at the time now, not at the
+        clock of before the stall)."""
         check_for_type_support(msg_type)
         with self._node.handle:
             handle = _rclpy.Subscription(self._node.handle, msg_type, topic, qos.get_c_qos_profile())
-        entry = _Entry(handle, msg_type, topic, callback, on_error, raw)
+        entry = _Entry(handle, msg_type, topic, callback, on_error, raw, first)
         with self._lock:
             self._entries = [*self._entries, entry]
         if self._thread is None:
@@ -397,7 +404,9 @@ class IdentifiedTaker:
                         self._take_all(rcl, ready, buf, info, refs, batch)
                 if batch:
                     batch.sort(key=lambda item: item[0])  # in the order received, across the topics
-                    self._queue.extend(item[1:] for item in batch)
+                    self._queue.extend(item[1:] for item in batch if not item[1].first)
+                    for item in reversed([item for item in batch if item[1].first]):
+                        self._queue.appendleft(item[1:])  # ahead of the queue (deque: safe with a consumer)
                 now = time.monotonic()
                 if now - told >= SKIPPED_TELL_EVERY_S:
                     told = now

@@ -239,8 +239,10 @@ class ShellNode(Node):
         self.destroy_subscription(sub)
         source._clock_sub = None
         qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)  # rclpy's own time source QoS
+        # first: the time now goes ahead of the samples queued (after a stall, the backlog is checked against
+        # the clock and answered at the tick it is answered in, not at the clock of before the stall)
         self._clock_entry = self.gate.subscribe(
-            ClockMessage, graph.CLOCK_TOPIC, qos, lambda msg, gid: source.clock_callback(msg)
+            ClockMessage, graph.CLOCK_TOPIC, qos, lambda msg, gid: source.clock_callback(msg), first=True
         )
 
     @property

@@ -83,11 +83,13 @@ class SenderGate:
         callback: Callable[[Any, str], None],
         raw: bool = False,
         foreign: Callable[[Any, str], None] | None = None,
+        first: bool = False,
     ):
         """Subscribe; ``callback(msg, gid)`` gets the expected publishers' messages only.
 
         ``foreign(msg, gid)``: also hear the strangers' messages, every one (the recorder records
-        them apart); without it they are counted, reported and never decoded again."""
+        them apart); without it they are counted, reported and never decoded again.  ``first``: delivered
+        ahead of the samples still queued (:meth:`pen_common.ros.identified.IdentifiedTaker.subscribe`)."""
         expected = graph.expected_publishers(topic)
         self.expected[topic] = expected
         holder: list = []
@@ -96,7 +98,13 @@ class SenderGate:
             self._on(topic, holder[0], msg, gid, callback, foreign)
 
         entry = self.taker.subscribe(
-            msg_type, topic, qos, on_message, on_error=lambda reason: self.refuse(topic, reason, ""), raw=raw
+            msg_type,
+            topic,
+            qos,
+            on_message,
+            on_error=lambda reason: self.refuse(topic, reason, ""),
+            raw=raw,
+            first=first,
         )
         holder.append(entry)
         self.entries[topic] = entry

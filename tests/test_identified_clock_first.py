@@ -1,0 +1,74 @@
+"""A node's ``/clock`` goes ahead of the samples its taking thread still holds (``first``): after a stall
+the backlog is checked against the time now and answered at the tick it is answered in.  Before, the
+newest clock was delivered after the backlog (in the order received): a controller answered every queued
+sample with the clock of before the stall, and the hand's adaptive play-out took the stall for a command
+latency (found by a review).  Real rclpy, one context."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+from pen_common.ros import identified
+
+#: samples queued (the node not spun: a stall) before the clock's
+BACKLOG = 20
+
+
+def test_a_clock_sample_is_delivered_before_the_samples_queued_before_it(monkeypatch):
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import String
+
+    from pen_hand.ros.domain import reserve_domain_id
+
+    class Locked(Node):
+        def __init__(self, context) -> None:
+            self.callback_lock = threading.RLock()
+            super().__init__("clock_first_probe", context=context)
+
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    monkeypatch.delenv(identified.DELIVERY_ENV, raising=False)
+    with reserve_domain_id() as reservation:
+        ctx = Context()
+        rclpy.init(context=ctx, domain_id=reservation.domain)
+        taker = None
+        try:
+            node = Locked(ctx)
+            qos = QoSProfile(depth=2 * BACKLOG, reliability=ReliabilityPolicy.RELIABLE)
+            order: list[str] = []
+            taker = identified.IdentifiedTaker(node)
+            data = taker.subscribe(String, "/first_data", qos, lambda msg, gid: order.append(msg.data))
+            clock = taker.subscribe(String, "/first_clock", qos, lambda msg, gid: order.append(msg.data), first=True)
+            plain = taker.subscribe(String, "/first_plain", qos, lambda msg, gid: order.append(msg.data))
+            pubs = [node.create_publisher(String, t, qos) for t in ("/first_data", "/first_clock", "/first_plain")]
+            deadline = time.monotonic() + 30.0
+            while min(p.get_subscription_count() for p in pubs) < 1 and time.monotonic() < deadline:
+                time.sleep(0.01)
+
+            def taken(entry, n: int) -> None:
+                while sum(k for _, _, k in entry.sequence.values()) < n:
+                    assert time.monotonic() < deadline, f"the taking thread did not take {entry.topic}"
+                    time.sleep(0.005)
+
+            # no executor yet: nothing is called back, the thread queues what it takes (a stalled node)
+            for i in range(BACKLOG):
+                pubs[0].publish(String(data=f"d{i}"))
+            taken(data, BACKLOG)
+            pubs[2].publish(String(data="p"))  # a later sample of a subscription not marked first
+            taken(plain, 1)
+            pubs[1].publish(String(data="clock"))
+            taken(clock, 1)
+            executor = SingleThreadedExecutor(context=ctx)
+            executor.add_node(node)  # never spun: the callbacks run on the taking thread, under the lock
+            while len(order) < BACKLOG + 2 and time.monotonic() < deadline:
+                time.sleep(0.01)
+            # the clock first, then the rest in the order received
+            assert order == ["clock", *(f"d{i}" for i in range(BACKLOG)), "p"], order
+        finally:
+            if taker is not None:
+                taker.destroy()  # (a taking thread left at the interpreter's exit aborts it)
+            rclpy.try_shutdown(context=ctx)
