@@ -150,3 +150,41 @@ def test_the_limit_never_binds_the_repository_s_controller():
             np.nanmax(np.abs(c["wrist_torque"])) < LIMITS[0]
             and np.nanmax(np.abs(np.r_[c["finger_upper_force"], c["finger_lower_force"]])) < LIMITS[1]
         ), overrides
+
+
+def test_the_estimate_topics_are_read_only_as_the_estimator_writes_them():
+    # what the controller reads of each sample's estimate (estimate_msgs.estimate_from_messages): a status
+    # without its entry, a key, a flag or a number raised in the controller's callback and ended the node
+    from pen_common.core.records import Estimate
+    from pen_common.ros import graph
+    from pen_common.ros.estimate_msgs import EstimateMessages, estimate_from_messages
+    from pen_common.ros.inbound import check_input
+
+    def fresh(**kw):
+        e = dict(t_ns=10**7, detected=True, position_reliable=True, x=0.01, y=-0.02, angle=0.3, vx=0.0, vy=0.0)
+        e |= dict(rate=1.0, accel=math.nan, s_upper=0.001, s_lower=-0.001) | kw
+        return EstimateMessages().fill(Estimate(**e))
+
+    for msgs in (fresh(), fresh(detected=False, x=math.nan, y=math.nan, vx=math.nan)):  # NaN: not known yet
+        for topic in graph.ESTIMATE_INPUTS:
+            assert check_input(topic, msgs[topic], 10**9) == 10**7
+        estimate_from_messages(*(msgs[t] for t in graph.ESTIMATE_INPUTS))
+    status = "/pen/estimate_status"
+
+    def bad(topic, change, words):
+        msgs = fresh()
+        change(msgs)
+        with pytest.raises(InvalidMessage, match=words):
+            check_input(topic, msgs[topic], 0)
+
+    def entry(msgs):
+        return msgs[status].status[0]
+
+    pose, twist = "/pen/pose_estimate", "/pen/twist_estimate"
+    bad(status, lambda m: setattr(m[status], "status", []), f"{status} has no status entry")
+    bad(status, lambda m: setattr(entry(m), "values", entry(m).values[1:]), rf"{status} lacks the keys \['detected'\]")
+    bad(status, lambda m: setattr(entry(m).values[0], "value", "yes"), f"{status} detected = 'yes'")
+    bad(status, lambda m: setattr(entry(m).values[3], "value", "abc"), f"{status} s_upper = 'abc'")
+    bad(status, lambda m: setattr(entry(m).values[2], "value", "inf"), f"{status} angular_acceleration = 'inf'")
+    bad(pose, lambda m: setattr(m[pose].pose.position, "x", math.inf), f"{pose} has a non-finite value")
+    bad(twist, lambda m: setattr(m[twist].twist.angular, "z", -math.inf), f"{twist} has a non-finite value")

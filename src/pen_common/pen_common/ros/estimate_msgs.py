@@ -29,7 +29,7 @@ from pen_common.ros import graph
 from pen_common.ros.stamps import set_stamps, stamp_ns
 
 STATUS_NAME = "pen_estimator: estimate"
-STATUS_KEYS = ("detected", "position_reliable", "angular_acceleration", "s_upper", "s_lower")
+STATUS_KEYS = graph.ESTIMATE_STATUS_KEYS
 
 
 class EstimateMessages:

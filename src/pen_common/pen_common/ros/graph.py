@@ -432,6 +432,8 @@ TRUTH_INPUTS = ("/sim/joint_states", "/sim/contacts", "/sim/fingertip/upper/wren
 PERCEPTION_INPUTS = ("/joint_states", "/fingertip/upper/wrench", "/fingertip/lower/wrench", "/tactile/contacts")
 #: the estimator's outputs of one sample, in decoding order
 ESTIMATE_INPUTS = ("/pen/pose_estimate", "/pen/twist_estimate", "/pen/estimate_status")
+#: the keys of ``/pen/estimate_status``'s entry: two flags ("true" / "false"), then three numbers (repr)
+ESTIMATE_STATUS_KEYS = ("detected", "position_reliable", "angular_acceleration", "s_upper", "s_lower")
 
 #: ROS's own topics every node publishes; the recorder records them too (as ``ros2 bag record -a``)
 INFRASTRUCTURE_TOPICS = (

@@ -9,6 +9,8 @@ and the ones ``rosbags`` deserialises alike (no rclpy import).
 
 from __future__ import annotations
 
+import math
+
 from pen_common.core.records import JOINT_NAMES
 from pen_common.core.validate import InvalidMessage, check_finite, check_joint_state, check_stamp
 from pen_common.ros import graph
@@ -40,6 +42,43 @@ def _felt_whole(topic: str, msg) -> None:
             )
 
 
+def _estimate_status(topic: str, msg) -> None:
+    """``/pen/estimate_status`` as the controller reads it (:func:`pen_common.ros.estimate_msgs.estimate_from_messages`):
+    an entry holding every key of :data:`graph.ESTIMATE_STATUS_KEYS`, the flags "true" or "false", the numbers
+    a float each (NaN allowed: no contact felt; infinite never).  Anything else raised in the controller's
+    callback and ended the node."""
+    if not len(msg.status):
+        raise InvalidMessage(f"{topic} has no status entry; allowed: one with {', '.join(graph.ESTIMATE_STATUS_KEYS)}")
+    values = {kv.key: kv.value for kv in msg.status[0].values}
+    missing = [k for k in graph.ESTIMATE_STATUS_KEYS if k not in values]
+    if missing:
+        raise InvalidMessage(
+            f"{topic} lacks the keys {missing}; allowed: an entry with all of {graph.ESTIMATE_STATUS_KEYS}"
+        )
+    flags, numbers = graph.ESTIMATE_STATUS_KEYS[:2], graph.ESTIMATE_STATUS_KEYS[2:]
+    for k in flags:
+        if values[k] not in ("true", "false"):
+            raise InvalidMessage(f"{topic} {k} = {values[k]!r}; allowed: 'true' or 'false'")
+    for k in numbers:
+        try:
+            v = float(values[k])
+        except ValueError:
+            v = math.inf
+        if math.isinf(v):
+            raise InvalidMessage(f"{topic} {k} = {values[k]!r}; allowed: a finite number, or nan")
+
+
+def _pose_or_twist(topic: str, msg) -> None:
+    """The estimate's pose or twist as read: no infinite value (NaN is a pose not yet known)."""
+    if topic == "/pen/pose_estimate":
+        p = msg.pose
+        values = (p.position.x, p.position.y, p.orientation.z, p.orientation.w)
+    else:
+        t = msg.twist
+        values = (t.linear.x, t.linear.y, t.angular.z)
+    check_finite(f"{topic}", [0.0 if v != v else float(v) for v in values])
+
+
 def check_input(topic: str, msg, now_ns: int | None = None) -> int:
     """The stamp [ns] of ``msg`` received on ``topic``, after checking it (InvalidMessage otherwise).
 
@@ -63,4 +102,8 @@ def check_input(topic: str, msg, now_ns: int | None = None) -> int:
                 raise InvalidMessage(f"{topic} must have {_N_SIM_CONTACT} values per field, got {len(arr)}")
     elif topic.endswith("/wrench"):
         _wrench(topic, msg)
+    elif topic == "/pen/estimate_status":
+        _estimate_status(topic, msg)
+    elif topic in ("/pen/pose_estimate", "/pen/twist_estimate"):
+        _pose_or_twist(topic, msg)
     return t_ns
