@@ -72,11 +72,11 @@ def _pose_or_twist(topic: str, msg) -> None:
     """The estimate's pose or twist as read: no infinite value (NaN is a pose not yet known)."""
     if topic == "/pen/pose_estimate":
         p = msg.pose
-        values = (p.position.x, p.position.y, p.orientation.z, p.orientation.w)
+        values = [p.position.x, p.position.y, p.orientation.z, p.orientation.w]
     else:
         t = msg.twist
-        values = (t.linear.x, t.linear.y, t.angular.z)
-    check_finite(f"{topic}", [0.0 if v != v else float(v) for v in values])
+        values = [t.linear.x, t.linear.y, t.angular.z]
+    check_finite(topic, [0.0 if v != v else float(v) for v in values])
 
 
 def check_input(topic: str, msg, now_ns: int | None = None) -> int:
