@@ -6,8 +6,9 @@ latency (found by a review).  Real rclpy, one context."""
 
 from __future__ import annotations
 
-import threading
 import time
+
+from locked_node import locked_node
 
 from pen_common.ros import identified
 
@@ -16,28 +17,13 @@ BACKLOG = 20
 
 
 def test_a_clock_sample_is_delivered_before_the_samples_queued_before_it(monkeypatch):
-    import rclpy
-    from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
-    from rclpy.node import Node
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from std_msgs.msg import String
 
-    from pen_hand.ros.domain import reserve_domain_id
-
-    class Locked(Node):
-        def __init__(self, context) -> None:
-            self.callback_lock = threading.RLock()
-            super().__init__("clock_first_probe", context=context)
-
-    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    monkeypatch.delenv(identified.DELIVERY_ENV, raising=False)
-    with reserve_domain_id() as reservation:
-        ctx = Context()
-        rclpy.init(context=ctx, domain_id=reservation.domain)
+    with locked_node("clock_first_probe", monkeypatch) as (ctx, node):
         taker = None
         try:
-            node = Locked(ctx)
             qos = QoSProfile(depth=2 * BACKLOG, reliability=ReliabilityPolicy.RELIABLE)
             order: list[str] = []
             taker = identified.IdentifiedTaker(node)
@@ -71,4 +57,3 @@ def test_a_clock_sample_is_delivered_before_the_samples_queued_before_it(monkeyp
         finally:
             if taker is not None:
                 taker.destroy()  # (a taking thread left at the interpreter's exit aborts it)
-            rclpy.try_shutdown(context=ctx)

@@ -6,8 +6,9 @@ flood, and the watchdog, which sees through the recorder, blamed an idle node). 
 
 from __future__ import annotations
 
-import threading
 import time
+
+from locked_node import locked_node
 
 from pen_common.ros import identified
 
@@ -16,28 +17,13 @@ BACKLOG = 5 * identified.QUEUE_MAX
 
 
 def test_a_sample_behind_a_flood_on_another_topic_is_delivered_within_three_queues(monkeypatch):
-    import rclpy
-    from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
-    from rclpy.node import Node
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from std_msgs.msg import String
 
-    from pen_hand.ros.domain import reserve_domain_id
-
-    class Locked(Node):
-        def __init__(self, context) -> None:
-            self.callback_lock = threading.RLock()
-            super().__init__("fair_probe", context=context)
-
-    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    monkeypatch.delenv(identified.DELIVERY_ENV, raising=False)
-    with reserve_domain_id() as reservation:
-        ctx = Context()
-        rclpy.init(context=ctx, domain_id=reservation.domain)
+    with locked_node("fair_probe", monkeypatch) as (ctx, node):
         taker = None
         try:
-            node = Locked(ctx)
             qos = QoSProfile(depth=2 * BACKLOG, reliability=ReliabilityPolicy.RELIABLE)
             order: list[str] = []
             taker = identified.IdentifiedTaker(node)
@@ -67,4 +53,3 @@ def test_a_sample_behind_a_flood_on_another_topic_is_delivered_within_three_queu
         finally:
             if taker is not None:
                 taker.destroy()  # (a taking thread left at the interpreter's exit aborts it)
-            rclpy.try_shutdown(context=ctx)

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import time
 
+from locked_node import locked_node
+
 from pen_common.ros import identified
 
 #: the taker's wait, made long here so that only the wake-up can end it in time [s]
@@ -48,70 +50,52 @@ def test_held_delivery_calls_nothing_back_and_a_callback_destroying_its_own_take
     # its own subscription (pen_sim's start timer does, from the executor's thread) does not hang on a join
     import threading
 
-    import rclpy
-    from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
-    from rclpy.node import Node
     from rclpy.qos import QoSProfile
     from std_msgs.msg import String
 
-    from pen_hand.ros.domain import reserve_domain_id
+    with locked_node("held_probe", monkeypatch) as (ctx, node):
+        executor = SingleThreadedExecutor(context=ctx)
+        executor.add_node(node)  # never spun: the callbacks run on the taking thread
+        got: list[str] = []
+        threads: set[bool] = set()
 
-    class Locked(Node):
-        def __init__(self, context) -> None:
-            self.callback_lock = threading.RLock()
-            super().__init__("held_probe", context=context)
+        def on_sample(msg, gid: str) -> None:
+            threads.add(threading.get_ident() == threading.main_thread().ident)
+            got.append(msg.data)
 
-    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    monkeypatch.delenv(identified.DELIVERY_ENV, raising=False)
-    with reserve_domain_id() as reservation:
-        ctx = Context()
-        rclpy.init(context=ctx, domain_id=reservation.domain)
-        try:
-            node = Locked(ctx)
-            executor = SingleThreadedExecutor(context=ctx)
-            executor.add_node(node)  # never spun: the callbacks run on the taking thread
-            got: list[str] = []
-            threads: set[bool] = set()
+        qos = QoSProfile(depth=50)
+        pub = node.create_publisher(String, "/held_probe", qos)
+        sub = identified.IdentifiedSubscription(node, String, "/held_probe", qos, on_sample)
+        deadline = time.monotonic() + 30.0
+        while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        for i in range(5):
+            pub.publish(String(data=str(i)))
+        while len(got) < 5 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert got == ["0", "1", "2", "3", "4"] and threads == {False}, (got, threads)
+        # a callback that destroys its own taker
+        done = threading.Event()
 
-            def on_sample(msg, gid: str) -> None:
-                threads.add(threading.get_ident() == threading.main_thread().ident)
-                got.append(msg.data)
+        def destroy_own(msg, gid: str) -> None:
+            own.destroy()
+            done.set()
 
-            qos = QoSProfile(depth=50)
-            pub = node.create_publisher(String, "/held_probe", qos)
-            sub = identified.IdentifiedSubscription(node, String, "/held_probe", qos, on_sample)
-            deadline = time.monotonic() + 30.0
-            while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
-                time.sleep(0.01)
-            for i in range(5):
-                pub.publish(String(data=str(i)))
-            while len(got) < 5 and time.monotonic() < deadline:
-                time.sleep(0.01)
-            assert got == ["0", "1", "2", "3", "4"] and threads == {False}, (got, threads)
-            # a callback that destroys its own taker
-            done = threading.Event()
+        own = identified.IdentifiedSubscription(node, String, "/held_probe_own", qos, destroy_own)
+        pub2 = node.create_publisher(String, "/held_probe_own", qos)
+        while pub2.get_subscription_count() < 1 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        pub2.publish(String(data="x"))
+        assert done.wait(30.0), "the callback that destroyed its own taker did not return"
+        identified.hold_delivery(node)
+        for i in range(5, 10):
+            pub.publish(String(data=str(i)))
+        # the taking thread takes them (its publishers' sequence numbers count every sample taken)
+        while sum(taken for _, _, taken in sub._entry.sequence.values()) < 10 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert sum(taken for _, _, taken in sub._entry.sequence.values()) == 10, sub._entry.sequence
+        assert got == ["0", "1", "2", "3", "4"], got
 
-            def destroy_own(msg, gid: str) -> None:
-                own.destroy()
-                done.set()
-
-            own = identified.IdentifiedSubscription(node, String, "/held_probe_own", qos, destroy_own)
-            pub2 = node.create_publisher(String, "/held_probe_own", qos)
-            while pub2.get_subscription_count() < 1 and time.monotonic() < deadline:
-                time.sleep(0.01)
-            pub2.publish(String(data="x"))
-            assert done.wait(30.0), "the callback that destroyed its own taker did not return"
-            identified.hold_delivery(node)
-            for i in range(5, 10):
-                pub.publish(String(data=str(i)))
-            # the taking thread takes them (its publishers' sequence numbers count every sample taken)
-            while sum(taken for _, _, taken in sub._entry.sequence.values()) < 10 and time.monotonic() < deadline:
-                time.sleep(0.01)
-            assert sum(taken for _, _, taken in sub._entry.sequence.values()) == 10, sub._entry.sequence
-            assert got == ["0", "1", "2", "3", "4"], got
-
-            sub.destroy()
-            node.destroy_node()
-        finally:
-            rclpy.try_shutdown(context=ctx)
+        sub.destroy()
+        node.destroy_node()
