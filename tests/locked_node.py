@@ -33,3 +33,17 @@ def locked_node(name: str, monkeypatch) -> Iterator:
             yield ctx, Locked(ctx)
         finally:
             rclpy.try_shutdown(context=ctx)
+
+
+@contextmanager
+def locked_taker(name: str, monkeypatch) -> Iterator:
+    """:func:`locked_node` with a taking thread of its own: yield ``(context, node, taker)``; the taker is
+    destroyed first (a taking thread left at the interpreter's exit aborts it)."""
+    from pen_common.ros import identified
+
+    with locked_node(name, monkeypatch) as (ctx, node):
+        taker = identified.IdentifiedTaker(node)
+        try:
+            yield ctx, node, taker
+        finally:
+            taker.destroy()

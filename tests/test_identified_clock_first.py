@@ -8,9 +8,7 @@ from __future__ import annotations
 
 import time
 
-from locked_node import locked_node
-
-from pen_common.ros import identified
+from locked_node import locked_taker
 
 #: samples queued (the node not spun: a stall) before the clock's
 BACKLOG = 20
@@ -21,39 +19,33 @@ def test_a_clock_sample_is_delivered_before_the_samples_queued_before_it(monkeyp
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from std_msgs.msg import String
 
-    with locked_node("clock_first_probe", monkeypatch) as (ctx, node):
-        taker = None
-        try:
-            qos = QoSProfile(depth=2 * BACKLOG, reliability=ReliabilityPolicy.RELIABLE)
-            order: list[str] = []
-            taker = identified.IdentifiedTaker(node)
-            data = taker.subscribe(String, "/first_data", qos, lambda msg, gid: order.append(msg.data))
-            clock = taker.subscribe(String, "/first_clock", qos, lambda msg, gid: order.append(msg.data), first=True)
-            plain = taker.subscribe(String, "/first_plain", qos, lambda msg, gid: order.append(msg.data))
-            pubs = [node.create_publisher(String, t, qos) for t in ("/first_data", "/first_clock", "/first_plain")]
-            deadline = time.monotonic() + 30.0
-            while min(p.get_subscription_count() for p in pubs) < 1 and time.monotonic() < deadline:
-                time.sleep(0.01)
+    with locked_taker("clock_first_probe", monkeypatch) as (ctx, node, taker):
+        qos = QoSProfile(depth=2 * BACKLOG, reliability=ReliabilityPolicy.RELIABLE)
+        order: list[str] = []
+        data = taker.subscribe(String, "/first_data", qos, lambda msg, gid: order.append(msg.data))
+        clock = taker.subscribe(String, "/first_clock", qos, lambda msg, gid: order.append(msg.data), first=True)
+        plain = taker.subscribe(String, "/first_plain", qos, lambda msg, gid: order.append(msg.data))
+        pubs = [node.create_publisher(String, t, qos) for t in ("/first_data", "/first_clock", "/first_plain")]
+        deadline = time.monotonic() + 30.0
+        while min(p.get_subscription_count() for p in pubs) < 1 and time.monotonic() < deadline:
+            time.sleep(0.01)
 
-            def taken(entry, n: int) -> None:
-                while sum(k for _, _, k in entry.sequence.values()) < n:
-                    assert time.monotonic() < deadline, f"the taking thread did not take {entry.topic}"
-                    time.sleep(0.005)
+        def taken(entry, n: int) -> None:
+            while sum(k for _, _, k in entry.sequence.values()) < n:
+                assert time.monotonic() < deadline, f"the taking thread did not take {entry.topic}"
+                time.sleep(0.005)
 
-            # no executor yet: nothing is called back, the thread queues what it takes (a stalled node)
-            for i in range(BACKLOG):
-                pubs[0].publish(String(data=f"d{i}"))
-            taken(data, BACKLOG)
-            pubs[2].publish(String(data="p"))  # a later sample of a subscription not marked first
-            taken(plain, 1)
-            pubs[1].publish(String(data="clock"))
-            taken(clock, 1)
-            executor = SingleThreadedExecutor(context=ctx)
-            executor.add_node(node)  # never spun: the callbacks run on the taking thread, under the lock
-            while len(order) < BACKLOG + 2 and time.monotonic() < deadline:
-                time.sleep(0.01)
-            # the clock first, then the rest in the order received
-            assert order == ["clock", *(f"d{i}" for i in range(BACKLOG)), "p"], order
-        finally:
-            if taker is not None:
-                taker.destroy()  # (a taking thread left at the interpreter's exit aborts it)
+        # no executor yet: nothing is called back, the thread queues what it takes (a stalled node)
+        for i in range(BACKLOG):
+            pubs[0].publish(String(data=f"d{i}"))
+        taken(data, BACKLOG)
+        pubs[2].publish(String(data="p"))  # a later sample of a subscription not marked first
+        taken(plain, 1)
+        pubs[1].publish(String(data="clock"))
+        taken(clock, 1)
+        executor = SingleThreadedExecutor(context=ctx)
+        executor.add_node(node)  # never spun: the callbacks run on the taking thread, under the lock
+        while len(order) < BACKLOG + 2 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        # the clock first, then the rest in the order received
+        assert order == ["clock", *(f"d{i}" for i in range(BACKLOG)), "p"], order

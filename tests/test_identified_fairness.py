@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import time
 
-from locked_node import locked_node
+from locked_node import locked_taker
 
 from pen_common.ros import identified
 
@@ -21,35 +21,29 @@ def test_a_sample_behind_a_flood_on_another_topic_is_delivered_within_three_queu
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from std_msgs.msg import String
 
-    with locked_node("fair_probe", monkeypatch) as (ctx, node):
-        taker = None
-        try:
-            qos = QoSProfile(depth=2 * BACKLOG, reliability=ReliabilityPolicy.RELIABLE)
-            order: list[str] = []
-            taker = identified.IdentifiedTaker(node)
-            # the flooded topic first in the wait set: the one that used to be taken from first every time
-            flooded = taker.subscribe(String, "/fair_flooded", qos, lambda msg, gid: order.append("flooded"))
-            taker.subscribe(String, "/fair_other", qos, lambda msg, gid: order.append("other"))
-            pubs = [node.create_publisher(String, t, qos) for t in ("/fair_flooded", "/fair_other")]
-            deadline = time.monotonic() + 30.0
-            while min(p.get_subscription_count() for p in pubs) < 1 and time.monotonic() < deadline:
-                time.sleep(0.01)
-            # no executor yet: nothing is called back; the thread fills its queue and leaves the rest in DDS
-            for _ in range(BACKLOG):
-                pubs[0].publish(String(data="f"))
-            while sum(n for _, _, n in flooded.sequence.values()) < identified.QUEUE_MAX:
-                assert time.monotonic() < deadline, "the taking thread did not fill its queue"
-                time.sleep(0.01)
-            pubs[1].publish(String(data="o"))  # in the reader's history at once (one participant: no transport)
-            executor = SingleThreadedExecutor(context=ctx)
-            executor.add_node(node)  # never spun: the callbacks run on the taking thread, under the lock
-            while "other" not in order and time.monotonic() < deadline:
-                time.sleep(0.01)
-            assert "other" in order, f"the other topic's sample never came ({len(order)} flooded ones did)"
-            # the queue taken before the sample came, at most one more queue's worth before its turn, and
-            # the rest of the batch it is taken in (a batch is delivered in the order received); first in
-            # the wait set every time, the flood went first until drained: at BACKLOG
-            assert order.index("other") < 3 * identified.QUEUE_MAX, order.index("other")
-        finally:
-            if taker is not None:
-                taker.destroy()  # (a taking thread left at the interpreter's exit aborts it)
+    with locked_taker("fair_probe", monkeypatch) as (ctx, node, taker):
+        qos = QoSProfile(depth=2 * BACKLOG, reliability=ReliabilityPolicy.RELIABLE)
+        order: list[str] = []
+        # the flooded topic first in the wait set: the one that used to be taken from first every time
+        flooded = taker.subscribe(String, "/fair_flooded", qos, lambda msg, gid: order.append("flooded"))
+        taker.subscribe(String, "/fair_other", qos, lambda msg, gid: order.append("other"))
+        pubs = [node.create_publisher(String, t, qos) for t in ("/fair_flooded", "/fair_other")]
+        deadline = time.monotonic() + 30.0
+        while min(p.get_subscription_count() for p in pubs) < 1 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        # no executor yet: nothing is called back; the thread fills its queue and leaves the rest in DDS
+        for _ in range(BACKLOG):
+            pubs[0].publish(String(data="f"))
+        while sum(n for _, _, n in flooded.sequence.values()) < identified.QUEUE_MAX:
+            assert time.monotonic() < deadline, "the taking thread did not fill its queue"
+            time.sleep(0.01)
+        pubs[1].publish(String(data="o"))  # in the reader's history at once (one participant: no transport)
+        executor = SingleThreadedExecutor(context=ctx)
+        executor.add_node(node)  # never spun: the callbacks run on the taking thread, under the lock
+        while "other" not in order and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert "other" in order, f"the other topic's sample never came ({len(order)} flooded ones did)"
+        # the queue taken before the sample came, at most one more queue's worth before its turn, and
+        # the rest of the batch it is taken in (a batch is delivered in the order received); first in
+        # the wait set every time, the flood went first until drained: at BACKLOG
+        assert order.index("other") < 3 * identified.QUEUE_MAX, order.index("other")
