@@ -43,6 +43,7 @@ from __future__ import annotations
 import collections
 import contextlib
 import ctypes
+import math
 import os
 import threading
 import time
@@ -291,9 +292,15 @@ class IdentifiedTaker:
     run on this thread under the node's lock, or on its executor (module docstring, :func:`delivery_lock`).
     """
 
-    def __init__(self, node) -> None:
+    def __init__(self, node, pause_after_take_s: float = 0.0) -> None:
         _libs()  # here, not in the thread: a missing rcl is an error of the node's start-up
+        if not (math.isfinite(pause_after_take_s) and 0.0 <= pause_after_take_s <= WAIT_SLICE_S):
+            raise ValueError(f"pause_after_take_s = {pause_after_take_s!r}: allowed: 0 to {WAIT_SLICE_S} s")
         self._node = node
+        #: after a wake-up that took samples the thread waits this long before it waits on DDS again [s]: a
+        #: consumer that need not answer at once (the recorder) then takes a batch per wake-up, not one
+        #: sample; 0 (the nodes): every sample is taken as it arrives
+        self.pause_after_take_s = float(pause_after_take_s)
         self._context = node.context
         self._entries: list[_Entry] = []
         self._queue: collections.deque = collections.deque()
@@ -423,6 +430,8 @@ class IdentifiedTaker:
                             executor.create_task(self._deliver_on_executor)
                         except Exception:  # the executor is shutting down
                             break
+                if batch and self.pause_after_take_s:
+                    self._stop.wait(self.pause_after_take_s)  # destroy() sets it: no later stop
                 if len(self._queue) >= QUEUE_MAX:
                     # the executor is behind (a flood): leave the rest to DDS's own history (keep_last)
                     self._stop.wait(QUEUE_FULL_PAUSE_S)

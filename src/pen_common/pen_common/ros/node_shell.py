@@ -164,6 +164,10 @@ class ShellNode(Node):
     outside it and touch none of the node's state).
     """
 
+    #: the identified subscriptions' taking thread pauses this long after a wake-up that took samples [s]
+    #: (:class:`pen_common.ros.identified.IdentifiedTaker`): 0 for a node, whose answer the loop waits for
+    TAKE_PAUSE_S = 0.0
+
     def __init__(self, name: str, live: Iterable[str] | None = None, extra: dict | None = None, **kwargs):
         #: held by every callback of this node, whichever thread runs it (class notes)
         self.callback_lock = threading.RLock()
@@ -250,7 +254,7 @@ class ShellNode(Node):
         """This node's identified subscriptions: each input accepted from its expected publisher only
         (:mod:`pen_common.ros.senders`)."""
         if self._gate is None:
-            self._gate = SenderGate(self, self.refuse)
+            self._gate = SenderGate(self, self.refuse, self.TAKE_PAUSE_S)
         return self._gate
 
     # ------------------------------------------------------------ parameters

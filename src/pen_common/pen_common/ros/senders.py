@@ -60,13 +60,16 @@ class SenderGate:
         The node (its executor delivers the messages, its graph names the senders).
     refuse : callable
         ``refuse(topic, reason, sender, n)``: report ``n`` refused messages (the node's rate-limited warning).
+    pause_after_take_s : float
+        The taking thread's pause after a wake-up that took samples [s]
+        (:class:`pen_common.ros.identified.IdentifiedTaker`); 0: none.
     """
 
-    def __init__(self, node, refuse: Callable[..., None]) -> None:
+    def __init__(self, node, refuse: Callable[..., None], pause_after_take_s: float = 0.0) -> None:
         self.node = node
         self.refuse = refuse
         self.senders = Senders({"/" + n for n in (*graph.NODES, graph.RECORDER)})
-        self.taker = IdentifiedTaker(node)
+        self.taker = IdentifiedTaker(node, pause_after_take_s)
         self.expected: dict[str, frozenset[str]] = {}  # topic -> the nodes accepted on it
         self.held: dict[str, collections.deque] = {}  # gid -> messages waiting for the sender to be known
         self.held_dropped = 0

@@ -181,6 +181,12 @@ class Recorder(ShellNode):
         (a status pipe given).
     """
 
+    #: a batch of samples per wake-up, not one: the recorder's thread woke some 10 times per sample, on
+    #: the two cores the loop's four nodes need (docs/results.md, "The recorder's batches"); 10 ms adds at
+    #: most that to the live view and to the watchdog's counts (every 50 ms), and the run's topics keep
+    #: 10 s of history in DDS
+    TAKE_PAUSE_S = 0.01
+
     def __init__(self, quiet: bool | None = None, **kwargs):
         self.status_fd = status_fd()
         quiet = self.status_fd is not None if quiet is None else quiet
