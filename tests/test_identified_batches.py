@@ -18,7 +18,9 @@ SPACING_S = 0.005
 BURST_GAP_S = 0.002
 
 
-def _callback_times(monkeypatch, pause_s: float) -> tuple[list[str], list[float]]:
+def _callback_times(
+    monkeypatch, pause_s: float, spacing_s: float = SPACING_S, raw: bool = False
+) -> tuple[list, list[float]]:
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from std_msgs.msg import String
@@ -33,22 +35,25 @@ def _callback_times(monkeypatch, pause_s: float) -> tuple[list[str], list[float]
             at: list[float] = []
 
             def on(msg, gid) -> None:
-                got.append(msg.data)
+                got.append((msg, time.time_ns()) if raw else msg.data)
                 at.append(time.monotonic())
 
-            taker.subscribe(String, "/batch_data", qos, on)
+            taker.subscribe(String, "/batch_data", qos, on, raw=raw)
             executor = SingleThreadedExecutor(context=ctx)
             executor.add_node(node)  # never spun: the callbacks run on the taking thread, under the lock
             pub = node.create_publisher(String, "/batch_data", qos)
             deadline = time.monotonic() + 30.0
             while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
                 time.sleep(0.01)
+            sent = []
             for i in range(N):
+                sent.append(time.time_ns())
                 pub.publish(String(data=f"s{i}"))
-                time.sleep(SPACING_S)
+                if spacing_s:
+                    time.sleep(spacing_s)
             while len(got) < N and time.monotonic() < deadline:
                 time.sleep(0.01)
-            return got, at
+            return (list(zip(got, sent)) if raw else got), at
         finally:
             taker.destroy()
 
@@ -61,8 +66,38 @@ def test_a_pausing_thread_takes_batches_every_sample_in_order(monkeypatch):
     pause = 0.05
     got, at = _callback_times(monkeypatch, pause)
     assert got == [f"s{i}" for i in range(N)]
-    # 0.15 s of publishing: about three wake-ups (a late publisher on a busy machine only merges batches)
-    assert _bursts(at) <= N * SPACING_S / pause + 3, at
+    # a wake-up's samples are called back together, and the next wake-up comes a whole pause later (on any
+    # machine: the pause is a wait of the thread); 0.15 s of publishing make three or four batches
+    gaps = [b - a for a, b in zip(at, at[1:]) if b - a > BURST_GAP_S]
+    assert all(g >= 0.9 * pause for g in gaps), gaps
+    assert _bursts(at) < N, at
+
+
+def test_a_raw_sample_carries_the_time_dds_received_it_not_the_time_of_its_batch(monkeypatch):
+    """The recorder logs each message at this time (its receive-time figures measure the graph, not its pause)."""
+    from pen_common.ros.identified import RawSample
+
+    pause = 0.05
+    got, at = _callback_times(monkeypatch, pause, raw=True)
+    assert len(got) == N and all(isinstance(raw, RawSample) for (raw, _), _ in got)
+    late = []
+    for (raw, called_ns), sent_ns in got:
+        assert sent_ns <= raw.received_ns <= called_ns, (sent_ns, raw.received_ns, called_ns)
+        late.append((called_ns - raw.received_ns) * 1e-9)
+    # called back up to a pause after it came, where its receive time stays that of its arrival
+    assert max(late) > 0.5 * pause > min(late), late
+
+
+def test_a_backlog_is_taken_without_pauses(monkeypatch):
+    """Takes bounded by the queue's room (here 4 samples) mean more samples wait in DDS: no pause until they
+    are taken, so a consumer that fell behind catches up at full speed (40 samples at once: ten bounded takes,
+    a second of pauses otherwise)."""
+    from pen_common.ros import identified
+
+    monkeypatch.setattr(identified, "QUEUE_MAX", 4)
+    got, at = _callback_times(monkeypatch, identified.WAIT_SLICE_S, spacing_s=0.0)
+    assert got == [f"s{i}" for i in range(N)]
+    assert at[-1] - at[0] < 3 * identified.WAIT_SLICE_S, at
 
 
 def test_a_thread_that_does_not_pause_calls_back_each_sample_as_it_comes(monkeypatch):

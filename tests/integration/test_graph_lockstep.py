@@ -103,6 +103,16 @@ def test_bag_alone_recomputes_the_summary(lockstep):
         assert s[key] == value, key
 
 
+def test_the_recorder_logs_each_message_at_its_arrival_not_at_its_batch(lockstep):
+    """The recorder takes a batch per wake-up (a pause of 10 ms after each); its receive times are DDS's, so
+    each hop of the loop as it saw them takes the stage's work (its p50 at least 50 µs).  Logged when the
+    batch's callbacks ran, the hops' p50 were 0.01-0.07 ms (a review's measurement; 0.5-1.3 ms here now)."""
+    hops, samples = lockstep["summary"]["recorder_hop_latency_ms"], lockstep["summary"]["samples"]
+    assert len(hops) == 5, hops
+    for name, figures in hops.items():
+        assert figures["n"] >= samples - 1 and figures["p50"] >= 0.05, (name, figures)
+
+
 def test_bag_is_rosbag2_mcap_readable_by_mcap_and_rosbags(lockstep):
     from mcap.reader import make_reader
     from rosbags.rosbag2 import Reader

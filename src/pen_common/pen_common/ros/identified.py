@@ -62,6 +62,7 @@ __all__ = [
     "IdentifiedSubscription",
     "IdentifiedTaker",
     "Skipped",
+    "RawSample",
     "delivering_threads",
     "delivery_lock",
     "gid_hex",
@@ -171,6 +172,14 @@ def raise_failure(node) -> None:
 class Skipped(int):
     """What the callback gets instead of a message for a known stranger's samples (:attr:`_Entry.skip`): how
     many were taken and dropped undecoded since the last time it was told (an ``int``)."""
+
+
+class RawSample(bytes):
+    """What a ``raw`` subscription's callback gets: the sample's CDR bytes, and ``received_ns``, the time the
+    rmw received it (``received_timestamp``: wall clock [ns]; 0 where the rmw gives none).  A consumer that
+    takes in batches (the recorder) logs this, not the time its callback ran."""
+
+    received_ns: int = 0
 
 
 def gid_hex(gid) -> str:
@@ -405,10 +414,11 @@ class IdentifiedTaker:
                     turn += 1
                     k = turn % len(found)
                     found = [*found[k:], *found[:k]]
+                backlog = False  # a take stopped by its bound: more samples wait in DDS
                 for pointer in found:
                     ready = by_pointer.get(pointer)
                     if ready is not None:
-                        self._take_all(rcl, ready, buf, info, refs, batch)
+                        backlog |= self._take_all(rcl, ready, buf, info, refs, batch)
                 if batch:
                     batch.sort(key=lambda item: item[0])  # in the order received, across the topics
                     self._queue.extend(item[1:] for item in batch if not item[1].first)
@@ -430,7 +440,8 @@ class IdentifiedTaker:
                             executor.create_task(self._deliver_on_executor)
                         except Exception:  # the executor is shutting down
                             break
-                if batch and self.pause_after_take_s:
+                if batch and self.pause_after_take_s and not backlog:
+                    # no pause while a backlog waits: a consumer that fell behind catches up at full speed
                     self._stop.wait(self.pause_after_take_s)  # destroy() sets it: no later stop
                 if len(self._queue) >= QUEUE_MAX:
                     # the executor is behind (a flood): leave the rest to DDS's own history (keep_last)
@@ -441,9 +452,9 @@ class IdentifiedTaker:
             if wait_set is not None:
                 wait_set.destroy_when_not_in_use()
 
-    def _take_all(self, rcl, e: _Entry, buf, info, refs: tuple, batch: list) -> None:
+    def _take_all(self, rcl, e: _Entry, buf, info, refs: tuple, batch: list) -> bool:
         """Take every sample waiting on ``e`` (at most up to a full queue, and :data:`QUEUE_MAX` takes) into
-        ``batch``.
+        ``batch``; True when a bound stopped it (more samples may wait).
 
         ``e.handle`` is in use (the thread holds it while ``e`` is in its wait set); ``refs``:
         ``byref(buf), byref(info)``.  The bound on takes hands what was taken over and lets the other
@@ -452,15 +463,17 @@ class IdentifiedTaker:
         pointer = e.handle.pointer
         buf_ref, info_ref = refs
         for _ in range(QUEUE_MAX):
-            if self._stop.is_set() or len(self._queue) + len(batch) >= QUEUE_MAX:
-                return
+            if self._stop.is_set():
+                return False
+            if len(self._queue) + len(batch) >= QUEUE_MAX:
+                return True
             ret = take(pointer, buf_ref, info_ref, None)
             if ret == RCL_RET_SUBSCRIPTION_TAKE_FAILED:
-                return
+                return False
             if ret != 0:
                 self._errors.append((e, f"rcl_take_serialized_message returned {ret}"))
                 self._stop.wait(WAIT_SLICE_S)  # never a busy loop on a failing take
-                return
+                return False
             gid = bytes(info.publisher_gid.data).hex()
             _note_sequence(e.sequence, gid, int(info.publication_sequence_number))
             if buf.buffer_length > MAX_SAMPLE_BYTES:
@@ -476,7 +489,9 @@ class IdentifiedTaker:
                 continue
             data = ctypes.string_at(buf.buffer, buf.buffer_length)
             if e.raw:
-                batch.append((info.received_timestamp, e, data, gid))
+                sample = RawSample(data)
+                sample.received_ns = int(info.received_timestamp)
+                batch.append((info.received_timestamp, e, sample, gid))
                 continue
             try:
                 msg = e.decode(data)
@@ -484,6 +499,7 @@ class IdentifiedTaker:
                 self._errors.append((e, f"undecodable sample from publisher {gid}: {exc}"))
                 continue
             batch.append((info.received_timestamp, e, msg, gid))
+        return True  # QUEUE_MAX takes
 
     def _tell_skipped(self, entries) -> None:
         """Queue the known strangers' counts taken since the last call (one :class:`Skipped` per participant)."""

@@ -182,9 +182,10 @@ class Recorder(ShellNode):
     """
 
     #: a batch of samples per wake-up, not one: the recorder's thread woke some 10 times per sample, on
-    #: the two cores the loop's four nodes need (docs/results.md, "The recorder's batches"); 10 ms adds at
-    #: most that to the live view and to the watchdog's counts (every 50 ms), and the run's topics keep
-    #: 10 s of history in DDS
+    #: the two cores the loop's four nodes need (docs/results.md, "the recorder's batches").  Each message
+    #: is logged at its DDS receive time (RawSample), not when its batch is written; the pause delays the
+    #: live view and the watchdog's counts (every 50 ms) by about 10 ms (up to some 50 ms on a busy
+    #: machine), none while a backlog waits; the run's topics keep 10 s of history in DDS
     TAKE_PAUSE_S = 0.01
 
     def __init__(self, quiet: bool | None = None, **kwargs):
@@ -359,6 +360,10 @@ class Recorder(ShellNode):
             now = time.time_ns()
             if self.closed:
                 return
+            # the time DDS received it (RawSample), not the time this batch's callback runs: the receive-time
+            # figures measure the graph, not the recorder's pause; the time now where the rmw gave none
+            received = getattr(raw, "received_ns", 0)
+            at = received if 0 < received <= now else now
             log_ns = self.log_ns
             if clock:  # the bag's log time is sim time (as `ros2 bag record --use-sim-time`), never going back
                 t = clock_ns(raw)
@@ -373,16 +378,16 @@ class Recorder(ShellNode):
                 t = clock_ns(raw)  # a Header's stamp has the layout of a Clock
                 if t is not None and t > log_ns:
                     log_ns = t
-            write(conn, log_ns, now, raw)  # to the pending chunk: the file is written by _flush
+            write(conn, log_ns, at, raw)  # to the pending chunk: the file is written by _flush
             if now - self._flushed_ns >= flush_ns:
                 self._flush(now)
             if self.tap is not None:  # pen-hand run --foxglove: the live view (pen_hand.ros.foxglove_bridge)
-                self.tap(topic, now, raw)
+                self.tap(topic, at, raw)
             n = counts[topic]
             counts[topic] = n + 1
             if n == 0:
-                self.first_ns[topic] = now
-            self.last_ns[topic] = now
+                self.first_ns[topic] = at
+            self.last_ns[topic] = at
             if clock:
                 self.started = True
             elif diagnostics:
@@ -414,7 +419,8 @@ class Recorder(ShellNode):
                 self.subs[topic].skip.add(part)  # the rest: counted by the taking thread
                 return
             channel.written += 1
-            self.writer.write_received(channel.connection, self.log_ns, time.time_ns(), raw)
+            received, now = getattr(raw, "received_ns", 0), time.time_ns()
+            self.writer.write_received(channel.connection, self.log_ns, received if 0 < received <= now else now, raw)
 
         return on_foreign
 
