@@ -20,9 +20,14 @@ def _clock(ts, sec: int) -> bytes:
     return ts.serialize_cdr(msg, "rosgraph_msgs/msg/Clock")
 
 
+#: the receive time the synthetic bags give message i [ns]: the recorder's wall clock, apart from the log time
+RECEIVED_NS = 1_700_000_000_000_000_000
+
+
 def _write(folder: Path, n: int, flush_every: int, snapshot_at: int | None = None) -> Path | None:
-    """A bag of ``n`` /clock messages flushed every ``flush_every``; a copy of the run folder as it
-    was on disk after message ``snapshot_at`` (a crash there) is returned."""
+    """A bag of ``n`` /clock messages flushed every ``flush_every``, each with its receive time (RECEIVED_NS +
+    3 ms per message, as the recorder writes it); a copy of the run folder as it was on disk after message
+    ``snapshot_at`` (a crash there) is returned."""
     from rosbags.typesys import Stores, get_typestore
 
     from pen_hand.ros.bag_writer import BagWriter
@@ -33,7 +38,7 @@ def _write(folder: Path, n: int, flush_every: int, snapshot_at: int | None = Non
     conn = writer.add_connection("/clock", "rosgraph_msgs/msg/Clock", typestore=ts)
     snapshot = None
     for i in range(n):
-        writer.write(conn, i * 10_000_000, _clock(ts, i))
+        writer.write_received(conn, i * 10_000_000, RECEIVED_NS + i * 3_000_000, _clock(ts, i))
         if i % flush_every == flush_every - 1:
             writer.flush()
         if i == snapshot_at:
@@ -76,6 +81,49 @@ def test_a_file_cut_inside_a_chunk_is_repaired_up_to_the_chunk_before(tmp_path):
 
     with mcap.open("rb") as fh:
         assert make_reader(fh).get_summary().statistics.message_count == 2000
+
+
+def test_a_repair_keeps_each_message_s_receive_time(tmp_path):
+    """The MCAP publish time holds the recorder's wall-clock receive time: the summary's wall_s and its
+    receive-time figures come from it.  The repair wrote the log time there (a wall_s of the sim-time span)."""
+    from mcap.reader import make_reader
+
+    crashed = _write(tmp_path / "run", n=3000, flush_every=1000, snapshot_at=2500)
+    assert crashed is not None
+    repair_bag(crashed)
+    with (crashed / "bag" / "bag.mcap").open("rb") as fh:
+        times = [(m.log_time, m.publish_time) for _, _, m in make_reader(fh).iter_messages(log_time_order=False)]
+    assert times == [(i * 10_000_000, RECEIVED_NS + i * 3_000_000) for i in range(2000)]
+
+
+def _record_offsets(mcap: Path) -> list[tuple[str, int]]:
+    """(record type, offset where it starts) of each record of an MCAP file, in file order."""
+    from mcap.stream_reader import StreamReader
+
+    out = []
+    with mcap.open("rb") as fh:
+        start = fh.tell()
+        for record in StreamReader(fh, skip_magic=False, emit_chunks=True).records:
+            out.append((type(record).__name__, start))
+            start = fh.tell()
+    return out
+
+
+def test_a_file_cut_inside_a_chunk_s_message_index_is_repaired_up_to_that_chunk(tmp_path):
+    """A cut inside the message indexes after a chunk (or just before DataEnd) made the stream reader raise
+    ``struct.error``, which the repair did not catch: a traceback (found by a review, 8 of 62 cut points)."""
+    _write(tmp_path / "run", n=3000, flush_every=1000)
+    bag = tmp_path / "run" / "bag"
+    (bag / "metadata.yaml").unlink()
+    mcap = bag / "bag.mcap"
+    records = _record_offsets(mcap)
+    second = [i for i, (kind, _) in enumerate(records) if kind == "Chunk"][1]
+    index = next(at for kind, at in records[second:] if kind == "MessageIndex")
+    with mcap.open("r+b") as fh:
+        fh.truncate(index + 3)  # inside the second chunk's first message index
+    report = repair_bag(tmp_path / "run")
+    assert report.messages == 2000 and "cut short" in report.stopped_at, report
+    assert _secs(bag) == list(range(2000))
 
 
 FILL = """

@@ -132,7 +132,13 @@ def _read_run(folder, npz):
         raise
     except Exception as exc:  # the readers' errors are of every kind (rosbags, mcap, numpy, zipfile, yaml)
         reason = " ".join(f"{type(exc).__name__}: {exc}".split())[:300]
-        repair = f"; or rebuild it: pen-hand bag repair {folder}" if source == "bag" else ""
+        repair = ""
+        if source == "bag":
+            from pen_hand.ros.bag import SampleLoss, UndecodableMessage
+
+            # a repair rebuilds a bag's index, not its content: no advice to repair a bag that opens but does not add up
+            if not isinstance(exc, (SampleLoss, UndecodableMessage)):
+                repair = f"; or rebuild it: pen-hand bag repair {folder}"
         raise ValueError(
             f"RUN_FOLDER '{folder}': its {source} cannot be read ({reason}); allowed: a run folder "
             f"written by `pen-hand run`{repair}"

@@ -23,8 +23,8 @@ with a sample missing.
 Graph-specific figures: ``wall_s`` is the wall-clock time from the first
 ``/clock`` to the last stamped command received (the recorder's receive times:
 in the bag's custom data, :data:`WALL_KEYS`, as the bag's log time is sim time; every
-message's own is its MCAP publish time, ``read_sourced_messages(receive_times=True)``; a bag without them, an older or a repaired one, gives its
-log-time span instead), ``q_max`` and
+message's own is its MCAP publish time, ``read_sourced_messages(receive_times=True)``, which
+``pen-hand bag repair`` keeps; a bag without them, an older one, gives its log-time span instead), ``q_max`` and
 ``theta_max`` come from the 100 Hz truth (the bag has no 1 kHz rows; an
 in-process run with ``record_rate_hz=None`` computes them the same way).
 
@@ -74,6 +74,7 @@ __all__ = [
     "trajectory_from_bag",
     "read_sourced_messages",
     "SampleLoss",
+    "UndecodableMessage",
     "foreign_counts",
     "custom_data",
 ]
@@ -91,6 +92,10 @@ FOREIGN_KEY = "pen_hand.messages_foreign"
 
 class SampleLoss(ValueError):
     """Assembling a trajectory would drop samples the bag holds (the text names them)."""
+
+
+class UndecodableMessage(ValueError):
+    """A message of a topic's expected publisher that does not decode (the text names the bag, topic and time)."""
 
 
 def sender_metadata(kind: str, who: str) -> dict[str, str]:
@@ -198,6 +203,9 @@ def trajectory_from_messages(
     foreign: dict[str, dict[str, int]] = {}
     for item in messages:
         topic, t_recv, msg = item[0], item[1], item[2]
+        # the wall-clock marks of wall_s: the recorder's receive time where the bag has it (the MCAP publish
+        # time), else the log time (sim time: an older bag's span)
+        t_wall = item[4] if len(item) > 4 and item[4] is not None else t_recv
         counts[topic] = counts.get(topic, 0) + 1
         if len(item) > 3 and item[3] is not None:  # a stranger's (the recorder's sender record): never used
             by_sender = foreign.setdefault(topic, {})
@@ -218,7 +226,7 @@ def trajectory_from_messages(
             if row is not None:
                 rows[gi].append(row)
         elif topic == graph.STAMPED_COMMAND_TOPIC:
-            last_command = t_recv  # valid or not: the recorder's WALL_KEYS count every one
+            last_command = t_wall  # valid or not: the recorder's WALL_KEYS count every one
             try:
                 commands.append(command_from_stamped(msg))
             except InvalidMessage:
@@ -233,7 +241,7 @@ def trajectory_from_messages(
             references.setdefault(t_ref, (q_r, q_r_rate))  # the one sent with the command the hand took
         elif topic == graph.CLOCK_TOPIC:
             if first_clock is None:
-                first_clock = t_recv
+                first_clock = t_wall
             clock_ns = time_ns(msg.clock)
         elif topic == graph.DIAGNOSTICS_TOPIC:
             for s in msg.status:
@@ -262,7 +270,7 @@ def trajectory_from_messages(
     estimated = [estimate_from_messages(*row) for row in rows[2]]
     issued = commands
     if lockstep:
-        _check_lockstep_complete(syncs, truths, perceived, estimated, cfg)
+        _check_lockstep_complete(syncs, truths, perceived, estimated, cfg, outcome.get("samples"))
         n = min(len(truths), len(perceived), len(estimated))  # a run cut in the middle of a sample ends before it
         # the command of sample k is the first valid one stamped t_k: the one the simulator stepped on
         answer: dict[int, Any] = {}
@@ -306,12 +314,24 @@ def trajectory_from_messages(
     return traj, counts, {"wall_s": wall, "outcome": outcome, "refused": refused, "foreign": foreign}
 
 
-def _check_lockstep_complete(syncs, truths, perceived, estimated, cfg: Config) -> None:
+def _check_lockstep_complete(syncs, truths, perceived, estimated, cfg: Config, samples=None) -> None:
     """Lockstep pairs sample k's messages by order: one lost message would shift every later pair, and a
     sample whose messages the bag holds must not vanish.  So a message that matched no complete sample
-    (a partial sample in the middle of the run), or a run of truths with no perception or estimate
-    beyond the one sample a cut run may end in, fails loudly (:class:`SampleLoss`), naming the samples."""
+    (a partial sample in the middle of the run, or more than the one a cut run may end in), a run of
+    truths with no perception or estimate beyond that one sample, or fewer samples than the simulator
+    says it published (``samples``, its final word), fails loudly (:class:`SampleLoss`), naming them."""
     period_ns = int(round(cfg.get("timing.sensor_period") * 1e9))
+    for sync, group in zip(syncs, ("truth", "perception", "estimate")):
+        # partial rows left at the end (the bag's syncs keep every one): a cut run leaves at most its last
+        # sample's, after every complete one; a topic's messages lost or missing leave many
+        left = sorted(t for t in sync.pending if t % period_ns == 0)
+        left += sorted(t for t, rows in sync.later.items() if t % period_ns == 0 for _ in rows)
+        if len(left) > 1 or (left and left[0] < sync.last_done):
+            raise SampleLoss(
+                f"the bag holds {_samples_named(sorted(left), period_ns)} whose {group} messages make no "
+                "complete sample (a topic's messages lost or missing in a lockstep run); the trajectory "
+                "would drop them: refused"
+            )
     # a partial sample dropped, its stamp on the grid of sensor periods: even a stamp that also completed,
     # since a delayed channel re-delivers a stamp as a sample of its own (its second delivery's loss would
     # otherwise pass as a cut run's last sample and shift every later pair); a stray stamp off the grid (a
@@ -331,6 +351,11 @@ def _check_lockstep_complete(syncs, truths, perceived, estimated, cfg: Config) -
             f"the bag holds the truth of {_samples_named(stamps, period_ns)} with no perception or estimate "
             f"({len(truths)} truths, {len(perceived)} perceptions, {len(estimated)} estimates): the trajectory "
             "would drop them: refused"
+        )
+    if isinstance(samples, int) and not isinstance(samples, bool) and n != samples:
+        raise SampleLoss(
+            f"the simulator published {samples} samples and the bag makes {n} complete ones ({len(truths)} "
+            f"truths, {len(perceived)} perceptions, {len(estimated)} estimates): refused"
         )
 
 
@@ -435,9 +460,13 @@ def read_sourced_messages(bag_path: str | Path, *, receive_times: bool = False, 
             else:
                 try:
                     msg = typestore.deserialize_cdr(message.data, type_name)
-                except Exception:
+                except Exception as exc:
                     if not stranger:
-                        raise
+                        raise UndecodableMessage(
+                            f"bag '{path}': a message on {channel.topic} ({type_name or 'no schema'}) logged at "
+                            f"{message.log_time} ns does not decode ({type(exc).__name__}: {exc}); its bytes are "
+                            "damaged, which a repair cannot mend"
+                        ) from None
                     msg = None
             if receive_times:
                 yield channel.topic, message.log_time, msg, who, message.publish_time
@@ -508,7 +537,9 @@ def summary_from_bag(run_dir: str | Path) -> dict:
     run_dir = Path(run_dir)
     cfg = load_run_config(run_dir)
     bag_dir = run_dir / "bag"
-    traj, counts, extras = trajectory_from_messages(read_sourced_messages(bag_dir), cfg, wall_ns=bag_wall_ns(bag_dir))
+    traj, counts, extras = trajectory_from_messages(
+        read_sourced_messages(bag_dir, receive_times=True), cfg, wall_ns=bag_wall_ns(bag_dir)
+    )
     return summary_of(traj, counts, extras["outcome"], extras["refused"], foreign_counts(bag_dir, extras["foreign"]))
 
 
@@ -517,6 +548,6 @@ def trajectory_from_bag(run_dir: str | Path):
     run_dir = Path(run_dir)
     bag_dir = run_dir / "bag"
     traj, _, _ = trajectory_from_messages(
-        read_sourced_messages(bag_dir), load_run_config(run_dir), wall_ns=bag_wall_ns(bag_dir)
+        read_sourced_messages(bag_dir, receive_times=True), load_run_config(run_dir), wall_ns=bag_wall_ns(bag_dir)
     )
     return traj

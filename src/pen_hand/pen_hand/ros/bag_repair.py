@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import struct
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -170,7 +171,9 @@ def _recover_into(mcap: Path, new_bag: Path, report: RepairReport) -> None:
                                 channel_metadata={k: v for k, v in rec.metadata.items() if k != "offered_qos_profiles"},
                             )
                         elif isinstance(rec, Message):
-                            writer.write(connections[rec.channel_id], rec.log_time, rec.data)
+                            # the recorder's wall-clock receive time (the MCAP publish time) kept: the summary's
+                            # wall_s and receive-time figures come from it
+                            writer.write_received(connections[rec.channel_id], rec.log_time, rec.publish_time, rec.data)
                             t = rec.log_time
                             report.first_ns = t if report.first_ns is None else min(report.first_ns, t)
                             report.last_ns = t if report.last_ns is None else max(report.last_ns, t)
@@ -186,12 +189,14 @@ def _recover_into(mcap: Path, new_bag: Path, report: RepairReport) -> None:
                     good_end = fh.tell()
             except BagRepairError:
                 raise
-            except (McapError, ValueError, KeyError, EOFError, OSError) as exc:  # a record cut short
+            # a record cut short (struct.error: a cut inside the message indexes after a chunk, or before DataEnd)
+            except (McapError, ValueError, KeyError, EOFError, OSError, struct.error) as exc:
                 at_end = fh.tell() >= size and good_end == size
                 report.stopped_at = (
                     "the end of the file: no index or footer"
                     if at_end
-                    else f"a record cut short after byte {good_end}: {type(exc).__name__}"
+                    else f"a record cut short after byte {good_end}: "
+                    + ("struct.error" if isinstance(exc, struct.error) else type(exc).__name__)
                 )
         report.dropped_bytes = max(0, size - good_end) if report.stopped_at != "the end of its data" else 0
         if not connections:
@@ -269,11 +274,18 @@ def _rebuild_summary(run: Path, report: RepairReport) -> None:
     """``summary.json`` and ``trajectory.npz`` from the (repaired) bag, where missing."""
     files = {"summary.json": run / "summary.json", "trajectory.npz": run / "trajectory.npz"}
     missing = [name for name, path in files.items() if not path.exists()]
+    failed = _failed_summary(files["summary.json"])
+    if failed is not None and "summary.json" not in missing:
+        missing.append("summary.json")  # the orchestrator's fallback after a failed summary: no figures to keep
     report.kept = [name for name in files if name not in missing]
     if not missing:
         return
     cfg = bagread.load_run_config(run)
-    traj, counts, extras = bagread.trajectory_from_messages(bagread.read_sourced_messages(run / "bag"), cfg)
+    messages = bagread.read_sourced_messages(run / "bag", receive_times=True)
+    try:
+        traj, counts, extras = bagread.trajectory_from_messages(messages, cfg)
+    except ValueError as exc:  # SampleLoss, a message that does not decode: the bag is whole, its content is not
+        raise BagRepairError(f"bag {report.status}, but no summary from it: {exc}") from None
     target = files["trajectory.npz"]
     try:
         if "trajectory.npz" in missing:
@@ -291,11 +303,27 @@ def _rebuild_summary(run: Path, report: RepairReport) -> None:
                     "bag_repair": asdict(report),
                 }
             )
+            if failed is not None:
+                s["summary_error_before_repair"] = failed
             files["summary.json"].write_text(json.dumps(s, indent=2, default=str) + "\n")
             report.written.append("summary.json")
     except OSError as exc:
         target.unlink(missing_ok=True)
         raise BagRepairError(f"bag {report.status}, but " + write_error_line(target, exc)) from None
+
+
+def _failed_summary(path: Path) -> str | None:
+    """The error of a ``summary.json`` the orchestrator wrote when its summary failed (``summary_error``, no
+    figures), or of one that does not read as JSON; None for a summary with figures, or none."""
+    try:
+        held = json.loads(path.read_text())
+    except FileNotFoundError:
+        return None
+    except (OSError, ValueError) as exc:
+        return f"summary.json unreadable: {type(exc).__name__}: {exc}"
+    if isinstance(held, dict) and "summary_error" in held and "q_max" not in held:
+        return str(held["summary_error"])
+    return None if isinstance(held, dict) else "summary.json is not a JSON object"
 
 
 def report_json(report: RepairReport) -> str:
