@@ -180,6 +180,7 @@ def test_a_failed_write_leaves_no_half_record_and_closes_the_bag_if_it_fits(tmp_
             ),
             "nothing to recover",
         ),
+        (lambda p: (p / "dir" / "bag" / "bag.mcap").mkdir(parents=True) or p / "dir", "is not a file"),
     ],
 )
 def test_bad_input_gets_one_line_and_exit_2(tmp_path, make, needle):
@@ -211,3 +212,41 @@ def test_a_bag_cut_before_the_final_word_is_paced_as_its_grasp_status_says(mode,
     status = Msg(status=[Msg(name=graph.GRASP_STATUS, values=values)])
     traj, _, _ = bag.trajectory_from_messages([(graph.DIAGNOSTICS_TOPIC, 50_000_000, status)], load_config())
     assert traj.meta["pairing"] == pairing
+
+
+GOOD_END = {"samples": "0", "t_end": "0.0", "pen_lost": "False", "t_lost": "None", "lost_reason": "None"}
+
+
+@pytest.mark.parametrize(
+    "edit",
+    [{}, {"t_end": "'abc'"}, {"t_end": "1e300"}, {"pen_lost": "'no'"}, {"samples": "-1"}, {"t_lost": "nan"}],
+)
+def test_a_final_word_that_does_not_hold_is_refused_as_none(edit):
+    """The simulator's end-of-run values in a bag are untrusted bytes: ``t_end='abc'`` raised a bare
+    conversion error, ``pen_lost='no'`` read as lost, ``t_end=1e300`` became the run's duration (a review)."""
+    from types import SimpleNamespace as Msg
+
+    from pen_common.core.params import load_config
+    from pen_common.ros import graph
+    from pen_hand.ros import bag
+
+    values = [Msg(key=k, value=v) for k, v in {**GOOD_END, **edit}.items()]
+    status = Msg(status=[Msg(name=graph.RUN_STATUS, values=values)])
+    _, _, extras = bag.trajectory_from_messages([(graph.DIAGNOSTICS_TOPIC, 0, status)], load_config())
+    if edit:
+        assert "samples" not in extras["outcome"] and extras["refused"] == {graph.DIAGNOSTICS_TOPIC: 1}
+    else:
+        assert extras["outcome"]["samples"] == 0 and extras["refused"] == {}
+
+
+def test_a_stray_copy_beside_a_bag_s_file_is_no_part_of_it(tmp_path):
+    """A bag is the files its metadata.yaml lists: a ``.mcap`` copied beside them was read and joined on, and
+    the doubled samples were called a message lost (a review); without metadata.yaml the folder's files count."""
+    from pen_hand.ros.bag import read_sourced_messages
+
+    _write(tmp_path / "run", n=300, flush_every=100)
+    bag = tmp_path / "run" / "bag"
+    shutil.copy(bag / "bag.mcap", bag / "bag_copy.mcap")
+    assert len(list(read_sourced_messages(bag))) == 300
+    (bag / "metadata.yaml").unlink()
+    assert len(list(read_sourced_messages(bag))) == 600

@@ -218,6 +218,7 @@ class Trajectory:
                 if group in groups and name:
                     groups[group][name] = z[key]
             meta = json.loads(str(z["meta_json"]))
+            _check_loaded(path, z["t"], groups, meta)
             timing = {"commands_held": meta.get("commands_held")}
             if "timing/command_age_ns" in z.files:
                 timing["command_age_ns"] = z["timing/command_age_ns"]
@@ -235,6 +236,39 @@ class Trajectory:
             )
             traj._config_yaml = str(z["config_yaml"])
             return traj
+
+
+def _check_loaded(path, t, groups: dict, meta) -> None:
+    """A ``trajectory.npz`` as read, checked (ValueError naming the file and what is wrong): a file changed or
+    damaged since :meth:`Trajectory.save` made plots fail with numpy's words (a key, a shape, a type)."""
+
+    def bad(what: str, allowed: str) -> ValueError:
+        return ValueError(f"'{path}': {what}; allowed: {allowed} (a trajectory.npz written by pen-hand)")
+
+    def numeric(a) -> bool:
+        return isinstance(a, np.ndarray) and a.ndim == 1 and a.dtype.kind in "biuf"
+
+    if not numeric(t) or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+        raise bad("its sample times 't' are not one increasing series of finite numbers", "increasing times [s]")
+    missing = [name for name in TRUTH_FIELDS if name not in groups["truth"]]
+    if missing:
+        raise bad(f"it has no truth/{missing[0]} ({len(missing)} truth series missing)", "every truth series")
+    for group, series in groups.items():
+        lengths = {len(t)} if group != "fine" else {len(a) for a in series.values() if isinstance(a, np.ndarray)}
+        for name, a in series.items():
+            if not numeric(a) or len(lengths) > 1 or len(a) not in lengths:
+                raise bad(f"{group}/{name} is not a numeric series of its group's length", "one number per sample")
+    if not isinstance(meta, dict) or not isinstance(meta.get("pen_lost"), bool):
+        raise bad("its meta_json has no pen_lost of True or False", "pen_lost true or false")
+    for key in ("t_lost", "t_end", "wall_s"):
+        v = meta.get(key)
+        if (v is not None or key == "wall_s") and (
+            isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v)
+        ):
+            raise bad(f"its meta_json {key} = {v!r}", "a finite number" + ("" if key == "wall_s" else ", or null"))
+    for key in ("lost_reason", "fault"):
+        if meta.get(key) is not None and not isinstance(meta[key], str):
+            raise bad(f"its meta_json {key} = {meta[key]!r}", "text, or null")
 
 
 class TrajectoryBuilder:

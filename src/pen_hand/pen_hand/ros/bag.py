@@ -75,6 +75,7 @@ __all__ = [
     "read_sourced_messages",
     "SampleLoss",
     "UndecodableMessage",
+    "checked_outcome",
     "foreign_counts",
     "custom_data",
 ]
@@ -246,11 +247,16 @@ def trajectory_from_messages(
         elif topic == graph.DIAGNOSTICS_TOPIC:
             for s in msg.status:
                 if s.name == graph.RUN_STATUS:
-                    found_outcome = {kv.key: parse_value(kv.value) for kv in s.values}
+                    try:  # the bag's bytes are untrusted: a final word that does not hold is refused, as none
+                        found_outcome = checked_outcome({kv.key: parse_value(kv.value) for kv in s.values}, cfg)
+                    except InvalidMessage:
+                        refused[topic] = refused.get(topic, 0) + 1
                 elif s.name == graph.GRASP_STATUS:
                     for kv in s.values:
                         if kv.key == "commands_held":
-                            last_held = parse_value(kv.value)
+                            held = parse_value(kv.value)
+                            if isinstance(held, int) and not isinstance(held, bool) and held >= 0:
+                                last_held = held
                         elif kv.key == "clock_mode" and kv.value in ("'lockstep'", "'realtime'"):
                             grasp_mode = parse_value(kv.value)
     if outcome is None:
@@ -312,6 +318,45 @@ def trajectory_from_messages(
         timing=timing,
     )
     return traj, counts, {"wall_s": wall, "outcome": outcome, "refused": refused, "foreign": foreign}
+
+
+def checked_outcome(values: dict, cfg: Config) -> dict:
+    """The simulator's end-of-run values as read from a bag, checked (InvalidMessage naming the key otherwise):
+    ``samples`` a count, ``t_end`` within those samples' time, ``pen_lost`` a bool, ``t_lost`` none or within
+    the run, ``lost_reason`` and ``fault`` none or text, ``clock_mode`` one of the two, the counts of commands
+    counts.  Other keys pass as they are (they are only reported)."""
+
+    def count(key: str) -> bool:
+        v = values.get(key)
+        return isinstance(v, int) and not isinstance(v, bool) and v >= 0
+
+    def bad(key: str, allowed: str) -> InvalidMessage:
+        return InvalidMessage(
+            f"{graph.DIAGNOSTICS_TOPIC} {graph.RUN_STATUS} {key} = {values.get(key)!r}; allowed: {allowed}"
+        )
+
+    if not count("samples"):
+        raise bad("samples", "a count")
+    last_s = (values["samples"] + 1) * cfg.get("timing.sensor_period")
+    for key in ("t_end", "t_lost"):
+        v = values.get(key)
+        if key == "t_lost" and v is None:
+            continue
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 <= v <= last_s:
+            raise bad(
+                key, f"a time from 0 to {last_s:g} s (the samples' time)" + (", or None" if key == "t_lost" else "")
+            )
+    if not isinstance(values.get("pen_lost"), bool):
+        raise bad("pen_lost", "True or False")
+    for key in ("lost_reason", "fault"):
+        if values.get(key) is not None and not isinstance(values[key], str):
+            raise bad(key, "None or text")
+    if values.get("clock_mode", "lockstep") not in ("lockstep", "realtime"):
+        raise bad("clock_mode", "'lockstep' or 'realtime'")
+    for key in ("commands_received", "commands_rejected", "commands_invalid", "commands_foreign", "commands_held"):
+        if key in values and not count(key):
+            raise bad(key, "a count")
+    return values
 
 
 def _check_lockstep_complete(syncs, truths, perceived, estimated, cfg: Config, samples=None) -> None:
@@ -446,9 +491,7 @@ def read_sourced_messages(bag_path: str | Path, *, receive_times: bool = False, 
     ``decode``: the topics whose messages are decoded (None: all); any other's is its CDR bytes."""
     typestore = get_typestore(Stores.ROS2_JAZZY)
     bag_path = Path(bag_path)
-    files = sorted(bag_path.glob("*.mcap"))
-    if not files:
-        raise FileNotFoundError(f"no .mcap file in {bag_path}")
+    files = bag_files(bag_path)
     for path in files:
         for schema, channel, message in _in_log_time_order(path):
             stranger = channel.metadata.get(SENDER_KEY) == STRANGER
@@ -472,6 +515,20 @@ def read_sourced_messages(bag_path: str | Path, *, receive_times: bool = False, 
                 yield channel.topic, message.log_time, msg, who, message.publish_time
             else:
                 yield channel.topic, message.log_time, msg, who
+
+
+def bag_files(bag_path: Path) -> list[Path]:
+    """The MCAP files of a bag: those its ``metadata.yaml`` lists, where it reads (a stray ``.mcap`` copied
+    beside them is no part of it), else every ``*.mcap`` of the folder (a bag the recorder did not close)."""
+    try:
+        info = (yaml.safe_load((bag_path / "metadata.yaml").read_text()) or {})["rosbag2_bagfile_information"]
+        listed = [bag_path / str(name) for name in info["relative_file_paths"]]
+    except Exception:  # no metadata.yaml, or a damaged one: the folder's files
+        listed = []
+    files = listed if listed and all(f.is_file() for f in listed) else sorted(bag_path.glob("*.mcap"))
+    if not files:
+        raise FileNotFoundError(f"no .mcap file in {bag_path}")
+    return files
 
 
 def custom_data(bag_path: str | Path, *, strict: bool = False) -> dict[str, str]:

@@ -112,6 +112,8 @@ def find_bag(folder: str | Path) -> tuple[Path, Path]:
         raise BagRepairError(f"no MCAP bag in '{folder}' (looked for {bag}/*.mcap)")
     if len(files) > 1:
         raise BagRepairError(f"bag '{bag}' holds {len(files)} .mcap files; repair takes a bag of one")
+    if not files[0].is_file():
+        raise BagRepairError(f"'{files[0]}' is not a file: no MCAP bag in '{folder}'")
     return bag, files[0]
 
 
@@ -136,6 +138,16 @@ def _unused(path: Path) -> Path:
 def _recover_into(mcap: Path, new_bag: Path, report: RepairReport) -> None:
     """Copy every message of the complete chunks of ``mcap`` into a new bag at ``new_bag``."""
     typestore = get_typestore(Stores.ROS2_JAZZY)
+    try:  # a read error is the bag's, not the copy's (repair_bag reports an OSError as a failed write)
+        source = mcap.open("rb")
+    except OSError as exc:
+        raise BagRepairError(f"cannot read '{mcap}': {exc.strerror or exc}") from None
+    with source:
+        _copy_chunks(source, mcap, new_bag, report, typestore)
+
+
+def _copy_chunks(source, mcap: Path, new_bag: Path, report: RepairReport, typestore) -> None:
+    """:func:`_recover_into` of the opened ``source``."""
     size = mcap.stat().st_size
     schemas: dict[int, Schema] = {}
     connections: dict = {}
@@ -145,59 +157,59 @@ def _recover_into(mcap: Path, new_bag: Path, report: RepairReport) -> None:
     writer.open()
     good_end = 0
     try:
-        with mcap.open("rb") as fh:
-            reader = StreamReader(fh, emit_chunks=True, record_size_limit=size)
-            report.stopped_at = "end of file"
-            try:
-                for record in reader.records:
-                    inner = breakup_chunk(record) if isinstance(record, Chunk) else [record]
-                    for rec in inner:
-                        if isinstance(rec, Schema):
-                            schemas[rec.id] = rec
-                        elif isinstance(rec, Channel):
-                            schema = schemas.get(rec.schema_id)
-                            if schema is None or schema.name not in typestore.fielddefs:
-                                raise BagRepairError(
-                                    f"bag '{mcap}': topic {rec.topic} has a message type this repair does not "
-                                    f"know ({schema.name if schema else 'no schema'})"
-                                )
-                            connections[rec.id] = writer.add_connection(
-                                rec.topic,
-                                schema.name,
-                                typestore=typestore,
-                                serialization_format=rec.message_encoding,
-                                offered_qos_profiles=parse_qos(rec.metadata.get("offered_qos_profiles", "")),
-                                # who published the channel's messages (the recorder's sender record) kept
-                                channel_metadata={k: v for k, v in rec.metadata.items() if k != "offered_qos_profiles"},
+        fh = source
+        reader = StreamReader(fh, emit_chunks=True, record_size_limit=size)
+        report.stopped_at = "end of file"
+        try:
+            for record in reader.records:
+                inner = breakup_chunk(record) if isinstance(record, Chunk) else [record]
+                for rec in inner:
+                    if isinstance(rec, Schema):
+                        schemas[rec.id] = rec
+                    elif isinstance(rec, Channel):
+                        schema = schemas.get(rec.schema_id)
+                        if schema is None or schema.name not in typestore.fielddefs:
+                            raise BagRepairError(
+                                f"bag '{mcap}': topic {rec.topic} has a message type this repair does not "
+                                f"know ({schema.name if schema else 'no schema'})"
                             )
-                        elif isinstance(rec, Message):
-                            # the recorder's wall-clock receive time (the MCAP publish time) kept: the summary's
-                            # wall_s and receive-time figures come from it
-                            writer.write_received(connections[rec.channel_id], rec.log_time, rec.publish_time, rec.data)
-                            t = rec.log_time
-                            report.first_ns = t if report.first_ns is None else min(report.first_ns, t)
-                            report.last_ns = t if report.last_ns is None else max(report.last_ns, t)
-                            topic = connections[rec.channel_id].topic
-                            report.topics[topic] = report.topics.get(topic, 0) + 1
-                            report.messages += 1
-                    if isinstance(record, Chunk):
-                        report.chunks += 1
-                    if isinstance(record, (DataEnd, Footer)):
-                        report.stopped_at = "the end of its data"
-                        good_end = fh.tell()
-                        break
+                        connections[rec.id] = writer.add_connection(
+                            rec.topic,
+                            schema.name,
+                            typestore=typestore,
+                            serialization_format=rec.message_encoding,
+                            offered_qos_profiles=parse_qos(rec.metadata.get("offered_qos_profiles", "")),
+                            # who published the channel's messages (the recorder's sender record) kept
+                            channel_metadata={k: v for k, v in rec.metadata.items() if k != "offered_qos_profiles"},
+                        )
+                    elif isinstance(rec, Message):
+                        # the recorder's wall-clock receive time (the MCAP publish time) kept: the summary's
+                        # wall_s and receive-time figures come from it
+                        writer.write_received(connections[rec.channel_id], rec.log_time, rec.publish_time, rec.data)
+                        t = rec.log_time
+                        report.first_ns = t if report.first_ns is None else min(report.first_ns, t)
+                        report.last_ns = t if report.last_ns is None else max(report.last_ns, t)
+                        topic = connections[rec.channel_id].topic
+                        report.topics[topic] = report.topics.get(topic, 0) + 1
+                        report.messages += 1
+                if isinstance(record, Chunk):
+                    report.chunks += 1
+                if isinstance(record, (DataEnd, Footer)):
+                    report.stopped_at = "the end of its data"
                     good_end = fh.tell()
-            except BagRepairError:
-                raise
-            # a record cut short (struct.error: a cut inside the message indexes after a chunk, or before DataEnd)
-            except (McapError, ValueError, KeyError, EOFError, OSError, struct.error) as exc:
-                at_end = fh.tell() >= size and good_end == size
-                report.stopped_at = (
-                    "the end of the file: no index or footer"
-                    if at_end
-                    else f"a record cut short after byte {good_end}: "
-                    + ("struct.error" if isinstance(exc, struct.error) else type(exc).__name__)
-                )
+                    break
+                good_end = fh.tell()
+        except BagRepairError:
+            raise
+        # a record cut short (struct.error: a cut inside the message indexes after a chunk, or before DataEnd)
+        except (McapError, ValueError, KeyError, EOFError, OSError, struct.error) as exc:
+            at_end = fh.tell() >= size and good_end == size
+            report.stopped_at = (
+                "the end of the file: no index or footer"
+                if at_end
+                else f"a record cut short after byte {good_end}: "
+                + ("struct.error" if isinstance(exc, struct.error) else type(exc).__name__)
+            )
         report.dropped_bytes = max(0, size - good_end) if report.stopped_at != "the end of its data" else 0
         if not connections:
             raise BagRepairError(f"bag '{mcap}' holds no complete chunk: nothing to recover ({report.stopped_at})")
