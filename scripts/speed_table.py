@@ -53,7 +53,8 @@ def _figures(name: str, r: dict) -> tuple[str, str, bool]:
     """(now, target, met) of one benchmark's last-line JSON ``r``, judged by the targets it printed."""
     if name in ("graph", "graph_served"):
         stepping = r["budget_s"]["stepping"]
-        now = f"{r['command_s']:.1f} s; stepping {stepping:.1f} s, start-up {r['startup_s']:.1f} s"
+        # two decimals: 1.05 s of stepping shown as "1.0 s" read as a target met
+        now = f"{r['command_s']:.1f} s; stepping {stepping:.2f} s, start-up {r['startup_s']:.2f} s"
         target = (
             f"≤ {r['command_target_s']:g} s; stepping ≤ {r['stepping_target_s']:g} s, "
             f"start-up ≤ {r['startup_target_s']:g} s"
