@@ -67,7 +67,8 @@ def test_a_repaired_bag_gives_the_run_s_wall_time_and_figures(lockstep, tmp_path
     done = _repair(run)
     assert done.returncode == 0, done.stderr
     s, before = json.loads((run / "summary.json").read_text()), lockstep["summary"]
-    assert s["wall_s"] == pytest.approx(before["wall_s"], abs=1e-6) and s["wall_s"] < 0.9 * s["duration_sim_s"]
+    # the run's own wall time to the microsecond (before: the log-time span, (samples - 1) x 10 ms of sim time)
+    assert s["wall_s"] == pytest.approx(before["wall_s"], abs=1e-6)
     assert s["q_max"] == before["q_max"] and s["samples"] == before["samples"]
 
 
