@@ -391,3 +391,32 @@ def test_sighup_is_caught_like_ctrl_c_unless_nohup_ignored_it():
     finally:
         signal.signal(signal.SIGHUP, before)
     assert (signal_exit_code("SIGINT"), signal_exit_code("SIGTERM"), signal_exit_code("SIGHUP")) == (130, 143, 129)
+
+
+# ----------------------------------------------------------------------------- found by a review of the parameters
+def test_use_sim_time_false_is_refused_before_anything_runs(capsys):
+    """Every stamp of the graph is sim time: a run with the wall clock's stamps lost the pen at 1.03 s, exit 0,
+    with command ages of -1.8e12 ms; a live set of the same value was refused already."""
+    _one_line(capsys, ["run", "--set", "use_sim_time=false"], 2, "parameter 'use_sim_time' = False", "allowed: true")
+
+
+def test_an_in_process_duration_meets_the_wall_time_rule_and_is_the_one_recorded(capsys, tmp_path):
+    """``--duration`` of an in-process run bypassed the wall-time rule (3000 s at a 1 µs step started) and the
+    run folder's config.yaml kept the file's 5 s; it is now applied to the configuration, as the graph's is."""
+    argv = [
+        "run",
+        "--in-process",
+        "--set",
+        "timing.physics_step=1e-6",
+        "--duration",
+        "3000",
+        "--out",
+        str(tmp_path / "a"),
+    ]
+    _one_line(capsys, argv, 2, "parameter 'timing.physics_step' = 1e-06", "at most 600 s of physics")
+    assert not (tmp_path / "a").exists()
+    assert cli.main(["run", "--in-process", "--duration", "0.05", "--out", str(tmp_path / "b")]) == 0
+    capsys.readouterr()
+    from pen_common.core.params import load_config
+
+    assert load_config(tmp_path / "b" / "config.yaml").get("pen_hand.duration") == 0.05

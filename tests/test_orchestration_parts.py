@@ -261,13 +261,13 @@ def test_node_command_passes_the_parameter_file_and_the_sim_its_clock(tmp_path):
     sim = processes.node_command(graph.SIM, cfg, realtime=True, stop_after=2.0)
     assert sim[:3] == [sys.executable, "-m", graph.MODULE[graph.SIM]]
     assert sim[3:6] == ["--ros-args", "--params-file", str(cfg)]
-    assert "clock_mode:=realtime" in sim and "stop_after:=2.0" in sim
+    assert "clock_mode:='realtime'" in sim and "stop_after:=2.0" in sim
     est = processes.node_command(graph.ESTIMATOR, cfg, realtime=True, stop_after=2.0)
     assert est[5] == str(cfg) and not any(a.startswith(("clock_mode", "stop_after")) for a in est)
     # every node notes its samples' instants next to its log
-    assert est[-2:] == ["-p", f"timing_log:={tmp_path / 'logs' / 'pen_estimator.timing.json'}"]
+    assert est[-2:] == ["-p", f"timing_log:='{tmp_path / 'logs' / 'pen_estimator.timing.json'}'"]
     ctl = processes.node_command(graph.CONTROLLER, cfg, realtime=False, stop_after=2.0)
-    assert "clock_mode:=lockstep" in ctl
+    assert "clock_mode:='lockstep'" in ctl
 
 
 def test_exit_codes_and_log_tails_in_words(tmp_path):
@@ -469,3 +469,20 @@ def test_a_disabled_barrier_does_nothing():
     assert b.child_side("a") == ({}, ())
     b.spawned("a")
     b.release([None])
+
+
+@pytest.mark.parametrize("text", ["/tmp/r #1/bag", "/tmp/a: b/bag", "it's", "[1, 2]", "true", "0.5", "~", "x'#:y"])
+def test_a_string_parameter_reaches_the_node_as_given(text):
+    """rcl reads ``-p name:=value`` as YAML: a run folder named ``r #1`` was cut at its `` #`` (the bag went to
+    ``/tmp/r``), one holding ``: `` stopped rcl, a word such as ``true`` became a bool (found by a review)."""
+    from pathlib import Path
+
+    import yaml
+
+    from pen_hand.ros.processes import ros_arg
+
+    assert yaml.safe_load(ros_arg(text)) == text
+    assert yaml.safe_load(ros_arg(Path(text))) == text
+    assert ros_arg(True) == "true" and ros_arg(2.0) == "2.0"
+    with pytest.raises(ValueError, match="control characters"):
+        ros_arg("a\nb")

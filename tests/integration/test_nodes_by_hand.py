@@ -280,3 +280,51 @@ def test_a_second_simulator_on_the_domain_is_named_and_refused(by_hand, tmp_path
         time.sleep(0.1)
     for executable in ("pen_sim", "pen_sensors", "pen_estimator", "pen_controller"):
         assert by_hand.interrupt(executable) == 0, by_hand.logs_text()
+
+
+def _until_ready_or_exit(by_hand, executable: str, timeout: float) -> int | None:
+    """The node's exit code if it ends, None once it logs that its endpoints are created (it is then killed)."""
+    deadline = time.monotonic() + timeout
+    p = by_hand.procs[executable]
+    while time.monotonic() < deadline:
+        if p.poll() is not None:
+            return p.returncode
+        if "endpoints created" in by_hand.log(executable):
+            p.kill()
+            p.wait()
+            return None
+        time.sleep(0.05)
+    raise AssertionError(f"{executable} neither ready nor ended after {timeout:g} s\n{by_hand.logs_text()}")
+
+
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        # a misspelt key: rclpy ignored it, so the default ran without a word
+        (
+            ["-p", "reference.frequncy:=12.0"],
+            "parameter 'reference.frequncy' is not one of /pen_controller's (did you mean 'reference.frequency'?)",
+        ),
+        # the graph's stamps are sim time: a node on the wall clock stamped its commands 1.8e12 ms away
+        (["-p", "use_sim_time:=false"], "parameter 'use_sim_time' = False: not an allowed value; allowed: true"),
+        # the graph's tables name its nodes: a renamed one ended in a KeyError
+        (["-r", "__node:=renamed"], "node renamed to 'renamed'"),
+        # out of range: rclpy's traceback before
+        (["-p", "gravity:=-1.0"], "parameter 'gravity' = -1.0: InvalidParameterValue; allowed: a finite number >= 0"),
+    ],
+)
+def test_a_node_refuses_what_it_cannot_take_in_one_line_before_it_runs(by_hand, args, needle):
+    by_hand.start("pen_controller", *args)
+    code = _until_ready_or_exit(by_hand, "pen_controller", timeout=120.0)
+    log = by_hand.log("pen_controller")
+    assert code == 2, log
+    assert needle in log and "Traceback" not in log, log
+
+
+def test_a_number_given_as_the_other_kind_is_read_as_the_loader_reads_it(by_hand):
+    """``gravity:=10`` (an int for a float) and ``delay_seed:=1.0`` (a float for an int): the in-process run took
+    them, rclpy refused them with a traceback."""
+    by_hand.start("pen_estimator", "-p", "gravity:=10")
+    by_hand.start("pen_sensors", "-p", "delay_seed:=1.0")
+    for executable in ("pen_estimator", "pen_sensors"):
+        assert _until_ready_or_exit(by_hand, executable, timeout=120.0) is None, by_hand.log(executable)

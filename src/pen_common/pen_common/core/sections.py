@@ -136,7 +136,9 @@ class Base:
 class World:
     """What every node knows of the world: the ``/**`` section."""
 
-    use_sim_time: bool = param("ROS: follow /clock", source="[ROS]")
+    #: true only: every stamp of the graph is sim time (a node on the wall clock stamped its commands some
+    #: 1.8e12 ms away from the samples they answer); refused live as well (pen_common.ros.node_shell)
+    use_sim_time: bool = param("ROS: follow /clock", choices=(True,), source="[ROS]")
     gravity: float = param("g, along -y", unit="m/s^2", lo=0.0, source="[§2.1]")
     pen: Pen = group()
     finger: Finger = group()

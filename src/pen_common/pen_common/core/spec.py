@@ -111,7 +111,7 @@ class Spec:
         if self.kind == "float_list":
             return f"a non-empty list of finite numbers >= 0 with a positive sum{' [' + self.unit + ']' if self.unit else ''}"
         if self.kind == "bool":
-            return "true or false"
+            return " or ".join("true" if c else "false" for c in self.choices) if self.choices else "true or false"
         if self.choices:
             return "one of " + ", ".join(map(str, self.choices))
         rng = self.range_text()
@@ -194,6 +194,8 @@ def check_value(section: str, key: str, value: Any, spec: Spec) -> Any:
     if spec.kind == "bool":
         if not isinstance(value, bool):
             fail("wrong type")
+        if spec.choices and value not in spec.choices:
+            fail("not an allowed value")
         return value
     if spec.kind == "str":
         if not isinstance(value, str):

@@ -36,6 +36,7 @@ readiness); the accepted senders live in :mod:`pen_common.ros.senders`.
 
 from __future__ import annotations
 
+import difflib
 import functools
 import importlib
 import math
@@ -46,6 +47,7 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -172,6 +174,13 @@ class ShellNode(Node):
         #: held by every callback of this node, whichever thread runs it (class notes)
         self.callback_lock = threading.RLock()
         super().__init__(name, **kwargs)
+        if self.get_name() != name:
+            # the graph's tables (its topics' publishers, who is trusted on each) name its nodes: a renamed one
+            # failed later with a KeyError
+            self._die(
+                f"node renamed to '{self.get_name()}' (-r __node:=...): the graph's nodes are trusted by name; "
+                f"allowed: the name '{name}'"
+            )
         self.section = graph.SECTION[name]
         self.specs = node_specs(self.section)
         self.live = set(live) if live is not None else {key for key, spec in self.specs.items() if spec.live}
@@ -181,7 +190,18 @@ class ShellNode(Node):
             if key == "use_sim_time":  # declared by rclpy itself
                 values[key] = self.get_parameter(key).value
                 continue
-            self.declare_parameter(key, _PTYPE[spec.kind][0], descriptor(key, spec, read_only=key not in self.live))
+            self._as_declared(key, spec.kind)
+            try:
+                self.declare_parameter(key, _PTYPE[spec.kind][0], descriptor(key, spec, read_only=key not in self.live))
+            except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
+                # the file's or the command line's value: an int where a float is declared (``gravity: 10``),
+                # out of range (``-p gravity:=-1.0``); rclpy said it with a traceback
+                given = self._parameter_overrides.get(key)
+                shown = given.value if given is not None else "?"
+                self._die(
+                    f"parameter '{key}' = {shown!r}: {type(exc).__name__.removesuffix('Exception')}; allowed: "
+                    f"{spec.allowed()}" + (" (a float: write it with a decimal point)" if spec.kind == "float" else "")
+                )
             try:
                 values[key] = self.get_parameter(key).value
             except Exception:  # uninitialised: the file lacks it
@@ -212,8 +232,18 @@ class ShellNode(Node):
                 ),
             )
         for key, (default, desc) in extra.items():
-            self.declare_parameter(key, default, desc)
+            kind = "float" if isinstance(default, float) else "int" if type(default) is int else ""
+            self._as_declared(key, kind)
+            try:
+                self.declare_parameter(key, default, desc)
+            except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
+                given = self._parameter_overrides.get(key)
+                self._die(
+                    f"parameter '{key}' = {given.value if given is not None else '?'!r}: "
+                    f"{type(exc).__name__.removesuffix('Exception')}; allowed: {desc.description}"
+                )
             self.extra_names.add(key)
+        self.check_overrides()  # every parameter is declared now: one given that is not is refused
         self.wait_for_recorder = bool(name != graph.RECORDER and self.get_parameter("wait_for_recorder").value)
         try:
             self.cfg = node_config(name, values, source=f"node {name} parameters")
@@ -248,6 +278,36 @@ class ShellNode(Node):
         self._clock_entry = self.gate.subscribe(
             ClockMessage, graph.CLOCK_TOPIC, qos, lambda msg, gid: source.clock_callback(msg), first=True
         )
+
+    def _as_declared(self, key: str, kind: str) -> None:
+        """A number given as the other kind, read as the loader reads it (:func:`pen_common.core.spec.check_value`):
+        ``gravity: 10`` as 10.0, ``delay_seed: 1.0`` as 1; rclpy refused both, so a file the in-process run
+        took stopped every node with a traceback."""
+        given = self._parameter_overrides.get(key)
+        if given is None:
+            return
+        v = given.value
+        if kind == "float" and given.type_ == Parameter.Type.INTEGER:
+            self._parameter_overrides[key] = Parameter(key, Parameter.Type.DOUBLE, float(v))
+        elif kind == "int" and given.type_ == Parameter.Type.DOUBLE and math.isfinite(v) and float(v).is_integer():
+            self._parameter_overrides[key] = Parameter(key, Parameter.Type.INTEGER, int(v))
+
+    def check_overrides(self) -> None:
+        """Every parameter given to this node (its file's ``/**`` and own sections, ``-p``) is one it declares:
+        rclpy ignores the others, so a misspelt key (``-p reference.frequncy:=12.0``) left the default in force
+        without a word.  Called once every parameter is declared, before any endpoint is made."""
+        declared = set(self._parameters)
+        unknown = sorted(
+            k for k in self._parameter_overrides if k not in declared and not k.startswith("qos_overrides.")
+        )
+        if unknown:
+            near = difflib.get_close_matches(unknown[0], sorted(declared), n=1)
+            hint = f" (did you mean '{near[0]}'?)" if near else ""
+            self._die(
+                f"parameter '{unknown[0]}' is not one of {self.get_fully_qualified_name()}'s{hint}"
+                + (f", nor {len(unknown) - 1} other(s): {', '.join(unknown[1:4])}" if len(unknown) > 1 else "")
+                + "; allowed: the keys of docs/reference/parameters.md"
+            )
 
     @property
     def gate(self) -> SenderGate:

@@ -162,7 +162,11 @@ def main(args) -> int:
 
     # every input is checked before anything runs
     cfg = load_config(args.config, args.set)
-    duration = check_duration(args.duration) if args.duration is not None else cfg.get("pen_hand.duration")
+    if args.duration is not None:
+        # applied to the configuration, as the graph's run does (pen_hand.ros.run_options): the wall-time rule
+        # sees it, and the run folder's config.yaml holds the duration that ran
+        cfg = cfg.with_overrides({"pen_hand.duration": check_duration(args.duration)})
+    duration = cfg.get("pen_hand.duration")
     foxglove_port = _foxglove_port(args)
     if args.rt_priority is not None:
         if not 1 <= args.rt_priority <= 99:

@@ -216,7 +216,7 @@ def node_command(node: str, config_path: Path, realtime: bool, stop_after: float
         # the run's domain is reserved: a stranger on it at start-up is refused unless $PEN_HAND_ALLOW_FOREIGN=1
         cmd += ["-p", f"allow_foreign:={ros_arg(allow_foreign())}"]
     # each node notes its samples' wall-clock instants next to its log (pen_common.ros.stage_timing)
-    cmd += ["-p", f"timing_log:={timing_log_path(config_path.parent, node)}"]
+    cmd += ["-p", f"timing_log:={ros_arg(timing_log_path(config_path.parent, node))}"]
     return cmd
 
 
@@ -239,8 +239,8 @@ def recorder_command(config_path: Path, foxglove_port: int | None = None) -> lis
     """
     folder = config_path.parent
     cmd = [sys.executable, "-m", graph.MODULE[graph.RECORDER], "--ros-args", "--params-file", str(config_path)]
-    cmd += ["-p", f"out:={folder / 'bag'}", "-p", "stop_at_end:=false"]
-    cmd += ["-p", f"report:={folder / 'recording.json'}"]
+    cmd += ["-p", f"out:={ros_arg(folder / 'bag')}", "-p", "stop_at_end:=false"]
+    cmd += ["-p", f"report:={ros_arg(folder / 'recording.json')}"]
     if foxglove_port is not None:
         cmd += ["-p", f"foxglove_port:={int(foxglove_port)}"]
     return cmd
@@ -261,11 +261,19 @@ def allow_foreign() -> bool:
     raise ValueError(f"${ALLOW_FOREIGN_ENV} = {text!r}: allowed: 1 (allow a foreign node at start-up) or 0 (refuse)")
 
 
-def ros_arg(value: bool | float | str) -> str:
-    """A parameter value as ``--ros-args -p name:=value`` writes it (YAML: ``true``, ``2.0``, ``lockstep``)."""
+def ros_arg(value: bool | float | str | Path) -> str:
+    """A parameter value as ``--ros-args -p name:=value`` writes it (YAML: ``true``, ``2.0``, ``'lockstep'``).
+
+    rcl reads the value as YAML, so a string goes single-quoted: a run folder named ``r #1`` was cut at its
+    `` #`` (a comment; the bag went elsewhere), and one holding ``: `` stopped rcl."""
     if isinstance(value, bool):
         return "true" if value else "false"
-    return repr(value) if isinstance(value, float) else str(value)
+    if isinstance(value, (int, float)):
+        return repr(value)
+    text = str(value)
+    if any(ord(c) < 32 for c in text):
+        raise ValueError(f"parameter value {text!r}: allowed: text without control characters (line breaks, tabs)")
+    return "'" + text.replace("'", "''") + "'"
 
 
 def timing_log_path(folder: Path, node: str) -> Path:
