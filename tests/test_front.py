@@ -225,3 +225,23 @@ def test_export_writes_the_front_its_pairs_and_the_chosen_set(tmp_path):
     assert [r["id"] for r in s["predicted"]] == ["nominal-study"]
     for name in ("front_summary.json", "front.csv", "results.jsonl.gz", "front.png", "overrides/s1-000000.txt"):
         assert (tmp_path / "dest" / name).exists(), name
+
+
+def test_export_and_show_go_by_what_the_folder_holds_not_by_the_stage_s_default(tmp_path, capsys):
+    """``--stage`` defaults to front: a random search's ``--export`` (an example of --help) was read as a front
+    and ended in a KeyError traceback, as did ``--show`` of a front (found by a review)."""
+    from pen_hand import cli
+
+    single = tmp_path / "single"
+    assert cli.main(["calibrate", "--stage", "random", "--n", "1", "--out", str(single), "--no-progress"]) == 0
+    assert cli.main(["calibrate", "--out", str(single), "--export", str(tmp_path / "x")]) == 0
+    assert (tmp_path / "x" / "summary.json").is_file() and (tmp_path / "x" / "top.csv").is_file()
+    assert cli.main(["calibrate", "--out", str(single), "--show"]) == 0
+    capsys.readouterr()
+    (tmp_path / "f").mkdir()
+    (tmp_path / "f" / "search.json").write_text('{"kind": "front"}')
+    assert cli.main(["calibrate", "--out", str(tmp_path / "f"), "--show"]) == 2
+    assert "no single ranking" in capsys.readouterr().err
+    (tmp_path / "none").mkdir()
+    assert cli.main(["calibrate", "--out", str(tmp_path / "none"), "--show"]) == 2
+    assert "holds no search" in capsys.readouterr().err

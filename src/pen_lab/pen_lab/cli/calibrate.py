@@ -141,13 +141,21 @@ def main(args) -> int:
     from pen_lab.core.experiments.front import read_jsonl
 
     backend = backend_of(args)  # refuses a bad --jobs/--scheduler/--workers before anything runs
-    is_front = _is_front(Path(args.out)) or args.stage in (
-        "front",
-        "front-refine",
-        "front-admissible",
-        "robust",
-        "front-check",
-    )
+    if args.export or args.show:
+        # what the folder holds decides, not --stage (its default is front): a random search's --export, an
+        # example of --help, read it as a front and ended in a KeyError
+        held = _folder_kind(Path(args.out))
+        option = "--export" if args.export else "--show"
+        if held is None:
+            raise ValueError(f"--out {args.out!r}: holds no search (no search.json or results.jsonl) for {option}")
+        if args.show and held == "front":
+            raise ValueError(
+                f"--show {args.out!r}: a multi-objective (front) search, which has no single ranking; "
+                "allowed: --export DIR (its front, pairs and chosen set)"
+            )
+    else:
+        held = None
+    is_front = held == "front" if held is not None else _is_front(Path(args.out)) or args.stage in FRONT_STAGES
     if args.export and is_front:
         from pen_lab.core.experiments.front_summary import export_front
 
@@ -214,6 +222,18 @@ def main(args) -> int:
     print(describe(ranked[0]))
     print(f"{len(ranked)} candidates evaluated; best set in {args.out}/best.json")
     return 0
+
+
+#: the stages of the multi-objective search
+FRONT_STAGES = ("front", "front-refine", "front-admissible", "robust", "front-check")
+
+
+def _folder_kind(out) -> str | None:
+    """``front`` or ``single`` for a folder holding a search (its search.json, or a results.jsonl alone: an older
+    single-score one), None for one holding none."""
+    if _is_front(out):
+        return "front"
+    return "single" if (out / "search.json").is_file() or (out / "results.jsonl").is_file() else None
 
 
 def _is_front(out) -> bool:
