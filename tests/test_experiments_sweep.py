@@ -238,3 +238,36 @@ def test_a_point_without_its_samples_gives_the_row_a_full_run_gives(cfg, record_
     full = point_row(run(pcfg, duration=0.4, record_rate_hz=record_rate_hz), spec, 19.0, pcfg, 0.0)
     as_text = lambda r: json.dumps({k: v for k, v in r.items() if k != "wall_s"}, sort_keys=True, default=repr)  # noqa: E731
     assert as_text(row) == as_text(full)
+
+
+@pytest.mark.parametrize(
+    "make, match",
+    [
+        # found by a review: each failed only after the folder was claimed, or hung building the grid
+        (lambda: SweepSpec(omegas=(20.0,), duration=None, settle=1e9, periods=1).validate(), "longest point is 1e"),
+        (lambda: SweepSpec(omegas=(1e9,)).validate(), r"ω = 1000000000.0: allowed: > 0 and <= 1000 rad/s"),
+        (lambda: omega_grid(1.0, 100.0, 1e-9), "99000000001 points"),
+    ],
+)
+def test_a_sweep_too_long_or_too_fine_is_refused_before_its_folder_is_made(make, match):
+    with pytest.raises(SweepError, match=match):
+        make()
+
+
+@pytest.mark.parametrize(
+    "given, option",
+    [
+        ("pen_hand.duration=0.5", "--duration"),
+        ("reference.amplitude=0.3", "--amplitude"),
+        ("reference.frequency=3", "--omegas"),
+    ],
+)
+def test_a_set_of_what_the_sweep_sets_at_every_point_is_refused_naming_the_option(tmp_path, capsys, given, option):
+    """Dropped without a word before: ``--set pen_hand.duration=0.5`` ran 5 s a point (found by a review)."""
+    from pen_hand import cli
+
+    out = tmp_path / "s"
+    assert cli.main(["sweep", "--out", str(out), "--omegas", "20", "--set", given]) == 2
+    err = capsys.readouterr().err
+    assert f"--set {given}: the sweep sets" in err and option in err, err
+    assert not out.exists()

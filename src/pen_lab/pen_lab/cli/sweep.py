@@ -79,6 +79,26 @@ def register(subparsers) -> None:
     p.set_defaults(func=main)
 
 
+def _refuse_per_point_sets(sets) -> None:
+    """A ``--set`` of a key the sweep sets at every point (ω, A, the duration) would be dropped without a word
+    (found by a review: ``--set pen_hand.duration=0.5`` ran 5 s): refused, naming the option that sets it."""
+    from pen_common.core.params import resolve_key
+    from pen_lab.core.experiments.sweep import PER_POINT_KEYS, SweepError
+
+    options = dict(
+        zip(
+            PER_POINT_KEYS,
+            ("--omegas (or --omega-min/--omega-max/--omega-step)", "--amplitude", "--duration (or --settle/--periods)"),
+        )
+    )
+    for item in sets or ():
+        key = str(item).partition("=")[0].strip()
+        section, name = resolve_key(key)
+        full = f"{section}.{name}"
+        if full in options:
+            raise SweepError(f"--set {item}: the sweep sets {full} at every point; allowed: {options[full]}")
+
+
 def spec_from_args(args):
     """SweepSpec of the command line (validated; SweepError on bad input)."""
     from pen_lab.core.experiments.defaults import DURATION
@@ -129,7 +149,8 @@ def main(args) -> int:
             "--graph with --scheduler or --workers: the node graph runs on this host, over its own DDS domain; "
             "use --jobs (local processes) or drop --graph"
         )
-    cfg = load_config(args.config, args.set)
+    cfg = load_config(args.config, args.set)  # first: an unknown or malformed --set is named as such
+    _refuse_per_point_sets(args.set)
     point_fn: Callable | None = None
     on_point: Callable[[dict], None] | None = None
     if spec.runner == "graph":

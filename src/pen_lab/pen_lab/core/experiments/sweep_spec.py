@@ -38,6 +38,15 @@ class SweepError(ValueError):
     """Bad sweep input (range, duration, amplitude, output folder): raised before anything runs."""
 
 
+#: the most points a sweep's grid may have (the study's has 60)
+MAX_POINTS = 10_000
+#: the highest forcing frequency a sweep takes [rad/s]: three times the 100 Hz controller's Nyquist
+#: frequency (314 rad/s), where the sampled reference no longer resembles a sine
+OMEGA_LIMIT = 1000.0
+#: the most simulated seconds of one point (as ``duration``'s own limit)
+POINT_LIMIT_S = 3600.0
+
+
 def omega_grid(start: float = OMEGA_MIN, stop: float = OMEGA_MAX, step: float = OMEGA_STEP) -> tuple[float, ...]:
     """Forcing frequencies start, start+step, ..., up to stop inclusive [rad/s].
 
@@ -59,6 +68,11 @@ def omega_grid(start: float = OMEGA_MIN, stop: float = OMEGA_MAX, step: float = 
             f"allowed: omega_min <= omega_max"
         )
     n = int(math.floor((stop - start) / step + 1e-9)) + 1
+    if n > MAX_POINTS:
+        # a step of 1e-9 rad/s built a grid of 1e11 points before anything said so
+        raise SweepError(
+            f"omega_step = {step!r}: {n} points from {start:g} to {stop:g} rad/s; allowed: at most {MAX_POINTS} points"
+        )
     return tuple(round(start + i * step, 9) for i in range(n))
 
 
@@ -125,8 +139,10 @@ class SweepSpec:
         if not self.omegas:
             raise SweepError("the frequency range is empty; allowed: at least one ω > 0 rad/s")
         for w in self.omegas:
-            if not (isinstance(w, (int, float)) and math.isfinite(w) and w > 0):
-                raise SweepError(f"ω = {w!r}: allowed: > 0 rad/s")
+            if not (isinstance(w, (int, float)) and math.isfinite(w) and 0 < w <= OMEGA_LIMIT):
+                raise SweepError(f"ω = {w!r}: allowed: > 0 and <= {OMEGA_LIMIT:g} rad/s")
+        if len(self.omegas) > MAX_POINTS:
+            raise SweepError(f"{len(self.omegas)} frequencies; allowed: at most {MAX_POINTS}")
         if not (
             isinstance(self.amplitude, (int, float)) and math.isfinite(self.amplitude) and 0 < self.amplitude <= 3.0
         ):
@@ -142,11 +158,18 @@ class SweepSpec:
                 raise SweepError(f"settle = {self.settle!r}: allowed: >= 0 s")
             if not (isinstance(self.periods, int) and self.periods >= 1):
                 raise SweepError(f"periods = {self.periods!r}: allowed: an integer >= 1")
+            # before the folder is claimed: a point of 1e9 s failed only after experiment.json was written
+            longest = max(self.settle + self.periods * 2 * math.pi / w for w in self.omegas)
+            if longest > POINT_LIMIT_S:
+                raise SweepError(
+                    f"settle = {self.settle!r} s and periods = {self.periods}: the longest point is {longest:.4g} s of "
+                    f"simulated time; allowed: at most {POINT_LIMIT_S:g} s"
+                )
         else:
             if not (isinstance(self.duration, (int, float)) and math.isfinite(self.duration) and self.duration > 0):
                 raise SweepError(f"duration = {self.duration!r}: allowed: > 0 s of simulated time")
-            if self.duration > 3600:
-                raise SweepError(f"duration = {self.duration!r}: allowed: <= 3600 s")
+            if self.duration > POINT_LIMIT_S:
+                raise SweepError(f"duration = {self.duration!r}: allowed: <= {POINT_LIMIT_S:g} s")
         if not (math.isfinite(self.record_rate_hz) and self.record_rate_hz > 0):
             raise SweepError(f"record_rate = {self.record_rate_hz!r}: allowed: > 0 Hz")
         if self.runner not in ("inprocess", "graph"):
