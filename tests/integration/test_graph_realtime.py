@@ -175,6 +175,10 @@ def _probe(node, clients, run, budget) -> dict:
     found["set_nan_amplitude"] = set_double("reference.amplitude", float("nan"))
     found["set_frozen"] = set_double("pen.mass", 0.005)
     found["set_live_same"] = set_double("reference.amplitude", 0.7)
+    # the real-time run's controller is the predictive one: the study's gains are not its own (accepted, they
+    # reset its state and did nothing else); a change of ω goes on from the running controller, logged
+    found["set_unread_gain"] = set_double("manipulation.stiffness", 0.5)
+    found["set_frequency"] = set_double("reference.frequency", 19.05)
     # a start-up-only parameter is read-only: ROS refuses the set before any rule is looked at
     p = Parameter(name="contact.stiffness", value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=0.0))
     found["set_zero_stiffness"] = call("set_sim", SetParameters.Request(parameters=[p])).results[0]
@@ -289,6 +293,12 @@ def test_parameters_are_declared_with_ranges_and_bad_sets_are_refused(realtime):
     frozen = live["set_frozen"]
     assert not frozen.successful and "read-only" in frozen.reason and "pen.mass" in frozen.reason
     assert live["set_live_same"].successful
+    unread = live["set_unread_gain"]
+    assert not unread.successful and "not read by the predictive controller" in unread.reason, unread.reason
+    assert live["set_frequency"].successful, live["set_frequency"].reason
+    log = (realtime["out"] / "logs" / "pen_controller.log").read_text(errors="replace")
+    assert "live change at t = " in log and "reference.frequency = 19.05" in log, log[-2000:]
+    assert "live change refused: parameter(s) manipulation.stiffness are not read" in log, log[-2000:]
     assert d.read_only and "start-up" in d.additional_constraints
     zero = live["set_zero_stiffness"]
     assert not zero.successful and "contact.stiffness" in zero.reason and "read-only" in zero.reason, zero.reason

@@ -249,6 +249,8 @@ class ShellNode(Node):
             self.cfg = node_config(name, values, source=f"node {name} parameters")
         except ConfigError as exc:
             self._die(str(exc))
+        #: live parameter changes refused (each logged with its reason)
+        self.live_refused = 0
         self.add_on_set_parameters_callback(self.locked(self._on_set_parameters))
         self.pubs: dict[str, Any] = {}
         self.subs: dict[str, Any] = {}
@@ -330,34 +332,50 @@ class ShellNode(Node):
                 continue
             if p.name == "use_sim_time":
                 if p.value is not True:
-                    return SetParametersResult(
-                        successful=False, reason="use_sim_time: the graph runs on /clock; allowed: true"
-                    )
+                    return self._refused("use_sim_time: the graph runs on /clock; allowed: true")
                 continue
             spec = self.specs[p.name]
             where = SHARED if p.name in SCHEMA[SHARED] else self.section
             try:
                 values[p.name] = check_value(where, p.name, p.value, spec)
             except ConfigError as exc:
-                return SetParametersResult(successful=False, reason=str(exc))
+                return self._refused(str(exc))
             if values[p.name] != self._current_values()[p.name]:
                 changed.append(p.name)
         try:
             cfg = node_config(self.get_name(), values, source=f"set_parameters on {self.get_name()}")
         except ConfigError as exc:
-            return SetParametersResult(successful=False, reason=str(exc))
+            return self._refused(str(exc))
         frozen = [k for k in changed if k not in self.live]
         if frozen:
-            return SetParametersResult(
-                successful=False,
-                reason=f"parameter(s) {', '.join(frozen)} are read at start-up only; restart the graph with "
+            return self._refused(
+                f"parameter(s) {', '.join(frozen)} are read at start-up only; restart the graph with "
                 f"pen-hand run --set {frozen[0]}=<value>"
-                + (f" (live: {', '.join(sorted(self.live))})" if self.live else ""),
+                + (f" (live: {', '.join(sorted(self.live))})" if self.live else "")
             )
+        unread = self.refuse_live(changed)
+        if unread is not None:
+            return self._refused(unread)
         if changed:
             self.cfg = cfg
             self.on_config_change(cfg)
+            # every live change in the log (and the bag's /rosout), with the sim time it applies from
+            self.get_logger().info(
+                "live change at t = {:.3f} s: {}".format(
+                    self.get_clock().now().nanoseconds * 1e-9, ", ".join(f"{k} = {values[k]!r}" for k in changed)
+                )
+            )
         return SetParametersResult(successful=True)
+
+    def _refused(self, reason: str) -> SetParametersResult:
+        self.live_refused += 1
+        self.get_logger().warning(f"live change refused: {reason}")
+        return SetParametersResult(successful=False, reason=reason)
+
+    def refuse_live(self, changed: list[str]) -> str | None:
+        """Why a live change of ``changed`` (declared live, values valid) is refused, or None: a node whose
+        current core does not read some of them says so (the controller of another kind)."""
+        return None
 
     def _current_values(self) -> dict[str, Any]:
         return {key: self.cfg.sections[SHARED if key in SCHEMA[SHARED] else self.section][key] for key in self.specs}

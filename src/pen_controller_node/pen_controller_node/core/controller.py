@@ -41,6 +41,7 @@ import math
 
 from pen_common.core.params import Config, steps_per
 from pen_common.core.records import Command, Estimate, Perception
+from pen_common.core.schema import live_keys
 from pen_common.core.timebase import ns_to_s
 
 __all__ = ["ImpedanceController", "estimated_penetration", "GAIN_SCALE"]
@@ -78,6 +79,10 @@ class ImpedanceController:
     """
 
     kind = "study"
+    #: what :meth:`reset` sets: the state a live change keeps (``tests/test_controller_live.py`` checks the list)
+    STATE = ("count", "held", "penetration", "reference_value")
+    #: the live parameters it reads: every one the section declares live
+    LIVE = tuple(sorted(live_keys("pen_controller")))
 
     def __init__(self, cfg: Config):
         c = cfg.controller
@@ -95,6 +100,9 @@ class ImpedanceController:
         self.continuous = m.rate == "continuous"
         self.amplitude = float(c.reference.amplitude)  # A
         self.frequency = float(c.reference.frequency)  # ω
+        #: φ of q_r = A sin(ωt + φ): 0 from the start; a live change of ω sets it so that the phase goes on
+        #: (:func:`pen_controller_node.core.select.changed_live`)
+        self.phase = 0.0
         self.servo = bool(c.finger_servo.enabled)
         self.servo_kp = float(c.finger_servo.center_stiffness)  # K_p,f, eq 5.1
         self.servo_kd = float(c.finger_servo.center_damping)  # K_d,f
@@ -110,8 +118,10 @@ class ImpedanceController:
         self.reference_value = (0.0, 0.0)  # q_r, q̇_r of the last update
 
     def reference(self, t: float) -> tuple[float, float]:
-        """q_r = A sin(ωt) and q̇_r = Aω cos(ωt) [rad, rad/s] (§5.4)."""
+        """q_r = A sin(ωt) and q̇_r = Aω cos(ωt) [rad, rad/s] (§5.4); ωt + φ after a live change of ω."""
         wt = self.frequency * t
+        if self.phase:
+            wt += self.phase
         return self.amplitude * math.sin(wt), self.amplitude * self.frequency * math.cos(wt)
 
     def estimated_penetration(self, perception: Perception, estimate: Estimate) -> tuple[float, float]:

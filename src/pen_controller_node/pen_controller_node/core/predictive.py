@@ -171,6 +171,26 @@ class PredictiveController:
     """
 
     kind = "predictive"
+    #: what :meth:`reset` sets: the state a live change keeps (``tests/test_controller_live.py`` checks the list)
+    STATE = (
+        "count",
+        "held",
+        "sent",
+        "rates",
+        "last_rate_ns",
+        "penetration",
+        "reference_value",
+        "predicted",
+        "horizon",
+        "latency_ns",
+        "candidates",
+        "candidate_cost",
+        "_candidates_ns",
+        "last_measured",
+        "seen_s",
+    )
+    #: the live parameters it reads: the study's grasp and manipulation gains are not its own
+    LIVE = ("reference.amplitude", "reference.frequency")
 
     def __init__(self, cfg: Config, gains: PredictiveGains | None = None):
         c = cfg.controller
@@ -185,6 +205,7 @@ class PredictiveController:
         self.finger_inertia = float(w.finger.inertia)
         self.amplitude = float(c.reference.amplitude)
         self.frequency = float(c.reference.frequency)
+        self.phase = 0.0  # φ of q_r = A sin(ωt + φ) (a live change of ω; ImpedanceController.phase)
         self.sensor_period = float(w.timing.sensor_period)
         self.control_period = float(w.timing.control_period)
         self.samples_per_update = steps_per(self.control_period, self.sensor_period)
@@ -226,6 +247,8 @@ class PredictiveController:
         reference demands q̇_r = Aω at t = 0 from a pen at rest).
         """
         wt = self.frequency * t
+        if self.phase:
+            wt += self.phase
         q, qd = self.amplitude * math.sin(wt), self.amplitude * self.frequency * math.cos(wt)
         tr = self.gains.ramp_time
         if tr > 0.0 and t < tr:

@@ -18,7 +18,7 @@ from pen_common.core.records import Command, Estimate, Perception
 from pen_common.core.schema import CONTROLLER_KINDS
 from pen_controller_node.core.controller import ImpedanceController
 
-__all__ = ["Controller", "make_controller", "KINDS"]
+__all__ = ["Controller", "make_controller", "changed_live", "KINDS"]
 
 
 class Controller(Protocol):
@@ -48,3 +48,18 @@ def make_controller(cfg: Config) -> Controller:
 
         return PredictiveController(cfg)
     return ImpedanceController(cfg)
+
+
+def changed_live(old: Controller, cfg: Config, t: float) -> Controller:
+    """The controller of ``cfg`` (a live change of ``old``'s configuration at time ``t`` [s]) that goes on from
+    ``old``: its state kept (``STATE``: the held command, the filters, the command history), and the reference's
+    phase too, q_r = A sin(ωt + φ) with ωt + φ at ``t`` as before.  Rebuilt from scratch, a change of ω from 19 to
+    18 rad/s at 1.5 s moved q_r by 0.69 rad in one tick, and every change wiped the predictive controller's
+    history (found by a review)."""
+    new = make_controller(cfg)
+    if new.kind != old.kind:
+        return new  # a kind is never changed live (read at start-up); a new one starts fresh
+    for name in getattr(old, "STATE", ()):
+        setattr(new, name, getattr(old, name))
+    new.phase = old.frequency * t + old.phase - new.frequency * t  # type: ignore[attr-defined]
+    return new

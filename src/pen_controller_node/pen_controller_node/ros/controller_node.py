@@ -53,7 +53,7 @@ from pen_common.ros.node_shell import ShellNode
 from pen_common.ros.perception_msgs import perception_from_messages
 from pen_common.ros.spin import spin
 from pen_controller_node.core.control_clock import bridge_due
-from pen_controller_node.core.select import make_controller
+from pen_controller_node.core.select import changed_live, make_controller
 
 __all__ = ["ControllerNode", "LIVE", "kernels_for", "main"]
 
@@ -131,7 +131,17 @@ class ControllerNode(ShellNode):
         self.start_ready_announcements()
 
     def on_config_change(self, cfg) -> None:
-        self.controller = make_controller(cfg)
+        # the same controller going on: its state, and the reference's phase at the tick now
+        self.controller = changed_live(self.controller, cfg, self.now_ns() * 1e-9)
+
+    def refuse_live(self, changed: list[str]) -> str | None:
+        unread = [k for k in changed if k not in getattr(self.controller, "LIVE", changed)]
+        if not unread:
+            return None
+        return (
+            f"parameter(s) {', '.join(unread)} are not read by the {self.controller.kind} controller "
+            f"(pen_controller.kind: {self.controller.kind}); allowed live: {', '.join(self.controller.LIVE)}"
+        )
 
     def now_ns(self) -> int:
         """The control tick of the sample being answered [ns] (see the module docstring)."""
