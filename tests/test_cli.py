@@ -266,3 +266,23 @@ def test_a_sweeps_progress_bar_shows_its_label(capsys):
     run_sweep(spec, load_config(), None, jobs=1, progress=True, label="bifurcation (2/3)")
     err = capsys.readouterr().err
     assert "bifurcation (2/3): 100%" in err and "sweep:" not in err
+
+
+def test_a_report_that_would_delete_another_experiment_s_sweeps_is_refused_unless_replace(tmp_path, capsys):
+    """``pen-hand report --quick`` into the default docs/report deleted the full study's sweeps without a word
+    (found by a review): now refused before anything runs, naming the folders; ``--replace`` allows it."""
+    from pen_common.core.params import load_config
+    from pen_lab.core.experiments import report
+    from pen_lab.core.experiments.sweep import config_identity
+    from pen_lab.core.experiments.sweep_folder import SweepFolder
+
+    cfg = load_config()
+    h, tree = config_identity(cfg)
+    folder = tmp_path / "rep" / "data" / "sweep"
+    SweepFolder(folder).prepare(report.report_specs(quick=False)["sweep"].identity(), h, tree)  # a full study's
+    assert report.sweeps_replaced(cfg, tmp_path / "rep", quick=False) == []
+    assert report.sweeps_replaced(cfg, tmp_path / "rep", quick=True) == [str(folder)]
+    assert cli.main(["report", "--quick", "--out", str(tmp_path / "rep"), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert str(folder) in err and "--replace" in err, err
+    assert (folder / "experiment.json").exists()

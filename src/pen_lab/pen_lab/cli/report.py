@@ -30,6 +30,12 @@ def register(subparsers) -> None:
     p.add_argument("--out", default="docs/report", help="output folder (default docs/report)")
     add_backend_arguments(p)
     p.add_argument("--quick", action="store_true", help="3 frequencies, 1 s runs: checks the pipeline, not the study")
+    p.add_argument(
+        "--replace",
+        action="store_true",
+        help="delete and rerun the sweeps under --out/data that hold another experiment or configuration "
+        "(without it such a report is refused before it runs)",
+    )
     p.add_argument("--no-progress", action="store_true")
     add_format_arguments(p)
     p.set_defaults(func=main)
@@ -48,6 +54,15 @@ def main(args) -> int:
     backend = backend_of(args)
     cfg = load_config(args.config, args.set)
     check_writable_folder(args.out, "--out")  # before the experiments run, not after them
+    from pen_lab.core.experiments.report import sweeps_replaced
+
+    replaced = sweeps_replaced(cfg, args.out, args.quick)
+    if replaced and not args.replace:
+        # a --quick report into the default docs/report deleted the full study's sweeps without a word
+        raise ValueError(
+            f"--out {args.out!r}: {', '.join(replaced)} hold(s) the sweeps of another experiment or configuration, "
+            "which this report would delete; allowed: another --out, or --replace to delete and rerun them"
+        )
     cmd = "pen-hand report " + " ".join(sys.argv[2:]) if sys.argv[1:2] == ["report"] else "pen-hand report"
     with shared_backend(backend) as jobs:  # --workers N: one local cluster for every experiment
         out = build_report(

@@ -110,13 +110,10 @@ def _fresh_sweep_dir(path: Path, spec, cfg) -> None:
 SWEEP_LABELS = {"sweep": "frequency response", "bifurcation": "bifurcation", "imposed": "imposed wrist"}
 
 
-def run_sweeps(
-    cfg, data: Path, jobs: int | Backend, progress: bool, quick: bool = False, names=("sweep", "bifurcation", "imposed")
-):
-    """The report's three sweeps: Figure 6.3 (closed loop), the bifurcation
-    sweep (settle + periods), and the imposed-wrist diagnostic (``names``: which of them)."""
+def report_specs(quick: bool = False) -> dict:
+    """The report's three sweeps, by their folder name under ``data/``."""
     omegas = QUICK["omegas"] if quick else omega_grid(*SWEEP_OMEGAS)
-    specs = {
+    return {
         "sweep": SweepSpec(omegas=omegas, duration=QUICK["duration"] if quick else DURATION),
         "bifurcation": SweepSpec(
             omegas=omegas,
@@ -126,7 +123,30 @@ def run_sweeps(
         ),
         "imposed": SweepSpec(omegas=omegas, duration=QUICK["duration"] if quick else DURATION),
     }
-    specs = {name: spec for name, spec in specs.items() if name in names}
+
+
+def sweeps_replaced(cfg, out: str | Path, quick: bool = False) -> list[str]:
+    """The sweep folders under ``out/data`` a report of ``cfg`` would delete and rerun: each holds another
+    experiment or configuration (a full study's, for a ``--quick`` report into the same folder)."""
+    h, tree = config_identity(cfg)
+    replaced = []
+    for name, spec in report_specs(quick).items():
+        folder = Path(out) / "data" / name
+        if not (folder / "experiment.json").exists():
+            continue
+        try:
+            SweepFolder(folder).check(spec.identity(), h, tree)
+        except SweepError:
+            replaced.append(str(folder))
+    return replaced
+
+
+def run_sweeps(
+    cfg, data: Path, jobs: int | Backend, progress: bool, quick: bool = False, names=("sweep", "bifurcation", "imposed")
+):
+    """The report's three sweeps: Figure 6.3 (closed loop), the bifurcation
+    sweep (settle + periods), and the imposed-wrist diagnostic (``names``: which of them)."""
+    specs = {name: spec for name, spec in report_specs(quick).items() if name in names}
     out = {}
     for i, (name, spec) in enumerate(specs.items(), 1):
         folder = data / name

@@ -44,7 +44,19 @@ class SweepFolder:
         return self.runs_dir / Path(point_name(omega)).stem
 
     def prepare(self, identity: dict, config_hash: str, config_tree: dict) -> None:
-        """Check that the folder is new, empty or holds this same experiment; claim it.
+        """Check that the folder is new, empty or holds this same experiment (:meth:`check`); claim it."""
+        self.check(identity, config_hash, config_tree)
+        p, meta, want = self.path, self.path / "experiment.json", dict(identity, config_sha256=config_hash)
+        p.mkdir(parents=True, exist_ok=True)
+        self.points_dir.mkdir(exist_ok=True)
+        if not meta.exists():
+            (p / "config.yaml").write_text(yaml.safe_dump(config_tree, sort_keys=False))
+            atomic_write(
+                meta, json.dumps(dict(want, created=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())), indent=2)
+            )
+
+    def check(self, identity: dict, config_hash: str, config_tree: dict) -> None:
+        """That the folder is new, empty or holds this same experiment; nothing is written.
 
         Raises
         ------
@@ -75,13 +87,6 @@ class SweepFolder:
         elif p.exists() and any(p.iterdir()):
             raise SweepError(
                 f"output folder '{p}' is not empty and holds no experiment.json (not a sweep folder); use another --out"
-            )
-        p.mkdir(parents=True, exist_ok=True)
-        self.points_dir.mkdir(exist_ok=True)
-        if not meta.exists():
-            (p / "config.yaml").write_text(yaml.safe_dump(config_tree, sort_keys=False))
-            atomic_write(
-                meta, json.dumps(dict(want, created=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())), indent=2)
             )
 
     def done(self) -> dict[float, dict]:
