@@ -271,3 +271,17 @@ def test_a_set_of_what_the_sweep_sets_at_every_point_is_refused_naming_the_optio
     err = capsys.readouterr().err
     assert f"--set {given}: the sweep sets" in err and option in err, err
     assert not out.exists()
+
+
+def test_a_rerun_leaves_no_figure_of_the_run_before(tmp_path):
+    """A rerun with --no-plot, or with fewer formats, left the earlier run's frequency_response.* beside the new
+    sweep.json (found by a review: a figure of ω = 10-30 next to data of ω = 40, 50)."""
+    from pen_lab.core.experiments.sweep_folder import SweepResult, write_outputs
+
+    result = SweepResult(
+        SweepSpec(omegas=(10.0,), duration=1.0), [{"omega": 10.0, "q_max": 0.5, "theta_max": 0.7, "pen_lost": False}]
+    )
+    for name in ("frequency_response.png", "frequency_response.svg"):
+        (tmp_path / name).write_bytes(b"old")
+    write_outputs(result, tmp_path, plot=False)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["sweep.csv", "sweep.json"]

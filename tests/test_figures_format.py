@@ -384,3 +384,17 @@ def test_the_figure_scripts_take_format(script):
         [sys.executable, str(ROOT / "scripts" / script), "--help"], capture_output=True, text=True, timeout=120
     )
     assert "--format" in shown.stdout
+
+
+def test_a_figure_saved_again_in_fewer_formats_leaves_no_stale_copy(tmp_path):
+    """A report or portraits rerun without --format svg kept the earlier run's .svg of other data (a review)."""
+    from pen_lab.core.experiments.figure_files import save_figure
+
+    fig, ax = plt.subplots()
+    ax.plot([0, 1], [0, 1])
+    save_figure(fig, tmp_path / "f.png", formats=("png", "svg", "pdf"))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f.pdf", "f.png", "f.svg"]
+    fig, ax = plt.subplots()
+    ax.plot([0, 1], [1, 0])
+    save_figure(fig, tmp_path / "f.png", formats=("png",))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f.png"]

@@ -109,6 +109,10 @@ def save_figure(fig, path, formats: str | Iterable[str] | None = ("png",)) -> li
                 fig.savefig(p, dpi=PNG_DPI, metadata=meta)
     finally:
         plt.close(fig)
+    for ext in (".svg", ".pdf"):  # an earlier run's vector copy of the figure, in a format not asked for now
+        sibling = paths[0].with_suffix(ext)
+        if sibling not in paths and sibling.is_file():
+            sibling.unlink()
     return paths
 
 

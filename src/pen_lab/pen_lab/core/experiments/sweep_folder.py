@@ -168,5 +168,8 @@ def write_outputs(result: SweepResult, folder: Path, plot: bool = True, formats:
             w.writerow(vals)
     summary = {"spec": asdict(result.spec), "points": result.rows}
     (folder / "sweep.json").write_text(json.dumps(json_safe(summary), indent=1))
+    # an earlier run's figure (another ω set, or a format not asked for now) would sit beside these data
+    for stale in folder.glob("frequency_response.*"):
+        stale.unlink()
     if plot:
         plot_frequency_response(result, folder / "frequency_response.png", formats=formats)
