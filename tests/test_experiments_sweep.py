@@ -3,6 +3,7 @@ and a tiny real sweep through the in-process closed loop (parallel)."""
 
 import json
 import math
+import time
 
 import numpy as np
 import pytest
@@ -285,3 +286,41 @@ def test_a_rerun_leaves_no_figure_of_the_run_before(tmp_path):
         (tmp_path / name).write_bytes(b"old")
     write_outputs(result, tmp_path, plot=False)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["sweep.csv", "sweep.json"]
+
+
+def _point_or_interrupt(cfg, spec, w):
+    if w == 30.0:
+        raise KeyboardInterrupt  # Ctrl-C while this point runs
+    return {"omega": w, "q_max": 0.5, "theta_max": 0.7, "pen_lost": False}
+
+
+def test_ctrl_c_keeps_the_points_finished_with_their_csv_and_json(tmp_path):
+    """Ctrl-C left no sweep.csv or sweep.json (and a pool threw away the points it let finish): found by a
+    review.  The points finished are kept, with the data files of them, and the message says how to resume."""
+    from pen_lab.core.experiments.sweep import SweepInterrupted
+
+    spec = SweepSpec(omegas=(10.0, 20.0, 30.0, 40.0), duration=1.0)
+    with pytest.raises(SweepInterrupted, match="2 of 4 points kept") as err:
+        run_sweep(spec, load_config(), tmp_path / "s", jobs=1, point_fn=_point_or_interrupt, plot=False)
+    assert "resumes" in str(err.value)
+    assert sorted(p.name for p in (tmp_path / "s" / "points").iterdir()) == [
+        "omega_0010.0000.json",
+        "omega_0020.0000.json",
+    ]
+    assert [r["omega"] for r in json.loads((tmp_path / "s" / "sweep.json").read_text())["points"]] == [10.0, 20.0]
+
+
+def _sleep(s):
+    time.sleep(s)
+    return s
+
+
+def test_ctrl_c_ends_a_pool_at_once_not_after_its_running_tasks():
+    from pen_lab.core.executor import ProcessExecutor
+
+    t0 = time.monotonic()
+    with pytest.raises(KeyboardInterrupt):
+        with ProcessExecutor(2) as ex:
+            for _ in ex.imap_unordered(_sleep, [(0.05,), (30.0,), (30.0,)]):
+                raise KeyboardInterrupt
+    assert time.monotonic() - t0 < 10.0  # the two 30 s tasks were ended, not waited for

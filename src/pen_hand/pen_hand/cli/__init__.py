@@ -255,8 +255,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         return int(func(args) or 0)
-    except KeyboardInterrupt:
-        print(f"{PROG}: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as exc:
+        print(f"{PROG}: {exc or 'interrupted'}", file=sys.stderr)  # a sweep's says what it kept
         return 130
     except BrokenPipeError:
         # the reader went away (`pen-hand ... | head`): not an error of ours

@@ -253,11 +253,18 @@ class Executor:
     def close(self) -> None:
         """Release the workers."""
 
+    def abort(self) -> None:
+        """Release the workers at once, the tasks still running lost (Ctrl-C); default: :meth:`close`."""
+        self.close()
+
     def __enter__(self) -> Executor:
         return self
 
-    def __exit__(self, *exc) -> None:
-        self.close()
+    def __exit__(self, kind, *exc) -> None:
+        if kind is not None and issubclass(kind, KeyboardInterrupt):
+            self.abort()  # Ctrl-C: no wait for the running tasks (a pool let them finish, then lost them)
+        else:
+            self.close()
 
 
 class SerialExecutor(Executor):
@@ -289,6 +296,16 @@ class ProcessExecutor(Executor):
 
     def close(self) -> None:
         self._pool.shutdown(wait=True, cancel_futures=True)
+
+    def abort(self) -> None:
+        # the running tasks' processes ended now (the pool's own shutdown would wait for them); ``_processes``
+        # is the pool's table of its workers (CPython 3.8-3.13)
+        processes = list((getattr(self._pool, "_processes", None) or {}).values())
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        for proc in processes:
+            proc.terminate()
+        for proc in processes:
+            proc.join(timeout=5.0)
 
 
 class DaskExecutor(Executor):

@@ -48,6 +48,7 @@ from pen_lab.core.experiments.sweep_spec import (
     KIND,
     PER_POINT_KEYS,
     SweepError,
+    SweepInterrupted,
     SweepSpec,
     config_identity,
     omega_grid,
@@ -189,6 +190,15 @@ def run_sweep(
         with executor(backend, tasks=len(order)) as ex:
             for _, row in ex.imap_unordered(fn, [task(w) for w in order]):
                 finish(row)
+    except KeyboardInterrupt:
+        if folder is None:
+            raise
+        kept = SweepResult(spec, [rows[w] for w in sorted(rows)], folder.path, ran=len(rows) - len(done))
+        write_outputs(kept, folder.path, plot=False)  # the data of the points finished; no figure (quick)
+        raise SweepInterrupted(
+            f"interrupted: {len(rows)} of {len(spec.omegas)} points kept in {folder.path} (sweep.csv, sweep.json "
+            "of them, no figure); the same command resumes from them"
+        ) from None
     finally:
         if bar is not None:
             bar.close()

@@ -19,6 +19,7 @@ __all__ = [
     "FORMAT_VERSION",
     "KIND",
     "PER_POINT_KEYS",
+    "SweepInterrupted",
     "SweepError",
     "omega_grid",
     "parse_omegas",
@@ -36,6 +37,11 @@ PER_POINT_KEYS = ("pen_controller.reference.frequency", "pen_controller.referenc
 
 class SweepError(ValueError):
     """Bad sweep input (range, duration, amplitude, output folder): raised before anything runs."""
+
+
+class SweepInterrupted(KeyboardInterrupt):
+    """Ctrl-C during a sweep: the points finished are kept, with sweep.csv and sweep.json of them (the text
+    says how many, where, and that the same command resumes)."""
 
 
 #: the most points a sweep's grid may have (the study's has 60)
