@@ -50,7 +50,7 @@ def test_rows_follow_the_benchmarks_figures_and_their_targets():
     # the table's order; compile not measured: a row that says so
     assert [r["name"] for r in rows] == ["graph", "evaluation", "closed_loop", "fast_tier", "suite"]
     assert "| first run's numba compile, paid at set-up | not measured | | | |" in text.splitlines()
-    assert by_name["graph"]["met"] and by_name["graph"]["now"] == "2.9 s; stepping 0.9 s, start-up 0.9 s"
+    assert by_name["graph"]["met"] and by_name["graph"]["now"] == "2.9 s; stepping 0.90 s, start-up 0.90 s"
     assert by_name["graph"]["target"] == "≤ 3 s; stepping ≤ 1 s, start-up ≤ 1 s"  # as the benchmark printed them
     assert not by_name["closed_loop"]["met"] and by_name["closed_loop"]["target"] == "≤ 0.05 s"
     assert not by_name["evaluation"]["met"] and by_name["suite"]["now"] == "403 s (356 + 47)"

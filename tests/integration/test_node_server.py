@@ -32,7 +32,7 @@ from pen_hand.ros.served_process import NODE_SERVER_ENV
 pytestmark = [pytest.mark.integration, pytest.mark.slow]  # real servers and graph runs
 
 ESTIMATOR = graph.MODULE[graph.ESTIMATOR]
-#: a parameter out of its range: the node raises while it declares it (a traceback, exit 1)
+#: a parameter out of its range: the node refuses it as it declares it (one line, exit 2)
 BAD_ARGV = ["--ros-args", "--params-file", str(DEFAULT_CONFIG), "-p", "timing.sensor_period:=-1.0"]
 #: a killed process is gone within this on a busy machine (the server notices a closed connection within 1 s)
 GONE_WITHIN_S = 30.0
@@ -69,7 +69,7 @@ def test_a_served_node_that_fails_ends_as_a_fresh_one_exit_code_and_message(serv
     p.stdin.close()
     code = p.wait(timeout=120)
     served = (tmp_path / "served.log").read_text()
-    assert fresh.returncode == code == 1, (fresh.returncode, code, served)
+    assert fresh.returncode == code == 2, (fresh.returncode, code, served)
     last = fresh.stderr.strip().splitlines()[-1]
     assert "timing.sensor_period" in last and served.strip().splitlines()[-1] == last
 
@@ -85,12 +85,12 @@ def test_refused_requests_say_why_and_the_orchestrator_would_start_them_fresh(se
         for env in (_env(PYTHONUNBUFFERED="1"), {k: v for k, v in _env().items() if k != "PYTHONUNBUFFERED"}):
             p = served_process.start(server, cmd, env, stdout=log.fileno())  # honoured by the child, not refused
             p.stdin.close()
-            assert p.wait(timeout=120) == 1
+            assert p.wait(timeout=120) == 2
     said: list[str] = []
     procs = NodeProcesses(tmp_path, say=said.append)
     p = procs.start(graph.ESTIMATOR, cmd, _env(**{NODE_SERVER_ENV: server, "NUMBA_CACHE_DIR": str(tmp_path)}))
     assert isinstance(p, subprocess.Popen) and "started as a fresh process" in said[0], said
-    assert p.wait(timeout=120) == 1
+    assert p.wait(timeout=120) == 2
     procs.stop()
     assert not served_process.servable(["/usr/bin/python3.9", "-m", ESTIMATOR])
     assert not served_process.servable([sys.executable, "-m", "json.tool"])

@@ -256,7 +256,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(func(args) or 0)
     except KeyboardInterrupt as exc:
-        print(f"{PROG}: {exc or 'interrupted'}", file=sys.stderr)  # a sweep's says what it kept
+        print(f"{PROG}: {str(exc) or 'interrupted'}", file=sys.stderr)  # a sweep's says what it kept
         return 130
     except BrokenPipeError:
         # the reader went away (`pen-hand ... | head`): not an error of ours
