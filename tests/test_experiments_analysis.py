@@ -113,3 +113,15 @@ def test_a_loop_with_lobes_is_not_square():
     assert reversals(np.gradient(q, s)) > 2
     assert squareness(q, np.gradient(q, s)) == 0.0
     assert reversals(np.cos(s)) == 2
+
+
+def test_a_held_point_too_short_for_a_squareness_is_not_called_lost():
+    """A --quick report said "at 4: lost" of a point held for less than one forcing period (found by a review)."""
+    from pen_lab.core.experiments.claims import score_claims
+
+    rows = [
+        {"omega": w, "q_max": 0.9, "theta_max": 0.7, "pen_lost": w == 12.0, "fault": None, "squareness": float("nan")}
+        for w in (4.0, 12.0, 20.0)
+    ]
+    detail = score_claims(rows)["f"].detail
+    assert "4: n/a (too short)" in detail and "12: lost" in detail, detail

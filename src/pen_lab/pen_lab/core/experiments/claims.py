@@ -228,9 +228,10 @@ def score_claims(rows) -> dict[str, ClaimScore]:
     if pts:
         sq = [_val(r, "squareness") if _held(r) else float("nan") for r in pts]
         ok = [s for s in sq if math.isfinite(s) and s >= SQUARE_MIN]
+        # a held point without a squareness ran less than one forcing period (a --quick report): not "lost"
         txt = ", ".join(
-            f"{w:g}: {'lost' if not math.isfinite(s) else f'{s:.2f}'}"
-            for w, s in zip([float(r["omega"]) for r in pts], sq)
+            f"{float(r['omega']):g}: {f'{s:.2f}' if math.isfinite(s) else 'lost' if not _held(r) else 'n/a (too short)'}"
+            for r, s in zip(pts, sq)
         )
         out["f"] = ClaimScore(
             "f",

@@ -293,6 +293,7 @@ def build_report(
         "drop": drop,
         "estimator_readings": readings,
         "controller_action": action,
+        "bifurcation_window": {"settle_s": bif.spec.settle, "periods": bif.spec.periods},
         "period_classes": {str(r["omega"]): (r.get("period") or {}).get("label") for r in bif.rows},
         "period_classes_drift": {str(r["omega"]): (r.get("period_drift") or {}).get("label") for r in bif.rows},
         "subharmonic_ratio": {str(r["omega"]): r.get("subharmonic_ratio") for r in bif.rows},

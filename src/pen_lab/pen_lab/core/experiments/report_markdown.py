@@ -82,8 +82,10 @@ def _why(key: str, sc, summary: dict) -> str:
         higher = [
             float(w) for w, c in classes.items() if c and c.startswith("period-") and c not in ("period-1", "period-2")
         ]
+        # the window this report's bifurcation runs used (a --quick report's is shorter than the study's)
+        window = summary.get("bifurcation_window") or {"settle_s": BIFURCATION_SETTLE, "periods": BIFURCATION_PERIODS}
         return (
-            f"Poincaré section ({BIFURCATION_SETTLE:g} s transient + {BIFURCATION_PERIODS} periods): {p58} at 58 rad/s"
+            f"Poincaré section ({window['settle_s']:g} s transient + {window['periods']} periods): {p58} at 58 rad/s"
             + (f"; period-2 at {_ranges(doubling)}" if doubling else "")
             + (f"; longer periods at {_ranges(higher)}" if higher else "")
         )
