@@ -286,3 +286,12 @@ def test_a_report_that_would_delete_another_experiment_s_sweeps_is_refused_unles
     err = capsys.readouterr().err
     assert str(folder) in err and "--replace" in err, err
     assert (folder / "experiment.json").exists()
+
+
+def test_drop_s_json_names_the_plot_it_wrote(tmp_path, capsys):
+    """``drop --plot d.jpg`` writes d.jpg.png (a PNG always); its JSON said ``"plot": "d.jpg"`` (a review)."""
+    import json
+
+    assert cli.main(["drop", "--duration", "0.05", "--json", "--plot", str(tmp_path / "d.jpg")]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["plot"] == s["plot_files"][0] == str(tmp_path / "d.jpg.png") and (tmp_path / "d.jpg.png").is_file()

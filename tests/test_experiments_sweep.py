@@ -324,3 +324,11 @@ def test_ctrl_c_ends_a_pool_at_once_not_after_its_running_tasks():
             for _ in ex.imap_unordered(_sleep, [(0.05,), (30.0,), (30.0,)]):
                 raise KeyboardInterrupt
     assert time.monotonic() - t0 < 10.0  # the two 30 s tasks were ended, not waited for
+
+
+def test_a_record_rate_below_the_sample_rate_is_refused(tmp_path):
+    """q_max is read from the recorded rows: at 50 Hz it fell from 0.36 to 0.28 rad without a word (a review)."""
+    spec = SweepSpec(omegas=(20.0,), duration=0.1, record_rate_hz=50.0)
+    with pytest.raises(SweepError, match=r"record_rate = 50.0 Hz: fewer rows than the 100 Hz samples"):
+        run_sweep(spec, load_config(), tmp_path / "s", jobs=1)
+    assert not (tmp_path / "s").exists()

@@ -245,3 +245,13 @@ def test_export_and_show_go_by_what_the_folder_holds_not_by_the_stage_s_default(
     (tmp_path / "none").mkdir()
     assert cli.main(["calibrate", "--out", str(tmp_path / "none"), "--show"]) == 2
     assert "holds no search" in capsys.readouterr().err
+
+
+def test_an_export_to_a_file_is_refused_naming_the_option(tmp_path, capsys):
+    from pen_hand import cli
+
+    (tmp_path / "f").mkdir()
+    (tmp_path / "f" / "search.json").write_text('{"kind": "front"}')
+    (tmp_path / "afile").write_text("x")
+    assert cli.main(["calibrate", "--out", str(tmp_path / "f"), "--export", str(tmp_path / "afile")]) == 2
+    assert "--export" in capsys.readouterr().err

@@ -146,6 +146,8 @@ def main(args) -> int:
         # example of --help, read it as a front and ended in a KeyError
         held = _folder_kind(Path(args.out))
         option = "--export" if args.export else "--show"
+        if args.export and Path(args.export).exists() and not Path(args.export).is_dir():
+            raise ValueError(f"--export {args.export!r}: exists and is not a folder; allowed: a folder (made if new)")
         if held is None:
             raise ValueError(f"--out {args.out!r}: holds no search (no search.json or results.jsonl) for {option}")
         if args.show and held == "front":

@@ -74,7 +74,7 @@ def main(args) -> int:
     summary = res.summary()
     if args.plot:
         written = plot_drop(res, args.plot, formats=args.formats)
-        summary["plot"] = args.plot
+        summary["plot"] = str(written[0])  # the PNG written (a name without .png gets it added)
         summary["plot_files"] = [str(f) for f in written]
     if anim_opts is not None and res.rows is not None:
         from pen_common.core.scene import Dimensions

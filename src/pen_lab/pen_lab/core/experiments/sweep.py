@@ -130,6 +130,13 @@ def run_sweep(
         An unknown figure format; before anything runs.
     """
     spec = spec.validate()
+    sample_rate = 1.0 / cfg.world.timing.sensor_period
+    if spec.record_rate_hz < sample_rate * (1.0 - 1e-9):
+        # rows sparser than the samples: q_max read from them fell (0.28 at 50 Hz against 0.36 at 1 kHz), silently
+        raise SweepError(
+            f"record_rate = {spec.record_rate_hz!r} Hz: fewer rows than the {sample_rate:g} Hz samples; allowed: >= "
+            f"{sample_rate:g} Hz (q_max and θ_max are read from these rows)"
+        )
     if plot:
         formats = parse_formats(formats)
     try:
