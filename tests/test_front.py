@@ -255,3 +255,17 @@ def test_an_export_to_a_file_is_refused_naming_the_option(tmp_path, capsys):
     (tmp_path / "afile").write_text("x")
     assert cli.main(["calibrate", "--out", str(tmp_path / "f"), "--export", str(tmp_path / "afile")]) == 2
     assert "--export" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("stage", ["random", "front"])
+def test_a_search_folder_takes_no_results_of_another_configuration(tmp_path, capsys, stage):
+    """A rerun with another --set went into the same results.jsonl and was ranked with the first (a review)."""
+    from pen_hand import cli
+
+    out = str(tmp_path / "c")
+    assert cli.main(["calibrate", "--out", out, "--stage", stage, "--n", "1", "--no-progress"]) == 0
+    capsys.readouterr()
+    again = ["calibrate", "--out", out, "--stage", stage, "--n", "2", "--no-progress"]
+    assert cli.main([*again, "--set", "contact.restitution=0.5"]) == 2
+    assert "configuration (--config/--set)" in capsys.readouterr().err
+    assert cli.main(again) == 0  # the same configuration extends its search

@@ -55,7 +55,7 @@ from pen_lab.core.experiments.defaults import AMPLITUDE, DURATION
 from pen_lab.core.experiments.front import FRONT_SPACE, append_results, read_jsonl
 from pen_lab.core.experiments.jsonio import json_safe
 from pen_lab.core.experiments.sweep_point import simulate_point
-from pen_lab.core.experiments.sweep_spec import SweepError, SweepSpec, omega_grid
+from pen_lab.core.experiments.sweep_spec import SweepError, SweepSpec, config_identity, omega_grid
 
 __all__ = [
     "SPACE",
@@ -236,6 +236,7 @@ def run_search(
         "duration": duration,
         "space": [space_record(d) for d in SPACE],
         "base_config": base_cfg.source,
+        "config_sha256": config_identity(base_cfg)[0],
     }
     if meta_path.exists():
         have = json.loads(meta_path.read_text())
@@ -243,10 +244,12 @@ def run_search(
             have.get("omegas") != meta["omegas"]
             or have.get("duration") != meta["duration"]
             or have.get("space") != meta["space"]
+            # results of two configurations were ranked together (a folder of an older version has no hash)
+            or have.get("config_sha256", meta["config_sha256"]) != meta["config_sha256"]
         ):
             raise SweepError(
-                f"calibration folder '{out}' holds a search with other frequencies, duration or "
-                f"parameter box; use another out"
+                f"calibration folder '{out}' holds a search with other frequencies, duration, "
+                f"parameter box or configuration (--config/--set); use another out"
             )
     else:
         meta_path.write_text(json.dumps(meta, indent=1))

@@ -93,7 +93,7 @@ from pen_lab.core.experiments.front_space import (
 )
 from pen_lab.core.experiments.jsonio import json_safe
 from pen_lab.core.experiments.sweep_point import simulate_point
-from pen_lab.core.experiments.sweep_spec import SweepError, SweepSpec
+from pen_lab.core.experiments.sweep_spec import SweepError, SweepSpec, config_identity
 
 __all__ = [
     "FRONT_SPACE",
@@ -196,6 +196,7 @@ def run_front_search(
         "reject_on_loss": bool(reject_on_loss),
         "readings": list(readings),
         "base_config": base_cfg.source,
+        "config_sha256": config_identity(base_cfg)[0],
         "stages": [],
     }
     meta_path = out / "search.json"
@@ -203,6 +204,9 @@ def run_front_search(
         have = json.loads(meta_path.read_text())
         have.setdefault("readings", [LITERAL])  # searched before the readings: eq 5.10 as written
         diff = [k for k in _SEARCH_IDENTITY if have.get(k) != meta[k]]
+        if have.get("config_sha256", meta["config_sha256"]) != meta["config_sha256"]:
+            # results of two configurations were ranked together (a folder of an older version has no hash)
+            diff.append("configuration (--config/--set)")
         if diff:
             raise SweepError(
                 f"calibration folder '{out}' holds a search with another {', '.join(diff)}; use another --out"
