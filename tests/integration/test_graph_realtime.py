@@ -299,6 +299,13 @@ def test_parameters_are_declared_with_ranges_and_bad_sets_are_refused(realtime):
     log = (realtime["out"] / "logs" / "pen_controller.log").read_text(errors="replace")
     assert "live change at t = " in log and "reference.frequency = 19.05" in log, log[-2000:]
     assert "live change refused: parameter(s) manipulation.stiffness are not read" in log, log[-2000:]
+    # summary.json lists the accepted change, read back from the bag's /parameter_events, at its sim time
+    changes = realtime["summary"]["live_changes"]
+    frequency = [c for c in changes if c["name"] == "reference.frequency"]
+    assert len(frequency) == 1 and frequency[0]["value"] == 19.05, changes
+    assert frequency[0]["node"] == "/pen_controller" and 0.0 < frequency[0]["t_s"] <= realtime["duration"], changes
+    assert not [c for c in changes if c["name"] == "manipulation.stiffness"], changes  # refused: not listed
+    assert not [c for c in changes if c["name"] == "reference.amplitude"], changes  # set to the value it held
     assert d.read_only and "start-up" in d.additional_constraints
     zero = live["set_zero_stiffness"]
     assert not zero.successful and "contact.stiffness" in zero.reason and "read-only" in zero.reason, zero.reason

@@ -194,6 +194,7 @@ def trajectory_from_messages(
     slot_of = {name: (gi, si) for gi, g in enumerate(groups) for si, name in enumerate(g)}
     rows: list[list] = [[] for _ in groups]
     refused: dict[str, int] = {}
+    live_changes: list[dict] = []  # each accepted live parameter change, from /parameter_events
     commands = []
     references: dict[int, tuple[float, float]] = {}  # tick [ns] -> (q_r, q̇_r) as the controller sent them
     first_clock = last_command = None
@@ -244,6 +245,8 @@ def trajectory_from_messages(
             if first_clock is None:
                 first_clock = t_wall
             clock_ns = time_ns(msg.clock)
+        elif topic == PARAMETER_EVENTS_TOPIC:
+            live_changes += _changes_of(msg)
         elif topic == graph.DIAGNOSTICS_TOPIC:
             for s in msg.status:
                 if s.name == graph.RUN_STATUS:
@@ -317,7 +320,9 @@ def trajectory_from_messages(
         meta={"source": "node graph", "pairing": "order" if lockstep else "stamp"},
         timing=timing,
     )
-    return traj, counts, {"wall_s": wall, "outcome": outcome, "refused": refused, "foreign": foreign}
+    live_changes = _actual_changes(live_changes, cfg)
+    extras = {"wall_s": wall, "outcome": outcome, "refused": refused, "foreign": foreign, "live_changes": live_changes}
+    return traj, counts, extras
 
 
 def checked_outcome(values: dict, cfg: Config) -> dict:
@@ -420,9 +425,14 @@ SIM_REPORT_KEYS = (
 )
 
 
-def summary_of(traj, counts: dict, outcome: dict, refused: dict | None = None, foreign: dict | None = None) -> dict:
-    """The figures of summary.json that the messages determine (the hand's command ages from its report)."""
+def summary_of(
+    traj, counts: dict, outcome: dict, refused: dict | None = None, foreign: dict | None = None, live=None
+) -> dict:
+    """The figures of summary.json that the messages determine (the hand's command ages from its report);
+    ``live``: the run's live parameter changes (``extras["live_changes"]``)."""
     s = traj.summary()
+    # every live parameter change the nodes accepted, at the sim time it applies from (ros2 param set)
+    s["live_changes"] = list(live or [])
     s["message_counts"] = dict(counts)
     # messages of the bag refused by the checks the nodes apply (pen_common.core.validate), by topic
     s["messages_refused"] = dict(refused or {})
@@ -431,6 +441,45 @@ def summary_of(traj, counts: dict, outcome: dict, refused: dict | None = None, f
     for key in SIM_REPORT_KEYS:
         s[key] = outcome.get(key)
     return s
+
+
+#: the topic every node announces its parameter changes on (rcl_interfaces/ParameterEvent)
+PARAMETER_EVENTS_TOPIC = "/parameter_events"
+#: ParameterValue's type -> the field that holds it (rcl_interfaces/msg/ParameterType)
+_VALUE_FIELD = {1: "bool_value", 2: "integer_value", 3: "double_value", 4: "string_value"}
+
+
+def _changes_of(event) -> list[dict]:
+    """The changed parameters of one ParameterEvent: node, name, value, and the sim time [s] (its stamp)."""
+    out = []
+    for p in getattr(event, "changed_parameters", ()) or ():
+        field = _VALUE_FIELD.get(int(p.value.type))
+        value = getattr(p.value, field) if field else f"(type {int(p.value.type)})"
+        t = event.stamp.sec + event.stamp.nanosec * 1e-9
+        out.append({"node": str(event.node), "name": str(p.name), "value": value, "t_s": t})
+    return out
+
+
+def _actual_changes(events: list[dict], cfg: Config) -> list[dict]:
+    """The events that changed a value: ROS announces a set of the value a parameter holds too; each is
+    compared with the value before it (the run's configuration's, for the first)."""
+    last: dict = {}
+    out = []
+    for e in events:
+        key = (e["node"], e["name"])
+        if key not in last:
+            section = graph.SECTION.get(e["node"].lstrip("/"))
+            try:
+                last[key] = cfg.get(f"{section}.{e['name']}") if section else None
+            except Exception:  # a shared key (the /** section), or one the configuration does not hold
+                try:
+                    last[key] = cfg.get(e["name"])
+                except Exception:
+                    last[key] = None
+        if e["value"] != last[key]:
+            out.append(e)
+            last[key] = e["value"]
+    return out
 
 
 def read_messages(bag_path: str | Path):
@@ -597,7 +646,8 @@ def summary_from_bag(run_dir: str | Path) -> dict:
     traj, counts, extras = trajectory_from_messages(
         read_sourced_messages(bag_dir, receive_times=True), cfg, wall_ns=bag_wall_ns(bag_dir)
     )
-    return summary_of(traj, counts, extras["outcome"], extras["refused"], foreign_counts(bag_dir, extras["foreign"]))
+    foreign = foreign_counts(bag_dir, extras["foreign"])
+    return summary_of(traj, counts, extras["outcome"], extras["refused"], foreign, extras["live_changes"])
 
 
 def trajectory_from_bag(run_dir: str | Path):

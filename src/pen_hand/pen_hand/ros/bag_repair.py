@@ -306,7 +306,7 @@ def _rebuild_summary(run: Path, report: RepairReport) -> None:
         target = files["summary.json"]
         if "summary.json" in missing:
             foreign = bagread.foreign_counts(run / "bag", extras["foreign"])
-            s = bagread.summary_of(traj, counts, extras["outcome"], extras["refused"], foreign)
+            s = bagread.summary_of(traj, counts, extras["outcome"], extras["refused"], foreign, extras["live_changes"])
             s.update(
                 {
                     "summary_source": "bag (rosbags), after pen-hand bag repair",

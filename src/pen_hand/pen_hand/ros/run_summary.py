@@ -53,6 +53,7 @@ DECODED_TOPICS = frozenset(
     + bag.PERCEPTION_TOPICS
     + bag.ESTIMATE_TOPICS
     + (graph.STAMPED_COMMAND_TOPIC, graph.REFERENCE_TOPIC, graph.CLOCK_TOPIC, graph.DIAGNOSTICS_TOPIC)
+    + (bag.PARAMETER_EVENTS_TOPIC,)
     + tuple(topic for _, a, b in HOPS for topic in (a, b))
 )
 
@@ -129,7 +130,7 @@ def summarise(
         trajectory_error = write_error_line(folder / "trajectory.npz", exc)
     mark("saved")
     foreign = bag.foreign_counts(folder / "bag", extras["foreign"], recorder.foreign)
-    summary = bag.summary_of(traj, counts, extras["outcome"], extras["refused"], foreign)
+    summary = bag.summary_of(traj, counts, extras["outcome"], extras["refused"], foreign, extras["live_changes"])
     bounds = cfg.run.runaway
     summary["runaway"] = runaway_reason(traj, bounds.max_pen_angle, bounds.max_wrist_speed)
     if trajectory_error is not None:
