@@ -250,3 +250,18 @@ def test_a_stray_copy_beside_a_bag_s_file_is_no_part_of_it(tmp_path):
     assert len(list(read_sourced_messages(bag))) == 300
     (bag / "metadata.yaml").unlink()
     assert len(list(read_sourced_messages(bag))) == 600
+
+
+def test_a_listed_file_outside_the_bag_folder_is_none_of_the_bag_s(tmp_path):
+    """metadata.yaml is read from the bag: a listed name that is a path (``../other.mcap``) is not followed."""
+    import yaml
+
+    from pen_hand.ros.bag import bag_files
+
+    _write(tmp_path / "run", n=10, flush_every=5)
+    bag = tmp_path / "run" / "bag"
+    (tmp_path / "other.mcap").write_bytes((bag / "bag.mcap").read_bytes())
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())
+    meta["rosbag2_bagfile_information"]["relative_file_paths"] = ["../../other.mcap"]
+    (bag / "metadata.yaml").write_text(yaml.safe_dump(meta))
+    assert bag_files(bag) == [bag / "bag.mcap"]

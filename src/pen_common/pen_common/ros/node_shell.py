@@ -190,18 +190,9 @@ class ShellNode(Node):
             if key == "use_sim_time":  # declared by rclpy itself
                 values[key] = self.get_parameter(key).value
                 continue
-            self._as_declared(key, spec.kind)
-            try:
-                self.declare_parameter(key, _PTYPE[spec.kind][0], descriptor(key, spec, read_only=key not in self.live))
-            except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
-                # the file's or the command line's value: an int where a float is declared (``gravity: 10``),
-                # out of range (``-p gravity:=-1.0``); rclpy said it with a traceback
-                given = self._parameter_overrides.get(key)
-                shown = given.value if given is not None else "?"
-                self._die(
-                    f"parameter '{key}' = {shown!r}: {type(exc).__name__.removesuffix('Exception')}; allowed: "
-                    f"{spec.allowed()}" + (" (a float: write it with a decimal point)" if spec.kind == "float" else "")
-                )
+            allowed = spec.allowed() + (" (a float: write it with a decimal point)" if spec.kind == "float" else "")
+            desc = descriptor(key, spec, read_only=key not in self.live)
+            self._declare(key, _PTYPE[spec.kind][0], desc, spec.kind, allowed)
             try:
                 values[key] = self.get_parameter(key).value
             except Exception:  # uninitialised: the file lacks it
@@ -233,15 +224,7 @@ class ShellNode(Node):
             )
         for key, (default, desc) in extra.items():
             kind = "float" if isinstance(default, float) else "int" if type(default) is int else ""
-            self._as_declared(key, kind)
-            try:
-                self.declare_parameter(key, default, desc)
-            except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
-                given = self._parameter_overrides.get(key)
-                self._die(
-                    f"parameter '{key}' = {given.value if given is not None else '?'!r}: "
-                    f"{type(exc).__name__.removesuffix('Exception')}; allowed: {desc.description}"
-                )
+            self._declare(key, default, desc, kind, desc.description)
             self.extra_names.add(key)
         self.check_overrides()  # every parameter is declared now: one given that is not is refused
         self.wait_for_recorder = bool(name != graph.RECORDER and self.get_parameter("wait_for_recorder").value)
@@ -280,6 +263,21 @@ class ShellNode(Node):
         self._clock_entry = self.gate.subscribe(
             ClockMessage, graph.CLOCK_TOPIC, qos, lambda msg, gid: source.clock_callback(msg), first=True
         )
+
+    def _declare(self, key: str, default, desc: ParameterDescriptor, kind: str, allowed: str) -> None:
+        """Declare ``key``; a given value rclpy refuses ends the node in one line naming it and ``allowed``.
+
+        The file's or the command line's value: a number of the other kind is read as the loader reads it
+        (:meth:`_as_declared`); out of range (``-p gravity:=-1.0``), rclpy said it with a traceback."""
+        self._as_declared(key, kind)
+        try:
+            self.declare_parameter(key, default, desc)
+        except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
+            given = self._parameter_overrides.get(key)
+            shown = given.value if given is not None else "?"
+            self._die(
+                f"parameter '{key}' = {shown!r}: {type(exc).__name__.removesuffix('Exception')}; allowed: {allowed}"
+            )
 
     def _as_declared(self, key: str, kind: str) -> None:
         """A number given as the other kind, read as the loader reads it (:func:`pen_common.core.spec.check_value`):

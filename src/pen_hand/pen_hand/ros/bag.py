@@ -568,10 +568,11 @@ def read_sourced_messages(bag_path: str | Path, *, receive_times: bool = False, 
 
 def bag_files(bag_path: Path) -> list[Path]:
     """The MCAP files of a bag: those its ``metadata.yaml`` lists, where it reads (a stray ``.mcap`` copied
-    beside them is no part of it), else every ``*.mcap`` of the folder (a bag the recorder did not close)."""
+    beside them is no part of it; a listed name that is a path, ``../x``, is none of the bag's), else every
+    ``*.mcap`` of the folder (a bag the recorder did not close)."""
     try:
-        info = (yaml.safe_load((bag_path / "metadata.yaml").read_text()) or {})["rosbag2_bagfile_information"]
-        listed = [bag_path / str(name) for name in info["relative_file_paths"]]
+        names = [str(name) for name in _bagfile_information(bag_path)["relative_file_paths"]]
+        listed = [bag_path / name for name in names if Path(name).name == name]
     except Exception:  # no metadata.yaml, or a damaged one: the folder's files
         listed = []
     files = listed if listed and all(f.is_file() for f in listed) else sorted(bag_path.glob("*.mcap"))
@@ -580,16 +581,25 @@ def bag_files(bag_path: Path) -> list[Path]:
     return files
 
 
+def _bagfile_information(bag_path: str | Path) -> dict:
+    """``rosbag2_bagfile_information`` of a bag's ``metadata.yaml`` (FileNotFoundError, a YAML error or a
+    KeyError where it has none)."""
+    info = (yaml.safe_load((Path(bag_path) / "metadata.yaml").read_text()) or {})["rosbag2_bagfile_information"]
+    if not isinstance(info, dict):
+        raise KeyError("rosbag2_bagfile_information")
+    return info
+
+
 def custom_data(bag_path: str | Path, *, strict: bool = False) -> dict[str, str]:
     """The custom data the recorder wrote to a bag's ``metadata.yaml``; {} when there is none (a bag the
     recorder did not close).  A damaged file (cut short, not YAML, not a bag's) gives {} too, or with
     ``strict`` raises what reading it raised (a bag read for its trajectory: it cannot be read)."""
-    meta = Path(bag_path) / "metadata.yaml"
-    if not meta.exists():
+    if not (Path(bag_path) / "metadata.yaml").exists():
         return {}
     try:
-        info = (yaml.safe_load(meta.read_text()) or {}).get("rosbag2_bagfile_information", {})
-        return {str(k): str(v) for k, v in (info.get("custom_data") or {}).items()}
+        return {str(k): str(v) for k, v in (_bagfile_information(bag_path).get("custom_data") or {}).items()}
+    except KeyError:  # YAML, but not a bag's metadata: none, as before
+        return {}
     except Exception:
         if strict:
             raise

@@ -168,6 +168,14 @@ def clock_ns(raw: bytes) -> int | None:
     return sec * 1_000_000_000 + nanosec
 
 
+def received_at(raw, now_ns: int) -> int:
+    """The wall-clock time [ns] DDS received ``raw`` (a :class:`~pen_common.ros.identified.RawSample`), not
+    the time its batch's callback runs: the receive-time figures measure the graph, not the recorder's pause;
+    ``now_ns`` where the rmw gave none, or one after now."""
+    received = getattr(raw, "received_ns", 0)
+    return received if 0 < received <= now_ns else now_ns
+
+
 class Recorder(ShellNode):
     """The ``pen_hand`` node: records every topic (see the module docstring).
 
@@ -360,10 +368,7 @@ class Recorder(ShellNode):
             now = time.time_ns()
             if self.closed:
                 return
-            # the time DDS received it (RawSample), not the time this batch's callback runs: the receive-time
-            # figures measure the graph, not the recorder's pause; the time now where the rmw gave none
-            received = getattr(raw, "received_ns", 0)
-            at = received if 0 < received <= now else now
+            at = received_at(raw, now)
             log_ns = self.log_ns
             if clock:  # the bag's log time is sim time (as `ros2 bag record --use-sim-time`), never going back
                 t = clock_ns(raw)
@@ -419,8 +424,7 @@ class Recorder(ShellNode):
                 self.subs[topic].skip.add(part)  # the rest: counted by the taking thread
                 return
             channel.written += 1
-            received, now = getattr(raw, "received_ns", 0), time.time_ns()
-            self.writer.write_received(channel.connection, self.log_ns, received if 0 < received <= now else now, raw)
+            self.writer.write_received(channel.connection, self.log_ns, received_at(raw, time.time_ns()), raw)
 
         return on_foreign
 
